@@ -1,0 +1,13 @@
+"""infoacq: active information acquisition under arbitrary unknown disturbances.
+
+Implements Wakulicz, Kong & Sukkarieh, "Active Information Acquisition under Arbitrary
+Unknown Disturbances" (ICRA 2021): the unknown-input filter and its covariance maps, the
+planning problem, Reduced Value Iteration with exact ε-algebraic-redundancy pruning, and
+baselines.
+"""
+
+from .errors import ConfigError, InfoacqError, ModelError, PlanningError
+
+__version__ = "0.1.0"
+
+__all__ = ["ConfigError", "InfoacqError", "ModelError", "PlanningError", "__version__"]

@@ -1,0 +1,87 @@
+"""Validation helpers shared by models and public entry points.
+
+They are called once, where data enters the library (model construction, public functions),
+so that the batched numerical kernels underneath can stay on a fast path.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ModelError
+
+FloatArray = NDArray[np.float64]
+
+
+def as_float_array(name: str, value: Any, ndim: int | None = None) -> FloatArray:
+    """Convert ``value`` to a float64 array, refusing non-numeric or non-finite entries."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{name} must be a numeric array; got {type(value).__name__}: {exc}")
+    if ndim is not None and arr.ndim != ndim:
+        raise ModelError(f"{name} must have {ndim} dimension(s); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{name} contains NaN or infinite entries; pass finite values")
+    return arr
+
+
+def as_matrix(
+    name: str, value: Any, rows: int | None = None, cols: int | None = None, batch: bool = False
+) -> FloatArray:
+    """A finite float matrix (``(rows, cols)``, or ``(..., rows, cols)`` when ``batch``)."""
+    arr = as_float_array(name, value)
+    if arr.ndim < 2 or (not batch and arr.ndim != 2):
+        want = "(..., rows, cols)" if batch else "(rows, cols)"
+        raise ModelError(f"{name} must be a matrix of shape {want}; got shape {arr.shape}")
+    if rows is not None and arr.shape[-2] != rows:
+        raise ModelError(f"{name} must have {rows} rows; got shape {arr.shape}")
+    if cols is not None and arr.shape[-1] != cols:
+        raise ModelError(f"{name} must have {cols} columns; got shape {arr.shape}")
+    return arr
+
+
+def check_covariance(
+    name: str, value: Any, n: int | None = None, batch: bool = False, strict: bool = True
+) -> FloatArray:
+    """A finite, symmetric, positive (semi-)definite matrix or batch of matrices.
+
+    Args:
+        name: the matrix's name, used in error messages.
+        value: array-like of shape ``(n, n)`` (or ``(..., n, n)`` when ``batch``).
+        n: required size, if known.
+        batch: allow leading batch axes.
+        strict: require positive definiteness (otherwise semi-definiteness).
+    """
+    arr = as_matrix(name, value, n, n, batch=batch)
+    if arr.shape[-1] != arr.shape[-2]:
+        raise ModelError(f"{name} must be square; got shape {arr.shape}")
+    scale = max(1.0, float(np.max(np.abs(arr)))) if arr.size else 1.0
+    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
+        raise ModelError(f"{name} must be symmetric; symmetrise it, e.g. (S + S.T) / 2")
+    eig_min = float(np.min(np.linalg.eigvalsh(arr))) if arr.size else 0.0
+    if strict and eig_min <= 0.0:
+        raise ModelError(
+            f"{name} must be positive definite; its smallest eigenvalue is {eig_min:.3g}"
+            " (add a small multiple of the identity)"
+        )
+    if not strict and eig_min < -1e-10 * scale:
+        raise ModelError(
+            f"{name} must be positive semi-definite; its smallest eigenvalue is {eig_min:.3g}"
+        )
+    return arr
+
+
+def check_positive(name: str, value: Any, allow_zero: bool = False) -> float:
+    """A finite positive (or non-negative) scalar."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be a number; got {value!r}") from None
+    if not np.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ModelError(f"{name} must be finite and {bound}; got {value!r}")
+    return x

@@ -1,0 +1,25 @@
+"""The exception family of infoacq.
+
+Every error that a user can cause (bad shapes, non-finite values, covariances that are not
+positive definite, a sensor that cannot see the unknown input, bad configuration) is raised
+as a :class:`ModelError` (or a subclass) whose message names the offending object, what is
+wrong with it and how to fix it.
+"""
+
+from __future__ import annotations
+
+
+class InfoacqError(Exception):
+    """Base class of every exception raised on purpose by infoacq."""
+
+
+class ModelError(InfoacqError, ValueError):
+    """A model, matrix or argument is invalid (shape, value, rank, definiteness)."""
+
+
+class ConfigError(ModelError):
+    """A scenario configuration is invalid (unknown key, wrong type, impossible value)."""
+
+
+class PlanningError(InfoacqError, RuntimeError):
+    """A planning request cannot be carried out (e.g. it exceeds its node budget)."""

@@ -1,0 +1,28 @@
+"""Unknown-input filtering (Gillijns & De Moor 2007) and a Kalman baseline."""
+
+from .kalman import kalman_covariance, kalman_step
+from .maps import CovarianceMap, KalmanMap, UnknownInputMap
+from .uif import (
+    FilterStep,
+    predicted_covariance,
+    uif_covariance,
+    uif_covariance_covariance_form,
+    uif_covariance_information_form,
+    uif_gains,
+    uif_step,
+)
+
+__all__ = [
+    "CovarianceMap",
+    "FilterStep",
+    "KalmanMap",
+    "UnknownInputMap",
+    "kalman_covariance",
+    "kalman_step",
+    "predicted_covariance",
+    "uif_covariance",
+    "uif_covariance_covariance_form",
+    "uif_covariance_information_form",
+    "uif_gains",
+    "uif_step",
+]

@@ -1,0 +1,155 @@
+"""Robot (sensor platform) motion models with a finite control set.
+
+``x[k+1] = f(x[k], u[k])``, ``u`` from a finite set ``U`` (paper eq. ``sensor_motion``).
+Every model exposes its controls as an array, a step that applies *all* controls to a batch
+of states at once, the metric ``d_X`` used for δ-crossing (Definition 1), and a map from each
+control to a representative of its class of controls with identical successors, so that
+planners can merge them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import FloatArray, as_float_array, check_positive
+from ..errors import ModelError
+from .world import Regions
+
+IntArray = NDArray[np.intp]
+
+
+@runtime_checkable
+class MotionModel(Protocol):
+    """What planners need of a robot."""
+
+    @property
+    def controls(self) -> FloatArray:
+        """``(m, n_u)`` the finite control set ``U``."""
+        ...
+
+    @property
+    def state_dim(self) -> int:
+        """``n_x``."""
+        ...
+
+    @property
+    def control_representatives(self) -> IntArray:
+        """``(m,)``: for each control, the index of the first control with the same successor
+        from every state (a representative of its equivalence class)."""
+        ...
+
+    def step(self, x: Any) -> FloatArray:
+        """Successors ``f(x, u)`` for every ``u``: ``(..., n_x) -> (..., m, n_x)``."""
+        ...
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        """The metric ``d_X(x1, x2)`` over broadcast leading axes."""
+        ...
+
+    def position(self, x: Any) -> FloatArray:
+        """The planar position ``(..., 2)`` of states ``(..., n_x)``."""
+        ...
+
+
+@dataclass(frozen=True)
+class SpeedHeadingRobot:
+    """The paper's robot (Section VI): state ``[p1, p2, v1, v2]``, control (speed, heading).
+
+    ``p' = p + κ(x) s τ (cos θ, sin θ)``, ``v' = κ(x) s (cos θ, sin θ)``, where ``κ(x)`` is
+    ``slowdown`` when the robot's position lies in one of ``slow_regions`` (clouds) and 1
+    elsewhere. The control set is the product ``speeds × headings``.
+
+    Attributes:
+        speeds: admissible speeds (default ``{0, 1, 2}``).
+        headings: admissible headings in radians (default ``{0, π/2, π, -π/2}``).
+        tau: time step ``τ``.
+        slowdown: ``κ`` inside a slow region, in ``(0, 1]``.
+        slow_regions: where the robot slows down.
+        metric: ``"position"`` (default; Euclidean distance of positions) or ``"full"``
+            (Euclidean distance of the whole state) for ``d_X``.
+    """
+
+    speeds: tuple[float, ...] = (0.0, 1.0, 2.0)
+    headings: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+    tau: float = 1.0
+    slowdown: float = 0.5
+    slow_regions: Regions = field(default_factory=Regions)
+    metric: Literal["position", "full"] = "position"
+
+    def __post_init__(self) -> None:
+        speeds = as_float_array("robot.speeds", self.speeds, ndim=1)
+        headings = as_float_array("robot.headings", self.headings, ndim=1)
+        if speeds.size == 0 or headings.size == 0:
+            raise ModelError("robot.speeds and robot.headings must each have at least one value")
+        if np.any(speeds < 0):
+            raise ModelError("robot.speeds must be >= 0 (use the heading for direction)")
+        object.__setattr__(self, "speeds", tuple(float(s) for s in speeds))
+        object.__setattr__(self, "headings", tuple(float(h) for h in headings))
+        object.__setattr__(self, "tau", check_positive("robot.tau", self.tau))
+        slow = check_positive("robot.slowdown", self.slowdown)
+        if slow > 1:
+            raise ModelError(f"robot.slowdown must be in (0, 1]; got {slow}")
+        object.__setattr__(self, "slowdown", slow)
+        if self.metric not in ("position", "full"):
+            raise ModelError(f"robot.metric must be 'position' or 'full'; got {self.metric!r}")
+        s, h = np.meshgrid(np.array(self.speeds), np.array(self.headings), indexing="ij")
+        controls = np.stack([s.ravel(), h.ravel()], axis=-1)
+        controls.setflags(write=False)
+        object.__setattr__(self, "_controls", controls)
+        velocity = np.stack([s.ravel() * np.cos(h.ravel()), s.ravel() * np.sin(h.ravel())], -1)
+        velocity = np.where(np.abs(velocity) < 1e-12, 0.0, velocity)
+        velocity.setflags(write=False)
+        object.__setattr__(self, "_velocity", velocity)
+        reps = np.empty(len(controls), dtype=np.intp)
+        for i in range(len(controls)):
+            same = np.all(np.abs(velocity[: i + 1] - velocity[i]) < 1e-12, axis=-1)
+            reps[i] = int(np.argmax(same))
+        reps.setflags(write=False)
+        object.__setattr__(self, "_reps", reps)
+
+    @property
+    def controls(self) -> FloatArray:
+        return self._controls  # type: ignore[attr-defined, no-any-return]
+
+    @property
+    def state_dim(self) -> int:
+        return 4
+
+    @property
+    def control_representatives(self) -> IntArray:
+        return self._reps  # type: ignore[attr-defined, no-any-return]
+
+    def slowdown_factor(self, x: Any) -> FloatArray:
+        """``κ(x)``: ``slowdown`` inside a slow region, 1 elsewhere; ``(..., n_x) -> (...)``."""
+        p = np.asarray(x, dtype=np.float64)[..., :2]
+        if len(self.slow_regions) == 0:
+            return np.ones(p.shape[:-1])
+        return np.where(self.slow_regions.contains(p), self.slowdown, 1.0)
+
+    def step(self, x: Any) -> FloatArray:
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape[-1] != 4:
+            raise ModelError(f"robot states must have shape (..., 4); got {x.shape}")
+        kappa = self.slowdown_factor(x)[..., None, None]
+        vel = kappa * self._velocity  # type: ignore[attr-defined]  # (..., m, 2)
+        pos = x[..., None, :2] + self.tau * vel
+        return np.concatenate([pos, vel], axis=-1)
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        a = np.asarray(x1, dtype=np.float64)
+        b = np.asarray(x2, dtype=np.float64)
+        if self.metric == "position":
+            a, b = a[..., :2], b[..., :2]
+        return np.sqrt(np.sum((a - b) ** 2, axis=-1))
+
+    def position(self, x: Any) -> FloatArray:
+        return np.asarray(x, dtype=np.float64)[..., :2]
+
+    def describe_control(self, index: int) -> str:
+        """A readable name of control ``index``: ``"speed 2 heading 90°"``."""
+        s, h = self.controls[index]
+        return f"speed {s:g} heading {np.degrees(h):.0f}°"

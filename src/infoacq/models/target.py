@@ -1,0 +1,168 @@
+"""Linear target models driven by Gaussian noise and an arbitrary unknown input.
+
+``y[k+1] = A_k y[k] + G_k d[k] + w[k]``, ``w[k] ~ N(0, Q_k)`` (paper eq. ``target_model``),
+with ``d[k]`` arbitrary and unknown and ``rank(G_k) = n_d``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import FloatArray, as_float_array, as_matrix, check_covariance, check_positive
+from ..errors import ModelError
+
+Matrices = tuple[FloatArray, FloatArray, FloatArray]
+
+
+def _check_triplet(prefix: str, A: Any, G: Any, Q: Any, batch: bool) -> Matrices:
+    A_ = as_matrix(f"{prefix}A", A, batch=batch)
+    n = A_.shape[-1]
+    if A_.shape[-2] != n:
+        raise ModelError(f"{prefix}A must be square (n_y, n_y); got shape {A_.shape}")
+    G_ = as_matrix(f"{prefix}G", G, rows=n, batch=batch)
+    Q_ = check_covariance(f"{prefix}Q", Q, n=n, batch=batch)
+    n_d = G_.shape[-1]
+    ranks = np.linalg.matrix_rank(G_)
+    if np.any(np.asarray(ranks) < n_d):
+        raise ModelError(
+            f"{prefix}G must have full column rank n_d = {n_d} (paper: rank(G) = n_d);"
+            " drop dependent columns of G"
+        )
+    if batch and not (A_.shape[0] == G_.shape[0] == Q_.shape[0]):
+        raise ModelError(
+            f"{prefix}A, G and Q must have the same number of time steps; got"
+            f" {A_.shape[0]}, {G_.shape[0]}, {Q_.shape[0]}"
+        )
+    return A_, G_, Q_
+
+
+@dataclass(frozen=True)
+class LinearTarget:
+    """Time-invariant target ``y' = A y + G d + w``, ``w ~ N(0, Q)``.
+
+    Attributes:
+        A: ``(n_y, n_y)`` state transition.
+        G: ``(n_y, n_d)`` unknown-input matrix of full column rank.
+        Q: ``(n_y, n_y)`` process-noise covariance, symmetric positive definite.
+    """
+
+    A: FloatArray
+    G: FloatArray
+    Q: FloatArray
+
+    def __post_init__(self) -> None:
+        A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=False)
+        for name, value in (("A", A), ("G", G), ("Q", Q)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def n_y(self) -> int:
+        """Dimension of the target state."""
+        return int(self.A.shape[0])
+
+    @property
+    def n_d(self) -> int:
+        """Dimension of the unknown input."""
+        return int(self.G.shape[1])
+
+    def matrices(self, k: int = 0) -> Matrices:
+        """``(A_k, G_k, Q_k)`` used for the transition from step ``k`` to ``k + 1``."""
+        return self.A, self.G, self.Q
+
+    def step(self, y: Any, d: Any, w: Any, k: int = 0) -> FloatArray:
+        """``A_k y + G_k d + w`` over leading batch axes."""
+        A, G, _ = self.matrices(k)
+        return (
+            np.asarray(y) @ A.T + np.asarray(d) @ G.T + np.asarray(w)
+        )
+
+
+@dataclass(frozen=True)
+class TimeVaryingTarget(LinearTarget):
+    """Time-varying target: ``A``, ``G``, ``Q`` hold one matrix per step, ``(T, ., .)``.
+
+    ``matrices(k)`` returns step ``k``'s triplet; asking beyond ``T - 1`` is an error.
+    """
+
+    def __post_init__(self) -> None:
+        A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=True)
+        if A.ndim != 3:
+            raise ModelError("TimeVaryingTarget.A, G, Q must have shape (T, ., .)")
+        for name, value in (("A", A), ("G", G), ("Q", Q)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def n_y(self) -> int:
+        return int(self.A.shape[-1])
+
+    @property
+    def n_d(self) -> int:
+        return int(self.G.shape[-1])
+
+    @property
+    def steps(self) -> int:
+        """Number of time steps ``T`` the model is defined for."""
+        return int(self.A.shape[0])
+
+    def matrices(self, k: int = 0) -> Matrices:
+        if not 0 <= k < self.steps:
+            raise ModelError(
+                f"time-varying target is defined for steps 0..{self.steps - 1}; asked for {k}"
+                " (give A, G, Q for more steps)"
+            )
+        return self.A[k], self.G[k], self.Q[k]
+
+
+def constant_velocity_matrices(tau: float, q: float, dim: int = 2) -> Matrices:
+    """The paper's constant-velocity target (Section VI).
+
+    ``A = [[I, τI], [0, I]]``, ``G = [[τ²/2 I], [τ I]]``,
+    ``Q = q [[τ³/3 I, τ²/2 I], [τ²/2 I, τ I]]``; state ``[positions, velocities]``.
+    """
+    tau = check_positive("tau", tau)
+    q = check_positive("q", q)
+    eye = np.eye(dim)
+    zero = np.zeros((dim, dim))
+    A = np.block([[eye, tau * eye], [zero, eye]])
+    G = np.vstack([tau**2 / 2 * eye, tau * eye])
+    Q = q * np.block([[tau**3 / 3 * eye, tau**2 / 2 * eye], [tau**2 / 2 * eye, tau * eye]])
+    return A, G, Q
+
+
+def constant_velocity_target(tau: float = 1.0, q: float = 0.1, dim: int = 2) -> LinearTarget:
+    """The paper's constant-velocity target with acceleration as unknown input."""
+    return LinearTarget(*constant_velocity_matrices(tau, q, dim))
+
+
+def simulate_target(
+    target: LinearTarget, y0: Any, inputs: Any, rng: np.random.Generator
+) -> FloatArray:
+    """Simulate ``y[0..T]`` from ``y0`` under unknown inputs ``d[0..T-1]`` and noise.
+
+    Args:
+        target: the target model.
+        y0: ``(n_y,)`` initial state.
+        inputs: ``(T, n_d)`` unknown inputs ``d[k]``.
+        rng: the random generator for the process noise.
+
+    Returns:
+        ``(T + 1, n_y)`` states.
+    """
+    y = as_float_array("y0", y0, ndim=1)
+    d = as_float_array("inputs", inputs, ndim=2)
+    if y.shape != (target.n_y,) or d.shape[1] != target.n_d:
+        raise ModelError(
+            f"y0 must be ({target.n_y},) and inputs (T, {target.n_d}); got {y.shape}, {d.shape}"
+        )
+    out = np.empty((d.shape[0] + 1, target.n_y))
+    out[0] = y
+    for k in range(d.shape[0]):
+        _, _, Q = target.matrices(k)
+        w = rng.multivariate_normal(np.zeros(target.n_y), Q)
+        out[k + 1] = target.step(out[k], d[k], w, k)
+    return out

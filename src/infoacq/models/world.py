@@ -1,0 +1,103 @@
+"""Regions of the environment ("clouds") with batched membership tests."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import FloatArray, as_float_array, check_positive
+from ..errors import ModelError
+
+BoolArray = NDArray[np.bool_]
+
+
+class Region(Protocol):
+    """A planar set with a batched membership test."""
+
+    def contains(self, points: Any) -> BoolArray:
+        """Membership of ``points: (..., 2)``; returns ``(...)`` booleans."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """The region as a plain dictionary (for configs and result files)."""
+        ...
+
+
+def _points(points: Any) -> FloatArray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim < 1 or p.shape[-1] != 2:
+        raise ModelError(f"region points must have shape (..., 2); got {p.shape}")
+    return p
+
+
+@dataclass(frozen=True)
+class Rectangle:
+    """Axis-aligned closed rectangle ``lower <= p <= upper`` (component-wise)."""
+
+    lower: FloatArray
+    upper: FloatArray
+
+    def __post_init__(self) -> None:
+        lo = as_float_array("Rectangle.lower", self.lower, ndim=1)
+        hi = as_float_array("Rectangle.upper", self.upper, ndim=1)
+        if lo.shape != (2,) or hi.shape != (2,):
+            raise ModelError("Rectangle.lower and Rectangle.upper must be 2-vectors [x, y]")
+        if np.any(hi <= lo):
+            raise ModelError(
+                f"Rectangle.upper {hi.tolist()} must exceed Rectangle.lower {lo.tolist()}"
+                " in both coordinates"
+            )
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+
+    def contains(self, points: Any) -> BoolArray:
+        p = _points(points)
+        return np.all((p >= self.lower) & (p <= self.upper), axis=-1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "rectangle", "lower": self.lower.tolist(), "upper": self.upper.tolist()}
+
+
+@dataclass(frozen=True)
+class Disc:
+    """Closed disc ``||p - center|| <= radius``."""
+
+    center: FloatArray
+    radius: float
+
+    def __post_init__(self) -> None:
+        c = as_float_array("Disc.center", self.center, ndim=1)
+        if c.shape != (2,):
+            raise ModelError("Disc.center must be a 2-vector [x, y]")
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "radius", check_positive("Disc.radius", self.radius))
+
+    def contains(self, points: Any) -> BoolArray:
+        p = _points(points)
+        return np.sum((p - self.center) ** 2, axis=-1) <= self.radius**2
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "disc", "center": self.center.tolist(), "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Regions:
+    """A union of regions; ``contains`` is true where any member contains the point."""
+
+    members: tuple[Region, ...] = field(default_factory=tuple)
+
+    def contains(self, points: Any) -> BoolArray:
+        p = _points(points)
+        inside = np.zeros(p.shape[:-1], dtype=bool)
+        for region in self.members:
+            inside |= region.contains(p)
+        return inside
+
+    def __len__(self) -> int:
+        return len(self.members)
+
+    def to_list(self) -> list[dict[str, Any]]:
+        return [m.to_dict() for m in self.members]
