@@ -1,0 +1,422 @@
+"""Exact ε-algebraic redundancy, the pruning test of Reduced Value Iteration (RVI).
+
+Definition 2 of "Active Information Acquisition under Arbitrary Unknown Disturbances"
+(ICRA 2021, after Vitus & Tomlin 2012): given ``ε ≥ 0`` and a finite set ``{Σ_i}`` of
+positive semi-definite ``n × n`` matrices, ``Σ ⪰ 0`` is *ε-algebraically redundant* with
+respect to ``{Σ_i}`` iff there are weights ``α_i ≥ 0`` with ``Σ_i α_i = 1`` such that
+
+    Σ + εI ⪰ Σ_i α_i Σ_i.
+
+With ``M = Σ + εI`` this is the sign of the value of a convex problem,
+
+    t* = max_{α ∈ simplex} λ_min(M − Σ_i α_i Σ_i)        (redundant  ⇔  t* ≥ 0),
+
+whose dual is ``t* = min_{W ⪰ 0, tr W = 1} [tr(WM) − min_i tr(WΣ_i)]``.  Every feasible ``α``
+therefore gives a *lower* bound on ``t*`` (a certificate of redundancy) and every feasible
+``W`` an *upper* bound (a certificate of non-redundancy).
+
+The test here is exact: each decision path only decides when it holds such a certificate
+(computed with backward-stable symmetric eigensolvers), and numerical slack enters only
+through the explicit threshold ``t* ≥ −tol · scale`` where ``scale`` is the largest diagonal
+entry of ``M`` and of the ``Σ_i`` (for PSD matrices, between ``‖·‖₂ / n`` and ``‖·‖₂``).
+In particular it does *not* test only the diagonal of ``Σ − Σ_i + εI`` (a shortcut found in
+some public implementations, which is neither the LMI nor a PSD test), and it does consider
+convex combinations of several ``Σ_i``, not only one ``Σ_i`` at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ModelError, PlanningError
+
+__all__ = ["RedundancyDecision", "is_algebraically_redundant", "redundancy_margin"]
+
+FloatArray = NDArray[np.float64]
+
+_EPS_MACH = float(np.finfo(np.float64).eps)
+_TINY = float(np.finfo(np.float64).tiny)
+_PAIR_MAX_ITER = 100
+_SOLVER_TOL = 1e-10
+_ACCEPTED_STATUSES = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
+
+
+@dataclass(frozen=True)
+class RedundancyDecision:
+    """The outcome of an ε-algebraic redundancy test (Definition 2 of the paper).
+
+    Attributes:
+        redundant: whether ``Σ + εI ⪰ Σ_i α_i Σ_i`` for some ``α`` in the simplex (up to the
+            tolerance ``t* ≥ −tol · scale``).
+        method: the path that decided: ``"empty"`` (no other matrices), ``"dominance"`` (a
+            single ``Σ_i`` decides), ``"trace"`` or ``"direction"`` (a cheap dual certificate
+            ``W = I/n`` or ``W = vvᵀ`` proves non-redundancy), ``"pair"`` (exact 1-D search
+            for two matrices) or ``"solver"`` (conic solver).
+        margin: an estimate of ``t* = max_α λ_min(Σ + εI − Σ_i α_i Σ_i)``; ``≥ −tol · scale``
+            means redundant.  It is a certified lower bound when ``redundant`` is decided by a
+            certificate ``alpha``, a certified upper bound when non-redundancy is decided by a
+            dual certificate, the exact ``t*`` for ``"dominance"`` with one matrix, ``-inf``
+            for ``"empty"`` (the maximum over an empty set) and ``nan`` if not computed.
+        alpha: when ``redundant``, weights in the simplex with
+            ``λ_min(Σ + εI − Σ_i α_i Σ_i) ≈ margin``; ``None`` otherwise.
+    """
+
+    redundant: bool
+    method: str
+    margin: float
+    alpha: FloatArray | None
+
+
+def is_algebraically_redundant(
+    Sigma: ArrayLike, others: ArrayLike, epsilon: float, *, tol: float = 1e-9
+) -> RedundancyDecision:
+    """Decide whether ``Sigma`` is ε-algebraically redundant w.r.t. ``others`` (Definition 2).
+
+    Tests, exactly, whether there are ``α_i ≥ 0``, ``Σ_i α_i = 1`` with
+    ``Sigma + εI ⪰ Σ_i α_i others[i]``, i.e. whether ``t* ≥ −tol · scale`` (see the module
+    docstring).  Cheap paths are tried first; each one decides only when it holds a
+    certificate:
+
+    1. ``K == 0``: not redundant (``"empty"``).
+    2. Single dominance (``"dominance"``): one batched eigendecomposition of the ``K``
+       differences ``M − Σ_i``; if some ``λ_min(M − Σ_i) ≥ −tol · scale`` the answer is
+       redundant with ``α = e_i``.  With ``K == 1`` this is the whole answer.
+    3. Necessary conditions from the dual: ``W = I/n`` (``"trace"``:
+       ``tr M / n − min_i tr Σ_i / n < −tol · scale``) and ``W = vvᵀ`` for the eigenvectors of
+       ``Sigma``, of every ``Σ_i`` and of every ``M − Σ_i`` (``"direction"``:
+       ``vᵀMv − min_i vᵀΣ_i v < −tol · scale``) prove non-redundancy.
+    4. ``K == 2`` (``"pair"``): ``f(b) = λ_min(M − bΣ_1 − (1−b)Σ_2)`` is concave on
+       ``[0, 1]``.  The search keeps a lower bound ``L = max f(b)`` over the evaluated points
+       and an upper bound ``U`` = the maximum over ``[0, 1]`` of the minimum of two Rayleigh
+       lines ``φ_v(b) = vᵀ(M − bΣ_1 − (1−b)Σ_2)v ≥ f(b)`` (valid for *any* unit ``v``, so
+       ``U`` is a rigorous bound even when an eigenvector is inaccurate; with the minimising
+       eigenvectors they are supporting lines of ``f``).  New points are placed at the
+       maximiser of the two-line envelope (safeguarded by bisection), which converges to
+       the maximiser of ``f`` whether it is smooth or a kink (an eigenvalue crossing).  It
+       stops as soon as ``L ≥ −tol · scale`` (redundant, ``α = (b, 1 − b)``) or
+       ``U < −tol · scale`` (not redundant), so the decision is exact up to eigenvalue
+       rounding (``O(n ε_mach scale)``).  Only if ``t*`` lies within
+       ``max(10⁻³ tol, 64 ε_mach) · scale`` of the threshold after 100 steps does the
+       midpoint ``(L + U) / 2`` decide.
+    5. Otherwise Clarabel solves ``max t`` s.t. ``α ≥ 0``, ``Σα = 1``,
+       ``M − Σ_i α_i Σ_i − tI ⪰ 0`` (``"solver"``).  The primal ``α`` (projected onto the
+       simplex) gives ``L = λ_min(M − Σ_i α_i Σ_i)`` and the dual matrix ``W`` (projected onto
+       ``{W ⪰ 0, tr W = 1}``) gives ``U``; ``L ≥ −tol · scale`` or ``U < −tol · scale``
+       decide with a certificate, and only inside the band ``[L, U]`` (of the width of the
+       solver's accuracy, about ``10⁻¹⁰ scale``) does the solver's objective decide.
+
+    Inputs are assumed to be valid symmetric PSD matrices (this is a hot path); only shapes
+    and ``epsilon`` are checked.
+
+    Args:
+        Sigma: the candidate matrix ``Σ``, shape ``(n, n)``.
+        others: the set ``{Σ_i}``, shape ``(K, n, n)``; ``K`` may be 0 (an empty sequence is
+            accepted too).
+        epsilon: the redundancy slack ``ε ≥ 0``.
+        tol: relative numerical tolerance; redundant iff ``t* ≥ −tol · scale``.
+
+    Returns:
+        A :class:`RedundancyDecision`.
+
+    Raises:
+        ModelError: if the shapes do not match or ``epsilon`` (or ``tol``) is negative or not
+            finite.
+        PlanningError: if the conic solver fails (status other than Solved / AlmostSolved).
+    """
+    S, Sk, eps = _check_inputs(Sigma, others, epsilon)
+    tol = _check_tol(tol)
+    n = S.shape[0]
+    K = Sk.shape[0]
+    if K == 0:
+        return RedundancyDecision(False, "empty", -math.inf, None)
+
+    M = S + eps * np.eye(n)
+    scale = _scale(M, Sk)
+    thresh = -tol * scale
+
+    # 2. single dominance: one batched eigendecomposition of the K differences.
+    wD, VD = np.linalg.eigh(M[None, :, :] - Sk)
+    lam = wD[:, 0]
+    best = int(np.argmax(lam))
+    if lam[best] >= thresh:
+        return RedundancyDecision(True, "dominance", float(lam[best]), _unit(K, best))
+    if K == 1:
+        return RedundancyDecision(False, "dominance", float(lam[0]), None)
+
+    # 3a. trace test (dual certificate W = I/n).
+    trace_bound = (float(np.trace(M)) - float(np.min(np.trace(Sk, axis1=1, axis2=2)))) / n
+    if trace_bound < thresh:
+        return RedundancyDecision(False, "trace", trace_bound, None)
+
+    # 3b. direction test (dual certificates W = vvᵀ).
+    _, VE = np.linalg.eigh(np.concatenate((S[None, :, :], Sk), axis=0))
+    vecs = np.concatenate(
+        (np.swapaxes(VD, 1, 2).reshape(-1, n), np.swapaxes(VE, 1, 2).reshape(-1, n)), axis=0
+    )
+    direction_bound = float(np.min(_direction_bounds(M, Sk, vecs)))
+    if direction_bound < thresh:
+        return RedundancyDecision(False, "direction", direction_bound, None)
+
+    # 4. two matrices: exact 1-D concave maximisation.
+    if K == 2:
+        return _pair_decision(M, Sk, lam, VD[:, :, 0], thresh, tol * scale, scale)
+
+    # 5. general case: conic solver.
+    return _solver_decision(M, Sk, scale, thresh)
+
+
+def redundancy_margin(
+    Sigma: ArrayLike, others: ArrayLike, epsilon: float
+) -> tuple[float, FloatArray]:
+    """The value ``t*`` of Definition 2's LMI and a maximising ``α``, via the conic solver.
+
+    ``t* = max_{α ∈ simplex} λ_min(Σ + εI − Σ_i α_i Σ_i)``; ``Σ`` is ε-algebraically
+    redundant w.r.t. ``others`` iff ``t* ≥ 0``.  No fast path is used.
+
+    Args:
+        Sigma: the candidate matrix ``Σ``, shape ``(n, n)``.
+        others: the set ``{Σ_i}``, shape ``(K, n, n)``.
+        epsilon: the slack ``ε ≥ 0``.
+
+    Returns:
+        ``(t, alpha)``: ``alpha`` is the solver's maximiser projected onto the simplex and
+        ``t = λ_min(Σ + εI − Σ_i α_i Σ_i)`` its exact value, so ``t ≤ t*`` and ``t*`` exceeds
+        ``t`` by at most the solver's accuracy (about ``10⁻¹⁰`` times the largest diagonal
+        entry).  For ``K == 0`` this is ``(-inf, empty array)``.
+
+    Raises:
+        ModelError: on mismatched shapes or negative ``epsilon``.
+        PlanningError: if the conic solver fails.
+    """
+    S, Sk, eps = _check_inputs(Sigma, others, epsilon)
+    if Sk.shape[0] == 0:
+        return -math.inf, np.zeros(0)
+    M = S + eps * np.eye(S.shape[0])
+    lower, _, _, alpha = _solve(M, Sk, _scale(M, Sk))
+    return lower, alpha
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _check_inputs(
+    Sigma: ArrayLike, others: ArrayLike, epsilon: float
+) -> tuple[FloatArray, FloatArray, float]:
+    """Cheap shape and ε checks; returns float64 views of the inputs."""
+    try:
+        S = np.asarray(Sigma, dtype=np.float64)
+        Sk = np.asarray(others, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"Sigma and others must be numeric arrays: {exc}") from None
+    if S.ndim != 2 or S.shape[0] != S.shape[1] or S.shape[0] == 0:
+        raise ModelError(f"Sigma must be a non-empty square (n, n) matrix; got shape {S.shape}")
+    n = S.shape[0]
+    if Sk.size == 0 and Sk.ndim < 3:
+        Sk = Sk.reshape(0, n, n)
+    if Sk.ndim != 3 or Sk.shape[1:] != (n, n):
+        raise ModelError(
+            f"others must have shape (K, {n}, {n}) to match Sigma {S.shape}; got shape {Sk.shape}"
+        )
+    try:
+        eps = float(epsilon)
+    except (TypeError, ValueError):
+        raise ModelError(f"epsilon must be a number; got {epsilon!r}") from None
+    if not (math.isfinite(eps) and eps >= 0.0):
+        raise ModelError(f"epsilon must be finite and >= 0; got {epsilon!r}")
+    return S, Sk, eps
+
+
+def _check_tol(tol: float) -> float:
+    t = float(tol)
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ModelError(f"tol must be finite and >= 0; got {tol!r}")
+    return t
+
+
+def _scale(M: FloatArray, Sk: FloatArray) -> float:
+    """Largest diagonal entry of ``M`` and of the ``Σ_i`` (a PSD matrix's largest entry)."""
+    d = float(np.max(np.diagonal(M)))
+    if Sk.shape[0]:
+        d = max(d, float(np.max(np.diagonal(Sk, axis1=1, axis2=2))))
+    return max(d, _TINY)
+
+
+def _unit(K: int, i: int) -> FloatArray:
+    e = np.zeros(K)
+    e[i] = 1.0
+    return e
+
+
+def _direction_bounds(M: FloatArray, Sk: FloatArray, vecs: FloatArray) -> FloatArray:
+    """``vᵀMv − min_i vᵀΣ_i v`` for each unit row ``v`` of ``vecs``: upper bounds on ``t*``."""
+    qM = np.einsum("mi,ij,mj->m", vecs, M, vecs)
+    qS = np.einsum("mi,kij,mj->km", vecs, Sk, vecs)
+    return np.asarray(qM - np.min(qS, axis=0), dtype=np.float64)
+
+
+def _envelope_max(cL: float, sL: float, cR: float, sR: float) -> tuple[float, float]:
+    """Maximiser and maximum over ``[0, 1]`` of ``min(cL + sL b, cR + sR b)``."""
+    best_b, best_v = 0.0, min(cL, cR)
+    v1 = min(cL + sL, cR + sR)
+    if v1 > best_v:
+        best_b, best_v = 1.0, v1
+    if sL != sR:
+        x = (cR - cL) / (sL - sR)
+        if 0.0 < x < 1.0:
+            vx = min(cL + sL * x, cR + sR * x)
+            if vx > best_v:
+                best_b, best_v = x, vx
+    return best_b, best_v
+
+
+def _pair_decision(
+    M: FloatArray,
+    Sk: FloatArray,
+    lam: FloatArray,
+    vmin: FloatArray,
+    thresh: float,
+    abs_tol: float,
+    scale: float,
+) -> RedundancyDecision:
+    """Exact decision for ``K == 2`` (see step 4 of :func:`is_algebraically_redundant`).
+
+    ``A(b) = M − bΣ_1 − (1 − b)Σ_2 = D_2 − bΔ`` with ``D_2 = M − Σ_2``, ``Δ = Σ_1 − Σ_2``;
+    ``lam`` and ``vmin`` hold ``λ_min`` and its eigenvector of ``M − Σ_i`` (i.e. ``b = 1, 0``).
+    """
+    D2 = M - Sk[1]
+    Delta = Sk[0] - Sk[1]
+
+    def line(v: FloatArray) -> tuple[float, float]:
+        return float(v @ D2 @ v), -float(v @ Delta @ v)
+
+    lo, hi = 0.0, 1.0
+    cL, sL = line(vmin[1])
+    cR, sR = line(vmin[0])
+    if lam[0] >= lam[1]:
+        lower, b_lower = float(lam[0]), 1.0
+    else:
+        lower, b_lower = float(lam[1]), 0.0
+    gap_tol = max(1e-3 * abs_tol, 64.0 * _EPS_MACH * scale)
+    widths = [1.0]
+    upper = math.inf
+    for _ in range(_PAIR_MAX_ITER):
+        b_env, upper = _envelope_max(cL, sL, cR, sR)
+        if upper < thresh:
+            return RedundancyDecision(False, "pair", upper, None)
+        if upper - lower <= gap_tol:
+            break
+        w = hi - lo
+        if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+            b = 0.5 * (lo + hi)  # safeguard: the envelope steps are not shrinking the bracket
+        else:
+            b = min(max(b_env, lo + 0.05 * w), hi - 0.05 * w)
+        wv, Vv = np.linalg.eigh(D2 - b * Delta)
+        f = float(wv[0])
+        if f > lower:
+            lower, b_lower = f, b
+        if f >= thresh:
+            return RedundancyDecision(True, "pair", f, np.array([b, 1.0 - b]))
+        c, s = line(Vv[:, 0])
+        if s > 0.0:
+            lo, cL, sL = b, c, s
+        else:
+            hi, cR, sR = b, c, s
+        widths.append(hi - lo)
+    estimate = 0.5 * (lower + upper)
+    if estimate >= thresh:
+        return RedundancyDecision(True, "pair", estimate, np.array([b_lower, 1.0 - b_lower]))
+    return RedundancyDecision(False, "pair", estimate, None)
+
+
+@lru_cache(maxsize=32)
+def _svec_layout(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+    """Clarabel's ``PSDTriangleConeT`` layout: upper triangle by columns, off-diagonals × √2.
+
+    Returns ``(rows, cols, weights)`` so that ``svec(X) = X[..., rows, cols] * weights``.
+    """
+    # Lower triangle by rows (numpy's tril order) is the upper triangle by columns.
+    r, c = np.tril_indices(n)
+    rows, cols = c, r
+    weights = np.where(rows == cols, 1.0, math.sqrt(2.0))
+    return rows, cols, weights
+
+
+def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, float, FloatArray]:
+    """Solve ``max t`` s.t. ``α ∈ simplex``, ``M − Σ_i α_i Σ_i − tI ⪰ 0`` with Clarabel.
+
+    Returns ``(lower, upper, estimate, alpha)``: ``lower = λ_min(M − Σ_i α_i Σ_i)`` for the
+    primal ``α`` projected onto the simplex, ``upper = tr(WM) − min_i tr(WΣ_i)`` for the dual
+    ``W`` projected onto ``{W ⪰ 0, tr W = 1}`` (so ``lower ≤ t* ≤ upper``) and ``estimate`` the
+    solver's objective.  The data are divided by ``scale`` for conditioning.
+    """
+    n = M.shape[0]
+    K = Sk.shape[0]
+    rows, cols, weights = _svec_layout(n)
+    m = rows.size
+    A = np.zeros((1 + K + m, K + 1))
+    A[0, :K] = 1.0  # Σα = 1                          (zero cone)
+    A[1 : 1 + K, :K] = -np.eye(K)  # α ≥ 0              (nonnegative cone)
+    A[1 + K :, :K] = (Sk[:, rows, cols] * (weights / scale)).T  # svec(M − Σα_iΣ_i − tI) ⪰ 0
+    A[1 + K :, K] = weights * (rows == cols)
+    b = np.zeros(1 + K + m)
+    b[0] = 1.0
+    b[1 + K :] = M[rows, cols] * (weights / scale)
+    q = np.zeros(K + 1)
+    q[K] = -1.0
+    settings: Any = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = _SOLVER_TOL
+    settings.tol_gap_rel = _SOLVER_TOL
+    settings.tol_feas = _SOLVER_TOL
+    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(K), clarabel.PSDTriangleConeT(n)]
+    solver = clarabel.DefaultSolver(
+        sp.csc_matrix((K + 1, K + 1)), q, sp.csc_matrix(A), b, cones, settings
+    )
+    sol = solver.solve()
+    if sol.status not in _ACCEPTED_STATUSES:
+        raise PlanningError(
+            f"Clarabel failed on the redundancy LMI (n={n}, K={K}) with status {sol.status}"
+        )
+    x = np.asarray(sol.x, dtype=np.float64)
+    alpha = np.clip(x[:K], 0.0, None)
+    total = float(alpha.sum())
+    if not (math.isfinite(total) and total > 0.0):
+        raise PlanningError(f"Clarabel returned unusable weights {x[:K]!r} (n={n}, K={K})")
+    alpha /= total
+    lower = float(np.linalg.eigvalsh(M - np.tensordot(alpha, Sk, axes=1))[0])
+
+    z = np.asarray(sol.z, dtype=np.float64)[1 + K :] / weights
+    W = np.zeros((n, n))
+    W[rows, cols] = z
+    W[cols, rows] = z
+    ew, EV = np.linalg.eigh(W)
+    ew = np.clip(ew, 0.0, None)
+    upper = math.inf
+    if ew.sum() > 0.0:
+        W = (EV * (ew / ew.sum())) @ EV.T
+        upper = float(np.sum(W * M) - np.min(np.einsum("ij,kij->k", W, Sk)))
+    return lower, upper, float(x[K]) * scale, alpha
+
+
+def _solver_decision(
+    M: FloatArray, Sk: FloatArray, scale: float, thresh: float
+) -> RedundancyDecision:
+    """Step 5 of :func:`is_algebraically_redundant`."""
+    lower, upper, estimate, alpha = _solve(M, Sk, scale)
+    if lower >= thresh:
+        return RedundancyDecision(True, "solver", lower, alpha)
+    if upper < thresh:
+        return RedundancyDecision(False, "solver", upper, None)
+    # t* lies in [lower, upper], a band of the width of the solver's accuracy around thresh.
+    estimate = min(max(estimate, lower), upper)
+    if estimate >= thresh:
+        return RedundancyDecision(True, "solver", estimate, alpha)
+    return RedundancyDecision(False, "solver", estimate, None)
