@@ -1,0 +1,918 @@
+"""The paper's suboptimality bounds for RVI with unknown inputs, as exact functions.
+
+This module evaluates, term by term and exactly as printed, the right-hand sides of
+Theorem 1 (``bounds``, state tracking) and Theorem 2 (``input_subopt``, unknown-input
+tracking) of Wakulicz, Kong & Sukkarieh (ICRA 2021), with the constants of Assumptions 1-2
+and Lemmas 3 and 6, and gives the filter quantities those constants are made of
+(``λ_Q`` of Lemma 3, ``λ̄_H`` of Theorem 2, ``λ̄_G̃`` of Lemma 6). Lemmas are numbered in
+order of appearance in the paper: 3 = ``dd_decay``, 5 = ``dir_deriv_input``,
+6 = ``input_dd_decay``, 9 = ``h_lemma`` (appendix, defines ``H = Cᵀ R⁻¹ C``).
+
+**The central fact: λ_Q = 0 whenever there is an unknown input.** Theorem 1 uses
+``λ_Q = λ_min(F̃ Q F̃ᵀ)`` with ``F̃ = −(I − K C)(I − G M C)`` (eq. ``neat_update``). The
+unbiasedness constraint ``M C G = I`` (eq. ``gain_constraint``) gives
+``(I − G M C) G = G − G = 0``, so ``F̃ G = 0``: ``F̃`` has a null space of dimension at
+least ``n_d = rank G``, ``F̃ Q F̃ᵀ`` has rank at most ``n_y − n_d`` and its smallest
+eigenvalue is exactly zero. Then ``J(λ_Q I) = −∞``, ``n_y / λ_Q = ∞`` and ``η* = 1``, so
+the Theorem 1 bound as stated is ``+∞`` (vacuous) for *every* problem with ``n_d ≥ 1``
+unless ``ε = 0`` and ``ζ_N = 1``, and the ``ε`` term of Theorem 2 is ``+∞`` for every
+``ε > 0`` and ``N ≥ 2``. The functions here return ``math.inf`` in those cases (no
+exception, no division by zero, no warning) and :class:`BoundResult` says why.
+
+**The 0·∞ convention.** A product with a factor that is *exactly* zero is zero, even if
+another factor is infinite. Every such zero factor in these formulas is the coefficient of a
+term that is absent from the matrix inequality the bound is derived from: with ``ε = 0`` no
+node is perturbed (no ``ε`` term); with ``ζ_N = 1`` (``N = 1``, ``δ = 0``, ``L_m = 0`` or
+``L_f = 0``) every ``γ`` of Assumption 2 is 1, so ``Γ = 1`` and the ``(1 − Γ) λ_Q I`` term
+of the proof has weight zero (no ``ζ`` term). Hence with ``ε = δ = 0`` the bound is ``0`` for
+any ``λ_Q`` including 0, which is also what Algorithm 1 does: it then prunes only nodes that
+a convex combination of kept nodes at the same sensor state dominates, which (Lemma 1:
+monotone, concave; ``log det`` concave) can never beat the kept ones, so RVI is exact.
+Sums over an empty range are exactly zero (``Δ_1 = 0`` even when ``λ_Q = 0``).
+
+All scalar functions are pure Python float arithmetic: no NumPy warnings, and overflow
+gives ``inf`` rather than an exception. See ``docs/theory.md`` for the derivations of the
+conventions and for the problems found in the paper's statements.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import FloatArray, as_matrix, check_covariance
+from ..errors import ModelError
+
+__all__ = [
+    "BoundIngredients",
+    "BoundResult",
+    "delta_N",
+    "eta",
+    "explain_bound",
+    "gamma_of_distance",
+    "input_bound",
+    "lambda_G_tilde_bar_of_sensor",
+    "lambda_H_bar_of_sensor",
+    "lambda_Q_of_filter",
+    "max_eig",
+    "state_bound",
+    "theorem1_bound",
+    "theorem2_bound",
+    "zeta",
+]
+
+_INF = math.inf
+#: Relative slack for the consistency checks between ingredients (round-off in user input).
+_CONSISTENCY_RTOL = 1e-9
+#: Default relative threshold under which ``λ_min(F̃ Q F̃ᵀ)`` is reported as exactly zero.
+_LAMBDA_Q_RTOL = 1e-9
+
+_VACUOUS_LAMBDA_Q = (
+    "λ_Q = 0: F̃QF̃ᵀ is singular because (I − G M C) G = 0 (M C G = I), which holds for"
+    " every problem with an unknown input (n_d ≥ 1)"
+)
+
+
+# --------------------------------------------------------------------------------------
+# scalar validation and arithmetic helpers
+# --------------------------------------------------------------------------------------
+
+
+def _int(name: str, value: Any, minimum: int) -> int:
+    """An integer ``>= minimum`` (``bool`` refused)."""
+    if isinstance(value, bool):
+        raise ModelError(f"{name} must be an integer >= {minimum}; got the bool {value!r}")
+    try:
+        n = operator.index(value)
+    except TypeError:
+        raise ModelError(
+            f"{name} must be an integer >= {minimum}; got {type(value).__name__} {value!r}"
+        ) from None
+    if n < minimum:
+        raise ModelError(f"{name} must be an integer >= {minimum}; got {n}")
+    return n
+
+
+def _real(
+    name: str,
+    value: Any,
+    *,
+    positive: bool = False,
+    allow_inf: bool = False,
+    nonneg: bool = True,
+) -> float:
+    """A real scalar: finite (or ``+inf`` if ``allow_inf``), ``>= 0`` or ``> 0``."""
+    if isinstance(value, bool):
+        raise ModelError(f"{name} must be a real number; got the bool {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be a real number; got {value!r}") from None
+    if math.isnan(x):
+        raise ModelError(f"{name} must be a real number; got NaN")
+    if math.isinf(x) and not (allow_inf and x > 0):
+        what = "finite or +inf" if allow_inf else "finite"
+        raise ModelError(f"{name} must be {what}; got {x!r}")
+    if positive and not x > 0:
+        raise ModelError(f"{name} must be > 0; got {x!r}")
+    if nonneg and x < 0:
+        raise ModelError(f"{name} must be >= 0; got {x!r}")
+    return x
+
+
+def _mul(*factors: float) -> float:
+    """Product with the convention ``0·∞ = 0``: an exactly-zero factor makes the product 0."""
+    if any(f == 0.0 for f in factors):
+        return 0.0
+    out = 1.0
+    for f in factors:
+        out *= f  # Python floats: overflow gives ±inf silently
+    return out
+
+
+def _div(a: float, b: float) -> float:
+    """``a / b`` for ``a >= 0, b >= 0`` with ``a / 0 = inf`` (``a > 0``) and ``0 / b = 0``."""
+    if a == 0.0:
+        return 0.0
+    if b == 0.0:
+        return _INF
+    return a / b  # overflow gives inf silently
+
+
+def _exp(x: float) -> float:
+    """``exp`` returning ``inf`` instead of raising OverflowError."""
+    return _INF if x > 709.0 else math.exp(x)
+
+
+def _zeta_log_factors(k: int, L_f: float, L_m: float, delta: float) -> list[float]:
+    """``[log(1 + S_τ) for τ = 1..k-1]`` with ``S_τ = Σ_{s=1}^{τ} L_f^s L_m δ``."""
+    c = L_m * delta
+    logs: list[float] = []
+    if c == 0.0 or L_f == 0.0:
+        return [0.0] * (k - 1)
+    power = 1.0
+    partial = 0.0
+    for _ in range(1, k):
+        power *= L_f
+        partial += power
+        logs.append(math.log1p(c * partial))
+    return logs
+
+
+def _check_common(
+    N: Any,
+    epsilon: Any,
+    delta: Any,
+    n_y: Any,
+    L_f: Any,
+    L_m: Any,
+    lambda_Q: Any,
+    beta_star: Any,
+) -> tuple[int, float, float, int, float, float, float, float]:
+    N_ = _int("N", N, 1)
+    eps = _real("epsilon", epsilon)
+    dlt = _real("delta", delta)
+    ny = _int("n_y", n_y, 1)
+    lf = _real("L_f", L_f)
+    lm = _real("L_m", L_m)
+    lq = _real("lambda_Q", lambda_Q)
+    beta = _real("beta_star", beta_star, positive=True, allow_inf=True)
+    if beta < lq * (1.0 - _CONSISTENCY_RTOL):
+        raise ModelError(
+            f"beta_star ({beta:.6g}) must be >= lambda_Q ({lq:.6g}): Σ*_k ⪰ F̃QF̃ᵀ ⪰ λ_Q I"
+            " and Σ*_k ⪯ β* I"
+        )
+    return N_, eps, dlt, ny, lf, lm, lq, beta
+
+
+# --------------------------------------------------------------------------------------
+# the constants of Theorems 1 and 2
+# --------------------------------------------------------------------------------------
+
+
+def zeta(k: int, L_f: float, L_m: float, delta: float) -> float:
+    """``ζ_k = ∏_{τ=1}^{k-1} (1 + Σ_{s=1}^{τ} L_f^s L_m δ)`` (Theorem 1).
+
+    ``ζ_1 = 1`` (empty product). ``ζ_k`` is non-decreasing in ``k, L_f, L_m, δ`` and equals 1
+    exactly when ``k = 1`` or ``L_f L_m δ = 0``.
+
+    Args:
+        k: horizon index, ``k >= 1``.
+        L_f: Lipschitz constant of the sensor motion model (Assumption 1), ``>= 0``.
+        L_m: information-continuity constant (Assumption 2, Lemma 9), ``>= 0``.
+        delta: the δ-crossing radius of Algorithm 1 (Definition 1), ``>= 0``.
+
+    Returns:
+        ``ζ_k >= 1`` (``inf`` on overflow).
+
+    Raises:
+        ModelError: if an argument is negative, not finite or ``k`` is not an integer >= 1.
+    """
+    k_ = _int("k", k, 1)
+    logs = _zeta_log_factors(k_, _real("L_f", L_f), _real("L_m", L_m), _real("delta", delta))
+    return _exp(math.fsum(logs))
+
+
+def eta(beta: float, lambda_Q: float) -> float:
+    """``η = β / (β + λ_Q)`` (Lemma 3; ``η* = β*/(β* + λ_Q)`` in Theorem 1).
+
+    ``η = 1`` when ``λ_Q = 0`` (then Lemma 3's claim ``η < 1`` fails) or ``β = +inf``.
+
+    Args:
+        beta: a bound ``Σ_k ⪯ β I``, ``>= 0`` (``+inf`` allowed).
+        lambda_Q: ``λ_min(F̃ Q F̃ᵀ)``, ``>= 0``; ``β`` and ``λ_Q`` must not both be 0.
+
+    Returns:
+        ``η ∈ [0, 1]``.
+
+    Raises:
+        ModelError: on invalid arguments, or ``β = λ_Q = 0`` (``0/0``).
+    """
+    b = _real("beta", beta, allow_inf=True)
+    lq = _real("lambda_Q", lambda_Q)
+    if b == 0.0 and lq == 0.0:
+        raise ModelError("eta is undefined for beta = lambda_Q = 0 (0/0); pass beta > 0")
+    if math.isinf(b) or lq == 0.0:
+        return 1.0
+    return b / (b + lq)
+
+
+def _trace_sum(
+    N: int,
+    n_y: int,
+    lambda_Q: float,
+    beta_star: float,
+    L_f: float,
+    L_m: float,
+    delta: float,
+) -> float:
+    """``λ_Q Δ_N = (n_y/λ_Q) β* Σ_{τ=1}^{N-1} (ζ_N/ζ_τ) η*^{N−τ}`` (validated inputs).
+
+    This is the proof's bound on the trace of the accumulated state perturbation; Theorem 2
+    multiplies ``Δ_N`` by ``λ_Q``, and evaluating the product in this form avoids ``0·∞``.
+    """
+    if N == 1:
+        return 0.0  # empty sum
+    logs = _zeta_log_factors(N, L_f, L_m, delta)  # logs[t-1] = log(ζ_{t+1}/ζ_t)
+    flat = lambda_Q == 0.0 or math.isinf(beta_star)  # η* = 1
+    log_eta = 0.0 if flat else -math.log1p(lambda_Q / beta_star)
+    total = 0.0
+    log_ratio = 0.0  # log(ζ_N/ζ_τ) = Σ_{t=τ}^{N-1} logs[t-1], accumulated from τ = N-1 down
+    for tau in range(N - 1, 0, -1):
+        log_ratio += logs[tau - 1]
+        total += _exp(log_ratio + (N - tau) * log_eta)
+    return _mul(_div(float(n_y), lambda_Q), beta_star, total)
+
+
+def delta_N(
+    N: int,
+    n_y: int,
+    lambda_Q: float,
+    beta_star: float,
+    L_f: float,
+    L_m: float,
+    delta: float,
+) -> float:
+    """``Δ_N = (n_y/λ_Q²) β* Σ_{τ=1}^{N-1} (ζ_N/ζ_τ) η*^{N−τ}`` (Theorem 1).
+
+    ``Δ_1 = 0`` (empty sum, also for ``λ_Q = 0``); for ``N >= 2`` and ``λ_Q = 0`` it is
+    ``+inf``. ``ζ_N/ζ_τ`` is evaluated as ``∏_{t=τ}^{N-1}(1 + S_t)`` in log space, so large
+    ``ζ`` never produce ``inf/inf``.
+
+    Args:
+        N: planning horizon, ``>= 1``.
+        n_y: target-state dimension, ``>= 1``.
+        lambda_Q: ``λ_min(F̃ Q F̃ᵀ)`` (Lemma 3), ``>= 0``.
+        beta_star: peak eigenvalue of the optimal covariances ``Σ*_k ⪯ β* I``, ``> 0``
+            (``+inf`` allowed), ``>= λ_Q``.
+        L_f, L_m, delta: as in :func:`zeta`.
+
+    Returns:
+        ``Δ_N >= 0`` (``inf`` when vacuous or on overflow).
+
+    Raises:
+        ModelError: on invalid or inconsistent arguments.
+    """
+    N_, _, dlt, ny, lf, lm, lq, beta = _check_common(
+        N, 0.0, delta, n_y, L_f, L_m, lambda_Q, beta_star
+    )
+    if N_ == 1:
+        return 0.0
+    return _div(_trace_sum(N_, ny, lq, beta, lf, lm, dlt), lq)
+
+
+def gamma_of_distance(L_m: float, distance: float) -> float:
+    """``γ = (1 + L_m d)^{-1}`` (Assumption 2; ``γ^{d*}`` of Theorem 2 with
+    ``d = d_X(x*_N, x^{d*}_N)``).
+
+    Raises:
+        ModelError: if ``L_m`` or ``distance`` is negative or not finite.
+    """
+    lm = _real("L_m", L_m)
+    d = _real("distance", distance)
+    return 1.0 / (1.0 + lm * d)
+
+
+# --------------------------------------------------------------------------------------
+# Theorems 1 and 2
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BoundResult:
+    """The value of a suboptimality bound, its two terms and why it is what it is.
+
+    Attributes:
+        value: the right-hand side, ``zeta_term + epsilon_term`` (``math.inf`` if vacuous).
+        reason: one paragraph saying why the value is 0, finite, negative or infinite.
+        zeta_N: ``ζ_N`` of Theorem 1.
+        zeta_term: the δ-crossing term ``(ζ_N − 1)(…)``.
+        epsilon_term: the ε-redundancy term (``ε(n_y/λ_Q + Δ_N)`` or ``ε Δ_N^d``).
+        Delta: ``Δ_N`` (state bound) or ``Δ_N^d`` (input bound).
+    """
+
+    value: float
+    reason: str
+    zeta_N: float  # noqa: N815 (the paper's symbol)
+    zeta_term: float
+    epsilon_term: float
+    Delta: float
+
+    @property
+    def vacuous(self) -> bool:
+        """True when the bound is ``+inf`` and therefore says nothing."""
+        return math.isinf(self.value) and self.value > 0
+
+    def __float__(self) -> float:
+        return self.value
+
+
+def _finish(
+    zeta_N: float, zeta_term: float, epsilon_term: float, Delta: float, notes: list[str]
+) -> BoundResult:
+    value = zeta_term + epsilon_term
+    if math.isnan(value):  # only -inf + inf; cannot happen with validated inputs
+        raise ModelError("the bound evaluates to inf − inf; check the ingredients")
+    if not notes:
+        notes.append(
+            "exact: both terms vanish"
+            if value == 0.0
+            else "λ_Q > 0 and all ingredients finite, so both terms are finite"
+        )
+    head = (
+        "+inf (vacuous)"
+        if math.isinf(value) and value > 0
+        else "0"
+        if value == 0.0
+        else "negative"
+        if value < 0
+        else "finite"
+    )
+    return BoundResult(
+        value, f"{head}: " + "; ".join(notes), zeta_N, zeta_term, epsilon_term, Delta
+    )
+
+
+def _theorem1(
+    N: Any,
+    epsilon: Any,
+    delta: Any,
+    n_y: Any,
+    L_f: Any,
+    L_m: Any,
+    lambda_Q: Any,
+    beta_star: Any,
+    J_opt: Any,
+    J_name: str = "J_opt",
+) -> BoundResult:
+    N_, eps, dlt, ny, lf, lm, lq, beta = _check_common(
+        N, epsilon, delta, n_y, L_f, L_m, lambda_Q, beta_star
+    )
+    J = _real(J_name, J_opt, nonneg=False)
+    _check_logdet_range(J_name, J, ny, lq, beta)
+    log_zeta = math.fsum(_zeta_log_factors(N_, lf, lm, dlt))
+    zeta_N = _exp(log_zeta)
+    zeta_m1 = _INF if log_zeta > 709.0 else math.expm1(log_zeta)  # ζ_N − 1, accurately
+    notes: list[str] = []
+    # (ζ_N − 1)(J(Σ*_N) − J(λ_Q I)), J(λ_Q I) = n_y log λ_Q
+    bracket = _INF if lq == 0.0 else max(J - ny * math.log(lq), 0.0)
+    zeta_term = _mul(zeta_m1, bracket)
+    if zeta_m1 == 0.0:
+        notes.append("ζ_N = 1 (N = 1 or δ·L_m·L_f = 0), so the δ-crossing term is 0")
+    elif lq == 0.0:
+        notes.append(
+            f"ζ_N = {zeta_N:.6g} > 1 and J(λ_Q I) = n_y log λ_Q = −inf, so the δ-crossing"
+            " term is +inf"
+        )
+    # ε (n_y/λ_Q + Δ_N)
+    Delta = 0.0 if N_ == 1 else _div(_trace_sum(N_, ny, lq, beta, lf, lm, dlt), lq)
+    epsilon_term = _mul(eps, _div(float(ny), lq) + Delta)
+    if eps == 0.0:
+        notes.append("ε = 0, so the ε-redundancy term is 0")
+    elif lq == 0.0:
+        notes.append("ε > 0 and n_y/λ_Q = +inf, so the ε-redundancy term is +inf")
+    elif math.isinf(beta):
+        notes.append("β* = +inf (unbounded optimal covariance), so Δ_N = +inf")
+    if lq == 0.0 and (zeta_m1 != 0.0 or eps != 0.0):
+        notes.insert(0, _VACUOUS_LAMBDA_Q)
+    if zeta_m1 == 0.0 and eps == 0.0:
+        notes.append(
+            "with ε = 0 and ζ_N = 1 RVI prunes only dominated nodes and returns the optimum"
+            " (0·∞ := 0, see docs/theory.md)"
+        )
+    return _finish(zeta_N, zeta_term, epsilon_term, Delta, notes)
+
+
+def _check_logdet_range(name: str, J: float, n: int, low: float, high: float) -> None:
+    """``n log low <= J <= n log high`` (``λ I ⪯ Σ ⪯ β I``), with round-off slack."""
+    hi = n * math.log(high) if math.isfinite(high) else _INF
+    lo = n * math.log(low) if low > 0.0 else -_INF
+    slack = _CONSISTENCY_RTOL * max(
+        1.0, abs(hi) if math.isfinite(hi) else 1.0, abs(lo) if math.isfinite(lo) else 1.0
+    )
+    if not lo - slack <= J <= hi + slack:
+        raise ModelError(
+            f"{name} = {J:.6g} is a log det outside [{lo:.6g}, {hi:.6g}] implied by the"
+            " eigenvalue bounds; pass log det (not det) of the optimal covariance"
+        )
+
+
+def theorem1_bound(
+    *,
+    N: int,
+    epsilon: float,
+    delta: float,
+    n_y: int,
+    L_f: float,
+    L_m: float,
+    lambda_Q: float,
+    beta_star: float,
+    J_opt: float,
+) -> float:
+    """Right-hand side of Theorem 1: the state-tracking suboptimality of Algorithm 1.
+
+    ``J(Σ^{ε,δ}_N) − J(Σ*_N) <= (ζ_N − 1)(J(Σ*_N) − J(λ_Q I)) + ε (n_y/λ_Q + Δ_N)``,
+    ``J = log det``, ``J(λ_Q I) = n_y log λ_Q``, ``ζ_N`` from :func:`zeta`, ``Δ_N`` from
+    :func:`delta_N`.
+
+    **λ_Q = 0** (every problem with an unknown input, see the module docstring): the
+    bound is ``+inf`` unless ``ε = 0`` and ``ζ_N = 1``. **ε = 0 and ζ_N = 1** (e.g.
+    ``ε = δ = 0``): the bound is ``0`` for any ``λ_Q`` (0·∞ := 0; RVI is then exact).
+    Use :func:`state_bound` to get the reason as well as the value.
+
+    Args:
+        N: horizon, ``>= 1``.
+        epsilon: ε of ε-algebraic redundancy (Definition 2), ``>= 0``.
+        delta: δ of δ-crossing (Definition 1), ``>= 0``.
+        n_y: target-state dimension.
+        L_f: Assumption 1. L_m: Assumption 2.
+        lambda_Q: ``λ_min(F̃ Q F̃ᵀ)`` over the steps (Lemma 3), ``>= 0``; see
+            :func:`lambda_Q_of_filter`.
+        beta_star: ``Σ*_k ⪯ β* I`` on the optimal trajectory, ``> 0`` (``+inf`` allowed).
+        J_opt: ``J(Σ*_N) = log det Σ*_N`` of the optimal trajectory.
+
+    Returns:
+        The bound (``math.inf`` when vacuous).
+
+    Raises:
+        ModelError: on invalid or inconsistent arguments (e.g. ``β* < λ_Q`` or ``J_opt``
+            outside ``[n_y log λ_Q, n_y log β*]``).
+    """
+    return _theorem1(N, epsilon, delta, n_y, L_f, L_m, lambda_Q, beta_star, J_opt).value
+
+
+def _theorem2(
+    N: Any,
+    epsilon: Any,
+    delta: Any,
+    n_y: Any,
+    n_d: Any,
+    L_f: Any,
+    L_m: Any,
+    lambda_Q: Any,
+    beta_star: Any,
+    beta_d_star: Any,
+    lambda_H_bar: Any,
+    lambda_G_tilde_bar: Any,
+    gamma_d_star: Any,
+    J_input_opt: Any,
+) -> BoundResult:
+    N_, eps, dlt, ny, lf, lm, lq, beta = _check_common(
+        N, epsilon, delta, n_y, L_f, L_m, lambda_Q, beta_star
+    )
+    nd = _int("n_d", n_d, 1)
+    if nd > ny:
+        raise ModelError(f"n_d ({nd}) must be <= n_y ({ny}): rank(G) = n_d")
+    beta_d = _real("beta_d_star", beta_d_star, positive=True, allow_inf=True)
+    lH = _real("lambda_H_bar", lambda_H_bar, positive=True)
+    lG = _real("lambda_G_tilde_bar", lambda_G_tilde_bar)
+    gam = _real("gamma_d_star", gamma_d_star, positive=True)
+    if gam > 1.0:
+        raise ModelError(f"gamma_d_star must be in (0, 1] (it is (1 + L_m d)^-1); got {gam}")
+    Jd = _real("J_input_opt", J_input_opt, nonneg=False)
+    _check_logdet_range("J_input_opt", Jd, nd, 0.0, beta_d)
+    log_zeta = math.fsum(_zeta_log_factors(N_, lf, lm, dlt))
+    zeta_N = _exp(log_zeta)
+    zeta_m1 = _INF if log_zeta > 709.0 else math.expm1(log_zeta)
+    notes: list[str] = []
+    # (ζ_N − 1)(J(Σ^{d*}) + J(γ^{d*} I) − J(λ̄_H^{-1} I)), J(c I) = n_d log c (n_d × n_d)
+    bracket = Jd + nd * math.log(gam) + nd * math.log(lH)
+    zeta_term = _mul(zeta_m1, bracket)
+    if zeta_m1 == 0.0:
+        notes.append("ζ_N = 1 (N = 1 or δ·L_m·L_f = 0), so the δ-crossing term is 0")
+    elif bracket < 0.0:
+        notes.append(
+            f"the bracket J(Σ^d*) + n_d log γ^d* + n_d log λ̄_H = {bracket:.6g} is negative,"
+            " so the stated bound can fall below the theorem's own lower bound 0"
+            " (see docs/theory.md, 'Problems in the paper')"
+        )
+    # ε Δ^d_N, Δ^d_N = (γ^{d*})^{-1} n_d² λ̄_H λ̄_G̃ (β^{d*})² λ_Q Δ_N
+    trace_sum = _trace_sum(N_, ny, lq, beta, lf, lm, dlt)  # λ_Q Δ_N, no 0·∞
+    Delta_d = _mul(1.0 / gam, float(nd * nd), lH, lG, _mul(beta_d, beta_d), trace_sum)
+    epsilon_term = _mul(eps, Delta_d)
+    if eps == 0.0:
+        notes.append("ε = 0, so the ε-redundancy term is 0")
+    elif N_ == 1:
+        notes.append("N = 1: Δ_1 = 0 (empty sum), so the ε-redundancy term is 0")
+    elif lG == 0.0:
+        notes.append("λ̄_G̃ = 0, so Δ_N^d = 0 and the ε-redundancy term is 0")
+    elif lq == 0.0:
+        notes.insert(0, _VACUOUS_LAMBDA_Q)
+        notes.append(
+            "ε > 0 and λ_Q Δ_N = (n_y/λ_Q) β* Σ (ζ_N/ζ_τ) η*^{N−τ} = +inf, so the"
+            " ε-redundancy term is +inf (the δ-crossing term does not involve λ_Q)"
+        )
+    elif math.isinf(beta) or math.isinf(beta_d):
+        notes.append("β* or β^{d*} = +inf (unbounded covariance), so Δ_N^d = +inf")
+    if lq == 0.0 and eps == 0.0 and zeta_m1 != 0.0:
+        notes.append(
+            "λ_Q = 0 does not enter the δ-crossing term (the proof bounds ρᵈ(λ_Q I) ⪰"
+            " λ̄_H⁻¹ I, which holds at λ_Q = 0), so the bound is finite"
+        )
+    if zeta_m1 == 0.0 and eps == 0.0:
+        notes.append(
+            "with ε = 0 and ζ_N = 1 RVI returns the state-optimal trajectory"
+            " (0·∞ := 0, see docs/theory.md)"
+        )
+    return _finish(zeta_N, zeta_term, epsilon_term, Delta_d, notes)
+
+
+def theorem2_bound(
+    *,
+    N: int,
+    epsilon: float,
+    delta: float,
+    n_y: int,
+    n_d: int,
+    L_f: float,
+    L_m: float,
+    lambda_Q: float,
+    beta_star: float,
+    beta_d_star: float,
+    lambda_H_bar: float,
+    lambda_G_tilde_bar: float,
+    gamma_d_star: float,
+    J_input_opt: float,
+) -> float:
+    """Right-hand side of Theorem 2: the unknown-input-tracking suboptimality.
+
+    ``J(Σ^{d,(ε,δ)}_{N-1}) − J(Σ^{d*}_{N-1}) <=
+    (ζ_N − 1)(J(Σ^{d*}_{N-1}) + J(γ^{d*} I) − J(λ̄_H^{-1} I)) + ε Δ_N^d``, with
+    ``J(c I) = n_d log c`` (``n_d × n_d``) and
+    ``Δ_N^d = (γ^{d*})^{-1} n_d² λ̄_H λ̄_G̃ (β^{d*})² λ_Q Δ_N``.
+
+    ``λ_Q Δ_N`` is evaluated as ``(n_y/λ_Q) β* Σ_{τ=1}^{N-1} (ζ_N/ζ_τ) η*^{N−τ}``, so
+    **λ_Q = 0** makes the ε term ``+inf`` for ``ε > 0`` and ``N >= 2``, while the
+    δ-crossing term, which does not contain ``λ_Q``, stays finite. With ``ε = 0`` and
+    ``ζ_N = 1`` the bound is 0. The δ-crossing term can be *negative* (its bracket has the
+    non-positive ``n_d log γ^{d*}``), which contradicts the theorem's ``0 <= ...``; the value is
+    returned as stated and :func:`input_bound` flags it.
+
+    Args:
+        N, epsilon, delta, n_y, L_f, L_m, lambda_Q, beta_star: as in :func:`theorem1_bound`.
+        n_d: unknown-input dimension, ``1 <= n_d <= n_y``.
+        beta_d_star: ``Σ^{d*}_{k-1} ⪯ β^{d*} I``, ``> 0`` (``+inf`` allowed).
+        lambda_H_bar: ``λ_max(G_{N-1}ᵀ H_N G_{N-1})``, ``H = Cᵀ R⁻¹ C``, ``> 0``; see
+            :func:`lambda_H_bar_of_sensor`.
+        lambda_G_tilde_bar: ``λ_max(Gᵀ H A Aᵀ H G)`` (Lemma 6), ``>= 0``; see
+            :func:`lambda_G_tilde_bar_of_sensor`.
+        gamma_d_star: ``(1 + L_m d_X(x*_N, x^{d*}_N))^{-1} ∈ (0, 1]``; see
+            :func:`gamma_of_distance`.
+        J_input_opt: ``J(Σ^{d*}_{N-1}) = log det Σ^{d*}_{N-1}``, ``<= n_d log β^{d*}``.
+
+    Returns:
+        The bound (``math.inf`` when vacuous; possibly negative, see above).
+
+    Raises:
+        ModelError: on invalid or inconsistent arguments.
+    """
+    return _theorem2(
+        N,
+        epsilon,
+        delta,
+        n_y,
+        n_d,
+        L_f,
+        L_m,
+        lambda_Q,
+        beta_star,
+        beta_d_star,
+        lambda_H_bar,
+        lambda_G_tilde_bar,
+        gamma_d_star,
+        J_input_opt,
+    ).value
+
+
+@dataclass(frozen=True)
+class BoundIngredients:
+    """Everything Theorems 1 and 2 need, validated at construction.
+
+    All eigenvalue bounds must hold uniformly over the steps ``k`` (and, for ``λ_Q``, ``L_m``
+    and ``λ̄_G̃``, over every node the pruning argument touches), as the proofs use them
+    for every ``k``. Integers are stored as ``int`` and reals as ``float``.
+
+    Attributes:
+        N: planning horizon ``N >= 1`` (problem ``problem_reduce``).
+        epsilon: ε >= 0 of ε-algebraic redundancy (Definition 2, Algorithm 1).
+        delta: δ >= 0 of δ-crossing (Definition 1, Algorithm 1).
+        n_y: target-state dimension (eq. ``target_model``), ``>= 1``.
+        n_d: unknown-input dimension ``rank G`` (eq. ``target_model``), ``1 <= n_d <= n_y``.
+        L_f: Lipschitz constant >= 0 of the sensor motion ``f(·, u)`` (Assumption 1).
+        L_m: information-continuity constant >= 0 (Assumption 2; Lemma 9 for ``H``).
+        lambda_Q: ``λ_min(F̃_k Q_{k-1} F̃_kᵀ)`` >= 0 (Lemma 3, Theorem 1); it is 0 for every
+            problem with an unknown input (see the module docstring).
+        beta_star: β* > 0 (or +inf) with ``Σ*_k ⪯ β* I`` on the optimal trajectory
+            (Theorem 1); must be >= ``lambda_Q``.
+        beta_d_star: β^{d*} > 0 (or +inf) with ``Σ^{d*}_{k-1} ⪯ β^{d*} I`` (Theorem 2).
+        lambda_H_bar: λ̄_H > 0, ``λ_max(G_{N-1}ᵀ H_N G_{N-1})``, ``H = Cᵀ R⁻¹ C``
+            (Theorem 2, Lemma 9).
+        lambda_G_tilde_bar: λ̄_G̃ >= 0, ``λ_max(G_{k-1}ᵀ H_k A_{k-1} A_{k-1}ᵀ H_k G_{k-1})``
+            (Lemma 6).
+        gamma_d_star: ``γ^{d*} = (1 + L_m d_X(x*_N, x^{d*}_N))^{-1} ∈ (0, 1]``, ``x^{d*}_N``
+            the sensor state minimising the input covariance (Theorem 2).
+        J_state_opt: ``J(Σ*_N) = log det Σ*_N`` of the optimal trajectory (Theorem 1),
+            within ``[n_y log λ_Q, n_y log β*]``.
+        J_input_opt: ``J(Σ^{d*}_{N-1}) = log det Σ^{d*}_{N-1}`` (Theorem 2),
+            ``<= n_d log β^{d*}``.
+
+    Raises:
+        ModelError: naming the first invalid field.
+    """
+
+    N: int
+    epsilon: float
+    delta: float
+    n_y: int
+    n_d: int
+    L_f: float
+    L_m: float
+    lambda_Q: float  # noqa: N815 (the paper's symbol)
+    beta_star: float
+    beta_d_star: float
+    lambda_H_bar: float  # noqa: N815 (the paper's symbol)
+    lambda_G_tilde_bar: float  # noqa: N815 (the paper's symbol)
+    gamma_d_star: float
+    J_state_opt: float
+    J_input_opt: float
+
+    def __post_init__(self) -> None:
+        ints = {"N": 1, "n_y": 1, "n_d": 1}
+        for name, minimum in ints.items():
+            object.__setattr__(self, name, _int(name, getattr(self, name), minimum))
+        spec: dict[str, dict[str, bool]] = {
+            "epsilon": {},
+            "delta": {},
+            "L_f": {},
+            "L_m": {},
+            "lambda_Q": {},
+            "beta_star": {"positive": True, "allow_inf": True},
+            "beta_d_star": {"positive": True, "allow_inf": True},
+            "lambda_H_bar": {"positive": True},
+            "lambda_G_tilde_bar": {},
+            "gamma_d_star": {"positive": True},
+            "J_state_opt": {"nonneg": False},
+            "J_input_opt": {"nonneg": False},
+        }
+        for name, kw in spec.items():
+            object.__setattr__(self, name, _real(name, getattr(self, name), **kw))
+        # cross-field consistency: evaluating both theorems validates everything else
+        _theorem1(
+            self.N,
+            self.epsilon,
+            self.delta,
+            self.n_y,
+            self.L_f,
+            self.L_m,
+            self.lambda_Q,
+            self.beta_star,
+            self.J_state_opt,
+            "J_state_opt",
+        )
+        _theorem2(
+            self.N,
+            self.epsilon,
+            self.delta,
+            self.n_y,
+            self.n_d,
+            self.L_f,
+            self.L_m,
+            self.lambda_Q,
+            self.beta_star,
+            self.beta_d_star,
+            self.lambda_H_bar,
+            self.lambda_G_tilde_bar,
+            self.gamma_d_star,
+            self.J_input_opt,
+        )
+
+
+def state_bound(ing: BoundIngredients) -> BoundResult:
+    """Theorem 1 for ``ing``: value, terms and reason (see :func:`theorem1_bound`)."""
+    return _theorem1(
+        ing.N,
+        ing.epsilon,
+        ing.delta,
+        ing.n_y,
+        ing.L_f,
+        ing.L_m,
+        ing.lambda_Q,
+        ing.beta_star,
+        ing.J_state_opt,
+        "J_state_opt",
+    )
+
+
+def input_bound(ing: BoundIngredients) -> BoundResult:
+    """Theorem 2 for ``ing``: value, terms and reason (see :func:`theorem2_bound`)."""
+    return _theorem2(
+        ing.N,
+        ing.epsilon,
+        ing.delta,
+        ing.n_y,
+        ing.n_d,
+        ing.L_f,
+        ing.L_m,
+        ing.lambda_Q,
+        ing.beta_star,
+        ing.beta_d_star,
+        ing.lambda_H_bar,
+        ing.lambda_G_tilde_bar,
+        ing.gamma_d_star,
+        ing.J_input_opt,
+    )
+
+
+def explain_bound(ing: BoundIngredients) -> str:
+    """A short human-readable account of both bounds for ``ing`` (for reports and the CLI)."""
+    s, d = state_bound(ing), input_bound(ing)
+    lines = [
+        f"Theorem 1 (state):  {s.value:.6g}  [ζ_N = {s.zeta_N:.6g}, δ-term = "
+        f"{s.zeta_term:.6g}, ε-term = {s.epsilon_term:.6g}, Δ_N = {s.Delta:.6g}]",
+        f"  {s.reason}",
+        f"Theorem 2 (input):  {d.value:.6g}  [δ-term = {d.zeta_term:.6g}, ε-term = "
+        f"{d.epsilon_term:.6g}, Δ_N^d = {d.Delta:.6g}]",
+        f"  {d.reason}",
+    ]
+    if ing.lambda_Q == 0.0:
+        lines.append(
+            "  Note: λ_Q = 0 is structural for the unknown-input filter (F̃ G = 0), so the"
+            " paper's guarantee as stated gives no finite bound once ε > 0 (or, for"
+            " Theorem 1, once ζ_N > 1)."
+        )
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------
+# filter quantities: λ_Q, λ̄_H, λ̄_G̃
+# --------------------------------------------------------------------------------------
+
+
+def max_eig(S: Any) -> float:
+    """Largest eigenvalue of the symmetric part of a square matrix ``S: (n, n)``.
+
+    Raises:
+        ModelError: if ``S`` is not a finite square matrix.
+    """
+    S_ = as_matrix("S", S)
+    if S_.shape[0] != S_.shape[1]:
+        raise ModelError(f"S must be square; got shape {S_.shape}")
+    if S_.shape[0] == 0:
+        raise ModelError("S must be at least 1 x 1; got an empty matrix")
+    return float(np.linalg.eigvalsh(0.5 * (S_ + S_.T))[-1])
+
+
+def _sensor(G: Any, C: Any, R: Any) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Validated ``G: (n_y, n_d)``, ``C: (n_z, n_y)``, ``R: (n_z, n_z)`` and ``R⁻¹ C``."""
+    G_ = as_matrix("G", G)
+    C_ = as_matrix("C", C, cols=G_.shape[0])
+    R_ = check_covariance("R", R, C_.shape[0], strict=True)
+    return G_, C_, R_, np.asarray(np.linalg.solve(R_, C_), dtype=np.float64)
+
+
+def lambda_H_bar_of_sensor(G: Any, C: Any, R: Any) -> float:
+    """``λ̄_H = λ_max(Gᵀ H G)`` with ``H = Cᵀ R⁻¹ C`` (Theorem 2, Lemma 9).
+
+    The paper evaluates it at step ``N`` (``G_{N-1}``, ``H_N``); which sensor state
+    (``x*_N`` or ``x^{d*}_N``) is not stated; the proof needs
+    ``ρᵈ(λ_Q I) ⪰ λ̄_H^{-1} I`` at ``x*_N``.
+
+    Args:
+        G: ``(n_y, n_d)`` input matrix. C: ``(n_z, n_y)``. R: ``(n_z, n_z)``, ``R ≻ 0``.
+    """
+    G_, C_, _, RiC = _sensor(G, C, R)
+    if G_.shape[1] == 0:
+        raise ModelError("G must have at least one column (n_d >= 1) for λ̄_H")
+    CG = C_ @ G_
+    return max_eig(CG.T @ (RiC @ G_))
+
+
+def lambda_G_tilde_bar_of_sensor(A: Any, G: Any, C: Any, R: Any) -> float:
+    """``λ̄_G̃ = λ_max(Gᵀ H A Aᵀ H G)`` with ``H = Cᵀ R⁻¹ C`` (Lemma 6), i.e.
+    ``σ_max(Gᵀ H A)²``.
+
+    Caution: with this ``H`` Lemma 6 is false in general (``M* C A`` contains ``R̃⁻¹``, not
+    ``R⁻¹``); see ``docs/theory.md``. The value is computed as the paper states it.
+
+    Args:
+        A: ``(n_y, n_y)``. G: ``(n_y, n_d)``. C: ``(n_z, n_y)``. R: ``(n_z, n_z)``, ``R ≻ 0``.
+    """
+    G_, C_, _, RiC = _sensor(G, C, R)
+    A_ = as_matrix("A", A, G_.shape[0], G_.shape[0])
+    if G_.shape[1] == 0:
+        raise ModelError("G must have at least one column (n_d >= 1) for λ̄_G̃")
+    B = (C_ @ G_).T @ RiC @ A_  # Gᵀ H A, (n_d, n_y)
+    return max_eig(B @ B.T)
+
+
+def _gains_no_input(
+    Sigma: FloatArray, A: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
+) -> FloatArray:
+    """``K = P Cᵀ R̃⁻¹`` for ``n_d = 0`` (no unknown input: the Kalman gain)."""
+    P = A @ Sigma @ A.T + Q
+    P = 0.5 * (P + P.T)
+    Rt = C @ P @ C.T + R
+    return np.asarray(np.linalg.solve(0.5 * (Rt + Rt.T), C @ P).T)
+
+
+def lambda_Q_of_filter(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any, *, rtol: float | None = None
+) -> float:
+    """``λ_Q = λ_min(F̃ Q F̃ᵀ)`` for one filter step (Lemma 3, Theorem 1).
+
+    ``F̃ = −(I − K* C)(I − G M* C)`` with ``M* = (Fᵀ R̃⁻¹ F)⁻¹ Fᵀ R̃⁻¹`` (eq. ``M_k``),
+    ``K* = (A Σ Aᵀ + Q) Cᵀ R̃⁻¹`` (eq. ``state_gain``), ``F = C G``,
+    ``R̃ = C (A Σ Aᵀ + Q) Cᵀ + R`` (gains from :func:`infoacq.estimation.uif.uif_gains`).
+
+    For ``n_d >= 1`` the result is 0 up to round-off for every input, because
+    ``(I − G M* C) G = 0``; values below round-off (see ``rtol``) are returned as exactly
+    ``0.0`` so that the theorems then return ``inf``. With ``n_d = 0`` (``G`` of shape
+    ``(n_y, 0)``: no unknown input, ``K*`` is the Kalman gain) the value is generally
+    positive, as in the setting of Atanasov et al. (2014).
+
+    Args:
+        Sigma: ``(n_y, n_y)`` covariance ``Σ_{k-1} ⪰ 0``.
+        A: ``(n_y, n_y)`` ``A_{k-1}``. G: ``(n_y, n_d)`` ``G_{k-1}``.
+        C: ``(n_z, n_y)`` ``C_k``. Q: ``(n_y, n_y)`` ``Q_{k-1} ≻ 0``. R: ``(n_z, n_z)`` ``R_k ≻ 0``.
+        rtol: relative zero threshold (default ``1e-9``), relative to
+            ``(‖I − K* C‖₂ (1 + ‖G M* C‖₂))² ‖Q‖₂``, the size of the products ``F̃ Q F̃ᵀ`` is
+            made of; ``0`` gives the raw eigenvalue clipped at 0.
+
+    Returns:
+        ``λ_min(F̃ Q F̃ᵀ) >= 0``.
+
+    Raises:
+        ModelError: on bad shapes or values, or if ``rank(C G) < n_d``.
+    """
+    A_ = as_matrix("A", A)
+    n_y = A_.shape[0]
+    if A_.shape[1] != n_y:
+        raise ModelError(f"A must be square; got shape {A_.shape}")
+    Sigma_ = check_covariance("Sigma", Sigma, n_y, strict=False)
+    G_ = as_matrix("G", G, rows=n_y)
+    C_ = as_matrix("C", C, cols=n_y)
+    Q_ = check_covariance("Q", Q, n_y, strict=True)
+    R_ = check_covariance("R", R, C_.shape[0], strict=True)
+    tol = _LAMBDA_Q_RTOL if rtol is None else _real("rtol", rtol)
+    eye = np.eye(n_y)
+    if G_.shape[1] == 0:
+        K = _gains_no_input(Sigma_, A_, C_, Q_, R_)
+        I_GMC = eye
+    else:
+        from ..estimation.uif import uif_gains
+
+        M, K, _ = uif_gains(Sigma_, A_, G_, C_, Q_, R_)
+        I_GMC = eye - G_ @ M @ C_
+    I_KC = eye - K @ C_
+    F_t = -I_KC @ I_GMC
+    S = F_t @ Q_ @ F_t.T
+    lam = float(np.linalg.eigvalsh(0.5 * (S + S.T))[0])
+    # Size of the terms S is computed from: round-off in S is relative to this, not to ‖S‖
+    # (for n_y = n_d, F̃ is pure round-off and ‖S‖ itself is ~1e-32).
+    gmc = float(np.linalg.norm(eye - I_GMC, 2))
+    scale = (float(np.linalg.norm(I_KC, 2)) * (1.0 + gmc)) ** 2 * float(np.linalg.norm(Q_, 2))
+    return 0.0 if lam <= tol * scale else lam
