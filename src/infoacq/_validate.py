@@ -6,6 +6,7 @@ so that the batched numerical kernels underneath can stay on a fast path.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,9 @@ def as_float_array(name: str, value: Any, ndim: int | None = None) -> FloatArray
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ModelError(f"{name} must be a numeric array; got {type(value).__name__}: {exc}")
+        raise ModelError(
+            f"{name} must be a numeric array; got {type(value).__name__}: {exc}"
+        ) from exc
     if ndim is not None and arr.ndim != ndim:
         raise ModelError(f"{name} must have {ndim} dimension(s); got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -85,3 +88,41 @@ def check_positive(name: str, value: Any, allow_zero: bool = False) -> float:
         bound = ">= 0" if allow_zero else "> 0"
         raise ModelError(f"{name} must be finite and {bound}; got {value!r}")
     return x
+
+
+def _value_key(value: Any) -> Any:
+    """A hashable, value-comparable stand-in for a dataclass field (arrays by content)."""
+    if isinstance(value, np.ndarray):
+        # ``+ 0.0`` maps -0.0 to 0.0 so that equal values have equal bytes.
+        data = value + 0.0 if value.dtype.kind == "f" else value
+        return (value.shape, value.dtype.str, data.tobytes())
+    if isinstance(value, tuple | list):
+        return tuple(_value_key(v) for v in value)
+    return value
+
+
+class ArrayValueEquality:
+    """Mixin for frozen dataclasses holding NumPy arrays: value equality and a matching hash.
+
+    The dataclass-generated ``__eq__`` compares fields with ``==``, which raises for arrays of
+    more than one element ("truth value of an array is ambiguous") and its ``__hash__`` fails
+    on arrays. Decorate the class with ``@dataclass(frozen=True, eq=False)`` and inherit from
+    this mixin instead: two models are equal when they have the same type and equal field
+    values (arrays compared by shape, dtype and content).
+    """
+
+    __slots__ = ()
+
+    def _value_key(self) -> tuple[Any, ...]:
+        return tuple(
+            _value_key(getattr(self, f.name))
+            for f in dataclasses.fields(self)  # type: ignore[arg-type]
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._value_key() == other._value_key()
+
+    def __hash__(self) -> int:
+        return hash((self.__class__.__qualname__, self._value_key()))

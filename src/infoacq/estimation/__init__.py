@@ -1,5 +1,6 @@
 """Unknown-input filtering (Gillijns & De Moor 2007) and a Kalman baseline."""
 
+from .filters import FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
 from .kalman import kalman_covariance, kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
 from .uif import (
@@ -14,8 +15,12 @@ from .uif import (
 
 __all__ = [
     "CovarianceMap",
+    "FilterRun",
     "FilterStep",
+    "KalmanFilter",
     "KalmanMap",
+    "SequentialFilter",
+    "UnknownInputFilter",
     "UnknownInputMap",
     "kalman_covariance",
     "kalman_step",

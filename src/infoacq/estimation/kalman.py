@@ -31,7 +31,9 @@ def kalman_step(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) 
     """One Kalman step: ``ŷ⁺ = A ŷ + K (z − C A ŷ)``, ``K = P Cᵀ (C P Cᵀ + R)⁻¹``.
 
     The covariance uses the Joseph form ``(I − K C) P (I − K C)ᵀ + K R Kᵀ``. The unknown input
-    is not estimated: ``input_estimate`` is zero and ``input_covariance`` is NaN.
+    is not estimated: ``input_estimate`` and ``input_covariance`` are empty, of shapes
+    ``(..., 0)`` and ``(..., 0, 0)`` (this function does not know ``n_d``;
+    :class:`~infoacq.estimation.filters.KalmanFilter` fills in zeros and NaN of size ``n_d``).
     """
     A = np.asarray(A, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
@@ -44,4 +46,5 @@ def kalman_step(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) 
     y_new = y_pred + (K @ innov[..., None])[..., 0]
     I_KC = np.eye(A.shape[-1]) - K @ C
     Sigma_next = _sym(I_KC @ P @ _t(I_KC) + K @ R @ _t(K))
-    return FilterStep(y_new, Sigma_next, np.zeros(0), np.full((0, 0), np.nan))
+    batch = y_new.shape[:-1]
+    return FilterStep(y_new, Sigma_next, np.zeros((*batch, 0)), np.zeros((*batch, 0, 0)))

@@ -12,7 +12,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .._validate import FloatArray, as_matrix, check_positive
+from .._validate import ArrayValueEquality, FloatArray, as_matrix, check_positive
 from ..errors import ModelError
 from .world import Regions
 
@@ -37,8 +37,26 @@ class SensorModel(Protocol):
         ...
 
 
-@dataclass(frozen=True)
-class RangeSensor:
+def _check_indices(name: str, value: Any, size: int | None) -> tuple[int, int]:
+    """Two distinct non-negative integer indices (below ``size`` when it is known)."""
+    try:
+        items = tuple(value)
+    except TypeError:
+        items = ()
+    ok = len(items) == 2 and all(
+        isinstance(i, int | np.integer) and not isinstance(i, bool) and i >= 0 for i in items
+    )
+    if not ok or items[0] == items[1] or (size is not None and max(items) >= size):
+        bound = f" below {size}" if size is not None else ""
+        raise ModelError(
+            f"{name} must be two distinct non-negative integer indices{bound} (the x and y"
+            f" coordinates in the state); got {value!r}"
+        )
+    return int(items[0]), int(items[1])
+
+
+@dataclass(frozen=True, eq=False)
+class RangeSensor(ArrayValueEquality):
     """The paper's sensor (Section VI): ``C`` (default ``I₄``), ``R = r I``.
 
     ``r = (r0 + r_slope · ‖p_robot − p_target‖)``, multiplied by ``cloud_factor`` when the
@@ -77,16 +95,36 @@ class RangeSensor:
             raise ModelError(f"sensor.cloud_factor must be >= 1 (clouds add noise); got {cf}")
         object.__setattr__(self, "cloud_factor", cf)
         object.__setattr__(self, "max_range", check_positive("sensor.max_range", self.max_range))
-        big = check_positive("sensor.out_of_range_variance", self.out_of_range_variance)
-        if big < self.r0 + self.r_slope * self.max_range:
+        if not isinstance(self.clouds, Regions):
             raise ModelError(
-                "sensor.out_of_range_variance must be at least the in-range variance at"
-                f" max_range ({self.r0 + self.r_slope * self.max_range:g}); got {big:g}"
+                "sensor.clouds must be a Regions object, e.g. Regions((Disc(...),));"
+                f" got {type(self.clouds).__name__}"
+            )
+        big = check_positive("sensor.out_of_range_variance", self.out_of_range_variance)
+        # The largest in-range variance: at max_range, inside a cloud if there are clouds.
+        worst = (self.r0 + self.r_slope * self.max_range) * (cf if len(self.clouds) else 1.0)
+        if big < worst:
+            raise ModelError(
+                "sensor.out_of_range_variance must be at least the largest in-range variance"
+                f" (at max_range{', inside a cloud' if len(self.clouds) else ''}: {worst:g});"
+                f" got {big:g}"
             )
         object.__setattr__(self, "out_of_range_variance", big)
         C = as_matrix("sensor.observation", self.observation)
+        if C.shape[0] == 0 or C.shape[1] == 0:
+            raise ModelError(f"sensor.observation C must not be empty; got shape {C.shape}")
         C.setflags(write=False)
         object.__setattr__(self, "observation", C)
+        object.__setattr__(
+            self,
+            "robot_position",
+            _check_indices("sensor.robot_position", self.robot_position, None),
+        )
+        object.__setattr__(
+            self,
+            "target_position",
+            _check_indices("sensor.target_position", self.target_position, C.shape[1]),
+        )
 
     @property
     def n_z(self) -> int:

@@ -11,7 +11,14 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import FloatArray, as_float_array, as_matrix, check_covariance, check_positive
+from .._validate import (
+    ArrayValueEquality,
+    FloatArray,
+    as_float_array,
+    as_matrix,
+    check_covariance,
+    check_positive,
+)
 from ..errors import ModelError
 
 Matrices = tuple[FloatArray, FloatArray, FloatArray]
@@ -39,8 +46,8 @@ def _check_triplet(prefix: str, A: Any, G: Any, Q: Any, batch: bool) -> Matrices
     return A_, G_, Q_
 
 
-@dataclass(frozen=True)
-class LinearTarget:
+@dataclass(frozen=True, eq=False)
+class LinearTarget(ArrayValueEquality):
     """Time-invariant target ``y' = A y + G d + w``, ``w ~ N(0, Q)``.
 
     Attributes:
@@ -76,12 +83,10 @@ class LinearTarget:
     def step(self, y: Any, d: Any, w: Any, k: int = 0) -> FloatArray:
         """``A_k y + G_k d + w`` over leading batch axes."""
         A, G, _ = self.matrices(k)
-        return (
-            np.asarray(y) @ A.T + np.asarray(d) @ G.T + np.asarray(w)
-        )
+        return np.asarray(y) @ A.T + np.asarray(d) @ G.T + np.asarray(w)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TimeVaryingTarget(LinearTarget):
     """Time-varying target: ``A``, ``G``, ``Q`` hold one matrix per step, ``(T, ., .)``.
 
@@ -89,9 +94,14 @@ class TimeVaryingTarget(LinearTarget):
     """
 
     def __post_init__(self) -> None:
+        for name, value in (("A", self.A), ("G", self.G), ("Q", self.Q)):
+            shape = np.shape(value)
+            if len(shape) != 3:
+                raise ModelError(
+                    f"time-varying target.{name} must have shape (T, ., .) (one matrix per"
+                    f" step); got shape {shape}"
+                )
         A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=True)
-        if A.ndim != 3:
-            raise ModelError("TimeVaryingTarget.A, G, Q must have shape (T, ., .)")
         for name, value in (("A", A), ("G", G), ("Q", Q)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -126,6 +136,11 @@ def constant_velocity_matrices(tau: float, q: float, dim: int = 2) -> Matrices:
     """
     tau = check_positive("tau", tau)
     q = check_positive("q", q)
+    if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim < 1:
+        raise ModelError(
+            f"dim (number of position coordinates) must be an integer >= 1; got {dim!r}"
+        )
+    dim = int(dim)
     eye = np.eye(dim)
     zero = np.zeros((dim, dim))
     A = np.block([[eye, tau * eye], [zero, eye]])

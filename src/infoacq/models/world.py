@@ -8,7 +8,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import FloatArray, as_float_array, check_positive
+from .._validate import ArrayValueEquality, FloatArray, as_float_array, check_positive
 from ..errors import ModelError
 
 BoolArray = NDArray[np.bool_]
@@ -33,8 +33,8 @@ def _points(points: Any) -> FloatArray:
     return p
 
 
-@dataclass(frozen=True)
-class Rectangle:
+@dataclass(frozen=True, eq=False)
+class Rectangle(ArrayValueEquality):
     """Axis-aligned closed rectangle ``lower <= p <= upper`` (component-wise)."""
 
     lower: FloatArray
@@ -61,8 +61,8 @@ class Rectangle:
         return {"shape": "rectangle", "lower": self.lower.tolist(), "upper": self.upper.tolist()}
 
 
-@dataclass(frozen=True)
-class Disc:
+@dataclass(frozen=True, eq=False)
+class Disc(ArrayValueEquality):
     """Closed disc ``||p - center|| <= radius``."""
 
     center: FloatArray
@@ -88,6 +88,20 @@ class Regions:
     """A union of regions; ``contains`` is true where any member contains the point."""
 
     members: tuple[Region, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.members, tuple | list):
+            raise ModelError(
+                "Regions.members must be a tuple of regions (e.g. (Disc(...), Rectangle(...)));"
+                f" got {type(self.members).__name__}"
+            )
+        for i, member in enumerate(self.members):
+            if not callable(getattr(member, "contains", None)):
+                raise ModelError(
+                    f"Regions.members[{i}] must be a region with a contains(points) method"
+                    f" (Rectangle, Disc); got {type(member).__name__}"
+                )
+        object.__setattr__(self, "members", tuple(self.members))
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)

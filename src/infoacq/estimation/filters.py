@@ -1,0 +1,245 @@
+"""Filter objects with one interface: the unknown-input filter and the Kalman baseline.
+
+Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` and
+:func:`~.kalman.kalman_step`, for use from a loop over a measurement sequence::
+
+    flt = UnknownInputFilter(target)          # or KalmanFilter(target)
+    out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
+    run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
+
+The batched functions underneath are a fast path: they detect only what costs nothing on
+success (``rank(C G) < n_d``, and inputs that make the result non-finite), so that, e.g., an
+asymmetric or slightly indefinite ``Σ`` passes them silently. These objects check shapes,
+finiteness, symmetry and definiteness once, where data enters, and name the offending
+argument in a :class:`~infoacq.errors.ModelError`.
+
+Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
+takes ``(ŷ_{k|k}, Σ_k)`` and the measurement ``z_{k+1}`` (taken with ``C``, ``R``) to
+``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k, Σᵈ_k)`` using the target matrices ``(A_k, G_k, Q_k)`` of the
+transition ``k → k+1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
+from ..errors import ModelError
+from ..models.target import LinearTarget, TimeVaryingTarget
+from .kalman import kalman_step
+from .uif import FilterStep, uif_step
+
+
+class FilterRun(NamedTuple):
+    """Result of :meth:`UnknownInputFilter.run` / :meth:`KalmanFilter.run` over ``T`` steps.
+
+    Row ``t`` holds the result of the step that processed measurement ``t`` (``z_{t+1}``).
+
+    Attributes:
+        states: ``(T, n)`` filtered estimates ``ŷ_{t+1|t+1}``.
+        covariances: ``(T, n, n)`` error covariances ``Σ_{t+1}``.
+        input_estimates: ``(T, n_d)`` unknown-input estimates ``d̂_t`` (zeros for the Kalman
+            filter, which does not estimate ``d``).
+        input_covariances: ``(T, n_d, n_d)`` input error covariances ``Σᵈ_t`` (NaN for the
+            Kalman filter).
+    """
+
+    states: FloatArray
+    covariances: FloatArray
+    input_estimates: FloatArray
+    input_covariances: FloatArray
+
+
+class SequentialFilter(Protocol):
+    """What a filter object offers: one validated step and a validated run."""
+
+    @property
+    def estimates_input(self) -> bool:
+        """Whether the filter estimates the unknown input ``d``."""
+        ...
+
+    def step(self, y_hat: Any, Sigma: Any, z: Any, C: Any, R: Any, k: int = 0) -> FilterStep: ...
+
+    def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun: ...
+
+
+def _check_k(k: Any) -> int:
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+        raise ModelError(f"k (time step) must be an integer >= 0; got {k!r}")
+    return int(k)
+
+
+def _check_state(name: str, value: Any, n: int) -> FloatArray:
+    y = as_float_array(name, value, ndim=1)
+    if y.shape != (n,):
+        raise ModelError(f"{name} must have shape ({n},) (the target state); got {y.shape}")
+    return y
+
+
+def _check_sensor(C: Any, R: Any, n: int) -> tuple[FloatArray, FloatArray]:
+    C_ = as_matrix("C", C, cols=n)
+    if C_.shape[0] == 0:
+        raise ModelError("C must have at least one row (one measurement)")
+    R_ = check_covariance("R", R, n=C_.shape[0], strict=True)
+    return C_, R_
+
+
+@dataclass(frozen=True)
+class _FilterBase:
+    """Validation and the run loop shared by both filters; subclasses supply ``_step``."""
+
+    target: LinearTarget
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.target, LinearTarget):
+            raise ModelError(
+                "target must be a LinearTarget (e.g. constant_velocity_target());"
+                f" got {type(self.target).__name__}"
+            )
+
+    @property
+    def estimates_input(self) -> bool:
+        raise NotImplementedError
+
+    def _step(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep:
+        raise NotImplementedError
+
+    def step(self, y_hat: Any, Sigma: Any, z: Any, C: Any, R: Any, k: int = 0) -> FilterStep:
+        """One filter step from ``(ŷ_{k|k}, Σ_k)`` with the measurement ``z_{k+1}``.
+
+        Args:
+            y_hat: ``(n,)`` current estimate.
+            Sigma: ``(n, n)`` its error covariance, symmetric positive definite.
+            z: ``(p,)`` the next measurement.
+            C: ``(p, n)`` its observation matrix.
+            R: ``(p, p)`` its noise covariance, symmetric positive definite.
+            k: time step of the transition ``k → k+1`` (selects ``A_k, G_k, Q_k``).
+
+        Returns:
+            The :class:`~infoacq.estimation.uif.FilterStep` ``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k,
+            Σᵈ_k)``.
+
+        Raises:
+            ModelError: on a wrong shape, a non-finite value, a ``Sigma`` or ``R`` that is not
+                symmetric positive definite, a ``k`` beyond a time-varying target's horizon,
+                or (unknown-input filter) ``rank(C G) < n_d``.
+        """
+        n = self.target.n_y
+        k_ = _check_k(k)
+        y = _check_state("y_hat", y_hat, n)
+        S = check_covariance("Sigma", Sigma, n=n, strict=True)
+        C_, R_ = _check_sensor(C, R, n)
+        z_ = as_float_array("z", z, ndim=1)
+        if z_.shape != (C_.shape[0],):
+            raise ModelError(
+                f"z must have shape ({C_.shape[0]},) to match the {C_.shape[0]} rows of C;"
+                f" got {z_.shape}"
+            )
+        return self._step(y, S, z_, C_, R_, k_)
+
+    def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
+        """Filter a whole measurement sequence ``z_1..z_T``, validating everything once.
+
+        Args:
+            y0: ``(n,)`` initial estimate ``ŷ_{0|0}`` (unbiased for an unbiased filter).
+            Sigma0: ``(n, n)`` its error covariance, symmetric positive definite.
+            measurements: ``(T, p)`` measurements ``z_1..z_T``.
+            C: ``(p, n)`` observation matrix shared by all steps, or ``(T, p, n)``.
+            R_seq: ``(T, p, p)`` measurement noise covariances, each symmetric PD.
+
+        Returns:
+            :class:`FilterRun` with ``T`` rows; step ``t`` uses the target matrices of
+            ``k = t``.
+
+        Raises:
+            ModelError: as :meth:`step`, naming the offending argument, and the step for
+                errors found while filtering (``rank(C G) < n_d``).
+        """
+        n = self.target.n_y
+        y = _check_state("y0", y0, n)
+        S = check_covariance("Sigma0", Sigma0, n=n, strict=True)
+        Z = as_matrix("measurements", measurements)
+        T, p = Z.shape
+        C_ = as_float_array("C", C)
+        if C_.ndim == 2:
+            C_ = np.broadcast_to(C_, (T, *C_.shape))
+        if C_.shape != (T, p, n):
+            raise ModelError(
+                f"C must have shape ({p}, {n}) or ({T}, {p}, {n}) for {T} measurements of size"
+                f" {p} of a {n}-dimensional target; got {np.shape(C)}"
+            )
+        R_ = as_float_array("R_seq", R_seq)
+        if R_.shape != (T, p, p):
+            raise ModelError(
+                f"R_seq must have shape ({T}, {p}, {p}) (one noise covariance per measurement);"
+                f" got {R_.shape}"
+            )
+        if T:
+            check_covariance("R_seq", R_, n=p, batch=True, strict=True)
+        if isinstance(self.target, TimeVaryingTarget) and self.target.steps < T:
+            raise ModelError(
+                f"{T} measurements need target matrices for steps 0..{T - 1}, but the"
+                f" time-varying target is defined for steps 0..{self.target.steps - 1}"
+            )
+        n_d = self.target.n_d
+        out = FilterRun(
+            np.empty((T, n)), np.empty((T, n, n)), np.empty((T, n_d)), np.empty((T, n_d, n_d))
+        )
+        for t in range(T):
+            try:
+                res = self._step(y, S, Z[t], C_[t], R_[t], t)
+            except ModelError as exc:
+                raise ModelError(f"at step {t} (measurement {t}): {exc}") from exc
+            y, S = res.state, res.covariance
+            out.states[t] = y
+            out.covariances[t] = S
+            out.input_estimates[t] = res.input_estimate
+            out.input_covariances[t] = res.input_covariance
+        return out
+
+
+@dataclass(frozen=True)
+class UnknownInputFilter(_FilterBase):
+    """The unknown-input filter of Gillijns & De Moor (2007) for ``target`` (paper II-A).
+
+    Unbiased for arbitrary inputs ``d`` (given an unbiased initial estimate), with the
+    optimal gains ``M*`` (eq. ``M_k``) and ``K*`` (eq. ``state_gain``); its covariances are
+    the maps ``ρ``, ``ρᵈ`` of eq. ``neat_update``. Needs ``rank(C G) = n_d`` at every step.
+    """
+
+    @property
+    def estimates_input(self) -> bool:
+        return True
+
+    def _step(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep:
+        A, G, Q = self.target.matrices(k)
+        return uif_step(y, S, z, A, G, C, Q, R)
+
+
+@dataclass(frozen=True)
+class KalmanFilter(_FilterBase):
+    """The Kalman-filter baseline for ``target`` that ignores the unknown input (``d = 0``).
+
+    Optimal when ``d = 0`` and biased otherwise. Its steps report ``input_estimate`` zeros and
+    ``input_covariance`` NaN of size ``n_d``, so that results stack like the
+    unknown-input filter's.
+    """
+
+    @property
+    def estimates_input(self) -> bool:
+        return False
+
+    def _step(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep:
+        A, _, Q = self.target.matrices(k)
+        res = kalman_step(y, S, z, A, C, Q, R)
+        n_d = self.target.n_d
+        return FilterStep(res.state, res.covariance, np.zeros(n_d), np.full((n_d, n_d), np.nan))
