@@ -13,28 +13,34 @@ All functions are pure and batched: ``Sigma: (..., n, n)``, ``C: (..., p, n)``,
 batched too). Two equivalent forms of ``ρ`` are provided: the covariance form above and the
 information form of the paper's appendix,
 ``Σ⁺⁻¹ = P⁻¹ + CᵀR⁻¹C − P⁻¹G (GᵀP⁻¹G)⁻¹ GᵀP⁻¹``.
+Both are NumPy references; :func:`uif_covariance` (the planners' entry point) evaluates the
+same maps with a compiled numba kernel by default (:func:`uif_covariance_compiled`, see
+:mod:`infoacq.estimation._kernels`), about ten times faster.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal, NamedTuple
+import math
+from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 
 from .._validate import FloatArray
 from ..errors import ModelError
+from . import _kernels
 
 Form = Literal["covariance", "information"]
+Backend = Literal["auto", "numpy", "compiled"]
 
-_RANK_TOL = 1e-10
+_RANK_TOL = _kernels.RANK_TOL
 
 
 def _t(X: FloatArray) -> FloatArray:
     return np.swapaxes(X, -1, -2)
 
 
-def _sym(X: FloatArray) -> FloatArray:
-    return 0.5 * (X + _t(X))
+def _sym(X: np.ndarray[Any, np.dtype[np.floating[Any]]]) -> FloatArray:
+    return cast(FloatArray, 0.5 * (X + np.swapaxes(X, -1, -2)))
 
 
 def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
@@ -52,9 +58,45 @@ def unobservable_input_error(p: int, n_d: int) -> ModelError:
     )
 
 
-def _check_input_information(S: FloatArray, p: int) -> None:
-    """Refuse a singular ``Fᵀ R̃⁻¹ F`` (i.e. ``rank(C G) < n_d``)."""
+def _diagnose_input_information(p: int, n_d: int, inputs: dict[str, Any] | None) -> ModelError:
+    """Why ``Fᵀ R̃⁻¹ F`` failed the rank test; runs only on the failure path.
+
+    Non-finite inputs and a non-positive-definite ``R̃`` (from a ``Σ``, ``Q`` or ``R`` that is
+    not positive (semi-)definite) also make the test fail; they are named here instead of
+    being reported as an unobservable input.
+    """
+    if inputs is None:
+        return unobservable_input_error(p, n_d)
+    for name, value in inputs.items():
+        if not np.all(np.isfinite(np.asarray(value, dtype=np.float64))):
+            return ModelError(
+                f"{name} contains NaN or infinite entries; the covariance maps need finite"
+                " Sigma, A, G, C, Q and R"
+            )
+    F = np.asarray(inputs["C"], dtype=np.float64) @ np.asarray(inputs["G"], dtype=np.float64)
+    sv = np.linalg.svd(F, compute_uv=False)
+    if np.all(sv[..., -1] > _RANK_TOL * sv[..., 0]):
+        return ModelError(
+            "the innovation covariance R̃ = C P Cᵀ + R is not positive definite although"
+            " rank(C G) = n_d: Sigma (or Q, R) is not positive (semi-)definite; pass symmetric"
+            " positive semi-definite Sigma and positive definite Q and R"
+        )
+    return unobservable_input_error(p, n_d)
+
+
+def _check_input_information(S: FloatArray, p: int, inputs: dict[str, Any] | None = None) -> None:
+    """Refuse a singular ``Fᵀ R̃⁻¹ F`` (i.e. ``rank(C G) < n_d``).
+
+    ``inputs`` (name → array: Sigma, A, G, C, Q, R) lets the error name a non-finite input
+    or a non-positive-definite innovation covariance; it is inspected only on failure, so the
+    check adds nothing to the cost of a successful call.
+    """
     n_d = S.shape[-1]
+    if n_d == 0:
+        raise ModelError(
+            "G has no columns (n_d = 0): there is no unknown input to estimate; use the"
+            " Kalman filter (kalman_covariance, KalmanMap, KalmanFilter) for such a target"
+        )
     if n_d > p:
         raise unobservable_input_error(p, n_d)
     diag = np.diagonal(S, axis1=-2, axis2=-1)
@@ -62,7 +104,7 @@ def _check_input_information(S: FloatArray, p: int) -> None:
     # Smallest eigenvalue relative to the largest diagonal entry: scale-invariant rank test.
     lam = np.linalg.eigvalsh(S)[..., 0] if n_d > 1 else diag[..., 0]
     if np.any(~np.isfinite(lam)) or np.any(lam <= _RANK_TOL * scale):
-        raise unobservable_input_error(p, n_d)
+        raise _diagnose_input_information(p, n_d, inputs)
 
 
 def uif_gains(
@@ -90,7 +132,9 @@ def uif_gains(
     F = C @ G
     Rt_inv_F = np.linalg.solve(Rt, F)  # R̃⁻¹ F
     S = _sym(_t(F) @ Rt_inv_F)  # Fᵀ R̃⁻¹ F
-    _check_input_information(S, C.shape[-2])
+    _check_input_information(
+        S, C.shape[-2], {"Sigma": Sigma, "A": A, "G": G, "C": C, "Q": Q, "R": R}
+    )
     Sigma_input = _sym(np.linalg.inv(S))
     M = Sigma_input @ _t(Rt_inv_F)
     K = _t(np.linalg.solve(Rt, C @ P))  # P Cᵀ R̃⁻¹ (R̃ and P symmetric)
@@ -117,6 +161,18 @@ def _covariance_form_update(
     Sigma_next = (
         A_t @ Sigma @ _t(A_t) + F_t @ np.asarray(Q) @ _t(F_t) + W_t @ np.asarray(R) @ _t(W_t)
     )
+    if not np.all(np.isfinite(Sigma_next)):  # e.g. an infinite R: never return NaN silently
+        inputs = {"Sigma": Sigma, "A": A, "G": G, "C": C, "Q": Q, "R": R}
+        for name, value in inputs.items():
+            if not np.all(np.isfinite(np.asarray(value, dtype=np.float64))):
+                raise ModelError(
+                    f"{name} contains NaN or infinite entries; the covariance maps need finite"
+                    " Sigma, A, G, C, Q and R (use a large finite R for 'no measurement')"
+                )
+        raise ModelError(
+            "the covariance map overflowed to non-finite values; rescale Sigma, Q and R"
+            " (e.g. change units)"
+        )
     return _sym(Sigma_next)
 
 
@@ -154,13 +210,132 @@ def uif_covariance_information_form(
     PiG = Pi @ G
     GPiG = _sym(_t(G) @ PiG)
     S = _sym(GPiG - _t(PiG) @ np.linalg.solve(Y, PiG))
-    _check_input_information(S, C.shape[-2])
+    _check_input_information(
+        S, C.shape[-2], {"Sigma": Sigma, "A": A, "G": G, "C": C, "Q": Q, "R": R}
+    )
     info_next = _sym(Y - PiG @ np.linalg.solve(GPiG, _t(PiG)))
     return _sym(np.linalg.inv(info_next)), _sym(np.linalg.inv(S))
 
 
+_OPERANDS = ("Sigma", "A", "G", "C", "Q", "R")
+_F64 = np.dtype(np.float64)
+
+
+def _operands(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
+) -> tuple[list[FloatArray], tuple[int, int, int]] | str:
+    """Float64 operands and sizes ``(n, p, n_d)`` for the compiled kernel, or why not."""
+    arrs = []
+    for x in (Sigma, A, G, C, Q, R):
+        x = np.asarray(x)
+        if x.dtype is not _F64:
+            if x.dtype.kind not in "biuf" or x.dtype.itemsize > 8:
+                return f"inputs must be real arrays of at most 64-bit precision; got {x.dtype}"
+            x = x.astype(np.float64)
+        if x.ndim < 2:
+            return f"inputs must be matrices (..., rows, cols); got shape {x.shape}"
+        arrs.append(x)
+    n = arrs[0].shape[-1]
+    p = arrs[3].shape[-2]
+    n_d = arrs[2].shape[-1]
+    cores = ((n, n), (n, n), (n, n_d), (p, n), (n, n), (p, p))
+    for name, x, core in zip(_OPERANDS, arrs, cores, strict=True):
+        if x.shape[-2:] != core:
+            return f"{name} must have core shape {core} (n={n}, p={p}, n_d={n_d}); got {x.shape}"
+    if min(n, p, n_d) < 1:
+        return f"n, p and n_d must be >= 1; got n={n}, p={p}, n_d={n_d}"
+    return arrs, (n, p, n_d)
+
+
+def _batch_shape(arrs: list[FloatArray]) -> tuple[int, ...]:
+    """The broadcast leading (batch) shape of ``arrs`` (fast path: all equal or absent)."""
+    shapes = {x.shape[:-2] for x in arrs}
+    shapes.discard(())
+    if len(shapes) <= 1:
+        return shapes.pop() if shapes else ()
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError:
+        got = ", ".join(f"{name} {x.shape}" for name, x in zip(_OPERANDS, arrs, strict=True))
+        raise ModelError(
+            f"the leading (batch) axes of Sigma, A, G, C, Q, R do not broadcast: {got}"
+        ) from None
+
+
+def _flatten(x: FloatArray, batch: tuple[int, ...], size: int) -> FloatArray:
+    """``x`` as a C-contiguous ``(1 or size, rows, cols)`` array (copying only if needed)."""
+    if x.ndim == 2:
+        x = x[None]
+    else:
+        own = math.prod(x.shape[:-2])
+        if own == 1:
+            x = x.reshape(1, *x.shape[-2:])
+        elif own != size:  # partially broadcast operand: materialise the broadcast
+            x = np.broadcast_to(x, batch + x.shape[-2:]).reshape(size, *x.shape[-2:])
+        elif x.ndim != 3:
+            x = x.reshape(size, *x.shape[-2:])
+    return x if x.flags.c_contiguous else np.ascontiguousarray(x)
+
+
+def uif_covariance_compiled(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray]:
+    """``(ρ(Σ), ρᵈ(Σ))`` of eq. ``neat_update`` with the compiled (numba) kernel.
+
+    Same maps, shapes, broadcasting and rank test as :func:`uif_covariance_information_form`,
+    computed per batch element with Cholesky factorisations of ``R̃ = C P Cᵀ + R`` and
+    ``Fᵀ R̃⁻¹ F`` (see :mod:`infoacq.estimation._kernels` for the formulas). Needs only
+    ``R̃`` to be positive definite (neither ``P`` nor ``R`` is inverted). The kernel for each
+    size triple ``(n, p, n_d)`` is compiled on first use and cached on disk by numba.
+
+    Raises:
+        ModelError: if ``rank(C G) < n_d`` (a Cholesky pivot of ``Fᵀ R̃⁻¹ F`` is at most
+            ``1e-10`` times its largest diagonal entry), if ``R̃`` is not positive definite,
+            if a result is not finite, or if the inputs are not real matrices of matching
+            shapes.
+    """
+    ops = _operands(Sigma, A, G, C, Q, R)
+    if isinstance(ops, str):
+        raise ModelError(f"uif_covariance (compiled backend): {ops}")
+    return _run_compiled(*ops)
+
+
+def _run_compiled(
+    arrs: list[FloatArray], dims: tuple[int, int, int]
+) -> tuple[FloatArray, FloatArray]:
+    """Broadcast, flatten, run the kernel and translate its status into errors."""
+    n, p, n_d = dims
+    if n_d > p:
+        raise unobservable_input_error(p, n_d)
+    batch = _batch_shape(arrs)
+    size = math.prod(batch)
+    flat = [_flatten(x, batch, size) for x in arrs]
+    rho, rho_d, status, index = _kernels.uif_kernel(n, p, n_d, size)(*flat, size)
+    if status != _kernels.STATUS_OK:
+        # Failure path only: name the cause as the NumPy references do.
+        finite = all(bool(np.all(np.isfinite(x))) for x in arrs)
+        if finite and status == _kernels.STATUS_UNOBSERVABLE_INPUT:
+            raise unobservable_input_error(p, n_d)  # R̃ was factorised: the rank test failed
+        if finite and status == _kernels.STATUS_NOT_FINITE:
+            raise ModelError(
+                f"the covariance map overflowed to non-finite values (batch element {index});"
+                " rescale Sigma, Q and R (e.g. change units)"
+            )
+        # A non-finite input, or R̃ not positive definite (or rank(C G) < n_d) at `index`.
+        raise _diagnose_input_information(p, n_d, dict(zip(_OPERANDS, arrs, strict=True)))
+    return rho.reshape(*batch, n, n), rho_d.reshape(*batch, n_d, n_d)
+
+
 def uif_covariance(
-    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any, *, form: Form = "information"
+    Sigma: Any,
+    A: Any,
+    G: Any,
+    C: Any,
+    Q: Any,
+    R: Any,
+    *,
+    form: Form = "information",
+    backend: Backend = "auto",
 ) -> tuple[FloatArray, FloatArray]:
     """The covariance maps ``(ρ(Σ), ρᵈ(Σ))`` of eq. ``neat_update``, batched.
 
@@ -169,20 +344,33 @@ def uif_covariance(
         A, G, Q: target matrices for the transition ``k-1 → k``.
         C, R: sensor observation matrix ``(..., p, n)`` and noise ``(..., p, p)`` at ``k``.
         form: ``"information"`` (default: fewer inversions, agrees with the covariance form
-            to ~1e-12) or ``"covariance"``.
+            to ~1e-12) or ``"covariance"``; selects the NumPy reference formula.
+        backend: ``"numpy"`` evaluates the NumPy reference of ``form``; ``"compiled"`` the
+            numba kernel (:func:`uif_covariance_compiled`, whatever ``form``); ``"auto"``
+            (default) the kernel for ``form="information"`` when the inputs are real matrices
+            of consistent shapes, else the NumPy reference of ``form``.
 
     Returns:
         ``(Sigma_next, Sigma_input)``: ``ρ(Σ)`` of shape ``(..., n, n)`` and
         ``ρᵈ(Σ) = Σᵈ_{k-1}`` of shape ``(..., n_d, n_d)``.
 
     Raises:
-        ModelError: if ``rank(C G) < n_d`` (the unknown input is unobservable).
+        ModelError: if ``rank(C G) < n_d`` (the unknown input is unobservable), or for an
+            unknown ``form`` or ``backend``.
     """
+    if form not in ("information", "covariance"):
+        raise ModelError(f"form must be 'information' or 'covariance'; got {form!r}")
+    if backend == "compiled":
+        return uif_covariance_compiled(Sigma, A, G, C, Q, R)
+    if backend == "auto" and form == "information":
+        ops = _operands(Sigma, A, G, C, Q, R)
+        if not isinstance(ops, str):
+            return _run_compiled(*ops)
+    elif backend not in ("auto", "numpy"):
+        raise ModelError(f"backend must be 'auto', 'numpy' or 'compiled'; got {backend!r}")
     if form == "information":
         return uif_covariance_information_form(Sigma, A, G, C, Q, R)
-    if form == "covariance":
-        return uif_covariance_covariance_form(Sigma, A, G, C, Q, R)
-    raise ModelError(f"form must be 'information' or 'covariance'; got {form!r}")
+    return uif_covariance_covariance_form(Sigma, A, G, C, Q, R)
 
 
 class FilterStep(NamedTuple):
