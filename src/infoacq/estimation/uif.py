@@ -343,8 +343,9 @@ def uif_covariance(
         Sigma: ``(..., n, n)`` filtered covariance at step ``k-1``.
         A, G, Q: target matrices for the transition ``k-1 → k``.
         C, R: sensor observation matrix ``(..., p, n)`` and noise ``(..., p, p)`` at ``k``.
-        form: ``"information"`` (default: fewer inversions, agrees with the covariance form
-            to ~1e-12) or ``"covariance"``; selects the NumPy reference formula.
+        form: ``"information"`` (default) or ``"covariance"``; selects the NumPy reference
+            formula. The two agree to ~1e-12 relative for moderate noise and to ~1e-8 with
+            ``R`` near 1e6 ("out of range"), where the information form loses accuracy.
         backend: ``"numpy"`` evaluates the NumPy reference of ``form``; ``"compiled"`` the
             numba kernel (:func:`uif_covariance_compiled`, whatever ``form``); ``"auto"``
             (default) the kernel for ``form="information"`` when the inputs are real matrices

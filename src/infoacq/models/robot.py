@@ -54,6 +54,13 @@ class MotionModel(Protocol):
         """The planar position ``(..., 2)`` of states ``(..., n_x)``."""
         ...
 
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        """Coordinates ``(..., q)`` of states ``(..., n_x)`` whose Euclidean distance is ``d_X``.
+
+        Planners index these with a k-d tree to find δ-crossing nodes (Definition 1).
+        """
+        ...
+
 
 @dataclass(frozen=True)
 class SpeedHeadingRobot:
@@ -94,6 +101,11 @@ class SpeedHeadingRobot:
         if slow > 1:
             raise ModelError(f"robot.slowdown must be in (0, 1]; got {slow}")
         object.__setattr__(self, "slowdown", slow)
+        if not isinstance(self.slow_regions, Regions):
+            raise ModelError(
+                "robot.slow_regions must be a Regions object, e.g. Regions((Disc(...),));"
+                f" got {type(self.slow_regions).__name__}"
+            )
         if self.metric not in ("position", "full"):
             raise ModelError(f"robot.metric must be 'position' or 'full'; got {self.metric!r}")
         s, h = np.meshgrid(np.array(self.speeds), np.array(self.headings), indexing="ij")
@@ -113,7 +125,7 @@ class SpeedHeadingRobot:
 
     @property
     def controls(self) -> FloatArray:
-        return self._controls  # type: ignore[attr-defined, no-any-return]
+        return self._controls  # type: ignore[attr-defined]
 
     @property
     def state_dim(self) -> int:
@@ -121,7 +133,7 @@ class SpeedHeadingRobot:
 
     @property
     def control_representatives(self) -> IntArray:
-        return self._reps  # type: ignore[attr-defined, no-any-return]
+        return self._reps  # type: ignore[attr-defined]
 
     def slowdown_factor(self, x: Any) -> FloatArray:
         """``κ(x)``: ``slowdown`` inside a slow region, 1 elsewhere; ``(..., n_x) -> (...)``."""
@@ -148,6 +160,12 @@ class SpeedHeadingRobot:
 
     def position(self, x: Any) -> FloatArray:
         return np.asarray(x, dtype=np.float64)[..., :2]
+
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        """Positions (metric ``"position"``) or the whole state (``"full"``): ``d_X`` is their
+        Euclidean distance, see :meth:`distance`."""
+        x = np.asarray(x, dtype=np.float64)
+        return x[..., :2] if self.metric == "position" else x
 
     def describe_control(self, index: int) -> str:
         """A readable name of control ``index``: ``"speed 2 heading 90°"``."""
