@@ -1,0 +1,199 @@
+"""Compiled (numba) helpers of the search: the scan of one RVI layer (the cheap part of
+Algorithm 1, lines 8–11), its neighbour lists, and batched ``log det`` of covariances.
+
+Nodes are visited in increasing cost order. For a node ``r`` the scan looks at the nodes
+kept so far that δ-cross it. With none, ``r`` is kept. Otherwise it tries, for each such
+node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with
+``τ = tol · max(max diag(Σ_r + εI), max diag(Σ_j))``: success proves
+``λ_min(Σ_r + εI − Σ_j) > −τ``, i.e. ``Σ_r`` is ε-algebraically redundant with ``α = e_j``
+(Definition 2) by the single-dominance step of
+:func:`~infoacq.planning.redundancy.is_algebraically_redundant` — whose threshold uses the
+largest diagonal entry over the *whole* set, so it accepts at least what this pairwise test
+accepts. When no pair dominates, the scan stops and returns ``r``: the caller decides that
+node with the exact test (which may still find dominance, a convex combination, or prove
+non-redundancy) and resumes the scan. So every decision is the exact test's decision; this
+kernel only avoids a Python call (and an eigen-decomposition) per easy node.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from .._validate import FloatArray
+
+_TINY = float(np.finfo(np.float64).tiny)
+
+
+@njit(cache=True, nogil=True)
+def _cholesky_succeeds(D: Any, n: int) -> bool:  # pragma: no cover - compiled
+    """In-place Cholesky of the lower triangle of ``D``; whether every pivot is > 0."""
+    for j in range(n):
+        d = D[j, j]
+        for k in range(j):
+            d -= D[j, k] * D[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        D[j, j] = d
+        for i in range(j + 1, n):
+            acc = D[i, j]
+            for k in range(j):
+                acc -= D[i, k] * D[j, k]
+            D[i, j] = acc / d
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _scan_kernel(
+    Sigma: Any,
+    bounds: Any,
+    earlier: Any,
+    kept: Any,
+    partner: Any,
+    start: int,
+    eps: float,
+    tol: float,
+    tiny: float,
+) -> int:  # pragma: no cover - compiled
+    L = Sigma.shape[0]
+    n = Sigma.shape[1]
+    D = np.empty((n, n))
+    for r in range(start, L):
+        has_neighbour = False
+        dominated = False
+        for t in range(bounds[r], bounds[r + 1]):
+            j = earlier[t]
+            if kept[j] == 0:
+                continue
+            has_neighbour = True
+            s = tiny
+            for i in range(n):
+                a = Sigma[r, i, i] + eps
+                if a > s:
+                    s = a
+                b = Sigma[j, i, i]
+                if b > s:
+                    s = b
+            tau = tol * s
+            for i in range(n):
+                for c in range(i + 1):
+                    D[i, c] = Sigma[r, i, c] - Sigma[j, i, c]
+                D[i, i] += eps + tau
+            if _cholesky_succeeds(D, n):
+                dominated = True
+                partner[r] = j
+                break
+        if not has_neighbour:
+            kept[r] = 1
+        elif dominated:
+            kept[r] = 0
+        else:
+            return r
+    return L
+
+
+@njit(cache=True, nogil=True)
+def _log_det_kernel(S: Any, out: Any) -> None:  # pragma: no cover - compiled
+    n = S.shape[1]
+    D = np.empty((n, n))
+    for b in range(S.shape[0]):
+        for i in range(n):
+            for c in range(i + 1):
+                D[i, c] = S[b, i, c]
+        if _cholesky_succeeds(D, n):
+            acc = 0.0
+            for i in range(n):
+                acc += math.log(D[i, i])
+            out[b] = 2.0 * acc
+        else:
+            out[b] = math.inf
+
+
+def log_det_spd(S: FloatArray) -> FloatArray:
+    """``log det S`` of symmetric positive definite ``(B, n, n)`` matrices by Cholesky
+    (``2 Σ log L_ii``); ``+inf`` where the factorisation fails (not positive definite)."""
+    S = np.ascontiguousarray(S, dtype=np.float64)
+    out = np.empty(S.shape[0])
+    _log_det_kernel(S, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _csr_kernel(pairs: Any, rank: Any, L: int) -> tuple[Any, Any]:  # pragma: no cover
+    P = pairs.shape[0]
+    bounds = np.zeros(L + 1, dtype=np.intp)
+    for t in range(P):
+        a = rank[pairs[t, 0]]
+        b = rank[pairs[t, 1]]
+        bounds[max(a, b) + 1] += 1
+    for r in range(L):
+        bounds[r + 1] += bounds[r]
+    fill = bounds[:-1].copy()
+    earlier = np.empty(P, dtype=np.intp)
+    for t in range(P):
+        a = rank[pairs[t, 0]]
+        b = rank[pairs[t, 1]]
+        hi = max(a, b)
+        earlier[fill[hi]] = min(a, b)
+        fill[hi] += 1
+    return bounds, earlier
+
+
+def earlier_neighbours(pairs: Any, rank: Any) -> tuple[Any, Any]:
+    """Compressed rows of earlier-ranked neighbours (a counting sort of the pairs).
+
+    Args:
+        pairs: ``(P, 2)`` intp index pairs of δ-crossing nodes.
+        rank: ``(L,)`` intp cost rank of every node.
+
+    Returns:
+        ``(bounds, earlier)``: the neighbours of rank ``r`` with lower rank are
+        ``earlier[bounds[r]:bounds[r + 1]]``.
+    """
+    pairs = np.ascontiguousarray(pairs, dtype=np.intp).reshape(-1, 2)
+    return _csr_kernel(pairs, np.ascontiguousarray(rank, dtype=np.intp), int(rank.shape[0]))
+
+
+def scan_layer(
+    Sigma: FloatArray,
+    bounds: Any,
+    earlier: Any,
+    kept: Any,
+    partner: Any,
+    start: int,
+    epsilon: float,
+    tol: float,
+) -> int:
+    """Decide nodes ``start, start+1, ...`` (cost order) until one needs the exact test.
+
+    Args:
+        Sigma: ``(L, n, n)`` covariances in cost order.
+        bounds: ``(L + 1,)`` intp; the earlier-ranked δ-crossing neighbours of node ``r`` are
+            ``earlier[bounds[r]:bounds[r + 1]]``.
+        earlier: ``(P,)`` intp neighbour ranks.
+        kept: ``(L,)`` uint8, updated in place (1 = kept); entries before ``start`` final.
+        partner: ``(L,)`` intp, set to the dominating neighbour of each node pruned here.
+        start: first node to decide.
+        epsilon: ``ε``.
+        tol: the redundancy test's relative tolerance.
+
+    Returns:
+        The first node that needs the exact test, or ``L`` if the layer is done.
+    """
+    return int(
+        _scan_kernel(
+            np.ascontiguousarray(Sigma),
+            bounds,
+            earlier,
+            kept,
+            partner,
+            int(start),
+            float(epsilon),
+            float(tol),
+            _TINY,
+        )
+    )

@@ -1,0 +1,129 @@
+"""Anytime Reduced Value Iteration (ARVI; Schlotfeldt, Thakur, Atanasov, Kumar & Pappas,
+"Anytime planning for decentralized multirobot active information gathering", IEEE RA-L 2018).
+
+RVI's pruning parameters trade optimality for speed (the suboptimality bound of Theorem 1
+grows with ``ε`` and ``δ``). ARVI starts with coarse pruning (large ``ε``, ``δ``), then reruns
+RVI with tighter parameters while its budget lasts, always holding the best plan found so
+far. Here the schedule is ``(ε₀ sʳ, δ₀ sʳ)`` for ``r = 0..levels-1`` (``s = shrink``, halving
+by default), finished by ``ε = δ = 0`` (exact, equal to exhaustive search) if the budget
+allows. The greedy plan is the incumbent before the first round, so a valid plan exists
+however small the budget. A round that would exceed the node budget, or runs past the time
+budget, is abandoned.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+from ..errors import ModelError
+from .greedy import greedy
+from .problem import Plan, PlanningProblem
+from .rvi import BudgetExhausted, SearchBudget, check_pruning_parameters, rvi_search
+from .tree import SearchCounter
+
+#: Default node budget of an anytime search (all rounds together).
+DEFAULT_NODE_BUDGET = 200_000
+
+
+def pruning_schedule(
+    epsilon: float, delta: float, shrink: float, levels: int
+) -> list[tuple[float, float]]:
+    """``[(ε sʳ, δ sʳ) for r < levels] + [(0, 0)]``: ARVI's coarse-to-fine parameters
+    (consecutive repeats removed, e.g. when ``ε = δ = 0`` from the start)."""
+    sched: list[tuple[float, float]] = []
+    for pair in [(epsilon * shrink**r, delta * shrink**r) for r in range(levels)] + [(0.0, 0.0)]:
+        if not sched or sched[-1] != pair:
+            sched.append(pair)
+    return sched
+
+
+def anytime(
+    problem: PlanningProblem,
+    *,
+    epsilon: float = 1.0,
+    delta: float = 4.0,
+    shrink: float = 0.5,
+    levels: int = 6,
+    node_budget: int | None = DEFAULT_NODE_BUDGET,
+    time_budget: float | None = None,
+    merge: bool = True,
+    tol: float = 1e-9,
+    on_improve: Callable[[Plan], None] | None = None,
+) -> Plan:
+    """Anytime RVI: rounds of RVI with shrinking ``(ε, δ)`` until a budget runs out.
+
+    Args:
+        problem: the planning problem.
+        epsilon: ``ε`` of the first (coarsest) round.
+        delta: ``δ`` of the first round.
+        shrink: factor in ``(0, 1)`` applied to ``ε`` and ``δ`` after each round.
+        levels: number of rounds before the final exact round (``ε = δ = 0``).
+        node_budget: nodes all rounds together may generate (``None``: unlimited); a round
+            is abandoned before it would exceed it.
+        time_budget: wall-time limit in seconds (``None``: unlimited), checked between
+            layers and during pruning.
+        merge: merge identical successors.
+        tol: relative tolerance of the redundancy test.
+        on_improve: called with each plan that improves on the incumbent.
+
+    Returns:
+        The best plan found, with ``method="anytime"``; its ``stats`` total all rounds
+        (including an abandoned one and the initial greedy plan), ``stats.rounds`` is the
+        number of RVI rounds completed and ``stats.epsilon``/``delta`` those of the last
+        completed round (NaN if none completed: the plan is then the greedy one).
+
+    Raises:
+        ModelError: on invalid parameters.
+    """
+    eps0, dlt0 = check_pruning_parameters(epsilon, delta)
+    if not math.isfinite(dlt0):
+        raise ModelError("anytime delta must be finite (it is shrunk each round); got inf")
+    try:
+        s = float(shrink)
+    except (TypeError, ValueError):
+        raise ModelError(f"shrink must be a number in (0, 1); got {shrink!r}") from None
+    if not 0.0 < s < 1.0:
+        raise ModelError(f"shrink must be in (0, 1); got {shrink!r}")
+    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 0:
+        raise ModelError(f"levels must be an integer >= 0; got {levels!r}")
+    nodes: float = math.inf
+    if node_budget is not None:
+        if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
+            raise ModelError(f"node_budget must be a positive integer or None; got {node_budget!r}")
+        nodes = float(node_budget)
+    start = time.perf_counter()
+    deadline = math.inf
+    if time_budget is not None:
+        t = float(time_budget)
+        if not (math.isfinite(t) and t > 0.0):
+            raise ModelError(f"time_budget must be a positive number of seconds or None; got {t}")
+        deadline = start + t
+
+    best = greedy(problem)
+    total = SearchCounter(start=start)
+    total.expanded = best.stats.nodes_expanded
+    total.pruned.update(best.stats.pruned)
+    budget = SearchBudget(nodes=nodes - best.stats.nodes_expanded, deadline=deadline)
+    if on_improve is not None:
+        on_improve(best)
+    rounds = 0
+    last = (math.nan, math.nan)
+    for eps, dlt in pruning_schedule(eps0, dlt0, s, levels):
+        counter = SearchCounter()
+        try:
+            plan = rvi_search(problem, eps, dlt, counter, merge=merge, tol=tol, budget=budget)
+        except BudgetExhausted:
+            total.add(counter)
+            break
+        total.add(counter)
+        rounds += 1
+        last = (eps, dlt)
+        if plan.cost < best.cost:
+            best = plan
+            if on_improve is not None:
+                on_improve(dataclasses.replace(plan, method="anytime"))
+    stats = total.stats(rounds=rounds, epsilon=last[0], delta=last[1])
+    return dataclasses.replace(best, stats=stats, method="anytime")

@@ -1,0 +1,73 @@
+"""Exhaustive search: forward value iteration over the whole tree, no pruning (exact optimum).
+
+Every node is expanded by every representative control for ``N`` layers (identical
+successors are merged, which never changes the optimum); the cheapest leaf is returned. The
+tree has up to ``Σ_{k=1}^{N} m_r^k`` nodes (``m_r`` representative controls), so the search
+refuses, before expanding anything, when that exceeds ``node_budget``.
+"""
+
+from __future__ import annotations
+
+from ..errors import ModelError, PlanningError
+from .problem import Plan, PlanningProblem
+from .tree import (
+    Layer,
+    SearchCounter,
+    backtrack,
+    best_successor,
+    expand,
+    merge_identical,
+    root_layer,
+)
+
+#: Default maximum number of nodes an exhaustive search may generate.
+DEFAULT_NODE_BUDGET = 2_000_000
+
+
+def tree_size(branching: int, horizon: int) -> int:
+    """``Σ_{k=1}^{N} b^k``: nodes of a full tree of branching ``b`` and depth ``N``."""
+    return sum(branching**k for k in range(1, horizon + 1))
+
+
+def exhaustive(
+    problem: PlanningProblem, *, node_budget: int = DEFAULT_NODE_BUDGET, merge: bool = True
+) -> Plan:
+    """The optimal plan of the problem's cost, by exhaustive forward value iteration.
+
+    Args:
+        problem: the planning problem.
+        node_budget: the most nodes the search may generate; checked against the full tree
+            size ``Σ_{k=1}^{N} m_r^k`` before expanding anything.
+        merge: merge identical successors (never changes the result; off for testing).
+
+    Returns:
+        A :class:`Plan` with ``method="exhaustive"``.
+
+    Raises:
+        PlanningError: if the tree exceeds ``node_budget``.
+        ModelError: if ``node_budget`` is not a positive integer.
+    """
+    if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
+        raise ModelError(f"node_budget must be a positive integer; got {node_budget!r}")
+    m = int(problem.representative_controls.shape[0])
+    needed = tree_size(m, problem.horizon)
+    if needed > node_budget:
+        raise PlanningError(
+            f"exhaustive search with horizon N={problem.horizon} and {m} distinct controls needs"
+            f" up to {needed:,} nodes but node_budget is {node_budget:,}; pass"
+            f" node_budget={needed} (memory grows with it), shorten the horizon, or use"
+            " method='rvi' / 'anytime'"
+        )
+    counter = SearchCounter()
+    layers: list[Layer] = [root_layer(problem)]
+    for k in range(1, problem.horizon):
+        succ = expand(problem, layers[-1], k, merge=False)
+        counter.expanded += len(succ)
+        if merge:
+            kept = merge_identical(succ)
+            counter.pruned["merged"] += len(succ) - len(kept)
+            succ = kept
+        layers.append(succ)
+    counter.expanded += len(layers[-1]) * m
+    leaf = best_successor(problem, layers[-1], problem.horizon)
+    return backtrack(problem, layers, leaf, method="exhaustive", stats=counter.stats())

@@ -1,0 +1,324 @@
+"""The planning problem (paper Section II-B) and the one result type shared by every planner.
+
+A :class:`PlanningProblem` bundles what the tree search needs: the robot, its start state
+``x0``, the target model, the sensor, the prior covariance ``Σ0``, the target mean ``y0`` at
+planning time, the horizon ``N``, the cost and the covariance map. Every planner returns a
+:class:`Plan`.
+
+Costs (``σ = (u_0, ..., u_{N-1})``, first measurement at ``k = 1``):
+
+* ``"state"`` (default): ``J(σ) = log det Σ_N`` — the reduced problem, eq. ``problem_reduce``,
+  which Algorithm 1 of the paper solves;
+* ``"state+input"``: ``J(σ) = log det Σ_N + log det Σᵈ_{N-1}`` — the full problem, eq.
+  ``problem1``, where ``Σᵈ_{N-1} = ρᵈ(Σ_{N-1})`` is the input covariance produced by the last
+  update.
+
+Sensor noise that depends on where the target is (``R(x, y)``, e.g. a range sensor) is
+evaluated at the *predicted target mean* ``y_k = A_{k-1} y_{k-1}`` (``y_0`` given), i.e. the
+mean propagated with the unknown input taken as zero: the planner cannot know ``d``, and the
+covariances (hence the plan) must not depend on measurement values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import FloatArray, as_float_array, check_covariance
+from ..errors import ModelError
+from ..estimation.maps import CovarianceMap, KalmanMap, UnknownInputMap
+from ..estimation.uif import unobservable_input_error
+from ..models.robot import MotionModel
+from ..models.sensor import SensorModel
+from ..models.target import LinearTarget
+
+IntArray = NDArray[np.intp]
+CostName = Literal["state", "state+input"]
+FilterName = Literal["uif", "kalman"]
+
+COSTS: tuple[str, ...] = ("state", "state+input")
+FILTERS: tuple[str, ...] = ("uif", "kalman")
+
+
+def _check_index(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ModelError(f"{name} must be an integer >= {minimum}; got {value!r}")
+    if int(value) < minimum:
+        raise ModelError(f"{name} must be an integer >= {minimum}; got {value!r}")
+    return int(value)
+
+
+def predicted_target_means(target: LinearTarget, y0: FloatArray, k0: int, N: int) -> FloatArray:
+    """``y_k = A_{k0+k-1} y_{k-1}`` for ``k = 0..N`` (unknown input taken as zero).
+
+    Returns:
+        ``(N + 1, n_y)``; row 0 is ``y0``.
+    """
+    out = np.empty((N + 1, y0.shape[0]))
+    out[0] = y0
+    for k in range(1, N + 1):
+        A, _, _ = target.matrices(k0 + k - 1)
+        out[k] = A @ out[k - 1]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PlanningProblem:
+    """An instance of eq. ``problem_reduce`` (``cost="state"``) or ``problem1``.
+
+    The tree search starts at ``(x0, Σ0)`` at time index ``k0``; layer ``k`` (``1..N``) holds
+    the nodes ``(x_k, Σ_k, Σᵈ_{k-1})`` with ``x_k = f(x_{k-1}, u_{k-1})`` and
+    ``(Σ_k, Σᵈ_{k-1}) = ρ(Σ_{k-1})`` evaluated with ``C`` and ``R(x_k, y_k)``, where ``y_k`` is
+    the target mean propagated by ``A`` with the unknown input taken as zero
+    (``y_k = A_{k0+k-1} y_{k-1}``) — sensor noise depending on the target's position is
+    planned against this predicted mean, not against the (unknown) true target.
+
+    Attributes:
+        robot: the sensing robot (finite control set ``U``).
+        x0: ``(n_x,)`` robot state at planning time.
+        target: the target model ``y' = A y + G d + w``.
+        sensor: the sensor model (``C`` and ``R(x, y)``).
+        Sigma0: ``(n_y, n_y)`` target covariance at planning time (positive definite).
+        y0: ``(n_y,)`` target mean at planning time (used only for ``R(x, y)``).
+        horizon: the planning horizon ``N >= 1``.
+        cost: ``"state"`` (``log det Σ_N``, eq. ``problem_reduce``, default) or
+            ``"state+input"`` (``log det Σ_N + log det Σᵈ_{N-1}``, eq. ``problem1``).
+        filter: ``"uif"`` (unknown-input filter, eq. ``neat_update``; default) or
+            ``"kalman"`` (the baseline that ignores ``d``; no input estimate, so only
+            ``cost="state"``).
+        k0: time index of planning time (matters for time-varying targets; the transition
+            ``k → k+1`` of the tree uses ``target.matrices(k0 + k)``).
+
+    Raises:
+        ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
+            an unknown cost or filter, ``"state+input"`` with the Kalman filter, a time-varying
+            target not defined over the horizon, or an unobservable input
+            (``rank(C G) < n_d`` with the unknown-input filter).
+    """
+
+    robot: MotionModel
+    x0: FloatArray
+    target: LinearTarget
+    sensor: SensorModel
+    Sigma0: FloatArray
+    y0: FloatArray
+    horizon: int
+    cost: CostName = "state"
+    filter: FilterName = "uif"
+    k0: int = 0
+    _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, MotionModel):
+            raise ModelError(
+                "problem.robot must implement the MotionModel protocol (controls, state_dim,"
+                " control_representatives, step, distance, position, metric_coordinates)"
+            )
+        for attr in ("n_y", "n_d", "matrices"):
+            if not hasattr(self.target, attr):
+                raise ModelError(
+                    f"problem.target must be a LinearTarget (it has no {attr!r}); got"
+                    f" {type(self.target).__name__}"
+                )
+        if not isinstance(self.sensor, SensorModel):
+            raise ModelError("problem.sensor must implement SensorModel (n_z, C, noise_covariance)")
+        n_x = int(self.robot.state_dim)
+        n_y = int(self.target.n_y)
+        x0 = as_float_array("problem.x0", self.x0, ndim=1)
+        if x0.shape != (n_x,):
+            raise ModelError(f"problem.x0 must have shape ({n_x},) (robot state); got {x0.shape}")
+        y0 = as_float_array("problem.y0", self.y0, ndim=1)
+        if y0.shape != (n_y,):
+            raise ModelError(f"problem.y0 must have shape ({n_y},) (target mean); got {y0.shape}")
+        Sigma0 = check_covariance("problem.Sigma0", self.Sigma0, n=n_y)
+        C = np.asarray(self.sensor.C)
+        if C.ndim != 2 or C.shape[1] != n_y:
+            raise ModelError(
+                f"sensor.C must have shape (n_z, {n_y}) to observe this target; got {C.shape}"
+            )
+        N = _check_index("problem.horizon", self.horizon, 1)
+        k0 = _check_index("problem.k0", self.k0, 0)
+        if self.cost not in COSTS:
+            raise ModelError(f"problem.cost must be one of {COSTS}; got {self.cost!r}")
+        if self.filter not in FILTERS:
+            raise ModelError(f"problem.filter must be one of {FILTERS}; got {self.filter!r}")
+        if self.cost == "state+input" and self.filter == "kalman":
+            raise ModelError(
+                "cost 'state+input' needs the unknown-input estimate, which the Kalman filter"
+                " does not produce; use filter='uif' or cost='state'"
+            )
+        for name, value in (("x0", x0), ("y0", y0), ("Sigma0", Sigma0)):
+            value = value.copy()
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "horizon", N)
+        object.__setattr__(self, "k0", k0)
+
+        means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
+        if self.filter == "uif":
+            n_d = int(self.target.n_d)
+            for k in range(N):
+                _, G, _ = self.target.matrices(k0 + k)
+                if n_d > C.shape[0] or np.linalg.matrix_rank(C @ G) < n_d:
+                    raise unobservable_input_error(C.shape[0], n_d)
+        means.setflags(write=False)
+        reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
+        reps.setflags(write=False)
+        cmap: CovarianceMap = (
+            UnknownInputMap(self.target) if self.filter == "uif" else KalmanMap(self.target)
+        )
+        self._derived.update(means=means, reps=reps, map=cmap)
+
+    @property
+    def n_y(self) -> int:
+        """Target state dimension."""
+        return int(self.target.n_y)
+
+    @property
+    def n_d(self) -> int:
+        """Unknown-input dimension."""
+        return int(self.target.n_d)
+
+    @property
+    def target_means(self) -> FloatArray:
+        """``(N + 1, n_y)`` predicted target means ``y_0..y_N`` (``d`` taken as zero)."""
+        return self._derived["means"]
+
+    @property
+    def representative_controls(self) -> IntArray:
+        """Sorted indices into ``U`` of one control per class of identical successors."""
+        return self._derived["reps"]
+
+    @property
+    def covariance_map(self) -> CovarianceMap:
+        """The map ``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` of the chosen filter."""
+        return self._derived["map"]
+
+    @property
+    def uses_input_cost(self) -> bool:
+        """Whether the cost includes ``log det Σᵈ_{N-1}`` (eq. ``problem1``)."""
+        return self.cost == "state+input"
+
+    def with_start(self, x0: Any, Sigma0: Any, y0: Any, k0: int) -> PlanningProblem:
+        """The same problem re-posed from a new start (used by receding-horizon control)."""
+        return PlanningProblem(
+            robot=self.robot,
+            x0=x0,
+            target=self.target,
+            sensor=self.sensor,
+            Sigma0=Sigma0,
+            y0=y0,
+            horizon=self.horizon,
+            cost=self.cost,
+            filter=self.filter,
+            k0=k0,
+        )
+
+
+@dataclass(frozen=True)
+class PlanStats:
+    """What a search did.
+
+    ``nodes_expanded == nodes_kept + sum(pruned.values())`` always holds.
+
+    Attributes:
+        nodes_expanded: successor nodes generated (one per parent and representative control),
+            over all layers (and all rounds, for anytime planning).
+        nodes_kept: generated nodes that were not discarded.
+        pruned: nodes discarded, by rule: ``"merged"`` (identical to a cheaper node),
+            ``"redundant"`` (ε-algebraically redundant w.r.t. δ-crossing kept nodes),
+            ``"greedy"`` (not the best successor of a greedy step).
+        redundancy_checks: redundancy tests run, keyed by the path that decided them
+            (:attr:`~infoacq.planning.redundancy.RedundancyDecision.method`); nodes that RVI's
+            compiled scan finds dominated by a single kept node count as ``"dominance"``, the
+            path of the exact test that would have decided them.
+        seconds: wall time of the search.
+        rounds: search rounds run to completion (anytime planning; 1 otherwise).
+        epsilon: the ε of the (last completed) pruning round; NaN if no pruning was used.
+        delta: the δ of the (last completed) pruning round; NaN if no pruning was used.
+    """
+
+    nodes_expanded: int
+    nodes_kept: int
+    pruned: Mapping[str, int]
+    redundancy_checks: Mapping[str, int]
+    seconds: float
+    rounds: int = 1
+    epsilon: float = math.nan
+    delta: float = math.nan
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """An open-loop plan ``σ = (u_0, ..., u_{N-1})`` and the trajectory it predicts.
+
+    Attributes:
+        controls: ``(N,)`` indices into the robot's control set ``U``.
+        control_values: ``(N, n_u)`` the controls themselves.
+        states: ``(N + 1, n_x)`` robot states ``x_0..x_N``.
+        covariances: ``(N + 1, n_y, n_y)`` target covariances ``Σ_0..Σ_N``.
+        input_covariances: ``(N, n_d, n_d)`` input covariances ``Σᵈ_0..Σᵈ_{N-1}`` (NaN with
+            the Kalman filter).
+        cost: the problem's cost of this plan (see :class:`PlanningProblem`).
+        stats: search statistics.
+        method: the planner that produced it.
+        lower_bound: a lower bound on the optimal cost, if known (NaN otherwise).
+    """
+
+    controls: IntArray
+    control_values: FloatArray
+    states: FloatArray
+    covariances: FloatArray
+    input_covariances: FloatArray
+    cost: float
+    stats: PlanStats
+    method: str
+    lower_bound: float = math.nan
+
+    @property
+    def horizon(self) -> int:
+        """``N``."""
+        return int(self.controls.shape[0])
+
+    @property
+    def gap_certificate(self) -> float:
+        """``cost − lower_bound``: how far from optimal this plan can be (NaN if no bound)."""
+        return float(self.cost - self.lower_bound)
+
+
+def _json_value(x: Any) -> Any:
+    """Nested lists of floats with NaN and infinities as ``None`` (strict JSON)."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 0:
+        v = float(arr)
+        return v if math.isfinite(v) else None
+    return [_json_value(a) for a in arr]
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """A JSON-ready dictionary of a plan (NaN and infinities become ``None``)."""
+    s = plan.stats
+    return {
+        "method": plan.method,
+        "controls": [int(u) for u in plan.controls],
+        "control_values": _json_value(plan.control_values),
+        "states": _json_value(plan.states),
+        "covariances": _json_value(plan.covariances),
+        "input_covariances": _json_value(plan.input_covariances),
+        "cost": _json_value(plan.cost),
+        "lower_bound": _json_value(plan.lower_bound),
+        "gap_certificate": _json_value(plan.gap_certificate),
+        "nodes_expanded": int(s.nodes_expanded),
+        "nodes_kept": int(s.nodes_kept),
+        "pruned": {k: int(v) for k, v in s.pruned.items()},
+        "redundancy_checks": {k: int(v) for k, v in s.redundancy_checks.items()},
+        "seconds": float(s.seconds),
+        "rounds": int(s.rounds),
+        "epsilon": _json_value(s.epsilon),
+        "delta": _json_value(s.delta),
+    }

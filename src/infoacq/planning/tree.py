@@ -1,0 +1,292 @@
+"""The node-expansion engine shared by every planner (paper Algorithm 1, lines 3–5).
+
+A :class:`Layer` holds the nodes ``(x_k, Σ_k, Σᵈ_{k-1})`` of one depth of the search tree as
+arrays. :func:`expand` applies every *representative* control (one per class of controls
+with identical successors, :attr:`MotionModel.control_representatives`) to every node of a
+layer with a single batched call of the covariance map (one call per :data:`CHUNK`
+successors for very large layers), evaluating ``C`` and ``R`` at every successor robot state
+and the predicted target mean ``y_k``, then merges successors that are
+identical (same robot state and same ``Σ``, compared exactly), keeping the cheapest. Merging
+never changes the optimal cost: identical nodes have identical futures. :func:`backtrack`
+turns a leaf into a :class:`~infoacq.planning.problem.Plan`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import FloatArray
+from ..errors import ModelError
+from ._scan import log_det_spd
+from .problem import IntArray, Plan, PlanningProblem, PlanStats
+
+#: Successors computed per covariance-map call (bounds memory; large enough for the kernel).
+CHUNK = 1 << 15
+
+
+@dataclass(frozen=True, eq=False)
+class Layer:
+    """The nodes of one depth of the search tree, as arrays (``L`` nodes).
+
+    Attributes:
+        states: ``(L, n_x)`` robot states ``x_k``.
+        Sigma: ``(L, n_y, n_y)`` target covariances ``Σ_k``.
+        Sigma_input: ``(L, n_d, n_d)`` input covariances ``Σᵈ_{k-1}`` (NaN at the root and
+            with the Kalman filter).
+        parent: ``(L,)`` index of each node's parent in the previous layer (-1 at the root).
+        control: ``(L,)`` index into ``U`` of the control that led here (-1 at the root).
+        cost: ``(L,)`` cost of the node as a leaf (the problem's cost with ``N = k``).
+    """
+
+    states: FloatArray
+    Sigma: FloatArray
+    Sigma_input: FloatArray
+    parent: IntArray
+    control: IntArray
+    cost: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.cost.shape[0])
+
+    def take(self, index: IntArray | Sequence[int]) -> Layer:
+        """The sub-layer of nodes ``index`` (parents and controls unchanged)."""
+        idx = np.asarray(index, dtype=np.intp)
+        return Layer(
+            self.states[idx],
+            self.Sigma[idx],
+            self.Sigma_input[idx],
+            self.parent[idx],
+            self.control[idx],
+            self.cost[idx],
+        )
+
+
+def concatenate_layers(layers: Sequence[Layer]) -> Layer:
+    """Stack layers that share the same previous layer."""
+    if len(layers) == 1:
+        return layers[0]
+    return Layer(
+        np.concatenate([la.states for la in layers]),
+        np.concatenate([la.Sigma for la in layers]),
+        np.concatenate([la.Sigma_input for la in layers]),
+        np.concatenate([la.parent for la in layers]),
+        np.concatenate([la.control for la in layers]),
+        np.concatenate([la.cost for la in layers]),
+    )
+
+
+def log_det(S: FloatArray) -> FloatArray:
+    """``log det S`` of covariances ``(L, n, n)`` by Cholesky (``+inf`` where ``S`` is not
+    positive definite)."""
+    S = np.asarray(S, dtype=np.float64)
+    return log_det_spd(S.reshape(-1, *S.shape[-2:])).reshape(S.shape[:-2])
+
+
+def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
+    """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
+    ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``)."""
+    cost = log_det(Sigma)
+    if problem.uses_input_cost:
+        cost = cost + log_det(Sigma_input)
+    return cost
+
+
+def root_layer(problem: PlanningProblem) -> Layer:
+    """Layer 0: the single node ``(x0, Σ0)``."""
+    n_d = problem.n_d
+    Sigma = problem.Sigma0[None].copy()
+    return Layer(
+        states=problem.x0[None].copy(),
+        Sigma=Sigma,
+        Sigma_input=np.full((1, n_d, n_d), np.nan),
+        parent=np.full(1, -1, dtype=np.intp),
+        control=np.full(1, -1, dtype=np.intp),
+        cost=log_det(Sigma),
+    )
+
+
+def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
+    """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
+    representative control, in one batched covariance-map call."""
+    reps = problem.representative_controls
+    m = reps.shape[0]
+    L = hi - lo
+    n_x = layer.states.shape[1]
+    states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
+    R = problem.sensor.noise_covariance(states, problem.target_means[k])
+    Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
+    Sigma, Sigma_input = problem.covariance_map(Sigma_prev, problem.sensor.C, R, problem.k0 + k - 1)
+    return Layer(
+        states=states,
+        Sigma=Sigma,
+        Sigma_input=Sigma_input,
+        parent=np.repeat(np.arange(lo, hi, dtype=np.intp), m),
+        control=np.tile(reps, L),
+        cost=node_cost(problem, Sigma, Sigma_input),
+    )
+
+
+def _chunks(problem: PlanningProblem, layer: Layer) -> list[tuple[int, int]]:
+    step = max(1, CHUNK // problem.representative_controls.shape[0])
+    return [(lo, min(lo + step, len(layer))) for lo in range(0, len(layer), step)]
+
+
+def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True) -> Layer:
+    """Expand every node of ``layer`` (depth ``k - 1``) by every representative control.
+
+    Algorithm 1, lines 3–5: ``S_k ← {(f(x, u), ρ_u(Σ), ρᵈ_u(Σ))}``. Successors are computed
+    with batched covariance-map calls (``C`` and ``R(x_k, y_k)`` at every successor state and
+    the predicted target mean), at most :data:`CHUNK` successors per call.
+
+    Args:
+        problem: the planning problem.
+        layer: the nodes at depth ``k - 1``.
+        k: the depth of the successors, ``1..N``.
+        merge: merge identical successors (same robot state and ``Σ``, exactly), keeping the
+            cheapest; this never changes the optimal cost.
+
+    Returns:
+        The successors, ``len(layer) · m_r`` of them minus those merged, in generation order.
+    """
+    parts = [_successors(problem, layer, k, lo, hi) for lo, hi in _chunks(problem, layer)]
+    out = concatenate_layers(parts)
+    return merge_identical(out) if merge else out
+
+
+def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
+    """The cheapest successor of ``layer`` (first in generation order among ties).
+
+    Equivalent to ``expand(problem, layer, k, merge=False)`` followed by an argmin, but keeps
+    only one chunk of successors in memory (used for the last layer of a search).
+    """
+    best: Layer | None = None
+    for lo, hi in _chunks(problem, layer):
+        succ = _successors(problem, layer, k, lo, hi)
+        i = int(np.argmin(succ.cost))
+        if best is None or succ.cost[i] < best.cost[0]:
+            best = succ.take([i])
+    assert best is not None
+    return best
+
+
+def merge_identical(layer: Layer) -> Layer:
+    """Drop nodes identical to a cheaper node (same robot state and ``Σ``, exact equality).
+
+    Identical nodes have identical subtrees, so keeping the cheapest never changes the
+    optimal cost (the cost depends on ``Σᵈ`` only at the last layer, where ties in ``(x, Σ)``
+    keep the cheaper node). Nodes are grouped by a fingerprint (a fixed linear combination of
+    their entries, computed element-wise so that equal rows give equal fingerprints) and
+    compared exactly within a group; a fingerprint collision of different nodes only means
+    they are not merged. Returns the kept nodes in their original order.
+    """
+    L = len(layer)
+    if L < 2:
+        return layer
+    feats = np.concatenate([layer.states, layer.Sigma.reshape(L, -1)], axis=1)
+    weights = _fingerprint_weights(feats.shape[1])
+    fp = feats[:, 0] * weights[0]
+    for j in range(1, feats.shape[1]):
+        fp = fp + feats[:, j] * weights[j]
+    order = np.lexsort((np.arange(L), layer.cost, fp))
+    sf = feats[order]
+    dup = np.zeros(L, dtype=bool)
+    dup[1:] = np.all(sf[1:] == sf[:-1], axis=1)
+    if not dup.any():
+        return layer
+    return layer.take(np.sort(order[~dup]))
+
+
+_WEIGHTS: dict[int, FloatArray] = {}
+
+
+def _fingerprint_weights(f: int) -> FloatArray:
+    w = _WEIGHTS.get(f)
+    if w is None:
+        # Fixed weights (any values without exact cancellations will do).
+        rng = np.random.default_rng(20210913 + f)
+        w = rng.uniform(0.5, 1.5, f) * np.where(np.arange(f) % 2 == 0, 1.0, -1.0)
+        _WEIGHTS[f] = w
+    return w
+
+
+def backtrack(
+    problem: PlanningProblem,
+    layers: Sequence[Layer],
+    leaf: Layer,
+    *,
+    method: str,
+    stats: PlanStats,
+) -> Plan:
+    """Follow parents from a leaf (a one-node layer at depth ``N``) to the root.
+
+    Args:
+        problem: the planning problem.
+        layers: layers ``0..N-1`` of the search (``layers[k]`` at depth ``k``); ``leaf.parent``
+            indexes ``layers[N - 1]``.
+        leaf: the chosen leaf.
+        method: the planner's name.
+        stats: the search statistics.
+    """
+    N = problem.horizon
+    if len(layers) != N or len(leaf) != 1:
+        raise ModelError(
+            f"backtrack needs layers 0..N-1 ({N} of them) and a one-node leaf; got"
+            f" {len(layers)} layers and a leaf of {len(leaf)} nodes"
+        )
+    nodes = [(leaf, 0)]
+    idx = int(leaf.parent[0])
+    for k in range(N - 1, 0, -1):
+        nodes.append((layers[k], idx))
+        idx = int(layers[k].parent[idx])
+    nodes.append((layers[0], 0))
+    nodes.reverse()
+    controls = np.array([la.control[i] for la, i in nodes[1:]], dtype=np.intp)
+    controls.setflags(write=False)
+    return Plan(
+        controls=controls,
+        control_values=np.asarray(problem.robot.controls)[controls],
+        states=np.stack([la.states[i] for la, i in nodes]),
+        covariances=np.stack([la.Sigma[i] for la, i in nodes]),
+        input_covariances=np.stack([la.Sigma_input[i] for la, i in nodes[1:]]),
+        cost=float(leaf.cost[0]),
+        stats=stats,
+        method=method,
+    )
+
+
+@dataclass
+class SearchCounter:
+    """Mutable tallies of a running search, turned into :class:`PlanStats` at the end."""
+
+    expanded: int = 0
+    pruned: Counter[str] = field(default_factory=Counter)
+    checks: Counter[str] = field(default_factory=Counter)
+    start: float = field(default_factory=time.perf_counter)
+
+    def add(self, other: SearchCounter) -> None:
+        """Add another search's tallies (not its time)."""
+        self.expanded += other.expanded
+        self.pruned.update(other.pruned)
+        self.checks.update(other.checks)
+
+    def stats(
+        self, *, rounds: int = 1, epsilon: float = math.nan, delta: float = math.nan
+    ) -> PlanStats:
+        """The statistics so far; ``nodes_kept = expanded − Σ pruned``."""
+        pruned = {k: int(v) for k, v in sorted(self.pruned.items())}
+        return PlanStats(
+            nodes_expanded=int(self.expanded),
+            nodes_kept=int(self.expanded - sum(pruned.values())),
+            pruned=pruned,
+            redundancy_checks={k: int(v) for k, v in sorted(self.checks.items())},
+            seconds=time.perf_counter() - self.start,
+            rounds=rounds,
+            epsilon=epsilon,
+            delta=delta,
+        )
