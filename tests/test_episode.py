@@ -1,0 +1,308 @@
+"""The closed-loop episode: shapes, determinism, common random numbers across policies, and
+that the filter and the planner only ever see the filter's own belief."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import infoacq.sim.episode as episode_mod
+from infoacq.errors import ConfigError
+from infoacq.planning import plan as real_plan
+from infoacq.sim.episode import (
+    ARRAY_FIELDS,
+    EpisodeResult,
+    episode_world,
+    run_episode,
+    run_streams,
+)
+from infoacq.sim.scenario import Scenario, builtin_scenario, with_overrides
+
+STEPS = 8
+
+
+@pytest.fixture(scope="module")
+def small() -> Scenario:
+    # horizon 2 keeps every planner call cheap; a new target trajectory in every run.
+    return with_overrides(builtin_scenario("small"), steps=STEPS, horizon=2)
+
+
+@pytest.fixture(scope="module")
+def episodes(small: Scenario) -> dict[str, EpisodeResult]:
+    return {p: run_episode(small, p, 1) for p in small.policy_names}
+
+
+def _stationary_planner(problem: Any, method: str, **options: Any) -> Any:
+    """A planner that always plans 'stand still' (control 0 has speed 0)."""
+
+    class _Stats:
+        nodes_expanded = 0
+
+    class _Plan:
+        controls = np.zeros(problem.horizon, dtype=np.intp)
+        cost = float("nan")
+        stats = _Stats()
+
+    return _Plan()
+
+
+def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
+    T, n_x, n_y, n_d, n_z = STEPS, 4, 4, 2, 4
+    expected = {
+        "robot": (T + 1, n_x), "target": (T + 1, n_y), "estimate": (T + 1, n_y),
+        "input_true": (T, n_d), "input_estimate": (T, n_d), "Sigma": (T + 1, n_y, n_y),
+        "Sigma_input": (T, n_d, n_d), "logdet": (T + 1,), "planned_cost": (T,),
+        "plan_seconds": (T,), "nodes_expanded": (T,), "in_range": (T,), "controls": (T,),
+        "control_values": (T, 2), "measurements": (T, n_z),
+    }
+    assert set(expected) == set(ARRAY_FIELDS)
+    for name, e in episodes.items():
+        assert e.policy == name and e.run_index == 1 and e.steps == T
+        arrays = e.to_arrays()
+        for key, shape in expected.items():
+            assert arrays[key].shape == shape, (name, key)
+        assert e.in_range.dtype == bool
+        assert np.issubdtype(e.controls.dtype, np.integer)
+        assert np.issubdtype(e.nodes_expanded.dtype, np.integer)
+        assert (e.nodes_expanded > 0).all() and (e.plan_seconds > 0).all()
+        np.testing.assert_allclose(e.logdet, np.linalg.slogdet(e.Sigma)[1])
+        assert np.isfinite(e.planned_cost).all()
+    assert np.isfinite(episodes["rvi"].input_estimate).all()
+    assert np.isfinite(episodes["rvi"].Sigma_input).all()
+    assert np.isnan(episodes["rvi-kalman"].input_estimate).all()
+    assert np.isnan(episodes["rvi-kalman"].Sigma_input).all()
+
+
+def test_robot_follows_the_applied_controls(
+    small: Scenario, episodes: dict[str, EpisodeResult]
+) -> None:
+    robot = small.robot_model()
+    for e in episodes.values():
+        for k in range(STEPS):
+            np.testing.assert_array_equal(e.robot[k + 1], robot.step(e.robot[k])[e.controls[k]])
+            np.testing.assert_array_equal(e.control_values[k], robot.controls[e.controls[k]])
+
+
+def test_deterministic_given_seed_and_run(
+    small: Scenario, episodes: dict[str, EpisodeResult]
+) -> None:
+    again = run_episode(small, "rvi", 1)
+    first = episodes["rvi"].to_arrays()
+    for key, value in again.to_arrays().items():
+        if key != "plan_seconds":
+            np.testing.assert_array_equal(value, first[key], err_msg=key)
+    other = run_episode(small, "rvi", 2)
+    assert not np.array_equal(other.target, episodes["rvi"].target)
+    assert not np.array_equal(other.robot[0], episodes["rvi"].robot[0])
+    # Another study seed: another world.
+    reseeded = run_episode(with_overrides(small, seed=1), "rvi", 1)
+    assert not np.array_equal(reseeded.target, episodes["rvi"].target)
+
+
+def test_runs_do_not_depend_on_order(small: Scenario) -> None:
+    a = episode_world(small, 2)
+    episode_world(small, 0)
+    b = episode_world(small, 2)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    s0, s1 = run_streams(0, 0), run_streams(0, 1)
+    assert s0.start.random() != s1.start.random()
+    with pytest.raises(ConfigError, match=r"^run_index must be >= 0"):
+        run_streams(0, -1)
+
+
+def test_all_policies_see_the_same_world(
+    small: Scenario, episodes: dict[str, EpisodeResult]
+) -> None:
+    world = episode_world(small, 1)
+    sensor = small.sensor_model()
+    # A robot that stands still moves differently from the planned ones (otherwise this
+    # test would prove nothing): its world must be the same all the same.
+    still = run_episode(small, "rvi", 1, planner=_stationary_planner)
+    assert not np.array_equal(still.robot, episodes["rvi"].robot)
+    for e in [*episodes.values(), still]:
+        np.testing.assert_array_equal(e.target, world.target)
+        np.testing.assert_array_equal(e.input_true, world.inputs)
+        np.testing.assert_array_equal(e.robot[0], world.start)
+        np.testing.assert_array_equal(e.estimate[0], world.estimate0)
+        # Recover the standard normals from each policy's own measurements: z = C y + √r e.
+        r = sensor.variance(e.robot[1:], e.target[1:])
+        e_rec = (e.measurements - e.target[1:] @ sensor.C.T) / np.sqrt(r)[:, None]
+        np.testing.assert_allclose(e_rec, world.noise, rtol=1e-9, atol=1e-9)
+
+
+def test_true_target_obeys_its_model(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
+    # The process noise w_k = y_{k+1} - A y_k - G d_k is zero-mean with covariance Q; check
+    # the inputs enter exactly by comparing with the same world without inputs.
+    e = episodes["greedy"]
+    target = small.target_model()
+    no_inputs = with_overrides(small, **{"inputs.steps": [], "inputs.accelerations": None})
+    y_free = episode_world(no_inputs, 1).target
+    drift = np.zeros(4)
+    for k in range(STEPS):
+        w = e.target[k + 1] - target.A @ e.target[k] - target.G @ e.input_true[k]
+        w_free = y_free[k + 1] - target.A @ y_free[k]
+        np.testing.assert_allclose(w, w_free, atol=1e-12)
+        drift = target.A @ drift + target.G @ e.input_true[k]
+        np.testing.assert_allclose(e.target[k + 1] - y_free[k + 1], drift, atol=1e-12)
+    assert np.abs(e.input_true).sum() > 0
+
+
+def test_filter_uses_R_at_its_own_prediction(
+    small: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Spy on the filter steps: R must be R(x_{k+1}, A ŷ_k), never R at the truth."""
+    calls: list[dict[str, Any]] = []
+    real_uif, real_kf = episode_mod.uif_step, episode_mod.kalman_step
+
+    def spy_uif(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> Any:
+        calls.append({"y_hat": np.array(y_hat), "Sigma": np.array(Sigma), "R": np.array(R)})
+        return real_uif(y_hat, Sigma, z, A, G, C, Q, R)
+
+    def spy_kf(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) -> Any:
+        calls.append({"y_hat": np.array(y_hat), "Sigma": np.array(Sigma), "R": np.array(R)})
+        return real_kf(y_hat, Sigma, z, A, C, Q, R)
+
+    monkeypatch.setattr(episode_mod, "uif_step", spy_uif)
+    monkeypatch.setattr(episode_mod, "kalman_step", spy_kf)
+    sensor, A = small.sensor_model(), small.target_model().A
+    for policy in ("rvi", "rvi-kalman"):
+        calls.clear()
+        e = run_episode(small, policy, 1)
+        assert len(calls) == STEPS and e.in_range.all()
+        differs = 0
+        for k, call in enumerate(calls):
+            np.testing.assert_array_equal(call["y_hat"], e.estimate[k])
+            np.testing.assert_array_equal(call["Sigma"], e.Sigma[k])
+            R_own = sensor.noise_covariance(e.robot[k + 1], A @ e.estimate[k])
+            np.testing.assert_array_equal(call["R"], R_own)
+            R_truth = sensor.noise_covariance(e.robot[k + 1], e.target[k + 1])
+            differs += not np.allclose(call["R"], R_truth, rtol=1e-6)
+        assert differs == STEPS  # the estimate is never exactly the truth
+
+
+def test_planner_plans_against_the_belief(small: Scenario) -> None:
+    seen: list[Any] = []
+
+    def spy(problem: Any, method: str, **options: Any) -> Any:
+        seen.append((problem, method, options))
+        return real_plan(problem, method, **options)
+
+    e = run_episode(small, "rvi", 1, planner=spy)
+    pol = small.policy("rvi")
+    assert len(seen) == STEPS
+    for k, (problem, method, options) in enumerate(seen):
+        assert method == "rvi" and options == {"epsilon": pol.epsilon, "delta": pol.delta}
+        assert problem.k0 == k and problem.horizon == pol.horizon and problem.filter == "uif"
+        np.testing.assert_array_equal(problem.x0, e.robot[k])
+        np.testing.assert_array_equal(problem.y0, e.estimate[k])
+        np.testing.assert_array_equal(problem.Sigma0, e.Sigma[k])
+    greedy_seen: list[dict[str, Any]] = []
+
+    def spy_greedy(problem: Any, method: str, **options: Any) -> Any:
+        greedy_seen.append(options)
+        return real_plan(problem, method, **options)
+
+    run_episode(small, "greedy", 1, planner=spy_greedy)
+    assert greedy_seen == [{}] * STEPS
+
+
+def test_only_the_first_control_is_applied(small: Scenario) -> None:
+    def plan_two(problem: Any, method: str, **options: Any) -> Any:
+        result = _stationary_planner(problem, method)
+        result.controls = np.array([1] + [5] * (problem.horizon - 1))  # only 1 is applied
+        return result
+
+    e = run_episode(small, "greedy", 0, planner=plan_two)
+    assert (e.controls == 1).all()
+
+
+def test_missed_detections_are_reported_to_the_filter(
+    small: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A robot that never moves and a range so short that the target leaves it.
+    scen = with_overrides(
+        small, **{"sensor.max_range": 6.0, "robot.start": [[-3.0, 0.0]], "target.estimate": "truth"}
+    )
+    recorded: list[np.ndarray] = []
+    real_uif = episode_mod.uif_step
+
+    def spy(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> Any:
+        recorded.append(np.array(R))
+        return real_uif(y_hat, Sigma, z, A, G, C, Q, R)
+
+    monkeypatch.setattr(episode_mod, "uif_step", spy)
+    e = run_episode(scen, "rvi", 0, planner=_stationary_planner)
+    assert e.in_range.any() and not e.in_range.all()
+    sensor, A = scen.sensor_model(), scen.target_model().A
+    big = scen.sensor.out_of_range_variance
+    for k, R in enumerate(recorded):
+        if not e.in_range[k]:
+            np.testing.assert_array_equal(R, big * np.eye(4))
+        else:
+            pred = A @ e.estimate[k]
+            offset = pred[:2] - e.robot[k + 1, :2]
+            dist = np.linalg.norm(offset)
+            if dist > 6.0:  # detected, so in range: R at the prediction pulled into range
+                pred[:2] = e.robot[k + 1, :2] + offset * 6.0 * (1 - 1e-9) / dist
+            np.testing.assert_allclose(R, sensor.noise_covariance(e.robot[k + 1], pred))
+            assert R[0, 0] < big
+    # Without reports the filter uses R at its raw prediction.
+    recorded.clear()
+    blind = with_overrides(scen, **{"sensor.report_out_of_range": False})
+    f = run_episode(blind, "rvi", 0, planner=_stationary_planner)
+    for k, R in enumerate(recorded):
+        np.testing.assert_array_equal(
+            R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k])
+        )
+
+
+def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:
+    """Monte-Carlo check of the measurement model and the filters: with constant R (no
+    distance term, no clouds) both filters are exact, so the normalised estimation error
+    squared ε_k = eᵀ Σ⁻¹ e is χ²(4) at every step. Over 150 runs × 8 steps (1200 values,
+    dependent within a run) the mean of χ²(4) has std ≤ sqrt(8 / 150) = 0.23 even if the
+    8 steps of a run were fully dependent; |mean − 4| < 1 is a > 4σ bound."""
+    scen = with_overrides(
+        small, clouds=[], **{"sensor.r_slope": 0.0, "inputs.steps": [],
+                             "inputs.accelerations": None},
+    )
+    for policy in ("rvi", "rvi-kalman"):
+        nees = []
+        for run in range(150):
+            e = run_episode(scen, policy, run, planner=_stationary_planner)
+            err = e.estimate[1:] - e.target[1:]
+            nees.append(np.einsum("ki,kij,kj->k", err, np.linalg.inv(e.Sigma[1:]), err))
+        assert abs(np.mean(nees) - 4.0) < 1.0, policy
+
+
+def test_to_arrays_from_arrays_round_trip(episodes: dict[str, EpisodeResult]) -> None:
+    e = episodes["rvi"]
+    arrays = e.to_arrays()
+    assert set(arrays) == set(ARRAY_FIELDS)
+    back = EpisodeResult.from_arrays(arrays, policy=e.policy, run_index=e.run_index)
+    assert (back.policy, back.run_index) == (e.policy, e.run_index)
+    for key in ARRAY_FIELDS:
+        np.testing.assert_array_equal(getattr(back, key), getattr(e, key))
+        assert getattr(back, key).dtype == getattr(e, key).dtype
+    with_meta = dict(arrays, policy=np.array("rvi"), run_index=np.array(1))
+    again = EpisodeResult.from_arrays(with_meta)
+    assert (again.policy, again.run_index) == ("rvi", 1)
+    with pytest.raises(ConfigError, match=r"^episode arrays lack \['logdet'\]"):
+        EpisodeResult.from_arrays({k: v for k, v in arrays.items() if k != "logdet"}, "x", 0)
+    with pytest.raises(ConfigError, match=r"^from_arrays needs the policy name"):
+        EpisodeResult.from_arrays(arrays)
+
+
+def test_unknown_policy(small: Scenario) -> None:
+    with pytest.raises(ConfigError, match=r"^policies: no policy named 'astar'"):
+        run_episode(small, "astar", 0)
+
+
+def test_fixed_target_trajectory_across_runs(small: Scenario) -> None:
+    fixed = with_overrides(small, **{"target.noise_seed": 3})
+    a, b = episode_world(fixed, 0), episode_world(fixed, 1)
+    np.testing.assert_array_equal(a.target, b.target)
+    assert not np.array_equal(a.noise, b.noise) and not np.array_equal(a.start, b.start)
