@@ -208,8 +208,20 @@ class EquivalentSensor:
 
 
 def _unique_rows(X: FloatArray) -> FloatArray:
-    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified)."""
-    return np.unique(X + 0.0, axis=0)
+    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified), in lexicographic order.
+
+    A lexicographic sort over columns and a comparison of neighbours: much faster than
+    ``np.unique(axis=0)``, which sorts the rows as opaque byte strings.
+    """
+    X = np.asarray(X, dtype=np.float64) + 0.0
+    if X.shape[0] <= 1:
+        return X.copy()
+    order = np.lexsort(X.T[::-1])
+    S = X[order]
+    keep = np.empty(S.shape[0], dtype=bool)
+    keep[0] = True
+    np.any(S[1:] != S[:-1], axis=1, out=keep[1:])
+    return S[keep]
 
 
 def reachable_states(
