@@ -1,0 +1,205 @@
+"""Benchmark: the full reproduction of the paper's experiment (Section VI).
+
+Target: 150 runs × 51 steps of the policies greedy and rvi (the built-in ``paper``
+scenario), data and figures, in at most 60 s wall time on a 2-core machine with 2 workers,
+with peak memory below 1 GiB.
+
+Usage::
+
+    python benchmarks/bench_reproduce.py                 # the full study, once
+    python benchmarks/bench_reproduce.py --fraction 0.2  # 30 runs, extrapolated to 150
+    python benchmarks/bench_reproduce.py --repeats 3     # median of 3 studies
+
+Prints the wall time (study and figures), the time per episode (one policy on one run),
+and peak memory: the largest resident set of this process and of its waited-for children
+(``resource.getrusage``), and the largest totals over the whole process tree (this process,
+the fork server and every worker) of the resident set (Rss, sampled every 0.1 s) and of the
+proportional set (Pss, shared pages divided among their sharers, sampled every 1 s).
+
+With ``--fraction f < 1`` only ``ceil(f · runs)`` runs are computed and the wall time is
+extrapolated linearly in the number of runs (fixed costs such as starting the workers and
+drawing the figures are scaled too, so the extrapolation over-estimates); the output labels
+such figures "EXTRAPOLATED".
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import statistics
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from infoacq.plots import save_figures
+from infoacq.sim.montecarlo import run_study
+from infoacq.sim.scenario import Scenario, builtin_scenario, load_scenario, with_overrides
+
+
+def process_tree(root: int) -> list[int]:
+    """``root`` and all its descendants (Linux ``/proc/PID/task/TID/children``)."""
+    tree, todo = [], [root]
+    while todo:
+        pid = todo.pop()
+        tree.append(pid)
+        try:
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{tid}/children", encoding="ascii") as fh:
+                    todo.extend(int(c) for c in fh.read().split())
+        except OSError:
+            continue
+    return tree
+
+
+def rss_bytes(pid: int) -> int:
+    """Resident set of one process (``/proc/PID/statm``, cheap); 0 if it is gone."""
+    try:
+        with open(f"/proc/{pid}/statm", encoding="ascii") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
+def pss_bytes(pid: int) -> int:
+    """Proportional set of one process (``/proc/PID/smaps_rollup``, costly); 0 if gone."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Pss:"):
+                    return 1024 * int(line.split()[1])
+    except (OSError, IndexError, ValueError):
+        pass
+    return 0
+
+
+class TreeMemory:
+    """Samples the process tree's total Rss (every 0.1 s) and Pss (every 1 s) in a thread.
+
+    Rss counts pages shared between the workers (forked from one server) once per process;
+    Pss divides shared pages among the processes sharing them, so its sum is the tree's real
+    memory footprint. Pss is sampled less often because reading it walks the page tables.
+    """
+
+    def __init__(self, interval: float = 0.1, pss_every: int = 10) -> None:
+        self.peak_rss = 0
+        self.peak_pss = 0
+        self._interval = interval
+        self._pss_every = pss_every
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        tick = 0
+        while not self._stop.is_set():
+            tree = process_tree(os.getpid())
+            self.peak_rss = max(self.peak_rss, sum(rss_bytes(p) for p in tree))
+            if tick % self._pss_every == 0:
+                self.peak_pss = max(self.peak_pss, sum(pss_bytes(p) for p in tree))
+            tick += 1
+            self._stop.wait(self._interval)
+
+    def __enter__(self) -> TreeMemory:
+        if os.path.isdir("/proc"):
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+
+def paper_study(runs: int, steps: int, source: str | None = None) -> Scenario:
+    """The built-in paper scenario (or ``source``) with the policies greedy and rvi only."""
+    scenario = builtin_scenario("paper") if source is None else load_scenario(source)
+    policies = [p for p in scenario.to_dict()["policies"] if p["name"] in ("greedy", "rvi")]
+    return with_overrides(scenario, runs=runs, steps=steps, policies=policies)
+
+
+def one_study(scenario: Scenario, workers: int) -> tuple[float, float]:
+    """Run a fresh study and draw its figures; return (study seconds, figure seconds)."""
+    with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp:
+        t0 = time.perf_counter()
+        result = run_study(scenario, Path(tmp) / "study", workers=workers, progress=False)
+        t1 = time.perf_counter()
+        save_figures(result.dataset, Path(tmp) / "study" / "figures")
+        t2 = time.perf_counter()
+    return t1 - t0, t2 - t1
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=150)
+    parser.add_argument("--steps", type=int, default=51)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--fraction",
+        type=float,
+        default=1.0,
+        help="compute this fraction of the runs and extrapolate",
+    )
+    parser.add_argument("--repeats", type=int, default=1, help="studies to take the median of")
+    parser.add_argument("--scenario", help="a scenario file instead of the built-in paper one")
+    args = parser.parse_args()
+    if not 0 < args.fraction <= 1:
+        parser.error("--fraction must be in (0, 1]")
+
+    measured = max(1, math.ceil(args.fraction * args.runs))
+    scenario = paper_study(measured, args.steps, args.scenario)
+    n_policies = len(scenario.policy_names)
+    print(
+        f"{scenario.name} scenario: {measured} of {args.runs} runs x {args.steps} steps, policies"
+        f" {', '.join(scenario.policy_names)}, {args.workers} workers,"
+        f" {args.repeats} repeat(s); cores available: {len(os.sched_getaffinity(0))}"
+    )
+
+    study_times, figure_times = [], []
+    with TreeMemory() as memory:
+        for _ in range(args.repeats):
+            study, figures = one_study(scenario, args.workers)
+            study_times.append(study)
+            figure_times.append(figures)
+    self_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    child_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+
+    study = statistics.median(study_times)
+    figures = statistics.median(figure_times)
+    scale = args.runs / measured
+    label = "" if measured == args.runs else f"  [EXTRAPOLATED x{scale:.2f} from {measured} runs]"
+    episodes = measured * n_policies
+    print(
+        f"study wall time (median)       {study:8.2f} s  (all: "
+        f"{', '.join(f'{t:.2f}' for t in study_times)})"
+    )
+    print(f"figures wall time (median)     {figures:8.2f} s")
+    print(
+        f"time per episode (wall)        {1e3 * study / episodes:8.1f} ms"
+        f"  ({episodes} episodes = runs x policies, {args.workers} workers)"
+    )
+    print(
+        f"worker time per episode       {1e3 * study * args.workers / episodes:8.1f} ms"
+        "  (wall x workers / episodes)"
+    )
+    print(
+        f"full reproduction wall time    {scale * study + figures:8.2f} s  (target <= 60 s){label}"
+    )
+    print(f"peak RSS, this process         {self_rss / 2**20:8.1f} MiB")
+    print(f"peak RSS, largest child        {child_rss / 2**20:8.1f} MiB (waited-for children)")
+    if memory.peak_rss:
+        print(
+            f"peak RSS, whole process tree   {memory.peak_rss / 2**20:8.1f} MiB"
+            "  (sum over processes; shared pages counted in each)"
+        )
+        print(
+            f"peak PSS, whole process tree   {memory.peak_pss / 2**20:8.1f} MiB"
+            "  (real footprint; target < 1024 MiB)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

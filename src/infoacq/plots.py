@@ -1,0 +1,357 @@
+"""Figures of a Monte-Carlo study, after the paper's Figure 1 (Section VI).
+
+(a) an example trajectory of each policy (target path, robot paths, clouds shaded grey,
+initial robot positions marked by triangles); (b) the trajectory cost ``log det Σ_k`` over
+time, mean over runs with a quantile band; (c) target position and velocity RMSE over time;
+(d) unknown-input RMSE over time. :func:`save_figures` writes the combined figure and each
+panel on its own, as PNG and PDF.
+
+Figures are drawn on :class:`matplotlib.figure.Figure` objects (Agg rendering), never through
+``pyplot``, so nothing here touches global matplotlib state or needs a display.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.legend_handler import HandlerTuple
+from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.ticker import MaxNLocator
+
+from .errors import ConfigError
+from .sim.metrics import StudyMetrics, compute_metrics
+
+__all__ = [
+    "FIGURES",
+    "figure_combined",
+    "plot_cost",
+    "plot_input_rmse",
+    "plot_state_rmse",
+    "plot_trajectory",
+    "policy_color",
+    "policy_style",
+    "save_figures",
+]
+
+FIGURES = ("figure1", "trajectory", "cost", "state_rmse", "input_rmse")
+"""Names of the figures written by :func:`save_figures`."""
+
+_COLORS = {
+    "rvi": "#1f77b4",
+    "greedy": "#d62728",
+    "rvi-kalman": "#ff7f0e",
+    "exhaustive": "#2ca02c",
+    "anytime": "#9467bd",
+}
+_CYCLE = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+_LABELS = {
+    "rvi": "RVI",
+    "greedy": "Greedy",
+    "exhaustive": "Exhaustive",
+    "anytime": "Anytime RVI",
+    "rvi-kalman": "RVI, Kalman filter",
+}
+
+
+def policy_color(policy: str, index: int = 0) -> str:
+    """A fixed colour per known policy (RVI blue, greedy red), else from a cycle."""
+    return _COLORS.get(policy, _CYCLE[index % len(_CYCLE)])
+
+
+_STYLES = {"rvi": "-", "greedy": "--"}
+_STYLE_CYCLE = ("-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1, 1, 1, 1, 1)))
+
+
+def policy_style(policy: str, index: int = 0) -> Any:
+    """A fixed line style per known policy (RVI solid, greedy dashed), else from a cycle, so
+    that overlapping curves and paths stay distinguishable."""
+    return _STYLES.get(policy, _STYLE_CYCLE[index % len(_STYLE_CYCLE)])
+
+
+def _zorder(policy: str, index: int, base: float = 2.0) -> float:
+    # Broken lines above solid ones, so that identical curves of two policies both show.
+    return base + 0.1 * (policy_style(policy, index) != "-")
+
+
+def _label(policy: str) -> str:
+    return _LABELS.get(policy, policy)
+
+
+def _regions(ds: xr.Dataset) -> list[dict[str, Any]]:
+    text = ds.attrs.get("regions_json", "[]")
+    try:
+        regions = json.loads(text)
+    except (TypeError, json.JSONDecodeError):
+        return []
+    return [r for r in regions if isinstance(r, dict)]
+
+
+def _draw_regions(ax: Axes, regions: Sequence[dict[str, Any]]) -> bool:
+    drawn = False
+    for i, r in enumerate(regions):
+        label = "cloud" if i == 0 else None
+        style: dict[str, Any] = {"facecolor": "0.8", "edgecolor": "0.6", "zorder": 0}
+        if r.get("shape") == "rectangle":
+            lo, hi = np.asarray(r["lower"], float), np.asarray(r["upper"], float)
+            ax.add_patch(Rectangle(tuple(lo), *(hi - lo), label=label, **style))
+            drawn = True
+        elif r.get("shape") == "disc":
+            ax.add_patch(Circle(tuple(r["center"]), float(r["radius"]), label=label, **style))
+            drawn = True
+    return drawn
+
+
+def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
+    """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds.
+
+    The legend goes to the right of the axes, so that it never hides a path.
+    """
+    if not 0 <= run < ds.sizes["run"]:
+        raise ConfigError(f"run {run} is not in the study; pick 0..{ds.sizes['run'] - 1}")
+    regions = _regions(ds)
+    _draw_regions(ax, regions)
+    policies = [str(p) for p in ds["policy"].values]
+    target = np.asarray(ds["target"].isel(run=run, policy=0).values)[:, :2]
+    ax.plot(target[:, 0], target[:, 1], color="black", lw=1.6, label="target", zorder=3)
+    ax.plot(
+        *target[0],
+        marker="o",
+        color="black",
+        ms=6,
+        zorder=4,
+        linestyle="none",
+        label="target start",
+    )
+    if "input_true" in ds:
+        d = np.asarray(ds["input_true"].isel(run=run, policy=0).values)
+        jumps = np.flatnonzero(np.linalg.norm(d, axis=-1) > 0)
+        jumps = jumps[jumps + 1 < target.shape[0]]
+        if jumps.size:
+            ax.plot(
+                target[jumps + 1, 0],
+                target[jumps + 1, 1],
+                "x",
+                color="black",
+                ms=7,
+                mew=1.5,
+                zorder=4,
+                linestyle="none",
+                label="manoeuvre",
+            )
+    for i, policy in enumerate(policies):
+        robot = np.asarray(ds["robot"].isel(run=run, policy=i).values)[:, :2]
+        color = policy_color(policy, i)
+        ax.plot(
+            robot[:, 0],
+            robot[:, 1],
+            color=color,
+            lw=1.4,
+            ls=policy_style(policy, i),
+            label=f"robot ({_label(policy)})",
+            zorder=_zorder(policy, i),
+        )
+        ax.plot(*robot[0], marker="^", color=color, ms=10, mec="black", zorder=5, linestyle="none")
+    ax.plot(
+        [], [], marker="^", color="0.5", mec="black", ms=8, linestyle="none", label="robot start"
+    )
+    ax.set_xlabel("x position [m]")
+    ax.set_ylabel("y position [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8)
+
+
+def _policies(m: StudyMetrics) -> list[tuple[int, str, str]]:
+    return [(i, p, policy_color(p, i)) for i, p in enumerate(m.policies)]
+
+
+def _rmse_scale(ax: Axes, curves: Any) -> None:
+    """Linear from 0, or logarithmic when the curves span more than two decades (a lost
+    target's RMSE would otherwise flatten every other curve to zero)."""
+    values = np.asarray(curves, dtype=np.float64)
+    positive = values[np.isfinite(values) & (values > 0)]
+    if positive.size and positive.max() > 100.0 * positive.min():
+        ax.set_yscale("log")
+    else:
+        ax.set_ylim(bottom=0)
+
+
+def _time_axis(ax: Axes) -> None:
+    ax.set_xlabel("time step k")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.grid(True, alpha=0.3)
+
+
+def plot_cost(ax: Axes, m: StudyMetrics) -> None:
+    """Panel (b): ``log det Σ_k`` over time, mean over runs with the quantile band."""
+    steps = m.steps
+    lo, hi = m.quantiles
+    handles: list[Any] = []
+    labels = []
+    for i, policy, color in _policies(m):
+        (line,) = ax.plot(
+            steps,
+            m.cost_mean[i],
+            color=color,
+            lw=1.6,
+            ls=policy_style(policy, i),
+            zorder=_zorder(policy, i),
+        )
+        ax.fill_between(steps, m.cost_lower[i], m.cost_upper[i], color=color, alpha=0.2, lw=0)
+        handles.append((Patch(facecolor=color, alpha=0.2), line))
+        labels.append(f"{_label(policy)}: mean, {lo:.0%}–{hi:.0%} of runs")
+    ax.set_ylabel(r"cost $\log\det\Sigma_k$")
+    _time_axis(ax)
+    ax.legend(
+        handles,
+        labels,
+        handler_map={tuple: HandlerTuple(ndivide=1)},
+        loc="upper left",
+        fontsize=8,
+        framealpha=0.85,
+    )
+
+
+def plot_state_rmse(ax_position: Axes, ax_velocity: Axes, m: StudyMetrics) -> None:
+    """Panel (c): target position RMSE [m] and velocity RMSE [m/s] over time."""
+    steps = m.steps
+    for i, policy, color in _policies(m):
+        style = {
+            "color": color,
+            "lw": 1.6,
+            "ls": policy_style(policy, i),
+            "label": _label(policy),
+            "zorder": _zorder(policy, i),
+        }
+        ax_position.plot(steps, m.position_rmse[i], **style)
+        ax_velocity.plot(steps, m.velocity_rmse[i], **style)
+    ax_position.set_ylabel("position RMSE [m]")
+    ax_velocity.set_ylabel("velocity RMSE [m/s]")
+    for ax, curves in ((ax_position, m.position_rmse), (ax_velocity, m.velocity_rmse)):
+        _time_axis(ax)
+        _rmse_scale(ax, curves)
+    ax_position.set_xlabel("")
+    ax_position.legend(loc="best", fontsize=8, framealpha=0.85)
+
+
+def plot_input_rmse(ax: Axes, m: StudyMetrics) -> None:
+    """Panel (d): RMSE of the unknown-input estimate over time."""
+    stages = np.arange(m.input_rmse.shape[-1])
+    for i, policy, color in _policies(m):
+        estimated = bool(np.any(np.isfinite(m.input_rmse[i])))
+        ax.plot(
+            stages if estimated else [],
+            m.input_rmse[i] if estimated else [],
+            color=color,
+            lw=1.6,
+            ls=policy_style(policy, i),
+            label=_label(policy) if estimated else f"{_label(policy)} (no input estimate)",
+            zorder=_zorder(policy, i),
+        )
+    ax.set_ylabel(r"input RMSE [m/s$^2$]")
+    _time_axis(ax)
+    ax.set_xlabel("time step k (input $d_k$)")
+    _rmse_scale(ax, m.input_rmse)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+
+
+def _title(ds: xr.Dataset) -> str:
+    runs = int(ds.sizes["run"])
+    steps = int(ds.sizes["step"]) - 1
+    return f"{runs} Monte-Carlo run{'s' if runs != 1 else ''}, {steps} steps"
+
+
+def figure_combined(ds: xr.Dataset, run: int = 0, metrics: StudyMetrics | None = None) -> Figure:
+    """All four panels in one figure (the layout of the paper's Figure 1, plus input RMSE)."""
+    m = metrics if metrics is not None else compute_metrics(ds)
+    fig = Figure(figsize=(12, 9), layout="constrained")
+    outer = fig.add_gridspec(2, 2)
+    ax_traj = fig.add_subplot(outer[0, 0])
+    ax_cost = fig.add_subplot(outer[0, 1])
+    inner = outer[1, 0].subgridspec(2, 1, hspace=0.05)
+    ax_pos = fig.add_subplot(inner[0])
+    ax_vel = fig.add_subplot(inner[1], sharex=ax_pos)
+    ax_in = fig.add_subplot(outer[1, 1])
+    plot_trajectory(ax_traj, ds, run)
+    plot_cost(ax_cost, m)
+    plot_state_rmse(ax_pos, ax_vel, m)
+    plot_input_rmse(ax_in, m)
+    ax_pos.tick_params(labelbottom=False)
+    ax_traj.set_title(f"(a) example trajectory (run {run})", loc="left")
+    ax_cost.set_title("(b) trajectory cost", loc="left")
+    ax_pos.set_title("(c) target state RMSE", loc="left")
+    ax_in.set_title("(d) unknown-input RMSE", loc="left")
+    fig.suptitle(_title(ds))
+    return fig
+
+
+def _single(draw: str, ds: xr.Dataset, m: StudyMetrics, run: int) -> Figure:
+    if draw == "state_rmse":
+        fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+        ax_pos, ax_vel = fig.subplots(2, 1, sharex=True)
+        plot_state_rmse(ax_pos, ax_vel, m)
+        ax_pos.set_title(f"Target state RMSE ({_title(ds)})", loc="left")
+        return fig
+    fig = Figure(figsize=(6.4, 5.2 if draw == "trajectory" else 4.4), layout="constrained")
+    ax = fig.add_subplot()
+    if draw == "trajectory":
+        plot_trajectory(ax, ds, run)
+        ax.set_title(f"Example trajectory (run {run})", loc="left")
+    elif draw == "cost":
+        plot_cost(ax, m)
+        ax.set_title(f"Trajectory cost ({_title(ds)})", loc="left")
+    else:
+        plot_input_rmse(ax, m)
+        ax.set_title(f"Unknown-input RMSE ({_title(ds)})", loc="left")
+    return fig
+
+
+def _save(fig: Figure, final: Path, fmt: str) -> None:
+    tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        fig.savefig(tmp, format=fmt, dpi=150)
+        os.replace(tmp, final)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def save_figures(
+    ds: xr.Dataset,
+    out_dir: str | os.PathLike[str],
+    *,
+    run: int = 0,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """Write the combined figure and each panel to ``out_dir`` in every format.
+
+    Args:
+        ds: an assembled study (:func:`infoacq.sim.montecarlo.load_results`).
+        out_dir: destination folder (created if needed).
+        run: the run shown as the example trajectory.
+        formats: file formats (extensions) understood by matplotlib.
+
+    Returns:
+        The paths written, ``<name>.<format>`` for ``name`` in :data:`FIGURES`.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    m = compute_metrics(ds)
+    written = []
+    for name in FIGURES:
+        fig = figure_combined(ds, run, m) if name == "figure1" else _single(name, ds, m, run)
+        for fmt in formats:
+            path = out / f"{name}.{fmt}"
+            _save(fig, path, fmt)
+            written.append(path)
+    return written

@@ -1,0 +1,301 @@
+"""The command line: a tiny study end to end, plot, plan, and every error path."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_montecarlo import TINY, assert_identical
+
+import infoacq
+from infoacq import cli
+from infoacq.cli import main
+from infoacq.plots import FIGURES
+from infoacq.sim.montecarlo import RESULTS_FILE, load_results
+
+
+@pytest.fixture(scope="module")
+def tiny_toml(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def study_dir(tiny_toml: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny study run through ``infoacq run`` in-process (2 runs × 4 steps)."""
+    out = tmp_path_factory.mktemp("cli") / "study"
+    status = main(
+        [
+            "run",
+            str(tiny_toml),
+            "--runs",
+            "2",
+            "--steps",
+            "4",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ]
+    )
+    assert status == 0
+    return out
+
+
+def one_error_line(capsys: pytest.CaptureFixture[str], status: int) -> str:
+    """Assert the contract of an error: exit 2 and exactly one line on stderr."""
+    captured = capsys.readouterr()
+    assert status == 2, captured
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("infoacq: error: ")
+    assert "Traceback" not in captured.err
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- studies
+
+
+def test_run_writes_data_figures_and_summary(study_dir: Path) -> None:
+    ds = load_results(study_dir)
+    assert ds.sizes["run"] == 2 and ds.sizes["step"] == 5
+    for name in FIGURES:
+        for ext in ("png", "pdf"):
+            path = study_dir / "figures" / f"{name}.{ext}"
+            assert path.stat().st_size > 1000, path
+    assert (study_dir / "figures" / "figure1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (study_dir / "figures" / "figure1.pdf").read_bytes()[:5] == b"%PDF-"
+    summary = json.loads((study_dir / "summary.json").read_text())
+    assert summary["runs"] == 2 and summary["steps"] == 4
+
+
+def test_run_prints_table_claims_and_files(
+    study_dir: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Re-running the same command resumes: nothing is computed, the output is printed again.
+    status = main(
+        [
+            "run",
+            str(tiny_toml),
+            "--runs",
+            "2",
+            "--steps",
+            "4",
+            "--out",
+            str(study_dir),
+            "--workers",
+            "1",
+        ]
+    )
+    out = capsys.readouterr()
+    assert status == 0
+    lines = out.out.splitlines()
+    assert lines[0].startswith("policy") and "pos RMSE [m]" in lines[0]
+    assert lines[1].startswith("greedy") and lines[2].startswith("rvi")
+    assert "Paper claims" in out.out and "position RMSE" in out.out
+    assert str(study_dir / RESULTS_FILE) in out.out
+    assert "0 computed" in out.err and "resumed: 2 runs were already done" in out.err
+
+
+def test_plot_redraws_figures(study_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for path in (study_dir / "figures").iterdir():
+        path.unlink()
+    assert main(["plot", str(study_dir), "--run", "1"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert len(printed) == 2 * len(FIGURES)
+    assert all(Path(p).is_file() for p in printed)
+
+
+def test_reproduce_runs_the_paper_scenario(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    status = main(
+        [
+            "reproduce",
+            "--runs",
+            "1",
+            "--steps",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+            "--quiet",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert status == 0
+    ds = load_results(tmp_path)
+    assert ds.attrs["config_toml"].startswith('name = "paper"')
+    assert {"greedy", "rvi"} <= {str(p) for p in ds["policy"].values}
+    assert "Paper claims" in out and (tmp_path / "figures" / "figure1.png").is_file()
+
+
+def test_python_dash_m_with_two_workers(study_dir: Path, tiny_toml: Path, tmp_path: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "infoacq",
+            "run",
+            str(tiny_toml),
+            "--runs",
+            "2",
+            "--steps",
+            "4",
+            "--out",
+            str(tmp_path / "sub"),
+            "--workers",
+            "2",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "Paper claims" in proc.stdout
+    # Same results as the in-process single-worker study.
+    assert_identical(load_results(tmp_path / "sub"), load_results(study_dir))
+
+
+# --------------------------------------------------------------------------- plan
+
+
+def plan_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
+    assert main(["plan", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_plan_json_object(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = plan_json(capsys, str(tiny_toml), "--horizon", "3")
+    for key in ("controls", "cost", "nodes_expanded", "nodes_kept", "seconds"):
+        assert key in data
+    assert len(data["controls"]) == 3  # type: ignore[arg-type]
+    assert data["method"] == "greedy"  # the first policy of the file
+
+
+def test_plan_methods_agree_with_exhaustive_search(
+    tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    exact = plan_json(capsys, str(tiny_toml), "--method", "exhaustive", "--horizon", "3")
+    rvi0 = plan_json(
+        capsys,
+        str(tiny_toml),
+        "--method",
+        "rvi",
+        "--horizon",
+        "3",
+        "--epsilon",
+        "0",
+        "--delta",
+        "0",
+    )
+    rvi = plan_json(capsys, str(tiny_toml), "--method", "rvi", "--horizon", "3")
+    greedy = plan_json(capsys, str(tiny_toml), "--method", "greedy", "--horizon", "3")
+    # ε = δ = 0 prunes nothing that matters: RVI's cost equals the exhaustive optimum, and no
+    # planner beats the optimum.
+    assert rvi0["cost"] == pytest.approx(exact["cost"], rel=1e-12, abs=1e-12)
+    for other in (rvi, greedy):
+        assert float(other["cost"]) >= float(exact["cost"]) - 1e-9  # type: ignore[arg-type]
+    assert int(exact["nodes_expanded"]) >= int(rvi["nodes_expanded"])  # type: ignore[call-overload]
+
+
+def test_plan_text_output(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(tiny_toml), "--method", "rvi"]) == 0
+    out = capsys.readouterr().out
+    assert "plan by rvi over horizon N=2" in out
+    assert "u_0 = #" in out and "u_1 = #" in out and "nodes expanded" in out
+
+
+# --------------------------------------------------------------------------- version, errors
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"infoacq {infoacq.__version__}"
+
+
+def test_every_subcommand_is_registered() -> None:
+    assert {"reproduce", "run", "plot", "plan"} <= set(cli.COMMANDS)
+    help_text = cli.build_parser().format_help()
+    for name in cli.COMMANDS:
+        assert name in help_text
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        ([], "required: COMMAND"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (["run"], "SCENARIO.toml"),
+        (["run", "x.toml", "--runs", "0"], "--runs: expected an integer >= 1, got 0"),
+        (["run", "x.toml", "--workers", "two"], "--workers: expected an integer >= 1"),
+        (["run", "x.toml", "--bogus"], "unrecognized arguments: --bogus"),
+        (["run", "{missing}"], "scenario file not found"),
+        (["run", "{bad_toml}"], "invalid TOML"),
+        (["run", "{bad_key}"], "unknown key"),
+        (["run", "{tiny}", "--out", "{file}"], "not a directory"),
+        (["run", "{tiny}", "--runs", "1", "--out", "{study}", "--quiet"], "different config"),
+        (
+            ["run", "{tiny}", "--out", "{tmp}/c", "--cluster", "nowhere", "--quiet"],
+            "cluster must be",
+        ),
+        (["plot", "{tmp}/none"], "no such study directory"),
+        (["plot", "{tmp}"], "no study results"),
+        (["plan", "{tiny}", "--method", "bogus"], "unknown planner 'bogus'"),
+        (["plan", "{tiny}", "--method", "greedy", "--epsilon", "0.1"], "--epsilon applies"),
+        (["plan", "{tiny}", "--delta", "-1"], "--delta: expected a finite number >= 0"),
+        (["plan", "{missing}"], "scenario file not found"),
+        (["plan", "{tiny}", "--horizon", "0"], "--horizon: expected an integer >= 1"),
+    ],
+)
+def test_errors_print_one_line_and_exit_2(
+    argv: list[str],
+    needle: str,
+    tiny_toml: Path,
+    study_dir: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    (tmp_path / "bad.toml").write_text("[[[ not toml")
+    (tmp_path / "key.toml").write_text(TINY + "\n[sensor]\nmax_rnage = 3\n")
+    (tmp_path / "file").write_text("")
+    paths = {
+        "missing": str(tmp_path / "missing.toml"),
+        "bad_toml": str(tmp_path / "bad.toml"),
+        "bad_key": str(tmp_path / "key.toml"),
+        "tiny": str(tiny_toml),
+        "file": str(tmp_path / "file"),
+        "study": str(study_dir),
+        "tmp": str(tmp_path),
+    }
+    line = one_error_line(capsys, main([a.format(**paths) for a in argv]))
+    assert needle in line
+
+
+def test_ctrl_c_during_a_study_is_one_line_and_exit_130(
+    tiny_toml: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import infoacq.sim.montecarlo as mc
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mc, "run_study", interrupted)
+    status = main(["run", str(tiny_toml), "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 130
+    assert len(err) == 1 and "re-run the same command to resume" in err[0]

@@ -1,0 +1,300 @@
+"""Monte-Carlo studies: identity across executors, resumption, atomic files, config checks.
+
+Every study here runs the real closed-loop episodes of a tiny scenario (3 runs × 5 steps,
+horizon 2, policies greedy and rvi). "Identical" means bitwise equal arrays for every
+variable except the measured planning wall times ``plan_seconds``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import os
+import shutil
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import infoacq
+from infoacq.errors import ConfigError
+from infoacq.sim.episode import run_episode
+from infoacq.sim.montecarlo import (
+    RESULTS_FILE,
+    SCENARIO_FILE,
+    StudyInterruptedError,
+    finished_runs,
+    load_results,
+    run_file,
+    run_study,
+)
+from infoacq.sim.scenario import Scenario, scenario_from_dict, with_overrides
+
+TINY = """
+name = "tiny"
+[target]
+y0 = [0.0, 0.0, 1.0, 0.0]
+Sigma0 = 1.0
+estimate = "sampled"
+[inputs]
+steps = [2]
+accelerations = [[1.5, -1.0]]
+[[clouds]]
+lower = [4.0, -6.0]
+upper = [8.0, -2.0]
+[planner]
+horizon = 2
+[[policies]]
+name = "greedy"
+method = "greedy"
+[[policies]]
+name = "rvi"
+method = "rvi"
+[study]
+runs = 3
+steps = 5
+seed = 7
+"""
+
+TIMING = ("plan_seconds",)
+
+
+def tiny_scenario() -> Scenario:
+    return scenario_from_dict(tomllib.loads(TINY))
+
+
+def assert_identical(a: xr.Dataset, b: xr.Dataset) -> None:
+    """Bitwise equality of every variable (NaN equal to NaN) except the wall times."""
+    assert sorted(a.data_vars) == sorted(b.data_vars)
+    for name in a.data_vars:
+        if name in TIMING:
+            continue
+        x, y = a[name].values, b[name].values
+        assert x.dtype == y.dtype, name
+        assert x.shape == y.shape, name
+        if x.dtype.kind == "f":
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
+        else:
+            assert np.array_equal(x, y), name
+    for coord in a.coords:
+        assert np.array_equal(a[coord].values, b[coord].values), coord
+    assert sorted(a.attrs) == sorted(b.attrs)
+    for key, value in a.attrs.items():
+        assert np.array_equal(np.asarray(value), np.asarray(b.attrs[key])), key
+
+
+def temporaries(out: Path) -> list[Path]:
+    return [p for p in out.rglob(".*") if ".tmp-" in p.name]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, xr.Dataset]:
+    """An uninterrupted in-process study (workers=1) of the tiny scenario."""
+    out = tmp_path_factory.mktemp("reference")
+    result = run_study(tiny_scenario(), out, workers=1, progress=False)
+    assert result.runs_computed == 3 and result.runs_reused == 0
+    return out, result.dataset
+
+
+# --------------------------------------------------------------------------- results on disk
+
+
+def test_study_writes_a_self_describing_dataset(reference: tuple[Path, xr.Dataset]) -> None:
+    out, ds = reference
+    scenario = tiny_scenario()
+    assert (out / SCENARIO_FILE).read_text() == scenario.to_toml()
+    assert finished_runs(out) == [0, 1, 2]
+    assert not temporaries(out)
+    saved = load_results(out)
+    assert_identical(saved, ds)
+    assert dict(saved.sizes) | {} == dict(ds.sizes)
+    assert saved.sizes["run"] == 3 and saved.sizes["step"] == 6 and saved.sizes["stage"] == 5
+    assert list(saved["policy"].values) == ["greedy", "rvi"]
+    assert saved["estimate"].dims == ("run", "policy", "step", "target_state")
+    assert saved["Sigma"].dims == ("run", "policy", "step", "target_state", "target_state_col")
+    assert saved["input_estimate"].dims == ("run", "policy", "stage", "input")
+    assert saved.attrs["infoacq_version"] == infoacq.__version__
+    assert tomllib.loads(saved.attrs["config_toml"]) == tomllib.loads(scenario.to_toml())
+    assert json.loads(saved.attrs["regions_json"])[0]["shape"] == "rectangle"
+    # Each episode's arrays are stored exactly (compare with a direct episode).
+    direct = run_episode(scenario, "rvi", 1).to_arrays()
+    for key, value in direct.items():
+        if key not in TIMING:
+            np.testing.assert_array_equal(saved[key].sel(run=1, policy="rvi").values, value)
+    summary = json.loads((out / "summary.json").read_text())
+    assert [row["policy"] for row in summary["policies"]] == ["greedy", "rvi"]
+    assert {c["name"] for c in summary["claims"]} == {"cost", "position_rmse"}
+    csv_lines = (out / "summary.csv").read_text().splitlines()
+    assert csv_lines[0].startswith("policy,position_rmse_m") and len(csv_lines) == 3
+
+
+# --------------------------------------------------------------------------- identity
+
+
+def test_two_workers_give_identical_results(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    result = run_study(tiny_scenario(), tmp_path, workers=2, progress=False)
+    assert_identical(result.dataset, reference[1])
+    assert_identical(load_results(tmp_path), reference[1])
+
+
+def test_any_executor_gives_identical_results(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    with cf.ThreadPoolExecutor(max_workers=2) as pool:
+        result = run_study(tiny_scenario(), tmp_path, executor=pool, progress=False)
+    assert_identical(result.dataset, reference[1])
+
+
+def test_local_dask_cluster_gives_identical_results(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    result = run_study(tiny_scenario(), tmp_path, cluster="local", workers=2, progress=False)
+    assert_identical(result.dataset, reference[1])
+
+
+# --------------------------------------------------------------------------- resumption
+
+
+def test_resume_after_deleted_runs_and_results(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    run_file(out, 0).unlink()
+    run_file(out, 2).unlink()
+    (out / RESULTS_FILE).unlink()
+    result = run_study(tiny_scenario(), out, progress=False)
+    assert (result.runs_reused, result.runs_computed) == (1, 2)
+    assert_identical(load_results(out), reference[1])
+
+
+def interrupt_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
+    """The real episode, except that Ctrl-C arrives during run 2."""
+    if run_index == 2 and policy == "rvi":
+        raise KeyboardInterrupt
+    return run_episode(scenario, policy, run_index)
+
+
+def test_ctrl_c_loses_no_finished_run_and_resume_completes(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    with pytest.raises(KeyboardInterrupt):
+        run_study(tiny_scenario(), tmp_path, episode=interrupt_in_run_2, progress=False)
+    assert finished_runs(tmp_path) == [0, 1]
+    assert not (tmp_path / RESULTS_FILE).exists()
+    assert not temporaries(tmp_path)
+    result = run_study(tiny_scenario(), tmp_path, progress=False)
+    assert (result.runs_reused, result.runs_computed) == (2, 1)
+    assert_identical(result.dataset, reference[1])
+
+
+def die_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
+    """The real episode, except that the worker process is killed during run 2."""
+    if run_index == 2:
+        os._exit(3)
+    return run_episode(scenario, policy, run_index)
+
+
+def test_killed_worker_is_reported_and_resume_completes(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    with pytest.raises(StudyInterruptedError, match="re-run the same command to resume"):
+        run_study(tiny_scenario(), tmp_path, workers=2, episode=die_in_run_2, progress=False)
+    assert 2 not in finished_runs(tmp_path)
+    assert not (tmp_path / RESULTS_FILE).exists()
+    for index in finished_runs(tmp_path):  # whatever finished is complete and correct
+        with np.load(run_file(tmp_path, index)) as data:
+            np.testing.assert_array_equal(
+                data["rvi/Sigma"], reference[1]["Sigma"].sel(run=index, policy="rvi").values
+            )
+    result = run_study(tiny_scenario(), tmp_path, workers=2, progress=False)
+    assert result.runs_computed >= 1
+    assert_identical(result.dataset, reference[1])
+
+
+def test_temporaries_and_corrupt_run_files_are_never_taken_as_complete(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    # A finished-looking temporary of run 1 (a copy of a real run file) and a truncated
+    # final-named file of run 2 (e.g. a full disk).
+    stale = out / "runs" / ".run_00001.npz.tmp-123-abcdef12"
+    run_file(out, 1).rename(stale)
+    data = run_file(out, 2).read_bytes()
+    run_file(out, 2).write_bytes(data[: len(data) // 2])
+    assert finished_runs(out) == [0, 2]
+    result = run_study(tiny_scenario(), out, progress=False)
+    assert (result.runs_reused, result.runs_computed) == (1, 2)
+    assert not stale.exists() and not temporaries(out)
+    assert_identical(result.dataset, reference[1])
+
+
+# --------------------------------------------------------------------------- refusals
+
+
+def test_resume_refuses_a_different_configuration(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    with pytest.raises(ConfigError, match=r"study\.steps: saved 5, requested 4"):
+        run_study(with_overrides(tiny_scenario(), steps=4), out, progress=False)
+    with pytest.raises(ConfigError, match=r"planner\.horizon"):
+        run_study(with_overrides(tiny_scenario(), horizon=3), out, progress=False)
+    with pytest.raises(ConfigError, match="already holds a study"):
+        run_study(tiny_scenario(), out, resume=False, progress=False)
+    assert before == {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+
+
+def test_run_files_without_their_config_are_refused(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    (out / SCENARIO_FILE).unlink()
+    with pytest.raises(ConfigError, match=r"scenario\.toml is missing"):
+        run_study(tiny_scenario(), out, progress=False)
+
+
+def test_bad_arguments_are_config_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="workers"):
+        run_study(tiny_scenario(), tmp_path, workers=0)
+    with (
+        pytest.raises(ConfigError, match="either executor or cluster"),
+        cf.ThreadPoolExecutor(1) as pool,
+    ):
+        run_study(tiny_scenario(), tmp_path, executor=pool, cluster="local")
+    with pytest.raises(ConfigError, match="cluster must be"):
+        run_study(tiny_scenario(), tmp_path, cluster="nowhere")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ConfigError, match="not a directory"):
+        run_study(tiny_scenario(), tmp_path / "file")
+    with pytest.raises(ConfigError, match="no study results"):
+        load_results(tmp_path / "missing")
+
+
+def test_dask_scheduler_address_gives_identical_results(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    from distributed import LocalCluster
+
+    # A scheduler listening on the loopback address, with one in-process worker thread.
+    with LocalCluster(
+        n_workers=1,
+        processes=False,
+        threads_per_worker=1,
+        dashboard_address=":0",
+        protocol="tcp",
+        host="127.0.0.1",
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        result = run_study(tiny_scenario(), tmp_path, cluster=address, progress=False)
+    assert_identical(result.dataset, reference[1])
