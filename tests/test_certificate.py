@@ -383,7 +383,7 @@ def test_certify_sets_the_lower_bound_and_the_gap_certificate() -> None:
     for _ in range(10):
         p = random_problem(rng)
         J = plan(p, "exhaustive").cost
-        g = plan(p, "greedy")
+        g = plan(p, "greedy", certify=False)
         assert math.isnan(g.lower_bound)
         c = certify(g, p)
         assert c.lower_bound == optimal_cost_lower_bound(p)

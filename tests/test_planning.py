@@ -166,7 +166,10 @@ def test_plan_fields_replay(method: str, cost: str, filt: str) -> None:
     s = pl.stats
     assert s.nodes_expanded == s.nodes_kept + sum(s.pruned.values())
     assert s.seconds > 0
-    assert math.isnan(pl.lower_bound) and math.isnan(pl.gap_certificate)
+    # plan() attaches the optimality certificate by default; the planners alone do not.
+    assert pl.lower_bound <= pl.cost and pl.gap_certificate == pl.cost - pl.lower_bound
+    bare = plan(p, method=method, certify=False)
+    assert math.isnan(bare.lower_bound) and math.isnan(bare.gap_certificate)
 
 
 def test_state_plus_input_cost_is_log_det_sum() -> None:

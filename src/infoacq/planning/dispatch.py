@@ -49,12 +49,24 @@ def check_options(method: str, options: dict[str, Any]) -> None:
         )
 
 
-def plan(problem: PlanningProblem, method: str = "rvi", **options: Any) -> Plan:
+def plan(
+    problem: PlanningProblem,
+    method: str = "rvi",
+    *,
+    certify: bool = True,
+    certificate_depth: int = 0,
+    **options: Any,
+) -> Plan:
     """Plan with the named method: ``"greedy"``, ``"exhaustive"``, ``"rvi"`` or ``"anytime"``.
 
     Args:
         problem: the planning problem.
         method: the planner's name (see :data:`PLANNERS`).
+        certify: attach the optimality certificate: :attr:`Plan.lower_bound` is set to a
+            valid lower bound on the optimal cost (:func:`infoacq.theory.certificate.
+            optimal_cost_lower_bound`), so :attr:`Plan.gap_certificate` bounds the plan's
+            true suboptimality. Costs about as much as one RVI plan at ``N = 5``.
+        certificate_depth: exact tree depth used by the certificate before relaxing.
         **options: the planner's keyword options (e.g. ``epsilon=0.1, delta=1.0`` for RVI).
 
     Raises:
@@ -62,4 +74,9 @@ def plan(problem: PlanningProblem, method: str = "rvi", **options: Any) -> Plan:
     """
     fn = get_planner(method)
     check_options(method, options)
-    return fn(problem, **options)
+    result = fn(problem, **options)
+    if not certify:
+        return result
+    from ..theory.certificate import certify as attach_certificate
+
+    return attach_certificate(result, problem, depth=certificate_depth)
