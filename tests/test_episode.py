@@ -53,7 +53,7 @@ def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -
     expected = {
         "robot": (T + 1, n_x), "target": (T + 1, n_y), "estimate": (T + 1, n_y),
         "input_true": (T, n_d), "input_estimate": (T, n_d), "Sigma": (T + 1, n_y, n_y),
-        "Sigma_input": (T, n_d, n_d), "logdet": (T + 1,), "planned_cost": (T,),
+        "Sigma_input": (T, n_d, n_d), "logdet": (T + 1,), "planned_cost": (T,), "lower_bound": (T,),
         "plan_seconds": (T,), "nodes_expanded": (T,), "in_range": (T,), "controls": (T,),
         "control_values": (T, 2), "measurements": (T, n_z),
     }
@@ -257,6 +257,37 @@ def test_missed_detections_are_reported_to_the_filter(
         np.testing.assert_array_equal(
             R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k])
         )
+
+
+@pytest.mark.parametrize("policy", ["rvi", "rvi-kalman"])
+def test_a_missed_detection_predicts_or_measures(small: Scenario, policy: str) -> None:
+    """``sensor.miss = "predict"``: on a miss the filter gets no reading, so its mean is its
+    own prediction ``A ŷ`` and ``d̂ = 0``; ``"measure"``: it processes the noisy reading, so
+    its mean moves off the prediction by the scale of ``out_of_range_variance``."""
+    base = with_overrides(
+        small, **{"sensor.max_range": 6.0, "robot.start": [[-3.0, 0.0]], "target.estimate": "truth"}
+    )
+    A = base.target_model().A
+    predicted = run_episode(base, policy, 0, planner=_stationary_planner)
+    assert base.sensor.miss == "predict"
+    missed = np.flatnonzero(~predicted.in_range)
+    assert missed.size > 0 and predicted.in_range.any()
+    for k in missed:
+        np.testing.assert_allclose(
+            predicted.estimate[k + 1], A @ predicted.estimate[k], rtol=0, atol=1e-9
+        )
+        if policy == "rvi":
+            np.testing.assert_allclose(predicted.input_estimate[k], 0.0, atol=1e-9)
+    measured = run_episode(
+        with_overrides(base, **{"sensor.miss": "measure"}), policy, 0, planner=_stationary_planner
+    )
+    k = int(missed[0])
+    np.testing.assert_array_equal(measured.estimate[: k + 1], predicted.estimate[: k + 1])
+    jump = np.linalg.norm(measured.estimate[k + 1, :2] - A[:2] @ measured.estimate[k])
+    if policy == "rvi":  # no prior on d: the reading (1 km standard deviation) is taken in
+        assert jump > 1.0
+    else:  # the Kalman gain for that reading is tiny, but it is used
+        assert 0.0 < jump < 1.0
 
 
 def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:

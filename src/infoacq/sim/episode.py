@@ -19,7 +19,10 @@ At every step ``k = 0 … T-1``:
    it evaluates ``R`` at its prediction pulled onto the range disc if the prediction lies
    beyond ``max_range`` (the target was seen, so it is in range). With ``false`` the filter
    uses ``R`` at its raw prediction and may trust a measurement that is pure noise, or
-   discard a good one.
+   discard a good one. On a reported miss, ``sensor.miss = "predict"`` (default) gives the
+   filter no reading: it processes its own predicted measurement ``C A ŷ_k`` (so ``d̂ = 0``
+   and ``ŷ⁺ = A ŷ_k``) with ``R = out_of_range_variance``; ``"measure"`` gives it the noisy
+   reading.
 
 Randomness: ``numpy.random.SeedSequence([study.seed, run_index])`` is spawned into
 independent streams for the start state, the target's process noise, a random input
@@ -140,6 +143,8 @@ class EpisodeResult:
         Sigma_input: ``(T, n_d, n_d)`` input covariances ``Σᵈ_j`` (NaN for Kalman).
         logdet: ``(T+1,)`` ``log det Σ_k`` (the paper's cost, eq. ``problem_reduce``).
         planned_cost: ``(T,)`` the cost of the plan made at step ``j`` (``Plan.cost``).
+        lower_bound: ``(T,)`` the plan's optimality certificate ``Plan.lower_bound`` (a lower
+            bound on the optimal planned cost; NaN if the planner did not certify).
         plan_seconds: ``(T,)`` wall time of planning at step ``j``.
         nodes_expanded: ``(T,)`` search-tree nodes expanded at step ``j``.
         in_range: ``(T,)`` whether the true target was within ``max_range`` at ``z_{j+1}``.
@@ -159,6 +164,7 @@ class EpisodeResult:
     Sigma_input: FloatArray
     logdet: FloatArray
     planned_cost: FloatArray
+    lower_bound: FloatArray
     plan_seconds: FloatArray
     nodes_expanded: NDArray[np.int64]
     in_range: NDArray[np.bool_]
@@ -273,6 +279,7 @@ def run_episode(
     n_x, n_y, n_d = robot.state_dim, target.n_y, target.n_d
     n_u = robot.controls.shape[1]
     report_miss = scenario.sensor.report_out_of_range
+    predict_on_miss = scenario.sensor.miss == "predict"
     miss_R = scenario.sensor.out_of_range_variance * np.eye(sensor.n_z)
     max_range = scenario.sensor.max_range
 
@@ -283,6 +290,7 @@ def run_episode(
     Sigma_d = np.full((T, n_d, n_d), np.nan)
     logdet = np.empty(T + 1)
     planned = np.empty(T)
+    lower = np.full(T, np.nan)
     seconds = np.empty(T)
     nodes = np.empty(T, dtype=np.int64)
     in_range = np.empty(T, dtype=bool)
@@ -307,6 +315,7 @@ def run_episode(
         controls[k] = u
         control_values[k] = robot.controls[u]
         planned[k] = float(result.cost)
+        lower[k] = float(getattr(result, "lower_bound", np.nan))
         nodes[k] = int(result.stats.nodes_expanded)
         x[k + 1] = robot.step(x[k])[u]
 
@@ -319,20 +328,23 @@ def run_episode(
         # 4. The filter updates with R at its own prediction (or a reported miss).
         A, G, Q = target.matrices(k)
         y_pred = A @ y_hat[k]
+        z_filter = z
         if report_miss:
             if not in_range[k]:
                 R_filter = miss_R
+                if predict_on_miss:
+                    z_filter = C @ y_pred
             else:
                 y_seen = _within_range(y_pred, x[k + 1], max_range)
                 R_filter = sensor.noise_covariance(x[k + 1], y_seen)
         else:
             R_filter = sensor.noise_covariance(x[k + 1], y_pred)
         if pol.filter == "uif":
-            step = uif_step(y_hat[k], Sigma[k], z, A, G, C, Q, R_filter)
+            step = uif_step(y_hat[k], Sigma[k], z_filter, A, G, C, Q, R_filter)
             d_hat[k] = step.input_estimate
             Sigma_d[k] = step.input_covariance
         else:
-            step = kalman_step(y_hat[k], Sigma[k], z, A, C, Q, R_filter)
+            step = kalman_step(y_hat[k], Sigma[k], z_filter, A, C, Q, R_filter)
         y_hat[k + 1] = step.state
         Sigma[k + 1] = step.covariance
         logdet[k + 1] = _logdet(Sigma[k + 1])
@@ -349,6 +361,7 @@ def run_episode(
         Sigma_input=Sigma_d,
         logdet=logdet,
         planned_cost=planned,
+        lower_bound=lower,
         plan_seconds=seconds,
         nodes_expanded=nodes,
         in_range=in_range,

@@ -270,6 +270,10 @@ _ATTRS: dict[str, dict[str, str]] = {
     "Sigma_input": {"long_name": "input error covariance Σᵈ_k (eq. neat_update)"},
     "logdet": {"long_name": "trajectory cost log det Σ_k (eq. problem_reduce)", "units": "1"},
     "planned_cost": {"long_name": "planner's predicted cost of its plan", "units": "1"},
+    "lower_bound": {
+        "long_name": "optimality certificate: lower bound on the optimal planned cost",
+        "units": "1",
+    },
     "plan_seconds": {"long_name": "planning wall time per step", "units": "s"},
     "nodes_expanded": {"long_name": "search-tree nodes expanded per planning step"},
     "in_range": {"long_name": "target within sensor range at the measurement z_{j+1}"},

@@ -101,6 +101,7 @@ _SENSOR_KEYS = (
     "max_range",
     "out_of_range_variance",
     "report_out_of_range",
+    "miss",
 )
 _PLANNER_KEYS = ("horizon", "epsilon", "delta", "cost")
 _POLICY_KEYS = ("name", "method", "filter", "horizon", "epsilon", "delta", "cost", "options")
@@ -264,6 +265,15 @@ class SensorConfig:
     target is beyond ``max_range`` (a missed detection is an observation), and ``R`` at its
     own estimate otherwise; with ``false`` the filter always uses ``R`` at its own estimate
     and may then trust a measurement that is pure noise.
+
+    ``miss`` (used with ``report_out_of_range = true``) says what a missed detection
+    delivers to the filter: ``"predict"`` (default) — no reading; the filter predicts its
+    mean (``d̂ = 0``, ``ŷ⁺ = A ŷ``, i.e. it processes its own predicted measurement) and takes
+    the covariance ``ρ(Σ)`` with ``R = out_of_range_variance``, the same covariance the
+    planner predicts; ``"measure"`` — a reading whose noise has variance
+    ``out_of_range_variance``, processed as any other (the literal reading of the paper's
+    "effectively infinite" noise; the unknown-input filter has no prior on ``d``, so it
+    takes such a reading at face value and its error jumps to the scale of that noise).
     """
 
     r0: float = 0.1
@@ -272,6 +282,7 @@ class SensorConfig:
     max_range: float = 20.0
     out_of_range_variance: float = 1e6
     report_out_of_range: bool = True
+    miss: Literal["predict", "measure"] = "predict"
 
 
 @dataclass(frozen=True)
@@ -1004,7 +1015,8 @@ def _parse_sensor(data: Any) -> SensorConfig:
             f" cloud_factor * (r0 + r_slope * max_range) = {worst:g}; got {oor:g}"
         )
     report = t.boolean("report_out_of_range", True)
-    return SensorConfig(r0, slope, cf, max_range, oor, report)
+    miss = t.string("miss", "predict", choices=("predict", "measure"))
+    return SensorConfig(r0, slope, cf, max_range, oor, report, cast(Any, miss))
 
 
 def _parse_cloud(data: Any, path: str) -> CloudConfig:
