@@ -25,25 +25,17 @@ def tiny_toml(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+def tiny_study_args(config: Path, out: Path, *, workers: int = 1, quiet: bool = True) -> list[str]:
+    """The arguments of ``infoacq run`` for the tiny study (2 runs × 4 steps) into ``out``."""
+    args = ["run", str(config), "--runs", "2", "--steps", "4", "--out", str(out)]
+    return [*args, "--workers", str(workers), *(["--quiet"] if quiet else [])]
+
+
 @pytest.fixture(scope="module")
 def study_dir(tiny_toml: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A tiny study run through ``infoacq run`` in-process (2 runs × 4 steps)."""
     out = tmp_path_factory.mktemp("cli") / "study"
-    status = main(
-        [
-            "run",
-            str(tiny_toml),
-            "--runs",
-            "2",
-            "--steps",
-            "4",
-            "--out",
-            str(out),
-            "--workers",
-            "1",
-            "--quiet",
-        ]
-    )
+    status = main(tiny_study_args(tiny_toml, out))
     assert status == 0
     return out
 
@@ -79,20 +71,7 @@ def test_run_prints_table_claims_and_files(
     study_dir: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # Re-running the same command resumes: nothing is computed, the output is printed again.
-    status = main(
-        [
-            "run",
-            str(tiny_toml),
-            "--runs",
-            "2",
-            "--steps",
-            "4",
-            "--out",
-            str(study_dir),
-            "--workers",
-            "1",
-        ]
-    )
+    status = main(tiny_study_args(tiny_toml, study_dir, quiet=False))
     out = capsys.readouterr()
     assert status == 0
     lines = out.out.splitlines()
@@ -140,22 +119,7 @@ def test_reproduce_runs_the_paper_scenario(
 def test_python_dash_m_with_two_workers(study_dir: Path, tiny_toml: Path, tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "infoacq",
-            "run",
-            str(tiny_toml),
-            "--runs",
-            "2",
-            "--steps",
-            "4",
-            "--out",
-            str(tmp_path / "sub"),
-            "--workers",
-            "2",
-            "--quiet",
-        ],
+        [sys.executable, "-m", "infoacq", *tiny_study_args(tiny_toml, tmp_path / "sub", workers=2)],
         capture_output=True,
         text=True,
         timeout=120,

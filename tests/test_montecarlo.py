@@ -26,6 +26,7 @@ from infoacq.sim.montecarlo import (
     RESULTS_FILE,
     SCENARIO_FILE,
     StudyInterruptedError,
+    StudyResult,
     finished_runs,
     load_results,
     run_file,
@@ -99,6 +100,23 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, xr.Datase
     return out, result.dataset
 
 
+@pytest.fixture
+def study_copy(reference: tuple[Path, xr.Dataset], tmp_path: Path) -> Path:
+    """A copy of the reference study's folder (to damage or to resume)."""
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    return out
+
+
+def run_and_check(out: Path, reference: xr.Dataset, **kwargs: Any) -> StudyResult:
+    """Run (or resume) the tiny study in ``out``; check it equals ``reference`` in memory and
+    on disk."""
+    result = run_study(tiny_scenario(), out, progress=False, **kwargs)
+    assert_identical(result.dataset, reference)
+    assert_identical(load_results(out), reference)
+    return result
+
+
 # --------------------------------------------------------------------------- results on disk
 
 
@@ -126,7 +144,12 @@ def test_study_writes_a_self_describing_dataset(reference: tuple[Path, xr.Datase
             np.testing.assert_array_equal(saved[key].sel(run=1, policy="rvi").values, value)
     summary = json.loads((out / "summary.json").read_text())
     assert [row["policy"] for row in summary["policies"]] == ["greedy", "rvi"]
-    assert {c["name"] for c in summary["claims"]} == {"cost", "position_rmse"}
+    assert {c["name"] for c in summary["claims"]} == {
+        "cost",
+        "position_rmse",
+        "position_rmse_tracked",
+        "runs_lost",
+    }
     csv_lines = (out / "summary.csv").read_text().splitlines()
     assert csv_lines[0].startswith("policy,position_rmse_m") and len(csv_lines) == 3
 
@@ -137,40 +160,34 @@ def test_study_writes_a_self_describing_dataset(reference: tuple[Path, xr.Datase
 def test_two_workers_give_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
-    result = run_study(tiny_scenario(), tmp_path, workers=2, progress=False)
-    assert_identical(result.dataset, reference[1])
-    assert_identical(load_results(tmp_path), reference[1])
+    run_and_check(tmp_path, reference[1], workers=2)
 
 
 def test_any_executor_gives_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
     with cf.ThreadPoolExecutor(max_workers=2) as pool:
-        result = run_study(tiny_scenario(), tmp_path, executor=pool, progress=False)
-    assert_identical(result.dataset, reference[1])
+        run_and_check(tmp_path, reference[1], executor=pool)
 
 
 def test_local_dask_cluster_gives_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
-    result = run_study(tiny_scenario(), tmp_path, cluster="local", workers=2, progress=False)
-    assert_identical(result.dataset, reference[1])
+    run_and_check(tmp_path, reference[1], cluster="local", workers=2)
 
 
 # --------------------------------------------------------------------------- resumption
 
 
 def test_resume_after_deleted_runs_and_results(
-    reference: tuple[Path, xr.Dataset], tmp_path: Path
+    reference: tuple[Path, xr.Dataset], study_copy: Path
 ) -> None:
-    out = tmp_path / "study"
-    shutil.copytree(reference[0], out)
+    out = study_copy
     run_file(out, 0).unlink()
     run_file(out, 2).unlink()
     (out / RESULTS_FILE).unlink()
-    result = run_study(tiny_scenario(), out, progress=False)
+    result = run_and_check(out, reference[1])
     assert (result.runs_reused, result.runs_computed) == (1, 2)
-    assert_identical(load_results(out), reference[1])
 
 
 def interrupt_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
@@ -188,9 +205,8 @@ def test_ctrl_c_loses_no_finished_run_and_resume_completes(
     assert finished_runs(tmp_path) == [0, 1]
     assert not (tmp_path / RESULTS_FILE).exists()
     assert not temporaries(tmp_path)
-    result = run_study(tiny_scenario(), tmp_path, progress=False)
+    result = run_and_check(tmp_path, reference[1])
     assert (result.runs_reused, result.runs_computed) == (2, 1)
-    assert_identical(result.dataset, reference[1])
 
 
 def die_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
@@ -212,16 +228,14 @@ def test_killed_worker_is_reported_and_resume_completes(
             np.testing.assert_array_equal(
                 data["rvi/Sigma"], reference[1]["Sigma"].sel(run=index, policy="rvi").values
             )
-    result = run_study(tiny_scenario(), tmp_path, workers=2, progress=False)
+    result = run_and_check(tmp_path, reference[1], workers=2)
     assert result.runs_computed >= 1
-    assert_identical(result.dataset, reference[1])
 
 
 def test_temporaries_and_corrupt_run_files_are_never_taken_as_complete(
-    reference: tuple[Path, xr.Dataset], tmp_path: Path
+    reference: tuple[Path, xr.Dataset], study_copy: Path
 ) -> None:
-    out = tmp_path / "study"
-    shutil.copytree(reference[0], out)
+    out = study_copy
     # A finished-looking temporary of run 1 (a copy of a real run file) and a truncated
     # final-named file of run 2 (e.g. a full disk).
     stale = out / "runs" / ".run_00001.npz.tmp-123-abcdef12"
@@ -229,20 +243,16 @@ def test_temporaries_and_corrupt_run_files_are_never_taken_as_complete(
     data = run_file(out, 2).read_bytes()
     run_file(out, 2).write_bytes(data[: len(data) // 2])
     assert finished_runs(out) == [0, 2]
-    result = run_study(tiny_scenario(), out, progress=False)
+    result = run_and_check(out, reference[1])
     assert (result.runs_reused, result.runs_computed) == (1, 2)
     assert not stale.exists() and not temporaries(out)
-    assert_identical(result.dataset, reference[1])
 
 
 # --------------------------------------------------------------------------- refusals
 
 
-def test_resume_refuses_a_different_configuration(
-    reference: tuple[Path, xr.Dataset], tmp_path: Path
-) -> None:
-    out = tmp_path / "study"
-    shutil.copytree(reference[0], out)
+def test_resume_refuses_a_different_configuration(study_copy: Path) -> None:
+    out = study_copy
     before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
     with pytest.raises(ConfigError, match=r"study\.steps: saved 5, requested 4"):
         run_study(with_overrides(tiny_scenario(), steps=4), out, progress=False)
@@ -253,11 +263,8 @@ def test_resume_refuses_a_different_configuration(
     assert before == {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
 
 
-def test_run_files_without_their_config_are_refused(
-    reference: tuple[Path, xr.Dataset], tmp_path: Path
-) -> None:
-    out = tmp_path / "study"
-    shutil.copytree(reference[0], out)
+def test_run_files_without_their_config_are_refused(study_copy: Path) -> None:
+    out = study_copy
     (out / SCENARIO_FILE).unlink()
     with pytest.raises(ConfigError, match=r"scenario\.toml is missing"):
         run_study(tiny_scenario(), out, progress=False)
@@ -296,5 +303,4 @@ def test_dask_scheduler_address_gives_identical_results(
     ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        result = run_study(tiny_scenario(), tmp_path, cluster=address, progress=False)
-    assert_identical(result.dataset, reference[1])
+        run_and_check(tmp_path, reference[1], cluster=address)

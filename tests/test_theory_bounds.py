@@ -401,7 +401,7 @@ def test_theorem2_bound_can_be_negative() -> None:
     gam = gamma_of_distance(0.1, 1.0)
     lH = lambda_H_bar_of_sensor(np.eye(1), np.eye(1), np.eye(1))
     assert lH == 1.0
-    v = theorem2_bound(
+    args: dict[str, Any] = dict(
         N=3,
         epsilon=0.0,
         delta=1.0,
@@ -417,26 +417,11 @@ def test_theorem2_bound_can_be_negative() -> None:
         gamma_d_star=gam,
         J_input_opt=math.log(Sd),
     )
+    v = theorem2_bound(**args)
     zeta3 = (1 + 0.1) * (1 + 0.2)
     assert v == pytest.approx((zeta3 - 1) * math.log(1.02 / 1.1))
     assert v < 0
-    ing = BoundIngredients(
-        N=3,
-        epsilon=0.0,
-        delta=1.0,
-        n_y=1,
-        n_d=1,
-        L_f=1.0,
-        L_m=0.1,
-        lambda_Q=0.0,
-        beta_star=1.0,
-        beta_d_star=Sd,
-        lambda_H_bar=lH,
-        lambda_G_tilde_bar=1.0,
-        gamma_d_star=gam,
-        J_state_opt=-3.0,
-        J_input_opt=math.log(Sd),
-    )
+    ing = BoundIngredients(**args, J_state_opt=-3.0)
     assert input_bound(ing).reason.startswith("negative")
 
 

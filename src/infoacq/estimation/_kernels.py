@@ -94,6 +94,15 @@ def _use_numba() -> None:
 def make_kernel(n_fixed: int = -1, p_fixed: int = -1, nd_fixed: int = -1) -> Any:
     """The kernel body as a plain Python function for numba to compile.
 
+    The loop nests are written out in this one body, not factored into helper functions: the
+    trip counts are then the closure constants within the function numba compiles (so the
+    specialised kernels unroll without relying on cross-function inlining) and the stack
+    buffers live in its entry block. Nests that look alike differ in index ranges or
+    operands (forward vs back substitution; the Cholesky factorisation of ``R̃``, assembled
+    on the fly, vs the in-place one of ``S`` with the rank test); the fixed-size (stack) and
+    generic (heap) scratch allocations must differ because stack sizes are compile-time
+    constants.
+
     Args:
         n_fixed, p_fixed, nd_fixed: sizes ``(n, p, n_d)`` baked in as closure constants, so
             that numba compiles loops of known trip count (unrolled for small sizes), one

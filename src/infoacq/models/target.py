@@ -61,7 +61,12 @@ class LinearTarget(ArrayValueEquality):
     Q: FloatArray
 
     def __post_init__(self) -> None:
-        A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=False)
+        self._store_checked(batch=False)
+
+    def _store_checked(self, *, batch: bool) -> None:
+        """Validate ``A, G, Q`` (one matrix each, or one per step if ``batch``) and store them
+        as read-only float arrays."""
+        A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=batch)
         for name, value in (("A", A), ("G", G), ("Q", Q)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -101,10 +106,7 @@ class TimeVaryingTarget(LinearTarget):
                     f"time-varying target.{name} must have shape (T, ., .) (one matrix per"
                     f" step); got shape {shape}"
                 )
-        A, G, Q = _check_triplet("target.", self.A, self.G, self.Q, batch=True)
-        for name, value in (("A", A), ("G", G), ("Q", Q)):
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
+        self._store_checked(batch=True)
 
     @property
     def n_y(self) -> int:

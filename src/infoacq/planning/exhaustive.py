@@ -10,15 +10,7 @@ from __future__ import annotations
 
 from ..errors import ModelError, PlanningError
 from .problem import Plan, PlanningProblem
-from .tree import (
-    Layer,
-    SearchCounter,
-    backtrack,
-    best_successor,
-    expand,
-    merge_identical,
-    root_layer,
-)
+from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 #: Default maximum number of nodes an exhaustive search may generate.
 DEFAULT_NODE_BUDGET = 2_000_000
@@ -61,13 +53,7 @@ def exhaustive(
     counter = SearchCounter()
     layers: list[Layer] = [root_layer(problem)]
     for k in range(1, problem.horizon):
-        succ = expand(problem, layers[-1], k, merge=False)
-        counter.expanded += len(succ)
-        if merge:
-            kept = merge_identical(succ)
-            counter.pruned["merged"] += len(succ) - len(kept)
-            succ = kept
-        layers.append(succ)
+        layers.append(expand_counted(problem, layers[-1], k, counter, merge=merge))
     counter.expanded += len(layers[-1]) * m
     leaf = best_successor(problem, layers[-1], problem.horizon)
     return backtrack(problem, layers, leaf, method="exhaustive", stats=counter.stats())

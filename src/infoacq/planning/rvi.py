@@ -34,15 +34,7 @@ from ..errors import ModelError
 from ._scan import earlier_neighbours, scan_layer
 from .problem import Plan, PlanningProblem
 from .redundancy import RedundancyDecision, is_algebraically_redundant
-from .tree import (
-    Layer,
-    SearchCounter,
-    backtrack,
-    best_successor,
-    expand,
-    merge_identical,
-    root_layer,
-)
+from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,12 +166,7 @@ def rvi_search(
     for k in range(1, N):
         if budget is not None:
             budget.charge(len(layers[-1]) * m)
-        succ = expand(problem, layers[-1], k, merge=False)
-        counter.expanded += len(succ)
-        if merge:
-            kept = merge_identical(succ)
-            counter.pruned["merged"] += len(succ) - len(kept)
-            succ = kept
+        succ = expand_counted(problem, layers[-1], k, counter, merge=merge)
         layers.append(
             prune_layer(
                 problem,

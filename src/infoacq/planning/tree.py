@@ -159,6 +159,23 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
     return merge_identical(out) if merge else out
 
 
+def expand_counted(
+    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter, *, merge: bool = True
+) -> Layer:
+    """:func:`expand` tallying into ``counter`` (the searches' expansion step).
+
+    Every successor counts in ``counter.expanded`` and, with ``merge``, every successor
+    dropped by :func:`merge_identical` in ``counter.pruned["merged"]``.
+    """
+    succ = expand(problem, layer, k, merge=False)
+    counter.expanded += len(succ)
+    if merge:
+        kept = merge_identical(succ)
+        counter.pruned["merged"] += len(succ) - len(kept)
+        succ = kept
+    return succ
+
+
 def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
     """The cheapest successor of ``layer`` (first in generation order among ties).
 

@@ -163,6 +163,12 @@ def _zeta_log_factors(k: int, L_f: float, L_m: float, delta: float) -> list[floa
     return logs
 
 
+def _zeta_and_excess(N: int, L_f: float, L_m: float, delta: float) -> tuple[float, float]:
+    """``(ζ_N, ζ_N − 1)``, the excess computed accurately (``expm1``) from ``log ζ_N``."""
+    log_zeta = math.fsum(_zeta_log_factors(N, L_f, L_m, delta))
+    return _exp(log_zeta), _INF if log_zeta > 709.0 else math.expm1(log_zeta)
+
+
 def _check_common(
     N: Any,
     epsilon: Any,
@@ -213,8 +219,7 @@ def zeta(k: int, L_f: float, L_m: float, delta: float) -> float:
         ModelError: if an argument is negative, not finite or ``k`` is not an integer >= 1.
     """
     k_ = _int("k", k, 1)
-    logs = _zeta_log_factors(k_, _real("L_f", L_f), _real("L_m", L_m), _real("delta", delta))
-    return _exp(math.fsum(logs))
+    return _zeta_and_excess(k_, _real("L_f", L_f), _real("L_m", L_m), _real("delta", delta))[0]
 
 
 def eta(beta: float, lambda_Q: float) -> float:
@@ -394,9 +399,7 @@ def _theorem1(
     )
     J = _real(J_name, J_opt, nonneg=False)
     _check_logdet_range(J_name, J, ny, lq, beta)
-    log_zeta = math.fsum(_zeta_log_factors(N_, lf, lm, dlt))
-    zeta_N = _exp(log_zeta)
-    zeta_m1 = _INF if log_zeta > 709.0 else math.expm1(log_zeta)  # ζ_N − 1, accurately
+    zeta_N, zeta_m1 = _zeta_and_excess(N_, lf, lm, dlt)
     notes: list[str] = []
     # (ζ_N − 1)(J(Σ*_N) − J(λ_Q I)), J(λ_Q I) = n_y log λ_Q
     bracket = _INF if lq == 0.0 else max(J - ny * math.log(lq), 0.0)
@@ -515,9 +518,7 @@ def _theorem2(
         raise ModelError(f"gamma_d_star must be in (0, 1] (it is (1 + L_m d)^-1); got {gam}")
     Jd = _real("J_input_opt", J_input_opt, nonneg=False)
     _check_logdet_range("J_input_opt", Jd, nd, 0.0, beta_d)
-    log_zeta = math.fsum(_zeta_log_factors(N_, lf, lm, dlt))
-    zeta_N = _exp(log_zeta)
-    zeta_m1 = _INF if log_zeta > 709.0 else math.expm1(log_zeta)
+    zeta_N, zeta_m1 = _zeta_and_excess(N_, lf, lm, dlt)
     notes: list[str] = []
     # (ζ_N − 1)(J(Σ^{d*}) + J(γ^{d*} I) − J(λ̄_H^{-1} I)), J(c I) = n_d log c (n_d × n_d)
     bracket = Jd + nd * math.log(gam) + nd * math.log(lH)
@@ -701,34 +702,8 @@ class BoundIngredients:
         for name, kw in spec.items():
             object.__setattr__(self, name, _real(name, getattr(self, name), **kw))
         # cross-field consistency: evaluating both theorems validates everything else
-        _theorem1(
-            self.N,
-            self.epsilon,
-            self.delta,
-            self.n_y,
-            self.L_f,
-            self.L_m,
-            self.lambda_Q,
-            self.beta_star,
-            self.J_state_opt,
-            "J_state_opt",
-        )
-        _theorem2(
-            self.N,
-            self.epsilon,
-            self.delta,
-            self.n_y,
-            self.n_d,
-            self.L_f,
-            self.L_m,
-            self.lambda_Q,
-            self.beta_star,
-            self.beta_d_star,
-            self.lambda_H_bar,
-            self.lambda_G_tilde_bar,
-            self.gamma_d_star,
-            self.J_input_opt,
-        )
+        state_bound(self)
+        input_bound(self)
 
 
 def state_bound(ing: BoundIngredients) -> BoundResult:

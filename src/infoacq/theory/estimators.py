@@ -176,6 +176,20 @@ def _refine(
     return x1, x2, best
 
 
+def _metric(robot: MotionModel) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """The robot's metric ``d_X`` as a float array function of two batches of states."""
+
+    def dist(x: FloatArray, y: FloatArray) -> FloatArray:
+        return np.asarray(robot.distance(x, y), dtype=np.float64)
+
+    return dist
+
+
+def _per_distance(value: FloatArray, d: FloatArray) -> FloatArray:
+    """``value / d`` where ``d > 0``, ``-inf`` where ``d = 0`` (a pair that bounds nothing)."""
+    return np.where(d > 0.0, value / np.where(d > 0.0, d, 1.0), -np.inf)
+
+
 def _fmt_point(x: FloatArray) -> str:
     return "(" + ", ".join(f"{float(v):.4g}" for v in x) + ")"
 
@@ -301,9 +315,7 @@ def estimate_L_f(
     a = np.repeat(x1, m, axis=0)
     b = np.repeat(x2, m, axis=0)
     ctrl = np.tile(np.arange(m), pairs)
-
-    def dist(x: FloatArray, y: FloatArray) -> FloatArray:
-        return np.asarray(robot.distance(x, y), dtype=np.float64)
+    dist = _metric(robot)
 
     def out_dist(x: FloatArray, y: FloatArray, c: np.ndarray) -> FloatArray:
         rows = np.arange(x.shape[0])
@@ -311,8 +323,7 @@ def estimate_L_f(
         return dist(robot.step(x)[rows, u], robot.step(y)[rows, u])
 
     def ratio(x: FloatArray, y: FloatArray, c: np.ndarray) -> FloatArray:
-        d = dist(x, y)
-        return np.where(d > 0.0, out_dist(x, y, c) / np.where(d > 0.0, d, 1.0), -np.inf)
+        return _per_distance(out_dist(x, y, c), dist(x, y))
 
     tol = 1e-9 * (1.0 + float(np.max(np.abs(np.concatenate([lo, hi])))))
     found = _lipschitz_search(a, b, ctrl, dist, ratio, out_dist, lo, hi, rng, tol)
@@ -444,19 +455,16 @@ def estimate_L_m(
     a = np.tile(x1, (T, 1))
     b = np.tile(x2, (T, 1))
     yi = np.repeat(np.arange(T), pairs)
-
-    def dist(x: FloatArray, y: FloatArray) -> FloatArray:
-        return np.asarray(robot.distance(x, y), dtype=np.float64)
+    dist = _metric(robot)
 
     def K(x: FloatArray, which: np.ndarray) -> FloatArray:
         R = np.asarray(sensor.noise_covariance(x, Y[which]), dtype=np.float64)
         return _reduced_information(U, R)
 
     def slope(x: FloatArray, y: FloatArray, which: np.ndarray) -> FloatArray:
-        d = dist(x, y)
         Ka, Kb = K(x, which), K(y, which)
         lam = np.maximum(_lambda_max_ratio(Ka, Kb), _lambda_max_ratio(Kb, Ka))
-        return np.where(d > 0.0, (lam - 1.0) / np.where(d > 0.0, d, 1.0), -np.inf)
+        return _per_distance(lam - 1.0, dist(x, y))
 
     def gap(x: FloatArray, y: FloatArray, which: np.ndarray) -> FloatArray:
         return thompson_distance(K(x, which), K(y, which))
