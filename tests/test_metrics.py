@@ -8,20 +8,31 @@ import numpy as np
 import pytest
 
 from infoacq.errors import ConfigError
+from infoacq.plots import figure_combined, plot_state_rmse, plot_tracked
 from infoacq.sim.metrics import (
+    Claim,
     compare_curves,
     compute_metrics,
+    first_miss_step,
     format_claims,
     format_table,
     has_paper_pair,
+    masked_mean,
+    mcnemar_exact,
     mean_and_band,
     out_of_range_fraction,
     paper_claims,
+    pooled_rmse,
     rmse,
     summary_table,
     time_stats,
+    tracked_mask,
+    wilson_interval,
 )
 from infoacq.sim.montecarlo import assemble_dataset
+
+#: The 97.5 % standard normal quantile (two-sided 95 %), to 16 digits.
+Z95 = 1.959963984540054
 
 
 def test_rmse_is_root_mean_over_runs_of_squared_error_norm() -> None:
@@ -149,10 +160,14 @@ def test_summary_table_and_claims_on_a_toy_study() -> None:
     assert rows["rvi"]["cost_final"] == pytest.approx(4.5)
     assert rows["greedy"]["plan_median_ms"] == pytest.approx(2.0)
     assert has_paper_pair(m)
-    cost, pos = paper_claims(m)
+    cost, pos, pos_tracked, lost = paper_claims(m)
     assert cost.holds and cost.steps_holding == 2 and cost.steps_compared == 3
     assert cost.worst_step == 3 and cost.worst_margin == pytest.approx(-1.0)
     assert pos.holds and pos.steps_holding == 3
+    # Both policies lose run 1 at step 2, so neither has fewer losses.
+    assert (pos_tracked.name, lost.name) == ("position_rmse_tracked", "runs_lost")
+    assert pos_tracked.holds and pos_tracked.steps_compared == 3
+    assert not lost.holds and lost.proposed_mean == lost.baseline_mean == 0.5
     text = format_claims([cost, pos])
     assert text.count("HOLDS") == 2 and "k=3" in text
     table = format_table(summary_table(m))
@@ -174,3 +189,277 @@ def test_unknown_policy_is_a_config_error() -> None:
     ds, _ = _toy_study()
     with pytest.raises(ConfigError, match="not in this study"):
         paper_claims(compute_metrics(ds), proposed="anytime")
+
+
+# --------------------------------------------------------------------------- lost and tracked
+
+
+def test_first_miss_and_tracked_mask_hand_values() -> None:
+    # T = 4 measurements z_1..z_4: a miss at z_3 (step 3), none, a miss at z_1 and a later
+    # re-detection (still lost from step 1 on), a miss only at z_4.
+    inside = np.array(
+        [
+            [True, True, False, True],
+            [True, True, True, True],
+            [False, True, True, True],
+            [True, True, True, False],
+        ]
+    )
+    first = first_miss_step(inside)
+    np.testing.assert_array_equal(first, [3, 5, 1, 4])
+    mask = tracked_mask(first, 5)  # steps k = 0..4
+    np.testing.assert_array_equal(
+        mask,
+        [
+            [1, 1, 1, 0, 0],
+            [1, 1, 1, 1, 1],
+            [1, 0, 0, 0, 0],
+            [1, 1, 1, 1, 0],
+        ],
+    )
+    # Leading axes are kept: (runs, policies, T).
+    assert first_miss_step(inside.reshape(2, 2, 4)).shape == (2, 2)
+    with pytest.raises(ConfigError, match="in_range"):
+        first_miss_step(np.ones((3, 0), dtype=bool))
+
+
+def test_wilson_interval_closed_forms() -> None:
+    n = np.array([12, 12, 12, 150, 150, 7])
+    x = np.array([0, 12, 4, 85, 29, 3])
+    lo, hi = wilson_interval(x, n)
+    # x = 0: the interval is [0, z²/(n + z²)]; x = n: [n/(n + z²), 1].
+    assert lo[0] == pytest.approx(0.0, abs=1e-15)
+    assert hi[0] == pytest.approx(Z95**2 / (12 + Z95**2), rel=1e-14)
+    assert lo[1] == pytest.approx(12 / (12 + Z95**2), rel=1e-14)
+    assert hi[1] == pytest.approx(1.0, abs=1e-15)
+    # In general the ends are the roots of the score equation (p̂ - p)² = z² p (1 - p) / n,
+    # i.e. (1 + z²/n) p² - (2 p̂ + z²/n) p + p̂² = 0 (solved here with np.roots).
+    for i in range(2, n.size):
+        p_hat, zn = x[i] / n[i], Z95**2 / n[i]
+        roots = np.sort(np.roots([1 + zn, -(2 * p_hat + zn), p_hat**2]).real)
+        assert lo[i] == pytest.approx(roots[0], rel=1e-12)
+        assert hi[i] == pytest.approx(roots[1], rel=1e-12)
+        # Brute force: the p on a fine grid that the score test does not reject.
+        grid = np.linspace(0.0, 1.0, 200_001)
+        kept = grid[np.abs(p_hat - grid) <= Z95 * np.sqrt(grid * (1 - grid) / n[i])]
+        assert kept.min() == pytest.approx(lo[i], abs=1e-5)
+        assert kept.max() == pytest.approx(hi[i], abs=1e-5)
+    # A wider interval at a higher confidence; bad counts are refused.
+    lo99, hi99 = wilson_interval(4, 12, confidence=0.99)
+    assert lo99 < lo[2] and hi99 > hi[2]
+    with pytest.raises(ConfigError, match="successes"):
+        wilson_interval(5, 4)
+    with pytest.raises(ConfigError, match="confidence"):
+        wilson_interval(1, 4, confidence=1.0)
+
+
+def test_mcnemar_exact_against_the_binomial_test() -> None:
+    from scipy.stats import binomtest
+
+    # No discordant pair gives no evidence; (0, 8): 2 * (1/2)^8.
+    assert mcnemar_exact(0, 0) == 1.0
+    assert mcnemar_exact(0, 8) == pytest.approx(2 / 256, rel=1e-15)
+    for b, c in [(1, 9), (9, 1), (3, 3), (58, 1), (25, 6), (11, 0), (0, 1), (400, 700)]:
+        assert mcnemar_exact(b, c) == pytest.approx(binomtest(b, b + c, 0.5).pvalue, rel=1e-9)
+
+
+def test_masked_mean_and_rmse_where_hand_values() -> None:
+    x = np.array([[1.0, 2.0], [3.0, np.nan], [5.0, 6.0]])
+    keep = np.array([[True, False], [True, False], [False, False]])
+    # Column 0: mean of 1 and 3; column 1: nothing selected -> NaN (the NaN is not selected).
+    np.testing.assert_allclose(masked_mean(x, keep, axis=0), [2.0, np.nan])
+    assert masked_mean(x, np.ones_like(keep), axis=(0, 1)) != masked_mean(x, keep, axis=(0, 1))
+    assert np.isnan(masked_mean(x, np.ones_like(keep), axis=(0, 1)))  # a selected NaN shows
+    # rmse with where: runs (3, 4) and (0, 0) and (6, 8); the second is excluded at step 0.
+    truth = np.zeros((3, 2, 2))
+    est = np.array([[[3.0, 4.0]] * 2, [[0.0, 0.0]] * 2, [[6.0, 8.0]] * 2])
+    where = np.array([[True, True], [False, True], [True, False]])
+    # Step 0: sqrt((25 + 100) / 2); step 1: sqrt((25 + 0) / 2).
+    np.testing.assert_allclose(
+        rmse(est, truth, where=where), [math.sqrt(62.5), math.sqrt(12.5)], rtol=1e-15
+    )
+    np.testing.assert_allclose(
+        rmse(est, truth, where=np.zeros((3, 2), dtype=bool)), [np.nan, np.nan]
+    )
+    # Pooled over runs and steps: the 4 selected pairs have squared errors 25, 25, 0, 100.
+    assert pooled_rmse(est, truth, where) == pytest.approx(math.sqrt(150 / 4), rel=1e-15)
+    with pytest.raises(ConfigError, match="mask"):
+        rmse(est, truth, where=where[:, :1])
+
+
+LOST = 1000.0  # error of every run-step after the first miss (arbitrary, as in a lost track)
+
+
+def _lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = ("uif", "uif")):
+    """Three runs, T = 4, with runs lost at known steps and huge errors after each loss.
+
+    First miss k*: greedy runs 0, 1, 2 at 2, 4, never (or 4); rvi runs at never, never, 3.
+    Before the miss: greedy's position error is (r + 1, 0), rvi's (1, 0); the velocity error
+    is (0, 0.5); log det Σ_k = k; the input error (made from z_{j+1}) is (0.1, 0). From the
+    miss on every error is LOST and log det Σ is 50.
+    """
+    T = 4
+    firsts = {"greedy": [2, 4, 4 if greedy_run2_lost_at_4 else 5], "rvi": [5, 5, 3]}
+    arrays = []
+    for r in range(3):
+        out: dict[str, np.ndarray] = {}
+        for p in ("greedy", "rvi"):
+            k_star = firsts[p][r]
+            k = np.arange(T + 1)
+            tracked = k < k_star
+            e = float(r + 1) if p == "greedy" else 1.0
+            est = np.zeros((T + 1, 4))
+            est[:, 0] = np.where(tracked, e, LOST)
+            est[:, 3] = np.where(tracked, 0.5, LOST)
+            stage_tracked = tracked[1:]  # d̂_j is made at step j + 1
+            d_hat = np.zeros((T, 2))
+            d_hat[:, 0] = np.where(stage_tracked, 0.1, LOST)
+            out |= {
+                f"{p}/robot": np.zeros((T + 1, 4)),
+                f"{p}/target": np.zeros((T + 1, 4)),
+                f"{p}/estimate": est,
+                f"{p}/input_true": np.zeros((T, 2)),
+                f"{p}/input_estimate": d_hat,
+                f"{p}/logdet": np.where(tracked, k, 50.0).astype(float),
+                f"{p}/in_range": np.arange(1, T + 1) != k_star,
+            }
+        arrays.append(out)
+    config = "\n".join(
+        f'[[policies]]\nname = "{p}"\nmethod = "{p}"\nfilter = "{f}"\n'
+        for p, f in zip(("greedy", "rvi"), filters, strict=True)
+    )
+    return assemble_dataset(arrays, ("greedy", "rvi"), attrs={"config_toml": config})
+
+
+def test_loss_statistics_of_runs_lost_at_known_steps() -> None:
+    m = compute_metrics(_lost_study())
+    g, v = m.index("greedy"), m.index("rvi")
+    np.testing.assert_array_equal(m.first_miss[:, g], [2, 4, 5])
+    np.testing.assert_array_equal(m.lost[:, v], [False, False, True])
+    np.testing.assert_array_equal(m.runs_lost, [2, 1])
+    lo, hi = wilson_interval([2, 1], [3, 3])
+    np.testing.assert_allclose(m.lost_lower, lo)
+    np.testing.assert_allclose(m.lost_upper, hi)
+    # Median first miss over lost runs: greedy median(2, 4) = 3, rvi 3.
+    np.testing.assert_allclose(m.first_miss_median, [3.0, 3.0])
+    # Steps 1..T tracked: greedy 1 + 3 + 4, rvi 4 + 4 + 2, over 3 runs.
+    np.testing.assert_allclose(m.steps_tracked_mean, [8 / 3, 10 / 3])
+    np.testing.assert_array_equal(m.tracked_runs[g], [3, 3, 2, 2, 1])
+    np.testing.assert_array_equal(m.tracked_runs[v], [3, 3, 3, 2, 2])
+    np.testing.assert_allclose(m.tracked_fraction[g], np.array([3, 3, 2, 2, 1]) / 3)
+    assert m.filters == ("uif", "uif")
+
+
+def test_tracked_errors_leave_out_every_step_after_the_first_miss() -> None:
+    m = compute_metrics(_lost_study())
+    g, v = m.index("greedy"), m.index("rvi")
+    # Per step over the tracked runs: greedy errors 1, 2, 3 -> runs {0,1,2}, {1,2}, {2}.
+    third, two = math.sqrt(14 / 3), math.sqrt(6.5)
+    np.testing.assert_allclose(m.position_rmse_tracked[g], [third, third, two, two, 3.0])
+    np.testing.assert_allclose(m.position_rmse_tracked[v], 1.0)
+    np.testing.assert_allclose(m.velocity_rmse_tracked, 0.5)
+    np.testing.assert_allclose(m.input_rmse_tracked, 0.1)
+    # All runs still include the lost ones: greedy at k = 4 has errors LOST, LOST, 3.
+    assert m.position_rmse[g, 4] == pytest.approx(math.sqrt((2 * LOST**2 + 9) / 3))
+    # Pooled over tracked run-steps k = 1..4: greedy 1 + 3*4 + 4*9 over 8 pairs.
+    assert m.position_rmse_pooled[g] == pytest.approx(math.sqrt(49 / 8))
+    assert m.position_rmse_pooled[v] == pytest.approx(1.0)
+    np.testing.assert_allclose(m.velocity_rmse_pooled, 0.5)
+    np.testing.assert_allclose(m.input_rmse_pooled, 0.1)
+    # Mean log det Σ_k = k over tracked k = 1..4: greedy (1 + 6 + 10)/8, rvi (10 + 10 + 3)/10.
+    np.testing.assert_allclose(m.cost_tracked, [17 / 8, 2.3])
+    # Median position error over all runs: greedy (1,2,3) (1,2,3) (L,2,3) (L,2,3) (L,L,3).
+    np.testing.assert_allclose(m.position_error_median[g], [2, 2, 3, 3, LOST])
+    np.testing.assert_allclose(m.position_error_median[v], 1.0)
+    rows = {r["policy"]: r for r in summary_table(m)}
+    assert rows["greedy"]["position_error_median_m"] == pytest.approx((2 + 3 + 3 + LOST) / 4)
+    assert rows["greedy"]["position_rmse_tracked_m"] == pytest.approx(math.sqrt(49 / 8))
+    assert rows["greedy"]["position_rmse_m"] > 100  # the all-runs mean, kept
+    assert rows["rvi"]["runs_lost"] == 1 and rows["rvi"]["runs_lost_fraction"] == 1 / 3
+    assert rows["rvi"]["tracked_runs_final"] == 2 and rows["rvi"]["steps_tracked_mean"] == 10 / 3
+    assert rows["greedy"]["cost_mean_tracked"] == pytest.approx(17 / 8)
+
+
+def test_claims_report_tracked_rmse_runs_lost_and_the_filter_caveat() -> None:
+    m = compute_metrics(_lost_study())
+    cost, pos, tracked, lost = paper_claims(m)
+    assert "both use 'uif'" in cost.note
+    assert f"{m.cost_tracked[1]:.3f} vs {m.cost_tracked[0]:.3f}" in cost.note
+    assert pos.name == "position_rmse" and "all runs, incl. lost" in pos.statement
+    # Tracked-only: rvi's RMSE 1 is below greedy's at each of steps 1..4.
+    assert tracked.holds and (tracked.steps_holding, tracked.steps_compared) == (4, 4)
+    greedy_curve = [math.sqrt(14 / 3), math.sqrt(6.5), math.sqrt(6.5), 3.0]
+    assert tracked.baseline_mean == pytest.approx(np.mean(greedy_curve))
+    assert tracked.worst_step == 1 and tracked.worst_margin == pytest.approx(greedy_curve[0] - 1)
+    assert "runs tracked at k=4: 2/3 vs 1/3" in tracked.note
+    # Runs lost: 1/3 vs 2/3; discordant pairs: rvi only run 2, greedy only runs 0 and 1, so the
+    # exact McNemar p-value is 2 * P(Bin(3, 1/2) <= 1) = 1.
+    assert lost.holds
+    assert (lost.proposed_mean, lost.baseline_mean) == (1 / 3, 2 / 3)
+    assert lost.proposed_interval == pytest.approx(tuple(map(float, wilson_interval(1, 3))))
+    assert "1 lost by rvi only, 2 by greedy only" in lost.note and "p = 1" in lost.note
+    # The JSON round trip of the summary (Claim(**dict)) formats the same.
+    text = format_claims([Claim(**c.to_dict()) for c in (cost, pos, tracked, lost)])
+    assert text == format_claims([cost, pos, tracked, lost])
+    assert "33.3% vs 66.7%" in text and "(tracked runs only)" in text
+
+
+def test_tracked_claim_compares_only_steps_where_both_policies_track_a_run() -> None:
+    # Greedy now loses run 2 at step 4 too: no greedy run is tracked at k = 4.
+    m = compute_metrics(_lost_study(greedy_run2_lost_at_4=True))
+    assert m.tracked_runs[0, 4] == 0 and np.isnan(m.position_rmse_tracked[0, 4])
+    tracked = paper_claims(m)[2]
+    assert tracked.steps_compared == 3 and tracked.holds
+    assert "compared at the 3 of 4 steps" in tracked.note
+
+
+def test_cost_claim_flags_policies_with_different_filters() -> None:
+    m = compute_metrics(_lost_study(filters=("uif", "kalman")))
+    cost = paper_claims(m)[0]
+    assert cost.note.startswith("NOT comparable") and "'kalman'" in cost.note
+    table = format_table(summary_table(m))
+    assert "only between policies with the same filter (uif: greedy; kalman: rvi)" in (
+        " ".join(table.split())
+    )
+
+
+def test_table_shows_both_blocks_with_the_computed_numbers() -> None:
+    m = compute_metrics(_lost_study())
+    lines = format_table(summary_table(m)).splitlines()
+    assert lines[0].startswith("policy") and "runs lost (95% CI)" in lines[0]
+    lo, hi = wilson_interval(2, 3)
+    assert lines[1].startswith("greedy")
+    assert f"2/3 67% ({100 * float(lo):.0f}–{100 * float(hi):.0f}%)" in lines[1]
+    assert f"{math.sqrt(49 / 8):.3f}" in lines[1]
+    header = next(line for line in lines if line.startswith("all runs, incl. lost"))
+    assert "pos RMSE [m]" in header and "mean log det Σ" in header
+
+
+def test_without_in_range_losses_are_unknown_not_zero() -> None:
+    ds = _lost_study().drop_vars("in_range")
+    m = compute_metrics(ds)
+    assert not m.has_tracking
+    assert np.all(np.isnan(m.runs_lost)) and np.all(np.isnan(m.position_rmse_tracked))
+    assert [c.name for c in paper_claims(m)] == ["cost", "position_rmse"]
+    assert "-" in format_table(summary_table(m)).splitlines()[1]
+
+
+def test_figures_draw_tracked_and_all_runs_curves() -> None:
+    from matplotlib.figure import Figure
+
+    m = compute_metrics(_lost_study())
+    fig = Figure()
+    ax_pos, ax_vel = fig.subplots(2, 1)
+    plot_state_rmse(ax_pos, ax_vel, m)
+    # Per policy: the all-runs curve (faint, first) then the tracked one (full).
+    lines = ax_pos.get_lines()
+    assert len(lines) == 4
+    np.testing.assert_allclose(lines[0].get_ydata(), m.position_rmse[0])
+    np.testing.assert_allclose(lines[1].get_ydata(), m.position_rmse_tracked[0])
+    assert lines[0].get_alpha() < 1 and lines[1].get_alpha() in (None, 1)
+    assert ax_pos.get_yscale() == "log"  # errors of 1 and LOST span three decades
+    ax = Figure().add_subplot()
+    plot_tracked(ax, m)
+    np.testing.assert_allclose(ax.get_lines()[1].get_ydata(), m.tracked_fraction[1])
+    labels = [a.get_ylabel() for a in figure_combined(_lost_study(), metrics=m).axes]
+    assert "runs tracked" in labels and "position RMSE [m]" in labels

@@ -2,9 +2,13 @@
 
 (a) an example trajectory of each policy (target path, robot paths, clouds shaded grey,
 initial robot positions marked by triangles); (b) the trajectory cost ``log det Σ_k`` over
-time, mean over runs with a quantile band; (c) target position and velocity RMSE over time;
-(d) unknown-input RMSE over time. :func:`save_figures` writes the combined figure and each
-panel on its own, as PNG and PDF.
+time, mean over all runs with a quantile band; (c) the fraction of runs still tracked (before
+their first out-of-range measurement) and the target position and velocity RMSE over time;
+(d) unknown-input RMSE over time. Every RMSE is drawn over the runs still tracked at each step
+(full lines) and over all runs, including lost ones (faint): after a loss the error is
+arbitrary, and the tracked-only curve has a survivorship bias, so it always comes with the
+tracked fraction (:mod:`infoacq.sim.metrics`). :func:`save_figures` writes the combined figure
+and each panel on its own, as PNG and PDF.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects (Agg rendering), never through
 ``pyplot``, so nothing here touches global matplotlib state or needs a display.
@@ -18,15 +22,16 @@ import os
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import xarray as xr
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, PercentFormatter
 
 from .errors import ConfigError
 from .sim.metrics import StudyMetrics, compute_metrics
@@ -37,13 +42,14 @@ __all__ = [
     "plot_cost",
     "plot_input_rmse",
     "plot_state_rmse",
+    "plot_tracked",
     "plot_trajectory",
     "policy_color",
     "policy_style",
     "save_figures",
 ]
 
-FIGURES = ("figure1", "trajectory", "cost", "state_rmse", "input_rmse")
+FIGURES = ("figure1", "trajectory", "cost", "tracked", "state_rmse", "input_rmse")
 """Names of the figures written by :func:`save_figures`."""
 
 _COLORS = {
@@ -175,12 +181,16 @@ def _policies(m: StudyMetrics) -> list[tuple[int, str, str]]:
     return [(i, p, policy_color(p, i)) for i, p in enumerate(m.policies)]
 
 
-def _rmse_scale(ax: Axes, curves: Any) -> None:
+def _rmse_scale(ax: Axes, *curves: Any) -> None:
     """Linear from 0, or logarithmic when the curves span more than two decades (a lost
-    target's RMSE would otherwise flatten every other curve to zero)."""
-    values = np.asarray(curves, dtype=np.float64)
+    target's RMSE would otherwise flatten every other curve to zero).
+
+    The span is measured from the 5th percentile of the positive values, so that a few
+    near-zero values (an input RMSE of a lost run between manoeuvres) do not switch it.
+    """
+    values = np.concatenate([np.ravel(np.asarray(c, dtype=np.float64)) for c in curves])
     positive = values[np.isfinite(values) & (values > 0)]
-    if positive.size and positive.max() > 100.0 * positive.min():
+    if positive.size and positive.max() > 100.0 * np.percentile(positive, 5.0):
         ax.set_yscale("log")
     else:
         ax.set_ylim(bottom=0)
@@ -193,7 +203,8 @@ def _time_axis(ax: Axes) -> None:
 
 
 def plot_cost(ax: Axes, m: StudyMetrics) -> None:
-    """Panel (b): ``log det Σ_k`` over time, mean over runs with the quantile band."""
+    """Panel (b): ``log det Σ_k`` over time, mean over all runs (incl. lost ones) with the
+    quantile band."""
     steps = m.steps
     lo, hi = m.quantiles
     handles: list[Any] = []
@@ -222,47 +233,157 @@ def plot_cost(ax: Axes, m: StudyMetrics) -> None:
     )
 
 
-def plot_state_rmse(ax_position: Axes, ax_velocity: Axes, m: StudyMetrics) -> None:
-    """Panel (c): target position RMSE [m] and velocity RMSE [m/s] over time."""
-    steps = m.steps
-    for i, policy, color in _policies(m):
-        style = {
-            "color": color,
-            "lw": 1.6,
-            "ls": policy_style(policy, i),
-            "label": _label(policy),
-            "zorder": _zorder(policy, i),
-        }
-        ax_position.plot(steps, m.position_rmse[i], **style)
-        ax_velocity.plot(steps, m.velocity_rmse[i], **style)
-    ax_position.set_ylabel("position RMSE [m]")
-    ax_velocity.set_ylabel("velocity RMSE [m/s]")
-    for ax, curves in ((ax_position, m.position_rmse), (ax_velocity, m.velocity_rmse)):
-        _time_axis(ax)
-        _rmse_scale(ax, curves)
-    ax_position.set_xlabel("")
-    ax_position.legend(loc="best", fontsize=8, framealpha=0.85)
+_FAINT = 0.35
+"""Opacity of the all-runs (incl. lost) curves drawn behind the tracked-only ones."""
 
 
-def plot_input_rmse(ax: Axes, m: StudyMetrics) -> None:
-    """Panel (d): RMSE of the unknown-input estimate over time."""
-    stages = np.arange(m.input_rmse.shape[-1])
-    for i, policy, color in _policies(m):
-        estimated = bool(np.any(np.isfinite(m.input_rmse[i])))
-        ax.plot(
-            stages if estimated else [],
-            m.input_rmse[i] if estimated else [],
+def _tracked_and_all(
+    ax: Axes, x: Any, tracked: Any, all_runs: Any, policy: str, index: int, show: bool
+) -> None:
+    """One policy's error curve over the tracked runs (full) and over all runs (faint)."""
+    color = policy_color(policy, index)
+    style = policy_style(policy, index)
+    zorder = _zorder(policy, index)
+    if not show:  # losses unknown: only the all-runs curve, drawn in full
+        ax.plot(x, all_runs, color=color, lw=1.6, ls=style, zorder=zorder)
+        return
+    ax.plot(x, all_runs, color=color, lw=1.0, ls=style, alpha=_FAINT, zorder=zorder - 0.5)
+    ax.plot(x, tracked, color=color, lw=1.6, ls=style, zorder=zorder)
+
+
+def _scope_key(
+    ax: Axes, tracking: bool, loc: Literal["upper left", "upper right"] = "upper left"
+) -> None:
+    """The legend of the two kinds of curve (tracked runs, all runs incl. lost)."""
+    if not tracking:
+        return
+    handles = [
+        Line2D([], [], color="0.25", lw=1.6),
+        Line2D([], [], color="0.25", lw=1.0, alpha=_FAINT),
+    ]
+    labels = ["runs still tracked", "all runs, incl. lost"]
+    ax.legend(handles, labels, loc=loc, fontsize=8, framealpha=0.85)
+
+
+def _policy_handles(m: StudyMetrics, suffix: dict[int, str] | None = None) -> list[Line2D]:
+    return [
+        Line2D(
+            [],
+            [],
             color=color,
             lw=1.6,
             ls=policy_style(policy, i),
-            label=_label(policy) if estimated else f"{_label(policy)} (no input estimate)",
+            label=_label(policy) + (suffix or {}).get(i, ""),
+        )
+        for i, policy, color in _policies(m)
+    ]
+
+
+def plot_tracked(ax: Axes, m: StudyMetrics, legend: bool = True) -> None:
+    """Panel: the fraction of runs still tracked (no out-of-range measurement yet) at each
+    step, per policy; the right axis gives the number of runs."""
+    steps = m.steps
+    ax.set_ylabel("runs tracked")
+    _time_axis(ax)
+    ax.set_ylim(-0.03, 1.05)
+    if not m.has_tracking:
+        ax.text(
+            0.5,
+            0.5,
+            "not recorded (no in_range)",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            color="0.4",
+        )
+        return
+    for i, policy, color in _policies(m):
+        ax.plot(
+            steps,
+            m.tracked_fraction[i],
+            color=color,
+            lw=1.6,
+            ls=policy_style(policy, i),
+            label=_label(policy),
             zorder=_zorder(policy, i),
+            drawstyle="steps-mid",
+        )
+    ax.yaxis.set_major_formatter(PercentFormatter(1.0, decimals=0))
+    runs = float(m.runs)
+
+    def to_runs(f: Any) -> Any:
+        return np.asarray(f, dtype=np.float64) * runs
+
+    def to_fraction(n: Any) -> Any:
+        return np.asarray(n, dtype=np.float64) / runs
+
+    right = ax.secondary_yaxis("right", functions=(to_runs, to_fraction))
+    right.set_ylabel(f"of {m.runs} runs")
+    right.yaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
+    if legend:
+        ax.legend(loc="lower left", fontsize=8, framealpha=0.85)
+
+
+def plot_state_rmse(ax_position: Axes, ax_velocity: Axes, m: StudyMetrics) -> None:
+    """Panel (c): target position RMSE [m] and velocity RMSE [m/s] over time: over the runs
+    still tracked at each step (full lines; read with :func:`plot_tracked`, since lost runs
+    drop out) and over all runs, incl. lost ones (faint)."""
+    steps = m.steps
+    tracking = m.has_tracking
+    for i, policy, _ in _policies(m):
+        _tracked_and_all(
+            ax_position,
+            steps,
+            m.position_rmse_tracked[i],
+            m.position_rmse[i],
+            policy,
+            i,
+            tracking,
+        )
+        _tracked_and_all(
+            ax_velocity,
+            steps,
+            m.velocity_rmse_tracked[i],
+            m.velocity_rmse[i],
+            policy,
+            i,
+            tracking,
+        )
+    ax_position.set_ylabel("position RMSE [m]")
+    ax_velocity.set_ylabel("velocity RMSE [m/s]")
+    for ax, curves in (
+        (ax_position, (m.position_rmse, m.position_rmse_tracked)),
+        (ax_velocity, (m.velocity_rmse, m.velocity_rmse_tracked)),
+    ):
+        _time_axis(ax)
+        _rmse_scale(ax, *curves)
+    ax_position.set_xlabel("")
+    _scope_key(ax_position, tracking)
+    ax_velocity.legend(handles=_policy_handles(m), loc="upper left", fontsize=8, framealpha=0.85)
+
+
+def plot_input_rmse(ax: Axes, m: StudyMetrics) -> None:
+    """Panel (d): RMSE of the unknown-input estimate over time, over the runs still tracked
+    (full lines) and over all runs, incl. lost ones (faint)."""
+    stages = np.arange(m.input_rmse.shape[-1])
+    missing: dict[int, str] = {}
+    for i, policy, _ in _policies(m):
+        if not bool(np.any(np.isfinite(m.input_rmse[i]))):
+            missing[i] = " (no input estimate)"
+            continue
+        _tracked_and_all(
+            ax, stages, m.input_rmse_tracked[i], m.input_rmse[i], policy, i, m.has_tracking
         )
     ax.set_ylabel(r"input RMSE [m/s$^2$]")
     _time_axis(ax)
     ax.set_xlabel("time step k (input $d_k$)")
-    _rmse_scale(ax, m.input_rmse)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    _rmse_scale(ax, m.input_rmse, m.input_rmse_tracked)
+    first = ax.legend(
+        handles=_policy_handles(m, missing), loc="upper left", fontsize=8, framealpha=0.85
+    )
+    if m.has_tracking:
+        ax.add_artist(first)
+        _scope_key(ax, True, loc="upper right")
 
 
 def _title(ds: xr.Dataset) -> str:
@@ -272,24 +393,29 @@ def _title(ds: xr.Dataset) -> str:
 
 
 def figure_combined(ds: xr.Dataset, run: int = 0, metrics: StudyMetrics | None = None) -> Figure:
-    """All four panels in one figure (the layout of the paper's Figure 1, plus input RMSE)."""
+    """All panels in one figure (the layout of the paper's Figure 1, plus the fraction of runs
+    tracked and the input RMSE)."""
     m = metrics if metrics is not None else compute_metrics(ds)
-    fig = Figure(figsize=(12, 9), layout="constrained")
-    outer = fig.add_gridspec(2, 2)
+    fig = Figure(figsize=(12, 10.5), layout="constrained")
+    outer = fig.add_gridspec(2, 2, height_ratios=(1.0, 1.3))
     ax_traj = fig.add_subplot(outer[0, 0])
     ax_cost = fig.add_subplot(outer[0, 1])
-    inner = outer[1, 0].subgridspec(2, 1, hspace=0.05)
-    ax_pos = fig.add_subplot(inner[0])
-    ax_vel = fig.add_subplot(inner[1], sharex=ax_pos)
+    inner = outer[1, 0].subgridspec(3, 1, height_ratios=(0.7, 1.0, 1.0), hspace=0.05)
+    ax_track = fig.add_subplot(inner[0])
+    ax_pos = fig.add_subplot(inner[1], sharex=ax_track)
+    ax_vel = fig.add_subplot(inner[2], sharex=ax_track)
     ax_in = fig.add_subplot(outer[1, 1])
     plot_trajectory(ax_traj, ds, run)
     plot_cost(ax_cost, m)
+    plot_tracked(ax_track, m, legend=False)
     plot_state_rmse(ax_pos, ax_vel, m)
     plot_input_rmse(ax_in, m)
-    ax_pos.tick_params(labelbottom=False)
+    for ax in (ax_track, ax_pos):
+        ax.tick_params(labelbottom=False)
+        ax.set_xlabel("")
     ax_traj.set_title(f"(a) example trajectory (run {run})", loc="left")
-    ax_cost.set_title("(b) trajectory cost", loc="left")
-    ax_pos.set_title("(c) target state RMSE", loc="left")
+    ax_cost.set_title("(b) trajectory cost (all runs, incl. lost)", loc="left")
+    ax_track.set_title("(c) runs still tracked; target state RMSE", loc="left")
     ax_in.set_title("(d) unknown-input RMSE", loc="left")
     fig.suptitle(_title(ds))
     return fig
@@ -297,10 +423,15 @@ def figure_combined(ds: xr.Dataset, run: int = 0, metrics: StudyMetrics | None =
 
 def _single(draw: str, ds: xr.Dataset, m: StudyMetrics, run: int) -> Figure:
     if draw == "state_rmse":
-        fig = Figure(figsize=(6.4, 6.0), layout="constrained")
-        ax_pos, ax_vel = fig.subplots(2, 1, sharex=True)
+        fig = Figure(figsize=(6.4, 7.6), layout="constrained")
+        ax_track, ax_pos, ax_vel = fig.subplots(
+            3, 1, sharex=True, gridspec_kw={"height_ratios": (0.7, 1.0, 1.0)}
+        )
+        plot_tracked(ax_track, m, legend=False)
         plot_state_rmse(ax_pos, ax_vel, m)
-        ax_pos.set_title(f"Target state RMSE ({_title(ds)})", loc="left")
+        for ax in (ax_track, ax_pos):
+            ax.set_xlabel("")
+        ax_track.set_title(f"Target state RMSE ({_title(ds)})", loc="left")
         return fig
     fig = Figure(figsize=(6.4, 5.2 if draw == "trajectory" else 4.4), layout="constrained")
     ax = fig.add_subplot()
@@ -309,7 +440,10 @@ def _single(draw: str, ds: xr.Dataset, m: StudyMetrics, run: int) -> Figure:
         ax.set_title(f"Example trajectory (run {run})", loc="left")
     elif draw == "cost":
         plot_cost(ax, m)
-        ax.set_title(f"Trajectory cost ({_title(ds)})", loc="left")
+        ax.set_title(f"Trajectory cost, all runs incl. lost ({_title(ds)})", loc="left")
+    elif draw == "tracked":
+        plot_tracked(ax, m)
+        ax.set_title(f"Runs still tracked ({_title(ds)})", loc="left")
     else:
         plot_input_rmse(ax, m)
         ax.set_title(f"Unknown-input RMSE ({_title(ds)})", loc="left")
