@@ -463,3 +463,34 @@ def test_figures_draw_tracked_and_all_runs_curves() -> None:
     np.testing.assert_allclose(ax.get_lines()[1].get_ydata(), m.tracked_fraction[1])
     labels = [a.get_ylabel() for a in figure_combined(_lost_study(), metrics=m).axes]
     assert "runs tracked" in labels and "position RMSE [m]" in labels
+
+
+def test_certificate_statistics_hand_values() -> None:
+    """Certified gaps ``planned_cost − lower_bound`` over runs and steps: median, p90, max and
+    the fraction proved optimal, against values computed here; NaN without certificates."""
+    from infoacq.sim.metrics import certificate_statistics
+
+    ds, _ = _toy_study()
+    assert np.isnan(certificate_statistics(ds, 2)[0]).all()  # no certificate recorded
+    planned = {"greedy": [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "rvi": [[1.0, 1.0, 1.0]] * 2}
+    lower = {"greedy": [[1.0, 1.5, 1.0], [4.0, 1.0, 6.0]], "rvi": [[np.nan] * 3] * 2}
+    arrays = []
+    for r in range(2):
+        out: dict[str, np.ndarray] = {}
+        for p in ("greedy", "rvi"):
+            out |= {
+                f"{p}/target": np.zeros((4, 4)),
+                f"{p}/estimate": np.zeros((4, 4)),
+                f"{p}/input_true": np.zeros((3, 2)),
+                f"{p}/input_estimate": np.zeros((3, 2)),
+                f"{p}/logdet": np.zeros(4),
+                f"{p}/planned_cost": np.array(planned[p][r]),
+                f"{p}/lower_bound": np.array(lower[p][r]),
+            }
+        arrays.append(out)
+    gaps, optimal = certificate_statistics(assemble_dataset(arrays, ("greedy", "rvi")), 2)
+    greedy_gaps = np.array([0.0, 0.5, 2.0, 0.0, 4.0, 0.0])  # planned − lower, by hand
+    np.testing.assert_allclose(gaps[0], np.quantile(greedy_gaps, [0.5, 0.9, 1.0]))
+    assert gaps[0, 0] == 0.25 and gaps[0, 2] == 4.0
+    assert optimal[0] == pytest.approx(3 / 6)
+    assert np.isnan(gaps[1]).all() and np.isnan(optimal[1])  # rvi's plans carry none

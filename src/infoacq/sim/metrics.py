@@ -379,6 +379,11 @@ class StudyMetrics:
         velocity_rmse_pooled: ``(P,)`` the same for the velocity.
         input_rmse_pooled: ``(P,)`` input RMSE over the tracked run-stages.
         cost_tracked: ``(P,)`` mean ``log det Σ_k`` over the tracked run-steps k = 1..T.
+        certificate_gap: ``(P, 3)`` median, 90th percentile and maximum over all planning
+            steps of the certified gap ``planned cost − lower bound`` (an upper bound on each
+            plan's suboptimality; NaN if the plans were not certified).
+        certified_optimal: ``(P,)`` fraction of planning steps whose certified gap is below
+            1e-6, i.e. the plan is proved optimal (NaN if not certified).
     """
 
     policies: tuple[str, ...]
@@ -412,6 +417,8 @@ class StudyMetrics:
     velocity_rmse_pooled: FloatArray
     input_rmse_pooled: FloatArray
     cost_tracked: FloatArray
+    certificate_gap: FloatArray
+    certified_optimal: FloatArray
 
     @property
     def steps(self) -> NDArray[np.intp]:
@@ -514,6 +521,8 @@ def compute_metrics(
     else:
         nodes_mean = np.full(n_pol, np.nan)
 
+    cert_gap, cert_optimal = certificate_statistics(ds, n_pol)
+
     unknown = np.full(n_pol, np.nan)
     if "in_range" in ds:
         in_range = _by_run_policy(ds, "in_range")
@@ -566,7 +575,35 @@ def compute_metrics(
         velocity_rmse_pooled=pooled_rmse(estimate[:, :, 1:], target[:, :, 1:], tracked_stage, vel),
         input_rmse_pooled=pooled_rmse(d_hat, d_true, tracked_stage),
         cost_tracked=masked_mean(logdet[:, :, 1:], tracked_stage, axis=(0, -1)),
+        certificate_gap=cert_gap,
+        certified_optimal=cert_optimal,
     )
+
+
+#: A certified gap below this proves the plan optimal (round-off of the bound is ~1e-9).
+CERTIFIED_OPTIMAL_GAP = 1e-6
+
+
+def certificate_statistics(ds: xr.Dataset, n_policies: int) -> tuple[FloatArray, FloatArray]:
+    """Distribution of the plans' certified gaps ``planned_cost − lower_bound`` per policy.
+
+    Returns:
+        ``(P, 3)`` median, 90th percentile and maximum over all runs and planning steps, and
+        ``(P,)`` the fraction of plans with a gap below :data:`CERTIFIED_OPTIMAL_GAP` (proved
+        optimal); NaN for a policy whose plans carry no certificate.
+    """
+    gaps = np.full((n_policies, 3), np.nan)
+    optimal = np.full(n_policies, np.nan)
+    if "lower_bound" not in ds or "planned_cost" not in ds:
+        return gaps, optimal
+    gap = _by_run_policy(ds, "planned_cost") - _by_run_policy(ds, "lower_bound")
+    for i in range(n_policies):
+        g = gap[:, i].ravel()
+        g = g[np.isfinite(g)]
+        if g.size:
+            gaps[i] = np.quantile(g, [0.5, 0.9, 1.0])
+            optimal[i] = float(np.mean(g < CERTIFIED_OPTIMAL_GAP))
+    return gaps, optimal
 
 
 def _nanmean(x: FloatArray) -> float:
@@ -592,7 +629,9 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
     ``steps_tracked_mean``, ``tracked_runs_final`` (still tracked at ``k = T``); tracked
     run-steps only (k = 1..T before the first miss): ``position_rmse_tracked_m``,
     ``velocity_rmse_tracked_mps``, ``input_rmse_tracked_mps2``, ``cost_mean_tracked``; and
-    ``position_error_median_m`` (mean over steps of the median over all runs).
+    ``position_error_median_m`` (mean over steps of the median over all runs); the plans'
+    optimality certificates (:func:`certificate_statistics`): ``certificate_gap_median``,
+    ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``.
     """
     rows = []
     for i, policy in enumerate(m.policies):
@@ -622,6 +661,10 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
                 "input_rmse_tracked_mps2": float(m.input_rmse_pooled[i]),
                 "cost_mean_tracked": float(m.cost_tracked[i]),
                 "position_error_median_m": _nanmean(m.position_error_median[i, 1:]),
+                "certificate_gap_median": float(m.certificate_gap[i, 0]),
+                "certificate_gap_p90": float(m.certificate_gap[i, 1]),
+                "certificate_gap_max": float(m.certificate_gap[i, 2]),
+                "certified_optimal_fraction": float(m.certified_optimal[i]),
             }
         )
     return rows
@@ -871,6 +914,9 @@ _ALL_RUNS_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
     ("plan_median_ms", "plan median [ms]", "{:.2f}"),
     ("plan_p95_ms", "plan p95 [ms]", "{:.2f}"),
     ("nodes_expanded_mean", "nodes/step", "{:.0f}"),
+    ("certificate_gap_median", "cert gap med", "{:.3g}"),
+    ("certificate_gap_p90", "cert gap p90", "{:.3g}"),
+    ("certified_optimal_fraction", "proved optimal", "{:.0%}"),
 )
 _TRACKED_NOTE = (
     "runs lost: from the first out-of-range measurement on (95% Wilson interval); first miss:"
@@ -881,7 +927,9 @@ _TRACKED_NOTE = (
 )
 _ALL_RUNS_NOTE = (
     "all runs, incl. lost: means over k = 1..T of the per-step RMSE and mean over every run,"
-    " including the steps after a loss, where the error no longer measures tracking."
+    " including the steps after a loss, where the error no longer measures tracking; cert gap:"
+    " planned cost minus the plan's certified lower bound on the optimum (an upper bound on its"
+    " suboptimality), over all planning steps; proved optimal: plans with a gap below 1e-6."
 )
 
 
