@@ -145,7 +145,7 @@ SECTION_KEYS = {
     "robot": {"speeds", "headings", "slowdown", "metric", "start"},
     "sensor": {
         "r0", "r_slope", "cloud_factor", "max_range", "out_of_range_variance",
-        "report_out_of_range", "miss",
+        "report_out_of_range", "miss", "observation",
     },
     "planner": {"horizon", "epsilon", "delta", "cost"},
     "study": {"runs", "steps", "seed"},
@@ -327,6 +327,9 @@ CASES: list[tuple[str, Any, str]] = [
     ("study.runs", 1.5, r"^study\.runs: must be an integer; got a number 1\.5"),
     ("sensor.report_out_of_range", 1, r"^sensor\.report_out_of_range: must be a boolean"),
     ("sensor.miss", "ignore", r"^sensor\.miss: "),
+    ("sensor.observation", [], r"^sensor\.observation: must be a non-empty array of rows"),
+    ("sensor.observation", [[1.0, 0.0, 0.0]], r"^sensor\.observation\[0\]: must have 4 entries"),
+    ("sensor.observation", "I", r"^sensor\.observation: must be a non-empty array of rows"),
     ("robot.speeds", 2.0, r"^robot\.speeds: must be an array of numbers; got a number"),
     ("robot.metric", "euclid", r"^robot\.metric: must be one of 'position', 'full'"),
     ("robot.start", "anywhere", r"^robot\.start: must be a table .* or an array of start"),

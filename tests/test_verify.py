@@ -319,3 +319,31 @@ def test_cli_verify_prints_the_table_and_returns_the_exit_code(
     assert f"exit status {code}" in out
     assert main(["verify", "paper", "--samples", "0"]) == 2
     assert "samples" in capsys.readouterr().err
+
+
+BLIND_TOML = """
+[sensor]
+# C measures the x position and the x velocity only: C G = [[1/2, 0], [1, 0]] has rank 1.
+observation = [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]]
+"""
+
+
+def test_verify_cli_fails_on_a_scenario_file_with_a_blind_sensor(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A scenario file whose sensor cannot see the unknown input: verify exits 1 and says
+    why; run and plan refuse it with one line and exit 2, writing nothing."""
+    from importlib import resources
+
+    path = tmp_path / "blind.toml"
+    small = (resources.files("infoacq") / "scenarios" / "small.toml").read_text()
+    path.write_text(small.replace("[sensor]", BLIND_TOML.strip(), 1))
+    assert main(["verify", str(path), "--samples", "2"]) == 1
+    out = capsys.readouterr().out
+    assert "rank(C G)" in out and "no unbiased unknown-input filter exists" in out
+    out_dir = tmp_path / "study"
+    assert main(["run", str(path), "--out", str(out_dir), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("infoacq: error: the unknown input is not observable")
+    assert not out_dir.exists()

@@ -742,6 +742,10 @@ def run_study(
     text, config = _scenario_config(scenario)
     digest = config_digest(config)
 
+    check_runnable = getattr(scenario, "check_runnable", None)
+    if check_runnable is not None:  # refuse before anything is written
+        check_runnable()
+
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"output path {out} exists and is not a directory; choose another")

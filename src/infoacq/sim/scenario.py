@@ -102,6 +102,7 @@ _SENSOR_KEYS = (
     "out_of_range_variance",
     "report_out_of_range",
     "miss",
+    "observation",
 )
 _PLANNER_KEYS = ("horizon", "epsilon", "delta", "cost")
 _POLICY_KEYS = ("name", "method", "filter", "horizon", "epsilon", "delta", "cost", "options")
@@ -274,6 +275,10 @@ class SensorConfig:
     ``out_of_range_variance``, processed as any other (the literal reading of the paper's
     "effectively infinite" noise; the unknown-input filter has no prior on ``d``, so it
     takes such a reading at face value and its error jumps to the scale of that noise).
+
+    ``observation``: the matrix ``C`` (rows of 4 numbers; default ``I₄``, the paper's). A
+    ``C`` with ``rank(C G) < n_d`` cannot see the unknown input: no unknown-input filter
+    exists, which ``infoacq verify`` reports and ``run``/``reproduce`` refuse.
     """
 
     r0: float = 0.1
@@ -283,6 +288,12 @@ class SensorConfig:
     out_of_range_variance: float = 1e6
     report_out_of_range: bool = True
     miss: Literal["predict", "measure"] = "predict"
+    observation: tuple[tuple[float, ...], ...] = (
+        (1.0, 0.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0, 0.0),
+        (0.0, 0.0, 1.0, 0.0),
+        (0.0, 0.0, 0.0, 1.0),
+    )
 
 
 @dataclass(frozen=True)
@@ -441,7 +452,24 @@ class Scenario:
             max_range=s.max_range,
             out_of_range_variance=s.out_of_range_variance,
             clouds=self.regions,
+            observation=np.array(s.observation, dtype=np.float64),
         )
+
+    def check_runnable(self) -> None:
+        """Refuse a scenario whose policies cannot run, before anything is simulated.
+
+        Raises:
+            ModelError: if a policy uses the unknown-input filter but ``rank(C G) < n_d``
+                (the sensor cannot see the unknown input, so no such filter exists).
+        """
+        from ..estimation.uif import unobservable_input_error
+
+        if not any(self.policy(name).filter == "uif" for name in self.policy_names):
+            return
+        target = self.target_model()
+        C = self.sensor_model().C
+        if np.linalg.matrix_rank(C @ target.G) < target.n_d:
+            raise unobservable_input_error(C.shape[0], target.n_d)
 
     def sigma0(self) -> FloatArray:
         """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
@@ -595,6 +623,7 @@ class Scenario:
         }
         s = self.sensor
         sensor = {k: getattr(s, k) for k in _SENSOR_KEYS}
+        sensor["observation"] = [list(row) for row in s.observation]
         p = self.planner
         planner = {
             "horizon": p.horizon,
@@ -1016,7 +1045,18 @@ def _parse_sensor(data: Any) -> SensorConfig:
         )
     report = t.boolean("report_out_of_range", True)
     miss = t.string("miss", "predict", choices=("predict", "measure"))
-    return SensorConfig(r0, slope, cf, max_range, oor, report, cast(Any, miss))
+    observation = SensorConfig.observation
+    if t.has("observation"):
+        rows = t.raw("observation")
+        if not isinstance(rows, list | tuple) or not rows:
+            raise ConfigError(
+                "sensor.observation: must be a non-empty array of rows of 4 numbers (the matrix"
+                f" C); got {_type_name(rows)}"
+            )
+        observation = tuple(
+            _vector(f"sensor.observation[{i}]", r, 4) for i, r in enumerate(rows)
+        )
+    return SensorConfig(r0, slope, cf, max_range, oor, report, cast(Any, miss), observation)
 
 
 def _parse_cloud(data: Any, path: str) -> CloudConfig:
