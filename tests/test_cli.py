@@ -145,7 +145,8 @@ def test_plan_json_object(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -
     for key in ("controls", "cost", "nodes_expanded", "nodes_kept", "seconds"):
         assert key in data
     assert len(data["controls"]) == 3  # type: ignore[arg-type]
-    assert data["method"] == "greedy"  # the first policy of the file
+    assert data["method"] == "rvi"  # the file's first rvi policy (greedy comes first)
+    assert data["lower_bound"] is not None and data["gap_certificate"] >= 0.0
 
 
 def test_plan_methods_agree_with_exhaustive_search(

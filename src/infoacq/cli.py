@@ -278,7 +278,9 @@ def _plot(args: argparse.Namespace) -> int:
 def _configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", metavar="CONFIG", help="scenario file (or built-in name, e.g. paper)")
     p.add_argument(
-        "--method", help="planner: greedy, exhaustive, rvi or anytime (default: the first policy's)"
+        "--method",
+        help="planner: greedy, exhaustive, rvi or anytime (default: the scenario's first rvi"
+        " policy, else its first policy)",
     )
     p.add_argument("--horizon", type=_int_at_least(1), help="planning horizon N")
     p.add_argument("--epsilon", type=_non_negative_float, help="redundancy tolerance ε (rvi)")
@@ -301,12 +303,16 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
         raise ConfigError(
             f"--method: unknown planner {args.method!r}; choose one of {', '.join(METHODS)}"
         )
+    # Without --method: the scenario's first RVI policy (the paper's method), else its first.
+    wanted = args.method if args.method is not None else "rvi"
     policy = None
     for name in scenario.policy_names:
         candidate = scenario.policy(name)
-        if args.method is None or candidate.method == args.method:
+        if candidate.method == wanted:
             policy = candidate
             break
+    if policy is None and args.method is None:
+        policy = scenario.policy(scenario.policy_names[0])
     if policy is None:  # no policy of that method: the [planner] defaults with it
         policy = replace(
             scenario.policy(scenario.policy_names[0]), method=args.method, filter="uif", options=()
@@ -314,7 +320,8 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
     for flag in ("epsilon", "delta"):
         if getattr(args, flag) is not None and flag not in PRUNING_OPTIONS[policy.method]:
             raise ConfigError(
-                f"--{flag} applies to the pruning planners (rvi, anytime), not to {policy.method}"
+                f"--{flag} applies to rvi only, not to {policy.method} (the anytime planner's"
+                " starting epsilon and delta are set in its policy's options table)"
             )
     changes = {
         k: getattr(args, k) for k in ("horizon", "epsilon", "delta") if getattr(args, k) is not None

@@ -7,6 +7,8 @@
 """
 
 from .episode import EpisodeResult, EpisodeWorld, episode_world, run_episode, run_streams
+from .metrics import compute_metrics, paper_claims, summary_table
+from .montecarlo import StudyResult, load_results, run_study
 from .scenario import (
     Scenario,
     builtin_scenario,
@@ -21,13 +23,19 @@ __all__ = [
     "EpisodeResult",
     "EpisodeWorld",
     "Scenario",
+    "StudyResult",
     "builtin_scenario",
     "builtin_scenario_names",
+    "compute_metrics",
     "episode_world",
+    "load_results",
     "load_scenario",
+    "paper_claims",
     "resolve_scenario",
     "run_episode",
     "run_streams",
+    "run_study",
     "scenario_from_dict",
+    "summary_table",
     "with_overrides",
 ]

@@ -9,6 +9,11 @@ Read this before using the numbers: for the unknown-input filter ``λ_Q = λ_min
 ``+inf`` (vacuous) as soon as ``ε > 0`` (and, for Theorem 1, as soon as ``ζ_N > 1``). They
 are 0 when ``ε = 0`` and ``ζ_N = 1`` (e.g. ``ε = δ = 0``, where RVI is exact). See
 ``docs/theory.md``.
+
+What *is* informative is the certificate (:mod:`infoacq.theory.certificate`): a valid lower
+bound on the optimal cost of a planning problem. :mod:`infoacq.theory.estimators` estimates
+the bounds' ingredients for a scenario and :mod:`infoacq.theory.verify` checks a scenario
+against the paper's assumptions (``infoacq verify``).
 """
 
 from .bounds import (
@@ -28,21 +33,50 @@ from .bounds import (
     theorem2_bound,
     zeta,
 )
+from .certificate import Certificate, certificate, certify, optimal_cost_lower_bound
+from .estimators import (
+    Estimate,
+    estimate_beta_d_star,
+    estimate_beta_star,
+    estimate_gamma_d_star,
+    estimate_L_f,
+    estimate_L_m,
+    estimate_lambda_G_tilde_bar,
+    estimate_lambda_H_bar,
+    estimate_lambda_Q,
+)
+from .verify import VerifyReport, format_table, verify_scenario
 
 __all__ = [
     "BoundIngredients",
     "BoundResult",
+    "Certificate",
+    "Estimate",
+    "VerifyReport",
+    "certificate",
+    "certify",
     "delta_N",
+    "estimate_L_f",
+    "estimate_L_m",
+    "estimate_beta_d_star",
+    "estimate_beta_star",
+    "estimate_gamma_d_star",
+    "estimate_lambda_G_tilde_bar",
+    "estimate_lambda_H_bar",
+    "estimate_lambda_Q",
     "eta",
     "explain_bound",
+    "format_table",
     "gamma_of_distance",
     "input_bound",
     "lambda_G_tilde_bar_of_sensor",
     "lambda_H_bar_of_sensor",
     "lambda_Q_of_filter",
     "max_eig",
+    "optimal_cost_lower_bound",
     "state_bound",
     "theorem1_bound",
     "theorem2_bound",
+    "verify_scenario",
     "zeta",
 ]
