@@ -12,7 +12,7 @@ Sections of the TOML file (every key except ``target.y0`` has a default)::
     [inputs]   steps, accelerations | random = {magnitude, seed}
     [robot]    speeds, headings (degrees), slowdown, metric, start
     [sensor]   r0, r_slope, cloud_factor, max_range, out_of_range_variance,
-               report_out_of_range
+               report_out_of_range, miss ("predict" | "measure"), observation (C)
     [[clouds]] lower, upper (rectangle) | center, radius (disc)
     [planner]  horizon, epsilon, delta, cost
     [[policies]] name, method, filter, and optional horizon, epsilon, delta, cost, options
