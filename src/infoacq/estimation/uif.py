@@ -58,6 +58,19 @@ def unobservable_input_error(p: int, n_d: int) -> ModelError:
     )
 
 
+def check_input_observable(C: Any, G: Any) -> None:
+    """Refuse a sensor that cannot see the unknown input: ``rank(C G) < n_d``.
+
+    Raises:
+        ModelError: :func:`unobservable_input_error` when ``C G`` lacks full column rank.
+    """
+    C = np.asarray(C, dtype=np.float64)
+    G = np.asarray(G, dtype=np.float64)
+    n_d = G.shape[-1]
+    if n_d > C.shape[-2] or np.linalg.matrix_rank(C @ G) < n_d:
+        raise unobservable_input_error(C.shape[-2], n_d)
+
+
 def _diagnose_input_information(p: int, n_d: int, inputs: dict[str, Any] | None) -> ModelError:
     """Why ``Fᵀ R̃⁻¹ F`` failed the rank test; runs only on the failure path.
 

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray, as_float_array, check_covariance
 from ..errors import ModelError
 from ..estimation.maps import CovarianceMap, KalmanMap, UnknownInputMap
-from ..estimation.uif import unobservable_input_error
+from ..estimation.uif import check_input_observable
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
@@ -161,11 +161,9 @@ class PlanningProblem:
 
         means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
         if self.filter == "uif":
-            n_d = int(self.target.n_d)
             for k in range(N):
                 _, G, _ = self.target.matrices(k0 + k)
-                if n_d > C.shape[0] or np.linalg.matrix_rank(C @ G) < n_d:
-                    raise unobservable_input_error(C.shape[0], n_d)
+                check_input_observable(C, G)
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)

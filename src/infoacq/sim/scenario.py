@@ -462,14 +462,10 @@ class Scenario:
             ModelError: if a policy uses the unknown-input filter but ``rank(C G) < n_d``
                 (the sensor cannot see the unknown input, so no such filter exists).
         """
-        from ..estimation.uif import unobservable_input_error
+        from ..estimation.uif import check_input_observable
 
-        if not any(self.policy(name).filter == "uif" for name in self.policy_names):
-            return
-        target = self.target_model()
-        C = self.sensor_model().C
-        if np.linalg.matrix_rank(C @ target.G) < target.n_d:
-            raise unobservable_input_error(C.shape[0], target.n_d)
+        if any(self.policy(name).filter == "uif" for name in self.policy_names):
+            check_input_observable(self.sensor_model().C, self.target_model().G)
 
     def sigma0(self) -> FloatArray:
         """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
