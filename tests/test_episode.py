@@ -43,6 +43,7 @@ def _stationary_planner(problem: Any, method: str, **options: Any) -> Any:
     class _Plan:
         controls = np.zeros(problem.horizon, dtype=np.intp)
         cost = float("nan")
+        lower_bound = float("nan")
         stats = _Stats()
 
     return _Plan()

@@ -315,7 +315,7 @@ def run_episode(
         controls[k] = u
         control_values[k] = robot.controls[u]
         planned[k] = float(result.cost)
-        lower[k] = float(getattr(result, "lower_bound", np.nan))
+        lower[k] = float(result.lower_bound)
         nodes[k] = int(result.stats.nodes_expanded)
         x[k + 1] = robot.step(x[k])[u]
 
