@@ -4,7 +4,7 @@ certificate and the paper's bounds, on the paper's scenario (N = 5).
 For ``--starts`` sampled start states (step 0 of runs ``0..starts−1`` of the built-in
 ``paper`` scenario, the states its Monte-Carlo study starts from) it computes the exhaustive
 optimum ``J*`` of the reduced problem (eq. ``problem_reduce``), the certificate's lower bound
-``lb <= J*`` (:func:`infoacq.theory.certificate.optimal_cost_lower_bound`) and, for RVI
+``lb <= J*`` (:func:`infoacq.planning.certification.optimal_cost_lower_bound`) and, for RVI
 (Algorithm 1) at every ε of a grid (δ = 1) and every δ of a grid (ε = 0.1):
 
 * the measured gap ``J(σ^{ε,δ}) − J*`` (median and max over the starts);
@@ -33,8 +33,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from infoacq.planning import plan
+from infoacq.planning.certification import optimal_cost_lower_bound
 from infoacq.sim.scenario import builtin_scenario
-from infoacq.theory.certificate import optimal_cost_lower_bound
 from infoacq.theory.estimators import estimate_L_f, estimate_L_m
 from infoacq.theory.verify import (
     reachable_region,

@@ -1,4 +1,4 @@
-"""Tests of the optimality certificate (infoacq.theory.certificate).
+"""Tests of the optimality certificate (infoacq.planning.certification).
 
 The certificate is checked against exhaustive search (the exact optimum ``J*``) on hundreds
 of random small problems: ``lower_bound <= J* <= cost`` of every planner. Its pieces are
@@ -29,9 +29,7 @@ from infoacq.models import (
     constant_velocity_target,
 )
 from infoacq.planning import PlanningProblem, plan
-from infoacq.sim.episode import run_streams
-from infoacq.sim.scenario import builtin_scenario
-from infoacq.theory.certificate import (
+from infoacq.planning.certification import (
     ROUNDOFF_ALLOWANCE,
     certificate,
     certify,
@@ -42,6 +40,8 @@ from infoacq.theory.certificate import (
     relaxed_cost,
     step_sensor_bounds,
 )
+from infoacq.sim.episode import run_streams
+from infoacq.sim.scenario import builtin_scenario
 
 SEED = 20210918
 

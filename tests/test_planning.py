@@ -41,7 +41,7 @@ from infoacq.planning import (
     rvi,
     tree_size,
 )
-from infoacq.planning.rvi import crossing_pairs
+from infoacq.planning.reduced_value_iteration import crossing_pairs
 from infoacq.planning.tree import best_successor, merge_identical
 
 CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0), Disc(np.array([-2.0, -4.0]), 1.5)))
@@ -107,7 +107,7 @@ def test_bad_horizon(N: Any) -> None:
     [
         ({"cost": "input"}, "cost"),
         ({"filter": "ekf"}, "filter"),
-        ({"cost": "state+input", "filter": "kalman"}, "Kalman"),
+        ({"cost": "state+input", "filter": "kalman"}, "(?i)kalman"),
         ({"x0": np.zeros(3)}, "x0"),
         ({"y0": np.zeros(2)}, "y0"),
         ({"Sigma0": -np.eye(4)}, "Sigma0"),
@@ -332,7 +332,7 @@ def test_bad_epsilon_delta(eps: Any, delta: Any) -> None:
     with pytest.raises(ModelError, match=r"epsilon|delta"):
         rvi(paper_problem(N=2), eps, delta)
     with pytest.raises(ModelError, match=r"epsilon|delta"):
-        anytime(paper_problem(N=2), epsilon=eps, delta=delta)
+        anytime(paper_problem(N=2), initial_epsilon=eps, initial_delta=delta)
 
 
 @pytest.mark.parametrize(
@@ -343,7 +343,7 @@ def test_bad_epsilon_delta(eps: Any, delta: Any) -> None:
         {"levels": -1},
         {"node_budget": 0},
         {"time_budget": 0.0},
-        {"delta": math.inf},
+        {"initial_delta": math.inf},
     ],
 )
 def test_bad_anytime_options(kw: dict[str, Any]) -> None:
@@ -409,12 +409,12 @@ def test_linear_target_problem_uses_given_matrices() -> None:
 
 
 def test_anytime_schedule_shrinks_to_exact() -> None:
-    from infoacq.planning.anytime import pruning_schedule
+    from infoacq.planning.anytime_rvi import pruning_schedule
 
     sched = pruning_schedule(1.0, 4.0, 0.5, 3)
     assert sched == [(1.0, 4.0), (0.5, 2.0), (0.25, 1.0), (0.0, 0.0)]
     assert pruning_schedule(0.0, 0.0, 0.5, 4) == [(0.0, 0.0)]
-    pl = anytime(paper_problem(N=3), epsilon=0.0, delta=0.0, node_budget=None)
+    pl = anytime(paper_problem(N=3), initial_epsilon=0.0, initial_delta=0.0, node_budget=None)
     assert pl.stats.rounds == 1 and pl.cost == pytest.approx(exhaustive(paper_problem(N=3)).cost)
 
 

@@ -32,7 +32,7 @@ from infoacq.planning import (
     plan,
     rvi,
 )
-from infoacq.planning.problem import CostName, FilterName
+from infoacq.planning.problem import CostName
 
 # --------------------------------------------------------------------------- problems
 
@@ -75,7 +75,7 @@ def random_problem(
     N: int,
     *,
     cost: CostName = "state",
-    filt: FilterName = "uif",
+    filt: str = "uif",
     far: bool = False,
     lattice: bool = True,
     bearing: bool = False,
@@ -128,7 +128,7 @@ def problem_set(seed: int, count: int, horizons: tuple[int, ...]) -> list[Planni
     out = []
     for i in range(count):
         N = horizons[i % len(horizons)]
-        kinds: list[tuple[CostName, FilterName]] = [
+        kinds: list[tuple[CostName, str]] = [
             ("state", "uif"),
             ("state+input", "uif"),
             ("state", "kalman"),

@@ -3,6 +3,7 @@
 from .filters import FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
 from .kalman import kalman_covariance, kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
+from .registry import FILTERS, FilterSpec, filter_names, filter_spec
 from .uif import (
     FilterStep,
     predicted_covariance,
@@ -14,14 +15,18 @@ from .uif import (
 )
 
 __all__ = [
+    "FILTERS",
     "CovarianceMap",
     "FilterRun",
+    "FilterSpec",
     "FilterStep",
     "KalmanFilter",
     "KalmanMap",
     "SequentialFilter",
     "UnknownInputFilter",
     "UnknownInputMap",
+    "filter_names",
+    "filter_spec",
     "kalman_covariance",
     "kalman_step",
     "predicted_covariance",

@@ -22,7 +22,7 @@ transition ``k → k+1``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
 from ..errors import ModelError
 from ..models.target import LinearTarget, TimeVaryingTarget
 from .kalman import kalman_step
+from .maps import CovarianceMap, KalmanMap, UnknownInputMap
 from .uif import FilterStep, uif_step
 
 
@@ -54,7 +55,11 @@ class FilterRun(NamedTuple):
 
 
 class SequentialFilter(Protocol):
-    """What a filter object offers: one validated step and a validated run."""
+    """What a filter object offers: one validated step, the unchecked fast step and a
+    validated run. ``map_type`` is the covariance map whose ``ρ`` the steps' covariances
+    follow (what planners predict)."""
+
+    map_type: ClassVar[type[CovarianceMap]]
 
     @property
     def estimates_input(self) -> bool:
@@ -62,6 +67,10 @@ class SequentialFilter(Protocol):
         ...
 
     def step(self, y_hat: Any, Sigma: Any, z: Any, C: Any, R: Any, k: int = 0) -> FilterStep: ...
+
+    def update(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep: ...
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun: ...
 
@@ -89,9 +98,10 @@ def _check_sensor(C: Any, R: Any, n: int) -> tuple[FloatArray, FloatArray]:
 
 @dataclass(frozen=True)
 class _FilterBase:
-    """Validation and the run loop shared by both filters; subclasses supply ``_step``."""
+    """Validation and the run loop shared by both filters; subclasses supply ``update``."""
 
     target: LinearTarget
+    map_type: ClassVar[type[CovarianceMap]]
 
     def __post_init__(self) -> None:
         if not isinstance(self.target, LinearTarget):
@@ -102,11 +112,20 @@ class _FilterBase:
 
     @property
     def estimates_input(self) -> bool:
-        raise NotImplementedError
+        """Whether the filter estimates the unknown input (declared by its map)."""
+        return self.map_type.estimates_input
 
-    def _step(
+    def covariance_map(self) -> CovarianceMap:
+        """The covariance map of this filter for its target (what planners propagate)."""
+        return self.map_type(self.target)  # type: ignore[call-arg]
+
+    def update(
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
+        """One step without validation (the fast path for validated closed loops).
+
+        Same arguments and result as :meth:`step`, which validates them first.
+        """
         raise NotImplementedError
 
     def step(self, y_hat: Any, Sigma: Any, z: Any, C: Any, R: Any, k: int = 0) -> FilterStep:
@@ -140,7 +159,7 @@ class _FilterBase:
                 f"z must have shape ({C_.shape[0]},) to match the {C_.shape[0]} rows of C;"
                 f" got {z_.shape}"
             )
-        return self._step(y, S, z_, C_, R_, k_)
+        return self.update(y, S, z_, C_, R_, k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
         """Filter a whole measurement sequence ``z_1..z_T``, validating everything once.
@@ -192,7 +211,7 @@ class _FilterBase:
         )
         for t in range(T):
             try:
-                res = self._step(y, S, Z[t], C_[t], R_[t], t)
+                res = self.update(y, S, Z[t], C_[t], R_[t], t)
             except ModelError as exc:
                 raise ModelError(f"at step {t} (measurement {t}): {exc}") from exc
             y, S = res.state, res.covariance
@@ -212,11 +231,9 @@ class UnknownInputFilter(_FilterBase):
     the maps ``ρ``, ``ρᵈ`` of eq. ``neat_update``. Needs ``rank(C G) = n_d`` at every step.
     """
 
-    @property
-    def estimates_input(self) -> bool:
-        return True
+    map_type: ClassVar[type[CovarianceMap]] = UnknownInputMap
 
-    def _step(
+    def update(
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, G, Q = self.target.matrices(k)
@@ -232,11 +249,9 @@ class KalmanFilter(_FilterBase):
     unknown-input filter's.
     """
 
-    @property
-    def estimates_input(self) -> bool:
-        return False
+    map_type: ClassVar[type[CovarianceMap]] = KalmanMap
 
-    def _step(
+    def update(
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, _, Q = self.target.matrices(k)

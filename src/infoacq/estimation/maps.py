@@ -8,7 +8,7 @@ the Kalman baseline that ignores ``d``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -19,12 +19,18 @@ from .uif import Form, uif_covariance
 
 
 class CovarianceMap(Protocol):
-    """``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` batched over leading axes."""
+    """``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` batched over leading axes.
 
-    @property
-    def estimates_input(self) -> bool:
-        """Whether ``ρᵈ`` is meaningful (False for filters that ignore ``d``)."""
-        ...
+    Class attributes declare what planners and the certificate may assume:
+    ``estimates_input`` (``ρᵈ`` is meaningful), ``certifiable`` (the map is monotone and
+    concave in ``Σ`` and monotone in the sensor information, which the certificate's proof
+    needs, ``docs/certificate.md``) and ``needs_observable_input`` (``rank(C G) = n_d`` is
+    required at every step).
+    """
+
+    estimates_input: ClassVar[bool]
+    certifiable: ClassVar[bool]
+    needs_observable_input: ClassVar[bool]
 
     @property
     def n_d(self) -> int:
@@ -42,9 +48,12 @@ class UnknownInputMap:
     target: LinearTarget
     form: Form = "information"
 
-    @property
-    def estimates_input(self) -> bool:
-        return True
+    #: ``ρᵈ`` is the input error covariance (eq. ``neat_update``).
+    estimates_input: ClassVar[bool] = True
+    #: Monotone and concave (Lemmas 1 and 3; tests/estimation): the certificate applies.
+    certifiable: ClassVar[bool] = True
+    #: No unknown-input filter exists unless ``rank(C G) = n_d``.
+    needs_observable_input: ClassVar[bool] = True
 
     @property
     def n_d(self) -> int:
@@ -61,9 +70,12 @@ class KalmanMap:
 
     target: LinearTarget
 
-    @property
-    def estimates_input(self) -> bool:
-        return False
+    #: The Kalman baseline ignores ``d``: ``ρᵈ`` is NaN.
+    estimates_input: ClassVar[bool] = False
+    #: The Riccati map is monotone and concave in ``Σ`` and in ``CᵀR⁻¹C``.
+    certifiable: ClassVar[bool] = True
+    #: The Kalman filter runs whatever ``C G`` is.
+    needs_observable_input: ClassVar[bool] = False
 
     @property
     def n_d(self) -> int:

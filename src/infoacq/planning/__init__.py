@@ -1,42 +1,54 @@
-"""Informative path planning: Reduced Value Iteration and its exact pruning test.
+"""Informative path planning: Reduced Value Iteration, its exact pruning test, the certificate.
 
-Every planner runs on one node-expansion engine (:mod:`infoacq.planning.tree`) and returns
-one result type (:class:`Plan`):
+Every planner runs on one node-expansion engine (:mod:`infoacq.planning.tree`), returns one
+result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
+(:mod:`infoacq.planning.registry`):
 
-* :func:`greedy` — minimise the next step's cost, ``N`` times (the paper's baseline);
-* :func:`exhaustive` — forward value iteration without pruning (exact optimum);
-* :func:`rvi` — Algorithm 1 of the paper (RVI with exact ε-algebraic-redundancy pruning);
-* :func:`anytime` — anytime RVI (Schlotfeldt et al. 2018), coarse-to-fine pruning;
-* :func:`plan` — dispatch by name; :class:`RecedingHorizonController` — re-plan each step.
+* ``greedy`` (:mod:`~.greedy_search`) — minimise the next step's cost, ``N`` times;
+* ``exhaustive`` (:mod:`~.exhaustive_search`) — value iteration without pruning (the optimum);
+* ``rvi`` (:mod:`~.reduced_value_iteration`) — Algorithm 1 of the paper, exact pruning;
+* ``anytime`` (:mod:`~.anytime_rvi`) — anytime RVI, coarse-to-fine pruning;
+* :func:`plan` — dispatch by name, with the optimality certificate
+  (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
 """
 
-from .anytime import anytime
-from .dispatch import PLANNERS, plan
-from .exhaustive import exhaustive, tree_size
-from .greedy import greedy
+from .anytime_rvi import anytime
+from .certification import Certificate, certificate, certify, optimal_cost_lower_bound
+from .exhaustive_search import exhaustive, tree_size
+from .greedy_search import greedy
+from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem, PlanStats, plan_to_dict
 from .receding import RecedingHorizonController
+from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
-from .rvi import PruneEvent, rvi
+from .registry import PLANNERS, plan, planner_names, planner_spec
 from .tree import Layer, backtrack, expand, root_layer
 
 __all__ = [
     "PLANNERS",
+    "Certificate",
     "Layer",
+    "OptionSpec",
     "Plan",
     "PlanStats",
+    "PlannerSpec",
     "PlanningProblem",
     "PruneEvent",
     "RecedingHorizonController",
     "RedundancyDecision",
     "anytime",
     "backtrack",
+    "certificate",
+    "certify",
     "exhaustive",
     "expand",
     "greedy",
     "is_algebraically_redundant",
+    "optimal_cost_lower_bound",
     "plan",
     "plan_to_dict",
+    "planner_names",
+    "planner_spec",
     "redundancy_margin",
     "root_layer",
     "rvi",

@@ -31,7 +31,8 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, check_covariance
 from ..errors import ModelError
-from ..estimation.maps import CovarianceMap, KalmanMap, UnknownInputMap
+from ..estimation.maps import CovarianceMap
+from ..estimation.registry import FILTERS, filter_spec
 from ..estimation.uif import check_input_observable
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
@@ -39,10 +40,8 @@ from ..models.target import LinearTarget
 
 IntArray = NDArray[np.intp]
 CostName = Literal["state", "state+input"]
-FilterName = Literal["uif", "kalman"]
 
 COSTS: tuple[str, ...] = ("state", "state+input")
-FILTERS: tuple[str, ...] = ("uif", "kalman")
 
 
 def _check_index(name: str, value: Any, minimum: int) -> int:
@@ -88,9 +87,9 @@ class PlanningProblem:
         horizon: the planning horizon ``N >= 1``.
         cost: ``"state"`` (``log det Σ_N``, eq. ``problem_reduce``, default) or
             ``"state+input"`` (``log det Σ_N + log det Σᵈ_{N-1}``, eq. ``problem1``).
-        filter: ``"uif"`` (unknown-input filter, eq. ``neat_update``; default) or
-            ``"kalman"`` (the baseline that ignores ``d``; no input estimate, so only
-            ``cost="state"``).
+        filter: a name of :data:`infoacq.estimation.FILTERS`: ``"uif"`` (unknown-input
+            filter, eq. ``neat_update``; default) or ``"kalman"`` (the baseline that ignores
+            ``d``; no input estimate, so only ``cost="state"``).
         k0: time index of planning time (matters for time-varying targets; the transition
             ``k → k+1`` of the tree uses ``target.matrices(k0 + k)``).
 
@@ -109,7 +108,7 @@ class PlanningProblem:
     y0: FloatArray
     horizon: int
     cost: CostName = "state"
-    filter: FilterName = "uif"
+    filter: str = "uif"
     k0: int = 0
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
@@ -146,11 +145,16 @@ class PlanningProblem:
         if self.cost not in COSTS:
             raise ModelError(f"problem.cost must be one of {COSTS}; got {self.cost!r}")
         if self.filter not in FILTERS:
-            raise ModelError(f"problem.filter must be one of {FILTERS}; got {self.filter!r}")
-        if self.cost == "state+input" and self.filter == "kalman":
             raise ModelError(
-                "cost 'state+input' needs the unknown-input estimate, which the Kalman filter"
-                " does not produce; use filter='uif' or cost='state'"
+                f"problem.filter must be one of {', '.join(map(repr, FILTERS))}; got"
+                f" {self.filter!r}"
+            )
+        spec = filter_spec(self.filter)
+        if self.cost == "state+input" and not spec.estimates_input:
+            raise ModelError(
+                f"cost 'state+input' needs the unknown-input estimate, which filter"
+                f" {self.filter!r} does not produce; use a filter that estimates it (e.g."
+                " filter='uif') or cost='state'"
             )
         for name, value in (("x0", x0), ("y0", y0), ("Sigma0", Sigma0)):
             value = value.copy()
@@ -160,16 +164,14 @@ class PlanningProblem:
         object.__setattr__(self, "k0", k0)
 
         means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
-        if self.filter == "uif":
+        if spec.needs_observable_input:
             for k in range(N):
                 _, G, _ = self.target.matrices(k0 + k)
                 check_input_observable(C, G)
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)
-        cmap: CovarianceMap = (
-            UnknownInputMap(self.target) if self.filter == "uif" else KalmanMap(self.target)
-        )
+        cmap: CovarianceMap = spec.make_map(self.target)
         self._derived.update(means=means, reps=reps, map=cmap)
 
     @property

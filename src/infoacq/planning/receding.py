@@ -12,8 +12,8 @@ from collections.abc import Callable
 from typing import Any
 
 from .._validate import FloatArray
-from .dispatch import check_options, get_planner
 from .problem import Plan, PlanningProblem
+from .registry import plan, planner_spec
 
 #: ``builder(x, Sigma, y_mean, k) -> PlanningProblem``.
 ProblemBuilder = Callable[[FloatArray, FloatArray, FloatArray, int], PlanningProblem]
@@ -26,8 +26,11 @@ class RecedingHorizonController:
         problem: a template problem (its robot, target, sensor, horizon, cost and filter are
             reused; the start is replaced at every step) or a builder
             ``(x, Sigma, y_mean, k) -> PlanningProblem``.
-        method: the planner (``"greedy"``, ``"exhaustive"``, ``"rvi"``, ``"anytime"``).
-        **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``).
+        method: the planner (a name of :data:`~.registry.PLANNERS`).
+        certify: attach the optimality certificate to every plan (see
+            :func:`~.registry.plan`); off by default.
+        certificate_depth: the certificate's exact depth.
+        **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``), validated once.
 
     Raises:
         ModelError: on an unknown method or option (at construction).
@@ -38,12 +41,18 @@ class RecedingHorizonController:
     """
 
     def __init__(
-        self, problem: PlanningProblem | ProblemBuilder, method: str = "rvi", **options: Any
+        self,
+        problem: PlanningProblem | ProblemBuilder,
+        method: str = "rvi",
+        *,
+        certify: bool = False,
+        certificate_depth: int = 0,
+        **options: Any,
     ) -> None:
-        self._planner = get_planner(method)
-        check_options(method, options)
-        self.method = method
-        self.options = dict(options)
+        self.method = planner_spec(method).name
+        self.options = planner_spec(method).check(options)
+        self.certify = bool(certify)
+        self.certificate_depth = certificate_depth
         self._template = problem if isinstance(problem, PlanningProblem) else None
         self._builder = None if isinstance(problem, PlanningProblem) else problem
         self.last_plan: Plan | None = None
@@ -58,6 +67,12 @@ class RecedingHorizonController:
 
     def next_control(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> tuple[int, Plan]:
         """Plan from the current situation and return ``(first control index, plan)``."""
-        plan = self._planner(self.problem_at(x, Sigma, y_mean, k), **self.options)
-        self.last_plan = plan
-        return int(plan.controls[0]), plan
+        result = plan(
+            self.problem_at(x, Sigma, y_mean, k),
+            self.method,
+            certify=self.certify,
+            certificate_depth=self.certificate_depth,
+            **self.options,
+        )
+        self.last_plan = result
+        return int(result.controls[0]), result

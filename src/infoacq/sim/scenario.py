@@ -44,6 +44,7 @@ from ..models.robot import SpeedHeadingRobot
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_target
 from ..models.world import Disc, Rectangle, Region, Regions
+from ..planning.registry import planner_names, planner_options, planner_spec
 
 if TYPE_CHECKING:
     from ..planning import PlanningProblem
@@ -71,11 +72,10 @@ __all__ = [
     "with_overrides",
 ]
 
-FilterName = Literal["uif", "kalman"]
 Cost = Literal["state", "state+input"]
 
-METHODS: tuple[str, ...] = ("greedy", "exhaustive", "rvi", "anytime")
-"""Planner methods a policy may name (``infoacq.planning.plan(method=...)``)."""
+METHODS: tuple[str, ...] = planner_names()
+"""Planner methods a policy may name (the keys of ``infoacq.planning.PLANNERS``)."""
 FILTERS: tuple[str, ...] = ("uif", "kalman")
 COSTS: tuple[str, ...] = ("state", "state+input")
 METRICS: tuple[str, ...] = ("position", "full")
@@ -83,10 +83,8 @@ METRICS: tuple[str, ...] = ("position", "full")
 #: takes ``epsilon`` and ``delta`` (the paper's ε, δ); the anytime planner's ``epsilon`` and
 #: ``delta`` are its *starting* coarse values, so they are set in its ``options`` table.
 PRUNING_OPTIONS: dict[str, tuple[str, ...]] = {
-    "greedy": (),
-    "exhaustive": (),
-    "rvi": ("epsilon", "delta"),
-    "anytime": (),
+    name: tuple(k for k in ("epsilon", "delta") if k in planner_options(name))
+    for name in METHODS
 }
 
 _TARGET_KEYS = ("tau", "q", "y0", "Sigma0", "estimate", "noise_seed")
@@ -527,7 +525,7 @@ class Scenario:
             y0=np.asarray(estimate, dtype=np.float64),
             horizon=pol.horizon,
             cost=cast(Cost, pol.cost),
-            filter=cast(FilterName, pol.filter),
+            filter=pol.filter,
             k0=k,
         )
 
@@ -1119,11 +1117,11 @@ def _check_policy(policy: PolicyConfig, path: str, planner: PlannerConfig) -> No
             f"{path}.cost: 'state+input' needs the unknown-input estimate, which the Kalman"
             " filter does not produce; use cost = 'state' or filter = 'uif'"
         )
-    from ..planning.dispatch import planner_options
-
+    spec = planner_spec(policy.method)
     allowed = planner_options(policy.method)
+    aliases = {a for o in spec.options for a in o.aliases}
     for key, _ in policy.options:
-        if key not in allowed or key in PRUNING_OPTIONS[policy.method]:
+        if (key not in allowed and key not in aliases) or key in PRUNING_OPTIONS[policy.method]:
             take = [a for a in allowed if a not in PRUNING_OPTIONS[policy.method]]
             raise ConfigError(
                 f"{path}.options.{key}: planner {policy.method!r} does not take this option;"

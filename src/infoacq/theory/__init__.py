@@ -10,8 +10,9 @@ Read this before using the numbers: for the unknown-input filter ``λ_Q = λ_min
 are 0 when ``ε = 0`` and ``ζ_N = 1`` (e.g. ``ε = δ = 0``, where RVI is exact). See
 ``docs/theory.md``.
 
-What *is* informative is the certificate (:mod:`infoacq.theory.certificate`): a valid lower
-bound on the optimal cost of a planning problem. :mod:`infoacq.theory.estimators` estimates
+What *is* informative is the certificate (:mod:`infoacq.planning.certification`, a planning
+feature attached to every plan): a valid lower bound on the optimal cost of a planning
+problem. :mod:`infoacq.theory.estimators` estimates
 the bounds' ingredients for a scenario and :mod:`infoacq.theory.verify` checks a scenario
 against the paper's assumptions (``infoacq verify``).
 """
@@ -33,7 +34,6 @@ from .bounds import (
     theorem2_bound,
     zeta,
 )
-from .certificate import Certificate, certificate, certify, optimal_cost_lower_bound
 from .estimators import (
     Estimate,
     estimate_beta_d_star,
@@ -50,11 +50,8 @@ from .verify import VerifyReport, format_table, verify_scenario
 __all__ = [
     "BoundIngredients",
     "BoundResult",
-    "Certificate",
     "Estimate",
     "VerifyReport",
-    "certificate",
-    "certify",
     "delta_N",
     "estimate_L_f",
     "estimate_L_m",
@@ -73,7 +70,6 @@ __all__ = [
     "lambda_H_bar_of_sensor",
     "lambda_Q_of_filter",
     "max_eig",
-    "optimal_cost_lower_bound",
     "state_bound",
     "theorem1_bound",
     "theorem2_bound",

@@ -45,7 +45,7 @@ from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
-from ..planning.exhaustive import DEFAULT_NODE_BUDGET, tree_size
+from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
 from ..planning.problem import Plan, PlanningProblem
 from ..planning.tree import Layer, expand, log_det, root_layer
 from . import bounds as _bounds
@@ -591,7 +591,7 @@ def estimate_lambda_G_tilde_bar(problem: PlanningProblem, plan: Plan) -> Estimat
 
 
 def input_optimal_leaf(
-    problem: PlanningProblem, *, node_budget: int = DEFAULT_NODE_BUDGET
+    problem: PlanningProblem, *, node_budget: int = EXHAUSTIVE_NODE_BUDGET
 ) -> tuple[FloatArray, float]:
     """The leaf minimising ``log det Σᵈ_{N−1}`` over every control sequence.
 

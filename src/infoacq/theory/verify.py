@@ -16,7 +16,7 @@ runs ``0..samples−1``, drawn as the Monte-Carlo study draws them):
    the reachable region (:mod:`infoacq.theory.estimators`; ``inf`` where the models jump);
 4. the bound ingredients ``λ_Q``, ``β*``, ``β^{d*}``, ``λ̄_H``, ``λ̄_G̃``, ``γ^{d*}`` on the
    exhaustive optimal trajectories, and **Theorems 1 and 2** (:mod:`infoacq.theory.bounds`);
-5. the **optimality certificate** (:mod:`infoacq.theory.certificate`) against the exhaustive
+5. the **optimality certificate** (:mod:`infoacq.planning.certification`) against the exhaustive
    optimum, and the **measured RVI gap** ``J(σ^{ε,δ}) − J*`` against Theorem 1.
 
 Each check is ``(name, status, value, evidence)`` with status ``"pass"``, ``"fail"`` or
@@ -45,9 +45,13 @@ from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
 from ..planning import PlanningProblem, plan
+from ..planning.certification import (
+    information_matrices,
+    optimal_cost_lower_bound,
+    reachable_states,
+)
 from ..planning.problem import Plan, predicted_target_means
 from . import bounds as _bounds
-from .certificate import information_matrices, optimal_cost_lower_bound, reachable_states
 from .estimators import (
     Estimate,
     estimate_beta_d_star,
@@ -520,7 +524,7 @@ def verify(
         pairs: sampled pairs for ``L_f`` and ``L_m``.
         lemma_samples: sampled covariance pairs for Lemmas 1 and 4.
         depth: exact layers of the certificate (see
-            :func:`~infoacq.theory.certificate.optimal_cost_lower_bound`).
+            :func:`~infoacq.planning.certification.optimal_cost_lower_bound`).
 
     Returns:
         A :class:`VerifyReport`.

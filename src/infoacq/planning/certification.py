@@ -71,17 +71,18 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..models.robot import MotionModel
-from ..planning.problem import Plan, PlanningProblem
-from ..planning.tree import Layer, expand, node_cost, root_layer
+from .problem import Plan, PlanningProblem
+from .tree import Layer, expand, node_cost, root_layer
 
 __all__ = [
+    "CERTIFICATE_NODE_BUDGET",
     "DEFAULT_MAX_STATES",
-    "DEFAULT_NODE_BUDGET",
     "ROUNDOFF_ALLOWANCE",
     "Certificate",
     "EquivalentSensor",
     "certificate",
     "certify",
+    "check_certifiable",
     "information_matrices",
     "information_upper_bound",
     "optimal_cost_lower_bound",
@@ -95,7 +96,7 @@ ROUNDOFF_ALLOWANCE = 1e-9
 #: Default limit on the number of distinct robot states in one reachable layer.
 DEFAULT_MAX_STATES = 2_000_000
 #: Default limit on the number of tree nodes expanded for ``depth > 0``.
-DEFAULT_NODE_BUDGET = 500_000
+CERTIFICATE_NODE_BUDGET = 500_000
 #: Relative tolerance of the scalar-multiple test ``R(x) = r(x) R₀``.
 _SCALAR_RTOL = 1e-12
 #: Ridge added to the mean information ``M`` (relative to the largest ``λ_max(H)``).
@@ -408,6 +409,24 @@ class Certificate:
         return self.lower_bound
 
 
+def check_certifiable(problem: PlanningProblem) -> None:
+    """Refuse a problem whose covariance map the certificate's proof does not cover.
+
+    The proof (``docs/certificate.md``) needs a map that is monotone in ``Σ`` and in the
+    sensor information; a map declares this with its ``certifiable`` class attribute.
+
+    Raises:
+        ModelError: naming the filter, if its map is not marked certifiable.
+    """
+    cmap = problem.covariance_map
+    if not getattr(cmap, "certifiable", False):
+        raise ModelError(
+            f"the certificate does not apply to filter {problem.filter!r}: its covariance map"
+            f" {type(cmap).__name__} is not marked certifiable (the lower bound needs a map"
+            " that is monotone in Σ and in the sensor information); plan with certify=False"
+        )
+
+
 def _check_depth(problem: PlanningProblem, depth: int) -> int:
     if isinstance(depth, bool) or not isinstance(depth, int | np.integer) or depth < 0:
         raise ModelError(f"depth must be an integer >= 0; got {depth!r}")
@@ -419,7 +438,7 @@ def certificate(
     depth: int = 0,
     *,
     max_states: int = DEFAULT_MAX_STATES,
-    node_budget: int = DEFAULT_NODE_BUDGET,
+    node_budget: int = CERTIFICATE_NODE_BUDGET,
 ) -> Certificate:
     """A lower bound on the optimal cost of ``problem``, with its provenance.
 
@@ -437,6 +456,7 @@ def certificate(
         ModelError: on a negative or non-integer ``depth``.
         PlanningError: if a limit is exceeded.
     """
+    check_certifiable(problem)
     t = _check_depth(problem, depth)
     root = step_sensor_bounds(problem, max_states=max_states)
     layer: Layer = root_layer(problem)

@@ -19,13 +19,19 @@ import time
 from collections.abc import Callable
 
 from ..errors import ModelError
-from .greedy import greedy
+from .greedy_search import greedy
+from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
-from .rvi import BudgetExhausted, SearchBudget, check_pruning_parameters, rvi_search
+from .reduced_value_iteration import (
+    BudgetExhausted,
+    SearchBudget,
+    check_pruning_parameters,
+    rvi_search,
+)
 from .tree import SearchCounter
 
 #: Default node budget of an anytime search (all rounds together).
-DEFAULT_NODE_BUDGET = 200_000
+ANYTIME_NODE_BUDGET = 200_000
 
 
 def pruning_schedule(
@@ -43,11 +49,11 @@ def pruning_schedule(
 def anytime(
     problem: PlanningProblem,
     *,
-    epsilon: float = 1.0,
-    delta: float = 4.0,
+    initial_epsilon: float = 1.0,
+    initial_delta: float = 4.0,
     shrink: float = 0.5,
     levels: int = 6,
-    node_budget: int | None = DEFAULT_NODE_BUDGET,
+    node_budget: int | None = ANYTIME_NODE_BUDGET,
     time_budget: float | None = None,
     merge: bool = True,
     tol: float = 1e-9,
@@ -57,8 +63,10 @@ def anytime(
 
     Args:
         problem: the planning problem.
-        epsilon: ``ε`` of the first (coarsest) round.
-        delta: ``δ`` of the first round.
+        initial_epsilon: ``ε`` of the first (coarsest) round (formerly ``epsilon``; that
+            name still works through :func:`~.registry.plan` and scenario files, with a
+            deprecation warning).
+        initial_delta: ``δ`` of the first round (formerly ``delta``).
         shrink: factor in ``(0, 1)`` applied to ``ε`` and ``δ`` after each round.
         levels: number of rounds before the final exact round (``ε = δ = 0``).
         node_budget: nodes all rounds together may generate (``None``: unlimited); a round
@@ -78,9 +86,9 @@ def anytime(
     Raises:
         ModelError: on invalid parameters.
     """
-    eps0, dlt0 = check_pruning_parameters(epsilon, delta)
+    eps0, dlt0 = check_pruning_parameters(initial_epsilon, initial_delta)
     if not math.isfinite(dlt0):
-        raise ModelError("anytime delta must be finite (it is shrunk each round); got inf")
+        raise ModelError("anytime initial_delta must be finite (it is shrunk each round); got inf")
     try:
         s = float(shrink)
     except (TypeError, ValueError):
@@ -127,3 +135,59 @@ def anytime(
                 on_improve(dataclasses.replace(plan, method="anytime"))
     stats = total.stats(rounds=rounds, epsilon=last[0], delta=last[1])
     return dataclasses.replace(best, stats=stats, method="anytime")
+
+
+SPEC = PlannerSpec(
+    name="anytime",
+    function=anytime,
+    summary="anytime RVI: rounds of RVI with shrinking (ε, δ) while the budgets last",
+    options=(
+        OptionSpec(
+            "initial_epsilon",
+            "float",
+            "ε of the first, coarsest round",
+            low=0.0,
+            aliases=("epsilon",),
+        ),
+        OptionSpec(
+            "initial_delta",
+            "float",
+            "δ of the first round (finite: it is shrunk)",
+            low=0.0,
+            aliases=("delta",),
+        ),
+        OptionSpec(
+            "shrink",
+            "float",
+            "factor applied to ε and δ after each round",
+            low=0.0,
+            low_open=True,
+            high=1.0,
+            high_open=True,
+        ),
+        OptionSpec("levels", "int", "rounds before the final exact round", low=0),
+        OptionSpec(
+            "node_budget",
+            "int",
+            "nodes all rounds together may generate",
+            low=1,
+            nullable=True,
+        ),
+        OptionSpec(
+            "time_budget",
+            "float",
+            "wall-time limit in seconds",
+            low=0.0,
+            low_open=True,
+            nullable=True,
+        ),
+        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
+        OptionSpec("tol", "float", "relative tolerance of the redundancy test", low=0.0),
+        OptionSpec(
+            "on_improve",
+            "callable",
+            "called with each plan that improves on the incumbent",
+            nullable=True,
+        ),
+    ),
+)

@@ -9,11 +9,12 @@ refuses, before expanding anything, when that exceeds ``node_budget``.
 from __future__ import annotations
 
 from ..errors import ModelError, PlanningError
+from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 #: Default maximum number of nodes an exhaustive search may generate.
-DEFAULT_NODE_BUDGET = 2_000_000
+EXHAUSTIVE_NODE_BUDGET = 2_000_000
 
 
 def tree_size(branching: int, horizon: int) -> int:
@@ -22,7 +23,7 @@ def tree_size(branching: int, horizon: int) -> int:
 
 
 def exhaustive(
-    problem: PlanningProblem, *, node_budget: int = DEFAULT_NODE_BUDGET, merge: bool = True
+    problem: PlanningProblem, *, node_budget: int = EXHAUSTIVE_NODE_BUDGET, merge: bool = True
 ) -> Plan:
     """The optimal plan of the problem's cost, by exhaustive forward value iteration.
 
@@ -57,3 +58,14 @@ def exhaustive(
     counter.expanded += len(layers[-1]) * m
     leaf = best_successor(problem, layers[-1], problem.horizon)
     return backtrack(problem, layers, leaf, method="exhaustive", stats=counter.stats())
+
+
+SPEC = PlannerSpec(
+    name="exhaustive",
+    function=exhaustive,
+    summary="forward value iteration without pruning: the exact optimum",
+    options=(
+        OptionSpec("node_budget", "int", "the most tree nodes the search may generate", low=1),
+        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
+    ),
+)

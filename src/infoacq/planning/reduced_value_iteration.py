@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import earlier_neighbours, scan_layer
+from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .redundancy import RedundancyDecision, is_algebraically_redundant
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
@@ -283,3 +284,20 @@ def prune_layer(
                 decision = RedundancyDecision(True, "dominance", margin, alpha)
                 on_prune(PruneEvent(k, Sigma[r], Sigma[nb], epsilon, decision))
     return layer.take(order[kept == 1])
+
+
+SPEC = PlannerSpec(
+    name="rvi",
+    function=rvi,
+    summary="Reduced Value Iteration with exact ε-algebraic-redundancy pruning (Algorithm 1)",
+    options=(
+        OptionSpec("epsilon", "float", "the redundancy slack ε of Definition 2", low=0.0),
+        OptionSpec(
+            "delta", "float", "the crossing distance δ of Definition 1", low=0.0, allow_inf=True
+        ),
+        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
+        OptionSpec("tol", "float", "relative tolerance of the redundancy test", low=0.0),
+        OptionSpec("on_prune", "callable", "called with every pruned node", nullable=True),
+        OptionSpec("prescreen", "bool", "decide easy nodes in a compiled scan first"),
+    ),
+)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .options import PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, expand, root_layer
 
@@ -36,3 +37,10 @@ def greedy(problem: PlanningProblem) -> Plan:
         else:
             leaf = best
     return backtrack(problem, layers, leaf, method="greedy", stats=counter.stats())
+
+
+SPEC = PlannerSpec(
+    name="greedy",
+    function=greedy,
+    summary="minimise the next step's cost, N times (the paper's baseline)",
+)

@@ -1,0 +1,93 @@
+"""The filter registry: the one list of filter names and what each filter declares.
+
+A filter is a :class:`~.filters.SequentialFilter` class (validated ``step``, fast ``update``,
+``run``) whose ``map_type`` is its covariance map (what planners propagate). The map class
+declares ``estimates_input``, ``certifiable`` and ``needs_observable_input`` once;
+:class:`FilterSpec` reads them from there. The scenario schema, planning problems and
+episodes look filters up here by name. Adding a filter is one new module plus one entry in
+:data:`FILTERS` (``docs/extending.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import ModelError
+from ..models.target import LinearTarget
+from .filters import KalmanFilter, SequentialFilter, UnknownInputFilter
+from .maps import CovarianceMap
+
+__all__ = ["FILTERS", "FilterSpec", "filter_names", "filter_spec"]
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """A registered filter.
+
+    Attributes:
+        name: the name used by planning problems and scenario files (``filter = "uif"``).
+        filter_type: the filter class (constructed with the target model).
+        summary: one line saying what the filter is.
+    """
+
+    name: str
+    filter_type: type[Any]
+    summary: str
+
+    @property
+    def map_type(self) -> type[CovarianceMap]:
+        """The covariance-map class planners propagate."""
+        return self.filter_type.map_type
+
+    @property
+    def estimates_input(self) -> bool:
+        """Whether the filter estimates the unknown input ``d`` (``ρᵈ`` is meaningful)."""
+        return bool(self.map_type.estimates_input)
+
+    @property
+    def certifiable(self) -> bool:
+        """Whether the certificate's proof applies to the filter's covariance map."""
+        return bool(self.map_type.certifiable)
+
+    @property
+    def needs_observable_input(self) -> bool:
+        """Whether the filter needs ``rank(C G) = n_d``."""
+        return bool(self.map_type.needs_observable_input)
+
+    def make_filter(self, target: LinearTarget) -> SequentialFilter:
+        """The filter object for ``target``."""
+        return self.filter_type(target)
+
+    def make_map(self, target: LinearTarget) -> CovarianceMap:
+        """The covariance map for ``target``."""
+        return self.map_type(target)  # type: ignore[call-arg]
+
+
+#: The filters by name: the only list of them.
+FILTERS: dict[str, FilterSpec] = {
+    spec.name: spec
+    for spec in (
+        FilterSpec(
+            "uif",
+            UnknownInputFilter,
+            "the unknown-input filter of Gillijns & De Moor (2007), unbiased for any d",
+        ),
+        FilterSpec(
+            "kalman", KalmanFilter, "the Kalman filter that ignores d (Atanasov et al. 2014)"
+        ),
+    )
+}
+
+
+def filter_names() -> tuple[str, ...]:
+    """The registered filter names, in registry order."""
+    return tuple(FILTERS)
+
+
+def filter_spec(name: str) -> FilterSpec:
+    """The filter called ``name``, or a :class:`ModelError` naming the choices."""
+    try:
+        return FILTERS[name]
+    except (KeyError, TypeError):
+        raise ModelError(f"unknown filter {name!r}; choose one of {', '.join(FILTERS)}") from None

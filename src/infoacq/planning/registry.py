@@ -1,0 +1,103 @@
+"""The planner registry: the one list of planner names, their options and ``plan()``.
+
+Each planner module declares its function and a :class:`PlannerSpec` (its options with types,
+ranges and meaning; the defaults are read from the function's signature, so they are declared
+once). :data:`PLANNERS` collects the specs; the scenario schema, the CLI and
+:func:`plan` read it. Adding a planner is one new module plus one entry in
+:data:`PLANNERS` (``docs/extending.md``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from ..errors import ModelError
+from .anytime_rvi import SPEC as _ANYTIME
+from .certification import certify as _certify
+from .exhaustive_search import SPEC as _EXHAUSTIVE
+from .greedy_search import SPEC as _GREEDY
+from .options import OptionSpec, PlannerSpec
+from .problem import Plan, PlanningProblem
+from .reduced_value_iteration import SPEC as _RVI
+
+__all__ = [
+    "PLANNERS",
+    "OptionSpec",
+    "PlannerSpec",
+    "check_options",
+    "get_planner",
+    "plan",
+    "planner_names",
+    "planner_options",
+    "planner_spec",
+]
+
+#: The planners by name: the only list of them.
+PLANNERS: dict[str, PlannerSpec] = {
+    spec.name: spec for spec in (_GREEDY, _EXHAUSTIVE, _RVI, _ANYTIME)
+}
+
+
+def planner_names() -> tuple[str, ...]:
+    """The registered planner names, in registry order."""
+    return tuple(PLANNERS)
+
+
+def planner_spec(method: str) -> PlannerSpec:
+    """The spec of planner ``method``, or a :class:`ModelError` naming the choices."""
+    try:
+        return PLANNERS[method]
+    except (KeyError, TypeError):
+        raise ModelError(
+            f"unknown planning method {method!r}; choose one of {', '.join(PLANNERS)}"
+        ) from None
+
+
+def get_planner(method: str) -> Callable[..., Plan]:
+    """The planner function called ``method``."""
+    return planner_spec(method).function
+
+
+def planner_options(method: str) -> tuple[str, ...]:
+    """The keyword options planner ``method`` accepts (current names, no aliases)."""
+    return tuple(o.name for o in planner_spec(method).options)
+
+
+def check_options(method: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """Validate ``options`` for planner ``method`` (see :meth:`PlannerSpec.check`)."""
+    return planner_spec(method).check(options)
+
+
+def plan(
+    problem: PlanningProblem,
+    method: str = "rvi",
+    *,
+    certify: bool = True,
+    certificate_depth: int = 0,
+    **options: Any,
+) -> Plan:
+    """Plan with the named method (a key of :data:`PLANNERS`).
+
+    Args:
+        problem: the planning problem.
+        method: the planner's name: ``"greedy"``, ``"exhaustive"``, ``"rvi"`` or
+            ``"anytime"``.
+        certify: attach the optimality certificate: :attr:`Plan.lower_bound` is set to a
+            valid lower bound on the optimal cost
+            (:func:`infoacq.planning.certification.optimal_cost_lower_bound`), so
+            :attr:`Plan.gap_certificate` bounds the plan's true suboptimality. Costs about
+            as much as one RVI plan at ``N = 5``.
+        certificate_depth: exact tree depth used by the certificate before relaxing.
+        **options: the planner's keyword options (e.g. ``epsilon=0.1, delta=1.0`` for RVI),
+            checked against its :class:`PlannerSpec`.
+
+    Raises:
+        ModelError: on an unknown method or an invalid option, or (with ``certify``) a
+            filter whose covariance map is not certifiable.
+    """
+    spec = planner_spec(method)
+    result = spec.function(problem, **spec.check(options))
+    if not certify:
+        return result
+    return _certify(result, problem, depth=certificate_depth)
