@@ -3,7 +3,7 @@
 from .filters import FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
 from .kalman import kalman_covariance, kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .registry import FILTERS, FilterSpec, filter_names, filter_spec
+from .registry import FILTERS, FilterSpec, filter_names, filter_spec, register_filter
 from .uif import (
     FilterStep,
     predicted_covariance,
@@ -30,6 +30,7 @@ __all__ = [
     "kalman_covariance",
     "kalman_step",
     "predicted_covariance",
+    "register_filter",
     "uif_covariance",
     "uif_covariance_covariance_form",
     "uif_covariance_information_form",

@@ -18,7 +18,7 @@ from ..models.target import LinearTarget
 from .filters import KalmanFilter, SequentialFilter, UnknownInputFilter
 from .maps import CovarianceMap
 
-__all__ = ["FILTERS", "FilterSpec", "filter_names", "filter_spec"]
+__all__ = ["FILTERS", "FilterSpec", "filter_names", "filter_spec", "register_filter"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,32 @@ FILTERS: dict[str, FilterSpec] = {
         ),
     )
 }
+
+
+def register_filter(spec: FilterSpec, *, replace: bool = False) -> FilterSpec:
+    """Add a filter to :data:`FILTERS` (for filters defined outside infoacq).
+
+    Raises:
+        ModelError: if the name is taken and ``replace`` is false, or the filter class has no
+            ``map_type`` declaring ``estimates_input``, ``certifiable`` and
+            ``needs_observable_input``.
+    """
+    if not isinstance(spec, FilterSpec):
+        raise ModelError(f"register_filter needs a FilterSpec; got {type(spec).__name__}")
+    map_type = getattr(spec.filter_type, "map_type", None)
+    declared = ("estimates_input", "certifiable", "needs_observable_input")
+    if map_type is None or not all(isinstance(getattr(map_type, a, None), bool) for a in declared):
+        raise ModelError(
+            f"filter {spec.name!r}: its class must set map_type to a covariance-map class that"
+            f" declares {', '.join(declared)} as booleans"
+        )
+    if spec.name in FILTERS and not replace:
+        raise ModelError(
+            f"a filter named {spec.name!r} is already registered; choose another name or pass"
+            " replace=True"
+        )
+    FILTERS[spec.name] = spec
+    return spec
 
 
 def filter_names() -> tuple[str, ...]:

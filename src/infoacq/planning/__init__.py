@@ -21,7 +21,7 @@ from .problem import Plan, PlanningProblem, PlanStats, plan_to_dict
 from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
-from .registry import PLANNERS, plan, planner_names, planner_spec
+from .registry import PLANNERS, plan, planner_names, planner_spec, register_planner
 from .tree import Layer, backtrack, expand, root_layer
 
 __all__ = [
@@ -50,6 +50,7 @@ __all__ = [
     "planner_names",
     "planner_spec",
     "redundancy_margin",
+    "register_planner",
     "root_layer",
     "rvi",
     "tree_size",

@@ -31,12 +31,34 @@ __all__ = [
     "planner_names",
     "planner_options",
     "planner_spec",
+    "register_planner",
 ]
 
 #: The planners by name: the only list of them.
 PLANNERS: dict[str, PlannerSpec] = {
     spec.name: spec for spec in (_GREEDY, _EXHAUSTIVE, _RVI, _ANYTIME)
 }
+
+
+def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec:
+    """Add a planner to :data:`PLANNERS` (for planners defined outside infoacq).
+
+    In-tree planners are listed in :data:`PLANNERS` directly; code that defines a planner in
+    its own package calls this once, after which :func:`plan`, scenario files and the CLI
+    accept its name.
+
+    Raises:
+        ModelError: if the name is taken and ``replace`` is false.
+    """
+    if not isinstance(spec, PlannerSpec):
+        raise ModelError(f"register_planner needs a PlannerSpec; got {type(spec).__name__}")
+    if spec.name in PLANNERS and not replace:
+        raise ModelError(
+            f"a planner named {spec.name!r} is already registered; choose another name or"
+            " pass replace=True"
+        )
+    PLANNERS[spec.name] = spec
+    return spec
 
 
 def planner_names() -> tuple[str, ...]:
