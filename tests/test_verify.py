@@ -1,4 +1,5 @@
-"""Tests of ``infoacq verify`` (infoacq.theory.verify) and of the estimators behind it
+"""Tests of ``infoacq verify`` (the checks in infoacq.theory.checks, the scenario adapter in
+infoacq.sim.verification, the command in infoacq.cli) and of the estimators behind it
 (infoacq.theory.estimators), against closed forms and brute force."""
 
 from __future__ import annotations
@@ -24,6 +25,13 @@ from infoacq.models import (
 )
 from infoacq.planning import PlanningProblem, plan
 from infoacq.sim.scenario import builtin_scenario, with_overrides
+from infoacq.sim.verification import setup_from_scenario, verify_scenario
+from infoacq.theory.checks import (
+    LEMMA_RTOL,
+    format_table,
+    map_property_violations,
+    verify,
+)
 from infoacq.theory.estimators import (
     estimate_beta_d_star,
     estimate_beta_star,
@@ -33,14 +41,6 @@ from infoacq.theory.estimators import (
     estimate_lambda_Q,
     input_optimal_leaf,
     thompson_distance,
-)
-from infoacq.theory.verify import (
-    LEMMA_RTOL,
-    format_table,
-    map_property_violations,
-    setup_from_scenario,
-    verify,
-    verify_scenario,
 )
 
 SEED = 20210919
@@ -181,9 +181,13 @@ def test_thompson_distance_is_a_metric_on_random_matrices() -> None:
 
 def _problem(**kw: Any) -> PlanningProblem:
     base: dict[str, Any] = dict(
-        robot=SpeedHeadingRobot(), x0=np.array([6.0, -3.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1), sensor=RangeSensor(max_range=12.0),
-        Sigma0=np.eye(4), y0=np.array([0.0, 0.0, 1.0, 0.5]), horizon=3,
+        robot=SpeedHeadingRobot(),
+        x0=np.array([6.0, -3.0, 0.0, 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=RangeSensor(max_range=12.0),
+        Sigma0=np.eye(4),
+        y0=np.array([0.0, 0.0, 1.0, 0.5]),
+        horizon=3,
     )
     base.update(kw)
     return PlanningProblem(**base)
@@ -216,8 +220,9 @@ def test_input_optimal_leaf_equals_brute_force_over_control_sequences() -> None:
             x, S, Sd = p.x0, p.Sigma0, None
             for k, u in enumerate(seq, start=1):
                 x = p.robot.step(x)[u]
-                S, Sd = p.covariance_map(S, C, p.sensor.noise_covariance(x, p.target_means[k]),
-                                         k - 1)
+                S, Sd = p.covariance_map(
+                    S, C, p.sensor.noise_covariance(x, p.target_means[k]), k - 1
+                )
             J = float(np.linalg.slogdet(Sd)[1])
             if best[0] > J:
                 best = (J, x)
@@ -260,8 +265,14 @@ def test_lemma_checks_pass_for_the_filter_maps_and_fail_for_an_order_reversing_m
 def test_verify_the_paper_scenario() -> None:
     report = verify_scenario(builtin_scenario("paper"), **SMALL, seed=3)
     names = report.names()
-    for must in ("filter exists: rank(C G) = n_d", "Theorem 1 bound (state)",
-                 "Theorem 2 bound (input)", "λ_Q", "β*", "γ^{d*}"):
+    for must in (
+        "filter exists: rank(C G) = n_d",
+        "Theorem 1 bound (state)",
+        "Theorem 2 bound (input)",
+        "λ_Q",
+        "β*",
+        "γ^{d*}",
+    ):
         assert must in names
     for c in report.checks:
         if c.name.startswith(("filter", "Lemma", "certificate", "RVI gap")):
@@ -270,17 +281,22 @@ def test_verify_the_paper_scenario() -> None:
     assert math.isinf(report["Theorem 1 bound (state)"].value)
     assert report["Assumption 2: L_m (information continuity)"].status == "fail"
     assert report.exit_code == (1 if report.failures else 0) == 1
-    text = format_table(report, plain=True)
+    text = format_table(report)
     assert all(n in text for n in names) and "exit status 1" in text
-    assert "Assumption 2" in format_table(report)
 
 
 def test_verify_passes_without_clouds_and_range_limit_and_with_exact_rvi() -> None:
-    sc = with_overrides(builtin_scenario("paper"), **{
-        "clouds": [], "sensor.max_range": 1000.0, "planner.epsilon": 0.0, "planner.delta": 0.0,
-    })
+    sc = with_overrides(
+        builtin_scenario("paper"),
+        **{
+            "clouds": [],
+            "sensor.max_range": 1000.0,
+            "planner.epsilon": 0.0,
+            "planner.delta": 0.0,
+        },
+    )
     report = verify_scenario(sc, **SMALL)
-    assert report.exit_code == 0, format_table(report, plain=True)
+    assert report.exit_code == 0, format_table(report)
     assert report["Assumption 1: L_f (motion Lipschitz)"].value == pytest.approx(1.0)
     # R = (r0 + s d) I, target in the region: L_m = s / r0
     assert report["Assumption 2: L_m (information continuity)"].value == pytest.approx(
@@ -300,7 +316,8 @@ def test_verify_fails_clearly_when_the_sensor_cannot_see_the_unknown_input(blind
     else:  # the input pushes velocity 2 only and C = [I 0] measures positions: C G = 0
         A, _, Q = setup.target.matrices()
         setup = dataclasses.replace(
-            setup, target=LinearTarget(A, np.array([[0.0], [0.0], [0.0], [1.0]]), Q),
+            setup,
+            target=LinearTarget(A, np.array([[0.0], [0.0], [0.0], [1.0]]), Q),
             sensor=RangeSensor(observation=np.eye(4)[:2]),
         )
     report = verify(setup, pairs=50, lemma_samples=20)
@@ -347,3 +364,85 @@ def test_verify_cli_fails_on_a_scenario_file_with_a_blind_sensor(
     assert len(err) == 1
     assert err[0].startswith("infoacq: error: the unknown input is not observable")
     assert not out_dir.exists()
+
+
+# --------------------------------------------------------------------------- certificate once
+
+
+@pytest.mark.parametrize("cost", ["state", "state+input"])
+def test_verify_computes_each_certificate_once_and_reports_the_independent_bound(
+    cost: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One certificate per planning problem (``samples`` problems for the state cost, twice
+    as many when the scenario's cost differs from the reduced problem's), and the reported
+    gap is the exhaustive optimum minus the bound computed independently."""
+    from infoacq.planning import certification
+
+    setup = dataclasses.replace(
+        setup_from_scenario(builtin_scenario("paper"), samples=2), cost=cost
+    )
+    expected_gaps = [
+        plan(setup.problem(i), "exhaustive", certify=False).cost
+        - certification.optimal_cost_lower_bound(setup.problem(i), 1)
+        for i in range(2)
+    ]
+    calls: list[int] = []
+    real = certification.certificate
+
+    def counting(problem: PlanningProblem, depth: int = 0) -> Any:
+        calls.append(depth)
+        return real(problem, depth)
+
+    monkeypatch.setattr(certification, "certificate", counting)
+    report = verify(setup, pairs=50, lemma_samples=20, depth=1)
+    assert calls == [1] * (2 if cost == "state" else 4)
+    check = report[f"certificate: lower bound <= J* ({cost})"]
+    assert check.status == "pass"
+    assert check.value == pytest.approx(float(np.median(expected_gaps)), abs=1e-12)
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _report(statuses: tuple[str, ...]) -> Any:
+    from infoacq.theory.checks import Check, VerifyReport
+
+    values = (1.5, math.inf, math.nan, -math.inf)
+    checks = tuple(
+        Check(f"check {i}", s, values[i % 4], f"evidence {i}")  # type: ignore[arg-type]
+        for i, s in enumerate(statuses)
+    )
+    return VerifyReport("demo", checks, 0.25)
+
+
+def test_format_value_and_the_plain_table() -> None:
+    from infoacq.theory.checks import format_value
+
+    assert [format_value(v) for v in (1.23456, math.inf, -math.inf, math.nan)] == [
+        "1.235",
+        "+inf",
+        "-inf",
+        "—",
+    ]
+    ok = _report(("pass", "info"))
+    lines = format_table(ok).splitlines()
+    assert lines[0].split() == ["check", "status", "value", "evidence"]
+    assert lines[1].split() == ["check", "0", "pass", "1.5", "evidence", "0"]
+    assert lines[2].split() == ["check", "1", "info", "+inf", "evidence", "1"]
+    assert lines[-1] == "demo: all checks hold (0.2 s); exit status 0"
+    bad = _report(("pass", "fail", "fail"))
+    assert bad.exit_code == 1 and bad.verdict == (
+        "demo: 2 check(s) failed: check 1; check 2 (0.2 s); exit status 1"
+    )
+
+
+def test_cli_renders_the_report_with_rich_and_the_same_cells() -> None:
+    from infoacq.cli import _verify_table
+
+    report = _report(("pass", "fail", "info"))
+    text = _verify_table(report, width=100)
+    assert "infoacq verify: demo" in text
+    for c in report.checks:
+        assert c.name in text and c.status in text and c.evidence in text
+    assert "+inf" in text and "—" in text
+    assert text.endswith(report.verdict)

@@ -7,12 +7,15 @@ Subcommands (each a small registered function, see :data:`COMMANDS`)::
                               [--quiet]
     infoacq plot RESULTS_DIR [--run R]
     infoacq plan CONFIG [--method M] [--horizon N] [--epsilon E] [--delta D] [--run R] [--json]
+    infoacq verify SCENARIO [--samples S] [--seed SEED] [--pairs P] [--depth D] [--policy NAME]
+                            [--plain]
     infoacq --version
 
 ``reproduce`` runs the built-in paper scenario (Section VI: 150 Monte-Carlo runs of 51
 steps) and writes the data, the summary table and the figures; ``run`` does the same for a
 scenario file; ``plot`` redraws the figures from saved results; ``plan`` prints the plan of
-one planning problem (step 0 of a run of a scenario).
+one planning problem (step 0 of a run of a scenario); ``verify`` checks a scenario against
+the paper's assumptions, lemmas and bounds and exits with status 1 if one fails.
 
 Every error a user can cause (an :class:`~infoacq.errors.InfoacqError`, a missing file, a bad
 argument) prints one line ``infoacq: error: ...`` to stderr and exits with status 2.
@@ -28,10 +31,13 @@ import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from . import __version__
 from .errors import ConfigError, InfoacqError
+
+if TYPE_CHECKING:
+    from .theory.checks import VerifyReport
 
 __all__ = ["COMMANDS", "Command", "build_parser", "command", "main"]
 
@@ -371,16 +377,50 @@ def _vector(x: Any) -> str:
 
 
 # --------------------------------------------------------------------------------------------
-# verify: registered here by its own @command function (added with the theory checks).
+# verify
 # --------------------------------------------------------------------------------------------
-# [theory/verify] minimal registration added by the theory-checks developer; the
-# arguments and the command live in infoacq.theory.verify (configure_parser, run_cli).
 
 
 def _configure_verify(p: argparse.ArgumentParser) -> None:
-    from .theory.verify import configure_parser
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
+    p.add_argument(
+        "--samples", type=_int_at_least(1), default=8, help="sampled start states (default 8)"
+    )
+    p.add_argument("--seed", type=int, default=None, help="master seed (default: the study's)")
+    p.add_argument(
+        "--pairs",
+        type=_int_at_least(1),
+        default=1000,
+        help="sampled pairs for L_f and L_m (default 1000)",
+    )
+    p.add_argument(
+        "--depth", type=_int_at_least(0), default=1, help="certificate depth (default 1)"
+    )
+    p.add_argument("--policy", default=None, help="policy whose planner settings are used")
+    p.add_argument("--plain", action="store_true", help="plain-text table")
 
-    configure_parser(p)
+
+def _verify_table(report: VerifyReport, width: int = 120) -> str:
+    """A :class:`~infoacq.theory.checks.VerifyReport` as a ``rich`` table and its verdict."""
+    import io
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from .theory.checks import format_value
+
+    table = Table(title=f"infoacq verify: {report.scenario}", show_lines=True)
+    table.add_column("check", overflow="fold", max_width=34)
+    table.add_column("status")
+    table.add_column("value", justify="right")
+    table.add_column("evidence", overflow="fold")
+    style = {"pass": "green", "fail": "bold red", "info": "cyan"}
+    for c in report.checks:
+        status = f"[{style[c.status]}]{c.status}[/]"
+        table.add_row(c.name, status, format_value(c.value), c.evidence)
+    buf = io.StringIO()
+    Console(file=buf, width=width, force_terminal=False, color_system=None).print(table)
+    return buf.getvalue() + report.verdict
 
 
 @command(
@@ -389,12 +429,19 @@ def _configure_verify(p: argparse.ArgumentParser) -> None:
     _configure_verify,
 )
 def _verify(args: argparse.Namespace) -> int:
-    from .theory.verify import run_cli
+    from .sim.verification import verify_scenario
+    from .theory.checks import format_table
 
-    return run_cli(args)
-
-
-# [/theory/verify]
+    report = verify_scenario(
+        _load_scenario(args.scenario),
+        samples=args.samples,
+        seed=args.seed,
+        pairs=args.pairs,
+        depth=args.depth,
+        policy=args.policy,
+    )
+    print(format_table(report) if args.plain else _verify_table(report))
+    return int(report.exit_code)
 
 
 # --------------------------------------------------------------------------------------------

@@ -3,7 +3,9 @@
 * :mod:`infoacq.sim.scenario` — the scenario schema, validation and model builders;
 * :mod:`infoacq.sim.episode` — one closed-loop episode (plan, move, measure, filter);
 * :mod:`infoacq.sim.montecarlo`, :mod:`infoacq.sim.metrics` — many episodes and their
-  statistics.
+  statistics;
+* :mod:`infoacq.sim.verification` — a scenario as the input of the theory checks
+  (``infoacq verify``).
 """
 
 from .episode import EpisodeResult, EpisodeWorld, episode_world, run_episode, run_streams
@@ -18,6 +20,7 @@ from .scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from .verification import setup_from_scenario, verify_scenario
 
 __all__ = [
     "EpisodeResult",
@@ -36,6 +39,8 @@ __all__ = [
     "run_streams",
     "run_study",
     "scenario_from_dict",
+    "setup_from_scenario",
     "summary_table",
+    "verify_scenario",
     "with_overrides",
 ]

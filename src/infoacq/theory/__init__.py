@@ -12,9 +12,10 @@ are 0 when ``ε = 0`` and ``ζ_N = 1`` (e.g. ``ε = δ = 0``, where RVI is exact
 
 What *is* informative is the certificate (:mod:`infoacq.planning.certification`, a planning
 feature attached to every plan): a valid lower bound on the optimal cost of a planning
-problem. :mod:`infoacq.theory.estimators` estimates
-the bounds' ingredients for a scenario and :mod:`infoacq.theory.verify` checks a scenario
-against the paper's assumptions (``infoacq verify``).
+problem. :mod:`infoacq.theory.estimators` estimates the bounds' ingredients, and
+:mod:`infoacq.theory.checks` checks a setup (models, start states, planner settings) against
+the paper's assumptions, lemmas and bounds (``infoacq verify``; a scenario becomes a setup in
+:mod:`infoacq.sim.verification`).
 """
 
 from .bounds import (
@@ -34,6 +35,7 @@ from .bounds import (
     theorem2_bound,
     zeta,
 )
+from .checks import Check, VerifyReport, VerifySetup, format_table, verify
 from .estimators import (
     Estimate,
     estimate_beta_d_star,
@@ -45,13 +47,14 @@ from .estimators import (
     estimate_lambda_H_bar,
     estimate_lambda_Q,
 )
-from .verify import VerifyReport, format_table, verify_scenario
 
 __all__ = [
     "BoundIngredients",
     "BoundResult",
+    "Check",
     "Estimate",
     "VerifyReport",
+    "VerifySetup",
     "delta_N",
     "estimate_L_f",
     "estimate_L_m",
@@ -73,6 +76,6 @@ __all__ = [
     "state_bound",
     "theorem1_bound",
     "theorem2_bound",
-    "verify_scenario",
+    "verify",
     "zeta",
 ]

@@ -1,8 +1,10 @@
-"""``infoacq verify``: check a scenario against the paper's assumptions, lemmas and bounds.
+"""The pure checks behind ``infoacq verify``: a setup against the paper's assumptions, lemmas
+and bounds.
 
-:func:`verify_scenario` runs, for the scenario's pruning policy (horizon ``N``, ``ε``, ``δ``,
-cost) with the unknown-input filter, on planning problems at sampled start states (step 0 of
-runs ``0..samples−1``, drawn as the Monte-Carlo study draws them):
+:func:`verify` runs, for a :class:`VerifySetup` (models, sampled start states and the planner
+settings: horizon ``N``, ``ε``, ``δ``, cost; built from a scenario by
+:func:`infoacq.sim.verification.setup_from_scenario`) with the unknown-input filter, on the
+planning problems at the setup's start states:
 
 1. **filter exists** — ``rank(C G_k) = n_d`` for every step and ``Gᵀ H(x) G ≻ 0`` at every
    reachable robot state (else no unbiased unknown-input filter exists, Gillijns & De Moor
@@ -29,8 +31,6 @@ suboptimality of every plan.
 
 from __future__ import annotations
 
-import argparse
-import io
 import math
 import time
 from collections.abc import Sequence
@@ -45,11 +45,7 @@ from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
 from ..planning import PlanningProblem, plan
-from ..planning.certification import (
-    information_matrices,
-    optimal_cost_lower_bound,
-    reachable_states,
-)
+from ..planning.certification import information_matrices, reachable_states
 from ..planning.problem import Plan, predicted_target_means
 from . import bounds as _bounds
 from .estimators import (
@@ -65,19 +61,19 @@ from .estimators import (
 )
 
 __all__ = [
+    "GAP_ATOL",
+    "LEMMA_RTOL",
+    "RANK_RTOL",
     "Check",
     "VerifyReport",
     "VerifySetup",
-    "configure_parser",
     "format_table",
+    "format_value",
     "map_property_violations",
     "reachable_region",
-    "run_cli",
-    "setup_from_scenario",
     "theorem_bound_checks",
     "trajectory_ingredients",
     "verify",
-    "verify_scenario",
 ]
 
 Status = Literal["pass", "fail", "info"]
@@ -142,6 +138,17 @@ class VerifyReport:
         """The check names in order."""
         return tuple(c.name for c in self.checks)
 
+    @property
+    def verdict(self) -> str:
+        """One line: the scenario, which checks failed, the wall time and the exit status."""
+        failed = self.failures
+        what = (
+            f"{len(failed)} check(s) failed: " + "; ".join(c.name for c in failed)
+            if failed
+            else "all checks hold"
+        )
+        return f"{self.scenario}: {what} ({self.seconds:.1f} s); exit status {self.exit_code}"
+
 
 @dataclass(frozen=True, eq=False)
 class VerifySetup:
@@ -184,46 +191,6 @@ class VerifySetup:
             cost=cast(Any, self.cost if cost is None else cost),
             filter="uif",
         )
-
-
-def setup_from_scenario(
-    scenario: Any, *, samples: int = 8, seed: int | None = None, policy: str | None = None
-) -> VerifySetup:
-    """The :class:`VerifySetup` of a scenario: its models and ``samples`` start states.
-
-    Start states and initial estimates are those of runs ``0..samples−1`` of the scenario's
-    study (the same random streams, with master seed ``seed``, default the study's). The
-    planner settings are those of ``policy`` (default: the first ``rvi`` or ``anytime``
-    policy, else the first policy).
-    """
-    from ..sim.episode import run_streams
-
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ModelError(f"samples must be an integer >= 1; got {samples!r}")
-    names = list(scenario.policy_names)
-    if policy is None:
-        pruning = [n for n in names if scenario.policy(n).method in ("rvi", "anytime")]
-        policy = (pruning or names)[0]
-    pol = scenario.policy(policy)
-    master = scenario.study.seed if seed is None else int(seed)
-    starts, estimates = [], []
-    for i in range(samples):
-        streams = run_streams(master, i)
-        starts.append(scenario.start_state(i, streams.start))
-        estimates.append(scenario.initial_estimate(streams.estimate))
-    return VerifySetup(
-        name=str(scenario.name),
-        robot=scenario.robot_model(),
-        target=scenario.target_model(),
-        sensor=scenario.sensor_model(),
-        starts=np.array(starts, dtype=np.float64),
-        estimates=np.array(estimates, dtype=np.float64),
-        Sigma0=np.asarray(scenario.sigma0(), dtype=np.float64),
-        horizon=int(pol.horizon),
-        epsilon=float(pol.epsilon),
-        delta=float(pol.delta),
-        cost=str(pol.cost),
-    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -544,9 +511,14 @@ def verify(
         return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
     # Algorithm 1 and the theorems concern the reduced problem (eq. problem_reduce).
+    # Each problem's certificate is computed once, at ``depth``, and read from its exhaustive
+    # plan (Plan.lower_bound); the RVI plans of the same problems share it.
     problems = [setup.problem(i, "state") for i in range(S)]
-    optimal = [plan(p, "exhaustive") for p in problems]
-    rvi_plans = [plan(p, "rvi", epsilon=setup.epsilon, delta=setup.delta) for p in problems]
+    optimal = [plan(p, "exhaustive", certificate_depth=depth) for p in problems]
+    rvi_plans = [
+        plan(p, "rvi", certify=False, epsilon=setup.epsilon, delta=setup.delta) for p in problems
+    ]
+    lbs_state = np.array([o.lower_bound for o in optimal])
 
     # Lemmas 1 and 4 on covariances from the scenario.
     pool = np.concatenate([setup.Sigma0[None]] + [o.covariances for o in optimal])
@@ -585,12 +557,11 @@ def verify(
 
     # The certificate against the exhaustive optimum of the scenario's cost.
     if setup.cost == "state":
-        cert_problems, cert_opt = problems, optimal
+        cert_opt = optimal
     else:
-        cert_problems = [setup.problem(i) for i in range(S)]
-        cert_opt = [plan(p, "exhaustive") for p in cert_problems]
+        cert_opt = [plan(setup.problem(i), "exhaustive", certificate_depth=depth) for i in range(S)]
     J_cert = np.array([o.cost for o in cert_opt])
-    lbs = np.array([optimal_cost_lower_bound(p, depth) for p in cert_problems])
+    lbs = np.array([o.lower_bound for o in cert_opt])
     cert_gap = J_cert - lbs
     ok = bool(np.all(lbs <= J_cert))
     tight = int(np.sum(cert_gap < 1e-6))
@@ -611,9 +582,6 @@ def verify(
         - float(np.linalg.slogdet(o.input_covariances[-1])[1])
         for r, o in zip(rvi_plans, optimal, strict=True)
     ])
-    lbs_state = lbs if setup.cost == "state" else np.array(
-        [optimal_cost_lower_bound(p, depth) for p in problems]
-    )
     bound = np.array(t1, dtype=np.float64)
     within = bool(np.all(gap >= -GAP_ATOL) and np.all(~(gap > bound + GAP_ATOL)))
     certified = costs - lbs_state
@@ -637,46 +605,13 @@ def _fmt_bound(b: FloatArray) -> str:
     return f"max {float(np.nanmax(b)):.4g}"
 
 
-def verify_scenario(
-    scenario: Any,
-    *,
-    samples: int = 8,
-    seed: int | None = None,
-    pairs: int = 1000,
-    lemma_samples: int = 400,
-    depth: int = 1,
-    policy: str | None = None,
-) -> VerifyReport:
-    """Verify a scenario (see the module docstring).
-
-    Args:
-        scenario: a :class:`~infoacq.sim.scenario.Scenario`.
-        samples: number of sampled start states (runs ``0..samples−1``).
-        seed: master seed of the start states (default: the study's) and of the sampling.
-        pairs: sampled pairs for ``L_f`` and ``L_m``.
-        lemma_samples: sampled covariance pairs for the lemma checks.
-        depth: exact layers of the certificate.
-        policy: the policy whose planner settings are used (default: the first pruning one).
-
-    Returns:
-        A :class:`VerifyReport`; ``report.exit_code`` is 0 when every check holds.
-    """
-    setup = setup_from_scenario(scenario, samples=samples, seed=seed, policy=policy)
-    return verify(
-        setup,
-        seed=int(scenario.study.seed if seed is None else seed),
-        pairs=pairs,
-        lemma_samples=lemma_samples,
-        depth=depth,
-    )
-
-
 # --------------------------------------------------------------------------------------------
-# Output and command line
+# Output (plain text; the command line renders the same cells with rich)
 # --------------------------------------------------------------------------------------------
 
 
-def _fmt_value(v: float) -> str:
+def format_value(v: float) -> str:
+    """A check's value as a table cell: 4 significant digits, ``—`` for ``nan``, ``±inf``."""
     if math.isnan(v):
         return "—"
     if math.isinf(v):
@@ -684,66 +619,10 @@ def _fmt_value(v: float) -> str:
     return f"{v:.4g}"
 
 
-def format_table(report: VerifyReport, *, plain: bool = False, width: int = 120) -> str:
-    """The report as a table (``rich`` unless ``plain``), followed by a one-line verdict."""
-    verdict = (
-        "all checks hold" if not report.failures else
-        f"{len(report.failures)} check(s) failed: " + "; ".join(c.name for c in report.failures)
-    )
-    footer = (
-        f"{report.scenario}: {verdict} ({report.seconds:.1f} s); exit status {report.exit_code}"
-    )
-    if not plain:
-        try:
-            from rich.console import Console
-            from rich.table import Table
-        except ImportError:  # pragma: no cover - rich is a dependency
-            plain = True
-    if plain:
-        w = max(len(c.name) for c in report.checks)
-        lines = [f"{'check':<{w}}  {'status':<6}  {'value':>10}  evidence"]
-        for c in report.checks:
-            lines.append(f"{c.name:<{w}}  {c.status:<6}  {_fmt_value(c.value):>10}  {c.evidence}")
-        return "\n".join([*lines, footer])
-    table = Table(title=f"infoacq verify: {report.scenario}", show_lines=True)
-    table.add_column("check", overflow="fold", max_width=34)
-    table.add_column("status")
-    table.add_column("value", justify="right")
-    table.add_column("evidence", overflow="fold")
-    style = {"pass": "green", "fail": "bold red", "info": "cyan"}
+def format_table(report: VerifyReport) -> str:
+    """The report as a plain-text table, followed by :attr:`VerifyReport.verdict`."""
+    w = max(len(c.name) for c in report.checks)
+    lines = [f"{'check':<{w}}  {'status':<6}  {'value':>10}  evidence"]
     for c in report.checks:
-        table.add_row(c.name, f"[{style[c.status]}]{c.status}[/]", _fmt_value(c.value),
-                      c.evidence)
-    buf = io.StringIO()
-    Console(file=buf, width=width, force_terminal=False, color_system=None).print(table)
-    return buf.getvalue() + footer
-
-
-def configure_parser(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``infoacq verify``."""
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
-    p.add_argument("--samples", type=int, default=8, help="sampled start states (default 8)")
-    p.add_argument("--seed", type=int, default=None, help="master seed (default: the study's)")
-    p.add_argument("--pairs", type=int, default=1000,
-                   help="sampled pairs for L_f and L_m (default 1000)")
-    p.add_argument("--depth", type=int, default=1, help="certificate depth (default 1)")
-    p.add_argument("--policy", default=None, help="policy whose planner settings are used")
-    p.add_argument("--plain", action="store_true", help="plain-text table")
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """Run ``infoacq verify``: print the table, return the report's exit code."""
-    from ..sim.scenario import resolve_scenario
-
-    for flag in ("samples", "pairs"):
-        if getattr(args, flag) < 1:
-            raise ModelError(f"--{flag} must be >= 1; got {getattr(args, flag)}")
-    if args.depth < 0:
-        raise ModelError(f"--depth must be >= 0; got {args.depth}")
-    scenario = resolve_scenario(args.scenario)
-    report = verify_scenario(
-        scenario, samples=args.samples, seed=args.seed, pairs=args.pairs, depth=args.depth,
-        policy=args.policy,
-    )
-    print(format_table(report, plain=args.plain))
-    return report.exit_code
+        lines.append(f"{c.name:<{w}}  {c.status:<6}  {format_value(c.value):>10}  {c.evidence}")
+    return "\n".join([*lines, report.verdict])

@@ -1,0 +1,95 @@
+"""A scenario as the input of the theory checks (``infoacq verify``).
+
+:func:`setup_from_scenario` turns a :class:`~infoacq.sim.scenario.Scenario` into the
+:class:`~infoacq.theory.checks.VerifySetup` that :func:`~infoacq.theory.checks.verify` checks:
+its models, the start states and initial estimates of runs ``0..samples−1`` (drawn as the
+Monte-Carlo study draws them) and the planner settings of one of its policies.
+:func:`verify_scenario` does both.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import ModelError
+from ..theory.checks import VerifyReport, VerifySetup, verify
+from .episode import run_streams
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["setup_from_scenario", "verify_scenario"]
+
+
+def setup_from_scenario(
+    scenario: Scenario, *, samples: int = 8, seed: int | None = None, policy: str | None = None
+) -> VerifySetup:
+    """The :class:`VerifySetup` of a scenario: its models and ``samples`` start states.
+
+    Start states and initial estimates are those of runs ``0..samples−1`` of the scenario's
+    study (the same random streams, with master seed ``seed``, default the study's). The
+    planner settings are those of ``policy`` (default: the first ``rvi`` or ``anytime``
+    policy, else the first policy).
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ModelError(f"samples must be an integer >= 1; got {samples!r}")
+    names = list(scenario.policy_names)
+    if policy is None:
+        pruning = [n for n in names if scenario.policy(n).method in ("rvi", "anytime")]
+        policy = (pruning or names)[0]
+    pol = scenario.policy(policy)
+    master = scenario.study.seed if seed is None else int(seed)
+    starts, estimates = [], []
+    for i in range(samples):
+        streams = run_streams(master, i)
+        starts.append(scenario.start_state(i, streams.start))
+        estimates.append(scenario.initial_estimate(streams.estimate))
+    return VerifySetup(
+        name=str(scenario.name),
+        robot=scenario.robot_model(),
+        target=scenario.target_model(),
+        sensor=scenario.sensor_model(),
+        starts=np.array(starts, dtype=np.float64),
+        estimates=np.array(estimates, dtype=np.float64),
+        Sigma0=np.asarray(scenario.sigma0(), dtype=np.float64),
+        horizon=int(pol.horizon),
+        epsilon=float(pol.epsilon),
+        delta=float(pol.delta),
+        cost=str(pol.cost),
+    )
+
+
+def verify_scenario(
+    scenario: Scenario,
+    *,
+    samples: int = 8,
+    seed: int | None = None,
+    pairs: int = 1000,
+    lemma_samples: int = 400,
+    depth: int = 1,
+    policy: str | None = None,
+) -> VerifyReport:
+    """Verify a scenario: :func:`~infoacq.theory.checks.verify` on its :func:`setup_from_scenario`.
+
+    Args:
+        scenario: a :class:`~infoacq.sim.scenario.Scenario`.
+        samples: number of sampled start states (runs ``0..samples−1``).
+        seed: master seed of the start states (default: the study's) and of the sampling.
+        pairs: sampled pairs for ``L_f`` and ``L_m``.
+        lemma_samples: sampled covariance pairs for the lemma checks.
+        depth: exact layers of the certificate.
+        policy: the policy whose planner settings are used (default: the first pruning one).
+
+    Returns:
+        A :class:`VerifyReport`; ``report.exit_code`` is 0 when every check holds.
+    """
+    setup = setup_from_scenario(scenario, samples=samples, seed=seed, policy=policy)
+    return verify(
+        setup,
+        seed=int(scenario.study.seed if seed is None else seed),
+        pairs=pairs,
+        lemma_samples=lemma_samples,
+        depth=depth,
+    )
