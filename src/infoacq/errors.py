@@ -1,9 +1,16 @@
 """The exception family of infoacq.
 
-Every error that a user can cause (bad shapes, non-finite values, covariances that are not
-positive definite, a sensor that cannot see the unknown input, bad configuration) is raised
-as a :class:`ModelError` (or a subclass) whose message names the offending object, what is
-wrong with it and how to fix it.
+Every error that a user can cause is an :class:`InfoacqError` (catch that to catch them
+all) whose one-line message names the offending object, what is wrong with it and how to fix
+it:
+
+* :class:`ModelError` (also a ``ValueError``): an invalid model, matrix or argument (bad
+  shapes, non-finite values, covariances that are not positive definite, a sensor that
+  cannot see the unknown input);
+* :class:`ConfigError`, a :class:`ModelError`: an invalid scenario configuration;
+* :class:`PlanningError` (a ``RuntimeError``, *not* a :class:`ModelError`): a valid planning
+  request that cannot be carried out (e.g. it exceeds its node budget, or the conic solver
+  of the redundancy test fails).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ leaf (its minimum is always kept), so the last layer is only expanded, not prune
 
 With ``ε = δ = 0`` only nodes whose future is provably no better than a kept node's are
 pruned, so the result equals exhaustive search (for both costs: ``ρ`` and ``ρᵈ`` are
-monotone and concave, Lemmas 1 and 3, and ``log det`` is concave).
+monotone and concave, Lemmas 1 and 4, and ``log det`` is concave).
 """
 
 from __future__ import annotations

@@ -11,8 +11,9 @@ are 0 when ``ε = 0`` and ``ζ_N = 1`` (e.g. ``ε = δ = 0``, where RVI is exact
 ``docs/theory.md``.
 
 What *is* informative is the certificate (:mod:`infoacq.planning.certification`, a planning
-feature attached to every plan): a valid lower bound on the optimal cost of a planning
-problem. :mod:`infoacq.theory.estimators` estimates the bounds' ingredients, and
+feature that :func:`infoacq.planning.plan` attaches to its plans unless ``certify=False``): a
+valid lower bound on the optimal cost of a planning problem.
+:mod:`infoacq.theory.estimators` estimates the bounds' ingredients, and
 :mod:`infoacq.theory.checks` checks a setup (models, start states, planner settings) against
 the paper's assumptions, lemmas and bounds (``infoacq verify``; a scenario becomes a setup in
 :mod:`infoacq.sim.verification`).
