@@ -252,8 +252,7 @@ def map_property_violations(
     alpha = rng.uniform(0.0, 1.0, samples)[:, None, None]
     Smix = alpha * S1 + (1.0 - alpha) * S3
     C = np.asarray(problem.sensor.C, dtype=np.float64)
-    worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0,
-             "rho_d concave": 0.0}
+    worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0, "rho_d concave": 0.0}
     for k in np.unique(ks[j]):
         sel = ks[j] == k
         R = Rs[j[sel]]
@@ -284,7 +283,9 @@ def _input_visibility(setup: VerifySetup, states: FloatArray, ys: FloatArray) ->
             v = Vt[-1]
             blind = G @ v
             return Check(
-                name, "fail", float(rank),
+                name,
+                "fail",
+                float(rank),
                 f"rank(C G) = {rank} < n_d = {n_d} at step {k}: the sensor cannot see the"
                 f" unknown-input direction G·v = {_vec(blind)} (C G v = 0 for v = {_vec(v)}),"
                 " so no unbiased unknown-input filter exists (Gillijns & De Moor 2007);"
@@ -301,7 +302,9 @@ def _input_visibility(setup: VerifySetup, states: FloatArray, ys: FloatArray) ->
         worst = min(worst, float(np.min(rel)))
     status: Status = "pass" if worst > RANK_RTOL else "fail"
     return Check(
-        name, status, float(n_d),
+        name,
+        status,
+        float(n_d),
         f"rank(C G_k) = n_d = {n_d} for k < {setup.horizon}; min λ_min/λ_max of Gᵀ H(x) G over"
         f" {states.shape[0]} reachable robot states = {worst:.3g}"
         + ("" if status == "pass" else " (singular: R(x) hides the input there)"),
@@ -381,8 +384,7 @@ def theorem_bound_checks(
             value2 = 0.0 if eps == 0.0 else math.inf
             reasons2.append(
                 "γ^{d*} = 0 (L_m = inf, x*_N ≠ x^{d*}_N): "
-                + ("ε = δ = 0, both terms vanish" if eps == 0.0 else
-                   "+inf, Assumption 2 fails")
+                + ("ε = δ = 0, both terms vanish" if eps == 0.0 else "+inf, Assumption 2 fails")
             )
             t2_vals.append(value2)
             gamma_for_t1 = 1.0
@@ -390,10 +392,20 @@ def theorem_bound_checks(
             gamma_for_t1 = gamma
         try:
             bi = _bounds.BoundIngredients(
-                N=N, epsilon=eps, delta=dlt, n_y=n_y, n_d=n_d, L_f=lf, L_m=lm,
-                lambda_Q=lq, beta_star=float(ing["β*"]), beta_d_star=float(ing["β^{d*}"]),
-                lambda_H_bar=float(ing["λ̄_H"]), lambda_G_tilde_bar=float(ing["λ̄_G̃"]),
-                gamma_d_star=gamma_for_t1, J_state_opt=float(ing["J*"]),
+                N=N,
+                epsilon=eps,
+                delta=dlt,
+                n_y=n_y,
+                n_d=n_d,
+                L_f=lf,
+                L_m=lm,
+                lambda_Q=lq,
+                beta_star=float(ing["β*"]),
+                beta_d_star=float(ing["β^{d*}"]),
+                lambda_H_bar=float(ing["λ̄_H"]),
+                lambda_G_tilde_bar=float(ing["λ̄_G̃"]),
+                gamma_d_star=gamma_for_t1,
+                J_state_opt=float(ing["J*"]),
                 J_input_opt=float(ing["J^d*"]),
             )
         except ModelError as exc:
@@ -422,9 +434,12 @@ def _bound_check(
     worst = float(np.max(arr)) if arr.size and not np.all(np.isnan(arr)) else math.nan
     i = int(np.nanargmax(arr)) if arr.size and not np.all(np.isnan(arr)) else 0
     return Check(
-        name, "info", worst,
+        name,
+        "info",
+        worst,
         f"worst over {len(values)} start(s) at ε = {eps:g}, δ = {dlt:g}: {reasons[i]}"
-        if reasons else "not evaluated",
+        if reasons
+        else "not evaluated",
     )
 
 
@@ -436,8 +451,8 @@ def _bound_check(
 def _estimate_check(name: str, est: Estimate, assumption: str) -> Check:
     ok = math.isfinite(est.value)
     status: Status = "pass" if ok else "fail"
-    head = f"{assumption} holds with {est.name} ≈ {est.value:.4g}" if ok else (
-        f"{assumption} fails"
+    head = (
+        f"{assumption} holds with {est.name} ≈ {est.value:.4g}" if ok else (f"{assumption} fails")
     )
     return Check(name, status, est.value, f"{head}: {est.evidence}")
 
@@ -504,10 +519,14 @@ def verify(
     vis = _input_visibility(setup, states, targets)
     checks.append(vis)
     if vis.status == "fail":
-        checks.append(Check(
-            "remaining checks", "info", math.nan,
-            "not run: without an unknown-input filter there are no covariance maps to check",
-        ))
+        checks.append(
+            Check(
+                "remaining checks",
+                "info",
+                math.nan,
+                "not run: without an unknown-input filter there are no covariance maps to check",
+            )
+        )
         return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
     # Algorithm 1 and the theorems concern the reduced problem (eq. problem_reduce).
@@ -529,26 +548,37 @@ def verify(
         for prop in ("monotone", "concave"):
             v = viol[f"{key} {prop}"]
             ok = v >= -LEMMA_RTOL
-            checks.append(Check(
-                f"{label} {prop}", "pass" if ok else "fail", v,
-                f"worst relative λ_min of the {'difference' if prop == 'monotone' else 'gap'}"
-                f" that must be PSD over {lemma_samples} sampled pairs (tolerance"
-                f" {-LEMMA_RTOL:g}): {v:.3g}",
-            ))
+            checks.append(
+                Check(
+                    f"{label} {prop}",
+                    "pass" if ok else "fail",
+                    v,
+                    f"worst relative λ_min of the {'difference' if prop == 'monotone' else 'gap'}"
+                    f" that must be PSD over {lemma_samples} sampled pairs (tolerance"
+                    f" {-LEMMA_RTOL:g}): {v:.3g}",
+                )
+            )
 
     # Assumptions 1 and 2.
     Lf = estimate_L_f(setup.robot, states, rng=rng, pairs=pairs)
     checks.append(_estimate_check("Assumption 1: L_f (motion Lipschitz)", Lf, "Assumption 1"))
     uniq_targets = np.unique(means.reshape(-1, means.shape[-1]), axis=0)
-    Lm = estimate_L_m(setup.robot, setup.sensor, states, uniq_targets, rng=rng,
-                      pairs=max(1, pairs // max(1, min(uniq_targets.shape[0], 8))))
-    checks.append(_estimate_check(
-        "Assumption 2: L_m (information continuity)", Lm, "Assumption 2 / Lemma 9"
-    ))
+    Lm = estimate_L_m(
+        setup.robot,
+        setup.sensor,
+        states,
+        uniq_targets,
+        rng=rng,
+        pairs=max(1, pairs // max(1, min(uniq_targets.shape[0], 8))),
+    )
+    checks.append(
+        _estimate_check("Assumption 2: L_m (information continuity)", Lm, "Assumption 2 / Lemma 9")
+    )
 
     # Bound ingredients on the optimal trajectories.
-    per_start = [trajectory_ingredients(p, o, Lm.value)
-                 for p, o in zip(problems, optimal, strict=True)]
+    per_start = [
+        trajectory_ingredients(p, o, Lm.value) for p, o in zip(problems, optimal, strict=True)
+    ]
     for key in ("λ_Q", "β*", "β^{d*}", "λ̄_H", "λ̄_G̃", "γ^{d*}"):
         vals = [float(r[key]) for r in per_start]
         checks.append(_info(key, vals, cast(Estimate, per_start[-1][key])))
@@ -565,35 +595,43 @@ def verify(
     cert_gap = J_cert - lbs
     ok = bool(np.all(lbs <= J_cert))
     tight = int(np.sum(cert_gap < 1e-6))
-    checks.append(Check(
-        f"certificate: lower bound <= J* ({setup.cost})", "pass" if ok else "fail",
-        float(np.median(cert_gap)),
-        f"J* − lb (exhaustive optimum minus the depth-{depth} bound) over {S} start(s):"
-        f" median {np.median(cert_gap):.4g}, max {np.max(cert_gap):.4g}, min"
-        f" {np.min(cert_gap):.3g}; optimality certified (gap < 1e-6) at {tight} of {S}",
-    ))
+    checks.append(
+        Check(
+            f"certificate: lower bound <= J* ({setup.cost})",
+            "pass" if ok else "fail",
+            float(np.median(cert_gap)),
+            f"J* − lb (exhaustive optimum minus the depth-{depth} bound) over {S} start(s):"
+            f" median {np.median(cert_gap):.4g}, max {np.max(cert_gap):.4g}, min"
+            f" {np.min(cert_gap):.3g}; optimality certified (gap < 1e-6) at {tight} of {S}",
+        )
+    )
 
     # The measured RVI gap.
     J = np.array([o.cost for o in optimal])
     costs = np.array([r.cost for r in rvi_plans])
     gap = costs - J
-    input_gap = np.array([
-        float(np.linalg.slogdet(r.input_covariances[-1])[1])
-        - float(np.linalg.slogdet(o.input_covariances[-1])[1])
-        for r, o in zip(rvi_plans, optimal, strict=True)
-    ])
+    input_gap = np.array(
+        [
+            float(np.linalg.slogdet(r.input_covariances[-1])[1])
+            - float(np.linalg.slogdet(o.input_covariances[-1])[1])
+            for r, o in zip(rvi_plans, optimal, strict=True)
+        ]
+    )
     bound = np.array(t1, dtype=np.float64)
     within = bool(np.all(gap >= -GAP_ATOL) and np.all(~(gap > bound + GAP_ATOL)))
     certified = costs - lbs_state
-    checks.append(Check(
-        "RVI gap: 0 <= J(RVI) − J* <= Theorem 1", "pass" if within else "fail",
-        float(np.max(gap)),
-        f"RVI (ε = {setup.epsilon:g}, δ = {setup.delta:g}) minus the exhaustive optimum over"
-        f" {S} start(s): median {np.median(gap):.4g}, max {np.max(gap):.4g}; certificate"
-        f" gap J(RVI) − lb: median {np.median(certified):.4g}, max {np.max(certified):.4g};"
-        f" Theorem 1 bound: {_fmt_bound(bound)}; input-tracking difference (Theorem 2)"
-        f" log det Σᵈ_(N-1): median {np.median(input_gap):.4g}, max {np.max(input_gap):.4g}",
-    ))
+    checks.append(
+        Check(
+            "RVI gap: 0 <= J(RVI) − J* <= Theorem 1",
+            "pass" if within else "fail",
+            float(np.max(gap)),
+            f"RVI (ε = {setup.epsilon:g}, δ = {setup.delta:g}) minus the exhaustive optimum over"
+            f" {S} start(s): median {np.median(gap):.4g}, max {np.max(gap):.4g}; certificate"
+            f" gap J(RVI) − lb: median {np.median(certified):.4g}, max {np.max(certified):.4g};"
+            f" Theorem 1 bound: {_fmt_bound(bound)}; input-tracking difference (Theorem 2)"
+            f" log det Σᵈ_(N-1): median {np.median(input_gap):.4g}, max {np.max(input_gap):.4g}",
+        )
+    )
     return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
 
