@@ -1,8 +1,10 @@
-"""``infoacq verify``: check a scenario against the paper's assumptions, lemmas and bounds.
+"""The pure checks behind ``infoacq verify``: a setup against the paper's assumptions, lemmas
+and bounds.
 
-:func:`verify_scenario` runs, for the scenario's pruning policy (horizon ``N``, ``ε``, ``δ``,
-cost) with the unknown-input filter, on planning problems at sampled start states (step 0 of
-runs ``0..samples−1``, drawn as the Monte-Carlo study draws them):
+:func:`verify` runs, for a :class:`VerifySetup` (models, sampled start states and the planner
+settings: horizon ``N``, ``ε``, ``δ``, cost; built from a scenario by
+:func:`infoacq.sim.verification.setup_from_scenario`) with the unknown-input filter, on the
+planning problems at the setup's start states:
 
 1. **filter exists** — ``rank(C G_k) = n_d`` for every step and ``Gᵀ H(x) G ≻ 0`` at every
    reachable robot state (else no unbiased unknown-input filter exists, Gillijns & De Moor
@@ -29,8 +31,6 @@ suboptimality of every plan.
 
 from __future__ import annotations
 
-import argparse
-import io
 import math
 import time
 from collections.abc import Sequence
@@ -45,11 +45,7 @@ from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
 from ..planning import PlanningProblem, plan
-from ..planning.certification import (
-    information_matrices,
-    optimal_cost_lower_bound,
-    reachable_states,
-)
+from ..planning.certification import information_matrices, reachable_states
 from ..planning.problem import Plan, predicted_target_means
 from . import bounds as _bounds
 from .estimators import (
@@ -65,19 +61,19 @@ from .estimators import (
 )
 
 __all__ = [
+    "GAP_ATOL",
+    "LEMMA_RTOL",
+    "RANK_RTOL",
     "Check",
     "VerifyReport",
     "VerifySetup",
-    "configure_parser",
     "format_table",
+    "format_value",
     "map_property_violations",
     "reachable_region",
-    "run_cli",
-    "setup_from_scenario",
     "theorem_bound_checks",
     "trajectory_ingredients",
     "verify",
-    "verify_scenario",
 ]
 
 Status = Literal["pass", "fail", "info"]
@@ -142,6 +138,17 @@ class VerifyReport:
         """The check names in order."""
         return tuple(c.name for c in self.checks)
 
+    @property
+    def verdict(self) -> str:
+        """One line: the scenario, which checks failed, the wall time and the exit status."""
+        failed = self.failures
+        what = (
+            f"{len(failed)} check(s) failed: " + "; ".join(c.name for c in failed)
+            if failed
+            else "all checks hold"
+        )
+        return f"{self.scenario}: {what} ({self.seconds:.1f} s); exit status {self.exit_code}"
+
 
 @dataclass(frozen=True, eq=False)
 class VerifySetup:
@@ -184,46 +191,6 @@ class VerifySetup:
             cost=cast(Any, self.cost if cost is None else cost),
             filter="uif",
         )
-
-
-def setup_from_scenario(
-    scenario: Any, *, samples: int = 8, seed: int | None = None, policy: str | None = None
-) -> VerifySetup:
-    """The :class:`VerifySetup` of a scenario: its models and ``samples`` start states.
-
-    Start states and initial estimates are those of runs ``0..samples−1`` of the scenario's
-    study (the same random streams, with master seed ``seed``, default the study's). The
-    planner settings are those of ``policy`` (default: the first ``rvi`` or ``anytime``
-    policy, else the first policy).
-    """
-    from ..sim.episode import run_streams
-
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ModelError(f"samples must be an integer >= 1; got {samples!r}")
-    names = list(scenario.policy_names)
-    if policy is None:
-        pruning = [n for n in names if scenario.policy(n).method in ("rvi", "anytime")]
-        policy = (pruning or names)[0]
-    pol = scenario.policy(policy)
-    master = scenario.study.seed if seed is None else int(seed)
-    starts, estimates = [], []
-    for i in range(samples):
-        streams = run_streams(master, i)
-        starts.append(scenario.start_state(i, streams.start))
-        estimates.append(scenario.initial_estimate(streams.estimate))
-    return VerifySetup(
-        name=str(scenario.name),
-        robot=scenario.robot_model(),
-        target=scenario.target_model(),
-        sensor=scenario.sensor_model(),
-        starts=np.array(starts, dtype=np.float64),
-        estimates=np.array(estimates, dtype=np.float64),
-        Sigma0=np.asarray(scenario.sigma0(), dtype=np.float64),
-        horizon=int(pol.horizon),
-        epsilon=float(pol.epsilon),
-        delta=float(pol.delta),
-        cost=str(pol.cost),
-    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -285,8 +252,7 @@ def map_property_violations(
     alpha = rng.uniform(0.0, 1.0, samples)[:, None, None]
     Smix = alpha * S1 + (1.0 - alpha) * S3
     C = np.asarray(problem.sensor.C, dtype=np.float64)
-    worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0,
-             "rho_d concave": 0.0}
+    worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0, "rho_d concave": 0.0}
     for k in np.unique(ks[j]):
         sel = ks[j] == k
         R = Rs[j[sel]]
@@ -317,7 +283,9 @@ def _input_visibility(setup: VerifySetup, states: FloatArray, ys: FloatArray) ->
             v = Vt[-1]
             blind = G @ v
             return Check(
-                name, "fail", float(rank),
+                name,
+                "fail",
+                float(rank),
                 f"rank(C G) = {rank} < n_d = {n_d} at step {k}: the sensor cannot see the"
                 f" unknown-input direction G·v = {_vec(blind)} (C G v = 0 for v = {_vec(v)}),"
                 " so no unbiased unknown-input filter exists (Gillijns & De Moor 2007);"
@@ -334,7 +302,9 @@ def _input_visibility(setup: VerifySetup, states: FloatArray, ys: FloatArray) ->
         worst = min(worst, float(np.min(rel)))
     status: Status = "pass" if worst > RANK_RTOL else "fail"
     return Check(
-        name, status, float(n_d),
+        name,
+        status,
+        float(n_d),
         f"rank(C G_k) = n_d = {n_d} for k < {setup.horizon}; min λ_min/λ_max of Gᵀ H(x) G over"
         f" {states.shape[0]} reachable robot states = {worst:.3g}"
         + ("" if status == "pass" else " (singular: R(x) hides the input there)"),
@@ -414,8 +384,7 @@ def theorem_bound_checks(
             value2 = 0.0 if eps == 0.0 else math.inf
             reasons2.append(
                 "γ^{d*} = 0 (L_m = inf, x*_N ≠ x^{d*}_N): "
-                + ("ε = δ = 0, both terms vanish" if eps == 0.0 else
-                   "+inf, Assumption 2 fails")
+                + ("ε = δ = 0, both terms vanish" if eps == 0.0 else "+inf, Assumption 2 fails")
             )
             t2_vals.append(value2)
             gamma_for_t1 = 1.0
@@ -423,10 +392,20 @@ def theorem_bound_checks(
             gamma_for_t1 = gamma
         try:
             bi = _bounds.BoundIngredients(
-                N=N, epsilon=eps, delta=dlt, n_y=n_y, n_d=n_d, L_f=lf, L_m=lm,
-                lambda_Q=lq, beta_star=float(ing["β*"]), beta_d_star=float(ing["β^{d*}"]),
-                lambda_H_bar=float(ing["λ̄_H"]), lambda_G_tilde_bar=float(ing["λ̄_G̃"]),
-                gamma_d_star=gamma_for_t1, J_state_opt=float(ing["J*"]),
+                N=N,
+                epsilon=eps,
+                delta=dlt,
+                n_y=n_y,
+                n_d=n_d,
+                L_f=lf,
+                L_m=lm,
+                lambda_Q=lq,
+                beta_star=float(ing["β*"]),
+                beta_d_star=float(ing["β^{d*}"]),
+                lambda_H_bar=float(ing["λ̄_H"]),
+                lambda_G_tilde_bar=float(ing["λ̄_G̃"]),
+                gamma_d_star=gamma_for_t1,
+                J_state_opt=float(ing["J*"]),
                 J_input_opt=float(ing["J^d*"]),
             )
         except ModelError as exc:
@@ -455,9 +434,12 @@ def _bound_check(
     worst = float(np.max(arr)) if arr.size and not np.all(np.isnan(arr)) else math.nan
     i = int(np.nanargmax(arr)) if arr.size and not np.all(np.isnan(arr)) else 0
     return Check(
-        name, "info", worst,
+        name,
+        "info",
+        worst,
         f"worst over {len(values)} start(s) at ε = {eps:g}, δ = {dlt:g}: {reasons[i]}"
-        if reasons else "not evaluated",
+        if reasons
+        else "not evaluated",
     )
 
 
@@ -469,8 +451,8 @@ def _bound_check(
 def _estimate_check(name: str, est: Estimate, assumption: str) -> Check:
     ok = math.isfinite(est.value)
     status: Status = "pass" if ok else "fail"
-    head = f"{assumption} holds with {est.name} ≈ {est.value:.4g}" if ok else (
-        f"{assumption} fails"
+    head = (
+        f"{assumption} holds with {est.name} ≈ {est.value:.4g}" if ok else (f"{assumption} fails")
     )
     return Check(name, status, est.value, f"{head}: {est.evidence}")
 
@@ -537,16 +519,25 @@ def verify(
     vis = _input_visibility(setup, states, targets)
     checks.append(vis)
     if vis.status == "fail":
-        checks.append(Check(
-            "remaining checks", "info", math.nan,
-            "not run: without an unknown-input filter there are no covariance maps to check",
-        ))
+        checks.append(
+            Check(
+                "remaining checks",
+                "info",
+                math.nan,
+                "not run: without an unknown-input filter there are no covariance maps to check",
+            )
+        )
         return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
     # Algorithm 1 and the theorems concern the reduced problem (eq. problem_reduce).
+    # Each problem's certificate is computed once, at ``depth``, and read from its exhaustive
+    # plan (Plan.lower_bound); the RVI plans of the same problems share it.
     problems = [setup.problem(i, "state") for i in range(S)]
-    optimal = [plan(p, "exhaustive") for p in problems]
-    rvi_plans = [plan(p, "rvi", epsilon=setup.epsilon, delta=setup.delta) for p in problems]
+    optimal = [plan(p, "exhaustive", certificate_depth=depth) for p in problems]
+    rvi_plans = [
+        plan(p, "rvi", certify=False, epsilon=setup.epsilon, delta=setup.delta) for p in problems
+    ]
+    lbs_state = np.array([o.lower_bound for o in optimal])
 
     # Lemmas 1 and 4 on covariances from the scenario.
     pool = np.concatenate([setup.Sigma0[None]] + [o.covariances for o in optimal])
@@ -557,26 +548,37 @@ def verify(
         for prop in ("monotone", "concave"):
             v = viol[f"{key} {prop}"]
             ok = v >= -LEMMA_RTOL
-            checks.append(Check(
-                f"{label} {prop}", "pass" if ok else "fail", v,
-                f"worst relative λ_min of the {'difference' if prop == 'monotone' else 'gap'}"
-                f" that must be PSD over {lemma_samples} sampled pairs (tolerance"
-                f" {-LEMMA_RTOL:g}): {v:.3g}",
-            ))
+            checks.append(
+                Check(
+                    f"{label} {prop}",
+                    "pass" if ok else "fail",
+                    v,
+                    f"worst relative λ_min of the {'difference' if prop == 'monotone' else 'gap'}"
+                    f" that must be PSD over {lemma_samples} sampled pairs (tolerance"
+                    f" {-LEMMA_RTOL:g}): {v:.3g}",
+                )
+            )
 
     # Assumptions 1 and 2.
     Lf = estimate_L_f(setup.robot, states, rng=rng, pairs=pairs)
     checks.append(_estimate_check("Assumption 1: L_f (motion Lipschitz)", Lf, "Assumption 1"))
     uniq_targets = np.unique(means.reshape(-1, means.shape[-1]), axis=0)
-    Lm = estimate_L_m(setup.robot, setup.sensor, states, uniq_targets, rng=rng,
-                      pairs=max(1, pairs // max(1, min(uniq_targets.shape[0], 8))))
-    checks.append(_estimate_check(
-        "Assumption 2: L_m (information continuity)", Lm, "Assumption 2 / Lemma 9"
-    ))
+    Lm = estimate_L_m(
+        setup.robot,
+        setup.sensor,
+        states,
+        uniq_targets,
+        rng=rng,
+        pairs=max(1, pairs // max(1, min(uniq_targets.shape[0], 8))),
+    )
+    checks.append(
+        _estimate_check("Assumption 2: L_m (information continuity)", Lm, "Assumption 2 / Lemma 9")
+    )
 
     # Bound ingredients on the optimal trajectories.
-    per_start = [trajectory_ingredients(p, o, Lm.value)
-                 for p, o in zip(problems, optimal, strict=True)]
+    per_start = [
+        trajectory_ingredients(p, o, Lm.value) for p, o in zip(problems, optimal, strict=True)
+    ]
     for key in ("λ_Q", "β*", "β^{d*}", "λ̄_H", "λ̄_G̃", "γ^{d*}"):
         vals = [float(r[key]) for r in per_start]
         checks.append(_info(key, vals, cast(Estimate, per_start[-1][key])))
@@ -585,47 +587,51 @@ def verify(
 
     # The certificate against the exhaustive optimum of the scenario's cost.
     if setup.cost == "state":
-        cert_problems, cert_opt = problems, optimal
+        cert_opt = optimal
     else:
-        cert_problems = [setup.problem(i) for i in range(S)]
-        cert_opt = [plan(p, "exhaustive") for p in cert_problems]
+        cert_opt = [plan(setup.problem(i), "exhaustive", certificate_depth=depth) for i in range(S)]
     J_cert = np.array([o.cost for o in cert_opt])
-    lbs = np.array([optimal_cost_lower_bound(p, depth) for p in cert_problems])
+    lbs = np.array([o.lower_bound for o in cert_opt])
     cert_gap = J_cert - lbs
     ok = bool(np.all(lbs <= J_cert))
     tight = int(np.sum(cert_gap < 1e-6))
-    checks.append(Check(
-        f"certificate: lower bound <= J* ({setup.cost})", "pass" if ok else "fail",
-        float(np.median(cert_gap)),
-        f"J* − lb (exhaustive optimum minus the depth-{depth} bound) over {S} start(s):"
-        f" median {np.median(cert_gap):.4g}, max {np.max(cert_gap):.4g}, min"
-        f" {np.min(cert_gap):.3g}; optimality certified (gap < 1e-6) at {tight} of {S}",
-    ))
+    checks.append(
+        Check(
+            f"certificate: lower bound <= J* ({setup.cost})",
+            "pass" if ok else "fail",
+            float(np.median(cert_gap)),
+            f"J* − lb (exhaustive optimum minus the depth-{depth} bound) over {S} start(s):"
+            f" median {np.median(cert_gap):.4g}, max {np.max(cert_gap):.4g}, min"
+            f" {np.min(cert_gap):.3g}; optimality certified (gap < 1e-6) at {tight} of {S}",
+        )
+    )
 
     # The measured RVI gap.
     J = np.array([o.cost for o in optimal])
     costs = np.array([r.cost for r in rvi_plans])
     gap = costs - J
-    input_gap = np.array([
-        float(np.linalg.slogdet(r.input_covariances[-1])[1])
-        - float(np.linalg.slogdet(o.input_covariances[-1])[1])
-        for r, o in zip(rvi_plans, optimal, strict=True)
-    ])
-    lbs_state = lbs if setup.cost == "state" else np.array(
-        [optimal_cost_lower_bound(p, depth) for p in problems]
+    input_gap = np.array(
+        [
+            float(np.linalg.slogdet(r.input_covariances[-1])[1])
+            - float(np.linalg.slogdet(o.input_covariances[-1])[1])
+            for r, o in zip(rvi_plans, optimal, strict=True)
+        ]
     )
     bound = np.array(t1, dtype=np.float64)
     within = bool(np.all(gap >= -GAP_ATOL) and np.all(~(gap > bound + GAP_ATOL)))
     certified = costs - lbs_state
-    checks.append(Check(
-        "RVI gap: 0 <= J(RVI) − J* <= Theorem 1", "pass" if within else "fail",
-        float(np.max(gap)),
-        f"RVI (ε = {setup.epsilon:g}, δ = {setup.delta:g}) minus the exhaustive optimum over"
-        f" {S} start(s): median {np.median(gap):.4g}, max {np.max(gap):.4g}; certificate"
-        f" gap J(RVI) − lb: median {np.median(certified):.4g}, max {np.max(certified):.4g};"
-        f" Theorem 1 bound: {_fmt_bound(bound)}; input-tracking difference (Theorem 2)"
-        f" log det Σᵈ_(N-1): median {np.median(input_gap):.4g}, max {np.max(input_gap):.4g}",
-    ))
+    checks.append(
+        Check(
+            "RVI gap: 0 <= J(RVI) − J* <= Theorem 1",
+            "pass" if within else "fail",
+            float(np.max(gap)),
+            f"RVI (ε = {setup.epsilon:g}, δ = {setup.delta:g}) minus the exhaustive optimum over"
+            f" {S} start(s): median {np.median(gap):.4g}, max {np.max(gap):.4g}; certificate"
+            f" gap J(RVI) − lb: median {np.median(certified):.4g}, max {np.max(certified):.4g};"
+            f" Theorem 1 bound: {_fmt_bound(bound)}; input-tracking difference (Theorem 2)"
+            f" log det Σᵈ_(N-1): median {np.median(input_gap):.4g}, max {np.max(input_gap):.4g}",
+        )
+    )
     return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
 
@@ -637,46 +643,13 @@ def _fmt_bound(b: FloatArray) -> str:
     return f"max {float(np.nanmax(b)):.4g}"
 
 
-def verify_scenario(
-    scenario: Any,
-    *,
-    samples: int = 8,
-    seed: int | None = None,
-    pairs: int = 1000,
-    lemma_samples: int = 400,
-    depth: int = 1,
-    policy: str | None = None,
-) -> VerifyReport:
-    """Verify a scenario (see the module docstring).
-
-    Args:
-        scenario: a :class:`~infoacq.sim.scenario.Scenario`.
-        samples: number of sampled start states (runs ``0..samples−1``).
-        seed: master seed of the start states (default: the study's) and of the sampling.
-        pairs: sampled pairs for ``L_f`` and ``L_m``.
-        lemma_samples: sampled covariance pairs for the lemma checks.
-        depth: exact layers of the certificate.
-        policy: the policy whose planner settings are used (default: the first pruning one).
-
-    Returns:
-        A :class:`VerifyReport`; ``report.exit_code`` is 0 when every check holds.
-    """
-    setup = setup_from_scenario(scenario, samples=samples, seed=seed, policy=policy)
-    return verify(
-        setup,
-        seed=int(scenario.study.seed if seed is None else seed),
-        pairs=pairs,
-        lemma_samples=lemma_samples,
-        depth=depth,
-    )
-
-
 # --------------------------------------------------------------------------------------------
-# Output and command line
+# Output (plain text; the command line renders the same cells with rich)
 # --------------------------------------------------------------------------------------------
 
 
-def _fmt_value(v: float) -> str:
+def format_value(v: float) -> str:
+    """A check's value as a table cell: 4 significant digits, ``—`` for ``nan``, ``±inf``."""
     if math.isnan(v):
         return "—"
     if math.isinf(v):
@@ -684,66 +657,10 @@ def _fmt_value(v: float) -> str:
     return f"{v:.4g}"
 
 
-def format_table(report: VerifyReport, *, plain: bool = False, width: int = 120) -> str:
-    """The report as a table (``rich`` unless ``plain``), followed by a one-line verdict."""
-    verdict = (
-        "all checks hold" if not report.failures else
-        f"{len(report.failures)} check(s) failed: " + "; ".join(c.name for c in report.failures)
-    )
-    footer = (
-        f"{report.scenario}: {verdict} ({report.seconds:.1f} s); exit status {report.exit_code}"
-    )
-    if not plain:
-        try:
-            from rich.console import Console
-            from rich.table import Table
-        except ImportError:  # pragma: no cover - rich is a dependency
-            plain = True
-    if plain:
-        w = max(len(c.name) for c in report.checks)
-        lines = [f"{'check':<{w}}  {'status':<6}  {'value':>10}  evidence"]
-        for c in report.checks:
-            lines.append(f"{c.name:<{w}}  {c.status:<6}  {_fmt_value(c.value):>10}  {c.evidence}")
-        return "\n".join([*lines, footer])
-    table = Table(title=f"infoacq verify: {report.scenario}", show_lines=True)
-    table.add_column("check", overflow="fold", max_width=34)
-    table.add_column("status")
-    table.add_column("value", justify="right")
-    table.add_column("evidence", overflow="fold")
-    style = {"pass": "green", "fail": "bold red", "info": "cyan"}
+def format_table(report: VerifyReport) -> str:
+    """The report as a plain-text table, followed by :attr:`VerifyReport.verdict`."""
+    w = max(len(c.name) for c in report.checks)
+    lines = [f"{'check':<{w}}  {'status':<6}  {'value':>10}  evidence"]
     for c in report.checks:
-        table.add_row(c.name, f"[{style[c.status]}]{c.status}[/]", _fmt_value(c.value),
-                      c.evidence)
-    buf = io.StringIO()
-    Console(file=buf, width=width, force_terminal=False, color_system=None).print(table)
-    return buf.getvalue() + footer
-
-
-def configure_parser(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``infoacq verify``."""
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario file or built-in name")
-    p.add_argument("--samples", type=int, default=8, help="sampled start states (default 8)")
-    p.add_argument("--seed", type=int, default=None, help="master seed (default: the study's)")
-    p.add_argument("--pairs", type=int, default=1000,
-                   help="sampled pairs for L_f and L_m (default 1000)")
-    p.add_argument("--depth", type=int, default=1, help="certificate depth (default 1)")
-    p.add_argument("--policy", default=None, help="policy whose planner settings are used")
-    p.add_argument("--plain", action="store_true", help="plain-text table")
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """Run ``infoacq verify``: print the table, return the report's exit code."""
-    from ..sim.scenario import resolve_scenario
-
-    for flag in ("samples", "pairs"):
-        if getattr(args, flag) < 1:
-            raise ModelError(f"--{flag} must be >= 1; got {getattr(args, flag)}")
-    if args.depth < 0:
-        raise ModelError(f"--depth must be >= 0; got {args.depth}")
-    scenario = resolve_scenario(args.scenario)
-    report = verify_scenario(
-        scenario, samples=args.samples, seed=args.seed, pairs=args.pairs, depth=args.depth,
-        policy=args.policy,
-    )
-    print(format_table(report, plain=args.plain))
-    return report.exit_code
+        lines.append(f"{c.name:<{w}}  {c.status:<6}  {format_value(c.value):>10}  {c.evidence}")
+    return "\n".join([*lines, report.verdict])
