@@ -1,0 +1,231 @@
+"""Loading scenarios: from plain data, TOML files and built-in names, and with overrides.
+
+Validation happens once, on load (:func:`~.schema.parse` on :class:`~.scenario.Scenario`):
+unknown keys, wrong types and impossible values raise
+:class:`~infoacq.errors.ConfigError` with a one-line message that starts with the key path
+(``sensor.max_rnage: unknown key (did you mean max_range?)``) and says how to fix it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import tomllib
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...errors import ConfigError
+from ...planning.registry import PLANNERS
+from .policies import PRUNING_OPTIONS
+from .scenario import Scenario
+from .schema import iter_keys, parse
+
+__all__ = [
+    "builtin_scenario",
+    "builtin_scenario_names",
+    "load_scenario",
+    "resolve_scenario",
+    "scenario_from_dict",
+    "scenario_keys_markdown",
+    "with_overrides",
+]
+
+
+def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scenario:
+    """Validate a configuration (as parsed from TOML) and resolve every default.
+
+    Args:
+        data: the configuration tables (see ``docs/scenario-keys.md``).
+        name: the scenario's name if ``data`` has none.
+
+    Raises:
+        ConfigError: naming the key path of the first problem found.
+    """
+    scenario: Scenario = parse(Scenario, data, "", defaults={"name": name})
+    return scenario
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario TOML file.
+
+    Raises:
+        ConfigError: if the file is missing, is not valid TOML, or its content is invalid.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(
+            f"{p}: scenario file not found; check the path or use a built-in scenario"
+            f" ({', '.join(builtin_scenario_names())})"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
+    return _from_toml_text(text, source=str(p), name=p.stem)
+
+
+def _from_toml_text(text: str, source: str, name: str) -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML ({exc}); fix the syntax") from None
+    return scenario_from_dict(data, name=name)
+
+
+def builtin_scenario_names() -> tuple[str, ...]:
+    """Names of the scenarios shipped with the package (``paper``, ``small``, ...)."""
+    folder = resources.files("infoacq") / "scenarios"
+    return tuple(
+        sorted(e.name[: -len(".toml")] for e in folder.iterdir() if e.name.endswith(".toml"))
+    )
+
+
+def builtin_scenario(name: str) -> Scenario:
+    """A scenario shipped with the package, e.g. ``builtin_scenario("paper")``."""
+    names = builtin_scenario_names()
+    if name not in names:
+        raise ConfigError(f"{name!r}: no such built-in scenario; choose one of {', '.join(names)}")
+    entry = resources.files("infoacq") / "scenarios" / f"{name}.toml"
+    return _from_toml_text(entry.read_text(encoding="utf-8"), source=f"builtin:{name}", name=name)
+
+
+def resolve_scenario(path_or_name: str | Path) -> Scenario:
+    """Load ``path_or_name`` as a file if it exists, else as a built-in scenario name."""
+    p = Path(path_or_name)
+    if p.exists() or p.suffix == ".toml" or len(p.parts) > 1:
+        return load_scenario(p)
+    return builtin_scenario(str(path_or_name))
+
+
+# --------------------------------------------------------------------------------------------
+# Overrides
+# --------------------------------------------------------------------------------------------
+
+#: Sections whose keys may be overridden by their bare name (``runs=3``, ``horizon=2``).
+_BARE_SECTIONS = ("study", "planner")
+
+
+def _section_keys(section: str) -> tuple[str, ...]:
+    cls = {f.name: f.metadata["key"].section for f in dataclasses.fields(Scenario)}[section]
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _override_path(key: str) -> list[str]:
+    parts = key.replace("__", ".").split(".")
+    if len(parts) > 1:
+        return parts
+    if key in {f.name for f in dataclasses.fields(Scenario)}:
+        return [key]
+    for section in _BARE_SECTIONS:
+        if key in _section_keys(section):
+            return [section, key]
+    known = [k for s in _BARE_SECTIONS for k in _section_keys(s)]
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]}?)" if close else ""
+    raise ConfigError(
+        f"{key}: unknown override{hint}; use a dotted path such as sensor.max_range or one of"
+        f" {', '.join(known)}"
+    )
+
+
+def with_overrides(scenario: Scenario, **dotted: Any) -> Scenario:
+    """A new scenario with some settings replaced, validated like a file.
+
+    Keys are dotted paths (``**{"sensor.max_range": 30}``), the same with ``__`` for dots
+    (``sensor__max_range=30``), or bare names of ``[study]`` and ``[planner]`` keys
+    (``runs=3, steps=10, horizon=2``). A value of ``None`` removes the key, i.e. restores
+    its default (``**{"target.noise_seed": None}``: a new target trajectory in every run).
+
+    Raises:
+        ConfigError: for an unknown key or an invalid value.
+    """
+    if not dotted:
+        return scenario
+    data = scenario.to_dict()
+    for key, value in dotted.items():
+        parts = _override_path(key)
+        node: Any = data
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part) if isinstance(node, dict) else None
+            if nxt is None:
+                nxt = {}
+                node[part] = nxt
+            if not isinstance(nxt, dict):
+                raise ConfigError(
+                    f"{'.'.join(parts[: i + 1])}: is not a table, cannot override {key}"
+                )
+            node = nxt
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = _plain(value)
+    return scenario_from_dict(data, name=scenario.name)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+# --------------------------------------------------------------------------------------------
+# The key list
+# --------------------------------------------------------------------------------------------
+
+
+def scenario_keys_markdown() -> str:
+    """The list of every scenario key (Markdown), generated from the schema.
+
+    ``docs/scenario-keys.md`` is this text; a test keeps the two in step.
+    """
+    lines = [
+        "# Scenario keys",
+        "",
+        "Generated from the schema (`infoacq.sim.config.sections`) by",
+        "`infoacq.sim.config.scenario_keys_markdown()`; do not edit by hand.",
+        "Every key except `target.y0` has a default. A `[[name]]` key is an array of tables;",
+        "`name[]` below lists the keys of each entry.",
+        "",
+        "| key | type | default | meaning |",
+        "| --- | --- | --- | --- |",
+    ]
+    keys: list[tuple[str, ...]] = [
+        (f"`{i.path}`", i.kind, i.default, i.doc) for i in iter_keys(Scenario)
+    ]
+    lines += _table_rows(keys)
+    lines += [
+        "",
+        "## Planner options (`policies[].options`)",
+        "",
+        "From the planner registry (`infoacq.planning.PLANNERS`). `epsilon` and `delta` of",
+        "the methods that declare them are set at policy level (or in `[planner]`), not here.",
+        "",
+        "| method | option | type | default | meaning |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    rows: list[tuple[str, ...]] = []
+    for method, spec in PLANNERS.items():
+        for opt in spec.configurable_options:
+            if opt.name in PRUNING_OPTIONS[method]:
+                continue
+            kind = {"float": "number", "int": "integer", "bool": "boolean"}[opt.kind]
+            if opt.range_text():
+                kind += ", " + opt.range_text()
+            formerly = f" (formerly {', '.join(opt.aliases)})" if opt.aliases else ""
+            default = spec.default(opt.name)
+            shown = "none" if default is None else str(default).lower()
+            rows.append((f"`{method}`", f"`{opt.name}`", kind, shown, opt.doc + formerly))
+    lines += _table_rows(rows)
+    return "\n".join(lines) + "\n"
+
+
+def _table_rows(rows: list[tuple[str, ...]]) -> list[str]:
+    return ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]

@@ -1,0 +1,185 @@
+"""The planning sections of a scenario file: ``[planner]``, ``[[policies]]`` and ``[study]``.
+
+Method names, their options (types, ranges, defaults, former names) and filter names are
+read from the planner and filter registries (``infoacq.planning.PLANNERS``,
+``infoacq.estimation.FILTERS``), never listed here; the ``[planner]`` defaults of ε and δ
+are RVI's signature defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+from ...errors import ConfigError, ModelError
+from ...estimation.registry import filter_names
+from ...planning.registry import planner_names, planner_options, planner_spec
+from .schema import key
+
+__all__ = [
+    "COSTS",
+    "DEFAULT_POLICIES",
+    "METHODS",
+    "PRUNING_OPTIONS",
+    "Cost",
+    "PlannerConfig",
+    "PolicyConfig",
+    "Scalar",
+    "StudyConfig",
+]
+
+Scalar = bool | int | float | str
+Cost = Literal["state", "state+input"]
+
+COSTS: tuple[str, ...] = typing.get_args(Cost)
+"""The planning costs: ``log det Σ_N`` of the state, or of the state and the input."""
+
+METHODS: tuple[str, ...] = planner_names()
+"""Planner methods a policy may name (the keys of ``infoacq.planning.PLANNERS``)."""
+
+#: The ``[planner]`` / policy-level settings passed to each method as keyword options:
+#: those of ``epsilon`` and ``delta`` the method declares (RVI's ε and δ). The anytime
+#: planner's starting values are ``initial_epsilon`` and ``initial_delta`` in its options.
+PRUNING_OPTIONS: dict[str, tuple[str, ...]] = {
+    name: tuple(k for k in ("epsilon", "delta") if k in planner_options(name)) for name in METHODS
+}
+
+_RVI = planner_spec("rvi")
+
+
+# --------------------------------------------------------------------------------------------
+# [planner], [[policies]], [study]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerConfig:
+    """``[planner]``: defaults of every policy (paper: ``N = 5``, ``ε = 0.1``, ``δ = 1``).
+
+    Planner-specific keyword options (e.g. a node budget) are set per policy, in its
+    ``options`` table, since the methods take different options.
+    """
+
+    horizon: int = key(5, kind="int", low=1, doc="planning horizon N")
+    epsilon: float = key(
+        _RVI.default("epsilon"),
+        kind="float",
+        low=0.0,
+        hint="the redundancy tolerance",
+        doc="redundancy tolerance ε (planners that take epsilon)",
+    )
+    delta: float = key(
+        _RVI.default("delta"),
+        kind="float",
+        low=0.0,
+        hint="the crossing distance",
+        doc="crossing distance δ (planners that take delta)",
+    )
+    cost: str = key(
+        "state",
+        kind="str",
+        choices=COSTS,
+        doc="log det of the state's covariance, or of the state's and the input's",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolicyConfig:
+    """One ``[[policies]]`` entry; a ``None`` setting inherits from ``[planner]``.
+
+    ``options`` are keyword options of the method's planner, checked on load against its
+    declared options (``infoacq.planning.PLANNERS``) and stored under their current names as
+    sorted ``(key, value)`` pairs.
+    """
+
+    name: str = key(kind="str", doc="the policy's name in results")
+    method: str = key(kind="str", choices=planner_names, doc="planner method")
+    filter: str = key("uif", kind="str", choices=filter_names, doc="filter")
+    horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
+    epsilon: float | None = key(None, kind="float", low=0.0, doc="overrides planner.epsilon")
+    delta: float | None = key(None, kind="float", low=0.0, doc="overrides planner.delta")
+    cost: str | None = key(None, kind="str", choices=COSTS, doc="overrides planner.cost")
+    options: tuple[tuple[str, Scalar], ...] = key(
+        (), kind="options", omit_default=True, doc="the planner's keyword options"
+    )
+
+    def __str__(self) -> str:
+        return self.name
+
+    def validate(self, path: str) -> PolicyConfig:
+        """A name, settings the method takes, and valid planner options."""
+        if not self.name.strip():
+            raise ConfigError(f"{path}.name: must be a non-empty string")
+        spec = planner_spec(self.method)
+        for name in ("epsilon", "delta"):
+            if getattr(self, name) is not None and name not in PRUNING_OPTIONS[self.method]:
+                renamed = [o.name for o in spec.options if name in o.aliases]
+                where = (
+                    f"its options table as {renamed[0]}"
+                    if renamed
+                    else "policies of " + ", ".join(m for m in METHODS if PRUNING_OPTIONS[m])
+                )
+                raise ConfigError(
+                    f"{path}.{name}: method {self.method!r} takes no {name} here; remove it"
+                    f" (it belongs to {where})"
+                )
+        return dataclasses.replace(self, options=_check_options(self.method, self.options, path))
+
+
+def _check_options(
+    method: str, options: tuple[tuple[str, Scalar], ...], path: str
+) -> tuple[tuple[str, Scalar], ...]:
+    """``options`` validated by the planner's declared options, under their current names.
+
+    A former name (alias) is accepted with a :class:`DeprecationWarning`.
+    """
+    spec = planner_spec(method)
+    taken = [o.name for o in spec.configurable_options if o.name not in PRUNING_OPTIONS[method]]
+    out: dict[str, Scalar] = {}
+    for name, value in options:
+        where = f"{path}.options.{name}"
+        try:
+            opt = spec.option(name)
+        except ModelError:
+            opt = None
+        if opt is None or opt.name in PRUNING_OPTIONS[method] or not opt.configurable:
+            raise ConfigError(
+                f"{where}: planner {method!r} does not take this option; its options are"
+                f" {', '.join(taken) or 'none'}"
+            )
+        if name != opt.name:
+            warnings.warn(
+                f"{where}: option {name!r} of planner {method!r} is deprecated; call it"
+                f" {opt.name!r}",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            if opt.name in dict(options):
+                raise ConfigError(f"{where}: give {opt.name} or its old name {name}, not both")
+        try:
+            out[opt.name] = opt.check(value, where)
+        except ModelError as exc:
+            raise ConfigError(str(exc)) from None
+    return tuple(sorted(out.items()))
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudyConfig:
+    """``[study]``: ``runs`` Monte-Carlo runs of ``steps`` time steps, master ``seed``.
+
+    A run's randomness is ``numpy.random.SeedSequence([seed, run_index])``.
+    """
+
+    runs: int = key(150, kind="int", low=1, doc="Monte-Carlo runs")
+    steps: int = key(51, kind="int", low=1, doc="time steps per run")
+    seed: int = key(0, kind="int", low=0, doc="master seed")
+
+
+DEFAULT_POLICIES: tuple[PolicyConfig, ...] = (
+    PolicyConfig(name="greedy", method="greedy", filter="uif"),
+    PolicyConfig(name="rvi", method="rvi", filter="uif"),
+    PolicyConfig(name="rvi-kalman", method="rvi", filter="kalman"),
+)

@@ -1,0 +1,335 @@
+"""The resolved scenario: its top-level keys, cross-section checks and the model builders.
+
+A scenario describes one experiment of the kind of the paper's Section VI ("Illustrative
+Simulations"): a constant-velocity target pushed by process noise and unknown inputs, a
+speed-heading robot carrying a range-limited sensor, clouds that slow the robot and raise the
+measurement noise, the planner settings, the policies to compare and the Monte-Carlo study.
+"""
+
+# ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, cast
+
+import numpy as np
+
+from ..._validate import FloatArray
+from ...errors import ConfigError
+from ...estimation.registry import filter_spec
+from ...models.registry import ROBOTS, SENSORS
+from ...models.robot import SpeedHeadingRobot
+from ...models.sensor import RangeSensor
+from ...models.target import LinearTarget, constant_velocity_target
+from ...models.world import Regions
+from .policies import (
+    DEFAULT_POLICIES,
+    PRUNING_OPTIONS,
+    Cost,
+    PlannerConfig,
+    PolicyConfig,
+    Scalar,
+    StudyConfig,
+)
+from .schema import key, model_errors, to_plain
+from .sections import (
+    CloudConfig,
+    InputsConfig,
+    RobotConfig,
+    SensorConfig,
+    StartAround,
+    TargetConfig,
+)
+from .toml import dump_toml
+
+if TYPE_CHECKING:
+    from ...planning import PlanningProblem
+
+__all__ = ["ResolvedPolicy", "Scenario"]
+
+_START_TRIES = 10_000
+
+
+@dataclass(frozen=True)
+class ResolvedPolicy:
+    """A policy with every planner setting filled in (see :meth:`Scenario.policy`)."""
+
+    name: str
+    method: str
+    filter: str
+    horizon: int
+    epsilon: float
+    delta: float
+    cost: str
+    options: tuple[tuple[str, Scalar], ...] = ()
+
+    @property
+    def estimates_input(self) -> bool:
+        """Whether the policy's filter estimates the unknown input (the filter registry's
+        ``estimates_input``)."""
+        return filter_spec(self.filter).estimates_input
+
+    def plan_options(self) -> dict[str, Any]:
+        """Keyword arguments for ``plan(problem, method, **options)``.
+
+        ``epsilon`` and ``delta`` are passed to the methods that take them (see
+        :data:`~.policies.PRUNING_OPTIONS`); ``options`` are passed as given.
+        """
+        opts: dict[str, Any] = {k: getattr(self, k) for k in PRUNING_OPTIONS[self.method]}
+        opts.update(dict(self.options))
+        return opts
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A validated, fully resolved scenario. Build it with
+    :func:`~.loading.load_scenario`, :func:`~.loading.scenario_from_dict` or
+    :func:`~.loading.builtin_scenario`; never mutate, derive with
+    :func:`~.loading.with_overrides`.
+    """
+
+    name: str = key("scenario", kind="str", doc="the scenario's name (default: the file name)")
+    description: str = key("", kind="str", doc="one line saying what the scenario is")
+    target: TargetConfig = key(
+        kind="table",
+        section=TargetConfig,
+        doc="the target and prior",
+        missing="add [target] with y0 = [...]",
+    )
+    inputs: InputsConfig = key(
+        factory=InputsConfig, kind="table", section=InputsConfig, doc="the unknown-input schedule"
+    )
+    robot: RobotConfig = key(
+        factory=RobotConfig, kind="table", section=RobotConfig, doc="the robot"
+    )
+    sensor: SensorConfig = key(
+        factory=SensorConfig, kind="table", section=SensorConfig, doc="the sensor"
+    )
+    clouds: tuple[CloudConfig, ...] = key(
+        (), kind="tables", section=CloudConfig, doc="regions that slow the robot and add noise"
+    )
+    planner: PlannerConfig = key(
+        factory=PlannerConfig, kind="table", section=PlannerConfig, doc="defaults of every policy"
+    )
+    policies: tuple[PolicyConfig, ...] = key(
+        DEFAULT_POLICIES,
+        kind="tables",
+        section=PolicyConfig,
+        doc="the policies compared (default: greedy, rvi, rvi-kalman)",
+    )
+    study: StudyConfig = key(
+        factory=StudyConfig, kind="table", section=StudyConfig, doc="the Monte-Carlo study"
+    )
+
+    def validate(self, path: str = "") -> None:
+        """Cross-section checks, then every model built once so that its checks run on load.
+
+        Raises:
+            ConfigError: no policy, a name used twice, a cost the policy's filter cannot
+                give, or a value a model refuses.
+        """
+        if not self.policies:
+            raise ConfigError(
+                "policies: at least one policy is needed; add [[policies]] with name and method"
+                " (or remove the key for the defaults greedy, rvi, rvi-kalman)"
+            )
+        names = self.policy_names
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise ConfigError(f"policies[{i}].name: {n!r} is used twice; give each a new name")
+        for i, p in enumerate(self.policies):
+            cost = self.planner.cost if p.cost is None else p.cost
+            if cost == "state+input" and not filter_spec(p.filter).estimates_input:
+                raise ConfigError(
+                    f"policies[{i}].cost: 'state+input' needs the unknown-input estimate, which"
+                    f" the {p.filter!r} filter does not produce; use cost = 'state' or a filter"
+                    " that estimates the input (e.g. 'uif')"
+                )
+        model_errors("target", self.target_model)
+        model_errors("robot", self.robot_model)
+        model_errors("sensor", self.sensor_model)
+        model_errors("clouds", lambda: self.regions)
+
+    # ---- builders ------------------------------------------------------------------------
+
+    @property
+    def regions(self) -> Regions:
+        """The clouds as a :class:`~infoacq.models.world.Regions` union (``to_list()`` gives
+        plain dictionaries)."""
+        return Regions(tuple(c.region() for c in self.clouds))
+
+    def target_model(self) -> LinearTarget:
+        """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
+        return constant_velocity_target(self.target.tau, self.target.q)
+
+    def robot_model(self) -> SpeedHeadingRobot:
+        """The robot (``robot.type``, default the speed-heading robot), slowed down in the
+        clouds; headings are converted from degrees to radians."""
+        r = self.robot
+        robot: SpeedHeadingRobot = ROBOTS[r.type](
+            speeds=r.speeds,
+            headings=tuple(math.radians(h) for h in r.headings),
+            tau=self.target.tau,
+            slowdown=r.slowdown,
+            slow_regions=self.regions,
+            metric=cast(Literal["position", "full"], r.metric),
+        )
+        return robot
+
+    def sensor_model(self) -> RangeSensor:
+        """The sensor (``sensor.type``, default the range sensor), noisier in a cloud."""
+        s = self.sensor
+        sensor: RangeSensor = SENSORS[s.type](
+            r0=s.r0,
+            r_slope=s.r_slope,
+            cloud_factor=s.cloud_factor,
+            max_range=s.max_range,
+            out_of_range_variance=s.out_of_range_variance,
+            clouds=self.regions,
+            observation=np.array(s.observation, dtype=np.float64),
+        )
+        return sensor
+
+    def check_runnable(self) -> None:
+        """Refuse a scenario whose policies cannot run, before anything is simulated.
+
+        Raises:
+            ModelError: if a policy's filter needs ``rank(C G) = n_d`` (the unknown-input
+                filter) but the sensor cannot see the unknown input.
+        """
+        from ...estimation.uif import check_input_observable
+
+        if any(
+            filter_spec(self.policy(name).filter).needs_observable_input
+            for name in self.policy_names
+        ):
+            check_input_observable(self.sensor_model().C, self.target_model().G)
+
+    def sigma0(self) -> FloatArray:
+        """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
+        return self.target.sigma0_matrix()
+
+    @property
+    def policy_names(self) -> tuple[str, ...]:
+        """Names of the policies, in file order."""
+        return tuple(p.name for p in self.policies)
+
+    def policy(self, name: str) -> ResolvedPolicy:
+        """The policy ``name`` with every planner setting filled in from ``[planner]``."""
+        for p in self.policies:
+            if p.name == name:
+                pl = self.planner
+                return ResolvedPolicy(
+                    name=p.name,
+                    method=p.method,
+                    filter=p.filter,
+                    horizon=pl.horizon if p.horizon is None else p.horizon,
+                    epsilon=pl.epsilon if p.epsilon is None else p.epsilon,
+                    delta=pl.delta if p.delta is None else p.delta,
+                    cost=pl.cost if p.cost is None else p.cost,
+                    options=p.options,
+                )
+        raise ConfigError(
+            f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"
+        )
+
+    def problem_at(
+        self,
+        robot_state: Any,
+        estimate: Any,
+        covariance: Any,
+        k: int = 0,
+        policy: str | ResolvedPolicy | None = None,
+    ) -> PlanningProblem:
+        """The planning problem at time ``k`` from the filter's current belief.
+
+        Args:
+            robot_state: ``(4,)`` the robot's state ``x_k``.
+            estimate: ``(4,)`` the filter's estimate ``ŷ_k`` (never the true target).
+            covariance: ``(4, 4)`` the filter's covariance ``Σ_k``.
+            k: the time index (``k0`` of the problem).
+            policy: a policy name or resolved policy (default: the first policy); gives
+                the horizon, cost and filter.
+        """
+        from ...planning import PlanningProblem
+
+        if policy is None:
+            policy = self.policies[0].name
+        pol = self.policy(policy) if isinstance(policy, str) else policy
+        return PlanningProblem(
+            robot=self.robot_model(),
+            x0=np.asarray(robot_state, dtype=np.float64),
+            target=self.target_model(),
+            sensor=self.sensor_model(),
+            Sigma0=np.asarray(covariance, dtype=np.float64),
+            y0=np.asarray(estimate, dtype=np.float64),
+            horizon=pol.horizon,
+            cost=cast(Cost, pol.cost),
+            filter=pol.filter,
+            k0=k,
+        )
+
+    # ---- per-run randomness --------------------------------------------------------------
+
+    def initial_estimate(self, rng: np.random.Generator) -> FloatArray:
+        """The filter's ``ŷ₀`` (see :attr:`TargetConfig.estimate`); ``rng`` is the run's
+        estimate stream (4 standard normals are drawn whatever the mode)."""
+        e = rng.standard_normal(len(self.target.y0))
+        y0 = np.array(self.target.y0)
+        est = self.target.estimate
+        if est == "sampled":
+            return y0 + np.linalg.cholesky(self.sigma0()) @ e
+        if est == "truth":
+            return y0
+        return np.array(est, dtype=np.float64)
+
+    def start_state(self, run_index: int, rng: np.random.Generator) -> FloatArray:
+        """The robot's start state ``x_0`` for run ``run_index``.
+
+        Args:
+            run_index: the run (selects an explicit start state ``i mod len``).
+            rng: the run's start stream (used for :class:`~.sections.StartAround`).
+        """
+        start = self.robot.start
+        if not isinstance(start, StartAround):
+            s = np.zeros(4)
+            entry = start[run_index % len(start)]
+            s[: len(entry)] = entry
+            return s
+        centre = np.array(self.target.y0[:2])
+        regions = self.regions
+        lo, hi = start.min_distance, start.max_distance
+        for _ in range(_START_TRIES):
+            r = math.sqrt(rng.uniform(lo**2, hi**2))
+            a = rng.uniform(0.0, 2.0 * math.pi)
+            p = centre + r * np.array([math.cos(a), math.sin(a)])
+            if not (start.outside_clouds and len(regions) and bool(regions.contains(p))):
+                return np.array([p[0], p[1], 0.0, 0.0])
+        raise ConfigError(
+            "robot.start: no start position outside the clouds was found in the annulus"
+            f" {lo:g}..{hi:g} m around the target; widen it or set outside_clouds = false"
+        )
+
+    # ---- serialisation -------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved configuration as plain TOML-compatible data, every default filled.
+
+        Policy settings that inherit from ``[planner]`` are left out (TOML has no null, and
+        writing them would break the inheritance); :meth:`policy` resolves them.
+        ``scenario_from_dict(s.to_dict()) == s``.
+        """
+        data: dict[str, Any] = to_plain(self)
+        return data
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """The resolved configuration as TOML text (also written to ``path`` if given).
+
+        ``tomllib.loads(s.to_toml()) == s.to_dict()``.
+        """
+        text = dump_toml(self.to_dict())
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text

@@ -1,0 +1,523 @@
+"""The schema engine: TOML tables <-> frozen dataclasses whose field metadata declare the keys.
+
+A configuration section is a frozen dataclass; each field is declared once with :func:`key`,
+whose :class:`Key` metadata carries the key's kind, default, range, choices, meaning and
+former names. One generic engine uses that declaration for everything:
+
+* :func:`parse` validates a TOML table (unknown keys with a did-you-mean, wrong types,
+  ranges, choices, deprecated aliases) and builds the dataclass; a section's cross-checks
+  are its ``validate(self, path)`` method, next to its declaration;
+* :func:`to_plain` writes an instance back as plain TOML-compatible data;
+* :func:`iter_keys` lists every key with its meaning (the documentation is generated from it).
+
+Every error is one :class:`~infoacq.errors.ConfigError` line that starts with the key path,
+e.g. ``sensor.max_rnage: unknown key (did you mean max_range?)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import MISSING, dataclass
+from typing import Any
+
+from ...errors import ConfigError, ModelError
+
+__all__ = [
+    "Key",
+    "KeyInfo",
+    "close_match",
+    "fmt",
+    "iter_keys",
+    "join",
+    "key",
+    "model_errors",
+    "parse",
+    "to_plain",
+    "type_name",
+]
+
+#: Value kinds a key may declare (see :class:`Key`).
+KINDS = (
+    "float",
+    "int",
+    "bool",
+    "str",
+    "floats",
+    "ints",
+    "matrix",
+    "table",
+    "tables",
+    "options",
+    "one_of",
+)
+
+Choices = tuple[str, ...] | Callable[[], Sequence[str]]
+
+
+@dataclass(frozen=True)
+class Key:
+    """What one configuration key accepts (the metadata of its dataclass field).
+
+    Attributes:
+        kind: one of :data:`KINDS`. ``"floats"``/``"ints"``: arrays of numbers/integers;
+            ``"matrix"``: an array of rows of numbers; ``"table"``: a nested section (the
+            field's dataclass); ``"tables"``: an array of such tables; ``"options"``: a
+            table of scalars checked by the section's validator; ``"one_of"``: one of the
+            ``forms``, chosen by the TOML type of the value.
+        doc: what the key means (one line; goes into the generated key list).
+        low, high: the allowed range (numbers and the entries of arrays of numbers).
+        low_open, high_open: whether ``low`` / ``high`` are excluded.
+        hint: what the number is, quoted when it is out of range.
+        choices: the allowed strings, or a function returning them (a registry's names).
+        length: the exact number of entries (arrays) or of columns (matrices).
+        min_len: the least number of entries (arrays) or of rows (matrices).
+        rows: the exact number of rows (matrices).
+        forms: ``(TOML type, Key)`` alternatives of a ``"one_of"`` key; TOML types are
+            ``"number"``, ``"string"``, ``"array"``, ``"table"``.
+        expect: what a ``"one_of"`` key must be, in words (for the error message).
+        section: the dataclass of a ``"table"``/``"tables"`` key (or a form of it).
+        required: whether a file must give the key (even if the dataclass has a default).
+        missing: the fix quoted when a required key is missing.
+        aliases: former names, still accepted with a :class:`DeprecationWarning`.
+        omit_default: leave the key out of :func:`to_plain` when it has its default (for
+            keys added later, so that written files stay as they were).
+        conflicts: keys of the same table that cannot be given together with this one.
+    """
+
+    kind: str
+    doc: str
+    low: float | None = None
+    low_open: bool = False
+    high: float | None = None
+    high_open: bool = False
+    hint: str = ""
+    choices: Choices = ()
+    length: int | None = None
+    min_len: int = 0
+    rows: int | None = None
+    forms: tuple[tuple[str, Key], ...] = ()
+    expect: str = ""
+    section: type[Any] | None = None
+    required: bool = False
+    missing: str = "add it"
+    aliases: tuple[str, ...] = ()
+    omit_default: bool = False
+    conflicts: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"Key.kind must be one of {KINDS}; got {self.kind!r}")
+
+    def choice_names(self) -> tuple[str, ...]:
+        """The allowed strings (a registry's current names if ``choices`` is a function)."""
+        return tuple(self.choices() if callable(self.choices) else self.choices)
+
+
+def key(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, **spec: Any) -> Any:
+    """A dataclass field declared with its :class:`Key` (``spec`` are its attributes).
+
+    Args:
+        default: the default value (leave out for a required key).
+        factory: a default factory instead of ``default`` (mutable or computed defaults).
+    """
+    meta = {"key": Key(**spec)}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+# --------------------------------------------------------------------------------------------
+# Messages
+# --------------------------------------------------------------------------------------------
+
+
+def join(path: str, name: str) -> str:
+    """The key path of ``name`` inside the table at ``path``."""
+    return f"{path}.{name}" if path else name
+
+
+def type_name(value: Any) -> str:
+    """The TOML type of ``value`` in words (``"an integer"``, ``"a table"``, ...)."""
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, list | tuple):
+        return "an array"
+    return names.get(type(value), type(value).__name__)
+
+
+def fmt(value: Any) -> str:
+    """``repr(value)``, shortened to one readable piece of a message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def close_match(word: str, choices: Sequence[str]) -> str | None:
+    """The choice closest to a misspelt ``word``, if any is close."""
+    found = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+def _toml_type(value: Any) -> str:
+    if isinstance(value, Mapping):
+        return "table"
+    if isinstance(value, list | tuple):
+        return "array"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, bool):
+        return "boolean"
+    return "number" if isinstance(value, int | float) else "other"
+
+
+# --------------------------------------------------------------------------------------------
+# Values
+# --------------------------------------------------------------------------------------------
+
+
+def _number(path: str, value: Any, k: Key) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{path}: must be a number; got {type_name(value)} {fmt(value)}")
+    x = float(value)
+    bad = not math.isfinite(x)
+    if k.low is not None:
+        bad |= x <= k.low if k.low_open else x < k.low
+    if k.high is not None:
+        bad |= x >= k.high if k.high_open else x > k.high
+    if bad:
+        parts = []
+        if k.low is not None:
+            parts.append(f"{'>' if k.low_open else '>='} {k.low:g}")
+        if k.high is not None:
+            parts.append(f"{'<' if k.high_open else '<='} {k.high:g}")
+        want = " and ".join(parts) if parts else "finite"
+        extra = f" ({k.hint})" if k.hint else ""
+        raise ConfigError(f"{path}: must be finite and {want}; got {fmt(value)}{extra}")
+    return x
+
+
+def _integer(path: str, value: Any, k: Key) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{path}: must be an integer; got {type_name(value)} {fmt(value)}")
+    if k.low is not None and value < k.low:
+        raise ConfigError(f"{path}: must be >= {k.low:g}; got {value}")
+    if k.high is not None and value > k.high:
+        raise ConfigError(f"{path}: must be <= {k.high:g}; got {value}")
+    return int(value)
+
+
+def _string(path: str, value: Any, k: Key) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(f"{path}: must be a string; got {type_name(value)}")
+    choices = k.choice_names()
+    if choices and value not in choices:
+        close = close_match(value, choices)
+        hint = f" (did you mean {close!r}?)" if close else ""
+        raise ConfigError(
+            f"{path}: must be one of {', '.join(map(repr, choices))}; got {value!r}{hint}"
+        )
+    return value
+
+
+def _array(path: str, value: Any, k: Key, what: str) -> list[Any]:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{path}: must be an array of {what}; got {type_name(value)}")
+    if k.length is not None and len(value) != k.length:
+        raise ConfigError(f"{path}: must have {k.length} entries; got {len(value)}")
+    if len(value) < k.min_len:
+        raise ConfigError(f"{path}: must have at least {k.min_len} entries; got {len(value)}")
+    return list(value)
+
+
+def _row_key(k: Key) -> Key:
+    return Key("floats", k.doc, length=k.length)
+
+
+def _matrix(path: str, value: Any, k: Key) -> tuple[tuple[float, ...], ...]:
+    cols = f" of {k.length} numbers" if k.length is not None else " of numbers"
+    if k.rows is not None:
+        if not isinstance(value, list | tuple) or len(value) != k.rows:
+            got = f"{len(value)} rows" if isinstance(value, list | tuple) else type_name(value)
+            raise ConfigError(f"{path}: must be a {k.rows}x{k.length} matrix; got {got}")
+    elif not isinstance(value, list | tuple) or len(value) < k.min_len:
+        need = "a non-empty array" if k.min_len else "an array"
+        raise ConfigError(f"{path}: must be {need} of rows{cols}; got {type_name(value)}")
+    row = _row_key(k)
+    return tuple(_value(f"{path}[{i}]", r, row) for i, r in enumerate(value))
+
+
+def _options(path: str, value: Any) -> tuple[tuple[str, Any], ...]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{path}: must be a table of planner keyword arguments")
+    for name, v in value.items():
+        if not isinstance(v, bool | int | float | str):
+            raise ConfigError(
+                f"{path}.{name}: planner options must be numbers, strings or booleans; got"
+                f" {type_name(v)}"
+            )
+    return tuple(sorted((str(n), v) for n, v in value.items()))
+
+
+def _value(path: str, value: Any, k: Key) -> Any:
+    """``value`` of the key at ``path`` validated and converted (tuples, floats, sections)."""
+    kind = k.kind
+    if kind == "float":
+        return _number(path, value, k)
+    if kind == "int":
+        return _integer(path, value, k)
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: must be a boolean (true or false); got {fmt(value)}")
+        return value
+    if kind == "str":
+        return _string(path, value, k)
+    if kind == "floats":
+        item = dataclasses.replace(k, kind="float", length=None, min_len=0)
+        entries = _array(path, value, k, "numbers")
+        return tuple(_number(f"{path}[{i}]", v, item) for i, v in enumerate(entries))
+    if kind == "ints":
+        item = dataclasses.replace(k, kind="int", length=None, min_len=0)
+        entries = _array(path, value, k, "integers")
+        return tuple(_integer(f"{path}[{i}]", v, item) for i, v in enumerate(entries))
+    if kind == "matrix":
+        return _matrix(path, value, k)
+    if kind == "table":
+        return parse(_section(k, path), value, path)
+    if kind == "tables":
+        if not isinstance(value, list | tuple):
+            raise ConfigError(
+                f"{path}: must be an array of tables (write [[{path}]] sections); got"
+                f" {type_name(value)}"
+            )
+        cls = _section(k, path)
+        return tuple(parse(cls, v, f"{path}[{i}]") for i, v in enumerate(value))
+    if kind == "options":
+        return _options(path, value)
+    forms = dict(k.forms)
+    form = forms.get(_toml_type(value))
+    if form is None:
+        raise ConfigError(f"{path}: must be {k.expect}; got {type_name(value)}")
+    return _value(path, value, form)
+
+
+def _section(k: Key, path: str) -> type[Any]:
+    if k.section is None:
+        raise TypeError(f"{path}: a {k.kind!r} key must declare its section dataclass")
+    return k.section
+
+
+# --------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------
+
+
+def _keys(cls: type[Any]) -> list[tuple[dataclasses.Field[Any], Key]]:
+    return [(f, f.metadata["key"]) for f in dataclasses.fields(cls) if "key" in f.metadata]
+
+
+def _default(f: dataclasses.Field[Any]) -> Any:
+    if f.default is not MISSING:
+        return f.default
+    if f.default_factory is not MISSING:
+        return f.default_factory()
+    return MISSING
+
+
+def parse(
+    cls: type[Any], data: Any, path: str = "", defaults: Mapping[str, Any] | None = None
+) -> Any:
+    """The dataclass ``cls`` built from the TOML table ``data`` at ``path``.
+
+    Unknown keys, wrong types and values out of range raise a one-line
+    :class:`~infoacq.errors.ConfigError` starting with the key path; a former name of a key
+    (an alias) is accepted with a :class:`DeprecationWarning`. After the keys, the
+    section's ``validate(path)`` method (if any) runs its cross-checks and may return a
+    completed instance.
+
+    Args:
+        cls: a dataclass whose fields are declared with :func:`key`.
+        data: the table as parsed from TOML.
+        path: the table's key path (``""`` for the top level).
+        defaults: defaults that replace the declared ones (e.g. a name taken from the file
+            name).
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path}: must be a table; got {type_name(data)}")
+    declared = _keys(cls)
+    names = {f.name: f.name for f, _ in declared}
+    names.update({a: f.name for f, k in declared for a in k.aliases})
+    for given in data:
+        if given not in names:
+            allowed = [f.name for f, _ in declared]
+            close = close_match(str(given), allowed)
+            where = join(path, str(given))
+            if close:
+                raise ConfigError(f"{where}: unknown key (did you mean {close}?)")
+            raise ConfigError(f"{where}: unknown key; allowed keys are {', '.join(allowed)}")
+    for f, k in declared:
+        for other in k.conflicts:
+            if f.name in data and other in data:
+                raise ConfigError(
+                    f"{path}: give either {other} or {f.name}, not both; remove one of them"
+                )
+    values: dict[str, Any] = {}
+    for f, k in declared:
+        given = [n for n in (f.name, *k.aliases) if n in data]
+        if len(given) > 1:
+            raise ConfigError(
+                f"{join(path, given[1])}: give {f.name} or its old name {given[1]}, not both"
+            )
+        if given and given[0] != f.name:
+            warnings.warn(
+                f"{join(path, given[0])}: the key is deprecated; call it {f.name}",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+        if given:
+            values[f.name] = _value(join(path, f.name), data[given[0]], k)
+        elif defaults is not None and f.name in defaults:
+            values[f.name] = defaults[f.name]
+        elif k.required or _default(f) is MISSING:
+            what = "table" if k.kind == "table" else "key"
+            raise ConfigError(f"{join(path, f.name)}: required {what} is missing; {k.missing}")
+    obj = cls(**values)
+    validate = getattr(obj, "validate", None)
+    if validate is not None:
+        checked = validate(path)
+        if checked is not None:
+            obj = checked
+    return obj
+
+
+def to_plain(obj: Any) -> Any:
+    """A section (or value) as plain TOML-compatible data: tables, lists and scalars.
+
+    ``None`` values are left out (TOML has no null; leaving the key out restores the
+    default), and so are keys declared ``omit_default`` that have their default.
+    """
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        out: dict[str, Any] = {}
+        for f, k in _keys(type(obj)):
+            value = getattr(obj, f.name)
+            if value is None or (k.omit_default and value == _default(f)):
+                continue
+            if k.kind == "options":
+                out[f.name] = dict(value)
+            else:
+                out[f.name] = to_plain(value)
+        return out
+    if isinstance(obj, list | tuple):
+        return [to_plain(v) for v in obj]
+    return obj
+
+
+def model_errors(section: str, build: Callable[[], Any]) -> Any:
+    """``build()``, with a model's :class:`~infoacq.errors.ModelError` turned into a
+    :class:`~infoacq.errors.ConfigError` that starts with the key path.
+
+    Model messages read ``"sensor.r0 must be ..."``; they become ``"sensor.r0: must be ..."``
+    (or ``"section: message"`` when the message names no key of ``section``).
+    """
+    try:
+        return build()
+    except ConfigError:
+        raise
+    except ModelError as exc:
+        msg = str(exc)
+        head, _, rest = msg.partition(" ")
+        if head.startswith(f"{section}.") and not head.endswith(":") and rest:
+            raise ConfigError(f"{head}: {rest}") from None
+        raise ConfigError(f"{section}: {msg}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# Listing
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class KeyInfo:
+    """One key of the schema, for documentation: its path, type, default and meaning."""
+
+    path: str
+    kind: str
+    default: str
+    doc: str
+
+
+def _describe(k: Key) -> str:
+    if k.kind == "one_of":
+        return " or ".join(_describe(form) for _, form in k.forms)
+    words = {
+        "float": "number",
+        "int": "integer",
+        "bool": "boolean",
+        "str": "string",
+        "floats": "array of numbers",
+        "ints": "array of integers",
+        "matrix": "matrix",
+        "table": "table",
+        "tables": "array of tables",
+        "options": "table of options",
+    }
+    text = words[k.kind]
+    choices = k.choice_names()
+    if choices:
+        text += " (" + ", ".join(f'"{c}"' for c in choices) + ")"
+    if k.kind in ("float", "int", "floats") and (k.low is not None or k.high is not None):
+        parts = []
+        if k.low is not None:
+            parts.append(f"{'>' if k.low_open else '≥'} {k.low:g}")
+        if k.high is not None:
+            parts.append(f"{'<' if k.high_open else '≤'} {k.high:g}")
+        text += ", " + " and ".join(parts)
+    if k.kind == "matrix" and k.length is not None:
+        text = f"{k.rows or 'n'}×{k.length} matrix"
+    elif k.length is not None:
+        text += f", {k.length} entries"
+    return text
+
+
+def _default_text(f: dataclasses.Field[Any], k: Key) -> str:
+    value = _default(f)
+    if k.required or value is MISSING:
+        return "required"
+    if value is None:
+        return "none"
+    if (dataclasses.is_dataclass(value) and not isinstance(value, type)) or (
+        k.kind == "tables" and value != ()
+    ):
+        return "see below"
+    if k.kind == "options":
+        return "{}"
+    plain = to_plain(value)
+    if isinstance(plain, bool):
+        return "true" if plain else "false"
+    if isinstance(plain, str):
+        return f'"{plain}"'
+    return repr(plain) if not isinstance(plain, list) else str(plain)
+
+
+def _sections(k: Key) -> list[tuple[str, type[Any]]]:
+    if k.kind in ("table", "tables") and k.section is not None:
+        return [("[]" if k.kind == "tables" else "", k.section)]
+    return [
+        (suffix, sub)
+        for _, form in k.forms
+        for suffix, sub in _sections(form)
+        if form.kind in ("table", "tables")
+    ]
+
+
+def iter_keys(cls: type[Any], path: str = "") -> Iterator[KeyInfo]:
+    """Every key of the section ``cls`` and of its sub-sections, depth first."""
+    for f, k in _keys(cls):
+        where = join(path, f.name)
+        aliases = f" (formerly {', '.join(k.aliases)})" if k.aliases else ""
+        yield KeyInfo(where, _describe(k), _default_text(f, k), k.doc + aliases)
+        for suffix, sub in _sections(k):
+            yield from iter_keys(sub, where + suffix)

@@ -1,0 +1,484 @@
+"""The model sections of a scenario file, each key declared once (field, default, range, doc).
+
+Every section is a frozen dataclass (hashable, picklable: tuples only, no arrays) whose
+fields are declared with :func:`~.schema.key`; the generic engine in :mod:`.schema` parses,
+validates, writes and lists them. A section's cross-checks are its ``validate(path)``
+method, next to its declaration. Defaults of the sensor and robot are read from the model
+classes (:class:`~infoacq.models.sensor.RangeSensor`,
+:class:`~infoacq.models.robot.SpeedHeadingRobot`), the
+names of the model types from :mod:`infoacq.models.registry`. The planning sections are
+in :mod:`.policies`.
+"""
+
+# ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass
+from typing import Any, Literal, cast
+
+import numpy as np
+
+from ..._validate import FloatArray, check_covariance
+from ...errors import ConfigError
+from ...models.registry import REGIONS, ROBOTS, SENSORS
+from ...models.robot import SpeedHeadingRobot
+from ...models.sensor import RangeSensor
+from ...models.world import Region
+from .schema import Key, key, model_errors
+
+__all__ = [
+    "CloudConfig",
+    "InputsConfig",
+    "RandomInputs",
+    "RobotConfig",
+    "SensorConfig",
+    "StartAround",
+    "TargetConfig",
+]
+
+
+def _model_defaults(cls: type[Any]) -> dict[str, Any]:
+    """The dataclass defaults of a model class (the one source of the config's defaults)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+def _literal_choices(cls: type[Any], name: str) -> tuple[str, ...]:
+    """The strings of a model field annotated ``Literal[...]``."""
+    return tuple(typing.get_args(typing.get_type_hints(cls)[name]))
+
+
+_SENSOR = _model_defaults(RangeSensor)
+_ROBOT = _model_defaults(SpeedHeadingRobot)
+
+
+def _rows(matrix: Any) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(float(v) for v in row) for row in np.asarray(matrix).tolist())
+
+
+def _matrix_form(doc: str, n: int) -> Key:
+    return Key("matrix", doc, rows=n, length=n)
+
+
+# --------------------------------------------------------------------------------------------
+# [target]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class TargetConfig:
+    """``[target]``: the constant-velocity target of Section VI and the filter's prior.
+
+    ``estimate = "sampled"`` draws ``ŷ₀ = y0 + chol(Σ₀) e`` (``e`` standard normal) per run,
+    so the prior is consistent; ``noise_seed`` fixes the target's process noise (hence its
+    true trajectory) for every run, which then differ by start, measurement noise and
+    initial estimate.
+    """
+
+    tau: float = key(
+        1.0,
+        kind="float",
+        doc="time step τ (also the robot's)",
+        low=0.0,
+        low_open=True,
+        hint="the time step",
+    )
+    q: float = key(
+        0.1,
+        kind="float",
+        doc="diffusion strength of the process noise",
+        low=0.0,
+        low_open=True,
+        hint="the diffusion strength",
+    )
+    y0: tuple[float, ...] = key(kind="floats", doc="true initial state [p1, p2, v1, v2]", length=4)
+    Sigma0: float | tuple[tuple[float, ...], ...] = key(
+        1.0,
+        kind="one_of",
+        doc="prior covariance Σ₀: a scalar s (meaning s I) or a 4×4 matrix",
+        expect="a number or a 4x4 matrix",
+        forms=(
+            ("number", Key("float", "s I", low=0.0, low_open=True, hint="a scalar s means s I")),
+            ("array", _matrix_form("Σ₀", 4)),
+        ),
+    )
+    estimate: str | tuple[float, ...] = key(
+        "sampled",
+        kind="one_of",
+        doc='the filter\'s ŷ₀: "sampled" (from N(y0, Σ₀) per run), "truth" (y0) or a 4-vector',
+        expect="'sampled', 'truth' or an array of 4 numbers",
+        forms=(
+            ("string", Key("str", "mode", choices=("sampled", "truth"))),
+            ("array", Key("floats", "ŷ₀", length=4)),
+        ),
+    )
+    noise_seed: int | None = key(
+        None,
+        kind="int",
+        low=0,
+        doc="seed of the target's process noise, the same in every run;"
+        " none: each run draws its own",
+    )
+
+    def validate(self, path: str) -> None:
+        """``Σ₀`` given as a matrix is symmetric positive definite."""
+        if not isinstance(self.Sigma0, float):
+            model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=4))
+
+    def sigma0_matrix(self) -> FloatArray:
+        """``Σ₀`` as a ``(4, 4)`` array."""
+        if isinstance(self.Sigma0, float):
+            return self.Sigma0 * np.eye(len(self.y0))
+        return np.array(self.Sigma0, dtype=np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# [inputs]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class RandomInputs:
+    """``inputs.random``: random sharp accelerations at the scheduled steps.
+
+    Each acceleration has a direction uniform on the circle and a magnitude uniform in
+    ``magnitude``; with ``seed`` the schedule is the same in every run, without it each run
+    draws its own from its input stream (the same for every policy).
+    """
+
+    magnitude: tuple[float, float] = key(
+        kind="floats", length=2, doc="[low, high] of the magnitudes"
+    )
+    seed: int | None = key(
+        None, kind="int", low=0, doc="seed of the schedule, the same in every run"
+    )
+
+    def validate(self, path: str) -> None:
+        """``0 <= low <= high``."""
+        lo, hi = self.magnitude
+        if lo < 0 or hi < lo:
+            raise ConfigError(
+                f"{path}.magnitude: must be [low, high] with 0 <= low <= high; got"
+                f" {list(self.magnitude)}"
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class InputsConfig:
+    """``[inputs]``: the unknown-input schedule ``d_k`` (zero except at ``steps``).
+
+    Steps at or beyond the study's number of steps are ignored (so that a shortened study
+    keeps the same schedule).
+    """
+
+    steps: tuple[int, ...] = key((), kind="ints", low=0, doc="time steps of the manoeuvres")
+    accelerations: tuple[tuple[float, float], ...] | None = key(
+        None, kind="matrix", length=2, doc="one [a1, a2] per step"
+    )
+    random: RandomInputs | None = key(
+        None,
+        kind="table",
+        section=RandomInputs,
+        conflicts=("accelerations",),
+        doc="random accelerations instead of given ones",
+    )
+
+    def validate(self, path: str) -> None:
+        """Distinct steps, and one acceleration (given or random) per step."""
+        if len(set(self.steps)) != len(self.steps):
+            raise ConfigError(f"{path}.steps: steps must be distinct; remove the repeated step")
+        if self.accelerations is not None and len(self.accelerations) != len(self.steps):
+            raise ConfigError(
+                f"{path}.accelerations: must have one [a1, a2] pair per step"
+                f" ({len(self.steps)}); got {len(self.accelerations)}"
+            )
+        if self.steps and self.accelerations is None and self.random is None:
+            raise ConfigError(
+                f"{path}: steps are given but not what happens at them; add accelerations ="
+                " [[a1, a2], ...] or random = {magnitude = [low, high]}"
+            )
+
+    def schedule(self, n_steps: int, rng: np.random.Generator | None = None) -> FloatArray:
+        """The inputs ``d_0 … d_{T-1}`` as a ``(T, 2)`` array.
+
+        Args:
+            n_steps: ``T``.
+            rng: the run's input stream; used only for a random schedule without a seed.
+        """
+        d = np.zeros((n_steps, 2))
+        if self.accelerations is not None:
+            for k, a in zip(self.steps, self.accelerations, strict=True):
+                if k < n_steps:
+                    d[k] = a
+        elif self.random is not None:
+            if self.random.seed is not None:
+                rng = np.random.default_rng(self.random.seed)
+            elif rng is None:
+                raise ConfigError(
+                    "inputs.random: a random schedule without a seed needs the run's stream;"
+                    " pass rng or set inputs.random.seed"
+                )
+            lo, hi = self.random.magnitude
+            n = len(self.steps)
+            mag = rng.uniform(lo, hi, size=n)
+            ang = rng.uniform(0.0, 2.0 * np.pi, size=n)
+            acc = mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+            for k, a in zip(self.steps, acc, strict=True):
+                if k < n_steps:
+                    d[k] = a
+        return d
+
+
+# --------------------------------------------------------------------------------------------
+# [robot]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartAround:
+    """``robot.start = {around_target = true, ...}``: random start near the target.
+
+    The start position is uniform (by area) in the annulus ``min_distance ≤ r ≤
+    max_distance`` around the target's true initial position, optionally rejecting points
+    inside clouds; the start velocity is zero.
+    """
+
+    around_target: bool = key(
+        True, kind="bool", required=True, doc="must be true: a random start around the target"
+    )
+    min_distance: float = key(5.0, kind="float", low=0.0, doc="inner radius of the annulus")
+    max_distance: float = key(
+        15.0, kind="float", low=0.0, low_open=True, doc="outer radius of the annulus"
+    )
+    outside_clouds: bool = key(True, kind="bool", doc="reject start points inside clouds")
+
+    def validate(self, path: str) -> None:
+        """``around_target`` is true and the annulus is not empty."""
+        if not self.around_target:
+            raise ConfigError(
+                f"{path}.around_target: must be true for a random start; give explicit"
+                " start states as start = [[p1, p2], ...] instead"
+            )
+        if self.max_distance < self.min_distance:
+            raise ConfigError(
+                f"{path}.max_distance: must be >= min_distance ({self.min_distance:g}); got"
+                f" {self.max_distance:g}"
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotConfig:
+    """``[robot]``: the speed-heading robot of Section VI (headings in degrees here, radians
+    in the model).
+
+    ``start`` is a :class:`StartAround`, or explicit start states (``[p1, p2]`` or
+    ``[p1, p2, v1, v2]``), run ``i`` using entry ``i mod len``.
+    """
+
+    speeds: tuple[float, ...] = key(
+        _ROBOT["speeds"], kind="floats", min_len=1, doc="admissible speeds (m/s)"
+    )
+    headings: tuple[float, ...] = key(
+        tuple(math.degrees(h) for h in _ROBOT["headings"]),
+        kind="floats",
+        min_len=1,
+        doc="admissible headings in degrees",
+    )
+    slowdown: float = key(
+        _ROBOT["slowdown"],
+        kind="float",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        hint="the speed factor in a cloud",
+        doc="speed factor κ inside a cloud",
+    )
+    metric: str = key(
+        _ROBOT["metric"],
+        kind="str",
+        choices=_literal_choices(SpeedHeadingRobot, "metric"),
+        doc="d_X for δ-crossing: positions only or the full state",
+    )
+    start: StartAround | tuple[tuple[float, ...], ...] = key(
+        factory=StartAround,
+        kind="one_of",
+        doc="a random start around the target, or explicit start states [[p1, p2], ...]",
+        expect="a table {around_target = true, ...} or an array of start states",
+        forms=(
+            ("table", Key("table", "random start", section=StartAround)),
+            ("array", Key("matrix", "explicit start states")),
+        ),
+    )
+    type: str = key(
+        "speed_heading",
+        kind="str",
+        choices=lambda: tuple(ROBOTS),
+        omit_default=True,
+        doc="robot model type",
+    )
+
+    def validate(self, path: str) -> None:
+        """Speeds are non-negative; explicit start states have 2 or 4 entries."""
+        if any(s < 0 for s in self.speeds):
+            raise ConfigError(
+                f"{path}.speeds: speeds must be >= 0 (the heading gives the direction)"
+            )
+        if isinstance(self.start, tuple):
+            if not self.start:
+                raise ConfigError(f"{path}.start: give at least one start state [p1, p2]")
+            for i, state in enumerate(self.start):
+                if len(state) not in (2, 4):
+                    raise ConfigError(
+                        f"{path}.start[{i}]: must be [p1, p2] or [p1, p2, v1, v2]; got"
+                        f" {len(state)} entries"
+                    )
+
+
+# --------------------------------------------------------------------------------------------
+# [sensor]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorConfig:
+    """``[sensor]``: the range sensor of Section VI (``C``, ``R = r I``); defaults and the
+    ``out_of_range_variance`` rule are the model's (:class:`~infoacq.models.sensor.RangeSensor`).
+
+    ``r = r0 + r_slope · distance``, times ``cloud_factor`` when the robot is in a cloud,
+    ``out_of_range_variance`` beyond ``max_range``. With ``report_out_of_range`` the filter
+    knows when the target is beyond range (a missed detection is an observation); ``miss``
+    says what a missed detection delivers: ``"predict"`` (no reading; the filter predicts
+    and takes ``ρ(Σ)`` with ``R = out_of_range_variance``, as the planner does) or
+    ``"measure"`` (a reading with that noise). A ``C`` with ``rank(C G) < n_d`` cannot see
+    the unknown input: ``infoacq verify`` reports it and ``run``/``reproduce`` refuse it.
+    """
+
+    r0: float = key(
+        _SENSOR["r0"],
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the noise variance at zero distance",
+        doc="noise variance at zero distance",
+    )
+    r_slope: float = key(
+        _SENSOR["r_slope"],
+        kind="float",
+        low=0.0,
+        hint="the variance growth per metre",
+        doc="growth of the variance per metre",
+    )
+    cloud_factor: float = key(
+        _SENSOR["cloud_factor"],
+        kind="float",
+        low=1.0,
+        hint="clouds can only add noise",
+        doc="variance multiplier inside a cloud",
+    )
+    max_range: float = key(
+        _SENSOR["max_range"],
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the range limit in m",
+        doc="range limit (m)",
+    )
+    out_of_range_variance: float = key(
+        _SENSOR["out_of_range_variance"],
+        kind="float",
+        low=0.0,
+        low_open=True,
+        doc="variance beyond max_range, at least the largest in-range variance",
+    )
+    report_out_of_range: bool = key(
+        True, kind="bool", doc="the filter knows when the target is out of range"
+    )
+    miss: Literal["predict", "measure"] = key(
+        "predict", kind="str", choices=("predict", "measure"), doc="what a reported miss delivers"
+    )
+    observation: tuple[tuple[float, ...], ...] = key(
+        _rows(_SENSOR["observation"]),
+        kind="matrix",
+        length=4,
+        min_len=1,
+        doc="the observation matrix C (rows of 4 numbers)",
+    )
+    type: str = key(
+        "range",
+        kind="str",
+        choices=lambda: tuple(SENSORS),
+        omit_default=True,
+        doc="sensor model type",
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# [[clouds]]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class CloudConfig:
+    """One ``[[clouds]]`` entry: a region of :data:`~infoacq.models.registry.REGIONS`
+    (a rectangle ``lower, upper`` or a disc ``center, radius``)."""
+
+    shape: str | None = key(
+        None,
+        kind="str",
+        choices=lambda: tuple(REGIONS),
+        doc="region type (default: from the keys given)",
+    )
+    lower: tuple[float, float] | None = key(
+        None, kind="floats", length=2, doc="rectangle: lower corner"
+    )
+    upper: tuple[float, float] | None = key(
+        None, kind="floats", length=2, doc="rectangle: upper corner"
+    )
+    center: tuple[float, float] | None = key(None, kind="floats", length=2, doc="disc: centre")
+    radius: float | None = key(None, kind="float", low=0.0, low_open=True, doc="disc: radius")
+
+    def validate(self, path: str) -> CloudConfig:
+        """The shape (inferred from the keys if not given) and its keys, all present."""
+        given = {s: [n for n in self._names(s) if getattr(self, n) is not None] for s in REGIONS}
+        forms = [s for s in REGIONS if given[s]]
+        if len(forms) > 1 or (self.shape is not None and forms and forms != [self.shape]):
+            raise ConfigError(
+                f"{path}: a cloud is a rectangle (lower, upper) or a disc (center, radius),"
+                " not both"
+            )
+        shape = self.shape or (forms[0] if forms else next(iter(REGIONS)))
+        for name in self._names(shape):
+            if getattr(self, name) is None:
+                raise ConfigError(f"{path}.{name}: required key is missing; add it")
+        cloud = dataclasses.replace(self, shape=shape)
+        if shape == "rectangle":
+            lo, hi = cast(tuple[float, float], cloud.lower), cast(tuple[float, float], cloud.upper)
+            if hi[0] <= lo[0] or hi[1] <= lo[1]:
+                raise ConfigError(
+                    f"{path}.upper: must exceed lower {list(lo)} in both coordinates; got"
+                    f" {list(hi)}"
+                )
+        return cloud
+
+    @staticmethod
+    def _names(shape: str) -> tuple[str, ...]:
+        """The keys of region type ``shape`` (its model's constructor fields)."""
+        return tuple(f.name for f in dataclasses.fields(REGIONS[shape]))
+
+    def region(self) -> Region:
+        """The :mod:`infoacq.models.world` region."""
+        shape = self.shape or "rectangle"
+        region: Region = REGIONS[shape](**{n: getattr(self, n) for n in self._names(shape)})
+        return region
+
+    def to_dict(self) -> dict[str, Any]:
+        """The entry as written in TOML (with its ``shape``)."""
+        return self.region().to_dict()

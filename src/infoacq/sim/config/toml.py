@@ -1,0 +1,72 @@
+"""A TOML writer for configurations: one line per key, tables and arrays of tables.
+
+``tomllib`` reads TOML but the standard library does not write it; this writer keeps every
+value on one line (the resolved scenario stays readable in a results folder) and
+``tomllib.loads(dump_toml(d)) == d`` for the plain data of a configuration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Mapping
+from typing import Any
+
+from ...errors import ConfigError
+
+__all__ = ["dump_toml"]
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else _toml_string(key)
+
+
+def _toml_string(text: str) -> str:
+    # JSON string escapes are TOML basic-string escapes; TOML also forbids a raw DEL.
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        if not value:
+            return "{}"
+        items = ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + items + " }"
+    raise ConfigError(f"cannot write {type(value).__name__} values to TOML")
+
+
+def _is_table_array(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, Mapping) for v in value)
+
+
+def dump_toml(data: Mapping[str, Any]) -> str:
+    """``data`` as TOML: top-level tables as ``[name]``, non-empty lists of tables as
+    ``[[name]]``, everything deeper inline, one key per line."""
+    lines: list[str] = []
+    for key, value in data.items():
+        if not isinstance(value, Mapping) and not _is_table_array(value):
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+    for key, value in data.items():
+        entries = [value] if isinstance(value, Mapping) else value if _is_table_array(value) else []
+        header = f"[{_toml_key(key)}]" if isinstance(value, Mapping) else f"[[{_toml_key(key)}]]"
+        for entry in entries:
+            lines += ["", header]
+            lines += [f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in entry.items()]
+    return "\n".join(lines) + "\n"

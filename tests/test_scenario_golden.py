@@ -1,0 +1,83 @@
+"""Every scenario file that loaded before the schema redesign still loads and means the same.
+
+The references ``tests/data/*.resolved.json`` were written by the loader as it was before
+the redesign (``scenario_from_dict(tomllib.loads(text), name=stem).to_dict()`` with the old
+code), so they are an independent regression reference computed by other code, not outputs
+of the code under test. The comparison is of the JSON text, so the order of the keys (which
+a resumed study compares in its ``scenario.toml``) is checked too.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+import warnings
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from infoacq.planning.registry import planner_spec
+from infoacq.sim.scenario import load_scenario, scenario_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data"
+FILES = sorted((ROOT / "scenarios").glob("*.toml")) + sorted(DATA.glob("*.toml"))
+
+
+def _current_option_names(resolved: dict[str, Any]) -> dict[str, Any]:
+    """The old reference with planner options under their current names.
+
+    The only intended change of meaning-preserving form: an option given by a former name
+    (an alias, e.g. anytime's ``epsilon``) is now stored under its current name
+    (``initial_epsilon``), read from the planner registry.
+    """
+    for policy in resolved.get("policies", []):
+        if "options" in policy:
+            spec = planner_spec(policy["method"])
+            renamed = {spec.option(k).name: v for k, v in policy["options"].items()}
+            policy["options"] = dict(sorted(renamed.items()))
+    return resolved
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
+def test_file_resolves_as_before(path: Path) -> None:
+    expected = _current_option_names(json.loads((DATA / f"{path.stem}.resolved.json").read_text()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        got = scenario_from_dict(tomllib.loads(path.read_text(encoding="utf-8")), name=path.stem)
+    assert json.dumps(got.to_dict()) == json.dumps(expected)
+    # The written form loads back to the same scenario.
+    assert scenario_from_dict(got.to_dict()) == got
+
+
+def test_every_key_file_uses_every_key() -> None:
+    """The reference files together give every key of the schema."""
+    from infoacq.sim.config.scenario import Scenario
+    from infoacq.sim.config.schema import iter_keys
+
+    def paths(node: Any, prefix: str = "") -> set[str]:
+        out: set[str] = set()
+        if isinstance(node, dict):
+            for k, v in node.items():
+                p = f"{prefix}.{k}" if prefix else k
+                out |= {p} | paths(v, p)
+        elif isinstance(node, list) and node and all(isinstance(v, dict) for v in node):
+            for v in node:
+                out |= paths(v, prefix + "[]")
+        return out
+
+    given: set[str] = set()
+    for path in FILES:
+        given |= paths(tomllib.loads(path.read_text(encoding="utf-8")))
+    # Keys added by the redesign (model types) are new; old files cannot use them.
+    new = {"robot.type", "sensor.type"}
+    assert {k.path for k in iter_keys(Scenario)} - new <= given
+
+
+def test_anytime_alias_options_warn_and_are_stored_under_the_current_name() -> None:
+    with pytest.warns(DeprecationWarning, match=r"policies\[4\]\.options\.epsilon"):
+        s = load_scenario(DATA / "every_key.toml")
+    opts = dict(s.policy("anytime").options)
+    assert opts["initial_epsilon"] == 2.0 and opts["initial_delta"] == 8.0
+    assert "epsilon" not in opts
