@@ -335,8 +335,18 @@ def _documents(draw: st.DrawFn) -> dict[str, Any]:
     return d
 
 
+def _top_keys() -> list[str]:
+    return [i.path for i in iter_keys(Scenario) if "." not in i.path and "[" not in i.path]
+
+
+#: Whole documents of random tables under the top-level keys (and misspelt ones).
+_RANDOM_DOCUMENTS = st.dictionaries(
+    st.one_of(st.sampled_from(_top_keys()), st.text(max_size=8)), _VALUES, max_size=6
+)
+
+
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(doc=_documents())
+@given(doc=st.one_of(_documents(), _RANDOM_DOCUMENTS))
 def test_loader_returns_a_scenario_or_raises_config_error(doc: dict[str, Any]) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)

@@ -76,8 +76,12 @@ def test_every_key_file_uses_every_key() -> None:
 
 
 def test_anytime_alias_options_warn_and_are_stored_under_the_current_name() -> None:
-    with pytest.warns(DeprecationWarning, match=r"policies\[4\]\.options\.epsilon"):
+    with pytest.warns(DeprecationWarning) as record:
         s = load_scenario(DATA / "every_key.toml")
+    assert sorted(str(w.message).split(":")[0] for w in record) == [
+        "policies[4].options.delta",
+        "policies[4].options.epsilon",
+    ]
     opts = dict(s.policy("anytime").options)
     assert opts["initial_epsilon"] == 2.0 and opts["initial_delta"] == 8.0
     assert "epsilon" not in opts

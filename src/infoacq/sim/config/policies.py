@@ -17,7 +17,7 @@ from typing import Literal
 from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_names
 from ...planning.registry import planner_names, planner_options, planner_spec
-from .schema import key
+from .schema import join, key
 
 __all__ = [
     "COSTS",
@@ -140,7 +140,7 @@ def _check_options(
     taken = [o.name for o in spec.configurable_options if o.name not in PRUNING_OPTIONS[method]]
     out: dict[str, Scalar] = {}
     for name, value in options:
-        where = f"{path}.options.{name}"
+        where = join(f"{path}.options", name)
         try:
             opt = spec.option(name)
         except ModelError:

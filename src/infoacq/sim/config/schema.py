@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import math
+import re
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import MISSING, dataclass
@@ -135,9 +137,14 @@ def key(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, **s
 # --------------------------------------------------------------------------------------------
 
 
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
 def join(path: str, name: str) -> str:
-    """The key path of ``name`` inside the table at ``path``."""
-    return f"{path}.{name}" if path else name
+    """The key path of ``name`` inside the table at ``path`` (quoted as in TOML if ``name``
+    is not a bare key, so that the message stays one line)."""
+    shown = name if _BARE_KEY.match(name) else json.dumps(name)
+    return f"{path}.{shown}" if path else shown
 
 
 def type_name(value: Any) -> str:
@@ -256,8 +263,8 @@ def _options(path: str, value: Any) -> tuple[tuple[str, Any], ...]:
     for name, v in value.items():
         if not isinstance(v, bool | int | float | str):
             raise ConfigError(
-                f"{path}.{name}: planner options must be numbers, strings or booleans; got"
-                f" {type_name(v)}"
+                f"{join(path, str(name))}: planner options must be numbers, strings or"
+                f" booleans; got {type_name(v)}"
             )
     return tuple(sorted((str(n), v) for n, v in value.items()))
 
