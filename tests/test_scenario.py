@@ -77,8 +77,9 @@ def test_paper_scenario_has_the_papers_stated_values() -> None:
 def _oracle_stays_close(y: np.ndarray, start: np.ndarray, limit: float) -> bool:
     """Brute force: a pursuer that knows the true target and moves with the paper's control
     set (speeds {0,1,2} along the axes, no clouds) greedily towards it stays within limit."""
-    moves = [(0.0, 0.0)] + [(s * c, s * n) for s in (1.0, 2.0)
-                            for c, n in ((1, 0), (0, 1), (-1, 0), (0, -1))]
+    moves = [(0.0, 0.0)] + [
+        (s * c, s * n) for s in (1.0, 2.0) for c, n in ((1, 0), (0, 1), (-1, 0), (0, -1))
+    ]
     p = start.astype(float)
     for k in range(1, y.shape[0]):
         cand = p + np.array(moves)
@@ -103,7 +104,8 @@ def test_paper_target_noise_seed_is_the_documented_choice() -> None:
     start = y0[:2] - np.array([8.0, 0.0])
     ok = [
         _oracle_stays_close(
-            simulate_target(target, y0, d, np.random.default_rng(i)), start,
+            simulate_target(target, y0, d, np.random.default_rng(i)),
+            start,
             s.sensor.max_range / 2,
         )
         for i in range(seed + 1)
@@ -144,8 +146,14 @@ SECTION_KEYS = {
     "inputs": {"steps"},
     "robot": {"speeds", "headings", "slowdown", "metric", "start"},
     "sensor": {
-        "r0", "r_slope", "cloud_factor", "max_range", "out_of_range_variance",
-        "report_out_of_range", "miss", "observation",
+        "r0",
+        "r_slope",
+        "cloud_factor",
+        "max_range",
+        "out_of_range_variance",
+        "report_out_of_range",
+        "miss",
+        "observation",
     },
     "planner": {"horizon", "epsilon", "delta", "cost"},
     "study": {"runs", "steps", "seed"},
@@ -159,7 +167,9 @@ def test_minimal_config_resolves_every_default() -> None:
     for section, keys in SECTION_KEYS.items():
         assert set(d[section]) == keys, section
     assert d["robot"]["start"] == {
-        "around_target": True, "min_distance": 5.0, "max_distance": 15.0,
+        "around_target": True,
+        "min_distance": 5.0,
+        "max_distance": 15.0,
         "outside_clouds": True,
     }
     assert [p["name"] for p in d["policies"]] == ["greedy", "rvi", "rvi-kalman"]
@@ -184,7 +194,8 @@ def test_round_trip_of_every_option_form(tmp_path: Path) -> None:
     d = copy.deepcopy(MINIMAL)
     d["target"].update(
         Sigma0=[[2.0, 0.5, 0, 0], [0.5, 2.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]],
-        estimate=[0.5, -0.5, 1.0, 0.0], noise_seed=3,
+        estimate=[0.5, -0.5, 1.0, 0.0],
+        noise_seed=3,
     )
     d["inputs"] = {"steps": [1, 4], "random": {"magnitude": [0.5, 1.5], "seed": 9}}
     d["robot"] = {"start": [[1.0, 2.0], [3.0, 4.0, 0.5, 0.0]], "metric": "full"}
@@ -207,13 +218,26 @@ def test_round_trip_of_every_option_form(tmp_path: Path) -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(
-    tau=st.floats(0.01, 10), q=st.floats(1e-4, 10), r0=st.floats(1e-3, 5),
-    slope=st.floats(0, 1), cf=st.floats(1, 50), horizon=st.integers(1, 8),
-    eps=st.floats(0, 5), runs=st.integers(1, 1000), seed=st.integers(0, 2**32),
+    tau=st.floats(0.01, 10),
+    q=st.floats(1e-4, 10),
+    r0=st.floats(1e-3, 5),
+    slope=st.floats(0, 1),
+    cf=st.floats(1, 50),
+    horizon=st.integers(1, 8),
+    eps=st.floats(0, 5),
+    runs=st.integers(1, 1000),
+    seed=st.integers(0, 2**32),
 )
 def test_round_trip_property(
-    tau: float, q: float, r0: float, slope: float, cf: float, horizon: int, eps: float,
-    runs: int, seed: int,
+    tau: float,
+    q: float,
+    r0: float,
+    slope: float,
+    cf: float,
+    horizon: int,
+    eps: float,
+    runs: int,
+    seed: int,
 ) -> None:
     d = copy.deepcopy(MINIMAL)
     d["target"].update(tau=tau, q=q)
@@ -344,10 +368,16 @@ CASES: list[tuple[str, Any, str]] = [
     ("target.q", 0.0, r"^target\.q: must be finite and > 0"),
     ("target.tau", math.inf, r"^target\.tau: must be finite and > 0"),
     ("target.Sigma0", -1.0, r"^target\.Sigma0: must be finite and > 0"),
-    ("target.Sigma0", [[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 0.0]],
-     r"^target\.Sigma0: must be positive definite"),
-    ("target.Sigma0", [[1.0, 2.0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]],
-     r"^target\.Sigma0: must be symmetric"),
+    (
+        "target.Sigma0",
+        [[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 0.0]],
+        r"^target\.Sigma0: must be positive definite",
+    ),
+    (
+        "target.Sigma0",
+        [[1.0, 2.0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]],
+        r"^target\.Sigma0: must be symmetric",
+    ),
     ("target.Sigma0", [[1.0, 0, 0, 0]], r"^target\.Sigma0: must be a 4x4 matrix; got 1 rows"),
     ("target.noise_seed", -1, r"^target\.noise_seed: must be >= 0"),
     ("planner.epsilon", -0.1, r"^planner\.epsilon: must be finite and >= 0; got -0\.1"),
@@ -377,8 +407,11 @@ CASES: list[tuple[str, Any, str]] = [
     ("inputs.random", {"magnitude": [2.0, 1.0]}, r"^inputs: give either accelerations or"),
     ("clouds.0.upper", [5.0, -30.0], r"^clouds\[0\]\.upper: must exceed lower"),
     ("clouds.0", {"center": [0.0, 0.0], "radius": 0.0}, r"^clouds\[0\]\.radius: must be"),
-    ("clouds.0", {"center": [0.0, 0.0], "radius": 1.0, "lower": [0, 0]},
-     r"^clouds\[0\]: a cloud is a rectangle"),
+    (
+        "clouds.0",
+        {"center": [0.0, 0.0], "radius": 1.0, "lower": [0, 0]},
+        r"^clouds\[0\]: a cloud is a rectangle",
+    ),
     ("clouds.0", {"shape": "star"}, r"^clouds\[0\]\.shape: must be one of"),
     ("clouds.0", {"shape": "disc"}, r"^clouds\[0\]\.center: required key is missing"),
     # policies
@@ -389,8 +422,11 @@ CASES: list[tuple[str, Any, str]] = [
     ("policies.0.name", "rvi", r"^policies\[1\]\.name: 'rvi' is used twice"),
     ("policies.0.name", " ", r"^policies\[0\]\.name: must be a non-empty string"),
     ("policies.0.epsilon", 0.2, r"^policies\[0\]\.epsilon: method 'greedy' takes no epsilon"),
-    ("policies.1.options", {"node_limit": 3},
-     r"^policies\[1\]\.options\.node_limit: planner 'rvi' does not take this option"),
+    (
+        "policies.1.options",
+        {"node_limit": 3},
+        r"^policies\[1\]\.options\.node_limit: planner 'rvi' does not take this option",
+    ),
     ("policies.1.options", {"epsilon": 3.0}, r"^policies\[1\]\.options\.epsilon: planner"),
     ("policies.1.options", {"merge": [1]}, r"^policies\[1\]\.options\.merge: planner options"),
     ("policies.2.cost", "state+input", r"^policies\[2\]\.cost: 'state\+input' needs the"),
@@ -434,7 +470,7 @@ def test_missing_file_and_bad_toml(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"bad\.toml: invalid TOML \(.*\); fix the syntax"):
         load_scenario(bad)
     typo = tmp_path / "typo.toml"
-    typo.write_text('[target]\ny0 = [0, 0, 1, 0]\n[sensor]\nmax_rnage = 3\n', encoding="utf-8")
+    typo.write_text("[target]\ny0 = [0, 0, 1, 0]\n[sensor]\nmax_rnage = 3\n", encoding="utf-8")
     with pytest.raises(ConfigError, match=r"^sensor\.max_rnage: unknown key \(did you mean"):
         load_scenario(typo)
 
@@ -555,8 +591,12 @@ def test_input_schedules() -> None:
 
 def test_sampled_initial_estimate_has_the_prior_covariance() -> None:
     d = copy.deepcopy(MINIMAL)
-    Sigma0 = [[2.0, 0.5, 0.0, 0.0], [0.5, 1.0, 0.0, 0.2], [0.0, 0.0, 0.5, 0.0],
-              [0.0, 0.2, 0.0, 0.3]]
+    Sigma0 = [
+        [2.0, 0.5, 0.0, 0.0],
+        [0.5, 1.0, 0.0, 0.2],
+        [0.0, 0.0, 0.5, 0.0],
+        [0.0, 0.2, 0.0, 0.3],
+    ]
     d["target"]["Sigma0"] = Sigma0
     s = scenario_from_dict(d)
     rng = np.random.default_rng(5)
