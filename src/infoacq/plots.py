@@ -16,10 +16,8 @@ Figures are drawn on :class:`matplotlib.figure.Figure` objects (Agg rendering), 
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import uuid
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -33,6 +31,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 from matplotlib.ticker import MaxNLocator, PercentFormatter
 
+from ._atomic import atomic_path
 from .errors import ConfigError
 from .sim.metrics import StudyMetrics, compute_metrics
 
@@ -451,13 +450,8 @@ def _single(draw: str, ds: xr.Dataset, m: StudyMetrics, run: int) -> Figure:
 
 
 def _save(fig: Figure, final: Path, fmt: str) -> None:
-    tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
+    with atomic_path(final) as tmp:
         fig.savefig(tmp, format=fmt, dpi=150)
-        os.replace(tmp, final)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
 
 
 def save_figures(
@@ -470,7 +464,7 @@ def save_figures(
     """Write the combined figure and each panel to ``out_dir`` in every format.
 
     Args:
-        ds: an assembled study (:func:`infoacq.sim.montecarlo.load_results`).
+        ds: an assembled study (:func:`infoacq.sim.store.load_results`).
         out_dir: destination folder (created if needed).
         run: the run shown as the example trajectory.
         formats: file formats (extensions) understood by matplotlib.
