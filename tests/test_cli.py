@@ -254,7 +254,7 @@ def test_ctrl_c_during_a_study_is_one_line_and_exit_130(
     capsys: pytest.CaptureFixture[str],
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import infoacq.sim.montecarlo as mc
+    import infoacq.sim.study as mc
 
     def interrupted(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt

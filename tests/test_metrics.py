@@ -3,33 +3,30 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
 from infoacq.errors import ConfigError
 from infoacq.plots import figure_combined, plot_state_rmse, plot_tracked
+from infoacq.report import format_claims, format_table
+from infoacq.sim.claims import Claim, compare_curves, has_paper_pair, paper_claims
 from infoacq.sim.metrics import (
-    Claim,
-    compare_curves,
     compute_metrics,
     first_miss_step,
-    format_claims,
-    format_table,
-    has_paper_pair,
     masked_mean,
     mcnemar_exact,
     mean_and_band,
     out_of_range_fraction,
-    paper_claims,
     pooled_rmse,
     rmse,
-    summary_table,
     time_stats,
     tracked_mask,
     wilson_interval,
 )
-from infoacq.sim.montecarlo import assemble_dataset
+from infoacq.sim.store import assemble_dataset
+from infoacq.sim.summary import summary_table
 
 #: The 97.5 % standard normal quantile (two-sided 95 %), to 16 digits.
 Z95 = 1.959963984540054
@@ -249,18 +246,42 @@ def test_wilson_interval_closed_forms() -> None:
     assert lo99 < lo[2] and hi99 > hi[2]
     with pytest.raises(ConfigError, match="successes"):
         wilson_interval(5, 4)
+    with pytest.raises(ConfigError, match="whole counts"):
+        wilson_interval(1.5, 4)
+    # Broadcasting: a (2, 3) grid of counts against one number of trials; the second row is
+    # the failures of the first, and the interval of a failure rate mirrors that of the rate.
+    grid_lo, grid_hi = wilson_interval(np.array([[0, 4, 12], [12, 8, 0]]), 12)
+    assert grid_lo.shape == grid_hi.shape == (2, 3)
+    np.testing.assert_allclose(grid_hi[0], 1.0 - grid_lo[1], rtol=1e-12)
+    assert (grid_lo[0, 1], grid_hi[0, 1]) == (lo[2], hi[2])
     with pytest.raises(ConfigError, match="confidence"):
         wilson_interval(1, 4, confidence=1.0)
 
 
-def test_mcnemar_exact_against_the_binomial_test() -> None:
-    from scipy.stats import binomtest
+def _mcnemar_brute_force(b: int, c: int) -> float:
+    """Two-sided exact p-value by enumeration: the total Binomial(b + c, 1/2) probability of
+    the outcomes no more likely than the observed one (exact rational arithmetic)."""
+    n = b + c
+    if n == 0:
+        return 1.0
+    prob = [Fraction(math.comb(n, i), 2**n) for i in range(n + 1)]
+    return float(sum(q for q in prob if q <= prob[b]))
 
+
+def test_mcnemar_exact_against_enumeration_and_the_closed_form() -> None:
     # No discordant pair gives no evidence; (0, 8): 2 * (1/2)^8.
     assert mcnemar_exact(0, 0) == 1.0
     assert mcnemar_exact(0, 8) == pytest.approx(2 / 256, rel=1e-15)
-    for b, c in [(1, 9), (9, 1), (3, 3), (58, 1), (25, 6), (11, 0), (0, 1), (400, 700)]:
-        assert mcnemar_exact(b, c) == pytest.approx(binomtest(b, b + c, 0.5).pvalue, rel=1e-9)
+    for b in range(31):
+        for c in range(31):
+            assert mcnemar_exact(b, c) == pytest.approx(_mcnemar_brute_force(b, c), rel=1e-12)
+    # Large counts: the closed form min(1, 2 P(X <= min(b, c))).
+    for b, c in [(58, 1), (400, 700), (350, 350)]:
+        n = b + c
+        tail = Fraction(sum(math.comb(n, i) for i in range(min(b, c) + 1)), 2**n)
+        assert mcnemar_exact(b, c) == pytest.approx(float(min(1, 2 * tail)), rel=1e-12)
+    with pytest.raises(ConfigError, match="McNemar"):
+        mcnemar_exact(-1, 2)
 
 
 def test_masked_mean_and_rmse_where_hand_values() -> None:
@@ -324,11 +345,7 @@ def _lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = 
                 f"{p}/in_range": np.arange(1, T + 1) != k_star,
             }
         arrays.append(out)
-    config = "\n".join(
-        f'[[policies]]\nname = "{p}"\nmethod = "{p}"\nfilter = "{f}"\n'
-        for p, f in zip(("greedy", "rvi"), filters, strict=True)
-    )
-    return assemble_dataset(arrays, ("greedy", "rvi"), attrs={"config_toml": config})
+    return assemble_dataset(arrays, ("greedy", "rvi"), filters=filters)
 
 
 def test_loss_statistics_of_runs_lost_at_known_steps() -> None:

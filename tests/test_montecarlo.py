@@ -304,3 +304,64 @@ def test_dask_scheduler_address_gives_identical_results(
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         run_and_check(tmp_path, reference[1], cluster=address)
+
+
+# --------------------------------------------------------------------------- policy subsets
+
+
+def test_a_subset_of_policies_equals_the_full_study_restricted_to_them(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    result = run_study(tiny_scenario(), tmp_path, policies=["rvi"], progress=False)
+    ds = result.dataset
+    assert list(ds["policy"].values) == ["rvi"] and list(ds["filter"].values) == ["uif"]
+    assert_identical(ds, reference[1].sel(policy=["rvi"]).assign_attrs(ds.attrs))
+    saved = tomllib.loads((tmp_path / SCENARIO_FILE).read_text())
+    assert [p["name"] for p in saved["policies"]] == ["rvi"]
+    assert ds.attrs["policies"] == "rvi"
+    assert result.summary["claims"] == []  # no greedy to compare with
+    # Resuming works per subset; the full set is another configuration for this folder.
+    run_file(tmp_path, 1).unlink()
+    again = run_study(tiny_scenario(), tmp_path, policies=("rvi",), progress=False)
+    assert (again.runs_reused, again.runs_computed) == (2, 1)
+    assert_identical(again.dataset, ds)
+    with pytest.raises(ConfigError, match=r"different configuration \(policies"):
+        run_study(tiny_scenario(), tmp_path, progress=False)
+
+
+def test_all_policies_in_any_order_are_the_whole_scenario() -> None:
+    from infoacq.sim.study import select_policies
+
+    scenario = tiny_scenario()
+    assert select_policies(scenario, ["rvi", "greedy"]) is scenario
+    assert select_policies(scenario, None) is scenario
+    assert select_policies(scenario, ["rvi"]).policy_names == ("rvi",)
+
+
+@pytest.mark.parametrize(
+    ("names", "problem"), [(["rvi", "rvi-exact"], "no policy named 'rvi-exact'"), ([], "no policy")]
+)
+def test_unknown_policies_are_refused_listing_the_choices(
+    tmp_path: Path, names: list[str], problem: str
+) -> None:
+    with pytest.raises(ConfigError, match=problem) as info:
+        run_study(tiny_scenario(), tmp_path, policies=names, progress=False)
+    assert str(info.value).endswith("choose from greedy, rvi") and "\n" not in str(info.value)
+    assert not any(tmp_path.iterdir())  # refused before anything is written
+
+
+def test_cli_policies_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from infoacq.cli import main
+
+    config = tmp_path / "tiny.toml"
+    config.write_text(TINY)
+    out = tmp_path / "out"
+    args = ["run", str(config), "--out", str(out), "--workers", "1", "--quiet"]
+    assert main([*args, "--policies", "greedy"]) == 0
+    assert list(load_results(out)["policy"].values) == ["greedy"]
+    capsys.readouterr()
+    assert main([*args, "--policies", "greedy,nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no policy named 'nope'" in err[0] and "greedy, rvi" in err[0]
+    assert main([*args, "--policies", "greedy,"]) == 2
+    assert "policy names separated by commas" in capsys.readouterr().err

@@ -141,7 +141,24 @@ def _study_options(p: argparse.ArgumentParser, default_out: str | None) -> None:
         help="run on Dask: 'local' starts a local cluster, tcp://host:port connects to one"
         " (needs infoacq[dask])",
     )
+    p.add_argument(
+        "--policies",
+        metavar="NAME[,NAME...]",
+        type=_policy_list,
+        default=None,
+        help="run only these of the scenario's policies (default: all); the study directory"
+        " then holds that subset",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or status messages")
+
+
+def _policy_list(text: str) -> tuple[str, ...]:
+    names = tuple(name.strip() for name in text.split(","))
+    if not all(names):
+        raise argparse.ArgumentTypeError(
+            f"expected policy names separated by commas, like greedy,rvi; got {text!r}"
+        )
+    return names
 
 
 # --------------------------------------------------------------------------------------------
@@ -156,9 +173,11 @@ def _say(args: argparse.Namespace, text: str, stream: TextIO | None = None) -> N
 
 def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
     from .plots import save_figures
-    from .sim.metrics import Claim, format_claims, format_table
-    from .sim.montecarlo import finished_runs, run_study
+    from .report import format_claims, format_table
+    from .sim.claims import Claim
     from .sim.scenario import with_overrides
+    from .sim.store import finished_runs
+    from .sim.study import run_study
 
     overrides = {k: getattr(args, k) for k in ("runs", "steps") if getattr(args, k) is not None}
     if overrides:
@@ -173,6 +192,7 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
             workers=workers,
             cluster=args.cluster,
             progress=False if args.quiet else None,
+            policies=args.policies,
         )
     except KeyboardInterrupt:
         done = len(finished_runs(out))
@@ -188,7 +208,8 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
     _say(
         args,
         f"infoacq: study {scenario.name!r}: {runs} runs x {scenario.study.steps} steps,"
-        f" policies {', '.join(scenario.policy_names)}; {result.runs_computed} computed"
+        f" policies {', '.join(map(str, result.dataset['policy'].values))};"
+        f" {result.runs_computed} computed"
         f" on {where} in {result.seconds:.1f} s{resumed}",
     )
     figures = save_figures(result.dataset, out / "figures")

@@ -2,13 +2,15 @@
 
 * :mod:`infoacq.sim.scenario` — the scenario schema, validation and model builders;
 * :mod:`infoacq.sim.episode` — one closed-loop episode (plan, move, measure, filter);
-* :mod:`infoacq.sim.montecarlo`, :mod:`infoacq.sim.metrics` — many episodes and their
-  statistics.
+* :mod:`infoacq.sim.study` — a Monte-Carlo study (many episodes), resumable, on
+  :mod:`infoacq.sim.executors`, stored by :mod:`infoacq.sim.store`;
+* :mod:`infoacq.sim.metrics`, :mod:`infoacq.sim.claims` — its statistics and the paper's
+  claims checked on them.
 """
 
+from .claims import paper_claims
 from .episode import EpisodeResult, EpisodeWorld, episode_world, run_episode, run_streams
-from .metrics import compute_metrics, paper_claims, summary_table
-from .montecarlo import StudyResult, load_results, run_study
+from .metrics import compute_metrics
 from .scenario import (
     Scenario,
     builtin_scenario,
@@ -18,6 +20,9 @@ from .scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from .store import load_results
+from .study import StudyResult, run_study
+from .summary import summary_table
 
 __all__ = [
     "EpisodeResult",

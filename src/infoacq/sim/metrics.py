@@ -2,9 +2,11 @@
 
 The bottom layer works on plain arrays whose first axis is the Monte-Carlo run; the top
 layer (:func:`compute_metrics`) reads an assembled study dataset (see
-:func:`infoacq.sim.montecarlo.assemble_dataset`) and returns per-policy, per-step curves,
-from which :func:`summary_table` and :func:`paper_claims` derive the numbers reported by
-``infoacq reproduce``.
+:func:`infoacq.sim.store.assemble_dataset`) and returns per-policy, per-step curves,
+from which :func:`infoacq.sim.summary.summary_table` and
+:func:`infoacq.sim.claims.paper_claims` derive the
+numbers reported by ``infoacq reproduce``. Each policy's filter comes from the dataset's
+``filter`` coordinate, never from the configuration text.
 
 Definitions (paper Section VI, Figure 1):
 
@@ -39,38 +41,33 @@ noise the Kalman filter's value is lower by construction than the unknown-input 
 
 from __future__ import annotations
 
-import math
-import textwrap
-import tomllib
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
-from statistics import NormalDist
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike, NDArray
+from scipy import stats
 
 from .._validate import FloatArray
 from ..errors import ConfigError
+from .store import FILTER_COORD, TARGET_POSITION_INDEX, TARGET_VELOCITY_INDEX
 
 __all__ = [
-    "Claim",
+    "CERTIFIED_OPTIMAL_GAP",
     "StudyMetrics",
+    "certificate_statistics",
     "compute_metrics",
+    "finite_mean",
     "first_miss_step",
-    "format_claims",
-    "format_table",
-    "has_paper_pair",
     "masked_mean",
     "mcnemar_exact",
     "mean_and_band",
     "out_of_range_fraction",
-    "paper_claims",
     "pooled_rmse",
     "rmse",
     "squared_error",
-    "summary_table",
     "time_stats",
     "tracked_mask",
     "wilson_interval",
@@ -222,12 +219,11 @@ def tracked_mask(first_miss: ArrayLike, steps: int) -> NDArray[np.bool_]:
 def wilson_interval(
     successes: ArrayLike, trials: ArrayLike, confidence: float = 0.95
 ) -> tuple[FloatArray, FloatArray]:
-    """Wilson score interval of a binomial proportion (Wilson 1927).
+    """Wilson score interval of a binomial proportion (Wilson 1927), via ``scipy.stats``.
 
     The interval is the set of ``p`` with ``|p̂ - p| <= z sqrt(p (1 - p) / n)``, ``p̂ = x/n``,
-    ``z`` the ``(1 + confidence)/2`` normal quantile::
-
-        (p̂ + z²/(2n) ± z sqrt(p̂(1-p̂)/n + z²/(4n²))) / (1 + z²/n)
+    ``z`` the ``(1 + confidence)/2`` normal quantile
+    (``scipy.stats.binomtest(x, n).proportion_ci(method="wilson")``).
 
     Args:
         successes: ``(...)`` counts ``x``.
@@ -239,23 +235,29 @@ def wilson_interval(
     """
     if not 0.0 < confidence < 1.0:
         raise ConfigError(f"confidence must lie in (0, 1); got {confidence}")
-    x = np.asarray(successes, dtype=np.float64)
-    n = np.asarray(trials, dtype=np.float64)
-    if np.any(n < 1) or np.any(x < 0) or np.any(x > n):
-        raise ConfigError("wilson_interval needs 0 <= successes <= trials and trials >= 1")
-    z = NormalDist().inv_cdf(0.5 + 0.5 * confidence)
-    p = x / n
-    denom = 1.0 + z**2 / n
-    center = (p + z**2 / (2.0 * n)) / denom
-    half = z * np.sqrt(p * (1.0 - p) / n + z**2 / (4.0 * n**2)) / denom
-    return np.clip(center - half, 0.0, 1.0), np.clip(center + half, 0.0, 1.0)
+    x, n = np.broadcast_arrays(
+        np.asarray(successes, dtype=np.float64), np.asarray(trials, dtype=np.float64)
+    )
+    if np.any(n < 1) or np.any(x < 0) or np.any(x > n) or np.any(x != np.round(x)):
+        raise ConfigError(
+            "wilson_interval needs whole counts 0 <= successes <= trials and trials >= 1"
+        )
+    lower = np.empty(x.shape)
+    upper = np.empty(x.shape)
+    for i in np.ndindex(x.shape):
+        ci = stats.binomtest(int(x[i]), int(n[i])).proportion_ci(
+            confidence_level=confidence, method="wilson"
+        )
+        lower[i], upper[i] = ci.low, ci.high
+    return np.clip(lower, 0.0, 1.0), np.clip(upper, 0.0, 1.0)
 
 
 def mcnemar_exact(only_first: int, only_second: int) -> float:
-    """Two-sided exact McNemar test for paired binary outcomes.
+    """Two-sided exact McNemar test for paired binary outcomes, via ``scipy.stats``.
 
-    Under the null both kinds of discordant pair are equally likely, so the smaller count is
-    Binomial(``b + c``, 1/2); the p-value is ``min(1, 2 P(X <= min(b, c)))``.
+    Under the null both kinds of discordant pair are equally likely, so ``b`` is
+    Binomial(``b + c``, 1/2); the p-value is the two-sided exact binomial test's,
+    ``min(1, 2 P(X <= min(b, c)))``.
 
     Args:
         only_first: pairs where only the first member has the outcome (``b``).
@@ -267,11 +269,9 @@ def mcnemar_exact(only_first: int, only_second: int) -> float:
     b, c = int(only_first), int(only_second)
     if b < 0 or c < 0:
         raise ConfigError(f"McNemar counts must be >= 0; got {b} and {c}")
-    n = b + c
-    if n == 0:
+    if b + c == 0:
         return 1.0
-    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2**n
-    return min(1.0, 2.0 * tail)
+    return float(stats.binomtest(b, b + c, 0.5).pvalue)
 
 
 def mean_and_band(
@@ -315,21 +315,6 @@ def time_stats(seconds: ArrayLike, percentile: float = 95.0) -> tuple[FloatArray
         raise ConfigError(f"plan times must have shape (runs, ..., stages); got {t.shape}")
     t = np.moveaxis(t, 0, -2).reshape(*t.shape[1:-1], -1)
     return np.median(t, axis=-1), np.percentile(t, percentile, axis=-1)
-
-
-def compare_curves(proposed: ArrayLike, baseline: ArrayLike) -> tuple[int, int, int, float]:
-    """Where ``proposed < baseline`` holds along a curve.
-
-    Returns:
-        ``(steps where it holds, steps compared, worst index, worst margin)`` with margin
-        ``baseline - proposed`` (positive where the proposed policy is better); the worst index
-        is where the margin is smallest.
-    """
-    a = np.asarray(proposed, dtype=np.float64)
-    b = np.asarray(baseline, dtype=np.float64)
-    margin = b - a
-    worst = int(np.argmin(margin))
-    return int(np.sum(margin > 0)), int(margin.size), worst, float(margin[worst])
 
 
 # --------------------------------------------------------------------------------------------
@@ -454,19 +439,11 @@ def _by_run_policy(ds: xr.Dataset, name: str) -> NDArray[Any]:
     return np.asarray(da.values)
 
 
-def _policy_filters(ds: xr.Dataset, policies: Sequence[str]) -> tuple[str, ...]:
-    """Each policy's filter, from the resolved scenario in ``config_toml`` (``""`` if absent)."""
-    try:
-        config = tomllib.loads(str(ds.attrs.get("config_toml", "")))
-    except tomllib.TOMLDecodeError:
-        return tuple("" for _ in policies)
-    entries = config.get("policies", [])
-    found = {
-        str(p.get("name")): str(p.get("filter", "uif"))
-        for p in entries
-        if isinstance(p, dict) and "name" in p
-    }
-    return tuple(found.get(p, "") for p in policies)
+def _policy_filters(ds: xr.Dataset) -> tuple[str, ...]:
+    """Each policy's filter, from the dataset's ``filter`` coordinate (``""`` if absent)."""
+    if FILTER_COORD not in ds.coords:
+        return tuple("" for _ in ds["policy"].values)
+    return tuple(str(f) for f in ds[FILTER_COORD].values)
 
 
 def _median_over_lost(first_miss: NDArray[np.int64], lost: NDArray[np.bool_]) -> FloatArray:
@@ -487,7 +464,7 @@ def compute_metrics(
     """All curves and per-policy statistics of an assembled study.
 
     Args:
-        ds: the dataset of :func:`infoacq.sim.montecarlo.assemble_dataset`.
+        ds: the dataset of :func:`infoacq.sim.store.assemble_dataset`.
         position: target-state indices of the position (default from the dataset's
             ``target_position_index`` attribute, else ``(0, 1)``).
         velocity: target-state indices of the velocity (default ``target_velocity_index``,
@@ -497,12 +474,12 @@ def compute_metrics(
     pos = (
         tuple(position)
         if position is not None
-        else _index_attr(ds, "target_position_index", (0, 1))
+        else _index_attr(ds, "target_position_index", TARGET_POSITION_INDEX)
     )
     vel = (
         tuple(velocity)
         if velocity is not None
-        else _index_attr(ds, "target_velocity_index", (2, 3))
+        else _index_attr(ds, "target_velocity_index", TARGET_VELOCITY_INDEX)
     )
     target = _by_run_policy(ds, "target")
     estimate = _by_run_policy(ds, "estimate")
@@ -557,7 +534,7 @@ def compute_metrics(
         plan_p95=plan_p95,
         nodes_mean=nodes_mean,
         quantiles=quantiles,
-        filters=_policy_filters(ds, [str(p) for p in ds["policy"].values]),
+        filters=_policy_filters(ds),
         lost=lost,
         first_miss=first,
         runs_lost=runs_lost,
@@ -606,413 +583,7 @@ def certificate_statistics(ds: xr.Dataset, n_policies: int) -> tuple[FloatArray,
     return gaps, optimal
 
 
-def _nanmean(x: FloatArray) -> float:
+def finite_mean(x: FloatArray) -> float:
+    """Mean of the finite entries of ``x`` (NaN if there is none)."""
     finite = x[np.isfinite(x)]
     return float(finite.mean()) if finite.size else float("nan")
-
-
-def _count(x: float) -> int | float:
-    """A count as an ``int``, or NaN when it is unknown."""
-    return int(x) if np.isfinite(x) else float("nan")
-
-
-def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
-    """One row per policy: means over steps 1..T of the RMSEs and cost, and run statistics.
-
-    All-runs columns (every run, including its steps after a loss): ``position_rmse_m``,
-    ``velocity_rmse_mps``, ``input_rmse_mps2`` (means over steps of the per-step RMSEs),
-    ``cost_mean`` (mean of ``log det Σ_k``), ``cost_final`` (at ``k = T``),
-    ``out_of_range_fraction``; computation: ``plan_median_ms``, ``plan_p95_ms``,
-    ``nodes_expanded_mean``. Then ``filter``; losses: ``runs``, ``runs_lost``,
-    ``runs_lost_fraction`` with its 95 % Wilson interval ``runs_lost_ci_low`` /
-    ``runs_lost_ci_high``, ``first_miss_median_step`` (over lost runs),
-    ``steps_tracked_mean``, ``tracked_runs_final`` (still tracked at ``k = T``); tracked
-    run-steps only (k = 1..T before the first miss): ``position_rmse_tracked_m``,
-    ``velocity_rmse_tracked_mps``, ``input_rmse_tracked_mps2``, ``cost_mean_tracked``; and
-    ``position_error_median_m`` (mean over steps of the median over all runs); the plans'
-    optimality certificates (:func:`certificate_statistics`): ``certificate_gap_median``,
-    ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``.
-    """
-    rows = []
-    for i, policy in enumerate(m.policies):
-        rows.append(
-            {
-                "policy": policy,
-                "position_rmse_m": _nanmean(m.position_rmse[i, 1:]),
-                "velocity_rmse_mps": _nanmean(m.velocity_rmse[i, 1:]),
-                "input_rmse_mps2": _nanmean(m.input_rmse[i]),
-                "cost_mean": _nanmean(m.cost_mean[i, 1:]),
-                "cost_final": float(m.cost_mean[i, -1]),
-                "out_of_range_fraction": float(m.out_of_range[i]),
-                "plan_median_ms": 1e3 * float(m.plan_median[i]),
-                "plan_p95_ms": 1e3 * float(m.plan_p95[i]),
-                "nodes_expanded_mean": float(m.nodes_mean[i]),
-                "filter": m.filters[i],
-                "runs": m.runs,
-                "runs_lost": _count(m.runs_lost[i]),
-                "runs_lost_fraction": float(m.runs_lost[i]) / m.runs,
-                "runs_lost_ci_low": float(m.lost_lower[i]),
-                "runs_lost_ci_high": float(m.lost_upper[i]),
-                "first_miss_median_step": float(m.first_miss_median[i]),
-                "steps_tracked_mean": float(m.steps_tracked_mean[i]),
-                "tracked_runs_final": _count(m.tracked_runs[i, -1]),
-                "position_rmse_tracked_m": float(m.position_rmse_pooled[i]),
-                "velocity_rmse_tracked_mps": float(m.velocity_rmse_pooled[i]),
-                "input_rmse_tracked_mps2": float(m.input_rmse_pooled[i]),
-                "cost_mean_tracked": float(m.cost_tracked[i]),
-                "position_error_median_m": _nanmean(m.position_error_median[i, 1:]),
-                "certificate_gap_median": float(m.certificate_gap[i, 0]),
-                "certificate_gap_p90": float(m.certificate_gap[i, 1]),
-                "certificate_gap_max": float(m.certificate_gap[i, 2]),
-                "certified_optimal_fraction": float(m.certified_optimal[i]),
-            }
-        )
-    return rows
-
-
-@dataclass(frozen=True)
-class Claim:
-    """The outcome of checking one claim of the paper on a study.
-
-    Attributes:
-        name: short identifier.
-        statement: the claim in words.
-        holds: whether the study supports it.
-        steps_holding: steps (of 1..T) where the proposed policy is better.
-        steps_compared: number of steps compared (0 for a claim about whole runs).
-        worst_step: the step where the proposed policy's advantage is smallest (0 for a
-            claim about whole runs).
-        worst_margin: baseline minus proposed at that step (negative: proposed is worse); for
-            a claim about whole runs, baseline minus proposed value.
-        proposed_mean: mean over the steps compared of the proposed policy's curve (for a
-            claim about whole runs, its value).
-        baseline_mean: the same for the baseline.
-        note: how to read the numbers (what they include, caveats, counts).
-        proposed_interval: a 95 % interval of ``proposed_mean`` if one is computed.
-        baseline_interval: the same for the baseline.
-    """
-
-    name: str
-    statement: str
-    holds: bool
-    steps_holding: int
-    steps_compared: int
-    worst_step: int
-    worst_margin: float
-    proposed_mean: float
-    baseline_mean: float
-    note: str = ""
-    proposed_interval: tuple[float, float] | None = None
-    baseline_interval: tuple[float, float] | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-def has_paper_pair(m: StudyMetrics, proposed: str = "rvi", baseline: str = "greedy") -> bool:
-    """Whether the study has both policies the paper compares."""
-    return proposed in m.policies and baseline in m.policies
-
-
-def _filter_note(m: StudyMetrics, a: int, b: int) -> str:
-    fa, fb = m.filters[a], m.filters[b]
-    pa, pb = m.policies[a], m.policies[b]
-    if not fa or not fb:
-        return (
-            "log det Σ is comparable only between policies with the same filter; the filters"
-            " of these policies are not recorded"
-        )
-    if fa != fb:
-        return (
-            f"NOT comparable: log det Σ is comparable only between policies with the same"
-            f" filter, and {pa} uses {fa!r}, {pb} {fb!r}"
-        )
-    others = [p for p, f in zip(m.policies, m.filters, strict=True) if f and f != fa]
-    text = (
-        f"log det Σ is comparable only between policies with the same filter; {pa} and {pb}"
-        f" both use {fa!r}"
-    )
-    if others:
-        text += f" (not comparable with {', '.join(others)})"
-    return text
-
-
-def _cost_claim(m: StudyMetrics, a: int, b: int) -> Claim:
-    proposed, baseline = m.policies[a], m.policies[b]
-    n, total, worst, margin = compare_curves(m.cost_mean[a, 1:], m.cost_mean[b, 1:])
-    pa, pb = _nanmean(m.cost_mean[a, 1:]), _nanmean(m.cost_mean[b, 1:])
-    note = _filter_note(m, a, b) + "; means over all runs, incl. lost"
-    if m.has_tracking:
-        ta, tb = m.cost_tracked[a], m.cost_tracked[b]
-        note += f"; over tracked run-steps only: {ta:.3f} vs {tb:.3f}"
-    return Claim(
-        name="cost",
-        statement=f"{proposed} has lower mean cost log det Σ_k than {baseline}",
-        holds=pa < pb,
-        steps_holding=n,
-        steps_compared=total,
-        worst_step=worst + 1,
-        worst_margin=margin,
-        proposed_mean=pa,
-        baseline_mean=pb,
-        note=note,
-    )
-
-
-def _rmse_claim(m: StudyMetrics, a: int, b: int) -> Claim:
-    proposed, baseline = m.policies[a], m.policies[b]
-    n, total, worst, margin = compare_curves(m.position_rmse[a, 1:], m.position_rmse[b, 1:])
-    return Claim(
-        name="position_rmse",
-        statement=(
-            f"{proposed} has lower position RMSE than {baseline} at every step"
-            " (all runs, incl. lost)"
-        ),
-        holds=n == total,
-        steps_holding=n,
-        steps_compared=total,
-        worst_step=worst + 1,
-        worst_margin=margin,
-        proposed_mean=_nanmean(m.position_rmse[a, 1:]),
-        baseline_mean=_nanmean(m.position_rmse[b, 1:]),
-        note=(
-            "after a run's first out-of-range measurement its error no longer measures"
-            " tracking (it depends on how long the run has been lost and on how the filter"
-            " treats a miss); see the tracked-only and runs-lost checks"
-        ),
-    )
-
-
-def _tracked_rmse_claim(m: StudyMetrics, a: int, b: int) -> Claim:
-    proposed, baseline = m.policies[a], m.policies[b]
-    T = m.position_rmse.shape[-1] - 1
-    ca, cb = m.tracked_runs[a, 1:], m.tracked_runs[b, 1:]
-    both = (ca > 0) & (cb > 0)
-    ks = np.flatnonzero(both) + 1
-    ra, rb = m.position_rmse_tracked[a, 1:][both], m.position_rmse_tracked[b, 1:][both]
-    if ks.size:
-        n, total, worst, margin = compare_curves(ra, rb)
-        worst_step = int(ks[worst])
-        na, nb = ca[worst_step - 1], cb[worst_step - 1]
-        at_worst = f"; at k={worst_step}: {na:.0f} vs {nb:.0f} runs"
-    else:
-        n, total, worst_step, margin, at_worst = 0, 0, 0, float("nan"), ""
-    note = (
-        f"RMSE at each step over the runs still tracked there; compared at the {total} of {T}"
-        f" steps where both policies still track a run; runs tracked at k={T}:"
-        f" {ca[-1]:.0f}/{m.runs} vs {cb[-1]:.0f}/{m.runs}{at_worst}; survivorship bias (lost"
-        " runs drop out), so read it with the runs-lost check"
-    )
-    return Claim(
-        name="position_rmse_tracked",
-        statement=(
-            f"{proposed} has lower position RMSE than {baseline} at every step (tracked runs only)"
-        ),
-        holds=total > 0 and n == total,
-        steps_holding=n,
-        steps_compared=total,
-        worst_step=worst_step,
-        worst_margin=margin,
-        proposed_mean=_nanmean(ra),
-        baseline_mean=_nanmean(rb),
-        note=note,
-    )
-
-
-def _lost_claim(m: StudyMetrics, a: int, b: int) -> Claim:
-    proposed, baseline = m.policies[a], m.policies[b]
-    la, lb = m.lost[:, a], m.lost[:, b]
-    only_a, only_b = int(np.sum(la & ~lb)), int(np.sum(lb & ~la))
-    fa, fb = float(la.mean()), float(lb.mean())
-    p = mcnemar_exact(only_a, only_b)
-    note = (
-        f"{int(la.sum())}/{m.runs} vs {int(lb.sum())}/{m.runs} runs lost (a run is lost from"
-        f" its first out-of-range measurement on), 95% Wilson intervals"
-        f" {m.lost_lower[a]:.0%}–{m.lost_upper[a]:.0%} vs {m.lost_lower[b]:.0%}–"
-        f"{m.lost_upper[b]:.0%}; paired runs: {only_a} lost by {proposed} only, {only_b} by"
-        f" {baseline} only, exact McNemar p = {p:.2g}"
-    )
-    return Claim(
-        name="runs_lost",
-        statement=f"{proposed} loses the target in fewer runs than {baseline}",
-        holds=fa < fb,
-        steps_holding=0,
-        steps_compared=0,
-        worst_step=0,
-        worst_margin=fb - fa,
-        proposed_mean=fa,
-        baseline_mean=fb,
-        note=note,
-        proposed_interval=(float(m.lost_lower[a]), float(m.lost_upper[a])),
-        baseline_interval=(float(m.lost_lower[b]), float(m.lost_upper[b])),
-    )
-
-
-def paper_claims(m: StudyMetrics, proposed: str = "rvi", baseline: str = "greedy") -> list[Claim]:
-    """Check the two claims of the paper's Section VI on a study.
-
-    1. ``cost`` — "RVI incurs much less cost than the greedy policy": the mean over steps
-       1..T of the mean trajectory cost ``log det Σ_k`` is lower for ``proposed``; also
-       reported: at how many steps its mean cost is lower, the means over tracked run-steps,
-       and whether the two policies' filters make ``log det Σ`` comparable at all.
-    2. "For all time steps our algorithm more successfully tracks target evolution", checked
-       three ways:
-
-       * ``position_rmse`` — the position RMSE over all runs (incl. lost) of ``proposed`` is
-         lower at every step 1..T; reported: the number of steps where it is, the worst step;
-       * ``position_rmse_tracked`` — the same for the RMSE over the runs still tracked at each
-         step, compared at the steps where both policies still track a run (with the counts);
-       * ``runs_lost`` — ``proposed`` loses the target in fewer runs (with 95 % Wilson
-         intervals and the paired exact McNemar test).
-
-       The last two need ``in_range`` in the study and are left out without it.
-    """
-    a, b = m.index(proposed), m.index(baseline)
-    claims = [_cost_claim(m, a, b), _rmse_claim(m, a, b)]
-    if m.has_tracking:
-        claims += [_tracked_rmse_claim(m, a, b), _lost_claim(m, a, b)]
-    return claims
-
-
-# --------------------------------------------------------------------------------------------
-# Text output
-# --------------------------------------------------------------------------------------------
-
-
-def _lost_cell(row: dict[str, Any]) -> str:
-    lost, runs = row.get("runs_lost"), row.get("runs")
-    lo, hi = row.get("runs_lost_ci_low"), row.get("runs_lost_ci_high")
-    if not isinstance(lost, float | int) or not isinstance(runs, int) or not np.isfinite(lost):
-        return "-"
-    text = f"{lost:.0f}/{runs} {lost / runs:.0%}"
-    if isinstance(lo, float) and isinstance(hi, float):
-        text += f" ({100 * lo:.0f}–{100 * hi:.0f}%)"
-    return text
-
-
-# (key, title, format); a format None means a custom cell.
-_TRACKED_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
-    ("policy", "policy", "{}"),
-    ("filter", "filter", "{}"),
-    ("runs_lost", "runs lost (95% CI)", None),
-    ("first_miss_median_step", "first miss k", "{:g}"),
-    ("steps_tracked_mean", "steps tracked", "{:.1f}"),
-    ("position_rmse_tracked_m", "tracked pos RMSE [m]", "{:.3f}"),
-    ("velocity_rmse_tracked_mps", "tracked vel RMSE [m/s]", "{:.3f}"),
-    ("input_rmse_tracked_mps2", "tracked input RMSE [m/s²]", "{:.3f}"),
-    ("cost_mean_tracked", "tracked log det Σ", "{:.2f}"),
-    ("position_error_median_m", "median pos err [m]", "{:.3f}"),
-)
-_ALL_RUNS_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
-    ("policy", "all runs, incl. lost", "{}"),
-    ("position_rmse_m", "pos RMSE [m]", "{:.3f}"),
-    ("velocity_rmse_mps", "vel RMSE [m/s]", "{:.3f}"),
-    ("input_rmse_mps2", "input RMSE [m/s²]", "{:.3f}"),
-    ("cost_mean", "mean log det Σ", "{:.2f}"),
-    ("cost_final", "final log det Σ", "{:.2f}"),
-    ("out_of_range_fraction", "out of range", "{:.1%}"),
-    ("plan_median_ms", "plan median [ms]", "{:.2f}"),
-    ("plan_p95_ms", "plan p95 [ms]", "{:.2f}"),
-    ("nodes_expanded_mean", "nodes/step", "{:.0f}"),
-    ("certificate_gap_median", "cert gap med", "{:.3g}"),
-    ("certificate_gap_p90", "cert gap p90", "{:.3g}"),
-    ("certified_optimal_fraction", "proved optimal", "{:.0%}"),
-)
-_TRACKED_NOTE = (
-    "runs lost: from the first out-of-range measurement on (95% Wilson interval); first miss:"
-    " median step over lost runs; steps tracked: mean number of steps 1..T before the first"
-    " miss; tracked RMSE and log det Σ: pooled over the run-steps k = 1..T before the first"
-    " miss (survivorship bias: read with the runs lost); median pos err: median over all runs"
-    " at each step, mean over k = 1..T."
-)
-_ALL_RUNS_NOTE = (
-    "all runs, incl. lost: means over k = 1..T of the per-step RMSE and mean over every run,"
-    " including the steps after a loss, where the error no longer measures tracking; cert gap:"
-    " planned cost minus the plan's certified lower bound on the optimum (an upper bound on its"
-    " suboptimality), over all planning steps; proved optimal: plans with a gap below 1e-6."
-)
-
-
-def _cell(row: dict[str, Any], key: str, fmt: str | None) -> str:
-    if fmt is None:
-        return _lost_cell(row)
-    value = row.get(key)
-    if value is None or value == "" or (isinstance(value, float) and not np.isfinite(value)):
-        return "-"
-    return fmt.format(value)
-
-
-def _aligned(
-    rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, str | None]]
-) -> list[str]:
-    header = [title for _, title, _ in columns]
-    body = [[_cell(row, key, fmt) for key, _, fmt in columns] for row in rows]
-    widths = [max(len(h), *(len(r[j]) for r in body)) for j, h in enumerate(header)]
-    return [
-        "  ".join(
-            c.rjust(w) if j else c.ljust(w)
-            for j, (c, w) in enumerate(zip(cells, widths, strict=True))
-        )
-        for cells in (header, *body)
-    ]
-
-
-def _filter_groups(rows: Sequence[dict[str, Any]]) -> str:
-    groups: dict[str, list[str]] = {}
-    for row in rows:
-        if row.get("filter"):
-            groups.setdefault(str(row["filter"]), []).append(str(row["policy"]))
-    if len(groups) < 2:
-        return ""
-    listed = "; ".join(f"{f}: {', '.join(ps)}" for f, ps in groups.items())
-    return f"log det Σ is comparable only between policies with the same filter ({listed})."
-
-
-def _wrapped(text: str, width: int = 100) -> list[str]:
-    return textwrap.wrap(
-        text,
-        width=width,
-        initial_indent="  ",
-        subsequent_indent="    ",
-        break_on_hyphens=False,
-    )
-
-
-def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The summary table as aligned plain text: the tracking block (losses, tracked-only
-    errors, median error) and the all-runs block (incl. lost runs, and planning effort), each
-    with a note on its definitions."""
-    if not rows:
-        return ""
-    lines = _aligned(rows, _TRACKED_COLUMNS)
-    lines += _wrapped(_TRACKED_NOTE)
-    lines.append("")
-    lines += _aligned(rows, _ALL_RUNS_COLUMNS)
-    lines += _wrapped(_ALL_RUNS_NOTE)
-    filters = _filter_groups(rows)
-    if filters:
-        lines += _wrapped(filters)
-    return "\n".join(lines)
-
-
-def format_claims(claims: Sequence[Claim]) -> str:
-    """The paper-claims check as plain text: one line per claim, then its note indented."""
-    lines = []
-    for c in claims:
-        verdict = "HOLDS" if c.holds else "DOES NOT HOLD"
-        if c.steps_compared:
-            lines.append(
-                f"[{verdict}] {c.statement}: {c.proposed_mean:.3f} vs {c.baseline_mean:.3f}"
-                f" (mean over the steps compared); better at {c.steps_holding}/"
-                f"{c.steps_compared} steps; worst step k={c.worst_step}"
-                f" (margin {c.worst_margin:+.3f})"
-            )
-        elif c.proposed_interval is not None or c.name == "runs_lost":
-            lines.append(
-                f"[{verdict}] {c.statement}: {c.proposed_mean:.1%} vs {c.baseline_mean:.1%}"
-            )
-        else:
-            lines.append(f"[{verdict}] {c.statement}: no step to compare")
-        if c.note:
-            lines += _wrapped(c.note)
-    return "\n".join(lines)

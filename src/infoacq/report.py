@@ -1,0 +1,173 @@
+"""Plain-text reports of a study: the summary table and the paper-claims check.
+
+This module holds infoacq's one table renderer, :func:`render_table`; :func:`format_table`
+prints the rows of :func:`infoacq.sim.summary.summary_table` with it, :func:`format_claims`
+the checks of :func:`infoacq.sim.claims.paper_claims`.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .sim.claims import Claim
+
+__all__ = ["format_claims", "format_table", "render_table"]
+
+
+def _lost_cell(row: dict[str, Any]) -> str:
+    lost, runs = row.get("runs_lost"), row.get("runs")
+    lo, hi = row.get("runs_lost_ci_low"), row.get("runs_lost_ci_high")
+    if not isinstance(lost, float | int) or not isinstance(runs, int) or not np.isfinite(lost):
+        return "-"
+    text = f"{lost:.0f}/{runs} {lost / runs:.0%}"
+    if isinstance(lo, float) and isinstance(hi, float):
+        text += f" ({100 * lo:.0f}–{100 * hi:.0f}%)"
+    return text
+
+
+# (key, title, format); a format None means a custom cell.
+_TRACKED_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
+    ("policy", "policy", "{}"),
+    ("filter", "filter", "{}"),
+    ("runs_lost", "runs lost (95% CI)", None),
+    ("first_miss_median_step", "first miss k", "{:g}"),
+    ("steps_tracked_mean", "steps tracked", "{:.1f}"),
+    ("position_rmse_tracked_m", "tracked pos RMSE [m]", "{:.3f}"),
+    ("velocity_rmse_tracked_mps", "tracked vel RMSE [m/s]", "{:.3f}"),
+    ("input_rmse_tracked_mps2", "tracked input RMSE [m/s²]", "{:.3f}"),
+    ("cost_mean_tracked", "tracked log det Σ", "{:.2f}"),
+    ("position_error_median_m", "median pos err [m]", "{:.3f}"),
+)
+_ALL_RUNS_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
+    ("policy", "all runs, incl. lost", "{}"),
+    ("position_rmse_m", "pos RMSE [m]", "{:.3f}"),
+    ("velocity_rmse_mps", "vel RMSE [m/s]", "{:.3f}"),
+    ("input_rmse_mps2", "input RMSE [m/s²]", "{:.3f}"),
+    ("cost_mean", "mean log det Σ", "{:.2f}"),
+    ("cost_final", "final log det Σ", "{:.2f}"),
+    ("out_of_range_fraction", "out of range", "{:.1%}"),
+    ("plan_median_ms", "plan median [ms]", "{:.2f}"),
+    ("plan_p95_ms", "plan p95 [ms]", "{:.2f}"),
+    ("nodes_expanded_mean", "nodes/step", "{:.0f}"),
+    ("certificate_gap_median", "cert gap med", "{:.3g}"),
+    ("certificate_gap_p90", "cert gap p90", "{:.3g}"),
+    ("certified_optimal_fraction", "proved optimal", "{:.0%}"),
+)
+_TRACKED_NOTE = (
+    "runs lost: from the first out-of-range measurement on (95% Wilson interval); first miss:"
+    " median step over lost runs; steps tracked: mean number of steps 1..T before the first"
+    " miss; tracked RMSE and log det Σ: pooled over the run-steps k = 1..T before the first"
+    " miss (survivorship bias: read with the runs lost); median pos err: median over all runs"
+    " at each step, mean over k = 1..T."
+)
+_ALL_RUNS_NOTE = (
+    "all runs, incl. lost: means over k = 1..T of the per-step RMSE and mean over every run,"
+    " including the steps after a loss, where the error no longer measures tracking; cert gap:"
+    " planned cost minus the plan's certified lower bound on the optimum (an upper bound on its"
+    " suboptimality), over all planning steps; proved optimal: plans with a gap below 1e-6."
+)
+
+
+def _cell(row: dict[str, Any], key: str, fmt: str | None) -> str:
+    if fmt is None:
+        return _lost_cell(row)
+    value = row.get(key)
+    if value is None or value == "" or (isinstance(value, float) and not np.isfinite(value)):
+        return "-"
+    return fmt.format(value)
+
+
+def render_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
+    """A plain-text table: one line per row, columns separated by two spaces, the first
+    column left-aligned and the others right-aligned, each as wide as its widest cell.
+
+    Args:
+        header: the column titles.
+        body: the rows' cells (already formatted), each as long as ``header``.
+
+    Returns:
+        The header line, then one line per row (no trailing newline).
+    """
+    if any(len(row) != len(header) for row in body):
+        raise ConfigError(f"every table row needs {len(header)} cells, one per column title")
+    widths = [max(len(h), *(len(r[j]) for r in body)) for j, h in enumerate(header)]
+    return [
+        "  ".join(
+            c.rjust(w) if j else c.ljust(w)
+            for j, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+        for cells in (header, *body)
+    ]
+
+
+def _aligned(
+    rows: Sequence[dict[str, Any]], columns: Sequence[tuple[str, str, str | None]]
+) -> list[str]:
+    header = [title for _, title, _ in columns]
+    return render_table(header, [[_cell(row, key, fmt) for key, _, fmt in columns] for row in rows])
+
+
+def _filter_groups(rows: Sequence[dict[str, Any]]) -> str:
+    groups: dict[str, list[str]] = {}
+    for row in rows:
+        if row.get("filter"):
+            groups.setdefault(str(row["filter"]), []).append(str(row["policy"]))
+    if len(groups) < 2:
+        return ""
+    listed = "; ".join(f"{f}: {', '.join(ps)}" for f, ps in groups.items())
+    return f"log det Σ is comparable only between policies with the same filter ({listed})."
+
+
+def _wrapped(text: str, width: int = 100) -> list[str]:
+    return textwrap.wrap(
+        text,
+        width=width,
+        initial_indent="  ",
+        subsequent_indent="    ",
+        break_on_hyphens=False,
+    )
+
+
+def format_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The summary table as aligned plain text: the tracking block (losses, tracked-only
+    errors, median error) and the all-runs block (incl. lost runs, and planning effort), each
+    with a note on its definitions."""
+    if not rows:
+        return ""
+    lines = _aligned(rows, _TRACKED_COLUMNS)
+    lines += _wrapped(_TRACKED_NOTE)
+    lines.append("")
+    lines += _aligned(rows, _ALL_RUNS_COLUMNS)
+    lines += _wrapped(_ALL_RUNS_NOTE)
+    filters = _filter_groups(rows)
+    if filters:
+        lines += _wrapped(filters)
+    return "\n".join(lines)
+
+
+def format_claims(claims: Sequence[Claim]) -> str:
+    """The paper-claims check as plain text: one line per claim, then its note indented."""
+    lines = []
+    for c in claims:
+        verdict = "HOLDS" if c.holds else "DOES NOT HOLD"
+        if c.steps_compared:
+            lines.append(
+                f"[{verdict}] {c.statement}: {c.proposed_mean:.3f} vs {c.baseline_mean:.3f}"
+                f" (mean over the steps compared); better at {c.steps_holding}/"
+                f"{c.steps_compared} steps; worst step k={c.worst_step}"
+                f" (margin {c.worst_margin:+.3f})"
+            )
+        elif c.proposed_interval is not None or c.name == "runs_lost":
+            lines.append(
+                f"[{verdict}] {c.statement}: {c.proposed_mean:.1%} vs {c.baseline_mean:.1%}"
+            )
+        else:
+            lines.append(f"[{verdict}] {c.statement}: no step to compare")
+        if c.note:
+            lines += _wrapped(c.note)
+    return "\n".join(lines)

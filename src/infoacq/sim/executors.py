@@ -1,0 +1,169 @@
+"""Where a study's tasks execute: in-process, on a local process pool, or on Dask.
+
+Each executor is a ``concurrent.futures.Executor``; :func:`study_executor` picks one from the
+arguments of :func:`infoacq.sim.study.run_study` and says how many tasks to keep in flight.
+Worker processes ignore Ctrl-C (the parent handles it and stops them) and use one BLAS
+thread each (``threadpoolctl``), so that ``W`` workers on ``W`` cores do not oversubscribe
+them.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import re
+import signal
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from threadpoolctl import threadpool_limits
+
+from ..errors import ConfigError
+
+__all__ = [
+    "InlineExecutor",
+    "StudyExecutor",
+    "dask_executor",
+    "process_pool",
+    "stop_process_pool",
+    "study_executor",
+    "worker_init",
+]
+
+#: Modules a forkserver imports once, so that each new worker starts with them loaded.
+_WORKER_PRELOAD = ["infoacq.sim.study", "infoacq.sim.episode"]
+
+
+class InlineExecutor(cf.Executor):
+    """Runs each task in the calling process when it is submitted (``workers=1``)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        future: cf.Future[Any] = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+
+def worker_init() -> None:
+    """Initialise a worker process: ignore Ctrl-C, use one BLAS thread.
+
+    Ctrl-C reaches the whole process group; only the parent handles it (and then stops the
+    workers), so that a study interrupts cleanly and prints no traceback per worker.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threadpool_limits(limits=1)  # BLAS and OpenMP pools alike
+
+
+def process_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """A local pool of ``workers`` processes initialised by :func:`worker_init`."""
+    ctx: Any
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        # forkserver: safe with threads in the parent (progress bar, Dask) and fast per worker.
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(_WORKER_PRELOAD)
+    else:
+        ctx = multiprocessing.get_context("spawn")
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+
+
+def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel the pending tasks and terminate the pool's processes (after Ctrl-C or an error)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(timeout=5)
+
+
+@contextlib.contextmanager
+def dask_executor(cluster: str, workers: int) -> Iterator[tuple[cf.Executor, int]]:
+    """A Dask ``ClientExecutor`` and the cluster's total number of worker threads.
+
+    Args:
+        cluster: ``"local"`` starts a ``distributed.LocalCluster`` of ``workers`` processes
+            with one thread each; ``"tcp://host:port"`` connects to a running scheduler.
+        workers: the size of a local cluster.
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError(
+            f"cluster={cluster!r} needs Dask distributed; install it with"
+            " pip install 'infoacq[dask]'"
+        ) from None
+    local = None
+    try:
+        if cluster == "local":
+            local = LocalCluster(
+                n_workers=max(1, workers),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+            )
+            client = Client(local)
+        elif re.match(r"^[a-z]+://", cluster):
+            client = Client(cluster, timeout="20s")
+        else:
+            raise ConfigError(
+                f"cluster must be 'local' or a scheduler address like tcp://host:8786;"
+                f" got {cluster!r}"
+            )
+    except OSError as exc:
+        if local is not None:
+            local.close()
+        raise ConfigError(f"cannot connect to the Dask scheduler at {cluster}: {exc}") from None
+    try:
+        threads = sum(client.nthreads().values()) or max(1, workers)
+        yield client.get_executor(pure=False), threads
+    finally:
+        client.close()
+        if local is not None:
+            local.close()
+
+
+@dataclass(frozen=True)
+class StudyExecutor:
+    """The executor of a study and how to drive it.
+
+    Attributes:
+        pool: where tasks are submitted.
+        window: most tasks submitted but not finished at once.
+        own_pool: the process pool the study started (it stops it), else ``None``.
+    """
+
+    pool: cf.Executor
+    window: int
+    own_pool: cf.ProcessPoolExecutor | None = None
+
+
+def study_executor(
+    stack: contextlib.ExitStack,
+    *,
+    executor: cf.Executor | None,
+    cluster: str | None,
+    workers: int,
+    tasks: int,
+    max_in_flight: int | None,
+) -> StudyExecutor:
+    """Choose the executor of a study (see :func:`infoacq.sim.study.run_study`).
+
+    A caller's ``executor`` is used as given (not shut down), ``cluster`` opens a Dask client
+    on ``stack``, ``workers == 1`` (or a single task) runs in-process, else a local process
+    pool of ``min(workers, tasks)`` processes is started; the caller stops it.
+    """
+    if executor is not None:
+        return StudyExecutor(executor, max_in_flight or 64)
+    if cluster is not None:
+        pool, threads = stack.enter_context(dask_executor(cluster, workers))
+        return StudyExecutor(pool, max_in_flight or 2 * threads)
+    if workers == 1 or tasks == 1:
+        return StudyExecutor(InlineExecutor(), 1)
+    own = process_pool(min(workers, tasks))
+    return StudyExecutor(own, max_in_flight or 2 * workers, own)

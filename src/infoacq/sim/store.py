@@ -1,0 +1,455 @@
+"""A study on disk: its folder layout, run files, configuration check and results dataset.
+
+Layout of a study directory::
+
+    scenario.toml        resolved configuration (written first; guards resumption)
+    runs/run_00042.npz   one file per finished run, written atomically as it completes
+    results.nc           assembled xarray dataset (netCDF, engine h5netcdf), at the end
+    summary.csv/.json    per-policy summary table and the paper-claims check, at the end
+
+Every file is written through :func:`infoacq._atomic.atomic_path`, so an interrupted study
+never leaves a half-written file under a final name. The dataset carries what the metrics
+need besides the arrays: each policy's filter (the ``filter`` coordinate along ``policy``),
+the target's position and velocity indices and the clouds (attributes).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import re
+import tomllib
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._atomic import atomic_path, write_text_atomic
+from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+# xarray (and pandas) are imported only where datasets are built or read, so that worker
+# processes, which only run episodes, stay small.
+
+__all__ = [
+    "FILTER_COORD",
+    "RESULTS_FILE",
+    "RUNS_DIR",
+    "SCENARIO_FILE",
+    "SUMMARY_CSV",
+    "SUMMARY_JSON",
+    "TARGET_POSITION_INDEX",
+    "TARGET_VELOCITY_INDEX",
+    "assemble_dataset",
+    "check_or_write_config",
+    "config_digest",
+    "finished_runs",
+    "load_finished",
+    "load_results",
+    "read_run",
+    "run_file",
+    "write_dataset",
+    "write_run",
+    "write_summary",
+]
+
+SCENARIO_FILE = "scenario.toml"
+RUNS_DIR = "runs"
+RESULTS_FILE = "results.nc"
+SUMMARY_CSV = "summary.csv"
+SUMMARY_JSON = "summary.json"
+
+FILTER_COORD = "filter"
+"""Coordinate along ``policy``: each policy's filter (``"uif"``, ``"kalman"``)."""
+
+#: Target-state components of the position and the velocity, ``y = (px, py, vx, vy)``.
+TARGET_POSITION_INDEX = (0, 1)
+TARGET_VELOCITY_INDEX = (2, 3)
+
+_RUN_RE = re.compile(r"^run_(\d+)\.npz$")
+_META = "__meta__"
+
+Arrays = dict[str, NDArray[Any]]
+
+
+# --------------------------------------------------------------------------------------------
+# Run files
+# --------------------------------------------------------------------------------------------
+
+
+def run_file(out_dir: str | os.PathLike[str], run_index: int) -> Path:
+    """Path of the file holding finished run ``run_index`` of the study in ``out_dir``."""
+    return Path(out_dir) / RUNS_DIR / f"run_{run_index:05d}.npz"
+
+
+def finished_runs(out_dir: str | os.PathLike[str]) -> list[int]:
+    """Indices of the runs whose files are complete in ``out_dir/runs`` (temporaries ignored)."""
+    folder = Path(out_dir) / RUNS_DIR
+    if not folder.is_dir():
+        return []
+    found = []
+    for entry in folder.iterdir():
+        m = _RUN_RE.match(entry.name)
+        if m is not None:
+            found.append(int(m.group(1)))
+    return sorted(found)
+
+
+def write_run(path: Path, arrays: Arrays, run_index: int, digest: str) -> None:
+    """Write one finished run (``{"<policy>/<key>": array}``) atomically, tagged with the
+    configuration digest it belongs to."""
+    meta = np.frombuffer(
+        json.dumps({"run": run_index, "config_sha256": digest}).encode(), dtype=np.uint8
+    )
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        payload: dict[str, Any] = {_META: meta, **arrays}
+        np.savez(fh, **payload)
+        fh.flush()
+
+
+def read_run(path: Path) -> tuple[dict[str, Any], Arrays]:
+    """The metadata and arrays of a run file written by :func:`write_run`."""
+    with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
+        meta = json.loads(bytes(data[_META]).decode())
+        arrays = {k: data[k] for k in data.files if k != _META}
+    return meta, arrays
+
+
+def load_finished(
+    out_dir: Path,
+    runs: int,
+    digest: str,
+    policies: Sequence[str],
+    only: Sequence[int] | None = None,
+) -> dict[int, Arrays]:
+    """Finished runs on disk (or those of ``only``) that belong to this configuration.
+
+    An unreadable file (e.g. written while the disk filled up) or one without exactly the
+    study's policies is deleted, so that its run is computed again.
+
+    Raises:
+        ConfigError: a run file of another configuration, or a run index ``>= runs``.
+    """
+    loaded: dict[int, Arrays] = {}
+    wanted = None if only is None else set(only)
+    for index in finished_runs(out_dir):
+        if wanted is not None and index not in wanted:
+            continue
+        path = run_file(out_dir, index)
+        if index >= runs:
+            raise ConfigError(f"{path} has run index {index} >= study.runs = {runs}")
+        try:
+            meta, arrays = read_run(path)
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError):
+            path.unlink(missing_ok=True)
+            continue
+        if meta.get("config_sha256") != digest or meta.get("run") != index:
+            raise ConfigError(
+                f"{path} was written by another configuration than {SCENARIO_FILE};"
+                " delete the run files or use another output directory"
+            )
+        if {k.split("/", 1)[0] for k in arrays} != set(policies):
+            path.unlink(missing_ok=True)
+            continue
+        loaded[index] = arrays
+    return loaded
+
+
+# --------------------------------------------------------------------------------------------
+# The configuration that guards resumption
+# --------------------------------------------------------------------------------------------
+
+
+def config_digest(config: Mapping[str, Any]) -> str:
+    """SHA-256 of a configuration dictionary in canonical JSON (sorted keys)."""
+    text = json.dumps(config, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> str | None:
+    """Dotted key path of the first difference between two nested configs (``None`` if equal)."""
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        for key in sorted(set(a) | set(b), key=str):
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in a or key not in b:
+                return sub
+            found = _first_difference(a[key], b[key], sub)
+            if found is not None:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return path or "<root>"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            found = _first_difference(x, y, f"{path}[{i}]")
+            if found is not None:
+                return found
+        return None
+    return None if a == b else (path or "<root>")
+
+
+def _lookup(config: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = config
+    for part in re.split(r"\.|\[", dotted):
+        part = part.rstrip("]")
+        if isinstance(node, Mapping) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return "<absent>"
+    return node
+
+
+def check_or_write_config(out_dir: Path, text: str, config: dict[str, Any]) -> None:
+    """Write the study's configuration, or check it equals the one saved in ``out_dir``.
+
+    Args:
+        out_dir: the study directory.
+        text: the resolved scenario as TOML (written to ``scenario.toml``).
+        config: ``text`` parsed.
+
+    Raises:
+        ConfigError: ``out_dir`` holds another configuration (naming the first key that
+            differs), or run files without their configuration.
+    """
+    saved_path = out_dir / SCENARIO_FILE
+    if saved_path.is_file():
+        try:
+            saved = tomllib.loads(saved_path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{saved_path} is not valid TOML ({exc}); use a new --out") from None
+        where = _first_difference(saved, config)
+        if where is not None:
+            raise ConfigError(
+                f"{out_dir} holds a study of a different configuration ({where}:"
+                f" saved {_lookup(saved, where)!r}, requested {_lookup(config, where)!r});"
+                " choose another output directory or delete that one to start afresh"
+            )
+        return
+    if finished_runs(out_dir):
+        raise ConfigError(
+            f"{out_dir / RUNS_DIR} holds run files but {saved_path.name} is missing, so they"
+            " cannot be checked against this scenario; delete them or use another directory"
+        )
+    write_text_atomic(saved_path, text)
+
+
+# --------------------------------------------------------------------------------------------
+# The results dataset
+# --------------------------------------------------------------------------------------------
+
+# Names of the non-time axes of the arrays an episode returns (EpisodeResult.to_arrays()).
+_AXES: dict[str, tuple[str, ...]] = {
+    "robot": ("robot_state",),
+    "target": ("target_state",),
+    "estimate": ("target_state",),
+    "input_true": ("input",),
+    "input_estimate": ("input",),
+    "Sigma": ("target_state", "target_state_col"),
+    "Sigma_input": ("input", "input_col"),
+    "control_values": ("control_component",),
+    "measurements": ("measurement",),
+}
+_ATTRS: dict[str, dict[str, str]] = {
+    "robot": {"long_name": "robot (sensor) state x_k", "units": "m, m/s"},
+    "target": {"long_name": "true target state y_k", "units": "m, m/s"},
+    "estimate": {"long_name": "filtered target estimate ŷ_k", "units": "m, m/s"},
+    "input_true": {"long_name": "true unknown input d_k", "units": "m/s^2"},
+    "input_estimate": {"long_name": "estimated unknown input d̂_k", "units": "m/s^2"},
+    "Sigma": {"long_name": "filtered state error covariance Σ_k (eq. neat_update)"},
+    "Sigma_input": {"long_name": "input error covariance Σᵈ_k (eq. neat_update)"},
+    "logdet": {"long_name": "trajectory cost log det Σ_k (eq. problem_reduce)", "units": "1"},
+    "planned_cost": {"long_name": "planner's predicted cost of its plan", "units": "1"},
+    "lower_bound": {
+        "long_name": "optimality certificate: lower bound on the optimal planned cost",
+        "units": "1",
+    },
+    "plan_seconds": {"long_name": "planning wall time per step", "units": "s"},
+    "nodes_expanded": {"long_name": "search-tree nodes expanded per planning step"},
+    "in_range": {"long_name": "target within sensor range at the measurement z_{j+1}"},
+    "controls": {"long_name": "index of the applied control u_j in the control set"},
+    "control_values": {"long_name": "applied control u_j (speed, heading)", "units": "m/s, rad"},
+    "measurements": {"long_name": "measurement z_{j+1}", "units": "m, m/s"},
+}
+_DEFAULT_NAMES = {
+    "robot_state": ("px", "py", "vx", "vy"),
+    "target_state": ("px", "py", "vx", "vy"),
+    "input": ("ax", "ay"),
+    "measurement": ("px", "py", "vx", "vy"),
+    "control_component": ("speed", "heading"),
+}
+
+
+def _component_names(dim: str, size: int) -> list[str]:
+    base = dim.removesuffix("_col")
+    names = _DEFAULT_NAMES.get(base)
+    if names is not None and len(names) == size:
+        return list(names)
+    return [f"{base}{i}" for i in range(size)]
+
+
+def assemble_dataset(
+    runs: Sequence[Arrays],
+    policies: Sequence[str],
+    attrs: Mapping[str, Any] | None = None,
+    *,
+    filters: Sequence[str] | None = None,
+) -> xr.Dataset:
+    """Stack per-run arrays into one dataset with dims run × policy × step × component.
+
+    Args:
+        runs: for each run (in run order), ``{"<policy>/<key>": array}`` as returned by
+            :func:`infoacq.sim.study.simulate_run`.
+        policies: policy names (the ``policy`` coordinate).
+        attrs: dataset attributes (e.g. the resolved config as TOML text).
+        filters: each policy's filter, stored as the :data:`FILTER_COORD` coordinate along
+            ``policy`` (left out when ``None``).
+
+    Returns:
+        A dataset whose variables are the episode arrays with leading dims ``(run, policy)``;
+        a first axis of length ``T+1`` is ``step`` (k = 0..T), of length ``T`` is ``stage``
+        (decision k = 0..T-1); other axes are named components with coordinates.
+    """
+    if not runs:
+        raise ConfigError("a study needs at least one run; set study.runs >= 1")
+    if filters is not None and len(filters) != len(policies):
+        raise ConfigError(f"got {len(filters)} filters for the {len(policies)} policies")
+    keys = sorted({k.split("/", 1)[1] for k in runs[0] if "/" in k})
+    n_steps = max((runs[0][f"{policies[0]}/{k}"].shape or (0,))[0] for k in keys) - 1
+    data_vars: dict[str, Any] = {}
+    coords: dict[str, Any] = {
+        "run": np.arange(len(runs)),
+        "policy": np.array(list(policies)),
+        "step": np.arange(n_steps + 1),
+        "stage": np.arange(n_steps),
+    }
+    if filters is not None:
+        coords[FILTER_COORD] = ("policy", np.array([str(f) for f in filters]))
+    for key in keys:
+        stacked = np.stack([np.stack([r[f"{p}/{key}"] for p in policies]) for r in runs])
+        shape = stacked.shape[2:]
+        dims: list[str] = ["run", "policy"]
+        rest = list(_AXES.get(key, ()))
+        for axis, size in enumerate(shape):
+            if axis == 0 and size == n_steps + 1:
+                dims.append("step")
+            elif axis == 0 and size == n_steps:
+                dims.append("stage")
+            else:
+                dim = rest.pop(0) if rest else f"{key}_axis{axis}"
+                dims.append(dim)
+                if dim not in coords:
+                    coords[dim] = _component_names(dim, size)
+        data_vars[key] = (dims, stacked, dict(_ATTRS.get(key, {})))
+    import xarray as xr
+
+    ds = xr.Dataset(data_vars, coords=coords, attrs=dict(attrs or {}))
+    ds["step"].attrs["long_name"] = "time step k"
+    ds["stage"].attrs["long_name"] = (
+        "stage j: from step k = j to k = j + 1 (plan, u_j, d_j, z_{j+1})"
+    )
+    if filters is not None:
+        ds[FILTER_COORD].attrs["long_name"] = "the policy's filter"
+    return ds
+
+
+def _filters_from_config_toml(ds: xr.Dataset) -> xr.Dataset:
+    """Add the :data:`FILTER_COORD` coordinate to a dataset written before it existed.
+
+    Such datasets carry the resolved scenario only as TOML text (``config_toml``); a policy
+    it does not name gets ``""`` (unknown).
+    """
+    try:
+        config = tomllib.loads(str(ds.attrs.get("config_toml", "")))
+    except tomllib.TOMLDecodeError:
+        config = {}
+    found = {
+        str(p["name"]): str(p.get("filter", ""))
+        for p in config.get("policies", [])
+        if isinstance(p, dict) and "name" in p
+    }
+    names = [found.get(str(p), "") for p in ds["policy"].values]
+    return ds.assign_coords({FILTER_COORD: ("policy", np.array(names))})
+
+
+def load_results(out_dir_or_file: str | os.PathLike[str]) -> xr.Dataset:
+    """Load an assembled study (``results.nc`` or the directory holding it) into memory.
+
+    A study written before datasets recorded each policy's filter gets its
+    :data:`FILTER_COORD` coordinate from the scenario saved in its attributes.
+    """
+    path = Path(out_dir_or_file)
+    if path.is_dir():
+        path = path / RESULTS_FILE
+    if not path.is_file():
+        raise ConfigError(
+            f"no study results at {path}; run the study first (infoacq run / reproduce),"
+            " or re-run it to finish an interrupted one"
+        )
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            loaded = ds.load()
+    except ImportError as exc:
+        raise _missing_hdf5(exc) from None
+    if FILTER_COORD not in loaded.coords:
+        loaded = _filters_from_config_toml(loaded)
+    return loaded
+
+
+def _missing_hdf5(exc: ImportError) -> ConfigError:
+    return ConfigError(
+        f"netCDF files need the h5netcdf engine with h5py ({exc}); install it with pip install h5py"
+    )
+
+
+def write_dataset(ds: xr.Dataset, final: Path) -> None:
+    """Write ``ds`` to ``final`` as netCDF (engine h5netcdf), atomically."""
+    try:
+        with atomic_path(final) as tmp:
+            ds.to_netcdf(tmp, engine="h5netcdf")
+    except ImportError as exc:
+        raise _missing_hdf5(exc) from None
+
+
+# --------------------------------------------------------------------------------------------
+# Summary files
+# --------------------------------------------------------------------------------------------
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot serialise {type(value).__name__}")
+
+
+def _csv_cell(value: Any) -> Any:
+    return repr(value) if isinstance(value, float) else value
+
+
+def _summary_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    buffer = io.StringIO()
+    if rows:
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _csv_cell(v) for k, v in row.items()})
+    return buffer.getvalue()
+
+
+def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> None:
+    """Write ``summary.json`` (everything) and ``summary.csv`` (its ``policies`` rows)."""
+    write_text_atomic(out_dir / SUMMARY_JSON, json.dumps(summary, indent=2, default=_json_default))
+    write_text_atomic(out_dir / SUMMARY_CSV, _summary_csv(summary["policies"]))

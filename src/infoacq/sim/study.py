@@ -1,0 +1,461 @@
+"""Monte-Carlo studies: many closed-loop episodes over any ``concurrent.futures.Executor``.
+
+A study runs every policy of a scenario (or a chosen subset) on ``runs`` independent
+episodes (paper Section VI: 150 Monte-Carlo simulations of 51 steps, greedy against RVI).
+One *task* is one run index with all of its policies, so that the policies of a run (which
+share its start, target path and noise draws) stay together on one worker and a finished
+run is one unit on disk (:mod:`infoacq.sim.store`).
+
+Tasks execute on a local process pool (default), in-process (``workers=1``), on any
+executor the caller passes, or on a Dask cluster through ``Client.get_executor()``
+(:mod:`infoacq.sim.executors`). Episodes are deterministic functions of the scenario's seed
+and the run index, so results are bitwise identical whatever executes them, and a policy's
+results do not depend on which other policies run with it; only the measured planning wall
+times (``plan_seconds``) differ between executions.
+
+Re-running the same study resumes: finished runs are loaded, missing ones are computed, and
+the assembled results equal those of an uninterrupted study.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import json
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import __version__
+from .._atomic import remove_stale_temporaries
+from ..errors import ConfigError, InfoacqError
+from . import store
+from .executors import StudyExecutor, stop_process_pool, study_executor
+from .store import Arrays
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from .scenario import Scenario
+
+__all__ = [
+    "EpisodeFn",
+    "StudyInterruptedError",
+    "StudyResult",
+    "run_study",
+    "select_policies",
+    "simulate_run",
+]
+
+EpisodeFn = Callable[[Any, str, int], Any]
+"""``episode(scenario, policy, run_index)`` returning an object with ``to_arrays()``."""
+
+
+class StudyInterruptedError(InfoacqError, RuntimeError):
+    """A study stopped before all runs finished; its finished runs are saved on disk."""
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """What :func:`run_study` produced.
+
+    Attributes:
+        out_dir: the study directory.
+        dataset: the assembled results (also in ``out_dir/results.nc``).
+        summary: the summary table and paper-claims check (also in ``summary.json``).
+        runs_computed: runs computed by this call.
+        runs_reused: finished runs found on disk and reused (resumption).
+        seconds: wall time of this call.
+    """
+
+    out_dir: Path
+    dataset: xr.Dataset
+    summary: dict[str, Any]
+    runs_computed: int
+    runs_reused: int
+    seconds: float
+
+    @property
+    def results_path(self) -> Path:
+        return self.out_dir / store.RESULTS_FILE
+
+    @property
+    def files(self) -> dict[str, Path]:
+        """The study's final files by role."""
+        return {
+            "results": self.out_dir / store.RESULTS_FILE,
+            "summary_csv": self.out_dir / store.SUMMARY_CSV,
+            "summary_json": self.out_dir / store.SUMMARY_JSON,
+            "scenario": self.out_dir / store.SCENARIO_FILE,
+            "runs": self.out_dir / store.RUNS_DIR,
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# One task: all policies of one run
+# --------------------------------------------------------------------------------------------
+
+
+def _default_episode() -> EpisodeFn:
+    from .episode import run_episode
+
+    return run_episode
+
+
+def simulate_run(
+    scenario: Any, run_index: int, policies: Sequence[str], episode: EpisodeFn | None = None
+) -> Arrays:
+    """Every policy of run ``run_index``: ``{"<policy>/<key>": array}`` (a study's task).
+
+    Args:
+        scenario: the resolved scenario.
+        run_index: the Monte-Carlo run (seeds the episode together with the scenario seed).
+        policies: policy names, in output order.
+        episode: ``episode(scenario, policy, run_index)``; default
+            :func:`infoacq.sim.episode.run_episode`.
+    """
+    fn = episode if episode is not None else _default_episode()
+    out: Arrays = {}
+    for policy in policies:
+        result = fn(scenario, policy, run_index)
+        arrays = result.to_arrays() if hasattr(result, "to_arrays") else dict(result)
+        for key, value in arrays.items():
+            out[f"{policy}/{key}"] = np.asarray(value)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The scenario's policies and numbers
+# --------------------------------------------------------------------------------------------
+
+
+def _policy_names(scenario: Any) -> tuple[str, ...]:
+    raw = getattr(scenario, "policy_names", None)
+    if raw is None:
+        raw = [getattr(p, "name", p) for p in scenario.policies]
+    names = tuple(str(p) for p in raw)
+    if not names:
+        raise ConfigError("the scenario names no policies; add [[policies]] with name and method")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"the scenario lists a policy twice: {list(names)}")
+    return names
+
+
+def select_policies(scenario: Scenario, policies: Collection[str] | None) -> Scenario:
+    """The scenario restricted to the named policies (in the scenario's order).
+
+    The result is a scenario like any other: its ``to_toml()`` (the study's saved
+    configuration) lists only these policies, so a study of a subset resumes only as that
+    subset.
+
+    Args:
+        scenario: the resolved scenario.
+        policies: names of some of its policies; ``None`` keeps them all.
+
+    Raises:
+        ConfigError: an empty selection, or a name the scenario does not have.
+    """
+    if policies is None:
+        return scenario
+    wanted = [str(p) for p in policies]
+    choices = _policy_names(scenario)
+    unknown = [p for p in wanted if p not in choices]
+    if unknown or not wanted:
+        what = f"no policy named {unknown[0]!r}" if unknown else "no policy selected"
+        raise ConfigError(
+            f"policies: {what} in scenario {scenario.name!r}; choose from {', '.join(choices)}"
+        )
+    if set(wanted) == set(choices):
+        return scenario
+    from .scenario import scenario_from_dict
+
+    data = scenario.to_dict()
+    data["policies"] = [p for p in data["policies"] if p["name"] in set(wanted)]
+    return scenario_from_dict(data, name=scenario.name)
+
+
+def _study_numbers(scenario: Any) -> tuple[int, int, int]:
+    study = scenario.study
+    runs, steps, seed = int(study.runs), int(study.steps), int(study.seed)
+    if runs < 1:
+        raise ConfigError(f"study.runs must be >= 1; got {runs}")
+    return runs, steps, seed
+
+
+def _policy_filters(scenario: Any, policies: Sequence[str]) -> list[str]:
+    return [str(scenario.policy(name).filter) for name in policies]
+
+
+def _scenario_regions(scenario: Any) -> list[dict[str, Any]]:
+    """Clouds of the scenario as plain dictionaries (for figures), if it has any."""
+    regions = getattr(scenario, "regions", None)
+    if callable(regions):
+        regions = regions()
+    if regions is not None and hasattr(regions, "to_list"):
+        return list(regions.to_list())
+    return []
+
+
+def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
+    runs, steps, seed = _study_numbers(scenario)
+    return {
+        "title": "infoacq Monte-Carlo study",
+        "infoacq_version": __version__,
+        "config_toml": text,
+        "config_sha256": digest,
+        "runs": runs,
+        "steps": steps,
+        "seed": seed,
+        "policies": ",".join(_policy_names(scenario)),
+        "regions_json": json.dumps(_scenario_regions(scenario)),
+        "target_position_index": list(store.TARGET_POSITION_INDEX),
+        "target_velocity_index": list(store.TARGET_VELOCITY_INDEX),
+        "nondeterministic_variables": "plan_seconds",
+        "Conventions": "CF-1.8",
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Progress
+# --------------------------------------------------------------------------------------------
+
+
+class _Progress:
+    """A rich progress bar on stderr, or nothing."""
+
+    def __init__(self, enabled: bool, total: int, done: int, label: str) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+        if enabled:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("runs"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=False,
+            )
+            self._task = self._bar.add_task(label, total=total, completed=done)
+
+    def __enter__(self) -> _Progress:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def advance(self) -> None:
+        if self._bar is not None:
+            self._bar.advance(self._task)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+# --------------------------------------------------------------------------------------------
+# The study
+# --------------------------------------------------------------------------------------------
+
+
+def run_study(
+    scenario: Scenario,
+    out_dir: str | os.PathLike[str],
+    *,
+    executor: cf.Executor | None = None,
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: bool | None = None,
+    resume: bool = True,
+    episode: EpisodeFn | None = None,
+    max_in_flight: int | None = None,
+    policies: Collection[str] | None = None,
+) -> StudyResult:
+    """Run (or resume) a Monte-Carlo study and write its results as they complete.
+
+    Each task computes every policy of one run (:func:`simulate_run`); its arrays are written
+    to ``out_dir/runs/run_NNNNN.npz`` as soon as it finishes. When all runs exist they are
+    assembled into ``results.nc`` with ``summary.csv`` and ``summary.json``.
+
+    Args:
+        scenario: the resolved scenario (policies, study.runs, study.steps, study.seed).
+        out_dir: the study directory (created if needed).
+        executor: any ``concurrent.futures.Executor`` to run tasks on; it is not shut down.
+        workers: size of the local process pool when neither ``executor`` nor ``cluster`` is
+            given (1 runs in this process), or of the local Dask cluster.
+        cluster: ``"local"`` starts a ``distributed.LocalCluster`` with ``workers`` workers;
+            ``"tcp://host:port"`` connects to a running scheduler (needs ``infoacq[dask]``).
+        progress: show a progress bar; ``None`` shows it when stdout is a terminal.
+        resume: reuse finished runs found in ``out_dir`` (their config must match); with
+            ``False`` an existing study in ``out_dir`` is refused.
+        episode: ``episode(scenario, policy, run_index) -> EpisodeResult``, a picklable
+            top-level function; default :func:`infoacq.sim.episode.run_episode`.
+        max_in_flight: most tasks submitted but not finished at once (default 2 per worker
+            process or Dask worker thread, 64 for a given ``executor``).
+        policies: run only these of the scenario's policies (:func:`select_policies`); the
+            saved ``scenario.toml`` then lists only them. ``None`` runs them all.
+
+    A script that calls this with ``workers > 1`` must guard its entry point with
+    ``if __name__ == "__main__":``: worker processes are started with the ``forkserver`` (or
+    ``spawn``) method, which re-imports the main module.
+
+    Returns:
+        The assembled dataset (as read back from ``results.nc``), summary and counts.
+
+    Raises:
+        ConfigError: bad arguments, or ``out_dir`` holds a study of another configuration.
+        StudyInterruptedError: a worker died; the finished runs are on disk, re-run to resume.
+        KeyboardInterrupt: on Ctrl-C, after the pool is stopped; finished runs are on disk.
+    """
+    start = time.perf_counter()
+    if executor is not None and cluster is not None:
+        raise ConfigError("pass either executor or cluster to run_study, not both")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1; got {workers!r}")
+    scenario = select_policies(scenario, policies)
+    names = _policy_names(scenario)
+    runs, _steps, _seed = _study_numbers(scenario)
+    text = scenario.to_toml()
+    config = tomllib.loads(text)
+    digest = store.config_digest(config)
+
+    check_runnable = getattr(scenario, "check_runnable", None)
+    if check_runnable is not None:  # refuse before anything is written
+        check_runnable()
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"output path {out} exists and is not a directory; choose another")
+    if not resume and ((out / store.SCENARIO_FILE).exists() or store.finished_runs(out)):
+        raise ConfigError(f"{out} already holds a study; delete it or choose another --out")
+    (out / store.RUNS_DIR).mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out, out / store.RUNS_DIR)
+    store.check_or_write_config(out, text, config)
+
+    done = store.load_finished(out, runs, digest, names)
+    reused = len(done)
+    todo = [i for i in range(runs) if i not in done]
+    show = sys.stdout.isatty() if progress is None else bool(progress)
+
+    if todo:
+        with contextlib.ExitStack() as stack:
+            chosen = study_executor(
+                stack,
+                executor=executor,
+                cluster=cluster,
+                workers=workers,
+                tasks=len(todo),
+                max_in_flight=max_in_flight,
+            )
+            bar = stack.enter_context(
+                _Progress(show, total=runs, done=reused, label=f"study {out.name}")
+            )
+            _execute(chosen, scenario, names, todo, episode, bar, out, digest)
+        done.update(store.load_finished(out, runs, digest, names, only=todo))
+
+    dataset = store.assemble_dataset(
+        [done[i] for i in range(runs)],
+        names,
+        _dataset_attrs(scenario, text, digest),
+        filters=_policy_filters(scenario, names),
+    )
+    store.write_dataset(dataset, out / store.RESULTS_FILE)
+    dataset = store.load_results(out)  # exactly what is on disk (as netCDF stores it)
+    summary = _summarise(dataset)
+    store.write_summary(out, summary)
+    return StudyResult(
+        out_dir=out,
+        dataset=dataset,
+        summary=summary,
+        runs_computed=len(todo),
+        runs_reused=reused,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def _execute(
+    chosen: StudyExecutor,
+    scenario: Any,
+    policies: Sequence[str],
+    todo: Sequence[int],
+    episode: EpisodeFn | None,
+    bar: _Progress,
+    out: Path,
+    digest: str,
+) -> None:
+    """Submit the runs of ``todo`` (at most ``chosen.window`` at a time) and write each one
+    as it finishes; on any error or Ctrl-C cancel the rest and stop an own process pool."""
+    pending: dict[cf.Future[Arrays], int] = {}
+    queue = iter(todo)
+    finished = 0
+    completed = False
+
+    def fill() -> None:
+        while len(pending) < max(1, chosen.window):
+            index = next(queue, None)
+            if index is None:
+                return
+            future = chosen.pool.submit(simulate_run, scenario, index, policies, episode)
+            pending[future] = index
+
+    try:
+        fill()
+        while pending:
+            ready, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+            for future in sorted(ready, key=lambda f: pending[f]):
+                index = pending.pop(future)
+                try:
+                    arrays = future.result()
+                except cf.process.BrokenProcessPool as exc:
+                    raise StudyInterruptedError(
+                        f"a worker process died during run {index} ({exc}); {finished} runs"
+                        f" finished in this call are saved in {out / store.RUNS_DIR}; re-run"
+                        " the same command to resume"
+                    ) from None
+                store.write_run(store.run_file(out, index), arrays, index, digest)
+                finished += 1
+                bar.advance()
+            fill()
+        completed = True
+    finally:
+        if not completed:
+            for future in pending:
+                future.cancel()
+            if chosen.own_pool is not None:
+                stop_process_pool(chosen.own_pool)
+        elif chosen.own_pool is not None:
+            chosen.own_pool.shutdown(wait=True)
+
+
+def _summarise(dataset: xr.Dataset) -> dict[str, Any]:
+    """The per-policy summary rows and, when the study has both, the paper-claims check."""
+    from .claims import has_paper_pair, paper_claims
+    from .metrics import compute_metrics
+    from .summary import summary_table
+
+    m = compute_metrics(dataset)
+    claims = [c.to_dict() for c in paper_claims(m)] if has_paper_pair(m) else []
+    return {
+        "infoacq_version": __version__,
+        "runs": int(dataset.sizes["run"]),
+        "steps": int(dataset.sizes["step"]) - 1,
+        "policies": summary_table(m),
+        "claims": claims,
+    }

@@ -1,0 +1,74 @@
+"""What a study reports per policy: one row of numbers each (``summary.json``/``.csv``).
+
+:func:`summary_table` reduces a study's :class:`~infoacq.sim.metrics.StudyMetrics` to plain
+numbers; :func:`infoacq.report.format_table` prints them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .metrics import StudyMetrics, finite_mean
+
+__all__ = ["summary_table"]
+
+
+def _count(x: float) -> int | float:
+    """A count as an ``int``, or NaN when it is unknown."""
+    return int(x) if np.isfinite(x) else float("nan")
+
+
+def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
+    """One row per policy: means over steps 1..T of the RMSEs and cost, and run statistics.
+
+    All-runs columns (every run, including its steps after a loss): ``position_rmse_m``,
+    ``velocity_rmse_mps``, ``input_rmse_mps2`` (means over steps of the per-step RMSEs),
+    ``cost_mean`` (mean of ``log det Σ_k``), ``cost_final`` (at ``k = T``),
+    ``out_of_range_fraction``; computation: ``plan_median_ms``, ``plan_p95_ms``,
+    ``nodes_expanded_mean``. Then ``filter``; losses: ``runs``, ``runs_lost``,
+    ``runs_lost_fraction`` with its 95 % Wilson interval ``runs_lost_ci_low`` /
+    ``runs_lost_ci_high``, ``first_miss_median_step`` (over lost runs),
+    ``steps_tracked_mean``, ``tracked_runs_final`` (still tracked at ``k = T``); tracked
+    run-steps only (k = 1..T before the first miss): ``position_rmse_tracked_m``,
+    ``velocity_rmse_tracked_mps``, ``input_rmse_tracked_mps2``, ``cost_mean_tracked``; and
+    ``position_error_median_m`` (mean over steps of the median over all runs); the plans'
+    optimality certificates (:func:`certificate_statistics`): ``certificate_gap_median``,
+    ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``.
+    """
+    rows = []
+    for i, policy in enumerate(m.policies):
+        rows.append(
+            {
+                "policy": policy,
+                "position_rmse_m": finite_mean(m.position_rmse[i, 1:]),
+                "velocity_rmse_mps": finite_mean(m.velocity_rmse[i, 1:]),
+                "input_rmse_mps2": finite_mean(m.input_rmse[i]),
+                "cost_mean": finite_mean(m.cost_mean[i, 1:]),
+                "cost_final": float(m.cost_mean[i, -1]),
+                "out_of_range_fraction": float(m.out_of_range[i]),
+                "plan_median_ms": 1e3 * float(m.plan_median[i]),
+                "plan_p95_ms": 1e3 * float(m.plan_p95[i]),
+                "nodes_expanded_mean": float(m.nodes_mean[i]),
+                "filter": m.filters[i],
+                "runs": m.runs,
+                "runs_lost": _count(m.runs_lost[i]),
+                "runs_lost_fraction": float(m.runs_lost[i]) / m.runs,
+                "runs_lost_ci_low": float(m.lost_lower[i]),
+                "runs_lost_ci_high": float(m.lost_upper[i]),
+                "first_miss_median_step": float(m.first_miss_median[i]),
+                "steps_tracked_mean": float(m.steps_tracked_mean[i]),
+                "tracked_runs_final": _count(m.tracked_runs[i, -1]),
+                "position_rmse_tracked_m": float(m.position_rmse_pooled[i]),
+                "velocity_rmse_tracked_mps": float(m.velocity_rmse_pooled[i]),
+                "input_rmse_tracked_mps2": float(m.input_rmse_pooled[i]),
+                "cost_mean_tracked": float(m.cost_tracked[i]),
+                "position_error_median_m": finite_mean(m.position_error_median[i, 1:]),
+                "certificate_gap_median": float(m.certificate_gap[i, 0]),
+                "certificate_gap_p90": float(m.certificate_gap[i, 1]),
+                "certificate_gap_max": float(m.certificate_gap[i, 2]),
+                "certified_optimal_fraction": float(m.certified_optimal[i]),
+            }
+        )
+    return rows

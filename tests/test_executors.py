@@ -1,0 +1,71 @@
+"""Executors of a study: in-process tasks, and one BLAS thread per worker process."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import os
+
+import pytest
+from threadpoolctl import threadpool_info
+
+from infoacq.sim.executors import InlineExecutor, process_pool, study_executor
+
+
+def _blas_threads() -> list[int]:
+    return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+
+def _pid() -> int:
+    return os.getpid()
+
+
+def test_worker_processes_use_one_blas_thread() -> None:
+    import numpy as np
+
+    np.ones(1) @ np.ones(1)  # make sure numpy's BLAS is loaded here too
+    assert _blas_threads(), "numpy should expose its BLAS to threadpoolctl"
+    pool = process_pool(1)
+    try:
+        in_worker = pool.submit(_blas_threads).result(timeout=120)
+        assert in_worker and all(n == 1 for n in in_worker)
+        assert pool.submit(_pid).result(timeout=60) != os.getpid()
+    finally:
+        pool.shutdown(wait=True)
+
+
+def test_inline_executor_runs_at_submit_and_keeps_exceptions() -> None:
+    done = InlineExecutor().submit(_pid)
+    assert done.done() and done.result() == os.getpid()
+    failed = InlineExecutor().submit(int, "not a number")
+    assert isinstance(failed.exception(), ValueError)
+
+
+def test_study_executor_choice() -> None:
+    with contextlib.ExitStack() as stack, cf.ThreadPoolExecutor(1) as given:
+        chosen = study_executor(
+            stack, executor=given, cluster=None, workers=4, tasks=9, max_in_flight=None
+        )
+        assert (chosen.pool, chosen.window, chosen.own_pool) == (given, 64, None)
+        inline = study_executor(
+            stack, executor=None, cluster=None, workers=4, tasks=1, max_in_flight=None
+        )
+        assert isinstance(inline.pool, InlineExecutor) and inline.window == 1
+        own = study_executor(
+            stack, executor=None, cluster=None, workers=2, tasks=5, max_in_flight=3
+        )
+        try:
+            assert own.pool is own.own_pool and own.window == 3
+        finally:
+            assert own.own_pool is not None
+            own.own_pool.shutdown(wait=True)
+
+
+@pytest.mark.parametrize("cluster", ["nowhere", "local:2"])
+def test_a_bad_cluster_address_is_a_config_error(cluster: str) -> None:
+    from infoacq.errors import ConfigError
+
+    with contextlib.ExitStack() as stack, pytest.raises(ConfigError, match="cluster must be"):
+        study_executor(
+            stack, executor=None, cluster=cluster, workers=1, tasks=2, max_in_flight=None
+        )
