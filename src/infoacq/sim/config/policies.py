@@ -11,8 +11,9 @@ from __future__ import annotations
 import dataclasses
 import typing
 import warnings
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_names
@@ -37,15 +38,44 @@ Cost = Literal["state", "state+input"]
 COSTS: tuple[str, ...] = typing.get_args(Cost)
 """The planning costs: ``log det Σ_N`` of the state, or of the state and the input."""
 
-METHODS: tuple[str, ...] = planner_names()
-"""Planner methods a policy may name (the keys of ``infoacq.planning.PLANNERS``)."""
+
+class _PlannerNames(Sequence[str]):
+    """The registered planner names, read from the registry at every use (a planner
+    registered after import is seen)."""
+
+    def __getitem__(self, index: Any) -> Any:
+        return planner_names()[index]
+
+    def __len__(self) -> int:
+        return len(planner_names())
+
+    def __repr__(self) -> str:
+        return repr(planner_names())
+
+
+class _PruningOptions(Mapping[str, tuple[str, ...]]):
+    """Method -> the policy-level settings passed to it (a live view of the registry)."""
+
+    def __getitem__(self, method: str) -> tuple[str, ...]:
+        if method not in planner_names():
+            raise KeyError(method)
+        return tuple(k for k in ("epsilon", "delta") if k in planner_options(method))
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(planner_names())
+
+    def __len__(self) -> int:
+        return len(planner_names())
+
+
+#: Planner methods a policy may name: the keys of ``infoacq.planning.PLANNERS`` (live).
+METHODS: Sequence[str] = _PlannerNames()
 
 #: The ``[planner]`` / policy-level settings passed to each method as keyword options:
 #: those of ``epsilon`` and ``delta`` the method declares (RVI's ε and δ). The anytime
 #: planner's starting values are ``initial_epsilon`` and ``initial_delta`` in its options.
-PRUNING_OPTIONS: dict[str, tuple[str, ...]] = {
-    name: tuple(k for k in ("epsilon", "delta") if k in planner_options(name)) for name in METHODS
-}
+#: A live view of the planner registry.
+PRUNING_OPTIONS: Mapping[str, tuple[str, ...]] = _PruningOptions()
 
 _RVI = planner_spec("rvi")
 
