@@ -7,15 +7,17 @@ Subcommands (each a small registered function, see :data:`COMMANDS`)::
                               [--quiet]
     infoacq plot RESULTS_DIR [--run R]
     infoacq plan CONFIG [--method M] [--horizon N] [--epsilon E] [--delta D] [--run R] [--json]
-    infoacq verify SCENARIO [--samples S] [--seed SEED] [--pairs P] [--depth D] [--policy NAME]
-                            [--plain]
+    infoacq verify SCENARIO [--samples S] [--seed SEED] [--pairs P] [--lemma-samples L]
+                            [--depth D] [--policy NAME] [--plain]
     infoacq --version
 
 ``reproduce`` runs the built-in paper scenario (Section VI: 150 Monte-Carlo runs of 51
 steps) and writes the data, the summary table and the figures; ``run`` does the same for a
 scenario file; ``plot`` redraws the figures from saved results; ``plan`` prints the plan of
 one planning problem (step 0 of a run of a scenario); ``verify`` checks a scenario against
-the paper's assumptions, lemmas and bounds and exits with status 1 if one fails.
+the paper's assumptions, lemmas and bounds and exits with status 0 when every check holds, 1
+when a check fails, and 3 when none fails but a sampled check saw too few samples to decide
+("inconclusive at these settings"; its row says which option to raise).
 
 Every error a user can cause (an :class:`~infoacq.errors.InfoacqError`, a missing file, a bad
 argument) prints one line ``infoacq: error: ...`` to stderr and exits with status 2.
@@ -390,8 +392,15 @@ def _configure_verify(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--pairs",
         type=_int_at_least(1),
-        default=1000,
-        help="sampled pairs for L_f and L_m (default 1000)",
+        default=None,
+        help="sampled pairs for L_f and L_m (default: the minimum the reachable region needs"
+        " to decide, at least 1000)",
+    )
+    p.add_argument(
+        "--lemma-samples",
+        type=_int_at_least(1),
+        default=400,
+        help="sampled covariance pairs for Lemmas 1 and 4 (default 400)",
     )
     p.add_argument(
         "--depth", type=_int_at_least(0), default=1, help="certificate depth (default 1)"
@@ -414,7 +423,7 @@ def _verify_table(report: VerifyReport, width: int = 120) -> str:
     table.add_column("status")
     table.add_column("value", justify="right")
     table.add_column("evidence", overflow="fold")
-    style = {"pass": "green", "fail": "bold red", "info": "cyan"}
+    style = {"pass": "green", "fail": "bold red", "inconclusive": "bold yellow", "info": "cyan"}
     for c in report.checks:
         status = f"[{style[c.status]}]{c.status}[/]"
         table.add_row(c.name, status, format_value(c.value), c.evidence)
@@ -425,7 +434,9 @@ def _verify_table(report: VerifyReport, width: int = 120) -> str:
 
 @command(
     "verify",
-    "check a scenario against the paper's assumptions, lemmas and bounds (exit 1 if one fails)",
+    "check a scenario against the paper's assumptions, lemmas and bounds; exit 0 all checks"
+    " hold, 1 a check fails, 3 none fails but some are inconclusive (too few samples), 2 a usage"
+    " or configuration error",
     _configure_verify,
 )
 def _verify(args: argparse.Namespace) -> int:
@@ -437,6 +448,7 @@ def _verify(args: argparse.Namespace) -> int:
         samples=args.samples,
         seed=args.seed,
         pairs=args.pairs,
+        lemma_samples=args.lemma_samples,
         depth=args.depth,
         policy=args.policy,
     )

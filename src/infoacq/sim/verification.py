@@ -66,7 +66,7 @@ def verify_scenario(
     *,
     samples: int = 8,
     seed: int | None = None,
-    pairs: int = 1000,
+    pairs: int | None = None,
     lemma_samples: int = 400,
     depth: int = 1,
     policy: str | None = None,
@@ -77,13 +77,16 @@ def verify_scenario(
         scenario: a :class:`~infoacq.sim.scenario.Scenario`.
         samples: number of sampled start states (runs ``0..samples−1``).
         seed: master seed of the start states (default: the study's) and of the sampling.
-        pairs: sampled pairs for ``L_f`` and ``L_m``.
-        lemma_samples: sampled covariance pairs for the lemma checks.
+        pairs: sampled pairs for ``L_f`` and ``L_m`` (below the minimum the report states,
+            a check that found no jump is inconclusive; default: that minimum, at least
+            :data:`~infoacq.theory.checks.DEFAULT_PAIRS`).
+        lemma_samples: sampled covariance pairs for the lemma checks (likewise).
         depth: exact layers of the certificate.
         policy: the policy whose planner settings are used (default: the first pruning one).
 
     Returns:
-        A :class:`VerifyReport`; ``report.exit_code`` is 0 when every check holds.
+        A :class:`VerifyReport`; ``report.exit_code`` is 0 when every check holds, 1 when
+        one fails, 3 when none fails but some saw too few samples to decide.
     """
     setup = setup_from_scenario(scenario, samples=samples, seed=seed, policy=policy)
     return verify(

@@ -21,16 +21,43 @@ planning problems at the setup's start states:
 5. the **optimality certificate** (:mod:`infoacq.planning.certification`) against the exhaustive
    optimum, and the **measured RVI gap** ``J(σ^{ε,δ}) − J*`` against Theorem 1.
 
-Each check is ``(name, status, value, evidence)`` with status ``"pass"``, ``"fail"`` or
-``"info"`` (a reported quantity, not an assumption). :attr:`VerifyReport.exit_code` is 1 when
-any check fails and 0 otherwise. For the paper's own scenario Assumptions 1 and 2 fail (the
-robot slows down abruptly at cloud edges; the noise jumps at cloud edges and at the range
-limit) and ``λ_Q = 0``, so the theorems' bounds are ``+inf``; the certificate still bounds the
-suboptimality of every plan.
+Each check is ``(name, status, value, evidence)`` with status ``"pass"``, ``"fail"``,
+``"inconclusive"`` or ``"info"`` (a reported quantity, not an assumption).
+
+**Sampled checks and their minimum evidence.** The Lipschitz estimates (``L_f``, ``L_m``) and
+the lemma checks look at random samples, so a clean sample proves nothing unless it is large
+enough. Each states the samples it used and the minimum needed to decide; below that minimum a
+check that found no violation is ``"inconclusive"`` (at these settings), with the setting to
+raise. A violation found is a ``"fail"`` whatever the sample size (a counterexample is
+conclusive). Each minimum is the smallest sample for which the check misses what it looks for
+with probability at most :data:`MISS_PROBABILITY`:
+
+* ``L_f`` and ``L_m`` (:func:`lipschitz_pairs_needed`): a jump is found only by bisecting a
+  sampled segment that crosses it. The smallest jump the planner can tell apart is one around a
+  single robot step: the sphere of diameter ``h`` (the robot's shortest non-zero step in
+  ``d_X``) in the metric coordinates of the reachable region's box (volume ``V``, dimension
+  ``q``). By Crofton's formula a random segment of mean metric length ``ℓ̄`` meets it
+  ``μ = c_q S_h ℓ̄ / V`` times on average (``c_q S_h = 2π^{(q−1)/2}(h/2)^{q−1}/Γ((q+1)/2)``)
+  and at most twice, so it crosses it with probability at least ``μ / 2``, and
+  ``n ≥ ln α / ln(1 − μ/2)`` segments are needed (``α`` = :data:`MISS_PROBABILITY`). By
+  default :func:`verify` samples that many (at least :data:`DEFAULT_PAIRS`);
+* Lemmas 1 and 4 (:func:`lemma_samples_needed`): every covariance of the scenario's pool (the
+  prior and the covariances along the optimal plans, ``P`` of them) must be drawn at least once:
+  ``P (1 − 1/P)^n ≤ α``.
+
+The filter-existence test, the bound ingredients, the certificate and the RVI gap are computed
+exactly (every reachable state, the whole tree) at each sampled start; they have no minimum.
+
+:attr:`VerifyReport.exit_code` is 1 when any check fails, 3 when none fails but some are
+inconclusive, and 0 when every check holds. For the paper's own scenario Assumptions 1 and 2
+fail (the robot slows down abruptly at cloud edges; the noise jumps at cloud edges and at the
+range limit) and ``λ_Q = 0``, so the theorems' bounds are ``+inf``; the certificate still
+bounds the suboptimality of every plan.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -58,25 +85,35 @@ from .estimators import (
     estimate_lambda_G_tilde_bar,
     estimate_lambda_H_bar,
     estimate_lambda_Q,
+    region_box,
 )
+from .estimators import _sample_pairs as _estimator_pairs
 
 __all__ = [
+    "DEFAULT_PAIRS",
+    "EXIT_FAIL",
+    "EXIT_HOLD",
+    "EXIT_INCONCLUSIVE",
     "GAP_ATOL",
     "LEMMA_RTOL",
+    "MISS_PROBABILITY",
     "RANK_RTOL",
     "Check",
     "VerifyReport",
     "VerifySetup",
     "format_table",
     "format_value",
+    "lemma_samples_needed",
+    "lipschitz_pairs_needed",
     "map_property_violations",
     "reachable_region",
+    "sampled_status",
     "theorem_bound_checks",
     "trajectory_ingredients",
     "verify",
 ]
 
-Status = Literal["pass", "fail", "info"]
+Status = Literal["pass", "fail", "inconclusive", "info"]
 
 #: Relative tolerance of the monotonicity / concavity checks (round-off of the maps).
 LEMMA_RTOL = 1e-8
@@ -84,6 +121,20 @@ LEMMA_RTOL = 1e-8
 RANK_RTOL = 1e-10
 #: Absolute slack of "0 <= measured gap" and "measured gap <= bound".
 GAP_ATOL = 1e-9
+#: The largest probability that a sampled check at its minimum evidence misses what it looks
+#: for (a jump around one robot step; a covariance of the pool); see the module docstring.
+MISS_PROBABILITY = 0.05
+#: The least number of sampled pairs :func:`verify` uses for ``L_f`` and ``L_m`` by default.
+DEFAULT_PAIRS = 1000
+#: Target states at which ``L_m`` is estimated (each with all of ``verify``'s pairs).
+L_M_TARGETS = 8
+#: Segments drawn to measure the mean metric length of the Lipschitz estimators' pairs.
+_LENGTH_DRAWS = 4096
+
+#: ``infoacq verify`` exit statuses (2 is a usage or configuration error).
+EXIT_HOLD = 0
+EXIT_FAIL = 1
+EXIT_INCONCLUSIVE = 3
 
 
 @dataclass(frozen=True)
@@ -92,16 +143,32 @@ class Check:
 
     Attributes:
         name: what is checked (with the paper's label).
-        status: ``"pass"``, ``"fail"`` (an assumption or property does not hold) or
-            ``"info"`` (a reported quantity).
+        status: ``"pass"``, ``"fail"`` (an assumption or property does not hold),
+            ``"inconclusive"`` (a sampled check that found no violation in fewer samples
+            than it needs to decide) or ``"info"`` (a reported quantity).
         value: the number found (``nan`` if none).
         evidence: one line: how it was checked and what was found.
+        used: for a sampled check, the samples it used (``None`` otherwise).
+        needed: for a sampled check, the minimum it needs to decide.
+        setting: the :func:`verify` argument (and ``infoacq verify`` option) that sets
+            ``used``.
     """
 
     name: str
     status: Status
     value: float
     evidence: str
+    used: int | None = None
+    needed: int | None = None
+    setting: str = ""
+
+    @property
+    def remedy(self) -> str:
+        """For an inconclusive check, how to make it conclusive (``""`` otherwise)."""
+        if self.status != "inconclusive" or self.needed is None:
+            return ""
+        flag = "--" + self.setting.replace("_", "-")
+        return f"raise {flag} to at least {self.needed}"
 
 
 @dataclass(frozen=True)
@@ -120,13 +187,22 @@ class VerifyReport:
 
     @property
     def exit_code(self) -> int:
-        """0 when no check failed, 1 otherwise (the ``infoacq verify`` exit status)."""
-        return 1 if self.failures else 0
+        """The ``infoacq verify`` exit status: :data:`EXIT_FAIL` (1) when a check failed,
+        else :data:`EXIT_INCONCLUSIVE` (3) when a check is inconclusive, else
+        :data:`EXIT_HOLD` (0)."""
+        if self.failures:
+            return EXIT_FAIL
+        return EXIT_INCONCLUSIVE if self.inconclusive else EXIT_HOLD
 
     @property
     def failures(self) -> tuple[Check, ...]:
         """The failed checks."""
         return tuple(c for c in self.checks if c.status == "fail")
+
+    @property
+    def inconclusive(self) -> tuple[Check, ...]:
+        """The sampled checks that saw too little to decide."""
+        return tuple(c for c in self.checks if c.status == "inconclusive")
 
     def __getitem__(self, name: str) -> Check:
         for c in self.checks:
@@ -140,13 +216,18 @@ class VerifyReport:
 
     @property
     def verdict(self) -> str:
-        """One line: the scenario, which checks failed, the wall time and the exit status."""
-        failed = self.failures
-        what = (
-            f"{len(failed)} check(s) failed: " + "; ".join(c.name for c in failed)
-            if failed
-            else "all checks hold"
-        )
+        """One line: the scenario, which checks failed or are inconclusive (with the setting
+        that makes each conclusive), the wall time and the exit status."""
+        failed, unsure = self.failures, self.inconclusive
+        parts = []
+        if failed:
+            parts.append(f"{len(failed)} check(s) failed: " + "; ".join(c.name for c in failed))
+        if unsure:
+            parts.append(
+                f"{len(unsure)} check(s) inconclusive at these settings: "
+                + "; ".join(f"{c.name} ({c.remedy})" for c in unsure)
+            )
+        what = "; ".join(parts) if parts else "all checks hold"
         return f"{self.scenario}: {what} ({self.seconds:.1f} s); exit status {self.exit_code}"
 
 
@@ -196,6 +277,73 @@ class VerifySetup:
 # --------------------------------------------------------------------------------------------
 # Pure checks
 # --------------------------------------------------------------------------------------------
+
+
+def sampled_status(violated: bool, used: int, needed: int) -> Status:
+    """The outcome of a sampled check: a violation found is ``"fail"`` whatever the sample
+    size (a counterexample is conclusive); no violation in fewer than ``needed`` samples is
+    ``"inconclusive"``; no violation in ``needed`` or more is ``"pass"``."""
+    if violated:
+        return "fail"
+    return "inconclusive" if used < needed else "pass"
+
+
+def _samples_for_miss(hit: float, alpha: float = MISS_PROBABILITY) -> int:
+    """The least ``n`` with ``(1 − hit)^n <= alpha``: independent draws that each succeed with
+    probability ``hit`` succeed at least once with probability ``>= 1 − alpha``."""
+    if hit >= 1.0:
+        return 1
+    if hit <= 0.0:
+        raise ModelError(f"a sampled check needs a positive hit probability; got {hit!r}")
+    return max(1, math.ceil(math.log(alpha) / math.log1p(-hit)))
+
+
+def lipschitz_pairs_needed(
+    robot: MotionModel, states: FloatArray, alpha: float = MISS_PROBABILITY
+) -> int:
+    """The sampled pairs :func:`~infoacq.theory.estimators.estimate_L_f` (and ``L_m``) need
+    over the bounding box of ``states`` to find a jump around one robot step.
+
+    The estimators find a discontinuity only by bisecting a sampled segment that crosses it.
+    The smallest one the planner can tell apart surrounds a single step: the sphere of
+    diameter ``h`` (the shortest non-zero ``d_X(x, f(x, u))`` over ``states``) in the
+    ``q`` metric coordinates that vary over the box (volume ``V``). Crofton's formula gives
+    the probability that a random segment of mean metric length ``ℓ̄`` (measured on the
+    estimators' own sampling rule) crosses it, ``μ = c_q S_h ℓ̄ / V`` with
+    ``c_q S_h = 2 π^{(q−1)/2} (h/2)^{q−1} / Γ((q+1)/2)`` is the mean number of times a segment
+    meets the sphere; a segment meets it at most twice, so it crosses it with probability at
+    least ``μ / 2``; the result is the least ``n`` with ``(1 − μ/2)^n <= alpha``.
+
+    Returns:
+        The minimum number of sampled pairs (1 when the robot cannot move or the region is a
+        point).
+    """
+    X = np.asarray(states, dtype=np.float64)
+    M = np.asarray(robot.metric_coordinates(X), dtype=np.float64)
+    width = M.max(axis=0) - M.min(axis=0)
+    varying = width > 0.0
+    q = int(np.count_nonzero(varying))
+    sub = X[:: max(1, X.shape[0] // 2000)]
+    steps = np.asarray(robot.distance(sub[:, None, :], robot.step(sub)), dtype=np.float64)
+    moving = steps[steps > 0.0]
+    if q == 0 or moving.size == 0:
+        return 1
+    h = float(np.min(moving))
+    volume = float(np.prod(width[varying]))
+    lo, hi = region_box(X)
+    a, b = _estimator_pairs(lo, hi, _LENGTH_DRAWS, np.random.default_rng(0))
+    mean_length = float(np.mean(np.asarray(robot.distance(a, b), dtype=np.float64)))
+    surface = 2.0 * math.pi ** ((q - 1) / 2) * (h / 2.0) ** (q - 1) / math.gamma((q + 1) / 2)
+    return _samples_for_miss(0.5 * surface * mean_length / volume, alpha)
+
+
+def lemma_samples_needed(pool_size: int, alpha: float = MISS_PROBABILITY) -> int:
+    """The draws :func:`map_property_violations` needs to use each of ``pool_size``
+    covariances at least once: the least ``n`` with ``P (1 − 1/P)^n <= alpha`` (union bound
+    over the pool)."""
+    if pool_size <= 1:
+        return 1
+    return _samples_for_miss(1.0 / pool_size, alpha / pool_size)
 
 
 def _rel_min_eig(D: FloatArray, scale: FloatArray) -> FloatArray:
@@ -448,13 +596,50 @@ def _bound_check(
 # --------------------------------------------------------------------------------------------
 
 
-def _estimate_check(name: str, est: Estimate, assumption: str) -> Check:
-    ok = math.isfinite(est.value)
-    status: Status = "pass" if ok else "fail"
-    head = (
-        f"{assumption} holds with {est.name} ≈ {est.value:.4g}" if ok else (f"{assumption} fails")
+def _evidence_tail(status: Status, used: int, needed: int, unit: str) -> str:
+    """The sample-size clause of a sampled check's evidence."""
+    tail = f"; {used} {unit} used, {needed} needed to decide"
+    if status == "inconclusive":
+        tail += " (inconclusive at these settings: no violation in too few samples)"
+    return tail
+
+
+def _sampled_check(
+    name: str,
+    violated: bool,
+    value: float,
+    head: str,
+    used: int,
+    needed: int,
+    setting: str,
+    unit: str,
+) -> Check:
+    status = sampled_status(violated, used, needed)
+    check = Check(name, status, value, head, used, needed, setting)
+    tail = _evidence_tail(status, used, needed, unit)
+    remedy = f"; {check.remedy}" if check.remedy else ""
+    return Check(name, status, value, head + tail + remedy, used, needed, setting)
+
+
+def _estimate_check(name: str, est: Estimate, assumption: str, used: int, needed: int) -> Check:
+    """A Lipschitz estimate as a sampled check (``inf`` is a violation found)."""
+    found = not math.isfinite(est.value)
+    if found:
+        head = f"{assumption} fails"
+    elif used < needed:
+        head = f"{assumption} not decided ({est.name} ≥ {est.value:.4g} so far)"
+    else:
+        head = f"{assumption} holds with {est.name} ≈ {est.value:.4g}"
+    return _sampled_check(
+        name,
+        found,
+        est.value,
+        f"{head}: {est.evidence}",
+        used,
+        needed,
+        "pairs",
+        "sampled pairs",
     )
-    return Check(name, status, est.value, f"{head}: {est.evidence}")
 
 
 def _info(name: str, values: Sequence[float], est: Estimate) -> Check:
@@ -494,7 +679,7 @@ def verify(
     setup: VerifySetup,
     *,
     seed: int = 0,
-    pairs: int = 1000,
+    pairs: int | None = None,
     lemma_samples: int = 400,
     depth: int = 1,
 ) -> VerifyReport:
@@ -503,8 +688,12 @@ def verify(
     Args:
         setup: models, start states and planner settings.
         seed: randomness of the sampled pairs and covariances.
-        pairs: sampled pairs for ``L_f`` and ``L_m``.
-        lemma_samples: sampled covariance pairs for Lemmas 1 and 4.
+        pairs: sampled pairs for ``L_f`` (each with every control) and ``L_m`` (each at
+            every one of up to :data:`L_M_TARGETS` target states); below
+            :func:`lipschitz_pairs_needed` a clean estimate is inconclusive. Default: that
+            minimum, and at least :data:`DEFAULT_PAIRS`.
+        lemma_samples: sampled covariance pairs for Lemmas 1 and 4; below
+            :func:`lemma_samples_needed` a clean check is inconclusive.
         depth: exact layers of the certificate (see
             :func:`~infoacq.planning.certification.optimal_cost_lower_bound`).
 
@@ -544,35 +733,46 @@ def verify(
     pick = rng.integers(0, states.shape[0], min(states.shape[0], 4 * lemma_samples))
     Rs = np.asarray(setup.sensor.noise_covariance(states[pick], targets[pick]), np.float64)
     viol = map_property_violations(problems[0], pool, Rs, steps[pick], rng, lemma_samples)
+    lemma_needed = lemma_samples_needed(pool.shape[0])
     for key, label in (("rho", "Lemma 1 (mc_theorem): ρ"), ("rho_d", "Lemma 4 (input_map): ρᵈ")):
         for prop in ("monotone", "concave"):
             v = viol[f"{key} {prop}"]
-            ok = v >= -LEMMA_RTOL
             checks.append(
-                Check(
+                _sampled_check(
                     f"{label} {prop}",
-                    "pass" if ok else "fail",
+                    v < -LEMMA_RTOL,
                     v,
                     f"worst relative λ_min of the {'difference' if prop == 'monotone' else 'gap'}"
-                    f" that must be PSD over {lemma_samples} sampled pairs (tolerance"
-                    f" {-LEMMA_RTOL:g}): {v:.3g}",
+                    f" that must be PSD over {lemma_samples} sampled pairs from a pool of"
+                    f" {pool.shape[0]} covariances (tolerance {-LEMMA_RTOL:g}): {v:.3g}",
+                    lemma_samples,
+                    lemma_needed,
+                    "lemma_samples",
+                    "sampled pairs",
                 )
             )
 
-    # Assumptions 1 and 2.
+    # Assumptions 1 and 2: both search the same box with the same sampling rule.
+    pairs_needed = lipschitz_pairs_needed(setup.robot, states)
+    if pairs is None:
+        pairs = max(DEFAULT_PAIRS, pairs_needed)
     Lf = estimate_L_f(setup.robot, states, rng=rng, pairs=pairs)
-    checks.append(_estimate_check("Assumption 1: L_f (motion Lipschitz)", Lf, "Assumption 1"))
-    uniq_targets = np.unique(means.reshape(-1, means.shape[-1]), axis=0)
+    checks.append(
+        _estimate_check(
+            "Assumption 1: L_f (motion Lipschitz)", Lf, "Assumption 1", pairs, pairs_needed
+        )
+    )
     Lm = estimate_L_m(
-        setup.robot,
-        setup.sensor,
-        states,
-        uniq_targets,
-        rng=rng,
-        pairs=max(1, pairs // max(1, min(uniq_targets.shape[0], 8))),
+        setup.robot, setup.sensor, states, _target_states(means), rng=rng, pairs=pairs
     )
     checks.append(
-        _estimate_check("Assumption 2: L_m (information continuity)", Lm, "Assumption 2 / Lemma 9")
+        _estimate_check(
+            "Assumption 2: L_m (information continuity)",
+            Lm,
+            "Assumption 2 / Lemma 9",
+            pairs,
+            pairs_needed,
+        )
     )
 
     # Bound ingredients on the optimal trajectories.
@@ -583,6 +783,11 @@ def verify(
         vals = [float(r[key]) for r in per_start]
         checks.append(_info(key, vals, cast(Estimate, per_start[-1][key])))
     c1, c2, t1 = theorem_bound_checks(setup, Lf.value, Lm.value, per_start)
+    unsure = [c.name.split(":")[0] for c in checks[-2:] if c.status == "inconclusive"]
+    if unsure:  # a finite lower estimate of an undecided constant entered the bound
+        note = f" (uses the undecided {' and '.join(unsure)}: a lower estimate)"
+        c1 = dataclasses.replace(c1, evidence=c1.evidence + note)
+        c2 = dataclasses.replace(c2, evidence=c2.evidence + note)
     checks += [c1, c2]
 
     # The certificate against the exhaustive optimum of the scenario's cost.
@@ -635,6 +840,15 @@ def verify(
     return VerifyReport(setup.name, tuple(checks), time.perf_counter() - t0)
 
 
+def _target_states(means: FloatArray) -> FloatArray:
+    """At most :data:`L_M_TARGETS` of the distinct predicted target means, evenly spaced in
+    their sorted order, at which ``L_m`` is estimated (each with every sampled pair)."""
+    uniq = np.unique(means.reshape(-1, means.shape[-1]), axis=0)
+    if uniq.shape[0] <= L_M_TARGETS:
+        return uniq
+    return uniq[np.linspace(0, uniq.shape[0] - 1, L_M_TARGETS).round().astype(np.intp)]
+
+
 def _fmt_bound(b: FloatArray) -> str:
     if b.size == 0:
         return "none"
@@ -660,7 +874,8 @@ def format_value(v: float) -> str:
 def format_table(report: VerifyReport) -> str:
     """The report as a plain-text table, followed by :attr:`VerifyReport.verdict`."""
     w = max(len(c.name) for c in report.checks)
-    lines = [f"{'check':<{w}}  {'status':<6}  {'value':>10}  evidence"]
+    s = max(len(c.status) for c in report.checks)
+    lines = [f"{'check':<{w}}  {'status':<{s}}  {'value':>10}  evidence"]
     for c in report.checks:
-        lines.append(f"{c.name:<{w}}  {c.status:<6}  {format_value(c.value):>10}  {c.evidence}")
+        lines.append(f"{c.name:<{w}}  {c.status:<{s}}  {format_value(c.value):>10}  {c.evidence}")
     return "\n".join([*lines, report.verdict])
