@@ -44,7 +44,13 @@ from infoacq.theory.estimators import (
 )
 
 SEED = 20210919
-SMALL = dict(samples=2, pairs=150, lemma_samples=60)
+SMALL = dict(samples=2, pairs=150, lemma_samples=100)
+NO_JUMPS = {  # every assumption holds: no clouds, no range limit, exact RVI
+    "clouds": [],
+    "sensor.max_range": 1000.0,
+    "planner.epsilon": 0.0,
+    "planner.delta": 0.0,
+}
 
 
 # --------------------------------------------------------------------------- test models
@@ -286,17 +292,10 @@ def test_verify_the_paper_scenario() -> None:
 
 
 def test_verify_passes_without_clouds_and_range_limit_and_with_exact_rvi() -> None:
-    sc = with_overrides(
-        builtin_scenario("paper"),
-        **{
-            "clouds": [],
-            "sensor.max_range": 1000.0,
-            "planner.epsilon": 0.0,
-            "planner.delta": 0.0,
-        },
-    )
-    report = verify_scenario(sc, **SMALL)
+    sc = with_overrides(builtin_scenario("paper"), **NO_JUMPS)
+    report = verify_scenario(sc)  # the default settings decide every sampled check
     assert report.exit_code == 0, format_table(report)
+    assert not report.inconclusive
     assert report["Assumption 1: L_f (motion Lipschitz)"].value == pytest.approx(1.0)
     # R = (r0 + s d) I, target in the region: L_m = s / r0
     assert report["Assumption 2: L_m (information continuity)"].value == pytest.approx(
@@ -332,7 +331,7 @@ def test_cli_verify_prints_the_table_and_returns_the_exit_code(
 ) -> None:
     code = main(["verify", "paper", "--samples", "1", "--pairs", "60", "--plain"])
     out = capsys.readouterr().out
-    assert code in (0, 1) and "certificate: lower bound <= J*" in out
+    assert code in (0, 1, 3) and "certificate: lower bound <= J*" in out
     assert f"exit status {code}" in out
     assert main(["verify", "paper", "--samples", "0"]) == 2
     assert "samples" in capsys.readouterr().err
@@ -446,3 +445,152 @@ def test_cli_renders_the_report_with_rich_and_the_same_cells() -> None:
         assert c.name in text and c.status in text and c.evidence in text
     assert "+inf" in text and "—" in text
     assert text.endswith(report.verdict)
+
+
+# --------------------------------------------------------------------------- inconclusive
+
+
+def test_sampled_status_a_counterexample_is_conclusive_whatever_the_sample_size() -> None:
+    from infoacq.theory.checks import sampled_status
+
+    assert sampled_status(True, 1, 10**6) == "fail"
+    assert sampled_status(True, 10**6, 1) == "fail"
+    assert sampled_status(False, 9, 10) == "inconclusive"
+    assert sampled_status(False, 10, 10) == "pass"
+
+
+def test_exit_code_and_verdict_of_inconclusive_reports() -> None:
+    from infoacq.theory.checks import Check, VerifyReport
+
+    unsure = Check("L", "inconclusive", 1.0, "e", used=5, needed=70, setting="lemma_samples")
+    assert unsure.remedy == "raise --lemma-samples to at least 70"
+    assert Check("p", "pass", 1.0, "e", used=80, needed=70, setting="pairs").remedy == ""
+    hold = VerifyReport("demo", (Check("a", "pass", 0.0, "e"), Check("b", "info", 0.0, "e")), 0.0)
+    assert hold.exit_code == 0
+    report = VerifyReport("demo", (Check("a", "pass", 0.0, "e"), unsure), 0.0)
+    assert report.exit_code == 3 and report.inconclusive == (unsure,)
+    assert report.verdict == (
+        "demo: 1 check(s) inconclusive at these settings: L (raise --lemma-samples to at least"
+        " 70) (0.0 s); exit status 3"
+    )
+    both = VerifyReport("demo", (Check("f", "fail", 0.0, "e"), unsure), 0.0)
+    assert both.exit_code == 1 and "1 check(s) failed: f; 1 check(s) inconclusive" in both.verdict
+    rows = format_table(report).splitlines()
+    assert rows[2].split()[:2] == ["L", "inconclusive"]
+
+
+def _least_n(ok: Any) -> int:
+    n = 1
+    while not ok(n):
+        n += 1
+    return n
+
+
+def test_lemma_minimum_draws_every_pooled_covariance_with_95_percent() -> None:
+    from infoacq.theory.checks import MISS_PROBABILITY, lemma_samples_needed
+
+    assert lemma_samples_needed(1) == 1
+    for P in (2, 7, 49):
+        n = lemma_samples_needed(P)
+        assert n == _least_n(lambda m, P=P: P * (1 - 1 / P) ** m <= MISS_PROBABILITY)
+    # empirically: with P = 7 and n draws, every covariance is drawn in >= 95% of trials
+    rng = np.random.default_rng(SEED)
+    n = lemma_samples_needed(7)
+    draws = rng.integers(0, 7, size=(4000, n))
+    covered = np.mean([len(np.unique(d)) == 7 for d in draws])
+    assert covered >= 1 - MISS_PROBABILITY - 0.01
+
+
+def test_lipschitz_minimum_crosses_a_step_sized_jump_with_95_percent() -> None:
+    """Independent Monte Carlo of the estimators' own sampling rule: the fraction of segments
+    that cross the circle of diameter one robot step (h = 1: speed 1, τ = 1) at the centre of
+    the region; ``lipschitz_pairs_needed`` pairs miss it with probability <= 5%, and half
+    of them would not suffice (the minimum is not wildly conservative)."""
+    from infoacq.theory.checks import MISS_PROBABILITY, lipschitz_pairs_needed
+    from infoacq.theory.estimators import _sample_pairs
+
+    robot = SpeedHeadingRobot()
+    rng = np.random.default_rng(SEED)
+    states = rng.uniform(BOX[0], BOX[1], size=(500, 4))
+    states = np.vstack([states, BOX])
+    n = lipschitz_pairs_needed(robot, states)
+    a, b = _sample_pairs(states.min(axis=0), states.max(axis=0), 400_000, rng)
+    p, q = a[:, :2], b[:, :2]  # position metric
+    r = 0.5
+    t = np.clip(
+        np.sum(-p * (q - p), axis=1) / np.maximum(np.sum((q - p) ** 2, axis=1), 1e-300), 0.0, 1.0
+    )
+    closest = np.linalg.norm(p + t[:, None] * (q - p), axis=1)
+    far = np.maximum(np.linalg.norm(p, axis=1), np.linalg.norm(q, axis=1))
+    hit = float(np.mean((closest <= r) & (far >= r)))
+    assert (1 - hit) ** n <= MISS_PROBABILITY
+    assert (1 - hit) ** (n // 2) > MISS_PROBABILITY
+    # a robot that cannot move has a point region: one pair decides
+    still = SpeedHeadingRobot(speeds=(0.0,))
+    assert lipschitz_pairs_needed(still, states) == 1
+
+
+def _stdout_rows(out: str) -> dict[str, str]:
+    return {line.split("  ")[0]: line for line in out.splitlines() if "  " in line}
+
+
+def test_cli_verify_paper_tiny_settings_are_inconclusive_and_defaults_fail(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from infoacq.theory.checks import lemma_samples_needed, lipschitz_pairs_needed, reachable_region
+
+    args = ["verify", "paper", "--samples", "1", "--pairs", "1", "--lemma-samples", "5"]
+    assert main([*args, "--plain"]) == 3
+    out = capsys.readouterr().out
+    setup = setup_from_scenario(builtin_scenario("paper"), samples=1)
+    pairs = lipschitz_pairs_needed(setup.robot, reachable_region(setup)[0])
+    lemma = lemma_samples_needed(1 + setup.horizon + 1)  # the prior and the optimal plan's
+    rows = _stdout_rows(out)
+    for name in (
+        "Assumption 1: L_f (motion Lipschitz)",
+        "Assumption 2: L_m (information continuity)",
+    ):
+        assert rows[name].split()[len(name.split())] == "inconclusive"
+        assert f"raise --pairs to at least {pairs}" in rows[name]
+    lemma_rows = [row for name, row in rows.items() if name.startswith("Lemma")]
+    assert len(lemma_rows) == 4
+    assert all(f"raise --lemma-samples to at least {lemma}" in row for row in lemma_rows)
+    assert out.rstrip().endswith("exit status 3")
+    assert "6 check(s) inconclusive at these settings" in out
+    assert "failed" not in out.splitlines()[-1]
+    # the rich table shows the same rows and the same exit status
+    assert main(args) == 3
+    rich_out = capsys.readouterr().out
+    assert "inconclusive" in rich_out and rich_out.rstrip().endswith("exit status 3")
+    # the defaults find the jumps: a counterexample is conclusive
+    assert main(["verify", "paper", "--plain"]) == 1
+    out = capsys.readouterr().out
+    assert "inconclusive" not in out
+    assert out.rstrip().endswith("exit status 1")
+
+
+def test_cli_verify_exits_0_where_every_assumption_holds(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "no_jumps.toml"
+    with_overrides(builtin_scenario("paper"), **NO_JUMPS).to_toml(path)
+    assert main(["verify", str(path), "--plain"]) == 0
+    out = capsys.readouterr().out
+    assert "inconclusive" not in out
+    assert "all checks hold" in out and out.rstrip().endswith("exit status 0")
+    # too few pairs for this region: inconclusive, with the minimum to reach
+    assert main(["verify", str(path), "--plain", "--pairs", "10"]) == 3
+    assert "raise --pairs to at least" in capsys.readouterr().out
+
+
+def test_cli_verify_help_documents_the_exit_statuses(capsys: pytest.CaptureFixture[str]) -> None:
+    main(["verify", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for phrase in (
+        "exit 0 all checks hold",
+        "1 a check fails",
+        "3 none fails but some are inconclusive",
+        "2 a usage or configuration error",
+        "--lemma-samples",
+    ):
+        assert phrase in text
