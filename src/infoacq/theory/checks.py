@@ -596,14 +596,6 @@ def _bound_check(
 # --------------------------------------------------------------------------------------------
 
 
-def _evidence_tail(status: Status, used: int, needed: int, unit: str) -> str:
-    """The sample-size clause of a sampled check's evidence."""
-    tail = f"; {used} {unit} used, {needed} needed to decide"
-    if status == "inconclusive":
-        tail += " (inconclusive at these settings: no violation in too few samples)"
-    return tail
-
-
 def _sampled_check(
     name: str,
     violated: bool,
@@ -614,11 +606,18 @@ def _sampled_check(
     setting: str,
     unit: str,
 ) -> Check:
+    """A sampled check (:func:`sampled_status`) whose evidence ends with the samples used,
+    the minimum needed and, when inconclusive, the setting to raise."""
     status = sampled_status(violated, used, needed)
-    check = Check(name, status, value, head, used, needed, setting)
-    tail = _evidence_tail(status, used, needed, unit)
-    remedy = f"; {check.remedy}" if check.remedy else ""
-    return Check(name, status, value, head + tail + remedy, used, needed, setting)
+    evidence = f"{head}; {used} {unit} used, {needed} needed to decide"
+    check = Check(name, status, value, evidence, used, needed, setting)
+    if status != "inconclusive":
+        return check
+    return dataclasses.replace(
+        check,
+        evidence=f"{evidence} (inconclusive at these settings: no violation in too few"
+        f" samples); {check.remedy}",
+    )
 
 
 def _estimate_check(name: str, est: Estimate, assumption: str, used: int, needed: int) -> Check:
