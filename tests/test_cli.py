@@ -9,13 +9,13 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_montecarlo import TINY, assert_identical
 
 import infoacq
 from infoacq import cli
 from infoacq.cli import main
 from infoacq.plots import FIGURES
 from infoacq.sim.montecarlo import RESULTS_FILE, load_results
+from tests.helpers import TINY, assert_identical
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +54,7 @@ def one_error_line(capsys: pytest.CaptureFixture[str], status: int) -> str:
 # --------------------------------------------------------------------------- studies
 
 
+@pytest.mark.slow
 def test_run_writes_data_figures_and_summary(study_dir: Path) -> None:
     ds = load_results(study_dir)
     assert ds.sizes["run"] == 2 and ds.sizes["step"] == 5
@@ -67,6 +68,7 @@ def test_run_writes_data_figures_and_summary(study_dir: Path) -> None:
     assert summary["runs"] == 2 and summary["steps"] == 4
 
 
+@pytest.mark.slow
 def test_run_prints_table_claims_and_files(
     study_dir: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -82,6 +84,7 @@ def test_run_prints_table_claims_and_files(
     assert "0 computed" in out.err and "resumed: 2 runs were already done" in out.err
 
 
+@pytest.mark.slow
 def test_plot_redraws_figures(study_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for path in (study_dir / "figures").iterdir():
         path.unlink()
@@ -91,6 +94,7 @@ def test_plot_redraws_figures(study_dir: Path, capsys: pytest.CaptureFixture[str
     assert all(Path(p).is_file() for p in printed)
 
 
+@pytest.mark.slow
 def test_reproduce_runs_the_paper_scenario(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -116,6 +120,7 @@ def test_reproduce_runs_the_paper_scenario(
     assert "Paper claims" in out and (tmp_path / "figures" / "figure1.png").is_file()
 
 
+@pytest.mark.slow
 def test_python_dash_m_with_two_workers(study_dir: Path, tiny_toml: Path, tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     proc = subprocess.run(

@@ -10,15 +10,15 @@ from __future__ import annotations
 import re
 import sys
 import types
-from pathlib import Path
 from typing import Any
 
 import pytest
 
 from infoacq.estimation.registry import FILTERS
 from infoacq.planning.registry import PLANNERS
+from tests.helpers import REPO_ROOT
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
+DOC = REPO_ROOT / "docs" / "extending.md"
 _BLOCK = re.compile(r"```python\n(.*?)```", re.DOTALL)
 
 

@@ -118,6 +118,7 @@ def _near_boundary_cases(seed: int, count: int) -> list[tuple[np.ndarray, np.nda
     return cases
 
 
+@pytest.mark.slow
 def test_agrees_with_cvxpy_near_the_boundary() -> None:
     methods: Counter[str] = Counter()
     n_checked = 0

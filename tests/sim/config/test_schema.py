@@ -9,7 +9,6 @@ import math
 import tomllib
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -30,8 +29,9 @@ from infoacq.sim.scenario import (
     builtin_scenario,
     scenario_from_dict,
 )
+from tests.helpers import REPO_ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO_ROOT
 MINIMAL: dict[str, Any] = {"target": {"y0": [0.0, 0.0, 1.0, 0.0]}}
 
 

@@ -17,18 +17,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from conftest import (
-    MC_RUNS,
-    PROPERTY_SETTINGS,
-    ManoeuvreData,
-    System,
-    psd_matrices,
-    random_spd,
-    random_system,
-    random_systems,
-    sym,
-    systems,
-)
 from hypothesis import find, given
 from hypothesis import strategies as st
 from scipy import stats
@@ -44,6 +32,18 @@ from infoacq.estimation import (
     uif_step,
 )
 from infoacq.models import TimeVaryingTarget, constant_velocity_target
+from tests.helpers import (
+    MC_RUNS,
+    PROPERTY_SETTINGS,
+    ManoeuvreData,
+    System,
+    psd_matrices,
+    random_spd,
+    random_system,
+    random_systems,
+    sym,
+    systems,
+)
 
 FORMS = {
     "covariance": uif_covariance_covariance_form,

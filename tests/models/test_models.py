@@ -13,7 +13,6 @@ import re
 
 import numpy as np
 import pytest
-from conftest import random_spd
 from scipy import linalg, stats
 
 from infoacq.errors import ModelError
@@ -31,6 +30,7 @@ from infoacq.models import (
     constant_velocity_target,
     simulate_target,
 )
+from tests.helpers import random_spd
 
 # --------------------------------------------------------------------------- targets
 

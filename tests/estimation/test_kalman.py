@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ManoeuvreData, random_spd, random_system, random_systems
 from scipy import stats
 
 from infoacq.estimation import (
@@ -21,6 +20,7 @@ from infoacq.estimation import (
     uif_covariance_covariance_form,
 )
 from infoacq.models import TimeVaryingTarget, constant_velocity_target
+from tests.helpers import ManoeuvreData, random_spd, random_system, random_systems
 
 REL = 1e-9
 

@@ -291,6 +291,7 @@ def test_verify_the_paper_scenario() -> None:
     assert all(n in text for n in names) and "exit status 1" in text
 
 
+@pytest.mark.slow
 def test_verify_passes_without_clouds_and_range_limit_and_with_exact_rvi() -> None:
     sc = with_overrides(builtin_scenario("paper"), **NO_JUMPS)
     report = verify_scenario(sc)  # the default settings decide every sampled check
@@ -534,6 +535,7 @@ def _stdout_rows(out: str) -> dict[str, str]:
     return {line.split("  ")[0]: line for line in out.splitlines() if "  " in line}
 
 
+@pytest.mark.slow
 def test_cli_verify_paper_tiny_settings_are_inconclusive_and_defaults_fail(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
@@ -569,6 +571,7 @@ def test_cli_verify_paper_tiny_settings_are_inconclusive_and_defaults_fail(
     assert out.rstrip().endswith("exit status 1")
 
 
+@pytest.mark.slow
 def test_cli_verify_exits_0_where_every_assumption_holds(
     tmp_path: Any, capsys: pytest.CaptureFixture[str]
 ) -> None:

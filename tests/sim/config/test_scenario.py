@@ -25,8 +25,9 @@ from infoacq.sim.scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from tests.helpers import REPO_ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO_ROOT
 PACKAGE_SCENARIOS = ROOT / "src" / "infoacq" / "scenarios"
 USER_SCENARIOS = ROOT / "scenarios"
 

@@ -18,7 +18,6 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from conftest import random_spd, random_system
 
 from infoacq.errors import ModelError
 from infoacq.estimation import (
@@ -30,6 +29,7 @@ from infoacq.estimation import (
 )
 from infoacq.estimation.uif import unobservable_input_error
 from infoacq.models import constant_velocity_target
+from tests.helpers import random_spd, random_system
 
 #: Relative tolerance against the NumPy references on well-conditioned random systems.
 REL = 1e-10

@@ -291,6 +291,7 @@ def test_a_missed_detection_predicts_or_measures(small: Scenario, policy: str) -
         assert 0.0 < jump < 1.0
 
 
+@pytest.mark.slow
 def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:
     """Monte-Carlo check of the measurement model and the filters: with constant R (no
     distance term, no clouds) both filters are exact, so the normalised estimation error

@@ -19,8 +19,9 @@ import pytest
 
 from infoacq.planning.registry import planner_spec
 from infoacq.sim.scenario import load_scenario, scenario_from_dict
+from tests.helpers import REPO_ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO_ROOT
 DATA = ROOT / "tests" / "data"
 FILES = sorted((ROOT / "scenarios").glob("*.toml")) + sorted(DATA.glob("*.toml"))
 

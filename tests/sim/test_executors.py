@@ -20,6 +20,7 @@ def _pid() -> int:
     return os.getpid()
 
 
+@pytest.mark.slow
 def test_worker_processes_use_one_blas_thread() -> None:
     import numpy as np
 

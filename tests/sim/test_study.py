@@ -32,59 +32,8 @@ from infoacq.sim.montecarlo import (
     run_file,
     run_study,
 )
-from infoacq.sim.scenario import Scenario, scenario_from_dict, with_overrides
-
-TINY = """
-name = "tiny"
-[target]
-y0 = [0.0, 0.0, 1.0, 0.0]
-Sigma0 = 1.0
-estimate = "sampled"
-[inputs]
-steps = [2]
-accelerations = [[1.5, -1.0]]
-[[clouds]]
-lower = [4.0, -6.0]
-upper = [8.0, -2.0]
-[planner]
-horizon = 2
-[[policies]]
-name = "greedy"
-method = "greedy"
-[[policies]]
-name = "rvi"
-method = "rvi"
-[study]
-runs = 3
-steps = 5
-seed = 7
-"""
-
-TIMING = ("plan_seconds",)
-
-
-def tiny_scenario() -> Scenario:
-    return scenario_from_dict(tomllib.loads(TINY))
-
-
-def assert_identical(a: xr.Dataset, b: xr.Dataset) -> None:
-    """Bitwise equality of every variable (NaN equal to NaN) except the wall times."""
-    assert sorted(a.data_vars) == sorted(b.data_vars)
-    for name in a.data_vars:
-        if name in TIMING:
-            continue
-        x, y = a[name].values, b[name].values
-        assert x.dtype == y.dtype, name
-        assert x.shape == y.shape, name
-        if x.dtype.kind == "f":
-            assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
-        else:
-            assert np.array_equal(x, y), name
-    for coord in a.coords:
-        assert np.array_equal(a[coord].values, b[coord].values), coord
-    assert sorted(a.attrs) == sorted(b.attrs)
-    for key, value in a.attrs.items():
-        assert np.array_equal(np.asarray(value), np.asarray(b.attrs[key])), key
+from infoacq.sim.scenario import Scenario, with_overrides
+from tests.helpers import TIMING, TINY, assert_identical, tiny_scenario
 
 
 def temporaries(out: Path) -> list[Path]:
@@ -157,6 +106,7 @@ def test_study_writes_a_self_describing_dataset(reference: tuple[Path, xr.Datase
 # --------------------------------------------------------------------------- identity
 
 
+@pytest.mark.slow
 def test_two_workers_give_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
@@ -170,6 +120,7 @@ def test_any_executor_gives_identical_results(
         run_and_check(tmp_path, reference[1], executor=pool)
 
 
+@pytest.mark.slow
 def test_local_dask_cluster_gives_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
@@ -216,6 +167,7 @@ def die_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
     return run_episode(scenario, policy, run_index)
 
 
+@pytest.mark.slow
 def test_killed_worker_is_reported_and_resume_completes(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
@@ -287,6 +239,7 @@ def test_bad_arguments_are_config_errors(tmp_path: Path) -> None:
         load_results(tmp_path / "missing")
 
 
+@pytest.mark.slow
 def test_dask_scheduler_address_gives_identical_results(
     reference: tuple[Path, xr.Dataset], tmp_path: Path
 ) -> None:
@@ -350,6 +303,7 @@ def test_unknown_policies_are_refused_listing_the_choices(
     assert not any(tmp_path.iterdir())  # refused before anything is written
 
 
+@pytest.mark.slow
 def test_cli_policies_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from infoacq.cli import main
 

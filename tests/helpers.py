@@ -1,0 +1,286 @@
+"""Shared helpers of the test suite: generators for the model and filter tests, paths.
+
+* seeded ``numpy.random.Generator`` fixtures and generators of random well-posed systems
+  ``(A, G, C, Q, R, Σ)`` with ``rank(C G) = n_d``, including ``C`` with fewer rows than states;
+* Hypothesis strategies for random positive semi-definite matrices and systems;
+* one Monte-Carlo data set (a manoeuvring constant-velocity target seen by ``C = I₄``) shared
+  by the unbiasedness test of the unknown-input filter and the bias test of the Kalman
+  baseline.
+
+Test modules import these with ``from tests.helpers import ...``; the fixtures built on them
+live in ``tests/conftest.py``. ``REPO_ROOT`` and ``DATA`` locate the checkout's files.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import xarray as xr
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from infoacq.models import LinearTarget, constant_velocity_target
+from infoacq.sim.scenario import Scenario, scenario_from_dict
+
+#: The repository root (the folder holding ``src/``, ``tests/``, ``docs/``).
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+#: Test data files (scenario files and references).
+DATA = REPO_ROOT / "tests" / "data"
+
+#: Seed of every fixed-seed test in these modules.
+SEED = 20210918
+
+#: Hypothesis settings of the property tests: deterministic (the same examples on every
+#: run, so a failure is reproducible) and without per-example deadlines.
+PROPERTY_SETTINGS = settings(
+    max_examples=300,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+
+# --------------------------------------------------------------------------- random matrices
+
+
+class System(NamedTuple):
+    """One filter step's data: target ``(A, G, Q)``, sensor ``(C, R)`` and prior ``Σ``."""
+
+    A: np.ndarray
+    G: np.ndarray
+    C: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    Sigma: np.ndarray
+
+
+def random_orthogonal(rng: np.random.Generator, n: int) -> np.ndarray:
+    """A Haar-distributed random orthogonal ``(n, n)`` matrix."""
+    q, r = np.linalg.qr(rng.standard_normal((n, n)))
+    return q * np.sign(np.diag(r))
+
+
+def random_spd(rng: np.random.Generator, n: int, low: float = 0.2, high: float = 2.0) -> np.ndarray:
+    """A random symmetric positive definite matrix with eigenvalues uniform in ``[low, high]``."""
+    U = random_orthogonal(rng, n)
+    S = (U * rng.uniform(low, high, n)) @ U.T
+    return 0.5 * (S + S.T)
+
+
+def random_system(
+    rng: np.random.Generator, n: int, n_d: int, p: int, max_cond: float = 30.0
+) -> System:
+    """A random system with ``rank(G) = rank(C G) = n_d``, ``cond(C G) <= max_cond``.
+
+    ``A`` has spectral norm about 1; ``Q``, ``R`` have eigenvalues in ``[0.2, 2]``; ``Σ`` is a
+    random positive definite matrix. Requires ``1 <= n_d <= min(n, p)``.
+    """
+    if not 1 <= n_d <= min(n, p):
+        raise ValueError(f"need 1 <= n_d <= min(n, p); got n={n}, n_d={n_d}, p={p}")
+    A = rng.standard_normal((n, n)) / np.sqrt(n)
+    for _ in range(1000):
+        G = rng.standard_normal((n, n_d))
+        C = rng.standard_normal((p, n))
+        if np.linalg.cond(G) <= max_cond and np.linalg.cond(C @ G) <= max_cond:
+            break
+    else:  # pragma: no cover - the rejection loop accepts within a few draws
+        raise RuntimeError("could not draw a well-conditioned (G, C G)")
+    return System(A, G, C, random_spd(rng, n), random_spd(rng, p), random_spd(rng, n, 0.1, 3.0))
+
+
+def random_dims(rng: np.random.Generator, max_n: int = 6) -> tuple[int, int, int]:
+    """Random ``(n, n_d, p)`` with ``1 <= n_d <= n`` and ``n_d <= p <= n + 2``.
+
+    Covers ``p < n`` (fewer measurements than states), ``p = n`` and ``p > n``, and the
+    boundary ``p = n_d``.
+    """
+    n = int(rng.integers(2, max_n + 1))
+    n_d = int(rng.integers(1, n + 1))
+    p = int(rng.integers(n_d, n + 3))
+    return n, n_d, p
+
+
+def random_systems(rng: np.random.Generator, count: int, max_n: int = 6) -> list[System]:
+    """``count`` random systems of random dimensions (see :func:`random_dims`)."""
+    return [random_system(rng, *random_dims(rng, max_n)) for _ in range(count)]
+
+
+def sym(X: np.ndarray) -> np.ndarray:
+    """The symmetric part ``(X + Xᵀ) / 2`` over the last two axes."""
+    return 0.5 * (X + np.swapaxes(X, -1, -2))
+
+
+# --------------------------------------------------------------------------- hypothesis
+
+
+def psd_matrices(
+    n: int, min_rank: int = 0, max_abs: float = 3.0, min_eig: float = 0.0
+) -> st.SearchStrategy[np.ndarray]:
+    """Random ``(n, n)`` positive semi-definite matrices ``B Bᵀ + min_eig I``.
+
+    ``B`` is an ``(n, r)`` array of floats in ``[-max_abs, max_abs]`` with a drawn number of
+    columns ``r`` in ``[min_rank, n]`` (so singular matrices, down to ``0``, are included).
+    """
+
+    @st.composite
+    def build(draw: st.DrawFn) -> np.ndarray:
+        r = draw(st.integers(min_rank, n))
+        B = draw(
+            hnp.arrays(
+                np.float64,
+                (n, r),
+                elements=st.floats(-max_abs, max_abs, allow_nan=False, allow_subnormal=False),
+            )
+        )
+        return B @ B.T + min_eig * np.eye(n)
+
+    return build()
+
+
+@st.composite
+def systems(draw: st.DrawFn, max_n: int = 5) -> System:
+    """A random system (see :func:`random_system`) of drawn dimensions.
+
+    The matrices come from a generator seeded by a drawn integer, so that Hypothesis explores
+    dimensions and seeds while the systems stay well conditioned.
+    """
+    n = draw(st.integers(2, max_n))
+    n_d = draw(st.integers(1, n))
+    p = draw(st.integers(n_d, n + 2))
+    seed = draw(st.integers(0, 2**32 - 1))
+    return random_system(np.random.default_rng(seed), n, n_d, p)
+
+
+# --------------------------------------------------------------------------- Monte-Carlo data
+
+
+class ManoeuvreData(NamedTuple):
+    """Monte-Carlo runs of a manoeuvring target (see :func:`manoeuvre_data`).
+
+    Attributes:
+        target: the paper's constant-velocity target (``τ = 1``, ``q = 0.1``).
+        C: ``(4, 4)`` observation matrix ``I₄``.
+        R: ``(4, 4)`` measurement noise covariance.
+        inputs: ``(T, 2)`` the deterministic unknown inputs ``d_0..d_{T-1}`` (m/s²).
+        manoeuvre_steps: the steps ``k`` with ``d_k ≠ 0``.
+        y0_hat: ``(4,)`` the initial estimate shared by all runs.
+        Sigma0: ``(4, 4)`` its error covariance (true states are drawn from ``N(ŷ0, Σ0)``).
+        states: ``(runs, T + 1, 4)`` true states ``y_0..y_T``.
+        measurements: ``(runs, T, 4)`` measurements ``z_1..z_T``.
+    """
+
+    target: LinearTarget
+    C: np.ndarray
+    R: np.ndarray
+    inputs: np.ndarray
+    manoeuvre_steps: tuple[int, ...]
+    y0_hat: np.ndarray
+    Sigma0: np.ndarray
+    states: np.ndarray
+    measurements: np.ndarray
+
+
+MC_RUNS = 2000
+MC_STEPS = 30
+
+
+def make_manoeuvre_data(seed: int = SEED + 1) -> ManoeuvreData:
+    """2,000 runs of 30 steps with sharp accelerations of 3–6 m/s² at steps 4, 9, 19, 24.
+
+    As in the paper's Section VI (manoeuvres at ``k ∈ {4, 9, 19, 24, ...}``), with ``C = I₄``
+    and ``R = 0.5 I₄``. The inputs are the same in every run (deterministic and unknown to
+    the filters); the initial state, process and measurement noise are random.
+    """
+    rng = np.random.default_rng(seed)
+    target = constant_velocity_target(tau=1.0, q=0.1)
+    A, G, Q = target.matrices()
+    C = np.eye(4)
+    R = 0.5 * np.eye(4)
+    inputs = np.zeros((MC_STEPS, 2))
+    manoeuvres = {4: (4.0, -3.0), 9: (-5.0, 2.0), 19: (0.0, 6.0), 24: (-3.0, -3.0)}
+    for k, d in manoeuvres.items():
+        inputs[k] = d
+    y0_hat = np.array([0.0, 0.0, 1.0, 0.5])
+    Sigma0 = np.diag([1.0, 1.0, 0.25, 0.25])
+    states = np.empty((MC_RUNS, MC_STEPS + 1, 4))
+    states[:, 0] = y0_hat + rng.standard_normal((MC_RUNS, 4)) @ np.linalg.cholesky(Sigma0).T
+    L_Q = np.linalg.cholesky(Q)
+    for k in range(MC_STEPS):
+        w = rng.standard_normal((MC_RUNS, 4)) @ L_Q.T
+        states[:, k + 1] = states[:, k] @ A.T + inputs[k] @ G.T + w
+    v = rng.standard_normal((MC_RUNS, MC_STEPS, 4)) @ np.linalg.cholesky(R).T
+    measurements = states[:, 1:] @ C.T + v
+    return ManoeuvreData(
+        target,
+        C,
+        R,
+        inputs,
+        tuple(sorted(manoeuvres)),
+        y0_hat,
+        Sigma0,
+        states,
+        measurements,
+    )
+
+
+# --------------------------------------------------------------------------- tiny studies
+
+#: A tiny study (3 runs x 5 steps, horizon 2, greedy and rvi) for the study and CLI tests.
+TINY = """
+name = "tiny"
+[target]
+y0 = [0.0, 0.0, 1.0, 0.0]
+Sigma0 = 1.0
+estimate = "sampled"
+[inputs]
+steps = [2]
+accelerations = [[1.5, -1.0]]
+[[clouds]]
+lower = [4.0, -6.0]
+upper = [8.0, -2.0]
+[planner]
+horizon = 2
+[[policies]]
+name = "greedy"
+method = "greedy"
+[[policies]]
+name = "rvi"
+method = "rvi"
+[study]
+runs = 3
+steps = 5
+seed = 7
+"""
+
+TIMING = ("plan_seconds",)
+
+
+def tiny_scenario() -> Scenario:
+    """The :data:`TINY` scenario."""
+    return scenario_from_dict(tomllib.loads(TINY))
+
+
+def assert_identical(a: xr.Dataset, b: xr.Dataset) -> None:
+    """Bitwise equality of every variable (NaN equal to NaN) except the wall times."""
+    assert sorted(a.data_vars) == sorted(b.data_vars)
+    for name in a.data_vars:
+        if name in TIMING:
+            continue
+        x, y = a[name].values, b[name].values
+        assert x.dtype == y.dtype, name
+        assert x.shape == y.shape, name
+        if x.dtype.kind == "f":
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
+        else:
+            assert np.array_equal(x, y), name
+    for coord in a.coords:
+        assert np.array_equal(a[coord].values, b[coord].values), coord
+    assert sorted(a.attrs) == sorted(b.attrs)
+    for key, value in a.attrs.items():
+        assert np.array_equal(np.asarray(value), np.asarray(b.attrs[key])), key
