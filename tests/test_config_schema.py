@@ -286,7 +286,9 @@ _SCALARS = st.one_of(
     st.none(),
     st.booleans(),
     st.integers(-3, 10**7),
+    st.integers(-(2**63), 2**63 - 1),
     st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([1e308, -1e308, 1e200, 1e-320, 5e-324, 10**9, 2**62]),
     st.text(max_size=8),
     st.sampled_from(["rvi", "uif", "kalman", "disc", "sampled", "truth", "measure", "state"]),
 )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -16,6 +17,7 @@ from hypothesis import strategies as st
 from infoacq.errors import ConfigError
 from infoacq.models.target import constant_velocity_matrices, simulate_target
 from infoacq.sim.scenario import (
+    CloudConfig,
     Scenario,
     StartAround,
     builtin_scenario,
@@ -393,7 +395,7 @@ CASES: list[tuple[str, Any, str]] = [
     ("robot.slowdown", 1.5, r"^robot\.slowdown: must be finite and > 0 and <= 1; got 1\.5"),
     ("robot.slowdown", 0.0, r"^robot\.slowdown: must be finite and > 0"),
     ("robot.speeds", [-1.0, 1.0], r"^robot\.speeds: speeds must be >= 0"),
-    ("robot.speeds", [], r"^robot\.speeds: must have at least 1 entries"),
+    ("robot.speeds", [], r"^robot\.speeds: must have at least 1 entry; got 0$"),
     ("robot.start", [], r"^robot\.start: give at least one start state"),
     ("robot.start.max_distance", 1.0, r"^robot\.start\.max_distance: must be >= min_distance"),
     ("robot.start.around_target", False, r"^robot\.start\.around_target: must be true"),
@@ -420,7 +422,7 @@ CASES: list[tuple[str, Any, str]] = [
     ("policies.0.method", "rvl", r"did you mean 'rvi'\?"),
     ("policies.0.filter", "ekf", r"^policies\[0\]\.filter: must be one of 'uif', 'kalman'"),
     ("policies.0.name", "rvi", r"^policies\[1\]\.name: 'rvi' is used twice"),
-    ("policies.0.name", " ", r"^policies\[0\]\.name: must be a non-empty string"),
+    ("policies.0.name", " ", r"^policies\[0\]\.name: ' ' is not a valid policy name"),
     ("policies.0.epsilon", 0.2, r"^policies\[0\]\.epsilon: method 'greedy' takes no epsilon"),
     (
         "policies.1.options",
@@ -555,7 +557,13 @@ def test_explicit_start_states_cycle() -> None:
 def test_start_fails_clearly_when_the_annulus_is_clouded() -> None:
     d = copy.deepcopy(MINIMAL)
     d["clouds"] = [{"center": [0.0, 0.0], "radius": 100.0}]
-    s = scenario_from_dict(d)
+    with pytest.raises(ConfigError, match=r"^robot\.start: only 0\.00% of the annulus"):
+        scenario_from_dict(d)  # refused on load, before any run
+    # The sampler itself still refuses (for a scenario built without the load-time checks).
+    s = dataclasses.replace(
+        scenario_from_dict(MINIMAL),
+        clouds=(CloudConfig(center=(0.0, 0.0), radius=100.0).validate("clouds[0]"),),
+    )
     with pytest.raises(ConfigError, match=r"^robot\.start: no start position outside"):
         s.start_state(0, np.random.default_rng(0))
 

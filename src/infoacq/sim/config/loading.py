@@ -52,20 +52,70 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario TOML file.
 
+    The file must be UTF-8 (TOML's encoding); a UTF-8 byte order mark is accepted and
+    skipped. An empty file is a scenario without ``[target]`` and is refused as such.
+
     Raises:
-        ConfigError: if the file is missing, is not valid TOML, or its content is invalid.
+        ConfigError: if the file is missing, is a directory, cannot be read, is not UTF-8
+            (e.g. Latin-1 or UTF-16 from a Windows editor), is not valid TOML, or its
+            content is invalid.
     """
     p = Path(path)
+    return _from_toml_text(_read_text(p), source=str(p), name=p.stem)
+
+
+_UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
+
+
+def _read_text(p: Path) -> str:
+    """The text of the scenario file ``p``, or a one-line :class:`ConfigError`."""
     try:
-        text = p.read_text(encoding="utf-8")
+        data = p.read_bytes()
     except FileNotFoundError:
         raise ConfigError(
             f"{p}: scenario file not found; check the path or use a built-in scenario"
             f" ({', '.join(builtin_scenario_names())})"
         ) from None
+    except IsADirectoryError:
+        raise ConfigError(f"{p}: is a directory, not a scenario file; give a .toml file") from None
+    except PermissionError:
+        raise ConfigError(
+            f"{p}: cannot read the scenario file (permission denied); check its permissions"
+        ) from None
     except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
-    return _from_toml_text(text, source=str(p), name=p.stem)
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(f"{p}: cannot read the scenario file ({reason})") from None
+    return decode_scenario_bytes(data, str(p))
+
+
+def decode_scenario_bytes(data: bytes, source: str) -> str:
+    """``data`` decoded as UTF-8 (a leading UTF-8 byte order mark is dropped).
+
+    Raises:
+        ConfigError: naming ``source``, the byte offset and line of the first byte that is
+            not UTF-8 (or the UTF-16 encoding), and saying to save the file as UTF-8.
+    """
+    if data.startswith(_UTF16_BOMS):
+        raise ConfigError(
+            f"{source}: the file is UTF-16 (byte order mark at byte 0, line 1), not UTF-8;"
+            " save it as UTF-8"
+        )
+    if b"\x00" in data:
+        at = data.index(b"\x00")
+        line = data.count(b"\n", 0, at) + 1
+        raise ConfigError(
+            f"{source}: NUL byte at byte {at} (line {line}): the file"
+            " is probably UTF-16, not UTF-8; save it as UTF-8"
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        at = exc.start
+        line = data.count(b"\n", 0, at) + 1
+        raise ConfigError(
+            f"{source}: byte 0x{data[at]:02x} at byte {at} (line {line}) is not UTF-8 (the"
+            " file is probably Latin-1 or another legacy encoding); save it as UTF-8"
+        ) from None
 
 
 def _from_toml_text(text: str, source: str, name: str) -> Scenario:

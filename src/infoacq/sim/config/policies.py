@@ -9,6 +9,7 @@ are RVI's signature defaults.
 from __future__ import annotations
 
 import dataclasses
+import re
 import typing
 import warnings
 from dataclasses import dataclass
@@ -23,12 +24,15 @@ __all__ = [
     "COSTS",
     "DEFAULT_POLICIES",
     "METHODS",
+    "POLICY_NAME_MAX",
+    "POLICY_NAME_RULE",
     "PRUNING_OPTIONS",
     "Cost",
     "PlannerConfig",
     "PolicyConfig",
     "Scalar",
     "StudyConfig",
+    "check_policy_name",
 ]
 
 Scalar = bool | int | float | str
@@ -48,6 +52,33 @@ PRUNING_OPTIONS: dict[str, tuple[str, ...]] = {
 }
 
 _RVI = planner_spec("rvi")
+
+POLICY_NAME_MAX = 64
+_POLICY_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
+POLICY_NAME_RULE = f"1 to {POLICY_NAME_MAX} letters, digits and - _ . + (not starting with a dot)"
+"""Policy names become file and variable names downstream (result keys, table columns,
+plot labels), so they are restricted to characters that are safe in all of them."""
+
+
+def _suggest_name(name: str) -> str:
+    """A valid spelling of ``name``: other characters become ``-`` (runs of them one),
+    leading dots and dashes are dropped, and the result is cut to the maximum length."""
+    fixed = re.sub(r"[^A-Za-z0-9._+-]+", "-", name.strip()).lstrip(".-")
+    return fixed[:POLICY_NAME_MAX].rstrip("-") or "policy"
+
+
+def check_policy_name(name: str, where: str) -> str:
+    """``name`` if it follows :data:`POLICY_NAME_RULE`.
+
+    Raises:
+        ConfigError: naming ``where`` and suggesting a valid spelling.
+    """
+    if len(name) <= POLICY_NAME_MAX and _POLICY_NAME.fullmatch(name):
+        return name
+    raise ConfigError(
+        f"{where}: {name[:POLICY_NAME_MAX]!r} is not a valid policy name (names are"
+        f" {POLICY_NAME_RULE}); call it e.g. {_suggest_name(name)!r}"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -95,7 +126,7 @@ class PolicyConfig:
     sorted ``(key, value)`` pairs.
     """
 
-    name: str = key(kind="str", doc="the policy's name in results")
+    name: str = key(kind="str", doc=f"the policy's name in results: {POLICY_NAME_RULE}")
     method: str = key(kind="str", choices=planner_names, doc="planner method")
     filter: str = key("uif", kind="str", choices=filter_names, doc="filter")
     horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
@@ -111,8 +142,7 @@ class PolicyConfig:
 
     def validate(self, path: str) -> PolicyConfig:
         """A name, settings the method takes, and valid planner options."""
-        if not self.name.strip():
-            raise ConfigError(f"{path}.name: must be a non-empty string")
+        check_policy_name(self.name, f"{path}.name")
         spec = planner_spec(self.method)
         for name in ("epsilon", "delta"):
             if getattr(self, name) is not None and name not in PRUNING_OPTIONS[self.method]:

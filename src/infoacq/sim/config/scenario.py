@@ -24,6 +24,8 @@ from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import RangeSensor
 from ...models.target import LinearTarget, constant_velocity_target
 from ...models.world import Regions
+from .estimate import check_study_size
+from .feasibility import START_TRIES, check_numbers, check_start
 from .policies import (
     DEFAULT_POLICIES,
     PRUNING_OPTIONS,
@@ -48,8 +50,6 @@ if TYPE_CHECKING:
     from ...planning import PlanningProblem
 
 __all__ = ["ResolvedPolicy", "Scenario"]
-
-_START_TRIES = 10_000
 
 
 @dataclass(frozen=True)
@@ -124,11 +124,18 @@ class Scenario:
     )
 
     def validate(self, path: str = "") -> None:
-        """Cross-section checks, then every model built once so that its checks run on load.
+        """Cross-section checks, then everything that can be decided before a run.
+
+        In order: the policies; numbers the models can compute with
+        (:func:`~.feasibility.check_numbers`); every model built once so that its checks
+        run; a start rule that can be satisfied (:func:`~.feasibility.check_start`); a
+        study that fits in memory and whose plans can finish
+        (:func:`~.estimate.check_study_size`).
 
         Raises:
             ConfigError: no policy, a name used twice, a cost the policy's filter cannot
-                give, or a value a model refuses.
+                give, a value a model refuses or overflows on, a start annulus covered by
+                clouds, or a study too large to run.
         """
         if not self.policies:
             raise ConfigError(
@@ -147,10 +154,13 @@ class Scenario:
                     f" the {p.filter!r} filter does not produce; use cost = 'state' or a filter"
                     " that estimates the input (e.g. 'uif')"
                 )
+        check_numbers(self)
         model_errors("target", self.target_model)
         model_errors("robot", self.robot_model)
         model_errors("sensor", self.sensor_model)
         model_errors("clouds", lambda: self.regions)
+        check_start(self)
+        check_study_size(self)
 
     # ---- builders ------------------------------------------------------------------------
 
@@ -301,7 +311,7 @@ class Scenario:
         centre = np.array(self.target.y0[:2])
         regions = self.regions
         lo, hi = start.min_distance, start.max_distance
-        for _ in range(_START_TRIES):
+        for _ in range(START_TRIES):
             r = math.sqrt(rng.uniform(lo**2, hi**2))
             a = rng.uniform(0.0, 2.0 * math.pi)
             p = centre + r * np.array([math.cos(a), math.sin(a)])

@@ -18,20 +18,20 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import json
 import math
-import re
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import MISSING, dataclass
 from typing import Any
 
 from ...errors import ConfigError, ModelError
+from .toml import toml_key
 
 __all__ = [
     "Key",
     "KeyInfo",
     "close_match",
+    "entries",
     "fmt",
     "iter_keys",
     "join",
@@ -137,13 +137,10 @@ def key(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, **s
 # --------------------------------------------------------------------------------------------
 
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
 def join(path: str, name: str) -> str:
     """The key path of ``name`` inside the table at ``path`` (quoted as in TOML if ``name``
     is not a bare key, so that the message stays one line)."""
-    shown = name if _BARE_KEY.match(name) else json.dumps(name)
+    shown = toml_key(name)
     return f"{path}.{shown}" if path else shown
 
 
@@ -161,6 +158,11 @@ def fmt(value: Any) -> str:
     """``repr(value)``, shortened to one readable piece of a message."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def entries(n: int, word: str = "entry", plural: str = "entries") -> str:
+    """``n`` with ``word`` in agreement: ``"1 entry"``, ``"4 entries"``."""
+    return f"{n} {word if n == 1 else plural}"
 
 
 def close_match(word: str, choices: Sequence[str]) -> str | None:
@@ -201,9 +203,9 @@ def _number(path: str, value: Any, k: Key) -> float:
             parts.append(f"{'>' if k.low_open else '>='} {k.low:g}")
         if k.high is not None:
             parts.append(f"{'<' if k.high_open else '<='} {k.high:g}")
-        want = " and ".join(parts) if parts else "finite"
+        want = "finite and " + " and ".join(parts) if parts else "a finite number"
         extra = f" ({k.hint})" if k.hint else ""
-        raise ConfigError(f"{path}: must be finite and {want}; got {fmt(value)}{extra}")
+        raise ConfigError(f"{path}: must be {want}; got {fmt(value)}{extra}")
     return x
 
 
@@ -234,9 +236,9 @@ def _array(path: str, value: Any, k: Key, what: str) -> list[Any]:
     if not isinstance(value, list | tuple):
         raise ConfigError(f"{path}: must be an array of {what}; got {type_name(value)}")
     if k.length is not None and len(value) != k.length:
-        raise ConfigError(f"{path}: must have {k.length} entries; got {len(value)}")
+        raise ConfigError(f"{path}: must have {entries(k.length)}; got {len(value)}")
     if len(value) < k.min_len:
-        raise ConfigError(f"{path}: must have at least {k.min_len} entries; got {len(value)}")
+        raise ConfigError(f"{path}: must have at least {entries(k.min_len)}; got {len(value)}")
     return list(value)
 
 
@@ -259,7 +261,10 @@ def _matrix(path: str, value: Any, k: Key) -> tuple[tuple[float, ...], ...]:
 
 def _options(path: str, value: Any) -> tuple[tuple[str, Any], ...]:
     if not isinstance(value, Mapping):
-        raise ConfigError(f"{path}: must be a table of planner keyword arguments")
+        raise ConfigError(
+            f"{path}: must be a table of planner keyword arguments, e.g. {{ node_budget ="
+            f" 100000 }}; got {type_name(value)}"
+        )
     for name, v in value.items():
         if not isinstance(v, bool | int | float | str):
             raise ConfigError(
@@ -353,7 +358,7 @@ def parse(
             name).
     """
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{path}: must be a table; got {type_name(data)}")
+        raise ConfigError(f"{path or 'scenario'}: must be a table; got {type_name(data)}")
     declared = _keys(cls)
     names = {f.name: f.name for f, _ in declared}
     names.update({a: f.name for f, k in declared for a in k.aliases})
@@ -439,6 +444,11 @@ def model_errors(section: str, build: Callable[[], Any]) -> Any:
         if head.startswith(f"{section}.") and not head.endswith(":") and rest:
             raise ConfigError(f"{head}: {rest}") from None
         raise ConfigError(f"{section}: {msg}") from None
+    except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
+        raise ConfigError(
+            f"{section}: a value is too large or too small to compute with ({exc}); change"
+            " the units"
+        ) from None
 
 
 # --------------------------------------------------------------------------------------------

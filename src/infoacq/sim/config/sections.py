@@ -27,7 +27,7 @@ from ...models.registry import REGIONS, ROBOTS, SENSORS
 from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import RangeSensor
 from ...models.world import Region
-from .schema import Key, key, model_errors
+from .schema import Key, entries, key, model_errors
 
 __all__ = [
     "CloudConfig",
@@ -329,7 +329,8 @@ class RobotConfig:
         """Speeds are non-negative; explicit start states have 2 or 4 entries."""
         if any(s < 0 for s in self.speeds):
             raise ConfigError(
-                f"{path}.speeds: speeds must be >= 0 (the heading gives the direction)"
+                f"{path}.speeds: speeds must be >= 0 (the heading gives the direction); got"
+                f" {min(self.speeds):g}"
             )
         if isinstance(self.start, tuple):
             if not self.start:
@@ -338,7 +339,7 @@ class RobotConfig:
                 if len(state) not in (2, 4):
                     raise ConfigError(
                         f"{path}.start[{i}]: must be [p1, p2] or [p1, p2, v1, v2]; got"
-                        f" {len(state)} entries"
+                        f" {entries(len(state))}"
                     )
 
 

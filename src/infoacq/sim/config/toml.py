@@ -15,13 +15,14 @@ from typing import Any
 
 from ...errors import ConfigError
 
-__all__ = ["dump_toml"]
+__all__ = ["dump_toml", "toml_key"]
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else _toml_string(key)
+def toml_key(key: str) -> str:
+    """``key`` as written in TOML: bare if it may be, else a quoted string (one line)."""
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
 
 
 def _toml_string(text: str) -> str:
@@ -47,7 +48,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, Mapping):
         if not value:
             return "{}"
-        items = ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items())
+        items = ", ".join(f"{toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items())
         return "{ " + items + " }"
     raise ConfigError(f"cannot write {type(value).__name__} values to TOML")
 
@@ -62,11 +63,11 @@ def dump_toml(data: Mapping[str, Any]) -> str:
     lines: list[str] = []
     for key, value in data.items():
         if not isinstance(value, Mapping) and not _is_table_array(value):
-            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+            lines.append(f"{toml_key(key)} = {_toml_value(value)}")
     for key, value in data.items():
         entries = [value] if isinstance(value, Mapping) else value if _is_table_array(value) else []
-        header = f"[{_toml_key(key)}]" if isinstance(value, Mapping) else f"[[{_toml_key(key)}]]"
+        header = f"[{toml_key(key)}]" if isinstance(value, Mapping) else f"[[{toml_key(key)}]]"
         for entry in entries:
             lines += ["", header]
-            lines += [f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in entry.items()]
+            lines += [f"{toml_key(str(k))} = {_toml_value(v)}" for k, v in entry.items()]
     return "\n".join(lines) + "\n"

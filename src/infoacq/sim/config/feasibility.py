@@ -1,0 +1,280 @@
+"""Load-time checks that a scenario can run at all: numbers the models can compute with and
+a start rule that can be satisfied.
+
+Both are decided before anything is simulated or written, so that a study never stops
+half-way (or never starts) over something its file already says:
+
+* :func:`check_numbers`: every model matrix and the quantities the filter propagates over
+  the study stay finite with headroom. The filter multiplies covariances by covariances
+  (``Σ Cᵀ S⁻¹ C Σ``, paper eq. ``uif_cov``), so an entry above ``√(float max) ≈ 1e154``
+  can overflow; entries must stay within :data:`SCALE_LIMIT` = ``1e150``.
+* :func:`check_start`: a random start ``robot.start = {around_target = true,
+  outside_clouds = true}`` must leave enough of the annulus outside the clouds for the
+  sampler of :meth:`~.scenario.Scenario.start_state` to succeed in every run.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..._validate import FloatArray
+from ...errors import ConfigError
+from .sections import StartAround
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = [
+    "MIN_FREE_FRACTION",
+    "SCALE_LIMIT",
+    "START_TRIES",
+    "check_numbers",
+    "check_start",
+    "free_start_fraction",
+]
+
+SCALE_LIMIT = 1e150
+"""The largest magnitude a model entry (or a propagated mean or covariance entry) may take:
+products of two such numbers stay finite in float64 (max ≈ 1.8e308). Variances must also be
+at least ``1 / SCALE_LIMIT``, so that their inverses stay finite."""
+
+START_TRIES = 10_000
+"""How many points the start sampler draws before it gives up (per run)."""
+
+MIN_FREE_FRACTION = 20.0 / START_TRIES
+"""The least fraction of the start annulus (by area) that must lie outside the clouds: the
+sampler then fails in a run with probability ``(1 - f)^START_TRIES <= e^-20``."""
+
+_GRID = (256, 512)  # equal-area radii x angles of the start-annulus grid
+
+
+# --------------------------------------------------------------------------------------------
+# Numbers
+# --------------------------------------------------------------------------------------------
+
+
+def _too_big(values: FloatArray) -> bool:
+    return not bool(np.all(np.isfinite(values))) or float(np.max(np.abs(values))) > SCALE_LIMIT
+
+
+def _variance_out_of_scale(variances: FloatArray) -> bool:
+    """Variances (a covariance's diagonal) beyond :data:`SCALE_LIMIT` or below its inverse
+    (whose inverses, which the filter forms, would overflow)."""
+    v = np.abs(variances)
+    return _too_big(v) or float(np.min(v)) < 1.0 / SCALE_LIMIT
+
+
+def _refuse_scale(where: str, what: str, fix: str) -> ConfigError:
+    return ConfigError(
+        f"{where}: {what} is outside the computable range (magnitudes up to"
+        f" {SCALE_LIMIT:.0e}, variances at least {1 / SCALE_LIMIT:.0e}); {fix}"
+    )
+
+
+def _target_matrices(tau: float, q: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``A, G, Q`` of the constant-velocity target in numpy float64 (overflow gives inf
+    instead of Python's ``OverflowError``); the same formulas as
+    :func:`~infoacq.models.target.constant_velocity_matrices`, which the model then checks."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        t = np.float64(tau)
+        eye, zero = np.eye(2), np.zeros((2, 2))
+        A = np.block([[eye, t * eye], [zero, eye]])
+        G = np.vstack([t**2 / 2 * eye, t * eye])
+        Q = np.float64(q) * np.block([[t**3 / 3 * eye, t**2 / 2 * eye], [t**2 / 2 * eye, t * eye]])
+    return A, G, Q
+
+
+def _cholesky_ok(matrix: FloatArray) -> bool:
+    try:
+        np.linalg.cholesky(matrix)
+    except np.linalg.LinAlgError:
+        return False
+    return bool(np.all(np.isfinite(matrix)))
+
+
+def _power_apply(M: FloatArray, v: FloatArray, times: int) -> FloatArray:
+    """``M^times v`` by repeated squaring (``O(log times)`` products; overflow gives inf)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = v.copy()
+        base = M.copy()
+        while times:
+            if times & 1:
+                out = base @ out
+            times >>= 1
+            if times:
+                base = base @ base
+    return out
+
+
+def _max_input(scenario: Scenario) -> float:
+    """The largest magnitude of an unknown input ``d_k`` the schedule can produce."""
+    inputs = scenario.inputs
+    if inputs.accelerations:
+        return float(np.max(np.abs(np.array(inputs.accelerations))))
+    if inputs.random is not None and inputs.steps:
+        return float(inputs.random.magnitude[1])
+    return 0.0
+
+
+def _state_bound(A: FloatArray, G: FloatArray, y0: FloatArray, d: float, T: int) -> FloatArray:
+    """An entrywise bound on the noise-free target state over ``T`` steps:
+    ``b_{k+1} = |A| b_k + |G| d 1`` (every step pushed by the largest input), ``b_0 = |y0|``."""
+    n = len(y0)
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = np.abs(A)
+    M[:n, n] = np.abs(G) @ np.full(G.shape[1], d)
+    M[n, n] = 1.0
+    return _power_apply(M, np.append(np.abs(y0), 1.0), T)[:n]
+
+
+def _covariance_bound(A: FloatArray, P0: FloatArray, M: FloatArray, T: int) -> FloatArray:
+    """The open-loop covariance ``P_T = A^T P0 A^Tᵀ + Σ_{k<T} A^k M A^kᵀ`` (no
+    measurement reduces it), through ``vec(P_{k+1}) = (A ⊗ A) vec(P_k) + vec(M)``."""
+    n = A.shape[0]
+    K = np.zeros((n * n + 1, n * n + 1))
+    K[: n * n, : n * n] = np.kron(A, A)
+    K[: n * n, n * n] = M.ravel()
+    K[n * n, n * n] = 1.0
+    return _power_apply(K, np.append(P0.ravel(), 1.0), T)[: n * n].reshape(n, n)
+
+
+def check_numbers(scenario: Scenario) -> None:
+    """Refuse numbers the models or the filter would overflow on.
+
+    Checks, in this order, each naming the key to change: the target's ``A, G, Q``
+    (``target.tau``, ``target.q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a
+    Cholesky factor); ``y0``, ``Σ₀`` and the inputs; the sensor's variances (``R = r I``:
+    ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the
+    target's noise-free state over ``study.steps`` steps and the open-loop covariance
+    ``P_T`` (prior, process noise and an out-of-range reading's variance every step), a
+    rough envelope of the covariances the filter computes (the headroom of
+    :data:`SCALE_LIMIT` covers the roughness).
+
+    Raises:
+        ConfigError: naming the key and how to fix it.
+    """
+    t = scenario.target
+    A, G, Q = _target_matrices(t.tau, t.q)
+    for name, value in (("tau", t.tau), ("q", t.q)):
+        if not SCALE_LIMIT**-1 <= value <= SCALE_LIMIT:
+            raise ConfigError(
+                f"target.{name}: {value:g} is too {'large' if value > 1 else 'small'} to"
+                f" compute with; keep it within [{SCALE_LIMIT**-1:.0e}, {SCALE_LIMIT:.0e}]"
+                " (change the units)"
+            )
+    if _too_big(A) or _too_big(G) or _variance_out_of_scale(np.diag(Q)):
+        raise _refuse_scale(
+            "target.tau",
+            "an entry of the target's A, G or Q",
+            "bring tau and q closer to 1 (change the units)",
+        )
+    if not _cholesky_ok(Q):
+        _, _, Q1 = _target_matrices(1.0, t.q)
+        culprit = "target.q" if not _cholesky_ok(Q1) else "target.tau"
+        raise ConfigError(
+            f"{culprit}: the process-noise covariance Q (tau = {t.tau:g}, q = {t.q:g}) has no"
+            " Cholesky factor in float64; bring tau and q closer to 1 (change the units)"
+        )
+    y0 = np.array(t.y0, dtype=np.float64)
+    if _too_big(y0):
+        raise _refuse_scale("target.y0", "an entry", "change the units or the origin")
+    Sigma0 = t.sigma0_matrix()
+    if _too_big(Sigma0) or _variance_out_of_scale(np.diag(Sigma0)):
+        raise _refuse_scale(
+            "target.Sigma0", "a variance", "give a prior covariance closer to 1 (change the units)"
+        )
+    if not _cholesky_ok(Sigma0):
+        raise ConfigError(
+            "target.Sigma0: has no Cholesky factor in float64 (too small or ill-conditioned);"
+            " give a larger, better-conditioned prior covariance"
+        )
+    d = _max_input(scenario)
+    where = "inputs.accelerations" if scenario.inputs.accelerations else "inputs.random.magnitude"
+    if _too_big(np.array([d])):
+        raise _refuse_scale(where, "an acceleration", "give smaller accelerations")
+
+    s = scenario.sensor
+    with np.errstate(over="ignore", invalid="ignore"):
+        worst = np.float64(s.r0) + np.float64(s.r_slope) * np.float64(s.max_range)
+        variances = {
+            "sensor.r0": np.float64(s.r0),
+            "sensor.r_slope": worst,
+            "sensor.cloud_factor": worst * np.float64(s.cloud_factor),
+            "sensor.out_of_range_variance": np.float64(s.out_of_range_variance),
+        }
+    for where_r, value in variances.items():
+        if _variance_out_of_scale(np.array([value])):
+            raise _refuse_scale(
+                where_r, "the measurement-noise variance R", "give a variance closer to 1"
+            )
+
+    T = scenario.study.steps
+    if _too_big(_state_bound(A, G, y0, d, T)):
+        raise _refuse_scale(
+            "target.y0",
+            f"the target's state over study.steps = {T} steps",
+            "use fewer steps, smaller y0 / accelerations or a smaller time step",
+        )
+    with np.errstate(over="ignore", invalid="ignore"):
+        M = Q + np.float64(s.out_of_range_variance) * (G @ G.T)
+    if _too_big(_covariance_bound(A, Sigma0, M, T)):
+        raise _refuse_scale(
+            "target.Sigma0",
+            f"the filter's covariance over study.steps = {T} steps (prior, process noise"
+            " and out-of-range variance)",
+            "use fewer steps or smaller Sigma0, q, tau or sensor.out_of_range_variance",
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# The start rule
+# --------------------------------------------------------------------------------------------
+
+
+def _annulus_grid(centre: FloatArray, lo: float, hi: float) -> FloatArray:
+    """Points at the centres of equal-area cells of the annulus ``lo <= r <= hi``."""
+    n_r, n_a = _GRID
+    r = np.sqrt(lo**2 + (np.arange(n_r) + 0.5) / n_r * (hi**2 - lo**2))
+    a = (np.arange(n_a) + 0.5) / n_a * 2.0 * math.pi
+    rr, aa = np.meshgrid(r, a, indexing="ij")
+    points: FloatArray = np.stack(
+        [centre[0] + rr * np.cos(aa), centre[1] + rr * np.sin(aa)], axis=-1
+    )
+    return points
+
+
+def free_start_fraction(scenario: Scenario) -> float:
+    """The fraction (by area) of the start annulus outside every cloud, on a fixed
+    equal-area grid of 256 × 512 points (1.0 when the start is not a random start that
+    avoids clouds)."""
+    start = scenario.robot.start
+    if not isinstance(start, StartAround) or not start.outside_clouds or not scenario.clouds:
+        return 1.0
+    centre = np.array(scenario.target.y0[:2], dtype=np.float64)
+    grid = _annulus_grid(centre, start.min_distance, start.max_distance)
+    inside = scenario.regions.contains(grid)
+    return float(1.0 - np.mean(inside))
+
+
+def check_start(scenario: Scenario) -> None:
+    """Refuse a random start whose annulus is (almost) covered by clouds.
+
+    The decision uses :func:`free_start_fraction`: below :data:`MIN_FREE_FRACTION` the
+    sampler could fail in some run, so the scenario is refused before anything runs.
+
+    Raises:
+        ConfigError: naming ``robot.start`` and how to fix it.
+    """
+    free = free_start_fraction(scenario)
+    if free < MIN_FREE_FRACTION:
+        start = scenario.robot.start
+        assert isinstance(start, StartAround)
+        raise ConfigError(
+            f"robot.start: only {free:.2%} of the annulus {start.min_distance:g}..."
+            f"{start.max_distance:g} m around the target is outside the clouds (at least"
+            f" {MIN_FREE_FRACTION:.1%} is needed); widen the annulus, move the clouds or set"
+            " outside_clouds = false"
+        )
