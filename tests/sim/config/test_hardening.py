@@ -46,8 +46,9 @@ from infoacq.sim.config.feasibility import (
 )
 from infoacq.sim.config.schema import entries
 from infoacq.sim.montecarlo import simulate_run
+from tests.helpers import REPO_ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO_ROOT
 SMALL_TOML = ROOT / "src" / "infoacq" / "scenarios" / "small.toml"
 MINIMAL: dict[str, Any] = {"target": {"y0": [0.0, 0.0, 1.0, 0.0]}}
 
