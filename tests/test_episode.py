@@ -3,13 +3,20 @@ that the filter and the planner only ever see the filter's own belief."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-import infoacq.sim.episode as episode_mod
+import infoacq.sim.world as world_mod
+from infoacq.cli import main as cli_main
 from infoacq.errors import ConfigError
+from infoacq.estimation.filters import KalmanFilter, UnknownInputFilter
+from infoacq.models import RangeSensor
 from infoacq.planning import plan as real_plan
 from infoacq.sim.episode import (
     ARRAY_FIELDS,
@@ -19,6 +26,7 @@ from infoacq.sim.episode import (
     run_streams,
 )
 from infoacq.sim.scenario import Scenario, builtin_scenario, with_overrides
+from infoacq.sim.world import build_world, initial_problem
 
 STEPS = 8
 
@@ -49,14 +57,47 @@ def _stationary_planner(problem: Any, method: str, **options: Any) -> Any:
     return _Plan()
 
 
+def _spy_on_update(
+    monkeypatch: pytest.MonkeyPatch, cls: type[Any], calls: list[dict[str, Any]]
+) -> None:
+    """Record the arguments of every ``cls.update`` call (the episode's filter step)."""
+    real = cls.update
+
+    def spy(self: Any, y: Any, S: Any, z: Any, C: Any, R: Any, k: int) -> Any:
+        calls.append(
+            {
+                "y_hat": np.array(y),
+                "Sigma": np.array(S),
+                "z": np.array(z),
+                "C": np.array(C),
+                "R": np.array(R),
+                "k": k,
+            }
+        )
+        return real(self, y, S, z, C, R, k)
+
+    monkeypatch.setattr(cls, "update", spy)
+
+
 def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
     T, n_x, n_y, n_d, n_z = STEPS, 4, 4, 2, 4
     expected = {
-        "robot": (T + 1, n_x), "target": (T + 1, n_y), "estimate": (T + 1, n_y),
-        "input_true": (T, n_d), "input_estimate": (T, n_d), "Sigma": (T + 1, n_y, n_y),
-        "Sigma_input": (T, n_d, n_d), "logdet": (T + 1,), "planned_cost": (T,), "lower_bound": (T,),
-        "plan_seconds": (T,), "nodes_expanded": (T,), "in_range": (T,), "controls": (T,),
-        "control_values": (T, 2), "measurements": (T, n_z),
+        "robot": (T + 1, n_x),
+        "target": (T + 1, n_y),
+        "estimate": (T + 1, n_y),
+        "input_true": (T, n_d),
+        "input_estimate": (T, n_d),
+        "Sigma": (T + 1, n_y, n_y),
+        "Sigma_input": (T, n_d, n_d),
+        "logdet": (T + 1,),
+        "planned_cost": (T,),
+        "lower_bound": (T,),
+        "plan_seconds": (T,),
+        "nodes_expanded": (T,),
+        "in_range": (T,),
+        "controls": (T,),
+        "control_values": (T, 2),
+        "measurements": (T, n_z),
     }
     assert set(expected) == set(ARRAY_FIELDS)
     for name, e in episodes.items():
@@ -130,7 +171,7 @@ def test_all_policies_see_the_same_world(
         np.testing.assert_array_equal(e.estimate[0], world.estimate0)
         # Recover the standard normals from each policy's own measurements: z = C y + √r e.
         r = sensor.variance(e.robot[1:], e.target[1:])
-        e_rec = (e.measurements - e.target[1:] @ sensor.C.T) / np.sqrt(r)[:, None]
+        e_rec = (e.measurements - e.target[1:] @ sensor.observation.T) / np.sqrt(r)[:, None]
         np.testing.assert_allclose(e_rec, world.noise, rtol=1e-9, atol=1e-9)
 
 
@@ -156,18 +197,8 @@ def test_filter_uses_R_at_its_own_prediction(
 ) -> None:
     """Spy on the filter steps: R must be R(x_{k+1}, A ŷ_k), never R at the truth."""
     calls: list[dict[str, Any]] = []
-    real_uif, real_kf = episode_mod.uif_step, episode_mod.kalman_step
-
-    def spy_uif(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> Any:
-        calls.append({"y_hat": np.array(y_hat), "Sigma": np.array(Sigma), "R": np.array(R)})
-        return real_uif(y_hat, Sigma, z, A, G, C, Q, R)
-
-    def spy_kf(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) -> Any:
-        calls.append({"y_hat": np.array(y_hat), "Sigma": np.array(Sigma), "R": np.array(R)})
-        return real_kf(y_hat, Sigma, z, A, C, Q, R)
-
-    monkeypatch.setattr(episode_mod, "uif_step", spy_uif)
-    monkeypatch.setattr(episode_mod, "kalman_step", spy_kf)
+    for cls in (UnknownInputFilter, KalmanFilter):
+        _spy_on_update(monkeypatch, cls, calls)
     sensor, A = small.sensor_model(), small.target_model().A
     for policy in ("rvi", "rvi-kalman"):
         calls.clear()
@@ -227,15 +258,10 @@ def test_missed_detections_are_reported_to_the_filter(
     scen = with_overrides(
         small, **{"sensor.max_range": 6.0, "robot.start": [[-3.0, 0.0]], "target.estimate": "truth"}
     )
-    recorded: list[np.ndarray] = []
-    real_uif = episode_mod.uif_step
-
-    def spy(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> Any:
-        recorded.append(np.array(R))
-        return real_uif(y_hat, Sigma, z, A, G, C, Q, R)
-
-    monkeypatch.setattr(episode_mod, "uif_step", spy)
+    calls: list[dict[str, Any]] = []
+    _spy_on_update(monkeypatch, UnknownInputFilter, calls)
     e = run_episode(scen, "rvi", 0, planner=_stationary_planner)
+    recorded = [c["R"] for c in calls]
     assert e.in_range.any() and not e.in_range.all()
     sensor, A = scen.sensor_model(), scen.target_model().A
     big = scen.sensor.out_of_range_variance
@@ -251,13 +277,12 @@ def test_missed_detections_are_reported_to_the_filter(
             np.testing.assert_allclose(R, sensor.noise_covariance(e.robot[k + 1], pred))
             assert R[0, 0] < big
     # Without reports the filter uses R at its raw prediction.
-    recorded.clear()
+    calls.clear()
     blind = with_overrides(scen, **{"sensor.report_out_of_range": False})
     f = run_episode(blind, "rvi", 0, planner=_stationary_planner)
-    for k, R in enumerate(recorded):
-        np.testing.assert_array_equal(
-            R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k])
-        )
+    assert len(calls) == STEPS
+    for k, R in enumerate(c["R"] for c in calls):
+        np.testing.assert_array_equal(R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k]))
 
 
 @pytest.mark.parametrize("policy", ["rvi", "rvi-kalman"])
@@ -298,8 +323,9 @@ def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:
     dependent within a run) the mean of χ²(4) has std ≤ sqrt(8 / 150) = 0.23 even if the
     8 steps of a run were fully dependent; |mean − 4| < 1 is a > 4σ bound."""
     scen = with_overrides(
-        small, clouds=[], **{"sensor.r_slope": 0.0, "inputs.steps": [],
-                             "inputs.accelerations": None},
+        small,
+        clouds=[],
+        **{"sensor.r_slope": 0.0, "inputs.steps": [], "inputs.accelerations": None},
     )
     for policy in ("rvi", "rvi-kalman"):
         nees = []
@@ -338,3 +364,151 @@ def test_fixed_target_trajectory_across_runs(small: Scenario) -> None:
     a, b = episode_world(fixed, 0), episode_world(fixed, 1)
     np.testing.assert_array_equal(a.target, b.target)
     assert not np.array_equal(a.noise, b.noise) and not np.array_equal(a.start, b.start)
+
+
+# --------------------------------------------------------------------------- the world
+
+
+def _same_record(a: EpisodeResult, b: EpisodeResult) -> None:
+    for key, value in a.to_arrays().items():
+        if key != "plan_seconds":
+            np.testing.assert_array_equal(value, b.to_arrays()[key], err_msg=key)
+
+
+def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
+    small: Scenario, episodes: dict[str, EpisodeResult], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    world = build_world(small)
+    assert set(world.setups) == set(small.policy_names)
+    for name, setup in world.setups.items():  # every template shares the world's models
+        assert setup.template.robot is world.robot and setup.template.sensor is world.sensor
+        assert setup.template.target is world.target
+        assert setup.filter.name == small.policy(name).filter
+    built: list[str] = []
+    for builder in ("target_model", "robot_model", "sensor_model", "problem_at"):
+        real = getattr(Scenario, builder)
+
+        def counting(
+            self: Scenario, *a: Any, _real: Any = real, _n: str = builder, **k: Any
+        ) -> Any:
+            built.append(_n)
+            return _real(self, *a, **k)
+
+        monkeypatch.setattr(Scenario, builder, counting)
+    for policy, expected in episodes.items():
+        _same_record(run_episode(small, policy, 1, world=world), expected)
+    assert built == []
+    run_episode(small, "rvi", 1)  # without a world, the episode builds its own, once
+    assert sorted(built) == ["robot_model", "sensor_model", "target_model"]
+
+
+def test_a_world_must_match_the_scenario_and_hold_the_policy(small: Scenario) -> None:
+    only_rvi = build_world(small, ["rvi"])
+    with pytest.raises(ConfigError, match="built without policy 'greedy'"):
+        run_episode(small, "greedy", 0, world=only_rvi)
+    with pytest.raises(ConfigError, match="no policy named 'astar'"):
+        only_rvi.setup("astar")
+    with pytest.raises(ConfigError, match="another scenario"):
+        run_episode(with_overrides(small, seed=5), "rvi", 0, world=only_rvi)
+
+
+def test_initial_problem_is_step_0_of_the_episode_and_never_simulates(
+    small: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen: list[Any] = []
+
+    def spy(problem: Any, method: str, **options: Any) -> Any:
+        seen.append(problem)
+        return _stationary_planner(problem, method)
+
+    run_episode(small, "rvi", 3, planner=spy)
+    draw = episode_world(small, 3)
+
+    def no_simulation(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("initial_problem simulated the target")
+
+    monkeypatch.setattr(world_mod, "simulate_target", no_simulation)
+    long = with_overrides(small, steps=10**6)
+    problem = initial_problem(long, "rvi", 3)
+    for attr in ("x0", "y0", "Sigma0"):
+        np.testing.assert_array_equal(getattr(problem, attr), getattr(seen[0], attr))
+    np.testing.assert_array_equal(problem.x0, draw.start)
+    np.testing.assert_array_equal(problem.y0, draw.estimate0)
+    assert problem.horizon == seen[0].horizon and problem.filter == "uif" and problem.k0 == 0
+
+
+def test_the_plan_command_never_simulates_the_episode(
+    small: Scenario,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = tmp_path / "long.toml"
+    with_overrides(small, steps=10**6).to_toml(path)
+
+    def no_simulation(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("infoacq plan simulated the target")
+
+    monkeypatch.setattr(world_mod, "simulate_target", no_simulation)
+    assert cli_main(["plan", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    expected = real_plan(
+        initial_problem(small, "rvi", 0), "rvi", **small.policy("rvi").plan_options()
+    )
+    assert data["controls"] == [int(u) for u in expected.controls]
+
+
+@dataclass(frozen=True, eq=False)
+class ShiftedSensor:
+    """The range sensor with an affine measurement ``h(x, y) = C y + b`` (Jacobian ``C``):
+    the episode must measure with ``h`` and hand the filter the linearised measurement."""
+
+    base: RangeSensor
+    b: np.ndarray
+
+    @property
+    def n_z(self) -> int:
+        return self.base.n_z
+
+    def observation_matrix(self, x: Any, y: Any) -> Any:
+        return self.base.observation_matrix(x, y)
+
+    def noise_covariance(self, x: Any, y: Any) -> Any:
+        return self.base.noise_covariance(x, y)
+
+    def measurement(self, x: Any, y: Any) -> Any:
+        return self.base.measurement(x, y) + self.b
+
+    def linearized_measurement(self, x: Any, y_ref: Any, z: Any) -> Any:
+        C = self.observation_matrix(x, y_ref)
+        return np.asarray(z) - self.measurement(x, y_ref) + C @ np.asarray(y_ref)
+
+    def detects(self, x: Any, y: Any) -> Any:
+        return self.base.detects(x, y)
+
+    def miss_covariance(self, x: Any) -> Any:
+        return self.base.miss_covariance(x)
+
+    def detected_state(self, x: Any, y: Any) -> Any:
+        return self.base.detected_state(x, y)
+
+
+@pytest.mark.parametrize("policy", ["rvi", "rvi-kalman"])
+def test_the_episode_uses_only_the_sensor_protocol(small: Scenario, policy: str) -> None:
+    """A sensor whose measurement is offset by ``b``: the readings move by ``b``, the filter
+    (fed the linearised measurement) gives the same estimates, and nothing else changes."""
+    scen = with_overrides(
+        small, **{"sensor.max_range": 6.0, "robot.start": [[-3.0, 0.0]], "target.estimate": "truth"}
+    )
+    world = build_world(scen)
+    b = np.array([5.0, -3.0, 1.0, 2.0])
+    shifted = dataclasses.replace(world, sensor=ShiftedSensor(world.sensor, b))
+    base = run_episode(scen, policy, 0, planner=_stationary_planner, world=world)
+    moved = run_episode(scen, policy, 0, planner=_stationary_planner, world=shifted)
+    assert base.in_range.any() and not base.in_range.all()  # detections and misses
+    np.testing.assert_allclose(moved.measurements, base.measurements + b, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(moved.estimate, base.estimate, rtol=0, atol=1e-9)
+    # R is evaluated at the estimate, so Σ follows it to round-off.
+    np.testing.assert_allclose(moved.Sigma, base.Sigma, rtol=1e-12, atol=1e-14)
+    for key in ("robot", "target", "in_range", "controls"):
+        np.testing.assert_array_equal(getattr(moved, key), getattr(base, key), err_msg=key)

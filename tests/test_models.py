@@ -31,6 +31,7 @@ from infoacq.models import (
     constant_velocity_target,
     simulate_target,
 )
+from infoacq.models.sensor import LinearSensor, common_observation_matrix
 
 # --------------------------------------------------------------------------- targets
 
@@ -261,7 +262,7 @@ def test_range_sensor_variance_formula(rng: np.random.Generator) -> None:
     y = rng.uniform(-20, 20, (1, 30, 4))
     var = sensor.variance(x, y)
     cov = sensor.noise_covariance(x, y)
-    rng_ok = sensor.in_range(x, y)
+    rng_ok = sensor.detects(x, y)
     assert var.shape == rng_ok.shape == (40, 30) and cov.shape == (40, 30, 4, 4)
     seen = set()
     for i, j in itertools.product(range(40), range(30)):
@@ -281,18 +282,100 @@ def test_range_sensor_boundary_and_indices() -> None:
     at_range = np.array([12.0, 16.0, 0.0, 0.0])  # exactly 20 m: still in range
     beyond = np.array([12.0, 16.0 + 1e-9, 0.0, 0.0])
     assert sensor.variance(robot, at_range) == pytest.approx(0.1 + 0.05 * 20.0)
-    assert sensor.in_range(robot, at_range)
-    assert sensor.variance(robot, beyond) == 1e8 and not sensor.in_range(robot, beyond)
+    assert sensor.detects(robot, at_range)
+    assert sensor.variance(robot, beyond) == 1e8 and not sensor.detects(robot, beyond)
     # Custom index maps: a 6-state target with positions at 3, 4 and a 2-row observation.
     custom = RangeSensor(
         r_slope=1.0, observation=np.eye(6)[[3, 4]], robot_position=(1, 2), target_position=(3, 4)
     )
-    assert custom.n_z == 2 and custom.C.shape == (2, 6)
+    assert custom.n_z == 2 and custom.observation_matrix(x0 := np.zeros(4), np.zeros(6)).shape == (
+        2,
+        6,
+    )
     x = np.array([9.0, 3.0, 4.0, 9.0])
     y = np.array([7.0, 7.0, 7.0, 0.0, 0.0, 7.0])
     assert custom.variance(x, y) == pytest.approx(0.1 + 5.0)
     np.testing.assert_allclose(custom.noise_covariance(x, y), 5.1 * np.eye(2))
-    assert not custom.C.flags.writeable
+    assert not custom.observation_matrix(x0, y).flags.writeable
+    np.testing.assert_array_equal(custom.measurement(x, y), y[[3, 4]])
+
+
+def test_range_sensor_measurement_and_observation_matrix(rng: np.random.Generator) -> None:
+    """``h(x, y) = C y`` batched over broadcast axes, ``C`` constant; a linear sensor's
+    linearised measurement is the measurement itself."""
+    C = rng.standard_normal((3, 4))
+    sensor = RangeSensor(observation=C)
+    x = rng.uniform(-20, 20, (5, 1, 4))
+    y = rng.uniform(-20, 20, (1, 6, 4))
+    h = sensor.measurement(x, y)
+    assert h.shape == (1, 6, 3)  # h does not depend on the robot: it broadcasts
+    for j in range(6):
+        np.testing.assert_allclose(h[0, j], C @ y[0, j], rtol=1e-14, atol=1e-12)
+    np.testing.assert_array_equal(
+        np.broadcast_to(sensor.observation_matrix(x, y), (5, 6, 3, 4))[2, 3], C
+    )
+    z = rng.standard_normal(3)
+    np.testing.assert_array_equal(sensor.linearized_measurement(x[0, 0], y[0, 0], z), z)
+
+
+def test_range_sensor_miss_covariance_and_detected_state(rng: np.random.Generator) -> None:
+    """On a miss R is ``out_of_range_variance · I``; after a detection R is evaluated at the
+    prediction pulled radially onto the range disc (unchanged when it is inside)."""
+    sensor = RangeSensor(max_range=10.0, out_of_range_variance=1e5)
+    x = rng.uniform(-5, 5, (50, 4))
+    y = rng.uniform(-30, 30, (50, 4))
+    np.testing.assert_array_equal(
+        sensor.miss_covariance(x), np.broadcast_to(1e5 * np.eye(4), (50, 4, 4))
+    )
+    np.testing.assert_array_equal(sensor.miss_covariance(x[0]), 1e5 * np.eye(4))
+    seen = sensor.detected_state(x, y)
+    assert seen.shape == (50, 4) and sensor.detects(x, seen).all()
+    inside = sensor.detects(x, y)
+    assert inside.any() and not inside.all()
+    for i in range(50):
+        one = sensor.detected_state(x[i], y[i])  # the single-state path agrees
+        np.testing.assert_allclose(one, seen[i], rtol=1e-14, atol=1e-12)
+        np.testing.assert_array_equal(one[2:], y[i, 2:])  # velocities untouched
+        offset = y[i, :2] - x[i, :2]
+        dist = float(np.hypot(*offset))
+        if dist <= 10.0:
+            np.testing.assert_array_equal(one, y[i])
+        else:  # on the ray from the robot through the prediction, just inside the disc
+            expected = x[i, :2] + offset / dist * 10.0 * (1 - 1e-9)
+            np.testing.assert_allclose(one[:2], expected, rtol=1e-13, atol=1e-12)
+
+
+def test_common_observation_matrix_refuses_a_varying_C() -> None:
+    sensor = RangeSensor()
+    x, y = np.zeros((3, 4)), np.ones((3, 4))
+    np.testing.assert_array_equal(common_observation_matrix(sensor, x, y), np.eye(4))
+
+    class Fading(RangeSensor):
+        def observation_matrix(self, x: object, y: object) -> np.ndarray:
+            c = 1.0 / (1.0 + np.abs(np.asarray(x, dtype=np.float64)[..., 0]))
+            return c[..., None, None] * np.eye(4)
+
+    fading = Fading()
+    np.testing.assert_array_equal(common_observation_matrix(fading, x, y), np.eye(4))
+    x[1, 0] = 2.0
+    with pytest.raises(ModelError, match="state-independent observation matrix"):
+        common_observation_matrix(fading, x, y)
+
+
+def test_linear_sensor_base_always_detects() -> None:
+    class Plain(LinearSensor):
+        observation = np.eye(2, 4)
+
+        def noise_covariance(self, x: object, y: object) -> np.ndarray:
+            return np.eye(2)
+
+    s = Plain()
+    assert isinstance(s, SensorModel) and s.n_z == 2
+    x, y = np.zeros((3, 1, 4)), np.ones((1, 5, 4))
+    assert s.detects(x, y).shape == (3, 5) and s.detects(x, y).all()
+    np.testing.assert_array_equal(s.detected_state(x[0, 0], y[0, 0]), y[0, 0])
+    with pytest.raises(ModelError, match="always detects"):
+        s.miss_covariance(x)
 
 
 # --------------------------------------------------------------------------- world

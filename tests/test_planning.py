@@ -71,7 +71,7 @@ def replay(problem: PlanningProblem, controls: np.ndarray) -> dict[str, Any]:
         x = problem.robot.step(x)[u]
         y = A @ y
         R = problem.sensor.noise_covariance(x, y)
-        S, D = cmap(S, problem.sensor.C, R, problem.k0 + k)
+        S, D = cmap(S, problem.sensor.observation_matrix(x, y), R, problem.k0 + k)
         xs.append(x)
         Ss.append(S)
         Ds.append(D)
@@ -261,7 +261,7 @@ def test_expand_is_one_batched_call_over_representative_controls() -> None:
         x = p.robot.step(par.states[0])[layer2.control[i]]
         np.testing.assert_array_equal(layer2.states[i], x)
         R = p.sensor.noise_covariance(x, p.target_means[2])
-        S, D = cmap(par.Sigma[0], p.sensor.C, R, 1)
+        S, D = cmap(par.Sigma[0], p.sensor.observation_matrix(x, p.target_means[2]), R, 1)
         np.testing.assert_allclose(layer2.Sigma[i], S, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(layer2.Sigma_input[i], D, rtol=1e-12, atol=1e-14)
     best = best_successor(p, layer, 2)
@@ -384,7 +384,8 @@ def test_receding_horizon_controller_replans_from_each_state() -> None:
         np.testing.assert_array_equal(pl.controls, direct.controls)
         x = template.robot.step(x)[u]
         y = A @ y
-        S, _ = cmap(S, template.sensor.C, template.sensor.noise_covariance(x, y), k)
+        C = template.sensor.observation_matrix(x, y)
+        S, _ = cmap(S, C, template.sensor.noise_covariance(x, y), k)
         np.testing.assert_allclose(pl.covariances[1], S, rtol=1e-12, atol=1e-14)
 
     built: list[int] = []

@@ -23,6 +23,7 @@ from infoacq.models import (
     SpeedHeadingRobot,
     constant_velocity_target,
 )
+from infoacq.models.sensor import LinearSensor
 from infoacq.planning import (
     PlanningProblem,
     PruneEvent,
@@ -37,7 +38,7 @@ from infoacq.planning.problem import CostName
 # --------------------------------------------------------------------------- problems
 
 
-class BearingSensor:
+class BearingSensor(LinearSensor):
     """Anisotropic sensor (test double): range noise ``r_par``, cross-range noise ``r_perp``,
     both growing with distance, rotated with the bearing from robot to target (positions
     and velocities alike). Its covariances are not ordered by a scalar, so pruning needs more
@@ -45,14 +46,7 @@ class BearingSensor:
 
     def __init__(self, r_par: float, r_perp: float, slope: float) -> None:
         self.r_par, self.r_perp, self.slope = r_par, r_perp, slope
-
-    @property
-    def n_z(self) -> int:
-        return 4
-
-    @property
-    def C(self) -> np.ndarray:
-        return np.eye(4)
+        self.observation = np.eye(4)
 
     def noise_covariance(self, x: Any, y: Any) -> np.ndarray:
         d = np.asarray(y)[..., :2] - np.asarray(x)[..., :2]

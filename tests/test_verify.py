@@ -211,7 +211,7 @@ def test_input_optimal_leaf_equals_brute_force_over_control_sequences() -> None:
         p = _problem(x0=np.r_[rng.uniform(-10, 10, 2), 0, 0], horizon=3)
         reps = p.representative_controls
         best = (math.inf, None)
-        C = p.sensor.C
+        C = p.sensor.observation_matrix(p.x0, p.y0)  # constant for the range sensor
         for seq in itertools.product(reps, repeat=p.horizon):
             x, S, Sd = p.x0, p.Sigma0, None
             for k, u in enumerate(seq, start=1):
@@ -249,7 +249,7 @@ def test_lemma_checks_pass_for_the_filter_maps_and_fail_for_an_order_reversing_m
         inv = np.linalg.inv(S)
         return inv, inv[..., :2, :2]
 
-    fake = SimpleNamespace(covariance_map=inverse_map, sensor=p.sensor, k0=0)
+    fake = SimpleNamespace(covariance_map=inverse_map, sensor=p.sensor, k0=0, x0=p.x0, y0=p.y0)
     worst = map_property_violations(fake, Sigmas, Rs, ks, rng, 100)  # type: ignore[arg-type]
     assert worst["rho monotone"] < -0.01 and worst["rho concave"] < -0.01
 

@@ -332,13 +332,12 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
 @command("plan", "plan at step 0 of a scenario and print the plan", _configure_plan)
 def _plan(args: argparse.Namespace) -> int:
     from .planning import plan, plan_to_dict
-    from .sim.episode import episode_world
+    from .sim.world import initial_problem
 
     scenario = _load_scenario(args.config)
     policy = _plan_policy(scenario, args)
-    world = episode_world(scenario, args.run)
-    x0 = world.start
-    problem = scenario.problem_at(x0, world.estimate0, world.Sigma0, k=0, policy=policy)
+    problem = initial_problem(scenario, policy, args.run)
+    x0 = problem.x0
     result = plan(problem, method=policy.method, **policy.plan_options())
     data = plan_to_dict(result)
     if args.json:

@@ -1,8 +1,18 @@
-"""Sensor models: ``z = C(x) y + v``, ``v ~ N(0, R(x))`` (paper eq. ``sensor_mea``).
+"""Sensor models: ``z = h(x, y) + v``, ``v ~ N(0, R(x, y))`` (paper eq. ``sensor_mea``).
 
-A sensor model gives the observation matrix ``C`` and noise covariance ``R`` for a batch of
-robot states and target positions at once. ``R`` may depend on where the target is; planners
-evaluate it at the predicted target mean, filters at their own estimate.
+A sensor model (:class:`SensorModel`) gives, batched over leading axes (robot states
+``(..., n_x)`` and target states ``(..., n_y)`` broadcast against each other):
+
+* the noise-free measurement ``h(x, y)`` and its Jacobian ``C(x, ŷ) = ∂h/∂y`` (the
+  observation matrix; constant for the paper's linear sensor ``h = C y``),
+* the noise covariance ``R(x, ŷ)``,
+* whether the target is detected, what a filter uses on a reported miss, and where a filter
+  evaluates ``R`` after a detection.
+
+Planners evaluate ``C`` and ``R`` at the predicted target mean; filters at their own
+prediction. The closed loop (:mod:`infoacq.sim.episode`) uses only these methods, so a new
+sensor is one class implementing them (``docs/extending.md``); :class:`LinearSensor` gives
+the methods of a linear, always-detecting sensor to build on.
 """
 
 from __future__ import annotations
@@ -11,30 +21,145 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._validate import ArrayValueEquality, FloatArray, as_matrix, check_positive
 from ..errors import ModelError
 from .world import Regions
 
+BoolArray = NDArray[np.bool_]
+
 
 @runtime_checkable
 class SensorModel(Protocol):
-    """What filters and planners need of a sensor."""
+    """What filters, planners and the closed loop need of a sensor.
+
+    Every method is batched: robot states ``x: (..., n_x)`` and target states
+    ``y: (..., n_y)`` broadcast against each other to the leading axes ``(...)``. A result
+    that does not depend on the states may be returned unbroadcast (e.g. a constant ``C`` as
+    ``(n_z, n_y)``); callers broadcast it.
+    """
 
     @property
     def n_z(self) -> int:
         """Measurement dimension."""
         ...
 
-    @property
-    def C(self) -> FloatArray:
-        """``(n_z, n_y)`` observation matrix (state-independent in this protocol)."""
+    def observation_matrix(self, x: Any, y: Any) -> FloatArray:
+        """``C(x, ŷ)``: ``(..., n_z, n_y)``, the Jacobian ``∂h/∂y`` at ``ŷ`` (constant for a
+        linear sensor)."""
         ...
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
-        """``R(x, y)``: robot states ``(..., n_x)``, target states ``(..., n_y)`` broadcast to
-        ``(..., n_z, n_z)``."""
+        """``R(x, ŷ)``: ``(..., n_z, n_z)``, symmetric positive definite."""
         ...
+
+    def measurement(self, x: Any, y: Any) -> FloatArray:
+        """The noise-free measurement ``h(x, y)``: ``(..., n_z)``."""
+        ...
+
+    def linearized_measurement(self, x: Any, y_ref: Any, z: Any) -> FloatArray:
+        """The measurement a linear filter processes with ``C(x, y_ref)`` in place of ``z``.
+
+        ``z − h(x, y_ref) + C(x, y_ref) y_ref`` (first-order expansion of ``h`` at
+        ``y_ref``); a linear sensor returns ``z`` itself.
+        """
+        ...
+
+    def detects(self, x: Any, y: Any) -> BoolArray:
+        """``(...)`` booleans: whether a target at ``y`` is detected from ``x``."""
+        ...
+
+    def miss_covariance(self, x: Any) -> FloatArray:
+        """``(..., n_z, n_z)``: the ``R`` a filter uses when the sensor reports a miss (the
+        "effectively infinite" noise of a measurement that carries no information)."""
+        ...
+
+    def detected_state(self, x: Any, y: Any) -> FloatArray:
+        """``(..., n_y)``: the target state nearest to ``y`` that is detected from ``x``.
+
+        ``y`` itself where ``detects(x, y)``. After a detection a filter evaluates ``R`` here
+        rather than at its prediction ``y``: the detection says the target is detectable, so
+        a prediction that would not be detected is moved to where it would be.
+        """
+        ...
+
+
+def common_observation_matrix(sensor: SensorModel, x: Any, y: Any) -> FloatArray:
+    """The one ``(n_z, n_y)`` observation matrix ``C`` shared by the given states.
+
+    For analyses that assume a state-independent ``C`` (the paper's bounds).
+
+    Raises:
+        ModelError: if ``C(x, y)`` differs between the given states.
+    """
+    C = np.asarray(sensor.observation_matrix(x, y), dtype=np.float64)
+    if C.ndim == 2:
+        return C
+    flat = C.reshape(-1, *C.shape[-2:])
+    if not np.all(flat == flat[:1]):
+        raise ModelError(
+            "this analysis assumes a state-independent observation matrix C, but the sensor's"
+            " C(x, y) varies with the state; use a sensor with a constant C"
+        )
+    return np.array(flat[0])
+
+
+def _batch_shape(x: FloatArray, y: FloatArray) -> tuple[int, ...]:
+    return tuple(np.broadcast_shapes(x.shape[:-1], y.shape[:-1]))
+
+
+class LinearSensor:
+    """A linear sensor ``h(x, y) = C y`` with a constant ``C`` that always detects.
+
+    A base for sensor classes: a subclass provides :attr:`observation` (``C``, an
+    ``(n_z, n_y)`` array) and :meth:`noise_covariance`, and overrides the detection methods
+    if the sensor can miss the target.
+    """
+
+    observation: FloatArray
+
+    @property
+    def n_z(self) -> int:
+        """Measurement dimension (rows of ``C``)."""
+        return int(self.observation.shape[0])
+
+    @property
+    def C(self) -> FloatArray:
+        """The constant ``(n_z, n_y)`` observation matrix (not part of :class:`SensorModel`;
+        generic code calls :meth:`observation_matrix`)."""
+        return self.observation
+
+    def observation_matrix(self, x: Any, y: Any) -> FloatArray:
+        """The constant ``C`` as ``(n_z, n_y)`` (it broadcasts over any batch)."""
+        return self.observation
+
+    def measurement(self, x: Any, y: Any) -> FloatArray:
+        """``C y``."""
+        y = np.asarray(y, dtype=np.float64)
+        if y.ndim == 1:
+            return self.observation @ y
+        return np.matmul(self.observation, y[..., None])[..., 0]
+
+    def linearized_measurement(self, x: Any, y_ref: Any, z: Any) -> FloatArray:
+        """``z`` itself (``h`` is linear, so its expansion is exact)."""
+        return np.asarray(z, dtype=np.float64)
+
+    def detects(self, x: Any, y: Any) -> BoolArray:
+        """Always true."""
+        shape = _batch_shape(np.asarray(x), np.asarray(y))
+        return np.ones(shape, dtype=bool)
+
+    def miss_covariance(self, x: Any) -> FloatArray:
+        """Never used (the sensor never misses); refuses."""
+        raise ModelError(
+            f"{type(self).__name__} always detects the target, so it has no miss covariance;"
+            " override miss_covariance for a sensor that can miss"
+        )
+
+    def detected_state(self, x: Any, y: Any) -> FloatArray:
+        """``y`` itself (every state is detected)."""
+        return np.asarray(y, dtype=np.float64)
 
 
 def _check_indices(name: str, value: Any, size: int | None) -> tuple[int, int]:
@@ -56,7 +181,7 @@ def _check_indices(name: str, value: Any, size: int | None) -> tuple[int, int]:
 
 
 @dataclass(frozen=True, eq=False)
-class RangeSensor(ArrayValueEquality):
+class RangeSensor(LinearSensor, ArrayValueEquality):
     """The paper's sensor (Section VI): ``C`` (default ``I₄``), ``R = r I``.
 
     ``r = (r0 + r_slope · ‖p_robot − p_target‖)``, multiplied by ``cloud_factor`` when the
@@ -126,14 +251,6 @@ class RangeSensor(ArrayValueEquality):
             _check_indices("sensor.target_position", self.target_position, C.shape[1]),
         )
 
-    @property
-    def n_z(self) -> int:
-        return int(self.observation.shape[0])
-
-    @property
-    def C(self) -> FloatArray:
-        return self.observation
-
     def variance(self, x: Any, y: Any) -> FloatArray:
         """The scalar variance ``r(x, y)`` over broadcast leading axes."""
         x = np.asarray(x, dtype=np.float64)
@@ -147,12 +264,45 @@ class RangeSensor(ArrayValueEquality):
         return np.where(dist > self.max_range, self.out_of_range_variance, r)
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
+        """``R = r(x, y) I``."""
         r = self.variance(x, y)
         return r[..., None, None] * np.eye(self.n_z)
 
-    def in_range(self, x: Any, y: Any) -> Any:
+    def detects(self, x: Any, y: Any) -> BoolArray:
         """Whether the target is within ``max_range`` of the robot."""
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         d = x[..., list(self.robot_position)] - y[..., list(self.target_position)]
-        return np.sqrt(np.sum(d**2, axis=-1)) <= self.max_range
+        return np.asarray(np.sqrt(np.sum(d**2, axis=-1)) <= self.max_range)
+
+    def miss_covariance(self, x: Any) -> FloatArray:
+        """``out_of_range_variance · I`` (a reading beyond range carries no information)."""
+        shape = np.asarray(x).shape[:-1]
+        return np.broadcast_to(
+            self.out_of_range_variance * np.eye(self.n_z), (*shape, self.n_z, self.n_z)
+        )
+
+    def detected_state(self, x: Any, y: Any) -> FloatArray:
+        """``y`` with its position pulled radially onto the range disc around the robot.
+
+        Positions beyond ``max_range`` are projected onto the disc, shrunk by one part in
+        10⁹ so that they count as detected; other states are returned unchanged.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        rp, tp = list(self.robot_position), list(self.target_position)
+        pr = x[..., rp]
+        offset = y[..., tp] - pr
+        dist = np.hypot(offset[..., 0], offset[..., 1])
+        if y.ndim == 1 and x.ndim == 1:  # one state: the closed loop's case
+            if dist <= self.max_range:
+                return y
+            out = y.copy()
+            out[tp] = pr + offset * (self.max_range * (1.0 - 1e-9) / dist)
+            return out
+        out = np.array(np.broadcast_to(y, (*_batch_shape(x, y), y.shape[-1])))
+        far = dist > self.max_range
+        scale = np.where(far, self.max_range * (1.0 - 1e-9) / np.where(far, dist, 1.0), 1.0)
+        moved = pr + offset * scale[..., None]
+        out[..., tp] = np.where(far[..., None], moved, np.broadcast_to(y[..., tp], moved.shape))
+        return out

@@ -35,13 +35,16 @@ any control sequence ``σ`` with states ``x_k ∈ X_k``, induction with 3 gives
 * ``filter="kalman"``: the Riccati map ``ρ(Σ) = ((A Σ Aᵀ + Q)⁻¹ + H)⁻¹`` has the same two
   monotonicities (drop ``S``, i.e. use ``S(Π) = Π``).
 
-**H̄_k.** The sensor protocol has a state-independent ``C``. When every noise covariance at
-the reachable states is a scalar multiple of one matrix, ``R(x) = r(x) R₀`` (the paper's
-range sensor, ``R = r I``), every ``H(x) = H₀ / r(x)`` and the least upper bound
-``H̄ = H₀ / min_x r(x)`` is used: the information of the *best* reachable state, i.e. the
-planner's own ``(C, R)`` at that state. Otherwise two valid common upper bounds are formed
-and the one of smaller trace is used: ``λ I`` with ``λ = max_x λ_max(H(x))``, and ``c M``
-with ``M`` the mean of the ``H(x)`` (plus a ``1e-12`` relative ridge, so ``M ≻ 0``) and
+**H̄_k.** ``H_k(x) = C(x, y_k)ᵀ R(x, y_k)⁻¹ C(x, y_k)`` uses the sensor's observation matrix
+at each reachable state. When ``C`` is the same at every reachable state of a step (the
+paper's sensor, whose ``C`` is constant) and every noise covariance there is a scalar
+multiple of one matrix, ``R(x) = r(x) R₀`` (the paper's range sensor, ``R = r I``), every
+``H(x) = H₀ / r(x)`` and the least upper bound ``H̄ = H₀ / min_x r(x)`` is used: the
+information of the *best* reachable state, i.e. the planner's own ``(C, R)`` at that state.
+Otherwise (``R`` not a scalar multiple, or ``C`` varying with the state) two valid common
+upper bounds of the per-state information matrices are formed and the one of smaller trace
+is used: ``λ I`` with ``λ = max_x λ_max(H(x))``, and ``c M`` with ``M`` the mean of the
+``H(x)`` (plus a ``1e-12`` relative ridge, so ``M ≻ 0``) and
 ``c = max_x λ_max(M^{-1/2} H(x) M^{-1/2})``. Either is an upper bound of every ``H(x)`` by
 construction; the propagation then uses the equivalent sensor ``C̄ = H̄^{1/2}``, ``R̄ = I``
 (``C̄ᵀ R̄⁻¹ C̄ = H̄``), so that the project's own covariance maps compute ``Σ^lb``.
@@ -118,7 +121,7 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     """``H = Cᵀ R⁻¹ C`` for a batch of noise covariances.
 
     Args:
-        C: ``(p, n)`` observation matrix.
+        C: ``(p, n)`` observation matrix, or ``(..., p, n)`` one per noise covariance.
         R: ``(..., p, p)`` positive definite noise covariances.
 
     Returns:
@@ -126,7 +129,9 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     """
     C = np.asarray(C, dtype=np.float64)
     R = np.asarray(R, dtype=np.float64)
-    RiC = np.linalg.solve(R, np.broadcast_to(C, (*R.shape[:-2], *C.shape)))
+    batch = np.broadcast_shapes(C.shape[:-2], R.shape[:-2])
+    C = np.broadcast_to(C, (*batch, *C.shape[-2:]))
+    RiC = np.linalg.solve(np.broadcast_to(R, (*batch, *R.shape[-2:])), C)
     return _sym(np.swapaxes(C, -1, -2) @ RiC)
 
 
@@ -268,10 +273,18 @@ def reachable_states(
 def _step_bound(
     problem: PlanningProblem, states: FloatArray, k: int
 ) -> tuple[BoundKind, FloatArray, FloatArray, str]:
-    """``(kind, C̄, R̄, note)`` for the reachable states ``states`` at depth ``k``."""
-    C = np.asarray(problem.sensor.C, dtype=np.float64)
-    R = np.asarray(problem.sensor.noise_covariance(states, problem.target_means[k]), np.float64)
+    """``(kind, C̄, R̄, note)`` for the reachable states ``states`` at depth ``k``.
+
+    ``"scalar"`` needs one ``C`` shared by all the states; a ``C`` that varies with the state
+    gives per-state information matrices and the ``"common"`` bound.
+    """
+    y_k = problem.target_means[k]
+    C = _shared_observation(problem.sensor.observation_matrix(states, y_k), states.shape[0])
+    R = np.asarray(problem.sensor.noise_covariance(states, y_k), np.float64)
     R = np.broadcast_to(R, (states.shape[0], *R.shape[-2:]))
+    if C.ndim == 3:  # C varies with the state: per-state information matrices
+        Hbar, how = information_upper_bound(information_matrices(C, R))
+        return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
     sm = _scalar_multiples(R)
     if sm is not None:
         j, r = sm
@@ -282,6 +295,16 @@ def _step_bound(
         return "scalar", C, np.array(R[j]), note
     Hbar, how = information_upper_bound(information_matrices(C, R))
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
+
+
+def _shared_observation(C: FloatArray, count: int) -> FloatArray:
+    """``(p, n)`` if the observation matrices of ``count`` states are all equal, else them
+    all as ``(count, p, n)``."""
+    C = np.asarray(C, dtype=np.float64)
+    if C.ndim == 2:
+        return C
+    C = np.broadcast_to(C, (count, *C.shape[-2:]))
+    return np.array(C[0]) if bool(np.all(C[:1] == C)) else C
 
 
 def step_sensor_bounds(
@@ -298,22 +321,24 @@ def step_sensor_bounds(
     ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring).
     """
     x0 = problem.x0 if x_start is None else x_start
-    layers = reachable_states(
-        problem.robot, x0, problem.horizon - k_start, max_states=max_states
-    )
+    layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
     parts = [_step_bound(problem, X, k_start + i + 1) for i, X in enumerate(layers)]
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
-            np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]), "scalar",
-            counts, notes,
+            np.stack([p[1] for p in parts]),
+            np.stack([p[2] for p in parts]),
+            "scalar",
+            counts,
+            notes,
         )
     return _as_common(parts, counts, notes)
 
 
 def _as_common(
-    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]], counts: np.ndarray,
+    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]],
+    counts: np.ndarray,
     notes: tuple[str, ...],
 ) -> EquivalentSensor:
     """Every step in the ``"common"`` form ``C̄ = H̄^{1/2}``, ``R̄ = I`` (same ``H̄``)."""
@@ -486,9 +511,7 @@ def certificate(
     )
 
 
-def _relaxed_from_layer(
-    problem: PlanningProblem, layer: Layer, t: int, max_states: int
-) -> float:
+def _relaxed_from_layer(problem: PlanningProblem, layer: Layer, t: int, max_states: int) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
@@ -498,7 +521,9 @@ def _relaxed_from_layer(
         R = np.stack([s.R for s in sensors])
     else:
         common = [
-            s if s.kind == "common" else _as_common(
+            s
+            if s.kind == "common"
+            else _as_common(
                 [("scalar", s.C[i], s.R[i], "") for i in range(s.C.shape[0])], s.reachable, ()
             )
             for s in sensors

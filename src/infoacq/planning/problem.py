@@ -81,7 +81,7 @@ class PlanningProblem:
         robot: the sensing robot (finite control set ``U``).
         x0: ``(n_x,)`` robot state at planning time.
         target: the target model ``y' = A y + G d + w``.
-        sensor: the sensor model (``C`` and ``R(x, y)``).
+        sensor: the sensor model (``C(x, y)`` and ``R(x, y)``).
         Sigma0: ``(n_y, n_y)`` target covariance at planning time (positive definite).
         y0: ``(n_y,)`` target mean at planning time (used only for ``R(x, y)``).
         horizon: the planning horizon ``N >= 1``.
@@ -125,7 +125,11 @@ class PlanningProblem:
                     f" {type(self.target).__name__}"
                 )
         if not isinstance(self.sensor, SensorModel):
-            raise ModelError("problem.sensor must implement SensorModel (n_z, C, noise_covariance)")
+            raise ModelError(
+                "problem.sensor must implement SensorModel (n_z, observation_matrix,"
+                " noise_covariance, measurement, linearized_measurement, detects,"
+                " miss_covariance, detected_state)"
+            )
         n_x = int(self.robot.state_dim)
         n_y = int(self.target.n_y)
         x0 = as_float_array("problem.x0", self.x0, ndim=1)
@@ -135,10 +139,11 @@ class PlanningProblem:
         if y0.shape != (n_y,):
             raise ModelError(f"problem.y0 must have shape ({n_y},) (target mean); got {y0.shape}")
         Sigma0 = check_covariance("problem.Sigma0", self.Sigma0, n=n_y)
-        C = np.asarray(self.sensor.C)
+        C = np.asarray(self.sensor.observation_matrix(x0, y0))
         if C.ndim != 2 or C.shape[1] != n_y:
             raise ModelError(
-                f"sensor.C must have shape (n_z, {n_y}) to observe this target; got {C.shape}"
+                f"sensor.observation_matrix(x0, y0) must have shape (n_z, {n_y}) to observe"
+                f" this target; got {C.shape}"
             )
         N = _check_index("problem.horizon", self.horizon, 1)
         k0 = _check_index("problem.k0", self.k0, 0)
@@ -167,7 +172,8 @@ class PlanningProblem:
         if spec.needs_observable_input:
             for k in range(N):
                 _, G, _ = self.target.matrices(k0 + k)
-                check_input_observable(C, G)
+                C_k = np.asarray(self.sensor.observation_matrix(x0, means[k + 1]))
+                check_input_observable(C_k, G)
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)

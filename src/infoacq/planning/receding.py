@@ -17,6 +17,8 @@ from .registry import plan, planner_spec
 
 #: ``builder(x, Sigma, y_mean, k) -> PlanningProblem``.
 ProblemBuilder = Callable[[FloatArray, FloatArray, FloatArray, int], PlanningProblem]
+#: ``planner(problem, method, **options) -> Plan``: a stand-in for :func:`~.registry.plan`.
+PlannerFn = Callable[..., Plan]
 
 
 class RecedingHorizonController:
@@ -30,6 +32,10 @@ class RecedingHorizonController:
         certify: attach the optimality certificate to every plan (see
             :func:`~.registry.plan`); off by default.
         certificate_depth: the certificate's exact depth.
+        planner: ``planner(problem, method, **options) -> Plan`` called in place of
+            :func:`~.registry.plan` (e.g. a spy in tests); it receives the validated options
+            and is responsible for any certificate, so ``certify`` and
+            ``certificate_depth`` are not passed to it.
         **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``), validated once.
 
     Raises:
@@ -47,12 +53,14 @@ class RecedingHorizonController:
         *,
         certify: bool = False,
         certificate_depth: int = 0,
+        planner: PlannerFn | None = None,
         **options: Any,
     ) -> None:
         self.method = planner_spec(method).name
         self.options = planner_spec(method).check(options)
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
+        self._planner = planner
         self._template = problem if isinstance(problem, PlanningProblem) else None
         self._builder = None if isinstance(problem, PlanningProblem) else problem
         self.last_plan: Plan | None = None
@@ -67,12 +75,16 @@ class RecedingHorizonController:
 
     def next_control(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> tuple[int, Plan]:
         """Plan from the current situation and return ``(first control index, plan)``."""
-        result = plan(
-            self.problem_at(x, Sigma, y_mean, k),
-            self.method,
-            certify=self.certify,
-            certificate_depth=self.certificate_depth,
-            **self.options,
-        )
+        problem = self.problem_at(x, Sigma, y_mean, k)
+        if self._planner is not None:
+            result = self._planner(problem, self.method, **self.options)
+        else:
+            result = plan(
+                problem,
+                self.method,
+                certify=self.certify,
+                certificate_depth=self.certificate_depth,
+                **self.options,
+            )
         self.last_plan = result
         return int(result.controls[0]), result

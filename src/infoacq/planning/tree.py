@@ -119,9 +119,11 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     L = hi - lo
     n_x = layer.states.shape[1]
     states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
-    R = problem.sensor.noise_covariance(states, problem.target_means[k])
+    y_k = problem.target_means[k]
+    C = problem.sensor.observation_matrix(states, y_k)
+    R = problem.sensor.noise_covariance(states, y_k)
     Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
-    Sigma, Sigma_input = problem.covariance_map(Sigma_prev, problem.sensor.C, R, problem.k0 + k - 1)
+    Sigma, Sigma_input = problem.covariance_map(Sigma_prev, C, R, problem.k0 + k - 1)
     return Layer(
         states=states,
         Sigma=Sigma,

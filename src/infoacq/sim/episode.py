@@ -7,29 +7,30 @@ At every step ``k = 0 … T-1``:
    ``u_k`` is applied (receding horizon): ``x_{k+1} = f(x_k, u_k)`` (eq. ``sensor_motion``);
 2. the true target moves, ``y_{k+1} = A y_k + G d_k + w_k`` (eq. ``target_model``), driven by
    the scenario's unknown inputs ``d_k`` and process noise ``w_k``;
-3. the sensor measures at the *true* positions: ``z_{k+1} = C y_{k+1} + chol(R) e_k`` with
-   ``R = R(x_{k+1}, y_{k+1})`` and ``e_k`` standard normal (eq. ``sensor_mea``);
-4. the policy's filter (the unknown-input filter ``uif_step``, eqs. ``pre_without`` –
-   ``unbias_x_est``, or the Kalman baseline ``kalman_step``) updates its belief with ``R``
-   evaluated at its *own* prediction ``A ŷ_k``, never at the truth.
+3. the sensor measures at the *true* positions: ``z_{k+1} = h(x_{k+1}, y_{k+1}) + chol(R) e_k``
+   with ``R = R(x_{k+1}, y_{k+1})`` and ``e_k`` standard normal (eq. ``sensor_mea``;
+   ``h = C y`` for the paper's sensor), and says whether it detected the target;
+4. the policy's filter (a :data:`~infoacq.estimation.registry.FILTERS` entry: the
+   unknown-input filter, eqs. ``pre_without`` – ``unbias_x_est``, or the Kalman baseline)
+   updates its belief with ``C`` and ``R`` evaluated at its *own* prediction ``A ŷ_k``,
+   never at the truth.
 
-   A real range-limited sensor knows whether it detected anything. With
-   ``sensor.report_out_of_range = true`` (default) the filter uses that report: on a miss
-   (the true target beyond ``max_range``) it uses ``out_of_range_variance``; on a detection
-   it evaluates ``R`` at its prediction pulled onto the range disc if the prediction lies
-   beyond ``max_range`` (the target was seen, so it is in range). With ``false`` the filter
-   uses ``R`` at its raw prediction and may trust a measurement that is pure noise, or
-   discard a good one. On a reported miss, ``sensor.miss = "predict"`` (default) gives the
-   filter no reading: it processes its own predicted measurement ``C A ŷ_k`` (so ``d̂ = 0``
-   and ``ŷ⁺ = A ŷ_k``) with ``R = out_of_range_variance``; ``"measure"`` gives it the noisy
-   reading.
+   A real sensor knows whether it detected anything. With
+   ``sensor.report_out_of_range = true`` (default) the filter uses that report: on a miss it
+   uses the sensor's miss covariance (:meth:`SensorModel.miss_covariance`); on a detection
+   it evaluates ``R`` at :meth:`SensorModel.detected_state` of its prediction (for the range
+   sensor, the prediction pulled onto the range disc: the target was seen, so it is in
+   range). With ``false`` the filter uses ``R`` at its raw prediction and may trust a
+   measurement that is pure noise, or discard a good one. On a reported miss,
+   ``sensor.miss = "predict"`` (default) gives the filter no reading: it processes its own
+   predicted measurement ``h(x, A ŷ_k)`` (so ``d̂ = 0`` and ``ŷ⁺ = A ŷ_k``) with the miss
+   covariance; ``"measure"`` gives it the noisy reading.
 
-Randomness: ``numpy.random.SeedSequence([study.seed, run_index])`` is spawned into
-independent streams for the start state, the target's process noise, a random input
-schedule, the measurement noise (standard normals) and the initial estimate
-(:func:`run_streams`). None of them depends on the policy, so every policy of a study sees the
-same start, the same true target and the same standard-normal draws, and results never
-depend on how runs are spread over workers.
+The models are built once per study (:class:`~infoacq.sim.world.World`); pass ``world=`` to
+reuse them across episodes. Randomness (see :mod:`infoacq.sim.world`):
+``SeedSequence([study.seed, run_index])`` gives independent streams for the start, the
+target, the inputs, the measurement noise and the initial estimate; none depends on the
+policy.
 """
 
 from __future__ import annotations
@@ -37,17 +38,16 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray
 from ..errors import ConfigError
-from ..estimation.kalman import kalman_step
-from ..estimation.uif import uif_step
-from ..models.target import simulate_target
+from ..planning.receding import RecedingHorizonController
 from .scenario import Scenario
+from .world import EpisodeWorld, RunStreams, World, build_world, episode_world, run_streams
 
 __all__ = [
     "ARRAY_FIELDS",
@@ -61,65 +61,6 @@ __all__ = [
 
 #: ``planner(problem, method, **options) -> Plan`` (default :func:`infoacq.planning.plan`).
 PlannerFn = Callable[..., Any]
-
-
-class RunStreams(NamedTuple):
-    """The independent random streams of one run (children of ``SeedSequence([seed, run])``,
-    spawned in this order)."""
-
-    start: np.random.Generator
-    process: np.random.Generator
-    inputs: np.random.Generator
-    measurement: np.random.Generator
-    estimate: np.random.Generator
-
-
-def run_streams(seed: int, run_index: int) -> RunStreams:
-    """The streams of run ``run_index`` of a study with master ``seed``.
-
-    Each is ``default_rng`` of one child of ``numpy.random.SeedSequence([seed, run_index])``,
-    so runs are independent and reproducible in any order, on any worker.
-    """
-    if run_index < 0:
-        raise ConfigError(f"run_index must be >= 0; got {run_index}")
-    children = np.random.SeedSequence([seed, run_index]).spawn(len(RunStreams._fields))
-    return RunStreams(*(np.random.default_rng(c) for c in children))
-
-
-class EpisodeWorld(NamedTuple):
-    """Everything of a run that does not depend on the policy.
-
-    Attributes:
-        start: ``(n_x,)`` robot start state ``x_0``.
-        target: ``(T+1, n_y)`` true target states ``y_0 … y_T``.
-        inputs: ``(T, n_d)`` true unknown inputs ``d_0 … d_{T-1}``.
-        noise: ``(T, n_z)`` standard normals ``e_k`` of the measurements ``z_{k+1}``.
-        estimate0: ``(n_y,)`` the filter's initial estimate ``ŷ_0``.
-        Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0``.
-    """
-
-    start: FloatArray
-    target: FloatArray
-    inputs: FloatArray
-    noise: FloatArray
-    estimate0: FloatArray
-    Sigma0: FloatArray
-
-
-def episode_world(scenario: Scenario, run_index: int) -> EpisodeWorld:
-    """Draw the policy-independent part of run ``run_index`` (see :class:`EpisodeWorld`)."""
-    streams = run_streams(scenario.study.seed, run_index)
-    T = scenario.study.steps
-    target = scenario.target_model()
-    n_z = scenario.sensor_model().n_z
-    start = scenario.start_state(run_index, streams.start)
-    inputs = scenario.inputs.schedule(T, streams.inputs)
-    seed = scenario.target.noise_seed
-    process = streams.process if seed is None else np.random.default_rng(seed)
-    truth = simulate_target(target, np.array(scenario.target.y0), inputs, process)
-    noise = streams.measurement.standard_normal((T, n_z))
-    estimate0 = scenario.initial_estimate(streams.estimate)
-    return EpisodeWorld(start, truth, inputs, noise, estimate0, scenario.sigma0())
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,7 +88,9 @@ class EpisodeResult:
             bound on the optimal planned cost; NaN if the planner did not certify).
         plan_seconds: ``(T,)`` wall time of planning at step ``j``.
         nodes_expanded: ``(T,)`` search-tree nodes expanded at step ``j``.
-        in_range: ``(T,)`` whether the true target was within ``max_range`` at ``z_{j+1}``.
+        in_range: ``(T,)`` whether the sensor detected the true target at ``z_{j+1}``
+            (:meth:`~infoacq.models.sensor.SensorModel.detects`; within ``max_range`` for
+            the range sensor).
         controls: ``(T,)`` index of the applied control ``u_j`` in the control set.
         control_values: ``(T, n_u)`` the applied controls (speed, heading in radians).
         measurements: ``(T, n_z)`` the measurements ``z_{j+1}``.
@@ -214,31 +157,21 @@ ARRAY_FIELDS: tuple[str, ...] = tuple(
 )
 
 
-def _default_planner() -> PlannerFn:
-    from ..planning import plan
-
-    return plan
-
-
-def _within_range(y_pred: FloatArray, x: FloatArray, max_range: float) -> FloatArray:
-    """``y_pred`` with its position pulled onto the sensor's range disc around ``x``.
-
-    Used when the sensor reports a detection: the target is then known to be within
-    ``max_range``, so a prediction beyond it is projected radially onto the disc (shrunk by
-    one part in 10⁹ so that it counts as in range) before ``R`` is evaluated there.
-    """
-    offset = y_pred[:2] - x[:2]
-    dist = float(np.hypot(offset[0], offset[1]))
-    if dist <= max_range:
-        return y_pred
-    out = y_pred.copy()
-    out[:2] = x[:2] + offset * (max_range * (1.0 - 1e-9) / dist)
-    return out
-
-
 def _logdet(S: FloatArray) -> float:
     sign, value = np.linalg.slogdet(S)
     return float(value) if sign > 0 else float("inf")
+
+
+def _world_for(scenario: Scenario, policy: str, world: World | None) -> World:
+    """``world`` if it was built from ``scenario``, else a world for ``policy`` alone."""
+    if world is None:
+        return build_world(scenario, (policy,))
+    if world.scenario is not scenario and world.scenario != scenario:
+        raise ConfigError(
+            "run_episode: the world was built from another scenario; build it with"
+            " build_world(scenario) from the scenario you run"
+        )
+    return world
 
 
 def run_episode(
@@ -247,6 +180,7 @@ def run_episode(
     run_index: int,
     *,
     planner: PlannerFn | None = None,
+    world: World | None = None,
 ) -> EpisodeResult:
     """Run policy ``policy`` in closed loop on run ``run_index`` of ``scenario``.
 
@@ -255,33 +189,34 @@ def run_episode(
         policy: a policy name of the scenario (e.g. ``"greedy"``, ``"rvi"``,
             ``"rvi-kalman"``).
         run_index: the Monte-Carlo run (with ``study.seed``, fixes all randomness).
-        planner: ``planner(problem, method, **options) -> Plan``; default
-            :func:`infoacq.planning.plan`.
+        planner: ``planner(problem, method, **options) -> Plan`` in place of
+            :func:`infoacq.planning.plan` with its certificate (see
+            :class:`~infoacq.planning.receding.RecedingHorizonController`).
+        world: the scenario's models built once (:func:`~infoacq.sim.world.build_world`);
+            default: built for this episode.
 
     Returns:
         The episode's record; deterministic given ``(study.seed, run_index)`` except for
         ``plan_seconds``.
 
     Raises:
-        ConfigError: for an unknown policy.
+        ConfigError: for an unknown policy, or a world built from another scenario.
         PlanningError: if a planner exceeds its budget.
     """
-    pol = scenario.policy(policy)
-    plan_fn = planner if planner is not None else _default_planner()
-    options = pol.plan_options()
-    world = episode_world(scenario, run_index)
-
-    target = scenario.target_model()
-    robot = scenario.robot_model()
-    sensor = scenario.sensor_model()
-    C = sensor.C
+    world = _world_for(scenario, policy, world)
+    setup = world.setup(policy)
+    pol = setup.policy
+    draw = world.draw(run_index)
+    controller = RecedingHorizonController(
+        setup.template, pol.method, certify=True, planner=planner, **setup.options
+    )
+    estimator = setup.estimator
+    records_input = setup.filter.estimates_input
+    target, robot, sensor = world.target, world.robot, world.sensor
     T = scenario.study.steps
     n_x, n_y, n_d = robot.state_dim, target.n_y, target.n_d
-    n_u = robot.controls.shape[1]
-    report_miss = scenario.sensor.report_out_of_range
-    predict_on_miss = scenario.sensor.miss == "predict"
-    miss_R = scenario.sensor.out_of_range_variance * np.eye(sensor.n_z)
-    max_range = scenario.sensor.max_range
+    controls_table = np.asarray(robot.controls)
+    n_u = controls_table.shape[1]
 
     x = np.empty((T + 1, n_x))
     y_hat = np.empty((T + 1, n_y))
@@ -293,58 +228,52 @@ def run_episode(
     lower = np.full(T, np.nan)
     seconds = np.empty(T)
     nodes = np.empty(T, dtype=np.int64)
-    in_range = np.empty(T, dtype=bool)
+    detected = np.empty(T, dtype=bool)
     controls = np.empty(T, dtype=np.int64)
     control_values = np.empty((T, n_u))
     z_all = np.empty((T, sensor.n_z))
 
-    x[0] = world.start
-    y_hat[0] = world.estimate0
-    Sigma[0] = world.Sigma0
+    x[0] = draw.start
+    y_hat[0] = draw.estimate0
+    Sigma[0] = draw.Sigma0
     logdet[0] = _logdet(Sigma[0])
-    truth = world.target
-    template = scenario.problem_at(x[0], y_hat[0], Sigma[0], k=0, policy=pol)
+    truth = draw.target
 
     for k in range(T):
         # 1. Plan against the filter's belief; apply the first control.
-        problem = template if k == 0 else template.with_start(x[k], Sigma[k], y_hat[k], k)
         t0 = time.perf_counter()
-        result = plan_fn(problem, pol.method, **options)
+        u, result = controller.next_control(x[k], Sigma[k], y_hat[k], k)
         seconds[k] = time.perf_counter() - t0
-        u = int(result.controls[0])
         controls[k] = u
-        control_values[k] = robot.controls[u]
+        control_values[k] = controls_table[u]
         planned[k] = float(result.cost)
         lower[k] = float(result.lower_bound)
         nodes[k] = int(result.stats.nodes_expanded)
         x[k + 1] = robot.step(x[k])[u]
+        x1, y1 = x[k + 1], truth[k + 1]
 
         # 2-3. The true target has moved (precomputed); measure at the true positions.
-        R_true = sensor.noise_covariance(x[k + 1], truth[k + 1])
-        z = C @ truth[k + 1] + np.linalg.cholesky(R_true) @ world.noise[k]
+        R_true = sensor.noise_covariance(x1, y1)
+        z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draw.noise[k]
         z_all[k] = z
-        in_range[k] = bool(sensor.in_range(x[k + 1], truth[k + 1]))
+        detected[k] = bool(sensor.detects(x1, y1))
 
-        # 4. The filter updates with R at its own prediction (or a reported miss).
-        A, G, Q = target.matrices(k)
+        # 4. The filter updates with C and R at its own prediction (or a reported miss).
+        A, _, _ = target.matrices(k)
         y_pred = A @ y_hat[k]
-        z_filter = z
-        if report_miss:
-            if not in_range[k]:
-                R_filter = miss_R
-                if predict_on_miss:
-                    z_filter = C @ y_pred
-            else:
-                y_seen = _within_range(y_pred, x[k + 1], max_range)
-                R_filter = sensor.noise_covariance(x[k + 1], y_seen)
+        if world.report_misses and not detected[k]:
+            R_filter = sensor.miss_covariance(x1)
+            reading = sensor.measurement(x1, y_pred) if world.predict_on_miss else z
         else:
-            R_filter = sensor.noise_covariance(x[k + 1], y_pred)
-        if pol.filter == "uif":
-            step = uif_step(y_hat[k], Sigma[k], z_filter, A, G, C, Q, R_filter)
+            seen = sensor.detected_state(x1, y_pred) if world.report_misses else y_pred
+            R_filter = sensor.noise_covariance(x1, seen)
+            reading = z
+        C = sensor.observation_matrix(x1, y_pred)
+        z_filter = sensor.linearized_measurement(x1, y_pred, reading)
+        step = estimator.update(y_hat[k], Sigma[k], z_filter, C, R_filter, k)
+        if records_input:
             d_hat[k] = step.input_estimate
             Sigma_d[k] = step.input_covariance
-        else:
-            step = kalman_step(y_hat[k], Sigma[k], z_filter, A, C, Q, R_filter)
         y_hat[k + 1] = step.state
         Sigma[k + 1] = step.covariance
         logdet[k + 1] = _logdet(Sigma[k + 1])
@@ -355,7 +284,7 @@ def run_episode(
         robot=x,
         target=truth,
         estimate=y_hat,
-        input_true=world.inputs,
+        input_true=draw.inputs,
         input_estimate=d_hat,
         Sigma=Sigma,
         Sigma_input=Sigma_d,
@@ -364,7 +293,7 @@ def run_episode(
         lower_bound=lower,
         plan_seconds=seconds,
         nodes_expanded=nodes,
-        in_range=in_range,
+        in_range=detected,
         controls=controls,
         control_values=control_values,
         measurements=z_all,

@@ -44,7 +44,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..models.robot import MotionModel
-from ..models.sensor import SensorModel
+from ..models.sensor import SensorModel, common_observation_matrix
 from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
 from ..planning.problem import Plan, PlanningProblem
 from ..planning.tree import Layer, expand, log_det, root_layer
@@ -447,9 +447,9 @@ def estimate_L_m(
     """
     lo, hi = region_box(states, margin)
     Y = np.atleast_2d(np.asarray(targets, dtype=np.float64))
-    U = _range_basis(np.asarray(sensor.C, dtype=np.float64))
+    U = _range_basis(common_observation_matrix(sensor, states[:, None], Y[None]))
     if U.shape[1] == 0:
-        raise ModelError("sensor.C is zero: the sensor measures nothing, so L_m is undefined")
+        raise ModelError("the sensor's C is zero: it measures nothing, so L_m is undefined")
     x1, x2 = _sample_pairs(lo, hi, pairs, rng)
     T = Y.shape[0]
     a = np.tile(x1, (T, 1))
@@ -501,6 +501,13 @@ def estimate_L_m(
 # --------------------------------------------------------------------------------------------
 
 
+def _plan_C(problem: PlanningProblem, plan: Plan, k: int) -> FloatArray:
+    """``C(x_k, y_k)`` along ``plan`` (``k = 1..N``)."""
+    return np.asarray(
+        problem.sensor.observation_matrix(plan.states[k], problem.target_means[k]), np.float64
+    )
+
+
 def _plan_R(problem: PlanningProblem, plan: Plan, k: int) -> FloatArray:
     """``R(x_k, y_k)`` along ``plan`` (``k = 1..N``)."""
     return np.asarray(
@@ -515,12 +522,12 @@ def estimate_lambda_Q(problem: PlanningProblem, plan: Plan) -> Estimate:
     ``k = 1..N``; with ``filter="kalman"`` the filter has no input estimate, and ``G`` is
     taken with no columns (the Kalman gain, the setting of Atanasov et al. 2014).
     """
-    C = np.asarray(problem.sensor.C, dtype=np.float64)
     vals = []
     for k in range(1, plan.horizon + 1):
         A, G, Q = problem.target.matrices(problem.k0 + k - 1)
         if problem.filter == "kalman":
             G = G[:, :0]
+        C = _plan_C(problem, plan, k)
         vals.append(_bounds.lambda_Q_of_filter(plan.covariances[k - 1], A, G, C, Q,
                                                _plan_R(problem, plan, k)))
     lq = float(min(vals))
@@ -566,7 +573,7 @@ def estimate_lambda_H_bar(problem: PlanningProblem, plan: Plan) -> Estimate:
     :func:`infoacq.theory.bounds.lambda_H_bar_of_sensor`."""
     N = plan.horizon
     _, G, _ = problem.target.matrices(problem.k0 + N - 1)
-    v = _bounds.lambda_H_bar_of_sensor(G, problem.sensor.C, _plan_R(problem, plan, N))
+    v = _bounds.lambda_H_bar_of_sensor(G, _plan_C(problem, plan, N), _plan_R(problem, plan, N))
     return Estimate(
         "λ̄_H", float(v),
         f"λ_max(Gᵀ Cᵀ R⁻¹ C G) at x_N = {_fmt_point(plan.states[N])} of the {plan.method}"
@@ -580,7 +587,7 @@ def estimate_lambda_G_tilde_bar(problem: PlanningProblem, plan: Plan) -> Estimat
     vals = []
     for k in range(1, plan.horizon + 1):
         A, G, _ = problem.target.matrices(problem.k0 + k - 1)
-        vals.append(_bounds.lambda_G_tilde_bar_of_sensor(A, G, problem.sensor.C,
+        vals.append(_bounds.lambda_G_tilde_bar_of_sensor(A, G, _plan_C(problem, plan, k),
                                                           _plan_R(problem, plan, k)))
     k = int(np.argmax(vals)) + 1
     return Estimate(

@@ -42,7 +42,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError
 from ..models.robot import MotionModel
-from ..models.sensor import SensorModel
+from ..models.sensor import SensorModel, common_observation_matrix
 from ..models.target import LinearTarget
 from ..planning import PlanningProblem, plan
 from ..planning.certification import (
@@ -284,7 +284,7 @@ def map_property_violations(
     S3 = Sigmas[i2] + _random_psd(rng, samples, n, traces)
     alpha = rng.uniform(0.0, 1.0, samples)[:, None, None]
     Smix = alpha * S1 + (1.0 - alpha) * S3
-    C = np.asarray(problem.sensor.C, dtype=np.float64)
+    C = np.asarray(problem.sensor.observation_matrix(problem.x0, problem.y0), dtype=np.float64)
     worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0,
              "rho_d concave": 0.0}
     for k in np.unique(ks[j]):
@@ -305,7 +305,7 @@ def map_property_violations(
 
 def _input_visibility(setup: VerifySetup, states: FloatArray, ys: FloatArray) -> Check:
     """rank(C G_k) = n_d for every step, and ``Gᵀ H(x) G ≻ 0`` at the given states."""
-    C = np.asarray(setup.sensor.C, dtype=np.float64)
+    C = common_observation_matrix(setup.sensor, states, ys)
     n_d = setup.target.n_d
     name = "filter exists: rank(C G) = n_d"
     for k in range(setup.horizon):
