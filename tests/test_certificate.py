@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from infoacq.errors import ModelError
+from infoacq.errors import ModelError, PlanningError
 from infoacq.models import (
     Disc,
     LinearTarget,
@@ -155,6 +155,51 @@ def test_reachable_states_equal_enumeration_of_control_sequences() -> None:
             got = {tuple(r.tolist()) for r in layers[k - 1]}
             assert got == ends
             x = p.robot.step(x).reshape(-1, 4)
+
+
+def _fresh_reachable(robot: Any, x0: np.ndarray, steps: int) -> list[np.ndarray]:
+    """Breadth-first search with numpy's exact row de-duplication (lexicographic order)."""
+    reps = np.unique(robot.control_representatives)
+    x, out = np.asarray(x0, dtype=np.float64)[None], []
+    for _ in range(steps):
+        x = np.unique(robot.step(x)[:, reps].reshape(-1, 4) + 0.0, axis=0)
+        out.append(x)
+    return out
+
+
+def test_remembered_reachable_sets_equal_a_fresh_search() -> None:
+    """Receding-horizon use: each start is a successor of the previous one, so the sets come
+    from the remembered ones. They must equal a fresh search row for row (bitwise, same
+    order), across cloud edges, for shorter and longer horizons and for revisited starts."""
+    rng = np.random.default_rng(SEED + 13)
+    clouds = Regions((Rectangle([2.0, -3.0], [9.0, 4.0]), Disc([-4.0, 2.0], 3.0)))
+    robot = SpeedHeadingRobot(
+        speeds=(0.0, 1.0, 2.0),
+        headings=(0.0, 1.0, 2.5, -1.7),
+        tau=0.7,
+        slowdown=0.4,
+        slow_regions=clouds,
+    )
+    x = np.array([-1.0, 0.5, 0.0, 0.0])
+    starts = []
+    for _ in range(40):
+        steps = int(rng.integers(1, 6))
+        got = reachable_states(robot, x, steps)
+        want = _fresh_reachable(robot, x, steps)
+        assert len(got) == steps
+        for a, b in zip(got, want, strict=True):
+            assert a.shape == b.shape and np.array_equal(a, b)
+            assert not a.flags.writeable
+        starts.append(x)
+        x = robot.step(x)[int(rng.integers(0, robot.controls.shape[0]))]
+        if rng.uniform() < 0.1:  # jump back to an earlier start
+            x = starts[int(rng.integers(0, len(starts)))]
+    sizes = [len(X) for X in _fresh_reachable(robot, x, 4)]
+    limit = sizes[1]  # the first two layers fit (and are remembered), a later one does not
+    first_over = next(k for k, n in enumerate(sizes, start=1) if n > limit)
+    reachable_states(robot, x, 2)
+    with pytest.raises(PlanningError, match=f"at step {first_over} has"):
+        reachable_states(robot, x, 4, max_states=limit)
 
 
 def _random_psd_batch(rng: np.random.Generator, L: int, n: int, rank: int) -> np.ndarray:

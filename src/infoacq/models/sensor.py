@@ -251,13 +251,22 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
             _check_indices("sensor.target_position", self.target_position, C.shape[1]),
         )
 
-    def variance(self, x: Any, y: Any) -> FloatArray:
-        """The scalar variance ``r(x, y)`` over broadcast leading axes."""
+    def _offset(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Robot positions, and the target-minus-robot offsets' two coordinates."""
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
-        pr = x[..., list(self.robot_position)]
-        pt = y[..., list(self.target_position)]
-        dist = np.sqrt(np.sum((pr - pt) ** 2, axis=-1))
+        (i, j), (a, b) = self.robot_position, self.target_position
+        pr = x[..., i : i + 2] if j == i + 1 else x[..., [i, j]]
+        return pr, y[..., a] - x[..., i], y[..., b] - x[..., j]
+
+    def _distance(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray]:
+        """Robot positions and robot-target distances (``√(Δ₁² + Δ₂²)``)."""
+        pr, d1, d2 = self._offset(x, y)
+        return pr, np.sqrt(d1 * d1 + d2 * d2)
+
+    def variance(self, x: Any, y: Any) -> FloatArray:
+        """The scalar variance ``r(x, y)`` over broadcast leading axes."""
+        pr, dist = self._distance(x, y)
         r = self.r0 + self.r_slope * dist
         if len(self.clouds):
             r = np.where(self.clouds.contains(pr), self.cloud_factor * r, r)
@@ -270,10 +279,7 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
 
     def detects(self, x: Any, y: Any) -> BoolArray:
         """Whether the target is within ``max_range`` of the robot."""
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        d = x[..., list(self.robot_position)] - y[..., list(self.target_position)]
-        return np.asarray(np.sqrt(np.sum(d**2, axis=-1)) <= self.max_range)
+        return np.asarray(self._distance(x, y)[1] <= self.max_range)
 
     def miss_covariance(self, x: Any) -> FloatArray:
         """``out_of_range_variance · I`` (a reading beyond range carries no information)."""

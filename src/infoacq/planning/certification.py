@@ -65,11 +65,17 @@ far above the measured round-off (``docs/certificate.md``) and far below any gap
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+import threading
+import weakref
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
+from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
@@ -139,10 +145,10 @@ def _scalar_multiples(R: FloatArray) -> tuple[int, FloatArray] | None:
     """If every ``R[i] = r_i R[j]`` for the ``j`` of smallest trace, ``(j, r)``; else None."""
     tr = np.trace(R, axis1=-2, axis2=-1)
     j = int(np.argmin(tr))
-    ref = R[j]
     r = tr / tr[j]
-    err = np.max(np.abs(R - r[:, None, None] * ref), axis=(-2, -1))
-    scale = np.max(np.abs(R), axis=(-2, -1))
+    flat = R.reshape(R.shape[0], -1)  # maxima over the rows of flat: those over each matrix
+    err = np.max(np.abs(flat - r[:, None] * flat[j]), axis=1)
+    scale = np.max(np.abs(flat), axis=1)
     if np.all(err <= _SCALAR_RTOL * scale):
         return j, r
     return None
@@ -213,21 +219,152 @@ class EquivalentSensor:
 # --------------------------------------------------------------------------------------------
 
 
-def _unique_rows(X: FloatArray) -> FloatArray:
-    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified), in lexicographic order.
+@njit(cache=True, nogil=True)
+def _first_occurrences(X: FloatArray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
+    (exact equality of the bit patterns), in row order, and for every row the position of
+    its distinct row in ``first``. An open-addressing hash table over the rows (compiled)."""
+    L, n = X.shape
+    bits = X.view(np.uint64)
+    size = 1
+    while size < 2 * L:
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, dtype=np.int64)
+    first = np.empty(L, dtype=np.int64)
+    inverse = np.empty(L, dtype=np.int64)
+    count = 0
+    for i in range(L):
+        h = np.uint64(0x9E3779B97F4A7C15)
+        for c in range(n):  # splitmix64 finaliser of each column folded in
+            z = h ^ bits[i, c]
+            z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+            h = z ^ (z >> np.uint64(31))
+        slot = h & mask
+        while True:
+            j = table[slot]
+            if j < 0:
+                table[slot] = count
+                first[count] = i
+                inverse[i] = count
+                count += 1
+                break
+            same = True
+            k = first[j]
+            for c in range(n):
+                if bits[k, c] != bits[i, c]:
+                    same = False
+                    break
+            if same:
+                inverse[i] = j
+                break
+            slot = (slot + np.uint64(1)) & mask
+    return first[:count], inverse
 
-    A lexicographic sort over columns and a comparison of neighbours: much faster than
-    ``np.unique(axis=0)``, which sorts the rows as opaque byte strings.
+
+def _unique_rows_inverse(X: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Distinct rows of ``X`` in lexicographic order and, for every row, the index of its
+    distinct row (exact equality; ``-0.0`` and ``0.0`` identified).
+
+    Duplicates are dropped by a compiled hash table, then the (far fewer) distinct rows are
+    sorted lexicographically over the columns: much faster than ``np.unique(axis=0)``, which
+    sorts the rows as opaque byte strings, and than sorting every row first.
     """
-    X = np.asarray(X, dtype=np.float64) + 0.0
-    if X.shape[0] <= 1:
-        return X.copy()
-    order = np.lexsort(X.T[::-1])
-    S = X[order]
-    keep = np.empty(S.shape[0], dtype=bool)
-    keep[0] = True
-    np.any(S[1:] != S[:-1], axis=1, out=keep[1:])
-    return S[keep]
+    X = np.ascontiguousarray(np.asarray(X, dtype=np.float64) + 0.0)
+    if X.shape[0] == 0:
+        return X.copy(), np.zeros(0, dtype=np.intp)
+    first, inverse = _first_occurrences(X)
+    U = X[first]
+    order = np.lexsort(U.T[::-1])
+    rank = np.empty(order.shape[0], dtype=np.intp)
+    rank[order] = np.arange(order.shape[0])
+    return U[order], rank[inverse]
+
+
+def _unique_rows(X: FloatArray) -> FloatArray:
+    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified), in lexicographic order."""
+    return _unique_rows_inverse(X)[0]
+
+
+@dataclass(frozen=True, eq=False)
+class _Reach:
+    """The reachable sets from one start, with their successor structure.
+
+    ``layers[j]`` is ``X_{j+1}`` (sorted distinct rows); ``links[j]`` is ``(|X_j|, m)``: the
+    index in ``X_{j+1}`` of each successor of each state of ``X_j`` (``X_0`` = the start).
+    """
+
+    layers: tuple[FloatArray, ...]
+    links: tuple[np.ndarray, ...]
+
+
+#: Reachable sets of recent starts, per motion model (receding-horizon control starts each
+#: plan from a successor of the previous start, whose sets are nested in the previous ones).
+_REACH_CACHE: weakref.WeakKeyDictionary[Any, OrderedDict[bytes, _Reach]] = (
+    weakref.WeakKeyDictionary()
+)
+#: Starts remembered per motion model.
+_REACH_CACHE_SIZE = 8
+_REACH_LOCK = threading.Lock()
+
+
+def _too_many_states(k: int, count: int, max_states: int) -> PlanningError:
+    return PlanningError(
+        f"the reachable set at step {k} has {count:,} distinct robot states, more than"
+        f" max_states={max_states:,}; pass a larger max_states or a shorter horizon"
+    )
+
+
+def _expand_reach(
+    robot: MotionModel, reps: np.ndarray, frontier: FloatArray, k: int, max_states: int
+) -> tuple[FloatArray, np.ndarray]:
+    """``(X_k, links)``: the distinct successors of ``frontier`` and each one's index."""
+    succ = robot.step(frontier)[:, reps].reshape(-1, frontier.shape[-1])
+    X, inverse = _unique_rows_inverse(succ)
+    if X.shape[0] > max_states:
+        raise _too_many_states(k, X.shape[0], max_states)
+    return X, inverse.reshape(frontier.shape[0], reps.shape[0])
+
+
+def _from_parent(parent: _Reach, i: int, steps: int) -> tuple[list[FloatArray], list[np.ndarray]]:
+    """Up to ``steps`` layers (and links) from state ``i`` of the parent's ``X_1``: its
+    descendants in the parent's later layers (the same rows in the same order as a fresh
+    search, since sorted indices keep the rows' lexicographic order)."""
+    layers: list[FloatArray] = []
+    links: list[np.ndarray] = []
+    current = np.array([i], dtype=np.intp)
+    for j in range(1, min(steps, len(parent.layers) - 1) + 1):
+        successors = parent.links[j][current]  # indices into the parent's layer j + 1
+        chosen = np.unique(successors)
+        layer = parent.layers[j][chosen]
+        layer.setflags(write=False)
+        layers.append(layer)
+        links.append(np.searchsorted(chosen, successors))
+        current = chosen
+    return layers, links
+
+
+def _check_sizes(layers: Sequence[FloatArray], max_states: int) -> None:
+    for k, X in enumerate(layers, start=1):
+        if X.shape[0] > max_states:
+            raise _too_many_states(k, X.shape[0], max_states)
+
+
+def _known_start(
+    cache: OrderedDict[bytes, _Reach], key: bytes, start: FloatArray, steps: int
+) -> tuple[list[FloatArray], list[np.ndarray]]:
+    """The layers (and links) already known for ``start``: its own, or those of a cached
+    start of which it is a successor; empty lists if none."""
+    hit = cache.get(key)
+    if hit is not None:
+        cache.move_to_end(key)
+        return list(hit.layers[:steps]), list(hit.links[:steps])
+    for parent in reversed(cache.values()):
+        match = np.flatnonzero(np.all(parent.layers[0] == start, axis=1))
+        if match.size:
+            return _from_parent(parent, int(match[0]), steps)
+    return [], []
 
 
 def reachable_states(
@@ -240,7 +377,11 @@ def reachable_states(
     """The exact sets of robot states reachable after ``1..steps`` controls.
 
     Breadth-first search from ``x0`` over the robot's representative controls (one per class
-    of controls with identical successors), de-duplicating equal states exactly.
+    of controls with identical successors), de-duplicating equal states exactly. The sets of
+    recent starts are remembered per motion model: when ``x0`` is one of them or one of their
+    successors (as in receding-horizon control), the known layers are its descendants there
+    and only the missing layers are expanded (the same rows in the same order as a fresh
+    search).
 
     Args:
         robot: the motion model.
@@ -249,39 +390,48 @@ def reachable_states(
         max_states: refuse a layer with more distinct states than this.
 
     Returns:
-        ``[X_1, ..., X_steps]``, ``X_k`` of shape ``(S_k, n_x)``.
+        ``[X_1, ..., X_steps]``, ``X_k`` of shape ``(S_k, n_x)`` (read-only arrays).
 
     Raises:
         PlanningError: if a layer exceeds ``max_states``.
     """
-    x = np.asarray(x0, dtype=np.float64)[None]
-    reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
-    out: list[FloatArray] = []
-    for k in range(1, int(steps) + 1):
-        succ = robot.step(x)[:, reps].reshape(-1, x.shape[-1])
-        x = _unique_rows(succ)
-        if x.shape[0] > max_states:
-            raise PlanningError(
-                f"the reachable set at step {k} has {x.shape[0]:,} distinct robot states,"
-                f" more than max_states={max_states:,}; pass a larger max_states or a shorter"
-                " horizon"
-            )
-        out.append(x)
-    return out
+    steps = int(steps)
+    start = np.ascontiguousarray(np.asarray(x0, dtype=np.float64).reshape(1, -1) + 0.0)
+    key = start.tobytes()
+    with _REACH_LOCK:
+        try:
+            cache = _REACH_CACHE.setdefault(robot, OrderedDict())
+        except TypeError:  # a motion model that cannot be weakly referenced: no memory
+            cache = OrderedDict()
+        layers, links = _known_start(cache, key, start[0], steps)
+    _check_sizes(layers, max_states)
+    if len(layers) < steps:
+        reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
+        frontier = layers[-1] if layers else start
+        while len(layers) < steps:
+            X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states)
+            X.setflags(write=False)
+            layers.append(X)
+            links.append(link)
+            frontier = X
+        with _REACH_LOCK:
+            cache[key] = _Reach(tuple(layers), tuple(links))
+            cache.move_to_end(key)
+            while len(cache) > _REACH_CACHE_SIZE:
+                cache.popitem(last=False)
+    return layers
 
 
-def _step_bound(
-    problem: PlanningProblem, states: FloatArray, k: int
-) -> tuple[BoundKind, FloatArray, FloatArray, str]:
-    """``(kind, C̄, R̄, note)`` for the reachable states ``states`` at depth ``k``.
+def _step_bound(C: FloatArray, R: FloatArray) -> tuple[BoundKind, FloatArray, FloatArray, str]:
+    """``(kind, C̄, R̄, note)`` for the sensor at the reachable states of one depth.
+
+    Args:
+        C: ``(p, n)`` (shared by every state) or ``(S, p, n)`` observation matrices.
+        R: ``(S, p, p)`` noise covariances at the ``S`` states.
 
     ``"scalar"`` needs one ``C`` shared by all the states; a ``C`` that varies with the state
     gives per-state information matrices and the ``"common"`` bound.
     """
-    y_k = problem.target_means[k]
-    C = _shared_observation(problem.sensor.observation_matrix(states, y_k), states.shape[0])
-    R = np.asarray(problem.sensor.noise_covariance(states, y_k), np.float64)
-    R = np.broadcast_to(R, (states.shape[0], *R.shape[-2:]))
     if C.ndim == 3:  # C varies with the state: per-state information matrices
         Hbar, how = information_upper_bound(information_matrices(C, R))
         return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
@@ -289,12 +439,33 @@ def _step_bound(
     if sm is not None:
         j, r = sm
         note = (
-            f"R = r(x) R₀ at all {states.shape[0]} reachable states; best r/r_worst ="
+            f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst ="
             f" {1.0 / float(np.max(r)):.3g}"
         )
         return "scalar", C, np.array(R[j]), note
     Hbar, how = information_upper_bound(information_matrices(C, R))
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
+
+
+def _sensor_at_layers(
+    problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int
+) -> list[tuple[FloatArray, FloatArray]]:
+    """``(C, R)`` at the states of each layer (depths ``k_start + 1, …``) and that depth's
+    predicted target mean, from one batched evaluation of the sensor over all layers."""
+    counts = [X.shape[0] for X in layers]
+    states = np.concatenate(layers)
+    means = problem.target_means[k_start + 1 : k_start + 1 + len(layers)]
+    targets = np.repeat(means, counts, axis=0)
+    C_all = np.asarray(problem.sensor.observation_matrix(states, targets), dtype=np.float64)
+    R_all = np.asarray(problem.sensor.noise_covariance(states, targets), dtype=np.float64)
+    R_all = np.broadcast_to(R_all, (states.shape[0], *R_all.shape[-2:]))
+    if C_all.ndim > 2:
+        C_all = np.broadcast_to(C_all, (states.shape[0], *C_all.shape[-2:]))
+    out = []
+    for lo, hi in itertools.pairwise(np.cumsum([0, *counts])):
+        C = C_all if C_all.ndim == 2 else _shared_observation(C_all[lo:hi], hi - lo)
+        out.append((C, R_all[lo:hi]))
+    return out
 
 
 def _shared_observation(C: FloatArray, count: int) -> FloatArray:
@@ -322,7 +493,7 @@ def step_sensor_bounds(
     """
     x0 = problem.x0 if x_start is None else x_start
     layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
-    parts = [_step_bound(problem, X, k_start + i + 1) for i, X in enumerate(layers)]
+    parts = [_step_bound(C, R) for C, R in _sensor_at_layers(problem, layers, k_start)]
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):

@@ -169,16 +169,14 @@ class PlanningProblem:
         object.__setattr__(self, "k0", k0)
 
         means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
+        observable: set[bytes] = set()
         if spec.needs_observable_input:
-            for k in range(N):
-                _, G, _ = self.target.matrices(k0 + k)
-                C_k = np.asarray(self.sensor.observation_matrix(x0, means[k + 1]))
-                check_input_observable(C_k, G)
+            _check_observable(self, x0, means, observable)
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)
         cmap: CovarianceMap = spec.make_map(self.target)
-        self._derived.update(means=means, reps=reps, map=cmap)
+        self._derived.update(means=means, reps=reps, map=cmap, spec=spec, observable=observable)
 
     @property
     def n_y(self) -> int:
@@ -211,19 +209,88 @@ class PlanningProblem:
         return self.cost == "state+input"
 
     def with_start(self, x0: Any, Sigma0: Any, y0: Any, k0: int) -> PlanningProblem:
-        """The same problem re-posed from a new start (used by receding-horizon control)."""
-        return PlanningProblem(
-            robot=self.robot,
-            x0=x0,
-            target=self.target,
-            sensor=self.sensor,
-            Sigma0=Sigma0,
-            y0=y0,
-            horizon=self.horizon,
-            cost=self.cost,
-            filter=self.filter,
-            k0=k0,
-        )
+        """The same problem re-posed from a new start (used by receding-horizon control).
+
+        Only what the new start changes is checked and derived again: the shapes and values
+        of ``x0``, ``y0`` and ``Σ0`` (symmetric, positive definite by a Cholesky
+        factorisation), the predicted target means, and ``rank(C G) = n_d`` for pairs
+        ``(C, G)`` not already checked for this problem (none, for a constant ``C`` and a
+        time-invariant target). The models, the representative controls and the covariance
+        map are shared with this problem.
+        """
+        new = object.__new__(PlanningProblem)
+        n_y = self.n_y
+        x = _start_vector("problem.x0", x0, int(self.robot.state_dim), "robot state")
+        y = _start_vector("problem.y0", y0, n_y, "target mean")
+        S = _start_covariance("problem.Sigma0", Sigma0, n_y)
+        k = _check_index("problem.k0", k0, 0)
+        for name, value in (
+            ("robot", self.robot),
+            ("target", self.target),
+            ("sensor", self.sensor),
+            ("x0", x),
+            ("Sigma0", S),
+            ("y0", y),
+            ("horizon", self.horizon),
+            ("cost", self.cost),
+            ("filter", self.filter),
+            ("k0", k),
+        ):
+            object.__setattr__(new, name, value)
+        means = predicted_target_means(self.target, y, k, self.horizon)
+        means.setflags(write=False)
+        derived = dict(self._derived, means=means)
+        object.__setattr__(new, "_derived", derived)
+        if derived["spec"].needs_observable_input:
+            _check_observable(new, x, means, derived["observable"])
+        return new
+
+
+def _start_vector(name: str, value: Any, n: int, what: str) -> FloatArray:
+    """A read-only copy of a finite ``(n,)`` start vector."""
+    v = np.array(value, dtype=np.float64)
+    if v.shape != (n,):
+        raise ModelError(f"{name} must have shape ({n},) ({what}); got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ModelError(f"{name} contains NaN or infinite entries; got {v.tolist()}")
+    v.setflags(write=False)
+    return v
+
+
+def _start_covariance(name: str, value: Any, n: int) -> FloatArray:
+    """A read-only copy of a finite, symmetric, positive definite ``(n, n)`` covariance.
+
+    The tolerances of :func:`~infoacq._validate.check_covariance`; definiteness by a
+    Cholesky factorisation (the full check runs when a problem is first built).
+    """
+    S = np.array(value, dtype=np.float64)
+    ok = S.shape == (n, n) and bool(np.all(np.isfinite(S)))
+    if ok:
+        scale = max(1.0, float(np.max(np.abs(S))))
+        ok = bool(np.all(np.abs(S - S.T) <= 1e-12 * scale + 1e-9 * np.abs(S.T)))
+    if ok:
+        try:
+            np.linalg.cholesky(S)
+        except np.linalg.LinAlgError:
+            ok = False
+    if not ok:  # the full check names the problem (or accepts a borderline matrix)
+        S = np.array(check_covariance(name, S, n=n))
+    S.setflags(write=False)
+    return S
+
+
+def _check_observable(
+    problem: PlanningProblem, x0: FloatArray, means: FloatArray, checked: set[bytes]
+) -> None:
+    """``rank(C_k G_k) = n_d`` for ``k = 0..N-1``, with ``C_k = C(x0, y_{k+1})``; pairs in
+    ``checked`` (their bytes) are skipped, and pairs that pass are added to it."""
+    for k in range(problem.horizon):
+        _, G, _ = problem.target.matrices(problem.k0 + k)
+        C_k = np.asarray(problem.sensor.observation_matrix(x0, means[k + 1]), dtype=np.float64)
+        key = C_k.tobytes() + b"|" + np.asarray(G, dtype=np.float64).tobytes()
+        if key not in checked:
+            check_input_observable(C_k, G)
+            checked.add(key)
 
 
 @dataclass(frozen=True)

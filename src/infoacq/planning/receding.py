@@ -12,8 +12,9 @@ from collections.abc import Callable
 from typing import Any
 
 from .._validate import FloatArray
+from .certification import certify as attach_certificate
 from .problem import Plan, PlanningProblem
-from .registry import plan, planner_spec
+from .registry import planner_spec
 
 #: ``builder(x, Sigma, y_mean, k) -> PlanningProblem``.
 ProblemBuilder = Callable[[FloatArray, FloatArray, FloatArray, int], PlanningProblem]
@@ -56,8 +57,10 @@ class RecedingHorizonController:
         planner: PlannerFn | None = None,
         **options: Any,
     ) -> None:
-        self.method = planner_spec(method).name
-        self.options = planner_spec(method).check(options)
+        spec = planner_spec(method)
+        self.method = spec.name
+        self.options = spec.check(options)
+        self._search = spec.function
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
         self._planner = planner
@@ -78,13 +81,9 @@ class RecedingHorizonController:
         problem = self.problem_at(x, Sigma, y_mean, k)
         if self._planner is not None:
             result = self._planner(problem, self.method, **self.options)
-        else:
-            result = plan(
-                problem,
-                self.method,
-                certify=self.certify,
-                certificate_depth=self.certificate_depth,
-                **self.options,
-            )
+        else:  # what registry.plan does, with the options validated once at construction
+            result = self._search(problem, **self.options)
+            if self.certify:
+                result = attach_certificate(result, problem, depth=self.certificate_depth)
         self.last_plan = result
         return int(result.controls[0]), result
