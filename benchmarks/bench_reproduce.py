@@ -1,20 +1,27 @@
 """Benchmark: the full reproduction of the paper's experiment (Section VI).
 
-Target: 150 runs × 51 steps of the policies greedy and rvi (the built-in ``paper``
-scenario), data and figures, in at most 60 s wall time on a 2-core machine with 2 workers,
-with peak memory below 1 GiB.
+Target: 150 runs × 51 steps of the policies greedy, rvi and rvi-kalman (the built-in
+``paper`` scenario, a certificate on every plan), data and figures, in at most 45 s wall
+time on a 2-core machine with 2 workers, with peak memory below 1 GiB.
 
 Usage::
 
-    python benchmarks/bench_reproduce.py                 # the full study, once
+    python benchmarks/bench_reproduce.py                 # the full study, median of 3
+    python benchmarks/bench_reproduce.py --repeats 1     # the full study, once
     python benchmarks/bench_reproduce.py --fraction 0.2  # 30 runs, extrapolated to 150
-    python benchmarks/bench_reproduce.py --repeats 3     # median of 3 studies
+    python benchmarks/bench_reproduce.py --policies greedy,rvi
 
-Prints the wall time (study and figures), the time per episode (one policy on one run),
-and peak memory: the largest resident set of this process and of its waited-for children
-(``resource.getrusage``), and the largest totals over the whole process tree (this process,
-the fork server and every worker) of the resident set (Rss, sampled every 0.1 s) and of the
-proportional set (Pss, shared pages divided among their sharers, sampled every 1 s).
+Prints the wall time (study and figures; the median over ``--repeats`` studies), the time
+per episode (one policy on one run), where the time goes and peak memory. The shares are
+measured with light instrumentation that does not change any result: the workers add up
+the wall time of the planners' searches, of the certificates and of the filter steps
+(``run_episode(..., timings=...)``), the parent the time spent writing run files and
+``results.nc``; they are given as shares of the workers' total time (wall × workers) and of
+the study's wall time (I/O). Peak memory: the largest resident set of this process and of
+its waited-for children (``resource.getrusage``), and the largest totals over the whole
+process tree (this process, the fork server and every worker) of the resident set (Rss,
+sampled every 0.1 s) and of the proportional set (Pss, shared pages divided among their
+sharers, sampled every 1 s).
 
 With ``--fraction f < 1`` only ``ceil(f · runs)`` runs are computed and the wall time is
 extrapolated linearly in the number of runs (fixed costs such as starting the workers and
@@ -25,6 +32,7 @@ such figures "EXTRAPOLATED".
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import resource
@@ -34,10 +42,67 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
+import infoacq.sim.montecarlo as montecarlo
 from infoacq.plots import save_figures
+from infoacq.sim.episode import EpisodeResult, run_episode
 from infoacq.sim.montecarlo import run_study
 from infoacq.sim.scenario import Scenario, builtin_scenario, load_scenario, with_overrides
+
+#: Environment variable naming the folder where workers leave their timings.
+TIMINGS_ENV = "INFOACQ_BENCH_TIMINGS"
+_worker_timings: dict[str, float] = {}
+
+
+def timed_episode(scenario: Any, policy: str, run_index: int) -> EpisodeResult:
+    """:func:`run_episode` that adds its search, certificate and filter times to this
+    process's totals and leaves them in ``$INFOACQ_BENCH_TIMINGS/<pid>.json``."""
+    result = run_episode(scenario, policy, run_index, timings=_worker_timings)
+    folder = os.environ.get(TIMINGS_ENV)
+    if folder:
+        path = Path(folder) / f"{os.getpid()}.json"
+        path.write_text(json.dumps(_worker_timings), encoding="ascii")
+    return result
+
+
+def collect_timings(folder: Path) -> dict[str, float]:
+    """The workers' totals, summed over processes (files are removed)."""
+    total: dict[str, float] = {}
+    for path in folder.glob("*.json"):
+        for key, value in json.loads(path.read_text(encoding="ascii")).items():
+            total[key] = total.get(key, 0.0) + float(value)
+        path.unlink()
+    return total
+
+
+class TimedIO:
+    """Adds up the wall time of the study's writers (run files and ``results.nc``)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._saved: dict[str, Any] = {}
+
+    def __enter__(self) -> TimedIO:
+        for name in ("_write_run", "_write_dataset", "_read_run"):
+            original = getattr(montecarlo, name)
+            self._saved[name] = original
+            setattr(montecarlo, name, self._timed(original))
+        return self
+
+    def _timed(self, fn: Any) -> Any:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - t0
+
+        return wrapper
+
+    def __exit__(self, *exc: object) -> None:
+        for name, original in self._saved.items():
+            setattr(montecarlo, name, original)
 
 
 def process_tree(root: int) -> list[int]:
@@ -113,22 +178,33 @@ class TreeMemory:
             self._thread.join()
 
 
-def paper_study(runs: int, steps: int, source: str | None = None) -> Scenario:
-    """The built-in paper scenario (or ``source``) with the policies greedy and rvi only."""
+def paper_study(
+    runs: int, steps: int, source: str | None = None, policies: str | None = None
+) -> Scenario:
+    """The built-in paper scenario (or ``source``), optionally with a subset of its policies."""
     scenario = builtin_scenario("paper") if source is None else load_scenario(source)
-    policies = [p for p in scenario.to_dict()["policies"] if p["name"] in ("greedy", "rvi")]
-    return with_overrides(scenario, runs=runs, steps=steps, policies=policies)
+    changes: dict[str, Any] = {"runs": runs, "steps": steps}
+    if policies:
+        wanted = policies.split(",")
+        changes["policies"] = [p for p in scenario.to_dict()["policies"] if p["name"] in wanted]
+    return with_overrides(scenario, **changes)
 
 
-def one_study(scenario: Scenario, workers: int) -> tuple[float, float]:
-    """Run a fresh study and draw its figures; return (study seconds, figure seconds)."""
-    with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp:
+def one_study(scenario: Scenario, workers: int, timings: Path) -> dict[str, float]:
+    """Run a fresh study and draw its figures; return its wall times and time shares."""
+    with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp, TimedIO() as io:
         t0 = time.perf_counter()
-        result = run_study(scenario, Path(tmp) / "study", workers=workers, progress=False)
+        result = run_study(
+            scenario, Path(tmp) / "study", workers=workers, progress=False, episode=timed_episode
+        )
         t1 = time.perf_counter()
         save_figures(result.dataset, Path(tmp) / "study" / "figures")
         t2 = time.perf_counter()
-    return t1 - t0, t2 - t1
+    return {"study": t1 - t0, "figures": t2 - t1, "io": io.seconds, **collect_timings(timings)}
+
+
+def _share(part: float, whole: float) -> str:
+    return f"{100.0 * part / whole:5.1f}%" if whole > 0 else "    -"
 
 
 def main() -> int:
@@ -142,14 +218,15 @@ def main() -> int:
         default=1.0,
         help="compute this fraction of the runs and extrapolate",
     )
-    parser.add_argument("--repeats", type=int, default=1, help="studies to take the median of")
+    parser.add_argument("--repeats", type=int, default=3, help="studies to take the median of")
     parser.add_argument("--scenario", help="a scenario file instead of the built-in paper one")
+    parser.add_argument("--policies", help="comma-separated subset of the scenario's policies")
     args = parser.parse_args()
     if not 0 < args.fraction <= 1:
         parser.error("--fraction must be in (0, 1]")
 
     measured = max(1, math.ceil(args.fraction * args.runs))
-    scenario = paper_study(measured, args.steps, args.scenario)
+    scenario = paper_study(measured, args.steps, args.scenario, args.policies)
     n_policies = len(scenario.policy_names)
     print(
         f"{scenario.name} scenario: {measured} of {args.runs} runs x {args.steps} steps, policies"
@@ -157,17 +234,18 @@ def main() -> int:
         f" {args.repeats} repeat(s); cores available: {len(os.sched_getaffinity(0))}"
     )
 
-    study_times, figure_times = [], []
-    with TreeMemory() as memory:
+    studies: list[dict[str, float]] = []
+    with tempfile.TemporaryDirectory(prefix="bench-timings-") as folder, TreeMemory() as memory:
+        os.environ[TIMINGS_ENV] = folder  # inherited by the worker processes
         for _ in range(args.repeats):
-            study, figures = one_study(scenario, args.workers)
-            study_times.append(study)
-            figure_times.append(figures)
+            studies.append(one_study(scenario, args.workers, Path(folder)))
     self_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     child_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
 
+    study_times = [s["study"] for s in studies]
     study = statistics.median(study_times)
-    figures = statistics.median(figure_times)
+    median = studies[study_times.index(study)] if args.repeats % 2 else studies[-1]
+    figures = statistics.median(s["figures"] for s in studies)
     scale = args.runs / measured
     label = "" if measured == args.runs else f"  [EXTRAPOLATED x{scale:.2f} from {measured} runs]"
     episodes = measured * n_policies
@@ -184,8 +262,20 @@ def main() -> int:
         f"worker time per episode       {1e3 * study * args.workers / episodes:8.1f} ms"
         "  (wall x workers / episodes)"
     )
+    worker = median["study"] * args.workers
+    parts = {k: median.get(k, 0.0) for k in ("search", "certificate", "filter")}
+    print("where the time goes (the median study):")
+    rows = [
+        ("planning (search)", parts["search"], worker, "worker time"),
+        ("certificate", parts["certificate"], worker, "worker time"),
+        ("filtering", parts["filter"], worker, "worker time"),
+        ("rest of the episodes, idle", worker - sum(parts.values()), worker, "worker time"),
+        ("I/O (run files, results.nc)", median["io"], median["study"], "study wall time"),
+    ]
+    for name, seconds, whole, of in rows:
+        print(f"  {name:<28s} {seconds:8.2f} s  {_share(seconds, whole)} of {of}")
     print(
-        f"full reproduction wall time    {scale * study + figures:8.2f} s  (target <= 60 s){label}"
+        f"full reproduction wall time    {scale * study + figures:8.2f} s  (target <= 45 s){label}"
     )
     print(f"peak RSS, this process         {self_rss / 2**20:8.1f} MiB")
     print(f"peak RSS, largest child        {child_rss / 2**20:8.1f} MiB (waited-for children)")

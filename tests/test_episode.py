@@ -379,6 +379,9 @@ def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
     small: Scenario, episodes: dict[str, EpisodeResult], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     world = build_world(small)
+    fresh = with_overrides(small, seed=11)  # a scenario no episode has run yet
+    copy = with_overrides(small, seed=11)  # an equal copy (each task of a study has one)
+    assert copy == fresh and copy is not fresh
     assert set(world.setups) == set(small.policy_names)
     for name, setup in world.setups.items():  # every template shares the world's models
         assert setup.template.robot is world.robot and setup.template.sensor is world.sensor
@@ -398,8 +401,22 @@ def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
     for policy, expected in episodes.items():
         _same_record(run_episode(small, policy, 1, world=world), expected)
     assert built == []
-    run_episode(small, "rvi", 1)  # without a world, the episode builds its own, once
+    for policy in fresh.policy_names:  # without a world: built once per process, then reused
+        run_episode(fresh, policy, 0)
+        run_episode(copy, policy, 1)
     assert sorted(built) == ["robot_model", "sensor_model", "target_model"]
+
+
+def test_timings_are_recorded_without_changing_the_episode(
+    small: Scenario, episodes: dict[str, EpisodeResult]
+) -> None:
+    timings: dict[str, float] = {}
+    e = run_episode(small, "rvi", 1, timings=timings)
+    _same_record(e, episodes["rvi"])
+    assert set(timings) == {"search", "certificate", "filter"}
+    assert all(v > 0 for v in timings.values())
+    # Both parts of planning happen inside the timed planning step.
+    assert timings["search"] + timings["certificate"] <= float(e.plan_seconds.sum())
 
 
 def test_a_world_must_match_the_scenario_and_hold_the_policy(small: Scenario) -> None:

@@ -75,13 +75,12 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..models.robot import MotionModel
 from .problem import Plan, PlanningProblem
-from .tree import Layer, expand, node_cost, root_layer
+from .tree import Layer, expand, first_occurrences, node_cost, root_layer
 
 __all__ = [
     "CERTIFICATE_NODE_BUDGET",
@@ -141,17 +140,22 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     return _sym(np.swapaxes(C, -1, -2) @ RiC)
 
 
-def _scalar_multiples(R: FloatArray) -> tuple[int, FloatArray] | None:
-    """If every ``R[i] = r_i R[j]`` for the ``j`` of smallest trace, ``(j, r)``; else None."""
+def _scalar_multiples(
+    R: FloatArray, edges: Sequence[tuple[int, int]]
+) -> list[tuple[int, FloatArray] | None]:
+    """For each group ``R[lo:hi]``: if every ``R[i] = r_i R[j]`` for the ``j`` of smallest
+    trace in the group, ``(j - lo, r)``; else None. One pass over all the groups."""
     tr = np.trace(R, axis1=-2, axis2=-1)
-    j = int(np.argmin(tr))
-    r = tr / tr[j]
+    js = [lo + int(np.argmin(tr[lo:hi])) for lo, hi in edges]
+    ref = np.repeat(np.asarray(js, dtype=np.intp), [hi - lo for lo, hi in edges])
+    r = tr / tr[ref]
     flat = R.reshape(R.shape[0], -1)  # maxima over the rows of flat: those over each matrix
-    err = np.max(np.abs(flat - r[:, None] * flat[j]), axis=1)
-    scale = np.max(np.abs(flat), axis=1)
-    if np.all(err <= _SCALAR_RTOL * scale):
-        return j, r
-    return None
+    err = np.max(np.abs(flat - r[:, None] * flat[ref]), axis=1)
+    ok = err <= _SCALAR_RTOL * np.max(np.abs(flat), axis=1)
+    return [
+        (j - lo, r[lo:hi]) if bool(np.all(ok[lo:hi])) else None
+        for (lo, hi), j in zip(edges, js, strict=True)
+    ]
 
 
 def information_upper_bound(H: FloatArray) -> tuple[FloatArray, str]:
@@ -219,50 +223,6 @@ class EquivalentSensor:
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
-def _first_occurrences(X: FloatArray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-    """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
-    (exact equality of the bit patterns), in row order, and for every row the position of
-    its distinct row in ``first``. An open-addressing hash table over the rows (compiled)."""
-    L, n = X.shape
-    bits = X.view(np.uint64)
-    size = 1
-    while size < 2 * L:
-        size *= 2
-    mask = np.uint64(size - 1)
-    table = np.full(size, -1, dtype=np.int64)
-    first = np.empty(L, dtype=np.int64)
-    inverse = np.empty(L, dtype=np.int64)
-    count = 0
-    for i in range(L):
-        h = np.uint64(0x9E3779B97F4A7C15)
-        for c in range(n):  # splitmix64 finaliser of each column folded in
-            z = h ^ bits[i, c]
-            z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-            h = z ^ (z >> np.uint64(31))
-        slot = h & mask
-        while True:
-            j = table[slot]
-            if j < 0:
-                table[slot] = count
-                first[count] = i
-                inverse[i] = count
-                count += 1
-                break
-            same = True
-            k = first[j]
-            for c in range(n):
-                if bits[k, c] != bits[i, c]:
-                    same = False
-                    break
-            if same:
-                inverse[i] = j
-                break
-            slot = (slot + np.uint64(1)) & mask
-    return first[:count], inverse
-
-
 def _unique_rows_inverse(X: FloatArray) -> tuple[FloatArray, np.ndarray]:
     """Distinct rows of ``X`` in lexicographic order and, for every row, the index of its
     distinct row (exact equality; ``-0.0`` and ``0.0`` identified).
@@ -274,7 +234,7 @@ def _unique_rows_inverse(X: FloatArray) -> tuple[FloatArray, np.ndarray]:
     X = np.ascontiguousarray(np.asarray(X, dtype=np.float64) + 0.0)
     if X.shape[0] == 0:
         return X.copy(), np.zeros(0, dtype=np.intp)
-    first, inverse = _first_occurrences(X)
+    first, inverse = first_occurrences(X)
     U = X[first]
     order = np.lexsort(U.T[::-1])
     rank = np.empty(order.shape[0], dtype=np.intp)
@@ -422,12 +382,15 @@ def reachable_states(
     return layers
 
 
-def _step_bound(C: FloatArray, R: FloatArray) -> tuple[BoundKind, FloatArray, FloatArray, str]:
+def _step_bound(
+    C: FloatArray, R: FloatArray, multiples: tuple[int, FloatArray] | None
+) -> tuple[BoundKind, FloatArray, FloatArray, str]:
     """``(kind, C̄, R̄, note)`` for the sensor at the reachable states of one depth.
 
     Args:
         C: ``(p, n)`` (shared by every state) or ``(S, p, n)`` observation matrices.
         R: ``(S, p, p)`` noise covariances at the ``S`` states.
+        multiples: ``(j, r)`` if ``R[i] = r_i R[j]`` for every ``i`` (else None).
 
     ``"scalar"`` needs one ``C`` shared by all the states; a ``C`` that varies with the state
     gives per-state information matrices and the ``"common"`` bound.
@@ -435,9 +398,8 @@ def _step_bound(C: FloatArray, R: FloatArray) -> tuple[BoundKind, FloatArray, Fl
     if C.ndim == 3:  # C varies with the state: per-state information matrices
         Hbar, how = information_upper_bound(information_matrices(C, R))
         return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
-    sm = _scalar_multiples(R)
-    if sm is not None:
-        j, r = sm
+    if multiples is not None:
+        j, r = multiples
         note = (
             f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst ="
             f" {1.0 / float(np.max(r)):.3g}"
@@ -447,12 +409,13 @@ def _step_bound(C: FloatArray, R: FloatArray) -> tuple[BoundKind, FloatArray, Fl
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
 
 
-def _sensor_at_layers(
+def _layer_bounds(
     problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int
-) -> list[tuple[FloatArray, FloatArray]]:
-    """``(C, R)`` at the states of each layer (depths ``k_start + 1, …``) and that depth's
-    predicted target mean, from one batched evaluation of the sensor over all layers."""
+) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
+    """:func:`_step_bound` of each layer (depths ``k_start + 1, …``), with the sensor
+    evaluated once over all layers at the states and each depth's predicted target mean."""
     counts = [X.shape[0] for X in layers]
+    edges = list(itertools.pairwise(np.cumsum([0, *counts]).tolist()))
     states = np.concatenate(layers)
     means = problem.target_means[k_start + 1 : k_start + 1 + len(layers)]
     targets = np.repeat(means, counts, axis=0)
@@ -461,11 +424,15 @@ def _sensor_at_layers(
     R_all = np.broadcast_to(R_all, (states.shape[0], *R_all.shape[-2:]))
     if C_all.ndim > 2:
         C_all = np.broadcast_to(C_all, (states.shape[0], *C_all.shape[-2:]))
-    out = []
-    for lo, hi in itertools.pairwise(np.cumsum([0, *counts])):
-        C = C_all if C_all.ndim == 2 else _shared_observation(C_all[lo:hi], hi - lo)
-        out.append((C, R_all[lo:hi]))
-    return out
+    multiples = _scalar_multiples(R_all, edges)
+    return [
+        _step_bound(
+            C_all if C_all.ndim == 2 else _shared_observation(C_all[lo:hi], hi - lo),
+            R_all[lo:hi],
+            sm,
+        )
+        for (lo, hi), sm in zip(edges, multiples, strict=True)
+    ]
 
 
 def _shared_observation(C: FloatArray, count: int) -> FloatArray:
@@ -493,7 +460,7 @@ def step_sensor_bounds(
     """
     x0 = problem.x0 if x_start is None else x_start
     layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
-    parts = [_step_bound(C, R) for C, R in _sensor_at_layers(problem, layers, k_start)]
+    parts = _layer_bounds(problem, layers, k_start)
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):

@@ -8,6 +8,7 @@ the new plan.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -64,6 +65,10 @@ class RecedingHorizonController:
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
         self._planner = planner
+        #: Wall seconds of the last plan's search and of its certificate (0 when not
+        #: certified; with a ``planner`` stand-in, all its time counts as search).
+        self.last_search_seconds = 0.0
+        self.last_certificate_seconds = 0.0
         self._template = problem if isinstance(problem, PlanningProblem) else None
         self._builder = None if isinstance(problem, PlanningProblem) else problem
         self.last_plan: Plan | None = None
@@ -79,11 +84,15 @@ class RecedingHorizonController:
     def next_control(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> tuple[int, Plan]:
         """Plan from the current situation and return ``(first control index, plan)``."""
         problem = self.problem_at(x, Sigma, y_mean, k)
+        t0 = time.perf_counter()
         if self._planner is not None:
             result = self._planner(problem, self.method, **self.options)
         else:  # what registry.plan does, with the options validated once at construction
             result = self._search(problem, **self.options)
-            if self.certify:
-                result = attach_certificate(result, problem, depth=self.certificate_depth)
+        t1 = time.perf_counter()
+        if self._planner is None and self.certify:
+            result = attach_certificate(result, problem, depth=self.certificate_depth)
+        self.last_search_seconds = t1 - t0
+        self.last_certificate_seconds = time.perf_counter() - t1
         self.last_plan = result
         return int(result.controls[0]), result

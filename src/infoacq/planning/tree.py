@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError
@@ -194,44 +195,87 @@ def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
     return best
 
 
+@njit(cache=True, nogil=True)
+def first_occurrences(X: FloatArray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
+    (exact equality of the bit patterns), in row order, and for every row the position of
+    its distinct row in ``first``. An open-addressing hash table over the rows (compiled)."""
+    L, n = X.shape
+    bits = X.view(np.uint64)
+    size = 1
+    while size < 2 * L:
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, dtype=np.int64)
+    first = np.empty(L, dtype=np.int64)
+    inverse = np.empty(L, dtype=np.int64)
+    count = 0
+    for i in range(L):
+        h = np.uint64(0x9E3779B97F4A7C15)
+        for c in range(n):  # splitmix64 finaliser of each column folded in
+            z = h ^ bits[i, c]
+            z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+            h = z ^ (z >> np.uint64(31))
+        slot = h & mask
+        while True:
+            j = table[slot]
+            if j < 0:
+                table[slot] = count
+                first[count] = i
+                inverse[i] = count
+                count += 1
+                break
+            same = True
+            k = first[j]
+            for c in range(n):
+                if bits[k, c] != bits[i, c]:
+                    same = False
+                    break
+            if same:
+                inverse[i] = j
+                break
+            slot = (slot + np.uint64(1)) & mask
+    return first[:count], inverse
+
+
+@njit(cache=True, nogil=True)
+def _cheapest_of_groups(
+    inverse: np.ndarray, cost: FloatArray, groups: int
+) -> np.ndarray:  # pragma: no cover
+    """Per group (``inverse[i]`` is row ``i``'s group), the row of least cost (NaN counts as
+    the largest; ties: the first row)."""
+    best = np.full(groups, -1, dtype=np.int64)
+    for i in range(inverse.shape[0]):
+        g = inverse[i]
+        b = best[g]
+        if b < 0 or cost[i] < cost[b] or (np.isnan(cost[b]) and not np.isnan(cost[i])):
+            best[g] = i
+    return best
+
+
 def merge_identical(layer: Layer) -> Layer:
     """Drop nodes identical to a cheaper node (same robot state and ``Σ``, exact equality).
 
     Identical nodes have identical subtrees, so keeping the cheapest never changes the
     optimal cost (the cost depends on ``Σᵈ`` only at the last layer, where ties in ``(x, Σ)``
-    keep the cheaper node). Nodes are grouped by a fingerprint (a fixed linear combination of
-    their entries, computed element-wise so that equal rows give equal fingerprints) and
-    compared exactly within a group; a fingerprint collision of different nodes only means
-    they are not merged. Returns the kept nodes in their original order.
+    keep the cheaper node). Identical nodes are grouped by a compiled hash table over their
+    entries (``-0.0`` and ``0.0`` identified); each group keeps its cheapest node (the first
+    among equal costs). Returns the kept nodes in their original order.
     """
     L = len(layer)
     if L < 2:
         return layer
-    feats = np.concatenate([layer.states, layer.Sigma.reshape(L, -1)], axis=1)
-    weights = _fingerprint_weights(feats.shape[1])
-    fp = feats[:, 0] * weights[0]
-    for j in range(1, feats.shape[1]):
-        fp = fp + feats[:, j] * weights[j]
-    order = np.lexsort((np.arange(L), layer.cost, fp))
-    sf = feats[order]
-    dup = np.zeros(L, dtype=bool)
-    dup[1:] = np.all(sf[1:] == sf[:-1], axis=1)
-    if not dup.any():
+    feats = np.ascontiguousarray(
+        np.concatenate([layer.states, layer.Sigma.reshape(L, -1)], axis=1) + 0.0
+    )
+    first, inverse = first_occurrences(feats)
+    if first.shape[0] == L:
         return layer
-    return layer.take(np.sort(order[~dup]))
-
-
-_WEIGHTS: dict[int, FloatArray] = {}
-
-
-def _fingerprint_weights(f: int) -> FloatArray:
-    w = _WEIGHTS.get(f)
-    if w is None:
-        # Fixed weights (any values without exact cancellations will do).
-        rng = np.random.default_rng(20210913 + f)
-        w = rng.uniform(0.5, 1.5, f) * np.where(np.arange(f) % 2 == 0, 1.0, -1.0)
-        _WEIGHTS[f] = w
-    return w
+    best = _cheapest_of_groups(
+        inverse, np.ascontiguousarray(layer.cost, dtype=np.float64), first.shape[0]
+    )
+    return layer.take(np.sort(best))
 
 
 def backtrack(

@@ -36,7 +36,7 @@ policy.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, MutableMapping
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray
-from ..errors import ConfigError
+from ..errors import ConfigError, ModelError
 from ..planning.receding import RecedingHorizonController
 from .scenario import Scenario
 from .world import EpisodeWorld, RunStreams, World, build_world, episode_world, run_streams
@@ -162,10 +162,24 @@ def _logdet(S: FloatArray) -> float:
     return float(value) if sign > 0 else float("inf")
 
 
+#: The world of the last scenario run without a prebuilt one (per process): a study's
+#: episodes (one task per run, each with its own copy of the scenario) share its models.
+_LAST_WORLD: list[World] = []
+
+
 def _world_for(scenario: Scenario, policy: str, world: World | None) -> World:
-    """``world`` if it was built from ``scenario``, else a world for ``policy`` alone."""
+    """``world`` if it was built from ``scenario``; else the world of ``scenario`` built at
+    most once per process (for all its policies)."""
     if world is None:
-        return build_world(scenario, (policy,))
+        cached = _LAST_WORLD[0] if _LAST_WORLD else None
+        if cached is not None and (cached.scenario is scenario or cached.scenario == scenario):
+            return cached
+        scenario.policy(policy)  # an unknown policy fails before anything is built
+        try:
+            _LAST_WORLD[:] = [build_world(scenario)]
+        except ModelError:  # another policy cannot run here (e.g. rank(C G) < n_d)
+            return build_world(scenario, (policy,))
+        return _LAST_WORLD[0]
     if world.scenario is not scenario and world.scenario != scenario:
         raise ConfigError(
             "run_episode: the world was built from another scenario; build it with"
@@ -181,6 +195,7 @@ def run_episode(
     *,
     planner: PlannerFn | None = None,
     world: World | None = None,
+    timings: MutableMapping[str, float] | None = None,
 ) -> EpisodeResult:
     """Run policy ``policy`` in closed loop on run ``run_index`` of ``scenario``.
 
@@ -193,7 +208,9 @@ def run_episode(
             :func:`infoacq.planning.plan` with its certificate (see
             :class:`~infoacq.planning.receding.RecedingHorizonController`).
         world: the scenario's models built once (:func:`~infoacq.sim.world.build_world`);
-            default: built for this episode.
+            default: built once per process for the scenario (all its policies).
+        timings: if given, wall seconds are added under ``"search"`` (the planner),
+            ``"certificate"`` and ``"filter"`` (light instrumentation for benchmarks).
 
     Returns:
         The episode's record; deterministic given ``(study.seed, run_index)`` except for
@@ -259,6 +276,7 @@ def run_episode(
         detected[k] = bool(sensor.detects(x1, y1))
 
         # 4. The filter updates with C and R at its own prediction (or a reported miss).
+        t_filter = time.perf_counter()
         A, _, _ = target.matrices(k)
         y_pred = A @ y_hat[k]
         if world.report_misses and not detected[k]:
@@ -274,6 +292,12 @@ def run_episode(
         if records_input:
             d_hat[k] = step.input_estimate
             Sigma_d[k] = step.input_covariance
+        if timings is not None:
+            timings["search"] = timings.get("search", 0.0) + controller.last_search_seconds
+            timings["certificate"] = (
+                timings.get("certificate", 0.0) + controller.last_certificate_seconds
+            )
+            timings["filter"] = timings.get("filter", 0.0) + (time.perf_counter() - t_filter)
         y_hat[k + 1] = step.state
         Sigma[k + 1] = step.covariance
         logdet[k + 1] = _logdet(Sigma[k + 1])
