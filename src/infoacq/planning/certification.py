@@ -75,6 +75,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
@@ -140,21 +141,65 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     return _sym(np.swapaxes(C, -1, -2) @ RiC)
 
 
+@njit(cache=True, nogil=True)
+def _scalar_multiple_test(
+    R: FloatArray, edges: np.ndarray, rtol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per group ``R[edges[g]:edges[g+1]]``: the index ``j`` (in the group) of the smallest
+    trace (first among ties), whether every ``R[i] = (tr_i / tr_j) R[j]`` to ``rtol`` of
+    ``max |R[i]|``, and ``max_i tr_i / tr_j``."""
+    groups = edges.shape[0] - 1
+    p = R.shape[1]
+    js = np.empty(groups, dtype=np.int64)
+    ok = np.empty(groups, dtype=np.bool_)
+    ratio = np.empty(groups)
+    tr = np.empty(R.shape[0])
+    for i in range(R.shape[0]):
+        t = 0.0
+        for a in range(p):
+            t += R[i, a, a]
+        tr[i] = t
+    for g in range(groups):
+        lo, hi = edges[g], edges[g + 1]
+        j = lo
+        top = tr[lo]
+        for i in range(lo + 1, hi):
+            if tr[i] < tr[j]:
+                j = i
+            if tr[i] > top:
+                top = tr[i]
+        good = True
+        for i in range(lo, hi):
+            r = tr[i] / tr[j]
+            err = 0.0
+            scale = 0.0
+            for a in range(p):
+                for b in range(p):
+                    e = abs(R[i, a, b] - r * R[j, a, b])
+                    if e > err:
+                        err = e
+                    m = abs(R[i, a, b])
+                    if m > scale:
+                        scale = m
+            if not err <= rtol * scale:
+                good = False
+                break
+        js[g] = j - lo
+        ok[g] = good
+        ratio[g] = top / tr[j]
+    return js, ok, ratio
+
+
 def _scalar_multiples(
     R: FloatArray, edges: Sequence[tuple[int, int]]
-) -> list[tuple[int, FloatArray] | None]:
+) -> list[tuple[int, float] | None]:
     """For each group ``R[lo:hi]``: if every ``R[i] = r_i R[j]`` for the ``j`` of smallest
-    trace in the group, ``(j - lo, r)``; else None. One pass over all the groups."""
-    tr = np.trace(R, axis1=-2, axis2=-1)
-    js = [lo + int(np.argmin(tr[lo:hi])) for lo, hi in edges]
-    ref = np.repeat(np.asarray(js, dtype=np.intp), [hi - lo for lo, hi in edges])
-    r = tr / tr[ref]
-    flat = R.reshape(R.shape[0], -1)  # maxima over the rows of flat: those over each matrix
-    err = np.max(np.abs(flat - r[:, None] * flat[ref]), axis=1)
-    ok = err <= _SCALAR_RTOL * np.max(np.abs(flat), axis=1)
+    trace in the group (``r_i = tr R[i] / tr R[j]``), ``(j - lo, max_i r_i)``; else None.
+    One compiled pass over all the groups."""
+    bounds = np.array([lo for lo, _ in edges] + [edges[-1][1]], dtype=np.int64)
+    js, ok, ratio = _scalar_multiple_test(np.ascontiguousarray(R), bounds, _SCALAR_RTOL)
     return [
-        (j - lo, r[lo:hi]) if bool(np.all(ok[lo:hi])) else None
-        for (lo, hi), j in zip(edges, js, strict=True)
+        (int(j), float(top)) if good else None for j, good, top in zip(js, ok, ratio, strict=True)
     ]
 
 
@@ -296,11 +341,14 @@ def _from_parent(parent: _Reach, i: int, steps: int) -> tuple[list[FloatArray], 
     current = np.array([i], dtype=np.intp)
     for j in range(1, min(steps, len(parent.layers) - 1) + 1):
         successors = parent.links[j][current]  # indices into the parent's layer j + 1
-        chosen = np.unique(successors)
+        reached = np.zeros(parent.layers[j].shape[0], dtype=bool)
+        reached[successors] = True
+        chosen = np.flatnonzero(reached)  # sorted indices
+        position = np.cumsum(reached) - 1  # index of each chosen row in the new layer
         layer = parent.layers[j][chosen]
         layer.setflags(write=False)
         layers.append(layer)
-        links.append(np.searchsorted(chosen, successors))
+        links.append(position[successors])
         current = chosen
     return layers, links
 
@@ -383,14 +431,14 @@ def reachable_states(
 
 
 def _step_bound(
-    C: FloatArray, R: FloatArray, multiples: tuple[int, FloatArray] | None
+    C: FloatArray, R: FloatArray, multiples: tuple[int, float] | None
 ) -> tuple[BoundKind, FloatArray, FloatArray, str]:
     """``(kind, C̄, R̄, note)`` for the sensor at the reachable states of one depth.
 
     Args:
         C: ``(p, n)`` (shared by every state) or ``(S, p, n)`` observation matrices.
         R: ``(S, p, p)`` noise covariances at the ``S`` states.
-        multiples: ``(j, r)`` if ``R[i] = r_i R[j]`` for every ``i`` (else None).
+        multiples: ``(j, max_i r_i)`` if ``R[i] = r_i R[j]`` for every ``i`` (else None).
 
     ``"scalar"`` needs one ``C`` shared by all the states; a ``C`` that varies with the state
     gives per-state information matrices and the ``"common"`` bound.
@@ -399,10 +447,9 @@ def _step_bound(
         Hbar, how = information_upper_bound(information_matrices(C, R))
         return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
     if multiples is not None:
-        j, r = multiples
+        j, r_max = multiples
         note = (
-            f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst ="
-            f" {1.0 / float(np.max(r)):.3g}"
+            f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst = {1.0 / r_max:.3g}"
         )
         return "scalar", C, np.array(R[j]), note
     Hbar, how = information_upper_bound(information_matrices(C, R))
