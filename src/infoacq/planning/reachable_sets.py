@@ -1,0 +1,194 @@
+"""Exact reachable sets of robot states, remembered across receding-horizon steps.
+
+:func:`reachable_states` gives the sets ``X_1 .. X_N`` of distinct robot states reachable
+from a start after ``1..N`` controls (breadth-first over the representative controls,
+duplicates dropped exactly, rows in lexicographic order); the certificate
+(:mod:`~infoacq.planning.certification`) bounds the sensor information over them. Receding
+horizon control starts each plan from a successor of the previous start, whose sets are
+nested in the previous ones, so the sets of recent starts are kept with their successor
+structure and a successor's sets are read off them; only the missing last layer is
+expanded.
+"""
+
+from __future__ import annotations
+
+import threading
+import weakref
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import FloatArray
+from ..errors import PlanningError
+from ..models.robot import MotionModel
+from .tree import first_occurrences
+
+__all__ = ["DEFAULT_MAX_STATES", "reachable_states"]
+
+#: Default limit on the number of distinct robot states in one reachable layer.
+DEFAULT_MAX_STATES = 2_000_000
+
+
+def _unique_rows_inverse(X: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Distinct rows of ``X`` in lexicographic order and, for every row, the index of its
+    distinct row (exact equality; ``-0.0`` and ``0.0`` identified).
+
+    Duplicates are dropped by a compiled hash table, then the (far fewer) distinct rows are
+    sorted lexicographically over the columns: much faster than ``np.unique(axis=0)``, which
+    sorts the rows as opaque byte strings, and than sorting every row first.
+    """
+    X = np.ascontiguousarray(np.asarray(X, dtype=np.float64) + 0.0)
+    if X.shape[0] == 0:
+        return X.copy(), np.zeros(0, dtype=np.intp)
+    first, inverse = first_occurrences(X)
+    U = X[first]
+    order = np.lexsort(U.T[::-1])
+    rank = np.empty(order.shape[0], dtype=np.intp)
+    rank[order] = np.arange(order.shape[0])
+    return U[order], rank[inverse]
+
+
+def _unique_rows(X: FloatArray) -> FloatArray:
+    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified), in lexicographic order."""
+    return _unique_rows_inverse(X)[0]
+
+
+@dataclass(frozen=True, eq=False)
+class _Reach:
+    """The reachable sets from one start, with their successor structure.
+
+    ``layers[j]`` is ``X_{j+1}`` (sorted distinct rows); ``links[j]`` is ``(|X_j|, m)``: the
+    index in ``X_{j+1}`` of each successor of each state of ``X_j`` (``X_0`` = the start).
+    """
+
+    layers: tuple[FloatArray, ...]
+    links: tuple[np.ndarray, ...]
+
+
+#: Reachable sets of recent starts, per motion model (receding-horizon control starts each
+#: plan from a successor of the previous start, whose sets are nested in the previous ones).
+_REACH_CACHE: weakref.WeakKeyDictionary[Any, OrderedDict[bytes, _Reach]] = (
+    weakref.WeakKeyDictionary()
+)
+#: Starts remembered per motion model.
+_REACH_CACHE_SIZE = 8
+_REACH_LOCK = threading.Lock()
+
+
+def _too_many_states(k: int, count: int, max_states: int) -> PlanningError:
+    return PlanningError(
+        f"the reachable set at step {k} has {count:,} distinct robot states, more than"
+        f" max_states={max_states:,}; pass a larger max_states or a shorter horizon"
+    )
+
+
+def _expand_reach(
+    robot: MotionModel, reps: np.ndarray, frontier: FloatArray, k: int, max_states: int
+) -> tuple[FloatArray, np.ndarray]:
+    """``(X_k, links)``: the distinct successors of ``frontier`` and each one's index."""
+    succ = robot.step(frontier)[:, reps].reshape(-1, frontier.shape[-1])
+    X, inverse = _unique_rows_inverse(succ)
+    if X.shape[0] > max_states:
+        raise _too_many_states(k, X.shape[0], max_states)
+    return X, inverse.reshape(frontier.shape[0], reps.shape[0])
+
+
+def _from_parent(parent: _Reach, i: int, steps: int) -> tuple[list[FloatArray], list[np.ndarray]]:
+    """Up to ``steps`` layers (and links) from state ``i`` of the parent's ``X_1``: its
+    descendants in the parent's later layers (the same rows in the same order as a fresh
+    search, since sorted indices keep the rows' lexicographic order)."""
+    layers: list[FloatArray] = []
+    links: list[np.ndarray] = []
+    current = np.array([i], dtype=np.intp)
+    for j in range(1, min(steps, len(parent.layers) - 1) + 1):
+        successors = parent.links[j][current]  # indices into the parent's layer j + 1
+        reached = np.zeros(parent.layers[j].shape[0], dtype=bool)
+        reached[successors] = True
+        chosen = np.flatnonzero(reached)  # sorted indices
+        position = np.cumsum(reached) - 1  # index of each chosen row in the new layer
+        layer = parent.layers[j][chosen]
+        layer.setflags(write=False)
+        layers.append(layer)
+        links.append(position[successors])
+        current = chosen
+    return layers, links
+
+
+def _check_sizes(layers: Sequence[FloatArray], max_states: int) -> None:
+    for k, X in enumerate(layers, start=1):
+        if X.shape[0] > max_states:
+            raise _too_many_states(k, X.shape[0], max_states)
+
+
+def _known_start(
+    cache: OrderedDict[bytes, _Reach], key: bytes, start: FloatArray, steps: int
+) -> tuple[list[FloatArray], list[np.ndarray]]:
+    """The layers (and links) already known for ``start``: its own, or those of a cached
+    start of which it is a successor; empty lists if none."""
+    hit = cache.get(key)
+    if hit is not None:
+        cache.move_to_end(key)
+        return list(hit.layers[:steps]), list(hit.links[:steps])
+    for parent in reversed(cache.values()):
+        match = np.flatnonzero(np.all(parent.layers[0] == start, axis=1))
+        if match.size:
+            return _from_parent(parent, int(match[0]), steps)
+    return [], []
+
+
+def reachable_states(
+    robot: MotionModel,
+    x0: FloatArray,
+    steps: int,
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+) -> list[FloatArray]:
+    """The exact sets of robot states reachable after ``1..steps`` controls.
+
+    Breadth-first search from ``x0`` over the robot's representative controls (one per class
+    of controls with identical successors), de-duplicating equal states exactly. The sets of
+    recent starts are remembered per motion model: when ``x0`` is one of them or one of their
+    successors (as in receding-horizon control), the known layers are its descendants there
+    and only the missing layers are expanded (the same rows in the same order as a fresh
+    search).
+
+    Args:
+        robot: the motion model.
+        x0: ``(n_x,)`` the start state.
+        steps: how many steps.
+        max_states: refuse a layer with more distinct states than this.
+
+    Returns:
+        ``[X_1, ..., X_steps]``, ``X_k`` of shape ``(S_k, n_x)`` (read-only arrays).
+
+    Raises:
+        PlanningError: if a layer exceeds ``max_states``.
+    """
+    steps = int(steps)
+    start = np.ascontiguousarray(np.asarray(x0, dtype=np.float64).reshape(1, -1) + 0.0)
+    key = start.tobytes()
+    with _REACH_LOCK:
+        try:
+            cache = _REACH_CACHE.setdefault(robot, OrderedDict())
+        except TypeError:  # a motion model that cannot be weakly referenced: no memory
+            cache = OrderedDict()
+        layers, links = _known_start(cache, key, start[0], steps)
+    _check_sizes(layers, max_states)
+    if len(layers) < steps:
+        reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
+        frontier = layers[-1] if layers else start
+        while len(layers) < steps:
+            X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states)
+            X.setflags(write=False)
+            layers.append(X)
+            links.append(link)
+            frontier = X
+        with _REACH_LOCK:
+            cache[key] = _Reach(tuple(layers), tuple(links))
+            cache.move_to_end(key)
+            while len(cache) > _REACH_CACHE_SIZE:
+                cache.popitem(last=False)
+    return layers
