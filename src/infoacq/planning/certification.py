@@ -35,13 +35,16 @@ any control sequence ``σ`` with states ``x_k ∈ X_k``, induction with 3 gives
 * ``filter="kalman"``: the Riccati map ``ρ(Σ) = ((A Σ Aᵀ + Q)⁻¹ + H)⁻¹`` has the same two
   monotonicities (drop ``S``, i.e. use ``S(Π) = Π``).
 
-**H̄_k.** The sensor protocol has a state-independent ``C``. When every noise covariance at
-the reachable states is a scalar multiple of one matrix, ``R(x) = r(x) R₀`` (the paper's
-range sensor, ``R = r I``), every ``H(x) = H₀ / r(x)`` and the least upper bound
-``H̄ = H₀ / min_x r(x)`` is used: the information of the *best* reachable state, i.e. the
-planner's own ``(C, R)`` at that state. Otherwise two valid common upper bounds are formed
-and the one of smaller trace is used: ``λ I`` with ``λ = max_x λ_max(H(x))``, and ``c M``
-with ``M`` the mean of the ``H(x)`` (plus a ``1e-12`` relative ridge, so ``M ≻ 0``) and
+**H̄_k.** ``H_k(x) = C(x, y_k)ᵀ R(x, y_k)⁻¹ C(x, y_k)`` uses the sensor's observation matrix
+at each reachable state. When ``C`` is the same at every reachable state of a step (the
+paper's sensor, whose ``C`` is constant) and every noise covariance there is a scalar
+multiple of one matrix, ``R(x) = r(x) R₀`` (the paper's range sensor, ``R = r I``), every
+``H(x) = H₀ / r(x)`` and the least upper bound ``H̄ = H₀ / min_x r(x)`` is used: the
+information of the *best* reachable state, i.e. the planner's own ``(C, R)`` at that state.
+Otherwise (``R`` not a scalar multiple, or ``C`` varying with the state) two valid common
+upper bounds of the per-state information matrices are formed and the one of smaller trace
+is used: ``λ I`` with ``λ = max_x λ_max(H(x))``, and ``c M`` with ``M`` the mean of the
+``H(x)`` (plus a ``1e-12`` relative ridge, so ``M ≻ 0``) and
 ``c = max_x λ_max(M^{-1/2} H(x) M^{-1/2})``. Either is an upper bound of every ``H(x)`` by
 construction; the propagation then uses the equivalent sensor ``C̄ = H̄^{1/2}``, ``R̄ = I``
 (``C̄ᵀ R̄⁻¹ C̄ = H̄``), so that the project's own covariance maps compute ``Σ^lb``.
@@ -62,16 +65,19 @@ far above the measured round-off (``docs/certificate.md``) and far below any gap
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
-from ..models.robot import MotionModel
 from .problem import Plan, PlanningProblem
+from .reachable_sets import DEFAULT_MAX_STATES, reachable_states
 from .tree import Layer, expand, node_cost, root_layer
 
 __all__ = [
@@ -93,8 +99,6 @@ __all__ = [
 
 #: Relative round-off allowance subtracted from the bound (see the module docstring).
 ROUNDOFF_ALLOWANCE = 1e-9
-#: Default limit on the number of distinct robot states in one reachable layer.
-DEFAULT_MAX_STATES = 2_000_000
 #: Default limit on the number of tree nodes expanded for ``depth > 0``.
 CERTIFICATE_NODE_BUDGET = 500_000
 #: Relative tolerance of the scalar-multiple test ``R(x) = r(x) R₀``.
@@ -118,7 +122,7 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     """``H = Cᵀ R⁻¹ C`` for a batch of noise covariances.
 
     Args:
-        C: ``(p, n)`` observation matrix.
+        C: ``(p, n)`` observation matrix, or ``(..., p, n)`` one per noise covariance.
         R: ``(..., p, p)`` positive definite noise covariances.
 
     Returns:
@@ -126,21 +130,72 @@ def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
     """
     C = np.asarray(C, dtype=np.float64)
     R = np.asarray(R, dtype=np.float64)
-    RiC = np.linalg.solve(R, np.broadcast_to(C, (*R.shape[:-2], *C.shape)))
+    batch = np.broadcast_shapes(C.shape[:-2], R.shape[:-2])
+    C = np.broadcast_to(C, (*batch, *C.shape[-2:]))
+    RiC = np.linalg.solve(np.broadcast_to(R, (*batch, *R.shape[-2:])), C)
     return _sym(np.swapaxes(C, -1, -2) @ RiC)
 
 
-def _scalar_multiples(R: FloatArray) -> tuple[int, FloatArray] | None:
-    """If every ``R[i] = r_i R[j]`` for the ``j`` of smallest trace, ``(j, r)``; else None."""
-    tr = np.trace(R, axis1=-2, axis2=-1)
-    j = int(np.argmin(tr))
-    ref = R[j]
-    r = tr / tr[j]
-    err = np.max(np.abs(R - r[:, None, None] * ref), axis=(-2, -1))
-    scale = np.max(np.abs(R), axis=(-2, -1))
-    if np.all(err <= _SCALAR_RTOL * scale):
-        return j, r
-    return None
+@njit(cache=True, nogil=True)
+def _scalar_multiple_test(
+    R: FloatArray, edges: np.ndarray, rtol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per group ``R[edges[g]:edges[g+1]]``: the index ``j`` (in the group) of the smallest
+    trace (first among ties), whether every ``R[i] = (tr_i / tr_j) R[j]`` to ``rtol`` of
+    ``max |R[i]|``, and ``max_i tr_i / tr_j``."""
+    groups = edges.shape[0] - 1
+    p = R.shape[1]
+    js = np.empty(groups, dtype=np.int64)
+    ok = np.empty(groups, dtype=np.bool_)
+    ratio = np.empty(groups)
+    tr = np.empty(R.shape[0])
+    for i in range(R.shape[0]):
+        t = 0.0
+        for a in range(p):
+            t += R[i, a, a]
+        tr[i] = t
+    for g in range(groups):
+        lo, hi = edges[g], edges[g + 1]
+        j = lo
+        top = tr[lo]
+        for i in range(lo + 1, hi):
+            if tr[i] < tr[j]:
+                j = i
+            if tr[i] > top:
+                top = tr[i]
+        good = True
+        for i in range(lo, hi):
+            r = tr[i] / tr[j]
+            err = 0.0
+            scale = 0.0
+            for a in range(p):
+                for b in range(p):
+                    e = abs(R[i, a, b] - r * R[j, a, b])
+                    if e > err:
+                        err = e
+                    m = abs(R[i, a, b])
+                    if m > scale:
+                        scale = m
+            if not err <= rtol * scale:
+                good = False
+                break
+        js[g] = j - lo
+        ok[g] = good
+        ratio[g] = top / tr[j]
+    return js, ok, ratio
+
+
+def _scalar_multiples(
+    R: FloatArray, edges: Sequence[tuple[int, int]]
+) -> list[tuple[int, float] | None]:
+    """For each group ``R[lo:hi]``: if every ``R[i] = r_i R[j]`` for the ``j`` of smallest
+    trace in the group (``r_i = tr R[i] / tr R[j]``), ``(j - lo, max_i r_i)``; else None.
+    One compiled pass over all the groups."""
+    bounds = np.array([lo for lo, _ in edges] + [edges[-1][1]], dtype=np.int64)
+    js, ok, ratio = _scalar_multiple_test(np.ascontiguousarray(R), bounds, _SCALAR_RTOL)
+    return [
+        (int(j), float(top)) if good else None for j, good, top in zip(js, ok, ratio, strict=True)
+    ]
 
 
 def information_upper_bound(H: FloatArray) -> tuple[FloatArray, str]:
@@ -208,80 +263,66 @@ class EquivalentSensor:
 # --------------------------------------------------------------------------------------------
 
 
-def _unique_rows(X: FloatArray) -> FloatArray:
-    """Distinct rows (exact equality; ``-0.0`` and ``0.0`` identified), in lexicographic order.
-
-    A lexicographic sort over columns and a comparison of neighbours: much faster than
-    ``np.unique(axis=0)``, which sorts the rows as opaque byte strings.
-    """
-    X = np.asarray(X, dtype=np.float64) + 0.0
-    if X.shape[0] <= 1:
-        return X.copy()
-    order = np.lexsort(X.T[::-1])
-    S = X[order]
-    keep = np.empty(S.shape[0], dtype=bool)
-    keep[0] = True
-    np.any(S[1:] != S[:-1], axis=1, out=keep[1:])
-    return S[keep]
-
-
-def reachable_states(
-    robot: MotionModel,
-    x0: FloatArray,
-    steps: int,
-    *,
-    max_states: int = DEFAULT_MAX_STATES,
-) -> list[FloatArray]:
-    """The exact sets of robot states reachable after ``1..steps`` controls.
-
-    Breadth-first search from ``x0`` over the robot's representative controls (one per class
-    of controls with identical successors), de-duplicating equal states exactly.
+def _step_bound(
+    C: FloatArray, R: FloatArray, multiples: tuple[int, float] | None
+) -> tuple[BoundKind, FloatArray, FloatArray, str]:
+    """``(kind, C̄, R̄, note)`` for the sensor at the reachable states of one depth.
 
     Args:
-        robot: the motion model.
-        x0: ``(n_x,)`` the start state.
-        steps: how many steps.
-        max_states: refuse a layer with more distinct states than this.
+        C: ``(p, n)`` (shared by every state) or ``(S, p, n)`` observation matrices.
+        R: ``(S, p, p)`` noise covariances at the ``S`` states.
+        multiples: ``(j, max_i r_i)`` if ``R[i] = r_i R[j]`` for every ``i`` (else None).
 
-    Returns:
-        ``[X_1, ..., X_steps]``, ``X_k`` of shape ``(S_k, n_x)``.
-
-    Raises:
-        PlanningError: if a layer exceeds ``max_states``.
+    ``"scalar"`` needs one ``C`` shared by all the states; a ``C`` that varies with the state
+    gives per-state information matrices and the ``"common"`` bound.
     """
-    x = np.asarray(x0, dtype=np.float64)[None]
-    reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
-    out: list[FloatArray] = []
-    for k in range(1, int(steps) + 1):
-        succ = robot.step(x)[:, reps].reshape(-1, x.shape[-1])
-        x = _unique_rows(succ)
-        if x.shape[0] > max_states:
-            raise PlanningError(
-                f"the reachable set at step {k} has {x.shape[0]:,} distinct robot states,"
-                f" more than max_states={max_states:,}; pass a larger max_states or a shorter"
-                " horizon"
-            )
-        out.append(x)
-    return out
-
-
-def _step_bound(
-    problem: PlanningProblem, states: FloatArray, k: int
-) -> tuple[BoundKind, FloatArray, FloatArray, str]:
-    """``(kind, C̄, R̄, note)`` for the reachable states ``states`` at depth ``k``."""
-    C = np.asarray(problem.sensor.C, dtype=np.float64)
-    R = np.asarray(problem.sensor.noise_covariance(states, problem.target_means[k]), np.float64)
-    R = np.broadcast_to(R, (states.shape[0], *R.shape[-2:]))
-    sm = _scalar_multiples(R)
-    if sm is not None:
-        j, r = sm
+    if C.ndim == 3:  # C varies with the state: per-state information matrices
+        Hbar, how = information_upper_bound(information_matrices(C, R))
+        return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
+    if multiples is not None:
+        j, r_max = multiples
         note = (
-            f"R = r(x) R₀ at all {states.shape[0]} reachable states; best r/r_worst ="
-            f" {1.0 / float(np.max(r)):.3g}"
+            f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst = {1.0 / r_max:.3g}"
         )
         return "scalar", C, np.array(R[j]), note
     Hbar, how = information_upper_bound(information_matrices(C, R))
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
+
+
+def _layer_bounds(
+    problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int
+) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
+    """:func:`_step_bound` of each layer (depths ``k_start + 1, …``), with the sensor
+    evaluated once over all layers at the states and each depth's predicted target mean."""
+    counts = [X.shape[0] for X in layers]
+    edges = list(itertools.pairwise(np.cumsum([0, *counts]).tolist()))
+    states = np.concatenate(layers)
+    means = problem.target_means[k_start + 1 : k_start + 1 + len(layers)]
+    targets = np.repeat(means, counts, axis=0)
+    C_all = np.asarray(problem.sensor.observation_matrix(states, targets), dtype=np.float64)
+    R_all = np.asarray(problem.sensor.noise_covariance(states, targets), dtype=np.float64)
+    R_all = np.broadcast_to(R_all, (states.shape[0], *R_all.shape[-2:]))
+    if C_all.ndim > 2:
+        C_all = np.broadcast_to(C_all, (states.shape[0], *C_all.shape[-2:]))
+    multiples = _scalar_multiples(R_all, edges)
+    return [
+        _step_bound(
+            C_all if C_all.ndim == 2 else _shared_observation(C_all[lo:hi], hi - lo),
+            R_all[lo:hi],
+            sm,
+        )
+        for (lo, hi), sm in zip(edges, multiples, strict=True)
+    ]
+
+
+def _shared_observation(C: FloatArray, count: int) -> FloatArray:
+    """``(p, n)`` if the observation matrices of ``count`` states are all equal, else them
+    all as ``(count, p, n)``."""
+    C = np.asarray(C, dtype=np.float64)
+    if C.ndim == 2:
+        return C
+    C = np.broadcast_to(C, (count, *C.shape[-2:]))
+    return np.array(C[0]) if bool(np.all(C[:1] == C)) else C
 
 
 def step_sensor_bounds(
@@ -298,22 +339,24 @@ def step_sensor_bounds(
     ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring).
     """
     x0 = problem.x0 if x_start is None else x_start
-    layers = reachable_states(
-        problem.robot, x0, problem.horizon - k_start, max_states=max_states
-    )
-    parts = [_step_bound(problem, X, k_start + i + 1) for i, X in enumerate(layers)]
+    layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
+    parts = _layer_bounds(problem, layers, k_start)
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
-            np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]), "scalar",
-            counts, notes,
+            np.stack([p[1] for p in parts]),
+            np.stack([p[2] for p in parts]),
+            "scalar",
+            counts,
+            notes,
         )
     return _as_common(parts, counts, notes)
 
 
 def _as_common(
-    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]], counts: np.ndarray,
+    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]],
+    counts: np.ndarray,
     notes: tuple[str, ...],
 ) -> EquivalentSensor:
     """Every step in the ``"common"`` form ``C̄ = H̄^{1/2}``, ``R̄ = I`` (same ``H̄``)."""
@@ -486,9 +529,7 @@ def certificate(
     )
 
 
-def _relaxed_from_layer(
-    problem: PlanningProblem, layer: Layer, t: int, max_states: int
-) -> float:
+def _relaxed_from_layer(problem: PlanningProblem, layer: Layer, t: int, max_states: int) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
@@ -498,7 +539,9 @@ def _relaxed_from_layer(
         R = np.stack([s.R for s in sensors])
     else:
         common = [
-            s if s.kind == "common" else _as_common(
+            s
+            if s.kind == "common"
+            else _as_common(
                 [("scalar", s.C[i], s.R[i], "") for i in range(s.C.shape[0])], s.reachable, ()
             )
             for s in sensors

@@ -8,15 +8,19 @@ the new plan.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
 from .._validate import FloatArray
+from .certification import certify as attach_certificate
 from .problem import Plan, PlanningProblem
-from .registry import plan, planner_spec
+from .registry import planner_spec
 
 #: ``builder(x, Sigma, y_mean, k) -> PlanningProblem``.
 ProblemBuilder = Callable[[FloatArray, FloatArray, FloatArray, int], PlanningProblem]
+#: ``planner(problem, method, **options) -> Plan``: a stand-in for :func:`~.registry.plan`.
+PlannerFn = Callable[..., Plan]
 
 
 class RecedingHorizonController:
@@ -30,6 +34,10 @@ class RecedingHorizonController:
         certify: attach the optimality certificate to every plan (see
             :func:`~.registry.plan`); off by default.
         certificate_depth: the certificate's exact depth.
+        planner: ``planner(problem, method, **options) -> Plan`` called in place of
+            :func:`~.registry.plan` (e.g. a spy in tests); it receives the validated options
+            and is responsible for any certificate, so ``certify`` and
+            ``certificate_depth`` are not passed to it.
         **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``), validated once.
 
     Raises:
@@ -47,12 +55,20 @@ class RecedingHorizonController:
         *,
         certify: bool = False,
         certificate_depth: int = 0,
+        planner: PlannerFn | None = None,
         **options: Any,
     ) -> None:
-        self.method = planner_spec(method).name
-        self.options = planner_spec(method).check(options)
+        spec = planner_spec(method)
+        self.method = spec.name
+        self.options = spec.check(options)
+        self._search = spec.function
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
+        self._planner = planner
+        #: Wall seconds of the last plan's search and of its certificate (0 when not
+        #: certified; with a ``planner`` stand-in, all its time counts as search).
+        self.last_search_seconds = 0.0
+        self.last_certificate_seconds = 0.0
         self._template = problem if isinstance(problem, PlanningProblem) else None
         self._builder = None if isinstance(problem, PlanningProblem) else problem
         self.last_plan: Plan | None = None
@@ -67,12 +83,16 @@ class RecedingHorizonController:
 
     def next_control(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> tuple[int, Plan]:
         """Plan from the current situation and return ``(first control index, plan)``."""
-        result = plan(
-            self.problem_at(x, Sigma, y_mean, k),
-            self.method,
-            certify=self.certify,
-            certificate_depth=self.certificate_depth,
-            **self.options,
-        )
+        problem = self.problem_at(x, Sigma, y_mean, k)
+        t0 = time.perf_counter()
+        if self._planner is not None:
+            result = self._planner(problem, self.method, **self.options)
+        else:  # what registry.plan does, with the options validated once at construction
+            result = self._search(problem, **self.options)
+        t1 = time.perf_counter()
+        if self._planner is None and self.certify:
+            result = attach_certificate(result, problem, depth=self.certificate_depth)
+        self.last_search_seconds = t1 - t0
+        self.last_certificate_seconds = time.perf_counter() - t1
         self.last_plan = result
         return int(result.controls[0]), result

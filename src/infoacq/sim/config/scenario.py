@@ -215,7 +215,13 @@ class Scenario:
             filter_spec(self.policy(name).filter).needs_observable_input
             for name in self.policy_names
         ):
-            check_input_observable(self.sensor_model().C, self.target_model().G)
+            # C at the target's initial state seen from the origin: constant for the paper's
+            # sensor; a linearised sensor checks rank(C G) wherever it plans and filters.
+            robot = self.robot_model()
+            C = self.sensor_model().observation_matrix(
+                np.zeros(robot.state_dim), np.asarray(self.target.y0, dtype=np.float64)
+            )
+            check_input_observable(np.asarray(C, dtype=np.float64), self.target_model().G)
 
     def sigma0(self) -> FloatArray:
         """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
