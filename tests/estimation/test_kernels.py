@@ -284,7 +284,10 @@ def test_default_dispatch_and_backends(rng: np.random.Generator) -> None:
         np.testing.assert_array_equal(got, want)  # an explicit form keeps its reference
     with pytest.raises(ModelError, match="backend"):
         uif_covariance(*args, backend="gpu")  # type: ignore[arg-type]
-    with pytest.raises(ModelError, match="core shape"):
+    with pytest.raises(
+        ModelError,
+        match=r"C must have shape \(\.\.\., p, n=4\) \(n = 4 from A .*got shape \(4, 3\)",
+    ):
         compiled(args[0], args[1], args[2], args[3][:, :3], args[4], args[5])
 
 
@@ -363,5 +366,5 @@ def test_non_finite_and_indefinite_inputs_raise(rng: np.random.Generator) -> Non
     Sigma[1, 0, 0] = np.nan
     with pytest.raises(ModelError, match="Sigma contains NaN"):
         compiled(Sigma, A, G, np.eye(4), Q, np.eye(4))
-    with pytest.raises(ModelError, match="not positive definite"):
+    with pytest.raises(ModelError, match="R must be positive semi-definite"):
         compiled(random_spd(rng, 4), A, G, np.eye(4), Q, -100.0 * np.eye(4))

@@ -29,9 +29,10 @@ import numpy as np
 from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
 from ..errors import ModelError
 from ..models.target import LinearTarget, TimeVaryingTarget
-from .kalman import kalman_step
+from ._checks import check_innovation, check_operands
+from .kalman import _kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .uif import FilterStep, uif_step
+from .uif import FilterStep, _predicted_covariance, _uif_step
 
 
 class FilterRun(NamedTuple):
@@ -88,14 +89,6 @@ def _check_state(name: str, value: Any, n: int) -> FloatArray:
     return y
 
 
-def _check_sensor(C: Any, R: Any, n: int) -> tuple[FloatArray, FloatArray]:
-    C_ = as_matrix("C", C, cols=n)
-    if C_.shape[0] == 0:
-        raise ModelError("C must have at least one row (one measurement)")
-    R_ = check_covariance("R", R, n=C_.shape[0], strict=True)
-    return C_, R_
-
-
 @dataclass(frozen=True)
 class _FilterBase:
     """Validation and the run loop shared by both filters; subclasses supply ``update``."""
@@ -133,10 +126,11 @@ class _FilterBase:
 
         Args:
             y_hat: ``(n,)`` current estimate.
-            Sigma: ``(n, n)`` its error covariance, symmetric positive definite.
+            Sigma: ``(n, n)`` its error covariance, symmetric positive semi-definite.
             z: ``(p,)`` the next measurement.
             C: ``(p, n)`` its observation matrix.
-            R: ``(p, p)`` its noise covariance, symmetric positive definite.
+            R: ``(p, p)`` its noise covariance, symmetric positive semi-definite with
+                ``C P Cᵀ + R`` positive definite (as :func:`~.uif.uif_covariance`).
             k: time step of the transition ``k → k+1`` (selects ``A_k, G_k, Q_k``).
 
         Returns:
@@ -145,21 +139,25 @@ class _FilterBase:
 
         Raises:
             ModelError: on a wrong shape, a non-finite value, a ``Sigma`` or ``R`` that is not
-                symmetric positive definite, a ``k`` beyond a time-varying target's horizon,
+                symmetric positive semi-definite (validated as :func:`~.uif.uif_step`), a
+                ``k`` beyond a time-varying target's horizon,
                 or (unknown-input filter) ``rank(C G) < n_d``.
         """
-        n = self.target.n_y
         k_ = _check_k(k)
-        y = _check_state("y_hat", y_hat, n)
-        S = check_covariance("Sigma", Sigma, n=n, strict=True)
-        C_, R_ = _check_sensor(C, R, n)
-        z_ = as_float_array("z", z, ndim=1)
-        if z_.shape != (C_.shape[0],):
-            raise ModelError(
-                f"z must have shape ({C_.shape[0]},) to match the {C_.shape[0]} rows of C;"
-                f" got {z_.shape}"
-            )
-        return self.update(y, S, z_, C_, R_, k_)
+        A, G, Q = self.target.matrices(k_)
+        where = f"{type(self).__name__}.step"
+        ops = check_operands(
+            where,
+            {"A": A, "G": G, "Q": Q, "C": C, "y_hat": y_hat, "Sigma": Sigma, "z": z, "R": R},
+        )
+        for name in ("y_hat", "Sigma", "z", "C", "R"):
+            if ops[name].ndim != (1 if name in ("y_hat", "z") else 2):
+                raise ModelError(
+                    f"{where}: {name} must not have batch axes (one filter step); got shape"
+                    f" {ops[name].shape}"
+                )
+        check_innovation(where, ops["C"], _predicted_covariance(ops["Sigma"], A, Q), ops["R"])
+        return self.update(ops["y_hat"], ops["Sigma"], ops["z"], ops["C"], ops["R"], k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
         """Filter a whole measurement sequence ``z_1..z_T``, validating everything once.
@@ -237,7 +235,7 @@ class UnknownInputFilter(_FilterBase):
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, G, Q = self.target.matrices(k)
-        return uif_step(y, S, z, A, G, C, Q, R)
+        return _uif_step(y, S, z, A, G, C, Q, R)
 
 
 @dataclass(frozen=True)
@@ -255,6 +253,6 @@ class KalmanFilter(_FilterBase):
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, _, Q = self.target.matrices(k)
-        res = kalman_step(y, S, z, A, C, Q, R)
+        res = _kalman_step(y, S, z, A, C, Q, R)
         n_d = self.target.n_d
         return FilterStep(res.state, res.covariance, np.zeros(n_d), np.full((n_d, n_d), np.nan))

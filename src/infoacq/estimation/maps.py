@@ -3,6 +3,13 @@
 A covariance map takes ``(Σ_{k-1}, C_k, R_k, k-1)`` to ``(Σ_k, Σᵈ_{k-1})``; planners treat it
 as a black box, so the same planner runs with the unknown-input filter (the paper) or with
 the Kalman baseline that ignores ``d``.
+
+Calling a map is the planners' fast path: a planning problem validated its models once, so
+``map(Sigma, C, R, k)`` runs only the checks that cost nothing on success (operand types and
+shapes for the compiled kernel, the kernel's status) and calls the unchecked private
+functions. :meth:`UnknownInputMap.checked` / :meth:`KalmanMap.checked` validate their
+arguments fully first (as :func:`~infoacq.estimation.uif.uif_covariance` does), for data
+that has not been validated.
 """
 
 from __future__ import annotations
@@ -13,9 +20,12 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 
 from .._validate import FloatArray
+from ..errors import ModelError
 from ..models.target import LinearTarget
-from .kalman import kalman_covariance
-from .uif import Form, uif_covariance
+from ._checks import check_form, linalg_errors
+from .kalman import _checked_operands as _checked_kalman_operands
+from .kalman import _kalman_covariance
+from .uif import Form, _checked_map_operands, _uif_covariance
 
 
 class CovarianceMap(Protocol):
@@ -37,8 +47,23 @@ class CovarianceMap(Protocol):
         """Dimension of the unknown input."""
         ...
 
-    def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
-        ...
+    def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]: ...
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]: ...
+
+
+def _check_target(target: Any) -> None:
+    if not isinstance(target, LinearTarget):
+        raise ModelError(
+            "target must be a LinearTarget (e.g. constant_velocity_target());"
+            f" got {type(target).__name__}"
+        )
+
+
+def _check_k(where: str, k: Any) -> int:
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+        raise ModelError(f"{where}: k (time step) must be an integer >= 0; got {k!r}")
+    return int(k)
 
 
 @dataclass(frozen=True)
@@ -59,9 +84,26 @@ class UnknownInputMap:
     def n_d(self) -> int:
         return self.target.n_d
 
+    def __post_init__(self) -> None:
+        _check_target(self.target)
+        check_form("UnknownInputMap", self.form)
+
     def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` for validated data (the planners' fast path, see the module)."""
         A, G, Q = self.target.matrices(k)
-        return uif_covariance(Sigma, A, G, C, Q, R, form=self.form)
+        return _uif_covariance(Sigma, A, G, C, Q, R, self.form)
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` after validating the arguments as :func:`uif_covariance` does.
+
+        Raises:
+            ModelError: one line naming the argument (``Sigma``, ``C``, ``R`` or ``k``).
+        """
+        where = "UnknownInputMap"
+        A, G, Q = self.target.matrices(_check_k(where, k))
+        S, _, _, C_, _, R_ = _checked_map_operands(where, (Sigma, A, G, C, Q, R))
+        with linalg_errors(where):
+            return self(S, C_, R_, k)
 
 
 @dataclass(frozen=True)
@@ -81,8 +123,24 @@ class KalmanMap:
     def n_d(self) -> int:
         return self.target.n_d
 
+    def __post_init__(self) -> None:
+        _check_target(self.target)
+
     def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(Σ⁺, NaN)`` for validated data (the planners' fast path, see the module)."""
         A, _, Q = self.target.matrices(k)
-        Sigma_next = kalman_covariance(Sigma, A, C, Q, R)
+        Sigma_next = _kalman_covariance(Sigma, A, C, Q, R)
         n_d = self.target.n_d
         return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan)
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(Σ⁺, NaN)`` after validating the arguments as :func:`kalman_covariance` does.
+
+        Raises:
+            ModelError: one line naming the argument (``Sigma``, ``C``, ``R`` or ``k``).
+        """
+        where = "KalmanMap"
+        A, _, Q = self.target.matrices(_check_k(where, k))
+        S, _, C_, _, R_ = _checked_kalman_operands(where, (Sigma, A, C, Q, R))
+        with linalg_errors(where):
+            return self(S, C_, R_, k)

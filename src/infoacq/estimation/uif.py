@@ -28,6 +28,16 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError
 from . import _kernels
+from ._checks import (
+    check_backend,
+    check_batch,
+    check_form,
+    check_innovation,
+    check_operands,
+    innovation_error,
+    is_positive_definite,
+    linalg_errors,
+)
 
 Form = Literal["covariance", "information"]
 Backend = Literal["auto", "numpy", "compiled"]
@@ -43,10 +53,24 @@ def _sym(X: np.ndarray[Any, np.dtype[np.floating[Any]]]) -> FloatArray:
     return cast(FloatArray, 0.5 * (X + np.swapaxes(X, -1, -2)))
 
 
-def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
-    """``P = A Σ Aᵀ + Q`` (time update of the covariance, eq. ``pre_without``)."""
+def _predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
+    """Unchecked :func:`predicted_covariance`."""
     A = np.asarray(A, dtype=np.float64)
     return _sym(A @ np.asarray(Sigma, dtype=np.float64) @ _t(A) + np.asarray(Q))
+
+
+def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
+    """``P = A Σ Aᵀ + Q`` (time update of the covariance, eq. ``pre_without``), batched.
+
+    Raises:
+        ModelError: if an argument is not a real finite array of shape ``(..., n, n)``
+            (``n`` from ``A``), the leading axes do not broadcast, or ``Sigma`` or ``Q`` is
+            not symmetric positive semi-definite.
+    """
+    ops = check_operands(
+        "predicted_covariance", {"Sigma": Sigma, "A": A, "Q": Q}, ("A", "Sigma", "Q")
+    )
+    return _predicted_covariance(ops["Sigma"], ops["A"], ops["Q"])
 
 
 def unobservable_input_error(p: int, n_d: int) -> ModelError:
@@ -89,20 +113,23 @@ def _diagnose_input_information(p: int, n_d: int, inputs: dict[str, Any] | None)
     F = np.asarray(inputs["C"], dtype=np.float64) @ np.asarray(inputs["G"], dtype=np.float64)
     sv = np.linalg.svd(F, compute_uv=False)
     if np.all(sv[..., -1] > _RANK_TOL * sv[..., 0]):
-        return ModelError(
-            "the innovation covariance R̃ = C P Cᵀ + R is not positive definite although"
-            " rank(C G) = n_d: Sigma (or Q, R) is not positive (semi-)definite; pass symmetric"
-            " positive semi-definite Sigma and positive definite Q and R"
-        )
+        return innovation_error("uif_covariance")
     return unobservable_input_error(p, n_d)
 
 
-def _check_input_information(S: FloatArray, p: int, inputs: dict[str, Any] | None = None) -> None:
+def _check_input_information(
+    S: FloatArray,
+    p: int,
+    inputs: dict[str, Any] | None = None,
+    prior: FloatArray | None = None,
+) -> None:
     """Refuse a singular ``Fᵀ R̃⁻¹ F`` (i.e. ``rank(C G) < n_d``).
 
     ``inputs`` (name → array: Sigma, A, G, C, Q, R) lets the error name a non-finite input
     or a non-positive-definite innovation covariance; it is inspected only on failure, so the
-    check adds nothing to the cost of a successful call.
+    check adds nothing to the cost of a successful call. ``prior`` (the information form's
+    ``Gᵀ P⁻¹ G``, of which ``S`` is a difference) also refuses an ``S`` that is rounding noise
+    of that difference: ``max diag S ≤ 1e-10 · max diag prior`` (e.g. ``C = 0``).
     """
     n_d = S.shape[-1]
     if n_d == 0:
@@ -118,29 +145,19 @@ def _check_input_information(S: FloatArray, p: int, inputs: dict[str, Any] | Non
     lam = np.linalg.eigvalsh(S)[..., 0] if n_d > 1 else diag[..., 0]
     if np.any(~np.isfinite(lam)) or np.any(lam <= _RANK_TOL * scale):
         raise _diagnose_input_information(p, n_d, inputs)
+    if prior is not None:
+        prior_scale = np.max(np.diagonal(prior, axis1=-2, axis2=-1), axis=-1)
+        if np.any(scale <= _RANK_TOL * prior_scale):
+            raise _diagnose_input_information(p, n_d, inputs)
 
 
-def uif_gains(
+def _uif_gains(
     Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The optimal gains ``M*`` (eq. ``M_k``), ``K*`` (eq. ``state_gain``) and ``Σᵈ``.
-
-    Args:
-        Sigma: ``(..., n, n)`` filtered covariance ``Σ_{k-1}``.
-        A, G, Q: target matrices for step ``k-1``: ``(..., n, n)``, ``(..., n, n_d)``,
-            ``(..., n, n)``.
-        C, R: sensor at step ``k``: ``(..., p, n)``, ``(..., p, p)``.
-
-    Returns:
-        ``(M, K, Sigma_input)`` of shapes ``(..., n_d, p)``, ``(..., n, p)``,
-        ``(..., n_d, n_d)``.
-
-    Raises:
-        ModelError: if ``rank(C G) < n_d``.
-    """
+    """Unchecked :func:`uif_gains` (the fast path for validated data)."""
     C = np.asarray(C, dtype=np.float64)
     G = np.asarray(G, dtype=np.float64)
-    P = predicted_covariance(Sigma, A, Q)
+    P = _predicted_covariance(Sigma, A, Q)
     Rt = _sym(C @ P @ _t(C) + np.asarray(R, dtype=np.float64))
     F = C @ G
     Rt_inv_F = np.linalg.solve(Rt, F)  # R̃⁻¹ F
@@ -152,6 +169,42 @@ def uif_gains(
     M = Sigma_input @ _t(Rt_inv_F)
     K = _t(np.linalg.solve(Rt, C @ P))  # P Cᵀ R̃⁻¹ (R̃ and P symmetric)
     return M, K, Sigma_input
+
+
+def _checked_map_operands(where: str, values: tuple[Any, ...]) -> list[FloatArray]:
+    """Validate ``(Sigma, A, G, C, Q, R)`` (see :mod:`._checks`) as float64 arrays, then
+    ``n_d <= p`` and ``R̃ = C P Cᵀ + R ≻ 0`` (one ``p × p`` Cholesky factorisation)."""
+    checked = check_operands(where, dict(zip(_OPERANDS, values, strict=True)))
+    Sigma, A, G, C, Q, R = ops = [checked[name] for name in _OPERANDS]
+    if G.shape[-1] > C.shape[-2]:
+        raise unobservable_input_error(C.shape[-2], G.shape[-1])
+    check_innovation(where, C, _predicted_covariance(Sigma, A, Q), R)
+    return ops
+
+
+def uif_gains(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The optimal gains ``M*`` (eq. ``M_k``), ``K*`` (eq. ``state_gain``) and ``Σᵈ``.
+
+    Args:
+        Sigma: ``(..., n, n)`` filtered covariance ``Σ_{k-1}``, symmetric PSD.
+        A, G, Q: target matrices for step ``k-1``: ``(..., n, n)``, ``(..., n, n_d)``,
+            ``(..., n, n)`` (``Q`` symmetric PSD).
+        C, R: sensor at step ``k``: ``(..., p, n)``, ``(..., p, p)`` (``R`` symmetric PSD,
+            with ``R̃ = C P Cᵀ + R`` positive definite).
+
+    Returns:
+        ``(M, K, Sigma_input)`` of shapes ``(..., n_d, p)``, ``(..., n, p)``,
+        ``(..., n_d, n_d)``.
+
+    Raises:
+        ModelError: on invalid arguments (as :func:`uif_covariance`), or if
+            ``rank(C G) < n_d``.
+    """
+    ops = _checked_map_operands("uif_gains", (Sigma, A, G, C, Q, R))
+    with linalg_errors("uif_gains"):
+        return _uif_gains(*ops)
 
 
 def _covariance_form_update(
@@ -189,20 +242,61 @@ def _covariance_form_update(
     return _sym(Sigma_next)
 
 
+def _covariance_form(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray]:
+    """Unchecked :func:`uif_covariance_covariance_form`."""
+    Sigma = np.asarray(Sigma, dtype=np.float64)
+    A = np.asarray(A, dtype=np.float64)
+    G = np.asarray(G, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    M, K, Sigma_input = _uif_gains(Sigma, A, G, C, Q, R)
+    return _covariance_form_update(Sigma, A, G, C, Q, R, M, K), Sigma_input
+
+
 def uif_covariance_covariance_form(
     Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
 ) -> tuple[FloatArray, FloatArray]:
     """``(ρ(Σ), ρᵈ(Σ))`` in the covariance form of eq. ``neat_update``.
 
     ``Ã = (I − K C)(I − G M C) A``, ``F̃ = −(I − K C)(I − G M C)``,
-    ``W̃ = G M − K C G M + K``; ``Σ⁺ = Ã Σ Ãᵀ + F̃ Q F̃ᵀ + W̃ R W̃ᵀ``.
+    ``W̃ = G M − K C G M + K``; ``Σ⁺ = Ã Σ Ãᵀ + F̃ Q F̃ᵀ + W̃ R W̃ᵀ``. Arguments, validation
+    and errors as :func:`uif_covariance`.
     """
-    Sigma = np.asarray(Sigma, dtype=np.float64)
-    A = np.asarray(A, dtype=np.float64)
-    G = np.asarray(G, dtype=np.float64)
+    where = "uif_covariance_covariance_form"
+    ops = _checked_map_operands(where, (Sigma, A, G, C, Q, R))
+    with linalg_errors(where):
+        return _covariance_form(*ops)
+
+
+def _information_form(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray]:
+    """Unchecked :func:`uif_covariance_information_form` (needs ``P`` and ``R`` invertible)."""
     C = np.asarray(C, dtype=np.float64)
-    M, K, Sigma_input = uif_gains(Sigma, A, G, C, Q, R)
-    return _covariance_form_update(Sigma, A, G, C, Q, R, M, K), Sigma_input
+    G = np.asarray(G, dtype=np.float64)
+    P = _predicted_covariance(Sigma, A, Q)
+    Pi = _sym(np.linalg.inv(P))
+    H = _sym(_t(C) @ np.linalg.solve(np.asarray(R, dtype=np.float64), C))
+    Y = Pi + H
+    PiG = Pi @ G
+    GPiG = _sym(_t(G) @ PiG)
+    S = _sym(GPiG - _t(PiG) @ np.linalg.solve(Y, PiG))
+    _check_input_information(
+        S, C.shape[-2], {"Sigma": Sigma, "A": A, "G": G, "C": C, "Q": Q, "R": R}, prior=GPiG
+    )
+    info_next = _sym(Y - PiG @ np.linalg.solve(GPiG, _t(PiG)))
+    return _sym(np.linalg.inv(info_next)), _sym(np.linalg.inv(S))
+
+
+def _information_form_or_fallback(
+    Sigma: FloatArray, A: FloatArray, G: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The information form where ``P`` and ``R`` are positive definite, else the covariance
+    form (same maps; the information form is undefined for a singular ``P`` or ``R``)."""
+    if is_positive_definite(R) and is_positive_definite(_predicted_covariance(Sigma, A, Q)):
+        return _information_form(Sigma, A, G, C, Q, R)
+    return _covariance_form(Sigma, A, G, C, Q, R)
 
 
 def uif_covariance_information_form(
@@ -213,21 +307,17 @@ def uif_covariance_information_form(
     With ``Π = P⁻¹``, ``H = Cᵀ R⁻¹ C`` and ``Y = Π + H``:
     ``ρ(Σ)⁻¹ = Y − Π G (Gᵀ Π G)⁻¹ Gᵀ Π`` and, since ``Cᵀ R̃⁻¹ C = Π − Π Y⁻¹ Π``
     (Woodbury), ``ρᵈ(Σ)⁻¹ = Gᵀ (Π − Π Y⁻¹ Π) G``.
+
+    The information form needs ``P = A Σ Aᵀ + Q`` and ``R`` positive definite; for valid
+    inputs where one of them is singular (e.g. ``R = 0``, noise-free measurements, which the
+    filter allows while ``R̃ = C P Cᵀ + R`` is positive definite) the same maps are evaluated
+    in the covariance form (:func:`uif_covariance_covariance_form`), so that every backend
+    gives the same answer. Arguments, validation and errors as :func:`uif_covariance`.
     """
-    C = np.asarray(C, dtype=np.float64)
-    G = np.asarray(G, dtype=np.float64)
-    P = predicted_covariance(Sigma, A, Q)
-    Pi = _sym(np.linalg.inv(P))
-    H = _sym(_t(C) @ np.linalg.solve(np.asarray(R, dtype=np.float64), C))
-    Y = Pi + H
-    PiG = Pi @ G
-    GPiG = _sym(_t(G) @ PiG)
-    S = _sym(GPiG - _t(PiG) @ np.linalg.solve(Y, PiG))
-    _check_input_information(
-        S, C.shape[-2], {"Sigma": Sigma, "A": A, "G": G, "C": C, "Q": Q, "R": R}
-    )
-    info_next = _sym(Y - PiG @ np.linalg.solve(GPiG, _t(PiG)))
-    return _sym(np.linalg.inv(info_next)), _sym(np.linalg.inv(S))
+    where = "uif_covariance_information_form"
+    ops = _checked_map_operands(where, (Sigma, A, G, C, Q, R))
+    with linalg_errors(where):
+        return _information_form_or_fallback(*ops)
 
 
 _OPERANDS = ("Sigma", "A", "G", "C", "Q", "R")
@@ -239,14 +329,17 @@ def _operands(
 ) -> tuple[list[FloatArray], tuple[int, int, int]] | str:
     """Float64 operands and sizes ``(n, p, n_d)`` for the compiled kernel, or why not."""
     arrs = []
-    for x in (Sigma, A, G, C, Q, R):
-        x = np.asarray(x)
+    for name, value in zip(_OPERANDS, (Sigma, A, G, C, Q, R), strict=True):
+        try:
+            x = np.asarray(value)
+        except (TypeError, ValueError):
+            return f"{name} must be a real array; got {type(value).__name__}"
         if x.dtype is not _F64:
             if x.dtype.kind not in "biuf" or x.dtype.itemsize > 8:
-                return f"inputs must be real arrays of at most 64-bit precision; got {x.dtype}"
+                return f"{name} must be a real array of at most 64-bit precision; got {x.dtype}"
             x = x.astype(np.float64)
         if x.ndim < 2:
-            return f"inputs must be matrices (..., rows, cols); got shape {x.shape}"
+            return f"{name} must be a matrix (..., rows, cols); got shape {x.shape}"
         arrs.append(x)
     n = arrs[0].shape[-1]
     p = arrs[3].shape[-2]
@@ -295,18 +388,23 @@ def uif_covariance_compiled(
 ) -> tuple[FloatArray, FloatArray]:
     """``(ρ(Σ), ρᵈ(Σ))`` of eq. ``neat_update`` with the compiled (numba) kernel.
 
-    Same maps, shapes, broadcasting and rank test as :func:`uif_covariance_information_form`,
-    computed per batch element with Cholesky factorisations of ``R̃ = C P Cᵀ + R`` and
-    ``Fᵀ R̃⁻¹ F`` (see :mod:`infoacq.estimation._kernels` for the formulas). Needs only
-    ``R̃`` to be positive definite (neither ``P`` nor ``R`` is inverted). The kernel for each
-    size triple ``(n, p, n_d)`` is compiled on first use and cached on disk by numba.
+    Same maps, shapes, broadcasting, validation and rank test as
+    :func:`uif_covariance_information_form`, computed per batch element with Cholesky
+    factorisations of ``R̃ = C P Cᵀ + R`` and ``Fᵀ R̃⁻¹ F`` (see
+    :mod:`infoacq.estimation._kernels` for the formulas). Needs only ``R̃`` to be positive
+    definite (neither ``P`` nor ``R`` is inverted). The kernel for each size triple
+    ``(n, p, n_d)`` is compiled on first use and cached on disk by numba.
 
     Raises:
-        ModelError: if ``rank(C G) < n_d`` (a Cholesky pivot of ``Fᵀ R̃⁻¹ F`` is at most
-            ``1e-10`` times its largest diagonal entry), if ``R̃`` is not positive definite,
-            if a result is not finite, or if the inputs are not real matrices of matching
-            shapes.
+        ModelError: on invalid arguments (as :func:`uif_covariance`), if ``rank(C G) < n_d``
+            (a Cholesky pivot of ``Fᵀ R̃⁻¹ F`` is at most ``1e-10`` times its largest
+            diagonal entry), if ``R̃`` is not positive definite or if a result is not finite.
     """
+    return _compiled(*_checked_map_operands("uif_covariance_compiled", (Sigma, A, G, C, Q, R)))
+
+
+def _compiled(Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> tuple[FloatArray, FloatArray]:
+    """The compiled kernel with only its cheap type and shape checks (the planners' path)."""
     ops = _operands(Sigma, A, G, C, Q, R)
     if isinstance(ops, str):
         raise ModelError(f"uif_covariance (compiled backend): {ops}")
@@ -339,6 +437,19 @@ def _run_compiled(
     return rho.reshape(*batch, n, n), rho_d.reshape(*batch, n_d, n_d)
 
 
+def _uif_covariance(
+    Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any, form: Form = "information"
+) -> tuple[FloatArray, FloatArray]:
+    """Unchecked :func:`uif_covariance` with ``backend="auto"``, the planners' fast path.
+
+    Only the cheap type and shape checks of the compiled path run (and the kernel's status);
+    the information form runs compiled, the covariance form as the NumPy reference.
+    """
+    if form == "information":
+        return _compiled(Sigma, A, G, C, Q, R)
+    return _covariance_form(Sigma, A, G, C, Q, R)
+
+
 def uif_covariance(
     Sigma: Any,
     A: Any,
@@ -353,38 +464,40 @@ def uif_covariance(
     """The covariance maps ``(ρ(Σ), ρᵈ(Σ))`` of eq. ``neat_update``, batched.
 
     Args:
-        Sigma: ``(..., n, n)`` filtered covariance at step ``k-1``.
-        A, G, Q: target matrices for the transition ``k-1 → k``.
+        Sigma: ``(..., n, n)`` filtered covariance at step ``k-1``, symmetric positive
+            semi-definite (``n`` is the size of ``A``).
+        A, G, Q: target matrices for the transition ``k-1 → k``: ``(..., n, n)``,
+            ``(..., n, n_d)`` and ``(..., n, n)`` (``Q`` symmetric PSD).
         C, R: sensor observation matrix ``(..., p, n)`` and noise ``(..., p, p)`` at ``k``.
+            ``R`` is symmetric PSD; ``R = 0`` (noise-free) is allowed where the innovation
+            covariance ``R̃ = C P Cᵀ + R`` is positive definite, all the filter needs.
         form: ``"information"`` (default) or ``"covariance"``; selects the NumPy reference
             formula. The two agree to ~1e-12 relative for moderate noise and to ~1e-8 with
             ``R`` near 1e6 ("out of range"), where the information form loses accuracy.
         backend: ``"numpy"`` evaluates the NumPy reference of ``form``; ``"compiled"`` the
             numba kernel (:func:`uif_covariance_compiled`, whatever ``form``); ``"auto"``
-            (default) the kernel for ``form="information"`` when the inputs are real matrices
-            of consistent shapes, else the NumPy reference of ``form``.
+            (default) the kernel for ``form="information"``, else the NumPy covariance form.
 
     Returns:
         ``(Sigma_next, Sigma_input)``: ``ρ(Σ)`` of shape ``(..., n, n)`` and
         ``ρᵈ(Σ) = Σᵈ_{k-1}`` of shape ``(..., n_d, n_d)``.
 
     Raises:
-        ModelError: if ``rank(C G) < n_d`` (the unknown input is unobservable), or for an
-            unknown ``form`` or ``backend``.
+        ModelError: the same on every backend: for an argument that is not a real finite
+            array of its shape, leading axes that do not broadcast, a ``Sigma``, ``Q`` or
+            ``R`` that is not symmetric PSD, an ``R̃`` that is not positive definite, if
+            ``rank(C G) < n_d`` (the unknown input is unobservable), or for an unknown
+            ``form`` or ``backend``. Each message is one line naming the argument.
     """
-    if form not in ("information", "covariance"):
-        raise ModelError(f"form must be 'information' or 'covariance'; got {form!r}")
-    if backend == "compiled":
-        return uif_covariance_compiled(Sigma, A, G, C, Q, R)
-    if backend == "auto" and form == "information":
-        ops = _operands(Sigma, A, G, C, Q, R)
-        if not isinstance(ops, str):
-            return _run_compiled(*ops)
-    elif backend not in ("auto", "numpy"):
-        raise ModelError(f"backend must be 'auto', 'numpy' or 'compiled'; got {backend!r}")
-    if form == "information":
-        return uif_covariance_information_form(Sigma, A, G, C, Q, R)
-    return uif_covariance_covariance_form(Sigma, A, G, C, Q, R)
+    check_form("uif_covariance", form)
+    check_backend("uif_covariance", backend)
+    checked = _checked_map_operands("uif_covariance", (Sigma, A, G, C, Q, R))
+    if backend == "compiled" or (backend == "auto" and form == "information"):
+        return _compiled(*checked)
+    with linalg_errors("uif_covariance"):
+        if form == "information":
+            return _information_form_or_fallback(*checked)
+        return _covariance_form(*checked)
 
 
 class FilterStep(NamedTuple):
@@ -403,20 +516,14 @@ class FilterStep(NamedTuple):
     input_covariance: FloatArray
 
 
-def uif_step(
-    y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any
-) -> FilterStep:
-    """One step of the unknown-input filter, eqs. ``pre_without``–``unbias_x_est``.
-
-    ``ŷ⁻ = A ŷ``; ``d̂ = M* (z − C ŷ⁻)``; ``ŷ* = ŷ⁻ + G d̂``; ``ŷ⁺ = ŷ* + K* (z − C ŷ*)``.
-    Batched over leading axes like :func:`uif_covariance`.
-    """
+def _uif_step(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> FilterStep:
+    """Unchecked :func:`uif_step` (the fast path for validated closed loops)."""
     A = np.asarray(A, dtype=np.float64)
     G = np.asarray(G, dtype=np.float64)
     C = np.asarray(C, dtype=np.float64)
     y_hat = np.asarray(y_hat, dtype=np.float64)
     z = np.asarray(z, dtype=np.float64)
-    M, K, Sigma_input = uif_gains(Sigma, A, G, C, Q, R)
+    M, K, Sigma_input = _uif_gains(Sigma, A, G, C, Q, R)
     y_pred = (A @ y_hat[..., None])[..., 0]
     d_hat = (M @ (z - (C @ y_pred[..., None])[..., 0])[..., None])[..., 0]
     y_star = y_pred + (G @ d_hat[..., None])[..., 0]
@@ -424,3 +531,24 @@ def uif_step(
     Sigma = np.asarray(Sigma, dtype=np.float64)
     Sigma_next = _covariance_form_update(Sigma, A, G, C, Q, R, M, K)
     return FilterStep(y_new, Sigma_next, d_hat, Sigma_input)
+
+
+def uif_step(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> FilterStep:
+    """One step of the unknown-input filter, eqs. ``pre_without``–``unbias_x_est``.
+
+    ``ŷ⁻ = A ŷ``; ``d̂ = M* (z − C ŷ⁻)``; ``ŷ* = ŷ⁻ + G d̂``; ``ŷ⁺ = ŷ* + K* (z − C ŷ*)``.
+    Batched over leading axes like :func:`uif_covariance`; ``y_hat`` is ``(..., n)`` and
+    ``z`` is ``(..., p)``.
+
+    Raises:
+        ModelError: on invalid arguments (as :func:`uif_covariance`; also ``y_hat`` and
+            ``z``), or if ``rank(C G) < n_d``.
+    """
+    where = "uif_step"
+    Sigma_, A_, G_, C_, Q_, R_ = _checked_map_operands(where, (Sigma, A, G, C, Q, R))
+    vec = check_operands(
+        where, {"y_hat": y_hat, "z": z, "A": A_, "C": C_}, ("A", "C", "y_hat", "z")
+    )
+    check_batch(where, {"y_hat": vec["y_hat"], "z": vec["z"], "Sigma": Sigma_, "R": R_})
+    with linalg_errors(where):
+        return _uif_step(vec["y_hat"], Sigma_, vec["z"], A_, G_, C_, Q_, R_)

@@ -34,7 +34,7 @@ from ..errors import ModelError
 from ._scan import earlier_neighbours, scan_layer
 from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
-from .redundancy import RedundancyDecision, is_algebraically_redundant
+from .redundancy import RedundancyDecision, decide_redundancy
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 
@@ -261,7 +261,7 @@ def prune_layer(
             if budget is not None:
                 budget.check_time()
             others = Sigma[nb]
-            decision = is_algebraically_redundant(Sigma[r], others, epsilon, tol=tol)
+            decision = decide_redundancy(Sigma[r], others, epsilon, tol)
             counter.checks[decision.method] += 1
             if decision.redundant:
                 counter.pruned["redundant"] += 1

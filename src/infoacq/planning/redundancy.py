@@ -37,6 +37,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ModelError, PlanningError
+from ..estimation._checks import as_real_array, check_psd
 
 __all__ = ["RedundancyDecision", "is_algebraically_redundant", "redundancy_margin"]
 
@@ -113,8 +114,8 @@ def is_algebraically_redundant(
        decide with a certificate, and only inside the band ``[L, U]`` (of the width of the
        solver's accuracy, about ``10⁻¹⁰ scale``) does the solver's objective decide.
 
-    Inputs are assumed to be valid symmetric PSD matrices (this is a hot path); only shapes
-    and ``epsilon`` are checked.
+    The inputs are validated (types, shapes, finiteness, symmetry, positive
+    semi-definiteness); the RVI inner loop calls the unchecked :func:`decide_redundancy`.
 
     Args:
         Sigma: the candidate matrix ``Σ``, shape ``(n, n)``.
@@ -127,12 +128,26 @@ def is_algebraically_redundant(
         A :class:`RedundancyDecision`.
 
     Raises:
-        ModelError: if the shapes do not match or ``epsilon`` (or ``tol``) is negative or not
-            finite.
+        ModelError: if an argument is not numeric, the shapes do not match, an entry is not
+            finite, a matrix is not symmetric PSD, or ``epsilon`` (or ``tol``) is not a finite
+            number ``>= 0``.
         PlanningError: if the conic solver fails (status other than Solved / AlmostSolved).
     """
-    S, Sk, eps = _check_inputs(Sigma, others, epsilon)
-    tol = _check_tol(tol)
+    S, Sk, eps = _check_inputs("is_algebraically_redundant", Sigma, others, epsilon)
+    return decide_redundancy(S, Sk, eps, _check_number("is_algebraically_redundant", "tol", tol))
+
+
+def decide_redundancy(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> RedundancyDecision:
+    """Unchecked :func:`is_algebraically_redundant` for validated data (the RVI inner loop).
+
+    Args:
+        S: float64 ``(n, n)`` symmetric PSD.
+        Sk: float64 ``(K, n, n)`` symmetric PSD.
+        eps: ``ε >= 0``.
+        tol: relative tolerance ``>= 0``.
+    """
+    eps = float(eps)
+    tol = float(tol)
     n = S.shape[0]
     K = Sk.shape[0]
     if K == 0:
@@ -193,10 +208,10 @@ def redundancy_margin(
         entry).  For ``K == 0`` this is ``(-inf, empty array)``.
 
     Raises:
-        ModelError: on mismatched shapes or negative ``epsilon``.
+        ModelError: as :func:`is_algebraically_redundant`.
         PlanningError: if the conic solver fails.
     """
-    S, Sk, eps = _check_inputs(Sigma, others, epsilon)
+    S, Sk, eps = _check_inputs("redundancy_margin", Sigma, others, epsilon)
     if Sk.shape[0] == 0:
         return -math.inf, np.zeros(0)
     M = S + eps * np.eye(S.shape[0])
@@ -208,37 +223,39 @@ def redundancy_margin(
 
 
 def _check_inputs(
-    Sigma: ArrayLike, others: ArrayLike, epsilon: float
+    where: str, Sigma: ArrayLike, others: ArrayLike, epsilon: float
 ) -> tuple[FloatArray, FloatArray, float]:
-    """Cheap shape and ε checks; returns float64 views of the inputs."""
-    try:
-        S = np.asarray(Sigma, dtype=np.float64)
-        Sk = np.asarray(others, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ModelError(f"Sigma and others must be numeric arrays: {exc}") from None
+    """Entry validation: types, shapes, finiteness, symmetric PSD matrices and ``ε``."""
+    S = as_real_array(where, "Sigma", Sigma, "(n, n)")
     if S.ndim != 2 or S.shape[0] != S.shape[1] or S.shape[0] == 0:
-        raise ModelError(f"Sigma must be a non-empty square (n, n) matrix; got shape {S.shape}")
+        raise ModelError(
+            f"{where}: Sigma must be a non-empty square (n, n) matrix; got shape {S.shape}"
+        )
     n = S.shape[0]
+    Sk = as_real_array(where, "others", others, f"(K, {n}, {n})")
     if Sk.size == 0 and Sk.ndim < 3:
         Sk = Sk.reshape(0, n, n)
     if Sk.ndim != 3 or Sk.shape[1:] != (n, n):
         raise ModelError(
-            f"others must have shape (K, {n}, {n}) to match Sigma {S.shape}; got shape {Sk.shape}"
+            f"{where}: others must have shape (K, {n}, {n}) to match Sigma {S.shape};"
+            f" got shape {Sk.shape}"
         )
-    try:
-        eps = float(epsilon)
-    except (TypeError, ValueError):
-        raise ModelError(f"epsilon must be a number; got {epsilon!r}") from None
-    if not (math.isfinite(eps) and eps >= 0.0):
-        raise ModelError(f"epsilon must be finite and >= 0; got {epsilon!r}")
-    return S, Sk, eps
+    for name, x in (("Sigma", S), ("others", Sk)):
+        if not np.all(np.isfinite(x)):
+            raise ModelError(f"{where}: {name} contains NaN or infinite entries")
+        if x.size:
+            check_psd(where, name, x)
+    return S, Sk, _check_number(where, "epsilon", epsilon)
 
 
-def _check_tol(tol: float) -> float:
-    t = float(tol)
-    if not (math.isfinite(t) and t >= 0.0):
-        raise ModelError(f"tol must be finite and >= 0; got {tol!r}")
-    return t
+def _check_number(where: str, name: str, value: Any) -> float:
+    """A finite real number ``>= 0`` (not a string or a boolean)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ModelError(f"{where}: {name} must be a real number >= 0; got {value!r}")
+    x = float(value)
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ModelError(f"{where}: {name} must be finite and >= 0; got {value!r}")
+    return x
 
 
 def _scale(M: FloatArray, Sk: FloatArray) -> float:
