@@ -421,3 +421,45 @@ def test_bad_inputs_raise_model_error(Sigma: Any, others: Any, eps: float) -> No
 def test_negative_tol_raises_model_error() -> None:
     with pytest.raises(ModelError, match="tol"):
         is_algebraically_redundant(np.eye(2), np.eye(2)[None], 0.0, tol=-1.0)
+
+
+# --------------------------------------------------------------------------- plan() options
+
+
+def _tiny_problem() -> Any:
+    from infoacq.models import RangeSensor, SpeedHeadingRobot, constant_velocity_target
+    from infoacq.planning import PlanningProblem
+
+    return PlanningProblem(
+        robot=SpeedHeadingRobot(),
+        x0=np.array([-3.0, 1.0, 0.0, 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=RangeSensor(),
+        Sigma0=np.eye(4),
+        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        horizon=2,
+    )
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+@pytest.mark.parametrize(
+    ("method", "option", "value"),
+    [
+        ("rvi", "epsilon", "0.1"),
+        ("rvi", "delta", "1"),
+        ("rvi", "tol", "1e-9"),
+        ("rvi", "epsilon", True),
+        ("rvi", "epsilon", None),
+        ("anytime", "epsilon", "0.1"),
+        ("anytime", "initial_epsilon", "0.1"),
+        ("anytime", "initial_delta", [1.0]),
+    ],
+)
+def test_plan_refuses_non_numeric_options(method: str, option: str, value: Any) -> None:
+    """``plan(..., epsilon="0.1")`` was accepted (the string reached the redundancy test)."""
+    from infoacq.planning import plan
+
+    with pytest.raises(ModelError) as exc:
+        plan(_tiny_problem(), method, certify=False, **{option: value})
+    msg = str(exc.value)
+    assert "\n" not in msg and option.removeprefix("initial_") in msg

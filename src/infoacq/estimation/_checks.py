@@ -10,18 +10,20 @@ compiled kernel) is validated by the same code, so they refuse the same inputs t
 Sizes come from the model, not from ``Sigma``: ``n`` is the size of the square ``A``, ``p``
 the number of rows of ``C`` and ``n_d`` the number of columns of ``G``.
 
-Definiteness: ``Sigma`` and ``Q`` must be symmetric positive semi-definite, ``R`` symmetric
-positive semi-definite as well. ``R = 0`` (noise-free measurements) is legal: the
-unknown-input filter of Gillijns & De Moor needs only the innovation covariance
-``R̃ = C P Cᵀ + R`` to be positive definite, which holds when ``C P Cᵀ`` is. ``R̃`` is
-checked by the Cholesky factorisation each path already performs (the compiled kernel) or by
-one of ``R̃`` (NumPy references), see :func:`check_innovation`. The PSD test itself is one
-batched Cholesky factorisation (success: positive definite); only when it fails are the
-eigenvalues computed, to accept a singular PSD matrix or to report the smallest eigenvalue.
+Definiteness: ``Sigma``, ``Q`` and ``R`` must be symmetric positive semi-definite. ``R = 0``
+(noise-free measurements) is legal: the unknown-input filter of Gillijns & De Moor needs only
+the innovation covariance ``R̃ = C P Cᵀ + R`` to be positive definite, which holds when
+``C P Cᵀ`` is. A positive definite ``R`` makes ``R̃`` positive definite; for a singular ``R``
+:func:`check_innovation` factorises ``R̃`` once (with a relative pivot tolerance, so that every
+backend refuses the same numerically singular ``R̃``). The PSD test itself is one batched
+Cholesky factorisation (success: positive definite, which the innovation test then reuses as
+its answer); only when it fails are the eigenvalues computed, to accept a singular PSD matrix
+or to report the smallest eigenvalue.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -34,9 +36,10 @@ from ..errors import ModelError
 #: Relative tolerance of the symmetry test and of a negative eigenvalue of a PSD matrix.
 SYMMETRY_RTOL = 1e-9
 PSD_RTOL = 1e-10
-#: Relative tolerance of a Cholesky pivot of ``R̃ = C P Cᵀ + R`` (its condition number must
-#: stay below about ``1 / INNOVATION_RTOL``).
-INNOVATION_RTOL = 1e-12
+#: Relative tolerance of a Cholesky pivot of ``R̃ = C P Cᵀ + R`` for a singular ``R`` (its
+#: condition number must stay below about ``1 / INNOVATION_RTOL``; beyond, rounding would
+#: decide the rank tests of the different backends differently).
+INNOVATION_RTOL = 1e-10
 
 _F64 = np.dtype(np.float64)
 
@@ -103,49 +106,57 @@ def _check_core(
             f"{where}: {name} must be {kind} of shape {_want(name, dims)}; got shape {x.shape}"
         )
     core = x.shape[x.ndim - len(sizes) :]
-    want = _want(name, dims)
     for size_name, got in zip(sizes, core, strict=True):
         known = dims.get(size_name)
         if known is None:
             if got < 1:
                 raise ModelError(
-                    f"{where}: {name} must have shape {want} with {size_name} >= 1;"
+                    f"{where}: {name} must have shape {_want(name, dims)} with {size_name} >= 1;"
                     f" got shape {x.shape}"
                 )
             dims[size_name] = got
             sources[size_name] = f"{name} of shape {x.shape}"
         elif got != known:
             raise ModelError(
-                f"{where}: {name} must have shape {want} ({size_name} = {known} from"
+                f"{where}: {name} must have shape {_want(name, dims)} ({size_name} = {known} from"
                 f" {sources[size_name]}); got shape {x.shape}"
             )
 
 
 def _check_finite(where: str, name: str, x: FloatArray) -> None:
-    if not np.all(np.isfinite(x)):
-        raise ModelError(
-            f"{where}: {name} contains NaN or infinite entries; pass finite values (use a"
-            " large finite R for 'no measurement')"
-        )
+    # One reduction on success: a sum is finite if every entry is (or overflows: then look).
+    if math.isfinite(float(np.add.reduce(x, axis=None))) or np.isfinite(x).all():
+        return
+    raise ModelError(
+        f"{where}: {name} contains NaN or infinite entries; pass finite values (use a"
+        " large finite R for 'no measurement')"
+    )
 
 
-def check_psd(where: str, name: str, x: FloatArray) -> None:
-    """Refuse a non-symmetric or indefinite (batch of) square matrix ``x``."""
-    scale = float(np.max(np.abs(x))) if x.size else 0.0
-    if not np.allclose(x, np.swapaxes(x, -1, -2), rtol=SYMMETRY_RTOL, atol=SYMMETRY_RTOL * scale):
+def check_psd(where: str, name: str, x: FloatArray) -> bool:
+    """Refuse a non-symmetric or indefinite (batch of) square matrix ``x``.
+
+    Returns whether every matrix of ``x`` is positive definite (not merely semi-definite).
+
+    Symmetric: ``max |x − xᵀ| ≤ 1e-9 max |x|``; positive semi-definite: a Cholesky
+    factorisation exists (positive definite, the common case) or, only if it does not, the
+    smallest eigenvalue is ``≥ −1e-10 max |x|``.
+    """
+    if x.size == 0:
+        return True
+    scale = float(np.abs(x).max())
+    if float(np.abs(x - np.swapaxes(x, -1, -2)).max()) > SYMMETRY_RTOL * scale:
         raise ModelError(
             f"{where}: {name} must be symmetric; symmetrise it, e.g. ({name} + {name}ᵀ) / 2"
         )
-    try:
-        np.linalg.cholesky(x)  # positive definite: the common case, one factorisation
-        return
-    except np.linalg.LinAlgError:
-        pass
+    if is_positive_definite(x):
+        return True
     lam = float(np.min(np.linalg.eigvalsh(x)))
     if lam < -PSD_RTOL * max(scale, np.finfo(np.float64).tiny):
         raise ModelError(
             f"{where}: {name} must be positive semi-definite; its smallest eigenvalue is {lam:.3g}"
         )
+    return False
 
 
 def check_batch(where: str, arrays: dict[str, FloatArray]) -> tuple[int, ...]:
@@ -164,7 +175,10 @@ def check_batch(where: str, arrays: dict[str, FloatArray]) -> tuple[int, ...]:
 
 
 def check_operands(
-    where: str, operands: dict[str, Any], order: Sequence[str] | None = None
+    where: str,
+    operands: dict[str, Any],
+    order: Sequence[str] | None = None,
+    singular: set[str] | None = None,
 ) -> dict[str, FloatArray]:
     """Validate the named operands of an estimation function and return them as float64.
 
@@ -174,6 +188,8 @@ def check_operands(
             :data:`VECTOR_SHAPES`.
         order: the order in which sizes are inferred and shapes checked (default: the model
             matrices ``A, G, C`` first, so that ``n, n_d, p`` come from the model).
+        singular: if given, receives the names of the covariances that are positive
+            semi-definite but not positive definite.
 
     Returns:
         The operands as float64 arrays, in the order of ``operands``.
@@ -188,15 +204,17 @@ def check_operands(
     sources: dict[str, str] = {}
     arrays: dict[str, FloatArray] = {}
     for name in names:
-        x = as_real_array(where, name, operands[name], _want(name, dims))
+        x = operands[name]
+        if not (isinstance(x, np.ndarray) and x.dtype is _F64):
+            x = as_real_array(where, name, x, _want(name, dims))
         _check_core(where, name, x, dims, sources)
         arrays[name] = x
     for name in names:
         _check_finite(where, name, arrays[name])
     check_batch(where, arrays)
     for name in COVARIANCES:
-        if name in arrays:
-            check_psd(where, name, arrays[name])
+        if name in arrays and not check_psd(where, name, arrays[name]) and singular is not None:
+            singular.add(name)
     return {name: arrays[name] for name in operands}
 
 

@@ -7,11 +7,11 @@ Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` 
     out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
     run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
 
-The batched functions underneath are a fast path: they detect only what costs nothing on
-success (``rank(C G) < n_d``, and inputs that make the result non-finite), so that, e.g., an
-asymmetric or slightly indefinite ``Σ`` passes them silently. These objects check shapes,
-finiteness, symmetry and definiteness once, where data enters, and name the offending
-argument in a :class:`~infoacq.errors.ModelError`.
+Both the public batched functions and these objects validate their arguments (shapes,
+finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
+argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~_FilterBase.update` is
+the unchecked fast step for loops whose data is validated already (:meth:`~_FilterBase.run`
+validates the whole sequence once, then calls it).
 
 Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
 takes ``(ŷ_{k|k}, Σ_k)`` and the measurement ``z_{k+1}`` (taken with ``C``, ``R``) to
@@ -146,9 +146,12 @@ class _FilterBase:
         k_ = _check_k(k)
         A, G, Q = self.target.matrices(k_)
         where = f"{type(self).__name__}.step"
+        singular: set[str] = set()
         ops = check_operands(
             where,
             {"A": A, "G": G, "Q": Q, "C": C, "y_hat": y_hat, "Sigma": Sigma, "z": z, "R": R},
+            None,
+            singular,
         )
         for name in ("y_hat", "Sigma", "z", "C", "R"):
             if ops[name].ndim != (1 if name in ("y_hat", "z") else 2):
@@ -156,7 +159,8 @@ class _FilterBase:
                     f"{where}: {name} must not have batch axes (one filter step); got shape"
                     f" {ops[name].shape}"
                 )
-        check_innovation(where, ops["C"], _predicted_covariance(ops["Sigma"], A, Q), ops["R"])
+        if "R" in singular:
+            check_innovation(where, ops["C"], _predicted_covariance(ops["Sigma"], A, Q), ops["R"])
         return self.update(ops["y_hat"], ops["Sigma"], ops["z"], ops["C"], ops["R"], k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:

@@ -28,13 +28,16 @@ _OPERANDS = ("Sigma", "A", "C", "Q", "R")
 
 
 def _checked_operands(where: str, values: tuple[Any, ...]) -> list[FloatArray]:
-    """Validate ``(Sigma, A, C, Q, R)`` (see :mod:`._checks`), including ``C P Cᵀ + R ≻ 0``."""
+    """Validate ``(Sigma, A, C, Q, R)`` (see :mod:`._checks`) and, for a singular ``R``,
+    ``C P Cᵀ + R ≻ 0``."""
+    singular: set[str] = set()
     ops = check_operands(
-        where, dict(zip(_OPERANDS, values, strict=True)), ("A", "C", "Sigma", "Q", "R")
+        where, dict(zip(_OPERANDS, values, strict=True)), ("A", "C", "Sigma", "Q", "R"), singular
     )
-    Sigma, A, C, Q, R = (ops[name] for name in _OPERANDS)
-    check_innovation(where, C, _predicted_covariance(Sigma, A, Q), R)
-    return [Sigma, A, C, Q, R]
+    Sigma, A, C, Q, R = checked = [ops[name] for name in _OPERANDS]
+    if "R" in singular:
+        check_innovation(where, C, _predicted_covariance(Sigma, A, Q), R)
+    return checked
 
 
 def kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray:

@@ -16,6 +16,12 @@ information form of the paper's appendix,
 Both are NumPy references; :func:`uif_covariance` (the planners' entry point) evaluates the
 same maps with a compiled numba kernel by default (:func:`uif_covariance_compiled`, see
 :mod:`infoacq.estimation._kernels`), about ten times faster.
+
+Every public function validates its arguments first, with the same code for every backend
+(:mod:`infoacq.estimation._checks`: types, shapes, finiteness, broadcastable batch axes,
+symmetric PSD ``Σ``, ``Q``, ``R`` and, for a singular ``R`` such as ``R = 0``, a positive
+definite ``R̃``), then calls an unchecked private twin (``_uif_gains``, ``_covariance_form``,
+``_compiled``, ...); the covariance maps used by the planners call those directly.
 """
 
 from __future__ import annotations
@@ -173,12 +179,15 @@ def _uif_gains(
 
 def _checked_map_operands(where: str, values: tuple[Any, ...]) -> list[FloatArray]:
     """Validate ``(Sigma, A, G, C, Q, R)`` (see :mod:`._checks`) as float64 arrays, then
-    ``n_d <= p`` and ``R̃ = C P Cᵀ + R ≻ 0`` (one ``p × p`` Cholesky factorisation)."""
-    checked = check_operands(where, dict(zip(_OPERANDS, values, strict=True)))
+    ``n_d <= p`` and, for a singular ``R``, ``R̃ = C P Cᵀ + R ≻ 0`` (one ``p × p`` Cholesky
+    factorisation; a positive definite ``R`` makes ``R̃ ⪰ R`` positive definite)."""
+    singular: set[str] = set()
+    checked = check_operands(where, dict(zip(_OPERANDS, values, strict=True)), None, singular)
     Sigma, A, G, C, Q, R = ops = [checked[name] for name in _OPERANDS]
     if G.shape[-1] > C.shape[-2]:
         raise unobservable_input_error(C.shape[-2], G.shape[-1])
-    check_innovation(where, C, _predicted_covariance(Sigma, A, Q), R)
+    if "R" in singular:
+        check_innovation(where, C, A @ Sigma @ _t(A) + Q, R)
     return ops
 
 
@@ -292,10 +301,16 @@ def _information_form(
 def _information_form_or_fallback(
     Sigma: FloatArray, A: FloatArray, G: FloatArray, C: FloatArray, Q: FloatArray, R: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """The information form where ``P`` and ``R`` are positive definite, else the covariance
-    form (same maps; the information form is undefined for a singular ``P`` or ``R``)."""
+    """The information form where ``P`` and ``R`` are positive definite and it succeeds, else
+    the covariance form (same maps; the information form is undefined for a singular ``P``
+    or ``R`` and loses its rank test to rounding when they are ill-conditioned)."""
     if is_positive_definite(R) and is_positive_definite(_predicted_covariance(Sigma, A, Q)):
-        return _information_form(Sigma, A, G, C, Q, R)
+        try:
+            return _information_form(Sigma, A, G, C, Q, R)
+        except (ModelError, np.linalg.LinAlgError):
+            # An ill-conditioned P or R (e.g. P ≫ R) can make the information form's rank
+            # test fail where the input is observable: the covariance form decides.
+            pass
     return _covariance_form(Sigma, A, G, C, Q, R)
 
 
