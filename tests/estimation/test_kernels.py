@@ -286,7 +286,7 @@ def test_default_dispatch_and_backends(rng: np.random.Generator) -> None:
         uif_covariance(*args, backend="gpu")  # type: ignore[arg-type]
     with pytest.raises(
         ModelError,
-        match=r"C must have shape \(\.\.\., p=4, n=4\) \(n = 4 from A .*got shape \(4, 3\)",
+        match=r"C must have 4 columns \(n = 4 from A of shape \(4, 4\)\); got shape \(4, 3\)",
     ):
         compiled(args[0], args[1], args[2], args[3][:, :3], args[4], args[5])
 

@@ -106,21 +106,31 @@ def _check_core(
             f"{where}: {name} must be {kind} of shape {_want(name, dims)}; got shape {x.shape}"
         )
     core = x.shape[x.ndim - len(sizes) :]
-    for size_name, got in zip(sizes, core, strict=True):
+    for axis, (size_name, got) in enumerate(zip(sizes, core, strict=True)):
         known = dims.get(size_name)
         if known is None:
             if got < 1:
-                raise ModelError(
-                    f"{where}: {name} must have shape {_want(name, dims)} with {size_name} >= 1;"
-                    f" got shape {x.shape}"
-                )
+                raise _empty_error(where, name, size_name, x.shape)
             dims[size_name] = got
             sources[size_name] = f"{name} of shape {x.shape}"
         elif got != known:
+            if len(sizes) == 1:
+                what = f"shape ({known},) (or (..., {known}) for a batch)"
+            else:
+                what = f"{known} {('rows', 'columns')[axis]}"
             raise ModelError(
-                f"{where}: {name} must have shape {_want(name, dims)} ({size_name} = {known} from"
+                f"{where}: {name} must have {what} ({size_name} = {known} from"
                 f" {sources[size_name]}); got shape {x.shape}"
             )
+
+
+def _empty_error(where: str, name: str, size_name: str, shape: tuple[int, ...]) -> ModelError:
+    if size_name == "n_d":
+        return ModelError(
+            f"{where}: G has no columns (n_d = 0): there is no unknown input to estimate; use"
+            " the Kalman filter (kalman_covariance, KalmanMap, KalmanFilter) for such a target"
+        )
+    return ModelError(f"{where}: {name} must have {size_name} >= 1; got shape {shape}")
 
 
 def _check_finite(where: str, name: str, x: FloatArray) -> None:

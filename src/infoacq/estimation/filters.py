@@ -29,10 +29,10 @@ import numpy as np
 from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
 from ..errors import ModelError
 from ..models.target import LinearTarget, TimeVaryingTarget
-from ._checks import check_innovation, check_operands
+from ._checks import check_operands
 from .kalman import _kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .uif import FilterStep, _predicted_covariance, _uif_step
+from .uif import FilterStep, _uif_step
 
 
 class FilterRun(NamedTuple):
@@ -126,11 +126,10 @@ class _FilterBase:
 
         Args:
             y_hat: ``(n,)`` current estimate.
-            Sigma: ``(n, n)`` its error covariance, symmetric positive semi-definite.
+            Sigma: ``(n, n)`` its error covariance, symmetric positive definite.
             z: ``(p,)`` the next measurement.
             C: ``(p, n)`` its observation matrix.
-            R: ``(p, p)`` its noise covariance, symmetric positive semi-definite with
-                ``C P Cᵀ + R`` positive definite (as :func:`~.uif.uif_covariance`).
+            R: ``(p, p)`` its noise covariance, symmetric positive definite.
             k: time step of the transition ``k → k+1`` (selects ``A_k, G_k, Q_k``).
 
         Returns:
@@ -139,7 +138,8 @@ class _FilterBase:
 
         Raises:
             ModelError: on a wrong shape, a non-finite value, a ``Sigma`` or ``R`` that is not
-                symmetric positive semi-definite (validated as :func:`~.uif.uif_step`), a
+                symmetric positive definite (validated as :func:`~.uif.uif_step`, and
+                definite as in :meth:`run`), a
                 ``k`` beyond a time-varying target's horizon,
                 or (unknown-input filter) ``rank(C G) < n_d``.
         """
@@ -159,8 +159,12 @@ class _FilterBase:
                     f"{where}: {name} must not have batch axes (one filter step); got shape"
                     f" {ops[name].shape}"
                 )
-        if "R" in singular:
-            check_innovation(where, ops["C"], _predicted_covariance(ops["Sigma"], A, Q), ops["R"])
+        for name in ("Sigma", "R"):  # as run(): a filter's covariances are definite
+            if name in singular:
+                raise ModelError(
+                    f"{where}: {name} must be positive definite (it is only semi-definite); add"
+                    " a small multiple of the identity"
+                )
         return self.update(ops["y_hat"], ops["Sigma"], ops["z"], ops["C"], ops["R"], k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
