@@ -90,25 +90,19 @@ def random_problem(rng: np.random.Generator) -> PlanningProblem:
     tau = float(rng.choice([0.5, 1.0]))
     speeds = tuple(sorted(rng.choice([0.0, 0.5, 1.0, 2.0], int(rng.integers(1, 4)), False)))
     n_head = int(rng.choice([2, 3, 4]))
-    headings = (
-        tuple(rng.uniform(-np.pi, np.pi, n_head))
-        if rng.uniform() < 0.3
-        else (0.0, np.pi / 2, np.pi, -np.pi / 2)[:n_head]
-    )
+    headings = tuple(rng.uniform(-np.pi, np.pi, n_head)) if rng.uniform() < 0.3 else (
+        0.0, np.pi / 2, np.pi, -np.pi / 2
+    )[:n_head]
     clouds = _clouds(rng)
     robot = SpeedHeadingRobot(
-        speeds=speeds,
-        headings=headings,
-        tau=tau,
-        slowdown=float(rng.uniform(0.3, 1.0)),
+        speeds=speeds, headings=headings, tau=tau, slowdown=float(rng.uniform(0.3, 1.0)),
         slow_regions=clouds,
     )
     target = constant_velocity_target(tau, float(rng.uniform(0.01, 1.0)))
     if rng.uniform() < 0.2:
         sensor: Any = AnisotropicSensor(
             np.eye(4)[: int(rng.choice([2, 4]))] if rng.uniform() < 0.5 else np.eye(4),
-            float(rng.uniform(0.05, 1.0)),
-            float(rng.uniform(0.0, 0.3)),
+            float(rng.uniform(0.05, 1.0)), float(rng.uniform(0.0, 0.3)),
         )
     else:
         r0 = float(rng.uniform(0.02, 1.0))
@@ -117,12 +111,8 @@ def random_problem(rng: np.random.Generator) -> PlanningProblem:
         cloud_factor = float(rng.uniform(1.0, 10.0))
         worst = (r0 + slope * max_range) * cloud_factor
         sensor = RangeSensor(
-            r0=r0,
-            r_slope=slope,
-            cloud_factor=cloud_factor,
-            max_range=max_range,
-            out_of_range_variance=max(worst, 10.0 ** float(rng.uniform(2, 6))),
-            clouds=clouds,
+            r0=r0, r_slope=slope, cloud_factor=cloud_factor, max_range=max_range,
+            out_of_range_variance=max(worst, 10.0 ** float(rng.uniform(2, 6))), clouds=clouds,
         )
     B = rng.standard_normal((4, 4))
     Sigma0 = B @ B.T * float(rng.uniform(0.05, 3.0)) + 0.01 * np.eye(4)
@@ -212,15 +202,8 @@ def test_range_sensor_uses_the_best_reachable_state() -> None:
 def test_lower_bound_below_optimum_below_every_planner_on_random_problems() -> None:
     """lb <= J* (exhaustive) <= RVI cost and lb <= greedy cost, on 300 random problems."""
     rng = np.random.default_rng(SEED + 4)
-    counts = {
-        "problems": 0,
-        "greedy >= rvi": 0,
-        "greedy > rvi": 0,
-        "certified": 0,
-        "common": 0,
-        "kalman": 0,
-        "state+input": 0,
-    }
+    counts = {"problems": 0, "greedy >= rvi": 0, "greedy > rvi": 0, "certified": 0,
+              "common": 0, "kalman": 0, "state+input": 0}
     rel_gaps = []
     for _ in range(300):
         p = random_problem(rng)
@@ -245,11 +228,9 @@ def test_lower_bound_below_optimum_below_every_planner_on_random_problems() -> N
         rel_gaps.append(J - lb)
     # The generator covers every branch of the construction.
     assert counts["common"] >= 20 and counts["kalman"] >= 20 and counts["state+input"] >= 20
-    print(
-        f"\ncertificate on random problems: {counts}; J* − lb: median"
-        f" {np.median(rel_gaps):.3g}, 90% {np.quantile(rel_gaps, 0.9):.3g},"
-        f" max {np.max(rel_gaps):.3g}"
-    )
+    print(f"\ncertificate on random problems: {counts}; J* − lb: median"
+          f" {np.median(rel_gaps):.3g}, 90% {np.quantile(rel_gaps, 0.9):.3g},"
+          f" max {np.max(rel_gaps):.3g}")
 
 
 def test_deeper_certificates_are_valid_and_not_looser() -> None:
@@ -284,16 +265,8 @@ def test_single_reachable_state_gives_the_exact_cost() -> None:
     target = constant_velocity_target(1.0, 0.1)
     sensor = RangeSensor(r0=0.2, r_slope=0.1, max_range=15.0)
     for cost in ("state", "state+input"):
-        p = PlanningProblem(
-            robot,
-            np.array([3.0, -4.0, 0, 0]),
-            target,
-            sensor,
-            np.eye(4),
-            np.array([0.0, 0.0, 1.0, 0.5]),
-            4,
-            cost=cost,
-        )
+        p = PlanningProblem(robot, np.array([3.0, -4.0, 0, 0]), target, sensor, np.eye(4),
+                            np.array([0.0, 0.0, 1.0, 0.5]), 4, cost=cost)
         J = plan(p, "greedy").cost
         lb = optimal_cost_lower_bound(p)
         assert J - 2 * ROUNDOFF_ALLOWANCE * (1 + abs(J)) <= lb <= J
@@ -328,14 +301,8 @@ def _paper_problems(count: int) -> list[PlanningProblem]:
     out = []
     for i in range(count):
         s = run_streams(sc.study.seed, i)
-        out.append(
-            sc.problem_at(
-                sc.start_state(i, s.start),
-                sc.initial_estimate(s.estimate),
-                sc.sigma0(),
-                policy="rvi",
-            )
-        )
+        out.append(sc.problem_at(sc.start_state(i, s.start), sc.initial_estimate(s.estimate),
+                                 sc.sigma0(), policy="rvi"))
     return out
 
 
@@ -349,9 +316,8 @@ def test_bound_is_finite_and_much_tighter_than_the_best_possible_sensor_bound() 
         lb = optimal_cost_lower_bound(p)
         N = p.horizon
         R0 = np.broadcast_to(p.sensor.r0 * np.eye(4), (N, 4, 4))
-        naive = float(
-            relaxed_cost(p, p.Sigma0[None], np.broadcast_to(p.sensor.C, (N, 4, 4)), R0)[0]
-        )
+        naive = float(relaxed_cost(p, p.Sigma0[None], np.broadcast_to(p.sensor.C, (N, 4, 4)),
+                                   R0)[0])
         assert math.isfinite(lb) and naive < lb <= J
         gaps.append(J - lb)
         naive_gaps.append(J - naive)
@@ -366,9 +332,8 @@ def test_common_bound_for_a_sensor_that_is_not_a_scalar_multiple() -> None:
     for _ in range(10):
         sensor = AnisotropicSensor(np.eye(4), float(rng.uniform(0.05, 1)), 0.2)
         y0 = np.r_[rng.uniform(-3, 3, 2), 0.5, -0.5]
-        p = PlanningProblem(
-            robot, np.r_[y0[:2] + rng.uniform(-8, 8, 2), 0, 0], target, sensor, np.eye(4), y0, 3
-        )
+        p = PlanningProblem(robot, np.r_[y0[:2] + rng.uniform(-8, 8, 2), 0, 0], target, sensor,
+                            np.eye(4), y0, 3)
         eq = step_sensor_bounds(p)
         assert eq.kind == "common"
         # H̄_k dominates H(x) at every reachable state.
@@ -400,16 +365,8 @@ def test_mixed_scalar_and_common_bounds_are_valid_at_every_depth() -> None:
         sensor = HalfIsotropicSensor(np.eye(4), float(rng.uniform(0.05, 1)), 0.2)
         y0 = np.r_[rng.uniform(-3, 3, 2), rng.uniform(-1, 1, 2)]
         x0 = np.r_[rng.uniform(-6, -1), rng.uniform(-4, 4), 0, 0]
-        p = PlanningProblem(
-            robot,
-            x0,
-            target,
-            sensor,
-            np.eye(4),
-            y0,
-            3,
-            cost="state+input" if rng.uniform() < 0.5 else "state",
-        )
+        p = PlanningProblem(robot, x0, target, sensor, np.eye(4), y0, 3,
+                            cost="state+input" if rng.uniform() < 0.5 else "state")
         J = plan(p, "exhaustive").cost
         for depth in (0, 1, 2):
             c = certificate(p, depth)
@@ -438,14 +395,8 @@ def test_certify_refuses_a_plan_of_another_horizon() -> None:
     robot = SpeedHeadingRobot()
     target = constant_velocity_target()
     sensor = RangeSensor()
-    kw: dict[str, Any] = dict(
-        robot=robot,
-        x0=np.array([5.0, 0, 0, 0]),
-        target=target,
-        sensor=sensor,
-        Sigma0=np.eye(4),
-        y0=np.zeros(4),
-    )
+    kw: dict[str, Any] = dict(robot=robot, x0=np.array([5.0, 0, 0, 0]), target=target,
+                              sensor=sensor, Sigma0=np.eye(4), y0=np.zeros(4))
     p2 = PlanningProblem(horizon=2, **kw)
     p3 = PlanningProblem(horizon=3, **kw)
     with pytest.raises(ModelError, match="horizon"):
@@ -461,14 +412,6 @@ def test_time_varying_target_uses_each_steps_matrices() -> None:
     mats = [constant_velocity_matrices(1.0, q) for q in (0.05, 0.5, 0.1, 1.0, 0.2)]
     target = TimeVaryingTarget(*(np.stack([m[i] for m in mats]) for i in range(3)))
     assert isinstance(target, LinearTarget)
-    p = PlanningProblem(
-        SpeedHeadingRobot(),
-        np.array([6.0, 2.0, 0, 0]),
-        target,
-        RangeSensor(),
-        np.eye(4),
-        np.array([0.0, 0, 1, 0]),
-        3,
-        k0=2,
-    )
+    p = PlanningProblem(SpeedHeadingRobot(), np.array([6.0, 2.0, 0, 0]), target, RangeSensor(),
+                        np.eye(4), np.array([0.0, 0, 1, 0]), 3, k0=2)
     assert optimal_cost_lower_bound(p, depth=1) <= plan(p, "exhaustive").cost

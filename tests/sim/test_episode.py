@@ -52,22 +52,11 @@ def _stationary_planner(problem: Any, method: str, **options: Any) -> Any:
 def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
     T, n_x, n_y, n_d, n_z = STEPS, 4, 4, 2, 4
     expected = {
-        "robot": (T + 1, n_x),
-        "target": (T + 1, n_y),
-        "estimate": (T + 1, n_y),
-        "input_true": (T, n_d),
-        "input_estimate": (T, n_d),
-        "Sigma": (T + 1, n_y, n_y),
-        "Sigma_input": (T, n_d, n_d),
-        "logdet": (T + 1,),
-        "planned_cost": (T,),
-        "lower_bound": (T,),
-        "plan_seconds": (T,),
-        "nodes_expanded": (T,),
-        "in_range": (T,),
-        "controls": (T,),
-        "control_values": (T, 2),
-        "measurements": (T, n_z),
+        "robot": (T + 1, n_x), "target": (T + 1, n_y), "estimate": (T + 1, n_y),
+        "input_true": (T, n_d), "input_estimate": (T, n_d), "Sigma": (T + 1, n_y, n_y),
+        "Sigma_input": (T, n_d, n_d), "logdet": (T + 1,), "planned_cost": (T,), "lower_bound": (T,),
+        "plan_seconds": (T,), "nodes_expanded": (T,), "in_range": (T,), "controls": (T,),
+        "control_values": (T, 2), "measurements": (T, n_z),
     }
     assert set(expected) == set(ARRAY_FIELDS)
     for name, e in episodes.items():
@@ -266,7 +255,9 @@ def test_missed_detections_are_reported_to_the_filter(
     blind = with_overrides(scen, **{"sensor.report_out_of_range": False})
     f = run_episode(blind, "rvi", 0, planner=_stationary_planner)
     for k, R in enumerate(recorded):
-        np.testing.assert_array_equal(R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k]))
+        np.testing.assert_array_equal(
+            R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k])
+        )
 
 
 @pytest.mark.parametrize("policy", ["rvi", "rvi-kalman"])
@@ -308,9 +299,8 @@ def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:
     dependent within a run) the mean of χ²(4) has std ≤ sqrt(8 / 150) = 0.23 even if the
     8 steps of a run were fully dependent; |mean − 4| < 1 is a > 4σ bound."""
     scen = with_overrides(
-        small,
-        clouds=[],
-        **{"sensor.r_slope": 0.0, "inputs.steps": [], "inputs.accelerations": None},
+        small, clouds=[], **{"sensor.r_slope": 0.0, "inputs.steps": [],
+                             "inputs.accelerations": None},
     )
     for policy in ("rvi", "rvi-kalman"):
         nees = []

@@ -298,24 +298,22 @@ def step_sensor_bounds(
     ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring).
     """
     x0 = problem.x0 if x_start is None else x_start
-    layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
+    layers = reachable_states(
+        problem.robot, x0, problem.horizon - k_start, max_states=max_states
+    )
     parts = [_step_bound(problem, X, k_start + i + 1) for i, X in enumerate(layers)]
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
-            np.stack([p[1] for p in parts]),
-            np.stack([p[2] for p in parts]),
-            "scalar",
-            counts,
-            notes,
+            np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]), "scalar",
+            counts, notes,
         )
     return _as_common(parts, counts, notes)
 
 
 def _as_common(
-    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]],
-    counts: np.ndarray,
+    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]], counts: np.ndarray,
     notes: tuple[str, ...],
 ) -> EquivalentSensor:
     """Every step in the ``"common"`` form ``C̄ = H̄^{1/2}``, ``R̄ = I`` (same ``H̄``)."""
@@ -488,7 +486,9 @@ def certificate(
     )
 
 
-def _relaxed_from_layer(problem: PlanningProblem, layer: Layer, t: int, max_states: int) -> float:
+def _relaxed_from_layer(
+    problem: PlanningProblem, layer: Layer, t: int, max_states: int
+) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
@@ -498,9 +498,7 @@ def _relaxed_from_layer(problem: PlanningProblem, layer: Layer, t: int, max_stat
         R = np.stack([s.R for s in sensors])
     else:
         common = [
-            s
-            if s.kind == "common"
-            else _as_common(
+            s if s.kind == "common" else _as_common(
                 [("scalar", s.C[i], s.R[i], "") for i in range(s.C.shape[0])], s.reachable, ()
             )
             for s in sensors

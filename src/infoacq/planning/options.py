@@ -180,7 +180,8 @@ class PlannerSpec:
             spec = self.option(key)
             if key != spec.name:
                 warnings.warn(
-                    f"planner {self.name!r} option {key!r} is deprecated; call it {spec.name!r}",
+                    f"planner {self.name!r} option {key!r} is deprecated; call it"
+                    f" {spec.name!r}",
                     DeprecationWarning,
                     stacklevel=3,
                 )
