@@ -7,11 +7,11 @@ Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` 
     out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
     run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
 
-The batched functions underneath are a fast path: they detect only what costs nothing on
-success (``rank(C G) < n_d``, and inputs that make the result non-finite), so that, e.g., an
-asymmetric or slightly indefinite ``Σ`` passes them silently. These objects check shapes,
-finiteness, symmetry and definiteness once, where data enters, and name the offending
-argument in a :class:`~infoacq.errors.ModelError`.
+Both the public batched functions and these objects validate their arguments (shapes,
+finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
+argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~_FilterBase.update` is
+the unchecked fast step for loops whose data is validated already (:meth:`~_FilterBase.run`
+validates the whole sequence once, then calls it).
 
 Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
 takes ``(ŷ_{k|k}, Σ_k)`` and the measurement ``z_{k+1}`` (taken with ``C``, ``R``) to
@@ -29,9 +29,10 @@ import numpy as np
 from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
 from ..errors import ModelError
 from ..models.target import LinearTarget, TimeVaryingTarget
-from .kalman import kalman_step
+from ._checks import check_operands
+from .kalman import _kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .uif import FilterStep, uif_step
+from .uif import FilterStep, _uif_step
 
 
 class FilterRun(NamedTuple):
@@ -88,14 +89,6 @@ def _check_state(name: str, value: Any, n: int) -> FloatArray:
     return y
 
 
-def _check_sensor(C: Any, R: Any, n: int) -> tuple[FloatArray, FloatArray]:
-    C_ = as_matrix("C", C, cols=n)
-    if C_.shape[0] == 0:
-        raise ModelError("C must have at least one row (one measurement)")
-    R_ = check_covariance("R", R, n=C_.shape[0], strict=True)
-    return C_, R_
-
-
 @dataclass(frozen=True)
 class _FilterBase:
     """Validation and the run loop shared by both filters; subclasses supply ``update``."""
@@ -145,21 +138,34 @@ class _FilterBase:
 
         Raises:
             ModelError: on a wrong shape, a non-finite value, a ``Sigma`` or ``R`` that is not
-                symmetric positive definite, a ``k`` beyond a time-varying target's horizon,
+                symmetric positive definite (validated as :func:`~.uif.uif_step`, and
+                definite as in :meth:`run`), a
+                ``k`` beyond a time-varying target's horizon,
                 or (unknown-input filter) ``rank(C G) < n_d``.
         """
-        n = self.target.n_y
         k_ = _check_k(k)
-        y = _check_state("y_hat", y_hat, n)
-        S = check_covariance("Sigma", Sigma, n=n, strict=True)
-        C_, R_ = _check_sensor(C, R, n)
-        z_ = as_float_array("z", z, ndim=1)
-        if z_.shape != (C_.shape[0],):
-            raise ModelError(
-                f"z must have shape ({C_.shape[0]},) to match the {C_.shape[0]} rows of C;"
-                f" got {z_.shape}"
-            )
-        return self.update(y, S, z_, C_, R_, k_)
+        A, G, Q = self.target.matrices(k_)
+        where = f"{type(self).__name__}.step"
+        singular: set[str] = set()
+        ops = check_operands(
+            where,
+            {"A": A, "G": G, "Q": Q, "C": C, "y_hat": y_hat, "Sigma": Sigma, "z": z, "R": R},
+            None,
+            singular,
+        )
+        for name in ("y_hat", "Sigma", "z", "C", "R"):
+            if ops[name].ndim != (1 if name in ("y_hat", "z") else 2):
+                raise ModelError(
+                    f"{where}: {name} must not have batch axes (one filter step); got shape"
+                    f" {ops[name].shape}"
+                )
+        for name in ("Sigma", "R"):  # as run(): a filter's covariances are definite
+            if name in singular:
+                raise ModelError(
+                    f"{where}: {name} must be positive definite (it is only semi-definite); add"
+                    " a small multiple of the identity"
+                )
+        return self.update(ops["y_hat"], ops["Sigma"], ops["z"], ops["C"], ops["R"], k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
         """Filter a whole measurement sequence ``z_1..z_T``, validating everything once.
@@ -237,7 +243,7 @@ class UnknownInputFilter(_FilterBase):
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, G, Q = self.target.matrices(k)
-        return uif_step(y, S, z, A, G, C, Q, R)
+        return _uif_step(y, S, z, A, G, C, Q, R)
 
 
 @dataclass(frozen=True)
@@ -255,6 +261,6 @@ class KalmanFilter(_FilterBase):
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
     ) -> FilterStep:
         A, _, Q = self.target.matrices(k)
-        res = kalman_step(y, S, z, A, C, Q, R)
+        res = _kalman_step(y, S, z, A, C, Q, R)
         n_d = self.target.n_d
         return FilterStep(res.state, res.covariance, np.zeros(n_d), np.full((n_d, n_d), np.nan))
