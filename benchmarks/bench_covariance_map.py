@@ -6,15 +6,17 @@ A planner's call: the paper's constant-velocity target (``n = 4``, ``n_d = 2``, 
 ``r = 1e6``). Every figure includes ``ρᵈ`` and the rank check.
 
 Compared side by side in one process, single-threaded (the target is per core): the compiled
-kernel through the public ``uif_covariance(..., backend="compiled")`` (steady state, i.e. the
-size-specialised kernel, and the generic-size kernel that serves the first
-``SPECIALISE_AFTER`` elements of a size triple), and the NumPy references in information and
-covariance form. Updates per second are medians over runs (each run repeats the call until
-it lasts about 50 ms), by wall clock and by process CPU time; the per-core target
-(2,000,000 updates/s at B = 100,000) is judged on CPU time, which other load on a shared
-machine does not dilute (the printed load average says how shared it was). Then the
-first-call latency of the compiled kernels, with a fresh numba cache and with a warm one,
-each measured in a new process.
+kernel on the planners' path, i.e. through the covariance map ``UnknownInputMap`` (steady
+state, the size-specialised kernel; and the generic-size kernel that serves the first
+``SPECIALISE_AFTER`` elements of a size triple), the same kernel through the public
+``uif_covariance(..., backend="compiled")``, which first validates every input (shapes,
+finiteness, symmetry and definiteness of ``Σ``, ``Q``, ``R``), and the NumPy references in
+information and covariance form. The per-core target is for the planners' path. Updates per
+second are medians over runs (each run repeats the call until it lasts about 50 ms), by wall
+clock and by process CPU time; the per-core target (2,000,000 updates/s at B = 100,000) is
+judged on CPU time, which other load on a shared machine does not dilute (the printed load
+average says how shared it was). Then the first-call latency of the compiled kernels, with a
+fresh numba cache and with a warm one, each measured in a new process.
 
 Run: ``python benchmarks/bench_covariance_map.py`` (about a minute).
 """
@@ -35,12 +37,13 @@ import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from infoacq.estimation import _kernels
+from infoacq.estimation.maps import UnknownInputMap
 from infoacq.estimation.uif import (
     uif_covariance,
     uif_covariance_covariance_form,
     uif_covariance_information_form,
 )
-from infoacq.models import constant_velocity_target
+from infoacq.models import LinearTarget, constant_velocity_target
 
 # The kernel is serial; this also keeps numba's own thread pool (if any) at one thread. numba
 # is imported lazily, on the first compiled call, so setting it here is early enough.
@@ -129,9 +132,19 @@ def first_call_latency(cache_dir: str) -> dict[str, float]:
 
 
 def main() -> None:
+    maps: dict[bytes, UnknownInputMap] = {}
+
+    def planners_path(a: Args) -> object:
+        Sigma, A, G, C, Q, R = a
+        key = A.tobytes() + G.tobytes() + Q.tobytes()
+        if key not in maps:  # built once, as a planning problem does
+            maps[key] = UnknownInputMap(LinearTarget(A, G, Q))
+        return maps[key](Sigma, C, R)
+
     methods: dict[str, Callable[[Args], object]] = {
-        "compiled": lambda a: uif_covariance(*a, backend="compiled"),
-        "compiled, generic sizes": lambda a: uif_covariance(*a, backend="compiled"),
+        "compiled": planners_path,
+        "compiled, generic sizes": planners_path,
+        "compiled, validated public": lambda a: uif_covariance(*a, backend="compiled"),
         "numpy information form": lambda a: uif_covariance_information_form(*a),
         "numpy covariance form": lambda a: uif_covariance_covariance_form(*a),
     }
