@@ -2,7 +2,8 @@
 
 A scenario selects a model by its ``type`` key (a cloud by its ``shape``); the default is
 the type the paper uses. Adding a sensor, robot or region type is one new class plus one
-entry here (``docs/extending.md``).
+entry here (``docs/extending.md``); code outside infoacq calls :func:`register_sensor`
+once instead.
 """
 
 from __future__ import annotations
@@ -11,10 +12,10 @@ from typing import Any
 
 from ..errors import ModelError
 from .robot import SpeedHeadingRobot
-from .sensor import RangeSensor
+from .sensor import RangeSensor, SensorModel
 from .world import Disc, Rectangle
 
-__all__ = ["REGIONS", "ROBOTS", "SENSORS", "model_type"]
+__all__ = ["REGIONS", "ROBOTS", "SENSORS", "model_type", "register_sensor"]
 
 #: Sensor types by name: the paper's range-limited sensor.
 SENSORS: dict[str, type[Any]] = {"range": RangeSensor}
@@ -40,3 +41,45 @@ def model_type(registry: dict[str, type[Any]], name: str, kind: str) -> type[Any
         raise ModelError(
             f"unknown {kind} type {name!r}; choose one of {', '.join(registry)}"
         ) from None
+
+
+#: What a sensor class must provide: the members of the :class:`SensorModel` protocol.
+_SENSOR_MEMBERS = tuple(n for n in vars(SensorModel) if not n.startswith("_"))
+
+
+def register_sensor(name: str, cls: type[Any], *, replace: bool = False) -> type[Any]:
+    """Add a sensor type to :data:`SENSORS` (for sensors defined outside infoacq).
+
+    In-tree sensors are listed in :data:`SENSORS` directly; code that defines a sensor in its
+    own package calls this once, after which scenarios accept ``[sensor] type = name`` with
+    the keys the class declares (:func:`~infoacq.models.sensor.config_key` fields).
+
+    Args:
+        name: the type's name in scenario files.
+        cls: the sensor class (implementing :class:`~infoacq.models.sensor.SensorModel`).
+        replace: replace a sensor type registered under ``name``.
+
+    Returns:
+        ``cls``.
+
+    Raises:
+        ModelError: if the name is not a non-empty string or is taken (and ``replace`` is
+            false), or ``cls`` is not a class implementing the sensor protocol.
+    """
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"register_sensor needs a non-empty name; got {name!r}")
+    if not isinstance(cls, type):
+        raise ModelError(f"register_sensor needs a sensor class; got {type(cls).__name__}")
+    missing = [m for m in _SENSOR_MEMBERS if not hasattr(cls, m)]
+    if missing:
+        raise ModelError(
+            f"{cls.__name__} does not implement SensorModel (missing {', '.join(missing)});"
+            " implement them, e.g. by building on LinearSensor"
+        )
+    if name in SENSORS and not replace:
+        raise ModelError(
+            f"a sensor type named {name!r} is already registered; choose another name or"
+            " pass replace=True"
+        )
+    SENSORS[name] = cls
+    return cls

@@ -15,9 +15,11 @@ sensor is one class implementing them (``docs/extending.md``); :class:`LinearSen
 the methods of a linear, always-detecting sensor to build on.
 """
 
+# ruff: noqa: RUF009  (config_key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import MISSING, dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -28,6 +30,35 @@ from ..errors import ModelError
 from .world import Regions
 
 BoolArray = NDArray[np.bool_]
+
+#: Field metadata of a sensor constructor field that is a scenario key: the key's
+#: declaration (the attributes of :class:`infoacq.sim.config.schema.Key`: ``kind``, ``doc``,
+#: ``low``, ``low_open``, ``high``, ``hint``, ``length``, ``min_len``, ...).
+CONFIG_KEY = "config_key"
+
+#: Field metadata of a sensor constructor field that a scenario fills from another of its
+#: sections rather than from a ``[sensor]`` key; the value names it (``"clouds"``: the
+#: ``[[clouds]]`` regions).
+FROM_SCENARIO = "from_scenario"
+
+
+def config_key(
+    default: Any = MISSING, *, factory: Callable[[], Any] | None = None, **spec: Any
+) -> Any:
+    """A sensor dataclass field that is also a ``[sensor]`` key of a scenario.
+
+    The model declares the key once: its default (the field's) and ``spec`` (kind, meaning,
+    range; see :data:`CONFIG_KEY`). A field declared with plain ``field()`` is not a key.
+
+    Args:
+        default: the default value (leave out for a key every scenario must give).
+        factory: a default factory instead of ``default`` (arrays).
+        spec: the key's declaration, e.g. ``kind="float", doc="...", low=0.0``.
+    """
+    metadata = {CONFIG_KEY: spec}
+    if factory is not None:
+        return field(default_factory=factory, metadata=metadata)
+    return field(default=default, metadata=metadata)
 
 
 @runtime_checkable
@@ -198,15 +229,57 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         observation: ``C``; default ``I₄`` (positions and velocities observed).
         robot_position: indices of the robot's position in its state.
         target_position: indices of the target's position in its state.
+
+    The fields declared with :func:`config_key` are the ``[sensor]`` keys of a scenario
+    (their range, meaning and default, declared here once); ``clouds`` come from the
+    scenario's ``[[clouds]]``; the position indices are not keys.
     """
 
-    r0: float = 0.1
-    r_slope: float = 0.05
-    cloud_factor: float = 10.0
-    max_range: float = 20.0
-    out_of_range_variance: float = 1e6
-    clouds: Regions = field(default_factory=Regions)
-    observation: FloatArray = field(default_factory=lambda: np.eye(4))
+    r0: float = config_key(
+        0.1,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the noise variance at zero distance",
+        doc="noise variance at zero distance",
+    )
+    r_slope: float = config_key(
+        0.05,
+        kind="float",
+        low=0.0,
+        hint="the variance growth per metre",
+        doc="growth of the variance per metre",
+    )
+    cloud_factor: float = config_key(
+        10.0,
+        kind="float",
+        low=1.0,
+        hint="clouds can only add noise",
+        doc="variance multiplier inside a cloud",
+    )
+    max_range: float = config_key(
+        20.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the range limit in m",
+        doc="range limit (m)",
+    )
+    out_of_range_variance: float = config_key(
+        1e6,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        doc="variance beyond max_range, at least the largest in-range variance",
+    )
+    clouds: Regions = field(default_factory=Regions, metadata={FROM_SCENARIO: "clouds"})
+    observation: FloatArray = config_key(
+        factory=lambda: np.eye(4),
+        kind="matrix",
+        length=4,
+        min_len=1,
+        doc="the observation matrix C (rows of 4 numbers)",
+    )
     robot_position: tuple[int, int] = (0, 1)
     target_position: tuple[int, int] = (0, 1)
 

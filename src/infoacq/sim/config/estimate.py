@@ -110,7 +110,7 @@ def result_bytes_per_run(scenario: Scenario) -> int:
     robot, target = scenario.robot_model(), scenario.target_model()
     n_x, n_u = robot.state_dim, int(robot.controls.shape[1])
     n_y, n_d = target.n_y, target.n_d
-    n_z = len(scenario.sensor.observation)
+    n_z = scenario.sensor_model().n_z
     f64, i64, b8 = 8, 8, 1
     per_step = (T + 1) * (n_x + 2 * n_y + n_y * n_y + 1) + T * (  # states, Σ, log det
         2 * n_d + n_d * n_d + 3 + n_u + n_z  # d, d̂, Σᵈ, planned/lower/seconds, u, z

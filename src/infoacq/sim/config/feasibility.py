@@ -16,12 +16,13 @@ half-way (or never starts) over something its file already says:
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
+from ...models.sensor import RangeSensor
 from .sections import StartAround
 
 if TYPE_CHECKING:
@@ -196,15 +197,19 @@ def check_numbers(scenario: Scenario) -> None:
     if _too_big(np.array([d])):
         raise _refuse_scale(where, "an acceleration", "give smaller accelerations")
 
-    s = scenario.sensor
+    # The range sensor's noise numbers; another sensor type's are checked by its model.
+    s: Any = scenario.sensor
+    range_sensor = issubclass(scenario.sensor.model_class, RangeSensor)
+    variances: dict[str, np.float64] = {}
     with np.errstate(over="ignore", invalid="ignore"):
-        worst = np.float64(s.r0) + np.float64(s.r_slope) * np.float64(s.max_range)
-        variances = {
-            "sensor.r0": np.float64(s.r0),
-            "sensor.r_slope": worst,
-            "sensor.cloud_factor": worst * np.float64(s.cloud_factor),
-            "sensor.out_of_range_variance": np.float64(s.out_of_range_variance),
-        }
+        if range_sensor:
+            worst = np.float64(s.r0) + np.float64(s.r_slope) * np.float64(s.max_range)
+            variances = {
+                "sensor.r0": np.float64(s.r0),
+                "sensor.r_slope": worst,
+                "sensor.cloud_factor": worst * np.float64(s.cloud_factor),
+                "sensor.out_of_range_variance": np.float64(s.out_of_range_variance),
+            }
     for where_r, value in variances.items():
         if _variance_out_of_scale(np.array([value])):
             raise _refuse_scale(
@@ -219,7 +224,8 @@ def check_numbers(scenario: Scenario) -> None:
             "use fewer steps, smaller y0 / accelerations or a smaller time step",
         )
     with np.errstate(over="ignore", invalid="ignore"):
-        M = Q + np.float64(s.out_of_range_variance) * (G @ G.T)
+        miss = np.float64(s.out_of_range_variance) if range_sensor else np.float64(0.0)
+        M = Q + miss * (G @ G.T)
     if _too_big(_covariance_bound(A, Sigma0, M, T)):
         raise _refuse_scale(
             "target.Sigma0",

@@ -19,9 +19,9 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...estimation.registry import filter_spec
-from ...models.registry import ROBOTS, SENSORS
+from ...models.registry import ROBOTS
 from ...models.robot import SpeedHeadingRobot
-from ...models.sensor import RangeSensor
+from ...models.sensor import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
 from ...models.world import Regions
 from .estimate import check_study_size
@@ -188,19 +188,11 @@ class Scenario:
         )
         return robot
 
-    def sensor_model(self) -> RangeSensor:
-        """The sensor (``sensor.type``, default the range sensor), noisier in a cloud."""
-        s = self.sensor
-        sensor: RangeSensor = SENSORS[s.type](
-            r0=s.r0,
-            r_slope=s.r_slope,
-            cloud_factor=s.cloud_factor,
-            max_range=s.max_range,
-            out_of_range_variance=s.out_of_range_variance,
-            clouds=self.regions,
-            observation=np.array(s.observation, dtype=np.float64),
-        )
-        return sensor
+    def sensor_model(self) -> SensorModel:
+        """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
+        sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
+        in them)."""
+        return self.sensor.model(self.regions)
 
     def check_runnable(self) -> None:
         """Refuse a scenario whose policies cannot run, before anything is simulated.

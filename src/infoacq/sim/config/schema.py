@@ -10,6 +10,11 @@ former names. One generic engine uses that declaration for everything:
 * :func:`to_plain` writes an instance back as plain TOML-compatible data;
 * :func:`iter_keys` lists every key with its meaning (the documentation is generated from it).
 
+A section whose keys depend on one of its values (``[sensor]``: the keys of the selected
+sensor type) is a class with two class methods instead of fields: ``section_for(data,
+path)`` returns the dataclass that parses ``data``, and ``variants()`` returns the possible
+dataclasses by label, for the key list.
+
 Every error is one :class:`~infoacq.errors.ConfigError` line that starts with the key path,
 e.g. ``sensor.max_rnage: unknown key (did you mean max_range?)``.
 """
@@ -30,6 +35,7 @@ from .toml import toml_key
 __all__ = [
     "Key",
     "KeyInfo",
+    "check_value",
     "close_match",
     "entries",
     "fmt",
@@ -316,6 +322,12 @@ def _value(path: str, value: Any, k: Key) -> Any:
     return _value(path, value, form)
 
 
+def check_value(path: str, value: Any, k: Key) -> Any:
+    """``value`` of the key ``k`` at ``path`` validated and converted, as :func:`parse` does
+    for each key (a one-line :class:`~infoacq.errors.ConfigError` otherwise)."""
+    return _value(path, value, k)
+
+
 def _section(k: Key, path: str) -> type[Any]:
     if k.section is None:
         raise TypeError(f"{path}: a {k.kind!r} key must declare its section dataclass")
@@ -359,6 +371,9 @@ def parse(
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{path or 'scenario'}: must be a table; got {type_name(data)}")
+    section_for = getattr(cls, "section_for", None)
+    if section_for is not None:
+        cls = section_for(data, path)
     declared = _keys(cls)
     names = {f.name: f.name for f, _ in declared}
     names.update({a: f.name for f, k in declared for a in k.aliases})
@@ -531,10 +546,31 @@ def _sections(k: Key) -> list[tuple[str, type[Any]]]:
 
 
 def iter_keys(cls: type[Any], path: str = "") -> Iterator[KeyInfo]:
-    """Every key of the section ``cls`` and of its sub-sections, depth first."""
+    """Every key of the section ``cls`` and of its sub-sections, depth first.
+
+    For a section with variants (see the module docstring) each key is listed once; a key
+    that only some variants have is marked with their labels.
+    """
+    variants = getattr(cls, "variants", None)
+    if variants is not None:
+        yield from _variant_keys(variants(), path)
+        return
     for f, k in _keys(cls):
         where = join(path, f.name)
         aliases = f" (formerly {', '.join(k.aliases)})" if k.aliases else ""
         yield KeyInfo(where, _describe(k), _default_text(f, k), k.doc + aliases)
         for suffix, sub in _sections(k):
             yield from iter_keys(sub, where + suffix)
+
+
+def _variant_keys(variants: Mapping[str, type[Any]], path: str) -> Iterator[KeyInfo]:
+    """Each distinct key of the variants once, marked with the labels of the variants that
+    have it unless all do."""
+    listed: dict[KeyInfo, list[str]] = {}
+    for label, section in variants.items():
+        for info in iter_keys(section, path):
+            listed.setdefault(info, []).append(label)
+    for info, labels in listed.items():
+        if len(labels) < len(variants):
+            info = dataclasses.replace(info, doc=f"{', '.join(labels)}: {info.doc}")
+        yield info

@@ -3,31 +3,32 @@
 Every section is a frozen dataclass (hashable, picklable: tuples only, no arrays) whose
 fields are declared with :func:`~.schema.key`; the generic engine in :mod:`.schema` parses,
 validates, writes and lists them. A section's cross-checks are its ``validate(path)``
-method, next to its declaration. Defaults of the sensor and robot are read from the model
-classes (:class:`~infoacq.models.sensor.RangeSensor`,
-:class:`~infoacq.models.robot.SpeedHeadingRobot`), the
-names of the model types from :mod:`infoacq.models.registry`. The planning sections are
-in :mod:`.policies`.
+method, next to its declaration. The sensor's keys are declared on the selected sensor
+class itself (:func:`~infoacq.models.sensor.config_key`), the robot's defaults are read
+from :class:`~infoacq.models.robot.SpeedHeadingRobot`, the names of the model types from
+:mod:`infoacq.models.registry`. The planning sections are in :mod:`.policies`.
 """
 
 # ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
+import builtins
 import dataclasses
 import math
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Literal, cast
+from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
 
 from ..._validate import FloatArray, check_covariance
 from ...errors import ConfigError
-from ...models.registry import REGIONS, ROBOTS, SENSORS
+from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from ...models.robot import SpeedHeadingRobot
-from ...models.sensor import RangeSensor
-from ...models.world import Region
-from .schema import Key, entries, key, model_errors
+from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, SensorModel
+from ...models.world import Region, Regions
+from .schema import Key, check_value, entries, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
@@ -37,6 +38,7 @@ __all__ = [
     "SensorConfig",
     "StartAround",
     "TargetConfig",
+    "sensor_section",
 ]
 
 
@@ -56,7 +58,6 @@ def _literal_choices(cls: type[Any], name: str) -> tuple[str, ...]:
     return tuple(typing.get_args(typing.get_type_hints(cls)[name]))
 
 
-_SENSOR = _model_defaults(RangeSensor)
 _ROBOT = _model_defaults(SpeedHeadingRobot)
 
 
@@ -348,77 +349,175 @@ class RobotConfig:
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, kw_only=True)
-class SensorConfig:
-    """``[sensor]``: the range sensor of Section VI (``C``, ``R = r I``); defaults and the
-    ``out_of_range_variance`` rule are the model's (:class:`~infoacq.models.sensor.RangeSensor`).
+#: The sensor type of a scenario that names none: the paper's range sensor.
+DEFAULT_SENSOR = "range"
 
-    ``r = r0 + r_slope · distance``, times ``cloud_factor`` when the robot is in a cloud,
-    ``out_of_range_variance`` beyond ``max_range``. With ``report_out_of_range`` the filter
-    knows when the target is beyond range (a missed detection is an observation); ``miss``
-    says what a missed detection delivers: ``"predict"`` (no reading; the filter predicts
-    and takes ``ρ(Σ)`` with ``R = out_of_range_variance``, as the planner does) or
-    ``"measure"`` (a reading with that noise). A ``C`` with ``rank(C G) < n_d`` cannot see
-    the unknown input: ``infoacq verify`` reports it and ``run``/``reproduce`` refuse it.
+#: The keys every sensor type has (they configure the closed loop, not the model), in the
+#: order they are written: after the model's scalar keys, before its arrays (``type`` last).
+_REPORT_KEY = Key("bool", "the filter knows when the target is out of range")
+_MISS_KEY = Key("str", "what a reported miss delivers", choices=("predict", "measure"))
+_TYPE_KEY = Key("str", "sensor model type", choices=lambda: tuple(SENSORS), omit_default=True)
+
+#: Key kinds written before the closed-loop keys (the order files have always had).
+_SCALAR_KINDS = ("float", "int", "bool", "str")
+
+
+class SensorConfig:
+    """``[sensor]``: ``type`` (a name of :data:`~infoacq.models.registry.SENSORS`, default
+    the range sensor of Section VI), the closed-loop keys, and the keys the selected sensor
+    class declares on its constructor fields (:func:`~infoacq.models.sensor.config_key`:
+    default, range and meaning declared once, on the model).
+
+    With ``report_out_of_range`` the filter knows when the target is not detected (a missed
+    detection is an observation); ``miss`` says what a missed detection delivers:
+    ``"predict"`` (no reading; the filter predicts and takes ``ρ(Σ)`` with the sensor's miss
+    covariance, as the planner does) or ``"measure"`` (a reading with that noise). A ``C``
+    with ``rank(C G) < n_d`` cannot see the unknown input: ``infoacq verify`` reports it and
+    ``run``/``reproduce`` refuse it.
+
+    Each sensor type has its own frozen dataclass (made once per registered class by
+    :func:`sensor_section`, a subclass of this one); ``SensorConfig(**keys)`` builds the one
+    of ``keys["type"]`` (default :data:`DEFAULT_SENSOR`), so ``SensorConfig()`` is the range
+    sensor's defaults. The model's own keys are attributes too (``config.max_range``).
     """
 
-    r0: float = key(
-        _SENSOR["r0"],
-        kind="float",
-        low=0.0,
-        low_open=True,
-        hint="the noise variance at zero distance",
-        doc="noise variance at zero distance",
+    type: str
+    report_out_of_range: bool
+    miss: Literal["predict", "measure"]
+    #: The sensor type and class the section configures (set on each type's dataclass).
+    type_name: ClassVar[str]
+    model_class: ClassVar[builtins.type[Any]]
+    #: ``(name, kind)`` of the model's keys, in the model's field order.
+    model_keys: ClassVar[tuple[tuple[str, str], ...]]
+    #: ``(field, section)`` of the model's fields filled from other scenario sections.
+    model_sources: ClassVar[tuple[tuple[str, str], ...]]
+
+    def __new__(cls, **values: Any) -> SensorConfig:
+        if cls is SensorConfig:
+            cls = sensor_section(values.get("type", DEFAULT_SENSOR))
+        return cast(SensorConfig, object.__new__(cls))
+
+    @classmethod
+    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[SensorConfig]:
+        """The dataclass of the sensor type that ``data`` names (the schema engine's hook)."""
+        if "type" not in data:
+            return sensor_section(DEFAULT_SENSOR)
+        return sensor_section(check_value(join(path, "type"), data["type"], _TYPE_KEY))
+
+    @classmethod
+    def variants(cls) -> dict[str, builtins.type[Any]]:
+        """The dataclass of every registered sensor type, by label (for the key list)."""
+        return {f"type {name!r}": sensor_section(name) for name in SENSORS}
+
+    def __post_init__(self) -> None:
+        own = self.type_name
+        if self.type == DEFAULT_SENSOR and own != DEFAULT_SENSOR:
+            object.__setattr__(self, "type", own)  # left at the default: this section's type
+        elif self.type != own:
+            raise ConfigError(
+                f"sensor.type: this section configures sensor type {own!r}, not"
+                f" {self.type!r}; build SensorConfig(type={self.type!r}, ...) instead"
+            )
+
+    def model(self, regions: Regions) -> SensorModel:
+        """The sensor: the model's keys converted to model values (matrices to arrays), and
+        the fields filled from other sections (``regions``: the scenario's clouds)."""
+        values: dict[str, Any] = {
+            name: np.array(getattr(self, name), dtype=np.float64)
+            if kind == "matrix"
+            else getattr(self, name)
+            for name, kind in self.model_keys
+        }
+        sources = {"clouds": regions}
+        for name, source in self.model_sources:
+            if source not in sources:
+                raise ConfigError(
+                    f"sensor: {self.model_class.__name__}.{name} asks for scenario section"
+                    f" {source!r}; a sensor field can come from {', '.join(sources)}"
+                )
+            values[name] = sources[source]
+        sensor: SensorModel = self.model_class(**values)
+        return sensor
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Each type's dataclass is made at run time: pickle by type name and key values.
+        values = tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self))  # type: ignore[arg-type]
+        return (_rebuild_sensor_config, (values,))
+
+
+def _rebuild_sensor_config(values: tuple[tuple[str, Any], ...]) -> SensorConfig:
+    return SensorConfig(**dict(values))
+
+
+#: Each sensor type's dataclass, by (name, registered class), made once.
+_SECTIONS: dict[tuple[str, type[Any]], type[SensorConfig]] = {}
+
+
+def sensor_section(name: str) -> type[SensorConfig]:
+    """The ``[sensor]`` dataclass of sensor type ``name`` (made on first use).
+
+    Raises:
+        ModelError: if ``name`` is not a registered sensor type.
+    """
+    model = model_type(SENSORS, name, "sensor")
+    section = _SECTIONS.get((name, model))
+    if section is None:
+        section = _SECTIONS[(name, model)] = _make_sensor_section(name, model)
+    return section
+
+
+def _config_default(f: dataclasses.Field[Any]) -> Any:
+    """A model field's default in its written form (arrays as tuples of rows)."""
+    if f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        value = f.default_factory()
+    else:
+        return dataclasses.MISSING
+    if isinstance(value, np.ndarray):
+        return _rows(value) if value.ndim == 2 else tuple(value.tolist())
+    return value
+
+
+def _make_sensor_section(name: str, model: type[Any]) -> type[SensorConfig]:
+    """A frozen dataclass whose fields are the common keys and ``model``'s declared keys."""
+    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
+    declared = [f for f in fields if CONFIG_KEY in f.metadata]
+
+    def entry(f: dataclasses.Field[Any]) -> tuple[str, Any, Any]:
+        return (f.name, Any, key(_config_default(f), **f.metadata[CONFIG_KEY]))
+
+    def common(name: str, default: Any, k: Key) -> tuple[str, Any, Any]:
+        return (name, Any, dataclasses.field(default=default, metadata={"key": k}))
+
+    scalars = [f for f in declared if f.metadata[CONFIG_KEY].get("kind") in _SCALAR_KINDS]
+    arrays = [f for f in declared if f not in scalars]
+    section = dataclasses.make_dataclass(
+        f"{model.__name__}Config",
+        [
+            *map(entry, scalars),
+            common("report_out_of_range", True, _REPORT_KEY),
+            common("miss", "predict", _MISS_KEY),
+            *map(entry, arrays),
+            common("type", DEFAULT_SENSOR, _TYPE_KEY),
+        ],
+        bases=(SensorConfig,),
+        namespace={
+            "section_for": None,  # a type's dataclass parses its own keys
+            "variants": None,
+            "type_name": name,
+            "model_class": model,
+            "model_keys": tuple((f.name, f.metadata[CONFIG_KEY]["kind"]) for f in declared),
+            "model_sources": tuple(
+                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
+            ),
+        },
+        frozen=True,
+        kw_only=True,
     )
-    r_slope: float = key(
-        _SENSOR["r_slope"],
-        kind="float",
-        low=0.0,
-        hint="the variance growth per metre",
-        doc="growth of the variance per metre",
-    )
-    cloud_factor: float = key(
-        _SENSOR["cloud_factor"],
-        kind="float",
-        low=1.0,
-        hint="clouds can only add noise",
-        doc="variance multiplier inside a cloud",
-    )
-    max_range: float = key(
-        _SENSOR["max_range"],
-        kind="float",
-        low=0.0,
-        low_open=True,
-        hint="the range limit in m",
-        doc="range limit (m)",
-    )
-    out_of_range_variance: float = key(
-        _SENSOR["out_of_range_variance"],
-        kind="float",
-        low=0.0,
-        low_open=True,
-        doc="variance beyond max_range, at least the largest in-range variance",
-    )
-    report_out_of_range: bool = key(
-        True, kind="bool", doc="the filter knows when the target is out of range"
-    )
-    miss: Literal["predict", "measure"] = key(
-        "predict", kind="str", choices=("predict", "measure"), doc="what a reported miss delivers"
-    )
-    observation: tuple[tuple[float, ...], ...] = key(
-        _rows(_SENSOR["observation"]),
-        kind="matrix",
-        length=4,
-        min_len=1,
-        doc="the observation matrix C (rows of 4 numbers)",
-    )
-    type: str = key(
-        "range",
-        kind="str",
-        choices=lambda: tuple(SENSORS),
-        omit_default=True,
-        doc="sensor model type",
-    )
+    section.__module__ = __name__
+    section.__doc__ = f"``[sensor]`` of type {model.__name__}: " + (SensorConfig.__doc__ or "")
+    return cast(type[SensorConfig], section)
 
 
 # --------------------------------------------------------------------------------------------
