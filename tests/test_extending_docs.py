@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import re
 import sys
+import tomllib
 import types
 from typing import Any
 
+import numpy as np
 import pytest
 
 from infoacq.estimation.registry import FILTERS
+from infoacq.models.registry import SENSORS
 from infoacq.planning.registry import PLANNERS
 from tests.helpers import REPO_ROOT
 
@@ -28,18 +31,18 @@ def _blocks() -> list[str]:
 
 @pytest.fixture
 def clean_registries() -> Any:
-    planners, filters = dict(PLANNERS), dict(FILTERS)
+    saved = [(registry, dict(registry)) for registry in (PLANNERS, FILTERS, SENSORS)]
     yield
-    PLANNERS.clear()
-    PLANNERS.update(planners)
-    FILTERS.clear()
-    FILTERS.update(filters)
+    for registry, entries in saved:
+        registry.clear()
+        registry.update(entries)
 
 
 def test_the_page_has_code_for_each_kind() -> None:
     text = "\n".join(_blocks())
     assert "register_planner(" in text
     assert "register_filter(" in text
+    assert "register_sensor(" in text
 
 
 def test_every_block_runs_in_order(
@@ -54,19 +57,60 @@ def test_every_block_runs_in_order(
             exec(compile(block, f"{DOC.name}[block {i}]", "exec"), namespace)
         except Exception as exc:  # pragma: no cover - the message names the failing block
             raise AssertionError(f"block {i} of {DOC.name} failed: {exc!r}") from exc
-    assert "beam" in PLANNERS and "manoeuvre-kalman" in FILTERS
-    # The printed error is the one the page shows.
-    assert "beam option width: must be >= 1; got 0" in capsys.readouterr().out
+    assert "beam" in PLANNERS and "manoeuvre-kalman" in FILTERS and "position" in SENSORS
+    # The printed errors are the ones the page shows.
+    out = capsys.readouterr().out
+    assert "beam option width: must be >= 1; got 0" in out
+    assert "sensor.max_rnage: unknown key (did you mean max_range?)" in out
+    # The page's sensor is what the scenario built and the episode measured with.
+    scenario = namespace["scenario"]
+    sensor = scenario.sensor_model()
+    assert type(sensor) is namespace["PositionSensor"] and sensor.max_range == 25.0
+    C = sensor.observation_matrix(np.zeros(4), np.zeros(4))
+    np.testing.assert_array_equal(C, np.eye(2, 4))
+    episode = namespace["episode"]
+    # Every step detected the target, and each measurement is its position plus noise of
+    # the variance r0 + growth * distance (recomputed here from the states).
+    assert episode.in_range.all()
+    robot, target = episode.robot[1:], episode.target[1:]
+    variance = 0.5 + 0.02 * np.hypot(*(target[:, :2] - robot[:, :2]).T)
+    standardized = (episode.measurements - target[:, :2]) / np.sqrt(variance)[:, None]
+    assert np.all(np.abs(standardized) < 5.0)
+
+
+def test_the_docs_position_sensor_can_be_the_scenario_sensor_of_a_toml_file(
+    clean_registries: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The registered sensor round-trips through a scenario's TOML text."""
+    module = types.ModuleType("extending_docs")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    for i, block in enumerate(_blocks()[:-1]):  # everything up to the sensor's scenario
+        exec(compile(block, f"{DOC.name}[block {i}]", "exec"), module.__dict__)
+    from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
+
+    s = with_overrides(builtin_scenario("small"), sensor={"type": "position", "growth": 0.0})
+    assert s.to_dict()["sensor"] == {
+        "r0": 0.5,
+        "growth": 0.0,
+        "max_range": 15.0,
+        "report_out_of_range": True,
+        "miss": "predict",
+        "type": "position",
+    }
+    assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
 
 
 def test_registering_a_taken_name_is_refused(clean_registries: Any) -> None:
     from infoacq import ModelError
     from infoacq.estimation.registry import register_filter
+    from infoacq.models.registry import register_sensor
     from infoacq.planning.registry import register_planner
 
     with pytest.raises(ModelError, match="already registered"):
         register_planner(PLANNERS["rvi"])
     with pytest.raises(ModelError, match="already registered"):
         register_filter(FILTERS["uif"])
+    with pytest.raises(ModelError, match="already registered"):
+        register_sensor("range", SENSORS["range"])
     with pytest.raises(ModelError, match="PlannerSpec"):
         register_planner("rvi")  # type: ignore[arg-type]
