@@ -1,0 +1,65 @@
+"""The model-type registries: register_sensor adds a sensor type, refusing what cannot work."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from infoacq.errors import ModelError
+from infoacq.models.registry import SENSORS, register_sensor
+from infoacq.models.sensor import LinearSensor, RangeSensor
+
+
+class FixedSensor(LinearSensor):
+    """A linear sensor of the target's first coordinate with unit noise."""
+
+    observation = np.array([[1.0, 0.0, 0.0, 0.0]])
+
+    def noise_covariance(self, x: Any, y: Any) -> Any:
+        return np.eye(1)
+
+
+class NotASensor:
+    """Has a measurement function but nothing else of the protocol."""
+
+    def measurement(self, x: Any, y: Any) -> Any:
+        return y
+
+
+@pytest.fixture
+def sensors() -> Iterator[dict[str, type[Any]]]:
+    saved = dict(SENSORS)
+    yield SENSORS
+    SENSORS.clear()
+    SENSORS.update(saved)
+
+
+def test_register_sensor_adds_the_class_under_its_name(sensors: dict[str, type[Any]]) -> None:
+    assert register_sensor("fixed", FixedSensor) is FixedSensor
+    assert sensors["fixed"] is FixedSensor
+    assert list(sensors) == ["range", "fixed"]
+
+
+def test_a_taken_name_is_refused_unless_replaced(sensors: dict[str, type[Any]]) -> None:
+    with pytest.raises(ModelError, match=r"'range' is already registered.*replace=True"):
+        register_sensor("range", FixedSensor)
+    assert sensors["range"] is RangeSensor
+    register_sensor("range", FixedSensor, replace=True)
+    assert sensors["range"] is FixedSensor
+
+
+def test_a_class_that_is_not_a_sensor_model_is_refused(sensors: dict[str, type[Any]]) -> None:
+    before = dict(sensors)
+    with pytest.raises(ModelError, match=r"^NotASensor does not implement SensorModel \(missing"):
+        register_sensor("bad", NotASensor)
+    with pytest.raises(ModelError, match=r"missing n_z, observation_matrix, noise_covariance,"):
+        register_sensor("bad", NotASensor)
+    with pytest.raises(ModelError, match="needs a sensor class; got RangeSensor"):
+        register_sensor("bad", RangeSensor())  # type: ignore[arg-type]
+    for name in ("", 3):
+        with pytest.raises(ModelError, match="needs a non-empty name"):
+            register_sensor(name, FixedSensor)  # type: ignore[arg-type]
+    assert sensors == before
