@@ -1,6 +1,6 @@
 """Unknown-input filtering (Gillijns & De Moor 2007) and a Kalman baseline."""
 
-from .filters import FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
+from .filters import FilterBase, FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
 from .kalman import kalman_covariance, kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
 from .registry import FILTERS, FilterSpec, filter_names, filter_spec, register_filter
@@ -17,6 +17,7 @@ from .uif import (
 __all__ = [
     "FILTERS",
     "CovarianceMap",
+    "FilterBase",
     "FilterRun",
     "FilterSpec",
     "FilterStep",

@@ -9,8 +9,8 @@ Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` 
 
 Both the public batched functions and these objects validate their arguments (shapes,
 finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
-argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~_FilterBase.update` is
-the unchecked fast step for loops whose data is validated already (:meth:`~_FilterBase.run`
+argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~FilterBase.update` is
+the unchecked fast step for loops whose data is validated already (:meth:`~FilterBase.run`
 validates the whole sequence once, then calls it).
 
 Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
@@ -90,8 +90,9 @@ def _check_state(name: str, value: Any, n: int) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class _FilterBase:
-    """Validation and the run loop shared by both filters; subclasses supply ``update``."""
+class FilterBase:
+    """Validation and the run loop shared by every filter; a subclass sets ``map_type`` and
+    supplies ``update`` (``docs/extending.md`` adds a filter this way)."""
 
     target: LinearTarget
     map_type: ClassVar[type[CovarianceMap]]
@@ -229,7 +230,7 @@ class _FilterBase:
 
 
 @dataclass(frozen=True)
-class UnknownInputFilter(_FilterBase):
+class UnknownInputFilter(FilterBase):
     """The unknown-input filter of Gillijns & De Moor (2007) for ``target`` (paper II-A).
 
     Unbiased for arbitrary inputs ``d`` (given an unbiased initial estimate), with the
@@ -247,7 +248,7 @@ class UnknownInputFilter(_FilterBase):
 
 
 @dataclass(frozen=True)
-class KalmanFilter(_FilterBase):
+class KalmanFilter(FilterBase):
     """The Kalman-filter baseline for ``target`` that ignores the unknown input (``d = 0``).
 
     Optimal when ``d = 0`` and biased otherwise. Its steps report ``input_estimate`` zeros and
