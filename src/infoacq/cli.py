@@ -436,7 +436,7 @@ def _verify_table(report: VerifyReport, width: int = 120) -> str:
     from rich.console import Console
     from rich.table import Table
 
-    from .theory.checks import format_value
+    from .report import format_value
 
     table = Table(title=f"infoacq verify: {report.scenario}", show_lines=True)
     table.add_column("check", overflow="fold", max_width=34)
@@ -460,8 +460,8 @@ def _verify_table(report: VerifyReport, width: int = 120) -> str:
     _configure_verify,
 )
 def _verify(args: argparse.Namespace) -> int:
+    from .report import format_verify_table
     from .sim.verification import verify_scenario
-    from .theory.checks import format_table
 
     report = verify_scenario(
         _load_scenario(args.scenario),
@@ -472,7 +472,7 @@ def _verify(args: argparse.Namespace) -> int:
         depth=args.depth,
         policy=args.policy,
     )
-    print(format_table(report) if args.plain else _verify_table(report))
+    print(format_verify_table(report) if args.plain else _verify_table(report))
     return int(report.exit_code)
 
 

@@ -7,6 +7,7 @@ the checks of :func:`infoacq.sim.claims.paper_claims`.
 
 from __future__ import annotations
 
+import math
 import textwrap
 from collections.abc import Sequence
 from typing import Any
@@ -15,8 +16,9 @@ import numpy as np
 
 from .errors import ConfigError
 from .sim.claims import Claim
+from .theory.evidence import VerifyReport
 
-__all__ = ["format_claims", "format_table", "render_table"]
+__all__ = ["format_claims", "format_table", "format_value", "format_verify_table", "render_table"]
 
 
 def _lost_cell(row: dict[str, Any]) -> str:
@@ -171,3 +173,27 @@ def format_claims(claims: Sequence[Claim]) -> str:
         if c.note:
             lines += _wrapped(c.note)
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# infoacq verify's report (plain text; the command line renders the same cells with rich)
+# --------------------------------------------------------------------------------------------
+
+
+def format_value(v: float) -> str:
+    """A check's value as a table cell: 4 significant digits, ``—`` for ``nan``, ``±inf``."""
+    if math.isnan(v):
+        return "—"
+    if math.isinf(v):
+        return "+inf" if v > 0 else "-inf"
+    return f"{v:.4g}"
+
+
+def format_verify_table(report: VerifyReport) -> str:
+    """The report as a plain-text table, followed by :attr:`VerifyReport.verdict`."""
+    w = max(len(c.name) for c in report.checks)
+    s = max(len(c.status) for c in report.checks)
+    lines = [f"{'check':<{w}}  {'status':<{s}}  {'value':>10}  evidence"]
+    for c in report.checks:
+        lines.append(f"{c.name:<{w}}  {c.status:<{s}}  {format_value(c.value):>10}  {c.evidence}")
+    return "\n".join([*lines, report.verdict])

@@ -24,11 +24,11 @@ from infoacq.models import (
     constant_velocity_target,
 )
 from infoacq.planning import PlanningProblem, plan
+from infoacq.report import format_verify_table as format_table
 from infoacq.sim.scenario import builtin_scenario, with_overrides
 from infoacq.sim.verification import setup_from_scenario, verify_scenario
 from infoacq.theory.checks import (
     LEMMA_RTOL,
-    format_table,
     map_property_violations,
     verify,
 )
@@ -416,7 +416,7 @@ def _report(statuses: tuple[str, ...]) -> Any:
 
 
 def test_format_value_and_the_plain_table() -> None:
-    from infoacq.theory.checks import format_value
+    from infoacq.report import format_value
 
     assert [format_value(v) for v in (1.23456, math.inf, -math.inf, math.nan)] == [
         "1.235",

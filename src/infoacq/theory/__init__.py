@@ -36,7 +36,7 @@ from .bounds import (
     theorem2_bound,
     zeta,
 )
-from .checks import Check, VerifyReport, VerifySetup, format_table, verify
+from .checks import verify
 from .estimators import (
     Estimate,
     estimate_beta_d_star,
@@ -48,6 +48,7 @@ from .estimators import (
     estimate_lambda_H_bar,
     estimate_lambda_Q,
 )
+from .evidence import Check, VerifyReport, VerifySetup
 
 __all__ = [
     "BoundIngredients",
@@ -67,7 +68,6 @@ __all__ = [
     "estimate_lambda_Q",
     "eta",
     "explain_bound",
-    "format_table",
     "gamma_of_distance",
     "input_bound",
     "lambda_G_tilde_bar_of_sensor",
