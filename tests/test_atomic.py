@@ -8,6 +8,7 @@ no temporary is left.
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ import pytest
 
 from infoacq import _atomic
 from infoacq._atomic import (
+    DISK_FULL_HINT,
     atomic_path,
     is_temporary,
     remove_stale_temporaries,
@@ -96,9 +98,11 @@ def test_study_writers_leave_nothing_half_written(
     monkeypatch.setattr(np, "savez", _half_then_fail)
     with pytest.raises(OSError):
         store.write_run(run, {"rvi/logdet": np.zeros(3)}, 0, "digest")
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", _half_then_fail)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(_atomic, "_write_file", _half_then_fail)
+    with pytest.raises(OSError, match=DISK_FULL_HINT) as info:
         store.write_dataset(xr.Dataset({"x": ("a", np.zeros(2))}), tmp_path / "results.nc")
+    assert info.value.errno == errno.ENOSPC
+    assert info.value.filename == str(tmp_path / "results.nc")  # the final name
     monkeypatch.setattr(Figure, "savefig", _half_then_fail)
     with pytest.raises(OSError):
         plots._save(Figure(), tmp_path / "figure1.png", "png")

@@ -33,6 +33,7 @@ from infoacq.sim.montecarlo import (
     run_study,
 )
 from infoacq.sim.scenario import Scenario, scenario_from_dict, with_overrides
+from infoacq.sim.store import assemble_dataset, read_run, split_key, write_run
 
 TINY = """
 name = "tiny"
@@ -232,20 +233,57 @@ def test_killed_worker_is_reported_and_resume_completes(
     assert result.runs_computed >= 1
 
 
-def test_temporaries_and_corrupt_run_files_are_never_taken_as_complete(
+def test_temporaries_are_never_taken_as_complete_and_unreadable_runs_are_kept(
     reference: tuple[Path, xr.Dataset], study_copy: Path
 ) -> None:
     out = study_copy
     # A finished-looking temporary of run 1 (a copy of a real run file) and a truncated
-    # final-named file of run 2 (e.g. a full disk).
+    # final-named file of run 2 (finished work that cannot be read).
     stale = out / "runs" / ".run_00001.npz.tmp-123-abcdef12"
     run_file(out, 1).rename(stale)
     data = run_file(out, 2).read_bytes()
     run_file(out, 2).write_bytes(data[: len(data) // 2])
+    (out / RESULTS_FILE).unlink()
     assert finished_runs(out) == [0, 2]
+    with pytest.raises(ConfigError, match=r"run file .*run_00002\.npz cannot be read.*move it"):
+        run_study(tiny_scenario(), out, progress=False)
+    assert run_file(out, 2).read_bytes() == data[: len(data) // 2]  # kept as it was
+    assert not stale.exists() and not temporaries(out)
+    run_file(out, 2).rename(out / "run_00002.npz.damaged")  # what the message says to do
     result = run_and_check(out, reference[1])
     assert (result.runs_reused, result.runs_computed) == (1, 2)
-    assert not stale.exists() and not temporaries(out)
+
+
+def test_assembly_never_deletes_run_files_it_cannot_use(study_copy: Path) -> None:
+    out = study_copy
+    (out / RESULTS_FILE).unlink()
+    before = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+    # Run 1 rewritten with another set of policies (same configuration digest).
+    meta, arrays = read_run(run_file(out, 1))
+    renamed = {k.replace("rvi/", "rvi/kalman/", 1): v for k, v in arrays.items()}
+    write_run(run_file(out, 1), renamed, 1, meta["config_sha256"])
+    damaged = run_file(out, 1).read_bytes()
+    with pytest.raises(ConfigError, match=r"run_00001\.npz .*policy"):
+        run_study(tiny_scenario(), out, progress=False)
+    after = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+    assert after == {**before, "run_00001.npz": damaged}
+    assert not (out / RESULTS_FILE).exists()
+
+
+def test_policy_names_with_a_slash_are_split_by_the_longest_policy() -> None:
+    policies = ("rvi", "rvi/kalman")
+    assert split_key("rvi/kalman/logdet", policies) == ("rvi/kalman", "logdet")
+    assert split_key("rvi/logdet", policies) == ("rvi", "logdet")
+    assert split_key("greedy/logdet", policies) is None
+    rng = np.random.default_rng(0)
+    run = {f"{p}/{k}": rng.normal(size=(4,)) for p in policies for k in ("logdet", "planned")}
+    ds = assemble_dataset([run, run], policies)
+    assert list(ds["policy"].values) == list(policies)
+    np.testing.assert_array_equal(
+        ds["logdet"].sel(run=1, policy="rvi/kalman"), run["rvi/kalman/logdet"]
+    )
+    with pytest.raises(ConfigError, match="run 1 lacks 'rvi/planned'"):
+        assemble_dataset([run, {k: v for k, v in run.items() if k != "rvi/planned"}], policies)
 
 
 # --------------------------------------------------------------------------- refusals

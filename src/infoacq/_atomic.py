@@ -4,27 +4,34 @@ Every file infoacq writes (study run files, ``results.nc``, summaries, figures) 
 a temporary name in the same folder, flushed to disk and moved onto its final name with
 ``os.replace`` (atomic on POSIX and Windows). On any error, including ``KeyboardInterrupt``,
 the temporary is removed, so an interrupted write never leaves a half-written file under a
-final name, nor a temporary behind.
+final name, nor a temporary behind. A full disk (``ENOSPC``) is raised as an ``OSError``
+naming the final file and saying what to do (:data:`DISK_FULL_HINT`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
 __all__ = [
+    "DISK_FULL_HINT",
     "TEMPORARY_MARK",
     "atomic_path",
     "is_temporary",
     "remove_stale_temporaries",
+    "write_bytes_atomic",
     "write_text_atomic",
 ]
 
 TEMPORARY_MARK = ".tmp-"
 """Part of every temporary file name: ``.<final name>.tmp-<pid>-<random>``."""
+
+DISK_FULL_HINT = "free space and re-run to resume"
+"""What the message of a full disk tells the user to do."""
 
 
 def _temporary_for(final: Path) -> Path:
@@ -54,6 +61,12 @@ def atomic_path(final: str | os.PathLike[str]) -> Iterator[Path]:
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:
+        if exc.errno != errno.ENOSPC:
+            raise
+        raise OSError(
+            errno.ENOSPC, f"no space left on device; {DISK_FULL_HINT}", str(target)
+        ) from None
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
@@ -63,6 +76,17 @@ def write_text_atomic(final: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``final`` atomically (see :func:`atomic_path`)."""
     with atomic_path(final) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def write_bytes_atomic(final: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``final`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(final) as tmp:
+        _write_file(tmp, data)
+
+
+def _write_file(path: Path, data: bytes) -> None:
+    with open(path, "wb") as fh:
+        fh.write(data)
 
 
 def remove_stale_temporaries(*folders: str | os.PathLike[str]) -> None:

@@ -20,17 +20,23 @@ when a check fails, and 3 when none fails but a sampled check saw too few sample
 ("inconclusive at these settings"; its row says which option to raise).
 
 Every error a user can cause (an :class:`~infoacq.errors.InfoacqError`, a missing file, a bad
-argument) prints one line ``infoacq: error: ...`` to stderr and exits with status 2.
+argument, a full disk) prints one line ``infoacq: error: ...`` to stderr and exits with
+status 2. Ctrl-C (SIGINT), SIGTERM and SIGHUP stop a command the same way: a study stops its
+workers, keeps its finished runs and prints one line saying how to resume; the exit status
+is ``128 + signal number`` (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP), as a shell
+reports a process killed by that signal.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import json
 import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
@@ -44,7 +50,55 @@ if TYPE_CHECKING:
 __all__ = ["COMMANDS", "Command", "build_parser", "command", "main"]
 
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+"""Exit status after Ctrl-C; after another stop signal it is ``128 + its number``."""
+
+#: Signals that stop a command like Ctrl-C (those this platform has).
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
+class _Stopped(KeyboardInterrupt):
+    """A stop signal (SIGINT, SIGTERM, SIGHUP) raised in the main thread like Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _exit_status(exc: KeyboardInterrupt) -> int:
+    return 128 + exc.signum if isinstance(exc, _Stopped) else EXIT_INTERRUPTED
+
+
+def _signal_name(exc: KeyboardInterrupt) -> str:
+    return signal.Signals(exc.signum).name if isinstance(exc, _Stopped) else "SIGINT"
+
+
+@contextlib.contextmanager
+def _stop_signals_interrupt() -> Iterator[None]:
+    """While the block runs, SIGINT, SIGTERM and SIGHUP raise :class:`_Stopped` (a
+    ``KeyboardInterrupt``) once; later ones are ignored so that the shutdown they started
+    (stopping workers, removing temporaries) is not cut short. Outside the main thread,
+    nothing is changed."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+
+    def stop(signum: int, frame: object) -> None:
+        if not received:
+            received.append(signum)
+            raise _Stopped(signum)
+
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 class _UsageError(Exception):
@@ -157,7 +211,17 @@ def _study_options(p: argparse.ArgumentParser, default_out: str | None) -> None:
         help="run only these of the scenario's policies (default: all); the study directory"
         " then holds that subset",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar or status messages")
+    p.add_argument(
+        "--wait",
+        action="store_true",
+        help="if another study is writing into --out, wait for it to finish (default: refuse)",
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress or status messages (progress otherwise goes to stderr: a bar on a"
+        " terminal, else a line every few seconds)",
+    )
 
 
 def _policy_list(text: str) -> tuple[str, ...]:
@@ -183,6 +247,7 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
     from .plots import save_figures
     from .report import format_claims, format_table
     from .sim.claims import Claim
+    from .sim.executors import stop_forkserver
     from .sim.scenario import with_overrides
     from .sim.store import finished_runs
     from .sim.study import run_study
@@ -201,15 +266,19 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
             cluster=args.cluster,
             progress=False if args.quiet else None,
             policies=args.policies,
+            wait=args.wait,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         done = len(finished_runs(out))
         print(
-            f"infoacq: interrupted; {done} of {runs} runs are saved in {out};"
-            " re-run the same command to resume",
+            f"infoacq: interrupted ({_signal_name(exc)}); {done} of {runs} runs are saved in"
+            f" {out}; re-run the same command to resume",
             file=sys.stderr,
+            flush=True,
         )
-        return EXIT_INTERRUPTED
+        return _exit_status(exc)
+    finally:
+        stop_forkserver()  # it holds our stdout and stderr
     resumed = (
         f", resumed: {result.runs_reused} runs were already done" if result.runs_reused else ""
     )
@@ -509,7 +578,8 @@ def _fail(message: str) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 success, 2 user error)."""
+    """Run the command line; returns the exit status (0 success, 2 user error, 128 + the
+    signal's number after SIGINT, SIGTERM or SIGHUP)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -518,7 +588,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0) if not isinstance(exc.code, str) else _fail(exc.code)
     try:
-        return int(args._run(args))
+        with _stop_signals_interrupt():
+            return int(args._run(args))
     except InfoacqError as exc:
         return _fail(str(exc))
     except BrokenPipeError:  # e.g. `infoacq run ... | head`: stop quietly
@@ -528,8 +599,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FileNotFoundError as exc:
         return _fail(f"{exc.filename or ''}: no such file or directory")
     except OSError as exc:
-        where = f"{exc.filename}: " if exc.filename else ""
-        return _fail(f"{where}{exc.strerror or exc}")
-    except KeyboardInterrupt:
-        print("infoacq: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _fail(_os_error_message(exc))
+    except KeyboardInterrupt as exc:
+        print(f"infoacq: interrupted ({_signal_name(exc)})", file=sys.stderr)
+        return _exit_status(exc)
+
+
+def _os_error_message(exc: OSError) -> str:
+    """``<file>: <reason>``; a full disk also says to free space and re-run."""
+    from ._atomic import DISK_FULL_HINT
+
+    where = f"{exc.filename}: " if exc.filename else ""
+    text = f"{where}{exc.strerror or exc}"
+    if exc.errno == errno.ENOSPC and DISK_FULL_HINT not in text:
+        text += f"; {DISK_FULL_HINT}"
+    return text

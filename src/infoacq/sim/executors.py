@@ -2,9 +2,9 @@
 
 Each executor is a ``concurrent.futures.Executor``; :func:`study_executor` picks one from the
 arguments of :func:`infoacq.sim.study.run_study` and says how many tasks to keep in flight.
-Worker processes ignore Ctrl-C (the parent handles it and stops them) and use one BLAS
-thread each (``threadpoolctl``), so that ``W`` workers on ``W`` cores do not oversubscribe
-them.
+Worker processes ignore Ctrl-C, SIGTERM and SIGHUP (the parent handles them and stops the
+workers and the forkserver, so that none is left behind) and use one BLAS thread each
+(``threadpoolctl``), so that ``W`` workers on ``W`` cores do not oversubscribe them.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ __all__ = [
     "StudyExecutor",
     "dask_executor",
     "process_pool",
+    "stop_forkserver",
     "stop_process_pool",
     "study_executor",
     "worker_init",
@@ -48,13 +49,22 @@ class InlineExecutor(cf.Executor):
         return future
 
 
-def worker_init() -> None:
-    """Initialise a worker process: ignore Ctrl-C, use one BLAS thread.
+#: Signals a worker ignores: the parent handles them (Ctrl-C, ``kill``, a closed terminal).
+_PARENT_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
 
-    Ctrl-C reaches the whole process group; only the parent handles it (and then stops the
-    workers), so that a study interrupts cleanly and prints no traceback per worker.
+
+def worker_init() -> None:
+    """Initialise a worker process: ignore the shutdown signals, use one BLAS thread.
+
+    Ctrl-C (and a closed terminal's SIGHUP, or a SIGTERM sent to the whole group) reaches
+    every process of the group; only the parent handles it and then kills the workers
+    (:func:`stop_process_pool`), so that a study stops cleanly and prints no traceback per
+    worker. Workers compute episodes and write nothing, so killing them loses nothing.
     """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in _PARENT_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     threadpool_limits(limits=1)  # BLAS and OpenMP pools alike
 
 
@@ -71,15 +81,32 @@ def process_pool(workers: int) -> cf.ProcessPoolExecutor:
 
 
 def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:
-    """Cancel the pending tasks and terminate the pool's processes (after Ctrl-C or an error)."""
+    """Cancel the pending tasks, kill the pool's processes and wait for them (after Ctrl-C,
+    a termination signal or an error), then stop the forkserver (:func:`stop_forkserver`)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
-            proc.terminate()
+            proc.kill()  # workers ignore SIGTERM (worker_init)
     for proc in processes:
         with contextlib.suppress(Exception):
             proc.join(timeout=5)
+    stop_forkserver()
+
+
+def stop_forkserver() -> None:
+    """Stop this process's ``forkserver`` (if it runs) and wait for it.
+
+    The forkserver holds the caller's stdout and stderr; it would otherwise live until this
+    process exits. The next process pool starts a new one.
+    """
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    stop = getattr(server, "_stop", None)  # CPython >= 3.8
+    if stop is not None:
+        with contextlib.suppress(Exception):
+            stop()
 
 
 @contextlib.contextmanager

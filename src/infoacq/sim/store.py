@@ -2,6 +2,7 @@
 
 Layout of a study directory::
 
+    .lock                held (flock) by the study writing into the folder
     scenario.toml        resolved configuration (written first; guards resumption)
     runs/run_00042.npz   one file per finished run, written atomically as it completes
     results.nc           assembled xarray dataset (netCDF, engine h5netcdf), at the end
@@ -15,22 +16,24 @@ the target's position and velocity indices and the clouds (attributes).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
 import json
 import os
 import re
+import socket
 import tomllib
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._atomic import atomic_path, write_text_atomic
+from .._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from ..errors import ConfigError
 
 if TYPE_CHECKING:
@@ -41,6 +44,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FILTER_COORD",
+    "LOCK_FILE",
     "RESULTS_FILE",
     "RUNS_DIR",
     "SCENARIO_FILE",
@@ -56,11 +60,15 @@ __all__ = [
     "load_results",
     "read_run",
     "run_file",
+    "split_key",
+    "strict_json",
+    "study_lock",
     "write_dataset",
     "write_run",
     "write_summary",
 ]
 
+LOCK_FILE = ".lock"
 SCENARIO_FILE = "scenario.toml"
 RUNS_DIR = "runs"
 RESULTS_FILE = "results.nc"
@@ -78,6 +86,53 @@ _RUN_RE = re.compile(r"^run_(\d+)\.npz$")
 _META = "__meta__"
 
 Arrays = dict[str, NDArray[Any]]
+
+
+# --------------------------------------------------------------------------------------------
+# The lock on a study folder
+# --------------------------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def study_lock(out_dir: str | os.PathLike[str], *, wait: bool = False) -> Iterator[None]:
+    """Hold the lock on the study folder ``out_dir`` (which must exist) while the block runs.
+
+    The lock is an ``fcntl.flock`` on ``out_dir/.lock``, which the system releases when its
+    process ends however it ends, so a lock left by a dead process never blocks. The file
+    records the holder's PID and host for the message a second study gets. Where ``flock``
+    does not exist (Windows) the folder is not locked.
+
+    Args:
+        out_dir: the study folder.
+        wait: wait for the holder to finish instead of refusing at once.
+
+    Raises:
+        ConfigError: another process holds the lock (and ``wait`` is false).
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on POSIX
+        yield
+        return
+    path = Path(out_dir) / LOCK_FILE
+    with open(path, "a+", encoding="utf-8") as fh:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            fh.seek(0)
+            holder = " ".join(fh.read().split()) or "another process"
+            raise ConfigError(
+                f"{out_dir} is in use by another study ({holder}); wait for it to finish"
+                " (or pass --wait), or choose another --out"
+            ) from None
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+            fh.flush()
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 # --------------------------------------------------------------------------------------------
@@ -123,6 +178,43 @@ def read_run(path: Path) -> tuple[dict[str, Any], Arrays]:
     return meta, arrays
 
 
+def split_key(key: str, policies: Sequence[str]) -> tuple[str, str] | None:
+    """``(policy, array)`` of a run file's key ``"<policy>/<array>"`` (policy names may
+    themselves hold ``/``: the longest policy of ``policies`` that prefixes the key wins);
+    ``None`` when no policy does."""
+    owners = [p for p in policies if key.startswith(f"{p}/") and len(key) > len(p) + 1]
+    if not owners:
+        return None
+    owner = max(owners, key=len)
+    return owner, key[len(owner) + 1 :]
+
+
+def _unreadable(path: Path, why: str) -> ConfigError:
+    return ConfigError(
+        f"run file {path} {why}; move it out of {path.parent} (its run is then computed"
+        " again) or use another output directory"
+    )
+
+
+def _check_run_arrays(path: Path, arrays: Arrays, policies: Sequence[str]) -> None:
+    """Refuse a run file whose arrays are not exactly ``"<policy>/<array>"`` for the study's
+    policies, each with the same arrays."""
+    per_policy: dict[str, set[str]] = {p: set() for p in policies}
+    for key in arrays:
+        split = split_key(key, policies)
+        if split is None:
+            raise _unreadable(
+                path, f"holds {key!r}, which belongs to none of the policies {', '.join(policies)}"
+            )
+        per_policy[split[0]].add(split[1])
+    first = per_policy[policies[0]]
+    for policy, names in per_policy.items():
+        if not names or names != first:
+            raise _unreadable(
+                path, f"does not hold the same arrays for policy {policy!r} as for {policies[0]!r}"
+            )
+
+
 def load_finished(
     out_dir: Path,
     runs: int,
@@ -132,11 +224,13 @@ def load_finished(
 ) -> dict[int, Arrays]:
     """Finished runs on disk (or those of ``only``) that belong to this configuration.
 
-    An unreadable file (e.g. written while the disk filled up) or one without exactly the
-    study's policies is deleted, so that its run is computed again.
+    A run file is finished work: it is never deleted. One that cannot be read, or does not
+    hold exactly the study's policies, is refused with a message naming it (it cannot arise
+    from an interrupted write, since run files are written atomically).
 
     Raises:
-        ConfigError: a run file of another configuration, or a run index ``>= runs``.
+        ConfigError: a run file that cannot be read, of another configuration or of other
+            policies, or a run index ``>= runs``.
     """
     loaded: dict[int, Arrays] = {}
     wanted = None if only is None else set(only)
@@ -145,20 +239,21 @@ def load_finished(
             continue
         path = run_file(out_dir, index)
         if index >= runs:
-            raise ConfigError(f"{path} has run index {index} >= study.runs = {runs}")
+            raise ConfigError(
+                f"{path} has run index {index} >= study.runs = {runs}; move it away or use"
+                " another output directory"
+            )
         try:
             meta, arrays = read_run(path)
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError):
-            path.unlink(missing_ok=True)
-            continue
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise _unreadable(path, f"cannot be read ({reason})") from None
         if meta.get("config_sha256") != digest or meta.get("run") != index:
             raise ConfigError(
                 f"{path} was written by another configuration than {SCENARIO_FILE};"
-                " delete the run files or use another output directory"
+                " move the run files away or use another output directory"
             )
-        if {k.split("/", 1)[0] for k in arrays} != set(policies):
-            path.unlink(missing_ok=True)
-            continue
+        _check_run_arrays(path, arrays, policies)
         loaded[index] = arrays
     return loaded
 
@@ -218,15 +313,19 @@ def check_or_write_config(out_dir: Path, text: str, config: dict[str, Any]) -> N
         config: ``text`` parsed.
 
     Raises:
-        ConfigError: ``out_dir`` holds another configuration (naming the first key that
-            differs), or run files without their configuration.
+        ConfigError: ``out_dir`` holds finished runs of another configuration (naming the
+            first key that differs), or run files without their configuration. A folder
+            without finished runs (e.g. of a study refused before its first run finished)
+            never blocks: its configuration is overwritten.
     """
     saved_path = out_dir / SCENARIO_FILE
-    if saved_path.is_file():
+    if saved_path.is_file() and finished_runs(out_dir):
         try:
             saved = tomllib.loads(saved_path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{saved_path} is not valid TOML ({exc}); use a new --out") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(
+                f"{saved_path} is not valid TOML ({' '.join(str(exc).split())}); use another --out"
+            ) from None
         where = _first_difference(saved, config)
         if where is not None:
             raise ConfigError(
@@ -323,7 +422,18 @@ def assemble_dataset(
         raise ConfigError("a study needs at least one run; set study.runs >= 1")
     if filters is not None and len(filters) != len(policies):
         raise ConfigError(f"got {len(filters)} filters for the {len(policies)} policies")
-    keys = sorted({k.split("/", 1)[1] for k in runs[0] if "/" in k})
+    keys = sorted(
+        split[1]
+        for split in (split_key(k, policies) for k in runs[0])
+        if split is not None and split[0] == policies[0]
+    )
+    for index, run in enumerate(runs):
+        missing = [f"{p}/{k}" for p in policies for k in keys if f"{p}/{k}" not in run]
+        if missing:
+            raise ConfigError(
+                f"run {index} lacks {missing[0]!r}, which run 0 has; move its run file away"
+                " to compute it again"
+            )
     n_steps = max((runs[0][f"{policies[0]}/{k}"].shape or (0,))[0] for k in keys) - 1
     data_vars: dict[str, Any] = {}
     coords: dict[str, Any] = {
@@ -402,6 +512,12 @@ def load_results(out_dir_or_file: str | os.PathLike[str]) -> xr.Dataset:
             loaded = ds.load()
     except ImportError as exc:
         raise _missing_hdf5(exc) from None
+    except (OSError, ValueError, KeyError) as exc:  # h5py/HDF5 errors name no file
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(
+            f"{path} cannot be read as study results ({reason}); delete it and re-run the"
+            f" study's command to assemble it again from {RUNS_DIR}/"
+        ) from None
     if FILTER_COORD not in loaded.coords:
         loaded = _filters_from_config_toml(loaded)
     return loaded
@@ -414,12 +530,17 @@ def _missing_hdf5(exc: ImportError) -> ConfigError:
 
 
 def write_dataset(ds: xr.Dataset, final: Path) -> None:
-    """Write ``ds`` to ``final`` as netCDF (engine h5netcdf), atomically."""
+    """Write ``ds`` to ``final`` as netCDF (engine h5netcdf), atomically.
+
+    The file is built in memory and then written to a temporary with plain file I/O, so
+    that HDF5 never holds a handle on a file whose write can fail (a full disk): the error
+    is an ordinary ``OSError`` naming ``final`` (:func:`infoacq._atomic.atomic_path`).
+    """
     try:
-        with atomic_path(final) as tmp:
-            ds.to_netcdf(tmp, engine="h5netcdf")
+        data = ds.to_netcdf(engine="h5netcdf")
     except ImportError as exc:
         raise _missing_hdf5(exc) from None
+    write_bytes_atomic(final, bytes(data))
 
 
 # --------------------------------------------------------------------------------------------
@@ -427,12 +548,20 @@ def write_dataset(ds: xr.Dataset, final: Path) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
+def strict_json(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python objects and every NaN or infinity
+    as ``None``, so that it serialises to strict JSON (``null``, never bare ``NaN``)."""
+    if isinstance(value, Mapping):
+        return {str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot serialise {type(value).__name__}")
+        return strict_json(value.tolist())
+    if isinstance(value, np.generic):
+        return strict_json(value.item())
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _csv_cell(value: Any) -> Any:
@@ -450,6 +579,9 @@ def _summary_csv(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 def write_summary(out_dir: Path, summary: Mapping[str, Any]) -> None:
-    """Write ``summary.json`` (everything) and ``summary.csv`` (its ``policies`` rows)."""
-    write_text_atomic(out_dir / SUMMARY_JSON, json.dumps(summary, indent=2, default=_json_default))
+    """Write ``summary.json`` (everything; strict JSON, a value that is not a finite number,
+    e.g. the input RMSE of a filter that estimates no input, is ``null``) and
+    ``summary.csv`` (its ``policies`` rows; such values are ``nan``)."""
+    text = json.dumps(strict_json(summary), indent=2, allow_nan=False)
+    write_text_atomic(out_dir / SUMMARY_JSON, text)
     write_text_atomic(out_dir / SUMMARY_CSV, _summary_csv(summary["policies"]))

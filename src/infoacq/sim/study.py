@@ -46,9 +46,11 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 __all__ = [
+    "PROGRESS_SECONDS",
     "EpisodeFn",
     "StudyInterruptedError",
     "StudyResult",
+    "progress_line",
     "run_study",
     "select_policies",
     "simulate_run",
@@ -227,13 +229,36 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 
 
+PROGRESS_SECONDS = 5.0
+"""Seconds between two plain progress lines (when stderr is not a terminal)."""
+
+
+def _clock(seconds: float) -> str:
+    whole = round(seconds)
+    return f"{whole // 3600:d}:{whole // 60 % 60:02d}:{whole % 60:02d}"
+
+
+def progress_line(label: str, done: int, total: int, computed: int, elapsed: float) -> str:
+    """A plain progress line: runs done of ``total``, time elapsed and estimated remaining
+    (from the ``computed`` runs finished in ``elapsed`` seconds by this call)."""
+    if computed > 0:
+        remaining = f"~{_clock(elapsed / computed * (total - done))} remaining"
+    else:
+        remaining = "remaining time not known yet"
+    return f"infoacq: {label}: {done}/{total} runs done, {_clock(elapsed)} elapsed, {remaining}"
+
+
 class _Progress:
-    """A rich progress bar on stderr, or nothing."""
+    """Progress on stderr: a rich bar on a terminal, a plain line every
+    :data:`PROGRESS_SECONDS` otherwise (e.g. a log file), or nothing."""
 
     def __init__(self, enabled: bool, total: int, done: int, label: str) -> None:
         self._bar: Any = None
         self._task: Any = None
-        if enabled:
+        self._lines = enabled and not sys.stderr.isatty()
+        self._label, self._total, self._done, self._first = label, total, done, done
+        self._start = self._last = time.monotonic()
+        if enabled and not self._lines:
             from rich.console import Console
             from rich.progress import (
                 BarColumn,
@@ -262,8 +287,21 @@ class _Progress:
         return self
 
     def advance(self) -> None:
+        self._done += 1
         if self._bar is not None:
             self._bar.advance(self._task)
+        self.tick()
+
+    def tick(self) -> None:
+        """Print a plain line if :data:`PROGRESS_SECONDS` passed since the last one."""
+        now = time.monotonic()
+        if not self._lines or now - self._last < PROGRESS_SECONDS:
+            return
+        self._last = now
+        line = progress_line(
+            self._label, self._done, self._total, self._done - self._first, now - self._start
+        )
+        print(line, file=sys.stderr, flush=True)
 
     def __exit__(self, *exc: object) -> None:
         if self._bar is not None:
@@ -287,6 +325,7 @@ def run_study(
     episode: EpisodeFn | None = None,
     max_in_flight: int | None = None,
     policies: Collection[str] | None = None,
+    wait: bool = False,
 ) -> StudyResult:
     """Run (or resume) a Monte-Carlo study and write its results as they complete.
 
@@ -302,7 +341,9 @@ def run_study(
             given (1 runs in this process), or of the local Dask cluster.
         cluster: ``"local"`` starts a ``distributed.LocalCluster`` with ``workers`` workers;
             ``"tcp://host:port"`` connects to a running scheduler (needs ``infoacq[dask]``).
-        progress: show a progress bar; ``None`` shows it when stdout is a terminal.
+        progress: show progress on stderr (``None``, the default, and ``True``): a bar when
+            stderr is a terminal, else a plain line every :data:`PROGRESS_SECONDS`
+            (runs done, time elapsed and remaining); ``False`` shows nothing.
         resume: reuse finished runs found in ``out_dir`` (their config must match); with
             ``False`` an existing study in ``out_dir`` is refused.
         episode: ``episode(scenario, policy, run_index) -> EpisodeResult``, a picklable
@@ -311,6 +352,8 @@ def run_study(
             process or Dask worker thread, 64 for a given ``executor``).
         policies: run only these of the scenario's policies (:func:`select_policies`); the
             saved ``scenario.toml`` then lists only them. ``None`` runs them all.
+        wait: when another study holds ``out_dir`` (:func:`infoacq.sim.store.study_lock`),
+            wait for it instead of refusing at once.
 
     A script that calls this with ``workers > 1`` must guard its entry point with
     ``if __name__ == "__main__":``: worker processes are started with the ``forkserver`` (or
@@ -320,7 +363,8 @@ def run_study(
         The assembled dataset (as read back from ``results.nc``), summary and counts.
 
     Raises:
-        ConfigError: bad arguments, or ``out_dir`` holds a study of another configuration.
+        ConfigError: bad arguments, ``out_dir`` holds finished runs of another
+            configuration or a run file it cannot read, or another study is writing into it.
         StudyInterruptedError: a worker died; the finished runs are on disk, re-run to resume.
         KeyboardInterrupt: on Ctrl-C, after the pool is stopped; finished runs are on disk.
     """
@@ -330,8 +374,8 @@ def run_study(
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be an integer >= 1; got {workers!r}")
     scenario = select_policies(scenario, policies)
-    names = _policy_names(scenario)
-    runs, _steps, _seed = _study_numbers(scenario)
+    _policy_names(scenario)  # refuse before anything is written
+    _study_numbers(scenario)
     text = scenario.to_toml()
     config = tomllib.loads(text)
     digest = store.config_digest(config)
@@ -345,6 +389,42 @@ def run_study(
         raise ConfigError(f"output path {out} exists and is not a directory; choose another")
     if not resume and ((out / store.SCENARIO_FILE).exists() or store.finished_runs(out)):
         raise ConfigError(f"{out} already holds a study; delete it or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    with store.study_lock(out, wait=wait):
+        return _run_locked(
+            scenario,
+            out,
+            start=start,
+            text=text,
+            config=config,
+            digest=digest,
+            executor=executor,
+            workers=workers,
+            cluster=cluster,
+            progress=progress is not False,
+            episode=episode,
+            max_in_flight=max_in_flight,
+        )
+
+
+def _run_locked(
+    scenario: Any,
+    out: Path,
+    *,
+    start: float,
+    text: str,
+    config: dict[str, Any],
+    digest: str,
+    executor: cf.Executor | None,
+    workers: int,
+    cluster: str | None,
+    progress: bool,
+    episode: EpisodeFn | None,
+    max_in_flight: int | None,
+) -> StudyResult:
+    """:func:`run_study` once it holds the lock on ``out``."""
+    names = _policy_names(scenario)
+    runs, _steps, _seed = _study_numbers(scenario)
     (out / store.RUNS_DIR).mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out, out / store.RUNS_DIR)
     store.check_or_write_config(out, text, config)
@@ -352,7 +432,7 @@ def run_study(
     done = store.load_finished(out, runs, digest, names)
     reused = len(done)
     todo = [i for i in range(runs) if i not in done]
-    show = sys.stdout.isatty() if progress is None else bool(progress)
+    show = progress
 
     if todo:
         with contextlib.ExitStack() as stack:
@@ -370,12 +450,15 @@ def run_study(
             _execute(chosen, scenario, names, todo, episode, bar, out, digest)
         done.update(store.load_finished(out, runs, digest, names, only=todo))
 
-    dataset = store.assemble_dataset(
-        [done[i] for i in range(runs)],
-        names,
-        _dataset_attrs(scenario, text, digest),
-        filters=_policy_filters(scenario, names),
-    )
+    try:
+        dataset = store.assemble_dataset(
+            [done[i] for i in range(runs)],
+            names,
+            _dataset_attrs(scenario, text, digest),
+            filters=_policy_filters(scenario, names),
+        )
+    except ConfigError as exc:  # name the folder; nothing on disk is touched
+        raise ConfigError(f"{out / store.RUNS_DIR}: {exc}") from None
     store.write_dataset(dataset, out / store.RESULTS_FILE)
     dataset = store.load_results(out)  # exactly what is on disk (as netCDF stores it)
     summary = _summarise(dataset)
@@ -418,7 +501,10 @@ def _execute(
     try:
         fill()
         while pending:
-            ready, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+            ready, _ = cf.wait(
+                list(pending), timeout=PROGRESS_SECONDS, return_when=cf.FIRST_COMPLETED
+            )
+            bar.tick()
             for future in sorted(ready, key=lambda f: pending[f]):
                 index = pending.pop(future)
                 try:
