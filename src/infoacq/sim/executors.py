@@ -71,13 +71,38 @@ def worker_init() -> None:
 def process_pool(workers: int) -> cf.ProcessPoolExecutor:
     """A local pool of ``workers`` processes initialised by :func:`worker_init`."""
     ctx: Any
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        # forkserver: safe with threads in the parent (progress bar, Dask) and fast per worker.
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(_WORKER_PRELOAD)
-    else:
-        ctx = multiprocessing.get_context("spawn")
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+    with _helpers_ignore_stop_signals():
+        if "forkserver" in multiprocessing.get_all_start_methods():
+            # forkserver: safe with threads in the parent (progress bar, Dask), fast per worker.
+            from multiprocessing import forkserver
+
+            ctx = multiprocessing.get_context("forkserver")
+            ctx.set_forkserver_preload(_WORKER_PRELOAD)
+            forkserver.ensure_running()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+        return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+
+
+@contextlib.contextmanager
+def _helpers_ignore_stop_signals() -> Iterator[None]:
+    """Start multiprocessing's helper processes (the resource tracker and the forkserver)
+    ignoring the stop signals, which they inherit: a Ctrl-C or a closed terminal's SIGHUP
+    reaches the whole process group, and only the parent must act on it (the helpers end
+    when it stops them or exits). Outside the main thread nothing is changed."""
+    import threading
+    from multiprocessing import resource_tracker
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in _PARENT_SIGNALS}
+    try:
+        resource_tracker.ensure_running()
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:

@@ -1,0 +1,187 @@
+"""Fault tests of ``python -m infoacq run``: stop signals, ``kill -9``, two studies at once.
+
+Each test runs a real study in a subprocess in its own process group (as a shell job is),
+acts on it once its first run file appears and then checks what the user sees (the exit
+status, the one line on stderr), that no process of the group is left behind (none keeps the
+caller's pipes open: ``communicate`` returns) and that re-running the same command resumes
+to arrays equal to an uninterrupted study's. Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from test_montecarlo import assert_identical
+
+import infoacq
+from infoacq.cli import main
+from infoacq.sim.store import RESULTS_FILE, finished_runs, load_results
+
+pytestmark = pytest.mark.slow
+
+SRC = str(Path(infoacq.__file__).resolve().parents[1])
+RUNS = 120
+TIMEOUT = 180.0  # seconds: the bound of every wait
+
+
+def study_args(out: Path) -> list[str]:
+    """The study of the tests: the built-in small scenario, 120 runs on 2 workers (~5 s)."""
+    return ["run", "small", "--runs", str(RUNS), "--out", str(out), "--workers", "2", "--quiet"]
+
+
+def start_study(out: Path) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": SRC}
+    return subprocess.Popen(
+        [sys.executable, "-m", "infoacq", *study_args(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,  # its own process group, pgid = pid
+    )
+
+
+def wait_for(condition: Callable[[], bool], what: str, timeout: float = TIMEOUT) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.02)
+
+
+def group_members(pgid: int) -> list[int]:
+    """Live (not zombie) processes of group ``pgid``: zombies whose parent died are reaped by
+    init, which some containers lack, and they hold no resources."""
+    proc = Path("/proc")
+    if not proc.is_dir():  # pragma: no cover - not Linux
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return []
+        return [pgid]
+    found = []
+    for entry in proc.iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2 :].split()  # state, ppid, pgrp, ...
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+def group_gone(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same study, uninterrupted, in this process."""
+    out = tmp_path_factory.mktemp("faults") / "reference"
+    assert main([*study_args(out)[:-3], "--workers", "1", "--quiet"]) == 0
+    return out
+
+
+def resume_and_compare(out: Path, reference: Path) -> None:
+    """Re-run the same command: it completes, and its arrays equal the uninterrupted ones."""
+    done = len(finished_runs(out))
+    proc = start_study(out)
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 0, err
+    assert_identical(load_results(out), load_results(reference))
+    assert done >= 1
+
+
+@pytest.mark.parametrize(
+    ("signum", "to_group", "status"),
+    [
+        (signal.SIGTERM, False, 143),  # kill PID, Popen.terminate()
+        (signal.SIGINT, True, 130),  # Ctrl-C in a terminal: the whole group
+        (signal.SIGHUP, True, 129),  # the terminal closes: the whole group
+        (signal.SIGTERM, True, 143),  # e.g. timeout(1) or a service manager: the whole group
+    ],
+    ids=["sigterm", "sigint-group", "sighup-group", "sigterm-group"],
+)
+def test_a_stop_signal_stops_every_process_keeps_the_runs_and_says_how_to_resume(
+    signum: int, to_group: bool, status: int, reference: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    proc = start_study(out)
+    try:
+        wait_for(lambda: bool(finished_runs(out)) or proc.poll() is not None, "a run file")
+        (os.killpg if to_group else os.kill)(proc.pid, signum)
+        # Returns only when every holder of the pipes (forkserver, workers) is gone.
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+    assert proc.returncode == status, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"infoacq: interrupted ({signal.Signals(signum).name});")
+    assert f"of {RUNS} runs are saved in {out}" in lines[0]
+    assert lines[0].endswith("re-run the same command to resume")
+    wait_for(lambda: group_gone(proc.pid), "the process group to end", timeout=5)
+    assert not (out / RESULTS_FILE).exists()
+    assert not [p for p in out.rglob(".*") if ".tmp-" in p.name]
+    resume_and_compare(out, reference)
+
+
+def test_kill_9_of_the_whole_group_then_resume_gives_equal_arrays(
+    reference: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    proc = start_study(out)
+    try:
+        wait_for(lambda: bool(finished_runs(out)) or proc.poll() is not None, "a run file")
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    assert proc.returncode == -signal.SIGKILL
+    wait_for(lambda: not group_members(proc.pid), "the killed group to end", timeout=5)
+    resume_and_compare(out, reference)
+
+
+def test_a_second_study_into_the_same_folder_refuses_at_once(
+    reference: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "study"
+    first = start_study(out)
+    try:
+        wait_for(lambda: bool(finished_runs(out)) or first.poll() is not None, "a run file")
+        assert first.poll() is None, "the first study ended too soon for this test"
+        started = time.monotonic()
+        second = start_study(out)
+        _, err = second.communicate(timeout=60)
+        seconds = time.monotonic() - started
+        assert first.poll() is None, "the first study ended before the second was refused"
+        _, first_err = first.communicate(timeout=TIMEOUT)
+    finally:
+        for proc in (first,):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+    assert second.returncode == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("infoacq: error: "), err
+    assert f"{out} is in use by another study (pid {first.pid} on " in lines[0]
+    assert seconds < 30  # at once: start-up only, no run computed
+    assert first.returncode == 0, first_err
+    assert_identical(load_results(out), load_results(reference))
