@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import subprocess
@@ -264,3 +265,34 @@ def test_ctrl_c_during_a_study_is_one_line_and_exit_130(
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 130
     assert len(err) == 1 and "re-run the same command to resume" in err[0]
+
+
+def _disk_full(*args: object, **kwargs: object) -> None:
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+@pytest.mark.parametrize("where", ["results", "runs"])
+def test_a_full_disk_names_the_file_and_says_free_space_and_resume(
+    where: str,
+    tiny_toml: Path,
+    study_dir: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import numpy as np
+
+    from infoacq import _atomic
+
+    out = tmp_path / "study"
+    with monkeypatch.context() as patch:
+        if where == "results":  # the netCDF file, after every run is saved
+            patch.setattr(_atomic, "_write_file", _disk_full)
+        else:  # the first run file
+            patch.setattr(np, "savez", _disk_full)
+        line = one_error_line(capsys, main(tiny_study_args(tiny_toml, out)))
+    name = "results.nc" if where == "results" else "run_00000.npz"
+    assert line.endswith(f"{name}: no space left on device; free space and re-run to resume")
+    assert not [p for p in out.rglob(".*") if ".tmp-" in p.name]
+    assert main(tiny_study_args(tiny_toml, out)) == 0  # space freed: the re-run resumes
+    assert_identical(load_results(out), load_results(study_dir))

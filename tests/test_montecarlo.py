@@ -403,3 +403,67 @@ def test_cli_policies_option(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(err) == 1 and "no policy named 'nope'" in err[0] and "greedy, rvi" in err[0]
     assert main([*args, "--policies", "greedy,"]) == 2
     assert "policy names separated by commas" in capsys.readouterr().err
+
+
+def test_a_folder_left_by_a_refused_study_takes_the_corrected_one(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    # What a study refused at run time leaves: its configuration and an empty runs/.
+    refused = with_overrides(tiny_scenario(), horizon=3)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / SCENARIO_FILE).write_text(refused.to_toml(), encoding="utf-8")
+    run_and_check(tmp_path, reference[1])
+    assert (tmp_path / SCENARIO_FILE).read_text(encoding="utf-8") == tiny_scenario().to_toml()
+
+
+def test_a_study_into_a_folder_in_use_refuses_at_once(tmp_path: Path) -> None:
+    from infoacq.sim.store import study_lock
+
+    tmp_path.mkdir(exist_ok=True)
+    with study_lock(tmp_path), pytest.raises(ConfigError, match="in use by another study"):
+        run_study(tiny_scenario(), tmp_path, progress=False, episode=_never_called)
+    assert finished_runs(tmp_path) == []
+
+
+def _never_called(scenario: Scenario, policy: str, run_index: int) -> Any:
+    raise AssertionError("a refused study computed a run")
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def slow_episode(scenario: Scenario, policy: str, run_index: int) -> Any:
+    import time
+
+    time.sleep(0.05)
+    return run_episode(scenario, policy, run_index)
+
+
+def test_progress_off_a_terminal_is_a_plain_line_every_few_seconds(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import infoacq.sim.study as study
+
+    monkeypatch.setattr(study, "PROGRESS_SECONDS", 0.0)  # a line at every chance
+    run_study(tiny_scenario(), tmp_path / "a", episode=slow_episode)  # stderr is not a tty
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines, "no progress line"
+    pattern = (
+        r"infoacq: study a: (\d)/3 runs done, \d:\d\d:\d\d elapsed,"
+        r" (~\d:\d\d:\d\d remaining|remaining time not known yet)"
+    )
+    import re
+
+    done = [int(re.fullmatch(pattern, line).group(1)) for line in lines]  # type: ignore[union-attr]
+    assert done[-1] == 3 and done == sorted(done)
+    run_study(tiny_scenario(), tmp_path / "b", progress=False, episode=slow_episode)
+    assert capsys.readouterr().err == ""
+
+
+def test_progress_line_estimates_the_remaining_time() -> None:
+    import infoacq.sim.study as study
+
+    line = study.progress_line("study x", done=30, total=150, computed=20, elapsed=40.0)
+    # 20 runs in 40 s: 2 s per run, 120 runs to go.
+    assert line == "infoacq: study x: 30/150 runs done, 0:00:40 elapsed, ~0:04:00 remaining"
+    assert "not known yet" in study.progress_line("s", 5, 9, 0, 1.0)

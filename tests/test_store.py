@@ -2,14 +2,33 @@
 
 from __future__ import annotations
 
+import json
+import os
+import socket
+import time
+import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from infoacq.errors import ConfigError
 from infoacq.sim.metrics import compute_metrics
-from infoacq.sim.store import FILTER_COORD, assemble_dataset, load_results, write_dataset
+from infoacq.sim.store import (
+    FILTER_COORD,
+    LOCK_FILE,
+    RUNS_DIR,
+    SCENARIO_FILE,
+    SUMMARY_CSV,
+    SUMMARY_JSON,
+    assemble_dataset,
+    check_or_write_config,
+    load_results,
+    study_lock,
+    write_dataset,
+    write_summary,
+)
 
 
 def _runs(policies: tuple[str, ...], n_runs: int = 2, T: int = 3) -> list[dict[str, np.ndarray]]:
@@ -70,3 +89,97 @@ def test_a_new_study_round_trips_its_filters(tmp_path: Path) -> None:
     ds = assemble_dataset(_runs(POLICIES), POLICIES, filters=("uif", "kalman"))
     write_dataset(ds, tmp_path / "results.nc")
     assert list(load_results(tmp_path)[FILTER_COORD].values) == ["uif", "kalman"]
+
+
+# --------------------------------------------------------------------------- summary.json
+
+
+def _refuse_constant(name: str) -> Any:
+    raise AssertionError(f"summary.json holds the non-JSON constant {name}")
+
+
+def test_summary_json_is_strict_json_with_null_for_non_finite_values(tmp_path: Path) -> None:
+    summary = {
+        "runs": np.int64(3),
+        "policies": [
+            {"policy": "rvi-kalman", "input_rmse": float("nan"), "gap": np.float64(np.inf)},
+            {"policy": "rvi", "input_rmse": np.float32(0.25), "gap": 1.5},
+        ],
+        "claims": [{"bounds": np.array([1.0, -np.inf])}],
+    }
+    write_summary(tmp_path, summary)
+    loaded = json.loads(
+        (tmp_path / SUMMARY_JSON).read_text(encoding="utf-8"), parse_constant=_refuse_constant
+    )
+    assert loaded["runs"] == 3
+    assert loaded["policies"][0] == {"policy": "rvi-kalman", "input_rmse": None, "gap": None}
+    assert loaded["policies"][1] == {"policy": "rvi", "input_rmse": 0.25, "gap": 1.5}
+    assert loaded["claims"] == [{"bounds": [1.0, None]}]
+    rows = (tmp_path / SUMMARY_CSV).read_text(encoding="utf-8").splitlines()
+    assert rows[1] == "rvi-kalman,nan,inf"
+
+
+# --------------------------------------------------------------------------- results.nc
+
+
+def test_a_corrupt_results_file_is_named_with_what_to_do(tmp_path: Path) -> None:
+    (tmp_path / "results.nc").write_bytes(b"\x89HDF\r\n\x1a\n" + b"garbage" * 50)
+    with pytest.raises(ConfigError) as info:
+        load_results(tmp_path)
+    message = str(info.value)
+    assert str(tmp_path / "results.nc") in message
+    assert "delete it and re-run" in message and "runs/" in message
+    assert "\n" not in message
+
+
+# --------------------------------------------------------------------------- the folder
+
+
+def test_a_folder_holding_no_finished_run_takes_a_new_configuration(tmp_path: Path) -> None:
+    # A study refused late left its configuration and an empty runs/.
+    (tmp_path / RUNS_DIR).mkdir()
+    (tmp_path / SCENARIO_FILE).write_text('name = "old"\n[study]\nruns = 9\n', encoding="utf-8")
+    new = 'name = "new"\n[study]\nruns = 3\n'
+    check_or_write_config(tmp_path, new, tomllib.loads(new))
+    assert (tmp_path / SCENARIO_FILE).read_text(encoding="utf-8") == new
+    # Once a run is finished, the configuration guards it.
+    (tmp_path / RUNS_DIR / "run_00000.npz").write_bytes(b"finished")
+    other = 'name = "other"\n[study]\nruns = 3\n'
+    with pytest.raises(ConfigError, match=r"different configuration \(name: saved 'new'"):
+        check_or_write_config(tmp_path, other, tomllib.loads(other))
+    assert (tmp_path / SCENARIO_FILE).read_text(encoding="utf-8") == new
+
+
+def test_the_study_lock_refuses_a_second_holder_and_a_dead_ones_lock_never_blocks(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / LOCK_FILE).write_text("pid 999999999 on a-dead-host\n")  # left by a dead process
+    with study_lock(tmp_path):
+        text = (tmp_path / LOCK_FILE).read_text()
+        assert text == f"pid {os.getpid()} on {socket.gethostname()}\n"
+        refused = pytest.raises(ConfigError, match=r"in use by another study \(pid \d+ on .*--wait")
+        with refused, study_lock(tmp_path):  # a second open file: flock locks conflict
+            pass
+    with study_lock(tmp_path):  # released on exit
+        pass
+
+
+def test_wait_waits_for_the_holder(tmp_path: Path) -> None:
+    import threading
+
+    order: list[str] = []
+    held = threading.Event()
+
+    def hold() -> None:
+        with study_lock(tmp_path):
+            held.set()
+            time.sleep(0.5)
+            order.append("first done")
+
+    thread = threading.Thread(target=hold)
+    thread.start()
+    assert held.wait(timeout=30)
+    with study_lock(tmp_path, wait=True):
+        order.append("second holds")
+    thread.join(timeout=30)
+    assert order == ["first done", "second holds"]

@@ -1,4 +1,5 @@
-"""Fault tests of ``python -m infoacq run``: stop signals, ``kill -9``, two studies at once.
+"""Fault tests of ``python -m infoacq run``: stop signals, ``kill -9``, two studies at once,
+a full disk.
 
 Each test runs a real study in a subprocess in its own process group (as a shell job is),
 acts on it once its first run file appears and then checks what the user sees (the exit
@@ -9,12 +10,14 @@ to arrays equal to an uninterrupted study's. Every wait is bounded.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -185,3 +188,59 @@ def test_a_second_study_into_the_same_folder_refuses_at_once(
     assert seconds < 30  # at once: start-up only, no run computed
     assert first.returncode == 0, first_err
     assert_identical(load_results(out), load_results(reference))
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A real 8 MiB file system (tmpfs), if this process may mount one (root on Linux)."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if sys.platform != "linux" or os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a small tmpfs needs root on Linux")
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(disk)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True, timeout=30)
+
+
+def fill(disk: Path) -> Path:
+    """Fill ``disk`` up to its last byte with one file; returns it."""
+    filler = disk / "filler"
+    with open(filler, "wb", buffering=0) as fh:  # unbuffered: nothing left to flush at close
+        for size in (65536, 1):
+            with contextlib.suppress(OSError):
+                while fh.write(b"\0" * size):
+                    pass
+    return filler
+
+
+def test_a_really_full_disk_while_writing_results_is_a_clean_exit_2_then_resumes(
+    small_disk: Path,
+) -> None:
+    out = small_disk / "study"
+    env = {**os.environ, "PYTHONPATH": SRC}
+    command = [sys.executable, "-m", "infoacq", "run", "small", "--out", str(out), "--quiet"]
+    assert subprocess.run(command, env=env, capture_output=True, timeout=TIMEOUT).returncode == 0
+    expected = load_results(out)
+    (out / RESULTS_FILE).unlink()
+    filler = fill(small_disk)
+    full = subprocess.run(command, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    assert full.returncode == 2, full.stderr  # not 139 (a segfault in libhdf5)
+    assert full.stderr.strip() == (
+        f"infoacq: error: {out / RESULTS_FILE}: no space left on device;"
+        " free space and re-run to resume"
+    )
+    assert not (out / RESULTS_FILE).exists()
+    assert not [p for p in out.rglob(".*") if ".tmp-" in p.name]
+    filler.unlink()
+    again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    assert again.returncode == 0, again.stderr
+    assert_identical(load_results(out), expected)

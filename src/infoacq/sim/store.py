@@ -565,6 +565,10 @@ def strict_json(value: Any) -> Any:
 
 
 def _csv_cell(value: Any) -> Any:
+    """A number as Python writes it (``repr``, all digits; ``nan``, ``inf``), numpy scalars
+    included (whose own repr is ``np.float64(...)``)."""
+    if isinstance(value, np.generic):
+        value = value.item()
     return repr(value) if isinstance(value, float) else value
 
 
