@@ -4,10 +4,12 @@
 initial robot positions marked by triangles); (b) the trajectory cost ``log det Σ_k`` over
 time, mean over all runs with a quantile band; (c) the fraction of runs still tracked (before
 their first out-of-range measurement) and the target position and velocity RMSE over time;
-(d) unknown-input RMSE over time. Every RMSE is drawn over the runs still tracked at each step
-(full lines) and over all runs, including lost ones (faint): after a loss the error is
+(d) unknown-input RMSE over time. The state RMSE is drawn over the runs still tracked at each
+step (full lines) and over all runs, including lost ones (faint): after a loss the error is
 arbitrary, and the tracked-only curve has a survivorship bias, so it always comes with the
-tracked fraction (:mod:`infoacq.sim.metrics`). :func:`save_figures` writes the combined figure
+tracked fraction (:mod:`infoacq.sim.metrics`). The input RMSE is drawn over the tracked runs
+only: a lost filter predicts ``d̂ = 0``, so over all runs the policy that loses the target
+most would look best between manoeuvres. :func:`save_figures` writes the combined figure
 and each panel on its own, as PNG and PDF.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects (Agg rendering), never through
@@ -116,6 +118,11 @@ def _draw_regions(ax: Axes, regions: Sequence[dict[str, Any]]) -> bool:
     return drawn
 
 
+_START_MARKER: dict[str, Any] = {"marker": "^", "color": "0.5", "mec": "black", "ms": 9}
+"""The robot's start in panel (a) and in its legend: one marker, since a run's policies share
+their start."""
+
+
 def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds.
 
@@ -165,10 +172,8 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
             label=f"robot ({_label(policy)})",
             zorder=_zorder(policy, i),
         )
-        ax.plot(*robot[0], marker="^", color=color, ms=10, mec="black", zorder=5, linestyle="none")
-    ax.plot(
-        [], [], marker="^", color="0.5", mec="black", ms=8, linestyle="none", label="robot start"
-    )
+        ax.plot(*robot[0], linestyle="none", zorder=5, **_START_MARKER)  # shared by the policies
+    ax.plot([], [], linestyle="none", label="robot start", **_START_MARKER)
     ax.set_xlabel("x position [m]")
     ax.set_ylabel("y position [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -203,7 +208,7 @@ def _time_axis(ax: Axes) -> None:
 
 def plot_cost(ax: Axes, m: StudyMetrics) -> None:
     """Panel (b): ``log det Σ_k`` over time, mean over all runs (incl. lost ones) with the
-    quantile band."""
+    quantile band; the legend goes below the axes, so that it hides no curve."""
     steps = m.steps
     lo, hi = m.quantiles
     handles: list[Any] = []
@@ -222,13 +227,14 @@ def plot_cost(ax: Axes, m: StudyMetrics) -> None:
         labels.append(f"{_label(policy)}: mean, {lo:.0%}–{hi:.0%} of runs")
     ax.set_ylabel(r"cost $\log\det\Sigma_k$")
     _time_axis(ax)
-    ax.legend(
+    ax.legend(  # below the axes: inside, it would cover a curve's plateau
         handles,
         labels,
         handler_map={tuple: HandlerTuple(ndivide=1)},
-        loc="upper left",
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.14),
         fontsize=8,
-        framealpha=0.85,
+        frameon=False,
     )
 
 
@@ -362,27 +368,34 @@ def plot_state_rmse(ax_position: Axes, ax_velocity: Axes, m: StudyMetrics) -> No
 
 
 def plot_input_rmse(ax: Axes, m: StudyMetrics) -> None:
-    """Panel (d): RMSE of the unknown-input estimate over time, over the runs still tracked
-    (full lines) and over all runs, incl. lost ones (faint)."""
+    """Panel (d): RMSE of the unknown-input estimate over time, over the runs still tracked.
+
+    Not over all runs: a filter that lost the target predicts ``d̂ = 0``, whose error is
+    small between manoeuvres, so the policy that loses the target most would look best.
+    Without tracking data (no ``in_range``) the curves are over all runs, and the y label
+    says so.
+    """
     stages = np.arange(m.input_rmse.shape[-1])
+    curves = m.input_rmse_tracked if m.has_tracking else m.input_rmse
     missing: dict[int, str] = {}
-    for i, policy, _ in _policies(m):
+    for i, policy, color in _policies(m):
         if not bool(np.any(np.isfinite(m.input_rmse[i]))):
             missing[i] = " (no input estimate)"
             continue
-        _tracked_and_all(
-            ax, stages, m.input_rmse_tracked[i], m.input_rmse[i], policy, i, m.has_tracking
+        ax.plot(
+            stages,
+            curves[i],
+            color=color,
+            lw=1.6,
+            ls=policy_style(policy, i),
+            zorder=_zorder(policy, i),
         )
-    ax.set_ylabel(r"input RMSE [m/s$^2$]")
+    scope = "runs still tracked" if m.has_tracking else "all runs"
+    ax.set_ylabel(f"input RMSE [m/s$^2$], {scope}")
     _time_axis(ax)
     ax.set_xlabel("time step k (input $d_k$)")
-    _rmse_scale(ax, m.input_rmse, m.input_rmse_tracked)
-    first = ax.legend(
-        handles=_policy_handles(m, missing), loc="upper left", fontsize=8, framealpha=0.85
-    )
-    if m.has_tracking:
-        ax.add_artist(first)
-        _scope_key(ax, True, loc="upper right")
+    _rmse_scale(ax, curves)
+    ax.legend(handles=_policy_handles(m, missing), loc="upper left", fontsize=8, framealpha=0.85)
 
 
 def _title(ds: xr.Dataset) -> str:
@@ -415,7 +428,8 @@ def figure_combined(ds: xr.Dataset, run: int = 0, metrics: StudyMetrics | None =
     ax_traj.set_title(f"(a) example trajectory (run {run})", loc="left")
     ax_cost.set_title("(b) trajectory cost (all runs, incl. lost)", loc="left")
     ax_track.set_title("(c) runs still tracked; target state RMSE", loc="left")
-    ax_in.set_title("(d) unknown-input RMSE", loc="left")
+    scope = "runs still tracked" if m.has_tracking else "all runs"
+    ax_in.set_title(f"(d) unknown-input RMSE ({scope})", loc="left")
     fig.suptitle(_title(ds))
     return fig
 
@@ -445,7 +459,7 @@ def _single(draw: str, ds: xr.Dataset, m: StudyMetrics, run: int) -> Figure:
         ax.set_title(f"Runs still tracked ({_title(ds)})", loc="left")
     else:
         plot_input_rmse(ax, m)
-        ax.set_title(f"Unknown-input RMSE ({_title(ds)})", loc="left")
+        ax.set_title(f"Unknown-input RMSE ({_title(ds)})", loc="left")  # scope: y label
     return fig
 
 

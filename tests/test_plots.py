@@ -1,0 +1,57 @@
+"""Figures: legends agree with what they label and cover no data; the input-RMSE panel is
+over the runs still tracked."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgba
+from matplotlib.figure import Figure
+from test_metrics import LOST, _lost_study
+
+from infoacq.plots import figure_combined, plot_cost, plot_input_rmse, plot_trajectory
+from infoacq.sim.metrics import compute_metrics
+
+
+def test_the_robot_start_marker_has_the_colour_of_its_legend_entry() -> None:
+    ax = Figure().add_subplot()
+    plot_trajectory(ax, _lost_study(), run=0)
+    starts = [line for line in ax.get_lines() if line.get_marker() == "^"]
+    entry = next(
+        h for h, t in zip(*ax.get_legend_handles_labels(), strict=True) if t == "robot start"
+    )
+    assert len(starts) == 3  # one per policy (at their shared start) and the legend entry
+    for line in starts:
+        assert to_rgba(line.get_color()) == to_rgba(entry.get_color())
+        assert to_rgba(line.get_markeredgecolor()) == to_rgba(entry.get_markeredgecolor())
+
+
+def test_the_cost_legend_covers_no_curve() -> None:
+    fig = Figure(layout="constrained")
+    ax = fig.add_subplot()
+    plot_cost(ax, compute_metrics(_lost_study()))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    legend = ax.get_legend().get_window_extent(renderer)
+    axes = ax.get_window_extent(renderer)
+    assert legend.y1 <= axes.y0  # below the axes, so over no data
+
+
+def test_the_input_rmse_panel_is_over_tracked_runs_only() -> None:
+    m = compute_metrics(_lost_study())
+    ax = Figure().add_subplot()
+    plot_input_rmse(ax, m)
+    lines = ax.get_lines()
+    assert len(lines) == 2  # one curve per policy, no all-runs curve
+    for i, line in enumerate(lines):
+        np.testing.assert_allclose(line.get_ydata(), m.input_rmse_tracked[i])
+        assert np.nanmax(line.get_ydata()) < LOST  # a lost run's error never enters
+    assert "runs still tracked" in ax.get_ylabel()
+    titles = [a.get_title(loc="left") for a in figure_combined(_lost_study(), metrics=m).axes]
+    assert "(d) unknown-input RMSE (runs still tracked)" in titles
+    # Without tracking data the curves are over all runs, and the label says so.
+    untracked = compute_metrics(_lost_study().drop_vars("in_range"))
+    ax = Figure().add_subplot()
+    plot_input_rmse(ax, untracked)
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), untracked.input_rmse[0])
+    assert "all runs" in ax.get_ylabel()
