@@ -296,3 +296,36 @@ def test_a_full_disk_names_the_file_and_says_free_space_and_resume(
     assert not [p for p in out.rglob(".*") if ".tmp-" in p.name]
     assert main(tiny_study_args(tiny_toml, out)) == 0  # space freed: the re-run resumes
     assert_identical(load_results(out), load_results(study_dir))
+
+
+@pytest.mark.parametrize(("signame", "status"), [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_a_stop_signal_during_a_study_is_one_line_and_128_plus_its_number(
+    signame: str,
+    status: int,
+    tiny_toml: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import signal
+
+    import infoacq.sim.study as mc
+
+    signum = getattr(signal, signame)
+
+    def stopped(*args: object, **kwargs: object) -> None:
+        signal.raise_signal(signum)  # through the handler main installs
+
+    monkeypatch.setattr(mc, "run_study", stopped)
+    assert main(["run", str(tiny_toml), "--out", str(tmp_path), "--quiet"]) == status
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"infoacq: interrupted ({signame});"), err
+    assert signal.getsignal(signum) is signal.SIG_DFL  # restored after the command
+
+
+def test_study_help_documents_the_exit_statuses(capsys: pytest.CaptureFixture[str]) -> None:
+    for name in ("run", "reproduce"):
+        assert main([name, "--help"]) == 0
+        text = " ".join(capsys.readouterr().out.split())
+        assert "130, 143, 129" in text and "the same command resumes" in text
+        assert "--wait" in text

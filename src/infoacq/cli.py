@@ -2,9 +2,10 @@
 
 Subcommands (each a small registered function, see :data:`COMMANDS`)::
 
-    infoacq reproduce [--runs N] [--steps T] [--out DIR] [--workers W] [--cluster ADDR] [--quiet]
+    infoacq reproduce [--runs N] [--steps T] [--out DIR] [--workers W] [--cluster ADDR]
+                      [--policies NAMES] [--wait] [--quiet]
     infoacq run SCENARIO.toml [--runs N] [--steps T] [--out DIR] [--workers W] [--cluster ADDR]
-                              [--quiet]
+                              [--policies NAMES] [--wait] [--quiet]
     infoacq plot RESULTS_DIR [--run R]
     infoacq plan CONFIG [--method M] [--horizon N] [--epsilon E] [--delta D] [--run R] [--json]
     infoacq verify SCENARIO [--samples S] [--seed SEED] [--pairs P] [--lemma-samples L]
@@ -179,7 +180,15 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+_STUDY_EPILOG = (
+    "Exit status: 0 done; 2 an error (bad input, a full disk, --out in use by another study);"
+    " after Ctrl-C, SIGTERM or SIGHUP 128 + the signal's number (130, 143, 129): the workers"
+    " are stopped, finished runs are kept, and re-running the same command resumes."
+)
+
+
 def _study_options(p: argparse.ArgumentParser, default_out: str | None) -> None:
+    p.epilog = _STUDY_EPILOG
     p.add_argument("--runs", type=_int_at_least(1), help="Monte-Carlo runs (default: scenario's)")
     p.add_argument(
         "--steps", type=_int_at_least(1), help="time steps per run (default: scenario's)"
