@@ -5,6 +5,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import os
+from pathlib import Path
 
 import pytest
 from threadpoolctl import threadpool_info
@@ -69,3 +70,40 @@ def test_a_bad_cluster_address_is_a_config_error(cluster: str) -> None:
         study_executor(
             stack, executor=None, cluster=cluster, workers=1, tasks=2, max_in_flight=None
         )
+
+
+def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
+    """The ``SigIgn`` and ``SigBlk`` masks of process ``pid`` (this one by default)."""
+    fields = dict(
+        line.split(":\t", 1)
+        for line in Path(f"/proc/{pid or 'self'}/status").read_text().splitlines()
+        if ":\t" in line
+    )
+    return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads signal masks from /proc")
+def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent() -> None:
+    import signal
+    from multiprocessing import forkserver
+
+    from infoacq.sim.executors import stop_forkserver, stop_process_pool
+
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    pool = process_pool(1)
+    try:
+        ignored, _ = pool.submit(_ignored_and_blocked).result(timeout=120)
+        server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
+        server_ignored, server_blocked = _ignored_and_blocked(server)
+    finally:
+        stop_process_pool(pool)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        bit = 1 << (sig - 1)
+        assert ignored & bit, sig.name  # worker_init
+        assert (server_ignored | server_blocked) & bit, sig.name
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # restored here
+    # stop_process_pool also stopped the forkserver, and reaped it.
+    assert forkserver._forkserver._forkserver_pid is None  # type: ignore[attr-defined]
+    with pytest.raises(ChildProcessError):
+        os.waitpid(server, os.WNOHANG)
+    stop_forkserver()  # stopping a stopped one is harmless

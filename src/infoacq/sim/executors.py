@@ -71,7 +71,7 @@ def worker_init() -> None:
 def process_pool(workers: int) -> cf.ProcessPoolExecutor:
     """A local pool of ``workers`` processes initialised by :func:`worker_init`."""
     ctx: Any
-    with _helpers_ignore_stop_signals():
+    with _helpers_block_stop_signals():
         if "forkserver" in multiprocessing.get_all_start_methods():
             # forkserver: safe with threads in the parent (progress bar, Dask), fast per worker.
             from multiprocessing import forkserver
@@ -85,24 +85,25 @@ def process_pool(workers: int) -> cf.ProcessPoolExecutor:
 
 
 @contextlib.contextmanager
-def _helpers_ignore_stop_signals() -> Iterator[None]:
+def _helpers_block_stop_signals() -> Iterator[None]:
     """Start multiprocessing's helper processes (the resource tracker and the forkserver)
-    ignoring the stop signals, which they inherit: a Ctrl-C or a closed terminal's SIGHUP
+    with the stop signals blocked, which they inherit: a Ctrl-C or a closed terminal's SIGHUP
     reaches the whole process group, and only the parent must act on it (the helpers end
-    when it stops them or exits). Outside the main thread nothing is changed."""
-    import threading
+    when it stops them or exits). In this process a signal that arrives meanwhile is only
+    delayed, not lost. Without ``pthread_sigmask`` (Windows) nothing is changed."""
     from multiprocessing import resource_tracker
 
-    if threading.current_thread() is not threading.main_thread():
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None:  # pragma: no cover - not on POSIX
         yield
         return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in _PARENT_SIGNALS}
+    previous = block(signal.SIG_BLOCK, _PARENT_SIGNALS)
     try:
-        resource_tracker.ensure_running()
+        resource_tracker.ensure_running()  # (it unblocks SIGINT and SIGTERM when done)
+        block(signal.SIG_BLOCK, _PARENT_SIGNALS)
         yield
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        block(signal.SIG_SETMASK, previous)
 
 
 def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:

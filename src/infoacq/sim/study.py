@@ -255,7 +255,8 @@ class _Progress:
     def __init__(self, enabled: bool, total: int, done: int, label: str) -> None:
         self._bar: Any = None
         self._task: Any = None
-        self._lines = enabled and not sys.stderr.isatty()
+        terminal = sys.stderr is not None and sys.stderr.isatty()
+        self._lines = enabled and not terminal
         self._label, self._total, self._done, self._first = label, total, done, done
         self._start = self._last = time.monotonic()
         if enabled and not self._lines:
@@ -502,7 +503,7 @@ def _execute(
         fill()
         while pending:
             ready, _ = cf.wait(
-                list(pending), timeout=PROGRESS_SECONDS, return_when=cf.FIRST_COMPLETED
+                list(pending), timeout=max(PROGRESS_SECONDS, 0.1), return_when=cf.FIRST_COMPLETED
             )
             bar.tick()
             for future in sorted(ready, key=lambda f: pending[f]):
