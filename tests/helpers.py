@@ -25,6 +25,7 @@ from hypothesis.extra import numpy as hnp
 
 from infoacq.models import LinearTarget, constant_velocity_target
 from infoacq.sim.scenario import Scenario, scenario_from_dict
+from infoacq.sim.store import assemble_dataset
 
 #: The repository root (the folder holding ``src/``, ``tests/``, ``docs/``).
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -284,3 +285,45 @@ def assert_identical(a: xr.Dataset, b: xr.Dataset) -> None:
     assert sorted(a.attrs) == sorted(b.attrs)
     for key, value in a.attrs.items():
         assert np.array_equal(np.asarray(value), np.asarray(b.attrs[key])), key
+
+
+# --------------------------------------------------------------------------- a study with losses
+
+LOST = 1000.0  # error of every run-step after the first miss (arbitrary, as in a lost track)
+
+
+def lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = ("uif", "uif")):
+    """Three runs, T = 4, with runs lost at known steps and huge errors after each loss.
+
+    First miss k*: greedy runs 0, 1, 2 at 2, 4, never (or 4); rvi runs at never, never, 3.
+    Before the miss: greedy's position error is (r + 1, 0), rvi's (1, 0); the velocity error
+    is (0, 0.5); log det Σ_k = k; the input error (made from z_{j+1}) is (0.1, 0). From the
+    miss on every error is LOST and log det Σ is 50.
+    """
+    T = 4
+    firsts = {"greedy": [2, 4, 4 if greedy_run2_lost_at_4 else 5], "rvi": [5, 5, 3]}
+    arrays = []
+    for r in range(3):
+        out: dict[str, np.ndarray] = {}
+        for p in ("greedy", "rvi"):
+            k_star = firsts[p][r]
+            k = np.arange(T + 1)
+            tracked = k < k_star
+            e = float(r + 1) if p == "greedy" else 1.0
+            est = np.zeros((T + 1, 4))
+            est[:, 0] = np.where(tracked, e, LOST)
+            est[:, 3] = np.where(tracked, 0.5, LOST)
+            stage_tracked = tracked[1:]  # d̂_j is made at step j + 1
+            d_hat = np.zeros((T, 2))
+            d_hat[:, 0] = np.where(stage_tracked, 0.1, LOST)
+            out |= {
+                f"{p}/robot": np.zeros((T + 1, 4)),
+                f"{p}/target": np.zeros((T + 1, 4)),
+                f"{p}/estimate": est,
+                f"{p}/input_true": np.zeros((T, 2)),
+                f"{p}/input_estimate": d_hat,
+                f"{p}/logdet": np.where(tracked, k, 50.0).astype(float),
+                f"{p}/in_range": np.arange(1, T + 1) != k_star,
+            }
+        arrays.append(out)
+    return assemble_dataset(arrays, ("greedy", "rvi"), filters=filters)

@@ -27,6 +27,7 @@ from infoacq.sim.metrics import (
 )
 from infoacq.sim.store import assemble_dataset
 from infoacq.sim.summary import summary_table
+from tests.helpers import LOST, lost_study
 
 #: The 97.5 % standard normal quantile (two-sided 95 %), to 16 digits.
 Z95 = 1.959963984540054
@@ -308,48 +309,8 @@ def test_masked_mean_and_rmse_where_hand_values() -> None:
         rmse(est, truth, where=where[:, :1])
 
 
-LOST = 1000.0  # error of every run-step after the first miss (arbitrary, as in a lost track)
-
-
-def _lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = ("uif", "uif")):
-    """Three runs, T = 4, with runs lost at known steps and huge errors after each loss.
-
-    First miss k*: greedy runs 0, 1, 2 at 2, 4, never (or 4); rvi runs at never, never, 3.
-    Before the miss: greedy's position error is (r + 1, 0), rvi's (1, 0); the velocity error
-    is (0, 0.5); log det Σ_k = k; the input error (made from z_{j+1}) is (0.1, 0). From the
-    miss on every error is LOST and log det Σ is 50.
-    """
-    T = 4
-    firsts = {"greedy": [2, 4, 4 if greedy_run2_lost_at_4 else 5], "rvi": [5, 5, 3]}
-    arrays = []
-    for r in range(3):
-        out: dict[str, np.ndarray] = {}
-        for p in ("greedy", "rvi"):
-            k_star = firsts[p][r]
-            k = np.arange(T + 1)
-            tracked = k < k_star
-            e = float(r + 1) if p == "greedy" else 1.0
-            est = np.zeros((T + 1, 4))
-            est[:, 0] = np.where(tracked, e, LOST)
-            est[:, 3] = np.where(tracked, 0.5, LOST)
-            stage_tracked = tracked[1:]  # d̂_j is made at step j + 1
-            d_hat = np.zeros((T, 2))
-            d_hat[:, 0] = np.where(stage_tracked, 0.1, LOST)
-            out |= {
-                f"{p}/robot": np.zeros((T + 1, 4)),
-                f"{p}/target": np.zeros((T + 1, 4)),
-                f"{p}/estimate": est,
-                f"{p}/input_true": np.zeros((T, 2)),
-                f"{p}/input_estimate": d_hat,
-                f"{p}/logdet": np.where(tracked, k, 50.0).astype(float),
-                f"{p}/in_range": np.arange(1, T + 1) != k_star,
-            }
-        arrays.append(out)
-    return assemble_dataset(arrays, ("greedy", "rvi"), filters=filters)
-
-
 def test_loss_statistics_of_runs_lost_at_known_steps() -> None:
-    m = compute_metrics(_lost_study())
+    m = compute_metrics(lost_study())
     g, v = m.index("greedy"), m.index("rvi")
     np.testing.assert_array_equal(m.first_miss[:, g], [2, 4, 5])
     np.testing.assert_array_equal(m.lost[:, v], [False, False, True])
@@ -368,7 +329,7 @@ def test_loss_statistics_of_runs_lost_at_known_steps() -> None:
 
 
 def test_tracked_errors_leave_out_every_step_after_the_first_miss() -> None:
-    m = compute_metrics(_lost_study())
+    m = compute_metrics(lost_study())
     g, v = m.index("greedy"), m.index("rvi")
     # Per step over the tracked runs: greedy errors 1, 2, 3 -> runs {0,1,2}, {1,2}, {2}.
     third, two = math.sqrt(14 / 3), math.sqrt(6.5)
@@ -398,7 +359,7 @@ def test_tracked_errors_leave_out_every_step_after_the_first_miss() -> None:
 
 
 def test_claims_report_tracked_rmse_runs_lost_and_the_filter_caveat() -> None:
-    m = compute_metrics(_lost_study())
+    m = compute_metrics(lost_study())
     cost, pos, tracked, lost = paper_claims(m)
     assert "both use 'uif'" in cost.note
     assert f"{m.cost_tracked[1]:.3f} vs {m.cost_tracked[0]:.3f}" in cost.note
@@ -423,7 +384,7 @@ def test_claims_report_tracked_rmse_runs_lost_and_the_filter_caveat() -> None:
 
 def test_tracked_claim_compares_only_steps_where_both_policies_track_a_run() -> None:
     # Greedy now loses run 2 at step 4 too: no greedy run is tracked at k = 4.
-    m = compute_metrics(_lost_study(greedy_run2_lost_at_4=True))
+    m = compute_metrics(lost_study(greedy_run2_lost_at_4=True))
     assert m.tracked_runs[0, 4] == 0 and np.isnan(m.position_rmse_tracked[0, 4])
     tracked = paper_claims(m)[2]
     assert tracked.steps_compared == 3 and tracked.holds
@@ -431,7 +392,7 @@ def test_tracked_claim_compares_only_steps_where_both_policies_track_a_run() -> 
 
 
 def test_cost_claim_flags_policies_with_different_filters() -> None:
-    m = compute_metrics(_lost_study(filters=("uif", "kalman")))
+    m = compute_metrics(lost_study(filters=("uif", "kalman")))
     cost = paper_claims(m)[0]
     assert cost.note.startswith("NOT comparable") and "'kalman'" in cost.note
     table = format_table(summary_table(m))
@@ -441,7 +402,7 @@ def test_cost_claim_flags_policies_with_different_filters() -> None:
 
 
 def test_table_shows_both_blocks_with_the_computed_numbers() -> None:
-    m = compute_metrics(_lost_study())
+    m = compute_metrics(lost_study())
     lines = format_table(summary_table(m)).splitlines()
     assert lines[0].startswith("policy") and "runs lost (95% CI)" in lines[0]
     lo, hi = wilson_interval(2, 3)
@@ -453,7 +414,7 @@ def test_table_shows_both_blocks_with_the_computed_numbers() -> None:
 
 
 def test_without_in_range_losses_are_unknown_not_zero() -> None:
-    ds = _lost_study().drop_vars("in_range")
+    ds = lost_study().drop_vars("in_range")
     m = compute_metrics(ds)
     assert not m.has_tracking
     assert np.all(np.isnan(m.runs_lost)) and np.all(np.isnan(m.position_rmse_tracked))
@@ -464,7 +425,7 @@ def test_without_in_range_losses_are_unknown_not_zero() -> None:
 def test_figures_draw_tracked_and_all_runs_curves() -> None:
     from matplotlib.figure import Figure
 
-    m = compute_metrics(_lost_study())
+    m = compute_metrics(lost_study())
     fig = Figure()
     ax_pos, ax_vel = fig.subplots(2, 1)
     plot_state_rmse(ax_pos, ax_vel, m)
@@ -478,7 +439,7 @@ def test_figures_draw_tracked_and_all_runs_curves() -> None:
     ax = Figure().add_subplot()
     plot_tracked(ax, m)
     np.testing.assert_allclose(ax.get_lines()[1].get_ydata(), m.tracked_fraction[1])
-    labels = [a.get_ylabel() for a in figure_combined(_lost_study(), metrics=m).axes]
+    labels = [a.get_ylabel() for a in figure_combined(lost_study(), metrics=m).axes]
     assert "runs tracked" in labels and "position RMSE [m]" in labels
 
 

@@ -33,6 +33,7 @@ from infoacq.sim.montecarlo import (
     run_study,
 )
 from infoacq.sim.scenario import Scenario, with_overrides
+from infoacq.sim.store import assemble_dataset, read_run, split_key, write_run
 from tests.helpers import TIMING, TINY, assert_identical, tiny_scenario
 
 
@@ -184,20 +185,57 @@ def test_killed_worker_is_reported_and_resume_completes(
     assert result.runs_computed >= 1
 
 
-def test_temporaries_and_corrupt_run_files_are_never_taken_as_complete(
+def test_temporaries_are_never_taken_as_complete_and_unreadable_runs_are_kept(
     reference: tuple[Path, xr.Dataset], study_copy: Path
 ) -> None:
     out = study_copy
     # A finished-looking temporary of run 1 (a copy of a real run file) and a truncated
-    # final-named file of run 2 (e.g. a full disk).
+    # final-named file of run 2 (finished work that cannot be read).
     stale = out / "runs" / ".run_00001.npz.tmp-123-abcdef12"
     run_file(out, 1).rename(stale)
     data = run_file(out, 2).read_bytes()
     run_file(out, 2).write_bytes(data[: len(data) // 2])
+    (out / RESULTS_FILE).unlink()
     assert finished_runs(out) == [0, 2]
+    with pytest.raises(ConfigError, match=r"run file .*run_00002\.npz cannot be read.*move it"):
+        run_study(tiny_scenario(), out, progress=False)
+    assert run_file(out, 2).read_bytes() == data[: len(data) // 2]  # kept as it was
+    assert not stale.exists() and not temporaries(out)
+    run_file(out, 2).rename(out / "run_00002.npz.damaged")  # what the message says to do
     result = run_and_check(out, reference[1])
     assert (result.runs_reused, result.runs_computed) == (1, 2)
-    assert not stale.exists() and not temporaries(out)
+
+
+def test_assembly_never_deletes_run_files_it_cannot_use(study_copy: Path) -> None:
+    out = study_copy
+    (out / RESULTS_FILE).unlink()
+    before = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+    # Run 1 rewritten with another set of policies (same configuration digest).
+    meta, arrays = read_run(run_file(out, 1))
+    renamed = {k.replace("rvi/", "rvi/kalman/", 1): v for k, v in arrays.items()}
+    write_run(run_file(out, 1), renamed, 1, meta["config_sha256"])
+    damaged = run_file(out, 1).read_bytes()
+    with pytest.raises(ConfigError, match=r"run_00001\.npz .*policy"):
+        run_study(tiny_scenario(), out, progress=False)
+    after = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+    assert after == {**before, "run_00001.npz": damaged}
+    assert not (out / RESULTS_FILE).exists()
+
+
+def test_policy_names_with_a_slash_are_split_by_the_longest_policy() -> None:
+    policies = ("rvi", "rvi/kalman")
+    assert split_key("rvi/kalman/logdet", policies) == ("rvi/kalman", "logdet")
+    assert split_key("rvi/logdet", policies) == ("rvi", "logdet")
+    assert split_key("greedy/logdet", policies) is None
+    rng = np.random.default_rng(0)
+    run = {f"{p}/{k}": rng.normal(size=(4,)) for p in policies for k in ("logdet", "planned")}
+    ds = assemble_dataset([run, run], policies)
+    assert list(ds["policy"].values) == list(policies)
+    np.testing.assert_array_equal(
+        ds["logdet"].sel(run=1, policy="rvi/kalman"), run["rvi/kalman/logdet"]
+    )
+    with pytest.raises(ConfigError, match="run 1 lacks 'rvi/planned'"):
+        assemble_dataset([run, {k: v for k, v in run.items() if k != "rvi/planned"}], policies)
 
 
 # --------------------------------------------------------------------------- refusals
@@ -319,3 +357,67 @@ def test_cli_policies_option(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(err) == 1 and "no policy named 'nope'" in err[0] and "greedy, rvi" in err[0]
     assert main([*args, "--policies", "greedy,"]) == 2
     assert "policy names separated by commas" in capsys.readouterr().err
+
+
+def test_a_folder_left_by_a_refused_study_takes_the_corrected_one(
+    reference: tuple[Path, xr.Dataset], tmp_path: Path
+) -> None:
+    # What a study refused at run time leaves: its configuration and an empty runs/.
+    refused = with_overrides(tiny_scenario(), horizon=3)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / SCENARIO_FILE).write_text(refused.to_toml(), encoding="utf-8")
+    run_and_check(tmp_path, reference[1])
+    assert (tmp_path / SCENARIO_FILE).read_text(encoding="utf-8") == tiny_scenario().to_toml()
+
+
+def test_a_study_into_a_folder_in_use_refuses_at_once(tmp_path: Path) -> None:
+    from infoacq.sim.store import study_lock
+
+    tmp_path.mkdir(exist_ok=True)
+    with study_lock(tmp_path), pytest.raises(ConfigError, match="in use by another study"):
+        run_study(tiny_scenario(), tmp_path, progress=False, episode=_never_called)
+    assert finished_runs(tmp_path) == []
+
+
+def _never_called(scenario: Scenario, policy: str, run_index: int) -> Any:
+    raise AssertionError("a refused study computed a run")
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def slow_episode(scenario: Scenario, policy: str, run_index: int) -> Any:
+    import time
+
+    time.sleep(0.05)
+    return run_episode(scenario, policy, run_index)
+
+
+def test_progress_off_a_terminal_is_a_plain_line_every_few_seconds(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import infoacq.sim.study as study
+
+    monkeypatch.setattr(study, "PROGRESS_SECONDS", 0.0)  # a line at every chance
+    run_study(tiny_scenario(), tmp_path / "a", episode=slow_episode)  # stderr is not a tty
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines, "no progress line"
+    pattern = (
+        r"infoacq: study a: (\d)/3 runs done, \d:\d\d:\d\d elapsed,"
+        r" (~\d:\d\d:\d\d remaining|remaining time not known yet)"
+    )
+    import re
+
+    done = [int(re.fullmatch(pattern, line).group(1)) for line in lines]  # type: ignore[union-attr]
+    assert done[-1] == 3 and done == sorted(done)
+    run_study(tiny_scenario(), tmp_path / "b", progress=False, episode=slow_episode)
+    assert capsys.readouterr().err == ""
+
+
+def test_progress_line_estimates_the_remaining_time() -> None:
+    import infoacq.sim.study as study
+
+    line = study.progress_line("study x", done=30, total=150, computed=20, elapsed=40.0)
+    # 20 runs in 40 s: 2 s per run, 120 runs to go.
+    assert line == "infoacq: study x: 30/150 runs done, 0:00:40 elapsed, ~0:04:00 remaining"
+    assert "not known yet" in study.progress_line("s", 5, 9, 0, 1.0)
