@@ -334,3 +334,21 @@ def test_study_help_documents_the_exit_statuses(capsys: pytest.CaptureFixture[st
         text = " ".join(capsys.readouterr().out.split())
         assert "130, 143, 129" in text and "the same command resumes" in text
         assert "--wait" in text
+
+
+@pytest.mark.slow
+def test_a_study_estimated_to_take_hours_is_warned_about(
+    tiny_toml: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from infoacq.sim.config import estimate
+
+    # Any study "takes hours" once the threshold is below its estimate; --quiet silences it.
+    monkeypatch.setattr(estimate, "WARN_SECONDS", 0.0)
+    assert main(tiny_study_args(tiny_toml, tmp_path / "a", quiet=False)) == 0
+    err = capsys.readouterr().err
+    assert "infoacq: warning: this study may take about" in err
+    assert main(tiny_study_args(tiny_toml, tmp_path / "b", quiet=True)) == 0
+    assert "warning" not in capsys.readouterr().err

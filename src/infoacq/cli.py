@@ -265,6 +265,12 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
     if overrides:
         scenario = with_overrides(scenario, **overrides)
     workers = args.workers if args.workers is not None else _default_workers()
+    if not args.quiet:
+        from .sim.config.estimate import study_estimate
+
+        warning = study_estimate(scenario).warning
+        if warning is not None:
+            print(f"infoacq: warning: {warning}", file=sys.stderr, flush=True)
     runs = int(scenario.study.runs)
     where = f"Dask cluster {args.cluster}" if args.cluster else f"{workers} worker(s)"
     try:
