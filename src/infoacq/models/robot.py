@@ -146,10 +146,16 @@ class SpeedHeadingRobot:
         x = np.asarray(x, dtype=np.float64)
         if x.shape[-1] != 4:
             raise ModelError(f"robot states must have shape (..., 4); got {x.shape}")
-        kappa = self.slowdown_factor(x)[..., None, None]
-        vel = kappa * self._velocity  # type: ignore[attr-defined]  # (..., m, 2)
-        pos = x[..., None, :2] + self.tau * vel
-        return np.concatenate([pos, vel], axis=-1)
+        velocity = self._velocity  # type: ignore[attr-defined]  # (m, 2)
+        out = np.empty((*x.shape[:-1], velocity.shape[0], 4))
+        vel = out[..., 2:]
+        if len(self.slow_regions) == 0:
+            vel[...] = velocity  # κ = 1 exactly
+        else:
+            np.multiply(self.slowdown_factor(x)[..., None, None], velocity, out=vel)
+        np.multiply(self.tau, vel, out=out[..., :2])
+        np.add(x[..., None, :2], out[..., :2], out=out[..., :2])
+        return out
 
     def distance(self, x1: Any, x2: Any) -> FloatArray:
         a = np.asarray(x1, dtype=np.float64)

@@ -55,7 +55,13 @@ class Rectangle(ArrayValueEquality):
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        return np.all((p >= self.lower) & (p <= self.upper), axis=-1)
+        x, y = p[..., 0], p[..., 1]
+        (x_lo, y_lo), (x_hi, y_hi) = self.lower.tolist(), self.upper.tolist()
+        inside = x >= x_lo
+        inside &= x <= x_hi
+        inside &= y >= y_lo
+        inside &= y <= y_hi
+        return inside
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "rectangle", "lower": self.lower.tolist(), "upper": self.upper.tolist()}
@@ -77,7 +83,13 @@ class Disc(ArrayValueEquality):
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        return np.sum((p - self.center) ** 2, axis=-1) <= self.radius**2
+        c1, c2 = self.center.tolist()
+        d1 = p[..., 0] - c1
+        d2 = p[..., 1] - c2
+        d1 *= d1
+        d2 *= d2
+        d1 += d2  # the squared distance, as a sum over the two coordinates
+        return d1 <= self.radius**2
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "disc", "center": self.center.tolist(), "radius": self.radius}
@@ -105,8 +117,10 @@ class Regions:
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        inside = np.zeros(p.shape[:-1], dtype=bool)
-        for region in self.members:
+        if not self.members:
+            return np.zeros(p.shape[:-1], dtype=bool)
+        inside = np.array(self.members[0].contains(p), dtype=bool)
+        for region in self.members[1:]:
             inside |= region.contains(p)
         return inside
 
