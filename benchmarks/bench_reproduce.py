@@ -19,9 +19,11 @@ the wall time of the planners' searches, of the certificates and of the filter s
 ``results.nc``; they are given as shares of the workers' total time (wall × workers) and of
 the study's wall time (I/O). Peak memory: the largest resident set of this process and of
 its waited-for children (``resource.getrusage``), and the largest totals over the whole
-process tree (this process, the fork server and every worker) of the resident set (Rss,
-sampled every 0.1 s) and of the proportional set (Pss, shared pages divided among their
-sharers, sampled every 1 s).
+process tree (this process, a fork server if one is used, and every worker) of the resident
+set (Rss, sampled every 0.1 s) and of the proportional set (Pss, shared pages divided among
+their sharers, sampled every 1 s). The sampler is a separate process, not a thread, so that
+this process runs a single thread when the study starts its workers, as ``infoacq
+reproduce`` does (see :func:`infoacq.sim.executors.worker_start_method`).
 
 With ``--fraction f < 1`` only ``ceil(f · runs)`` runs are computed and the wall time is
 extrapolated linearly in the number of runs (fixed costs such as starting the workers and
@@ -37,14 +39,14 @@ import math
 import os
 import resource
 import statistics
+import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
-import infoacq.sim.montecarlo as montecarlo
+import infoacq.sim.store as store
 from infoacq.plots import save_figures
 from infoacq.sim.episode import EpisodeResult, run_episode
 from infoacq.sim.montecarlo import run_study
@@ -77,17 +79,19 @@ def collect_timings(folder: Path) -> dict[str, float]:
 
 
 class TimedIO:
-    """Adds up the wall time of the study's writers (run files and ``results.nc``)."""
+    """Adds up the wall time of the study's writers and readers (run files, ``results.nc``)."""
+
+    NAMES = ("write_run", "write_dataset", "read_run", "load_results")
 
     def __init__(self) -> None:
         self.seconds = 0.0
         self._saved: dict[str, Any] = {}
 
     def __enter__(self) -> TimedIO:
-        for name in ("_write_run", "_write_dataset", "_read_run"):
-            original = getattr(montecarlo, name)
+        for name in self.NAMES:
+            original = getattr(store, name)
             self._saved[name] = original
-            setattr(montecarlo, name, self._timed(original))
+            setattr(store, name, self._timed(original))
         return self
 
     def _timed(self, fn: Any) -> Any:
@@ -102,35 +106,38 @@ class TimedIO:
 
     def __exit__(self, *exc: object) -> None:
         for name, original in self._saved.items():
-            setattr(montecarlo, name, original)
+            setattr(store, name, original)
 
 
-def process_tree(root: int) -> list[int]:
-    """``root`` and all its descendants (Linux ``/proc/PID/task/TID/children``)."""
-    tree, todo = [], [root]
+#: The memory sampler, run as ``python -c SAMPLER ROOT_PID``: samples the total Rss (every
+#: 0.1 s) and Pss (every 1 s) of ROOT_PID's process tree, itself excluded, until its stdin
+#: closes, then prints the peaks in bytes. Pss divides shared pages (the workers' pages shared
+#: with the process they were forked from) among their sharers, so its sum is the tree's
+#: real footprint; reading it walks the page tables, hence less often.
+SAMPLER = r"""
+import os, sys, threading
+
+def tree(root):
+    found, todo = [], [root]
     while todo:
         pid = todo.pop()
-        tree.append(pid)
+        found.append(pid)
         try:
             for tid in os.listdir(f"/proc/{pid}/task"):
                 with open(f"/proc/{pid}/task/{tid}/children", encoding="ascii") as fh:
                     todo.extend(int(c) for c in fh.read().split())
         except OSError:
             continue
-    return tree
+    return [p for p in found if p != os.getpid()]
 
-
-def rss_bytes(pid: int) -> int:
-    """Resident set of one process (``/proc/PID/statm``, cheap); 0 if it is gone."""
+def rss(pid):
     try:
         with open(f"/proc/{pid}/statm", encoding="ascii") as fh:
             return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except (OSError, IndexError, ValueError):
         return 0
 
-
-def pss_bytes(pid: int) -> int:
-    """Proportional set of one process (``/proc/PID/smaps_rollup``, costly); 0 if gone."""
+def pss(pid):
     try:
         with open(f"/proc/{pid}/smaps_rollup", encoding="ascii") as fh:
             for line in fh:
@@ -140,42 +147,42 @@ def pss_bytes(pid: int) -> int:
         pass
     return 0
 
+root, stop = int(sys.argv[1]), threading.Event()
+threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
+peak_rss = peak_pss = tick = 0
+while not stop.is_set():
+    pids = tree(root)
+    peak_rss = max(peak_rss, sum(rss(p) for p in pids))
+    if tick % 10 == 0:
+        peak_pss = max(peak_pss, sum(pss(p) for p in pids))
+    tick += 1
+    stop.wait(0.1)
+print(peak_rss, peak_pss, flush=True)
+"""
+
 
 class TreeMemory:
-    """Samples the process tree's total Rss (every 0.1 s) and Pss (every 1 s) in a thread.
+    """Peak total Rss and Pss of this process tree, from a sampler process (:data:`SAMPLER`)."""
 
-    Rss counts pages shared between the workers (forked from one server) once per process;
-    Pss divides shared pages among the processes sharing them, so its sum is the tree's real
-    memory footprint. Pss is sampled less often because reading it walks the page tables.
-    """
-
-    def __init__(self, interval: float = 0.1, pss_every: int = 10) -> None:
+    def __init__(self) -> None:
         self.peak_rss = 0
         self.peak_pss = 0
-        self._interval = interval
-        self._pss_every = pss_every
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        tick = 0
-        while not self._stop.is_set():
-            tree = process_tree(os.getpid())
-            self.peak_rss = max(self.peak_rss, sum(rss_bytes(p) for p in tree))
-            if tick % self._pss_every == 0:
-                self.peak_pss = max(self.peak_pss, sum(pss_bytes(p) for p in tree))
-            tick += 1
-            self._stop.wait(self._interval)
+        self._sampler: subprocess.Popen[str] | None = None
 
     def __enter__(self) -> TreeMemory:
         if os.path.isdir("/proc"):
-            self._thread.start()
+            self._sampler = subprocess.Popen(
+                [sys.executable, "-c", SAMPLER, str(os.getpid())],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+            )
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join()
+        if self._sampler is not None:
+            out, _ = self._sampler.communicate("", timeout=60)
+            self.peak_rss, self.peak_pss = (int(v) for v in out.split())
 
 
 def paper_study(

@@ -4,12 +4,20 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import multiprocessing
 import os
+import sys
+import threading
 
 import pytest
 from threadpoolctl import threadpool_info
 
-from infoacq.sim.executors import InlineExecutor, process_pool, study_executor
+from infoacq.sim.executors import (
+    InlineExecutor,
+    process_pool,
+    study_executor,
+    worker_start_method,
+)
 
 
 def _blas_threads() -> list[int]:
@@ -33,6 +41,46 @@ def test_worker_processes_use_one_blas_thread() -> None:
         assert pool.submit(_pid).result(timeout=60) != os.getpid()
     finally:
         pool.shutdown(wait=True)
+
+
+#: Set by a test in this process after import: a forked worker sees the parent's value.
+_PARENT_STATE: list[str] = []
+
+
+def _parent_state() -> list[str]:
+    return list(_PARENT_STATE)
+
+
+def test_start_method_forks_only_while_single_threaded() -> None:
+    methods = multiprocessing.get_all_start_methods()
+    other = "forkserver" if "forkserver" in methods else "spawn"
+    single = threading.active_count() == 1
+    expected = "fork" if single and sys.platform == "linux" and "fork" in methods else other
+    assert worker_start_method() == expected
+    release = threading.Event()
+    helper = threading.Thread(target=release.wait)
+    helper.start()
+    try:
+        assert worker_start_method() == other
+    finally:
+        release.set()
+        helper.join()
+
+
+@pytest.mark.skipif(
+    sys.platform != "linux" or threading.active_count() != 1, reason="forked workers only"
+)
+def test_forked_workers_start_with_the_parents_state() -> None:
+    _PARENT_STATE[:] = ["set after import"]
+    try:
+        pool = process_pool(2)
+        try:
+            assert len(pool._processes) == 2  # started when the pool was created
+            assert pool.submit(_parent_state).result(timeout=60) == ["set after import"]
+        finally:
+            pool.shutdown(wait=True)
+    finally:
+        _PARENT_STATE.clear()
 
 
 def test_inline_executor_runs_at_submit_and_keeps_exceptions() -> None:

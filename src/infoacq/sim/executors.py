@@ -5,6 +5,13 @@ arguments of :func:`infoacq.sim.study.run_study` and says how many tasks to keep
 Worker processes ignore Ctrl-C (the parent handles it and stops them) and use one BLAS
 thread each (``threadpoolctl``), so that ``W`` workers on ``W`` cores do not oversubscribe
 them.
+
+On Linux, a pool created while the parent runs a single thread forks its workers from the
+parent (:func:`worker_start_method`): they start at once with everything the parent has
+imported, instead of waiting for a fork server to import the study's modules again (about
+as long as a dozen episodes). The workers are started when the pool is created, before the
+study starts its progress-bar thread. Elsewhere, or with other threads running, the fork
+server (or ``spawn``) is used.
 """
 
 from __future__ import annotations
@@ -14,6 +21,8 @@ import contextlib
 import multiprocessing
 import re
 import signal
+import sys
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -30,6 +39,7 @@ __all__ = [
     "stop_process_pool",
     "study_executor",
     "worker_init",
+    "worker_start_method",
 ]
 
 #: Modules a forkserver imports once, so that each new worker starts with them loaded.
@@ -58,16 +68,35 @@ def worker_init() -> None:
     threadpool_limits(limits=1)  # BLAS and OpenMP pools alike
 
 
+def _ready() -> None:
+    """A task that does nothing (submitted to start a pool's workers)."""
+
+
+def worker_start_method() -> str:
+    """How a new pool starts its workers: ``"fork"`` on Linux while this process runs a
+    single thread (forking a process with other threads can leave a lock held in the
+    child), else ``"forkserver"`` where available (safe with threads, such as a progress bar
+    or a Dask client), else ``"spawn"``."""
+    methods = multiprocessing.get_all_start_methods()
+    if sys.platform == "linux" and "fork" in methods and threading.active_count() == 1:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
+
+
 def process_pool(workers: int) -> cf.ProcessPoolExecutor:
-    """A local pool of ``workers`` processes initialised by :func:`worker_init`."""
-    ctx: Any
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        # forkserver: safe with threads in the parent (progress bar, Dask) and fast per worker.
-        ctx = multiprocessing.get_context("forkserver")
+    """A local pool of ``workers`` processes initialised by :func:`worker_init`.
+
+    The workers are started with :func:`worker_start_method`; forked workers are started
+    here, before the caller can start a thread.
+    """
+    method = worker_start_method()
+    ctx: Any = multiprocessing.get_context(method)
+    if method == "forkserver":
         ctx.set_forkserver_preload(_WORKER_PRELOAD)
-    else:
-        ctx = multiprocessing.get_context("spawn")
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+    if method == "fork":
+        pool.submit(_ready)  # forks every worker now (then starts the pool's own thread)
+    return pool
 
 
 def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:

@@ -312,9 +312,11 @@ def run_study(
         policies: run only these of the scenario's policies (:func:`select_policies`); the
             saved ``scenario.toml`` then lists only them. ``None`` runs them all.
 
-    A script that calls this with ``workers > 1`` must guard its entry point with
-    ``if __name__ == "__main__":``: worker processes are started with the ``forkserver`` (or
-    ``spawn``) method, which re-imports the main module.
+    A script that calls this with ``workers > 1`` should guard its entry point with
+    ``if __name__ == "__main__":``: worker processes are forked on Linux when this process
+    runs a single thread, but elsewhere they are started with the ``forkserver`` (or
+    ``spawn``) method, which re-imports the main module
+    (:func:`~infoacq.sim.executors.worker_start_method`).
 
     Returns:
         The assembled dataset (as read back from ``results.nc``), summary and counts.
@@ -367,8 +369,7 @@ def run_study(
             bar = stack.enter_context(
                 _Progress(show, total=runs, done=reused, label=f"study {out.name}")
             )
-            _execute(chosen, scenario, names, todo, episode, bar, out, digest)
-        done.update(store.load_finished(out, runs, digest, names, only=todo))
+            done.update(_execute(chosen, scenario, names, todo, episode, bar, out, digest))
 
     dataset = store.assemble_dataset(
         [done[i] for i in range(runs)],
@@ -399,10 +400,16 @@ def _execute(
     bar: _Progress,
     out: Path,
     digest: str,
-) -> None:
+) -> dict[int, Arrays]:
     """Submit the runs of ``todo`` (at most ``chosen.window`` at a time) and write each one
-    as it finishes; on any error or Ctrl-C cancel the rest and stop an own process pool."""
+    as it finishes; on any error or Ctrl-C cancel the rest and stop an own process pool.
+
+    Returns:
+        The arrays of every run of ``todo`` by run index (as written: a run file holds the
+        same arrays exactly, so they need not be read back).
+    """
     pending: dict[cf.Future[Arrays], int] = {}
+    results: dict[int, Arrays] = {}
     queue = iter(todo)
     finished = 0
     completed = False
@@ -430,6 +437,7 @@ def _execute(
                         " the same command to resume"
                     ) from None
                 store.write_run(store.run_file(out, index), arrays, index, digest)
+                results[index] = arrays
                 finished += 1
                 bar.advance()
             fill()
@@ -442,6 +450,7 @@ def _execute(
                 stop_process_pool(chosen.own_pool)
         elif chosen.own_pool is not None:
             chosen.own_pool.shutdown(wait=True)
+    return results
 
 
 def _summarise(dataset: xr.Dataset) -> dict[str, Any]:
