@@ -216,6 +216,30 @@ def test_robot_slows_down_inside_clouds(rng: np.random.Generator) -> None:
     np.testing.assert_array_equal(free.slowdown_factor(x), np.ones(4))
 
 
+def test_robot_step_is_exactly_the_array_formula(rng: np.random.Generator) -> None:
+    """The compiled step does the floating-point operations of ``p + τ (κ v)`` exactly
+    (results of studies must not change), for any batch shape and memory layout."""
+    clouds = Regions((Rectangle([-2, -2], [3, 1]), Disc([4, 4], 2.5)))
+    for robot in (
+        SpeedHeadingRobot(tau=0.7, slowdown=0.3, slow_regions=clouds, headings=(0.1, 2.0, -1.3)),
+        SpeedHeadingRobot(tau=1.3, speeds=(0.0, 0.35, 1.7)),
+    ):
+        s, h = robot.controls[:, 0], robot.controls[:, 1]
+        v = np.stack([s * np.cos(h), s * np.sin(h)], axis=-1)
+        v = np.where(np.abs(v) < 1e-12, 0.0, v)
+        for x in (
+            rng.uniform(-6, 8, (40, 4)),
+            np.round(rng.uniform(-6, 8, (3, 5, 4)) * 2) / 2,  # points on region boundaries
+            rng.uniform(-6, 8, (4, 30))[:, ::-1].T,  # not contiguous
+            rng.uniform(-6, 8, 4),
+        ):
+            kappa = robot.slowdown_factor(x)[..., None, None]
+            vel = kappa * v
+            ref = np.concatenate([x[..., None, :2] + robot.tau * vel, vel], axis=-1)
+            got = robot.step(x)
+            assert got.shape == ref.shape and np.array_equal(got, ref)
+
+
 def test_control_representatives_merge_equal_successors(rng: np.random.Generator) -> None:
     """12 controls, 4 of them with speed 0 (same successor): 9 distinct successors."""
     clouds = Regions((Disc([0, 0], 3),))

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, check_positive
@@ -60,6 +61,27 @@ class MotionModel(Protocol):
         Planners index these with a k-d tree to find δ-crossing nodes (Definition 1).
         """
         ...
+
+
+@njit(cache=True, nogil=True)
+def _speed_heading_successors(
+    x: FloatArray, kappa: FloatArray, velocity: FloatArray, tau: float
+) -> FloatArray:  # pragma: no cover
+    """``(L, m, 4)`` successors of states ``x: (L, 4)`` under the controls' velocities at
+    ``κ = 1``, ``velocity: (m, 2)``: ``v' = κ v`` and ``p' = p + τ v'`` (compiled; the same
+    floating-point operations as the array expression, without its temporaries)."""
+    L, m = x.shape[0], velocity.shape[0]
+    out = np.empty((L, m, 4))
+    for i in range(L):
+        k = kappa[i]
+        for j in range(m):
+            v1 = k * velocity[j, 0]
+            v2 = k * velocity[j, 1]
+            out[i, j, 0] = x[i, 0] + tau * v1
+            out[i, j, 1] = x[i, 1] + tau * v2
+            out[i, j, 2] = v1
+            out[i, j, 3] = v2
+    return out
 
 
 @dataclass(frozen=True)
@@ -146,16 +168,14 @@ class SpeedHeadingRobot:
         x = np.asarray(x, dtype=np.float64)
         if x.shape[-1] != 4:
             raise ModelError(f"robot states must have shape (..., 4); got {x.shape}")
+        flat = np.ascontiguousarray(x.reshape(-1, 4))
         velocity = self._velocity  # type: ignore[attr-defined]  # (m, 2)
-        out = np.empty((*x.shape[:-1], velocity.shape[0], 4))
-        vel = out[..., 2:]
-        if len(self.slow_regions) == 0:
-            vel[...] = velocity  # κ = 1 exactly
+        if len(self.slow_regions):
+            kappa = np.ascontiguousarray(self.slowdown_factor(flat), dtype=np.float64)
         else:
-            np.multiply(self.slowdown_factor(x)[..., None, None], velocity, out=vel)
-        np.multiply(self.tau, vel, out=out[..., :2])
-        np.add(x[..., None, :2], out[..., :2], out=out[..., :2])
-        return out
+            kappa = np.ones(flat.shape[0])
+        out = _speed_heading_successors(flat, kappa, velocity, self.tau)
+        return out.reshape(*x.shape[:-1], velocity.shape[0], 4)
 
     def distance(self, x1: Any, x2: Any) -> FloatArray:
         a = np.asarray(x1, dtype=np.float64)
