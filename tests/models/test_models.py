@@ -411,6 +411,33 @@ def brute_force_inside(region: Rectangle | Disc, p: np.ndarray) -> bool:
     return bool((p[0] - region.center[0]) ** 2 + (p[1] - region.center[1]) ** 2 <= region.radius**2)
 
 
+class _HalfPlane:
+    """A region type the union does not compile: ``p[0] >= 0``."""
+
+    def contains(self, points: object) -> np.ndarray:
+        return np.asarray(points, dtype=np.float64)[..., 0] >= 0.0
+
+    def to_dict(self) -> dict[str, object]:
+        return {"shape": "half-plane"}
+
+
+def test_union_membership_compiled_or_not_is_the_members_union(rng: np.random.Generator) -> None:
+    members = (Disc([0.3, 0.1], 0.7), Rectangle([0.1, 0.2], [0.3, 0.9]), Disc([1.1, -0.2], 1.3))
+    pts = rng.uniform(-2, 2, (7, 11, 2))
+    pts[::2] = np.round(pts[::2] * 10) / 10  # many points on boundaries
+    for regions in (Regions(members), Regions((*members, _HalfPlane()))):
+        ref = np.zeros(pts.shape[:-1], dtype=bool)
+        for member in regions.members:
+            ref |= member.contains(pts)
+        np.testing.assert_array_equal(regions.contains(pts), ref)
+        np.testing.assert_array_equal(regions.contains(pts[:, ::-1]), ref[:, ::-1])
+        assert (
+            regions.contains(pts[0, 0]).shape == ()
+            and bool(regions.contains(pts[0, 0])) == ref[0, 0]
+        )
+    assert Regions(members).contains(pts).any() and not Regions(members).contains(pts).all()
+
+
 def test_region_membership_is_batched(rng: np.random.Generator) -> None:
     rect = Rectangle([-1.0, 0.0], [2.0, 3.0])
     disc = Disc([4.0, 4.0], 1.5)

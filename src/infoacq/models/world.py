@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from .._validate import ArrayValueEquality, FloatArray, as_float_array, check_positive
@@ -95,6 +96,45 @@ class Disc(ArrayValueEquality):
         return {"shape": "disc", "center": self.center.tolist(), "radius": self.radius}
 
 
+@njit(cache=True, nogil=True)
+def _union_contains(
+    p: FloatArray, boxes: FloatArray, discs: FloatArray
+) -> BoolArray:  # pragma: no cover
+    """Membership of points ``p: (n, 2)`` in a union of rectangles ``boxes: (B, 4)`` rows
+    ``[x_lo, y_lo, x_hi, y_hi]`` and discs ``discs: (D, 3)`` rows ``[x_c, y_c, radius²]``
+    (compiled; the same comparisons and arithmetic as :meth:`Rectangle.contains` and
+    :meth:`Disc.contains`)."""
+    n = p.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        x, y = p[i, 0], p[i, 1]
+        for b in range(boxes.shape[0]):
+            if x >= boxes[b, 0] and x <= boxes[b, 2] and y >= boxes[b, 1] and y <= boxes[b, 3]:
+                out[i] = True
+                break
+        if not out[i]:
+            for d in range(discs.shape[0]):
+                dx = x - discs[d, 0]
+                dy = y - discs[d, 1]
+                if dx * dx + dy * dy <= discs[d, 2]:
+                    out[i] = True
+                    break
+    return out
+
+
+def _compiled_members(members: tuple[Region, ...]) -> tuple[FloatArray, FloatArray] | None:
+    """The rectangles and discs of ``members`` as arrays for :func:`_union_contains`, or
+    ``None`` if a member is of another type."""
+    if not all(type(m) in (Rectangle, Disc) for m in members):
+        return None
+    boxes = [[*m.lower, *m.upper] for m in members if isinstance(m, Rectangle)]
+    discs = [[*m.center, m.radius**2] for m in members if isinstance(m, Disc)]
+    return (
+        np.array(boxes, dtype=np.float64).reshape(-1, 4),
+        np.array(discs, dtype=np.float64).reshape(-1, 3),
+    )
+
+
 @dataclass(frozen=True)
 class Regions:
     """A union of regions; ``contains`` is true where any member contains the point."""
@@ -114,11 +154,16 @@ class Regions:
                     f" (Rectangle, Disc); got {type(member).__name__}"
                 )
         object.__setattr__(self, "members", tuple(self.members))
+        object.__setattr__(self, "_compiled", _compiled_members(self.members))
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
         if not self.members:
             return np.zeros(p.shape[:-1], dtype=bool)
+        compiled = self._compiled  # type: ignore[attr-defined]
+        if compiled is not None:  # rectangles and discs only: one compiled pass
+            flat = np.ascontiguousarray(p.reshape(-1, 2))
+            return _union_contains(flat, *compiled).reshape(p.shape[:-1])
         inside = np.array(self.members[0].contains(p), dtype=bool)
         for region in self.members[1:]:
             inside |= region.contains(p)
