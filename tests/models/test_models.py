@@ -216,6 +216,30 @@ def test_robot_slows_down_inside_clouds(rng: np.random.Generator) -> None:
     np.testing.assert_array_equal(free.slowdown_factor(x), np.ones(4))
 
 
+def test_robot_step_is_exactly_the_array_formula(rng: np.random.Generator) -> None:
+    """The compiled step does the floating-point operations of ``p + τ (κ v)`` exactly
+    (results of studies must not change), for any batch shape and memory layout."""
+    clouds = Regions((Rectangle([-2, -2], [3, 1]), Disc([4, 4], 2.5)))
+    for robot in (
+        SpeedHeadingRobot(tau=0.7, slowdown=0.3, slow_regions=clouds, headings=(0.1, 2.0, -1.3)),
+        SpeedHeadingRobot(tau=1.3, speeds=(0.0, 0.35, 1.7)),
+    ):
+        s, h = robot.controls[:, 0], robot.controls[:, 1]
+        v = np.stack([s * np.cos(h), s * np.sin(h)], axis=-1)
+        v = np.where(np.abs(v) < 1e-12, 0.0, v)
+        for x in (
+            rng.uniform(-6, 8, (40, 4)),
+            np.round(rng.uniform(-6, 8, (3, 5, 4)) * 2) / 2,  # points on region boundaries
+            rng.uniform(-6, 8, (4, 30))[:, ::-1].T,  # not contiguous
+            rng.uniform(-6, 8, 4),
+        ):
+            kappa = robot.slowdown_factor(x)[..., None, None]
+            vel = kappa * v
+            ref = np.concatenate([x[..., None, :2] + robot.tau * vel, vel], axis=-1)
+            got = robot.step(x)
+            assert got.shape == ref.shape and np.array_equal(got, ref)
+
+
 def test_control_representatives_merge_equal_successors(rng: np.random.Generator) -> None:
     """12 controls, 4 of them with speed 0 (same successor): 9 distinct successors."""
     clouds = Regions((Disc([0, 0], 3),))
@@ -385,6 +409,33 @@ def brute_force_inside(region: Rectangle | Disc, p: np.ndarray) -> bool:
     if isinstance(region, Rectangle):
         return bool(all(region.lower[i] <= p[i] <= region.upper[i] for i in range(2)))
     return bool((p[0] - region.center[0]) ** 2 + (p[1] - region.center[1]) ** 2 <= region.radius**2)
+
+
+class _HalfPlane:
+    """A region type the union does not compile: ``p[0] >= 0``."""
+
+    def contains(self, points: object) -> np.ndarray:
+        return np.asarray(points, dtype=np.float64)[..., 0] >= 0.0
+
+    def to_dict(self) -> dict[str, object]:
+        return {"shape": "half-plane"}
+
+
+def test_union_membership_compiled_or_not_is_the_members_union(rng: np.random.Generator) -> None:
+    members = (Disc([0.3, 0.1], 0.7), Rectangle([0.1, 0.2], [0.3, 0.9]), Disc([1.1, -0.2], 1.3))
+    pts = rng.uniform(-2, 2, (7, 11, 2))
+    pts[::2] = np.round(pts[::2] * 10) / 10  # many points on boundaries
+    for regions in (Regions(members), Regions((*members, _HalfPlane()))):
+        ref = np.zeros(pts.shape[:-1], dtype=bool)
+        for member in regions.members:
+            ref |= member.contains(pts)
+        np.testing.assert_array_equal(regions.contains(pts), ref)
+        np.testing.assert_array_equal(regions.contains(pts[:, ::-1]), ref[:, ::-1])
+        assert (
+            regions.contains(pts[0, 0]).shape == ()
+            and bool(regions.contains(pts[0, 0])) == ref[0, 0]
+        )
+    assert Regions(members).contains(pts).any() and not Regions(members).contains(pts).all()
 
 
 def test_region_membership_is_batched(rng: np.random.Generator) -> None:

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import multiprocessing
 import os
+import sys
+import threading
 from pathlib import Path
 
 import pytest
 from threadpoolctl import threadpool_info
 
-from infoacq.sim.executors import InlineExecutor, process_pool, study_executor
+from infoacq.sim.executors import (
+    InlineExecutor,
+    process_pool,
+    study_executor,
+    worker_start_method,
+)
 
 
 def _blas_threads() -> list[int]:
@@ -34,6 +42,46 @@ def test_worker_processes_use_one_blas_thread() -> None:
         assert pool.submit(_pid).result(timeout=60) != os.getpid()
     finally:
         pool.shutdown(wait=True)
+
+
+#: Set by a test in this process after import: a forked worker sees the parent's value.
+_PARENT_STATE: list[str] = []
+
+
+def _parent_state() -> list[str]:
+    return list(_PARENT_STATE)
+
+
+def test_start_method_forks_only_while_single_threaded() -> None:
+    methods = multiprocessing.get_all_start_methods()
+    other = "forkserver" if "forkserver" in methods else "spawn"
+    single = threading.active_count() == 1
+    expected = "fork" if single and sys.platform == "linux" and "fork" in methods else other
+    assert worker_start_method() == expected
+    release = threading.Event()
+    helper = threading.Thread(target=release.wait)
+    helper.start()
+    try:
+        assert worker_start_method() == other
+    finally:
+        release.set()
+        helper.join()
+
+
+@pytest.mark.skipif(
+    sys.platform != "linux" or threading.active_count() != 1, reason="forked workers only"
+)
+def test_forked_workers_start_with_the_parents_state() -> None:
+    _PARENT_STATE[:] = ["set after import"]
+    try:
+        pool = process_pool(2)
+        try:
+            assert len(pool._processes) == 2  # started when the pool was created
+            assert pool.submit(_parent_state).result(timeout=60) == ["set after import"]
+        finally:
+            pool.shutdown(wait=True)
+    finally:
+        _PARENT_STATE.clear()
 
 
 def test_inline_executor_runs_at_submit_and_keeps_exceptions() -> None:
@@ -84,27 +132,39 @@ def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads signal masks from /proc")
-def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent() -> None:
+@pytest.mark.parametrize("method", ["forkserver", "fork"])
+def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
+    method: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import signal
     from multiprocessing import forkserver
 
+    from infoacq.sim import executors
     from infoacq.sim.executors import stop_forkserver, stop_process_pool
 
+    if method not in multiprocessing.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    # Both ways a pool starts its workers (fork while single-threaded, else the forkserver).
+    monkeypatch.setattr(executors, "worker_start_method", lambda: method)
     before = signal.pthread_sigmask(signal.SIG_BLOCK, [])
     pool = process_pool(1)
+    server = None
     try:
         ignored, _ = pool.submit(_ignored_and_blocked).result(timeout=120)
-        server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
-        server_ignored, server_blocked = _ignored_and_blocked(server)
+        if method == "forkserver":
+            server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
+            server_ignored, server_blocked = _ignored_and_blocked(server)
     finally:
         stop_process_pool(pool)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         bit = 1 << (sig - 1)
         assert ignored & bit, sig.name  # worker_init
-        assert (server_ignored | server_blocked) & bit, sig.name
+        if server is not None:
+            assert (server_ignored | server_blocked) & bit, sig.name
     assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # restored here
-    # stop_process_pool also stopped the forkserver, and reaped it.
+    # stop_process_pool also stopped the forkserver (if one ran), and reaped it.
     assert forkserver._forkserver._forkserver_pid is None  # type: ignore[attr-defined]
-    with pytest.raises(ChildProcessError):
-        os.waitpid(server, os.WNOHANG)
+    if server is not None:
+        with pytest.raises(ChildProcessError):
+            os.waitpid(server, os.WNOHANG)
     stop_forkserver()  # stopping a stopped one is harmless

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from .._validate import ArrayValueEquality, FloatArray, as_float_array, check_positive
@@ -55,7 +56,13 @@ class Rectangle(ArrayValueEquality):
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        return np.all((p >= self.lower) & (p <= self.upper), axis=-1)
+        x, y = p[..., 0], p[..., 1]
+        (x_lo, y_lo), (x_hi, y_hi) = self.lower.tolist(), self.upper.tolist()
+        inside = x >= x_lo
+        inside &= x <= x_hi
+        inside &= y >= y_lo
+        inside &= y <= y_hi
+        return inside
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "rectangle", "lower": self.lower.tolist(), "upper": self.upper.tolist()}
@@ -77,10 +84,55 @@ class Disc(ArrayValueEquality):
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        return np.sum((p - self.center) ** 2, axis=-1) <= self.radius**2
+        c1, c2 = self.center.tolist()
+        d1 = p[..., 0] - c1
+        d2 = p[..., 1] - c2
+        d1 *= d1
+        d2 *= d2
+        d1 += d2  # the squared distance, as a sum over the two coordinates
+        return d1 <= self.radius**2
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "disc", "center": self.center.tolist(), "radius": self.radius}
+
+
+@njit(cache=True, nogil=True)
+def _union_contains(
+    p: FloatArray, boxes: FloatArray, discs: FloatArray
+) -> BoolArray:  # pragma: no cover
+    """Membership of points ``p: (n, 2)`` in a union of rectangles ``boxes: (B, 4)`` rows
+    ``[x_lo, y_lo, x_hi, y_hi]`` and discs ``discs: (D, 3)`` rows ``[x_c, y_c, radius²]``
+    (compiled; the same comparisons and arithmetic as :meth:`Rectangle.contains` and
+    :meth:`Disc.contains`)."""
+    n = p.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        x, y = p[i, 0], p[i, 1]
+        for b in range(boxes.shape[0]):
+            if x >= boxes[b, 0] and x <= boxes[b, 2] and y >= boxes[b, 1] and y <= boxes[b, 3]:
+                out[i] = True
+                break
+        if not out[i]:
+            for d in range(discs.shape[0]):
+                dx = x - discs[d, 0]
+                dy = y - discs[d, 1]
+                if dx * dx + dy * dy <= discs[d, 2]:
+                    out[i] = True
+                    break
+    return out
+
+
+def _compiled_members(members: tuple[Region, ...]) -> tuple[FloatArray, FloatArray] | None:
+    """The rectangles and discs of ``members`` as arrays for :func:`_union_contains`, or
+    ``None`` if a member is of another type."""
+    if not all(type(m) in (Rectangle, Disc) for m in members):
+        return None
+    boxes = [[*m.lower, *m.upper] for m in members if isinstance(m, Rectangle)]
+    discs = [[*m.center, m.radius**2] for m in members if isinstance(m, Disc)]
+    return (
+        np.array(boxes, dtype=np.float64).reshape(-1, 4),
+        np.array(discs, dtype=np.float64).reshape(-1, 3),
+    )
 
 
 @dataclass(frozen=True)
@@ -102,11 +154,18 @@ class Regions:
                     f" (Rectangle, Disc); got {type(member).__name__}"
                 )
         object.__setattr__(self, "members", tuple(self.members))
+        object.__setattr__(self, "_compiled", _compiled_members(self.members))
 
     def contains(self, points: Any) -> BoolArray:
         p = _points(points)
-        inside = np.zeros(p.shape[:-1], dtype=bool)
-        for region in self.members:
+        if not self.members:
+            return np.zeros(p.shape[:-1], dtype=bool)
+        compiled = self._compiled  # type: ignore[attr-defined]
+        if compiled is not None:  # rectangles and discs only: one compiled pass
+            flat = np.ascontiguousarray(p.reshape(-1, 2))
+            return _union_contains(flat, *compiled).reshape(p.shape[:-1])
+        inside = np.array(self.members[0].contains(p), dtype=bool)
+        for region in self.members[1:]:
             inside |= region.contains(p)
         return inside
 
