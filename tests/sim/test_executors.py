@@ -168,3 +168,24 @@ def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
         with pytest.raises(ChildProcessError):
             os.waitpid(server, os.WNOHANG)
     stop_forkserver()  # stopping a stopped one is harmless
+
+
+def test_a_cluster_without_dask_is_refused_before_anything_is_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+
+    from infoacq.errors import ConfigError
+    from infoacq.sim.study import run_study
+    from tests.helpers import tiny_scenario
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "distributed" else real(name, *a),
+    )
+    out = tmp_path / "study"
+    with pytest.raises(ConfigError, match=r"infoacq\[dask\]"):
+        run_study(tiny_scenario(), out, cluster="local", progress=False)
+    assert not out.exists()

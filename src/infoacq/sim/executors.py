@@ -34,6 +34,7 @@ from ..errors import ConfigError
 __all__ = [
     "InlineExecutor",
     "StudyExecutor",
+    "check_dask_available",
     "dask_executor",
     "process_pool",
     "stop_forkserver",
@@ -164,6 +165,24 @@ def stop_forkserver() -> None:
     if stop is not None:
         with contextlib.suppress(Exception):
             stop()
+
+
+def check_dask_available(cluster: str | None) -> None:
+    """Refuse ``cluster`` at once if Dask distributed is not installed (before a study writes
+    anything).
+
+    Raises:
+        ConfigError: naming the extra to install.
+    """
+    if cluster is None:
+        return
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise ConfigError(
+            f"cluster={cluster!r} needs Dask distributed; install it with"
+            " pip install 'infoacq[dask]'"
+        )
 
 
 @contextlib.contextmanager

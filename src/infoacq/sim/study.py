@@ -37,7 +37,7 @@ from .. import __version__
 from .._atomic import remove_stale_temporaries
 from ..errors import ConfigError, InfoacqError
 from . import store
-from .executors import StudyExecutor, stop_process_pool, study_executor
+from .executors import StudyExecutor, check_dask_available, stop_process_pool, study_executor
 from .store import Arrays
 
 if TYPE_CHECKING:
@@ -392,6 +392,8 @@ def run_study(
         raise ConfigError(f"output path {out} exists and is not a directory; choose another")
     if not resume and ((out / store.SCENARIO_FILE).exists() or store.finished_runs(out)):
         raise ConfigError(f"{out} already holds a study; delete it or choose another --out")
+    if executor is None:
+        check_dask_available(cluster)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)
     with store.study_lock(out, wait=wait):
         return _run_locked(
