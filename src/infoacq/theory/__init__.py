@@ -20,18 +20,10 @@ the paper's assumptions, lemmas and bounds (``infoacq verify``; a scenario becom
 """
 
 from .bounds import (
-    BoundIngredients,
     BoundResult,
     delta_N,
     eta,
-    explain_bound,
     gamma_of_distance,
-    input_bound,
-    lambda_G_tilde_bar_of_sensor,
-    lambda_H_bar_of_sensor,
-    lambda_Q_of_filter,
-    max_eig,
-    state_bound,
     theorem1_bound,
     theorem2_bound,
     zeta,
@@ -49,6 +41,13 @@ from .estimators import (
     estimate_lambda_Q,
 )
 from .evidence import Check, VerifyReport, VerifySetup
+from .filter_constants import (
+    lambda_G_tilde_bar_of_sensor,
+    lambda_H_bar_of_sensor,
+    lambda_Q_of_filter,
+    max_eig,
+)
+from .ingredients import BoundIngredients, explain_bound, input_bound, state_bound
 
 __all__ = [
     "BoundIngredients",

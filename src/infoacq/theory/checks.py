@@ -71,7 +71,7 @@ from ..models.sensor import common_observation_matrix
 from ..planning import PlanningProblem, plan
 from ..planning.certification import information_matrices, reachable_states
 from ..planning.problem import Plan, predicted_target_means
-from . import bounds as _bounds
+from . import ingredients as _ingredients
 from .estimators import (
     Estimate,
     estimate_beta_d_star,
@@ -123,6 +123,8 @@ __all__ = [
     "trajectory_ingredients",
     "verify",
 ]
+
+
 def _rel_min_eig(D: FloatArray, scale: FloatArray) -> FloatArray:
     """``λ_min(D) / scale`` over leading axes."""
     lam = np.linalg.eigvalsh(0.5 * (D + np.swapaxes(D, -1, -2)))[..., 0]
@@ -316,7 +318,7 @@ def theorem_bound_checks(
         else:
             gamma_for_t1 = gamma
         try:
-            bi = _bounds.BoundIngredients(
+            bi = _ingredients.BoundIngredients(
                 N=N,
                 epsilon=eps,
                 delta=dlt,
@@ -340,11 +342,11 @@ def theorem_bound_checks(
                 t2_vals.append(math.nan)
                 reasons2.append(f"ingredients rejected: {exc}")
             continue
-        s = _bounds.state_bound(bi)
+        s = _ingredients.state_bound(bi)
         t1_vals.append(s.value)
         reasons1.append(s.reason)
         if gamma != 0.0:
-            d = _bounds.input_bound(bi)
+            d = _ingredients.input_bound(bi)
             t2_vals.append(d.value)
             reasons2.append(d.reason)
     c1 = _bound_check("Theorem 1 bound (state)", t1_vals, reasons1, eps, dlt)

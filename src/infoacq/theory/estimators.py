@@ -49,6 +49,7 @@ from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
 from ..planning.problem import Plan, PlanningProblem
 from ..planning.tree import Layer, expand, log_det, root_layer
 from . import bounds as _bounds
+from . import filter_constants as _constants
 
 __all__ = [
     "Estimate",
@@ -131,7 +132,9 @@ def _sample_pairs(
 
 
 def _bisect(
-    a: FloatArray, b: FloatArray, gap: Callable[[FloatArray, FloatArray], FloatArray],
+    a: FloatArray,
+    b: FloatArray,
+    gap: Callable[[FloatArray, FloatArray], FloatArray],
     steps: int = BISECTIONS,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Halve every segment ``[a_i, b_i]`` ``steps`` times keeping the half of larger ``gap``.
@@ -153,8 +156,12 @@ def _bisect(
 
 
 def _refine(
-    x1: FloatArray, x2: FloatArray, ratio: Callable[[FloatArray, FloatArray], FloatArray],
-    rng: np.random.Generator, lower: FloatArray, upper: FloatArray,
+    x1: FloatArray,
+    x2: FloatArray,
+    ratio: Callable[[FloatArray, FloatArray], FloatArray],
+    rng: np.random.Generator,
+    lower: FloatArray,
+    upper: FloatArray,
     steps: int = REFINE_STEPS,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Local random search, inside the box, increasing ``ratio(x1, x2)`` per pair; returns
@@ -163,10 +170,8 @@ def _refine(
     sep = np.maximum(np.linalg.norm(x2 - x1, axis=1, keepdims=True), 1e-9)
     step = 0.5 * sep
     for _ in range(steps):
-        y1 = np.clip(x1 + step * rng.standard_normal(x1.shape) / np.sqrt(x1.shape[1]),
-                     lower, upper)
-        y2 = np.clip(x2 + step * rng.standard_normal(x2.shape) / np.sqrt(x2.shape[1]),
-                     lower, upper)
+        y1 = np.clip(x1 + step * rng.standard_normal(x1.shape) / np.sqrt(x1.shape[1]), lower, upper)
+        y2 = np.clip(x2 + step * rng.standard_normal(x2.shape) / np.sqrt(x2.shape[1]), lower, upper)
         r = ratio(y1, y2)
         better = np.isfinite(r) & (r > best)
         x1 = np.where(better[:, None], y1, x1)
@@ -251,17 +256,19 @@ def _lipschitz_search(
     a, b, ctx, d_in = a[ok], b[ok], ctx[ok], d_in[ok]
     r = ratio(a, b, ctx)
     r = np.where(np.isfinite(r), r, -np.inf)
-    top = np.argsort(r)[-min(REFINE_PAIRS, r.shape[0]):]
+    top = np.argsort(r)[-min(REFINE_PAIRS, r.shape[0]) :]
     ctop = ctx[top]
     _, _, refined = _refine(a[top], b[top], lambda x, y: ratio(x, y, ctop), rng, lower, upper)
-    sup = max(float(np.max(r)) if r.size else 0.0,
-              float(np.max(refined)) if refined.size else 0.0, 0.0)
+    sup = max(
+        float(np.max(r)) if r.size else 0.0, float(np.max(refined)) if refined.size else 0.0, 0.0
+    )
     g_in = gap(a, b, ctx)
     scale = float(np.max(g_in / d_in)) if d_in.size else 0.0
     fa, fb, g = _bisect(a, b, lambda x, y: gap(x, y, ctx))
     length = np.asarray(distance(fa, fb), dtype=np.float64)
-    final = np.where(length > 0.0, g / np.where(length > 0.0, length, 1.0),
-                     np.where(g > 0.0, np.inf, 0.0))
+    final = np.where(
+        length > 0.0, g / np.where(length > 0.0, length, 1.0), np.where(g > 0.0, np.inf, 0.0)
+    )
     largest = float(np.max(final)) if final.size else 0.0
     jump = None
     if final.size and largest > JUMP_FACTOR * max(scale, 1e-12):
@@ -330,7 +337,8 @@ def estimate_L_f(
     if found.blind is not None:
         p, q, c, g = found.blind
         return Estimate(
-            "L_f", math.inf,
+            "L_f",
+            math.inf,
             f"unbounded: states {_fmt_point(p)} and {_fmt_point(q)} are at d_X distance 0 but"
             f" their successors under {names[c]} are {g:.3g} apart (f depends on state"
             " coordinates the metric d_X ignores)",
@@ -338,14 +346,16 @@ def estimate_L_f(
     if found.jump is not None:
         where, g, length, c = found.jump
         return Estimate(
-            "L_f", math.inf,
+            "L_f",
+            math.inf,
             f"unbounded: f(·, {names[c]}) is discontinuous near x ≈ {_fmt_point(where)}:"
             f" states {length:.2g} apart have successors {g:.3g} apart (bisection of"
             f" {found.bisected} sampled pairs; sampled sup {found.sup:.4g})",
             tuple(float(v) for v in where),
         )
     return Estimate(
-        "L_f", found.sup,
+        "L_f",
+        found.sup,
         f"sup of d(f(x1,u), f(x2,u))/d(x1,x2) over {pairs} sampled pairs x {m} controls in the"
         f" box {_fmt_point(lo)}..{_fmt_point(hi)}, refined by local search; no"
         f" discontinuity found by bisection (largest final ratio {found.largest_final:.4g})",
@@ -473,7 +483,8 @@ def estimate_L_m(
     if found.blind is not None:
         p, q, _, g = found.blind
         return Estimate(
-            "L_m", math.inf,
+            "L_m",
+            math.inf,
             f"unbounded: robot states {_fmt_point(p)} and {_fmt_point(q)} are at d_X distance 0"
             f" but H differs by a factor {math.exp(g):.4g} (the noise depends on coordinates"
             " the metric ignores)",
@@ -482,14 +493,16 @@ def estimate_L_m(
         where, g, length, j = found.jump
         cause = _describe_jump(sensor, robot, where, Y[j])
         return Estimate(
-            "L_m", math.inf,
+            "L_m",
+            math.inf,
             f"unbounded: H = CᵀR⁻¹C jumps by a factor {math.exp(g):.4g} near robot state"
             f" {_fmt_point(where)}{cause} (states {length:.2g} apart; bisection of"
             f" {found.bisected} sampled pairs over {T} target state(s))",
             tuple(float(v) for v in where),
         )
     return Estimate(
-        "L_m", found.sup,
+        "L_m",
+        found.sup,
         f"sup of (λ_max(H2^-1/2 H1 H2^-1/2) − 1)/d(x1,x2) over {pairs} pairs x {T} target"
         f" state(s) in the box {_fmt_point(lo)}..{_fmt_point(hi)}, refined by local search;"
         " no discontinuity found by bisection",
@@ -528,16 +541,22 @@ def estimate_lambda_Q(problem: PlanningProblem, plan: Plan) -> Estimate:
         if problem.filter == "kalman":
             G = G[:, :0]
         C = _plan_C(problem, plan, k)
-        vals.append(_bounds.lambda_Q_of_filter(plan.covariances[k - 1], A, G, C, Q,
-                                               _plan_R(problem, plan, k)))
+        vals.append(
+            _constants.lambda_Q_of_filter(
+                plan.covariances[k - 1], A, G, C, Q, _plan_R(problem, plan, k)
+            )
+        )
     lq = float(min(vals))
     why = (
         "structural for the unknown-input filter: F̃ G = 0 since M C G = I"
-        if lq == 0.0 and problem.filter == "uif" else
-        "positive: no unknown input in the filter" if lq > 0 else "zero"
+        if lq == 0.0 and problem.filter == "uif"
+        else "positive: no unknown input in the filter"
+        if lq > 0
+        else "zero"
     )
     return Estimate(
-        "λ_Q", lq,
+        "λ_Q",
+        lq,
         f"min over k = 1..{plan.horizon} of λ_min(F̃QF̃ᵀ) along the {plan.method} trajectory"
         f" (bounds.lambda_Q_of_filter): {lq:.3g}, {why}",
     )
@@ -548,7 +567,8 @@ def estimate_beta_star(plan: Plan) -> Estimate:
     lam = np.linalg.eigvalsh(plan.covariances[1:])[:, -1]
     k = int(np.argmax(lam)) + 1
     return Estimate(
-        "β*", float(lam[k - 1]),
+        "β*",
+        float(lam[k - 1]),
         f"peak eigenvalue of Σ_k, k = 1..{plan.horizon}, on the {plan.method} trajectory"
         f" (at k = {k})",
     )
@@ -562,7 +582,8 @@ def estimate_beta_d_star(plan: Plan) -> Estimate:
     lam = np.linalg.eigvalsh(Sd)[:, -1]
     k = int(np.argmax(lam))
     return Estimate(
-        "β^{d*}", float(lam[k]),
+        "β^{d*}",
+        float(lam[k]),
         f"peak eigenvalue of Σᵈ_k, k = 0..{plan.horizon - 1}, on the {plan.method} trajectory"
         f" (at k = {k})",
     )
@@ -573,9 +594,10 @@ def estimate_lambda_H_bar(problem: PlanningProblem, plan: Plan) -> Estimate:
     :func:`infoacq.theory.bounds.lambda_H_bar_of_sensor`."""
     N = plan.horizon
     _, G, _ = problem.target.matrices(problem.k0 + N - 1)
-    v = _bounds.lambda_H_bar_of_sensor(G, _plan_C(problem, plan, N), _plan_R(problem, plan, N))
+    v = _constants.lambda_H_bar_of_sensor(G, _plan_C(problem, plan, N), _plan_R(problem, plan, N))
     return Estimate(
-        "λ̄_H", float(v),
+        "λ̄_H",
+        float(v),
         f"λ_max(Gᵀ Cᵀ R⁻¹ C G) at x_N = {_fmt_point(plan.states[N])} of the {plan.method}"
         " trajectory",
     )
@@ -587,11 +609,15 @@ def estimate_lambda_G_tilde_bar(problem: PlanningProblem, plan: Plan) -> Estimat
     vals = []
     for k in range(1, plan.horizon + 1):
         A, G, _ = problem.target.matrices(problem.k0 + k - 1)
-        vals.append(_bounds.lambda_G_tilde_bar_of_sensor(A, G, _plan_C(problem, plan, k),
-                                                          _plan_R(problem, plan, k)))
+        vals.append(
+            _constants.lambda_G_tilde_bar_of_sensor(
+                A, G, _plan_C(problem, plan, k), _plan_R(problem, plan, k)
+            )
+        )
     k = int(np.argmax(vals)) + 1
     return Estimate(
-        "λ̄_G̃", float(max(vals)),
+        "λ̄_G̃",
+        float(max(vals)),
         f"max over k = 1..{plan.horizon} of λ_max(GᵀHAAᵀHG) on the {plan.method} trajectory"
         f" (at k = {k})",
     )
@@ -645,7 +671,8 @@ def estimate_gamma_d_star(problem: PlanningProblem, plan: Plan, L_m: float) -> E
     else:
         g = _bounds.gamma_of_distance(L_m, d)
     return Estimate(
-        "γ^{d*}", g,
+        "γ^{d*}",
+        g,
         f"d(x*_N, x^d*_N) = {d:.4g} (x^d*_N = {_fmt_point(xd)} minimises log det Σᵈ_(N-1) ="
         f" {Jd:.4g} over the whole tree), L_m = {L_m:.4g}",
     )

@@ -258,5 +258,3 @@ def lemma_samples_needed(pool_size: int, alpha: float = MISS_PROBABILITY) -> int
     if pool_size <= 1:
         return 1
     return _samples_for_miss(1.0 / pool_size, alpha / pool_size)
-
-
