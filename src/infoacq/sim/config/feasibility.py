@@ -32,6 +32,7 @@ __all__ = [
     "MIN_FREE_FRACTION",
     "SCALE_LIMIT",
     "START_TRIES",
+    "check_geometry",
     "check_numbers",
     "check_start",
     "free_start_fraction",
@@ -145,7 +146,9 @@ def _covariance_bound(A: FloatArray, P0: FloatArray, M: FloatArray, T: int) -> F
 def check_numbers(scenario: Scenario) -> None:
     """Refuse numbers the models or the filter would overflow on.
 
-    Checks, in this order, each naming the key to change: the target's ``A, G, Q``
+    Checks, in this order, each naming the key to change: the geometry (speeds, start distances,
+    explicit start states, cloud coordinates and radii: :func:`check_geometry`); the
+    target's ``A, G, Q``
     (``target.tau``, ``target.q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a
     Cholesky factor); ``y0``, ``Σ₀`` and the inputs; the sensor's variances (``R = r I``:
     ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the
@@ -157,6 +160,7 @@ def check_numbers(scenario: Scenario) -> None:
     Raises:
         ConfigError: naming the key and how to fix it.
     """
+    check_geometry(scenario)
     t = scenario.target
     A, G, Q = _target_matrices(t.tau, t.q)
     for name, value in (("tau", t.tau), ("q", t.q)):
@@ -233,6 +237,38 @@ def check_numbers(scenario: Scenario) -> None:
             " and out-of-range variance)",
             "use fewer steps or smaller Sigma0, q, tau or sensor.out_of_range_variance",
         )
+
+
+def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
+    """``(key path, value)`` of the robot's speeds and every length or coordinate of the
+    start rule and clouds."""
+    start = scenario.robot.start
+    items: list[tuple[str, Any]] = [("robot.speeds", scenario.robot.speeds)]
+    if isinstance(start, StartAround):
+        items += [
+            ("robot.start.min_distance", start.min_distance),
+            ("robot.start.max_distance", start.max_distance),
+        ]
+    else:
+        items += [(f"robot.start[{i}]", state) for i, state in enumerate(start)]
+    for i, cloud in enumerate(scenario.clouds):
+        for name in ("lower", "upper", "center", "radius"):
+            value = getattr(cloud, name)
+            if value is not None:
+                items.append((f"clouds[{i}].{name}", value))
+    return items
+
+
+def check_geometry(scenario: Scenario) -> None:
+    """Refuse speeds, start distances, start states and cloud coordinates beyond
+    :data:`SCALE_LIMIT` (squared distances of such numbers overflow).
+
+    Raises:
+        ConfigError: naming the key and how to fix it.
+    """
+    for where, value in _geometry(scenario):
+        if _too_big(np.array(value, dtype=np.float64)):
+            raise _refuse_scale(where, "a speed, length or coordinate", "change the units")
 
 
 # --------------------------------------------------------------------------------------------
