@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 663, plan: 663, verify: 663.
+run: 666, plan: 666, verify: 666.
 """
 
 from __future__ import annotations
@@ -314,9 +314,9 @@ def schema_cases() -> Iterator[Case]:
 
 def valid_extremes() -> Iterator[tuple[str, dict[str, Any]]]:
     """``(id, document)`` with a value the schema declares valid but extreme (zero, a
-    negative, 1e308, a whole 1e18): the loader must take it or refuse it cleanly."""
-    seen: set[str] = set()
-    for doc in base_documents().values():
+    negative, 1e308, a whole 1e18), in each base document: the loader must take it or
+    refuse it cleanly."""
+    for base_name, doc in base_documents().items():
         for path, k, _ in schema_keys(Scenario, doc):
             parent = _get(doc, path[:-1])
             if path[-1] not in parent and any(c in parent for c in k.conflicts):
@@ -329,10 +329,8 @@ def valid_extremes() -> Iterator[tuple[str, dict[str, Any]]]:
             ]
             for label, value, suffix in tries:
                 value = _fit(value, old, suffix)
-                case_id = f"{key_path(path)}={label}"
-                if accepts(k, value) and value != old and case_id not in seen:
-                    seen.add(case_id)
-                    yield case_id, _with(doc, path, value)
+                if accepts(k, value) and value != old:
+                    yield f"{base_name}:{key_path(path)}={label}", _with(doc, path, value)
 
 
 def _no_default(f: Any) -> bool:
@@ -426,6 +424,16 @@ def explicit_cases() -> Iterator[Case]:
     yield doc_case("size:runs-1e9", "study.runs", ("study", "runs"), 10**9)
     yield doc_case("size:q-1e308", "target.q", ("target", "q"), 1e308)
     yield doc_case("size:tau-1e200", "target.tau", ("target", "tau"), 1e200)
+    yield doc_case("size:speed-1e308", "robot.speeds", ("robot", "speeds"), [0.0, 1e308])
+    yield doc_case(
+        "size:max_distance-1e308",
+        "robot.start.max_distance",
+        ("robot", "start", "max_distance"),
+        1e308,
+    )
+    yield doc_case(
+        "size:cloud-corner-1e308", "clouds[0].upper", ("clouds", 0, "upper"), [40.0, 1e308]
+    )
     yield doc_case("size:inputs.steps-repeated", "inputs.steps", ("inputs", "steps"), [3, 3])
     yield doc_case(
         "cost:state+input-with-kalman",
@@ -516,9 +524,9 @@ def test_bad_input_is_one_clean_error(
 
 
 @pytest.mark.parametrize(
-    ("case_id", "doc"), list(valid_extremes()), ids=lambda v: v if isinstance(v, str) else ""
+    "doc", [pytest.param(doc, id=case_id) for case_id, doc in valid_extremes()]
 )
-def test_valid_extremes_load_or_refuse_in_one_line(case_id: str, doc: dict[str, Any]) -> None:
+def test_valid_extremes_load_or_refuse_in_one_line(doc: dict[str, Any]) -> None:
     """Values inside the declared ranges but at their extremes never raise anything but a
     one-line :class:`ConfigError` (e.g. a number too large to compute with)."""
     try:
