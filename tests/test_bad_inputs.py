@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 666, plan: 666, verify: 666.
+run: 667, plan: 667, verify: 667.
 """
 
 from __future__ import annotations

@@ -165,7 +165,7 @@ SPEC = PlannerSpec(
             high=1.0,
             high_open=True,
         ),
-        OptionSpec("levels", "int", "rounds before the final exact round", low=0),
+        OptionSpec("levels", "int", "rounds before the final exact round", low=0, high=64),
         OptionSpec(
             "node_budget",
             "int",

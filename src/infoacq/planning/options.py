@@ -93,10 +93,8 @@ class OptionSpec:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ModelError(f"{where}: must be {self._type_word()}; got {value!r}")
         if self.kind == "int":
-            if isinstance(value, float):
-                if not value.is_integer():
-                    raise ModelError(f"{where}: must be an integer; got {value!r}")
-                value = int(value)
+            if not isinstance(value, int):
+                raise ModelError(f"{where}: must be an integer; got {value!r}")
             out: float = int(value)
         else:
             out = float(value)
