@@ -404,6 +404,14 @@ def _configure_plan(p: argparse.ArgumentParser) -> None:
         default=0,
         help="Monte-Carlo run whose initial state is planned from (default 0)",
     )
+    p.add_argument(
+        "--no-certify",
+        dest="certify",
+        action="store_false",
+        default=None,
+        help="skip the optimality certificate (lower_bound is then null; default: the"
+        " policy's certify setting)",
+    )
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
 
 
@@ -437,7 +445,9 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
                 " starting epsilon and delta are set in its policy's options table)"
             )
     changes = {
-        k: getattr(args, k) for k in ("horizon", "epsilon", "delta") if getattr(args, k) is not None
+        k: getattr(args, k)
+        for k in ("horizon", "epsilon", "delta", "certify")
+        if getattr(args, k) is not None
     }
     return replace(policy, **changes)
 
@@ -451,7 +461,7 @@ def _plan(args: argparse.Namespace) -> int:
     policy = _plan_policy(scenario, args)
     problem = initial_problem(scenario, policy, args.run)
     x0 = problem.x0
-    result = plan(problem, method=policy.method, **policy.plan_options())
+    result = plan(problem, method=policy.method, certify=policy.certify, **policy.plan_options())
     data = plan_to_dict(result)
     if args.json:
         print(json.dumps(data, allow_nan=False))

@@ -225,7 +225,7 @@ def run_episode(
     pol = setup.policy
     draw = world.draw(run_index)
     controller = RecedingHorizonController(
-        setup.template, pol.method, certify=True, planner=planner, **setup.options
+        setup.template, pol.method, certify=pol.certify, planner=planner, **setup.options
     )
     estimator = setup.estimator
     records_input = setup.filter.estimates_input

@@ -71,8 +71,9 @@ def test_every_key_file_uses_every_key() -> None:
     given: set[str] = set()
     for path in FILES:
         given |= paths(tomllib.loads(path.read_text(encoding="utf-8")))
-    # Keys added by the redesign (model types) are new; old files cannot use them.
-    new = {"robot.type", "sensor.type"}
+    # Keys added by the redesign (model types, the certificate switch) are new; old files
+    # cannot use them.
+    new = {"robot.type", "sensor.type", "planner.certify", "policies[].certify"}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

@@ -145,6 +145,13 @@ class PlannerConfig:
         choices=COSTS,
         doc="log det of the state's covariance, or of the state's and the input's",
     )
+    certify: bool = key(
+        True,
+        kind="bool",
+        omit_default=True,
+        doc="attach the optimality certificate (a lower bound on the optimal cost) to every"
+        " plan; false records lower_bound as NaN",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,6 +170,7 @@ class PolicyConfig:
     epsilon: float | None = key(None, kind="float", low=0.0, doc="overrides planner.epsilon")
     delta: float | None = key(None, kind="float", low=0.0, doc="overrides planner.delta")
     cost: str | None = key(None, kind="str", choices=COSTS, doc="overrides planner.cost")
+    certify: bool | None = key(None, kind="bool", doc="overrides planner.certify")
     options: tuple[tuple[str, Scalar], ...] = key(
         (), kind="options", omit_default=True, doc="the planner's keyword options"
     )

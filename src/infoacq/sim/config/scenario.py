@@ -64,6 +64,8 @@ class ResolvedPolicy:
     delta: float
     cost: str
     options: tuple[tuple[str, Scalar], ...] = ()
+    #: Attach the optimality certificate to every plan (``[planner] certify``).
+    certify: bool = True
 
     @property
     def estimates_input(self) -> bool:
@@ -238,6 +240,7 @@ class Scenario:
                     delta=pl.delta if p.delta is None else p.delta,
                     cost=pl.cost if p.cost is None else p.cost,
                     options=p.options,
+                    certify=pl.certify if p.certify is None else p.certify,
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"
