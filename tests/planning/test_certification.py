@@ -31,9 +31,12 @@ from infoacq.models import (
 from infoacq.models.sensor import LinearSensor
 from infoacq.planning import PlanningProblem, plan
 from infoacq.planning.certification import (
+    CERTIFICATE_MIN_WORK,
+    CERTIFICATE_WORK_FACTOR,
     ROUNDOFF_ALLOWANCE,
     certificate,
     certify,
+    default_work_budget,
     information_matrices,
     information_upper_bound,
     optimal_cost_lower_bound,
@@ -41,8 +44,11 @@ from infoacq.planning.certification import (
     relaxed_cost,
     step_sensor_bounds,
 )
+from infoacq.planning.reachable_sets import reachable_prefix
+from infoacq.planning.receding import RecedingHorizonController
 from infoacq.sim.episode import run_streams
-from infoacq.sim.scenario import builtin_scenario
+from infoacq.sim.scenario import builtin_scenario, with_overrides
+from infoacq.sim.world import initial_problem
 
 SEED = 20210918
 
@@ -576,3 +582,127 @@ def test_time_varying_target_uses_each_steps_matrices() -> None:
         k0=2,
     )
     assert optimal_cost_lower_bound(p, depth=1) <= plan(p, "exhaustive").cost
+
+
+# --------------------------------------------------------------------------- the work budget
+
+
+def test_reachable_prefix_is_a_prefix_of_the_exact_sets_within_the_budget() -> None:
+    rng = np.random.default_rng(SEED + 20)
+    for _ in range(30):
+        p = random_problem(rng)
+        full = reachable_states(p.robot, p.x0, 4)
+        m = len(set(p.robot.control_representatives.tolist()))
+        for budget in (0, 1, 7, 40, 300, 10**9):
+            got = reachable_prefix(p.robot, p.x0, 4, max_work=budget)
+            assert sum(X.shape[0] for X in got) <= budget
+            assert len(got) <= len(full)
+            for X, Y in zip(got, full, strict=False):
+                assert np.array_equal(X, Y)
+            if len(got) < 4:  # the next layer could not be guaranteed to fit
+                last = got[-1].shape[0] if got else 1
+                assert sum(X.shape[0] for X in got) + m * last > budget
+
+
+def test_the_range_sensors_information_ceiling_dominates_every_robot_state() -> None:
+    rng = np.random.default_rng(SEED + 21)
+    for _ in range(20):
+        sensor = random_problem(rng).sensor
+        if not isinstance(sensor, RangeSensor):
+            continue
+        y = rng.uniform(-20, 20, (50, 4))
+        x = np.c_[rng.uniform(-30, 30, (50, 2)), np.zeros((50, 2))]
+        H = information_matrices(sensor.observation_matrix(x, y), sensor.noise_covariance(x, y))
+        Hbar = sensor.information_ceiling(y)
+        assert Hbar.shape == (50, 4, 4)
+        gap = np.linalg.eigvalsh(Hbar - H)
+        assert np.min(gap) >= -1e-12 * np.max(np.abs(Hbar))
+        # It is attained where r = r0: at the target, outside the clouds.
+        assert np.allclose(Hbar[0], sensor.observation.T @ sensor.observation / sensor.r0)
+
+
+def test_budgeted_bounds_stay_below_the_optimum_on_random_problems() -> None:
+    """With budgets that force the relaxation, lb <= J* still (or NaN, with a reason, for a
+    sensor without an information ceiling); the work never exceeds the budget."""
+    rng = np.random.default_rng(SEED + 22)
+    relaxed = nan = 0
+    for _ in range(150):
+        p = random_problem(rng)
+        J = plan(p, "exhaustive", certify=False).cost
+        exact = certificate(p).lower_bound
+        depth = int(rng.integers(0, 2))
+        for budget in (0, 3, 25, 200):
+            cert = certificate(p, depth=depth, work_budget=budget)
+            assert cert.work <= budget and cert.work_budget == budget
+            if math.isnan(cert.lower_bound):
+                assert "information_ceiling" in cert.reason
+                assert not isinstance(p.sensor, RangeSensor)
+                nan += 1
+                continue
+            assert cert.reason == ""
+            assert cert.lower_bound <= J, (cert.lower_bound, J, budget)
+            if len(cert.reachable) < p.horizon:
+                relaxed += 1
+                if depth == 0:  # a superset of the states: never tighter than the exact sets
+                    assert cert.lower_bound <= exact + 1e-9 * (1 + abs(exact))
+            else:
+                assert depth == 1 or cert.lower_bound == exact
+    assert relaxed >= 100 and nan >= 5
+
+
+def test_a_budget_that_does_not_bind_changes_nothing() -> None:
+    rng = np.random.default_rng(SEED + 23)
+    for _ in range(20):
+        p = random_problem(rng)
+        g = plan(p, "greedy", certify=False)
+        assert default_work_budget(g.stats.nodes_expanded) >= CERTIFICATE_MIN_WORK
+        assert certify(g, p).lower_bound == certificate(p).lower_bound
+        assert plan(p, "greedy").lower_bound == certificate(p).lower_bound
+
+
+def test_certify_bounds_its_work_by_the_plans_and_stays_valid_at_a_long_horizon() -> None:
+    """The paper scenario at N = 30: the exact sets hold ~1.4 million states; the default
+    budget stops well before, and the bound is finite and below the plan's cost."""
+    s = with_overrides(builtin_scenario("paper"), horizon=30)
+    p = initial_problem(s, s.policy("greedy"), 0)
+    g = plan(p, "greedy", certify=False)
+    budget = default_work_budget(g.stats.nodes_expanded)
+    assert budget == max(CERTIFICATE_MIN_WORK, CERTIFICATE_WORK_FACTOR * g.stats.nodes_expanded)
+    cert = certificate(p, work_budget=budget)
+    assert cert.work <= budget
+    assert 0 < len(cert.reachable) < 30
+    assert math.isfinite(cert.lower_bound) and cert.lower_bound <= g.cost
+    assert certify(g, p).lower_bound == cert.lower_bound
+    assert plan(p, "greedy").lower_bound == cert.lower_bound
+    tight = plan(p, "greedy", certificate_budget=0).lower_bound
+    assert tight == certificate(p, work_budget=0).lower_bound <= cert.lower_bound
+
+
+def test_without_an_information_ceiling_the_plan_is_not_certified_past_the_budget() -> None:
+    rng = np.random.default_rng(SEED + 24)
+    while True:
+        p = random_problem(rng)
+        if isinstance(p.sensor, AnisotropicSensor) and p.horizon >= 2:
+            break
+    g = plan(p, "greedy", certify=False)
+    with pytest.warns(RuntimeWarning, match="information_ceiling"):
+        c = certify(g, p, work_budget=0)
+    assert math.isnan(c.lower_bound) and math.isnan(c.gap_certificate)
+    cert = certificate(p, work_budget=0)
+    assert math.isnan(cert.lower_bound) and "AnisotropicSensor" in cert.reason
+    with pytest.raises(PlanningError, match="information_ceiling"):
+        step_sensor_bounds(p, max_work=0)
+    with pytest.raises(ModelError, match="work_budget"):
+        certificate(p, work_budget=1.5)  # type: ignore[arg-type]
+
+
+def test_the_controller_passes_the_budget_to_the_certificate() -> None:
+    s = with_overrides(builtin_scenario("paper"), horizon=12)
+    p = initial_problem(s, s.policy("greedy"), 0)
+    ctl = RecedingHorizonController(p, "greedy", certify=True, certificate_budget=0)
+    _, result = ctl.next_control(p.x0, p.Sigma0, p.y0, 0)
+    assert result.lower_bound == certificate(p, work_budget=0).lower_bound
+    _, default = RecedingHorizonController(p, "greedy", certify=True).next_control(
+        p.x0, p.Sigma0, p.y0, 0
+    )
+    assert default.lower_bound == certify(result, p).lower_bound

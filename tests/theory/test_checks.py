@@ -389,9 +389,9 @@ def test_verify_computes_each_certificate_once_and_reports_the_independent_bound
     calls: list[int] = []
     real = certification.certificate
 
-    def counting(problem: PlanningProblem, depth: int = 0) -> Any:
+    def counting(problem: PlanningProblem, depth: int = 0, **limits: Any) -> Any:
         calls.append(depth)
-        return real(problem, depth)
+        return real(problem, depth, **limits)
 
     monkeypatch.setattr(certification, "certificate", counting)
     report = verify(setup, pairs=50, lemma_samples=20, depth=1)

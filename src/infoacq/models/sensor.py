@@ -116,6 +116,21 @@ class SensorModel(Protocol):
         ...
 
 
+@runtime_checkable
+class InformationCeiling(Protocol):
+    """An optional sensor method: a bound on the information one measurement can carry.
+
+    The certificate (``infoacq.planning.certification``) uses it for the steps past its work
+    budget, where the exact reachable robot states are not enumerated; a sensor without it
+    is then not certified (the bound is NaN), never bounded wrongly.
+    """
+
+    def information_ceiling(self, y: Any) -> FloatArray:
+        """``H̄(ŷ)``: ``(..., n_y, n_y)`` with ``C(x, ŷ)ᵀ R(x, ŷ)⁻¹ C(x, ŷ) ⪯ H̄(ŷ)`` for
+        EVERY robot state ``x`` (not only the reachable ones)."""
+        ...
+
+
 def common_observation_matrix(sensor: SensorModel, x: Any, y: Any) -> FloatArray:
     """The one ``(n_z, n_y)`` observation matrix ``C`` shared by the given states.
 
@@ -344,6 +359,16 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         if len(self.clouds):
             r = np.where(self.clouds.contains(pr), self.cloud_factor * r, r)
         return np.where(dist > self.max_range, self.out_of_range_variance, r)
+
+    def information_ceiling(self, y: Any) -> FloatArray:
+        """``Cᵀ C / r0``: every variance is ``r >= r0`` (``r_slope >= 0``,
+        ``cloud_factor >= 1``, ``out_of_range_variance >=`` the largest in-range variance),
+        so ``Cᵀ R⁻¹ C = Cᵀ C / r <= Cᵀ C / r0`` at every robot state
+        (:class:`InformationCeiling`)."""
+        C = np.asarray(self.observation, dtype=np.float64)
+        H = (C.T @ C) / self.r0
+        shape = np.asarray(y).shape[:-1]
+        return np.broadcast_to(H, (*shape, *H.shape))
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
         """``R = r(x, y) I``."""

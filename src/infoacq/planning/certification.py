@@ -57,6 +57,22 @@ nodes of their relaxed bounds is a valid lower bound. It never decreases with ``
 scalar-multiple case (the reachable sets from a node are subsets of those from the root, and
 ``Σ_t ⪰ Σ^lb_t``), and equals ``J*`` at ``t = N``.
 
+**Work budget (relaxation past it).** The exact reachable sets grow with ``N`` (about
+``N³`` states per layer for the paper's robot), so their enumeration is bounded: the layers
+``X_1..X_K`` are enumerated while ``|X_1| + … + |X_K|`` stays within a budget (a layer is
+expanded only if ``m |X_k|`` more states still fit), and for the steps ``k > K`` the sensor's
+*information ceiling* ``H̄_k ⪰ H_k(x)`` for EVERY robot state ``x`` is used
+(:class:`~infoacq.models.sensor.InformationCeiling`; ``Cᵀ C / r0`` for the range sensor).
+That is an upper bound over a superset of ``X_k``, hence of every ``H_k(x)``, ``x ∈ X_k``,
+which is all the argument above uses: the bound stays valid, only looser. A sensor without
+the method is not certified past the budget (``lower_bound`` NaN, :attr:`Certificate.reason`).
+:func:`certify` sets the budget from the plan it certifies: at most
+``max(CERTIFICATE_MIN_WORK, CERTIFICATE_WORK_FACTOR · nodes_expanded)`` reachable states
+(``20 000`` and ``50``), so a certificate's reachable-set work is at most ``50`` times the
+plan's tree nodes (each state costs about as much as one expanded node: one robot step and
+one sensor evaluation against one covariance map) beyond the ``20 000``-state floor, which
+covers the paper's ``N = 5`` (about ``7 000`` states) so that the budget does not bind there.
+
 **Round-off.** The argument is exact in real arithmetic; the floating-point maps differ from
 it by round-off. The reported bound subtracts :data:`ROUNDOFF_ALLOWANCE` ``· (1 + |J_lb|)``,
 far above the measured round-off (``docs/certificate.md``) and far below any gap of interest.
@@ -67,6 +83,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -76,12 +93,15 @@ from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
+from ..models.sensor import InformationCeiling
 from .problem import Plan, PlanningProblem
-from .reachable_sets import DEFAULT_MAX_STATES, reachable_states
+from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
 from .tree import Layer, expand, node_cost, root_layer
 
 __all__ = [
+    "CERTIFICATE_MIN_WORK",
     "CERTIFICATE_NODE_BUDGET",
+    "CERTIFICATE_WORK_FACTOR",
     "DEFAULT_MAX_STATES",
     "ROUNDOFF_ALLOWANCE",
     "Certificate",
@@ -89,6 +109,7 @@ __all__ = [
     "certificate",
     "certify",
     "check_certifiable",
+    "default_work_budget",
     "information_matrices",
     "information_upper_bound",
     "optimal_cost_lower_bound",
@@ -101,6 +122,10 @@ __all__ = [
 ROUNDOFF_ALLOWANCE = 1e-9
 #: Default limit on the number of tree nodes expanded for ``depth > 0``.
 CERTIFICATE_NODE_BUDGET = 500_000
+#: :func:`certify`'s reachable-state budget per expanded node of the plan it certifies.
+CERTIFICATE_WORK_FACTOR = 50
+#: :func:`certify`'s smallest reachable-state budget (the paper's ``N = 5`` needs ~7 000).
+CERTIFICATE_MIN_WORK = 20_000
 #: Relative tolerance of the scalar-multiple test ``R(x) = r(x) R₀``.
 _SCALAR_RTOL = 1e-12
 #: Ridge added to the mean information ``M`` (relative to the largest ``λ_max(H)``).
@@ -247,7 +272,9 @@ class EquivalentSensor:
         kind: ``"scalar"`` when every step used the least upper bound of scalar multiples
             (``C̄ = C``, ``R̄`` the sensor's own ``R`` at the best state), else ``"common"``
             (``C̄ = H̄^{1/2}``, ``R̄ = I``).
-        reachable: ``(..., K)`` number of distinct reachable robot states per step.
+        reachable: ``(K',)`` distinct reachable robot states of the steps whose reachable
+            sets were enumerated (``K' <= K``; the later steps use the sensor's information
+            ceiling, see the module docstring).
         notes: per step, how ``H̄`` was formed (for the root only).
     """
 
@@ -256,6 +283,26 @@ class EquivalentSensor:
     kind: BoundKind
     reachable: np.ndarray
     notes: tuple[str, ...] = ()
+
+    @property
+    def exact_steps(self) -> int:
+        """Steps bounded over the exact reachable set (the rest by the ceiling)."""
+        return int(self.reachable.shape[0])
+
+
+class _NoCeilingError(Exception):
+    """The work budget binds and the sensor has no information ceiling."""
+
+
+@dataclass
+class _Work:
+    """The reachable-state budget shared by the relaxations of one certificate."""
+
+    budget: int | None
+    used: int = 0
+
+    def remaining(self) -> int | None:
+        return None if self.budget is None else max(self.budget - self.used, 0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -331,17 +378,42 @@ def step_sensor_bounds(
     k_start: int = 0,
     *,
     max_states: int = DEFAULT_MAX_STATES,
+    max_work: int | None = None,
 ) -> EquivalentSensor:
     """Equivalent sensors ``(C̄_k, R̄_k)``, ``k = k_start+1..N``, from the robot state
     ``x_start`` at depth ``k_start`` (default: the problem's start).
 
     ``C̄_kᵀ R̄_k⁻¹ C̄_k ⪰ H_k(x)`` for every robot state ``x`` reachable at depth ``k`` from
-    ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring).
+    ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring). The reachable sets are
+    enumerated while their sizes sum to at most ``max_work`` (None: all of them); later
+    steps use the sensor's information ceiling.
+
+    Raises:
+        PlanningError: if the budget binds and the sensor has no ``information_ceiling``.
     """
+    try:
+        return _step_sensor_bounds(problem, x_start, k_start, max_states, _Work(max_work))
+    except _NoCeilingError as exc:
+        raise PlanningError(str(exc)) from None
+
+
+def _step_sensor_bounds(
+    problem: PlanningProblem,
+    x_start: FloatArray | None,
+    k_start: int,
+    max_states: int,
+    work: _Work,
+) -> EquivalentSensor:
     x0 = problem.x0 if x_start is None else x_start
-    layers = reachable_states(problem.robot, x0, problem.horizon - k_start, max_states=max_states)
-    parts = _layer_bounds(problem, layers, k_start)
+    steps = problem.horizon - k_start
+    layers = reachable_prefix(
+        problem.robot, x0, steps, max_states=max_states, max_work=work.remaining()
+    )
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
+    work.used += int(counts.sum())
+    parts = _layer_bounds(problem, layers, k_start) if layers else []
+    if len(layers) < steps:
+        parts += _ceiling_bounds(problem, k_start + len(layers), steps - len(layers))
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
@@ -352,6 +424,28 @@ def step_sensor_bounds(
             notes,
         )
     return _as_common(parts, counts, notes)
+
+
+def _ceiling_bounds(
+    problem: PlanningProblem, k_last: int, count: int
+) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
+    """The ``"common"`` bounds ``H̄_k = information_ceiling(y_k)`` of steps
+    ``k_last+1..k_last+count`` (valid for every robot state, so for every reachable one)."""
+    sensor = problem.sensor
+    if not isinstance(sensor, InformationCeiling):
+        raise _NoCeilingError(
+            f"not certified: the reachable sets after step {k_last} exceed the certificate's"
+            f" work budget and sensor {type(sensor).__name__} has no information_ceiling(y)"
+            " to bound the later steps; give it one, or pass a larger budget"
+        )
+    means = problem.target_means[k_last + 1 : k_last + 1 + count]
+    H = _sym(np.asarray(sensor.information_ceiling(means), dtype=np.float64))
+    H = np.broadcast_to(H, (count, *H.shape[-2:]))
+    eye = np.eye(H.shape[-1])
+    return [
+        ("common", _sqrt_factor(H[i]), eye, "H̄ = information ceiling (past the work budget)")
+        for i in range(count)
+    ]
 
 
 def _as_common(
@@ -437,8 +531,13 @@ class Certificate:
         start_nodes: depth-``depth`` nodes whose relaxed bounds were minimised over.
         kind: ``"scalar"`` (least upper bound of scalar multiples, exact at each step) or
             ``"common"`` (a common upper bound, see :func:`information_upper_bound`).
-        reachable: distinct reachable robot states per step ``1..N`` from the root.
+        reachable: distinct reachable robot states per step ``1..K`` from the root, for the
+            steps whose reachable sets were enumerated (``K = N`` unless the work budget
+            bound; the later steps use the sensor's information ceiling).
         notes: per step from the root, how ``H̄_k`` was formed.
+        work: reachable robot states visited (over all the relaxations).
+        work_budget: the budget on ``work`` (None: unbounded).
+        reason: why ``lower_bound`` is NaN (empty when it is a bound).
     """
 
     lower_bound: float
@@ -447,6 +546,9 @@ class Certificate:
     kind: str
     reachable: tuple[int, ...]
     notes: tuple[str, ...]
+    work: int = 0
+    work_budget: int | None = None
+    reason: str = ""
 
     def __float__(self) -> float:
         return self.lower_bound
@@ -482,6 +584,7 @@ def certificate(
     *,
     max_states: int = DEFAULT_MAX_STATES,
     node_budget: int = CERTIFICATE_NODE_BUDGET,
+    work_budget: int | None = None,
 ) -> Certificate:
     """A lower bound on the optimal cost of ``problem``, with its provenance.
 
@@ -491,17 +594,25 @@ def certificate(
             exhaustive optimum). The bound is valid for every depth.
         max_states: limit on distinct reachable robot states per layer.
         node_budget: limit on the tree nodes expanded for ``depth > 0``.
+        work_budget: limit on the reachable robot states visited (summed over the steps and,
+            for ``depth > 0``, over the start nodes); past it the sensor's information ceiling
+            bounds the remaining steps (module docstring). None: the exact sets throughout.
 
     Returns:
-        A :class:`Certificate`.
+        A :class:`Certificate`; its ``lower_bound`` is NaN (with the ``reason``) if the
+        budget binds and the sensor has no information ceiling.
 
     Raises:
-        ModelError: on a negative or non-integer ``depth``.
+        ModelError: on a negative or non-integer ``depth`` or ``work_budget``.
         PlanningError: if a limit is exceeded.
     """
     check_certifiable(problem)
     t = _check_depth(problem, depth)
-    root = step_sensor_bounds(problem, max_states=max_states)
+    if work_budget is not None and (
+        isinstance(work_budget, bool) or not isinstance(work_budget, int | np.integer)
+    ):
+        raise ModelError(f"work_budget must be an integer or None; got {work_budget!r}")
+    work = _Work(None if work_budget is None else max(int(work_budget), 0))
     layer: Layer = root_layer(problem)
     m = int(problem.representative_controls.shape[0])
     expanded = 0
@@ -513,12 +624,26 @@ def certificate(
                 f" (at layer {k}); pass a smaller depth or a larger node_budget"
             )
         layer = expand(problem, layer, k, merge=True)
-    if t == problem.horizon:  # the whole tree: the exact optimum
-        value = float(np.min(layer.cost))
-    elif t == 0:
-        value = float(relaxed_cost(problem, problem.Sigma0[None], root.C, root.R)[0])
-    else:
-        value = _relaxed_from_layer(problem, layer, t, max_states)
+    try:
+        root = _step_sensor_bounds(problem, None, 0, max_states, work)
+        if t == problem.horizon:  # the whole tree: the exact optimum
+            value = float(np.min(layer.cost))
+        elif t == 0:
+            value = float(relaxed_cost(problem, problem.Sigma0[None], root.C, root.R)[0])
+        else:
+            value = _relaxed_from_layer(problem, layer, t, max_states, work)
+    except _NoCeilingError as exc:
+        return Certificate(
+            lower_bound=math.nan,
+            depth=t,
+            start_nodes=len(layer),
+            kind="none",
+            reachable=(),
+            notes=(),
+            work=work.used,
+            work_budget=work.budget,
+            reason=str(exc),
+        )
     return Certificate(
         lower_bound=_allowance(value),
         depth=t,
@@ -526,14 +651,18 @@ def certificate(
         kind=root.kind,
         reachable=tuple(int(c) for c in root.reachable),
         notes=root.notes,
+        work=work.used,
+        work_budget=work.budget,
     )
 
 
-def _relaxed_from_layer(problem: PlanningProblem, layer: Layer, t: int, max_states: int) -> float:
+def _relaxed_from_layer(
+    problem: PlanningProblem, layer: Layer, t: int, max_states: int, work: _Work
+) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
-    sensors = [step_sensor_bounds(problem, x, t, max_states=max_states) for x in states]
+    sensors = [_step_sensor_bounds(problem, x, t, max_states, work) for x in states]
     if all(s.kind == "scalar" for s in sensors):
         C = np.stack([s.C for s in sensors])
         R = np.stack([s.R for s in sensors])
@@ -567,16 +696,31 @@ def optimal_cost_lower_bound(problem: PlanningProblem, depth: int = 0) -> float:
     return certificate(problem, depth).lower_bound
 
 
-def certify(plan: Plan, problem: PlanningProblem, depth: int = 0) -> Plan:
+def default_work_budget(nodes_expanded: int) -> int:
+    """:func:`certify`'s reachable-state budget for a plan that expanded ``nodes_expanded``
+    tree nodes: ``max(CERTIFICATE_MIN_WORK, CERTIFICATE_WORK_FACTOR · nodes_expanded)``."""
+    return max(CERTIFICATE_MIN_WORK, CERTIFICATE_WORK_FACTOR * max(int(nodes_expanded), 0))
+
+
+def certify(
+    plan: Plan, problem: PlanningProblem, depth: int = 0, *, work_budget: int | None = None
+) -> Plan:
     """``plan`` with :attr:`Plan.lower_bound` set to a lower bound on the optimal cost.
 
     :attr:`Plan.gap_certificate` (``cost − lower_bound``) is then an upper bound on the
-    plan's true suboptimality ``cost − J*``.
+    plan's true suboptimality ``cost − J*``. The certificate's cost is bounded by the plan's:
+    it visits at most ``work_budget`` reachable robot states, by default
+    :func:`default_work_budget` of the plan's ``stats.nodes_expanded`` (at most
+    ``CERTIFICATE_WORK_FACTOR = 50`` states per expanded node beyond a floor of
+    ``CERTIFICATE_MIN_WORK = 20 000`` states); past it the bound is relaxed soundly (module
+    docstring). The lower bound is NaN if the budget binds and the sensor has no
+    ``information_ceiling`` (:func:`certificate` gives the reason).
 
     Args:
         plan: a plan of ``problem`` (any planner).
         problem: the problem it was planned for.
         depth: see :func:`optimal_cost_lower_bound`.
+        work_budget: the reachable-state budget (None: the default above).
 
     Raises:
         ModelError: if the plan's horizon differs from the problem's.
@@ -586,4 +730,14 @@ def certify(plan: Plan, problem: PlanningProblem, depth: int = 0) -> Plan:
             f"the plan has horizon {plan.horizon} but the problem has {problem.horizon};"
             " certify a plan with the problem it was planned for"
         )
-    return dataclasses.replace(plan, lower_bound=optimal_cost_lower_bound(problem, depth))
+    if work_budget is None:
+        work_budget = default_work_budget(plan.stats.nodes_expanded)
+    cert = certificate(problem, depth, work_budget=work_budget)
+    if cert.reason:
+        warnings.warn(
+            f"plan not certified (lower_bound NaN): the certificate's work budget binds and"
+            f" sensor {type(problem.sensor).__name__} has no information_ceiling(y)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return dataclasses.replace(plan, lower_bound=cert.lower_bound)

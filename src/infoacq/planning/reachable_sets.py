@@ -12,6 +12,7 @@ expanded.
 
 from __future__ import annotations
 
+import math
 import threading
 import weakref
 from collections import OrderedDict
@@ -26,7 +27,7 @@ from ..errors import PlanningError
 from ..models.robot import MotionModel
 from .tree import first_occurrences
 
-__all__ = ["DEFAULT_MAX_STATES", "reachable_states"]
+__all__ = ["DEFAULT_MAX_STATES", "reachable_prefix", "reachable_states"]
 
 #: Default limit on the number of distinct robot states in one reachable layer.
 DEFAULT_MAX_STATES = 2_000_000
@@ -167,7 +168,40 @@ def reachable_states(
     Raises:
         PlanningError: if a layer exceeds ``max_states``.
     """
+    return reachable_prefix(robot, x0, steps, max_states=max_states)
+
+
+def reachable_prefix(
+    robot: MotionModel,
+    x0: FloatArray,
+    steps: int,
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+    max_work: int | None = None,
+) -> list[FloatArray]:
+    """The first exact reachable sets ``X_1, ..., X_K`` (``K <= steps``) whose sizes sum to
+    at most ``max_work`` (all ``steps`` of them when ``max_work`` is None).
+
+    A layer ``X_{k+1}`` is expanded only if ``|X_1| + … + |X_k| + m |X_k| <= max_work``
+    (``m`` representative controls; ``|X_{k+1}| <= m |X_k|``), so the states visited — and
+    the successors generated — never exceed the budget; the layers returned are exactly those
+    of :func:`reachable_states` (a prefix of them).
+
+    Args:
+        robot: the motion model.
+        x0: ``(n_x,)`` the start state.
+        steps: how many steps at most.
+        max_states: refuse a layer with more distinct states than this.
+        max_work: the budget on ``|X_1| + … + |X_K|``; None: no budget.
+
+    Returns:
+        ``[X_1, ..., X_K]`` (read-only arrays), ``0 <= K <= steps``.
+
+    Raises:
+        PlanningError: if a layer exceeds ``max_states``.
+    """
     steps = int(steps)
+    budget = math.inf if max_work is None else int(max_work)
     start = np.ascontiguousarray(np.asarray(x0, dtype=np.float64).reshape(1, -1) + 0.0)
     key = start.tobytes()
     with _REACH_LOCK:
@@ -176,19 +210,40 @@ def reachable_states(
         except TypeError:  # a motion model that cannot be weakly referenced: no memory
             cache = OrderedDict()
         layers, links = _known_start(cache, key, start[0], steps)
+    layers, links = _within(layers, links, budget)
     _check_sizes(layers, max_states)
     if len(layers) < steps:
         reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
         frontier = layers[-1] if layers else start
-        while len(layers) < steps:
+        work = sum(X.shape[0] for X in layers)
+        expanded = False
+        while len(layers) < steps and work + reps.shape[0] * frontier.shape[0] <= budget:
             X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states)
             X.setflags(write=False)
             layers.append(X)
             links.append(link)
             frontier = X
-        with _REACH_LOCK:
-            cache[key] = _Reach(tuple(layers), tuple(links))
-            cache.move_to_end(key)
-            while len(cache) > _REACH_CACHE_SIZE:
-                cache.popitem(last=False)
+            work += X.shape[0]
+            expanded = True
+        if expanded:
+            with _REACH_LOCK:
+                known = cache.get(key)
+                if known is None or len(known.layers) < len(layers):
+                    cache[key] = _Reach(tuple(layers), tuple(links))
+                cache.move_to_end(key)
+                while len(cache) > _REACH_CACHE_SIZE:
+                    cache.popitem(last=False)
     return layers
+
+
+def _within(
+    layers: list[FloatArray], links: list[np.ndarray], budget: float
+) -> tuple[list[FloatArray], list[np.ndarray]]:
+    """The longest prefix of ``layers`` (and ``links``) whose sizes sum to at most
+    ``budget``."""
+    total = 0
+    for k, X in enumerate(layers):
+        total += X.shape[0]
+        if total > budget:
+            return layers[:k], links[:k]
+    return layers, links

@@ -34,10 +34,12 @@ class RecedingHorizonController:
         certify: attach the optimality certificate to every plan (see
             :func:`~.registry.plan`); off by default.
         certificate_depth: the certificate's exact depth.
+        certificate_budget: the certificate's reachable-state budget (None: bounded by each
+            plan's own work, see :func:`~.certification.certify`).
         planner: ``planner(problem, method, **options) -> Plan`` called in place of
             :func:`~.registry.plan` (e.g. a spy in tests); it receives the validated options
-            and is responsible for any certificate, so ``certify`` and
-            ``certificate_depth`` are not passed to it.
+            and is responsible for any certificate, so ``certify``, ``certificate_depth``
+            and ``certificate_budget`` are not passed to it.
         **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``), validated once.
 
     Raises:
@@ -55,6 +57,7 @@ class RecedingHorizonController:
         *,
         certify: bool = False,
         certificate_depth: int = 0,
+        certificate_budget: int | None = None,
         planner: PlannerFn | None = None,
         **options: Any,
     ) -> None:
@@ -64,6 +67,7 @@ class RecedingHorizonController:
         self._search = spec.function
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
+        self.certificate_budget = certificate_budget
         self._planner = planner
         #: Wall seconds of the last plan's search and of its certificate (0 when not
         #: certified; with a ``planner`` stand-in, all its time counts as search).
@@ -91,7 +95,12 @@ class RecedingHorizonController:
             result = self._search(problem, **self.options)
         t1 = time.perf_counter()
         if self._planner is None and self.certify:
-            result = attach_certificate(result, problem, depth=self.certificate_depth)
+            result = attach_certificate(
+                result,
+                problem,
+                depth=self.certificate_depth,
+                work_budget=self.certificate_budget,
+            )
         self.last_search_seconds = t1 - t0
         self.last_certificate_seconds = time.perf_counter() - t1
         self.last_plan = result

@@ -97,6 +97,7 @@ def plan(
     *,
     certify: bool = True,
     certificate_depth: int = 0,
+    certificate_budget: int | None = None,
     **options: Any,
 ) -> Plan:
     """Plan with the named method (a key of :data:`PLANNERS`).
@@ -108,9 +109,13 @@ def plan(
         certify: attach the optimality certificate: :attr:`Plan.lower_bound` is set to a
             valid lower bound on the optimal cost
             (:func:`infoacq.planning.certification.optimal_cost_lower_bound`), so
-            :attr:`Plan.gap_certificate` bounds the plan's true suboptimality. Costs about
-            as much as one RVI plan at ``N = 5``.
+            :attr:`Plan.gap_certificate` bounds the plan's true suboptimality. Its work is
+            bounded by the plan's: at most ``max(20 000, 50 · nodes_expanded)`` reachable
+            robot states (past that, a looser but still valid bound; see
+            :func:`infoacq.planning.certification.certify`).
         certificate_depth: exact tree depth used by the certificate before relaxing.
+        certificate_budget: the certificate's reachable-state budget (None: the default
+            above).
         **options: the planner's keyword options (e.g. ``epsilon=0.1, delta=1.0`` for RVI),
             checked against its :class:`PlannerSpec`.
 
@@ -122,4 +127,4 @@ def plan(
     result = spec.function(problem, **spec.check(options))
     if not certify:
         return result
-    return _certify(result, problem, depth=certificate_depth)
+    return _certify(result, problem, depth=certificate_depth, work_budget=certificate_budget)
