@@ -1,0 +1,188 @@
+"""Information bounds of the certificate: ``H = Cᵀ R⁻¹ C`` and upper bounds over a set of
+robot states (the ``H̄_k`` of :mod:`~.certification`, ``docs/certificate.md``).
+
+An :class:`EquivalentSensor` ``(C̄, R̄)`` has information ``C̄ᵀ R̄⁻¹ C̄ = H̄ ⪰ H(x)`` for every
+state ``x`` of the set: exact (the least upper bound) when every ``R(x)`` is a scalar multiple
+of one ``R₀`` with a common ``C``, a common upper bound otherwise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numba import njit
+
+from .._validate import FloatArray
+
+__all__ = [
+    "BoundKind",
+    "EquivalentSensor",
+    "information_matrices",
+    "information_upper_bound",
+]
+
+#: Relative tolerance of the scalar-multiple test ``R(x) = r(x) R₀``.
+_SCALAR_RTOL = 1e-12
+#: Ridge added to the mean information ``M`` (relative to the largest ``λ_max(H)``).
+_RANGE_RTOL = 1e-12
+
+BoundKind = Literal["scalar", "common"]
+
+
+# --------------------------------------------------------------------------------------------
+# Pure functions over batched arrays
+# --------------------------------------------------------------------------------------------
+
+
+def _sym(X: FloatArray) -> FloatArray:
+    return 0.5 * (X + np.swapaxes(X, -1, -2))
+
+
+def information_matrices(C: FloatArray, R: FloatArray) -> FloatArray:
+    """``H = Cᵀ R⁻¹ C`` for a batch of noise covariances.
+
+    Args:
+        C: ``(p, n)`` observation matrix, or ``(..., p, n)`` one per noise covariance.
+        R: ``(..., p, p)`` positive definite noise covariances.
+
+    Returns:
+        ``(..., n, n)`` measurement information matrices.
+    """
+    C = np.asarray(C, dtype=np.float64)
+    R = np.asarray(R, dtype=np.float64)
+    batch = np.broadcast_shapes(C.shape[:-2], R.shape[:-2])
+    C = np.broadcast_to(C, (*batch, *C.shape[-2:]))
+    RiC = np.linalg.solve(np.broadcast_to(R, (*batch, *R.shape[-2:])), C)
+    return _sym(np.swapaxes(C, -1, -2) @ RiC)
+
+
+@njit(cache=True, nogil=True)
+def _scalar_multiple_test(
+    R: FloatArray, edges: np.ndarray, rtol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per group ``R[edges[g]:edges[g+1]]``: the index ``j`` (in the group) of the smallest
+    trace (first among ties), whether every ``R[i] = (tr_i / tr_j) R[j]`` to ``rtol`` of
+    ``max |R[i]|``, and ``max_i tr_i / tr_j``."""
+    groups = edges.shape[0] - 1
+    p = R.shape[1]
+    js = np.empty(groups, dtype=np.int64)
+    ok = np.empty(groups, dtype=np.bool_)
+    ratio = np.empty(groups)
+    tr = np.empty(R.shape[0])
+    for i in range(R.shape[0]):
+        t = 0.0
+        for a in range(p):
+            t += R[i, a, a]
+        tr[i] = t
+    for g in range(groups):
+        lo, hi = edges[g], edges[g + 1]
+        j = lo
+        top = tr[lo]
+        for i in range(lo + 1, hi):
+            if tr[i] < tr[j]:
+                j = i
+            if tr[i] > top:
+                top = tr[i]
+        good = True
+        for i in range(lo, hi):
+            r = tr[i] / tr[j]
+            err = 0.0
+            scale = 0.0
+            for a in range(p):
+                for b in range(p):
+                    e = abs(R[i, a, b] - r * R[j, a, b])
+                    if e > err:
+                        err = e
+                    m = abs(R[i, a, b])
+                    if m > scale:
+                        scale = m
+            if not err <= rtol * scale:
+                good = False
+                break
+        js[g] = j - lo
+        ok[g] = good
+        ratio[g] = top / tr[j]
+    return js, ok, ratio
+
+
+def _scalar_multiples(
+    R: FloatArray, edges: Sequence[tuple[int, int]]
+) -> list[tuple[int, float] | None]:
+    """For each group ``R[lo:hi]``: if every ``R[i] = r_i R[j]`` for the ``j`` of smallest
+    trace in the group (``r_i = tr R[i] / tr R[j]``), ``(j - lo, max_i r_i)``; else None.
+    One compiled pass over all the groups."""
+    bounds = np.array([lo for lo, _ in edges] + [edges[-1][1]], dtype=np.int64)
+    js, ok, ratio = _scalar_multiple_test(np.ascontiguousarray(R), bounds, _SCALAR_RTOL)
+    return [
+        (int(j), float(top)) if good else None for j, good, top in zip(js, ok, ratio, strict=True)
+    ]
+
+
+def information_upper_bound(H: FloatArray) -> tuple[FloatArray, str]:
+    """A common upper bound ``H̄ ⪰ H[i]`` of a batch of information matrices.
+
+    The smaller-trace of two valid bounds (module docstring): ``λ_max I`` with
+    ``λ_max = max_i λ_max(H[i])``, and ``c M`` with ``M = mean_i H[i] + τ I`` (``τ`` a
+    ``1e-12`` fraction of ``λ_max``, so ``M ≻ 0``) and ``c = max_i λ_max(M^{-1/2} H[i] M^{-1/2})``;
+    both dominate every ``H[i]`` by construction.
+
+    Args:
+        H: ``(L, n, n)`` positive semi-definite matrices, ``L >= 1``.
+
+    Returns:
+        ``(H̄, description)``; ``H̄`` is ``(n, n)``.
+    """
+    H = _sym(np.asarray(H, dtype=np.float64))
+    n = H.shape[-1]
+    lam = float(np.max(np.linalg.eigvalsh(H)[:, -1]))
+    best = lam * np.eye(n)
+    how = f"λ_max I (λ_max = {lam:.6g})"
+    M = _sym(np.mean(H, axis=0))
+    # M + τ I ≻ 0 makes the generalised eigenvalue problem well posed; every H[i] ⪯ c (M + τ I)
+    # holds by the definition of c, whatever round-off put into the null space of M.
+    M = M + _RANGE_RTOL * max(lam, np.finfo(float).tiny) * np.eye(n)
+    L = np.linalg.cholesky(M)
+    Linv = np.linalg.inv(L)
+    W = _sym(Linv[None] @ H @ Linv.T[None])  # L⁻¹ H[i] L⁻ᵀ
+    c = float(np.max(np.linalg.eigvalsh(W)[:, -1]))
+    if c * float(np.trace(M)) < float(np.trace(best)):
+        best = c * M
+        how = f"c·mean(H) (c = {c:.6g})"
+    return _sym(best), how
+
+
+def _sqrt_factor(Hbar: FloatArray) -> FloatArray:
+    """``C̄`` with ``C̄ᵀ C̄ = H̄`` (``(..., n, n)``; negative round-off eigenvalues clipped)."""
+    w, V = np.linalg.eigh(_sym(Hbar))
+    return np.sqrt(np.clip(w, 0.0, None))[..., :, None] * np.swapaxes(V, -1, -2)
+
+
+@dataclass(frozen=True, eq=False)
+class EquivalentSensor:
+    """``(C̄_k, R̄_k)`` with ``C̄ᵀ R̄⁻¹ C̄ ⪰ H_k(x)`` for every reachable ``x`` at each step.
+
+    Attributes:
+        C: ``(..., K, p̄, n)`` observation matrices, one per step (and per start node).
+        R: ``(..., K, p̄, p̄)`` noise covariances.
+        kind: ``"scalar"`` when every step used the least upper bound of scalar multiples
+            (``C̄ = C``, ``R̄`` the sensor's own ``R`` at the best state), else ``"common"``
+            (``C̄ = H̄^{1/2}``, ``R̄ = I``).
+        reachable: ``(K',)`` distinct reachable robot states of the steps whose reachable
+            sets were enumerated (``K' <= K``; the later steps use the sensor's information
+            ceiling, see the module docstring).
+        notes: per step, how ``H̄`` was formed (for the root only).
+    """
+
+    C: FloatArray
+    R: FloatArray
+    kind: BoundKind
+    reachable: np.ndarray
+    notes: tuple[str, ...] = ()
+
+    @property
+    def exact_steps(self) -> int:
+        """Steps bounded over the exact reachable set (the rest by the ceiling)."""
+        return int(self.reachable.shape[0])
