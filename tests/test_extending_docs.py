@@ -76,6 +76,14 @@ def test_every_block_runs_in_order(
     variance = 0.5 + 0.02 * np.hypot(*(target[:, :2] - robot[:, :2]).T)
     standardized = (episode.measurements - target[:, :2]) / np.sqrt(variance)[:, None]
     assert np.all(np.abs(standardized) < 5.0)
+    # Its information ceiling bounds C^T R^-1 C at robot states near, far and out of range.
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.uniform(-40, 40, (200, 2)), np.zeros((200, 2))], axis=1)
+    ys = np.zeros((200, 4))
+    R = sensor.noise_covariance(xs, ys)
+    H = C.T @ np.linalg.inv(R) @ C
+    gap = sensor.information_ceiling(ys) - H
+    assert np.linalg.eigvalsh(gap).min() >= -1e-12
 
 
 def test_the_docs_position_sensor_can_be_the_scenario_sensor_of_a_toml_file(
