@@ -505,6 +505,7 @@ def test_every_key_of_the_schema_is_covered() -> None:
             ), where
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_bad_input_is_one_clean_error(
     case: Case, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
@@ -526,6 +527,7 @@ def test_bad_input_is_one_clean_error(
 @pytest.mark.parametrize(
     "doc", [pytest.param(doc, id=case_id) for case_id, doc in valid_extremes()]
 )
+@pytest.mark.slow
 def test_valid_extremes_load_or_refuse_in_one_line(doc: dict[str, Any]) -> None:
     """Values inside the declared ranges but at their extremes never raise anything but a
     one-line :class:`ConfigError` (e.g. a number too large to compute with)."""

@@ -276,6 +276,7 @@ def _disk_full(*args: object, **kwargs: object) -> None:
     raise OSError(errno.ENOSPC, "No space left on device")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", ["results", "runs"])
 def test_a_full_disk_names_the_file_and_says_free_space_and_resume(
     where: str,

@@ -293,6 +293,7 @@ def uif_maps(s: System, form: str) -> tuple[CovMap, CovMap]:
     return rho, rho_d
 
 
+@pytest.mark.slow
 @PROPERTY_SETTINGS
 @given(s=systems(), form=st.sampled_from(sorted(FORMS)), data=st.data())
 def test_lemmas_monotone(s: System, form: str, data: st.DataObject) -> None:
@@ -312,6 +313,7 @@ def test_lemmas_monotone(s: System, form: str, data: st.DataObject) -> None:
     alpha=st.floats(0.0, 1.0),
     data=st.data(),
 )
+@pytest.mark.slow
 def test_lemmas_concave(s: System, form: str, alpha: float, data: st.DataObject) -> None:
     """Lemma 1.2 / Lemma 3: ρ(αΣ₁+(1−α)Σ₂) ⪰ αρ(Σ₁)+(1−α)ρ(Σ₂), same for ρᵈ (300 cases)."""
     n = s.A.shape[0]

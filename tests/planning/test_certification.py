@@ -257,6 +257,7 @@ def test_range_sensor_uses_the_best_reachable_state() -> None:
 # --------------------------------------------------------------------------- validity
 
 
+@pytest.mark.slow
 def test_lower_bound_below_optimum_below_every_planner_on_random_problems() -> None:
     """lb <= J* (exhaustive) <= RVI cost and lb <= greedy cost, on 300 random problems."""
     rng = np.random.default_rng(SEED + 4)
@@ -621,6 +622,7 @@ def test_the_range_sensors_information_ceiling_dominates_every_robot_state() -> 
         assert np.allclose(Hbar[0], sensor.observation.T @ sensor.observation / sensor.r0)
 
 
+@pytest.mark.slow
 def test_budgeted_bounds_stay_below_the_optimum_on_random_problems() -> None:
     """With budgets that force the relaxation, lb <= J* still (or NaN, with a reason, for a
     sensor without an information ceiling); the work never exceeds the budget."""

@@ -131,6 +131,7 @@ def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
     return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads signal masks from /proc")
 @pytest.mark.parametrize("method", ["forkserver", "fork"])
 def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(

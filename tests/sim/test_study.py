@@ -393,6 +393,7 @@ def slow_episode(scenario: Scenario, policy: str, run_index: int) -> Any:
     return run_episode(scenario, policy, run_index)
 
 
+@pytest.mark.slow
 def test_progress_off_a_terminal_is_a_plain_line_every_few_seconds(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -347,6 +347,7 @@ _RANDOM_DOCUMENTS = st.dictionaries(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=st.one_of(_documents(), _RANDOM_DOCUMENTS))
 def test_loader_returns_a_scenario_or_raises_config_error(doc: dict[str, Any]) -> None:
