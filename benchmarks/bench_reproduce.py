@@ -49,8 +49,8 @@ from typing import Any
 import infoacq.sim.store as store
 from infoacq.plots import save_figures
 from infoacq.sim.episode import EpisodeResult, run_episode
-from infoacq.sim.montecarlo import run_study
 from infoacq.sim.scenario import Scenario, builtin_scenario, load_scenario, with_overrides
+from infoacq.sim.study import run_study
 
 #: Environment variable naming the folder where workers leave their timings.
 TIMINGS_ENV = "INFOACQ_BENCH_TIMINGS"

@@ -372,7 +372,7 @@ def _configure_plot(p: argparse.ArgumentParser) -> None:
 @command("plot", "redraw the figures of a finished study from its saved data", _configure_plot)
 def _plot(args: argparse.Namespace) -> int:
     from .plots import save_figures
-    from .sim.montecarlo import load_results
+    from .sim.store import load_results
 
     if not args.results.is_dir():
         raise ConfigError(f"{args.results}: no such study directory")
