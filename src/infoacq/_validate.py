@@ -78,6 +78,40 @@ def check_covariance(
     return arr
 
 
+def outside_interval(
+    x: float,
+    low: float | None,
+    low_open: bool,
+    high: float | None,
+    high_open: bool,
+) -> bool:
+    """Whether ``x`` lies outside the interval given by its (optional, open or closed) ends."""
+    bad = False
+    if low is not None:
+        bad |= x <= low if low_open else x < low
+    if high is not None:
+        bad |= x >= high if high_open else x > high
+    return bad
+
+
+def interval_text(
+    low: float | None,
+    low_open: bool,
+    high: float | None,
+    high_open: bool,
+    *,
+    ge: str = ">=",
+    le: str = "<=",
+) -> str:
+    """The interval in words, e.g. ``">= 0"`` or ``"> 0 and < 1"`` (empty without ends)."""
+    parts = []
+    if low is not None:
+        parts.append(f"{'>' if low_open else ge} {low:g}")
+    if high is not None:
+        parts.append(f"{'<' if high_open else le} {high:g}")
+    return " and ".join(parts)
+
+
 def check_positive(name: str, value: Any, allow_zero: bool = False) -> float:
     """A finite positive (or non-negative) scalar."""
     try:

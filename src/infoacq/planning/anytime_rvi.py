@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 from ..errors import ModelError
 from .greedy_search import greedy
-from .options import OptionSpec, PlannerSpec
+from .options import MERGE_OPTION, TOL_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .reduced_value_iteration import (
     BudgetExhausted,
@@ -181,8 +181,8 @@ SPEC = PlannerSpec(
             low_open=True,
             nullable=True,
         ),
-        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
-        OptionSpec("tol", "float", "relative tolerance of the redundancy test", low=0.0),
+        MERGE_OPTION,
+        TOL_OPTION,
         OptionSpec(
             "on_improve",
             "callable",

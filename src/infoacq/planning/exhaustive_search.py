@@ -9,7 +9,7 @@ refuses, before expanding anything, when that exceeds ``node_budget``.
 from __future__ import annotations
 
 from ..errors import ModelError, PlanningError
-from .options import OptionSpec, PlannerSpec
+from .options import MERGE_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
@@ -66,6 +66,6 @@ SPEC = PlannerSpec(
     summary="forward value iteration without pruning: the exact optimum",
     options=(
         OptionSpec("node_budget", "int", "the most tree nodes the search may generate", low=1),
-        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
+        MERGE_OPTION,
     ),
 )

@@ -16,9 +16,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .._validate import interval_text, outside_interval
 from ..errors import ModelError
 
-__all__ = ["OptionSpec", "PlannerSpec"]
+__all__ = ["MERGE_OPTION", "TOL_OPTION", "OptionSpec", "PlannerSpec"]
 
 #: Types an option may declare; ``"callable"`` options are for library use only (not config).
 _KINDS = ("float", "int", "bool", "callable")
@@ -64,12 +65,7 @@ class OptionSpec:
 
     def range_text(self) -> str:
         """The allowed range in words, e.g. ``">= 0"`` or ``"> 0 and < 1"``."""
-        parts = []
-        if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
-        if self.high is not None:
-            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
-        return " and ".join(parts)
+        return interval_text(self.low, self.low_open, self.high, self.high_open)
 
     def check(self, value: Any, where: str) -> Any:
         """``value`` if it is valid for this option, else a one-line :class:`ModelError`.
@@ -100,12 +96,7 @@ class OptionSpec:
             out = float(value)
             if math.isnan(out) or (math.isinf(out) and not (self.allow_inf and out > 0)):
                 raise ModelError(f"{where}: must be a finite number; got {value!r}")
-        bad = False
-        if self.low is not None:
-            bad |= out <= self.low if self.low_open else out < self.low
-        if self.high is not None:
-            bad |= out >= self.high if self.high_open else out > self.high
-        if bad:
+        if outside_interval(out, self.low, self.low_open, self.high, self.high_open):
             raise ModelError(f"{where}: must be {self.range_text()}; got {value!r} ({self.doc})")
         return out
 
@@ -189,3 +180,9 @@ class PlannerSpec:
                     )
             out[spec.name] = spec.check(value, f"{self.name} option {spec.name}")
         return out
+
+
+#: The ``merge`` option of every search that merges identical successors.
+MERGE_OPTION = OptionSpec("merge", "bool", "merge identical successors (never changes the result)")
+#: The ``tol`` option of every search that runs the exact redundancy test.
+TOL_OPTION = OptionSpec("tol", "float", "relative tolerance of the redundancy test", low=0.0)

@@ -32,7 +32,7 @@ from scipy.spatial import cKDTree
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import earlier_neighbours, scan_layer
-from .options import OptionSpec, PlannerSpec
+from .options import MERGE_OPTION, TOL_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .redundancy import RedundancyDecision, decide_redundancy
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
@@ -295,8 +295,8 @@ SPEC = PlannerSpec(
         OptionSpec(
             "delta", "float", "the crossing distance δ of Definition 1", low=0.0, allow_inf=True
         ),
-        OptionSpec("merge", "bool", "merge identical successors (never changes the result)"),
-        OptionSpec("tol", "float", "relative tolerance of the redundancy test", low=0.0),
+        MERGE_OPTION,
+        TOL_OPTION,
         OptionSpec("on_prune", "callable", "called with every pruned node", nullable=True),
         OptionSpec("prescreen", "bool", "decide easy nodes in a compiled scan first"),
     ),

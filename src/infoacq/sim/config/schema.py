@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import MISSING, dataclass
 from typing import Any
 
+from ..._validate import interval_text, outside_interval
 from ...errors import ConfigError, ModelError
 from .toml import toml_key
 
@@ -198,18 +199,9 @@ def _number(path: str, value: Any, k: Key) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"{path}: must be a number; got {type_name(value)} {fmt(value)}")
     x = float(value)
-    bad = not math.isfinite(x)
-    if k.low is not None:
-        bad |= x <= k.low if k.low_open else x < k.low
-    if k.high is not None:
-        bad |= x >= k.high if k.high_open else x > k.high
-    if bad:
-        parts = []
-        if k.low is not None:
-            parts.append(f"{'>' if k.low_open else '>='} {k.low:g}")
-        if k.high is not None:
-            parts.append(f"{'<' if k.high_open else '<='} {k.high:g}")
-        want = "finite and " + " and ".join(parts) if parts else "a finite number"
+    if not math.isfinite(x) or outside_interval(x, k.low, k.low_open, k.high, k.high_open):
+        interval = interval_text(k.low, k.low_open, k.high, k.high_open)
+        want = "finite and " + interval if interval else "a finite number"
         extra = f" ({k.hint})" if k.hint else ""
         raise ConfigError(f"{path}: must be {want}; got {fmt(value)}{extra}")
     return x
@@ -501,12 +493,7 @@ def _describe(k: Key) -> str:
     if choices:
         text += " (" + ", ".join(f'"{c}"' for c in choices) + ")"
     if k.kind in ("float", "int", "floats") and (k.low is not None or k.high is not None):
-        parts = []
-        if k.low is not None:
-            parts.append(f"{'>' if k.low_open else '≥'} {k.low:g}")
-        if k.high is not None:
-            parts.append(f"{'<' if k.high_open else '≤'} {k.high:g}")
-        text += ", " + " and ".join(parts)
+        text += ", " + interval_text(k.low, k.low_open, k.high, k.high_open, ge="≥", le="≤")
     if k.kind == "matrix" and k.length is not None:
         text = f"{k.rows or 'n'}×{k.length} matrix"
     elif k.length is not None:
