@@ -89,26 +89,14 @@ def anytime(
     eps0, dlt0 = check_pruning_parameters(initial_epsilon, initial_delta)
     if not math.isfinite(dlt0):
         raise ModelError("anytime initial_delta must be finite (it is shrunk each round); got inf")
-    try:
-        s = float(shrink)
-    except (TypeError, ValueError):
-        raise ModelError(f"shrink must be a number in (0, 1); got {shrink!r}") from None
-    if not 0.0 < s < 1.0:
-        raise ModelError(f"shrink must be in (0, 1); got {shrink!r}")
-    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 0:
-        raise ModelError(f"levels must be an integer >= 0; got {levels!r}")
-    nodes: float = math.inf
-    if node_budget is not None:
-        if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
-            raise ModelError(f"node_budget must be a positive integer or None; got {node_budget!r}")
-        nodes = float(node_budget)
+    # The remaining options are checked by their declarations (as plan() checks them).
+    checked = SPEC.check(
+        {"shrink": shrink, "levels": levels, "node_budget": node_budget, "time_budget": time_budget}
+    )
+    s, levels = checked["shrink"], checked["levels"]
+    nodes = math.inf if checked["node_budget"] is None else float(checked["node_budget"])
     start = time.perf_counter()
-    deadline = math.inf
-    if time_budget is not None:
-        t = float(time_budget)
-        if not (math.isfinite(t) and t > 0.0):
-            raise ModelError(f"time_budget must be a positive number of seconds or None; got {t}")
-        deadline = start + t
+    deadline = math.inf if checked["time_budget"] is None else start + checked["time_budget"]
 
     best = greedy(problem)
     total = SearchCounter(start=start)

@@ -8,7 +8,7 @@ refuses, before expanding anything, when that exceeds ``node_budget``.
 
 from __future__ import annotations
 
-from ..errors import ModelError, PlanningError
+from ..errors import PlanningError
 from .options import MERGE_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
@@ -40,8 +40,7 @@ def exhaustive(
         PlanningError: if the tree exceeds ``node_budget``.
         ModelError: if ``node_budget`` is not a positive integer.
     """
-    if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
-        raise ModelError(f"node_budget must be a positive integer; got {node_budget!r}")
+    node_budget = SPEC.check({"node_budget": node_budget})["node_budget"]
     m = int(problem.representative_controls.shape[0])
     needed = tree_size(m, problem.horizon)
     if needed > node_budget:
