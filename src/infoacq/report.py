@@ -21,15 +21,30 @@ from .theory.evidence import VerifyReport
 __all__ = ["format_claims", "format_table", "format_value", "format_verify_table", "render_table"]
 
 
-def _lost_cell(row: dict[str, Any]) -> str:
-    lost, runs = row.get("runs_lost"), row.get("runs")
-    lo, hi = row.get("runs_lost_ci_low"), row.get("runs_lost_ci_high")
-    if not isinstance(lost, float | int) or not isinstance(runs, int) or not np.isfinite(lost):
+def _proportion_cell(row: dict[str, Any], count: str, trials: str, low: str, high: str) -> str:
+    """``"x/n p% (lo–hi%)"`` from a row's count, trials and interval; ``-`` if unknown."""
+    x, n = row.get(count), row.get(trials)
+    lo, hi = row.get(low), row.get(high)
+    if not (isinstance(x, float | int) and isinstance(n, float | int)):
         return "-"
-    text = f"{lost:.0f}/{runs} {lost / runs:.0%}"
-    if isinstance(lo, float) and isinstance(hi, float):
+    if not (np.isfinite(x) and np.isfinite(n) and n > 0):
+        return "-"
+    text = f"{x:.0f}/{n:.0f} {x / n:.0%}"
+    if isinstance(lo, float) and isinstance(hi, float) and np.isfinite(lo) and np.isfinite(hi):
         text += f" ({100 * lo:.0f}–{100 * hi:.0f}%)"
     return text
+
+
+#: The cells made from several columns of a row, by the key of their column.
+_PROPORTION_CELLS: dict[str, tuple[str, str, str, str]] = {
+    "runs_lost": ("runs_lost", "runs", "runs_lost_ci_low", "runs_lost_ci_high"),
+    "runs_reacquired": (
+        "runs_reacquired",
+        "runs_lost",
+        "reacquired_ci_low",
+        "reacquired_ci_high",
+    ),
+}
 
 
 # (key, title, format); a format None means a custom cell.
@@ -60,6 +75,12 @@ _ALL_RUNS_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
     ("certificate_gap_p90", "cert gap p90", "{:.3g}"),
     ("certified_optimal_fraction", "proved optimal", "{:.0%}"),
 )
+_REACQUISITION_COLUMNS: tuple[tuple[str, str, str | None], ...] = (
+    ("policy", "re-acquisition", "{}"),
+    ("runs_reacquired", "lost runs re-acquired (95% CI)", None),
+    ("steps_detected_mean", "steps detected", "{:.1f}"),
+    ("steps_detected_after_loss_mean", "detected after loss", "{:.1f}"),
+)
 _TRACKED_NOTE = (
     "runs lost: from the first out-of-range measurement on (95% Wilson interval); first miss:"
     " median step over lost runs; steps tracked: mean number of steps 1..T before the first"
@@ -74,10 +95,17 @@ _ALL_RUNS_NOTE = (
     " suboptimality), over all planning steps; proved optimal: plans with a gap below 1e-6."
 )
 
+_REACQUISITION_NOTE = (
+    "lost runs re-acquired: lost runs with an in-range measurement after the first miss, of"
+    " the runs lost (95% Wilson interval); steps detected: in-range measurements per run, mean"
+    " over all runs; detected after loss: in-range measurements after the first miss, mean"
+    " over the lost runs."
+)
+
 
 def _cell(row: dict[str, Any], key: str, fmt: str | None) -> str:
     if fmt is None:
-        return _lost_cell(row)
+        return _proportion_cell(row, *_PROPORTION_CELLS[key])
     value = row.get(key)
     if value is None or value == "" or (isinstance(value, float) and not np.isfinite(value)):
         return "-"
@@ -137,8 +165,9 @@ def _wrapped(text: str, width: int = 100) -> list[str]:
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """The summary table as aligned plain text: the tracking block (losses, tracked-only
-    errors, median error) and the all-runs block (incl. lost runs, and planning effort), each
-    with a note on its definitions."""
+    errors, median error), the all-runs block (incl. lost runs, and planning effort) and the
+    re-acquisition block (lost runs found again, detected steps), each with a note on its
+    definitions."""
     if not rows:
         return ""
     lines = _aligned(rows, _TRACKED_COLUMNS)
@@ -149,6 +178,9 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
     filters = _filter_groups(rows)
     if filters:
         lines += _wrapped(filters)
+    lines.append("")
+    lines += _aligned(rows, _REACQUISITION_COLUMNS)
+    lines += _wrapped(_REACQUISITION_NOTE)
     return "\n".join(lines)
 
 

@@ -14,12 +14,14 @@ from infoacq.report import format_claims, format_table
 from infoacq.sim.claims import Claim, compare_curves, has_paper_pair, paper_claims
 from infoacq.sim.metrics import (
     compute_metrics,
+    detected_after_first_miss,
     first_miss_step,
     masked_mean,
     mcnemar_exact,
     mean_and_band,
     out_of_range_fraction,
     pooled_rmse,
+    reacquisition_statistics,
     rmse,
     time_stats,
     tracked_mask,
@@ -472,3 +474,103 @@ def test_certificate_statistics_hand_values() -> None:
     assert gaps[0, 0] == 0.25 and gaps[0, 2] == 4.0
     assert optimal[0] == pytest.approx(3 / 6)
     assert np.isnan(gaps[1]).all() and np.isnan(optimal[1])  # rvi's plans carry none
+
+
+def reacquisition_by_loops(inside: np.ndarray) -> dict[str, list[float]]:
+    """Re-acquisition statistics of ``(R, P, T)`` booleans, one run at a time."""
+    R, P, _ = inside.shape
+    out: dict[str, list[float]] = {k: [] for k in ("lost", "found", "detected", "after")}
+    for p in range(P):
+        lost = found = detected = after = 0
+        for r in range(R):
+            seen = [bool(v) for v in inside[r, p]]
+            detected += sum(seen)
+            if all(seen):
+                continue
+            lost += 1
+            later = seen[seen.index(False) + 1 :]
+            after += sum(later)
+            found += any(later)
+        out["lost"].append(lost)
+        out["found"].append(found)
+        out["detected"].append(detected / R)
+        out["after"].append(after / lost if lost else math.nan)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_reacquisition_statistics_against_loops(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    R, P, T = int(rng.integers(1, 30)), int(rng.integers(1, 4)), int(rng.integers(1, 12))
+    inside = rng.random((R, P, T)) < rng.uniform(0.5, 1.0, (1, P, 1))
+    inside[:, 0] = True  # a policy that is never lost: no fraction, no interval
+    ref = reacquisition_by_loops(inside)
+    got = reacquisition_statistics(inside)
+    np.testing.assert_array_equal(got.runs_lost, ref["lost"])
+    np.testing.assert_array_equal(got.runs_reacquired, ref["found"])
+    np.testing.assert_allclose(got.steps_detected_mean, ref["detected"], rtol=1e-15)
+    np.testing.assert_allclose(got.steps_detected_after_loss_mean, ref["after"], rtol=1e-15)
+    for p in range(P):
+        if ref["lost"][p]:
+            assert got.fraction[p] == ref["found"][p] / ref["lost"][p]
+            lo, hi = wilson_interval(ref["found"][p], ref["lost"][p])
+            assert (got.lower[p], got.upper[p]) == (lo, hi)
+        else:
+            assert np.isnan([got.fraction[p], got.lower[p], got.upper[p]]).all()
+    for r in range(R):
+        for p in range(P):
+            seen = list(inside[r, p])
+            found = not all(seen) and any(seen[seen.index(False) + 1 :])
+            assert got.reacquired[r, p] == found
+
+
+def test_detected_after_first_miss_hand_values() -> None:
+    inside = np.array(
+        [
+            [True, False, True, True],  # lost at step 2, two detections after
+            [True, True, True, True],  # never lost
+            [False, False, False, True],  # lost at step 1, one detection after
+            [True, True, True, False],  # lost at the last step
+        ]
+    )
+    np.testing.assert_array_equal(detected_after_first_miss(inside), [2, 0, 1, 0])
+    with pytest.raises(ConfigError, match="runs, policies, T"):
+        reacquisition_statistics(inside)
+
+
+def test_reacquisition_in_the_metrics_summary_and_table() -> None:
+    # lost_study misses only at its first miss: greedy lost at 2 (z_3, z_4 seen again) and
+    # at 4 (nothing after), rvi at 3 (z_4 seen again).
+    m = compute_metrics(lost_study())
+    rows = {r["policy"]: r for r in summary_table(m)}
+    g, v = rows["greedy"], rows["rvi"]
+    assert (g["runs_reacquired"], g["reacquired_fraction"]) == (1, 0.5)
+    assert (v["runs_reacquired"], v["reacquired_fraction"]) == (1, 1.0)
+    lo, hi = wilson_interval(1, 2)
+    assert (g["reacquired_ci_low"], g["reacquired_ci_high"]) == (float(lo), float(hi))
+    assert g["steps_detected_mean"] == 10 / 3 and v["steps_detected_mean"] == 11 / 3
+    assert g["steps_detected_after_loss_mean"] == 1.0 and v["steps_detected_after_loss_mean"] == 1
+    # The new columns come after every existing one.
+    assert list(g)[-6:] == [
+        "runs_reacquired",
+        "reacquired_fraction",
+        "reacquired_ci_low",
+        "reacquired_ci_high",
+        "steps_detected_mean",
+        "steps_detected_after_loss_mean",
+    ]
+    lines = format_table(list(rows.values())).splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("re-acquisition"))
+    assert "lost runs re-acquired (95% CI)" in lines[start]
+    assert lines[start + 1].startswith("greedy")
+    assert f"1/2 50% ({100 * float(lo):.0f}–{100 * float(hi):.0f}%)" in lines[start + 1]
+    assert lines[start + 1].split()[-2:] == ["3.3", "1.0"]
+
+
+def test_reacquisition_is_unknown_without_in_range() -> None:
+    m = compute_metrics(lost_study().drop_vars("in_range"))
+    row = summary_table(m)[0]
+    assert math.isnan(row["runs_reacquired"]) and math.isnan(row["steps_detected_mean"])
+    block = format_table(summary_table(m)).splitlines()
+    start = next(i for i, line in enumerate(block) if line.startswith("re-acquisition"))
+    assert block[start + 1].split()[1:] == ["-", "-", "-"]

@@ -8,6 +8,9 @@ result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
 * ``exhaustive`` (:mod:`~.exhaustive_search`) — value iteration without pruning (the optimum);
 * ``rvi`` (:mod:`~.reduced_value_iteration`) — Algorithm 1 of the paper, exact pruning;
 * ``anytime`` (:mod:`~.anytime_rvi`) — anytime RVI, coarse-to-fine pruning;
+* :func:`~.search.detection_search` — after a miss, the controls most likely to detect the
+  target again (re-acquisition; not a registered planner: it optimises detection, not
+  information);
 * :func:`plan` — dispatch by name, with the optimality certificate
   (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
 """
@@ -22,6 +25,7 @@ from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
 from .registry import PLANNERS, plan, planner_names, planner_spec, register_planner
+from .search import SearchPlan, detection_search
 from .tree import Layer, backtrack, expand, root_layer
 
 __all__ = [
@@ -36,10 +40,12 @@ __all__ = [
     "PruneEvent",
     "RecedingHorizonController",
     "RedundancyDecision",
+    "SearchPlan",
     "anytime",
     "backtrack",
     "certificate",
     "certify",
+    "detection_search",
     "exhaustive",
     "expand",
     "greedy",

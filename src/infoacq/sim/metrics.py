@@ -33,7 +33,11 @@ every all-runs mean (labelled "all runs, incl. lost") is reported next to
   (``sqrt`` of the mean squared error norm over all (run, step) pairs before the first miss);
   per step, the RMSE over the runs still tracked at that step, with their number. Both have a
   survivorship bias (hard runs drop out), so read them with the runs lost;
-* the median position error over all runs (robust while fewer than half the runs are lost).
+* the median position error over all runs (robust while fewer than half the runs are lost);
+* re-acquisition (:func:`reacquisition_statistics`): of the lost runs, the fraction
+  *re-acquired* (a detection after the first miss), with a 95 % Wilson interval; the number of
+  detected steps (in-range measurements) per run, averaged over all runs, and the number of
+  detected steps after the first miss, averaged over the lost runs.
 
 ``log det Σ`` is comparable only between policies that use the same filter: at the same
 noise the Kalman filter's value is lower by construction than the unknown-input filter's.
@@ -56,9 +60,11 @@ from .store import FILTER_COORD, TARGET_POSITION_INDEX, TARGET_VELOCITY_INDEX
 
 __all__ = [
     "CERTIFIED_OPTIMAL_GAP",
+    "Reacquisition",
     "StudyMetrics",
     "certificate_statistics",
     "compute_metrics",
+    "detected_after_first_miss",
     "finite_mean",
     "first_miss_step",
     "masked_mean",
@@ -66,6 +72,7 @@ __all__ = [
     "mean_and_band",
     "out_of_range_fraction",
     "pooled_rmse",
+    "reacquisition_statistics",
     "rmse",
     "squared_error",
     "time_stats",
@@ -216,6 +223,97 @@ def tracked_mask(first_miss: ArrayLike, steps: int) -> NDArray[np.bool_]:
     return np.asarray(np.arange(steps) < first[..., None], dtype=bool)
 
 
+def detected_after_first_miss(in_range: ArrayLike) -> NDArray[np.int64]:
+    """The number of in-range measurements after the first miss.
+
+    Args:
+        in_range: ``(..., T)`` booleans, entry ``j`` for the measurement ``z_{j+1}``.
+
+    Returns:
+        ``(...)``: the detections at steps after the first miss ``k*``
+        (:func:`first_miss_step`), i.e. of the entries ``j >= k*``; 0 for a run never lost.
+    """
+    inside = np.asarray(in_range, dtype=bool)
+    first = first_miss_step(inside)
+    after = np.arange(inside.shape[-1]) >= first[..., None]
+    return np.count_nonzero(inside & after, axis=-1).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Reacquisition:
+    """Re-acquisition statistics per policy (see :func:`reacquisition_statistics`).
+
+    Attributes:
+        reacquired: ``(R, P)`` whether the run was lost and detected the target again later.
+        runs_lost: ``(P,)`` runs with at least one miss.
+        runs_reacquired: ``(P,)`` lost runs with a detection after their first miss.
+        fraction: ``(P,)`` ``runs_reacquired / runs_lost`` (NaN without lost runs).
+        lower: ``(P,)`` lower end of the 95 % Wilson interval of ``fraction`` (NaN without
+            lost runs).
+        upper: ``(P,)`` its upper end.
+        steps_detected_mean: ``(P,)`` mean over all runs of the number of in-range
+            measurements.
+        steps_detected_after_loss_mean: ``(P,)`` mean over the lost runs of the number of
+            in-range measurements after the first miss (NaN without lost runs).
+    """
+
+    reacquired: NDArray[np.bool_]
+    runs_lost: FloatArray
+    runs_reacquired: FloatArray
+    fraction: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+    steps_detected_mean: FloatArray
+    steps_detected_after_loss_mean: FloatArray
+
+
+def reacquisition_statistics(in_range: ArrayLike, confidence: float = 0.95) -> Reacquisition:
+    """Of the lost runs, how many found the target again, and how many steps were tracked.
+
+    A run is lost from its first miss ``k*`` on (:func:`first_miss_step`); it is
+    *re-acquired* when a later measurement (step ``> k*``) is in range again. Steps tracked
+    count the in-range measurements ``z_1..z_T``: over the whole run (mean over all runs) and
+    after the first miss (mean over the lost runs).
+
+    Args:
+        in_range: ``(R, P, T)`` booleans (runs, policies, measurements).
+        confidence: the coverage of the Wilson interval.
+
+    Returns:
+        The :class:`Reacquisition` statistics per policy.
+    """
+    inside = np.asarray(in_range, dtype=bool)
+    if inside.ndim != 3 or 0 in inside.shape:
+        raise ConfigError(
+            f"in_range must have shape (runs, policies, T), none of them 0; got {inside.shape}"
+        )
+    T = inside.shape[-1]
+    lost = first_miss_step(inside) <= T
+    after = detected_after_first_miss(inside)
+    reacquired = lost & (after > 0)
+    runs_lost = lost.sum(axis=0).astype(np.float64)
+    runs_reacquired = reacquired.sum(axis=0).astype(np.float64)
+    some = runs_lost > 0
+    lower = np.full(runs_lost.shape, np.nan)
+    upper = np.full(runs_lost.shape, np.nan)
+    if some.any():
+        lower[some], upper[some] = wilson_interval(
+            runs_reacquired[some], runs_lost[some], confidence
+        )
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = np.where(some, runs_reacquired / runs_lost, np.nan)
+    return Reacquisition(
+        reacquired=reacquired,
+        runs_lost=runs_lost,
+        runs_reacquired=runs_reacquired,
+        fraction=fraction,
+        lower=lower,
+        upper=upper,
+        steps_detected_mean=np.count_nonzero(inside, axis=-1).mean(axis=0).astype(np.float64),
+        steps_detected_after_loss_mean=masked_mean(after, lost, axis=0),
+    )
+
+
 def wilson_interval(
     successes: ArrayLike, trials: ArrayLike, confidence: float = 0.95
 ) -> tuple[FloatArray, FloatArray]:
@@ -353,6 +451,9 @@ class StudyMetrics:
         lost_upper: ``(P,)`` upper end of that interval.
         first_miss_median: ``(P,)`` median step of the first miss over lost runs (NaN if none).
         steps_tracked_mean: ``(P,)`` mean over runs of the number of steps 1..T tracked.
+        reacquisition: of the lost runs, the fraction re-acquired with its Wilson interval,
+            and the detected steps (:func:`reacquisition_statistics`; NaN without
+            ``in_range``).
         tracked_runs: ``(P, T+1)`` number of runs still tracked at step k.
         tracked_fraction: ``(P, T+1)`` ``tracked_runs / runs``.
         position_rmse_tracked: ``(P, T+1)`` position RMSE over the runs tracked at step k
@@ -392,6 +493,7 @@ class StudyMetrics:
     lost_upper: FloatArray
     first_miss_median: FloatArray
     steps_tracked_mean: FloatArray
+    reacquisition: Reacquisition
     tracked_runs: FloatArray
     tracked_fraction: FloatArray
     position_rmse_tracked: FloatArray
@@ -510,11 +612,13 @@ def compute_metrics(
         lost_lo, lost_hi = wilson_interval(runs_lost, n_runs)
         first_median = _median_over_lost(first, lost)
         steps_tracked = (first - 1).mean(axis=0).astype(np.float64)
+        reacq = reacquisition_statistics(in_range)
     else:
         oor = unknown
         first = np.full((n_runs, n_pol), n_steps, dtype=np.int64)
         lost = np.zeros((n_runs, n_pol), dtype=bool)
         runs_lost = lost_lo = lost_hi = first_median = steps_tracked = unknown
+        reacq = Reacquisition(lost, *(unknown,) * 7)
     # Without in_range nothing counts as tracked, so every tracked statistic is NaN.
     tracked = tracked_mask(first, n_steps) & ("in_range" in ds)
     tracked_runs = tracked.sum(axis=0).astype(np.float64)
@@ -542,6 +646,7 @@ def compute_metrics(
         lost_upper=lost_hi,
         first_miss_median=first_median,
         steps_tracked_mean=steps_tracked,
+        reacquisition=reacq,
         tracked_runs=tracked_runs if "in_range" in ds else np.full_like(tracked_runs, np.nan),
         tracked_fraction=(tracked_runs / n_runs) if "in_range" in ds else tracked_runs * np.nan,
         position_rmse_tracked=rmse(estimate, target, pos, where=tracked),

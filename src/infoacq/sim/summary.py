@@ -35,8 +35,14 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
     ``velocity_rmse_tracked_mps``, ``input_rmse_tracked_mps2``, ``cost_mean_tracked``; and
     ``position_error_median_m`` (mean over steps of the median over all runs); the plans'
     optimality certificates (:func:`certificate_statistics`): ``certificate_gap_median``,
-    ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``.
+    ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``;
+    re-acquisition (:func:`reacquisition_statistics`): ``runs_reacquired`` (lost runs with a
+    detection after the first miss), ``reacquired_fraction`` (of the lost runs) with its 95 %
+    Wilson interval ``reacquired_ci_low`` / ``reacquired_ci_high``, ``steps_detected_mean``
+    (in-range measurements per run, mean over runs) and ``steps_detected_after_loss_mean``
+    (in-range measurements after the first miss, mean over lost runs).
     """
+    reacq = m.reacquisition
     rows = []
     for i, policy in enumerate(m.policies):
         rows.append(
@@ -69,6 +75,12 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
                 "certificate_gap_p90": float(m.certificate_gap[i, 1]),
                 "certificate_gap_max": float(m.certificate_gap[i, 2]),
                 "certified_optimal_fraction": float(m.certified_optimal[i]),
+                "runs_reacquired": _count(reacq.runs_reacquired[i]),
+                "reacquired_fraction": float(reacq.fraction[i]),
+                "reacquired_ci_low": float(reacq.lower[i]),
+                "reacquired_ci_high": float(reacq.upper[i]),
+                "steps_detected_mean": float(reacq.steps_detected_mean[i]),
+                "steps_detected_after_loss_mean": float(reacq.steps_detected_after_loss_mean[i]),
             }
         )
     return rows
