@@ -16,6 +16,8 @@ import numpy as np
 
 from .errors import ConfigError
 from .sim.claims import Claim
+from .sim.reference import REFERENCE_FILTERS
+from .sim.summary import reference_key
 from .theory.evidence import VerifyReport
 
 __all__ = ["format_claims", "format_table", "format_value", "format_verify_table", "render_table"]
@@ -73,15 +75,71 @@ _ALL_RUNS_NOTE = (
     " planned cost minus the plan's certified lower bound on the optimum (an upper bound on its"
     " suboptimality), over all planning steps; proved optimal: plans with a gap below 1e-6."
 )
+_REFERENCE_NOTE = (
+    "re-scored by one filter: each policy's robot path scored by the reference filter's"
+    " covariance recursion along the true measurement noise (R at the true target positions),"
+    " from the common prior, over each run's window: the steps k = 1..w before any policy's"
+    " first miss (the same steps for every policy; {runs} runs with w >= 1). Mean: mean over"
+    " runs of the window's mean log det Σ; final: of its value at k = w; 95% Student-t"
+    " interval of the mean over runs. Unlike the own filter's log det Σ this is comparable"
+    " across policies with different filters."
+)
+
+
+def _known(value: Any) -> bool:
+    return not (
+        value is None or value == "" or (isinstance(value, float) and not np.isfinite(value))
+    )
+
+
+def _interval_cell(row: dict[str, Any], key: str) -> str:
+    """``mean [low, high]`` of the columns ``key``, ``key_ci_low`` and ``key_ci_high``."""
+    mean, lo, hi = (row.get(key + suffix) for suffix in ("", "_ci_low", "_ci_high"))
+    if not _known(mean):
+        return "-"
+    if not (_known(lo) and _known(hi)):
+        return f"{mean:.2f}"
+    return f"{mean:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def _window_cell(row: dict[str, Any]) -> str:
+    mean = row.get("reference_window_steps_mean")
+    lo, hi = row.get("reference_window_steps_min"), row.get("reference_window_steps_max")
+    if not _known(mean):
+        return "-"
+    return f"{mean:.1f} ({lo:g}–{hi:g})"
 
 
 def _cell(row: dict[str, Any], key: str, fmt: str | None) -> str:
     if fmt is None:
-        return _lost_cell(row)
+        if key == "runs_lost":
+            return _lost_cell(row)
+        if key == "reference_window_steps_mean":
+            return _window_cell(row)
+        return _interval_cell(row, key)
     value = row.get(key)
-    if value is None or value == "" or (isinstance(value, float) and not np.isfinite(value)):
+    if not _known(value):
         return "-"
     return fmt.format(value)
+
+
+def _reference_columns(rows: Sequence[dict[str, Any]]) -> list[tuple[str, str, str | None]]:
+    """The re-scoring block's columns for the reference filters the rows carry (none for
+    summaries without them)."""
+    present = [f for f in REFERENCE_FILTERS if any(reference_key(f, "mean") in r for r in rows)]
+    if not present:
+        return []
+    columns: list[tuple[str, str, str | None]] = [
+        ("policy", "re-scored by one filter", "{}"),
+        ("filter", "own filter", "{}"),
+        ("reference_window_steps_mean", "window steps (min–max)", None),
+    ]
+    for f in present:
+        columns += [
+            (reference_key(f, "mean"), f"{f}: mean log det Σ (95% CI)", None),
+            (reference_key(f, "final"), f"{f}: final log det Σ (95% CI)", None),
+        ]
+    return columns
 
 
 def render_table(header: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
@@ -149,6 +207,11 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
     filters = _filter_groups(rows)
     if filters:
         lines += _wrapped(filters)
+    reference = _reference_columns(rows)
+    if reference:
+        lines.append("")
+        lines += _aligned(rows, reference)
+        lines += _wrapped(_REFERENCE_NOTE.format(runs=rows[0].get("reference_window_runs")))
     return "\n".join(lines)
 
 

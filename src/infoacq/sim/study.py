@@ -465,7 +465,7 @@ def _run_locked(
         raise ConfigError(f"{out / store.RUNS_DIR}: {exc}") from None
     store.write_dataset(dataset, out / store.RESULTS_FILE)
     dataset = store.load_results(out)  # exactly what is on disk (as netCDF stores it)
-    summary = _summarise(dataset)
+    summary = _summarise(dataset, scenario)
     store.write_summary(out, summary)
     return StudyResult(
         out_dir=out,
@@ -542,18 +542,31 @@ def _execute(
     return results
 
 
-def _summarise(dataset: xr.Dataset) -> dict[str, Any]:
-    """The per-policy summary rows and, when the study has both, the paper-claims check."""
+def _summarise(dataset: xr.Dataset, scenario: Any) -> dict[str, Any]:
+    """The per-policy summary rows (with every path re-scored by the reference filters on
+    the scenario's models, :mod:`infoacq.sim.reference`) and, when the study has both, the
+    paper-claims check."""
     from .claims import has_paper_pair, paper_claims
     from .metrics import compute_metrics
+    from .reference import reference_information, reference_maps
     from .summary import summary_table
+    from .world import build_world
 
     m = compute_metrics(dataset)
+    reference = None
+    if "in_range" in dataset:
+        world = build_world(scenario, policies=())  # the models only
+        reference = reference_information(
+            dataset,
+            world.sensor,
+            reference_maps(world.target),
+            report_misses=world.report_misses,
+        )
     claims = [c.to_dict() for c in paper_claims(m)] if has_paper_pair(m) else []
     return {
         "infoacq_version": __version__,
         "runs": int(dataset.sizes["run"]),
         "steps": int(dataset.sizes["step"]) - 1,
-        "policies": summary_table(m),
+        "policies": summary_table(m, reference),
         "claims": claims,
     }

@@ -1,6 +1,7 @@
 """What a study reports per policy: one row of numbers each (``summary.json``/``.csv``).
 
-:func:`summary_table` reduces a study's :class:`~infoacq.sim.metrics.StudyMetrics` to plain
+:func:`summary_table` reduces a study's :class:`~infoacq.sim.metrics.StudyMetrics` (and its
+filter-independent re-scoring, :class:`~infoacq.sim.reference.ReferenceInformation`) to plain
 numbers; :func:`infoacq.report.format_table` prints them.
 """
 
@@ -10,9 +11,49 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
 from .metrics import StudyMetrics, finite_mean
+from .reference import ReferenceInformation
 
-__all__ = ["summary_table"]
+__all__ = ["REFERENCE_STATISTICS", "reference_key", "summary_table"]
+
+#: The per-policy statistics of each reference filter's re-scoring (key suffixes).
+REFERENCE_STATISTICS: tuple[str, ...] = (
+    "mean",
+    "mean_ci_low",
+    "mean_ci_high",
+    "final",
+    "final_ci_low",
+    "final_ci_high",
+)
+
+
+def reference_key(reference: str, statistic: str) -> str:
+    """The summary column of ``statistic`` (one of :data:`REFERENCE_STATISTICS`) of the
+    paths re-scored by reference filter ``reference``: ``reference_<filter>_logdet_<stat>``."""
+    return f"reference_{reference}_logdet_{statistic}"
+
+
+def _reference_columns(ref: ReferenceInformation, i: int) -> dict[str, Any]:
+    """Policy ``i``'s re-scored costs and the common window (:mod:`infoacq.sim.reference`)."""
+    row: dict[str, Any] = {}
+    for f, name in enumerate(ref.references):
+        values = (
+            ref.mean[f, i],
+            ref.mean_low[f, i],
+            ref.mean_high[f, i],
+            ref.final[f, i],
+            ref.final_low[f, i],
+            ref.final_high[f, i],
+        )
+        for stat, value in zip(REFERENCE_STATISTICS, values, strict=True):
+            row[reference_key(name, stat)] = float(value)
+    w = ref.window[ref.window >= 1]
+    row["reference_window_runs"] = ref.window_runs
+    row["reference_window_steps_mean"] = float(w.mean()) if w.size else float("nan")
+    row["reference_window_steps_min"] = _count(w.min()) if w.size else float("nan")
+    row["reference_window_steps_max"] = _count(w.max()) if w.size else float("nan")
+    return row
 
 
 def _count(x: float) -> int | float:
@@ -20,7 +61,9 @@ def _count(x: float) -> int | float:
     return int(x) if np.isfinite(x) else float("nan")
 
 
-def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
+def summary_table(
+    m: StudyMetrics, reference: ReferenceInformation | None = None
+) -> list[dict[str, Any]]:
     """One row per policy: means over steps 1..T of the RMSEs and cost, and run statistics.
 
     All-runs columns (every run, including its steps after a loss): ``position_rmse_m``,
@@ -36,7 +79,21 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
     ``position_error_median_m`` (mean over steps of the median over all runs); the plans'
     optimality certificates (:func:`certificate_statistics`): ``certificate_gap_median``,
     ``certificate_gap_p90``, ``certificate_gap_max``, ``certified_optimal_fraction``.
+
+    With ``reference`` (:func:`~infoacq.sim.reference.reference_information`), then for each
+    reference filter ``f`` the policy's path re-scored by it over each run's common window
+    (the steps before any policy's first miss): ``reference_<f>_logdet_mean`` (mean over
+    runs of the window's mean ``log det Σ_k``) and ``reference_<f>_logdet_final`` (of its
+    value at the window's last step), each with ``_ci_low`` / ``_ci_high`` (the
+    ``reference.confidence`` Student-t interval of the mean over runs); and the window:
+    ``reference_window_runs`` (runs with a non-empty window, the runs averaged),
+    ``reference_window_steps_mean`` / ``_min`` / ``_max`` (its length over those runs).
     """
+    if reference is not None and reference.policies != m.policies:
+        raise ConfigError(
+            f"the re-scored policies {list(reference.policies)} are not the study's"
+            f" {list(m.policies)}; compute both from the same dataset"
+        )
     rows = []
     for i, policy in enumerate(m.policies):
         rows.append(
@@ -71,4 +128,6 @@ def summary_table(m: StudyMetrics) -> list[dict[str, Any]]:
                 "certified_optimal_fraction": float(m.certified_optimal[i]),
             }
         )
+        if reference is not None:
+            rows[-1] |= _reference_columns(reference, i)
     return rows
