@@ -5,7 +5,8 @@
 * :mod:`infoacq.sim.study` — a Monte-Carlo study (many episodes), resumable, on
   :mod:`infoacq.sim.executors`, stored by :mod:`infoacq.sim.store`;
 * :mod:`infoacq.sim.metrics`, :mod:`infoacq.sim.claims` — its statistics and the paper's
-  claims checked on them;
+  claims checked on them; :mod:`infoacq.sim.reference` — every policy's path re-scored by one
+  reference filter (an information metric comparable across filters);
 * :mod:`infoacq.sim.verification` — a scenario as the input of the theory checks
   (``infoacq verify``).
 """
