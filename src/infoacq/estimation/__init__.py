@@ -1,6 +1,15 @@
-"""Unknown-input filtering (Gillijns & De Moor 2007) and a Kalman baseline."""
+"""Unknown-input filtering (Gillijns & De Moor 2007), a Kalman baseline and an IMM filter."""
 
-from .filters import FilterBase, FilterRun, KalmanFilter, SequentialFilter, UnknownInputFilter
+from .filters import (
+    Belief,
+    FilterBase,
+    FilterRun,
+    GaussianBelief,
+    KalmanFilter,
+    SequentialFilter,
+    UnknownInputFilter,
+)
+from .imm import ImmFilter, ImmMap, MixtureBelief
 from .kalman import kalman_covariance, kalman_step
 from .maps import CovarianceMap, KalmanMap, UnknownInputMap
 from .registry import FILTERS, FilterSpec, filter_names, filter_spec, register_filter
@@ -16,13 +25,18 @@ from .uif import (
 
 __all__ = [
     "FILTERS",
+    "Belief",
     "CovarianceMap",
     "FilterBase",
     "FilterRun",
     "FilterSpec",
     "FilterStep",
+    "GaussianBelief",
+    "ImmFilter",
+    "ImmMap",
     "KalmanFilter",
     "KalmanMap",
+    "MixtureBelief",
     "SequentialFilter",
     "UnknownInputFilter",
     "UnknownInputMap",

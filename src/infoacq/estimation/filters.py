@@ -7,6 +7,15 @@ Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` 
     out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
     run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
 
+Every filter also has an opaque *belief*, what it carries from one step to the next (for
+these Gaussian filters the estimate and its covariance, :class:`GaussianBelief`; for a
+mixture filter such as the IMM, :class:`~.imm.MixtureBelief`, also its modes). Every belief
+has ``state`` and ``covariance`` (moment-matched for a mixture)::
+
+    belief = flt.initial_belief(y0, Sigma0)
+    belief, out = flt.update_belief(belief, z, C, R, k)  # out: the FilterStep, as update()
+    paths = flt.sample_trajectories(belief, k, N, K, rng)  # (K, N+1, n_y) target paths
+
 Both the public batched functions and these objects validate their arguments (shapes,
 finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
 argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~FilterBase.update` is
@@ -21,7 +30,7 @@ transition ``k → k+1``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
@@ -53,6 +62,30 @@ class FilterRun(NamedTuple):
     covariances: FloatArray
     input_estimates: FloatArray
     input_covariances: FloatArray
+    #: The filter's belief after each step (:meth:`FilterBase.update_belief`; for the IMM
+    #: its mode probabilities, per-mode means and covariances).
+    beliefs: tuple[Any, ...] = ()
+
+
+class Belief(Protocol):
+    """What every filter's belief offers: the (moment-matched) estimate and covariance."""
+
+    @property
+    def state(self) -> FloatArray:
+        """``(n,)`` the estimate ``ŷ`` (the mean of the belief)."""
+        ...
+
+    @property
+    def covariance(self) -> FloatArray:
+        """``(n, n)`` its error covariance ``Σ`` (the belief's covariance)."""
+        ...
+
+
+class GaussianBelief(NamedTuple):
+    """The belief of a Gaussian filter (unknown-input, Kalman): ``N(state, covariance)``."""
+
+    state: FloatArray
+    covariance: FloatArray
 
 
 class SequentialFilter(Protocol):
@@ -75,6 +108,16 @@ class SequentialFilter(Protocol):
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun: ...
 
+    def initial_belief(self, y0: Any, Sigma0: Any) -> Any: ...
+
+    def update_belief(
+        self, belief: Any, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> tuple[Any, FilterStep]: ...
+
+    def sample_trajectories(
+        self, belief: Any, k0: int, N: int, K: int, rng: np.random.Generator
+    ) -> FloatArray: ...
+
 
 def _check_k(k: Any) -> int:
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
@@ -87,6 +130,25 @@ def _check_state(name: str, value: Any, n: int) -> FloatArray:
     if y.shape != (n,):
         raise ModelError(f"{name} must have shape ({n},) (the target state); got {y.shape}")
     return y
+
+
+def _check_count(name: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise ModelError(f"{name} must be an integer >= {low}; got {value!r}")
+    return int(value)
+
+
+def psd_factor(S: FloatArray) -> FloatArray:
+    """A factor ``L`` with ``L Lᵀ = S`` for a symmetric PSD ``S`` (batched), from its
+    eigendecomposition, so that a singular ``S`` (e.g. a rank-deficient ``Q``) is allowed."""
+    w, V = np.linalg.eigh(S)
+    return V * np.sqrt(np.clip(w, 0.0, None))[..., None, :]
+
+
+def gaussian_draws(mean: FloatArray, cov: FloatArray, rng: np.random.Generator) -> FloatArray:
+    """One draw of ``N(mean[i], cov[i])`` per leading index ``i`` (``(K, n)`` each)."""
+    e = rng.standard_normal(mean.shape)
+    return mean + (psd_factor(cov) @ e[..., None])[..., 0]
 
 
 @dataclass(frozen=True)
@@ -109,9 +171,75 @@ class FilterBase:
         """Whether the filter estimates the unknown input (declared by its map)."""
         return self.map_type.estimates_input
 
+    def parameters(self) -> dict[str, Any]:
+        """The filter's parameters (its constructor fields other than ``target``), by name;
+        the covariance map takes the same ones."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "target"}
+
     def covariance_map(self) -> CovarianceMap:
         """The covariance map of this filter for its target (what planners propagate)."""
-        return self.map_type(self.target)  # type: ignore[call-arg]
+        return self.map_type(self.target, **self.parameters())  # type: ignore[call-arg]
+
+    def initial_belief(self, y0: Any, Sigma0: Any) -> Any:
+        """The belief ``N(ŷ_0, Σ_0)`` to start filtering from (validated).
+
+        Raises:
+            ModelError: for a ``y0`` that is not an ``(n,)`` finite vector or a ``Sigma0``
+                that is not symmetric positive definite.
+        """
+        n = self.target.n_y
+        y = _check_state("y0", y0, n).copy()
+        S = check_covariance("Sigma0", Sigma0, n=n, strict=True).copy()
+        return self._belief_from(y, S)
+
+    def _belief_from(self, y: FloatArray, S: FloatArray) -> Any:
+        """The filter's belief made from one Gaussian ``N(y, S)`` (unchecked)."""
+        return GaussianBelief(y, S)
+
+    def update_belief(
+        self, belief: Any, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> tuple[Any, FilterStep]:
+        """One unchecked step of the belief with the measurement ``z_{k+1}`` (``C``, ``R``).
+
+        Returns:
+            ``(new belief, FilterStep)``; the step is the combined estimate, for a Gaussian
+            filter exactly what :meth:`update` gives from ``(belief.state,
+            belief.covariance)``.
+        """
+        res = self.update(belief.state, belief.covariance, z, C, R, k)
+        return GaussianBelief(res.state, res.covariance), res
+
+    def process_noise(self, k: int) -> FloatArray:
+        """The covariance of ``w_k`` in the filter's motion model (``Q_k``; the unknown input
+        taken as zero)."""
+        return np.asarray(self.target.matrices(k)[2], dtype=np.float64)
+
+    def sample_trajectories(
+        self, belief: Any, k0: int, N: int, K: int, rng: np.random.Generator
+    ) -> FloatArray:
+        """``K`` target paths over ``N`` steps from time ``k0`` under the filter's own model.
+
+        Row ``[i, 0]`` is drawn from the belief ``N(ŷ, Σ)``, then ``y_{t+1} = A_t y_t + w_t``
+        with ``w_t ~ N(0, Q_t)`` (:meth:`process_noise`, the unknown input taken as zero),
+        ``t = k0 … k0 + N − 1``. The draws use only ``rng`` (reproducible from its seed).
+
+        Returns:
+            ``(K, N + 1, n_y)`` sampled target states.
+
+        Raises:
+            ModelError: for a negative ``k0`` or ``N``, or ``K < 1``.
+        """
+        k0, N, K = _check_k(k0), _check_count("N", N, 0), _check_count("K", K, 1)
+        n = self.target.n_y
+        out = np.empty((K, N + 1, n))
+        mean = np.broadcast_to(np.asarray(belief.state, dtype=np.float64), (K, n))
+        cov = np.broadcast_to(np.asarray(belief.covariance, dtype=np.float64), (K, n, n))
+        out[:, 0] = gaussian_draws(mean, cov, rng)
+        for t in range(N):
+            A = np.asarray(self.target.matrices(k0 + t)[0], dtype=np.float64)
+            Q = np.broadcast_to(self.process_noise(k0 + t), (K, n, n))
+            out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, Q, rng)
+        return out
 
     def update(
         self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
@@ -213,20 +341,22 @@ class FilterBase:
                 f" time-varying target is defined for steps 0..{self.target.steps - 1}"
             )
         n_d = self.target.n_d
+        beliefs = []
+        belief = self._belief_from(y, S)
         out = FilterRun(
             np.empty((T, n)), np.empty((T, n, n)), np.empty((T, n_d)), np.empty((T, n_d, n_d))
         )
         for t in range(T):
             try:
-                res = self.update(y, S, Z[t], C_[t], R_[t], t)
+                belief, res = self.update_belief(belief, Z[t], C_[t], R_[t], t)
             except ModelError as exc:
                 raise ModelError(f"at step {t} (measurement {t}): {exc}") from exc
-            y, S = res.state, res.covariance
-            out.states[t] = y
-            out.covariances[t] = S
+            beliefs.append(belief)
+            out.states[t] = res.state
+            out.covariances[t] = res.covariance
             out.input_estimates[t] = res.input_estimate
             out.input_covariances[t] = res.input_covariance
-        return out
+        return out._replace(beliefs=tuple(beliefs))
 
 
 @dataclass(frozen=True)

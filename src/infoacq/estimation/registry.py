@@ -10,12 +10,14 @@ episodes look filters up here by name. Adding a filter is one new module plus on
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ModelError
 from ..models.target import LinearTarget
 from .filters import KalmanFilter, SequentialFilter, UnknownInputFilter
+from .imm import ImmFilter
 from .maps import CovarianceMap
 
 __all__ = ["FILTERS", "FilterSpec", "filter_names", "filter_spec", "register_filter"]
@@ -55,13 +57,46 @@ class FilterSpec:
         """Whether the filter needs ``rank(C G) = n_d``."""
         return bool(self.map_type.needs_observable_input)
 
-    def make_filter(self, target: LinearTarget) -> SequentialFilter:
-        """The filter object for ``target``."""
-        return self.filter_type(target)
+    @property
+    def parameters(self) -> dict[str, Any]:
+        """The filter's parameters and their defaults: the fields of its (dataclass) class
+        other than ``target``, declared there once (e.g. the IMM's ``transition``). Its
+        covariance map takes the same keyword arguments."""
+        if not dataclasses.is_dataclass(self.filter_type):
+            return {}
+        return {
+            f.name: f.default
+            for f in dataclasses.fields(self.filter_type)
+            if f.name != "target" and f.init
+        }
 
-    def make_map(self, target: LinearTarget) -> CovarianceMap:
-        """The covariance map for ``target``."""
-        return self.map_type(target)  # type: ignore[call-arg]
+    def _check_parameters(self, parameters: dict[str, Any]) -> None:
+        unknown = sorted(set(parameters) - set(self.parameters))
+        if unknown:
+            taken = ", ".join(self.parameters) or "none"
+            raise ModelError(
+                f"filter {self.name!r} takes no parameter {unknown[0]!r}; its parameters are"
+                f" {taken}"
+            )
+
+    def make_filter(self, target: LinearTarget, **parameters: Any) -> SequentialFilter:
+        """The filter object for ``target`` (``parameters``: see :attr:`parameters`; the
+        defaults otherwise).
+
+        Raises:
+            ModelError: for a parameter the filter does not take, or a value it refuses.
+        """
+        self._check_parameters(parameters)
+        return self.filter_type(target, **parameters)
+
+    def make_map(self, target: LinearTarget, **parameters: Any) -> CovarianceMap:
+        """The covariance map for ``target`` (with the filter's ``parameters``).
+
+        Raises:
+            ModelError: for a parameter the filter does not take, or a value it refuses.
+        """
+        self._check_parameters(parameters)
+        return self.map_type(target, **parameters)  # type: ignore[call-arg]
 
 
 #: The filters by name: the only list of them.
@@ -75,6 +110,12 @@ FILTERS: dict[str, FilterSpec] = {
         ),
         FilterSpec(
             "kalman", KalmanFilter, "the Kalman filter that ignores d (Atanasov et al. 2014)"
+        ),
+        FilterSpec(
+            "imm",
+            ImmFilter,
+            "interacting multiple models (Blom & Bar-Shalom 1988): a constant-velocity and a"
+            " manoeuvre Kalman mode",
         ),
     )
 }
