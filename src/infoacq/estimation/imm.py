@@ -69,27 +69,34 @@ DEFAULT_MANOEUVRE_VARIANCE = 1.0
 _ROW_SUM_TOL = 1e-9
 
 
-def check_transition_matrix(value: Any, n_modes: int = len(MODE_NAMES)) -> FloatArray:
+def check_transition_matrix(
+    value: Any, n_modes: int = len(MODE_NAMES), name: str = "transition"
+) -> FloatArray:
     """``value`` as an ``(M, M)`` mode-transition matrix whose rows sum to 1.
 
+    Args:
+        value: the matrix, ``Π[i, j] = P(mode j next | mode i now)``.
+        n_modes: ``M``.
+        name: what the messages call it.
+
     Raises:
-        ModelError: one line naming ``transition`` for a wrong shape, a negative or
+        ModelError: one line starting with ``name`` for a wrong shape, a negative or
             non-finite entry, or a row that does not sum to 1.
     """
-    Pi = as_float_array("transition", value, ndim=2)
+    Pi = as_float_array(name, value, ndim=2)
     if Pi.shape != (n_modes, n_modes):
         raise ModelError(
-            f"transition must be a {n_modes} x {n_modes} matrix (one row and one column per"
+            f"{name} must be a {n_modes} x {n_modes} matrix (one row and one column per"
             f" mode: {', '.join(MODE_NAMES[:n_modes])}); got shape {Pi.shape}"
         )
     if np.any(Pi < 0):
-        raise ModelError(f"transition must have entries >= 0 (probabilities); got {Pi.tolist()}")
+        raise ModelError(f"{name} must have entries >= 0 (probabilities); got {Pi.tolist()}")
     sums = Pi.sum(axis=1)
     bad = np.flatnonzero(np.abs(sums - 1.0) > _ROW_SUM_TOL)
     if bad.size:
         i = int(bad[0])
         raise ModelError(
-            f"transition row {i} sums to {sums[i]:.6g}; each row (the probabilities of the next"
+            f"{name} row {i} sums to {sums[i]:.6g}; each row (the probabilities of the next"
             " mode) must sum to 1"
         )
     return Pi

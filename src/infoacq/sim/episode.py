@@ -4,7 +4,10 @@ At every step ``k = 0 … T-1``:
 
 1. the policy's planner plans ``N`` controls from the robot state ``x_k`` against the
    filter's *current belief* ``(ŷ_k, Σ_k)`` (never the true target) and the first control
-   ``u_k`` is applied (receding horizon): ``x_{k+1} = f(x_k, u_k)`` (eq. ``sensor_motion``);
+   ``u_k`` is applied (receding horizon): ``x_{k+1} = f(x_k, u_k)`` (eq. ``sensor_motion``).
+   The planner places the target along the horizon from the mean of the policy's
+   *predictor* (``predictor``; default the filter itself, whose belief then serves both), a
+   second filter updated alongside with the same measurement and miss rules as the filter;
 2. the true target moves, ``y_{k+1} = A y_k + G d_k + w_k`` (eq. ``target_model``), driven by
    the scenario's unknown inputs ``d_k`` and process noise ``w_k``;
 3. the sensor measures at the *true* positions: ``z_{k+1} = h(x_{k+1}, y_{k+1}) + chol(R) e_k``
@@ -188,6 +191,23 @@ def _world_for(scenario: Scenario, policy: str, world: World | None) -> World:
     return world
 
 
+def _filter_reading(
+    world: World, x1: FloatArray, y_pred: FloatArray, z: FloatArray, detected: bool
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(z, C, R)`` a filter processes at robot state ``x1`` given its prediction
+    ``y_pred`` and the sensor's detection report (the miss rules of the module)."""
+    sensor = world.sensor
+    if world.report_misses and not detected:
+        R_filter = sensor.miss_covariance(x1)
+        reading = sensor.measurement(x1, y_pred) if world.predict_on_miss else z
+    else:
+        seen = sensor.detected_state(x1, y_pred) if world.report_misses else y_pred
+        R_filter = sensor.noise_covariance(x1, seen)
+        reading = z
+    C = sensor.observation_matrix(x1, y_pred)
+    return sensor.linearized_measurement(x1, y_pred, reading), C, R_filter
+
+
 def run_episode(
     scenario: Scenario,
     policy: str,
@@ -227,7 +247,7 @@ def run_episode(
     controller = RecedingHorizonController(
         setup.template, pol.method, certify=pol.certify, planner=planner, **setup.options
     )
-    estimator = setup.estimator
+    estimator, predictor = setup.estimator, setup.predictor
     records_input = setup.filter.estimates_input
     target, robot, sensor = world.target, world.robot, world.sensor
     T = scenario.study.steps
@@ -253,13 +273,17 @@ def run_episode(
     x[0] = draw.start
     y_hat[0] = draw.estimate0
     Sigma[0] = draw.Sigma0
+    belief = estimator.initial_belief(draw.estimate0, draw.Sigma0)
+    shared = predictor is estimator
+    forecast = belief if shared else predictor.initial_belief(draw.estimate0, draw.Sigma0)
     logdet[0] = _logdet(Sigma[0])
     truth = draw.target
 
     for k in range(T):
-        # 1. Plan against the filter's belief; apply the first control.
+        # 1. Plan against the filter's covariance, the target placed by the predictor's
+        # mean; apply the first control.
         t0 = time.perf_counter()
-        u, result = controller.next_control(x[k], Sigma[k], y_hat[k], k)
+        u, result = controller.next_control(x[k], Sigma[k], forecast.state, k)
         seconds[k] = time.perf_counter() - t0
         controls[k] = u
         control_values[k] = controls_table[u]
@@ -275,20 +299,19 @@ def run_episode(
         z_all[k] = z
         detected[k] = bool(sensor.detects(x1, y1))
 
-        # 4. The filter updates with C and R at its own prediction (or a reported miss).
+        # 4. The filter (and a separate predictor) update with C and R at their own
+        # predictions (or a reported miss).
         t_filter = time.perf_counter()
         A, _, _ = target.matrices(k)
-        y_pred = A @ y_hat[k]
-        if world.report_misses and not detected[k]:
-            R_filter = sensor.miss_covariance(x1)
-            reading = sensor.measurement(x1, y_pred) if world.predict_on_miss else z
+        belief, step = estimator.update_belief(
+            belief, *_filter_reading(world, x1, A @ belief.state, z, detected[k]), k
+        )
+        if shared:
+            forecast = belief
         else:
-            seen = sensor.detected_state(x1, y_pred) if world.report_misses else y_pred
-            R_filter = sensor.noise_covariance(x1, seen)
-            reading = z
-        C = sensor.observation_matrix(x1, y_pred)
-        z_filter = sensor.linearized_measurement(x1, y_pred, reading)
-        step = estimator.update(y_hat[k], Sigma[k], z_filter, C, R_filter, k)
+            forecast, _ = predictor.update_belief(
+                forecast, *_filter_reading(world, x1, A @ forecast.state, z, detected[k]), k
+            )
         if records_input:
             d_hat[k] = step.input_estimate
             Sigma_d[k] = step.input_covariance

@@ -96,8 +96,11 @@ class PolicySetup:
     Attributes:
         policy: the resolved settings (method, filter, horizon, pruning, cost, options).
         filter: the registry entry of its filter.
-        estimator: the filter object for the study's target (its fast ``update`` runs the
-            closed loop).
+        estimator: the filter object for the study's target (its belief, updated by
+            ``update_belief``, is reported, and its covariance is the planning cost).
+        predictor: the predictor's filter object (the policy's ``predictor``): the planner
+            places the target along the horizon from its belief's mean. The same object as
+            ``estimator`` when the policy names no other predictor (one belief serves both).
         options: the keyword options of its planner (``ResolvedPolicy.plan_options``).
         template: its planning problem, re-posed from the current belief at every step
             (:meth:`~infoacq.planning.PlanningProblem.with_start`).
@@ -106,6 +109,7 @@ class PolicySetup:
     policy: ResolvedPolicy
     filter: FilterSpec
     estimator: SequentialFilter
+    predictor: SequentialFilter
     options: Mapping[str, Any]
     template: PlanningProblem
 
@@ -215,10 +219,19 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     for name in names:
         pol = scenario.policy(name)
         spec = filter_spec(pol.filter)
+        estimator = spec.make_filter(target, **scenario.filter_parameters(pol.filter))
+        predictor = (
+            estimator
+            if pol.predictor_filter == pol.filter
+            else filter_spec(pol.predictor_filter).make_filter(
+                target, **scenario.filter_parameters(pol.predictor_filter)
+            )
+        )
         setups[pol.name] = PolicySetup(
             policy=pol,
             filter=spec,
-            estimator=spec.make_filter(target),
+            estimator=estimator,
+            predictor=predictor,
             options=pol.plan_options(),
             template=_template(scenario, pol, robot, target, sensor, Sigma0),
         )

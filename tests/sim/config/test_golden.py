@@ -71,9 +71,10 @@ def test_every_key_file_uses_every_key() -> None:
     given: set[str] = set()
     for path in FILES:
         given |= paths(tomllib.loads(path.read_text(encoding="utf-8")))
-    # Keys added by the redesign (model types, the certificate switch) are new; old files
-    # cannot use them.
+    # Keys added by the redesign (model types, the certificate switch) and later (the IMM
+    # filter's parameters, the policies' predictor) are new; old files cannot use them.
     new = {"robot.type", "sensor.type", "planner.certify", "policies[].certify"}
+    new |= {"imm", "imm.transition", "imm.manoeuvre_variance", "policies[].predictor"}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

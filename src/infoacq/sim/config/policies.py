@@ -165,7 +165,19 @@ class PolicyConfig:
 
     name: str = key(kind="str", doc=f"the policy's name in results: {POLICY_NAME_RULE}")
     method: str = key(kind="str", choices=planner_names, doc="planner method")
-    filter: str = key("uif", kind="str", choices=filter_names, doc="filter")
+    filter: str = key(
+        "uif",
+        kind="str",
+        choices=filter_names,
+        doc="the filter whose estimate is reported and whose covariance is the planning cost",
+    )
+    predictor: str | None = key(
+        None,
+        kind="str",
+        choices=filter_names,
+        doc="the filter whose belief mean places the target along the horizon (default: the"
+        " policy's filter)",
+    )
     horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
     epsilon: float | None = key(None, kind="float", low=0.0, doc="overrides planner.epsilon")
     delta: float | None = key(None, kind="float", low=0.0, doc="overrides planner.delta")

@@ -38,6 +38,7 @@ from .policies import (
 from .schema import key, model_errors, to_plain
 from .sections import (
     CloudConfig,
+    ImmConfig,
     InputsConfig,
     RobotConfig,
     SensorConfig,
@@ -66,6 +67,13 @@ class ResolvedPolicy:
     options: tuple[tuple[str, Scalar], ...] = ()
     #: Attach the optimality certificate to every plan (``[planner] certify``).
     certify: bool = True
+    #: The filter whose belief mean the planner places the target at (``None``: ``filter``).
+    predictor: str | None = None
+
+    @property
+    def predictor_filter(self) -> str:
+        """The predictor's filter name (the policy's ``filter`` unless it names another)."""
+        return self.filter if self.predictor is None else self.predictor
 
     @property
     def estimates_input(self) -> bool:
@@ -112,6 +120,13 @@ class Scenario:
     clouds: tuple[CloudConfig, ...] = key(
         (), kind="tables", section=CloudConfig, doc="regions that slow the robot and add noise"
     )
+    imm: ImmConfig = key(
+        factory=ImmConfig,
+        kind="table",
+        section=ImmConfig,
+        omit_default=True,
+        doc="the IMM filter's parameters (policies with filter or predictor 'imm')",
+    )
     planner: PlannerConfig = key(
         factory=PlannerConfig, kind="table", section=PlannerConfig, doc="defaults of every policy"
     )
@@ -155,6 +170,13 @@ class Scenario:
                     f"policies[{i}].cost: 'state+input' needs the unknown-input estimate, which"
                     f" the {p.filter!r} filter does not produce; use cost = 'state' or a filter"
                     " that estimates the input (e.g. 'uif')"
+                )
+            if p.filter == "imm" and self.imm != ImmConfig():
+                # A planning problem builds its filter's map from the registry's defaults.
+                raise ConfigError(
+                    f"policies[{i}].filter: 'imm' as the planning filter uses the default [imm]"
+                    " parameters, not this file's; remove the [imm] keys or name 'imm' as the"
+                    " policy's predictor instead"
                 )
         check_numbers(self)
         model_errors("target", self.target_model)
@@ -200,14 +222,15 @@ class Scenario:
         """Refuse a scenario whose policies cannot run, before anything is simulated.
 
         Raises:
-            ModelError: if a policy's filter needs ``rank(C G) = n_d`` (the unknown-input
-                filter) but the sensor cannot see the unknown input.
+            ModelError: if a policy's filter or predictor needs ``rank(C G) = n_d`` (the
+                unknown-input filter) but the sensor cannot see the unknown input.
         """
         from ...estimation.uif import check_input_observable
 
         if any(
-            filter_spec(self.policy(name).filter).needs_observable_input
-            for name in self.policy_names
+            filter_spec(name).needs_observable_input
+            for pol in map(self.policy, self.policy_names)
+            for name in (pol.filter, pol.predictor_filter)
         ):
             # C at the target's initial state seen from the origin: constant for the paper's
             # sensor; a linearised sensor checks rank(C G) wherever it plans and filters.
@@ -216,6 +239,11 @@ class Scenario:
                 np.zeros(robot.state_dim), np.asarray(self.target.y0, dtype=np.float64)
             )
             check_input_observable(np.asarray(C, dtype=np.float64), self.target_model().G)
+
+    def filter_parameters(self, name: str) -> dict[str, Any]:
+        """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for
+        the others), as keyword arguments of ``FilterSpec.make_filter``."""
+        return self.imm.parameters() if name == "imm" else {}
 
     def sigma0(self) -> FloatArray:
         """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
@@ -241,6 +269,7 @@ class Scenario:
                     cost=pl.cost if p.cost is None else p.cost,
                     options=p.options,
                     certify=pl.certify if p.certify is None else p.certify,
+                    predictor=p.predictor,
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"

@@ -24,6 +24,8 @@ import numpy as np
 
 from ..._validate import FloatArray, check_covariance
 from ...errors import ConfigError
+from ...estimation.imm import MODE_NAMES, check_transition_matrix
+from ...estimation.registry import filter_spec
 from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, SensorModel
@@ -32,6 +34,7 @@ from .schema import Key, check_value, entries, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
+    "ImmConfig",
     "InputsConfig",
     "RandomInputs",
     "RobotConfig",
@@ -582,3 +585,40 @@ class CloudConfig:
     def to_dict(self) -> dict[str, Any]:
         """The entry as written in TOML (with its ``shape``)."""
         return self.region().to_dict()
+
+
+_IMM = filter_spec("imm").parameters  # the IMM filter's defaults, declared on its class
+
+
+@dataclass(frozen=True, kw_only=True)
+class ImmConfig:
+    """``[imm]``: the parameters of the IMM filter (policies with ``filter`` or ``predictor``
+    ``"imm"``), defaults from :class:`~infoacq.estimation.ImmFilter`."""
+
+    transition: tuple[tuple[float, ...], ...] = key(
+        _IMM["transition"],
+        kind="matrix",
+        rows=len(MODE_NAMES),
+        length=len(MODE_NAMES),
+        low=0.0,
+        high=1.0,
+        hint="a probability",
+        doc="mode-transition matrix: row i gives the probabilities of the next mode after"
+        f" mode i (modes {', '.join(MODE_NAMES)}); rows sum to 1",
+    )
+    manoeuvre_variance: float = key(
+        _IMM["manoeuvre_variance"],
+        kind="float",
+        low=0.0,
+        hint="the manoeuvre mode's input variance",
+        doc="variance (m/s^2)^2 of the manoeuvre mode's noise in the directions of G",
+    )
+
+    def validate(self, path: str) -> None:
+        """Rows that sum to 1."""
+        where = join(path, "transition")
+        model_errors(path, lambda: check_transition_matrix(self.transition, name=where))
+
+    def parameters(self) -> dict[str, Any]:
+        """The keyword parameters of the IMM filter and its map."""
+        return {"transition": self.transition, "manoeuvre_variance": self.manoeuvre_variance}
