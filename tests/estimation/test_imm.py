@@ -67,8 +67,8 @@ def test_a_chain_that_keeps_one_mode_is_that_modes_kalman_filter(rng: np.random.
     flt = ImmFilter(TARGET, transition=((1.0, 0.0), (1.0, 0.0)), manoeuvre_variance=4.0)
     Z = measurements(rng, 40)
     assert max(run_pair(flt, KalmanFilter(TARGET), Z)) <= 1e-12
-    run = flt.run(np.zeros(4), np.eye(4), Z, C_POS, np.array([R_POS] * len(Z)))
-    assert all(b.mode_probabilities[1] == 0.0 for b in run.beliefs)
+    _, beliefs = flt.run_beliefs(np.zeros(4), np.eye(4), Z, C_POS, np.array([R_POS] * len(Z)))
+    assert all(b.mode_probabilities[1] == 0.0 for b in beliefs)
 
 
 def textbook_imm(
@@ -124,8 +124,8 @@ def test_mode_probability_moves_to_the_manoeuvre_mode_after_a_jump(
     exceeds that over steps 20..29 (before the turn) by a wide margin."""
     flt = ImmFilter(TARGET)
     Z = measurements(rng, 40, accel_from=30)
-    run = flt.run(np.zeros(4), np.eye(4), Z, C_POS, np.array([R_POS] * len(Z)))
-    p = np.array([b.mode_probabilities[1] for b in run.beliefs])
+    _, beliefs = flt.run_beliefs(np.zeros(4), np.eye(4), Z, C_POS, np.array([R_POS] * len(Z)))
+    p = np.array([b.mode_probabilities[1] for b in beliefs])
     assert p[32:].mean() > 0.9
     assert p[20:30].mean() < 0.5
 

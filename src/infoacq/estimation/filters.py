@@ -15,6 +15,7 @@ has ``state`` and ``covariance`` (moment-matched for a mixture)::
     belief = flt.initial_belief(y0, Sigma0)
     belief, out = flt.update_belief(belief, z, C, R, k)  # out: the FilterStep, as update()
     paths = flt.sample_trajectories(belief, k, N, K, rng)  # (K, N+1, n_y) target paths
+    run, beliefs = flt.run_beliefs(y0, Sigma0, Z, C, R_seq)  # run() and each belief
 
 Both the public batched functions and these objects validate their arguments (shapes,
 finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
@@ -62,9 +63,6 @@ class FilterRun(NamedTuple):
     covariances: FloatArray
     input_estimates: FloatArray
     input_covariances: FloatArray
-    #: The filter's belief after each step (:meth:`FilterBase.update_belief`; for the IMM
-    #: its mode probabilities, per-mode means and covariances).
-    beliefs: tuple[Any, ...] = ()
 
 
 class Belief(Protocol):
@@ -107,6 +105,10 @@ class SequentialFilter(Protocol):
     ) -> FilterStep: ...
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun: ...
+
+    def run_beliefs(
+        self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any
+    ) -> tuple[FilterRun, tuple[Any, ...]]: ...
 
     def initial_belief(self, y0: Any, Sigma0: Any) -> Any: ...
 
@@ -297,6 +299,12 @@ class FilterBase:
         return self.update(ops["y_hat"], ops["Sigma"], ops["z"], ops["C"], ops["R"], k_)
 
     def run(self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any) -> FilterRun:
+        """Filter a whole measurement sequence; :meth:`run_beliefs` without the beliefs."""
+        return self.run_beliefs(y0, Sigma0, measurements, C, R_seq)[0]
+
+    def run_beliefs(
+        self, y0: Any, Sigma0: Any, measurements: Any, C: Any, R_seq: Any
+    ) -> tuple[FilterRun, tuple[Any, ...]]:
         """Filter a whole measurement sequence ``z_1..z_T``, validating everything once.
 
         Args:
@@ -307,8 +315,9 @@ class FilterBase:
             R_seq: ``(T, p, p)`` measurement noise covariances, each symmetric PD.
 
         Returns:
-            :class:`FilterRun` with ``T`` rows; step ``t`` uses the target matrices of
-            ``k = t``.
+            :class:`FilterRun` with ``T`` rows (step ``t`` uses the target matrices of
+            ``k = t``), and the ``T`` beliefs after each step (:meth:`update_belief`; for the
+            IMM its mode probabilities, per-mode means and covariances).
 
         Raises:
             ModelError: as :meth:`step`, naming the offending argument, and the step for
@@ -356,7 +365,7 @@ class FilterBase:
             out.covariances[t] = res.covariance
             out.input_estimates[t] = res.input_estimate
             out.input_covariances[t] = res.input_covariance
-        return out._replace(beliefs=tuple(beliefs))
+        return out, tuple(beliefs)
 
 
 @dataclass(frozen=True)

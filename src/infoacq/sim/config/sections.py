@@ -600,9 +600,6 @@ class ImmConfig:
         kind="matrix",
         rows=len(MODE_NAMES),
         length=len(MODE_NAMES),
-        low=0.0,
-        high=1.0,
-        hint="a probability",
         doc="mode-transition matrix: row i gives the probabilities of the next mode after"
         f" mode i (modes {', '.join(MODE_NAMES)}); rows sum to 1",
     )
@@ -615,7 +612,7 @@ class ImmConfig:
     )
 
     def validate(self, path: str) -> None:
-        """Rows that sum to 1."""
+        """Entries >= 0 and rows that sum to 1 (the IMM's check_transition_matrix)."""
         where = join(path, "transition")
         model_errors(path, lambda: check_transition_matrix(self.transition, name=where))
 

@@ -1,0 +1,133 @@
+"""Tests of the policies' ``predictor`` and the ``[imm]`` scenario section.
+
+References: a Kalman filter run by hand along a finished episode (the predictor's belief the
+planner must have used), the same policy without ``predictor`` (identical results), and the
+IMM filter built directly from the file's parameters.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from infoacq import ConfigError
+from infoacq.estimation import ImmFilter, KalmanFilter
+from infoacq.planning import plan
+from infoacq.sim.episode import ARRAY_FIELDS, run_episode
+from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
+from infoacq.sim.world import build_world
+
+
+def small(policies: list[dict[str, Any]], **overrides: Any) -> Any:
+    """The built-in small scenario with a wide range (no misses) and these policies."""
+    return with_overrides(
+        builtin_scenario("small"),
+        policies=policies,
+        **{"sensor.max_range": 200.0, "steps": 8},
+        **overrides,
+    )
+
+
+def recording_planner(problems: list[Any]) -> Any:
+    def planner(problem: Any, method: str, **options: Any) -> Any:
+        problems.append(problem)
+        return plan(problem, method, **options)
+
+    return planner
+
+
+def test_the_planner_places_the_target_from_the_predictors_mean() -> None:
+    """filter = uif, predictor = kalman: each problem's y0 is the Kalman filter's estimate
+    (run here along the episode's measurements), its Σ0 the unknown-input filter's."""
+    scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "kalman"}])
+    problems: list[Any] = []
+    ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
+    sensor, target = scenario.sensor_model(), scenario.target_model()
+    kf = KalmanFilter(target)
+    y, S = ep.estimate[0], ep.Sigma[0]
+    for k, problem in enumerate(problems):
+        np.testing.assert_allclose(problem.y0, y, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(problem.Sigma0, ep.Sigma[k])
+        assert bool(ep.in_range[k])
+        x1 = ep.robot[k + 1]
+        y_pred = target.matrices(k)[0] @ y
+        R = sensor.noise_covariance(x1, sensor.detected_state(x1, y_pred))
+        C = sensor.observation_matrix(x1, y_pred)
+        z = sensor.linearized_measurement(x1, y_pred, ep.measurements[k])
+        y, S = kf.step(y, S, z, C, R, k)[:2]
+    # the two beliefs differ, so the check above could fail
+    assert max(np.abs(p.y0 - ep.estimate[k]).max() for k, p in enumerate(problems)) > 1e-3
+
+
+def test_an_explicit_predictor_equal_to_the_filter_changes_nothing() -> None:
+    scenario = small(
+        [
+            {"name": "implicit", "method": "rvi", "filter": "uif"},
+            {"name": "explicit", "method": "rvi", "filter": "uif", "predictor": "uif"},
+        ]
+    )
+    world = build_world(scenario)
+    assert world.setup("explicit").predictor is world.setup("explicit").estimator
+    a = run_episode(scenario, "implicit", 1, world=world)
+    b = run_episode(scenario, "explicit", 1, world=world)
+    for name in ARRAY_FIELDS:
+        if name != "plan_seconds":
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_the_imm_predictor_uses_the_files_parameters() -> None:
+    imm = {"transition": [[0.8, 0.2], [0.5, 0.5]], "manoeuvre_variance": 2.5}
+    scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "imm"}], imm=imm)
+    setup = build_world(scenario).setup("p")
+    assert setup.predictor == ImmFilter(
+        scenario.target_model(), transition=((0.8, 0.2), (0.5, 0.5)), manoeuvre_variance=2.5
+    )
+    ep = run_episode(scenario, "p", 0)
+    assert np.all(np.isfinite(ep.estimate)) and ep.steps == 8
+    # written and read back with the section
+    assert scenario_from_dict(scenario.to_dict()) == scenario
+    assert scenario.to_dict()["imm"]["manoeuvre_variance"] == 2.5
+
+
+def test_old_files_mean_the_same() -> None:
+    paper = builtin_scenario("paper")
+    assert "imm" not in paper.to_dict()
+    assert all("predictor" not in p for p in paper.to_dict()["policies"])
+    pol = paper.policy("rvi")
+    assert pol.predictor is None and pol.predictor_filter == pol.filter
+
+
+def test_imm_as_the_planning_filter() -> None:
+    """With default parameters it runs; with the file's own it is refused (planning
+    problems build maps from the registry's defaults)."""
+    ep = run_episode(small([{"name": "p", "method": "rvi", "filter": "imm"}]), "p", 0)
+    assert np.all(np.isnan(ep.input_estimate))
+    with pytest.raises(ConfigError, match=r"policies\[0\]\.filter: 'imm' as the planning filter"):
+        small([{"name": "p", "method": "rvi", "filter": "imm"}], imm={"manoeuvre_variance": 2.0})
+
+
+@pytest.mark.parametrize(
+    ("imm", "pattern"),
+    [
+        (
+            {"transition": [[0.9, 0.2], [0.1, 0.9]]},
+            r"^imm\.transition: row 0 sums to 1\.1; each row \(the probabilities of the next"
+            r" mode\) must sum to 1$",
+        ),
+        ({"transition": [[0.9, 0.1]]}, r"^imm\.transition: "),
+        ({"transition": [[1.5, -0.5], [0.1, 0.9]]}, r"^imm\.transition: must have entries >= 0"),
+        ({"manoeuvre_variance": -1.0}, r"^imm\.manoeuvre_variance: "),
+        ({"manoeuvre_varience": 1.0}, r"did you mean manoeuvre_variance"),
+    ],
+)
+def test_bad_imm_keys_are_refused_in_one_line(imm: dict[str, Any], pattern: str) -> None:
+    with pytest.raises(ConfigError, match=pattern) as info:
+        small([{"name": "p", "method": "rvi", "predictor": "imm"}], imm=imm)
+    assert "\n" not in str(info.value)
+
+
+def test_an_unknown_predictor_is_refused() -> None:
+    with pytest.raises(ConfigError, match=r"policies\[0\]\.predictor: .*'uif', 'kalman', 'imm'"):
+        small([{"name": "p", "method": "rvi", "predictor": "ukf"}])
