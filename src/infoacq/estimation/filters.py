@@ -54,9 +54,9 @@ class FilterRun(NamedTuple):
         states: ``(T, n)`` filtered estimates ``ŷ_{t+1|t+1}``.
         covariances: ``(T, n, n)`` error covariances ``Σ_{t+1}``.
         input_estimates: ``(T, n_d)`` unknown-input estimates ``d̂_t`` (zeros for the Kalman
-            filter, which does not estimate ``d``).
+            filter, which does not estimate ``d``; NaN for the IMM filter).
         input_covariances: ``(T, n_d, n_d)`` input error covariances ``Σᵈ_t`` (NaN for the
-            Kalman filter).
+            Kalman and IMM filters).
     """
 
     states: FloatArray
