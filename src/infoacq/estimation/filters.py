@@ -147,10 +147,13 @@ def psd_factor(S: FloatArray) -> FloatArray:
     return V * np.sqrt(np.clip(w, 0.0, None))[..., None, :]
 
 
-def gaussian_draws(mean: FloatArray, cov: FloatArray, rng: np.random.Generator) -> FloatArray:
-    """One draw of ``N(mean[i], cov[i])`` per leading index ``i`` (``(K, n)`` each)."""
+def gaussian_draws(mean: FloatArray, factor: FloatArray, rng: np.random.Generator) -> FloatArray:
+    """One draw of ``N(mean[i], L[i] L[i]ᵀ)`` per row ``i`` of ``mean`` ``(K, n)``, with
+    ``factor`` ``L`` of shape ``(n, n)`` (shared) or ``(K, n, n)`` (:func:`psd_factor`)."""
     e = rng.standard_normal(mean.shape)
-    return mean + (psd_factor(cov) @ e[..., None])[..., 0]
+    if factor.ndim == 2:
+        return mean + e @ factor.T
+    return mean + (factor @ e[..., None])[..., 0]
 
 
 @dataclass(frozen=True)
@@ -235,12 +238,12 @@ class FilterBase:
         n = self.target.n_y
         out = np.empty((K, N + 1, n))
         mean = np.broadcast_to(np.asarray(belief.state, dtype=np.float64), (K, n))
-        cov = np.broadcast_to(np.asarray(belief.covariance, dtype=np.float64), (K, n, n))
-        out[:, 0] = gaussian_draws(mean, cov, rng)
+        factor = psd_factor(np.asarray(belief.covariance, dtype=np.float64))
+        out[:, 0] = gaussian_draws(mean, factor, rng)
         for t in range(N):
             A = np.asarray(self.target.matrices(k0 + t)[0], dtype=np.float64)
-            Q = np.broadcast_to(self.process_noise(k0 + t), (K, n, n))
-            out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, Q, rng)
+            noise = psd_factor(self.process_noise(k0 + t))
+            out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, noise, rng)
         return out
 
     def update(

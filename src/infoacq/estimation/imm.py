@@ -37,7 +37,7 @@ import numpy as np
 from .._validate import FloatArray, as_float_array
 from ..errors import ModelError
 from ..models.target import LinearTarget
-from .filters import FilterBase, _check_count, _check_k, gaussian_draws
+from .filters import FilterBase, _check_count, _check_k, gaussian_draws, psd_factor
 from .kalman import _checked_operands as _checked_kalman_operands
 from .kalman import _kalman_covariance, _kalman_step
 from .maps import CovarianceMap, _check_target
@@ -378,11 +378,14 @@ class ImmFilter(FilterBase):
         n = self.target.n_y
         out = np.empty((K, N + 1, n))
         mode = _draw_modes(np.broadcast_to(mu, (K, mu.shape[0])), rng)
-        out[:, 0] = gaussian_draws(belief.means[mode], belief.covariances[mode], rng)
+        factors = psd_factor(np.asarray(belief.covariances, dtype=np.float64))
+        means = np.asarray(belief.means, dtype=np.float64)
+        out[:, 0] = gaussian_draws(means[mode], factors[mode], rng)
         for t in range(N):
             mode = _draw_modes(Pi[mode], rng)
             A = np.asarray(self.target.matrices(k0 + t)[0], dtype=np.float64)
-            out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, self.mode_noise(k0 + t)[mode], rng)
+            noise = psd_factor(self.mode_noise(k0 + t))
+            out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, noise[mode], rng)
         return out
 
 
