@@ -50,7 +50,7 @@ def test_builtin_scenarios_are_shipped_and_identical_to_the_user_copies() -> Non
     assert {"paper", "small"} <= set(names)
     package = sorted(p.name for p in PACKAGE_SCENARIOS.glob("*.toml"))
     user = sorted(p.name for p in USER_SCENARIOS.glob("*.toml"))
-    assert package == [f"{n}.toml" for n in names]
+    assert package == sorted(f"{n}.toml" for n in names)
     # Top-level copies, where they exist, must not diverge from the packaged files.
     assert set(user) <= set(package)
     for name in user:
@@ -92,10 +92,19 @@ def _oracle_stays_close(y: np.ndarray, start: np.ndarray, limit: float) -> bool:
     return True
 
 
-def test_paper_target_noise_seed_is_the_documented_choice() -> None:
+PAPER_FAMILY = [n for n in builtin_scenario_names() if n == "paper" or n.startswith("paper-")]
+
+
+def test_the_paper_variants_are_shipped() -> None:
+    assert len(PAPER_FAMILY) >= 5  # the paper scenario and at least four variants of it
+
+
+@pytest.mark.parametrize("name", PAPER_FAMILY)
+def test_paper_target_noise_seed_is_the_documented_choice(name: str) -> None:
     # paper.toml documents: noise_seed is the smallest seed whose true trajectory a pursuer
-    # that knows the target (starting 8 m behind it, no clouds) keeps within max_range / 2.
-    s = builtin_scenario("paper")
+    # that knows the target (starting 8 m behind it, no clouds) keeps within max_range / 2;
+    # each variant re-applies the rule to its own target.
+    s = builtin_scenario(name)
     seed = s.target.noise_seed
     assert seed is not None
     A, G, Q = constant_velocity_matrices(s.target.tau, s.target.q)
