@@ -7,7 +7,17 @@ At every step ``k = 0 … T-1``:
    ``u_k`` is applied (receding horizon): ``x_{k+1} = f(x_k, u_k)`` (eq. ``sensor_motion``).
    The planner places the target along the horizon from the mean of the policy's
    *predictor* (``predictor``; default the filter itself, whose belief then serves both), a
-   second filter updated alongside with the same measurement and miss rules as the filter;
+   second filter updated alongside with the same measurement and miss rules as the filter.
+   With ``samples = K > 1`` the planner's cost is the mean of ``log det Σ_N`` over ``K``
+   target trajectories drawn from the predictor's belief
+   (:meth:`~infoacq.estimation.filters.FilterBase.sample_trajectories`;
+   ``docs/expected-information.md``). With ``reacquire = true``, a step that follows a missed
+   detection plans instead to maximise the probability of detecting the target within
+   ``search_horizon`` steps, over ``search_particles`` trajectories drawn from the
+   predictor's belief (:func:`~infoacq.planning.search.detection_search`); its planned cost
+   and lower bound are NaN. Tracking resumes at the first detection. The draws come from the
+   run's ``prediction`` stream, so they are reproducible and the same for every policy
+   (:func:`~infoacq.sim.world.run_streams`) until their beliefs differ;
 2. the true target moves, ``y_{k+1} = A y_k + G d_k + w_k`` (eq. ``target_model``), driven by
    the scenario's unknown inputs ``d_k`` and process noise ``w_k``;
 3. the sensor measures at the *true* positions: ``z_{k+1} = h(x_{k+1}, y_{k+1}) + chol(R) e_k``
@@ -49,6 +59,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray
 from ..errors import ConfigError, ModelError
 from ..planning.receding import RecedingHorizonController
+from ..planning.search import detection_search
 from .scenario import Scenario
 from .world import EpisodeWorld, RunStreams, World, build_world, episode_world, run_streams
 
@@ -230,7 +241,8 @@ def run_episode(
         world: the scenario's models built once (:func:`~infoacq.sim.world.build_world`);
             default: built once per process for the scenario (all its policies).
         timings: if given, wall seconds are added under ``"search"`` (the planner),
-            ``"certificate"`` and ``"filter"`` (light instrumentation for benchmarks).
+            ``"certificate"``, ``"filter"`` and ``"reacquisition"`` (the re-acquisition
+            search, sampling included; light instrumentation for benchmarks).
 
     Returns:
         The episode's record; deterministic given ``(study.seed, run_index)`` except for
@@ -244,6 +256,7 @@ def run_episode(
     setup = world.setup(policy)
     pol = setup.policy
     draw = world.draw(run_index)
+    prediction = run_streams(scenario.study.seed, run_index).prediction
     controller = RecedingHorizonController(
         setup.template, pol.method, certify=pol.certify, planner=planner, **setup.options
     )
@@ -280,16 +293,39 @@ def run_episode(
     truth = draw.target
 
     for k in range(T):
-        # 1. Plan against the filter's covariance, the target placed by the predictor's
-        # mean; apply the first control.
+        # 1. Plan against the filter's covariance, the target placed by the predictor (its
+        # mean path, or trajectories sampled from its belief); after a miss, search for the
+        # target instead if the policy re-acquires. Apply the first control.
         t0 = time.perf_counter()
-        u, result = controller.next_control(x[k], Sigma[k], forecast.state, k)
+        searching = pol.reacquire and k > 0 and not detected[k - 1]
+        if searching:
+            particles = predictor.sample_trajectories(
+                forecast, k, pol.search_horizon, pol.search_particles, prediction
+            )
+            search = detection_search(
+                robot,
+                x[k],
+                sensor,
+                particles,
+                pol.search_horizon,
+                target_position=getattr(sensor, "target_position", (0, 1)),
+            )
+            u = int(search.controls[0])
+            planned[k] = lower[k] = np.nan
+            nodes[k] = int(search.nodes_expanded)
+        else:
+            samples = (
+                predictor.sample_trajectories(forecast, k, pol.horizon, pol.samples, prediction)
+                if pol.samples > 1
+                else None
+            )
+            u, result = controller.next_control(x[k], Sigma[k], forecast.state, k, samples)
+            planned[k] = float(result.cost)
+            lower[k] = float(result.lower_bound)
+            nodes[k] = int(result.stats.nodes_expanded)
         seconds[k] = time.perf_counter() - t0
         controls[k] = u
         control_values[k] = controls_table[u]
-        planned[k] = float(result.cost)
-        lower[k] = float(result.lower_bound)
-        nodes[k] = int(result.stats.nodes_expanded)
         x[k + 1] = robot.step(x[k])[u]
         x1, y1 = x[k + 1], truth[k + 1]
 
@@ -315,7 +351,9 @@ def run_episode(
         if records_input:
             d_hat[k] = step.input_estimate
             Sigma_d[k] = step.input_covariance
-        if timings is not None:
+        if timings is not None and searching:
+            timings["reacquisition"] = timings.get("reacquisition", 0.0) + seconds[k]
+        elif timings is not None:
             timings["search"] = timings.get("search", 0.0) + controller.last_search_seconds
             timings["certificate"] = (
                 timings.get("certificate", 0.0) + controller.last_certificate_seconds

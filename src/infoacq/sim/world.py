@@ -55,6 +55,10 @@ class RunStreams(NamedTuple):
     inputs: np.random.Generator
     measurement: np.random.Generator
     estimate: np.random.Generator
+    #: Target trajectories sampled from the predictor's belief (policy ``samples`` and the
+    #: re-acquisition search). Spawned last, so the other streams are those of earlier
+    #: releases.
+    prediction: np.random.Generator
 
 
 def run_streams(seed: int, run_index: int) -> RunStreams:

@@ -19,11 +19,15 @@ from typing import Any, Literal
 from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_names
 from ...planning.registry import planner_names, planner_options, planner_spec
+from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .schema import join, key
 
 __all__ = [
     "COSTS",
     "DEFAULT_POLICIES",
+    "DEFAULT_SEARCH_PARTICLES",
+    "MAX_SEARCH_HORIZON",
+    "MAX_TARGET_SAMPLES",
     "METHODS",
     "POLICY_NAME_MAX",
     "POLICY_NAME_RULE",
@@ -82,6 +86,13 @@ METHODS: Sequence[str] = _PlannerNames()
 PRUNING_OPTIONS: Mapping[str, tuple[str, ...]] = _PruningOptions()
 
 _RVI = planner_spec("rvi")
+
+#: The most target trajectories a policy may sample per plan (``samples``, ``search_particles``).
+MAX_TARGET_SAMPLES = 4096
+#: The longest re-acquisition look-ahead (the search is exhaustive: ``m_r ** horizon`` paths).
+MAX_SEARCH_HORIZON = 6
+#: Target trajectories the re-acquisition search samples by default.
+DEFAULT_SEARCH_PARTICLES = 64
 
 POLICY_NAME_MAX = 64
 _POLICY_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]*")
@@ -177,6 +188,38 @@ class PolicyConfig:
         choices=filter_names,
         doc="the filter whose belief mean places the target along the horizon (default: the"
         " policy's filter)",
+    )
+    samples: int = key(
+        1,
+        kind="int",
+        low=1,
+        high=MAX_TARGET_SAMPLES,
+        omit_default=True,
+        doc="target trajectories drawn from the predictor's belief at every plan; the cost is"
+        " the mean over them of log det Σ_N (1: the predictor's mean path, the paper's planner)",
+    )
+    reacquire: bool = key(
+        False,
+        kind="bool",
+        omit_default=True,
+        doc="after a missed detection, plan to maximise the probability of detecting the target"
+        " again (the predictor's belief) until it is detected, then track again",
+    )
+    search_horizon: int = key(
+        DEFAULT_SEARCH_HORIZON,
+        kind="int",
+        low=1,
+        high=MAX_SEARCH_HORIZON,
+        omit_default=True,
+        doc="look-ahead of the re-acquisition search (steps)",
+    )
+    search_particles: int = key(
+        DEFAULT_SEARCH_PARTICLES,
+        kind="int",
+        low=1,
+        high=MAX_TARGET_SAMPLES,
+        omit_default=True,
+        doc="target trajectories drawn from the predictor's belief for the re-acquisition search",
     )
     horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
     epsilon: float | None = key(None, kind="float", low=0.0, doc="overrides planner.epsilon")

@@ -24,10 +24,12 @@ from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
 from ...models.world import Regions
+from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .estimate import check_study_size
 from .feasibility import START_TRIES, check_numbers, check_start
 from .policies import (
     DEFAULT_POLICIES,
+    DEFAULT_SEARCH_PARTICLES,
     PRUNING_OPTIONS,
     Cost,
     PlannerConfig,
@@ -69,6 +71,15 @@ class ResolvedPolicy:
     certify: bool = True
     #: The filter whose belief mean the planner places the target at (``None``: ``filter``).
     predictor: str | None = None
+    #: Target trajectories sampled from the predictor's belief per plan (1: its mean path).
+    samples: int = 1
+    #: Search for the target after a missed detection
+    #: (:func:`~infoacq.planning.search.detection_search`).
+    reacquire: bool = False
+    #: Look-ahead of the re-acquisition search.
+    search_horizon: int = DEFAULT_SEARCH_HORIZON
+    #: Target trajectories sampled for the re-acquisition search.
+    search_particles: int = DEFAULT_SEARCH_PARTICLES
 
     @property
     def predictor_filter(self) -> str:
@@ -270,6 +281,10 @@ class Scenario:
                     options=p.options,
                     certify=pl.certify if p.certify is None else p.certify,
                     predictor=p.predictor,
+                    samples=p.samples,
+                    reacquire=p.reacquire,
+                    search_horizon=p.search_horizon,
+                    search_particles=p.search_particles,
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"
