@@ -4,7 +4,10 @@ Algorithm 1, lines 8–11), its neighbour lists, and batched ``log det`` of cova
 Nodes are visited in increasing cost order. For a node ``r`` the scan looks at the nodes
 kept so far that δ-cross it. With none, ``r`` is kept. Otherwise it tries, for each such
 node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with
-``τ = tol · max(max diag(Σ_r + εI), max diag(Σ_j))``: success proves
+``τ = tol · max(max diag(Σ_r + εI), max diag(Σ_j))``. A node with ``B`` covariance blocks
+(target samples) stands for the block-diagonal ``Σ = diag(Σ^(1), …, Σ^(B))``; the maxima
+run over all blocks and the factorisation is tried block by block (a block-diagonal matrix
+is positive definite iff every block is; ``docs/expected-information.md``). Success proves
 ``λ_min(Σ_r + εI − Σ_j) > −τ``, i.e. ``Σ_r`` is ε-algebraically redundant with ``α = e_j``
 (Definition 2) by the single-dominance step of
 :func:`~infoacq.planning.redundancy.is_algebraically_redundant` — whose threshold uses the
@@ -60,7 +63,8 @@ def _scan_kernel(
     tiny: float,
 ) -> int:  # pragma: no cover - compiled
     L = Sigma.shape[0]
-    n = Sigma.shape[1]
+    B = Sigma.shape[1]
+    n = Sigma.shape[2]
     D = np.empty((n, n))
     for r in range(start, L):
         has_neighbour = False
@@ -71,19 +75,25 @@ def _scan_kernel(
                 continue
             has_neighbour = True
             s = tiny
-            for i in range(n):
-                a = Sigma[r, i, i] + eps
-                if a > s:
-                    s = a
-                b = Sigma[j, i, i]
-                if b > s:
-                    s = b
+            for q in range(B):
+                for i in range(n):
+                    a = Sigma[r, q, i, i] + eps
+                    if a > s:
+                        s = a
+                    b = Sigma[j, q, i, i]
+                    if b > s:
+                        s = b
             tau = tol * s
-            for i in range(n):
-                for c in range(i + 1):
-                    D[i, c] = Sigma[r, i, c] - Sigma[j, i, c]
-                D[i, i] += eps + tau
-            if _cholesky_succeeds(D, n):
+            every_block = True
+            for q in range(B):
+                for i in range(n):
+                    for c in range(i + 1):
+                        D[i, c] = Sigma[r, q, i, c] - Sigma[j, q, i, c]
+                    D[i, i] += eps + tau
+                if not _cholesky_succeeds(D, n):
+                    every_block = False
+                    break
+            if every_block:
                 dominated = True
                 partner[r] = j
                 break
@@ -171,7 +181,8 @@ def scan_layer(
     """Decide nodes ``start, start+1, ...`` (cost order) until one needs the exact test.
 
     Args:
-        Sigma: ``(L, n, n)`` covariances in cost order.
+        Sigma: ``(L, B, n, n)`` covariances in cost order (``B`` blocks of a
+            block-diagonal covariance per node).
         bounds: ``(L + 1,)`` intp; the earlier-ranked δ-crossing neighbours of node ``r`` are
             ``earlier[bounds[r]:bounds[r + 1]]``.
         earlier: ``(P,)`` intp neighbour ranks.

@@ -103,7 +103,7 @@ from .information_bounds import (
 )
 from .problem import Plan, PlanningProblem
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
-from .tree import Layer, expand, node_cost, root_layer
+from .tree import Layer, block_cost, expand, root_layer
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",
@@ -181,15 +181,23 @@ def _step_bound(
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
 
 
+def target_paths(problem: PlanningProblem) -> FloatArray:
+    """``(P, N + 1, n_y)`` target paths the planners evaluate the sensor along: the
+    problem's target samples, or the predicted means as one path."""
+    samples = problem.target_samples
+    return problem.target_means[None] if samples is None else samples
+
+
 def _layer_bounds(
-    problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int
+    problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int, path: FloatArray
 ) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
     """:func:`_step_bound` of each layer (depths ``k_start + 1, …``), with the sensor
-    evaluated once over all layers at the states and each depth's predicted target mean."""
+    evaluated once over all layers at the states and each depth's target state on ``path``
+    ``(N + 1, n_y)``."""
     counts = [X.shape[0] for X in layers]
     edges = list(itertools.pairwise(np.cumsum([0, *counts]).tolist()))
     states = np.concatenate(layers)
-    means = problem.target_means[k_start + 1 : k_start + 1 + len(layers)]
+    means = path[k_start + 1 : k_start + 1 + len(layers)]
     targets = np.repeat(means, counts, axis=0)
     C_all = np.asarray(problem.sensor.observation_matrix(states, targets), dtype=np.float64)
     R_all = np.asarray(problem.sensor.noise_covariance(states, targets), dtype=np.float64)
@@ -224,20 +232,28 @@ def step_sensor_bounds(
     *,
     max_states: int = DEFAULT_MAX_STATES,
     max_work: int | None = None,
+    sample: int = 0,
 ) -> EquivalentSensor:
     """Equivalent sensors ``(C̄_k, R̄_k)``, ``k = k_start+1..N``, from the robot state
     ``x_start`` at depth ``k_start`` (default: the problem's start).
 
     ``C̄_kᵀ R̄_k⁻¹ C̄_k ⪰ H_k(x)`` for every robot state ``x`` reachable at depth ``k`` from
-    ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring). The reachable sets are
-    enumerated while their sizes sum to at most ``max_work`` (None: all of them); later
-    steps use the sensor's information ceiling.
+    ``x_start``, ``H_k(x) = Cᵀ R(x, y_k)⁻¹ C`` (module docstring), with ``y_k`` the
+    predicted mean or, with target samples, ``target_samples[sample, k]``. The reachable
+    sets are enumerated while their sizes sum to at most ``max_work`` (None: all of them);
+    later steps use the sensor's information ceiling.
 
     Raises:
         PlanningError: if the budget binds and the sensor has no ``information_ceiling``.
+        ModelError: if ``sample`` is not the index of a target path.
     """
+    P = target_paths(problem).shape[0]
+    if isinstance(sample, bool) or not isinstance(sample, int | np.integer) or not 0 <= sample < P:
+        raise ModelError(f"sample must be an integer in [0, {P}) (a target path); got {sample!r}")
     try:
-        return _step_sensor_bounds(problem, x_start, k_start, max_states, _Work(max_work))
+        return _step_sensor_bounds(problem, x_start, k_start, max_states, _Work(max_work))[
+            int(sample)
+        ]
     except _NoCeilingError as exc:
         raise PlanningError(str(exc)) from None
 
@@ -248,7 +264,9 @@ def _step_sensor_bounds(
     k_start: int,
     max_states: int,
     work: _Work,
-) -> EquivalentSensor:
+) -> list[EquivalentSensor]:
+    """One :class:`EquivalentSensor` per target path (:func:`target_paths`); the reachable
+    sets are enumerated once and shared by the paths."""
     x0 = problem.x0 if x_start is None else x_start
     steps = problem.horizon - k_start
     layers = reachable_prefix(
@@ -256,9 +274,24 @@ def _step_sensor_bounds(
     )
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     work.used += int(counts.sum())
-    parts = _layer_bounds(problem, layers, k_start) if layers else []
+    return [
+        _path_sensor(problem, layers, counts, k_start, steps, path)
+        for path in target_paths(problem)
+    ]
+
+
+def _path_sensor(
+    problem: PlanningProblem,
+    layers: Sequence[FloatArray],
+    counts: np.ndarray,
+    k_start: int,
+    steps: int,
+    path: FloatArray,
+) -> EquivalentSensor:
+    """The equivalent sensors of one target path over the reachable ``layers``."""
+    parts = _layer_bounds(problem, layers, k_start, path) if layers else []
     if len(layers) < steps:
-        parts += _ceiling_bounds(problem, k_start + len(layers), steps - len(layers))
+        parts += _ceiling_bounds(problem, k_start + len(layers), steps - len(layers), path)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
@@ -272,7 +305,7 @@ def _step_sensor_bounds(
 
 
 def _ceiling_bounds(
-    problem: PlanningProblem, k_last: int, count: int
+    problem: PlanningProblem, k_last: int, count: int, path: FloatArray
 ) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
     """The ``"common"`` bounds ``H̄_k = information_ceiling(y_k)`` of steps
     ``k_last+1..k_last+count`` (valid for every robot state, so for every reachable one)."""
@@ -283,7 +316,7 @@ def _ceiling_bounds(
             f" work budget and sensor {type(sensor).__name__} has no information_ceiling(y)"
             " to bound the later steps; give it one, or pass a larger budget"
         )
-    means = problem.target_means[k_last + 1 : k_last + 1 + count]
+    means = path[k_last + 1 : k_last + 1 + count]
     H = _sym(np.asarray(sensor.information_ceiling(means), dtype=np.float64))
     H = np.broadcast_to(H, (count, *H.shape[-2:]))
     eye = np.eye(H.shape[-1])
@@ -354,7 +387,7 @@ def relaxed_cost(
     for i in range(K):
         k = k_start + i + 1
         S, Sd = problem.covariance_map(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
-    return np.asarray(node_cost(problem, S, Sd), dtype=np.float64)
+    return np.asarray(block_cost(problem, S, Sd), dtype=np.float64)
 
 
 def _allowance(value: float) -> float:
@@ -470,11 +503,13 @@ def certificate(
             )
         layer = expand(problem, layer, k, merge=True)
     try:
-        root = _step_sensor_bounds(problem, None, 0, max_states, work)
+        roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         if t == problem.horizon:  # the whole tree: the exact optimum
             value = float(np.min(layer.cost))
-        elif t == 0:
-            value = float(relaxed_cost(problem, problem.Sigma0[None], root.C, root.R)[0])
+        elif t == 0:  # the mean over target paths of each path's relaxed cost
+            C, R = _stacked(roots)
+            Sigma0 = np.repeat(problem.Sigma0[None], len(roots), axis=0)
+            value = float(np.mean(relaxed_cost(problem, Sigma0, C, R)))
         else:
             value = _relaxed_from_layer(problem, layer, t, max_states, work)
     except _NoCeilingError as exc:
@@ -493,9 +528,9 @@ def certificate(
         lower_bound=_allowance(value),
         depth=t,
         start_nodes=len(layer),
-        kind=root.kind,
-        reachable=tuple(int(c) for c in root.reachable),
-        notes=root.notes,
+        kind="scalar" if all(r.kind == "scalar" for r in roots) else "common",
+        reachable=tuple(int(c) for c in roots[0].reachable),
+        notes=roots[0].notes,
         work=work.used,
         work_budget=work.budget,
     )
@@ -504,15 +539,25 @@ def certificate(
 def _relaxed_from_layer(
     problem: PlanningProblem, layer: Layer, t: int, max_states: int, work: _Work
 ) -> float:
-    """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds."""
+    """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds (each the
+    mean over target paths of the path's relaxed cost from the node's block)."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
-    sensors = [_step_sensor_bounds(problem, x, t, max_states, work) for x in states]
-    if all(s.kind == "scalar" for s in sensors):
-        C = np.stack([s.C for s in sensors])
-        R = np.stack([s.R for s in sensors])
-    else:
-        common = [
+    sensors = [s for x in states for s in _step_sensor_bounds(problem, x, t, max_states, work)]
+    C, R = _stacked(sensors)
+    L, P = layer.Sigma.shape[:2]
+    C = C.reshape(states.shape[0], P, *C.shape[1:])[group].reshape(L * P, *C.shape[1:])
+    R = R.reshape(states.shape[0], P, *R.shape[1:])[group].reshape(L * P, *R.shape[1:])
+    Sigma = layer.Sigma.reshape(L * P, *layer.Sigma.shape[2:])
+    costs = relaxed_cost(problem, Sigma, C, R, k_start=t).reshape(L, P)
+    return float(np.min(np.mean(costs, axis=1)))
+
+
+def _stacked(sensors: Sequence[EquivalentSensor]) -> tuple[FloatArray, FloatArray]:
+    """``(C̄, R̄)`` of several equivalent sensors stacked, ``(S, steps, p̄, ·)``; all in the
+    ``"common"`` form unless every one is ``"scalar"`` (same ``H̄`` either way)."""
+    if not all(s.kind == "scalar" for s in sensors):
+        sensors = [
             s
             if s.kind == "common"
             else _as_common(
@@ -520,10 +565,7 @@ def _relaxed_from_layer(
             )
             for s in sensors
         ]
-        C = np.stack([s.C for s in common])
-        R = np.stack([s.R for s in common])
-    costs = relaxed_cost(problem, layer.Sigma, C[group], R[group], k_start=t)
-    return float(np.min(costs))
+    return np.stack([s.C for s in sensors]), np.stack([s.R for s in sensors])
 
 
 def optimal_cost_lower_bound(problem: PlanningProblem, depth: int = 0) -> float:

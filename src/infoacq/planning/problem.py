@@ -92,12 +92,20 @@ class PlanningProblem:
             ``d``; no input estimate, so only ``cost="state"``).
         k0: time index of planning time (matters for time-varying targets; the transition
             ``k → k+1`` of the tree uses ``target.matrices(k0 + k)``).
+        target_samples: optional ``(K, N + 1, n_y)`` sampled target trajectories (row
+            ``[i, 0]`` is sample ``i``'s state at planning time). With samples, ``C`` and
+            ``R`` at depth ``k`` of sample ``i`` are evaluated at ``target_samples[i, k]``,
+            every node carries the ``K`` covariances ``Σ^(i)`` (one block-diagonal
+            covariance) and the cost is the mean over samples of each sample's cost
+            (``docs/expected-information.md``). None (default): one path, the predicted
+            mean ``y_k``.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
             an unknown cost or filter, ``"state+input"`` with the Kalman filter, a time-varying
             target not defined over the horizon, or an unobservable input
-            (``rank(C G) < n_d`` with the unknown-input filter).
+            (``rank(C G) < n_d`` with the unknown-input filter), or target samples that are
+            not a finite ``(K, N + 1, n_y)`` array.
     """
 
     robot: MotionModel
@@ -110,6 +118,7 @@ class PlanningProblem:
     cost: CostName = "state"
     filter: str = "uif"
     k0: int = 0
+    target_samples: FloatArray | None = None
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -167,11 +176,13 @@ class PlanningProblem:
             object.__setattr__(self, name, value)
         object.__setattr__(self, "horizon", N)
         object.__setattr__(self, "k0", k0)
+        samples = _check_target_samples(self.target_samples, N, n_y)
+        object.__setattr__(self, "target_samples", samples)
 
         means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
         observable: set[bytes] = set()
         if spec.needs_observable_input:
-            _check_observable(self, x0, means, observable)
+            _check_observable(self, x0, _observed_targets(means, samples), observable)
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)
@@ -194,6 +205,11 @@ class PlanningProblem:
         return self._derived["means"]
 
     @property
+    def blocks(self) -> int:
+        """Covariance blocks per node: ``K`` with target samples, else 1."""
+        return 1 if self.target_samples is None else int(self.target_samples.shape[0])
+
+    @property
     def representative_controls(self) -> IntArray:
         """Sorted indices into ``U`` of one control per class of identical successors."""
         return self._derived["reps"]
@@ -208,8 +224,13 @@ class PlanningProblem:
         """Whether the cost includes ``log det Σᵈ_{N-1}`` (eq. ``problem1``)."""
         return self.cost == "state+input"
 
-    def with_start(self, x0: Any, Sigma0: Any, y0: Any, k0: int) -> PlanningProblem:
+    def with_start(
+        self, x0: Any, Sigma0: Any, y0: Any, k0: int, target_samples: Any = None
+    ) -> PlanningProblem:
         """The same problem re-posed from a new start (used by receding-horizon control).
+
+        ``target_samples`` (``(K, N + 1, n_y)`` or None) replaces this problem's samples (it
+        is not inherited: None plans along the predicted mean).
 
         Only what the new start changes is checked and derived again: the shapes and values
         of ``x0``, ``y0`` and ``Σ0`` (symmetric, positive definite by a Cholesky
@@ -224,6 +245,7 @@ class PlanningProblem:
         y = _start_vector("problem.y0", y0, n_y, "target mean")
         S = _start_covariance("problem.Sigma0", Sigma0, n_y)
         k = _check_index("problem.k0", k0, 0)
+        samples = _check_target_samples(target_samples, self.horizon, n_y)
         for name, value in (
             ("robot", self.robot),
             ("target", self.target),
@@ -235,6 +257,7 @@ class PlanningProblem:
             ("cost", self.cost),
             ("filter", self.filter),
             ("k0", k),
+            ("target_samples", samples),
         ):
             object.__setattr__(new, name, value)
         means = predicted_target_means(self.target, y, k, self.horizon)
@@ -242,8 +265,36 @@ class PlanningProblem:
         derived = dict(self._derived, means=means)
         object.__setattr__(new, "_derived", derived)
         if derived["spec"].needs_observable_input:
-            _check_observable(new, x, means, derived["observable"])
+            _check_observable(new, x, _observed_targets(means, samples), derived["observable"])
         return new
+
+
+def _check_target_samples(value: Any, N: int, n_y: int) -> FloatArray | None:
+    """A read-only float64 copy of finite ``(K, N + 1, n_y)`` target samples (or None)."""
+    if value is None:
+        return None
+    try:
+        S = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ModelError(
+            f"problem.target_samples must be a numeric (K, {N + 1}, {n_y}) array of sampled"
+            f" target trajectories; got {type(value).__name__}"
+        ) from None
+    if S.ndim != 3 or S.shape[0] < 1 or S.shape[1:] != (N + 1, n_y):
+        raise ModelError(
+            f"problem.target_samples must have shape (K, {N + 1}, {n_y}) with K >= 1 (K"
+            f" trajectories of N + 1 target states); got {S.shape}"
+        )
+    if not np.all(np.isfinite(S)):
+        raise ModelError("problem.target_samples contains NaN or infinite entries")
+    S.setflags(write=False)
+    return S
+
+
+def _observed_targets(means: FloatArray, samples: FloatArray | None) -> FloatArray:
+    """``(P, N + 1, n_y)`` target paths the sensor is evaluated along: the samples, or the
+    predicted means as one path."""
+    return means[None] if samples is None else samples
 
 
 def _start_vector(name: str, value: Any, n: int, what: str) -> FloatArray:
@@ -280,17 +331,20 @@ def _start_covariance(name: str, value: Any, n: int) -> FloatArray:
 
 
 def _check_observable(
-    problem: PlanningProblem, x0: FloatArray, means: FloatArray, checked: set[bytes]
+    problem: PlanningProblem, x0: FloatArray, paths: FloatArray, checked: set[bytes]
 ) -> None:
-    """``rank(C_k G_k) = n_d`` for ``k = 0..N-1``, with ``C_k = C(x0, y_{k+1})``; pairs in
-    ``checked`` (their bytes) are skipped, and pairs that pass are added to it."""
+    """``rank(C_k G_k) = n_d`` for ``k = 0..N-1``, with ``C_k = C(x0, y_{k+1})`` along every
+    target path of ``paths`` ``(P, N + 1, n_y)``; pairs in ``checked`` (their bytes) are
+    skipped, and pairs that pass are added to it."""
     for k in range(problem.horizon):
         _, G, _ = problem.target.matrices(problem.k0 + k)
-        C_k = np.asarray(problem.sensor.observation_matrix(x0, means[k + 1]), dtype=np.float64)
-        key = C_k.tobytes() + b"|" + np.asarray(G, dtype=np.float64).tobytes()
-        if key not in checked:
-            check_input_observable(C_k, G)
-            checked.add(key)
+        C = np.asarray(problem.sensor.observation_matrix(x0, paths[:, k + 1]), dtype=np.float64)
+        g = b"|" + np.asarray(G, dtype=np.float64).tobytes()
+        for C_k in C.reshape(-1, *C.shape[-2:]):
+            key = C_k.tobytes() + g
+            if key not in checked:
+                check_input_observable(C_k, G)
+                checked.add(key)
 
 
 @dataclass(frozen=True)
@@ -334,10 +388,12 @@ class Plan:
         controls: ``(N,)`` indices into the robot's control set ``U``.
         control_values: ``(N, n_u)`` the controls themselves.
         states: ``(N + 1, n_x)`` robot states ``x_0..x_N``.
-        covariances: ``(N + 1, n_y, n_y)`` target covariances ``Σ_0..Σ_N``.
+        covariances: ``(N + 1, n_y, n_y)`` target covariances ``Σ_0..Σ_N``; with ``K``
+            target samples ``(N + 1, K, n_y, n_y)``, one per sampled trajectory.
         input_covariances: ``(N, n_d, n_d)`` input covariances ``Σᵈ_0..Σᵈ_{N-1}`` (NaN with
-            the Kalman filter).
-        cost: the problem's cost of this plan (see :class:`PlanningProblem`).
+            the Kalman filter); with ``K`` target samples ``(N, K, n_d, n_d)``.
+        cost: the problem's cost of this plan (see :class:`PlanningProblem`; the mean over
+            target samples, if any).
         stats: search statistics.
         method: the planner that produced it.
         lower_bound: a lower bound on the optimal cost, if known (NaN otherwise).

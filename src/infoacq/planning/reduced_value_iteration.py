@@ -17,6 +17,11 @@ leaf (its minimum is always kept), so the last layer is only expanded, not prune
 With ``ε = δ = 0`` only nodes whose future is provably no better than a kept node's are
 pruned, so the result equals exhaustive search (for both costs: ``ρ`` and ``ρᵈ`` are
 monotone and concave, Lemmas 1 and 4, and ``log det`` is concave).
+
+With target samples a node's blocks form one block-diagonal covariance; the blockwise map
+is monotone and concave on block-diagonal matrices and the cost is ``1/K`` times ``log det``
+of the block-diagonal, so the same test on the block-diagonal matrices (one ``α`` shared by
+all blocks) keeps the pruning exact (``docs/expected-information.md``).
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from ..errors import ModelError
 from ._scan import earlier_neighbours, scan_layer
 from .options import MERGE_OPTION, TOL_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
-from .redundancy import RedundancyDecision, decide_redundancy
+from .redundancy import RedundancyDecision, block_diagonal, decide_block_redundancy
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 
@@ -44,9 +49,10 @@ class PruneEvent:
 
     Attributes:
         k: the layer (depth) of the node.
-        Sigma: ``(n, n)`` the pruned node's covariance.
-        others: ``(K, n, n)`` the covariances of the kept δ-crossing nodes it was tested
-            against.
+        Sigma: ``(n, n)`` the pruned node's covariance; with ``B`` target samples the dense
+            block-diagonal covariance ``(B n, B n)`` of its blocks.
+        others: ``(K, n, n)`` (or ``(K, B n, B n)``) the covariances of the kept δ-crossing
+            nodes it was tested against.
         epsilon: the ε used.
         decision: the redundancy test's decision (``alpha`` certifies it).
     """
@@ -261,12 +267,12 @@ def prune_layer(
             if budget is not None:
                 budget.check_time()
             others = Sigma[nb]
-            decision = decide_redundancy(Sigma[r], others, epsilon, tol)
+            decision = decide_block_redundancy(Sigma[r], others, epsilon, tol)
             counter.checks[decision.method] += 1
             if decision.redundant:
                 counter.pruned["redundant"] += 1
                 if on_prune is not None:
-                    on_prune(PruneEvent(k, Sigma[r], others, epsilon, decision))
+                    on_prune(PruneEvent(k, _dense(Sigma[r]), _dense(others), epsilon, decision))
             else:
                 kept[r] = 1
         r += 1
@@ -279,11 +285,18 @@ def prune_layer(
                 nb = earlier[bounds[r] : bounds[r + 1]]
                 nb = nb[kept[nb] == 1]  # earlier nodes' status is final: as at decision time
                 alpha = (nb == partner[r]).astype(np.float64)
-                M = Sigma[r] + epsilon * np.eye(Sigma.shape[-1])
-                margin = float(np.linalg.eigvalsh(M - Sigma[partner[r]])[0])
+                S_r = _dense(Sigma[r])
+                M = S_r + epsilon * np.eye(S_r.shape[-1])
+                margin = float(np.linalg.eigvalsh(M - _dense(Sigma[partner[r]]))[0])
                 decision = RedundancyDecision(True, "dominance", margin, alpha)
-                on_prune(PruneEvent(k, Sigma[r], Sigma[nb], epsilon, decision))
+                on_prune(PruneEvent(k, S_r, _dense(Sigma[nb]), epsilon, decision))
     return layer.take(order[kept == 1])
+
+
+def _dense(blocks: FloatArray) -> FloatArray:
+    """``(..., B, n, n)`` blocks as the ``(..., n, n)`` matrix (one block) or the dense
+    block-diagonal ``(..., B n, B n)``."""
+    return blocks[..., 0, :, :] if blocks.shape[-3] == 1 else block_diagonal(blocks)
 
 
 SPEC = PlannerSpec(

@@ -39,7 +39,13 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ModelError, PlanningError
 from ..estimation._checks import as_real_array, check_psd
 
-__all__ = ["RedundancyDecision", "is_algebraically_redundant", "redundancy_margin"]
+__all__ = [
+    "RedundancyDecision",
+    "block_diagonal",
+    "is_algebraically_redundant",
+    "is_block_redundant",
+    "redundancy_margin",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -186,6 +192,75 @@ def decide_redundancy(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> 
 
     # 5. general case: conic solver.
     return _solver_decision(M, Sk, scale, thresh)
+
+
+def block_diagonal(blocks: FloatArray) -> FloatArray:
+    """The dense block-diagonal matrices ``diag(Σ^(1), …, Σ^(B))`` of ``(..., B, n, n)``
+    blocks, shape ``(..., B n, B n)``."""
+    blocks = np.asarray(blocks, dtype=np.float64)
+    *lead, B, n, _ = blocks.shape
+    out = np.zeros((*lead, B, n, B, n))
+    idx = np.arange(B)
+    out[..., idx, :, idx, :] = np.moveaxis(blocks, -3, 0)
+    return out.reshape(*lead, B * n, B * n)
+
+
+def decide_block_redundancy(
+    S: FloatArray, Sk: FloatArray, eps: float, tol: float
+) -> RedundancyDecision:
+    """Unchecked :func:`is_block_redundant` (the RVI inner loop).
+
+    Args:
+        S: float64 ``(B, n, n)`` blocks of the candidate, each symmetric PSD.
+        Sk: float64 ``(K, B, n, n)`` blocks of the others.
+        eps: ``ε >= 0``.
+        tol: relative tolerance ``>= 0``.
+    """
+    if S.shape[0] == 1:  # one block: the matrices themselves
+        return decide_redundancy(S[0], Sk[:, 0], eps, tol)
+    return decide_redundancy(block_diagonal(S), block_diagonal(Sk), eps, tol)
+
+
+def is_block_redundant(
+    Sigma: ArrayLike, others: ArrayLike, epsilon: float, *, tol: float = 1e-9
+) -> RedundancyDecision:
+    """Definition 2 for block-diagonal matrices given by their blocks (target samples).
+
+    ``Σ = diag(Σ^(1), …, Σ^(B))`` is ε-algebraically redundant w.r.t. ``{Σ_i}`` (each
+    block-diagonal with the same block sizes) iff one weight vector ``α`` in the simplex,
+    shared by all blocks, gives ``Σ^(q) + εI ⪰ Σ_i α_i Σ_i^(q)`` for every block ``q``
+    (a block-diagonal matrix is PSD iff every block is). The decision is exactly
+    :func:`is_algebraically_redundant` of the dense block-diagonal matrices (same paths,
+    same threshold ``−tol · scale`` with ``scale`` the largest diagonal entry over all
+    blocks); see ``docs/expected-information.md``.
+
+    Args:
+        Sigma: ``(B, n, n)`` blocks of the candidate.
+        others: ``(K, B, n, n)`` blocks of the set.
+        epsilon: the redundancy slack ``ε ≥ 0``.
+        tol: relative numerical tolerance.
+
+    Returns:
+        A :class:`RedundancyDecision` (``alpha`` over the ``K`` others).
+
+    Raises:
+        ModelError: on shapes that do not match or invalid matrices (as
+            :func:`is_algebraically_redundant`).
+    """
+    where = "is_block_redundant"
+    S = as_real_array(where, "Sigma", Sigma, "(B, n, n)")
+    if S.ndim != 3 or S.shape[1] != S.shape[2] or 0 in S.shape:
+        raise ModelError(f"{where}: Sigma must have shape (B, n, n) (its blocks); got {S.shape}")
+    Sk = as_real_array(where, "others", others, f"(K, {S.shape[0]}, {S.shape[1]}, {S.shape[1]})")
+    if Sk.size == 0 and Sk.ndim < 4:
+        Sk = Sk.reshape(0, *S.shape)
+    if Sk.ndim != 4 or Sk.shape[1:] != S.shape:
+        raise ModelError(
+            f"{where}: others must have shape (K, {', '.join(map(str, S.shape))}) to match"
+            f" Sigma's blocks; got shape {Sk.shape}"
+        )
+    D, Dk, eps = _check_inputs(where, block_diagonal(S), block_diagonal(Sk), epsilon)
+    return decide_redundancy(D, Dk, eps, _check_number(where, "tol", tol))
 
 
 def redundancy_margin(

@@ -9,6 +9,12 @@ and the predicted target mean ``y_k``, then merges successors that are
 identical (same robot state and same ``Σ``, compared exactly), keeping the cheapest. Merging
 never changes the optimal cost: identical nodes have identical futures. :func:`backtrack`
 turns a leaf into a :class:`~infoacq.planning.problem.Plan`.
+
+Every node carries ``B`` covariance blocks: ``B = 1`` (the predicted mean) or, with
+:attr:`PlanningProblem.target_samples`, one block ``Σ^(i)`` per sampled target trajectory,
+``C`` and ``R`` of block ``i`` at depth ``k`` evaluated at ``target_samples[i, k]``. The
+blocks form one block-diagonal covariance and a node's cost is the mean over blocks of each
+block's cost (``docs/expected-information.md``), so one engine serves both.
 """
 
 from __future__ import annotations
@@ -37,9 +43,10 @@ class Layer:
 
     Attributes:
         states: ``(L, n_x)`` robot states ``x_k``.
-        Sigma: ``(L, n_y, n_y)`` target covariances ``Σ_k``.
-        Sigma_input: ``(L, n_d, n_d)`` input covariances ``Σᵈ_{k-1}`` (NaN at the root and
-            with the Kalman filter).
+        Sigma: ``(L, B, n_y, n_y)`` target covariances ``Σ_k``, one block per target path
+            (``B = 1`` without target samples).
+        Sigma_input: ``(L, B, n_d, n_d)`` input covariances ``Σᵈ_{k-1}`` (NaN at the root
+            and with the Kalman filter).
         parent: ``(L,)`` index of each node's parent in the previous layer (-1 at the root).
         control: ``(L,)`` index into ``U`` of the control that led here (-1 at the root).
         cost: ``(L,)`` cost of the node as a leaf (the problem's cost with ``N = k``).
@@ -83,33 +90,82 @@ def concatenate_layers(layers: Sequence[Layer]) -> Layer:
 
 
 def log_det(S: FloatArray) -> FloatArray:
-    """``log det S`` of covariances ``(L, n, n)`` by Cholesky (``+inf`` where ``S`` is not
+    """``log det S`` of covariances ``(..., n, n)`` by Cholesky (``+inf`` where ``S`` is not
     positive definite)."""
     S = np.asarray(S, dtype=np.float64)
     return log_det_spd(S.reshape(-1, *S.shape[-2:])).reshape(S.shape[:-2])
 
 
-def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
-    """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
-    ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``)."""
+def block_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
+    """The problem's cost of single covariance blocks: ``log det Σ`` (eq. ``problem_reduce``),
+    plus ``log det Σᵈ`` for ``cost="state+input"`` (eq. ``problem1``); shape ``(...)`` for
+    ``(..., n, n)`` covariances."""
     cost = log_det(Sigma)
     if problem.uses_input_cost:
         cost = cost + log_det(Sigma_input)
     return cost
 
 
+def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
+    """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
+    ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``), averaged over the
+    blocks (the last axis after the matrices): ``(1/B) Σ_i log det Σ_k^(i)``, i.e. ``1/B``
+    times ``log det`` of the block-diagonal covariance (``docs/expected-information.md``).
+
+    Args:
+        problem: the planning problem.
+        Sigma: ``(..., B, n, n)`` covariances.
+        Sigma_input: ``(..., B, n_d, n_d)`` input covariances.
+
+    Returns:
+        ``(...)`` costs.
+    """
+    return np.asarray(np.mean(block_cost(problem, Sigma, Sigma_input), axis=-1), dtype=np.float64)
+
+
 def root_layer(problem: PlanningProblem) -> Layer:
-    """Layer 0: the single node ``(x0, Σ0)``."""
+    """Layer 0: the single node ``(x0, Σ0)`` (``Σ0`` in every block)."""
     n_d = problem.n_d
-    Sigma = problem.Sigma0[None].copy()
+    B = problem.blocks
+    Sigma = np.repeat(problem.Sigma0[None, None], B, axis=1)
+    Sigma_input = np.full((1, B, n_d, n_d), np.nan)
     return Layer(
         states=problem.x0[None].copy(),
         Sigma=Sigma,
-        Sigma_input=np.full((1, n_d, n_d), np.nan),
+        Sigma_input=Sigma_input,
         parent=np.full(1, -1, dtype=np.intp),
         control=np.full(1, -1, dtype=np.intp),
-        cost=log_det(Sigma),
+        cost=np.mean(log_det(Sigma), axis=-1),
     )
+
+
+def sensor_at_depth(
+    problem: PlanningProblem, states: FloatArray, k: int
+) -> tuple[FloatArray, FloatArray]:
+    """``(C, R)`` at robot states ``(S, n_x)`` and depth ``k``, per block.
+
+    Without target samples the sensor is evaluated at the predicted mean ``y_k``; with
+    them, at every ``target_samples[i, k]`` (robot states ``(S, 1, n_x)`` broadcast against
+    target states ``(K, n_y)``). A result with leading axes gets the block axis (``(S, B,
+    r, c)``); a constant ``(r, c)`` is returned as is (the covariance maps broadcast it).
+    """
+    sensor = problem.sensor
+    if problem.target_samples is None:
+        y_k = problem.target_means[k]
+        C = np.asarray(sensor.observation_matrix(states, y_k))
+        R = np.asarray(sensor.noise_covariance(states, y_k))
+        return _with_block_axis(C), _with_block_axis(R)
+    y = problem.target_samples[:, k]
+    x = states[:, None, :]
+    return (
+        np.asarray(sensor.observation_matrix(x, y)),
+        np.asarray(sensor.noise_covariance(x, y)),
+    )
+
+
+def _with_block_axis(M: FloatArray) -> FloatArray:
+    """``(..., r, c)`` with a block axis of size 1 before the matrices (not for ``(r, c)``)."""
+    return M if M.ndim == 2 else M[..., None, :, :]
 
 
 def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
@@ -120,9 +176,7 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     L = hi - lo
     n_x = layer.states.shape[1]
     states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
-    y_k = problem.target_means[k]
-    C = problem.sensor.observation_matrix(states, y_k)
-    R = problem.sensor.noise_covariance(states, y_k)
+    C, R = sensor_at_depth(problem, states, k)
     Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
     Sigma, Sigma_input = problem.covariance_map(Sigma_prev, C, R, problem.k0 + k - 1)
     return Layer(
@@ -311,12 +365,16 @@ def backtrack(
     nodes.reverse()
     controls = np.array([la.control[i] for la, i in nodes[1:]], dtype=np.intp)
     controls.setflags(write=False)
+    covariances = np.stack([la.Sigma[i] for la, i in nodes])
+    input_covariances = np.stack([la.Sigma_input[i] for la, i in nodes[1:]])
+    if problem.target_samples is None:  # one path: no block axis in the plan
+        covariances, input_covariances = covariances[:, 0], input_covariances[:, 0]
     return Plan(
         controls=controls,
         control_values=np.asarray(problem.robot.controls)[controls],
         states=np.stack([la.states[i] for la, i in nodes]),
-        covariances=np.stack([la.Sigma[i] for la, i in nodes]),
-        input_covariances=np.stack([la.Sigma_input[i] for la, i in nodes[1:]]),
+        covariances=covariances,
+        input_covariances=input_covariances,
         cost=float(leaf.cost[0]),
         stats=stats,
         method=method,

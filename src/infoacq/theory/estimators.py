@@ -650,7 +650,7 @@ def input_optimal_leaf(
     layer: Layer = root_layer(problem)
     for k in range(1, problem.horizon + 1):
         layer = expand(problem, layer, k, merge=k < problem.horizon)
-    J = log_det(layer.Sigma_input)
+    J = np.mean(log_det(layer.Sigma_input), axis=-1)  # one block: the path of the means
     i = int(np.argmin(J))
     return layer.states[i], float(J[i])
 

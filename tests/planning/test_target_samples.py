@@ -1,0 +1,281 @@
+"""Planning over K sampled target trajectories (expected information, issue 10).
+
+References are independent of the engine: brute force over all control sequences with the
+NumPy covariance-form map run per sample, the plain block-diagonal LMI, and the no-sample
+planners (``K = 1`` samples equal to the predicted means).
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+import pytest
+
+from infoacq.errors import ModelError
+from infoacq.estimation.kalman import kalman_covariance
+from infoacq.estimation.uif import uif_covariance_covariance_form
+from infoacq.models import RangeSensor, SpeedHeadingRobot
+from infoacq.planning import PlanningProblem, exhaustive, greedy, rvi
+from infoacq.planning.certification import certificate
+from infoacq.planning.redundancy import block_diagonal, is_block_redundant
+
+from .test_exactness import BearingSensor, random_problem
+
+
+def draw_samples(problem: PlanningProblem, K: int, rng: np.random.Generator) -> np.ndarray:
+    """``(K, N + 1, n_y)``: row 0 from ``N(y0, Σ0)``, then the target's own motion model with
+    its process noise."""
+    N, n_y = problem.horizon, problem.n_y
+    out = np.empty((K, N + 1, n_y))
+    out[:, 0] = rng.multivariate_normal(problem.y0, problem.Sigma0, size=K)
+    for k in range(N):
+        A, _, Q = problem.target.matrices(problem.k0 + k)
+        out[:, k + 1] = out[:, k] @ A.T + rng.multivariate_normal(np.zeros(n_y), Q, size=K)
+    return out
+
+
+def with_samples(problem: PlanningProblem, samples: Any) -> PlanningProblem:
+    return problem.with_start(problem.x0, problem.Sigma0, problem.y0, problem.k0, samples)
+
+
+def sampled_problem(seed: int, N: int, K: int, **kw: Any) -> PlanningProblem:
+    rng = np.random.default_rng(seed)
+    base = random_problem(rng, N, **kw)
+    return with_samples(base, draw_samples(base, K, rng))
+
+
+# --------------------------------------------------------------------------- brute force
+
+
+def _noise(sensor: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The range sensor's ``R`` from its formula (the bearing double's from its own)."""
+    if isinstance(sensor, BearingSensor):
+        return sensor.noise_covariance(x, y)
+    dist = np.linalg.norm(x[:, :2] - y[:2], axis=1)
+    r = sensor.r0 + sensor.r_slope * dist
+    r = np.where(sensor.clouds.contains(x[:, :2]), sensor.cloud_factor * r, r)
+    r = np.where(dist > sensor.max_range, sensor.out_of_range_variance, r)
+    return r[:, None, None] * np.eye(4)
+
+
+def _robot_step(robot: SpeedHeadingRobot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    speed, heading = u[:, 0], u[:, 1]
+    kappa = np.where(robot.slow_regions.contains(x[:, :2]), robot.slowdown, 1.0)
+    v = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
+    v = np.where(np.abs(v) < 1e-12, 0.0, v) * kappa[:, None]
+    return np.concatenate([x[:, :2] + robot.tau * v, v], axis=1)
+
+
+def _per_sample_step(
+    problem: PlanningProblem, x: np.ndarray, Sigma: list[np.ndarray], k: int
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """One filter step of every sample at depth ``k + 1`` (plain NumPy maps)."""
+    A, G, Q = problem.target.matrices(problem.k0 + k)
+    assert problem.target_samples is not None
+    out, out_d = [], []
+    for i, S in enumerate(Sigma):
+        R = _noise(problem.sensor, x, problem.target_samples[i, k + 1])
+        if problem.filter == "uif":
+            S, Sd = uif_covariance_covariance_form(S, A, G, np.eye(4), Q, R)
+        else:
+            S, Sd = kalman_covariance(S, A, np.eye(4), Q, R), np.full((x.shape[0], 2, 2), 1.0)
+        out.append(S)
+        out_d.append(Sd)
+    return out, out_d
+
+
+def _mean_cost(problem: PlanningProblem, Sigma: list[np.ndarray], Sd: list[np.ndarray]) -> Any:
+    costs = []
+    for S, D in zip(Sigma, Sd, strict=True):
+        c = np.linalg.slogdet(S)[1]
+        if problem.cost == "state+input":
+            c = c + np.linalg.slogdet(D)[1]
+        costs.append(c)
+    return np.mean(costs, axis=0)
+
+
+def _controls(robot: SpeedHeadingRobot) -> np.ndarray:
+    return np.array([(s, h) for s in robot.speeds for h in robot.headings], dtype=np.float64)
+
+
+def brute_force(problem: PlanningProblem) -> float:
+    """The least mean-over-samples cost over all ``|U|^N`` control sequences."""
+    robot = problem.robot
+    assert isinstance(robot, SpeedHeadingRobot)
+    U = _controls(robot)
+    N = problem.horizon
+    seqs = np.array(list(itertools.product(range(len(U)), repeat=N)), dtype=np.intp)
+    x = np.tile(problem.x0, (seqs.shape[0], 1))
+    K = problem.blocks
+    Sigma = [np.tile(problem.Sigma0, (seqs.shape[0], 1, 1)) for _ in range(K)]
+    Sd: list[np.ndarray] = []
+    for k in range(N):
+        x = _robot_step(robot, x, U[seqs[:, k]])
+        Sigma, Sd = _per_sample_step(problem, x, Sigma, k)
+    return float(np.min(_mean_cost(problem, Sigma, Sd)))
+
+
+def brute_greedy(problem: PlanningProblem) -> tuple[float, np.ndarray]:
+    """Greedy from the formulas: per step the control of least mean cost one step ahead."""
+    robot = problem.robot
+    assert isinstance(robot, SpeedHeadingRobot)
+    U = _controls(robot)
+    x = problem.x0[None]
+    Sigma = [problem.Sigma0[None] for _ in range(problem.blocks)]
+    cost = np.nan
+    for k in range(problem.horizon):
+        xs = _robot_step(robot, np.repeat(x, len(U), axis=0), U)
+        Ss, Sd = _per_sample_step(problem, xs, [np.repeat(S, len(U), axis=0) for S in Sigma], k)
+        c = _mean_cost(problem, Ss, Sd)
+        i = int(np.argmin(c))
+        cost = float(c[i])
+        x = xs[i : i + 1]
+        Sigma = [S[i : i + 1] for S in Ss]
+    return cost, x[0]
+
+
+# --------------------------------------------------------------------------- tests
+
+CASES = [
+    (11, 3, 4, "state", "uif", False),
+    (12, 3, 3, "state+input", "uif", True),
+    (13, 2, 5, "state", "kalman", False),
+    (14, 3, 2, "state", "uif", True),
+]
+
+
+@pytest.mark.parametrize(("seed", "N", "K", "cost", "filt", "bearing"), CASES)
+def test_exhaustive_and_greedy_equal_brute_force_per_sample(
+    seed: int, N: int, K: int, cost: Any, filt: str, bearing: bool
+) -> None:
+    p = sampled_problem(seed, N, K, cost=cost, filt=filt, bearing=bearing)
+    assert p.blocks == K
+    best = brute_force(p)
+    ex = exhaustive(p)
+    assert abs(ex.cost - best) <= 1e-9 * (1.0 + abs(best))
+    assert ex.covariances.shape == (N + 1, K, 4, 4)
+    g_cost, g_state = brute_greedy(p)
+    g = greedy(p)
+    assert abs(g.cost - g_cost) <= 1e-9 * (1.0 + abs(g_cost))
+    np.testing.assert_allclose(g.states[-1], g_state, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rvi_exact_parameters_equal_exhaustive_with_samples(seed: int) -> None:
+    kinds: list[tuple[Any, str]] = [("state", "uif"), ("state+input", "uif"), ("state", "kalman")]
+    cost, filt = kinds[seed % 3]
+    p = sampled_problem(
+        100 + seed, 3 + seed % 2, 3 + seed % 4, cost=cost, filt=filt, bearing=seed % 2 == 1
+    )
+    ex = exhaustive(p)
+    for prescreen in (True, False):
+        r = rvi(p, epsilon=0.0, delta=0.0, prescreen=prescreen)
+        assert abs(r.cost - ex.cost) <= 1e-9 * (1.0 + abs(ex.cost))
+        np.testing.assert_allclose(r.states[-1], ex.states[-1], atol=1e-9)
+    assert rvi(p, 0.0, 0.0).stats.pruned.get("redundant", 0) >= 0
+
+
+def test_rvi_prescreen_decides_as_the_exact_test_with_samples() -> None:
+    p = sampled_problem(7, 4, 6, bearing=True)
+    a = rvi(p, epsilon=0.1, delta=1.0, prescreen=True)
+    b = rvi(p, epsilon=0.1, delta=1.0, prescreen=False)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert a.cost == b.cost
+    assert a.stats.nodes_kept == b.stats.nodes_kept
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("depth", [0, 1, 2])
+def test_certificate_is_a_lower_bound_with_samples(seed: int, depth: int) -> None:
+    p = sampled_problem(
+        200 + seed,
+        3,
+        4,
+        cost="state+input" if seed == 1 else "state",
+        filt="kalman" if seed == 2 else "uif",
+        bearing=seed == 3,
+    )
+    opt = exhaustive(p).cost
+    cert = certificate(p, depth)
+    assert cert.lower_bound <= opt
+    assert np.isfinite(cert.lower_bound)
+
+
+def test_certificate_with_samples_past_the_work_budget_stays_a_lower_bound() -> None:
+    p = sampled_problem(300, 4, 5)
+    opt = exhaustive(p).cost
+    full = certificate(p).lower_bound
+    cut = certificate(p, work_budget=10).lower_bound
+    assert cut <= full <= opt
+
+
+@pytest.mark.parametrize("method", ["greedy", "exhaustive", "rvi"])
+def test_one_sample_on_the_predicted_means_reproduces_the_plan(method: str) -> None:
+    base = random_problem(np.random.default_rng(5), 3, bearing=False)
+    one = with_samples(base, base.target_means[None])
+    planner: Any = {"greedy": greedy, "exhaustive": exhaustive, "rvi": rvi}[method]
+    a, b = planner(base), planner(one)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert a.cost == b.cost
+    np.testing.assert_array_equal(a.covariances, b.covariances[:, 0])
+    np.testing.assert_array_equal(a.states, b.states)
+    assert certificate(base, 1).lower_bound == certificate(one, 1).lower_bound
+
+
+def test_samples_are_validated() -> None:
+    base = random_problem(np.random.default_rng(1), 3)
+    with pytest.raises(ModelError, match=r"shape \(K, 4, 4\)"):
+        with_samples(base, np.zeros((2, 3, 4)))
+    with pytest.raises(ModelError, match="NaN or infinite"):
+        bad = np.zeros((2, 4, 4))
+        bad[1, 2, 0] = np.nan
+        with_samples(base, bad)
+    with pytest.raises(ModelError, match="numeric"):
+        with_samples(base, "samples")
+    p = PlanningProblem(
+        base.robot,
+        base.x0,
+        base.target,
+        base.sensor,
+        base.Sigma0,
+        base.y0,
+        3,
+        target_samples=np.zeros((2, 4, 4)),
+    )
+    assert p.blocks == 2 and not p.target_samples.flags.writeable  # type: ignore[union-attr]
+    assert with_samples(p, None).target_samples is None
+
+
+def test_sensor_is_evaluated_at_each_sample() -> None:
+    """Moving one sample far out of range changes only that sample's covariances."""
+    p = sampled_problem(9, 2, 3)
+    samples = np.array(p.target_samples)
+    assert isinstance(p.sensor, RangeSensor)
+    samples[1, 1:, :2] += 10.0 * p.sensor.max_range
+    q = with_samples(p, samples)
+    a, b = greedy(p), greedy(q)
+    if np.array_equal(a.controls, b.controls):
+        np.testing.assert_array_equal(a.covariances[:, [0, 2]], b.covariances[:, [0, 2]])
+        assert not np.array_equal(a.covariances[:, 1], b.covariances[:, 1])
+
+
+def test_block_redundancy_needs_one_alpha_for_every_block() -> None:
+    """Two 1×1 blocks: Σ_1 = diag(1, 0), Σ_2 = diag(0, 1). ``diag(c, c)`` is redundant iff
+    some ``α`` has ``α_1 <= c`` and ``α_2 <= c``, i.e. iff ``c >= 1/2`` — though each block
+    alone is dominated by one of them for every ``c >= 0``."""
+    others = np.array([[[[1.0]], [[0.0]]], [[[0.0]], [[1.0]]]])
+    for c in (0.2, 0.49):
+        assert not is_block_redundant(np.full((2, 1, 1), c), others, 0.0).redundant
+        for q in range(2):  # every block alone is redundant
+            assert is_block_redundant(np.full((1, 1, 1), c), others[:, q : q + 1], 0.0).redundant
+    d = is_block_redundant(np.full((2, 1, 1), 0.51), others, 0.0)
+    assert d.redundant and d.alpha is not None
+    gap = block_diagonal(np.full((2, 1, 1), 0.51)) - np.tensordot(
+        d.alpha, block_diagonal(others), axes=1
+    )
+    assert np.linalg.eigvalsh(gap)[0] >= -1e-9
+    assert is_block_redundant(np.full((2, 1, 1), 0.3), others, 0.2).redundant  # ε fills it
+    with pytest.raises(ModelError, match="others must have shape"):
+        is_block_redundant(np.ones((2, 1, 1)), np.ones((2, 3, 1, 1)), 0.0)
