@@ -152,9 +152,22 @@ def decide_redundancy(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> 
         eps: ``ε >= 0``.
         tol: relative tolerance ``>= 0``.
     """
+    return _decide(S[None], Sk[:, None], eps, tol)
+
+
+def _decide(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> RedundancyDecision:
+    """The decision on block-diagonal matrices given by their blocks: ``S`` ``(B, n, n)``,
+    ``Sk`` ``(K, B, n, n)`` (``B = 1``: the matrices themselves).
+
+    Every path of :func:`is_algebraically_redundant`, evaluated block by block: ``λ_min`` of
+    a block-diagonal matrix is the least ``λ_min`` of its blocks, its trace the sum of the
+    blocks' traces, and a unit vector of one block (an eigenvector of that block) is a unit
+    vector of the whole; the conic problem has one LMI per block, with ``α`` and ``t``
+    shared (``docs/expected-information.md``).
+    """
     eps = float(eps)
     tol = float(tol)
-    n = S.shape[0]
+    B, n = S.shape[0], S.shape[1]
     K = Sk.shape[0]
     if K == 0:
         return RedundancyDecision(False, "empty", -math.inf, None)
@@ -163,32 +176,44 @@ def decide_redundancy(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> 
     scale = _scale(M, Sk)
     thresh = -tol * scale
 
-    # 2. single dominance: one batched eigendecomposition of the K differences.
-    wD, VD = np.linalg.eigh(M[None, :, :] - Sk)
-    lam = wD[:, 0]
+    # 2. single dominance: one batched eigendecomposition of the K·B block differences.
+    wD, VD = np.linalg.eigh(M[None] - Sk)
+    block = np.argmin(wD[:, :, 0], axis=1)
+    lam = wD[np.arange(K), block, 0]
     best = int(np.argmax(lam))
     if lam[best] >= thresh:
         return RedundancyDecision(True, "dominance", float(lam[best]), _unit(K, best))
     if K == 1:
         return RedundancyDecision(False, "dominance", float(lam[0]), None)
 
-    # 3a. trace test (dual certificate W = I/n).
-    trace_bound = (float(np.trace(M)) - float(np.min(np.trace(Sk, axis1=1, axis2=2)))) / n
+    # 3a. trace test (dual certificate W = I/(nB)).
+    trace_M = float(np.trace(M, axis1=1, axis2=2).sum())
+    trace_Sk = np.trace(Sk, axis1=2, axis2=3).sum(axis=1)
+    trace_bound = (trace_M - float(np.min(trace_Sk))) / (n * B)
     if trace_bound < thresh:
         return RedundancyDecision(False, "trace", trace_bound, None)
 
-    # 3b. direction test (dual certificates W = vvᵀ).
-    _, VE = np.linalg.eigh(np.concatenate((S[None, :, :], Sk), axis=0))
-    vecs = np.concatenate(
-        (np.swapaxes(VD, 1, 2).reshape(-1, n), np.swapaxes(VE, 1, 2).reshape(-1, n)), axis=0
-    )
-    direction_bound = float(np.min(_direction_bounds(M, Sk, vecs)))
+    # 3b. direction test (dual certificates W = vvᵀ, v an eigenvector of one block).
+    _, VE = np.linalg.eigh(np.concatenate((S[None], Sk), axis=0))
+    direction_bound = math.inf
+    for q in range(B):
+        vecs = np.concatenate(
+            (
+                np.swapaxes(VD[:, q], 1, 2).reshape(-1, n),
+                np.swapaxes(VE[:, q], 1, 2).reshape(-1, n),
+            ),
+            axis=0,
+        )
+        direction_bound = min(
+            direction_bound, float(np.min(_direction_bounds(M[q], Sk[:, q], vecs)))
+        )
     if direction_bound < thresh:
         return RedundancyDecision(False, "direction", direction_bound, None)
 
     # 4. two matrices: exact 1-D concave maximisation.
     if K == 2:
-        return _pair_decision(M, Sk, lam, VD[:, :, 0], thresh, tol * scale, scale)
+        vmin = [(int(block[i]), VD[i, block[i], :, 0]) for i in range(2)]
+        return _pair_decision(M, Sk, lam, vmin, thresh, tol * scale, scale)
 
     # 5. general case: conic solver.
     return _solver_decision(M, Sk, scale, thresh)
@@ -216,9 +241,7 @@ def decide_block_redundancy(
         eps: ``ε >= 0``.
         tol: relative tolerance ``>= 0``.
     """
-    if S.shape[0] == 1:  # one block: the matrices themselves
-        return decide_redundancy(S[0], Sk[:, 0], eps, tol)
-    return decide_redundancy(block_diagonal(S), block_diagonal(Sk), eps, tol)
+    return _decide(S, Sk, eps, tol)
 
 
 def is_block_redundant(
@@ -232,7 +255,7 @@ def is_block_redundant(
     (a block-diagonal matrix is PSD iff every block is). The decision is exactly
     :func:`is_algebraically_redundant` of the dense block-diagonal matrices (same paths,
     same threshold ``−tol · scale`` with ``scale`` the largest diagonal entry over all
-    blocks); see ``docs/expected-information.md``.
+    blocks), decided block by block (``docs/expected-information.md``).
 
     Args:
         Sigma: ``(B, n, n)`` blocks of the candidate.
@@ -259,8 +282,8 @@ def is_block_redundant(
             f"{where}: others must have shape (K, {', '.join(map(str, S.shape))}) to match"
             f" Sigma's blocks; got shape {Sk.shape}"
         )
-    D, Dk, eps = _check_inputs(where, block_diagonal(S), block_diagonal(Sk), epsilon)
-    return decide_redundancy(D, Dk, eps, _check_number(where, "tol", tol))
+    _check_inputs(where, block_diagonal(S), block_diagonal(Sk), epsilon)
+    return _decide(S, Sk, float(epsilon), _check_number(where, "tol", tol))
 
 
 def redundancy_margin(
@@ -290,7 +313,7 @@ def redundancy_margin(
     if Sk.shape[0] == 0:
         return -math.inf, np.zeros(0)
     M = S + eps * np.eye(S.shape[0])
-    lower, _, _, alpha = _solve(M, Sk, _scale(M, Sk))
+    lower, _, _, alpha = _solve(M[None], Sk[:, None], _scale(M, Sk))
     return lower, alpha
 
 
@@ -334,10 +357,11 @@ def _check_number(where: str, name: str, value: Any) -> float:
 
 
 def _scale(M: FloatArray, Sk: FloatArray) -> float:
-    """Largest diagonal entry of ``M`` and of the ``Σ_i`` (a PSD matrix's largest entry)."""
-    d = float(np.max(np.diagonal(M)))
+    """Largest diagonal entry of ``M`` and of the ``Σ_i`` (a PSD matrix's largest entry),
+    over all blocks."""
+    d = float(np.max(np.diagonal(M, axis1=-2, axis2=-1)))
     if Sk.shape[0]:
-        d = max(d, float(np.max(np.diagonal(Sk, axis1=1, axis2=2))))
+        d = max(d, float(np.max(np.diagonal(Sk, axis1=-2, axis2=-1))))
     return max(d, _TINY)
 
 
@@ -373,21 +397,24 @@ def _pair_decision(
     M: FloatArray,
     Sk: FloatArray,
     lam: FloatArray,
-    vmin: FloatArray,
+    vmin: list[tuple[int, FloatArray]],
     thresh: float,
     abs_tol: float,
     scale: float,
 ) -> RedundancyDecision:
     """Exact decision for ``K == 2`` (see step 4 of :func:`is_algebraically_redundant`).
 
-    ``A(b) = M − bΣ_1 − (1 − b)Σ_2 = D_2 − bΔ`` with ``D_2 = M − Σ_2``, ``Δ = Σ_1 − Σ_2``;
-    ``lam`` and ``vmin`` hold ``λ_min`` and its eigenvector of ``M − Σ_i`` (i.e. ``b = 1, 0``).
+    ``A(b) = M − bΣ_1 − (1 − b)Σ_2 = D_2 − bΔ`` with ``D_2 = M − Σ_2``, ``Δ = Σ_1 − Σ_2``
+    (``(B, n, n)`` blocks); ``lam`` and ``vmin`` hold ``λ_min`` of ``M − Σ_i`` (i.e.
+    ``b = 1, 0``) and ``(block, eigenvector)`` where it is attained. ``λ_min(A(b))`` is the
+    least over the blocks; a Rayleigh line uses a unit vector of one block.
     """
     D2 = M - Sk[1]
     Delta = Sk[0] - Sk[1]
 
-    def line(v: FloatArray) -> tuple[float, float]:
-        return float(v @ D2 @ v), -float(v @ Delta @ v)
+    def line(qv: tuple[int, FloatArray]) -> tuple[float, float]:
+        q, v = qv
+        return float(v @ D2[q] @ v), -float(v @ Delta[q] @ v)
 
     lo, hi = 0.0, 1.0
     cL, sL = line(vmin[1])
@@ -411,12 +438,13 @@ def _pair_decision(
         else:
             b = min(max(b_env, lo + 0.05 * w), hi - 0.05 * w)
         wv, Vv = np.linalg.eigh(D2 - b * Delta)
-        f = float(wv[0])
+        q = int(np.argmin(wv[:, 0]))
+        f = float(wv[q, 0])
         if f > lower:
             lower, b_lower = f, b
         if f >= thresh:
             return RedundancyDecision(True, "pair", f, np.array([b, 1.0 - b]))
-        c, s = line(Vv[:, 0])
+        c, s = line((q, Vv[q, :, 0]))
         if s > 0.0:
             lo, cL, sL = b, c, s
         else:
@@ -444,38 +472,46 @@ def _svec_layout(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray
 def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, float, FloatArray]:
     """Solve ``max t`` s.t. ``α ∈ simplex``, ``M − Σ_i α_i Σ_i − tI ⪰ 0`` with Clarabel.
 
+    ``M`` ``(B, n, n)`` and ``Sk`` ``(K, B, n, n)`` are block-diagonal matrices given by
+    their blocks: one PSD cone per block, ``α`` and ``t`` shared.
+
     Returns ``(lower, upper, estimate, alpha)``: ``lower = λ_min(M − Σ_i α_i Σ_i)`` for the
     primal ``α`` projected onto the simplex, ``upper = tr(WM) − min_i tr(WΣ_i)`` for the dual
-    ``W`` projected onto ``{W ⪰ 0, tr W = 1}`` (so ``lower ≤ t* ≤ upper``) and ``estimate`` the
-    solver's objective.  The data are divided by ``scale`` for conditioning.
+    ``W`` (block-diagonal) projected onto ``{W ⪰ 0, tr W = 1}`` (so ``lower ≤ t* ≤ upper``)
+    and ``estimate`` the solver's objective.  The data are divided by ``scale`` for
+    conditioning.
     """
-    n = M.shape[0]
+    B, n = M.shape[0], M.shape[1]
     K = Sk.shape[0]
     rows, cols, weights = _svec_layout(n)
     m = rows.size
-    A = np.zeros((1 + K + m, K + 1))
+    A = np.zeros((1 + K + B * m, K + 1))
     A[0, :K] = 1.0  # Σα = 1                          (zero cone)
     A[1 : 1 + K, :K] = -np.eye(K)  # α ≥ 0              (nonnegative cone)
-    A[1 + K :, :K] = (Sk[:, rows, cols] * (weights / scale)).T  # svec(M − Σα_iΣ_i − tI) ⪰ 0
-    A[1 + K :, K] = weights * (rows == cols)
-    b = np.zeros(1 + K + m)
+    b = np.zeros(1 + K + B * m)
     b[0] = 1.0
-    b[1 + K :] = M[rows, cols] * (weights / scale)
-    q = np.zeros(K + 1)
-    q[K] = -1.0
+    for q in range(B):  # svec(M_q − Σα_iΣ_i,q − tI) ⪰ 0, one PSD cone per block
+        o = 1 + K + q * m
+        A[o : o + m, :K] = (Sk[:, q, rows, cols] * (weights / scale)).T
+        A[o : o + m, K] = weights * (rows == cols)
+        b[o : o + m] = M[q, rows, cols] * (weights / scale)
+    q_obj = np.zeros(K + 1)
+    q_obj[K] = -1.0
     settings: Any = clarabel.DefaultSettings()
     settings.verbose = False
     settings.tol_gap_abs = _SOLVER_TOL
     settings.tol_gap_rel = _SOLVER_TOL
     settings.tol_feas = _SOLVER_TOL
-    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(K), clarabel.PSDTriangleConeT(n)]
+    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(K)]
+    cones += [clarabel.PSDTriangleConeT(n) for _ in range(B)]
     solver = clarabel.DefaultSolver(
-        sp.csc_matrix((K + 1, K + 1)), q, sp.csc_matrix(A), b, cones, settings
+        sp.csc_matrix((K + 1, K + 1)), q_obj, sp.csc_matrix(A), b, cones, settings
     )
     sol = solver.solve()
     if sol.status not in _ACCEPTED_STATUSES:
         raise PlanningError(
-            f"Clarabel failed on the redundancy LMI (n={n}, K={K}) with status {sol.status}"
+            f"Clarabel failed on the redundancy LMI (n={n}, K={K}, blocks={B}) with status"
+            f" {sol.status}"
         )
     x = np.asarray(sol.x, dtype=np.float64)
     alpha = np.clip(x[:K], 0.0, None)
@@ -483,18 +519,29 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
     if not (math.isfinite(total) and total > 0.0):
         raise PlanningError(f"Clarabel returned unusable weights {x[:K]!r} (n={n}, K={K})")
     alpha /= total
-    lower = float(np.linalg.eigvalsh(M - np.tensordot(alpha, Sk, axes=1))[0])
+    lower = min(
+        float(np.linalg.eigvalsh(M[q] - np.tensordot(alpha, Sk[:, q], axes=1))[0]) for q in range(B)
+    )
 
-    z = np.asarray(sol.z, dtype=np.float64)[1 + K :] / weights
-    W = np.zeros((n, n))
-    W[rows, cols] = z
-    W[cols, rows] = z
-    ew, EV = np.linalg.eigh(W)
-    ew = np.clip(ew, 0.0, None)
+    z = np.asarray(sol.z, dtype=np.float64)[1 + K :].reshape(B, m) / weights
+    ews, EVs = [], []
+    for q in range(B):
+        W = np.zeros((n, n))
+        W[rows, cols] = z[q]
+        W[cols, rows] = z[q]
+        ew, EV = np.linalg.eigh(W)
+        ews.append(np.clip(ew, 0.0, None))
+        EVs.append(EV)
+    trace_W = float(sum(ew.sum() for ew in ews))
     upper = math.inf
-    if ew.sum() > 0.0:
-        W = (EV * (ew / ew.sum())) @ EV.T
-        upper = float(np.sum(W * M) - np.min(np.einsum("ij,kij->k", W, Sk)))
+    if trace_W > 0.0:
+        tr_M = 0.0
+        tr_S = np.zeros(K)
+        for q in range(B):
+            W = (EVs[q] * (ews[q] / trace_W)) @ EVs[q].T
+            tr_M += float(np.sum(W * M[q]))
+            tr_S = tr_S + np.einsum("ij,kij->k", W, Sk[:, q])
+        upper = float(tr_M - np.min(tr_S))
     return lower, upper, float(x[K]) * scale, alpha
 
 
