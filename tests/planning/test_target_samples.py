@@ -279,3 +279,31 @@ def test_block_redundancy_needs_one_alpha_for_every_block() -> None:
     assert is_block_redundant(np.full((2, 1, 1), 0.3), others, 0.2).redundant  # ε fills it
     with pytest.raises(ModelError, match="others must have shape"):
         is_block_redundant(np.ones((2, 1, 1)), np.ones((2, 3, 1, 1)), 0.0)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_blockwise_test_decides_as_the_dense_block_diagonal_test(seed: int) -> None:
+    """The blockwise paths against :func:`is_algebraically_redundant` on the dense
+    block-diagonal matrices (the definition), on random near-redundant sets."""
+    from infoacq.planning.redundancy import is_algebraically_redundant
+
+    rng = np.random.default_rng(seed)
+    B, n, K = int(rng.integers(2, 5)), 3, int(rng.integers(1, 5))
+    X = rng.standard_normal((K + 1, B, n, n))
+    Sk = X @ np.swapaxes(X, -1, -2) + 0.1 * np.eye(n)
+    S = np.tensordot(rng.dirichlet(np.ones(K)), Sk[1:], axes=1) + rng.uniform(-0.3, 0.3) * np.eye(n)
+    S = S @ np.swapaxes(S, -1, -2) if seed % 3 == 0 else S
+    w = np.linalg.eigvalsh(S)[..., 0].min()
+    S = S + max(0.0, -w) * np.eye(n)
+    for eps in (0.0, 0.2):
+        blocks = is_block_redundant(S, Sk[1:], eps)
+        dense = is_algebraically_redundant(block_diagonal(S), block_diagonal(Sk[1:]), eps)
+        assert blocks.redundant == dense.redundant
+        if blocks.redundant:
+            assert blocks.alpha is not None
+            gap = (
+                block_diagonal(S)
+                + eps * np.eye(B * n)
+                - np.tensordot(blocks.alpha, block_diagonal(Sk[1:]), axes=1)
+            )
+            assert np.linalg.eigvalsh(gap)[0] >= -1e-8

@@ -73,6 +73,13 @@ plan's tree nodes (each state costs about as much as one expanded node: one robo
 one sensor evaluation against one covariance map) beyond the ``20 000``-state floor, which
 covers the paper's ``N = 5`` (about ``7 000`` states) so that the budget does not bind there.
 
+**Target samples.** With ``K`` sampled target trajectories the cost is the mean over
+samples of each sample's cost, and ``min_σ (1/K) Σ_i J_i(σ) >= (1/K) Σ_i min_σ J_i(σ)``:
+the bound is the mean over samples of each sample's relaxed bound, ``H̄`` formed along the
+sample's own target states; the reachable sets do not depend on the target and are
+enumerated once for all samples (``docs/expected-information.md``). With ``depth = t`` it is
+the minimum over the depth-``t`` nodes of that mean from each node.
+
 **Round-off.** The argument is exact in real arithmetic; the floating-point maps differ from
 it by round-off. The reported bound subtracts :data:`ROUNDOFF_ALLOWANCE` ``· (1 + |J_lb|)``,
 far above the measured round-off (``docs/certificate.md``) and far below any gap of interest.
