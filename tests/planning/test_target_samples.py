@@ -307,3 +307,42 @@ def test_blockwise_test_decides_as_the_dense_block_diagonal_test(seed: int) -> N
                 - np.tensordot(blocks.alpha, block_diagonal(Sk[1:]), axes=1)
             )
             assert np.linalg.eigvalsh(gap)[0] >= -1e-8
+
+
+def test_receding_controller_and_anytime_plan_with_samples() -> None:
+    from infoacq.planning import RecedingHorizonController, anytime
+
+    p = sampled_problem(21, 3, 4)
+    ctrl = RecedingHorizonController(p, "exhaustive")
+    u, result = ctrl.next_control(p.x0, p.Sigma0, p.y0, 0, p.target_samples)
+    assert result.cost == exhaustive(p).cost and u == int(result.controls[0])
+    assert (
+        ctrl.next_control(p.x0, p.Sigma0, p.y0, 0)[1].cost == exhaustive(with_samples(p, None)).cost
+    )
+    a = anytime(p, node_budget=100_000)
+    assert a.covariances.shape[1] == 4
+    assert a.cost >= exhaustive(p).cost - 1e-9
+
+
+def test_large_batches_on_two_threads_give_the_same_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    import infoacq._parallel as par
+    from infoacq.estimation.uif import _uif_covariance
+    from infoacq.planning.tree import log_det
+
+    p = sampled_problem(3, 2, 2)
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((5000, 4, 4))
+    S = X @ np.swapaxes(X, -1, -2) + np.eye(4)
+    R = rng.uniform(0.1, 2.0, (5000, 1, 1)) * np.eye(4)
+    A, G, Q = p.target.matrices(0)
+    monkeypatch.setattr(par, "usable_cores", lambda: 2)
+    monkeypatch.setattr(par, "PARALLEL_MIN_BATCH", 1 << 40)
+    serial = (*_uif_covariance(S, A, G, np.eye(4), Q, R), log_det(S))
+    monkeypatch.setattr(par, "PARALLEL_MIN_BATCH", 100)
+    threaded = (*_uif_covariance(S, A, G, np.eye(4), Q, R), log_det(S))
+    for a, b in zip(serial, threaded, strict=True):
+        np.testing.assert_array_equal(a, b)
+    bad = R.copy()
+    bad[4000] = -np.eye(4) * 1e6  # R̃ not positive definite in the second half
+    with pytest.raises(ModelError):
+        _uif_covariance(S, A, G, np.eye(4), Q, bad)

@@ -31,6 +31,7 @@ from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 
+from .._parallel import halves
 from .._validate import FloatArray
 from ..errors import ModelError
 from . import _kernels
@@ -426,6 +427,28 @@ def _compiled(Sigma: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> tuple[Float
     return _run_compiled(*ops)
 
 
+def _run_kernel(
+    kernel: Any, flat: list[FloatArray], size: int
+) -> tuple[FloatArray, FloatArray, int, int]:
+    """``kernel(*flat, size)``; a large batch runs as two halves on two threads
+    (:func:`infoacq._parallel.halves`; the kernel releases the GIL, results are unchanged)."""
+
+    def run(lo: int, hi: int) -> tuple[FloatArray, FloatArray, int, int]:
+        if lo == 0 and hi == size:
+            return cast(tuple[FloatArray, FloatArray, int, int], kernel(*flat, size))
+        part = [x[lo:hi] if x.shape[0] > 1 else x for x in flat]
+        rho, rho_d, status, index = kernel(*part, hi - lo)
+        return rho, rho_d, status, (lo + index if status != _kernels.STATUS_OK else -1)
+
+    parts = halves(run, size)
+    if len(parts) == 1:
+        return parts[0]
+    bad = [p for p in parts if p[2] != _kernels.STATUS_OK]
+    status, index = (bad[0][2], bad[0][3]) if bad else (_kernels.STATUS_OK, -1)
+    rho = np.concatenate([p[0] for p in parts])
+    return rho, np.concatenate([p[1] for p in parts]), status, index
+
+
 def _run_compiled(
     arrs: list[FloatArray], dims: tuple[int, int, int]
 ) -> tuple[FloatArray, FloatArray]:
@@ -436,7 +459,8 @@ def _run_compiled(
     batch = _batch_shape(arrs)
     size = math.prod(batch)
     flat = [_flatten(x, batch, size) for x in arrs]
-    rho, rho_d, status, index = _kernels.uif_kernel(n, p, n_d, size)(*flat, size)
+    kernel = _kernels.uif_kernel(n, p, n_d, size)
+    rho, rho_d, status, index = _run_kernel(kernel, flat, size)
     if status != _kernels.STATUS_OK:
         # Failure path only: name the cause as the NumPy references do.
         finite = all(bool(np.all(np.isfinite(x))) for x in arrs)

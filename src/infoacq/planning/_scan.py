@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .._parallel import halves
 from .._validate import FloatArray
 
 _TINY = float(np.finfo(np.float64).tiny)
@@ -128,7 +129,11 @@ def log_det_spd(S: FloatArray) -> FloatArray:
     (``2 Σ log L_ii``); ``+inf`` where the factorisation fails (not positive definite)."""
     S = np.ascontiguousarray(S, dtype=np.float64)
     out = np.empty(S.shape[0])
-    _log_det_kernel(S, out)
+
+    def run(lo: int, hi: int) -> None:
+        _log_det_kernel(S[lo:hi], out[lo:hi])
+
+    halves(run, S.shape[0])  # large batches on two threads (same results)
     return out
 
 

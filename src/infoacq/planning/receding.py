@@ -77,17 +77,28 @@ class RecedingHorizonController:
         self._builder = None if isinstance(problem, PlanningProblem) else problem
         self.last_plan: Plan | None = None
 
-    def problem_at(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> PlanningProblem:
+    def problem_at(
+        self, x: Any, Sigma: Any, y_mean: Any, k: int, target_samples: Any = None
+    ) -> PlanningProblem:
         """The planning problem posed at robot state ``x``, target covariance ``Sigma``,
-        target mean ``y_mean`` and time index ``k``."""
+        target mean ``y_mean`` and time index ``k``, with optional ``(K, N + 1, n_y)``
+        sampled target trajectories (:attr:`PlanningProblem.target_samples`)."""
         if self._template is not None:
-            return self._template.with_start(x, Sigma, y_mean, k)
+            return self._template.with_start(x, Sigma, y_mean, k, target_samples)
         assert self._builder is not None
-        return self._builder(x, Sigma, y_mean, k)
+        problem = self._builder(x, Sigma, y_mean, k)
+        if target_samples is None:
+            return problem
+        return problem.with_start(
+            problem.x0, problem.Sigma0, problem.y0, problem.k0, target_samples
+        )
 
-    def next_control(self, x: Any, Sigma: Any, y_mean: Any, k: int) -> tuple[int, Plan]:
-        """Plan from the current situation and return ``(first control index, plan)``."""
-        problem = self.problem_at(x, Sigma, y_mean, k)
+    def next_control(
+        self, x: Any, Sigma: Any, y_mean: Any, k: int, target_samples: Any = None
+    ) -> tuple[int, Plan]:
+        """Plan from the current situation (and sampled target trajectories, if given) and
+        return ``(first control index, plan)``."""
+        problem = self.problem_at(x, Sigma, y_mean, k, target_samples)
         t0 = time.perf_counter()
         if self._planner is not None:
             result = self._planner(problem, self.method, **self.options)
