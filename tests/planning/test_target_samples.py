@@ -346,3 +346,27 @@ def test_large_batches_on_two_threads_give_the_same_bits(monkeypatch: pytest.Mon
     bad[4000] = -np.eye(4) * 1e6  # R̃ not positive definite in the second half
     with pytest.raises(ModelError):
         _uif_covariance(S, A, G, np.eye(4), Q, bad)
+
+
+@pytest.mark.parametrize("samples", [0, 5])
+def test_certificate_from_variances_equals_the_one_from_noise_matrices(
+    samples: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The ScalarNoise shortcut (variances only) against the general path (every ``R``
+    formed and tested for scalar multiples): the same bound, bit for bit."""
+    import infoacq.planning.certification as cert
+
+    rng = np.random.default_rng(40 + samples)
+    problems = [random_problem(rng, N) for N in (2, 3, 4)]
+    if samples:
+        problems = [with_samples(p, draw_samples(p, samples, rng)) for p in problems]
+    fast = [
+        (certificate(p).lower_bound, certificate(p, 1, work_budget=60).lower_bound)
+        for p in problems
+    ]
+    monkeypatch.setattr(cert, "_scalar_noise_bounds", lambda *a: None)
+    slow = [
+        (certificate(p).lower_bound, certificate(p, 1, work_budget=60).lower_bound)
+        for p in problems
+    ]
+    assert fast == slow

@@ -131,6 +131,25 @@ class InformationCeiling(Protocol):
         ...
 
 
+@runtime_checkable
+class ScalarNoise(Protocol):
+    """An optional sensor method: noise that is a scalar multiple of one fixed matrix.
+
+    ``noise_covariance(x, y) = variance(x, y)[..., None, None] * noise_shape`` exactly (the
+    same floating-point products). The certificate uses it to bound the information over
+    many robot and target states from the variances alone, without forming every ``R``.
+    """
+
+    @property
+    def noise_shape(self) -> FloatArray:
+        """``R₀``: ``(n_z, n_z)`` with ``R(x, y) = variance(x, y) R₀``."""
+        ...
+
+    def variance(self, x: Any, y: Any) -> FloatArray:
+        """``r(x, y)`` over the broadcast leading axes of ``x (..., n_x)`` and ``y (..., n_y)``."""
+        ...
+
+
 def common_observation_matrix(sensor: SensorModel, x: Any, y: Any) -> FloatArray:
     """The one ``(n_z, n_y)`` observation matrix ``C`` shared by the given states.
 
@@ -370,10 +389,15 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         shape = np.asarray(y).shape[:-1]
         return np.broadcast_to(H, (*shape, *H.shape))
 
+    @property
+    def noise_shape(self) -> FloatArray:
+        """``I``: ``R = r(x, y) I`` (:class:`ScalarNoise`)."""
+        return np.eye(self.n_z)
+
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
         """``R = r(x, y) I``."""
         r = self.variance(x, y)
-        return r[..., None, None] * np.eye(self.n_z)
+        return r[..., None, None] * self.noise_shape
 
     def detects(self, x: Any, y: Any) -> BoolArray:
         """Whether the target is within ``max_range`` of the robot."""

@@ -98,7 +98,7 @@ import numpy as np
 
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
-from ..models.sensor import InformationCeiling
+from ..models.sensor import InformationCeiling, ScalarNoise
 from .information_bounds import (
     BoundKind,
     EquivalentSensor,
@@ -281,24 +281,69 @@ def _step_sensor_bounds(
     )
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     work.used += int(counts.sum())
+    paths = target_paths(problem)
+    per_path: list[list[tuple[BoundKind, FloatArray, FloatArray, str]]]
+    if not layers:
+        per_path = [[] for _ in paths]
+    else:
+        scalar = _scalar_noise_bounds(problem, layers, k_start, paths)
+        per_path = scalar or [_layer_bounds(problem, layers, k_start, path) for path in paths]
     return [
-        _path_sensor(problem, layers, counts, k_start, steps, path)
-        for path in target_paths(problem)
+        _path_sensor(problem, parts, counts, k_start, steps, len(layers), path)
+        for parts, path in zip(per_path, paths, strict=True)
+    ]
+
+
+def _scalar_noise_bounds(
+    problem: PlanningProblem, layers: Sequence[FloatArray], k_start: int, paths: FloatArray
+) -> list[list[tuple[BoundKind, FloatArray, FloatArray, str]]] | None:
+    """The ``"scalar"`` bounds of every path and layer from the variances alone, for a
+    :class:`~infoacq.models.sensor.ScalarNoise` sensor with a constant ``C``
+    (``R(x, y) = r(x, y) R₀``: ``H̄ = Cᵀ C / min_x r`` is ``(C, r_min R₀)``, exactly what
+    :func:`_step_bound` gives from the ``R`` matrices); None for other sensors."""
+    sensor = problem.sensor
+    if not isinstance(sensor, ScalarNoise):
+        return None
+    counts = [X.shape[0] for X in layers]
+    states = np.concatenate(layers)
+    depth = paths[:, k_start + 1 : k_start + 1 + len(layers)]
+    C = np.asarray(sensor.observation_matrix(states, depth[0, 0]), dtype=np.float64)
+    if C.ndim != 2:
+        return None
+    targets = np.repeat(depth, counts, axis=1)  # (P, S, n_y)
+    r = np.asarray(sensor.variance(states[None], targets), dtype=np.float64)
+    R0 = np.asarray(sensor.noise_shape, dtype=np.float64)
+    starts = np.cumsum([0, *counts[:-1]])
+    best = np.minimum.reduceat(r, starts, axis=1)  # (P, layers): the least variance
+    worst = np.maximum.reduceat(r, starts, axis=1)
+    return [
+        [
+            (
+                "scalar",
+                C,
+                best[i, k] * R0,
+                f"R = r(x) R₀ at all {counts[k]} reachable states; best r/r_worst ="
+                f" {best[i, k] / worst[i, k]:.3g}",
+            )
+            for k in range(len(counts))
+        ]
+        for i in range(r.shape[0])
     ]
 
 
 def _path_sensor(
     problem: PlanningProblem,
-    layers: Sequence[FloatArray],
+    parts: list[tuple[BoundKind, FloatArray, FloatArray, str]],
     counts: np.ndarray,
     k_start: int,
     steps: int,
+    enumerated: int,
     path: FloatArray,
 ) -> EquivalentSensor:
-    """The equivalent sensors of one target path over the reachable ``layers``."""
-    parts = _layer_bounds(problem, layers, k_start, path) if layers else []
-    if len(layers) < steps:
-        parts += _ceiling_bounds(problem, k_start + len(layers), steps - len(layers), path)
+    """The equivalent sensors of one target path: ``parts`` for the ``enumerated`` steps
+    whose reachable sets were enumerated, the information ceiling for the rest."""
+    if enumerated < steps:
+        parts = parts + _ceiling_bounds(problem, k_start + enumerated, steps - enumerated, path)
     notes = tuple(p[3] for p in parts)
     if all(p[0] == "scalar" for p in parts):
         return EquivalentSensor(
