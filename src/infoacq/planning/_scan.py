@@ -3,16 +3,17 @@ Algorithm 1, lines 8–11), its neighbour lists, and batched ``log det`` of cova
 
 Nodes are visited in increasing cost order. For a node ``r`` the scan looks at the nodes
 kept so far that δ-cross it. With none, ``r`` is kept. Otherwise it tries, for each such
-node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with
-``τ = tol · max(max diag(Σ_r + εI), max diag(Σ_j))``. A node with ``B`` covariance blocks
+node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with ``τ = tol · scale``,
+``scale`` the largest diagonal entry of ``Σ_r + εI`` and of every kept δ-crossing node (the
+exact test's scale for the same set). A node with ``B`` covariance blocks
 (target samples) stands for the block-diagonal ``Σ = diag(Σ^(1), …, Σ^(B))``; the maxima
 run over all blocks and the factorisation is tried block by block (a block-diagonal matrix
 is positive definite iff every block is; ``docs/expected-information.md``). Success proves
 ``λ_min(Σ_r + εI − Σ_j) > −τ``, i.e. ``Σ_r`` is ε-algebraically redundant with ``α = e_j``
 (Definition 2) by the single-dominance step of
-:func:`~infoacq.planning.redundancy.is_algebraically_redundant` — whose threshold uses the
-largest diagonal entry over the *whole* set, so it accepts at least what this pairwise test
-accepts. When no pair dominates, the scan stops and returns ``r``: the caller decides that
+:func:`~infoacq.planning.redundancy.is_algebraically_redundant`, whose threshold
+``λ_min ≥ −τ`` uses the same scale, so it accepts at least what this test accepts. When no
+pair dominates, the scan stops and returns ``r``: the caller decides that
 node with the exact test (which may still find dominance, a convex combination, or prove
 non-redundancy) and resumes the scan. So every decision is the exact test's decision; this
 kernel only avoids a Python call (and an eigen-decomposition) per easy node.
@@ -70,21 +71,29 @@ def _scan_kernel(
     for r in range(start, L):
         has_neighbour = False
         dominated = False
+        # The exact test's scale: the largest diagonal entry of Σ_r + εI and of every kept
+        # neighbour, over all blocks.
+        s = tiny
+        for q in range(B):
+            for i in range(n):
+                a = Sigma[r, q, i, i] + eps
+                if a > s:
+                    s = a
+        for t in range(bounds[r], bounds[r + 1]):
+            j = earlier[t]
+            if kept[j] == 0:
+                continue
+            for q in range(B):
+                for i in range(n):
+                    b = Sigma[j, q, i, i]
+                    if b > s:
+                        s = b
+        tau = tol * s
         for t in range(bounds[r], bounds[r + 1]):
             j = earlier[t]
             if kept[j] == 0:
                 continue
             has_neighbour = True
-            s = tiny
-            for q in range(B):
-                for i in range(n):
-                    a = Sigma[r, q, i, i] + eps
-                    if a > s:
-                        s = a
-                    b = Sigma[j, q, i, i]
-                    if b > s:
-                        s = b
-            tau = tol * s
             every_block = True
             for q in range(B):
                 for i in range(n):

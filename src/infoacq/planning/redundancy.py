@@ -195,18 +195,17 @@ def _decide(S: FloatArray, Sk: FloatArray, eps: float, tol: float) -> Redundancy
 
     # 3b. direction test (dual certificates W = vvᵀ, v an eigenvector of one block).
     _, VE = np.linalg.eigh(np.concatenate((S[None], Sk), axis=0))
-    direction_bound = math.inf
-    for q in range(B):
-        vecs = np.concatenate(
-            (
-                np.swapaxes(VD[:, q], 1, 2).reshape(-1, n),
-                np.swapaxes(VE[:, q], 1, 2).reshape(-1, n),
-            ),
-            axis=0,
-        )
-        direction_bound = min(
-            direction_bound, float(np.min(_direction_bounds(M[q], Sk[:, q], vecs)))
-        )
+    vecs = np.concatenate(
+        (
+            np.swapaxes(VD, 2, 3).reshape(K, B, n, n).transpose(1, 0, 2, 3).reshape(B, -1, n),
+            np.swapaxes(VE, 2, 3).transpose(1, 0, 2, 3).reshape(B, -1, n),
+        ),
+        axis=1,
+    )  # (B, V, n): unit vectors of each block
+    if B == 1:
+        direction_bound = float(np.min(_direction_bounds(M[0], Sk[:, 0], vecs[0])))
+    else:
+        direction_bound = float(np.min(_block_direction_bounds(M, Sk, vecs)))
     if direction_bound < thresh:
         return RedundancyDecision(False, "direction", direction_bound, None)
 
@@ -375,6 +374,15 @@ def _direction_bounds(M: FloatArray, Sk: FloatArray, vecs: FloatArray) -> FloatA
     """``vᵀMv − min_i vᵀΣ_i v`` for each unit row ``v`` of ``vecs``: upper bounds on ``t*``."""
     qM = np.einsum("mi,ij,mj->m", vecs, M, vecs)
     qS = np.einsum("mi,kij,mj->km", vecs, Sk, vecs)
+    return np.asarray(qM - np.min(qS, axis=0), dtype=np.float64)
+
+
+def _block_direction_bounds(M: FloatArray, Sk: FloatArray, vecs: FloatArray) -> FloatArray:
+    """:func:`_direction_bounds` for unit vectors of single blocks: ``vecs`` ``(B, V, n)``
+    holds ``V`` unit vectors of each of the ``B`` blocks of ``M`` ``(B, n, n)`` and ``Sk``
+    ``(K, B, n, n)``; returns the ``(B, V)`` bounds ``vᵀM_q v − min_i vᵀΣ_{i,q} v``."""
+    qM = np.sum((vecs @ M) * vecs, axis=-1)
+    qS = np.sum((vecs[None] @ Sk) * vecs[None], axis=-1)
     return np.asarray(qM - np.min(qS, axis=0), dtype=np.float64)
 
 

@@ -250,11 +250,16 @@ def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
 
 
 @njit(cache=True, nogil=True)
-def first_occurrences(X: FloatArray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+def first_occurrences(
+    X: FloatArray, hashed: int = -1
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
     """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
     (exact equality of the bit patterns), in row order, and for every row the position of
-    its distinct row in ``first``. An open-addressing hash table over the rows (compiled)."""
+    its distinct row in ``first``. An open-addressing hash table over the rows (compiled);
+    only the first ``hashed`` columns (all if negative) are hashed, every column is
+    compared."""
     L, n = X.shape
+    n_hash = n if hashed < 0 or hashed > n else hashed
     bits = X.view(np.uint64)
     size = 1
     while size < 2 * L:
@@ -266,7 +271,7 @@ def first_occurrences(X: FloatArray) -> tuple[np.ndarray, np.ndarray]:  # pragma
     count = 0
     for i in range(L):
         h = np.uint64(0x9E3779B97F4A7C15)
-        for c in range(n):  # splitmix64 finaliser of each column folded in
+        for c in range(n_hash):  # splitmix64 finaliser of each column folded in
             z = h ^ bits[i, c]
             z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
             z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
@@ -323,7 +328,8 @@ def merge_identical(layer: Layer) -> Layer:
     feats = np.ascontiguousarray(
         np.concatenate([layer.states, layer.Sigma.reshape(L, -1)], axis=1) + 0.0
     )
-    first, inverse = first_occurrences(feats)
+    # Hash the robot state and the first block (the other blocks rarely tell nodes apart).
+    first, inverse = first_occurrences(feats, layer.states.shape[1] + layer.Sigma[0, 0].size)
     if first.shape[0] == L:
         return layer
     best = _cheapest_of_groups(
