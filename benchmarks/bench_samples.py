@@ -15,6 +15,7 @@ the median certified gap. The target of issue 10 is ``N = 8, K = 16``: median <=
 Usage::
 
     python benchmarks/bench_samples.py [--runs 6] [--steps 10,25,40] [--repeats 5]
+        [--configs 8x1,8x16,5x16]
 """
 
 from __future__ import annotations
@@ -33,12 +34,12 @@ from infoacq.sim.episode import run_episode
 from infoacq.sim.world import initial_problem
 
 EPSILON, DELTA = 0.1, 1.0
-CONFIGS = tuple(
-    (int(a), int(b))
-    for a, b in (
-        c.split("x") for c in os.environ.get("BENCH_CONFIGS", "8x1,8x16,5x16,12x16").split(",")
-    )
-)  # (N, K)
+DEFAULT_CONFIGS = "8x1,8x16,5x16"  # horizon x samples; 8x16 is issue 10's target
+
+
+def parse_configs(text: str) -> list[tuple[int, int]]:
+    """``"8x1,8x16"`` -> ``[(8, 1), (8, 16)]`` (horizon ``N``, samples ``K``)."""
+    return [(int(n), int(k)) for n, k in (c.split("x") for c in text.split(","))]
 
 
 def draw_trajectories(problem: PlanningProblem, K: int, rng: np.random.Generator) -> np.ndarray:
@@ -96,9 +97,11 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=6)
     ap.add_argument("--steps", default="10,25,40")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--configs", default=DEFAULT_CONFIGS, help="NxK,... (horizon x samples)")
     args = ap.parse_args()
+    configs = parse_configs(args.configs)
     problems = beliefs(args.runs, [int(s) for s in args.steps.split(",")])
-    for N, K in CONFIGS:  # warm-up (numba caches, imports)
+    for N, K in configs:  # warm-up (numba caches, imports)
         timed(posed(problems[0], N, K, 0), 1)
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores shared)")
     print(
@@ -112,7 +115,7 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     medians: dict[tuple[int, int], tuple[float, float]] = {}
-    for N, K in CONFIGS:
+    for N, K in configs:
         rows = [timed(posed(p, N, K, 1000 + i), args.repeats) for i, p in enumerate(problems)]
         wall = np.array([r[0] for r in rows]) * 1e3
         cpu = np.array([r[1] for r in rows]) * 1e3
@@ -122,6 +125,8 @@ def main() -> None:
             f" {np.median(cpu):>8.2f} {np.quantile(cpu, 0.9):>8.2f}"
             f" {np.median([r[2] for r in rows]):>7.0f} {np.median([r[3] for r in rows]):>8.3f}"
         )
+    if (8, 16) not in medians:
+        return
     w, c = medians[(8, 16)]
     print(
         f"\ntarget N=8, K=16: median <= 20 ms: wall {w:.2f} ms"

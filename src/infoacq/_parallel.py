@@ -9,8 +9,8 @@ unchanged. Small batches, and processes restricted to one core, run on the calli
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
 __all__ = ["PARALLEL_MIN_BATCH", "halves", "usable_cores"]
@@ -19,7 +19,6 @@ __all__ = ["PARALLEL_MIN_BATCH", "halves", "usable_cores"]
 PARALLEL_MIN_BATCH = 1 << 12
 
 T = TypeVar("T")
-_POOL: dict[str, ThreadPoolExecutor] = {}
 
 
 def usable_cores() -> int:
@@ -36,14 +35,27 @@ def halves(run: Callable[[int, int], T], size: int) -> list[T]:
 
     ``run(lo, hi)`` must process batch elements ``lo..hi-1`` only, without the GIL for its
     bulk (a compiled ``nogil`` kernel), and be safe to run concurrently with itself on a
-    disjoint range.
+    disjoint range. The second half runs on a short-lived thread that has ended when this
+    returns (no thread outlives the call, so e.g. forking worker processes stays safe).
     """
     if size < PARALLEL_MIN_BATCH or usable_cores() < 2:
         return [run(0, size)]
     h = size // 2
-    pool = _POOL.get("pool")
-    if pool is None:
-        pool = _POOL["pool"] = ThreadPoolExecutor(max_workers=1, thread_name_prefix="infoacq")
-    later = pool.submit(run, h, size)
-    first = run(0, h)
-    return [first, later.result()]
+    box: list[T] = []
+    errors: list[BaseException] = []
+
+    def second() -> None:
+        try:
+            box.append(run(h, size))
+        except BaseException as exc:  # re-raised in the calling thread
+            errors.append(exc)
+
+    worker = threading.Thread(target=second, name="infoacq-half", daemon=True)
+    worker.start()
+    try:
+        first = run(0, h)
+    finally:
+        worker.join()
+    if errors:
+        raise errors[0]
+    return [first, box[0]]

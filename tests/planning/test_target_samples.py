@@ -370,3 +370,28 @@ def test_certificate_from_variances_equals_the_one_from_noise_matrices(
         for p in problems
     ]
     assert fast == slow
+
+
+def test_halves_leaves_no_thread_behind_and_raises_from_either_half(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import threading
+
+    import infoacq._parallel as par
+
+    monkeypatch.setattr(par, "usable_cores", lambda: 2)
+    before = threading.active_count()
+    seen: list[tuple[int, int]] = []
+    assert par.halves(lambda lo, hi: seen.append((lo, hi)) or hi - lo, 1 << 13) == [4096, 4096]
+    assert sorted(seen) == [(0, 4096), (4096, 8192)]
+    assert threading.active_count() == before
+    assert par.halves(lambda lo, hi: (lo, hi), 10) == [(0, 10)]
+
+    def fail_second(lo: int, hi: int) -> int:
+        if lo > 0:
+            raise ValueError("second half")
+        return 0
+
+    with pytest.raises(ValueError, match="second half"):
+        par.halves(fail_second, 1 << 13)
+    assert threading.active_count() == before
