@@ -395,3 +395,26 @@ def test_halves_leaves_no_thread_behind_and_raises_from_either_half(
     with pytest.raises(ValueError, match="second half"):
         par.halves(fail_second, 1 << 13)
     assert threading.active_count() == before
+
+
+def test_block_lmi_with_blocks_of_very_different_scales_is_decided() -> None:
+    """A set met in planning (samples out of range have covariances ~1e5 times the others')
+    on which the blockwise conic problem fails numerically: the dense block-diagonal LMI
+    decides, as the dense test does."""
+    from pathlib import Path
+
+    from infoacq.planning.redundancy import is_algebraically_redundant
+
+    data = np.load(Path(__file__).parent.parent / "data" / "block_lmi_mixed_scales.npz")
+    S, others = data["Sigma"], data["others"]
+    blocks = is_block_redundant(S, others, 0.1)
+    dense = is_algebraically_redundant(block_diagonal(S), block_diagonal(others), 0.1)
+    assert blocks.redundant == dense.redundant
+    if blocks.redundant:
+        assert blocks.alpha is not None
+        gap = (
+            block_diagonal(S)
+            + 0.1 * np.eye(S.shape[0] * 4)
+            - np.tensordot(blocks.alpha, block_diagonal(others), axes=1)
+        )
+        assert np.linalg.eigvalsh(gap)[0] >= -1e-9 * np.max(np.diagonal(block_diagonal(S)))

@@ -477,7 +477,9 @@ def _svec_layout(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray
     return rows, cols, weights
 
 
-def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, float, FloatArray]:
+def _solve(
+    M: FloatArray, Sk: FloatArray, scale: float, thresh: float = 0.0
+) -> tuple[float, float, float, FloatArray]:
     """Solve ``max t`` s.t. ``α ∈ simplex``, ``M − Σ_i α_i Σ_i − tI ⪰ 0`` with Clarabel.
 
     ``M`` ``(B, n, n)`` and ``Sk`` ``(K, B, n, n)`` are block-diagonal matrices given by
@@ -488,6 +490,14 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
     ``W`` (block-diagonal) projected onto ``{W ⪰ 0, tr W = 1}`` (so ``lower ≤ t* ≤ upper``)
     and ``estimate`` the solver's objective.  The data are divided by ``scale`` for
     conditioning.
+
+    With several blocks, each block's LMI is posed as ``(M_q − θI − Σ_i α_i Σ_i,q) / s_q ⪰
+    tI`` with its own scale ``s_q`` (largest diagonal entry of the block's matrices) and
+    ``θ = thresh``: positive factors per block keep the feasible ``α`` (``t ≥ 0`` iff
+    ``λ_min(M − Σ_i α_i Σ_i) ≥ θ``), so blocks of very different sizes stay well
+    conditioned; ``estimate`` is then ``θ + scale · t`` (only its side of ``θ`` matters)
+    and the dual matrices are mapped back (``W_q ∝ Z_q / s_q``) before the bound is
+    evaluated on the original data.
     """
     B, n = M.shape[0], M.shape[1]
     K = Sk.shape[0]
@@ -498,11 +508,14 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
     A[1 : 1 + K, :K] = -np.eye(K)  # α ≥ 0              (nonnegative cone)
     b = np.zeros(1 + K + B * m)
     b[0] = 1.0
+    per_block = B > 1
+    block_scale = _block_scales(M, Sk) if per_block else np.full(B, scale)
+    target = M - thresh * np.eye(n) if per_block else M
     for q in range(B):  # svec(M_q − Σα_iΣ_i,q − tI) ⪰ 0, one PSD cone per block
         o = 1 + K + q * m
-        A[o : o + m, :K] = (Sk[:, q, rows, cols] * (weights / scale)).T
+        A[o : o + m, :K] = (Sk[:, q, rows, cols] * (weights / block_scale[q])).T
         A[o : o + m, K] = weights * (rows == cols)
-        b[o : o + m] = M[q, rows, cols] * (weights / scale)
+        b[o : o + m] = target[q, rows, cols] * (weights / block_scale[q])
     q_obj = np.zeros(K + 1)
     q_obj[K] = -1.0
     settings: Any = clarabel.DefaultSettings()
@@ -516,6 +529,10 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
         sp.csc_matrix((K + 1, K + 1)), q_obj, sp.csc_matrix(A), b, cones, settings
     )
     sol = solver.solve()
+    if sol.status not in _ACCEPTED_STATUSES and B > 1:
+        # Should the blockwise cones fail, the dense block-diagonal matrix is the same
+        # LMI in one cone.
+        return _solve(block_diagonal(M)[None], block_diagonal(Sk)[:, None], scale)
     if sol.status not in _ACCEPTED_STATUSES:
         raise PlanningError(
             f"Clarabel failed on the redundancy LMI (n={n}, K={K}, blocks={B}) with status"
@@ -533,6 +550,8 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
 
     z = np.asarray(sol.z, dtype=np.float64)[1 + K :].reshape(B, m) / weights
     ews, EVs = [], []
+    if per_block:
+        z = z / block_scale[:, None]  # W_q ∝ Z_q / s_q: the dual of the unscaled LMI
     for q in range(B):
         W = np.zeros((n, n))
         W[rows, cols] = z[q]
@@ -550,14 +569,23 @@ def _solve(M: FloatArray, Sk: FloatArray, scale: float) -> tuple[float, float, f
             tr_M += float(np.sum(W * M[q]))
             tr_S = tr_S + np.einsum("ij,kij->k", W, Sk[:, q])
         upper = float(tr_M - np.min(tr_S))
-    return lower, upper, float(x[K]) * scale, alpha
+    estimate = thresh + float(x[K]) * scale if per_block else float(x[K]) * scale
+    return lower, upper, estimate, alpha
+
+
+def _block_scales(M: FloatArray, Sk: FloatArray) -> FloatArray:
+    """``(B,)``: the largest diagonal entry of each block of ``M`` and the ``Σ_i``."""
+    d = np.max(np.diagonal(M, axis1=-2, axis2=-1), axis=-1)
+    if Sk.shape[0]:
+        d = np.maximum(d, np.max(np.diagonal(Sk, axis1=-2, axis2=-1), axis=(0, 2)))
+    return np.maximum(d, _TINY)
 
 
 def _solver_decision(
     M: FloatArray, Sk: FloatArray, scale: float, thresh: float
 ) -> RedundancyDecision:
     """Step 5 of :func:`is_algebraically_redundant`."""
-    lower, upper, estimate, alpha = _solve(M, Sk, scale)
+    lower, upper, estimate, alpha = _solve(M, Sk, scale, thresh)
     if lower >= thresh:
         return RedundancyDecision(True, "solver", lower, alpha)
     if upper < thresh:
