@@ -3,13 +3,17 @@ Algorithm 1, lines 8–11), its neighbour lists, and batched ``log det`` of cova
 
 Nodes are visited in increasing cost order. For a node ``r`` the scan looks at the nodes
 kept so far that δ-cross it. With none, ``r`` is kept. Otherwise it tries, for each such
-node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with
-``τ = tol · max(max diag(Σ_r + εI), max diag(Σ_j))``: success proves
+node ``j``, a Cholesky factorisation of ``Σ_r + εI − Σ_j + τI`` with ``τ = tol · scale``,
+``scale`` the largest diagonal entry of ``Σ_r + εI`` and of every kept δ-crossing node (the
+exact test's scale for the same set). A node with ``B`` covariance blocks
+(target samples) stands for the block-diagonal ``Σ = diag(Σ^(1), …, Σ^(B))``; the maxima
+run over all blocks and the factorisation is tried block by block (a block-diagonal matrix
+is positive definite iff every block is; ``docs/expected-information.md``). Success proves
 ``λ_min(Σ_r + εI − Σ_j) > −τ``, i.e. ``Σ_r`` is ε-algebraically redundant with ``α = e_j``
 (Definition 2) by the single-dominance step of
-:func:`~infoacq.planning.redundancy.is_algebraically_redundant` — whose threshold uses the
-largest diagonal entry over the *whole* set, so it accepts at least what this pairwise test
-accepts. When no pair dominates, the scan stops and returns ``r``: the caller decides that
+:func:`~infoacq.planning.redundancy.is_algebraically_redundant`, whose threshold
+``λ_min ≥ −τ`` uses the same scale, so it accepts at least what this test accepts. When no
+pair dominates, the scan stops and returns ``r``: the caller decides that
 node with the exact test (which may still find dominance, a convex combination, or prove
 non-redundancy) and resumes the scan. So every decision is the exact test's decision; this
 kernel only avoids a Python call (and an eigen-decomposition) per easy node.
@@ -23,6 +27,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .._parallel import halves
 from .._validate import FloatArray
 
 _TINY = float(np.finfo(np.float64).tiny)
@@ -60,30 +65,45 @@ def _scan_kernel(
     tiny: float,
 ) -> int:  # pragma: no cover - compiled
     L = Sigma.shape[0]
-    n = Sigma.shape[1]
+    B = Sigma.shape[1]
+    n = Sigma.shape[2]
     D = np.empty((n, n))
     for r in range(start, L):
         has_neighbour = False
         dominated = False
+        # The exact test's scale: the largest diagonal entry of Σ_r + εI and of every kept
+        # neighbour, over all blocks.
+        s = tiny
+        for q in range(B):
+            for i in range(n):
+                a = Sigma[r, q, i, i] + eps
+                if a > s:
+                    s = a
+        for t in range(bounds[r], bounds[r + 1]):
+            j = earlier[t]
+            if kept[j] == 0:
+                continue
+            for q in range(B):
+                for i in range(n):
+                    b = Sigma[j, q, i, i]
+                    if b > s:
+                        s = b
+        tau = tol * s
         for t in range(bounds[r], bounds[r + 1]):
             j = earlier[t]
             if kept[j] == 0:
                 continue
             has_neighbour = True
-            s = tiny
-            for i in range(n):
-                a = Sigma[r, i, i] + eps
-                if a > s:
-                    s = a
-                b = Sigma[j, i, i]
-                if b > s:
-                    s = b
-            tau = tol * s
-            for i in range(n):
-                for c in range(i + 1):
-                    D[i, c] = Sigma[r, i, c] - Sigma[j, i, c]
-                D[i, i] += eps + tau
-            if _cholesky_succeeds(D, n):
+            every_block = True
+            for q in range(B):
+                for i in range(n):
+                    for c in range(i + 1):
+                        D[i, c] = Sigma[r, q, i, c] - Sigma[j, q, i, c]
+                    D[i, i] += eps + tau
+                if not _cholesky_succeeds(D, n):
+                    every_block = False
+                    break
+            if every_block:
                 dominated = True
                 partner[r] = j
                 break
@@ -118,7 +138,11 @@ def log_det_spd(S: FloatArray) -> FloatArray:
     (``2 Σ log L_ii``); ``+inf`` where the factorisation fails (not positive definite)."""
     S = np.ascontiguousarray(S, dtype=np.float64)
     out = np.empty(S.shape[0])
-    _log_det_kernel(S, out)
+
+    def run(lo: int, hi: int) -> None:
+        _log_det_kernel(S[lo:hi], out[lo:hi])
+
+    halves(run, S.shape[0])  # large batches on two threads (same results)
     return out
 
 
@@ -171,7 +195,8 @@ def scan_layer(
     """Decide nodes ``start, start+1, ...`` (cost order) until one needs the exact test.
 
     Args:
-        Sigma: ``(L, n, n)`` covariances in cost order.
+        Sigma: ``(L, B, n, n)`` covariances in cost order (``B`` blocks of a
+            block-diagonal covariance per node).
         bounds: ``(L + 1,)`` intp; the earlier-ranked δ-crossing neighbours of node ``r`` are
             ``earlier[bounds[r]:bounds[r + 1]]``.
         earlier: ``(P,)`` intp neighbour ranks.
