@@ -53,6 +53,8 @@ _EPS_MACH = float(np.finfo(np.float64).eps)
 _TINY = float(np.finfo(np.float64).tiny)
 _PAIR_MAX_ITER = 100
 _SOLVER_TOL = 1e-10
+#: A first, looser solve for several blocks; its certificates decide most sets.
+_LOOSE_SOLVER_TOL = 1e-6
 _ACCEPTED_STATUSES = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
 
 
@@ -478,7 +480,11 @@ def _svec_layout(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray
 
 
 def _solve(
-    M: FloatArray, Sk: FloatArray, scale: float, thresh: float = 0.0
+    M: FloatArray,
+    Sk: FloatArray,
+    scale: float,
+    thresh: float = 0.0,
+    accuracy: float = _SOLVER_TOL,
 ) -> tuple[float, float, float, FloatArray]:
     """Solve ``max t`` s.t. ``α ∈ simplex``, ``M − Σ_i α_i Σ_i − tI ⪰ 0`` with Clarabel.
 
@@ -511,18 +517,18 @@ def _solve(
     per_block = B > 1
     block_scale = _block_scales(M, Sk) if per_block else np.full(B, scale)
     target = M - thresh * np.eye(n) if per_block else M
-    for q in range(B):  # svec(M_q − Σα_iΣ_i,q − tI) ⪰ 0, one PSD cone per block
-        o = 1 + K + q * m
-        A[o : o + m, :K] = (Sk[:, q, rows, cols] * (weights / block_scale[q])).T
-        A[o : o + m, K] = weights * (rows == cols)
-        b[o : o + m] = target[q, rows, cols] * (weights / block_scale[q])
+    # svec(M_q − Σα_iΣ_i,q − tI) ⪰ 0, one PSD cone per block (rows of block q together).
+    w = weights / block_scale[:, None]  # (B, m)
+    A[1 + K :, :K] = (Sk[:, :, rows, cols] * w).reshape(K, B * m).T
+    A[1 + K :, K] = np.tile(weights * (rows == cols), B)
+    b[1 + K :] = (target[:, rows, cols] * w).reshape(B * m)
     q_obj = np.zeros(K + 1)
     q_obj[K] = -1.0
     settings: Any = clarabel.DefaultSettings()
     settings.verbose = False
-    settings.tol_gap_abs = _SOLVER_TOL
-    settings.tol_gap_rel = _SOLVER_TOL
-    settings.tol_feas = _SOLVER_TOL
+    settings.tol_gap_abs = accuracy
+    settings.tol_gap_rel = accuracy
+    settings.tol_feas = accuracy
     cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(K)]
     cones += [clarabel.PSDTriangleConeT(n) for _ in range(B)]
     solver = clarabel.DefaultSolver(
@@ -532,7 +538,9 @@ def _solve(
     if sol.status not in _ACCEPTED_STATUSES and B > 1:
         # Should the blockwise cones fail, the dense block-diagonal matrix is the same
         # LMI in one cone.
-        return _solve(block_diagonal(M)[None], block_diagonal(Sk)[:, None], scale)
+        return _solve(
+            block_diagonal(M)[None], block_diagonal(Sk)[:, None], scale, accuracy=accuracy
+        )
     if sol.status not in _ACCEPTED_STATUSES:
         raise PlanningError(
             f"Clarabel failed on the redundancy LMI (n={n}, K={K}, blocks={B}) with status"
@@ -544,33 +552,48 @@ def _solve(
     if not (math.isfinite(total) and total > 0.0):
         raise PlanningError(f"Clarabel returned unusable weights {x[:K]!r} (n={n}, K={K})")
     alpha /= total
-    lower = min(
-        float(np.linalg.eigvalsh(M[q] - np.tensordot(alpha, Sk[:, q], axes=1))[0]) for q in range(B)
-    )
-
     z = np.asarray(sol.z, dtype=np.float64)[1 + K :].reshape(B, m) / weights
-    ews, EVs = [], []
     if per_block:
         z = z / block_scale[:, None]  # W_q ∝ Z_q / s_q: the dual of the unscaled LMI
-    for q in range(B):
-        W = np.zeros((n, n))
-        W[rows, cols] = z[q]
-        W[cols, rows] = z[q]
-        ew, EV = np.linalg.eigh(W)
-        ews.append(np.clip(ew, 0.0, None))
-        EVs.append(EV)
-    trace_W = float(sum(ew.sum() for ew in ews))
+        lower, upper = _block_bounds(M, Sk, alpha, z, rows, cols)
+        return lower, upper, thresh + float(x[K]) * scale, alpha
+    lower = float(np.linalg.eigvalsh(M[0] - np.tensordot(alpha, Sk[:, 0], axes=1))[0])
+    W = np.zeros((n, n))
+    W[rows, cols] = z[0]
+    W[cols, rows] = z[0]
+    ew, EV = np.linalg.eigh(W)
+    ew = np.clip(ew, 0.0, None)
     upper = math.inf
-    if trace_W > 0.0:
-        tr_M = 0.0
-        tr_S = np.zeros(K)
-        for q in range(B):
-            W = (EVs[q] * (ews[q] / trace_W)) @ EVs[q].T
-            tr_M += float(np.sum(W * M[q]))
-            tr_S = tr_S + np.einsum("ij,kij->k", W, Sk[:, q])
-        upper = float(tr_M - np.min(tr_S))
-    estimate = thresh + float(x[K]) * scale if per_block else float(x[K]) * scale
-    return lower, upper, estimate, alpha
+    if ew.sum() > 0.0:
+        W = (EV * (ew / ew.sum())) @ EV.T
+        upper = float(np.sum(W * M[0]) - np.min(np.einsum("ij,kij->k", W, Sk[:, 0])))
+    return lower, upper, float(x[K]) * scale, alpha
+
+
+def _block_bounds(
+    M: FloatArray,
+    Sk: FloatArray,
+    alpha: FloatArray,
+    z: FloatArray,
+    rows: NDArray[np.intp],
+    cols: NDArray[np.intp],
+) -> tuple[float, float]:
+    """``(lower, upper)`` of :func:`_solve` for several blocks, batched over the blocks:
+    ``λ_min(M − Σ_i α_i Σ_i)`` and the bound of the dual ``W`` (blocks ``z`` in svec
+    order, projected onto ``W ⪰ 0``, ``tr W = 1``)."""
+    B, n = M.shape[0], M.shape[1]
+    lower = float(np.min(np.linalg.eigvalsh(M - np.einsum("k,kqij->qij", alpha, Sk))[:, 0]))
+    W = np.zeros((B, n, n))
+    W[:, rows, cols] = z
+    W[:, cols, rows] = z
+    ew, EV = np.linalg.eigh(W)
+    ew = np.clip(ew, 0.0, None)
+    trace_W = float(ew.sum())
+    if not trace_W > 0.0:
+        return lower, math.inf
+    W = (EV * (ew / trace_W)[:, None, :]) @ np.swapaxes(EV, 1, 2)
+    tr_S = np.einsum("qij,kqij->k", W, Sk)
+    return lower, float(np.sum(W * M) - np.min(tr_S))
 
 
 def _block_scales(M: FloatArray, Sk: FloatArray) -> FloatArray:
@@ -584,7 +607,18 @@ def _block_scales(M: FloatArray, Sk: FloatArray) -> FloatArray:
 def _solver_decision(
     M: FloatArray, Sk: FloatArray, scale: float, thresh: float
 ) -> RedundancyDecision:
-    """Step 5 of :func:`is_algebraically_redundant`."""
+    """Step 5 of :func:`is_algebraically_redundant`.
+
+    With several blocks a first solve to ``1e-6`` runs; its certificates (``lower`` from the
+    primal ``α``, ``upper`` from the dual ``W``, both evaluated exactly) decide whenever they
+    clear the threshold, else the ``1e-10`` solve follows.
+    """
+    if M.shape[0] > 1:
+        lower, upper, _, alpha = _solve(M, Sk, scale, thresh, _LOOSE_SOLVER_TOL)
+        if lower >= thresh:
+            return RedundancyDecision(True, "solver", lower, alpha)
+        if upper < thresh:
+            return RedundancyDecision(False, "solver", upper, None)
     lower, upper, estimate, alpha = _solve(M, Sk, scale, thresh)
     if lower >= thresh:
         return RedundancyDecision(True, "solver", lower, alpha)
