@@ -170,8 +170,12 @@ def test_rvi_exact_parameters_equal_exhaustive_with_samples(seed: int) -> None:
         100 + seed, 3 + seed % 2, 3 + seed % 4, cost=cost, filt=filt, bearing=seed % 2 == 1
     )
     ex = exhaustive(p)
-    for prescreen in (True, False):
-        r = rvi(p, epsilon=0.0, delta=0.0, prescreen=prescreen)
+    for prescreen, convex, delta in [
+        (True, True, 0.0),
+        (False, True, 0.0),
+        (True, False, 0.0),
+    ]:
+        r = rvi(p, epsilon=0.0, delta=delta, prescreen=prescreen, convex=convex)
         assert abs(r.cost - ex.cost) <= 1e-9 * (1.0 + abs(ex.cost))
         np.testing.assert_allclose(r.states[-1], ex.states[-1], atol=1e-9)
     assert rvi(p, 0.0, 0.0).stats.pruned.get("redundant", 0) >= 0
@@ -418,3 +422,50 @@ def test_block_lmi_with_blocks_of_very_different_scales_is_decided() -> None:
             - np.tensordot(blocks.alpha, block_diagonal(others), axes=1)
         )
         assert np.linalg.eigvalsh(gap)[0] >= -1e-9 * np.max(np.diagonal(block_diagonal(S)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_single_dominance_prunes_only_nodes_one_kept_node_dominates(seed: int) -> None:
+    """convex=False: every pruned node is ε-dominated by one kept δ-crossing node (checked
+    here on the dense block-diagonal matrices by an eigenvalue test), no conic program runs,
+    and ε = δ = 0 still gives exhaustive search's optimum (test above)."""
+    p = sampled_problem(300 + seed, 4, 4, bearing=seed % 2 == 0)
+    events: list[Any] = []
+    plan = rvi(p, epsilon=0.1, delta=2.0, convex=False, on_prune=events.append)
+    assert plan.stats.pruned.get("redundant", 0) == len(events) > 0
+    assert set(plan.stats.redundancy_checks) <= {"dominance"}
+    for event in events:
+        assert event.decision.method == "dominance"
+        j = int(np.argmax(event.decision.alpha))
+        assert event.decision.alpha[j] == 1.0
+        gap = event.Sigma + 0.1 * np.eye(event.Sigma.shape[0]) - event.others[j]
+        assert np.linalg.eigvalsh(gap)[0] >= -1e-9 * max(1.0, float(np.abs(gap).max()))
+
+
+@pytest.mark.parametrize("shared_c", [True, False])
+def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared_c: bool) -> None:
+    """The compiled kernel the sampled search runs (Kalman and IMM maps, ``B > 1``) against
+    the NumPy covariance form, on random batches; a non-positive-definite innovation raises."""
+    from infoacq.estimation.kalman import _kalman_covariance, riccati_planning_map
+
+    from ..helpers import random_spd
+
+    rng = np.random.default_rng(11)
+    L, B, n, p = 7, 5, 4, 3
+    Sigma = np.stack([[random_spd(rng, n) for _ in range(B)] for _ in range(L)])
+    A = rng.normal(size=(n, n))
+    Q = random_spd(rng, n)
+    C = rng.normal(size=(p, n)) if shared_c else rng.normal(size=(L, B, p, n))
+    R = np.stack([[random_spd(rng, p) for _ in range(B)] for _ in range(L)])
+    got = riccati_planning_map(Sigma, A, C, Q, R)
+    want = _kalman_covariance(Sigma, A, C, Q, R)
+    np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12)
+    np.testing.assert_array_equal(got, np.swapaxes(got, -1, -2))
+    single = riccati_planning_map(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])
+    np.testing.assert_array_equal(
+        single, _kalman_covariance(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])
+    )
+    R_bad = R.copy()
+    R_bad[3, 2] = -1e6 * np.eye(p)
+    with pytest.raises(np.linalg.LinAlgError, match="batch entry"):
+        riccati_planning_map(Sigma, A, C, Q, R_bad)

@@ -97,7 +97,9 @@ def test_reacquisition_searches_after_every_miss_and_only_then() -> None:
     robot, sensor = scenario.robot_model(), scenario.sensor_model()
     rng = run_streams(scenario.study.seed, 0).prediction
     for k in np.flatnonzero(after_miss):
-        particles = kf.sample_trajectories(GaussianBelief(ep.estimate[k], ep.Sigma[k]), k, H, M, rng)
+        particles = kf.sample_trajectories(
+            GaussianBelief(ep.estimate[k], ep.Sigma[k]), k, H, M, rng
+        )
         search = detection_search(robot, ep.robot[k], sensor, particles, H)
         assert ep.controls[k] == search.controls[0]
         assert ep.nodes_expanded[k] == search.nodes_expanded

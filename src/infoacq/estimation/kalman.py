@@ -9,7 +9,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba import njit
 
+from .._parallel import halves
 from .._validate import FloatArray
 from ._checks import check_batch, check_innovation, check_operands, linalg_errors
 from .uif import FilterStep, _predicted_covariance, _sym, _t
@@ -22,6 +24,144 @@ def _kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray
     S = _sym(C @ P @ _t(C) + np.asarray(R, dtype=np.float64))
     CP = C @ P
     return _sym(P - _t(CP) @ np.linalg.solve(S, CP))
+
+
+def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
+    """The body of the planners' compiled Riccati kernel for state size ``n_fixed`` and
+    measurement size ``p_fixed``, baked in as closure constants so that numba compiles
+    loops of known trip count (unrolled for small sizes).
+
+    The kernel computes ``out[b] = P − (C P)ᵀ (C P Cᵀ + R)⁻¹ (C P)``, ``P = A Σ_b Aᵀ + Q``,
+    for batch entries ``lo..hi-1`` of ``Sigma``, ``C``, ``R`` (``(B, n, n)``; ``(B, p, n)``,
+    or ``(1, p, n)`` for one ``C`` shared by the batch; ``(B, p, p)``; ``A``, ``Q``:
+    ``(n, n)``). The innovation covariance is factored by Cholesky (``S = L Lᵀ``) and
+    ``W = L⁻¹ C P`` gives ``Σ⁺ = P − Wᵀ W``, symmetric by construction. It returns the first
+    entry whose ``S`` is not positive definite, or ``-1``.
+    """
+    n, p = n_fixed, p_fixed
+
+    def kernel(
+        Sigma: Any, A: Any, C: Any, Q: Any, R: Any, out: Any, lo: int, hi: int
+    ) -> int:  # pragma: no cover - compiled
+        AS = np.empty((n, n))
+        P = np.empty((n, n))
+        CP = np.empty((p, n))
+        S = np.empty((p, p))
+        shared_c = C.shape[0] == 1
+        for b in range(lo, hi):
+            c = 0 if shared_c else b
+            for i in range(n):
+                for j in range(n):
+                    acc = 0.0
+                    for t in range(n):
+                        acc += A[i, t] * Sigma[b, t, j]
+                    AS[i, j] = acc
+            for i in range(n):
+                for j in range(i + 1):
+                    acc = Q[i, j]
+                    for t in range(n):
+                        acc += AS[i, t] * A[j, t]
+                    P[i, j] = acc
+                    P[j, i] = acc
+            for i in range(p):
+                for j in range(n):
+                    acc = 0.0
+                    for t in range(n):
+                        acc += C[c, i, t] * P[t, j]
+                    CP[i, j] = acc
+            for i in range(p):
+                for j in range(i + 1):
+                    acc = 0.5 * (R[b, i, j] + R[b, j, i])
+                    for t in range(n):
+                        acc += CP[i, t] * C[c, j, t]
+                    S[i, j] = acc
+            for j in range(p):  # Cholesky S = L Lᵀ in the lower triangle
+                d = S[j, j]
+                for t in range(j):
+                    d -= S[j, t] * S[j, t]
+                if not d > 0.0:
+                    return b
+                d = np.sqrt(d)
+                S[j, j] = d
+                for i in range(j + 1, p):
+                    acc = S[i, j]
+                    for t in range(j):
+                        acc -= S[i, t] * S[j, t]
+                    S[i, j] = acc / d
+            for col in range(n):  # W = L⁻¹ C P in place of C P (forward substitution)
+                for i in range(p):
+                    acc = CP[i, col]
+                    for t in range(i):
+                        acc -= S[i, t] * CP[t, col]
+                    CP[i, col] = acc / S[i, i]
+            for i in range(n):
+                for j in range(i + 1):
+                    acc = P[i, j]
+                    for t in range(p):
+                        acc -= CP[t, i] * CP[t, j]
+                    out[b, i, j] = acc
+                    out[b, j, i] = acc
+        return -1
+
+    return kernel
+
+
+_RICCATI_KERNELS: dict[tuple[int, int], Any] = {}
+
+
+def _riccati_kernel(n: int, p: int) -> Any:
+    """The compiled kernel of :func:`_make_riccati_kernel` for sizes ``(n, p)`` (compiled, or
+    loaded from numba's on-disk cache, on first use)."""
+    kernel = _RICCATI_KERNELS.get((n, p))
+    if kernel is None:
+        kernel = njit(cache=True, nogil=True)(_make_riccati_kernel(n, p))
+        _RICCATI_KERNELS[(n, p)] = kernel
+    return kernel
+
+
+def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray:
+    """The Riccati map of the planners (``Σ⁺ = P − P Cᵀ (C P Cᵀ + R)⁻¹ C P``), batched.
+
+    A search over sampled target trajectories (a block axis of more than one covariance per
+    node, ``Sigma`` of shape ``(L, B, n, n)`` with ``B > 1``, ``docs/expected-information.md``)
+    runs the compiled kernel (:func:`_make_riccati_kernel`, two halves of a large batch on
+    two threads, :func:`~infoacq._parallel.halves`); every other batch the NumPy reference
+    :func:`_kalman_covariance`, with which single-path plans have always been computed (so
+    their results stay bit for bit). The two agree to round-off (tested).
+
+    Raises:
+        numpy.linalg.LinAlgError: if an innovation covariance is not positive definite.
+    """
+    S = np.asarray(Sigma, dtype=np.float64)
+    if S.ndim < 4 or S.shape[-3] < 2:
+        return _kalman_covariance(S, A, C, Q, R)
+    n = S.shape[-1]
+    C_ = np.asarray(C, dtype=np.float64)
+    R_ = np.asarray(R, dtype=np.float64)
+    batch = np.broadcast_shapes(S.shape[:-2], C_.shape[:-2], R_.shape[:-2])
+    p = C_.shape[-2]
+    flat = int(np.prod(batch))
+    out = np.empty((flat, n, n))
+    kernel = _riccati_kernel(n, p)
+    operands = (
+        np.ascontiguousarray(np.broadcast_to(S, (*batch, n, n)).reshape(flat, n, n)),
+        np.ascontiguousarray(A, dtype=np.float64),
+        np.ascontiguousarray(
+            C_.reshape(1, p, n)
+            if C_.ndim == 2
+            else np.broadcast_to(C_, (*batch, p, n)).reshape(flat, p, n)
+        ),
+        np.ascontiguousarray(Q, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(R_, (*batch, p, p)).reshape(flat, p, p)),
+        out,
+    )
+    failed = [b for b in halves(lambda lo, hi: kernel(*operands, lo, hi), flat) if b >= 0]
+    if failed:
+        status = min(failed)
+        raise np.linalg.LinAlgError(
+            f"innovation covariance C P Cᵀ + R not positive definite at batch entry {status}"
+        )
+    return out.reshape(*batch, n, n)
 
 
 _OPERANDS = ("Sigma", "A", "C", "Q", "R")

@@ -24,7 +24,7 @@ from ..errors import ModelError
 from ..models.target import LinearTarget
 from ._checks import check_form, linalg_errors
 from .kalman import _checked_operands as _checked_kalman_operands
-from .kalman import _kalman_covariance
+from .kalman import riccati_planning_map
 from .uif import Form, _checked_map_operands, _uif_covariance
 
 
@@ -129,7 +129,7 @@ class KalmanMap:
     def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(Σ⁺, NaN)`` for validated data (the planners' fast path, see the module)."""
         A, _, Q = self.target.matrices(k)
-        Sigma_next = _kalman_covariance(Sigma, A, C, Q, R)
+        Sigma_next = riccati_planning_map(Sigma, A, C, Q, R)
         n_d = self.target.n_d
         return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan)
 

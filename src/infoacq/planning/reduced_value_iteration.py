@@ -121,6 +121,7 @@ def rvi(
     tol: float = 1e-9,
     on_prune: PruneCallback | None = None,
     prescreen: bool = True,
+    convex: bool = True,
 ) -> Plan:
     """Reduced Value Iteration with unknown inputs (Algorithm 1 of the paper).
 
@@ -134,6 +135,13 @@ def rvi(
         on_prune: called with a :class:`PruneEvent` for every pruned node.
         prescreen: decide easy nodes (no kept neighbour, or dominated by a single one) in a
             compiled scan before calling the exact test (same decisions; off for testing).
+        convex: test convex combinations of the kept δ-crossing nodes (Definition 2, decided
+            exactly by a conic program). ``False`` prunes a node only if a *single* kept
+            δ-crossing node ε-dominates it (``α`` a vertex of the simplex): a subset of what
+            Definition 2 prunes, so the pruning stays sound (``rvi(0, 0)`` still equals
+            exhaustive search) and no conic program is solved; more nodes are kept. Worth it
+            with many target samples (``docs/expected-information.md``), where the conic
+            test over ``K`` blocks dominates the plan time.
 
     Returns:
         A :class:`Plan` with ``method="rvi"``; ``stats.pruned`` counts ``"merged"`` and
@@ -145,7 +153,15 @@ def rvi(
     eps, dlt = check_pruning_parameters(epsilon, delta)
     counter = SearchCounter()
     return rvi_search(
-        problem, eps, dlt, counter, merge=merge, tol=tol, on_prune=on_prune, prescreen=prescreen
+        problem,
+        eps,
+        dlt,
+        counter,
+        merge=merge,
+        tol=tol,
+        on_prune=on_prune,
+        prescreen=prescreen,
+        convex=convex,
     )
 
 
@@ -160,6 +176,7 @@ def rvi_search(
     budget: SearchBudget | None = None,
     on_prune: PruneCallback | None = None,
     prescreen: bool = True,
+    convex: bool = True,
     method: str = "rvi",
 ) -> Plan:
     """The search of :func:`rvi` with validated parameters, tallying into ``counter``.
@@ -186,6 +203,7 @@ def rvi_search(
                 budget=budget,
                 on_prune=on_prune,
                 prescreen=prescreen,
+                convex=convex,
             )
         )
     if budget is not None:
@@ -220,6 +238,7 @@ def prune_layer(
     budget: SearchBudget | None = None,
     on_prune: PruneCallback | None = None,
     prescreen: bool = True,
+    convex: bool = True,
 ) -> Layer:
     """Algorithm 1, lines 6–11, on one layer: returns the kept nodes (in cost order).
 
@@ -236,6 +255,9 @@ def prune_layer(
         prescreen: let the compiled scan (:mod:`infoacq.planning._scan`) decide nodes without
             kept neighbours and pairwise-dominated nodes, calling the exact test only for the
             rest (same decisions as calling the test on every node; off for testing).
+        convex: decide the nodes the scan leaves with the exact test of Definition 2
+            (convex combinations); ``False`` keeps them (single dominance only, see
+            :func:`rvi`; the scan then always runs).
     """
     L = len(layer)
     if L < 2:
@@ -253,7 +275,7 @@ def prune_layer(
     partner = np.full(L, -1, dtype=np.intp)
     r = 1
     while r < L:
-        if prescreen:
+        if prescreen or not convex:
             # Compiled: keep nodes without kept neighbours, prune pairwise-dominated ones,
             # stop at the first node that needs the exact test (see _scan).
             r = scan_layer(Sigma, bounds, earlier, kept, partner, r, epsilon, tol)
@@ -261,7 +283,7 @@ def prune_layer(
                 break
         nb = earlier[bounds[r] : bounds[r + 1]]
         nb = nb[kept[nb] == 1]
-        if nb.shape[0] == 0:
+        if nb.shape[0] == 0 or not convex:
             kept[r] = 1
         else:
             if budget is not None:
@@ -312,5 +334,11 @@ SPEC = PlannerSpec(
         TOL_OPTION,
         OptionSpec("on_prune", "callable", "called with every pruned node", nullable=True),
         OptionSpec("prescreen", "bool", "decide easy nodes in a compiled scan first"),
+        OptionSpec(
+            "convex",
+            "bool",
+            "prune by convex combinations of kept nodes (Definition 2, a conic program);"
+            " false: by single dominance only (sound, no solver, more nodes kept)",
+        ),
     ),
 )
