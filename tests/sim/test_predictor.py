@@ -99,13 +99,24 @@ def test_old_files_mean_the_same() -> None:
     assert pol.predictor is None and pol.predictor_filter == pol.filter
 
 
-def test_imm_as_the_planning_filter() -> None:
-    """With default parameters it runs; with the file's own it is refused (planning
-    problems build maps from the registry's defaults)."""
-    ep = run_episode(small([{"name": "p", "method": "rvi", "filter": "imm"}]), "p", 0)
+def test_imm_as_the_planning_filter_plans_with_the_files_parameters() -> None:
+    """filter = "imm": the planning problems' map is the IMM map of the file's [imm]
+    parameters (its mode-averaged process noise), and the episode runs."""
+    from infoacq.estimation import ImmMap
+
+    scenario = small(
+        [{"name": "p", "method": "rvi", "filter": "imm"}], imm={"manoeuvre_variance": 2.0}
+    )
+    problems: list[Any] = []
+    ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
     assert np.all(np.isnan(ep.input_estimate))
-    with pytest.raises(ConfigError, match=r"policies\[0\]\.filter: 'imm' as the planning filter"):
-        small([{"name": "p", "method": "rvi", "filter": "imm"}], imm={"manoeuvre_variance": 2.0})
+    target = scenario.target_model()
+    want = ImmMap(target, manoeuvre_variance=2.0)
+    default = ImmMap(target)
+    for problem in problems:
+        got = problem.covariance_map
+        np.testing.assert_array_equal(got.mean_noise(0), want.mean_noise(0))
+        assert not np.array_equal(got.mean_noise(0), default.mean_noise(0))
 
 
 @pytest.mark.parametrize(

@@ -99,6 +99,9 @@ class PlanningProblem:
             covariance) and the cost is the mean over samples of each sample's cost
             (``docs/expected-information.md``). None (default): one path, the predicted
             mean ``y_k``.
+        filter_parameters: keyword parameters of the filter's covariance map
+            (:attr:`~infoacq.estimation.registry.FilterSpec.parameters`, e.g. the IMM's
+            ``transition`` and ``manoeuvre_variance``); default: the filter's defaults.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
@@ -119,6 +122,7 @@ class PlanningProblem:
     filter: str = "uif"
     k0: int = 0
     target_samples: FloatArray | None = None
+    filter_parameters: Mapping[str, Any] = field(default_factory=dict)
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -186,7 +190,9 @@ class PlanningProblem:
         means.setflags(write=False)
         reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
         reps.setflags(write=False)
-        cmap: CovarianceMap = spec.make_map(self.target)
+        parameters = dict(self.filter_parameters)
+        object.__setattr__(self, "filter_parameters", parameters)
+        cmap: CovarianceMap = spec.make_map(self.target, **parameters)
         self._derived.update(means=means, reps=reps, map=cmap, spec=spec, observable=observable)
 
     @property
@@ -258,6 +264,7 @@ class PlanningProblem:
             ("filter", self.filter),
             ("k0", k),
             ("target_samples", samples),
+            ("filter_parameters", self.filter_parameters),
         ):
             object.__setattr__(new, name, value)
         means = predicted_target_means(self.target, y, k, self.horizon)

@@ -139,6 +139,7 @@ def _template(
         cost=cast(CostName, policy.cost),
         filter=policy.filter,
         k0=0,
+        filter_parameters=scenario.filter_parameters(policy.filter),
     )
 
 

@@ -182,13 +182,6 @@ class Scenario:
                     f" the {p.filter!r} filter does not produce; use cost = 'state' or a filter"
                     " that estimates the input (e.g. 'uif')"
                 )
-            if p.filter == "imm" and self.imm != ImmConfig():
-                # A planning problem builds its filter's map from the registry's defaults.
-                raise ConfigError(
-                    f"policies[{i}].filter: 'imm' as the planning filter uses the default [imm]"
-                    " parameters, not this file's; remove the [imm] keys or name 'imm' as the"
-                    " policy's predictor instead"
-                )
         check_numbers(self)
         model_errors("target", self.target_model)
         model_errors("robot", self.robot_model)
@@ -324,6 +317,7 @@ class Scenario:
             cost=cast(Cost, pol.cost),
             filter=pol.filter,
             k0=k,
+            filter_parameters=self.filter_parameters(pol.filter),
         )
 
     # ---- per-run randomness --------------------------------------------------------------
