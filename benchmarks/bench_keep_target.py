@@ -12,8 +12,9 @@ the same start, target path and noise) and prints, per scenario and policy:
   ``rvi-kalman`` over the same runs (:func:`infoacq.sim.metrics.mcnemar_exact`);
 * the fraction of its lost runs in which the target is detected again after the first
   miss ("re-acquired");
-* the median and 90th percentile of the planning time per step (certificate included when
-  the policy attaches one), :func:`infoacq.sim.metrics.time_stats`.
+* the median and 90th percentile of the planning time per tracking step (certificate
+  included when the policy attaches one; re-acquisition search steps left out),
+  :func:`infoacq.sim.metrics.time_stats`.
 
 Then the totals over all scenarios and, when a policy named ``recommended`` is present, the
 issue's target as PASS/FAIL lines: ``recommended`` loses at most a quarter as many runs as
@@ -26,6 +27,7 @@ Usage::
     python benchmarks/bench_keep_target.py --runs 10            # fewer runs each
     python benchmarks/bench_keep_target.py scenarios/paper-q001.toml --workers 2
     python benchmarks/bench_keep_target.py --out DIR            # keep the studies in DIR
+    python benchmarks/bench_keep_target.py --select             # the rule choosing recommended
 
 Without ``--out`` the studies are written to a temporary folder and removed; with it each
 scenario's study goes to ``DIR/<scenario name>`` and re-running resumes it. Plan times are
@@ -46,7 +48,13 @@ import xarray as xr
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
-from infoacq.sim.metrics import first_miss_step, mcnemar_exact, time_stats, wilson_interval
+from infoacq.sim.metrics import (
+    first_miss_step,
+    mcnemar_exact,
+    time_stats,
+    tracking_plan_seconds,
+    wilson_interval,
+)
 from infoacq.sim.scenario import load_scenario, with_overrides
 from infoacq.sim.study import run_study
 
@@ -63,6 +71,31 @@ ALPHA = 0.05
 PLAN_PERCENTILE = 90.0
 
 REPO = Path(__file__).resolve().parents[1]
+
+#: ``--select``: the candidates for ``recommended``, fixed before any comparison. Each
+#: plans with RVI over 8 steps against K = 16 target trajectories drawn from an IMM
+#: predictor's belief, prunes by single dominance (``convex = false``: the conic test over
+#: 16 blocks costs 0.3 s a plan) and searches after a miss; they differ in the filter whose
+#: covariance is the cost (Kalman or IMM) and in δ (1, the paper's, or 2, faster).
+CANDIDATES: tuple[dict[str, object], ...] = tuple(
+    {
+        "name": f"{filt}-delta{delta:g}",
+        "method": "rvi",
+        "filter": filt,
+        "predictor": "imm",
+        "horizon": 8,
+        "samples": 16,
+        "delta": delta,
+        "reacquire": True,
+        "options": {"convex": False},
+    }
+    for filt in ("kalman", "imm")
+    for delta in (1.0, 2.0)
+)
+#: ``--select``: runs per scenario, and the plan-time ceiling (median over the tracking plans
+#: on the paper scenario, certificate included).
+SELECT_RUNS = 40
+SELECT_PLAN_CEILING = 0.020
 
 
 # --------------------------------------------------------------------------------------------
@@ -271,6 +304,22 @@ def format_totals(total: Mapping[str, tuple[int, int]]) -> str:
     return "\n".join(lines)
 
 
+def select_candidate(
+    tables: Mapping[str, Sequence[PolicyRow]],
+    paper: str = "paper",
+    ceiling: float = SELECT_PLAN_CEILING,
+) -> str | None:
+    """The rule that chooses ``recommended`` from the ``--select`` tables: the fewest runs
+    lost over all scenarios among the candidates whose median plan time on ``paper`` is at
+    most ``ceiling``; ties broken by that plan time (None if no candidate qualifies)."""
+    total = totals(tables)
+    times = {r.policy: r.plan_median for r in tables[paper]}
+    fast = [p for p in total if times.get(p, np.inf) <= ceiling]
+    if not fast:
+        return None
+    return min(fast, key=lambda p: (total[p][0], times[p]))
+
+
 # --------------------------------------------------------------------------------------------
 # Running the studies
 # --------------------------------------------------------------------------------------------
@@ -290,16 +339,19 @@ def study_arrays(
     in_range = {
         p: np.asarray(dataset["in_range"].sel(policy=p).values, dtype=bool) for p in policies
     }
-    seconds = {
-        p: np.asarray(dataset["plan_seconds"].sel(policy=p).values, dtype=np.float64)
-        for p in policies
-    }
+    tracking = tracking_plan_seconds(dataset)  # (R, P, T); NaN at re-acquisition steps
+    seconds = {p: tracking[:, i] for i, p in enumerate(policies)}
     return in_range, seconds
 
 
-def run_scenario(path: Path, out: Path, runs: int | None, workers: int) -> tuple[str, xr.Dataset]:
-    """Run (or resume) one scenario's study in ``out/<name>``; return its name and dataset."""
+def run_scenario(
+    path: Path, out: Path, runs: int | None, workers: int, select: bool = False
+) -> tuple[str, xr.Dataset]:
+    """Run (or resume) one scenario's study in ``out/<name>``; return its name and dataset
+    (with ``select``, of the :data:`CANDIDATES` instead of the file's policies)."""
     scenario = load_scenario(path)
+    if select:
+        scenario = with_overrides(scenario, policies=list(CANDIDATES))
     if runs is not None:
         scenario = with_overrides(scenario, runs=runs)
     result = run_study(scenario, out / scenario.name, workers=workers, progress=False)
@@ -312,22 +364,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, help="runs per scenario (default: each file's)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--out", type=Path, help="keep the studies here (default: temporary)")
+    parser.add_argument(
+        "--select",
+        action="store_true",
+        help=f"run the candidates for {RECOMMENDED!r} ({SELECT_RUNS} runs each unless --runs)"
+        " and apply the rule that chooses it",
+    )
     args = parser.parse_args(argv)
     if args.runs is not None and args.runs < 1:
         parser.error("--runs must be >= 1")
     paths = args.scenarios or default_scenarios()
+    if args.select and args.runs is None:
+        args.runs = SELECT_RUNS
 
     tables: dict[str, list[PolicyRow]] = {}
     lost: dict[str, dict[str, NDArray[np.bool_]]] = {}
     with tempfile.TemporaryDirectory(prefix="bench-keep-target-") as tmp:
         out = args.out if args.out is not None else Path(tmp)
         for path in paths:
-            name, dataset = run_scenario(path, out, args.runs, args.workers)
+            name, dataset = run_scenario(path, out, args.runs, args.workers, args.select)
             in_range, seconds = study_arrays(dataset)
             tables[name] = policy_rows(in_range, seconds)
             lost[name] = {p: lost_runs(v) for p, v in in_range.items()}
             print(format_table(name, tables[name]), end="\n\n", flush=True)
     print(format_totals(totals(tables)))
+    if args.select:
+        chosen = select_candidate(tables) if "paper" in tables else None
+        print(
+            f"\nselected for {RECOMMENDED!r}: {chosen or 'none'} (fewest runs lost among the"
+            f" candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median on paper)"
+        )
+        return 0
     checks = target_checks(lost)
     if checks:
         print(f"\ntarget for {RECOMMENDED!r} (issue 10):")

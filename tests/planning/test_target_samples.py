@@ -469,3 +469,48 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
     R_bad[3, 2] = -1e6 * np.eye(p)
     with pytest.raises(np.linalg.LinAlgError, match="batch entry"):
         riccati_planning_map(Sigma, A, C, Q, R_bad)
+
+
+def test_certify_counts_its_default_budget_per_sample() -> None:
+    """With K samples the default budget is 50 nodes per sample, with the 20 000 floor."""
+    from infoacq.planning.certification import (
+        CERTIFICATE_MIN_WORK,
+        CERTIFICATE_WORK_FACTOR,
+        certify,
+        default_work_budget,
+    )
+
+    assert default_work_budget(10**6, 16) == CERTIFICATE_WORK_FACTOR * 10**6 // 16
+    assert default_work_budget(10**6) == CERTIFICATE_WORK_FACTOR * 10**6
+    assert default_work_budget(10, 16) == CERTIFICATE_MIN_WORK
+    p = sampled_problem(5, 4, 6)
+    plan = rvi(p, 0.1, 1.0)
+    budget = default_work_budget(plan.stats.nodes_expanded, 6)
+    want = certificate(p, work_budget=budget).lower_bound
+    assert certify(plan, p).lower_bound == want
+
+
+@pytest.mark.parametrize("samples", [0, 5])
+def test_scalar_information_ceiling_equals_the_matrix_ceiling(samples: int) -> None:
+    """Past the work budget a range sensor's ceiling is kept in the scalar form (C, r0 I);
+    the bound equals the one from its information_ceiling matrix (sensor without a floor)."""
+    import dataclasses
+
+    from infoacq.models import RangeSensor
+
+    p = (
+        sampled_problem(301, 4, samples)
+        if samples
+        else random_problem(np.random.default_rng(301), 4)
+    )
+    assert isinstance(p.sensor, RangeSensor)
+
+    class NoFloor(RangeSensor):
+        variance_floor = None  # type: ignore[assignment]
+
+    fields = {f.name: getattr(p.sensor, f.name) for f in dataclasses.fields(RangeSensor) if f.init}
+    matrix = dataclasses.replace(p, sensor=NoFloor(**fields))
+    for budget in (10, 200):
+        a = certificate(p, work_budget=budget).lower_bound
+        b = certificate(matrix, work_budget=budget).lower_bound
+        assert np.isfinite(a) and abs(a - b) <= 1e-9 * (1.0 + abs(b))

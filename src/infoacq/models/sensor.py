@@ -390,6 +390,13 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         return np.broadcast_to(H, (*shape, *H.shape))
 
     @property
+    def variance_floor(self) -> float:
+        """``r0``: no variance is smaller (see :meth:`information_ceiling`, which is
+        ``Cᵀ C / variance_floor``); lets the certificate keep its ceiling in the scalar form
+        ``(C, r0 I)`` of :class:`ScalarNoise`."""
+        return float(self.r0)
+
+    @property
     def noise_shape(self) -> FloatArray:
         """``I``: ``R = r(x, y) I`` (:class:`ScalarNoise`)."""
         return np.eye(self.n_z)

@@ -45,6 +45,7 @@ noise the Kalman filter's value is lower by construction than the unknown-input 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -77,6 +78,7 @@ __all__ = [
     "squared_error",
     "time_stats",
     "tracked_mask",
+    "tracking_plan_seconds",
     "wilson_interval",
 ]
 
@@ -402,7 +404,7 @@ def time_stats(seconds: ArrayLike, percentile: float = 95.0) -> tuple[FloatArray
     """Median and ``percentile`` of per-step planning times over runs and steps.
 
     Args:
-        seconds: ``(runs, ..., stages)`` wall times.
+        seconds: ``(runs, ..., stages)`` wall times; NaN entries (no plan) are left out.
         percentile: the upper percentile reported (default p95).
 
     Returns:
@@ -412,7 +414,21 @@ def time_stats(seconds: ArrayLike, percentile: float = 95.0) -> tuple[FloatArray
     if t.ndim < 2:
         raise ConfigError(f"plan times must have shape (runs, ..., stages); got {t.shape}")
     t = np.moveaxis(t, 0, -2).reshape(*t.shape[1:-1], -1)
-    return np.median(t, axis=-1), np.percentile(t, percentile, axis=-1)
+    if not np.isnan(t).any():
+        return np.median(t, axis=-1), np.percentile(t, percentile, axis=-1)
+    with warnings.catch_warnings():  # a policy without any plan time gives NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(t, axis=-1), np.nanpercentile(t, percentile, axis=-1)
+
+
+def tracking_plan_seconds(ds: xr.Dataset) -> FloatArray:
+    """``(R, P, T)`` plan times of the tracking plans, NaN at re-acquisition search steps
+    (whose planned cost is NaN, :mod:`infoacq.sim.episode`), so that the fast search steps
+    of a policy that lost the target do not flatter its plan-time statistics."""
+    seconds = _by_run_policy(ds, "plan_seconds").astype(np.float64)
+    if "planned_cost" in ds:
+        seconds = np.where(np.isnan(_by_run_policy(ds, "planned_cost")), np.nan, seconds)
+    return np.asarray(seconds, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -591,7 +607,7 @@ def compute_metrics(
     cost_mean, cost_lo, cost_hi = mean_and_band(logdet, quantiles)
     n_runs, n_pol, n_steps = target.shape[:3]
     if "plan_seconds" in ds:
-        plan_med, plan_p95 = time_stats(_by_run_policy(ds, "plan_seconds"))
+        plan_med, plan_p95 = time_stats(tracking_plan_seconds(ds))
     else:
         plan_med = plan_p95 = np.full(n_pol, np.nan)
     if "nodes_expanded" in ds:
