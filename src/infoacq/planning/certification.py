@@ -669,8 +669,8 @@ def certify(
     :func:`default_work_budget` of the plan's ``stats.nodes_expanded`` (at most
     ``CERTIFICATE_WORK_FACTOR = 50`` states per expanded node, divided by the number of
     target samples, beyond a floor of ``CERTIFICATE_MIN_WORK = 20 000`` states); past it the
-    bound is relaxed soundly (module docstring). The lower bound is NaN if the budget binds and the sensor has no
-    ``information_ceiling`` (:func:`certificate` gives the reason).
+    bound is relaxed soundly (module docstring). The lower bound is NaN if the budget binds
+    and the sensor has no ``information_ceiling`` (:func:`certificate` gives the reason).
 
     Args:
         plan: a plan of ``problem`` (any planner).
