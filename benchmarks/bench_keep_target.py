@@ -48,6 +48,7 @@ import xarray as xr
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from infoacq.sim.episode import run_episode
 from infoacq.sim.metrics import (
     first_miss_step,
     mcnemar_exact,
@@ -57,6 +58,7 @@ from infoacq.sim.metrics import (
 )
 from infoacq.sim.scenario import load_scenario, with_overrides
 from infoacq.sim.study import run_study
+from infoacq.sim.world import build_world
 
 #: The paper's policy (RVI with the unknown-input filter) and its Kalman-filter counterpart,
 #: the references of the paired tests.
@@ -96,6 +98,8 @@ CANDIDATES: tuple[dict[str, object], ...] = tuple(
 #: on the paper scenario, certificate included).
 SELECT_RUNS = 40
 SELECT_PLAN_CEILING = 0.020
+#: ``--select``: closed-loop episodes of the first scenario timed alone per candidate.
+SELECT_TIMING_RUNS = 3
 
 
 # --------------------------------------------------------------------------------------------
@@ -306,14 +310,14 @@ def format_totals(total: Mapping[str, tuple[int, int]]) -> str:
 
 def select_candidate(
     tables: Mapping[str, Sequence[PolicyRow]],
-    paper: str = "paper",
+    times: Mapping[str, float],
     ceiling: float = SELECT_PLAN_CEILING,
 ) -> str | None:
     """The rule that chooses ``recommended`` from the ``--select`` tables: the fewest runs
-    lost over all scenarios among the candidates whose median plan time on ``paper`` is at
-    most ``ceiling``; ties broken by that plan time (None if no candidate qualifies)."""
+    lost over all scenarios among the candidates whose median plan time ``times`` (measured
+    alone, :func:`time_alone`) is at most ``ceiling``; ties broken by that plan time (None if
+    no candidate qualifies)."""
     total = totals(tables)
-    times = {r.policy: r.plan_median for r in tables[paper]}
     fast = [p for p in total if times.get(p, np.inf) <= ceiling]
     if not fast:
         return None
@@ -358,6 +362,24 @@ def run_scenario(
     return scenario.name, result.dataset
 
 
+def time_alone(
+    path: Path, policies: Sequence[str], runs: int = SELECT_TIMING_RUNS
+) -> dict[str, float]:
+    """Median plan time of each policy's tracking plans over ``runs`` closed-loop episodes of
+    the scenario at ``path``, one after another in this process (none in parallel, so the
+    figure is that of one plan on an otherwise idle machine)."""
+    scenario = load_scenario(path)
+    if any(p not in scenario.policy_names for p in policies):
+        scenario = with_overrides(scenario, policies=list(CANDIDATES))
+    world = build_world(scenario)
+    out: dict[str, float] = {}
+    for policy in policies:
+        seconds = [run_episode(scenario, policy, run, world=world) for run in range(runs)]
+        tracking = np.concatenate([ep.plan_seconds[np.isfinite(ep.planned_cost)] for ep in seconds])
+        out[policy] = float(np.median(tracking)) if tracking.size else float("nan")
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scenarios", nargs="*", type=Path, help="scenario files (default: paper*)")
@@ -389,10 +411,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(format_table(name, tables[name]), end="\n\n", flush=True)
     print(format_totals(totals(tables)))
     if args.select:
-        chosen = select_candidate(tables) if "paper" in tables else None
+        names = [str(c["name"]) for c in CANDIDATES]
+        times = time_alone(paths[0], names)
+        print(f"\nplan time alone on {paths[0].stem} ({SELECT_TIMING_RUNS} runs, median):")
+        for name in names:
+            print(f"  {name:<16s} {1e3 * times[name]:7.2f} ms")
+        chosen = select_candidate(tables, times)
         print(
             f"\nselected for {RECOMMENDED!r}: {chosen or 'none'} (fewest runs lost among the"
-            f" candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median on paper)"
+            f" candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median)"
         )
         return 0
     checks = target_checks(lost)

@@ -159,3 +159,23 @@ def test_tiny_run_through_the_script(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert rvi_line.split()[1] == f"{lost}/2"
     assert "all scenarios" in out and "target for 'recommended'" in out
     assert out.count("PASS") + out.count("FAIL") == 2
+
+
+def test_select_candidate_takes_the_fewest_lost_within_the_time_ceiling() -> None:
+    """a loses 3 + 3, b loses 2 + 2 but plans too slowly, c ties a and is slower: a."""
+    tables = {
+        "paper": bench.policy_rows({"a": IN_RANGE_A, "b": IN_RANGE_B, "c": IN_RANGE_A}),
+        "other": bench.policy_rows({"a": IN_RANGE_A, "b": IN_RANGE_B, "c": IN_RANGE_A}),
+    }
+    times = {"a": 0.010, "b": 0.025, "c": 0.012}
+    assert bench.select_candidate(tables, times, ceiling=0.020) == "a"
+    assert bench.select_candidate(tables, times, ceiling=0.030) == "b"
+    assert bench.select_candidate(tables, times, ceiling=0.005) is None
+    assert bench.select_candidate(tables, {"a": 0.015, "c": 0.011}, ceiling=0.02) == "c"
+
+
+def test_candidates_are_valid_policies_of_the_paper_scenario() -> None:
+    data = builtin_scenario("paper").to_dict()
+    data["policies"] = [dict(c) for c in bench.CANDIDATES]
+    scenario = scenario_from_dict(data)
+    assert set(scenario.policy_names) == {str(c["name"]) for c in bench.CANDIDATES}
