@@ -446,7 +446,12 @@ def test_single_dominance_prunes_only_nodes_one_kept_node_dominates(seed: int) -
 def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared_c: bool) -> None:
     """The compiled kernel the sampled search runs (Kalman and IMM maps, ``B > 1``) against
     the NumPy covariance form, on random batches; a non-positive-definite innovation raises."""
-    from infoacq.estimation.kalman import _kalman_covariance, riccati_planning_map
+    from infoacq.estimation.kalman import (
+        _kalman_covariance,
+        riccati_planning_map,
+        riccati_planning_step,
+    )
+    from infoacq.planning.tree import log_det
 
     from ..helpers import random_spd
 
@@ -459,6 +464,10 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
     R = np.stack([[random_spd(rng, p) for _ in range(B)] for _ in range(L)])
     got = riccati_planning_map(Sigma, A, C, Q, R)
     want = _kalman_covariance(Sigma, A, C, Q, R)
+    same, logdet = riccati_planning_step(Sigma, A, C, Q, R)
+    np.testing.assert_array_equal(same, got)
+    assert logdet is not None
+    np.testing.assert_array_equal(logdet, log_det(got))  # the planners' own log det
     np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12)
     np.testing.assert_array_equal(got, np.swapaxes(got, -1, -2))
     single = riccati_planning_map(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])

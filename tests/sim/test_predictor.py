@@ -94,7 +94,8 @@ def test_the_imm_predictor_uses_the_files_parameters() -> None:
 def test_old_files_mean_the_same() -> None:
     paper = builtin_scenario("paper")
     assert "imm" not in paper.to_dict()
-    assert all("predictor" not in p for p in paper.to_dict()["policies"])
+    before = [p for p in paper.to_dict()["policies"] if p["name"] != "recommended"]
+    assert before and all("predictor" not in p for p in before)
     pol = paper.policy("rvi")
     assert pol.predictor is None and pol.predictor_filter == pol.filter
 

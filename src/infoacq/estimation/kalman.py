@@ -41,8 +41,9 @@ def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
     n, p = n_fixed, p_fixed
 
     def kernel(
-        Sigma: Any, A: Any, C: Any, Q: Any, R: Any, out: Any, lo: int, hi: int
+        Sigma: Any, A: Any, C: Any, Q: Any, R: Any, out: Any, logdet: Any, lo: int, hi: int
     ) -> int:  # pragma: no cover - compiled
+        D = np.empty((n, n))
         AS = np.empty((n, n))
         P = np.empty((n, n))
         CP = np.empty((p, n))
@@ -101,6 +102,29 @@ def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
                         acc -= CP[t, i] * CP[t, j]
                     out[b, i, j] = acc
                     out[b, j, i] = acc
+                    D[i, j] = acc
+            ok = True  # log det Σ⁺ by Cholesky, as planning._scan.log_det_spd computes it
+            for j in range(n):
+                d = D[j, j]
+                for t in range(j):
+                    d -= D[j, t] * D[j, t]
+                if not d > 0.0:
+                    ok = False
+                    break
+                d = np.sqrt(d)
+                D[j, j] = d
+                for i in range(j + 1, n):
+                    acc = D[i, j]
+                    for t in range(j):
+                        acc -= D[i, t] * D[j, t]
+                    D[i, j] = acc / d
+            if ok:
+                acc = 0.0
+                for i in range(n):
+                    acc += np.log(D[i, i])
+                logdet[b] = 2.0 * acc
+            else:
+                logdet[b] = np.inf
         return -1
 
     return kernel
@@ -122,6 +146,17 @@ def _riccati_kernel(n: int, p: int) -> Any:
 def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray:
     """The Riccati map of the planners (``Σ⁺ = P − P Cᵀ (C P Cᵀ + R)⁻¹ C P``), batched.
 
+    See :func:`riccati_planning_step`, which also gives ``log det Σ⁺``.
+    """
+    return riccati_planning_step(Sigma, A, C, Q, R)[0]
+
+
+def riccati_planning_step(
+    Sigma: Any, A: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray | None]:
+    """``(Σ⁺, log det Σ⁺)`` of the planners' Riccati map, batched; the log det is None where
+    the NumPy reference runs (the planner then computes it itself).
+
     A search over sampled target trajectories (a block axis of more than one covariance per
     node, ``Sigma`` of shape ``(L, B, n, n)`` with ``B > 1``, ``docs/expected-information.md``)
     runs the compiled kernel (:func:`_make_riccati_kernel`, two halves of a large batch on
@@ -134,7 +169,7 @@ def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArr
     """
     S = np.asarray(Sigma, dtype=np.float64)
     if S.ndim < 4 or S.shape[-3] < 2:
-        return _kalman_covariance(S, A, C, Q, R)
+        return _kalman_covariance(S, A, C, Q, R), None
     n = S.shape[-1]
     C_ = np.asarray(C, dtype=np.float64)
     R_ = np.asarray(R, dtype=np.float64)
@@ -142,6 +177,7 @@ def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArr
     p = C_.shape[-2]
     flat = int(np.prod(batch))
     out = np.empty((flat, n, n))
+    logdet = np.empty(flat)
     kernel = _riccati_kernel(n, p)
     operands = (
         np.ascontiguousarray(np.broadcast_to(S, (*batch, n, n)).reshape(flat, n, n)),
@@ -154,6 +190,7 @@ def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArr
         np.ascontiguousarray(Q, dtype=np.float64),
         np.ascontiguousarray(np.broadcast_to(R_, (*batch, p, p)).reshape(flat, p, p)),
         out,
+        logdet,
     )
     failed = [b for b in halves(lambda lo, hi: kernel(*operands, lo, hi), flat) if b >= 0]
     if failed:
@@ -161,7 +198,16 @@ def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArr
         raise np.linalg.LinAlgError(
             f"innovation covariance C P Cᵀ + R not positive definite at batch entry {status}"
         )
-    return out.reshape(*batch, n, n)
+    return out.reshape(*batch, n, n), logdet.reshape(batch)
+
+
+def riccati_map_outputs(
+    Sigma: Any, A: Any, C: Any, Q: Any, R: Any, n_d: int
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """``(Σ⁺, NaN input covariances, log det Σ⁺ or None)``: what the covariance maps of the
+    filters that ignore ``d`` (Kalman, IMM) give planners (:func:`riccati_planning_step`)."""
+    Sigma_next, logdet = riccati_planning_step(Sigma, A, C, Q, R)
+    return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan), logdet
 
 
 _OPERANDS = ("Sigma", "A", "C", "Q", "R")

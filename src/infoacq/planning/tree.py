@@ -178,14 +178,24 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
     C, R = sensor_at_depth(problem, states, k)
     Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
-    Sigma, Sigma_input = problem.covariance_map(Sigma_prev, C, R, problem.k0 + k - 1)
+    cmap = problem.covariance_map
+    fused = None if problem.uses_input_cost else getattr(cmap, "with_log_det", None)
+    logdet = None
+    if fused is not None:  # the map's compiled pass also gives log det Σ (sampled plans)
+        Sigma, Sigma_input, logdet = fused(Sigma_prev, C, R, problem.k0 + k - 1)
+    else:
+        Sigma, Sigma_input = cmap(Sigma_prev, C, R, problem.k0 + k - 1)
+    if logdet is None:
+        cost = node_cost(problem, Sigma, Sigma_input)
+    else:
+        cost = np.asarray(np.mean(logdet, axis=-1), dtype=np.float64)
     return Layer(
         states=states,
         Sigma=Sigma,
         Sigma_input=Sigma_input,
         parent=np.repeat(np.arange(lo, hi, dtype=np.intp), m),
         control=np.tile(reps, L),
-        cost=node_cost(problem, Sigma, Sigma_input),
+        cost=cost,
     )
 
 

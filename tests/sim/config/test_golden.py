@@ -22,6 +22,7 @@ from infoacq.sim.scenario import load_scenario, scenario_from_dict
 from tests.helpers import REPO_ROOT
 
 ROOT = REPO_ROOT
+RECOMMENDED = "recommended"
 DATA = ROOT / "tests" / "data"
 FILES = sorted((ROOT / "scenarios").glob("*.toml")) + sorted(DATA.glob("*.toml"))
 
@@ -47,7 +48,14 @@ def test_file_resolves_as_before(path: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         got = scenario_from_dict(tomllib.loads(path.read_text(encoding="utf-8")), name=path.stem)
-    assert json.dumps(got.to_dict()) == json.dumps(expected)
+    resolved = got.to_dict()
+    if path.parent == ROOT / "scenarios":
+        # The shipped files gained the policy "recommended" (keeping the target); everything
+        # they held before resolves as before (the policy itself: test_scenario.py).
+        kept = [p for p in resolved["policies"] if p["name"] != RECOMMENDED]
+        assert len(kept) == len(resolved["policies"]) - 1, "a shipped file lacks recommended"
+        resolved["policies"] = kept
+    assert json.dumps(resolved) == json.dumps(expected)
     # The written form loads back to the same scenario.
     assert scenario_from_dict(got.to_dict()) == got
 

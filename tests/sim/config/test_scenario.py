@@ -70,11 +70,27 @@ def test_paper_scenario_has_the_papers_stated_values() -> None:
     assert len(s.clouds) >= 1
     assert s.robot.speeds == (0.0, 1.0, 2.0)
     assert sorted(s.robot.headings) == [-90.0, 0.0, 90.0, 180.0]
-    assert {p.name: (p.method, p.filter) for p in s.policies} == {
+    assert {p.name: (p.method, p.filter) for p in s.policies if p.name != "recommended"} == {
         "greedy": ("greedy", "uif"),
         "rvi": ("rvi", "uif"),
         "rvi-kalman": ("rvi", "kalman"),
     }
+
+
+@pytest.mark.parametrize("name", builtin_scenario_names())
+def test_every_shipped_scenario_has_the_recommended_policy(name: str) -> None:
+    """The same recommended configuration in every shipped file (docs/keeping-the-target.md),
+    next to the paper's policies, with the rule that chose it written in the file."""
+    s = builtin_scenario(name)
+    pol = s.policy("recommended")
+    assert (pol.method, pol.predictor, pol.horizon, pol.samples) == ("rvi", "imm", 8, 16)
+    assert (pol.epsilon, pol.reacquire, dict(pol.options)) == (0.1, True, {"convex": False})
+    assert pol.filter in ("kalman", "imm") and pol.delta in (1.0, 2.0)
+    assert {"greedy", "rvi", "rvi-kalman"} <= set(s.policy_names)
+    text = (REPO_ROOT / "scenarios" / f"{name}.toml").read_text(encoding="utf-8")
+    assert "bench_keep_target.py --select" in text
+    first = builtin_scenario("paper").policy("recommended")
+    assert (pol.filter, pol.delta) == (first.filter, first.delta)
 
 
 def _oracle_stays_close(y: np.ndarray, start: np.ndarray, limit: float) -> bool:
