@@ -18,8 +18,10 @@ the same start, target path and noise) and prints, per scenario and policy:
 
 Then the totals over all scenarios and, when a policy named ``recommended`` is present, the
 issue's target as PASS/FAIL lines: ``recommended`` loses at most a quarter as many runs as
-``rvi`` over all scenarios, and in no scenario significantly more than ``rvi-kalman``
-(one-sided exact McNemar test in that direction, p < 0.05).
+``rvi`` over all scenarios, in no scenario significantly more than ``rvi-kalman``
+(one-sided exact McNemar test in that direction, p < 0.05), and its median plan time
+(certificate included) is at most 20 ms when timed alone (closed-loop episodes of the first
+scenario run one after another in this process, after the studies).
 
 Usage::
 
@@ -424,6 +426,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     checks = target_checks(lost)
     if checks:
+        alone = time_alone(paths[0], [RECOMMENDED])[RECOMMENDED]
+        checks.append(
+            TargetCheck(
+                alone <= SELECT_PLAN_CEILING,
+                f"{RECOMMENDED} plans in {1e3 * alone:.2f} ms (median over the tracking plans"
+                f" of {SELECT_TIMING_RUNS} runs of {paths[0].stem}, certificate included,"
+                f" timed alone), at most {1e3 * SELECT_PLAN_CEILING:g} ms",
+            )
+        )
         print(f"\ntarget for {RECOMMENDED!r} (issue 10):")
         for check in checks:
             print(check.line())

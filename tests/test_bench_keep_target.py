@@ -145,10 +145,8 @@ def test_default_scenarios_are_the_paper_family() -> None:
 
 @pytest.mark.slow
 def test_tiny_run_through_the_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    small = builtin_scenario("small")
-    recommended = {"name": "recommended", "method": "rvi", "filter": "kalman"}
+    small = builtin_scenario("small")  # it has greedy, rvi, rvi-kalman and recommended
     data = small.to_dict()
-    data["policies"] = [*data["policies"], recommended]
     path = tmp_path / "small.toml"
     scenario_from_dict(data).to_toml(path)
     assert bench.main([str(path), "--runs", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
@@ -158,7 +156,7 @@ def test_tiny_run_through_the_script(tmp_path: Path, capsys: pytest.CaptureFixtu
     rvi_line = next(line for line in out.splitlines() if line.startswith("rvi "))
     assert rvi_line.split()[1] == f"{lost}/2"
     assert "all scenarios" in out and "target for 'recommended'" in out
-    assert out.count("PASS") + out.count("FAIL") == 2
+    assert out.count("PASS") + out.count("FAIL") == 3  # total, one scenario, plan time
 
 
 def test_select_candidate_takes_the_fewest_lost_within_the_time_ceiling() -> None:
