@@ -317,13 +317,11 @@ def select_candidate(
 ) -> str | None:
     """The rule that chooses ``recommended`` from the ``--select`` tables: the fewest runs
     lost over all scenarios among the candidates whose median plan time ``times`` (measured
-    alone, :func:`time_alone`) is at most ``ceiling``; ties broken by that plan time (None if
-    no candidate qualifies)."""
+    alone, :func:`time_alone`) is at most ``ceiling`` — or among all candidates while none
+    meets the ceiling (the caller says so); ties broken by that plan time."""
     total = totals(tables)
-    fast = [p for p in total if times.get(p, np.inf) <= ceiling]
-    if not fast:
-        return None
-    return min(fast, key=lambda p: (total[p][0], times[p]))
+    fast = [p for p in total if times.get(p, np.inf) <= ceiling] or list(total)
+    return min(fast, key=lambda p: (total[p][0], times.get(p, np.inf)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -419,10 +417,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in names:
             print(f"  {name:<16s} {1e3 * times[name]:7.2f} ms")
         chosen = select_candidate(tables, times)
-        print(
-            f"\nselected for {RECOMMENDED!r}: {chosen or 'none'} (fewest runs lost among the"
-            f" candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median)"
+        fast = [n for n in names if times[n] <= SELECT_PLAN_CEILING]
+        among = (
+            f"the candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median"
+            if fast
+            else f"all candidates: none plans in <= {1e3 * SELECT_PLAN_CEILING:g} ms median"
         )
+        print(f"\nselected for {RECOMMENDED!r}: {chosen} (fewest runs lost among {among})")
         return 0
     checks = target_checks(lost)
     if checks:

@@ -168,7 +168,7 @@ def test_select_candidate_takes_the_fewest_lost_within_the_time_ceiling() -> Non
     times = {"a": 0.010, "b": 0.025, "c": 0.012}
     assert bench.select_candidate(tables, times, ceiling=0.020) == "a"
     assert bench.select_candidate(tables, times, ceiling=0.030) == "b"
-    assert bench.select_candidate(tables, times, ceiling=0.005) is None
+    assert bench.select_candidate(tables, times, ceiling=0.005) == "b"  # none meets it: all
     assert bench.select_candidate(tables, {"a": 0.015, "c": 0.011}, ceiling=0.02) == "c"
 
 
