@@ -96,9 +96,10 @@ CANDIDATES: tuple[dict[str, object], ...] = tuple(
     for filt in ("kalman", "imm")
     for delta in (1.0, 2.0)
 )
-#: ``--select``: runs per scenario, and the plan-time ceiling (median over the tracking plans
-#: on the paper scenario, certificate included).
+#: ``--select``: runs per scenario.
 SELECT_RUNS = 40
+#: Issue 10's plan-time target for ``recommended``: median over its tracking plans on the
+#: first scenario, certificate included, timed alone.
 SELECT_PLAN_CEILING = 0.020
 #: ``--select``: closed-loop episodes of the first scenario timed alone per candidate.
 SELECT_TIMING_RUNS = 3
@@ -310,18 +311,13 @@ def format_totals(total: Mapping[str, tuple[int, int]]) -> str:
     return "\n".join(lines)
 
 
-def select_candidate(
-    tables: Mapping[str, Sequence[PolicyRow]],
-    times: Mapping[str, float],
-    ceiling: float = SELECT_PLAN_CEILING,
-) -> str | None:
-    """The rule that chooses ``recommended`` from the ``--select`` tables: the fewest runs
-    lost over all scenarios among the candidates whose median plan time ``times`` (measured
-    alone, :func:`time_alone`) is at most ``ceiling`` — or among all candidates while none
-    meets the ceiling (the caller says so); ties broken by that plan time."""
+def select_candidate(tables: Mapping[str, Sequence[PolicyRow]], times: Mapping[str, float]) -> str:
+    """The rule that chooses ``recommended`` from the ``--select`` tables: the candidate that
+    loses the fewest runs over all scenarios; ties broken by the median plan time ``times``
+    (measured alone, :func:`time_alone`). Keeping the target comes first; the plan-time
+    target is checked separately (:func:`main`)."""
     total = totals(tables)
-    fast = [p for p in total if times.get(p, np.inf) <= ceiling] or list(total)
-    return min(fast, key=lambda p: (total[p][0], times.get(p, np.inf)))
+    return min(total, key=lambda p: (total[p][0], times.get(p, np.inf)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -390,7 +386,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--select",
         action="store_true",
         help=f"run the candidates for {RECOMMENDED!r} ({SELECT_RUNS} runs each unless --runs)"
-        " and apply the rule that chooses it",
+        " and apply the rule that chooses it (fewest runs lost; ties by plan time)",
     )
     args = parser.parse_args(argv)
     if args.runs is not None and args.runs < 1:
@@ -417,13 +413,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in names:
             print(f"  {name:<16s} {1e3 * times[name]:7.2f} ms")
         chosen = select_candidate(tables, times)
-        fast = [n for n in names if times[n] <= SELECT_PLAN_CEILING]
-        among = (
-            f"the candidates planning in <= {1e3 * SELECT_PLAN_CEILING:g} ms median"
-            if fast
-            else f"all candidates: none plans in <= {1e3 * SELECT_PLAN_CEILING:g} ms median"
-        )
-        print(f"\nselected for {RECOMMENDED!r}: {chosen} (fewest runs lost among {among})")
+        print(f"\nselected for {RECOMMENDED!r}: {chosen} (fewest runs lost; ties by plan time)")
         return 0
     checks = target_checks(lost)
     if checks:

@@ -159,17 +159,16 @@ def test_tiny_run_through_the_script(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert out.count("PASS") + out.count("FAIL") == 3  # total, one scenario, plan time
 
 
-def test_select_candidate_takes_the_fewest_lost_within_the_time_ceiling() -> None:
-    """a loses 3 + 3, b loses 2 + 2 but plans too slowly, c ties a and is slower: a."""
+def test_select_candidate_takes_the_fewest_lost_then_the_fastest() -> None:
+    """b loses 2 + 2, a and c 3 + 3: b whatever its time; between a and c the faster."""
     tables = {
         "paper": bench.policy_rows({"a": IN_RANGE_A, "b": IN_RANGE_B, "c": IN_RANGE_A}),
         "other": bench.policy_rows({"a": IN_RANGE_A, "b": IN_RANGE_B, "c": IN_RANGE_A}),
     }
-    times = {"a": 0.010, "b": 0.025, "c": 0.012}
-    assert bench.select_candidate(tables, times, ceiling=0.020) == "a"
-    assert bench.select_candidate(tables, times, ceiling=0.030) == "b"
-    assert bench.select_candidate(tables, times, ceiling=0.005) == "b"  # none meets it: all
-    assert bench.select_candidate(tables, {"a": 0.015, "c": 0.011}, ceiling=0.02) == "c"
+    assert bench.select_candidate(tables, {"a": 0.010, "b": 0.025, "c": 0.012}) == "b"
+    no_b = {k: [r for r in v if r.policy != "b"] for k, v in tables.items()}
+    assert bench.select_candidate(no_b, {"a": 0.015, "c": 0.011}) == "c"
+    assert bench.select_candidate(no_b, {"a": 0.010, "c": 0.011}) == "a"
 
 
 def test_candidates_are_valid_policies_of_the_paper_scenario() -> None:
