@@ -31,12 +31,27 @@ pytestmark = pytest.mark.slow
 
 SRC = str(Path(infoacq.__file__).resolve().parents[1])
 RUNS = 120
+PAPER_POLICIES = "greedy,rvi,rvi-kalman"
 TIMEOUT = 180.0  # seconds: the bound of every wait
 
 
 def study_args(out: Path) -> list[str]:
-    """The study of the tests: the built-in small scenario, 120 runs on 2 workers (~5 s)."""
-    return ["run", "small", "--runs", str(RUNS), "--out", str(out), "--workers", "2", "--quiet"]
+    """The study of the tests: the built-in small scenario's three paper policies (its
+    ``recommended`` plans ten times slower and adds nothing to what these tests check),
+    120 runs on 2 workers (~5 s)."""
+    return [
+        "run",
+        "small",
+        "--runs",
+        str(RUNS),
+        "--policies",
+        PAPER_POLICIES,
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--quiet",
+    ]
 
 
 def start_study(out: Path) -> subprocess.Popen[str]:
