@@ -10,6 +10,7 @@ Usage::
     python benchmarks/bench_reproduce.py --repeats 1     # the full study, once
     python benchmarks/bench_reproduce.py --fraction 0.2  # 30 runs, extrapolated to 150
     python benchmarks/bench_reproduce.py --policies greedy,rvi
+    python benchmarks/bench_reproduce.py --policies all  # also the recommended policy
 
 Prints the wall time (study and figures; the median over ``--repeats`` studies), the time
 per episode (one policy on one run), where the time goes and peak memory. The shares are
@@ -53,6 +54,9 @@ from infoacq.sim.scenario import Scenario, builtin_scenario, load_scenario, with
 from infoacq.sim.study import run_study
 
 #: Environment variable naming the folder where workers leave their timings.
+#: The policies the 45 s target was set for (the paper's greedy and RVI, and RVI with the
+#: Kalman filter); the scenario's ``recommended`` plans about ten times slower.
+PAPER_POLICIES = "greedy,rvi,rvi-kalman"
 TIMINGS_ENV = "INFOACQ_BENCH_TIMINGS"
 _worker_timings: dict[str, float] = {}
 
@@ -227,13 +231,23 @@ def main() -> int:
     )
     parser.add_argument("--repeats", type=int, default=3, help="studies to take the median of")
     parser.add_argument("--scenario", help="a scenario file instead of the built-in paper one")
-    parser.add_argument("--policies", help="comma-separated subset of the scenario's policies")
+    parser.add_argument(
+        "--policies",
+        help="comma-separated subset of the scenario's policies (default: the paper's three,"
+        f" {PAPER_POLICIES}, for which the 45 s target was set, on the built-in scenario;"
+        " every policy of a --scenario file; 'all' for every policy)",
+    )
     args = parser.parse_args()
     if not 0 < args.fraction <= 1:
         parser.error("--fraction must be in (0, 1]")
 
     measured = max(1, math.ceil(args.fraction * args.runs))
-    scenario = paper_study(measured, args.steps, args.scenario, args.policies)
+    policies = args.policies
+    if policies is None and args.scenario is None:
+        policies = PAPER_POLICIES
+    elif policies == "all":
+        policies = None
+    scenario = paper_study(measured, args.steps, args.scenario, policies)
     n_policies = len(scenario.policy_names)
     print(
         f"{scenario.name} scenario: {measured} of {args.runs} runs x {args.steps} steps, policies"
