@@ -14,6 +14,7 @@ from numba import njit
 from .._parallel import halves
 from .._validate import FloatArray
 from ._checks import check_batch, check_innovation, check_operands, linalg_errors
+from ._cholesky import cholesky_in_place, log_det_of_factor
 from .uif import FilterStep, _predicted_covariance, _sym, _t
 
 
@@ -76,19 +77,8 @@ def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
                     for t in range(n):
                         acc += CP[i, t] * C[c, j, t]
                     S[i, j] = acc
-            for j in range(p):  # Cholesky S = L Lᵀ in the lower triangle
-                d = S[j, j]
-                for t in range(j):
-                    d -= S[j, t] * S[j, t]
-                if not d > 0.0:
-                    return b
-                d = np.sqrt(d)
-                S[j, j] = d
-                for i in range(j + 1, p):
-                    acc = S[i, j]
-                    for t in range(j):
-                        acc -= S[i, t] * S[j, t]
-                    S[i, j] = acc / d
+            if not cholesky_in_place(S, p):  # S = L Lᵀ in the lower triangle
+                return b
             for col in range(n):  # W = L⁻¹ C P in place of C P (forward substitution)
                 for i in range(p):
                     acc = CP[i, col]
@@ -103,28 +93,8 @@ def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
                     out[b, i, j] = acc
                     out[b, j, i] = acc
                     D[i, j] = acc
-            ok = True  # log det Σ⁺ by Cholesky, as planning._scan.log_det_spd computes it
-            for j in range(n):
-                d = D[j, j]
-                for t in range(j):
-                    d -= D[j, t] * D[j, t]
-                if not d > 0.0:
-                    ok = False
-                    break
-                d = np.sqrt(d)
-                D[j, j] = d
-                for i in range(j + 1, n):
-                    acc = D[i, j]
-                    for t in range(j):
-                        acc -= D[i, t] * D[j, t]
-                    D[i, j] = acc / d
-            if ok:
-                acc = 0.0
-                for i in range(n):
-                    acc += np.log(D[i, i])
-                logdet[b] = 2.0 * acc
-            else:
-                logdet[b] = np.inf
+            # log det Σ⁺ by Cholesky, as planning._scan.log_det_spd computes it
+            logdet[b] = log_det_of_factor(D, n) if cholesky_in_place(D, n) else np.inf
         return -1
 
     return kernel

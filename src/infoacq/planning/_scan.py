@@ -29,27 +29,9 @@ from numba import njit
 
 from .._parallel import halves
 from .._validate import FloatArray
+from ..estimation._cholesky import cholesky_in_place, log_det_of_factor
 
 _TINY = float(np.finfo(np.float64).tiny)
-
-
-@njit(cache=True, nogil=True)
-def _cholesky_succeeds(D: Any, n: int) -> bool:  # pragma: no cover - compiled
-    """In-place Cholesky of the lower triangle of ``D``; whether every pivot is > 0."""
-    for j in range(n):
-        d = D[j, j]
-        for k in range(j):
-            d -= D[j, k] * D[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        D[j, j] = d
-        for i in range(j + 1, n):
-            acc = D[i, j]
-            for k in range(j):
-                acc -= D[i, k] * D[j, k]
-            D[i, j] = acc / d
-    return True
 
 
 @njit(cache=True, nogil=True)
@@ -100,7 +82,7 @@ def _scan_kernel(
                     for c in range(i + 1):
                         D[i, c] = Sigma[r, q, i, c] - Sigma[j, q, i, c]
                     D[i, i] += eps + tau
-                if not _cholesky_succeeds(D, n):
+                if not cholesky_in_place(D, n):
                     every_block = False
                     break
             if every_block:
@@ -124,13 +106,7 @@ def _log_det_kernel(S: Any, out: Any) -> None:  # pragma: no cover - compiled
         for i in range(n):
             for c in range(i + 1):
                 D[i, c] = S[b, i, c]
-        if _cholesky_succeeds(D, n):
-            acc = 0.0
-            for i in range(n):
-                acc += math.log(D[i, i])
-            out[b] = 2.0 * acc
-        else:
-            out[b] = math.inf
+        out[b] = log_det_of_factor(D, n) if cholesky_in_place(D, n) else math.inf
 
 
 def log_det_spd(S: FloatArray) -> FloatArray:
