@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import xarray as xr
@@ -327,3 +327,15 @@ def lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = (
             }
         arrays.append(out)
     return assemble_dataset(arrays, ("greedy", "rvi"), filters=filters)
+
+
+def recording_planner(problems: list[Any]) -> Any:
+    """A ``planner=`` hook for ``run_episode`` that appends every planning problem it is
+    given to ``problems`` and plans with :func:`infoacq.planning.plan`."""
+    from infoacq.planning import plan
+
+    def planner(problem: Any, method: str, **options: Any) -> Any:
+        problems.append(problem)
+        return plan(problem, method, **options)
+
+    return planner

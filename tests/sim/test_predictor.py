@@ -14,10 +14,10 @@ import pytest
 
 from infoacq import ConfigError
 from infoacq.estimation import ImmFilter, KalmanFilter
-from infoacq.planning import plan
 from infoacq.sim.episode import ARRAY_FIELDS, run_episode
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
 from infoacq.sim.world import build_world
+from tests.helpers import recording_planner
 
 
 def small(policies: list[dict[str, Any]], **overrides: Any) -> Any:
@@ -28,14 +28,6 @@ def small(policies: list[dict[str, Any]], **overrides: Any) -> Any:
         **{"sensor.max_range": 200.0, "steps": 8},
         **overrides,
     )
-
-
-def recording_planner(problems: list[Any]) -> Any:
-    def planner(problem: Any, method: str, **options: Any) -> Any:
-        problems.append(problem)
-        return plan(problem, method, **options)
-
-    return planner
 
 
 def test_the_planner_places_the_target_from_the_predictors_mean() -> None:

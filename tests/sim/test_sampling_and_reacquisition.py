@@ -20,6 +20,7 @@ from infoacq.planning import detection_search, plan
 from infoacq.sim.episode import ARRAY_FIELDS, run_episode
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
 from infoacq.sim.world import run_streams
+from tests.helpers import recording_planner
 
 TIMING = {"plan_seconds"}
 
@@ -27,14 +28,6 @@ TIMING = {"plan_seconds"}
 def paper(policies: list[dict[str, Any]], steps: int = 40) -> Any:
     """The paper scenario (misses happen: greedy loses the target at k ≈ 25)."""
     return with_overrides(builtin_scenario("paper"), policies=policies, steps=steps, runs=2)
-
-
-def recording_planner(problems: list[Any]) -> Any:
-    def planner(problem: Any, method: str, **options: Any) -> Any:
-        problems.append(problem)
-        return plan(problem, method, **options)
-
-    return planner
 
 
 def test_default_keys_change_nothing() -> None:
