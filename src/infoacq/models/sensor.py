@@ -138,6 +138,10 @@ class ScalarNoise(Protocol):
     ``noise_covariance(x, y) = variance(x, y)[..., None, None] * noise_shape`` exactly (the
     same floating-point products). The certificate uses it to bound the information over
     many robot and target states from the variances alone, without forming every ``R``.
+
+    A sensor may also give ``variance_floor`` (a float no variance is below, so that its
+    :class:`InformationCeiling` is ``Cᵀ R₀⁻¹ C / variance_floor``); the certificate then keeps
+    the ceiling in this scalar form past its work budget (:class:`RangeSensor` does).
     """
 
     @property
