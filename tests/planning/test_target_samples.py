@@ -448,7 +448,6 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
     the NumPy covariance form, on random batches; a non-positive-definite innovation raises."""
     from infoacq.estimation.kalman import (
         _kalman_covariance,
-        riccati_planning_map,
         riccati_planning_step,
     )
     from infoacq.planning.tree import log_det
@@ -462,7 +461,7 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
     Q = random_spd(rng, n)
     C = rng.normal(size=(p, n)) if shared_c else rng.normal(size=(L, B, p, n))
     R = np.stack([[random_spd(rng, p) for _ in range(B)] for _ in range(L)])
-    got = riccati_planning_map(Sigma, A, C, Q, R)
+    got = riccati_planning_step(Sigma, A, C, Q, R)[0]
     want = _kalman_covariance(Sigma, A, C, Q, R)
     same, logdet = riccati_planning_step(Sigma, A, C, Q, R)
     np.testing.assert_array_equal(same, got)
@@ -470,14 +469,14 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
     np.testing.assert_array_equal(logdet, log_det(got))  # the planners' own log det
     np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12)
     np.testing.assert_array_equal(got, np.swapaxes(got, -1, -2))
-    single = riccati_planning_map(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])
+    single = riccati_planning_step(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])[0]
     np.testing.assert_array_equal(
         single, _kalman_covariance(Sigma[:, :1], A, C if shared_c else C[:, :1], Q, R[:, :1])
     )
     R_bad = R.copy()
     R_bad[3, 2] = -1e6 * np.eye(p)
     with pytest.raises(np.linalg.LinAlgError, match="batch entry"):
-        riccati_planning_map(Sigma, A, C, Q, R_bad)
+        riccati_planning_step(Sigma, A, C, Q, R_bad)
 
 
 def test_certify_counts_its_default_budget_per_sample() -> None:

@@ -113,14 +113,6 @@ def _riccati_kernel(n: int, p: int) -> Any:
     return kernel
 
 
-def riccati_planning_map(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray:
-    """The Riccati map of the planners (``Σ⁺ = P − P Cᵀ (C P Cᵀ + R)⁻¹ C P``), batched.
-
-    See :func:`riccati_planning_step`, which also gives ``log det Σ⁺``.
-    """
-    return riccati_planning_step(Sigma, A, C, Q, R)[0]
-
-
 def riccati_planning_step(
     Sigma: Any, A: Any, C: Any, Q: Any, R: Any
 ) -> tuple[FloatArray, FloatArray | None]:
