@@ -424,6 +424,49 @@ def test_block_lmi_with_blocks_of_very_different_scales_is_decided() -> None:
         assert np.linalg.eigvalsh(gap)[0] >= -1e-9 * np.max(np.diagonal(block_diagonal(S)))
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_scan_keeping_undecided_nodes_equals_stopping_at_each_and_keeping_it(seed: int) -> None:
+    """``keep_undecided`` (one compiled call per layer) decides every node as the loop that
+    stops at each undecided node and keeps it (what ``convex=False`` did call by call)."""
+    from infoacq.planning._scan import earlier_neighbours, scan_layer
+    from infoacq.planning.reduced_value_iteration import crossing_pairs
+
+    from ..helpers import random_spd
+
+    rng = np.random.default_rng(seed)
+    L, B, n = 60, 3, 4
+    base = random_spd(rng, n)
+    # Growing covariances with noise, so that both dominated and undecided nodes occur.
+    Sigma = np.stack(
+        [[(1 + 0.05 * r) * base + 0.2 * random_spd(rng, n) for _ in range(B)] for r in range(L)]
+    )
+    coords = rng.uniform(0.0, 3.0, size=(L, 2))
+    rank = np.arange(L, dtype=np.intp)
+    bounds, earlier = earlier_neighbours(crossing_pairs(coords, 1.0), rank)
+
+    def decide(keep_undecided: bool) -> tuple[Any, Any, int]:
+        kept = np.zeros(L, dtype=np.uint8)
+        kept[0] = 1
+        partner = np.full(L, -1, dtype=np.intp)
+        r, calls = 1, 0
+        while r < L:
+            calls += 1
+            r = scan_layer(
+                Sigma, bounds, earlier, kept, partner, r, 0.05, 1e-9, keep_undecided=keep_undecided
+            )
+            if r < L:
+                kept[r] = 1
+                r += 1
+        return kept, partner, calls
+
+    kept_a, partner_a, calls_a = decide(True)
+    kept_b, partner_b, calls_b = decide(False)
+    np.testing.assert_array_equal(kept_a, kept_b)
+    np.testing.assert_array_equal(partner_a, partner_b)
+    assert calls_a == 1 < calls_b  # the layer had undecided nodes
+    assert 0 < int((partner_a >= 0).sum()) < L - 1  # and dominated ones
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_single_dominance_prunes_only_nodes_one_kept_node_dominates(seed: int) -> None:
     """convex=False: every pruned node is ε-dominated by one kept δ-crossing node (checked

@@ -16,7 +16,9 @@ is positive definite iff every block is; ``docs/expected-information.md``). Succ
 pair dominates, the scan stops and returns ``r``: the caller decides that
 node with the exact test (which may still find dominance, a convex combination, or prove
 non-redundancy) and resumes the scan. So every decision is the exact test's decision; this
-kernel only avoids a Python call (and an eigen-decomposition) per easy node.
+kernel only avoids a Python call (and an eigen-decomposition) per easy node. RVI with
+``convex=False`` keeps every node no single neighbour dominates, so there the scan keeps
+such a node itself and decides the whole layer in one call (``keep_undecided``).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ def _scan_kernel(
     eps: float,
     tol: float,
     tiny: float,
+    keep_undecided: bool,
 ) -> int:  # pragma: no cover - compiled
     L = Sigma.shape[0]
     B = Sigma.shape[1]
@@ -93,6 +96,8 @@ def _scan_kernel(
             kept[r] = 1
         elif dominated:
             kept[r] = 0
+        elif keep_undecided:
+            kept[r] = 1
         else:
             return r
     return L
@@ -167,6 +172,8 @@ def scan_layer(
     start: int,
     epsilon: float,
     tol: float,
+    *,
+    keep_undecided: bool = False,
 ) -> int:
     """Decide nodes ``start, start+1, ...`` (cost order) until one needs the exact test.
 
@@ -181,9 +188,13 @@ def scan_layer(
         start: first node to decide.
         epsilon: ``ε``.
         tol: the redundancy test's relative tolerance.
+        keep_undecided: keep a node that no single kept neighbour dominates instead of
+            stopping there (RVI with ``convex=False``, which keeps such nodes anyway: the
+            whole layer is then decided in one compiled call).
 
     Returns:
-        The first node that needs the exact test, or ``L`` if the layer is done.
+        The first node that needs the exact test, or ``L`` if the layer is done (always
+        ``L`` with ``keep_undecided``).
     """
     return int(
         _scan_kernel(
@@ -196,5 +207,6 @@ def scan_layer(
             float(epsilon),
             float(tol),
             _TINY,
+            bool(keep_undecided),
         )
     )

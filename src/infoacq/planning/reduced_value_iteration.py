@@ -278,7 +278,9 @@ def prune_layer(
         if prescreen or not convex:
             # Compiled: keep nodes without kept neighbours, prune pairwise-dominated ones,
             # stop at the first node that needs the exact test (see _scan).
-            r = scan_layer(Sigma, bounds, earlier, kept, partner, r, epsilon, tol)
+            r = scan_layer(
+                Sigma, bounds, earlier, kept, partner, r, epsilon, tol, keep_undecided=not convex
+            )
             if r >= L:
                 break
         nb = earlier[bounds[r] : bounds[r + 1]]
