@@ -29,16 +29,17 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def halves(run: Callable[[int, int], T], size: int) -> list[T]:
+def halves(run: Callable[[int, int], T], size: int, *, work: int | None = None) -> list[T]:
     """``[run(0, size)]``, or ``[run(0, h), run(h, size)]`` with ``h = size // 2`` on two
-    threads when ``size >= PARALLEL_MIN_BATCH`` and two cores are usable.
+    threads when ``work`` (the batch elements behind the ``size`` items; default ``size``)
+    is at least ``PARALLEL_MIN_BATCH``, ``size >= 2`` and two cores are usable.
 
     ``run(lo, hi)`` must process batch elements ``lo..hi-1`` only, without the GIL for its
     bulk (a compiled ``nogil`` kernel), and be safe to run concurrently with itself on a
     disjoint range. The second half runs on a short-lived thread that has ended when this
     returns (no thread outlives the call, so e.g. forking worker processes stays safe).
     """
-    if size < PARALLEL_MIN_BATCH or usable_cores() < 2:
+    if (size if work is None else work) < PARALLEL_MIN_BATCH or size < 2 or usable_cores() < 2:
         return [run(0, size)]
     h = size // 2
     box: list[T] = []

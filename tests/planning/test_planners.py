@@ -283,6 +283,14 @@ def test_merge_drops_exact_duplicates_and_keeps_the_cheapest() -> None:
     Sigma = succ.Sigma.copy()
     Sigma[9:, 0, 0] = np.nextafter(Sigma[9:, 0, 0], np.inf)
     assert len(merge_identical(dataclasses.replace(succ, Sigma=Sigma))) == 18
+    # -0.0 and 0.0 are the same entry; a difference in an unhashed later block still counts.
+    two = np.repeat(succ.Sigma, 2, axis=1)  # B = 2 identical blocks
+    two[:9, 0, 0, 1] = two[:9, 0, 1, 0] = 0.0
+    two[9:, 0, 0, 1] = two[9:, 0, 1, 0] = -0.0
+    zero = dataclasses.replace(succ, Sigma=two, Sigma_input=np.repeat(succ.Sigma_input, 2, axis=1))
+    assert len(merge_identical(zero)) == 9
+    two[9:, 1, 2, 2] += 1e-9
+    assert len(merge_identical(dataclasses.replace(zero, Sigma=two))) == 18
 
 
 def test_crossing_pairs_match_all_pairs_distances() -> None:

@@ -522,6 +522,59 @@ def test_compiled_riccati_map_of_sampled_plans_equals_the_numpy_reference(shared
         riccati_planning_step(Sigma, A, C, Q, R_bad)
 
 
+@pytest.mark.parametrize("shared_c", [True, False])
+@pytest.mark.parametrize("scaled", [True, False])
+def test_riccati_successors_equal_the_map_of_repeated_parents(shared_c: bool, scaled: bool) -> None:
+    """The successor kernel (one prediction per parent block) gives bit for bit what the
+    map gives every parent repeated once per control, with dense or scaled noise, and the
+    log det the planners compute; ``B = 1`` runs the NumPy reference on the repeated
+    parents; a non-positive-definite innovation raises."""
+    from infoacq.estimation.kalman import (
+        ScaledNoise,
+        _kalman_covariance,
+        riccati_planning_step,
+        riccati_successors,
+    )
+    from infoacq.planning.tree import log_det
+
+    from ..helpers import random_spd
+
+    rng = np.random.default_rng(12)
+    L, m, B, n, p = 5, 3, 4, 4, 4
+    Sigma = np.stack([[random_spd(rng, n) for _ in range(B)] for _ in range(L)])
+    A = rng.normal(size=(n, n))
+    Q = random_spd(rng, n)
+    C = rng.normal(size=(p, n)) if shared_c else rng.normal(size=(L * m, B, p, n))
+    R0 = random_spd(rng, p)
+    r = rng.uniform(0.1, 3.0, size=(L * m, B))
+    dense = r[..., None, None] * R0
+    noise = ScaledNoise(r, R0) if scaled else dense
+    got, logdet = riccati_successors(Sigma, m, A, C, Q, noise)
+    repeated = np.repeat(Sigma, m, axis=0)
+    want, want_logdet = riccati_planning_step(repeated, A, C, Q, dense)
+    np.testing.assert_array_equal(got, want)
+    assert logdet is not None
+    np.testing.assert_array_equal(logdet, want_logdet)
+    np.testing.assert_array_equal(logdet, log_det(got))
+    np.testing.assert_allclose(
+        got, _kalman_covariance(repeated, A, C, Q, dense), rtol=1e-11, atol=1e-12
+    )
+    one = riccati_successors(
+        Sigma[:, :1], m, A, C if shared_c else C[:, :1], Q, ScaledNoise(r[:, :1], R0)
+    )
+    assert one[1] is None
+    np.testing.assert_array_equal(
+        one[0],
+        _kalman_covariance(repeated[:, :1], A, C if shared_c else C[:, :1], Q, dense[:, :1]),
+    )
+    bad = r.copy()
+    bad[4, 2] = -1e6
+    with pytest.raises(np.linalg.LinAlgError, match="batch entry"):
+        riccati_successors(
+            Sigma, m, A, C, Q, ScaledNoise(bad, R0) if scaled else bad[..., None, None] * R0
+        )
+
+
 def test_certify_counts_its_default_budget_per_sample() -> None:
     """With K samples the default budget is 50 nodes per sample, with the 20 000 floor."""
     from infoacq.planning.certification import (

@@ -39,7 +39,7 @@ from ..errors import ModelError
 from ..models.target import LinearTarget
 from .filters import FilterBase, _check_count, _check_k, gaussian_draws, psd_factor
 from .kalman import _checked_operands as _checked_kalman_operands
-from .kalman import _kalman_step, riccati_map_outputs
+from .kalman import _kalman_step, riccati_map_outputs, riccati_successor_outputs
 from .maps import CovarianceMap, _check_target
 from .maps import _check_k as _check_map_k
 from .uif import FilterStep, _sym, _t
@@ -246,14 +246,16 @@ class ImmMap:
 
     def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(ρ(Σ), NaN)`` for validated data (the planners' fast path)."""
-        return self.with_log_det(Sigma, C, R, k)[:2]
-
-    def with_log_det(
-        self, Sigma: Any, C: Any, R: Any, k: int = 0
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """``(ρ(Σ), NaN, log det ρ(Σ) or None)`` (see :meth:`~.maps.KalmanMap.with_log_det`)."""
         A = self.target.matrices(k)[0]
         return riccati_map_outputs(Sigma, A, C, self.mean_noise(k), R, self.target.n_d)
+
+    def successors_with_log_det(
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """``(ρ, NaN, log det ρ or None)`` of every node's ``m`` successors (see
+        :meth:`~.maps.KalmanMap.successors_with_log_det`)."""
+        A = self.target.matrices(k)[0]
+        return riccati_successor_outputs(Sigma, m, A, C, self.mean_noise(k), R, self.target.n_d)
 
     def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(ρ(Σ), NaN)`` after validating the arguments as

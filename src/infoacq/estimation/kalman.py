@@ -6,7 +6,7 @@ optimal when ``d = 0`` and biased otherwise; it is provided for comparison.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -27,90 +27,183 @@ def _kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray
     return _sym(P - _t(CP) @ np.linalg.solve(S, CP))
 
 
-def _make_riccati_kernel(n_fixed: int, p_fixed: int) -> Any:
+class ScaledNoise(NamedTuple):
+    """Noise covariances given as variances times one matrix: ``R = variance · shape``.
+
+    What a sensor with :class:`~infoacq.models.sensor.ScalarNoise` gives the planners' kernel
+    instead of every ``R`` (the same floating-point products, so the same results bit for
+    bit, without forming the ``(..., p, p)`` array).
+
+    Attributes:
+        variance: ``(...)`` variances ``r``.
+        shape: ``(p, p)`` symmetric ``R₀``.
+    """
+
+    variance: FloatArray
+    shape: FloatArray
+
+    def dense(self) -> FloatArray:
+        """``R = r[..., None, None] · R₀`` as an array ``(..., p, p)``."""
+        return np.asarray(self.variance)[..., None, None] * np.asarray(self.shape)
+
+
+def _make_successor_kernel(n_fixed: int, p_fixed: int) -> Any:
     """The body of the planners' compiled Riccati kernel for state size ``n_fixed`` and
     measurement size ``p_fixed``, baked in as closure constants so that numba compiles
     loops of known trip count (unrolled for small sizes).
 
-    The kernel computes ``out[b] = P − (C P)ᵀ (C P Cᵀ + R)⁻¹ (C P)``, ``P = A Σ_b Aᵀ + Q``,
-    for batch entries ``lo..hi-1`` of ``Sigma``, ``C``, ``R`` (``(B, n, n)``; ``(B, p, n)``,
-    or ``(1, p, n)`` for one ``C`` shared by the batch; ``(B, p, p)``; ``A``, ``Q``:
-    ``(n, n)``). The innovation covariance is factored by Cholesky (``S = L Lᵀ``) and
-    ``W = L⁻¹ C P`` gives ``Σ⁺ = P − Wᵀ W``, symmetric by construction. It returns the first
-    entry whose ``S`` is not positive definite, or ``-1``.
+    For parents ``lo..hi-1`` of ``Sigma`` (``(L, B, n, n)``: ``B`` covariance blocks per
+    node) and each of their ``m`` successors ``j``, it computes, for every block ``q``,
+    ``out[b] = P − (C P)ᵀ (C P Cᵀ + R)⁻¹ (C P)`` with ``P = A Σ_{l,q} Aᵀ + Q`` and
+    ``b = (l m + j) B + q`` (successor-major, then block), and ``logdet[b] = log det out[b]``
+    by Cholesky (``+inf`` if not positive definite). ``P`` is computed once per parent block
+    and, with one ``C`` for all (``C`` of shape ``(1, p, n)``), so is ``C P``; otherwise ``C``
+    is ``(L m B, p, n)``. ``R`` is ``(L m B, p, p)``, or empty ``(0, p, p)`` with the noise
+    ``variance[b] · R0`` (:class:`ScaledNoise`). The innovation covariance is factored by
+    Cholesky (``S = L Lᵀ``) and ``W = L⁻¹ C P`` gives ``Σ⁺ = P − Wᵀ W``, symmetric by
+    construction. Every entry's arithmetic does not depend on ``m``, on the sharing or on
+    the form of ``R`` (``0.5 (R_ij + R_ji)`` of a symmetric ``r R₀`` is ``r R₀_ij``
+    exactly). It returns the first entry ``b`` whose ``S`` is not positive definite, or
+    ``-1``.
     """
     n, p = n_fixed, p_fixed
 
     def kernel(
-        Sigma: Any, A: Any, C: Any, Q: Any, R: Any, out: Any, logdet: Any, lo: int, hi: int
+        Sigma: Any,
+        m: int,
+        A: Any,
+        C: Any,
+        Q: Any,
+        R: Any,
+        variance: Any,
+        R0: Any,
+        out: Any,
+        logdet: Any,
+        lo: int,
+        hi: int,
     ) -> int:  # pragma: no cover - compiled
         D = np.empty((n, n))
         AS = np.empty((n, n))
         P = np.empty((n, n))
         CP = np.empty((p, n))
+        W = np.empty((p, n))
         S = np.empty((p, p))
+        B = Sigma.shape[1]
         shared_c = C.shape[0] == 1
-        for b in range(lo, hi):
-            c = 0 if shared_c else b
-            for i in range(n):
-                for j in range(n):
-                    acc = 0.0
-                    for t in range(n):
-                        acc += A[i, t] * Sigma[b, t, j]
-                    AS[i, j] = acc
-            for i in range(n):
-                for j in range(i + 1):
-                    acc = Q[i, j]
-                    for t in range(n):
-                        acc += AS[i, t] * A[j, t]
-                    P[i, j] = acc
-                    P[j, i] = acc
-            for i in range(p):
-                for j in range(n):
-                    acc = 0.0
-                    for t in range(n):
-                        acc += C[c, i, t] * P[t, j]
-                    CP[i, j] = acc
-            for i in range(p):
-                for j in range(i + 1):
-                    acc = 0.5 * (R[b, i, j] + R[b, j, i])
-                    for t in range(n):
-                        acc += CP[i, t] * C[c, j, t]
-                    S[i, j] = acc
-            if not cholesky_in_place(S, p):  # S = L Lᵀ in the lower triangle
-                return b
-            for col in range(n):  # W = L⁻¹ C P in place of C P (forward substitution)
-                for i in range(p):
-                    acc = CP[i, col]
-                    for t in range(i):
-                        acc -= S[i, t] * CP[t, col]
-                    CP[i, col] = acc / S[i, i]
-            for i in range(n):
-                for j in range(i + 1):
-                    acc = P[i, j]
-                    for t in range(p):
-                        acc -= CP[t, i] * CP[t, j]
-                    out[b, i, j] = acc
-                    out[b, j, i] = acc
-                    D[i, j] = acc
-            # log det Σ⁺ by Cholesky, as planning._scan.log_det_spd computes it
-            logdet[b] = log_det_of_factor(D, n) if cholesky_in_place(D, n) else np.inf
+        scaled = R.shape[0] == 0
+        for parent in range(lo, hi):
+            for q in range(B):
+                for i in range(n):
+                    for j in range(n):
+                        acc = 0.0
+                        for t in range(n):
+                            acc += A[i, t] * Sigma[parent, q, t, j]
+                        AS[i, j] = acc
+                for i in range(n):
+                    for j in range(i + 1):
+                        acc = Q[i, j]
+                        for t in range(n):
+                            acc += AS[i, t] * A[j, t]
+                        P[i, j] = acc
+                        P[j, i] = acc
+                for u in range(m):
+                    b = (parent * m + u) * B + q
+                    c = 0 if shared_c else b
+                    if u == 0 or not shared_c:
+                        for i in range(p):
+                            for j in range(n):
+                                acc = 0.0
+                                for t in range(n):
+                                    acc += C[c, i, t] * P[t, j]
+                                CP[i, j] = acc
+                    for i in range(p):
+                        for j in range(i + 1):
+                            if scaled:
+                                acc = variance[b] * R0[i, j]
+                            else:
+                                acc = 0.5 * (R[b, i, j] + R[b, j, i])
+                            for t in range(n):
+                                acc += CP[i, t] * C[c, j, t]
+                            S[i, j] = acc
+                    if not cholesky_in_place(S, p):  # S = L Lᵀ in the lower triangle
+                        return b
+                    for col in range(n):  # W = L⁻¹ C P (forward substitution)
+                        for i in range(p):
+                            acc = CP[i, col]
+                            for t in range(i):
+                                acc -= S[i, t] * W[t, col]
+                            W[i, col] = acc / S[i, i]
+                    for i in range(n):
+                        for j in range(i + 1):
+                            acc = P[i, j]
+                            for t in range(p):
+                                acc -= W[t, i] * W[t, j]
+                            out[b, i, j] = acc
+                            out[b, j, i] = acc
+                            D[i, j] = acc
+                    # log det Σ⁺ by Cholesky, as planning._scan.log_det_spd computes it
+                    logdet[b] = log_det_of_factor(D, n) if cholesky_in_place(D, n) else np.inf
         return -1
 
     return kernel
 
 
-_RICCATI_KERNELS: dict[tuple[int, int], Any] = {}
+_SUCCESSOR_KERNELS: dict[tuple[int, int], Any] = {}
 
 
-def _riccati_kernel(n: int, p: int) -> Any:
-    """The compiled kernel of :func:`_make_riccati_kernel` for sizes ``(n, p)`` (compiled, or
-    loaded from numba's on-disk cache, on first use)."""
-    kernel = _RICCATI_KERNELS.get((n, p))
+def _successor_kernel(n: int, p: int) -> Any:
+    """The compiled kernel of :func:`_make_successor_kernel` for sizes ``(n, p)`` (compiled,
+    or loaded from numba's on-disk cache, on first use)."""
+    kernel = _SUCCESSOR_KERNELS.get((n, p))
     if kernel is None:
-        kernel = njit(cache=True, nogil=True)(_make_riccati_kernel(n, p))
-        _RICCATI_KERNELS[(n, p)] = kernel
+        kernel = njit(cache=True, nogil=True)(_make_successor_kernel(n, p))
+        _SUCCESSOR_KERNELS[(n, p)] = kernel
     return kernel
+
+
+def _run_successor_kernel(
+    parents: FloatArray, m: int, A: Any, C: FloatArray, Q: Any, R: FloatArray | ScaledNoise
+) -> tuple[FloatArray, FloatArray]:
+    """Run the kernel on parents ``(L, B, n, n)`` with ``C`` of shape ``(p, n)`` or
+    ``(L m, B, p, n)`` and ``R`` of shape ``(L m, B, p, p)`` (or its :class:`ScaledNoise`);
+    returns ``(Σ⁺ (L m B, n, n), log det (L m B,))``, parents split over two threads."""
+    L, B, n = parents.shape[0], parents.shape[1], parents.shape[-1]
+    p = C.shape[-2]
+    flat = L * m * B
+    if isinstance(R, ScaledNoise):
+        dense_R = np.empty((0, p, p))
+        variance = np.ascontiguousarray(np.broadcast_to(R.variance, (L * m, B)).reshape(flat))
+        R0 = np.ascontiguousarray(R.shape, dtype=np.float64)
+    else:
+        dense_R = np.ascontiguousarray(np.broadcast_to(R, (L * m, B, p, p)).reshape(flat, p, p))
+        variance = np.empty(0)
+        R0 = np.empty((p, p))
+    out = np.empty((flat, n, n))
+    logdet = np.empty(flat)
+    kernel = _successor_kernel(n, p)
+    operands = (
+        np.ascontiguousarray(parents, dtype=np.float64),
+        m,
+        np.ascontiguousarray(A, dtype=np.float64),
+        np.ascontiguousarray(
+            C.reshape(1, p, n)
+            if C.ndim == 2
+            else np.broadcast_to(C, (L * m, B, p, n)).reshape(flat, p, n)
+        ),
+        np.ascontiguousarray(Q, dtype=np.float64),
+        dense_R,
+        variance,
+        R0,
+        out,
+        logdet,
+    )
+    failed = [b for b in halves(lambda lo, hi: kernel(*operands, lo, hi), L, work=flat) if b >= 0]
+    if failed:
+        status = min(failed)
+        raise np.linalg.LinAlgError(
+            f"innovation covariance C P Cᵀ + R not positive definite at batch entry {status}"
+        )
+    return out, logdet
 
 
 def riccati_planning_step(
@@ -119,10 +212,11 @@ def riccati_planning_step(
     """``(Σ⁺, log det Σ⁺)`` of the planners' Riccati map, batched; the log det is None where
     the NumPy reference runs (the planner then computes it itself).
 
-    A search over sampled target trajectories (a block axis of more than one covariance per
-    node, ``Sigma`` of shape ``(L, B, n, n)`` with ``B > 1``, ``docs/expected-information.md``)
-    runs the compiled kernel (:func:`_make_riccati_kernel`, two halves of a large batch on
-    two threads, :func:`~infoacq._parallel.halves`); every other batch the NumPy reference
+    A batch with a block axis of more than one covariance per node (sampled target
+    trajectories, ``Sigma`` of shape ``(L, B, n, n)`` with ``B > 1``,
+    ``docs/expected-information.md``) runs the compiled kernel
+    (:func:`_make_successor_kernel`, two halves of a large batch on two threads,
+    :func:`~infoacq._parallel.halves`); every other batch the NumPy reference
     :func:`_kalman_covariance`, with which single-path plans have always been computed (so
     their results stay bit for bit). The two agree to round-off (tested).
 
@@ -138,37 +232,64 @@ def riccati_planning_step(
     batch = np.broadcast_shapes(S.shape[:-2], C_.shape[:-2], R_.shape[:-2])
     p = C_.shape[-2]
     flat = int(np.prod(batch))
-    out = np.empty((flat, n, n))
-    logdet = np.empty(flat)
-    kernel = _riccati_kernel(n, p)
-    operands = (
-        np.ascontiguousarray(np.broadcast_to(S, (*batch, n, n)).reshape(flat, n, n)),
-        np.ascontiguousarray(A, dtype=np.float64),
-        np.ascontiguousarray(
-            C_.reshape(1, p, n)
-            if C_.ndim == 2
-            else np.broadcast_to(C_, (*batch, p, n)).reshape(flat, p, n)
-        ),
-        np.ascontiguousarray(Q, dtype=np.float64),
-        np.ascontiguousarray(np.broadcast_to(R_, (*batch, p, p)).reshape(flat, p, p)),
-        out,
-        logdet,
-    )
-    failed = [b for b in halves(lambda lo, hi: kernel(*operands, lo, hi), flat) if b >= 0]
-    if failed:
-        status = min(failed)
-        raise np.linalg.LinAlgError(
-            f"innovation covariance C P Cᵀ + R not positive definite at batch entry {status}"
-        )
+    parents = np.broadcast_to(S, (*batch, n, n)).reshape(flat, 1, n, n)
+    C_flat = C_ if C_.ndim == 2 else np.broadcast_to(C_, (*batch, p, n)).reshape(flat, 1, p, n)
+    R_flat = np.broadcast_to(R_, (*batch, p, p)).reshape(flat, 1, p, p)
+    out, logdet = _run_successor_kernel(parents, 1, A, C_flat, Q, R_flat)
     return out.reshape(*batch, n, n), logdet.reshape(batch)
+
+
+def riccati_successors(
+    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any
+) -> tuple[FloatArray, FloatArray | None]:
+    """``(Σ⁺, log det Σ⁺ or None)`` of the ``m`` successors of every node: the Riccati map
+    of :func:`riccati_planning_step` applied to ``Sigma`` repeated ``m`` times along its
+    first axis, with the same results bit for bit, without the repeat.
+
+    With more than one block per node (``B > 1``) the compiled kernel runs once per parent
+    block for the prediction ``P = A Σ Aᵀ + Q`` (and ``C P`` for a shared ``C``), then per
+    successor; otherwise the NumPy reference runs on the repeated parents.
+
+    Args:
+        Sigma: ``(L, B, n, n)`` parent covariances.
+        m: successors per parent; successor ``j`` of parent ``l`` is row ``l m + j``.
+        A, Q: ``(n, n)`` target matrices.
+        C: ``(p, n)``, or ``(L m, B, p, n)`` per successor and block.
+        R: ``(L m, B, p, p)`` per successor and block, or a :class:`ScaledNoise` with
+            variances ``(L m, B)``.
+
+    Returns:
+        ``Σ⁺`` of shape ``(L m, B, n, n)`` and ``log det Σ⁺`` ``(L m, B)`` (None for ``B = 1``).
+
+    Raises:
+        numpy.linalg.LinAlgError: if an innovation covariance is not positive definite.
+    """
+    S = np.asarray(Sigma, dtype=np.float64)
+    L, B, n = S.shape[0], S.shape[1], S.shape[-1]
+    C_ = np.asarray(C, dtype=np.float64)
+    if B < 2:
+        dense = R.dense() if isinstance(R, ScaledNoise) else R
+        return _kalman_covariance(np.repeat(S, m, axis=0), A, C_, Q, dense), None
+    noise = R if isinstance(R, ScaledNoise) else np.asarray(R, dtype=np.float64)
+    out, logdet = _run_successor_kernel(S, m, A, C_, Q, noise)
+    return out.reshape(L * m, B, n, n), logdet.reshape(L * m, B)
 
 
 def riccati_map_outputs(
     Sigma: Any, A: Any, C: Any, Q: Any, R: Any, n_d: int
+) -> tuple[FloatArray, FloatArray]:
+    """``(Σ⁺, NaN input covariances)``: what the covariance maps of the filters that ignore
+    ``d`` (Kalman, IMM) give planners (:func:`riccati_planning_step`)."""
+    Sigma_next = riccati_planning_step(Sigma, A, C, Q, R)[0]
+    return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan)
+
+
+def riccati_successor_outputs(
+    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any, n_d: int
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """``(Σ⁺, NaN input covariances, log det Σ⁺ or None)``: what the covariance maps of the
-    filters that ignore ``d`` (Kalman, IMM) give planners (:func:`riccati_planning_step`)."""
-    Sigma_next, logdet = riccati_planning_step(Sigma, A, C, Q, R)
+    """``(Σ⁺, NaN input covariances, log det Σ⁺ or None)`` of every node's ``m`` successors
+    (:func:`riccati_successors`): the maps' ``successors_with_log_det``."""
+    Sigma_next, logdet = riccati_successors(Sigma, m, A, C, Q, R)
     return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan), logdet
 
 

@@ -24,7 +24,7 @@ from ..errors import ModelError
 from ..models.target import LinearTarget
 from ._checks import check_form, linalg_errors
 from .kalman import _checked_operands as _checked_kalman_operands
-from .kalman import riccati_map_outputs
+from .kalman import riccati_map_outputs, riccati_successor_outputs
 from .uif import Form, _checked_map_operands, _uif_covariance
 
 
@@ -128,15 +128,19 @@ class KalmanMap:
 
     def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(Σ⁺, NaN)`` for validated data (the planners' fast path, see the module)."""
-        return self.with_log_det(Sigma, C, R, k)[:2]
-
-    def with_log_det(
-        self, Sigma: Any, C: Any, R: Any, k: int = 0
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """``(Σ⁺, NaN, log det Σ⁺ or None)``: the map and, for sampled plans, the node cost
-        from the same compiled pass (:func:`~.kalman.riccati_planning_step`)."""
         A, _, Q = self.target.matrices(k)
         return riccati_map_outputs(Sigma, A, C, Q, R, self.target.n_d)
+
+    def successors_with_log_det(
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """``(Σ⁺, NaN, log det Σ⁺ or None)`` of the ``m`` successors of every node
+        ``Sigma[l]`` (row ``l m + j``), as the map of ``Sigma`` repeated ``m`` times: for
+        sampled plans one compiled pass shares each parent's prediction and gives the node
+        cost too (:func:`~.kalman.riccati_successors`; ``R`` may be a
+        :class:`~.kalman.ScaledNoise`)."""
+        A, _, Q = self.target.matrices(k)
+        return riccati_successor_outputs(Sigma, m, A, C, Q, R, self.target.n_d)
 
     def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(Σ⁺, NaN)`` after validating the arguments as :func:`kalman_covariance` does.

@@ -30,6 +30,8 @@ from numba import njit
 
 from .._validate import FloatArray
 from ..errors import ModelError
+from ..estimation.kalman import ScaledNoise
+from ..models.sensor import ScalarNoise
 from ._scan import log_det_spd
 from .problem import IntArray, Plan, PlanningProblem, PlanStats
 
@@ -140,27 +142,32 @@ def root_layer(problem: PlanningProblem) -> Layer:
 
 
 def sensor_at_depth(
-    problem: PlanningProblem, states: FloatArray, k: int
-) -> tuple[FloatArray, FloatArray]:
+    problem: PlanningProblem, states: FloatArray, k: int, *, scaled: bool = False
+) -> tuple[FloatArray, FloatArray | ScaledNoise]:
     """``(C, R)`` at robot states ``(S, n_x)`` and depth ``k``, per block.
 
     Without target samples the sensor is evaluated at the predicted mean ``y_k``; with
     them, at every ``target_samples[i, k]`` (robot states ``(S, 1, n_x)`` broadcast against
     target states ``(K, n_y)``). A result with leading axes gets the block axis (``(S, B,
     r, c)``); a constant ``(r, c)`` is returned as is (the covariance maps broadcast it).
+    With ``scaled`` and a sensor with :class:`~infoacq.models.sensor.ScalarNoise`, ``R`` is
+    its :class:`~infoacq.estimation.kalman.ScaledNoise` (variances ``(S, B)``; the same
+    ``R`` without forming it).
     """
     sensor = problem.sensor
     if problem.target_samples is None:
-        y_k = problem.target_means[k]
-        C = np.asarray(sensor.observation_matrix(states, y_k))
-        R = np.asarray(sensor.noise_covariance(states, y_k))
-        return _with_block_axis(C), _with_block_axis(R)
-    y = problem.target_samples[:, k]
-    x = states[:, None, :]
-    return (
-        np.asarray(sensor.observation_matrix(x, y)),
-        np.asarray(sensor.noise_covariance(x, y)),
-    )
+        x, y = states, problem.target_means[k]
+        C = _with_block_axis(np.asarray(sensor.observation_matrix(x, y)))
+    else:
+        x, y = states[:, None, :], problem.target_samples[:, k]
+        C = np.asarray(sensor.observation_matrix(x, y))
+    if scaled and isinstance(sensor, ScalarNoise):
+        variance = np.asarray(sensor.variance(x, y), dtype=np.float64)
+        if problem.target_samples is None:
+            variance = variance[..., None]
+        return C, ScaledNoise(variance, np.asarray(sensor.noise_shape, dtype=np.float64))
+    R = np.asarray(sensor.noise_covariance(x, y))
+    return C, _with_block_axis(R) if problem.target_samples is None else R
 
 
 def _with_block_axis(M: FloatArray) -> FloatArray:
@@ -170,20 +177,25 @@ def _with_block_axis(M: FloatArray) -> FloatArray:
 
 def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
     """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
-    representative control, in one batched covariance-map call."""
+    representative control, in one batched covariance-map call.
+
+    A map with ``successors_with_log_det`` (Kalman, IMM) takes the parents and the number of
+    controls itself and, for sampled plans, returns the nodes' ``log det`` from the same
+    compiled pass; any other map gets every parent repeated once per control."""
     reps = problem.representative_controls
     m = reps.shape[0]
     L = hi - lo
     n_x = layer.states.shape[1]
     states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
-    C, R = sensor_at_depth(problem, states, k)
-    Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
     cmap = problem.covariance_map
-    fused = None if problem.uses_input_cost else getattr(cmap, "with_log_det", None)
+    fused = None if problem.uses_input_cost else getattr(cmap, "successors_with_log_det", None)
     logdet = None
-    if fused is not None:  # the map's compiled pass also gives log det Σ (sampled plans)
-        Sigma, Sigma_input, logdet = fused(Sigma_prev, C, R, problem.k0 + k - 1)
+    if fused is not None:
+        C, R = sensor_at_depth(problem, states, k, scaled=problem.blocks > 1)
+        Sigma, Sigma_input, logdet = fused(layer.Sigma[lo:hi], m, C, R, problem.k0 + k - 1)
     else:
+        C, R = sensor_at_depth(problem, states, k)
+        Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
         Sigma, Sigma_input = cmap(Sigma_prev, C, R, problem.k0 + k - 1)
     if logdet is None:
         cost = node_cost(problem, Sigma, Sigma_input)
@@ -259,18 +271,45 @@ def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
     return best
 
 
+_SIGN_BIT = np.uint64(1 << 63)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _mix(h: np.uint64, bits: np.uint64, zero_sign: bool) -> np.uint64:  # pragma: no cover
+    """Fold one column's bit pattern into hash ``h`` (splitmix64 finaliser); ``-0.0`` as
+    ``0.0`` with ``zero_sign``."""
+    if zero_sign and bits == _SIGN_BIT:
+        bits = np.uint64(0)
+    z = h ^ bits
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _same_row(M: np.ndarray, k: int, i: int, zero_sign: bool) -> bool:  # pragma: no cover
+    """Whether rows ``k`` and ``i`` of bit patterns ``M`` are equal (``-0.0`` as ``0.0``
+    with ``zero_sign``)."""
+    for c in range(M.shape[1]):
+        a = M[k, c]
+        b = M[i, c]
+        if a != b and not (zero_sign and (a | b) == _SIGN_BIT):
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True)
-def first_occurrences(
-    X: FloatArray, hashed: int = -1
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-    """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
-    (exact equality of the bit patterns), in row order, and for every row the position of
-    its distinct row in ``first``. An open-addressing hash table over the rows (compiled);
-    only the first ``hashed`` columns (all if negative) are hashed, every column is
-    compared."""
-    L, n = X.shape
+def _first_occurrences(
+    X: FloatArray, Y: FloatArray, hashed: int, zero_sign: bool
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """:func:`first_occurrences` of the rows of ``[X | Y]`` (the two arrays side by side,
+    not copied)."""
+    L = X.shape[0]
+    nX = X.shape[1]
+    n = nX + Y.shape[1]
     n_hash = n if hashed < 0 or hashed > n else hashed
-    bits = X.view(np.uint64)
+    Xb = X.view(np.uint64)
+    Yb = Y.view(np.uint64)
     size = 1
     while size < 2 * L:
         size *= 2
@@ -281,11 +320,10 @@ def first_occurrences(
     count = 0
     for i in range(L):
         h = np.uint64(0x9E3779B97F4A7C15)
-        for c in range(n_hash):  # splitmix64 finaliser of each column folded in
-            z = h ^ bits[i, c]
-            z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-            h = z ^ (z >> np.uint64(31))
+        for c in range(min(n_hash, nX)):
+            h = _mix(h, Xb[i, c], zero_sign)
+        for c in range(n_hash - nX):
+            h = _mix(h, Yb[i, c], zero_sign)
         slot = h & mask
         while True:
             j = table[slot]
@@ -295,17 +333,33 @@ def first_occurrences(
                 inverse[i] = count
                 count += 1
                 break
-            same = True
             k = first[j]
-            for c in range(n):
-                if bits[k, c] != bits[i, c]:
-                    same = False
-                    break
-            if same:
+            if _same_row(Xb, k, i, zero_sign) and _same_row(Yb, k, i, zero_sign):
                 inverse[i] = j
                 break
             slot = (slot + np.uint64(1)) & mask
     return first[:count], inverse
+
+
+def first_occurrences(
+    X: FloatArray, hashed: int = -1, Y: FloatArray | None = None, *, zero_sign: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(first, inverse)``: the index of the first occurrence of each distinct row of ``X``
+    (exact equality of the bit patterns), in row order, and for every row the position of
+    its distinct row in ``first``. An open-addressing hash table over the rows (compiled);
+    only the first ``hashed`` columns (all if negative) are hashed, every column is
+    compared.
+
+    Args:
+        X: ``(L, a)`` contiguous float64 rows.
+        hashed: the number of leading columns hashed (all if negative).
+        Y: optional ``(L, b)`` contiguous float64 columns that continue the rows of ``X``
+            (the rows of ``[X | Y]`` are compared, without forming it).
+        zero_sign: identify ``-0.0`` with ``0.0`` (else every bit pattern is distinct, so
+            columns that carry other data in float64 bits stay exact).
+    """
+    Y_ = np.empty((X.shape[0], 0)) if Y is None else Y
+    return _first_occurrences(X, Y_, int(hashed), bool(zero_sign))
 
 
 @njit(cache=True, nogil=True)
@@ -335,11 +389,12 @@ def merge_identical(layer: Layer) -> Layer:
     L = len(layer)
     if L < 2:
         return layer
-    feats = np.ascontiguousarray(
-        np.concatenate([layer.states, layer.Sigma.reshape(L, -1)], axis=1) + 0.0
-    )
+    states = np.ascontiguousarray(layer.states, dtype=np.float64)
+    blocks = np.ascontiguousarray(layer.Sigma, dtype=np.float64).reshape(L, -1)
     # Hash the robot state and the first block (the other blocks rarely tell nodes apart).
-    first, inverse = first_occurrences(feats, layer.states.shape[1] + layer.Sigma[0, 0].size)
+    first, inverse = first_occurrences(
+        states, states.shape[1] + layer.Sigma[0, 0].size, blocks, zero_sign=True
+    )
     if first.shape[0] == L:
         return layer
     best = _cheapest_of_groups(
