@@ -373,3 +373,19 @@ def test_edges_of_the_rules_are_accepted() -> None:
     # The filter objects accept a T = 0 sequence and return empty results.
     out = UnknownInputFilter(TARGET).run(np.zeros(4), I4, np.zeros((0, 4)), I4, np.zeros((0, 4, 4)))
     assert out.states.shape == (0, 4) and out.input_covariances.shape == (0, 2, 2)
+
+
+def test_implements_is_isinstance_decided_once_per_class() -> None:
+    """``implements`` answers as ``isinstance`` on a runtime-checkable protocol, for classes
+    that do and do not implement it, and remembers the answer per class."""
+    from infoacq._validate import _IMPLEMENTS, implements
+    from infoacq.models.sensor import InformationCeiling, RangeSensor, ScalarNoise, SensorModel
+
+    class Bare:
+        pass
+
+    for obj in (RangeSensor(), Bare()):
+        for protocol in (ScalarNoise, InformationCeiling, SensorModel):
+            assert implements(obj, protocol) == isinstance(obj, protocol)
+            assert (type(obj), protocol) in _IMPLEMENTS
+    assert implements(RangeSensor(), ScalarNoise) and not implements(Bare(), ScalarNoise)

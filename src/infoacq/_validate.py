@@ -160,3 +160,20 @@ class ArrayValueEquality:
 
     def __hash__(self) -> int:
         return hash((self.__class__.__qualname__, self._value_key()))
+
+
+#: ``isinstance`` results of :func:`implements`, by (class, protocol).
+_IMPLEMENTS: dict[tuple[type, type], bool] = {}
+
+
+def implements(obj: Any, protocol: type) -> bool:
+    """``isinstance(obj, protocol)`` for a ``runtime_checkable`` protocol, decided for the
+    first instance of each class and remembered (the structural check inspects every member
+    and is slow enough to show in a plan's time when repeated per call; the members of
+    infoacq's protocols are methods and properties, the same for every instance).
+    """
+    key = (type(obj), protocol)
+    found = _IMPLEMENTS.get(key)
+    if found is None:
+        found = _IMPLEMENTS[key] = isinstance(obj, protocol)
+    return found

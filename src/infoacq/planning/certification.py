@@ -93,10 +93,11 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
-from .._validate import FloatArray
+from .._validate import FloatArray, implements
 from ..errors import ModelError, PlanningError
 from ..models.sensor import InformationCeiling, ScalarNoise
 from .information_bounds import (
@@ -301,9 +302,9 @@ def _scalar_noise_bounds(
     :class:`~infoacq.models.sensor.ScalarNoise` sensor with a constant ``C``
     (``R(x, y) = r(x, y) R₀``: ``H̄ = Cᵀ C / min_x r`` is ``(C, r_min R₀)``, exactly what
     :func:`_step_bound` gives from the ``R`` matrices); None for other sensors."""
-    sensor = problem.sensor
-    if not isinstance(sensor, ScalarNoise):
+    if not implements(problem.sensor, ScalarNoise):
         return None
+    sensor = cast(Any, problem.sensor)  # a SensorModel with ScalarNoise
     counts = [X.shape[0] for X in layers]
     states = np.concatenate(layers)
     depth = paths[:, k_start + 1 : k_start + 1 + len(layers)]
@@ -361,8 +362,8 @@ def _ceiling_bounds(
 ) -> list[tuple[BoundKind, FloatArray, FloatArray, str]]:
     """The ``"common"`` bounds ``H̄_k = information_ceiling(y_k)`` of steps
     ``k_last+1..k_last+count`` (valid for every robot state, so for every reachable one)."""
-    sensor = problem.sensor
-    if not isinstance(sensor, InformationCeiling):
+    sensor = cast(Any, problem.sensor)  # a SensorModel, maybe with these protocols
+    if not implements(sensor, InformationCeiling):
         raise _NoCeilingError(
             f"not certified: the reachable sets after step {k_last} exceed the certificate's"
             f" work budget and sensor {type(sensor).__name__} has no information_ceiling(y)"
@@ -370,7 +371,7 @@ def _ceiling_bounds(
         )
     means = path[k_last + 1 : k_last + 1 + count]
     floor = getattr(sensor, "variance_floor", None)
-    if isinstance(sensor, ScalarNoise) and floor is not None:
+    if implements(sensor, ScalarNoise) and floor is not None:
         C = np.asarray(sensor.observation_matrix(problem.x0, means[0]), dtype=np.float64)
         if C.ndim == 2:  # H̄ = Cᵀ C / r_floor as the scalar sensor (C, r_floor R₀)
             R = float(floor) * np.asarray(sensor.noise_shape, dtype=np.float64)

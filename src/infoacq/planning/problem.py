@@ -29,7 +29,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import FloatArray, as_float_array, check_covariance
+from .._validate import FloatArray, as_float_array, check_covariance, implements
 from ..errors import ModelError
 from ..estimation.maps import CovarianceMap
 from ..estimation.registry import FILTERS, filter_spec
@@ -126,7 +126,7 @@ class PlanningProblem:
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.robot, MotionModel):
+        if not implements(self.robot, MotionModel):
             raise ModelError(
                 "problem.robot must implement the MotionModel protocol (controls, state_dim,"
                 " control_representatives, step, distance, position, metric_coordinates)"
@@ -137,7 +137,7 @@ class PlanningProblem:
                     f"problem.target must be a LinearTarget (it has no {attr!r}); got"
                     f" {type(self.target).__name__}"
                 )
-        if not isinstance(self.sensor, SensorModel):
+        if not implements(self.sensor, SensorModel):
             raise ModelError(
                 "problem.sensor must implement SensorModel (n_z, observation_matrix,"
                 " noise_covariance, measurement, linearized_measurement, detects,"

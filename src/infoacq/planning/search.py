@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import FloatArray, as_float_array
+from .._validate import FloatArray, as_float_array, implements
 from ..errors import ModelError, PlanningError
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
@@ -123,7 +123,7 @@ def _check_inputs(
     max_nodes: Any,
 ) -> tuple[FloatArray, FloatArray, int, int]:
     """Validated ``x0``, ``particles``, ``horizon`` and ``max_nodes`` (one-line errors)."""
-    if not isinstance(robot, MotionModel):
+    if not implements(robot, MotionModel):
         raise ModelError(
             "search robot must implement the MotionModel protocol (controls, state_dim,"
             " control_representatives, step, distance, position, metric_coordinates)"

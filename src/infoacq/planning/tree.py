@@ -24,11 +24,12 @@ import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from numba import njit
 
-from .._validate import FloatArray
+from .._validate import FloatArray, implements
 from ..errors import ModelError
 from ..estimation.kalman import ScaledNoise
 from ..models.sensor import ScalarNoise
@@ -161,11 +162,12 @@ def sensor_at_depth(
     else:
         x, y = states[:, None, :], problem.target_samples[:, k]
         C = np.asarray(sensor.observation_matrix(x, y))
-    if scaled and isinstance(sensor, ScalarNoise):
-        variance = np.asarray(sensor.variance(x, y), dtype=np.float64)
+    if scaled and implements(sensor, ScalarNoise):
+        scalar = cast(ScalarNoise, sensor)
+        variance = np.asarray(scalar.variance(x, y), dtype=np.float64)
         if problem.target_samples is None:
             variance = variance[..., None]
-        return C, ScaledNoise(variance, np.asarray(sensor.noise_shape, dtype=np.float64))
+        return C, ScaledNoise(variance, np.asarray(scalar.noise_shape, dtype=np.float64))
     R = np.asarray(sensor.noise_covariance(x, y))
     return C, _with_block_axis(R) if problem.target_samples is None else R
 
