@@ -80,6 +80,17 @@ def _scan_kernel(
                 continue
             has_neighbour = True
             every_block = True
+            # A non-positive diagonal entry of any block's difference fails its factorisation
+            # (every pivot is at most its diagonal entry), so test all diagonals first.
+            for q in range(B):
+                for i in range(n):
+                    if not (Sigma[r, q, i, i] - Sigma[j, q, i, i]) + (eps + tau) > 0.0:
+                        every_block = False
+                        break
+                if not every_block:
+                    break
+            if not every_block:
+                continue
             for q in range(B):
                 for i in range(n):
                     for c in range(i + 1):
