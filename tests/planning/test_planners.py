@@ -332,9 +332,63 @@ def test_exhaustive_refuses_beyond_its_budget_before_expanding() -> None:
         exhaustive(paper_problem(N=2), node_budget=0)
 
 
+def spatial_pruning_reference(problem: PlanningProblem, delta: float) -> tuple[float, list[int]]:
+    """RVI with ε = ∞ written out: in each layer, in cost order (stable), a node is kept iff
+    no kept node lies within δ of it (the robot's own distance); the last layer's cheapest
+    successor wins. Returns its cost and controls."""
+    layer = root_layer(problem)
+    layers = [layer]
+    for k in range(1, problem.horizon):
+        succ = expand(problem, layers[-1], k)
+        kept: list[int] = []
+        for r in np.argsort(succ.cost, kind="stable"):
+            d = problem.robot.distance(succ.states[r], succ.states[kept]) if kept else []
+            if not np.any(np.asarray(d) <= delta):
+                kept.append(int(r))
+        layers.append(succ.take(np.sort(np.array(kept, dtype=np.intp))))
+    last = expand(problem, layers[-1], problem.horizon, merge=False)
+    i = int(np.argmin(last.cost))
+    controls = [int(last.control[i])]
+    parent = int(last.parent[i])
+    for k in range(problem.horizon - 1, 0, -1):
+        controls.append(int(layers[k].control[parent]))
+        parent = int(layers[k].parent[parent])
+    return float(last.cost[i]), controls[::-1]
+
+
+@pytest.mark.parametrize("delta", [0.5, 1.0, 3.0, math.inf])
+@pytest.mark.parametrize("samples", [False, True])
+def test_rvi_with_infinite_epsilon_keeps_the_cheapest_node_of_each_neighbourhood(
+    delta: float, samples: bool
+) -> None:
+    p = paper_problem(N=4, filter="kalman")
+    if samples:
+        rng = np.random.default_rng(3)
+        paths = p.target_means[None] + rng.normal(scale=0.5, size=(5, *p.target_means.shape))
+        p = p.with_start(p.x0, p.Sigma0, p.y0, 0, paths)
+    cost, controls = spatial_pruning_reference(p, delta)
+    for convex in (True, False):
+        events: list[Any] = []
+        r = rvi(p, math.inf, delta, convex=convex, on_prune=events.append)
+        assert r.cost == cost
+        assert r.controls.tolist() == controls
+        assert set(r.stats.redundancy_checks) <= {"dominance"}
+        assert all(e.decision.margin == math.inf for e in events)
+        assert len(events) == r.stats.pruned.get("redundant", 0) > 0
+    assert rvi(p, math.inf, delta).cost >= exhaustive(p).cost
+
+
+def test_anytime_with_infinite_epsilon_ends_with_the_exact_round() -> None:
+    p = paper_problem(N=3, filter="kalman")
+    a = anytime(p, initial_epsilon=math.inf, initial_delta=3.0, node_budget=None)
+    assert a.stats.epsilon == 0.0 and a.stats.delta == 0.0
+    assert abs(a.cost - exhaustive(p).cost) <= 1e-12 * (1 + abs(a.cost))
+    assert plan(p, "rvi", epsilon=math.inf, delta=3.0).cost >= a.cost
+
+
 @pytest.mark.parametrize(
     "eps,delta",
-    [(-0.1, 1.0), (math.nan, 1.0), (math.inf, 1.0), (0.1, -1.0), (0.1, math.nan), ("a", 1.0)],
+    [(-0.1, 1.0), (math.nan, 1.0), (0.1, -1.0), (0.1, math.nan), ("a", 1.0)],
 )
 def test_bad_epsilon_delta(eps: Any, delta: Any) -> None:
     with pytest.raises(ModelError, match=r"epsilon|delta"):

@@ -79,6 +79,10 @@ def _scan_kernel(
             if kept[j] == 0:
                 continue
             has_neighbour = True
+            if math.isinf(eps):  # ε = ∞: any kept δ-crossing node makes r redundant
+                dominated = True
+                partner[r] = j
+                break
             every_block = True
             # A non-positive diagonal entry of any block's difference fails its factorisation
             # (every pivot is at most its diagonal entry), so test all diagonals first.

@@ -65,7 +65,8 @@ def anytime(
         problem: the planning problem.
         initial_epsilon: ``ε`` of the first (coarsest) round (formerly ``epsilon``; that
             name still works through :func:`~.registry.plan` and scenario files, with a
-            deprecation warning).
+            deprecation warning). ``inf`` keeps ``ε = ∞`` in every round but the exact
+            one: rounds of spatial pruning with shrinking ``δ`` (InfoPlanner's ARVI setup).
         initial_delta: ``δ`` of the first round (formerly ``delta``).
         shrink: factor in ``(0, 1)`` applied to ``ε`` and ``δ`` after each round.
         levels: number of rounds before the final exact round (``ε = δ = 0``).
@@ -133,8 +134,9 @@ SPEC = PlannerSpec(
         OptionSpec(
             "initial_epsilon",
             "float",
-            "ε of the first, coarsest round",
+            "ε of the first, coarsest round (inf: spatial pruning only until the exact round)",
             low=0.0,
+            allow_inf=True,
             aliases=("epsilon",),
         ),
         OptionSpec(

@@ -97,7 +97,7 @@ class SearchBudget:
 
 
 def check_pruning_parameters(epsilon: float, delta: float) -> tuple[float, float]:
-    """Validate ``ε`` (finite, ``>= 0``) and ``δ`` (``>= 0``, may be ``inf``)."""
+    """Validate ``ε`` and ``δ`` (each ``>= 0``, may be ``inf``; not NaN)."""
     try:
         eps = float(epsilon)
         dlt = float(delta)
@@ -105,8 +105,10 @@ def check_pruning_parameters(epsilon: float, delta: float) -> tuple[float, float
         raise ModelError(
             f"epsilon and delta must be numbers; got epsilon={epsilon!r}, delta={delta!r}"
         ) from None
-    if not (math.isfinite(eps) and eps >= 0.0):
-        raise ModelError(f"epsilon must be finite and >= 0 (0 = exact); got {epsilon!r}")
+    if math.isnan(eps) or eps < 0.0:
+        raise ModelError(
+            f"epsilon must be >= 0 (0 = exact, inf = any kept neighbour prunes); got {epsilon!r}"
+        )
     if math.isnan(dlt) or dlt < 0.0:
         raise ModelError(f"delta must be >= 0 (0 = exact, inf = any distance); got {delta!r}")
     return eps, dlt
@@ -128,6 +130,9 @@ def rvi(
     Args:
         problem: the planning problem.
         epsilon: redundancy slack ``ε >= 0`` (Definition 2); 0 prunes only dominated nodes.
+            ``inf`` makes every node with a kept δ-crossing node redundant, so each layer
+            keeps the cheapest node of every δ-neighbourhood (purely spatial pruning, as
+            InfoPlanner's anytime-RVI baseline runs it); no covariance is compared.
         delta: crossing distance ``δ >= 0`` under ``d_X`` (Definition 1); ``inf`` compares
             with every kept node.
         merge: merge identical successors before pruning (never changes the result).
@@ -310,8 +315,11 @@ def prune_layer(
                 nb = nb[kept[nb] == 1]  # earlier nodes' status is final: as at decision time
                 alpha = (nb == partner[r]).astype(np.float64)
                 S_r = _dense(Sigma[r])
-                M = S_r + epsilon * np.eye(S_r.shape[-1])
-                margin = float(np.linalg.eigvalsh(M - _dense(Sigma[partner[r]]))[0])
+                if math.isinf(epsilon):
+                    margin = math.inf
+                else:
+                    M = S_r + epsilon * np.eye(S_r.shape[-1])
+                    margin = float(np.linalg.eigvalsh(M - _dense(Sigma[partner[r]]))[0])
                 decision = RedundancyDecision(True, "dominance", margin, alpha)
                 on_prune(PruneEvent(k, S_r, _dense(Sigma[nb]), epsilon, decision))
     return layer.take(order[kept == 1])
@@ -328,7 +336,13 @@ SPEC = PlannerSpec(
     function=rvi,
     summary="Reduced Value Iteration with exact ε-algebraic-redundancy pruning (Algorithm 1)",
     options=(
-        OptionSpec("epsilon", "float", "the redundancy slack ε of Definition 2", low=0.0),
+        OptionSpec(
+            "epsilon",
+            "float",
+            "the redundancy slack ε of Definition 2 (inf: any kept δ-crossing node prunes)",
+            low=0.0,
+            allow_inf=True,
+        ),
         OptionSpec(
             "delta", "float", "the crossing distance δ of Definition 1", low=0.0, allow_inf=True
         ),
