@@ -135,6 +135,31 @@ def test_iter_keys_lists_nested_keys_with_defaults() -> None:
     assert infos["speed"].kind == "number, > 0" and infos["mode"].default == '"fast"'
 
 
+@dataclass(frozen=True, kw_only=True)
+class Slack:
+    finite: float = key(0.1, kind="float", low=0.0, doc="finite only")
+    slack: float = key(0.1, kind="float", low=0.0, allow_inf=True, doc="inf allowed")
+
+
+def test_allow_inf_takes_infinity_but_not_nan_or_out_of_range() -> None:
+    assert parse(Slack, {"slack": math.inf}, "s").slack == math.inf
+    with pytest.raises(ConfigError, match=r"^s\.finite: must be finite and >= 0; got inf"):
+        parse(Slack, {"finite": math.inf}, "s")
+    for bad in (math.nan, -math.inf, -1.0):
+        with pytest.raises(ConfigError, match=r"^s\.slack: must be >= 0 \(inf allowed\)"):
+            parse(Slack, {"slack": bad}, "s")
+
+
+def test_policy_epsilon_and_delta_take_inf_and_round_trip() -> None:
+    """RVI's ε and δ may be ∞ (its options declare it); a scenario says so and writes it."""
+    doc = copy.deepcopy(MINIMAL)
+    doc["planner"] = {"delta": math.inf}
+    doc["policies"] = [{"name": "spatial", "method": "rvi", "epsilon": math.inf}]
+    s = scenario_from_dict(doc)
+    assert s.policy("spatial").epsilon == math.inf and s.policy("spatial").delta == math.inf
+    assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
+
+
 def test_unknown_kind_is_refused() -> None:
     with pytest.raises(ValueError, match=r"Key\.kind"):
         Key("complex", "nope")

@@ -140,6 +140,7 @@ class PlannerConfig:
         _RVI.default("epsilon"),
         kind="float",
         low=0.0,
+        allow_inf=_RVI.option("epsilon").allow_inf,
         hint="the redundancy tolerance",
         doc="redundancy tolerance ε (planners that take epsilon)",
     )
@@ -147,6 +148,7 @@ class PlannerConfig:
         _RVI.default("delta"),
         kind="float",
         low=0.0,
+        allow_inf=_RVI.option("delta").allow_inf,
         hint="the crossing distance",
         doc="crossing distance δ (planners that take delta)",
     )
@@ -222,8 +224,20 @@ class PolicyConfig:
         doc="target trajectories drawn from the predictor's belief for the re-acquisition search",
     )
     horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
-    epsilon: float | None = key(None, kind="float", low=0.0, doc="overrides planner.epsilon")
-    delta: float | None = key(None, kind="float", low=0.0, doc="overrides planner.delta")
+    epsilon: float | None = key(
+        None,
+        kind="float",
+        low=0.0,
+        allow_inf=_RVI.option("epsilon").allow_inf,
+        doc="overrides planner.epsilon",
+    )
+    delta: float | None = key(
+        None,
+        kind="float",
+        low=0.0,
+        allow_inf=_RVI.option("delta").allow_inf,
+        doc="overrides planner.delta",
+    )
     cost: str | None = key(None, kind="str", choices=COSTS, doc="overrides planner.cost")
     certify: bool | None = key(None, kind="bool", doc="overrides planner.certify")
     options: tuple[tuple[str, Scalar], ...] = key(

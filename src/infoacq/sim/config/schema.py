@@ -95,6 +95,8 @@ class Key:
         omit_default: leave the key out of :func:`to_plain` when it has its default (for
             keys added later, so that written files stay as they were).
         conflicts: keys of the same table that cannot be given together with this one.
+        allow_inf: a ``"float"`` key that also takes ``inf`` (and ``-inf`` where the range
+            allows it; never NaN).
     """
 
     kind: str
@@ -116,6 +118,7 @@ class Key:
     aliases: tuple[str, ...] = ()
     omit_default: bool = False
     conflicts: tuple[str, ...] = ()
+    allow_inf: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -199,9 +202,13 @@ def _number(path: str, value: Any, k: Key) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"{path}: must be a number; got {type_name(value)} {fmt(value)}")
     x = float(value)
-    if not math.isfinite(x) or outside_interval(x, k.low, k.low_open, k.high, k.high_open):
+    finite = math.isfinite(x) or (k.allow_inf and math.isinf(x))
+    if not finite or outside_interval(x, k.low, k.low_open, k.high, k.high_open):
         interval = interval_text(k.low, k.low_open, k.high, k.high_open)
-        want = "finite and " + interval if interval else "a finite number"
+        if k.allow_inf:
+            want = interval + " (inf allowed)" if interval else "a number (inf allowed)"
+        else:
+            want = "finite and " + interval if interval else "a finite number"
         extra = f" ({k.hint})" if k.hint else ""
         raise ConfigError(f"{path}: must be {want}; got {fmt(value)}{extra}")
     return x
