@@ -17,7 +17,10 @@ At every step ``k = 0 … T-1``:
    predictor's belief (:func:`~infoacq.planning.search.detection_search`); its planned cost
    and lower bound are NaN. Tracking resumes at the first detection. The draws come from the
    run's ``prediction`` stream, so they are reproducible and the same for every policy
-   (:func:`~infoacq.sim.world.run_streams`) until their beliefs differ;
+   (:func:`~infoacq.sim.world.run_streams`) until their beliefs differ. With
+   ``replan_every = r > 1`` a plan's first ``r`` controls are applied one per step before
+   the next plan (a search step drops the rest); the steps in between record no plan
+   (planned cost and lower bound NaN, no nodes);
 2. the true target moves, ``y_{k+1} = A y_k + G d_k + w_k`` (eq. ``target_model``), driven by
    the scenario's unknown inputs ``d_k`` and process noise ``w_k``;
 3. the sensor measures at the *true* positions: ``z_{k+1} = h(x_{k+1}, y_{k+1}) + chol(R) e_k``
@@ -289,6 +292,7 @@ def run_episode(
     belief = estimator.initial_belief(draw.estimate0, draw.Sigma0)
     shared = predictor is estimator
     forecast = belief if shared else predictor.initial_belief(draw.estimate0, draw.Sigma0)
+    pending: list[int] = []  # the current plan's controls still to apply (replan_every > 1)
     logdet[0] = _logdet(Sigma[0])
     truth = draw.target
 
@@ -313,6 +317,11 @@ def run_episode(
             u = int(search.controls[0])
             planned[k] = lower[k] = np.nan
             nodes[k] = int(search.nodes_expanded)
+            pending = []
+        elif pending:  # the rest of the last plan
+            u = pending.pop(0)
+            planned[k] = lower[k] = np.nan
+            nodes[k] = 0
         else:
             samples = (
                 predictor.sample_trajectories(forecast, k, pol.horizon, pol.samples, prediction)
@@ -320,6 +329,7 @@ def run_episode(
                 else None
             )
             u, result = controller.next_control(x[k], Sigma[k], forecast.state, k, samples)
+            pending = [int(c) for c in result.controls[1 : pol.replan_every]]
             planned[k] = float(result.cost)
             lower[k] = float(result.lower_bound)
             nodes[k] = int(result.stats.nodes_expanded)

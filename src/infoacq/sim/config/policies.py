@@ -223,6 +223,14 @@ class PolicyConfig:
         omit_default=True,
         doc="target trajectories drawn from the predictor's belief for the re-acquisition search",
     )
+    replan_every: int = key(
+        1,
+        kind="int",
+        low=1,
+        omit_default=True,
+        doc="controls of each plan applied before planning again (1: plan at every step, the"
+        " paper's receding horizon; at most the horizon)",
+    )
     horizon: int | None = key(None, kind="int", low=1, doc="overrides planner.horizon")
     epsilon: float | None = key(
         None,

@@ -80,6 +80,8 @@ class ResolvedPolicy:
     search_horizon: int = DEFAULT_SEARCH_HORIZON
     #: Target trajectories sampled for the re-acquisition search.
     search_particles: int = DEFAULT_SEARCH_PARTICLES
+    #: Controls of each plan applied before planning again (1: every step).
+    replan_every: int = 1
 
     @property
     def predictor_filter(self) -> str:
@@ -162,8 +164,9 @@ class Scenario:
 
         Raises:
             ConfigError: no policy, a name used twice, a cost the policy's filter cannot
-                give, a value a model refuses or overflows on, a start annulus covered by
-                clouds, or a study too large to run.
+                give, ``replan_every`` beyond the horizon, a value a model refuses or
+                overflows on, a start annulus covered by clouds, or a study too large to
+                run.
         """
         if not self.policies:
             raise ConfigError(
@@ -181,6 +184,13 @@ class Scenario:
                     f"policies[{i}].cost: 'state+input' needs the unknown-input estimate, which"
                     f" the {p.filter!r} filter does not produce; use cost = 'state' or a filter"
                     " that estimates the input (e.g. 'uif')"
+                )
+            horizon = self.planner.horizon if p.horizon is None else p.horizon
+            if p.replan_every > horizon:
+                raise ConfigError(
+                    f"policies[{i}].replan_every: {p.replan_every} controls per plan, but a plan"
+                    f" has only horizon = {horizon}; use replan_every <= {horizon} or a longer"
+                    " horizon"
                 )
         check_numbers(self)
         model_errors("target", self.target_model)
@@ -278,6 +288,7 @@ class Scenario:
                     reacquire=p.reacquire,
                     search_horizon=p.search_horizon,
                     search_particles=p.search_particles,
+                    replan_every=p.replan_every,
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"
