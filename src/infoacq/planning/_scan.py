@@ -39,6 +39,7 @@ _TINY = float(np.finfo(np.float64).tiny)
 @njit(cache=True, nogil=True)
 def _scan_kernel(
     Sigma: Any,
+    order: Any,
     bounds: Any,
     earlier: Any,
     kept: Any,
@@ -49,11 +50,12 @@ def _scan_kernel(
     tiny: float,
     keep_undecided: bool,
 ) -> int:  # pragma: no cover - compiled
-    L = Sigma.shape[0]
+    L = order.shape[0]
     B = Sigma.shape[1]
     n = Sigma.shape[2]
     D = np.empty((n, n))
     for r in range(start, L):
+        a_r = order[r]
         has_neighbour = False
         dominated = False
         # The exact test's scale: the largest diagonal entry of Σ_r + εI and of every kept
@@ -61,16 +63,17 @@ def _scan_kernel(
         s = tiny
         for q in range(B):
             for i in range(n):
-                a = Sigma[r, q, i, i] + eps
+                a = Sigma[a_r, q, i, i] + eps
                 if a > s:
                     s = a
         for t in range(bounds[r], bounds[r + 1]):
             j = earlier[t]
             if kept[j] == 0:
                 continue
+            a_j = order[j]
             for q in range(B):
                 for i in range(n):
-                    b = Sigma[j, q, i, i]
+                    b = Sigma[a_j, q, i, i]
                     if b > s:
                         s = b
         tau = tol * s
@@ -79,6 +82,7 @@ def _scan_kernel(
             if kept[j] == 0:
                 continue
             has_neighbour = True
+            a_j = order[j]
             if math.isinf(eps):  # ε = ∞: any kept δ-crossing node makes r redundant
                 dominated = True
                 partner[r] = j
@@ -88,7 +92,7 @@ def _scan_kernel(
             # (every pivot is at most its diagonal entry), so test all diagonals first.
             for q in range(B):
                 for i in range(n):
-                    if not (Sigma[r, q, i, i] - Sigma[j, q, i, i]) + (eps + tau) > 0.0:
+                    if not (Sigma[a_r, q, i, i] - Sigma[a_j, q, i, i]) + (eps + tau) > 0.0:
                         every_block = False
                         break
                 if not every_block:
@@ -98,7 +102,7 @@ def _scan_kernel(
             for q in range(B):
                 for i in range(n):
                     for c in range(i + 1):
-                        D[i, c] = Sigma[r, q, i, c] - Sigma[j, q, i, c]
+                        D[i, c] = Sigma[a_r, q, i, c] - Sigma[a_j, q, i, c]
                     D[i, i] += eps + tau
                 if not cholesky_in_place(D, n):
                     every_block = False
@@ -189,12 +193,13 @@ def scan_layer(
     tol: float,
     *,
     keep_undecided: bool = False,
+    order: Any = None,
 ) -> int:
     """Decide nodes ``start, start+1, ...`` (cost order) until one needs the exact test.
 
     Args:
-        Sigma: ``(L, B, n, n)`` covariances in cost order (``B`` blocks of a
-            block-diagonal covariance per node).
+        Sigma: ``(L, B, n, n)`` covariances (``B`` blocks of a block-diagonal covariance
+            per node), in cost order unless ``order`` is given.
         bounds: ``(L + 1,)`` intp; the earlier-ranked δ-crossing neighbours of node ``r`` are
             ``earlier[bounds[r]:bounds[r + 1]]``.
         earlier: ``(P,)`` intp neighbour ranks.
@@ -206,14 +211,22 @@ def scan_layer(
         keep_undecided: keep a node that no single kept neighbour dominates instead of
             stopping there (RVI with ``convex=False``, which keeps such nodes anyway: the
             whole layer is then decided in one compiled call).
+        order: ``(L,)`` intp: the node of cost rank ``r`` is ``Sigma[order[r]]`` (spares the
+            caller a sorted copy); None: ``Sigma`` is in cost order.
 
     Returns:
         The first node that needs the exact test, or ``L`` if the layer is done (always
         ``L`` with ``keep_undecided``).
     """
+    ranks = (
+        np.arange(Sigma.shape[0], dtype=np.intp)
+        if order is None
+        else np.ascontiguousarray(order, dtype=np.intp)
+    )
     return int(
         _scan_kernel(
             np.ascontiguousarray(Sigma),
+            ranks,
             bounds,
             earlier,
             kept,

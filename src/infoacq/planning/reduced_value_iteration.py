@@ -274,7 +274,7 @@ def prune_layer(
     rank = np.empty(L, dtype=np.intp)
     rank[order] = np.arange(L)
     bounds, earlier = earlier_neighbours(pairs, rank)
-    Sigma = np.ascontiguousarray(layer.Sigma[order])
+    Sigma = np.ascontiguousarray(layer.Sigma)  # node of rank r: Sigma[order[r]]
     kept = np.zeros(L, dtype=np.uint8)
     kept[0] = 1
     partner = np.full(L, -1, dtype=np.intp)
@@ -284,7 +284,16 @@ def prune_layer(
             # Compiled: keep nodes without kept neighbours, prune pairwise-dominated ones,
             # stop at the first node that needs the exact test (see _scan).
             r = scan_layer(
-                Sigma, bounds, earlier, kept, partner, r, epsilon, tol, keep_undecided=not convex
+                Sigma,
+                bounds,
+                earlier,
+                kept,
+                partner,
+                r,
+                epsilon,
+                tol,
+                keep_undecided=not convex,
+                order=order,
             )
             if r >= L:
                 break
@@ -295,13 +304,15 @@ def prune_layer(
         else:
             if budget is not None:
                 budget.check_time()
-            others = Sigma[nb]
-            decision = decide_block_redundancy(Sigma[r], others, epsilon, tol)
+            others = Sigma[order[nb]]
+            decision = decide_block_redundancy(Sigma[order[r]], others, epsilon, tol)
             counter.checks[decision.method] += 1
             if decision.redundant:
                 counter.pruned["redundant"] += 1
                 if on_prune is not None:
-                    on_prune(PruneEvent(k, _dense(Sigma[r]), _dense(others), epsilon, decision))
+                    on_prune(
+                        PruneEvent(k, _dense(Sigma[order[r]]), _dense(others), epsilon, decision)
+                    )
             else:
                 kept[r] = 1
         r += 1
@@ -314,14 +325,14 @@ def prune_layer(
                 nb = earlier[bounds[r] : bounds[r + 1]]
                 nb = nb[kept[nb] == 1]  # earlier nodes' status is final: as at decision time
                 alpha = (nb == partner[r]).astype(np.float64)
-                S_r = _dense(Sigma[r])
+                S_r = _dense(Sigma[order[r]])
                 if math.isinf(epsilon):
                     margin = math.inf
                 else:
                     M = S_r + epsilon * np.eye(S_r.shape[-1])
-                    margin = float(np.linalg.eigvalsh(M - _dense(Sigma[partner[r]]))[0])
+                    margin = float(np.linalg.eigvalsh(M - _dense(Sigma[order[partner[r]]]))[0])
                 decision = RedundancyDecision(True, "dominance", margin, alpha)
-                on_prune(PruneEvent(k, S_r, _dense(Sigma[nb]), epsilon, decision))
+                on_prune(PruneEvent(k, S_r, _dense(Sigma[order[nb]]), epsilon, decision))
     return layer.take(order[kept == 1])
 
 
