@@ -331,6 +331,13 @@ def test_sampling_is_reproducible_and_validated() -> None:
     b = flt.initial_belief(np.zeros(4), np.eye(4))
     a = flt.sample_trajectories(b, 0, 4, 8, np.random.default_rng(5))
     np.testing.assert_array_equal(a, flt.sample_trajectories(b, 0, 4, 8, np.random.default_rng(5)))
+    # The remembered noise factors are those of a fresh filter, and equal to the filter's
+    # own (validated) parameters: the cache is not a parameter.
+    fresh = ImmFilter(TARGET)
+    np.testing.assert_array_equal(
+        a, fresh.sample_trajectories(b, 0, 4, 8, np.random.default_rng(5))
+    )
+    assert flt == fresh and set(flt.parameters()) == {"transition", "manoeuvre_variance"}
     with pytest.raises(ModelError, match="K must be an integer >= 1"):
         flt.sample_trajectories(b, 0, 4, 0, np.random.default_rng(5))
     with pytest.raises(ModelError, match="N must be an integer >= 0"):

@@ -179,7 +179,9 @@ class FilterBase:
     def parameters(self) -> dict[str, Any]:
         """The filter's parameters (its constructor fields other than ``target``), by name;
         the covariance map takes the same ones."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "target"}
+        return {
+            f.name: getattr(self, f.name) for f in fields(self) if f.init and f.name != "target"
+        }
 
     def covariance_map(self) -> CovarianceMap:
         """The covariance map of this filter for its target (what planners propagate)."""

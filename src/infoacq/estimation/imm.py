@@ -29,7 +29,7 @@ Riccati map with the mode-averaged process noise.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -295,6 +295,10 @@ class ImmFilter(FilterBase):
     transition: tuple[tuple[float, ...], ...] = DEFAULT_TRANSITION
     manoeuvre_variance: float = DEFAULT_MANOEUVRE_VARIANCE
     map_type: ClassVar[type[CovarianceMap]] = ImmMap
+    #: :func:`~.filters.psd_factor` of :meth:`mode_noise` by step (computed once per step).
+    _noise_factors: dict[int, FloatArray] = field(
+        init=False, repr=False, compare=False, default_factory=dict
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -311,6 +315,15 @@ class ImmFilter(FilterBase):
     def mode_noise(self, k: int) -> FloatArray:
         """``(M, n, n)`` the modes' process noise ``Q_j`` at step ``k``."""
         return mode_noise(self.target, self.manoeuvre_variance, k)
+
+    def _mode_noise_factor(self, k: int) -> FloatArray:
+        """``psd_factor(mode_noise(k))``, remembered (the sampler draws with it at every
+        plan)."""
+        factor = self._noise_factors.get(k)
+        if factor is None:
+            factor = self._noise_factors[k] = psd_factor(self.mode_noise(k))
+            factor.setflags(write=False)
+        return factor
 
     def _belief_from(self, y: FloatArray, S: FloatArray) -> MixtureBelief:
         mu = stationary_distribution(self.transition_matrix)
@@ -390,7 +403,7 @@ class ImmFilter(FilterBase):
         for t in range(N):
             mode = _draw_modes(Pi[mode], rng)
             A = np.asarray(self.target.matrices(k0 + t)[0], dtype=np.float64)
-            noise = psd_factor(self.mode_noise(k0 + t))
+            noise = self._mode_noise_factor(k0 + t)
             out[:, t + 1] = gaussian_draws(out[:, t] @ A.T, noise[mode], rng)
         return out
 
