@@ -63,6 +63,23 @@ class MotionModel(Protocol):
         ...
 
 
+@runtime_checkable
+class SweptPath(Protocol):
+    """Optional: where a robot drives during one step, for collision checks against a map.
+
+    Planners with a non-empty :class:`~infoacq.models.maps.ObstacleMap` need it
+    (:func:`~infoacq.models.maps.admissible_controls`); a robot without it can only plan on
+    the empty map.
+    """
+
+    def swept_path(self, x: Any) -> tuple[FloatArray, float]:
+        """``(points, margin)`` for states ``x: (..., n_x)``: ``points: (..., m, P, 2)``, per
+        control, a polyline (``P >= 2``, first point the start position, last the end
+        position) such that the robot's planar path under that control over one step lies
+        within ``margin`` of it."""
+        ...
+
+
 @njit(cache=True, nogil=True)
 def _speed_heading_successors(
     x: FloatArray, kappa: FloatArray, velocity: FloatArray, tau: float
@@ -176,6 +193,20 @@ class SpeedHeadingRobot:
             kappa = np.ones(flat.shape[0])
         out = _speed_heading_successors(flat, kappa, velocity, self.tau)
         return out.reshape(*x.shape[:-1], velocity.shape[0], 4)
+
+    def swept_path(self, x: Any) -> tuple[FloatArray, float]:
+        """The straight segment from each start to its successor under every control
+        (:class:`SweptPath`, margin 0): the robot moves at the constant velocity ``v'`` over
+        the step, so its path is exactly the segment; the end is :meth:`step`'s (slowdown
+        included), computed by the same arithmetic.
+
+        Returns:
+            ``(points (..., m, 2, 2), 0.0)``.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        end = self.step(x)[..., :2]
+        start = np.broadcast_to(x[..., None, :2], end.shape)
+        return np.stack([start, end], axis=-2), 0.0
 
     def distance(self, x1: Any, x2: Any) -> FloatArray:
         a = np.asarray(x1, dtype=np.float64)
