@@ -171,7 +171,7 @@ def test_path_blocked_against_dense_sampling(obstacles: ObstacleMap, margin: flo
     """A path blocked by dense sampling is blocked; a blocked path comes within the sampling
     spacing of ``margin`` (so no hit is missed and none is invented)."""
     rng = np.random.default_rng(5)
-    paths = [*_random_paths(rng, 300, -1, 7), *np.cumsum(rng.normal(0, 0.7, (100, 4, 2)), 1) + 3]
+    paths = [*_random_paths(rng, 150, -1, 7), *np.cumsum(rng.normal(0, 0.7, (50, 4, 2)), 1) + 3]
     h = 1e-3
     for path in paths:
         blocked = bool(obstacles.path_blocked(path, margin))

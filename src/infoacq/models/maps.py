@@ -46,6 +46,7 @@ __all__ = [
     "GRID_FILE_SUFFIXES",
     "ObstacleMap",
     "admissible_controls",
+    "check_polygon",
     "load_occupancy_grid",
 ]
 
@@ -336,8 +337,14 @@ def _finite_points(name: str, value: Any) -> FloatArray:
     return p
 
 
-def _check_polygon(i: int, value: Any) -> FloatArray:
-    name = f"obstacles[{i}].vertices"
+def check_polygon(name: str, value: Any) -> FloatArray:
+    """A read-only ``(V, 2)`` copy of the vertices of a simple polygon (a closing repeat of
+    the first vertex dropped).
+
+    Raises:
+        ModelError: naming ``name`` if there are fewer than 3 vertices, a coordinate is not
+            finite, a vertex repeats, or two edges meet other than at a shared vertex.
+    """
     try:
         v = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -485,7 +492,9 @@ class ObstacleMap:
                 "ObstacleMap.polygons must be a tuple of (V, 2) vertex arrays; got"
                 f" {type(self.polygons).__name__}"
             )
-        polygons = tuple(_check_polygon(i, v) for i, v in enumerate(self.polygons))
+        polygons = tuple(
+            check_polygon(f"obstacles[{i}].vertices", v) for i, v in enumerate(self.polygons)
+        )
         try:
             r = float(self.resolution)
         except (TypeError, ValueError):

@@ -61,7 +61,7 @@ def load_scenario(path: str | Path) -> Scenario:
             content is invalid.
     """
     p = Path(path)
-    return _from_toml_text(_read_text(p), source=str(p), name=p.stem)
+    return _from_toml_text(_read_text(p), source=str(p), name=p.stem, base=p.parent)
 
 
 _UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
@@ -118,12 +118,24 @@ def decode_scenario_bytes(data: bytes, source: str) -> str:
         ) from None
 
 
-def _from_toml_text(text: str, source: str, name: str) -> Scenario:
+def _from_toml_text(text: str, source: str, name: str, base: Any = None) -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML ({exc}); fix the syntax") from None
-    return scenario_from_dict(data, name=name)
+    return scenario_from_dict(_files_relative_to(data, base), name=name)
+
+
+def _files_relative_to(data: dict[str, Any], base: Any) -> dict[str, Any]:
+    """``data`` with a relative ``map.file`` joined to the folder ``base`` (the scenario
+    file's; a ``Path`` or an ``importlib.resources`` folder) — as is without one."""
+    table = data.get("map")
+    if base is None or not isinstance(table, dict):
+        return data
+    file = table.get("file")
+    if not isinstance(file, str) or not file or Path(file).is_absolute():
+        return data
+    return {**data, "map": {**table, "file": str(base / file)}}
 
 
 def builtin_scenario_names() -> tuple[str, ...]:
@@ -140,7 +152,10 @@ def builtin_scenario(name: str) -> Scenario:
     if name not in names:
         raise ConfigError(f"{name!r}: no such built-in scenario; choose one of {', '.join(names)}")
     entry = resources.files("infoacq") / "scenarios" / f"{name}.toml"
-    return _from_toml_text(entry.read_text(encoding="utf-8"), source=f"builtin:{name}", name=name)
+    folder = resources.files("infoacq") / "scenarios"
+    return _from_toml_text(
+        entry.read_text(encoding="utf-8"), source=f"builtin:{name}", name=name, base=folder
+    )
 
 
 def resolve_scenario(path_or_name: str | Path) -> Scenario:

@@ -9,6 +9,7 @@ measurement noise, the planner settings, the policies to compare and the Monte-C
 # ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...estimation.registry import filter_spec
+from ...models.maps import ObstacleMap, load_occupancy_grid
 from ...models.registry import ROBOTS
 from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import SensorModel
@@ -42,6 +44,8 @@ from .sections import (
     CloudConfig,
     ImmConfig,
     InputsConfig,
+    MapConfig,
+    ObstacleConfig,
     RobotConfig,
     SensorConfig,
     StartAround,
@@ -133,6 +137,20 @@ class Scenario:
     clouds: tuple[CloudConfig, ...] = key(
         (), kind="tables", section=CloudConfig, doc="regions that slow the robot and add noise"
     )
+    map: MapConfig = key(
+        factory=MapConfig,
+        kind="table",
+        section=MapConfig,
+        omit_default=True,
+        doc="an occupancy grid of obstacles, loaded from a file",
+    )
+    obstacles: tuple[ObstacleConfig, ...] = key(
+        (),
+        kind="tables",
+        section=ObstacleConfig,
+        omit_default=True,
+        doc="polygon obstacles: block the robot's moves and the sensor's line of sight",
+    )
     imm: ImmConfig = key(
         factory=ImmConfig,
         kind="table",
@@ -197,6 +215,7 @@ class Scenario:
         model_errors("robot", self.robot_model)
         model_errors("sensor", self.sensor_model)
         model_errors("clouds", lambda: self.regions)
+        model_errors("map", self.obstacle_map)
         check_start(self)
         check_study_size(self)
 
@@ -207,6 +226,17 @@ class Scenario:
         """The clouds as a :class:`~infoacq.models.world.Regions` union (``to_list()`` gives
         plain dictionaries)."""
         return Regions(tuple(c.region() for c in self.clouds))
+
+    def obstacle_map(self) -> ObstacleMap:
+        """The obstacles: the ``[map]`` grid (if ``map.file`` is given) and the
+        ``[[obstacles]]`` polygons (the empty map if neither is)."""
+        polygons = tuple(o.vertices for o in self.obstacles)
+        m = self.map
+        if not m.file:
+            return _obstacle_map(polygons, "", -1, m.occupied_threshold, 1.0, (0.0, 0.0))
+        p = Path(m.file)
+        stamp = p.stat().st_mtime_ns if p.is_file() else -1
+        return _obstacle_map(polygons, str(p), stamp, m.occupied_threshold, m.resolution, m.origin)
 
     def target_model(self) -> LinearTarget:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
@@ -230,7 +260,8 @@ class Scenario:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
         in them)."""
-        return self.sensor.model(self.regions)
+        obstacles = self.obstacle_map()
+        return self.sensor.model(self.regions, None if obstacles.is_empty else obstacles)
 
     def check_runnable(self) -> None:
         """Refuse a scenario whose policies cannot run, before anything is simulated.
@@ -329,6 +360,7 @@ class Scenario:
             filter=pol.filter,
             k0=k,
             filter_parameters=self.filter_parameters(pol.filter),
+            obstacles=self.obstacle_map(),
         )
 
     # ---- per-run randomness --------------------------------------------------------------
@@ -348,15 +380,30 @@ class Scenario:
     def start_state(self, run_index: int, rng: np.random.Generator) -> FloatArray:
         """The robot's start state ``x_0`` for run ``run_index``.
 
+        A random start around the target is resampled until it lies outside every
+        obstacle (and, with ``outside_clouds``, outside the clouds); an explicit start inside
+        an obstacle is refused.
+
         Args:
             run_index: the run (selects an explicit start state ``i mod len``).
             rng: the run's start stream (used for :class:`~.sections.StartAround`).
+
+        Raises:
+            ConfigError: naming ``robot.start[i]`` (and the run) if an explicit start lies in
+                an obstacle, or ``robot.start`` if no free random start was found.
         """
         start = self.robot.start
+        obstacles = self.obstacle_map()
         if not isinstance(start, StartAround):
             s = np.zeros(4)
-            entry = start[run_index % len(start)]
+            i = run_index % len(start)
+            entry = start[i]
             s[: len(entry)] = entry
+            if not obstacles.is_empty and bool(obstacles.contains(s[:2])):
+                raise ConfigError(
+                    f"robot.start[{i}]: the start {list(entry)[:2]} of run {run_index} lies in"
+                    " an obstacle ([map] or [[obstacles]]); move the start into free space"
+                )
             return s
         centre = np.array(self.target.y0[:2])
         regions = self.regions
@@ -365,11 +412,15 @@ class Scenario:
             r = math.sqrt(rng.uniform(lo**2, hi**2))
             a = rng.uniform(0.0, 2.0 * math.pi)
             p = centre + r * np.array([math.cos(a), math.sin(a)])
-            if not (start.outside_clouds and len(regions) and bool(regions.contains(p))):
-                return np.array([p[0], p[1], 0.0, 0.0])
+            if start.outside_clouds and len(regions) and bool(regions.contains(p)):
+                continue
+            if not obstacles.is_empty and bool(obstacles.contains(p)):
+                continue
+            return np.array([p[0], p[1], 0.0, 0.0])
         raise ConfigError(
-            "robot.start: no start position outside the clouds was found in the annulus"
-            f" {lo:g}..{hi:g} m around the target; widen it or set outside_clouds = false"
+            "robot.start: no start position outside the clouds and obstacles was found in the"
+            f" annulus {lo:g}..{hi:g} m around the target; widen it, move the obstacles or set"
+            " outside_clouds = false"
         )
 
     # ---- serialisation -------------------------------------------------------------------
@@ -393,3 +444,19 @@ class Scenario:
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")
         return text
+
+
+@functools.lru_cache(maxsize=16)
+def _obstacle_map(
+    polygons: tuple[tuple[tuple[float, ...], ...], ...],
+    path: str,
+    stamp: int,
+    threshold: float,
+    resolution: float,
+    origin: tuple[float, float],
+) -> ObstacleMap:
+    """One :class:`ObstacleMap` per configuration (the grid file read once per path,
+    modification time ``stamp`` and threshold): the problems of a study share it, and with
+    it the compiled tests' packed arrays."""
+    grid = load_occupancy_grid(path, threshold) if path else None
+    return ObstacleMap(polygons=polygons, grid=grid, resolution=resolution, origin=origin)

@@ -26,6 +26,7 @@ from ..._validate import FloatArray, check_covariance
 from ...errors import ConfigError
 from ...estimation.imm import MODE_NAMES, check_transition_matrix
 from ...estimation.registry import filter_spec
+from ...models.maps import DEFAULT_OCCUPIED_THRESHOLD, ObstacleMap, check_polygon
 from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from ...models.robot import SpeedHeadingRobot
 from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, SensorModel
@@ -36,6 +37,8 @@ __all__ = [
     "CloudConfig",
     "ImmConfig",
     "InputsConfig",
+    "MapConfig",
+    "ObstacleConfig",
     "RandomInputs",
     "RobotConfig",
     "SensorConfig",
@@ -422,16 +425,17 @@ class SensorConfig:
                 f" {self.type!r}; build SensorConfig(type={self.type!r}, ...) instead"
             )
 
-    def model(self, regions: Regions) -> SensorModel:
+    def model(self, regions: Regions, obstacles: ObstacleMap | None = None) -> SensorModel:
         """The sensor: the model's keys converted to model values (matrices to arrays), and
-        the fields filled from other sections (``regions``: the scenario's clouds)."""
+        the fields filled from other sections (``regions``: the scenario's clouds;
+        ``obstacles``: its map, None when it has no obstacles)."""
         values: dict[str, Any] = {
             name: np.array(getattr(self, name), dtype=np.float64)
             if kind == "matrix"
             else getattr(self, name)
             for name, kind in self.model_keys
         }
-        sources = {"clouds": regions}
+        sources: dict[str, Any] = {"clouds": regions, "map": obstacles}
         for name, source in self.model_sources:
             if source not in sources:
                 raise ConfigError(
@@ -585,6 +589,67 @@ class CloudConfig:
     def to_dict(self) -> dict[str, Any]:
         """The entry as written in TOML (with its ``shape``)."""
         return self.region().to_dict()
+
+
+# --------------------------------------------------------------------------------------------
+# [map] and [[obstacles]]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class MapConfig:
+    """``[map]``: an occupancy grid loaded from a file
+    (:func:`~infoacq.models.maps.load_occupancy_grid`): ``.npy`` (nonzero cells occupied,
+    row 0 lowest) or ``.png`` (pixels darker than ``occupied_threshold`` occupied, the
+    picture's top row the highest). Cell ``[i, j]`` (row, column) covers
+    ``[ox + j r, ox + (j+1) r] × [oy + i r, oy + (i+1) r]``; outside the grid is free."""
+
+    file: str = key(
+        "",
+        kind="str",
+        doc="occupancy grid, .npy or .png, relative to the scenario file (empty: no grid)",
+    )
+    resolution: float = key(
+        1.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="metres per grid cell",
+        doc="metres per grid cell (r)",
+    )
+    origin: tuple[float, float] = key(
+        (0.0, 0.0),
+        kind="floats",
+        length=2,
+        doc="world coordinates [ox, oy] of the grid's lower-left corner",
+    )
+    occupied_threshold: float = key(
+        DEFAULT_OCCUPIED_THRESHOLD,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        hint="a grey level",
+        doc="PNG: pixels with grey level (0 black .. 1 white) below this are occupied",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObstacleConfig:
+    """One ``[[obstacles]]`` entry: a simple polygon (convex or not), its vertices in
+    boundary order."""
+
+    vertices: tuple[tuple[float, ...], ...] = key(
+        kind="matrix",
+        length=2,
+        required=True,
+        missing="add vertices = [[x, y], ...] (at least 3)",
+        doc="the polygon's vertices [[x, y], ...] in boundary order (either direction)",
+    )
+
+    def validate(self, path: str) -> None:
+        """A simple polygon: no repeated vertex, no crossing edges."""
+        model_errors(path, lambda: check_polygon(join(path, "vertices"), self.vertices))
 
 
 _IMM = filter_spec("imm").parameters  # the IMM filter's defaults, declared on its class
