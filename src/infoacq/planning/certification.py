@@ -278,7 +278,12 @@ def _step_sensor_bounds(
     x0 = problem.x0 if x_start is None else x_start
     steps = problem.horizon - k_start
     layers = reachable_prefix(
-        problem.robot, x0, steps, max_states=max_states, max_work=work.remaining()
+        problem.robot,
+        x0,
+        steps,
+        max_states=max_states,
+        max_work=work.remaining(),
+        obstacles=problem.obstacles,
     )
     counts = np.array([X.shape[0] for X in layers], dtype=np.intp)
     work.used += int(counts.sum())

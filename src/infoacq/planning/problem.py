@@ -34,6 +34,7 @@ from ..errors import ModelError
 from ..estimation.maps import CovarianceMap
 from ..estimation.registry import FILTERS, filter_spec
 from ..estimation.uif import check_input_observable
+from ..models.maps import ObstacleMap
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
@@ -102,13 +103,20 @@ class PlanningProblem:
         filter_parameters: keyword parameters of the filter's covariance map
             (:attr:`~infoacq.estimation.registry.FilterSpec.parameters`, e.g. the IMM's
             ``transition`` and ``manoeuvre_variance``); default: the filter's defaults.
+        obstacles: the obstacles (default: none). A control whose swept path
+            (:class:`~infoacq.models.robot.SweptPath`) touches one is not a control there:
+            the search drops it (:func:`~infoacq.models.maps.admissible_controls`); with the
+            empty map nothing is checked.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
             an unknown cost or filter, ``"state+input"`` with the Kalman filter, a time-varying
             target not defined over the horizon, or an unobservable input
             (``rank(C G) < n_d`` with the unknown-input filter), or target samples that are
-            not a finite ``(K, N + 1, n_y)`` array.
+            not a finite ``(K, N + 1, n_y)`` array; ``obstacles`` that is not an
+            :class:`~infoacq.models.maps.ObstacleMap`, or a non-empty map with a robot without
+            ``swept_path`` (a start inside an obstacle is refused by the search: no control
+            is admissible there).
     """
 
     robot: MotionModel
@@ -123,6 +131,7 @@ class PlanningProblem:
     k0: int = 0
     target_samples: FloatArray | None = None
     filter_parameters: Mapping[str, Any] = field(default_factory=dict)
+    obstacles: ObstacleMap = field(default_factory=ObstacleMap)
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -148,6 +157,7 @@ class PlanningProblem:
         x0 = as_float_array("problem.x0", self.x0, ndim=1)
         if x0.shape != (n_x,):
             raise ModelError(f"problem.x0 must have shape ({n_x},) (robot state); got {x0.shape}")
+        _check_obstacles(self.obstacles, self.robot)
         y0 = as_float_array("problem.y0", self.y0, ndim=1)
         if y0.shape != (n_y,):
             raise ModelError(f"problem.y0 must have shape ({n_y},) (target mean); got {y0.shape}")
@@ -265,6 +275,7 @@ class PlanningProblem:
             ("k0", k),
             ("target_samples", samples),
             ("filter_parameters", self.filter_parameters),
+            ("obstacles", self.obstacles),
         ):
             object.__setattr__(new, name, value)
         means = predicted_target_means(self.target, y, k, self.horizon)
@@ -274,6 +285,20 @@ class PlanningProblem:
         if derived["spec"].needs_observable_input:
             _check_observable(new, x, _observed_targets(means, samples), derived["observable"])
         return new
+
+
+def _check_obstacles(obstacles: Any, robot: Any) -> None:
+    """An :class:`ObstacleMap`; a non-empty one needs a robot with ``swept_path``."""
+    if not isinstance(obstacles, ObstacleMap):
+        raise ModelError(
+            "problem.obstacles must be an ObstacleMap (ObstacleMap() for none); got"
+            f" {type(obstacles).__name__}"
+        )
+    if not obstacles.is_empty and getattr(robot, "swept_path", None) is None:
+        raise ModelError(
+            f"problem.obstacles: robot {type(robot).__name__} has no swept_path(x) to check its"
+            " moves against the map; implement the SweptPath protocol or plan without obstacles"
+        )
 
 
 def _check_target_samples(value: Any, N: int, n_y: int) -> FloatArray | None:

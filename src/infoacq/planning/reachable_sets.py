@@ -24,6 +24,7 @@ import numpy as np
 
 from .._validate import FloatArray
 from ..errors import PlanningError
+from ..models.maps import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
 from .tree import first_occurrences
 
@@ -62,7 +63,8 @@ class _Reach:
     """The reachable sets from one start, with their successor structure.
 
     ``layers[j]`` is ``X_{j+1}`` (sorted distinct rows); ``links[j]`` is ``(|X_j|, m)``: the
-    index in ``X_{j+1}`` of each successor of each state of ``X_j`` (``X_0`` = the start).
+    index in ``X_{j+1}`` of each successor of each state of ``X_j`` (``X_0`` = the start), -1
+    where an obstacle blocks the control.
     """
 
     layers: tuple[FloatArray, ...]
@@ -77,6 +79,10 @@ _REACH_CACHE: weakref.WeakKeyDictionary[Any, OrderedDict[bytes, _Reach]] = (
 #: Starts remembered per motion model.
 _REACH_CACHE_SIZE = 8
 _REACH_LOCK = threading.Lock()
+#: The same per obstacle map (the sets with obstacles depend on the map too).
+_MAP_REACH_CACHE: weakref.WeakKeyDictionary[
+    ObstacleMap, weakref.WeakKeyDictionary[Any, OrderedDict[bytes, _Reach]]
+] = weakref.WeakKeyDictionary()
 
 
 def _too_many_states(k: int, count: int, max_states: int) -> PlanningError:
@@ -87,11 +93,23 @@ def _too_many_states(k: int, count: int, max_states: int) -> PlanningError:
 
 
 def _expand_reach(
-    robot: MotionModel, reps: np.ndarray, frontier: FloatArray, k: int, max_states: int
+    robot: MotionModel,
+    reps: np.ndarray,
+    frontier: FloatArray,
+    k: int,
+    max_states: int,
+    obstacles: ObstacleMap,
 ) -> tuple[FloatArray, np.ndarray]:
-    """``(X_k, links)``: the distinct successors of ``frontier`` and each one's index."""
+    """``(X_k, links)``: the distinct successors of ``frontier`` under its admissible
+    controls and each one's index (-1 for a control blocked by ``obstacles``)."""
     succ = robot.step(frontier)[:, reps].reshape(-1, frontier.shape[-1])
-    X, inverse = _unique_rows_inverse(succ)
+    if obstacles.is_empty:
+        X, inverse = _unique_rows_inverse(succ)
+    else:
+        keep = admissible_controls(robot, obstacles, frontier)[:, reps].reshape(-1)
+        X, kept = _unique_rows_inverse(succ[keep])
+        inverse = np.full(succ.shape[0], -1, dtype=np.intp)
+        inverse[keep] = kept
     if X.shape[0] > max_states:
         raise _too_many_states(k, X.shape[0], max_states)
     return X, inverse.reshape(frontier.shape[0], reps.shape[0])
@@ -106,14 +124,15 @@ def _from_parent(parent: _Reach, i: int, steps: int) -> tuple[list[FloatArray], 
     current = np.array([i], dtype=np.intp)
     for j in range(1, min(steps, len(parent.layers) - 1) + 1):
         successors = parent.links[j][current]  # indices into the parent's layer j + 1
+        open_ = successors >= 0  # controls not blocked by an obstacle
         reached = np.zeros(parent.layers[j].shape[0], dtype=bool)
-        reached[successors] = True
+        reached[successors[open_]] = True
         chosen = np.flatnonzero(reached)  # sorted indices
         position = np.cumsum(reached) - 1  # index of each chosen row in the new layer
         layer = parent.layers[j][chosen]
         layer.setflags(write=False)
         layers.append(layer)
-        links.append(position[successors])
+        links.append(np.where(open_, position[np.maximum(successors, 0)], -1))
         current = chosen
     return layers, links
 
@@ -146,21 +165,25 @@ def reachable_states(
     steps: int,
     *,
     max_states: int = DEFAULT_MAX_STATES,
+    obstacles: ObstacleMap | None = None,
 ) -> list[FloatArray]:
-    """The exact sets of robot states reachable after ``1..steps`` controls.
+    """The exact sets of robot states reachable after ``1..steps`` admissible controls.
 
     Breadth-first search from ``x0`` over the robot's representative controls (one per class
     of controls with identical successors), de-duplicating equal states exactly. The sets of
     recent starts are remembered per motion model: when ``x0`` is one of them or one of their
     successors (as in receding-horizon control), the known layers are its descendants there
     and only the missing layers are expanded (the same rows in the same order as a fresh
-    search).
+    search). With ``obstacles``, a control whose swept path is blocked
+    (:func:`~infoacq.models.maps.admissible_controls`) is not taken, so the sets hold only
+    states the planner can reach.
 
     Args:
         robot: the motion model.
         x0: ``(n_x,)`` the start state.
         steps: how many steps.
         max_states: refuse a layer with more distinct states than this.
+        obstacles: the obstacles (None or the empty map: none).
 
     Returns:
         ``[X_1, ..., X_steps]``, ``X_k`` of shape ``(S_k, n_x)`` (read-only arrays).
@@ -168,7 +191,7 @@ def reachable_states(
     Raises:
         PlanningError: if a layer exceeds ``max_states``.
     """
-    return reachable_prefix(robot, x0, steps, max_states=max_states)
+    return reachable_prefix(robot, x0, steps, max_states=max_states, obstacles=obstacles)
 
 
 def reachable_prefix(
@@ -178,6 +201,7 @@ def reachable_prefix(
     *,
     max_states: int = DEFAULT_MAX_STATES,
     max_work: int | None = None,
+    obstacles: ObstacleMap | None = None,
 ) -> list[FloatArray]:
     """The first exact reachable sets ``X_1, ..., X_K`` (``K <= steps``) whose sizes sum to
     at most ``max_work`` (all ``steps`` of them when ``max_work`` is None).
@@ -193,6 +217,7 @@ def reachable_prefix(
         steps: how many steps at most.
         max_states: refuse a layer with more distinct states than this.
         max_work: the budget on ``|X_1| + … + |X_K|``; None: no budget.
+        obstacles: the obstacles (None or the empty map: none).
 
     Returns:
         ``[X_1, ..., X_K]`` (read-only arrays), ``0 <= K <= steps``.
@@ -204,9 +229,15 @@ def reachable_prefix(
     budget = math.inf if max_work is None else int(max_work)
     start = np.ascontiguousarray(np.asarray(x0, dtype=np.float64).reshape(1, -1) + 0.0)
     key = start.tobytes()
+    obstacles = ObstacleMap() if obstacles is None else obstacles
     with _REACH_LOCK:
+        caches = (
+            _REACH_CACHE
+            if obstacles.is_empty
+            else _MAP_REACH_CACHE.setdefault(obstacles, weakref.WeakKeyDictionary())
+        )
         try:
-            cache = _REACH_CACHE.setdefault(robot, OrderedDict())
+            cache = caches.setdefault(robot, OrderedDict())
         except TypeError:  # a motion model that cannot be weakly referenced: no memory
             cache = OrderedDict()
         layers, links = _known_start(cache, key, start[0], steps)
@@ -218,7 +249,9 @@ def reachable_prefix(
         work = sum(X.shape[0] for X in layers)
         expanded = False
         while len(layers) < steps and work + reps.shape[0] * frontier.shape[0] <= budget:
-            X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states)
+            X, link = _expand_reach(
+                robot, reps, frontier, len(layers) + 1, max_states, obstacles
+            )
             X.setflags(write=False)
             layers.append(X)
             links.append(link)

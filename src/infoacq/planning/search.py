@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, implements
 from ..errors import ModelError, PlanningError
+from ..models.maps import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from .problem import IntArray
@@ -201,6 +202,7 @@ def detection_search(
     *,
     target_position: tuple[int, int] = (0, 1),
     max_nodes: int = DEFAULT_SEARCH_MAX_NODES,
+    obstacles: ObstacleMap | None = None,
 ) -> SearchPlan:
     """The control sequence that maximises the probability of detecting the target.
 
@@ -220,6 +222,8 @@ def detection_search(
         target_position: the indices of the target's planar position in its state (for the
             distance tie-break; the paper's sensor's ``target_position``).
         max_nodes: the most nodes one depth may hold after merging.
+        obstacles: the obstacles (None or the empty map: none); a control whose swept path
+            is blocked (:func:`~infoacq.models.maps.admissible_controls`) is not taken.
 
     Returns:
         The optimal :class:`SearchPlan`.
@@ -229,9 +233,11 @@ def detection_search(
             infinite values, a horizon below 1, or a sensor whose ``detects`` does not
             broadcast.
         PlanningError: if a depth would hold more than ``max_nodes`` nodes (lower the
-            horizon or the number of particles).
+            horizon or the number of particles), or if obstacles block every path of
+            ``horizon`` steps.
     """
     x, p, N, budget = _check_inputs(robot, x0, particles, horizon, target_position, max_nodes)
+    obstacles = ObstacleMap() if obstacles is None else obstacles
     M = p.shape[0]
     reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
     m_r = reps.shape[0]
@@ -246,7 +252,16 @@ def detection_search(
         L = states.shape[0]
         succ = np.asarray(robot.step(states), dtype=np.float64)[:, reps].reshape(L * m_r, -1)
         parent = np.repeat(np.arange(L, dtype=np.intp), m_r)
-        expanded += L * m_r
+        control = np.tile(reps, L)
+        if not obstacles.is_empty:
+            open_ = admissible_controls(robot, obstacles, states)[:, reps].reshape(-1)
+            if not open_.any():
+                raise PlanningError(
+                    f"the detection search finds no path of {N} steps that avoids the"
+                    f" obstacles (every move at depth {k} is blocked); lower the horizon"
+                )
+            succ, parent, control = succ[open_], parent[open_], control[open_]
+        expanded += succ.shape[0]
         hit = _detections(sensor, succ, p[:, k])
         before = detected[parent]
         sums = depth_sum[parent] + k * np.count_nonzero(hit & ~before, axis=1)
@@ -259,7 +274,7 @@ def detection_search(
             )
         states, detected, depth_sum = succ[kept], after[kept], sums[kept]
         parents.append(parent[kept])
-        controls.append(np.tile(reps, L)[kept])
+        controls.append(control[kept])
         layers.append(states)
 
     count = detected.sum(axis=1)

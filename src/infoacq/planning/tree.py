@@ -30,8 +30,9 @@ import numpy as np
 from numba import njit
 
 from .._validate import FloatArray, implements
-from ..errors import ModelError
+from ..errors import ModelError, PlanningError
 from ..estimation.kalman import ScaledNoise
+from ..models.maps import admissible_controls
 from ..models.sensor import ScalarNoise
 from ._scan import log_det_spd
 from .problem import IntArray, Plan, PlanningProblem, PlanStats
@@ -179,7 +180,9 @@ def _with_block_axis(M: FloatArray) -> FloatArray:
 
 def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
     """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
-    representative control, in one batched covariance-map call.
+    representative control, in one batched covariance-map call; with obstacles, the
+    (node, control) pairs whose swept path is blocked are dropped after the call (the kept
+    successors are the same numbers as without the map; the empty map checks nothing).
 
     A map with ``successors_with_log_det`` (Kalman, IMM) takes the parents and the number of
     controls itself and, for sampled plans, returns the nodes' ``log det`` from the same
@@ -203,13 +206,32 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
         cost = node_cost(problem, Sigma, Sigma_input)
     else:
         cost = np.asarray(np.mean(logdet, axis=-1), dtype=np.float64)
-    return Layer(
+    out = Layer(
         states=states,
         Sigma=Sigma,
         Sigma_input=Sigma_input,
         parent=np.repeat(np.arange(lo, hi, dtype=np.intp), m),
         control=np.tile(reps, L),
         cost=cost,
+    )
+    if problem.obstacles.is_empty:
+        return out
+    admissible = admissible_controls(problem.robot, problem.obstacles, layer.states[lo:hi])
+    keep = admissible[:, reps].reshape(L * m)
+    return out if keep.all() else out.take(np.flatnonzero(keep))
+
+
+def _no_admissible_successor(problem: PlanningProblem, layer: Layer, k: int) -> PlanningError:
+    start = np.asarray(problem.robot.position(problem.x0))
+    if k == 1 and bool(problem.obstacles.contains(start)):
+        return PlanningError(
+            f"the robot's start {start.tolist()} lies in an obstacle, so no control is"
+            " admissible there; start it in free space"
+        )
+    return PlanningError(
+        f"no path of {k} steps avoids the obstacles: every control from the {len(layer)}"
+        f" node(s) at depth {k - 1} sweeps through an obstacle; shorten the horizon, move the"
+        " start or the obstacles, or give the robot a control that stays (speed 0)"
     )
 
 
@@ -233,10 +255,17 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
             cheapest; this never changes the optimal cost.
 
     Returns:
-        The successors, ``len(layer) · m_r`` of them minus those merged, in generation order.
+        The successors, ``len(layer) · m_r`` of them minus those whose swept path is blocked
+        by :attr:`PlanningProblem.obstacles` and those merged, in generation order.
+
+    Raises:
+        PlanningError: if obstacles block every successor of a non-empty layer (no path of
+            ``k`` steps exists from the nodes).
     """
     parts = [_successors(problem, layer, k, lo, hi) for lo, hi in _chunks(problem, layer)]
     out = concatenate_layers(parts)
+    if len(out) == 0 and len(layer) > 0:
+        raise _no_admissible_successor(problem, layer, k)
     return merge_identical(out) if merge else out
 
 
@@ -266,10 +295,13 @@ def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
     best: Layer | None = None
     for lo, hi in _chunks(problem, layer):
         succ = _successors(problem, layer, k, lo, hi)
+        if len(succ) == 0:
+            continue
         i = int(np.argmin(succ.cost))
         if best is None or succ.cost[i] < best.cost[0]:
             best = succ.take([i])
-    assert best is not None
+    if best is None:
+        raise _no_admissible_successor(problem, layer, k)
     return best
 
 

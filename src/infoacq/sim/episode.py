@@ -313,6 +313,7 @@ def run_episode(
                 particles,
                 pol.search_horizon,
                 target_position=getattr(sensor, "target_position", (0, 1)),
+                obstacles=setup.template.obstacles,
             )
             u = int(search.controls[0])
             planned[k] = lower[k] = np.nan

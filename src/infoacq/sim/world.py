@@ -138,6 +138,7 @@ def _template(
         horizon=policy.horizon,
         cost=cast(CostName, policy.cost),
         filter=policy.filter,
+        obstacles=scenario.obstacle_map(),
         k0=0,
         filter_parameters=scenario.filter_parameters(policy.filter),
     )
