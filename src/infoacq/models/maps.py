@@ -389,7 +389,7 @@ def _check_grid(value: Any) -> BoolArray:
         if not np.all(np.isfinite(g)):
             raise ModelError("map grid contains NaN or infinite values; pass 0/1 occupancy")
         g = g != 0
-    g = np.ascontiguousarray(g, dtype=np.bool_)
+    g = np.array(g, dtype=np.bool_, order="C")  # a copy: the caller's array stays writable
     g.setflags(write=False)
     return g
 
