@@ -3,6 +3,8 @@ brute-force references (dense sampling, per-cell clipping, parametric edge inter
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from matplotlib.path import Path as MplPath
@@ -64,7 +66,7 @@ def _distance_to_map(p: np.ndarray, m: ObstacleMap) -> np.ndarray:
 def _dense(path: np.ndarray, h: float) -> np.ndarray:
     """Points along the polyline ``path (P, 2)`` at most ``h`` apart (ends included)."""
     out = []
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(2, int(np.ceil(np.linalg.norm(b - a) / h)) + 1)
         out.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
     return np.concatenate(out)
@@ -319,15 +321,15 @@ def test_bad_maps(kwargs: dict, match: str) -> None:
 
 
 def test_bad_files_and_points(tmp_path) -> None:
-    with pytest.raises(ModelError, match="map.file .* does not exist"):
+    with pytest.raises(ModelError, match=r"map.file .* does not exist"):
         load_occupancy_grid(tmp_path / "missing.png")
     np.save(tmp_path / "cube.npy", np.zeros((2, 2, 2)))
-    with pytest.raises(ModelError, match="map.file .*2-D"):
+    with pytest.raises(ModelError, match=r"map.file .*2-D"):
         load_occupancy_grid(tmp_path / "cube.npy")
     (tmp_path / "junk.png").write_bytes(b"not an image")
-    with pytest.raises(ModelError, match="map.file .*could not be read"):
+    with pytest.raises(ModelError, match=r"map.file .*could not be read"):
         load_occupancy_grid(tmp_path / "junk.png")
-    with pytest.raises(ModelError, match="must be a .npy array or a .png"):
+    with pytest.raises(ModelError, match=r"must be a .npy array or a .png"):
         load_occupancy_grid(tmp_path / "map.txt")
     with pytest.raises(ModelError, match="occupied_threshold"):
         load_occupancy_grid(tmp_path / "cube.npy", 0.0)

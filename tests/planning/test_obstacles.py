@@ -115,7 +115,7 @@ def test_exhaustive_equals_brute_force_skipping_blocked_moves() -> None:
 
 def test_exhaustive_equals_brute_force_small() -> None:
     for p in obstacle_problems(22, 4, (2,)):
-        best, skipped = brute_force(p)
+        best, _ = brute_force(p)
         assert close(exhaustive(p).cost, best, 1e-9)
 
 
@@ -158,7 +158,7 @@ def test_reachable_sets_use_admissible_controls_only() -> None:
             nxt = set()
             for x in frontier:
                 xs = np.array(x)
-                for u, x1 in enumerate(robot.step(xs)):
+                for x1 in robot.step(xs):
                     if not m.path_blocked(np.stack([xs[:2], x1[:2]])):
                         nxt.add(tuple(x1 + 0.0))
             assert {tuple(r) for r in X} == nxt
@@ -229,7 +229,7 @@ def test_detection_search_avoids_obstacles() -> None:
 
 def test_problem_refuses_bad_obstacles() -> None:
     p = random_problem(np.random.default_rng(28), 2)
-    with pytest.raises(ModelError, match="problem.obstacles must be an ObstacleMap"):
+    with pytest.raises(ModelError, match=r"problem\.obstacles must be an ObstacleMap"):
         with_obstacles(p, "walls")  # type: ignore[arg-type]
 
     class NoSweep(SpeedHeadingRobot):
@@ -248,7 +248,7 @@ def test_no_path_and_start_in_obstacle_are_planning_errors() -> None:
     inside = ObstacleMap(polygons=(_box(np.array([0.0, 0.0]), np.array([1.0, 1.0])),))
     p = PlanningProblem(SpeedHeadingRobot(), x0, horizon=2, obstacles=inside, **common)
     for method in ("greedy", "exhaustive", "rvi", "anytime"):
-        with pytest.raises(PlanningError, match="start .* lies in an obstacle"):
+        with pytest.raises(PlanningError, match=r"start .* lies in an obstacle"):
             plan(p, method)
     # a robot that must move 3 m per step, boxed in 3 m wide: no admissible control
     boxed = ObstacleMap(

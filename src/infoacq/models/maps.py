@@ -92,9 +92,7 @@ def _segments_intersect(
         return True
     if o3 == 0 and _between(cx, cy, dx, dy, ax, ay):
         return True
-    if o4 == 0 and _between(cx, cy, dx, dy, bx, by):
-        return True
-    return False
+    return o4 == 0 and _between(cx, cy, dx, dy, bx, by)
 
 
 @njit(cache=True, nogil=True)
@@ -123,8 +121,14 @@ def _segment_segment_dist2(
     if _segments_intersect(ax, ay, bx, by, cx, cy, dx, dy):
         return 0.0
     return min(
-        min(_point_segment_dist2(ax, ay, cx, cy, dx, dy), _point_segment_dist2(bx, by, cx, cy, dx, dy)),
-        min(_point_segment_dist2(cx, cy, ax, ay, bx, by), _point_segment_dist2(dx, dy, ax, ay, bx, by)),
+        min(
+            _point_segment_dist2(ax, ay, cx, cy, dx, dy),
+            _point_segment_dist2(bx, by, cx, cy, dx, dy),
+        ),
+        min(
+            _point_segment_dist2(cx, cy, ax, ay, bx, by),
+            _point_segment_dist2(dx, dy, ax, ay, bx, by),
+        ),
     )
 
 
@@ -228,8 +232,8 @@ def _segment_hits_grid(
         u0, v0, u1, v1 = u1, v1, u0, v0
     mc = margin / resolution
     m2 = mc * mc
-    j_lo = max(0, int(math.ceil(u0 - mc)) - 1)
-    j_hi = min(cols - 1, int(math.floor(u1 + mc)))
+    j_lo = max(0, math.ceil(u0 - mc) - 1)
+    j_hi = min(cols - 1, math.floor(u1 + mc))
     for j in range(j_lo, j_hi + 1):
         # the part of the segment within the column [j - mc, j + 1 + mc]
         ua = max(float(j) - mc, u0)
@@ -243,8 +247,8 @@ def _segment_hits_grid(
             vb = v1 if ub == u1 else v0 + (ub - u0) / (u1 - u0) * (v1 - v0)
         if vb < va:
             va, vb = vb, va
-        i_lo = max(0, int(math.ceil(va - mc)) - 1)
-        i_hi = min(rows - 1, int(math.floor(vb + mc)))
+        i_lo = max(0, math.ceil(va - mc) - 1)
+        i_hi = min(rows - 1, math.floor(vb + mc))
         for i in range(i_lo, i_hi + 1):
             if grid[i, j]:
                 if mc == 0.0:
@@ -358,9 +362,7 @@ def check_polygon(name: str, value: Any) -> FloatArray:
     if v.shape[0] >= 2 and np.array_equal(v[0], v[-1]):
         v = v[:-1]  # a closed ring: the first vertex repeated at the end
     if v.shape[0] < 3:
-        raise ModelError(
-            f"{name} needs at least 3 vertices (a polygon); got {v.shape[0]}"
-        )
+        raise ModelError(f"{name} needs at least 3 vertices (a polygon); got {v.shape[0]}")
     repeated = np.flatnonzero(np.all(v == np.roll(v, -1, axis=0), axis=1))
     if repeated.size:
         raise ModelError(
@@ -596,7 +598,8 @@ class ObstacleMap:
 # ------------------------------------------------------------------- robots and controls
 def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray:
     """Which controls are admissible at robot states ``x: (..., n_x)``: those whose swept
-    path over one step (:meth:`~infoacq.models.robot.SweptPath.swept_path`) is not blocked by ``obstacles``.
+    path over one step (:meth:`~infoacq.models.robot.SweptPath.swept_path`) is not blocked
+    by ``obstacles``.
 
     Returns:
         ``(..., m)`` booleans, one per control of ``robot.controls`` (all True on an empty
@@ -613,7 +616,8 @@ def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray
     if swept is None:
         raise ModelError(
             f"robot {type(robot).__name__} has no swept_path(x), which a map with obstacles"
-            " needs to check its controls; implement the SweptPath protocol or use an empty map"
+            " needs to check its controls; implement the SweptPath protocol or use an empty"
+            " map"
         )
     points, margin = swept(x)
     return ~obstacles.path_blocked(points, margin)

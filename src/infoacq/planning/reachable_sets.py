@@ -249,9 +249,7 @@ def reachable_prefix(
         work = sum(X.shape[0] for X in layers)
         expanded = False
         while len(layers) < steps and work + reps.shape[0] * frontier.shape[0] <= budget:
-            X, link = _expand_reach(
-                robot, reps, frontier, len(layers) + 1, max_states, obstacles
-            )
+            X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states, obstacles)
             X.setflags(write=False)
             layers.append(X)
             links.append(link)

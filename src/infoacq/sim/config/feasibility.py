@@ -290,14 +290,20 @@ def _annulus_grid(centre: FloatArray, lo: float, hi: float) -> FloatArray:
 
 def free_start_fraction(scenario: Scenario) -> float:
     """The fraction (by area) of the start annulus outside every cloud, on a fixed
-    equal-area grid of 256 × 512 points (1.0 when the start is not a random start that
-    avoids clouds)."""
+    equal-area grid of 256 × 512 points, and outside every obstacle (1.0 when the start is
+    not a random start that avoids clouds or obstacles)."""
     start = scenario.robot.start
-    if not isinstance(start, StartAround) or not start.outside_clouds or not scenario.clouds:
+    if not isinstance(start, StartAround):
+        return 1.0
+    clouds = start.outside_clouds and bool(scenario.clouds)
+    obstacles = scenario.obstacle_map()
+    if not clouds and obstacles.is_empty:
         return 1.0
     centre = np.array(scenario.target.y0[:2], dtype=np.float64)
     grid = _annulus_grid(centre, start.min_distance, start.max_distance)
-    inside = scenario.regions.contains(grid)
+    inside = scenario.regions.contains(grid) if clouds else np.zeros(grid.shape[:-1], bool)
+    if not obstacles.is_empty:
+        inside |= obstacles.contains(grid)
     return float(1.0 - np.mean(inside))
 
 
@@ -316,7 +322,7 @@ def check_start(scenario: Scenario) -> None:
         assert isinstance(start, StartAround)
         raise ConfigError(
             f"robot.start: only {free:.2%} of the annulus {start.min_distance:g}..."
-            f"{start.max_distance:g} m around the target is outside the clouds (at least"
-            f" {MIN_FREE_FRACTION:.1%} is needed); widen the annulus, move the clouds or set"
-            " outside_clouds = false"
+            f"{start.max_distance:g} m around the target is outside the clouds and obstacles"
+            f" (at least {MIN_FREE_FRACTION:.1%} is needed); widen the annulus, move the clouds"
+            " or obstacles, or set outside_clouds = false"
         )

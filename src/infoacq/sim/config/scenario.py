@@ -213,9 +213,10 @@ class Scenario:
         check_numbers(self)
         model_errors("target", self.target_model)
         model_errors("robot", self.robot_model)
+        obstacles = model_errors("map", self.obstacle_map)
+        self._check_starts_free(obstacles)
         model_errors("sensor", self.sensor_model)
         model_errors("clouds", lambda: self.regions)
-        model_errors("map", self.obstacle_map)
         check_start(self)
         check_study_size(self)
 
@@ -237,6 +238,19 @@ class Scenario:
         p = Path(m.file)
         stamp = p.stat().st_mtime_ns if p.is_file() else -1
         return _obstacle_map(polygons, str(p), stamp, m.occupied_threshold, m.resolution, m.origin)
+
+    def _check_starts_free(self, obstacles: ObstacleMap) -> None:
+        """Explicit start states lie outside every obstacle."""
+        start = self.robot.start
+        if isinstance(start, StartAround) or obstacles.is_empty:
+            return
+        inside = obstacles.contains(np.array([s[:2] for s in start], dtype=np.float64))
+        if inside.any():
+            i = int(np.argmax(inside))
+            raise ConfigError(
+                f"robot.start[{i}]: the start {list(start[i][:2])} of run {i} lies in an"
+                " obstacle ([map] or [[obstacles]]); move it into free space"
+            )
 
     def target_model(self) -> LinearTarget:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
@@ -459,4 +473,5 @@ def _obstacle_map(
     modification time ``stamp`` and threshold): the problems of a study share it, and with
     it the compiled tests' packed arrays."""
     grid = load_occupancy_grid(path, threshold) if path else None
-    return ObstacleMap(polygons=polygons, grid=grid, resolution=resolution, origin=origin)
+    vertices = tuple(np.array(p, dtype=np.float64) for p in polygons)
+    return ObstacleMap(polygons=vertices, grid=grid, resolution=resolution, origin=origin)
