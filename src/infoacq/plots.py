@@ -30,15 +30,17 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 from matplotlib.ticker import MaxNLocator, PercentFormatter
 
 from ._atomic import atomic_path
-from .errors import ConfigError
+from .errors import ConfigError, ModelError
+from .models.maps import ObstacleMap
 from .sim.metrics import StudyMetrics, compute_metrics
 
 __all__ = [
     "FIGURES",
+    "draw_obstacles",
     "figure_combined",
     "plot_cost",
     "plot_input_rmse",
@@ -118,13 +120,61 @@ def _draw_regions(ax: Axes, regions: Sequence[dict[str, Any]]) -> bool:
     return drawn
 
 
+def _obstacles(ds: xr.Dataset) -> ObstacleMap:
+    """The study's obstacle map (``map_json``; the empty map without one)."""
+    text = ds.attrs.get("map_json")
+    if not text:
+        return ObstacleMap()
+    try:
+        return ObstacleMap.from_dict(json.loads(text))
+    except (TypeError, json.JSONDecodeError, ModelError):
+        return ObstacleMap()
+
+
+#: How obstacles look: dark, under every path.
+_OBSTACLE_COLOR = "0.25"
+
+
+def draw_obstacles(ax: Axes, obstacles: ObstacleMap) -> bool:
+    """Draw a map under the paths: the occupancy grid as an image over its extent (occupied
+    cells dark, free cells transparent), polygons filled. Returns whether anything was drawn.
+    """
+    drawn = False
+    extent = obstacles.grid_extent
+    if obstacles.grid is not None and extent is not None and obstacles.grid.any():
+        rgba = np.zeros((*obstacles.grid.shape, 4))
+        rgba[obstacles.grid] = (0.25, 0.25, 0.25, 1.0)
+        ax.imshow(
+            rgba, origin="lower", extent=extent, interpolation="nearest", zorder=0.5, aspect="auto"
+        )
+        ax.add_patch(
+            Rectangle((extent[0], extent[2]), 0, 0, color=_OBSTACLE_COLOR, label="obstacle")
+        )
+        drawn = True
+    for i, vertices in enumerate(obstacles.polygons):
+        label = "obstacle" if i == 0 and not drawn else None
+        ax.add_patch(
+            Polygon(
+                vertices,
+                closed=True,
+                facecolor=_OBSTACLE_COLOR,
+                edgecolor="black",
+                lw=0.5,
+                zorder=0.5,
+                label=label,
+            )
+        )
+    return drawn or bool(obstacles.polygons)
+
+
 _START_MARKER: dict[str, Any] = {"marker": "^", "color": "0.5", "mec": "black", "ms": 9}
 """The robot's start in panel (a) and in its legend: one marker, since a run's policies share
 their start."""
 
 
 def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
-    """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds.
+    """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds
+    and the obstacles (:func:`draw_obstacles`).
 
     The legend goes to the right of the axes, so that it never hides a path.
     """
@@ -132,6 +182,7 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
         raise ConfigError(f"run {run} is not in the study; pick 0..{ds.sizes['run'] - 1}")
     regions = _regions(ds)
     _draw_regions(ax, regions)
+    draw_obstacles(ax, _obstacles(ds))
     policies = [str(p) for p in ds["policy"].values]
     target = np.asarray(ds["target"].isel(run=run, policy=0).values)[:, :2]
     ax.plot(target[:, 0], target[:, 1], color="black", lw=1.6, label="target", zorder=3)

@@ -338,3 +338,14 @@ def test_bad_files_and_points(tmp_path) -> None:
         m.contains([[np.nan, 0.0]])
     with pytest.raises(ModelError, match="margin"):
         m.path_blocked(np.zeros((2, 2)), -1.0)
+
+
+def test_to_dict_round_trip() -> None:
+    m = ObstacleMap(polygons=(U_SHAPE,), grid=_grid(14, (7, 13)), resolution=0.3, origin=(1, -2))
+    back = ObstacleMap.from_dict(m.to_dict())
+    assert np.array_equal(back.grid, m.grid) and back.origin == m.origin
+    assert back.resolution == m.resolution
+    assert all(np.array_equal(a, b) for a, b in zip(back.polygons, m.polygons, strict=True))
+    assert ObstacleMap.from_dict(ObstacleMap().to_dict()).is_empty
+    with pytest.raises(ModelError, match="not an obstacle map"):
+        ObstacleMap.from_dict({"grid": {"shape": [2]}})

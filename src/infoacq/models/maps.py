@@ -27,6 +27,7 @@ The hot loops (thousands of swept paths per planning layer) are compiled with nu
 
 from __future__ import annotations
 
+import base64
 import math
 import os
 from dataclasses import dataclass, field
@@ -564,6 +565,39 @@ class ObstacleMap:
         ox, oy = self.origin
         r = self.resolution
         return (ox, ox + cols * r, oy, oy + rows * r)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The map as plain JSON-ready data (the grid's bits packed, base64); inverse of
+        :meth:`from_dict`."""
+        out: dict[str, Any] = {"polygons": [v.tolist() for v in self.polygons]}
+        if self.grid is not None:
+            bits = np.packbits(self.grid, axis=None)
+            out["grid"] = {
+                "shape": list(self.grid.shape),
+                "bits": base64.b64encode(bits.tobytes()).decode("ascii"),
+                "resolution": self.resolution,
+                "origin": list(self.origin),
+            }
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ObstacleMap:
+        """The map :meth:`to_dict` wrote.
+
+        Raises:
+            ModelError: if ``data`` is not such a dictionary.
+        """
+        try:
+            polygons = tuple(np.array(v, dtype=np.float64) for v in data.get("polygons", []))
+            g = data.get("grid")
+            if g is None:
+                return cls(polygons=polygons)
+            rows, cols = (int(n) for n in g["shape"])
+            bits = np.frombuffer(base64.b64decode(g["bits"]), dtype=np.uint8)
+            grid = np.unpackbits(bits, count=rows * cols).reshape(rows, cols).astype(bool)
+            return cls(polygons, grid, float(g["resolution"]), tuple(g["origin"]))
+        except (AttributeError, KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"not an obstacle map written by ObstacleMap.to_dict: {exc}") from None
 
     def path_blocked(self, points: Any, margin: float = 0.0) -> BoolArray:
         """Whether the polyline through ``points: (..., P, 2)``, or any point within

@@ -205,6 +205,15 @@ def _scenario_regions(scenario: Any) -> list[dict[str, Any]]:
     return []
 
 
+def _scenario_map(scenario: Any) -> dict[str, Any]:
+    """``{"map_json": ...}``: the scenario's obstacles (for figures); empty without any."""
+    build = getattr(scenario, "obstacle_map", None)
+    obstacles = build() if callable(build) else None
+    if obstacles is None or obstacles.is_empty:
+        return {}
+    return {"map_json": json.dumps(obstacles.to_dict())}
+
+
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     runs, steps, seed = _study_numbers(scenario)
     return {
@@ -217,6 +226,7 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "seed": seed,
         "policies": ",".join(_policy_names(scenario)),
         "regions_json": json.dumps(_scenario_regions(scenario)),
+        **_scenario_map(scenario),
         "target_position_index": list(store.TARGET_POSITION_INDEX),
         "target_velocity_index": list(store.TARGET_VELOCITY_INDEX),
         "nondeterministic_variables": "plan_seconds",
