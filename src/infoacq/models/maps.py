@@ -133,7 +133,7 @@ def _segment_segment_dist2(
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _in_polygon(
     px: float, py: float, verts: FloatArray, lo: int, hi: int
 ) -> bool:  # pragma: no cover - compiled
@@ -154,7 +154,7 @@ def _in_polygon(
     return inside
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _segment_hits_polygon(
     ax: float,
     ay: float,
@@ -164,15 +164,16 @@ def _segment_hits_polygon(
     verts: FloatArray,
     lo: int,
     hi: int,
-    box: FloatArray,
+    boxes: FloatArray,
+    q: int,
 ) -> bool:  # pragma: no cover - compiled
     """Whether closed segment ``ab``, or a point within ``margin`` of it, is in the closed
-    polygon ``verts[lo:hi]`` with bounding box ``box = [x_lo, y_lo, x_hi, y_hi]``."""
+    polygon ``verts[lo:hi]`` with bounding box ``boxes[q] = [x_lo, y_lo, x_hi, y_hi]``."""
     if (
-        max(ax, bx) < box[0] - margin
-        or min(ax, bx) > box[2] + margin
-        or max(ay, by) < box[1] - margin
-        or min(ay, by) > box[3] + margin
+        max(ax, bx) < boxes[q, 0] - margin
+        or min(ax, bx) > boxes[q, 2] + margin
+        or max(ay, by) < boxes[q, 1] - margin
+        or min(ay, by) > boxes[q, 3] + margin
     ):
         return False
     if _in_polygon(ax, ay, verts, lo, hi):
@@ -210,7 +211,7 @@ def _segment_box_dist2(
     return min(best, _segment_segment_dist2(u0, v0, u1, v1, bu0, bv1, bu0, bv0))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _segment_hits_grid(
     ax: float,
     ay: float,
@@ -285,9 +286,18 @@ def _paths_blocked(
             ax, ay = points[k, s, 0], points[k, s, 1]
             e = min(s + 1, P - 1)
             bx, by = points[k, e, 0], points[k, e, 1]
+            x_lo, x_hi = min(ax, bx) - margin, max(ax, bx) + margin
+            y_lo, y_hi = min(ay, by) - margin, max(ay, by) + margin
             for q in range(offsets.shape[0] - 1):
+                if (  # bounding boxes apart (here: a call passing arrays costs more)
+                    x_hi < boxes[q, 0]
+                    or x_lo > boxes[q, 2]
+                    or y_hi < boxes[q, 1]
+                    or y_lo > boxes[q, 3]
+                ):
+                    continue
                 if _segment_hits_polygon(
-                    ax, ay, bx, by, margin, verts, offsets[q], offsets[q + 1], boxes[q]
+                    ax, ay, bx, by, margin, verts, offsets[q], offsets[q + 1], boxes, q
                 ):
                     hit = True
                     break
