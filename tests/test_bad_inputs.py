@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 752, plan: 752, verify: 752.
+run: 756, plan: 756, verify: 756.
 """
 
 from __future__ import annotations

@@ -81,12 +81,15 @@ def test_every_key_file_uses_every_key() -> None:
         given |= paths(tomllib.loads(path.read_text(encoding="utf-8")))
     # Keys added by the redesign (model types, the certificate switch) and later (the IMM
     # filter's parameters, the policies' predictor, target samples and re-acquisition; the
-    # re-planning period) are new; old files cannot use them.
+    # re-planning period; maps) are new; old files cannot use them.
     new = {"robot.type", "sensor.type", "planner.certify", "policies[].certify"}
     new |= {"imm", "imm.transition", "imm.manoeuvre_variance", "policies[].predictor"}
     new |= {f"policies[].{k}" for k in ("samples", "reacquire")}
     new |= {f"policies[].search_{k}" for k in ("horizon", "particles")}
     new |= {"policies[].replan_every"}
+    # ... and the obstacle maps (tested in tests/sim/test_maps.py)
+    new |= {"map", "obstacles", "obstacles[].vertices"}
+    new |= {f"map.{k}" for k in ("file", "resolution", "origin", "occupied_threshold")}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 
