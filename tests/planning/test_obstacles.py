@@ -263,3 +263,21 @@ def test_no_path_and_start_in_obstacle_are_planning_errors() -> None:
     q = PlanningProblem(robot, x0, horizon=1, obstacles=boxed, **common)
     with pytest.raises(PlanningError, match="no path of 1 steps avoids the obstacles"):
         exhaustive(q)
+
+
+def test_nodes_expanded_counts_only_admissible_successors() -> None:
+    for p in obstacle_problems(29, 4, (3,)):
+        reps = p.representative_controls
+        free = 0
+        for k in range(1, p.horizon + 1):
+            for seq in itertools.product(reps, repeat=k):
+                x, ok = p.x0, True
+                for u in seq:
+                    x1 = p.robot.step(x)[u]
+                    ok = ok and not p.obstacles.path_blocked(np.stack([x[:2], x1[:2]]))
+                    x = x1
+                free += ok
+        for got in (exhaustive(p, merge=False), rvi(p, 0.0, 0.0, merge=False)):
+            stats = got.stats
+            assert stats.nodes_expanded == stats.nodes_kept + sum(stats.pruned.values())
+        assert exhaustive(p, merge=False).stats.nodes_expanded == free

@@ -54,8 +54,7 @@ def exhaustive(
     layers: list[Layer] = [root_layer(problem)]
     for k in range(1, problem.horizon):
         layers.append(expand_counted(problem, layers[-1], k, counter, merge=merge))
-    counter.expanded += len(layers[-1]) * m
-    leaf = best_successor(problem, layers[-1], problem.horizon)
+    leaf = best_successor(problem, layers[-1], problem.horizon, counter)
     return backtrack(problem, layers, leaf, method="exhaustive", stats=counter.stats())
 
 

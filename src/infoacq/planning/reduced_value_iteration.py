@@ -213,8 +213,7 @@ def rvi_search(
         )
     if budget is not None:
         budget.charge(len(layers[-1]) * m)
-    counter.expanded += len(layers[-1]) * m
-    leaf = best_successor(problem, layers[-1], N)
+    leaf = best_successor(problem, layers[-1], N, counter)
     stats = counter.stats(epsilon=epsilon, delta=delta)
     return backtrack(problem, layers, leaf, method=method, stats=stats)
 

@@ -286,15 +286,20 @@ def expand_counted(
     return succ
 
 
-def best_successor(problem: PlanningProblem, layer: Layer, k: int) -> Layer:
+def best_successor(
+    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter | None = None
+) -> Layer:
     """The cheapest successor of ``layer`` (first in generation order among ties).
 
     Equivalent to ``expand(problem, layer, k, merge=False)`` followed by an argmin, but keeps
-    only one chunk of successors in memory (used for the last layer of a search).
+    only one chunk of successors in memory (used for the last layer of a search). With
+    ``counter``, every successor generated counts in ``counter.expanded``.
     """
     best: Layer | None = None
     for lo, hi in _chunks(problem, layer):
         succ = _successors(problem, layer, k, lo, hi)
+        if counter is not None:
+            counter.expanded += len(succ)
         if len(succ) == 0:
             continue
         i = int(np.argmin(succ.cost))
