@@ -158,3 +158,9 @@ def test_bad_maps_are_one_line_config_errors(tmp_path: Path, extra: str, match: 
         scenario = load_scenario(_write(tmp_path, extra))
         scenario.start_state(0, run_streams(3, 0).start)
     assert "\n" not in str(info.value)
+
+
+def test_huge_obstacle_coordinates_are_refused() -> None:
+    text = SCENARIO + "[[obstacles]]\nvertices = [[1e200, 0.0], [2e200, 0.0], [1e200, 1e200]]\n"
+    with pytest.raises(ConfigError, match=r"obstacles\[0\]\.vertices"):
+        scenario_from_dict(tomllib.loads(text))

@@ -1,6 +1,7 @@
 """Target, robot, sensor and world models."""
 
-from .robot import MotionModel, SpeedHeadingRobot
+from .maps import ObstacleMap, admissible_controls
+from .robot import MotionModel, SpeedHeadingRobot, SweptPath
 from .sensor import RangeSensor, SensorModel
 from .target import (
     LinearTarget,
@@ -15,13 +16,16 @@ __all__ = [
     "Disc",
     "LinearTarget",
     "MotionModel",
+    "ObstacleMap",
     "RangeSensor",
     "Rectangle",
     "Region",
     "Regions",
     "SensorModel",
     "SpeedHeadingRobot",
+    "SweptPath",
     "TimeVaryingTarget",
+    "admissible_controls",
     "constant_velocity_matrices",
     "constant_velocity_target",
     "simulate_target",

@@ -241,7 +241,7 @@ def check_numbers(scenario: Scenario) -> None:
 
 def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
     """``(key path, value)`` of the robot's speeds and every length or coordinate of the
-    start rule and clouds."""
+    start rule, clouds and obstacles."""
     start = scenario.robot.start
     items: list[tuple[str, Any]] = [("robot.speeds", scenario.robot.speeds)]
     if isinstance(start, StartAround):
@@ -256,11 +256,14 @@ def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
             value = getattr(cloud, name)
             if value is not None:
                 items.append((f"clouds[{i}].{name}", value))
+    items += [(f"obstacles[{i}].vertices", o.vertices) for i, o in enumerate(scenario.obstacles)]
+    if scenario.map.file:
+        items += [("map.origin", scenario.map.origin), ("map.resolution", scenario.map.resolution)]
     return items
 
 
 def check_geometry(scenario: Scenario) -> None:
-    """Refuse speeds, start distances, start states and cloud coordinates beyond
+    """Refuse speeds, start distances, start states, cloud and obstacle coordinates beyond
     :data:`SCALE_LIMIT` (squared distances of such numbers overflow).
 
     Raises:
