@@ -8,6 +8,7 @@ import tomllib
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pytest
 
 from infoacq.models.maps import ObstacleMap
 from infoacq.plots import draw_obstacles, plot_trajectory
@@ -15,7 +16,7 @@ from infoacq.sim.montecarlo import load_results
 from infoacq.sim.scenario import scenario_from_dict
 from infoacq.sim.study import run_study
 
-from .helpers import TINY
+from .helpers import TINY, lost_study
 
 
 def test_draw_obstacles_grid_extent_and_polygons() -> None:
@@ -38,7 +39,22 @@ def test_draw_obstacles_grid_extent_and_polygons() -> None:
     plt.close(fig)
 
 
-def test_trajectory_panel_draws_the_study_map(tmp_path) -> None:
+def test_trajectory_panel_draws_the_dataset_map() -> None:
+    ds = lost_study()
+    grid = np.zeros((3, 3), dtype=bool)
+    grid[0, 0] = True
+    m = ObstacleMap(polygons=([[5, 5], [6, 5], [6, 6]],), grid=grid, origin=(-4.0, -4.0))
+    ds.attrs["map_json"] = json.dumps(m.to_dict())
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, ds, 0)
+    assert len(ax.get_images()) == 1
+    assert any(type(p).__name__ == "Polygon" for p in ax.patches)
+    assert "obstacle" in [t.get_text() for t in ax.get_legend().get_texts()]
+    plt.close(fig)
+
+
+@pytest.mark.slow
+def test_a_study_with_a_map_stores_it_for_its_figures(tmp_path) -> None:
     text = TINY.replace("runs = 3", "runs = 1") + (
         "[[obstacles]]\nvertices = [[-20.0, 20.0], [-18.0, 20.0], [-19.0, 22.0]]\n"
     )

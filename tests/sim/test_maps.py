@@ -136,6 +136,12 @@ def test_scenario_without_map_is_unchanged() -> None:
         ('[map]\nfile = "notes.txt"\n', r"map\.file: .*\.npy array or a \.png"),
         ('[map]\nfile = "g.npy"\nresolution = 0.0\n', r"map\.resolution: must be .*> 0"),
         ('[map]\nfile = "g.npy"\norigin = [0.0]\n', r"map\.origin"),
+        ('[map]\nfile = "g.npy"\norigin = [nan, 0.0]\n', r"map\.origin\[0\]: must be a finite"),
+        ('[map]\nfile = "nan.npy"\n', r"map\.file: .*NaN"),
+        (
+            "[[obstacles]]\nvertices = [[nan, 5], [1, 5], [1, 6]]\n",
+            r"obstacles\[0\]\.vertices\[0\]\[0\]: must be a finite",
+        ),
         ('[map]\nfile = "g.npy"\noccupied_threshold = 1.5\n', r"map\.occupied_threshold"),
         ('[map]\nfiel = "g.npy"\n', r"map\.fiel: unknown key"),
         ("[[obstacles]]\nvertices = [[0.0, 5.0], [1.0, 5.0]]\n", r"obstacles\[0\]\.vertices.*3"),
@@ -154,6 +160,7 @@ def test_scenario_without_map_is_unchanged() -> None:
 def test_bad_maps_are_one_line_config_errors(tmp_path: Path, extra: str, match: str) -> None:
     np.save(tmp_path / "cube.npy", np.zeros((2, 2, 2)))
     np.save(tmp_path / "g.npy", np.zeros((4, 4), dtype=bool))
+    np.save(tmp_path / "nan.npy", np.full((4, 4), np.nan))
     with pytest.raises(ConfigError, match=match) as info:
         scenario = load_scenario(_write(tmp_path, extra))
         scenario.start_state(0, run_streams(3, 0).start)
