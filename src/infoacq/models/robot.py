@@ -7,8 +7,11 @@ control to a representative of its class of controls with identical successors, 
 planners can merge them.
 """
 
+# ruff: noqa: RUF009  (config_key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
+import typing
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -18,9 +21,37 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, check_positive
 from ..errors import ModelError
+from ._config import FROM_SCENARIO, config_key
 from .world import Regions
 
 IntArray = NDArray[np.intp]
+
+#: The metrics ``d_X`` of :class:`SpeedHeadingRobot`.
+SpeedHeadingMetric = Literal["position", "full"]
+
+
+def padded_start(
+    entry: Sequence[float], where: str, n_x: int, lengths: tuple[int, ...], forms: str
+) -> FloatArray:
+    """An explicit start ``entry`` (a prefix of a state, in model units) padded with zeros
+    to ``n_x`` entries.
+
+    Args:
+        entry: the start state as given.
+        where: its key path, for the message.
+        n_x: the state dimension.
+        lengths: the accepted lengths of ``entry``.
+        forms: the accepted forms in words (``"[p1, p2] or [p1, p2, v1, v2]"``).
+
+    Raises:
+        ModelError: naming ``where`` and ``forms`` if ``entry`` has another length.
+    """
+    n = len(entry)
+    if n not in lengths:
+        raise ModelError(f"{where} must be {forms}; got {n} {'entry' if n == 1 else 'entries'}")
+    state = np.zeros(n_x)
+    state[:n] = entry
+    return state
 
 
 @runtime_checkable
@@ -102,12 +133,33 @@ class SpeedHeadingRobot:
             (Euclidean distance of the whole state) for ``d_X``.
     """
 
-    speeds: tuple[float, ...] = (0.0, 1.0, 2.0)
-    headings: tuple[float, ...] = (0.0, np.pi / 2, np.pi, -np.pi / 2)
-    tau: float = 1.0
-    slowdown: float = 0.5
-    slow_regions: Regions = field(default_factory=Regions)
-    metric: Literal["position", "full"] = "position"
+    speeds: tuple[float, ...] = config_key(
+        (0.0, 1.0, 2.0), kind="floats", min_len=1, doc="admissible speeds (m/s)"
+    )
+    headings: tuple[float, ...] = config_key(
+        (0.0, np.pi / 2, np.pi, -np.pi / 2),
+        unit="degrees",
+        kind="floats",
+        min_len=1,
+        doc="admissible headings in degrees",
+    )
+    tau: float = field(default=1.0, metadata={FROM_SCENARIO: "tau"})
+    slowdown: float = config_key(
+        0.5,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        hint="the speed factor in a cloud",
+        doc="speed factor κ inside a cloud",
+    )
+    slow_regions: Regions = field(default_factory=Regions, metadata={FROM_SCENARIO: "clouds"})
+    metric: SpeedHeadingMetric = config_key(
+        "position",
+        kind="str",
+        choices=typing.get_args(SpeedHeadingMetric),
+        doc="d_X for δ-crossing: positions only or the full state",
+    )
 
     def __post_init__(self) -> None:
         speeds = as_float_array("robot.speeds", self.speeds, ndim=1)
@@ -115,7 +167,10 @@ class SpeedHeadingRobot:
         if speeds.size == 0 or headings.size == 0:
             raise ModelError("robot.speeds and robot.headings must each have at least one value")
         if np.any(speeds < 0):
-            raise ModelError("robot.speeds must be >= 0 (use the heading for direction)")
+            raise ModelError(
+                "robot.speeds must be >= 0 (the heading gives the direction); got"
+                f" {float(speeds.min()):g}"
+            )
         object.__setattr__(self, "speeds", tuple(float(s) for s in speeds))
         object.__setattr__(self, "headings", tuple(float(h) for h in headings))
         object.__setattr__(self, "tau", check_positive("robot.tau", self.tau))
@@ -128,7 +183,7 @@ class SpeedHeadingRobot:
                 "robot.slow_regions must be a Regions object, e.g. Regions((Disc(...),));"
                 f" got {type(self.slow_regions).__name__}"
             )
-        if self.metric not in ("position", "full"):
+        if self.metric not in typing.get_args(SpeedHeadingMetric):
             raise ModelError(f"robot.metric must be 'position' or 'full'; got {self.metric!r}")
         s, h = np.meshgrid(np.array(self.speeds), np.array(self.headings), indexing="ij")
         controls = np.stack([s.ravel(), h.ravel()], axis=-1)
@@ -152,6 +207,28 @@ class SpeedHeadingRobot:
     @property
     def state_dim(self) -> int:
         return 4
+
+    @property
+    def heading_index(self) -> int | None:
+        """``None``: the state ``[p1, p2, v1, v2]`` holds no heading (a sensor's field of view
+        cannot turn with this robot)."""
+        return None
+
+    @classmethod
+    def start_state(cls, entry: Sequence[float], where: str = "robot.start") -> FloatArray:
+        """The state of an explicit start ``[p1, p2]`` (at rest) or ``[p1, p2, v1, v2]``.
+
+        Raises:
+            ModelError: naming ``where`` if ``entry`` has another length.
+        """
+        return padded_start(entry, where, 4, (2, 4), "[p1, p2] or [p1, p2, v1, v2]")
+
+    @classmethod
+    def start_at(cls, position: Any, target: Any) -> FloatArray:
+        """The state of a random start at ``position``: at rest (``target``, the target's
+        initial position, does not matter)."""
+        p = np.asarray(position, dtype=np.float64)
+        return np.array([p[0], p[1], 0.0, 0.0])
 
     @property
     def control_representatives(self) -> IntArray:

@@ -18,8 +18,7 @@ the methods of a linear, always-detecting sensor to build on.
 # ruff: noqa: RUF009  (config_key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import MISSING, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -27,38 +26,11 @@ from numpy.typing import NDArray
 
 from .._validate import ArrayValueEquality, FloatArray, as_matrix, check_positive
 from ..errors import ModelError
+from ._config import CONFIG_KEY as CONFIG_KEY  # the declarations moved; old imports work
+from ._config import FROM_SCENARIO, config_key
 from .world import Regions
 
 BoolArray = NDArray[np.bool_]
-
-#: Field metadata of a sensor constructor field that is a scenario key: the key's
-#: declaration (the attributes of :class:`infoacq.sim.config.schema.Key`: ``kind``, ``doc``,
-#: ``low``, ``low_open``, ``high``, ``hint``, ``length``, ``min_len``, ...).
-CONFIG_KEY = "config_key"
-
-#: Field metadata of a sensor constructor field that a scenario fills from another of its
-#: sections rather than from a ``[sensor]`` key; the value names it (``"clouds"``: the
-#: ``[[clouds]]`` regions).
-FROM_SCENARIO = "from_scenario"
-
-
-def config_key(
-    default: Any = MISSING, *, factory: Callable[[], Any] | None = None, **spec: Any
-) -> Any:
-    """A sensor dataclass field that is also a ``[sensor]`` key of a scenario.
-
-    The model declares the key once: its default (the field's) and ``spec`` (kind, meaning,
-    range; see :data:`CONFIG_KEY`). A field declared with plain ``field()`` is not a key.
-
-    Args:
-        default: the default value (leave out for a key every scenario must give).
-        factory: a default factory instead of ``default`` (arrays).
-        spec: the key's declaration, e.g. ``kind="float", doc="...", low=0.0``.
-    """
-    metadata = {CONFIG_KEY: spec}
-    if factory is not None:
-        return field(default_factory=factory, metadata=metadata)
-    return field(default=default, metadata=metadata)
 
 
 @runtime_checkable

@@ -420,7 +420,7 @@ CASES: list[tuple[str, Any, str]] = [
     ("sensor.out_of_range_variance", 1.0, r"^sensor\.out_of_range_variance: must be at least"),
     ("robot.slowdown", 1.5, r"^robot\.slowdown: must be finite and > 0 and <= 1; got 1\.5"),
     ("robot.slowdown", 0.0, r"^robot\.slowdown: must be finite and > 0"),
-    ("robot.speeds", [-1.0, 1.0], r"^robot\.speeds: speeds must be >= 0"),
+    ("robot.speeds", [-1.0, 1.0], r"^robot\.speeds: must be >= 0 \(the heading gives"),
     ("robot.speeds", [], r"^robot\.speeds: must have at least 1 entry; got 0$"),
     ("robot.start", [], r"^robot\.start: give at least one start state"),
     ("robot.start.max_distance", 1.0, r"^robot\.start\.max_distance: must be >= min_distance"),

@@ -240,10 +240,14 @@ def check_numbers(scenario: Scenario) -> None:
 
 
 def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
-    """``(key path, value)`` of the robot's speeds and every length or coordinate of the
-    start rule and clouds."""
-    start = scenario.robot.start
-    items: list[tuple[str, Any]] = [("robot.speeds", scenario.robot.speeds)]
+    """``(key path, value)`` of the robot's numbers that are not angles (speeds, lengths,
+    factors) and every length or coordinate of the start rule and clouds."""
+    robot, start = scenario.robot, scenario.robot.start
+    items: list[tuple[str, Any]] = [
+        (f"robot.{name}", getattr(robot, name))
+        for name, kind, unit in robot.model_keys
+        if kind in ("float", "floats") and unit is None  # speeds, lengths, factors
+    ]
     if isinstance(start, StartAround):
         items += [
             ("robot.start.min_distance", start.min_distance),

@@ -12,15 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...estimation.registry import filter_spec
-from ...models.registry import ROBOTS
-from ...models.robot import SpeedHeadingRobot
+from ...models.robot import MotionModel
 from ...models.sensor import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
 from ...models.world import Regions
@@ -202,19 +201,11 @@ class Scenario:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
         return constant_velocity_target(self.target.tau, self.target.q)
 
-    def robot_model(self) -> SpeedHeadingRobot:
-        """The robot (``robot.type``, default the speed-heading robot), slowed down in the
-        clouds; headings are converted from degrees to radians."""
-        r = self.robot
-        robot: SpeedHeadingRobot = ROBOTS[r.type](
-            speeds=r.speeds,
-            headings=tuple(math.radians(h) for h in r.headings),
-            tau=self.target.tau,
-            slowdown=r.slowdown,
-            slow_regions=self.regions,
-            metric=cast(Literal["position", "full"], r.metric),
-        )
-        return robot
+    def robot_model(self) -> MotionModel:
+        """The robot (``robot.type``, default the speed-heading robot) from its keys (in the
+        model's units: headings and turn rates in radians), with the target's time step and
+        slowed down in the clouds."""
+        return self.robot.model({"clouds": self.regions, "tau": self.target.tau})
 
     def sensor_model(self) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
@@ -342,12 +333,9 @@ class Scenario:
             rng: the run's start stream (used for :class:`~.sections.StartAround`).
         """
         start = self.robot.start
-        if not isinstance(start, StartAround):
-            s = np.zeros(4)
-            entry = start[run_index % len(start)]
-            s[: len(entry)] = entry
-            return s
         centre = np.array(self.target.y0[:2])
+        if not isinstance(start, StartAround):
+            return self.robot.start_state(run_index, centre)
         regions = self.regions
         lo, hi = start.min_distance, start.max_distance
         for _ in range(START_TRIES):
@@ -355,7 +343,7 @@ class Scenario:
             a = rng.uniform(0.0, 2.0 * math.pi)
             p = centre + r * np.array([math.cos(a), math.sin(a)])
             if not (start.outside_clouds and len(regions) and bool(regions.contains(p))):
-                return np.array([p[0], p[1], 0.0, 0.0])
+                return self.robot.start_state(run_index, centre, p)
         raise ConfigError(
             "robot.start: no start position outside the clouds was found in the annulus"
             f" {lo:g}..{hi:g} m around the target; widen it or set outside_clouds = false"

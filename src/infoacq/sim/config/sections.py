@@ -3,10 +3,9 @@
 Every section is a frozen dataclass (hashable, picklable: tuples only, no arrays) whose
 fields are declared with :func:`~.schema.key`; the generic engine in :mod:`.schema` parses,
 validates, writes and lists them. A section's cross-checks are its ``validate(path)``
-method, next to its declaration. The sensor's keys are declared on the selected sensor
-class itself (:func:`~infoacq.models.sensor.config_key`), the robot's defaults are read
-from :class:`~infoacq.models.robot.SpeedHeadingRobot`, the names of the model types from
-:mod:`infoacq.models.registry`. The planning sections are in :mod:`.policies`.
+method, next to its declaration. The sensor's and the robot's keys are declared on the
+selected model class itself (:func:`~infoacq.models._config.config_key`), the names of the
+model types in :mod:`infoacq.models.registry`. The planning sections are in :mod:`.policies`.
 """
 
 # ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
@@ -14,8 +13,7 @@ from __future__ import annotations
 
 import builtins
 import dataclasses
-import math
-import typing
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, cast
@@ -26,11 +24,12 @@ from ..._validate import FloatArray, check_covariance
 from ...errors import ConfigError
 from ...estimation.imm import MODE_NAMES, check_transition_matrix
 from ...estimation.registry import filter_spec
+from ...models._config import CONFIG_KEY, CONFIG_UNIT, FROM_SCENARIO, to_file_units, to_model_units
 from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
-from ...models.robot import SpeedHeadingRobot
-from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, SensorModel
+from ...models.robot import MotionModel
+from ...models.sensor import SensorModel
 from ...models.world import Region, Regions
-from .schema import Key, check_value, entries, join, key, model_errors
+from .schema import Key, check_value, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
@@ -41,27 +40,9 @@ __all__ = [
     "SensorConfig",
     "StartAround",
     "TargetConfig",
+    "robot_section",
     "sensor_section",
 ]
-
-
-def _model_defaults(cls: type[Any]) -> dict[str, Any]:
-    """The dataclass defaults of a model class (the one source of the config's defaults)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if f.default is not dataclasses.MISSING:
-            out[f.name] = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            out[f.name] = f.default_factory()
-    return out
-
-
-def _literal_choices(cls: type[Any], name: str) -> tuple[str, ...]:
-    """The strings of a model field annotated ``Literal[...]``."""
-    return tuple(typing.get_args(typing.get_type_hints(cls)[name]))
-
-
-_ROBOT = _model_defaults(SpeedHeadingRobot)
 
 
 def _rows(matrix: Any) -> tuple[tuple[float, ...], ...]:
@@ -278,73 +259,212 @@ class StartAround:
             )
 
 
-@dataclass(frozen=True, kw_only=True)
-class RobotConfig:
-    """``[robot]``: the speed-heading robot of Section VI (headings in degrees here, radians
-    in the model).
+#: The robot type of a scenario that names none: the paper's speed-heading robot.
+DEFAULT_ROBOT = "speed_heading"
 
-    ``start`` is a :class:`StartAround`, or explicit start states (``[p1, p2]`` or
-    ``[p1, p2, v1, v2]``), run ``i`` using entry ``i mod len``.
+#: The keys every robot type has, written after the model's keys (``type`` last).
+_START_KEY = Key(
+    "one_of",
+    "a random start around the target, or explicit start states [[p1, p2], ...]",
+    expect="a table {around_target = true, ...} or an array of start states",
+    forms=(
+        ("table", Key("table", "random start", section=StartAround)),
+        ("array", Key("matrix", "explicit start states")),
+    ),
+)
+_ROBOT_TYPE_KEY = Key("str", "robot model type", choices=lambda: tuple(ROBOTS), omit_default=True)
+
+
+class RobotConfig:
+    """``[robot]``: ``type`` (a name of :data:`~infoacq.models.registry.ROBOTS`, default the
+    speed-heading robot of Section VI), ``start``, and the keys the selected robot class
+    declares on its constructor fields (:func:`~infoacq.models._config.config_key`: default,
+    range, meaning and the file's unit declared once, on the model; headings and turn rates
+    are degrees here, radians in the model).
+
+    ``start`` is a :class:`StartAround`, or explicit start states in the forms the robot
+    class accepts (its ``start_state``: ``[p1, p2]`` or ``[p1, p2, v1, v2]`` for the
+    speed-heading robot), run ``i`` using entry ``i mod len``.
+
+    Each robot type has its own frozen dataclass (made once per registered class by
+    :func:`robot_section`, a subclass of this one); ``RobotConfig(**keys)`` builds the one of
+    ``keys["type"]`` (default :data:`DEFAULT_ROBOT`), so ``RobotConfig()`` is the
+    speed-heading robot's defaults. The model's own keys are attributes (``config.speeds``).
     """
 
-    speeds: tuple[float, ...] = key(
-        _ROBOT["speeds"], kind="floats", min_len=1, doc="admissible speeds (m/s)"
-    )
-    headings: tuple[float, ...] = key(
-        tuple(math.degrees(h) for h in _ROBOT["headings"]),
-        kind="floats",
-        min_len=1,
-        doc="admissible headings in degrees",
-    )
-    slowdown: float = key(
-        _ROBOT["slowdown"],
-        kind="float",
-        low=0.0,
-        low_open=True,
-        high=1.0,
-        hint="the speed factor in a cloud",
-        doc="speed factor κ inside a cloud",
-    )
-    metric: str = key(
-        _ROBOT["metric"],
-        kind="str",
-        choices=_literal_choices(SpeedHeadingRobot, "metric"),
-        doc="d_X for δ-crossing: positions only or the full state",
-    )
-    start: StartAround | tuple[tuple[float, ...], ...] = key(
-        factory=StartAround,
-        kind="one_of",
-        doc="a random start around the target, or explicit start states [[p1, p2], ...]",
-        expect="a table {around_target = true, ...} or an array of start states",
-        forms=(
-            ("table", Key("table", "random start", section=StartAround)),
-            ("array", Key("matrix", "explicit start states")),
-        ),
-    )
-    type: str = key(
-        "speed_heading",
-        kind="str",
-        choices=lambda: tuple(ROBOTS),
-        omit_default=True,
-        doc="robot model type",
-    )
+    start: StartAround | tuple[tuple[float, ...], ...]
+    type: str
+    #: The robot type and class the section configures (set on each type's dataclass).
+    type_name: ClassVar[str]
+    model_class: ClassVar[builtins.type[Any]]
+    #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
+    model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
+    #: ``(field, source)`` of the model's fields filled from other scenario sections.
+    model_sources: ClassVar[tuple[tuple[str, str], ...]]
+
+    def __new__(cls, **values: Any) -> RobotConfig:
+        if cls is RobotConfig:
+            cls = robot_section(values.get("type", DEFAULT_ROBOT))
+        return cast(RobotConfig, object.__new__(cls))
+
+    @classmethod
+    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[RobotConfig]:
+        """The dataclass of the robot type that ``data`` names (the schema engine's hook)."""
+        if "type" not in data:
+            return robot_section(DEFAULT_ROBOT)
+        return robot_section(check_value(join(path, "type"), data["type"], _ROBOT_TYPE_KEY))
+
+    @classmethod
+    def variants(cls) -> dict[str, builtins.type[Any]]:
+        """The dataclass of every registered robot type, by label (for the key list)."""
+        return {f"type {name!r}": robot_section(name) for name in ROBOTS}
+
+    def __post_init__(self) -> None:
+        own = self.type_name
+        if self.type == DEFAULT_ROBOT and own != DEFAULT_ROBOT:
+            object.__setattr__(self, "type", own)  # left at the default: this section's type
+        elif self.type != own:
+            raise ConfigError(
+                f"robot.type: this section configures robot type {own!r}, not"
+                f" {self.type!r}; build RobotConfig(type={self.type!r}, ...) instead"
+            )
 
     def validate(self, path: str) -> None:
-        """Speeds are non-negative; explicit start states have 2 or 4 entries."""
-        if any(s < 0 for s in self.speeds):
-            raise ConfigError(
-                f"{path}.speeds: speeds must be >= 0 (the heading gives the direction); got"
-                f" {min(self.speeds):g}"
-            )
+        """Explicit start states are given and each has a form the robot class accepts."""
         if isinstance(self.start, tuple):
             if not self.start:
                 raise ConfigError(f"{path}.start: give at least one start state [p1, p2]")
             for i, state in enumerate(self.start):
-                if len(state) not in (2, 4):
-                    raise ConfigError(
-                        f"{path}.start[{i}]: must be [p1, p2] or [p1, p2, v1, v2]; got"
-                        f" {entries(len(state))}"
-                    )
+                where = f"{path}.start[{i}]"
+                model_errors(path, functools.partial(self.model_class.start_state, state, where))
+
+    def model(self, sources: Mapping[str, Any]) -> MotionModel:
+        """The robot: the model's keys in model units (arrays for matrices) and the fields
+        filled from other sections (``sources``: ``"clouds"``, the scenario's regions, and
+        ``"tau"``, the target's time step)."""
+        values = _model_values(self, self.model_keys)
+        values.update(_source_values("robot", self.model_class, self.model_sources, sources))
+        robot: MotionModel = self.model_class(**values)
+        return robot
+
+    def start_state(self, run_index: int, target: Any, position: Any = None) -> FloatArray:
+        """The robot's start state of run ``run_index``: explicit entry ``i mod len``, or the
+        robot class's state at a random start ``position`` near ``target`` (the target's
+        initial position)."""
+        if isinstance(self.start, tuple):
+            return cast(
+                FloatArray,
+                self.model_class.start_state(self.start[run_index % len(self.start)]),
+            )
+        return cast(FloatArray, self.model_class.start_at(position, target))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Each type's dataclass is made at run time: pickle by type name and key values.
+        values = tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self))  # type: ignore[arg-type]
+        return (_rebuild_robot_config, (values,))
+
+
+def _rebuild_robot_config(values: tuple[tuple[str, Any], ...]) -> RobotConfig:
+    return RobotConfig(**dict(values))
+
+
+def _model_values(
+    config: Any, model_keys: tuple[tuple[str, str, str | None], ...]
+) -> dict[str, Any]:
+    """The model's keys of a section as model values: in the model's units, matrices as
+    arrays."""
+    out: dict[str, Any] = {}
+    for name, kind, unit in model_keys:
+        value = to_model_units(getattr(config, name), unit)
+        out[name] = np.array(value, dtype=np.float64) if kind == "matrix" else value
+    return out
+
+
+def _source_values(
+    section: str,
+    model: type[Any],
+    model_sources: tuple[tuple[str, str], ...],
+    sources: Mapping[str, Any],
+) -> dict[str, Any]:
+    """The model's fields filled from other scenario sections."""
+    out: dict[str, Any] = {}
+    for name, source in model_sources:
+        if source not in sources:
+            raise ConfigError(
+                f"{section}: {model.__name__}.{name} asks for scenario section {source!r}; a"
+                f" {section} field can come from {', '.join(sources)}"
+            )
+        out[name] = sources[source]
+    return out
+
+
+#: Each robot type's dataclass, by (name, registered class), made once.
+_ROBOT_SECTIONS: dict[tuple[str, type[Any]], type[RobotConfig]] = {}
+
+
+def robot_section(name: str) -> type[RobotConfig]:
+    """The ``[robot]`` dataclass of robot type ``name`` (made on first use).
+
+    Raises:
+        ModelError: if ``name`` is not a registered robot type.
+    """
+    model = model_type(ROBOTS, name, "robot")
+    section = _ROBOT_SECTIONS.get((name, model))
+    if section is None:
+        section = _ROBOT_SECTIONS[(name, model)] = _make_robot_section(name, model)
+    return section
+
+
+def _declared_key(f: dataclasses.Field[Any]) -> tuple[str, Any, Any]:
+    """The section field of a model field declared with ``config_key``: its default in the
+    file's unit (arrays as tuples of rows) and its key."""
+    default = _config_default(f)
+    unit = f.metadata.get(CONFIG_UNIT)
+    if default is not dataclasses.MISSING:
+        default = to_file_units(default, unit)
+    return (f.name, Any, key(default, **f.metadata[CONFIG_KEY]))
+
+
+def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
+    """A frozen dataclass whose fields are ``model``'s declared keys, ``start`` and
+    ``type``."""
+    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
+    declared = [f for f in fields if CONFIG_KEY in f.metadata]
+    section = dataclasses.make_dataclass(
+        f"{model.__name__}Config",
+        [
+            *map(_declared_key, declared),
+            (
+                "start",
+                Any,
+                dataclasses.field(default_factory=StartAround, metadata={"key": _START_KEY}),
+            ),
+            (
+                "type",
+                Any,
+                dataclasses.field(default=DEFAULT_ROBOT, metadata={"key": _ROBOT_TYPE_KEY}),
+            ),
+        ],
+        bases=(RobotConfig,),
+        namespace={
+            "section_for": None,  # a type's dataclass parses its own keys
+            "variants": None,
+            "type_name": name,
+            "model_class": model,
+            "model_keys": tuple(
+                (f.name, f.metadata[CONFIG_KEY]["kind"], f.metadata.get(CONFIG_UNIT))
+                for f in declared
+            ),
+            "model_sources": tuple(
+                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
+            ),
+        },
+        frozen=True,
+        kw_only=True,
+    )
+    section.__module__ = __name__
+    section.__doc__ = f"``[robot]`` of type {model.__name__}: " + (RobotConfig.__doc__ or "")
+    return cast(type[RobotConfig], section)
 
 
 # --------------------------------------------------------------------------------------------
