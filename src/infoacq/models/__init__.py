@@ -1,6 +1,7 @@
 """Target, robot, sensor and world models."""
 
 from .robot import MotionModel, SpeedHeadingRobot
+from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
 from .target import (
     LinearTarget,
@@ -19,6 +20,7 @@ __all__ = [
     "Rectangle",
     "Region",
     "Regions",
+    "SE2Robot",
     "SensorModel",
     "SpeedHeadingRobot",
     "TimeVaryingTarget",

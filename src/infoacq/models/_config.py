@@ -40,10 +40,17 @@ CONFIG_UNIT = "config_unit"
 #: regions; ``"tau"``: the target's time step).
 FROM_SCENARIO = "from_scenario"
 
+
+def _degrees(radians: float) -> float:
+    """Radians in degrees, rounded to 1e-9° (a default declared as ``math.radians(60)`` is
+    written as 60, not 59.99999999999999)."""
+    return round(math.degrees(radians), 9) + 0.0
+
+
 #: Units a scenario file may write a key in: name -> (model value -> file value, file value
 #: -> model value), applied to each number.
 UNITS: dict[str, tuple[Callable[[float], float], Callable[[float], float]]] = {
-    "degrees": (math.degrees, math.radians),
+    "degrees": (_degrees, math.radians),
 }
 
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..errors import ModelError
 from .robot import SpeedHeadingRobot
+from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
 from .world import Disc, Rectangle
 
@@ -20,8 +21,9 @@ __all__ = ["REGIONS", "ROBOTS", "SENSORS", "model_type", "register_sensor"]
 #: Sensor types by name: the paper's range-limited sensor.
 SENSORS: dict[str, type[Any]] = {"range": RangeSensor}
 
-#: Robot types by name: the paper's speed-heading robot.
-ROBOTS: dict[str, type[Any]] = {"speed_heading": SpeedHeadingRobot}
+#: Robot types by name: the paper's speed-heading robot and a unicycle in SE(2) driving
+#: motion primitives.
+ROBOTS: dict[str, type[Any]] = {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot}
 
 #: Region (cloud) shapes by name.
 REGIONS: dict[str, type[Any]] = {"rectangle": Rectangle, "disc": Disc}

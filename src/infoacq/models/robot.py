@@ -26,6 +26,16 @@ from .world import Regions
 
 IntArray = NDArray[np.intp]
 
+#: The ``[robot] slowdown`` key of every robot type that slows down in the clouds.
+SLOWDOWN_KEY: dict[str, Any] = {
+    "kind": "float",
+    "low": 0.0,
+    "low_open": True,
+    "high": 1.0,
+    "hint": "the speed factor in a cloud",
+    "doc": "speed factor κ inside a cloud",
+}
+
 #: The metrics ``d_X`` of :class:`SpeedHeadingRobot`.
 SpeedHeadingMetric = Literal["position", "full"]
 
@@ -52,6 +62,32 @@ def padded_start(
     state = np.zeros(n_x)
     state[:n] = entry
     return state
+
+
+def check_slowing(slowdown: float, slow_regions: Any) -> float:
+    """The speed factor ``κ`` in the clouds, checked to be in ``(0, 1]``, and the clouds to be
+    a :class:`~infoacq.models.world.Regions` union.
+
+    Raises:
+        ModelError: naming ``robot.slowdown`` or ``robot.slow_regions``.
+    """
+    slow = check_positive("robot.slowdown", slowdown)
+    if slow > 1:
+        raise ModelError(f"robot.slowdown must be in (0, 1]; got {slow}")
+    if not isinstance(slow_regions, Regions):
+        raise ModelError(
+            "robot.slow_regions must be a Regions object, e.g. Regions((Disc(...),));"
+            f" got {type(slow_regions).__name__}"
+        )
+    return slow
+
+
+def slowdown_factor(slowdown: float, slow_regions: Regions, positions: Any) -> FloatArray:
+    """``κ``: ``slowdown`` at positions ``(..., 2)`` inside ``slow_regions``, 1 elsewhere."""
+    p = np.asarray(positions, dtype=np.float64)
+    if len(slow_regions) == 0:
+        return np.ones(p.shape[:-1])
+    return np.where(slow_regions.contains(p), slowdown, 1.0)
 
 
 @runtime_checkable
@@ -144,15 +180,7 @@ class SpeedHeadingRobot:
         doc="admissible headings in degrees",
     )
     tau: float = field(default=1.0, metadata={FROM_SCENARIO: "tau"})
-    slowdown: float = config_key(
-        0.5,
-        kind="float",
-        low=0.0,
-        low_open=True,
-        high=1.0,
-        hint="the speed factor in a cloud",
-        doc="speed factor κ inside a cloud",
-    )
+    slowdown: float = config_key(0.5, **SLOWDOWN_KEY)
     slow_regions: Regions = field(default_factory=Regions, metadata={FROM_SCENARIO: "clouds"})
     metric: SpeedHeadingMetric = config_key(
         "position",
@@ -174,15 +202,7 @@ class SpeedHeadingRobot:
         object.__setattr__(self, "speeds", tuple(float(s) for s in speeds))
         object.__setattr__(self, "headings", tuple(float(h) for h in headings))
         object.__setattr__(self, "tau", check_positive("robot.tau", self.tau))
-        slow = check_positive("robot.slowdown", self.slowdown)
-        if slow > 1:
-            raise ModelError(f"robot.slowdown must be in (0, 1]; got {slow}")
-        object.__setattr__(self, "slowdown", slow)
-        if not isinstance(self.slow_regions, Regions):
-            raise ModelError(
-                "robot.slow_regions must be a Regions object, e.g. Regions((Disc(...),));"
-                f" got {type(self.slow_regions).__name__}"
-            )
+        object.__setattr__(self, "slowdown", check_slowing(self.slowdown, self.slow_regions))
         if self.metric not in typing.get_args(SpeedHeadingMetric):
             raise ModelError(f"robot.metric must be 'position' or 'full'; got {self.metric!r}")
         s, h = np.meshgrid(np.array(self.speeds), np.array(self.headings), indexing="ij")
@@ -236,10 +256,7 @@ class SpeedHeadingRobot:
 
     def slowdown_factor(self, x: Any) -> FloatArray:
         """``κ(x)``: ``slowdown`` inside a slow region, 1 elsewhere; ``(..., n_x) -> (...)``."""
-        p = np.asarray(x, dtype=np.float64)[..., :2]
-        if len(self.slow_regions) == 0:
-            return np.ones(p.shape[:-1])
-        return np.where(self.slow_regions.contains(p), self.slowdown, 1.0)
+        return slowdown_factor(self.slowdown, self.slow_regions, self.position(x))
 
     def step(self, x: Any) -> FloatArray:
         x = np.asarray(x, dtype=np.float64)
