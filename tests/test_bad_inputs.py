@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 743, plan: 743, verify: 743.
+run: 769, plan: 769, verify: 769.
 """
 
 from __future__ import annotations
@@ -282,7 +282,9 @@ def base_documents() -> dict[str, dict[str, Any]]:
     random["inputs"]["random"] = {"magnitude": [0.5, 1.0], "seed": 1}
     explicit = copy.deepcopy(small)
     explicit["robot"]["start"] = [[5.0, 5.0]]
-    return {"small": small, "disc": disc, "random": random, "explicit": explicit}
+    se2 = copy.deepcopy(small)
+    se2["robot"] = {"type": "se2", "start": [[5.0, 5.0, 90.0]]}
+    return {"small": small, "disc": disc, "random": random, "explicit": explicit, "se2": se2}
 
 
 def schema_cases() -> Iterator[Case]:

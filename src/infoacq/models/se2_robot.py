@@ -32,10 +32,16 @@ from ._config import FROM_SCENARIO, UNITS, config_key
 from .robot import SLOWDOWN_KEY, IntArray, check_slowing, padded_start, slowdown_factor
 from .world import Regions
 
-__all__ = ["SE2Robot", "wrap_angle"]
+__all__ = ["MAX_PATH_SAMPLES", "SE2Robot", "wrap_angle"]
 
 #: Below this ``|a|`` the series ``1 - a²/6`` gives ``sin(a)/a`` to the last bit.
 _SINC_SERIES = 1e-4
+
+#: The most points of a swept path per step.
+MAX_PATH_SAMPLES = 1000
+
+#: The largest turn of a primitive in one step, ``|ω| τ`` (two full circles).
+_MAX_TURN = 4.0 * math.pi
 
 #: Tolerance of "the same primitive" (speeds in m/s, turns in rad).
 _SAME = 1e-12
@@ -166,6 +172,7 @@ class SE2Robot:
         5,
         kind="int",
         low=2,
+        high=MAX_PATH_SAMPLES,
         doc="points per step of the swept path that obstacle checks follow",
     )
 
@@ -179,9 +186,15 @@ class SE2Robot:
                 "robot.speeds must hold a non-zero speed or robot.turn_rates a non-zero turn"
                 " rate: primitives that are all (0, 0) cannot move"
             )
+        object.__setattr__(self, "tau", check_positive("robot.tau", self.tau))
+        turn_per_step = float(np.max(np.abs(turns))) * self.tau
+        if turn_per_step > _MAX_TURN:
+            raise ModelError(
+                "robot.turn_rates must turn by at most 720° in a step (|ω| τ <= 4π); got"
+                f" {math.degrees(turn_per_step):.4g}°; use smaller turn rates"
+            )
         object.__setattr__(self, "speeds", tuple(float(v) for v in speeds))
         object.__setattr__(self, "turn_rates", tuple(float(w) for w in turns))
-        object.__setattr__(self, "tau", check_positive("robot.tau", self.tau))
         object.__setattr__(
             self, "heading_weight", check_positive("robot.heading_weight", self.heading_weight)
         )
@@ -192,8 +205,11 @@ class SE2Robot:
             raise ModelError(
                 f"robot.path_samples must be an integer >= 2; got {self.path_samples!r}"
             )
-        if self.path_samples < 2:
-            raise ModelError(f"robot.path_samples must be >= 2; got {self.path_samples}")
+        if not 2 <= self.path_samples <= MAX_PATH_SAMPLES:
+            raise ModelError(
+                f"robot.path_samples must be >= 2 and <= {MAX_PATH_SAMPLES}; got"
+                f" {self.path_samples}"
+            )
         v, w = np.meshgrid(speeds, turns, indexing="ij")
         controls = np.stack([v.ravel(), w.ravel()], axis=-1)
         controls.setflags(write=False)
@@ -210,16 +226,23 @@ class SE2Robot:
         )
 
     def _representatives(self, controls: FloatArray) -> IntArray:
-        """For each primitive, the first with the same successor from every state: the same
-        speed and turn rate, or (zero speed) a turn ``ωτ`` the same modulo 2π."""
-        v, turn = controls[:, 0], controls[:, 1] * self.tau
+        """For each primitive, the first with the same successor from every state.
+
+        From a pose ``(p, θ)`` a primitive moves the position by ``κ e^{iθ} D`` with the
+        displacement ``D = v τ sinc(ωτ/2) e^{iωτ/2}`` (complex numbers; the one of the state
+        ``θ = 0``, ``κ = 1``) and turns by ``ωτ``; two primitives have the same successors
+        from every state (every ``θ`` and ``κ``) exactly when their ``D`` are equal and their
+        turns are equal modulo 2π (a zero speed turning by 0 or 2π, or a full circle, which
+        returns to its start)."""
+        start = np.zeros((1, 3))
+        moved = _se2_points(start, np.ones(1), self._speed_tau, self._turn_tau, np.ones(1))  # type: ignore[attr-defined]
+        D = moved[0, :, 0, :2]
+        turn = controls[:, 1] * self.tau
         reps = np.empty(len(controls), dtype=np.intp)
         for i in range(len(controls)):
-            same_v = np.abs(v[: i + 1] - v[i]) < _SAME
-            same_turn = np.abs(turn[: i + 1] - turn[i]) < _SAME
-            if abs(v[i]) < _SAME:
-                same_turn |= np.abs(wrap_angle(turn[: i + 1] - turn[i])) < _SAME
-            reps[i] = int(np.argmax(same_v & same_turn))
+            same = np.all(np.abs(D[: i + 1] - D[i]) < _SAME, axis=-1)
+            same &= np.abs(wrap_angle(turn[: i + 1] - turn[i])) < _SAME
+            reps[i] = int(np.argmax(same))
         reps.setflags(write=False)
         return reps
 

@@ -80,12 +80,14 @@ def test_every_key_file_uses_every_key() -> None:
     for path in FILES:
         given |= paths(tomllib.loads(path.read_text(encoding="utf-8")))
     # Keys added by the redesign (model types, the certificate switch) and later (the IMM
-    # filter's parameters, the policies' predictor, target samples and re-acquisition) are
-    # new; old files cannot use them.
+    # filter's parameters, the policies' predictor, target samples and re-acquisition, the
+    # SE(2) robot) are new; old files cannot use them.
     new = {"robot.type", "sensor.type", "planner.certify", "policies[].certify"}
     new |= {"imm", "imm.transition", "imm.manoeuvre_variance", "policies[].predictor"}
     new |= {f"policies[].{k}" for k in ("samples", "reacquire")}
     new |= {f"policies[].search_{k}" for k in ("horizon", "particles")}
+    # The SE(2) robot's own keys (tests/sim/config/test_robot_types.py gives each).
+    new |= {f"robot.{k}" for k in ("turn_rates", "heading_weight", "path_samples")}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 
