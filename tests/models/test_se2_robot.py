@@ -141,9 +141,9 @@ def test_every_point_of_the_arc_lies_within_the_margin_of_the_swept_path(samples
     m = len(robot.controls)
     assert points.shape[:2] == (4, m) and points.shape[-1] == 2
     P = points.shape[2]
-    assert P >= samples
+    assert samples <= P
     # Consecutive samples turn by at most 90° (P raised for fast turns).
-    assert 3.0 / (P - 1) <= math.pi / 2
+    assert math.pi / 2 >= 3.0 / (P - 1)
     np.testing.assert_array_equal(points[:, :, 0], np.broadcast_to(x[:, None, :2], (4, m, 2)))
     np.testing.assert_allclose(points[:, :, -1], robot.step(x)[..., :2], atol=1e-14)
     worst = 0.0

@@ -205,6 +205,14 @@ def _scenario_regions(scenario: Any) -> list[dict[str, Any]]:
     return []
 
 
+def _robot_heading(scenario: Any) -> dict[str, Any]:
+    """``{"robot_heading_index": i}`` if the scenario's robot has a heading at state index
+    ``i`` (figures draw it), else nothing (files of robots without one stay as they were)."""
+    build = getattr(scenario, "robot_model", None)
+    index = getattr(build(), "heading_index", None) if callable(build) else None
+    return {} if index is None else {"robot_heading_index": int(index)}
+
+
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     runs, steps, seed = _study_numbers(scenario)
     return {
@@ -221,6 +229,7 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "target_velocity_index": list(store.TARGET_VELOCITY_INDEX),
         "nondeterministic_variables": "plan_seconds",
         "Conventions": "CF-1.8",
+        **_robot_heading(scenario),
     }
 
 
