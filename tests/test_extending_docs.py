@@ -1,7 +1,7 @@
 """docs/extending.md stays true: its code blocks run, in order, in one namespace.
 
-The page shows how to add a planner, a filter and a sensor as one new file plus one registry
-entry; this test executes every ``python`` block and then checks that the registered models
+The page shows how to add a planner, a filter, a sensor and a robot as one new file plus one
+registry entry; this test executes every ``python`` block and then checks that the registered models
 work through the public entry points (``plan``, the certificate) as the page claims.
 """
 
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from infoacq.estimation.registry import FILTERS
-from infoacq.models.registry import SENSORS
+from infoacq.models.registry import ROBOTS, SENSORS
 from infoacq.planning.registry import PLANNERS
 from tests.helpers import REPO_ROOT
 
@@ -31,7 +31,7 @@ def _blocks() -> list[str]:
 
 @pytest.fixture
 def clean_registries() -> Any:
-    saved = [(registry, dict(registry)) for registry in (PLANNERS, FILTERS, SENSORS)]
+    saved = [(registry, dict(registry)) for registry in (PLANNERS, FILTERS, SENSORS, ROBOTS)]
     yield
     for registry, entries in saved:
         registry.clear()
@@ -43,6 +43,7 @@ def test_the_page_has_code_for_each_kind() -> None:
     assert "register_planner(" in text
     assert "register_filter(" in text
     assert "register_sensor(" in text
+    assert "register_robot(" in text
 
 
 def test_every_block_runs_in_order(
@@ -58,10 +59,12 @@ def test_every_block_runs_in_order(
         except Exception as exc:  # pragma: no cover - the message names the failing block
             raise AssertionError(f"block {i} of {DOC.name} failed: {exc!r}") from exc
     assert "beam" in PLANNERS and "manoeuvre-kalman" in FILTERS and "position" in SENSORS
+    assert "omni" in ROBOTS
     # The printed errors are the ones the page shows.
     out = capsys.readouterr().out
     assert "beam option width: must be >= 1; got 0" in out
     assert "sensor.max_rnage: unknown key (did you mean max_range?)" in out
+    assert "robot.start[0]: must be [p1, p2]; got 3 entries" in out
     # The page's sensor is what the scenario built and the episode measured with.
     scenario = namespace["scenario"]
     sensor = scenario.sensor_model()

@@ -63,3 +63,37 @@ def test_a_class_that_is_not_a_sensor_model_is_refused(sensors: dict[str, type[A
         with pytest.raises(ModelError, match="needs a non-empty name"):
             register_sensor(name, FixedSensor)  # type: ignore[arg-type]
     assert sensors == before
+
+
+def test_register_robot_checks_the_protocol_and_the_start_methods() -> None:
+    from infoacq.models import SE2Robot
+    from infoacq.models.registry import ROBOTS, register_robot
+
+    class Wheel(SE2Robot):
+        pass
+
+    saved = dict(ROBOTS)
+    try:
+        assert register_robot("wheel", Wheel) is Wheel and ROBOTS["wheel"] is Wheel
+        with pytest.raises(ModelError, match=r"^a robot type named 'wheel' is already"):
+            register_robot("wheel", Wheel)
+        register_robot("wheel", SE2Robot, replace=True)
+
+        class NoStart:
+            controls = state_dim = control_representatives = None
+
+            def step(self) -> None: ...
+            def distance(self) -> None: ...
+            def position(self) -> None: ...
+            def metric_coordinates(self) -> None: ...
+
+        with pytest.raises(
+            ModelError,
+            match=r"^NoStart does not implement MotionModel \(missing start_state, start_at\)",
+        ):
+            register_robot("nostart", NoStart)
+        with pytest.raises(ModelError, match=r"^register_robot needs a non-empty name"):
+            register_robot("", Wheel)
+    finally:
+        ROBOTS.clear()
+        ROBOTS.update(saved)

@@ -1,6 +1,7 @@
 """Target, robot, sensor and world models."""
 
-from .robot import MotionModel, SpeedHeadingRobot
+from ._config import config_key
+from .robot import MotionModel, SpeedHeadingRobot, padded_start
 from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
 from .target import (
@@ -24,7 +25,9 @@ __all__ = [
     "SensorModel",
     "SpeedHeadingRobot",
     "TimeVaryingTarget",
+    "config_key",
     "constant_velocity_matrices",
     "constant_velocity_target",
+    "padded_start",
     "simulate_target",
 ]

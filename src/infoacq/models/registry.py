@@ -2,8 +2,8 @@
 
 A scenario selects a model by its ``type`` key (a cloud by its ``shape``); the default is
 the type the paper uses. Adding a sensor, robot or region type is one new class plus one
-entry here (``docs/extending.md``); code outside infoacq calls :func:`register_sensor`
-once instead.
+entry here (``docs/extending.md``); code outside infoacq calls :func:`register_sensor` or
+:func:`register_robot` once instead.
 """
 
 from __future__ import annotations
@@ -11,12 +11,19 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import ModelError
-from .robot import SpeedHeadingRobot
+from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
 from .world import Disc, Rectangle
 
-__all__ = ["REGIONS", "ROBOTS", "SENSORS", "model_type", "register_sensor"]
+__all__ = [
+    "REGIONS",
+    "ROBOTS",
+    "SENSORS",
+    "model_type",
+    "register_robot",
+    "register_sensor",
+]
 
 #: Sensor types by name: the paper's range-limited sensor.
 SENSORS: dict[str, type[Any]] = {"range": RangeSensor}
@@ -48,6 +55,44 @@ def model_type(registry: dict[str, type[Any]], name: str, kind: str) -> type[Any
 #: What a sensor class must provide: the members of the :class:`SensorModel` protocol.
 _SENSOR_MEMBERS = tuple(n for n in vars(SensorModel) if not n.startswith("_"))
 
+#: What a robot class must provide: the members of the :class:`MotionModel` protocol and the
+#: class methods that make its start states from a scenario (``start_state``, ``start_at``).
+_ROBOT_MEMBERS = (
+    *(n for n in vars(MotionModel) if not n.startswith("_")),
+    "start_state",
+    "start_at",
+)
+
+
+def _register(
+    registry: dict[str, type[Any]],
+    kind: str,
+    protocol: type[Any],
+    members: tuple[str, ...],
+    fix: str,
+    name: str,
+    cls: type[Any],
+    replace: bool,
+) -> type[Any]:
+    """Add ``cls`` to ``registry`` as ``name`` (the checks of :func:`register_sensor`)."""
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"register_{kind} needs a non-empty name; got {name!r}")
+    if not isinstance(cls, type):
+        raise ModelError(f"register_{kind} needs a {kind} class; got {type(cls).__name__}")
+    missing = [m for m in members if not hasattr(cls, m)]
+    if missing:
+        raise ModelError(
+            f"{cls.__name__} does not implement {protocol.__name__} (missing"
+            f" {', '.join(missing)}); {fix}"
+        )
+    if name in registry and not replace:
+        raise ModelError(
+            f"a {kind} type named {name!r} is already registered; choose another name or"
+            " pass replace=True"
+        )
+    registry[name] = cls
+    return cls
+
 
 def register_sensor(name: str, cls: type[Any], *, replace: bool = False) -> type[Any]:
     """Add a sensor type to :data:`SENSORS` (for sensors defined outside infoacq).
@@ -68,20 +113,29 @@ def register_sensor(name: str, cls: type[Any], *, replace: bool = False) -> type
         ModelError: if the name is not a non-empty string or is taken (and ``replace`` is
             false), or ``cls`` is not a class implementing the sensor protocol.
     """
-    if not isinstance(name, str) or not name:
-        raise ModelError(f"register_sensor needs a non-empty name; got {name!r}")
-    if not isinstance(cls, type):
-        raise ModelError(f"register_sensor needs a sensor class; got {type(cls).__name__}")
-    missing = [m for m in _SENSOR_MEMBERS if not hasattr(cls, m)]
-    if missing:
-        raise ModelError(
-            f"{cls.__name__} does not implement SensorModel (missing {', '.join(missing)});"
-            " implement them, e.g. by building on LinearSensor"
-        )
-    if name in SENSORS and not replace:
-        raise ModelError(
-            f"a sensor type named {name!r} is already registered; choose another name or"
-            " pass replace=True"
-        )
-    SENSORS[name] = cls
-    return cls
+    fix = "implement them, e.g. by building on LinearSensor"
+    return _register(SENSORS, "sensor", SensorModel, _SENSOR_MEMBERS, fix, name, cls, replace)
+
+
+def register_robot(name: str, cls: type[Any], *, replace: bool = False) -> type[Any]:
+    """Add a robot type to :data:`ROBOTS` (for robots defined outside infoacq).
+
+    Scenarios then accept ``[robot] type = name`` with the keys the class declares
+    (:func:`~infoacq.models._config.config_key` fields) and ``start``, whose explicit states
+    the class's ``start_state`` forms and whose random start its ``start_at`` places.
+
+    Args:
+        name: the type's name in scenario files.
+        cls: the robot class (implementing :class:`~infoacq.models.robot.MotionModel`, with
+            the class methods ``start_state(entry, where)`` and ``start_at(position,
+            target)``).
+        replace: replace a robot type registered under ``name``.
+
+    Returns:
+        ``cls``.
+
+    Raises:
+        ModelError: as :func:`register_sensor`.
+    """
+    fix = "implement them (docs/extending.md, 'A robot')"
+    return _register(ROBOTS, "robot", MotionModel, _ROBOT_MEMBERS, fix, name, cls, replace)
