@@ -55,3 +55,23 @@ def test_the_input_rmse_panel_is_over_tracked_runs_only() -> None:
     plot_input_rmse(ax, untracked)
     np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), untracked.input_rmse[0])
     assert "all runs" in ax.get_ylabel()
+
+
+def test_a_robot_with_a_heading_gets_arrows_at_the_start_and_end_of_its_paths() -> None:
+    from matplotlib.quiver import Quiver
+
+    ds = lost_study()
+    ax = Figure().add_subplot()
+    plot_trajectory(ax, ds, run=0)
+    assert not [c for c in ax.collections if isinstance(c, Quiver)]  # no heading: no arrows
+    # The same paths as a robot whose state index 2 is its heading.
+    ds = ds.assign_attrs(robot_heading_index=2)
+    ax = Figure().add_subplot()
+    plot_trajectory(ax, ds, run=0)
+    arrows = [c for c in ax.collections if isinstance(c, Quiver)]
+    assert len(arrows) == ds.sizes["policy"]
+    for i, q in enumerate(arrows):
+        states = ds["robot"].isel(run=0, policy=i).values[[0, -1]]
+        np.testing.assert_allclose(q.get_offsets(), states[:, :2])
+        theta = states[:, 2]
+        np.testing.assert_allclose(np.arctan2(q.V, q.U), np.arctan2(np.sin(theta), np.cos(theta)))

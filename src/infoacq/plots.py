@@ -123,8 +123,28 @@ _START_MARKER: dict[str, Any] = {"marker": "^", "color": "0.5", "mec": "black", 
 their start."""
 
 
+def _draw_headings(ax: Axes, states: Any, heading: int, color: str) -> None:
+    """Arrows along the robot's heading ``states[:, heading]`` at the positions
+    ``states[:, :2]`` (the start and end of a path of a robot with a heading)."""
+    theta = states[:, heading]
+    ax.quiver(
+        states[:, 0],
+        states[:, 1],
+        np.cos(theta),
+        np.sin(theta),
+        color=color,
+        angles="xy",
+        pivot="tail",
+        scale=25,
+        width=0.006,
+        zorder=6,
+    )
+
+
 def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
-    """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds.
+    """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds;
+    for a robot with a heading (the dataset's ``robot_heading_index``) arrows show it at the
+    start and end of each path.
 
     The legend goes to the right of the axes, so that it never hides a path.
     """
@@ -160,9 +180,13 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
                 linestyle="none",
                 label="manoeuvre",
             )
+    heading = ds.attrs.get("robot_heading_index")
     for i, policy in enumerate(policies):
-        robot = np.asarray(ds["robot"].isel(run=run, policy=i).values)[:, :2]
+        states = np.asarray(ds["robot"].isel(run=run, policy=i).values)
+        robot = states[:, :2]
         color = policy_color(policy, i)
+        if heading is not None:
+            _draw_headings(ax, states[[0, -1]], int(np.asarray(heading).ravel()[0]), color)
         ax.plot(
             robot[:, 0],
             robot[:, 1],
