@@ -92,7 +92,18 @@ def slowdown_factor(slowdown: float, slow_regions: Regions, positions: Any) -> F
 
 @runtime_checkable
 class MotionModel(Protocol):
-    """What planners need of a robot."""
+    """What planners need of a robot.
+
+    Optional members the rest of infoacq reads with ``getattr``: ``heading_index`` (the index
+    of the heading in the state, or ``None``: a sensor's field of view turns with it),
+    ``describe_control(index)`` (a readable name of a control) and ``swept_path(x)`` (the
+    path under each control over one step, for obstacle checks). A robot that scenarios can
+    select (``[robot] type``) also has the class methods ``start_state(entry, where)``
+    (the state of an explicit ``start`` entry, as the file writes it; a one-line
+    :class:`~infoacq.errors.ModelError` naming ``where`` for a wrong one) and
+    ``start_at(position, target)`` (the state at a random start position, the target's
+    initial position given), see :class:`SpeedHeadingRobot`.
+    """
 
     @property
     def controls(self) -> FloatArray:
