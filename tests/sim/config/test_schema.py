@@ -19,6 +19,7 @@ from infoacq.errors import ConfigError
 from infoacq.estimation.registry import FILTERS
 from infoacq.models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from infoacq.models.robot import SpeedHeadingRobot
+from infoacq.models.se2_robot import SE2Robot
 from infoacq.models.sensor import RangeSensor
 from infoacq.planning.registry import PLANNERS
 from infoacq.sim.config import scenario_keys_markdown
@@ -200,7 +201,7 @@ def test_out_of_range_variance_rule_is_the_models() -> None:
 
 def test_model_type_registries_select_the_models() -> None:
     assert {"range": RangeSensor} == SENSORS
-    assert {"speed_heading": SpeedHeadingRobot} == ROBOTS
+    assert {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot} == ROBOTS
     assert set(REGIONS) == {"rectangle", "disc"}
     s = builtin_scenario("paper")
     assert type(s.sensor_model()) is SENSORS[s.sensor.type]
