@@ -8,7 +8,7 @@ import math
 import pickle
 import tomllib
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +19,7 @@ import xarray as xr
 from infoacq.cli import main
 from infoacq.errors import ConfigError
 from infoacq.models import SE2Robot, SpeedHeadingRobot
-from infoacq.models._config import config_key
+from infoacq.models._config import FROM_SCENARIO, config_key
 from infoacq.models.registry import ROBOTS
 from infoacq.sim.config.schema import iter_keys
 from infoacq.sim.scenario import RobotConfig, Scenario, scenario_from_dict
@@ -214,3 +214,21 @@ def test_infoacq_run_drives_an_se2_robot(tmp_path: Path) -> None:
             for k in range(4):
                 np.testing.assert_array_equal(x[r, p, k + 1], robot.step(x[r, p, k])[u[r, p, k]])
     assert (out / "figures" / "trajectory.png").exists()
+
+
+@dataclass(frozen=True)
+class WeatherRobot(SpeedHeadingRobot):
+    """A test double asking for a scenario section that does not exist."""
+
+    weather: Any = field(default=None, metadata={FROM_SCENARIO: "weather"})
+
+
+def test_a_robot_field_from_an_unknown_section_is_refused() -> None:
+    saved = dict(ROBOTS)
+    ROBOTS["weather"] = WeatherRobot
+    try:
+        with pytest.raises(ConfigError, match=r"^robot: WeatherRobot\.weather asks for scenario"):
+            scenario_from_dict(_with_robot({"type": "weather"}))
+    finally:
+        ROBOTS.clear()
+        ROBOTS.update(saved)
