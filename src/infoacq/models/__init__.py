@@ -1,7 +1,9 @@
 """Target, robot, sensor and world models."""
 
+from ._config import config_key
 from .maps import ObstacleMap, admissible_controls
-from .robot import MotionModel, SpeedHeadingRobot, SweptPath
+from .robot import MotionModel, SpeedHeadingRobot, SweptPath, padded_start
+from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
 from .target import (
     LinearTarget,
@@ -21,12 +23,15 @@ __all__ = [
     "Rectangle",
     "Region",
     "Regions",
+    "SE2Robot",
     "SensorModel",
     "SpeedHeadingRobot",
     "SweptPath",
     "TimeVaryingTarget",
     "admissible_controls",
+    "config_key",
     "constant_velocity_matrices",
     "constant_velocity_target",
+    "padded_start",
     "simulate_target",
 ]

@@ -13,7 +13,7 @@ import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -21,8 +21,7 @@ from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...estimation.registry import filter_spec
 from ...models.maps import ObstacleMap, load_occupancy_grid
-from ...models.registry import ROBOTS
-from ...models.robot import SpeedHeadingRobot
+from ...models.robot import MotionModel
 from ...models.sensor import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
 from ...models.world import Regions
@@ -256,19 +255,11 @@ class Scenario:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
         return constant_velocity_target(self.target.tau, self.target.q)
 
-    def robot_model(self) -> SpeedHeadingRobot:
-        """The robot (``robot.type``, default the speed-heading robot), slowed down in the
-        clouds; headings are converted from degrees to radians."""
-        r = self.robot
-        robot: SpeedHeadingRobot = ROBOTS[r.type](
-            speeds=r.speeds,
-            headings=tuple(math.radians(h) for h in r.headings),
-            tau=self.target.tau,
-            slowdown=r.slowdown,
-            slow_regions=self.regions,
-            metric=cast(Literal["position", "full"], r.metric),
-        )
-        return robot
+    def robot_model(self) -> MotionModel:
+        """The robot (``robot.type``, default the speed-heading robot) from its keys (in the
+        model's units: headings and turn rates in radians), with the target's time step and
+        slowed down in the clouds."""
+        return self.robot.model({"clouds": self.regions, "tau": self.target.tau})
 
     def sensor_model(self) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
@@ -408,18 +399,16 @@ class Scenario:
         """
         start = self.robot.start
         obstacles = self.obstacle_map()
-        if not isinstance(start, StartAround):
-            s = np.zeros(4)
-            i = run_index % len(start)
-            entry = start[i]
-            s[: len(entry)] = entry
-            if not obstacles.is_empty and bool(obstacles.contains(s[:2])):
-                raise ConfigError(
-                    f"robot.start[{i}]: the start {list(entry)[:2]} of run {run_index} lies in"
-                    " an obstacle ([map] or [[obstacles]]); move the start into free space"
-                )
-            return s
         centre = np.array(self.target.y0[:2])
+        if not isinstance(start, StartAround):
+            state = self.robot.start_state(run_index, centre)
+            if not obstacles.is_empty and bool(obstacles.contains(state[:2])):
+                i = run_index % len(start)
+                raise ConfigError(
+                    f"robot.start[{i}]: the start {list(start[i])[:2]} of run {run_index} lies"
+                    " in an obstacle ([map] or [[obstacles]]); move the start into free space"
+                )
+            return state
         regions = self.regions
         lo, hi = start.min_distance, start.max_distance
         for _ in range(START_TRIES):
@@ -430,7 +419,7 @@ class Scenario:
                 continue
             if not obstacles.is_empty and bool(obstacles.contains(p)):
                 continue
-            return np.array([p[0], p[1], 0.0, 0.0])
+            return self.robot.start_state(run_index, centre, p)
         raise ConfigError(
             "robot.start: no start position outside the clouds and obstacles was found in the"
             f" annulus {lo:g}..{hi:g} m around the target; widen it, move the obstacles or set"
