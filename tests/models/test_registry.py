@@ -40,7 +40,7 @@ def sensors() -> Iterator[dict[str, type[Any]]]:
 def test_register_sensor_adds_the_class_under_its_name(sensors: dict[str, type[Any]]) -> None:
     assert register_sensor("fixed", FixedSensor) is FixedSensor
     assert sensors["fixed"] is FixedSensor
-    assert list(sensors) == ["range", "fixed"]
+    assert list(sensors) == ["range", "range_only", "bearing", "range_bearing", "fixed"]
 
 
 def test_a_taken_name_is_refused_unless_replaced(sensors: dict[str, type[Any]]) -> None:

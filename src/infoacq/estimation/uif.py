@@ -80,17 +80,39 @@ def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
     return _predicted_covariance(ops["Sigma"], ops["A"], ops["Q"])
 
 
-def unobservable_input_error(p: int, n_d: int) -> ModelError:
-    """The error raised when ``rank(C G) < n_d`` (no unbiased filter exists)."""
+def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> ModelError:
+    """The error raised when ``rank(C G) < n_d`` (no unbiased filter exists).
+
+    Args:
+        p: the sensor's number of measurements.
+        n_d: the unknown input's dimension.
+        sensor: the sensor, in words (:func:`sensor_label`), if known.
+    """
+    who = f"{sensor}, which has" if sensor else "a sensor with"
     return ModelError(
-        f"the unknown input is not observable: rank(C G) < n_d = {n_d} for a sensor with"
-        f" {p} measurement(s), so no unbiased unknown-input filter exists (Gillijns & De Moor"
-        " 2007); measure more of the state (C G must have full column rank) or reduce G"
+        f"the unknown input is not observable: rank(C G) < n_d = {n_d} for {who} {p}"
+        " measurement(s), so no unbiased unknown-input filter exists (Gillijns & De Moor"
+        ' 2007); use filter = "kalman" or "imm" (no rank condition), or measure more of the'
+        " state (C G must have full column rank) or reduce G"
     )
 
 
-def check_input_observable(C: Any, G: Any) -> None:
+def sensor_label(sensor: Any) -> str:
+    """``sensor type 'bearing' (BearingSensor)``: a sensor's registered type name and class."""
+    from ..models.registry import SENSORS
+
+    cls = type(sensor)
+    names = [name for name, registered in SENSORS.items() if registered is cls]
+    return f"sensor type {names[0]!r} ({cls.__name__})" if names else f"sensor {cls.__name__}"
+
+
+def check_input_observable(C: Any, G: Any, sensor: Any = None) -> None:
     """Refuse a sensor that cannot see the unknown input: ``rank(C G) < n_d``.
+
+    Args:
+        C: ``(n_z, n_y)`` observation matrix (at one robot and target state).
+        G: ``(n_y, n_d)`` unknown-input matrix.
+        sensor: the sensor model, named in the message if given.
 
     Raises:
         ModelError: :func:`unobservable_input_error` when ``C G`` lacks full column rank.
@@ -99,7 +121,22 @@ def check_input_observable(C: Any, G: Any) -> None:
     G = np.asarray(G, dtype=np.float64)
     n_d = G.shape[-1]
     if n_d > C.shape[-2] or np.linalg.matrix_rank(C @ G) < n_d:
-        raise unobservable_input_error(C.shape[-2], n_d)
+        label = None if sensor is None else sensor_label(sensor)
+        raise unobservable_input_error(C.shape[-2], n_d, label)
+
+
+def check_sensor_sees_input(sensor: Any, G: Any) -> None:
+    """Refuse, before anything runs, a sensor with fewer measurements than the unknown input
+    has components (``n_z < n_d``: ``rank(C G) = n_d`` is impossible at every state; e.g. a
+    bearing-only sensor, ``n_z = 1``, and ``n_d = 2``).
+
+    Raises:
+        ModelError: naming the sensor type and the filters that work with it.
+    """
+    n_d = int(np.asarray(G).shape[-1])
+    n_z = int(sensor.n_z)
+    if n_z < n_d:
+        raise unobservable_input_error(n_z, n_d, sensor_label(sensor))
 
 
 def _diagnose_input_information(p: int, n_d: int, inputs: dict[str, Any] | None) -> ModelError:

@@ -11,14 +11,23 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import ModelError
+from .bearing_sensor import BearingSensor
+from .range_bearing_sensor import RangeBearingSensor
+from .range_only_sensor import RangeOnlySensor
 from .robot import SpeedHeadingRobot
 from .sensor import RangeSensor, SensorModel
 from .world import Disc, Rectangle
 
 __all__ = ["REGIONS", "ROBOTS", "SENSORS", "model_type", "register_sensor"]
 
-#: Sensor types by name: the paper's range-limited sensor.
-SENSORS: dict[str, type[Any]] = {"range": RangeSensor}
+#: Sensor types by name: the paper's range-limited full-state sensor (``"range"``) and the
+#: nonlinear planar sensors (``docs/sensors.md``).
+SENSORS: dict[str, type[Any]] = {
+    "range": RangeSensor,
+    "range_only": RangeOnlySensor,
+    "bearing": BearingSensor,
+    "range_bearing": RangeBearingSensor,
+}
 
 #: Robot types by name: the paper's speed-heading robot.
 ROBOTS: dict[str, type[Any]] = {"speed_heading": SpeedHeadingRobot}

@@ -61,6 +61,243 @@ def config_key(
     return field(default=default, metadata=metadata)
 
 
+def max_range_key() -> Any:
+    """The ``max_range`` field of a sensor (declared once for every sensor type)."""
+    return config_key(
+        20.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the range limit in m",
+        doc="range limit (m)",
+    )
+
+
+def miss_variance_key() -> Any:
+    """The ``out_of_range_variance`` field: the "effectively infinite" variance of a reading
+    that misses the target (declared once for every sensor type)."""
+    return config_key(
+        1e6,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        doc="variance of a miss (beyond max_range, outside the field of view, hidden),"
+        " at least the largest in-range variance",
+    )
+
+
+def field_of_view_key() -> Any:
+    """The ``field_of_view`` field: degrees in ``(0, 360]``, centred on the robot's heading;
+    360 (the default) sees all round and needs no heading."""
+    return config_key(
+        360.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        high=360.0,
+        hint="the field of view in degrees",
+        doc="field of view in degrees, centred on the robot's heading (360: all round)",
+        omit_default=True,
+    )
+
+
+def occlusion_field() -> Any:
+    """The ``occlusion`` field: a :class:`LineOfSight` (the scenario's map) or None."""
+    return field(default=None, metadata={FROM_SCENARIO: "map"})
+
+
+def robot_heading_field() -> Any:
+    """The ``robot_heading`` field: the index of the heading in the robot's state, or None
+    (filled from the scenario robot's ``heading_index``)."""
+    return field(default=None, metadata={FROM_SCENARIO: "robot_heading"})
+
+
+@runtime_checkable
+class LineOfSight(Protocol):
+    """What blocks a sensor's view (an obstacle map): ``visible(a, b)`` is true where the
+    straight segment from ``a (..., 2)`` to ``b (..., 2)`` crosses no obstacle."""
+
+    def visible(self, a: Any, b: Any) -> BoolArray:
+        """``(...)`` booleans: line of sight from ``a`` to ``b``."""
+        ...
+
+
+def wrap_angle(a: Any) -> FloatArray:
+    """Angles wrapped to ``(-π, π]``."""
+    return np.pi - np.mod(np.pi - np.asarray(a, dtype=np.float64), 2.0 * np.pi)
+
+
+def check_view(
+    field_of_view: Any, robot_heading: Any, occlusion: Any
+) -> tuple[float, int | None, LineOfSight | None]:
+    """The validated ``(field_of_view, robot_heading, occlusion)`` of a sensor.
+
+    Raises:
+        ModelError: for a field of view outside ``(0, 360]``, one below 360 without a robot
+            heading, a heading that is not a non-negative integer index, or an occlusion
+            without ``visible(a, b)``.
+    """
+    try:
+        fov = float(field_of_view)
+    except (TypeError, ValueError):
+        fov = float("nan")
+    if not (0.0 < fov <= 360.0):
+        raise ModelError(f"sensor.field_of_view must be in (0, 360] degrees; got {field_of_view!r}")
+    if robot_heading is not None and (
+        not isinstance(robot_heading, int | np.integer)
+        or isinstance(robot_heading, bool)
+        or robot_heading < 0
+    ):
+        raise ModelError(
+            "sensor.robot_heading must be None or the non-negative index of the heading in"
+            f" the robot's state; got {robot_heading!r}"
+        )
+    if fov < 360.0 and robot_heading is None:
+        raise ModelError(
+            f"sensor.field_of_view = {fov:g} < 360 turns with the robot, but the robot has no"
+            ' heading in its state; use a robot with a heading (e.g. type = "se2") or'
+            " field_of_view = 360"
+        )
+    if occlusion is not None and not isinstance(occlusion, LineOfSight):
+        raise ModelError(
+            "sensor.occlusion must be None or an object with visible(a, b) (an obstacle map);"
+            f" got {type(occlusion).__name__}"
+        )
+    return fov, None if robot_heading is None else int(robot_heading), occlusion
+
+
+@dataclass(frozen=True)
+class View:
+    """Where a sensor can see: a range annulus ``min_range <= d <= max_range``, a field of
+    view centred on the robot's heading, and a line of sight (``docs/sensors.md``).
+
+    Attributes:
+        robot_position: indices of the robot's position in its state.
+        target_position: indices of the target's position in its state.
+        max_range: range limit.
+        min_range: the target is not detected nearer than this (0: no limit).
+        field_of_view: degrees in ``(0, 360]``.
+        robot_heading: index of the heading in the robot's state, or None.
+        occlusion: what blocks the line of sight, or None.
+    """
+
+    robot_position: tuple[int, int]
+    target_position: tuple[int, int]
+    max_range: float
+    min_range: float = 0.0
+    field_of_view: float = 360.0
+    robot_heading: int | None = None
+    occlusion: LineOfSight | None = None
+
+    @property
+    def all_round(self) -> bool:
+        """Whether the field of view is 360 degrees."""
+        return self.field_of_view >= 360.0
+
+    @property
+    def half_angle(self) -> float:
+        """Half the field of view, in radians."""
+        return float(np.radians(self.field_of_view) / 2.0)
+
+    def heading(self, x: FloatArray) -> FloatArray | float:
+        """The robot's heading (radians; 0 for a robot without one)."""
+        return 0.0 if self.robot_heading is None else x[..., self.robot_heading]
+
+    def offset(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Robot positions ``(..., 2)`` and the target-minus-robot offset's coordinates."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        (i, j), (a, b) = self.robot_position, self.target_position
+        pr = x[..., i : i + 2] if j == i + 1 else x[..., [i, j]]
+        return pr, y[..., a] - x[..., i], y[..., b] - x[..., j]
+
+    def in_sight(self, x: Any, y: Any, d1: FloatArray, d2: FloatArray) -> BoolArray:
+        """Inside the field of view and not hidden (ignores the range limits)."""
+        x = np.asarray(x, dtype=np.float64)
+        seen = np.ones(np.broadcast_shapes(d1.shape, d2.shape), dtype=bool)
+        if not self.all_round:
+            bearing = wrap_angle(np.arctan2(d2, d1) - self.heading(x))
+            seen &= np.abs(bearing) <= self.half_angle
+        if self.occlusion is not None:
+            pr, _, _ = self.offset(x, y)
+            pt = np.stack([pr[..., 0] + d1, pr[..., 1] + d2], axis=-1)
+            pr = np.broadcast_to(pr, pt.shape)
+            seen &= np.asarray(self.occlusion.visible(pr, pt), dtype=bool)
+        return seen
+
+    def detects(self, x: Any, y: Any) -> BoolArray:
+        """Within the range annulus, inside the field of view and in line of sight."""
+        _, d1, d2 = self.offset(x, y)
+        dist = np.sqrt(d1 * d1 + d2 * d2)
+        hit = dist <= self.max_range
+        if self.min_range > 0.0:
+            hit &= dist >= self.min_range
+        if self.all_round and self.occlusion is None:
+            return np.asarray(hit)
+        return np.asarray(hit & self.in_sight(x, y, d1, d2))
+
+    def detected_state(self, x: Any, y: Any) -> FloatArray:
+        """``y`` with its position moved to where it would be detected (``docs/sensors.md``).
+
+        The distance is clamped to ``[min_range, max_range]`` (radially, by one part in 10⁹
+        inside), the bearing to the field of view (a rotation about the robot, keeping the
+        distance); a position hidden by ``occlusion`` is then pulled along the line of sight
+        towards the robot to the farthest visible point (bisection; the visible part of a ray
+        from the robot is an interval). A ray hidden nearer than ``min_range`` has no
+        detected state; its point stays where it is (not detected). Detected states are
+        returned unchanged.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        tp = list(self.target_position)
+        pr, d1, d2 = self.offset(x, y)
+        shape = np.broadcast_shapes(pr.shape[:-1], d1.shape)
+        out = np.array(np.broadcast_to(y, (*shape, y.shape[-1])))
+        pr = np.broadcast_to(pr, (*shape, 2))
+        dist = np.sqrt(d1 * d1 + d2 * d2)
+        phi = np.arctan2(d2, d1)
+        near = dist < self.min_range if self.min_range > 0.0 else np.zeros(shape, dtype=bool)
+        far = dist > self.max_range
+        new_dist = np.where(far, self.max_range * (1.0 - 1e-9), dist)
+        new_dist = np.where(near, self.min_range * (1.0 + 1e-9), new_dist)
+        moved = far | near
+        if not self.all_round:
+            heading = self.heading(x)
+            rel = wrap_angle(phi - heading)
+            limit = self.half_angle * (1.0 - 1e-9)
+            outside = np.abs(rel) > self.half_angle
+            phi = np.where(outside, heading + np.clip(rel, -limit, limit), phi)
+            moved = moved | outside
+        target = np.where(
+            moved[..., None],
+            pr + new_dist[..., None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1),
+            out[..., tp],
+        )
+        if self.occlusion is not None:
+            target = self._into_sight(pr, target)
+        out[..., tp] = target
+        return out
+
+    def _into_sight(self, pr: FloatArray, target: FloatArray, steps: int = 48) -> FloatArray:
+        """Hidden points pulled towards the robot to the farthest visible point."""
+        assert self.occlusion is not None
+        hidden = ~np.asarray(self.occlusion.visible(pr, target), dtype=bool)
+        if not np.any(hidden):
+            return target
+        a, b = pr[hidden], target[hidden]
+        lo, hi = np.zeros(a.shape[0]), np.ones(a.shape[0])
+        for _ in range(steps):
+            mid = 0.5 * (lo + hi)
+            ok = np.asarray(self.occlusion.visible(a, a + mid[:, None] * (b - a)), dtype=bool)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        pulled = a + lo[:, None] * (b - a)
+        dist = np.hypot(*(pulled - a).T)
+        reachable = dist >= self.min_range
+        out = np.array(target)
+        out[hidden] = np.where(reachable[:, None], pulled, b)
+        return out
+
+
 @runtime_checkable
 class SensorModel(Protocol):
     """What filters, planners and the closed loop need of a sensor.
@@ -255,7 +492,8 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
 
     ``r = (r0 + r_slope · ‖p_robot − p_target‖)``, multiplied by ``cloud_factor`` when the
     robot is inside any of ``clouds``, and replaced by ``out_of_range_variance`` ("effectively
-    infinite") when the distance exceeds ``max_range``.
+    infinite") when the distance exceeds ``max_range`` or the target is outside the field of
+    view or hidden by ``occlusion`` (``docs/sensors.md``).
 
     Attributes:
         r0: noise variance at zero distance, > 0.
@@ -267,6 +505,10 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         observation: ``C``; default ``I₄`` (positions and velocities observed).
         robot_position: indices of the robot's position in its state.
         target_position: indices of the target's position in its state.
+        field_of_view: degrees in ``(0, 360]`` centred on the robot's heading (360: all
+            round, the paper's sensor; below 360 needs ``robot_heading``).
+        occlusion: what blocks the line of sight (the scenario's map), or None.
+        robot_heading: index of the heading in the robot's state, or None.
 
     The fields declared with :func:`config_key` are the ``[sensor]`` keys of a scenario
     (their range, meaning and default, declared here once); ``clouds`` come from the
@@ -295,21 +537,8 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         hint="clouds can only add noise",
         doc="variance multiplier inside a cloud",
     )
-    max_range: float = config_key(
-        20.0,
-        kind="float",
-        low=0.0,
-        low_open=True,
-        hint="the range limit in m",
-        doc="range limit (m)",
-    )
-    out_of_range_variance: float = config_key(
-        1e6,
-        kind="float",
-        low=0.0,
-        low_open=True,
-        doc="variance beyond max_range, at least the largest in-range variance",
-    )
+    max_range: float = max_range_key()
+    out_of_range_variance: float = miss_variance_key()
     clouds: Regions = field(default_factory=Regions, metadata={FROM_SCENARIO: "clouds"})
     observation: FloatArray = config_key(
         factory=lambda: np.eye(4),
@@ -320,8 +549,14 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
     )
     robot_position: tuple[int, int] = (0, 1)
     target_position: tuple[int, int] = (0, 1)
+    field_of_view: float = field_of_view_key()
+    occlusion: LineOfSight | None = occlusion_field()
+    robot_heading: int | None = robot_heading_field()
 
     def __post_init__(self) -> None:
+        fov, heading, occlusion = check_view(self.field_of_view, self.robot_heading, self.occlusion)
+        object.__setattr__(self, "field_of_view", fov)
+        object.__setattr__(self, "robot_heading", heading)
         object.__setattr__(self, "r0", check_positive("sensor.r0", self.r0))
         object.__setattr__(
             self, "r_slope", check_positive("sensor.r_slope", self.r_slope, allow_zero=True)
@@ -361,14 +596,31 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
             "target_position",
             _check_indices("sensor.target_position", self.target_position, C.shape[1]),
         )
+        view = View(
+            self.robot_position,
+            self.target_position,
+            self.max_range,
+            field_of_view=fov,
+            robot_heading=heading,
+            occlusion=occlusion,
+        )
+        object.__setattr__(self, "_view", view)
+
+    @property
+    def view(self) -> View:
+        """Where the sensor sees: its range disc, field of view and line of sight."""
+        view: View = self.__dict__["_view"]
+        return view
+
+    @property
+    def _restricted(self) -> bool:
+        """Whether a field of view below 360 or an occlusion can hide an in-range target
+        (otherwise the paper's arithmetic runs unchanged)."""
+        return not self.view.all_round or self.view.occlusion is not None
 
     def _offset(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Robot positions, and the target-minus-robot offsets' two coordinates."""
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        (i, j), (a, b) = self.robot_position, self.target_position
-        pr = x[..., i : i + 2] if j == i + 1 else x[..., [i, j]]
-        return pr, y[..., a] - x[..., i], y[..., b] - x[..., j]
+        return self.view.offset(x, y)
 
     def _distance(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray]:
         """Robot positions and robot-target distances (``√(Δ₁² + Δ₂²)``)."""
@@ -381,7 +633,11 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         r = self.r0 + self.r_slope * dist
         if len(self.clouds):
             r = np.where(self.clouds.contains(pr), self.cloud_factor * r, r)
-        return np.where(dist > self.max_range, self.out_of_range_variance, r)
+        r = np.where(dist > self.max_range, self.out_of_range_variance, r)
+        if self._restricted:
+            _, d1, d2 = self.view.offset(x, y)
+            r = np.where(self.view.in_sight(x, y, d1, d2), r, self.out_of_range_variance)
+        return r
 
     def information_ceiling(self, y: Any) -> FloatArray:
         """``Cᵀ C / r0``: every variance is ``r >= r0`` (``r_slope >= 0``,
@@ -411,7 +667,10 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         return r[..., None, None] * self.noise_shape
 
     def detects(self, x: Any, y: Any) -> BoolArray:
-        """Whether the target is within ``max_range`` of the robot."""
+        """Whether the target is within ``max_range`` of the robot (and inside the field of
+        view and in line of sight, when those are set)."""
+        if self._restricted:
+            return self.view.detects(x, y)
         return np.asarray(self._distance(x, y)[1] <= self.max_range)
 
     def miss_covariance(self, x: Any) -> FloatArray:
@@ -425,8 +684,12 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         """``y`` with its position pulled radially onto the range disc around the robot.
 
         Positions beyond ``max_range`` are projected onto the disc, shrunk by one part in
-        10⁹ so that they count as detected; other states are returned unchanged.
+        10⁹ so that they count as detected; other states are returned unchanged. With a field
+        of view or an occlusion, :meth:`View.detected_state` also turns the bearing into the
+        field of view and pulls hidden positions into sight.
         """
+        if self._restricted:
+            return self.view.detected_state(x, y)
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         rp, tp = list(self.robot_position), list(self.target_position)

@@ -28,6 +28,7 @@ from .._validate import FloatArray
 from ..errors import ConfigError
 from ..estimation.filters import SequentialFilter
 from ..estimation.registry import FilterSpec, filter_spec
+from ..estimation.uif import check_sensor_sees_input
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget, simulate_target
@@ -224,6 +225,8 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     for name in names:
         pol = scenario.policy(name)
         spec = filter_spec(pol.filter)
+        if any(filter_spec(f).needs_observable_input for f in (pol.filter, pol.predictor_filter)):
+            check_sensor_sees_input(sensor, target.G)  # e.g. a bearing-only sensor, n_d = 2
         estimator = spec.make_filter(target, **scenario.filter_parameters(pol.filter))
         predictor = (
             estimator

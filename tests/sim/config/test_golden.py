@@ -86,6 +86,9 @@ def test_every_key_file_uses_every_key() -> None:
     new |= {"imm", "imm.transition", "imm.manoeuvre_variance", "policies[].predictor"}
     new |= {f"policies[].{k}" for k in ("samples", "reacquire")}
     new |= {f"policies[].search_{k}" for k in ("horizon", "particles")}
+    # Issue 11: the field of view and the nonlinear sensor types' keys.
+    new |= {"sensor.field_of_view", "sensor.min_range"}
+    new |= {f"sensor.{c}_sigma{i}" for c in ("range", "bearing") for i in (0, 1)}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

@@ -17,6 +17,9 @@ from hypothesis import strategies as st
 
 from infoacq.errors import ConfigError
 from infoacq.estimation.registry import FILTERS
+from infoacq.models.bearing_sensor import BearingSensor
+from infoacq.models.range_bearing_sensor import RangeBearingSensor
+from infoacq.models.range_only_sensor import RangeOnlySensor
 from infoacq.models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from infoacq.models.robot import SpeedHeadingRobot
 from infoacq.models.sensor import RangeSensor
@@ -199,7 +202,12 @@ def test_out_of_range_variance_rule_is_the_models() -> None:
 
 
 def test_model_type_registries_select_the_models() -> None:
-    assert {"range": RangeSensor} == SENSORS
+    assert {
+        "range": RangeSensor,
+        "range_only": RangeOnlySensor,
+        "bearing": BearingSensor,
+        "range_bearing": RangeBearingSensor,
+    } == SENSORS
     assert {"speed_heading": SpeedHeadingRobot} == ROBOTS
     assert set(REGIONS) == {"rectangle", "disc"}
     s = builtin_scenario("paper")
@@ -210,7 +218,9 @@ def test_model_type_registries_select_the_models() -> None:
         model_type(SENSORS, "sonar", "sensor")
     d = builtin_scenario("small").to_dict()
     d["sensor"]["type"] = "sonar"
-    with pytest.raises(ConfigError, match=r"^sensor\.type: must be one of 'range'; got 'sonar'"):
+    with pytest.raises(
+        ConfigError, match=r"^sensor\.type: must be one of 'range', 'range_only', .*; got 'sonar'"
+    ):
         scenario_from_dict(d)
 
 

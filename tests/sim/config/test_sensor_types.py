@@ -136,7 +136,8 @@ def test_common_keys_apply_to_every_type(bearing_free: Any) -> None:
         ),
         (
             {"type": "bearing_fre"},
-            r"^sensor\.type: must be one of 'range', 'bearing_free'; got"
+            r"^sensor\.type: must be one of 'range', 'range_only', 'bearing', 'range_bearing',"
+            r" 'bearing_free'; got"
             r" 'bearing_fre' \(did you mean 'bearing_free'\?\)$",
         ),
         ({"type": 3, "sigma2": 1.0}, r"^sensor\.type: must be a string; got an integer$"),

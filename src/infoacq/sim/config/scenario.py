@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, Literal, cast
 import numpy as np
 
 from ..._validate import FloatArray
-from ...errors import ConfigError
+from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_spec
 from ...models.registry import ROBOTS
 from ...models.robot import SpeedHeadingRobot
@@ -219,8 +219,9 @@ class Scenario:
     def sensor_model(self) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
-        in them)."""
-        return self.sensor.model(self.regions)
+        in them), its field of view turns with the robot's heading (``heading_index``)."""
+        heading = getattr(self.robot_model(), "heading_index", None)
+        return self.sensor.model(self.regions, obstacles=None, robot_heading=heading)
 
     def check_runnable(self) -> None:
         """Refuse a scenario whose policies cannot run, before anything is simulated.
@@ -229,20 +230,36 @@ class Scenario:
             ModelError: if a policy's filter or predictor needs ``rank(C G) = n_d`` (the
                 unknown-input filter) but the sensor cannot see the unknown input.
         """
-        from ...estimation.uif import check_input_observable
+        from ...estimation.uif import check_input_observable, check_sensor_sees_input
 
         if any(
             filter_spec(name).needs_observable_input
             for pol in map(self.policy, self.policy_names)
             for name in (pol.filter, pol.predictor_filter)
         ):
-            # C at the target's initial state seen from the origin: constant for the paper's
-            # sensor; a linearised sensor checks rank(C G) wherever it plans and filters.
             robot = self.robot_model()
-            C = self.sensor_model().observation_matrix(
-                np.zeros(robot.state_dim), np.asarray(self.target.y0, dtype=np.float64)
-            )
-            check_input_observable(np.asarray(C, dtype=np.float64), self.target_model().G)
+            sensor = self.sensor_model()
+            G = self.target_model().G
+            check_sensor_sees_input(sensor, G)
+            # C at the target's initial state seen from the origin (constant for the paper's
+            # sensor), and from two shifted robot states: a linearised sensor's C varies and
+            # may be degenerate at one state (a target on the robot); it is refused only if
+            # rank(C G) < n_d at all of them. The planning problem checks rank(C G) wherever
+            # it plans.
+            y0 = np.asarray(self.target.y0, dtype=np.float64)
+            probes = np.zeros((3, robot.state_dim))
+            probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
+            errors: list[ModelError] = []
+            for x in probes:
+                C = np.asarray(sensor.observation_matrix(x, y0), dtype=np.float64)
+                try:
+                    check_input_observable(C, G, sensor)
+                except ModelError as exc:
+                    errors.append(exc)
+                else:
+                    break
+            if len(errors) == len(probes):
+                raise errors[0]
 
     def filter_parameters(self, name: str) -> dict[str, Any]:
         """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for

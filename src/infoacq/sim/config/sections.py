@@ -28,7 +28,7 @@ from ...estimation.imm import MODE_NAMES, check_transition_matrix
 from ...estimation.registry import filter_spec
 from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from ...models.robot import SpeedHeadingRobot
-from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, SensorModel
+from ...models.sensor import CONFIG_KEY, FROM_SCENARIO, LineOfSight, SensorModel
 from ...models.world import Region, Regions
 from .schema import Key, check_value, entries, join, key, model_errors
 
@@ -422,16 +422,31 @@ class SensorConfig:
                 f" {self.type!r}; build SensorConfig(type={self.type!r}, ...) instead"
             )
 
-    def model(self, regions: Regions) -> SensorModel:
+    def model(
+        self,
+        regions: Regions,
+        obstacles: LineOfSight | None = None,
+        robot_heading: int | None = None,
+    ) -> SensorModel:
         """The sensor: the model's keys converted to model values (matrices to arrays), and
-        the fields filled from other sections (``regions``: the scenario's clouds)."""
+        the fields filled from other sections.
+
+        Args:
+            regions: the scenario's clouds (``FROM_SCENARIO`` ``"clouds"``).
+            obstacles: the scenario's map (``"map"``, the sensor's occlusion); None or an
+                empty map: nothing blocks the view.
+            robot_heading: the index of the heading in the robot's state (``"robot_heading"``;
+                the robot's ``heading_index``), or None for a robot without one.
+        """
         values: dict[str, Any] = {
             name: np.array(getattr(self, name), dtype=np.float64)
             if kind == "matrix"
             else getattr(self, name)
             for name, kind in self.model_keys
         }
-        sources = {"clouds": regions}
+        if obstacles is not None and len(obstacles) == 0:  # type: ignore[arg-type]
+            obstacles = None
+        sources = {"clouds": regions, "map": obstacles, "robot_heading": robot_heading}
         for name, source in self.model_sources:
             if source not in sources:
                 raise ConfigError(
