@@ -208,7 +208,10 @@ class PlanarSensor(ArrayValueEquality):
         """``R(x, ŷ) = diag(σ(d)²)`` where ``ŷ`` is detected, the miss covariance elsewhere
         (the planners' model of a miss)."""
         v = self._variances(x, y)
-        return v[..., :, None] * np.eye(self.n_z)
+        R = np.zeros((*v.shape, self.n_z))
+        diagonal = np.arange(self.n_z)
+        R[..., diagonal, diagonal] = v
+        return R
 
     def linearized_measurement(self, x: Any, y_ref: Any, z: Any) -> FloatArray:
         """``wrap(z − h(x, y_ref)) + C(x, y_ref) y_ref`` (bearing differences wrapped, so a
