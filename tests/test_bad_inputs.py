@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 743, plan: 743, verify: 743.
+run: 751, plan: 751, verify: 751.
 """
 
 from __future__ import annotations

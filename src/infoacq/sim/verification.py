@@ -46,11 +46,12 @@ def setup_from_scenario(
         streams = run_streams(master, i)
         starts.append(scenario.start_state(i, streams.start))
         estimates.append(scenario.initial_estimate(streams.estimate))
+    robot = scenario.robot_model()
     return VerifySetup(
         name=str(scenario.name),
-        robot=scenario.robot_model(),
+        robot=robot,
         target=scenario.target_model(),
-        sensor=scenario.sensor_model(),
+        sensor=scenario.sensor_model(robot),
         starts=np.array(starts, dtype=np.float64),
         estimates=np.array(estimates, dtype=np.float64),
         Sigma0=np.asarray(scenario.sigma0(), dtype=np.float64),

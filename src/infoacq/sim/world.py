@@ -217,7 +217,7 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     """
     target = scenario.target_model()
     robot = scenario.robot_model()
-    sensor = scenario.sensor_model()
+    sensor = scenario.sensor_model(robot)
     Sigma0 = np.array(scenario.sigma0(), dtype=np.float64)
     Sigma0.setflags(write=False)
     names = scenario.policy_names if policies is None else tuple(policies)

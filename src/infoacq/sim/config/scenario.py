@@ -216,11 +216,16 @@ class Scenario:
         )
         return robot
 
-    def sensor_model(self) -> SensorModel:
+    def sensor_model(self, robot: Any = None) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
-        in them), its field of view turns with the robot's heading (``heading_index``)."""
-        heading = getattr(self.robot_model(), "heading_index", None)
+        in them), its field of view turns with the robot's heading (``heading_index``).
+
+        Args:
+            robot: the scenario's robot if it is built already (default: built here).
+        """
+        robot = self.robot_model() if robot is None else robot
+        heading = getattr(robot, "heading_index", None)
         return self.sensor.model(self.regions, obstacles=None, robot_heading=heading)
 
     def check_runnable(self) -> None:
@@ -238,7 +243,7 @@ class Scenario:
             for name in (pol.filter, pol.predictor_filter)
         ):
             robot = self.robot_model()
-            sensor = self.sensor_model()
+            sensor = self.sensor_model(robot)
             G = self.target_model().G
             check_sensor_sees_input(sensor, G)
             # C at the target's initial state seen from the origin (constant for the paper's
@@ -323,11 +328,12 @@ class Scenario:
         if policy is None:
             policy = self.policies[0].name
         pol = self.policy(policy) if isinstance(policy, str) else policy
+        robot = self.robot_model()
         return PlanningProblem(
-            robot=self.robot_model(),
+            robot=robot,
             x0=np.asarray(robot_state, dtype=np.float64),
             target=self.target_model(),
-            sensor=self.sensor_model(),
+            sensor=self.sensor_model(robot),
             Sigma0=np.asarray(covariance, dtype=np.float64),
             y0=np.asarray(estimate, dtype=np.float64),
             horizon=pol.horizon,
