@@ -466,6 +466,16 @@ def test_the_uif_refuses_a_bearing_only_sensor_naming_it_and_the_filters_that_wo
     build_world(k)
 
 
+def test_the_uif_as_predictor_is_refused_with_a_bearing_only_sensor_too() -> None:
+    d = builtin_scenario("small").to_dict()
+    d["sensor"] = {"type": "bearing"}
+    d["policies"] = [{**d["policies"][0], "filter": "kalman", "predictor": "uif"}]
+    s = scenario_from_dict(d)
+    assert s.policy(s.policy_names[0]).predictor_filter == "uif"
+    with pytest.raises(ModelError, match=r"sensor type 'bearing' \(BearingSensor\)"):
+        s.check_runnable()
+
+
 def test_planning_problem_refuses_the_uif_with_a_bearing_only_sensor() -> None:
     with pytest.raises(ModelError, match=r"not observable.*kalman"):
         _problem(BearingSensor(), "uif", 2)

@@ -1,5 +1,8 @@
 """Target, robot, sensor and world models."""
 
+from .bearing_sensor import BearingSensor
+from .range_bearing_sensor import RangeBearingSensor
+from .range_only_sensor import RangeOnlySensor
 from .robot import MotionModel, SpeedHeadingRobot
 from .sensor import RangeSensor, SensorModel
 from .target import (
@@ -12,9 +15,12 @@ from .target import (
 from .world import Disc, Rectangle, Region, Regions
 
 __all__ = [
+    "BearingSensor",
     "Disc",
     "LinearTarget",
     "MotionModel",
+    "RangeBearingSensor",
+    "RangeOnlySensor",
     "RangeSensor",
     "Rectangle",
     "Region",
