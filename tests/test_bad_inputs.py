@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 782, plan: 782, verify: 782.
+run: 790, plan: 790, verify: 790.
 """
 
 from __future__ import annotations

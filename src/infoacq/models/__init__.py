@@ -1,7 +1,10 @@
 """Target, robot, sensor and world models."""
 
 from ._config import config_key
+from .bearing_sensor import BearingSensor
 from .maps import ObstacleMap, admissible_controls
+from .range_bearing_sensor import RangeBearingSensor
+from .range_only_sensor import RangeOnlySensor
 from .robot import MotionModel, SpeedHeadingRobot, SweptPath, padded_start
 from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
@@ -15,10 +18,13 @@ from .target import (
 from .world import Disc, Rectangle, Region, Regions
 
 __all__ = [
+    "BearingSensor",
     "Disc",
     "LinearTarget",
     "MotionModel",
     "ObstacleMap",
+    "RangeBearingSensor",
+    "RangeOnlySensor",
     "RangeSensor",
     "Rectangle",
     "Region",

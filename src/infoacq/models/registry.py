@@ -11,6 +11,9 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import ModelError
+from .bearing_sensor import BearingSensor
+from .range_bearing_sensor import RangeBearingSensor
+from .range_only_sensor import RangeOnlySensor
 from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor import RangeSensor, SensorModel
@@ -25,8 +28,14 @@ __all__ = [
     "register_sensor",
 ]
 
-#: Sensor types by name: the paper's range-limited sensor.
-SENSORS: dict[str, type[Any]] = {"range": RangeSensor}
+#: Sensor types by name: the paper's range-limited full-state sensor (``"range"``) and the
+#: nonlinear planar sensors (``docs/sensors.md``).
+SENSORS: dict[str, type[Any]] = {
+    "range": RangeSensor,
+    "range_only": RangeOnlySensor,
+    "bearing": BearingSensor,
+    "range_bearing": RangeBearingSensor,
+}
 
 #: Robot types by name: the paper's speed-heading robot and a unicycle in SE(2) driving
 #: motion primitives.

@@ -28,6 +28,7 @@ from .._validate import FloatArray
 from ..errors import ConfigError
 from ..estimation.filters import SequentialFilter
 from ..estimation.registry import FilterSpec, filter_spec
+from ..estimation.uif import check_sensor_sees_input
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget, simulate_target
@@ -217,7 +218,7 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     """
     target = scenario.target_model()
     robot = scenario.robot_model()
-    sensor = scenario.sensor_model()
+    sensor = scenario.sensor_model(robot)
     Sigma0 = np.array(scenario.sigma0(), dtype=np.float64)
     Sigma0.setflags(write=False)
     names = scenario.policy_names if policies is None else tuple(policies)
@@ -225,6 +226,8 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     for name in names:
         pol = scenario.policy(name)
         spec = filter_spec(pol.filter)
+        if any(filter_spec(f).needs_observable_input for f in (pol.filter, pol.predictor_filter)):
+            check_sensor_sees_input(sensor, target.G)  # e.g. a bearing-only sensor, n_d = 2
         estimator = spec.make_filter(target, **scenario.filter_parameters(pol.filter))
         predictor = (
             estimator

@@ -92,6 +92,9 @@ def test_every_key_file_uses_every_key() -> None:
     new |= {f"map.{k}" for k in ("file", "resolution", "origin", "occupied_threshold")}
     # The SE(2) robot's own keys (tests/sim/config/test_robot_types.py gives each).
     new |= {f"robot.{k}" for k in ("turn_rates", "heading_weight", "path_samples")}
+    # Issue 11: the field of view and the nonlinear sensor types' keys.
+    new |= {"sensor.field_of_view", "sensor.min_range"}
+    new |= {f"sensor.{c}_sigma{i}" for c in ("range", "bearing") for i in (0, 1)}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from ..._validate import FloatArray
-from ...errors import ConfigError
+from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_spec
 from ...models.maps import ObstacleMap, load_occupancy_grid
 from ...models.robot import MotionModel
@@ -261,12 +261,23 @@ class Scenario:
         slowed down in the clouds."""
         return self.robot.model({"clouds": self.regions, "tau": self.target.tau})
 
-    def sensor_model(self) -> SensorModel:
+    def sensor_model(self, robot: Any = None) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
-        in them)."""
+        in them), the map blocks its view, and its field of view turns with the robot's
+        heading (``heading_index``).
+
+        Args:
+            robot: the scenario's robot if it is built already (default: built here).
+        """
+        robot = self.robot_model() if robot is None else robot
+        heading = getattr(robot, "heading_index", None)
         obstacles = self.obstacle_map()
-        return self.sensor.model(self.regions, None if obstacles.is_empty else obstacles)
+        return self.sensor.model(
+            self.regions,
+            obstacles=None if obstacles.is_empty else obstacles,
+            robot_heading=heading,
+        )
 
     def check_runnable(self) -> None:
         """Refuse a scenario whose policies cannot run, before anything is simulated.
@@ -275,20 +286,36 @@ class Scenario:
             ModelError: if a policy's filter or predictor needs ``rank(C G) = n_d`` (the
                 unknown-input filter) but the sensor cannot see the unknown input.
         """
-        from ...estimation.uif import check_input_observable
+        from ...estimation.uif import check_input_observable, check_sensor_sees_input
 
         if any(
             filter_spec(name).needs_observable_input
             for pol in map(self.policy, self.policy_names)
             for name in (pol.filter, pol.predictor_filter)
         ):
-            # C at the target's initial state seen from the origin: constant for the paper's
-            # sensor; a linearised sensor checks rank(C G) wherever it plans and filters.
             robot = self.robot_model()
-            C = self.sensor_model().observation_matrix(
-                np.zeros(robot.state_dim), np.asarray(self.target.y0, dtype=np.float64)
-            )
-            check_input_observable(np.asarray(C, dtype=np.float64), self.target_model().G)
+            sensor = self.sensor_model(robot)
+            G = self.target_model().G
+            check_sensor_sees_input(sensor, G)
+            # C at the target's initial state seen from the origin (constant for the paper's
+            # sensor), and from two shifted robot states: a linearised sensor's C varies and
+            # may be degenerate at one state (a target on the robot); it is refused only if
+            # rank(C G) < n_d at all of them. The planning problem checks rank(C G) wherever
+            # it plans.
+            y0 = np.asarray(self.target.y0, dtype=np.float64)
+            probes = np.zeros((3, robot.state_dim))
+            probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
+            errors: list[ModelError] = []
+            for x in probes:
+                C = np.asarray(sensor.observation_matrix(x, y0), dtype=np.float64)
+                try:
+                    check_input_observable(C, G, sensor)
+                except ModelError as exc:
+                    errors.append(exc)
+                else:
+                    break
+            if len(errors) == len(probes):
+                raise errors[0]
 
     def filter_parameters(self, name: str) -> dict[str, Any]:
         """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for
@@ -353,11 +380,12 @@ class Scenario:
         if policy is None:
             policy = self.policies[0].name
         pol = self.policy(policy) if isinstance(policy, str) else policy
+        robot = self.robot_model()
         return PlanningProblem(
-            robot=self.robot_model(),
+            robot=robot,
             x0=np.asarray(robot_state, dtype=np.float64),
             target=self.target_model(),
-            sensor=self.sensor_model(),
+            sensor=self.sensor_model(robot),
             Sigma0=np.asarray(covariance, dtype=np.float64),
             y0=np.asarray(estimate, dtype=np.float64),
             horizon=pol.horizon,

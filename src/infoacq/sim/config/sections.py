@@ -25,10 +25,10 @@ from ...errors import ConfigError
 from ...estimation.imm import MODE_NAMES, check_transition_matrix
 from ...estimation.registry import filter_spec
 from ...models._config import CONFIG_KEY, CONFIG_UNIT, FROM_SCENARIO, to_file_units, to_model_units
-from ...models.maps import DEFAULT_OCCUPIED_THRESHOLD, ObstacleMap, check_polygon
+from ...models.maps import DEFAULT_OCCUPIED_THRESHOLD, check_polygon
 from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
 from ...models.robot import MotionModel
-from ...models.sensor import SensorModel
+from ...models.sensor import LineOfSight, SensorModel
 from ...models.world import Region, Regions
 from .schema import Key, check_value, join, key, model_errors
 
@@ -545,17 +545,31 @@ class SensorConfig:
                 f" {self.type!r}; build SensorConfig(type={self.type!r}, ...) instead"
             )
 
-    def model(self, regions: Regions, obstacles: ObstacleMap | None = None) -> SensorModel:
+    def model(
+        self,
+        regions: Regions,
+        obstacles: LineOfSight | None = None,
+        robot_heading: int | None = None,
+    ) -> SensorModel:
         """The sensor: the model's keys converted to model values (matrices to arrays), and
-        the fields filled from other sections (``regions``: the scenario's clouds;
-        ``obstacles``: its map, None when it has no obstacles)."""
+        the fields filled from other sections.
+
+        Args:
+            regions: the scenario's clouds (``FROM_SCENARIO`` ``"clouds"``).
+            obstacles: the scenario's map (``"map"``, the sensor's occlusion); None or an
+                empty map: nothing blocks the view.
+            robot_heading: the index of the heading in the robot's state (``"robot_heading"``;
+                the robot's ``heading_index``), or None for a robot without one.
+        """
         values: dict[str, Any] = {
             name: np.array(getattr(self, name), dtype=np.float64)
             if kind == "matrix"
             else getattr(self, name)
             for name, kind in self.model_keys
         }
-        sources: dict[str, Any] = {"clouds": regions, "map": obstacles}
+        if obstacles is not None and len(obstacles) == 0:  # type: ignore[arg-type]
+            obstacles = None
+        sources = {"clouds": regions, "map": obstacles, "robot_heading": robot_heading}
         for name, source in self.model_sources:
             if source not in sources:
                 raise ConfigError(
