@@ -461,3 +461,29 @@ def test_region_membership_is_batched(rng: np.random.Generator) -> None:
         {"shape": "rectangle", "lower": [-1.0, 0.0], "upper": [2.0, 3.0]},
         {"shape": "disc", "center": [4.0, 4.0], "radius": 1.5},
     ]
+
+
+@pytest.mark.parametrize("layout", ["states x paths", "paths x states", "one axis", "three axes"])
+def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(layout: str) -> None:
+    """The compiled loop of ``RangeSensor.variance`` (two broadcast leading axes) gives the
+    array expressions' values bit for bit, with clouds and targets beyond range; other
+    batches run the array expressions themselves."""
+    clouds = Regions(
+        (Rectangle(np.array([0.0, -5.0]), np.array([5.0, 5.0])), Disc(np.array([-3.0, 2.0]), 2.0))
+    )
+    sensor = RangeSensor(r0=0.1, r_slope=0.07, cloud_factor=4.0, max_range=8.0, clouds=clouds)
+    rng = np.random.default_rng(7)
+    shapes = {
+        "states x paths": ((300, 1, 4), (16, 4)),
+        "paths x states": ((1, 200, 4), (16, 200, 4)),
+        "one axis": ((50, 4), (4,)),
+        "three axes": ((5, 1, 1, 4), (3, 6, 4)),
+    }
+    xs, ys = shapes[layout]
+    x = rng.uniform(-12.0, 12.0, xs)
+    y = rng.uniform(-12.0, 12.0, ys)
+    got = sensor.variance(x, y)
+    want = sensor._variance_reference(x, y)
+    np.testing.assert_array_equal(got, want)
+    assert np.any(got == sensor.out_of_range_variance) and np.any(got < 1.0)
+    assert (sensor._compiled_variance(x, y) is None) == (len(got.shape) != 2)

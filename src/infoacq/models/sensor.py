@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from .._validate import ArrayValueEquality, FloatArray, as_matrix, check_positive
@@ -458,6 +459,39 @@ def _check_indices(name: str, value: Any, size: int | None) -> tuple[int, int]:
     return int(items[0]), int(items[1])
 
 
+@njit(cache=True, nogil=True)
+def _range_variance_2d(
+    px: FloatArray,
+    py: FloatArray,
+    tx: FloatArray,
+    ty: FloatArray,
+    inside: NDArray[np.bool_],
+    r0: float,
+    r_slope: float,
+    cloud_factor: float,
+    max_range: float,
+    big: float,
+) -> FloatArray:  # pragma: no cover - compiled
+    """:meth:`RangeSensor.variance` over ``(P, Q)`` broadcast views of the robot's and the
+    target's positions and the cloud membership of the robot: ``Δ = y − x``, ``d = √(Δ₁² +
+    Δ₂²)``, ``r = r0 + r_slope d``, times ``cloud_factor`` in a cloud, ``big`` beyond
+    ``max_range`` (the array expressions' operations, in their order)."""
+    P, Q = px.shape
+    out = np.empty((P, Q))
+    for p in range(P):
+        for q in range(Q):
+            d1 = tx[p, q] - px[p, q]
+            d2 = ty[p, q] - py[p, q]
+            dist = np.sqrt(d1 * d1 + d2 * d2)
+            r = r0 + r_slope * dist
+            if inside[p, q]:
+                r = cloud_factor * r
+            if dist > max_range:
+                r = big
+            out[p, q] = r
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class RangeSensor(LinearSensor, ArrayValueEquality):
     """The paper's sensor (Section VI): ``C`` (default ``I₄``), ``R = r I``.
@@ -600,7 +634,47 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         return pr, np.sqrt(d1 * d1 + d2 * d2)
 
     def variance(self, x: Any, y: Any) -> FloatArray:
-        """The scalar variance ``r(x, y)`` over broadcast leading axes."""
+        """The scalar variance ``r(x, y)`` over broadcast leading axes.
+
+        Batches that broadcast to two leading axes (the planners' robot states against
+        target paths) run a compiled loop with the same arithmetic, bit for bit
+        (:func:`_range_variance_2d`); others, and a sensor whose field of view or occlusion
+        can hide the target, the array expressions of :meth:`_variance_reference`.
+        """
+        if not self._restricted:
+            fast = self._compiled_variance(x, y)
+            if fast is not None:
+                return fast
+        return self._variance_reference(x, y)
+
+    def _compiled_variance(self, x: Any, y: Any) -> FloatArray | None:
+        """:meth:`variance` by the compiled loop, or None for batches it does not take."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        shape = np.broadcast_shapes(x.shape[:-1], y.shape[:-1])
+        if len(shape) != 2:
+            return None
+        (i, j), (a, b) = self.robot_position, self.target_position
+        if len(self.clouds):
+            pr = x[..., i : i + 2] if j == i + 1 else x[..., [i, j]]
+            inside = np.broadcast_to(self.clouds.contains(pr), shape)
+        else:
+            inside = np.broadcast_to(False, shape)
+        return _range_variance_2d(
+            np.broadcast_to(x[..., i], shape),
+            np.broadcast_to(x[..., j], shape),
+            np.broadcast_to(y[..., a], shape),
+            np.broadcast_to(y[..., b], shape),
+            inside,
+            self.r0,
+            self.r_slope,
+            self.cloud_factor,
+            self.max_range,
+            self.out_of_range_variance,
+        )
+
+    def _variance_reference(self, x: Any, y: Any) -> FloatArray:
+        """:meth:`variance` as array expressions (any batch, field of view, occlusion)."""
         pr, dist = self._distance(x, y)
         r = self.r0 + self.r_slope * dist
         if len(self.clouds):
