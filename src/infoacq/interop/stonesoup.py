@@ -1,0 +1,625 @@
+"""infoacq inside a Stone Soup tracking stack (``pip install "infoacq[stonesoup]"``).
+
+Stone Soup (Dstl, https://stonesoup.readthedocs.io) orders a planar constant-velocity state
+``[x, vx, y, vy]``; infoacq orders it ``[p1, p2, v1, v2]`` (``models/target.py``). Every
+conversion below goes through :data:`STATE_PERMUTATION`, declared once, so users pass and get
+Stone Soup objects in Stone Soup's ordering.
+
+* Converters: Stone Soup's ``CombinedLinearGaussianTransitionModel`` of two
+  ``ConstantVelocity`` models ↔ :class:`~infoacq.models.LinearTarget` (acceleration as the
+  unknown input ``d``), ``LinearGaussian`` measurement models ↔ ``(C, R)``, and
+  ``GaussianState`` ↔ ``(mean, covariance)``.
+* :class:`UnknownInputPredictor` and :class:`UnknownInputUpdater`: the unknown-input filter
+  (Gillijns & De Moor 2007, paper Section II-A) or any filter of
+  :data:`infoacq.estimation.FILTERS` in a standard Stone Soup loop.
+* :class:`InfoacqSensorManager`: a Stone Soup ``SensorManager`` whose actions for a grid
+  movable platform are chosen by infoacq's planners, with the plan's reward, certificate and
+  statistics on :attr:`InfoacqSensorManager.last_plan`.
+* :class:`InfoacqSensor`: a Stone Soup sensor that measures with an infoacq sensor model
+  (e.g. :class:`~infoacq.models.RangeSensor`'s distance-dependent noise).
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._validate import FloatArray, as_float_array
+from ..errors import ModelError
+from ..estimation.registry import filter_spec
+from ..models.robot import IntArray
+from ..models.sensor import RangeSensor
+from ..models.target import LinearTarget, constant_velocity_matrices
+from ..planning.problem import Plan, PlanningProblem, PlanStats
+from ..planning.registry import plan as infoacq_plan
+
+INSTALL_HINT = 'pip install "infoacq[stonesoup]"'
+
+try:
+    from stonesoup.base import Property
+    from stonesoup.models.measurement.linear import LinearGaussian
+    from stonesoup.models.transition.linear import (
+        CombinedLinearGaussianTransitionModel,
+        ConstantVelocity,
+    )
+    from stonesoup.predictor.base import Predictor
+    from stonesoup.sensor.sensor import Sensor
+    from stonesoup.sensormanager.base import SensorManager
+    from stonesoup.types.array import CovarianceMatrix, StateVector
+    from stonesoup.types.detection import TrueDetection
+    from stonesoup.types.prediction import GaussianStatePrediction
+    from stonesoup.types.state import GaussianState
+    from stonesoup.types.update import GaussianStateUpdate
+    from stonesoup.updater.kalman import KalmanUpdater
+except ImportError as exc:  # pragma: no cover - exercised by a test with sys.modules patched
+    raise ImportError(
+        f"infoacq.interop.stonesoup needs Stone Soup (stonesoup>=1.9.1); install it with"
+        f" {INSTALL_HINT}"
+    ) from exc
+
+__all__ = [
+    "STATE_PERMUTATION",
+    "GridMoves",
+    "InfoacqSensor",
+    "InfoacqSensorManager",
+    "PlanReport",
+    "UnknownInputPredictor",
+    "UnknownInputStateUpdate",
+    "UnknownInputUpdater",
+    "from_gaussian_state",
+    "from_measurement_model",
+    "from_transition_model",
+    "to_gaussian_state",
+    "to_measurement_model",
+    "to_transition_model",
+]
+
+#: ``y = Π x``: infoacq's state ``[p1, p2, v1, v2]`` from Stone Soup's ``[x, vx, y, vy]``
+#: (row ``i`` selects Stone Soup coordinate ``(0, 2, 1, 3)[i]``). ``Π`` is a permutation,
+#: so ``x = Πᵀ y``, ``A = Π F Πᵀ``, ``Σ = Π P Πᵀ`` and ``C_infoacq = H Πᵀ``.
+STATE_PERMUTATION: FloatArray = np.eye(4)[[0, 2, 1, 3]]
+STATE_PERMUTATION.setflags(write=False)
+
+_PI = STATE_PERMUTATION
+
+
+# --------------------------------------------------------------------------- converters
+
+
+def _seconds(time_interval: datetime.timedelta | float) -> float:
+    seconds = (
+        time_interval.total_seconds()
+        if isinstance(time_interval, datetime.timedelta)
+        else float(time_interval)
+    )
+    if not math.isfinite(seconds) or seconds <= 0:
+        raise ModelError(
+            f"the time interval must be positive; got {time_interval!r} (predict to a later"
+            " timestamp than the prior's)"
+        )
+    return seconds
+
+
+def _check_constant_velocity(model: Any) -> tuple[Any, Any]:
+    models: Any = getattr(model, "model_list", None)
+    if (
+        not isinstance(model, CombinedLinearGaussianTransitionModel)
+        or len(models) != 2
+        or not all(isinstance(m, ConstantVelocity) for m in models)
+    ):
+        raise ModelError(
+            "the transition model must be CombinedLinearGaussianTransitionModel("
+            "[ConstantVelocity(q), ConstantVelocity(q)]) (state [x, vx, y, vy]); got"
+            f" {type(model).__name__}"
+        )
+    return models[0], models[1]
+
+
+def from_transition_model(
+    model: Any, time_interval: datetime.timedelta | float = 1.0
+) -> LinearTarget:
+    """infoacq's target for Stone Soup's planar constant-velocity model over one interval.
+
+    ``A = Π F Πᵀ`` and ``Q = Π Q_ss Πᵀ`` from the Stone Soup model's ``matrix`` and ``covar``
+    at ``time_interval`` (a ``timedelta`` or seconds), and ``G = [τ²/2 I; τ I]`` (the
+    acceleration as unknown input, as :func:`~infoacq.models.constant_velocity_target`).
+
+    Raises:
+        ModelError: for another kind of model or a non-positive interval.
+    """
+    _check_constant_velocity(model)
+    dt = datetime.timedelta(seconds=_seconds(time_interval))
+    F = np.asarray(model.matrix(time_interval=dt), dtype=np.float64)
+    Q = np.asarray(model.covar(time_interval=dt), dtype=np.float64)
+    _, G, _ = constant_velocity_matrices(dt.total_seconds(), 1.0)
+    return LinearTarget(_PI @ F @ _PI.T, G, _PI @ Q @ _PI.T)
+
+
+def to_transition_model(target: LinearTarget) -> tuple[Any, datetime.timedelta]:
+    """Stone Soup's model and interval for infoacq's planar constant-velocity target.
+
+    The inverse of :func:`from_transition_model`: ``A``, ``G`` and ``Q`` must be those of
+    :func:`~infoacq.models.constant_velocity_matrices` for some ``τ`` and a noise intensity
+    per axis (``Q``'s ``q`` may differ between the axes).
+
+    Returns:
+        ``(CombinedLinearGaussianTransitionModel([ConstantVelocity(q1),
+        ConstantVelocity(q2)]), timedelta(seconds=τ))``.
+
+    Raises:
+        ModelError: if the target is not of that form.
+    """
+    A, G, Q = (np.asarray(M, dtype=np.float64) for M in target.matrices(0))
+    if A.shape != (4, 4) or G.shape != (4, 2):
+        raise ModelError(
+            f"only the planar constant-velocity target (n_y = 4, n_d = 2) has a Stone Soup"
+            f" model; got n_y = {A.shape[0]}, n_d = {G.shape[1]}"
+        )
+    tau = float(A[0, 2])
+    if not tau > 0:
+        raise ModelError("target.A is not a constant-velocity transition (A[0, 2] = τ > 0)")
+    A_cv, G_cv, Q_unit = constant_velocity_matrices(tau, 1.0)
+    q = np.array([Q[2, 2], Q[3, 3]]) / tau
+    scale = np.array([q[0], q[1], q[0], q[1]])
+    Q_cv = Q_unit * np.sqrt(np.outer(scale, scale)) * np.tile(np.eye(2), (2, 2))
+    ok = (
+        np.allclose(A, A_cv, rtol=1e-12, atol=1e-12)
+        and np.allclose(G, G_cv, rtol=1e-12, atol=1e-12)
+        and np.all(q > 0)
+        and np.allclose(Q, Q_cv, rtol=1e-9, atol=1e-15)
+    )
+    if not ok:
+        raise ModelError(
+            "the target is not a planar constant-velocity model (A, G, Q of"
+            " constant_velocity_matrices(tau, q) with one q per axis); Stone Soup's"
+            " ConstantVelocity cannot represent it"
+        )
+    model = CombinedLinearGaussianTransitionModel(
+        [ConstantVelocity(float(q[0])), ConstantVelocity(float(q[1]))]
+    )
+    return model, datetime.timedelta(seconds=tau)
+
+
+def from_gaussian_state(state: Any) -> tuple[FloatArray, FloatArray]:
+    """``(ŷ, Σ)`` in infoacq's ordering from a Stone Soup ``GaussianState`` (``[x, vx, y,
+    vy]``).
+
+    Raises:
+        ModelError: for a state that is not four-dimensional with a covariance.
+    """
+    mean = np.asarray(getattr(state, "state_vector", np.empty(0)), dtype=np.float64).ravel()
+    covar = getattr(state, "covar", None)
+    if mean.shape != (4,) or covar is None or np.shape(covar) != (4, 4):
+        raise ModelError(
+            "expected a four-dimensional GaussianState [x, vx, y, vy] with a (4, 4) covar;"
+            f" got {type(state).__name__} with mean shape {mean.shape}"
+        )
+    return _PI @ mean, _PI @ np.asarray(covar, dtype=np.float64) @ _PI.T
+
+
+def to_gaussian_state(
+    mean: Any, covariance: Any, timestamp: datetime.datetime | None = None
+) -> Any:
+    """A Stone Soup ``GaussianState`` ``[x, vx, y, vy]`` from infoacq's ``(ŷ, Σ)``."""
+    y = as_float_array("mean", mean, ndim=1)
+    S = as_float_array("covariance", covariance, ndim=2)
+    if y.shape != (4,) or S.shape != (4, 4):
+        raise ModelError(
+            f"mean must be (4,) and covariance (4, 4) (planar [p, v]); got {y.shape}, {S.shape}"
+        )
+    return GaussianState(StateVector(_PI.T @ y), CovarianceMatrix(_PI.T @ S @ _PI), timestamp)
+
+
+def from_measurement_model(model: Any) -> tuple[FloatArray, FloatArray]:
+    """``(C, R)`` in infoacq's ordering from a linear Stone Soup measurement model.
+
+    ``C = H Πᵀ`` with ``H = model.matrix()`` and ``R = model.covar()``.
+
+    Raises:
+        ModelError: for a model without a constant matrix or not on a 4-dimensional state.
+    """
+    if not hasattr(model, "matrix") or getattr(model, "ndim_state", None) != 4:
+        raise ModelError(
+            "expected a linear measurement model of a four-dimensional state (e.g."
+            f" LinearGaussian(ndim_state=4, mapping=(0, 2), noise_covar=R)); got"
+            f" {type(model).__name__}"
+        )
+    H = np.asarray(model.matrix(), dtype=np.float64)
+    return H @ _PI.T, np.asarray(model.covar(), dtype=np.float64)
+
+
+def to_measurement_model(C: Any, R: Any) -> Any:
+    """Stone Soup's ``LinearGaussian`` for infoacq's ``(C, R)``.
+
+    ``C`` must select coordinates of the state (rows of the identity), as ``LinearGaussian``'s
+    ``mapping`` does.
+
+    Raises:
+        ModelError: for a ``C`` that is not a coordinate selection, or shapes that disagree.
+    """
+    C_ = as_float_array("C", C, ndim=2)
+    R_ = as_float_array("R", R, ndim=2)
+    if C_.shape[1] != 4 or R_.shape != (C_.shape[0], C_.shape[0]):
+        raise ModelError(f"C must be (p, 4) and R (p, p); got {C_.shape} and {R_.shape}")
+    H = C_ @ _PI
+    mapping = tuple(int(i) for i in np.argmax(H, axis=1))
+    if not np.array_equal(H, np.eye(4)[list(mapping)]):
+        raise ModelError(
+            "C must select state coordinates (rows of the identity) to be a Stone Soup"
+            " LinearGaussian (its mapping); write a MeasurementModel for a general C"
+        )
+    return LinearGaussian(ndim_state=4, mapping=mapping, noise_covar=CovarianceMatrix(R_))
+
+
+# --------------------------------------------------------------------------- filtering
+
+
+class UnknownInputPredictor(Predictor):
+    """The prediction half of infoacq's filter step, for :class:`UnknownInputUpdater`.
+
+    The unknown-input filter estimates ``d̂_{k-1}`` from ``z_k`` before it predicts the state
+    (eqs. ``pre_without``–``unbias_x_est``), so the prediction cannot be completed without the
+    measurement. This predictor returns the input-free prediction ``F x̂``, ``P = F Σ Fᵀ + Q``
+    (a ``GaussianStatePrediction`` with its ``prior`` and ``transition_model`` set); the
+    updater completes the step from ``prediction.prior`` and the detection. Its covariance
+    ``P`` is the one the UIF's gains use.
+    """
+
+    transition_model: Any = Property(
+        doc="CombinedLinearGaussianTransitionModel of two ConstantVelocity models"
+    )
+
+    def predict(self, prior: Any, timestamp: datetime.datetime | None = None, **kwargs: Any) -> Any:
+        """The input-free prediction of ``prior`` to ``timestamp`` (see the class)."""
+        _check_constant_velocity(self.transition_model)
+        dt = timestamp - prior.timestamp
+        F = np.asarray(self.transition_model.matrix(time_interval=dt), dtype=np.float64)
+        Q = np.asarray(self.transition_model.covar(time_interval=dt), dtype=np.float64)
+        x = np.asarray(prior.state_vector, dtype=np.float64)
+        P = F @ np.asarray(prior.covar, dtype=np.float64) @ F.T + Q
+        return GaussianStatePrediction(
+            StateVector(F @ x),
+            CovarianceMatrix(0.5 * (P + P.T)),
+            timestamp=timestamp,
+            transition_model=self.transition_model,
+            prior=prior,
+        )
+
+
+class _CarriesInputEstimate:
+    """Marker base: keeps :class:`UnknownInputStateUpdate` out of Stone Soup's
+    ``from_state`` type mapping (a second base that is not a ``State``), so that Stone Soup
+    still makes plain ``GaussianStateUpdate``s elsewhere."""
+
+
+class UnknownInputStateUpdate(GaussianStateUpdate, _CarriesInputEstimate):
+    """A ``GaussianStateUpdate`` that also carries the filter's unknown-input estimate."""
+
+    metadata: dict = Property(
+        default=None,
+        doc="'input_estimate': (n_d,) d̂_{k-1}, the acceleration estimate [ax, ay];"
+        " 'input_covariance': (n_d, n_d) its error covariance Σᵈ_{k-1} (NaN for the Kalman"
+        " filter); 'filter': the infoacq filter's name",
+    )
+
+
+class UnknownInputUpdater(KalmanUpdater):
+    """infoacq's filter step as a Stone Soup updater (default: the unknown-input filter).
+
+    Used with :class:`UnknownInputPredictor` in the usual loop::
+
+        prediction = predictor.predict(track[-1], timestamp=detection.timestamp)
+        post = updater.update(SingleHypothesis(prediction, detection))
+
+    ``post`` equals infoacq's ``filter_spec(filter).make_filter(target).step(ŷ, Σ, z, C, R)``
+    from the prediction's prior, with the target of the transition model over the interval
+    (:func:`from_transition_model`) and ``(C, R)`` of the detection's (else the updater's)
+    linear measurement model (:func:`from_measurement_model`). It is an
+    :class:`UnknownInputStateUpdate`, whose ``metadata`` holds the input estimate and its
+    covariance. ``predict_measurement`` is the Kalman updater's.
+    """
+
+    filter: str = Property(
+        default="uif",
+        doc="a name of infoacq.estimation.FILTERS with a Gaussian belief: 'uif' or 'kalman'",
+    )
+
+    def update(self, hypothesis: Any, **kwargs: Any) -> Any:
+        """The filter step from ``hypothesis.prediction.prior`` with the detection."""
+        prediction = hypothesis.prediction
+        prior = getattr(prediction, "prior", None)
+        model = getattr(prediction, "transition_model", None)
+        if prior is None or model is None:
+            raise ModelError(
+                "UnknownInputUpdater needs a prediction with its prior and transition model;"
+                " predict with UnknownInputPredictor"
+            )
+        detection = hypothesis.measurement
+        target = from_transition_model(model, prediction.timestamp - prior.timestamp)
+        y, S = from_gaussian_state(prior)
+        C, R = from_measurement_model(
+            self._check_measurement_model(getattr(detection, "measurement_model", None))
+        )
+        z = np.asarray(detection.state_vector, dtype=np.float64).ravel()
+        res = filter_spec(self.filter).make_filter(target).step(y, S, z, C, R, 0)
+        return UnknownInputStateUpdate(
+            StateVector(_PI.T @ res.state),
+            CovarianceMatrix(_PI.T @ res.covariance @ _PI),
+            hypothesis=hypothesis,
+            timestamp=prediction.timestamp,
+            metadata={
+                "input_estimate": np.asarray(res.input_estimate),
+                "input_covariance": np.asarray(res.input_covariance),
+                "filter": self.filter,
+            },
+        )
+
+
+# --------------------------------------------------------------------------- sensing
+
+
+class InfoacqSensor(Sensor):
+    """A Stone Soup sensor measuring with an infoacq sensor model of a constant ``C``.
+
+    Each detection carries a ``LinearGaussian`` with the noise ``R(x, y)`` the infoacq model
+    gives for the sensor's position ``x`` and the true target ``y`` (e.g.
+    :class:`~infoacq.models.RangeSensor`: ``(r0 + r_slope·distance) I``, ``cloud_factor``
+    times that in fog, ``out_of_range_variance`` beyond ``max_range``). Mount it on a
+    platform; its position is the platform's.
+    """
+
+    model: Any = Property(
+        default=None, doc="the infoacq sensor model (default: RangeSensor observing position)"
+    )
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if self.model is None:
+            self.model = default_sensor_model()
+
+    @property
+    def measurement_model(self) -> Any:
+        """The model's ``(C, R)`` at zero distance (its best case), as a ``LinearGaussian``."""
+        x = np.zeros(2)
+        return to_measurement_model(
+            self.model.observation_matrix(x, np.zeros(4)),
+            self.model.noise_covariance(x, np.zeros(4)),
+        )
+
+    def measurement_model_at(self, target_state: Any) -> Any:
+        """The ``LinearGaussian`` for a target at ``target_state`` (``[x, vx, y, vy]``)."""
+        x = np.asarray(self.position, dtype=np.float64).ravel()[:2]
+        y = _PI @ np.asarray(target_state, dtype=np.float64).ravel()
+        return to_measurement_model(
+            self.model.observation_matrix(x, y), self.model.noise_covariance(x, y)
+        )
+
+    def measure(self, ground_truths: Any, noise: Any = True, **kwargs: Any) -> set[Any]:
+        """One ``TrueDetection`` per ground truth, with its own measurement model."""
+        detections = set()
+        for truth in ground_truths:
+            mm = self.measurement_model_at(truth.state_vector)
+            z = mm.function(truth, noise=noise, **kwargs)
+            detections.add(
+                TrueDetection(
+                    z, measurement_model=mm, timestamp=truth.timestamp, groundtruth_path=truth
+                )
+            )
+        return detections
+
+
+def default_sensor_model() -> RangeSensor:
+    """infoacq's :class:`~infoacq.models.RangeSensor` observing the target's position
+    (``C = [I 0]``, ``rank(C G) = 2``: the unknown-input filter can run on it)."""
+    return RangeSensor(observation=np.eye(2, 4))
+
+
+# --------------------------------------------------------------------------- planning
+
+
+@dataclass(frozen=True)
+class GridMoves:
+    """A robot whose state is its planar position and whose controls are translations.
+
+    ``x' = x + u`` for each of the ``m`` displacements ``u`` (e.g. a Stone Soup
+    ``NStepDirectionalGridMovable``'s moves); the :class:`~infoacq.models.MotionModel` the
+    sensor manager plans with.
+
+    Attributes:
+        moves: ``(m, 2)`` distinct displacements.
+    """
+
+    moves: FloatArray
+
+    def __post_init__(self) -> None:
+        moves = as_float_array("moves", self.moves, ndim=2).copy()
+        if moves.shape[1] != 2 or moves.shape[0] == 0:
+            raise ModelError(f"moves must be (m, 2) with m >= 1; got {moves.shape}")
+        if len(np.unique(moves, axis=0)) != len(moves):
+            raise ModelError("moves must be distinct (each move is one control)")
+        moves.setflags(write=False)
+        object.__setattr__(self, "moves", moves)
+
+    @property
+    def controls(self) -> FloatArray:
+        return self.moves
+
+    @property
+    def state_dim(self) -> int:
+        return 2
+
+    @property
+    def heading_index(self) -> int | None:
+        """No heading in the state."""
+        return None
+
+    @property
+    def control_representatives(self) -> IntArray:
+        return np.arange(len(self.moves), dtype=np.intp)
+
+    def step(self, x: Any) -> FloatArray:
+        x = np.asarray(x, dtype=np.float64)
+        return x[..., None, :] + self.moves
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        d = np.asarray(x1, dtype=np.float64) - np.asarray(x2, dtype=np.float64)
+        return np.sqrt(np.sum(d * d, axis=-1))
+
+    def position(self, x: Any) -> FloatArray:
+        return np.asarray(x, dtype=np.float64)[..., :2]
+
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        return np.asarray(x, dtype=np.float64)[..., :2]
+
+
+@dataclass(frozen=True)
+class PlanReport:
+    """What :meth:`InfoacqSensorManager.choose_actions` planned.
+
+    Attributes:
+        plan: infoacq's :class:`~infoacq.planning.problem.Plan`.
+        problem: the planning problem it solved.
+        actions: the chosen Stone Soup action (the plan's first move).
+        reward: ``−cost`` (``−log det Σ_N`` for ``cost="state"``).
+        lower_bound: a lower bound on the optimal cost (NaN without certification).
+        gap: ``cost − lower_bound``: how far from optimal the plan can be.
+        stats: the search statistics.
+        moves: ``(N, 2)`` the planned displacements.
+    """
+
+    plan: Plan
+    problem: PlanningProblem
+    actions: tuple[Any, ...]
+    reward: float
+    lower_bound: float
+    gap: float
+    stats: PlanStats
+    moves: FloatArray = field(repr=False)
+
+
+def _movement_actions(actionable: Any, timestamp: datetime.datetime) -> list[Any]:
+    """The actionable's movement actions (its one generator with ``MovePositionAction``s)."""
+    generators = [g for g in actionable.actions(timestamp) if getattr(g, "attribute", None)]
+    moving = [g for g in generators if g.attribute == "position"]
+    if len(moving) != 1 or len(generators) != 1:
+        raise ModelError(
+            "InfoacqSensorManager plans for one actionable with one position action generator"
+            " (e.g. a platform with NStepDirectionalGridMovable); got"
+            f" {len(generators)} generator(s) on {type(actionable).__name__}"
+        )
+    return list(moving[0])
+
+
+class InfoacqSensorManager(SensorManager):
+    """A Stone Soup ``SensorManager`` that plans the moves of a grid platform with infoacq.
+
+    ``choose_actions(tracks, timestamp)`` builds a
+    :class:`~infoacq.planning.problem.PlanningProblem` from the one track (its last state,
+    reordered), the transition model over ``timestamp − track.timestamp`` (the step ``τ`` of
+    every layer of the tree), the platform's moves at ``timestamp`` (:class:`GridMoves`; the
+    same moves are assumed over the horizon) and the infoacq ``sensor_model``, plans with
+    ``method`` over ``horizon`` steps, and returns the plan's first move as Stone Soup's
+    ``[{platform: (action,)}]``. :attr:`last_plan` holds the :class:`PlanReport` (reward
+    ``−cost``, certificate, statistics).
+    """
+
+    transition_model: Any = Property(
+        doc="the target's CombinedLinearGaussianTransitionModel of two ConstantVelocity models"
+    )
+    sensor_model: Any = Property(
+        default=None,
+        doc="the infoacq sensor model planned with (default: RangeSensor observing position)",
+    )
+    method: str = Property(
+        default="rvi", doc="an infoacq planner: 'greedy', 'exhaustive', 'rvi' or 'anytime'"
+    )
+    horizon: int = Property(default=1, doc="the planning horizon N")
+    filter: str = Property(default="uif", doc="a name of infoacq.estimation.FILTERS")
+    cost: str = Property(default="state", doc="'state' (log det Σ_N) or 'state+input'")
+    options: Mapping = Property(
+        default=None, doc="the planner's options, e.g. {'epsilon': 0.1, 'delta': 1.0}"
+    )
+    certify: bool = Property(default=True, doc="attach the optimality certificate")
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if self.sensor_model is None:
+            self.sensor_model = default_sensor_model()
+        if self.options is None:
+            self.options = {}
+        self.last_plan: PlanReport | None = None
+
+    def _actionable(self) -> Any:
+        movers = [a for a in self.actionables if any(True for _ in a.actions(None))]
+        if len(movers) != 1:
+            raise ModelError(
+                "InfoacqSensorManager plans for exactly one actionable platform or sensor with"
+                f" movement actions; got {len(movers)}"
+            )
+        return movers[0]
+
+    def problem(
+        self, tracks: Any, timestamp: datetime.datetime
+    ) -> tuple[PlanningProblem, Any, list[Any]]:
+        """The planning problem at ``timestamp``, the actionable and its actions."""
+        tracks = list(tracks)
+        if len(tracks) != 1:
+            raise ModelError(f"InfoacqSensorManager plans for one target track; got {len(tracks)}")
+        state = tracks[0][-1] if hasattr(tracks[0], "states") else tracks[0]
+        actionable = self._actionable()
+        actions = _movement_actions(actionable, timestamp)
+        position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
+        mapping = list(actionable.position_mapping)[:2]
+        moves = np.array(
+            [
+                np.asarray(a.target_value, dtype=np.float64).ravel()[mapping] - position
+                for a in actions
+            ]
+        )
+        target = from_transition_model(self.transition_model, timestamp - state.timestamp)
+        y0, Sigma0 = from_gaussian_state(state)
+        problem = PlanningProblem(
+            robot=GridMoves(moves),
+            x0=position,
+            target=target,
+            sensor=self.sensor_model,
+            Sigma0=Sigma0,
+            y0=y0,
+            horizon=self.horizon,
+            cost=self.cost,  # type: ignore[arg-type]
+            filter=self.filter,
+        )
+        return problem, actionable, actions
+
+    def choose_actions(
+        self, tracks: Any, timestamp: datetime.datetime, nchoose: int = 1, **kwargs: Any
+    ) -> list[dict[Any, tuple[Any, ...]]]:
+        """The plan's first move as ``[{actionable: (action,)}]`` (see the class).
+
+        Raises:
+            ModelError: for ``nchoose != 1``, other than one track or one moving actionable,
+                or what the planning problem or planner refuses.
+        """
+        if nchoose != 1:
+            raise ModelError(
+                f"InfoacqSensorManager chooses one configuration; got nchoose={nchoose}"
+            )
+        problem, actionable, actions = self.problem(tracks, timestamp)
+        result = infoacq_plan(problem, self.method, certify=self.certify, **dict(self.options))
+        chosen = (actions[int(result.controls[0])],)
+        self.last_plan = PlanReport(
+            plan=result,
+            problem=problem,
+            actions=chosen,
+            reward=-float(result.cost),
+            lower_bound=float(result.lower_bound),
+            gap=float(result.gap_certificate),
+            stats=result.stats,
+            moves=np.asarray(result.control_values),
+        )
+        return [{actionable: chosen}]
