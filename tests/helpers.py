@@ -13,7 +13,9 @@ live in ``tests/conftest.py``. ``REPO_ROOT`` and ``DATA`` locate the checkout's 
 
 from __future__ import annotations
 
+import re
 import tomllib
+import types
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -32,6 +34,33 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 #: Test data files (scenario files and references).
 DATA = REPO_ROOT / "tests" / "data"
+
+_PYTHON_BLOCK = re.compile(r"```python\n(.*?)```", re.DOTALL)
+
+
+def doc_code_blocks(doc: Path) -> list[str]:
+    """The ``python`` code blocks of a Markdown page, in order."""
+    return _PYTHON_BLOCK.findall(doc.read_text(encoding="utf-8"))
+
+
+def run_doc_blocks(doc: Path, blocks: list[str], module: types.ModuleType) -> dict[str, Any]:
+    """Execute ``blocks`` of ``doc`` in order in ``module``'s namespace (a real module, put
+    in ``sys.modules`` by the caller, so that dataclasses defined on the page find it).
+
+    Returns:
+        The namespace after the last block.
+
+    Raises:
+        AssertionError: naming the block that failed and its error.
+    """
+    namespace = module.__dict__
+    for i, block in enumerate(blocks):
+        try:
+            exec(compile(block, f"{doc.name}[block {i}]", "exec"), namespace)
+        except Exception as exc:  # pragma: no cover - the message names the failing block
+            raise AssertionError(f"block {i} of {doc.name} failed: {exc!r}") from exc
+    return namespace
+
 
 #: Seed of every fixed-seed test in these modules.
 SEED = 20210918

@@ -7,7 +7,6 @@ work through the public entry points (``plan``, the certificate) as the page cla
 
 from __future__ import annotations
 
-import re
 import sys
 import tomllib
 import types
@@ -19,14 +18,13 @@ import pytest
 from infoacq.estimation.registry import FILTERS
 from infoacq.models.registry import SENSORS
 from infoacq.planning.registry import PLANNERS
-from tests.helpers import REPO_ROOT
+from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
 
 DOC = REPO_ROOT / "docs" / "extending.md"
-_BLOCK = re.compile(r"```python\n(.*?)```", re.DOTALL)
 
 
 def _blocks() -> list[str]:
-    return _BLOCK.findall(DOC.read_text(encoding="utf-8"))
+    return doc_code_blocks(DOC)
 
 
 @pytest.fixture
@@ -51,12 +49,7 @@ def test_every_block_runs_in_order(
     # A real module, so that dataclasses defined on the page can find their module.
     module = types.ModuleType("extending_docs")
     monkeypatch.setitem(sys.modules, module.__name__, module)
-    namespace = module.__dict__
-    for i, block in enumerate(_blocks()):
-        try:
-            exec(compile(block, f"{DOC.name}[block {i}]", "exec"), namespace)
-        except Exception as exc:  # pragma: no cover - the message names the failing block
-            raise AssertionError(f"block {i} of {DOC.name} failed: {exc!r}") from exc
+    namespace = run_doc_blocks(DOC, _blocks(), module)
     assert "beam" in PLANNERS and "manoeuvre-kalman" in FILTERS and "position" in SENSORS
     # The printed errors are the ones the page shows.
     out = capsys.readouterr().out
@@ -92,8 +85,7 @@ def test_the_docs_position_sensor_can_be_the_scenario_sensor_of_a_toml_file(
     """The registered sensor round-trips through a scenario's TOML text."""
     module = types.ModuleType("extending_docs")
     monkeypatch.setitem(sys.modules, module.__name__, module)
-    for i, block in enumerate(_blocks()[:-1]):  # everything up to the sensor's scenario
-        exec(compile(block, f"{DOC.name}[block {i}]", "exec"), module.__dict__)
+    run_doc_blocks(DOC, _blocks()[:-1], module)  # everything up to the sensor's scenario
     from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
 
     s = with_overrides(builtin_scenario("small"), sensor={"type": "position", "growth": 0.0})

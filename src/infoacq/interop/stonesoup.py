@@ -376,11 +376,13 @@ class InfoacqSensor(Sensor):
     model: Any = Property(
         default=None, doc="the infoacq sensor model (default: RangeSensor observing position)"
     )
+    seed: int = Property(default=None, doc="seed of the measurement noise (None: NumPy's global)")
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if self.model is None:
             self.model = default_sensor_model()
+        self.random_state = None if self.seed is None else np.random.RandomState(self.seed)
 
     @property
     def measurement_model(self) -> Any:
@@ -404,6 +406,7 @@ class InfoacqSensor(Sensor):
         detections = set()
         for truth in ground_truths:
             mm = self.measurement_model_at(truth.state_vector)
+            kwargs.setdefault("random_state", self.random_state)
             z = mm.function(truth, noise=noise, **kwargs)
             detections.add(
                 TrueDetection(

@@ -1,0 +1,386 @@
+"""infoacq.interop.stonesoup: converters, the filter as a Stone Soup updater, the sensor
+manager, the docs page and the message when Stone Soup is missing."""
+
+from __future__ import annotations
+
+import datetime
+import importlib
+import subprocess
+import sys
+import types
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stonesoup")
+
+from stonesoup.models.measurement.linear import LinearGaussian
+from stonesoup.models.transition.linear import (
+    CombinedLinearGaussianTransitionModel,
+    ConstantVelocity,
+)
+from stonesoup.movable.grid import NStepDirectionalGridMovable
+from stonesoup.platform.base import FixedPlatform
+from stonesoup.predictor.kalman import KalmanPredictor
+from stonesoup.types.detection import Detection
+from stonesoup.types.hypothesis import SingleHypothesis
+from stonesoup.types.state import GaussianState, State
+from stonesoup.types.track import Track
+from stonesoup.updater.kalman import KalmanUpdater
+
+from infoacq import ModelError
+from infoacq.estimation import FILTERS
+from infoacq.interop import stonesoup as iss
+from infoacq.models import (
+    LinearTarget,
+    RangeSensor,
+    SpeedHeadingRobot,
+    constant_velocity_matrices,
+    constant_velocity_target,
+    simulate_target,
+)
+from infoacq.planning import PlanningProblem
+from infoacq.planning.registry import plan
+from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
+
+START = datetime.datetime(2026, 1, 1)
+
+
+def _cv(q1: float, q2: float | None = None) -> Any:
+    return CombinedLinearGaussianTransitionModel(
+        [ConstantVelocity(q1), ConstantVelocity(q1 if q2 is None else q2)]
+    )
+
+
+# --------------------------------------------------------------------------- converters
+
+
+def test_the_permutation_orders_stone_soup_states_as_infoacq() -> None:
+    x_ss = np.array([1.0, 2.0, 3.0, 4.0])  # [x, vx, y, vy]
+    np.testing.assert_array_equal(iss.STATE_PERMUTATION @ x_ss, [1.0, 3.0, 2.0, 4.0])
+    np.testing.assert_array_equal(iss.STATE_PERMUTATION @ iss.STATE_PERMUTATION.T, np.eye(4))
+
+
+@pytest.mark.parametrize("tau", [0.5, 1.0, 2.0])
+def test_transition_model_is_infoacqs_constant_velocity_target(tau: float) -> None:
+    target = iss.from_transition_model(_cv(0.3), datetime.timedelta(seconds=tau))
+    A, G, Q = constant_velocity_matrices(tau, 0.3)
+    np.testing.assert_allclose(target.A, A, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(target.G, G, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(target.Q, Q, rtol=1e-14, atol=1e-15)
+    model, dt = iss.to_transition_model(target)
+    assert dt == datetime.timedelta(seconds=tau)
+    assert [m.noise_diff_coeff for m in model.model_list] == pytest.approx([0.3, 0.3])
+
+
+def test_transition_round_trip_keeps_one_noise_intensity_per_axis() -> None:
+    model, dt = iss.to_transition_model(iss.from_transition_model(_cv(0.2, 0.7), 1.5))
+    assert dt.total_seconds() == 1.5
+    assert [m.noise_diff_coeff for m in model.model_list] == pytest.approx([0.2, 0.7])
+    # infoacq -> Stone Soup -> infoacq is the identity on constant-velocity targets.
+    target = constant_velocity_target(0.5, 0.05)
+    back = iss.from_transition_model(*iss.to_transition_model(target))
+    for a, b in zip(target.matrices(), back.matrices(), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+def test_transition_converters_refuse_other_models() -> None:
+    with pytest.raises(ModelError, match="ConstantVelocity"):
+        iss.from_transition_model(ConstantVelocity(0.1), 1.0)
+    with pytest.raises(ModelError, match="positive"):
+        iss.from_transition_model(_cv(0.1), 0.0)
+    A, G, Q = constant_velocity_matrices(1.0, 0.1)
+    with pytest.raises(ModelError, match="not a planar constant-velocity"):
+        iss.to_transition_model(LinearTarget(0.9 * A, G, Q))
+
+
+def test_gaussian_state_round_trip_and_ordering(rng: np.random.Generator) -> None:
+    mean = rng.normal(size=4)
+    L = rng.normal(size=(4, 4))
+    cov = L @ L.T + np.eye(4)
+    state = iss.to_gaussian_state(mean, cov, START)
+    # Stone Soup's [x, vx, y, vy] holds infoacq's [p1, v1, p2, v2].
+    np.testing.assert_array_equal(np.ravel(state.state_vector), mean[[0, 2, 1, 3]])
+    np.testing.assert_array_equal(state.covar, cov[np.ix_([0, 2, 1, 3], [0, 2, 1, 3])])
+    assert state.timestamp == START
+    back_mean, back_cov = iss.from_gaussian_state(state)
+    np.testing.assert_array_equal(back_mean, mean)
+    np.testing.assert_array_equal(back_cov, cov)
+    with pytest.raises(ModelError, match="four-dimensional"):
+        iss.from_gaussian_state(GaussianState([[0.0], [1.0]], np.eye(2)))
+
+
+@pytest.mark.parametrize(
+    ("mapping", "C"),
+    [((0, 2), np.eye(2, 4)), ((1, 3), np.eye(4)[2:]), ((0, 1, 2, 3), np.eye(4)[[0, 2, 1, 3]])],
+)
+def test_measurement_model_round_trip(mapping: tuple[int, ...], C: np.ndarray) -> None:
+    p = len(mapping)
+    R = np.diag(np.arange(1.0, p + 1))
+    model = LinearGaussian(ndim_state=4, mapping=mapping, noise_covar=R)
+    C_, R_ = iss.from_measurement_model(model)
+    np.testing.assert_array_equal(C_, C)
+    np.testing.assert_array_equal(R_, R)
+    # The same measurement of a state in either ordering.
+    x_ss = np.array([[1.0], [2.0], [3.0], [4.0]])
+    np.testing.assert_array_equal(C_ @ (iss.STATE_PERMUTATION @ x_ss), model.matrix() @ x_ss)
+    back = iss.to_measurement_model(C_, R_)
+    assert tuple(back.mapping) == mapping
+    np.testing.assert_array_equal(back.covar(), R)
+
+
+def test_measurement_converter_refuses_a_general_matrix() -> None:
+    with pytest.raises(ModelError, match="select state coordinates"):
+        iss.to_measurement_model(np.array([[1.0, 1.0, 0.0, 0.0]]), np.eye(1))
+
+
+# --------------------------------------------------------------------------- the updater
+
+
+def _sequence(
+    rng: np.random.Generator, tau: float, T: int
+) -> tuple[LinearTarget, np.ndarray, np.ndarray, np.ndarray]:
+    """A constant-velocity target under arbitrary accelerations (a random walk of them, with
+    jumps), its measurements of position and one random noise covariance per step."""
+    target = constant_velocity_target(tau, 0.1)
+    inputs = np.cumsum(rng.normal(0.0, 1.0, (T, 2)), axis=0) + 5.0 * rng.choice([-1, 1], (T, 2))
+    truth = simulate_target(target, np.array([0.0, 0.0, 1.0, -1.0]), inputs, rng)
+    R_seq = np.empty((T, 2, 2))
+    for t in range(T):
+        L = rng.normal(size=(2, 2))
+        R_seq[t] = 0.2 * L @ L.T + 0.1 * np.eye(2)
+    Z = np.array([rng.multivariate_normal(truth[t + 1, :2], R_seq[t]) for t in range(T)])
+    return target, Z, R_seq, truth
+
+
+def _stone_soup_run(
+    predictor: Any,
+    updater: Any,
+    y0: np.ndarray,
+    S0: np.ndarray,
+    Z: np.ndarray,
+    R_seq: Any,
+    tau: float,
+) -> Track:
+    step = datetime.timedelta(seconds=tau)
+    track = Track([iss.to_gaussian_state(y0, S0, START)])
+    for t, (z, R) in enumerate(zip(Z, R_seq, strict=True)):
+        time = START + (t + 1) * step
+        mm = LinearGaussian(ndim_state=4, mapping=(0, 2), noise_covar=R)
+        detection = Detection(z[:, None], timestamp=time, measurement_model=mm)
+        prediction = predictor.predict(track[-1], timestamp=time)
+        track.append(updater.update(SingleHypothesis(prediction, detection)))
+    return track
+
+
+@pytest.mark.parametrize("name", ["uif", "kalman"])
+@pytest.mark.parametrize("tau", [1.0, 0.5])
+def test_updater_equals_infoacqs_filter_under_arbitrary_inputs(
+    name: str, tau: float, rng: np.random.Generator
+) -> None:
+    T = 40
+    target, Z, R_seq, _ = _sequence(rng, tau, T)
+    y0, S0 = np.array([0.5, -0.5, 1.0, -1.0]), 2.0 * np.eye(4)
+    ref = FILTERS[name].make_filter(target).run(y0, S0, Z, np.eye(2, 4), R_seq)
+    model = iss.to_transition_model(target)[0]
+    updater = iss.UnknownInputUpdater(measurement_model=None, filter=name)
+    track = _stone_soup_run(iss.UnknownInputPredictor(model), updater, y0, S0, Z, R_seq, tau)
+    for t in range(T):
+        post = track[t + 1]
+        assert isinstance(post, iss.UnknownInputStateUpdate)
+        mean, cov = iss.from_gaussian_state(post)
+        np.testing.assert_allclose(mean, ref.states[t], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cov, ref.covariances[t], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            post.metadata["input_estimate"], ref.input_estimates[t], rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            post.metadata["input_covariance"], ref.input_covariances[t], rtol=0, atol=1e-12
+        )
+
+
+def test_kalman_updater_equals_stone_soups_own_kalman_filter(rng: np.random.Generator) -> None:
+    target, Z, R_seq, _ = _sequence(rng, 1.0, 30)
+    y0, S0 = np.zeros(4), np.eye(4)
+    model = iss.to_transition_model(target)[0]
+    ours = _stone_soup_run(
+        iss.UnknownInputPredictor(model),
+        iss.UnknownInputUpdater(measurement_model=None, filter="kalman"),
+        y0,
+        S0,
+        Z,
+        R_seq,
+        1.0,
+    )
+    theirs = _stone_soup_run(
+        KalmanPredictor(model), KalmanUpdater(measurement_model=None), y0, S0, Z, R_seq, 1.0
+    )
+    for a, b in zip(ours[1:], theirs[1:], strict=True):
+        np.testing.assert_allclose(a.state_vector, b.state_vector, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.covar, b.covar, rtol=0, atol=1e-9)
+
+
+def test_updater_needs_the_prior_of_the_prediction() -> None:
+    from stonesoup.types.prediction import GaussianStatePrediction
+
+    prediction = GaussianStatePrediction([[0.0]] * 4, np.eye(4), timestamp=START)
+    mm = LinearGaussian(ndim_state=4, mapping=(0, 2), noise_covar=np.eye(2))
+    detection = Detection([[0.0], [0.0]], timestamp=START, measurement_model=mm)
+    with pytest.raises(ModelError, match="UnknownInputPredictor"):
+        iss.UnknownInputUpdater(measurement_model=None).update(
+            SingleHypothesis(prediction, detection)
+        )
+
+
+# --------------------------------------------------------------------------- the manager
+
+
+def _platform(position: tuple[float, float]) -> Any:
+    return FixedPlatform(
+        movement_controller=NStepDirectionalGridMovable(
+            states=[State([[position[0]], [position[1]]], timestamp=START)],
+            position_mapping=(0, 1),
+            n_steps=2,
+            step_size=1,
+            resolution=1.0,
+        )
+    )
+
+
+@pytest.mark.parametrize(
+    ("method", "horizon", "options", "name"),
+    [
+        ("greedy", 1, {}, "kalman"),
+        ("exhaustive", 2, {}, "uif"),
+        ("rvi", 4, {"epsilon": 0.1, "delta": 1.0}, "uif"),
+        ("anytime", 3, {"time_budget": 0.05}, "kalman"),
+    ],
+)
+def test_manager_picks_the_first_action_of_plan(
+    method: str, horizon: int, options: dict[str, Any], name: str
+) -> None:
+    model = _cv(0.1)
+    sensor = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.2)
+    platform = _platform((1.0, -2.0))
+    manager = iss.InfoacqSensorManager(
+        platforms={platform},
+        transition_model=model,
+        sensor_model=sensor,
+        method=method,
+        horizon=horizon,
+        filter=name,
+        options=options,
+    )
+    y0 = np.array([6.0, 3.0, -1.0, 0.5])  # infoacq order [p, v]
+    S0 = np.diag([4.0, 1.0, 2.0, 3.0])
+    track = Track([iss.to_gaussian_state(y0, S0, START)])
+    time = START + datetime.timedelta(seconds=1)
+    (config,) = manager.choose_actions({track}, time)
+    ((actionable, actions),) = config.items()
+    assert actionable is platform and len(actions) == 1
+    # The same problem for plan(): the paper's robot has the same nine moves at speed 0-2.
+    problem = PlanningProblem(
+        robot=SpeedHeadingRobot(),
+        x0=np.array([1.0, -2.0, 0.0, 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=sensor,
+        Sigma0=S0,
+        y0=y0,
+        horizon=horizon,
+        filter=name,
+    )
+    ref = plan(problem, method, **options)
+    np.testing.assert_allclose(np.ravel(actions[0].target_value), ref.states[1, :2], atol=1e-12)
+    report = manager.last_plan
+    assert report is not None and report.actions == actions
+    if method != "anytime":  # the anytime planner's rounds depend on the clock
+        assert report.reward == pytest.approx(-ref.cost, rel=1e-12)
+    assert report.lower_bound <= -report.reward + 1e-12
+    assert report.gap == pytest.approx(-report.reward - report.lower_bound)
+    assert report.stats.nodes_expanded > 0 and report.moves.shape == (horizon, 2)
+    # Acting on the configuration moves the platform where the plan said.
+    for actionable, acts in config.items():
+        actionable.add_actions(acts)
+        actionable.act(time)
+    np.testing.assert_allclose(np.ravel(platform.position), ref.states[1, :2])
+
+
+def test_manager_refuses_what_it_cannot_plan() -> None:
+    manager = iss.InfoacqSensorManager(platforms={_platform((0.0, 0.0))}, transition_model=_cv(0.1))
+    track = Track([iss.to_gaussian_state(np.zeros(4), np.eye(4), START)])
+    time = START + datetime.timedelta(seconds=1)
+    with pytest.raises(ModelError, match="nchoose"):
+        manager.choose_actions({track}, time, nchoose=2)
+    other = Track([iss.to_gaussian_state(np.ones(4), np.eye(4), START)])
+    with pytest.raises(ModelError, match="one target track"):
+        manager.choose_actions({track, other}, time)
+    empty = iss.InfoacqSensorManager(transition_model=_cv(0.1))
+    with pytest.raises(ModelError, match="exactly one actionable"):
+        empty.choose_actions({track}, time)
+
+
+def test_grid_moves_is_a_motion_model() -> None:
+    from infoacq.models import MotionModel
+
+    robot = iss.GridMoves(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, -2.0]]))
+    assert isinstance(robot, MotionModel)
+    np.testing.assert_array_equal(
+        robot.step(np.array([[1.0, 1.0]])), [[[1.0, 1.0], [2.0, 1.0], [1.0, -1.0]]]
+    )
+    with pytest.raises(ModelError, match="distinct"):
+        iss.GridMoves(np.zeros((2, 2)))
+
+
+def test_sensor_measures_with_the_infoacq_noise() -> None:
+    sensor_model = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.5)
+    platform = _platform((0.0, 0.0))
+    sensor = iss.InfoacqSensor(model=sensor_model)
+    platform.add_sensor(sensor)
+    from stonesoup.types.groundtruth import GroundTruthState
+
+    truth = GroundTruthState([[3.0], [1.0], [4.0], [0.0]], timestamp=START)
+    (detection,) = sensor.measure({truth}, noise=False)
+    np.testing.assert_allclose(np.ravel(detection.state_vector), [3.0, 4.0])
+    np.testing.assert_allclose(detection.measurement_model.covar(), (0.1 + 0.5 * 5.0) * np.eye(2))
+
+
+# --------------------------------------------------------------------------- docs, import
+
+
+def test_the_docs_example_runs(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    doc = REPO_ROOT / "docs" / "stonesoup.md"
+    module = types.ModuleType("stonesoup_docs")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    namespace = run_doc_blocks(doc, doc_code_blocks(doc), module)
+    out = capsys.readouterr().out
+    assert "certified gap" in out and "acceleration estimate" in out
+    track, truth = namespace["track"], namespace["truth"]
+    assert len(track) == len(truth) == 16
+    # The manager moved the platform, and the track follows the target.
+    assert len(namespace["platform"].movement_controller.states) == 16
+    assert namespace["error"] < 3.0
+    assert namespace["report"].gap >= 0
+
+
+def test_missing_stone_soup_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import infoacq.interop
+
+    for name in list(sys.modules):
+        if name == "stonesoup" or name.startswith("stonesoup."):
+            monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.delitem(sys.modules, "infoacq.interop.stonesoup")
+    monkeypatch.delattr(infoacq.interop, "stonesoup", raising=False)
+    with pytest.raises(ImportError, match=r'pip install "infoacq\[stonesoup\]"'):
+        importlib.import_module("infoacq.interop.stonesoup")
+
+
+@pytest.mark.slow
+def test_importing_infoacq_does_not_import_stone_soup() -> None:
+    code = (
+        "import sys, infoacq, infoacq.interop, infoacq.planning, infoacq.sim;"
+        " assert 'stonesoup' not in sys.modules, 'stonesoup imported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
