@@ -556,6 +556,14 @@ class InfoacqSensorManager(SensorManager):
         if self.options is None:
             self.options = {}
         self.last_plan: PlanReport | None = None
+        self._targets: dict[tuple[int, datetime.timedelta], LinearTarget] = {}
+
+    def _target(self, interval: datetime.timedelta) -> LinearTarget:
+        """infoacq's target over ``interval`` (converted once per model and interval)."""
+        key = (id(self.transition_model), interval)
+        if key not in self._targets:
+            self._targets = {key: from_transition_model(self.transition_model, interval)}
+        return self._targets[key]
 
     def _actionable(self) -> Any:
         movers = [a for a in self.actionables if any(True for _ in a.actions(None))]
@@ -584,7 +592,7 @@ class InfoacqSensorManager(SensorManager):
                 for a in actions
             ]
         )
-        target = from_transition_model(self.transition_model, timestamp - state.timestamp)
+        target = self._target(timestamp - state.timestamp)
         y0, Sigma0 = from_gaussian_state(state)
         problem = PlanningProblem(
             robot=GridMoves(moves),

@@ -1,0 +1,553 @@
+"""infoacq's planners against Stone Soup's sensor managers on the same problems.
+
+The problem (both sides): a constant-velocity target (``q = 0.1``, ``τ = 1 s``) tracked by a
+Kalman filter; a platform on a 1 m grid with nine moves (Stone Soup's
+``NStepDirectionalGridMovable(n_steps=2)``: stay, ±1 m, ±2 m along either axis); a sensor of
+the target's position with noise variance ``r0 + r_slope · distance`` (infoacq's
+``RangeSensor``), ten times larger in fog; the reward ``−log det Σ_N`` (infoacq's cost
+``log det Σ_N``), the noise evaluated at the predicted target mean on both sides.
+
+* N = 1: infoacq greedy vs Stone Soup's ``BruteForceSensorManager``;
+* N = 2, 3: infoacq exhaustive vs an exact search written on Stone Soup objects (deep-copied
+  platforms, ``KalmanPredictor``, ``KalmanUpdater``);
+* N = 5: infoacq RVI (ε = 0.1, δ = 1) with its certificate vs Stone Soup's
+  ``MonteCarloTreeSearchSensorManager`` with 100 (and 1,000) iterations (its defaults
+  otherwise; ``search_depth = N − 1``, since it plans ``search_depth + 1`` steps), judged
+  against the exact optimum (infoacq exhaustive): first-move agreement and regret (the
+  optimal cost after the chosen first move minus the optimal cost);
+* a closed loop in fog: the platform follows each manager for a number of steps while the
+  target manoeuvres; position RMSE and target losses (steps beyond the sensor's range).
+
+Problem sets: "open" and "fog", seeded, and held-back sets drawn with another seed. Every
+comparison runs interleaved in one process (each problem: infoacq, then Stone Soup). Time
+ratios are infoacq's time over Stone Soup's per problem (median, min, max).
+
+    python benchmarks/bench_vs_stonesoup.py            # the default run (< 10 min, 2 cores)
+    python benchmarks/bench_vs_stonesoup.py --quick    # a smoke run (seconds)
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import datetime
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+try:
+    import stonesoup
+    from stonesoup.base import Property
+    from stonesoup.models.measurement.linear import LinearGaussian
+    from stonesoup.models.transition.linear import (
+        CombinedLinearGaussianTransitionModel,
+        ConstantVelocity,
+    )
+    from stonesoup.movable.grid import NStepDirectionalGridMovable
+    from stonesoup.platform.base import FixedPlatform
+    from stonesoup.predictor.kalman import KalmanPredictor
+    from stonesoup.sensormanager.base import BruteForceSensorManager
+    from stonesoup.sensormanager.reward import RewardFunction
+    from stonesoup.sensormanager.tree_search import MonteCarloTreeSearchSensorManager
+    from stonesoup.types.detection import Detection
+    from stonesoup.types.groundtruth import GroundTruthState
+    from stonesoup.types.hypothesis import SingleHypothesis
+    from stonesoup.types.state import State
+    from stonesoup.types.track import Track
+    from stonesoup.updater.kalman import KalmanUpdater
+except ImportError:  # pragma: no cover
+    sys.exit('this benchmark needs Stone Soup: pip install "infoacq[stonesoup]"')
+
+from infoacq.interop.stonesoup import (
+    STATE_PERMUTATION,
+    GridMoves,
+    InfoacqSensor,
+    InfoacqSensorManager,
+    from_gaussian_state,
+    from_transition_model,
+    to_gaussian_state,
+)
+from infoacq.models import Disc, RangeSensor, Regions
+from infoacq.planning import PlanningProblem
+from infoacq.planning.registry import plan
+
+START = datetime.datetime(2026, 1, 1)
+STEP = datetime.timedelta(seconds=1)
+Q = 0.1
+TRANSITION = CombinedLinearGaussianTransitionModel([ConstantVelocity(Q), ConstantVelocity(Q)])
+RVI_OPTIONS = {"epsilon": 0.1, "delta": 1.0}
+SEED, HELD_BACK_SEED = 13, 2021
+
+
+# --------------------------------------------------------------------------- problems
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One planning problem: the platform at the origin, the target's belief, the sensor."""
+
+    mean: np.ndarray  # infoacq order [p1, p2, v1, v2]
+    covariance: np.ndarray
+    sensor: RangeSensor
+    name: str = ""
+
+
+def sensor_model(fog: Regions | None = None) -> RangeSensor:
+    """The position sensor of both sides (fog: ten times the variance inside)."""
+    return RangeSensor(
+        observation=np.eye(2, 4),
+        r0=0.1,
+        r_slope=0.05,
+        cloud_factor=10.0,
+        max_range=20.0,
+        clouds=fog if fog is not None else Regions(),
+    )
+
+
+def problem_set(seed: int, count: int, fog: bool) -> list[Problem]:
+    """``count`` seeded problems: the target 4–12 m away, velocity ~N(0, 0.5²) per axis,
+    covariance diag in [0.5, 3]; in fog a disc of radius 4 m around a point between the
+    platform and the target."""
+    rng = np.random.default_rng([seed, int(fog)])
+    out = []
+    for i in range(count):
+        r, a = rng.uniform(4.0, 12.0), rng.uniform(-math.pi, math.pi)
+        position = r * np.array([math.cos(a), math.sin(a)])
+        mean = np.concatenate([position, rng.normal(0.0, 0.5, 2)])
+        cov = np.diag(rng.uniform(0.5, 3.0, 4))
+        clouds = Regions((Disc(position * rng.uniform(0.2, 0.6), 4.0),)) if fog else None
+        out.append(Problem(mean, cov, sensor_model(clouds), f"{'fog' if fog else 'open'}-{i}"))
+    return out
+
+
+def platform_at(position: Sequence[float]) -> Any:
+    """A Stone Soup platform on the 1 m grid with the nine moves."""
+    return FixedPlatform(
+        movement_controller=NStepDirectionalGridMovable(
+            states=[State([[float(position[0])], [float(position[1])]], timestamp=START)],
+            position_mapping=(0, 1),
+            n_steps=2,
+            step_size=1,
+            resolution=1.0,
+        )
+    )
+
+
+def track_of(problem: Problem) -> Any:
+    return Track([to_gaussian_state(problem.mean, problem.covariance, START)])
+
+
+# --------------------------------------------------------------------------- Stone Soup side
+
+
+def measurement_model_for(sensor: RangeSensor, position: np.ndarray, state: Any) -> Any:
+    """The ``LinearGaussian`` of a measurement from ``position`` of a target at ``state``'s
+    mean (the predicted mean, as infoacq's planner evaluates the noise)."""
+    y = STATE_PERMUTATION @ np.asarray(state.state_vector, dtype=float).ravel()
+    R = sensor.noise_covariance(position, y)
+    return LinearGaussian(ndim_state=4, mapping=(0, 2), noise_covar=R)
+
+
+def kalman_step(
+    predictor: Any, updater: Any, sensor: RangeSensor, track: Any, position: Any, when: Any
+) -> Any:
+    """The update a noise-free measurement from ``position`` at ``when`` would give."""
+    prediction = predictor.predict(track[-1], timestamp=when)
+    mm = measurement_model_for(sensor, position, prediction)
+    detection = Detection(mm.function(prediction, noise=False), when, measurement_model=mm)
+    return updater.update(SingleHypothesis(prediction, detection))
+
+
+class LogDetReward(RewardFunction):
+    """``−log det Σ`` after the configuration's move and a measurement (a Stone Soup reward
+    function in the style of ``UncertaintyRewardFunction``)."""
+
+    predictor: Any = Property(doc="KalmanPredictor")
+    updater: Any = Property(doc="KalmanUpdater")
+    sensor: Any = Property(doc="the infoacq RangeSensor giving R(position, target)")
+    return_tracks: bool = Property(default=False, doc="also return the predicted tracks")
+
+    def __call__(self, config: Any, tracks: Any, metric_time: Any, *args: Any, **kwargs: Any):
+        memo: dict[int, Any] = {}
+        position = None
+        for actionable, actions in config.items():
+            moved = copy.deepcopy(actionable, memo)
+            moved.add_actions(actions)
+            moved.act(metric_time)
+            position = np.asarray(moved.position, dtype=float).ravel()[:2]
+        reward = 0.0
+        predicted = set()
+        for track in tracks:
+            update = kalman_step(
+                self.predictor, self.updater, self.sensor, track, position, metric_time
+            )
+            reward -= float(np.linalg.slogdet(np.asarray(update.covar, dtype=float))[1])
+            new = copy.copy(track)
+            new.append(update)
+            predicted.add(new)
+        return (reward, predicted) if self.return_tracks else reward
+
+
+def stonesoup_parts(problem: Problem) -> tuple[Any, Any]:
+    return KalmanPredictor(TRANSITION), KalmanUpdater(measurement_model=None)
+
+
+def stonesoup_exact(problem: Problem, horizon: int) -> tuple[np.ndarray, float]:
+    """The optimal first move (its target position) and cost ``log det Σ_N`` by enumerating
+    every move sequence on Stone Soup objects."""
+    predictor, updater = stonesoup_parts(problem)
+
+    def best(platform: Any, track: Any, when: Any, depth: int) -> tuple[float, Any]:
+        (generator,) = platform.actions(when)
+        results = []
+        for action in generator:
+            moved = copy.deepcopy(platform)
+            moved.add_actions((action,))
+            moved.act(when)
+            position = np.asarray(moved.position, dtype=float).ravel()[:2]
+            update = kalman_step(predictor, updater, problem.sensor, track, position, when)
+            if depth == 1:
+                cost = float(np.linalg.slogdet(np.asarray(update.covar, dtype=float))[1])
+            else:
+                branch = copy.copy(track)
+                branch.append(update)
+                cost = best(moved, branch, when + STEP, depth - 1)[0]
+            results.append((cost, action))
+        return min(results, key=lambda r: r[0])
+
+    cost, action = best(platform_at((0.0, 0.0)), track_of(problem), START + STEP, horizon)
+    return np.asarray(action.target_value, dtype=float).ravel()[:2], cost
+
+
+def stonesoup_brute_force(problem: Problem) -> np.ndarray:
+    predictor, updater = stonesoup_parts(problem)
+    platform = platform_at((0.0, 0.0))
+    manager = BruteForceSensorManager(
+        platforms={platform},
+        reward_function=LogDetReward(predictor, updater, problem.sensor),
+    )
+    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
+    return chosen_position(config)
+
+
+def stonesoup_mcts(
+    problem: Problem,
+    horizon: int,
+    iterations: int,
+    tracks: Any = None,
+    platform: Any = None,
+    when: Any = None,
+) -> np.ndarray:
+    predictor, updater = stonesoup_parts(problem)
+    platform = platform if platform is not None else platform_at((0.0, 0.0))
+    manager = MonteCarloTreeSearchSensorManager(
+        platforms={platform},
+        reward_function=LogDetReward(predictor, updater, problem.sensor, return_tracks=True),
+        niterations=iterations,
+        time_step=STEP,
+        search_depth=horizon - 1,
+    )
+    tracks = tracks if tracks is not None else {track_of(problem)}
+    (config,) = manager.choose_actions(tracks, when if when is not None else START + STEP)
+    return chosen_position(config)
+
+
+def chosen_position(config: dict[Any, Any]) -> np.ndarray:
+    ((_, actions),) = config.items()
+    return np.asarray(actions[0].target_value, dtype=float).ravel()[:2]
+
+
+# --------------------------------------------------------------------------- infoacq side
+
+
+def infoacq_choice(
+    problem: Problem,
+    method: str,
+    horizon: int,
+    options: dict[str, Any] | None = None,
+    certify: bool = False,
+) -> tuple[np.ndarray, Any]:
+    """infoacq's choice through :class:`InfoacqSensorManager` (first move, PlanReport)."""
+    manager = InfoacqSensorManager(
+        platforms={platform_at((0.0, 0.0))},
+        transition_model=TRANSITION,
+        sensor_model=problem.sensor,
+        method=method,
+        horizon=horizon,
+        filter="kalman",
+        options=options or {},
+        certify=certify,
+    )
+    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
+    return chosen_position(config), manager.last_plan
+
+
+def first_move_costs(problem: Problem, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """The nine moves and, for each, the optimal cost of the plans that start with it
+    (infoacq exhaustive over the remaining ``horizon − 1`` steps)."""
+    target = from_transition_model(TRANSITION, STEP)
+    moves = GridMoves(
+        np.array([[0, 0], [-2, 0], [-1, 0], [1, 0], [2, 0], [0, -2], [0, -1], [0, 1], [0, 2]])
+    )
+    costs = []
+    for move in moves.moves:
+        first = PlanningProblem(
+            GridMoves(move[None]),
+            np.zeros(2),
+            target,
+            problem.sensor,
+            problem.covariance,
+            problem.mean,
+            1,
+            filter="kalman",
+        )
+        after = plan(first, "exhaustive", certify=False)
+        if horizon == 1:
+            costs.append(after.cost)
+            continue
+        rest = PlanningProblem(
+            moves,
+            move,
+            target,
+            problem.sensor,
+            after.covariances[1],
+            target.A @ problem.mean,
+            horizon - 1,
+            filter="kalman",
+        )
+        costs.append(plan(rest, "exhaustive", certify=False).cost)
+    return moves.moves, np.array(costs)
+
+
+# --------------------------------------------------------------------------- measuring
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def ratio_summary(ratios: Sequence[float]) -> tuple[float, float, float]:
+    """``(median, min, max)`` of per-problem time ratios."""
+    r = np.asarray(ratios, dtype=float)
+    return float(np.median(r)), float(r.min()), float(r.max())
+
+
+def regret(moves: np.ndarray, costs: np.ndarray, chosen: np.ndarray) -> float:
+    """The optimal cost after ``chosen`` first minus the optimal cost."""
+    (index,) = np.flatnonzero(np.all(np.isclose(moves, chosen), axis=1))
+    return float(costs[index] - costs.min())
+
+
+@dataclass
+class Row:
+    """One comparison over one problem set."""
+
+    label: str
+    ratios: list[float] = field(default_factory=list)
+    agree: list[bool] = field(default_factory=list)  # infoacq vs the exact optimum
+    agree_other: list[bool] = field(default_factory=list)  # Stone Soup vs the exact optimum
+    regret: list[float] = field(default_factory=list)
+    regret_other: list[float] = field(default_factory=list)
+    gaps: list[float] = field(default_factory=list)
+
+    def line(self) -> str:
+        med, lo, hi = ratio_summary(self.ratios)
+        n = len(self.ratios)
+        text = f"{self.label:<44} time {med:.3f}× (min {lo:.3f}, max {hi:.3f})"
+        text += f"  optimal first move {sum(self.agree)}/{n}"
+        if self.agree_other:
+            text += f" vs {sum(self.agree_other)}/{n}"
+        if self.regret:
+            text += f"  regret {np.mean(self.regret):.3f}"
+            if self.regret_other:
+                text += f" vs {np.mean(self.regret_other):.3f}"
+        if self.gaps:
+            text += f"  certified gap ≤ {max(self.gaps):.2e}"
+        return text
+
+
+def compare_n1(problems: list[Problem], label: str) -> Row:
+    row = Row(f"N=1 greedy vs BruteForce [{label}]")
+    for p in problems:
+        (ours, _), t_ours = timed(lambda p=p: infoacq_choice(p, "greedy", 1))
+        theirs, t_theirs = timed(lambda p=p: stonesoup_brute_force(p))
+        moves, costs = first_move_costs(p, 1)
+        row.ratios.append(t_ours / t_theirs)
+        row.agree.append(regret(moves, costs, ours) <= 1e-9)
+        row.agree_other.append(regret(moves, costs, theirs) <= 1e-9)
+    return row
+
+
+def compare_exact(problems: list[Problem], horizon: int, label: str) -> Row:
+    row = Row(f"N={horizon} exhaustive vs exact on Stone Soup [{label}]")
+    for p in problems:
+        (ours, report), t_ours = timed(lambda p=p: infoacq_choice(p, "exhaustive", horizon))
+        (theirs, cost), t_theirs = timed(lambda p=p: stonesoup_exact(p, horizon))
+        row.ratios.append(t_ours / t_theirs)
+        row.agree.append(bool(np.allclose(ours, theirs)) or abs(report.plan.cost - cost) < 1e-9)
+    return row
+
+
+def compare_n5(problems: list[Problem], iterations: int, label: str, horizon: int = 5) -> Row:
+    row = Row(f"N={horizon} RVI(0.1, 1)+certificate vs MCTS-{iterations} [{label}]")
+    for i, p in enumerate(problems):
+        np.random.seed(i)  # MCTS draws with NumPy's global generator
+        (ours, report), t_ours = timed(
+            lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)
+        )
+        theirs, t_theirs = timed(lambda p=p: stonesoup_mcts(p, horizon, iterations))
+        moves, costs = first_move_costs(p, horizon)
+        row.ratios.append(t_ours / t_theirs)
+        row.regret.append(regret(moves, costs, ours))
+        row.regret_other.append(regret(moves, costs, theirs))
+        row.agree.append(row.regret[-1] <= 1e-9)
+        row.agree_other.append(row.regret_other[-1] <= 1e-9)
+        row.gaps.append(report.gap)
+    return row
+
+
+# --------------------------------------------------------------------------- closed loop
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    rmse: float
+    lost_steps: int
+    seconds_per_step: float
+
+
+def closed_loop(policy: str, run: int, steps: int, iterations: int) -> LoopResult:
+    """One run in fog: the platform moves as ``policy`` ("infoacq": RVI N=5; "mcts"), a
+    Stone Soup Kalman tracker follows the target, which manoeuvres (accelerations uniform in
+    ±0.5 m/s², unknown to both)."""
+    rng = np.random.default_rng([SEED, run])
+    fog = Regions((Disc(np.array([4.0, 2.0]), 4.0),))
+    sensor = sensor_model(fog)
+    platform = platform_at((0.0, 0.0))
+    probe = InfoacqSensor(model=sensor, seed=run)
+    platform.add_sensor(probe)
+    predictor, updater = KalmanPredictor(TRANSITION), KalmanUpdater(measurement_model=None)
+    x = np.array([6.0, 0.5, 3.0, 0.0])  # [x, vx, y, vy]
+    truth = GroundTruthState(x[:, None], timestamp=START)
+    track = Track([to_gaussian_state(STATE_PERMUTATION @ x, np.eye(4), START)])
+    G = STATE_PERMUTATION.T @ from_transition_model(TRANSITION, STEP).G
+    manager = InfoacqSensorManager(
+        platforms={platform},
+        transition_model=TRANSITION,
+        sensor_model=sensor,
+        method="rvi",
+        horizon=5,
+        filter="kalman",
+        options=RVI_OPTIONS,
+        certify=True,
+    )
+    errors, lost, seconds = [], 0, 0.0
+    for k in range(1, steps + 1):
+        when = START + k * STEP
+        accel = rng.uniform(-0.5, 0.5, 2)
+        noise = rng.multivariate_normal(np.zeros(4), TRANSITION.covar(time_interval=STEP))
+        sv = TRANSITION.function(truth, time_interval=STEP) + G @ accel[:, None] + noise[:, None]
+        truth = GroundTruthState(sv, timestamp=when)
+        t0 = time.perf_counter()
+        if policy == "infoacq":
+            (config,) = manager.choose_actions({track}, when)
+        else:
+            np.random.seed(1000 * run + k)
+            config = stonesoup_mcts_config(sensor, platform, track, when, iterations)
+        seconds += time.perf_counter() - t0
+        for actionable, actions in config.items():
+            actionable.add_actions(actions)
+            actionable.act(when)
+        (detection,) = probe.measure({truth})
+        position = np.asarray(platform.position, dtype=float).ravel()[:2]
+        if np.hypot(*(np.ravel(sv)[[0, 2]] - position)) > sensor.max_range:
+            lost += 1
+        prediction = predictor.predict(track[-1], timestamp=when)
+        track.append(updater.update(SingleHypothesis(prediction, detection)))
+        est = from_gaussian_state(track[-1])[0]
+        errors.append(float(np.sum((est[:2] - np.ravel(sv)[[0, 2]]) ** 2)))
+    return LoopResult(math.sqrt(float(np.mean(errors))), lost, seconds / steps)
+
+
+def stonesoup_mcts_config(sensor: RangeSensor, platform: Any, track: Any, when: Any, n: int):
+    predictor, updater = KalmanPredictor(TRANSITION), KalmanUpdater(measurement_model=None)
+    manager = MonteCarloTreeSearchSensorManager(
+        platforms={platform},
+        reward_function=LogDetReward(predictor, updater, sensor, return_tracks=True),
+        niterations=n,
+        time_step=STEP,
+        search_depth=4,
+        take_sensors_from_platforms=False,
+    )
+    (config,) = manager.choose_actions({track}, when)
+    return config
+
+
+# --------------------------------------------------------------------------- main
+
+
+def parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", type=int, default=20, help="problems per set (default 20)")
+    ap.add_argument(
+        "--large", type=int, default=5, help="problems per set for MCTS-1000 (default 5; 0: skip)"
+    )
+    ap.add_argument("--runs", type=int, default=4, help="closed-loop runs per policy (default 4)")
+    ap.add_argument("--steps", type=int, default=50, help="closed-loop steps (default 50)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke run: 2 problems per set, N=5 with MCTS-100 only, 1 closed-loop run of 4 steps",
+    )
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.problems, args.large, args.runs, args.steps = 2, 0, 1, 4
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse(argv)
+    print(f"Stone Soup {stonesoup.__version__}; numpy {np.__version__}")
+    sets = {}
+    for seed, tag in ((SEED, ""), (HELD_BACK_SEED, " held back")):
+        for fog in (False, True):
+            sets[f"{'fog' if fog else 'open'}{tag}"] = problem_set(seed, args.problems, fog)
+    # Warm up the compiled kernels and Stone Soup's caches before timing.
+    warm = problem_set(0, 1, True)[0]
+    infoacq_choice(warm, "rvi", 2, RVI_OPTIONS, certify=True)
+    stonesoup_exact(warm, 1)
+    rows: list[Row] = []
+    for label, problems in sets.items():
+        rows.append(compare_n1(problems, label))
+        print(rows[-1].line(), flush=True)
+        for horizon in (2, 3):
+            rows.append(compare_exact(problems, horizon, label))
+            print(rows[-1].line(), flush=True)
+        rows.append(compare_n5(problems, 100, label))
+        print(rows[-1].line(), flush=True)
+        if args.large:
+            rows.append(compare_n5(problems[: args.large], 1000, label))
+            print(rows[-1].line(), flush=True)
+    print(f"\nclosed loop in fog ({args.runs} runs × {args.steps} steps; N = 5):")
+    for policy in ("infoacq", "mcts"):
+        results = [closed_loop(policy, run, args.steps, 100) for run in range(args.runs)]
+        lost = sum(r.lost_steps > 0 for r in results)
+        rmse = math.sqrt(float(np.mean([r.rmse**2 for r in results])))
+        per_step = float(np.mean([r.seconds_per_step for r in results]))
+        name = "infoacq RVI(0.1, 1)" if policy == "infoacq" else "Stone Soup MCTS-100"
+        print(
+            f"{name:<22} position RMSE {rmse:.2f} m  target lost in {lost}/{args.runs} runs"
+            f"  {per_step * 1e3:.1f} ms per decision"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

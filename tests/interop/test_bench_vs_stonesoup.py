@@ -1,0 +1,74 @@
+"""benchmarks/bench_vs_stonesoup.py: its helpers by hand, its exact Stone Soup search
+against infoacq's, and a smoke run through the script."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stonesoup")
+
+from tests.helpers import REPO_ROOT
+
+
+def _load() -> ModuleType:
+    path = REPO_ROOT / "benchmarks" / "bench_vs_stonesoup.py"
+    spec = importlib.util.spec_from_file_location("bench_vs_stonesoup", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = _load()
+
+
+def test_ratio_summary_and_regret_by_hand() -> None:
+    assert bench.ratio_summary([0.5, 0.1, 0.2]) == (0.2, 0.1, 0.5)
+    moves = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    costs = np.array([3.0, 1.5, 2.0])
+    assert bench.regret(moves, costs, np.array([1.0, 0.0])) == 0.0
+    assert bench.regret(moves, costs, np.array([0.0, 1.0])) == pytest.approx(0.5)
+
+
+def test_problem_sets_are_seeded_and_the_held_back_set_differs() -> None:
+    a, b = bench.problem_set(1, 3, True), bench.problem_set(1, 3, True)
+    assert all(np.array_equal(p.mean, q.mean) for p, q in zip(a, b, strict=True))
+    c = bench.problem_set(2, 3, True)
+    assert not np.array_equal(a[0].mean, c[0].mean)
+    assert (
+        len(a[0].sensor.clouds) == 1 and len(bench.problem_set(1, 1, False)[0].sensor.clouds) == 0
+    )
+
+
+@pytest.mark.parametrize("fog", [False, True])
+def test_the_exact_stone_soup_search_agrees_with_infoacq(fog: bool) -> None:
+    """Two independent implementations of the same problem: Stone Soup's Kalman filter on
+    deep-copied platforms, and infoacq's exhaustive search (and its per-first-move costs)."""
+    problem = bench.problem_set(5, 1, fog)[0]
+    position, cost = bench.stonesoup_exact(problem, 2)
+    ours, report = bench.infoacq_choice(problem, "exhaustive", 2)
+    assert report.plan.cost == pytest.approx(cost, rel=1e-9, abs=1e-9)
+    moves, costs = bench.first_move_costs(problem, 2)
+    assert costs.min() == pytest.approx(cost, rel=1e-9, abs=1e-9)
+    assert bench.regret(moves, costs, position) == pytest.approx(0.0, abs=1e-9)
+    assert bench.regret(moves, costs, ours) == pytest.approx(0.0, abs=1e-9)
+    # Brute force at N = 1 maximises the same reward as greedy.
+    assert bench.regret(
+        *bench.first_move_costs(problem, 1), bench.stonesoup_brute_force(problem)
+    ) == (pytest.approx(0.0, abs=1e-9))
+
+
+@pytest.mark.slow
+def test_quick_run_through_the_script(capsys: pytest.CaptureFixture[str]) -> None:
+    assert bench.main(["--quick"]) == 0
+    out = capsys.readouterr().out
+    assert "Stone Soup 1.9" in out
+    for label in ("N=1 greedy vs BruteForce", "N=3 exhaustive", "MCTS-100", "held back"):
+        assert label in out
+    assert "position RMSE" in out and "target lost in" in out
