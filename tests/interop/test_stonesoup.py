@@ -174,10 +174,11 @@ def _stone_soup_run(
     return track
 
 
+@pytest.mark.parametrize("predictor_type", [iss.UnknownInputPredictor, KalmanPredictor])
 @pytest.mark.parametrize("name", ["uif", "kalman"])
 @pytest.mark.parametrize("tau", [1.0, 0.5])
 def test_updater_equals_infoacqs_filter_under_arbitrary_inputs(
-    name: str, tau: float, rng: np.random.Generator
+    name: str, tau: float, predictor_type: Any, rng: np.random.Generator
 ) -> None:
     T = 40
     target, Z, R_seq, _ = _sequence(rng, tau, T)
@@ -185,7 +186,8 @@ def test_updater_equals_infoacqs_filter_under_arbitrary_inputs(
     ref = FILTERS[name].make_filter(target).run(y0, S0, Z, np.eye(2, 4), R_seq)
     model = iss.to_transition_model(target)[0]
     updater = iss.UnknownInputUpdater(measurement_model=None, filter=name)
-    track = _stone_soup_run(iss.UnknownInputPredictor(model), updater, y0, S0, Z, R_seq, tau)
+    # Stone Soup's KalmanPredictor also attaches the prior and transition model.
+    track = _stone_soup_run(predictor_type(model), updater, y0, S0, Z, R_seq, tau)
     for t in range(T):
         post = track[t + 1]
         assert isinstance(post, iss.UnknownInputStateUpdate)
@@ -219,6 +221,13 @@ def test_kalman_updater_equals_stone_soups_own_kalman_filter(rng: np.random.Gene
     for a, b in zip(ours[1:], theirs[1:], strict=True):
         np.testing.assert_allclose(a.state_vector, b.state_vector, rtol=0, atol=1e-9)
         np.testing.assert_allclose(a.covar, b.covar, rtol=0, atol=1e-9)
+
+
+def test_updater_refuses_a_filter_with_more_than_a_gaussian_belief() -> None:
+    with pytest.raises(ModelError, match="'imm' carries more than a Gaussian"):
+        iss.UnknownInputUpdater(measurement_model=None, filter="imm")
+    with pytest.raises(ModelError, match="unknown filter"):
+        iss.UnknownInputUpdater(measurement_model=None, filter="nope")
 
 
 def test_updater_needs_the_prior_of_the_prediction() -> None:

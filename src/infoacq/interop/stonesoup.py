@@ -31,10 +31,11 @@ import numpy as np
 
 from .._validate import FloatArray, as_float_array
 from ..errors import ModelError
+from ..estimation.filters import GaussianBelief
 from ..estimation.registry import filter_spec
 from ..models.robot import IntArray
 from ..models.sensor import RangeSensor
-from ..models.target import LinearTarget, constant_velocity_matrices
+from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
 from ..planning.problem import Plan, PlanningProblem, PlanStats
 from ..planning.registry import plan as infoacq_plan
 
@@ -321,13 +322,25 @@ class UnknownInputUpdater(KalmanUpdater):
     (:func:`from_transition_model`) and ``(C, R)`` of the detection's (else the updater's)
     linear measurement model (:func:`from_measurement_model`). It is an
     :class:`UnknownInputStateUpdate`, whose ``metadata`` holds the input estimate and its
-    covariance. ``predict_measurement`` is the Kalman updater's.
+    covariance. ``predict_measurement`` is the Kalman updater's. Any predictor whose
+    predictions carry ``prior`` and ``transition_model`` works (Stone Soup's
+    ``KalmanPredictor`` too): the step depends on the prior, not on the prediction's mean.
     """
 
     filter: str = Property(
         default="uif",
         doc="a name of infoacq.estimation.FILTERS with a Gaussian belief: 'uif' or 'kalman'",
     )
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        probe = filter_spec(self.filter).make_filter(constant_velocity_target())
+        if not isinstance(probe.initial_belief(np.zeros(4), np.eye(4)), GaussianBelief):
+            raise ModelError(
+                f"filter {self.filter!r} carries more than a Gaussian between steps (e.g. mode"
+                " probabilities), which a Stone Soup GaussianState cannot hold; use a Gaussian"
+                " filter such as 'uif' or 'kalman'"
+            )
 
     def update(self, hypothesis: Any, **kwargs: Any) -> Any:
         """The filter step from ``hypothesis.prediction.prior`` with the detection."""
@@ -505,9 +518,9 @@ class PlanReport:
     moves: FloatArray = field(repr=False)
 
 
-def _movement_actions(actionable: Any, timestamp: datetime.datetime) -> list[Any]:
+def _movement_actions(actionable: Any, action_generators: Any) -> list[Any]:
     """The actionable's movement actions (its one generator with ``MovePositionAction``s)."""
-    generators = [g for g in actionable.actions(timestamp) if getattr(g, "attribute", None)]
+    generators = [g for g in action_generators if getattr(g, "attribute", None)]
     moving = [g for g in generators if g.attribute == "position"]
     if len(moving) != 1 or len(generators) != 1:
         raise ModelError(
@@ -565,14 +578,16 @@ class InfoacqSensorManager(SensorManager):
             self._targets = {key: from_transition_model(self.transition_model, interval)}
         return self._targets[key]
 
-    def _actionable(self) -> Any:
-        movers = [a for a in self.actionables if any(True for _ in a.actions(None))]
+    def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, list[Any]]:
+        """The one actionable with actions at ``timestamp``, and its movement actions."""
+        movers = [(a, gens) for a in self.actionables if (gens := a.actions(timestamp))]
         if len(movers) != 1:
             raise ModelError(
                 "InfoacqSensorManager plans for exactly one actionable platform or sensor with"
                 f" movement actions; got {len(movers)}"
             )
-        return movers[0]
+        actionable, generators = movers[0]
+        return actionable, _movement_actions(actionable, generators)
 
     def problem(
         self, tracks: Any, timestamp: datetime.datetime
@@ -582,8 +597,7 @@ class InfoacqSensorManager(SensorManager):
         if len(tracks) != 1:
             raise ModelError(f"InfoacqSensorManager plans for one target track; got {len(tracks)}")
         state = tracks[0][-1] if hasattr(tracks[0], "states") else tracks[0]
-        actionable = self._actionable()
-        actions = _movement_actions(actionable, timestamp)
+        actionable, actions = self._actionable(timestamp)
         position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
         mapping = list(actionable.position_mapping)[:2]
         moves = np.array(
