@@ -80,6 +80,11 @@ START = datetime.datetime(2026, 1, 1)
 STEP = datetime.timedelta(seconds=1)
 Q = 0.1
 TRANSITION = CombinedLinearGaussianTransitionModel([ConstantVelocity(Q), ConstantVelocity(Q)])
+#: The closed loop's true process noise (the trackers and planners assume ``Q``).
+Q_TRUTH = 0.01
+TRUTH_NOISE = CombinedLinearGaussianTransitionModel(
+    [ConstantVelocity(Q_TRUTH), ConstantVelocity(Q_TRUTH)]
+)
 RVI_OPTIONS = {"epsilon": 0.1, "delta": 1.0}
 SEED, HELD_BACK_SEED = 13, 2021
 
@@ -425,8 +430,10 @@ class LoopResult:
 
 def closed_loop(policy: str, run: int, steps: int, iterations: int) -> LoopResult:
     """One run in fog: the platform moves as ``policy`` ("infoacq": RVI N=5; "mcts"), a
-    Stone Soup Kalman tracker follows the target, which manoeuvres (accelerations uniform in
-    ±0.5 m/s², unknown to both)."""
+    Stone Soup Kalman tracker follows the target, which manoeuvres: its acceleration is
+    ``−0.1 v`` plus a draw uniform in ±0.3 m/s² per axis (unknown to both; the drag keeps its
+    speed mostly below the platform's 2 m/s, so that a loss is the policy's, not a target that
+    outruns every policy), with process noise of intensity ``Q_TRUTH``."""
     rng = np.random.default_rng([SEED, run])
     fog = Regions((Disc(np.array([4.0, 2.0]), 4.0),))
     sensor = sensor_model(fog)
@@ -451,8 +458,8 @@ def closed_loop(policy: str, run: int, steps: int, iterations: int) -> LoopResul
     errors, lost, seconds = [], 0, 0.0
     for k in range(1, steps + 1):
         when = START + k * STEP
-        accel = rng.uniform(-0.5, 0.5, 2)
-        noise = rng.multivariate_normal(np.zeros(4), TRANSITION.covar(time_interval=STEP))
+        accel = -0.1 * np.ravel(truth.state_vector)[[1, 3]] + rng.uniform(-0.3, 0.3, 2)
+        noise = rng.multivariate_normal(np.zeros(4), TRUTH_NOISE.covar(time_interval=STEP))
         sv = TRANSITION.function(truth, time_interval=STEP) + G @ accel[:, None] + noise[:, None]
         truth = GroundTruthState(sv, timestamp=when)
         t0 = time.perf_counter()
