@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 790, plan: 790, verify: 790.
+run: 786, plan: 786, verify: 786.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def accepts(k: Key, value: Any) -> bool:
     if k.kind == "float":
         return (
             number
-            and math.isfinite(value)
+            and (math.isfinite(value) or (k.allow_inf and math.isinf(value)))
             and _in_range(value, k.low, k.low_open, k.high, k.high_open)
         )
     if k.kind == "int":

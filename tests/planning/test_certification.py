@@ -605,6 +605,29 @@ def test_reachable_prefix_is_a_prefix_of_the_exact_sets_within_the_budget() -> N
                 assert sum(X.shape[0] for X in got) + m * last > budget
 
 
+def test_under_a_budget_no_layer_beyond_max_states_is_expanded_and_the_bound_holds() -> None:
+    """A budget larger than ``max_states`` allows stops before a layer that could exceed
+    ``max_states`` (not an error): the prefix is the exact sets' as far as it goes, and the
+    certificate relaxes the rest, staying below the optimum."""
+    p = PlanningProblem(
+        robot=SpeedHeadingRobot(headings=(0.0, 1.0, 2.5, -1.7)),  # few coinciding states
+        x0=np.array([-3.0, 1.0, 0.0, 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=RangeSensor(),
+        Sigma0=np.eye(4),
+        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        horizon=4,
+    )
+    full = reachable_states(p.robot, p.x0, p.horizon)
+    limit = full[2].shape[0] - 1  # layer 3 exceeds it (and m |X_2| >= |X_3| does too)
+    got = reachable_prefix(p.robot, p.x0, p.horizon, max_work=10**9, max_states=limit)
+    assert len(got) == 2 and all(np.array_equal(X, Y) for X, Y in zip(got, full, strict=False))
+    with pytest.raises(PlanningError, match="more than max_states"):
+        reachable_states(p.robot, p.x0, p.horizon, max_states=limit)
+    bound = certificate(p, 0, max_states=limit, work_budget=10**9).lower_bound
+    assert bound <= plan(p, "exhaustive", certify=False).cost + 1e-9
+
+
 def test_the_range_sensors_information_ceiling_dominates_every_robot_state() -> None:
     rng = np.random.default_rng(SEED + 21)
     for _ in range(20):

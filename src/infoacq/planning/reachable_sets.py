@@ -207,9 +207,11 @@ def reachable_prefix(
     at most ``max_work`` (all ``steps`` of them when ``max_work`` is None).
 
     A layer ``X_{k+1}`` is expanded only if ``|X_1| + … + |X_k| + m |X_k| <= max_work``
-    (``m`` representative controls; ``|X_{k+1}| <= m |X_k|``), so the states visited — and
-    the successors generated — never exceed the budget; the layers returned are exactly those
-    of :func:`reachable_states` (a prefix of them).
+    and, with a budget, ``m |X_k| <= max_states`` (``m`` representative controls;
+    ``|X_{k+1}| <= m |X_k|``), so the states visited — and the successors generated — never
+    exceed the budget, and under a budget no layer can exceed ``max_states`` (the certificate
+    relaxes the later steps instead); the layers returned are exactly those of
+    :func:`reachable_states` (a prefix of them).
 
     Args:
         robot: the motion model.
@@ -223,7 +225,7 @@ def reachable_prefix(
         ``[X_1, ..., X_K]`` (read-only arrays), ``0 <= K <= steps``.
 
     Raises:
-        PlanningError: if a layer exceeds ``max_states``.
+        PlanningError: without a budget, if a layer exceeds ``max_states``.
     """
     steps = int(steps)
     budget = math.inf if max_work is None else int(max_work)
@@ -242,13 +244,23 @@ def reachable_prefix(
             cache = OrderedDict()
         layers, links = _known_start(cache, key, start[0], steps)
     layers, links = _within(layers, links, budget)
+    reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
+    if max_work is not None:  # remembered layers obey the rule of fresh ones
+        keep, previous = 0, 1
+        while keep < len(layers) and reps.shape[0] * previous <= max_states:
+            previous = layers[keep].shape[0]
+            keep += 1
+        layers, links = layers[:keep], links[:keep]
     _check_sizes(layers, max_states)
     if len(layers) < steps:
-        reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
         frontier = layers[-1] if layers else start
         work = sum(X.shape[0] for X in layers)
         expanded = False
-        while len(layers) < steps and work + reps.shape[0] * frontier.shape[0] <= budget:
+        while (
+            len(layers) < steps
+            and work + reps.shape[0] * frontier.shape[0] <= budget
+            and (max_work is None or reps.shape[0] * frontier.shape[0] <= max_states)
+        ):
             X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states, obstacles)
             X.setflags(write=False)
             layers.append(X)

@@ -42,14 +42,21 @@ def _current_option_names(resolved: dict[str, Any]) -> dict[str, Any]:
     return resolved
 
 
+#: Shipped worlds of issue 11 where the paper's "recommended" policy is left out (its horizon
+#: 8 over 16 samples is too costly there; each file says why).
+WITHOUT_RECOMMENDED = {"bearing-only", "office-se2", "gym-arvi"}
+
+
 @pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
 def test_file_resolves_as_before(path: Path) -> None:
     expected = _current_option_names(json.loads((DATA / f"{path.stem}.resolved.json").read_text()))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        got = scenario_from_dict(tomllib.loads(path.read_text(encoding="utf-8")), name=path.stem)
+        got = load_scenario(path)  # a map file is found relative to the scenario file
     resolved = got.to_dict()
-    if path.parent == ROOT / "scenarios":
+    if "map" in resolved:  # the loader resolves the map file; the reference has it as written
+        resolved["map"]["file"] = Path(resolved["map"]["file"]).relative_to(path.parent).as_posix()
+    if path.parent == ROOT / "scenarios" and path.stem not in WITHOUT_RECOMMENDED:
         # The shipped files gained the policy "recommended" (keeping the target); everything
         # they held before resolves as before (the policy itself: test_scenario.py).
         kept = [p for p in resolved["policies"] if p["name"] != RECOMMENDED]

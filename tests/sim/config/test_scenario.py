@@ -77,10 +77,15 @@ def test_paper_scenario_has_the_papers_stated_values() -> None:
     }
 
 
-@pytest.mark.parametrize("name", builtin_scenario_names())
+#: The paper's scenario and its variants (the other shipped files pose issue 11's worlds).
+PAPER_FAMILY = [n for n in builtin_scenario_names() if n == "small" or n.startswith("paper")]
+
+
+@pytest.mark.parametrize("name", PAPER_FAMILY)
 def test_every_shipped_scenario_has_the_recommended_policy(name: str) -> None:
-    """The same recommended configuration in every shipped file (docs/keeping-the-target.md),
-    next to the paper's policies, with the rule that chose it written in the file."""
+    """The same recommended configuration in every file of the paper's world
+    (docs/keeping-the-target.md), next to the paper's policies, with the rule that chose it
+    written in the file."""
     s = builtin_scenario(name)
     pol = s.policy("recommended")
     assert (pol.method, pol.predictor, pol.horizon, pol.samples) == ("rvi", "imm", 8, 16)
@@ -91,6 +96,19 @@ def test_every_shipped_scenario_has_the_recommended_policy(name: str) -> None:
     assert "bench_keep_target.py --select" in text
     first = builtin_scenario("paper").policy("recommended")
     assert (pol.filter, pol.delta) == (first.filter, first.delta)
+
+
+def test_the_other_worlds_carry_the_papers_recommended_policy_where_they_have_one() -> None:
+    """Issue 11's worlds run with infoacq run; where one has "recommended" it is the paper's."""
+    others = sorted(set(builtin_scenario_names()) - set(PAPER_FAMILY))
+    assert {"range-bearing", "bearing-only", "office-se2", "gym-arvi"} <= set(others)
+    first = builtin_scenario("paper").policy("recommended")
+    for name in others:
+        s = builtin_scenario(name)
+        if "recommended" in s.policy_names:
+            assert dataclasses.replace(s.policy("recommended"), name="x") == dataclasses.replace(
+                first, name="x"
+            )
 
 
 def _oracle_stays_close(y: np.ndarray, start: np.ndarray, limit: float) -> bool:

@@ -14,9 +14,9 @@ from __future__ import annotations
 import builtins
 import dataclasses
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal, cast
+from typing import Any, ClassVar, Literal, TypeVar, cast
 
 import numpy as np
 
@@ -278,7 +278,81 @@ _START_KEY = Key(
 _ROBOT_TYPE_KEY = Key("str", "robot model type", choices=lambda: tuple(ROBOTS), omit_default=True)
 
 
-class RobotConfig:
+class TypedSection:
+    """A section whose keys are those of the model type its ``type`` key names (``[robot]``,
+    ``[sensor]``).
+
+    Each type has its own frozen dataclass, a subclass made once by the section's
+    :meth:`section` (:func:`robot_section`, :func:`sensor_section`); building the section's
+    class (``RobotConfig(**keys)``) builds the dataclass of ``keys["type"]`` (default
+    :attr:`default_type`). The schema engine asks :meth:`section_for` which dataclass parses
+    a table and :meth:`variants` for the key list.
+    """
+
+    #: The section's name in files and messages (``"robot"``, ``"sensor"``).
+    section_name: ClassVar[str]
+    #: The type of a section that names none.
+    default_type: ClassVar[str]
+    #: The declaration of the ``type`` key (its choices: the registry's names).
+    type_key: ClassVar[Key]
+    #: The model types by name (the registry, read live).
+    registry: ClassVar[dict[str, builtins.type[Any]]]
+    #: The model type and class a type's dataclass configures (set on each dataclass).
+    type_name: ClassVar[str]
+    model_class: ClassVar[builtins.type[Any]]
+    type: str
+
+    @classmethod
+    def section(cls, name: str) -> builtins.type[TypedSection]:
+        """The dataclass of model type ``name``."""
+        raise NotImplementedError  # pragma: no cover - each section defines it
+
+    def __new__(cls, **values: Any) -> TypedSection:
+        if "type_name" not in vars(cls):  # the section's class: the type's dataclass
+            cls = cls.section(values.get("type", cls.default_type))
+        return object.__new__(cls)
+
+    @classmethod
+    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[TypedSection]:
+        """The dataclass of the model type that ``data`` names (the schema engine's hook)."""
+        if "type" not in data:
+            return cls.section(cls.default_type)
+        return cls.section(check_value(join(path, "type"), data["type"], cls.type_key))
+
+    @classmethod
+    def variants(cls) -> dict[str, builtins.type[Any]]:
+        """The dataclass of every registered model type, by label (for the key list)."""
+        return {f"type {name!r}": cls.section(name) for name in cls.registry}
+
+    @classmethod
+    def _base(cls) -> builtins.type[TypedSection]:
+        """The section's class (``RobotConfig``, ``SensorConfig``) of a type's dataclass."""
+        return next(c for c in cls.__mro__ if "section" in vars(c))
+
+    def __post_init__(self) -> None:
+        own, default = self.type_name, self.default_type
+        if self.type == default and own != default:
+            object.__setattr__(self, "type", own)  # left at the default: this section's type
+        elif self.type != own:
+            name, base = self.section_name, self._base().__name__
+            raise ConfigError(
+                f"{name}.type: this section configures {name} type {own!r}, not"
+                f" {self.type!r}; build {base}(type={self.type!r}, ...) instead"
+            )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Each type's dataclass is made at run time: pickle by section, type and key values.
+        values = tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self))  # type: ignore[arg-type]
+        return (_rebuild_section, (self._base(), values))
+
+
+def _rebuild_section(
+    base: builtins.type[TypedSection], values: tuple[tuple[str, Any], ...]
+) -> TypedSection:
+    return base(**dict(values))
+
+
+class RobotConfig(TypedSection):
     """``[robot]``: ``type`` (a name of :data:`~infoacq.models.registry.ROBOTS`, default the
     speed-heading robot of Section VI), ``start``, and the keys the selected robot class
     declares on its constructor fields (:func:`~infoacq.models._config.config_key`: default,
@@ -296,41 +370,20 @@ class RobotConfig:
     """
 
     start: StartAround | tuple[tuple[float, ...], ...]
-    type: str
-    #: The robot type and class the section configures (set on each type's dataclass).
-    type_name: ClassVar[str]
-    model_class: ClassVar[builtins.type[Any]]
     #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
     model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
     #: ``(field, source)`` of the model's fields filled from other scenario sections.
     model_sources: ClassVar[tuple[tuple[str, str], ...]]
 
-    def __new__(cls, **values: Any) -> RobotConfig:
-        if cls is RobotConfig:
-            cls = robot_section(values.get("type", DEFAULT_ROBOT))
-        return cast(RobotConfig, object.__new__(cls))
+    section_name: ClassVar[str] = "robot"
+    default_type: ClassVar[str] = DEFAULT_ROBOT
+    type_key: ClassVar[Key] = _ROBOT_TYPE_KEY
+    registry: ClassVar[dict[str, builtins.type[Any]]] = ROBOTS
 
     @classmethod
-    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[RobotConfig]:
-        """The dataclass of the robot type that ``data`` names (the schema engine's hook)."""
-        if "type" not in data:
-            return robot_section(DEFAULT_ROBOT)
-        return robot_section(check_value(join(path, "type"), data["type"], _ROBOT_TYPE_KEY))
-
-    @classmethod
-    def variants(cls) -> dict[str, builtins.type[Any]]:
-        """The dataclass of every registered robot type, by label (for the key list)."""
-        return {f"type {name!r}": robot_section(name) for name in ROBOTS}
-
-    def __post_init__(self) -> None:
-        own = self.type_name
-        if self.type == DEFAULT_ROBOT and own != DEFAULT_ROBOT:
-            object.__setattr__(self, "type", own)  # left at the default: this section's type
-        elif self.type != own:
-            raise ConfigError(
-                f"robot.type: this section configures robot type {own!r}, not"
-                f" {self.type!r}; build RobotConfig(type={self.type!r}, ...) instead"
-            )
+    def section(cls, name: str) -> builtins.type[TypedSection]:
+        """:func:`robot_section`."""
+        return robot_section(name)
 
     def validate(self, path: str) -> None:
         """Explicit start states are given and each has a form the robot class accepts."""
@@ -360,15 +413,6 @@ class RobotConfig:
                 self.model_class.start_state(self.start[run_index % len(self.start)]),
             )
         return cast(FloatArray, self.model_class.start_at(position, target))
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        # Each type's dataclass is made at run time: pickle by type name and key values.
-        values = tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self))  # type: ignore[arg-type]
-        return (_rebuild_robot_config, (values,))
-
-
-def _rebuild_robot_config(values: tuple[tuple[str, Any], ...]) -> RobotConfig:
-    return RobotConfig(**dict(values))
 
 
 def _model_values(
@@ -405,17 +449,32 @@ def _source_values(
 _ROBOT_SECTIONS: dict[tuple[str, type[Any]], type[RobotConfig]] = {}
 
 
+_S = TypeVar("_S")
+
+
+def _section_of(
+    kind: str,
+    registry: dict[str, type[Any]],
+    made: dict[tuple[str, type[Any]], _S],
+    make: Callable[[str, type[Any]], _S],
+    name: str,
+) -> _S:
+    """The dataclass of model type ``name`` of ``registry``, made by ``make`` on first use
+    and remembered in ``made`` by (name, class), so a re-registered name gets its own."""
+    model = model_type(registry, name, kind)
+    section = made.get((name, model))
+    if section is None:
+        section = made[(name, model)] = make(name, model)
+    return section
+
+
 def robot_section(name: str) -> type[RobotConfig]:
     """The ``[robot]`` dataclass of robot type ``name`` (made on first use).
 
     Raises:
         ModelError: if ``name`` is not a registered robot type.
     """
-    model = model_type(ROBOTS, name, "robot")
-    section = _ROBOT_SECTIONS.get((name, model))
-    if section is None:
-        section = _ROBOT_SECTIONS[(name, model)] = _make_robot_section(name, model)
-    return section
+    return _section_of("robot", ROBOTS, _ROBOT_SECTIONS, _make_robot_section, name)
 
 
 def _declared_key(f: dataclasses.Field[Any]) -> tuple[str, Any, Any]:
@@ -488,7 +547,7 @@ _TYPE_KEY = Key("str", "sensor model type", choices=lambda: tuple(SENSORS), omit
 _SCALAR_KINDS = ("float", "int", "bool", "str")
 
 
-class SensorConfig:
+class SensorConfig(TypedSection):
     """``[sensor]``: ``type`` (a name of :data:`~infoacq.models.registry.SENSORS`, default
     the range sensor of Section VI), the closed-loop keys, and the keys the selected sensor
     class declares on its constructor fields (:func:`~infoacq.models.sensor.config_key`:
@@ -507,43 +566,22 @@ class SensorConfig:
     sensor's defaults. The model's own keys are attributes too (``config.max_range``).
     """
 
-    type: str
     report_out_of_range: bool
     miss: Literal["predict", "measure"]
-    #: The sensor type and class the section configures (set on each type's dataclass).
-    type_name: ClassVar[str]
-    model_class: ClassVar[builtins.type[Any]]
     #: ``(name, kind)`` of the model's keys, in the model's field order.
     model_keys: ClassVar[tuple[tuple[str, str], ...]]
     #: ``(field, section)`` of the model's fields filled from other scenario sections.
     model_sources: ClassVar[tuple[tuple[str, str], ...]]
 
-    def __new__(cls, **values: Any) -> SensorConfig:
-        if cls is SensorConfig:
-            cls = sensor_section(values.get("type", DEFAULT_SENSOR))
-        return cast(SensorConfig, object.__new__(cls))
+    section_name: ClassVar[str] = "sensor"
+    default_type: ClassVar[str] = DEFAULT_SENSOR
+    type_key: ClassVar[Key] = _TYPE_KEY
+    registry: ClassVar[dict[str, builtins.type[Any]]] = SENSORS
 
     @classmethod
-    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[SensorConfig]:
-        """The dataclass of the sensor type that ``data`` names (the schema engine's hook)."""
-        if "type" not in data:
-            return sensor_section(DEFAULT_SENSOR)
-        return sensor_section(check_value(join(path, "type"), data["type"], _TYPE_KEY))
-
-    @classmethod
-    def variants(cls) -> dict[str, builtins.type[Any]]:
-        """The dataclass of every registered sensor type, by label (for the key list)."""
-        return {f"type {name!r}": sensor_section(name) for name in SENSORS}
-
-    def __post_init__(self) -> None:
-        own = self.type_name
-        if self.type == DEFAULT_SENSOR and own != DEFAULT_SENSOR:
-            object.__setattr__(self, "type", own)  # left at the default: this section's type
-        elif self.type != own:
-            raise ConfigError(
-                f"sensor.type: this section configures sensor type {own!r}, not"
-                f" {self.type!r}; build SensorConfig(type={self.type!r}, ...) instead"
-            )
+    def section(cls, name: str) -> builtins.type[TypedSection]:
+        """:func:`sensor_section`."""
+        return sensor_section(name)
 
     def model(
         self,
@@ -561,33 +599,13 @@ class SensorConfig:
             robot_heading: the index of the heading in the robot's state (``"robot_heading"``;
                 the robot's ``heading_index``), or None for a robot without one.
         """
-        values: dict[str, Any] = {
-            name: np.array(getattr(self, name), dtype=np.float64)
-            if kind == "matrix"
-            else getattr(self, name)
-            for name, kind in self.model_keys
-        }
+        values = _model_values(self, tuple((name, kind, None) for name, kind in self.model_keys))
         if obstacles is not None and len(obstacles) == 0:  # type: ignore[arg-type]
             obstacles = None
         sources = {"clouds": regions, "map": obstacles, "robot_heading": robot_heading}
-        for name, source in self.model_sources:
-            if source not in sources:
-                raise ConfigError(
-                    f"sensor: {self.model_class.__name__}.{name} asks for scenario section"
-                    f" {source!r}; a sensor field can come from {', '.join(sources)}"
-                )
-            values[name] = sources[source]
+        values.update(_source_values("sensor", self.model_class, self.model_sources, sources))
         sensor: SensorModel = self.model_class(**values)
         return sensor
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        # Each type's dataclass is made at run time: pickle by type name and key values.
-        values = tuple((f.name, getattr(self, f.name)) for f in dataclasses.fields(self))  # type: ignore[arg-type]
-        return (_rebuild_sensor_config, (values,))
-
-
-def _rebuild_sensor_config(values: tuple[tuple[str, Any], ...]) -> SensorConfig:
-    return SensorConfig(**dict(values))
 
 
 #: Each sensor type's dataclass, by (name, registered class), made once.
@@ -600,11 +618,7 @@ def sensor_section(name: str) -> type[SensorConfig]:
     Raises:
         ModelError: if ``name`` is not a registered sensor type.
     """
-    model = model_type(SENSORS, name, "sensor")
-    section = _SECTIONS.get((name, model))
-    if section is None:
-        section = _SECTIONS[(name, model)] = _make_sensor_section(name, model)
-    return section
+    return _section_of("sensor", SENSORS, _SECTIONS, _make_sensor_section, name)
 
 
 def _config_default(f: dataclasses.Field[Any]) -> Any:
