@@ -53,6 +53,7 @@ def test_the_robot_is_registered_and_a_motion_model() -> None:
     assert robot.describe_control(13) == "speed 2 turn 30°/s"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tau", [1.0, 0.4])
 def test_step_equals_a_fine_integration_of_the_unicycle(tau: float) -> None:
     rng = np.random.default_rng(RNG_SEED)
@@ -131,6 +132,7 @@ def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     return np.min(np.linalg.norm(points[:, None, :] - foot, axis=-1), axis=1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("samples", [2, 3, 5, 9])
 def test_every_point_of_the_arc_lies_within_the_margin_of_the_swept_path(samples: int) -> None:
     rng = np.random.default_rng(RNG_SEED + 2)

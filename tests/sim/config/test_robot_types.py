@@ -197,6 +197,7 @@ steps = 4
 """
 
 
+@pytest.mark.slow
 def test_infoacq_run_drives_an_se2_robot(tmp_path: Path) -> None:
     path = tmp_path / "tiny-se2.toml"
     path.write_text(TINY_SE2, encoding="utf-8")
