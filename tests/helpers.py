@@ -13,7 +13,9 @@ live in ``tests/conftest.py``. ``REPO_ROOT`` and ``DATA`` locate the checkout's 
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import sys
 import tomllib
 import types
 from pathlib import Path
@@ -368,3 +370,26 @@ def recording_planner(problems: list[Any]) -> Any:
         return plan(problem, method, **options)
 
     return planner
+
+
+def load_benchmark(name: str) -> types.ModuleType:
+    """The script ``benchmarks/<name>.py`` imported as module ``name`` (registered in
+    ``sys.modules``: dataclasses look their module up)."""
+    path = REPO_ROOT / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def paper_noise_covariance(sensor: Any, positions: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The paper's range sensor's ``R = r I₄`` written out from its formula (an independent
+    reference for brute-force searches): ``r = r0 + r_slope d``, times ``cloud_factor`` at
+    robot positions ``(S, 2)`` in a cloud, ``out_of_range_variance`` beyond ``max_range``."""
+    dist = np.linalg.norm(positions - y[:2], axis=1)
+    r = sensor.r0 + sensor.r_slope * dist
+    r = np.where(sensor.clouds.contains(positions), sensor.cloud_factor * r, r)
+    r = np.where(dist > sensor.max_range, sensor.out_of_range_variance, r)
+    return np.asarray(r[:, None, None] * np.eye(4))

@@ -3,11 +3,8 @@ and a tiny study through the script."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pytest
@@ -15,20 +12,9 @@ from scipy import stats
 
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict
 from infoacq.sim.store import load_results
-from tests.helpers import REPO_ROOT
+from tests.helpers import load_benchmark
 
-
-def _load() -> ModuleType:
-    path = REPO_ROOT / "benchmarks" / "bench_keep_target.py"
-    spec = importlib.util.spec_from_file_location("bench_keep_target", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _load()
+bench = load_benchmark("bench_keep_target")
 
 T, F = True, False
 # Five runs of four measurements. Lost: runs 1, 2, 4. Run 1 sees the target again at k = 3,

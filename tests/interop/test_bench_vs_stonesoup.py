@@ -3,29 +3,14 @@ against infoacq's, and a smoke run through the script."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from types import ModuleType
-
 import numpy as np
 import pytest
 
 pytest.importorskip("stonesoup")
 
-from tests.helpers import REPO_ROOT
+from tests.helpers import load_benchmark
 
-
-def _load() -> ModuleType:
-    path = REPO_ROOT / "benchmarks" / "bench_vs_stonesoup.py"
-    spec = importlib.util.spec_from_file_location("bench_vs_stonesoup", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _load()
+bench = load_benchmark("bench_vs_stonesoup")
 
 
 def test_ratio_summary_and_regret_by_hand() -> None:

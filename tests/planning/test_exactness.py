@@ -34,6 +34,7 @@ from infoacq.planning import (
     rvi,
 )
 from infoacq.planning.problem import CostName
+from tests.helpers import paper_noise_covariance
 
 # --------------------------------------------------------------------------- problems
 
@@ -175,11 +176,7 @@ def brute_force(problem: PlanningProblem) -> tuple[float, tuple[int, ...]]:
         if isinstance(sensor, BearingSensor):
             R = sensor.noise_covariance(x, y)
         else:
-            dist = np.linalg.norm(x[:, :2] - y[:2], axis=1)
-            r = sensor.r0 + sensor.r_slope * dist
-            r = np.where(sensor.clouds.contains(x[:, :2]), sensor.cloud_factor * r, r)
-            r = np.where(dist > sensor.max_range, sensor.out_of_range_variance, r)
-            R = r[:, None, None] * np.eye(4)
+            R = paper_noise_covariance(sensor, x[:, :2], y)
         if problem.filter == "uif":
             Sigma, Sigma_d = uif_covariance_covariance_form(Sigma, A, G, np.eye(4), Q, R)
         else:

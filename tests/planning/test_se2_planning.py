@@ -18,6 +18,7 @@ from infoacq.estimation.uif import uif_covariance_covariance_form
 from infoacq.models import Disc, RangeSensor, Regions, SE2Robot, constant_velocity_target
 from infoacq.planning import PlanningProblem, exhaustive, plan, rvi
 from infoacq.planning.certification import optimal_cost_lower_bound
+from tests.helpers import paper_noise_covariance
 
 SEED = 1215
 
@@ -77,11 +78,7 @@ def brute_force(problem: PlanningProblem) -> float:
         dy = np.where(turning, v / safe_w * (np.cos(th) - np.cos(th1)), v * tau * np.sin(th))
         x = np.column_stack([x[:, 0] + dx, x[:, 1] + dy, th1])
         y = A @ y
-        dist = np.linalg.norm(x[:, :2] - y[:2], axis=1)
-        r = sensor.r0 + sensor.r_slope * dist
-        r = np.where(sensor.clouds.contains(x[:, :2]), sensor.cloud_factor * r, r)
-        r = np.where(dist > sensor.max_range, sensor.out_of_range_variance, r)
-        R = r[:, None, None] * np.eye(4)
+        R = paper_noise_covariance(sensor, x[:, :2], y)
         if problem.filter == "uif":
             Sigma, _ = uif_covariance_covariance_form(Sigma, A, G, np.eye(4), Q, R)
         else:
