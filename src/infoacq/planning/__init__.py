@@ -20,7 +20,7 @@ from .certification import Certificate, certificate, certify, optimal_cost_lower
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
 from .options import OptionSpec, PlannerSpec
-from .problem import Plan, PlanningProblem, PlanStats, plan_to_dict
+from .problem import Plan, PlanningProblem, PlanStats, TrackedTarget, plan_to_dict
 from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
@@ -41,6 +41,7 @@ __all__ = [
     "RecedingHorizonController",
     "RedundancyDecision",
     "SearchPlan",
+    "TrackedTarget",
     "anytime",
     "backtrack",
     "certificate",

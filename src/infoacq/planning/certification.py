@@ -111,7 +111,7 @@ from .information_bounds import (
 )
 from .problem import Plan, PlanningProblem
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
-from .tree import Layer, block_cost, expand, root_layer
+from .tree import Layer, block_cost, combine_blocks, expand, root_layer
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",
@@ -190,10 +190,14 @@ def _step_bound(
 
 
 def target_paths(problem: PlanningProblem) -> FloatArray:
-    """``(P, N + 1, n_y)`` target paths the planners evaluate the sensor along: the
-    problem's target samples, or the predicted means as one path."""
-    samples = problem.target_samples
-    return problem.target_means[None] if samples is None else samples
+    """``(P, N + 1, n_y)`` target paths the planners evaluate the sensor along, one per
+    covariance block: the problem's target samples, or the predicted means as one path;
+    with several targets, every target's paths in block order."""
+    paths = [
+        v.target_means[None] if v.target_samples is None else v.target_samples
+        for v in problem.target_views
+    ]
+    return paths[0] if len(paths) == 1 else np.concatenate(paths)
 
 
 def _layer_bounds(
@@ -428,15 +432,21 @@ def relaxed_cost(
     ``(x, Σ)`` at depth ``k_start``; with other sensors it is just a number (the tests use
     this to show the bound fails when ``H̄`` is not an upper bound).
 
+    With several targets, ``Sigma`` holds a node's blocks, ``(..., B, n, n)`` in the
+    order of :attr:`PlanningProblem.block_slices`, and each target's blocks are propagated
+    by that target's map (the cost of each block is returned; :func:`~.tree.combine_blocks`
+    weighs them).
+
     Args:
         problem: the planning problem.
-        Sigma: ``(B, n, n)`` covariances at depth ``k_start``.
+        Sigma: ``(B, n, n)`` covariances at depth ``k_start`` (``(..., B, n, n)`` blocks
+            with several targets).
         C_bar: ``(K, p̄, n)`` or ``(B, K, p̄, n)`` with ``K = N − k_start``.
         R_bar: ``(K, p̄, p̄)`` or ``(B, K, p̄, p̄)``.
         k_start: the depth of ``Sigma``.
 
     Returns:
-        ``(B,)`` costs.
+        ``(B,)`` costs (``(..., B)`` with several targets).
     """
     S = np.asarray(Sigma, dtype=np.float64)
     K = problem.horizon - k_start
@@ -448,8 +458,31 @@ def relaxed_cost(
         raise ModelError(
             f"C_bar and R_bar must hold one matrix per step ({K}); got {Cb.shape}, {Rb.shape}"
         )
+    if problem.target_count == 1:
+        return _propagated_cost(problem, S, Cb, Rb, k_start)
+    if S.ndim < 3 or S.shape[-3] != problem.blocks:
+        raise ModelError(
+            f"Sigma must hold the {problem.blocks} blocks of a node of this"
+            f" {problem.target_count}-target problem, (..., {problem.blocks}, n, n); got"
+            f" {S.shape}"
+        )
+    lead = S.shape[:-2]
+    Cb = np.broadcast_to(Cb, (*lead, *Cb.shape[-3:]))
+    Rb = np.broadcast_to(Rb, (*lead, *Rb.shape[-3:]))
+    out = np.empty(lead)
+    for view, sl in zip(problem.target_views, problem.block_slices, strict=True):
+        out[..., sl] = _propagated_cost(
+            view, S[..., sl, :, :], Cb[..., sl, :, :, :], Rb[..., sl, :, :, :], k_start
+        )
+    return out
+
+
+def _propagated_cost(
+    problem: PlanningProblem, S: FloatArray, Cb: FloatArray, Rb: FloatArray, k_start: int
+) -> FloatArray:
+    """:func:`relaxed_cost` of a one-target problem (the map of its own target)."""
     Sd = np.full((*S.shape[:-2], problem.n_d, problem.n_d), np.nan)
-    for i in range(K):
+    for i in range(problem.horizon - k_start):
         k = k_start + i + 1
         S, Sd = problem.covariance_map(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
     return np.asarray(block_cost(problem, S, Sd), dtype=np.float64)
@@ -571,10 +604,10 @@ def certificate(
         roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         if t == problem.horizon:  # the whole tree: the exact optimum
             value = float(np.min(layer.cost))
-        elif t == 0:  # the mean over target paths of each path's relaxed cost
+        elif t == 0:  # the paths' relaxed costs, combined as the blocks' costs
             C, R = _stacked(roots)
-            Sigma0 = np.repeat(problem.Sigma0[None], len(roots), axis=0)
-            value = float(np.mean(relaxed_cost(problem, Sigma0, C, R)))
+            Sigma0 = layer.Sigma[0]  # the root's blocks: Σ0 of each target per path
+            value = float(combine_blocks(problem, relaxed_cost(problem, Sigma0, C, R)))
         else:
             value = _relaxed_from_layer(problem, layer, t, max_states, work)
     except _NoCeilingError as exc:
@@ -605,7 +638,7 @@ def _relaxed_from_layer(
     problem: PlanningProblem, layer: Layer, t: int, max_states: int, work: _Work
 ) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds (each the
-    mean over target paths of the path's relaxed cost from the node's block)."""
+    paths' relaxed costs from the node's blocks, combined as the blocks' costs)."""
     states, group = np.unique(layer.states + 0.0, axis=0, return_inverse=True)
     group = np.asarray(group).reshape(-1)
     sensors = [s for x in states for s in _step_sensor_bounds(problem, x, t, max_states, work)]
@@ -613,9 +646,14 @@ def _relaxed_from_layer(
     L, P = layer.Sigma.shape[:2]
     C = C.reshape(states.shape[0], P, *C.shape[1:])[group].reshape(L * P, *C.shape[1:])
     R = R.reshape(states.shape[0], P, *R.shape[1:])[group].reshape(L * P, *R.shape[1:])
-    Sigma = layer.Sigma.reshape(L * P, *layer.Sigma.shape[2:])
-    costs = relaxed_cost(problem, Sigma, C, R, k_start=t).reshape(L, P)
-    return float(np.min(np.mean(costs, axis=1)))
+    if problem.target_count == 1:
+        Sigma = layer.Sigma.reshape(L * P, *layer.Sigma.shape[2:])
+        costs = relaxed_cost(problem, Sigma, C, R, k_start=t).reshape(L, P)
+    else:
+        C = C.reshape(L, P, *C.shape[1:])
+        R = R.reshape(L, P, *R.shape[1:])
+        costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t)
+    return float(np.min(combine_blocks(problem, costs)))
 
 
 def _stacked(sensors: Sequence[EquivalentSensor]) -> tuple[FloatArray, FloatArray]:

@@ -21,8 +21,10 @@ covariances (hence the plan) must not depend on measurement values.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -68,6 +70,31 @@ def predicted_target_means(target: LinearTarget, y0: FloatArray, k0: int, N: int
 
 
 @dataclass(frozen=True, eq=False)
+class TrackedTarget:
+    """A further target of a several-target problem (:attr:`PlanningProblem.other_targets`).
+
+    Targets are independent and their identities known (no data association): the belief is
+    block-diagonal, one block per target (and per sampled trajectory of that target), and
+    the cost is the weighted sum of the targets' costs (``docs/several-targets.md``).
+
+    Attributes:
+        target: its model ``y' = A y + G d + w`` (the same ``n_y`` and ``n_d`` as the
+            problem's first target).
+        y0: ``(n_y,)`` its mean at planning time.
+        Sigma0: ``(n_y, n_y)`` its covariance at planning time (positive definite).
+        samples: optional ``(K, N + 1, n_y)`` sampled trajectories of this target (as
+            :attr:`PlanningProblem.target_samples`); None: its predicted mean.
+        weight: ``β > 0``, its weight in the cost (default 1).
+    """
+
+    target: LinearTarget
+    y0: Any
+    Sigma0: Any
+    samples: Any = None
+    weight: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
 class PlanningProblem:
     """An instance of eq. ``problem_reduce`` (``cost="state"``) or ``problem1``.
 
@@ -107,6 +134,14 @@ class PlanningProblem:
             (:class:`~infoacq.models.robot.SweptPath`) touches one is not a control there:
             the search drops it (:func:`~infoacq.models.maps.admissible_controls`); with the
             empty map nothing is checked.
+        target_weight: ``β_1 > 0``, the first target's weight in the cost (default 1).
+        other_targets: further targets (:class:`TrackedTarget`), tracked by the same sensor
+            (default: none). With ``T`` targets the nodes carry the blocks of every target
+            (target 1's first, :attr:`block_slices`) and the cost is
+            ``Σ_t β_t J_t(σ)``, ``J_t`` target ``t``'s cost (the mean over its samples):
+            the weighted sum of the blocks' costs with weights :attr:`block_weights`. Each
+            target has its own covariance map (its own ``A``, ``G``, ``Q``) and is checked
+            as a one-target problem of its own (:attr:`target_views`).
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
@@ -116,7 +151,8 @@ class PlanningProblem:
             not a finite ``(K, N + 1, n_y)`` array; ``obstacles`` that is not an
             :class:`~infoacq.models.maps.ObstacleMap`, or a non-empty map with a robot without
             ``swept_path`` (a start inside an obstacle is refused by the search: no control
-            is admissible there).
+            is admissible there); a weight that is not a finite number > 0, or a further
+            target with another ``n_y`` or ``n_d`` (the message names the target).
     """
 
     robot: MotionModel
@@ -132,6 +168,8 @@ class PlanningProblem:
     target_samples: FloatArray | None = None
     filter_parameters: Mapping[str, Any] = field(default_factory=dict)
     obstacles: ObstacleMap = field(default_factory=ObstacleMap)
+    target_weight: float = 1.0
+    other_targets: Sequence[TrackedTarget] = ()
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -204,6 +242,41 @@ class PlanningProblem:
         object.__setattr__(self, "filter_parameters", parameters)
         cmap: CovarianceMap = spec.make_map(self.target, **parameters)
         self._derived.update(means=means, reps=reps, map=cmap, spec=spec, observable=observable)
+        weight = _check_weight("problem.target_weight", self.target_weight)
+        object.__setattr__(self, "target_weight", weight)
+        others = _check_other_targets(self.other_targets)
+        object.__setattr__(self, "other_targets", others)
+        views = (self,) if not others else (self._one_target(), *self._other_views(others))
+        self._derived.update(_block_layout(views, (weight, *(o.weight for o in others))))
+
+    def _one_target(self) -> PlanningProblem:
+        """This problem with its first target only (weight 1)."""
+        return dataclasses.replace(self, target_weight=1.0, other_targets=())
+
+    def _other_views(self, others: tuple[TrackedTarget, ...]) -> list[PlanningProblem]:
+        """One-target problems of ``others`` (each validated as a problem of its own)."""
+        views = []
+        for i, o in enumerate(others, start=1):
+            try:
+                view = dataclasses.replace(
+                    self,
+                    target=o.target,
+                    y0=o.y0,
+                    Sigma0=o.Sigma0,
+                    target_samples=o.samples,
+                    target_weight=1.0,
+                    other_targets=(),
+                )
+            except ModelError as exc:
+                raise ModelError(f"target {i + 1} (other_targets[{i - 1}]): {exc}") from None
+            if (view.n_y, view.n_d) != (self.n_y, self.n_d):
+                raise ModelError(
+                    f"target {i + 1} (other_targets[{i - 1}]) has n_y = {view.n_y}, n_d ="
+                    f" {view.n_d} but target 1 has n_y = {self.n_y}, n_d = {self.n_d}; every"
+                    " target of a problem needs the same state and input dimensions"
+                )
+            views.append(view)
+        return views
 
     @property
     def n_y(self) -> int:
@@ -222,8 +295,39 @@ class PlanningProblem:
 
     @property
     def blocks(self) -> int:
-        """Covariance blocks per node: ``K`` with target samples, else 1."""
-        return 1 if self.target_samples is None else int(self.target_samples.shape[0])
+        """Covariance blocks per node: summed over the targets, ``K_t`` for a target with
+        ``K_t`` samples, else 1 (a single target without samples: 1)."""
+        return int(self._derived["blocks"])
+
+    @property
+    def target_count(self) -> int:
+        """``T``, the number of targets (1 + ``len(other_targets)``)."""
+        return len(self._derived["views"])
+
+    @property
+    def target_views(self) -> tuple[PlanningProblem, ...]:
+        """One one-target problem per target (the problem itself for a single target): its
+        model, prior, samples and covariance map, with this problem's robot, sensor,
+        horizon, cost, filter and obstacles."""
+        return self._derived["views"]
+
+    @property
+    def block_slices(self) -> tuple[slice, ...]:
+        """Per target, its blocks on the block axis of the nodes' covariances."""
+        return self._derived["slices"]
+
+    @property
+    def block_weights(self) -> FloatArray:
+        """``(B,)`` each block's weight in the cost: ``β_t / K_t`` for a block of target
+        ``t`` with ``K_t`` blocks (the mean over a target's samples, summed over targets
+        with weights ``β_t``)."""
+        return self._derived["block_weights"]
+
+    @property
+    def weighs_blocks(self) -> bool:
+        """Whether the cost is a weighted sum of the blocks' costs other than their mean
+        (several targets, or a weight other than 1)."""
+        return self._derived["weighted"]
 
     @property
     def representative_controls(self) -> IntArray:
@@ -248,6 +352,10 @@ class PlanningProblem:
         ``target_samples`` (``(K, N + 1, n_y)`` or None) replaces this problem's samples (it
         is not inherited: None plans along the predicted mean).
 
+        With ``T > 1`` targets, ``Sigma0`` is ``(T, n_y, n_y)``, ``y0`` is ``(T, n_y)`` (one
+        start per target, in order) and ``target_samples`` is None or a sequence of ``T``
+        entries, each None or that target's ``(K_t, N + 1, n_y)`` samples.
+
         Only what the new start changes is checked and derived again: the shapes and values
         of ``x0``, ``y0`` and ``Σ0`` (symmetric, positive definite by a Cholesky
         factorisation), the predicted target means, and ``rank(C G) = n_d`` for pairs
@@ -255,6 +363,8 @@ class PlanningProblem:
         time-invariant target). The models, the representative controls and the covariance
         map are shared with this problem.
         """
+        if self.target_count > 1:
+            return self._with_starts(x0, Sigma0, y0, k0, target_samples)
         new = object.__new__(PlanningProblem)
         n_y = self.n_y
         x = _start_vector("problem.x0", x0, int(self.robot.state_dim), "robot state")
@@ -276,15 +386,108 @@ class PlanningProblem:
             ("target_samples", samples),
             ("filter_parameters", self.filter_parameters),
             ("obstacles", self.obstacles),
+            ("target_weight", self.target_weight),
+            ("other_targets", ()),
         ):
             object.__setattr__(new, name, value)
         means = predicted_target_means(self.target, y, k, self.horizon)
         means.setflags(write=False)
         derived = dict(self._derived, means=means)
+        derived.update(_block_layout((new,), (self.target_weight,)))
         object.__setattr__(new, "_derived", derived)
         if derived["spec"].needs_observable_input:
             _check_observable(new, x, _observed_targets(means, samples), derived["observable"])
         return new
+
+    def _with_starts(
+        self, x0: Any, Sigma0: Any, y0: Any, k0: int, target_samples: Any
+    ) -> PlanningProblem:
+        """:meth:`with_start` of a several-target problem (one start per target)."""
+        T, n_y = self.target_count, self.n_y
+        S = np.asarray(Sigma0, dtype=np.float64)
+        y = np.asarray(y0, dtype=np.float64)
+        if S.shape != (T, n_y, n_y):
+            raise ModelError(
+                f"problem.Sigma0 must have shape ({T}, {n_y}, {n_y}) (one covariance per"
+                f" target); got {S.shape}"
+            )
+        if y.shape != (T, n_y):
+            raise ModelError(
+                f"problem.y0 must have shape ({T}, {n_y}) (one mean per target); got {y.shape}"
+            )
+        samples = [None] * T if target_samples is None else list(target_samples)
+        if len(samples) != T:
+            raise ModelError(
+                f"target_samples must hold one entry per target ({T}: None or (K, N + 1,"
+                f" n_y) samples); got {len(samples)}"
+            )
+        views = tuple(
+            v.with_start(x0, S[t], y[t], k0, samples[t]) for t, v in enumerate(self.target_views)
+        )
+        first = views[0]
+        new = object.__new__(PlanningProblem)
+        for f in dataclasses.fields(PlanningProblem):
+            if f.init:
+                object.__setattr__(new, f.name, getattr(first, f.name))
+        others = tuple(
+            TrackedTarget(v.target, v.y0, v.Sigma0, v.target_samples, o.weight)
+            for v, o in zip(views[1:], self.other_targets, strict=True)
+        )
+        object.__setattr__(new, "target_weight", self.target_weight)
+        object.__setattr__(new, "other_targets", others)
+        weights = (self.target_weight, *(o.weight for o in others))
+        derived = dict(first._derived)
+        derived.update(_block_layout(views, weights))
+        object.__setattr__(new, "_derived", derived)
+        return new
+
+
+def _check_weight(name: str, value: Any) -> float:
+    """A finite weight ``> 0``."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ModelError(f"{name} must be a finite number > 0; got {value!r}")
+    w = float(value)
+    if not (math.isfinite(w) and w > 0):
+        raise ModelError(f"{name} must be a finite number > 0; got {value!r}")
+    return w
+
+
+def _check_other_targets(value: Any) -> tuple[TrackedTarget, ...]:
+    """``other_targets`` as a tuple of :class:`TrackedTarget` with valid weights."""
+    if isinstance(value, TrackedTarget) or not isinstance(value, Sequence):
+        raise ModelError(
+            "problem.other_targets must be a sequence of TrackedTarget (() for one target);"
+            f" got {type(value).__name__}"
+        )
+    others = tuple(value)
+    for i, o in enumerate(others):
+        if not isinstance(o, TrackedTarget):
+            raise ModelError(
+                f"problem.other_targets[{i}] must be a TrackedTarget(target, y0, Sigma0,"
+                f" samples=None, weight=1.0); got {type(o).__name__}"
+            )
+        _check_weight(f"problem.other_targets[{i}].weight", o.weight)
+    return others
+
+
+def _block_layout(views: Sequence[PlanningProblem], weights: Sequence[float]) -> dict[str, Any]:
+    """The block axis of targets ``views`` (each a one-target problem) with weights
+    ``β_t``: ``views``, ``slices``, ``blocks``, ``block_weights`` (``β_t / K_t`` per block)
+    and ``weighted`` (anything but the plain mean over the blocks)."""
+    counts = [1 if v.target_samples is None else int(v.target_samples.shape[0]) for v in views]
+    edges = np.cumsum([0, *counts]).tolist()
+    slices = tuple(slice(lo, hi) for lo, hi in itertools.pairwise(edges))
+    block_weights = np.concatenate(
+        [np.full(K, float(w) / K) for K, w in zip(counts, weights, strict=True)]
+    )
+    block_weights.setflags(write=False)
+    return {
+        "views": tuple(views),
+        "slices": slices,
+        "blocks": int(edges[-1]),
+        "block_weights": block_weights,
+        "weighted": len(views) > 1 or float(weights[0]) != 1.0,
+    }
 
 
 def _check_obstacles(obstacles: Any, robot: Any) -> None:

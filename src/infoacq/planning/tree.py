@@ -14,7 +14,11 @@ Every node carries ``B`` covariance blocks: ``B = 1`` (the predicted mean) or, w
 :attr:`PlanningProblem.target_samples`, one block ``Σ^(i)`` per sampled target trajectory,
 ``C`` and ``R`` of block ``i`` at depth ``k`` evaluated at ``target_samples[i, k]``. The
 blocks form one block-diagonal covariance and a node's cost is the mean over blocks of each
-block's cost (``docs/expected-information.md``), so one engine serves both.
+block's cost (``docs/expected-information.md``), so one engine serves both. With several
+targets (:attr:`PlanningProblem.other_targets`) the blocks of every target sit side by side
+(:attr:`PlanningProblem.block_slices`), each target's blocks mapped by its own covariance
+map, and the cost is the blocks' costs weighted by :attr:`PlanningProblem.block_weights`
+(``docs/several-targets.md``).
 """
 
 from __future__ import annotations
@@ -110,11 +114,21 @@ def block_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatAr
     return cost
 
 
+def combine_blocks(problem: PlanningProblem, costs: FloatArray) -> FloatArray:
+    """A node's cost from its blocks' costs ``(..., B)``: their mean (one target), or their
+    sum weighted by :attr:`PlanningProblem.block_weights` (``Σ_t β_t`` times the mean over
+    target ``t``'s blocks)."""
+    if problem.weighs_blocks:
+        return np.asarray(np.asarray(costs) @ problem.block_weights, dtype=np.float64)
+    return np.asarray(np.mean(costs, axis=-1), dtype=np.float64)
+
+
 def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
     """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
     ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``), averaged over the
     blocks (the last axis after the matrices): ``(1/B) Σ_i log det Σ_k^(i)``, i.e. ``1/B``
-    times ``log det`` of the block-diagonal covariance (``docs/expected-information.md``).
+    times ``log det`` of the block-diagonal covariance (``docs/expected-information.md``);
+    with several targets, weighted by :func:`combine_blocks`.
 
     Args:
         problem: the planning problem.
@@ -124,22 +138,24 @@ def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArr
     Returns:
         ``(...)`` costs.
     """
-    return np.asarray(np.mean(block_cost(problem, Sigma, Sigma_input), axis=-1), dtype=np.float64)
+    return combine_blocks(problem, block_cost(problem, Sigma, Sigma_input))
 
 
 def root_layer(problem: PlanningProblem) -> Layer:
-    """Layer 0: the single node ``(x0, Σ0)`` (``Σ0`` in every block)."""
+    """Layer 0: the single node ``(x0, Σ0)`` (each target's ``Σ0`` in each of its blocks)."""
     n_d = problem.n_d
-    B = problem.blocks
-    Sigma = np.repeat(problem.Sigma0[None, None], B, axis=1)
-    Sigma_input = np.full((1, B, n_d, n_d), np.nan)
+    Sigma = np.concatenate(
+        [np.repeat(v.Sigma0[None, None], v.blocks, axis=1) for v in problem.target_views],
+        axis=1,
+    )
+    Sigma_input = np.full((1, problem.blocks, n_d, n_d), np.nan)
     return Layer(
         states=problem.x0[None].copy(),
         Sigma=Sigma,
         Sigma_input=Sigma_input,
         parent=np.full(1, -1, dtype=np.intp),
         control=np.full(1, -1, dtype=np.intp),
-        cost=np.mean(log_det(Sigma), axis=-1),
+        cost=combine_blocks(problem, log_det(Sigma)),
     )
 
 
@@ -180,32 +196,34 @@ def _with_block_axis(M: FloatArray) -> FloatArray:
 
 def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
     """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
-    representative control, in one batched covariance-map call; with obstacles, the
-    (node, control) pairs whose swept path is blocked are dropped after the call (the kept
-    successors are the same numbers as without the map; the empty map checks nothing).
-
-    A map with ``successors_with_log_det`` (Kalman, IMM) takes the parents and the number of
-    controls itself and, for sampled plans, returns the nodes' ``log det`` from the same
-    compiled pass; any other map gets every parent repeated once per control."""
+    representative control, in one batched covariance-map call per target; with obstacles,
+    the (node, control) pairs whose swept path is blocked are dropped after the call (the
+    kept successors are the same numbers as without the map; the empty map checks nothing).
+    """
     reps = problem.representative_controls
     m = reps.shape[0]
     L = hi - lo
     n_x = layer.states.shape[1]
     states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
-    cmap = problem.covariance_map
-    fused = None if problem.uses_input_cost else getattr(cmap, "successors_with_log_det", None)
-    logdet = None
-    if fused is not None:
-        C, R = sensor_at_depth(problem, states, k, scaled=problem.blocks > 1)
-        Sigma, Sigma_input, logdet = fused(layer.Sigma[lo:hi], m, C, R, problem.k0 + k - 1)
+    if problem.target_count == 1:
+        Sigma, Sigma_input, cost = _target_successors(problem, layer.Sigma[lo:hi], states, m, k)
+        cost = (
+            node_cost(problem, Sigma, Sigma_input)
+            if cost is None
+            else combine_blocks(problem, cost)
+        )
     else:
-        C, R = sensor_at_depth(problem, states, k)
-        Sigma_prev = np.repeat(layer.Sigma[lo:hi], m, axis=0)
-        Sigma, Sigma_input = cmap(Sigma_prev, C, R, problem.k0 + k - 1)
-    if logdet is None:
-        cost = node_cost(problem, Sigma, Sigma_input)
-    else:
-        cost = np.asarray(np.mean(logdet, axis=-1), dtype=np.float64)
+        parts = [
+            _target_successors(view, layer.Sigma[lo:hi, sl], states, m, k)
+            for view, sl in zip(problem.target_views, problem.block_slices, strict=True)
+        ]
+        Sigma = np.concatenate([p[0] for p in parts], axis=1)
+        Sigma_input = np.concatenate([p[1] for p in parts], axis=1)
+        costs = [
+            block_cost(view, S, Sd) if c is None else c
+            for view, (S, Sd, c) in zip(problem.target_views, parts, strict=True)
+        ]
+        cost = combine_blocks(problem, np.concatenate(costs, axis=-1))
     out = Layer(
         states=states,
         Sigma=Sigma,
@@ -219,6 +237,29 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     admissible = admissible_controls(problem.robot, problem.obstacles, layer.states[lo:hi])
     keep = admissible[:, reps].reshape(L * m)
     return out if keep.all() else out.take(np.flatnonzero(keep))
+
+
+def _target_successors(
+    view: PlanningProblem, parents: FloatArray, states: FloatArray, m: int, k: int
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """``(Σ, Σᵈ, per-block log det or None)`` of the ``m`` successors (robot states
+    ``states``, row ``l m + j``) of each of the ``L`` nodes' blocks ``parents``
+    ``(L, B_t, n, n)`` of one target (``view``, a one-target problem).
+
+    A map with ``successors_with_log_det`` (Kalman, IMM) takes the parents and the number of
+    controls itself and, for sampled plans, returns the blocks' ``log det`` from the same
+    compiled pass; any other map gets every parent repeated once per control."""
+    cmap = view.covariance_map
+    fused = None if view.uses_input_cost else getattr(cmap, "successors_with_log_det", None)
+    if fused is not None:
+        C, R = sensor_at_depth(view, states, k, scaled=view.blocks > 1)
+        return cast(
+            tuple[FloatArray, FloatArray, FloatArray | None],
+            fused(parents, m, C, R, view.k0 + k - 1),
+        )
+    C, R = sensor_at_depth(view, states, k)
+    Sigma, Sigma_input = cmap(np.repeat(parents, m, axis=0), C, R, view.k0 + k - 1)
+    return Sigma, Sigma_input, None
 
 
 def _no_admissible_successor(problem: PlanningProblem, layer: Layer, k: int) -> PlanningError:
@@ -477,7 +518,7 @@ def backtrack(
     controls.setflags(write=False)
     covariances = np.stack([la.Sigma[i] for la, i in nodes])
     input_covariances = np.stack([la.Sigma_input[i] for la, i in nodes[1:]])
-    if problem.target_samples is None:  # one path: no block axis in the plan
+    if problem.target_count == 1 and problem.target_samples is None:  # no block axis
         covariances, input_covariances = covariances[:, 0], input_covariances[:, 0]
     return Plan(
         controls=controls,

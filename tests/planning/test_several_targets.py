@@ -1,0 +1,329 @@
+"""Planning for several targets (issue 11): block-diagonal belief, weighted sum of costs.
+
+References are independent of the engine: a brute force over all control sequences that runs
+each target's filter map (NumPy covariance forms) along the robot's states with the sensor
+evaluated at that target's predicted mean, and sums the targets' costs with their weights;
+the closed form "two identical targets = one target with twice the weight"; and the
+one-target planners on each target alone.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+import pytest
+
+from infoacq.errors import ModelError
+from infoacq.estimation.kalman import kalman_covariance
+from infoacq.estimation.uif import uif_covariance_covariance_form
+from infoacq.models import RangeBearingSensor, SE2Robot, constant_velocity_target
+from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, greedy, rvi
+from infoacq.planning.certification import certificate, certify
+
+from .test_exactness import random_problem
+
+# --------------------------------------------------------------------------- problems
+
+
+def _target_draw(rng: np.random.Generator) -> tuple[Any, np.ndarray, np.ndarray]:
+    target = constant_velocity_target(1.0, float(rng.uniform(0.01, 1.0)))
+    y0 = np.concatenate([rng.uniform(-4.0, 4.0, 2), rng.uniform(-1.0, 1.0, 2)])
+    B = rng.standard_normal((4, 4))
+    return target, y0, B @ B.T / 4.0 + float(rng.uniform(0.05, 1.0)) * np.eye(4)
+
+
+def several(seed: int, N: int, T: int, *, weights: Any = None, **kw: Any) -> PlanningProblem:
+    """A random paper-like problem with ``T`` targets of different models and priors."""
+    rng = np.random.default_rng(seed)
+    base = random_problem(rng, N, **kw)
+    w = [1.0] * T if weights is None else list(weights)
+    others = [TrackedTarget(*_target_draw(rng), weight=w[t]) for t in range(1, T)]
+    return PlanningProblem(
+        base.robot,
+        base.x0,
+        base.target,
+        base.sensor,
+        base.Sigma0,
+        base.y0,
+        N,
+        cost=base.cost,
+        filter=base.filter,
+        target_weight=w[0],
+        other_targets=others,
+    )
+
+
+def _targets(p: PlanningProblem) -> list[tuple[Any, np.ndarray, np.ndarray, float]]:
+    """``(model, y0, Σ0, β)`` of every target, read from the problem's fields."""
+    first = (p.target, p.y0, p.Sigma0, p.target_weight)
+    return [
+        first,
+        *((o.target, np.asarray(o.y0), np.asarray(o.Sigma0), o.weight) for o in p.other_targets),
+    ]
+
+
+# --------------------------------------------------------------------------- brute force
+
+
+def brute_force_costs(p: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+    """``(sequences, costs)``: every control sequence and ``Σ_t β_t J_t``, each target's
+    filter map run in NumPy along the robot's states (``robot.step``), ``C`` and ``R`` at
+    the target's own predicted mean."""
+    robot, sensor, N = p.robot, p.sensor, p.horizon
+    m = np.asarray(robot.controls).shape[0]
+    seqs = np.array(list(itertools.product(range(m), repeat=N)), dtype=np.intp)
+    S = seqs.shape[0]
+    xs = [np.tile(p.x0, (S, 1))]
+    for k in range(N):
+        xs.append(robot.step(xs[-1])[np.arange(S), seqs[:, k]])
+    total = np.zeros(S)
+    for target, y0, Sigma0, beta in _targets(p):
+        Sigma = np.tile(Sigma0, (S, 1, 1))
+        Sd = np.full((S, p.n_d, p.n_d), np.nan)
+        y = np.array(y0, dtype=float)
+        for k in range(N):
+            A, G, Q = target.matrices(k)
+            y = A @ y
+            C = np.asarray(sensor.observation_matrix(xs[k + 1], y))
+            R = np.asarray(sensor.noise_covariance(xs[k + 1], y))
+            C = np.broadcast_to(C, (S, *C.shape[-2:]))
+            if p.filter == "uif":
+                Sigma, Sd = uif_covariance_covariance_form(Sigma, A, G, C, Q, R)
+            else:
+                Sigma = kalman_covariance(Sigma, A, C, Q, R)
+        cost = np.linalg.slogdet(Sigma)[1]
+        if p.cost == "state+input":
+            cost = cost + np.linalg.slogdet(Sd)[1]
+        total += beta * cost
+    return seqs, total
+
+
+CASES = [
+    (1, 3, 2, "state", "uif", False, None),
+    (2, 3, 2, "state+input", "uif", True, (1.0, 3.0)),
+    (3, 2, 3, "state", "kalman", False, (0.5, 1.0, 2.0)),
+    (4, 3, 3, "state", "uif", True, None),
+]
+
+
+@pytest.mark.parametrize(("seed", "N", "T", "cost", "filt", "bearing", "weights"), CASES)
+def test_exhaustive_equals_brute_force_over_the_targets(
+    seed: int, N: int, T: int, cost: Any, filt: str, bearing: bool, weights: Any
+) -> None:
+    p = several(seed, N, T, weights=weights, cost=cost, filt=filt, bearing=bearing)
+    assert p.target_count == T and p.blocks == T
+    _, costs = brute_force_costs(p)
+    best = float(np.min(costs))
+    ex = exhaustive(p)
+    assert abs(ex.cost - best) <= 1e-9 * (1.0 + abs(best))
+    assert ex.covariances.shape == (N + 1, T, 4, 4)
+    assert ex.input_covariances.shape == (N, T, 2, 2)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rvi_exact_parameters_equal_exhaustive(seed: int) -> None:
+    kinds: list[tuple[Any, str]] = [("state", "uif"), ("state+input", "uif"), ("state", "kalman")]
+    cost, filt = kinds[seed % 3]
+    p = several(
+        20 + seed,
+        3,
+        2 + seed % 2,
+        weights=None if seed < 3 else (2.0, 0.5, 1.0)[: 2 + seed % 2],
+        cost=cost,
+        filt=filt,
+        bearing=seed % 2 == 1,
+    )
+    ex = exhaustive(p)
+    for prescreen, convex in [(True, True), (False, True), (True, False)]:
+        r = rvi(p, epsilon=0.0, delta=0.0, prescreen=prescreen, convex=convex)
+        assert abs(r.cost - ex.cost) <= 1e-9 * (1.0 + abs(ex.cost))
+
+
+def test_greedy_takes_the_cheapest_weighted_step() -> None:
+    p = several(31, 1, 2, weights=(1.0, 4.0))
+    _, costs = brute_force_costs(p)
+    assert abs(greedy(p).cost - float(np.min(costs))) <= 1e-9 * (1.0 + abs(costs.min()))
+
+
+def test_two_identical_targets_equal_one_target_with_twice_the_weight() -> None:
+    one = random_problem(np.random.default_rng(41), 3)
+    twin = TrackedTarget(one.target, one.y0, one.Sigma0)
+    two = PlanningProblem(
+        one.robot, one.x0, one.target, one.sensor, one.Sigma0, one.y0, 3, other_targets=[twin]
+    )
+    a, b = exhaustive(one), exhaustive(two)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert abs(b.cost - 2.0 * a.cost) <= 1e-12 * (1.0 + abs(a.cost))
+    np.testing.assert_array_equal(b.covariances[:, 0], b.covariances[:, 1])
+
+
+def test_a_weight_scales_a_single_target_cost_and_keeps_its_plan() -> None:
+    one = random_problem(np.random.default_rng(42), 3)
+    heavy = PlanningProblem(
+        one.robot, one.x0, one.target, one.sensor, one.Sigma0, one.y0, 3, target_weight=2.5
+    )
+    a, b = rvi(one, 0.1, 1.0), rvi(heavy, 0.1, 1.0)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert abs(b.cost - 2.5 * a.cost) <= 1e-12 * (1.0 + abs(a.cost))
+
+
+def test_the_plan_tracks_the_targets_blocks_in_order() -> None:
+    p = several(43, 3, 3)
+    plan = exhaustive(p)
+    for t, view in enumerate(p.target_views):
+        np.testing.assert_array_equal(plan.covariances[0, t], view.Sigma0)
+    assert p.block_slices == (slice(0, 1), slice(1, 2), slice(2, 3))
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("depth", [0, 1, 2])
+def test_certificate_is_a_lower_bound_for_several_targets(seed: int, depth: int) -> None:
+    p = several(
+        50 + seed,
+        3,
+        2 + seed % 2,
+        weights=(1.0, 2.0, 0.5)[: 2 + seed % 2],
+        cost="state+input" if seed == 1 else "state",
+        bearing=seed % 2 == 1,
+        filt="kalman" if seed == 2 else "uif",
+    )
+    best = exhaustive(p).cost
+    lb = certificate(p, depth).lower_bound
+    assert lb <= best + 1e-9 * (1.0 + abs(best))
+    # the sum of the targets' own bounds is a bound too, and depth N is the optimum
+    assert abs(certificate(p, p.horizon).lower_bound - best) <= 1e-6 * (1.0 + abs(best))
+
+
+def test_certified_gap_covers_the_true_gap() -> None:
+    p = several(61, 4, 2, weights=(1.0, 3.0))
+    plan = certify(rvi(p, 0.3, 2.0), p)
+    best = exhaustive(p).cost
+    assert plan.lower_bound <= best + 1e-9
+    assert plan.gap_certificate >= plan.cost - best - 1e-9
+
+
+def test_with_start_reposes_every_target() -> None:
+    p = several(71, 3, 2)
+    q = several(72, 3, 2)
+    moved = p.with_start(
+        q.x0,
+        np.stack([q.Sigma0, np.asarray(q.other_targets[0].Sigma0)]),
+        np.stack([q.y0, np.asarray(q.other_targets[0].y0)]),
+        0,
+    )
+    fresh = PlanningProblem(
+        p.robot,
+        q.x0,
+        p.target,
+        p.sensor,
+        q.Sigma0,
+        q.y0,
+        3,
+        other_targets=[
+            TrackedTarget(
+                p.other_targets[0].target, q.other_targets[0].y0, q.other_targets[0].Sigma0
+            )
+        ],
+    )
+    a, b = exhaustive(moved), exhaustive(fresh)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert a.cost == b.cost
+    assert moved.other_targets[0].weight == 1.0
+
+
+def test_samples_of_one_target_alongside_another() -> None:
+    p = several(81, 2, 2)
+    rng = np.random.default_rng(0)
+    K = 3
+    samples = np.repeat(p.target_means[None], K, axis=0) + 0.0
+    samples[:, 1:, :2] += rng.normal(0.0, 0.5, (K, 2, 2))
+    S0 = np.stack([p.Sigma0, np.asarray(p.other_targets[0].Sigma0)])
+    y0 = np.stack([p.y0, np.asarray(p.other_targets[0].y0)])
+    q = p.with_start(p.x0, S0, y0, 0, [samples, None])
+    assert q.blocks == K + 1
+    np.testing.assert_allclose(q.block_weights, [1 / 3, 1 / 3, 1 / 3, 1.0])
+    ex = exhaustive(q)
+    # reference: the sampled target's mean cost plus the other target's cost, per sequence
+    first = p.target_views[0].with_start(p.x0, p.Sigma0, p.y0, 0, samples)
+    second = p.target_views[1]
+    m = len(p.representative_controls)
+    best = np.inf
+    for seq in itertools.product(range(m), repeat=2):
+        c = sum(_forced(v, seq) for v in (first, second))
+        best = min(best, c)
+    assert abs(ex.cost - best) <= 1e-9 * (1.0 + abs(best))
+    assert rvi(q, 0.0, 0.0).cost == pytest.approx(ex.cost, abs=1e-9)
+
+
+def _forced(view: PlanningProblem, seq: tuple[int, ...]) -> float:
+    """A one-target problem's cost of one sequence of representative controls (the
+    successor of each step under the sequence's control)."""
+    from infoacq.planning.tree import expand, root_layer
+
+    layer = root_layer(view)
+    for k, u in enumerate(seq, start=1):
+        succ = expand(view, layer, k, merge=False)
+        layer = succ.take(np.flatnonzero(succ.control == view.representative_controls[u]))
+    return float(layer.cost[0])
+
+
+def test_nonlinear_sensor_and_se2_robot_with_two_targets() -> None:
+    robot = SE2Robot(speeds=(0.0, 1.0), turn_rates=(-np.pi / 2, 0.0, np.pi / 2))
+    sensor = RangeBearingSensor(max_range=15.0)
+    target = constant_velocity_target(1.0, 0.1)
+    x0 = np.array([0.0, 0.0, 0.0])
+    S0 = np.diag([1.0, 1.0, 0.5, 0.5])
+    p = PlanningProblem(
+        robot,
+        x0,
+        target,
+        sensor,
+        S0,
+        np.array([5.0, 1.0, 0.0, 0.0]),
+        3,
+        filter="kalman",
+        other_targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.3), np.array([-4.0, 3.0, 0.2, 0.0]), 2.0 * S0
+            )
+        ],
+    )
+    _, costs = brute_force_costs(p)
+    ex = exhaustive(p)
+    assert abs(ex.cost - float(np.min(costs))) <= 1e-9 * (1.0 + abs(ex.cost))
+    assert abs(rvi(p, 0.0, 0.0).cost - ex.cost) <= 1e-9 * (1.0 + abs(ex.cost))
+    assert certificate(p).lower_bound <= ex.cost + 1e-9
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_bad_several_targets_are_refused_with_the_target_named() -> None:
+    p = random_problem(np.random.default_rng(91), 2)
+    args = (p.robot, p.x0, p.target, p.sensor, p.Sigma0, p.y0, 2)
+    bad_prior = TrackedTarget(p.target, p.y0, -np.eye(4))
+    with pytest.raises(ModelError, match=r"target 2 \(other_targets\[0\]\).*Sigma0"):
+        PlanningProblem(*args, other_targets=[bad_prior])
+    small = TrackedTarget(constant_velocity_target(1.0, 0.1, dim=1), np.zeros(2), np.eye(2))
+    with pytest.raises(ModelError, match="target 2"):
+        PlanningProblem(*args, other_targets=[small])
+    for w in (0.0, -1.0, float("nan"), float("inf"), True, "1"):
+        with pytest.raises(ModelError, match="weight must be a finite number > 0"):
+            PlanningProblem(
+                *args, other_targets=[TrackedTarget(p.target, p.y0, p.Sigma0, weight=w)]
+            )
+        with pytest.raises(ModelError, match="target_weight must be a finite number > 0"):
+            PlanningProblem(*args, target_weight=w)
+    with pytest.raises(ModelError, match="sequence of TrackedTarget"):
+        PlanningProblem(*args, other_targets=TrackedTarget(p.target, p.y0, p.Sigma0))  # type: ignore[arg-type]
+    with pytest.raises(ModelError, match=r"other_targets\[0\] must be a TrackedTarget"):
+        PlanningProblem(*args, other_targets=[(p.target, p.y0, p.Sigma0)])  # type: ignore[list-item]
+    two = PlanningProblem(*args, other_targets=[TrackedTarget(p.target, p.y0, p.Sigma0)])
+    with pytest.raises(ModelError, match=r"Sigma0 must have shape \(2, 4, 4\)"):
+        two.with_start(p.x0, p.Sigma0, np.stack([p.y0, p.y0]), 0)
+    with pytest.raises(ModelError, match=r"y0 must have shape \(2, 4\)"):
+        two.with_start(p.x0, np.stack([p.Sigma0] * 2), p.y0, 0)
+    with pytest.raises(ModelError, match="one entry per target"):
+        two.with_start(p.x0, np.stack([p.Sigma0] * 2), np.stack([p.y0] * 2), 0, [None])
