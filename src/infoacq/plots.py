@@ -37,6 +37,7 @@ from ._atomic import atomic_path
 from .errors import ConfigError, ModelError
 from .models.maps import ObstacleMap
 from .sim.metrics import StudyMetrics, compute_metrics
+from .sim.store import TARGET_DIM
 
 __all__ = [
     "FIGURES",
@@ -190,10 +191,64 @@ def _draw_headings(ax: Axes, states: Any, heading: int, color: str) -> None:
     )
 
 
+#: Colours of the targets' true paths in a several-target study (target 1 black as with one).
+_TARGET_COLORS: tuple[str, ...] = ("black", "#7b3294", "#008837", "#a6611a", "#0571b0")
+
+
+def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
+    """Each target's true positions ``(T+1, 2)`` in run ``run`` and its inputs ``(T, n_d)``
+    (None if not recorded), in target order (one pair for a one-target study)."""
+    sel = {"run": run, "policy": 0}
+    target = ds["target"].isel(sel)
+    inputs = ds["input_true"].isel(sel) if "input_true" in ds else None
+    if TARGET_DIM not in ds.dims:
+        return [(np.asarray(target.values)[:, :2], None if inputs is None else inputs.values)]
+    return [
+        (
+            np.asarray(target.isel({TARGET_DIM: t}).values)[:, :2],
+            None if inputs is None else np.asarray(inputs.isel({TARGET_DIM: t}).values),
+        )
+        for t in range(ds.sizes[TARGET_DIM])
+    ]
+
+
+def _draw_target(ax: Axes, target: Any, inputs: Any, index: int, *, several: bool) -> None:
+    """One target's true path, its start and its manoeuvres (labelled once per kind)."""
+    color = _TARGET_COLORS[index % len(_TARGET_COLORS)]
+    name = f"target {index + 1}" if several else "target"
+    ax.plot(target[:, 0], target[:, 1], color=color, lw=1.6, label=name, zorder=3)
+    ax.plot(
+        *target[0],
+        marker="o",
+        color=color,
+        ms=6,
+        zorder=4,
+        linestyle="none",
+        label="target start" if index == 0 else None,
+    )
+    if inputs is None:
+        return
+    jumps = np.flatnonzero(np.linalg.norm(inputs, axis=-1) > 0)
+    jumps = jumps[jumps + 1 < target.shape[0]]
+    if jumps.size:
+        ax.plot(
+            target[jumps + 1, 0],
+            target[jumps + 1, 1],
+            "x",
+            color=color,
+            ms=7,
+            mew=1.5,
+            zorder=4,
+            linestyle="none",
+            label="manoeuvre" if index == 0 else None,
+        )
+
+
 def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds
     and the obstacles (:func:`draw_obstacles`); for a robot with a heading (the dataset's
-    ``robot_heading_index``) arrows show it at the start and end of each path.
+    ``robot_heading_index``) arrows show it at the start and end of each path. Every target
+    of a several-target study is drawn, each in its own colour.
 
     The legend goes to the right of the axes, so that it never hides a path.
     """
@@ -203,33 +258,8 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     _draw_regions(ax, regions)
     draw_obstacles(ax, _obstacles(ds))
     policies = [str(p) for p in ds["policy"].values]
-    target = np.asarray(ds["target"].isel(run=run, policy=0).values)[:, :2]
-    ax.plot(target[:, 0], target[:, 1], color="black", lw=1.6, label="target", zorder=3)
-    ax.plot(
-        *target[0],
-        marker="o",
-        color="black",
-        ms=6,
-        zorder=4,
-        linestyle="none",
-        label="target start",
-    )
-    if "input_true" in ds:
-        d = np.asarray(ds["input_true"].isel(run=run, policy=0).values)
-        jumps = np.flatnonzero(np.linalg.norm(d, axis=-1) > 0)
-        jumps = jumps[jumps + 1 < target.shape[0]]
-        if jumps.size:
-            ax.plot(
-                target[jumps + 1, 0],
-                target[jumps + 1, 1],
-                "x",
-                color="black",
-                ms=7,
-                mew=1.5,
-                zorder=4,
-                linestyle="none",
-                label="manoeuvre",
-            )
+    for t, (target, inputs) in enumerate(_target_paths(ds, run)):
+        _draw_target(ax, target, inputs, t, several=TARGET_DIM in ds.dims)
     heading = ds.attrs.get("robot_heading_index")
     for i, policy in enumerate(policies):
         states = np.asarray(ds["robot"].isel(run=run, policy=i).values)

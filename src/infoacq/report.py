@@ -222,6 +222,30 @@ def _wrapped(text: str, width: int = 100) -> list[str]:
     )
 
 
+_TARGETS_NOTE = (
+    "several targets: each run and target is one track, and the blocks above pool the"
+    " {tracks} tracks ({runs} runs × {targets} targets; 'runs lost' counts tracks lost);"
+    " targets kept: tracks never lost; per target: runs lost, tracked position RMSE [m] and"
+    " mean log det Σ of that target's own runs."
+)
+
+
+def _target_columns(rows: Sequence[dict[str, Any]]) -> list[tuple[str, str, str | None]]:
+    """The several-target block: targets kept, then each target's columns."""
+    targets = int(rows[0].get("targets", 1))
+    columns: list[tuple[str, str, str | None]] = [
+        ("policy", "targets", "{}"),
+        ("targets_kept_fraction", "targets kept", "{:.0%}"),
+    ]
+    for t in range(1, targets + 1):
+        columns += [
+            (f"target{t}_runs_lost", f"t{t} lost", "{}"),
+            (f"target{t}_position_rmse_tracked_m", f"t{t} pos RMSE", "{:.3f}"),
+            (f"target{t}_cost_mean", f"t{t} log det Σ", "{:.2f}"),
+        ]
+    return columns
+
+
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """The summary table as aligned plain text: the tracking block (losses, tracked-only
     errors, median error), the all-runs block (incl. lost runs, and planning effort) and the
@@ -245,6 +269,13 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
         lines.append("")
         lines += _aligned(rows, reference)
         lines += _wrapped(_REFERENCE_NOTE.format(runs=rows[0].get("reference_window_runs")))
+    targets = int(rows[0].get("targets", 1))
+    if targets > 1:
+        tracks = int(rows[0]["runs"])
+        lines.append("")
+        lines += _aligned(rows, _target_columns(rows))
+        note = _TARGETS_NOTE.format(tracks=tracks, runs=tracks // targets, targets=targets)
+        lines += _wrapped(note)
     return "\n".join(lines)
 
 

@@ -64,7 +64,15 @@ from ..errors import ConfigError, ModelError
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
 from .scenario import Scenario
-from .world import EpisodeWorld, RunStreams, World, build_world, episode_world, run_streams
+from .world import (
+    EpisodeWorld,
+    RunStreams,
+    TargetDraw,
+    World,
+    build_world,
+    episode_world,
+    run_streams,
+)
 
 __all__ = [
     "ARRAY_FIELDS",
@@ -111,6 +119,13 @@ class EpisodeResult:
         controls: ``(T,)`` index of the applied control ``u_j`` in the control set.
         control_values: ``(T, n_u)`` the applied controls (speed, heading in radians).
         measurements: ``(T, n_z)`` the measurements ``z_{j+1}``.
+
+    With ``M > 1`` targets (``[[targets]]``) the per-target arrays have a target axis after
+    the time axis: ``target``, ``estimate`` ``(T+1, M, n_y)``, ``input_true``,
+    ``input_estimate`` ``(T, M, n_d)``, ``Sigma`` ``(T+1, M, n_y, n_y)``, ``Sigma_input``
+    ``(T, M, n_d, n_d)``, ``logdet`` ``(T+1, M)`` (each target's ``log det Σ_k``),
+    ``in_range`` ``(T, M)`` and ``measurements`` ``(T, M, n_z)``; the plan's arrays
+    (``planned_cost``: the weighted sum over the targets) and the robot's have none.
     """
 
     policy: str
@@ -263,48 +278,54 @@ def run_episode(
     controller = RecedingHorizonController(
         setup.template, pol.method, certify=pol.certify, planner=planner, **setup.options
     )
-    estimator, predictor = setup.estimator, setup.predictor
+    estimators, predictors = setup.estimators, setup.predictors
     records_input = setup.filter.estimates_input
-    target, robot, sensor = world.target, world.robot, world.sensor
+    targets, robot, sensor = world.targets, world.robot, world.sensor
+    M = len(targets)  # targets tracked
     T = scenario.study.steps
-    n_x, n_y, n_d = robot.state_dim, target.n_y, target.n_d
+    n_x, n_y, n_d = robot.state_dim, targets[0].n_y, targets[0].n_d
     controls_table = np.asarray(robot.controls)
     n_u = controls_table.shape[1]
 
     x = np.empty((T + 1, n_x))
-    y_hat = np.empty((T + 1, n_y))
-    Sigma = np.empty((T + 1, n_y, n_y))
-    d_hat = np.full((T, n_d), np.nan)
-    Sigma_d = np.full((T, n_d, n_d), np.nan)
-    logdet = np.empty(T + 1)
+    y_hat = np.empty((T + 1, M, n_y))
+    Sigma = np.empty((T + 1, M, n_y, n_y))
+    d_hat = np.full((T, M, n_d), np.nan)
+    Sigma_d = np.full((T, M, n_d, n_d), np.nan)
+    logdet = np.empty((T + 1, M))
     planned = np.empty(T)
     lower = np.full(T, np.nan)
     seconds = np.empty(T)
     nodes = np.empty(T, dtype=np.int64)
-    detected = np.empty(T, dtype=bool)
+    detected = np.empty((T, M), dtype=bool)
     controls = np.empty(T, dtype=np.int64)
     control_values = np.empty((T, n_u))
-    z_all = np.empty((T, sensor.n_z))
+    z_all = np.empty((T, M, sensor.n_z))
 
     x[0] = draw.start
-    y_hat[0] = draw.estimate0
-    Sigma[0] = draw.Sigma0
-    belief = estimator.initial_belief(draw.estimate0, draw.Sigma0)
-    shared = predictor is estimator
-    forecast = belief if shared else predictor.initial_belief(draw.estimate0, draw.Sigma0)
+    draws: list[EpisodeWorld | TargetDraw] = [draw, *draw.others]
+    truth = np.stack([d.target for d in draws], axis=1)  # (T + 1, M, n_y)
+    beliefs, forecasts = [], []
+    shared = [p is e for p, e in zip(predictors, estimators, strict=True)]
+    for t, d in enumerate(draws):
+        y_hat[0, t] = d.estimate0
+        Sigma[0, t] = d.Sigma0
+        beliefs.append(estimators[t].initial_belief(d.estimate0, d.Sigma0))
+        forecasts.append(
+            beliefs[t] if shared[t] else predictors[t].initial_belief(d.estimate0, d.Sigma0)
+        )
+        logdet[0, t] = _logdet(Sigma[0, t])
     pending: list[int] = []  # the current plan's controls still to apply (replan_every > 1)
-    logdet[0] = _logdet(Sigma[0])
-    truth = draw.target
 
     for k in range(T):
-        # 1. Plan against the filter's covariance, the target placed by the predictor (its
+        # 1. Plan against the filters' covariances, each target placed by its predictor (its
         # mean path, or trajectories sampled from its belief); after a miss, search for the
-        # target instead if the policy re-acquires. Apply the first control.
+        # target instead if the policy re-acquires (one target). Apply the first control.
         t0 = time.perf_counter()
-        searching = pol.reacquire and k > 0 and not detected[k - 1]
+        searching = pol.reacquire and k > 0 and not detected[k - 1, 0]
         if searching:
-            particles = predictor.sample_trajectories(
-                forecast, k, pol.search_horizon, pol.search_particles, prediction
+            particles = predictors[0].sample_trajectories(
+                forecasts[0], k, pol.search_horizon, pol.search_particles, prediction
             )
             search = detection_search(
                 robot,
@@ -324,12 +345,23 @@ def run_episode(
             planned[k] = lower[k] = np.nan
             nodes[k] = 0
         else:
-            samples = (
-                predictor.sample_trajectories(forecast, k, pol.horizon, pol.samples, prediction)
+            samples = [
+                predictors[t].sample_trajectories(
+                    forecasts[t], k, pol.horizon, pol.samples, prediction
+                )
                 if pol.samples > 1
                 else None
-            )
-            u, result = controller.next_control(x[k], Sigma[k], forecast.state, k, samples)
+                for t in range(M)
+            ]
+            if M == 1:
+                u, result = controller.next_control(
+                    x[k], Sigma[k, 0], forecasts[0].state, k, samples[0]
+                )
+            else:
+                means = np.stack([f.state for f in forecasts])
+                u, result = controller.next_control(
+                    x[k], Sigma[k], means, k, None if pol.samples == 1 else samples
+                )
             pending = [int(c) for c in result.controls[1 : pol.replan_every]]
             planned[k] = float(result.cost)
             lower[k] = float(result.lower_bound)
@@ -338,30 +370,38 @@ def run_episode(
         controls[k] = u
         control_values[k] = controls_table[u]
         x[k + 1] = robot.step(x[k])[u]
-        x1, y1 = x[k + 1], truth[k + 1]
+        x1 = x[k + 1]
 
-        # 2-3. The true target has moved (precomputed); measure at the true positions.
-        R_true = sensor.noise_covariance(x1, y1)
-        z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draw.noise[k]
-        z_all[k] = z
-        detected[k] = bool(sensor.detects(x1, y1))
-
-        # 4. The filter (and a separate predictor) update with C and R at their own
-        # predictions (or a reported miss).
         t_filter = time.perf_counter()
-        A, _, _ = target.matrices(k)
-        belief, step = estimator.update_belief(
-            belief, *_filter_reading(world, x1, A @ belief.state, z, detected[k]), k
-        )
-        if shared:
-            forecast = belief
-        else:
-            forecast, _ = predictor.update_belief(
-                forecast, *_filter_reading(world, x1, A @ forecast.state, z, detected[k]), k
+        for t in range(M):
+            # 2-3. The true target has moved (precomputed); measure at the true positions.
+            y1 = truth[k + 1, t]
+            R_true = sensor.noise_covariance(x1, y1)
+            z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draws[t].noise[k]
+            z_all[k, t] = z
+            seen = bool(sensor.detects(x1, y1))
+            detected[k, t] = seen
+
+            # 4. The filter (and a separate predictor) update with C and R at their own
+            # predictions (or a reported miss).
+            A, _, _ = targets[t].matrices(k)
+            beliefs[t], step = estimators[t].update_belief(
+                beliefs[t], *_filter_reading(world, x1, A @ beliefs[t].state, z, seen), k
             )
-        if records_input:
-            d_hat[k] = step.input_estimate
-            Sigma_d[k] = step.input_covariance
+            if shared[t]:
+                forecasts[t] = beliefs[t]
+            else:
+                forecasts[t], _ = predictors[t].update_belief(
+                    forecasts[t],
+                    *_filter_reading(world, x1, A @ forecasts[t].state, z, seen),
+                    k,
+                )
+            if records_input:
+                d_hat[k, t] = step.input_estimate
+                Sigma_d[k, t] = step.input_covariance
+            y_hat[k + 1, t] = step.state
+            Sigma[k + 1, t] = step.covariance
+            logdet[k + 1, t] = _logdet(Sigma[k + 1, t])
         if timings is not None and searching:
             timings["reacquisition"] = timings.get("reacquisition", 0.0) + seconds[k]
         elif timings is not None:
@@ -370,17 +410,20 @@ def run_episode(
                 timings.get("certificate", 0.0) + controller.last_certificate_seconds
             )
             timings["filter"] = timings.get("filter", 0.0) + (time.perf_counter() - t_filter)
-        y_hat[k + 1] = step.state
-        Sigma[k + 1] = step.covariance
-        logdet[k + 1] = _logdet(Sigma[k + 1])
 
+    inputs = np.stack([d.inputs for d in draws], axis=1)
+    if M == 1:  # one target: no target axis (the layout of one-target studies)
+        truth, inputs, y_hat, Sigma, d_hat, Sigma_d = (
+            a[:, 0] for a in (truth, inputs, y_hat, Sigma, d_hat, Sigma_d)
+        )
+        logdet, detected, z_all = logdet[:, 0], detected[:, 0], z_all[:, 0]
     return EpisodeResult(
         policy=pol.name,
         run_index=int(run_index),
         robot=x,
         target=truth,
         estimate=y_hat,
-        input_true=draw.inputs,
+        input_true=inputs,
         input_estimate=d_hat,
         Sigma=Sigma,
         Sigma_input=Sigma_d,

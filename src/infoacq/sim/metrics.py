@@ -45,6 +45,7 @@ noise the Kalman filter's value is lower by construction than the unknown-input 
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,7 +58,7 @@ from scipy import stats
 
 from .._validate import FloatArray
 from ..errors import ConfigError
-from .store import FILTER_COORD, TARGET_POSITION_INDEX, TARGET_VELOCITY_INDEX
+from .store import FILTER_COORD, TARGET_DIM, TARGET_POSITION_INDEX, TARGET_VELOCITY_INDEX
 
 __all__ = [
     "CERTIFIED_OPTIMAL_GAP",
@@ -486,6 +487,13 @@ class StudyMetrics:
             plan's suboptimality; NaN if the plans were not certified).
         certified_optimal: ``(P,)`` fraction of planning steps whose certified gap is below
             1e-6, i.e. the plan is proved optimal (NaN if not certified).
+        targets: ``M``, the targets of each run. With ``M > 1`` every run–target pair is
+            one *track*: the curves and loss statistics above pool the ``R · M`` tracks
+            (``runs`` counts them, ``runs_lost`` counts the tracks lost, ``tracked_fraction``
+            is the fraction of targets kept), while the plan statistics (times, nodes,
+            certificate) are the plans' own, one per run and step.
+        per_target: with ``M > 1``, the metrics of each target alone (its ``R`` runs), in
+            target order; empty with one target.
     """
 
     policies: tuple[str, ...]
@@ -522,6 +530,14 @@ class StudyMetrics:
     cost_tracked: FloatArray
     certificate_gap: FloatArray
     certified_optimal: FloatArray
+    targets: int = 1
+    per_target: tuple[StudyMetrics, ...] = ()
+
+    @property
+    def targets_kept(self) -> FloatArray:
+        """``(P,)`` the fraction of targets never lost (of the ``R · M`` tracks; of the
+        runs with one target)."""
+        return np.asarray(1.0 - self.runs_lost / self.runs, dtype=np.float64)
 
     @property
     def steps(self) -> NDArray[np.intp]:
@@ -572,6 +588,31 @@ def _median_over_lost(first_miss: NDArray[np.int64], lost: NDArray[np.bool_]) ->
     return out
 
 
+def fold_targets(ds: xr.Dataset) -> xr.Dataset:
+    """A several-target study as a one-target study of its tracks: the target dimension
+    (:data:`~infoacq.sim.store.TARGET_DIM`) folded into ``run`` (track ``r · M + t`` is
+    target ``t`` of run ``r``), variables without it (the robot, the plans) repeated for
+    every target of their run."""
+    M, R = int(ds.sizes[TARGET_DIM]), int(ds.sizes["run"])
+    data: dict[str, Any] = {}
+    for name, da in ds.data_vars.items():
+        if TARGET_DIM in da.dims:
+            da = da.transpose("run", TARGET_DIM, ...)
+            data[str(name)] = (
+                ("run", *da.dims[2:]),
+                np.asarray(da.values).reshape(R * M, *da.shape[2:]),
+                da.attrs,
+            )
+        else:
+            da = da.transpose("run", ...)
+            data[str(name)] = (da.dims, np.repeat(np.asarray(da.values), M, axis=0), da.attrs)
+    coords = {
+        str(k): v for k, v in ds.coords.items() if "run" not in v.dims and TARGET_DIM not in v.dims
+    }
+    coords["run"] = np.arange(R * M)
+    return xr.Dataset(data, coords=coords, attrs=ds.attrs)
+
+
 def compute_metrics(
     ds: xr.Dataset,
     *,
@@ -581,6 +622,10 @@ def compute_metrics(
 ) -> StudyMetrics:
     """All curves and per-policy statistics of an assembled study.
 
+    With several targets (a :data:`~infoacq.sim.store.TARGET_DIM` dimension) the curves and
+    losses pool the tracks (:func:`fold_targets`), the plan statistics are those of the
+    plans, and :attr:`StudyMetrics.per_target` holds each target's own metrics.
+
     Args:
         ds: the dataset of :func:`infoacq.sim.store.assemble_dataset`.
         position: target-state indices of the position (default from the dataset's
@@ -589,6 +634,24 @@ def compute_metrics(
             else ``(2, 3)``).
         quantiles: the band of the cost curves.
     """
+    if TARGET_DIM in ds.dims:
+        kw: dict[str, Any] = {"position": position, "velocity": velocity, "quantiles": quantiles}
+        per = tuple(
+            compute_metrics(ds.isel({TARGET_DIM: t}, drop=True), **kw)
+            for t in range(int(ds.sizes[TARGET_DIM]))
+        )
+        pooled = compute_metrics(fold_targets(ds), **kw)
+        one = per[0]  # the plan statistics, from each plan once
+        return dataclasses.replace(
+            pooled,
+            plan_median=one.plan_median,
+            plan_p95=one.plan_p95,
+            nodes_mean=one.nodes_mean,
+            certificate_gap=one.certificate_gap,
+            certified_optimal=one.certified_optimal,
+            targets=len(per),
+            per_target=per,
+        )
     pos = (
         tuple(position)
         if position is not None

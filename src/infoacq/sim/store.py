@@ -388,6 +388,25 @@ _DEFAULT_NAMES = {
 }
 
 
+#: The episode arrays that are per target: with several targets their axis after time is
+#: :data:`TARGET_DIM` (:class:`~infoacq.sim.episode.EpisodeResult`).
+PER_TARGET: frozenset[str] = frozenset(
+    {
+        "target",
+        "estimate",
+        "input_true",
+        "input_estimate",
+        "Sigma",
+        "Sigma_input",
+        "logdet",
+        "in_range",
+        "measurements",
+    }
+)
+#: The dimension of the targets in a several-target study (absent with one target).
+TARGET_DIM = "target_index"
+
+
 def _component_names(dim: str, size: int) -> list[str]:
     base = dim.removesuffix("_col")
     names = _DEFAULT_NAMES.get(base)
@@ -449,6 +468,8 @@ def assemble_dataset(
         shape = stacked.shape[2:]
         dims: list[str] = ["run", "policy"]
         rest = list(_AXES.get(key, ()))
+        if key in PER_TARGET and len(shape) == len(rest) + 2:  # time, targets, components
+            rest.insert(0, TARGET_DIM)
         for axis, size in enumerate(shape):
             if axis == 0 and size == n_steps + 1:
                 dims.append("step")
@@ -457,7 +478,9 @@ def assemble_dataset(
             else:
                 dim = rest.pop(0) if rest else f"{key}_axis{axis}"
                 dims.append(dim)
-                if dim not in coords:
+                if dim == TARGET_DIM:
+                    coords.setdefault(dim, np.arange(size))
+                elif dim not in coords:
                     coords[dim] = _component_names(dim, size)
         data_vars[key] = (dims, stacked, dict(_ATTRS.get(key, {})))
     import xarray as xr

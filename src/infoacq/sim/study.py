@@ -572,8 +572,8 @@ def _summarise(dataset: xr.Dataset, scenario: Any) -> dict[str, Any]:
     from .world import build_world
 
     m = compute_metrics(dataset)
-    reference = None
-    if "in_range" in dataset:
+    reference = None  # re-scoring is written for one target: not for several
+    if "in_range" in dataset and m.targets == 1:
         world = build_world(scenario, policies=())  # the models only
         reference = reference_information(
             dataset,
@@ -581,7 +581,8 @@ def _summarise(dataset: xr.Dataset, scenario: Any) -> dict[str, Any]:
             reference_maps(world.target),
             report_misses=world.report_misses,
         )
-    claims = [c.to_dict() for c in paper_claims(m)] if has_paper_pair(m) else []
+    # The paper's claims are about one target.
+    claims = [c.to_dict() for c in paper_claims(m)] if has_paper_pair(m) and m.targets == 1 else []
     return {
         "infoacq_version": __version__,
         "runs": int(dataset.sizes["run"]),

@@ -85,6 +85,12 @@ def summary_table(
     (in-range measurements per run, mean over runs) and ``steps_detected_after_loss_mean``
     (in-range measurements after the first miss, mean over lost runs).
 
+    With several targets (``m.targets = M > 1``) the loss and tracking columns count
+    *tracks*, one per run and target (``runs`` is ``R · M``); then ``targets`` (``M``),
+    ``targets_kept_fraction`` (tracks never lost) and, for each target ``t`` (from 1),
+    ``target<t>_runs_lost``, ``target<t>_position_rmse_tracked_m`` and
+    ``target<t>_cost_mean`` (that target's own runs).
+
     With ``reference`` (:func:`~infoacq.sim.reference.reference_information`), then for each
     reference filter ``f`` the policy's path re-scored by it over each run's common window
     (the steps before any policy's first miss): ``reference_<f>_logdet_mean`` (mean over
@@ -140,6 +146,18 @@ def summary_table(
                 "steps_detected_after_loss_mean": float(reacq.steps_detected_after_loss_mean[i]),
             }
         )
+        if m.targets > 1:
+            rows[-1] |= _target_columns(m, i)
         if reference is not None:
             rows[-1] |= _reference_columns(reference, i)
     return rows
+
+
+def _target_columns(m: StudyMetrics, i: int) -> dict[str, Any]:
+    """Policy ``i``'s targets kept, and each target's losses, tracked RMSE and cost."""
+    row: dict[str, Any] = {"targets": m.targets, "targets_kept_fraction": float(m.targets_kept[i])}
+    for t, mt in enumerate(m.per_target, start=1):
+        row[f"target{t}_runs_lost"] = _count(mt.runs_lost[i])
+        row[f"target{t}_position_rmse_tracked_m"] = float(mt.position_rmse_pooled[i])
+        row[f"target{t}_cost_mean"] = finite_mean(mt.cost_mean[i, 1:])
+    return row

@@ -13,7 +13,9 @@ measurement noise (standard normals) and the initial estimate (:func:`run_stream
 them depends on the policy, so every policy of a study sees the same start, the same true
 target and the same standard-normal draws, and results never depend on how runs are spread
 over workers. :func:`initial_problem` draws only the start and the initial estimate, so
-planning step 0 never simulates the episode.
+planning step 0 never simulates the episode. A further target ``i >= 1`` (``[[targets]]``)
+has streams of its own, children of ``SeedSequence([study.seed, run_index, i])``
+(:func:`target_streams`), so adding a target leaves the first target's draws unchanged.
 """
 
 from __future__ import annotations
@@ -39,11 +41,14 @@ __all__ = [
     "EpisodeWorld",
     "PolicySetup",
     "RunStreams",
+    "TargetDraw",
+    "TargetStreams",
     "World",
     "build_world",
     "episode_world",
     "initial_problem",
     "run_streams",
+    "target_streams",
 ]
 
 
@@ -74,6 +79,36 @@ def run_streams(seed: int, run_index: int) -> RunStreams:
     return RunStreams(*(np.random.default_rng(c) for c in children))
 
 
+class TargetStreams(NamedTuple):
+    """The random streams of a further target ``i >= 1`` of one run (children of
+    ``SeedSequence([seed, run, i])``, spawned in this order)."""
+
+    process: np.random.Generator
+    inputs: np.random.Generator
+    measurement: np.random.Generator
+    estimate: np.random.Generator
+
+
+def target_streams(seed: int, run_index: int, index: int) -> TargetStreams:
+    """The streams of further target ``index >= 1`` in run ``run_index`` (target 0 uses the
+    run's own :func:`run_streams`)."""
+    if index < 1:
+        raise ConfigError(f"target_streams is for further targets, index >= 1; got {index}")
+    children = np.random.SeedSequence([seed, run_index, index]).spawn(len(TargetStreams._fields))
+    return TargetStreams(*(np.random.default_rng(c) for c in children))
+
+
+class TargetDraw(NamedTuple):
+    """The policy-independent draw of one further target of a run (fields as
+    :class:`EpisodeWorld`'s)."""
+
+    target: FloatArray
+    inputs: FloatArray
+    noise: FloatArray
+    estimate0: FloatArray
+    Sigma0: FloatArray
+
+
 class EpisodeWorld(NamedTuple):
     """Everything of a run that does not depend on the policy.
 
@@ -84,6 +119,7 @@ class EpisodeWorld(NamedTuple):
         noise: ``(T, n_z)`` standard normals ``e_k`` of the measurements ``z_{k+1}``.
         estimate0: ``(n_y,)`` the filter's initial estimate ``ŷ_0``.
         Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0``.
+        others: the draws of the further targets (``[[targets]]``), in order.
     """
 
     start: FloatArray
@@ -92,6 +128,7 @@ class EpisodeWorld(NamedTuple):
     noise: FloatArray
     estimate0: FloatArray
     Sigma0: FloatArray
+    others: tuple[TargetDraw, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +146,9 @@ class PolicySetup:
         options: the keyword options of its planner (``ResolvedPolicy.plan_options``).
         template: its planning problem, re-posed from the current belief at every step
             (:meth:`~infoacq.planning.PlanningProblem.with_start`).
+        other_estimators: the filter objects of the further targets (their own models).
+        other_predictors: their predictors (the same objects as ``other_estimators`` when
+            the policy names no other predictor).
     """
 
     policy: ResolvedPolicy
@@ -117,31 +157,47 @@ class PolicySetup:
     predictor: SequentialFilter
     options: Mapping[str, Any]
     template: PlanningProblem
+    other_estimators: tuple[SequentialFilter, ...] = ()
+    other_predictors: tuple[SequentialFilter, ...] = ()
+
+    @property
+    def estimators(self) -> tuple[SequentialFilter, ...]:
+        """Every target's filter object, in target order."""
+        return (self.estimator, *self.other_estimators)
+
+    @property
+    def predictors(self) -> tuple[SequentialFilter, ...]:
+        """Every target's predictor, in target order."""
+        return (self.predictor, *self.other_predictors)
 
 
 def _template(
     scenario: Scenario,
     policy: ResolvedPolicy,
     robot: MotionModel,
-    target: LinearTarget,
+    targets: tuple[LinearTarget, ...],
     sensor: SensorModel,
-    Sigma0: FloatArray,
+    Sigma0: tuple[FloatArray, ...],
 ) -> PlanningProblem:
-    """The policy's planning problem from the origin and the prior (the start is replaced at
-    every step; only the shared models and the policy's horizon, cost and filter matter)."""
+    """The policy's planning problem from the origin and the priors (the start is replaced
+    at every step; only the shared models and the policy's horizon, cost and filter
+    matter)."""
+    y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.target_configs]
     return PlanningProblem(
         robot=robot,
         x0=np.zeros(int(robot.state_dim)),
-        target=target,
+        target=targets[0],
         sensor=sensor,
-        Sigma0=Sigma0,
-        y0=np.asarray(scenario.target.y0, dtype=np.float64),
+        Sigma0=Sigma0[0],
+        y0=y0[0],
         horizon=policy.horizon,
         cost=cast(CostName, policy.cost),
         filter=policy.filter,
         obstacles=scenario.obstacle_map(),
         k0=0,
         filter_parameters=scenario.filter_parameters(policy.filter),
+        target_weight=scenario.target.weight,
+        other_targets=scenario.other_targets(targets, y0, Sigma0),
     )
 
 
@@ -162,6 +218,8 @@ class World:
         predict_on_miss: whether a reported miss gives the filter no reading, so that it
             processes its own predicted measurement (``sensor.miss = "predict"``).
         setups: the policies' setups by name.
+        others: the further targets' models (``[[targets]]``), in order.
+        other_priors: their prior covariances (read-only).
     """
 
     scenario: Scenario
@@ -172,6 +230,13 @@ class World:
     report_misses: bool
     predict_on_miss: bool
     setups: Mapping[str, PolicySetup]
+    others: tuple[LinearTarget, ...] = ()
+    other_priors: tuple[FloatArray, ...] = ()
+
+    @property
+    def targets(self) -> tuple[LinearTarget, ...]:
+        """Every target's model, in order."""
+        return (self.target, *self.others)
 
     def setup(self, policy: str) -> PolicySetup:
         """The setup of policy ``policy``.
@@ -201,7 +266,23 @@ class World:
         truth = simulate_target(self.target, np.array(scenario.target.y0), inputs, process)
         noise = streams.measurement.standard_normal((T, self.sensor.n_z))
         estimate0 = scenario.initial_estimate(streams.estimate)
-        return EpisodeWorld(start, truth, inputs, noise, estimate0, self.Sigma0.copy())
+        others = tuple(self._draw_target(run_index, i) for i in range(1, scenario.target_count))
+        return EpisodeWorld(start, truth, inputs, noise, estimate0, self.Sigma0.copy(), others)
+
+    def _draw_target(self, run_index: int, index: int) -> TargetDraw:
+        """The draw of further target ``index`` in run ``run_index`` (its own streams)."""
+        scenario = self.scenario
+        cfg = scenario.target_configs[index]
+        streams = target_streams(scenario.study.seed, run_index, index)
+        T = scenario.study.steps
+        inputs = scenario.target_inputs(index).schedule(T, streams.inputs)
+        process = (
+            streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
+        )
+        truth = simulate_target(self.others[index - 1], np.array(cfg.y0), inputs, process)
+        noise = streams.measurement.standard_normal((T, self.sensor.n_z))
+        estimate0 = scenario.initial_estimate(streams.estimate, index)
+        return TargetDraw(truth, inputs, noise, estimate0, self.other_priors[index - 1].copy())
 
 
 def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> World:
@@ -216,11 +297,14 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
         ModelError: if a policy's planning problem is invalid (e.g. ``rank(C G) < n_d`` with
             the unknown-input filter).
     """
-    target = scenario.target_model()
+    targets = scenario.target_models()
+    target = targets[0]
     robot = scenario.robot_model()
     sensor = scenario.sensor_model(robot)
-    Sigma0 = np.array(scenario.sigma0(), dtype=np.float64)
-    Sigma0.setflags(write=False)
+    priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.target_configs)
+    for S in priors:
+        S.setflags(write=False)
+    Sigma0 = priors[0]
     names = scenario.policy_names if policies is None else tuple(policies)
     setups: dict[str, PolicySetup] = {}
     for name in names:
@@ -228,21 +312,18 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
         spec = filter_spec(pol.filter)
         if any(filter_spec(f).needs_observable_input for f in (pol.filter, pol.predictor_filter)):
             check_sensor_sees_input(sensor, target.G)  # e.g. a bearing-only sensor, n_d = 2
-        estimator = spec.make_filter(target, **scenario.filter_parameters(pol.filter))
-        predictor = (
-            estimator
-            if pol.predictor_filter == pol.filter
-            else filter_spec(pol.predictor_filter).make_filter(
-                target, **scenario.filter_parameters(pol.predictor_filter)
-            )
+        estimators, predictors = zip(
+            *(_filters(scenario, pol, spec, model) for model in targets), strict=True
         )
         setups[pol.name] = PolicySetup(
             policy=pol,
             filter=spec,
-            estimator=estimator,
-            predictor=predictor,
+            estimator=estimators[0],
+            predictor=predictors[0],
             options=pol.plan_options(),
-            template=_template(scenario, pol, robot, target, sensor, Sigma0),
+            template=_template(scenario, pol, robot, targets, sensor, priors),
+            other_estimators=tuple(estimators[1:]),
+            other_predictors=tuple(predictors[1:]),
         )
     return World(
         scenario=scenario,
@@ -253,7 +334,23 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
         report_misses=bool(scenario.sensor.report_out_of_range),
         predict_on_miss=scenario.sensor.miss == "predict",
         setups=setups,
+        others=targets[1:],
+        other_priors=priors[1:],
     )
+
+
+def _filters(
+    scenario: Scenario, pol: ResolvedPolicy, spec: FilterSpec, target: LinearTarget
+) -> tuple[SequentialFilter, SequentialFilter]:
+    """``(estimator, predictor)`` of policy ``pol`` for one target model (the same object
+    twice when the policy names no other predictor)."""
+    estimator = spec.make_filter(target, **scenario.filter_parameters(pol.filter))
+    if pol.predictor_filter == pol.filter:
+        return estimator, estimator
+    predictor = filter_spec(pol.predictor_filter).make_filter(
+        target, **scenario.filter_parameters(pol.predictor_filter)
+    )
+    return estimator, predictor
 
 
 def episode_world(scenario: Scenario, run_index: int) -> EpisodeWorld:
@@ -272,4 +369,12 @@ def initial_problem(
     streams = run_streams(scenario.study.seed, run_index)
     start = scenario.start_state(run_index, streams.start)
     estimate0 = scenario.initial_estimate(streams.estimate)
-    return scenario.problem_at(start, estimate0, scenario.sigma0(), k=0, policy=policy)
+    if scenario.target_count == 1:
+        return scenario.problem_at(start, estimate0, scenario.sigma0(), k=0, policy=policy)
+    seed = scenario.study.seed
+    estimates = [estimate0] + [
+        scenario.initial_estimate(target_streams(seed, run_index, i).estimate, i)
+        for i in range(1, scenario.target_count)
+    ]
+    priors = [c.sigma0_matrix() for c in scenario.target_configs]
+    return scenario.problem_at(start, np.stack(estimates), np.stack(priors), k=0, policy=policy)

@@ -102,6 +102,8 @@ def test_every_key_file_uses_every_key() -> None:
     # Issue 11: the field of view and the nonlinear sensor types' keys.
     new |= {"sensor.field_of_view", "sensor.min_range"}
     new |= {f"sensor.{c}_sigma{i}" for c in ("range", "bearing") for i in (0, 1)}
+    # Several targets (tests/sim/test_several_targets.py gives each).
+    new |= {"target.weight"} | {k.path for k in iter_keys(Scenario) if k.path.startswith("targets")}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -41,6 +42,7 @@ from .policies import (
 from .schema import key, model_errors, to_plain
 from .sections import (
     CloudConfig,
+    FurtherTargetConfig,
     ImmConfig,
     InputsConfig,
     MapConfig,
@@ -53,7 +55,7 @@ from .sections import (
 from .toml import dump_toml
 
 if TYPE_CHECKING:
-    from ...planning import PlanningProblem
+    from ...planning import PlanningProblem, TrackedTarget
 
 __all__ = ["ResolvedPolicy", "Scenario"]
 
@@ -126,6 +128,14 @@ class Scenario:
     )
     inputs: InputsConfig = key(
         factory=InputsConfig, kind="table", section=InputsConfig, doc="the unknown-input schedule"
+    )
+    targets: tuple[FurtherTargetConfig, ...] = key(
+        (),
+        kind="tables",
+        section=FurtherTargetConfig,
+        omit_default=True,
+        doc="further targets tracked alongside [target], each with its own model, prior,"
+        " inputs and truth (docs/several-targets.md)",
     )
     robot: RobotConfig = key(
         factory=RobotConfig, kind="table", section=RobotConfig, doc="the robot"
@@ -209,6 +219,7 @@ class Scenario:
                     f" has only horizon = {horizon}; use replan_every <= {horizon} or a longer"
                     " horizon"
                 )
+        self._check_targets()
         check_numbers(self)
         model_errors("target", self.target_model)
         model_errors("robot", self.robot_model)
@@ -219,7 +230,60 @@ class Scenario:
         check_start(self)
         check_study_size(self)
 
+    def _check_targets(self) -> None:
+        """Further targets share the time step, and no policy searches for one target."""
+        for i, t in enumerate(self.targets):
+            if t.tau is not None and t.tau != self.target.tau:
+                raise ConfigError(
+                    f"targets[{i}].tau: the targets share the time step; got {t.tau:g}, but"
+                    f" [target] has tau = {self.target.tau:g}; remove the key or set it to"
+                    f" {self.target.tau:g}"
+                )
+        if self.targets:
+            for i, p in enumerate(self.policies):
+                if p.reacquire:
+                    raise ConfigError(
+                        f"policies[{i}].reacquire: the re-acquisition search looks for one"
+                        f" target, but the scenario tracks {self.target_count}; set reacquire"
+                        " = false, or track one target"
+                    )
+
     # ---- builders ------------------------------------------------------------------------
+
+    @property
+    def target_count(self) -> int:
+        """The number of targets: ``[target]`` and each ``[[targets]]``."""
+        return 1 + len(self.targets)
+
+    @property
+    def target_configs(self) -> tuple[TargetConfig, ...]:
+        """``[target]`` and the ``[[targets]]``, in order."""
+        return (self.target, *self.targets)
+
+    def target_inputs(self, index: int) -> InputsConfig:
+        """The unknown-input schedule of target ``index`` (0: ``[inputs]``)."""
+        return self.inputs if index == 0 else self.targets[index - 1].inputs
+
+    def target_models(self) -> tuple[LinearTarget, ...]:
+        """Every target's model (:meth:`target_model` with its own ``q``), in order."""
+        tau = self.target.tau
+        return (
+            self.target_model(),
+            *(constant_velocity_target(tau, t.q) for t in self.targets),
+        )
+
+    def other_targets(
+        self, models: Sequence[LinearTarget], estimates: Any, covariances: Any
+    ) -> tuple[TrackedTarget, ...]:
+        """The further targets of a planning problem: ``models[1:]`` with the beliefs
+        ``estimates[1:]``, ``covariances[1:]`` and their weights (empty for one target)."""
+        from ...planning import TrackedTarget
+
+        return tuple(
+            TrackedTarget(models[i], estimates[i], covariances[i], weight=cfg.weight)
+            for i, cfg in enumerate(self.target_configs)
+            if i > 0
+        )
 
     @property
     def regions(self) -> Regions:
@@ -369,8 +433,10 @@ class Scenario:
 
         Args:
             robot_state: ``(4,)`` the robot's state ``x_k``.
-            estimate: ``(4,)`` the filter's estimate ``ŷ_k`` (never the true target).
-            covariance: ``(4, 4)`` the filter's covariance ``Σ_k``.
+            estimate: ``(4,)`` the filter's estimate ``ŷ_k`` (never the true target); with
+                several targets ``(M, 4)``, one per target.
+            covariance: ``(4, 4)`` the filter's covariance ``Σ_k``; with several targets
+                ``(M, 4, 4)``.
             k: the time index (``k0`` of the problem).
             policy: a policy name or resolved policy (default: the first policy); gives
                 the horizon, cost and filter.
@@ -381,31 +447,44 @@ class Scenario:
             policy = self.policies[0].name
         pol = self.policy(policy) if isinstance(policy, str) else policy
         robot = self.robot_model()
+        y = np.asarray(estimate, dtype=np.float64)
+        S = np.asarray(covariance, dtype=np.float64)
+        models = self.target_models()
+        if self.targets and (y.shape[:1] != (len(models),) or S.shape[:1] != (len(models),)):
+            raise ConfigError(
+                f"problem_at: the scenario tracks {len(models)} targets; pass one estimate"
+                f" and one covariance per target, shapes ({len(models)}, 4) and"
+                f" ({len(models)}, 4, 4); got {y.shape} and {S.shape}"
+            )
         return PlanningProblem(
             robot=robot,
             x0=np.asarray(robot_state, dtype=np.float64),
-            target=self.target_model(),
+            target=models[0],
             sensor=self.sensor_model(robot),
-            Sigma0=np.asarray(covariance, dtype=np.float64),
-            y0=np.asarray(estimate, dtype=np.float64),
+            Sigma0=S[0] if self.targets else S,
+            y0=y[0] if self.targets else y,
             horizon=pol.horizon,
             cost=cast(Cost, pol.cost),
             filter=pol.filter,
             k0=k,
             filter_parameters=self.filter_parameters(pol.filter),
             obstacles=self.obstacle_map(),
+            target_weight=self.target.weight,
+            other_targets=self.other_targets(models, y, S),
         )
 
     # ---- per-run randomness --------------------------------------------------------------
 
-    def initial_estimate(self, rng: np.random.Generator) -> FloatArray:
-        """The filter's ``ŷ₀`` (see :attr:`TargetConfig.estimate`); ``rng`` is the run's
-        estimate stream (4 standard normals are drawn whatever the mode)."""
-        e = rng.standard_normal(len(self.target.y0))
-        y0 = np.array(self.target.y0)
-        est = self.target.estimate
+    def initial_estimate(self, rng: np.random.Generator, index: int = 0) -> FloatArray:
+        """The filter's ``ŷ₀`` of target ``index`` (see :attr:`TargetConfig.estimate`);
+        ``rng`` is the run's estimate stream of that target (4 standard normals are drawn
+        whatever the mode)."""
+        cfg = self.target_configs[index]
+        e = rng.standard_normal(len(cfg.y0))
+        y0 = np.array(cfg.y0)
+        est = cfg.estimate
         if est == "sampled":
-            return y0 + np.linalg.cholesky(self.sigma0()) @ e
+            return y0 + np.linalg.cholesky(cfg.sigma0_matrix()) @ e
         if est == "truth":
             return y0
         return np.array(est, dtype=np.float64)

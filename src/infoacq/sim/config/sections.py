@@ -34,6 +34,7 @@ from .schema import Key, check_value, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
+    "FurtherTargetConfig",
     "ImmConfig",
     "InputsConfig",
     "MapConfig",
@@ -114,6 +115,15 @@ class TargetConfig:
         low=0,
         doc="seed of the target's process noise, the same in every run;"
         " none: each run draws its own",
+    )
+    weight: float = key(
+        1.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the target's weight",
+        omit_default=True,
+        doc="weight β of this target's log det in the planning cost (several targets)",
     )
 
     def validate(self, path: str) -> None:
@@ -223,6 +233,40 @@ class InputsConfig:
                 if k < n_steps:
                     d[k] = a
         return d
+
+
+# --------------------------------------------------------------------------------------------
+# [[targets]]
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class FurtherTargetConfig(TargetConfig):
+    """``[[targets]]``: a target tracked alongside ``[target]`` (``docs/several-targets.md``).
+
+    The keys of ``[target]`` (its own ``q``, true start ``y0``, prior, initial estimate and
+    process-noise seed, and its ``weight``), with its own unknown-input schedule
+    ``inputs``. The targets share the time step: ``tau`` may be left out (it is
+    ``[target]``'s) but not set to another value. Each further target's process noise,
+    random inputs, measurement noise and initial estimate come from streams of its own, so
+    adding a target leaves the first target's draws unchanged.
+    """
+
+    tau: float | None = key(  # type: ignore[assignment]
+        None,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the time step",
+        doc="time step τ; the same as [target]'s (default: it)",
+    )
+    inputs: InputsConfig = key(
+        factory=InputsConfig,
+        kind="table",
+        section=InputsConfig,
+        omit_default=True,
+        doc="this target's unknown-input schedule (as [inputs]; default: none)",
+    )
 
 
 # --------------------------------------------------------------------------------------------
