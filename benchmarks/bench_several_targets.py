@@ -1,0 +1,125 @@
+"""Planning for two targets in the office world: the breadth issue's performance target.
+
+Two constant-velocity targets, the office occupancy map (``scenarios/maps/office.png``), an
+SE(2) robot with 15 motion primitives and a range-bearing sensor with a 90° field of view
+(the models of ``scenarios/office-se2.toml``), horizon N = 8, RVI (ε = 0.1) with its
+certificate, from random robot poses in free space with the targets placed 3–8 m away in
+free space. Target: **≤ 50 ms median per plan** (δ = 2, the office scenario's). Also prints
+δ = 1 and 3, the Kalman filter, one target for comparison, nodes expanded and kept.
+
+Each plan is timed once after a warm-up plan (single process; a shared machine makes the
+figures slower, not faster). Run: ``python benchmarks/bench_several_targets.py`` (about a
+minute).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from infoacq.planning import PlanningProblem, TrackedTarget, plan
+from infoacq.sim.scenario import Scenario, load_scenario
+
+POSES = 12
+HORIZON = 8
+TARGET_MS = 50.0
+SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "office-se2.toml"
+
+
+def _free_point(scenario: Scenario, rng: np.random.Generator, near: Any = None) -> np.ndarray:
+    """A point in free space: anywhere on the map, or 3–8 m from ``near``."""
+    obstacles = scenario.obstacle_map()
+    for _ in range(10_000):
+        if near is None:
+            p = rng.uniform([1.0, 1.0], [39.0, 29.0])
+        else:
+            r, a = rng.uniform(3.0, 8.0), rng.uniform(-np.pi, np.pi)
+            p = np.asarray(near) + r * np.array([np.cos(a), np.sin(a)])
+        if not bool(obstacles.contains(p)):
+            return p
+    raise RuntimeError("no free point found")
+
+
+def problems(targets: int, filt: str, seed: int = 0) -> list[PlanningProblem]:
+    """``POSES`` problems with ``targets`` targets (the same poses for every call)."""
+    scenario = load_scenario(SCENARIO)
+    robot = scenario.robot_model()
+    sensor = scenario.sensor_model(robot)
+    obstacles = scenario.obstacle_map()
+    models = scenario.target_models()
+    model = models[0]
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < POSES:
+        p = _free_point(scenario, rng)
+        x0 = np.array([*p, rng.uniform(-np.pi, np.pi)])
+        means = []
+        for _ in range(2):
+            q = _free_point(scenario, rng, near=p)
+            means.append(np.array([*q, *rng.normal(0.0, 0.5, 2)]))
+        try:
+            problem = PlanningProblem(
+                robot,
+                x0,
+                model,
+                sensor,
+                0.5 * np.eye(4),
+                means[0],
+                HORIZON,
+                filter=filt,
+                obstacles=obstacles,
+                other_targets=[TrackedTarget(model, m, 0.5 * np.eye(4)) for m in means[1:targets]],
+            )
+            plan(problem, "rvi", epsilon=0.1, delta=3.0, certify=False)  # a path exists
+        except Exception:  # noqa: BLE001 - a pose boxed in by walls: draw another
+            continue
+        out.append(problem)
+    return out
+
+
+def measure(ps: list[PlanningProblem], delta: float) -> tuple[float, float, float, float]:
+    """Median ms per plan (RVI ε = 0.1 with the certificate), its p90, and the median nodes
+    expanded and kept."""
+    plan(ps[0], "rvi", epsilon=0.1, delta=delta)  # compile / warm up
+    times, expanded, kept = [], [], []
+    for p in ps:
+        t0 = time.perf_counter()
+        result = plan(p, "rvi", epsilon=0.1, delta=delta)
+        times.append(1e3 * (time.perf_counter() - t0))
+        expanded.append(result.stats.nodes_expanded)
+        kept.append(result.stats.nodes_kept)
+    return (
+        statistics.median(times),
+        float(np.percentile(times, 90)),
+        statistics.median(expanded),
+        statistics.median(kept),
+    )
+
+
+def main() -> None:
+    print(
+        f"office map, SE(2) robot (15 primitives), range-bearing sensor (90° FOV), N = {HORIZON},"
+        f" RVI ε = 0.1 + certificate, {POSES} random poses"
+    )
+    verdict = ""
+    for filt in ("uif", "kalman"):
+        two, one = problems(2, filt), problems(1, filt)
+        for delta in (1.0, 2.0, 3.0):
+            for count, ps in ((2, two), (1, one)):
+                med, p90, exp, kept = measure(ps, delta)
+                print(
+                    f"  {filt:6s} δ={delta:g} {count} target(s): median {med:6.1f} ms"
+                    f" (p90 {p90:6.1f}), nodes expanded {exp:6.0f}, kept {kept:6.0f}"
+                )
+                if filt == "uif" and delta == 2.0 and count == 2:
+                    ok = "PASS" if med <= TARGET_MS else "FAIL"
+                    verdict = f"{ok}: two targets, UIF, δ = 2: {med:.1f} ms ≤ {TARGET_MS:g} ms"
+    print(verdict)
+
+
+if __name__ == "__main__":
+    main()
