@@ -142,7 +142,8 @@ class ArrayValueEquality:
     more than one element ("truth value of an array is ambiguous") and its ``__hash__`` fails
     on arrays. Decorate the class with ``@dataclass(frozen=True, eq=False)`` and inherit from
     this mixin instead: two models are equal when they have the same type and equal field
-    values (arrays compared by shape, dtype and content).
+    values (arrays compared by shape, dtype and content). Fields declared with
+    ``field(compare=False)`` (labels such as component names) take no part.
     """
 
     __slots__ = ()
@@ -151,6 +152,7 @@ class ArrayValueEquality:
         return tuple(
             _value_key(getattr(self, f.name))
             for f in dataclasses.fields(self)  # type: ignore[arg-type]
+            if f.compare
         )
 
     def __eq__(self, other: object) -> bool:

@@ -57,6 +57,9 @@ __all__ = ["BearingNoise", "PlanarSensor", "RangeNoise", "ScalarReading"]
 #: The measurement components a planar sensor can have, in the order they are stacked.
 COMPONENTS = ("range", "bearing")
 
+#: The unit of each component (the model's: bearings in radians).
+COMPONENT_UNITS = {"range": "m", "bearing": "rad"}
+
 
 @dataclass(frozen=True, eq=False)
 class PlanarSensor(ArrayValueEquality):
@@ -157,6 +160,16 @@ class PlanarSensor(ArrayValueEquality):
     def n_z(self) -> int:
         """Measurement dimension (the number of components)."""
         return len(self.components)
+
+    @property
+    def measurement_names(self) -> tuple[str, ...]:
+        """A name per measurement component (:attr:`components`)."""
+        return self.components
+
+    @property
+    def measurement_units(self) -> tuple[str, ...]:
+        """A unit per measurement component: range in m, bearing in rad."""
+        return tuple(COMPONENT_UNITS[c] for c in self.components)
 
     def _geometry(
         self, x: Any, y: Any

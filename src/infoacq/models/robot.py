@@ -96,6 +96,9 @@ class MotionModel(Protocol):
 
     Optional members the rest of infoacq reads with ``getattr``: ``heading_index`` (the index
     of the heading in the state, or ``None``: a sensor's field of view turns with it),
+    ``state_names``, ``state_units``, ``control_names`` and ``control_units`` (a name and a
+    unit per component of a state and of a control, which result files record; generic names
+    and no units without them),
     ``describe_control(index)`` (a readable name of a control) and ``swept_path(x)`` (the
     path under each control over one step, for obstacle checks). A robot that scenarios can
     select (``[robot] type``) also has the class methods ``start_state(entry, where)``
@@ -261,6 +264,26 @@ class SpeedHeadingRobot:
         """``None``: the state ``[p1, p2, v1, v2]`` holds no heading (a sensor's field of view
         cannot turn with this robot)."""
         return None
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the state components (the results' ``robot_state`` coordinate)."""
+        return ("px", "py", "vx", "vy")
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        """Units of the state components."""
+        return ("m", "m", "m/s", "m/s")
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Names of a control's components (the columns of :attr:`controls`)."""
+        return ("speed", "heading")
+
+    @property
+    def control_units(self) -> tuple[str, ...]:
+        """Units of a control's components (the model's: headings in radians)."""
+        return ("m/s", "rad")
 
     @classmethod
     def start_state(cls, entry: Sequence[float], where: str = "robot.start") -> FloatArray:

@@ -263,6 +263,26 @@ class SE2Robot:
         return 2
 
     @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the state components (the results' ``robot_state`` coordinate)."""
+        return ("px", "py", "theta")
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        """Units of the state components."""
+        return ("m", "m", "rad")
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Names of a primitive's components (the columns of :attr:`controls`)."""
+        return ("speed", "turn_rate")
+
+    @property
+    def control_units(self) -> tuple[str, ...]:
+        """Units of a primitive's components (the model's: turn rates in rad/s)."""
+        return ("m/s", "rad/s")
+
+    @property
     def control_representatives(self) -> IntArray:
         return self._reps  # type: ignore[attr-defined]
 

@@ -29,6 +29,7 @@ from .._validate import ArrayValueEquality, FloatArray, as_matrix, check_positiv
 from ..errors import ModelError
 from ._config import CONFIG_KEY as CONFIG_KEY  # the declarations moved; old imports work
 from ._config import FROM_SCENARIO, config_key
+from .target import constant_velocity_labels
 from .world import Regions
 
 BoolArray = NDArray[np.bool_]
@@ -279,6 +280,10 @@ class SensorModel(Protocol):
     ``y: (..., n_y)`` broadcast against each other to the leading axes ``(...)``. A result
     that does not depend on the states may be returned unbroadcast (e.g. a constant ``C`` as
     ``(n_z, n_y)``); callers broadcast it.
+
+    Optional members read with ``getattr``: ``measurement_names`` and ``measurement_units``
+    (a name and a unit per component of ``z``, which result files record; generic names and
+    no units without them).
     """
 
     @property
@@ -382,6 +387,32 @@ def common_observation_matrix(sensor: SensorModel, x: Any, y: Any) -> FloatArray
             " C(x, y) varies with the state; use a sensor with a constant C"
         )
     return np.array(flat[0])
+
+
+def linear_measurement_labels(
+    C: Any, state_names: tuple[str, ...], state_units: tuple[str, ...]
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A name and a unit per component of ``z = C y``, from the target state's.
+
+    A row of ``C`` that picks one state component (a single 1) takes its name and unit; any
+    other row ``i`` is named ``z<i>``, with the unit its nonzero columns share (``""``,
+    unknown, when they differ).
+
+    Args:
+        C: ``(n_z, n_y)`` the observation matrix.
+        state_names, state_units: ``n_y`` names and units of the target state.
+    """
+    names: list[str] = []
+    units: list[str] = []
+    for i, row in enumerate(np.asarray(C, dtype=np.float64)):
+        cols = np.flatnonzero(row)
+        if cols.size == 1 and row[cols[0]] == 1.0:
+            names.append(state_names[cols[0]])
+        else:
+            names.append(f"z{i}")
+        shared = {state_units[j] for j in cols}
+        units.append(shared.pop() if len(shared) == 1 else "")
+    return tuple(names), tuple(units)
 
 
 def _batch_shape(x: FloatArray, y: FloatArray) -> tuple[int, ...]:
@@ -617,6 +648,23 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         """Where the sensor sees: its range disc, field of view and line of sight."""
         view: View = self.__dict__["_view"]
         return view
+
+    def _labels(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """Names and units of the measurement's components: ``C`` has a column per component
+        of the paper's target ``[px, py, vx, vy]`` (m, m/s)."""
+        cv = constant_velocity_labels(2)
+        return linear_measurement_labels(self.observation, cv["state_names"], cv["state_units"])
+
+    @property
+    def measurement_names(self) -> tuple[str, ...]:
+        """A name per measurement component: the target component a row of ``C`` picks
+        (``px, py, vx, vy`` for ``C = I``), else ``z<row>``."""
+        return self._labels()[0]
+
+    @property
+    def measurement_units(self) -> tuple[str, ...]:
+        """A unit per measurement component (m, m/s; ``""`` for a row mixing both)."""
+        return self._labels()[1]
 
     @property
     def _restricted(self) -> bool:

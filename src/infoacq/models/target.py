@@ -6,7 +6,7 @@ with ``d[k]`` arbitrary and unknown and ``rank(G_k) = n_d``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,37 @@ from .._validate import (
 from ..errors import ModelError
 
 Matrices = tuple[FloatArray, FloatArray, FloatArray]
+
+#: Names of the position coordinates of a constant-velocity target with 1 to 3 of them.
+_AXES = "xyz"
+
+
+def constant_velocity_labels(dim: int = 2) -> dict[str, tuple[str, ...]]:
+    """Component names and units of the constant-velocity target with ``dim`` positions:
+    state ``[p, v]`` (``px, py, vx, vy`` in m and m/s for ``dim = 2``) and input ``a``
+    (``ax, ay`` in m/s^2); coordinates ``1..dim`` (``p1, v1, ...``) beyond three.
+
+    Returns:
+        The keyword arguments ``state_names``, ``state_units``, ``input_names`` and
+        ``input_units`` of :class:`LinearTarget`.
+    """
+    axes = list(_AXES[:dim]) if dim <= len(_AXES) else [str(i + 1) for i in range(dim)]
+    return {
+        "state_names": tuple(f"p{a}" for a in axes) + tuple(f"v{a}" for a in axes),
+        "state_units": ("m",) * dim + ("m/s",) * dim,
+        "input_names": tuple(f"a{a}" for a in axes),
+        "input_units": ("m/s^2",) * dim,
+    }
+
+
+def _labels(name: str, value: Any, size: int, prefix: str) -> tuple[str, ...]:
+    """``value`` as ``size`` strings (``prefix0, prefix1, ...`` or ``""`` when empty)."""
+    if value is None or len(value) == 0:
+        return tuple(f"{prefix}{i}" for i in range(size)) if prefix else ("",) * size
+    items = tuple(value)
+    if len(items) != size or not all(isinstance(v, str) for v in items):
+        raise ModelError(f"{name} must be {size} strings, one per component; got {value!r}")
+    return items
 
 
 def _check_triplet(prefix: str, A: Any, G: Any, Q: Any, batch: bool) -> Matrices:
@@ -54,14 +85,37 @@ class LinearTarget(ArrayValueEquality):
         A: ``(n_y, n_y)`` state transition.
         G: ``(n_y, n_d)`` unknown-input matrix of full column rank.
         Q: ``(n_y, n_y)`` process-noise covariance, symmetric positive definite.
+        state_names: a name per state component (what result files call them; default
+            ``y0, y1, ...``).
+        state_units: a unit per state component (default ``""``: unknown).
+        input_names: a name per unknown-input component (default ``d0, d1, ...``).
+        input_units: a unit per unknown-input component (default ``""``: unknown).
+
+    The names and units label the components (result files record them); they take no part
+    in equality: two targets with the same matrices are the same model.
     """
 
     A: FloatArray
     G: FloatArray
     Q: FloatArray
+    state_names: tuple[str, ...] = field(default=(), compare=False)
+    state_units: tuple[str, ...] = field(default=(), compare=False)
+    input_names: tuple[str, ...] = field(default=(), compare=False)
+    input_units: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         self._store_checked(batch=False)
+
+    def _store_labels(self) -> None:
+        """Validate the component names and units (generic ones where none are given)."""
+        for name, size, prefix in (
+            ("state_names", self.n_y, "y"),
+            ("state_units", self.n_y, ""),
+            ("input_names", self.n_d, "d"),
+            ("input_units", self.n_d, ""),
+        ):
+            value = _labels(f"target.{name}", getattr(self, name), size, prefix)
+            object.__setattr__(self, name, value)
 
     def _store_checked(self, *, batch: bool) -> None:
         """Validate ``A, G, Q`` (one matrix each, or one per step if ``batch``) and store them
@@ -70,6 +124,7 @@ class LinearTarget(ArrayValueEquality):
         for name, value in (("A", A), ("G", G), ("Q", Q)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        self._store_labels()
 
     @property
     def n_y(self) -> int:
@@ -152,8 +207,19 @@ def constant_velocity_matrices(tau: float, q: float, dim: int = 2) -> Matrices:
 
 
 def constant_velocity_target(tau: float = 1.0, q: float = 0.1, dim: int = 2) -> LinearTarget:
-    """The paper's constant-velocity target with acceleration as unknown input."""
-    return LinearTarget(*constant_velocity_matrices(tau, q, dim))
+    """The paper's constant-velocity target with acceleration as unknown input, its
+    components named by :func:`constant_velocity_labels`."""
+    A, G, Q = constant_velocity_matrices(tau, q, dim)
+    labels = constant_velocity_labels(dim)
+    return LinearTarget(
+        A,
+        G,
+        Q,
+        state_names=labels["state_names"],
+        state_units=labels["state_units"],
+        input_names=labels["input_names"],
+        input_units=labels["input_units"],
+    )
 
 
 def simulate_target(

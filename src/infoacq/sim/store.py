@@ -4,6 +4,8 @@ Layout of a study directory::
 
     .lock                held (flock) by the study writing into the folder
     scenario.toml        resolved configuration (written first; guards resumption)
+    maps/office.png      the scenario's map file, copied (scenario.toml names it relative
+                         to the folder, so that the folder runs on another machine)
     runs/run_00042.npz   one file per finished run, written atomically as it completes
     results.nc           assembled xarray dataset (netCDF, engine h5netcdf), at the end
     summary.csv/.json    per-policy summary table and the paper-claims check, at the end
@@ -28,7 +30,7 @@ import tomllib
 import zipfile
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +47,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FILTER_COORD",
     "LOCK_FILE",
+    "MAP_DIR",
     "RESULTS_FILE",
     "RUNS_DIR",
     "SCENARIO_FILE",
@@ -52,17 +55,23 @@ __all__ = [
     "SUMMARY_JSON",
     "TARGET_POSITION_INDEX",
     "TARGET_VELOCITY_INDEX",
+    "AxisLabels",
     "assemble_dataset",
     "check_or_write_config",
     "config_digest",
+    "copy_study_files",
     "finished_runs",
     "load_finished",
     "load_results",
+    "model_axes",
+    "paper_axes",
+    "portable_config",
     "read_run",
     "run_file",
     "split_key",
     "strict_json",
     "study_lock",
+    "units_text",
     "write_dataset",
     "write_run",
     "write_summary",
@@ -74,6 +83,7 @@ RUNS_DIR = "runs"
 RESULTS_FILE = "results.nc"
 SUMMARY_CSV = "summary.csv"
 SUMMARY_JSON = "summary.json"
+MAP_DIR = "maps"
 
 FILTER_COORD = "filter"
 """Coordinate along ``policy``: each policy's filter (``"uif"``, ``"kalman"``)."""
@@ -304,13 +314,23 @@ def _lookup(config: Mapping[str, Any], dotted: str) -> Any:
     return node
 
 
-def check_or_write_config(out_dir: Path, text: str, config: dict[str, Any]) -> None:
+def check_or_write_config(
+    out_dir: Path,
+    text: str,
+    config: dict[str, Any],
+    files: Mapping[str, Path] | None = None,
+) -> None:
     """Write the study's configuration, or check it equals the one saved in ``out_dir``.
+
+    Once the configuration is accepted, ``files`` are copied into the folder
+    (:func:`copy_study_files`), before ``scenario.toml``, which names them, is written.
 
     Args:
         out_dir: the study directory.
         text: the resolved scenario as TOML (written to ``scenario.toml``).
         config: ``text`` parsed.
+        files: the files ``config`` names, ``{path in out_dir: source}``
+            (:func:`portable_config`).
 
     Raises:
         ConfigError: ``out_dir`` holds finished runs of another configuration (naming the
@@ -333,13 +353,64 @@ def check_or_write_config(out_dir: Path, text: str, config: dict[str, Any]) -> N
                 f" saved {_lookup(saved, where)!r}, requested {_lookup(config, where)!r});"
                 " choose another output directory or delete that one to start afresh"
             )
+        copy_study_files(out_dir, files or {})
         return
     if finished_runs(out_dir):
         raise ConfigError(
             f"{out_dir / RUNS_DIR} holds run files but {saved_path.name} is missing, so they"
             " cannot be checked against this scenario; delete them or use another directory"
         )
+    copy_study_files(out_dir, files or {})
     write_text_atomic(saved_path, text)
+
+
+def portable_config(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Path]]:
+    """A resolved configuration as a study folder saves it, with the files it names.
+
+    A ``[map] file`` (resolved to a path on this machine when the scenario was loaded) is
+    renamed ``maps/<its name>``, relative to the study folder, where
+    :func:`copy_study_files` copies it: ``infoacq run <folder>/scenario.toml`` then finds
+    it wherever the folder is.
+
+    Returns:
+        ``(config, files)``: the configuration to save and ``{path in the folder: source}``.
+    """
+    table = config.get("map")
+    file = table.get("file") if isinstance(table, Mapping) else None
+    if not isinstance(table, Mapping) or not isinstance(file, str) or not file:
+        return dict(config), {}
+    source = Path(file)
+    relative = f"{MAP_DIR}/{source.name}"
+    return {**config, "map": {**table, "file": relative}}, {relative: source}
+
+
+def copy_study_files(out_dir: Path, files: Mapping[str, Path]) -> None:
+    """Copy ``files`` (``{path in out_dir: source}``, :func:`portable_config`) into the study
+    folder, each atomically; a copy already there with the same bytes is kept.
+
+    Raises:
+        ConfigError: a source cannot be read, or ``out_dir`` holds finished runs and a copy
+            with other bytes (the runs were made with another file).
+    """
+    for relative, source in files.items():
+        try:
+            data = source.read_bytes()
+        except OSError as exc:
+            reason = exc.strerror or type(exc).__name__
+            raise ConfigError(
+                f"map.file: cannot read {source} ({reason}) to copy it into {out_dir}; check"
+                " the path"
+            ) from None
+        final = out_dir / relative
+        if final.is_file() and final.read_bytes() == data:
+            continue
+        if final.exists() and finished_runs(out_dir):
+            raise ConfigError(
+                f"{out_dir} holds runs made with another {relative} than {source}; choose"
+                " another output directory or delete that one to start afresh"
+            )
+        final.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomic(final, data)
 
 
 # --------------------------------------------------------------------------------------------
@@ -358,12 +429,24 @@ _AXES: dict[str, tuple[str, ...]] = {
     "control_values": ("control_component",),
     "measurements": ("measurement",),
 }
+#: The arrays whose ``units`` attribute is that of their components (the first of _AXES).
+_UNITS_FROM_AXIS = frozenset(
+    {
+        "robot",
+        "target",
+        "estimate",
+        "input_true",
+        "input_estimate",
+        "control_values",
+        "measurements",
+    }
+)
 _ATTRS: dict[str, dict[str, str]] = {
-    "robot": {"long_name": "robot (sensor) state x_k", "units": "m, m/s"},
-    "target": {"long_name": "true target state y_k", "units": "m, m/s"},
-    "estimate": {"long_name": "filtered target estimate ŷ_k", "units": "m, m/s"},
-    "input_true": {"long_name": "true unknown input d_k", "units": "m/s^2"},
-    "input_estimate": {"long_name": "estimated unknown input d̂_k", "units": "m/s^2"},
+    "robot": {"long_name": "robot (sensor) state x_k"},
+    "target": {"long_name": "true target state y_k"},
+    "estimate": {"long_name": "filtered target estimate ŷ_k"},
+    "input_true": {"long_name": "true unknown input d_k"},
+    "input_estimate": {"long_name": "estimated unknown input d̂_k"},
     "Sigma": {"long_name": "filtered state error covariance Σ_k (eq. neat_update)"},
     "Sigma_input": {"long_name": "input error covariance Σᵈ_k (eq. neat_update)"},
     "logdet": {"long_name": "trajectory cost log det Σ_k (eq. problem_reduce)", "units": "1"},
@@ -376,24 +459,73 @@ _ATTRS: dict[str, dict[str, str]] = {
     "nodes_expanded": {"long_name": "search-tree nodes expanded per planning step"},
     "in_range": {"long_name": "target within sensor range at the measurement z_{j+1}"},
     "controls": {"long_name": "index of the applied control u_j in the control set"},
-    "control_values": {"long_name": "applied control u_j (speed, heading)", "units": "m/s, rad"},
-    "measurements": {"long_name": "measurement z_{j+1}", "units": "m, m/s"},
-}
-_DEFAULT_NAMES = {
-    "robot_state": ("px", "py", "vx", "vy"),
-    "target_state": ("px", "py", "vx", "vy"),
-    "input": ("ax", "ay"),
-    "measurement": ("px", "py", "vx", "vy"),
-    "control_component": ("speed", "heading"),
+    "control_values": {"long_name": "applied control u_j"},
+    "measurements": {"long_name": "measurement z_{j+1}"},
 }
 
 
-def _component_names(dim: str, size: int) -> list[str]:
+class AxisLabels(NamedTuple):
+    """A name and a unit (``""``: unknown) per component along one axis of the results."""
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+
+
+def _model_labels(model: Any, names: str, units: str, size: int) -> AxisLabels | None:
+    """``model``'s declared ``names`` and ``units`` (attribute names), or None when it
+    declares none or they do not have ``size`` entries."""
+    got_names = getattr(model, names, None)
+    if got_names is None:
+        return None
+    got_units = getattr(model, units, None) or ("",) * len(got_names)
+    if len(got_names) != size or len(got_units) != size:
+        return None
+    return AxisLabels(tuple(map(str, got_names)), tuple(map(str, got_units)))
+
+
+def model_axes(robot: Any, sensor: Any, target: Any) -> dict[str, AxisLabels]:
+    """The component names and units the models declare, by results axis.
+
+    Read from the robot's ``state_names``/``state_units`` and
+    ``control_names``/``control_units``, the sensor's
+    ``measurement_names``/``measurement_units`` and the target's ``state_names``/
+    ``state_units`` and ``input_names``/``input_units``; an axis whose model declares none
+    is left out (it gets generic names, ``robot_state0, ...``, and no units).
+    """
+    n_u = int(np.asarray(robot.controls).shape[-1])
+    found = {
+        "robot_state": _model_labels(robot, "state_names", "state_units", robot.state_dim),
+        "control_component": _model_labels(robot, "control_names", "control_units", n_u),
+        "target_state": _model_labels(target, "state_names", "state_units", target.n_y),
+        "input": _model_labels(target, "input_names", "input_units", target.n_d),
+        "measurement": _model_labels(
+            sensor, "measurement_names", "measurement_units", int(sensor.n_z)
+        ),
+    }
+    return {axis: labels for axis, labels in found.items() if labels is not None}
+
+
+def paper_axes() -> dict[str, AxisLabels]:
+    """:func:`model_axes` of the paper's models (the robot, sensor and target defaults):
+    the labels of a dataset assembled without any."""
+    from ..models import RangeSensor, SpeedHeadingRobot, constant_velocity_target
+
+    return model_axes(SpeedHeadingRobot(), RangeSensor(), constant_velocity_target())
+
+
+def _axis_labels(axes: Mapping[str, AxisLabels], dim: str, size: int) -> AxisLabels:
+    """The labels of axis ``dim`` (``*_col`` as its base axis), generic when unknown."""
     base = dim.removesuffix("_col")
-    names = _DEFAULT_NAMES.get(base)
-    if names is not None and len(names) == size:
-        return list(names)
-    return [f"{base}{i}" for i in range(size)]
+    labels = axes.get(base)
+    if labels is not None and len(labels.names) == size:
+        return labels
+    return AxisLabels(tuple(f"{base}{i}" for i in range(size)), ("",) * size)
+
+
+def units_text(units: Sequence[str]) -> str:
+    """The ``units`` attribute of an array with components in ``units``: the distinct known
+    units in order, comma-separated (``"m, m/s"``; ``""`` when none is known)."""
+    return ", ".join(dict.fromkeys(u for u in units if u))
 
 
 def assemble_dataset(
@@ -402,6 +534,7 @@ def assemble_dataset(
     attrs: Mapping[str, Any] | None = None,
     *,
     filters: Sequence[str] | None = None,
+    axes: Mapping[str, AxisLabels] | None = None,
 ) -> xr.Dataset:
     """Stack per-run arrays into one dataset with dims run × policy × step × component.
 
@@ -412,6 +545,10 @@ def assemble_dataset(
         attrs: dataset attributes (e.g. the resolved config as TOML text).
         filters: each policy's filter, stored as the :data:`FILTER_COORD` coordinate along
             ``policy`` (left out when ``None``).
+        axes: the component names and units of the models (:func:`model_axes`), by axis;
+            default those of the paper's models (:func:`paper_axes`). Names become the
+            axes' coordinates (the units their ``component_units`` attribute), and an
+            array's ``units`` attribute lists its components' units (:func:`units_text`).
 
     Returns:
         A dataset whose variables are the episode arrays with leading dims ``(run, policy)``;
@@ -435,6 +572,8 @@ def assemble_dataset(
                 " to compute it again"
             )
     n_steps = max((runs[0][f"{policies[0]}/{k}"].shape or (0,))[0] for k in keys) - 1
+    labels = paper_axes() if axes is None else axes
+    units: dict[str, tuple[str, ...]] = {}
     data_vars: dict[str, Any] = {}
     coords: dict[str, Any] = {
         "run": np.arange(len(runs)),
@@ -458,8 +597,10 @@ def assemble_dataset(
                 dim = rest.pop(0) if rest else f"{key}_axis{axis}"
                 dims.append(dim)
                 if dim not in coords:
-                    coords[dim] = _component_names(dim, size)
-        data_vars[key] = (dims, stacked, dict(_ATTRS.get(key, {})))
+                    found = _axis_labels(labels, dim, size)
+                    coords[dim] = list(found.names)
+                    units[dim] = found.units
+        data_vars[key] = (dims, stacked, _array_attrs(key, dims, coords, units))
     import xarray as xr
 
     ds = xr.Dataset(data_vars, coords=coords, attrs=dict(attrs or {}))
@@ -469,7 +610,29 @@ def assemble_dataset(
     )
     if filters is not None:
         ds[FILTER_COORD].attrs["long_name"] = "the policy's filter"
+    for dim, found_units in units.items():
+        if any(found_units):
+            ds[dim].attrs["component_units"] = list(found_units)
     return ds
+
+
+def _array_attrs(
+    key: str,
+    dims: Sequence[str],
+    coords: Mapping[str, Any],
+    units: Mapping[str, tuple[str, ...]],
+) -> dict[str, str]:
+    """The attributes of array ``key``: its long name (a control's lists its components)
+    and, for the arrays of model components, the units of its component axis."""
+    attrs = dict(_ATTRS.get(key, {}))
+    component = _AXES.get(key, ("",))[0]
+    if key == "control_values" and component in dims:
+        attrs["long_name"] += f" ({', '.join(coords[component])})"
+    if key in _UNITS_FROM_AXIS and component in units:
+        text = units_text(units[component])
+        if text:
+            attrs["units"] = text
+    return attrs
 
 
 def _filters_from_config_toml(ds: xr.Dataset) -> xr.Dataset:

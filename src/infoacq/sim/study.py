@@ -37,6 +37,7 @@ from .. import __version__
 from .._atomic import remove_stale_temporaries
 from ..errors import ConfigError, InfoacqError
 from . import store
+from .config import dump_toml
 from .executors import StudyExecutor, check_dask_available, stop_process_pool, study_executor
 from .store import Arrays
 
@@ -222,6 +223,16 @@ def _robot_heading(scenario: Any) -> dict[str, Any]:
     return {} if index is None else {"robot_heading_index": int(index)}
 
 
+def _scenario_axes(scenario: Any) -> dict[str, store.AxisLabels] | None:
+    """The component names and units of the scenario's models (:func:`store.model_axes`);
+    None (the paper's) for a scenario object that cannot build its models."""
+    robot_model = getattr(scenario, "robot_model", None)
+    if not callable(robot_model):
+        return None
+    robot = robot_model()
+    return store.model_axes(robot, scenario.sensor_model(robot), scenario.target_model())
+
+
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     runs, steps, seed = _study_numbers(scenario)
     return {
@@ -398,7 +409,8 @@ def run_study(
     scenario = select_policies(scenario, policies)
     _policy_names(scenario)  # refuse before anything is written
     _study_numbers(scenario)
-    text = scenario.to_toml()
+    config, files = store.portable_config(scenario.to_dict())
+    text = dump_toml(config)
     config = tomllib.loads(text)
     digest = store.config_digest(config)
 
@@ -421,6 +433,7 @@ def run_study(
             start=start,
             text=text,
             config=config,
+            files=files,
             digest=digest,
             executor=executor,
             workers=workers,
@@ -438,6 +451,7 @@ def _run_locked(
     start: float,
     text: str,
     config: dict[str, Any],
+    files: dict[str, Path],
     digest: str,
     executor: cf.Executor | None,
     workers: int,
@@ -450,8 +464,8 @@ def _run_locked(
     names = _policy_names(scenario)
     runs, _steps, _seed = _study_numbers(scenario)
     (out / store.RUNS_DIR).mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(out, out / store.RUNS_DIR)
-    store.check_or_write_config(out, text, config)
+    remove_stale_temporaries(out, out / store.RUNS_DIR, out / store.MAP_DIR)
+    store.check_or_write_config(out, text, config, files)
 
     done = store.load_finished(out, runs, digest, names)
     reused = len(done)
@@ -479,6 +493,7 @@ def _run_locked(
             names,
             _dataset_attrs(scenario, text, digest),
             filters=_policy_filters(scenario, names),
+            axes=_scenario_axes(scenario),
         )
     except ConfigError as exc:  # name the folder; nothing on disk is touched
         raise ConfigError(f"{out / store.RUNS_DIR}: {exc}") from None
