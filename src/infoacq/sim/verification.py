@@ -59,6 +59,7 @@ def setup_from_scenario(
         epsilon=float(pol.epsilon),
         delta=float(pol.delta),
         cost=str(pol.cost),
+        obstacles=scenario.obstacle_map(),
     )
 
 

@@ -45,6 +45,11 @@ with probability at most :data:`MISS_PROBABILITY`:
   prior and the covariances along the optimal plans, ``P`` of them) must be drawn at least once:
   ``P (1 − 1/P)^n ≤ α``.
 
+A setup outside the paper's world is refused before any check runs
+(:func:`check_verifiable`): a sensor whose ``C(x, ŷ)`` varies with the state (the linearised
+range / bearing sensors) and a map. Robots are checked through their steps and metric only,
+so an SE(2) robot is checked as it is.
+
 The filter-existence test, the bound ingredients, the certificate and the RVI gap are computed
 exactly (every reachable state, the whole tree) at each sampled start; they have no minimum.
 
@@ -114,6 +119,7 @@ __all__ = [
     "Check",
     "VerifyReport",
     "VerifySetup",
+    "check_verifiable",
     "lemma_samples_needed",
     "lipschitz_pairs_needed",
     "map_property_violations",
@@ -453,6 +459,51 @@ def reachable_region(
     return np.concatenate(reach), np.concatenate(ys), np.concatenate(ks), np.stack(means)
 
 
+#: What a refusal of :func:`verify` suggests instead.
+_INSTEAD = "or rely on the optimality certificate each plan of infoacq run carries"
+
+
+def check_verifiable(setup: VerifySetup, states: FloatArray, targets: FloatArray) -> None:
+    """Refuse a setup outside the paper's world, for which the checks were written.
+
+    The checks (the filter's existence, Lemmas 1 and 4, the bounds) use one observation
+    matrix ``C`` for every state (the paper's linear sensor ``z = C y + v``), and the robot's
+    reachable states and Lipschitz constants without obstacles (every control admissible
+    everywhere, as in Definitions 1-2 and Theorem 1). A robot in SE(2), or any other
+    :class:`~infoacq.models.robot.MotionModel`, is checked as it is: the checks use only
+    its steps and its metric ``d_X``.
+
+    Args:
+        setup: what :func:`verify` checks.
+        states, targets: the reachable robot states and the predicted target means at them
+            (:func:`reachable_region`), where ``C`` is compared.
+
+    Raises:
+        ModelError: one line naming the reason (a linearised sensor, a map) and the fix.
+    """
+    _refuse_map(setup)
+    try:
+        common_observation_matrix(setup.sensor, states, targets)
+    except ModelError:
+        raise ModelError(
+            "infoacq verify checks the paper's assumptions and bounds for a linear sensor"
+            f" with one observation matrix C, but the {type(setup.sensor).__name__} is"
+            " linearised and its C(x, ŷ) varies with the state; verify a scenario with the"
+            ' paper\'s sensor (sensor.type = "range"), ' + _INSTEAD
+        ) from None
+
+
+def _refuse_map(setup: VerifySetup) -> None:
+    """The map part of :func:`check_verifiable` (before the reachable states are found)."""
+    if not setup.obstacles.is_empty:
+        raise ModelError(
+            "infoacq verify checks the paper's assumptions, in which every control is"
+            " admissible everywhere, but the scenario's map ([map] or [[obstacles]]) makes the"
+            " robot's controls depend on where it is (and verify's reachable sets ignore"
+            " obstacles); verify the scenario without its map, " + _INSTEAD
+        )
+
+
 def verify(
     setup: VerifySetup,
     *,
@@ -477,12 +528,17 @@ def verify(
 
     Returns:
         A :class:`VerifyReport`.
+
+    Raises:
+        ModelError: for a setup outside the paper's world (:func:`check_verifiable`).
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     checks: list[Check] = []
     S = setup.starts.shape[0]
+    _refuse_map(setup)
     states, targets, steps, means = reachable_region(setup)
+    check_verifiable(setup, states, targets)
     vis = _input_visibility(setup, states, targets)
     checks.append(vis)
     if vis.status == "fail":

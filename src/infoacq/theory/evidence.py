@@ -11,13 +11,14 @@ The checks themselves are in :mod:`infoacq.theory.checks`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal, cast
 
 import numpy as np
 
 from .._validate import FloatArray
 from ..errors import ModelError
+from ..models.maps import ObstacleMap
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
@@ -158,6 +159,9 @@ class VerifySetup:
         horizon: ``N``.
         epsilon, delta: RVI's pruning parameters (Definitions 1-2).
         cost: ``"state"`` or ``"state+input"``.
+        obstacles: the scenario's map (the empty map: none). The checks are written for the
+            paper's world, where every control is admissible everywhere: :func:`verify`
+            refuses a setup with obstacles.
     """
 
     name: str
@@ -171,6 +175,7 @@ class VerifySetup:
     epsilon: float
     delta: float
     cost: str = "state"
+    obstacles: ObstacleMap = field(default_factory=ObstacleMap)
 
     def problem(self, i: int, cost: str | None = None) -> PlanningProblem:
         """The planning problem at start ``i`` (unknown-input filter; ``cost`` default the
