@@ -30,7 +30,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch, Polygon, Rectangle
+from matplotlib.patches import Circle, Patch, Polygon, Rectangle, Wedge
 from matplotlib.ticker import MaxNLocator, PercentFormatter
 
 from ._atomic import atomic_path
@@ -40,6 +40,7 @@ from .sim.metrics import StudyMetrics, compute_metrics
 
 __all__ = [
     "FIGURES",
+    "draw_field_of_view",
     "draw_obstacles",
     "figure_combined",
     "plot_cost",
@@ -190,10 +191,55 @@ def _draw_headings(ax: Axes, states: Any, heading: int, color: str) -> None:
     )
 
 
+def _sensor_view(ds: xr.Dataset) -> tuple[float, float, float] | None:
+    """``(field of view in degrees, max range, min range)`` of a sensor that sees less than
+    all round (the dataset's ``sensor_field_of_view``), else None."""
+    try:
+        fov = float(np.asarray(ds.attrs["sensor_field_of_view"]).ravel()[0])
+        far = float(np.asarray(ds.attrs["sensor_max_range"]).ravel()[0])
+        near = float(np.asarray(ds.attrs.get("sensor_min_range", 0.0)).ravel()[0])
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    return (fov, far, near) if fov < 360.0 else None
+
+
+def draw_field_of_view(
+    ax: Axes,
+    states: Any,
+    heading: int,
+    view: tuple[float, float, float],
+    color: str,
+    label: str | None = None,
+) -> None:
+    """The sensor's field of view at robot states ``(K, n_x)``: a wedge of the range annulus
+    ``min_range..max_range`` centred on the heading ``states[:, heading]``, ``fov`` degrees
+    wide (lightly shaded; what the map hides is not cut out)."""
+    fov, far, near = view
+    for i, x in enumerate(np.asarray(states, dtype=np.float64)):
+        centre = np.degrees(x[heading])
+        ax.add_patch(
+            Wedge(
+                (float(x[0]), float(x[1])),
+                far,
+                centre - fov / 2.0,
+                centre + fov / 2.0,
+                width=far - near,
+                facecolor=color,
+                edgecolor=color,
+                alpha=0.12,
+                lw=0.8,
+                zorder=1,
+                label=label if i == 0 else None,
+            )
+        )
+
+
 def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     """Panel (a): target and robot paths of run ``run`` for every policy, over the clouds
     and the obstacles (:func:`draw_obstacles`); for a robot with a heading (the dataset's
-    ``robot_heading_index``) arrows show it at the start and end of each path.
+    ``robot_heading_index``) arrows show it at the start and end of each path, and a sensor
+    that sees less than all round (``sensor_field_of_view``) its field of view there
+    (:func:`draw_field_of_view`).
 
     The legend goes to the right of the axes, so that it never hides a path.
     """
@@ -231,12 +277,19 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
                 label="manoeuvre",
             )
     heading = ds.attrs.get("robot_heading_index")
+    view = _sensor_view(ds) if heading is not None else None
     for i, policy in enumerate(policies):
         states = np.asarray(ds["robot"].isel(run=run, policy=i).values)
         robot = states[:, :2]
         color = policy_color(policy, i)
         if heading is not None:
-            _draw_headings(ax, states[[0, -1]], int(np.asarray(heading).ravel()[0]), color)
+            index = int(np.asarray(heading).ravel()[0])
+            _draw_headings(ax, states[[0, -1]], index, color)
+            if view is not None:  # at the end of the path (the start is shared)
+                label = "field of view" if i == 0 else None
+                draw_field_of_view(ax, states[[-1]], index, view, color, label)
+                if i == 0:
+                    draw_field_of_view(ax, states[[0]], index, view, "0.5")
         ax.plot(
             robot[:, 0],
             robot[:, 1],

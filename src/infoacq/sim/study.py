@@ -233,6 +233,21 @@ def _scenario_axes(scenario: Any) -> dict[str, store.AxisLabels] | None:
     return store.model_axes(robot, scenario.sensor_model(robot), scenario.target_model())
 
 
+def _sensor_view(scenario: Any) -> dict[str, Any]:
+    """``{"sensor_field_of_view": degrees, "sensor_max_range": m, "sensor_min_range": m}``
+    if the scenario's sensor sees less than all round (figures draw its wedge at the robot's
+    heading), else nothing (files of all-round sensors stay as they were)."""
+    build = getattr(scenario, "sensor_model", None)
+    view = getattr(build(), "view", None) if callable(build) else None
+    if view is None or view.all_round:
+        return {}
+    return {
+        "sensor_field_of_view": float(view.field_of_view),
+        "sensor_max_range": float(view.max_range),
+        "sensor_min_range": float(view.min_range),
+    }
+
+
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     runs, steps, seed = _study_numbers(scenario)
     return {
@@ -251,6 +266,7 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "nondeterministic_variables": "plan_seconds",
         "Conventions": "CF-1.8",
         **_robot_heading(scenario),
+        **_sensor_view(scenario),
     }
 
 
