@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import FloatArray, as_float_array
+from .._validate import ArrayValueEquality, FloatArray, as_float_array
 from ..errors import ModelError
 from ..estimation.filters import GaussianBelief
 from ..estimation.registry import filter_spec
@@ -121,6 +121,13 @@ def _check_constant_velocity(model: Any) -> tuple[Any, Any]:
     return models[0], models[1]
 
 
+#: infoacq's targets by ``(q_x, q_y, interval)`` for Stone Soup's own ``ConstantVelocity``
+#: pairs (whose matrices depend on nothing else): a tracking loop or a sensor manager converts
+#: the same model every step. Bounded; the oldest entry goes first.
+_TARGET_CACHE: dict[tuple[float, float, datetime.timedelta], LinearTarget] = {}
+_TARGET_CACHE_SIZE = 32
+
+
 def from_transition_model(
     model: Any, time_interval: datetime.timedelta | float = 1.0
 ) -> LinearTarget:
@@ -129,12 +136,29 @@ def from_transition_model(
     ``A = Π F Πᵀ`` and ``Q = Π Q_ss Πᵀ`` from the Stone Soup model's ``matrix`` and ``covar``
     at ``time_interval`` (a ``timedelta`` or seconds), and ``G = [τ²/2 I; τ I]`` (the
     acceleration as unknown input, as :func:`~infoacq.models.constant_velocity_target`).
+    Targets of Stone Soup's own ``ConstantVelocity`` models are kept by their noise
+    intensities and interval (the same object for the same values; :class:`LinearTarget` is
+    immutable).
 
     Raises:
         ModelError: for another kind of model or a non-positive interval.
     """
-    _check_constant_velocity(model)
+    first, second = _check_constant_velocity(model)
     dt = datetime.timedelta(seconds=_seconds(time_interval))
+    if not (type(first) is ConstantVelocity and type(second) is ConstantVelocity):
+        return _target_of(model, dt)  # a subclass may compute its matrices otherwise
+    key = (float(first.noise_diff_coeff), float(second.noise_diff_coeff), dt)
+    target = _TARGET_CACHE.get(key)
+    if target is None:
+        target = _target_of(model, dt)
+        if len(_TARGET_CACHE) >= _TARGET_CACHE_SIZE:
+            del _TARGET_CACHE[next(iter(_TARGET_CACHE))]
+        _TARGET_CACHE[key] = target
+    return target
+
+
+def _target_of(model: Any, dt: datetime.timedelta) -> LinearTarget:
+    """:func:`from_transition_model` computed from the model's matrices."""
     F = np.asarray(model.matrix(time_interval=dt), dtype=np.float64)
     Q = np.asarray(model.covar(time_interval=dt), dtype=np.float64)
     _, G, _ = constant_velocity_matrices(dt.total_seconds(), 1.0)
@@ -438,13 +462,15 @@ def default_sensor_model() -> RangeSensor:
 # --------------------------------------------------------------------------- planning
 
 
-@dataclass(frozen=True)
-class GridMoves:
+@dataclass(frozen=True, eq=False)
+class GridMoves(ArrayValueEquality):
     """A robot whose state is its planar position and whose controls are translations.
 
     ``x' = x + u`` for each of the ``m`` displacements ``u`` (e.g. a Stone Soup
     ``NStepDirectionalGridMovable``'s moves); the :class:`~infoacq.models.MotionModel` the
-    sensor manager plans with.
+    sensor manager plans with. Equal (and hashing equal) when the moves are, so that the
+    planners' memory of reachable sets (keyed by the motion model) serves every decision
+    with the same moves.
 
     Attributes:
         moves: ``(m, 2)`` distinct displacements.
@@ -491,6 +517,25 @@ class GridMoves:
 
     def metric_coordinates(self, x: Any) -> FloatArray:
         return np.asarray(x, dtype=np.float64)[..., :2]
+
+
+#: The motion models of recent move sets, by their bytes (kept alive: the planners remember
+#: reachable sets per motion model only while it lives). Bounded; the oldest goes first.
+_GRID_MOVES: dict[bytes, GridMoves] = {}
+_GRID_MOVES_SIZE = 16
+
+
+def grid_moves(moves: FloatArray) -> GridMoves:
+    """The :class:`GridMoves` of ``(m, 2)`` displacements, one object per move set."""
+    moves = np.ascontiguousarray(moves, dtype=np.float64) + 0.0  # -0.0 -> 0.0
+    key = moves.tobytes() + bytes(str(moves.shape), "ascii")
+    robot = _GRID_MOVES.get(key)
+    if robot is None:
+        robot = GridMoves(moves)
+        if len(_GRID_MOVES) >= _GRID_MOVES_SIZE:
+            del _GRID_MOVES[next(iter(_GRID_MOVES))]
+        _GRID_MOVES[key] = robot
+    return robot
 
 
 @dataclass(frozen=True)
@@ -569,14 +614,6 @@ class InfoacqSensorManager(SensorManager):
         if self.options is None:
             self.options = {}
         self.last_plan: PlanReport | None = None
-        self._targets: dict[tuple[int, datetime.timedelta], LinearTarget] = {}
-
-    def _target(self, interval: datetime.timedelta) -> LinearTarget:
-        """infoacq's target over ``interval`` (converted once per model and interval)."""
-        key = (id(self.transition_model), interval)
-        if key not in self._targets:
-            self._targets = {key: from_transition_model(self.transition_model, interval)}
-        return self._targets[key]
 
     def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, list[Any]]:
         """The one actionable with actions at ``timestamp``, and its movement actions."""
@@ -606,10 +643,10 @@ class InfoacqSensorManager(SensorManager):
                 for a in actions
             ]
         )
-        target = self._target(timestamp - state.timestamp)
+        target = from_transition_model(self.transition_model, timestamp - state.timestamp)
         y0, Sigma0 = from_gaussian_state(state)
         problem = PlanningProblem(
-            robot=GridMoves(moves),
+            robot=grid_moves(moves),
             x0=position,
             target=target,
             sensor=self.sensor_model,
