@@ -7,8 +7,10 @@ Stone Soup objects in Stone Soup's ordering.
 
 * Converters: Stone Soup's ``CombinedLinearGaussianTransitionModel`` of two
   ``ConstantVelocity`` models ↔ :class:`~infoacq.models.LinearTarget` (acceleration as the
-  unknown input ``d``), ``LinearGaussian`` measurement models ↔ ``(C, R)``, and
-  ``GaussianState`` ↔ ``(mean, covariance)``.
+  unknown input ``d``), ``LinearGaussian`` measurement models ↔ ``(C, R)``, Stone Soup's
+  nonlinear ``CartesianToBearingRange`` / ``Cartesian2DToBearing`` ↔ infoacq's
+  :class:`~infoacq.models.RangeBearingSensor` / :class:`~infoacq.models.BearingSensor` and
+  the robot pose they measure from, and ``GaussianState`` ↔ ``(mean, covariance)``.
 * :class:`UnknownInputPredictor` and :class:`UnknownInputUpdater`: the unknown-input filter
   (Gillijns & De Moor 2007, paper Section II-A) or any filter of
   :data:`infoacq.estimation.FILTERS` in a standard Stone Soup loop.
@@ -33,6 +35,10 @@ from .._validate import ArrayValueEquality, FloatArray, as_float_array
 from ..errors import ModelError
 from ..estimation.filters import GaussianBelief
 from ..estimation.registry import filter_spec
+from ..estimation.uif import check_sensor_sees_input
+from ..models.bearing_sensor import BearingSensor
+from ..models.planar_sensor import PlanarSensor
+from ..models.range_bearing_sensor import RangeBearingSensor
 from ..models.robot import IntArray
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
@@ -44,6 +50,10 @@ INSTALL_HINT = 'pip install "infoacq[stonesoup]"'
 try:
     from stonesoup.base import Property
     from stonesoup.models.measurement.linear import LinearGaussian
+    from stonesoup.models.measurement.nonlinear import (
+        Cartesian2DToBearing,
+        CartesianToBearingRange,
+    )
     from stonesoup.models.transition.linear import (
         CombinedLinearGaussianTransitionModel,
         ConstantVelocity,
@@ -56,7 +66,7 @@ try:
     from stonesoup.types.prediction import GaussianStatePrediction
     from stonesoup.types.state import GaussianState
     from stonesoup.types.update import GaussianStateUpdate
-    from stonesoup.updater.kalman import KalmanUpdater
+    from stonesoup.updater.kalman import ExtendedKalmanUpdater
 except ImportError as exc:  # pragma: no cover - exercised by a test with sys.modules patched
     raise ImportError(
         f"infoacq.interop.stonesoup needs Stone Soup (stonesoup>=1.9.1); install it with"
@@ -74,16 +84,22 @@ __all__ = [
     "UnknownInputUpdater",
     "from_gaussian_state",
     "from_measurement_model",
+    "from_nonlinear_model",
     "from_transition_model",
+    "grid_moves",
     "to_gaussian_state",
     "to_measurement_model",
+    "to_nonlinear_model",
     "to_transition_model",
 ]
 
+#: Stone Soup's index of each infoacq coordinate: ``[x, vx, y, vy][_SS_INDEX[i]]`` is
+#: infoacq's coordinate ``i`` of ``[p1, p2, v1, v2]``.
+_SS_INDEX = (0, 2, 1, 3)
 #: ``y = Π x``: infoacq's state ``[p1, p2, v1, v2]`` from Stone Soup's ``[x, vx, y, vy]``
 #: (row ``i`` selects Stone Soup coordinate ``(0, 2, 1, 3)[i]``). ``Π`` is a permutation,
 #: so ``x = Πᵀ y``, ``A = Π F Πᵀ``, ``Σ = Π P Πᵀ`` and ``C_infoacq = H Πᵀ``.
-STATE_PERMUTATION: FloatArray = np.eye(4)[[0, 2, 1, 3]]
+STATE_PERMUTATION: FloatArray = np.eye(4)[list(_SS_INDEX)]
 STATE_PERMUTATION.setflags(write=False)
 
 _PI = STATE_PERMUTATION
@@ -281,6 +297,187 @@ def to_measurement_model(C: Any, R: Any) -> Any:
     return LinearGaussian(ndim_state=4, mapping=mapping, noise_covar=CovarianceMatrix(R_))
 
 
+# --------------------------------------------------------------------------- nonlinear sensors
+
+#: Stone Soup's planar nonlinear measurement models, the components each measures in its
+#: order (bearing first; infoacq stacks range first, ``models/planar_sensor.py``), and the
+#: infoacq sensor type measuring the same components.
+NONLINEAR_MODELS: dict[type, tuple[tuple[str, ...], type[PlanarSensor]]] = {
+    CartesianToBearingRange: (("bearing", "range"), RangeBearingSensor),
+    Cartesian2DToBearing: (("bearing",), BearingSensor),
+}
+
+#: The range limits of a sensor converted from a Stone Soup model (which has none): it
+#: detects from ``min_range`` (a bearing's Jacobian is evaluated no nearer) to ``max_range``.
+#: Override them with the converter's keyword arguments.
+UNLIMITED_RANGE: Mapping[str, float] = {"min_range": 1e-6, "max_range": 1e6}
+
+
+def _nonlinear_kind(model: Any) -> tuple[tuple[str, ...], type[PlanarSensor]] | None:
+    """The Stone Soup components and infoacq sensor type of ``model``, or None."""
+    for model_type, kind in NONLINEAR_MODELS.items():
+        if isinstance(model, model_type):
+            return kind
+    return None
+
+
+def _component_order(source: tuple[str, ...], target: tuple[str, ...]) -> list[int]:
+    """Indices into a vector of ``source`` components that give the ``target`` order."""
+    return [source.index(c) for c in target]
+
+
+def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, FloatArray]:
+    """infoacq's planar sensor and robot pose for Stone Soup's ``CartesianToBearingRange``
+    or ``Cartesian2DToBearing``.
+
+    The sensor (:class:`~infoacq.models.RangeBearingSensor` or
+    :class:`~infoacq.models.BearingSensor`) measures the same ``h`` with the components in
+    infoacq's order (range, then bearing): its ``target_position`` is the model's
+    ``mapping`` in infoacq's state order, its noise the model's (constant: ``σ0`` from the
+    diagonal of ``noise_covar``, ``σ1 = 0``; bearing in degrees), its range limits
+    :data:`UNLIMITED_RANGE` unless ``fields`` say otherwise. The robot state is the model's
+    ``translation_offset`` ``[px, py]``, with the rotation about the vertical axis appended
+    as the heading (``robot_heading = 2``) when it is not zero: Stone Soup's bearing
+    ``atan2(Δ₂, Δ₁) − θ`` is infoacq's relative to the heading.
+
+    Args:
+        model: the Stone Soup measurement model of a state ``[x, vx, y, vy]``.
+        **fields: further fields of the sensor (e.g. ``max_range``, ``field_of_view``).
+
+    Returns:
+        ``(sensor, robot_state)``.
+
+    Raises:
+        ModelError: for another model, a 3-D rotation, a ``noise_covar`` with correlated
+            components, or a state that is not four-dimensional.
+    """
+    kind = _nonlinear_kind(model)
+    if kind is None:
+        known = ", ".join(t.__name__ for t in NONLINEAR_MODELS)
+        raise ModelError(
+            f"{type(model).__name__} has no infoacq sensor; the nonlinear models that map are"
+            f" {known} (linear models: from_measurement_model)"
+        )
+    components, sensor_type = kind
+    mapping = tuple(int(i) for i in model.mapping)
+    if model.ndim_state != 4 or len(mapping) != 2 or not set(mapping) <= {0, 1, 2, 3}:
+        raise ModelError(
+            f"{type(model).__name__} must measure a state [x, vx, y, vy] (ndim_state=4,"
+            f" mapping of two position indices, e.g. (0, 2)); got ndim_state={model.ndim_state},"
+            f" mapping={mapping}"
+        )
+    rotation = np.asarray(model.rotation_offset, dtype=np.float64).ravel()
+    if rotation.shape != (3,) or rotation[0] != 0.0 or rotation[1] != 0.0:
+        raise ModelError(
+            f"{type(model).__name__}.rotation_offset must be a rotation about the vertical axis"
+            f" only ([0, 0, θ]) for a planar sensor; got {rotation.tolist()}"
+        )
+    R = np.asarray(model.covar(), dtype=np.float64)
+    if R.shape != (len(components),) * 2 or np.count_nonzero(R - np.diag(np.diag(R))):
+        raise ModelError(
+            f"{type(model).__name__}.noise_covar must be diagonal ({len(components)} x"
+            " independent components) to be an infoacq planar sensor's noise; got"
+            f" {R.tolist()}"
+        )
+    sigma = dict(zip(components, np.sqrt(np.diag(R)), strict=True))
+    noise: dict[str, Any] = {
+        "bearing_sigma0": math.degrees(sigma["bearing"]),
+        "bearing_sigma1": 0.0,
+    }
+    if "range" in sigma:
+        noise |= {"range_sigma0": float(sigma["range"]), "range_sigma1": 0.0}
+    offset = np.asarray(model.translation_offset, dtype=np.float64).ravel()[:2]
+    heading = float(rotation[2])
+    sensor = sensor_type(
+        **noise,
+        **(dict(UNLIMITED_RANGE) | fields),
+        target_position=(_SS_INDEX.index(mapping[0]), _SS_INDEX.index(mapping[1])),
+        robot_heading=2 if heading != 0.0 else None,
+    )
+    robot_state = np.append(offset, heading) if heading != 0.0 else offset.copy()
+    return sensor, robot_state
+
+
+def to_nonlinear_model(sensor: Any, robot_state: Any, target_state: Any = None) -> Any:
+    """Stone Soup's model of a measurement by infoacq's planar sensor from ``robot_state``.
+
+    ``CartesianToBearingRange`` for a :class:`~infoacq.models.RangeBearingSensor`,
+    ``Cartesian2DToBearing`` for a :class:`~infoacq.models.BearingSensor` (Stone Soup has no
+    planar range-only model): ``translation_offset`` the robot's position,
+    ``rotation_offset = [0, 0, θ]`` with ``θ`` the robot's heading (0 without one),
+    ``mapping`` the target's position in Stone Soup's state order, and ``noise_covar`` the
+    sensor's ``R`` reordered (bearing first) at ``target_state`` (infoacq order, e.g. the
+    true or the predicted target; the miss variance where it is not detected), or at zero
+    distance (``σ0²``, the sensor's best case) without one. The Stone Soup model has no
+    range limit, field of view or occlusion; they enter only through ``R`` at
+    ``target_state``.
+
+    Raises:
+        ModelError: for a sensor without a Stone Soup model, or states of the wrong size.
+    """
+    kinds = {sensor_type: comps for comps, sensor_type in NONLINEAR_MODELS.values()}
+    model_types = {sensor_type: t for t, (_, sensor_type) in NONLINEAR_MODELS.items()}
+    if type(sensor) not in kinds:
+        raise ModelError(
+            f"{type(sensor).__name__} has no Stone Soup measurement model; RangeBearingSensor"
+            " (CartesianToBearingRange) and BearingSensor (Cartesian2DToBearing) have (Stone"
+            " Soup has no planar range-only model)"
+        )
+    components = kinds[type(sensor)]
+    x = as_float_array("robot_state", robot_state, ndim=1)
+    heading_at = -1 if sensor.robot_heading is None else sensor.robot_heading
+    needed = max(*sensor.robot_position, heading_at)
+    if x.shape[0] <= needed:
+        raise ModelError(
+            f"robot_state must have the robot's position at {sensor.robot_position} (and its"
+            f" heading at {sensor.robot_heading}); got {x.shape[0]} entries"
+        )
+    if target_state is None:
+        R = np.diag(sensor._sigmas(np.zeros(())) ** 2)  # σ(0)²
+    else:
+        y = as_float_array("target_state", target_state, ndim=1)
+        if y.shape[0] <= max(sensor.target_position):
+            raise ModelError(
+                f"target_state must have the target's position at {sensor.target_position};"
+                f" got {y.shape[0]} entries"
+            )
+        R = sensor.noise_covariance(x, y)
+    order = _component_order(sensor.components, components)
+    heading = 0.0 if sensor.robot_heading is None else float(x[sensor.robot_heading])
+    return model_types[type(sensor)](
+        ndim_state=4,
+        mapping=tuple(_SS_INDEX[a] for a in sensor.target_position),
+        noise_covar=CovarianceMatrix(R[np.ix_(order, order)]),
+        translation_offset=StateVector(x[list(sensor.robot_position)]),
+        rotation_offset=StateVector([0.0, 0.0, heading]),
+    )
+
+
+def linearized_reading(
+    model: Any, target: LinearTarget, y_hat: FloatArray, z: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, PlanarSensor | None]:
+    """``(z, C, R, sensor)`` infoacq's filter processes for the detection ``z`` of ``model``
+    after the estimate ``ŷ_k`` (infoacq order).
+
+    A linear model gives ``(z, C, R)`` of :func:`from_measurement_model`. A nonlinear one is
+    linearised as infoacq's closed loop does (:mod:`infoacq.sim.episode`): at the input-free
+    prediction ``ŷ⁻ = A ŷ_k``, ``C = ∂h/∂y(ŷ⁻)`` and ``z̃ = wrap(z − h(ŷ⁻)) + C ŷ⁻``
+    (:meth:`~infoacq.models.planar_sensor.PlanarSensor.linearized_measurement`, the
+    bearing's innovation wrapped), ``z`` and ``R`` (the model's ``noise_covar``) in infoacq's
+    component order; ``sensor`` is then the converted sensor (else None).
+    """
+    kind = _nonlinear_kind(model)
+    if kind is None:
+        C, R = from_measurement_model(model)
+        return z, C, R, None
+    sensor, x = from_nonlinear_model(model)
+    order = _component_order(kind[0], sensor.components)
+    y_pred = np.asarray(target.matrices(0)[0], dtype=np.float64) @ y_hat
+    R = np.asarray(model.covar(), dtype=np.float64)[np.ix_(order, order)]
+    C = sensor.observation_matrix(x, y_pred)
+    return sensor.linearized_measurement(x, y_pred, z[order]), C, R, sensor
+
+
 # --------------------------------------------------------------------------- filtering
 
 
@@ -333,7 +530,7 @@ class UnknownInputStateUpdate(GaussianStateUpdate, _CarriesInputEstimate):
     )
 
 
-class UnknownInputUpdater(KalmanUpdater):
+class UnknownInputUpdater(ExtendedKalmanUpdater):
     """infoacq's filter step as a Stone Soup updater (default: the unknown-input filter).
 
     Used with :class:`UnknownInputPredictor` in the usual loop::
@@ -343,10 +540,14 @@ class UnknownInputUpdater(KalmanUpdater):
 
     ``post`` equals infoacq's ``filter_spec(filter).make_filter(target).step(ŷ, Σ, z, C, R)``
     from the prediction's prior, with the target of the transition model over the interval
-    (:func:`from_transition_model`) and ``(C, R)`` of the detection's (else the updater's)
-    linear measurement model (:func:`from_measurement_model`). It is an
+    (:func:`from_transition_model`) and ``(z, C, R)`` of the detection's (else the
+    updater's) measurement model: a linear one (:func:`from_measurement_model`), or
+    ``CartesianToBearingRange`` / ``Cartesian2DToBearing`` linearised at the input-free
+    prediction as infoacq's closed loop does (:func:`linearized_reading`; the Jacobian is
+    infoacq's sensor's, :func:`from_nonlinear_model`). It is an
     :class:`UnknownInputStateUpdate`, whose ``metadata`` holds the input estimate and its
-    covariance. ``predict_measurement`` is the Kalman updater's. Any predictor whose
+    covariance. ``predict_measurement`` is Stone Soup's extended Kalman updater's (its own
+    Jacobian for a nonlinear model). Any predictor whose
     predictions carry ``prior`` and ``transition_model`` works (Stone Soup's
     ``KalmanPredictor`` too): the step depends on the prior, not on the prediction's mean.
     """
@@ -379,11 +580,25 @@ class UnknownInputUpdater(KalmanUpdater):
         detection = hypothesis.measurement
         target = from_transition_model(model, prediction.timestamp - prior.timestamp)
         y, S = from_gaussian_state(prior)
-        C, R = from_measurement_model(
-            self._check_measurement_model(getattr(detection, "measurement_model", None))
+        measurement_model = self._check_measurement_model(
+            getattr(detection, "measurement_model", None)
         )
-        z = np.asarray(detection.state_vector, dtype=np.float64).ravel()
-        res = filter_spec(self.filter).make_filter(target).step(y, S, z, C, R, 0)
+        z, C, R, sensor = linearized_reading(
+            measurement_model,
+            target,
+            y,
+            np.asarray(detection.state_vector, dtype=np.float64).ravel(),
+        )
+        spec = filter_spec(self.filter)
+        if sensor is not None and spec.needs_observable_input:
+            try:
+                check_sensor_sees_input(sensor, target.G)
+            except ModelError as exc:
+                raise ModelError(
+                    f"UnknownInputUpdater(filter={self.filter!r}) cannot use"
+                    f" {type(measurement_model).__name__}: {exc}"
+                ) from None
+        res = spec.make_filter(target).step(y, S, z, C, R, 0)
         return UnknownInputStateUpdate(
             StateVector(_PI.T @ res.state),
             CovarianceMatrix(_PI.T @ res.covariance @ _PI),
@@ -401,13 +616,17 @@ class UnknownInputUpdater(KalmanUpdater):
 
 
 class InfoacqSensor(Sensor):
-    """A Stone Soup sensor measuring with an infoacq sensor model of a constant ``C``.
+    """A Stone Soup sensor measuring with an infoacq sensor model.
 
-    Each detection carries a ``LinearGaussian`` with the noise ``R(x, y)`` the infoacq model
-    gives for the sensor's position ``x`` and the true target ``y`` (e.g.
-    :class:`~infoacq.models.RangeSensor`: ``(r0 + r_slope·distance) I``, ``cloud_factor``
-    times that in fog, ``out_of_range_variance`` beyond ``max_range``). Mount it on a
-    platform; its position is the platform's.
+    Each detection carries the Stone Soup model of the infoacq model's measurement from the
+    sensor's pose of the true target ``y``: for a sensor of constant ``C`` a
+    ``LinearGaussian`` with the noise ``R(x, y)`` (e.g. :class:`~infoacq.models.RangeSensor`:
+    ``(r0 + r_slope·distance) I``, ``cloud_factor`` times that in fog,
+    ``out_of_range_variance`` beyond ``max_range``); for a
+    :class:`~infoacq.models.RangeBearingSensor` or :class:`~infoacq.models.BearingSensor`
+    the ``CartesianToBearingRange`` or ``Cartesian2DToBearing`` of :func:`to_nonlinear_model`.
+    Mount it on a platform; its position is the platform's, and a model with a
+    ``robot_heading`` measures bearings relative to the yaw of the sensor's orientation.
     """
 
     model: Any = Property(
@@ -421,9 +640,24 @@ class InfoacqSensor(Sensor):
             self.model = default_sensor_model()
         self.random_state = None if self.seed is None else np.random.RandomState(self.seed)
 
+    def robot_state(self) -> FloatArray:
+        """The robot state the infoacq model measures from: the sensor's position at the
+        model's ``robot_position`` and, for a model with a ``robot_heading``, the yaw of the
+        sensor's orientation there."""
+        i, j = self.model.robot_position
+        heading = getattr(self.model, "robot_heading", None)
+        x = np.zeros(max(i, j, -1 if heading is None else heading) + 1)
+        x[i], x[j] = np.asarray(self.position, dtype=np.float64).ravel()[:2]
+        if heading is not None:
+            x[heading] = float(np.asarray(self.orientation, dtype=np.float64).ravel()[2])
+        return x
+
     @property
     def measurement_model(self) -> Any:
-        """The model's ``(C, R)`` at zero distance (its best case), as a ``LinearGaussian``."""
+        """The model at zero distance (its best case): a ``LinearGaussian`` of ``(C, R)``,
+        or a nonlinear sensor's model from the sensor's pose (:func:`to_nonlinear_model`)."""
+        if isinstance(self.model, PlanarSensor):
+            return to_nonlinear_model(self.model, self.robot_state())
         x = np.zeros(2)
         return to_measurement_model(
             self.model.observation_matrix(x, np.zeros(4)),
@@ -431,9 +665,11 @@ class InfoacqSensor(Sensor):
         )
 
     def measurement_model_at(self, target_state: Any) -> Any:
-        """The ``LinearGaussian`` for a target at ``target_state`` (``[x, vx, y, vy]``)."""
-        x = np.asarray(self.position, dtype=np.float64).ravel()[:2]
+        """The Stone Soup model for a target at ``target_state`` (``[x, vx, y, vy]``)."""
+        x = self.robot_state()
         y = _PI @ np.asarray(target_state, dtype=np.float64).ravel()
+        if isinstance(self.model, PlanarSensor):
+            return to_nonlinear_model(self.model, x, y)
         return to_measurement_model(
             self.model.observation_matrix(x, y), self.model.noise_covariance(x, y)
         )
