@@ -372,6 +372,10 @@ def test_the_docs_example_runs(
     assert len(namespace["platform"].movement_controller.states) == 16
     assert namespace["error"] < 3.0
     assert namespace["report"].gap >= 0
+    # The range-bearing track follows its target; bearings only are refused in one line.
+    assert len(namespace["radar_track"]) == 21 and namespace["radar_error"] < 1.0
+    assert "error: UnknownInputUpdater(filter='uif') cannot use Cartesian2DToBearing" in out
+    assert "bearing-only EKF update" in out
 
 
 def test_missing_stone_soup_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
