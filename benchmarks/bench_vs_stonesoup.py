@@ -24,14 +24,18 @@ ratios are infoacq's time over Stone Soup's per problem (median, min, max).
 
     python benchmarks/bench_vs_stonesoup.py            # the default run (< 10 min, 2 cores)
     python benchmarks/bench_vs_stonesoup.py --quick    # a smoke run (seconds)
+    python benchmarks/bench_vs_stonesoup.py --profile  # where an N = 5 decision's time goes
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import cProfile
 import datetime
+import io
 import math
+import pstats
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -278,7 +282,20 @@ def infoacq_choice(
     certify: bool = False,
 ) -> tuple[np.ndarray, Any]:
     """infoacq's choice through :class:`InfoacqSensorManager` (first move, PlanReport)."""
-    manager = InfoacqSensorManager(
+    manager = infoacq_manager(problem, method, horizon, options, certify)
+    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
+    return chosen_position(config), manager.last_plan
+
+
+def infoacq_manager(
+    problem: Problem,
+    method: str,
+    horizon: int,
+    options: dict[str, Any] | None = None,
+    certify: bool = False,
+) -> Any:
+    """The :class:`InfoacqSensorManager` of a problem (the platform at the origin)."""
+    return InfoacqSensorManager(
         platforms={platform_at((0.0, 0.0))},
         transition_model=TRANSITION,
         sensor_model=problem.sensor,
@@ -288,8 +305,6 @@ def infoacq_choice(
         options=options or {},
         certify=certify,
     )
-    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
-    return chosen_position(config), manager.last_plan
 
 
 def first_move_costs(problem: Problem, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -418,6 +433,56 @@ def compare_n5(problems: list[Problem], iterations: int, label: str, horizon: in
     return row
 
 
+# --------------------------------------------------------------------------- profile
+
+
+def decision_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[float]]:
+    """Seconds per N = 5 decision (RVI (0.1, 1) + certificate through the manager), and
+    of its parts on the same problem: building the planning problem from the Stone Soup
+    objects (``InfoacqSensorManager.problem``), the plan without and with the certificate
+    (each on a freshly built problem, as a decision plans)."""
+    split: dict[str, list[float]] = {
+        "decision": [],
+        "problem": [],
+        "plan": [],
+        "plan+certificate": [],
+    }
+    when = START + STEP
+    for p in problems:
+        manager, track = infoacq_manager(p, "rvi", horizon, RVI_OPTIONS, True), track_of(p)
+
+        def build(manager: Any = manager, track: Any = track) -> PlanningProblem:
+            return manager.problem({track}, when)[0]
+
+        def planned(certify: bool) -> float:
+            problem = build()
+            return timed(lambda: plan(problem, "rvi", certify=certify, **RVI_OPTIONS))[1]
+
+        split["decision"].append(
+            timed(lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True))[1]
+        )
+        split["problem"].append(timed(build)[1])
+        split["plan"].append(planned(False))
+        split["plan+certificate"].append(planned(True))
+    return split
+
+
+def profile_decisions(problems: list[Problem], horizon: int = 5, top: int = 25) -> str:
+    """:func:`decision_split`'s medians and a cProfile of the decisions (infoacq's
+    functions by cumulative time)."""
+    split = decision_split(problems, horizon)
+    lines = [f"N={horizon} decision, median over {len(problems)} problems:"]
+    lines += [f"  {key:<18} {1e3 * np.median(v):.3f} ms" for key, v in split.items()]
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for p in problems:
+        infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)
+    profiler.disable()
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("cumulative").print_stats("infoacq", top)
+    return "\n".join(lines) + "\n" + text.getvalue()
+
+
 # --------------------------------------------------------------------------- closed loop
 
 
@@ -513,6 +578,12 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
         action="store_true",
         help="smoke run: 2 problems per set, N=5 with MCTS-100 only, 1 closed-loop run of 4 steps",
     )
+    ap.add_argument(
+        "--profile",
+        action="store_true",
+        help="only profile the N=5 decisions on the seeded sets: the time of building the"
+        " problem, the plan and the certificate, and a cProfile table",
+    )
     args = ap.parse_args(argv)
     if args.quick:
         args.problems, args.large, args.runs, args.steps = 2, 0, 1, 4
@@ -530,6 +601,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     warm = problem_set(0, 1, True)[0]
     infoacq_choice(warm, "rvi", 2, RVI_OPTIONS, certify=True)
     stonesoup_exact(warm, 1)
+    if args.profile:
+        print(profile_decisions(sets["open"] + sets["fog"]))
+        return 0
     rows: list[Row] = []
     for label, problems in sets.items():
         rows.append(compare_n1(problems, label))

@@ -57,3 +57,13 @@ def test_quick_run_through_the_script(capsys: pytest.CaptureFixture[str]) -> Non
     for label in ("N=1 greedy vs BruteForce", "N=3 exhaustive", "MCTS-100", "held back"):
         assert label in out
     assert "position RMSE" in out and "target lost in" in out
+
+
+def test_profile_splits_a_decision_and_names_the_planner() -> None:
+    problems = bench.problem_set(3, 2, True)
+    split = bench.decision_split(problems, horizon=3)
+    assert list(split) == ["decision", "problem", "plan", "plan+certificate"]
+    assert all(len(v) == 2 and min(v) > 0 for v in split.values())
+    text = bench.profile_decisions(problems, horizon=3)
+    assert "N=3 decision, median over 2 problems" in text
+    assert "rvi_search" in text and "choose_actions" in text

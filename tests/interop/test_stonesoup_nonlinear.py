@@ -167,6 +167,13 @@ def test_infoacq_sensor_round_trip_at_a_target(rng: np.random.Generator) -> None
     np.testing.assert_allclose(back.noise_covariance(x, y), sensor.noise_covariance(x, y))
 
 
+def test_converted_sensor_takes_further_fields() -> None:
+    sensor, _ = iss.from_nonlinear_model(_bearing_range([0, 0], 0.0, 0.01, 0.1), max_range=30.0)
+    assert sensor.max_range == 30.0
+    assert sensor.min_range == iss.UNLIMITED_RANGE["min_range"]
+    assert not sensor.detects(np.zeros(2), np.array([31.0, 0.0, 0.0, 0.0]))
+
+
 def test_a_heading_becomes_the_rotation_offset() -> None:
     sensor = BearingSensor(robot_heading=2, field_of_view=360.0)
     model = iss.to_nonlinear_model(sensor, np.array([1.0, 1.0, 0.4]))
@@ -197,6 +204,8 @@ def test_converters_refuse_what_does_not_map() -> None:
     )
     with pytest.raises(ModelError, match="CartesianToElevationBearingRange has no infoacq"):
         iss.from_nonlinear_model(spatial)
+    with pytest.raises(ModelError, match="robot_heading come"):
+        iss.from_nonlinear_model(_bearing([0, 0], 0.0, 0.1), robot_heading=2)
     with pytest.raises(ModelError, match="ndim_state=4"):
         iss.from_nonlinear_model(
             CartesianToBearingRange(ndim_state=6, mapping=(0, 3), noise_covar=np.eye(2))
@@ -431,6 +440,9 @@ def test_targets_are_kept_per_intensities_and_interval() -> None:
         CombinedLinearGaussianTransitionModel([Faster(0.1), Faster(0.1)]), 1.0
     )
     np.testing.assert_array_equal(other.A, 2.0 * a.A)  # a subclass is not taken for its base
+    for seconds in range(1, 60):  # the memory is bounded
+        iss.from_transition_model(_cv(0.1), float(seconds))
+    assert len(iss._TARGET_CACHE) <= iss._TARGET_CACHE_SIZE
 
 
 def test_grid_moves_are_equal_by_value_and_one_object_per_move_set() -> None:

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import datetime
 import math
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -87,6 +88,7 @@ __all__ = [
     "from_nonlinear_model",
     "from_transition_model",
     "grid_moves",
+    "linearized_reading",
     "to_gaussian_state",
     "to_measurement_model",
     "to_nonlinear_model",
@@ -137,6 +139,24 @@ def _check_constant_velocity(model: Any) -> tuple[Any, Any]:
     return models[0], models[1]
 
 
+_V = TypeVar("_V")
+_MEMO_LOCK = threading.Lock()
+
+
+def _remember(memo: dict[Any, _V], size: int, key: Hashable, make: Callable[[], _V]) -> _V:
+    """``memo[key]``, made by ``make()`` on a miss; at most ``size`` entries (the oldest
+    goes first). Safe across threads (two racing misses keep the first value stored)."""
+    with _MEMO_LOCK:
+        value = memo.get(key)
+    if value is None:
+        made = make()
+        with _MEMO_LOCK:
+            value = memo.setdefault(key, made)
+            while len(memo) > size:
+                del memo[next(iter(memo))]
+    return value
+
+
 #: infoacq's targets by ``(q_x, q_y, interval)`` for Stone Soup's own ``ConstantVelocity``
 #: pairs (whose matrices depend on nothing else): a tracking loop or a sensor manager converts
 #: the same model every step. Bounded; the oldest entry goes first.
@@ -164,13 +184,7 @@ def from_transition_model(
     if not (type(first) is ConstantVelocity and type(second) is ConstantVelocity):
         return _target_of(model, dt)  # a subclass may compute its matrices otherwise
     key = (float(first.noise_diff_coeff), float(second.noise_diff_coeff), dt)
-    target = _TARGET_CACHE.get(key)
-    if target is None:
-        target = _target_of(model, dt)
-        if len(_TARGET_CACHE) >= _TARGET_CACHE_SIZE:
-            del _TARGET_CACHE[next(iter(_TARGET_CACHE))]
-        _TARGET_CACHE[key] = target
-    return target
+    return _remember(_TARGET_CACHE, _TARGET_CACHE_SIZE, key, lambda: _target_of(model, dt))
 
 
 def _target_of(model: Any, dt: datetime.timedelta) -> LinearTarget:
@@ -388,12 +402,16 @@ def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, Float
         noise |= {"range_sigma0": float(sigma["range"]), "range_sigma1": 0.0}
     offset = np.asarray(model.translation_offset, dtype=np.float64).ravel()[:2]
     heading = float(rotation[2])
-    sensor = sensor_type(
-        **noise,
-        **(dict(UNLIMITED_RANGE) | fields),
-        target_position=(_SS_INDEX.index(mapping[0]), _SS_INDEX.index(mapping[1])),
-        robot_heading=2 if heading != 0.0 else None,
-    )
+    derived = noise | {
+        "target_position": (_SS_INDEX.index(mapping[0]), _SS_INDEX.index(mapping[1])),
+        "robot_heading": 2 if heading != 0.0 else None,
+    }
+    if clash := sorted(set(fields) & set(derived)):
+        raise ModelError(
+            f"{', '.join(clash)} come(s) from the Stone Soup model; pass only other sensor"
+            " fields (e.g. max_range, min_range, field_of_view)"
+        )
+    sensor = sensor_type(**(dict(UNLIMITED_RANGE) | fields), **derived)
     robot_state = np.append(offset, heading) if heading != 0.0 else offset.copy()
     return sensor, robot_state
 
@@ -765,13 +783,7 @@ def grid_moves(moves: FloatArray) -> GridMoves:
     """The :class:`GridMoves` of ``(m, 2)`` displacements, one object per move set."""
     moves = np.ascontiguousarray(moves, dtype=np.float64) + 0.0  # -0.0 -> 0.0
     key = moves.tobytes() + bytes(str(moves.shape), "ascii")
-    robot = _GRID_MOVES.get(key)
-    if robot is None:
-        robot = GridMoves(moves)
-        if len(_GRID_MOVES) >= _GRID_MOVES_SIZE:
-            del _GRID_MOVES[next(iter(_GRID_MOVES))]
-        _GRID_MOVES[key] = robot
-    return robot
+    return _remember(_GRID_MOVES, _GRID_MOVES_SIZE, key, lambda: GridMoves(moves))
 
 
 @dataclass(frozen=True)
