@@ -75,7 +75,9 @@ except ImportError as exc:  # pragma: no cover - exercised by a test with sys.mo
     ) from exc
 
 __all__ = [
+    "NONLINEAR_MODELS",
     "STATE_PERMUTATION",
+    "UNLIMITED_RANGE",
     "GridMoves",
     "InfoacqSensor",
     "InfoacqSensorManager",
