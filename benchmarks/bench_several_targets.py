@@ -74,7 +74,7 @@ def problems(targets: int, filt: str, seed: int = 0) -> list[PlanningProblem]:
                 obstacles=obstacles,
                 other_targets=[TrackedTarget(model, m, 0.5 * np.eye(4)) for m in means[1:targets]],
             )
-            plan(problem, "rvi", epsilon=0.1, delta=3.0, certify=False)  # a path exists
+            plan(problem, "greedy", certify=False)  # a path exists
         except Exception:  # noqa: BLE001 - a pose boxed in by walls: draw another
             continue
         out.append(problem)

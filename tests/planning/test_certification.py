@@ -731,3 +731,27 @@ def test_the_controller_passes_the_budget_to_the_certificate() -> None:
         p.x0, p.Sigma0, p.y0, 0
     )
     assert default.lower_bound == certify(result, p).lower_bound
+
+
+@pytest.mark.parametrize("p", [1, 2, 4])
+@pytest.mark.parametrize("shared", [True, False])
+def test_sensor_information_bound_equals_the_information_space_bound(p: int, shared: bool) -> None:
+    from infoacq.planning.information_bounds import (
+        information_matrices,
+        information_upper_bound,
+        sensor_information_upper_bound,
+    )
+
+    rng = np.random.default_rng(10 * p + shared)
+    L = 400
+    C = rng.standard_normal((p, 4)) if shared else rng.standard_normal((L, p, 4))
+    A = rng.standard_normal((L, p, p))
+    R = A @ np.swapaxes(A, -1, -2) + 0.05 * np.eye(p)
+    H = information_matrices(C, R)
+    ref, how_ref = information_upper_bound(H)
+    got, how = sensor_information_upper_bound(C, R)
+    assert how.split(" ")[0] == how_ref.split(" ")[0]
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    # a common upper bound of every H[i]
+    gap = np.linalg.eigvalsh(got[None] - H)[:, 0]
+    assert gap.min() >= -1e-10 * np.abs(got).max()

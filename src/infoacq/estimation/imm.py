@@ -250,12 +250,14 @@ class ImmMap:
         return riccati_map_outputs(Sigma, A, C, self.mean_noise(k), R, self.target.n_d)
 
     def successors_with_log_det(
-        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0, *, compiled: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """``(ρ, NaN, log det ρ or None)`` of every node's ``m`` successors (see
         :meth:`~.maps.KalmanMap.successors_with_log_det`)."""
         A = self.target.matrices(k)[0]
-        return riccati_successor_outputs(Sigma, m, A, C, self.mean_noise(k), R, self.target.n_d)
+        return riccati_successor_outputs(
+            Sigma, m, A, C, self.mean_noise(k), R, self.target.n_d, compiled=compiled
+        )
 
     def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(ρ(Σ), NaN)`` after validating the arguments as

@@ -240,15 +240,17 @@ def riccati_planning_step(
 
 
 def riccati_successors(
-    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any
+    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any, *, compiled: bool = False
 ) -> tuple[FloatArray, FloatArray | None]:
     """``(Σ⁺, log det Σ⁺ or None)`` of the ``m`` successors of every node: the Riccati map
     of :func:`riccati_planning_step` applied to ``Sigma`` repeated ``m`` times along its
     first axis, with the same results bit for bit, without the repeat.
 
-    With more than one block per node (``B > 1``) the compiled kernel runs once per parent
-    block for the prediction ``P = A Σ Aᵀ + Q`` (and ``C P`` for a shared ``C``), then per
-    successor; otherwise the NumPy reference runs on the repeated parents.
+    With more than one block per node (``B > 1``), or with ``compiled``, the compiled
+    kernel runs once per parent block for the prediction ``P = A Σ Aᵀ + Q`` (and ``C P``
+    for a shared ``C``), then per successor; otherwise the NumPy reference runs on the
+    repeated parents (one-path plans have always been computed so: their results stay bit
+    for bit; the two agree to round-off).
 
     Args:
         Sigma: ``(L, B, n, n)`` parent covariances.
@@ -258,8 +260,12 @@ def riccati_successors(
         R: ``(L m, B, p, p)`` per successor and block, or a :class:`ScaledNoise` with
             variances ``(L m, B)``.
 
+        compiled: run the compiled kernel for ``B = 1`` too (several-target plans, whose
+            targets' blocks are mapped one target at a time).
+
     Returns:
-        ``Σ⁺`` of shape ``(L m, B, n, n)`` and ``log det Σ⁺`` ``(L m, B)`` (None for ``B = 1``).
+        ``Σ⁺`` of shape ``(L m, B, n, n)`` and ``log det Σ⁺`` ``(L m, B)`` (None when the
+        NumPy reference runs).
 
     Raises:
         numpy.linalg.LinAlgError: if an innovation covariance is not positive definite.
@@ -267,7 +273,7 @@ def riccati_successors(
     S = np.asarray(Sigma, dtype=np.float64)
     L, B, n = S.shape[0], S.shape[1], S.shape[-1]
     C_ = np.asarray(C, dtype=np.float64)
-    if B < 2:
+    if B < 2 and not compiled:
         dense = R.dense() if isinstance(R, ScaledNoise) else R
         return _kalman_covariance(np.repeat(S, m, axis=0), A, C_, Q, dense), None
     noise = R if isinstance(R, ScaledNoise) else np.asarray(R, dtype=np.float64)
@@ -285,11 +291,11 @@ def riccati_map_outputs(
 
 
 def riccati_successor_outputs(
-    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any, n_d: int
+    Sigma: Any, m: int, A: Any, C: Any, Q: Any, R: Any, n_d: int, *, compiled: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """``(Σ⁺, NaN input covariances, log det Σ⁺ or None)`` of every node's ``m`` successors
     (:func:`riccati_successors`): the maps' ``successors_with_log_det``."""
-    Sigma_next, logdet = riccati_successors(Sigma, m, A, C, Q, R)
+    Sigma_next, logdet = riccati_successors(Sigma, m, A, C, Q, R, compiled=compiled)
     return Sigma_next, np.full((*Sigma_next.shape[:-2], n_d, n_d), np.nan), logdet
 
 

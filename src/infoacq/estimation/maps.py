@@ -132,15 +132,15 @@ class KalmanMap:
         return riccati_map_outputs(Sigma, A, C, Q, R, self.target.n_d)
 
     def successors_with_log_det(
-        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0, *, compiled: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """``(Σ⁺, NaN, log det Σ⁺ or None)`` of the ``m`` successors of every node
         ``Sigma[l]`` (row ``l m + j``), as the map of ``Sigma`` repeated ``m`` times: for
-        sampled plans one compiled pass shares each parent's prediction and gives the node
-        cost too (:func:`~.kalman.riccati_successors`; ``R`` may be a
-        :class:`~.kalman.ScaledNoise`)."""
+        sampled plans (or with ``compiled``) one compiled pass shares each parent's
+        prediction and gives the node cost too (:func:`~.kalman.riccati_successors`; ``R``
+        may be a :class:`~.kalman.ScaledNoise`)."""
         A, _, Q = self.target.matrices(k)
-        return riccati_successor_outputs(Sigma, m, A, C, Q, R, self.target.n_d)
+        return riccati_successor_outputs(Sigma, m, A, C, Q, R, self.target.n_d, compiled=compiled)
 
     def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
         """``(Σ⁺, NaN)`` after validating the arguments as :func:`kalman_covariance` does.

@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from .._parallel import halves
 from .._validate import FloatArray
 from ..errors import ModelError
 
@@ -274,13 +275,16 @@ def _paths_blocked(
     resolution: float,
     ox: float,
     oy: float,
-) -> BoolArray:  # pragma: no cover - compiled
-    """For each polyline ``points[k]: (P, 2)``, whether it (or a point within ``margin`` of
-    it) touches an obstacle; ``P = 1`` is a single point."""
-    K, P = points.shape[0], points.shape[1]
-    out = np.zeros(K, dtype=np.bool_)
+    out: BoolArray,
+    lo: int,
+    hi: int,
+) -> None:  # pragma: no cover - compiled
+    """For each polyline ``points[k]: (P, 2)``, ``k = lo..hi-1``, whether it (or a point
+    within ``margin`` of it) touches an obstacle, into ``out[k]``; ``P = 1`` is a single
+    point."""
+    P = points.shape[1]
     has_grid = grid.shape[0] > 0
-    for k in range(K):
+    for k in range(lo, hi):
         hit = False
         for s in range(max(1, P - 1)):
             ax, ay = points[k, s, 0], points[k, s, 1]
@@ -306,7 +310,6 @@ def _paths_blocked(
             if hit:
                 break
         out[k] = hit
-    return out
 
 
 @njit(cache=True, nogil=True)
@@ -623,7 +626,15 @@ class ObstacleMap:
         if self.is_empty:
             return np.zeros(lead, dtype=bool)
         flat = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 2))
-        return _paths_blocked(flat, m, *self._packed).reshape(lead)
+        out = np.zeros(flat.shape[0], dtype=bool)
+        packed = self._packed
+        kernel: Any = _paths_blocked
+        halves(
+            lambda lo, hi: kernel(flat, m, *packed, out, lo, hi),
+            flat.shape[0],
+            work=flat.shape[0] * flat.shape[1],
+        )
+        return out.reshape(lead)
 
     def contains(self, points: Any) -> BoolArray:
         """Whether ``points: (..., 2)`` lie in an obstacle (closed: boundaries included)."""

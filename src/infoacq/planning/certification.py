@@ -108,6 +108,7 @@ from .information_bounds import (
     _sym,
     information_matrices,
     information_upper_bound,
+    sensor_information_upper_bound,
 )
 from .problem import Plan, PlanningProblem
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
@@ -177,7 +178,7 @@ def _step_bound(
     gives per-state information matrices and the ``"common"`` bound.
     """
     if C.ndim == 3:  # C varies with the state: per-state information matrices
-        Hbar, how = information_upper_bound(information_matrices(C, R))
+        Hbar, how = sensor_information_upper_bound(C, R)
         return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}, C(x) varies"
     if multiples is not None:
         j, r_max = multiples
@@ -185,7 +186,7 @@ def _step_bound(
             f"R = r(x) R₀ at all {R.shape[0]} reachable states; best r/r_worst = {1.0 / r_max:.3g}"
         )
         return "scalar", C, np.array(R[j]), note
-    Hbar, how = information_upper_bound(information_matrices(C, R))
+    Hbar, how = sensor_information_upper_bound(C, R)
     return "common", _sqrt_factor(Hbar), np.eye(Hbar.shape[-1]), f"H̄ = {how}"
 
 

@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from .._parallel import halves
 from .._validate import FloatArray
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "EquivalentSensor",
     "information_matrices",
     "information_upper_bound",
+    "sensor_information_upper_bound",
 ]
 
 #: Relative tolerance of the scalar-multiple test ``R(x) = r(x) R₀``.
@@ -148,6 +150,123 @@ def information_upper_bound(H: FloatArray) -> tuple[FloatArray, str]:
     Linv = np.linalg.inv(L)
     W = _sym(Linv[None] @ H @ Linv.T[None])  # L⁻¹ H[i] L⁻ᵀ
     c = float(np.max(np.linalg.eigvalsh(W)[:, -1]))
+    if c * float(np.trace(M)) < float(np.trace(best)):
+        best = c * M
+        how = f"c·mean(H) (c = {c:.6g})"
+    return _sym(best), how
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _whiten(
+    C: FloatArray, R: FloatArray, i: int, ci: int, W: FloatArray
+) -> None:  # pragma: no cover
+    """``W = L⁻¹ C[ci]`` for ``R[i] = L Lᵀ`` (Cholesky, ``p <= 2``, closed form)."""
+    p, n = W.shape
+    l11 = np.sqrt(R[i, 0, 0])
+    for j in range(n):
+        W[0, j] = C[ci, 0, j] / l11
+    if p == 2:
+        l21 = R[i, 1, 0] / l11
+        l22 = np.sqrt(R[i, 1, 1] - l21 * l21)
+        for j in range(n):
+            W[1, j] = (C[ci, 1, j] - l21 * W[0, j]) / l22
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _gram_largest(V: FloatArray) -> float:  # pragma: no cover - compiled
+    """``λ_max(V Vᵀ)`` of a ``(p, n)`` factor, ``p <= 2`` (``(a + c)/2 + hypot((a − c)/2, b)``
+    for ``p = 2``: no cancellation under the root)."""
+    p, n = V.shape
+    a = 0.0
+    for j in range(n):
+        a += V[0, j] * V[0, j]
+    if p == 1:
+        return a
+    b = 0.0
+    c = 0.0
+    for j in range(n):
+        b += V[0, j] * V[1, j]
+        c += V[1, j] * V[1, j]
+    return 0.5 * (a + c) + np.hypot(0.5 * (a - c), b)
+
+
+@njit(cache=True, nogil=True)
+def _whitened_moments(
+    C: FloatArray, R: FloatArray, lo: int, hi: int
+) -> tuple[FloatArray, float]:  # pragma: no cover - compiled
+    """``(Σ_i H[i], max_i λ_max(H[i]))`` over ``i = lo..hi-1`` of ``H[i] = W[i]ᵀ W[i]``,
+    ``W[i] = L_i⁻¹ C[i]`` (``C`` ``(1 or L, p, n)``)."""
+    p, n = C.shape[1], C.shape[2]
+    shared = C.shape[0] == 1
+    W = np.empty((p, n))
+    M = np.zeros((n, n))
+    lam = 0.0
+    for i in range(lo, hi):
+        _whiten(C, R, i, 0 if shared else i, W)
+        lam = max(lam, _gram_largest(W))
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for q in range(p):
+                    acc += W[q, a] * W[q, b]
+                M[a, b] += acc
+    return M, lam
+
+
+@njit(cache=True, nogil=True)
+def _largest_relative(
+    C: FloatArray, R: FloatArray, Linv: FloatArray, lo: int, hi: int
+) -> float:  # pragma: no cover - compiled
+    """``max_i λ_max(L_M⁻¹ H[i] L_M⁻ᵀ) = max_i λ_max(V[i] V[i]ᵀ)`` over ``i = lo..hi-1``,
+    ``V[i] = W[i] L_M⁻ᵀ``."""
+    p, n = C.shape[1], C.shape[2]
+    shared = C.shape[0] == 1
+    W = np.empty((p, n))
+    V = np.empty((p, n))
+    c = 0.0
+    for i in range(lo, hi):
+        _whiten(C, R, i, 0 if shared else i, W)
+        for q in range(p):
+            for a in range(n):
+                acc = 0.0
+                for b in range(a + 1):  # Linv is lower triangular: (W Linvᵀ)[q, a]
+                    acc += W[q, b] * Linv[a, b]
+                V[q, a] = acc
+        c = max(c, _gram_largest(V))
+    return c
+
+
+def sensor_information_upper_bound(C: FloatArray, R: FloatArray) -> tuple[FloatArray, str]:
+    """:func:`information_upper_bound` of ``H[i] = C[i]ᵀ R[i]⁻¹ C[i]``, from the sensor.
+
+    The same two bounds, computed in the measurement space when it has ``p <= 2``
+    dimensions and ``p < n``: with the whitened ``W[i] = L_i⁻¹ C[i]`` (``R[i] = L_i L_iᵀ``),
+    ``H[i] = W[i]ᵀ W[i]`` and ``λ_max(H[i]) = λ_max(W[i] W[i]ᵀ)``; with ``M = L_M L_Mᵀ``,
+    ``λ_max(L_M⁻¹ H[i] L_M⁻ᵀ) = λ_max(V[i] V[i]ᵀ)`` for ``V[i] = W[i] L_M⁻ᵀ`` — ``p × p``
+    symmetric eigenvalue problems in closed form instead of ``n × n`` ones, in two compiled
+    passes that never store the ``H[i]`` (the second, a maximum, in two halves of a large
+    batch on two threads; equal up to round-off; the certificate's round-off allowance
+    covers it). Other sizes use :func:`information_upper_bound` of
+    :func:`information_matrices`.
+
+    Args:
+        C: ``(p, n)`` or ``(L, p, n)`` observation matrices.
+        R: ``(L, p, p)`` positive definite noise covariances.
+    """
+    C = np.asarray(C, dtype=np.float64)
+    R = np.ascontiguousarray(R, dtype=np.float64)
+    p, n = C.shape[-2:]
+    if p > 2 or p >= n:
+        return information_upper_bound(information_matrices(C, R))
+    C3 = np.ascontiguousarray(C.reshape(-1, p, n))
+    L = R.shape[0]
+    M, lam = _whitened_moments(C3, R, 0, L)  # one pass: the same sum on every machine
+    M = M / L
+    best = lam * np.eye(n)
+    how = f"λ_max I (λ_max = {lam:.6g})"
+    M = _sym(M) + _RANGE_RTOL * max(lam, np.finfo(float).tiny) * np.eye(n)
+    Linv = np.ascontiguousarray(np.linalg.inv(np.linalg.cholesky(M)))
+    c = max(halves(lambda lo, hi: float(_largest_relative(C3, R, Linv, lo, hi)), L))
     if c * float(np.trace(M)) < float(np.trace(best)):
         best = c * M
         how = f"c·mean(H) (c = {c:.6g})"

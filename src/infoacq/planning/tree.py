@@ -214,7 +214,7 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
         )
     else:
         parts = [
-            _target_successors(view, layer.Sigma[lo:hi, sl], states, m, k)
+            _target_successors(view, layer.Sigma[lo:hi, sl], states, m, k, compiled=True)
             for view, sl in zip(problem.target_views, problem.block_slices, strict=True)
         ]
         Sigma = np.concatenate([p[0] for p in parts], axis=1)
@@ -240,7 +240,13 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
 
 
 def _target_successors(
-    view: PlanningProblem, parents: FloatArray, states: FloatArray, m: int, k: int
+    view: PlanningProblem,
+    parents: FloatArray,
+    states: FloatArray,
+    m: int,
+    k: int,
+    *,
+    compiled: bool = False,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """``(Σ, Σᵈ, per-block log det or None)`` of the ``m`` successors (robot states
     ``states``, row ``l m + j``) of each of the ``L`` nodes' blocks ``parents``
@@ -248,14 +254,16 @@ def _target_successors(
 
     A map with ``successors_with_log_det`` (Kalman, IMM) takes the parents and the number of
     controls itself and, for sampled plans, returns the blocks' ``log det`` from the same
-    compiled pass; any other map gets every parent repeated once per control."""
+    compiled pass (with ``compiled``, for one block too: the targets of a several-target
+    problem); any other map gets every parent repeated once per control."""
     cmap = view.covariance_map
     fused = None if view.uses_input_cost else getattr(cmap, "successors_with_log_det", None)
     if fused is not None:
-        C, R = sensor_at_depth(view, states, k, scaled=view.blocks > 1)
+        C, R = sensor_at_depth(view, states, k, scaled=view.blocks > 1 or compiled)
+        extra = {"compiled": True} if compiled else {}
         return cast(
             tuple[FloatArray, FloatArray, FloatArray | None],
-            fused(parents, m, C, R, view.k0 + k - 1),
+            fused(parents, m, C, R, view.k0 + k - 1, **extra),
         )
     C, R = sensor_at_depth(view, states, k)
     Sigma, Sigma_input = cmap(np.repeat(parents, m, axis=0), C, R, view.k0 + k - 1)
