@@ -443,9 +443,10 @@ def _policy_handles(m: StudyMetrics, suffix: dict[int, str] | None = None) -> li
 
 def plot_tracked(ax: Axes, m: StudyMetrics, legend: bool = True) -> None:
     """Panel: the fraction of runs still tracked (no out-of-range measurement yet) at each
-    step, per policy; the right axis gives the number of runs."""
+    step, per policy; the right axis gives the number of runs. With several targets, of the
+    tracks (run–target pairs): the fraction of targets kept."""
     steps = m.steps
-    ax.set_ylabel("runs tracked")
+    ax.set_ylabel("runs tracked" if m.targets == 1 else "targets kept")
     _time_axis(ax)
     ax.set_ylim(-0.03, 1.05)
     if not m.has_tracking:
@@ -480,7 +481,7 @@ def plot_tracked(ax: Axes, m: StudyMetrics, legend: bool = True) -> None:
         return np.asarray(n, dtype=np.float64) / runs
 
     right = ax.secondary_yaxis("right", functions=(to_runs, to_fraction))
-    right.set_ylabel(f"of {m.runs} runs")
+    right.set_ylabel(f"of {m.runs} runs" if m.targets == 1 else f"of {m.runs} tracks")
     right.yaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
     if legend:
         ax.legend(loc="lower left", fontsize=8, framealpha=0.85)

@@ -267,3 +267,14 @@ def test_the_resolved_scenario_round_trips(two: Scenario) -> None:
     assert again == two
     assert again.targets[0].weight == 2.0
     assert again.target_count == 2
+
+
+def test_the_two_target_scenario_keeps_the_papers_target() -> None:
+    from infoacq.sim.scenario import builtin_scenario
+
+    paper = build_world(builtin_scenario("paper")).draw(0)
+    two = build_world(builtin_scenario("two-targets")).draw(0)
+    for name in ("start", "target", "inputs", "noise", "estimate0"):
+        np.testing.assert_array_equal(getattr(paper, name), getattr(two, name))
+    assert len(two.others) == 1
+    assert builtin_scenario("four-targets").target_count == 4

@@ -43,8 +43,9 @@ def _current_option_names(resolved: dict[str, Any]) -> dict[str, Any]:
 
 
 #: Shipped worlds of issue 11 where the paper's "recommended" policy is left out (its horizon
-#: 8 over 16 samples is too costly there; each file says why).
-WITHOUT_RECOMMENDED = {"bearing-only", "office-se2", "gym-arvi"}
+#: 8 over 16 samples is too costly there, or, with several targets, its re-acquisition search
+#: is for one target; each file says why).
+WITHOUT_RECOMMENDED = {"bearing-only", "office-se2", "gym-arvi", "two-targets", "four-targets"}
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])

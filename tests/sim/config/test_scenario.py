@@ -102,6 +102,7 @@ def test_the_other_worlds_carry_the_papers_recommended_policy_where_they_have_on
     """Issue 11's worlds run with infoacq run; where one has "recommended" it is the paper's."""
     others = sorted(set(builtin_scenario_names()) - set(PAPER_FAMILY))
     assert {"range-bearing", "bearing-only", "office-se2", "gym-arvi"} <= set(others)
+    assert {"two-targets", "four-targets"} <= set(others)
     first = builtin_scenario("paper").policy("recommended")
     for name in others:
         s = builtin_scenario(name)
