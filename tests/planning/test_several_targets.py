@@ -327,3 +327,16 @@ def test_bad_several_targets_are_refused_with_the_target_named() -> None:
         two.with_start(p.x0, np.stack([p.Sigma0] * 2), p.y0, 0)
     with pytest.raises(ModelError, match="one entry per target"):
         two.with_start(p.x0, np.stack([p.Sigma0] * 2), np.stack([p.y0] * 2), 0, [None])
+
+
+def test_maps_without_the_compiled_keyword_are_called_without_it() -> None:
+    from infoacq.estimation.imm import ImmMap
+    from infoacq.estimation.maps import KalmanMap
+    from infoacq.planning.tree import _takes_compiled
+
+    class OldMap(KalmanMap):
+        def successors_with_log_det(self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0) -> Any:
+            return KalmanMap.successors_with_log_det(self, Sigma, m, C, R, k)
+
+    assert _takes_compiled(KalmanMap) and _takes_compiled(ImmMap)
+    assert not _takes_compiled(OldMap)

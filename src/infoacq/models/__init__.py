@@ -15,6 +15,7 @@ from .target import (
     constant_velocity_target,
     simulate_target,
 )
+from .team import TeamRobot, TeamSensor, joint_tree_size
 from .world import Disc, Rectangle, Region, Regions
 
 __all__ = [
@@ -33,11 +34,14 @@ __all__ = [
     "SensorModel",
     "SpeedHeadingRobot",
     "SweptPath",
+    "TeamRobot",
+    "TeamSensor",
     "TimeVaryingTarget",
     "admissible_controls",
     "config_key",
     "constant_velocity_matrices",
     "constant_velocity_target",
+    "joint_tree_size",
     "padded_start",
     "simulate_target",
 ]

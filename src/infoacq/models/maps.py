@@ -654,7 +654,8 @@ class ObstacleMap:
 def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray:
     """Which controls are admissible at robot states ``x: (..., n_x)``: those whose swept
     path over one step (:meth:`~infoacq.models.robot.SweptPath.swept_path`) is not blocked
-    by ``obstacles``.
+    by ``obstacles`` (or, for a robot with its own ``admissible_controls(obstacles, x)``,
+    e.g. a team, what that says).
 
     Returns:
         ``(..., m)`` booleans, one per control of ``robot.controls`` (all True on an empty
@@ -667,6 +668,9 @@ def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray
     m = int(np.asarray(robot.controls).shape[0])
     if obstacles.is_empty:
         return np.ones((*x.shape[:-1], m), dtype=bool)
+    own = getattr(robot, "admissible_controls", None)
+    if own is not None:  # a robot that decides itself (a team: every robot's path)
+        return np.asarray(own(obstacles, x), dtype=bool)
     swept = getattr(robot, "swept_path", None)
     if swept is None:
         raise ModelError(

@@ -497,7 +497,8 @@ def _check_obstacles(obstacles: Any, robot: Any) -> None:
             "problem.obstacles must be an ObstacleMap (ObstacleMap() for none); got"
             f" {type(obstacles).__name__}"
         )
-    if not obstacles.is_empty and getattr(robot, "swept_path", None) is None:
+    checks = ("swept_path", "admissible_controls")
+    if not obstacles.is_empty and all(getattr(robot, c, None) is None for c in checks):
         raise ModelError(
             f"problem.obstacles: robot {type(robot).__name__} has no swept_path(x) to check its"
             " moves against the map; implement the SweptPath protocol or plan without obstacles"

@@ -23,6 +23,8 @@ map, and the cost is the blocks' costs weighted by :attr:`PlanningProblem.block_
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import time
 from collections import Counter
@@ -259,6 +261,7 @@ def _target_successors(
     cmap = view.covariance_map
     fused = None if view.uses_input_cost else getattr(cmap, "successors_with_log_det", None)
     if fused is not None:
+        compiled = compiled and _takes_compiled(type(cmap))  # a user's map may not
         C, R = sensor_at_depth(view, states, k, scaled=view.blocks > 1 or compiled)
         extra = {"compiled": True} if compiled else {}
         return cast(
@@ -268,6 +271,17 @@ def _target_successors(
     C, R = sensor_at_depth(view, states, k)
     Sigma, Sigma_input = cmap(np.repeat(parents, m, axis=0), C, R, view.k0 + k - 1)
     return Sigma, Sigma_input, None
+
+
+@functools.lru_cache(maxsize=64)
+def _takes_compiled(map_type: type) -> bool:
+    """Whether ``map_type.successors_with_log_det`` takes the ``compiled`` keyword (the
+    built-in maps do; a user's map written before it existed is called without it)."""
+    try:
+        method = getattr(map_type, "successors_with_log_det")  # noqa: B009 - typed as type
+        return "compiled" in inspect.signature(method).parameters
+    except (TypeError, ValueError):  # pragma: no cover - no signature to read
+        return False
 
 
 def _no_admissible_successor(problem: PlanningProblem, layer: Layer, k: int) -> PlanningError:

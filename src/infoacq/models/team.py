@@ -1,0 +1,330 @@
+"""A team of robots as one robot, and their sensors as one sensor (issue 12, teams).
+
+:class:`TeamRobot` joins robots into one motion model: its state is the robots' states side
+by side and its controls are the product of their control sets, so that every planner plans
+for the team jointly (the ``joint`` planner of a team: exact, ``∏ m_r`` controls a step).
+:class:`TeamSensor` joins the robots' sensors: one centralised filter fuses every robot's
+measurement at each step, ``C`` stacked and ``R`` block-diagonal, each robot detecting or
+missing the target by its own sensor's rules. The measurement information of the team is the
+sum of the robots' (``Cᵀ R⁻¹ C = Σ_r C_rᵀ R_r⁻¹ C_r``), which the certificate's bounds use.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import FloatArray, implements
+from ..errors import ModelError
+from .maps import ObstacleMap, admissible_controls
+from .robot import MotionModel
+from .sensor import SensorModel
+
+__all__ = ["TeamRobot", "TeamSensor", "joint_tree_size"]
+
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.intp]
+
+
+def _slices(sizes: list[int]) -> tuple[slice, ...]:
+    edges = np.cumsum([0, *sizes]).tolist()
+    return tuple(slice(lo, hi) for lo, hi in itertools.pairwise(edges))
+
+
+@dataclass(frozen=True, eq=False)
+class TeamRobot:
+    """Robots ``0..R-1`` as one motion model (:class:`~infoacq.models.robot.MotionModel`).
+
+    The state is ``[x_0, x_1, …]`` (:attr:`state_slices`); joint control ``j`` applies control
+    ``c_r`` to robot ``r`` with ``(c_0, …, c_{R-1}) = unravel_index(j, (m_0, …, m_{R-1}))``
+    (robot 0's index varies slowest, :meth:`joint_index`). Two joint controls have the same
+    successor from every state when each robot's do, so the representatives are the
+    products of the robots' representatives. The metric is ``d((x_r), (x'_r))² = Σ_r
+    d_r(x_r, x'_r)²`` (the robots' metric coordinates side by side). A joint control is
+    admissible on a map when every robot's is (:meth:`admissible_controls`).
+
+    Attributes:
+        robots: the robots, each a motion model.
+        names: a name per robot (default ``robot 1``, ``robot 2``, …); distinct.
+    """
+
+    robots: tuple[MotionModel, ...]
+    names: tuple[str, ...] = ()
+    _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        robots = tuple(self.robots)
+        if len(robots) < 1:
+            raise ModelError("a team needs at least one robot; got none")
+        for i, r in enumerate(robots):
+            if not implements(r, MotionModel):
+                raise ModelError(
+                    f"team robot {i + 1} must implement the MotionModel protocol; got"
+                    f" {type(r).__name__}"
+                )
+        names = tuple(self.names) or tuple(f"robot {i + 1}" for i in range(len(robots)))
+        if len(names) != len(robots):
+            raise ModelError(
+                f"a team of {len(robots)} robots needs {len(robots)} names; got {names}"
+            )
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise ModelError(f"team robot name {n!r} is used twice; give each robot its own")
+        object.__setattr__(self, "robots", robots)
+        object.__setattr__(self, "names", names)
+        sizes = [int(np.asarray(r.controls).shape[0]) for r in robots]
+        dims = [int(r.state_dim) for r in robots]
+        grids = np.indices(sizes).reshape(len(robots), -1)  # (R, M): each robot's control
+        tables = [np.asarray(r.controls, dtype=np.float64) for r in robots]
+        controls = np.concatenate([t[g] for t, g in zip(tables, grids, strict=True)], axis=1)
+        controls.setflags(write=False)
+        reps = [np.asarray(r.control_representatives, dtype=np.intp) for r in robots]
+        rep_each = np.stack([rep[g] for rep, g in zip(reps, grids, strict=True)])
+        joint_reps = np.ravel_multi_index(tuple(rep_each), sizes).astype(np.intp)
+        joint_reps.setflags(write=False)
+        self._derived.update(
+            sizes=tuple(sizes),
+            slices=_slices(dims),
+            grids=grids,
+            controls=controls,
+            reps=joint_reps,
+        )
+
+    @property
+    def size(self) -> int:
+        """``R``, the robots of the team."""
+        return len(self.robots)
+
+    @property
+    def state_dim(self) -> int:
+        """``Σ_r n_x,r``."""
+        return int(self._derived["slices"][-1].stop)
+
+    @property
+    def state_slices(self) -> tuple[slice, ...]:
+        """Per robot, its part of the team state."""
+        return self._derived["slices"]
+
+    @property
+    def control_counts(self) -> tuple[int, ...]:
+        """``(m_0, …, m_{R-1})``."""
+        return self._derived["sizes"]
+
+    @property
+    def controls(self) -> FloatArray:
+        """``(∏ m_r, Σ_r n_u,r)``: every robot's control side by side, per joint control."""
+        return self._derived["controls"]
+
+    @property
+    def control_representatives(self) -> IntArray:
+        """The joint control of each robot's representative control."""
+        return self._derived["reps"]
+
+    def joint_index(self, per_robot: Any) -> IntArray:
+        """The joint control of robot controls ``(..., R)``."""
+        c = np.asarray(per_robot, dtype=np.intp)
+        if c.shape[-1:] != (self.size,):
+            raise ModelError(f"per-robot controls need a last axis of {self.size}; got {c.shape}")
+        return np.asarray(
+            np.ravel_multi_index(tuple(np.moveaxis(c, -1, 0)), self.control_counts),
+            dtype=np.intp,
+        )
+
+    def robot_controls(self, joint: Any) -> IntArray:
+        """Robot controls ``(..., R)`` of joint controls ``(...)``."""
+        j = np.asarray(joint, dtype=np.intp)
+        return np.stack(np.unravel_index(j, self.control_counts), axis=-1).astype(np.intp)
+
+    def robot_states(self, x: Any, r: int) -> FloatArray:
+        """Robot ``r``'s part ``(..., n_x,r)`` of team states ``(..., n_x)``."""
+        return np.asarray(x, dtype=np.float64)[..., self.state_slices[r]]
+
+    def step(self, x: Any) -> FloatArray:
+        """``(..., n_x) -> (..., ∏ m_r, n_x)``: every robot's successors, per joint control."""
+        x = np.asarray(x, dtype=np.float64)
+        grids = self._derived["grids"]
+        parts = [
+            np.asarray(robot.step(x[..., sl]))[..., g, :]
+            for robot, sl, g in zip(self.robots, self.state_slices, grids, strict=True)
+        ]
+        return np.concatenate(parts, axis=-1)
+
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        """The robots' metric coordinates side by side (their Euclidean distance is
+        ``sqrt(Σ_r d_r²)``)."""
+        x = np.asarray(x, dtype=np.float64)
+        return np.concatenate(
+            [
+                np.asarray(r.metric_coordinates(x[..., sl]), dtype=np.float64)
+                for r, sl in zip(self.robots, self.state_slices, strict=True)
+            ],
+            axis=-1,
+        )
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        """``sqrt(Σ_r d_r(x1_r, x2_r)²)``."""
+        d = self.metric_coordinates(x1) - self.metric_coordinates(x2)
+        return np.asarray(np.sqrt(np.sum(d * d, axis=-1)), dtype=np.float64)
+
+    def position(self, x: Any) -> FloatArray:
+        """Robot 1's planar position ``(..., 2)`` (:meth:`positions` gives every robot's)."""
+        return np.asarray(self.robots[0].position(self.robot_states(x, 0)), dtype=np.float64)
+
+    def positions(self, x: Any) -> FloatArray:
+        """Every robot's planar position, ``(..., R, 2)``."""
+        return np.stack(
+            [
+                np.asarray(r.position(self.robot_states(x, i)), dtype=np.float64)
+                for i, r in enumerate(self.robots)
+            ],
+            axis=-2,
+        )
+
+    def admissible_controls(self, obstacles: ObstacleMap, x: Any) -> BoolArray:
+        """``(..., ∏ m_r)``: joint controls whose every robot's control is admissible
+        (:func:`~infoacq.models.maps.admissible_controls` of each robot)."""
+        x = np.asarray(x, dtype=np.float64)
+        ok = np.ones((*x.shape[:-1], int(self.controls.shape[0])), dtype=bool)
+        for r, (robot, g) in enumerate(zip(self.robots, self._derived["grids"], strict=True)):
+            ok &= admissible_controls(robot, obstacles, self.robot_states(x, r))[..., g]
+        return ok
+
+
+@dataclass(frozen=True, eq=False)
+class TeamSensor:
+    """The sensors of a :class:`TeamRobot`'s robots as one sensor
+    (:class:`~infoacq.models.sensor.SensorModel`): measurement ``z = [z_0; z_1; …]``,
+    ``C = [C_0; C_1; …]`` stacked, ``R = diag(R_0, R_1, …)`` (independent noises), each
+    robot's part evaluated at its own state. The target is detected when any robot detects
+    it (:meth:`detects_each` says which); a miss covariance and a detected state are per
+    robot.
+
+    Attributes:
+        team: the team.
+        sensors: one sensor per robot, in the team's order.
+    """
+
+    team: TeamRobot
+    sensors: tuple[SensorModel, ...]
+    _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        sensors = tuple(self.sensors)
+        if len(sensors) != self.team.size:
+            raise ModelError(
+                f"a team of {self.team.size} robots needs {self.team.size} sensors; got"
+                f" {len(sensors)}"
+            )
+        for i, s in enumerate(sensors):
+            if not implements(s, SensorModel):
+                raise ModelError(
+                    f"team sensor {i + 1} must implement the SensorModel protocol; got"
+                    f" {type(s).__name__}"
+                )
+        object.__setattr__(self, "sensors", sensors)
+        self._derived["rows"] = _slices([int(s.n_z) for s in sensors])
+
+    @property
+    def n_z(self) -> int:
+        """``Σ_r n_z,r``."""
+        return int(self._derived["rows"][-1].stop)
+
+    @property
+    def measurement_slices(self) -> tuple[slice, ...]:
+        """Per robot, its rows of the team measurement."""
+        return self._derived["rows"]
+
+    def _each(self, method: str, x: Any, *args: Any) -> list[FloatArray]:
+        return [
+            np.asarray(getattr(s, method)(self.team.robot_states(x, r), *args), dtype=np.float64)
+            for r, s in enumerate(self.sensors)
+        ]
+
+    def observation_matrix(self, x: Any, y: Any) -> FloatArray:
+        """``C = [C_0(x_0, y); C_1(x_1, y); …]``, ``(..., n_z, n_y)``."""
+        parts = self._each("observation_matrix", x, y)
+        lead = np.broadcast_shapes(*(p.shape[:-2] for p in parts))
+        return np.concatenate([np.broadcast_to(p, (*lead, *p.shape[-2:])) for p in parts], axis=-2)
+
+    def _block_diagonal(self, parts: list[FloatArray]) -> FloatArray:
+        lead = np.broadcast_shapes(*(p.shape[:-2] for p in parts))
+        out = np.zeros((*lead, self.n_z, self.n_z))
+        for sl, p in zip(self.measurement_slices, parts, strict=True):
+            out[..., sl, sl] = p
+        return out
+
+    def noise_covariance(self, x: Any, y: Any) -> FloatArray:
+        """``R = diag(R_0(x_0, y), R_1(x_1, y), …)``, ``(..., n_z, n_z)``."""
+        return self._block_diagonal(self._each("noise_covariance", x, y))
+
+    def measurement(self, x: Any, y: Any) -> FloatArray:
+        """``[h_0(x_0, y); h_1(x_1, y); …]``."""
+        return np.concatenate(self._each("measurement", x, y), axis=-1)
+
+    def linearized_measurement(self, x: Any, y_ref: Any, z: Any) -> FloatArray:
+        """Each robot's linearised reading of its rows of ``z``, side by side."""
+        z = np.asarray(z, dtype=np.float64)
+        return np.concatenate(
+            [
+                np.asarray(
+                    s.linearized_measurement(self.team.robot_states(x, r), y_ref, z[..., sl]),
+                    dtype=np.float64,
+                )
+                for r, (s, sl) in enumerate(zip(self.sensors, self.measurement_slices, strict=True))
+            ],
+            axis=-1,
+        )
+
+    def detects_each(self, x: Any, y: Any) -> BoolArray:
+        """``(..., R)``: whether each robot detects the target."""
+        return np.stack(
+            [
+                np.asarray(s.detects(self.team.robot_states(x, r), y), dtype=bool)
+                for r, s in enumerate(self.sensors)
+            ],
+            axis=-1,
+        )
+
+    def detects(self, x: Any, y: Any) -> BoolArray:
+        """Whether any robot detects the target."""
+        return np.asarray(np.any(self.detects_each(x, y), axis=-1))
+
+    def miss_covariance(self, x: Any) -> FloatArray:
+        """Every robot's miss covariance, block-diagonal."""
+        return self._block_diagonal(self._each("miss_covariance", x))
+
+    def detected_state(self, x: Any, y: Any) -> FloatArray:
+        """Robot 1's detected state (per robot: each sensor's own ``detected_state``)."""
+        return np.asarray(
+            self.sensors[0].detected_state(self.team.robot_states(x, 0), y), dtype=np.float64
+        )
+
+    def information_ceiling(self, y: Any) -> FloatArray:
+        """``Σ_r`` of the robots' information ceilings (an upper bound on the team's
+        information ``Σ_r C_rᵀ R_r⁻¹ C_r`` at every state).
+
+        Raises:
+            ModelError: if a robot's sensor has no ``information_ceiling``.
+        """
+        total: FloatArray | None = None
+        for r, s in enumerate(self.sensors):
+            ceiling = getattr(s, "information_ceiling", None)
+            if ceiling is None:
+                raise ModelError(
+                    f"team sensor {r + 1} ({type(s).__name__}) has no information_ceiling(y);"
+                    " the team's ceiling needs every robot's"
+                )
+            H = np.asarray(ceiling(y), dtype=np.float64)
+            total = H if total is None else total + H
+        return cast(FloatArray, total)
+
+
+def joint_tree_size(team: TeamRobot, horizon: int) -> float:
+    """The exhaustive tree of a team's joint plan: ``Σ_{k=1..N} m^k`` nodes with
+    ``m = ∏_r m_r`` representative joint controls (before merging)."""
+    m = float(len(np.unique(team.control_representatives)))
+    return float(sum(m**k for k in range(1, horizon + 1))) if m > 1 else float(horizon)
