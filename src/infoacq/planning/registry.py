@@ -15,6 +15,7 @@ from typing import Any
 from ..errors import ModelError
 from .anytime_rvi import SPEC as _ANYTIME
 from .certification import certify as _certify
+from .coordinate_descent import SPEC as _COORDINATE_DESCENT
 from .exhaustive_search import SPEC as _EXHAUSTIVE
 from .greedy_search import SPEC as _GREEDY
 from .options import OptionSpec, PlannerSpec
@@ -36,7 +37,7 @@ __all__ = [
 
 #: The planners by name: the only list of them.
 PLANNERS: dict[str, PlannerSpec] = {
-    spec.name: spec for spec in (_GREEDY, _EXHAUSTIVE, _RVI, _ANYTIME)
+    spec.name: spec for spec in (_GREEDY, _EXHAUSTIVE, _RVI, _ANYTIME, _COORDINATE_DESCENT)
 }
 
 

@@ -1,0 +1,274 @@
+"""Coordinate descent for a team of robots (issue 12; Atanasov, Le Ny, Daniilidis & Pappas,
+ICRA 2015, "Decentralized active information acquisition").
+
+The robots plan one after another, each with RVI against the plans of those before it: in
+the first round robot ``i`` plans for the team of robots ``0..i`` (the later ones have no
+plan yet and are left out), the others' controls fixed to their plans; in every further
+round each robot plans again against all the others' current plans and keeps its new plan
+only if it lowers the team's cost, so further rounds never increase it. Each robot's search
+is the one-robot engine run on a :class:`TeamMember`: the team's state with a depth counter,
+the member's controls, and the other robots moving by their plans.
+
+The returned plan is the team's joint plan (joint control indices of
+:class:`~infoacq.models.team.TeamRobot`), its cost the team problem's cost of that plan
+(evaluated by the engine with every robot's controls fixed), its statistics summed over the
+robots' searches. ``plan(..., certify=True)`` certifies it against the joint optimum of the
+team problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._validate import FloatArray
+from ..errors import ModelError
+from ..models.maps import ObstacleMap, admissible_controls
+from ..models.team import TeamRobot, TeamSensor
+from .exhaustive_search import exhaustive
+from .options import MERGE_OPTION, OptionSpec, PlannerSpec
+from .problem import IntArray, Plan, PlanningProblem, PlanStats
+from .reduced_value_iteration import check_pruning_parameters, rvi
+
+__all__ = ["SPEC", "TeamMember", "coordinate_descent"]
+
+
+@dataclass(frozen=True, eq=False)
+class TeamMember:
+    """One robot of a team planning while the others follow fixed plans (a motion model).
+
+    The state is the team's state and the depth ``k`` (a last coordinate): a successor moves
+    the ``member`` by each of its own controls and every other robot ``r`` by ``fixed[k, r]``
+    (``member = None``: every robot by its fixed control; one control). The metric is the
+    member's (at one depth the others' states are the same in every node).
+
+    Attributes:
+        team: the team (its sensor is a :class:`~infoacq.models.team.TeamSensor` of it).
+        member: the planning robot's index, or None.
+        fixed: ``(N, R)`` each robot's control at each depth (the member's column unused).
+    """
+
+    team: TeamRobot
+    member: int | None
+    fixed: IntArray
+    _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        fixed = np.array(self.fixed, dtype=np.intp)
+        if fixed.ndim != 2 or fixed.shape[1] != self.team.size:
+            raise ModelError(
+                f"fixed controls must be (N, {self.team.size}) per depth and robot; got"
+                f" {fixed.shape}"
+            )
+        fixed.setflags(write=False)
+        object.__setattr__(self, "fixed", fixed)
+
+    @property
+    def _own(self) -> Any:
+        return None if self.member is None else self.team.robots[self.member]
+
+    @property
+    def state_dim(self) -> int:
+        return self.team.state_dim + 1
+
+    @property
+    def controls(self) -> FloatArray:
+        own = self._own
+        return np.zeros((1, 1)) if own is None else np.asarray(own.controls)
+
+    @property
+    def control_representatives(self) -> IntArray:
+        own = self._own
+        if own is None:
+            return np.zeros(1, dtype=np.intp)
+        return np.asarray(own.control_representatives, dtype=np.intp)
+
+    def step(self, x: Any) -> FloatArray:
+        """``(..., n_x + 1) -> (..., m, n_x + 1)``."""
+        x = np.asarray(x, dtype=np.float64)
+        base, depth = x[..., :-1], x[..., -1]
+        k = np.clip(depth.astype(np.intp), 0, self.fixed.shape[0] - 1)
+        m = int(self.controls.shape[0])
+        lead = x.shape[:-1]
+        parts = []
+        for r, (robot, sl) in enumerate(zip(self.team.robots, self.team.state_slices, strict=True)):
+            succ = np.asarray(robot.step(base[..., sl]), dtype=np.float64)  # (..., m_r, n_r)
+            if r == self.member:
+                parts.append(succ)
+                continue
+            c = self.fixed[k, r][..., None, None]
+            chosen = np.take_along_axis(succ, c, axis=-2)  # (..., 1, n_r)
+            parts.append(np.broadcast_to(chosen, (*lead, m, succ.shape[-1])))
+        parts.append(np.broadcast_to((depth + 1.0)[..., None, None], (*lead, m, 1)))
+        return np.concatenate(parts, axis=-1)
+
+    def _member_states(self, x: Any) -> FloatArray:
+        r = 0 if self.member is None else self.member
+        return np.asarray(x, dtype=np.float64)[..., self.team.state_slices[r]]
+
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        r = 0 if self.member is None else self.member
+        return np.asarray(
+            self.team.robots[r].metric_coordinates(self._member_states(x)), dtype=np.float64
+        )
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        d = self.metric_coordinates(x1) - self.metric_coordinates(x2)
+        return np.asarray(np.sqrt(np.sum(d * d, axis=-1)), dtype=np.float64)
+
+    def position(self, x: Any) -> FloatArray:
+        r = 0 if self.member is None else self.member
+        return np.asarray(self.team.robots[r].position(self._member_states(x)), dtype=np.float64)
+
+    def admissible_controls(self, obstacles: ObstacleMap, x: Any) -> Any:
+        """The member's admissible controls (the others follow plans that were)."""
+        own = self._own
+        x = np.asarray(x, dtype=np.float64)
+        if own is None:
+            return np.ones((*x.shape[:-1], 1), dtype=bool)
+        return admissible_controls(own, obstacles, self._member_states(x))
+
+
+def _team_of(problem: PlanningProblem) -> tuple[TeamRobot, TeamSensor]:
+    robot, sensor = problem.robot, problem.sensor
+    if not isinstance(robot, TeamRobot) or not isinstance(sensor, TeamSensor):
+        raise ModelError(
+            "coordinate_descent plans a team: the problem's robot must be a TeamRobot and its"
+            f" sensor a TeamSensor of it (or neither, for one robot); got"
+            f" {type(robot).__name__} and {type(sensor).__name__}"
+        )
+    if sensor.team is not robot:
+        raise ModelError("the problem's TeamSensor must be built on the problem's TeamRobot")
+    return robot, sensor
+
+
+def _member_problem(
+    problem: PlanningProblem,
+    team: TeamRobot,
+    sensor: TeamSensor,
+    member: int | None,
+    fixed: IntArray,
+    present: int,
+) -> PlanningProblem:
+    """The problem of ``member`` planning with robots ``0..present-1`` (the others absent)."""
+    if present < team.size:
+        sub = TeamRobot(team.robots[:present], team.names[:present])
+        sub_sensor = TeamSensor(sub, sensor.sensors[:present])
+    else:
+        sub, sub_sensor = team, sensor
+    robot = TeamMember(sub, member, fixed[:, :present])
+    x0 = np.concatenate([problem.x0[: sub.state_dim], [0.0]])
+    return dataclasses.replace(problem, robot=robot, sensor=sub_sensor, x0=x0)
+
+
+def coordinate_descent(
+    problem: PlanningProblem,
+    epsilon: float = 0.1,
+    delta: float = 1.0,
+    *,
+    rounds: int = 1,
+    merge: bool = True,
+    convex: bool = True,
+) -> Plan:
+    """A team's plan by coordinate descent (module docstring).
+
+    Args:
+        problem: a team problem (robot a :class:`~infoacq.models.team.TeamRobot`, sensor a
+            :class:`~infoacq.models.team.TeamSensor` of it; any targets, filter and cost);
+            a one-robot problem is a team of one (its RVI plan).
+        epsilon, delta: each robot's RVI pruning (``0, 0``: each robot's best response is
+            exact).
+        rounds: rounds over the robots (``>= 1``); rounds after the first stop early once
+            no robot improves.
+        merge, convex: as :func:`~.reduced_value_iteration.rvi`.
+
+    Returns:
+        The team's :class:`Plan` (``method="coordinate_descent"``; ``controls`` are joint
+        control indices, ``stats.rounds`` the rounds run).
+
+    Raises:
+        ModelError: for a team robot without a team sensor (or the reverse), or bad
+            options.
+    """
+    eps, dlt = check_pruning_parameters(epsilon, delta)
+    if isinstance(rounds, bool) or not isinstance(rounds, int | np.integer) or rounds < 1:
+        raise ModelError(f"rounds must be an integer >= 1; got {rounds!r}")
+    if not isinstance(problem.robot, TeamRobot) and not isinstance(problem.sensor, TeamSensor):
+        # one robot is a team of one: its coordinate descent is its RVI plan
+        alone = rvi(problem, eps, dlt, merge=merge, convex=convex)
+        return dataclasses.replace(alone, method="coordinate_descent")
+    team, sensor = _team_of(problem)
+    N, R = problem.horizon, team.size
+    fixed = np.zeros((N, R), dtype=np.intp)
+    expanded = kept = 0
+    pruned: dict[str, int] = {}
+    checks: dict[str, int] = {}
+    seconds = 0.0
+    cost = np.inf
+    done = 0
+    for rnd in range(int(rounds)):
+        improved = False
+        for i in range(R):
+            present = i + 1 if rnd == 0 else R
+            sub = _member_problem(problem, team, sensor, i, fixed, present)
+            result = rvi(sub, eps, dlt, merge=merge, convex=convex)
+            s = result.stats
+            expanded += s.nodes_expanded
+            kept += s.nodes_kept
+            seconds += s.seconds
+            for key, v in s.pruned.items():
+                pruned[key] = pruned.get(key, 0) + v
+            for key, v in s.redundancy_checks.items():
+                checks[key] = checks.get(key, 0) + v
+            if rnd == 0 or result.cost < cost:
+                improved = improved or (rnd > 0)
+                fixed[:, i] = result.controls
+                if present == R:
+                    cost = result.cost
+        done = rnd + 1
+        if rnd > 0 and not improved:
+            break
+    final = exhaustive(_member_problem(problem, team, sensor, None, fixed, R))
+    joint = team.joint_index(fixed)
+    joint.setflags(write=False)
+    return Plan(
+        controls=joint,
+        control_values=np.asarray(team.controls)[joint],
+        states=final.states[:, :-1],
+        covariances=final.covariances,
+        input_covariances=final.input_covariances,
+        cost=final.cost,
+        stats=PlanStats(
+            nodes_expanded=expanded,
+            nodes_kept=kept,
+            pruned=dict(sorted(pruned.items())),
+            redundancy_checks=dict(sorted(checks.items())),
+            seconds=seconds + final.stats.seconds,
+            rounds=done,
+            epsilon=eps,
+            delta=dlt,
+        ),
+        method="coordinate_descent",
+    )
+
+
+SPEC = PlannerSpec(
+    name="coordinate_descent",
+    function=coordinate_descent,
+    summary="a team's plan by coordinate descent: robots in order, each RVI given the others'"
+    " plans (Atanasov et al. 2015)",
+    options=(
+        OptionSpec("epsilon", "float", "each robot's RVI slack ε", low=0.0, allow_inf=True),
+        OptionSpec(
+            "delta", "float", "each robot's RVI crossing distance δ", low=0.0, allow_inf=True
+        ),
+        OptionSpec(
+            "rounds", "int", "rounds over the robots (later ones stop once none improves)", low=1
+        ),
+        MERGE_OPTION,
+        OptionSpec("convex", "bool", "each robot's RVI prunes by convex combinations"),
+    ),
+)

@@ -1,0 +1,168 @@
+"""Coordinate descent for a team (issue 12) against the joint optimum and each robot alone.
+
+References: the joint optimum by exhaustive search on the team problem (itself equal to a
+brute force over joint sequences, tests/models/test_team.py); a joint sequence's cost
+recomputed here with the NumPy Riccati map, C stacked and R block-diagonal; each robot's
+optimum alone (its own sensor only).
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+import pytest
+
+from infoacq.errors import ModelError
+from infoacq.estimation.kalman import kalman_covariance
+from infoacq.models import (
+    RangeSensor,
+    SpeedHeadingRobot,
+    TeamRobot,
+    TeamSensor,
+    constant_velocity_target,
+)
+from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, plan
+from infoacq.planning.coordinate_descent import coordinate_descent
+
+SMALL = SpeedHeadingRobot(speeds=(0.0, 1.0), headings=(0.0, np.pi / 2, np.pi, -np.pi / 2))
+
+
+def team_problem(
+    seed: int, robots: int, N: int, filt: str = "kalman", **kw: Any
+) -> PlanningProblem:
+    rng = np.random.default_rng(seed)
+    team = TeamRobot(tuple(SMALL for _ in range(robots)))
+    sensors = tuple(
+        RangeSensor(r0=float(rng.uniform(0.05, 0.3)), r_slope=float(rng.uniform(0.05, 0.4)))
+        for _ in range(robots)
+    )
+    x0 = np.concatenate([[*rng.uniform(-4, 4, 2), 0.0, 0.0] for _ in range(robots)])
+    B = rng.standard_normal((4, 4))
+    return PlanningProblem(
+        team,
+        x0,
+        constant_velocity_target(1.0, float(rng.uniform(0.05, 0.5))),
+        TeamSensor(team, sensors),
+        B @ B.T / 4 + 0.3 * np.eye(4),
+        np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)]),
+        N,
+        filter=filt,
+        **kw,
+    )
+
+
+def sequence_cost(p: PlanningProblem, joint: np.ndarray) -> float:
+    """``log det Σ_N`` of one joint control sequence (Kalman filter, NumPy, stacked C)."""
+    team, sensor = p.robot, p.sensor
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    x, S, y = p.x0[None], p.Sigma0[None], p.y0.copy()
+    for k, j in enumerate(joint):
+        x = team.step(x)[:, int(j)]
+        A, _, Q = p.target.matrices(k)
+        y = A @ y
+        S = kalman_covariance(
+            S, A, sensor.observation_matrix(x, y), Q, sensor.noise_covariance(x, y)
+        )
+    return float(np.linalg.slogdet(S[0])[1])
+
+
+def alone(p: PlanningProblem, r: int) -> float:
+    """Robot ``r``'s optimum with its own sensor only."""
+    team, sensor = p.robot, p.sensor
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    single = PlanningProblem(
+        team.robots[r],
+        p.x0[team.state_slices[r]],
+        p.target,
+        sensor.sensors[r],
+        p.Sigma0,
+        p.y0,
+        p.horizon,
+        filter=p.filter,
+    )
+    return exhaustive(single).cost
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_coordinate_descent_between_the_joint_optimum_and_each_robot_alone(seed: int) -> None:
+    p = team_problem(seed, 2 + seed % 2, 2)
+    best = exhaustive(p).cost
+    cd = coordinate_descent(p, 0.0, 0.0)
+    assert cd.cost >= best - 1e-9 * (1 + abs(best))
+    assert abs(cd.cost - sequence_cost(p, cd.controls)) <= 1e-9 * (1 + abs(cd.cost))
+    for r in range(p.robot.size):  # type: ignore[attr-defined]
+        assert cd.cost <= alone(p, r) + 1e-9 * (1 + abs(cd.cost))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_further_rounds_never_increase_the_cost(seed: int) -> None:
+    p = team_problem(100 + seed, 3, 3)
+    costs = [coordinate_descent(p, 0.1, 1.0, rounds=r).cost for r in (1, 2, 3, 4)]
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(costs))
+
+
+def test_the_information_gain_is_at_least_half_the_optimum_on_these_problems() -> None:
+    """The 2015 paper's guarantee (half the optimal gain) checked where it is measured here:
+    the gain over the prior propagated without measurements, Kalman filter, exact
+    best responses (docs/teams.md says which of the paper's conditions hold)."""
+    ratios = []
+    for seed in range(12):
+        p = team_problem(200 + seed, 2, 2)
+        S = p.Sigma0
+        for k in range(p.horizon):
+            A, _, Q = p.target.matrices(k)
+            S = A @ S @ A.T + Q
+        prior = float(np.linalg.slogdet(S)[1])
+        best = exhaustive(p).cost
+        cd = coordinate_descent(p, 0.0, 0.0).cost
+        ratios.append((prior - cd) / (prior - best))
+    assert min(ratios) >= 0.5
+
+
+def test_several_targets_and_the_certificate() -> None:
+    base = team_problem(7, 2, 2)
+    p = PlanningProblem(
+        base.robot,
+        base.x0,
+        base.target,
+        base.sensor,
+        base.Sigma0,
+        base.y0,
+        2,
+        filter="kalman",
+        other_targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.2), np.array([3.0, -2.0, 0.0, 0.5]), np.eye(4)
+            )
+        ],
+    )
+    best = exhaustive(p).cost
+    cd = plan(p, "coordinate_descent", epsilon=0.0, delta=0.0, rounds=2)
+    assert best - 1e-9 <= cd.cost
+    assert cd.lower_bound <= best + 1e-9
+    assert cd.covariances.shape == (3, 2, 4, 4)
+    assert cd.method == "coordinate_descent" and cd.stats.nodes_expanded > 0
+
+
+def test_one_robot_is_a_team_of_one() -> None:
+    from infoacq.planning import rvi
+
+    p = team_problem(3, 2, 3)
+    single = PlanningProblem(
+        SMALL, p.x0[:4], p.target, RangeSensor(), p.Sigma0, p.y0, 3, filter="kalman"
+    )
+    a, b = coordinate_descent(single, 0.1, 1.0), rvi(single, 0.1, 1.0)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert a.cost == b.cost and a.method == "coordinate_descent"
+
+
+def test_bad_input_is_refused() -> None:
+    p = team_problem(1, 2, 2)
+    mixed = PlanningProblem(p.robot, p.x0, p.target, p.sensor.sensors[0], p.Sigma0, p.y0, 2)  # type: ignore[attr-defined]
+    with pytest.raises(ModelError, match="coordinate_descent plans a team"):
+        coordinate_descent(mixed)
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ModelError, match="rounds must be an integer >= 1"):
+            coordinate_descent(p, rounds=bad)  # type: ignore[arg-type]
