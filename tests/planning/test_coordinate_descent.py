@@ -166,3 +166,21 @@ def test_bad_input_is_refused() -> None:
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ModelError, match="rounds must be an integer >= 1"):
             coordinate_descent(p, rounds=bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_team_certificate_is_a_lower_bound(seed: int) -> None:
+    from infoacq.planning.certification import certificate
+
+    p = team_problem(300 + seed, 2 + seed % 2, 2, filt="uif" if seed % 2 else "kalman")
+    best = exhaustive(p).cost
+    cert = certificate(p)
+    assert cert.lower_bound <= best + 1e-9 * (1 + abs(best))
+    assert "team" in cert.notes[0]
+
+
+def test_a_team_too_large_to_plan_jointly_is_refused_with_its_size() -> None:
+    team = TeamRobot(tuple(SpeedHeadingRobot() for _ in range(4)))
+    with pytest.raises(ModelError, match=r"20,736 joint controls .* coordinate_descent"):
+        team.controls  # noqa: B018 - the property builds the joint table
+    assert team.joint_control_count == 12**4

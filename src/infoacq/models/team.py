@@ -12,6 +12,7 @@ sum of the robots' (``Cᵀ R⁻¹ C = Σ_r C_rᵀ R_r⁻¹ C_r``), which the cer
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -24,7 +25,11 @@ from .maps import ObstacleMap, admissible_controls
 from .robot import MotionModel
 from .sensor import SensorModel
 
-__all__ = ["TeamRobot", "TeamSensor", "joint_tree_size"]
+__all__ = ["JOINT_CONTROLS_MAX", "TeamRobot", "TeamSensor", "joint_tree_size"]
+
+#: The most joint controls a team may plan jointly (the product of its control sets); a
+#: larger team is refused with the count, and planned with coordinate descent.
+JOINT_CONTROLS_MAX = 20_000
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
@@ -78,21 +83,32 @@ class TeamRobot:
         object.__setattr__(self, "names", names)
         sizes = [int(np.asarray(r.controls).shape[0]) for r in robots]
         dims = [int(r.state_dim) for r in robots]
-        grids = np.indices(sizes).reshape(len(robots), -1)  # (R, M): each robot's control
-        tables = [np.asarray(r.controls, dtype=np.float64) for r in robots]
+        self._derived.update(sizes=tuple(sizes), slices=_slices(dims))
+
+    def _joint(self) -> dict[str, Any]:
+        """The joint control tables, built on first use (joint planning only; refused for a
+        team whose product of control sets exceeds :data:`JOINT_CONTROLS_MAX`)."""
+        d = self._derived
+        if "controls" in d:
+            return d
+        sizes = list(d["sizes"])
+        total = math.prod(sizes)
+        if total > JOINT_CONTROLS_MAX:
+            raise ModelError(
+                f"a team of {self.size} robots has {total:,} joint controls"
+                f" ({' x '.join(map(str, sizes))}), more than {JOINT_CONTROLS_MAX:,}: too many"
+                " to plan jointly; plan it with coordinate_descent"
+            )
+        grids = np.indices(sizes).reshape(len(sizes), -1)  # (R, M): each robot's control
+        tables = [np.asarray(r.controls, dtype=np.float64) for r in self.robots]
         controls = np.concatenate([t[g] for t, g in zip(tables, grids, strict=True)], axis=1)
         controls.setflags(write=False)
-        reps = [np.asarray(r.control_representatives, dtype=np.intp) for r in robots]
+        reps = [np.asarray(r.control_representatives, dtype=np.intp) for r in self.robots]
         rep_each = np.stack([rep[g] for rep, g in zip(reps, grids, strict=True)])
         joint_reps = np.ravel_multi_index(tuple(rep_each), sizes).astype(np.intp)
         joint_reps.setflags(write=False)
-        self._derived.update(
-            sizes=tuple(sizes),
-            slices=_slices(dims),
-            grids=grids,
-            controls=controls,
-            reps=joint_reps,
-        )
+        d.update(grids=grids, controls=controls, reps=joint_reps)
+        return d
 
     @property
     def size(self) -> int:
@@ -115,14 +131,37 @@ class TeamRobot:
         return self._derived["sizes"]
 
     @property
+    def joint_control_count(self) -> int:
+        """``∏ m_r``, the joint controls (without building them)."""
+        return math.prod(self.control_counts)
+
+    @property
     def controls(self) -> FloatArray:
-        """``(∏ m_r, Σ_r n_u,r)``: every robot's control side by side, per joint control."""
-        return self._derived["controls"]
+        """``(∏ m_r, Σ_r n_u,r)``: every robot's control side by side, per joint control.
+
+        Raises:
+            ModelError: for a team with more than :data:`JOINT_CONTROLS_MAX` joint controls
+                (plan it with coordinate descent).
+        """
+        return self._joint()["controls"]
 
     @property
     def control_representatives(self) -> IntArray:
-        """The joint control of each robot's representative control."""
-        return self._derived["reps"]
+        """The joint control of each robot's representative control (as :attr:`controls`,
+        refused for too large a team)."""
+        return self._joint()["reps"]
+
+    def control_values(self, per_robot: Any) -> FloatArray:
+        """Every robot's control values side by side for robot controls ``(..., R)`` (no
+        joint table needed)."""
+        c = np.asarray(per_robot, dtype=np.intp)
+        return np.concatenate(
+            [
+                np.asarray(r.controls, dtype=np.float64)[c[..., i]]
+                for i, r in enumerate(self.robots)
+            ],
+            axis=-1,
+        )
 
     def joint_index(self, per_robot: Any) -> IntArray:
         """The joint control of robot controls ``(..., R)``."""
@@ -146,7 +185,7 @@ class TeamRobot:
     def step(self, x: Any) -> FloatArray:
         """``(..., n_x) -> (..., ∏ m_r, n_x)``: every robot's successors, per joint control."""
         x = np.asarray(x, dtype=np.float64)
-        grids = self._derived["grids"]
+        grids = self._joint()["grids"]
         parts = [
             np.asarray(robot.step(x[..., sl]))[..., g, :]
             for robot, sl, g in zip(self.robots, self.state_slices, grids, strict=True)
@@ -188,8 +227,8 @@ class TeamRobot:
         """``(..., ∏ m_r)``: joint controls whose every robot's control is admissible
         (:func:`~infoacq.models.maps.admissible_controls` of each robot)."""
         x = np.asarray(x, dtype=np.float64)
-        ok = np.ones((*x.shape[:-1], int(self.controls.shape[0])), dtype=bool)
-        for r, (robot, g) in enumerate(zip(self.robots, self._derived["grids"], strict=True)):
+        ok = np.ones((*x.shape[:-1], self.joint_control_count), dtype=bool)
+        for r, (robot, g) in enumerate(zip(self.robots, self._joint()["grids"], strict=True)):
             ok &= admissible_controls(robot, obstacles, self.robot_states(x, r))[..., g]
         return ok
 
@@ -326,5 +365,5 @@ class TeamSensor:
 def joint_tree_size(team: TeamRobot, horizon: int) -> float:
     """The exhaustive tree of a team's joint plan: ``Σ_{k=1..N} m^k`` nodes with
     ``m = ∏_r m_r`` representative joint controls (before merging)."""
-    m = float(len(np.unique(team.control_representatives)))
+    m = float(math.prod(len(np.unique(r.control_representatives)) for r in team.robots))
     return float(sum(m**k for k in range(1, horizon + 1))) if m > 1 else float(horizon)

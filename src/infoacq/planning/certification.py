@@ -100,6 +100,7 @@ import numpy as np
 from .._validate import FloatArray, implements
 from ..errors import ModelError, PlanningError
 from ..models.sensor import InformationCeiling, ScalarNoise
+from ..models.team import TeamRobot, TeamSensor
 from .information_bounds import (
     BoundKind,
     EquivalentSensor,
@@ -271,6 +272,64 @@ def step_sensor_bounds(
         raise PlanningError(str(exc)) from None
 
 
+@dataclass(frozen=True)
+class _RobotView:
+    """What the sensor bounds read of a problem, for one robot of a team."""
+
+    robot: Any
+    sensor: Any
+    x0: FloatArray
+    horizon: int
+    obstacles: Any
+    target_views: tuple[PlanningProblem, ...]
+
+
+def _team_sensor_bounds(
+    problem: PlanningProblem,
+    x_start: FloatArray | None,
+    k_start: int,
+    max_states: int,
+    work: _Work,
+) -> list[EquivalentSensor]:
+    """:func:`_step_sensor_bounds` of a team: each robot's bound over its own reachable set,
+    summed. The team's information at a joint state is ``Σ_r H_r(x_r)`` (``C`` stacked,
+    ``R`` block-diagonal), and every joint state reachable at depth ``k`` has each ``x_r``
+    in robot ``r``'s reachable set, so ``Σ_r H̄_r ⪰`` it (``docs/teams.md``)."""
+    team, sensor = problem.robot, problem.sensor
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    x0 = problem.x0 if x_start is None else x_start
+    per_robot = [
+        _step_sensor_bounds(
+            cast(
+                PlanningProblem,
+                _RobotView(
+                    robot,
+                    sensor.sensors[r],
+                    np.asarray(x0)[team.state_slices[r]],
+                    problem.horizon,
+                    problem.obstacles,
+                    problem.target_views,
+                ),
+            ),
+            None,
+            k_start,
+            max_states,
+            work,
+        )
+        for r, robot in enumerate(team.robots)
+    ]
+    out = []
+    for sensors in zip(*per_robot, strict=True):  # one path, every robot
+        H = sum(information_matrices(s.C, s.R) for s in sensors)
+        C = _sqrt_factor(np.asarray(H))
+        R = np.broadcast_to(np.eye(C.shape[-1]), C.shape).copy()
+        shortest = min(len(s.reachable) for s in sensors)  # the steps every robot enumerated
+        counts = np.sum([s.reachable[:shortest] for s in sensors], axis=0).astype(np.intp)
+        note = f"team: Σ of {team.size} robots' H̄ over their own reachable sets"
+        out.append(EquivalentSensor(C, R, "common", counts, (note,) * C.shape[0]))
+    return out
+
+
 def _step_sensor_bounds(
     problem: PlanningProblem,
     x_start: FloatArray | None,
@@ -279,7 +338,10 @@ def _step_sensor_bounds(
     work: _Work,
 ) -> list[EquivalentSensor]:
     """One :class:`EquivalentSensor` per target path (:func:`target_paths`); the reachable
-    sets are enumerated once and shared by the paths."""
+    sets are enumerated once and shared by the paths (for a team, each robot's,
+    :func:`_team_sensor_bounds`)."""
+    if isinstance(problem.robot, TeamRobot) and isinstance(problem.sensor, TeamSensor):
+        return _team_sensor_bounds(problem, x_start, k_start, max_states, work)
     x0 = problem.x0 if x_start is None else x_start
     steps = problem.horizon - k_start
     layers = reachable_prefix(
@@ -591,7 +653,7 @@ def certificate(
         raise ModelError(f"work_budget must be an integer or None; got {work_budget!r}")
     work = _Work(None if work_budget is None else max(int(work_budget), 0))
     layer: Layer = root_layer(problem)
-    m = int(problem.representative_controls.shape[0])
+    m = int(problem.representative_controls.shape[0]) if t > 0 else 0
     expanded = 0
     for k in range(1, t + 1):
         expanded += len(layer) * m

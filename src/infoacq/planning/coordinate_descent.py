@@ -236,7 +236,7 @@ def coordinate_descent(
     joint.setflags(write=False)
     return Plan(
         controls=joint,
-        control_values=np.asarray(team.controls)[joint],
+        control_values=team.control_values(fixed),
         states=final.states[:, :-1],
         covariances=final.covariances,
         input_covariances=final.input_covariances,

@@ -236,12 +236,10 @@ class PlanningProblem:
         if spec.needs_observable_input:
             _check_observable(self, x0, _observed_targets(means, samples), observable)
         means.setflags(write=False)
-        reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
-        reps.setflags(write=False)
         parameters = dict(self.filter_parameters)
         object.__setattr__(self, "filter_parameters", parameters)
         cmap: CovarianceMap = spec.make_map(self.target, **parameters)
-        self._derived.update(means=means, reps=reps, map=cmap, spec=spec, observable=observable)
+        self._derived.update(means=means, map=cmap, spec=spec, observable=observable)
         weight = _check_weight("problem.target_weight", self.target_weight)
         object.__setattr__(self, "target_weight", weight)
         others = _check_other_targets(self.other_targets)
@@ -331,8 +329,15 @@ class PlanningProblem:
 
     @property
     def representative_controls(self) -> IntArray:
-        """Sorted indices into ``U`` of one control per class of identical successors."""
-        return self._derived["reps"]
+        """Sorted indices into ``U`` of one control per class of identical successors
+        (computed on first use: a large team's joint controls are built only if planned
+        jointly)."""
+        reps = self._derived.get("reps")
+        if reps is None:
+            reps = np.unique(np.asarray(self.robot.control_representatives, dtype=np.intp))
+            reps.setflags(write=False)
+            self._derived["reps"] = reps
+        return reps
 
     @property
     def covariance_map(self) -> CovarianceMap:
