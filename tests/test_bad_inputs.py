@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 832, plan: 832, verify: 832.
+run: 840, plan: 840, verify: 840.
 """
 
 from __future__ import annotations

@@ -184,3 +184,18 @@ def test_a_team_too_large_to_plan_jointly_is_refused_with_its_size() -> None:
     with pytest.raises(ModelError, match=r"20,736 joint controls .* coordinate_descent"):
         team.controls  # noqa: B018 - the property builds the joint table
     assert team.joint_control_count == 12**4
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_parallel_variant_keeps_what_it_guarantees(seed: int) -> None:
+    p = team_problem(400 + seed, 2 + seed % 2, 2)
+    best = exhaustive(p).cost
+    costs = []
+    for rounds in (1, 2, 3):
+        par = coordinate_descent(p, 0.0, 0.0, rounds=rounds, parallel=True)
+        assert par.cost >= best - 1e-9 * (1 + abs(best))
+        assert abs(par.cost - sequence_cost(p, par.controls)) <= 1e-9 * (1 + abs(par.cost))
+        for r in range(p.robot.size):  # type: ignore[attr-defined]
+            assert par.cost <= alone(p, r) + 1e-9 * (1 + abs(par.cost))
+        costs.append(par.cost)
+    assert costs[1] <= costs[0] + 1e-12 and costs[2] <= costs[1] + 1e-12

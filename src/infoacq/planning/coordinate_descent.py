@@ -151,17 +151,41 @@ def _member_problem(
     sensor: TeamSensor,
     member: int | None,
     fixed: IntArray,
-    present: int,
+    present: tuple[int, ...],
 ) -> PlanningProblem:
-    """The problem of ``member`` planning with robots ``0..present-1`` (the others absent)."""
-    if present < team.size:
-        sub = TeamRobot(team.robots[:present], team.names[:present])
-        sub_sensor = TeamSensor(sub, sensor.sensors[:present])
-    else:
+    """The problem of robot ``member`` planning with the robots ``present`` (the others
+    absent), those robots following ``fixed``."""
+    if present == tuple(range(team.size)):
         sub, sub_sensor = team, sensor
-    robot = TeamMember(sub, member, fixed[:, :present])
-    x0 = np.concatenate([problem.x0[: sub.state_dim], [0.0]])
+    else:
+        sub = TeamRobot(
+            tuple(team.robots[j] for j in present), tuple(team.names[j] for j in present)
+        )
+        sub_sensor = TeamSensor(sub, tuple(sensor.sensors[j] for j in present))
+    own = None if member is None else present.index(member)
+    robot = TeamMember(sub, own, fixed[:, list(present)])
+    x0 = np.concatenate([*(problem.x0[team.state_slices[j]] for j in present), [0.0]])
     return dataclasses.replace(problem, robot=robot, sensor=sub_sensor, x0=x0)
+
+
+@dataclass
+class _Tally:
+    """The summed statistics of the robots' searches."""
+
+    expanded: int = 0
+    kept: int = 0
+    seconds: float = 0.0
+    pruned: dict[str, int] = field(default_factory=dict)
+    checks: dict[str, int] = field(default_factory=dict)
+
+    def add(self, stats: PlanStats) -> None:
+        self.expanded += stats.nodes_expanded
+        self.kept += stats.nodes_kept
+        self.seconds += stats.seconds
+        for key, v in stats.pruned.items():
+            self.pruned[key] = self.pruned.get(key, 0) + v
+        for key, v in stats.redundancy_checks.items():
+            self.checks[key] = self.checks.get(key, 0) + v
 
 
 def coordinate_descent(
@@ -170,6 +194,7 @@ def coordinate_descent(
     delta: float = 1.0,
     *,
     rounds: int = 1,
+    parallel: bool = False,
     merge: bool = True,
     convex: bool = True,
 ) -> Plan:
@@ -182,7 +207,12 @@ def coordinate_descent(
         epsilon, delta: each robot's RVI pruning (``0, 0``: each robot's best response is
             exact).
         rounds: rounds over the robots (``>= 1``); rounds after the first stop early once
-            no robot improves.
+            no robot improves (sequential) or changes its plan (parallel).
+        parallel: every robot plans at once against the others' plans of the round before
+            (each robot alone in the first round); the best team plan of the rounds is
+            returned. It guarantees only what the first round gives: never worse than any
+            robot planning alone (``docs/teams.md``); a later round may be worse than the
+            one before (the best is kept).
         merge, convex: as :func:`~.reduced_value_iteration.rvi`.
 
     Returns:
@@ -201,37 +231,59 @@ def coordinate_descent(
         alone = rvi(problem, eps, dlt, merge=merge, convex=convex)
         return dataclasses.replace(alone, method="coordinate_descent")
     team, sensor = _team_of(problem)
-    N, R = problem.horizon, team.size
-    fixed = np.zeros((N, R), dtype=np.intp)
-    expanded = kept = 0
-    pruned: dict[str, int] = {}
-    checks: dict[str, int] = {}
-    seconds = 0.0
-    cost = np.inf
+    R = team.size
+    everyone = tuple(range(R))
+    tally = _Tally()
+
+    def best_response(i: int, fixed: IntArray, present: tuple[int, ...]) -> Plan:
+        result = rvi(
+            _member_problem(problem, team, sensor, i, fixed, present),
+            eps,
+            dlt,
+            merge=merge,
+            convex=convex,
+        )
+        tally.add(result.stats)
+        return result
+
+    def evaluate(fixed: IntArray) -> Plan:
+        forced = exhaustive(_member_problem(problem, team, sensor, None, fixed, everyone))
+        tally.seconds += forced.stats.seconds
+        return forced
+
+    fixed = np.zeros((problem.horizon, R), dtype=np.intp)
     done = 0
-    for rnd in range(int(rounds)):
-        improved = False
-        for i in range(R):
-            present = i + 1 if rnd == 0 else R
-            sub = _member_problem(problem, team, sensor, i, fixed, present)
-            result = rvi(sub, eps, dlt, merge=merge, convex=convex)
-            s = result.stats
-            expanded += s.nodes_expanded
-            kept += s.nodes_kept
-            seconds += s.seconds
-            for key, v in s.pruned.items():
-                pruned[key] = pruned.get(key, 0) + v
-            for key, v in s.redundancy_checks.items():
-                checks[key] = checks.get(key, 0) + v
-            if rnd == 0 or result.cost < cost:
-                improved = improved or (rnd > 0)
-                fixed[:, i] = result.controls
-                if present == R:
-                    cost = result.cost
-        done = rnd + 1
-        if rnd > 0 and not improved:
-            break
-    final = exhaustive(_member_problem(problem, team, sensor, None, fixed, R))
+    if parallel:
+        best: tuple[float, IntArray, Plan] | None = None
+        for rnd in range(int(rounds)):
+            previous = fixed.copy()
+            for i in range(R):
+                present = (i,) if rnd == 0 else everyone
+                fixed[:, i] = best_response(i, previous, present).controls
+            done = rnd + 1
+            team_plan = evaluate(fixed)
+            if best is None or team_plan.cost < best[0]:
+                best = (team_plan.cost, fixed.copy(), team_plan)
+            if rnd > 0 and np.array_equal(fixed, previous):
+                break
+        assert best is not None
+        _, fixed, final = best
+    else:
+        cost = np.inf
+        for rnd in range(int(rounds)):
+            improved = False
+            for i in range(R):
+                present = tuple(range(i + 1)) if rnd == 0 else everyone
+                result = best_response(i, fixed, present)
+                if rnd == 0 or result.cost < cost:
+                    improved = improved or rnd > 0
+                    fixed[:, i] = result.controls
+                    if len(present) == R:
+                        cost = result.cost
+            done = rnd + 1
+            if rnd > 0 and not improved:
+                break
+        final = evaluate(fixed)
     joint = team.joint_index(fixed)
     joint.setflags(write=False)
     return Plan(
@@ -242,11 +294,11 @@ def coordinate_descent(
         input_covariances=final.input_covariances,
         cost=final.cost,
         stats=PlanStats(
-            nodes_expanded=expanded,
-            nodes_kept=kept,
-            pruned=dict(sorted(pruned.items())),
-            redundancy_checks=dict(sorted(checks.items())),
-            seconds=seconds + final.stats.seconds,
+            nodes_expanded=tally.expanded,
+            nodes_kept=tally.kept,
+            pruned=dict(sorted(tally.pruned.items())),
+            redundancy_checks=dict(sorted(tally.checks.items())),
+            seconds=tally.seconds,
             rounds=done,
             epsilon=eps,
             delta=dlt,
@@ -267,6 +319,11 @@ SPEC = PlannerSpec(
         ),
         OptionSpec(
             "rounds", "int", "rounds over the robots (later ones stop once none improves)", low=1
+        ),
+        OptionSpec(
+            "parallel",
+            "bool",
+            "every robot plans at once against the others' plans of the round before",
         ),
         MERGE_OPTION,
         OptionSpec("convex", "bool", "each robot's RVI prunes by convex combinations"),
