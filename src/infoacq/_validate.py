@@ -177,5 +177,22 @@ def implements(obj: Any, protocol: type) -> bool:
     key = (type(obj), protocol)
     found = _IMPLEMENTS.get(key)
     if found is None:
-        found = _IMPLEMENTS[key] = isinstance(obj, protocol)
+        try:
+            found = isinstance(obj, protocol)
+        except Exception:  # a property that refuses to be read (e.g. a large team's controls)
+            found = _has_members(obj, protocol)
+        _IMPLEMENTS[key] = found
     return found
+
+
+def _has_members(obj: Any, protocol: type) -> bool:
+    """Whether ``obj`` has every member of ``protocol``, found without reading properties
+    (:func:`inspect.getattr_static`)."""
+    import inspect
+    import typing
+
+    names = getattr(protocol, "__protocol_attrs__", None)
+    if names is None:
+        names = typing._get_protocol_attrs(protocol)  # type: ignore[attr-defined]
+    missing = object()
+    return all(inspect.getattr_static(obj, name, missing) is not missing for name in names)

@@ -199,3 +199,34 @@ def test_the_parallel_variant_keeps_what_it_guarantees(seed: int) -> None:
             assert par.cost <= alone(p, r) + 1e-9 * (1 + abs(par.cost))
         costs.append(par.cost)
     assert costs[1] <= costs[0] + 1e-12 and costs[2] <= costs[1] + 1e-12
+
+
+@pytest.mark.parametrize("filt", ["uif", "kalman"])
+def test_the_compressed_companions_give_the_stacked_sensors_covariances(filt: str) -> None:
+    import dataclasses
+
+    from infoacq.planning.coordinate_descent import CompanionSensor, TeamMember
+    from infoacq.planning.tree import expand, root_layer
+
+    p = team_problem(500, 3, 3, filt=filt)
+    team, sensor = p.robot, p.sensor
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    fixed = np.array([[1, 2, 3], [4, 5, 6], [7, 0, 2]])
+    member = TeamMember(team, 1, fixed)
+    x0 = np.concatenate([p.x0, [0.0]])
+    stacked = dataclasses.replace(p, robot=member, x0=x0)
+    compressed = dataclasses.replace(stacked, sensor=CompanionSensor(team, sensor, 1, p.n_y))
+    a, b = root_layer(stacked), root_layer(compressed)
+    for k in range(1, 4):
+        a, b = expand(stacked, a, k, merge=False), expand(compressed, b, k, merge=False)
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_allclose(b.Sigma, a.Sigma, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(b.cost, a.cost, rtol=1e-11, atol=1e-11)
+    # rows at two depths (not one call's layer) fall back to the stacked sensor
+    rows = np.stack([a.states[0], a.states[0] + np.r_[np.zeros(12), 1.0]])
+    y = p.y0
+    np.testing.assert_array_equal(
+        compressed.sensor.observation_matrix(rows, y), sensor.observation_matrix(rows, y)
+    )
+    with pytest.raises(ModelError, match="measures nothing"):
+        compressed.sensor.measurement(rows, y)

@@ -29,11 +29,12 @@ from ..errors import ModelError
 from ..models.maps import ObstacleMap, admissible_controls
 from ..models.team import TeamRobot, TeamSensor
 from .exhaustive_search import exhaustive
+from .information_bounds import _sqrt_factor, information_matrices
 from .options import MERGE_OPTION, OptionSpec, PlannerSpec
 from .problem import IntArray, Plan, PlanningProblem, PlanStats
 from .reduced_value_iteration import check_pruning_parameters, rvi
 
-__all__ = ["SPEC", "TeamMember", "coordinate_descent"]
+__all__ = ["SPEC", "CompanionSensor", "TeamMember", "coordinate_descent"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +133,97 @@ class TeamMember:
         return admissible_controls(own, obstacles, self._member_states(x))
 
 
+@dataclass(frozen=True, eq=False)
+class CompanionSensor:
+    """The sensor of a :class:`TeamMember`'s search: the member's own sensor, with the other
+    robots' measurements compressed into one pseudo-measurement of the same information.
+
+    At one depth the other robots' states are the same in every node, so their information
+    ``H_o = Σ_{r≠i} C_rᵀ R_r⁻¹ C_r`` (at the target states given) is computed once per call
+    and measured as ``C_o = H_o^{1/2}`` (``n_y`` rows) with ``R = I``. The filters' covariance
+    maps depend on ``(C, R)`` only through ``Cᵀ R⁻¹ C`` (the Riccati map, and the UIF's: its
+    gains use ``Cᵀ (C P Cᵀ + R)⁻¹ C``, a function of it by the Woodbury identity), so the
+    search's covariances are the stacked team sensor's, to round-off (tested to 1e-12), and
+    a search's cost no longer grows with the number of robots. Rows that do not share the
+    others' states (not one depth) fall back to the stacked sensor. For planning only: it
+    has no measurements of its own.
+
+    Attributes:
+        team: the (sub-)team the member plans in.
+        sensor: the team's sensor.
+        member: the member's index in ``team``.
+        n_y: the target state dimension.
+    """
+
+    team: TeamRobot
+    sensor: TeamSensor
+    member: int
+    n_y: int
+    _companions: dict[bytes, FloatArray] = field(init=False, repr=False, default_factory=dict)
+
+    @property
+    def n_z(self) -> int:
+        return int(self.sensor.sensors[self.member].n_z) + self.n_y
+
+    def _parts(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray] | None:
+        """``(C, R)`` compressed, or None when the rows are not at one depth."""
+        x = np.asarray(x, dtype=np.float64)
+        own = self.team.state_slices[self.member]
+        rows = x.reshape(-1, x.shape[-1])
+        others = np.ones(x.shape[-1], dtype=bool)
+        others[own] = False
+        if not np.all(rows[:, others] == rows[:1, others]):
+            return None
+        mine = self.sensor.sensors[self.member]
+        C_i = np.asarray(mine.observation_matrix(x[..., own], y), dtype=np.float64)
+        R_i = np.asarray(mine.noise_covariance(x[..., own], y), dtype=np.float64)
+        C_o = self._companion_factor(rows[0], others, y)
+        lead = np.broadcast_shapes(x.shape[:-1], np.asarray(y).shape[:-1], C_i.shape[:-2])
+        p = C_i.shape[-2]
+        C = np.concatenate(
+            [
+                np.broadcast_to(C_i, (*lead, p, self.n_y)),
+                np.broadcast_to(C_o, (*lead, self.n_y, self.n_y)),
+            ],
+            axis=-2,
+        )
+        R = np.zeros((*lead, p + self.n_y, p + self.n_y))
+        R[..., :p, :p] = R_i
+        R[..., p:, p:] = np.eye(self.n_y)
+        return C, R
+
+    def _companion_factor(self, first: FloatArray, others: Any, y: Any) -> FloatArray:
+        """``H_o^{1/2}`` of the other robots at their states in ``first`` (remembered per
+        depth and target states: a search asks for each twice, ``C`` and ``R``)."""
+        y_ = np.asarray(y, dtype=np.float64)
+        key = first[others].tobytes() + b"|" + y_.tobytes() + repr(y_.shape).encode()
+        found = self._companions.get(key)
+        if found is None:
+            H = sum(
+                information_matrices(
+                    np.asarray(s.observation_matrix(first[self.team.state_slices[r]], y_)),
+                    np.asarray(s.noise_covariance(first[self.team.state_slices[r]], y_)),
+                )
+                for r, s in enumerate(self.sensor.sensors)
+                if r != self.member
+            )
+            found = self._companions[key] = _sqrt_factor(np.asarray(H))
+        return found
+
+    def observation_matrix(self, x: Any, y: Any) -> FloatArray:
+        parts = self._parts(x, y)
+        return self.sensor.observation_matrix(x, y) if parts is None else parts[0]
+
+    def noise_covariance(self, x: Any, y: Any) -> FloatArray:
+        parts = self._parts(x, y)
+        return self.sensor.noise_covariance(x, y) if parts is None else parts[1]
+
+    def _not_here(self, *_: Any) -> Any:
+        raise ModelError("CompanionSensor is for a team member's search only; it measures nothing")
+
+    measurement = linearized_measurement = detects = miss_covariance = detected_state = _not_here
+
+
 def _team_of(problem: PlanningProblem) -> tuple[TeamRobot, TeamSensor]:
     robot, sensor = problem.robot, problem.sensor
     if not isinstance(robot, TeamRobot) or not isinstance(sensor, TeamSensor):
@@ -164,6 +256,8 @@ def _member_problem(
         sub_sensor = TeamSensor(sub, tuple(sensor.sensors[j] for j in present))
     own = None if member is None else present.index(member)
     robot = TeamMember(sub, own, fixed[:, list(present)])
+    if own is not None and len(present) > 1:  # the others' information in one block
+        sub_sensor = CompanionSensor(sub, sub_sensor, own, problem.n_y)  # type: ignore[assignment]
     x0 = np.concatenate([*(problem.x0[team.state_slices[j]] for j in present), [0.0]])
     return dataclasses.replace(problem, robot=robot, sensor=sub_sensor, x0=x0)
 
