@@ -199,3 +199,21 @@ def test_bad_teams_are_refused() -> None:
         TeamSensor(team, (RangeSensor(),))
     with pytest.raises(ModelError, match="last axis of 2"):
         team.joint_index([1, 2, 3])
+
+
+def test_a_large_team_is_a_motion_model_without_building_its_joint_controls() -> None:
+    import infoacq._validate as validate
+    from infoacq.models.robot import MotionModel
+
+    validate._IMPLEMENTS.pop((TeamRobot, MotionModel), None)  # decide afresh for the class
+    team = TeamRobot(tuple(SpeedHeadingRobot() for _ in range(8)))
+    assert validate.implements(team, MotionModel)
+    assert "controls" not in team._derived  # the 12**8 joint table was never built
+    sensor = TeamSensor(team, tuple(RangeSensor() for _ in range(8)))
+    x0 = np.concatenate([[3.0 * i, 0.0, 0.0, 0.0] for i in range(8)])
+    p = PlanningProblem(team, x0, constant_velocity_target(), sensor, np.eye(4), np.zeros(4), 2)
+    from infoacq.planning import plan
+
+    result = plan(p, "coordinate_descent", certify=True)
+    assert result.controls.shape == (2,) and result.lower_bound <= result.cost
+    assert not validate.implements(object(), MotionModel)
