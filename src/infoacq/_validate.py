@@ -7,6 +7,8 @@ so that the batched numerical kernels underneath can stay on a fast path.
 from __future__ import annotations
 
 import dataclasses
+import inspect
+import typing
 from typing import Any
 
 import numpy as np
@@ -188,9 +190,6 @@ def implements(obj: Any, protocol: type) -> bool:
 def _has_members(obj: Any, protocol: type) -> bool:
     """Whether ``obj`` has every member of ``protocol``, found without reading properties
     (:func:`inspect.getattr_static`)."""
-    import inspect
-    import typing
-
     names = getattr(protocol, "__protocol_attrs__", None)
     if names is None:
         names = typing._get_protocol_attrs(protocol)  # type: ignore[attr-defined]

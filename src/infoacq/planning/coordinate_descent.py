@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._validate import FloatArray
 from ..errors import ModelError
@@ -165,36 +166,22 @@ class CompanionSensor:
     def n_z(self) -> int:
         return int(self.sensor.sensors[self.member].n_z) + self.n_y
 
-    def _parts(self, x: Any, y: Any) -> tuple[FloatArray, FloatArray] | None:
-        """``(C, R)`` compressed, or None when the rows are not at one depth."""
-        x = np.asarray(x, dtype=np.float64)
-        own = self.team.state_slices[self.member]
+    def _at_one_depth(self, x: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]] | None:
+        """``(first row, mask of the others' columns)`` when every row of ``x`` has the other
+        robots (and the depth) in the same state, else None."""
         rows = x.reshape(-1, x.shape[-1])
         others = np.ones(x.shape[-1], dtype=bool)
-        others[own] = False
+        others[self.team.state_slices[self.member]] = False
         if not np.all(rows[:, others] == rows[:1, others]):
             return None
-        mine = self.sensor.sensors[self.member]
-        C_i = np.asarray(mine.observation_matrix(x[..., own], y), dtype=np.float64)
-        R_i = np.asarray(mine.noise_covariance(x[..., own], y), dtype=np.float64)
-        C_o = self._companion_factor(rows[0], others, y)
-        lead = np.broadcast_shapes(x.shape[:-1], np.asarray(y).shape[:-1], C_i.shape[:-2])
-        p = C_i.shape[-2]
-        C = np.concatenate(
-            [
-                np.broadcast_to(C_i, (*lead, p, self.n_y)),
-                np.broadcast_to(C_o, (*lead, self.n_y, self.n_y)),
-            ],
-            axis=-2,
-        )
-        R = np.zeros((*lead, p + self.n_y, p + self.n_y))
-        R[..., :p, :p] = R_i
-        R[..., p:, p:] = np.eye(self.n_y)
-        return C, R
+        return rows[0], others
+
+    def _lead(self, x: FloatArray, y: Any, own: FloatArray) -> tuple[int, ...]:
+        return np.broadcast_shapes(x.shape[:-1], np.asarray(y).shape[:-1], own.shape[:-2])
 
     def _companion_factor(self, first: FloatArray, others: Any, y: Any) -> FloatArray:
         """``H_o^{1/2}`` of the other robots at their states in ``first`` (remembered per
-        depth and target states: a search asks for each twice, ``C`` and ``R``)."""
+        depth and target states: a layer's chunks and its last layer's passes ask again)."""
         y_ = np.asarray(y, dtype=np.float64)
         key = first[others].tobytes() + b"|" + y_.tobytes() + repr(y_.shape).encode()
         found = self._companions.get(key)
@@ -211,12 +198,37 @@ class CompanionSensor:
         return found
 
     def observation_matrix(self, x: Any, y: Any) -> FloatArray:
-        parts = self._parts(x, y)
-        return self.sensor.observation_matrix(x, y) if parts is None else parts[0]
+        """``[C_i(x_i, y); H_o^{1/2}]`` (the stacked team ``C`` when not at one depth)."""
+        x = np.asarray(x, dtype=np.float64)
+        depth = self._at_one_depth(x)
+        if depth is None:
+            return self.sensor.observation_matrix(x, y)
+        own = self.team.state_slices[self.member]
+        mine = self.sensor.sensors[self.member]
+        C_i = np.asarray(mine.observation_matrix(x[..., own], y), dtype=np.float64)
+        C_o = self._companion_factor(*depth, y)
+        lead, p = self._lead(x, y, C_i), C_i.shape[-2]
+        return np.concatenate(
+            [
+                np.broadcast_to(C_i, (*lead, p, self.n_y)),
+                np.broadcast_to(C_o, (*lead, self.n_y, self.n_y)),
+            ],
+            axis=-2,
+        )
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
-        parts = self._parts(x, y)
-        return self.sensor.noise_covariance(x, y) if parts is None else parts[1]
+        """``diag(R_i(x_i, y), I)`` (the stacked team ``R`` when not at one depth)."""
+        x = np.asarray(x, dtype=np.float64)
+        if self._at_one_depth(x) is None:
+            return self.sensor.noise_covariance(x, y)
+        own = self.team.state_slices[self.member]
+        mine = self.sensor.sensors[self.member]
+        R_i = np.asarray(mine.noise_covariance(x[..., own], y), dtype=np.float64)
+        lead, p = self._lead(x, y, R_i), R_i.shape[-1]
+        R = np.zeros((*lead, p + self.n_y, p + self.n_y))
+        R[..., :p, :p] = R_i
+        R[..., p:, p:] = np.eye(self.n_y)
+        return R
 
     def _not_here(self, *_: Any) -> Any:
         raise ModelError("CompanionSensor is for a team member's search only; it measures nothing")

@@ -138,22 +138,29 @@ def information_upper_bound(H: FloatArray) -> tuple[FloatArray, str]:
         ``(H̄, description)``; ``H̄`` is ``(n, n)``.
     """
     H = _sym(np.asarray(H, dtype=np.float64))
-    n = H.shape[-1]
     lam = float(np.max(np.linalg.eigvalsh(H)[:, -1]))
-    best = lam * np.eye(n)
-    how = f"λ_max I (λ_max = {lam:.6g})"
-    M = _sym(np.mean(H, axis=0))
-    # M + τ I ≻ 0 makes the generalised eigenvalue problem well posed; every H[i] ⪯ c (M + τ I)
-    # holds by the definition of c, whatever round-off put into the null space of M.
-    M = M + _RANGE_RTOL * max(lam, np.finfo(float).tiny) * np.eye(n)
-    L = np.linalg.cholesky(M)
-    Linv = np.linalg.inv(L)
+    M = _ridged(np.mean(H, axis=0), lam)
+    Linv = np.linalg.inv(np.linalg.cholesky(M))
     W = _sym(Linv[None] @ H @ Linv.T[None])  # L⁻¹ H[i] L⁻ᵀ
-    c = float(np.max(np.linalg.eigvalsh(W)[:, -1]))
-    if c * float(np.trace(M)) < float(np.trace(best)):
-        best = c * M
-        how = f"c·mean(H) (c = {c:.6g})"
-    return _sym(best), how
+    return _smaller_trace(lam, M, float(np.max(np.linalg.eigvalsh(W)[:, -1])))
+
+
+def _ridged(mean: FloatArray, lam: float) -> FloatArray:
+    """``M = mean + τ I`` with ``τ`` a :data:`_RANGE_RTOL` fraction of ``λ_max``.
+
+    ``M ≻ 0`` makes the generalised eigenvalue problem well posed; every ``H[i] ⪯ c M``
+    holds by the definition of ``c``, whatever round-off put into the null space of the
+    mean."""
+    n = mean.shape[-1]
+    return _sym(mean) + _RANGE_RTOL * max(lam, np.finfo(float).tiny) * np.eye(n)
+
+
+def _smaller_trace(lam: float, M: FloatArray, c: float) -> tuple[FloatArray, str]:
+    """``(H̄, description)``: the smaller-trace of the bounds ``λ_max I`` and ``c M``."""
+    scaled_identity = lam * np.eye(M.shape[-1])
+    if c * float(np.trace(M)) < float(np.trace(scaled_identity)):
+        return _sym(c * M), f"c·mean(H) (c = {c:.6g})"
+    return _sym(scaled_identity), f"λ_max I (λ_max = {lam:.6g})"
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -260,17 +267,11 @@ def sensor_information_upper_bound(C: FloatArray, R: FloatArray) -> tuple[FloatA
         return information_upper_bound(information_matrices(C, R))
     C3 = np.ascontiguousarray(C.reshape(-1, p, n))
     L = R.shape[0]
-    M, lam = _whitened_moments(C3, R, 0, L)  # one pass: the same sum on every machine
-    M = M / L
-    best = lam * np.eye(n)
-    how = f"λ_max I (λ_max = {lam:.6g})"
-    M = _sym(M) + _RANGE_RTOL * max(lam, np.finfo(float).tiny) * np.eye(n)
+    total, lam = _whitened_moments(C3, R, 0, L)  # one pass: the same sum on every machine
+    M = _ridged(total / L, lam)
     Linv = np.ascontiguousarray(np.linalg.inv(np.linalg.cholesky(M)))
     c = max(halves(lambda lo, hi: float(_largest_relative(C3, R, Linv, lo, hi)), L))
-    if c * float(np.trace(M)) < float(np.trace(best)):
-        best = c * M
-        how = f"c·mean(H) (c = {c:.6g})"
-    return _sym(best), how
+    return _smaller_trace(lam, M, c)
 
 
 def _sqrt_factor(Hbar: FloatArray) -> FloatArray:
