@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 840, plan: 840, verify: 840.
+run: 856, plan: 856, verify: 856.
 """
 
 from __future__ import annotations

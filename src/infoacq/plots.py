@@ -245,6 +245,19 @@ def _draw_target(ax: Axes, target: Any, inputs: Any, index: int, *, several: boo
         )
 
 
+def _team_robots(ds: xr.Dataset) -> list[tuple[str, int, int | None]]:
+    """``(name, first state index, heading index or None)`` of each robot: a team's from the
+    dataset's ``team_json``, else the one robot (heading from ``robot_heading_index``)."""
+    team = ds.attrs.get("team_json")
+    if team is not None:
+        return [
+            (str(r["name"]), int(r["offset"]), None if r["heading"] is None else int(r["heading"]))
+            for r in json.loads(str(team))
+        ]
+    heading = ds.attrs.get("robot_heading_index")
+    return [("robot", 0, None if heading is None else int(np.asarray(heading).ravel()[0]))]
+
+
 def _sensor_view(ds: xr.Dataset) -> tuple[float, float, float] | None:
     """``(field of view in degrees, max range, min range)`` of a sensor that sees less than
     all round (the dataset's ``sensor_field_of_view``), else None."""
@@ -306,31 +319,42 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     policies = [str(p) for p in ds["policy"].values]
     for t, (target, inputs) in enumerate(_target_paths(ds, run)):
         _draw_target(ax, target, inputs, t, several=TARGET_DIM in ds.dims)
-    heading = ds.attrs.get("robot_heading_index")
-    view = _sensor_view(ds) if heading is not None else None
+    robots = _team_robots(ds)
+    view = _sensor_view(ds) if any(h is not None for _, _, h in robots) else None
+    word = "robot" if len(robots) == 1 else "team"
     for i, policy in enumerate(policies):
         states = np.asarray(ds["robot"].isel(run=run, policy=i).values)
-        robot = states[:, :2]
         color = policy_color(policy, i)
-        if heading is not None:
-            index = int(np.asarray(heading).ravel()[0])
-            _draw_headings(ax, states[[0, -1]], index, color)
-            if view is not None:  # at the end of the path (the start is shared)
-                label = "field of view" if i == 0 else None
-                draw_field_of_view(ax, states[[-1]], index, view, color, label)
-                if i == 0:
-                    draw_field_of_view(ax, states[[0]], index, view, "0.5")
-        ax.plot(
-            robot[:, 0],
-            robot[:, 1],
-            color=color,
-            lw=1.4,
-            ls=policy_style(policy, i),
-            label=f"robot ({_label(policy)})",
-            zorder=_zorder(policy, i),
-        )
-        ax.plot(*robot[0], linestyle="none", zorder=5, **_START_MARKER)  # shared by the policies
-    ax.plot([], [], linestyle="none", label="robot start", **_START_MARKER)
+        for r, (name, offset, heading) in enumerate(robots):
+            own = states[:, offset:]
+            if heading is not None:
+                index = int(heading)
+                _draw_headings(ax, own[[0, -1]], index, color)
+                if view is not None:  # at the end of the path (the start is shared)
+                    label = "field of view" if i == 0 and r == 0 else None
+                    draw_field_of_view(ax, own[[-1]], index, view, color, label)
+                    if i == 0:
+                        draw_field_of_view(ax, own[[0]], index, view, "0.5")
+            ax.plot(
+                own[:, 0],
+                own[:, 1],
+                color=color,
+                lw=1.4,
+                ls=policy_style(policy, i),
+                label=f"{word} ({_label(policy)})" if r == 0 else None,
+                zorder=_zorder(policy, i),
+            )
+            ax.plot(*own[0, :2], linestyle="none", zorder=5, **_START_MARKER)  # shared
+            if i == 0 and len(robots) > 1:
+                ax.annotate(
+                    name,
+                    (float(own[0, 0]), float(own[0, 1])),
+                    xytext=(4, -10),
+                    textcoords="offset points",
+                    fontsize=7,
+                    zorder=6,
+                )
+    ax.plot([], [], linestyle="none", label=f"{word} start", **_START_MARKER)
     ax.set_xlabel("x position [m]")
     ax.set_ylabel("y position [m]")
     ax.set_aspect("equal", adjustable="datalim")

@@ -25,7 +25,13 @@ from .maps import ObstacleMap, admissible_controls
 from .robot import MotionModel
 from .sensor import SensorModel
 
-__all__ = ["JOINT_CONTROLS_MAX", "TeamRobot", "TeamSensor", "joint_tree_size"]
+__all__ = [
+    "JOINT_CONTROLS_MAX",
+    "TeamRobot",
+    "TeamSensor",
+    "control_dim",
+    "joint_tree_size",
+]
 
 #: The most joint controls a team may plan jointly (the product of its control sets); a
 #: larger team is refused with the count, and planned with coordinate descent.
@@ -33,6 +39,42 @@ JOINT_CONTROLS_MAX = 20_000
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
+
+
+def control_dim(robot: Any) -> int:
+    """``n_u``: the components of one control of ``robot`` (a team's: every robot's, without
+    building its joint controls)."""
+    own = getattr(robot, "control_dim", None)
+    if isinstance(robot, TeamRobot) and own is not None:
+        return int(own)
+    return int(np.asarray(robot.controls).shape[-1])
+
+
+def _prefixed(
+    models: tuple[Any, ...], names: tuple[str, ...], attribute: str, size: Any
+) -> tuple[str, ...]:
+    """Every model's ``attribute`` names (generic ``x0, x1, …`` where it declares none of
+    the right length ``size(model)``), each prefixed with its name and a dot."""
+    out: list[str] = []
+    for name, m in zip(names, models, strict=True):
+        n = int(size(m))
+        own = getattr(m, attribute, None)
+        parts = (
+            tuple(own) if own is not None and len(own) == n else tuple(f"x{i}" for i in range(n))
+        )
+        out += [f"{name}.{p}" for p in parts]
+    return tuple(out)
+
+
+def _units(models: tuple[Any, ...], attribute: str, size: Any) -> tuple[str, ...]:
+    """Every model's ``attribute`` units side by side (``""`` where it declares none of the
+    right length ``size(model)``)."""
+    out: list[str] = []
+    for m in models:
+        n = int(size(m))
+        own = getattr(m, attribute, None)
+        out += list(own) if own is not None and len(own) == n else [""] * n
+    return tuple(out)
 
 
 def _slices(sizes: list[int]) -> tuple[slice, ...]:
@@ -163,6 +205,31 @@ class TeamRobot:
             axis=-1,
         )
 
+    @property
+    def control_dim(self) -> int:
+        """``Σ_r n_u,r``, the components of a joint control's values."""
+        return sum(control_dim(r) for r in self.robots)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Each robot's state names prefixed with its name (``"robot 1.p1"``)."""
+        return _prefixed(self.robots, self.names, "state_names", lambda r: r.state_dim)
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        """Each robot's state units (``""`` where it declares none)."""
+        return _units(self.robots, "state_units", lambda r: r.state_dim)
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Each robot's control names prefixed with its name."""
+        return _prefixed(self.robots, self.names, "control_names", control_dim)
+
+    @property
+    def control_units(self) -> tuple[str, ...]:
+        """Each robot's control units (``""`` where it declares none)."""
+        return _units(self.robots, "control_units", control_dim)
+
     def joint_index(self, per_robot: Any) -> IntArray:
         """The joint control of robot controls ``(..., R)``."""
         c = np.asarray(per_robot, dtype=np.intp)
@@ -191,6 +258,19 @@ class TeamRobot:
             for robot, sl, g in zip(self.robots, self.state_slices, grids, strict=True)
         ]
         return np.concatenate(parts, axis=-1)
+
+    def successor(self, x: Any, joint: int) -> FloatArray:
+        """``(n_x,)``: the team state after joint control ``joint`` from ``x`` ``(n_x,)``,
+        each robot stepped under its own control (no joint table needed; equals
+        ``step(x)[joint]``)."""
+        x = np.asarray(x, dtype=np.float64)
+        own = self.robot_controls(joint)
+        return np.concatenate(
+            [
+                np.asarray(r.step(self.robot_states(x, i)), dtype=np.float64)[own[i]]
+                for i, r in enumerate(self.robots)
+            ]
+        )
 
     def metric_coordinates(self, x: Any) -> FloatArray:
         """The robots' metric coordinates side by side (their Euclidean distance is
@@ -273,6 +353,16 @@ class TeamSensor:
         return int(self._derived["rows"][-1].stop)
 
     @property
+    def measurement_names(self) -> tuple[str, ...]:
+        """Each robot's measurement names prefixed with its robot's name."""
+        return _prefixed(self.sensors, self.team.names, "measurement_names", lambda s: s.n_z)
+
+    @property
+    def measurement_units(self) -> tuple[str, ...]:
+        """Each robot's measurement units (``""`` where it declares none)."""
+        return _units(self.sensors, "measurement_units", lambda s: s.n_z)
+
+    @property
     def measurement_slices(self) -> tuple[slice, ...]:
         """Per robot, its rows of the team measurement."""
         return self._derived["rows"]
@@ -289,7 +379,9 @@ class TeamSensor:
         lead = np.broadcast_shapes(*(p.shape[:-2] for p in parts))
         return np.concatenate([np.broadcast_to(p, (*lead, *p.shape[-2:])) for p in parts], axis=-2)
 
-    def _block_diagonal(self, parts: list[FloatArray]) -> FloatArray:
+    def block_diagonal(self, parts: list[FloatArray]) -> FloatArray:
+        """``diag(parts[0], parts[1], …)``, ``(..., n_z, n_z)``: robot ``r``'s block in its
+        rows and columns (:attr:`measurement_slices`; leading axes broadcast)."""
         lead = np.broadcast_shapes(*(p.shape[:-2] for p in parts))
         out = np.zeros((*lead, self.n_z, self.n_z))
         for sl, p in zip(self.measurement_slices, parts, strict=True):
@@ -298,7 +390,7 @@ class TeamSensor:
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
         """``R = diag(R_0(x_0, y), R_1(x_1, y), …)``, ``(..., n_z, n_z)``."""
-        return self._block_diagonal(self._each("noise_covariance", x, y))
+        return self.block_diagonal(self._each("noise_covariance", x, y))
 
     def measurement(self, x: Any, y: Any) -> FloatArray:
         """``[h_0(x_0, y); h_1(x_1, y); …]``."""
@@ -334,7 +426,7 @@ class TeamSensor:
 
     def miss_covariance(self, x: Any) -> FloatArray:
         """Every robot's miss covariance, block-diagonal."""
-        return self._block_diagonal(self._each("miss_covariance", x))
+        return self.block_diagonal(self._each("miss_covariance", x))
 
     def detected_state(self, x: Any, y: Any) -> FloatArray:
         """Robot 1's detected state (per robot: each sensor's own ``detected_state``)."""

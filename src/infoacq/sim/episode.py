@@ -61,6 +61,7 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray
 from ..errors import ConfigError, ModelError
+from ..models.team import TeamRobot, TeamSensor, control_dim
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
 from .scenario import Scenario
@@ -220,21 +221,78 @@ def _world_for(scenario: Scenario, policy: str, world: World | None) -> World:
     return world
 
 
-def _filter_reading(
-    world: World, x1: FloatArray, y_pred: FloatArray, z: FloatArray, detected: bool
+def _sensor_reading(
+    sensor: Any,
+    rules: tuple[bool, bool],
+    x1: FloatArray,
+    y_pred: FloatArray,
+    z: FloatArray,
+    detected: bool,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(z, C, R)`` a filter processes at robot state ``x1`` given its prediction
-    ``y_pred`` and the sensor's detection report (the miss rules of the module)."""
-    sensor = world.sensor
-    if world.report_misses and not detected:
+    """``(z, C, R)`` a filter processes from one sensor at robot state ``x1`` given its
+    prediction ``y_pred`` and the sensor's detection report, under the sensor's miss
+    ``rules`` ``(report_misses, predict_on_miss)`` (the miss rules of the module)."""
+    report_misses, predict_on_miss = rules
+    if report_misses and not detected:
         R_filter = sensor.miss_covariance(x1)
-        reading = sensor.measurement(x1, y_pred) if world.predict_on_miss else z
+        reading = sensor.measurement(x1, y_pred) if predict_on_miss else z
     else:
-        seen = sensor.detected_state(x1, y_pred) if world.report_misses else y_pred
+        seen = sensor.detected_state(x1, y_pred) if report_misses else y_pred
         R_filter = sensor.noise_covariance(x1, seen)
         reading = z
     C = sensor.observation_matrix(x1, y_pred)
     return sensor.linearized_measurement(x1, y_pred, reading), C, R_filter
+
+
+def _filter_reading(
+    world: World,
+    rules: tuple[tuple[bool, bool], ...],
+    x1: FloatArray,
+    y_pred: FloatArray,
+    z: FloatArray,
+    detected: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(z, C, R)`` the filter processes at robot state ``x1``: the sensor's reading, or a
+    team's (every robot's reading under its own detection report ``detected[r]`` and miss
+    rules ``rules[r]``, stacked, ``R`` block-diagonal: misses per robot)."""
+    sensor = world.sensor
+    if not isinstance(sensor, TeamSensor):
+        return _sensor_reading(sensor, rules[0], x1, y_pred, z, bool(detected[0]))
+    parts = [
+        _sensor_reading(
+            s, rules[r], sensor.team.robot_states(x1, r), y_pred, z[rows], bool(detected[r])
+        )
+        for r, (s, rows) in enumerate(zip(sensor.sensors, sensor.measurement_slices, strict=True))
+    ]
+    readings, Cs, Rs = zip(*parts, strict=True)
+    return (
+        np.concatenate(readings),
+        np.concatenate(Cs, axis=-2),
+        sensor.block_diagonal(list(Rs)),
+    )
+
+
+def _detections(sensor: Any, x1: FloatArray, y1: FloatArray) -> NDArray[np.bool_]:
+    """``(R,)``: whether each robot's sensor detects the true target (one entry without a
+    team)."""
+    if isinstance(sensor, TeamSensor):
+        return np.asarray(sensor.detects_each(x1, y1), dtype=bool)
+    return np.array([bool(sensor.detects(x1, y1))])
+
+
+def _advance(robot: Any, x: FloatArray, u: int) -> FloatArray:
+    """The robot state after control ``u`` from ``x`` (a team's robots each under its own
+    control, without the team's joint tables)."""
+    if isinstance(robot, TeamRobot):
+        return robot.successor(x, u)
+    return np.asarray(robot.step(x)[u])
+
+
+def _control_values(robot: Any, u: int) -> FloatArray:
+    """The values of control ``u`` (a team's: every robot's side by side)."""
+    if isinstance(robot, TeamRobot):
+        return robot.control_values(robot.robot_controls(u))
+    return np.asarray(robot.controls)[u]
 
 
 def run_episode(
@@ -284,8 +342,8 @@ def run_episode(
     M = len(targets)  # targets tracked
     T = scenario.study.steps
     n_x, n_y, n_d = robot.state_dim, targets[0].n_y, targets[0].n_d
-    controls_table = np.asarray(robot.controls)
-    n_u = controls_table.shape[1]
+    n_u = control_dim(robot)
+    rules = world.miss_rules
 
     x = np.empty((T + 1, n_x))
     y_hat = np.empty((T + 1, M, n_y))
@@ -368,8 +426,8 @@ def run_episode(
             nodes[k] = int(result.stats.nodes_expanded)
         seconds[k] = time.perf_counter() - t0
         controls[k] = u
-        control_values[k] = controls_table[u]
-        x[k + 1] = robot.step(x[k])[u]
+        control_values[k] = _control_values(robot, u)
+        x[k + 1] = _advance(robot, x[k], u)
         x1 = x[k + 1]
 
         t_filter = time.perf_counter()
@@ -379,21 +437,21 @@ def run_episode(
             R_true = sensor.noise_covariance(x1, y1)
             z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draws[t].noise[k]
             z_all[k, t] = z
-            seen = bool(sensor.detects(x1, y1))
-            detected[k, t] = seen
+            seen = _detections(sensor, x1, y1)
+            detected[k, t] = bool(seen.any())
 
             # 4. The filter (and a separate predictor) update with C and R at their own
             # predictions (or a reported miss).
             A, _, _ = targets[t].matrices(k)
             beliefs[t], step = estimators[t].update_belief(
-                beliefs[t], *_filter_reading(world, x1, A @ beliefs[t].state, z, seen), k
+                beliefs[t], *_filter_reading(world, rules, x1, A @ beliefs[t].state, z, seen), k
             )
             if shared[t]:
                 forecasts[t] = beliefs[t]
             else:
                 forecasts[t], _ = predictors[t].update_belief(
                     forecasts[t],
-                    *_filter_reading(world, x1, A @ forecasts[t].state, z, seen),
+                    *_filter_reading(world, rules, x1, A @ forecasts[t].state, z, seen),
                     k,
                 )
             if records_input:

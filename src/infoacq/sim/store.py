@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from .._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from ..errors import ConfigError
+from ..models.team import control_dim
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -511,7 +512,7 @@ def model_axes(robot: Any, sensor: Any, target: Any) -> dict[str, AxisLabels]:
     ``state_units`` and ``input_names``/``input_units``; an axis whose model declares none
     is left out (it gets generic names, ``robot_state0, ...``, and no units).
     """
-    n_u = int(np.asarray(robot.controls).shape[-1])
+    n_u = control_dim(robot)
     found = {
         "robot_state": _model_labels(robot, "state_names", "state_units", robot.state_dim),
         "control_component": _model_labels(robot, "control_names", "control_units", n_u),

@@ -36,6 +36,7 @@ import numpy as np
 from .. import __version__
 from .._atomic import remove_stale_temporaries
 from ..errors import ConfigError, InfoacqError
+from ..models.team import TeamRobot
 from . import store
 from .config import dump_toml
 from .executors import StudyExecutor, check_dask_available, stop_process_pool, study_executor
@@ -223,6 +224,25 @@ def _robot_heading(scenario: Any) -> dict[str, Any]:
     return {} if index is None else {"robot_heading_index": int(index)}
 
 
+def _team_layout(scenario: Any) -> dict[str, Any]:
+    """``{"team_json": ...}``: a team's robots (name, first state index, heading index or
+    null) for figures that draw each robot's path; nothing for one robot (files of one
+    robot stay as they were)."""
+    build = getattr(scenario, "robot_model", None)
+    team = build() if callable(build) else None
+    if not isinstance(team, TeamRobot):
+        return {}
+    robots = [
+        {
+            "name": name,
+            "offset": int(sl.start),
+            "heading": getattr(member, "heading_index", None),
+        }
+        for name, member, sl in zip(team.names, team.robots, team.state_slices, strict=True)
+    ]
+    return {"team_json": json.dumps(robots)}
+
+
 def _scenario_axes(scenario: Any) -> dict[str, store.AxisLabels] | None:
     """The component names and units of the scenario's models (:func:`store.model_axes`);
     None (the paper's) for a scenario object that cannot build its models."""
@@ -267,6 +287,7 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "Conventions": "CF-1.8",
         **_robot_heading(scenario),
         **_sensor_view(scenario),
+        **_team_layout(scenario),
     }
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import ModelError
 from ..theory.checks import VerifyReport, VerifySetup, verify
 from .episode import run_streams
+from .world import draw_start
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -44,7 +45,7 @@ def setup_from_scenario(
     starts, estimates = [], []
     for i in range(samples):
         streams = run_streams(master, i)
-        starts.append(scenario.start_state(i, streams.start))
+        starts.append(draw_start(scenario, master, i, streams.start))
         estimates.append(scenario.initial_estimate(streams.estimate))
     robot = scenario.robot_model()
     return VerifySetup(

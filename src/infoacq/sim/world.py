@@ -40,13 +40,16 @@ from .scenario import ResolvedPolicy, Scenario
 __all__ = [
     "EpisodeWorld",
     "PolicySetup",
+    "RobotStreams",
     "RunStreams",
     "TargetDraw",
     "TargetStreams",
     "World",
     "build_world",
+    "draw_start",
     "episode_world",
     "initial_problem",
+    "robot_streams",
     "run_streams",
     "target_streams",
 ]
@@ -96,6 +99,36 @@ def target_streams(seed: int, run_index: int, index: int) -> TargetStreams:
         raise ConfigError(f"target_streams is for further targets, index >= 1; got {index}")
     children = np.random.SeedSequence([seed, run_index, index]).spawn(len(TargetStreams._fields))
     return TargetStreams(*(np.random.default_rng(c) for c in children))
+
+
+class RobotStreams(NamedTuple):
+    """The random streams of a further robot ``r >= 1`` of a team in one run (children of
+    ``SeedSequence([seed, run, 0, r])``, spawned in this order)."""
+
+    start: np.random.Generator
+    measurement: np.random.Generator
+
+
+def robot_streams(seed: int, run_index: int, index: int) -> RobotStreams:
+    """The streams of further robot ``index >= 1`` (``[[robots]]``) in run ``run_index``
+    (robot 0 uses the run's own :func:`run_streams`): its random start, and the standard
+    normals of its measurements of every target."""
+    if index < 1:
+        raise ConfigError(f"robot_streams is for further robots, index >= 1; got {index}")
+    children = np.random.SeedSequence([seed, run_index, 0, index]).spawn(len(RobotStreams._fields))
+    return RobotStreams(*(np.random.default_rng(c) for c in children))
+
+
+def draw_start(
+    scenario: Scenario, seed: int, run_index: int, start: np.random.Generator | None = None
+) -> FloatArray:
+    """The start state of run ``run_index`` with master ``seed``: robot 0's from the run's
+    start stream (``start``, default that of :func:`run_streams`), each further robot's
+    from its own (:func:`robot_streams`)."""
+    if start is None:
+        start = run_streams(seed, run_index).start
+    others = [robot_streams(seed, run_index, r).start for r in range(1, scenario.robot_count)]
+    return scenario.start_state(run_index, start, others)
 
 
 class TargetDraw(NamedTuple):
@@ -238,6 +271,17 @@ class World:
         """Every target's model, in order."""
         return (self.target, *self.others)
 
+    @property
+    def miss_rules(self) -> tuple[tuple[bool, bool], ...]:
+        """Per robot, ``(report_misses, predict_on_miss)`` of its sensor (one entry without
+        a team: :attr:`report_misses`, :attr:`predict_on_miss`)."""
+        rules = [(self.report_misses, self.predict_on_miss)]
+        rules += [
+            (bool(c.report_out_of_range), c.miss == "predict")
+            for c in self.scenario.sensor_configs[1:]
+        ]
+        return tuple(rules)
+
     def setup(self, policy: str) -> PolicySetup:
         """The setup of policy ``policy``.
 
@@ -259,17 +303,46 @@ class World:
         scenario = self.scenario
         streams = run_streams(scenario.study.seed, run_index)
         T = scenario.study.steps
-        start = scenario.start_state(run_index, streams.start)
+        start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
         inputs = scenario.inputs.schedule(T, streams.inputs)
         seed = scenario.target.noise_seed
         process = streams.process if seed is None else np.random.default_rng(seed)
         truth = simulate_target(self.target, np.array(scenario.target.y0), inputs, process)
-        noise = streams.measurement.standard_normal((T, self.sensor.n_z))
+        team_noise = self._team_noise(run_index)
+        noise = self._noise(streams.measurement, team_noise, 0)
         estimate0 = scenario.initial_estimate(streams.estimate)
-        others = tuple(self._draw_target(run_index, i) for i in range(1, scenario.target_count))
+        others = tuple(
+            self._draw_target(run_index, i, team_noise) for i in range(1, scenario.target_count)
+        )
         return EpisodeWorld(start, truth, inputs, noise, estimate0, self.Sigma0.copy(), others)
 
-    def _draw_target(self, run_index: int, index: int) -> TargetDraw:
+    def _team_noise(self, run_index: int) -> list[FloatArray]:
+        """The standard normals of each further robot's measurements ``(T, M, n_z,r)`` (its
+        own stream, :func:`robot_streams`; none without a team)."""
+        sensors = getattr(self.sensor, "sensors", ())
+        scenario = self.scenario
+        T, M = scenario.study.steps, scenario.target_count
+        return [
+            robot_streams(scenario.study.seed, run_index, r).measurement.standard_normal(
+                (T, M, int(sensors[r].n_z))
+            )
+            for r in range(1, len(sensors))
+        ]
+
+    def _noise(
+        self, stream: np.random.Generator, team_noise: list[FloatArray], index: int
+    ) -> FloatArray:
+        """``(T, n_z)`` standard normals of the measurements of target ``index``: the first
+        robot's from the target's measurement ``stream``, the further robots' from
+        ``team_noise``."""
+        T = self.scenario.study.steps
+        sensors = getattr(self.sensor, "sensors", None)
+        if sensors is None:
+            return stream.standard_normal((T, self.sensor.n_z))
+        first = stream.standard_normal((T, int(sensors[0].n_z)))
+        return np.concatenate([first, *(n[:, index] for n in team_noise)], axis=-1)
+
+    def _draw_target(self, run_index: int, index: int, team_noise: list[FloatArray]) -> TargetDraw:
         """The draw of further target ``index`` in run ``run_index`` (its own streams)."""
         scenario = self.scenario
         cfg = scenario.target_configs[index]
@@ -280,7 +353,7 @@ class World:
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
         truth = simulate_target(self.others[index - 1], np.array(cfg.y0), inputs, process)
-        noise = streams.measurement.standard_normal((T, self.sensor.n_z))
+        noise = self._noise(streams.measurement, team_noise, index)
         estimate0 = scenario.initial_estimate(streams.estimate, index)
         return TargetDraw(truth, inputs, noise, estimate0, self.other_priors[index - 1].copy())
 
@@ -367,7 +440,7 @@ def initial_problem(
     values as :meth:`World.draw`), so its cost does not depend on ``study.steps``.
     """
     streams = run_streams(scenario.study.seed, run_index)
-    start = scenario.start_state(run_index, streams.start)
+    start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
     estimate0 = scenario.initial_estimate(streams.estimate)
     if scenario.target_count == 1:
         return scenario.problem_at(start, estimate0, scenario.sigma0(), k=0, policy=policy)

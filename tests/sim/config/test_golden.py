@@ -105,6 +105,9 @@ def test_every_key_file_uses_every_key() -> None:
     new |= {f"sensor.{c}_sigma{i}" for c in ("range", "bearing") for i in (0, 1)}
     # Several targets (tests/sim/test_several_targets.py gives each).
     new |= {"target.weight"} | {k.path for k in iter_keys(Scenario) if k.path.startswith("targets")}
+    # Teams (tests/sim/test_team_scenarios.py gives each).
+    new |= {"robot.name", "robot.radius"}
+    new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

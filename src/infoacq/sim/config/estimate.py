@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import ConfigError
+from ...models.team import TeamRobot, control_dim
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -108,7 +109,7 @@ def result_bytes_per_run(scenario: Scenario) -> int:
     dimensions of the scenario's models."""
     T = scenario.study.steps
     robot, target = scenario.robot_model(), scenario.target_model()
-    n_x, n_u = robot.state_dim, int(robot.controls.shape[1])
+    n_x, n_u = robot.state_dim, control_dim(robot)
     n_y, n_d = target.n_y, target.n_d
     n_z = scenario.sensor_model().n_z
     f64, i64, b8 = 8, 8, 1
@@ -182,10 +183,14 @@ def _duration(seconds: float) -> str:
     return f"{seconds:.3g} s"
 
 
-def _distinct_controls(scenario: Scenario) -> int:
+def _distinct_controls(scenario: Scenario, jointly: bool = True) -> int:
     """``m_r``: the robot's controls with different successors (one per class of
-    ``control_representatives``)."""
-    return len(np.unique(scenario.robot_model().control_representatives))
+    ``control_representatives``); a team's joint controls (the product of its robots'), or
+    with ``jointly=False`` the most of any one robot's (coordinate descent's searches)."""
+    robot = scenario.robot_model()
+    members = robot.robots if isinstance(robot, TeamRobot) else (robot,)
+    counts = [len(np.unique(r.control_representatives)) for r in members]
+    return math.prod(counts) if jointly else max(counts)
 
 
 def _plan_cost(method: str, horizon: int, m_r: int, options: Mapping[str, object]) -> float:
@@ -215,7 +220,13 @@ def study_estimate(scenario: Scenario) -> StudyEstimate:
     for name in scenario.policy_names:
         p = scenario.policy(name)
         opts = dict(p.options)
-        per_plan[name] = _plan_cost(p.method, p.horizon, m_r, opts)
+        if p.method == "coordinate_descent":  # one RVI search per robot and round
+            rounds = opts.get("rounds", 1)
+            searches = scenario.robot_count * (rounds if isinstance(rounds, int) else 1)
+            one = _plan_cost("rvi", p.horizon, _distinct_controls(scenario, jointly=False), opts)
+            per_plan[name] = searches * one
+        else:
+            per_plan[name] = _plan_cost(p.method, p.horizon, m_r, opts)
         if p.method == "exhaustive":
             nodes[name] = tree_nodes(m_r, p.horizon)
     result = result_bytes_per_run(scenario) * runs

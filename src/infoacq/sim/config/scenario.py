@@ -25,6 +25,7 @@ from ...models.maps import ObstacleMap, load_occupancy_grid
 from ...models.robot import MotionModel
 from ...models.sensor import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
+from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor, joint_tree_size
 from ...models.world import Regions
 from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .estimate import check_study_size
@@ -42,6 +43,7 @@ from .policies import (
 from .schema import key, model_errors, to_plain
 from .sections import (
     CloudConfig,
+    FurtherRobotConfig,
     FurtherTargetConfig,
     ImmConfig,
     InputsConfig,
@@ -143,6 +145,14 @@ class Scenario:
     sensor: SensorConfig = key(
         factory=SensorConfig, kind="table", section=SensorConfig, doc="the sensor"
     )
+    robots: tuple[FurtherRobotConfig, ...] = key(
+        (),
+        kind="tables",
+        section=FurtherRobotConfig,
+        omit_default=True,
+        doc="further robots of a team alongside [robot], each with its own name, motion"
+        " model, start and sensor (docs/teams.md)",
+    )
     clouds: tuple[CloudConfig, ...] = key(
         (), kind="tables", section=CloudConfig, doc="regions that slow the robot and add noise"
     )
@@ -222,7 +232,7 @@ class Scenario:
         self._check_targets()
         check_numbers(self)
         model_errors("target", self.target_model)
-        model_errors("robot", self.robot_model)
+        self._check_robots()
         obstacles = model_errors("map", self.obstacle_map)
         self._check_starts_free(obstacles)
         model_errors("sensor", self.sensor_model)
@@ -248,7 +258,72 @@ class Scenario:
                         " = false, or track one target"
                     )
 
+    def _check_robots(self) -> None:
+        """Each robot builds, robot names are distinct, no policy plans too large a team
+        jointly, and no policy searches with a team."""
+        for i, cfg in enumerate(self.robot_configs):
+            where = self._robot_path(i)
+            model_errors(where, functools.partial(self._robot_of, cfg))
+            if i and cfg.name in self.robot_names[:i]:
+                first = self._robot_path(self.robot_names.index(cfg.name))
+                raise ConfigError(
+                    f"{where}.name: {cfg.name!r} is already the name of {first}; give each"
+                    " robot its own name"
+                )
+        if not self.robots:
+            return
+        team = self.robot_model()
+        assert isinstance(team, TeamRobot)
+        for i, p in enumerate(self.policies):
+            pol = self.policy(p.name)
+            if pol.reacquire:
+                raise ConfigError(
+                    f"policies[{i}].reacquire: the re-acquisition search moves one robot, but"
+                    f" the scenario has a team of {team.size}; set reacquire = false"
+                )
+            count = team.joint_control_count
+            if pol.method != "coordinate_descent" and count > JOINT_CONTROLS_MAX:
+                nodes = joint_tree_size(team, pol.horizon)
+                raise ConfigError(
+                    f"policies[{i}].method: {pol.method!r} plans the team of {team.size}"
+                    f" robots jointly: {count:,} joint controls a step, a tree of about"
+                    f" {nodes:.3g} nodes over horizon {pol.horizon} (more than"
+                    f" {JOINT_CONTROLS_MAX:,} joint controls); use method ="
+                    ' "coordinate_descent"'
+                )
+
     # ---- builders ------------------------------------------------------------------------
+
+    @property
+    def robot_count(self) -> int:
+        """The robots of the team: ``[robot]`` and each ``[[robots]]``."""
+        return 1 + len(self.robots)
+
+    @property
+    def robot_configs(self) -> tuple[RobotConfig, ...]:
+        """``[robot]`` and the ``[[robots]]``, in order."""
+        return (self.robot, *self.robots)
+
+    @property
+    def robot_names(self) -> tuple[str, ...]:
+        """Every robot's name, in order."""
+        return tuple(cfg.name for cfg in self.robot_configs)
+
+    @property
+    def sensor_configs(self) -> tuple[SensorConfig, ...]:
+        """Every robot's sensor section, in order (``[sensor]`` for a ``[[robots]]`` entry
+        that gives none)."""
+        own = [getattr(cfg, "sensor", None) for cfg in self.robots]
+        return (self.sensor, *(self.sensor if s is None else s for s in own))
+
+    @staticmethod
+    def _robot_path(index: int) -> str:
+        """The key path of robot ``index``: ``robot`` or ``robots[i]``."""
+        return "robot" if index == 0 else f"robots[{index - 1}]"
+
+    def _robot_of(self, cfg: RobotConfig) -> MotionModel:
+        """One robot's model from its section."""
+        return cfg.model({"clouds": self.regions, "tau": self.target.tau})
 
     @property
     def target_count(self) -> int:
@@ -303,17 +378,52 @@ class Scenario:
         return _obstacle_map(polygons, str(p), stamp, m.occupied_threshold, m.resolution, m.origin)
 
     def _check_starts_free(self, obstacles: ObstacleMap) -> None:
-        """Explicit start states lie outside every obstacle."""
-        start = self.robot.start
-        if isinstance(start, StartAround) or obstacles.is_empty:
+        """Explicit start states lie outside every obstacle, and no two robots' explicit
+        starts of the same run overlap (runs ``0 … min(runs, ∏ len) - 1``)."""
+        explicit: list[tuple[int, tuple[tuple[float, ...], ...]]] = []
+        for r, cfg in enumerate(self.robot_configs):
+            start = cfg.start
+            if isinstance(start, StartAround):
+                continue
+            explicit.append((r, start))
+            if obstacles.is_empty:
+                continue
+            inside = obstacles.contains(np.array([s[:2] for s in start], dtype=np.float64))
+            if inside.any():
+                i = int(np.argmax(inside))
+                raise ConfigError(
+                    f"{self._robot_path(r)}.start[{i}]: the start {list(start[i][:2])} of run"
+                    f" {i} lies in an obstacle ([map] or [[obstacles]]); move it into free space"
+                )
+        if len(explicit) < 2:
             return
-        inside = obstacles.contains(np.array([s[:2] for s in start], dtype=np.float64))
-        if inside.any():
-            i = int(np.argmax(inside))
-            raise ConfigError(
-                f"robot.start[{i}]: the start {list(start[i][:2])} of run {i} lies in an"
-                " obstacle ([map] or [[obstacles]]); move it into free space"
-            )
+        runs = min(self.study.runs, math.prod(len(start) for _, start in explicit))
+        for run in range(runs):
+            placed: list[tuple[int, FloatArray]] = []
+            for r, start in explicit:
+                p = np.array(start[run % len(start)][:2], dtype=np.float64)
+                self._check_apart(r, p, placed, run, f"start[{run % len(start)}]")
+                placed.append((r, p))
+
+    def _check_apart(
+        self, r: int, p: FloatArray, placed: Sequence[tuple[int, FloatArray]], run: int, key: str
+    ) -> None:
+        """Robot ``r`` starting at ``p`` overlaps no robot ``placed`` before it (their
+        distance is at least the sum of their ``radius``).
+
+        Raises:
+            ConfigError: naming robot ``r``'s start key and the robot it starts inside.
+        """
+        configs = self.robot_configs
+        for other, q in placed:
+            need = configs[r].radius + configs[other].radius
+            if float(np.hypot(*(p - q))) < need:
+                raise ConfigError(
+                    f"{self._robot_path(r)}.{key}: the start {p.tolist()} of run {run} lies"
+                    f" inside {self._robot_path(other)} ({configs[other].name!r}, starting at"
+                    f" {q.tolist()}); the robots' radii need them {need:g} m apart, move one"
+                    " start"
+                )
 
     def target_model(self) -> LinearTarget:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
@@ -322,8 +432,15 @@ class Scenario:
     def robot_model(self) -> MotionModel:
         """The robot (``robot.type``, default the speed-heading robot) from its keys (in the
         model's units: headings and turn rates in radians), with the target's time step and
-        slowed down in the clouds."""
-        return self.robot.model({"clouds": self.regions, "tau": self.target.tau})
+        slowed down in the clouds. With ``[[robots]]``, the team of ``[robot]`` and them as
+        one :class:`~infoacq.models.team.TeamRobot` (named by ``robot_names``)."""
+        if not self.robots:
+            return self._robot_of(self.robot)
+        robots = tuple(self._robot_of(cfg) for cfg in self.robot_configs)
+        try:
+            return _team(robots, self.robot_names)
+        except TypeError:  # a robot that cannot be hashed: a team of its own
+            return TeamRobot(robots, self.robot_names)
 
     def sensor_model(self, robot: Any = None) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
@@ -335,13 +452,24 @@ class Scenario:
             robot: the scenario's robot if it is built already (default: built here).
         """
         robot = self.robot_model() if robot is None else robot
-        heading = getattr(robot, "heading_index", None)
         obstacles = self.obstacle_map()
-        return self.sensor.model(
-            self.regions,
-            obstacles=None if obstacles.is_empty else obstacles,
-            robot_heading=heading,
+        occlusion = None if obstacles.is_empty else obstacles
+        if not isinstance(robot, TeamRobot):
+            heading = getattr(robot, "heading_index", None)
+            return self.sensor.model(self.regions, obstacles=occlusion, robot_heading=heading)
+        sensors = tuple(
+            model_errors(
+                "sensor" if i == 0 or cfg is self.sensor else f"{self._robot_path(i)}.sensor",
+                functools.partial(
+                    cfg.model,
+                    self.regions,
+                    obstacles=occlusion,
+                    robot_heading=getattr(member, "heading_index", None),
+                ),
+            )
+            for i, (cfg, member) in enumerate(zip(self.sensor_configs, robot.robots, strict=True))
         )
+        return TeamSensor(robot, sensors)
 
     def check_runnable(self) -> None:
         """Refuse a scenario whose policies cannot run, before anything is simulated.
@@ -489,48 +617,87 @@ class Scenario:
             return y0
         return np.array(est, dtype=np.float64)
 
-    def start_state(self, run_index: int, rng: np.random.Generator) -> FloatArray:
-        """The robot's start state ``x_0`` for run ``run_index``.
+    def start_state(
+        self,
+        run_index: int,
+        rng: np.random.Generator,
+        robot_rngs: Sequence[np.random.Generator] = (),
+    ) -> FloatArray:
+        """The robot's start state ``x_0`` for run ``run_index`` (a team's: every robot's
+        start side by side).
 
         A random start around the target is resampled until it lies outside every
-        obstacle (and, with ``outside_clouds``, outside the clouds); an explicit start inside
-        an obstacle is refused.
+        obstacle (and, with ``outside_clouds``, outside the clouds) and, in a team, outside
+        the robots placed before it (``radius``); an explicit start inside an obstacle or
+        another robot is refused.
 
         Args:
             run_index: the run (selects an explicit start state ``i mod len``).
             rng: the run's start stream (used for :class:`~.sections.StartAround`).
+            robot_rngs: the start streams of the ``[[robots]]``, one each (their own
+                streams: adding a robot leaves the others' starts unchanged).
 
         Raises:
-            ConfigError: naming ``robot.start[i]`` (and the run) if an explicit start lies in
-                an obstacle, or ``robot.start`` if no free random start was found.
+            ConfigError: naming ``robot.start[i]`` (or ``robots[j].start[i]``, and the run)
+                if an explicit start lies in an obstacle or another robot, ``robot.start``
+                if no free random start was found, or too few streams for the team.
         """
-        start = self.robot.start
+        if len(robot_rngs) != len(self.robots):
+            raise ConfigError(
+                f"start_state: the team has {len(self.robots)} robots in [[robots]]; pass one"
+                f" start stream each as robot_rngs (got {len(robot_rngs)})"
+            )
+        states: list[FloatArray] = []
+        placed: list[tuple[int, FloatArray]] = []
+        for r, g in enumerate((rng, *robot_rngs)):
+            state = self._robot_start(r, run_index, g, placed)
+            states.append(state)
+            placed.append((r, np.asarray(state[:2], dtype=np.float64)))
+        return states[0] if len(states) == 1 else np.concatenate(states)
+
+    def _robot_start(
+        self,
+        r: int,
+        run_index: int,
+        rng: np.random.Generator,
+        placed: Sequence[tuple[int, FloatArray]],
+    ) -> FloatArray:
+        """Robot ``r``'s start state of run ``run_index`` (:meth:`start_state`), apart from
+        the robots ``placed`` before it."""
+        cfg = self.robot_configs[r]
+        path = self._robot_path(r)
+        start = cfg.start
         obstacles = self.obstacle_map()
         centre = np.array(self.target.y0[:2])
         if not isinstance(start, StartAround):
-            state = self.robot.start_state(run_index, centre)
+            state = cfg.start_state(run_index, centre)
+            i = run_index % len(start)
             if not obstacles.is_empty and bool(obstacles.contains(state[:2])):
-                i = run_index % len(start)
                 raise ConfigError(
-                    f"robot.start[{i}]: the start {list(start[i])[:2]} of run {run_index} lies"
+                    f"{path}.start[{i}]: the start {list(start[i])[:2]} of run {run_index} lies"
                     " in an obstacle ([map] or [[obstacles]]); move the start into free space"
                 )
+            self._check_apart(r, np.asarray(state[:2]), placed, run_index, f"start[{i}]")
             return state
         regions = self.regions
         lo, hi = start.min_distance, start.max_distance
+        configs = self.robot_configs
         for _ in range(START_TRIES):
-            r = math.sqrt(rng.uniform(lo**2, hi**2))
+            radius = math.sqrt(rng.uniform(lo**2, hi**2))
             a = rng.uniform(0.0, 2.0 * math.pi)
-            p = centre + r * np.array([math.cos(a), math.sin(a)])
+            p = centre + radius * np.array([math.cos(a), math.sin(a)])
             if start.outside_clouds and len(regions) and bool(regions.contains(p)):
                 continue
             if not obstacles.is_empty and bool(obstacles.contains(p)):
                 continue
-            return self.robot.start_state(run_index, centre, p)
+            if any(float(np.hypot(*(p - q))) < cfg.radius + configs[o].radius for o, q in placed):
+                continue
+            return cfg.start_state(run_index, centre, p)
+        others = " and the robots placed before it" if placed else ""
         raise ConfigError(
-            "robot.start: no start position outside the clouds and obstacles was found in the"
-            f" annulus {lo:g}..{hi:g} m around the target; widen it, move the obstacles or set"
-            " outside_clouds = false"
+            f"{path}.start: no start position outside the clouds and obstacles{others} was"
+            f" found in the annulus {lo:g}..{hi:g} m around the target; widen it, move the"
+            " obstacles or set outside_clouds = false"
         )
 
     # ---- serialisation -------------------------------------------------------------------
@@ -554,6 +721,13 @@ class Scenario:
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")
         return text
+
+
+@functools.lru_cache(maxsize=16)
+def _team(robots: tuple[MotionModel, ...], names: tuple[str, ...]) -> TeamRobot:
+    """One :class:`TeamRobot` per team (robots compared by value): the problems of a study
+    share it, and with it its joint tables."""
+    return TeamRobot(robots, names)
 
 
 @functools.lru_cache(maxsize=16)

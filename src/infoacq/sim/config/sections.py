@@ -34,6 +34,7 @@ from .schema import Key, check_value, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
+    "FurtherRobotConfig",
     "FurtherTargetConfig",
     "ImmConfig",
     "InputsConfig",
@@ -44,6 +45,7 @@ __all__ = [
     "SensorConfig",
     "StartAround",
     "TargetConfig",
+    "further_robot_section",
     "robot_section",
     "sensor_section",
 ]
@@ -321,6 +323,20 @@ _START_KEY = Key(
 )
 _ROBOT_TYPE_KEY = Key("str", "robot model type", choices=lambda: tuple(ROBOTS), omit_default=True)
 
+#: The name of ``[robot]`` when the file gives none (results and figures of a team use it).
+DEFAULT_ROBOT_NAME = "robot 1"
+#: The body radius of a robot when the file gives none (metres).
+DEFAULT_ROBOT_RADIUS = 0.5
+_ROBOT_NAME_KEY = Key("str", "the robot's name in a team (results and figures)", omit_default=True)
+_ROBOT_RADIUS_KEY = Key(
+    "float",
+    "the robot's body radius [m]: no robot may start inside another (team starts only;"
+    " the planners do not avoid collisions between robots)",
+    low=0.0,
+    hint="a radius in metres",
+    omit_default=True,
+)
+
 
 class TypedSection:
     """A section whose keys are those of the model type its ``type`` key names (``[robot]``,
@@ -414,6 +430,8 @@ class RobotConfig(TypedSection):
     """
 
     start: StartAround | tuple[tuple[float, ...], ...]
+    name: str
+    radius: float
     #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
     model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
     #: ``(field, source)`` of the model's fields filled from other scenario sections.
@@ -531,27 +549,41 @@ def _declared_key(f: dataclasses.Field[Any]) -> tuple[str, Any, Any]:
     return (f.name, Any, key(default, **f.metadata[CONFIG_KEY]))
 
 
-def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
-    """A frozen dataclass whose fields are ``model``'s declared keys, ``start`` and
-    ``type``."""
+def _common(name: str, default: Any, k: Key) -> tuple[str, Any, Any]:
+    """A section field declared with key ``k`` (the keys every model type has)."""
+    return (name, Any, dataclasses.field(default=default, metadata={"key": k}))
+
+
+def _make_robot_section(
+    name: str,
+    model: type[Any],
+    base: type[RobotConfig] | None = None,
+    leading: tuple[tuple[str, Any, Any], ...] = (),
+    trailing: tuple[tuple[str, Any, Any], ...] = (),
+) -> type[RobotConfig]:
+    """A frozen dataclass whose fields are ``leading``, ``model``'s declared keys,
+    ``start``, ``radius``, ``type`` and ``trailing``, subclassing ``base`` (default
+    :class:`RobotConfig`)."""
     fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
     declared = [f for f in fields if CONFIG_KEY in f.metadata]
+    base = RobotConfig if base is None else base
+    if not leading:
+        leading = (_common("name", DEFAULT_ROBOT_NAME, _ROBOT_NAME_KEY),)
     section = dataclasses.make_dataclass(
-        f"{model.__name__}Config",
+        f"{model.__name__}{'Config' if base is RobotConfig else 'TeamConfig'}",
         [
+            *leading,
             *map(_declared_key, declared),
             (
                 "start",
                 Any,
                 dataclasses.field(default_factory=StartAround, metadata={"key": _START_KEY}),
             ),
-            (
-                "type",
-                Any,
-                dataclasses.field(default=DEFAULT_ROBOT, metadata={"key": _ROBOT_TYPE_KEY}),
-            ),
+            _common("radius", DEFAULT_ROBOT_RADIUS, _ROBOT_RADIUS_KEY),
+            _common("type", DEFAULT_ROBOT, _ROBOT_TYPE_KEY),
+            *trailing,
         ],
-        bases=(RobotConfig,),
+        bases=(base,),
         namespace={
             "section_for": None,  # a type's dataclass parses its own keys
             "variants": None,
@@ -569,7 +601,8 @@ def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
         kw_only=True,
     )
     section.__module__ = __name__
-    section.__doc__ = f"``[robot]`` of type {model.__name__}: " + (RobotConfig.__doc__ or "")
+    title = f"``[{base.section_name}]`` of type {model.__name__}: "
+    section.__doc__ = title + (base.__doc__ or "")
     return cast(type[RobotConfig], section)
 
 
@@ -717,6 +750,70 @@ def _make_sensor_section(name: str, model: type[Any]) -> type[SensorConfig]:
     section.__module__ = __name__
     section.__doc__ = f"``[sensor]`` of type {model.__name__}: " + (SensorConfig.__doc__ or "")
     return cast(type[SensorConfig], section)
+
+
+# --------------------------------------------------------------------------------------------
+# [[robots]]
+# --------------------------------------------------------------------------------------------
+
+_FURTHER_NAME_KEY = Key(
+    "str",
+    "the robot's name (distinct in the team; results and figures)",
+    required=True,
+    missing='give each robot of [[robots]] a name, e.g. name = "robot 2"',
+)
+_FURTHER_SENSOR_KEY = Key(
+    "table",
+    "the robot's sensor, keys as [sensor] (default: the same sensor as [sensor])",
+    section=SensorConfig,
+)
+
+
+class FurtherRobotConfig(RobotConfig):
+    """``[[robots]]``: a robot of the team alongside ``[robot]`` (``docs/teams.md``).
+
+    The keys of ``[robot]`` for its own type (motion model keys, ``start``, ``radius``), a
+    ``name`` (required; distinct from every other robot's) and its own ``sensor`` table
+    (the keys of ``[sensor]``; left out, the robot carries the same sensor as ``[sensor]``).
+    One centralised filter fuses every robot's measurement at each step (``C`` stacked,
+    ``R`` block-diagonal), each robot detecting or missing the target by its own sensor's
+    rules. Each robot's random start and measurement noise come from streams of its own.
+    """
+
+    sensor: SensorConfig | None
+
+    section_name: ClassVar[str] = "robots"
+
+    @classmethod
+    def section(cls, name: str) -> builtins.type[TypedSection]:
+        """:func:`further_robot_section`."""
+        return further_robot_section(name)
+
+
+#: Each robot type's ``[[robots]]`` dataclass, by (name, registered class), made once.
+_FURTHER_ROBOT_SECTIONS: dict[tuple[str, type[Any]], type[RobotConfig]] = {}
+
+
+def _make_further_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
+    return _make_robot_section(
+        name,
+        model,
+        FurtherRobotConfig,
+        leading=(_common("name", dataclasses.MISSING, _FURTHER_NAME_KEY),),
+        trailing=(_common("sensor", None, _FURTHER_SENSOR_KEY),),
+    )
+
+
+def further_robot_section(name: str) -> type[FurtherRobotConfig]:
+    """The ``[[robots]]`` dataclass of robot type ``name`` (made on first use).
+
+    Raises:
+        ModelError: if ``name`` is not a registered robot type.
+    """
+    section = _section_of(
+        "robot", ROBOTS, _FURTHER_ROBOT_SECTIONS, _make_further_robot_section, name
+    )
+    return cast(type[FurtherRobotConfig], section)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,312 @@
+"""Teams in scenarios (``[[robots]]``): keys, refusals, draws, the fused filter, results.
+
+References: the one-robot scenario's own draws (a further robot must not change them), the
+information form of the Kalman update written here (``Σ⁺⁻¹ = P⁻¹ + Σ_r C_rᵀ R_r⁻¹ C_r``: the
+team's stacked update in its other form, each robot's measurement under its own detection),
+the models' formulas recomputed robot by robot, and the distance between starts.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import pytest
+
+from infoacq.errors import ConfigError
+from infoacq.models.team import TeamRobot, TeamSensor
+from infoacq.planning import plan
+from infoacq.plots import plot_trajectory, save_figures
+from infoacq.sim.episode import run_episode
+from infoacq.sim.scenario import Scenario, scenario_from_dict
+from infoacq.sim.study import run_study
+from infoacq.sim.world import build_world, robot_streams, run_streams
+
+matplotlib.use("Agg")
+
+BASE = """
+name = "team"
+[target]
+y0 = [0.0, 0.0, 1.0, 0.0]
+[inputs]
+steps = [3]
+accelerations = [[0.0, 1.0]]
+[robot]
+name = "west"
+start = [[-4.0, 0.0]]
+[sensor]
+max_range = 9.0
+[[robots]]
+name = "east"
+start = [[12.0, 8.0]]
+[robots.sensor]
+max_range = 3.0
+[planner]
+horizon = 2
+[[policies]]
+name = "cd-kalman"
+method = "coordinate_descent"
+filter = "kalman"
+[[policies]]
+name = "joint"
+method = "rvi"
+[study]
+runs = 2
+steps = 12
+seed = 5
+"""
+
+
+def scenario(text: str = BASE, **changes: Any) -> Scenario:
+    data = tomllib.loads(text)
+    for path, value in changes.items():
+        *head, last = path.split(".")
+        table: Any = data
+        for part in head:
+            table = table[int(part)] if part.isdigit() else table.setdefault(part, {})
+        if value is None:
+            table.pop(last, None)
+        else:
+            table[last] = value
+    return scenario_from_dict(data)
+
+
+# ---- keys ----------------------------------------------------------------------------------
+
+
+def test_robots_build_a_team_with_names_and_own_sensors() -> None:
+    s = scenario()
+    team, sensor = s.robot_model(), s.sensor_model()
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    assert team.names == s.robot_names == ("west", "east")
+    assert [m.max_range for m in sensor.sensors] == [9.0, 3.0]  # type: ignore[attr-defined]
+    assert team.state_dim == 8 and sensor.n_z == 8  # the paper's sensor sees the full state
+
+
+def test_a_robot_without_a_sensor_table_carries_the_scenario_sensor() -> None:
+    s = scenario(**{"robots.0.sensor": None})
+    assert s.sensor_configs[1] == s.sensor
+    assert s.sensor_model().sensors[1].max_range == 9.0  # type: ignore[attr-defined]
+
+
+def test_a_team_round_trips_through_its_resolved_form() -> None:
+    s = scenario()
+    data = s.to_dict()
+    assert [r["name"] for r in data["robots"]] == ["east"] and data["robot"]["name"] == "west"
+    assert scenario_from_dict(data) == s
+    assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
+
+
+def test_a_one_robot_scenario_writes_no_new_keys() -> None:
+    s = scenario(**{"robots": None, "robot.name": None})
+    data = s.to_dict()
+    assert "robots" not in data and "name" not in data["robot"] and "radius" not in data["robot"]
+    assert not isinstance(s.robot_model(), TeamRobot)
+
+
+def test_a_further_robot_may_be_of_another_type() -> None:
+    s = scenario(**{"robots.0.type": "se2", "robots.0.start": [[12.0, 8.0, 0.0]]})
+    team = s.robot_model()
+    assert isinstance(team, TeamRobot)
+    assert [type(r).__name__ for r in team.robots] == ["SpeedHeadingRobot", "SE2Robot"]
+    assert team.state_dim == 4 + 3
+
+
+# ---- refusals ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"robots.0.name": "west"}, r"robots\[0\]\.name: 'west' is already the name of robot;"),
+        ({"robots.0.name": None}, r"robots\[0\]\.name: required key is missing; give each"),
+        ({"robots.0.speed": 1.0}, r"robots\[0\]\.speed: unknown key \(did you mean speeds\?\)"),
+        ({"robots.0.start": [[-4.2, 0.3]]}, r"robots\[0\]\.start\[0\]: .* lies inside robot"),
+        ({"robots.0.radius": -1.0}, r"robots\[0\]\.radius: must be"),
+        ({"robots.0.sensor.max_range": -1.0}, r"robots\[0\]\.sensor\.max_range: must be"),
+        ({"policies.0.reacquire": True}, r"policies\[0\]\.reacquire: the re-acquisition search"),
+    ],
+)
+def test_bad_teams_are_refused_in_one_line(changes: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        scenario(**changes)
+    assert "\n" not in str(info.value)
+
+
+def test_a_third_robot_with_the_name_of_the_second_is_refused() -> None:
+    text = BASE + '[[robots]]\nname = "east"\nstart = [[0.0, 8.0]]\n'
+    with pytest.raises(ConfigError, match=r"robots\[1\]\.name: 'east' is already the name of"):
+        scenario(text)
+
+
+def test_a_robot_starting_in_an_obstacle_is_refused() -> None:
+    text = BASE + "[[obstacles]]\nvertices = [[11.0, 7.0], [13.0, 7.0], [13.0, 9.0], [11.0, 9.0]]\n"
+    with pytest.raises(ConfigError, match=r"robots\[0\]\.start\[0\]: .* lies in an obstacle"):
+        scenario(text)
+
+
+def test_starts_overlapping_only_in_a_later_run_are_refused() -> None:
+    # run 1 puts east on west's second start: refused before anything runs
+    with pytest.raises(ConfigError, match=r"robots\[0\]\.start\[1\]: .* of run 1 lies inside"):
+        scenario(**{"robot.start": [[-4.0, 0.0], [2.0, 2.0]], "robots.0.start": [[12, 8], [2, 2]]})
+
+
+def test_a_team_too_large_to_plan_jointly_is_refused_with_its_size() -> None:
+    extra = "".join(
+        f'[[robots]]\nname = "r{i}"\nstart = [[{3.0 * i}, 9.0]]\n' for i in range(3, 5)
+    )  # four paper robots: 12^4 = 20,736 joint controls
+    with pytest.raises(ConfigError) as info:
+        scenario(BASE + extra)
+    msg = str(info.value)
+    assert msg.startswith("policies[1].method: 'rvi' plans the team of 4 robots jointly")
+    assert "20,736 joint controls" in msg and 'use method = "coordinate_descent"' in msg
+    assert "nodes over horizon 2" in msg
+    ok = scenario(BASE + extra, **{"policies.1.method": "coordinate_descent"})
+    assert ok.robot_count == 4
+
+
+# ---- draws ---------------------------------------------------------------------------------
+
+
+def test_adding_a_robot_leaves_the_first_robots_draws_unchanged() -> None:
+    team = scenario()
+    alone = scenario(**{"robots": None})
+    for run in range(2):
+        a, t = build_world(alone).draw(run), build_world(team).draw(run)
+        np.testing.assert_array_equal(t.start[:4], a.start)
+        np.testing.assert_array_equal(t.target, a.target)
+        np.testing.assert_array_equal(t.noise[:, :4], a.noise)
+        np.testing.assert_array_equal(t.estimate0, a.estimate0)
+        # the further robot's measurement noise is its own stream's
+        own = robot_streams(team.study.seed, run, 1).measurement.standard_normal((12, 1, 4))
+        np.testing.assert_array_equal(t.noise[:, 4:], own[:, 0])
+
+
+def test_random_team_starts_keep_the_robots_apart() -> None:
+    around = {"around_target": True, "min_distance": 1.0, "max_distance": 2.0}
+    s = scenario(
+        **{
+            "robot.start": around,
+            "robots.0.start": around,
+            "robots.0.radius": 1.2,
+            "study.runs": 40,
+        }
+    )
+    world = build_world(s, policies=())
+    gaps = []
+    for run in range(40):
+        x = world.draw(run).start
+        gaps.append(float(np.hypot(*(x[:2] - x[4:6]))))
+        # robot 1's start is the one-robot scenario's (its own stream)
+        g = run_streams(s.study.seed, run).start
+        alone = s._robot_start(0, run, g, [])
+        np.testing.assert_array_equal(x[:4], alone)
+    assert min(gaps) >= 0.5 + 1.2
+    assert max(gaps) <= 4.0
+
+
+# ---- the closed loop -----------------------------------------------------------------------
+
+
+def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The Kalman filter of the episode in information form, each robot's reading under
+    its own detection report (the module's miss rules, ``miss = "predict"``)."""
+    team, sensor = s.robot_model(), s.sensor_model()
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    target = s.target_model()
+    y, S = result.estimate[0].copy(), result.Sigma[0].copy()
+    for k in range(result.steps):
+        A, _, Q = target.matrices(k)
+        y_pred, P = A @ y, A @ S @ A.T + Q
+        info, vector = np.linalg.inv(P), np.zeros(4)
+        x1, y_true = result.robot[k + 1], result.target[k + 1]
+        for r, (own, rows) in enumerate(
+            zip(sensor.sensors, sensor.measurement_slices, strict=True)
+        ):
+            xr = x1[team.state_slices[r]]
+            C = own.observation_matrix(xr, y_pred)
+            if own.detects(xr, y_true):
+                R = own.noise_covariance(xr, own.detected_state(xr, y_pred))
+                z = result.measurements[k, rows]
+            else:
+                R = own.miss_covariance(xr)
+                z = own.measurement(xr, y_pred)
+            Ri = np.linalg.inv(R)
+            info += C.T @ Ri @ C
+            vector += C.T @ Ri @ (z - C @ y_pred)
+        S = np.linalg.inv(info)
+        y = y_pred + S @ vector
+        np.testing.assert_allclose(S, result.Sigma[k + 1], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(y, result.estimate[k + 1], rtol=1e-9, atol=1e-9)
+    return y, S
+
+
+def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot() -> None:
+    s = scenario()
+    result = run_episode(s, "cd-kalman", 0)
+    team, sensor = s.robot_model(), s.sensor_model()
+    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    each = np.array(
+        [sensor.detects_each(result.robot[k + 1], result.target[k + 1]) for k in range(12)]
+    )
+    # the run has steps where exactly one robot detects: misses are per robot
+    assert (each[:, 0] != each[:, 1]).any()
+    np.testing.assert_array_equal(result.in_range, each.any(axis=1))
+    _information_form_kalman(s, result)
+
+
+def test_the_team_moves_by_each_robots_own_control() -> None:
+    s = scenario()
+    result = run_episode(s, "joint", 1)
+    team = s.robot_model()
+    assert isinstance(team, TeamRobot)
+    for k in range(12):
+        u = int(result.controls[k])
+        np.testing.assert_array_equal(result.robot[k + 1], team.step(result.robot[k])[u])
+        own = team.robot_controls(u)
+        np.testing.assert_array_equal(result.control_values[k], team.control_values(own))
+
+
+def test_the_first_plan_is_the_planners_plan_of_the_team_problem() -> None:
+    s = scenario()
+    result = run_episode(s, "cd-kalman", 0)
+    problem = s.problem_at(result.robot[0], result.estimate[0], result.Sigma[0], 0, "cd-kalman")
+    pol = s.policy("cd-kalman")
+    first = plan(problem, "coordinate_descent", certify=pol.certify, **pol.plan_options())
+    assert int(first.controls[0]) == int(result.controls[0])
+    assert float(first.cost) == pytest.approx(float(result.planned_cost[0]), rel=1e-12)
+
+
+# ---- results and figures -------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_a_team_study_records_each_robot_and_draws_every_path(tmp_path: Path) -> None:
+    s = scenario(**{"study.steps": 5})
+    out = tmp_path / "study"
+    ds = run_study(s, out).dataset
+    save_figures(ds, out / "figures", formats=("png",))
+    team = json.loads(ds.attrs["team_json"])
+    assert [(r["name"], r["offset"]) for r in team] == [("west", 0), ("east", 4)]
+    names = [str(v) for v in ds["robot_state"].values]
+    own = list(s.robot_model().robots[0].state_names)  # type: ignore[attr-defined]
+    assert names == [f"west.{n}" for n in own] + [f"east.{n}" for n in own]
+    assert ds["robot"].shape[-1] == 8
+    assert (out / "figures" / "trajectory.png").is_file()
+    from matplotlib import pyplot as plt
+
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, ds, run=0)
+    drawn = [line for line in ax.get_lines() if len(line.get_xdata()) == 6]
+    states = ds["robot"].isel(run=0).values  # (policy, T + 1, 8)
+    expected = [states[p, :, o : o + 2] for p in range(2) for o in (0, 4)]
+    for path in expected:
+        assert any(
+            np.array_equal(np.c_[line.get_xdata(), line.get_ydata()], path) for line in drawn
+        )
+    assert {t.get_text() for t in ax.texts} >= {"west", "east"}
+    plt.close(fig)
