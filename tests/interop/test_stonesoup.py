@@ -319,13 +319,13 @@ def test_manager_refuses_what_it_cannot_plan() -> None:
     manager = iss.InfoacqSensorManager(platforms={_platform((0.0, 0.0))}, transition_model=_cv(0.1))
     track = Track([iss.to_gaussian_state(np.zeros(4), np.eye(4), START)])
     time = START + datetime.timedelta(seconds=1)
-    with pytest.raises(ModelError, match="nchoose"):
-        manager.choose_actions({track}, time, nchoose=2)
+    with pytest.raises(ModelError, match="nchoose must be an integer >= 1"):
+        manager.choose_actions({track}, time, nchoose=0)
     other = Track([iss.to_gaussian_state(np.ones(4), np.eye(4), START)])
     with pytest.raises(ModelError, match="one target track"):
         manager.choose_actions({track, other}, time)
     empty = iss.InfoacqSensorManager(transition_model=_cv(0.1))
-    with pytest.raises(ModelError, match="exactly one actionable"):
+    with pytest.raises(ModelError, match="needs an actionable platform with movement actions"):
         empty.choose_actions({track}, time)
 
 
@@ -372,6 +372,16 @@ def test_the_docs_example_runs(
     assert len(namespace["platform"].movement_controller.states) == 16
     assert namespace["error"] < 3.0
     assert namespace["report"].gap >= 0
+    # Two platforms steered as a team, each moved every step; the three best first moves.
+    assert "team: position error" in out
+    assert len(namespace["team_track"]) == 11 and namespace["team_error"] < 3.0
+    for carrier in ("north", "south"):
+        assert len(namespace[carrier].movement_controller.states) == 11
+    best_three, ranking = namespace["best_three"], namespace["team_manager"].last_plan.ranking
+    assert len(best_three) == 3 and len(ranking) == 81
+    rewards = [r.reward for r in ranking]
+    assert rewards == sorted(rewards, reverse=True)
+    assert best_three == [r.config for r in ranking[:3]]
     # The range-bearing track follows its target; bearings only are refused in one line.
     assert len(namespace["radar_track"]) == 21 and namespace["radar_error"] < 1.0
     assert "error: UnknownInputUpdater(filter='uif') cannot use Cartesian2DToBearing" in out

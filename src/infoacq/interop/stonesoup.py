@@ -14,18 +14,22 @@ Stone Soup objects in Stone Soup's ordering.
 * :class:`UnknownInputPredictor` and :class:`UnknownInputUpdater`: the unknown-input filter
   (Gillijns & De Moor 2007, paper Section II-A) or any filter of
   :data:`infoacq.estimation.FILTERS` in a standard Stone Soup loop.
-* :class:`InfoacqSensorManager`: a Stone Soup ``SensorManager`` whose actions for a grid
-  movable platform are chosen by infoacq's planners, with the plan's reward, certificate and
-  statistics on :attr:`InfoacqSensorManager.last_plan`.
+* :class:`InfoacqSensorManager`: a Stone Soup ``SensorManager`` whose actions for grid
+  movable platforms (one, or several planned as a team) are chosen by infoacq's planners,
+  with the plan's reward, certificate and statistics on :attr:`InfoacqSensorManager.last_plan`;
+  ``nchoose > 1`` ranks the first moves (:func:`rank_first_actions`).
 * :class:`InfoacqSensor`: a Stone Soup sensor that measures with an infoacq sensor model
   (e.g. :class:`~infoacq.models.RangeSensor`'s distance-dependent noise).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
+import itertools
 import math
 import threading
+import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -43,6 +47,7 @@ from ..models.range_bearing_sensor import RangeBearingSensor
 from ..models.robot import IntArray
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
+from ..models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
 from ..planning.problem import Plan, PlanningProblem, PlanStats
 from ..planning.registry import plan as infoacq_plan
 
@@ -81,7 +86,9 @@ __all__ = [
     "GridMoves",
     "InfoacqSensor",
     "InfoacqSensorManager",
+    "Mover",
     "PlanReport",
+    "RankedAction",
     "UnknownInputPredictor",
     "UnknownInputStateUpdate",
     "UnknownInputUpdater",
@@ -91,6 +98,7 @@ __all__ = [
     "from_transition_model",
     "grid_moves",
     "linearized_reading",
+    "rank_first_actions",
     "to_gaussian_state",
     "to_measurement_model",
     "to_nonlinear_model",
@@ -789,18 +797,45 @@ def grid_moves(moves: FloatArray) -> GridMoves:
 
 
 @dataclass(frozen=True)
+class RankedAction:
+    """One first action of :meth:`InfoacqSensorManager.choose_actions`'s ranking (``nchoose
+    > 1``).
+
+    Attributes:
+        config: Stone Soup's ``{actionable: (action,)}`` of every moving actionable.
+        control: the first control (a joint control index for several actionables).
+        reward: ``−cost`` of the plan that starts with this action and continues with the
+            manager's planner from the node it leads to (``−`` the best cost achievable after
+            it when that planner is exact: ``exhaustive``, ``rvi`` with ``ε = δ = 0``).
+        lower_bound: a lower bound on the best cost achievable after this action (NaN
+            without certification); ``−reward − lower_bound`` bounds how far ``reward`` can
+            be from the best.
+    """
+
+    config: dict[Any, tuple[Any, ...]]
+    control: int
+    reward: float
+    lower_bound: float
+
+
+@dataclass(frozen=True)
 class PlanReport:
     """What :meth:`InfoacqSensorManager.choose_actions` planned.
 
     Attributes:
         plan: infoacq's :class:`~infoacq.planning.problem.Plan`.
         problem: the planning problem it solved.
-        actions: the chosen Stone Soup action (the plan's first move).
+        actions: the chosen Stone Soup actions (the plan's first move): one per moving
+            actionable, in :attr:`actionables`' order.
         reward: ``−cost`` (``−log det Σ_N`` for ``cost="state"``).
         lower_bound: a lower bound on the optimal cost (NaN without certification).
         gap: ``cost − lower_bound``: how far from optimal the plan can be.
         stats: the search statistics.
-        moves: ``(N, 2)`` the planned displacements.
+        moves: ``(N, 2 R)`` the planned displacements of the ``R`` moving actionables side by
+            side (``(N, 2)`` for one).
+        actionables: the moving actionables, in the team's order (sorted by ``id``).
+        ranking: with ``nchoose > 1``, every first action ranked best first
+            (:class:`RankedAction`); empty otherwise.
     """
 
     plan: Plan
@@ -811,6 +846,8 @@ class PlanReport:
     gap: float
     stats: PlanStats
     moves: FloatArray = field(repr=False)
+    actionables: tuple[Any, ...] = ()
+    ranking: tuple[RankedAction, ...] = field(default=(), repr=False)
 
 
 def _movement_actions(actionable: Any, action_generators: Any) -> list[Any]:
@@ -819,24 +856,196 @@ def _movement_actions(actionable: Any, action_generators: Any) -> list[Any]:
     moving = [g for g in generators if g.attribute == "position"]
     if len(moving) != 1 or len(generators) != 1:
         raise ModelError(
-            "InfoacqSensorManager plans for one actionable with one position action generator"
-            " (e.g. a platform with NStepDirectionalGridMovable); got"
+            "InfoacqSensorManager plans an actionable's movement: it needs one position action"
+            " generator (e.g. a platform with NStepDirectionalGridMovable); got"
             f" {len(generators)} generator(s) on {type(actionable).__name__}"
         )
     return list(moving[0])
 
 
+#: A moving actionable and its movement actions at the decision's timestamp.
+Mover = tuple[Any, list[Any]]
+
+
+def _name(actionable: Any) -> str:
+    """The team name of a moving actionable: its ``id`` (Stone Soup platforms have one)."""
+    name = getattr(actionable, "id", None)
+    if not isinstance(name, str) or not name:
+        raise ModelError(
+            f"InfoacqSensorManager names each of several moving actionables by its id, and"
+            f" this {type(actionable).__name__} has none; move it by a platform (Platform(id=...))"
+        )
+    return name
+
+
+def _team_order(movers: list[Mover]) -> list[Mover]:
+    """Several movers sorted by name (the team's robot order), refusing a name used twice."""
+    named = sorted(((_name(a), (a, acts)) for a, acts in movers), key=lambda item: item[0])
+    for (first, _), (second, _) in itertools.pairwise(named):
+        if first == second:
+            raise ModelError(
+                f"two moving platforms have the id {first!r}; give each its own (Platform(id=...))"
+            )
+    return [mover for _, mover in named]
+
+
+def _check_nchoose(nchoose: Any) -> int:
+    if isinstance(nchoose, bool) or not isinstance(nchoose, int | np.integer) or nchoose < 1:
+        raise ModelError(
+            f"nchoose must be an integer >= 1 (how many configurations to return); got {nchoose!r}"
+        )
+    return int(nchoose)
+
+
+def _log_det(S: FloatArray) -> float:
+    return float(np.linalg.slogdet(S)[1])
+
+
+def _summed_stats(first_layer: int, plans: list[Plan], seconds: float) -> PlanStats:
+    """The statistics of a ranking: the first layer's nodes and every continuation's search."""
+    pruned: dict[str, int] = {}
+    checks: dict[str, int] = {}
+    for p in plans:
+        for key, v in p.stats.pruned.items():
+            pruned[key] = pruned.get(key, 0) + v
+        for key, v in p.stats.redundancy_checks.items():
+            checks[key] = checks.get(key, 0) + v
+    return PlanStats(
+        nodes_expanded=first_layer + sum(p.stats.nodes_expanded for p in plans),
+        nodes_kept=first_layer + sum(p.stats.nodes_kept for p in plans),
+        pruned=dict(sorted(pruned.items())),
+        redundancy_checks=dict(sorted(checks.items())),
+        seconds=seconds,
+        rounds=max((p.stats.rounds for p in plans), default=1),
+        epsilon=plans[0].stats.epsilon if plans else math.nan,
+        delta=plans[0].stats.delta if plans else math.nan,
+    )
+
+
+def rank_first_actions(
+    problem: PlanningProblem, method: str, *, certify: bool = True, **options: Any
+) -> tuple[Plan, list[tuple[int, float, float]]]:
+    """Every distinct first control of ``problem`` with the cost of its best continuation.
+
+    For each representative first control ``u`` (the robot's, or a team's joint ones) the
+    first step is taken (``x_1 = f(x_0, u)``, ``(Σ_1, Σᵈ_0) = ρ(Σ_0)`` at ``x_1`` and the
+    predicted mean ``y_1``), and ``method`` plans the remaining ``N − 1`` steps from there
+    (with its certificate if ``certify``). The value of ``u`` is the cost of ``u`` followed by
+    that plan: with an exact planner (``exhaustive``, ``rvi`` with ``ε = δ = 0``) the best
+    cost achievable after ``u``, ``Q*(u) = min_{σ: σ_0 = u} J(σ)``; with RVI ``ε, δ > 0`` the
+    cost of a plan that starts with ``u`` (an upper bound on ``Q*(u)``; its certificate's
+    lower bound bounds it from below). ``N = 1``: the one step's cost (exact).
+
+    Returns:
+        The plan of the best first control and its continuation (its ``lower_bound`` the
+        smallest of the first controls' lower bounds, a lower bound on the optimum; its
+        ``stats`` summed over every continuation's search), and ``(u, value, lower bound)``
+        for every first control, best first (ties in the order of ``u``).
+
+    Raises:
+        ModelError: for a problem with target samples, several targets or obstacles (not
+            ranked here), or what the planner or the problem refuses.
+    """
+    if (
+        problem.target_samples is not None
+        or problem.other_targets
+        or not problem.obstacles.is_empty
+    ):
+        raise ModelError(
+            "rank_first_actions ranks problems of one target without samples or obstacles;"
+            " plan the others with plan()"
+        )
+    start = time.perf_counter()
+    reps = problem.representative_controls
+    m, N = int(reps.shape[0]), problem.horizon
+    x1 = np.asarray(problem.robot.step(problem.x0), dtype=np.float64)[reps]
+    y1 = problem.target_means[1]
+    C = np.asarray(problem.sensor.observation_matrix(x1, y1), dtype=np.float64)
+    R = np.asarray(problem.sensor.noise_covariance(x1, y1), dtype=np.float64)
+    Sigma1, Sigma_input0 = problem.covariance_map(
+        np.repeat(problem.Sigma0[None], m, axis=0), C, R, problem.k0
+    )
+    continuations: list[Plan] = []
+    values, bounds = np.empty(m), np.empty(m)
+    if N == 1:
+        for i in range(m):
+            values[i] = _log_det(Sigma1[i]) + (
+                _log_det(Sigma_input0[i]) if problem.uses_input_cost else 0.0
+            )
+        bounds[:] = values if certify else math.nan
+    else:
+        rest = dataclasses.replace(problem, horizon=N - 1)
+        for i in range(m):
+            sub = rest.with_start(x1[i], Sigma1[i], y1, problem.k0 + 1)
+            cont = infoacq_plan(sub, method, certify=certify, **options)
+            continuations.append(cont)
+            values[i], bounds[i] = cont.cost, cont.lower_bound
+    order = sorted(range(m), key=lambda i: (values[i], i))
+    best = order[0]
+    first = np.asarray(problem.robot.controls, dtype=np.float64)[reps[best]][None]
+    if continuations:
+        cont = continuations[best]
+        controls = np.concatenate([[reps[best]], cont.controls]).astype(np.intp)
+        values_of = np.concatenate([first, cont.control_values])
+        states = np.concatenate([problem.x0[None], cont.states])
+        covariances = np.concatenate([problem.Sigma0[None], cont.covariances])
+        inputs = np.concatenate([Sigma_input0[best][None], cont.input_covariances])
+    else:
+        controls = np.array([reps[best]], dtype=np.intp)
+        values_of = first
+        states = np.stack([problem.x0, x1[best]])
+        covariances = np.stack([problem.Sigma0, Sigma1[best]])
+        inputs = Sigma_input0[best][None]
+    controls.setflags(write=False)
+    result = Plan(
+        controls=controls,
+        control_values=values_of,
+        states=states,
+        covariances=covariances,
+        input_covariances=inputs,
+        cost=float(values[best]),
+        stats=_summed_stats(m, continuations, time.perf_counter() - start),
+        method=method,
+        lower_bound=float(np.min(bounds)),  # NaN if any bound is
+    )
+    return result, [(int(reps[i]), float(values[i]), float(bounds[i])) for i in order]
+
+
 class InfoacqSensorManager(SensorManager):
-    """A Stone Soup ``SensorManager`` that plans the moves of a grid platform with infoacq.
+    """A Stone Soup ``SensorManager`` that plans the moves of grid platforms with infoacq.
 
     ``choose_actions(tracks, timestamp)`` builds a
     :class:`~infoacq.planning.problem.PlanningProblem` from the one track (its last state,
     reordered), the transition model over ``timestamp − track.timestamp`` (the step ``τ`` of
-    every layer of the tree), the platform's moves at ``timestamp`` (:class:`GridMoves`; the
-    same moves are assumed over the horizon) and the infoacq ``sensor_model``, plans with
+    every layer of the tree), the platforms' moves at ``timestamp`` (:class:`GridMoves`; the
+    same moves are assumed over the horizon) and their infoacq sensor models, plans with
     ``method`` over ``horizon`` steps, and returns the plan's first move as Stone Soup's
-    ``[{platform: (action,)}]``. :attr:`last_plan` holds the :class:`PlanReport` (reward
+    ``[{platform: (action,), …}]``. :attr:`last_plan` holds the :class:`PlanReport` (reward
     ``−cost``, certificate, statistics).
+
+    **Several platforms.** Each moving actionable (every platform must have one position
+    action generator, e.g. ``NStepDirectionalGridMovable``) is a robot of a
+    :class:`~infoacq.models.TeamRobot` named by its ``id`` and ordered by it, measuring with
+    its own model (``sensor_models[platform]``, default ``sensor_model``) through a
+    :class:`~infoacq.models.TeamSensor`: one centralised filter fuses every platform's
+    measurement. ``greedy``, ``exhaustive``, ``rvi`` and ``anytime`` plan the team jointly
+    (exact over the product of the move sets, refused beyond
+    :data:`~infoacq.models.team.JOINT_CONTROLS_MAX` joint moves);
+    ``method="coordinate_descent"`` plans platform by platform (``docs/teams.md``). The
+    configuration gives every platform its action.
+
+    **nchoose > 1** returns the ``nchoose`` best distinct first moves (joint moves for
+    several platforms), best first, each ranked by the cost of the plan that starts with it
+    and continues with ``method`` from where it leads (:func:`rank_first_actions`). With an
+    exact planner (``exhaustive``, or ``rvi`` with ``ε = δ = 0``) that is the best cost
+    achievable after the move, so the order is the exact one (ties by move index). With RVI
+    ``ε, δ > 0`` each value is the cost of a real plan starting with the move, at least its
+    best; RVI's a-priori bounds on the difference are infinite for these problems
+    (``docs/theory.md``), so the order may differ from the exact one, by no more than the
+    certificate says: each :class:`RankedAction` carries a lower bound, and two moves whose
+    intervals ``[lower_bound, −reward]`` do not overlap are in the exact order. It costs one
+    search of ``N − 1`` steps per first move. :attr:`PlanReport.ranking` holds every move's
+    value; :attr:`PlanReport.plan` is the best move's plan.
     """
 
     transition_model: Any = Property(
@@ -846,8 +1055,14 @@ class InfoacqSensorManager(SensorManager):
         default=None,
         doc="the infoacq sensor model planned with (default: RangeSensor observing position)",
     )
+    sensor_models: Mapping = Property(
+        default=None,
+        doc="per moving platform (key) its own infoacq sensor model (default: sensor_model)",
+    )
     method: str = Property(
-        default="rvi", doc="an infoacq planner: 'greedy', 'exhaustive', 'rvi' or 'anytime'"
+        default="rvi",
+        doc="an infoacq planner: 'greedy', 'exhaustive', 'rvi', 'anytime' or, for several"
+        " platforms, 'coordinate_descent'",
     )
     horizon: int = Property(default=1, doc="the planning horizon N")
     filter: str = Property(default="uif", doc="a name of infoacq.estimation.FILTERS")
@@ -863,28 +1078,68 @@ class InfoacqSensorManager(SensorManager):
             self.sensor_model = default_sensor_model()
         if self.options is None:
             self.options = {}
+        if self.sensor_models is None:
+            self.sensor_models = {}
         self.last_plan: PlanReport | None = None
+
+    def movers(self, timestamp: datetime.datetime) -> list[Mover]:
+        """The moving actionables at ``timestamp`` with their movement actions (sorted by
+        ``id`` when there are several).
+
+        Raises:
+            ModelError: for a platform without a movement action generator, an actionable
+                with another kind of action, none that moves, several without ids or with the
+                same id, or a ``sensor_models`` key that does not move.
+        """
+        movers = []
+        for actionable in self.actionables:
+            generators = actionable.actions(timestamp)
+            if generators:
+                movers.append((actionable, _movement_actions(actionable, generators)))
+            elif actionable in self.platforms:
+                raise ModelError(
+                    f"platform {getattr(actionable, 'id', '')!r} has no movement action"
+                    " generator; give it a movement_controller such as"
+                    " NStepDirectionalGridMovable, or leave it out of platforms"
+                )
+        if not movers:
+            raise ModelError(
+                "InfoacqSensorManager needs an actionable platform with movement actions; got"
+                " none (pass platforms={platform} with e.g. NStepDirectionalGridMovable)"
+            )
+        moving = {id(a) for a, _ in movers}
+        if any(id(key) not in moving for key in self.sensor_models):
+            raise ModelError(
+                "sensor_models has a key the manager does not move; key it by the moving platforms"
+            )
+        return movers if len(movers) == 1 else _team_order(movers)
 
     def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, list[Any]]:
         """The one actionable with actions at ``timestamp``, and its movement actions."""
-        movers = [(a, gens) for a in self.actionables if (gens := a.actions(timestamp))]
+        movers = self.movers(timestamp)
         if len(movers) != 1:
             raise ModelError(
-                "InfoacqSensorManager plans for exactly one actionable platform or sensor with"
-                f" movement actions; got {len(movers)}"
+                f"problem() plans for one moving actionable; got {len(movers)}: use team_problem()"
             )
-        actionable, generators = movers[0]
-        return actionable, _movement_actions(actionable, generators)
+        return movers[0]
+
+    def _sensor_of(self, actionable: Any) -> Any:
+        """The infoacq sensor model planned with for ``actionable``."""
+        return self.sensor_models.get(actionable, self.sensor_model)
 
     def problem(
-        self, tracks: Any, timestamp: datetime.datetime
+        self,
+        tracks: Any,
+        timestamp: datetime.datetime,
+        movers: list[Mover] | None = None,
     ) -> tuple[PlanningProblem, Any, list[Any]]:
-        """The planning problem at ``timestamp``, the actionable and its actions."""
+        """The planning problem at ``timestamp``, the actionable and its actions (one moving
+        actionable: ``movers``, default :meth:`movers` at ``timestamp``)."""
         tracks = list(tracks)
         if len(tracks) != 1:
             raise ModelError(f"InfoacqSensorManager plans for one target track; got {len(tracks)}")
         state = tracks[0][-1] if hasattr(tracks[0], "states") else tracks[0]
-        actionable, actions = self._actionable(timestamp)
+        actionable, actions = movers[0] if movers else self._actionable(timestamp)
         position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
         mapping = list(actionable.position_mapping)[:2]
         moves = np.array(
@@ -899,7 +1154,7 @@ class InfoacqSensorManager(SensorManager):
             robot=grid_moves(moves),
             x0=position,
             target=target,
-            sensor=self.sensor_model,
+            sensor=self._sensor_of(actionable),
             Sigma0=Sigma0,
             y0=y0,
             horizon=self.horizon,
@@ -908,30 +1163,95 @@ class InfoacqSensorManager(SensorManager):
         )
         return problem, actionable, actions
 
+    def team_problem(
+        self,
+        tracks: Any,
+        timestamp: datetime.datetime,
+        movers: list[Mover] | None = None,
+    ) -> tuple[PlanningProblem, tuple[Any, ...], tuple[list[Any], ...]]:
+        """The team's planning problem at ``timestamp`` (robot a
+        :class:`~infoacq.models.TeamRobot` of the moving actionables' :class:`GridMoves`,
+        sensor a :class:`~infoacq.models.TeamSensor` of their models), the actionables in
+        the team's order and each one's actions (``movers``: default :meth:`movers`)."""
+        movers = self.movers(timestamp) if movers is None else movers
+        parts = [self.problem(tracks, timestamp, [mover]) for mover in movers]
+        team = TeamRobot(tuple(p.robot for p, _, _ in parts), tuple(_name(a) for a, _ in movers))
+        problem = dataclasses.replace(
+            parts[0][0],
+            robot=team,
+            x0=np.concatenate([p.x0 for p, _, _ in parts]),
+            sensor=TeamSensor(team, tuple(p.sensor for p, _, _ in parts)),
+        )
+        return problem, tuple(a for _, a, _ in parts), tuple(acts for _, _, acts in parts)
+
     def choose_actions(
         self, tracks: Any, timestamp: datetime.datetime, nchoose: int = 1, **kwargs: Any
     ) -> list[dict[Any, tuple[Any, ...]]]:
-        """The plan's first move as ``[{actionable: (action,)}]`` (see the class).
+        """The first moves as ``[{actionable: (action,), …}, …]``: the plan's for
+        ``nchoose = 1``, else the ``nchoose`` best first moves, best first (see the class).
 
         Raises:
-            ModelError: for ``nchoose != 1``, other than one track or one moving actionable,
-                or what the planning problem or planner refuses.
+            ModelError: for ``nchoose`` not an integer in ``1..`` the number of distinct first
+                moves, other than one track, no moving platform, a platform without a
+                movement action generator, several platforms without distinct ids, or what
+                the planning problem or planner refuses.
         """
-        if nchoose != 1:
-            raise ModelError(
-                f"InfoacqSensorManager chooses one configuration; got nchoose={nchoose}"
+        nchoose = _check_nchoose(nchoose)
+        movers = self.movers(timestamp)
+        if len(movers) == 1:
+            problem, actionable, actions = self.problem(tracks, timestamp, movers)
+            actionables: tuple[Any, ...] = (actionable,)
+            per_actionable: tuple[list[Any], ...] = (actions,)
+        else:
+            problem, actionables, per_actionable = self.team_problem(tracks, timestamp, movers)
+
+        def chosen(control: Any) -> tuple[Any, ...]:
+            team = problem.robot
+            each = team.robot_controls(control) if isinstance(team, TeamRobot) else [control]
+            return tuple(acts[int(c)] for acts, c in zip(per_actionable, each, strict=True))
+
+        def config(control: Any) -> dict[Any, tuple[Any, ...]]:
+            return {a: (act,) for a, act in zip(actionables, chosen(control), strict=True)}
+
+        ranking: tuple[RankedAction, ...] = ()
+        if nchoose == 1:
+            result = infoacq_plan(problem, self.method, certify=self.certify, **dict(self.options))
+        else:
+            self._check_first_moves(problem, nchoose)
+            result, ranked = rank_first_actions(
+                problem, self.method, certify=self.certify, **dict(self.options)
             )
-        problem, actionable, actions = self.problem(tracks, timestamp)
-        result = infoacq_plan(problem, self.method, certify=self.certify, **dict(self.options))
-        chosen = (actions[int(result.controls[0])],)
+            ranking = tuple(RankedAction(config(u), u, -value, lb) for u, value, lb in ranked)
         self.last_plan = PlanReport(
             plan=result,
             problem=problem,
-            actions=chosen,
+            actions=chosen(result.controls[0]),
             reward=-float(result.cost),
             lower_bound=float(result.lower_bound),
             gap=float(result.gap_certificate),
             stats=result.stats,
             moves=np.asarray(result.control_values),
+            actionables=actionables,
+            ranking=ranking,
         )
-        return [{actionable: chosen}]
+        if nchoose == 1:
+            return [config(result.controls[0])]
+        return [r.config for r in ranking[:nchoose]]
+
+    @staticmethod
+    def _check_first_moves(problem: PlanningProblem, nchoose: int) -> None:
+        """Refuse an ``nchoose`` beyond the distinct first moves (or a team too large to
+        enumerate them)."""
+        team = problem.robot
+        if isinstance(team, TeamRobot) and team.joint_control_count > JOINT_CONTROLS_MAX:
+            raise ModelError(
+                f"nchoose > 1 ranks every joint first move, and these {team.size} platforms"
+                f" have {team.joint_control_count:,}, more than {JOINT_CONTROLS_MAX:,}; use"
+                " nchoose=1"
+            )
+        count = int(problem.representative_controls.shape[0])
+        if nchoose > count:
+            raise ModelError(
+                f"nchoose={nchoose} but there are {count} distinct first moves; ask for at"
+                f" most {count}"
+            )
