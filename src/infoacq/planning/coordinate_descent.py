@@ -160,6 +160,10 @@ class CompanionSensor:
     sensor: TeamSensor
     member: int
     n_y: int
+    #: Each robot's information ``C_rᵀ R_r⁻¹ C_r`` by (robot, its state, target states):
+    #: shared by the searches of one coordinate descent (a robot whose plan did not change
+    #: is not evaluated again), so a round's companion work grows linearly with the team.
+    informations: dict[bytes, FloatArray] = field(default_factory=dict, repr=False)
     _companions: dict[bytes, FloatArray] = field(init=False, repr=False, default_factory=dict)
 
     @property
@@ -186,15 +190,25 @@ class CompanionSensor:
         key = first[others].tobytes() + b"|" + y_.tobytes() + repr(y_.shape).encode()
         found = self._companions.get(key)
         if found is None:
+            target = y_.tobytes() + repr(y_.shape).encode()
             H = sum(
-                information_matrices(
-                    np.asarray(s.observation_matrix(first[self.team.state_slices[r]], y_)),
-                    np.asarray(s.noise_covariance(first[self.team.state_slices[r]], y_)),
-                )
-                for r, s in enumerate(self.sensor.sensors)
+                self._information(r, first[self.team.state_slices[r]], y_, target)
+                for r in range(self.team.size)
                 if r != self.member
             )
             found = self._companions[key] = _sqrt_factor(np.asarray(H))
+        return found
+
+    def _information(self, r: int, x_r: FloatArray, y: FloatArray, target: bytes) -> FloatArray:
+        """``C_rᵀ R_r⁻¹ C_r`` of robot ``r`` at its state ``x_r`` and target states ``y``
+        (remembered in :attr:`informations`, keyed by the robot's name and state)."""
+        key = self.team.names[r].encode() + b"|" + x_r.tobytes() + b"|" + target
+        found = self.informations.get(key)
+        if found is None:
+            s = self.sensor.sensors[r]
+            found = self.informations[key] = information_matrices(
+                np.asarray(s.observation_matrix(x_r, y)), np.asarray(s.noise_covariance(x_r, y))
+            )
         return found
 
     def observation_matrix(self, x: Any, y: Any) -> FloatArray:
@@ -256,9 +270,11 @@ def _member_problem(
     member: int | None,
     fixed: IntArray,
     present: tuple[int, ...],
+    informations: dict[bytes, FloatArray] | None = None,
 ) -> PlanningProblem:
     """The problem of robot ``member`` planning with the robots ``present`` (the others
-    absent), those robots following ``fixed``."""
+    absent), those robots following ``fixed`` (``informations``: the robots' information
+    matrices computed by earlier searches, :attr:`CompanionSensor.informations`)."""
     if present == tuple(range(team.size)):
         sub, sub_sensor = team, sensor
     else:
@@ -269,7 +285,8 @@ def _member_problem(
     own = None if member is None else present.index(member)
     robot = TeamMember(sub, own, fixed[:, list(present)])
     if own is not None and len(present) > 1:  # the others' information in one block
-        sub_sensor = CompanionSensor(sub, sub_sensor, own, problem.n_y)  # type: ignore[assignment]
+        shared = {} if informations is None else informations
+        sub_sensor = CompanionSensor(sub, sub_sensor, own, problem.n_y, shared)  # type: ignore[assignment]
     x0 = np.concatenate([*(problem.x0[team.state_slices[j]] for j in present), [0.0]])
     return dataclasses.replace(problem, robot=robot, sensor=sub_sensor, x0=x0)
 
@@ -340,10 +357,11 @@ def coordinate_descent(
     R = team.size
     everyone = tuple(range(R))
     tally = _Tally()
+    informations: dict[bytes, FloatArray] = {}
 
     def best_response(i: int, fixed: IntArray, present: tuple[int, ...]) -> Plan:
         result = rvi(
-            _member_problem(problem, team, sensor, i, fixed, present),
+            _member_problem(problem, team, sensor, i, fixed, present, informations),
             eps,
             dlt,
             merge=merge,
