@@ -45,7 +45,16 @@ def _current_option_names(resolved: dict[str, Any]) -> dict[str, Any]:
 #: Shipped worlds of issue 11 where the paper's "recommended" policy is left out (its horizon
 #: 8 over 16 samples is too costly there, or, with several targets, its re-acquisition search
 #: is for one target; each file says why).
-WITHOUT_RECOMMENDED = {"bearing-only", "office-se2", "gym-arvi", "two-targets", "four-targets"}
+WITHOUT_RECOMMENDED = {
+    "bearing-only",
+    "office-se2",
+    "gym-arvi",
+    "two-targets",
+    "four-targets",
+    "team-2",
+    "team-4",
+    "team-8",
+}
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
