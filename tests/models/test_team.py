@@ -217,3 +217,22 @@ def test_a_large_team_is_a_motion_model_without_building_its_joint_controls() ->
     result = plan(p, "coordinate_descent", certify=True)
     assert result.controls.shape == (2,) and result.lower_bound <= result.cost
     assert not validate.implements(object(), MotionModel)
+
+
+def test_a_team_too_large_to_plan_jointly_is_refused_with_its_size() -> None:
+    team = TeamRobot(tuple(SpeedHeadingRobot() for _ in range(4)))
+    distinct = int(np.prod([len(np.unique(r.control_representatives)) for r in team.robots]))
+    with pytest.raises(ModelError) as info:
+        team.controls  # noqa: B018
+    msg = str(info.value)
+    assert "a team of 4 robots has 20,736 joint controls (12 x 12 x 12 x 12)" in msg
+    assert f"with {distinct:,} distinct joint moves a step" in msg
+    assert msg.endswith("plan it with coordinate_descent") and "\n" not in msg
+    with pytest.raises(ModelError, match="plan it with coordinate_descent"):
+        team.control_representatives  # noqa: B018
+    # without the joint tables the team still moves, robot by robot
+    x = np.zeros(16)
+    joint = int(team.joint_index([1, 2, 3, 4]))
+    moved = team.successor(x, joint)
+    for r, c in enumerate((1, 2, 3, 4)):
+        np.testing.assert_array_equal(moved[4 * r : 4 * r + 4], team.robots[r].step(x[:4])[c])

@@ -139,7 +139,9 @@ class TeamRobot:
             raise ModelError(
                 f"a team of {self.size} robots has {total:,} joint controls"
                 f" ({' x '.join(map(str, sizes))}), more than {JOINT_CONTROLS_MAX:,}: too many"
-                " to plan jointly; plan it with coordinate_descent"
+                f" to plan jointly (with {joint_tree_size(self, 1):,.0f} distinct joint moves"
+                f" a step, an exhaustive tree of horizon N has about"
+                f" {joint_tree_size(self, 1):,.0f}^N nodes); plan it with coordinate_descent"
             )
         grids = np.indices(sizes).reshape(len(sizes), -1)  # (R, M): each robot's control
         tables = [np.asarray(r.controls, dtype=np.float64) for r in self.robots]
