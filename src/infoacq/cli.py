@@ -454,6 +454,7 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
 
 @command("plan", "plan at step 0 of a scenario and print the plan", _configure_plan)
 def _plan(args: argparse.Namespace) -> int:
+    from .models.team import control_values
     from .planning import plan, plan_to_dict
     from .sim.world import initial_problem
 
@@ -473,7 +474,7 @@ def _plan(args: argparse.Namespace) -> int:
         f" x0={_vector(x0)}, run {args.run} of scenario {scenario.name!r}"
     )
     for k, u in enumerate(data["controls"]):
-        text = describe(u) if describe is not None else str(problem.robot.controls[u].tolist())
+        text = describe(u) if describe is not None else str(control_values(robot, u).tolist())
         print(f"  u_{k} = #{u:<3d} {text}")
     print(f"cost log det Σ_N = {result.cost:.6g}")
     if data["lower_bound"] is not None:

@@ -310,3 +310,33 @@ def test_a_team_study_records_each_robot_and_draws_every_path(tmp_path: Path) ->
         )
     assert {t.get_text() for t in ax.texts} >= {"west", "east"}
     plt.close(fig)
+
+
+def test_infoacq_plan_prints_each_robots_control(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from infoacq.cli import main
+    from infoacq.sim.world import initial_problem
+
+    path = tmp_path / "team.toml"
+    path.write_text(BASE, encoding="utf-8")
+    assert main(["plan", str(path), "--method", "coordinate_descent"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    s = scenario()
+    pol = s.policy("cd-kalman")
+    expected = plan(initial_problem(s, pol, 0), pol.method, **pol.plan_options())
+    team = s.robot_model()
+    assert isinstance(team, TeamRobot)
+    for k, u in enumerate(expected.controls):
+        line = next(t for t in lines if t.strip().startswith(f"u_{k} ="))
+        own = team.robot_controls(int(u))
+        words = [team.robots[r].describe_control(int(c)) for r, c in enumerate(own)]  # type: ignore[attr-defined]
+        assert line.endswith(f"west: {words[0]}; east: {words[1]}")
+
+
+def test_verify_refuses_a_team_in_one_line() -> None:
+    from infoacq.errors import ModelError
+    from infoacq.sim.verification import verify_scenario
+
+    with pytest.raises(ModelError, match=r"for one robot, but the scenario has a team of 2"):
+        verify_scenario(scenario(), samples=1)

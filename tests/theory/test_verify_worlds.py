@@ -1,5 +1,5 @@
 """``infoacq verify`` on the worlds of issue 11: an SE(2) robot is checked (and correctly),
-a linearised sensor and a map are refused with a one-line reason and fix."""
+a linearised sensor, a map and a team are refused with a one-line reason and fix."""
 
 from __future__ import annotations
 
@@ -96,7 +96,11 @@ def test_a_scenario_with_a_map_is_refused_with_the_reason_and_the_fix(tmp_path: 
 
 @pytest.mark.parametrize(
     ("scenario", "reason"),
-    [("office-se2", "scenario's map"), ("bearing-only", "BearingSensor is linearised")],
+    [
+        ("office-se2", "scenario's map"),
+        ("bearing-only", "BearingSensor is linearised"),
+        ("team-2", "a team of 2 ([[robots]])"),
+    ],
 )
 def test_the_cli_refuses_in_one_line(
     scenario: str, reason: str, capsys: pytest.CaptureFixture[str]

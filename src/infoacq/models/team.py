@@ -30,6 +30,7 @@ __all__ = [
     "TeamRobot",
     "TeamSensor",
     "control_dim",
+    "control_values",
     "joint_tree_size",
 ]
 
@@ -48,6 +49,14 @@ def control_dim(robot: Any) -> int:
     if isinstance(robot, TeamRobot) and own is not None:
         return int(own)
     return int(np.asarray(robot.controls).shape[-1])
+
+
+def control_values(robot: Any, index: int) -> FloatArray:
+    """The values of control ``index`` of ``robot`` (a team's joint control: every robot's
+    values side by side, without building its joint controls)."""
+    if isinstance(robot, TeamRobot):
+        return robot.control_values(robot.robot_controls(index))
+    return np.asarray(robot.controls, dtype=np.float64)[index]
 
 
 def _prefixed(
@@ -231,6 +240,17 @@ class TeamRobot:
     def control_units(self) -> tuple[str, ...]:
         """Each robot's control units (``""`` where it declares none)."""
         return _units(self.robots, "control_units", control_dim)
+
+    def describe_control(self, index: int) -> str:
+        """A readable name of joint control ``index``: each robot's control by its name
+        (``"robot 1: speed 2 heading 90°; robot 2: …"``)."""
+        own = self.robot_controls(index)
+        parts = []
+        for name, robot, c in zip(self.names, self.robots, own.tolist(), strict=True):
+            describe = getattr(robot, "describe_control", None)
+            text = describe(c) if describe is not None else str(control_values(robot, c).tolist())
+            parts.append(f"{name}: {text}")
+        return "; ".join(parts)
 
     def joint_index(self, per_robot: Any) -> IntArray:
         """The joint control of robot controls ``(..., R)``."""

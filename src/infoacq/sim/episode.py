@@ -62,6 +62,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray
 from ..errors import ConfigError, ModelError
 from ..models.team import TeamRobot, TeamSensor, control_dim
+from ..models.team import control_values as control_value_of
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
 from .scenario import Scenario
@@ -288,13 +289,6 @@ def _advance(robot: Any, x: FloatArray, u: int) -> FloatArray:
     return np.asarray(robot.step(x)[u])
 
 
-def _control_values(robot: Any, u: int) -> FloatArray:
-    """The values of control ``u`` (a team's: every robot's side by side)."""
-    if isinstance(robot, TeamRobot):
-        return robot.control_values(robot.robot_controls(u))
-    return np.asarray(robot.controls)[u]
-
-
 def run_episode(
     scenario: Scenario,
     policy: str,
@@ -426,7 +420,7 @@ def run_episode(
             nodes[k] = int(result.stats.nodes_expanded)
         seconds[k] = time.perf_counter() - t0
         controls[k] = u
-        control_values[k] = _control_values(robot, u)
+        control_values[k] = control_value_of(robot, u)
         x[k + 1] = _advance(robot, x[k], u)
         x1 = x[k + 1]
 

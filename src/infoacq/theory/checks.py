@@ -47,8 +47,8 @@ with probability at most :data:`MISS_PROBABILITY`:
 
 A setup outside the paper's world is refused before any check runs
 (:func:`check_verifiable`): a sensor whose ``C(x, ŷ)`` varies with the state (the linearised
-range / bearing sensors) and a map. Robots are checked through their steps and metric only,
-so an SE(2) robot is checked as it is.
+range / bearing sensors), a map and a team of robots. Robots are checked through their steps
+and metric only, so an SE(2) robot is checked as it is.
 
 The filter-existence test, the bound ingredients, the certificate and the RVI gap are computed
 exactly (every reachable state, the whole tree) at each sampled start; they have no minimum.
@@ -73,6 +73,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError
 from ..models.sensor import common_observation_matrix
+from ..models.team import TeamRobot
 from ..planning import PlanningProblem, plan
 from ..planning.certification import information_matrices, reachable_states
 from ..planning.problem import Plan, predicted_target_means
@@ -479,7 +480,8 @@ def check_verifiable(setup: VerifySetup, states: FloatArray, targets: FloatArray
             (:func:`reachable_region`), where ``C`` is compared.
 
     Raises:
-        ModelError: one line naming the reason (a linearised sensor, a map) and the fix.
+        ModelError: one line naming the reason (a linearised sensor, a map, a team) and
+            the fix.
     """
     _refuse_map(setup)
     try:
@@ -494,7 +496,15 @@ def check_verifiable(setup: VerifySetup, states: FloatArray, targets: FloatArray
 
 
 def _refuse_map(setup: VerifySetup) -> None:
-    """The map part of :func:`check_verifiable` (before the reachable states are found)."""
+    """The map and team part of :func:`check_verifiable` (before the reachable states are
+    found)."""
+    if isinstance(setup.robot, TeamRobot):
+        raise ModelError(
+            "infoacq verify checks the paper's assumptions and bounds for one robot, but the"
+            f" scenario has a team of {setup.robot.size} ([[robots]]), whose joint controls"
+            " verify's exhaustive checks would enumerate; verify the scenario without"
+            " [[robots]], " + _INSTEAD
+        )
     if not setup.obstacles.is_empty:
         raise ModelError(
             "infoacq verify checks the paper's assumptions, in which every control is"
