@@ -193,7 +193,20 @@ def _draw_headings(ax: Axes, states: Any, heading: int, color: str) -> None:
 
 
 #: Colours of the targets' true paths in a several-target study (target 1 black as with one).
-_TARGET_COLORS: tuple[str, ...] = ("black", "#7b3294", "#008837", "#a6611a", "#0571b0")
+_TARGET_COLORS: tuple[str, ...] = (
+    "black",
+    "#7b3294",
+    "#008837",
+    "#a6611a",
+    "#0571b0",
+    "#e66101",
+    "#878787",
+    "#b2182b",
+    "#4dac26",
+    "#542788",
+)
+#: Line styles of the targets' true paths, one per round of :data:`_TARGET_COLORS`.
+_TARGET_STYLES: tuple[str, ...] = ("-", "--", ":")
 
 
 def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
@@ -216,8 +229,9 @@ def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
 def _draw_target(ax: Axes, target: Any, inputs: Any, index: int, *, several: bool) -> None:
     """One target's true path, its start and its manoeuvres (labelled once per kind)."""
     color = _TARGET_COLORS[index % len(_TARGET_COLORS)]
+    style = _TARGET_STYLES[index // len(_TARGET_COLORS) % len(_TARGET_STYLES)]
     name = f"target {index + 1}" if several else "target"
-    ax.plot(target[:, 0], target[:, 1], color=color, lw=1.6, label=name, zorder=3)
+    ax.plot(target[:, 0], target[:, 1], color=color, ls=style, lw=1.6, label=name, zorder=3)
     ax.plot(
         *target[0],
         marker="o",
@@ -307,7 +321,7 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     ``robot_heading_index``) arrows show it at the start and end of each path, and a sensor
     that sees less than all round (``sensor_field_of_view``) its field of view there
     (:func:`draw_field_of_view`). Every target of a several-target study is drawn, each in
-    its own colour.
+    its own colour; every robot of a team, its name at the end of the first policy's path.
 
     The legend goes to the right of the axes, so that it never hides a path.
     """
@@ -345,13 +359,14 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
                 zorder=_zorder(policy, i),
             )
             ax.plot(*own[0, :2], linestyle="none", zorder=5, **_START_MARKER)  # shared
-            if i == 0 and len(robots) > 1:
+            if i == 0 and len(robots) > 1:  # at the end of the path: starts are close
                 ax.annotate(
                     name,
-                    (float(own[0, 0]), float(own[0, 1])),
-                    xytext=(4, -10),
+                    (float(own[-1, 0]), float(own[-1, 1])),
+                    xytext=(3, 3),
                     textcoords="offset points",
                     fontsize=7,
+                    color=color,
                     zorder=6,
                 )
     ax.plot([], [], linestyle="none", label=f"{word} start", **_START_MARKER)
