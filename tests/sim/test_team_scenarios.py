@@ -340,3 +340,12 @@ def test_verify_refuses_a_team_in_one_line() -> None:
 
     with pytest.raises(ModelError, match=r"for one robot, but the scenario has a team of 2"):
         verify_scenario(scenario(), samples=1)
+
+
+def test_a_team_scenario_pickles_for_worker_processes() -> None:
+    import pickle
+
+    s = scenario(**{"robots.0.type": "se2", "robots.0.start": [[12.0, 8.0, 0.0]]})
+    back = pickle.loads(pickle.dumps(s))
+    assert back == s and type(back.robots[0]) is type(s.robots[0])
+    assert back.robot_model().names == ("west", "east")  # type: ignore[attr-defined]
