@@ -16,6 +16,7 @@ import pytest
 
 from infoacq.errors import ModelError
 from infoacq.estimation.kalman import kalman_covariance
+from infoacq.estimation.uif import uif_covariance
 from infoacq.models import (
     RangeSensor,
     SpeedHeadingRobot,
@@ -230,3 +231,32 @@ def test_the_compressed_companions_give_the_stacked_sensors_covariances(filt: st
     )
     with pytest.raises(ModelError, match="measures nothing"):
         compressed.sensor.measurement(rows, y)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_robots_that_see_the_input_only_together_plan_with_the_unknown_input_filter(
+    parallel: bool,
+) -> None:
+    """Two bearing sensors: neither alone meets the UIF's rank(C G) = 2, both together do;
+    the first round then plans each robot with the other present (holding control 0), and
+    the plan is a joint plan of the team, never better than the joint optimum."""
+    from infoacq.models import BearingSensor
+
+    team = TeamRobot((SMALL, SMALL))
+    sensor = TeamSensor(team, (BearingSensor(), BearingSensor()))
+    x0 = np.array([-4.0, 3.0, 0.0, 0.0, 6.0, 5.0, 0.0, 0.0])
+    target = constant_velocity_target(1.0, 0.1)
+    p = PlanningProblem(team, x0, target, sensor, np.eye(4), np.array([0, 0, 1.0, 0]), 2)
+    with pytest.raises(ModelError, match="not observable"):  # one robot alone
+        PlanningProblem(SMALL, x0[:4], target, BearingSensor(), np.eye(4), p.y0, 2)
+    cd = coordinate_descent(p, 0.0, 0.0, parallel=parallel, rounds=2)
+    assert exhaustive(p).cost <= cd.cost + 1e-9
+    # its cost is that of its joint sequence under the UIF's map (the stacked sensor)
+    x, S, y = x0, np.eye(4), p.y0.copy()
+    for k, j in enumerate(cd.controls):
+        x = team.successor(x, int(j))
+        A, G, Q = target.matrices(k)
+        y = A @ y
+        C, R = sensor.observation_matrix(x, y), sensor.noise_covariance(x, y)
+        S = uif_covariance(S, A, G, C, Q, R)[0]
+    assert float(np.linalg.slogdet(S)[1]) == pytest.approx(cd.cost, abs=1e-9)

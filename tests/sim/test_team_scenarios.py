@@ -349,3 +349,22 @@ def test_a_team_scenario_pickles_for_worker_processes() -> None:
     back = pickle.loads(pickle.dumps(s))
     assert back == s and type(back.robots[0]) is type(s.robots[0])
     assert back.robot_model().names == ("west", "east")  # type: ignore[attr-defined]
+
+
+def test_bearing_robots_that_see_the_input_together_run_with_the_unknown_input_filter() -> None:
+    from infoacq.errors import ModelError
+
+    bearing = {"type": "bearing"}
+    changes = {
+        "sensor": bearing,
+        "robots.0.sensor": None,
+        "robots.0.start": [[6.0, 5.0]],
+        "policies": [{"name": "cd", "method": "coordinate_descent", "filter": "uif"}],
+        "study.steps": 3,
+    }
+    team = scenario(**changes)
+    team.check_runnable()  # the robots apart: two bearings see the 2-D input
+    result = run_episode(team, "cd", 0)
+    assert np.isfinite(result.logdet).all()
+    with pytest.raises(ModelError, match=r"not observable|cannot see"):
+        scenario(**changes, robots=None).check_runnable()

@@ -3,7 +3,10 @@ ICRA 2015, "Decentralized active information acquisition").
 
 The robots plan one after another, each with RVI against the plans of those before it: in
 the first round robot ``i`` plans for the team of robots ``0..i`` (the later ones have no
-plan yet and are left out), the others' controls fixed to their plans; in every further
+plan yet and are left out; where robots ``0..i`` alone make no valid problem, e.g. bearing
+sensors that together with the later robots', but not by themselves, see the unknown input
+as the unknown-input filter needs, the later robots are present, holding control 0), the
+others' controls fixed to their plans; in every further
 round each robot plans again against all the others' current plans and keeps its new plan
 only if it lowers the team's cost, so further rounds never increase it. Each robot's search
 is the one-robot engine run on a :class:`TeamMember`: the team's state with a depth counter,
@@ -360,8 +363,14 @@ def coordinate_descent(
     informations: dict[bytes, FloatArray] = {}
 
     def best_response(i: int, fixed: IntArray, present: tuple[int, ...]) -> Plan:
+        try:
+            member = _member_problem(problem, team, sensor, i, fixed, present, informations)
+        except ModelError:  # e.g. the robots so far cannot see the unknown input
+            if present == everyone:
+                raise
+            member = _member_problem(problem, team, sensor, i, fixed, everyone, informations)
         result = rvi(
-            _member_problem(problem, team, sensor, i, fixed, present, informations),
+            member,
             eps,
             dlt,
             merge=merge,

@@ -218,7 +218,7 @@ def _template(
     y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.target_configs]
     return PlanningProblem(
         robot=robot,
-        x0=np.zeros(int(robot.state_dim)),
+        x0=scenario.template_state(robot),
         target=targets[0],
         sensor=sensor,
         Sigma0=Sigma0[0],

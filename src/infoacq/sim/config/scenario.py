@@ -497,6 +497,8 @@ class Scenario:
             y0 = np.asarray(self.target.y0, dtype=np.float64)
             probes = np.zeros((3, robot.state_dim))
             probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
+            if self.robots:  # a team's robots apart (together, their bearings coincide)
+                probes = np.concatenate([self.template_state(robot)[None], probes])
             errors: list[ModelError] = []
             for x in probes:
                 C = np.asarray(sensor.observation_matrix(x, y0), dtype=np.float64)
@@ -508,6 +510,29 @@ class Scenario:
                     break
             if len(errors) == len(probes):
                 raise errors[0]
+
+    def template_state(self, robot: MotionModel | None = None) -> FloatArray:
+        """A robot state where the models can be checked before a run: zeros for one robot;
+        for a team, every robot at its first explicit start, or (a random start) on a circle
+        of 10 m around the first target, robot ``r`` at angle ``2π r / R`` (robots in one
+        place would see the target along one line).
+
+        Args:
+            robot: the scenario's robot if it is built already (default: built here).
+        """
+        if not self.robots:
+            robot = self.robot_model() if robot is None else robot
+            return np.zeros(int(robot.state_dim))
+        centre = np.array(self.target.y0[:2], dtype=np.float64)
+        states = []
+        for r, cfg in enumerate(self.robot_configs):
+            if isinstance(cfg.start, StartAround):
+                a = 2.0 * math.pi * r / self.robot_count
+                p = centre + 10.0 * np.array([math.cos(a), math.sin(a)])
+                states.append(cfg.start_state(0, centre, p))
+            else:
+                states.append(cfg.start_state(0, centre))
+        return np.concatenate(states)
 
     def filter_parameters(self, name: str) -> dict[str, Any]:
         """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for
