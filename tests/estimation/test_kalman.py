@@ -91,6 +91,25 @@ def test_batched_equals_looped(rng: np.random.Generator, n: int, p: int) -> None
             np.testing.assert_allclose(step.covariance[i, j], one.covariance, rtol=1e-12)
 
 
+@pytest.mark.parametrize(("n", "p"), [(4, 2), (4, 4), (6, 3), (2, 1)])
+def test_successors_of_one_block_equal_the_map_of_repeated_parents(
+    rng: np.random.Generator, n: int, p: int
+) -> None:
+    """With one ``C`` for all, the planners' successors (prediction once per parent) are bit
+    for bit the Riccati map of every parent repeated once per control."""
+    from infoacq.estimation.kalman import _kalman_covariance, riccati_successors
+
+    base = random_system(rng, n, 1, p)
+    for L, m in ((1, 1), (1, 9), (7, 9), (40, 5)):
+        Sigma = np.array([random_spd(rng, n) for _ in range(L)])[:, None]
+        R = np.array([random_spd(rng, p) for _ in range(L * m)])[:, None]
+        got, logdet = riccati_successors(Sigma, m, base.A, base.C, base.Q, R)
+        want = _kalman_covariance(np.repeat(Sigma, m, axis=0), base.A, base.C, base.Q, R)
+        assert logdet is None
+        assert got.shape == (L * m, 1, n, n)
+        np.testing.assert_array_equal(got, want)
+
+
 # --------------------------------------------------------------------------- Monte-Carlo
 
 

@@ -303,6 +303,50 @@ def test_crossing_pairs_match_all_pairs_distances() -> None:
         assert got == set(zip(i.tolist(), j.tolist(), strict=True)), delta
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_crossing_neighbours_are_the_k_d_trees_neighbour_sets(dim: int) -> None:
+    """The sweep finds, for every cost rank, the same set of earlier-ranked δ-crossing nodes
+    as the k-d tree (grids with exact ties at distance δ, and scattered points)."""
+    from infoacq.planning._scan import crossing_neighbours, earlier_neighbours
+
+    rng = np.random.default_rng(dim)
+    for trial in range(60):
+        L = int(rng.integers(1, 250))
+        if trial % 3 == 0:
+            pts = rng.integers(-6, 7, (L, dim)).astype(float)
+        elif trial % 3 == 1:
+            pts = rng.integers(-9, 10, (L, dim)) * 0.5
+        else:
+            pts = rng.normal(scale=3.0, size=(L, dim))
+        rank = rng.permutation(L).astype(np.intp)
+        for delta in (0.0, 0.5, 1.0, math.sqrt(2.0), 2.7):
+            want_bounds, want = earlier_neighbours(crossing_pairs(pts, delta), rank)
+            bounds, got = crossing_neighbours(pts, rank, delta)
+            np.testing.assert_array_equal(bounds, want_bounds)
+            for r in range(L):
+                lo, hi = bounds[r], bounds[r + 1]
+                assert sorted(got[lo:hi].tolist()) == sorted(want[lo:hi].tolist())
+
+
+@pytest.mark.parametrize("filter_name", ["uif", "kalman"])
+def test_rvi_decides_the_same_with_the_sweep_and_the_k_d_tree(filter_name: str) -> None:
+    """RVI's scan takes the sweep's neighbour sets; with ``on_prune`` (or without the
+    prescreen) it takes the k-d tree's lists throughout: the same plans and statistics."""
+    p = paper_problem(N=5, filter=filter_name)
+    for eps, delta in ((0.1, 1.0), (0.0, 2.0), (1.0, 0.5)):
+        swept = rvi(p, eps, delta)
+        events: list[Any] = []
+        tree = rvi(p, eps, delta, on_prune=events.append)
+        unscreened = rvi(p, eps, delta, prescreen=False)
+        for other in (tree, unscreened):
+            assert other.controls.tolist() == swept.controls.tolist()
+            assert other.cost == swept.cost
+            assert other.stats.nodes_expanded == swept.stats.nodes_expanded
+            assert other.stats.pruned == swept.stats.pruned
+        assert tree.stats.redundancy_checks == swept.stats.redundancy_checks
+        assert len(events) == swept.stats.pruned.get("redundant", 0)
+
+
 def test_metric_coordinates_give_the_robot_distance() -> None:
     rng = np.random.default_rng(1)
     a, b = rng.standard_normal((2, 10, 4))

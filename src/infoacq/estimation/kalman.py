@@ -27,6 +27,25 @@ def _kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray
     return _sym(P - _t(CP) @ np.linalg.solve(S, CP))
 
 
+def _kalman_successor_covariances(
+    Sigma: FloatArray, m: int, A: Any, C: FloatArray, Q: Any, R: Any
+) -> FloatArray:
+    """:func:`_kalman_covariance` of ``Sigma`` ``(L, B, n, n)`` repeated ``m`` times along
+    its first axis, with one ``C`` ``(p, n)`` for all and ``R`` ``(L m, B, p, p)``, bit for
+    bit, without the repeat: ``P``, ``C P`` and ``C P Cᵀ`` are computed once per parent
+    (NumPy's batched products compute every matrix of a batch alone, so a parent's products
+    are the same numbers whether it is repeated or not) and broadcast over its ``m``
+    successors (an ``(L, m, ...)`` view) in the sum, the solve and the update."""
+    L, B, n = Sigma.shape[0], Sigma.shape[1], Sigma.shape[-1]
+    p = C.shape[-2]
+    P = _predicted_covariance(Sigma, A, Q)[:, None]  # (L, 1, B, n, n)
+    CP = C @ P
+    noise = np.asarray(R, dtype=np.float64).reshape(L, m, B, p, p)
+    S = _sym(CP @ _t(C) + noise)
+    out = _sym(P - _t(CP) @ np.linalg.solve(S, CP))
+    return out.reshape(L * m, B, n, n)
+
+
 class ScaledNoise(NamedTuple):
     """Noise covariances given as variances times one matrix: ``R = variance · shape``.
 
@@ -275,6 +294,8 @@ def riccati_successors(
     C_ = np.asarray(C, dtype=np.float64)
     if B < 2 and not compiled:
         dense = R.dense() if isinstance(R, ScaledNoise) else R
+        if C_.ndim == 2:
+            return _kalman_successor_covariances(S, m, A, C_, Q, dense), None
         return _kalman_covariance(np.repeat(S, m, axis=0), A, C_, Q, dense), None
     noise = R if isinstance(R, ScaledNoise) else np.asarray(R, dtype=np.float64)
     out, logdet = _run_successor_kernel(S, m, A, C_, Q, noise)

@@ -53,11 +53,12 @@ _RANK_TOL = _kernels.RANK_TOL
 
 
 def _t(X: FloatArray) -> FloatArray:
-    return np.swapaxes(X, -1, -2)
+    """The transposes of a batch of matrices (the array method: no dispatch per call)."""
+    return np.asarray(X).swapaxes(-1, -2)
 
 
 def _sym(X: np.ndarray[Any, np.dtype[np.floating[Any]]]) -> FloatArray:
-    return cast(FloatArray, 0.5 * (X + np.swapaxes(X, -1, -2)))
+    return cast(FloatArray, 0.5 * (X + X.swapaxes(-1, -2)))
 
 
 def _predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:

@@ -238,3 +238,116 @@ def scan_layer(
             bool(keep_undecided),
         )
     )
+
+
+#: Coordinates of at most this many dimensions get :func:`crossing_neighbours`' sweep (its
+#: squared distance is then the plain sum ``Σ_i (u_i − v_i)²`` in index order).
+SWEEP_MAX_DIM = 3
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _far(a: float, b: float, delta2: float) -> bool:  # pragma: no cover - compiled
+    """Whether one coordinate alone puts two points farther apart than ``δ``."""
+    e = a - b
+    return e * e > delta2
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _crossing(coords: Any, i: int, j: int, delta2: float) -> bool:  # pragma: no cover
+    """``Σ_c (coords[i, c] − coords[j, c])² ≤ δ²``, summed in index order."""
+    s = 0.0
+    for c in range(coords.shape[1]):
+        e = coords[i, c] - coords[j, c]
+        s += e * e
+    return s <= delta2
+
+
+@njit(cache=True, nogil=True)
+def _sweep(coords: Any, by: Any, runs: Any, delta2: float, pairs: Any) -> int:  # pragma: no cover
+    """The δ-crossing pairs ``(i, j)``, written into ``pairs`` ``(capacity, 2)`` while it
+    has room; returns how many there are. ``by`` orders the points by their first
+    coordinate and, within each run of equal first coordinates (``by[runs[c]:runs[c + 1]]``),
+    by their second; only pairs in the same run, or in runs whose first coordinates are
+    within ``δ``, and within ``δ`` in the second coordinate are tested (each coordinate's
+    square is at most the sum)."""
+    n_runs = runs.shape[0] - 1
+    capacity = pairs.shape[0]
+    y = 1 if coords.shape[1] > 1 else 0
+    count = 0
+    for c in range(n_runs):
+        x_c = coords[by[runs[c]], 0]
+        for a in range(runs[c], runs[c + 1]):
+            i = by[a]
+            y_i = coords[i, y]
+            for b in range(a + 1, runs[c + 1]):  # the same run, upwards in y
+                j = by[b]
+                if y == 1 and _far(coords[j, 1], y_i, delta2):
+                    break
+                if _crossing(coords, i, j, delta2):
+                    if count < capacity:
+                        pairs[count, 0] = i
+                        pairs[count, 1] = j
+                    count += 1
+            for c2 in range(c + 1, n_runs):  # later runs, while their x is within δ
+                if _far(coords[by[runs[c2]], 0], x_c, delta2):
+                    break
+                lo, hi = runs[c2], runs[c2 + 1]
+                if y == 1:  # the first point not below y_i by more than δ
+                    while lo < hi:
+                        mid = (lo + hi) // 2
+                        y_m = coords[by[mid], 1]
+                        if y_m < y_i and _far(y_i, y_m, delta2):
+                            lo = mid + 1
+                        else:
+                            hi = mid
+                for b in range(lo, runs[c2 + 1]):
+                    j = by[b]
+                    if y == 1 and coords[j, 1] > y_i and _far(coords[j, 1], y_i, delta2):
+                        break
+                    if _crossing(coords, i, j, delta2):
+                        if count < capacity:
+                            pairs[count, 0] = i
+                            pairs[count, 1] = j
+                        count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _crossing_kernel(coords: Any, rank: Any, delta2: float) -> tuple[Any, Any]:  # pragma: no cover
+    L = coords.shape[0]
+    if coords.shape[1] > 1:  # by the first coordinate, then the second (stable sorts)
+        by_second = np.argsort(coords[:, 1], kind="mergesort")
+        by = by_second[np.argsort(coords[by_second, 0], kind="mergesort")]
+    else:
+        by = np.argsort(coords[:, 0], kind="mergesort")
+    runs = np.empty(L + 1, dtype=np.intp)
+    n_runs = 0
+    for a in range(L):
+        if a == 0 or coords[by[a], 0] != coords[by[a - 1], 0]:
+            runs[n_runs] = a
+            n_runs += 1
+    runs[n_runs] = L
+    runs = runs[: n_runs + 1]
+    pairs = np.empty((8 * L + 16, 2), dtype=np.intp)
+    count = _sweep(coords, by, runs, delta2, pairs)
+    if count > pairs.shape[0]:
+        pairs = np.empty((count, 2), dtype=np.intp)
+        _sweep(coords, by, runs, delta2, pairs)
+    return _csr_kernel(pairs[:count], rank, L)
+
+
+def crossing_neighbours(coords: FloatArray, rank: Any, delta: float) -> tuple[Any, Any]:
+    """The compressed rows of :func:`earlier_neighbours` of the δ-crossing pairs
+    ``‖coords_i − coords_j‖² ≤ δ²`` (``i ≠ j``), found by a sweep over the points sorted by
+    their first two coordinates (:func:`_sweep`) instead of a k-d tree: each rank's earlier
+    neighbours are the same *set* (the squared distance is summed as the k-d tree sums it
+    for up to :data:`SWEEP_MAX_DIM` dimensions), listed in another order.
+
+    Args:
+        coords: ``(L, d)`` finite metric coordinates, ``d <= SWEEP_MAX_DIM``.
+        rank: ``(L,)`` intp cost rank of every node.
+        delta: the finite crossing distance ``δ``.
+    """
+    X = np.ascontiguousarray(coords, dtype=np.float64)
+    ranks = np.ascontiguousarray(rank, dtype=np.intp)
+    return _crossing_kernel(X, ranks, float(delta) * float(delta))

@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 
 from .._validate import FloatArray
 from ..errors import ModelError
-from ._scan import earlier_neighbours, scan_layer
+from ._scan import SWEEP_MAX_DIM, crossing_neighbours, earlier_neighbours, scan_layer
 from .options import MERGE_OPTION, TOL_OPTION, OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .redundancy import RedundancyDecision, block_diagonal, decide_block_redundancy
@@ -268,11 +268,25 @@ def prune_layer(
         return layer
     order = np.argsort(layer.cost, kind="stable")
     coords = np.asarray(problem.robot.metric_coordinates(layer.states), dtype=np.float64)
-    pairs = crossing_pairs(coords.reshape(L, -1), delta)
+    coords = coords.reshape(L, -1)
     # Work in cost-rank space: node of rank r is tested against kept nodes of lower rank.
     rank = np.empty(L, dtype=np.intp)
     rank[order] = np.arange(L)
-    bounds, earlier = earlier_neighbours(pairs, rank)
+    # The scan decides from the *sets* of kept δ-crossing neighbours, which a sweep finds
+    # quickly; the exact test (and on_prune's evidence) takes them in the k-d tree's order,
+    # so the layer's k-d tree is built only if one node needs them (rarely).
+    swept = (
+        (prescreen or not convex)
+        and on_prune is None
+        and math.isfinite(delta)
+        and coords.shape[1] <= SWEEP_MAX_DIM
+        and bool(np.isfinite(coords).all())
+    )
+    in_tree_order: tuple[np.ndarray, np.ndarray] | None = None
+    if swept:
+        bounds, earlier = crossing_neighbours(coords, rank, delta)
+    else:
+        in_tree_order = bounds, earlier = earlier_neighbours(crossing_pairs(coords, delta), rank)
     Sigma = np.ascontiguousarray(layer.Sigma)  # node of rank r: Sigma[order[r]]
     kept = np.zeros(L, dtype=np.uint8)
     kept[0] = 1
@@ -296,7 +310,10 @@ def prune_layer(
             )
             if r >= L:
                 break
-        nb = earlier[bounds[r] : bounds[r + 1]]
+        if in_tree_order is None:
+            in_tree_order = earlier_neighbours(crossing_pairs(coords, delta), rank)
+        tree_bounds, tree_earlier = in_tree_order
+        nb = tree_earlier[tree_bounds[r] : tree_bounds[r + 1]]
         nb = nb[kept[nb] == 1]
         if nb.shape[0] == 0 or not convex:
             kept[r] = 1

@@ -122,6 +122,9 @@ def combine_blocks(problem: PlanningProblem, costs: FloatArray) -> FloatArray:
     target ``t``'s blocks)."""
     if problem.weighs_blocks:
         return np.asarray(np.asarray(costs) @ problem.block_weights, dtype=np.float64)
+    costs = np.asarray(costs, dtype=np.float64)
+    if costs.shape[-1] == 1:  # the mean of one block, bit for bit (-0.0 becomes 0.0)
+        return costs[..., 0] + 0.0
     return np.asarray(np.mean(costs, axis=-1), dtype=np.float64)
 
 
@@ -206,7 +209,10 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     m = reps.shape[0]
     L = hi - lo
     n_x = layer.states.shape[1]
-    states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
+    states = problem.robot.step(layer.states[lo:hi])
+    if m != states.shape[1]:  # some controls have the same successors as others
+        states = states[:, reps]
+    states = states.reshape(L * m, n_x)
     if problem.target_count == 1:
         Sigma, Sigma_input, cost = _target_successors(problem, layer.Sigma[lo:hi], states, m, k)
         cost = (
