@@ -6,8 +6,9 @@ Per layer ``k = 1..N``:
    :func:`~infoacq.planning.tree.expand`, which also merges identical successors);
 2. keep the minimum-cost node (lines 6–7);
 3. for every other node, in increasing cost order, collect the Σ's of the nodes *kept so
-   far* whose robot states δ-cross it (``d_X ≤ δ``, Definition 1; found with a k-d tree over
-   :meth:`MotionModel.metric_coordinates`), and drop the node only if it is
+   far* whose robot states δ-cross it (``d_X ≤ δ``, Definition 1, over
+   :meth:`MotionModel.metric_coordinates`; found by a compiled sweep, and listed in a k-d
+   tree's order for the nodes the exact test decides), and drop the node only if it is
    ε-algebraically redundant with respect to them (Definition 2, decided exactly by
    :func:`~infoacq.planning.redundancy.is_algebraically_redundant`) (lines 8–11);
 
