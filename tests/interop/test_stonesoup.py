@@ -329,6 +329,54 @@ def test_manager_refuses_what_it_cannot_plan() -> None:
         empty.choose_actions({track}, time)
 
 
+def test_manager_re_poses_the_problem_of_an_earlier_decision() -> None:
+    """A decision with the models of an earlier one re-poses its problem from the new
+    start: the same problem as one built afresh (plans bit for bit), sharing the earlier
+    problem's derived parts; another sensor object gets a problem of its own."""
+    model = _cv(0.1)
+    sensor = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.2)
+
+    def decide(position: tuple[float, float], y0: np.ndarray, S0: np.ndarray, sensor: Any) -> Any:
+        manager = iss.InfoacqSensorManager(
+            platforms={_platform(position)},
+            transition_model=model,
+            sensor_model=sensor,
+            method="rvi",
+            horizon=3,
+            filter="uif",
+            options={"epsilon": 0.1, "delta": 1.0},
+        )
+        track = Track([iss.to_gaussian_state(y0, S0, START)])
+        manager.choose_actions({track}, START + datetime.timedelta(seconds=1))
+        return manager.last_plan
+
+    first = decide((1.0, -2.0), np.array([6.0, 3.0, -1.0, 0.5]), np.diag([4.0, 1, 2, 3]), sensor)
+    y0, S0 = np.array([5.0, 2.5, -0.5, 0.25]), np.diag([2.0, 1.5, 1.0, 2.5])
+    second = decide((2.0, -1.0), y0, S0, sensor)
+    p1, p2 = first.problem, second.problem
+    assert p2 is not p1 and p2.covariance_map is p1.covariance_map
+    fresh = PlanningProblem(
+        robot=p2.robot,
+        x0=np.array([2.0, -1.0]),
+        target=p2.target,
+        sensor=sensor,
+        Sigma0=S0,
+        y0=y0,
+        horizon=3,
+        filter="uif",
+    )
+    for name in ("x0", "Sigma0", "y0", "target_means"):
+        np.testing.assert_array_equal(getattr(p2, name), getattr(fresh, name))
+    want = plan(fresh, "rvi", epsilon=0.1, delta=1.0)
+    assert second.plan.controls.tolist() == want.controls.tolist()
+    assert second.plan.cost == want.cost and second.lower_bound == want.lower_bound
+    np.testing.assert_array_equal(second.plan.covariances, want.covariances)
+    other = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.2)  # equal, not the same
+    third = decide((2.0, -1.0), y0, S0, other)
+    assert third.problem.sensor is other and third.problem.covariance_map is not p1.covariance_map
+    assert third.plan.cost == want.cost
+
+
 def test_grid_moves_is_a_motion_model() -> None:
     from infoacq.models import MotionModel
 

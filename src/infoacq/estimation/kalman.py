@@ -22,8 +22,8 @@ def _kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray
     """Unchecked :func:`kalman_covariance` (the planners' fast path)."""
     C = np.asarray(C, dtype=np.float64)
     P = _predicted_covariance(Sigma, A, Q)
-    S = _sym(C @ P @ _t(C) + np.asarray(R, dtype=np.float64))
     CP = C @ P
+    S = _sym(CP @ _t(C) + np.asarray(R, dtype=np.float64))
     return _sym(P - _t(CP) @ np.linalg.solve(S, CP))
 
 

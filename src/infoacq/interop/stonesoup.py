@@ -788,6 +788,57 @@ def grid_moves(moves: FloatArray) -> GridMoves:
     return _remember(_GRID_MOVES, _GRID_MOVES_SIZE, key, lambda: GridMoves(moves))
 
 
+#: Planning problems posed before, by the identities of their robot, target and sensor and
+#: their horizon, cost and filter: a new decision with the same models re-poses one from its
+#: start (:meth:`PlanningProblem.with_start`: only the start is checked and derived again).
+#: The stored problem holds its models, so the identities stay theirs. Bounded; the oldest
+#: entry goes first.
+_PROBLEMS: dict[tuple[int, int, int, int, str, str], PlanningProblem] = {}
+_PROBLEMS_SIZE = 16
+
+
+def _planning_problem(
+    robot: GridMoves,
+    x0: FloatArray,
+    target: LinearTarget,
+    sensor: Any,
+    Sigma0: FloatArray,
+    y0: FloatArray,
+    horizon: int,
+    cost: Any,
+    filter_name: str,
+) -> PlanningProblem:
+    """``PlanningProblem(robot, x0, target, sensor, Sigma0, y0, horizon, cost, filter)``,
+    re-posed from a problem with the same models when there is one (the same problem: the
+    models are the same objects, and :meth:`~PlanningProblem.with_start` checks the start
+    as the constructor does)."""
+    key = (id(robot), id(target), id(sensor), horizon, str(cost), str(filter_name))
+    made: list[PlanningProblem] = []
+
+    def make() -> PlanningProblem:
+        made.append(
+            PlanningProblem(
+                robot=robot,
+                x0=x0,
+                target=target,
+                sensor=sensor,
+                Sigma0=Sigma0,
+                y0=y0,
+                horizon=horizon,
+                cost=cost,
+                filter=filter_name,
+            )
+        )
+        return made[0]
+
+    known = _remember(_PROBLEMS, _PROBLEMS_SIZE, key, make)
+    if made and known is made[0]:
+        return known
+    if not (known.robot is robot and known.target is target and known.sensor is sensor):
+        return make()  # pragma: no cover - an id reused after its entry was dropped
+    return known.with_start(x0, Sigma0, y0, 0)
+
+
 @dataclass(frozen=True)
 class PlanReport:
     """What :meth:`InfoacqSensorManager.choose_actions` planned.
@@ -887,24 +938,20 @@ class InfoacqSensorManager(SensorManager):
         actionable, actions = self._actionable(timestamp)
         position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
         mapping = list(actionable.position_mapping)[:2]
-        moves = np.array(
-            [
-                np.asarray(a.target_value, dtype=np.float64).ravel()[mapping] - position
-                for a in actions
-            ]
-        )
+        targets = np.array([a.target_value for a in actions], dtype=np.float64)
+        moves = targets.reshape(len(actions), -1)[:, mapping] - position if actions else targets
         target = from_transition_model(self.transition_model, timestamp - state.timestamp)
         y0, Sigma0 = from_gaussian_state(state)
-        problem = PlanningProblem(
-            robot=grid_moves(moves),
-            x0=position,
-            target=target,
-            sensor=self.sensor_model,
-            Sigma0=Sigma0,
-            y0=y0,
-            horizon=self.horizon,
-            cost=self.cost,  # type: ignore[arg-type]
-            filter=self.filter,
+        problem = _planning_problem(
+            grid_moves(moves),
+            position,
+            target,
+            self.sensor_model,
+            Sigma0,
+            y0,
+            self.horizon,
+            self.cost,
+            self.filter,
         )
         return problem, actionable, actions
 

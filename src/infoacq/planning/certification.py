@@ -113,7 +113,7 @@ from .information_bounds import (
 )
 from .problem import Plan, PlanningProblem
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
-from .tree import Layer, block_cost, combine_blocks, expand, root_layer
+from .tree import Layer, block_cost, combine_blocks, expand, root_blocks, root_layer
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",
@@ -652,8 +652,10 @@ def certificate(
     ):
         raise ModelError(f"work_budget must be an integer or None; got {work_budget!r}")
     work = _Work(None if work_budget is None else max(int(work_budget), 0))
+    if t == 0:  # the paths' relaxed costs from the root's blocks
+        return _root_certificate(problem, root_blocks(problem), max_states, work)
     layer: Layer = root_layer(problem)
-    m = int(problem.representative_controls.shape[0]) if t > 0 else 0
+    m = int(problem.representative_controls.shape[0])
     expanded = 0
     for k in range(1, t + 1):
         expanded += len(layer) * m
@@ -667,33 +669,55 @@ def certificate(
         roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         if t == problem.horizon:  # the whole tree: the exact optimum
             value = float(np.min(layer.cost))
-        elif t == 0:  # the paths' relaxed costs, combined as the blocks' costs
-            C, R = _stacked(roots)
-            Sigma0 = layer.Sigma[0]  # the root's blocks: Σ0 of each target per path
-            value = float(combine_blocks(problem, relaxed_cost(problem, Sigma0, C, R)))
         else:
             value = _relaxed_from_layer(problem, layer, t, max_states, work)
     except _NoCeilingError as exc:
-        return Certificate(
-            lower_bound=math.nan,
-            depth=t,
-            start_nodes=len(layer),
-            kind="none",
-            reachable=(),
-            notes=(),
-            work=work.used,
-            work_budget=work.budget,
-            reason=str(exc),
-        )
+        return _uncertified(t, len(layer), work, exc)
+    return _certified(value, t, len(layer), roots, work)
+
+
+def _root_certificate(
+    problem: PlanningProblem, Sigma0: FloatArray, max_states: int, work: _Work
+) -> Certificate:
+    """:func:`certificate` with ``depth = 0``: the paths' relaxed costs from the root's
+    blocks ``Sigma0`` (``Σ0`` of each target per path), combined as the blocks' costs."""
+    try:
+        roots = _step_sensor_bounds(problem, None, 0, max_states, work)
+        C, R = _stacked(roots)
+        value = float(combine_blocks(problem, relaxed_cost(problem, Sigma0, C, R)))
+    except _NoCeilingError as exc:
+        return _uncertified(0, 1, work, exc)
+    return _certified(value, 0, 1, roots, work)
+
+
+def _certified(
+    value: float, depth: int, start_nodes: int, roots: list[EquivalentSensor], work: _Work
+) -> Certificate:
+    """The :class:`Certificate` of a relaxed (or exact) optimal cost ``value``."""
     return Certificate(
         lower_bound=_allowance(value),
-        depth=t,
-        start_nodes=len(layer),
+        depth=depth,
+        start_nodes=start_nodes,
         kind="scalar" if all(r.kind == "scalar" for r in roots) else "common",
         reachable=tuple(int(c) for c in roots[0].reachable),
         notes=roots[0].notes,
         work=work.used,
         work_budget=work.budget,
+    )
+
+
+def _uncertified(depth: int, start_nodes: int, work: _Work, exc: Exception) -> Certificate:
+    """The :class:`Certificate` without a bound (NaN), with the reason."""
+    return Certificate(
+        lower_bound=math.nan,
+        depth=depth,
+        start_nodes=start_nodes,
+        kind="none",
+        reachable=(),
+        notes=(),
+        work=work.used,
+        work_budget=work.budget,
+        reason=str(exc),
     )
 
 

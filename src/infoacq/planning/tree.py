@@ -146,13 +146,19 @@ def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArr
     return combine_blocks(problem, block_cost(problem, Sigma, Sigma_input))
 
 
+def root_blocks(problem: PlanningProblem) -> FloatArray:
+    """The root's ``(B, n, n)`` covariance blocks: each target's ``Σ0`` in each of its
+    blocks."""
+    views = problem.target_views
+    if len(views) == 1 and views[0].blocks == 1:
+        return np.array(problem.Sigma0[None])
+    return np.concatenate([np.repeat(v.Sigma0[None], v.blocks, axis=0) for v in views], axis=0)
+
+
 def root_layer(problem: PlanningProblem) -> Layer:
     """Layer 0: the single node ``(x0, Σ0)`` (each target's ``Σ0`` in each of its blocks)."""
     n_d = problem.n_d
-    Sigma = np.concatenate(
-        [np.repeat(v.Sigma0[None, None], v.blocks, axis=1) for v in problem.target_views],
-        axis=1,
-    )
+    Sigma = root_blocks(problem)[None]
     Sigma_input = np.full((1, problem.blocks, n_d, n_d), np.nan)
     return Layer(
         states=problem.x0[None].copy(),
