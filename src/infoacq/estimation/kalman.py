@@ -34,15 +34,16 @@ def _kalman_successor_covariances(
     its first axis, with one ``C`` ``(p, n)`` for all and ``R`` ``(L m, B, p, p)``, bit for
     bit, without the repeat: ``P``, ``C P`` and ``C P Cᵀ`` are computed once per parent
     (NumPy's batched products compute every matrix of a batch alone, so a parent's products
-    are the same numbers whether it is repeated or not) and broadcast over its ``m``
-    successors (an ``(L, m, ...)`` view) in the sum, the solve and the update."""
+    are the same numbers whether it is repeated or not) and used for its ``m`` successors
+    (an ``(L, m, ...)`` batch) in the sum, the solve and the update."""
     L, B, n = Sigma.shape[0], Sigma.shape[1], Sigma.shape[-1]
     p = C.shape[-2]
     P = _predicted_covariance(Sigma, A, Q)[:, None]  # (L, 1, B, n, n)
     CP = C @ P
     noise = np.asarray(R, dtype=np.float64).reshape(L, m, B, p, p)
     S = _sym(CP @ _t(C) + noise)
-    out = _sym(P - _t(CP) @ np.linalg.solve(S, CP))
+    CP_each = np.repeat(CP, m, axis=1)  # the solve runs faster on copies than broadcast
+    out = _sym(P - _t(CP_each) @ np.linalg.solve(S, CP_each))
     return out.reshape(L * m, B, n, n)
 
 
