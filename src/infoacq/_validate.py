@@ -65,7 +65,9 @@ def check_covariance(
     if arr.shape[-1] != arr.shape[-2]:
         raise ModelError(f"{name} must be square; got shape {arr.shape}")
     scale = max(1.0, float(np.max(np.abs(arr)))) if arr.size else 1.0
-    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
+    transposed = np.swapaxes(arr, -1, -2)
+    # np.allclose(arr, transposed, rtol=1e-9, atol=1e-12 * scale) for finite entries
+    if not np.all(np.abs(arr - transposed) <= 1e-12 * scale + 1e-9 * np.abs(transposed)):
         raise ModelError(f"{name} must be symmetric; symmetrise it, e.g. (S + S.T) / 2")
     eig_min = float(np.min(np.linalg.eigvalsh(arr))) if arr.size else 0.0
     if strict and eig_min <= 0.0:
