@@ -22,9 +22,29 @@ def _kalman_covariance(Sigma: Any, A: Any, C: Any, Q: Any, R: Any) -> FloatArray
     """Unchecked :func:`kalman_covariance` (the planners' fast path)."""
     C = np.asarray(C, dtype=np.float64)
     P = _predicted_covariance(Sigma, A, Q)
-    S = _sym(C @ P @ _t(C) + np.asarray(R, dtype=np.float64))
     CP = C @ P
+    S = _sym(CP @ _t(C) + np.asarray(R, dtype=np.float64))
     return _sym(P - _t(CP) @ np.linalg.solve(S, CP))
+
+
+def _kalman_successor_covariances(
+    Sigma: FloatArray, m: int, A: Any, C: FloatArray, Q: Any, R: Any
+) -> FloatArray:
+    """:func:`_kalman_covariance` of ``Sigma`` ``(L, B, n, n)`` repeated ``m`` times along
+    its first axis, with one ``C`` ``(p, n)`` for all and ``R`` ``(L m, B, p, p)``, bit for
+    bit, without the repeat: ``P``, ``C P`` and ``C P Cᵀ`` are computed once per parent
+    (NumPy's batched products compute every matrix of a batch alone, so a parent's products
+    are the same numbers whether it is repeated or not) and used for its ``m`` successors
+    (an ``(L, m, ...)`` batch) in the sum, the solve and the update."""
+    L, B, n = Sigma.shape[0], Sigma.shape[1], Sigma.shape[-1]
+    p = C.shape[-2]
+    P = _predicted_covariance(Sigma, A, Q)[:, None]  # (L, 1, B, n, n)
+    CP = C @ P
+    noise = np.asarray(R, dtype=np.float64).reshape(L, m, B, p, p)
+    S = _sym(CP @ _t(C) + noise)
+    CP_each = np.repeat(CP, m, axis=1)  # the solve runs faster on copies than broadcast
+    out = _sym(P - _t(CP_each) @ np.linalg.solve(S, CP_each))
+    return out.reshape(L * m, B, n, n)
 
 
 class ScaledNoise(NamedTuple):
@@ -275,6 +295,8 @@ def riccati_successors(
     C_ = np.asarray(C, dtype=np.float64)
     if B < 2 and not compiled:
         dense = R.dense() if isinstance(R, ScaledNoise) else R
+        if C_.ndim == 2:
+            return _kalman_successor_covariances(S, m, A, C_, Q, dense), None
         return _kalman_covariance(np.repeat(S, m, axis=0), A, C_, Q, dense), None
     noise = R if isinstance(R, ScaledNoise) else np.asarray(R, dtype=np.float64)
     out, logdet = _run_successor_kernel(S, m, A, C_, Q, noise)

@@ -122,6 +122,9 @@ def combine_blocks(problem: PlanningProblem, costs: FloatArray) -> FloatArray:
     target ``t``'s blocks)."""
     if problem.weighs_blocks:
         return np.asarray(np.asarray(costs) @ problem.block_weights, dtype=np.float64)
+    costs = np.asarray(costs, dtype=np.float64)
+    if costs.shape[-1] == 1:  # the mean of one block, bit for bit (-0.0 becomes 0.0)
+        return costs[..., 0] + 0.0
     return np.asarray(np.mean(costs, axis=-1), dtype=np.float64)
 
 
@@ -143,13 +146,19 @@ def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArr
     return combine_blocks(problem, block_cost(problem, Sigma, Sigma_input))
 
 
+def root_blocks(problem: PlanningProblem) -> FloatArray:
+    """The root's ``(B, n, n)`` covariance blocks: each target's ``Σ0`` in each of its
+    blocks."""
+    views = problem.target_views
+    if len(views) == 1 and views[0].blocks == 1:
+        return np.array(problem.Sigma0[None])
+    return np.concatenate([np.repeat(v.Sigma0[None], v.blocks, axis=0) for v in views], axis=0)
+
+
 def root_layer(problem: PlanningProblem) -> Layer:
     """Layer 0: the single node ``(x0, Σ0)`` (each target's ``Σ0`` in each of its blocks)."""
     n_d = problem.n_d
-    Sigma = np.concatenate(
-        [np.repeat(v.Sigma0[None, None], v.blocks, axis=1) for v in problem.target_views],
-        axis=1,
-    )
+    Sigma = root_blocks(problem)[None]
     Sigma_input = np.full((1, problem.blocks, n_d, n_d), np.nan)
     return Layer(
         states=problem.x0[None].copy(),
@@ -206,7 +215,10 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     m = reps.shape[0]
     L = hi - lo
     n_x = layer.states.shape[1]
-    states = problem.robot.step(layer.states[lo:hi])[:, reps].reshape(L * m, n_x)
+    states = problem.robot.step(layer.states[lo:hi])
+    if m != states.shape[1]:  # some controls have the same successors as others
+        states = states[:, reps]
+    states = states.reshape(L * m, n_x)
     if problem.target_count == 1:
         Sigma, Sigma_input, cost = _target_successors(problem, layer.Sigma[lo:hi], states, m, k)
         cost = (
