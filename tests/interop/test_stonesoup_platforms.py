@@ -361,7 +361,7 @@ def test_ranking_refuses_problems_it_does_not_rank() -> None:
         filter="kalman",
         target_samples=np.repeat(problem.target_means[None], 3, axis=0),
     )
-    with pytest.raises(ModelError, match="one target without samples or obstacles"):
+    with pytest.raises(ModelError, match="ranks problems without target samples"):
         iss.rank_first_actions(sampled, "exhaustive")
     result, ranked = iss.rank_first_actions(problem, "exhaustive", certify=False)
     assert len(ranked) == 9 and np.isnan(result.lower_bound)

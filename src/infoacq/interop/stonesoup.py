@@ -29,7 +29,6 @@ import datetime
 import itertools
 import math
 import threading
-import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -49,6 +48,7 @@ from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
 from ..models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
 from ..planning.problem import Plan, PlanningProblem, PlanStats
+from ..planning.ranking import rank_first_controls
 from ..planning.registry import plan as infoacq_plan
 
 INSTALL_HINT = 'pip install "infoacq[stonesoup]"'
@@ -948,118 +948,20 @@ def _check_nchoose(nchoose: Any) -> int:
     return int(nchoose)
 
 
-def _log_det(S: FloatArray) -> float:
-    return float(np.linalg.slogdet(S)[1])
-
-
-def _summed_stats(first_layer: int, plans: list[Plan], seconds: float) -> PlanStats:
-    """The statistics of a ranking: the first layer's nodes and every continuation's search."""
-    pruned: dict[str, int] = {}
-    checks: dict[str, int] = {}
-    for p in plans:
-        for key, v in p.stats.pruned.items():
-            pruned[key] = pruned.get(key, 0) + v
-        for key, v in p.stats.redundancy_checks.items():
-            checks[key] = checks.get(key, 0) + v
-    return PlanStats(
-        nodes_expanded=first_layer + sum(p.stats.nodes_expanded for p in plans),
-        nodes_kept=first_layer + sum(p.stats.nodes_kept for p in plans),
-        pruned=dict(sorted(pruned.items())),
-        redundancy_checks=dict(sorted(checks.items())),
-        seconds=seconds,
-        rounds=max((p.stats.rounds for p in plans), default=1),
-        epsilon=plans[0].stats.epsilon if plans else math.nan,
-        delta=plans[0].stats.delta if plans else math.nan,
-    )
-
-
 def rank_first_actions(
     problem: PlanningProblem, method: str, *, certify: bool = True, **options: Any
 ) -> tuple[Plan, list[tuple[int, float, float]]]:
-    """Every distinct first control of ``problem`` with the cost of its best continuation.
-
-    For each representative first control ``u`` (the robot's, or a team's joint ones) the
-    first step is taken (``x_1 = f(x_0, u)``, ``(Σ_1, Σᵈ_0) = ρ(Σ_0)`` at ``x_1`` and the
-    predicted mean ``y_1``), and ``method`` plans the remaining ``N − 1`` steps from there
-    (with its certificate if ``certify``). The value of ``u`` is the cost of ``u`` followed by
-    that plan: with an exact planner (``exhaustive``, ``rvi`` with ``ε = δ = 0``) the best
-    cost achievable after ``u``, ``Q*(u) = min_{σ: σ_0 = u} J(σ)``; with RVI ``ε, δ > 0`` the
-    cost of a plan that starts with ``u`` (an upper bound on ``Q*(u)``; its certificate's
-    lower bound bounds it from below). ``N = 1``: the one step's cost (exact).
-
-    Returns:
-        The plan of the best first control and its continuation (its ``lower_bound`` the
-        smallest of the first controls' lower bounds, a lower bound on the optimum; its
-        ``stats`` summed over every continuation's search), and ``(u, value, lower bound)``
-        for every first control, best first (ties in the order of ``u``).
+    """Every distinct first control of ``problem`` with the cost of its best continuation:
+    :func:`infoacq.planning.rank_first_controls` (the root expanded by the planners' engine,
+    ``method`` planning the remaining ``N − 1`` steps from each child), as the plan of the
+    best first control and ``(u, value, lower bound)`` per first control, best first.
 
     Raises:
-        ModelError: for a problem with target samples, several targets or obstacles (not
-            ranked here), or what the planner or the problem refuses.
+        ModelError: for a problem with target samples, or what the planner or the problem
+            refuses.
     """
-    if (
-        problem.target_samples is not None
-        or problem.other_targets
-        or not problem.obstacles.is_empty
-    ):
-        raise ModelError(
-            "rank_first_actions ranks problems of one target without samples or obstacles;"
-            " plan the others with plan()"
-        )
-    start = time.perf_counter()
-    reps = problem.representative_controls
-    m, N = int(reps.shape[0]), problem.horizon
-    x1 = np.asarray(problem.robot.step(problem.x0), dtype=np.float64)[reps]
-    y1 = problem.target_means[1]
-    C = np.asarray(problem.sensor.observation_matrix(x1, y1), dtype=np.float64)
-    R = np.asarray(problem.sensor.noise_covariance(x1, y1), dtype=np.float64)
-    Sigma1, Sigma_input0 = problem.covariance_map(
-        np.repeat(problem.Sigma0[None], m, axis=0), C, R, problem.k0
-    )
-    continuations: list[Plan] = []
-    values, bounds = np.empty(m), np.empty(m)
-    if N == 1:
-        for i in range(m):
-            values[i] = _log_det(Sigma1[i]) + (
-                _log_det(Sigma_input0[i]) if problem.uses_input_cost else 0.0
-            )
-        bounds[:] = values if certify else math.nan
-    else:
-        rest = dataclasses.replace(problem, horizon=N - 1)
-        for i in range(m):
-            sub = rest.with_start(x1[i], Sigma1[i], y1, problem.k0 + 1)
-            cont = infoacq_plan(sub, method, certify=certify, **options)
-            continuations.append(cont)
-            values[i], bounds[i] = cont.cost, cont.lower_bound
-    order = sorted(range(m), key=lambda i: (values[i], i))
-    best = order[0]
-    first = np.asarray(problem.robot.controls, dtype=np.float64)[reps[best]][None]
-    if continuations:
-        cont = continuations[best]
-        controls = np.concatenate([[reps[best]], cont.controls]).astype(np.intp)
-        values_of = np.concatenate([first, cont.control_values])
-        states = np.concatenate([problem.x0[None], cont.states])
-        covariances = np.concatenate([problem.Sigma0[None], cont.covariances])
-        inputs = np.concatenate([Sigma_input0[best][None], cont.input_covariances])
-    else:
-        controls = np.array([reps[best]], dtype=np.intp)
-        values_of = first
-        states = np.stack([problem.x0, x1[best]])
-        covariances = np.stack([problem.Sigma0, Sigma1[best]])
-        inputs = Sigma_input0[best][None]
-    controls.setflags(write=False)
-    result = Plan(
-        controls=controls,
-        control_values=values_of,
-        states=states,
-        covariances=covariances,
-        input_covariances=inputs,
-        cost=float(values[best]),
-        stats=_summed_stats(m, continuations, time.perf_counter() - start),
-        method=method,
-        lower_bound=float(np.min(bounds)),  # NaN if any bound is
-    )
-    return result, [(int(reps[i]), float(values[i]), float(bounds[i])) for i in order]
+    result, ranked = rank_first_controls(problem, method, certify=certify, **options)
+    return result, [(r.control, r.value, r.lower_bound) for r in ranked]
 
 
 class InfoacqSensorManager(SensorManager):

@@ -11,6 +11,8 @@ result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
 * :func:`~.search.detection_search` — after a miss, the controls most likely to detect the
   target again (re-acquisition; not a registered planner: it optimises detection, not
   information);
+* :func:`~.ranking.rank_first_controls` — every first control with the cost of the best
+  plan that starts with it (a manager's ``k`` best actions);
 * :func:`plan` — dispatch by name, with the optimality certificate
   (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
 """
@@ -21,6 +23,7 @@ from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
 from .options import OptionSpec, PlannerSpec
 from .problem import Plan, PlanningProblem, PlanStats, TrackedTarget, plan_to_dict
+from .ranking import RankedControl, rank_first_controls
 from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
@@ -38,6 +41,7 @@ __all__ = [
     "PlannerSpec",
     "PlanningProblem",
     "PruneEvent",
+    "RankedControl",
     "RecedingHorizonController",
     "RedundancyDecision",
     "SearchPlan",
@@ -56,6 +60,7 @@ __all__ = [
     "plan_to_dict",
     "planner_names",
     "planner_spec",
+    "rank_first_controls",
     "redundancy_margin",
     "register_planner",
     "root_layer",

@@ -1,0 +1,154 @@
+"""Ranking a problem's first controls by the best plan that starts with each.
+
+A sensor manager asked for its ``k`` best actions (Stone Soup's ``nchoose``) needs more than
+one plan: the value of a first control ``u`` is the cost of the best plan that starts with
+it, ``Q*(u) = min_{σ: σ_0 = u} J(σ)``. :func:`rank_first_controls` expands the root with the
+planners' engine (:func:`~.tree.expand`: every representative control, inadmissible ones
+dropped on a map, the same covariance maps and costs as every planner) and plans the remaining
+``N − 1`` steps from each child with a registered planner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError
+from .problem import Plan, PlanningProblem, PlanStats
+from .registry import plan as plan_with
+from .tree import expand, root_layer
+
+__all__ = ["RankedControl", "rank_first_controls"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RankedControl:
+    """One first control of :func:`rank_first_controls`'s ranking.
+
+    Attributes:
+        control: the first control's index into the robot's controls (a joint control of a
+            team).
+        value: the cost of that control followed by the planner's plan from where it leads
+            (``Q*(u)`` when the planner is exact: ``exhaustive``, ``rvi`` with ``ε = δ = 0``).
+        lower_bound: a lower bound on ``Q*(u)`` (the continuation's certificate; ``value``
+            itself at ``N = 1``; NaN without certification).
+    """
+
+    control: int
+    value: float
+    lower_bound: float
+
+
+def _summed_stats(children: int, plans: list[Plan], seconds: float) -> PlanStats:
+    """The statistics of a ranking: the root's children and every continuation's search."""
+    pruned: dict[str, int] = {}
+    checks: dict[str, int] = {}
+    for p in plans:
+        for key, v in p.stats.pruned.items():
+            pruned[key] = pruned.get(key, 0) + v
+        for key, v in p.stats.redundancy_checks.items():
+            checks[key] = checks.get(key, 0) + v
+    return PlanStats(
+        nodes_expanded=children + sum(p.stats.nodes_expanded for p in plans),
+        nodes_kept=children + sum(p.stats.nodes_kept for p in plans),
+        pruned=dict(sorted(pruned.items())),
+        redundancy_checks=dict(sorted(checks.items())),
+        seconds=seconds,
+        rounds=max((p.stats.rounds for p in plans), default=1),
+        epsilon=plans[0].stats.epsilon if plans else math.nan,
+        delta=plans[0].stats.delta if plans else math.nan,
+    )
+
+
+def rank_first_controls(
+    problem: PlanningProblem, method: str, *, certify: bool = True, **options: Any
+) -> tuple[Plan, list[RankedControl]]:
+    """Every distinct first control of ``problem`` with the cost of its best continuation.
+
+    The root is expanded once by the planners' engine (each representative control ``u``:
+    ``x_1 = f(x_0, u)``, ``(Σ_1, Σᵈ_0) = ρ(Σ_0)`` at ``x_1`` and the predicted means, every
+    target's block), and ``method`` plans the remaining ``N − 1`` steps from each child
+    (:meth:`~.problem.PlanningProblem.with_start`; with its certificate if ``certify``). The
+    value of ``u`` is the cost of ``u`` followed by that plan: with an exact planner
+    (``exhaustive``, ``rvi`` with ``ε = δ = 0``) the best cost achievable after ``u``; with
+    RVI ``ε, δ > 0`` the cost of a plan that starts with ``u`` (an upper bound on ``Q*(u)``,
+    bounded below by its certificate). ``N = 1``: the child's own cost (exact).
+
+    Args:
+        problem: the problem (any robot, team, sensor, targets and map; not target samples).
+        method: a registered planner for the continuations.
+        certify: attach each continuation's certificate (the rankings' lower bounds).
+        options: the planner's options.
+
+    Returns:
+        The plan of the best first control and its continuation (its ``lower_bound`` the
+        smallest of the first controls' lower bounds, a lower bound on the optimum; its
+        ``stats`` summed over every continuation's search), and a :class:`RankedControl`
+        for every admissible first control, best first (ties in the order of ``u``).
+
+    Raises:
+        ModelError: for a problem with target samples (a continuation would need the
+            samples' tails), or what the planner or the problem refuses.
+    """
+    if problem.target_samples is not None:
+        raise ModelError(
+            "rank_first_controls ranks problems without target samples (a continuation"
+            " starts one step later on every sample); plan sampled problems with plan()"
+        )
+    start = time.perf_counter()
+    root = root_layer(problem)
+    children = expand(problem, root, 1, merge=False)
+    N = problem.horizon
+    several = problem.target_count > 1
+    means = np.stack([view.target_means[1] for view in problem.target_views])
+    y1 = means if several else means[0]
+    continuations: list[Plan] = []
+    values = np.array(children.cost, dtype=np.float64)
+    bounds = values.copy() if certify else np.full(len(children), math.nan)
+    if N > 1:
+        rest = dataclasses.replace(problem, horizon=N - 1)
+        for i in range(len(children)):
+            Sigma1 = children.Sigma[i] if several else children.Sigma[i, 0]
+            sub = rest.with_start(children.states[i], Sigma1, y1, problem.k0 + 1)
+            cont = plan_with(sub, method, certify=certify, **options)
+            continuations.append(cont)
+            values[i], bounds[i] = cont.cost, cont.lower_bound
+    order = sorted(range(len(children)), key=lambda i: (values[i], int(children.control[i])))
+    best = order[0]
+    first = int(children.control[best])
+    squeeze = (lambda a: a[:, 0]) if not several else (lambda a: a)
+    path_Sigma = squeeze(np.stack([root.Sigma[0], children.Sigma[best]]))
+    path_inputs = squeeze(children.Sigma_input[best][None])
+    states = np.stack([problem.x0, children.states[best]])
+    controls = np.array([first], dtype=np.intp)
+    if continuations:
+        cont = continuations[best]
+        controls = np.concatenate([controls, cont.controls]).astype(np.intp)
+        states = np.concatenate([states[:1], cont.states])
+        path_Sigma = np.concatenate([path_Sigma[:1], cont.covariances])
+        path_inputs = np.concatenate([path_inputs, cont.input_covariances])
+    controls.setflags(write=False)
+    result = Plan(
+        controls=controls,
+        control_values=np.concatenate(
+            [
+                np.asarray(problem.robot.controls, dtype=np.float64)[[first]],
+                *([continuations[best].control_values] if continuations else []),
+            ]
+        ),
+        states=states,
+        covariances=path_Sigma,
+        input_covariances=path_inputs,
+        cost=float(values[best]),
+        stats=_summed_stats(len(children), continuations, time.perf_counter() - start),
+        method=method,
+        lower_bound=float(np.min(bounds)),  # NaN if any bound is
+    )
+    ranking = [
+        RankedControl(int(children.control[i]), float(values[i]), float(bounds[i])) for i in order
+    ]
+    return result, ranking
