@@ -20,12 +20,10 @@ from stonesoup.models.transition.linear import (
     CombinedLinearGaussianTransitionModel,
     ConstantVelocity,
 )
-from stonesoup.movable.grid import NStepDirectionalGridMovable
-from stonesoup.platform.base import FixedPlatform
 from stonesoup.predictor.kalman import KalmanPredictor
 from stonesoup.types.detection import Detection
 from stonesoup.types.hypothesis import SingleHypothesis
-from stonesoup.types.state import GaussianState, State
+from stonesoup.types.state import GaussianState
 from stonesoup.types.track import Track
 from stonesoup.updater.kalman import KalmanUpdater
 
@@ -43,8 +41,8 @@ from infoacq.models import (
 from infoacq.planning import PlanningProblem
 from infoacq.planning.registry import plan
 from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
-
-START = datetime.datetime(2026, 1, 1)
+from tests.interop.stonesoup_helpers import START
+from tests.interop.stonesoup_helpers import grid_platform as _platform
 
 
 def _cv(q1: float, q2: float | None = None) -> Any:
@@ -243,18 +241,6 @@ def test_updater_needs_the_prior_of_the_prediction() -> None:
 
 
 # --------------------------------------------------------------------------- the manager
-
-
-def _platform(position: tuple[float, float]) -> Any:
-    return FixedPlatform(
-        movement_controller=NStepDirectionalGridMovable(
-            states=[State([[position[0]], [position[1]]], timestamp=START)],
-            position_mapping=(0, 1),
-            n_steps=2,
-            step_size=1,
-            resolution=1.0,
-        )
-    )
 
 
 @pytest.mark.parametrize(

@@ -23,8 +23,6 @@ from stonesoup.models.transition.linear import (
     CombinedLinearGaussianTransitionModel,
     ConstantVelocity,
 )
-from stonesoup.movable.grid import NStepDirectionalGridMovable
-from stonesoup.platform.base import FixedPlatform
 from stonesoup.predictor.kalman import KalmanPredictor
 from stonesoup.types.detection import Detection
 from stonesoup.types.groundtruth import GroundTruthState
@@ -46,8 +44,9 @@ from infoacq.models import (
 )
 from infoacq.planning import PlanningProblem
 from infoacq.planning.registry import plan
+from tests.interop.stonesoup_helpers import START
+from tests.interop.stonesoup_helpers import grid_platform as _platform
 
-START = datetime.datetime(2026, 1, 1)
 #: Stone Soup's state [x, vx, y, vy] from infoacq's [p1, p2, v1, v2], written out.
 SS_FROM_INFOACQ = [0, 2, 1, 3]
 
@@ -332,18 +331,6 @@ def test_bearing_only_with_the_unknown_input_filter_says_why_and_what_to_use() -
 
 
 # --------------------------------------------------------------------------- sensor, manager
-
-
-def _platform(position: tuple[float, float]) -> Any:
-    return FixedPlatform(
-        movement_controller=NStepDirectionalGridMovable(
-            states=[State([[position[0]], [position[1]]], timestamp=START)],
-            position_mapping=(0, 1),
-            n_steps=2,
-            step_size=1,
-            resolution=1.0,
-        )
-    )
 
 
 def test_sensor_with_a_range_bearing_model_attaches_stone_soups_model() -> None:

@@ -17,7 +17,6 @@ from stonesoup.models.transition.linear import (
     CombinedLinearGaussianTransitionModel,
     ConstantVelocity,
 )
-from stonesoup.movable.grid import NStepDirectionalGridMovable
 from stonesoup.platform.base import FixedPlatform
 from stonesoup.types.state import State
 from stonesoup.types.track import Track
@@ -33,8 +32,9 @@ from infoacq.models import (
 )
 from infoacq.planning import PlanningProblem
 from infoacq.planning.registry import plan
+from tests.interop.stonesoup_helpers import START
+from tests.interop.stonesoup_helpers import grid_platform as _platform
 
-START = datetime.datetime(2026, 1, 1)
 TIME = START + datetime.timedelta(seconds=1)
 Y0 = np.array([6.0, 3.0, -1.0, 0.5])  # infoacq order [p, v]
 S0 = np.diag([4.0, 1.0, 2.0, 3.0])
@@ -47,20 +47,6 @@ STARTS = {"a": (1.0, -2.0), "b": (8.0, 4.0)}
 
 def _cv(q: float) -> Any:
     return CombinedLinearGaussianTransitionModel([ConstantVelocity(q), ConstantVelocity(q)])
-
-
-def _platform(position: tuple[float, float], name: str | None = None) -> Any:
-    kwargs = {} if name is None else {"id": name}
-    return FixedPlatform(
-        movement_controller=NStepDirectionalGridMovable(
-            states=[State([[position[0]], [position[1]]], timestamp=START)],
-            position_mapping=(0, 1),
-            n_steps=2,
-            step_size=1,
-            resolution=1.0,
-        ),
-        **kwargs,
-    )
 
 
 def _track() -> Any:
