@@ -6,8 +6,15 @@ planning problem, Reduced Value Iteration with exact ε-algebraic-redundancy pru
 baselines.
 """
 
-from .errors import ConfigError, InfoacqError, ModelError, PlanningError
+from .errors import ConfigError, InfoacqError, ModelError, PlanningError, UnobservableInputError
 
 __version__ = "0.1.0"
 
-__all__ = ["ConfigError", "InfoacqError", "ModelError", "PlanningError", "__version__"]
+__all__ = [
+    "ConfigError",
+    "InfoacqError",
+    "ModelError",
+    "PlanningError",
+    "UnobservableInputError",
+    "__version__",
+]

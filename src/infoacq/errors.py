@@ -8,6 +8,8 @@ it:
   shapes, non-finite values, covariances that are not positive definite, a sensor that
   cannot see the unknown input);
 * :class:`ConfigError`, a :class:`ModelError`: an invalid scenario configuration;
+* :class:`UnobservableInputError`, a :class:`ModelError`: ``rank(C G) < n_d``, so the
+  unknown-input filter cannot see the input (callers that can add measurements catch it);
 * :class:`PlanningError` (a ``RuntimeError``, *not* a :class:`ModelError`): a valid planning
   request that cannot be carried out (e.g. it exceeds its node budget, or the conic solver
   of the redundancy test fails).
@@ -26,6 +28,11 @@ class ModelError(InfoacqError, ValueError):
 
 class ConfigError(ModelError):
     """A scenario configuration is invalid (unknown key, wrong type, impossible value)."""
+
+
+class UnobservableInputError(ModelError):
+    """The sensor cannot see the unknown input: ``rank(C G) < n_d`` (no unbiased
+    unknown-input filter exists)."""
 
 
 class PlanningError(InfoacqError, RuntimeError):

@@ -122,10 +122,10 @@ def test_a_further_robot_may_be_of_another_type() -> None:
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"robots.0.name": "west"}, r"robots\[0\]\.name: 'west' is already the name of robot;"),
+        ({"robots.0.name": "west"}, r"robots\[0\]\.name: 'west' is already the name of \[robot\];"),
         ({"robots.0.name": None}, r"robots\[0\]\.name: required key is missing; give each"),
         ({"robots.0.speed": 1.0}, r"robots\[0\]\.speed: unknown key \(did you mean speeds\?\)"),
-        ({"robots.0.start": [[-4.2, 0.3]]}, r"robots\[0\]\.start\[0\]: .* lies inside robot"),
+        ({"robots.0.start": [[-4.2, 0.3]]}, r"robots\[0\]\.start\[0\]: .* lies inside \[robot\]"),
         ({"robots.0.radius": -1.0}, r"robots\[0\]\.radius: must be"),
         ({"robots.0.sensor.max_range": -1.0}, r"robots\[0\]\.sensor\.max_range: must be"),
         ({"policies.0.reacquire": True}, r"policies\[0\]\.reacquire: the re-acquisition search"),
@@ -214,9 +214,11 @@ def test_random_team_starts_keep_the_robots_apart() -> None:
 
 def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.ndarray]:
     """The Kalman filter of the episode in information form, each robot's reading under
-    its own detection report (the module's miss rules, ``miss = "predict"``)."""
+    its own detection report and its own sensor's miss rules (``report_out_of_range``,
+    ``miss``)."""
     team, sensor = s.robot_model(), s.sensor_model()
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    rules = [(c.report_out_of_range, c.miss) for c in s.sensor_configs]
     target = s.target_model()
     y, S = result.estimate[0].copy(), result.Sigma[0].copy()
     for k in range(result.steps):
@@ -229,12 +231,15 @@ def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.n
         ):
             xr = x1[team.state_slices[r]]
             C = own.observation_matrix(xr, y_pred)
-            if own.detects(xr, y_true):
+            report, miss = rules[r]
+            z = result.measurements[k, rows]
+            if not report:
+                R = own.noise_covariance(xr, y_pred)
+            elif own.detects(xr, y_true):
                 R = own.noise_covariance(xr, own.detected_state(xr, y_pred))
-                z = result.measurements[k, rows]
             else:
                 R = own.miss_covariance(xr)
-                z = own.measurement(xr, y_pred)
+                z = own.measurement(xr, y_pred) if miss == "predict" else z
             Ri = np.linalg.inv(R)
             info += C.T @ Ri @ C
             vector += C.T @ Ri @ (z - C @ y_pred)
@@ -245,8 +250,15 @@ def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.n
     return y, S
 
 
-def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot() -> None:
-    s = scenario()
+@pytest.mark.parametrize(
+    "rules",
+    [{}, {"robots.0.sensor.miss": "measure"}, {"robots.0.sensor.report_out_of_range": False}],
+    ids=["predict", "measure", "unreported"],
+)
+def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot(
+    rules: dict[str, Any],
+) -> None:
+    s = scenario(**rules)
     result = run_episode(s, "cd-kalman", 0)
     team, sensor = s.robot_model(), s.sensor_model()
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
@@ -368,3 +380,84 @@ def test_bearing_robots_that_see_the_input_together_run_with_the_unknown_input_f
     assert np.isfinite(result.logdet).all()
     with pytest.raises(ModelError, match=r"not observable|cannot see"):
         scenario(**changes, robots=None).check_runnable()
+
+
+@pytest.mark.parametrize("report", [True, False])
+def test_the_reference_rescoring_takes_each_robots_detection_and_rules(report: bool) -> None:
+    from infoacq.sim.reference import sensor_noise_along_path
+
+    s = scenario(**{"robots.0.sensor.report_out_of_range": report})
+    result = run_episode(s, "cd-kalman", 0)
+    world = build_world(s, policies=())
+    sensor = world.sensor
+    assert isinstance(sensor, TeamSensor)
+    x, y = result.robot[1:], result.target[1:]
+    each = sensor.detects_each(x, y)
+    assert (each[:, 0] != each[:, 1]).any()  # one robot detects while the other misses
+    C, R = sensor_noise_along_path(sensor, x, y, each, miss_rules=world.miss_rules)
+    team = sensor.team
+    for k in range(len(x)):
+        np.testing.assert_array_equal(C[k], sensor.observation_matrix(x[k], y[k]))
+        for r, (own, rows) in enumerate(
+            zip(sensor.sensors, sensor.measurement_slices, strict=True)
+        ):
+            xr, rules = x[k, team.state_slices[r]], world.miss_rules[r]
+            if not rules[0]:
+                expected = own.noise_covariance(xr, y[k])
+            elif each[k, r]:
+                expected = own.noise_covariance(xr, own.detected_state(xr, y[k]))
+            else:
+                expected = own.miss_covariance(xr)
+            np.testing.assert_array_equal(R[k, rows, rows], expected)
+            others = np.ones(sensor.n_z, dtype=bool)
+            others[rows] = False
+            assert not R[k][rows][:, others].any()
+    with pytest.raises(ConfigError, match=r"detected \(\.\.\., T, 2\)"):
+        sensor_noise_along_path(sensor, x, y, each.any(axis=1))
+
+
+def test_explicit_starts_are_placed_before_random_ones() -> None:
+    # robot 1 random close to the target, robot 2 explicit inside that annulus: robot 1 is
+    # drawn apart from robot 2 in every run (before, a run could fail partway)
+    around = {"around_target": True, "min_distance": 0.0, "max_distance": 3.0}
+    s = scenario(**{"robot.start": around, "robots.0.start": [[2.5, 0.0]], "study.runs": 30})
+    world = build_world(s, policies=())
+    for run in range(30):
+        x = world.draw(run).start
+        np.testing.assert_array_equal(x[4:6], [2.5, 0.0])
+        assert float(np.hypot(*(x[:2] - x[4:6]))) >= 1.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"robots.0.start": [[1e200, 0.0]]}, r"^robots\[0\]\.start\[0\]: "),
+        ({"robots.0.speeds": [0.0, 1e200]}, r"^robots\[0\]\.speeds: "),
+        ({"robots.0.sensor.out_of_range_variance": 1e300}, r"^robots\[0\]\.sensor\.out_of_range"),
+        ({"robots.0.name": ""}, r"^robots\[0\]\.name: '' cannot name a robot"),
+        ({"robots.0.name": "a.b"}, r"^robots\[0\]\.name: 'a\.b' cannot name a robot"),
+        ({"robots.0.sensor.field_of_view": 90.0}, r"^robots\[0\]\.sensor\.field_of_view"),
+    ],
+)
+def test_further_robots_numbers_and_names_are_checked_at_load(
+    changes: dict[str, Any], message: str
+) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        scenario(**changes)
+    assert "\n" not in str(info.value) and "sensor.sensor" not in str(info.value)
+
+
+def test_a_further_robots_start_annulus_covered_by_a_cloud_is_refused_at_load() -> None:
+    text = BASE + '[[clouds]]\nshape = "disc"\ncenter = [0.0, 0.0]\nradius = 50.0\n'
+    around = {"around_target": True, "min_distance": 1.0, "max_distance": 5.0}
+    with pytest.raises(ConfigError, match=r"^robots\[0\]\.start: only 0\.00% of the annulus"):
+        scenario(text, **{"robots.0.start": around})
+
+
+def test_adding_a_target_leaves_the_further_robots_noise_of_the_first_unchanged() -> None:
+    one = scenario()
+    two = scenario(BASE + "[[targets]]\ny0 = [5.0, 5.0, 0.0, 1.0]\n")
+    for run in range(2):
+        a, b = build_world(one, policies=()).draw(run), build_world(two, policies=()).draw(run)
+        np.testing.assert_array_equal(a.noise, b.noise)  # robot 1's and robot 2's, target 1
+        np.testing.assert_array_equal(a.start, b.start)

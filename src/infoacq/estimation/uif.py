@@ -33,7 +33,7 @@ import numpy as np
 
 from .._parallel import halves
 from .._validate import FloatArray
-from ..errors import ModelError
+from ..errors import ModelError, UnobservableInputError
 from . import _kernels
 from ._checks import (
     check_backend,
@@ -81,7 +81,7 @@ def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
     return _predicted_covariance(ops["Sigma"], ops["A"], ops["Q"])
 
 
-def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> ModelError:
+def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> UnobservableInputError:
     """The error raised when ``rank(C G) < n_d`` (no unbiased filter exists).
 
     Args:
@@ -90,7 +90,7 @@ def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> Mod
         sensor: the sensor, in words (:func:`sensor_label`), if known.
     """
     who = f"{sensor}, which has" if sensor else "a sensor with"
-    return ModelError(
+    return UnobservableInputError(
         f"the unknown input is not observable: rank(C G) < n_d = {n_d} for {who} {p}"
         " measurement(s), so no unbiased unknown-input filter exists (Gillijns & De Moor"
         ' 2007); use filter = "kalman" or "imm" (no rank condition), or measure more of the'

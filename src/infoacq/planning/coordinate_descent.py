@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray
-from ..errors import ModelError
+from ..errors import ModelError, UnobservableInputError
 from ..models.maps import ObstacleMap, admissible_controls
 from ..models.team import TeamRobot, TeamSensor
 from .exhaustive_search import exhaustive
@@ -166,7 +166,9 @@ class CompanionSensor:
     #: Each robot's information ``C_rᵀ R_r⁻¹ C_r`` by (robot, its state, target states):
     #: shared by the searches of one coordinate descent (a robot whose plan did not change
     #: is not evaluated again), so a round's companion work grows linearly with the team.
-    informations: dict[bytes, FloatArray] = field(default_factory=dict, repr=False)
+    informations: dict[tuple[Any, bytes, bytes], FloatArray] = field(
+        default_factory=dict, repr=False
+    )
     _companions: dict[bytes, FloatArray] = field(init=False, repr=False, default_factory=dict)
 
     @property
@@ -205,7 +207,7 @@ class CompanionSensor:
     def _information(self, r: int, x_r: FloatArray, y: FloatArray, target: bytes) -> FloatArray:
         """``C_rᵀ R_r⁻¹ C_r`` of robot ``r`` at its state ``x_r`` and target states ``y``
         (remembered in :attr:`informations`, keyed by the robot's name and state)."""
-        key = self.team.names[r].encode() + b"|" + x_r.tobytes() + b"|" + target
+        key = (self.team.names[r], x_r.tobytes(), target)
         found = self.informations.get(key)
         if found is None:
             s = self.sensor.sensors[r]
@@ -273,7 +275,7 @@ def _member_problem(
     member: int | None,
     fixed: IntArray,
     present: tuple[int, ...],
-    informations: dict[bytes, FloatArray] | None = None,
+    informations: dict[tuple[Any, bytes, bytes], FloatArray] | None = None,
 ) -> PlanningProblem:
     """The problem of robot ``member`` planning with the robots ``present`` (the others
     absent), those robots following ``fixed`` (``informations``: the robots' information
@@ -360,12 +362,12 @@ def coordinate_descent(
     R = team.size
     everyone = tuple(range(R))
     tally = _Tally()
-    informations: dict[bytes, FloatArray] = {}
+    informations: dict[tuple[Any, bytes, bytes], FloatArray] = {}
 
     def best_response(i: int, fixed: IntArray, present: tuple[int, ...]) -> Plan:
         try:
             member = _member_problem(problem, team, sensor, i, fixed, present, informations)
-        except ModelError:  # e.g. the robots so far cannot see the unknown input
+        except UnobservableInputError:  # the robots so far cannot see the unknown input
             if present == everyone:
                 raise
             member = _member_problem(problem, team, sensor, i, fixed, everyone, informations)

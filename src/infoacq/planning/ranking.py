@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
+from ..models.team import control_values
 from .problem import Plan, PlanningProblem, PlanStats
 from .registry import plan as plan_with
 from .tree import expand, root_layer
@@ -136,7 +137,7 @@ def rank_first_controls(
         controls=controls,
         control_values=np.concatenate(
             [
-                np.asarray(problem.robot.controls, dtype=np.float64)[[first]],
+                control_values(problem.robot, first)[None],
                 *([continuations[best].control_values] if continuations else []),
             ]
         ),

@@ -28,7 +28,7 @@ batched over runs and policies.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +43,7 @@ from ..estimation.maps import CovarianceMap
 from ..estimation.registry import filter_spec
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget
+from ..models.team import TeamSensor
 from .metrics import first_miss_step, masked_mean
 
 __all__ = [
@@ -74,6 +75,7 @@ def sensor_noise_along_path(
     detected: ArrayLike,
     *,
     report_misses: bool = True,
+    miss_rules: Sequence[tuple[bool, bool]] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """``C_k`` and ``R_k`` a filter processes with the measurements ``z_1..z_T`` of a path.
 
@@ -88,16 +90,24 @@ def sensor_noise_along_path(
         states: ``(..., T, n_y)`` the target states where ``C`` and ``R`` are evaluated: the
             true ``y_1..y_T`` for the reference metric (a filter's predictions
             ``A ŷ_{k-1}`` give what that filter itself used).
-        detected: ``(..., T)`` whether each measurement detected the target (``in_range``).
+        detected: ``(..., T)`` whether each measurement detected the target (``in_range``);
+            for a :class:`~infoacq.models.team.TeamSensor` ``(..., T, R)``, each robot's
+            own detection (:meth:`~infoacq.models.team.TeamSensor.detects_each`).
         report_misses: whether misses are reported (``sensor.report_out_of_range``).
+        miss_rules: a team's ``(report_misses, predict_on_miss)`` per robot
+            (:attr:`~infoacq.sim.world.World.miss_rules`; default ``report_misses`` for
+            every robot): each robot's block of ``R`` follows its own sensor's rules.
 
     Returns:
-        ``(C, R)``: ``(..., T, n_z, n_y)`` and ``(..., T, n_z, n_z)``.
+        ``(C, R)``: ``(..., T, n_z, n_y)`` and ``(..., T, n_z, n_z)`` (a team's ``C``
+        stacked and ``R`` block-diagonal, as its one filter fuses them).
     """
     x = np.asarray(robot, dtype=np.float64)
     y = np.asarray(states, dtype=np.float64)
     seen = np.asarray(detected, dtype=bool)
     batch = np.broadcast_shapes(x.shape[:-1], y.shape[:-1])
+    if isinstance(sensor, TeamSensor):
+        return _team_noise_along_path(sensor, x, y, seen, batch, miss_rules)
     if x.ndim < 2 or y.ndim < 2 or seen.shape != batch:
         raise ConfigError(
             f"sensor_noise_along_path needs robot (..., T, n_x), states (..., T, n_y) and"
@@ -111,6 +121,38 @@ def sensor_noise_along_path(
     if not seen.all():  # a sensor that never misses may have no miss covariance
         R = np.where(seen[..., None, None], R, sensor.miss_covariance(x))
     return C, R
+
+
+def _team_noise_along_path(
+    sensor: TeamSensor,
+    x: FloatArray,
+    y: FloatArray,
+    seen: NDArray[np.bool_],
+    batch: tuple[int, ...],
+    miss_rules: Sequence[tuple[bool, bool]] | None,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`sensor_noise_along_path` of a team: each robot's ``(C_r, R_r)`` at its own
+    states, under its own detection ``seen[..., r]`` and miss rule, stacked."""
+    team = sensor.team
+    if x.ndim < 2 or y.ndim < 2 or seen.shape != (*batch, team.size):
+        raise ConfigError(
+            f"sensor_noise_along_path of a team of {team.size} needs robot (..., T, n_x),"
+            f" states (..., T, n_y) and detected (..., T, {team.size}) (each robot's"
+            f" detections) of one batch; got {x.shape}, {y.shape} and {seen.shape}"
+        )
+    rules = [(True, True)] * team.size if miss_rules is None else list(miss_rules)
+    parts = [
+        sensor_noise_along_path(
+            own,
+            np.broadcast_to(team.robot_states(x, r), (*batch, team.robot_states(x, r).shape[-1])),
+            np.broadcast_to(y, (*batch, y.shape[-1])),
+            seen[..., r],
+            report_misses=rules[r][0],
+        )
+        for r, own in enumerate(sensor.sensors)
+    ]
+    C = np.concatenate([c for c, _ in parts], axis=-2)
+    return C, sensor.block_diagonal([r for _, r in parts])
 
 
 def covariance_recursion(
@@ -293,6 +335,7 @@ def reference_information(
     maps: Mapping[str, CovarianceMap],
     *,
     report_misses: bool = True,
+    miss_rules: Sequence[tuple[bool, bool]] | None = None,
     confidence: float = 0.95,
 ) -> ReferenceInformation:
     """Re-score every policy's realised path of a study with each map of ``maps``.
@@ -303,6 +346,9 @@ def reference_information(
         sensor: the study's sensor model.
         maps: the reference filters' covariance maps by name (:func:`reference_maps`).
         report_misses: ``sensor.report_out_of_range`` of the study.
+        miss_rules: a team's miss rules per robot (:attr:`~infoacq.sim.world.World.miss_rules`);
+            a team's detections are each robot's, recomputed from the recorded states (the
+            closed loop evaluates them at the true positions).
         confidence: coverage of the intervals over runs.
 
     Returns:
@@ -315,8 +361,18 @@ def reference_information(
     in_range = _by_run_policy(ds, "in_range")
     Sigma0 = _by_run_policy(ds, "Sigma")[:, :, 0]
     window = common_window(first_miss_step(in_range))
+    detected = (
+        sensor.detects_each(robot[:, :, 1:], target[:, :, 1:])
+        if isinstance(sensor, TeamSensor)
+        else in_range
+    )
     C, R = sensor_noise_along_path(
-        sensor, robot[:, :, 1:], target[:, :, 1:], in_range, report_misses=report_misses
+        sensor,
+        robot[:, :, 1:],
+        target[:, :, 1:],
+        detected,
+        report_misses=report_misses,
+        miss_rules=miss_rules,
     )
     curves, unavailable = [], {}
     for name, cov_map in maps.items():

@@ -224,10 +224,16 @@ def _robot_heading(scenario: Any) -> dict[str, Any]:
     return {} if index is None else {"robot_heading_index": int(index)}
 
 
+def _heading(robot: Any) -> int | None:
+    """A robot's ``heading_index`` as a plain integer (None without one)."""
+    index = getattr(robot, "heading_index", None)
+    return None if index is None else int(index)
+
+
 def _team_layout(scenario: Any) -> dict[str, Any]:
-    """``{"team_json": ...}``: a team's robots (name, first state index, heading index or
-    null) for figures that draw each robot's path; nothing for one robot (files of one
-    robot stay as they were)."""
+    """``{"team_json": ...}``: a team's robots (name, first state index, heading index within
+    the robot's own state or null) for figures that draw each robot's path; nothing for one
+    robot (files of one robot stay as they were)."""
     build = getattr(scenario, "robot_model", None)
     team = build() if callable(build) else None
     if not isinstance(team, TeamRobot):
@@ -236,7 +242,7 @@ def _team_layout(scenario: Any) -> dict[str, Any]:
         {
             "name": name,
             "offset": int(sl.start),
-            "heading": getattr(member, "heading_index", None),
+            "heading": _heading(member),
         }
         for name, member, sl in zip(team.names, team.robots, team.state_slices, strict=True)
     ]
@@ -632,6 +638,7 @@ def _summarise(dataset: xr.Dataset, scenario: Any) -> dict[str, Any]:
             world.sensor,
             reference_maps(world.target),
             report_misses=world.report_misses,
+            miss_rules=world.miss_rules,
         )
     # The paper's claims are about one target.
     claims = [c.to_dict() for c in paper_claims(m)] if has_paper_pair(m) and m.targets == 1 else []

@@ -15,7 +15,12 @@ target and the same standard-normal draws, and results never depend on how runs 
 over workers. :func:`initial_problem` draws only the start and the initial estimate, so
 planning step 0 never simulates the episode. A further target ``i >= 1`` (``[[targets]]``)
 has streams of its own, children of ``SeedSequence([study.seed, run_index, i])``
-(:func:`target_streams`), so adding a target leaves the first target's draws unchanged.
+(:func:`target_streams`), so adding a target leaves the first target's draws unchanged. A
+further robot ``r >= 1`` of a team (``[[robots]]``) has streams of its own, children of
+``SeedSequence([study.seed, run_index, 0, r])`` (:func:`robot_streams`): its random start, and
+the standard normals of its measurements drawn target by target, so adding a robot leaves the
+first robot's draws unchanged and adding a target leaves every robot's draws for the targets
+before it unchanged.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from ..estimation.uif import check_sensor_sees_input
 from ..models.robot import MotionModel
 from ..models.sensor import SensorModel
 from ..models.target import LinearTarget, simulate_target
+from ..models.team import TeamSensor
 from ..planning.problem import CostName, PlanningProblem
 from .scenario import ResolvedPolicy, Scenario
 
@@ -319,15 +325,18 @@ class World:
     def _team_noise(self, run_index: int) -> list[FloatArray]:
         """The standard normals of each further robot's measurements ``(T, M, n_z,r)`` (its
         own stream, :func:`robot_streams`; none without a team)."""
-        sensors = getattr(self.sensor, "sensors", ())
+        if not isinstance(self.sensor, TeamSensor):
+            return []
+        sensors = self.sensor.sensors
         scenario = self.scenario
         T, M = scenario.study.steps, scenario.target_count
-        return [
-            robot_streams(scenario.study.seed, run_index, r).measurement.standard_normal(
-                (T, M, int(sensors[r].n_z))
-            )
-            for r in range(1, len(sensors))
-        ]
+        noise = []
+        for r in range(1, len(sensors)):
+            stream = robot_streams(scenario.study.seed, run_index, r).measurement
+            # target by target: a target's normals do not depend on how many follow it
+            per_target = [stream.standard_normal((T, int(sensors[r].n_z))) for _ in range(M)]
+            noise.append(np.stack(per_target, axis=1))
+        return noise
 
     def _noise(
         self, stream: np.random.Generator, team_noise: list[FloatArray], index: int
@@ -336,10 +345,9 @@ class World:
         robot's from the target's measurement ``stream``, the further robots' from
         ``team_noise``."""
         T = self.scenario.study.steps
-        sensors = getattr(self.sensor, "sensors", None)
-        if sensors is None:
+        if not isinstance(self.sensor, TeamSensor):
             return stream.standard_normal((T, self.sensor.n_z))
-        first = stream.standard_normal((T, int(sensors[0].n_z)))
+        first = stream.standard_normal((T, int(self.sensor.sensors[0].n_z)))
         return np.concatenate([first, *(n[:, index] for n in team_noise)], axis=-1)
 
     def _draw_target(self, run_index: int, index: int, team_noise: list[FloatArray]) -> TargetDraw:

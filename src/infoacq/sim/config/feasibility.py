@@ -201,24 +201,25 @@ def check_numbers(scenario: Scenario) -> None:
     if _too_big(np.array([d])):
         raise _refuse_scale(where, "an acceleration", "give smaller accelerations")
 
-    # The range sensor's noise numbers; another sensor type's are checked by its model.
-    s: Any = scenario.sensor
-    range_sensor = issubclass(scenario.sensor.model_class, RangeSensor)
-    variances: dict[str, np.float64] = {}
-    with np.errstate(over="ignore", invalid="ignore"):
-        if range_sensor:
+    # The range sensors' noise numbers; another sensor type's are checked by its model.
+    miss = np.float64(0.0)
+    for where_s, s in _sensor_sections(scenario):
+        if not issubclass(s.model_class, RangeSensor):
+            continue
+        with np.errstate(over="ignore", invalid="ignore"):
             worst = np.float64(s.r0) + np.float64(s.r_slope) * np.float64(s.max_range)
             variances = {
-                "sensor.r0": np.float64(s.r0),
-                "sensor.r_slope": worst,
-                "sensor.cloud_factor": worst * np.float64(s.cloud_factor),
-                "sensor.out_of_range_variance": np.float64(s.out_of_range_variance),
+                f"{where_s}.r0": np.float64(s.r0),
+                f"{where_s}.r_slope": worst,
+                f"{where_s}.cloud_factor": worst * np.float64(s.cloud_factor),
+                f"{where_s}.out_of_range_variance": np.float64(s.out_of_range_variance),
             }
-    for where_r, value in variances.items():
-        if _variance_out_of_scale(np.array([value])):
-            raise _refuse_scale(
-                where_r, "the measurement-noise variance R", "give a variance closer to 1"
-            )
+        for where_r, value in variances.items():
+            if _variance_out_of_scale(np.array([value])):
+                raise _refuse_scale(
+                    where_r, "the measurement-noise variance R", "give a variance closer to 1"
+                )
+        miss = max(miss, np.float64(s.out_of_range_variance))
 
     T = scenario.study.steps
     if _too_big(_state_bound(A, G, y0, d, T)):
@@ -228,7 +229,6 @@ def check_numbers(scenario: Scenario) -> None:
             "use fewer steps, smaller y0 / accelerations or a smaller time step",
         )
     with np.errstate(over="ignore", invalid="ignore"):
-        miss = np.float64(s.out_of_range_variance) if range_sensor else np.float64(0.0)
         M = Q + miss * (G @ G.T)
     if _too_big(_covariance_bound(A, Sigma0, M, T)):
         raise _refuse_scale(
@@ -239,22 +239,34 @@ def check_numbers(scenario: Scenario) -> None:
         )
 
 
-def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
-    """``(key path, value)`` of the robot's numbers that are not angles (speeds, lengths,
-    factors) and every length or coordinate of the start rule, clouds and obstacles."""
-    robot, start = scenario.robot, scenario.robot.start
-    items: list[tuple[str, Any]] = [
-        (f"robot.{name}", getattr(robot, name))
-        for name, kind, unit in robot.model_keys
-        if kind in ("float", "floats") and unit is None  # speeds, lengths, factors
+def _sensor_sections(scenario: Scenario) -> list[tuple[str, Any]]:
+    """``(key path, section)`` of ``[sensor]`` and of each ``[[robots]]`` sensor table."""
+    own = [
+        (f"{scenario.robot_key(i + 1)}.sensor", r.sensor)
+        for i, r in enumerate(scenario.robots)
+        if r.sensor is not None
     ]
-    if isinstance(start, StartAround):
+    return [("sensor", scenario.sensor), *own]
+
+
+def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
+    """``(key path, value)`` of every robot's numbers that are not angles (speeds, lengths,
+    factors) and every length or coordinate of the start rules, clouds and obstacles."""
+    items: list[tuple[str, Any]] = []
+    for r, robot in enumerate(scenario.robot_configs):
+        path, start = scenario.robot_key(r), robot.start
         items += [
-            ("robot.start.min_distance", start.min_distance),
-            ("robot.start.max_distance", start.max_distance),
+            (f"{path}.{name}", getattr(robot, name))
+            for name, kind, unit in robot.model_keys
+            if kind in ("float", "floats") and unit is None  # speeds, lengths, factors
         ]
-    else:
-        items += [(f"robot.start[{i}]", state) for i, state in enumerate(start)]
+        if isinstance(start, StartAround):
+            items += [
+                (f"{path}.start.min_distance", start.min_distance),
+                (f"{path}.start.max_distance", start.max_distance),
+            ]
+        else:
+            items += [(f"{path}.start[{i}]", state) for i, state in enumerate(start)]
     for i, cloud in enumerate(scenario.clouds):
         for name in ("lower", "upper", "center", "radius"):
             value = getattr(cloud, name)
@@ -295,11 +307,11 @@ def _annulus_grid(centre: FloatArray, lo: float, hi: float) -> FloatArray:
     return points
 
 
-def free_start_fraction(scenario: Scenario) -> float:
-    """The fraction (by area) of the start annulus outside every cloud, on a fixed
-    equal-area grid of 256 × 512 points, and outside every obstacle (1.0 when the start is
-    not a random start that avoids clouds or obstacles)."""
-    start = scenario.robot.start
+def free_start_fraction(scenario: Scenario, robot: int = 0) -> float:
+    """The fraction (by area) of robot ``robot``'s start annulus outside every cloud, on a
+    fixed equal-area grid of 256 × 512 points, and outside every obstacle (1.0 when the start
+    is not a random start that avoids clouds or obstacles)."""
+    start = scenario.robot_configs[robot].start
     if not isinstance(start, StartAround):
         return 1.0
     clouds = start.outside_clouds and bool(scenario.clouds)
@@ -323,12 +335,15 @@ def check_start(scenario: Scenario) -> None:
     Raises:
         ConfigError: naming ``robot.start`` and how to fix it.
     """
-    free = free_start_fraction(scenario)
-    if free < MIN_FREE_FRACTION:
-        start = scenario.robot.start
+    for r in range(scenario.robot_count):
+        free = free_start_fraction(scenario, r)
+        if free >= MIN_FREE_FRACTION:
+            continue
+        start = scenario.robot_configs[r].start
         assert isinstance(start, StartAround)
         raise ConfigError(
-            f"robot.start: only {free:.2%} of the annulus {start.min_distance:g}..."
+            f"{scenario.robot_key(r)}.start: only {free:.2%} of the annulus"
+            f" {start.min_distance:g}..."
             f"{start.max_distance:g} m around the target is outside the clouds and obstacles"
             f" (at least {MIN_FREE_FRACTION:.1%} is needed); widen the annulus, move the clouds"
             " or obstacles, or set outside_clouds = false"

@@ -262,10 +262,15 @@ class Scenario:
         """Each robot builds, robot names are distinct, no policy plans too large a team
         jointly, and no policy searches with a team."""
         for i, cfg in enumerate(self.robot_configs):
-            where = self._robot_path(i)
+            where = self.robot_key(i)
             model_errors(where, functools.partial(self._robot_of, cfg))
+            if not cfg.name.strip() or "." in cfg.name:
+                raise ConfigError(
+                    f"{where}.name: {cfg.name!r} cannot name a robot (results label its"
+                    ' components "name.component"); give a non-empty name without dots'
+                )
             if i and cfg.name in self.robot_names[:i]:
-                first = self._robot_path(self.robot_names.index(cfg.name))
+                first = self.robot_label(self.robot_names.index(cfg.name))
                 raise ConfigError(
                     f"{where}.name: {cfg.name!r} is already the name of {first}; give each"
                     " robot its own name"
@@ -317,9 +322,14 @@ class Scenario:
         return (self.sensor, *(self.sensor if s is None else s for s in own))
 
     @staticmethod
-    def _robot_path(index: int) -> str:
+    def robot_key(index: int) -> str:
         """The key path of robot ``index``: ``robot`` or ``robots[i]``."""
         return "robot" if index == 0 else f"robots[{index - 1}]"
+
+    @staticmethod
+    def robot_label(index: int) -> str:
+        """Robot ``index``'s section in words: ``[robot]`` or ``robots[i]``."""
+        return "[robot]" if index == 0 else f"robots[{index - 1}]"
 
     def _robot_of(self, cfg: RobotConfig) -> MotionModel:
         """One robot's model from its section."""
@@ -392,7 +402,7 @@ class Scenario:
             if inside.any():
                 i = int(np.argmax(inside))
                 raise ConfigError(
-                    f"{self._robot_path(r)}.start[{i}]: the start {list(start[i][:2])} of run"
+                    f"{self.robot_key(r)}.start[{i}]: the start {list(start[i][:2])} of run"
                     f" {i} lies in an obstacle ([map] or [[obstacles]]); move it into free space"
                 )
         if len(explicit) < 2:
@@ -419,8 +429,8 @@ class Scenario:
             need = configs[r].radius + configs[other].radius
             if float(np.hypot(*(p - q))) < need:
                 raise ConfigError(
-                    f"{self._robot_path(r)}.{key}: the start {p.tolist()} of run {run} lies"
-                    f" inside {self._robot_path(other)} ({configs[other].name!r}, starting at"
+                    f"{self.robot_key(r)}.{key}: the start {p.tolist()} of run {run} lies"
+                    f" inside {self.robot_label(other)} ({configs[other].name!r}, starting at"
                     f" {q.tolist()}); the robots' radii need them {need:g} m apart, move one"
                     " start"
                 )
@@ -458,8 +468,8 @@ class Scenario:
             heading = getattr(robot, "heading_index", None)
             return self.sensor.model(self.regions, obstacles=occlusion, robot_heading=heading)
         sensors = tuple(
-            model_errors(
-                "sensor" if i == 0 or cfg is self.sensor else f"{self._robot_path(i)}.sensor",
+            _sensor_errors(
+                "sensor" if i == 0 or cfg is self.sensor else f"{self.robot_key(i)}.sensor",
                 functools.partial(
                     cfg.model,
                     self.regions,
@@ -652,9 +662,10 @@ class Scenario:
         start side by side).
 
         A random start around the target is resampled until it lies outside every
-        obstacle (and, with ``outside_clouds``, outside the clouds) and, in a team, outside
-        the robots placed before it (``radius``); an explicit start inside an obstacle or
-        another robot is refused.
+        obstacle (and, with ``outside_clouds``, outside the clouds) and, in a team, apart
+        from the robots placed before it (``radius``; the robots with explicit starts are
+        placed first, in order, then the random ones); an explicit start inside an obstacle
+        or another robot's explicit start is refused.
 
         Args:
             run_index: the run (selects an explicit start state ``i mod len``).
@@ -672,13 +683,22 @@ class Scenario:
                 f"start_state: the team has {len(self.robots)} robots in [[robots]]; pass one"
                 f" start stream each as robot_rngs (got {len(robot_rngs)})"
             )
-        states: list[FloatArray] = []
+        streams = (rng, *robot_rngs)
+        states: dict[int, FloatArray] = {}
         placed: list[tuple[int, FloatArray]] = []
-        for r, g in enumerate((rng, *robot_rngs)):
-            state = self._robot_start(r, run_index, g, placed)
-            states.append(state)
+        # explicit starts first (fixed; checked against each other), then the random ones,
+        # each drawn apart from every robot placed before it
+        explicit = [
+            r for r, c in enumerate(self.robot_configs) if not isinstance(c.start, StartAround)
+        ]
+        drawn = [r for r in range(self.robot_count) if r not in explicit]
+        for r in (*explicit, *drawn):
+            state = self._robot_start(r, run_index, streams[r], placed)
+            states[r] = state
             placed.append((r, np.asarray(state[:2], dtype=np.float64)))
-        return states[0] if len(states) == 1 else np.concatenate(states)
+        if len(states) == 1:
+            return states[0]
+        return np.concatenate([states[r] for r in range(self.robot_count)])
 
     def _robot_start(
         self,
@@ -690,7 +710,7 @@ class Scenario:
         """Robot ``r``'s start state of run ``run_index`` (:meth:`start_state`), apart from
         the robots ``placed`` before it."""
         cfg = self.robot_configs[r]
-        path = self._robot_path(r)
+        path = self.robot_key(r)
         start = cfg.start
         obstacles = self.obstacle_map()
         centre = np.array(self.target.y0[:2])
@@ -746,6 +766,26 @@ class Scenario:
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")
         return text
+
+
+def _sensor_errors(path: str, build: Any) -> SensorModel:
+    """``build()`` (a sensor) under :func:`~.schema.model_errors` at ``path``, a sensor
+    model's own key path (``sensor.x``) moved to ``path`` (``robots[0].sensor.x``)."""
+
+    def moved() -> SensorModel:
+        try:
+            sensor: SensorModel = build()
+        except ConfigError:
+            raise
+        except ModelError as exc:
+            msg = str(exc)
+            if path != "sensor" and msg.startswith("sensor."):
+                raise ModelError(path + msg[len("sensor") :]) from None
+            raise
+        return sensor
+
+    built: SensorModel = model_errors(path, moved)
+    return built
 
 
 @functools.lru_cache(maxsize=16)

@@ -764,7 +764,8 @@ _FURTHER_NAME_KEY = Key(
 )
 _FURTHER_SENSOR_KEY = Key(
     "table",
-    "the robot's sensor, keys as [sensor] (default: the same sensor as [sensor])",
+    "the robot's sensor, keys as [sensor]; a table given starts from each key's default, not"
+    " from [sensor]'s values (left out: the same sensor as [sensor])",
     section=SensorConfig,
 )
 
