@@ -259,17 +259,30 @@ def _draw_target(ax: Axes, target: Any, inputs: Any, index: int, *, several: boo
         )
 
 
-def _team_robots(ds: xr.Dataset) -> list[tuple[str, int, int | None]]:
-    """``(name, first state index, heading index or None)`` of each robot: a team's from the
-    dataset's ``team_json``, else the one robot (heading from ``robot_heading_index``)."""
+#: One robot of panel (a): name, first state index, heading index (None without one) and
+#: its sensor's ``(field of view, max range, min range)`` (None when it sees all round).
+TeamEntry = tuple[str, int, int | None, tuple[float, float, float] | None]
+
+
+def _team_robots(ds: xr.Dataset) -> list[TeamEntry]:
+    """Each robot of the study: a team's from the dataset's ``team_json``, else the one
+    robot (heading from ``robot_heading_index``, view from ``sensor_field_of_view``)."""
     team = ds.attrs.get("team_json")
     if team is not None:
-        return [
-            (str(r["name"]), int(r["offset"]), None if r["heading"] is None else int(r["heading"]))
-            for r in json.loads(str(team))
-        ]
+        out: list[TeamEntry] = []
+        for r in json.loads(str(team)):
+            heading = None if r["heading"] is None else int(r["heading"])
+            view = r.get("view")
+            seen = (
+                None
+                if view is None or heading is None
+                else (float(view[0]), float(view[1]), float(view[2]))
+            )
+            out.append((str(r["name"]), int(r["offset"]), heading, seen))
+        return out
     heading = ds.attrs.get("robot_heading_index")
-    return [("robot", 0, None if heading is None else int(np.asarray(heading).ravel()[0]))]
+    index = None if heading is None else int(np.asarray(heading).ravel()[0])
+    return [("robot", 0, index, _sensor_view(ds) if index is not None else None)]
 
 
 def _sensor_view(ds: xr.Dataset) -> tuple[float, float, float] | None:
@@ -334,18 +347,18 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     for t, (target, inputs) in enumerate(_target_paths(ds, run)):
         _draw_target(ax, target, inputs, t, several=TARGET_DIM in ds.dims)
     robots = _team_robots(ds)
-    view = _sensor_view(ds) if any(h is not None for _, _, h in robots) else None
     word = "robot" if len(robots) == 1 else "team"
+    first_view = next((r for r, entry in enumerate(robots) if entry[3] is not None), None)
     for i, policy in enumerate(policies):
         states = np.asarray(ds["robot"].isel(run=run, policy=i).values)
         color = policy_color(policy, i)
-        for r, (name, offset, heading) in enumerate(robots):
+        for r, (name, offset, heading, view) in enumerate(robots):
             own = states[:, offset:]
             if heading is not None:
                 index = int(heading)
                 _draw_headings(ax, own[[0, -1]], index, color)
                 if view is not None:  # at the end of the path (the start is shared)
-                    label = "field of view" if i == 0 and r == 0 else None
+                    label = "field of view" if i == 0 and r == first_view else None
                     draw_field_of_view(ax, own[[-1]], index, view, color, label)
                     if i == 0:
                         draw_field_of_view(ax, own[[0]], index, view, "0.5")

@@ -461,3 +461,40 @@ def test_adding_a_target_leaves_the_further_robots_noise_of_the_first_unchanged(
         a, b = build_world(one, policies=()).draw(run), build_world(two, policies=()).draw(run)
         np.testing.assert_array_equal(a.noise, b.noise)  # robot 1's and robot 2's, target 1
         np.testing.assert_array_equal(a.start, b.start)
+
+
+@pytest.mark.slow
+def test_a_team_with_fields_of_view_draws_each_robots_wedge(tmp_path: Path) -> None:
+    from matplotlib import pyplot as plt
+    from matplotlib.patches import Wedge
+
+    narrow = {"type": "range_bearing", "field_of_view": 90.0, "max_range": 15.0, "min_range": 0.5}
+    s = scenario(
+        **{
+            "robot.type": "se2",
+            "robot.start": [[-4.0, 0.0, 0.0]],
+            "robots.0.type": "se2",
+            "robots.0.start": [[12.0, 8.0, 3.0]],
+            "sensor": narrow,
+            "robots.0.sensor": {**narrow, "field_of_view": 120.0},
+            "policies": [{"name": "cd", "method": "coordinate_descent", "filter": "kalman"}],
+            "study.steps": 3,
+        }
+    )
+    ds = run_study(s, tmp_path / "fov").dataset
+    views = [r["view"] for r in json.loads(ds.attrs["team_json"])]
+    assert views == [[90.0, 15.0, 0.5], [120.0, 15.0, 0.5]]
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, ds, run=0)
+    wedges = [p for p in ax.patches if isinstance(p, Wedge)]
+    # per robot: its wedge at the end of the (one) policy's path, and one at the start
+    assert sorted(round(w.theta2 - w.theta1) for w in wedges) == [90, 90, 120, 120]
+    states = ds["robot"].isel(run=0, policy=0).values
+    ends = {(round(float(w.center[0]), 9), round(float(w.center[1]), 9)) for w in wedges}
+    for offset in (0, 3):
+        for k in (0, -1):
+            assert (
+                round(float(states[k, offset]), 9),
+                round(float(states[k, offset + 1]), 9),
+            ) in ends
+    plt.close(fig)

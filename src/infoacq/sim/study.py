@@ -230,21 +230,35 @@ def _heading(robot: Any) -> int | None:
     return None if index is None else int(index)
 
 
+def _view_of(sensor: Any) -> list[float] | None:
+    """``[field of view in degrees, max range, min range]`` of a sensor that sees less than
+    all round, else None."""
+    view = getattr(sensor, "view", None)
+    if view is None or view.all_round:
+        return None
+    return [float(view.field_of_view), float(view.max_range), float(view.min_range)]
+
+
 def _team_layout(scenario: Any) -> dict[str, Any]:
     """``{"team_json": ...}``: a team's robots (name, first state index, heading index within
-    the robot's own state or null) for figures that draw each robot's path; nothing for one
-    robot (files of one robot stay as they were)."""
+    the robot's own state or null, and its sensor's field of view ``[degrees, max range, min
+    range]`` or null when it sees all round) for figures that draw each robot's path;
+    nothing for one robot (files of one robot stay as they were)."""
     build = getattr(scenario, "robot_model", None)
     team = build() if callable(build) else None
     if not isinstance(team, TeamRobot):
         return {}
+    sensor = scenario.sensor_model(team)
     robots = [
         {
             "name": name,
             "offset": int(sl.start),
             "heading": _heading(member),
+            "view": _view_of(own),
         }
-        for name, member, sl in zip(team.names, team.robots, team.state_slices, strict=True)
+        for name, member, sl, own in zip(
+            team.names, team.robots, team.state_slices, sensor.sensors, strict=True
+        )
     ]
     return {"team_json": json.dumps(robots)}
 
