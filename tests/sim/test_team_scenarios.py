@@ -437,6 +437,7 @@ def test_explicit_starts_are_placed_before_random_ones() -> None:
         ({"robots.0.name": ""}, r"^robots\[0\]\.name: '' cannot name a robot"),
         ({"robots.0.name": "a.b"}, r"^robots\[0\]\.name: 'a\.b' cannot name a robot"),
         ({"robots.0.sensor.field_of_view": 90.0}, r"^robots\[0\]\.sensor\.field_of_view"),
+        ({"robots.0.speeds": [-1.0, 1.0]}, r"^robots\[0\]\.speeds: must be >= 0"),
     ],
 )
 def test_further_robots_numbers_and_names_are_checked_at_load(
@@ -444,7 +445,8 @@ def test_further_robots_numbers_and_names_are_checked_at_load(
 ) -> None:
     with pytest.raises(ConfigError, match=message) as info:
         scenario(**changes)
-    assert "\n" not in str(info.value) and "sensor.sensor" not in str(info.value)
+    msg = str(info.value)
+    assert "\n" not in msg and "sensor.sensor" not in msg and ": robot." not in msg
 
 
 def test_a_further_robots_start_annulus_covered_by_a_cloud_is_refused_at_load() -> None:

@@ -263,7 +263,7 @@ class Scenario:
         jointly, and no policy searches with a team."""
         for i, cfg in enumerate(self.robot_configs):
             where = self.robot_key(i)
-            model_errors(where, functools.partial(self._robot_of, cfg))
+            model_errors(where, functools.partial(self._robot_of, cfg), own="robot")
             if not cfg.name.strip() or "." in cfg.name:
                 raise ConfigError(
                     f"{where}.name: {cfg.name!r} cannot name a robot (results label its"
@@ -468,7 +468,7 @@ class Scenario:
             heading = getattr(robot, "heading_index", None)
             return self.sensor.model(self.regions, obstacles=occlusion, robot_heading=heading)
         sensors = tuple(
-            _sensor_errors(
+            model_errors(
                 "sensor" if i == 0 or cfg is self.sensor else f"{self.robot_key(i)}.sensor",
                 functools.partial(
                     cfg.model,
@@ -476,6 +476,7 @@ class Scenario:
                     obstacles=occlusion,
                     robot_heading=getattr(member, "heading_index", None),
                 ),
+                own="sensor",
             )
             for i, (cfg, member) in enumerate(zip(self.sensor_configs, robot.robots, strict=True))
         )
@@ -766,26 +767,6 @@ class Scenario:
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")
         return text
-
-
-def _sensor_errors(path: str, build: Any) -> SensorModel:
-    """``build()`` (a sensor) under :func:`~.schema.model_errors` at ``path``, a sensor
-    model's own key path (``sensor.x``) moved to ``path`` (``robots[0].sensor.x``)."""
-
-    def moved() -> SensorModel:
-        try:
-            sensor: SensorModel = build()
-        except ConfigError:
-            raise
-        except ModelError as exc:
-            msg = str(exc)
-            if path != "sensor" and msg.startswith("sensor."):
-                raise ModelError(path + msg[len("sensor") :]) from None
-            raise
-        return sensor
-
-    built: SensorModel = model_errors(path, moved)
-    return built
 
 
 @functools.lru_cache(maxsize=16)

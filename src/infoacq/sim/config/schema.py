@@ -441,12 +441,15 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
-def model_errors(section: str, build: Callable[[], Any]) -> Any:
+def model_errors(section: str, build: Callable[[], Any], own: str | None = None) -> Any:
     """``build()``, with a model's :class:`~infoacq.errors.ModelError` turned into a
     :class:`~infoacq.errors.ConfigError` that starts with the key path.
 
     Model messages read ``"sensor.r0 must be ..."``; they become ``"sensor.r0: must be ..."``
-    (or ``"section: message"`` when the message names no key of ``section``).
+    (or ``"section: message"`` when the message names no key of ``section``). A model
+    configured at another path than the section its messages name (``own``: a
+    ``[[robots]]`` entry's robot, ``"robot"``, at ``robots[0]``) has that name replaced by
+    the path: ``"robot.speeds must ..."`` becomes ``"robots[0].speeds: must ..."``.
     """
     try:
         return build()
@@ -454,6 +457,8 @@ def model_errors(section: str, build: Callable[[], Any]) -> Any:
         raise
     except ModelError as exc:
         msg = str(exc)
+        if own is not None and own != section and msg.startswith(f"{own}."):
+            msg = section + msg[len(own) :]
         head, _, rest = msg.partition(" ")
         if head.startswith(f"{section}.") and not head.endswith(":") and rest:
             raise ConfigError(f"{head}: {rest}") from None
