@@ -424,16 +424,28 @@ class Scenario:
         Raises:
             ConfigError: naming robot ``r``'s start key and the robot it starts inside.
         """
+        hit = self._overlapped(r, p, placed)
+        if hit is not None:
+            other, q = hit
+            configs = self.robot_configs
+            need = configs[r].radius + configs[other].radius
+            raise ConfigError(
+                f"{self.robot_key(r)}.{key}: the start {p.tolist()} of run {run} lies"
+                f" inside {self.robot_label(other)} ({configs[other].name!r}, starting at"
+                f" {q.tolist()}); the robots' radii need them {need:g} m apart, move one"
+                " start"
+            )
+
+    def _overlapped(
+        self, r: int, p: FloatArray, placed: Sequence[tuple[int, FloatArray]]
+    ) -> tuple[int, FloatArray] | None:
+        """The first robot ``placed`` that robot ``r`` starting at ``p`` overlaps (closer
+        than the sum of their ``radius``), or None."""
         configs = self.robot_configs
         for other, q in placed:
-            need = configs[r].radius + configs[other].radius
-            if float(np.hypot(*(p - q))) < need:
-                raise ConfigError(
-                    f"{self.robot_key(r)}.{key}: the start {p.tolist()} of run {run} lies"
-                    f" inside {self.robot_label(other)} ({configs[other].name!r}, starting at"
-                    f" {q.tolist()}); the robots' radii need them {need:g} m apart, move one"
-                    " start"
-                )
+            if float(np.hypot(*(p - q))) < configs[r].radius + configs[other].radius:
+                return other, q
+        return None
 
     def target_model(self) -> LinearTarget:
         """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
@@ -727,7 +739,6 @@ class Scenario:
             return state
         regions = self.regions
         lo, hi = start.min_distance, start.max_distance
-        configs = self.robot_configs
         for _ in range(START_TRIES):
             radius = math.sqrt(rng.uniform(lo**2, hi**2))
             a = rng.uniform(0.0, 2.0 * math.pi)
@@ -736,7 +747,7 @@ class Scenario:
                 continue
             if not obstacles.is_empty and bool(obstacles.contains(p)):
                 continue
-            if any(float(np.hypot(*(p - q))) < cfg.radius + configs[o].radius for o, q in placed):
+            if self._overlapped(r, p, placed) is not None:
                 continue
             return cfg.start_state(run_index, centre, p)
         others = " and the robots placed before it" if placed else ""
