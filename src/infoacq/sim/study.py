@@ -278,14 +278,11 @@ def _sensor_view(scenario: Any) -> dict[str, Any]:
     if the scenario's sensor sees less than all round (figures draw its wedge at the robot's
     heading), else nothing (files of all-round sensors stay as they were)."""
     build = getattr(scenario, "sensor_model", None)
-    view = getattr(build(), "view", None) if callable(build) else None
-    if view is None or view.all_round:
+    view = _view_of(build()) if callable(build) else None
+    if view is None:
         return {}
-    return {
-        "sensor_field_of_view": float(view.field_of_view),
-        "sensor_max_range": float(view.max_range),
-        "sensor_min_range": float(view.min_range),
-    }
+    names = ("sensor_field_of_view", "sensor_max_range", "sensor_min_range")
+    return dict(zip(names, view, strict=True))
 
 
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
