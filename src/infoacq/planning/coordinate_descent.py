@@ -35,7 +35,7 @@ from ..models.team import TeamRobot, TeamSensor
 from .exhaustive_search import exhaustive
 from .information_bounds import _sqrt_factor, information_matrices
 from .options import MERGE_OPTION, OptionSpec, PlannerSpec
-from .problem import IntArray, Plan, PlanningProblem, PlanStats
+from .problem import IntArray, Plan, PlanningProblem, PlanStats, summed_stats
 from .reduced_value_iteration import check_pruning_parameters, rvi
 
 __all__ = ["SPEC", "CompanionSensor", "TeamMember", "coordinate_descent"]
@@ -296,26 +296,6 @@ def _member_problem(
     return dataclasses.replace(problem, robot=robot, sensor=sub_sensor, x0=x0)
 
 
-@dataclass
-class _Tally:
-    """The summed statistics of the robots' searches."""
-
-    expanded: int = 0
-    kept: int = 0
-    seconds: float = 0.0
-    pruned: dict[str, int] = field(default_factory=dict)
-    checks: dict[str, int] = field(default_factory=dict)
-
-    def add(self, stats: PlanStats) -> None:
-        self.expanded += stats.nodes_expanded
-        self.kept += stats.nodes_kept
-        self.seconds += stats.seconds
-        for key, v in stats.pruned.items():
-            self.pruned[key] = self.pruned.get(key, 0) + v
-        for key, v in stats.redundancy_checks.items():
-            self.checks[key] = self.checks.get(key, 0) + v
-
-
 def coordinate_descent(
     problem: PlanningProblem,
     epsilon: float = 0.1,
@@ -361,7 +341,8 @@ def coordinate_descent(
     team, sensor = _team_of(problem)
     R = team.size
     everyone = tuple(range(R))
-    tally = _Tally()
+    searches: list[PlanStats] = []  # every best response's
+    evaluation_seconds = 0.0  # the team plans' forced evaluations
     informations: dict[tuple[Any, bytes, bytes], FloatArray] = {}
 
     def best_response(i: int, fixed: IntArray, present: tuple[int, ...]) -> Plan:
@@ -378,12 +359,13 @@ def coordinate_descent(
             merge=merge,
             convex=convex,
         )
-        tally.add(result.stats)
+        searches.append(result.stats)
         return result
 
     def evaluate(fixed: IntArray) -> Plan:
+        nonlocal evaluation_seconds
         forced = exhaustive(_member_problem(problem, team, sensor, None, fixed, everyone))
-        tally.seconds += forced.stats.seconds
+        evaluation_seconds += forced.stats.seconds
         return forced
 
     fixed = np.zeros((problem.horizon, R), dtype=np.intp)
@@ -421,6 +403,7 @@ def coordinate_descent(
         final = evaluate(fixed)
     joint = team.joint_index(fixed)
     joint.setflags(write=False)
+    total = summed_stats(searches)
     return Plan(
         controls=joint,
         control_values=team.control_values(fixed),
@@ -428,12 +411,9 @@ def coordinate_descent(
         covariances=final.covariances,
         input_covariances=final.input_covariances,
         cost=final.cost,
-        stats=PlanStats(
-            nodes_expanded=tally.expanded,
-            nodes_kept=tally.kept,
-            pruned=dict(sorted(tally.pruned.items())),
-            redundancy_checks=dict(sorted(tally.checks.items())),
-            seconds=tally.seconds,
+        stats=dataclasses.replace(
+            total,
+            seconds=total.seconds + evaluation_seconds,
             rounds=done,
             epsilon=eps,
             delta=dlt,

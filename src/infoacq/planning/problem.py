@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -619,6 +619,31 @@ class PlanStats:
     rounds: int = 1
     epsilon: float = math.nan
     delta: float = math.nan
+
+
+def summed_stats(stats: Iterable[PlanStats]) -> PlanStats:
+    """The statistics of several searches as one: node counts, pruned nodes and redundancy
+    checks (by rule and path, keys sorted) and seconds summed; ``rounds`` the most of any,
+    ``epsilon`` and ``delta`` the first's (NaN for none; callers that know better replace
+    them)."""
+    all_stats = list(stats)
+    pruned: dict[str, int] = {}
+    checks: dict[str, int] = {}
+    for st in all_stats:
+        for key, v in st.pruned.items():
+            pruned[key] = pruned.get(key, 0) + v
+        for key, v in st.redundancy_checks.items():
+            checks[key] = checks.get(key, 0) + v
+    return PlanStats(
+        nodes_expanded=sum(st.nodes_expanded for st in all_stats),
+        nodes_kept=sum(st.nodes_kept for st in all_stats),
+        pruned=dict(sorted(pruned.items())),
+        redundancy_checks=dict(sorted(checks.items())),
+        seconds=sum(st.seconds for st in all_stats),
+        rounds=max((st.rounds for st in all_stats), default=1),
+        epsilon=all_stats[0].epsilon if all_stats else math.nan,
+        delta=all_stats[0].delta if all_stats else math.nan,
+    )
 
 
 @dataclass(frozen=True, eq=False)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..models.team import control_values
-from .problem import Plan, PlanningProblem, PlanStats
+from .problem import Plan, PlanningProblem, PlanStats, summed_stats
 from .registry import plan as plan_with
 from .tree import expand, root_layer
 
@@ -44,24 +44,15 @@ class RankedControl:
     lower_bound: float
 
 
-def _summed_stats(children: int, plans: list[Plan], seconds: float) -> PlanStats:
-    """The statistics of a ranking: the root's children and every continuation's search."""
-    pruned: dict[str, int] = {}
-    checks: dict[str, int] = {}
-    for p in plans:
-        for key, v in p.stats.pruned.items():
-            pruned[key] = pruned.get(key, 0) + v
-        for key, v in p.stats.redundancy_checks.items():
-            checks[key] = checks.get(key, 0) + v
-    return PlanStats(
-        nodes_expanded=children + sum(p.stats.nodes_expanded for p in plans),
-        nodes_kept=children + sum(p.stats.nodes_kept for p in plans),
-        pruned=dict(sorted(pruned.items())),
-        redundancy_checks=dict(sorted(checks.items())),
+def _ranking_stats(children: int, plans: list[Plan], seconds: float) -> PlanStats:
+    """The statistics of a ranking: the root's children and every continuation's search,
+    over the ranking's wall time ``seconds``."""
+    total = summed_stats(p.stats for p in plans)
+    return dataclasses.replace(
+        total,
+        nodes_expanded=children + total.nodes_expanded,
+        nodes_kept=children + total.nodes_kept,
         seconds=seconds,
-        rounds=max((p.stats.rounds for p in plans), default=1),
-        epsilon=plans[0].stats.epsilon if plans else math.nan,
-        delta=plans[0].stats.delta if plans else math.nan,
     )
 
 
@@ -145,7 +136,7 @@ def rank_first_controls(
         covariances=path_Sigma,
         input_covariances=path_inputs,
         cost=float(values[best]),
-        stats=_summed_stats(len(children), continuations, time.perf_counter() - start),
+        stats=_ranking_stats(len(children), continuations, time.perf_counter() - start),
         method=method,
         lower_bound=float(np.min(bounds)),  # NaN if any bound is
     )
