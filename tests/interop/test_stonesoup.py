@@ -289,6 +289,7 @@ def test_manager_picks_the_first_action_of_plan(
     np.testing.assert_allclose(np.ravel(actions[0].target_value), ref.states[1, :2], atol=1e-12)
     report = manager.last_plan
     assert report is not None and report.actions == actions
+    assert report.problem.riccati_kernel == "compiled"  # the manager's default
     if method != "anytime":  # the anytime planner's rounds depend on the clock
         assert report.reward == pytest.approx(-ref.cost, rel=1e-12)
     assert report.lower_bound <= -report.reward + 1e-12
@@ -310,6 +311,11 @@ def test_manager_refuses_what_it_cannot_plan() -> None:
     other = Track([iss.to_gaussian_state(np.ones(4), np.eye(4), START)])
     with pytest.raises(ModelError, match="one target track"):
         manager.choose_actions({track, other}, time)
+    bad = iss.InfoacqSensorManager(
+        platforms={_platform((0.0, 0.0))}, transition_model=_cv(0.1), riccati_kernel="fast"
+    )
+    with pytest.raises(ModelError, match="riccati_kernel must be one of"):
+        bad.choose_actions({track}, time)
     empty = iss.InfoacqSensorManager(transition_model=_cv(0.1))
     with pytest.raises(ModelError, match="needs an actionable platform with movement actions"):
         empty.choose_actions({track}, time)
@@ -441,3 +447,84 @@ def test_importing_infoacq_does_not_import_stone_soup() -> None:
         " assert 'stonesoup' not in sys.modules, 'stonesoup imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# --------------------------------------------------------------------------- movement actions
+
+
+def _grid_generator(position: tuple[float, float], **kwargs: Any) -> Any:
+    from stonesoup.movable.grid import NStepDirectionalGridMovable
+    from stonesoup.platform.base import FixedPlatform
+    from stonesoup.types.state import State
+
+    platform = FixedPlatform(
+        movement_controller=NStepDirectionalGridMovable(
+            states=[State([[position[0]], [position[1]]], timestamp=START)],
+            position_mapping=(0, 1),
+            **kwargs,
+        )
+    )
+    (generator,) = platform.actions(START + datetime.timedelta(seconds=1))
+    return generator
+
+
+@pytest.mark.parametrize(
+    ("position", "kwargs"),
+    [
+        ((0.0, 0.0), {"n_steps": 2, "step_size": 1, "resolution": 1.0}),
+        ((1.5, -2.0), {"n_steps": 3, "step_size": 2, "resolution": 0.5}),
+        ((0.0, 0.0), {"n_steps": 1, "step_size": 1, "resolution": 1.0, "action_mapping": (1, 0)}),
+        (  # at a corner of the action space: the moves out of it are left out
+            (4.0, -4.0),
+            {
+                "n_steps": 2,
+                "step_size": 1,
+                "resolution": 1.0,
+                "action_space": np.array([[-4.0, 4.0], [-4.0, 4.0]]),
+            },
+        ),
+    ],
+)
+def test_movement_actions_are_stone_soups_grid_actions(
+    position: tuple[float, float], kwargs: dict[str, Any]
+) -> None:
+    """The grid generator's actions, computed without iterating it, are the actions its
+    iteration makes: the same order, target values (bit for bit), generator and end time."""
+    generator = _grid_generator(position, **kwargs)
+    want = list(generator)
+    got = iss.MovementActions.of(generator)
+    assert len(got) == len(want)
+    np.testing.assert_array_equal(
+        got.targets, np.array([np.ravel(a.target_value) for a in want], dtype=float)
+    )
+    for mine, theirs in zip(got, want, strict=True):
+        assert type(mine) is type(theirs)
+        assert mine.generator is theirs.generator and mine.end_time == theirs.end_time
+        np.testing.assert_array_equal(mine.target_value, theirs.target_value)
+        assert type(mine.target_value) is type(theirs.target_value)
+    assert got[0] is got[0] and got[-1] is got[len(got) - 1]  # made once, then kept
+    assert [a.target_value.tolist() for a in got[1:3]] == [
+        a.target_value.tolist() for a in want[1:3]
+    ]
+    with pytest.raises(IndexError):
+        got[len(got)]
+
+
+def test_movement_actions_of_another_generator_iterate_it() -> None:
+    """A generator other than Stone Soup's own grid one (here a subclass, which may iterate
+    otherwise) gives the actions of its iteration."""
+    from stonesoup.movable.action.move_position_action import (
+        NStepDirectionalGridActionGenerator,
+    )
+
+    class StayOnly(NStepDirectionalGridActionGenerator):
+        def __iter__(self) -> Any:
+            yield next(super().__iter__())
+
+    base = _grid_generator((2.0, 3.0), n_steps=1)
+    generator = StayOnly(
+        owner=base.owner, attribute="position", start_time=None, end_time=base.end_time
+    )
+    got = iss.MovementActions.of(generator)
+    assert len(got) == 1 and got.targets.tolist() == [[2.0, 3.0]]
+    assert got[0].generator is generator

@@ -192,7 +192,15 @@ def _run_successor_kernel(
     flat = L * m * B
     if isinstance(R, ScaledNoise):
         dense_R = np.empty((0, p, p))
-        variance = np.ascontiguousarray(np.broadcast_to(R.variance, (L * m, B)).reshape(flat))
+        variance = R.variance
+        if not (
+            isinstance(variance, np.ndarray)
+            and variance.shape == (L * m, B)
+            and variance.dtype == np.float64
+            and variance.flags.c_contiguous
+        ):
+            variance = np.ascontiguousarray(np.broadcast_to(variance, (L * m, B)), np.float64)
+        variance = variance.reshape(flat)
         R0 = np.ascontiguousarray(R.shape, dtype=np.float64)
     else:
         dense_R = np.ascontiguousarray(np.broadcast_to(R, (L * m, B, p, p)).reshape(flat, p, p))

@@ -29,7 +29,7 @@ import datetime
 import itertools
 import math
 import threading
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
@@ -64,6 +64,10 @@ try:
         CombinedLinearGaussianTransitionModel,
         ConstantVelocity,
     )
+    from stonesoup.movable.action.move_position_action import (
+        MovePositionAction,
+        NStepDirectionalGridActionGenerator,
+    )
     from stonesoup.predictor.base import Predictor
     from stonesoup.sensor.sensor import Sensor
     from stonesoup.sensormanager.base import SensorManager
@@ -86,6 +90,7 @@ __all__ = [
     "GridMoves",
     "InfoacqSensor",
     "InfoacqSensorManager",
+    "MovementActions",
     "Mover",
     "PlanReport",
     "RankedAction",
@@ -801,7 +806,7 @@ def grid_moves(moves: FloatArray) -> GridMoves:
 #: start (:meth:`PlanningProblem.with_start`: only the start is checked and derived again).
 #: The stored problem holds its models, so the identities stay theirs. Bounded; the oldest
 #: entry goes first.
-_PROBLEMS: dict[tuple[int, int, int, int, str, str], PlanningProblem] = {}
+_PROBLEMS: dict[tuple[int, int, int, int, str, str, str], PlanningProblem] = {}
 _PROBLEMS_SIZE = 16
 
 
@@ -815,12 +820,21 @@ def _planning_problem(
     horizon: int,
     cost: Any,
     filter_name: str,
+    riccati_kernel: Any = "reference",
 ) -> PlanningProblem:
     """``PlanningProblem(robot, x0, target, sensor, Sigma0, y0, horizon, cost, filter)``,
     re-posed from a problem with the same models when there is one (the same problem: the
     models are the same objects, and :meth:`~PlanningProblem.with_start` checks the start
     as the constructor does)."""
-    key = (id(robot), id(target), id(sensor), horizon, str(cost), str(filter_name))
+    key = (
+        id(robot),
+        id(target),
+        id(sensor),
+        horizon,
+        str(cost),
+        str(filter_name),
+        str(riccati_kernel),
+    )
     made: list[PlanningProblem] = []
 
     def make() -> PlanningProblem:
@@ -835,6 +849,7 @@ def _planning_problem(
                 horizon=horizon,
                 cost=cost,
                 filter=filter_name,
+                riccati_kernel=riccati_kernel,
             )
         )
         return made[0]
@@ -901,7 +916,95 @@ class PlanReport:
     ranking: tuple[RankedAction, ...] = field(default=(), repr=False)
 
 
-def _movement_actions(actionable: Any, action_generators: Any) -> list[Any]:
+class MovementActions(Sequence[Any]):
+    """A moving actionable's movement actions at one timestamp, in its generator's order.
+
+    ``targets`` holds every action's target value (``(m, d)``, the generator's state
+    coordinates) and ``actions[i]`` is the ``i``-th Stone Soup action. For Stone Soup's
+    ``NStepDirectionalGridActionGenerator`` the targets are computed from the generator's
+    properties, with Stone Soup's arithmetic, and an action is made only when asked for (a
+    decision needs one of the nine; making all of them costs more than planning a step);
+    for any other generator every action is made by iterating it.
+    """
+
+    def __init__(
+        self, targets: FloatArray, make: Callable[[int], Any], made: Sequence[Any] = ()
+    ) -> None:
+        self.targets = targets
+        self._make = make
+        self._made: dict[int, Any] = dict(enumerate(made))
+
+    @classmethod
+    def of(cls, generator: Any) -> MovementActions:
+        """The actions of ``generator`` (see the class)."""
+        if type(generator) is NStepDirectionalGridActionGenerator:
+            return cls._grid(generator)
+        actions = list(generator)
+        targets = np.array(
+            [np.asarray(a.target_value, dtype=np.float64).ravel() for a in actions],
+            dtype=np.float64,
+        )
+        return cls(targets, actions.__getitem__, actions)
+
+    @classmethod
+    def _grid(cls, generator: Any) -> MovementActions:
+        """``NStepDirectionalGridActionGenerator.__iter__`` without making the actions: stay,
+        then every non-zero step ``±j · step_size · resolution`` (``j ≤ n_steps``) along each
+        mapped dimension whose target lies within ``action_space``."""
+        current = generator.current_value
+        here = np.asarray(current, dtype=np.float64).ravel()
+        reach = generator.n_steps * generator.step_size * generator.resolution
+        deltas = np.linspace(-1 * reach, reach, 2 * generator.n_steps + 1)
+        mapping = list(generator.action_mapping)
+        space = generator.action_space
+        steps: list[tuple[int, float] | None] = [None]
+        targets = [here]
+        for dim in generator.action_mapping:
+            for n in deltas:
+                if n == 0:
+                    continue
+                value = np.zeros(len(here))
+                value[dim] += n
+                target = here + value
+                inside = space is None or (
+                    np.all(target[mapping] >= space[:, 0])
+                    and np.all(target[mapping] <= space[:, 1])
+                )
+                if inside:
+                    steps.append((dim, n))
+                    targets.append(target)
+
+        def make(i: int) -> Any:
+            step = steps[i]
+            if step is None:
+                target_value = generator.current_value
+            else:
+                value = StateVector(np.zeros(len(current)))
+                value[step[0]] += step[1]
+                target_value = generator.current_value + value
+            return MovePositionAction(
+                generator=generator, end_time=generator.end_time, target_value=target_value
+            )
+
+        return cls(np.array(targets, dtype=np.float64), make)
+
+    def __len__(self) -> int:
+        return int(self.targets.shape[0])
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return [self[i] for i in range(len(self))[index]]
+        i = range(len(self))[int(index)]
+        action = self._made.get(i)
+        if action is None:
+            action = self._made.setdefault(i, self._make(i))
+        return action
+
+    def __iter__(self) -> Iterator[Any]:
+        return (self[i] for i in range(len(self)))
+
+
+def _movement_actions(actionable: Any, action_generators: Any) -> MovementActions:
     """The actionable's movement actions (its one generator with ``MovePositionAction``s)."""
     generators = [g for g in action_generators if getattr(g, "attribute", None)]
     moving = [g for g in generators if g.attribute == "position"]
@@ -911,11 +1014,11 @@ def _movement_actions(actionable: Any, action_generators: Any) -> list[Any]:
             " generator (e.g. a platform with NStepDirectionalGridMovable); got"
             f" {len(generators)} generator(s) on {type(actionable).__name__}"
         )
-    return list(moving[0])
+    return MovementActions.of(moving[0])
 
 
 #: A moving actionable and its movement actions at the decision's timestamp.
-Mover = tuple[Any, list[Any]]
+Mover = tuple[Any, MovementActions]
 
 
 def _name(actionable: Any) -> str:
@@ -999,6 +1102,11 @@ class InfoacqSensorManager(SensorManager):
     intervals ``[lower_bound, −reward]`` do not overlap are in the exact order. It costs one
     search of ``N − 1`` steps per first move. :attr:`PlanReport.ranking` holds every move's
     value; :attr:`PlanReport.plan` is the best move's plan.
+
+    **Riccati kernel.** The manager's problems evaluate the Kalman and IMM Riccati maps with
+    the compiled kernel (``riccati_kernel="compiled"``, about twice as fast on small
+    problems); ``"reference"`` gives the NumPy numbers of infoacq's own studies
+    (:attr:`~infoacq.planning.problem.PlanningProblem.riccati_kernel`).
     """
 
     transition_model: Any = Property(
@@ -1024,6 +1132,11 @@ class InfoacqSensorManager(SensorManager):
         default=None, doc="the planner's options, e.g. {'epsilon': 0.1, 'delta': 1.0}"
     )
     certify: bool = Property(default=True, doc="attach the optimality certificate")
+    riccati_kernel: str = Property(
+        default="compiled",
+        doc="how the planner evaluates the Kalman and IMM Riccati maps: 'compiled' (default,"
+        " the faster kernel) or 'reference' (NumPy; see PlanningProblem.riccati_kernel)",
+    )
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -1067,7 +1180,7 @@ class InfoacqSensorManager(SensorManager):
             )
         return movers if len(movers) == 1 else _team_order(movers)
 
-    def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, list[Any]]:
+    def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, MovementActions]:
         """The one actionable with actions at ``timestamp``, and its movement actions."""
         movers = self.movers(timestamp)
         if len(movers) != 1:
@@ -1085,7 +1198,7 @@ class InfoacqSensorManager(SensorManager):
         tracks: Any,
         timestamp: datetime.datetime,
         movers: list[Mover] | None = None,
-    ) -> tuple[PlanningProblem, Any, list[Any]]:
+    ) -> tuple[PlanningProblem, Any, MovementActions]:
         """The planning problem at ``timestamp``, the actionable and its actions (one moving
         actionable: ``movers``, default :meth:`movers` at ``timestamp``)."""
         tracks = list(tracks)
@@ -1095,7 +1208,7 @@ class InfoacqSensorManager(SensorManager):
         actionable, actions = movers[0] if movers else self._actionable(timestamp)
         position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
         mapping = list(actionable.position_mapping)[:2]
-        targets = np.array([a.target_value for a in actions], dtype=np.float64)
+        targets = actions.targets
         moves = targets.reshape(len(actions), -1)[:, mapping] - position if actions else targets
         target = from_transition_model(self.transition_model, timestamp - state.timestamp)
         y0, Sigma0 = from_gaussian_state(state)
@@ -1109,6 +1222,7 @@ class InfoacqSensorManager(SensorManager):
             self.horizon,
             self.cost,
             self.filter,
+            self.riccati_kernel,
         )
         return problem, actionable, actions
 
@@ -1117,7 +1231,7 @@ class InfoacqSensorManager(SensorManager):
         tracks: Any,
         timestamp: datetime.datetime,
         movers: list[Mover] | None = None,
-    ) -> tuple[PlanningProblem, tuple[Any, ...], tuple[list[Any], ...]]:
+    ) -> tuple[PlanningProblem, tuple[Any, ...], tuple[MovementActions, ...]]:
         """The team's planning problem at ``timestamp`` (robot a
         :class:`~infoacq.models.TeamRobot` of the moving actionables' :class:`GridMoves`,
         sensor a :class:`~infoacq.models.TeamSensor` of their models), the actionables in
@@ -1150,7 +1264,7 @@ class InfoacqSensorManager(SensorManager):
         if len(movers) == 1:
             problem, actionable, actions = self.problem(tracks, timestamp, movers)
             actionables: tuple[Any, ...] = (actionable,)
-            per_actionable: tuple[list[Any], ...] = (actions,)
+            per_actionable: tuple[MovementActions, ...] = (actions,)
         else:
             problem, actionables, per_actionable = self.team_problem(tracks, timestamp, movers)
 

@@ -45,6 +45,11 @@ IntArray = NDArray[np.intp]
 CostName = Literal["state", "state+input"]
 
 COSTS: tuple[str, ...] = ("state", "state+input")
+RiccatiKernel = Literal["reference", "compiled"]
+#: How the search evaluates the Riccati map of a one-block target (Kalman, IMM): the NumPy
+#: reference every result so far was computed with, or the compiled kernel that sampled and
+#: several-target plans always use (:func:`~infoacq.estimation.kalman.riccati_successors`).
+RICCATI_KERNELS: tuple[str, ...] = ("reference", "compiled")
 
 
 def _check_index(name: str, value: Any, minimum: int) -> int:
@@ -142,11 +147,19 @@ class PlanningProblem:
             the weighted sum of the blocks' costs with weights :attr:`block_weights`. Each
             target has its own covariance map (its own ``A``, ``G``, ``Q``) and is checked
             as a one-target problem of its own (:attr:`target_views`).
+        riccati_kernel: how the search evaluates the Riccati map (Kalman, IMM) of a target
+            with one block (no samples): ``"reference"`` (default) NumPy's batched solve,
+            the numbers every study so far was computed with; ``"compiled"`` the compiled
+            Cholesky kernel (:func:`~infoacq.estimation.kalman.riccati_successors`) that
+            sampled and several-target plans always use: the same map to round-off, about
+            twice as fast on small problems, but its last digits differ, so exact ties
+            between plans may break the other way. The unknown-input filter's map is
+            compiled either way.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
-            an unknown cost or filter, ``"state+input"`` with the Kalman filter, a time-varying
-            target not defined over the horizon, or an unobservable input
+            an unknown cost, filter or Riccati kernel, ``"state+input"`` with the Kalman
+            filter, a time-varying target not defined over the horizon, or an unobservable input
             (``rank(C G) < n_d`` with the unknown-input filter), or target samples that are
             not a finite ``(K, N + 1, n_y)`` array; ``obstacles`` that is not an
             :class:`~infoacq.models.maps.ObstacleMap`, or a non-empty map with a robot without
@@ -170,6 +183,7 @@ class PlanningProblem:
     obstacles: ObstacleMap = field(default_factory=ObstacleMap)
     target_weight: float = 1.0
     other_targets: Sequence[TrackedTarget] = ()
+    riccati_kernel: RiccatiKernel = "reference"
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -210,6 +224,11 @@ class PlanningProblem:
         k0 = _check_index("problem.k0", self.k0, 0)
         if self.cost not in COSTS:
             raise ModelError(f"problem.cost must be one of {COSTS}; got {self.cost!r}")
+        if self.riccati_kernel not in RICCATI_KERNELS:
+            raise ModelError(
+                f"problem.riccati_kernel must be one of {RICCATI_KERNELS}; got"
+                f" {self.riccati_kernel!r}"
+            )
         if self.filter not in FILTERS:
             raise ModelError(
                 f"problem.filter must be one of {', '.join(map(repr, FILTERS))}; got"
@@ -393,6 +412,7 @@ class PlanningProblem:
             ("obstacles", self.obstacles),
             ("target_weight", self.target_weight),
             ("other_targets", ()),
+            ("riccati_kernel", self.riccati_kernel),
         ):
             object.__setattr__(new, name, value)
         means = predicted_target_means(self.target, y, k, self.horizon)

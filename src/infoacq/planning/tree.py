@@ -220,7 +220,14 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
         states = states[:, reps]
     states = states.reshape(L * m, n_x)
     if problem.target_count == 1:
-        Sigma, Sigma_input, cost = _target_successors(problem, layer.Sigma[lo:hi], states, m, k)
+        Sigma, Sigma_input, cost = _target_successors(
+            problem,
+            layer.Sigma[lo:hi],
+            states,
+            m,
+            k,
+            compiled=problem.riccati_kernel == "compiled",
+        )
         cost = (
             node_cost(problem, Sigma, Sigma_input)
             if cost is None
@@ -242,8 +249,8 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
         states=states,
         Sigma=Sigma,
         Sigma_input=Sigma_input,
-        parent=np.repeat(np.arange(lo, hi, dtype=np.intp), m),
-        control=np.tile(reps, L),
+        parent=np.arange(lo, hi, dtype=np.intp).repeat(m),
+        control=_tiled(reps, L),
         cost=cost,
     )
     if problem.obstacles.is_empty:
@@ -251,6 +258,13 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     admissible = admissible_controls(problem.robot, problem.obstacles, layer.states[lo:hi])
     keep = admissible[:, reps].reshape(L * m)
     return out if keep.all() else out.take(np.flatnonzero(keep))
+
+
+def _tiled(reps: IntArray, L: int) -> IntArray:
+    """``np.tile(reps, L)`` (a new array) without its per-call overhead."""
+    out = np.empty((L, reps.shape[0]), dtype=reps.dtype)
+    out[:] = reps
+    return out.reshape(-1)
 
 
 def _target_successors(

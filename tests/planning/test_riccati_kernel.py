@@ -1,0 +1,82 @@
+"""``PlanningProblem.riccati_kernel``: the one-block Riccati maps (Kalman, IMM) evaluated by
+the NumPy reference (default) or the compiled kernel, which must plan the same to round-off.
+
+Run time: about 2 s (plus numba compilation on a cold cache).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pytest
+
+import infoacq.estimation.kalman as kalman
+from infoacq.errors import ModelError
+from infoacq.models import Disc, RangeSensor, Regions, SpeedHeadingRobot, constant_velocity_target
+from infoacq.planning import PlanningProblem, plan
+
+CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0),))
+
+
+def _problem(seed: int, filter_name: str, **kw: Any) -> PlanningProblem:
+    rng = np.random.default_rng(seed)
+    y0 = np.concatenate([rng.uniform(-6.0, 6.0, 2), rng.normal(0.0, 0.5, 2)])
+    args: dict[str, Any] = dict(
+        robot=SpeedHeadingRobot(slow_regions=CLOUDS),
+        x0=np.array([*rng.uniform(-3.0, 3.0, 2), rng.uniform(-np.pi, np.pi), 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=RangeSensor(clouds=CLOUDS, r_slope=0.2),
+        Sigma0=np.diag(rng.uniform(0.5, 3.0, 4)),
+        y0=y0,
+        horizon=3,
+        filter=filter_name,
+    )
+    args.update(kw)
+    return PlanningProblem(**args)
+
+
+def test_the_reference_is_the_default_and_a_bad_kernel_is_refused() -> None:
+    problem = _problem(0, "kalman")
+    assert problem.riccati_kernel == "reference"
+    with pytest.raises(ModelError, match=r"riccati_kernel must be one of .*'compiled'.*'fast'"):
+        _problem(0, "kalman", riccati_kernel="fast")
+
+
+@pytest.mark.parametrize("filter_name", ["kalman", "imm"])
+@pytest.mark.parametrize("method", ["greedy", "exhaustive", "rvi"])
+def test_the_compiled_kernel_plans_as_the_reference(
+    filter_name: str, method: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Over seeded problems (none with a near tie between plans): the same controls, the
+    cost and the certificate's bound to round-off (1e-12), the covariances along the plan to
+    1e-10; only the compiled problem runs the kernel."""
+    calls = {"n": 0}
+    run = kalman._run_successor_kernel
+
+    def counted(*args: Any) -> Any:
+        calls["n"] += 1
+        return run(*args)
+
+    monkeypatch.setattr(kalman, "_run_successor_kernel", counted)
+    options = {"epsilon": 0.1, "delta": 1.0} if method == "rvi" else {}
+    for seed in range(4):
+        reference = _problem(seed, filter_name)
+        compiled = dataclasses.replace(reference, riccati_kernel="compiled")
+        before = calls["n"]
+        want = plan(reference, method, **options)
+        assert calls["n"] == before  # the reference never runs the kernel
+        got = plan(compiled, method, **options)
+        assert calls["n"] > before
+        assert got.cost == pytest.approx(want.cost, rel=1e-12, abs=1e-12)
+        assert got.lower_bound == pytest.approx(want.lower_bound, rel=1e-12, abs=1e-12)
+        assert got.controls.tolist() == want.controls.tolist()  # no near ties here
+        np.testing.assert_allclose(got.covariances, want.covariances, rtol=1e-10, atol=1e-12)
+
+
+def test_re_posing_keeps_the_kernel() -> None:
+    problem = _problem(1, "kalman", riccati_kernel="compiled")
+    again = problem.with_start(problem.x0 + 0.5, problem.Sigma0, problem.y0, 0)
+    assert again.riccati_kernel == "compiled"
+    assert dataclasses.replace(problem, horizon=2).riccati_kernel == "compiled"
