@@ -80,3 +80,36 @@ def test_re_posing_keeps_the_kernel() -> None:
     again = problem.with_start(problem.x0 + 0.5, problem.Sigma0, problem.y0, 0)
     assert again.riccati_kernel == "compiled"
     assert dataclasses.replace(problem, horizon=2).riccati_kernel == "compiled"
+
+
+@pytest.mark.parametrize("per_block", [False, True])
+def test_the_certificates_relaxed_cost_runs_the_kernel_of_the_problem(
+    per_block: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``relaxed_cost`` of a compiled problem (sensors shared by the blocks, or per block)
+    runs the compiled kernel and equals the reference problem's to round-off."""
+    from infoacq.planning.certification import relaxed_cost
+
+    calls = {"n": 0}
+    run = kalman._run_successor_kernel
+
+    def counted(*args: Any) -> Any:
+        calls["n"] += 1
+        return run(*args)
+
+    monkeypatch.setattr(kalman, "_run_successor_kernel", counted)
+    rng = np.random.default_rng(3)
+    reference = _problem(2, "kalman", horizon=4)
+    compiled = dataclasses.replace(reference, riccati_kernel="compiled")
+    K = reference.horizon
+    C = rng.normal(size=(K, 2, 4))
+    R = np.stack([np.diag(rng.uniform(0.1, 2.0, 2)) for _ in range(K)])
+    if per_block:
+        C, R = C[None], R[None]
+    Sigma = reference.Sigma0[None]
+    want = relaxed_cost(reference, Sigma, C, R)
+    assert calls["n"] == 0
+    got = relaxed_cost(compiled, Sigma, C, R)
+    assert calls["n"] == K
+    assert got.shape == want.shape == (1,)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -113,7 +113,15 @@ from .information_bounds import (
 )
 from .problem import Plan, PlanningProblem
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
-from .tree import Layer, block_cost, combine_blocks, expand, root_blocks, root_layer
+from .tree import (
+    Layer,
+    block_cost,
+    combine_blocks,
+    compiled_riccati,
+    expand,
+    root_blocks,
+    root_layer,
+)
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",
@@ -543,12 +551,40 @@ def relaxed_cost(
 def _propagated_cost(
     problem: PlanningProblem, S: FloatArray, Cb: FloatArray, Rb: FloatArray, k_start: int
 ) -> FloatArray:
-    """:func:`relaxed_cost` of a one-target problem (the map of its own target)."""
+    """:func:`relaxed_cost` of a one-target problem (the map of its own target; with the
+    compiled Riccati kernel, :func:`_compiled_propagated_cost`)."""
+    fused = compiled_riccati(problem)
+    if fused is not None and S.ndim == 3 and Cb.ndim in (3, 4) and Rb.ndim in (3, 4):
+        return _compiled_propagated_cost(problem, fused, S, Cb, Rb, k_start)
     Sd = np.full((*S.shape[:-2], problem.n_d, problem.n_d), np.nan)
     for i in range(problem.horizon - k_start):
         k = k_start + i + 1
         S, Sd = problem.covariance_map(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
     return np.asarray(block_cost(problem, S, Sd), dtype=np.float64)
+
+
+def _compiled_propagated_cost(
+    problem: PlanningProblem,
+    fused: Any,
+    S: FloatArray,
+    Cb: FloatArray,
+    Rb: FloatArray,
+    k_start: int,
+) -> FloatArray:
+    """:func:`_propagated_cost` of blocks ``S`` ``(B, n, n)`` with ``(C̄_k, R̄_k)`` of
+    shapes ``(K, ·, ·)`` (all blocks) or ``(B, K, ·, ·)`` (per block), by the compiled kernel
+    the search runs (``riccati_kernel="compiled"``): the same map to round-off, and
+    ``log det Σ_N`` from its Cholesky factor."""
+    B, n = S.shape[0], S.shape[-1]
+    parents = S[None]
+    logdet: Any = None
+    for i in range(problem.horizon - k_start):
+        k = k_start + i + 1
+        C = Cb[i] if Cb.ndim == 3 else Cb[None, :, i]
+        R = np.broadcast_to(Rb[i] if Rb.ndim == 3 else Rb[:, i], (1, B, *Rb.shape[-2:]))
+        parents, _, logdet = fused(parents, 1, C, R, problem.k0 + k - 1, compiled=True)
+        parents = parents.reshape(1, B, n, n)
+    return np.asarray(logdet, dtype=np.float64).reshape(B)
 
 
 def _allowance(value: float) -> float:

@@ -30,7 +30,7 @@ import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from numba import njit
@@ -308,6 +308,18 @@ def _takes_compiled(map_type: type) -> bool:
         return "compiled" in inspect.signature(method).parameters
     except (TypeError, ValueError):  # pragma: no cover - no signature to read
         return False
+
+
+def compiled_riccati(problem: PlanningProblem) -> Any:
+    """The one-target ``problem``'s fused Riccati step (its map's
+    ``successors_with_log_det``) when the search runs the compiled kernel for it
+    (``riccati_kernel="compiled"``, a map that takes the ``compiled`` keyword, the state cost
+    only); else None."""
+    if problem.riccati_kernel != "compiled" or problem.uses_input_cost:
+        return None
+    cmap = problem.covariance_map
+    fused = getattr(cmap, "successors_with_log_det", None)
+    return fused if fused is not None and _takes_compiled(type(cmap)) else None
 
 
 def _no_admissible_successor(problem: PlanningProblem, layer: Layer, k: int) -> PlanningError:
