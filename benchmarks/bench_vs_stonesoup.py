@@ -467,10 +467,26 @@ def decision_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[
     return split
 
 
+def interleaved_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[float]]:
+    """Seconds per N = 5 decision as the comparison times it (right after a Stone Soup
+    MCTS-100 decision, so with the caches of the processor holding Stone Soup's work), and
+    the same decision repeated at once (warm caches; its planning problem is then re-posed
+    from the first one's, as in a tracking loop)."""
+    split: dict[str, list[float]] = {"after MCTS-100": [], "repeated": []}
+    for i, p in enumerate(problems):
+        np.random.seed(i)
+        stonesoup_mcts(p, horizon, 100)
+        for key in split:
+            split[key].append(
+                timed(lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True))[1]
+            )
+    return split
+
+
 def profile_decisions(problems: list[Problem], horizon: int = 5, top: int = 25) -> str:
-    """:func:`decision_split`'s medians and a cProfile of the decisions (infoacq's
-    functions by cumulative time)."""
-    split = decision_split(problems, horizon)
+    """:func:`decision_split`'s and :func:`interleaved_split`'s medians and a cProfile of
+    the decisions (infoacq's functions by cumulative time)."""
+    split = decision_split(problems, horizon) | interleaved_split(problems, horizon)
     lines = [f"N={horizon} decision, median over {len(problems)} problems:"]
     lines += [f"  {key:<18} {1e3 * np.median(v):.3f} ms" for key, v in split.items()]
     profiler = cProfile.Profile()

@@ -64,6 +64,9 @@ def test_profile_splits_a_decision_and_names_the_planner() -> None:
     split = bench.decision_split(problems, horizon=3)
     assert list(split) == ["decision", "problem", "plan", "plan+certificate"]
     assert all(len(v) == 2 and min(v) > 0 for v in split.values())
+    interleaved = bench.interleaved_split(problems, horizon=3)
+    assert list(interleaved) == ["after MCTS-100", "repeated"]
+    assert all(len(v) == 2 and min(v) > 0 for v in interleaved.values())
     text = bench.profile_decisions(problems, horizon=3)
-    assert "N=3 decision, median over 2 problems" in text
+    assert "N=3 decision, median over 2 problems" in text and "after MCTS-100" in text
     assert "rvi_search" in text and "choose_actions" in text
