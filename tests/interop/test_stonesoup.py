@@ -426,6 +426,11 @@ def test_the_docs_example_runs(
     assert len(namespace["radar_track"]) == 21 and namespace["radar_error"] < 1.0
     assert "error: UnknownInputUpdater(filter='uif') cannot use Cartesian2DToBearing" in out
     assert "bearing-only EKF update" in out
+    # The pointed radar keeps the circling target in its beam; a fixed one mostly does not.
+    seen = namespace["seen"]
+    assert seen["pointed"] >= 16 and seen["fixed"] <= 8 and namespace["pointed_error"] < 3.0
+    assert "planned with infoacq's RangeBearingSensor" in out
+    assert float(namespace["pointed"].dwell_centre[0, 0]) != 0.0  # it turned
 
 
 def test_missing_stone_soup_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -37,6 +37,19 @@ def _problem(seed: int, filter_name: str, **kw: Any) -> PlanningProblem:
     return PlanningProblem(**args)
 
 
+def _count_kernel_calls(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """``{"n": calls}`` of the compiled Riccati kernel from now on."""
+    calls = {"n": 0}
+    run = kalman._run_successor_kernel
+
+    def counted(*args: Any) -> Any:
+        calls["n"] += 1
+        return run(*args)
+
+    monkeypatch.setattr(kalman, "_run_successor_kernel", counted)
+    return calls
+
+
 def test_the_reference_is_the_default_and_a_bad_kernel_is_refused() -> None:
     problem = _problem(0, "kalman")
     assert problem.riccati_kernel == "reference"
@@ -52,14 +65,7 @@ def test_the_compiled_kernel_plans_as_the_reference(
     """Over seeded problems (none with a near tie between plans): the same controls, the
     cost and the certificate's bound to round-off (1e-12), the covariances along the plan to
     1e-10; only the compiled problem runs the kernel."""
-    calls = {"n": 0}
-    run = kalman._run_successor_kernel
-
-    def counted(*args: Any) -> Any:
-        calls["n"] += 1
-        return run(*args)
-
-    monkeypatch.setattr(kalman, "_run_successor_kernel", counted)
+    calls = _count_kernel_calls(monkeypatch)
     options = {"epsilon": 0.1, "delta": 1.0} if method == "rvi" else {}
     for seed in range(4):
         reference = _problem(seed, filter_name)
@@ -90,14 +96,7 @@ def test_the_certificates_relaxed_cost_runs_the_kernel_of_the_problem(
     runs the compiled kernel and equals the reference problem's to round-off."""
     from infoacq.planning.certification import relaxed_cost
 
-    calls = {"n": 0}
-    run = kalman._run_successor_kernel
-
-    def counted(*args: Any) -> Any:
-        calls["n"] += 1
-        return run(*args)
-
-    monkeypatch.setattr(kalman, "_run_successor_kernel", counted)
+    calls = _count_kernel_calls(monkeypatch)
     rng = np.random.default_rng(3)
     reference = _problem(2, "kalman", horizon=4)
     compiled = dataclasses.replace(reference, riccati_kernel="compiled")

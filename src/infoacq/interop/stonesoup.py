@@ -29,9 +29,9 @@ import datetime
 import itertools
 import math
 import threading
-from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -44,6 +44,7 @@ from ..models.bearing_sensor import BearingSensor
 from ..models.planar_sensor import PlanarSensor
 from ..models.range_bearing_sensor import RangeBearingSensor
 from ..models.robot import IntArray
+from ..models.se2_robot import pose_metric_coordinates
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
 from ..models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
@@ -69,6 +70,8 @@ try:
         NStepDirectionalGridActionGenerator,
     )
     from stonesoup.predictor.base import Predictor
+    from stonesoup.sensor.action.dwell_action import DwellActionsGenerator
+    from stonesoup.sensor.radar.radar import RadarRotatingBearing, RadarRotatingBearingRange
     from stonesoup.sensor.sensor import Sensor
     from stonesoup.sensormanager.base import SensorManager
     from stonesoup.types.array import CovarianceMatrix, StateVector
@@ -85,6 +88,7 @@ except ImportError as exc:  # pragma: no cover - exercised by a test with sys.mo
 
 __all__ = [
     "NONLINEAR_MODELS",
+    "ROTATING_RADARS",
     "STATE_PERMUTATION",
     "UNLIMITED_RANGE",
     "GridMoves",
@@ -93,6 +97,7 @@ __all__ = [
     "MovementActions",
     "Mover",
     "PlanReport",
+    "PointingMoves",
     "RankedAction",
     "UnknownInputPredictor",
     "UnknownInputStateUpdate",
@@ -100,6 +105,7 @@ __all__ = [
     "from_gaussian_state",
     "from_measurement_model",
     "from_nonlinear_model",
+    "from_radar",
     "from_transition_model",
     "grid_moves",
     "linearized_reading",
@@ -426,9 +432,43 @@ def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, Float
             f"{', '.join(clash)} come(s) from the Stone Soup model; pass only other sensor"
             " fields (e.g. max_range, min_range, field_of_view)"
         )
+    if derived["robot_heading"] is None and fields.get("field_of_view", 360.0) < 360.0:
+        derived["robot_heading"] = 2  # a field of view turns with the heading, even at 0
     sensor = sensor_type(**(dict(UNLIMITED_RANGE) | fields), **derived)
-    robot_state = np.append(offset, heading) if heading != 0.0 else offset.copy()
+    robot_state = offset.copy() if derived["robot_heading"] is None else np.append(offset, heading)
     return sensor, robot_state
+
+
+#: Stone Soup's rotating radars whose dwell centre a sensor manager points.
+ROTATING_RADARS: tuple[type, ...] = (RadarRotatingBearingRange, RadarRotatingBearing)
+
+
+def from_radar(radar: Any) -> tuple[PlanarSensor, FloatArray]:
+    """infoacq's sensor and robot state ``[px, py, θ]`` for Stone Soup's rotating radar.
+
+    ``RadarRotatingBearingRange`` gives a :class:`~infoacq.models.RangeBearingSensor`,
+    ``RadarRotatingBearing`` a :class:`~infoacq.models.BearingSensor`: the sensor of the
+    radar's measurement model (:func:`from_nonlinear_model`: its noise, the target's
+    position), with the radar's ``fov_angle`` as its ``field_of_view`` (degrees) centred on
+    the heading ``θ = yaw + dwell centre`` (``robot_heading = 2``) and the radar's
+    ``max_range`` (:data:`UNLIMITED_RANGE`'s when infinite).
+
+    Raises:
+        ModelError: for another sensor, or what :func:`from_nonlinear_model` refuses.
+    """
+    if not isinstance(radar, ROTATING_RADARS):
+        names = ", ".join(t.__name__ for t in ROTATING_RADARS)
+        raise ModelError(f"from_radar takes Stone Soup's {names}; got {type(radar).__name__}")
+    radar = cast(Any, radar)
+    max_range = float(radar.max_range)
+    fields: dict[str, Any] = {"field_of_view": min(math.degrees(float(radar.fov_angle)), 360.0)}
+    if math.isfinite(max_range):
+        fields["max_range"] = max_range
+    sensor, state = from_nonlinear_model(radar.measurement_model, **fields)
+    if sensor.robot_heading is None:  # an all-round radar pointing along x
+        sensor = dataclasses.replace(sensor, robot_heading=2)
+        state = np.append(state, 0.0)
+    return sensor, state
 
 
 def to_nonlinear_model(sensor: Any, robot_state: Any, target_state: Any = None) -> Any:
@@ -788,9 +828,98 @@ class GridMoves(ArrayValueEquality):
         return np.asarray(x, dtype=np.float64)[..., :2]
 
 
+def wrap_angle(angle: Any) -> FloatArray:
+    """Angles in ``[−π, π)``."""
+    return np.asarray((np.asarray(angle, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi)
+
+
+@dataclass(frozen=True, eq=False)
+class PointingMoves(ArrayValueEquality):
+    """A robot that moves on a grid and points a sensor: state ``[p1, p2, θ]``.
+
+    ``θ`` is the sensor's heading in the world frame (a Stone Soup rotating radar's
+    ``yaw + dwell centre``), around which the sensor's field of view is centred (its
+    ``robot_heading = 2``). Control ``c = i t + j`` moves by ``moves[i]`` and turns by
+    ``turns[j]``: ``x' = (p + moves[i], wrap(θ + turns[j]))``. The distance ``d_X`` of RVI's
+    δ-crossing test (Definition 1) is the Euclidean distance of ``[p1, p2, w cos θ,
+    w sin θ]`` (``w = heading_weight`` metres per radian, for small turns), as for
+    :class:`~infoacq.models.SE2Robot`.
+
+    Attributes:
+        moves: ``(m, 2)`` distinct displacements (``[[0, 0]]`` for a sensor that stays).
+        turns: ``(t,)`` distinct turns in ``[−π, π)`` (radians).
+        heading_weight: ``w`` of ``d_X``, metres per radian (default 1).
+    """
+
+    moves: FloatArray
+    turns: FloatArray
+    heading_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        moves = GridMoves(self.moves).moves
+        turns = as_float_array("turns", self.turns, ndim=1).copy()
+        if turns.shape[0] == 0 or np.any((turns < -math.pi) | (turns >= math.pi)):
+            raise ModelError(
+                f"turns must be a non-empty (t,) array in [-pi, pi) (wrap them); got {turns}"
+            )
+        if len(np.unique(turns)) != len(turns):
+            raise ModelError("turns must be distinct (each turn is one control)")
+        weight = float(self.heading_weight)
+        if not (math.isfinite(weight) and weight > 0):
+            raise ModelError(f"heading_weight must be finite and > 0; got {self.heading_weight!r}")
+        turns.setflags(write=False)
+        steps = np.concatenate(
+            [np.repeat(moves, len(turns), axis=0), np.tile(turns, len(moves))[:, None]], axis=1
+        )
+        steps.setflags(write=False)
+        object.__setattr__(self, "moves", moves)
+        object.__setattr__(self, "turns", turns)
+        object.__setattr__(self, "heading_weight", weight)
+        object.__setattr__(self, "_steps", steps)
+
+    @property
+    def controls(self) -> FloatArray:
+        """``(m t, 3)`` rows ``[Δp1, Δp2, Δθ]``: control ``i t + j`` is move ``i``, turn ``j``."""
+        return cast(FloatArray, self._steps)  # type: ignore[attr-defined]
+
+    @property
+    def state_dim(self) -> int:
+        return 3
+
+    @property
+    def heading_index(self) -> int:
+        """The heading is the state's third entry."""
+        return 2
+
+    @property
+    def control_representatives(self) -> IntArray:
+        return np.arange(len(self.moves) * len(self.turns), dtype=np.intp)
+
+    def move_and_turn(self, control: int) -> tuple[int, int]:
+        """``(i, j)``: the move and the turn of control ``c = i t + j``."""
+        i, j = divmod(int(control), len(self.turns))
+        return i, j
+
+    def step(self, x: Any) -> FloatArray:
+        x = np.asarray(x, dtype=np.float64)
+        out = x[..., None, :] + self.controls
+        out[..., 2] = wrap_angle(out[..., 2])
+        return out
+
+    def distance(self, x1: Any, x2: Any) -> FloatArray:
+        d = self.metric_coordinates(x1) - self.metric_coordinates(x2)
+        return np.sqrt(np.sum(d * d, axis=-1))
+
+    def position(self, x: Any) -> FloatArray:
+        return np.asarray(x, dtype=np.float64)[..., :2]
+
+    def metric_coordinates(self, x: Any) -> FloatArray:
+        return pose_metric_coordinates(x, self.heading_weight)
+
+
 #: The motion models of recent move sets, by their bytes (kept alive: the planners remember
 #: reachable sets per motion model only while it lives). Bounded; the oldest goes first.
-_GRID_MOVES: dict[bytes, GridMoves] = {}
+_GRID_MOVES: dict[bytes, Any] = {}
 _GRID_MOVES_SIZE = 16
 
 
@@ -799,6 +928,15 @@ def grid_moves(moves: FloatArray) -> GridMoves:
     moves = np.ascontiguousarray(moves, dtype=np.float64) + 0.0  # -0.0 -> 0.0
     key = moves.tobytes() + bytes(str(moves.shape), "ascii")
     return _remember(_GRID_MOVES, _GRID_MOVES_SIZE, key, lambda: GridMoves(moves))
+
+
+def pointing_moves(moves: FloatArray, turns: FloatArray) -> PointingMoves:
+    """The :class:`PointingMoves` of ``(m, 2)`` displacements and ``(t,)`` turns, one object
+    per move and turn set (as :func:`grid_moves`)."""
+    moves = np.ascontiguousarray(moves, dtype=np.float64) + 0.0
+    turns = np.ascontiguousarray(turns, dtype=np.float64) + 0.0
+    key = b"pointing" + moves.tobytes() + bytes(str(moves.shape), "ascii") + turns.tobytes()
+    return _remember(_GRID_MOVES, _GRID_MOVES_SIZE, key, lambda: PointingMoves(moves, turns))
 
 
 #: Planning problems posed before, by the identities of their robot, target and sensor and
@@ -891,15 +1029,17 @@ class PlanReport:
     Attributes:
         plan: infoacq's :class:`~infoacq.planning.problem.Plan`.
         problem: the planning problem it solved.
-        actions: the chosen Stone Soup actions (the plan's first move): one per moving
-            actionable, in :attr:`actionables`' order.
+        actions: the chosen Stone Soup actions (the plan's first move): one per actionable
+            acted on, in :attr:`actionables`' order.
         reward: ``−cost`` (``−log det Σ_N`` for ``cost="state"``).
         lower_bound: a lower bound on the optimal cost (NaN without certification).
         gap: ``cost − lower_bound``: how far from optimal the plan can be.
         stats: the search statistics.
-        moves: ``(N, 2 R)`` the planned displacements of the ``R`` moving actionables side by
-            side (``(N, 2)`` for one).
-        actionables: the moving actionables, in the team's order (sorted by ``id``).
+        moves: ``(N, ·)`` the planned controls of the robots side by side: a platform's
+            displacement ``[Δx, Δy]``, a pointed sensor's ``[Δx, Δy, Δθ]`` (``(N, 2)`` for
+            one platform).
+        actionables: the actionables acted on, in the team's order (sorted by ``id``; a
+            platform before the sensor it points).
         ranking: with ``nchoose > 1``, every first action ranked best first
             (:class:`RankedAction`); empty otherwise.
     """
@@ -1004,21 +1144,93 @@ class MovementActions(Sequence[Any]):
         return (self[i] for i in range(len(self)))
 
 
-def _movement_actions(actionable: Any, action_generators: Any) -> MovementActions:
-    """The actionable's movement actions (its one generator with ``MovePositionAction``s)."""
-    generators = [g for g in action_generators if getattr(g, "attribute", None)]
-    moving = [g for g in generators if g.attribute == "position"]
-    if len(moving) != 1 or len(generators) != 1:
-        raise ModelError(
-            "InfoacqSensorManager plans an actionable's movement: it needs one position action"
-            " generator (e.g. a platform with NStepDirectionalGridMovable); got"
-            f" {len(generators)} generator(s) on {type(actionable).__name__}"
-        )
-    return MovementActions.of(moving[0])
+class PointingActions(Sequence[Any]):
+    """A pointing sensor's dwell-centre actions at one timestamp, one per distinct turn.
+
+    ``turns[j]`` is the turn of the ``j``-th action (its target minus the current dwell
+    centre, in ``[−π, π)``) and ``actions[j]`` the first of the generator's actions that
+    turns so: a ``DwellActionsGenerator`` that can turn a whole revolution offers the same
+    final dwell centre as several targets (``θ``, ``θ ± 2π``); they are one control.
+    """
+
+    def __init__(self, turns: FloatArray, actions: Sequence[Any]) -> None:
+        self.turns = turns
+        self._actions = list(actions)
+
+    @classmethod
+    def of(cls, generator: Any) -> PointingActions:
+        """The distinct turns of ``generator``'s actions, in its order."""
+        current = float(generator.initial_value)
+        turns: list[float] = []
+        actions = []
+        for action in generator:
+            turn = float(wrap_angle(float(action.target_value) - current))
+            if all(abs(float(wrap_angle(turn - t))) > TURN_TOLERANCE for t in turns):
+                turns.append(turn)
+                actions.append(action)
+        return cls(np.array(turns, dtype=np.float64), actions)
+
+    def __len__(self) -> int:
+        return len(self._actions)
+
+    def __getitem__(self, index: Any) -> Any:
+        return self._actions[index]
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(self._actions)
 
 
-#: A moving actionable and its movement actions at the decision's timestamp.
-Mover = tuple[Any, MovementActions]
+#: Two dwell-centre targets whose turns differ by at most this (radians, modulo 2π) reach
+#: the same dwell centre.
+TURN_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Mover:
+    """One robot of a decision: a moving platform, a pointing sensor, or a moving platform
+    with the pointing sensor it carries.
+
+    Attributes:
+        actionable: the platform, or the sensor when no platform moves it: it names the robot
+            in a team (its ``id``) and keys ``sensor_models``.
+        moves: the platform's :class:`MovementActions` (None: it stays).
+        pointer: the sensor whose dwell centre turns (None: no sensor is pointed).
+        turns: the pointer's :class:`PointingActions`.
+    """
+
+    actionable: Any
+    moves: MovementActions | None = None
+    pointer: Any = None
+    turns: PointingActions | None = None
+
+    def acting(self, robot: Any, control: int) -> dict[Any, Any]:
+        """``{actionable: action}`` of the robot's control ``control`` (of ``robot``, its
+        :class:`GridMoves` or :class:`PointingMoves`)."""
+        if self.turns is None:
+            assert self.moves is not None
+            return {self.actionable: self.moves[int(control)]}
+        i, j = robot.move_and_turn(control)
+        out = {} if self.moves is None else {self.actionable: self.moves[i]}
+        out[self.pointer] = self.turns[j]
+        return out
+
+
+def _generators_by_kind(actionable: Any, generators: Any) -> dict[str, Any]:
+    """The actionable's one position generator and/or one dwell-centre generator, by kind
+    (``"position"``, ``"dwell_centre"``); refuses other kinds and several of a kind."""
+    found: dict[str, Any] = {}
+    for g in generators:
+        kind = str(getattr(g, "attribute", None))
+        pointing = kind == "dwell_centre" and isinstance(g, DwellActionsGenerator)
+        if (kind != "position" and not pointing) or kind in found:
+            raise ModelError(
+                "InfoacqSensorManager moves platforms (one position action generator, e.g."
+                " NStepDirectionalGridMovable) and points sensors (one dwell-centre generator,"
+                " e.g. RadarRotatingBearingRange); got a"
+                f" {type(g).__name__} of {kind!r} on {type(actionable).__name__}"
+            )
+        found[kind] = g
+    return found
 
 
 def _name(actionable: Any) -> str:
@@ -1034,13 +1246,20 @@ def _name(actionable: Any) -> str:
 
 def _team_order(movers: list[Mover]) -> list[Mover]:
     """Several movers sorted by name (the team's robot order), refusing a name used twice."""
-    named = sorted(((_name(a), (a, acts)) for a, acts in movers), key=lambda item: item[0])
+    named = sorted(((_name(m.actionable), m) for m in movers), key=lambda item: item[0])
     for (first, _), (second, _) in itertools.pairwise(named):
         if first == second:
             raise ModelError(
                 f"two moving platforms have the id {first!r}; give each its own (Platform(id=...))"
             )
     return [mover for _, mover in named]
+
+
+def _heading(sensor: Any) -> float:
+    """A pointing sensor's heading in the world frame: its yaw plus its dwell centre."""
+    yaw = float(np.asarray(sensor.orientation, dtype=np.float64).ravel()[2])
+    dwell = float(np.asarray(sensor.dwell_centre, dtype=np.float64).ravel()[0])
+    return float(wrap_angle(yaw + dwell))
 
 
 def _check_nchoose(nchoose: Any) -> int:
@@ -1089,6 +1308,15 @@ class InfoacqSensorManager(SensorManager):
     :data:`~infoacq.models.team.JOINT_CONTROLS_MAX` joint moves);
     ``method="coordinate_descent"`` plans platform by platform (``docs/teams.md``). The
     configuration gives every platform its action.
+
+    **Pointing sensors.** A sensor with a dwell-centre action generator (Stone Soup's
+    ``RadarRotatingBearingRange``, ``RadarRotatingBearing``) is pointed: alone (in
+    ``sensors``) it is a robot that stays and turns, carried by a moving platform it turns
+    while the platform moves (one robot, :class:`PointingMoves`: every move with every
+    distinct turn, :class:`PointingActions`; one pointed sensor per platform). Its infoacq
+    model is ``sensor_models[sensor]`` (or ``[platform]``), else the radar's own
+    (:func:`from_radar`); it must turn with the heading (``robot_heading = 2``). The
+    configuration gives the platform its move and the sensor its dwell centre.
 
     **nchoose > 1** returns the ``nchoose`` best distinct first moves (joint moves for
     several platforms), best first, each ranked by the cost of the plan that starts with it
@@ -1149,39 +1377,62 @@ class InfoacqSensorManager(SensorManager):
         self.last_plan: PlanReport | None = None
 
     def movers(self, timestamp: datetime.datetime) -> list[Mover]:
-        """The moving actionables at ``timestamp`` with their movement actions (sorted by
-        ``id`` when there are several).
+        """The robots at ``timestamp``: each moving platform (with the pointing sensor it
+        carries, if any) and each pointing sensor no moving platform carries, with their
+        actions (sorted by ``id`` when there are several).
 
         Raises:
             ModelError: for a platform without a movement action generator, an actionable
-                with another kind of action, none that moves, several without ids or with the
-                same id, or a ``sensor_models`` key that does not move.
+                with another kind of action, none that moves or points, a platform carrying
+                several pointing sensors, several robots without ids or with the same id, or
+                a ``sensor_models`` key that is not a robot's platform or pointed sensor.
         """
-        movers = []
+        moving: dict[int, tuple[Any, MovementActions]] = {}
+        pointing: dict[int, tuple[Any, PointingActions]] = {}
         for actionable in self.actionables:
             generators = actionable.actions(timestamp)
-            if generators:
-                movers.append((actionable, _movement_actions(actionable, generators)))
-            elif actionable in self.platforms:
+            if not generators:
+                if actionable in self.platforms:
+                    raise ModelError(
+                        f"platform {getattr(actionable, 'id', '')!r} has no movement action"
+                        " generator; give it a movement_controller such as"
+                        " NStepDirectionalGridMovable, or leave it out of platforms"
+                    )
+                continue
+            kinds = _generators_by_kind(actionable, generators)
+            if "position" in kinds:
+                moving[id(actionable)] = (actionable, MovementActions.of(kinds["position"]))
+            if "dwell_centre" in kinds:
+                pointing[id(actionable)] = (actionable, PointingActions.of(kinds["dwell_centre"]))
+        movers = []
+        for platform, moves in moving.values():
+            carried = [
+                pointing.pop(id(s)) for s in getattr(platform, "sensors", ()) if id(s) in pointing
+            ]
+            if len(carried) > 1:
                 raise ModelError(
-                    f"platform {getattr(actionable, 'id', '')!r} has no movement action"
-                    " generator; give it a movement_controller such as"
-                    " NStepDirectionalGridMovable, or leave it out of platforms"
+                    f"platform {getattr(platform, 'id', '')!r} carries {len(carried)} pointing"
+                    " sensors; InfoacqSensorManager points one sensor per platform"
                 )
+            pointer, turns = carried[0] if carried else (None, None)
+            movers.append(Mover(platform, moves, pointer, turns))
+        movers += [Mover(sensor, None, sensor, turns) for sensor, turns in pointing.values()]
         if not movers:
             raise ModelError(
-                "InfoacqSensorManager needs an actionable platform with movement actions; got"
-                " none (pass platforms={platform} with e.g. NStepDirectionalGridMovable)"
+                "InfoacqSensorManager needs an actionable platform with movement actions or a"
+                " sensor with dwell-centre actions; got none (pass platforms={platform} with"
+                " e.g. NStepDirectionalGridMovable, or sensors={RadarRotatingBearingRange(...)})"
             )
-        moving = {id(a) for a, _ in movers}
-        if any(id(key) not in moving for key in self.sensor_models):
+        robots = {id(m.actionable) for m in movers} | {id(m.pointer) for m in movers}
+        if any(id(key) not in robots for key in self.sensor_models):
             raise ModelError(
-                "sensor_models has a key the manager does not move; key it by the moving platforms"
+                "sensor_models has a key the manager does not move or point; key it by the"
+                " moving platforms or the pointed sensors"
             )
         return movers if len(movers) == 1 else _team_order(movers)
 
-    def _actionable(self, timestamp: datetime.datetime) -> tuple[Any, MovementActions]:
-        """The one actionable with actions at ``timestamp``, and its movement actions."""
+    def _mover(self, timestamp: datetime.datetime) -> Mover:
+        """The one robot at ``timestamp``."""
         movers = self.movers(timestamp)
         if len(movers) != 1:
             raise ModelError(
@@ -1189,34 +1440,69 @@ class InfoacqSensorManager(SensorManager):
             )
         return movers[0]
 
-    def _sensor_of(self, actionable: Any) -> Any:
-        """The infoacq sensor model planned with for ``actionable``."""
-        return self.sensor_models.get(actionable, self.sensor_model)
+    def _sensor_of(self, mover: Mover) -> Any:
+        """The infoacq sensor model planned with for ``mover``: ``sensor_models``' entry of
+        its pointed sensor or its platform; else, for a rotating radar, the radar's own
+        (:func:`from_radar`); else ``sensor_model``. A pointed sensor's model must turn with
+        the heading (``robot_heading = 2``)."""
+        models = self.sensor_models
+        if mover.pointer is None:
+            return models.get(mover.actionable, self.sensor_model)
+        if mover.pointer in models:
+            model = models[mover.pointer]
+        elif mover.actionable in models:
+            model = models[mover.actionable]
+        elif isinstance(mover.pointer, ROTATING_RADARS):
+            model = from_radar(mover.pointer)[0]
+        else:
+            model = self.sensor_model
+        if getattr(model, "robot_heading", None) != 2:
+            raise ModelError(
+                f"the infoacq model of the pointed {type(mover.pointer).__name__} must turn with"
+                " its heading: give it robot_heading=2 (the planner's state is [x, y, heading])"
+                " and a field_of_view"
+            )
+        return model
 
     def problem(
         self,
         tracks: Any,
         timestamp: datetime.datetime,
         movers: list[Mover] | None = None,
-    ) -> tuple[PlanningProblem, Any, MovementActions]:
-        """The planning problem at ``timestamp``, the actionable and its actions (one moving
-        actionable: ``movers``, default :meth:`movers` at ``timestamp``)."""
+    ) -> tuple[PlanningProblem, Mover]:
+        """The planning problem at ``timestamp`` and its robot (one robot: ``movers``,
+        default :meth:`movers` at ``timestamp``): a moving platform plans with
+        :class:`GridMoves`, a pointed sensor (on a moving platform or not) with
+        :class:`PointingMoves` from the sensor's position and heading."""
         tracks = list(tracks)
         if len(tracks) != 1:
             raise ModelError(f"InfoacqSensorManager plans for one target track; got {len(tracks)}")
         state = tracks[0][-1] if hasattr(tracks[0], "states") else tracks[0]
-        actionable, actions = movers[0] if movers else self._actionable(timestamp)
-        position = np.asarray(actionable.position, dtype=np.float64).ravel()[:2]
-        mapping = list(actionable.position_mapping)[:2]
-        targets = actions.targets
-        moves = targets.reshape(len(actions), -1)[:, mapping] - position if actions else targets
+        mover = movers[0] if movers else self._mover(timestamp)
+        if mover.moves is None:
+            moves = np.zeros((1, 2))
+        else:
+            platform = mover.actionable
+            at = np.asarray(platform.position, dtype=np.float64).ravel()[:2]
+            mapping = list(platform.position_mapping)[:2]
+            targets = mover.moves.targets
+            moves = (
+                targets.reshape(len(mover.moves), -1)[:, mapping] - at if mover.moves else targets
+            )
+        if mover.pointer is None:
+            robot: Any = grid_moves(moves)
+            x0 = np.asarray(mover.actionable.position, dtype=np.float64).ravel()[:2]
+        else:
+            robot = pointing_moves(moves, mover.turns.turns if mover.turns else np.zeros(1))
+            position = np.asarray(mover.pointer.position, dtype=np.float64).ravel()[:2]
+            x0 = np.append(position, _heading(mover.pointer))
         target = from_transition_model(self.transition_model, timestamp - state.timestamp)
         y0, Sigma0 = from_gaussian_state(state)
         problem = _planning_problem(
-            grid_moves(moves),
-            position,
+            robot,
+            x0,
             target,
-            self._sensor_of(actionable),
+            self._sensor_of(mover),
             Sigma0,
             y0,
             self.horizon,
@@ -1224,28 +1510,30 @@ class InfoacqSensorManager(SensorManager):
             self.filter,
             self.riccati_kernel,
         )
-        return problem, actionable, actions
+        return problem, mover
 
     def team_problem(
         self,
         tracks: Any,
         timestamp: datetime.datetime,
         movers: list[Mover] | None = None,
-    ) -> tuple[PlanningProblem, tuple[Any, ...], tuple[MovementActions, ...]]:
+    ) -> tuple[PlanningProblem, tuple[Mover, ...]]:
         """The team's planning problem at ``timestamp`` (robot a
-        :class:`~infoacq.models.TeamRobot` of the moving actionables' :class:`GridMoves`,
-        sensor a :class:`~infoacq.models.TeamSensor` of their models), the actionables in
-        the team's order and each one's actions (``movers``: default :meth:`movers`)."""
+        :class:`~infoacq.models.TeamRobot` of the robots' motion models, sensor a
+        :class:`~infoacq.models.TeamSensor` of their models) and its robots in the team's
+        order (``movers``: default :meth:`movers`)."""
         movers = self.movers(timestamp) if movers is None else movers
         parts = [self.problem(tracks, timestamp, [mover]) for mover in movers]
-        team = TeamRobot(tuple(p.robot for p, _, _ in parts), tuple(_name(a) for a, _ in movers))
+        team = TeamRobot(
+            tuple(p.robot for p, _ in parts), tuple(_name(m.actionable) for m in movers)
+        )
         problem = dataclasses.replace(
             parts[0][0],
             robot=team,
-            x0=np.concatenate([p.x0 for p, _, _ in parts]),
-            sensor=TeamSensor(team, tuple(p.sensor for p, _, _ in parts)),
+            x0=np.concatenate([p.x0 for p, _ in parts]),
+            sensor=TeamSensor(team, tuple(p.sensor for p, _ in parts)),
         )
-        return problem, tuple(a for _, a, _ in parts), tuple(acts for _, _, acts in parts)
+        return problem, tuple(m for _, m in parts)
 
     def choose_actions(
         self, tracks: Any, timestamp: datetime.datetime, nchoose: int = 1, **kwargs: Any
@@ -1255,26 +1543,33 @@ class InfoacqSensorManager(SensorManager):
 
         Raises:
             ModelError: for ``nchoose`` not an integer in ``1..`` the number of distinct first
-                moves, other than one track, no moving platform, a platform without a
-                movement action generator, several platforms without distinct ids, or what
-                the planning problem or planner refuses.
+                moves, other than one track, no moving platform or pointed sensor, a platform
+                without a movement action generator, several platforms without distinct ids,
+                or what the planning problem or planner refuses.
         """
         nchoose = _check_nchoose(nchoose)
         movers = self.movers(timestamp)
+        robots: tuple[Mover, ...]
         if len(movers) == 1:
-            problem, actionable, actions = self.problem(tracks, timestamp, movers)
-            actionables: tuple[Any, ...] = (actionable,)
-            per_actionable: tuple[MovementActions, ...] = (actions,)
+            problem, mover = self.problem(tracks, timestamp, movers)
+            robots = (mover,)
         else:
-            problem, actionables, per_actionable = self.team_problem(tracks, timestamp, movers)
+            problem, robots = self.team_problem(tracks, timestamp, movers)
 
-        def chosen(control: Any) -> tuple[Any, ...]:
+        def chosen(control: Any) -> dict[Any, Any]:
             team = problem.robot
-            each = team.robot_controls(control) if isinstance(team, TeamRobot) else [control]
-            return tuple(acts[int(c)] for acts, c in zip(per_actionable, each, strict=True))
+            each: Iterable[tuple[Any, Any]] = (
+                zip(team.robots, team.robot_controls(control), strict=True)
+                if isinstance(team, TeamRobot)
+                else [(team, control)]
+            )
+            out: dict[Any, Any] = {}
+            for mover, (robot, c) in zip(robots, each, strict=True):
+                out |= mover.acting(robot, int(c))
+            return out
 
         def config(control: Any) -> dict[Any, tuple[Any, ...]]:
-            return {a: (act,) for a, act in zip(actionables, chosen(control), strict=True)}
+            return {a: (act,) for a, act in chosen(control).items()}
 
         ranking: tuple[RankedAction, ...] = ()
         if nchoose == 1:
@@ -1285,20 +1580,21 @@ class InfoacqSensorManager(SensorManager):
                 problem, self.method, certify=self.certify, **dict(self.options)
             )
             ranking = tuple(RankedAction(config(u), u, -value, lb) for u, value, lb in ranked)
+        first = chosen(result.controls[0])
         self.last_plan = PlanReport(
             plan=result,
             problem=problem,
-            actions=chosen(result.controls[0]),
+            actions=tuple(first.values()),
             reward=-float(result.cost),
             lower_bound=float(result.lower_bound),
             gap=float(result.gap_certificate),
             stats=result.stats,
             moves=np.asarray(result.control_values),
-            actionables=actionables,
+            actionables=tuple(first),
             ranking=ranking,
         )
         if nchoose == 1:
-            return [config(result.controls[0])]
+            return [{a: (act,) for a, act in first.items()}]
         return [r.config for r in ranking[:nchoose]]
 
     @staticmethod

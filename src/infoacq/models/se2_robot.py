@@ -115,6 +115,15 @@ def _sagitta(speed: FloatArray, turn: FloatArray, tau: float, segments: int) -> 
     return float(np.max(np.abs(speed) * tau * g))
 
 
+def pose_metric_coordinates(x: Any, heading_weight: float) -> FloatArray:
+    """``[p1, p2, w cos θ, w sin θ]`` of poses ``(..., 3)`` ``[p1, p2, θ]``: their Euclidean
+    distance is a pose distance that wraps the heading (``w`` metres per radian for small
+    turns)."""
+    x = np.asarray(x, dtype=np.float64)
+    w, theta = heading_weight, x[..., 2]
+    return np.stack([x[..., 0], x[..., 1], w * np.cos(theta), w * np.sin(theta)], axis=-1)
+
+
 @dataclass(frozen=True)
 class SE2Robot:
     """A unicycle in SE(2) with motion primitives: state ``[p1, p2, θ]`` (θ in radians).
@@ -329,10 +338,7 @@ class SE2Robot:
 
     def metric_coordinates(self, x: Any) -> FloatArray:
         """``[p1, p2, w cos θ, w sin θ]``, whose Euclidean distance is :meth:`distance`."""
-        x = np.asarray(x, dtype=np.float64)
-        w = self.heading_weight
-        theta = x[..., 2]
-        return np.stack([x[..., 0], x[..., 1], w * np.cos(theta), w * np.sin(theta)], axis=-1)
+        return pose_metric_coordinates(x, self.heading_weight)
 
     def describe_control(self, index: int) -> str:
         """A readable name of primitive ``index``: ``"speed 2 turn 30°/s"``."""

@@ -1,0 +1,261 @@
+"""InfoacqSensorManager pointing Stone Soup's rotating radars (dwell-centre actions), alone
+or carried by a moving platform: the motion model, the radar's infoacq sensor, the actions
+and the plans, checked against infoacq's own problems and against Stone Soup's radar."""
+
+from __future__ import annotations
+
+import datetime
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stonesoup")
+
+from stonesoup.models.transition.linear import (
+    CombinedLinearGaussianTransitionModel,
+    ConstantVelocity,
+)
+from stonesoup.sensor.radar.radar import RadarRotatingBearing, RadarRotatingBearingRange
+from stonesoup.types.array import StateVector
+from stonesoup.types.groundtruth import GroundTruthState
+from stonesoup.types.track import Track
+
+from infoacq import ModelError
+from infoacq.interop import stonesoup as iss
+from infoacq.models import MotionModel, RangeBearingSensor, RangeSensor, constant_velocity_target
+from infoacq.planning import PlanningProblem
+from infoacq.planning.registry import plan
+from tests.interop.stonesoup_helpers import START
+from tests.interop.stonesoup_helpers import grid_platform as _platform
+
+TIME = START + datetime.timedelta(seconds=1)
+TRANSITION = CombinedLinearGaussianTransitionModel([ConstantVelocity(0.1), ConstantVelocity(0.1)])
+
+
+def _radar(
+    position: tuple[float, float] | None = (0.0, 0.0),
+    dwell: float = 0.0,
+    kind: type = RadarRotatingBearingRange,
+    rpm: float = 20.0,
+    **kwargs: Any,
+) -> Any:
+    noise = np.diag([math.radians(1.0) ** 2, 0.5**2])
+    args: dict[str, Any] = dict(
+        position_mapping=(0, 2),
+        noise_covar=noise if kind is RadarRotatingBearingRange else noise[:1, :1],
+        ndim_state=4,
+        rpm=rpm,
+        fov_angle=math.radians(60.0),
+        dwell_centre=StateVector([[dwell]]),
+        max_range=50.0,
+        resolution=math.radians(30.0),
+    )
+    if position is not None:  # a radar to mount on a platform has no position of its own
+        args["position"] = StateVector([[position[0]], [position[1]]])
+    args.update(kwargs)
+    radar = kind(**args)
+    radar.timestamp = START
+    return radar
+
+
+def _track(y0: np.ndarray, S0: np.ndarray | None = None) -> Any:
+    return Track([iss.to_gaussian_state(y0, np.eye(4) if S0 is None else S0, START)])
+
+
+# --------------------------------------------------------------------------- the motion model
+
+
+def test_pointing_moves_is_a_motion_model_that_turns_and_wraps() -> None:
+    robot = iss.PointingMoves(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([-0.5, 0.0, 0.5]))
+    assert isinstance(robot, MotionModel) and robot.state_dim == 3 and robot.heading_index == 2
+    x = np.array([2.0, -1.0, 3.0])
+    succ = robot.step(x)
+    assert succ.shape == (6, 3)
+    for c in range(6):
+        i, j = robot.move_and_turn(c)
+        np.testing.assert_allclose(succ[c, :2], x[:2] + robot.moves[i])
+        turned = x[2] + robot.turns[j]
+        assert -math.pi <= succ[c, 2] < math.pi
+        assert math.isclose(math.cos(succ[c, 2]), math.cos(turned), abs_tol=1e-12)
+        assert math.isclose(math.sin(succ[c, 2]), math.sin(turned), abs_tol=1e-12)
+    # d_X: positions and the heading on a circle of radius w (a full turn is no distance)
+    a, b = np.array([0.0, 0.0, math.pi - 0.1]), np.array([0.0, 0.0, -math.pi + 0.1])
+    assert robot.distance(a, b) == pytest.approx(2 * math.sin(0.1))
+    assert robot.distance(a, a) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("moves", "turns", "match"),
+    [
+        (np.zeros((1, 2)), np.array([0.0, 0.0]), "turns must be distinct"),
+        (np.zeros((1, 2)), np.array([math.pi]), r"turns must be a non-empty \(t,\) array"),
+        (np.zeros((1, 2)), np.zeros(0), r"turns must be a non-empty \(t,\) array"),
+        (np.zeros((2, 2)), np.zeros(1), "moves must be distinct"),
+    ],
+)
+def test_pointing_moves_refuses_bad_controls(moves: Any, turns: Any, match: str) -> None:
+    with pytest.raises(ModelError, match=match):
+        iss.PointingMoves(moves, turns)
+
+
+# --------------------------------------------------------------------------- the radar
+
+
+@pytest.mark.parametrize("kind", [RadarRotatingBearingRange, RadarRotatingBearing])
+def test_the_radars_infoacq_sensor_measures_and_sees_as_the_radar(
+    kind: type, rng: np.random.Generator
+) -> None:
+    """``from_radar``: the same noise-free measurement (components reordered) and the same
+    detectability (field of view around yaw + dwell centre, range) as Stone Soup's radar."""
+    for dwell in (0.0, 1.0, -2.5):
+        radar = _radar((1.0, -2.0), dwell, kind)
+        sensor, x = iss.from_radar(radar)
+        assert sensor.robot_heading == 2 and sensor.field_of_view == pytest.approx(60.0)
+        assert sensor.max_range == 50.0
+        np.testing.assert_allclose(x, [1.0, -2.0, dwell])
+        seen = 0
+        for _ in range(40):
+            y = np.concatenate([rng.uniform(-60.0, 60.0, 2), rng.normal(size=2)])
+            truth = GroundTruthState(iss.STATE_PERMUTATION.T @ y, timestamp=TIME)
+            theirs = np.asarray(radar.measurement_model.function(truth), dtype=float).ravel()
+            ours = np.asarray(sensor.measurement(x, y), dtype=float).ravel()
+            np.testing.assert_allclose(ours[::-1] if ours.size == 2 else ours, theirs, atol=1e-12)
+            visible = bool(radar.is_detectable(truth))
+            assert bool(sensor.detects(x, y)) == visible
+            seen += visible
+        assert 0 < seen < 40
+
+
+def test_from_radar_refuses_another_sensor() -> None:
+    with pytest.raises(ModelError, match="from_radar takes Stone Soup's RadarRotatingBearingRange"):
+        iss.from_radar(iss.InfoacqSensor())
+
+
+def test_pointing_actions_are_the_distinct_turns_of_the_generator() -> None:
+    """A radar that can turn a whole revolution in a step offers the same dwell centre as
+    several targets (θ, θ ± 2π): one turn each, the first action that reaches it."""
+    radar = _radar(dwell=0.3, rpm=60.0)  # ±360° in a second, 30° apart: 25 targets
+    (generator,) = radar.actions(TIME)
+    actions = list(generator)
+    pointing = iss.PointingActions.of(generator)
+    assert len(actions) == 25 and len(pointing) == 12
+    np.testing.assert_allclose(np.sort(np.degrees(pointing.turns)), np.arange(-180, 180, 30))
+    for turn, action in zip(pointing.turns, pointing, strict=True):
+        assert action in actions
+        reached = math.remainder(float(action.target_value) - 0.3 - turn, 2 * math.pi)
+        assert abs(reached) < 1e-9
+
+
+# --------------------------------------------------------------------------- the manager
+
+
+def _manager(**kwargs: Any) -> Any:
+    args: dict[str, Any] = dict(transition_model=TRANSITION, filter="kalman")
+    args.update(kwargs)
+    return iss.InfoacqSensorManager(**args)
+
+
+def _reference(robot: Any, x0: Any, sensor: Any, y0: Any, horizon: int) -> PlanningProblem:
+    return PlanningProblem(
+        robot=robot,
+        x0=np.asarray(x0, dtype=float),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=sensor,
+        Sigma0=np.eye(4),
+        y0=y0,
+        horizon=horizon,
+        filter="kalman",
+        riccati_kernel="compiled",
+    )
+
+
+@pytest.mark.parametrize(
+    ("method", "horizon", "options"),
+    [("greedy", 1, {}), ("exhaustive", 2, {}), ("rvi", 3, {"epsilon": 0.1, "delta": 1.0})],
+)
+def test_manager_points_a_radar_as_plan_does(
+    method: str, horizon: int, options: dict[str, Any]
+) -> None:
+    """A radar alone (``sensors={radar}``): the manager's dwell centre is ``plan()``'s first
+    heading on the same problem (:class:`PointingMoves` that stays, the radar's sensor), and
+    pointed there the radar detects the target, which it did not before."""
+    radar = _radar((1.0, -2.0), dwell=0.0)
+    y0 = np.array([-1.0, 8.0, 0.5, 0.0])  # north of the radar, outside its field of view
+    manager = _manager(sensors={radar}, method=method, horizon=horizon, options=options)
+    (config,) = manager.choose_actions({_track(y0)}, TIME)
+    ((actionable, (action,)),) = config.items()
+    assert actionable is radar
+    (generator,) = radar.actions(TIME)
+    turns = iss.PointingActions.of(generator).turns
+    robot = iss.PointingMoves(np.zeros((1, 2)), turns)
+    ref = plan(
+        _reference(robot, [1.0, -2.0, 0.0], iss.from_radar(radar)[0], y0, horizon),
+        method,
+        **options,
+    )
+    assert float(action.target_value) == pytest.approx(ref.states[1, 2], abs=1e-12)
+    report = manager.last_plan
+    assert report.reward == pytest.approx(-ref.cost, rel=1e-12)
+    assert report.lower_bound <= -report.reward + 1e-12 and report.moves.shape == (horizon, 3)
+    y1 = constant_velocity_target(1.0, 0.1).A @ y0  # where the target is predicted at TIME
+    truth = GroundTruthState(iss.STATE_PERMUTATION.T @ y1, timestamp=TIME)
+    assert not radar.is_detectable(truth)
+    radar.add_actions((action,))
+    radar.act(TIME)
+    assert float(radar.dwell_centre[0, 0]) == pytest.approx(ref.states[1, 2], abs=1e-12)
+    assert radar.is_detectable(truth) and len(radar.measure({truth})) == 1
+
+
+def test_manager_moves_a_platform_and_points_the_radar_it_carries() -> None:
+    """A radar on a grid platform: one robot of moves x turns; the configuration moves the
+    platform and points the radar as plan()'s first step on the same problem."""
+    platform = _platform((0.0, 0.0))
+    radar = _radar(None, dwell=0.0)
+    platform.add_sensor(radar)
+    y0 = np.array([-6.0, 4.0, 0.0, 0.3])
+    manager = _manager(platforms={platform}, method="exhaustive", horizon=2)
+    (config,) = manager.choose_actions({_track(y0)}, TIME)
+    assert set(config) == {platform, radar}
+    mover = manager.movers(TIME)[0]
+    assert mover.actionable is platform and mover.pointer is radar
+    robot = iss.PointingMoves(
+        mover.moves.targets[:, :2] - 0.0,
+        iss.PointingActions.of(next(iter(radar.actions(TIME)))).turns,
+    )
+    ref = plan(_reference(robot, [0.0, 0.0, 0.0], iss.from_radar(radar)[0], y0, 2), "exhaustive")
+    (move,), (turn,) = config[platform], config[radar]
+    np.testing.assert_allclose(np.ravel(move.target_value), ref.states[1, :2], atol=1e-12)
+    assert float(turn.target_value) == pytest.approx(ref.states[1, 2], abs=1e-12)
+    assert manager.last_plan.actionables == (platform, radar)
+    assert manager.last_plan.reward == pytest.approx(-ref.cost, rel=1e-12)
+
+
+def test_manager_ranks_the_dwell_centres() -> None:
+    radar = _radar(dwell=0.0)
+    manager = _manager(sensors={radar}, method="exhaustive", horizon=1)
+    configs = manager.choose_actions({_track(np.array([0.0, 9.0, 0.0, 0.0]))}, TIME, nchoose=3)
+    assert len(configs) == 3
+    first = float(configs[0][radar][0].target_value)
+    assert first == pytest.approx(math.pi / 2)  # straight at the target
+    rewards = [r.reward for r in manager.last_plan.ranking]
+    assert rewards == sorted(rewards, reverse=True)
+
+
+def test_manager_refuses_what_it_cannot_point() -> None:
+    track = _track(np.array([0.0, 9.0, 0.0, 0.0]))
+    blind = _manager(sensors={_radar()}, sensor_models=None, sensor_model=RangeSensor())
+    radar = next(iter(blind.sensors))
+    blind.sensor_models = {radar: RangeSensor(observation=np.eye(2, 4))}
+    with pytest.raises(ModelError, match="must turn with its heading: give it robot_heading=2"):
+        blind.choose_actions({track}, TIME)
+    platform = _platform((0.0, 0.0))
+    platform.add_sensor(_radar(None))
+    platform.add_sensor(_radar(None))
+    with pytest.raises(ModelError, match="carries 2 pointing sensors"):
+        _manager(platforms={platform}).choose_actions({track}, TIME)
+    turned = RangeBearingSensor(field_of_view=90.0, robot_heading=2)
+    fine = _manager(sensors={radar}, sensor_models={radar: turned}, horizon=1, method="greedy")
+    fine.choose_actions({track}, TIME)
+    assert fine.last_plan.problem.sensor is turned
