@@ -1238,8 +1238,9 @@ def _name(actionable: Any) -> str:
     name = getattr(actionable, "id", None)
     if not isinstance(name, str) or not name:
         raise ModelError(
-            f"InfoacqSensorManager names each of several moving actionables by its id, and"
-            f" this {type(actionable).__name__} has none; move it by a platform (Platform(id=...))"
+            f"InfoacqSensorManager names each of several robots by its id (Stone Soup platforms"
+            f" have one, sensors do not), and this {type(actionable).__name__} has none; move"
+            " or carry it by a platform with an id (Platform(id=...))"
         )
     return name
 
