@@ -256,7 +256,7 @@ def test_manager_refuses_what_it_cannot_point() -> None:
     with pytest.raises(ModelError, match="carries 2 pointing sensors"):
         _manager(platforms={platform}).choose_actions({track}, TIME)
     two = _manager(sensors={_radar(), _radar((5.0, 5.0))}, method="greedy", horizon=1)
-    with pytest.raises(ModelError, match="sensors do not.*carry it by a platform with an id"):
+    with pytest.raises(ModelError, match=r"sensors do not.*carry it by a platform with an id"):
         two.choose_actions({track}, TIME)
     turned = RangeBearingSensor(field_of_view=90.0, robot_heading=2)
     fine = _manager(sensors={radar}, sensor_models={radar: turned}, horizon=1, method="greedy")
