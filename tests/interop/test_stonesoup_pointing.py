@@ -128,6 +128,14 @@ def test_the_radars_infoacq_sensor_measures_and_sees_as_the_radar(
         assert 0 < seen < 40
 
 
+def test_an_all_round_radar_pointing_along_x_still_turns_with_its_heading() -> None:
+    sensor, x = iss.from_radar(_radar((3.0, 4.0), 0.0, fov_angle=2 * math.pi))
+    assert sensor.robot_heading == 2 and sensor.field_of_view == 360.0
+    np.testing.assert_array_equal(x, [3.0, 4.0, 0.0])
+    behind = np.array([-10.0, 4.0, 0.0, 0.0])
+    assert bool(sensor.detects(x, behind))
+
+
 def test_from_radar_refuses_another_sensor() -> None:
     with pytest.raises(ModelError, match="from_radar takes Stone Soup's RadarRotatingBearingRange"):
         iss.from_radar(iss.InfoacqSensor())
