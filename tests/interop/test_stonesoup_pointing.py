@@ -216,6 +216,30 @@ def test_manager_points_a_radar_as_plan_does(
     assert radar.is_detectable(truth) and len(radar.measure({truth})) == 1
 
 
+def test_the_next_decision_re_poses_the_radars_problem() -> None:
+    """In a tracking loop the radar's infoacq sensor and its turns are the same from
+    decision to decision, so the manager re-poses its problem (sharing the covariance map)
+    instead of building it."""
+    radar = _radar(dwell=0.0)
+    manager = _manager(sensors={radar}, method="greedy", horizon=1)
+    y0 = np.array([9 * math.cos(math.radians(100)), 9 * math.sin(math.radians(100)), 0.0, 0.0])
+    track = _track(y0)
+    problems = []
+    for k in (1, 2, 3):
+        time = START + datetime.timedelta(seconds=k)
+        (config,) = manager.choose_actions({track}, time)
+        problems.append(manager.last_plan.problem)
+        for sensor, actions in config.items():
+            sensor.add_actions(actions)
+            sensor.act(time)
+        track.append(iss.to_gaussian_state(y0, np.eye(4), time))
+    first, *later = problems
+    for problem in later:
+        assert problem is not first and problem.sensor is first.sensor
+        assert problem.robot is first.robot and problem.covariance_map is first.covariance_map
+    assert float(radar.dwell_centre[0, 0]) == pytest.approx(math.pi / 2)  # 10° off the target
+
+
 def test_manager_moves_a_platform_and_points_the_radar_it_carries() -> None:
     """A radar on a grid platform: one robot of moves x turns; the configuration moves the
     platform and points the radar as plan()'s first step on the same problem."""
@@ -241,14 +265,19 @@ def test_manager_moves_a_platform_and_points_the_radar_it_carries() -> None:
 
 
 def test_manager_ranks_the_dwell_centres() -> None:
+    """The target 100° from the x-axis is in the beam (±30°) at dwell centres 90° and 120°
+    only: those rank first (equal information: the radar's noise is constant), far ahead of
+    the rest."""
     radar = _radar(dwell=0.0)
     manager = _manager(sensors={radar}, method="exhaustive", horizon=1)
-    configs = manager.choose_actions({_track(np.array([0.0, 9.0, 0.0, 0.0]))}, TIME, nchoose=3)
+    y0 = np.array([9 * math.cos(math.radians(100)), 9 * math.sin(math.radians(100)), 0.0, 0.0])
+    configs = manager.choose_actions({_track(y0)}, TIME, nchoose=3)
     assert len(configs) == 3
-    first = float(configs[0][radar][0].target_value)
-    assert first == pytest.approx(math.pi / 2)  # straight at the target
+    best = [round(math.degrees(float(c[radar][0].target_value))) for c in configs[:2]]
+    assert best == [90, 120]
     rewards = [r.reward for r in manager.last_plan.ranking]
-    assert rewards == sorted(rewards, reverse=True)
+    assert rewards == sorted(rewards, reverse=True) and len(rewards) == 9
+    assert rewards[0] == pytest.approx(rewards[1], abs=1e-9) and rewards[1] > rewards[2] + 1.0
 
 
 def test_manager_refuses_what_it_cannot_point() -> None:

@@ -1144,6 +1144,13 @@ class MovementActions(Sequence[Any]):
         return (self[i] for i in range(len(self)))
 
 
+#: Two dwell-centre targets whose turns differ by at most this (radians, modulo 2π) reach
+#: the same dwell centre.
+TURN_TOLERANCE = 1e-9
+#: Turns are rounded to this many decimals (radians).
+TURN_DIGITS = 12
+
+
 class PointingActions(Sequence[Any]):
     """A pointing sensor's dwell-centre actions at one timestamp, one per distinct turn.
 
@@ -1164,7 +1171,9 @@ class PointingActions(Sequence[Any]):
         turns: list[float] = []
         actions = []
         for action in generator:
-            turn = float(wrap_angle(float(action.target_value) - current))
+            # rounded, so that the same turns (up to round-off in the generator's sums) from
+            # another dwell centre are the same controls: the next decision re-poses its plan
+            turn = round(float(wrap_angle(float(action.target_value) - current)), TURN_DIGITS)
             if all(abs(float(wrap_angle(turn - t))) > TURN_TOLERANCE for t in turns):
                 turns.append(turn)
                 actions.append(action)
@@ -1178,11 +1187,6 @@ class PointingActions(Sequence[Any]):
 
     def __iter__(self) -> Iterator[Any]:
         return iter(self._actions)
-
-
-#: Two dwell-centre targets whose turns differ by at most this (radians, modulo 2π) reach
-#: the same dwell centre.
-TURN_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -1254,6 +1258,24 @@ def _team_order(movers: list[Mover]) -> list[Mover]:
                 f"two moving platforms have the id {first!r}; give each its own (Platform(id=...))"
             )
     return [mover for _, mover in named]
+
+
+#: infoacq's sensors of recent rotating radars, by what :func:`from_radar` reads (the same
+#: object for the same radar, so that a manager's next decision re-poses its problem).
+_RADAR_SENSORS: dict[Hashable, PlanarSensor] = {}
+
+
+def _radar_sensor(radar: Any) -> PlanarSensor:
+    """:func:`from_radar`'s sensor of ``radar``, one object per radar description."""
+    key = (
+        type(radar),
+        np.asarray(radar.noise_covar, dtype=np.float64).tobytes(),
+        float(radar.fov_angle),
+        float(radar.max_range),
+        tuple(int(i) for i in radar.position_mapping),
+        tuple(float(a) for a in np.asarray(radar.orientation, dtype=np.float64).ravel()[:2]),
+    )
+    return _remember(_RADAR_SENSORS, _PROBLEMS_SIZE, key, lambda: from_radar(radar)[0])
 
 
 def _heading(sensor: Any) -> float:
@@ -1454,7 +1476,7 @@ class InfoacqSensorManager(SensorManager):
         elif mover.actionable in models:
             model = models[mover.actionable]
         elif isinstance(mover.pointer, ROTATING_RADARS):
-            model = from_radar(mover.pointer)[0]
+            model = _radar_sensor(mover.pointer)
         else:
             model = self.sensor_model
         if getattr(model, "robot_heading", None) != 2:
