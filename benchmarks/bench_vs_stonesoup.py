@@ -469,17 +469,24 @@ def decision_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[
 
 def interleaved_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[float]]:
     """Seconds per N = 5 decision as the comparison times it (right after a Stone Soup
-    MCTS-100 decision, so with the caches of the processor holding Stone Soup's work), and
-    the same decision repeated at once (warm caches; its planning problem is then re-posed
-    from the first one's, as in a tracking loop)."""
-    split: dict[str, list[float]] = {"after MCTS-100": [], "repeated": []}
+    MCTS-100 decision, so with the caches of the processor holding Stone Soup's work), the
+    same decision repeated at once (warm caches; its planning problem is then re-posed from
+    the first one's, as in a tracking loop), and, after another MCTS-100 decision, the
+    least decision the manager makes (greedy, N = 1, no certificate): the cost of everything
+    but the search."""
+    plans = {
+        "after MCTS-100": ("rvi", horizon, RVI_OPTIONS, True),
+        "repeated": ("rvi", horizon, RVI_OPTIONS, True),
+        "greedy N=1 after": ("greedy", 1, {}, False),
+    }
+    split: dict[str, list[float]] = {key: [] for key in plans}
     for i, p in enumerate(problems):
-        np.random.seed(i)
-        stonesoup_mcts(p, horizon, 100)
-        for key in split:
-            split[key].append(
-                timed(lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True))[1]
-            )
+        for key, (method, n, options, certify) in plans.items():
+            if key != "repeated":
+                np.random.seed(i)
+                stonesoup_mcts(p, horizon, 100)
+            args = (p, method, n, options, certify)
+            split[key].append(timed(lambda args=args: infoacq_choice(*args))[1])
     return split
 
 

@@ -65,7 +65,7 @@ def test_profile_splits_a_decision_and_names_the_planner() -> None:
     assert list(split) == ["decision", "problem", "plan", "plan+certificate"]
     assert all(len(v) == 2 and min(v) > 0 for v in split.values())
     interleaved = bench.interleaved_split(problems, horizon=3)
-    assert list(interleaved) == ["after MCTS-100", "repeated"]
+    assert list(interleaved) == ["after MCTS-100", "repeated", "greedy N=1 after"]
     assert all(len(v) == 2 and min(v) > 0 for v in interleaved.values())
     text = bench.profile_decisions(problems, horizon=3)
     assert "N=3 decision, median over 2 problems" in text and "after MCTS-100" in text
