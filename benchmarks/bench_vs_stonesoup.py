@@ -20,7 +20,9 @@ the target's position with noise variance ``r0 + r_slope · distance`` (infoacq'
 
 Problem sets: "open" and "fog", seeded, and held-back sets drawn with another seed. Every
 comparison runs interleaved in one process (each problem: infoacq, then Stone Soup). Time
-ratios are infoacq's time over Stone Soup's per problem (median, min, max).
+ratios are infoacq's time over Stone Soup's per problem (median, min, max), each the time of
+the manager's ``choose_actions`` (of the search, for the exact search on Stone Soup
+objects): the managers, platforms and tracks are built before the clock starts.
 
     python benchmarks/bench_vs_stonesoup.py            # the default run (< 10 min, 2 cores)
     python benchmarks/bench_vs_stonesoup.py --quick    # a smoke run (seconds)
@@ -206,9 +208,9 @@ def stonesoup_parts(problem: Problem) -> tuple[Any, Any]:
     return KalmanPredictor(TRANSITION), KalmanUpdater(measurement_model=None)
 
 
-def stonesoup_exact(problem: Problem, horizon: int) -> tuple[np.ndarray, float]:
-    """The optimal first move (its target position) and cost ``log det Σ_N`` by enumerating
-    every move sequence on Stone Soup objects."""
+def stonesoup_exact(problem: Problem, horizon: int) -> tuple[np.ndarray, float, float]:
+    """The optimal first move (its target position), cost ``log det Σ_N`` and the seconds of
+    the search, by enumerating every move sequence on Stone Soup objects."""
     predictor, updater = stonesoup_parts(problem)
 
     def best(platform: Any, track: Any, when: Any, depth: int) -> tuple[float, Any]:
@@ -229,19 +231,21 @@ def stonesoup_exact(problem: Problem, horizon: int) -> tuple[np.ndarray, float]:
             results.append((cost, action))
         return min(results, key=lambda r: r[0])
 
-    cost, action = best(platform_at((0.0, 0.0)), track_of(problem), START + STEP, horizon)
-    return np.asarray(action.target_value, dtype=float).ravel()[:2], cost
+    platform, track = platform_at((0.0, 0.0)), track_of(problem)
+    (cost, action), seconds = timed(lambda: best(platform, track, START + STEP, horizon))
+    return np.asarray(action.target_value, dtype=float).ravel()[:2], cost, seconds
 
 
-def stonesoup_brute_force(problem: Problem) -> np.ndarray:
+def stonesoup_brute_force(problem: Problem) -> tuple[np.ndarray, float]:
+    """Stone Soup's brute-force choice and the seconds of its ``choose_actions``."""
     predictor, updater = stonesoup_parts(problem)
     platform = platform_at((0.0, 0.0))
     manager = BruteForceSensorManager(
         platforms={platform},
         reward_function=LogDetReward(predictor, updater, problem.sensor),
     )
-    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
-    return chosen_position(config)
+    config, seconds = decide(manager, {track_of(problem)}, START + STEP)
+    return chosen_position(config), seconds
 
 
 def stonesoup_mcts(
@@ -251,7 +255,8 @@ def stonesoup_mcts(
     tracks: Any = None,
     platform: Any = None,
     when: Any = None,
-) -> np.ndarray:
+) -> tuple[np.ndarray, float]:
+    """Stone Soup's MCTS choice and the seconds of its ``choose_actions``."""
     predictor, updater = stonesoup_parts(problem)
     platform = platform if platform is not None else platform_at((0.0, 0.0))
     manager = MonteCarloTreeSearchSensorManager(
@@ -262,8 +267,16 @@ def stonesoup_mcts(
         search_depth=horizon - 1,
     )
     tracks = tracks if tracks is not None else {track_of(problem)}
-    (config,) = manager.choose_actions(tracks, when if when is not None else START + STEP)
-    return chosen_position(config)
+    config, seconds = decide(manager, tracks, when if when is not None else START + STEP)
+    return chosen_position(config), seconds
+
+
+def decide(manager: Any, tracks: Any, when: Any) -> tuple[Any, float]:
+    """A manager's configuration and the seconds of its ``choose_actions`` (the clock runs
+    around the decision only: the manager, its platform and the track are built before)."""
+    t0 = time.perf_counter()
+    (config,) = manager.choose_actions(tracks, when)
+    return config, time.perf_counter() - t0
 
 
 def chosen_position(config: dict[Any, Any]) -> np.ndarray:
@@ -280,11 +293,12 @@ def infoacq_choice(
     horizon: int,
     options: dict[str, Any] | None = None,
     certify: bool = False,
-) -> tuple[np.ndarray, Any]:
-    """infoacq's choice through :class:`InfoacqSensorManager` (first move, PlanReport)."""
+) -> tuple[np.ndarray, Any, float]:
+    """infoacq's choice through :class:`InfoacqSensorManager`: first move, PlanReport and
+    the seconds of ``choose_actions``."""
     manager = infoacq_manager(problem, method, horizon, options, certify)
-    (config,) = manager.choose_actions({track_of(problem)}, START + STEP)
-    return chosen_position(config), manager.last_plan
+    config, seconds = decide(manager, {track_of(problem)}, START + STEP)
+    return chosen_position(config), manager.last_plan, seconds
 
 
 def infoacq_manager(
@@ -396,8 +410,8 @@ class Row:
 def compare_n1(problems: list[Problem], label: str) -> Row:
     row = Row(f"N=1 greedy vs BruteForce [{label}]")
     for p in problems:
-        (ours, _), t_ours = timed(lambda p=p: infoacq_choice(p, "greedy", 1))
-        theirs, t_theirs = timed(lambda p=p: stonesoup_brute_force(p))
+        ours, _, t_ours = infoacq_choice(p, "greedy", 1)
+        theirs, t_theirs = stonesoup_brute_force(p)
         moves, costs = first_move_costs(p, 1)
         row.ratios.append(t_ours / t_theirs)
         row.agree.append(regret(moves, costs, ours) <= 1e-9)
@@ -408,8 +422,8 @@ def compare_n1(problems: list[Problem], label: str) -> Row:
 def compare_exact(problems: list[Problem], horizon: int, label: str) -> Row:
     row = Row(f"N={horizon} exhaustive vs exact on Stone Soup [{label}]")
     for p in problems:
-        (ours, report), t_ours = timed(lambda p=p: infoacq_choice(p, "exhaustive", horizon))
-        (theirs, cost), t_theirs = timed(lambda p=p: stonesoup_exact(p, horizon))
+        ours, report, t_ours = infoacq_choice(p, "exhaustive", horizon)
+        theirs, cost, t_theirs = stonesoup_exact(p, horizon)
         row.ratios.append(t_ours / t_theirs)
         row.agree.append(bool(np.allclose(ours, theirs)) or abs(report.plan.cost - cost) < 1e-9)
     return row
@@ -419,10 +433,8 @@ def compare_n5(problems: list[Problem], iterations: int, label: str, horizon: in
     row = Row(f"N={horizon} RVI(0.1, 1)+certificate vs MCTS-{iterations} [{label}]")
     for i, p in enumerate(problems):
         np.random.seed(i)  # MCTS draws with NumPy's global generator
-        (ours, report), t_ours = timed(
-            lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)
-        )
-        theirs, t_theirs = timed(lambda p=p: stonesoup_mcts(p, horizon, iterations))
+        ours, report, t_ours = infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)
+        theirs, t_theirs = stonesoup_mcts(p, horizon, iterations)
         moves, costs = first_move_costs(p, horizon)
         row.ratios.append(t_ours / t_theirs)
         row.regret.append(regret(moves, costs, ours))
@@ -458,9 +470,7 @@ def decision_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[
             problem = build()
             return timed(lambda: plan(problem, "rvi", certify=certify, **RVI_OPTIONS))[1]
 
-        split["decision"].append(
-            timed(lambda p=p: infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True))[1]
-        )
+        split["decision"].append(infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)[2])
         split["problem"].append(timed(build)[1])
         split["plan"].append(planned(False))
         split["plan+certificate"].append(planned(True))
@@ -485,8 +495,7 @@ def interleaved_split(problems: list[Problem], horizon: int = 5) -> dict[str, li
             if key != "repeated":
                 np.random.seed(i)
                 stonesoup_mcts(p, horizon, 100)
-            args = (p, method, n, options, certify)
-            split[key].append(timed(lambda args=args: infoacq_choice(*args))[1])
+            split[key].append(infoacq_choice(p, method, n, options, certify)[2])
     return split
 
 
@@ -550,13 +559,12 @@ def closed_loop(policy: str, run: int, steps: int, iterations: int) -> LoopResul
         noise = rng.multivariate_normal(np.zeros(4), TRUTH_NOISE.covar(time_interval=STEP))
         sv = TRANSITION.function(truth, time_interval=STEP) + G @ accel[:, None] + noise[:, None]
         truth = GroundTruthState(sv, timestamp=when)
-        t0 = time.perf_counter()
         if policy == "infoacq":
-            (config,) = manager.choose_actions({track}, when)
+            config, took = decide(manager, {track}, when)
         else:
             np.random.seed(1000 * run + k)
-            config = stonesoup_mcts_config(sensor, platform, track, when, iterations)
-        seconds += time.perf_counter() - t0
+            config, took = stonesoup_mcts_config(sensor, platform, track, when, iterations)
+        seconds += took
         for actionable, actions in config.items():
             actionable.add_actions(actions)
             actionable.act(when)
@@ -571,7 +579,11 @@ def closed_loop(policy: str, run: int, steps: int, iterations: int) -> LoopResul
     return LoopResult(math.sqrt(float(np.mean(errors))), lost, seconds / steps)
 
 
-def stonesoup_mcts_config(sensor: RangeSensor, platform: Any, track: Any, when: Any, n: int):
+def stonesoup_mcts_config(
+    sensor: RangeSensor, platform: Any, track: Any, when: Any, n: int
+) -> tuple[Any, float]:
+    """Stone Soup's MCTS-``n`` configuration in the closed loop, and the seconds of its
+    ``choose_actions``."""
     predictor, updater = KalmanPredictor(TRANSITION), KalmanUpdater(measurement_model=None)
     manager = MonteCarloTreeSearchSensorManager(
         platforms={platform},
@@ -581,8 +593,7 @@ def stonesoup_mcts_config(sensor: RangeSensor, platform: Any, track: Any, when: 
         search_depth=4,
         take_sensors_from_platforms=False,
     )
-    (config,) = manager.choose_actions({track}, when)
-    return config
+    return decide(manager, {track}, when)
 
 
 # --------------------------------------------------------------------------- main

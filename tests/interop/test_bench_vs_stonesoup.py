@@ -36,8 +36,9 @@ def test_the_exact_stone_soup_search_agrees_with_infoacq(fog: bool) -> None:
     """Two independent implementations of the same problem: Stone Soup's Kalman filter on
     deep-copied platforms, and infoacq's exhaustive search (and its per-first-move costs)."""
     problem = bench.problem_set(5, 1, fog)[0]
-    position, cost = bench.stonesoup_exact(problem, 2)
-    ours, report = bench.infoacq_choice(problem, "exhaustive", 2)
+    position, cost, seconds = bench.stonesoup_exact(problem, 2)
+    ours, report, our_seconds = bench.infoacq_choice(problem, "exhaustive", 2)
+    assert seconds > 0 and our_seconds > 0
     assert report.plan.cost == pytest.approx(cost, rel=1e-9, abs=1e-9)
     moves, costs = bench.first_move_costs(problem, 2)
     assert costs.min() == pytest.approx(cost, rel=1e-9, abs=1e-9)
@@ -45,7 +46,7 @@ def test_the_exact_stone_soup_search_agrees_with_infoacq(fog: bool) -> None:
     assert bench.regret(moves, costs, ours) == pytest.approx(0.0, abs=1e-9)
     # Brute force at N = 1 maximises the same reward as greedy.
     assert bench.regret(
-        *bench.first_move_costs(problem, 1), bench.stonesoup_brute_force(problem)
+        *bench.first_move_costs(problem, 1), bench.stonesoup_brute_force(problem)[0]
     ) == (pytest.approx(0.0, abs=1e-9))
 
 
