@@ -302,15 +302,80 @@ def test_manager_picks_the_first_action_of_plan(
     np.testing.assert_allclose(np.ravel(platform.position), ref.states[1, :2])
 
 
+@pytest.mark.parametrize("method", ["exhaustive", "rvi"])
+def test_manager_plans_for_several_tracks_as_plan_does(method: str) -> None:
+    """Three tracks are three targets of weight 1, in the order of the tracks' ids: the
+    manager's first move, reward and bound are plan()'s on the several-target problem."""
+    from infoacq.planning import TrackedTarget
+
+    model = _cv(0.1)
+    sensor = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.2)
+    means = [np.array([6.0, 3.0, -1.0, 0.5]), np.array([-4.0, 5.0, 0.5, 0.0]), np.zeros(4)]
+    covs = [np.diag([4.0, 1.0, 2.0, 3.0]), np.eye(4), np.diag([1.0, 3.0, 1.0, 1.0])]
+    tracks = [Track([iss.to_gaussian_state(y, S, START)]) for y, S in zip(means, covs, strict=True)]
+    options = {"epsilon": 0.1, "delta": 1.0} if method == "rvi" else {}
+    manager = iss.InfoacqSensorManager(
+        platforms={_platform((1.0, -2.0))},
+        transition_model=model,
+        sensor_model=sensor,
+        method=method,
+        horizon=2,
+        filter="kalman",
+        options=options,
+    )
+    time = START + datetime.timedelta(seconds=1)
+    (config,) = manager.choose_actions(set(tracks), time)
+    ((_, (action,)),) = config.items()
+    order = sorted(range(3), key=lambda i: tracks[i].id)
+    first, *rest = order
+    problem = PlanningProblem(
+        robot=SpeedHeadingRobot(),
+        x0=np.array([1.0, -2.0, 0.0, 0.0]),
+        target=constant_velocity_target(1.0, 0.1),
+        sensor=sensor,
+        Sigma0=covs[first],
+        y0=means[first],
+        horizon=2,
+        filter="kalman",
+        riccati_kernel="compiled",
+        other_targets=[
+            TrackedTarget(constant_velocity_target(1.0, 0.1), means[i], covs[i]) for i in rest
+        ],
+    )
+    ref = plan(problem, method, **options)
+    np.testing.assert_allclose(np.ravel(action.target_value), ref.states[1, :2], atol=1e-12)
+    report = manager.last_plan
+    assert report.problem.target_count == 3
+    assert report.tracks == tuple(tracks[i] for i in order)
+    assert report.reward == pytest.approx(-ref.cost, rel=1e-12)
+    assert report.lower_bound == pytest.approx(ref.lower_bound, rel=1e-9)
+    # The next decision re-poses the three-target problem from the new beliefs.
+    for track, y in zip(tracks, means, strict=True):
+        track.append(iss.to_gaussian_state(y + 0.5, np.eye(4), time))
+    manager.choose_actions(set(tracks), time + datetime.timedelta(seconds=1))
+    again = manager.last_plan.problem
+    assert again is not report.problem
+    for view, before in zip(again.target_views, report.problem.target_views, strict=True):
+        assert view.covariance_map is before.covariance_map  # re-posed, not built again
+    np.testing.assert_allclose(again.y0, means[first] + 0.5)
+
+
 def test_manager_refuses_what_it_cannot_plan() -> None:
     manager = iss.InfoacqSensorManager(platforms={_platform((0.0, 0.0))}, transition_model=_cv(0.1))
     track = Track([iss.to_gaussian_state(np.zeros(4), np.eye(4), START)])
     time = START + datetime.timedelta(seconds=1)
     with pytest.raises(ModelError, match="nchoose must be an integer >= 1"):
         manager.choose_actions({track}, time, nchoose=0)
-    other = Track([iss.to_gaussian_state(np.ones(4), np.eye(4), START)])
-    with pytest.raises(ModelError, match="one target track"):
-        manager.choose_actions({track, other}, time)
+    later = Track(
+        [iss.to_gaussian_state(np.ones(4), np.eye(4), START + datetime.timedelta(seconds=0.5))]
+    )
+    with pytest.raises(ModelError, match=r"tracks end at 2 different times.*predict each track"):
+        manager.choose_actions({track, later}, time)
+    with pytest.raises(ModelError, match="needs at least one track"):
+        manager.choose_actions(set(), time)
+    states = [iss.to_gaussian_state(np.full(4, v), np.eye(4), START) for v in (0.0, 1.0)]
+    with pytest.raises(ModelError, match="several targets must come as Stone Soup Tracks"):
+        manager.choose_actions(states, time)
     bad = iss.InfoacqSensorManager(
         platforms={_platform((0.0, 0.0))}, transition_model=_cv(0.1), riccati_kernel="fast"
     )
@@ -431,6 +496,10 @@ def test_the_docs_example_runs(
     assert seen["pointed"] >= 16 and seen["fixed"] <= 8 and namespace["pointed_error"] < 3.0
     assert "planned with infoacq's RangeBearingSensor" in out
     assert float(namespace["pointed"].dwell_centre[0, 0]) != 0.0  # it turned
+    # One beam, two targets half a turn apart: the plan attends to both.
+    seen_each, errors = namespace["seen_each"], namespace["pair_errors"]
+    assert min(seen_each) >= 4 and sum(seen_each) >= 15 and max(errors) < 8.0
+    assert "two targets, one beam" in out
 
 
 def test_missing_stone_soup_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -149,11 +149,25 @@ def test_pointing_actions_are_the_distinct_turns_of_the_generator() -> None:
     actions = list(generator)
     pointing = iss.PointingActions.of(generator)
     assert len(actions) == 25 and len(pointing) == 12
-    np.testing.assert_allclose(np.sort(np.degrees(pointing.turns)), np.arange(-180, 180, 30))
+    assert np.all((pointing.turns >= -math.pi) & (pointing.turns < math.pi))
+    degrees = np.sort(np.round(np.degrees(pointing.turns)) % 360)  # −180° and 180°: one turn
+    np.testing.assert_array_equal(degrees, np.arange(0, 360, 30))
     for turn, action in zip(pointing.turns, pointing, strict=True):
         assert action in actions
         reached = math.remainder(float(action.target_value) - 0.3 - turn, 2 * math.pi)
         assert abs(reached) < 1e-9
+
+
+def test_pointing_actions_of_a_half_turn_keep_one_turn_of_pi() -> None:
+    """±180° in a step: the targets at −180° and +180° are one turn, kept in [−π, π) after
+    rounding (−π rounded lies below −π)."""
+    radar = _radar(dwell=0.0, rpm=30.0)
+    (generator,) = radar.actions(TIME)
+    pointing = iss.PointingActions.of(generator)
+    assert len(list(generator)) == 13 and len(pointing) == 12
+    assert np.all((pointing.turns >= -math.pi) & (pointing.turns < math.pi))
+    assert np.count_nonzero(np.isclose(np.abs(pointing.turns), math.pi)) == 1
+    iss.PointingMoves(np.zeros((1, 2)), pointing.turns)  # a valid motion model
 
 
 # --------------------------------------------------------------------------- the manager

@@ -48,7 +48,7 @@ from ..models.se2_robot import pose_metric_coordinates
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
 from ..models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
-from ..planning.problem import Plan, PlanningProblem, PlanStats
+from ..planning.problem import Plan, PlanningProblem, PlanStats, TrackedTarget
 from ..planning.ranking import rank_first_controls
 from ..planning.registry import plan as infoacq_plan
 
@@ -959,11 +959,13 @@ def _planning_problem(
     cost: Any,
     filter_name: str,
     riccati_kernel: Any = "reference",
+    others: Sequence[tuple[FloatArray, FloatArray]] = (),
 ) -> PlanningProblem:
-    """``PlanningProblem(robot, x0, target, sensor, Sigma0, y0, horizon, cost, filter)``,
-    re-posed from a problem with the same models when there is one (the same problem: the
-    models are the same objects, and :meth:`~PlanningProblem.with_start` checks the start
-    as the constructor does)."""
+    """``PlanningProblem(robot, x0, target, sensor, Sigma0, y0, horizon, cost, filter)``
+    (with ``others``' ``(y0, Σ0)`` as further targets of the same model), re-posed from a
+    problem with the same models and number of targets when there is one (the same problem:
+    the models are the same objects, and :meth:`~PlanningProblem.with_start` checks the
+    start as the constructor does)."""
     key = (
         id(robot),
         id(target),
@@ -972,6 +974,7 @@ def _planning_problem(
         str(cost),
         str(filter_name),
         str(riccati_kernel),
+        1 + len(others),
     )
     made: list[PlanningProblem] = []
 
@@ -988,6 +991,7 @@ def _planning_problem(
                 cost=cost,
                 filter=filter_name,
                 riccati_kernel=riccati_kernel,
+                other_targets=[TrackedTarget(target, y, S) for y, S in others],
             )
         )
         return made[0]
@@ -997,7 +1001,11 @@ def _planning_problem(
         return known
     if not (known.robot is robot and known.target is target and known.sensor is sensor):
         return make()  # pragma: no cover - an id reused after its entry was dropped
-    return known.with_start(x0, Sigma0, y0, 0)
+    if not others:
+        return known.with_start(x0, Sigma0, y0, 0)
+    means = np.stack([y0, *(y for y, _ in others)])
+    covariances = np.stack([Sigma0, *(S for _, S in others)])
+    return known.with_start(x0, covariances, means, 0)
 
 
 @dataclass(frozen=True)
@@ -1042,6 +1050,8 @@ class PlanReport:
             platform before the sensor it points).
         ranking: with ``nchoose > 1``, every first action ranked best first
             (:class:`RankedAction`); empty otherwise.
+        tracks: the tracks planned for, in the targets' order (the problem's first target,
+            then its ``other_targets``; sorted by the tracks' ids).
     """
 
     plan: Plan
@@ -1054,6 +1064,7 @@ class PlanReport:
     moves: FloatArray = field(repr=False)
     actionables: tuple[Any, ...] = ()
     ranking: tuple[RankedAction, ...] = field(default=(), repr=False)
+    tracks: tuple[Any, ...] = field(default=(), repr=False)
 
 
 class MovementActions(Sequence[Any]):
@@ -1173,7 +1184,8 @@ class PointingActions(Sequence[Any]):
         for action in generator:
             # rounded, so that the same turns (up to round-off in the generator's sums) from
             # another dwell centre are the same controls: the next decision re-poses its plan
-            turn = round(float(wrap_angle(float(action.target_value) - current)), TURN_DIGITS)
+            turn = float(wrap_angle(float(action.target_value) - current))
+            turn = float(wrap_angle(round(turn, TURN_DIGITS)))  # rounded -π < -π: wrap again
             if all(abs(float(wrap_angle(turn - t))) > TURN_TOLERANCE for t in turns):
                 turns.append(turn)
                 actions.append(action)
@@ -1278,6 +1290,34 @@ def _radar_sensor(radar: Any) -> PlanarSensor:
     return _remember(_RADAR_SENSORS, _PROBLEMS_SIZE, key, lambda: from_radar(radar)[0])
 
 
+def _last_state(track: Any) -> Any:
+    """A track's last state (a bare state is its own)."""
+    return track[-1] if hasattr(track, "states") else track
+
+
+def _ordered_tracks(tracks: Any) -> list[Any]:
+    """The tracks (Stone Soup ``Track``s, or one bare state) as a list in the targets'
+    order: sorted by their ids; refuses none, several without ids, and tracks that do not
+    end at the same time."""
+    items: list[Any] = list(tracks)
+    if not items:
+        raise ModelError("InfoacqSensorManager needs at least one track to plan for; got none")
+    if len(items) > 1:
+        if any(not isinstance(getattr(t, "id", None), str) for t in items):
+            raise ModelError(
+                "several targets must come as Stone Soup Tracks: their ids order the targets"
+            )
+        items.sort(key=lambda t: t.id)
+        ends = sorted({_last_state(t).timestamp for t in items})
+        if len(ends) > 1:
+            raise ModelError(
+                f"the tracks end at {len(ends)} different times ({ends[0]} to {ends[-1]}); the"
+                " planner steps every target by the same interval, so predict each track to"
+                " the same time first"
+            )
+    return items
+
+
 def _heading(sensor: Any) -> float:
     """A pointing sensor's heading in the world frame: its yaw plus its dwell centre."""
     yaw = float(np.asarray(sensor.orientation, dtype=np.float64).ravel()[2])
@@ -1313,10 +1353,13 @@ class InfoacqSensorManager(SensorManager):
     """A Stone Soup ``SensorManager`` that plans the moves of grid platforms with infoacq.
 
     ``choose_actions(tracks, timestamp)`` builds a
-    :class:`~infoacq.planning.problem.PlanningProblem` from the one track (its last state,
-    reordered), the transition model over ``timestamp − track.timestamp`` (the step ``τ`` of
-    every layer of the tree), the platforms' moves at ``timestamp`` (:class:`GridMoves`; the
-    same moves are assumed over the horizon) and their infoacq sensor models, plans with
+    :class:`~infoacq.planning.problem.PlanningProblem` from the tracks (each one's last
+    state, reordered; several tracks are several targets, ordered by their ids, each of
+    weight 1: the cost is the sum of their ``log det Σ_N``, ``docs/several-targets.md``), the
+    transition model over ``timestamp − track.timestamp`` (the step ``τ`` of every layer of
+    the tree; the tracks must end at the same time), the platforms' moves at ``timestamp``
+    (:class:`GridMoves`; the same moves are assumed over the horizon) and their infoacq
+    sensor models, plans with
     ``method`` over ``horizon`` steps, and returns the plan's first move as Stone Soup's
     ``[{platform: (action,), …}]``. :attr:`last_plan` holds the :class:`PlanReport` (reward
     ``−cost``, certificate, statistics).
@@ -1497,10 +1540,8 @@ class InfoacqSensorManager(SensorManager):
         default :meth:`movers` at ``timestamp``): a moving platform plans with
         :class:`GridMoves`, a pointed sensor (on a moving platform or not) with
         :class:`PointingMoves` from the sensor's position and heading."""
-        tracks = list(tracks)
-        if len(tracks) != 1:
-            raise ModelError(f"InfoacqSensorManager plans for one target track; got {len(tracks)}")
-        state = tracks[0][-1] if hasattr(tracks[0], "states") else tracks[0]
+        states = [_last_state(track) for track in _ordered_tracks(tracks)]
+        state = states[0]
         mover = movers[0] if movers else self._mover(timestamp)
         if mover.moves is None:
             moves = np.zeros((1, 2))
@@ -1520,7 +1561,7 @@ class InfoacqSensorManager(SensorManager):
             position = np.asarray(mover.pointer.position, dtype=np.float64).ravel()[:2]
             x0 = np.append(position, _heading(mover.pointer))
         target = from_transition_model(self.transition_model, timestamp - state.timestamp)
-        y0, Sigma0 = from_gaussian_state(state)
+        (y0, Sigma0), *others = [from_gaussian_state(s) for s in states]
         problem = _planning_problem(
             robot,
             x0,
@@ -1532,6 +1573,7 @@ class InfoacqSensorManager(SensorManager):
             self.cost,
             self.filter,
             self.riccati_kernel,
+            others,
         )
         return problem, mover
 
@@ -1566,11 +1608,13 @@ class InfoacqSensorManager(SensorManager):
 
         Raises:
             ModelError: for ``nchoose`` not an integer in ``1..`` the number of distinct first
-                moves, other than one track, no moving platform or pointed sensor, a platform
+                moves, no track, several tracks without ids or ending at different times, no
+                moving platform or pointed sensor, a platform
                 without a movement action generator, several platforms without distinct ids,
                 or what the planning problem or planner refuses.
         """
         nchoose = _check_nchoose(nchoose)
+        tracks = _ordered_tracks(tracks)
         movers = self.movers(timestamp)
         robots: tuple[Mover, ...]
         if len(movers) == 1:
@@ -1615,6 +1659,7 @@ class InfoacqSensorManager(SensorManager):
             moves=np.asarray(result.control_values),
             actionables=tuple(first),
             ranking=ranking,
+            tracks=tuple(tracks),
         )
         if nchoose == 1:
             return [{a: (act,) for a, act in first.items()}]
