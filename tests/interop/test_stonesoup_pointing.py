@@ -156,6 +156,7 @@ def test_pointing_actions_are_the_distinct_turns_of_the_generator() -> None:
         assert action in actions
         reached = math.remainder(float(action.target_value) - 0.3 - turn, 2 * math.pi)
         assert abs(reached) < 1e-9
+        assert abs(float(action.target_value) - 0.3) <= math.pi + 1e-9  # the shorter way
 
 
 def test_pointing_actions_of_a_half_turn_keep_one_turn_of_pi() -> None:
@@ -276,6 +277,74 @@ def test_manager_moves_a_platform_and_points_the_radar_it_carries() -> None:
     assert float(turn.target_value) == pytest.approx(ref.states[1, 2], abs=1e-12)
     assert manager.last_plan.actionables == (platform, radar)
     assert manager.last_plan.reward == pytest.approx(-ref.cost, rel=1e-12)
+
+
+def test_a_turned_radar_offset_on_a_turned_platform_acts_as_planned() -> None:
+    """Yaw, mounting offset and rotation offset: the plan starts from the radar's own
+    position and heading (platform yaw + rotation offset + dwell centre), and after the
+    configuration acts the radar is where the plan's first state says, pointing its way."""
+    platform = _platform((2.0, 1.0))
+    platform.movement_controller.orientation = StateVector([[0.0], [0.0], [0.7]])
+    radar = _radar(
+        None,
+        dwell=0.2,
+        rotation_offset=StateVector([[0.0], [0.0], [0.4]]),
+        mounting_offset=StateVector([[1.0], [0.5]]),
+    )
+    platform.add_sensor(radar)
+    y0 = np.array([-5.0, 6.0, 0.0, 0.0])
+    manager = _manager(platforms={platform}, method="exhaustive", horizon=2)
+    (config,) = manager.choose_actions({_track(y0)}, TIME)
+    problem, first = manager.last_plan.problem, manager.last_plan.plan.states[1]
+    position = np.ravel(radar.position)[:2]
+    np.testing.assert_allclose(problem.x0, [*position, 0.7 + 0.4 + 0.2], atol=1e-12)
+    for actionable, actions in config.items():
+        actionable.add_actions(actions)
+        actionable.act(TIME)
+    np.testing.assert_allclose(np.ravel(radar.position)[:2], first[:2], atol=1e-12)
+    heading = float(np.ravel(radar.measurement_model.rotation_offset)[2])
+    assert math.remainder(heading - first[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_radar_turning_a_whole_revolution_is_pointed() -> None:
+    """rpm 60 in a 1 s step: every dwell centre is reachable, the manager plans over the 12
+    distinct ones and points at the target, rotating the short way round."""
+    radar = _radar(dwell=0.3, rpm=60.0)
+    manager = _manager(sensors={radar}, method="exhaustive", horizon=2)
+    y0 = np.array([9 * math.cos(2.0), 9 * math.sin(2.0), 0.0, 0.0])  # at a bearing of 2 rad
+    (config,) = manager.choose_actions({_track(y0)}, TIME)
+    (action,) = config[radar]
+    assert len(manager.last_plan.problem.robot.turns) == 12
+    assert abs(float(action.target_value) - 0.3) <= math.pi + 1e-9  # the shorter way
+    radar.add_actions((action,))
+    radar.act(TIME)
+    truth = GroundTruthState(iss.STATE_PERMUTATION.T @ y0, timestamp=TIME)
+    assert radar.is_detectable(truth)
+
+
+def test_a_platform_with_a_velocity_in_its_state_moves_as_planned() -> None:
+    """A movable whose state is ``[x, vx, y, vy]`` (position_mapping (0, 2)): its actions'
+    targets are positions, and the planned move is the one the platform makes."""
+    from stonesoup.movable.grid import NStepDirectionalGridMovable
+    from stonesoup.platform.base import FixedPlatform
+    from stonesoup.types.state import State
+
+    platform = FixedPlatform(
+        movement_controller=NStepDirectionalGridMovable(
+            states=[State([[1.0], [0.0], [-2.0], [0.0]], timestamp=START)],
+            position_mapping=(0, 2),
+            n_steps=2,
+            step_size=1,
+            resolution=1.0,
+        )
+    )
+    manager = _manager(platforms={platform}, method="greedy", horizon=1)
+    (config,) = manager.choose_actions({_track(np.array([6.0, 3.0, 0.0, 0.0]))}, TIME)
+    problem, plan_ = manager.last_plan.problem, manager.last_plan.plan
+    np.testing.assert_array_equal(problem.x0, [1.0, -2.0])
+    platform.add_actions(config[platform])
+    platform.act(TIME)
+    np.testing.assert_allclose(np.ravel(platform.position), plan_.states[1], atol=1e-12)
 
 
 def test_manager_ranks_the_dwell_centres() -> None:

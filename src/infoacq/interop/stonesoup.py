@@ -44,7 +44,7 @@ from ..models.bearing_sensor import BearingSensor
 from ..models.planar_sensor import PlanarSensor
 from ..models.range_bearing_sensor import RangeBearingSensor
 from ..models.robot import IntArray
-from ..models.se2_robot import pose_metric_coordinates
+from ..models.se2_robot import pose_metric_coordinates, wrap_angle
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
 from ..models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
@@ -372,7 +372,8 @@ def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, Float
     diagonal of ``noise_covar``, ``σ1 = 0``; bearing in degrees), its range limits
     :data:`UNLIMITED_RANGE` unless ``fields`` say otherwise. The robot state is the model's
     ``translation_offset`` ``[px, py]``, with the rotation about the vertical axis appended
-    as the heading (``robot_heading = 2``) when it is not zero: Stone Soup's bearing
+    as the heading (``robot_heading = 2``) when it is not zero or when ``fields`` give a
+    ``field_of_view`` below 360 (which turns with the heading): Stone Soup's bearing
     ``atan2(Δ₂, Δ₁) − θ`` is infoacq's relative to the heading.
 
     Args:
@@ -828,11 +829,6 @@ class GridMoves(ArrayValueEquality):
         return np.asarray(x, dtype=np.float64)[..., :2]
 
 
-def wrap_angle(angle: Any) -> FloatArray:
-    """Angles in ``[−π, π)``."""
-    return np.asarray((np.asarray(angle, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi)
-
-
 @dataclass(frozen=True, eq=False)
 class PointingMoves(ArrayValueEquality):
     """A robot that moves on a grid and points a sensor: state ``[p1, p2, θ]``.
@@ -1125,14 +1121,14 @@ class MovementActions(Sequence[Any]):
                     steps.append((dim, n))
                     targets.append(target)
 
-        def make(i: int) -> Any:
+        def make(i: int) -> Any:  # from the position the targets were computed at
             step = steps[i]
             if step is None:
-                target_value = generator.current_value
+                target_value = current
             else:
                 value = StateVector(np.zeros(len(current)))
                 value[step[0]] += step[1]
-                target_value = generator.current_value + value
+                target_value = current + value
             return MovePositionAction(
                 generator=generator, end_time=generator.end_time, target_value=target_value
             )
@@ -1177,18 +1173,24 @@ class PointingActions(Sequence[Any]):
 
     @classmethod
     def of(cls, generator: Any) -> PointingActions:
-        """The distinct turns of ``generator``'s actions, in its order."""
+        """The distinct turns of ``generator``'s actions, in its order; of the actions with
+        the same turn, the one that rotates least (``|target − current|``) on the way."""
         current = float(generator.initial_value)
         turns: list[float] = []
-        actions = []
+        actions: list[Any] = []
         for action in generator:
+            target = float(action.target_value)
             # rounded, so that the same turns (up to round-off in the generator's sums) from
             # another dwell centre are the same controls: the next decision re-poses its plan
-            turn = float(wrap_angle(float(action.target_value) - current))
-            turn = float(wrap_angle(round(turn, TURN_DIGITS)))  # rounded -π < -π: wrap again
-            if all(abs(float(wrap_angle(turn - t))) > TURN_TOLERANCE for t in turns):
+            turn = float(wrap_angle(round(float(wrap_angle(target - current)), TURN_DIGITS)))
+            same = [
+                i for i, t in enumerate(turns) if abs(float(wrap_angle(turn - t))) <= TURN_TOLERANCE
+            ]
+            if not same:
                 turns.append(turn)
                 actions.append(action)
+            elif abs(target - current) < abs(float(actions[same[0]].target_value) - current):
+                actions[same[0]] = action
         return cls(np.array(turns, dtype=np.float64), actions)
 
     def __len__(self) -> int:
@@ -1285,6 +1287,7 @@ def _radar_sensor(radar: Any) -> PlanarSensor:
         float(radar.fov_angle),
         float(radar.max_range),
         tuple(int(i) for i in radar.position_mapping),
+        int(radar.ndim_state),
         tuple(float(a) for a in np.asarray(radar.orientation, dtype=np.float64).ravel()[:2]),
     )
     return _remember(_RADAR_SENSORS, _PROBLEMS_SIZE, key, lambda: from_radar(radar)[0])
@@ -1489,7 +1492,8 @@ class InfoacqSensorManager(SensorManager):
                 " sensor with dwell-centre actions; got none (pass platforms={platform} with"
                 " e.g. NStepDirectionalGridMovable, or sensors={RadarRotatingBearingRange(...)})"
             )
-        robots = {id(m.actionable) for m in movers} | {id(m.pointer) for m in movers}
+        robots = {id(m.actionable) for m in movers}
+        robots |= {id(m.pointer) for m in movers if m.pointer is not None}
         if any(id(key) not in robots for key in self.sensor_models):
             raise ModelError(
                 "sensor_models has a key the manager does not move or point; key it by the"
@@ -1548,11 +1552,9 @@ class InfoacqSensorManager(SensorManager):
         else:
             platform = mover.actionable
             at = np.asarray(platform.position, dtype=np.float64).ravel()[:2]
-            mapping = list(platform.position_mapping)[:2]
-            targets = mover.moves.targets
-            moves = (
-                targets.reshape(len(mover.moves), -1)[:, mapping] - at if mover.moves else targets
-            )
+            targets = mover.moves.targets  # positions: the generator moves `position`
+            count = len(mover.moves)
+            moves = targets.reshape(count, -1)[:, :2] - at if count else targets
         if mover.pointer is None:
             robot: Any = grid_moves(moves)
             x0 = np.asarray(mover.actionable.position, dtype=np.float64).ravel()[:2]
