@@ -226,7 +226,7 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
             states,
             m,
             k,
-            compiled=problem.riccati_kernel == "compiled",
+            compiled=compiled_riccati(problem) is not None,
         )
         cost = (
             node_cost(problem, Sigma, Sigma_input)
