@@ -31,7 +31,7 @@ import math
 import threading
 from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, TypeVar, cast
+from typing import Any, ClassVar, TypeVar, cast
 
 import numpy as np
 
@@ -878,14 +878,9 @@ class PointingMoves(ArrayValueEquality):
         """``(m t, 3)`` rows ``[Δp1, Δp2, Δθ]``: control ``i t + j`` is move ``i``, turn ``j``."""
         return cast(FloatArray, self._steps)  # type: ignore[attr-defined]
 
-    @property
-    def state_dim(self) -> int:
-        return 3
-
-    @property
-    def heading_index(self) -> int:
-        """The heading is the state's third entry."""
-        return 2
+    #: The state is ``[p1, p2, θ]``; a sensor's field of view turns with ``θ``.
+    state_dim: ClassVar[int] = 3
+    heading_index: ClassVar[int] = 2
 
     @property
     def control_representatives(self) -> IntArray:
