@@ -602,3 +602,39 @@ def test_movement_actions_of_another_generator_iterate_it() -> None:
     got = iss.MovementActions.of(generator)
     assert len(got) == 1 and got.targets.tolist() == [[2.0, 3.0]]
     assert got[0].generator is generator
+
+
+@pytest.mark.parametrize("kind", ["max_speed", "circle_sample"])
+def test_manager_moves_platforms_of_stone_soups_other_movables(kind: str) -> None:
+    """Any position action generator works (iterated): the moves of MaxSpeedActionableMovable
+    (ranges x angles) and CircleSampleActionableMovable (random samples) are the controls,
+    and the platform moves as plan() says on the same moves."""
+    from stonesoup.movable.max_speed import MaxSpeedActionableMovable
+    from stonesoup.movable.sample import CircleSampleActionableMovable
+    from stonesoup.platform.base import FixedPlatform
+    from stonesoup.types.state import State
+
+    np.random.seed(4)  # the circle sampler draws with NumPy's global generator
+    start = [State([[0.0], [0.0]], timestamp=START)]
+    movable = (
+        MaxSpeedActionableMovable(
+            states=start, position_mapping=(0, 1), max_speed=2, angle_resolution=np.pi / 2
+        )
+        if kind == "max_speed"
+        else CircleSampleActionableMovable(
+            states=start, position_mapping=(0, 1), n_samples=8, maximum_travel=2
+        )
+    )
+    platform = FixedPlatform(movement_controller=movable)
+    manager = iss.InfoacqSensorManager(
+        platforms={platform}, transition_model=_cv(0.1), method="exhaustive", horizon=2
+    )
+    y0 = np.array([6.0, 3.0, 0.0, 0.0])
+    time = START + datetime.timedelta(seconds=1)
+    (config,) = manager.choose_actions({Track([iss.to_gaussian_state(y0, np.eye(4), START)])}, time)
+    problem = manager.last_plan.problem
+    assert len(problem.robot.moves) == 9 and np.any(np.all(problem.robot.moves == 0.0, axis=1))
+    ref = plan(problem, "exhaustive")
+    platform.add_actions(config[platform])
+    platform.act(time)
+    np.testing.assert_allclose(np.ravel(platform.position), ref.states[1], atol=1e-12)
