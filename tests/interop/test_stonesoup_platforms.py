@@ -352,3 +352,32 @@ def test_ranking_refuses_problems_it_does_not_rank() -> None:
     result, ranked = iss.rank_first_actions(problem, "exhaustive", certify=False)
     assert len(ranked) == 9 and np.isnan(result.lower_bound)
     assert result.cost == pytest.approx(plan(problem, "exhaustive", certify=False).cost, abs=1e-9)
+
+
+def test_two_bearing_only_platforms_run_the_unknown_input_filter_as_a_team() -> None:
+    """The team is checked as one problem: two bearing-only platforms see the unknown input
+    together (rank(C G) = 2 stacked) although neither does alone, which is refused."""
+    from infoacq.errors import UnobservableInputError
+    from infoacq.models import BearingSensor
+
+    bearing = BearingSensor(bearing_sigma0=0.5, max_range=50.0, min_range=0.5)
+    track = Track([iss.to_gaussian_state(np.zeros(4), np.eye(4), START)])
+
+    def manager(*names: str) -> Any:
+        places = {"a": (0.0, -6.0), "b": (6.0, 0.0)}
+        return iss.InfoacqSensorManager(
+            platforms={_platform(places[n], n) for n in names},
+            transition_model=_cv(0.1),
+            sensor_model=bearing,
+            method="coordinate_descent" if len(names) > 1 else "exhaustive",
+            horizon=2,
+            filter="uif",
+        )
+
+    with pytest.raises(UnobservableInputError, match="rank"):
+        manager("a").choose_actions({track}, TIME)
+    team = manager("a", "b")
+    team.choose_actions({track}, TIME)
+    report = team.last_plan
+    assert isinstance(report.problem.sensor, TeamSensor) and report.problem.filter == "uif"
+    assert report.plan.cost == plan(report.problem, "coordinate_descent").cost

@@ -43,7 +43,7 @@ from ..estimation.uif import check_sensor_sees_input
 from ..models.bearing_sensor import BearingSensor
 from ..models.planar_sensor import PlanarSensor
 from ..models.range_bearing_sensor import RangeBearingSensor
-from ..models.robot import IntArray
+from ..models.robot import IntArray, MotionModel
 from ..models.se2_robot import pose_metric_coordinates, wrap_angle
 from ..models.sensor import RangeSensor
 from ..models.target import LinearTarget, constant_velocity_matrices, constant_velocity_target
@@ -930,17 +930,18 @@ def pointing_moves(moves: FloatArray, turns: FloatArray) -> PointingMoves:
     return _remember(_GRID_MOVES, _GRID_MOVES_SIZE, key, lambda: PointingMoves(moves, turns))
 
 
-#: Planning problems posed before, by the identities of their robot, target and sensor and
-#: their horizon, cost and filter: a new decision with the same models re-poses one from its
-#: start (:meth:`PlanningProblem.with_start`: only the start is checked and derived again).
-#: The stored problem holds its models, so the identities stay theirs. Bounded; the oldest
-#: entry goes first.
-_PROBLEMS: dict[tuple[int, int, int, int, str, str, str], PlanningProblem] = {}
+#: Planning problems posed before, by the identities of their robot, target and sensor,
+#: their horizon, cost, filter and Riccati kernel and their number of targets: a new
+#: decision with the same models re-poses one from its start
+#: (:meth:`PlanningProblem.with_start`: only the start is checked and derived again). The
+#: stored problem holds its models, so the identities stay theirs. Bounded; the oldest entry
+#: goes first.
+_PROBLEMS: dict[tuple[int, int, int, int, str, str, str, int], PlanningProblem] = {}
 _PROBLEMS_SIZE = 16
 
 
 def _planning_problem(
-    robot: GridMoves,
+    robot: MotionModel,
     x0: FloatArray,
     target: LinearTarget,
     sensor: Any,
@@ -1272,6 +1273,7 @@ def _team_order(movers: list[Mover]) -> list[Mover]:
 #: infoacq's sensors of recent rotating radars, by what :func:`from_radar` reads (the same
 #: object for the same radar, so that a manager's next decision re-poses its problem).
 _RADAR_SENSORS: dict[Hashable, PlanarSensor] = {}
+_RADAR_SENSORS_SIZE = 16
 
 
 def _radar_sensor(radar: Any) -> PlanarSensor:
@@ -1285,7 +1287,7 @@ def _radar_sensor(radar: Any) -> PlanarSensor:
         int(radar.ndim_state),
         tuple(float(a) for a in np.asarray(radar.orientation, dtype=np.float64).ravel()[:2]),
     )
-    return _remember(_RADAR_SENSORS, _PROBLEMS_SIZE, key, lambda: from_radar(radar)[0])
+    return _remember(_RADAR_SENSORS, _RADAR_SENSORS_SIZE, key, lambda: from_radar(radar)[0])
 
 
 def _last_state(track: Any) -> Any:
@@ -1410,7 +1412,8 @@ class InfoacqSensorManager(SensorManager):
     )
     sensor_models: Mapping = Property(
         default=None,
-        doc="per moving platform (key) its own infoacq sensor model (default: sensor_model)",
+        doc="per moving platform or pointed sensor (key) its own infoacq sensor model"
+        " (default: sensor_model; a rotating radar's own, from_radar)",
     )
     method: str = Property(
         default="rvi",
@@ -1529,19 +1532,10 @@ class InfoacqSensorManager(SensorManager):
             )
         return model
 
-    def problem(
-        self,
-        tracks: Any,
-        timestamp: datetime.datetime,
-        movers: list[Mover] | None = None,
-    ) -> tuple[PlanningProblem, Mover]:
-        """The planning problem at ``timestamp`` and its robot (one robot: ``movers``,
-        default :meth:`movers` at ``timestamp``): a moving platform plans with
-        :class:`GridMoves`, a pointed sensor (on a moving platform or not) with
-        :class:`PointingMoves` from the sensor's position and heading."""
-        states = [_last_state(track) for track in _ordered_tracks(tracks)]
-        state = states[0]
-        mover = movers[0] if movers else self._mover(timestamp)
+    def _robot_of(self, mover: Mover) -> tuple[Any, FloatArray, Any]:
+        """``(motion model, start state, infoacq sensor model)`` of one robot: a moving
+        platform's :class:`GridMoves` from its position, a pointed sensor's (on a moving
+        platform or not) :class:`PointingMoves` from the sensor's position and heading."""
         if mover.moves is None:
             moves = np.zeros((1, 2))
         else:
@@ -1551,19 +1545,25 @@ class InfoacqSensorManager(SensorManager):
             count = len(mover.moves)
             moves = targets.reshape(count, -1)[:, :2] - at if count else targets
         if mover.pointer is None:
-            robot: Any = grid_moves(moves)
             x0 = np.asarray(mover.actionable.position, dtype=np.float64).ravel()[:2]
-        else:
-            robot = pointing_moves(moves, mover.turns.turns if mover.turns else np.zeros(1))
-            position = np.asarray(mover.pointer.position, dtype=np.float64).ravel()[:2]
-            x0 = np.append(position, _heading(mover.pointer))
-        target = from_transition_model(self.transition_model, timestamp - state.timestamp)
+            return grid_moves(moves), x0, self._sensor_of(mover)
+        robot = pointing_moves(moves, mover.turns.turns if mover.turns else np.zeros(1))
+        position = np.asarray(mover.pointer.position, dtype=np.float64).ravel()[:2]
+        return robot, np.append(position, _heading(mover.pointer)), self._sensor_of(mover)
+
+    def _posed(
+        self, tracks: Any, timestamp: datetime.datetime, robot: Any, x0: FloatArray, sensor: Any
+    ) -> PlanningProblem:
+        """The planning problem of ``robot`` (from ``x0``, measuring with ``sensor``) for the
+        tracks at ``timestamp``: one target per track, in :func:`_ordered_tracks`' order."""
+        states = [_last_state(track) for track in _ordered_tracks(tracks)]
+        target = from_transition_model(self.transition_model, timestamp - states[0].timestamp)
         (y0, Sigma0), *others = [from_gaussian_state(s) for s in states]
-        problem = _planning_problem(
+        return _planning_problem(
             robot,
             x0,
             target,
-            self._sensor_of(mover),
+            sensor,
             Sigma0,
             y0,
             self.horizon,
@@ -1572,7 +1572,17 @@ class InfoacqSensorManager(SensorManager):
             self.riccati_kernel,
             others,
         )
-        return problem, mover
+
+    def problem(
+        self,
+        tracks: Any,
+        timestamp: datetime.datetime,
+        movers: list[Mover] | None = None,
+    ) -> tuple[PlanningProblem, Mover]:
+        """The planning problem at ``timestamp`` and its robot (one robot: ``movers``,
+        default :meth:`movers` at ``timestamp``; see :meth:`_robot_of`)."""
+        mover = movers[0] if movers else self._mover(timestamp)
+        return self._posed(tracks, timestamp, *self._robot_of(mover)), mover
 
     def team_problem(
         self,
@@ -1583,19 +1593,14 @@ class InfoacqSensorManager(SensorManager):
         """The team's planning problem at ``timestamp`` (robot a
         :class:`~infoacq.models.TeamRobot` of the robots' motion models, sensor a
         :class:`~infoacq.models.TeamSensor` of their models) and its robots in the team's
-        order (``movers``: default :meth:`movers`)."""
+        order (``movers``: default :meth:`movers`). The team is checked as one problem: two
+        bearing-only platforms can run the unknown-input filter, which neither can alone."""
         movers = self.movers(timestamp) if movers is None else movers
-        parts = [self.problem(tracks, timestamp, [mover]) for mover in movers]
-        team = TeamRobot(
-            tuple(p.robot for p, _ in parts), tuple(_name(m.actionable) for m in movers)
-        )
-        problem = dataclasses.replace(
-            parts[0][0],
-            robot=team,
-            x0=np.concatenate([p.x0 for p, _ in parts]),
-            sensor=TeamSensor(team, tuple(p.sensor for p, _ in parts)),
-        )
-        return problem, tuple(m for _, m in parts)
+        parts = [self._robot_of(mover) for mover in movers]
+        team = TeamRobot(tuple(r for r, _, _ in parts), tuple(_name(m.actionable) for m in movers))
+        sensor = TeamSensor(team, tuple(s for _, _, s in parts))
+        x0 = np.concatenate([x for _, x, _ in parts])
+        return self._posed(tracks, timestamp, team, x0, sensor), tuple(movers)
 
     def choose_actions(
         self, tracks: Any, timestamp: datetime.datetime, nchoose: int = 1, **kwargs: Any
@@ -1632,8 +1637,8 @@ class InfoacqSensorManager(SensorManager):
                 out |= mover.acting(robot, int(c))
             return out
 
-        def config(control: Any) -> dict[Any, tuple[Any, ...]]:
-            return {a: (act,) for a, act in chosen(control).items()}
+        def config(acts: dict[Any, Any]) -> dict[Any, tuple[Any, ...]]:
+            return {a: (act,) for a, act in acts.items()}
 
         ranking: tuple[RankedAction, ...] = ()
         if nchoose == 1:
@@ -1643,7 +1648,9 @@ class InfoacqSensorManager(SensorManager):
             result, ranked = rank_first_actions(
                 problem, self.method, certify=self.certify, **dict(self.options)
             )
-            ranking = tuple(RankedAction(config(u), u, -value, lb) for u, value, lb in ranked)
+            ranking = tuple(
+                RankedAction(config(chosen(u)), u, -value, lb) for u, value, lb in ranked
+            )
         first = chosen(result.controls[0])
         self.last_plan = PlanReport(
             plan=result,
@@ -1659,7 +1666,7 @@ class InfoacqSensorManager(SensorManager):
             tracks=tuple(tracks),
         )
         if nchoose == 1:
-            return [{a: (act,) for a, act in first.items()}]
+            return [config(first)]
         return [r.config for r in ranking[:nchoose]]
 
     @staticmethod
