@@ -262,6 +262,16 @@ def _crossing(coords: Any, i: int, j: int, delta2: float) -> bool:  # pragma: no
     return s <= delta2
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _record(pairs: Any, count: int, i: int, j: int) -> int:  # pragma: no cover - compiled
+    """Pair ``count``, ``(i, j)``, written into ``pairs`` while it has room; ``count + 1``
+    (the caller counts every pair, to size ``pairs`` for a second pass)."""
+    if count < pairs.shape[0]:
+        pairs[count, 0] = i
+        pairs[count, 1] = j
+    return count + 1
+
+
 @njit(cache=True, nogil=True)
 def _sweep(coords: Any, by: Any, runs: Any, delta2: float, pairs: Any) -> int:  # pragma: no cover
     """The δ-crossing pairs ``(i, j)``, written into ``pairs`` ``(capacity, 2)`` while it
@@ -271,7 +281,6 @@ def _sweep(coords: Any, by: Any, runs: Any, delta2: float, pairs: Any) -> int:  
     within ``δ``, and within ``δ`` in the second coordinate are tested (each coordinate's
     square is at most the sum)."""
     n_runs = runs.shape[0] - 1
-    capacity = pairs.shape[0]
     y = 1 if coords.shape[1] > 1 else 0
     count = 0
     for c in range(n_runs):
@@ -284,10 +293,7 @@ def _sweep(coords: Any, by: Any, runs: Any, delta2: float, pairs: Any) -> int:  
                 if y == 1 and _far(coords[j, 1], y_i, delta2):
                     break
                 if _crossing(coords, i, j, delta2):
-                    if count < capacity:
-                        pairs[count, 0] = i
-                        pairs[count, 1] = j
-                    count += 1
+                    count = _record(pairs, count, i, j)
             for c2 in range(c + 1, n_runs):  # later runs, while their x is within δ
                 if _far(coords[by[runs[c2]], 0], x_c, delta2):
                     break
@@ -305,10 +311,7 @@ def _sweep(coords: Any, by: Any, runs: Any, delta2: float, pairs: Any) -> int:  
                     if y == 1 and coords[j, 1] > y_i and _far(coords[j, 1], y_i, delta2):
                         break
                     if _crossing(coords, i, j, delta2):
-                        if count < capacity:
-                            pairs[count, 0] = i
-                            pairs[count, 1] = j
-                        count += 1
+                        count = _record(pairs, count, i, j)
     return count
 
 

@@ -326,10 +326,10 @@ class Scenario:
         """The key path of robot ``index``: ``robot`` or ``robots[i]``."""
         return "robot" if index == 0 else f"robots[{index - 1}]"
 
-    @staticmethod
-    def robot_label(index: int) -> str:
+    @classmethod
+    def robot_label(cls, index: int) -> str:
         """Robot ``index``'s section in words: ``[robot]`` or ``robots[i]``."""
-        return "[robot]" if index == 0 else f"robots[{index - 1}]"
+        return "[robot]" if index == 0 else cls.robot_key(index)
 
     def _robot_of(self, cfg: RobotConfig) -> MotionModel:
         """One robot's model from its section."""
