@@ -463,20 +463,35 @@ def test_region_membership_is_batched(rng: np.random.Generator) -> None:
     ]
 
 
-@pytest.mark.parametrize("layout", ["states x paths", "paths x states", "one axis", "three axes"])
-def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(layout: str) -> None:
-    """The compiled loop of ``RangeSensor.variance`` (two broadcast leading axes) gives the
-    array expressions' values bit for bit, with clouds and targets beyond range; other
-    batches run the array expressions themselves."""
+@pytest.mark.parametrize(
+    "layout",
+    ["states x paths", "paths x states", "one axis", "targets", "one pair", "three axes"],
+)
+@pytest.mark.parametrize("clouded", [True, False])
+def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(
+    layout: str, clouded: bool
+) -> None:
+    """The compiled loop of ``RangeSensor.variance`` (at most two leading axes, broadcast
+    inside the loop) gives the array expressions' values bit for bit, with and without
+    clouds and with targets beyond range; batches of more axes run the array expressions
+    themselves."""
     clouds = Regions(
         (Rectangle(np.array([0.0, -5.0]), np.array([5.0, 5.0])), Disc(np.array([-3.0, 2.0]), 2.0))
     )
-    sensor = RangeSensor(r0=0.1, r_slope=0.07, cloud_factor=4.0, max_range=8.0, clouds=clouds)
+    sensor = RangeSensor(
+        r0=0.1,
+        r_slope=0.07,
+        cloud_factor=4.0,
+        max_range=8.0,
+        clouds=clouds if clouded else Regions(),
+    )
     rng = np.random.default_rng(7)
     shapes = {
         "states x paths": ((300, 1, 4), (16, 4)),
         "paths x states": ((1, 200, 4), (16, 200, 4)),
-        "one axis": ((50, 4), (4,)),
+        "one axis": ((500, 4), (4,)),
+        "targets": ((4,), (500, 4)),
+        "one pair": ((4,), (4,)),
         "three axes": ((5, 1, 1, 4), (3, 6, 4)),
     }
     xs, ys = shapes[layout]
@@ -484,6 +499,10 @@ def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(layout:
     y = rng.uniform(-12.0, 12.0, ys)
     got = sensor.variance(x, y)
     want = sensor._variance_reference(x, y)
+    assert np.shape(got) == np.shape(want)
     np.testing.assert_array_equal(got, want)
-    assert np.any(got == sensor.out_of_range_variance) and np.any(got < 1.0)
-    assert (sensor._compiled_variance(x, y) is None) == (len(got.shape) != 2)
+    if layout != "one pair":
+        assert np.any(got == sensor.out_of_range_variance) and np.any(got < 1.0)
+        if clouded:
+            assert len(np.unique(got)) > 10
+    assert (sensor._compiled_variance(x, y) is None) == (len(got.shape) > 2)

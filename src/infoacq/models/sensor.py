@@ -490,6 +490,12 @@ def _check_indices(name: str, value: Any, size: int | None) -> tuple[int, int]:
     return int(items[0]), int(items[1])
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _at(a: Any, p: int, q: int) -> Any:  # pragma: no cover - compiled
+    """``a[p, q]`` of a ``(P, Q)`` view broadcast from ``a`` (an axis of size 1 repeats)."""
+    return a[p if a.shape[0] > 1 else 0, q if a.shape[1] > 1 else 0]
+
+
 @njit(cache=True, nogil=True)
 def _range_variance_2d(
     px: FloatArray,
@@ -503,24 +509,37 @@ def _range_variance_2d(
     max_range: float,
     big: float,
 ) -> FloatArray:  # pragma: no cover - compiled
-    """:meth:`RangeSensor.variance` over ``(P, Q)`` broadcast views of the robot's and the
-    target's positions and the cloud membership of the robot: ``Δ = y − x``, ``d = √(Δ₁² +
+    """:meth:`RangeSensor.variance` over the ``(P, Q)`` broadcast of two-axis views of the
+    robot's and the target's positions and the cloud membership of the robot (each of
+    shape ``(P or 1, Q or 1)``, not broadcast beforehand): ``Δ = y − x``, ``d = √(Δ₁² +
     Δ₂²)``, ``r = r0 + r_slope d``, times ``cloud_factor`` in a cloud, ``big`` beyond
     ``max_range`` (the array expressions' operations, in their order)."""
-    P, Q = px.shape
+    P = max(px.shape[0], py.shape[0], tx.shape[0], ty.shape[0], inside.shape[0])
+    Q = max(px.shape[1], py.shape[1], tx.shape[1], ty.shape[1], inside.shape[1])
     out = np.empty((P, Q))
     for p in range(P):
         for q in range(Q):
-            d1 = tx[p, q] - px[p, q]
-            d2 = ty[p, q] - py[p, q]
+            d1 = _at(tx, p, q) - _at(px, p, q)
+            d2 = _at(ty, p, q) - _at(py, p, q)
             dist = np.sqrt(d1 * d1 + d2 * d2)
             r = r0 + r_slope * dist
-            if inside[p, q]:
+            if _at(inside, p, q):
                 r = cloud_factor * r
             if dist > max_range:
                 r = big
             out[p, q] = r
     return out
+
+
+#: ``(1, 1)`` "outside every cloud" for :func:`_range_variance_2d` (read only).
+_NOWHERE_INSIDE = np.zeros((1, 1), dtype=np.bool_)
+_NOWHERE_INSIDE.flags.writeable = False
+
+
+def _two_axes(a: FloatArray) -> FloatArray:
+    """``a`` ``(..., c)`` with at most two leading axes as ``(P, Q, c)`` (size-1 axes put in
+    front)."""
+    return a.reshape((1,) * (3 - a.ndim) + a.shape) if a.ndim < 3 else a
 
 
 @dataclass(frozen=True, eq=False)
@@ -684,10 +703,10 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
     def variance(self, x: Any, y: Any) -> FloatArray:
         """The scalar variance ``r(x, y)`` over broadcast leading axes.
 
-        Batches that broadcast to two leading axes (the planners' robot states against
-        target paths) run a compiled loop with the same arithmetic, bit for bit
-        (:func:`_range_variance_2d`); others, and a sensor whose field of view or occlusion
-        can hide the target, the array expressions of :meth:`_variance_reference`.
+        Batches that broadcast to at most two leading axes (the planners' robot states,
+        alone or against target paths) run a compiled loop with the same arithmetic, bit
+        for bit (:func:`_range_variance_2d`); others, and a sensor whose field of view or
+        occlusion can hide the target, the array expressions of :meth:`_variance_reference`.
         """
         if not self._restricted:
             fast = self._compiled_variance(x, y)
@@ -696,23 +715,25 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         return self._variance_reference(x, y)
 
     def _compiled_variance(self, x: Any, y: Any) -> FloatArray | None:
-        """:meth:`variance` by the compiled loop, or None for batches it does not take."""
+        """:meth:`variance` by the compiled loop (batches of at most two leading axes,
+        broadcast inside the loop), or None for batches it does not take."""
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         shape = np.broadcast_shapes(x.shape[:-1], y.shape[:-1])
-        if len(shape) != 2:
+        if len(shape) > 2:
             return None
+        x2, y2 = _two_axes(x), _two_axes(y)
         (i, j), (a, b) = self.robot_position, self.target_position
         if len(self.clouds):
-            pr = x[..., i : i + 2] if j == i + 1 else x[..., [i, j]]
-            inside = np.broadcast_to(self.clouds.contains(pr), shape)
+            pr = x2[..., i : i + 2] if j == i + 1 else x2[..., [i, j]]
+            inside = np.asarray(self.clouds.contains(pr), dtype=np.bool_)
         else:
-            inside = np.broadcast_to(False, shape)
-        return _range_variance_2d(
-            np.broadcast_to(x[..., i], shape),
-            np.broadcast_to(x[..., j], shape),
-            np.broadcast_to(y[..., a], shape),
-            np.broadcast_to(y[..., b], shape),
+            inside = _NOWHERE_INSIDE
+        out = _range_variance_2d(
+            x2[..., i],
+            x2[..., j],
+            y2[..., a],
+            y2[..., b],
             inside,
             self.r0,
             self.r_slope,
@@ -720,6 +741,7 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
             self.max_range,
             self.out_of_range_variance,
         )
+        return out.reshape(shape)
 
     def _variance_reference(self, x: Any, y: Any) -> FloatArray:
         """:meth:`variance` as array expressions (any batch, field of view, occlusion)."""
