@@ -27,6 +27,7 @@ objects): the managers, platforms and tracks are built before the clock starts.
     python benchmarks/bench_vs_stonesoup.py            # the default run (< 10 min, 2 cores)
     python benchmarks/bench_vs_stonesoup.py --quick    # a smoke run (seconds)
     python benchmarks/bench_vs_stonesoup.py --profile  # where an N = 5 decision's time goes
+    python benchmarks/bench_vs_stonesoup.py --floor    # the search stripped down, for scale
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ try:
 except ImportError:  # pragma: no cover
     sys.exit('this benchmark needs Stone Soup: pip install "infoacq[stonesoup]"')
 
+from infoacq.estimation.kalman import ScaledNoise, riccati_successors
 from infoacq.interop.stonesoup import (
     STATE_PERMUTATION,
     GridMoves,
@@ -80,7 +82,10 @@ from infoacq.interop.stonesoup import (
 )
 from infoacq.models import Disc, RangeSensor, Regions
 from infoacq.planning import PlanningProblem
+from infoacq.planning._scan import crossing_neighbours, scan_layer
+from infoacq.planning.certification import certificate
 from infoacq.planning.registry import plan
+from infoacq.planning.tree import _cheapest_of_groups, first_occurrences
 
 START = datetime.datetime(2026, 1, 1)
 STEP = datetime.timedelta(seconds=1)
@@ -515,6 +520,132 @@ def profile_decisions(problems: list[Problem], horizon: int = 5, top: int = 25) 
     return "\n".join(lines) + "\n" + text.getvalue()
 
 
+# --------------------------------------------------------------------------- floor
+
+
+def stripped_down_rvi(
+    problem: PlanningProblem, epsilon: float = 0.1, delta: float = 1.0
+) -> tuple[float, int] | None:
+    """``(cost, first control)`` of RVI on a benchmark problem with nothing but the
+    engine's compiled steps called in a row (a measurement of how fast the search could be,
+    not a planner): the robot's moves, the sensor's variance, the compiled Riccati kernel,
+    the merge hash, the crossing sweep and the dominance scan, for one target, one block,
+    the Kalman filter, ``GridMoves`` and a ``RangeSensor`` only. None when a layer needs
+    the exact convex-combination test, which it leaves out."""
+    moves = problem.robot.controls
+    m = moves.shape[0]
+    A, _, Q = problem.target.matrices(0)
+    C = np.asarray(problem.sensor.observation, dtype=np.float64)
+    shape = np.asarray(problem.sensor.noise_shape, dtype=np.float64)
+    states, Sigma = problem.x0[None], problem.Sigma0[None, None]
+    steps: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: parents, controls
+    for k in range(1, problem.horizon + 1):
+        L = states.shape[0]
+        succ = (states[:, None, :] + moves).reshape(L * m, -1)
+        noise = ScaledNoise(problem.sensor.variance(succ, problem.target_means[k])[:, None], shape)
+        out, logdet = riccati_successors(Sigma, m, A, C, Q, noise, compiled=True)
+        cost = logdet[:, 0]
+        parent, control = np.arange(L).repeat(m), np.tile(np.arange(m), L)
+        if k == problem.horizon:
+            leaf = int(np.argmin(cost))
+            node, first = int(parent[leaf]), int(control[leaf])
+            for parents, controls in reversed(steps):
+                node, first = int(parents[node]), int(controls[node])
+            return float(cost[leaf]), first
+        flat = out.reshape(L * m, -1)
+        groups, inverse = first_occurrences(succ, succ.shape[1] + 16, flat, zero_sign=True)
+        if groups.shape[0] < L * m:
+            keep = np.sort(_cheapest_of_groups(inverse, cost, groups.shape[0]))
+            succ, out, cost = succ[keep], out[keep], cost[keep]
+            parent, control = parent[keep], control[keep]
+        order = np.argsort(cost, kind="stable")
+        rank = np.empty(order.shape[0], dtype=np.intp)
+        rank[order] = np.arange(order.shape[0])
+        bounds, earlier = crossing_neighbours(succ, rank, delta)
+        kept = np.zeros(order.shape[0], dtype=np.uint8)
+        kept[0] = 1
+        partner = np.full(order.shape[0], -1, dtype=np.intp)
+        if scan_layer(out, bounds, earlier, kept, partner, 1, epsilon, 1e-9, order=order) < len(
+            order
+        ):
+            return None
+        chosen = order[kept == 1]
+        states, Sigma = succ[chosen], out[chosen]
+        steps.append((parent[chosen], control[chosen]))
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
+    """The stripped-down search (:func:`stripped_down_rvi`) against the engine's RVI on the
+    same planning problems: how often it gives the engine's cost bit for bit, the medians
+    of both searches run alone (no certificate, warm, in turn), and a whole decision around
+    it (the manager's problem, the search, the certificate, the chosen action) against the
+    manager's ``choose_actions``, each right after an MCTS-100 decision, as the comparison
+    times them."""
+    same, exact, alone, engine = 0, 0, [], []
+    stripped, manager, mcts = [], [], []
+    when = START + STEP
+    for i, p in enumerate(problems):
+        man, tracks = infoacq_manager(p, "rvi", horizon, RVI_OPTIONS, True), {track_of(p)}
+        problem = man.problem(tracks, when)[0]
+        got = stripped_down_rvi(problem)
+        if got is None:
+            exact += 1
+            continue
+        reference = plan(problem, "rvi", certify=False, **RVI_OPTIONS)
+        same += got[0] == reference.cost and got[1] == int(reference.controls[0])
+
+        def search(problem: PlanningProblem = problem) -> None:
+            stripped_down_rvi(problem)
+
+        def engine_search(problem: PlanningProblem = problem) -> None:
+            plan(problem, "rvi", certify=False, **RVI_OPTIONS)
+
+        alone.append(min(timed(search)[1] for _ in range(5)))
+        engine.append(min(timed(engine_search)[1] for _ in range(5)))
+
+        def decision(man: Any = man, tracks: Any = tracks) -> None:
+            posed, mover = man.problem(tracks, when)
+            _, first = stripped_down_rvi(posed) or (0.0, 0)
+            certificate(posed)
+            mover.acting(posed.robot, first)
+
+        np.random.seed(i)
+        mcts.append(stonesoup_mcts(p, horizon, 100)[1])
+        stripped.append(timed(decision)[1])
+        np.random.seed(i)
+        stonesoup_mcts(p, horizon, 100)
+        manager.append(infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)[2])
+    return {
+        "problems": len(problems),
+        "same": same,
+        "exact": exact,
+        "alone": alone,
+        "engine": engine,
+        "stripped": stripped,
+        "manager": manager,
+        "mcts": mcts,
+    }
+
+
+def floor_lines(problems: list[Problem], horizon: int = 5) -> str:
+    """:func:`floor_split` as text."""
+    f = floor_split(problems, horizon)
+    ms = lambda v: f"{1e3 * np.median(v):.3f} ms"  # noqa: E731
+    ratio = lambda v: f"{np.median(np.asarray(v) / np.asarray(f['mcts'])):.3f}×"  # noqa: E731
+    return "\n".join(
+        [
+            f"N={horizon} stripped-down search vs the engine, {f['problems']} problems:",
+            f"  same cost and first move bit for bit   {f['same']}"
+            f" (needs the exact test, left out: {f['exact']})",
+            f"  search alone, warm                    {ms(f['alone'])} vs {ms(f['engine'])}",
+            f"  whole decision after MCTS-100         {ms(f['stripped'])} ({ratio(f['stripped'])})"
+            f" vs the manager's {ms(f['manager'])} ({ratio(f['manager'])});"
+            f" MCTS-100 {ms(f['mcts'])}",
+        ]
+    )
+
+
 # --------------------------------------------------------------------------- closed loop
 
 
@@ -618,6 +749,12 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
         help="only profile the N=5 decisions on the seeded sets: the time of building the"
         " problem, the plan and the certificate, and a cProfile table",
     )
+    ap.add_argument(
+        "--floor",
+        action="store_true",
+        help="only time the N=5 search stripped down to the engine's compiled steps (a"
+        " measurement, not a planner) against the engine's, alone and in whole decisions",
+    )
     args = ap.parse_args(argv)
     if args.quick:
         args.problems, args.large, args.runs, args.steps = 2, 0, 1, 4
@@ -637,6 +774,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     stonesoup_exact(warm, 1)
     if args.profile:
         print(profile_decisions(sets["open"] + sets["fog"]))
+        return 0
+    if args.floor:
+        for label in ("fog", "open held back", "fog held back"):
+            print(f"[{label}] " + floor_lines(sets[label]), flush=True)
         return 0
     rows: list[Row] = []
     for label, problems in sets.items():

@@ -71,3 +71,25 @@ def test_profile_splits_a_decision_and_names_the_planner() -> None:
     text = bench.profile_decisions(problems, horizon=3)
     assert "N=3 decision, median over 2 problems" in text and "after MCTS-100" in text
     assert "rvi_search" in text and "choose_actions" in text
+
+
+def test_the_stripped_down_search_gives_the_engines_plan_or_declines() -> None:
+    """The floor measurement's search (the engine's compiled steps in a row) gives RVI's
+    cost and first move bit for bit, or None where a layer needs the exact test (both
+    happen on this set)."""
+    outcomes = []
+    for p in bench.problem_set(bench.SEED, 8, True):
+        manager = bench.infoacq_manager(p, "rvi", 5, bench.RVI_OPTIONS, True)
+        problem = manager.problem({bench.track_of(p)}, bench.START + bench.STEP)[0]
+        got = bench.stripped_down_rvi(problem)
+        outcomes.append(got is not None)
+        if got is not None:
+            ref = bench.plan(problem, "rvi", certify=False, **bench.RVI_OPTIONS)
+            assert got == (ref.cost, int(ref.controls[0]))
+    assert any(outcomes) and not all(outcomes)
+
+
+def test_floor_lines_report_both_searches() -> None:
+    text = bench.floor_lines(bench.problem_set(bench.HELD_BACK_SEED, 2, False), horizon=3)
+    assert "N=3 stripped-down search vs the engine, 2 problems" in text
+    assert "bit for bit   2" in text and "after MCTS-100" in text and "×" in text
