@@ -532,6 +532,13 @@ def stripped_down_rvi(
     the merge hash, the crossing sweep and the dominance scan, for one target, one block,
     the Kalman filter, ``GridMoves`` and a ``RangeSensor`` only. None when a layer needs
     the exact convex-combination test, which it leaves out."""
+    # What it assumes (the benchmark's problems), checked rather than trusted:
+    assert isinstance(problem.robot, GridMoves) and isinstance(problem.sensor, RangeSensor)
+    assert problem.target_count == 1 and problem.blocks == 1 and problem.obstacles.is_empty
+    assert problem.filter == "kalman" and problem.riccati_kernel == "compiled"
+    assert problem.target.n_y == 4 and np.array_equal(  # a target model constant in time
+        problem.target.matrices(0)[0], problem.target.matrices(problem.horizon)[0]
+    )
     moves = problem.robot.controls
     m = moves.shape[0]
     A, _, Q = problem.target.matrices(0)
@@ -544,7 +551,8 @@ def stripped_down_rvi(
         succ = (states[:, None, :] + moves).reshape(L * m, -1)
         noise = ScaledNoise(problem.sensor.variance(succ, problem.target_means[k])[:, None], shape)
         out, logdet = riccati_successors(Sigma, m, A, C, Q, noise, compiled=True)
-        cost = logdet[:, 0]
+        assert logdet is not None
+        cost = logdet[:, 0] + 0.0  # as the engine's node cost (-0.0 becomes 0.0)
         parent, control = np.arange(L).repeat(m), np.tile(np.arange(m), L)
         if k == problem.horizon:
             leaf = int(np.argmin(cost))
@@ -606,7 +614,9 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
 
         def decision(man: Any = man, tracks: Any = tracks) -> None:
             posed, mover = man.problem(tracks, when)
-            _, first = stripped_down_rvi(posed) or (0.0, 0)
+            found = stripped_down_rvi(posed)
+            assert found is not None  # the same problem as above: it finishes again
+            first = found[1]
             certificate(posed)
             mover.acting(posed.robot, first)
 
@@ -631,11 +641,14 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
 def floor_lines(problems: list[Problem], horizon: int = 5) -> str:
     """:func:`floor_split` as text."""
     f = floor_split(problems, horizon)
+    head = f"N={horizon} stripped-down search vs the engine, {f['problems']} problems:"
+    if not f["alone"]:
+        return f"{head} every one needs the exact test, left out; nothing to time"
     ms = lambda v: f"{1e3 * np.median(v):.3f} ms"  # noqa: E731
     ratio = lambda v: f"{np.median(np.asarray(v) / np.asarray(f['mcts'])):.3f}×"  # noqa: E731
     return "\n".join(
         [
-            f"N={horizon} stripped-down search vs the engine, {f['problems']} problems:",
+            head,
             f"  same cost and first move bit for bit   {f['same']}"
             f" (needs the exact test, left out: {f['exact']})",
             f"  search alone, warm                    {ms(f['alone'])} vs {ms(f['engine'])}",
@@ -776,7 +789,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(profile_decisions(sets["open"] + sets["fog"]))
         return 0
     if args.floor:
-        for label in ("fog", "open held back", "fog held back"):
+        for label in sets:
             print(f"[{label}] " + floor_lines(sets[label]), flush=True)
         return 0
     rows: list[Row] = []

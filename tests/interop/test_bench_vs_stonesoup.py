@@ -93,3 +93,11 @@ def test_floor_lines_report_both_searches() -> None:
     text = bench.floor_lines(bench.problem_set(bench.HELD_BACK_SEED, 2, False), horizon=3)
     assert "N=3 stripped-down search vs the engine, 2 problems" in text
     assert "bit for bit   2" in text and "after MCTS-100" in text and "×" in text
+
+
+def test_floor_lines_say_so_when_no_problem_can_be_timed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(bench, "stripped_down_rvi", lambda problem: None)
+    text = bench.floor_lines(bench.problem_set(bench.HELD_BACK_SEED, 2, False), horizon=3)
+    assert text.endswith("every one needs the exact test, left out; nothing to time")

@@ -465,7 +465,17 @@ def test_region_membership_is_batched(rng: np.random.Generator) -> None:
 
 @pytest.mark.parametrize(
     "layout",
-    ["states x paths", "paths x states", "one axis", "targets", "one pair", "three axes"],
+    [
+        "states x paths",
+        "paths x states",
+        "one axis",
+        "targets",
+        "one pair",
+        "three axes",
+        "no states",
+        "no states x paths",
+        "paths x no states",
+    ],
 )
 @pytest.mark.parametrize("clouded", [True, False])
 def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(
@@ -473,8 +483,8 @@ def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(
 ) -> None:
     """The compiled loop of ``RangeSensor.variance`` (at most two leading axes, broadcast
     inside the loop) gives the array expressions' values bit for bit, with and without
-    clouds and with targets beyond range; batches of more axes run the array expressions
-    themselves."""
+    clouds, with targets beyond range and with empty batches; batches of more axes run the
+    array expressions themselves."""
     clouds = Regions(
         (Rectangle(np.array([0.0, -5.0]), np.array([5.0, 5.0])), Disc(np.array([-3.0, 2.0]), 2.0))
     )
@@ -493,6 +503,9 @@ def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(
         "targets": ((4,), (500, 4)),
         "one pair": ((4,), (4,)),
         "three axes": ((5, 1, 1, 4), (3, 6, 4)),
+        "no states": ((0, 4), (4,)),
+        "no states x paths": ((0, 1, 4), (16, 4)),
+        "paths x no states": ((3, 0, 4), (3, 1, 4)),
     }
     xs, ys = shapes[layout]
     x = rng.uniform(-12.0, 12.0, xs)
@@ -501,7 +514,7 @@ def test_range_sensor_compiled_variance_is_the_array_expressions_bitwise(
     want = sensor._variance_reference(x, y)
     assert np.shape(got) == np.shape(want)
     np.testing.assert_array_equal(got, want)
-    if layout != "one pair":
+    if layout != "one pair" and got.size:
         assert np.any(got == sensor.out_of_range_variance) and np.any(got < 1.0)
         if clouded:
             assert len(np.unique(got)) > 10

@@ -508,14 +508,15 @@ def _range_variance_2d(
     cloud_factor: float,
     max_range: float,
     big: float,
+    P: int,
+    Q: int,
 ) -> FloatArray:  # pragma: no cover - compiled
     """:meth:`RangeSensor.variance` over the ``(P, Q)`` broadcast of two-axis views of the
     robot's and the target's positions and the cloud membership of the robot (each of
-    shape ``(P or 1, Q or 1)``, not broadcast beforehand): ``Δ = y − x``, ``d = √(Δ₁² +
-    Δ₂²)``, ``r = r0 + r_slope d``, times ``cloud_factor`` in a cloud, ``big`` beyond
-    ``max_range`` (the array expressions' operations, in their order)."""
-    P = max(px.shape[0], py.shape[0], tx.shape[0], ty.shape[0], inside.shape[0])
-    Q = max(px.shape[1], py.shape[1], tx.shape[1], ty.shape[1], inside.shape[1])
+    shape ``(P or 1, Q or 1)``, not broadcast beforehand; ``P`` or ``Q`` may be 0):
+    ``Δ = y − x``, ``d = √(Δ₁² + Δ₂²)``, ``r = r0 + r_slope d``, times ``cloud_factor`` in a
+    cloud, ``big`` beyond ``max_range`` (the array expressions' operations, in their
+    order)."""
     out = np.empty((P, Q))
     for p in range(P):
         for q in range(Q):
@@ -740,6 +741,7 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
             self.cloud_factor,
             self.max_range,
             self.out_of_range_variance,
+            *((1,) * (2 - len(shape)) + shape),
         )
         return out.reshape(shape)
 
