@@ -27,7 +27,7 @@ objects): the managers, platforms and tracks are built before the clock starts.
     python benchmarks/bench_vs_stonesoup.py            # the default run (< 10 min, 2 cores)
     python benchmarks/bench_vs_stonesoup.py --quick    # a smoke run (seconds)
     python benchmarks/bench_vs_stonesoup.py --profile  # where an N = 5 decision's time goes
-    python benchmarks/bench_vs_stonesoup.py --floor    # the search stripped down, for scale
+    python benchmarks/bench_vs_stonesoup.py --floor    # search and certificate stripped down
 """
 
 from __future__ import annotations
@@ -83,7 +83,8 @@ from infoacq.interop.stonesoup import (
 from infoacq.models import Disc, RangeSensor, Regions
 from infoacq.planning import PlanningProblem
 from infoacq.planning._scan import crossing_neighbours, scan_layer
-from infoacq.planning.certification import certificate
+from infoacq.planning.certification import _allowance, certificate
+from infoacq.planning.reachable_sets import reachable_prefix
 from infoacq.planning.registry import plan
 from infoacq.planning.tree import _cheapest_of_groups, first_occurrences
 
@@ -583,15 +584,38 @@ def stripped_down_rvi(
     raise AssertionError("unreachable")  # pragma: no cover
 
 
+def stripped_down_certificate(problem: PlanningProblem) -> float:
+    """The root certificate's lower bound (:func:`~infoacq.planning.certification.certificate`
+    at depth 0) for a benchmark problem with nothing but its steps: the least variance over
+    each step's reachable robot states (the cached exact sets), ``Σ0`` propagated through the
+    compiled Riccati kernel with ``C`` and that variance times ``R₀``, its ``log det`` less
+    the round-off allowance (a measurement, not a certificate: no provenance, no budget)."""
+    assert isinstance(problem.robot, GridMoves) and isinstance(problem.sensor, RangeSensor)
+    assert problem.target_count == 1 and problem.blocks == 1 and problem.obstacles.is_empty
+    A, _, Q = problem.target.matrices(0)
+    C = np.asarray(problem.sensor.observation, dtype=np.float64)
+    shape = np.asarray(problem.sensor.noise_shape, dtype=np.float64)
+    Sigma = problem.Sigma0[None, None]
+    logdet: Any = None
+    layers = reachable_prefix(problem.robot, problem.x0, problem.horizon)
+    for k, states in enumerate(layers, start=1):
+        least = float(np.min(problem.sensor.variance(states, problem.target_means[k])))
+        Sigma, logdet = riccati_successors(
+            Sigma, 1, A, C, Q, (least * shape)[None, None], compiled=True
+        )
+    return float(_allowance(float(logdet[0, 0]) + 0.0))
+
+
 def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
     """The stripped-down search (:func:`stripped_down_rvi`) against the engine's RVI on the
     same planning problems: how often it gives the engine's cost bit for bit, the medians
     of both searches run alone (no certificate, warm, in turn), and a whole decision around
-    it (the manager's problem, the search, the certificate, the chosen action) against the
-    manager's ``choose_actions``, each right after an MCTS-100 decision, as the comparison
-    times them."""
-    same, exact, alone, engine = 0, 0, [], []
-    stripped, manager, mcts = [], [], []
+    it (the manager's problem, the search, the certificate, the chosen action), with the
+    certificate or :func:`stripped_down_certificate` (and how often that gives the
+    certificate's bound bit for bit), against the manager's ``choose_actions``, each right
+    after an MCTS-100 decision, as the comparison times them."""
+    same, exact, certified, alone, engine = 0, 0, 0, [], []
+    stripped, both, manager, mcts = [], [], [], []
     when = START + STEP
     for i, p in enumerate(problems):
         man, tracks = infoacq_manager(p, "rvi", horizon, RVI_OPTIONS, True), {track_of(p)}
@@ -612,17 +636,24 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
         alone.append(min(timed(search)[1] for _ in range(5)))
         engine.append(min(timed(engine_search)[1] for _ in range(5)))
 
-        def decision(man: Any = man, tracks: Any = tracks) -> None:
+        certified += stripped_down_certificate(problem) == certificate(problem).lower_bound
+
+        def decision(man: Any = man, tracks: Any = tracks, lean: bool = False) -> None:
             posed, mover = man.problem(tracks, when)
             found = stripped_down_rvi(posed)
             assert found is not None  # the same problem as above: it finishes again
-            first = found[1]
-            certificate(posed)
-            mover.acting(posed.robot, first)
+            if lean:
+                stripped_down_certificate(posed)
+            else:
+                certificate(posed)
+            mover.acting(posed.robot, found[1])
 
         np.random.seed(i)
         mcts.append(stonesoup_mcts(p, horizon, 100)[1])
         stripped.append(timed(decision)[1])
+        np.random.seed(i)
+        stonesoup_mcts(p, horizon, 100)
+        both.append(timed(lambda: decision(lean=True))[1])
         np.random.seed(i)
         stonesoup_mcts(p, horizon, 100)
         manager.append(infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)[2])
@@ -632,7 +663,9 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
         "exact": exact,
         "alone": alone,
         "engine": engine,
+        "certified": certified,
         "stripped": stripped,
+        "both": both,
         "manager": manager,
         "mcts": mcts,
     }
@@ -655,6 +688,8 @@ def floor_lines(problems: list[Problem], horizon: int = 5) -> str:
             f"  whole decision after MCTS-100         {ms(f['stripped'])} ({ratio(f['stripped'])})"
             f" vs the manager's {ms(f['manager'])} ({ratio(f['manager'])});"
             f" MCTS-100 {ms(f['mcts'])}",
+            f"  with the certificate stripped down too {ms(f['both'])} ({ratio(f['both'])});"
+            f" its bound bit for bit on {f['certified']}",
         ]
     )
 
@@ -765,8 +800,9 @@ def parse(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument(
         "--floor",
         action="store_true",
-        help="only time the N=5 search stripped down to the engine's compiled steps (a"
-        " measurement, not a planner) against the engine's, alone and in whole decisions",
+        help="only time the N=5 search and its certificate stripped down to the engine's"
+        " compiled steps (a measurement, not a planner) against the engine's, alone and in"
+        " whole decisions",
     )
     args = ap.parse_args(argv)
     if args.quick:

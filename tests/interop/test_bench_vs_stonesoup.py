@@ -93,6 +93,7 @@ def test_floor_lines_report_both_searches() -> None:
     text = bench.floor_lines(bench.problem_set(bench.HELD_BACK_SEED, 2, False), horizon=3)
     assert "N=3 stripped-down search vs the engine, 2 problems" in text
     assert "bit for bit   2" in text and "after MCTS-100" in text and "×" in text
+    assert "with the certificate stripped down too" in text and "bit for bit on 2" in text
 
 
 def test_floor_lines_say_so_when_no_problem_can_be_timed(
@@ -101,3 +102,13 @@ def test_floor_lines_say_so_when_no_problem_can_be_timed(
     monkeypatch.setattr(bench, "stripped_down_rvi", lambda problem: None)
     text = bench.floor_lines(bench.problem_set(bench.HELD_BACK_SEED, 2, False), horizon=3)
     assert text.endswith("every one needs the exact test, left out; nothing to time")
+
+
+@pytest.mark.parametrize("fog", [False, True])
+def test_the_stripped_down_certificate_is_the_root_certificate_bit_for_bit(fog: bool) -> None:
+    for p in bench.problem_set(bench.HELD_BACK_SEED, 3, fog):
+        manager = bench.infoacq_manager(p, "rvi", 4, bench.RVI_OPTIONS, True)
+        problem = manager.problem({bench.track_of(p)}, bench.START + bench.STEP)[0]
+        bound = bench.certificate(problem).lower_bound
+        assert np.isfinite(bound)
+        assert bench.stripped_down_certificate(problem) == bound
