@@ -612,10 +612,11 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
     of both searches run alone (no certificate, warm, in turn), and a whole decision around
     it (the manager's problem, the search, the certificate, the chosen action), with the
     certificate or :func:`stripped_down_certificate` (and how often that gives the
-    certificate's bound bit for bit), against the manager's ``choose_actions``, each right
-    after an MCTS-100 decision, as the comparison times them."""
+    certificate's bound bit for bit), against the manager's ``choose_actions``, and the
+    manager's posing of the problem alone, each right after an MCTS-100 decision, as the
+    comparison times them."""
     same, exact, certified, alone, engine = 0, 0, 0, [], []
-    stripped, both, manager, mcts = [], [], [], []
+    stripped, both, posing, manager, mcts = [], [], [], [], []
     when = START + STEP
     for i, p in enumerate(problems):
         man, tracks = infoacq_manager(p, "rvi", horizon, RVI_OPTIONS, True), {track_of(p)}
@@ -656,6 +657,9 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
         both.append(timed(lambda: decision(lean=True))[1])
         np.random.seed(i)
         stonesoup_mcts(p, horizon, 100)
+        posing.append(timed(lambda man=man, tracks=tracks: man.problem(tracks, when))[1])
+        np.random.seed(i)
+        stonesoup_mcts(p, horizon, 100)
         manager.append(infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)[2])
     return {
         "problems": len(problems),
@@ -666,6 +670,7 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
         "certified": certified,
         "stripped": stripped,
         "both": both,
+        "posing": posing,
         "manager": manager,
         "mcts": mcts,
     }
@@ -690,6 +695,8 @@ def floor_lines(problems: list[Problem], horizon: int = 5) -> str:
             f" MCTS-100 {ms(f['mcts'])}",
             f"  with the certificate stripped down too {ms(f['both'])} ({ratio(f['both'])});"
             f" its bound bit for bit on {f['certified']}",
+            f"  of which posing the problem           {ms(f['posing'])} ({ratio(f['posing'])}),"
+            " timed alone after MCTS-100",
         ]
     )
 

@@ -94,6 +94,7 @@ def test_floor_lines_report_both_searches() -> None:
     assert "N=3 stripped-down search vs the engine, 2 problems" in text
     assert "bit for bit   2" in text and "after MCTS-100" in text and "×" in text
     assert "with the certificate stripped down too" in text and "bit for bit on 2" in text
+    assert "of which posing the problem" in text
 
 
 def test_floor_lines_say_so_when_no_problem_can_be_timed(
