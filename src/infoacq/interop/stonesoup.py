@@ -1536,17 +1536,16 @@ class InfoacqSensorManager(SensorManager):
         """``(motion model, start state, infoacq sensor model)`` of one robot: a moving
         platform's :class:`GridMoves` from its position, a pointed sensor's (on a moving
         platform or not) :class:`PointingMoves` from the sensor's position and heading."""
-        if mover.moves is None:
-            moves = np.zeros((1, 2))
-        else:
-            platform = mover.actionable
-            at = np.asarray(platform.position, dtype=np.float64).ravel()[:2]
+        moves = np.zeros((1, 2))
+        at: FloatArray | None = None  # the moving platform's position (read once)
+        if mover.moves is not None:
+            at = np.asarray(mover.actionable.position, dtype=np.float64).ravel()[:2]
             targets = mover.moves.targets  # positions: the generator moves `position`
             count = len(mover.moves)
             moves = targets.reshape(count, -1)[:, :2] - at if count else targets
         if mover.pointer is None:
-            x0 = np.asarray(mover.actionable.position, dtype=np.float64).ravel()[:2]
-            return grid_moves(moves), x0, self._sensor_of(mover)
+            assert at is not None  # a robot that points nothing moves
+            return grid_moves(moves), at, self._sensor_of(mover)
         robot = pointing_moves(moves, mover.turns.turns if mover.turns else np.zeros(1))
         position = np.asarray(mover.pointer.position, dtype=np.float64).ravel()[:2]
         return robot, np.append(position, _heading(mover.pointer)), self._sensor_of(mover)
