@@ -32,7 +32,16 @@ from typing import Any
 import numpy as np
 
 from infoacq.models import Disc, RangeSensor, Regions, SpeedHeadingRobot, constant_velocity_target
-from infoacq.planning import Plan, PlanningProblem, anytime, exhaustive, greedy, rvi, tree_size
+from infoacq.planning import (
+    Plan,
+    PlanningProblem,
+    TrackedTarget,
+    anytime,
+    exhaustive,
+    greedy,
+    rvi,
+    tree_size,
+)
 
 CLOUDS = Regions((Disc(np.array([5.0, 1.0]), 2.0), Disc(np.array([-2.0, -3.0]), 1.5)))
 EXHAUSTIVE_MAX_NODES = 700_000  # N <= 6 with 9 distinct controls
@@ -53,10 +62,12 @@ def scenario(x0: np.ndarray, N: int) -> PlanningProblem:
     return PlanningProblem(
         robot=SpeedHeadingRobot(slow_regions=CLOUDS),
         x0=x0,
-        target=constant_velocity_target(1.0, 0.1),
         sensor=RangeSensor(r0=0.1, r_slope=0.05, cloud_factor=10.0, max_range=20.0, clouds=CLOUDS),
-        Sigma0=np.eye(4),
-        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.1), np.array([0.0, 0.0, 1.0, 0.0]), np.eye(4)
+            )
+        ],
         horizon=N,
     )
 

@@ -46,9 +46,9 @@ def draw_trajectories(problem: PlanningProblem, K: int, rng: np.random.Generator
     """``(K, N + 1, n_y)``: row 0 from ``N(y0, Σ0)``, then ``y' = A y + w``, ``w ~ N(0, Q)``."""
     N, n_y = problem.horizon, problem.n_y
     out = np.empty((K, N + 1, n_y))
-    out[:, 0] = rng.multivariate_normal(problem.y0, problem.Sigma0, size=K)
+    out[:, 0] = rng.multivariate_normal(problem.targets[0].y0, problem.targets[0].Sigma0, size=K)
     for k in range(N):
-        A, _, Q = problem.target.matrices(problem.k0 + k)
+        A, _, Q = problem.targets[0].model.matrices(problem.k0 + k)
         out[:, k + 1] = out[:, k] @ A.T + rng.multivariate_normal(np.zeros(n_y), Q, size=K)
     return out
 
@@ -71,7 +71,7 @@ def posed(base: PlanningProblem, N: int, K: int, seed: int) -> PlanningProblem:
     if K == 1:
         return p
     samples = draw_trajectories(p, K, np.random.default_rng(seed))
-    return p.with_start(p.x0, p.Sigma0, p.y0, p.k0, samples)
+    return p.with_start(p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], p.k0, [samples])
 
 
 def timed(p: PlanningProblem, repeats: int) -> tuple[float, float, int, float]:

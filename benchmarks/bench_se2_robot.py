@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from infoacq.models import RangeSensor, SE2Robot, constant_velocity_target
-from infoacq.planning import PlanningProblem, plan
+from infoacq.planning import PlanningProblem, TrackedTarget, plan
 
 LAYER = 2000
 REPEATS = 50
@@ -51,7 +51,13 @@ def main() -> None:
         times, expanded = [], []
         for _ in range(PLANS):
             x0 = np.array([*rng.uniform(-8.0, 8.0, 2), rng.uniform(-np.pi, np.pi)])
-            problem = PlanningProblem(robot, x0, target, RangeSensor(), np.eye(4), y0, HORIZON)
+            problem = PlanningProblem(
+                robot=robot,
+                x0=x0,
+                sensor=RangeSensor(),
+                targets=[TrackedTarget(target, y0, np.eye(4))],
+                horizon=HORIZON,
+            )
             options = {"epsilon": 0.1, "delta": delta}
             times.append(_median_ms(lambda p=problem, o=options: plan(p, "rvi", **o), 1))
             expanded.append(plan(problem, "rvi", **options).stats.nodes_expanded)

@@ -69,16 +69,16 @@ def problems(targets: int, filt: str, seed: int = 0) -> list[PlanningProblem]:
             means.append(np.array([*q, *rng.normal(0.0, 0.5, 2)]))
         try:
             problem = PlanningProblem(
-                robot,
-                x0,
-                model,
-                sensor,
-                0.5 * np.eye(4),
-                means[0],
-                HORIZON,
+                robot=robot,
+                x0=x0,
+                sensor=sensor,
+                targets=[
+                    TrackedTarget(model, means[0], 0.5 * np.eye(4)),
+                    *[TrackedTarget(model, m, 0.5 * np.eye(4)) for m in means[1:targets]],
+                ],
+                horizon=HORIZON,
                 filter=filt,
                 obstacles=obstacles,
-                other_targets=[TrackedTarget(model, m, 0.5 * np.eye(4)) for m in means[1:targets]],
             )
             plan(problem, "greedy", certify=False)  # a path exists
         except Exception:  # a pose boxed in by walls: draw another

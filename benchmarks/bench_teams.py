@@ -52,15 +52,15 @@ def team_problem(robots: int, seed: int) -> PlanningProblem:
         a, d = rng.uniform(-np.pi, np.pi), rng.uniform(3.0, 10.0)
         x0.append([c[0] + d * np.cos(a), c[1] + d * np.sin(a), 0.0, 0.0])
     return PlanningProblem(
-        team,
-        np.concatenate(x0),
-        model,
-        sensor,
-        np.eye(4),
-        means[0],
-        HORIZON,
+        robot=team,
+        x0=np.concatenate(x0),
+        sensor=sensor,
+        targets=[
+            TrackedTarget(model, means[0], np.eye(4)),
+            *[TrackedTarget(model, m, np.eye(4)) for m in means[1:]],
+        ],
+        horizon=HORIZON,
         filter="kalman",
-        other_targets=[TrackedTarget(model, m, np.eye(4)) for m in means[1:]],
     )
 
 

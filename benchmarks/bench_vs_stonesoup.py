@@ -80,7 +80,7 @@ from infoacq.interop.stonesoup import (
     to_gaussian_state,
 )
 from infoacq.models import Disc, GridMoves, RangeSensor, Regions
-from infoacq.planning import PlanningProblem
+from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning._scan import crossing_neighbours, scan_layer
 from infoacq.planning.certification import _allowance, certificate
 from infoacq.planning.reachable_sets import reachable_prefix
@@ -336,13 +336,11 @@ def first_move_costs(problem: Problem, horizon: int) -> tuple[np.ndarray, np.nda
     costs = []
     for move in moves.moves:
         first = PlanningProblem(
-            GridMoves(move[None]),
-            np.zeros(2),
-            target,
-            problem.sensor,
-            problem.covariance,
-            problem.mean,
-            1,
+            robot=GridMoves(move[None]),
+            x0=np.zeros(2),
+            sensor=problem.sensor,
+            targets=[TrackedTarget(target, problem.mean, problem.covariance)],
+            horizon=1,
             filter="kalman",
         )
         after = plan(first, "exhaustive", certify=False)
@@ -350,13 +348,11 @@ def first_move_costs(problem: Problem, horizon: int) -> tuple[np.ndarray, np.nda
             costs.append(after.cost)
             continue
         rest = PlanningProblem(
-            moves,
-            move,
-            target,
-            problem.sensor,
-            after.covariances[1],
-            target.A @ problem.mean,
-            horizon - 1,
+            robot=moves,
+            x0=move,
+            sensor=problem.sensor,
+            targets=[TrackedTarget(target, target.A @ problem.mean, after.covariances[1, 0])],
+            horizon=horizon - 1,
             filter="kalman",
         )
         costs.append(plan(rest, "exhaustive", certify=False).cost)
@@ -536,20 +532,23 @@ def stripped_down_rvi(
     assert isinstance(problem.robot, GridMoves) and isinstance(problem.sensor, RangeSensor)
     assert problem.target_count == 1 and problem.blocks == 1 and problem.obstacles.is_empty
     assert problem.filter == "kalman" and problem.riccati_kernel == "compiled"
-    assert problem.target.n_y == 4 and np.array_equal(  # a target model constant in time
-        problem.target.matrices(0)[0], problem.target.matrices(problem.horizon)[0]
+    assert problem.targets[0].model.n_y == 4 and np.array_equal(  # a target model constant in time
+        problem.targets[0].model.matrices(0)[0],
+        problem.targets[0].model.matrices(problem.horizon)[0],
     )
     moves = problem.robot.controls
     m = moves.shape[0]
-    A, _, Q = problem.target.matrices(0)
+    A, _, Q = problem.targets[0].model.matrices(0)
     C = np.asarray(problem.sensor.observation, dtype=np.float64)
     shape = np.asarray(problem.sensor.noise_shape, dtype=np.float64)
-    states, Sigma = problem.x0[None], problem.Sigma0[None, None]
+    states, Sigma = problem.x0[None], problem.targets[0].Sigma0[None, None]
     steps: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: parents, controls
     for k in range(1, problem.horizon + 1):
         L = states.shape[0]
         succ = (states[:, None, :] + moves).reshape(L * m, -1)
-        noise = ScaledNoise(problem.sensor.variance(succ, problem.target_means[k])[:, None], shape)
+        noise = ScaledNoise(
+            problem.sensor.variance(succ, problem.target_means[0][k])[:, None], shape
+        )
         out, logdet = riccati_successors(Sigma, m, A, C, Q, noise, compiled=True)
         assert logdet is not None
         cost = logdet[:, 0] + 0.0  # as the engine's node cost (-0.0 becomes 0.0)
@@ -591,14 +590,14 @@ def stripped_down_certificate(problem: PlanningProblem) -> float:
     the round-off allowance (a measurement, not a certificate: no provenance, no budget)."""
     assert isinstance(problem.robot, GridMoves) and isinstance(problem.sensor, RangeSensor)
     assert problem.target_count == 1 and problem.blocks == 1 and problem.obstacles.is_empty
-    A, _, Q = problem.target.matrices(0)
+    A, _, Q = problem.targets[0].model.matrices(0)
     C = np.asarray(problem.sensor.observation, dtype=np.float64)
     shape = np.asarray(problem.sensor.noise_shape, dtype=np.float64)
-    Sigma = problem.Sigma0[None, None]
+    Sigma = problem.targets[0].Sigma0[None, None]
     logdet: Any = None
     layers = reachable_prefix(problem.robot, problem.x0, problem.horizon)
     for k, states in enumerate(layers, start=1):
-        least = float(np.min(problem.sensor.variance(states, problem.target_means[k])))
+        least = float(np.min(problem.sensor.variance(states, problem.target_means[0][k])))
         Sigma, logdet = riccati_successors(
             Sigma, 1, A, C, Q, (least * shape)[None, None], compiled=True
         )

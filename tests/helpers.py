@@ -393,3 +393,21 @@ def paper_noise_covariance(sensor: Any, positions: np.ndarray, y: np.ndarray) ->
     r = np.where(sensor.clouds.contains(positions), sensor.cloud_factor * r, r)
     r = np.where(dist > sensor.max_range, sensor.out_of_range_variance, r)
     return np.asarray(r[:, None, None] * np.eye(4))
+
+
+def one_target_problem(**args: Any) -> Any:
+    """A :class:`~infoacq.planning.PlanningProblem` from keyword arguments that give its one
+    target's fields beside the problem's: ``target`` (the model), ``y0``, ``Sigma0`` and
+    optional ``target_samples``, ``target_weight`` and ``others`` (further
+    :class:`~infoacq.planning.TrackedTarget` entries). The tests' shorthand for the tuple of
+    one (or a first target and others)."""
+    from infoacq.planning import PlanningProblem, TrackedTarget
+
+    first = TrackedTarget(
+        args.pop("target"),
+        args.pop("y0"),
+        args.pop("Sigma0"),
+        args.pop("target_samples", None),
+        args.pop("target_weight", 1.0),
+    )
+    return PlanningProblem(targets=(first, *args.pop("others", ())), **args)

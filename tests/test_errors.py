@@ -6,7 +6,7 @@ import pytest
 
 import infoacq
 from infoacq.errors import ConfigError, InfoacqError, ModelError, PlanningError
-from infoacq.planning import PlanningProblem, plan
+from infoacq.planning import PlanningProblem, TrackedTarget, plan
 
 
 def test_the_family_tree() -> None:
@@ -23,10 +23,14 @@ def test_a_request_over_budget_is_a_planning_error_not_a_model_error() -> None:
     problem = PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=[0.0, 0.0, 0.0, 0.0],
-        target=constant_velocity_target(1.0, 0.1),
         sensor=RangeSensor(),
-        Sigma0=[[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]],
-        y0=[5.0, 0.0, 0.0, 0.0],
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.1),
+                [5.0, 0.0, 0.0, 0.0],
+                [[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]],
+            )
+        ],
         horizon=3,
     )
     with pytest.raises(PlanningError) as info:

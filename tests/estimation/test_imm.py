@@ -217,15 +217,13 @@ def test_map_is_monotone_concave_and_decreasing_in_information(rng: np.random.Ge
 @pytest.mark.slow
 def test_planning_accepts_the_imm_and_certifies() -> None:
     from infoacq.models import RangeSensor, SpeedHeadingRobot
-    from infoacq.planning import PlanningProblem, plan
+    from infoacq.planning import PlanningProblem, TrackedTarget, plan
 
     problem = PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([-5.0, 5.0, 0.0, 0.0]),
-        target=TARGET,
         sensor=RangeSensor(),
-        Sigma0=np.eye(4),
-        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        targets=[TrackedTarget(TARGET, np.array([0.0, 0.0, 1.0, 0.0]), np.eye(4))],
         horizon=3,
         filter="imm",
     )

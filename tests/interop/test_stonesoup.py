@@ -38,7 +38,7 @@ from infoacq.models import (
     constant_velocity_target,
     simulate_target,
 )
-from infoacq.planning import PlanningProblem
+from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning.registry import plan
 from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
 from tests.interop.stonesoup_helpers import START
@@ -278,10 +278,8 @@ def test_manager_picks_the_first_action_of_plan(
     problem = PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([1.0, -2.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=sensor,
-        Sigma0=S0,
-        y0=y0,
+        targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), y0, S0)],
         horizon=horizon,
         filter=name,
     )
@@ -331,16 +329,14 @@ def test_manager_plans_for_several_tracks_as_plan_does(method: str) -> None:
     problem = PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([1.0, -2.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=sensor,
-        Sigma0=covs[first],
-        y0=means[first],
+        targets=[
+            TrackedTarget(constant_velocity_target(1.0, 0.1), means[first], covs[first]),
+            *[TrackedTarget(constant_velocity_target(1.0, 0.1), means[i], covs[i]) for i in rest],
+        ],
         horizon=2,
         filter="kalman",
         riccati_kernel="compiled",
-        other_targets=[
-            TrackedTarget(constant_velocity_target(1.0, 0.1), means[i], covs[i]) for i in rest
-        ],
     )
     ref = plan(problem, method, **options)
     np.testing.assert_allclose(np.ravel(action.target_value), ref.states[1, :2], atol=1e-12)
@@ -355,9 +351,9 @@ def test_manager_plans_for_several_tracks_as_plan_does(method: str) -> None:
     manager.choose_actions(set(tracks), time + datetime.timedelta(seconds=1))
     again = manager.last_plan.problem
     assert again is not report.problem
-    for view, before in zip(again.target_views, report.problem.target_views, strict=True):
-        assert view.covariance_map is before.covariance_map  # re-posed, not built again
-    np.testing.assert_allclose(again.y0, means[first] + 0.5)
+    for part, before in zip(again.target_blocks, report.problem.target_blocks, strict=True):
+        assert part.covariance_map is before.covariance_map  # re-posed, not built again
+    np.testing.assert_allclose(again.targets[0].y0, means[first] + 0.5)
 
 
 def test_manager_refuses_what_it_cannot_plan() -> None:
@@ -422,30 +418,34 @@ def test_manager_re_poses_the_problem_of_an_earlier_decision() -> None:
     y0, S0 = np.array([5.0, 2.5, -0.5, 0.25]), np.diag([2.0, 1.5, 1.0, 2.5])
     second = decide((2.0, -1.0), y0, S0, sensor)
     p1, p2 = first.problem, second.problem
-    assert p2 is not p1 and p2.covariance_map is p1.covariance_map
+    assert p2 is not p1 and p2.target_blocks[0].covariance_map is p1.target_blocks[0].covariance_map
     fresh = PlanningProblem(
         robot=p2.robot,
         x0=np.array([2.0, -1.0]),
-        target=p2.target,
         sensor=sensor,
-        Sigma0=S0,
-        y0=y0,
+        targets=[TrackedTarget(p2.targets[0].model, y0, S0)],
         horizon=3,
         filter="uif",
     )
-    for name in ("x0", "Sigma0", "y0", "target_means"):
+    for name in ("x0", "root_covariances", "target_means"):
         np.testing.assert_array_equal(getattr(p2, name), getattr(fresh, name))
+    np.testing.assert_array_equal(p2.targets[0].y0, fresh.targets[0].y0)
     want = plan(fresh, "rvi", epsilon=0.1, delta=1.0)
     assert second.plan.controls.tolist() == want.controls.tolist()
     assert second.plan.cost == want.cost and second.lower_bound == want.lower_bound
     np.testing.assert_array_equal(second.plan.covariances, want.covariances)
     other = RangeSensor(observation=np.eye(2, 4), r0=0.1, r_slope=0.2)  # equal, not the same
     third = decide((2.0, -1.0), y0, S0, other)
-    assert third.problem.sensor is other and third.problem.covariance_map is not p1.covariance_map
+    assert (
+        third.problem.sensor is other
+        and third.problem.target_blocks[0].covariance_map is not p1.target_blocks[0].covariance_map
+    )
     assert third.plan.cost == want.cost
     elsewhere = decide((2.0, -1.0), y0, S0, sensor, manager=new_manager())
     assert elsewhere.problem.sensor is sensor
-    assert elsewhere.problem.covariance_map is not p1.covariance_map
+    assert (
+        elsewhere.problem.target_blocks[0].covariance_map is not p1.target_blocks[0].covariance_map
+    )
     assert elsewhere.plan.controls.tolist() == want.controls.tolist()
     assert elsewhere.plan.cost == want.cost
 

@@ -43,7 +43,7 @@ from infoacq.models import (
     constant_velocity_target,
     simulate_target,
 )
-from infoacq.planning import PlanningProblem
+from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning.registry import plan
 from tests.interop.stonesoup_helpers import START
 from tests.interop.stonesoup_helpers import grid_platform as _platform
@@ -379,10 +379,8 @@ def test_manager_plans_with_a_range_bearing_sensor(method: str, horizon: int) ->
     problem = PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([1.0, -2.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=sensor,
-        Sigma0=S0,
-        y0=y0,
+        targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), y0, S0)],
         horizon=horizon,
         filter="uif",
     )

@@ -30,7 +30,7 @@ from infoacq.models import (
     TeamSensor,
     constant_velocity_target,
 )
-from infoacq.planning import PlanningProblem
+from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning.registry import plan
 from tests.interop.stonesoup_helpers import START
 from tests.interop.stonesoup_helpers import grid_platform as _platform
@@ -74,13 +74,11 @@ def _paper_team_problem(horizon: int, name: str, cost: str = "state") -> Plannin
     return PlanningProblem(
         robot=team,
         x0=np.array([*STARTS["a"], 0.0, 0.0, *STARTS["b"], 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=TeamSensor(team, (SENSORS["a"], SENSORS["b"])),
-        Sigma0=S0,
-        y0=Y0,
+        targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), Y0, S0)],
         horizon=horizon,
         filter=name,
-        cost=cost,  # type: ignore[arg-type]
+        cost=cost,
     )
 
 
@@ -169,15 +167,15 @@ def test_a_team_too_large_to_plan_jointly_is_refused_with_the_advice() -> None:
 def _brute_force_values(problem: PlanningProblem) -> dict[tuple[float, ...], float]:
     """For each first position of the robot(s), the least cost of every plan starting there:
     every control sequence evaluated by the filter's covariance map, depth by depth."""
-    robot, sensor, cmap = problem.robot, problem.sensor, problem.covariance_map
+    robot, sensor, cmap = problem.robot, problem.sensor, problem.target_blocks[0].covariance_map
     m = int(np.asarray(robot.controls).shape[0])
     seqs = np.array(list(itertools.product(range(m), repeat=problem.horizon)))
     rows = np.arange(len(seqs))
     x = np.repeat(problem.x0[None], len(seqs), axis=0)
-    S = np.repeat(problem.Sigma0[None], len(seqs), axis=0)
+    S = np.repeat(problem.targets[0].Sigma0[None], len(seqs), axis=0)
     for k in range(problem.horizon):
         x = np.asarray(robot.step(x))[rows, seqs[:, k]]
-        y = problem.target_means[k + 1]
+        y = problem.target_means[0][k + 1]
         S, S_input = cmap(S, sensor.observation_matrix(x, y), sensor.noise_covariance(x, y), k)
         if k == 0:
             firsts = np.round(robot_positions(problem, x).reshape(len(seqs), -1), 9)
@@ -201,13 +199,11 @@ def _single_problem(horizon: int, name: str, cost: str) -> PlanningProblem:
     return PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([*STARTS["a"], 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=SENSORS["a"],
-        Sigma0=S0,
-        y0=Y0,
+        targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), Y0, S0)],
         horizon=horizon,
         filter=name,
-        cost=cost,  # type: ignore[arg-type]
+        cost=cost,
     )
 
 
@@ -340,13 +336,17 @@ def test_ranking_refuses_problems_it_does_not_rank() -> None:
     sampled = PlanningProblem(
         robot=problem.robot,
         x0=problem.x0,
-        target=problem.target,
         sensor=problem.sensor,
-        Sigma0=S0,
-        y0=Y0,
+        targets=[
+            TrackedTarget(
+                problem.targets[0].model,
+                Y0,
+                S0,
+                samples=np.repeat(problem.target_means[0][None], 3, axis=0),
+            )
+        ],
         horizon=2,
         filter="kalman",
-        target_samples=np.repeat(problem.target_means[None], 3, axis=0),
     )
     with pytest.raises(ModelError, match="ranks problems without target samples"):
         iss.rank_first_actions(sampled, "exhaustive")

@@ -25,7 +25,7 @@ from stonesoup.types.track import Track
 from infoacq import ModelError
 from infoacq.interop import stonesoup as iss
 from infoacq.models import MotionModel, RangeBearingSensor, RangeSensor, constant_velocity_target
-from infoacq.planning import PlanningProblem
+from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning.registry import plan
 from tests.interop.stonesoup_helpers import START
 from tests.interop.stonesoup_helpers import grid_platform as _platform
@@ -184,10 +184,8 @@ def _reference(robot: Any, x0: Any, sensor: Any, y0: Any, horizon: int) -> Plann
     return PlanningProblem(
         robot=robot,
         x0=np.asarray(x0, dtype=float),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=sensor,
-        Sigma0=np.eye(4),
-        y0=y0,
+        targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), y0, np.eye(4))],
         horizon=horizon,
         filter="kalman",
         riccati_kernel="compiled",
@@ -251,7 +249,10 @@ def test_the_next_decision_re_poses_the_radars_problem() -> None:
     first, *later = problems
     for problem in later:
         assert problem is not first and problem.sensor is first.sensor
-        assert problem.robot is first.robot and problem.covariance_map is first.covariance_map
+        assert (
+            problem.robot is first.robot
+            and problem.target_blocks[0].covariance_map is first.target_blocks[0].covariance_map
+        )
     assert float(radar.dwell_centre[0, 0]) == pytest.approx(math.pi / 2)  # 10° off the target
 
 

@@ -22,7 +22,7 @@ from infoacq.models.range_bearing_sensor import RangeBearingSensor
 from infoacq.models.range_only_sensor import RangeOnlySensor
 from infoacq.models.registry import SENSORS
 from infoacq.models.sensor_protocol import InformationCeiling, ScalarNoise, SensorModel
-from infoacq.planning import PlanningProblem, plan
+from infoacq.planning import PlanningProblem, TrackedTarget, plan
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict
 from infoacq.sim.world import build_world
 
@@ -493,7 +493,14 @@ def _problem(sensor: Any, filt: str, N: int, seed: int = 0) -> PlanningProblem:
     B = rng.standard_normal((4, 4))
     Sigma0 = B @ B.T / 4.0 + 0.3 * np.eye(4)
     target = constant_velocity_target(1.0, 0.1)
-    return PlanningProblem(robot, x0, target, sensor, Sigma0, y0, N, filter=filt)
+    return PlanningProblem(
+        robot=robot,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(target, y0, Sigma0)],
+        horizon=N,
+        filter=filt,
+    )
 
 
 def _brute_force(problem: PlanningProblem) -> float:
@@ -504,9 +511,9 @@ def _brute_force(problem: PlanningProblem) -> float:
     U = np.array([(s, h) for s in robot.speeds for h in robot.headings])
     seqs = np.array(list(itertools.product(range(len(U)), repeat=problem.horizon)))
     x = np.tile(problem.x0, (len(seqs), 1))
-    Sigma = np.tile(problem.Sigma0, (len(seqs), 1, 1))
-    A, G, Q = problem.target.matrices(0)
-    y = problem.y0.copy()
+    Sigma = np.tile(problem.targets[0].Sigma0, (len(seqs), 1, 1))
+    A, G, Q = problem.targets[0].model.matrices(0)
+    y = problem.targets[0].y0.copy()
     for k in range(problem.horizon):
         v = np.stack(
             [

@@ -26,7 +26,7 @@ from infoacq.models import (
 )
 from infoacq.models.obstacle_map import ObstacleMap, admissible_controls
 from infoacq.models.team import TeamRobot, TeamSensor, joint_tree_size
-from infoacq.planning import PlanningProblem, exhaustive, rvi
+from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, rvi
 from infoacq.planning.certification import certificate
 
 
@@ -127,11 +127,11 @@ def _brute_force(p: PlanningProblem, sensors: list[Any], team: TeamRobot) -> flo
     seqs = np.array(list(itertools.product(range(m), repeat=p.horizon)), dtype=np.intp)
     S = len(seqs)
     x = np.tile(p.x0, (S, 1))
-    Sigma = np.tile(p.Sigma0, (S, 1, 1))
-    y = p.y0.copy()
+    Sigma = np.tile(p.targets[0].Sigma0, (S, 1, 1))
+    y = p.targets[0].y0.copy()
     for k in range(p.horizon):
         x = team.step(x)[np.arange(S), seqs[:, k]]
-        A, G, Q = p.target.matrices(k)
+        A, G, Q = p.targets[0].model.matrices(k)
         y = A @ y
         Cs = [
             np.broadcast_to(s.observation_matrix(x[:, sl], y), (S, s.n_z, 4))
@@ -168,13 +168,15 @@ def test_joint_exhaustive_and_rvi_equal_brute_force_over_joint_sequences(filt: s
     ts = TeamSensor(team, tuple(sensors))
     x0 = np.array([3.0, 0.0, 0.0, 0.0, -2.0, 4.0, 0.0, 0.0])
     p = PlanningProblem(
-        team,
-        x0,
-        constant_velocity_target(1.0, 0.1),
-        ts,
-        np.eye(4),
-        np.array([0.0, 0.0, 1.0, 0.0]),
-        N,
+        robot=team,
+        x0=x0,
+        sensor=ts,
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.1), np.array([0.0, 0.0, 1.0, 0.0]), np.eye(4)
+            )
+        ],
+        horizon=N,
         filter=filt,
     )
     best = _brute_force(p, sensors, team)
@@ -212,7 +214,13 @@ def test_a_large_team_is_a_motion_model_without_building_its_joint_controls() ->
     assert "controls" not in team._derived  # the 12**8 joint table was never built
     sensor = TeamSensor(team, tuple(RangeSensor() for _ in range(8)))
     x0 = np.concatenate([[3.0 * i, 0.0, 0.0, 0.0] for i in range(8)])
-    p = PlanningProblem(team, x0, constant_velocity_target(), sensor, np.eye(4), np.zeros(4), 2)
+    p = PlanningProblem(
+        robot=team,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(constant_velocity_target(), np.zeros(4), np.eye(4))],
+        horizon=2,
+    )
     from infoacq.planning import plan
 
     result = plan(p, "coordinate_descent", certify=True)

@@ -29,7 +29,7 @@ from infoacq.models import (
     constant_velocity_target,
 )
 from infoacq.models.linear_sensor import LinearSensor
-from infoacq.planning import PlanningProblem, plan
+from infoacq.planning import PlanningProblem, TrackedTarget, plan
 from infoacq.planning.certification import (
     CERTIFICATE_MIN_WORK,
     CERTIFICATE_WORK_FACTOR,
@@ -49,6 +49,7 @@ from infoacq.planning.receding import RecedingHorizonController
 from infoacq.sim.episode import run_streams
 from infoacq.sim.scenario import builtin_scenario, with_overrides
 from infoacq.sim.world import initial_problem
+from tests.helpers import one_target_problem
 
 SEED = 20210918
 
@@ -137,7 +138,15 @@ def random_problem(rng: np.random.Generator) -> PlanningProblem:
         N -= 1
     flt = "kalman" if rng.uniform() < 0.2 else "uif"
     cost = "state+input" if flt == "uif" and rng.uniform() < 0.35 else "state"
-    return PlanningProblem(robot, x0, target, sensor, Sigma0, y0, N, cost=cost, filter=flt)
+    return PlanningProblem(
+        robot=robot,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(target, y0, Sigma0)],
+        horizon=N,
+        cost=cost,
+        filter=flt,
+    )
 
 
 # --------------------------------------------------------------------------- the pieces
@@ -250,7 +259,7 @@ def test_range_sensor_uses_the_best_reachable_state() -> None:
         eq = step_sensor_bounds(p)
         assert eq.kind == "scalar"
         for k, X in enumerate(reachable_states(p.robot, p.x0, p.horizon), start=1):
-            r = p.sensor.variance(X, p.target_means[k])
+            r = p.sensor.variance(X, p.target_means[0][k])
             np.testing.assert_array_equal(eq.R[k - 1], r.min() * np.eye(p.sensor.n_z))
 
 
@@ -334,13 +343,11 @@ def test_single_reachable_state_gives_the_exact_cost() -> None:
     sensor = RangeSensor(r0=0.2, r_slope=0.1, max_range=15.0)
     for cost in ("state", "state+input"):
         p = PlanningProblem(
-            robot,
-            np.array([3.0, -4.0, 0, 0]),
-            target,
-            sensor,
-            np.eye(4),
-            np.array([0.0, 0.0, 1.0, 0.5]),
-            4,
+            robot=robot,
+            x0=np.array([3.0, -4.0, 0, 0]),
+            sensor=sensor,
+            targets=[TrackedTarget(target, np.array([0.0, 0.0, 1.0, 0.5]), np.eye(4))],
+            horizon=4,
             cost=cost,
         )
         J = plan(p, "greedy").cost
@@ -360,11 +367,11 @@ def test_the_check_fails_when_H_bar_is_not_an_upper_bound() -> None:
         J = plan(p, "exhaustive").cost
         worst = []
         for k, X in enumerate(reachable_states(p.robot, p.x0, p.horizon), start=1):
-            R = p.sensor.noise_covariance(X, p.target_means[k])
+            R = p.sensor.noise_covariance(X, p.target_means[0][k])
             worst.append(R[int(np.argmax(R[:, 0, 0]))])
-        C0 = p.sensor.observation_matrix(p.x0, p.y0)
+        C0 = p.sensor.observation_matrix(p.x0, p.targets[0].y0)
         C = np.broadcast_to(C0, (p.horizon, *C0.shape))
-        bad = float(relaxed_cost(p, p.Sigma0[None], C, np.stack(worst))[0])
+        bad = float(relaxed_cost(p, p.targets[0].Sigma0[None], C, np.stack(worst))[0])
         violations += int(bad > J + 1e-9)
         assert optimal_cost_lower_bound(p) <= J
     assert violations >= 5
@@ -402,8 +409,8 @@ def test_bound_is_finite_and_much_tighter_than_the_best_possible_sensor_bound() 
         naive = float(
             relaxed_cost(
                 p,
-                p.Sigma0[None],
-                np.broadcast_to(p.sensor.observation_matrix(p.x0, p.y0), (N, 4, 4)),
+                p.targets[0].Sigma0[None],
+                np.broadcast_to(p.sensor.observation_matrix(p.x0, p.targets[0].y0), (N, 4, 4)),
                 R0,
             )[0]
         )
@@ -422,14 +429,18 @@ def test_common_bound_for_a_sensor_that_is_not_a_scalar_multiple() -> None:
         sensor = AnisotropicSensor(np.eye(4), float(rng.uniform(0.05, 1)), 0.2)
         y0 = np.r_[rng.uniform(-3, 3, 2), 0.5, -0.5]
         p = PlanningProblem(
-            robot, np.r_[y0[:2] + rng.uniform(-8, 8, 2), 0, 0], target, sensor, np.eye(4), y0, 3
+            robot=robot,
+            x0=np.r_[y0[:2] + rng.uniform(-8, 8, 2), 0, 0],
+            sensor=sensor,
+            targets=[TrackedTarget(target, y0, np.eye(4))],
+            horizon=3,
         )
         eq = step_sensor_bounds(p)
         assert eq.kind == "common"
         # H̄_k dominates H(x) at every reachable state.
         for k, X in enumerate(reachable_states(robot, p.x0, 3), start=1):
             H = information_matrices(
-                sensor.observation, sensor.noise_covariance(X, p.target_means[k])
+                sensor.observation, sensor.noise_covariance(X, p.target_means[0][k])
             )
             Hbar = information_matrices(eq.C[k - 1], eq.R[k - 1][None])[0]
             assert np.min(np.linalg.eigvalsh(Hbar[None] - H)) >= -1e-10 * np.max(H)
@@ -459,13 +470,11 @@ def test_mixed_scalar_and_common_bounds_are_valid_at_every_depth() -> None:
         y0 = np.r_[rng.uniform(-3, 3, 2), rng.uniform(-1, 1, 2)]
         x0 = np.r_[rng.uniform(-6, -1), rng.uniform(-4, 4), 0, 0]
         p = PlanningProblem(
-            robot,
-            x0,
-            target,
-            sensor,
-            np.eye(4),
-            y0,
-            3,
+            robot=robot,
+            x0=x0,
+            sensor=sensor,
+            targets=[TrackedTarget(target, y0, np.eye(4))],
+            horizon=3,
             cost="state+input" if rng.uniform() < 0.5 else "state",
         )
         J = plan(p, "exhaustive").cost
@@ -503,19 +512,17 @@ def test_state_dependent_C_uses_per_state_information_and_stays_valid() -> None:
         y0 = np.r_[rng.uniform(-3, 3, 2), rng.uniform(-1, 1, 2)]
         x0 = np.r_[y0[:2] + rng.uniform(-6, 6, 2), 0, 0]
         p = PlanningProblem(
-            robot,
-            x0,
-            target,
-            sensor,
-            np.eye(4),
-            y0,
-            3,
+            robot=robot,
+            x0=x0,
+            sensor=sensor,
+            targets=[TrackedTarget(target, y0, np.eye(4))],
+            horizon=3,
             cost="state+input" if rng.uniform() < 0.5 else "state",
         )
         eq = step_sensor_bounds(p)
         assert eq.kind == "common"
         for k, X in enumerate(reachable_states(robot, p.x0, 3), start=1):
-            y = p.target_means[k]
+            y = p.target_means[0][k]
             C = sensor.observation_matrix(X, y)
             assert C.shape == (X.shape[0], 4, 4) and not np.all(C[:1] == C)
             H = np.stack(
@@ -559,8 +566,8 @@ def test_certify_refuses_a_plan_of_another_horizon() -> None:
         Sigma0=np.eye(4),
         y0=np.zeros(4),
     )
-    p2 = PlanningProblem(horizon=2, **kw)
-    p3 = PlanningProblem(horizon=3, **kw)
+    p2 = one_target_problem(horizon=2, **kw)
+    p3 = one_target_problem(horizon=3, **kw)
     with pytest.raises(ModelError, match="horizon"):
         certify(plan(p2, "greedy"), p3)
     with pytest.raises(ModelError, match="depth"):
@@ -575,13 +582,11 @@ def test_time_varying_target_uses_each_steps_matrices() -> None:
     target = TimeVaryingTarget(*(np.stack([m[i] for m in mats]) for i in range(3)))
     assert isinstance(target, LinearTarget)
     p = PlanningProblem(
-        SpeedHeadingRobot(),
-        np.array([6.0, 2.0, 0, 0]),
-        target,
-        RangeSensor(),
-        np.eye(4),
-        np.array([0.0, 0, 1, 0]),
-        3,
+        robot=SpeedHeadingRobot(),
+        x0=np.array([6.0, 2.0, 0, 0]),
+        sensor=RangeSensor(),
+        targets=[TrackedTarget(target, np.array([0.0, 0, 1, 0]), np.eye(4))],
+        horizon=3,
         k0=2,
     )
     assert optimal_cost_lower_bound(p, depth=1) <= plan(p, "exhaustive").cost
@@ -612,12 +617,14 @@ def test_under_a_budget_no_layer_beyond_max_states_is_expanded_and_the_bound_hol
     ``max_states`` (not an error): the prefix is the exact sets' as far as it goes, and the
     certificate relaxes the rest, staying below the optimum."""
     p = PlanningProblem(
-        robot=SpeedHeadingRobot(headings=(0.0, 1.0, 2.5, -1.7)),  # few coinciding states
+        robot=SpeedHeadingRobot(headings=(0.0, 1.0, 2.5, -1.7)),
         x0=np.array([-3.0, 1.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=RangeSensor(),
-        Sigma0=np.eye(4),
-        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.1), np.array([0.0, 0.0, 1.0, 0.0]), np.eye(4)
+            )
+        ],
         horizon=4,
     )
     full = reachable_states(p.robot, p.x0, p.horizon)
@@ -727,10 +734,10 @@ def test_the_controller_passes_the_budget_to_the_certificate() -> None:
     s = with_overrides(builtin_scenario("paper"), horizon=12)
     p = initial_problem(s, s.policy("greedy"), 0)
     ctl = RecedingHorizonController(p, "greedy", certify=True, certificate_budget=0)
-    _, result = ctl.next_control(p.x0, p.Sigma0, p.y0, 0)
+    _, result = ctl.next_control(p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], 0)
     assert result.lower_bound == certificate(p, work_budget=0).lower_bound
     _, default = RecedingHorizonController(p, "greedy", certify=True).next_control(
-        p.x0, p.Sigma0, p.y0, 0
+        p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], 0
     )
     assert default.lower_bound == certify(result, p).lower_bound
 

@@ -42,13 +42,17 @@ def team_problem(
     x0 = np.concatenate([[*rng.uniform(-4, 4, 2), 0.0, 0.0] for _ in range(robots)])
     B = rng.standard_normal((4, 4))
     return PlanningProblem(
-        team,
-        x0,
-        constant_velocity_target(1.0, float(rng.uniform(0.05, 0.5))),
-        TeamSensor(team, sensors),
-        B @ B.T / 4 + 0.3 * np.eye(4),
-        np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)]),
-        N,
+        robot=team,
+        x0=x0,
+        sensor=TeamSensor(team, sensors),
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, float(rng.uniform(0.05, 0.5))),
+                np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)]),
+                B @ B.T / 4 + 0.3 * np.eye(4),
+            )
+        ],
+        horizon=N,
         filter=filt,
         **kw,
     )
@@ -58,10 +62,10 @@ def sequence_cost(p: PlanningProblem, joint: np.ndarray) -> float:
     """``log det Σ_N`` of one joint control sequence (Kalman filter, NumPy, stacked C)."""
     team, sensor = p.robot, p.sensor
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
-    x, S, y = p.x0[None], p.Sigma0[None], p.y0.copy()
+    x, S, y = p.x0[None], p.targets[0].Sigma0[None], p.targets[0].y0.copy()
     for k, j in enumerate(joint):
         x = team.step(x)[:, int(j)]
-        A, _, Q = p.target.matrices(k)
+        A, _, Q = p.targets[0].model.matrices(k)
         y = A @ y
         S = kalman_covariance(
             S, A, sensor.observation_matrix(x, y), Q, sensor.noise_covariance(x, y)
@@ -74,13 +78,11 @@ def alone(p: PlanningProblem, r: int) -> float:
     team, sensor = p.robot, p.sensor
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     single = PlanningProblem(
-        team.robots[r],
-        p.x0[team.state_slices[r]],
-        p.target,
-        sensor.sensors[r],
-        p.Sigma0,
-        p.y0,
-        p.horizon,
+        robot=team.robots[r],
+        x0=p.x0[team.state_slices[r]],
+        sensor=sensor.sensors[r],
+        targets=[TrackedTarget(p.targets[0].model, p.targets[0].y0, p.targets[0].Sigma0)],
+        horizon=p.horizon,
         filter=p.filter,
     )
     return exhaustive(single).cost
@@ -111,9 +113,9 @@ def test_the_information_gain_is_at_least_half_the_optimum_on_these_problems() -
     ratios = []
     for seed in range(12):
         p = team_problem(200 + seed, 2, 2)
-        S = p.Sigma0
+        S = p.targets[0].Sigma0
         for k in range(p.horizon):
-            A, _, Q = p.target.matrices(k)
+            A, _, Q = p.targets[0].model.matrices(k)
             S = A @ S @ A.T + Q
         prior = float(np.linalg.slogdet(S)[1])
         best = exhaustive(p).cost
@@ -125,19 +127,19 @@ def test_the_information_gain_is_at_least_half_the_optimum_on_these_problems() -
 def test_several_targets_and_the_certificate() -> None:
     base = team_problem(7, 2, 2)
     p = PlanningProblem(
-        base.robot,
-        base.x0,
-        base.target,
-        base.sensor,
-        base.Sigma0,
-        base.y0,
-        2,
-        filter="kalman",
-        other_targets=[
-            TrackedTarget(
-                constant_velocity_target(1.0, 0.2), np.array([3.0, -2.0, 0.0, 0.5]), np.eye(4)
-            )
+        robot=base.robot,
+        x0=base.x0,
+        sensor=base.sensor,
+        targets=[
+            TrackedTarget(base.targets[0].model, base.targets[0].y0, base.targets[0].Sigma0),
+            *[
+                TrackedTarget(
+                    constant_velocity_target(1.0, 0.2), np.array([3.0, -2.0, 0.0, 0.5]), np.eye(4)
+                )
+            ],
         ],
+        horizon=2,
+        filter="kalman",
     )
     best = exhaustive(p).cost
     cd = plan(p, "coordinate_descent", epsilon=0.0, delta=0.0, rounds=2)
@@ -152,7 +154,12 @@ def test_one_robot_is_a_team_of_one() -> None:
 
     p = team_problem(3, 2, 3)
     single = PlanningProblem(
-        SMALL, p.x0[:4], p.target, RangeSensor(), p.Sigma0, p.y0, 3, filter="kalman"
+        robot=SMALL,
+        x0=p.x0[:4],
+        sensor=RangeSensor(),
+        targets=[TrackedTarget(p.targets[0].model, p.targets[0].y0, p.targets[0].Sigma0)],
+        horizon=3,
+        filter="kalman",
     )
     a, b = coordinate_descent(single, 0.1, 1.0), rvi(single, 0.1, 1.0)
     np.testing.assert_array_equal(a.controls, b.controls)
@@ -161,7 +168,13 @@ def test_one_robot_is_a_team_of_one() -> None:
 
 def test_bad_input_is_refused() -> None:
     p = team_problem(1, 2, 2)
-    mixed = PlanningProblem(p.robot, p.x0, p.target, p.sensor.sensors[0], p.Sigma0, p.y0, 2)  # type: ignore[attr-defined]
+    mixed = PlanningProblem(
+        robot=p.robot,
+        x0=p.x0,
+        sensor=p.sensor.sensors[0],
+        targets=[TrackedTarget(p.targets[0].model, p.targets[0].y0, p.targets[0].Sigma0)],
+        horizon=2,
+    )  # type: ignore[attr-defined]
     with pytest.raises(ModelError, match="coordinate_descent plans a team"):
         coordinate_descent(mixed)
     for bad in (0, -1, 1.5, True):
@@ -225,7 +238,7 @@ def test_the_compressed_companions_give_the_stacked_sensors_covariances(filt: st
         np.testing.assert_allclose(b.cost, a.cost, rtol=1e-11, atol=1e-11)
     # rows at two depths (not one call's layer) fall back to the stacked sensor
     rows = np.stack([a.states[0], a.states[0] + np.r_[np.zeros(12), 1.0]])
-    y = p.y0
+    y = p.targets[0].y0
     np.testing.assert_array_equal(
         compressed.sensor.observation_matrix(rows, y), sensor.observation_matrix(rows, y)
     )
@@ -246,13 +259,25 @@ def test_robots_that_see_the_input_only_together_plan_with_the_unknown_input_fil
     sensor = TeamSensor(team, (BearingSensor(), BearingSensor()))
     x0 = np.array([-4.0, 3.0, 0.0, 0.0, 6.0, 5.0, 0.0, 0.0])
     target = constant_velocity_target(1.0, 0.1)
-    p = PlanningProblem(team, x0, target, sensor, np.eye(4), np.array([0, 0, 1.0, 0]), 2)
+    p = PlanningProblem(
+        robot=team,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(target, np.array([0, 0, 1.0, 0]), np.eye(4))],
+        horizon=2,
+    )
     with pytest.raises(ModelError, match="not observable"):  # one robot alone
-        PlanningProblem(SMALL, x0[:4], target, BearingSensor(), np.eye(4), p.y0, 2)
+        PlanningProblem(
+            robot=SMALL,
+            x0=x0[:4],
+            sensor=BearingSensor(),
+            targets=[TrackedTarget(target, p.targets[0].y0, np.eye(4))],
+            horizon=2,
+        )
     cd = coordinate_descent(p, 0.0, 0.0, parallel=parallel, rounds=2)
     assert exhaustive(p).cost <= cd.cost + 1e-9
     # its cost is that of its joint sequence under the UIF's map (the stacked sensor)
-    x, S, y = x0, np.eye(4), p.y0.copy()
+    x, S, y = x0, np.eye(4), p.targets[0].y0.copy()
     for k, j in enumerate(cd.controls):
         x = team.successor(x, int(j))
         A, G, Q = target.matrices(k)

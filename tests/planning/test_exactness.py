@@ -27,6 +27,7 @@ from infoacq.models.linear_sensor import LinearSensor
 from infoacq.planning import (
     PlanningProblem,
     PruneEvent,
+    TrackedTarget,
     anytime,
     exhaustive,
     greedy,
@@ -106,13 +107,11 @@ def random_problem(
     B = rng.standard_normal((4, 4))
     Sigma0 = B @ B.T / 4.0 + float(rng.uniform(0.05, 1.0)) * np.eye(4)
     return PlanningProblem(
-        robot,
-        x0,
-        target,
-        sensor,
-        Sigma0,
-        y0,
-        N,
+        robot=robot,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(target, y0, Sigma0)],
+        horizon=N,
         cost=cost,
         filter=filt,
     )
@@ -162,10 +161,10 @@ def brute_force(problem: PlanningProblem) -> tuple[float, tuple[int, ...]]:
     seqs = np.array(list(itertools.product(range(len(U)), repeat=N)), dtype=np.intp)
     S = seqs.shape[0]
     x = np.tile(problem.x0, (S, 1))
-    Sigma = np.tile(problem.Sigma0, (S, 1, 1))
+    Sigma = np.tile(problem.targets[0].Sigma0, (S, 1, 1))
     Sigma_d = np.full((S, problem.n_d, problem.n_d), np.nan)
-    A, G, Q = problem.target.matrices(0)
-    y = problem.y0.copy()
+    A, G, Q = problem.targets[0].model.matrices(0)
+    y = problem.targets[0].y0.copy()
     for k in range(N):
         speed, heading = U[seqs[:, k], 0], U[seqs[:, k], 1]
         kappa = np.where(robot.slow_regions.contains(x[:, :2]), robot.slowdown, 1.0)

@@ -19,6 +19,7 @@ from infoacq.planning import PlanningProblem, anytime, exhaustive, greedy, plan,
 from infoacq.planning.certification import certificate
 from infoacq.planning.reachable_sets import reachable_states
 from infoacq.planning.search import detection_search
+from tests.helpers import one_target_problem
 
 from .test_exactness import random_problem
 
@@ -65,10 +66,10 @@ def brute_force(problem: PlanningProblem) -> tuple[float, int]:
     number of sequences skipped."""
     robot, sensor, obstacles = problem.robot, problem.sensor, problem.obstacles
     assert isinstance(robot, SpeedHeadingRobot)
-    A, G, Q = problem.target.matrices(0)
+    A, G, Q = problem.targets[0].model.matrices(0)
     best, skipped = math.inf, 0
     for seq in itertools.product(range(len(robot.controls)), repeat=problem.horizon):
-        x, y, S, Sd, free = problem.x0, problem.y0, problem.Sigma0, None, True
+        x, y, S, Sd, free = problem.x0, problem.targets[0].y0, problem.targets[0].Sigma0, None, True
         for u in seq:
             x1 = robot.step(x)[u]
             if obstacles.path_blocked(np.stack([x[:2], x1[:2]])):
@@ -246,7 +247,7 @@ def test_no_path_and_start_in_obstacle_are_planning_errors() -> None:
     x0 = np.array([0.5, 0.5, 0.0, 0.0])
     common = dict(target=target, sensor=RangeSensor(), Sigma0=np.eye(4), y0=np.zeros(4))
     inside = ObstacleMap(polygons=(_box(np.array([0.0, 0.0]), np.array([1.0, 1.0])),))
-    p = PlanningProblem(SpeedHeadingRobot(), x0, horizon=2, obstacles=inside, **common)
+    p = one_target_problem(robot=SpeedHeadingRobot(), x0=x0, horizon=2, obstacles=inside, **common)
     for method in ("greedy", "exhaustive", "rvi", "anytime"):
         with pytest.raises(PlanningError, match=r"start .* lies in an obstacle"):
             plan(p, method)
@@ -260,7 +261,7 @@ def test_no_path_and_start_in_obstacle_are_planning_errors() -> None:
         )
     )
     robot = SpeedHeadingRobot(speeds=(3.0,))
-    q = PlanningProblem(robot, x0, horizon=1, obstacles=boxed, **common)
+    q = one_target_problem(robot=robot, x0=x0, horizon=1, obstacles=boxed, **common)
     with pytest.raises(PlanningError, match="no path of 1 steps avoids the obstacles"):
         exhaustive(q)
 

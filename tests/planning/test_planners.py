@@ -43,6 +43,7 @@ from infoacq.planning import (
 )
 from infoacq.planning.reduced_value_iteration import crossing_pairs
 from infoacq.planning.tree import best_successor, merge_identical
+from tests.helpers import one_target_problem
 
 CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0), Disc(np.array([-2.0, -4.0]), 1.5)))
 
@@ -58,16 +59,20 @@ def paper_problem(N: int = 3, **kw: Any) -> PlanningProblem:
         horizon=N,
     )
     args.update(kw)
-    return PlanningProblem(**args)
+    return one_target_problem(**args)
 
 
 def replay(problem: PlanningProblem, controls: np.ndarray) -> dict[str, Any]:
     """States, covariances and cost along ``controls``, one step at a time."""
-    cmap = UnknownInputMap(problem.target) if problem.filter == "uif" else KalmanMap(problem.target)
-    x, S, y = problem.x0.copy(), problem.Sigma0.copy(), problem.y0.copy()
+    cmap = (
+        UnknownInputMap(problem.targets[0].model)
+        if problem.filter == "uif"
+        else KalmanMap(problem.targets[0].model)
+    )
+    x, S, y = problem.x0.copy(), problem.targets[0].Sigma0.copy(), problem.targets[0].y0.copy()
     xs, Ss, Ds = [x], [S], []
     for k, u in enumerate(controls):
-        A, _, _ = problem.target.matrices(problem.k0 + k)
+        A, _, _ = problem.targets[0].model.matrices(problem.k0 + k)
         x = problem.robot.step(x)[u]
         y = A @ y
         R = problem.sensor.noise_covariance(x, y)
@@ -129,10 +134,10 @@ def test_target_means_follow_A_with_zero_input_and_time_varying_targets() -> Non
     As[:, 0, 2] = np.arange(T) * 0.5 + 0.5  # a different A at every step
     tv = TimeVaryingTarget(As, np.stack([G] * T), np.stack([Q] * T))
     p = paper_problem(N=3, target=tv, k0=2)
-    y = p.y0.copy()
+    y = p.targets[0].y0.copy()
     for k in range(1, 4):
         y = As[2 + k - 1] @ y
-        np.testing.assert_allclose(p.target_means[k], y, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(p.target_means[0][k], y, rtol=0, atol=1e-15)
     pl = rvi(p)
     rep = replay(p, pl.controls)
     assert pl.cost == pytest.approx(rep["cost"], abs=1e-10)
@@ -153,13 +158,15 @@ def test_plan_fields_replay(method: str, cost: str, filt: str) -> None:
     assert isinstance(pl, Plan) and pl.method == method and pl.horizon == 4
     assert pl.controls.shape == (4,) and pl.controls.dtype == np.intp
     np.testing.assert_array_equal(pl.control_values, p.robot.controls[pl.controls])
-    assert pl.states.shape == (5, 4) and pl.covariances.shape == (5, 4, 4)
-    assert pl.input_covariances.shape == (4, 2, 2)
+    assert pl.states.shape == (5, 4) and pl.covariances.shape == (5, 1, 4, 4)
+    assert pl.input_covariances.shape == (4, 1, 2, 2)
     rep = replay(p, pl.controls)
     np.testing.assert_allclose(pl.states, rep["states"], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(pl.covariances, rep["Sigma"], rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(pl.covariances[:, 0], rep["Sigma"], rtol=1e-10, atol=1e-12)
     if filt == "uif":
-        np.testing.assert_allclose(pl.input_covariances, rep["Sigma_d"], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            pl.input_covariances[:, 0], rep["Sigma_d"], rtol=1e-10, atol=1e-12
+        )
     else:
         assert np.all(np.isnan(pl.input_covariances))
     assert pl.cost == pytest.approx(rep["cost"], abs=1e-10)
@@ -239,8 +246,9 @@ class CountingMap(CovarianceMap):
 
 
 def spy(problem: PlanningProblem) -> CountingMap:
-    m = CountingMap(problem.covariance_map)
-    problem._derived["map"] = m
+    (part,) = problem.target_blocks
+    m = CountingMap(part.covariance_map)
+    problem._derived["parts"] = (dataclasses.replace(part, covariance_map=m),)
     return m
 
 
@@ -253,13 +261,13 @@ def test_expand_is_one_batched_call_over_representative_controls() -> None:
     assert len(layer2) == 81
     np.testing.assert_array_equal(layer2.parent, np.repeat(np.arange(9), 9))
     # Every successor matches the robot step and the map applied one node at a time.
-    cmap = UnknownInputMap(p.target)
+    cmap = UnknownInputMap(p.targets[0].model)
     for i in (0, 17, 80):
         par = layer.take([layer2.parent[i]])
         x = p.robot.step(par.states[0])[layer2.control[i]]
         np.testing.assert_array_equal(layer2.states[i], x)
-        R = p.sensor.noise_covariance(x, p.target_means[2])
-        S, D = cmap(par.Sigma[0], p.sensor.observation_matrix(x, p.target_means[2]), R, 1)
+        R = p.sensor.noise_covariance(x, p.target_means[0][2])
+        S, D = cmap(par.Sigma[0], p.sensor.observation_matrix(x, p.target_means[0][2]), R, 1)
         np.testing.assert_allclose(layer2.Sigma[i], S, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(layer2.Sigma_input[i], D, rtol=1e-12, atol=1e-14)
     best = best_successor(p, layer, 2)
@@ -406,8 +414,8 @@ def test_rvi_with_infinite_epsilon_keeps_the_cheapest_node_of_each_neighbourhood
     p = paper_problem(N=4, filter="kalman")
     if samples:
         rng = np.random.default_rng(3)
-        paths = p.target_means[None] + rng.normal(scale=0.5, size=(5, *p.target_means.shape))
-        p = p.with_start(p.x0, p.Sigma0, p.y0, 0, paths)
+        paths = p.target_means[0][None] + rng.normal(scale=0.5, size=(5, *p.target_means[0].shape))
+        p = p.with_start(p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], 0, [paths])
     cost, controls = spatial_pruning_reference(p, delta)
     for convex in (True, False):
         events: list[Any] = []
@@ -478,27 +486,27 @@ def test_rvi_delta_infinity_compares_with_every_kept_node() -> None:
 def test_receding_horizon_controller_replans_from_each_state() -> None:
     template = paper_problem(N=3)
     ctl = RecedingHorizonController(template, "rvi", epsilon=0.1, delta=1.0)
-    x, S, y = template.x0, template.Sigma0, template.y0
-    cmap = UnknownInputMap(template.target)
-    A, _, _ = template.target.matrices(0)
+    x, S, y = template.x0, template.targets[0].Sigma0, template.targets[0].y0
+    cmap = UnknownInputMap(template.targets[0].model)
+    A, _, _ = template.targets[0].model.matrices(0)
     for k in range(4):
-        u, pl = ctl.next_control(x, S, y, k)
-        direct = rvi(template.with_start(x, S, y, k), 0.1, 1.0)
+        u, pl = ctl.next_control(x, S[None], y[None], k)
+        direct = rvi(template.with_start(x, S[None], y[None], k), 0.1, 1.0)
         assert u == int(direct.controls[0]) and ctl.last_plan is pl
         np.testing.assert_array_equal(pl.controls, direct.controls)
         x = template.robot.step(x)[u]
         y = A @ y
         C = template.sensor.observation_matrix(x, y)
         S, _ = cmap(S, C, template.sensor.noise_covariance(x, y), k)
-        np.testing.assert_allclose(pl.covariances[1], S, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(pl.covariances[1, 0], S, rtol=1e-12, atol=1e-14)
 
     built: list[int] = []
 
     def builder(x: Any, S: Any, y: Any, k: int) -> PlanningProblem:
         built.append(k)
-        return paper_problem(N=2, x0=x, Sigma0=S, y0=y, k0=k)
+        return paper_problem(N=2, x0=x, Sigma0=S[0], y0=y[0], k0=k)
 
-    u, pl = RecedingHorizonController(builder, "greedy").next_control(x, S, y, 7)
+    u, pl = RecedingHorizonController(builder, "greedy").next_control(x, S[None], y[None], 7)
     assert built == [7] and pl.horizon == 2 and u == int(pl.controls[0])
     with pytest.raises(ModelError, match="unknown planning method"):
         RecedingHorizonController(template, "dijkstra")

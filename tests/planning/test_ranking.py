@@ -31,19 +31,19 @@ def _problem(
     rng = np.random.default_rng(seed)
     means = [np.array([*rng.uniform(-3, 3, 2), *rng.uniform(-1, 1, 2)]) for _ in range(targets)]
     return PlanningProblem(
-        SMALL,
-        np.array([*rng.uniform(-3, 3, 2), 0.0, 0.0]),
-        TARGET,
-        RangeSensor(r0=0.1, r_slope=float(rng.uniform(0.1, 0.5))),
-        np.eye(4),
-        means[0],
-        N,
+        robot=SMALL,
+        x0=np.array([*rng.uniform(-3, 3, 2), 0.0, 0.0]),
+        sensor=RangeSensor(r0=0.1, r_slope=float(rng.uniform(0.1, 0.5))),
+        targets=[
+            TrackedTarget(TARGET, means[0], np.eye(4)),
+            *[
+                TrackedTarget(TARGET, m, 2.0 * np.eye(4), weight=0.5 + t)
+                for t, m in enumerate(means[1:])
+            ],
+        ],
+        horizon=N,
         filter="kalman",
         obstacles=ObstacleMap() if obstacles is None else obstacles,
-        other_targets=[
-            TrackedTarget(TARGET, m, 2.0 * np.eye(4), weight=0.5 + t)
-            for t, m in enumerate(means[1:])
-        ],
     )
 
 
@@ -51,11 +51,11 @@ def _brute_force(p: PlanningProblem) -> dict[int, float]:
     """``Q*(u)`` for every admissible representative first control: the least weighted
     ``Σ_t β_t log det Σ_N,t`` over every admissible sequence that starts with ``u``."""
     reps = np.unique(np.asarray(p.robot.control_representatives))
-    views = p.target_views
-    weights = [p.target_weight, *(t.weight for t in p.other_targets)]
+    views = p.target_blocks
+    weights = [t.weight for t in p.targets]
     best: dict[int, float] = {}
     for seq in itertools.product(reps.tolist(), repeat=p.horizon):
-        x, covs, ok = p.x0, [v.Sigma0 for v in views], True
+        x, covs, ok = p.x0, [v.target.Sigma0 for v in views], True
         for k, u in enumerate(seq):
             if not p.obstacles.is_empty and not admissible_controls(p.robot, p.obstacles, x)[u]:
                 ok = False
@@ -66,9 +66,9 @@ def _brute_force(p: PlanningProblem) -> dict[int, float]:
                 kalman_covariance(
                     S,
                     A,
-                    p.sensor.observation_matrix(x, v.target_means[k + 1]),
+                    p.sensor.observation_matrix(x, v.means[k + 1]),
                     Q,
-                    p.sensor.noise_covariance(x, v.target_means[k + 1]),
+                    p.sensor.noise_covariance(x, v.means[k + 1]),
                 )
                 for S, v in zip(covs, views, strict=True)
             ]
@@ -134,13 +134,11 @@ def test_a_team_ranks_its_joint_first_moves() -> None:
     team = TeamRobot((SMALL, SMALL))
     sensor = TeamSensor(team, (RangeSensor(), RangeSensor(r_slope=0.3)))
     p = PlanningProblem(
-        team,
-        np.array([-2.0, 1.0, 0.0, 0.0, 3.0, -1.0, 0.0, 0.0]),
-        TARGET,
-        sensor,
-        np.eye(4),
-        np.array([0.0, 0.0, 0.5, 0.0]),
-        2,
+        robot=team,
+        x0=np.array([-2.0, 1.0, 0.0, 0.0, 3.0, -1.0, 0.0, 0.0]),
+        sensor=sensor,
+        targets=[TrackedTarget(TARGET, np.array([0.0, 0.0, 0.5, 0.0]), np.eye(4))],
+        horizon=2,
         filter="kalman",
     )
     _check_against_brute_force(p)
@@ -148,6 +146,12 @@ def test_a_team_ranks_its_joint_first_moves() -> None:
 
 def test_sampled_problems_are_refused() -> None:
     p = _problem(0)
-    sampled = p.with_start(p.x0, p.Sigma0, p.y0, 0, np.repeat(p.target_means[None], 2, axis=0))
+    sampled = p.with_start(
+        p.x0,
+        p.targets[0].Sigma0[None],
+        p.targets[0].y0[None],
+        0,
+        [np.repeat(p.target_means[0][None], 2, axis=0)],
+    )
     with pytest.raises(ModelError, match="without target samples"):
         rank_first_controls(sampled, "exhaustive")

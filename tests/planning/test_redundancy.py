@@ -428,15 +428,17 @@ def test_negative_tol_raises_model_error() -> None:
 
 def _tiny_problem() -> Any:
     from infoacq.models import RangeSensor, SpeedHeadingRobot, constant_velocity_target
-    from infoacq.planning import PlanningProblem
+    from infoacq.planning import PlanningProblem, TrackedTarget
 
     return PlanningProblem(
         robot=SpeedHeadingRobot(),
         x0=np.array([-3.0, 1.0, 0.0, 0.0]),
-        target=constant_velocity_target(1.0, 0.1),
         sensor=RangeSensor(),
-        Sigma0=np.eye(4),
-        y0=np.array([0.0, 0.0, 1.0, 0.0]),
+        targets=[
+            TrackedTarget(
+                constant_velocity_target(1.0, 0.1), np.array([0.0, 0.0, 1.0, 0.0]), np.eye(4)
+            )
+        ],
         horizon=2,
     )
 

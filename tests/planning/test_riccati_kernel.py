@@ -16,6 +16,7 @@ import infoacq.estimation.kalman as kalman
 from infoacq.errors import ModelError
 from infoacq.models import Disc, RangeSensor, Regions, SpeedHeadingRobot, constant_velocity_target
 from infoacq.planning import PlanningProblem, plan
+from tests.helpers import one_target_problem
 
 CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0),))
 
@@ -34,7 +35,7 @@ def _problem(seed: int, filter_name: str, **kw: Any) -> PlanningProblem:
         filter=filter_name,
     )
     args.update(kw)
-    return PlanningProblem(**args)
+    return one_target_problem(**args)
 
 
 def _count_kernel_calls(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
@@ -83,7 +84,9 @@ def test_the_compiled_kernel_plans_as_the_reference(
 
 def test_re_posing_keeps_the_kernel() -> None:
     problem = _problem(1, "kalman", riccati_kernel="compiled")
-    again = problem.with_start(problem.x0 + 0.5, problem.Sigma0, problem.y0, 0)
+    again = problem.with_start(
+        problem.x0 + 0.5, problem.targets[0].Sigma0[None], problem.targets[0].y0[None], 0
+    )
     assert again.riccati_kernel == "compiled"
     assert dataclasses.replace(problem, horizon=2).riccati_kernel == "compiled"
 
@@ -105,7 +108,7 @@ def test_the_certificates_relaxed_cost_runs_the_kernel_of_the_problem(
     R = np.stack([np.diag(rng.uniform(0.1, 2.0, 2)) for _ in range(K)])
     if per_block:
         C, R = C[None], R[None]
-    Sigma = reference.Sigma0[None]
+    Sigma = reference.targets[0].Sigma0[None]
     want = relaxed_cost(reference, Sigma, C, R)
     assert calls["n"] == 0
     got = relaxed_cost(compiled, Sigma, C, R)

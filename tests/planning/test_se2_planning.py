@@ -16,7 +16,7 @@ import pytest
 from infoacq.estimation.kalman import kalman_covariance
 from infoacq.estimation.uif import uif_covariance_covariance_form
 from infoacq.models import Disc, RangeSensor, Regions, SE2Robot, constant_velocity_target
-from infoacq.planning import PlanningProblem, exhaustive, plan, rvi
+from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, plan, rvi
 from infoacq.planning.certification import optimal_cost_lower_bound
 from tests.helpers import paper_noise_covariance
 
@@ -51,7 +51,14 @@ def random_problem(rng: np.random.Generator, N: int, filt: str = "uif") -> Plann
     y0 = np.concatenate([rng.uniform(-2.0, 2.0, 2), rng.uniform(-1.0, 1.0, 2)])
     B = rng.standard_normal((4, 4))
     Sigma0 = B @ B.T / 4.0 + float(rng.uniform(0.05, 1.0)) * np.eye(4)
-    return PlanningProblem(robot, x0, target, sensor, Sigma0, y0, N, filter=filt)
+    return PlanningProblem(
+        robot=robot,
+        x0=x0,
+        sensor=sensor,
+        targets=[TrackedTarget(target, y0, Sigma0)],
+        horizon=N,
+        filter=filt,
+    )
 
 
 def brute_force(problem: PlanningProblem) -> float:
@@ -65,9 +72,9 @@ def brute_force(problem: PlanningProblem) -> float:
     seqs = np.array(list(itertools.product(range(len(U)), repeat=N)), dtype=np.intp)
     S = len(seqs)
     x = np.tile(problem.x0, (S, 1))
-    Sigma = np.tile(problem.Sigma0, (S, 1, 1))
-    A, G, Q = problem.target.matrices(0)
-    y = problem.y0.copy()
+    Sigma = np.tile(problem.targets[0].Sigma0, (S, 1, 1))
+    A, G, Q = problem.targets[0].model.matrices(0)
+    y = problem.targets[0].y0.copy()
     for k in range(N):
         v, w = U[seqs[:, k], 0], U[seqs[:, k], 1]
         v = v * np.where(robot.slow_regions.contains(x[:, :2]), robot.slowdown, 1.0)

@@ -9,6 +9,7 @@ one-target planners on each target alone.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from typing import Any
 from unittest.mock import patch
@@ -42,27 +43,24 @@ def several(seed: int, N: int, T: int, *, weights: Any = None, **kw: Any) -> Pla
     w = [1.0] * T if weights is None else list(weights)
     others = [TrackedTarget(*_target_draw(rng), weight=w[t]) for t in range(1, T)]
     return PlanningProblem(
-        base.robot,
-        base.x0,
-        base.target,
-        base.sensor,
-        base.Sigma0,
-        base.y0,
-        N,
+        robot=base.robot,
+        x0=base.x0,
+        sensor=base.sensor,
+        targets=[
+            TrackedTarget(
+                base.targets[0].model, base.targets[0].y0, base.targets[0].Sigma0, weight=w[0]
+            ),
+            *others,
+        ],
+        horizon=N,
         cost=base.cost,
         filter=base.filter,
-        target_weight=w[0],
-        other_targets=others,
     )
 
 
 def _targets(p: PlanningProblem) -> list[tuple[Any, np.ndarray, np.ndarray, float]]:
     """``(model, y0, Σ0, β)`` of every target, read from the problem's fields."""
-    first = (p.target, p.y0, p.Sigma0, p.target_weight)
-    return [
-        first,
-        *((o.target, np.asarray(o.y0), np.asarray(o.Sigma0), o.weight) for o in p.other_targets),
-    ]
+    return [(t.model, np.asarray(t.y0), np.asarray(t.Sigma0), t.weight) for t in p.targets]
 
 
 # --------------------------------------------------------------------------- brute force
@@ -150,9 +148,16 @@ def test_greedy_takes_the_cheapest_weighted_step() -> None:
 
 def test_two_identical_targets_equal_one_target_with_twice_the_weight() -> None:
     one = random_problem(np.random.default_rng(41), 3)
-    twin = TrackedTarget(one.target, one.y0, one.Sigma0)
+    twin = TrackedTarget(one.targets[0].model, one.targets[0].y0, one.targets[0].Sigma0)
     two = PlanningProblem(
-        one.robot, one.x0, one.target, one.sensor, one.Sigma0, one.y0, 3, other_targets=[twin]
+        robot=one.robot,
+        x0=one.x0,
+        sensor=one.sensor,
+        targets=[
+            TrackedTarget(one.targets[0].model, one.targets[0].y0, one.targets[0].Sigma0),
+            *[twin],
+        ],
+        horizon=3,
     )
     a, b = exhaustive(one), exhaustive(two)
     np.testing.assert_array_equal(a.controls, b.controls)
@@ -163,7 +168,15 @@ def test_two_identical_targets_equal_one_target_with_twice_the_weight() -> None:
 def test_a_weight_scales_a_single_target_cost_and_keeps_its_plan() -> None:
     one = random_problem(np.random.default_rng(42), 3)
     heavy = PlanningProblem(
-        one.robot, one.x0, one.target, one.sensor, one.Sigma0, one.y0, 3, target_weight=2.5
+        robot=one.robot,
+        x0=one.x0,
+        sensor=one.sensor,
+        targets=[
+            TrackedTarget(
+                one.targets[0].model, one.targets[0].y0, one.targets[0].Sigma0, weight=2.5
+            )
+        ],
+        horizon=3,
     )
     a, b = rvi(one, 0.1, 1.0), rvi(heavy, 0.1, 1.0)
     np.testing.assert_array_equal(a.controls, b.controls)
@@ -173,8 +186,8 @@ def test_a_weight_scales_a_single_target_cost_and_keeps_its_plan() -> None:
 def test_the_plan_tracks_the_targets_blocks_in_order() -> None:
     p = several(43, 3, 3)
     plan = exhaustive(p)
-    for t, view in enumerate(p.target_views):
-        np.testing.assert_array_equal(plan.covariances[0, t], view.Sigma0)
+    for t, view in enumerate(p.target_blocks):
+        np.testing.assert_array_equal(plan.covariances[0, t], view.target.Sigma0)
     assert p.block_slices == (slice(0, 1), slice(1, 2), slice(2, 3))
 
 
@@ -210,45 +223,41 @@ def test_with_start_reposes_every_target() -> None:
     q = several(72, 3, 2)
     moved = p.with_start(
         q.x0,
-        np.stack([q.Sigma0, np.asarray(q.other_targets[0].Sigma0)]),
-        np.stack([q.y0, np.asarray(q.other_targets[0].y0)]),
+        np.stack([q.targets[0].Sigma0, np.asarray(q.targets[1].Sigma0)]),
+        np.stack([q.targets[0].y0, np.asarray(q.targets[1].y0)]),
         0,
     )
     fresh = PlanningProblem(
-        p.robot,
-        q.x0,
-        p.target,
-        p.sensor,
-        q.Sigma0,
-        q.y0,
-        3,
-        other_targets=[
-            TrackedTarget(
-                p.other_targets[0].target, q.other_targets[0].y0, q.other_targets[0].Sigma0
-            )
+        robot=p.robot,
+        x0=q.x0,
+        sensor=p.sensor,
+        targets=[
+            TrackedTarget(p.targets[0].model, q.targets[0].y0, q.targets[0].Sigma0),
+            *[TrackedTarget(p.targets[1].model, q.targets[1].y0, q.targets[1].Sigma0)],
         ],
+        horizon=3,
     )
     a, b = exhaustive(moved), exhaustive(fresh)
     np.testing.assert_array_equal(a.controls, b.controls)
     assert a.cost == b.cost
-    assert moved.other_targets[0].weight == 1.0
+    assert moved.targets[1].weight == 1.0
 
 
 def test_samples_of_one_target_alongside_another() -> None:
     p = several(81, 2, 2)
     rng = np.random.default_rng(0)
     K = 3
-    samples = np.repeat(p.target_means[None], K, axis=0) + 0.0
+    samples = np.repeat(p.target_means[0][None], K, axis=0) + 0.0
     samples[:, 1:, :2] += rng.normal(0.0, 0.5, (K, 2, 2))
-    S0 = np.stack([p.Sigma0, np.asarray(p.other_targets[0].Sigma0)])
-    y0 = np.stack([p.y0, np.asarray(p.other_targets[0].y0)])
+    S0 = np.stack([p.targets[0].Sigma0, np.asarray(p.targets[1].Sigma0)])
+    y0 = np.stack([p.targets[0].y0, np.asarray(p.targets[1].y0)])
     q = p.with_start(p.x0, S0, y0, 0, [samples, None])
     assert q.blocks == K + 1
     np.testing.assert_allclose(q.block_weights, [1 / 3, 1 / 3, 1 / 3, 1.0])
     ex = exhaustive(q)
     # reference: the sampled target's mean cost plus the other target's cost, per sequence
-    first = p.target_views[0].with_start(p.x0, p.Sigma0, p.y0, 0, samples)
-    second = p.target_views[1]
+    first = dataclasses.replace(p, targets=(dataclasses.replace(p.targets[0], samples=samples),))
+    second = dataclasses.replace(p, targets=(p.targets[1],))
     m = len(p.representative_controls)
     best = np.inf
     for seq in itertools.product(range(m), repeat=2):
@@ -277,19 +286,19 @@ def test_nonlinear_sensor_and_se2_robot_with_two_targets() -> None:
     x0 = np.array([0.0, 0.0, 0.0])
     S0 = np.diag([1.0, 1.0, 0.5, 0.5])
     p = PlanningProblem(
-        robot,
-        x0,
-        target,
-        sensor,
-        S0,
-        np.array([5.0, 1.0, 0.0, 0.0]),
-        3,
-        filter="kalman",
-        other_targets=[
-            TrackedTarget(
-                constant_velocity_target(1.0, 0.3), np.array([-4.0, 3.0, 0.2, 0.0]), 2.0 * S0
-            )
+        robot=robot,
+        x0=x0,
+        sensor=sensor,
+        targets=[
+            TrackedTarget(target, np.array([5.0, 1.0, 0.0, 0.0]), S0),
+            *[
+                TrackedTarget(
+                    constant_velocity_target(1.0, 0.3), np.array([-4.0, 3.0, 0.2, 0.0]), 2.0 * S0
+                )
+            ],
         ],
+        horizon=3,
+        filter="kalman",
     )
     _, costs = brute_force_costs(p)
     ex = exhaustive(p)
@@ -303,31 +312,35 @@ def test_nonlinear_sensor_and_se2_robot_with_two_targets() -> None:
 
 def test_bad_several_targets_are_refused_with_the_target_named() -> None:
     p = random_problem(np.random.default_rng(91), 2)
-    args = (p.robot, p.x0, p.target, p.sensor, p.Sigma0, p.y0, 2)
-    bad_prior = TrackedTarget(p.target, p.y0, -np.eye(4))
-    with pytest.raises(ModelError, match=r"target 2 \(other_targets\[0\]\).*Sigma0"):
-        PlanningProblem(*args, other_targets=[bad_prior])
+    first = p.targets[0]
+
+    def posed(targets: Any) -> PlanningProblem:
+        return PlanningProblem(robot=p.robot, x0=p.x0, sensor=p.sensor, targets=targets, horizon=2)
+
+    bad_prior = TrackedTarget(first.model, first.y0, -np.eye(4))
+    with pytest.raises(ModelError, match=r"targets\[1\]\.Sigma0"):
+        posed([first, bad_prior])
     small = TrackedTarget(constant_velocity_target(1.0, 0.1, dim=1), np.zeros(2), np.eye(2))
-    with pytest.raises(ModelError, match="target 2"):
-        PlanningProblem(*args, other_targets=[small])
+    with pytest.raises(ModelError, match=r"targets\[1\] has n_y = 2"):
+        posed([first, small])
     for w in (0.0, -1.0, float("nan"), float("inf"), True, "1"):
-        with pytest.raises(ModelError, match="weight must be a finite number > 0"):
-            PlanningProblem(
-                *args, other_targets=[TrackedTarget(p.target, p.y0, p.Sigma0, weight=w)]
-            )
-        with pytest.raises(ModelError, match="target_weight must be a finite number > 0"):
-            PlanningProblem(*args, target_weight=w)
-    with pytest.raises(ModelError, match="sequence of TrackedTarget"):
-        PlanningProblem(*args, other_targets=TrackedTarget(p.target, p.y0, p.Sigma0))  # type: ignore[arg-type]
-    with pytest.raises(ModelError, match=r"other_targets\[0\] must be a TrackedTarget"):
-        PlanningProblem(*args, other_targets=[(p.target, p.y0, p.Sigma0)])  # type: ignore[list-item]
-    two = PlanningProblem(*args, other_targets=[TrackedTarget(p.target, p.y0, p.Sigma0)])
+        heavy = TrackedTarget(first.model, first.y0, first.Sigma0, weight=w)
+        with pytest.raises(ModelError, match=r"targets\[1\]\.weight must be a finite number > 0"):
+            posed([first, heavy])
+        with pytest.raises(ModelError, match=r"targets\[0\]\.weight must be a finite number > 0"):
+            posed([heavy])
+    for not_a_sequence in (first, [], None):
+        with pytest.raises(ModelError, match="non-empty sequence of TrackedTarget"):
+            posed(not_a_sequence)
+    with pytest.raises(ModelError, match=r"targets\[1\] must be a TrackedTarget"):
+        posed([first, (first.model, first.y0, first.Sigma0)])
+    two = posed([first, first])
     with pytest.raises(ModelError, match=r"Sigma0 must have shape \(2, 4, 4\)"):
-        two.with_start(p.x0, p.Sigma0, np.stack([p.y0, p.y0]), 0)
+        two.with_start(p.x0, first.Sigma0, np.stack([first.y0, first.y0]), 0)
     with pytest.raises(ModelError, match=r"y0 must have shape \(2, 4\)"):
-        two.with_start(p.x0, np.stack([p.Sigma0] * 2), p.y0, 0)
+        two.with_start(p.x0, np.stack([first.Sigma0] * 2), first.y0, 0)
     with pytest.raises(ModelError, match="one entry per target"):
-        two.with_start(p.x0, np.stack([p.Sigma0] * 2), np.stack([p.y0] * 2), 0, [None])
+        two.with_start(p.x0, np.stack([first.Sigma0] * 2), np.stack([first.y0] * 2), 0, [None])
 
 
 def test_a_map_without_a_fused_pass_plans_through_the_default_successors() -> None:
@@ -338,8 +351,8 @@ def test_a_map_without_a_fused_pass_plans_through_the_default_successors() -> No
     from infoacq.estimation.maps import CovarianceMap, KalmanMap
 
     p = several(3, 3, 1, filt="kalman")
-    cmap = p.covariance_map
-    parents = np.stack([p.Sigma0, 2.0 * p.Sigma0])
+    cmap = p.target_blocks[0].covariance_map
+    parents = np.stack([p.targets[0].Sigma0, 2.0 * p.targets[0].Sigma0])
     C = np.broadcast_to(np.eye(4), (6, 4, 4))
     R = np.broadcast_to(0.5 * np.eye(4), (6, 4, 4))
     Sigma, Sigma_input, log_det = CovarianceMap.successors_with_log_det(cmap, parents, 3, C, R, 0)

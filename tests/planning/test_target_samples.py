@@ -17,7 +17,7 @@ from infoacq.errors import ModelError
 from infoacq.estimation.kalman import kalman_covariance
 from infoacq.estimation.uif import uif_covariance_covariance_form
 from infoacq.models import RangeSensor, SpeedHeadingRobot
-from infoacq.planning import PlanningProblem, exhaustive, greedy, rvi
+from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, greedy, rvi
 from infoacq.planning.certification import certificate
 from infoacq.planning.redundancy import block_diagonal, is_block_redundant
 
@@ -29,15 +29,21 @@ def draw_samples(problem: PlanningProblem, K: int, rng: np.random.Generator) -> 
     its process noise."""
     N, n_y = problem.horizon, problem.n_y
     out = np.empty((K, N + 1, n_y))
-    out[:, 0] = rng.multivariate_normal(problem.y0, problem.Sigma0, size=K)
+    out[:, 0] = rng.multivariate_normal(problem.targets[0].y0, problem.targets[0].Sigma0, size=K)
     for k in range(N):
-        A, _, Q = problem.target.matrices(problem.k0 + k)
+        A, _, Q = problem.targets[0].model.matrices(problem.k0 + k)
         out[:, k + 1] = out[:, k] @ A.T + rng.multivariate_normal(np.zeros(n_y), Q, size=K)
     return out
 
 
 def with_samples(problem: PlanningProblem, samples: Any) -> PlanningProblem:
-    return problem.with_start(problem.x0, problem.Sigma0, problem.y0, problem.k0, samples)
+    return problem.with_start(
+        problem.x0,
+        problem.targets[0].Sigma0[None],
+        problem.targets[0].y0[None],
+        problem.k0,
+        [samples],
+    )
 
 
 def sampled_problem(seed: int, N: int, K: int, **kw: Any) -> PlanningProblem:
@@ -72,11 +78,11 @@ def _per_sample_step(
     problem: PlanningProblem, x: np.ndarray, Sigma: list[np.ndarray], k: int
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """One filter step of every sample at depth ``k + 1`` (plain NumPy maps)."""
-    A, G, Q = problem.target.matrices(problem.k0 + k)
-    assert problem.target_samples is not None
+    A, G, Q = problem.targets[0].model.matrices(problem.k0 + k)
+    assert problem.targets[0].samples is not None
     out, out_d = [], []
     for i, S in enumerate(Sigma):
-        R = _noise(problem.sensor, x, problem.target_samples[i, k + 1])
+        R = _noise(problem.sensor, x, problem.targets[0].samples[i, k + 1])
         if problem.filter == "uif":
             S, Sd = uif_covariance_covariance_form(S, A, G, np.eye(4), Q, R)
         else:
@@ -109,7 +115,7 @@ def brute_force(problem: PlanningProblem) -> float:
     seqs = np.array(list(itertools.product(range(len(U)), repeat=N)), dtype=np.intp)
     x = np.tile(problem.x0, (seqs.shape[0], 1))
     K = problem.blocks
-    Sigma = [np.tile(problem.Sigma0, (seqs.shape[0], 1, 1)) for _ in range(K)]
+    Sigma = [np.tile(problem.targets[0].Sigma0, (seqs.shape[0], 1, 1)) for _ in range(K)]
     Sd: list[np.ndarray] = []
     for k in range(N):
         x = _robot_step(robot, x, U[seqs[:, k]])
@@ -123,7 +129,7 @@ def brute_greedy(problem: PlanningProblem) -> tuple[float, np.ndarray]:
     assert isinstance(robot, SpeedHeadingRobot)
     U = _controls(robot)
     x = problem.x0[None]
-    Sigma = [problem.Sigma0[None] for _ in range(problem.blocks)]
+    Sigma = [problem.targets[0].Sigma0[None] for _ in range(problem.blocks)]
     cost = np.nan
     for k in range(problem.horizon):
         xs = _robot_step(robot, np.repeat(x, len(U), axis=0), U)
@@ -220,12 +226,12 @@ def test_certificate_with_samples_past_the_work_budget_stays_a_lower_bound() -> 
 @pytest.mark.parametrize("method", ["greedy", "exhaustive", "rvi"])
 def test_one_sample_on_the_predicted_means_reproduces_the_plan(method: str) -> None:
     base = random_problem(np.random.default_rng(5), 3, bearing=False)
-    one = with_samples(base, base.target_means[None])
+    one = with_samples(base, base.target_means[0][None])
     planner: Any = {"greedy": greedy, "exhaustive": exhaustive, "rvi": rvi}[method]
     a, b = planner(base), planner(one)
     np.testing.assert_array_equal(a.controls, b.controls)
     assert a.cost == b.cost
-    np.testing.assert_array_equal(a.covariances, b.covariances[:, 0])
+    np.testing.assert_array_equal(a.covariances, b.covariances)
     np.testing.assert_array_equal(a.states, b.states)
     assert certificate(base, 1).lower_bound == certificate(one, 1).lower_bound
 
@@ -241,23 +247,27 @@ def test_samples_are_validated() -> None:
     with pytest.raises(ModelError, match="numeric"):
         with_samples(base, "samples")
     p = PlanningProblem(
-        base.robot,
-        base.x0,
-        base.target,
-        base.sensor,
-        base.Sigma0,
-        base.y0,
-        3,
-        target_samples=np.zeros((2, 4, 4)),
+        robot=base.robot,
+        x0=base.x0,
+        sensor=base.sensor,
+        targets=[
+            TrackedTarget(
+                base.targets[0].model,
+                base.targets[0].y0,
+                base.targets[0].Sigma0,
+                samples=np.zeros((2, 4, 4)),
+            )
+        ],
+        horizon=3,
     )
-    assert p.blocks == 2 and not p.target_samples.flags.writeable  # type: ignore[union-attr]
-    assert with_samples(p, None).target_samples is None
+    assert p.blocks == 2 and not p.targets[0].samples.flags.writeable  # type: ignore[union-attr]
+    assert with_samples(p, None).targets[0].samples is None
 
 
 def test_sensor_is_evaluated_at_each_sample() -> None:
     """Moving one sample far out of range changes only that sample's covariances."""
     p = sampled_problem(9, 2, 3)
-    samples = np.array(p.target_samples)
+    samples = np.array(p.targets[0].samples)
     assert isinstance(p.sensor, RangeSensor)
     samples[1, 1:, :2] += 10.0 * p.sensor.max_range
     q = with_samples(p, samples)
@@ -320,10 +330,13 @@ def test_receding_controller_and_anytime_plan_with_samples() -> None:
 
     p = sampled_problem(21, 3, 4)
     ctrl = RecedingHorizonController(p, "exhaustive")
-    u, result = ctrl.next_control(p.x0, p.Sigma0, p.y0, 0, p.target_samples)
+    u, result = ctrl.next_control(
+        p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], 0, [p.targets[0].samples]
+    )
     assert result.cost == exhaustive(p).cost and u == int(result.controls[0])
     assert (
-        ctrl.next_control(p.x0, p.Sigma0, p.y0, 0)[1].cost == exhaustive(with_samples(p, None)).cost
+        ctrl.next_control(p.x0, p.targets[0].Sigma0[None], p.targets[0].y0[None], 0)[1].cost
+        == exhaustive(with_samples(p, None)).cost
     )
     a = anytime(p, node_budget=100_000)
     assert a.covariances.shape[1] == 4
@@ -340,7 +353,7 @@ def test_large_batches_on_two_threads_give_the_same_bits(monkeypatch: pytest.Mon
     X = rng.standard_normal((5000, 4, 4))
     S = X @ np.swapaxes(X, -1, -2) + np.eye(4)
     R = rng.uniform(0.1, 2.0, (5000, 1, 1)) * np.eye(4)
-    A, G, Q = p.target.matrices(0)
+    A, G, Q = p.targets[0].model.matrices(0)
     monkeypatch.setattr(par, "usable_cores", lambda: 2)
     monkeypatch.setattr(par, "PARALLEL_MIN_BATCH", 1 << 40)
     serial = (*_uif_covariance(S, A, G, np.eye(4), Q, R), log_det(S))

@@ -229,8 +229,8 @@ def test_planner_plans_against_the_belief(small: Scenario) -> None:
         assert method == "rvi" and options == {"epsilon": pol.epsilon, "delta": pol.delta}
         assert problem.k0 == k and problem.horizon == pol.horizon and problem.filter == "uif"
         np.testing.assert_array_equal(problem.x0, e.robot[k])
-        np.testing.assert_array_equal(problem.y0, e.estimate[k])
-        np.testing.assert_array_equal(problem.Sigma0, e.Sigma[k])
+        np.testing.assert_array_equal(problem.targets[0].y0, e.estimate[k])
+        np.testing.assert_array_equal(problem.targets[0].Sigma0, e.Sigma[k])
     greedy_seen: list[dict[str, Any]] = []
 
     def spy_greedy(problem: Any, method: str, **options: Any) -> Any:
@@ -387,7 +387,7 @@ def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
     assert set(world.setups) == set(small.policy_names)
     for name, setup in world.setups.items():  # every template shares the world's models
         assert setup.template.robot is world.robot and setup.template.sensor is world.sensor
-        assert setup.template.target is world.target
+        assert setup.template.targets[0].model is world.target
         assert setup.filter.name == small.policy(name).filter
     built: list[str] = []
     for builder in ("target_model", "robot_model", "sensor_model", "problem_at"):
@@ -449,10 +449,13 @@ def test_initial_problem_is_step_0_of_the_episode_and_never_simulates(
     monkeypatch.setattr(world_mod, "simulate_target", no_simulation)
     long = with_overrides(small, steps=10**6)
     problem = initial_problem(long, "rvi", 3)
-    for attr in ("x0", "y0", "Sigma0"):
-        np.testing.assert_array_equal(getattr(problem, attr), getattr(seen[0], attr))
+    np.testing.assert_array_equal(problem.x0, seen[0].x0)
+    for attr in ("y0", "Sigma0"):
+        np.testing.assert_array_equal(
+            getattr(problem.targets[0], attr), getattr(seen[0].targets[0], attr)
+        )
     np.testing.assert_array_equal(problem.x0, draw.start)
-    np.testing.assert_array_equal(problem.y0, draw.estimate0)
+    np.testing.assert_array_equal(problem.targets[0].y0, draw.estimate0)
     assert problem.horizon == seen[0].horizon and problem.filter == "uif" and problem.k0 == 0
 
 

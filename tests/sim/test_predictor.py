@@ -40,8 +40,8 @@ def test_the_planner_places_the_target_from_the_predictors_mean() -> None:
     kf = KalmanFilter(target)
     y, S = ep.estimate[0], ep.Sigma[0]
     for k, problem in enumerate(problems):
-        np.testing.assert_allclose(problem.y0, y, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(problem.Sigma0, ep.Sigma[k])
+        np.testing.assert_allclose(problem.targets[0].y0, y, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(problem.targets[0].Sigma0, ep.Sigma[k])
         assert bool(ep.in_range[k])
         x1 = ep.robot[k + 1]
         y_pred = target.matrices(k)[0] @ y
@@ -50,7 +50,9 @@ def test_the_planner_places_the_target_from_the_predictors_mean() -> None:
         z = sensor.linearized_measurement(x1, y_pred, ep.measurements[k])
         y, S = kf.step(y, S, z, C, R, k)[:2]
     # the two beliefs differ, so the check above could fail
-    assert max(np.abs(p.y0 - ep.estimate[k]).max() for k, p in enumerate(problems)) > 1e-3
+    assert (
+        max(np.abs(p.targets[0].y0 - ep.estimate[k]).max() for k, p in enumerate(problems)) > 1e-3
+    )
 
 
 def test_an_explicit_predictor_equal_to_the_filter_changes_nothing() -> None:
@@ -107,7 +109,7 @@ def test_imm_as_the_planning_filter_plans_with_the_files_parameters() -> None:
     want = ImmMap(target, manoeuvre_variance=2.0)
     default = ImmMap(target)
     for problem in problems:
-        got = problem.covariance_map
+        got = problem.target_blocks[0].covariance_map
         np.testing.assert_array_equal(got.mean_noise(0), want.mean_noise(0))
         assert not np.array_equal(got.mean_noise(0), default.mean_noise(0))
 

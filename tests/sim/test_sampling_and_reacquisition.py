@@ -56,9 +56,9 @@ def test_samples_are_drawn_from_the_predictors_belief_by_the_prediction_stream()
     for k, problem in enumerate(problems):
         belief = GaussianBelief(ep.estimate[k], ep.Sigma[k])
         expected = kf.sample_trajectories(belief, k, N, K, rng)
-        assert problem.target_samples is not None
-        np.testing.assert_array_equal(problem.target_samples, expected)
-        np.testing.assert_array_equal(problem.y0, ep.estimate[k])
+        assert problem.targets[0].samples is not None
+        np.testing.assert_array_equal(problem.targets[0].samples, expected)
+        np.testing.assert_array_equal(problem.targets[0].y0, ep.estimate[k])
         assert ep.planned_cost[k] == pytest.approx(plan(problem, "rvi", certify=False).cost)
 
 

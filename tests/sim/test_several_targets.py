@@ -160,17 +160,19 @@ def test_every_plan_is_the_several_target_problem_of_the_beliefs(
     models = world.targets
     for k in range(episode.steps):
         problem = PlanningProblem(
-            robot,
-            episode.robot[k],
-            models[0],
-            sensor,
-            episode.Sigma[k, 0],
-            episode.estimate[k, 0],
-            2,
-            k0=k,
-            other_targets=[
-                TrackedTarget(models[1], episode.estimate[k, 1], episode.Sigma[k, 1], weight=2.0)
+            robot=robot,
+            x0=episode.robot[k],
+            sensor=sensor,
+            targets=[
+                TrackedTarget(models[0], episode.estimate[k, 0], episode.Sigma[k, 0]),
+                *[
+                    TrackedTarget(
+                        models[1], episode.estimate[k, 1], episode.Sigma[k, 1], weight=2.0
+                    )
+                ],
             ],
+            horizon=2,
+            k0=k,
         )
         assert episode.planned_cost[k] == pytest.approx(exhaustive(problem).cost, abs=1e-9)
 
@@ -178,9 +180,9 @@ def test_every_plan_is_the_several_target_problem_of_the_beliefs(
 def test_initial_problem_poses_every_target(two: Scenario, episode: EpisodeResult) -> None:
     p = initial_problem(two, "exhaustive", 1)
     assert p.target_count == 2 and p.blocks == 2
-    np.testing.assert_array_equal(p.y0, episode.estimate[0, 0])
-    np.testing.assert_array_equal(p.other_targets[0].y0, episode.estimate[0, 1])
-    assert p.other_targets[0].weight == 2.0 and p.target_weight == 1.0
+    np.testing.assert_array_equal(p.targets[0].y0, episode.estimate[0, 0])
+    np.testing.assert_array_equal(p.targets[1].y0, episode.estimate[0, 1])
+    assert p.targets[1].weight == 2.0 and p.targets[0].weight == 1.0
 
 
 def test_study_results_metrics_and_report(two: Scenario, tmp_path: Path) -> None:

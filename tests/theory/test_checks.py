@@ -38,6 +38,7 @@ from infoacq.theory.optimal_trajectory import (
     estimate_lambda_Q,
     input_optimal_leaf,
 )
+from tests.helpers import one_target_problem
 
 SEED = 20210919
 SMALL = dict(samples=2, pairs=150, lemma_samples=100)
@@ -193,7 +194,7 @@ def _problem(**kw: Any) -> PlanningProblem:
         horizon=3,
     )
     base.update(kw)
-    return PlanningProblem(**base)
+    return one_target_problem(**base)
 
 
 def test_lambda_Q_is_zero_for_the_unknown_input_filter_and_positive_for_kalman() -> None:
@@ -206,9 +207,11 @@ def test_lambda_Q_is_zero_for_the_unknown_input_filter_and_positive_for_kalman()
 def test_beta_estimates_are_peak_eigenvalues() -> None:
     p = _problem()
     o = plan(p, "exhaustive")
-    assert estimate_beta_star(o).value == max(np.linalg.eigvalsh(S)[-1] for S in o.covariances[1:])
+    assert estimate_beta_star(o).value == max(
+        np.linalg.eigvalsh(S)[-1] for S in o.covariances[1:, 0]
+    )
     assert estimate_beta_d_star(o).value == max(
-        np.linalg.eigvalsh(S)[-1] for S in o.input_covariances
+        np.linalg.eigvalsh(S)[-1] for S in o.input_covariances[:, 0]
     )
 
 
@@ -219,13 +222,13 @@ def test_input_optimal_leaf_equals_brute_force_over_control_sequences() -> None:
         p = _problem(x0=np.r_[rng.uniform(-10, 10, 2), 0, 0], horizon=3)
         reps = p.representative_controls
         best = (math.inf, None)
-        C = p.sensor.observation_matrix(p.x0, p.y0)  # constant for the range sensor
+        C = p.sensor.observation_matrix(p.x0, p.targets[0].y0)  # constant for the range sensor
         for seq in itertools.product(reps, repeat=p.horizon):
-            x, S, Sd = p.x0, p.Sigma0, None
+            x, S, Sd = p.x0, p.targets[0].Sigma0, None
             for k, u in enumerate(seq, start=1):
                 x = p.robot.step(x)[u]
-                S, Sd = p.covariance_map(
-                    S, C, p.sensor.noise_covariance(x, p.target_means[k]), k - 1
+                S, Sd = p.target_blocks[0].covariance_map(
+                    S, C, p.sensor.noise_covariance(x, p.target_means[0][k]), k - 1
                 )
             J = float(np.linalg.slogdet(Sd)[1])
             if best[0] > J:
@@ -258,7 +261,8 @@ def test_lemma_checks_pass_for_the_filter_maps_and_fail_for_an_order_reversing_m
         inv = np.linalg.inv(S)
         return inv, inv[..., :2, :2]
 
-    fake = SimpleNamespace(covariance_map=inverse_map, sensor=p.sensor, k0=0, x0=p.x0, y0=p.y0)
+    part = SimpleNamespace(covariance_map=inverse_map, target=p.targets[0])
+    fake = SimpleNamespace(target_blocks=(part,), sensor=p.sensor, k0=0, x0=p.x0)
     worst = map_property_violations(fake, Sigmas, Rs, ks, rng, 100)  # type: ignore[arg-type]
     assert worst["rho monotone"] < -0.01 and worst["rho concave"] < -0.01
 

@@ -22,7 +22,14 @@ from .certification import Certificate, certificate, certify, optimal_cost_lower
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
 from .options import Key, OptionSpec, PlannerSpec
-from .problem import Plan, PlanningProblem, PlanStats, TrackedTarget, plan_to_dict
+from .problem import (
+    Plan,
+    PlanningProblem,
+    PlanStats,
+    TargetBlocks,
+    TrackedTarget,
+    plan_to_dict,
+)
 from .ranking import RankedControl, rank_first_controls
 from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
@@ -46,6 +53,7 @@ __all__ = [
     "RecedingHorizonController",
     "RedundancyDecision",
     "SearchPlan",
+    "TargetBlocks",
     "TrackedTarget",
     "anytime",
     "backtrack",

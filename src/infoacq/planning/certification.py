@@ -41,7 +41,7 @@ from .information_bounds import (
     information_upper_bound,
     sensor_information_upper_bound,
 )
-from .problem import Plan, PlanningProblem
+from .problem import Plan, PlanningProblem, TargetBlocks
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
 from .tree import (
     Layer,
@@ -131,13 +131,9 @@ def _step_bound(
 
 def target_paths(problem: PlanningProblem) -> FloatArray:
     """``(P, N + 1, n_y)`` target paths the planners evaluate the sensor along, one per
-    covariance block: the problem's target samples, or the predicted means as one path;
-    with several targets, every target's paths in block order."""
-    paths = [
-        v.target_means[None] if v.target_samples is None else v.target_samples
-        for v in problem.target_views
-    ]
-    return paths[0] if len(paths) == 1 else np.concatenate(paths)
+    covariance block, in block order: each target's samples, or its predicted means as one
+    path."""
+    return np.concatenate([part.paths for part in problem.target_blocks])
 
 
 def _layer_bounds(
@@ -219,7 +215,7 @@ class _RobotView:
     x0: FloatArray
     horizon: int
     obstacles: Any
-    target_views: tuple[PlanningProblem, ...]
+    target_blocks: tuple[TargetBlocks, ...]
 
 
 def _team_sensor_bounds(
@@ -246,7 +242,7 @@ def _team_sensor_bounds(
                     np.asarray(x0)[team.state_slices[r]],
                     problem.horizon,
                     problem.obstacles,
-                    problem.target_views,
+                    problem.target_blocks,
                 ),
             ),
             None,
@@ -433,21 +429,20 @@ def relaxed_cost(
     ``(x, Σ)`` at depth ``k_start``; with other sensors it is just a number (the tests use
     this to show the bound fails when ``H̄`` is not an upper bound).
 
-    With several targets, ``Sigma`` holds a node's blocks, ``(..., B, n, n)`` in the
-    order of :attr:`PlanningProblem.block_slices`, and each target's blocks are propagated
-    by that target's map (the cost of each block is returned; :func:`~.tree.combine_blocks`
-    weighs them).
+    ``Sigma`` holds nodes' blocks, ``(..., B, n, n)`` in the order of
+    :attr:`PlanningProblem.block_slices`, and each target's blocks are propagated by that
+    target's map (the cost of each block is returned; :func:`~.tree.combine_blocks` weighs
+    them).
 
     Args:
         problem: the planning problem.
-        Sigma: ``(B, n, n)`` covariances at depth ``k_start`` (``(..., B, n, n)`` blocks
-            with several targets).
-        C_bar: ``(K, p̄, n)`` or ``(B, K, p̄, n)`` with ``K = N − k_start``.
-        R_bar: ``(K, p̄, p̄)`` or ``(B, K, p̄, p̄)``.
+        Sigma: ``(..., B, n, n)`` covariance blocks at depth ``k_start``.
+        C_bar: ``(K, p̄, n)`` (every block) or ``(..., B, K, p̄, n)`` with ``K = N − k_start``.
+        R_bar: ``(K, p̄, p̄)`` or ``(..., B, K, p̄, p̄)``.
         k_start: the depth of ``Sigma``.
 
     Returns:
-        ``(B,)`` costs (``(..., B)`` with several targets).
+        ``(..., B)`` costs.
     """
     S = np.asarray(Sigma, dtype=np.float64)
     K = problem.horizon - k_start
@@ -459,37 +454,55 @@ def relaxed_cost(
         raise ModelError(
             f"C_bar and R_bar must hold one matrix per step ({K}); got {Cb.shape}, {Rb.shape}"
         )
-    if problem.target_count == 1:
-        return _propagated_cost(problem, S, Cb, Rb, k_start)
     if S.ndim < 3 or S.shape[-3] != problem.blocks:
         raise ModelError(
-            f"Sigma must hold the {problem.blocks} blocks of a node of this"
-            f" {problem.target_count}-target problem, (..., {problem.blocks}, n, n); got"
-            f" {S.shape}"
+            f"Sigma must hold the {problem.blocks} blocks of a node of this problem,"
+            f" (..., {problem.blocks}, n, n); got {S.shape}"
         )
     lead = S.shape[:-2]
-    Cb = np.broadcast_to(Cb, (*lead, *Cb.shape[-3:]))
-    Rb = np.broadcast_to(Rb, (*lead, *Rb.shape[-3:]))
     out = np.empty(lead)
-    for view, sl in zip(problem.target_views, problem.block_slices, strict=True):
+    for part in problem.target_blocks:
+        sl = part.slice
+        S_t = S[..., sl, :, :]
         out[..., sl] = _propagated_cost(
-            view, S[..., sl, :, :], Cb[..., sl, :, :, :], Rb[..., sl, :, :, :], k_start
-        )
+            problem,
+            part,
+            S_t.reshape(-1, *S.shape[-2:]),
+            _blocks_of(Cb, lead, sl),
+            _blocks_of(Rb, lead, sl),
+            k_start,
+        ).reshape(S_t.shape[:-2])
     return out
 
 
+def _blocks_of(M: FloatArray, lead: tuple[int, ...], sl: slice) -> FloatArray:
+    """Per-step matrices ``(K, ·, ·)`` shared by every block as they are, or those of blocks
+    ``sl`` of per-block ``(..., B, K, ·, ·)`` flattened to ``(P, K, ·, ·)``."""
+    if M.ndim == 3:
+        return M
+    M = np.broadcast_to(M, (*lead, *M.shape[-3:]))
+    return M[..., sl, :, :, :].reshape(-1, *M.shape[-3:])
+
+
 def _propagated_cost(
-    problem: PlanningProblem, S: FloatArray, Cb: FloatArray, Rb: FloatArray, k_start: int
+    problem: PlanningProblem,
+    part: TargetBlocks,
+    S: FloatArray,
+    Cb: FloatArray,
+    Rb: FloatArray,
+    k_start: int,
 ) -> FloatArray:
-    """:func:`relaxed_cost` of a one-target problem (the map of its own target; with the
-    compiled Riccati kernel, :func:`_compiled_propagated_cost`)."""
-    fused = compiled_riccati(problem)
-    if fused is not None and S.ndim == 3 and Cb.ndim in (3, 4) and Rb.ndim in (3, 4):
+    """:func:`relaxed_cost` of one target's blocks ``S`` ``(P, n, n)`` with ``(C̄, R̄)``
+    ``(P, K, ·, ·)`` (the map of its own model; with the compiled Riccati kernel,
+    :func:`_compiled_propagated_cost`)."""
+    fused = compiled_riccati(problem, part)
+    if fused is not None:
         return _compiled_propagated_cost(problem, fused, S, Cb, Rb, k_start)
+    cmap = part.covariance_map
     Sd = np.full((*S.shape[:-2], problem.n_d, problem.n_d), np.nan)
     for i in range(problem.horizon - k_start):
         k = k_start + i + 1
-        S, Sd = problem.covariance_map(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
+        S, Sd = cmap(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
     return np.asarray(block_cost(problem, S, Sd), dtype=np.float64)
 
 
@@ -568,7 +581,7 @@ def check_certifiable(problem: PlanningProblem) -> None:
     Raises:
         ModelError: naming the filter, if its map is not marked certifiable.
     """
-    cmap = problem.covariance_map
+    cmap = problem.target_blocks[0].covariance_map  # every target's map is of this filter
     if not getattr(cmap, "certifiable", False):
         raise ModelError(
             f"the certificate does not apply to filter {problem.filter!r}: its covariance map"
@@ -699,13 +712,9 @@ def _relaxed_from_layer(
     L, P = layer.Sigma.shape[:2]
     C = C.reshape(states.shape[0], P, *C.shape[1:])[group].reshape(L * P, *C.shape[1:])
     R = R.reshape(states.shape[0], P, *R.shape[1:])[group].reshape(L * P, *R.shape[1:])
-    if problem.target_count == 1:
-        Sigma = layer.Sigma.reshape(L * P, *layer.Sigma.shape[2:])
-        costs = relaxed_cost(problem, Sigma, C, R, k_start=t).reshape(L, P)
-    else:
-        C = C.reshape(L, P, *C.shape[1:])
-        R = R.reshape(L, P, *R.shape[1:])
-        costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t)
+    C = C.reshape(L, P, *C.shape[1:])
+    R = R.reshape(L, P, *R.shape[1:])
+    costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t)
     return float(np.min(combine_blocks(problem, costs)))
 
 

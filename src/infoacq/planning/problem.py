@@ -1,9 +1,9 @@
 """The planning problem (paper Section II-B) and the one result type shared by every planner.
 
 A :class:`PlanningProblem` bundles what the tree search needs: the robot, its start state
-``x0``, the target model, the sensor, the prior covariance ``Σ0``, the target mean ``y0`` at
-planning time, the horizon ``N``, the cost and the covariance map. Every planner returns a
-:class:`Plan`.
+``x0``, the sensor, the targets (:class:`TrackedTarget`: each one's model, mean ``y0`` and
+covariance ``Σ0`` at planning time, optional samples, weight), the horizon ``N``, the cost and
+the filter. Every planner returns a :class:`Plan`.
 
 Costs (``σ = (u_0, ..., u_{N-1})``, first measurement at ``k = 1``):
 
@@ -26,7 +26,7 @@ import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,7 @@ __all__ = [
     "PlanStats",
     "PlanningProblem",
     "RiccatiKernel",
+    "TargetBlocks",
     "TrackedTarget",
     "plan_to_dict",
     "predicted_target_means",
@@ -91,27 +92,68 @@ def predicted_target_means(target: LinearTarget, y0: FloatArray, k0: int, N: int
 
 @dataclass(frozen=True, eq=False)
 class TrackedTarget:
-    """A further target of a several-target problem (:attr:`PlanningProblem.other_targets`).
+    """One target of a planning problem: its model, its estimate at planning time, optional
+    sampled trajectories and its weight in the cost.
 
     Targets are independent and their identities known (no data association): the belief is
-    block-diagonal, one block per target (and per sampled trajectory of that target), and
-    the cost is the weighted sum of the targets' costs (``docs/guide/several-targets.md``).
+    block-diagonal, one block per target (and per sampled trajectory of that target), and the
+    cost is the weighted sum of the targets' costs (``docs/guide/several-targets.md``).
 
     Attributes:
-        target: its model ``y' = A y + G d + w`` (the same ``n_y`` and ``n_d`` as the
-            problem's first target).
-        y0: ``(n_y,)`` its mean at planning time.
+        model: its model ``y' = A y + G d + w`` (every target of a problem has the same
+            ``n_y`` and ``n_d``).
+        y0: ``(n_y,)`` its mean at planning time (used for ``R(x, y)``).
         Sigma0: ``(n_y, n_y)`` its covariance at planning time (positive definite).
-        samples: optional ``(K, N + 1, n_y)`` sampled trajectories of this target (as
-            :attr:`PlanningProblem.target_samples`); None: its predicted mean.
+        samples: optional ``(K, N + 1, n_y)`` sampled trajectories of this target (row
+            ``[i, 0]`` is sample ``i``'s state at planning time). With samples, ``C`` and
+            ``R`` of block ``i`` at depth ``k`` are evaluated at ``samples[i, k]`` and the
+            target's cost is the mean over its samples
+            (``docs/research/expected-information.md``); None: one path, the predicted mean.
         weight: ``β > 0``, its weight in the cost (default 1).
     """
 
-    target: LinearTarget
+    model: LinearTarget
     y0: Any
     Sigma0: Any
     samples: Any = None
     weight: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class TargetBlocks:
+    """What the search derives for one target of a problem: where its blocks sit on the
+    nodes' block axis, its predicted means and its covariance map.
+
+    Attributes:
+        index: the target's position in :attr:`PlanningProblem.targets`.
+        target: the (validated) target.
+        means: ``(N + 1, n_y)`` its predicted means ``y_0..y_N`` (``d`` taken as zero).
+        covariance_map: the map ``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` of the problem's filter for
+            this target's model.
+        slice: its blocks on the block axis of the nodes' covariances.
+    """
+
+    index: int
+    target: TrackedTarget
+    means: FloatArray
+    covariance_map: CovarianceMap
+    slice: slice
+
+    @property
+    def count(self) -> int:
+        """``K_t``: its number of blocks (its samples, else 1)."""
+        return int(self.slice.stop - self.slice.start)
+
+    @property
+    def samples(self) -> FloatArray | None:
+        """Its ``(K, N + 1, n_y)`` sampled trajectories, or None."""
+        return cast(FloatArray | None, self.target.samples)
+
+    @property
+    def paths(self) -> FloatArray:
+        """``(K_t, N + 1, n_y)`` the paths the sensor is evaluated along: its samples, or its
+        predicted means as one path."""
+        return self.means[None] if self.target.samples is None else self.target.samples
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,17 +163,21 @@ class PlanningProblem:
     The tree search starts at ``(x0, Σ0)`` at time index ``k0``; layer ``k`` (``1..N``) holds
     the nodes ``(x_k, Σ_k, Σᵈ_{k-1})`` with ``x_k = f(x_{k-1}, u_{k-1})`` and
     ``(Σ_k, Σᵈ_{k-1}) = ρ(Σ_{k-1})`` evaluated with ``C`` and ``R(x_k, y_k)``, where ``y_k`` is
-    the target mean propagated by ``A`` with the unknown input taken as zero
+    a target's mean propagated by ``A`` with the unknown input taken as zero
     (``y_k = A_{k0+k-1} y_{k-1}``) — sensor noise depending on the target's position is
     planned against this predicted mean, not against the (unknown) true target.
 
+    Every node carries ``B = Σ_t K_t`` covariance blocks: each target's (``K_t`` its samples,
+    else 1), in the order of :attr:`targets` (:attr:`block_slices`). The cost is
+    ``Σ_t β_t J_t(σ)``, ``J_t`` target ``t``'s cost (the mean over its blocks): the blocks'
+    costs weighted by :attr:`block_weights`. One target is a tuple of one.
+
     Attributes:
-        robot: the sensing robot (finite control set ``U``).
+        robot: the sensing robot (finite control set ``U``; a team is one robot).
         x0: ``(n_x,)`` robot state at planning time.
-        target: the target model ``y' = A y + G d + w``.
         sensor: the sensor model (``C(x, y)`` and ``R(x, y)``).
-        Sigma0: ``(n_y, n_y)`` target covariance at planning time (positive definite).
-        y0: ``(n_y,)`` target mean at planning time (used only for ``R(x, y)``).
+        targets: the targets (:class:`TrackedTarget`, at least one), each with its model,
+            estimate, optional samples and weight.
         horizon: the planning horizon ``N >= 1``.
         cost: ``"state"`` (``log det Σ_N``, eq. ``problem_reduce``, default) or
             ``"state+input"`` (``log det Σ_N + log det Σᵈ_{N-1}``, eq. ``problem1``).
@@ -139,14 +185,7 @@ class PlanningProblem:
             filter, eq. ``neat_update``; default) or ``"kalman"`` (the baseline that ignores
             ``d``; no input estimate, so only ``cost="state"``).
         k0: time index of planning time (matters for time-varying targets; the transition
-            ``k → k+1`` of the tree uses ``target.matrices(k0 + k)``).
-        target_samples: optional ``(K, N + 1, n_y)`` sampled target trajectories (row
-            ``[i, 0]`` is sample ``i``'s state at planning time). With samples, ``C`` and
-            ``R`` at depth ``k`` of sample ``i`` are evaluated at ``target_samples[i, k]``,
-            every node carries the ``K`` covariances ``Σ^(i)`` (one block-diagonal
-            covariance) and the cost is the mean over samples of each sample's cost
-            (``docs/research/expected-information.md``). None (default): one path, the predicted
-            mean ``y_k``.
+            ``k → k+1`` of the tree uses ``model.matrices(k0 + k)``).
         filter_parameters: keyword parameters of the filter's covariance map
             (:attr:`~infoacq.estimation.registry.FilterSpec.parameters`, e.g. the IMM's
             ``transition`` and ``manoeuvre_variance``); default: the filter's defaults.
@@ -154,22 +193,13 @@ class PlanningProblem:
             (:class:`~infoacq.models.robot.SweptPath`) touches one is not a control there:
             the search drops it (:func:`~infoacq.models.obstacle_map.admissible_controls`); with the
             empty map nothing is checked.
-        target_weight: ``β_1 > 0``, the first target's weight in the cost (default 1).
-        other_targets: further targets (:class:`TrackedTarget`), tracked by the same sensor
-            (default: none). With ``T`` targets the nodes carry the blocks of every target
-            (target 1's first, :attr:`block_slices`) and the cost is
-            ``Σ_t β_t J_t(σ)``, ``J_t`` target ``t``'s cost (the mean over its samples):
-            the weighted sum of the blocks' costs with weights :attr:`block_weights`. Each
-            target has its own covariance map (its own ``A``, ``G``, ``Q``) and is checked
-            as a one-target problem of its own (:attr:`target_views`).
-        riccati_kernel: how the search evaluates the Riccati map (Kalman, IMM) of a target
-            with one block (no samples): ``"reference"`` (default) NumPy's batched solve,
-            the numbers every study so far was computed with; ``"compiled"`` the compiled
-            Cholesky kernel (:func:`~infoacq.estimation.kalman.riccati_successors`) that
-            sampled and several-target plans always use: the same map to round-off, about
-            twice as fast on small problems, but its last digits differ, so exact ties
-            between plans may break the other way. The unknown-input filter's map is
-            compiled either way.
+        riccati_kernel: how the search evaluates the Riccati map (Kalman, IMM) of a
+            one-target problem: ``"reference"`` (default) NumPy's batched solve, the numbers
+            every study so far was computed with; ``"compiled"`` the compiled Cholesky kernel
+            (:func:`~infoacq.estimation.kalman.riccati_successors`) that sampled and
+            several-target plans always use: the same map to round-off, about twice as fast
+            on small problems, but its last digits differ, so exact ties between plans may
+            break the other way. The unknown-input filter's map is compiled either way.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
@@ -179,25 +209,20 @@ class PlanningProblem:
             not a finite ``(K, N + 1, n_y)`` array; ``obstacles`` that is not an
             :class:`~infoacq.models.obstacle_map.ObstacleMap`, or a non-empty map with a robot
             without ``swept_path`` (a start inside an obstacle is refused by the search: no control
-            is admissible there); a weight that is not a finite number > 0, or a further
-            target with another ``n_y`` or ``n_d`` (the message names the target).
+            is admissible there); no targets, a weight that is not a finite number > 0, or
+            targets with different ``n_y`` or ``n_d`` (the message names the target).
     """
 
     robot: MotionModel
     x0: FloatArray
-    target: LinearTarget
     sensor: SensorModel
-    Sigma0: FloatArray
-    y0: FloatArray
+    targets: Sequence[TrackedTarget]
     horizon: int
     cost: CostName = "state"
     filter: str = "uif"
     k0: int = 0
-    target_samples: FloatArray | None = None
     filter_parameters: Mapping[str, Any] = field(default_factory=dict)
     obstacles: ObstacleMap = field(default_factory=ObstacleMap)
-    target_weight: float = 1.0
-    other_targets: Sequence[TrackedTarget] = ()
     riccati_kernel: RiccatiKernel = "reference"
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
@@ -207,12 +232,6 @@ class PlanningProblem:
                 "problem.robot must implement the MotionModel protocol (controls, state_dim,"
                 " control_representatives, step, distance, position, metric_coordinates)"
             )
-        for attr in ("n_y", "n_d", "matrices"):
-            if not hasattr(self.target, attr):
-                raise ModelError(
-                    f"problem.target must be a LinearTarget (it has no {attr!r}); got"
-                    f" {type(self.target).__name__}"
-                )
         if not implements(self.sensor, SensorModel):
             raise ModelError(
                 "problem.sensor must implement SensorModel (n_z, observation_matrix,"
@@ -220,23 +239,17 @@ class PlanningProblem:
                 " miss_covariance, detected_state)"
             )
         n_x = int(self.robot.state_dim)
-        n_y = int(self.target.n_y)
         x0 = as_float_array("problem.x0", self.x0, ndim=1)
         if x0.shape != (n_x,):
             raise ModelError(f"problem.x0 must have shape ({n_x},) (robot state); got {x0.shape}")
+        x0 = x0.copy()
+        x0.setflags(write=False)
+        object.__setattr__(self, "x0", x0)
         _check_obstacles(self.obstacles, self.robot)
-        y0 = as_float_array("problem.y0", self.y0, ndim=1)
-        if y0.shape != (n_y,):
-            raise ModelError(f"problem.y0 must have shape ({n_y},) (target mean); got {y0.shape}")
-        Sigma0 = check_covariance("problem.Sigma0", self.Sigma0, n=n_y)
-        C = np.asarray(self.sensor.observation_matrix(x0, y0))
-        if C.ndim != 2 or C.shape[1] != n_y:
-            raise ModelError(
-                f"sensor.observation_matrix(x0, y0) must have shape (n_z, {n_y}) to observe"
-                f" this target; got {C.shape}"
-            )
         N = _check_index("problem.horizon", self.horizon, 1)
         k0 = _check_index("problem.k0", self.k0, 0)
+        object.__setattr__(self, "horizon", N)
+        object.__setattr__(self, "k0", k0)
         if self.cost not in COSTS:
             raise ModelError(f"problem.cost must be one of {COSTS}; got {self.cost!r}")
         if self.riccati_kernel not in RICCATI_KERNELS:
@@ -256,97 +269,98 @@ class PlanningProblem:
                 f" {self.filter!r} does not produce; use a filter that estimates it (e.g."
                 " filter='uif') or cost='state'"
             )
-        for name, value in (("x0", x0), ("y0", y0), ("Sigma0", Sigma0)):
-            value = value.copy()
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "horizon", N)
-        object.__setattr__(self, "k0", k0)
-        samples = _check_target_samples(self.target_samples, N, n_y)
-        object.__setattr__(self, "target_samples", samples)
-
-        means = predicted_target_means(self.target, y0, k0, N)  # also checks the time range
-        observable: set[bytes] = set()
-        if spec.needs_observable_input:
-            _check_observable(self, x0, _observed_targets(means, samples), observable)
-        means.setflags(write=False)
         parameters = dict(self.filter_parameters)
         object.__setattr__(self, "filter_parameters", parameters)
-        cmap: CovarianceMap = spec.make_map(self.target, **parameters)
-        self._derived.update(means=means, map=cmap, spec=spec, observable=observable)
-        weight = _check_weight("problem.target_weight", self.target_weight)
-        object.__setattr__(self, "target_weight", weight)
-        others = _check_other_targets(self.other_targets)
-        object.__setattr__(self, "other_targets", others)
-        views = (self,) if not others else (self._one_target(), *self._other_views(others))
-        self._derived.update(_block_layout(views, (weight, *(o.weight for o in others))))
+        observable: set[bytes] = set()
+        self._derived.update(spec=spec, observable=observable)
+        targets = tuple(self._checked_target(i, t) for i, t in enumerate(_target_tuple(self)))
+        object.__setattr__(self, "targets", targets)
+        maps = tuple(spec.make_map(t.model, **parameters) for t in targets)
+        self._derived["maps"] = maps
+        self._derived.update(_block_layout(self, targets, maps))
 
-    def _one_target(self) -> PlanningProblem:
-        """This problem with its first target only (weight 1)."""
-        return dataclasses.replace(self, target_weight=1.0, other_targets=())
-
-    def _other_views(self, others: tuple[TrackedTarget, ...]) -> list[PlanningProblem]:
-        """One-target problems of ``others`` (each validated as a problem of its own)."""
-        views = []
-        for i, o in enumerate(others, start=1):
-            try:
-                view = dataclasses.replace(
-                    self,
-                    target=o.target,
-                    y0=o.y0,
-                    Sigma0=o.Sigma0,
-                    target_samples=o.samples,
-                    target_weight=1.0,
-                    other_targets=(),
-                )
-            except ModelError as exc:
-                raise ModelError(f"target {i + 1} (other_targets[{i - 1}]): {exc}") from None
-            if (view.n_y, view.n_d) != (self.n_y, self.n_d):
+    def _checked_target(self, i: int, t: TrackedTarget) -> TrackedTarget:
+        """Target ``i`` validated (read-only copies)."""
+        name = f"problem.targets[{i}]"
+        model = t.model
+        for attr in ("n_y", "n_d", "matrices"):
+            if not hasattr(model, attr):
                 raise ModelError(
-                    f"target {i + 1} (other_targets[{i - 1}]) has n_y = {view.n_y}, n_d ="
-                    f" {view.n_d} but target 1 has n_y = {self.n_y}, n_d = {self.n_d}; every"
-                    " target of a problem needs the same state and input dimensions"
+                    f"{name}.model must be a LinearTarget (it has no {attr!r}); got"
+                    f" {type(model).__name__}"
                 )
-            views.append(view)
-        return views
+        n_y = int(model.n_y)
+        if i > 0:
+            first = self.targets[0].model
+            if (n_y, int(model.n_d)) != (int(first.n_y), int(first.n_d)):
+                raise ModelError(
+                    f"{name} has n_y = {n_y}, n_d = {int(model.n_d)} but targets[0] has n_y ="
+                    f" {int(first.n_y)}, n_d = {int(first.n_d)}; every target of a problem"
+                    " needs the same state and input dimensions"
+                )
+        y0 = as_float_array(f"{name}.y0", t.y0, ndim=1)
+        if y0.shape != (n_y,):
+            raise ModelError(f"{name}.y0 must have shape ({n_y},) (target mean); got {y0.shape}")
+        Sigma0 = check_covariance(f"{name}.Sigma0", t.Sigma0, n=n_y)
+        C = np.asarray(self.sensor.observation_matrix(self.x0, y0))
+        if C.ndim != 2 or C.shape[1] != n_y:
+            raise ModelError(
+                f"sensor.observation_matrix(x0, y0) must have shape (n_z, {n_y}) to observe"
+                f" {name}; got {C.shape}"
+            )
+        y0, Sigma0 = y0.copy(), Sigma0.copy()
+        y0.setflags(write=False)
+        Sigma0.setflags(write=False)
+        samples = _check_target_samples(f"{name}.samples", t.samples, self.horizon, n_y)
+        weight = _check_weight(f"{name}.weight", t.weight)
+        return TrackedTarget(model, y0, Sigma0, samples, weight)
+
+    def _check_start(self, t: TrackedTarget, x0: FloatArray, k0: int) -> FloatArray:
+        """Target ``t``'s predicted means from ``k0`` (read-only; also checks the time range)
+        and, for a filter that needs it, ``rank(C G) = n_d`` along its paths."""
+        means = predicted_target_means(t.model, t.y0, k0, self.horizon)
+        means.setflags(write=False)
+        if self._derived["spec"].needs_observable_input:
+            paths = means[None] if t.samples is None else t.samples
+            _check_observable(self, t.model, x0, k0, paths, self._derived["observable"])
+        return means
 
     @property
     def n_y(self) -> int:
-        """Target state dimension."""
-        return int(self.target.n_y)
+        """Target state dimension (the same for every target)."""
+        return int(self.targets[0].model.n_y)
 
     @property
     def n_d(self) -> int:
-        """Unknown-input dimension."""
-        return int(self.target.n_d)
+        """Unknown-input dimension (the same for every target)."""
+        return int(self.targets[0].model.n_d)
+
+    @property
+    def target_count(self) -> int:
+        """``T``, the number of targets."""
+        return len(self.targets)
+
+    @property
+    def target_blocks(self) -> tuple[TargetBlocks, ...]:
+        """Per target, its blocks, predicted means and covariance map (in target order)."""
+        return self._derived["parts"]
 
     @property
     def target_means(self) -> FloatArray:
-        """``(N + 1, n_y)`` predicted target means ``y_0..y_N`` (``d`` taken as zero)."""
+        """``(T, N + 1, n_y)`` each target's predicted means ``y_0..y_N`` (``d`` taken as
+        zero)."""
         return self._derived["means"]
 
     @property
     def blocks(self) -> int:
-        """Covariance blocks per node: summed over the targets, ``K_t`` for a target with
-        ``K_t`` samples, else 1 (a single target without samples: 1)."""
+        """``B = Σ_t K_t``: covariance blocks per node (``K_t`` for a target with ``K_t``
+        samples, else 1)."""
         return int(self._derived["blocks"])
-
-    @property
-    def target_count(self) -> int:
-        """``T``, the number of targets (1 + ``len(other_targets)``)."""
-        return len(self._derived["views"])
-
-    @property
-    def target_views(self) -> tuple[PlanningProblem, ...]:
-        """One one-target problem per target (the problem itself for a single target): its
-        model, prior, samples and covariance map, with this problem's robot, sensor,
-        horizon, cost, filter and obstacles."""
-        return self._derived["views"]
 
     @property
     def block_slices(self) -> tuple[slice, ...]:
         """Per target, its blocks on the block axis of the nodes' covariances."""
-        return self._derived["slices"]
+        return tuple(part.slice for part in self.target_blocks)
 
     @property
     def block_weights(self) -> FloatArray:
@@ -362,6 +376,11 @@ class PlanningProblem:
         return self._derived["weighted"]
 
     @property
+    def root_covariances(self) -> FloatArray:
+        """``(B, n_y, n_y)`` the root's blocks: each target's ``Σ0`` in each of its blocks."""
+        return self._derived["root"]
+
+    @property
     def representative_controls(self) -> IntArray:
         """Sorted indices into ``U`` of one control per class of identical successors
         (computed on first use: a large team's joint controls are built only if planned
@@ -374,76 +393,34 @@ class PlanningProblem:
         return reps
 
     @property
-    def covariance_map(self) -> CovarianceMap:
-        """The map ``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` of the chosen filter."""
-        return self._derived["map"]
-
-    @property
     def uses_input_cost(self) -> bool:
         """Whether the cost includes ``log det Σᵈ_{N-1}`` (eq. ``problem1``)."""
         return self.cost == "state+input"
 
     def with_start(
-        self, x0: Any, Sigma0: Any, y0: Any, k0: int, target_samples: Any = None
+        self, x0: Any, Sigma0: Any, y0: Any, k0: int, samples: Any = None
     ) -> PlanningProblem:
         """The same problem re-posed from a new start (used by receding-horizon control).
 
-        ``target_samples`` (``(K, N + 1, n_y)`` or None) replaces this problem's samples (it
-        is not inherited: None plans along the predicted mean).
-
-        With ``T > 1`` targets, ``Sigma0`` is ``(T, n_y, n_y)``, ``y0`` is ``(T, n_y)`` (one
-        start per target, in order) and ``target_samples`` is None or a sequence of ``T``
-        entries, each None or that target's ``(K_t, N + 1, n_y)`` samples.
+        Args:
+            x0: ``(n_x,)`` the robot's state.
+            Sigma0: ``(T, n_y, n_y)`` each target's covariance, in target order.
+            y0: ``(T, n_y)`` each target's mean.
+            k0: the time index.
+            samples: None (every target planned along its predicted mean) or a sequence of
+                ``T`` entries, each None or that target's ``(K_t, N + 1, n_y)`` samples (they
+                are not inherited).
 
         Only what the new start changes is checked and derived again: the shapes and values
         of ``x0``, ``y0`` and ``Σ0`` (symmetric, positive definite by a Cholesky
         factorisation), the predicted target means, and ``rank(C G) = n_d`` for pairs
         ``(C, G)`` not already checked for this problem (none, for a constant ``C`` and a
-        time-invariant target). The models, the representative controls and the covariance
-        map are shared with this problem.
+        time-invariant target). The models, the weights, the representative controls and the
+        covariance maps are shared with this problem.
         """
-        if self.target_count > 1:
-            return self._with_starts(x0, Sigma0, y0, k0, target_samples)
-        new = object.__new__(PlanningProblem)
-        n_y = self.n_y
-        x = _start_vector("problem.x0", x0, int(self.robot.state_dim), "robot state")
-        y = _start_vector("problem.y0", y0, n_y, "target mean")
-        S = _start_covariance("problem.Sigma0", Sigma0, n_y)
-        k = _check_index("problem.k0", k0, 0)
-        samples = _check_target_samples(target_samples, self.horizon, n_y)
-        for name, value in (
-            ("robot", self.robot),
-            ("target", self.target),
-            ("sensor", self.sensor),
-            ("x0", x),
-            ("Sigma0", S),
-            ("y0", y),
-            ("horizon", self.horizon),
-            ("cost", self.cost),
-            ("filter", self.filter),
-            ("k0", k),
-            ("target_samples", samples),
-            ("filter_parameters", self.filter_parameters),
-            ("obstacles", self.obstacles),
-            ("target_weight", self.target_weight),
-            ("other_targets", ()),
-            ("riccati_kernel", self.riccati_kernel),
-        ):
-            object.__setattr__(new, name, value)
-        means = predicted_target_means(self.target, y, k, self.horizon)
-        means.setflags(write=False)
-        derived: dict[str, Any] = {**self._derived, "means": means}
-        derived.update(_block_layout((new,), (self.target_weight,)))
-        object.__setattr__(new, "_derived", derived)
-        if derived["spec"].needs_observable_input:
-            _check_observable(new, x, _observed_targets(means, samples), derived["observable"])
-        return new
-
-    def _with_starts(
-        self, x0: Any, Sigma0: Any, y0: Any, k0: int, target_samples: Any
-    ) -> PlanningProblem:
-        """:meth:`with_start` of a several-target problem (one start per target)."""
         T, n_y = self.target_count, self.n_y
+        x = _start_vector("problem.x0", x0, int(self.robot.state_dim), "robot state")
+        k = _check_index("problem.k0", k0, 0)
         S = np.asarray(Sigma0, dtype=np.float64)
         y = np.asarray(y0, dtype=np.float64)
         if S.shape != (T, n_y, n_y):
@@ -455,31 +432,53 @@ class PlanningProblem:
             raise ModelError(
                 f"problem.y0 must have shape ({T}, {n_y}) (one mean per target); got {y.shape}"
             )
-        samples = [None] * T if target_samples is None else list(target_samples)
-        if len(samples) != T:
+        per_target = [None] * T if samples is None else list(samples)
+        if len(per_target) != T:
             raise ModelError(
-                f"target_samples must hold one entry per target ({T}: None or (K, N + 1,"
-                f" n_y) samples); got {len(samples)}"
+                f"samples must hold one entry per target ({T}: None or (K, N + 1, n_y)"
+                f" samples); got {len(per_target)}"
             )
-        views = tuple(
-            v.with_start(x0, S[t], y[t], k0, samples[t]) for t, v in enumerate(self.target_views)
-        )
-        first = views[0]
         new = object.__new__(PlanningProblem)
         for f in dataclasses.fields(PlanningProblem):
             if f.init:
-                object.__setattr__(new, f.name, getattr(first, f.name))
-        others = tuple(
-            TrackedTarget(v.target, v.y0, v.Sigma0, v.target_samples, o.weight)
-            for v, o in zip(views[1:], self.other_targets, strict=True)
+                object.__setattr__(new, f.name, getattr(self, f.name))
+        object.__setattr__(new, "x0", x)
+        object.__setattr__(new, "k0", k)
+        object.__setattr__(new, "_derived", dict(self._derived))
+        targets = tuple(
+            TrackedTarget(
+                t.model,
+                _start_vector(f"problem.targets[{i}].y0", y[i], n_y, "target mean"),
+                _start_covariance(f"problem.targets[{i}].Sigma0", S[i], n_y),
+                _check_target_samples(
+                    f"problem.targets[{i}].samples", per_target[i], self.horizon, n_y
+                ),
+                t.weight,
+            )
+            for i, t in enumerate(self.targets)
         )
-        object.__setattr__(new, "target_weight", self.target_weight)
-        object.__setattr__(new, "other_targets", others)
-        weights = (self.target_weight, *(o.weight for o in others))
-        derived = dict(first._derived)
-        derived.update(_block_layout(views, weights))
-        object.__setattr__(new, "_derived", derived)
+        object.__setattr__(new, "targets", targets)
+        new._derived.update(_block_layout(new, targets, self._derived["maps"]))
         return new
+
+
+def _target_tuple(problem: PlanningProblem) -> tuple[TrackedTarget, ...]:
+    """``problem.targets`` as a non-empty tuple of :class:`TrackedTarget`."""
+    value = problem.targets
+    if isinstance(value, TrackedTarget) or not isinstance(value, Sequence) or not value:
+        raise ModelError(
+            "problem.targets must be a non-empty sequence of TrackedTarget(model, y0, Sigma0,"
+            f" samples=None, weight=1.0) (a tuple of one for one target); got {value!r:.80}"
+        )
+    for i, t in enumerate(value):
+        if not isinstance(t, TrackedTarget):
+            raise ModelError(
+                f"problem.targets[{i}] must be a TrackedTarget(model, y0, Sigma0,"
+                f" samples=None, weight=1.0); got {type(t).__name__}"
+            )
+    # every target validated against the first's dimensions: set them before checking
+    object.__setattr__(problem, "targets", tuple(value))
+    return tuple(value)
 
 
 def _check_weight(name: str, value: Any) -> float:
@@ -492,41 +491,42 @@ def _check_weight(name: str, value: Any) -> float:
     return w
 
 
-def _check_other_targets(value: Any) -> tuple[TrackedTarget, ...]:
-    """``other_targets`` as a tuple of :class:`TrackedTarget` with valid weights."""
-    if isinstance(value, TrackedTarget) or not isinstance(value, Sequence):
-        raise ModelError(
-            "problem.other_targets must be a sequence of TrackedTarget (() for one target);"
-            f" got {type(value).__name__}"
-        )
-    others = tuple(value)
-    for i, o in enumerate(others):
-        if not isinstance(o, TrackedTarget):
-            raise ModelError(
-                f"problem.other_targets[{i}] must be a TrackedTarget(target, y0, Sigma0,"
-                f" samples=None, weight=1.0); got {type(o).__name__}"
-            )
-        _check_weight(f"problem.other_targets[{i}].weight", o.weight)
-    return others
-
-
-def _block_layout(views: Sequence[PlanningProblem], weights: Sequence[float]) -> dict[str, Any]:
-    """The block axis of targets ``views`` (each a one-target problem) with weights
-    ``β_t``: ``views``, ``slices``, ``blocks``, ``block_weights`` (``β_t / K_t`` per block)
-    and ``weighted`` (anything but the plain mean over the blocks)."""
-    counts = [1 if v.target_samples is None else int(v.target_samples.shape[0]) for v in views]
+def _block_layout(
+    problem: PlanningProblem,
+    targets: Sequence[TrackedTarget],
+    maps: Sequence[CovarianceMap],
+) -> dict[str, Any]:
+    """The block axis of ``targets`` at ``problem``'s start: ``parts``
+    (:class:`TargetBlocks`), ``means``, ``blocks``, ``block_weights`` (``β_t / K_t`` per
+    block), ``weighted`` (anything but the plain mean over the blocks) and ``root``."""
+    counts = [1 if t.samples is None else int(t.samples.shape[0]) for t in targets]
     edges = np.cumsum([0, *counts]).tolist()
-    slices = tuple(slice(lo, hi) for lo, hi in itertools.pairwise(edges))
+    means = np.stack([problem._check_start(t, problem.x0, problem.k0) for t in targets])
+    means.setflags(write=False)
+    parts = tuple(
+        TargetBlocks(i, t, means[i], cmap, slice(lo, hi))
+        for i, (t, cmap, (lo, hi)) in enumerate(
+            zip(targets, maps, itertools.pairwise(edges), strict=True)
+        )
+    )
     block_weights = np.concatenate(
-        [np.full(K, float(w) / K) for K, w in zip(counts, weights, strict=True)]
+        [np.full(K, t.weight / K) for K, t in zip(counts, targets, strict=True)]
     )
     block_weights.setflags(write=False)
+    if len(targets) == 1 and counts[0] == 1:
+        root = np.array(targets[0].Sigma0[None])
+    else:
+        root = np.concatenate(
+            [np.repeat(t.Sigma0[None], K, axis=0) for K, t in zip(counts, targets, strict=True)]
+        )
+    root.setflags(write=False)
     return {
-        "views": tuple(views),
-        "slices": slices,
+        "parts": parts,
+        "means": means,
         "blocks": int(edges[-1]),
         "block_weights": block_weights,
-        "weighted": len(views) > 1 or float(weights[0]) != 1.0,
+        "weighted": len(targets) > 1 or targets[0].weight != 1.0,
+        "root": root,
     }
 
 
@@ -545,7 +545,7 @@ def _check_obstacles(obstacles: Any, robot: Any) -> None:
         )
 
 
-def _check_target_samples(value: Any, N: int, n_y: int) -> FloatArray | None:
+def _check_target_samples(name: str, value: Any, N: int, n_y: int) -> FloatArray | None:
     """A read-only float64 copy of finite ``(K, N + 1, n_y)`` target samples (or None)."""
     if value is None:
         return None
@@ -553,24 +553,18 @@ def _check_target_samples(value: Any, N: int, n_y: int) -> FloatArray | None:
         S = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise ModelError(
-            f"problem.target_samples must be a numeric (K, {N + 1}, {n_y}) array of sampled"
+            f"{name} must be a numeric (K, {N + 1}, {n_y}) array of sampled"
             f" target trajectories; got {type(value).__name__}"
         ) from None
     if S.ndim != 3 or S.shape[0] < 1 or S.shape[1:] != (N + 1, n_y):
         raise ModelError(
-            f"problem.target_samples must have shape (K, {N + 1}, {n_y}) with K >= 1 (K"
+            f"{name} must have shape (K, {N + 1}, {n_y}) with K >= 1 (K"
             f" trajectories of N + 1 target states); got {S.shape}"
         )
     if not np.all(np.isfinite(S)):
-        raise ModelError("problem.target_samples contains NaN or infinite entries")
+        raise ModelError(f"{name} contains NaN or infinite entries")
     S.setflags(write=False)
     return S
-
-
-def _observed_targets(means: FloatArray, samples: FloatArray | None) -> FloatArray:
-    """``(P, N + 1, n_y)`` target paths the sensor is evaluated along: the samples, or the
-    predicted means as one path."""
-    return means[None] if samples is None else samples
 
 
 def _start_vector(name: str, value: Any, n: int, what: str) -> FloatArray:
@@ -607,13 +601,18 @@ def _start_covariance(name: str, value: Any, n: int) -> FloatArray:
 
 
 def _check_observable(
-    problem: PlanningProblem, x0: FloatArray, paths: FloatArray, checked: set[bytes]
+    problem: PlanningProblem,
+    model: LinearTarget,
+    x0: FloatArray,
+    k0: int,
+    paths: FloatArray,
+    checked: set[bytes],
 ) -> None:
     """``rank(C_k G_k) = n_d`` for ``k = 0..N-1``, with ``C_k = C(x0, y_{k+1})`` along every
-    target path of ``paths`` ``(P, N + 1, n_y)``; pairs in ``checked`` (their bytes) are
-    skipped, and pairs that pass are added to it."""
+    path of ``paths`` ``(P, N + 1, n_y)`` of a target with ``model``; pairs in ``checked``
+    (their bytes) are skipped, and pairs that pass are added to it."""
     for k in range(problem.horizon):
-        _, G, _ = problem.target.matrices(problem.k0 + k)
+        _, G, _ = model.matrices(k0 + k)
         C = np.asarray(problem.sensor.observation_matrix(x0, paths[:, k + 1]), dtype=np.float64)
         g = b"|" + np.asarray(G, dtype=np.float64).tobytes()
         for C_k in C.reshape(-1, *C.shape[-2:]):
@@ -689,10 +688,11 @@ class Plan:
         controls: ``(N,)`` indices into the robot's control set ``U``.
         control_values: ``(N, n_u)`` the controls themselves.
         states: ``(N + 1, n_x)`` robot states ``x_0..x_N``.
-        covariances: ``(N + 1, n_y, n_y)`` target covariances ``Σ_0..Σ_N``; with ``K``
-            target samples ``(N + 1, K, n_y, n_y)``, one per sampled trajectory.
-        input_covariances: ``(N, n_d, n_d)`` input covariances ``Σᵈ_0..Σᵈ_{N-1}`` (NaN with
-            the Kalman filter); with ``K`` target samples ``(N, K, n_d, n_d)``.
+        covariances: ``(N + 1, B, n_y, n_y)`` the blocks of the target covariances
+            ``Σ_0..Σ_N`` (:attr:`PlanningProblem.block_slices`: one per target, or per sampled
+            trajectory of a target).
+        input_covariances: ``(N, B, n_d, n_d)`` input covariances ``Σᵈ_0..Σᵈ_{N-1}`` (NaN
+            with the Kalman filter), per block.
         cost: the problem's cost of this plan (see :class:`PlanningProblem`; the mean over
             target samples, if any).
         stats: search statistics.

@@ -86,7 +86,7 @@ def rank_first_controls(
         ModelError: for a problem with target samples (a continuation would need the
             samples' tails), or what the planner or the problem refuses.
     """
-    if problem.target_samples is not None:
+    if any(t.samples is not None for t in problem.targets):
         raise ModelError(
             "rank_first_controls ranks problems without target samples (a continuation"
             " starts one step later on every sample); plan sampled problems with plan()"
@@ -95,26 +95,22 @@ def rank_first_controls(
     root = root_layer(problem)
     children = expand(problem, root, 1, merge=False)
     N = problem.horizon
-    several = problem.target_count > 1
-    means = np.stack([view.target_means[1] for view in problem.target_views])
-    y1 = means if several else means[0]
+    y1 = problem.target_means[:, 1]
     continuations: list[Plan] = []
     values = np.array(children.cost, dtype=np.float64)
     bounds = values.copy() if certify else np.full(len(children), math.nan)
     if N > 1:
         rest = dataclasses.replace(problem, horizon=N - 1)
         for i in range(len(children)):
-            Sigma1 = children.Sigma[i] if several else children.Sigma[i, 0]
-            sub = rest.with_start(children.states[i], Sigma1, y1, problem.k0 + 1)
+            sub = rest.with_start(children.states[i], children.Sigma[i], y1, problem.k0 + 1)
             cont = plan_with(sub, method, certify=certify, **options)
             continuations.append(cont)
             values[i], bounds[i] = cont.cost, cont.lower_bound
     order = sorted(range(len(children)), key=lambda i: (values[i], int(children.control[i])))
     best = order[0]
     first = int(children.control[best])
-    squeeze = (lambda a: a[:, 0]) if not several else (lambda a: a)
-    path_Sigma = squeeze(np.stack([root.Sigma[0], children.Sigma[best]]))
-    path_inputs = squeeze(children.Sigma_input[best][None])
+    path_Sigma = np.stack([root.Sigma[0], children.Sigma[best]])
+    path_inputs = children.Sigma_input[best][None]
     states = np.stack([problem.x0, children.states[best]])
     controls = np.array([first], dtype=np.intp)
     if continuations:

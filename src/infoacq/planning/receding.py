@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from .._validate import FloatArray
 from .certification import certify as attach_certificate
 from .problem import Plan, PlanningProblem
@@ -83,9 +85,10 @@ class RecedingHorizonController:
     def problem_at(
         self, x: Any, Sigma: Any, y_mean: Any, k: int, target_samples: Any = None
     ) -> PlanningProblem:
-        """The planning problem posed at robot state ``x``, target covariance ``Sigma``,
-        target mean ``y_mean`` and time index ``k``, with optional ``(K, N + 1, n_y)``
-        sampled target trajectories (:attr:`PlanningProblem.target_samples`)."""
+        """The planning problem posed at robot state ``x``, the targets' covariances
+        ``Sigma`` ``(T, n_y, n_y)`` and means ``y_mean`` ``(T, n_y)`` and time index ``k``,
+        with optional sampled target trajectories (None, or one entry per target: None or
+        its ``(K, N + 1, n_y)`` samples, :attr:`TrackedTarget.samples`)."""
         if self._template is not None:
             return self._template.with_start(x, Sigma, y_mean, k, target_samples)
         assert self._builder is not None
@@ -93,7 +96,11 @@ class RecedingHorizonController:
         if target_samples is None:
             return problem
         return problem.with_start(
-            problem.x0, problem.Sigma0, problem.y0, problem.k0, target_samples
+            problem.x0,
+            np.stack([t.Sigma0 for t in problem.targets]),
+            np.stack([t.y0 for t in problem.targets]),
+            problem.k0,
+            target_samples,
         )
 
     def next_control(

@@ -10,15 +10,14 @@ identical (same robot state and same ``Σ``, compared exactly), keeping the chea
 never changes the optimal cost: identical nodes have identical futures. :func:`backtrack`
 turns a leaf into a :class:`~infoacq.planning.problem.Plan`.
 
-Every node carries ``B`` covariance blocks: ``B = 1`` (the predicted mean) or, with
-:attr:`PlanningProblem.target_samples`, one block ``Σ^(i)`` per sampled target trajectory,
-``C`` and ``R`` of block ``i`` at depth ``k`` evaluated at ``target_samples[i, k]``. The
-blocks form one block-diagonal covariance and a node's cost is the mean over blocks of each
-block's cost (``docs/research/expected-information.md``), so one engine serves both. With several
-targets (:attr:`PlanningProblem.other_targets`) the blocks of every target sit side by side
-(:attr:`PlanningProblem.block_slices`), each target's blocks mapped by its own covariance
-map, and the cost is the blocks' costs weighted by :attr:`PlanningProblem.block_weights`
-(``docs/guide/several-targets.md``).
+Every node carries ``B`` covariance blocks, each target's side by side
+(:attr:`PlanningProblem.target_blocks`): one per target, or, for a target with samples,
+one block ``Σ^(i)`` per sampled trajectory, ``C`` and ``R`` of block ``i`` at depth ``k``
+evaluated at ``samples[i, k]``. The blocks form one block-diagonal covariance, each
+target's blocks mapped by its own covariance map, and a node's cost is the blocks' costs
+weighted by :attr:`PlanningProblem.block_weights` (the mean over a target's blocks, the
+targets weighted by ``β_t``; ``docs/research/expected-information.md``,
+``docs/guide/several-targets.md``).
 """
 
 from __future__ import annotations
@@ -39,7 +38,7 @@ from ..estimation.kalman import ScaledNoise
 from ..models.obstacle_map import admissible_controls
 from ..models.sensor_protocol import ScalarNoise
 from ._scan import log_det_spd
-from .problem import IntArray, Plan, PlanningProblem, PlanStats
+from .problem import IntArray, Plan, PlanningProblem, PlanStats, TargetBlocks
 
 __all__ = [
     "CHUNK",
@@ -168,11 +167,8 @@ def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArr
 
 def root_blocks(problem: PlanningProblem) -> FloatArray:
     """The root's ``(B, n, n)`` covariance blocks: each target's ``Σ0`` in each of its
-    blocks."""
-    views = problem.target_views
-    if len(views) == 1 and views[0].blocks == 1:
-        return np.array(problem.Sigma0[None])
-    return np.concatenate([np.repeat(v.Sigma0[None], v.blocks, axis=0) for v in views], axis=0)
+    blocks (:attr:`PlanningProblem.root_covariances`, a new array)."""
+    return np.array(problem.root_covariances)
 
 
 def root_layer(problem: PlanningProblem) -> Layer:
@@ -191,33 +187,39 @@ def root_layer(problem: PlanningProblem) -> Layer:
 
 
 def sensor_at_depth(
-    problem: PlanningProblem, states: FloatArray, k: int, *, scaled: bool = False
+    problem: PlanningProblem,
+    part: TargetBlocks,
+    states: FloatArray,
+    k: int,
+    *,
+    scaled: bool = False,
 ) -> tuple[FloatArray, FloatArray | ScaledNoise]:
-    """``(C, R)`` at robot states ``(S, n_x)`` and depth ``k``, per block.
+    """``(C, R)`` at robot states ``(S, n_x)`` and depth ``k``, per block of one target.
 
-    Without target samples the sensor is evaluated at the predicted mean ``y_k``; with
-    them, at every ``target_samples[i, k]`` (robot states ``(S, 1, n_x)`` broadcast against
-    target states ``(K, n_y)``). A result with leading axes gets the block axis (``(S, B,
+    Without samples the sensor is evaluated at the target's predicted mean ``y_k``; with
+    them, at every ``samples[i, k]`` (robot states ``(S, 1, n_x)`` broadcast against
+    target states ``(K, n_y)``). A result with leading axes gets the block axis (``(S, K,
     r, c)``); a constant ``(r, c)`` is returned as is (the covariance maps broadcast it).
     With ``scaled`` and a sensor with :class:`~infoacq.models.sensor_protocol.ScalarNoise`, ``R`` is
-    its :class:`~infoacq.estimation.kalman.ScaledNoise` (variances ``(S, B)``; the same
+    its :class:`~infoacq.estimation.kalman.ScaledNoise` (variances ``(S, K)``; the same
     ``R`` without forming it).
     """
     sensor = problem.sensor
-    if problem.target_samples is None:
-        x, y = states, problem.target_means[k]
+    samples = part.samples
+    if samples is None:
+        x, y = states, part.means[k]
         C = _with_block_axis(np.asarray(sensor.observation_matrix(x, y)))
     else:
-        x, y = states[:, None, :], problem.target_samples[:, k]
+        x, y = states[:, None, :], samples[:, k]
         C = np.asarray(sensor.observation_matrix(x, y))
     if scaled and implements(sensor, ScalarNoise):
         scalar = cast(ScalarNoise, sensor)
         variance = np.asarray(scalar.variance(x, y), dtype=np.float64)
-        if problem.target_samples is None:
+        if samples is None:
             variance = variance[..., None]
         return C, ScaledNoise(variance, np.asarray(scalar.noise_shape, dtype=np.float64))
     R = np.asarray(sensor.noise_covariance(x, y))
-    return C, _with_block_axis(R) if problem.target_samples is None else R
+    return C, _with_block_axis(R) if samples is None else R
 
 
 def _with_block_axis(M: FloatArray) -> FloatArray:
@@ -239,32 +241,15 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     if m != states.shape[1]:  # some controls have the same successors as others
         states = states[:, reps]
     states = states.reshape(L * m, n_x)
-    if problem.target_count == 1:
-        Sigma, Sigma_input, cost = _target_successors(
-            problem,
-            layer.Sigma[lo:hi],
-            states,
-            m,
-            k,
-            compiled=compiled_riccati(problem) is not None,
-        )
-        cost = (
-            node_cost(problem, Sigma, Sigma_input)
-            if cost is None
-            else combine_blocks(problem, cost)
-        )
-    else:
-        parts = [
-            _target_successors(view, layer.Sigma[lo:hi, sl], states, m, k, compiled=True)
-            for view, sl in zip(problem.target_views, problem.block_slices, strict=True)
-        ]
-        Sigma = np.concatenate([p[0] for p in parts], axis=1)
-        Sigma_input = np.concatenate([p[1] for p in parts], axis=1)
-        costs = [
-            block_cost(view, S, Sd) if c is None else c
-            for view, (S, Sd, c) in zip(problem.target_views, parts, strict=True)
-        ]
-        cost = combine_blocks(problem, np.concatenate(costs, axis=-1))
+    # several-target plans always ran the compiled Riccati kernel; one target, as chosen
+    compiled = problem.riccati_kernel == "compiled" or problem.target_count > 1
+    parts = [
+        _target_successors(problem, part, layer.Sigma[lo:hi, part.slice], states, m, k, compiled)
+        for part in problem.target_blocks
+    ]
+    Sigma, Sigma_input = _joined([p[0] for p in parts]), _joined([p[1] for p in parts])
+    costs = [block_cost(problem, S, Sd) if c is None else c for S, Sd, c in parts]
+    cost = combine_blocks(problem, _joined(costs, axis=-1))
     out = Layer(
         states=states,
         Sigma=Sigma,
@@ -287,41 +272,45 @@ def _tiled(reps: IntArray, L: int) -> IntArray:
     return out.reshape(-1)
 
 
+def _joined(arrays: Sequence[FloatArray], axis: int = 1) -> FloatArray:
+    """The targets' parts side by side on the block axis (one target's part as it is)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays, axis=axis)
+
+
 def _target_successors(
-    view: PlanningProblem,
+    problem: PlanningProblem,
+    part: TargetBlocks,
     parents: FloatArray,
     states: FloatArray,
     m: int,
     k: int,
-    *,
-    compiled: bool = False,
+    compiled: bool,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """``(Σ, Σᵈ, per-block log det or None)`` of the ``m`` successors (robot states
     ``states``, row ``l m + j``) of each of the ``L`` nodes' blocks ``parents``
-    ``(L, B_t, n, n)`` of one target (``view``, a one-target problem).
+    ``(L, K_t, n, n)`` of one target (``part``).
 
     A map with ``fused_successors`` (Kalman, IMM) takes the parents and the number of
     controls itself and, for sampled plans, returns the blocks' ``log det`` from the same
-    compiled pass (with ``compiled``, for one block too: the targets of a several-target
-    problem); any other map gets every parent repeated once per control
+    compiled pass (with ``compiled``, for one block too); any other map gets every parent
+    repeated once per control
     (:meth:`~infoacq.estimation.maps.CovarianceMap.successors_with_log_det`)."""
-    cmap = view.covariance_map
-    k_map = view.k0 + k - 1
-    if cmap.fused_successors and not view.uses_input_cost:
-        C, R = sensor_at_depth(view, states, k, scaled=view.blocks > 1 or compiled)
+    cmap = part.covariance_map
+    k_map = problem.k0 + k - 1
+    if cmap.fused_successors and not problem.uses_input_cost:
+        C, R = sensor_at_depth(problem, part, states, k, scaled=part.count > 1 or compiled)
         return cmap.successors_with_log_det(parents, m, C, R, k_map, compiled=compiled)
-    C, R = sensor_at_depth(view, states, k)
+    C, R = sensor_at_depth(problem, part, states, k)
     return cmap.successors_with_log_det(parents, m, C, R, k_map)
 
 
-def compiled_riccati(problem: PlanningProblem) -> Any:
-    """The one-target ``problem``'s fused Riccati step (its map's
-    ``successors_with_log_det``) when the search runs the compiled kernel for it
-    (``riccati_kernel="compiled"``, a map with ``fused_successors``, the state cost only);
-    else None."""
+def compiled_riccati(problem: PlanningProblem, part: TargetBlocks) -> Any:
+    """Target ``part``'s fused Riccati step (its map's ``successors_with_log_det``) when
+    the search runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
+    ``fused_successors``, the state cost only); else None."""
     if problem.riccati_kernel != "compiled" or problem.uses_input_cost:
         return None
-    cmap = problem.covariance_map
+    cmap = part.covariance_map
     return cmap.successors_with_log_det if cmap.fused_successors else None
 
 
@@ -581,8 +570,6 @@ def backtrack(
     controls.setflags(write=False)
     covariances = np.stack([la.Sigma[i] for la, i in nodes])
     input_covariances = np.stack([la.Sigma_input[i] for la, i in nodes[1:]])
-    if problem.target_count == 1 and problem.target_samples is None:  # no block axis
-        covariances, input_covariances = covariances[:, 0], input_covariances[:, 0]
     return Plan(
         controls=controls,
         control_values=np.asarray(problem.robot.controls)[controls],

@@ -405,15 +405,10 @@ def run_episode(
                 else None
                 for t in range(M)
             ]
-            if M == 1:
-                u, result = controller.next_control(
-                    x[k], Sigma[k, 0], forecasts[0].state, k, samples[0]
-                )
-            else:
-                means = np.stack([f.state for f in forecasts])
-                u, result = controller.next_control(
-                    x[k], Sigma[k], means, k, None if pol.samples == 1 else samples
-                )
+            means = np.stack([f.state for f in forecasts])
+            u, result = controller.next_control(
+                x[k], Sigma[k], means, k, None if pol.samples == 1 else samples
+            )
             pending = [int(c) for c in result.controls[1 : pol.replan_every]]
             planned[k] = float(result.cost)
             lower[k] = float(result.lower_bound)

@@ -225,18 +225,14 @@ def _template(
     return PlanningProblem(
         robot=robot,
         x0=scenario.template_state(robot),
-        target=targets[0],
         sensor=sensor,
-        Sigma0=Sigma0[0],
-        y0=y0[0],
+        targets=scenario.tracked_targets(targets, y0, Sigma0),
         horizon=policy.horizon,
         cost=cast(CostName, policy.cost),
         filter=policy.filter,
         obstacles=scenario.obstacle_map(),
         k0=0,
         filter_parameters=scenario.filter_parameters(policy.filter),
-        target_weight=scenario.target.weight,
-        other_targets=scenario.other_targets(targets, y0, Sigma0),
     )
 
 
@@ -450,8 +446,6 @@ def initial_problem(
     streams = run_streams(scenario.study.seed, run_index)
     start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
     estimate0 = scenario.initial_estimate(streams.estimate)
-    if scenario.target_count == 1:
-        return scenario.problem_at(start, estimate0, scenario.sigma0(), k=0, policy=policy)
     seed = scenario.study.seed
     estimates = [estimate0] + [
         scenario.initial_estimate(target_streams(seed, run_index, i).estimate, i)

@@ -153,7 +153,7 @@ def verify(
     lbs_state = np.array([o.lower_bound for o in optimal])
 
     # Lemmas 1 and 4 on covariances from the scenario.
-    pool = np.concatenate([setup.Sigma0[None]] + [o.covariances for o in optimal])
+    pool = np.concatenate([setup.Sigma0[None]] + [o.covariances[:, 0] for o in optimal])
     pick = rng.integers(0, states.shape[0], min(states.shape[0], 4 * lemma_samples))
     Rs = np.asarray(setup.sensor.noise_covariance(states[pick], targets[pick]), np.float64)
     viol = map_property_violations(problems[0], pool, Rs, steps[pick], rng, lemma_samples)
@@ -241,8 +241,8 @@ def verify(
     gap = costs - J
     input_gap = np.array(
         [
-            float(np.linalg.slogdet(r.input_covariances[-1])[1])
-            - float(np.linalg.slogdet(o.input_covariances[-1])[1])
+            float(np.linalg.slogdet(r.input_covariances[-1, 0])[1])
+            - float(np.linalg.slogdet(o.input_covariances[-1, 0])[1])
             for r, o in zip(rvi_plans, optimal, strict=True)
         ]
     )

@@ -22,7 +22,7 @@ from ..models.obstacle_map import ObstacleMap
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
-from ..planning import PlanningProblem
+from ..planning import PlanningProblem, TrackedTarget
 from .lipschitz import _sample_pairs as _estimator_pairs
 from .lipschitz import region_box
 
@@ -201,10 +201,8 @@ class VerifySetup:
         return PlanningProblem(
             robot=self.robot,
             x0=self.starts[i],
-            target=self.target,
             sensor=self.sensor,
-            Sigma0=self.Sigma0,
-            y0=self.estimates[i],
+            targets=(TrackedTarget(self.target, self.estimates[i], self.Sigma0),),
             horizon=self.horizon,
             cost=cast(Any, self.cost if cost is None else cost),
             filter="uif",

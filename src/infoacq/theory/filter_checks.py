@@ -76,13 +76,14 @@ def map_property_violations(
     S3 = Sigmas[i2] + _random_psd(rng, samples, n, traces)
     alpha = rng.uniform(0.0, 1.0, samples)[:, None, None]
     Smix = alpha * S1 + (1.0 - alpha) * S3
-    C = np.asarray(problem.sensor.observation_matrix(problem.x0, problem.y0), dtype=np.float64)
+    part = problem.target_blocks[0]
+    C = np.asarray(problem.sensor.observation_matrix(problem.x0, part.target.y0), dtype=np.float64)
     worst = {"rho monotone": 0.0, "rho concave": 0.0, "rho_d monotone": 0.0, "rho_d concave": 0.0}
     for k in np.unique(ks[j]):
         sel = ks[j] == k
         R = Rs[j[sel]]
         kk = int(problem.k0 + k - 1)
-        outs = [problem.covariance_map(S[sel], C, R, kk) for S in (S1, S2, S3, Smix)]
+        outs = [part.covariance_map(S[sel], C, R, kk) for S in (S1, S2, S3, Smix)]
         (r1, d1), (r2, d2), (r3, d3), (rm, dm) = outs
         a = alpha[sel]
         for tag, v1, v2, v3, vm in (("rho", r1, r2, r3, rm), ("rho_d", d1, d2, d3, dm)):

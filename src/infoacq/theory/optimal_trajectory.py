@@ -22,7 +22,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
-from ..planning.problem import Plan, PlanningProblem
+from ..planning.problem import Plan, PlanningProblem, TrackedTarget
 from ..planning.tree import Layer, expand, log_det, root_layer
 from . import filter_constants as _constants
 from .bound_constants import gamma_of_distance
@@ -36,6 +36,7 @@ __all__ = [
     "estimate_lambda_H_bar",
     "estimate_lambda_Q",
     "input_optimal_leaf",
+    "the_target",
 ]
 
 
@@ -43,17 +44,32 @@ def _fmt_point(x: FloatArray) -> str:
     return "(" + ", ".join(f"{float(v):.4g}" for v in x) + ")"
 
 
+def the_target(problem: PlanningProblem) -> TrackedTarget:
+    """The problem's one target: the theorems (and these estimates) are stated for one
+    target planned along its predicted mean.
+
+    Raises:
+        ModelError: for several targets or target samples.
+    """
+    if problem.target_count != 1 or problem.blocks != 1:
+        raise ModelError(
+            "the theorems' constants are for one target without samples; got"
+            f" {problem.target_count} target(s) and {problem.blocks} covariance blocks"
+        )
+    return problem.targets[0]
+
+
 def _plan_C(problem: PlanningProblem, plan: Plan, k: int) -> FloatArray:
     """``C(x_k, y_k)`` along ``plan`` (``k = 1..N``)."""
     return np.asarray(
-        problem.sensor.observation_matrix(plan.states[k], problem.target_means[k]), np.float64
+        problem.sensor.observation_matrix(plan.states[k], problem.target_means[0, k]), np.float64
     )
 
 
 def _plan_R(problem: PlanningProblem, plan: Plan, k: int) -> FloatArray:
     """``R(x_k, y_k)`` along ``plan`` (``k = 1..N``)."""
     return np.asarray(
-        problem.sensor.noise_covariance(plan.states[k], problem.target_means[k]), np.float64
+        problem.sensor.noise_covariance(plan.states[k], problem.target_means[0, k]), np.float64
     )
 
 
@@ -67,13 +83,13 @@ def estimate_lambda_Q(problem: PlanningProblem, plan: Plan) -> Estimate:
     """
     vals = []
     for k in range(1, plan.horizon + 1):
-        A, G, Q = problem.target.matrices(problem.k0 + k - 1)
+        A, G, Q = the_target(problem).model.matrices(problem.k0 + k - 1)
         if problem.filter == "kalman":
             G = G[:, :0]
         C = _plan_C(problem, plan, k)
         vals.append(
             _constants.lambda_Q_of_filter(
-                plan.covariances[k - 1], A, G, C, Q, _plan_R(problem, plan, k)
+                plan.covariances[k - 1, 0], A, G, C, Q, _plan_R(problem, plan, k)
             )
         )
     lq = float(min(vals))
@@ -94,7 +110,7 @@ def estimate_lambda_Q(problem: PlanningProblem, plan: Plan) -> Estimate:
 
 def estimate_beta_star(plan: Plan) -> Estimate:
     """``β* = max_{k=1..N} λ_max(Σ*_k)`` on the (optimal) trajectory ``plan`` (Theorem 1)."""
-    lam = np.linalg.eigvalsh(plan.covariances[1:])[:, -1]
+    lam = np.linalg.eigvalsh(plan.covariances[1:, 0])[:, -1]
     k = int(np.argmax(lam)) + 1
     return Estimate(
         "β*",
@@ -106,7 +122,7 @@ def estimate_beta_star(plan: Plan) -> Estimate:
 
 def estimate_beta_d_star(plan: Plan) -> Estimate:
     """``β^{d*} = max_{k=1..N} λ_max(Σ^{d*}_{k−1})`` on ``plan`` (Theorem 2)."""
-    Sd = plan.input_covariances
+    Sd = plan.input_covariances[:, 0]
     if not np.all(np.isfinite(Sd)):
         return Estimate("β^{d*}", math.nan, "no input covariances (the filter ignores d)")
     lam = np.linalg.eigvalsh(Sd)[:, -1]
@@ -123,7 +139,7 @@ def estimate_lambda_H_bar(problem: PlanningProblem, plan: Plan) -> Estimate:
     """``λ̄_H = λ_max(G_{N−1}ᵀ H_N G_{N−1})`` at ``x*_N`` (Theorem 2), via
     :func:`infoacq.theory.filter_constants.lambda_H_bar_of_sensor`."""
     N = plan.horizon
-    _, G, _ = problem.target.matrices(problem.k0 + N - 1)
+    _, G, _ = the_target(problem).model.matrices(problem.k0 + N - 1)
     v = _constants.lambda_H_bar_of_sensor(G, _plan_C(problem, plan, N), _plan_R(problem, plan, N))
     return Estimate(
         "λ̄_H",
@@ -138,7 +154,7 @@ def estimate_lambda_G_tilde_bar(problem: PlanningProblem, plan: Plan) -> Estimat
     (Lemma 6), via :func:`infoacq.theory.filter_constants.lambda_G_tilde_bar_of_sensor`."""
     vals = []
     for k in range(1, plan.horizon + 1):
-        A, G, _ = problem.target.matrices(problem.k0 + k - 1)
+        A, G, _ = the_target(problem).model.matrices(problem.k0 + k - 1)
         vals.append(
             _constants.lambda_G_tilde_bar_of_sensor(
                 A, G, _plan_C(problem, plan, k), _plan_R(problem, plan, k)

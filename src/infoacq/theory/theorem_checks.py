@@ -47,8 +47,8 @@ def trajectory_ingredients(
         "λ̄_G̃": estimate_lambda_G_tilde_bar(problem, optimal),
         "γ^{d*}": estimate_gamma_d_star(problem, optimal, L_m),
     }
-    row["J*"] = float(np.linalg.slogdet(optimal.covariances[-1])[1])
-    row["J^d*"] = float(np.linalg.slogdet(optimal.input_covariances[-1])[1])
+    row["J*"] = float(np.linalg.slogdet(optimal.covariances[-1, 0])[1])
+    row["J^d*"] = float(np.linalg.slogdet(optimal.input_covariances[-1, 0])[1])
     return row
 
 

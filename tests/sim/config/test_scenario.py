@@ -567,8 +567,8 @@ def test_problem_at_uses_the_policy() -> None:
     p = s.problem_at(x, y, S, k=4, policy="rvi-kalman")
     assert p.horizon == s.planner.horizon and p.filter == "kalman" and p.k0 == 4
     np.testing.assert_array_equal(p.x0, x)
-    np.testing.assert_array_equal(p.y0, y)
-    np.testing.assert_array_equal(p.Sigma0, S)
+    np.testing.assert_array_equal(p.targets[0].y0, y)
+    np.testing.assert_array_equal(p.targets[0].Sigma0, S)
 
 
 def test_start_around_target_is_in_the_annulus_and_outside_clouds() -> None:

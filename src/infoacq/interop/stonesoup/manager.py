@@ -62,39 +62,32 @@ class _ProblemCache:
         x0: FloatArray,
         target: LinearTarget,
         sensor: Any,
-        Sigma0: FloatArray,
-        y0: FloatArray,
+        beliefs: Sequence[tuple[FloatArray, FloatArray]],
         horizon: int,
         cost: Any,
         filter_name: str,
         riccati_kernel: Any = "reference",
-        others: Sequence[tuple[FloatArray, FloatArray]] = (),
     ) -> PlanningProblem:
-        """``PlanningProblem(robot, x0, target, sensor, Sigma0, y0, horizon, cost, filter)``
-        (with ``others``' ``(y0, Σ0)`` as further targets of the same model), re-posed from a
+        """The planning problem of ``robot`` at ``x0`` tracking one target of model
+        ``target`` per belief ``(y0, Σ0)`` of ``beliefs`` with ``sensor``, re-posed from a
         problem posed before with the same models and settings when there is one."""
-        settings = (horizon, str(cost), str(filter_name), str(riccati_kernel), 1 + len(others))
+        settings = (horizon, str(cost), str(filter_name), str(riccati_kernel), len(beliefs))
+        means = np.stack([y for y, _ in beliefs])
+        covariances = np.stack([S for _, S in beliefs])
         for known_settings, known in self._problems:
             if known_settings == settings and (
-                known.robot is robot and known.target is target and known.sensor is sensor
+                known.robot is robot and known.targets[0].model is target and known.sensor is sensor
             ):
-                if not others:
-                    return known.with_start(x0, Sigma0, y0, 0)
-                means = np.stack([y0, *(y for y, _ in others)])
-                covariances = np.stack([Sigma0, *(S for _, S in others)])
                 return known.with_start(x0, covariances, means, 0)
         problem = PlanningProblem(
             robot=robot,
             x0=x0,
-            target=target,
             sensor=sensor,
-            Sigma0=Sigma0,
-            y0=y0,
+            targets=[TrackedTarget(target, y, S) for y, S in beliefs],
             horizon=horizon,
             cost=cost,
             filter=filter_name,
             riccati_kernel=riccati_kernel,
-            other_targets=[TrackedTarget(target, y, S) for y, S in others],
         )
         self._problems.append((settings, problem))
         del self._problems[: -self.SIZE]
@@ -143,8 +136,8 @@ class PlanReport:
             platform before the sensor it points).
         ranking: with ``nchoose > 1``, every first action ranked best first
             (:class:`RankedAction`); empty otherwise.
-        tracks: the tracks planned for, in the targets' order (the problem's first target,
-            then its ``other_targets``; sorted by the tracks' ids).
+        tracks: the tracks planned for, in the problem's target order (sorted by the
+            tracks' ids).
     """
 
     plan: Plan
@@ -434,19 +427,16 @@ class InfoacqSensorManager(SensorManager):
         re-posed from one this manager posed before when it can (:class:`_ProblemCache`)."""
         states = [_last_state(track) for track in _ordered_tracks(tracks)]
         target = from_transition_model(self.transition_model, timestamp - states[0].timestamp)
-        (y0, Sigma0), *others = [from_gaussian_state(s) for s in states]
         return self._problems.pose(
             robot,
             x0,
             target,
             sensor,
-            Sigma0,
-            y0,
+            [from_gaussian_state(s) for s in states],
             self.horizon,
             self.cost,
             self.filter,
             self.riccati_kernel,
-            others,
         )
 
     def problem(

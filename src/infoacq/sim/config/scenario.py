@@ -358,17 +358,16 @@ class Scenario:
             *(constant_velocity_target(tau, t.q) for t in self.targets),
         )
 
-    def other_targets(
+    def tracked_targets(
         self, models: Sequence[LinearTarget], estimates: Any, covariances: Any
     ) -> tuple[TrackedTarget, ...]:
-        """The further targets of a planning problem: ``models[1:]`` with the beliefs
-        ``estimates[1:]``, ``covariances[1:]`` and their weights (empty for one target)."""
+        """The targets of a planning problem: ``models`` with the beliefs ``estimates``
+        ``(M, n_y)`` and ``covariances`` ``(M, n_y, n_y)`` and their weights."""
         from ...planning import TrackedTarget
 
         return tuple(
             TrackedTarget(models[i], estimates[i], covariances[i], weight=cfg.weight)
             for i, cfg in enumerate(self.target_configs)
-            if i > 0
         )
 
     @property
@@ -607,10 +606,10 @@ class Scenario:
 
         Args:
             robot_state: ``(4,)`` the robot's state ``x_k``.
-            estimate: ``(4,)`` the filter's estimate ``ŷ_k`` (never the true target); with
-                several targets ``(M, 4)``, one per target.
-            covariance: ``(4, 4)`` the filter's covariance ``Σ_k``; with several targets
-                ``(M, 4, 4)``.
+            estimate: ``(M, 4)`` the filter's estimates ``ŷ_k`` (never the true targets),
+                one per target (``(4,)`` for one target).
+            covariance: ``(M, 4, 4)`` the filter's covariances ``Σ_k`` (``(4, 4)`` for one
+                target).
             k: the time index (``k0`` of the problem).
             policy: a policy name or resolved policy (default: the first policy); gives
                 the horizon, cost and filter.
@@ -624,27 +623,24 @@ class Scenario:
         y = np.asarray(estimate, dtype=np.float64)
         S = np.asarray(covariance, dtype=np.float64)
         models = self.target_models()
-        if self.targets and (y.shape[:1] != (len(models),) or S.shape[:1] != (len(models),)):
+        M = len(models)
+        if y.size != 4 * M or S.size != 16 * M:
             raise ConfigError(
-                f"problem_at: the scenario tracks {len(models)} targets; pass one estimate"
-                f" and one covariance per target, shapes ({len(models)}, 4) and"
-                f" ({len(models)}, 4, 4); got {y.shape} and {S.shape}"
+                f"problem_at: the scenario tracks {M} target(s); pass one estimate and one"
+                f" covariance per target, shapes ({M}, 4) and ({M}, 4, 4) (or (4,) and (4, 4)"
+                f" for one target); got {y.shape} and {S.shape}"
             )
         return PlanningProblem(
             robot=robot,
             x0=np.asarray(robot_state, dtype=np.float64),
-            target=models[0],
             sensor=self.sensor_model(robot),
-            Sigma0=S[0] if self.targets else S,
-            y0=y[0] if self.targets else y,
+            targets=self.tracked_targets(models, y.reshape(M, 4), S.reshape(M, 4, 4)),
             horizon=pol.horizon,
             cost=cast(Cost, pol.cost),
             filter=pol.filter,
             k0=k,
             filter_parameters=self.filter_parameters(pol.filter),
             obstacles=self.obstacle_map(),
-            target_weight=self.target.weight,
-            other_targets=self.other_targets(models, y, S),
         )
 
     # ---- per-run randomness --------------------------------------------------------------
