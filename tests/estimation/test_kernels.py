@@ -15,6 +15,7 @@ code with it:
 from __future__ import annotations
 
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 import pytest
@@ -368,3 +369,42 @@ def test_non_finite_and_indefinite_inputs_raise(rng: np.random.Generator) -> Non
         compiled(Sigma, A, G, np.eye(4), Q, np.eye(4))
     with pytest.raises(ModelError, match="R must be positive semi-definite"):
         compiled(random_spd(rng, 4), A, G, np.eye(4), Q, -100.0 * np.eye(4))
+
+
+def test_a_kernel_is_loaded_or_compiled_under_the_machine_wide_cache_lock(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every size triple's kernel shares one numba cache index, so loading or compiling one
+    holds an exclusive lock: another process's lock attempt (here: another open file
+    description of the same lock file) fails while the kernel is being made, and succeeds
+    after."""
+    import fcntl
+    import os
+    import tempfile
+
+    import numba
+
+    from infoacq.estimation import _kernels
+
+    path = os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
+    seen: list[bool] = []
+    real_njit = numba.njit
+
+    def probing_njit(*args: Any, **kwargs: Any) -> Any:
+        with open(path, "a") as fh:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                seen.append(True)
+            else:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+                seen.append(False)
+        return real_njit(*args, **kwargs)
+
+    monkeypatch.setattr(numba, "njit", probing_njit)
+    monkeypatch.setattr(_kernels, "_compiled", {})
+    _kernels.compiled_kernel(2, 1, 1)
+    assert seen and all(seen)
+    with open(path, "a") as fh:  # released afterwards
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

@@ -29,7 +29,11 @@ that layout and turns the kernel's status code into a :class:`~infoacq.errors.Mo
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -387,9 +391,35 @@ def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
         sig = types.Tuple((arr_out, arr_out, types.int64, types.int64))(
             arr_in, arr_in, arr_in, arr_in, arr_in, arr_in, types.int64
         )
-        kernel = njit(sig, cache=True, error_model="numpy", nogil=True)(make_kernel(*key))
+        with _cache_lock():
+            kernel = njit(sig, cache=True, error_model="numpy", nogil=True)(make_kernel(*key))
         _compiled[key] = kernel
     return kernel
+
+
+@contextlib.contextmanager
+def _cache_lock() -> Iterator[None]:
+    """Hold an exclusive lock while a kernel is loaded from numba's cache or compiled into it.
+
+    Every size triple's kernel is one entry of the same cache index (the specialisations
+    differ only in their closure constants). Two processes that compile different triples at
+    once each rewrite that index from the copy they read, so one of them can map a triple to
+    the other's machine code: a kernel of the wrong sizes, which fails or computes garbage.
+    Loading and saving under one lock per machine (``fcntl.flock`` on a file in the temporary
+    directory; nothing where ``fcntl`` is missing) makes each read-compile-write atomic.
+    """
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): as numba alone
+        yield
+        return
+    path = os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
+    with open(path, "a") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def uif_kernel(n: int, p: int, nd: int, size: int) -> Any:
