@@ -77,7 +77,7 @@ def test_pointing_moves_is_a_motion_model_that_turns_and_wraps() -> None:
         i, j = robot.move_and_turn(c)
         np.testing.assert_allclose(succ[c, :2], x[:2] + robot.moves[i])
         turned = x[2] + robot.turns[j]
-        assert -math.pi <= succ[c, 2] < math.pi
+        assert -math.pi < succ[c, 2] <= math.pi
         assert math.isclose(math.cos(succ[c, 2]), math.cos(turned), abs_tol=1e-12)
         assert math.isclose(math.sin(succ[c, 2]), math.sin(turned), abs_tol=1e-12)
     # d_X: positions and the heading on a circle of radius w (a full turn is no distance)
@@ -90,7 +90,7 @@ def test_pointing_moves_is_a_motion_model_that_turns_and_wraps() -> None:
     ("moves", "turns", "match"),
     [
         (np.zeros((1, 2)), np.array([0.0, 0.0]), "turns must be distinct"),
-        (np.zeros((1, 2)), np.array([math.pi]), r"turns must be a non-empty \(t,\) array"),
+        (np.zeros((1, 2)), np.array([-math.pi]), r"turns must be a non-empty \(t,\) array"),
         (np.zeros((1, 2)), np.zeros(0), r"turns must be a non-empty \(t,\) array"),
         (np.zeros((2, 2)), np.zeros(1), "moves must be distinct"),
     ],
@@ -149,7 +149,7 @@ def test_pointing_actions_are_the_distinct_turns_of_the_generator() -> None:
     actions = list(generator)
     pointing = iss.PointingActions.of(generator)
     assert len(actions) == 25 and len(pointing) == 12
-    assert np.all((pointing.turns >= -math.pi) & (pointing.turns < math.pi))
+    assert np.all((pointing.turns > -math.pi) & (pointing.turns <= math.pi))
     degrees = np.sort(np.round(np.degrees(pointing.turns)) % 360)  # −180° and 180°: one turn
     np.testing.assert_array_equal(degrees, np.arange(0, 360, 30))
     for turn, action in zip(pointing.turns, pointing, strict=True):
@@ -160,13 +160,13 @@ def test_pointing_actions_are_the_distinct_turns_of_the_generator() -> None:
 
 
 def test_pointing_actions_of_a_half_turn_keep_one_turn_of_pi() -> None:
-    """±180° in a step: the targets at −180° and +180° are one turn, kept in [−π, π) after
-    rounding (−π rounded lies below −π)."""
+    """±180° in a step: the targets at −180° and +180° are one turn, kept in (−π, π] after
+    rounding (π rounded to 12 decimals lies above π and wraps to just above −π)."""
     radar = _radar(dwell=0.0, rpm=30.0)
     (generator,) = radar.actions(TIME)
     pointing = iss.PointingActions.of(generator)
     assert len(list(generator)) == 13 and len(pointing) == 12
-    assert np.all((pointing.turns >= -math.pi) & (pointing.turns < math.pi))
+    assert np.all((pointing.turns > -math.pi) & (pointing.turns <= math.pi))
     assert np.count_nonzero(np.isclose(np.abs(pointing.turns), math.pi)) == 1
     iss.PointingMoves(np.zeros((1, 2)), pointing.turns)  # a valid motion model
 

@@ -1,6 +1,6 @@
 """The one angle convention, ``(−π, π]`` (``infoacq.models.angles``): exact boundary cases by
 hand, independent references away from the boundary (``math.remainder``, ``np.angle``), the
-NumPy and the compiled function bit for bit."""
+NumPy and the compiled function bit for bit, and the robots and sensors that produce angles."""
 
 from __future__ import annotations
 
@@ -9,9 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from infoacq.models.angles import wrap_angle, wrap_angle_scalar
+from infoacq.errors import ModelError
+from infoacq.models import PointingMoves, SE2Robot, wrap_angle
+from infoacq.models.angles import wrap_angle_scalar
+from infoacq.models.bearing_sensor import BearingSensor
+from infoacq.models.range_bearing_sensor import RangeBearingSensor
 
 PI = math.pi
+HEADING = 2  # robot states (p1, p2, θ) in these tests
 
 
 def _in_interval(a: np.ndarray) -> bool:
@@ -122,3 +127,67 @@ def test_identity_inside_idempotent_shape_kept_input_untouched() -> None:
     np.testing.assert_array_equal(a, before)
     np.testing.assert_array_equal(_bits(wrap_angle(w)), _bits(w))
     assert wrap_angle(1.0).shape == () and wrap_angle([[PI, -PI]]).tolist() == [[PI, PI]]
+
+
+# --------------------------------------------------------------------------- where angles arise
+
+
+def test_se2_headings_lie_in_the_interval_and_use_the_one_wrap() -> None:
+    turns = (-PI, -PI / 2, -0.3, 0.0, 0.3, PI / 2, PI, 2 * PI, 3.5)
+    robot = SE2Robot(speeds=(0.0, 1.0), turn_rates=turns, tau=1.0)
+    rng = np.random.default_rng(5)
+    theta = np.concatenate([[PI, -PI, PI / 2, -PI / 2, 0.0], rng.uniform(-PI, PI, 40)])
+    x = np.column_stack([rng.uniform(-5, 5, (len(theta), 2)), theta])
+    succ = robot.step(x)
+    assert _in_interval(succ[..., 2])
+    expected = wrap_angle(theta[:, None] + robot.controls[None, :, 1] * robot.tau)
+    np.testing.assert_array_equal(_bits(succ[..., 2]), _bits(expected))
+    # π/2 + π/2 and −π/2 − π/2 are exactly ±π: both are +π.
+    assert succ[2, list(robot.controls[:, 1]).index(PI / 2), 2] == PI
+    assert succ[3, list(robot.controls[:, 1]).index(-PI / 2), 2] == PI
+    assert SE2Robot.start_state([0.0, 0.0, 180.0])[2] == PI
+    assert SE2Robot.start_state([0.0, 0.0, -180.0])[2] == PI
+    assert SE2Robot.start_at([0.0, -0.0], [-1.0, -0.0])[2] == PI  # atan2(−0, −1) = −π
+
+
+def test_pointing_moves_take_turns_in_the_interval() -> None:
+    robot = PointingMoves(np.zeros((1, 2)), np.array([-PI / 2, 0.0, PI]))
+    succ = robot.step(np.array([[0.0, 0.0, -PI / 2], [0.0, 0.0, 0.0]]))
+    assert _in_interval(succ[..., 2])
+    assert succ[0, 0, 2] == PI and succ[1, 2, 2] == PI  # −π/2 − π/2 = −π and 0 + π
+    with pytest.raises(ModelError, match=r"\(-pi, pi\]"):
+        PointingMoves(np.zeros((1, 2)), np.array([-PI]))
+
+
+@pytest.mark.parametrize("cls", [BearingSensor, RangeBearingSensor])
+@pytest.mark.parametrize("heading", [None, HEADING])
+def test_bearings_and_their_innovations_lie_in_the_interval(cls: type, heading: int | None) -> None:
+    sensor = cls(robot_heading=heading, min_range=0.1)
+    bearing = sensor.components.index("bearing")
+    rng = np.random.default_rng(9)
+    theta = np.concatenate([[0.0, PI, -PI, PI / 2], rng.uniform(-PI, PI, 60)])
+    x = np.column_stack([rng.uniform(-5, 5, (len(theta), 2)), theta])
+    # Targets straight behind the robot (bearing ±π) and elsewhere.
+    back = (theta if heading is not None else np.zeros(len(theta))) + PI
+    dist = rng.uniform(1.0, 8.0, len(theta))
+    direction = np.concatenate([back[:4], rng.uniform(-PI, PI, len(theta) - 4)])
+    y = np.zeros((len(theta), 4))  # [p1, p2, v1, v2]
+    y[:, 0] = x[:, 0] + dist * np.cos(direction)
+    y[:, 1] = x[:, 1] + dist * np.sin(direction)
+    y[:, 2:] = rng.normal(size=(len(theta), 2))
+    z = sensor.measurement(x, y)[..., bearing]
+    assert _in_interval(z)
+    # A target exactly behind a robot facing 0: atan2(−0.0, −1) − 0 = −π, reported as +π.
+    exact = sensor.measurement(np.array([0.0, 0.0, 0.0]), np.array([-2.0, -0.0, 0.0, 0.0]))
+    assert exact[bearing] == PI
+    # Readings just across ±π: the linearised reading's innovation is small, in the interval.
+    C = sensor.observation_matrix(x, y)
+    crossed = 0
+    for shift in (1e-9, -1e-9):
+        reading = np.array(sensor.measurement(x, y))
+        reading[..., bearing] = wrap_angle(reading[..., bearing] + shift)
+        crossed += np.count_nonzero(np.abs(reading[..., bearing] - z) > PI)
+        innovation = sensor.linearized_measurement(x, y, reading) - np.einsum("...ij,...j", C, y)
+        assert _in_interval(innovation[..., bearing])
+        np.testing.assert_allclose(innovation[..., bearing], shift, rtol=0, atol=1e-12)
+    assert crossed >= 4

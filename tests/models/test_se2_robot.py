@@ -12,9 +12,9 @@ import pytest
 
 from infoacq.errors import ModelError
 from infoacq.models import Disc, Regions, SE2Robot
+from infoacq.models.angles import wrap_angle
 from infoacq.models.registry import ROBOTS
 from infoacq.models.robot import MotionModel
-from infoacq.models.se2_robot import wrap_angle
 
 RNG_SEED = 20261215
 
@@ -67,7 +67,7 @@ def test_step_equals_a_fine_integration_of_the_unicycle(tau: float) -> None:
             ref = rk4_unicycle(x[i], v, w, tau)
             np.testing.assert_allclose(got[i, j, :2], ref[:2], atol=1e-10)
             assert angle_difference(got[i, j, 2], ref[2]) < 1e-10
-            assert -math.pi <= got[i, j, 2] < math.pi
+            assert -math.pi < got[i, j, 2] <= math.pi
 
 
 def test_step_is_continuous_as_the_turn_rate_goes_to_zero() -> None:

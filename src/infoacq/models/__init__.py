@@ -1,6 +1,7 @@
 """Target, robot, sensor and world models."""
 
 from ._config import config_key
+from .angles import wrap_angle
 from .bearing_sensor import BearingSensor
 from .grid_moves import GridMoves, PointingMoves
 from .obstacle_map import ObstacleMap, admissible_controls
@@ -48,4 +49,5 @@ __all__ = [
     "joint_tree_size",
     "padded_start",
     "simulate_target",
+    "wrap_angle",
 ]

@@ -16,8 +16,9 @@ import numpy as np
 
 from .._validate import ArrayValueEquality, FloatArray, as_float_array
 from ..errors import ModelError
+from .angles import wrap_angle
 from .robot import IntArray
-from .se2_robot import pose_metric_coordinates, wrap_angle
+from .se2_robot import pose_metric_coordinates
 
 __all__ = ["GridMoves", "PointingMoves"]
 
@@ -93,7 +94,8 @@ class PointingMoves(ArrayValueEquality):
 
     Attributes:
         moves: ``(m, 2)`` distinct displacements (``[[0, 0]]`` for a sensor that stays).
-        turns: ``(t,)`` distinct turns in ``[−π, π)`` (radians).
+        turns: ``(t,)`` distinct turns in ``(−π, π]`` (radians; the library's convention,
+            :func:`~infoacq.models.angles.wrap_angle`).
         heading_weight: ``w`` of ``d_X``, metres per radian (default 1).
     """
 
@@ -104,9 +106,9 @@ class PointingMoves(ArrayValueEquality):
     def __post_init__(self) -> None:
         moves = GridMoves(self.moves).moves
         turns = as_float_array("turns", self.turns, ndim=1).copy()
-        if turns.shape[0] == 0 or np.any((turns < -math.pi) | (turns >= math.pi)):
+        if turns.shape[0] == 0 or np.any((turns <= -math.pi) | (turns > math.pi)):
             raise ModelError(
-                f"turns must be a non-empty (t,) array in [-pi, pi) (wrap them); got {turns}"
+                f"turns must be a non-empty (t,) array in (-pi, pi] (wrap them); got {turns}"
             )
         if len(np.unique(turns)) != len(turns):
             raise ModelError("turns must be distinct (each turn is one control)")

@@ -5,7 +5,8 @@ A :class:`PlanarSensor` measures some of the components
 
 * range ``ρ = ‖p_t − p_r‖ = d``,
 * bearing ``β = wrap(atan2(Δ₂, Δ₁) − θ)`` (relative to the robot's heading ``θ`` when
-  ``robot_heading`` is set, absolute otherwise; wrapped to ``(-π, π]``),
+  ``robot_heading`` is set, absolute otherwise; wrapped to ``(−π, π]`` by the library's one
+  convention, :mod:`infoacq.models.angles`),
 
 with ``Δ = p_t − p_r`` the target-minus-robot offset. Each component's noise standard
 deviation grows with distance, ``σ = σ0 + σ1·d``; the components are independent, so
@@ -39,6 +40,7 @@ import numpy as np
 from .._validate import ArrayValueEquality, FloatArray
 from ..errors import ModelError
 from ._config import check_declared, config_key
+from .angles import wrap_angle
 from .sensor_protocol import BoolArray, check_indices, max_range_key, miss_variance_key
 from .sensor_view import (
     LineOfSight,
@@ -47,7 +49,6 @@ from .sensor_view import (
     field_of_view_key,
     occlusion_field,
     robot_heading_field,
-    wrap_angle,
 )
 
 __all__ = ["BearingNoise", "PlanarSensor", "RangeNoise", "ScalarReading"]

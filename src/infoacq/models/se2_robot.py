@@ -5,7 +5,8 @@ exactly (the unicycle ``ṗ = κ v (cos θ, sin θ)``, ``θ̇ = ω``):
 
 ``θ' = wrap(θ + ωτ)``, ``p' = p + κ v τ sinc(ωτ/2) (cos(θ + ωτ/2), sin(θ + ωτ/2))``,
 
-with ``sinc(a) = sin(a)/a`` (``sinc(0) = 1``). This is the textbook form
+with ``wrap`` the library's one convention, to ``(−π, π]`` (:mod:`infoacq.models.angles`) and
+``sinc(a) = sin(a)/a`` (``sinc(0) = 1``). This is the textbook form
 ``p' = p + (κv/ω)(sin(θ + ωτ) - sin θ, -cos(θ + ωτ) + cos θ)`` rewritten with
 ``sin b - sin a = 2 cos((a+b)/2) sin((b-a)/2)`` and ``cos a - cos b = 2 sin((a+b)/2)
 sin((b-a)/2)``; it has no ``1/ω`` and is numerically stable as ``ω → 0``, where it becomes
@@ -29,10 +30,11 @@ from numba import njit
 from .._validate import FloatArray, as_float_array, check_positive
 from ..errors import ModelError
 from ._config import FROM_SCENARIO, UNITS, check_declared, config_key
+from .angles import wrap_angle, wrap_angle_scalar
 from .robot import SLOWDOWN_KEY, IntArray, check_slowing, padded_start, slowdown_factor
 from .world import Regions
 
-__all__ = ["MAX_PATH_SAMPLES", "SE2Robot", "wrap_angle"]
+__all__ = ["MAX_PATH_SAMPLES", "SE2Robot"]
 
 #: Below this ``|a|`` the series ``1 - a²/6`` gives ``sin(a)/a`` to the last bit.
 _SINC_SERIES = 1e-4
@@ -45,13 +47,6 @@ _MAX_TURN = 4.0 * math.pi
 
 #: Tolerance of "the same primitive" (speeds in m/s, turns in rad).
 _SAME = 1e-12
-
-
-def wrap_angle(angle: Any) -> FloatArray:
-    """Angles wrapped into ``[-π, π)``."""
-    a = np.asarray(angle, dtype=np.float64)
-    wrapped: FloatArray = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
-    return wrapped
 
 
 @njit(cache=True, nogil=True)
@@ -81,7 +76,6 @@ def _se2_points(
             cos_half[j, k] = math.cos(half)
             sin_half[j, k] = math.sin(half)
     out = np.empty((L, m, K, 3))
-    two_pi = 2.0 * math.pi
     for i in range(L):
         theta = x[i, 2]
         c, s = math.cos(theta), math.sin(theta)
@@ -90,8 +84,7 @@ def _se2_points(
                 r = kappa[i] * chord[j, k]
                 out[i, j, k, 0] = x[i, 0] + r * (c * cos_half[j, k] - s * sin_half[j, k])
                 out[i, j, k, 1] = x[i, 1] + r * (s * cos_half[j, k] + c * sin_half[j, k])
-                b = theta + turn[j] * times[k]
-                out[i, j, k, 2] = b - two_pi * math.floor((b + math.pi) / two_pi)
+                out[i, j, k, 2] = wrap_angle_scalar(theta + turn[j] * times[k])
     return out
 
 
@@ -353,4 +346,4 @@ class SE2Robot:
         initial position)."""
         p = np.asarray(position, dtype=np.float64)
         t = np.asarray(target, dtype=np.float64)
-        return np.array([p[0], p[1], math.atan2(t[1] - p[1], t[0] - p[0])])
+        return np.array([p[0], p[1], float(wrap_angle(math.atan2(t[1] - p[1], t[0] - p[0])))])

@@ -19,6 +19,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._config import FROM_SCENARIO, config_key
+from .angles import wrap_angle
 from .sensor_protocol import BoolArray
 
 __all__ = [
@@ -28,7 +29,6 @@ __all__ = [
     "field_of_view_key",
     "occlusion_field",
     "robot_heading_field",
-    "wrap_angle",
 ]
 
 
@@ -66,11 +66,6 @@ class LineOfSight(Protocol):
     def visible(self, a: Any, b: Any) -> BoolArray:
         """``(...)`` booleans: line of sight from ``a`` to ``b``."""
         ...
-
-
-def wrap_angle(a: Any) -> FloatArray:
-    """Angles wrapped to ``(-π, π]``."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=np.float64), 2.0 * np.pi)
 
 
 def check_view(

@@ -24,8 +24,8 @@ from stonesoup.types.array import StateVector
 
 from ..._validate import FloatArray
 from ...errors import ModelError
+from ...models.angles import wrap_angle
 from ...models.grid_moves import GridMoves, PointingMoves
-from ...models.se2_robot import wrap_angle
 from ._memo import remember
 
 __all__ = [
@@ -162,7 +162,7 @@ class PointingActions(Sequence[Any]):
     """A pointing sensor's dwell-centre actions at one timestamp, one per distinct turn.
 
     ``turns[j]`` is the turn of the ``j``-th action (its target minus the current dwell
-    centre, in ``[−π, π)``) and ``actions[j]`` the first of the generator's actions that
+    centre, in ``(−π, π]``) and ``actions[j]`` the first of the generator's actions that
     turns so: a ``DwellActionsGenerator`` that can turn a whole revolution offers the same
     final dwell centre as several targets (``θ``, ``θ ± 2π``); they are one control.
     """

@@ -20,8 +20,8 @@ from stonesoup.sensormanager.base import SensorManager
 
 from ..._validate import FloatArray
 from ...errors import ModelError
+from ...models.angles import wrap_angle
 from ...models.robot import MotionModel
-from ...models.se2_robot import wrap_angle
 from ...models.target import LinearTarget
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
 from ...planning.problem import Plan, PlanningProblem, PlanStats, TrackedTarget

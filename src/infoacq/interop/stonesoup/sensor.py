@@ -28,6 +28,7 @@ from stonesoup.types.detection import TrueDetection
 
 from ..._validate import FloatArray, as_float_array
 from ...errors import ModelError
+from ...models.angles import wrap_angle
 from ...models.bearing_sensor import BearingSensor
 from ...models.planar_sensor import PlanarSensor
 from ...models.range_bearing_sensor import RangeBearingSensor
@@ -86,7 +87,8 @@ def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, Float
     diagonal of ``noise_covar``, ``σ1 = 0``; bearing in degrees), its range limits
     :data:`UNLIMITED_RANGE` unless ``fields`` say otherwise. The robot state is the model's
     ``translation_offset`` ``[px, py]``, with the rotation about the vertical axis appended
-    as the heading (``robot_heading = 2``) when it is not zero or when ``fields`` give a
+    as the heading (``robot_heading = 2``, wrapped to ``(−π, π]``,
+    :mod:`infoacq.models.angles`) when it is not zero or when ``fields`` give a
     ``field_of_view`` below 360 (which turns with the heading): Stone Soup's bearing
     ``atan2(Δ₂, Δ₁) − θ`` is infoacq's relative to the heading.
 
@@ -152,7 +154,11 @@ def from_nonlinear_model(model: Any, **fields: Any) -> tuple[PlanarSensor, Float
         derived["robot_heading"] = 2  # a field of view turns with the heading, even at 0
     given: dict[str, Any] = {**UNLIMITED_RANGE, **fields}
     sensor = sensor_type(**given, **derived)
-    robot_state = offset.copy() if derived["robot_heading"] is None else np.append(offset, heading)
+    robot_state = (
+        offset.copy()
+        if derived["robot_heading"] is None
+        else np.append(offset, wrap_angle(heading))  # infoacq's heading, in (−π, π]
+    )
     return sensor, robot_state
 
 
@@ -296,13 +302,14 @@ class InfoacqSensor(Sensor):
     def robot_state(self) -> FloatArray:
         """The robot state the infoacq model measures from: the sensor's position at the
         model's ``robot_position`` and, for a model with a ``robot_heading``, the yaw of the
-        sensor's orientation there."""
+        sensor's orientation there (wrapped to ``(−π, π]``)."""
         i, j = self.model.robot_position
         heading = getattr(self.model, "robot_heading", None)
         x = np.zeros(max(i, j, -1 if heading is None else heading) + 1)
         x[i], x[j] = np.asarray(self.position, dtype=np.float64).ravel()[:2]
         if heading is not None:
-            x[heading] = float(np.asarray(self.orientation, dtype=np.float64).ravel()[2])
+            yaw = float(np.asarray(self.orientation, dtype=np.float64).ravel()[2])
+            x[heading] = float(wrap_angle(yaw))
         return x
 
     @property
