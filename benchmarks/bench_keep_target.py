@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
 from infoacq.sim.episode import run_episode
-from infoacq.sim.metrics import tracking_plan_seconds
+from infoacq.sim.metrics import fold_targets, tracking_plan_seconds
 from infoacq.sim.scenario import load_scenario, with_overrides
 from infoacq.sim.stats import mcnemar_exact, time_stats, wilson_interval
 from infoacq.sim.study import run_study
@@ -330,10 +330,12 @@ def default_scenarios(root: Path = REPO) -> list[Path]:
 def study_arrays(
     dataset: xr.Dataset,
 ) -> tuple[dict[str, NDArray[np.bool_]], dict[str, NDArray[np.float64]]]:
-    """Each policy's ``(R, T)`` detections and plan times from a study's dataset."""
+    """Each policy's ``(R, T)`` detections (of the tracks, :func:`fold_targets`: the runs of
+    a one-target scenario) and plan times from a study's dataset."""
     policies = [str(p) for p in dataset["policy"].values]
+    tracks = fold_targets(dataset)
     in_range = {
-        p: np.asarray(dataset["in_range"].sel(policy=p).values, dtype=bool) for p in policies
+        p: np.asarray(tracks["in_range"].sel(policy=p).values, dtype=bool) for p in policies
     }
     tracking = tracking_plan_seconds(dataset)  # (R, P, T); NaN at re-acquisition steps
     seconds = {p: tracking[:, i] for i, p in enumerate(policies)}

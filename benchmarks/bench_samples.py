@@ -61,7 +61,8 @@ def beliefs(runs: int, steps: list[int]) -> list[PlanningProblem]:
         ep = run_episode(scenario, "rvi", r)
         for k in steps:
             if k < ep.steps and bool(np.all(ep.in_range[:k])):
-                out.append(scenario.problem_at(ep.robot[k], ep.estimate[k], ep.Sigma[k], k, "rvi"))
+                y, Sigma = ep.estimate[k, 0], ep.Sigma[k, 0]  # the one target
+                out.append(scenario.problem_at(ep.robot[k], y, Sigma, k, "rvi"))
     return out
 
 

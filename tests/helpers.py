@@ -347,14 +347,14 @@ def lost_study(greedy_run2_lost_at_4: bool = False, filters: tuple[str, str] = (
             stage_tracked = tracked[1:]  # d̂_j is made at step j + 1
             d_hat = np.zeros((T, 2))
             d_hat[:, 0] = np.where(stage_tracked, 0.1, LOST)
-            out |= {
+            out |= {  # the per-target arrays with their target axis (one target)
                 f"{p}/robot": np.zeros((T + 1, 4)),
-                f"{p}/target": np.zeros((T + 1, 4)),
-                f"{p}/estimate": est,
-                f"{p}/input_true": np.zeros((T, 2)),
-                f"{p}/input_estimate": d_hat,
-                f"{p}/logdet": np.where(tracked, k, 50.0).astype(float),
-                f"{p}/in_range": np.arange(1, T + 1) != k_star,
+                f"{p}/target": np.zeros((T + 1, 1, 4)),
+                f"{p}/estimate": est[:, None],
+                f"{p}/input_true": np.zeros((T, 1, 2)),
+                f"{p}/input_estimate": d_hat[:, None],
+                f"{p}/logdet": np.where(tracked, k, 50.0).astype(float)[:, None],
+                f"{p}/in_range": (np.arange(1, T + 1) != k_star)[:, None],
             }
         arrays.append(out)
     return assemble_dataset(arrays, ("greedy", "rvi"), filters=filters)

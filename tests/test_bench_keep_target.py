@@ -138,7 +138,7 @@ def test_tiny_run_through_the_script(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert bench.main([str(path), "--runs", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     ds = load_results(tmp_path / "small")
-    lost = int(bench.lost_runs(ds["in_range"].sel(policy="rvi").values).sum())
+    lost = int(bench.lost_runs(ds["in_range"].sel(policy="rvi", target_index=0).values).sum())
     rvi_line = next(line for line in out.splitlines() if line.startswith("rvi "))
     assert rvi_line.split()[1] == f"{lost}/2"
     assert "all scenarios" in out and "target for 'recommended'" in out

@@ -68,9 +68,9 @@ def test_every_block_runs_in_order(
     # Every step detected the target, and each measurement is its position plus noise of
     # the variance r0 + growth * distance (recomputed here from the states).
     assert episode.in_range.all()
-    robot, target = episode.robot[1:], episode.target[1:]
+    robot, target = episode.robot[1:], episode.target[1:, 0]  # the one target
     variance = 0.5 + 0.02 * np.hypot(*(target[:, :2] - robot[:, :2]).T)
-    standardized = (episode.measurements - target[:, :2]) / np.sqrt(variance)[:, None]
+    standardized = (episode.measurements[:, 0] - target[:, :2]) / np.sqrt(variance)[:, None]
     assert np.all(np.abs(standardized) < 5.0)
     # Its information ceiling bounds C^T R^-1 C at robot states near, far and out of range.
     rng = np.random.default_rng(0)

@@ -30,7 +30,7 @@ def _se2_dataset(view: bool = True) -> xr.Dataset:
         robot = np.zeros((T + 1, 3))
         robot[-1] = (i + 1.0, 2.0, math.radians(60.0 + 90.0 * i))
         arrays[f"{p}/robot"] = robot
-        arrays[f"{p}/target"] = np.tile([3.0, 3.0, 0.0, 0.0], (T + 1, 1))
+        arrays[f"{p}/target"] = np.tile([3.0, 3.0, 0.0, 0.0], (T + 1, 1, 1))  # one target
     axes = model_axes(SE2Robot(), RangeBearingSensor(), constant_velocity_target())
     ds = assemble_dataset([arrays], POLICIES, axes=axes)
     ds.attrs["robot_heading_index"] = 2

@@ -3,13 +3,18 @@ over the runs still tracked."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 
 from infoacq.plots import figure_combined, plot_cost, plot_input_rmse, plot_trajectory
+from infoacq.sim.dataset import TARGET_DIM
 from infoacq.sim.metrics import compute_metrics
+from infoacq.sim.store import load_results, write_dataset
 from tests.helpers import LOST, lost_study
 
 
@@ -75,3 +80,33 @@ def test_a_robot_with_a_heading_gets_arrows_at_the_start_and_end_of_its_paths() 
         np.testing.assert_allclose(q.get_offsets(), states[:, :2])
         theta = states[:, 2]
         np.testing.assert_allclose(np.arctan2(q.V, q.U), np.arctan2(np.sin(theta), np.cos(theta)))
+
+
+def _drawn(fig: Figure) -> list[list[tuple[str, Any]]]:
+    """Every axis's lines (label and data) and legend entries."""
+    out = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        entries = [t.get_text() for t in legend.get_texts()] if legend is not None else []
+        lines = [(str(ln.get_label()), np.asarray(ln.get_xydata())) for ln in ax.get_lines()]
+        out.append([("legend", entries), *lines])
+    return out
+
+
+def test_a_results_file_without_the_target_axis_draws_the_figures_of_the_new_layout(
+    tmp_path: Path,
+) -> None:
+    new = lost_study()
+    new["target"].values[:, :, :, 0, 0] = np.arange(5.0)  # a target that moves
+    new["input_true"].values[:, :, 2, 0, 0] = 1.0  # and manoeuvres once
+    write_dataset(new.isel({TARGET_DIM: 0}, drop=True), tmp_path / "results.nc")  # as before
+    old = load_results(tmp_path)
+    drawn, expected = _drawn(figure_combined(old)), _drawn(figure_combined(new))
+    assert len(drawn) == len(expected)
+    for got, want in zip(drawn, expected, strict=True):
+        assert [label for label, _ in got] == [label for label, _ in want]
+        for (label, a), (_, b) in zip(got, want, strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=label)
+    trajectory = dict(drawn[0][1:])  # panel (a): the one target is "target", not "target 1"
+    np.testing.assert_array_equal(trajectory["target"][:, 0], np.arange(5.0))
+    assert "target 1" not in drawn[0][0][1] and "manoeuvre" in drawn[0][0][1]

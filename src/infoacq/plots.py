@@ -35,7 +35,7 @@ from matplotlib.ticker import MaxNLocator, PercentFormatter
 from ._atomic import atomic_path
 from .errors import ConfigError
 from .models.obstacle_map import ObstacleMap
-from .sim.dataset import TARGET_DIM, RobotDescription, WorldDescription
+from .sim.dataset import TARGET_DIM, RobotDescription, WorldDescription, target_count
 from .sim.metrics import StudyMetrics, compute_metrics
 
 __all__ = [
@@ -194,14 +194,12 @@ def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
     sel = {"run": run, "policy": 0}
     target = ds["target"].isel(sel)
     inputs = ds["input_true"].isel(sel) if "input_true" in ds else None
-    if TARGET_DIM not in ds.dims:
-        return [(np.asarray(target.values)[:, :2], None if inputs is None else inputs.values)]
     return [
         (
             np.asarray(target.isel({TARGET_DIM: t}).values)[:, :2],
             None if inputs is None else np.asarray(inputs.isel({TARGET_DIM: t}).values),
         )
-        for t in range(ds.sizes[TARGET_DIM])
+        for t in range(target_count(ds))
     ]
 
 
@@ -294,8 +292,9 @@ def plot_trajectory(ax: Axes, ds: xr.Dataset, run: int = 0) -> None:
     _draw_regions(ax, world.regions)
     draw_obstacles(ax, world.obstacles)
     policies = [str(p) for p in ds["policy"].values]
-    for t, (target, inputs) in enumerate(_target_paths(ds, run)):
-        _draw_target(ax, target, inputs, t, several=TARGET_DIM in ds.dims)
+    paths = _target_paths(ds, run)
+    for t, (target, inputs) in enumerate(paths):
+        _draw_target(ax, target, inputs, t, several=len(paths) > 1)
     robots = world.robots
     word = "robot" if len(robots) == 1 else "team"
     views = [_drawn_view(robot) for robot in robots]

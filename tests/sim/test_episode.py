@@ -80,24 +80,25 @@ def _spy_on_update(
 
 
 def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
+    # One target: the per-target arrays have a target axis of size 1 after the time axis.
     T, n_x, n_y, n_d, n_z = STEPS, 4, 4, 2, 4
     expected = {
         "robot": (T + 1, n_x),
-        "target": (T + 1, n_y),
-        "estimate": (T + 1, n_y),
-        "input_true": (T, n_d),
-        "input_estimate": (T, n_d),
-        "Sigma": (T + 1, n_y, n_y),
-        "Sigma_input": (T, n_d, n_d),
-        "logdet": (T + 1,),
+        "target": (T + 1, 1, n_y),
+        "estimate": (T + 1, 1, n_y),
+        "input_true": (T, 1, n_d),
+        "input_estimate": (T, 1, n_d),
+        "Sigma": (T + 1, 1, n_y, n_y),
+        "Sigma_input": (T, 1, n_d, n_d),
+        "logdet": (T + 1, 1),
         "planned_cost": (T,),
         "lower_bound": (T,),
         "plan_seconds": (T,),
         "nodes_expanded": (T,),
-        "in_range": (T,),
+        "in_range": (T, 1),
         "controls": (T,),
         "control_values": (T, 2),
-        "measurements": (T, n_z),
+        "measurements": (T, 1, n_z),
     }
     assert set(expected) == set(ARRAY_FIELDS)
     for name, e in episodes.items():
@@ -165,13 +166,14 @@ def test_all_policies_see_the_same_world(
     still = run_episode(small, "rvi", 1, planner=_stationary_planner)
     assert not np.array_equal(still.robot, episodes["rvi"].robot)
     for e in [*episodes.values(), still]:
-        np.testing.assert_array_equal(e.target, world.target)
-        np.testing.assert_array_equal(e.input_true, world.inputs)
+        target, z = e.target[:, 0], e.measurements[:, 0]  # the one target
+        np.testing.assert_array_equal(target, world.target)
+        np.testing.assert_array_equal(e.input_true[:, 0], world.inputs)
         np.testing.assert_array_equal(e.robot[0], world.start)
-        np.testing.assert_array_equal(e.estimate[0], world.estimate0)
+        np.testing.assert_array_equal(e.estimate[0, 0], world.estimate0)
         # Recover the standard normals from each policy's own measurements: z = C y + √r e.
-        r = sensor.variance(e.robot[1:], e.target[1:])
-        e_rec = (e.measurements - e.target[1:] @ sensor.observation.T) / np.sqrt(r)[:, None]
+        r = sensor.variance(e.robot[1:], target[1:])
+        e_rec = (z - target[1:] @ sensor.observation.T) / np.sqrt(r)[:, None]
         np.testing.assert_allclose(e_rec, world.noise, rtol=1e-9, atol=1e-9)
 
 
@@ -179,17 +181,18 @@ def test_true_target_obeys_its_model(small: Scenario, episodes: dict[str, Episod
     # The process noise w_k = y_{k+1} - A y_k - G d_k is zero-mean with covariance Q; check
     # the inputs enter exactly by comparing with the same world without inputs.
     e = episodes["greedy"]
+    y, d = e.target[:, 0], e.input_true[:, 0]  # the one target
     target = small.target_model()
     no_inputs = with_overrides(small, **{"inputs.steps": [], "inputs.accelerations": None})
     y_free = episode_world(no_inputs, 1).target
     drift = np.zeros(4)
     for k in range(STEPS):
-        w = e.target[k + 1] - target.A @ e.target[k] - target.G @ e.input_true[k]
+        w = y[k + 1] - target.A @ y[k] - target.G @ d[k]
         w_free = y_free[k + 1] - target.A @ y_free[k]
         np.testing.assert_allclose(w, w_free, atol=1e-12)
-        drift = target.A @ drift + target.G @ e.input_true[k]
-        np.testing.assert_allclose(e.target[k + 1] - y_free[k + 1], drift, atol=1e-12)
-    assert np.abs(e.input_true).sum() > 0
+        drift = target.A @ drift + target.G @ d[k]
+        np.testing.assert_allclose(y[k + 1] - y_free[k + 1], drift, atol=1e-12)
+    assert np.abs(d).sum() > 0
 
 
 def test_filter_uses_R_at_its_own_prediction(
@@ -206,11 +209,11 @@ def test_filter_uses_R_at_its_own_prediction(
         assert len(calls) == STEPS and e.in_range.all()
         differs = 0
         for k, call in enumerate(calls):
-            np.testing.assert_array_equal(call["y_hat"], e.estimate[k])
-            np.testing.assert_array_equal(call["Sigma"], e.Sigma[k])
-            R_own = sensor.noise_covariance(e.robot[k + 1], A @ e.estimate[k])
+            np.testing.assert_array_equal(call["y_hat"], e.estimate[k, 0])
+            np.testing.assert_array_equal(call["Sigma"], e.Sigma[k, 0])
+            R_own = sensor.noise_covariance(e.robot[k + 1], A @ e.estimate[k, 0])
             np.testing.assert_array_equal(call["R"], R_own)
-            R_truth = sensor.noise_covariance(e.robot[k + 1], e.target[k + 1])
+            R_truth = sensor.noise_covariance(e.robot[k + 1], e.target[k + 1, 0])
             differs += not np.allclose(call["R"], R_truth, rtol=1e-6)
         assert differs == STEPS  # the estimate is never exactly the truth
 
@@ -229,8 +232,8 @@ def test_planner_plans_against_the_belief(small: Scenario) -> None:
         assert method == "rvi" and options == {"epsilon": pol.epsilon, "delta": pol.delta}
         assert problem.k0 == k and problem.horizon == pol.horizon and problem.filter == "uif"
         np.testing.assert_array_equal(problem.x0, e.robot[k])
-        np.testing.assert_array_equal(problem.y0, e.estimate[k])
-        np.testing.assert_array_equal(problem.Sigma0, e.Sigma[k])
+        np.testing.assert_array_equal(problem.y0, e.estimate[k, 0])
+        np.testing.assert_array_equal(problem.Sigma0, e.Sigma[k, 0])
     greedy_seen: list[dict[str, Any]] = []
 
     def spy_greedy(problem: Any, method: str, **options: Any) -> Any:
@@ -262,14 +265,15 @@ def test_missed_detections_are_reported_to_the_filter(
     _spy_on_update(monkeypatch, UnknownInputFilter, calls)
     e = run_episode(scen, "rvi", 0, planner=_stationary_planner)
     recorded = [c["R"] for c in calls]
-    assert e.in_range.any() and not e.in_range.all()
+    seen = e.in_range[:, 0]  # the one target
+    assert seen.any() and not seen.all()
     sensor, A = scen.sensor_model(), scen.target_model().A
     big = scen.sensor.out_of_range_variance
     for k, R in enumerate(recorded):
-        if not e.in_range[k]:
+        if not seen[k]:
             np.testing.assert_array_equal(R, big * np.eye(4))
         else:
-            pred = A @ e.estimate[k]
+            pred = A @ e.estimate[k, 0]
             offset = pred[:2] - e.robot[k + 1, :2]
             dist = np.linalg.norm(offset)
             if dist > 6.0:  # detected, so in range: R at the prediction pulled into range
@@ -282,7 +286,8 @@ def test_missed_detections_are_reported_to_the_filter(
     f = run_episode(blind, "rvi", 0, planner=_stationary_planner)
     assert len(calls) == STEPS
     for k, R in enumerate(c["R"] for c in calls):
-        np.testing.assert_array_equal(R, sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k]))
+        R_own = sensor.noise_covariance(f.robot[k + 1], A @ f.estimate[k, 0])
+        np.testing.assert_array_equal(R, R_own)
 
 
 @pytest.mark.parametrize("policy", ["rvi", "rvi-kalman"])
@@ -296,12 +301,11 @@ def test_a_missed_detection_predicts_or_measures(small: Scenario, policy: str) -
     A = base.target_model().A
     predicted = run_episode(base, policy, 0, planner=_stationary_planner)
     assert base.sensor.miss == "predict"
-    missed = np.flatnonzero(~predicted.in_range)
+    y_hat = predicted.estimate[:, 0]  # the one target
+    missed = np.flatnonzero(~predicted.in_range[:, 0])
     assert missed.size > 0 and predicted.in_range.any()
     for k in missed:
-        np.testing.assert_allclose(
-            predicted.estimate[k + 1], A @ predicted.estimate[k], rtol=0, atol=1e-9
-        )
+        np.testing.assert_allclose(y_hat[k + 1], A @ y_hat[k], rtol=0, atol=1e-9)
         if policy == "rvi":
             np.testing.assert_allclose(predicted.input_estimate[k], 0.0, atol=1e-9)
     measured = run_episode(
@@ -309,7 +313,7 @@ def test_a_missed_detection_predicts_or_measures(small: Scenario, policy: str) -
     )
     k = int(missed[0])
     np.testing.assert_array_equal(measured.estimate[: k + 1], predicted.estimate[: k + 1])
-    jump = np.linalg.norm(measured.estimate[k + 1, :2] - A[:2] @ measured.estimate[k])
+    jump = np.linalg.norm(measured.estimate[k + 1, 0, :2] - A[:2] @ measured.estimate[k, 0])
     if policy == "rvi":  # no prior on d: the reading (1 km standard deviation) is taken in
         assert jump > 1.0
     else:  # the Kalman gain for that reading is tiny, but it is used
@@ -332,8 +336,8 @@ def test_filter_is_consistent_in_closed_loop(small: Scenario) -> None:
         nees = []
         for run in range(150):
             e = run_episode(scen, policy, run, planner=_stationary_planner)
-            err = e.estimate[1:] - e.target[1:]
-            nees.append(np.einsum("ki,kij,kj->k", err, np.linalg.inv(e.Sigma[1:]), err))
+            err = e.estimate[1:, 0] - e.target[1:, 0]
+            nees.append(np.einsum("ki,kij,kj->k", err, np.linalg.inv(e.Sigma[1:, 0]), err))
         assert abs(np.mean(nees) - 4.0) < 1.0, policy
 
 

@@ -115,16 +115,16 @@ def _toy_study() -> tuple[object, dict[str, np.ndarray]]:
             logdet = np.array([0.0, 1.0, 2.0, 3.0]) * (1.0 if p == "greedy" else 0.5)
             if p == "rvi":
                 logdet[3] = 4.0  # worse than greedy (3.0) at the last step only
-            out |= {
+            out |= {  # the per-target arrays with their target axis (one target)
                 f"{p}/robot": np.zeros((T + 1, 4)),
-                f"{p}/target": target,
-                f"{p}/estimate": est,
-                f"{p}/input_true": d_true,
-                f"{p}/input_estimate": d_hat,
-                f"{p}/logdet": logdet + r,
+                f"{p}/target": target[:, None],
+                f"{p}/estimate": est[:, None],
+                f"{p}/input_true": d_true[:, None],
+                f"{p}/input_estimate": d_hat[:, None],
+                f"{p}/logdet": (logdet + r)[:, None],
                 f"{p}/plan_seconds": np.full(T, 0.001 * scale),
                 f"{p}/nodes_expanded": np.full(T, int(10 * scale)),
-                f"{p}/in_range": np.array([True, r == 0, True]),
+                f"{p}/in_range": np.array([[True], [r == 0], [True]]),
             }
         arrays.append(out)
     ds = assemble_dataset(arrays, ("greedy", "rvi"))
@@ -179,7 +179,7 @@ def test_summary_table_and_claims_on_a_toy_study() -> None:
 def test_position_claim_fails_when_one_step_is_worse() -> None:
     ds, _ = _toy_study()
     est = ds["estimate"].values.copy()
-    est[:, 1, 2, 0] = 10.0  # rvi: large position error at step 2 only
+    est[:, 1, 2, 0, 0] = 10.0  # rvi: large position error at step 2 only (of the one target)
     ds["estimate"].values[:] = est
     pos = paper_claims(compute_metrics(ds))[1]
     assert not pos.holds
@@ -462,11 +462,11 @@ def test_certificate_statistics_hand_values() -> None:
         out: dict[str, np.ndarray] = {}
         for p in ("greedy", "rvi"):
             out |= {
-                f"{p}/target": np.zeros((4, 4)),
-                f"{p}/estimate": np.zeros((4, 4)),
-                f"{p}/input_true": np.zeros((3, 2)),
-                f"{p}/input_estimate": np.zeros((3, 2)),
-                f"{p}/logdet": np.zeros(4),
+                f"{p}/target": np.zeros((4, 1, 4)),
+                f"{p}/estimate": np.zeros((4, 1, 4)),
+                f"{p}/input_true": np.zeros((3, 1, 2)),
+                f"{p}/input_estimate": np.zeros((3, 1, 2)),
+                f"{p}/logdet": np.zeros((4, 1)),
                 f"{p}/planned_cost": np.array(planned[p][r]),
                 f"{p}/lower_bound": np.array(lower[p][r]),
             }

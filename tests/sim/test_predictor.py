@@ -38,19 +38,19 @@ def test_the_planner_places_the_target_from_the_predictors_mean() -> None:
     ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
     sensor, target = scenario.sensor_model(), scenario.target_model()
     kf = KalmanFilter(target)
-    y, S = ep.estimate[0], ep.Sigma[0]
+    y, S = ep.estimate[0, 0], ep.Sigma[0, 0]  # the one target
     for k, problem in enumerate(problems):
         np.testing.assert_allclose(problem.y0, y, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(problem.Sigma0, ep.Sigma[k])
-        assert bool(ep.in_range[k])
+        np.testing.assert_array_equal(problem.Sigma0, ep.Sigma[k, 0])
+        assert bool(ep.in_range[k, 0])
         x1 = ep.robot[k + 1]
         y_pred = target.matrices(k)[0] @ y
         R = sensor.noise_covariance(x1, sensor.detected_state(x1, y_pred))
         C = sensor.observation_matrix(x1, y_pred)
-        z = sensor.linearized_measurement(x1, y_pred, ep.measurements[k])
+        z = sensor.linearized_measurement(x1, y_pred, ep.measurements[k, 0])
         y, S = kf.step(y, S, z, C, R, k)[:2]
     # the two beliefs differ, so the check above could fail
-    assert max(np.abs(p.y0 - ep.estimate[k]).max() for k, p in enumerate(problems)) > 1e-3
+    assert max(np.abs(p.y0 - ep.estimate[k, 0]).max() for k, p in enumerate(problems)) > 1e-3
 
 
 def test_an_explicit_predictor_equal_to_the_filter_changes_nothing() -> None:

@@ -18,6 +18,7 @@ from infoacq.estimation.registry import filter_spec
 from infoacq.models.range_sensor import RangeSensor
 from infoacq.report import format_table
 from infoacq.sim.config.loading import builtin_scenario, with_overrides
+from infoacq.sim.dataset import TARGET_DIM
 from infoacq.sim.metrics import compute_metrics
 from infoacq.sim.reference import (
     REFERENCE_FILTERS,
@@ -52,7 +53,8 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> StudyResult:
 
 
 def _per_run(ds: xr.Dataset, name: str, run: int, policy: str) -> np.ndarray:
-    return np.asarray(ds[name].sel(run=run, policy=policy).values)
+    one = ds.isel({TARGET_DIM: 0})  # the one target
+    return np.asarray(one[name].sel(run=run, policy=policy).values)
 
 
 def _loop_window(ds: xr.Dataset, run: int) -> int:
@@ -128,7 +130,7 @@ def test_a_policy_rescored_by_its_own_filter_where_it_saw_the_target_logs_its_ow
     ds, scenario = study.dataset, _scenario()
     sensor, target = scenario.sensor_model(), scenario.target_model()
     for policy, own in zip(ds["policy"].values, ds["filter"].values, strict=True):
-        sel = ds.sel(policy=policy)
+        sel = ds.sel(policy=policy).isel({TARGET_DIM: 0})  # the one target
         estimate = np.asarray(sel["estimate"].values)
         A = np.stack([target.matrices(k)[0] for k in range(ds.sizes["stage"])])
         predicted = np.einsum("kij,rkj->rki", A, estimate[:, :-1])
@@ -252,8 +254,8 @@ class _Refusing:
 
 def test_a_reference_filter_that_cannot_run_gives_nan_and_its_reason() -> None:
     ds = lost_study()
-    dims = ("run", "policy", "step", "target_state", "target_state_col")
-    ds["Sigma"] = (dims, np.broadcast_to(np.eye(4), (3, 2, 5, 4, 4)).copy())
+    dims = ("run", "policy", "step", TARGET_DIM, "target_state", "target_state_col")
+    ds["Sigma"] = (dims, np.broadcast_to(np.eye(4), (3, 2, 5, 1, 4, 4)).copy())
     target = _scenario().target_model()
     sensor = RangeSensor(max_range=100.0)
     maps: dict[str, Any] = {"kalman": filter_spec("kalman").make_map(target), "x": _Refusing()}

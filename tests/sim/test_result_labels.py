@@ -30,11 +30,11 @@ def _arrays(T: int, n_x: int, n_u: int, n_z: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(0)
     shapes = {
         "robot": (T + 1, n_x),
-        "target": (T + 1, 4),
-        "estimate": (T + 1, 4),
-        "input_true": (T, 2),
+        "target": (T + 1, 1, 4),  # the per-target arrays: one target
+        "estimate": (T + 1, 1, 4),
+        "input_true": (T, 1, 2),
         "control_values": (T, n_u),
-        "measurements": (T, n_z),
+        "measurements": (T, 1, n_z),
     }
     return {f"p/{k}": rng.normal(size=s) for k, s in shapes.items()}
 
@@ -155,7 +155,7 @@ def office_study(tmp_path_factory: pytest.TempPathFactory) -> xr.Dataset:
 
 
 def test_a_study_of_the_office_records_what_its_models_measure(office_study: xr.Dataset) -> None:
-    ds = office_study.isel(run=0, policy=0)
+    ds = office_study.isel(run=0, policy=0, target_index=0)  # the one target
     robot = ds["robot"]
     # Each named column holds what its name says: theta integrates the turn rate (SE(2):
     # θ' = wrap(θ + ω τ), τ = 1), the range is the robot-target distance and the bearing its

@@ -54,11 +54,11 @@ def test_samples_are_drawn_from_the_predictors_belief_by_the_prediction_stream()
     rng = run_streams(scenario.study.seed, 1).prediction
     assert len(problems) == 6
     for k, problem in enumerate(problems):
-        belief = GaussianBelief(ep.estimate[k], ep.Sigma[k])
+        belief = GaussianBelief(ep.estimate[k, 0], ep.Sigma[k, 0])  # the one target
         expected = kf.sample_trajectories(belief, k, N, K, rng)
         assert problem.target_samples is not None
         np.testing.assert_array_equal(problem.target_samples, expected)
-        np.testing.assert_array_equal(problem.y0, ep.estimate[k])
+        np.testing.assert_array_equal(problem.y0, ep.estimate[k, 0])
         assert ep.planned_cost[k] == pytest.approx(plan(problem, "rvi", certify=False).cost)
 
 
@@ -83,7 +83,7 @@ def test_reacquisition_searches_after_every_miss_and_only_then() -> None:
     }
     scenario = paper([pol], steps=40)
     ep = run_episode(scenario, "p", 0)
-    after_miss = np.concatenate([[False], ~ep.in_range[:-1]])
+    after_miss = np.concatenate([[False], ~ep.in_range[:-1, 0]])  # the one target
     assert after_miss.any(), "the scenario must produce misses for this test"
     np.testing.assert_array_equal(np.isnan(ep.planned_cost), after_miss)
     kf = KalmanFilter(scenario.target_model())
@@ -91,7 +91,7 @@ def test_reacquisition_searches_after_every_miss_and_only_then() -> None:
     rng = run_streams(scenario.study.seed, 0).prediction
     for k in np.flatnonzero(after_miss):
         particles = kf.sample_trajectories(
-            GaussianBelief(ep.estimate[k], ep.Sigma[k]), k, H, M, rng
+            GaussianBelief(ep.estimate[k, 0], ep.Sigma[k, 0]), k, H, M, rng
         )
         search = detection_search(robot, ep.robot[k], sensor, particles, H)
         assert ep.controls[k] == search.controls[0]

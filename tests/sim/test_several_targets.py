@@ -192,7 +192,8 @@ def test_study_results_metrics_and_report(two: Scenario, tmp_path: Path) -> None
     m = compute_metrics(ds)
     assert m.targets == 2 and m.runs == 6 and len(m.per_target) == 2
     for t, mt in enumerate(m.per_target):
-        alone = compute_metrics(ds.isel({TARGET_DIM: t}, drop=True))
+        alone = compute_metrics(ds.isel({TARGET_DIM: [t]}))  # a study of target t alone
+        assert alone.targets == 1 and alone.per_target == () and alone.runs == 3
         np.testing.assert_array_equal(mt.runs_lost, alone.runs_lost)
         np.testing.assert_array_equal(mt.position_rmse, alone.position_rmse)
     lost = sum(mt.runs_lost for mt in m.per_target)

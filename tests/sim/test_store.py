@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import socket
@@ -12,9 +13,17 @@ from typing import Any
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from infoacq.errors import ConfigError
-from infoacq.sim.dataset import FILTER_COORD, assemble_dataset
+from infoacq.sim.dataset import (
+    FILTER_COORD,
+    PER_TARGET,
+    TARGET_DIM,
+    assemble_dataset,
+    upgrade_dataset,
+    upgrade_run,
+)
 from infoacq.sim.metrics import compute_metrics
 from infoacq.sim.store import (
     LOCK_FILE,
@@ -27,7 +36,8 @@ from infoacq.sim.store import (
     study_lock,
     write_dataset,
 )
-from infoacq.sim.summary import write_summary
+from infoacq.sim.summary import strict_json, summary_table, write_summary
+from tests.helpers import DATA, assert_identical, lost_study
 
 
 def _runs(policies: tuple[str, ...], n_runs: int = 2, T: int = 3) -> list[dict[str, np.ndarray]]:
@@ -36,12 +46,12 @@ def _runs(policies: tuple[str, ...], n_runs: int = 2, T: int = 3) -> list[dict[s
         {
             f"{p}/{key}": rng.normal(size=shape)
             for p in policies
-            for key, shape in (
-                ("target", (T + 1, 4)),
-                ("estimate", (T + 1, 4)),
-                ("input_true", (T, 2)),
-                ("input_estimate", (T, 2)),
-                ("logdet", (T + 1,)),
+            for key, shape in (  # one target: each per-target array has a target axis of 1
+                ("target", (T + 1, 1, 4)),
+                ("estimate", (T + 1, 1, 4)),
+                ("input_true", (T, 1, 2)),
+                ("input_estimate", (T, 1, 2)),
+                ("logdet", (T + 1, 1)),
             )
         }
         for _ in range(n_runs)
@@ -89,6 +99,103 @@ def test_a_new_study_round_trips_its_filters(tmp_path: Path) -> None:
     ds = assemble_dataset(_runs(POLICIES), POLICIES, filters=("uif", "kalman"))
     write_dataset(ds, tmp_path / "results.nc")
     assert list(load_results(tmp_path)[FILTER_COORD].values) == ["uif", "kalman"]
+
+
+# --------------------------------------------------------------------------- the target axis
+
+
+def _one_target_layout(ds: xr.Dataset) -> xr.Dataset:
+    """A one-target dataset as versions before the target axis wrote it (0.1.0 and since)."""
+    old = ds.isel({TARGET_DIM: 0}, drop=True)
+    assert TARGET_DIM not in old.dims
+    assert old["estimate"].dims == ("run", "policy", "step", "target_state")
+    assert old["in_range"].dims == ("run", "policy", "stage")
+    return old
+
+
+def _assert_same_metrics(a: Any, b: Any, where: str = "metrics") -> None:
+    """Every field of two metrics objects, nested ones too, equal (NaN equal to NaN)."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _assert_same_metrics(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, tuple) and a and dataclasses.is_dataclass(a[0]):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_same_metrics(x, y, f"{where}[{i}]")
+    else:
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=where)
+
+
+def test_every_per_target_variable_has_the_target_axis_with_one_target() -> None:
+    ds = lost_study()
+    assert ds.sizes[TARGET_DIM] == 1 and list(ds[TARGET_DIM].values) == [0]
+    for name in ds.data_vars:
+        assert (TARGET_DIM in ds[name].dims) == (name in PER_TARGET), name
+        if name in PER_TARGET:  # right after the time axis
+            assert ds[name].dims[3] == TARGET_DIM, name
+    m = compute_metrics(ds)
+    assert m.targets == 1 and m.per_target == () and m.runs == 3
+
+
+def test_a_per_target_array_without_the_target_axis_is_refused_when_assembled() -> None:
+    runs = _runs(POLICIES)
+    runs[0]["greedy/logdet"] = runs[0]["greedy/logdet"][:, 0]
+    with pytest.raises(ConfigError, match=r"run 0's greedy/logdet has shape \(4,\): a per-target"):
+        assemble_dataset(runs, POLICIES)
+
+
+def test_a_one_target_dataset_of_an_earlier_version_converts_to_the_same_metrics(
+    tmp_path: Path,
+) -> None:
+    new = lost_study()
+    assert upgrade_dataset(new) is new  # this version's layout: nothing to convert
+    old = _one_target_layout(new)
+    with pytest.raises(ConfigError, match=r"no target_index axis .*load_results"):
+        compute_metrics(old)  # not misread as something else
+    write_dataset(old, tmp_path / "results.nc")
+    expected = compute_metrics(new)
+    for ds in (upgrade_dataset(old), load_results(tmp_path)):
+        assert dict(ds.sizes) == dict(new.sizes)
+        for name in new.data_vars:
+            assert ds[name].dims == new[name].dims, name
+            assert ds[name].attrs == new[name].attrs, name
+        assert_identical(ds, new)
+        got = compute_metrics(ds)
+        _assert_same_metrics(got, expected)
+        assert strict_json(summary_table(got)) == strict_json(summary_table(expected))
+
+
+def test_a_results_file_of_0_1_0_loads_with_its_filters_and_the_target_axis(
+    tmp_path: Path,
+) -> None:
+    # As 0.1.0 wrote it: no filter coordinate, no target axis, its attributes.
+    attrs = json.loads((DATA / "old-results-attrs.json").read_text())["0.1.0"]
+    config = '[[policies]]\nname = "greedy"\nfilter = "uif"\n[[policies]]\nname = "rvi"\n'
+    new = lost_study(filters=("uif", ""))
+    old = _one_target_layout(new).drop_vars(FILTER_COORD)
+    write_dataset(old.assign_attrs(attrs | {"config_toml": config}), tmp_path / "results.nc")
+    loaded = load_results(tmp_path)
+    assert list(loaded[FILTER_COORD].values) == ["uif", ""]
+    assert loaded["target"].dims == new["target"].dims
+    _assert_same_metrics(compute_metrics(loaded), compute_metrics(new))
+
+
+def test_run_files_of_an_earlier_version_are_read_with_the_target_axis() -> None:
+    new = _runs(POLICIES)[0] | {"rvi-kalman/robot": np.zeros((4, 4))}
+    old = {
+        key: value[:, 0] if key.split("/", 1)[1] in PER_TARGET else value
+        for key, value in new.items()
+    }
+    upgraded = upgrade_run(old, POLICIES)
+    assert set(upgraded) == set(new)
+    for key, value in new.items():
+        assert upgraded[key].shape == value.shape, key
+        np.testing.assert_array_equal(upgraded[key], value)
+    assert upgrade_run(new, POLICIES) == new  # this version's run: as it is
+    assert upgraded["rvi-kalman/robot"] is old["rvi-kalman/robot"]  # not per target
+    kept = {"other/logdet": np.zeros(4)}  # of no policy: left to the run-file check
+    assert upgrade_run(kept, POLICIES) == kept
 
 
 # --------------------------------------------------------------------------- summary.json

@@ -21,7 +21,7 @@ import xarray as xr
 
 import infoacq
 from infoacq.errors import ConfigError
-from infoacq.sim.dataset import assemble_dataset, split_key
+from infoacq.sim.dataset import PER_TARGET, TARGET_DIM, assemble_dataset, split_key
 from infoacq.sim.episode import run_episode
 from infoacq.sim.montecarlo import (
     RESULTS_FILE,
@@ -82,9 +82,21 @@ def test_study_writes_a_self_describing_dataset(reference: tuple[Path, xr.Datase
     assert dict(saved.sizes) | {} == dict(ds.sizes)
     assert saved.sizes["run"] == 3 and saved.sizes["step"] == 6 and saved.sizes["stage"] == 5
     assert list(saved["policy"].values) == ["greedy", "rvi"]
-    assert saved["estimate"].dims == ("run", "policy", "step", "target_state")
-    assert saved["Sigma"].dims == ("run", "policy", "step", "target_state", "target_state_col")
-    assert saved["input_estimate"].dims == ("run", "policy", "stage", "input")
+    # One target: the per-target arrays keep a target axis of size 1.
+    assert saved.sizes[TARGET_DIM] == 1 and list(saved[TARGET_DIM].values) == [0]
+    assert saved["estimate"].dims == ("run", "policy", "step", TARGET_DIM, "target_state")
+    assert saved["Sigma"].dims == (
+        "run",
+        "policy",
+        "step",
+        TARGET_DIM,
+        "target_state",
+        "target_state_col",
+    )
+    assert saved["input_estimate"].dims == ("run", "policy", "stage", TARGET_DIM, "input")
+    assert saved["in_range"].dims == ("run", "policy", "stage", TARGET_DIM)
+    assert saved["robot"].dims == ("run", "policy", "step", "robot_state")
+    assert saved["planned_cost"].dims == ("run", "policy", "stage")
     assert saved.attrs["infoacq_version"] == infoacq.__version__
     assert tomllib.loads(saved.attrs["config_toml"]) == tomllib.loads(scenario.to_toml())
     assert json.loads(saved.attrs["regions_json"])[0]["shape"] == "rectangle"
@@ -142,6 +154,24 @@ def test_resume_after_deleted_runs_and_results(
     (out / RESULTS_FILE).unlink()
     result = run_and_check(out, reference[1])
     assert (result.runs_reused, result.runs_computed) == (1, 2)
+
+
+def test_a_study_resumed_on_run_files_without_the_target_axis_assembles_one_layout(
+    reference: tuple[Path, xr.Dataset], study_copy: Path
+) -> None:
+    out = study_copy
+    # Runs 0 and 1 as versions before the target axis wrote them (one target: no axis).
+    for index in (0, 1):
+        meta, arrays = read_run(run_file(out, index))
+        old = {k: v[:, 0] if k.split("/", 1)[1] in PER_TARGET else v for k, v in arrays.items()}
+        write_run(run_file(out, index), old, index, meta["config_sha256"])
+    on_disk = run_file(out, 0).read_bytes()
+    run_file(out, 2).unlink()
+    (out / RESULTS_FILE).unlink()
+    result = run_and_check(out, reference[1])  # run 2 computed with the axis: one layout
+    assert (result.runs_reused, result.runs_computed) == (2, 1)
+    assert result.dataset["target"].dims == ("run", "policy", "step", TARGET_DIM, "target_state")
+    assert run_file(out, 0).read_bytes() == on_disk  # finished work is read, never rewritten
 
 
 def interrupt_in_run_2(scenario: Scenario, policy: str, run_index: int) -> Any:
@@ -231,7 +261,8 @@ def test_policy_names_with_a_slash_are_split_by_the_longest_policy() -> None:
     assert split_key("rvi/logdet", policies) == ("rvi", "logdet")
     assert split_key("greedy/logdet", policies) is None
     rng = np.random.default_rng(0)
-    run = {f"{p}/{k}": rng.normal(size=(4,)) for p in policies for k in ("logdet", "planned")}
+    shapes = {"logdet": (4, 1), "planned": (4,)}  # logdet per target (one)
+    run = {f"{p}/{k}": rng.normal(size=shapes[k]) for p in policies for k in shapes}
     ds = assemble_dataset([run, run], policies)
     assert list(ds["policy"].values) == list(policies)
     np.testing.assert_array_equal(

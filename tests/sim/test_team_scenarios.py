@@ -220,19 +220,19 @@ def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.n
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     rules = [(c.report_out_of_range, c.miss) for c in s.sensor_configs]
     target = s.target_model()
-    y, S = result.estimate[0].copy(), result.Sigma[0].copy()
+    y, S = result.estimate[0, 0].copy(), result.Sigma[0, 0].copy()  # the one target
     for k in range(result.steps):
         A, _, Q = target.matrices(k)
         y_pred, P = A @ y, A @ S @ A.T + Q
         info, vector = np.linalg.inv(P), np.zeros(4)
-        x1, y_true = result.robot[k + 1], result.target[k + 1]
+        x1, y_true = result.robot[k + 1], result.target[k + 1, 0]
         for r, (own, rows) in enumerate(
             zip(sensor.sensors, sensor.measurement_slices, strict=True)
         ):
             xr = x1[team.state_slices[r]]
             C = own.observation_matrix(xr, y_pred)
             report, miss = rules[r]
-            z = result.measurements[k, rows]
+            z = result.measurements[k, 0, rows]  # the team's readings side by side
             if not report:
                 R = own.noise_covariance(xr, y_pred)
             elif own.detects(xr, y_true):
@@ -245,8 +245,8 @@ def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.n
             vector += C.T @ Ri @ (z - C @ y_pred)
         S = np.linalg.inv(info)
         y = y_pred + S @ vector
-        np.testing.assert_allclose(S, result.Sigma[k + 1], rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(y, result.estimate[k + 1], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(S, result.Sigma[k + 1, 0], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(y, result.estimate[k + 1, 0], rtol=1e-9, atol=1e-9)
     return y, S
 
 
@@ -263,11 +263,11 @@ def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot(
     team, sensor = s.robot_model(), s.sensor_model()
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     each = np.array(
-        [sensor.detects_each(result.robot[k + 1], result.target[k + 1]) for k in range(12)]
+        [sensor.detects_each(result.robot[k + 1], result.target[k + 1, 0]) for k in range(12)]
     )
     # the run has steps where exactly one robot detects: misses are per robot
     assert (each[:, 0] != each[:, 1]).any()
-    np.testing.assert_array_equal(result.in_range, each.any(axis=1))
+    np.testing.assert_array_equal(result.in_range[:, 0], each.any(axis=1))  # any robot
     _information_form_kalman(s, result)
 
 
@@ -286,7 +286,8 @@ def test_the_team_moves_by_each_robots_own_control() -> None:
 def test_the_first_plan_is_the_planners_plan_of_the_team_problem() -> None:
     s = scenario()
     result = run_episode(s, "cd-kalman", 0)
-    problem = s.problem_at(result.robot[0], result.estimate[0], result.Sigma[0], 0, "cd-kalman")
+    y0, Sigma0 = result.estimate[0, 0], result.Sigma[0, 0]  # the one target
+    problem = s.problem_at(result.robot[0], y0, Sigma0, 0, "cd-kalman")
     pol = s.policy("cd-kalman")
     first = plan(problem, "coordinate_descent", certify=pol.certify, **pol.plan_options())
     assert int(first.controls[0]) == int(result.controls[0])
@@ -391,7 +392,7 @@ def test_the_reference_rescoring_takes_each_robots_detection_and_rules(report: b
     world = build_world(s, policies=())
     sensor = world.sensor
     assert isinstance(sensor, TeamSensor)
-    x, y = result.robot[1:], result.target[1:]
+    x, y = result.robot[1:], result.target[1:, 0]  # the one target
     each = sensor.detects_each(x, y)
     assert (each[:, 0] != each[:, 1]).any()  # one robot detects while the other misses
     C, R = sensor_noise_along_path(sensor, x, y, each, miss_rules=world.miss_rules)

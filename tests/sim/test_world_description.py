@@ -58,7 +58,7 @@ def _study(world: WorldDescription | None = None, attrs: dict | None = None, n_x
         robot = np.zeros((T + 1, n_x))
         robot[:, 0] = np.arange(T + 1) + i
         arrays[f"{p}/robot"] = robot
-        arrays[f"{p}/target"] = np.tile([3.0, 3.0, 0.0, 0.0], (T + 1, 1))
+        arrays[f"{p}/target"] = np.tile([3.0, 3.0, 0.0, 0.0], (T + 1, 1, 1))  # one target
     given = dict(attrs or {}) | ({} if world is None else world.to_attrs())
     return assemble_dataset([arrays], ("greedy", "rvi"), given)
 

@@ -1,14 +1,15 @@
 """The results dataset: its variables, coordinates and attributes, and the world it shows.
 
 :func:`assemble_dataset` stacks the arrays of a study's runs into one
-:class:`xarray.Dataset` (dims run × policy × step × component; a target axis,
-:data:`TARGET_DIM`, with several targets); :func:`model_axes` names and gives units to its
-component axes; :func:`upgrade_dataset` brings a dataset of an earlier version up to this
-one. Besides the arrays the dataset carries what the metrics need (each policy's filter,
-the :data:`FILTER_COORD` coordinate; the target's position and velocity indices) and what
-the figures draw: the :class:`WorldDescription` (clouds, obstacles, robots), written and
-read back through its :meth:`~WorldDescription.to_attrs` and
-:meth:`~WorldDescription.from_attrs`. Files on disk are :mod:`infoacq.sim.store`'s.
+:class:`xarray.Dataset` (dims run × policy × step × component; the per-target arrays have
+a target axis, :data:`TARGET_DIM`, of size 1 with one target); :func:`model_axes` names and
+gives units to its component axes; :func:`upgrade_dataset` and :func:`upgrade_run` bring a
+dataset and a run file of an earlier version up to this one. Besides the arrays the
+dataset carries what the metrics need (each policy's filter, the :data:`FILTER_COORD`
+coordinate; the target's position and velocity indices) and what the figures draw: the
+:class:`WorldDescription` (clouds, obstacles, robots), written and read back through its
+:meth:`~WorldDescription.to_attrs` and :meth:`~WorldDescription.from_attrs`. Files on disk
+are :mod:`infoacq.sim.store`'s.
 """
 
 from __future__ import annotations
@@ -48,8 +49,10 @@ __all__ = [
     "model_axes",
     "paper_axes",
     "split_key",
+    "target_count",
     "units_text",
     "upgrade_dataset",
+    "upgrade_run",
 ]
 
 FILTER_COORD = "filter"
@@ -125,8 +128,8 @@ _ATTRS: dict[str, dict[str, str]] = {
 }
 
 
-#: The episode arrays that are per target: with several targets their axis after time is
-#: :data:`TARGET_DIM` (:class:`~infoacq.sim.episode.EpisodeResult`).
+#: The episode arrays that are per target: their axis after time is :data:`TARGET_DIM`
+#: (:class:`~infoacq.sim.episode.EpisodeResult`).
 PER_TARGET: frozenset[str] = frozenset(
     {
         "target",
@@ -140,8 +143,25 @@ PER_TARGET: frozenset[str] = frozenset(
         "measurements",
     }
 )
-#: The dimension of the targets in a several-target study (absent with one target).
+#: The dimension of the targets (size 1 in a one-target study).
 TARGET_DIM = "target_index"
+
+
+def target_count(ds: xr.Dataset) -> int:
+    """The number of targets of a study dataset: the size of its :data:`TARGET_DIM` axis.
+
+    Raises:
+        ConfigError: ``ds`` has no target axis (a dataset of an earlier version not read
+            by :func:`~infoacq.sim.store.load_results`; :func:`upgrade_dataset` converts it).
+    """
+    size = ds.sizes.get(TARGET_DIM)
+    if size is None:
+        raise ConfigError(
+            f"the study results have no {TARGET_DIM} axis (results of an earlier version);"
+            " read them with infoacq.sim.store.load_results, or convert them with"
+            " infoacq.sim.dataset.upgrade_dataset"
+        )
+    return int(size)
 
 
 class AxisLabels(NamedTuple):
@@ -251,6 +271,16 @@ def assemble_dataset(
                 f"run {index} lacks {missing[0]!r}, which run 0 has; move its run file away"
                 " to compute it again"
             )
+        for key in (k for k in keys if k in PER_TARGET):
+            components = len(_AXES.get(key, ()))
+            for name in (f"{p}/{key}" for p in policies):
+                if np.ndim(run[name]) != components + 2:  # time, targets, components
+                    raise ConfigError(
+                        f"run {index}'s {name} has shape {np.shape(run[name])}: a per-target"
+                        f" array has a time axis, a target axis ({TARGET_DIM}, size 1 with"
+                        f" one target) and {components} component axes (upgrade_run"
+                        " converts the arrays of an earlier version)"
+                    )
     n_steps = max((runs[0][f"{policies[0]}/{k}"].shape or (0,))[0] for k in keys) - 1
     labels = paper_axes() if axes is None else axes
     units: dict[str, tuple[str, ...]] = {}
@@ -268,7 +298,7 @@ def assemble_dataset(
         shape = stacked.shape[2:]
         dims: list[str] = ["run", "policy"]
         rest = list(_AXES.get(key, ()))
-        if key in PER_TARGET and len(shape) == len(rest) + 2:  # time, targets, components
+        if key in PER_TARGET:  # time, targets, components
             rest.insert(0, TARGET_DIM)
         for axis, size in enumerate(shape):
             if axis == 0 and size == n_steps + 1:
@@ -322,11 +352,40 @@ def _array_attrs(
 def upgrade_dataset(ds: xr.Dataset) -> xr.Dataset:
     """A dataset read from disk as this version assembles it.
 
-    A dataset written before datasets recorded each policy's filter gets its
-    :data:`FILTER_COORD` coordinate from the resolved scenario saved as TOML text in its
-    attributes (``config_toml``); a policy it does not name gets ``""`` (unknown). Other
-    datasets are returned as they are.
+    Two conversions, each for datasets of earlier versions (0.1.0 and since):
+
+    * one written before datasets recorded each policy's filter gets its
+      :data:`FILTER_COORD` coordinate from the resolved scenario saved as TOML text in its
+      attributes (``config_toml``); a policy it does not name gets ``""`` (unknown);
+    * one of a one-target study, whose per-target variables (:data:`PER_TARGET`) have no
+      target axis, gets one (:data:`TARGET_DIM`, size 1) after their time axis.
+
+    A dataset of this version is returned as it is.
     """
+    return _with_target_axis(_with_filters(ds))
+
+
+def upgrade_run(arrays: Arrays, policies: Sequence[str]) -> Arrays:
+    """One run's arrays (``{"<policy>/<array>": array}``) as this version's episodes return
+    them: a per-target array (:data:`PER_TARGET`) of the one-target layout of earlier
+    versions, without a target axis, gets one of size 1 after its time axis. Other arrays,
+    and those of this version, are returned as they are."""
+    out = dict(arrays)
+    for key, value in arrays.items():
+        split = split_key(key, policies)
+        if split is not None and _one_target_layout(split[1], np.ndim(value) - 1):
+            out[key] = np.expand_dims(value, 1)
+    return out
+
+
+def _one_target_layout(name: str, components: int) -> bool:
+    """Whether an array ``name`` with ``components`` axes after its time axis is a
+    per-target array without a target axis (the one-target layout of earlier versions)."""
+    return name in PER_TARGET and components == len(_AXES.get(name, ()))
+
+
+def _with_filters(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with its :data:`FILTER_COORD` coordinate (:func:`upgrade_dataset`)."""
     if FILTER_COORD in ds.coords:
         return ds
     try:
@@ -340,6 +399,31 @@ def upgrade_dataset(ds: xr.Dataset) -> xr.Dataset:
     }
     names = [found.get(str(p), "") for p in ds["policy"].values]
     return ds.assign_coords({FILTER_COORD: ("policy", np.array(names))})
+
+
+#: The dimensions of a results variable that are not its components.
+_LEADING_DIMS = ("run", "policy", "step", "stage")
+
+
+def _with_target_axis(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with a target axis of size 1 on the per-target variables that have none
+    (:func:`upgrade_dataset`)."""
+    old = [
+        str(name)
+        for name, da in ds.data_vars.items()
+        if _one_target_layout(str(name), len([d for d in da.dims if d not in _LEADING_DIMS]))
+    ]
+    if not old:
+        return ds
+    upgraded = ds.assign(
+        {name: ds[name].expand_dims({TARGET_DIM: 1}, axis=_time_axis(ds[name]) + 1) for name in old}
+    )
+    return upgraded.assign_coords({TARGET_DIM: np.arange(1)})
+
+
+def _time_axis(da: xr.DataArray) -> int:
+    """The position of ``da``'s time dimension (``step`` or ``stage``)."""
+    return next(i for i, d in enumerate(da.dims) if d in ("step", "stage"))
 
 
 # --------------------------------------------------------------------------------------------

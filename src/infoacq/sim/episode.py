@@ -103,30 +103,27 @@ class EpisodeResult:
         policy: the policy's name.
         run_index: the Monte-Carlo run.
         robot: ``(T+1, n_x)`` robot states ``x_k``.
-        target: ``(T+1, n_y)`` true target states ``y_k``.
-        estimate: ``(T+1, n_y)`` the filter's estimates ``ŷ_k``.
-        input_true: ``(T, n_d)`` the true unknown inputs ``d_j``.
-        input_estimate: ``(T, n_d)`` the estimates ``d̂_j`` (NaN for the Kalman baseline).
-        Sigma: ``(T+1, n_y, n_y)`` the filter's covariances ``Σ_k``.
-        Sigma_input: ``(T, n_d, n_d)`` input covariances ``Σᵈ_j`` (NaN for Kalman).
-        logdet: ``(T+1,)`` ``log det Σ_k`` (the paper's cost, eq. ``problem_reduce``).
+        target: ``(T+1, M, n_y)`` true target states ``y_k``.
+        estimate: ``(T+1, M, n_y)`` the filter's estimates ``ŷ_k``.
+        input_true: ``(T, M, n_d)`` the true unknown inputs ``d_j``.
+        input_estimate: ``(T, M, n_d)`` the estimates ``d̂_j`` (NaN for the Kalman baseline).
+        Sigma: ``(T+1, M, n_y, n_y)`` the filter's covariances ``Σ_k``.
+        Sigma_input: ``(T, M, n_d, n_d)`` input covariances ``Σᵈ_j`` (NaN for Kalman).
+        logdet: ``(T+1, M)`` ``log det Σ_k`` (the paper's cost, eq. ``problem_reduce``).
         planned_cost: ``(T,)`` the cost of the plan made at step ``j`` (``Plan.cost``).
         lower_bound: ``(T,)`` the plan's optimality certificate ``Plan.lower_bound`` (a lower
             bound on the optimal planned cost; NaN if the planner did not certify).
         plan_seconds: ``(T,)`` wall time of planning at step ``j``.
         nodes_expanded: ``(T,)`` search-tree nodes expanded at step ``j``.
-        in_range: ``(T,)`` whether the sensor detected the true target at ``z_{j+1}``
+        in_range: ``(T, M)`` whether the sensor detected the true target at ``z_{j+1}``
             (:meth:`~infoacq.models.sensor_protocol.SensorModel.detects`; within ``max_range`` for
-            the range sensor).
+            the range sensor; for a team, whether any robot did).
         controls: ``(T,)`` index of the applied control ``u_j`` in the control set.
         control_values: ``(T, n_u)`` the applied controls (speed, heading in radians).
-        measurements: ``(T, n_z)`` the measurements ``z_{j+1}``.
+        measurements: ``(T, M, n_z)`` the measurements ``z_{j+1}`` (a team's stacked).
 
-    With ``M > 1`` targets (``[[targets]]``) the per-target arrays have a target axis after
-    the time axis: ``target``, ``estimate`` ``(T+1, M, n_y)``, ``input_true``,
-    ``input_estimate`` ``(T, M, n_d)``, ``Sigma`` ``(T+1, M, n_y, n_y)``, ``Sigma_input``
-    ``(T, M, n_d, n_d)``, ``logdet`` ``(T+1, M)`` (each target's ``log det Σ_k``),
-    ``in_range`` ``(T, M)`` and ``measurements`` ``(T, M, n_z)``; the plan's arrays
+    The per-target arrays have a target axis after the time axis, of size ``M`` (1 with one
+    target; ``[[targets]]`` adds more), in target order; the plan's arrays
     (``planned_cost``: the weighted sum over the targets) and the robot's have none.
     """
 
@@ -464,11 +461,6 @@ def run_episode(
             timings["filter"] = timings.get("filter", 0.0) + (time.perf_counter() - t_filter)
 
     inputs = np.stack([d.inputs for d in draws], axis=1)
-    if M == 1:  # one target: no target axis (the layout of one-target studies)
-        truth, inputs, y_hat, Sigma, d_hat, Sigma_d = (
-            a[:, 0] for a in (truth, inputs, y_hat, Sigma, d_hat, Sigma_d)
-        )
-        logdet, detected, z_all = logdet[:, 0], detected[:, 0], z_all[:, 0]
     return EpisodeResult(
         policy=pol.name,
         run_index=int(run_index),

@@ -52,7 +52,14 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray
 from ..errors import ConfigError
-from .dataset import FILTER_COORD, TARGET_DIM, TARGET_POSITION_INDEX, TARGET_VELOCITY_INDEX
+from .dataset import (
+    FILTER_COORD,
+    PER_TARGET,
+    TARGET_DIM,
+    TARGET_POSITION_INDEX,
+    TARGET_VELOCITY_INDEX,
+    target_count,
+)
 from .stats import (
     masked_mean,
     mean_and_band,
@@ -137,13 +144,13 @@ class StudyMetrics:
             plan's suboptimality; NaN if the plans were not certified).
         certified_optimal: ``(P,)`` fraction of planning steps whose certified gap is below
             1e-6, i.e. the plan is proved optimal (NaN if not certified).
-        targets: ``M``, the targets of each run. With ``M > 1`` every run–target pair is
-            one *track*: the curves and loss statistics above pool the ``R · M`` tracks
-            (``runs`` counts them, ``runs_lost`` counts the tracks lost, ``tracked_fraction``
-            is the fraction of targets kept), while the plan statistics (times, nodes,
-            certificate) are the plans' own, one per run and step.
+        targets: ``M``, the targets of each run. Every run–target pair is one *track*:
+            the curves and loss statistics above pool the ``R · M`` tracks (``runs`` counts
+            them, ``runs_lost`` counts the tracks lost, ``tracked_fraction`` is the fraction
+            of targets kept; with one target the tracks are the runs), while the plan
+            statistics (times, nodes, certificate) are the plans' own, one per run and step.
         per_target: with ``M > 1``, the metrics of each target alone (its ``R`` runs), in
-            target order; empty with one target.
+            target order; empty with one target (whose metrics are these).
     """
 
     policies: tuple[str, ...]
@@ -231,14 +238,15 @@ def _policy_filters(ds: xr.Dataset) -> tuple[str, ...]:
 
 
 def fold_targets(ds: xr.Dataset) -> xr.Dataset:
-    """A several-target study as a one-target study of its tracks: the target dimension
-    (:data:`~infoacq.sim.dataset.TARGET_DIM`) folded into ``run`` (track ``r · M + t`` is
-    target ``t`` of run ``r``), variables without it (the robot, the plans) repeated for
-    every target of their run."""
-    M, R = int(ds.sizes[TARGET_DIM]), int(ds.sizes["run"])
+    """A study as a study of its tracks, without a target axis: the target dimension
+    (:data:`~infoacq.sim.dataset.TARGET_DIM`) of the per-target variables
+    (:data:`~infoacq.sim.dataset.PER_TARGET`) folded into ``run`` (track ``r · M + t`` is
+    target ``t`` of run ``r``), the other variables (the robot, the plans) repeated for
+    every target of their run. With one target the tracks are the runs."""
+    M, R = target_count(ds), int(ds.sizes["run"])
     data: dict[str, Any] = {}
     for name, da in ds.data_vars.items():
-        if TARGET_DIM in da.dims:
+        if name in PER_TARGET:
             da = da.transpose("run", TARGET_DIM, ...)
             data[str(name)] = (
                 ("run", *da.dims[2:]),
@@ -248,9 +256,7 @@ def fold_targets(ds: xr.Dataset) -> xr.Dataset:
         else:
             da = da.transpose("run", ...)
             data[str(name)] = (da.dims, np.repeat(np.asarray(da.values), M, axis=0), da.attrs)
-    coords = {
-        str(k): v for k, v in ds.coords.items() if "run" not in v.dims and TARGET_DIM not in v.dims
-    }
+    coords = {str(k): v for k, v in ds.coords.items() if not {"run", TARGET_DIM} & set(v.dims)}
     coords["run"] = np.arange(R * M)
     return xr.Dataset(data, coords=coords, attrs=ds.attrs)
 
@@ -264,36 +270,40 @@ def compute_metrics(
 ) -> StudyMetrics:
     """All curves and per-policy statistics of an assembled study.
 
-    With several targets (a :data:`~infoacq.sim.dataset.TARGET_DIM` dimension) the curves and
-    losses pool the tracks (:func:`fold_targets`), the plan statistics are those of the
-    plans, and :attr:`StudyMetrics.per_target` holds each target's own metrics.
+    The curves and losses are those of the tracks (:func:`fold_targets`: the runs, with one
+    target), the plan statistics those of the plans; with several targets
+    :attr:`StudyMetrics.per_target` holds each target's own metrics.
 
     Args:
-        ds: the dataset of :func:`infoacq.sim.dataset.assemble_dataset`.
+        ds: the dataset of :func:`infoacq.sim.dataset.assemble_dataset` (or of
+            :func:`infoacq.sim.store.load_results`).
         position: target-state indices of the position (default from the dataset's
             ``target_position_index`` attribute, else ``(0, 1)``).
         velocity: target-state indices of the velocity (default ``target_velocity_index``,
             else ``(2, 3)``).
         quantiles: the band of the cost curves.
     """
-    if TARGET_DIM in ds.dims:
-        kw: dict[str, Any] = {"position": position, "velocity": velocity, "quantiles": quantiles}
-        per = tuple(
-            compute_metrics(ds.isel({TARGET_DIM: t}, drop=True), **kw)
-            for t in range(int(ds.sizes[TARGET_DIM]))
-        )
-        pooled = compute_metrics(fold_targets(ds), **kw)
-        one = per[0]  # the plan statistics, from each plan once
-        return dataclasses.replace(
-            pooled,
-            plan_median=one.plan_median,
-            plan_p95=one.plan_p95,
-            nodes_mean=one.nodes_mean,
-            certificate_gap=one.certificate_gap,
-            certified_optimal=one.certified_optimal,
-            targets=len(per),
-            per_target=per,
-        )
+    M = target_count(ds)
+    kw: dict[str, Any] = {"position": position, "velocity": velocity, "quantiles": quantiles}
+    per = (
+        tuple(_track_metrics(ds.isel({TARGET_DIM: t}, drop=True), ds, **kw) for t in range(M))
+        if M > 1
+        else ()
+    )
+    pooled = _track_metrics(fold_targets(ds), ds, **kw)
+    return dataclasses.replace(pooled, targets=M, per_target=per)
+
+
+def _track_metrics(
+    ds: xr.Dataset,
+    plans: xr.Dataset,
+    *,
+    position: Sequence[int] | None,
+    velocity: Sequence[int] | None,
+    quantiles: tuple[float, float],
+) -> StudyMetrics:
+    """:func:`compute_metrics` of the tracks ``ds`` (a study without a target axis), with
+    the plan statistics of the study ``plans`` (one entry per plan)."""
     pos = (
         tuple(position)
         if position is not None
@@ -311,17 +321,17 @@ def compute_metrics(
     logdet = _by_run_policy(ds, "logdet")
     cost_mean, cost_lo, cost_hi = mean_and_band(logdet, quantiles)
     n_runs, n_pol, n_steps = target.shape[:3]
-    if "plan_seconds" in ds:
-        plan_med, plan_p95 = time_stats(tracking_plan_seconds(ds))
+    if "plan_seconds" in plans:
+        plan_med, plan_p95 = time_stats(tracking_plan_seconds(plans))
     else:
         plan_med = plan_p95 = np.full(n_pol, np.nan)
-    if "nodes_expanded" in ds:
-        nodes = _by_run_policy(ds, "nodes_expanded").astype(np.float64)
+    if "nodes_expanded" in plans:
+        nodes = _by_run_policy(plans, "nodes_expanded").astype(np.float64)
         nodes_mean = nodes.mean(axis=(0, -1))
     else:
         nodes_mean = np.full(n_pol, np.nan)
 
-    cert_gap, cert_optimal = certificate_statistics(ds, n_pol)
+    cert_gap, cert_optimal = certificate_statistics(plans, n_pol)
 
     unknown = np.full(n_pol, np.nan)
     if "in_range" in ds:

@@ -44,6 +44,7 @@ from ..estimation.registry import filter_spec
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
 from ..models.team import TeamSensor
+from .metrics import fold_targets
 from .stats import masked_mean
 from .tracking import first_miss_step
 
@@ -279,8 +280,9 @@ def mean_interval(
 
 @dataclass(frozen=True)
 class ReferenceInformation:
-    """Every policy's path re-scored by each reference filter (``F`` filters, ``R`` runs,
-    ``P`` policies, steps ``k = 0..T``); see the module docstring.
+    """Every policy's path re-scored by each reference filter (``F`` filters, ``R`` runs
+    (the ``R · M`` tracks of ``M`` targets), ``P`` policies, steps ``k = 0..T``); see the
+    module docstring.
 
     Attributes:
         references: the reference filters' names.
@@ -344,7 +346,9 @@ def reference_information(
 
     Args:
         ds: the study dataset (:func:`infoacq.sim.dataset.assemble_dataset`) with ``robot``,
-            ``target``, ``in_range`` and ``Sigma`` (its ``k = 0`` entry is the prior).
+            ``target``, ``in_range`` and ``Sigma`` (its ``k = 0`` entry is the prior); its
+            tracks (:func:`~infoacq.sim.metrics.fold_targets`: the runs, with one target)
+            are re-scored.
         sensor: the study's sensor model.
         maps: the reference filters' covariance maps by name (:func:`reference_maps`).
         report_misses: ``sensor.report_out_of_range`` of the study.
@@ -358,10 +362,11 @@ def reference_information(
         the unknown-input filter when ``rank(C G) < n_d``) gives NaN, with its reason in
         ``unavailable``.
     """
-    robot = _by_run_policy(ds, "robot")
-    target = _by_run_policy(ds, "target")
-    in_range = _by_run_policy(ds, "in_range")
-    Sigma0 = _by_run_policy(ds, "Sigma")[:, :, 0]
+    tracks = fold_targets(ds)
+    robot = _by_run_policy(tracks, "robot")
+    target = _by_run_policy(tracks, "target")
+    in_range = _by_run_policy(tracks, "in_range")
+    Sigma0 = _by_run_policy(tracks, "Sigma")[:, :, 0]
     window = common_window(first_miss_step(in_range))
     detected = (
         sensor.detects_each(robot[:, :, 1:], target[:, :, 1:])

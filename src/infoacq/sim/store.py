@@ -34,7 +34,7 @@ import numpy as np
 
 from .._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from ..errors import ConfigError
-from .dataset import Arrays, split_key, upgrade_dataset
+from .dataset import Arrays, split_key, upgrade_dataset, upgrade_run
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -203,7 +203,10 @@ def load_finished(
 
     A run file is finished work: it is never deleted. One that cannot be read, or does not
     hold exactly the study's policies, is refused with a message naming it (it cannot arise
-    from an interrupted write, since run files are written atomically).
+    from an interrupted write, since run files are written atomically). One written by an
+    earlier version is read as this version writes it
+    (:func:`infoacq.sim.dataset.upgrade_run`: the target axis of a one-target study), so
+    a study resumed across versions assembles one layout.
 
     Raises:
         ConfigError: a run file that cannot be read, of another configuration or of other
@@ -231,7 +234,7 @@ def load_finished(
                 " move the run files away or use another output directory"
             )
         _check_run_arrays(path, arrays, policies)
-        loaded[index] = arrays
+        loaded[index] = upgrade_run(arrays, policies)
     return loaded
 
 
@@ -389,8 +392,9 @@ def load_results(out_dir_or_file: str | os.PathLike[str]) -> xr.Dataset:
     """Load an assembled study (``results.nc`` or the directory holding it) into memory.
 
     A dataset written by an earlier version is brought up to this one
-    (:func:`infoacq.sim.dataset.upgrade_dataset`: e.g. the ``filter`` coordinate of a study
-    written before datasets recorded each policy's filter).
+    (:func:`infoacq.sim.dataset.upgrade_dataset`: the ``filter`` coordinate of a study
+    written before datasets recorded each policy's filter, the target axis of a one-target
+    study).
     """
     path = Path(out_dir_or_file)
     if path.is_dir():

@@ -563,7 +563,7 @@ def _summarise(results: xr.Dataset, scenario: Any) -> dict[str, Any]:
     from .world import build_world
 
     m = compute_metrics(results)
-    reference = None  # re-scoring is written for one target: not for several
+    reference = None  # the summary reports the re-scoring of one target only
     if "in_range" in results and m.targets == 1:
         world = build_world(scenario, policies=())  # the models only
         reference = reference_information(
