@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 856, plan: 856, verify: 856.
+run: 988, plan: 988, verify: 988.
 """
 
 from __future__ import annotations
@@ -272,7 +272,10 @@ def _encode(doc: dict[str, Any]) -> bytes:
 
 def base_documents() -> dict[str, dict[str, Any]]:
     """Valid documents that together give every section and form something to mutate."""
-    small: dict[str, Any] = builtin_scenario("small").to_dict()
+    from infoacq.sim.config.loading import _first_target_apart
+
+    listed: dict[str, Any] = builtin_scenario("two-targets").to_dict()  # targets = [...]
+    small: dict[str, Any] = _first_target_apart(builtin_scenario("small").to_dict())
     small["target"]["noise_seed"] = 3
     small["policies"][1].update(horizon=2, epsilon=0.1, delta=1.0, cost="state")
     disc = copy.deepcopy(small)
@@ -284,7 +287,18 @@ def base_documents() -> dict[str, dict[str, Any]]:
     explicit["robot"]["start"] = [[5.0, 5.0]]
     se2 = copy.deepcopy(small)
     se2["robot"] = {"type": "se2", "start": [[5.0, 5.0, 90.0]]}
-    return {"small": small, "disc": disc, "random": random, "explicit": explicit, "se2": se2}
+    listed_random = copy.deepcopy(listed)
+    del listed_random["targets"][0]["inputs"]["accelerations"]
+    listed_random["targets"][0]["inputs"]["random"] = {"magnitude": [0.5, 1.0], "seed": 1}
+    return {
+        "small": small,
+        "listed": listed,
+        "listed-random": listed_random,
+        "disc": disc,
+        "random": random,
+        "explicit": explicit,
+        "se2": se2,
+    }
 
 
 def schema_cases() -> Iterator[Case]:
@@ -389,7 +403,9 @@ def _option_accepts(opt: Any, k: Key, value: Any) -> bool:
 
 def explicit_cases() -> Iterator[Case]:
     """Empty lists, impossible geometry, absurd sizes, bad names and file-level errors."""
-    small = builtin_scenario("small").to_dict()
+    from infoacq.sim.config.loading import _first_target_apart
+
+    small = _first_target_apart(builtin_scenario("small").to_dict())
 
     def doc_case(id: str, names: str, path: Path_, value: Any) -> Case:
         return Case(id, names, _encode(_with(small, path, value)))

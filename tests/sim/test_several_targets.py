@@ -269,7 +269,7 @@ def test_reacquisition_is_refused_with_several_targets() -> None:
 def test_the_resolved_scenario_round_trips(two: Scenario) -> None:
     again = scenario_from_dict(tomllib.loads(two.to_toml()))
     assert again == two
-    assert again.targets[0].weight == 2.0
+    assert again.targets[1].weight == 2.0 and again.targets[0].weight == 1.0
     assert again.target_count == 2
 
 

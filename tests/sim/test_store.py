@@ -290,3 +290,26 @@ def test_wait_waits_for_the_holder(tmp_path: Path) -> None:
         order.append("second holds")
     thread.join(timeout=30)
     assert order == ["first done", "second holds"]
+
+
+def test_a_folder_of_the_first_target_and_further_ones_resumes_under_the_listed_targets(
+    tmp_path: Path,
+) -> None:
+    """A study folder written before the targets were listed (``[target]``, ``[inputs]`` and
+    further ``[[targets]]``; the resolved form the loader of that release wrote, kept in
+    ``tests/data``) guards its runs against the same scenario loaded today, and still refuses
+    another one, naming the key in the listed layout."""
+    from infoacq.sim.config import dump_toml, load_scenario
+    from tests.helpers import REPO_ROOT
+
+    old = json.loads((DATA / "two-targets.resolved.json").read_text(encoding="utf-8"))
+    assert "target" in old and "inputs" in old and len(old["targets"]) == 1
+    (tmp_path / RUNS_DIR).mkdir()
+    (tmp_path / SCENARIO_FILE).write_text(dump_toml(old), encoding="utf-8")
+    (tmp_path / RUNS_DIR / "run_00000.npz").write_bytes(b"finished")
+    current = load_scenario(REPO_ROOT / "scenarios" / "two-targets.toml").to_dict()
+    assert "target" not in current and len(current["targets"]) == 2
+    check_or_write_config(tmp_path, dump_toml(current), current)  # accepted: the same study
+    current["targets"][1]["q"] = 0.5
+    with pytest.raises(ConfigError, match=r"different configuration \(targets\[1\]\.q: saved"):
+        check_or_write_config(tmp_path, dump_toml(current), current)

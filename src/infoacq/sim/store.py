@@ -316,7 +316,9 @@ def check_or_write_config(
             raise ConfigError(
                 f"{saved_path} is not valid TOML ({' '.join(str(exc).split())}); use another --out"
             ) from None
-        where = _first_difference(saved, config)
+        from .config.loading import listed_config  # the layout of earlier folders, listed
+
+        where = _first_difference(listed_config(saved), config)
         if where is not None:
             raise ConfigError(
                 f"{out_dir} holds a study of a different configuration ({where}:"

@@ -221,7 +221,7 @@ def _template(
     """The policy's planning problem from the origin and the priors (the start is replaced
     at every step; only the shared models and the policy's horizon, cost and filter
     matter)."""
-    y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.target_configs]
+    y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.targets]
     return PlanningProblem(
         robot=robot,
         x0=scenario.template_state(robot),
@@ -306,10 +306,11 @@ class World:
         streams = run_streams(scenario.study.seed, run_index)
         T = scenario.study.steps
         start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
-        inputs = scenario.inputs.schedule(T, streams.inputs)
-        seed = scenario.target.noise_seed
+        first = scenario.targets[0]
+        inputs = first.inputs.schedule(T, streams.inputs)
+        seed = first.noise_seed
         process = streams.process if seed is None else np.random.default_rng(seed)
-        truth = simulate_target(self.target, np.array(scenario.target.y0), inputs, process)
+        truth = simulate_target(self.target, np.array(first.y0), inputs, process)
         team_noise = self._team_noise(run_index)
         noise = self._noise(streams.measurement, team_noise, 0)
         estimate0 = scenario.initial_estimate(streams.estimate)
@@ -349,10 +350,10 @@ class World:
     def _draw_target(self, run_index: int, index: int, team_noise: list[FloatArray]) -> TargetDraw:
         """The draw of further target ``index`` in run ``run_index`` (its own streams)."""
         scenario = self.scenario
-        cfg = scenario.target_configs[index]
+        cfg = scenario.targets[index]
         streams = target_streams(scenario.study.seed, run_index, index)
         T = scenario.study.steps
-        inputs = scenario.target_inputs(index).schedule(T, streams.inputs)
+        inputs = cfg.inputs.schedule(T, streams.inputs)
         process = (
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
@@ -378,7 +379,7 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     target = targets[0]
     robot = scenario.robot_model()
     sensor = scenario.sensor_model(robot)
-    priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.target_configs)
+    priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.targets)
     for S in priors:
         S.setflags(write=False)
     Sigma0 = priors[0]
@@ -451,5 +452,5 @@ def initial_problem(
         scenario.initial_estimate(target_streams(seed, run_index, i).estimate, i)
         for i in range(1, scenario.target_count)
     ]
-    priors = [c.sigma0_matrix() for c in scenario.target_configs]
+    priors = [c.sigma0_matrix() for c in scenario.targets]
     return scenario.problem_at(start, np.stack(estimates), np.stack(priors), k=0, policy=policy)

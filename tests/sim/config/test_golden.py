@@ -18,6 +18,7 @@ from typing import Any
 import pytest
 
 from infoacq.planning.registry import planner_spec
+from infoacq.sim.config import listed_config
 from infoacq.sim.scenario import load_scenario, scenario_from_dict
 from tests.helpers import REPO_ROOT
 
@@ -59,7 +60,9 @@ WITHOUT_RECOMMENDED = {
 
 @pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
 def test_file_resolves_as_before(path: Path) -> None:
-    expected = _current_option_names(json.loads((DATA / f"{path.stem}.resolved.json").read_text()))
+    old = json.loads((DATA / f"{path.stem}.resolved.json").read_text())
+    # the targets listed ([target] with [inputs] first), the one change of layout since
+    expected = _current_option_names(listed_config(old))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         got = load_scenario(path)  # a map file is found relative to the scenario file
@@ -114,6 +117,8 @@ def test_every_key_file_uses_every_key() -> None:
     new |= {f"sensor.{c}_sigma{i}" for c in ("range", "bearing") for i in (0, 1)}
     # Several targets (tests/sim/test_several_targets.py gives each).
     new |= {"target.weight"} | {k.path for k in iter_keys(Scenario) if k.path.startswith("targets")}
+    # The targets listed: [target] may hold its own inputs table (the same keys as [inputs]).
+    new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("target.inputs")}
     # Teams (tests/sim/test_team_scenarios.py gives each).
     new |= {"robot.name", "robot.radius"}
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}

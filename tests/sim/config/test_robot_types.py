@@ -66,7 +66,7 @@ def test_an_se2_scenario_has_its_keys_in_degrees_and_the_model_in_radians() -> N
     robot = s.robot_model()
     assert isinstance(robot, SE2Robot)
     assert robot.turn_rates == (math.radians(-90.0), 0.0, math.radians(45.0))
-    assert robot.heading_weight == 2.0 and robot.tau == s.target.tau
+    assert robot.heading_weight == 2.0 and robot.tau == s.targets[0].tau
     # The defaults are written in degrees (not 59.99999999999999).
     default = scenario_from_dict(_with_robot({"type": "se2"}))
     assert default.robot.turn_rates == (-60.0, -30.0, 0.0, 30.0, 60.0)
@@ -96,7 +96,7 @@ def test_a_random_se2_start_faces_the_target() -> None:
     for run in range(5):
         x0 = s.start_state(run, np.random.default_rng(run))
         assert x0.shape == (3,)
-        to_target = np.array(s.target.y0[:2]) - x0[:2]
+        to_target = np.array(s.targets[0].y0[:2]) - x0[:2]
         assert 5.0 <= np.linalg.norm(to_target) <= 15.0
         assert math.atan2(to_target[1], to_target[0]) == pytest.approx(x0[2])
     # The speed-heading robot starts at rest at the same draw.

@@ -37,7 +37,11 @@ MINIMAL: dict[str, Any] = {"target": {"y0": [0.0, 0.0, 1.0, 0.0]}}
 
 
 def small_dict() -> dict[str, Any]:
-    return builtin_scenario("small").to_dict()
+    """The resolved small scenario with its first target written as ``[target]`` and
+    ``[inputs]`` (as in the shipped file), so that the cases' ``target.*`` paths name it."""
+    from infoacq.sim.config.loading import _first_target_apart
+
+    return _first_target_apart(builtin_scenario("small").to_dict())
 
 
 # --------------------------------------------------------------------------------------------
@@ -59,11 +63,11 @@ def test_builtin_scenarios_are_shipped_and_identical_to_the_user_copies() -> Non
 
 def test_paper_scenario_has_the_papers_stated_values() -> None:
     s = builtin_scenario("paper")
-    assert (s.target.tau, s.target.q) == (1.0, 0.1)
+    assert (s.targets[0].tau, s.targets[0].q) == (1.0, 0.1)
     assert (s.planner.horizon, s.planner.epsilon, s.planner.delta) == (5, 0.1, 1.0)
     assert s.planner.cost == "state"  # Algorithm 1 minimises log det Σ_N
     assert (s.study.steps, s.study.runs) == (51, 150)
-    assert s.inputs.steps == (4, 9, 19, 24, 34, 39)
+    assert s.targets[0].inputs.steps == (4, 9, 19, 24, 34, 39)
     assert s.sensor.max_range == 20.0
     assert s.sensor.r_slope > 0  # noise grows linearly with distance
     assert s.sensor.cloud_factor > 1 and s.robot.slowdown < 1  # clouds: noisier and slower
@@ -140,14 +144,14 @@ def test_paper_target_noise_seed_is_the_documented_choice(name: str) -> None:
     # that knows the target (starting 8 m behind it, no clouds) keeps within max_range / 2;
     # each variant re-applies the rule to its own target.
     s = builtin_scenario(name)
-    seed = s.target.noise_seed
+    seed = s.targets[0].noise_seed
     assert seed is not None
-    A, G, Q = constant_velocity_matrices(s.target.tau, s.target.q)
+    A, G, Q = constant_velocity_matrices(s.targets[0].tau, s.targets[0].q)
     from infoacq.models.target import LinearTarget
 
     target = LinearTarget(A, G, Q)
-    d = s.inputs.schedule(s.study.steps)
-    y0 = np.array(s.target.y0)
+    d = s.targets[0].inputs.schedule(s.study.steps)
+    y0 = np.array(s.targets[0].y0)
     start = y0[:2] - np.array([8.0, 0.0])
     ok = [
         _oracle_stays_close(
@@ -189,8 +193,6 @@ def test_unknown_builtin_and_resolve() -> None:
 
 
 SECTION_KEYS = {
-    "target": {"tau", "q", "y0", "Sigma0", "estimate"},
-    "inputs": {"steps"},
     "robot": {"speeds", "headings", "slowdown", "metric", "start"},
     "sensor": {
         "r0",
@@ -213,6 +215,9 @@ def test_minimal_config_resolves_every_default() -> None:
     assert d["name"] == "mini"
     for section, keys in SECTION_KEYS.items():
         assert set(d[section]) == keys, section
+    # [target] is listed as the first of the targets; no inputs given, none written
+    assert "target" not in d and "inputs" not in d
+    assert [set(t) for t in d["targets"]] == [{"tau", "q", "y0", "Sigma0", "estimate"}]
     assert d["robot"]["start"] == {
         "around_target": True,
         "min_distance": 5.0,
@@ -293,7 +298,7 @@ def test_round_trip_property(
     d["study"] = {"runs": runs, "seed": seed}
     s = scenario_from_dict(d)
     assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
-    assert s.target.q == q and s.sensor.cloud_factor == cf and s.study.seed == seed
+    assert s.targets[0].q == q and s.sensor.cloud_factor == cf and s.study.seed == seed
 
 
 @settings(max_examples=60, deadline=None)
@@ -331,15 +336,18 @@ def test_with_overrides_bare_dotted_and_dunder() -> None:
     s = builtin_scenario("paper")
     t = with_overrides(s, runs=3, steps=10, horizon=2)
     assert (t.study.runs, t.study.steps, t.planner.horizon) == (3, 10, 2)
-    assert t.target == s.target and t.sensor == s.sensor and t.clouds == s.clouds
+    assert t.targets == s.targets and t.sensor == s.sensor and t.clouds == s.clouds
     # The inherited horizon follows the planner's.
     assert t.policy("rvi").horizon == 2
     u = with_overrides(s, **{"sensor.max_range": 30.0}, robot__slowdown=0.25)
     assert u.sensor.max_range == 30.0 and u.robot.slowdown == 0.25
-    assert with_overrides(s, **{"target.noise_seed": None}).target.noise_seed is None
+    assert with_overrides(s, **{"target.noise_seed": None}).targets[0].noise_seed is None
+    # The listed form: an entry by its index, the same as the first target's sugar.
+    w = with_overrides(s, **{"targets.0.q": 0.2})
+    assert w == with_overrides(s, **{"target.q": 0.2}) and w.targets[0].q == 0.2
     assert with_overrides(s) is s
     v = with_overrides(s, **{"target.y0": np.array([1.0, 2.0, 0.0, 0.0])})
-    assert v.target.y0 == (1.0, 2.0, 0.0, 0.0)
+    assert v.targets[0].y0 == (1.0, 2.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize(
@@ -535,13 +543,13 @@ def test_unknown_policy_lookup() -> None:
 
 def test_builders_match_the_config() -> None:
     s = builtin_scenario("small")
-    A, G, Q = constant_velocity_matrices(s.target.tau, s.target.q)
+    A, G, Q = constant_velocity_matrices(s.targets[0].tau, s.targets[0].q)
     t = s.target_model()
     np.testing.assert_array_equal(t.A, A)
     np.testing.assert_array_equal(t.G, G)
     np.testing.assert_array_equal(t.Q, Q)
     r = s.robot_model()
-    assert r.tau == s.target.tau and r.slowdown == s.robot.slowdown
+    assert r.tau == s.targets[0].tau and r.slowdown == s.robot.slowdown
     np.testing.assert_allclose(sorted(r.headings), sorted(np.radians(s.robot.headings)))
     assert len(r.controls) == len(s.robot.speeds) * len(s.robot.headings)
     sensor = s.sensor_model()
@@ -555,7 +563,7 @@ def test_builders_match_the_config() -> None:
     assert sensor.variance(inside, y) == pytest.approx(expected)
     assert s.robot_model().slowdown_factor(inside) == s.robot.slowdown
     assert s.robot_model().slowdown_factor(outside) == 1.0
-    np.testing.assert_array_equal(s.sigma0(), s.target.Sigma0 * np.eye(4))
+    np.testing.assert_array_equal(s.sigma0(), s.targets[0].Sigma0 * np.eye(4))
     assert s.regions.to_list() == [c.to_dict()]
 
 
@@ -576,7 +584,7 @@ def test_start_around_target_is_in_the_annulus_and_outside_clouds() -> None:
     assert isinstance(s.robot.start, StartAround)
     rng = np.random.default_rng(1)
     starts = np.array([s.start_state(i, rng) for i in range(500)])
-    dist = np.linalg.norm(starts[:, :2] - np.array(s.target.y0[:2]), axis=1)
+    dist = np.linalg.norm(starts[:, :2] - np.array(s.targets[0].y0[:2]), axis=1)
     assert dist.min() >= s.robot.start.min_distance
     assert dist.max() <= s.robot.start.max_distance
     assert not s.regions.contains(starts[:, :2]).any()
@@ -615,31 +623,38 @@ def test_start_fails_clearly_when_the_annulus_is_clouded() -> None:
 
 def test_input_schedules() -> None:
     s = builtin_scenario("small")
-    d = s.inputs.schedule(10)
+    d = s.targets[0].inputs.schedule(10)
     expected = np.zeros((10, 2))
-    for k, a in zip(s.inputs.steps, s.inputs.accelerations or (), strict=True):
+    for k, a in zip(
+        s.targets[0].inputs.steps, s.targets[0].inputs.accelerations or (), strict=True
+    ):
         expected[k] = a
     np.testing.assert_array_equal(d, expected)
-    np.testing.assert_array_equal(s.inputs.schedule(4)[3], s.inputs.accelerations[0])  # type: ignore[index]
-    assert s.inputs.schedule(2).shape == (2, 2) and not s.inputs.schedule(2).any()
+    np.testing.assert_array_equal(
+        s.targets[0].inputs.schedule(4)[3], s.targets[0].inputs.accelerations[0]
+    )  # type: ignore[index]
+    assert (
+        s.targets[0].inputs.schedule(2).shape == (2, 2)
+        and not s.targets[0].inputs.schedule(2).any()
+    )
     # Random schedule with a seed: the same whatever stream is passed.
     r = with_overrides(
         s, **{"inputs.accelerations": None, "inputs.random": {"magnitude": [0.5, 2.0], "seed": 4}}
     )
-    a1 = r.inputs.schedule(10, np.random.default_rng(1))
-    a2 = r.inputs.schedule(10, np.random.default_rng(2))
+    a1 = r.targets[0].inputs.schedule(10, np.random.default_rng(1))
+    a2 = r.targets[0].inputs.schedule(10, np.random.default_rng(2))
     np.testing.assert_array_equal(a1, a2)
-    mags = np.linalg.norm(a1[list(r.inputs.steps)], axis=1)
+    mags = np.linalg.norm(a1[list(r.targets[0].inputs.steps)], axis=1)
     assert ((mags >= 0.5) & (mags <= 2.0)).all()
-    assert np.count_nonzero(np.linalg.norm(a1, axis=1)) == len(r.inputs.steps)
+    assert np.count_nonzero(np.linalg.norm(a1, axis=1)) == len(r.targets[0].inputs.steps)
     # Without a seed: drawn from the run's stream.
     u = with_overrides(r, **{"inputs.random": {"magnitude": [0.5, 2.0]}})
-    b1 = u.inputs.schedule(10, np.random.default_rng(1))
-    b2 = u.inputs.schedule(10, np.random.default_rng(2))
+    b1 = u.targets[0].inputs.schedule(10, np.random.default_rng(1))
+    b2 = u.targets[0].inputs.schedule(10, np.random.default_rng(2))
     assert not np.array_equal(b1, b2)
-    np.testing.assert_array_equal(b1, u.inputs.schedule(10, np.random.default_rng(1)))
+    np.testing.assert_array_equal(b1, u.targets[0].inputs.schedule(10, np.random.default_rng(1)))
     with pytest.raises(ConfigError, match=r"^inputs\.random: a random schedule without a seed"):
-        u.inputs.schedule(10)
+        u.targets[0].inputs.schedule(10)
 
 
 def test_sampled_initial_estimate_has_the_prior_covariance() -> None:
@@ -654,14 +669,14 @@ def test_sampled_initial_estimate_has_the_prior_covariance() -> None:
     s = scenario_from_dict(d)
     rng = np.random.default_rng(5)
     n = 4000
-    err = np.array([s.initial_estimate(rng) for _ in range(n)]) - np.array(s.target.y0)
+    err = np.array([s.initial_estimate(rng) for _ in range(n)]) - np.array(s.targets[0].y0)
     # Mean: each component's sample mean has std sqrt(Σii / n) <= 0.023; 5σ bound.
     assert np.all(np.abs(err.mean(axis=0)) < 5 * np.sqrt(np.diag(Sigma0) / n))
     # Covariance: entries' sampling std <= sqrt(2 * 2² / n) = 0.045; 5σ = 0.23 is loose,
     # 0.15 still fails with negligible probability for these Σ0 entries (std <= 0.045).
     np.testing.assert_allclose(np.cov(err.T), Sigma0, atol=0.15)
     t = with_overrides(s, **{"target.estimate": "truth"})
-    np.testing.assert_array_equal(t.initial_estimate(rng), t.target.y0)
+    np.testing.assert_array_equal(t.initial_estimate(rng), t.targets[0].y0)
     v = with_overrides(s, **{"target.estimate": [1.0, 1.0, 1.0, 1.0]})
     np.testing.assert_array_equal(v.initial_estimate(rng), [1.0, 1.0, 1.0, 1.0])
 

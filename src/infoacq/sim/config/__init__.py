@@ -20,6 +20,7 @@ from .estimate import StudyEstimate, study_estimate
 from .loading import (
     builtin_scenario,
     builtin_scenario_names,
+    listed_config,
     load_scenario,
     resolve_scenario,
     scenario_from_dict,
@@ -70,6 +71,7 @@ __all__ = [
     "builtin_scenario",
     "builtin_scenario_names",
     "dump_toml",
+    "listed_config",
     "load_scenario",
     "resolve_scenario",
     "scenario_from_dict",

@@ -23,7 +23,7 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.range_sensor import RangeSensor
-from .sections import StartAround
+from .sections import InputsConfig, StartAround
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -111,9 +111,8 @@ def _power_apply(M: FloatArray, v: FloatArray, times: int) -> FloatArray:
     return out
 
 
-def _max_input(scenario: Scenario) -> float:
+def _max_input(inputs: InputsConfig) -> float:
     """The largest magnitude of an unknown input ``d_k`` the schedule can produce."""
-    inputs = scenario.inputs
     if inputs.accelerations:
         return float(np.max(np.abs(np.array(inputs.accelerations))))
     if inputs.random is not None and inputs.steps:
@@ -161,45 +160,7 @@ def check_numbers(scenario: Scenario) -> None:
         ConfigError: naming the key and how to fix it.
     """
     check_geometry(scenario)
-    t = scenario.target
-    A, G, Q = _target_matrices(t.tau, t.q)
-    for name, value in (("tau", t.tau), ("q", t.q)):
-        if not SCALE_LIMIT**-1 <= value <= SCALE_LIMIT:
-            raise ConfigError(
-                f"target.{name}: {value:g} is too {'large' if value > 1 else 'small'} to"
-                f" compute with; keep it within [{SCALE_LIMIT**-1:.0e}, {SCALE_LIMIT:.0e}]"
-                " (change the units)"
-            )
-    if _too_big(A) or _too_big(G) or _variance_out_of_scale(np.diag(Q)):
-        raise _refuse_scale(
-            "target.tau",
-            "an entry of the target's A, G or Q",
-            "bring tau and q closer to 1 (change the units)",
-        )
-    if not _cholesky_ok(Q):
-        _, _, Q1 = _target_matrices(1.0, t.q)
-        culprit = "target.q" if not _cholesky_ok(Q1) else "target.tau"
-        raise ConfigError(
-            f"{culprit}: the process-noise covariance Q (tau = {t.tau:g}, q = {t.q:g}) has no"
-            " Cholesky factor in float64; bring tau and q closer to 1 (change the units)"
-        )
-    y0 = np.array(t.y0, dtype=np.float64)
-    if _too_big(y0):
-        raise _refuse_scale("target.y0", "an entry", "change the units or the origin")
-    Sigma0 = t.sigma0_matrix()
-    if _too_big(Sigma0) or _variance_out_of_scale(np.diag(Sigma0)):
-        raise _refuse_scale(
-            "target.Sigma0", "a variance", "give a prior covariance closer to 1 (change the units)"
-        )
-    if not _cholesky_ok(Sigma0):
-        raise ConfigError(
-            "target.Sigma0: has no Cholesky factor in float64 (too small or ill-conditioned);"
-            " give a larger, better-conditioned prior covariance"
-        )
-    d = _max_input(scenario)
-    where = "inputs.accelerations" if scenario.inputs.accelerations else "inputs.random.magnitude"
-    if _too_big(np.array([d])):
-        raise _refuse_scale(where, "an acceleration", "give smaller accelerations")
+    targets = [_target_numbers(scenario, i) for i in range(scenario.target_count)]
 
     # The range sensors' noise numbers; another sensor type's are checked by its model.
     miss = np.float64(0.0)
@@ -222,21 +183,75 @@ def check_numbers(scenario: Scenario) -> None:
         miss = max(miss, np.float64(s.out_of_range_variance))
 
     T = scenario.study.steps
-    if _too_big(_state_bound(A, G, y0, d, T)):
+    for where, (A, G, Q, y0, Sigma0, d) in zip(
+        map(scenario.target_key, range(scenario.target_count)), targets, strict=True
+    ):
+        if _too_big(_state_bound(A, G, y0, d, T)):
+            raise _refuse_scale(
+                f"{where}.y0",
+                f"the target's state over study.steps = {T} steps",
+                "use fewer steps, smaller y0 / accelerations or a smaller time step",
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            M = Q + miss * (G @ G.T)
+        if _too_big(_covariance_bound(A, Sigma0, M, T)):
+            raise _refuse_scale(
+                f"{where}.Sigma0",
+                f"the filter's covariance over study.steps = {T} steps (prior, process noise"
+                " and out-of-range variance)",
+                "use fewer steps or smaller Sigma0, q, tau or sensor.out_of_range_variance",
+            )
+
+
+def _target_numbers(
+    scenario: Scenario, index: int
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float]:
+    """Target ``index``'s ``A, G, Q``, ``y0``, ``Σ₀`` and largest input, each checked to be
+    within scale (the messages name its key path)."""
+    t, where = scenario.targets[index], scenario.target_key(index)
+    tau = scenario.tau
+    A, G, Q = _target_matrices(tau, t.q)
+    for name, value in (("tau", tau), ("q", t.q)):
+        if not SCALE_LIMIT**-1 <= value <= SCALE_LIMIT:
+            raise ConfigError(
+                f"{where}.{name}: {value:g} is too {'large' if value > 1 else 'small'} to"
+                f" compute with; keep it within [{SCALE_LIMIT**-1:.0e}, {SCALE_LIMIT:.0e}]"
+                " (change the units)"
+            )
+    if _too_big(A) or _too_big(G) or _variance_out_of_scale(np.diag(Q)):
         raise _refuse_scale(
-            "target.y0",
-            f"the target's state over study.steps = {T} steps",
-            "use fewer steps, smaller y0 / accelerations or a smaller time step",
+            f"{where}.tau",
+            "an entry of the target's A, G or Q",
+            "bring tau and q closer to 1 (change the units)",
         )
-    with np.errstate(over="ignore", invalid="ignore"):
-        M = Q + miss * (G @ G.T)
-    if _too_big(_covariance_bound(A, Sigma0, M, T)):
+    if not _cholesky_ok(Q):
+        _, _, Q1 = _target_matrices(1.0, t.q)
+        culprit = f"{where}.q" if not _cholesky_ok(Q1) else f"{where}.tau"
+        raise ConfigError(
+            f"{culprit}: the process-noise covariance Q (tau = {tau:g}, q = {t.q:g}) has no"
+            " Cholesky factor in float64; bring tau and q closer to 1 (change the units)"
+        )
+    y0 = np.array(t.y0, dtype=np.float64)
+    if _too_big(y0):
+        raise _refuse_scale(f"{where}.y0", "an entry", "change the units or the origin")
+    Sigma0 = t.sigma0_matrix()
+    if _too_big(Sigma0) or _variance_out_of_scale(np.diag(Sigma0)):
         raise _refuse_scale(
-            "target.Sigma0",
-            f"the filter's covariance over study.steps = {T} steps (prior, process noise"
-            " and out-of-range variance)",
-            "use fewer steps or smaller Sigma0, q, tau or sensor.out_of_range_variance",
+            f"{where}.Sigma0",
+            "a variance",
+            "give a prior covariance closer to 1 (change the units)",
         )
+    if not _cholesky_ok(Sigma0):
+        raise ConfigError(
+            f"{where}.Sigma0: has no Cholesky factor in float64 (too small or"
+            " ill-conditioned); give a larger, better-conditioned prior covariance"
+        )
+    d = _max_input(t.inputs)
+    inputs = scenario.target_inputs_key(index)
+    field = "accelerations" if t.inputs.accelerations else "random.magnitude"
+    if _too_big(np.array([d])):
+        raise _refuse_scale(f"{inputs}.{field}", "an acceleration", "give smaller accelerations")
+    return A, G, Q, y0, Sigma0, d
 
 
 def _sensor_sections(scenario: Scenario) -> list[tuple[str, Any]]:
@@ -318,7 +333,7 @@ def free_start_fraction(scenario: Scenario, robot: int = 0) -> float:
     obstacles = scenario.obstacle_map()
     if not clouds and obstacles.is_empty:
         return 1.0
-    centre = np.array(scenario.target.y0[:2], dtype=np.float64)
+    centre = np.array(scenario.targets[0].y0[:2], dtype=np.float64)
     grid = _annulus_grid(centre, start.min_distance, start.max_distance)
     inside = scenario.regions.contains(grid) if clouds else np.zeros(grid.shape[:-1], bool)
     if not obstacles.is_empty:

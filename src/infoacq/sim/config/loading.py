@@ -23,10 +23,12 @@ from ...planning.registry import PLANNERS
 from .policies import PRUNING_OPTIONS
 from .scenario import Scenario
 from .schema import iter_keys, parse
+from .sections import InputsConfig
 
 __all__ = [
     "builtin_scenario",
     "builtin_scenario_names",
+    "listed_config",
     "load_scenario",
     "resolve_scenario",
     "scenario_from_dict",
@@ -47,6 +49,32 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
     """
     scenario: Scenario = parse(Scenario, data, "", defaults={"name": name})
     return scenario
+
+
+def listed_config(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A resolved configuration (plain data, as a study folder saves it) in the listed layout
+    that :meth:`Scenario.to_dict` writes: ``[target]`` with ``[inputs]`` as the first entry of
+    ``targets``, and every target's ``tau`` given. A configuration already listed is returned
+    as it is (a copy). Folders written before the targets were listed are compared with this.
+    """
+    if "target" not in data and "inputs" not in data:
+        return dict(data)
+    first = dict(data.get("target", {}))
+    inputs = data.get("inputs")
+    if inputs is not None and parse(InputsConfig, inputs, "inputs") != InputsConfig():
+        first["inputs"] = inputs
+    tau = first.get("tau", 1.0)
+    targets = [
+        t if "tau" in t else {"tau": tau, **t}
+        for t in (first, *(dict(t) for t in data.get("targets", [])))
+    ]
+    out: dict[str, Any] = {}
+    for k, v in data.items():  # the listed targets where [target] was, in to_dict's order
+        if k in ("target", "inputs", "targets"):
+            out.setdefault("targets", targets)
+        else:
+            out[k] = v
+    return out
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -175,7 +203,11 @@ _BARE_SECTIONS = ("study", "planner")
 
 
 def _section_keys(section: str) -> tuple[str, ...]:
-    cls = {f.name: f.metadata["key"].section for f in dataclasses.fields(Scenario)}[section]
+    cls = {
+        f.name: f.metadata["key"].section
+        for f in dataclasses.fields(Scenario)
+        if "key" in f.metadata
+    }[section]
     return tuple(f.name for f in dataclasses.fields(cls))
 
 
@@ -200,8 +232,11 @@ def _override_path(key: str) -> list[str]:
 def with_overrides(scenario: Scenario, **dotted: Any) -> Scenario:
     """A new scenario with some settings replaced, validated like a file.
 
-    Keys are dotted paths (``**{"sensor.max_range": 30}``), the same with ``__`` for dots
-    (``sensor__max_range=30``), or bare names of ``[study]`` and ``[planner]`` keys
+    Keys are dotted paths (``**{"sensor.max_range": 30}``; an entry of an array of tables
+    by its index, ``targets.1.q``; ``target.q`` and ``inputs.steps`` name the first target's,
+    and then ``targets.i`` the targets after it, as in a file with ``[target]``), the same
+    with ``__`` for dots (``sensor__max_range=30``), or bare names of ``[study]`` and
+    ``[planner]`` keys
     (``runs=3, steps=10, horizon=2``). A value of ``None`` removes the key, i.e. restores
     its default (``**{"target.noise_seed": None}``: a new target trajectory in every run).
 
@@ -211,24 +246,57 @@ def with_overrides(scenario: Scenario, **dotted: Any) -> Scenario:
     if not dotted:
         return scenario
     data = scenario.to_dict()
+    paths = {key: _override_path(key) for key in dotted}
+    if any(p[0] in ("target", "inputs") for p in paths.values()):
+        data = _first_target_apart(data)  # the overrides name [target] and [inputs]
     for key, value in dotted.items():
-        parts = _override_path(key)
+        parts = paths[key]
         node: Any = data
         for i, part in enumerate(parts[:-1]):
-            nxt = node.get(part) if isinstance(node, dict) else None
+            if isinstance(node, list):  # an entry of an array of tables, by its index
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ConfigError(
+                        f"{'.'.join(parts[: i + 1])}: {'.'.join(parts[:i])} has"
+                        f" {len(node)} entries; give an index 0..{len(node) - 1} to override"
+                        f" {key}"
+                    )
+                node = node[int(part)]
+                continue
+            nxt = node.get(part)
             if nxt is None:
                 nxt = {}
                 node[part] = nxt
-            if not isinstance(nxt, dict):
+            if not isinstance(nxt, dict | list):
                 raise ConfigError(
                     f"{'.'.join(parts[: i + 1])}: is not a table, cannot override {key}"
                 )
             node = nxt
+        if isinstance(node, list):
+            raise ConfigError(f"{key}: names an array of tables; override a key of one entry")
         if value is None:
             node.pop(parts[-1], None)
         else:
             node[parts[-1]] = _plain(value)
     return scenario_from_dict(data, name=scenario.name)
+
+
+def _first_target_apart(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The inverse of :func:`listed_config`: the first target as ``[target]`` and its inputs
+    as ``[inputs]``, the others in ``targets``."""
+    targets = list(data.get("targets", []))
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if k != "targets":
+            out[k] = v
+        elif targets:
+            first = dict(targets[0])
+            inputs = first.pop("inputs", None)
+            out["target"] = first
+            if inputs is not None:
+                out["inputs"] = inputs
+            if len(targets) > 1:
+                out["targets"] = targets[1:]
+    return out
 
 
 def _plain(value: Any) -> Any:

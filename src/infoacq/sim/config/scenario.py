@@ -9,10 +9,11 @@ measurement noise, the planner settings, the policies to compare and the Monte-C
 # ruff: noqa: RUF009  (key() returns a dataclasses.field, like field() itself)
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -45,7 +46,6 @@ from .schema import key, model_errors, to_plain
 from .sections import (
     CloudConfig,
     FurtherRobotConfig,
-    FurtherTargetConfig,
     ImmConfig,
     InputsConfig,
     MapConfig,
@@ -123,22 +123,27 @@ class Scenario:
 
     name: str = key("scenario", kind="str", doc="the scenario's name (default: the file name)")
     description: str = key("", kind="str", doc="one line saying what the scenario is")
-    target: TargetConfig = key(
+    target: TargetConfig | None = key(
+        None,
         kind="table",
         section=TargetConfig,
-        doc="the target and prior",
-        missing="add [target] with y0 = [...]",
+        omit_default=True,
+        doc="the first target and its prior: the same as the first entry of [[targets]]"
+        " (its unknown inputs in [inputs])",
     )
-    inputs: InputsConfig = key(
-        factory=InputsConfig, kind="table", section=InputsConfig, doc="the unknown-input schedule"
+    inputs: InputsConfig | None = key(
+        None,
+        kind="table",
+        section=InputsConfig,
+        omit_default=True,
+        doc="the unknown-input schedule of [target] (a [[targets]] entry has its own inputs)",
     )
-    targets: tuple[FurtherTargetConfig, ...] = key(
+    targets: tuple[TargetConfig, ...] = key(
         (),
         kind="tables",
-        section=FurtherTargetConfig,
-        omit_default=True,
-        doc="further targets tracked alongside [target], each with its own model, prior,"
-        " inputs and truth (docs/guide/several-targets.md)",
+        section=TargetConfig,
+        doc="the targets, each with its own model, prior, inputs and truth; with [target],"
+        " the targets after it (docs/guide/several-targets.md)",
     )
     robot: RobotConfig = key(
         factory=RobotConfig, kind="table", section=RobotConfig, doc="the robot"
@@ -190,9 +195,13 @@ class Scenario:
     study: StudyConfig = key(
         factory=StudyConfig, kind="table", section=StudyConfig, doc="the Monte-Carlo study"
     )
+    #: Where each target was given in the file (for messages; not a key, not compared).
+    target_paths: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
-    def validate(self, path: str = "") -> None:
-        """Cross-section checks, then everything that can be decided before a run.
+    def validate(self, path: str = "") -> Scenario | None:
+        """The targets listed (``[target]`` with ``[inputs]`` becomes the first entry of
+        ``targets``; every target's ``tau`` filled in), then cross-section checks and
+        everything that can be decided before a run.
 
         In order: the policies; numbers the models can compute with
         (:func:`~.feasibility.check_numbers`); every model built once so that its checks
@@ -206,6 +215,15 @@ class Scenario:
                 overflows on, a start annulus covered by clouds, or a study too large to
                 run.
         """
+        if self.target is not None or self.inputs is not None:
+            return self._with_targets_listed().validate(path)
+        if not self.targets:
+            raise ConfigError(
+                "target: required table is missing; add [target] with y0 = [...] (or"
+                " [[targets]] entries, one per target)"
+            )
+        if self.targets[0].tau is None or any(t.tau is None for t in self.targets):
+            return self._with_time_step_resolved().validate(path)
         if not self.policies:
             raise ConfigError(
                 "policies: at least one policy is needed; add [[policies]] with name and method"
@@ -232,7 +250,8 @@ class Scenario:
                 )
         self._check_targets()
         check_numbers(self)
-        model_errors("target", self.target_model)
+        for i in range(self.target_count):
+            model_errors(self.target_key(i), functools.partial(self.target_model, i))
         self._check_robots()
         obstacles = model_errors("map", self.obstacle_map)
         self._check_starts_free(obstacles)
@@ -240,17 +259,54 @@ class Scenario:
         model_errors("clouds", lambda: self.regions)
         check_start(self)
         check_study_size(self)
+        return self
+
+    def _with_targets_listed(self) -> Scenario:
+        """``[target]`` (with ``[inputs]``) as the first entry of ``targets``."""
+        if self.target is None:
+            raise ConfigError(
+                "inputs: [inputs] is the schedule of [target], which is missing; add [target],"
+                " or give each [[targets]] entry its own inputs table"
+            )
+        first = self.target
+        if self.inputs is not None:
+            if first.inputs != InputsConfig():
+                raise ConfigError(
+                    "target.inputs: give the first target's inputs in [inputs] or in"
+                    " target.inputs, not both; remove one of them"
+                )
+            first = dataclasses.replace(first, inputs=self.inputs)
+        paths = ("target", *(f"targets[{i}]" for i in range(len(self.targets))))
+        return dataclasses.replace(
+            self,
+            target=None,
+            inputs=None,
+            targets=(first, *self.targets),
+            target_paths=paths,
+        )
+
+    def _with_time_step_resolved(self) -> Scenario:
+        """Every target's ``tau`` where left out: the first's (default 1)."""
+        tau = 1.0 if self.targets[0].tau is None else self.targets[0].tau
+        return dataclasses.replace(
+            self,
+            targets=tuple(
+                dataclasses.replace(t, tau=tau if t.tau is None else t.tau) for t in self.targets
+            ),
+        )
 
     def _check_targets(self) -> None:
-        """Further targets share the time step, and no policy searches for one target."""
+        """The targets share the time step, and no policy searches for one target of
+        several."""
+        tau = self.tau
         for i, t in enumerate(self.targets):
-            if t.tau is not None and t.tau != self.target.tau:
+            if t.tau != tau:
                 raise ConfigError(
-                    f"targets[{i}].tau: the targets share the time step; got {t.tau:g}, but"
-                    f" [target] has tau = {self.target.tau:g}; remove the key or set it to"
-                    f" {self.target.tau:g}"
+                    f"{self.target_key(i)}.tau: the targets share the time step; got"
+                    f" {t.tau:g}, but {self.target_key(0)} has tau = {tau:g}; remove the key"
+                    f" or set it to {tau:g}"
                 )
-        if self.targets:
+        if self.target_count > 1:
             for i, p in enumerate(self.policies):
                 if p.reacquire:
                     raise ConfigError(
@@ -334,29 +390,36 @@ class Scenario:
 
     def _robot_of(self, cfg: RobotConfig) -> MotionModel:
         """One robot's model from its section."""
-        return cfg.model({"clouds": self.regions, "tau": self.target.tau})
+        return cfg.model({"clouds": self.regions, "tau": self.tau})
 
     @property
     def target_count(self) -> int:
-        """The number of targets: ``[target]`` and each ``[[targets]]``."""
-        return 1 + len(self.targets)
+        """The number of targets."""
+        return len(self.targets)
 
     @property
-    def target_configs(self) -> tuple[TargetConfig, ...]:
-        """``[target]`` and the ``[[targets]]``, in order."""
-        return (self.target, *self.targets)
+    def tau(self) -> float:
+        """The time step ``τ`` every target (and the robot) shares."""
+        tau = self.targets[0].tau
+        assert tau is not None  # filled in at load
+        return float(tau)
 
-    def target_inputs(self, index: int) -> InputsConfig:
-        """The unknown-input schedule of target ``index`` (0: ``[inputs]``)."""
-        return self.inputs if index == 0 else self.targets[index - 1].inputs
+    def target_key(self, index: int) -> str:
+        """Where target ``index`` was given: ``targets[i]``, or, in a file with ``[target]``,
+        ``target`` for the first and ``targets[i - 1]`` for the others."""
+        if self.target_paths:
+            return self.target_paths[index]
+        return f"targets[{index}]"
+
+    def target_inputs_key(self, index: int) -> str:
+        """Where target ``index``'s inputs were given: ``inputs`` for ``[target]``'s, else
+        ``targets[i].inputs``."""
+        where = self.target_key(index)
+        return "inputs" if where == "target" else f"{where}.inputs"
 
     def target_models(self) -> tuple[LinearTarget, ...]:
         """Every target's model (:meth:`target_model` with its own ``q``), in order."""
-        tau = self.target.tau
-        return (
-            self.target_model(),
-            *(constant_velocity_target(tau, t.q) for t in self.targets),
-        )
+        return tuple(constant_velocity_target(self.tau, t.q) for t in self.targets)
 
     def tracked_targets(
         self, models: Sequence[LinearTarget], estimates: Any, covariances: Any
@@ -367,7 +430,7 @@ class Scenario:
 
         return tuple(
             TrackedTarget(models[i], estimates[i], covariances[i], weight=cfg.weight)
-            for i, cfg in enumerate(self.target_configs)
+            for i, cfg in enumerate(self.targets)
         )
 
     @property
@@ -447,9 +510,10 @@ class Scenario:
                 return other, q
         return None
 
-    def target_model(self) -> LinearTarget:
-        """The constant-velocity target (Section VI) with ``τ`` and ``q``."""
-        return constant_velocity_target(self.target.tau, self.target.q)
+    def target_model(self, index: int = 0) -> LinearTarget:
+        """Target ``index``'s model: the constant-velocity target (Section VI) with ``τ`` and
+        its ``q``."""
+        return constant_velocity_target(self.tau, self.targets[index].q)
 
     def robot_model(self) -> MotionModel:
         """The robot (``robot.type``, default the speed-heading robot) from its keys (in the
@@ -514,7 +578,7 @@ class Scenario:
             # may be degenerate at one state (a target on the robot); it is refused only if
             # rank(C G) < n_d at all of them. The planning problem checks rank(C G) wherever
             # it plans.
-            y0 = np.asarray(self.target.y0, dtype=np.float64)
+            y0 = np.asarray(self.targets[0].y0, dtype=np.float64)
             probes = np.zeros((3, robot.state_dim))
             probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
             if self.robots:  # a team's robots apart (together, their bearings coincide)
@@ -543,7 +607,7 @@ class Scenario:
         if not self.robots:
             robot = self.robot_model() if robot is None else robot
             return np.zeros(int(robot.state_dim))
-        centre = np.array(self.target.y0[:2], dtype=np.float64)
+        centre = np.array(self.targets[0].y0[:2], dtype=np.float64)
         states = []
         for r, cfg in enumerate(self.robot_configs):
             if isinstance(cfg.start, StartAround):
@@ -559,9 +623,9 @@ class Scenario:
         the others), as keyword arguments of ``FilterSpec.make_filter``."""
         return self.imm.parameters() if name == "imm" else {}
 
-    def sigma0(self) -> FloatArray:
-        """The prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
-        return self.target.sigma0_matrix()
+    def sigma0(self, index: int = 0) -> FloatArray:
+        """Target ``index``'s prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
+        return self.targets[index].sigma0_matrix()
 
     @property
     def policy_names(self) -> tuple[str, ...]:
@@ -649,7 +713,7 @@ class Scenario:
         """The filter's ``ŷ₀`` of target ``index`` (see :attr:`TargetConfig.estimate`);
         ``rng`` is the run's estimate stream of that target (4 standard normals are drawn
         whatever the mode)."""
-        cfg = self.target_configs[index]
+        cfg = self.targets[index]
         e = rng.standard_normal(len(cfg.y0))
         y0 = np.array(cfg.y0)
         est = cfg.estimate
@@ -720,7 +784,7 @@ class Scenario:
         path = self.robot_key(r)
         start = cfg.start
         obstacles = self.obstacle_map()
-        centre = np.array(self.target.y0[:2])
+        centre = np.array(self.targets[0].y0[:2])
         if not isinstance(start, StartAround):
             state = cfg.start_state(run_index, centre)
             i = run_index % len(start)

@@ -37,7 +37,6 @@ from .schema import Key, check_value, join, key, model_errors
 __all__ = [
     "CloudConfig",
     "FurtherRobotConfig",
-    "FurtherTargetConfig",
     "ImmConfig",
     "InputsConfig",
     "MapConfig",
@@ -59,87 +58,6 @@ def _rows(matrix: Any) -> tuple[tuple[float, ...], ...]:
 
 def _matrix_form(doc: str, n: int) -> Key:
     return Key("matrix", doc, rows=n, length=n)
-
-
-# --------------------------------------------------------------------------------------------
-# [target]
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True)
-class TargetConfig:
-    """``[target]``: the constant-velocity target of Section VI and the filter's prior.
-
-    ``estimate = "sampled"`` draws ``ŷ₀ = y0 + chol(Σ₀) e`` (``e`` standard normal) per run,
-    so the prior is consistent; ``noise_seed`` fixes the target's process noise (hence its
-    true trajectory) for every run, which then differ by start, measurement noise and
-    initial estimate.
-    """
-
-    tau: float = key(
-        1.0,
-        kind="float",
-        doc="time step τ (also the robot's)",
-        low=0.0,
-        low_open=True,
-        hint="the time step",
-    )
-    q: float = key(
-        0.1,
-        kind="float",
-        doc="diffusion strength of the process noise",
-        low=0.0,
-        low_open=True,
-        hint="the diffusion strength",
-    )
-    y0: tuple[float, ...] = key(kind="floats", doc="true initial state [p1, p2, v1, v2]", length=4)
-    Sigma0: float | tuple[tuple[float, ...], ...] = key(
-        1.0,
-        kind="one_of",
-        doc="prior covariance Σ₀: a scalar s (meaning s I) or a 4×4 matrix",
-        expect="a number or a 4x4 matrix",
-        forms=(
-            ("number", Key("float", "s I", low=0.0, low_open=True, hint="a scalar s means s I")),
-            ("array", _matrix_form("Σ₀", 4)),
-        ),
-    )
-    estimate: str | tuple[float, ...] = key(
-        "sampled",
-        kind="one_of",
-        doc='the filter\'s ŷ₀: "sampled" (from N(y0, Σ₀) per run), "truth" (y0) or a 4-vector',
-        expect="'sampled', 'truth' or an array of 4 numbers",
-        forms=(
-            ("string", Key("str", "mode", choices=("sampled", "truth"))),
-            ("array", Key("floats", "ŷ₀", length=4)),
-        ),
-    )
-    noise_seed: int | None = key(
-        None,
-        kind="int",
-        low=0,
-        doc="seed of the target's process noise, the same in every run;"
-        " none: each run draws its own",
-    )
-    weight: float = key(
-        1.0,
-        kind="float",
-        low=0.0,
-        low_open=True,
-        hint="the target's weight",
-        omit_default=True,
-        doc="weight β of this target's log det in the planning cost (several targets)",
-    )
-
-    def validate(self, path: str) -> None:
-        """``Σ₀`` given as a matrix is symmetric positive definite."""
-        if not isinstance(self.Sigma0, float):
-            model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=4))
-
-    def sigma0_matrix(self) -> FloatArray:
-        """``Σ₀`` as a ``(4, 4)`` array."""
-        if isinstance(self.Sigma0, float):
-            return self.Sigma0 * np.eye(len(self.y0))
-        return np.array(self.Sigma0, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -240,37 +158,99 @@ class InputsConfig:
 
 
 # --------------------------------------------------------------------------------------------
-# [[targets]]
+# [[targets]] (and [target], the first)
 # --------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True, kw_only=True)
-class FurtherTargetConfig(TargetConfig):
-    """``[[targets]]``: a target tracked alongside ``[target]`` (``docs/guide/several-targets.md``).
+class TargetConfig:
+    """One target (``[[targets]]``; ``[target]`` with ``[inputs]`` is the first): the
+    constant-velocity target of Section VI, its unknown inputs and the filter's prior
+    (``docs/guide/several-targets.md``).
 
-    The keys of ``[target]`` (its own ``q``, true start ``y0``, prior, initial estimate and
-    process-noise seed, and its ``weight``), with its own unknown-input schedule
-    ``inputs``. The targets share the time step: ``tau`` may be left out (it is
-    ``[target]``'s) but not set to another value. Each further target's process noise,
-    random inputs, measurement noise and initial estimate come from streams of its own, so
-    adding a target leaves the first target's draws unchanged.
+    ``estimate = "sampled"`` draws ``ŷ₀ = y0 + chol(Σ₀) e`` (``e`` standard normal) per run,
+    so the prior is consistent; ``noise_seed`` fixes the target's process noise (hence its
+    true trajectory) for every run, which then differ by start, measurement noise and
+    initial estimate. The targets share the time step: ``tau`` is given on the first
+    (default 1) and may be left out, not changed, on the others. Each target's process
+    noise, random inputs, measurement noise and initial estimate come from streams of its
+    own, so adding a target leaves the others' draws unchanged.
     """
 
-    tau: float | None = key(  # type: ignore[assignment]
+    tau: float | None = key(
         None,
         kind="float",
+        doc="time step τ (also the robot's), shared by every target (default: 1, or the"
+        " first target's)",
         low=0.0,
         low_open=True,
         hint="the time step",
-        doc="time step τ; the same as [target]'s (default: it)",
     )
+    q: float = key(
+        0.1,
+        kind="float",
+        doc="diffusion strength of the process noise",
+        low=0.0,
+        low_open=True,
+        hint="the diffusion strength",
+    )
+    y0: tuple[float, ...] = key(kind="floats", doc="true initial state [p1, p2, v1, v2]", length=4)
+    Sigma0: float | tuple[tuple[float, ...], ...] = key(
+        1.0,
+        kind="one_of",
+        doc="prior covariance Σ₀: a scalar s (meaning s I) or a 4×4 matrix",
+        expect="a number or a 4x4 matrix",
+        forms=(
+            ("number", Key("float", "s I", low=0.0, low_open=True, hint="a scalar s means s I")),
+            ("array", _matrix_form("Σ₀", 4)),
+        ),
+    )
+    estimate: str | tuple[float, ...] = key(
+        "sampled",
+        kind="one_of",
+        doc='the filter\'s ŷ₀: "sampled" (from N(y0, Σ₀) per run), "truth" (y0) or a 4-vector',
+        expect="'sampled', 'truth' or an array of 4 numbers",
+        forms=(
+            ("string", Key("str", "mode", choices=("sampled", "truth"))),
+            ("array", Key("floats", "ŷ₀", length=4)),
+        ),
+    )
+    noise_seed: int | None = key(
+        None,
+        kind="int",
+        low=0,
+        doc="seed of the target's process noise, the same in every run;"
+        " none: each run draws its own",
+    )
+    weight: float = key(
+        1.0,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        hint="the target's weight",
+        omit_default=True,
+        doc="weight β of this target's log det in the planning cost (several targets)",
+    )
+
     inputs: InputsConfig = key(
         factory=InputsConfig,
         kind="table",
         section=InputsConfig,
         omit_default=True,
-        doc="this target's unknown-input schedule (as [inputs]; default: none)",
+        doc="this target's unknown-input schedule (the first target's may also be [inputs];"
+        " default: none)",
     )
+
+    def validate(self, path: str) -> None:
+        """``Σ₀`` given as a matrix is symmetric positive definite."""
+        if not isinstance(self.Sigma0, float):
+            model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=4))
+
+    def sigma0_matrix(self) -> FloatArray:
+        """``Σ₀`` as a ``(4, 4)`` array."""
+        if isinstance(self.Sigma0, float):
+            return self.Sigma0 * np.eye(len(self.y0))
+        return np.array(self.Sigma0, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------
