@@ -37,8 +37,8 @@ import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from infoacq.estimation import _kernels
-from infoacq.estimation.maps import UnknownInputMap
 from infoacq.estimation.uif import (
+    UnknownInputMap,
     uif_covariance,
     uif_covariance_covariance_form,
     uif_covariance_information_form,

@@ -28,7 +28,7 @@ from infoacq.estimation import (
     uif_covariance_covariance_form,
     uif_covariance_information_form,
 )
-from infoacq.estimation.uif import unobservable_input_error
+from infoacq.estimation.observability import unobservable_input_error
 from infoacq.models import constant_velocity_target
 from tests.helpers import random_spd, random_system
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from infoacq.errors import ModelError, PlanningError
-from infoacq.estimation.maps import CovarianceMap, KalmanMap, UnknownInputMap
+from infoacq.estimation import CovarianceMap, KalmanMap, UnknownInputMap
 from infoacq.models import (
     Disc,
     LinearTarget,

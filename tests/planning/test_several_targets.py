@@ -348,7 +348,7 @@ def test_a_map_without_a_fused_pass_plans_through_the_default_successors() -> No
     false) gets every parent repeated once per control, the base class's default: the map
     of the repeated parents, no ``log det``, and the plans of the fused Kalman map (costs to
     round-off), with one target and with three."""
-    from infoacq.estimation.maps import CovarianceMap, KalmanMap
+    from infoacq.estimation import CovarianceMap, KalmanMap
 
     p = several(3, 3, 1, filt="kalman")
     cmap = p.target_blocks[0].covariance_map

@@ -15,7 +15,7 @@ import pytest
 import infoacq.sim.world as world_mod
 from infoacq.cli import main as cli_main
 from infoacq.errors import ConfigError
-from infoacq.estimation.filters import KalmanFilter, UnknownInputFilter
+from infoacq.estimation import KalmanFilter, UnknownInputFilter
 from infoacq.models import RangeSensor
 from infoacq.planning import plan as real_plan
 from infoacq.sim.episode import (

@@ -1,20 +1,27 @@
-"""Unknown-input filtering (Gillijns & De Moor 2007), a Kalman baseline and an IMM filter."""
+"""Unknown-input filtering (Gillijns & De Moor 2007), a Kalman baseline and an IMM filter.
 
-from .filters import (
+:mod:`~.base` holds what every filter shares (:class:`FilterStep`, :class:`Belief`,
+:class:`CovarianceMap`, :class:`FilterBase`, :class:`FilterSpec`); each filter has one module
+with its numerics, covariance map, filter class and registry entry (:mod:`~.uif`,
+:mod:`~.kalman`, :mod:`~.imm`); :mod:`~.registry` lists them in :data:`FILTERS`.
+"""
+
+from .base import (
     Belief,
+    CovarianceMap,
     FilterBase,
     FilterRun,
+    FilterSpec,
+    FilterStep,
     GaussianBelief,
-    KalmanFilter,
     SequentialFilter,
-    UnknownInputFilter,
 )
 from .imm import ImmFilter, ImmMap, MixtureBelief
-from .kalman import kalman_covariance, kalman_step
-from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .registry import FILTERS, FilterSpec, filter_names, filter_spec, register_filter
+from .kalman import KalmanFilter, KalmanMap, kalman_covariance, kalman_step
+from .registry import FILTERS, filter_names, filter_spec, register_filter
 from .uif import (
-    FilterStep,
+    UnknownInputFilter,
+    UnknownInputMap,
     predicted_covariance,
     uif_covariance,
     uif_covariance_covariance_form,

@@ -24,7 +24,7 @@ The mode follows a Markov chain with transition matrix ``Π``,
 
 The combined ``(ŷ, Σ)`` is the filter's estimate. The IMM does not estimate ``d``: its
 steps report NaN input estimates. Planners propagate :class:`ImmMap`, a deterministic
-Riccati map with the mode-averaged process noise.
+Riccati map with the mode-averaged process noise; :data:`SPEC` is the registry entry.
 """
 
 from __future__ import annotations
@@ -37,17 +37,26 @@ import numpy as np
 from .._validate import FloatArray, as_float_array
 from ..errors import ModelError
 from ..models.target import LinearTarget
-from .filters import FilterBase, _check_count, _check_k, gaussian_draws, psd_factor
+from ._linalg import _sym, _t
+from .base import (
+    CovarianceMap,
+    FilterBase,
+    FilterSpec,
+    FilterStep,
+    _check_count,
+    _check_k,
+    _check_target,
+    gaussian_draws,
+    psd_factor,
+)
 from .kalman import _checked_operands as _checked_kalman_operands
 from .kalman import _kalman_step, riccati_map_outputs, riccati_successor_outputs
-from .maps import CovarianceMap, _check_target
-from .maps import _check_k as _check_map_k
-from .uif import FilterStep, _sym, _t
 
 __all__ = [
     "DEFAULT_MANOEUVRE_VARIANCE",
     "DEFAULT_TRANSITION",
     "MODE_NAMES",
+    "SPEC",
     "ImmFilter",
     "ImmMap",
     "MixtureBelief",
@@ -251,7 +260,7 @@ class ImmMap(CovarianceMap):
         self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0, *, compiled: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """``(ρ, NaN, log det ρ or None)`` of every node's ``m`` successors (see
-        :meth:`~.maps.KalmanMap.successors_with_log_det`)."""
+        :meth:`~.kalman.KalmanMap.successors_with_log_det`)."""
         A = self.target.matrices(k)[0]
         return riccati_successor_outputs(
             Sigma, m, A, C, self.mean_noise(k), R, self.target.n_d, compiled=compiled
@@ -264,7 +273,7 @@ class ImmMap(CovarianceMap):
         Raises:
             ModelError: one line naming the argument (``Sigma``, ``C``, ``R`` or ``k``).
         """
-        k_ = _check_map_k("ImmMap", k)
+        k_ = _check_k(k, "ImmMap")
         A = self.target.matrices(k_)[0]
         S, _, C_, _, R_ = _checked_kalman_operands("ImmMap", (Sigma, A, C, self.mean_noise(k_), R))
         return self(S, C_, R_, k_)
@@ -295,7 +304,7 @@ class ImmFilter(FilterBase):
     transition: tuple[tuple[float, ...], ...] = DEFAULT_TRANSITION
     manoeuvre_variance: float = DEFAULT_MANOEUVRE_VARIANCE
     map_type: ClassVar[type[CovarianceMap]] = ImmMap
-    #: :func:`~.filters.psd_factor` of :meth:`mode_noise` by step (computed once per step).
+    #: :func:`~.base.psd_factor` of :meth:`mode_noise` by step (computed once per step).
     _noise_factors: dict[int, FloatArray] = field(
         init=False, repr=False, compare=False, default_factory=dict
     )
@@ -339,7 +348,7 @@ class ImmFilter(FilterBase):
         combination; see the module), unchecked.
 
         Returns:
-            The new :class:`MixtureBelief` and the :class:`~.uif.FilterStep` of its combined
+            The new :class:`MixtureBelief` and the :class:`~.base.FilterStep` of its combined
             estimate (input estimate and covariance NaN).
         """
         Pi = self.transition_matrix
@@ -413,3 +422,12 @@ def _draw_modes(probabilities: FloatArray, rng: np.random.Generator) -> Any:
     u = np.asarray(rng.random(probabilities.shape[0]), dtype=np.float64)
     cdf = np.cumsum(probabilities, axis=1)
     return np.minimum(np.sum(cdf <= u[:, None], axis=1), probabilities.shape[1] - 1)
+
+
+#: The IMM filter's entry in :data:`~.registry.FILTERS`.
+SPEC = FilterSpec(
+    "imm",
+    ImmFilter,
+    "interacting multiple models (Blom & Bar-Shalom 1988): a constant-velocity and a"
+    " manoeuvre Kalman mode",
+)

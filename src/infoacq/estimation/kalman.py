@@ -1,23 +1,31 @@
 """Kalman-filter baseline that ignores the unknown input (treats ``d`` as zero).
 
 This is the filter of the problem without unknown inputs (Atanasov et al. 2014). It is
-optimal when ``d = 0`` and biased otherwise; it is provided for comparison.
+optimal when ``d = 0`` and biased otherwise; it is provided for comparison. The module has
+its Riccati map (the NumPy reference and the compiled kernel of sampled plans), its step,
+:class:`KalmanMap`, :class:`KalmanFilter` and the registry entry :data:`SPEC`.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .._parallel import halves
 from .._validate import FloatArray
+from ..models.target import LinearTarget
 from ._checks import check_batch, check_innovation, check_operands, linalg_errors
 from ._cholesky import cholesky_in_place, log_det_of_factor
-from .uif import FilterStep, _predicted_covariance, _sym, _t
+from ._linalg import _predicted_covariance, _sym, _t
+from .base import CovarianceMap, FilterBase, FilterSpec, FilterStep, _check_k, _check_target
 
 __all__ = [
+    "SPEC",
+    "KalmanFilter",
+    "KalmanMap",
     "ScaledNoise",
     "kalman_covariance",
     "kalman_step",
@@ -400,7 +408,7 @@ def kalman_step(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) 
     The covariance uses the Joseph form ``(I − K C) P (I − K C)ᵀ + K R Kᵀ``. The unknown input
     is not estimated: ``input_estimate`` and ``input_covariance`` are empty, of shapes
     ``(..., 0)`` and ``(..., 0, 0)`` (this function does not know ``n_d``;
-    :class:`~infoacq.estimation.filters.KalmanFilter` fills in zeros and NaN of size ``n_d``).
+    :class:`KalmanFilter` fills in zeros and NaN of size ``n_d``).
     ``y_hat`` is ``(..., n)`` and ``z`` is ``(..., p)``.
 
     Raises:
@@ -414,3 +422,74 @@ def kalman_step(y_hat: Any, Sigma: Any, z: Any, A: Any, C: Any, Q: Any, R: Any) 
     check_batch(where, {"y_hat": vec["y_hat"], "z": vec["z"], "Sigma": Sigma_, "R": R_})
     with linalg_errors(where):
         return _kalman_step(vec["y_hat"], Sigma_, vec["z"], A_, C_, Q_, R_)
+
+
+@dataclass(frozen=True)
+class KalmanMap(CovarianceMap):
+    """The Riccati map of the Kalman baseline; ``ρᵈ`` is NaN (the input is not estimated)."""
+
+    target: LinearTarget
+
+    #: The Kalman baseline ignores ``d``: ``ρᵈ`` is NaN.
+    estimates_input: ClassVar[bool] = False
+    #: The Riccati map is monotone and concave in ``Σ`` and in ``CᵀR⁻¹C``.
+    certifiable: ClassVar[bool] = True
+    #: The Kalman filter runs whatever ``C G`` is.
+    needs_observable_input: ClassVar[bool] = False
+    #: One compiled pass per parent (:func:`riccati_successors`).
+    fused_successors: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_target(self.target)
+
+    def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(Σ⁺, NaN)`` for validated data (the planners' fast path, :mod:`~.base`)."""
+        A, _, Q = self.target.matrices(k)
+        return riccati_map_outputs(Sigma, A, C, Q, R, self.target.n_d)
+
+    def successors_with_log_det(
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0, *, compiled: bool = False
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """``(Σ⁺, NaN, log det Σ⁺ or None)`` of the ``m`` successors of every node
+        ``Sigma[l]`` (row ``l m + j``), as the map of ``Sigma`` repeated ``m`` times: for
+        sampled plans (or with ``compiled``) one compiled pass shares each parent's
+        prediction and gives the node cost too (:func:`riccati_successors`; ``R``
+        may be a :class:`ScaledNoise`)."""
+        A, _, Q = self.target.matrices(k)
+        return riccati_successor_outputs(Sigma, m, A, C, Q, R, self.target.n_d, compiled=compiled)
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(Σ⁺, NaN)`` after validating the arguments as :func:`kalman_covariance` does.
+
+        Raises:
+            ModelError: one line naming the argument (``Sigma``, ``C``, ``R`` or ``k``).
+        """
+        where = "KalmanMap"
+        A, _, Q = self.target.matrices(_check_k(k, where))
+        S, _, C_, _, R_ = _checked_operands(where, (Sigma, A, C, Q, R))
+        with linalg_errors(where):
+            return self(S, C_, R_, k)
+
+
+@dataclass(frozen=True)
+class KalmanFilter(FilterBase):
+    """The Kalman-filter baseline for ``target`` that ignores the unknown input (``d = 0``).
+
+    Optimal when ``d = 0`` and biased otherwise. Its steps report ``input_estimate`` zeros and
+    ``input_covariance`` NaN of size ``n_d``, so that results stack like the
+    unknown-input filter's.
+    """
+
+    map_type: ClassVar[type[CovarianceMap]] = KalmanMap
+
+    def update(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep:
+        A, _, Q = self.target.matrices(k)
+        res = _kalman_step(y, S, z, A, C, Q, R)
+        n_d = self.target.n_d
+        return FilterStep(res.state, res.covariance, np.zeros(n_d), np.full((n_d, n_d), np.nan))
+
+
+#: The Kalman filter's entry in :data:`~.registry.FILTERS`.
+SPEC = FilterSpec("kalman", KalmanFilter, "the Kalman filter that ignores d (Atanasov et al. 2014)")

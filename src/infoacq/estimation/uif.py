@@ -1,4 +1,4 @@
-"""The unknown-input filter of Gillijns & De Moor (2007) and its covariance maps.
+"""The unknown-input filter of Gillijns & De Moor (2007): maps, gains, step, filter object.
 
 Notation follows the paper (Section II-A). One step from ``(ŷ, Σ)`` with measurement ``z``:
 
@@ -22,18 +22,24 @@ Every public function validates its arguments first, with the same code for ever
 symmetric PSD ``Σ``, ``Q``, ``R`` and, for a singular ``R`` such as ``R = 0``, a positive
 definite ``R̃``), then calls an unchecked private twin (``_uif_gains``, ``_covariance_form``,
 ``_compiled``, ...); the covariance maps used by the planners call those directly.
+
+:class:`UnknownInputMap` (what planners propagate), :class:`UnknownInputFilter` and the
+registry entry :data:`SPEC` build on :mod:`~.base`; the rank condition ``rank(C G) = n_d``
+is :mod:`~.observability`'s.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Literal, NamedTuple, cast
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
 
 from .._parallel import halves
 from .._validate import FloatArray
-from ..errors import ModelError, UnobservableInputError
+from ..errors import ModelError
+from ..models.target import LinearTarget
 from . import _kernels
 from ._checks import (
     check_backend,
@@ -41,48 +47,35 @@ from ._checks import (
     check_form,
     check_innovation,
     check_operands,
-    innovation_error,
     is_positive_definite,
     linalg_errors,
 )
+from ._linalg import _predicted_covariance, _sym, _t
+from .base import CovarianceMap, FilterBase, FilterSpec, FilterStep, _check_k, _check_target
+from .observability import (
+    _check_input_information,
+    _diagnose_input_information,
+    unobservable_input_error,
+)
 
 __all__ = [
+    "SPEC",
     "Backend",
-    "FilterStep",
     "Form",
-    "check_input_observable",
-    "check_sensor_sees_input",
+    "UnknownInputFilter",
+    "UnknownInputMap",
     "predicted_covariance",
-    "sensor_label",
     "uif_covariance",
     "uif_covariance_compiled",
     "uif_covariance_covariance_form",
     "uif_covariance_information_form",
     "uif_gains",
     "uif_step",
-    "unobservable_input_error",
 ]
 
 
 Form = Literal["covariance", "information"]
 Backend = Literal["auto", "numpy", "compiled"]
-
-_RANK_TOL = _kernels.RANK_TOL
-
-
-def _t(X: FloatArray) -> FloatArray:
-    """The transposes of a batch of matrices (the array method: no dispatch per call)."""
-    return np.asarray(X).swapaxes(-1, -2)
-
-
-def _sym(X: np.ndarray[Any, np.dtype[np.floating[Any]]]) -> FloatArray:
-    return cast(FloatArray, 0.5 * (X + X.swapaxes(-1, -2)))
-
-
-def _predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
-    """Unchecked :func:`predicted_covariance`."""
-    A = np.asarray(A, dtype=np.float64)
-    return _sym(A @ np.asarray(Sigma, dtype=np.float64) @ _t(A) + np.asarray(Q))
 
 
 def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
@@ -97,121 +90,6 @@ def predicted_covariance(Sigma: Any, A: Any, Q: Any) -> FloatArray:
         "predicted_covariance", {"Sigma": Sigma, "A": A, "Q": Q}, ("A", "Sigma", "Q")
     )
     return _predicted_covariance(ops["Sigma"], ops["A"], ops["Q"])
-
-
-def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> UnobservableInputError:
-    """The error raised when ``rank(C G) < n_d`` (no unbiased filter exists).
-
-    Args:
-        p: the sensor's number of measurements.
-        n_d: the unknown input's dimension.
-        sensor: the sensor, in words (:func:`sensor_label`), if known.
-    """
-    who = f"{sensor}, which has" if sensor else "a sensor with"
-    return UnobservableInputError(
-        f"the unknown input is not observable: rank(C G) < n_d = {n_d} for {who} {p}"
-        " measurement(s), so no unbiased unknown-input filter exists (Gillijns & De Moor"
-        ' 2007); use filter = "kalman" or "imm" (no rank condition), or measure more of the'
-        " state (C G must have full column rank) or reduce G"
-    )
-
-
-def sensor_label(sensor: Any) -> str:
-    """``sensor type 'bearing' (BearingSensor)``: a sensor's registered type name and class."""
-    from ..models.registry import SENSORS
-
-    cls = type(sensor)
-    names = [name for name, registered in SENSORS.items() if registered is cls]
-    return f"sensor type {names[0]!r} ({cls.__name__})" if names else f"sensor {cls.__name__}"
-
-
-def check_input_observable(C: Any, G: Any, sensor: Any = None) -> None:
-    """Refuse a sensor that cannot see the unknown input: ``rank(C G) < n_d``.
-
-    Args:
-        C: ``(n_z, n_y)`` observation matrix (at one robot and target state).
-        G: ``(n_y, n_d)`` unknown-input matrix.
-        sensor: the sensor model, named in the message if given.
-
-    Raises:
-        ModelError: :func:`unobservable_input_error` when ``C G`` lacks full column rank.
-    """
-    C = np.asarray(C, dtype=np.float64)
-    G = np.asarray(G, dtype=np.float64)
-    n_d = G.shape[-1]
-    if n_d > C.shape[-2] or np.linalg.matrix_rank(C @ G) < n_d:
-        label = None if sensor is None else sensor_label(sensor)
-        raise unobservable_input_error(C.shape[-2], n_d, label)
-
-
-def check_sensor_sees_input(sensor: Any, G: Any) -> None:
-    """Refuse, before anything runs, a sensor with fewer measurements than the unknown input
-    has components (``n_z < n_d``: ``rank(C G) = n_d`` is impossible at every state; e.g. a
-    bearing-only sensor, ``n_z = 1``, and ``n_d = 2``).
-
-    Raises:
-        ModelError: naming the sensor type and the filters that work with it.
-    """
-    n_d = int(np.asarray(G).shape[-1])
-    n_z = int(sensor.n_z)
-    if n_z < n_d:
-        raise unobservable_input_error(n_z, n_d, sensor_label(sensor))
-
-
-def _diagnose_input_information(p: int, n_d: int, inputs: dict[str, Any] | None) -> ModelError:
-    """Why ``Fᵀ R̃⁻¹ F`` failed the rank test; runs only on the failure path.
-
-    Non-finite inputs and a non-positive-definite ``R̃`` (from a ``Σ``, ``Q`` or ``R`` that is
-    not positive (semi-)definite) also make the test fail; they are named here instead of
-    being reported as an unobservable input.
-    """
-    if inputs is None:
-        return unobservable_input_error(p, n_d)
-    for name, value in inputs.items():
-        if not np.all(np.isfinite(np.asarray(value, dtype=np.float64))):
-            return ModelError(
-                f"{name} contains NaN or infinite entries; the covariance maps need finite"
-                " Sigma, A, G, C, Q and R"
-            )
-    F = np.asarray(inputs["C"], dtype=np.float64) @ np.asarray(inputs["G"], dtype=np.float64)
-    sv = np.linalg.svd(F, compute_uv=False)
-    if np.all(sv[..., -1] > _RANK_TOL * sv[..., 0]):
-        return innovation_error("uif_covariance")
-    return unobservable_input_error(p, n_d)
-
-
-def _check_input_information(
-    S: FloatArray,
-    p: int,
-    inputs: dict[str, Any] | None = None,
-    prior: FloatArray | None = None,
-) -> None:
-    """Refuse a singular ``Fᵀ R̃⁻¹ F`` (i.e. ``rank(C G) < n_d``).
-
-    ``inputs`` (name → array: Sigma, A, G, C, Q, R) lets the error name a non-finite input
-    or a non-positive-definite innovation covariance; it is inspected only on failure, so the
-    check adds nothing to the cost of a successful call. ``prior`` (the information form's
-    ``Gᵀ P⁻¹ G``, of which ``S`` is a difference) also refuses an ``S`` that is rounding noise
-    of that difference: ``max diag S ≤ 1e-10 · max diag prior`` (e.g. ``C = 0``).
-    """
-    n_d = S.shape[-1]
-    if n_d == 0:
-        raise ModelError(
-            "G has no columns (n_d = 0): there is no unknown input to estimate; use the"
-            " Kalman filter (kalman_covariance, KalmanMap, KalmanFilter) for such a target"
-        )
-    if n_d > p:
-        raise unobservable_input_error(p, n_d)
-    diag = np.diagonal(S, axis1=-2, axis2=-1)
-    scale = np.max(diag, axis=-1)
-    # Smallest eigenvalue relative to the largest diagonal entry: scale-invariant rank test.
-    lam = np.linalg.eigvalsh(S)[..., 0] if n_d > 1 else diag[..., 0]
-    if np.any(~np.isfinite(lam)) or np.any(lam <= _RANK_TOL * scale):
-        raise _diagnose_input_information(p, n_d, inputs)
-    if prior is not None:
-        prior_scale = np.max(np.diagonal(prior, axis1=-2, axis2=-1), axis=-1)
-        if np.any(scale <= _RANK_TOL * prior_scale):
-            raise _diagnose_input_information(p, n_d, inputs)
 
 
 def _uif_gains(
@@ -595,22 +473,6 @@ def uif_covariance(
         return _covariance_form(*checked)
 
 
-class FilterStep(NamedTuple):
-    """Result of one filter step.
-
-    Attributes:
-        state: ``ŷ_{k|k}`` ``(n,)``.
-        covariance: ``Σ_k`` ``(n, n)``.
-        input_estimate: ``d̂_{k-1}`` ``(n_d,)`` (zeros for filters that ignore ``d``).
-        input_covariance: ``Σᵈ_{k-1}`` ``(n_d, n_d)`` (NaN for filters that ignore ``d``).
-    """
-
-    state: FloatArray
-    covariance: FloatArray
-    input_estimate: FloatArray
-    input_covariance: FloatArray
-
-
 def _uif_step(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: Any) -> FilterStep:
     """Unchecked :func:`uif_step` (the fast path for validated closed loops)."""
     A = np.asarray(A, dtype=np.float64)
@@ -647,3 +509,65 @@ def uif_step(y_hat: Any, Sigma: Any, z: Any, A: Any, G: Any, C: Any, Q: Any, R: 
     check_batch(where, {"y_hat": vec["y_hat"], "z": vec["z"], "Sigma": Sigma_, "R": R_})
     with linalg_errors(where):
         return _uif_step(vec["y_hat"], Sigma_, vec["z"], A_, G_, C_, Q_, R_)
+
+
+@dataclass(frozen=True)
+class UnknownInputMap(CovarianceMap):
+    """``ρ`` and ``ρᵈ`` of the unknown-input filter (eq. ``neat_update``) for ``target``."""
+
+    target: LinearTarget
+    form: Form = "information"
+
+    #: ``ρᵈ`` is the input error covariance (eq. ``neat_update``).
+    estimates_input: ClassVar[bool] = True
+    #: Monotone and concave (Lemmas 1 and 3; tests/estimation): the certificate applies.
+    certifiable: ClassVar[bool] = True
+    #: No unknown-input filter exists unless ``rank(C G) = n_d``.
+    needs_observable_input: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _check_target(self.target)
+        check_form("UnknownInputMap", self.form)
+
+    def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` for validated data (the planners' fast path, :mod:`~.base`)."""
+        A, G, Q = self.target.matrices(k)
+        return _uif_covariance(Sigma, A, G, C, Q, R, self.form)
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` after validating the arguments as :func:`uif_covariance` does.
+
+        Raises:
+            ModelError: one line naming the argument (``Sigma``, ``C``, ``R`` or ``k``).
+        """
+        where = "UnknownInputMap"
+        A, G, Q = self.target.matrices(_check_k(k, where))
+        S, _, _, C_, _, R_ = _checked_map_operands(where, (Sigma, A, G, C, Q, R))
+        with linalg_errors(where):
+            return self(S, C_, R_, k)
+
+
+@dataclass(frozen=True)
+class UnknownInputFilter(FilterBase):
+    """The unknown-input filter of Gillijns & De Moor (2007) for ``target`` (paper II-A).
+
+    Unbiased for arbitrary inputs ``d`` (given an unbiased initial estimate), with the
+    optimal gains ``M*`` (eq. ``M_k``) and ``K*`` (eq. ``state_gain``); its covariances are
+    the maps ``ρ``, ``ρᵈ`` of eq. ``neat_update``. Needs ``rank(C G) = n_d`` at every step.
+    """
+
+    map_type: ClassVar[type[CovarianceMap]] = UnknownInputMap
+
+    def update(
+        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
+    ) -> FilterStep:
+        A, G, Q = self.target.matrices(k)
+        return _uif_step(y, S, z, A, G, C, Q, R)
+
+
+#: The unknown-input filter's entry in :data:`~.registry.FILTERS`.
+SPEC = FilterSpec(
+    "uif",
+    UnknownInputFilter,
+    "the unknown-input filter of Gillijns & De Moor (2007), unbiased for any d",
+)

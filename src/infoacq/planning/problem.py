@@ -33,9 +33,9 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, check_covariance, implements
 from ..errors import ModelError
-from ..estimation.maps import CovarianceMap
+from ..estimation.base import CovarianceMap
+from ..estimation.observability import check_input_observable
 from ..estimation.registry import FILTERS, filter_spec
-from ..estimation.uif import check_input_observable
 from ..models.obstacle_map import ObstacleMap
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel

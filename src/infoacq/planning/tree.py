@@ -294,7 +294,7 @@ def _target_successors(
     controls itself and, for sampled plans, returns the blocks' ``log det`` from the same
     compiled pass (with ``compiled``, for one block too); any other map gets every parent
     repeated once per control
-    (:meth:`~infoacq.estimation.maps.CovarianceMap.successors_with_log_det`)."""
+    (:meth:`~infoacq.estimation.base.CovarianceMap.successors_with_log_det`)."""
     cmap = part.covariance_map
     k_map = problem.k0 + k - 1
     if cmap.fused_successors and not problem.uses_input_cost:

@@ -10,7 +10,7 @@ At every step ``k = 0 … T-1``:
    second filter updated alongside with the same measurement and miss rules as the filter.
    With ``samples = K > 1`` the planner's cost is the mean of ``log det Σ_N`` over ``K``
    target trajectories drawn from the predictor's belief
-   (:meth:`~infoacq.estimation.filters.FilterBase.sample_trajectories`;
+   (:meth:`~infoacq.estimation.base.FilterBase.sample_trajectories`;
    ``docs/research/expected-information.md``). With ``reacquire = true``, a step that follows
    a missed detection plans instead to maximise the probability of detecting the target within
    ``search_horizon`` steps, over ``search_particles`` trajectories drawn from the

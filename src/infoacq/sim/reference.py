@@ -39,7 +39,7 @@ from scipy import stats
 
 from .._validate import FloatArray
 from ..errors import ConfigError, ModelError
-from ..estimation.maps import CovarianceMap
+from ..estimation.base import CovarianceMap
 from ..estimation.registry import filter_spec
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget

@@ -33,9 +33,9 @@ import numpy as np
 
 from .._validate import FloatArray
 from ..errors import ConfigError
-from ..estimation.filters import SequentialFilter
+from ..estimation.base import SequentialFilter
+from ..estimation.observability import check_sensor_sees_input
 from ..estimation.registry import FilterSpec, filter_spec
-from ..estimation.uif import check_sensor_sees_input
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget, simulate_target

@@ -20,9 +20,9 @@ from stonesoup.types.update import GaussianStateUpdate
 from stonesoup.updater.kalman import ExtendedKalmanUpdater
 
 from ...errors import ModelError
-from ...estimation.filters import GaussianBelief
+from ...estimation.base import GaussianBelief
+from ...estimation.observability import check_sensor_sees_input
 from ...estimation.registry import filter_spec
-from ...estimation.uif import check_sensor_sees_input
 from ...models.target import constant_velocity_target
 from .convert import _PI, _check_constant_velocity, from_gaussian_state, from_transition_model
 from .sensor import linearized_reading

@@ -498,7 +498,7 @@ class Scenario:
             ModelError: if a policy's filter or predictor needs ``rank(C G) = n_d`` (the
                 unknown-input filter) but the sensor cannot see the unknown input.
         """
-        from ...estimation.uif import check_input_observable, check_sensor_sees_input
+        from ...estimation.observability import check_input_observable, check_sensor_sees_input
 
         if any(
             filter_spec(name).needs_observable_input

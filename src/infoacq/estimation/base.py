@@ -1,37 +1,48 @@
-"""Filter objects with one interface: the unknown-input filter and the Kalman baseline.
+"""The shared abstractions of every filter: its step, belief, covariance map and spec.
 
-Thin, validating objects on top of the batched functions :func:`~.uif.uif_step` and
-:func:`~.kalman.kalman_step`, for use from a loop over a measurement sequence::
+* :class:`FilterStep` (one step) and :class:`FilterRun` (a whole sequence): what a filter
+  returns;
+* :class:`Belief`: what a filter carries from one step to the next (:class:`GaussianBelief`
+  for the Gaussian filters; the IMM's :class:`~.imm.MixtureBelief` also has its modes);
+* :class:`CovarianceMap`: ``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))``, what planners propagate;
+* :class:`SequentialFilter` and :class:`FilterBase`: the filter objects' interface, and the
+  validation and run loop every filter shares;
+* :class:`FilterSpec`: a filter's entry in :data:`~.registry.FILTERS`.
 
-    flt = UnknownInputFilter(target)          # or KalmanFilter(target)
+Each filter has one module with its numerics, its covariance map, its filter class and its
+registry entry ``SPEC`` (:mod:`~.uif`, :mod:`~.kalman`, :mod:`~.imm`). A filter object is
+used from a loop over a measurement sequence::
+
+    flt = UnknownInputFilter(target)          # or KalmanFilter(target), ImmFilter(target)
     out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
     run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
-
-Every filter also has an opaque *belief*, what it carries from one step to the next (for
-these Gaussian filters the estimate and its covariance, :class:`GaussianBelief`; for a
-mixture filter such as the IMM, :class:`~.imm.MixtureBelief`, also its modes). Every belief
-has ``state`` and ``covariance`` (moment-matched for a mixture)::
-
     belief = flt.initial_belief(y0, Sigma0)
     belief, out = flt.update_belief(belief, z, C, R, k)  # out: the FilterStep, as update()
     paths = flt.sample_trajectories(belief, k, N, K, rng)  # (K, N+1, n_y) target paths
     run, beliefs = flt.run_beliefs(y0, Sigma0, Z, C, R_seq)  # run() and each belief
 
-Both the public batched functions and these objects validate their arguments (shapes,
-finiteness, symmetry, definiteness; :mod:`infoacq.estimation._checks`) and name the offending
-argument in a one-line :class:`~infoacq.errors.ModelError`; :meth:`~FilterBase.update` is
-the unchecked fast step for loops whose data is validated already (:meth:`~FilterBase.run`
-validates the whole sequence once, then calls it).
+Every belief has ``state`` and ``covariance`` (moment-matched for a mixture). The validated
+calls name the offending argument in a one-line :class:`~infoacq.errors.ModelError`
+(:mod:`infoacq.estimation._checks`); :meth:`~FilterBase.update` is the unchecked fast step
+for loops whose data is validated already (:meth:`~FilterBase.run` validates the whole
+sequence once, then calls it).
 
 Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
 takes ``(ŷ_{k|k}, Σ_k)`` and the measurement ``z_{k+1}`` (taken with ``C``, ``R``) to
 ``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k, Σᵈ_k)`` using the target matrices ``(A_k, G_k, Q_k)`` of the
 transition ``k → k+1``.
+
+Calling a map is the planners' fast path: a planning problem validated its models once, so
+``map(Sigma, C, R, k)`` runs only the checks that cost nothing on success (operand types and
+shapes for the compiled kernel, the kernel's status) and calls the unchecked private
+functions. :meth:`CovarianceMap.checked` validates its arguments fully first, for data that
+has not been validated.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
@@ -39,22 +50,36 @@ import numpy as np
 from .._validate import FloatArray, as_float_array, as_matrix, check_covariance
 from ..errors import ModelError
 from ..models.target import LinearTarget, TimeVaryingTarget
-from ._checks import check_operands
-from .kalman import _kalman_step
-from .maps import CovarianceMap, KalmanMap, UnknownInputMap
-from .uif import FilterStep, _uif_step
+from ._checks import check_operands, linalg_errors
 
 __all__ = [
     "Belief",
+    "CovarianceMap",
     "FilterBase",
     "FilterRun",
+    "FilterSpec",
+    "FilterStep",
     "GaussianBelief",
-    "KalmanFilter",
     "SequentialFilter",
-    "UnknownInputFilter",
     "gaussian_draws",
     "psd_factor",
 ]
+
+
+class FilterStep(NamedTuple):
+    """Result of one filter step.
+
+    Attributes:
+        state: ``ŷ_{k|k}`` ``(n,)``.
+        covariance: ``Σ_k`` ``(n, n)``.
+        input_estimate: ``d̂_{k-1}`` ``(n_d,)`` (zeros for filters that ignore ``d``).
+        input_covariance: ``Σᵈ_{k-1}`` ``(n_d, n_d)`` (NaN for filters that ignore ``d``).
+    """
+
+    state: FloatArray
+    covariance: FloatArray
+    input_estimate: FloatArray
+    input_covariance: FloatArray
 
 
 class FilterRun(NamedTuple):
@@ -98,6 +123,65 @@ class GaussianBelief(NamedTuple):
     covariance: FloatArray
 
 
+class CovarianceMap(ABC):
+    """``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))`` batched over leading axes: the base of every
+    covariance map (a filter's ``map_type``).
+
+    Class attributes declare what planners and the certificate may assume:
+    ``estimates_input`` (``ρᵈ`` is meaningful), ``certifiable`` (the map is monotone and
+    concave in ``Σ`` and monotone in the sensor information, which the certificate's proof
+    needs, ``docs/research/certificate.md``), ``needs_observable_input`` (``rank(C G) = n_d``
+    is required at every step) and ``fused_successors`` (the map overrides
+    :meth:`successors_with_log_det` with one pass over the parents that takes the sensors'
+    :class:`~.kalman.ScaledNoise` and a ``compiled`` kernel choice). A subclass implements
+    :meth:`__call__`; the defaults of the other members are correct for any map.
+    """
+
+    #: The target model the map is bound to (a field of every map).
+    target: LinearTarget
+
+    estimates_input: ClassVar[bool] = False
+    certifiable: ClassVar[bool] = False
+    needs_observable_input: ClassVar[bool] = False
+    fused_successors: ClassVar[bool] = False
+
+    @property
+    def n_d(self) -> int:
+        """Dimension of the unknown input."""
+        return self.target.n_d
+
+    @abstractmethod
+    def __call__(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` for validated data (the planners' fast path)."""
+
+    def successors_with_log_det(
+        self, Sigma: Any, m: int, C: Any, R: Any, k: int = 0, *, compiled: bool = False
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """``(ρ, ρᵈ, log det ρ or None)`` of the ``m`` successors of every node ``Sigma[l]``
+        (row ``l m + j``; ``C``, ``R`` one per row): by default the map of ``Sigma`` with
+        each parent repeated ``m`` times, and no ``log det``. ``compiled`` is a kernel
+        choice of the fused maps (``fused_successors``) and is ignored here."""
+        rho, rho_input = self(np.repeat(Sigma, m, axis=0), C, R, k)
+        return rho, rho_input, None
+
+    def checked(self, Sigma: Any, C: Any, R: Any, k: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(ρ(Σ), ρᵈ(Σ))`` for data that has not been validated: by default the operands
+        as float arrays and a factorisation failure as a one-line :class:`ModelError`."""
+        where = type(self).__name__
+        k_ = _check_k(k, where)
+        S, C_, R_ = (np.asarray(a, dtype=np.float64) for a in (Sigma, C, R))
+        with linalg_errors(where):
+            return self(S, C_, R_, k_)
+
+
+def _check_target(target: Any) -> None:
+    if not isinstance(target, LinearTarget):
+        raise ModelError(
+            "target must be a LinearTarget (e.g. constant_velocity_target());"
+            f" got {type(target).__name__}"
+        )
+
+
 class SequentialFilter(Protocol):
     """What a filter object offers: one validated step, the unchecked fast step and a
     validated run. ``map_type`` is the covariance map whose ``ρ`` the steps' covariances
@@ -133,9 +217,11 @@ class SequentialFilter(Protocol):
     ) -> FloatArray: ...
 
 
-def _check_k(k: Any) -> int:
+def _check_k(k: Any, where: str = "") -> int:
+    """``k`` as a time step, an integer ``>= 0`` (``where`` starts the message)."""
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
-        raise ModelError(f"k (time step) must be an integer >= 0; got {k!r}")
+        prefix = f"{where}: " if where else ""
+        raise ModelError(f"{prefix}k (time step) must be an integer >= 0; got {k!r}")
     return int(k)
 
 
@@ -177,11 +263,7 @@ class FilterBase:
     map_type: ClassVar[type[CovarianceMap]]
 
     def __post_init__(self) -> None:
-        if not isinstance(self.target, LinearTarget):
-            raise ModelError(
-                "target must be a LinearTarget (e.g. constant_velocity_target());"
-                f" got {type(self.target).__name__}"
-            )
+        _check_target(self.target)
 
     @property
     def estimates_input(self) -> bool:
@@ -281,7 +363,7 @@ class FilterBase:
             k: time step of the transition ``k → k+1`` (selects ``A_k, G_k, Q_k``).
 
         Returns:
-            The :class:`~infoacq.estimation.uif.FilterStep` ``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k,
+            The :class:`FilterStep` ``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k,
             Σᵈ_k)``.
 
         Raises:
@@ -386,38 +468,74 @@ class FilterBase:
 
 
 @dataclass(frozen=True)
-class UnknownInputFilter(FilterBase):
-    """The unknown-input filter of Gillijns & De Moor (2007) for ``target`` (paper II-A).
+class FilterSpec:
+    """A registered filter.
 
-    Unbiased for arbitrary inputs ``d`` (given an unbiased initial estimate), with the
-    optimal gains ``M*`` (eq. ``M_k``) and ``K*`` (eq. ``state_gain``); its covariances are
-    the maps ``ρ``, ``ρᵈ`` of eq. ``neat_update``. Needs ``rank(C G) = n_d`` at every step.
+    Attributes:
+        name: the name used by planning problems and scenario files (``filter = "uif"``).
+        filter_type: the filter class (constructed with the target model).
+        summary: one line saying what the filter is.
     """
 
-    map_type: ClassVar[type[CovarianceMap]] = UnknownInputMap
+    name: str
+    filter_type: type[Any]
+    summary: str
 
-    def update(
-        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
-    ) -> FilterStep:
-        A, G, Q = self.target.matrices(k)
-        return _uif_step(y, S, z, A, G, C, Q, R)
+    @property
+    def map_type(self) -> type[CovarianceMap]:
+        """The covariance-map class planners propagate."""
+        return self.filter_type.map_type
 
+    @property
+    def estimates_input(self) -> bool:
+        """Whether the filter estimates the unknown input ``d`` (``ρᵈ`` is meaningful)."""
+        return bool(self.map_type.estimates_input)
 
-@dataclass(frozen=True)
-class KalmanFilter(FilterBase):
-    """The Kalman-filter baseline for ``target`` that ignores the unknown input (``d = 0``).
+    @property
+    def certifiable(self) -> bool:
+        """Whether the certificate's proof applies to the filter's covariance map."""
+        return bool(self.map_type.certifiable)
 
-    Optimal when ``d = 0`` and biased otherwise. Its steps report ``input_estimate`` zeros and
-    ``input_covariance`` NaN of size ``n_d``, so that results stack like the
-    unknown-input filter's.
-    """
+    @property
+    def needs_observable_input(self) -> bool:
+        """Whether the filter needs ``rank(C G) = n_d``."""
+        return bool(self.map_type.needs_observable_input)
 
-    map_type: ClassVar[type[CovarianceMap]] = KalmanMap
+    @property
+    def parameters(self) -> dict[str, Any]:
+        """The filter's parameters and their defaults: the fields of its (dataclass) class
+        other than ``target``, declared there once (e.g. the IMM's ``transition``). Its
+        covariance map takes the same keyword arguments."""
+        if not is_dataclass(self.filter_type):
+            return {}
+        return {
+            f.name: f.default for f in fields(self.filter_type) if f.name != "target" and f.init
+        }
 
-    def update(
-        self, y: FloatArray, S: FloatArray, z: FloatArray, C: FloatArray, R: FloatArray, k: int
-    ) -> FilterStep:
-        A, _, Q = self.target.matrices(k)
-        res = _kalman_step(y, S, z, A, C, Q, R)
-        n_d = self.target.n_d
-        return FilterStep(res.state, res.covariance, np.zeros(n_d), np.full((n_d, n_d), np.nan))
+    def _check_parameters(self, parameters: dict[str, Any]) -> None:
+        unknown = sorted(set(parameters) - set(self.parameters))
+        if unknown:
+            taken = ", ".join(self.parameters) or "none"
+            raise ModelError(
+                f"filter {self.name!r} takes no parameter {unknown[0]!r}; its parameters are"
+                f" {taken}"
+            )
+
+    def make_filter(self, target: LinearTarget, **parameters: Any) -> SequentialFilter:
+        """The filter object for ``target`` (``parameters``: see :attr:`parameters`; the
+        defaults otherwise).
+
+        Raises:
+            ModelError: for a parameter the filter does not take, or a value it refuses.
+        """
+        self._check_parameters(parameters)
+        return self.filter_type(target, **parameters)
+
+    def make_map(self, target: LinearTarget, **parameters: Any) -> CovarianceMap:
+        """The covariance map for ``target`` (with the filter's ``parameters``).
+
+        Raises:
+            ModelError: for a parameter the filter does not take, or a value it refuses.
+        """
+        self._check_parameters(parameters)
+        return self.map_type(target, **parameters)  # type: ignore[call-arg]
