@@ -15,7 +15,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from infoacq.errors import ModelError, PlanningError
-from infoacq.planning import redundancy as red_mod
 from infoacq.planning.redundancy import (
     RedundancyDecision,
     is_algebraically_redundant,
@@ -307,7 +306,7 @@ def test_solver_failure_raises(monkeypatch: pytest.MonkeyPatch) -> None:
         def solve(self) -> Any:
             return SimpleNamespace(status=clarabel.SolverStatus.MaxIterations, x=[], z=[])
 
-    monkeypatch.setattr(red_mod.clarabel, "DefaultSolver", FailingSolver)
+    monkeypatch.setattr(clarabel, "DefaultSolver", FailingSolver)
     Sigma = np.eye(2)
     others = np.array([np.diag([2.0, 0.0]), np.diag([0.0, 2.0]), 3.0 * np.eye(2)])
     with pytest.raises(PlanningError, match="MaxIterations"):
