@@ -441,7 +441,7 @@ def test_format_value_and_the_plain_table() -> None:
 
 
 def test_cli_renders_the_report_with_rich_and_the_same_cells() -> None:
-    from infoacq.cli import _verify_table
+    from infoacq.cli.verify import _verify_table
 
     report = _report(("pass", "fail", "info"))
     text = _verify_table(report, width=100)

@@ -1,0 +1,117 @@
+"""``infoacq plan``: the plan of one planning problem (step 0 of a run of a scenario)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..errors import ConfigError
+from .commands import _int_at_least, _load_scenario, _non_negative_float, command
+
+__all__: list[str] = []
+
+
+def _configure_plan(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", metavar="CONFIG", help="scenario file (or built-in name, e.g. paper)")
+    p.add_argument(
+        "--method",
+        help="planner: greedy, exhaustive, rvi or anytime (default: the scenario's first rvi"
+        " policy, else its first policy)",
+    )
+    p.add_argument("--horizon", type=_int_at_least(1), help="planning horizon N")
+    p.add_argument("--epsilon", type=_non_negative_float, help="redundancy tolerance ε (rvi)")
+    p.add_argument("--delta", type=_non_negative_float, help="crossing distance δ (rvi)")
+    p.add_argument(
+        "--run",
+        type=_int_at_least(0),
+        default=0,
+        help="Monte-Carlo run whose initial state is planned from (default 0)",
+    )
+    p.add_argument(
+        "--no-certify",
+        dest="certify",
+        action="store_false",
+        default=None,
+        help="skip the optimality certificate (lower_bound is then null; default: the"
+        " policy's certify setting)",
+    )
+    p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
+
+
+def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
+    from dataclasses import replace
+
+    from ..sim.scenario import METHODS, PRUNING_OPTIONS
+
+    if args.method is not None and args.method not in METHODS:
+        raise ConfigError(
+            f"--method: unknown planner {args.method!r}; choose one of {', '.join(METHODS)}"
+        )
+    # Without --method: the scenario's first RVI policy (the paper's method), else its first.
+    wanted = args.method if args.method is not None else "rvi"
+    policy = None
+    for name in scenario.policy_names:
+        candidate = scenario.policy(name)
+        if candidate.method == wanted:
+            policy = candidate
+            break
+    if policy is None and args.method is None:
+        policy = scenario.policy(scenario.policy_names[0])
+    if policy is None:  # no policy of that method: the [planner] defaults with it
+        policy = replace(
+            scenario.policy(scenario.policy_names[0]), method=args.method, filter="uif", options=()
+        )
+    for flag in ("epsilon", "delta"):
+        if getattr(args, flag) is not None and flag not in PRUNING_OPTIONS[policy.method]:
+            raise ConfigError(
+                f"--{flag} applies to rvi only, not to {policy.method} (the anytime planner's"
+                " starting epsilon and delta are set in its policy's options table)"
+            )
+    changes = {
+        k: getattr(args, k)
+        for k in ("horizon", "epsilon", "delta", "certify")
+        if getattr(args, k) is not None
+    }
+    return replace(policy, **changes)
+
+
+@command("plan", "plan at step 0 of a scenario and print the plan", _configure_plan)
+def _plan(args: argparse.Namespace) -> int:
+    from ..models.team import control_values
+    from ..planning import plan, plan_to_dict
+    from ..sim.world import initial_problem
+
+    scenario = _load_scenario(args.config)
+    policy = _plan_policy(scenario, args)
+    problem = initial_problem(scenario, policy, args.run)
+    x0 = problem.x0
+    result = plan(problem, method=policy.method, certify=policy.certify, **policy.plan_options())
+    data = plan_to_dict(result)
+    if args.json:
+        print(json.dumps(data, allow_nan=False))
+        return 0
+    robot = problem.robot
+    describe = getattr(robot, "describe_control", None)
+    print(
+        f"plan by {data['method']} over horizon N={result.horizon} from"
+        f" x0={_vector(x0)}, run {args.run} of scenario {scenario.name!r}"
+    )
+    for k, u in enumerate(data["controls"]):
+        text = describe(u) if describe is not None else str(control_values(robot, u).tolist())
+        print(f"  u_{k} = #{u:<3d} {text}")
+    print(f"cost log det Σ_N = {result.cost:.6g}")
+    if data["lower_bound"] is not None:
+        print(
+            f"lower bound      = {data['lower_bound']:.6g}"
+            f" (gap certificate {data['gap_certificate']:.3g})"
+        )
+    print(
+        f"nodes expanded {data['nodes_expanded']}, kept {data['nodes_kept']},"
+        f" {1e3 * data['seconds']:.2f} ms"
+    )
+    return 0
+
+
+def _vector(x: Any) -> str:
+    return "[" + ", ".join(f"{float(v):.3g}" for v in x) + "]"
