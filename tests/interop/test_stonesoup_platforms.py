@@ -180,7 +180,7 @@ def _brute_force_values(problem: PlanningProblem) -> dict[tuple[float, ...], flo
         if k == 0:
             firsts = np.round(robot_positions(problem, x).reshape(len(seqs), -1), 9)
     costs = np.linalg.slogdet(S)[1]
-    if problem.uses_input_cost:
+    if problem.objective.needs_input_covariance:
         costs = costs + np.linalg.slogdet(S_input)[1]
     values: dict[tuple[float, ...], float] = {}
     for first, cost in zip(map(tuple, firsts), costs, strict=True):

@@ -15,12 +15,15 @@ result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
   plan that starts with it (a manager's ``k`` best actions);
 * :func:`plan` — dispatch by name, with the optimality certificate
   (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
+
+A problem's cost is its :class:`Objective` (:mod:`~.objective`).
 """
 
 from .anytime_rvi import anytime
 from .certification import Certificate, certificate, certify, optimal_cost_lower_bound
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
+from .objective import Objective
 from .options import Key, OptionSpec, PlannerSpec
 from .problem import (
     Plan,
@@ -43,6 +46,7 @@ __all__ = [
     "Certificate",
     "Key",
     "Layer",
+    "Objective",
     "OptionSpec",
     "Plan",
     "PlanStats",

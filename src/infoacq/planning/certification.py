@@ -43,15 +43,7 @@ from .information_bounds import (
 )
 from .problem import Plan, PlanningProblem, TargetBlocks
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
-from .tree import (
-    Layer,
-    block_cost,
-    combine_blocks,
-    compiled_riccati,
-    expand,
-    root_blocks,
-    root_layer,
-)
+from .tree import Layer, compiled_riccati, expand, root_blocks, root_layer
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",
@@ -431,8 +423,8 @@ def relaxed_cost(
 
     ``Sigma`` holds nodes' blocks, ``(..., B, n, n)`` in the order of
     :attr:`PlanningProblem.block_slices`, and each target's blocks are propagated by that
-    target's map (the cost of each block is returned; :func:`~.tree.combine_blocks` weighs
-    them).
+    target's map (the cost of each block is returned;
+    :meth:`~.objective.Objective.combine` weighs them).
 
     Args:
         problem: the planning problem.
@@ -503,7 +495,7 @@ def _propagated_cost(
     for i in range(problem.horizon - k_start):
         k = k_start + i + 1
         S, Sd = cmap(S, Cb[..., i, :, :], Rb[..., i, :, :], problem.k0 + k - 1)
-    return np.asarray(block_cost(problem, S, Sd), dtype=np.float64)
+    return np.asarray(problem.objective.block_cost(S, Sd), dtype=np.float64)
 
 
 def _compiled_propagated_cost(
@@ -663,7 +655,7 @@ def _root_certificate(
     try:
         roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         C, R = _stacked(roots)
-        value = float(combine_blocks(problem, relaxed_cost(problem, Sigma0, C, R)))
+        value = float(problem.objective.combine(relaxed_cost(problem, Sigma0, C, R)))
     except _NoCeilingError as exc:
         return _uncertified(0, 1, work, exc)
     return _certified(value, 0, 1, roots, work)
@@ -715,7 +707,7 @@ def _relaxed_from_layer(
     C = C.reshape(L, P, *C.shape[1:])
     R = R.reshape(L, P, *R.shape[1:])
     costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t)
-    return float(np.min(combine_blocks(problem, costs)))
+    return float(np.min(problem.objective.combine(costs)))
 
 
 def _stacked(sensors: Sequence[EquivalentSensor]) -> tuple[FloatArray, FloatArray]:

@@ -3,15 +3,9 @@
 A :class:`PlanningProblem` bundles what the tree search needs: the robot, its start state
 ``x0``, the sensor, the targets (:class:`TrackedTarget`: each one's model, mean ``y0`` and
 covariance ``Σ0`` at planning time, optional samples, weight), the horizon ``N``, the cost and
-the filter. Every planner returns a :class:`Plan`.
-
-Costs (``σ = (u_0, ..., u_{N-1})``, first measurement at ``k = 1``):
-
-* ``"state"`` (default): ``J(σ) = log det Σ_N`` — the reduced problem, eq. ``problem_reduce``,
-  which Algorithm 1 of the paper solves;
-* ``"state+input"``: ``J(σ) = log det Σ_N + log det Σᵈ_{N-1}`` — the full problem, eq.
-  ``problem1``, where ``Σᵈ_{N-1} = ρᵈ(Σ_{N-1})`` is the input covariance produced by the last
-  update.
+the filter. Every planner returns a :class:`Plan`. The costs are defined in
+:mod:`~infoacq.planning.objective`; a problem's :attr:`~PlanningProblem.objective` is the one
+the engine evaluates.
 
 Sensor noise that depends on where the target is (``R(x, y)``, e.g. a range sensor) is
 evaluated at the *predicted target mean* ``y_k = A_{k-1} y_{k-1}`` (``y_0`` given), i.e. the
@@ -40,6 +34,7 @@ from ..models.obstacle_map import ObstacleMap
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
+from .objective import COSTS, CostName, Objective, check_cost, has_input_term
 
 __all__ = [
     "COSTS",
@@ -58,9 +53,6 @@ __all__ = [
 
 
 IntArray = NDArray[np.intp]
-CostName = Literal["state", "state+input"]
-
-COSTS: tuple[str, ...] = ("state", "state+input")
 RiccatiKernel = Literal["reference", "compiled"]
 #: How the search evaluates the Riccati map of a one-block target (Kalman, IMM): the NumPy
 #: reference every result so far was computed with, or the compiled kernel that sampled and
@@ -170,7 +162,7 @@ class PlanningProblem:
     Every node carries ``B = Σ_t K_t`` covariance blocks: each target's (``K_t`` its samples,
     else 1), in the order of :attr:`targets` (:attr:`block_slices`). The cost is
     ``Σ_t β_t J_t(σ)``, ``J_t`` target ``t``'s cost (the mean over its blocks): the blocks'
-    costs weighted by :attr:`block_weights`. One target is a tuple of one.
+    costs weighted by :attr:`block_weights` (:attr:`objective`). One target is a tuple of one.
 
     Attributes:
         robot: the sensing robot (finite control set ``U``; a team is one robot).
@@ -179,8 +171,10 @@ class PlanningProblem:
         targets: the targets (:class:`TrackedTarget`, at least one), each with its model,
             estimate, optional samples and weight.
         horizon: the planning horizon ``N >= 1``.
-        cost: ``"state"`` (``log det Σ_N``, eq. ``problem_reduce``, default) or
-            ``"state+input"`` (``log det Σ_N + log det Σᵈ_{N-1}``, eq. ``problem1``).
+        cost: a name of :data:`~infoacq.planning.objective.COSTS`: ``"state"``
+            (``log det Σ_N``, eq. ``problem_reduce``, default) or ``"state+input"``
+            (``log det Σ_N + log det Σᵈ_{N-1}``, eq. ``problem1``); :attr:`objective` is its
+            :class:`~infoacq.planning.objective.Objective`.
         filter: a name of :data:`infoacq.estimation.FILTERS`: ``"uif"`` (unknown-input
             filter, eq. ``neat_update``; default) or ``"kalman"`` (the baseline that ignores
             ``d``; no input estimate, so only ``cost="state"``).
@@ -250,8 +244,7 @@ class PlanningProblem:
         k0 = _check_index("problem.k0", self.k0, 0)
         object.__setattr__(self, "horizon", N)
         object.__setattr__(self, "k0", k0)
-        if self.cost not in COSTS:
-            raise ModelError(f"problem.cost must be one of {COSTS}; got {self.cost!r}")
+        check_cost(self.cost)
         if self.riccati_kernel not in RICCATI_KERNELS:
             raise ModelError(
                 f"problem.riccati_kernel must be one of {RICCATI_KERNELS}; got"
@@ -263,9 +256,9 @@ class PlanningProblem:
                 f" {self.filter!r}"
             )
         spec = filter_spec(self.filter)
-        if self.cost == "state+input" and not spec.estimates_input:
+        if has_input_term(self.cost) and not spec.estimates_input:
             raise ModelError(
-                f"cost 'state+input' needs the unknown-input estimate, which filter"
+                f"cost {self.cost!r} needs the unknown-input estimate, which filter"
                 f" {self.filter!r} does not produce; use a filter that estimates it (e.g."
                 " filter='uif') or cost='state'"
             )
@@ -363,17 +356,15 @@ class PlanningProblem:
         return tuple(part.slice for part in self.target_blocks)
 
     @property
-    def block_weights(self) -> FloatArray:
-        """``(B,)`` each block's weight in the cost: ``β_t / K_t`` for a block of target
-        ``t`` with ``K_t`` blocks (the mean over a target's samples, summed over targets
-        with weights ``β_t``)."""
-        return self._derived["block_weights"]
+    def objective(self) -> Objective:
+        """The cost as the engine evaluates it: per block, combined over the blocks, and
+        whether it needs the input covariance (:class:`~.objective.Objective`)."""
+        return self._derived["objective"]
 
     @property
-    def weighs_blocks(self) -> bool:
-        """Whether the cost is a weighted sum of the blocks' costs other than their mean
-        (several targets, or a weight other than 1)."""
-        return self._derived["weighted"]
+    def block_weights(self) -> FloatArray:
+        """``(B,)`` each block's weight in the cost (:attr:`.Objective.block_weights`)."""
+        return self.objective.block_weights
 
     @property
     def root_covariances(self) -> FloatArray:
@@ -391,11 +382,6 @@ class PlanningProblem:
             reps.setflags(write=False)
             self._derived["reps"] = reps
         return reps
-
-    @property
-    def uses_input_cost(self) -> bool:
-        """Whether the cost includes ``log det Σᵈ_{N-1}`` (eq. ``problem1``)."""
-        return self.cost == "state+input"
 
     def with_start(
         self, x0: Any, Sigma0: Any, y0: Any, k0: int, samples: Any = None
@@ -497,8 +483,8 @@ def _block_layout(
     maps: Sequence[CovarianceMap],
 ) -> dict[str, Any]:
     """The block axis of ``targets`` at ``problem``'s start: ``parts``
-    (:class:`TargetBlocks`), ``means``, ``blocks``, ``block_weights`` (``β_t / K_t`` per
-    block), ``weighted`` (anything but the plain mean over the blocks) and ``root``."""
+    (:class:`TargetBlocks`), ``means``, ``blocks``, the ``objective`` over the blocks and
+    ``root``."""
     counts = [1 if t.samples is None else int(t.samples.shape[0]) for t in targets]
     edges = np.cumsum([0, *counts]).tolist()
     means = np.stack([problem._check_start(t, problem.x0, problem.k0) for t in targets])
@@ -509,10 +495,7 @@ def _block_layout(
             zip(targets, maps, itertools.pairwise(edges), strict=True)
         )
     )
-    block_weights = np.concatenate(
-        [np.full(K, t.weight / K) for K, t in zip(counts, targets, strict=True)]
-    )
-    block_weights.setflags(write=False)
+    objective = Objective.for_targets(problem.cost, [t.weight for t in targets], counts)
     if len(targets) == 1 and counts[0] == 1:
         root = np.array(targets[0].Sigma0[None])
     else:
@@ -524,8 +507,7 @@ def _block_layout(
         "parts": parts,
         "means": means,
         "blocks": int(edges[-1]),
-        "block_weights": block_weights,
-        "weighted": len(targets) > 1 or targets[0].weight != 1.0,
+        "objective": objective,
         "root": root,
     }
 

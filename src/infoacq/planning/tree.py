@@ -14,8 +14,8 @@ Every node carries ``B`` covariance blocks, each target's side by side
 (:attr:`PlanningProblem.target_blocks`): one per target, or, for a target with samples,
 one block ``Σ^(i)`` per sampled trajectory, ``C`` and ``R`` of block ``i`` at depth ``k``
 evaluated at ``samples[i, k]``. The blocks form one block-diagonal covariance, each
-target's blocks mapped by its own covariance map, and a node's cost is the blocks' costs
-weighted by :attr:`PlanningProblem.block_weights` (the mean over a target's blocks, the
+target's blocks mapped by its own covariance map, and a node's cost is the problem's
+:attr:`~PlanningProblem.objective` of its blocks (the mean over a target's blocks, the
 targets weighted by ``β_t``; ``docs/research/expected-information.md``,
 ``docs/guide/several-targets.md``).
 """
@@ -37,7 +37,7 @@ from ..errors import ModelError, PlanningError
 from ..estimation.kalman import ScaledNoise
 from ..models.obstacle_map import admissible_controls
 from ..models.sensor_protocol import ScalarNoise
-from ._scan import log_det_spd
+from .objective import log_det
 from .problem import IntArray, Plan, PlanningProblem, PlanStats, TargetBlocks
 
 __all__ = [
@@ -46,8 +46,6 @@ __all__ = [
     "SearchCounter",
     "backtrack",
     "best_successor",
-    "block_cost",
-    "combine_blocks",
     "compiled_riccati",
     "concatenate_layers",
     "expand",
@@ -55,7 +53,6 @@ __all__ = [
     "first_occurrences",
     "log_det",
     "merge_identical",
-    "node_cost",
     "root_blocks",
     "root_layer",
     "sensor_at_depth",
@@ -118,53 +115,6 @@ def concatenate_layers(layers: Sequence[Layer]) -> Layer:
     )
 
 
-def log_det(S: FloatArray) -> FloatArray:
-    """``log det S`` of covariances ``(..., n, n)`` by Cholesky (``+inf`` where ``S`` is not
-    positive definite)."""
-    S = np.asarray(S, dtype=np.float64)
-    return log_det_spd(S.reshape(-1, *S.shape[-2:])).reshape(S.shape[:-2])
-
-
-def block_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
-    """The problem's cost of single covariance blocks: ``log det Σ`` (eq. ``problem_reduce``),
-    plus ``log det Σᵈ`` for ``cost="state+input"`` (eq. ``problem1``); shape ``(...)`` for
-    ``(..., n, n)`` covariances."""
-    cost = log_det(Sigma)
-    if problem.uses_input_cost:
-        cost = cost + log_det(Sigma_input)
-    return cost
-
-
-def combine_blocks(problem: PlanningProblem, costs: FloatArray) -> FloatArray:
-    """A node's cost from its blocks' costs ``(..., B)``: their mean (one target), or their
-    sum weighted by :attr:`PlanningProblem.block_weights` (``Σ_t β_t`` times the mean over
-    target ``t``'s blocks)."""
-    if problem.weighs_blocks:
-        return np.asarray(np.asarray(costs) @ problem.block_weights, dtype=np.float64)
-    costs = np.asarray(costs, dtype=np.float64)
-    if costs.shape[-1] == 1:  # the mean of one block, bit for bit (-0.0 becomes 0.0)
-        return costs[..., 0] + 0.0
-    return np.asarray(np.mean(costs, axis=-1), dtype=np.float64)
-
-
-def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
-    """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
-    ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``), averaged over the
-    blocks (the last axis after the matrices): ``(1/B) Σ_i log det Σ_k^(i)``, i.e. ``1/B``
-    times ``log det`` of the block-diagonal covariance (``docs/research/expected-information.md``);
-    with several targets, weighted by :func:`combine_blocks`.
-
-    Args:
-        problem: the planning problem.
-        Sigma: ``(..., B, n, n)`` covariances.
-        Sigma_input: ``(..., B, n_d, n_d)`` input covariances.
-
-    Returns:
-        ``(...)`` costs.
-    """
-    return combine_blocks(problem, block_cost(problem, Sigma, Sigma_input))
-
-
 def root_blocks(problem: PlanningProblem) -> FloatArray:
     """The root's ``(B, n, n)`` covariance blocks: each target's ``Σ0`` in each of its
     blocks (:attr:`PlanningProblem.root_covariances`, a new array)."""
@@ -182,7 +132,7 @@ def root_layer(problem: PlanningProblem) -> Layer:
         Sigma_input=Sigma_input,
         parent=np.full(1, -1, dtype=np.intp),
         control=np.full(1, -1, dtype=np.intp),
-        cost=combine_blocks(problem, log_det(Sigma)),
+        cost=problem.objective.combine(log_det(Sigma)),
     )
 
 
@@ -248,8 +198,9 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
         for part in problem.target_blocks
     ]
     Sigma, Sigma_input = _joined([p[0] for p in parts]), _joined([p[1] for p in parts])
-    costs = [block_cost(problem, S, Sd) if c is None else c for S, Sd, c in parts]
-    cost = combine_blocks(problem, _joined(costs, axis=-1))
+    objective = problem.objective
+    costs = [objective.block_cost(S, Sd) if c is None else c for S, Sd, c in parts]
+    cost = objective.combine(_joined(costs, axis=-1))
     out = Layer(
         states=states,
         Sigma=Sigma,
@@ -297,7 +248,7 @@ def _target_successors(
     (:meth:`~infoacq.estimation.maps.CovarianceMap.successors_with_log_det`)."""
     cmap = part.covariance_map
     k_map = problem.k0 + k - 1
-    if cmap.fused_successors and not problem.uses_input_cost:
+    if cmap.fused_successors and not problem.objective.needs_input_covariance:
         C, R = sensor_at_depth(problem, part, states, k, scaled=part.count > 1 or compiled)
         return cmap.successors_with_log_det(parents, m, C, R, k_map, compiled=compiled)
     C, R = sensor_at_depth(problem, part, states, k)
@@ -307,8 +258,8 @@ def _target_successors(
 def compiled_riccati(problem: PlanningProblem, part: TargetBlocks) -> Any:
     """Target ``part``'s fused Riccati step (its map's ``successors_with_log_det``) when
     the search runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
-    ``fused_successors``, the state cost only); else None."""
-    if problem.riccati_kernel != "compiled" or problem.uses_input_cost:
+    ``fused_successors``, an objective without the input covariance); else None."""
+    if problem.riccati_kernel != "compiled" or problem.objective.needs_input_covariance:
         return None
     cmap = part.covariance_map
     return cmap.successors_with_log_det if cmap.fused_successors else None
