@@ -467,9 +467,11 @@ def decision_split(problems: list[Problem], horizon: int = 5) -> dict[str, list[
         def build(manager: Any = manager, track: Any = track) -> PlanningProblem:
             return manager.problem({track}, when)[0]
 
-        def planned(certify: bool) -> float:
+        def planned(certify: bool, execution: Any = manager.execution) -> float:
             problem = build()
-            return timed(lambda: plan(problem, "rvi", certify=certify, **RVI_OPTIONS))[1]
+            return timed(
+                lambda: plan(problem, "rvi", certify=certify, execution=execution, **RVI_OPTIONS)
+            )[1]
 
         split["decision"].append(infoacq_choice(p, "rvi", horizon, RVI_OPTIONS, certify=True)[2])
         split["problem"].append(timed(build)[1])
@@ -531,7 +533,7 @@ def stripped_down_rvi(
     # What it assumes (the benchmark's problems), checked rather than trusted:
     assert isinstance(problem.robot, GridMoves) and isinstance(problem.sensor, RangeSensor)
     assert problem.target_count == 1 and problem.blocks == 1 and problem.obstacles.is_empty
-    assert problem.filter == "kalman" and problem.riccati_kernel == "compiled"
+    assert problem.filter == "kalman"
     assert problem.targets[0].model.n_y == 4 and np.array_equal(  # a target model constant in time
         problem.targets[0].model.matrices(0)[0],
         problem.targets[0].model.matrices(problem.horizon)[0],
@@ -618,24 +620,25 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
     when = START + STEP
     for i, p in enumerate(problems):
         man, tracks = infoacq_manager(p, "rvi", horizon, RVI_OPTIONS, True), {track_of(p)}
-        problem = man.problem(tracks, when)[0]
+        problem, execution = man.problem(tracks, when)[0], man.execution
         got = stripped_down_rvi(problem)
         if got is None:
             exact += 1
             continue
-        reference = plan(problem, "rvi", certify=False, **RVI_OPTIONS)
+        reference = plan(problem, "rvi", certify=False, execution=execution, **RVI_OPTIONS)
         same += got[0] == reference.cost and got[1] == int(reference.controls[0])
 
         def search(problem: PlanningProblem = problem) -> None:
             stripped_down_rvi(problem)
 
-        def engine_search(problem: PlanningProblem = problem) -> None:
-            plan(problem, "rvi", certify=False, **RVI_OPTIONS)
+        def engine_search(problem: PlanningProblem = problem, execution: Any = execution) -> None:
+            plan(problem, "rvi", certify=False, execution=execution, **RVI_OPTIONS)
 
         alone.append(min(timed(search)[1] for _ in range(5)))
         engine.append(min(timed(engine_search)[1] for _ in range(5)))
 
-        certified += stripped_down_certificate(problem) == certificate(problem).lower_bound
+        bound = certificate(problem, execution=execution).lower_bound
+        certified += stripped_down_certificate(problem) == bound
 
         def decision(man: Any = man, tracks: Any = tracks, lean: bool = False) -> None:
             posed, mover = man.problem(tracks, when)
@@ -644,7 +647,7 @@ def floor_split(problems: list[Problem], horizon: int = 5) -> dict[str, Any]:
             if lean:
                 stripped_down_certificate(posed)
             else:
-                certificate(posed)
+                certificate(posed, execution=man.execution)
             mover.acting(posed.robot, found[1])
 
         np.random.seed(i)

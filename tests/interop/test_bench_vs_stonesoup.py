@@ -84,7 +84,13 @@ def test_the_stripped_down_search_gives_the_engines_plan_or_declines() -> None:
         got = bench.stripped_down_rvi(problem)
         outcomes.append(got is not None)
         if got is not None:
-            ref = bench.plan(problem, "rvi", certify=False, **bench.RVI_OPTIONS)
+            ref = bench.plan(
+                problem,
+                "rvi",
+                certify=False,
+                execution=manager.execution,  # the compiled kernel, as the stripped-down search
+                **bench.RVI_OPTIONS,
+            )
             assert got == (ref.cost, int(ref.controls[0]))
     assert any(outcomes) and not all(outcomes)
 
@@ -110,6 +116,6 @@ def test_the_stripped_down_certificate_is_the_root_certificate_bit_for_bit(fog: 
     for p in bench.problem_set(bench.HELD_BACK_SEED, 3, fog):
         manager = bench.infoacq_manager(p, "rvi", 4, bench.RVI_OPTIONS, True)
         problem = manager.problem({bench.track_of(p)}, bench.START + bench.STEP)[0]
-        bound = bench.certificate(problem).lower_bound
+        bound = bench.certificate(problem, execution=manager.execution).lower_bound
         assert np.isfinite(bound)
         assert bench.stripped_down_certificate(problem) == bound

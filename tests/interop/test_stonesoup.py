@@ -38,7 +38,7 @@ from infoacq.models import (
     constant_velocity_target,
     simulate_target,
 )
-from infoacq.planning import PlanningProblem, TrackedTarget
+from infoacq.planning import ExecutionOptions, PlanningProblem, TrackedTarget
 from infoacq.planning.registry import plan
 from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
 from tests.interop.stonesoup_helpers import START
@@ -287,7 +287,7 @@ def test_manager_picks_the_first_action_of_plan(
     np.testing.assert_allclose(np.ravel(actions[0].target_value), ref.states[1, :2], atol=1e-12)
     report = manager.last_plan
     assert report is not None and report.actions == actions
-    assert report.problem.riccati_kernel == "compiled"  # the manager's default
+    assert report.execution == manager.execution == ExecutionOptions(riccati_kernel="compiled")
     if method != "anytime":  # the anytime planner's rounds depend on the clock
         assert report.reward == pytest.approx(-ref.cost, rel=1e-12)
     assert report.lower_bound <= -report.reward + 1e-12
@@ -336,9 +336,8 @@ def test_manager_plans_for_several_tracks_as_plan_does(method: str) -> None:
         ],
         horizon=2,
         filter="kalman",
-        riccati_kernel="compiled",
     )
-    ref = plan(problem, method, **options)
+    ref = plan(problem, method, execution=manager.execution, **options)
     np.testing.assert_allclose(np.ravel(action.target_value), ref.states[1, :2], atol=1e-12)
     report = manager.last_plan
     assert report.problem.target_count == 3

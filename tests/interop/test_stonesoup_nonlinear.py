@@ -463,6 +463,6 @@ def test_repeated_decisions_plan_the_same() -> None:
     for report in reports[1:]:
         np.testing.assert_array_equal(report.plan.controls, first.plan.controls)
         assert report.reward == first.reward and report.lower_bound == first.lower_bound
-    fresh = plan(first.problem, "rvi", epsilon=0.1, delta=1.0)
+    fresh = plan(first.problem, "rvi", execution=first.execution, epsilon=0.1, delta=1.0)
     np.testing.assert_array_equal(fresh.controls, first.plan.controls)
     assert -fresh.cost == first.reward

@@ -381,4 +381,5 @@ def test_two_bearing_only_platforms_run_the_unknown_input_filter_as_a_team() -> 
     team.choose_actions({track}, TIME)
     report = team.last_plan
     assert isinstance(report.problem.sensor, TeamSensor) and report.problem.filter == "uif"
-    assert report.plan.cost == plan(report.problem, "coordinate_descent").cost
+    again = plan(report.problem, "coordinate_descent", execution=report.execution)
+    assert report.plan.cost == again.cost

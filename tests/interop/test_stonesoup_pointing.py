@@ -188,7 +188,6 @@ def _reference(robot: Any, x0: Any, sensor: Any, y0: Any, horizon: int) -> Plann
         targets=[TrackedTarget(constant_velocity_target(1.0, 0.1), y0, np.eye(4))],
         horizon=horizon,
         filter="kalman",
-        riccati_kernel="compiled",
     )
 
 
@@ -214,6 +213,7 @@ def test_manager_points_a_radar_as_plan_does(
     ref = plan(
         _reference(robot, [1.0, -2.0, 0.0], iss.from_radar(radar)[0], y0, horizon),
         method,
+        execution=manager.execution,  # the compiled Riccati kernel, the manager's default
         **options,
     )
     assert float(action.target_value) == pytest.approx(ref.states[1, 2], abs=1e-12)
@@ -272,7 +272,11 @@ def test_manager_moves_a_platform_and_points_the_radar_it_carries() -> None:
         mover.moves.targets[:, :2] - 0.0,
         iss.PointingActions.of(next(iter(radar.actions(TIME)))).turns,
     )
-    ref = plan(_reference(robot, [0.0, 0.0, 0.0], iss.from_radar(radar)[0], y0, 2), "exhaustive")
+    ref = plan(
+        _reference(robot, [0.0, 0.0, 0.0], iss.from_radar(radar)[0], y0, 2),
+        "exhaustive",
+        execution=manager.execution,
+    )
     (move,), (turn,) = config[platform], config[radar]
     np.testing.assert_allclose(np.ravel(move.target_value), ref.states[1, :2], atol=1e-12)
     assert float(turn.target_value) == pytest.approx(ref.states[1, 2], abs=1e-12)

@@ -1,12 +1,12 @@
-"""``PlanningProblem.riccati_kernel``: the one-block Riccati maps (Kalman, IMM) evaluated by
-the NumPy reference (default) or the compiled kernel, which must plan the same to round-off.
+"""``ExecutionOptions.riccati_kernel``: the one-block Riccati maps (Kalman, IMM) evaluated by
+the NumPy reference (default) or the compiled kernel, which must plan the same to round-off;
+the choice is the search's, passed to ``plan()``, not the problem's.
 
 Run time: about 2 s (plus numba compilation on a cold cache).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -15,8 +15,12 @@ import pytest
 import infoacq.estimation.kalman as kalman
 from infoacq.errors import ModelError
 from infoacq.models import Disc, RangeSensor, Regions, SpeedHeadingRobot, constant_velocity_target
-from infoacq.planning import PlanningProblem, plan
+from infoacq.planning import ExecutionOptions, PlanningProblem, RecedingHorizonController, plan
+from infoacq.planning.options import PlannerSpec
+from infoacq.planning.ranking import rank_first_controls
 from tests.helpers import one_target_problem
+
+COMPILED = ExecutionOptions(riccati_kernel="compiled")
 
 CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0),))
 
@@ -52,10 +56,13 @@ def _count_kernel_calls(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
 
 
 def test_the_reference_is_the_default_and_a_bad_kernel_is_refused() -> None:
-    problem = _problem(0, "kalman")
-    assert problem.riccati_kernel == "reference"
+    assert ExecutionOptions().riccati_kernel == "reference"
     with pytest.raises(ModelError, match=r"riccati_kernel must be one of .*'compiled'.*'fast'"):
-        _problem(0, "kalman", riccati_kernel="fast")
+        ExecutionOptions(riccati_kernel="fast")
+    with pytest.raises(ModelError, match="execution must be an ExecutionOptions"):
+        plan(_problem(0, "kalman"), "greedy", execution="compiled")
+    with pytest.raises(TypeError):  # not a field of the problem any more
+        _problem(0, "kalman", riccati_kernel="compiled")
 
 
 @pytest.mark.parametrize("filter_name", ["kalman", "imm"])
@@ -69,12 +76,11 @@ def test_the_compiled_kernel_plans_as_the_reference(
     calls = _count_kernel_calls(monkeypatch)
     options = {"epsilon": 0.1, "delta": 1.0} if method == "rvi" else {}
     for seed in range(4):
-        reference = _problem(seed, filter_name)
-        compiled = dataclasses.replace(reference, riccati_kernel="compiled")
+        problem = _problem(seed, filter_name)
         before = calls["n"]
-        want = plan(reference, method, **options)
+        want = plan(problem, method, **options)
         assert calls["n"] == before  # the reference never runs the kernel
-        got = plan(compiled, method, **options)
+        got = plan(problem, method, execution=COMPILED, **options)
         assert calls["n"] > before
         assert got.cost == pytest.approx(want.cost, rel=1e-12, abs=1e-12)
         assert got.lower_bound == pytest.approx(want.lower_bound, rel=1e-12, abs=1e-12)
@@ -82,36 +88,57 @@ def test_the_compiled_kernel_plans_as_the_reference(
         np.testing.assert_allclose(got.covariances, want.covariances, rtol=1e-10, atol=1e-12)
 
 
-def test_re_posing_keeps_the_kernel() -> None:
-    problem = _problem(1, "kalman", riccati_kernel="compiled")
-    again = problem.with_start(
-        problem.x0 + 0.5, problem.targets[0].Sigma0[None], problem.targets[0].y0[None], 0
-    )
-    assert again.riccati_kernel == "compiled"
-    assert dataclasses.replace(problem, horizon=2).riccati_kernel == "compiled"
+def test_the_controller_and_the_ranking_run_the_kernel_they_are_given(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Receding-horizon control and the ranking of first controls pass their execution
+    options to every search (and certificate): the same plans as ``plan()`` with them."""
+    calls = _count_kernel_calls(monkeypatch)
+    problem = _problem(1, "kalman")
+    x, Sigma, y = problem.x0, problem.targets[0].Sigma0[None], problem.targets[0].y0[None]
+    for execution in (ExecutionOptions(), COMPILED):
+        before = calls["n"]
+        controller = RecedingHorizonController(problem, "exhaustive", execution=execution)
+        _, got = controller.next_control(x, Sigma, y, 0)
+        want = plan(problem, "exhaustive", certify=False, execution=execution)
+        assert (calls["n"] > before) == execution.compiled_riccati
+        assert got.cost == want.cost and got.controls.tolist() == want.controls.tolist()
+        best, ranking = rank_first_controls(problem, "exhaustive", execution=execution)
+        assert best.cost == plan(problem, "exhaustive", execution=execution).cost
+        assert ranking[0].value == best.cost
+
+
+def test_a_planner_without_the_execution_keyword_takes_only_the_defaults() -> None:
+    def plain(problem: PlanningProblem) -> Any:
+        return "planned"
+
+    spec = PlannerSpec(name="plain", function=plain, summary="no execution keyword")
+    problem = _problem(0, "kalman")
+    assert spec.run(problem, {}, spec.check_execution(ExecutionOptions())) == "planned"
+    with pytest.raises(ModelError, match="planner 'plain' does not take execution options"):
+        spec.check_execution(COMPILED)
 
 
 @pytest.mark.parametrize("per_block", [False, True])
-def test_the_certificates_relaxed_cost_runs_the_kernel_of_the_problem(
+def test_the_certificates_relaxed_cost_runs_the_kernel_it_is_given(
     per_block: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """``relaxed_cost`` of a compiled problem (sensors shared by the blocks, or per block)
-    runs the compiled kernel and equals the reference problem's to round-off."""
+    """``relaxed_cost`` with the compiled kernel (sensors shared by the blocks, or per block)
+    runs it and equals the reference's to round-off."""
     from infoacq.planning.certification import relaxed_cost
 
     calls = _count_kernel_calls(monkeypatch)
     rng = np.random.default_rng(3)
-    reference = _problem(2, "kalman", horizon=4)
-    compiled = dataclasses.replace(reference, riccati_kernel="compiled")
-    K = reference.horizon
+    problem = _problem(2, "kalman", horizon=4)
+    K = problem.horizon
     C = rng.normal(size=(K, 2, 4))
     R = np.stack([np.diag(rng.uniform(0.1, 2.0, 2)) for _ in range(K)])
     if per_block:
         C, R = C[None], R[None]
-    Sigma = reference.targets[0].Sigma0[None]
-    want = relaxed_cost(reference, Sigma, C, R)
+    Sigma = problem.targets[0].Sigma0[None]
+    want = relaxed_cost(problem, Sigma, C, R)
     assert calls["n"] == 0
-    got = relaxed_cost(compiled, Sigma, C, R)
+    got = relaxed_cost(problem, Sigma, C, R, execution=COMPILED)
     assert calls["n"] == K
     assert got.shape == want.shape == (1,)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

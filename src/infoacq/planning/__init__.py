@@ -16,11 +16,13 @@ result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
 * :func:`plan` — dispatch by name, with the optimality certificate
   (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
 
-A problem's cost is its :class:`Objective` (:mod:`~.objective`).
+A problem's cost is its :class:`Objective` (:mod:`~.objective`); how a search runs, not part
+of the problem, is :class:`ExecutionOptions` (:mod:`~.execution`), passed to :func:`plan`.
 """
 
 from .anytime_rvi import anytime
 from .certification import Certificate, certificate, certify, optimal_cost_lower_bound
+from .execution import ExecutionOptions
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
 from .objective import Objective
@@ -44,6 +46,7 @@ from .tree import Layer, backtrack, expand, root_layer
 __all__ = [
     "PLANNERS",
     "Certificate",
+    "ExecutionOptions",
     "Key",
     "Layer",
     "Objective",

@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 from .._keys import Key
 from ..errors import ModelError
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .greedy_search import greedy
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
 from .problem import Plan, PlanningProblem
@@ -62,6 +63,7 @@ def anytime(
     merge: bool = True,
     tol: float = 1e-9,
     on_improve: Callable[[Plan], None] | None = None,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """Anytime RVI: rounds of RVI with shrinking ``(ε, δ)`` until a budget runs out.
 
@@ -81,6 +83,7 @@ def anytime(
         merge: merge identical successors.
         tol: relative tolerance of the redundancy test.
         on_improve: called with each plan that improves on the incumbent.
+        execution: how the search runs (:class:`~.execution.ExecutionOptions`).
 
     Returns:
         The best plan found, with ``method="anytime"``; its ``stats`` total all rounds
@@ -103,7 +106,7 @@ def anytime(
     start = time.perf_counter()
     deadline = math.inf if checked["time_budget"] is None else start + checked["time_budget"]
 
-    best = greedy(problem)
+    best = greedy(problem, execution=execution)
     total = SearchCounter(start=start)
     total.expanded = best.stats.nodes_expanded
     total.pruned.update(best.stats.pruned)
@@ -115,7 +118,16 @@ def anytime(
     for eps, dlt in pruning_schedule(eps0, dlt0, s, levels):
         counter = SearchCounter()
         try:
-            plan = rvi_search(problem, eps, dlt, counter, merge=merge, tol=tol, budget=budget)
+            plan = rvi_search(
+                problem,
+                eps,
+                dlt,
+                counter,
+                merge=merge,
+                tol=tol,
+                budget=budget,
+                execution=execution,
+            )
         except BudgetExhausted:
             total.add(counter)
             break

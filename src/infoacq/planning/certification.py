@@ -31,6 +31,7 @@ from .._validate import FloatArray, implements
 from ..errors import ModelError, PlanningError
 from ..models.sensor_protocol import InformationCeiling, ScalarNoise
 from ..models.team import TeamRobot, TeamSensor
+from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
 from .information_bounds import (
     BoundKind,
     EquivalentSensor,
@@ -410,6 +411,8 @@ def relaxed_cost(
     C_bar: FloatArray,
     R_bar: FloatArray,
     k_start: int = 0,
+    *,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> FloatArray:
     """The problem's cost after propagating ``Σ`` with the given sensors for every step.
 
@@ -432,6 +435,7 @@ def relaxed_cost(
         C_bar: ``(K, p̄, n)`` (every block) or ``(..., B, K, p̄, n)`` with ``K = N − k_start``.
         R_bar: ``(K, p̄, p̄)`` or ``(..., B, K, p̄, p̄)``.
         k_start: the depth of ``Sigma``.
+        execution: the search's execution options (the Riccati kernel it runs).
 
     Returns:
         ``(..., B)`` costs.
@@ -463,6 +467,7 @@ def relaxed_cost(
             _blocks_of(Cb, lead, sl),
             _blocks_of(Rb, lead, sl),
             k_start,
+            execution,
         ).reshape(S_t.shape[:-2])
     return out
 
@@ -483,11 +488,12 @@ def _propagated_cost(
     Cb: FloatArray,
     Rb: FloatArray,
     k_start: int,
+    execution: ExecutionOptions,
 ) -> FloatArray:
     """:func:`relaxed_cost` of one target's blocks ``S`` ``(P, n, n)`` with ``(C̄, R̄)``
     ``(P, K, ·, ·)`` (the map of its own model; with the compiled Riccati kernel,
     :func:`_compiled_propagated_cost`)."""
-    fused = compiled_riccati(problem, part)
+    fused = compiled_riccati(problem, part, execution)
     if fused is not None:
         return _compiled_propagated_cost(problem, fused, S, Cb, Rb, k_start)
     cmap = part.covariance_map
@@ -508,8 +514,8 @@ def _compiled_propagated_cost(
 ) -> FloatArray:
     """:func:`_propagated_cost` of blocks ``S`` ``(B, n, n)`` with ``(C̄_k, R̄_k)`` of
     shapes ``(K, ·, ·)`` (all blocks) or ``(B, K, ·, ·)`` (per block), by the compiled kernel
-    the search runs (``riccati_kernel="compiled"``): the same map to round-off, and
-    ``log det Σ_N`` from its Cholesky factor."""
+    the search runs (``riccati_kernel="compiled"``, :class:`~.execution.ExecutionOptions`): the
+    same map to round-off, and ``log det Σ_N`` from its Cholesky factor."""
     B, n = S.shape[0], S.shape[-1]
     parents = S[None]
     logdet: Any = None
@@ -595,6 +601,7 @@ def certificate(
     max_states: int = DEFAULT_MAX_STATES,
     node_budget: int = CERTIFICATE_NODE_BUDGET,
     work_budget: int | None = None,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Certificate:
     """A lower bound on the optimal cost of ``problem``, with its provenance.
 
@@ -607,6 +614,8 @@ def certificate(
         work_budget: limit on the reachable robot states visited (summed over the steps and,
             for ``depth > 0``, over the start nodes); past it the sensor's information ceiling
             bounds the remaining steps (module docstring). None: the exact sets throughout.
+        execution: the search's execution options (the exact layers and the relaxation
+            run the Riccati kernel the search runs).
 
     Returns:
         A :class:`Certificate`; its ``lower_bound`` is NaN (with the ``reason``) if the
@@ -617,6 +626,7 @@ def certificate(
         PlanningError: if a limit is exceeded.
     """
     check_certifiable(problem)
+    execution = check_execution(execution)
     t = _check_depth(problem, depth)
     if work_budget is not None and (
         isinstance(work_budget, bool) or not isinstance(work_budget, int | np.integer)
@@ -624,7 +634,7 @@ def certificate(
         raise ModelError(f"work_budget must be an integer or None; got {work_budget!r}")
     work = _Work(None if work_budget is None else max(int(work_budget), 0))
     if t == 0:  # the paths' relaxed costs from the root's blocks
-        return _root_certificate(problem, root_blocks(problem), max_states, work)
+        return _root_certificate(problem, root_blocks(problem), max_states, work, execution)
     layer: Layer = root_layer(problem)
     m = int(problem.representative_controls.shape[0])
     expanded = 0
@@ -635,27 +645,32 @@ def certificate(
                 f"certificate depth {t} needs more than node_budget={node_budget:,} tree nodes"
                 f" (at layer {k}); pass a smaller depth or a larger node_budget"
             )
-        layer = expand(problem, layer, k, merge=True)
+        layer = expand(problem, layer, k, merge=True, execution=execution)
     try:
         roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         if t == problem.horizon:  # the whole tree: the exact optimum
             value = float(np.min(layer.cost))
         else:
-            value = _relaxed_from_layer(problem, layer, t, max_states, work)
+            value = _relaxed_from_layer(problem, layer, t, max_states, work, execution)
     except _NoCeilingError as exc:
         return _uncertified(t, len(layer), work, exc)
     return _certified(value, t, len(layer), roots, work)
 
 
 def _root_certificate(
-    problem: PlanningProblem, Sigma0: FloatArray, max_states: int, work: _Work
+    problem: PlanningProblem,
+    Sigma0: FloatArray,
+    max_states: int,
+    work: _Work,
+    execution: ExecutionOptions,
 ) -> Certificate:
     """:func:`certificate` with ``depth = 0``: the paths' relaxed costs from the root's
     blocks ``Sigma0`` (``Σ0`` of each target per path), combined as the blocks' costs."""
     try:
         roots = _step_sensor_bounds(problem, None, 0, max_states, work)
         C, R = _stacked(roots)
-        value = float(problem.objective.combine(relaxed_cost(problem, Sigma0, C, R)))
+        costs = relaxed_cost(problem, Sigma0, C, R, execution=execution)
+        value = float(problem.objective.combine(costs))
     except _NoCeilingError as exc:
         return _uncertified(0, 1, work, exc)
     return _certified(value, 0, 1, roots, work)
@@ -693,7 +708,12 @@ def _uncertified(depth: int, start_nodes: int, work: _Work, exc: Exception) -> C
 
 
 def _relaxed_from_layer(
-    problem: PlanningProblem, layer: Layer, t: int, max_states: int, work: _Work
+    problem: PlanningProblem,
+    layer: Layer,
+    t: int,
+    max_states: int,
+    work: _Work,
+    execution: ExecutionOptions,
 ) -> float:
     """``min`` over the nodes of ``layer`` (depth ``t``) of their relaxed bounds (each the
     paths' relaxed costs from the node's blocks, combined as the blocks' costs)."""
@@ -706,7 +726,7 @@ def _relaxed_from_layer(
     R = R.reshape(states.shape[0], P, *R.shape[1:])[group].reshape(L * P, *R.shape[1:])
     C = C.reshape(L, P, *C.shape[1:])
     R = R.reshape(L, P, *R.shape[1:])
-    costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t)
+    costs = relaxed_cost(problem, layer.Sigma, C, R, k_start=t, execution=execution)
     return float(np.min(problem.objective.combine(costs)))
 
 
@@ -725,7 +745,9 @@ def _stacked(sensors: Sequence[EquivalentSensor]) -> tuple[FloatArray, FloatArra
     return np.stack([s.C for s in sensors]), np.stack([s.R for s in sensors])
 
 
-def optimal_cost_lower_bound(problem: PlanningProblem, depth: int = 0) -> float:
+def optimal_cost_lower_bound(
+    problem: PlanningProblem, depth: int = 0, *, execution: ExecutionOptions = DEFAULT_EXECUTION
+) -> float:
     """A lower bound on the optimal cost ``J*`` of ``problem`` (see the module docstring).
 
     Args:
@@ -733,11 +755,12 @@ def optimal_cost_lower_bound(problem: PlanningProblem, depth: int = 0) -> float:
             ``"uif"`` or ``"kalman"``).
         depth: exact tree layers expanded before relaxing (tighter, ``m^depth`` times the
             work; ``depth >= N`` gives the exhaustive optimum).
+        execution: see :func:`certificate`.
 
     Returns:
         ``J_lb <= J*``.
     """
-    return certificate(problem, depth).lower_bound
+    return certificate(problem, depth, execution=execution).lower_bound
 
 
 def default_work_budget(nodes_expanded: int, samples: int = 1) -> int:
@@ -757,7 +780,12 @@ def default_work_budget(nodes_expanded: int, samples: int = 1) -> int:
 
 
 def certify(
-    plan: Plan, problem: PlanningProblem, depth: int = 0, *, work_budget: int | None = None
+    plan: Plan,
+    problem: PlanningProblem,
+    depth: int = 0,
+    *,
+    work_budget: int | None = None,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """``plan`` with :attr:`Plan.lower_bound` set to a lower bound on the optimal cost.
 
@@ -775,6 +803,7 @@ def certify(
         problem: the problem it was planned for.
         depth: see :func:`optimal_cost_lower_bound`.
         work_budget: the reachable-state budget (None: the default above).
+        execution: the execution options the plan was searched with (:func:`certificate`).
 
     Raises:
         ModelError: if the plan's horizon differs from the problem's.
@@ -786,7 +815,7 @@ def certify(
         )
     if work_budget is None:
         work_budget = default_work_budget(plan.stats.nodes_expanded, problem.blocks)
-    cert = certificate(problem, depth, work_budget=work_budget)
+    cert = certificate(problem, depth, work_budget=work_budget, execution=execution)
     if cert.reason:
         warnings.warn(
             f"plan not certified (lower_bound NaN): the certificate's work budget binds and"

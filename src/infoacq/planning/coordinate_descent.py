@@ -33,6 +33,7 @@ from .._validate import FloatArray
 from ..errors import ModelError, UnobservableInputError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.team import TeamRobot, TeamSensor
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import exhaustive
 from .information_bounds import _sqrt_factor, information_matrices
 from .options import MERGE_OPTION, PlannerSpec
@@ -306,6 +307,7 @@ def coordinate_descent(
     parallel: bool = False,
     merge: bool = True,
     convex: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """A team's plan by coordinate descent (module docstring).
 
@@ -323,6 +325,7 @@ def coordinate_descent(
             robot planning alone (``docs/guide/teams.md``); a later round may be worse than the
             one before (the best is kept).
         merge, convex: as :func:`~.reduced_value_iteration.rvi`.
+        execution: how every search runs (:class:`~.execution.ExecutionOptions`).
 
     Returns:
         The team's :class:`Plan` (``method="coordinate_descent"``; ``controls`` are joint
@@ -337,7 +340,7 @@ def coordinate_descent(
         raise ModelError(f"rounds must be an integer >= 1; got {rounds!r}")
     if not isinstance(problem.robot, TeamRobot) and not isinstance(problem.sensor, TeamSensor):
         # one robot is a team of one: its coordinate descent is its RVI plan
-        alone = rvi(problem, eps, dlt, merge=merge, convex=convex)
+        alone = rvi(problem, eps, dlt, merge=merge, convex=convex, execution=execution)
         return dataclasses.replace(alone, method="coordinate_descent")
     team, sensor = _team_of(problem)
     R = team.size
@@ -353,19 +356,15 @@ def coordinate_descent(
             if present == everyone:
                 raise
             member = _member_problem(problem, team, sensor, i, fixed, everyone, informations)
-        result = rvi(
-            member,
-            eps,
-            dlt,
-            merge=merge,
-            convex=convex,
-        )
+        result = rvi(member, eps, dlt, merge=merge, convex=convex, execution=execution)
         searches.append(result.stats)
         return result
 
     def evaluate(fixed: IntArray) -> Plan:
         nonlocal evaluation_seconds
-        forced = exhaustive(_member_problem(problem, team, sensor, None, fixed, everyone))
+        forced = exhaustive(
+            _member_problem(problem, team, sensor, None, fixed, everyone), execution=execution
+        )
         evaluation_seconds += forced.stats.seconds
         return forced
 

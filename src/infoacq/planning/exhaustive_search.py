@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from .._keys import Key
 from ..errors import PlanningError
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import MERGE_OPTION, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
@@ -27,7 +28,11 @@ def tree_size(branching: int, horizon: int) -> int:
 
 
 def exhaustive(
-    problem: PlanningProblem, *, node_budget: int = EXHAUSTIVE_NODE_BUDGET, merge: bool = True
+    problem: PlanningProblem,
+    *,
+    node_budget: int = EXHAUSTIVE_NODE_BUDGET,
+    merge: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """The optimal plan of the problem's cost, by exhaustive forward value iteration.
 
@@ -36,6 +41,7 @@ def exhaustive(
         node_budget: the most nodes the search may generate; checked against the full tree
             size ``Σ_{k=1}^{N} m_r^k`` before expanding anything.
         merge: merge identical successors (never changes the result; off for testing).
+        execution: how the search runs (:class:`~.execution.ExecutionOptions`).
 
     Returns:
         A :class:`Plan` with ``method="exhaustive"``.
@@ -57,8 +63,10 @@ def exhaustive(
     counter = SearchCounter()
     layers: list[Layer] = [root_layer(problem)]
     for k in range(1, problem.horizon):
-        layers.append(expand_counted(problem, layers[-1], k, counter, merge=merge))
-    leaf = best_successor(problem, layers[-1], problem.horizon, counter)
+        layers.append(
+            expand_counted(problem, layers[-1], k, counter, merge=merge, execution=execution)
+        )
+    leaf = best_successor(problem, layers[-1], problem.horizon, counter, execution=execution)
     return backtrack(problem, layers, leaf, method="exhaustive", stats=counter.stats())
 
 

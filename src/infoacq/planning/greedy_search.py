@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import PlannerSpec
 from .problem import Plan, PlanningProblem
 from .tree import Layer, SearchCounter, backtrack, expand, root_layer
@@ -16,11 +17,12 @@ from .tree import Layer, SearchCounter, backtrack, expand, root_layer
 __all__ = ["SPEC", "greedy"]
 
 
-def greedy(problem: PlanningProblem) -> Plan:
+def greedy(problem: PlanningProblem, *, execution: ExecutionOptions = DEFAULT_EXECUTION) -> Plan:
     """The greedy plan: ``u_k = argmin_u J_{k+1}(f(x_k, u), ρ_u(Σ_k))`` for ``k = 0..N-1``.
 
     Args:
         problem: the planning problem.
+        execution: how the search runs (:class:`~.execution.ExecutionOptions`).
 
     Returns:
         A :class:`Plan` with ``method="greedy"``; ``stats.pruned["greedy"]`` counts the
@@ -30,7 +32,7 @@ def greedy(problem: PlanningProblem) -> Plan:
     layers: list[Layer] = [root_layer(problem)]
     leaf = layers[0]
     for k in range(1, problem.horizon + 1):
-        succ = expand(problem, layers[-1], k, merge=False)
+        succ = expand(problem, layers[-1], k, merge=False, execution=execution)
         counter.expanded += len(succ)
         counter.pruned["greedy"] += len(succ) - 1
         best = succ.take([int(np.argmin(succ.cost))])

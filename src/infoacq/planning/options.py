@@ -6,7 +6,8 @@ type, range and meaning as a :class:`~infoacq._keys.Key` (``Key("float", "...", 
 low=0.0)``, the declaration type every configurable component uses), which the scenario
 schema, the CLI and :func:`~.registry.plan` use to validate options before anything runs.
 A renamed option keeps its old name as an alias that still works and warns
-(:class:`DeprecationWarning`).
+(:class:`DeprecationWarning`). A function's ``execution`` keyword, if it has one, is not an
+option: it receives the search's :class:`~.execution.ExecutionOptions`.
 """
 
 from __future__ import annotations
@@ -19,8 +20,13 @@ from typing import Any
 
 from .._keys import Key
 from ..errors import ModelError
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .execution import check_execution as _check_execution
 
-__all__ = ["MERGE_OPTION", "TOL_OPTION", "Key", "OptionSpec", "PlannerSpec"]
+__all__ = ["EXECUTION_KEYWORD", "MERGE_OPTION", "TOL_OPTION", "Key", "OptionSpec", "PlannerSpec"]
+
+#: The keyword through which a planner function receives the search's execution options.
+EXECUTION_KEYWORD = "execution"
 
 #: Kinds a planner option may declare; ``"callable"`` options are for library use only.
 _OPTION_KINDS = ("float", "int", "bool", "callable")
@@ -47,11 +53,14 @@ class PlannerSpec:
 
     Attributes:
         name: the method name used by :func:`~.registry.plan` and scenario files.
-        function: ``function(problem, **options) -> Plan``.
+        function: ``function(problem, **options) -> Plan``, optionally with a keyword
+            ``execution`` (:data:`EXECUTION_KEYWORD`) that receives the
+            :class:`~.execution.ExecutionOptions` (:meth:`run`).
         summary: one line saying what the planner does.
         options: the declared options (:class:`~infoacq._keys.Key` with a ``name`` and kind
             ``"float"``, ``"int"``, ``"bool"`` or ``"callable"``); every keyword of
-            ``function`` after ``problem`` must be declared, and nothing else.
+            ``function`` after ``problem`` but ``execution`` must be declared, and nothing
+            else.
     """
 
     name: str
@@ -59,6 +68,7 @@ class PlannerSpec:
     summary: str
     options: tuple[Key, ...] = ()
     _defaults: dict[str, Any] = field(init=False, repr=False, compare=False, default_factory=dict)
+    _takes_execution: bool = field(init=False, repr=False, compare=False, default=False)
 
     def __post_init__(self) -> None:
         for o in self.options:
@@ -68,6 +78,9 @@ class PlannerSpec:
                     f" of {_OPTION_KINDS}; got {o!r}"
                 )
         params = list(inspect.signature(self.function).parameters.values())[1:]
+        takes_execution = any(p.name == EXECUTION_KEYWORD for p in params)
+        object.__setattr__(self, "_takes_execution", takes_execution)
+        params = [p for p in params if p.name != EXECUTION_KEYWORD]
         declared = {o.name for o in self.options}
         taken = {p.name for p in params}
         if declared != taken:
@@ -78,6 +91,33 @@ class PlannerSpec:
         self._defaults.update(
             {p.name: p.default for p in params if p.default is not inspect.Parameter.empty}
         )
+
+    def check_execution(self, execution: Any) -> ExecutionOptions:
+        """``execution`` if it is an :class:`~.execution.ExecutionOptions` this planner
+        takes (any, if its function has the ``execution`` keyword; else the defaults).
+
+        Raises:
+            ModelError: one line, otherwise.
+        """
+        execution = _check_execution(execution)
+        if not self._takes_execution and execution != DEFAULT_EXECUTION:
+            raise ModelError(
+                f"planner {self.name!r} does not take execution options (its function has no"
+                f" {EXECUTION_KEYWORD!r} keyword); plan it with the default ExecutionOptions()"
+            )
+        return execution
+
+    def run(
+        self,
+        problem: Any,
+        options: Mapping[str, Any],
+        execution: ExecutionOptions = DEFAULT_EXECUTION,
+    ) -> Any:
+        """``function(problem, **options)``, with ``execution`` for a function that takes it
+        (both checked before: :meth:`check`, :meth:`check_execution`)."""
+        if self._takes_execution:
+            return self.function(problem, **options, execution=execution)
+        return self.function(problem, **options)
 
     def option(self, name: str) -> Key:
         """The declared option ``name`` (or the option it is an alias of)."""

@@ -5,7 +5,8 @@ A :class:`PlanningProblem` bundles what the tree search needs: the robot, its st
 covariance ``Σ0`` at planning time, optional samples, weight), the horizon ``N``, the cost and
 the filter. Every planner returns a :class:`Plan`. The costs are defined in
 :mod:`~infoacq.planning.objective`; a problem's :attr:`~PlanningProblem.objective` is the one
-the engine evaluates.
+the engine evaluates. How a search runs is not part of the problem
+(:class:`~infoacq.planning.execution.ExecutionOptions`).
 
 Sensor noise that depends on where the target is (``R(x, y)``, e.g. a range sensor) is
 evaluated at the *predicted target mean* ``y_k = A_{k-1} y_{k-1}`` (``y_0`` given), i.e. the
@@ -20,7 +21,7 @@ import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, cast
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,12 +39,10 @@ from .objective import COSTS, CostName, Objective, check_cost, has_input_term
 
 __all__ = [
     "COSTS",
-    "RICCATI_KERNELS",
     "CostName",
     "Plan",
     "PlanStats",
     "PlanningProblem",
-    "RiccatiKernel",
     "TargetBlocks",
     "TrackedTarget",
     "plan_to_dict",
@@ -53,11 +52,6 @@ __all__ = [
 
 
 IntArray = NDArray[np.intp]
-RiccatiKernel = Literal["reference", "compiled"]
-#: How the search evaluates the Riccati map of a one-block target (Kalman, IMM): the NumPy
-#: reference every result so far was computed with, or the compiled kernel that sampled and
-#: several-target plans always use (:func:`~infoacq.estimation.kalman.riccati_successors`).
-RICCATI_KERNELS: tuple[str, ...] = ("reference", "compiled")
 
 
 def _check_index(name: str, value: Any, minimum: int) -> int:
@@ -187,18 +181,11 @@ class PlanningProblem:
             (:class:`~infoacq.models.robot.SweptPath`) touches one is not a control there:
             the search drops it (:func:`~infoacq.models.obstacle_map.admissible_controls`); with the
             empty map nothing is checked.
-        riccati_kernel: how the search evaluates the Riccati map (Kalman, IMM) of a
-            one-target problem: ``"reference"`` (default) NumPy's batched solve, the numbers
-            every study so far was computed with; ``"compiled"`` the compiled Cholesky kernel
-            (:func:`~infoacq.estimation.kalman.riccati_successors`) that sampled and
-            several-target plans always use: the same map to round-off, about twice as fast
-            on small problems, but its last digits differ, so exact ties between plans may
-            break the other way. The unknown-input filter's map is compiled either way.
 
     Raises:
         ModelError: on wrong shapes, a covariance that is not positive definite, ``N < 1``,
-            an unknown cost, filter or Riccati kernel, ``"state+input"`` with the Kalman
-            filter, a time-varying target not defined over the horizon, or an unobservable input
+            an unknown cost or filter, ``"state+input"`` with the Kalman filter, a
+            time-varying target not defined over the horizon, or an unobservable input
             (``rank(C G) < n_d`` with the unknown-input filter), or target samples that are
             not a finite ``(K, N + 1, n_y)`` array; ``obstacles`` that is not an
             :class:`~infoacq.models.obstacle_map.ObstacleMap`, or a non-empty map with a robot
@@ -217,7 +204,6 @@ class PlanningProblem:
     k0: int = 0
     filter_parameters: Mapping[str, Any] = field(default_factory=dict)
     obstacles: ObstacleMap = field(default_factory=ObstacleMap)
-    riccati_kernel: RiccatiKernel = "reference"
     _derived: dict[str, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -245,11 +231,6 @@ class PlanningProblem:
         object.__setattr__(self, "horizon", N)
         object.__setattr__(self, "k0", k0)
         check_cost(self.cost)
-        if self.riccati_kernel not in RICCATI_KERNELS:
-            raise ModelError(
-                f"problem.riccati_kernel must be one of {RICCATI_KERNELS}; got"
-                f" {self.riccati_kernel!r}"
-            )
         if self.filter not in FILTERS:
             raise ModelError(
                 f"problem.filter must be one of {', '.join(map(repr, FILTERS))}; got"

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..models.team import control_values
+from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
 from .problem import Plan, PlanningProblem, PlanStats, summed_stats
 from .registry import plan as plan_with
 from .tree import expand, root_layer
@@ -57,7 +58,12 @@ def _ranking_stats(children: int, plans: list[Plan], seconds: float) -> PlanStat
 
 
 def rank_first_controls(
-    problem: PlanningProblem, method: str, *, certify: bool = True, **options: Any
+    problem: PlanningProblem,
+    method: str,
+    *,
+    certify: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
+    **options: Any,
 ) -> tuple[Plan, list[RankedControl]]:
     """Every distinct first control of ``problem`` with the cost of its best continuation.
 
@@ -74,6 +80,8 @@ def rank_first_controls(
         problem: the problem (any robot, team, sensor, targets and map; not target samples).
         method: a registered planner for the continuations.
         certify: attach each continuation's certificate (the rankings' lower bounds).
+        execution: how the root's expansion and every continuation run
+            (:class:`~.execution.ExecutionOptions`).
         options: the planner's options.
 
     Returns:
@@ -91,9 +99,10 @@ def rank_first_controls(
             "rank_first_controls ranks problems without target samples (a continuation"
             " starts one step later on every sample); plan sampled problems with plan()"
         )
+    execution = check_execution(execution)
     start = time.perf_counter()
     root = root_layer(problem)
-    children = expand(problem, root, 1, merge=False)
+    children = expand(problem, root, 1, merge=False, execution=execution)
     N = problem.horizon
     y1 = problem.target_means[:, 1]
     continuations: list[Plan] = []
@@ -103,7 +112,7 @@ def rank_first_controls(
         rest = dataclasses.replace(problem, horizon=N - 1)
         for i in range(len(children)):
             sub = rest.with_start(children.states[i], children.Sigma[i], y1, problem.k0 + 1)
-            cont = plan_with(sub, method, certify=certify, **options)
+            cont = plan_with(sub, method, certify=certify, execution=execution, **options)
             continuations.append(cont)
             values[i], bounds[i] = cont.cost, cont.lower_bound
     order = sorted(range(len(children)), key=lambda i: (values[i], int(children.control[i])))

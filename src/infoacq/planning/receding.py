@@ -16,6 +16,7 @@ import numpy as np
 
 from .._validate import FloatArray
 from .certification import certify as attach_certificate
+from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
 from .problem import Plan, PlanningProblem
 from .registry import planner_spec
 
@@ -41,14 +42,17 @@ class RecedingHorizonController:
         certificate_depth: the certificate's exact depth.
         certificate_budget: the certificate's reachable-state budget (None: bounded by each
             plan's own work, see :func:`~.certification.certify`).
+        execution: how every search and certificate runs
+            (:class:`~.execution.ExecutionOptions`).
         planner: ``planner(problem, method, **options) -> Plan`` called in place of
             :func:`~.registry.plan` (e.g. a spy in tests); it receives the validated options
-            and is responsible for any certificate, so ``certify``, ``certificate_depth``
-            and ``certificate_budget`` are not passed to it.
+            and is responsible for any certificate, so ``certify``, ``certificate_depth``,
+            ``certificate_budget`` and ``execution`` are not passed to it.
         **options: the planner's options (e.g. ``epsilon=0.1, delta=1.0``), validated once.
 
     Raises:
-        ModelError: on an unknown method or option (at construction).
+        ModelError: on an unknown method or option, or execution options the planner does
+            not take (at construction).
 
     Example:
         >>> controller = RecedingHorizonController(problem, "rvi", epsilon=0.1, delta=1.0)
@@ -63,13 +67,17 @@ class RecedingHorizonController:
         certify: bool = False,
         certificate_depth: int = 0,
         certificate_budget: int | None = None,
+        execution: ExecutionOptions = DEFAULT_EXECUTION,
         planner: PlannerFn | None = None,
         **options: Any,
     ) -> None:
         spec = planner_spec(method)
         self.method = spec.name
         self.options = spec.check(options)
-        self._search = spec.function
+        self.execution = (
+            spec.check_execution(execution) if planner is None else check_execution(execution)
+        )
+        self._spec = spec
         self.certify = bool(certify)
         self.certificate_depth = certificate_depth
         self.certificate_budget = certificate_budget
@@ -113,7 +121,7 @@ class RecedingHorizonController:
         if self._planner is not None:
             result = self._planner(problem, self.method, **self.options)
         else:  # what registry.plan does, with the options validated once at construction
-            result = self._search(problem, **self.options)
+            result = self._spec.run(problem, self.options, self.execution)
         t1 = time.perf_counter()
         if self._planner is None and self.certify:
             result = attach_certificate(
@@ -121,6 +129,7 @@ class RecedingHorizonController:
                 problem,
                 depth=self.certificate_depth,
                 work_budget=self.certificate_budget,
+                execution=self.execution,
             )
         self.last_search_seconds = t1 - t0
         self.last_certificate_seconds = time.perf_counter() - t1

@@ -39,6 +39,7 @@ from .._keys import Key
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import SWEEP_MAX_DIM, crossing_neighbours, earlier_neighbours, scan_layer
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
 from .problem import Plan, PlanningProblem
 from .redundancy import RedundancyDecision, block_diagonal, decide_block_redundancy
@@ -139,6 +140,7 @@ def rvi(
     on_prune: PruneCallback | None = None,
     prescreen: bool = True,
     convex: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """Reduced Value Iteration with unknown inputs (Algorithm 1 of the paper).
 
@@ -162,6 +164,7 @@ def rvi(
             exhaustive search) and no conic program is solved; more nodes are kept. Worth it
             with many target samples (``docs/research/expected-information.md``), where the conic
             test over ``K`` blocks dominates the plan time.
+        execution: how the search runs (:class:`~.execution.ExecutionOptions`).
 
     Returns:
         A :class:`Plan` with ``method="rvi"``; ``stats.pruned`` counts ``"merged"`` and
@@ -182,6 +185,7 @@ def rvi(
         on_prune=on_prune,
         prescreen=prescreen,
         convex=convex,
+        execution=execution,
     )
 
 
@@ -198,6 +202,7 @@ def rvi_search(
     prescreen: bool = True,
     convex: bool = True,
     method: str = "rvi",
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Plan:
     """The search of :func:`rvi` with validated parameters, tallying into ``counter``.
 
@@ -210,7 +215,7 @@ def rvi_search(
     for k in range(1, N):
         if budget is not None:
             budget.charge(len(layers[-1]) * m)
-        succ = expand_counted(problem, layers[-1], k, counter, merge=merge)
+        succ = expand_counted(problem, layers[-1], k, counter, merge=merge, execution=execution)
         layers.append(
             prune_layer(
                 problem,
@@ -228,7 +233,7 @@ def rvi_search(
         )
     if budget is not None:
         budget.charge(len(layers[-1]) * m)
-    leaf = best_successor(problem, layers[-1], N, counter)
+    leaf = best_successor(problem, layers[-1], N, counter, execution=execution)
     stats = counter.stats(epsilon=epsilon, delta=delta)
     return backtrack(problem, layers, leaf, method=method, stats=stats)
 

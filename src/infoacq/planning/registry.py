@@ -17,6 +17,7 @@ from ..errors import ModelError
 from .anytime_rvi import SPEC as _ANYTIME
 from .certification import certify as _certify
 from .coordinate_descent import SPEC as _COORDINATE_DESCENT
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import SPEC as _EXHAUSTIVE
 from .greedy_search import SPEC as _GREEDY
 from .options import Key, OptionSpec, PlannerSpec
@@ -92,6 +93,7 @@ def plan(
     certify: bool = True,
     certificate_depth: int = 0,
     certificate_budget: int | None = None,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
     **options: Any,
 ) -> Plan:
     """Plan with the named method (a key of :data:`PLANNERS`).
@@ -110,15 +112,24 @@ def plan(
         certificate_depth: exact tree depth used by the certificate before relaxing.
         certificate_budget: the certificate's reachable-state budget (None: the default
             above).
+        execution: how the search (and the certificate) runs, not what it solves
+            (:class:`~.execution.ExecutionOptions`, e.g. the Riccati kernel).
         **options: the planner's keyword options (e.g. ``epsilon=0.1, delta=1.0`` for RVI),
             checked against its :class:`PlannerSpec`.
 
     Raises:
-        ModelError: on an unknown method or an invalid option, or (with ``certify``) a
-            filter whose covariance map is not certifiable.
+        ModelError: on an unknown method, an invalid option or execution options, or (with
+            ``certify``) a filter whose covariance map is not certifiable.
     """
     spec = planner_spec(method)
-    result = spec.function(problem, **spec.check(options))
+    execution = spec.check_execution(execution)
+    result = spec.run(problem, spec.check(options), execution)
     if not certify:
         return result
-    return _certify(result, problem, depth=certificate_depth, work_budget=certificate_budget)
+    return _certify(
+        result,
+        problem,
+        depth=certificate_depth,
+        work_budget=certificate_budget,
+        execution=execution,
+    )

@@ -17,7 +17,8 @@ evaluated at ``samples[i, k]``. The blocks form one block-diagonal covariance, e
 target's blocks mapped by its own covariance map, and a node's cost is the problem's
 :attr:`~PlanningProblem.objective` of its blocks (the mean over a target's blocks, the
 targets weighted by ``β_t``; ``docs/research/expected-information.md``,
-``docs/guide/several-targets.md``).
+``docs/guide/several-targets.md``). The search's :class:`~.execution.ExecutionOptions` choose
+the Riccati kernel.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from ..errors import ModelError, PlanningError
 from ..estimation.kalman import ScaledNoise
 from ..models.obstacle_map import admissible_controls
 from ..models.sensor_protocol import ScalarNoise
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .objective import log_det
 from .problem import IntArray, Plan, PlanningProblem, PlanStats, TargetBlocks
 
@@ -177,7 +179,14 @@ def _with_block_axis(M: FloatArray) -> FloatArray:
     return M if M.ndim == 2 else M[..., None, :, :]
 
 
-def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
+def _successors(
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    lo: int,
+    hi: int,
+    execution: ExecutionOptions,
+) -> Layer:
     """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
     representative control, in one batched covariance-map call per target; with obstacles,
     the (node, control) pairs whose swept path is blocked are dropped after the call (the
@@ -191,8 +200,8 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     if m != states.shape[1]:  # some controls have the same successors as others
         states = states[:, reps]
     states = states.reshape(L * m, n_x)
-    # several-target plans always ran the compiled Riccati kernel; one target, as chosen
-    compiled = problem.riccati_kernel == "compiled" or problem.target_count > 1
+    # several-target plans always ran the compiled Riccati kernel; one target, as `execution` says
+    compiled = execution.compiled_riccati or problem.target_count > 1
     parts = [
         _target_successors(problem, part, layer.Sigma[lo:hi, part.slice], states, m, k, compiled)
         for part in problem.target_blocks
@@ -255,11 +264,13 @@ def _target_successors(
     return cmap.successors_with_log_det(parents, m, C, R, k_map)
 
 
-def compiled_riccati(problem: PlanningProblem, part: TargetBlocks) -> Any:
+def compiled_riccati(
+    problem: PlanningProblem, part: TargetBlocks, execution: ExecutionOptions
+) -> Any:
     """Target ``part``'s fused Riccati step (its map's ``successors_with_log_det``) when
-    the search runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
+    ``execution`` runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
     ``fused_successors``, an objective without the input covariance); else None."""
-    if problem.riccati_kernel != "compiled" or problem.objective.needs_input_covariance:
+    if not execution.compiled_riccati or problem.objective.needs_input_covariance:
         return None
     cmap = part.covariance_map
     return cmap.successors_with_log_det if cmap.fused_successors else None
@@ -284,7 +295,14 @@ def _chunks(problem: PlanningProblem, layer: Layer) -> list[tuple[int, int]]:
     return [(lo, min(lo + step, len(layer))) for lo in range(0, len(layer), step)]
 
 
-def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True) -> Layer:
+def expand(
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    *,
+    merge: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
+) -> Layer:
     """Expand every node of ``layer`` (depth ``k - 1``) by every representative control.
 
     Algorithm 1, lines 3–5: ``S_k ← {(f(x, u), ρ_u(Σ), ρᵈ_u(Σ))}``. Successors are computed
@@ -297,6 +315,7 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
         k: the depth of the successors, ``1..N``.
         merge: merge identical successors (same robot state and ``Σ``, exactly), keeping the
             cheapest; this never changes the optimal cost.
+        execution: how the covariance maps are evaluated (the Riccati kernel).
 
     Returns:
         The successors, ``len(layer) · m_r`` of them minus those whose swept path is blocked
@@ -306,7 +325,9 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
         PlanningError: if obstacles block every successor of a non-empty layer (no path of
             ``k`` steps exists from the nodes).
     """
-    parts = [_successors(problem, layer, k, lo, hi) for lo, hi in _chunks(problem, layer)]
+    parts = [
+        _successors(problem, layer, k, lo, hi, execution) for lo, hi in _chunks(problem, layer)
+    ]
     out = concatenate_layers(parts)
     if len(out) == 0 and len(layer) > 0:
         raise _no_admissible_successor(problem, layer, k)
@@ -314,14 +335,20 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
 
 
 def expand_counted(
-    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter, *, merge: bool = True
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    counter: SearchCounter,
+    *,
+    merge: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Layer:
     """:func:`expand` tallying into ``counter`` (the searches' expansion step).
 
     Every successor counts in ``counter.expanded`` and, with ``merge``, every successor
     dropped by :func:`merge_identical` in ``counter.pruned["merged"]``.
     """
-    succ = expand(problem, layer, k, merge=False)
+    succ = expand(problem, layer, k, merge=False, execution=execution)
     counter.expanded += len(succ)
     if merge:
         kept = merge_identical(succ)
@@ -331,7 +358,12 @@ def expand_counted(
 
 
 def best_successor(
-    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter | None = None
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    counter: SearchCounter | None = None,
+    *,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Layer:
     """The cheapest successor of ``layer`` (first in generation order among ties).
 
@@ -341,7 +373,7 @@ def best_successor(
     """
     best: Layer | None = None
     for lo, hi in _chunks(problem, layer):
-        succ = _successors(problem, layer, k, lo, hi)
+        succ = _successors(problem, layer, k, lo, hi, execution)
         if counter is not None:
             counter.expanded += len(succ)
         if len(succ) == 0:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import datetime
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from stonesoup.base import Property
@@ -24,6 +24,7 @@ from ...models.angles import wrap_angle
 from ...models.robot import MotionModel
 from ...models.target import LinearTarget
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
+from ...planning.execution import DEFAULT_EXECUTION, ExecutionOptions, RiccatiKernel
 from ...planning.problem import Plan, PlanningProblem, PlanStats, TrackedTarget
 from ...planning.ranking import rank_first_controls
 from ...planning.registry import plan as infoacq_plan
@@ -45,8 +46,8 @@ __all__ = ["InfoacqSensorManager", "PlanReport", "RankedAction", "rank_first_act
 
 class _ProblemCache:
     """The planning problems one manager posed, found again by the identities of their
-    robot, target and sensor and by their horizon, cost, filter, Riccati kernel and number of
-    targets: a new decision with the same models re-poses one from its start
+    robot, target and sensor and by their horizon, cost, filter and number of targets: a new
+    decision with the same models re-poses one from its start
     (:meth:`~infoacq.planning.problem.PlanningProblem.with_start`: only the start is checked
     and derived again). Each stored problem holds its models, so no other object can be taken
     for one of them. At most :attr:`SIZE` problems; the oldest goes first."""
@@ -66,12 +67,11 @@ class _ProblemCache:
         horizon: int,
         cost: Any,
         filter_name: str,
-        riccati_kernel: Any = "reference",
     ) -> PlanningProblem:
         """The planning problem of ``robot`` at ``x0`` tracking one target of model
         ``target`` per belief ``(y0, Σ0)`` of ``beliefs`` with ``sensor``, re-posed from a
         problem posed before with the same models and settings when there is one."""
-        settings = (horizon, str(cost), str(filter_name), str(riccati_kernel), len(beliefs))
+        settings = (horizon, str(cost), str(filter_name), len(beliefs))
         means = np.stack([y for y, _ in beliefs])
         covariances = np.stack([S for _, S in beliefs])
         for known_settings, known in self._problems:
@@ -87,7 +87,6 @@ class _ProblemCache:
             horizon=horizon,
             cost=cost,
             filter=filter_name,
-            riccati_kernel=riccati_kernel,
         )
         self._problems.append((settings, problem))
         del self._problems[: -self.SIZE]
@@ -123,6 +122,8 @@ class PlanReport:
     Attributes:
         plan: infoacq's :class:`~infoacq.planning.problem.Plan`.
         problem: the planning problem it solved.
+        execution: the execution options it was planned with
+            (``plan(problem, method, execution=execution, ...)`` plans it again).
         actions: the chosen Stone Soup actions (the plan's first move): one per actionable
             acted on, in :attr:`actionables`' order.
         reward: ``−cost`` (``−log det Σ_N`` for ``cost="state"``).
@@ -142,6 +143,7 @@ class PlanReport:
 
     plan: Plan
     problem: PlanningProblem
+    execution: ExecutionOptions
     actions: tuple[Any, ...]
     reward: float
     lower_bound: float
@@ -197,7 +199,12 @@ def _check_nchoose(nchoose: Any) -> int:
 
 
 def rank_first_actions(
-    problem: PlanningProblem, method: str, *, certify: bool = True, **options: Any
+    problem: PlanningProblem,
+    method: str,
+    *,
+    certify: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
+    **options: Any,
 ) -> tuple[Plan, list[tuple[int, float, float]]]:
     """Every distinct first control of ``problem`` with the cost of its best continuation:
     :func:`infoacq.planning.rank_first_controls` (the root expanded by the planners' engine,
@@ -208,7 +215,9 @@ def rank_first_actions(
         ModelError: for a problem with target samples, or what the planner or the problem
             refuses.
     """
-    result, ranked = rank_first_controls(problem, method, certify=certify, **options)
+    result, ranked = rank_first_controls(
+        problem, method, certify=certify, execution=execution, **options
+    )
     return result, [(r.control, r.value, r.lower_bound) for r in ranked]
 
 
@@ -259,10 +268,11 @@ class InfoacqSensorManager(SensorManager):
     search of ``N − 1`` steps per first move. :attr:`PlanReport.ranking` holds every move's
     value; :attr:`PlanReport.plan` is the best move's plan.
 
-    **Riccati kernel.** The manager's problems evaluate the Kalman and IMM Riccati maps with
-    the compiled kernel (``riccati_kernel="compiled"``, about twice as fast on small
-    problems); ``"reference"`` gives the NumPy numbers of infoacq's own studies
-    (:attr:`~infoacq.planning.problem.PlanningProblem.riccati_kernel`).
+    **Riccati kernel.** The manager plans the Kalman and IMM Riccati maps with the compiled
+    kernel (``riccati_kernel="compiled"``, about twice as fast on small problems);
+    ``"reference"`` gives the NumPy numbers of infoacq's own studies. It is passed to the
+    planner as :attr:`execution`
+    (:attr:`~infoacq.planning.execution.ExecutionOptions.riccati_kernel`).
 
     **Re-posing.** A manager keeps the last 16 problems it posed: a decision with the same
     motion model, target model and sensor model objects (a tracking loop's next step: the
@@ -297,7 +307,7 @@ class InfoacqSensorManager(SensorManager):
     riccati_kernel: str = Property(
         default="compiled",
         doc="how the planner evaluates the Kalman and IMM Riccati maps: 'compiled' (default,"
-        " the faster kernel) or 'reference' (NumPy; see PlanningProblem.riccati_kernel)",
+        " the faster kernel) or 'reference' (NumPy; see ExecutionOptions.riccati_kernel)",
     )
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -310,6 +320,15 @@ class InfoacqSensorManager(SensorManager):
             self.sensor_models = {}
         self.last_plan: PlanReport | None = None
         self._problems = _ProblemCache()
+
+    @property
+    def execution(self) -> ExecutionOptions:
+        """The execution options the manager plans with (from :attr:`riccati_kernel`).
+
+        Raises:
+            ModelError: for a Riccati kernel that is not one of the kernels.
+        """
+        return ExecutionOptions(riccati_kernel=cast(RiccatiKernel, self.riccati_kernel))
 
     def movers(self, timestamp: datetime.datetime) -> list[Mover]:
         """The robots at ``timestamp``: each moving platform (with the pointing sensor it
@@ -436,7 +455,6 @@ class InfoacqSensorManager(SensorManager):
             self.horizon,
             self.cost,
             self.filter,
-            self.riccati_kernel,
         )
 
     def problem(
@@ -482,6 +500,7 @@ class InfoacqSensorManager(SensorManager):
                 or what the planning problem or planner refuses.
         """
         nchoose = _check_nchoose(nchoose)
+        execution = self.execution
         tracks = _ordered_tracks(tracks)
         movers = self.movers(timestamp)
         robots: tuple[Mover, ...]
@@ -508,11 +527,21 @@ class InfoacqSensorManager(SensorManager):
 
         ranking: tuple[RankedAction, ...] = ()
         if nchoose == 1:
-            result = infoacq_plan(problem, self.method, certify=self.certify, **dict(self.options))
+            result = infoacq_plan(
+                problem,
+                self.method,
+                certify=self.certify,
+                execution=execution,
+                **dict(self.options),
+            )
         else:
             self._check_first_moves(problem, nchoose)
             result, ranked = rank_first_actions(
-                problem, self.method, certify=self.certify, **dict(self.options)
+                problem,
+                self.method,
+                certify=self.certify,
+                execution=execution,
+                **dict(self.options),
             )
             ranking = tuple(
                 RankedAction(config(chosen(u)), u, -value, lb) for u, value, lb in ranked
@@ -521,6 +550,7 @@ class InfoacqSensorManager(SensorManager):
         self.last_plan = PlanReport(
             plan=result,
             problem=problem,
+            execution=execution,
             actions=tuple(first.values()),
             reward=-float(result.cost),
             lower_bound=float(result.lower_bound),
