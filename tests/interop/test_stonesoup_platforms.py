@@ -180,7 +180,7 @@ def _brute_force_values(problem: PlanningProblem) -> dict[tuple[float, ...], flo
         if k == 0:
             firsts = np.round(robot_positions(problem, x).reshape(len(seqs), -1), 9)
     costs = np.linalg.slogdet(S)[1]
-    if problem.uses_input_cost:
+    if problem.objective.needs_input_covariance:
         costs = costs + np.linalg.slogdet(S_input)[1]
     values: dict[tuple[float, ...], float] = {}
     for first, cost in zip(map(tuple, firsts), costs, strict=True):
@@ -381,4 +381,5 @@ def test_two_bearing_only_platforms_run_the_unknown_input_filter_as_a_team() -> 
     team.choose_actions({track}, TIME)
     report = team.last_plan
     assert isinstance(report.problem.sensor, TeamSensor) and report.problem.filter == "uif"
-    assert report.plan.cost == plan(report.problem, "coordinate_descent").cost
+    again = plan(report.problem, "coordinate_descent", execution=report.execution)
+    assert report.plan.cost == again.cost

@@ -14,10 +14,11 @@ Every node carries ``B`` covariance blocks, each target's side by side
 (:attr:`PlanningProblem.target_blocks`): one per target, or, for a target with samples,
 one block ``Σ^(i)`` per sampled trajectory, ``C`` and ``R`` of block ``i`` at depth ``k``
 evaluated at ``samples[i, k]``. The blocks form one block-diagonal covariance, each
-target's blocks mapped by its own covariance map, and a node's cost is the blocks' costs
-weighted by :attr:`PlanningProblem.block_weights` (the mean over a target's blocks, the
+target's blocks mapped by its own covariance map, and a node's cost is the problem's
+:attr:`~PlanningProblem.objective` of its blocks (the mean over a target's blocks, the
 targets weighted by ``β_t``; ``docs/research/expected-information.md``,
-``docs/guide/several-targets.md``).
+``docs/guide/several-targets.md``). The search's :class:`~.execution.ExecutionOptions` choose
+the Riccati kernel.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ from ..errors import ModelError, PlanningError
 from ..estimation.kalman import ScaledNoise
 from ..models.obstacle_map import admissible_controls
 from ..models.sensor_protocol import ScalarNoise
-from ._scan import log_det_spd
+from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .objective import log_det
 from .problem import IntArray, Plan, PlanningProblem, PlanStats, TargetBlocks
 
 __all__ = [
@@ -46,8 +48,6 @@ __all__ = [
     "SearchCounter",
     "backtrack",
     "best_successor",
-    "block_cost",
-    "combine_blocks",
     "compiled_riccati",
     "concatenate_layers",
     "expand",
@@ -55,7 +55,6 @@ __all__ = [
     "first_occurrences",
     "log_det",
     "merge_identical",
-    "node_cost",
     "root_blocks",
     "root_layer",
     "sensor_at_depth",
@@ -118,53 +117,6 @@ def concatenate_layers(layers: Sequence[Layer]) -> Layer:
     )
 
 
-def log_det(S: FloatArray) -> FloatArray:
-    """``log det S`` of covariances ``(..., n, n)`` by Cholesky (``+inf`` where ``S`` is not
-    positive definite)."""
-    S = np.asarray(S, dtype=np.float64)
-    return log_det_spd(S.reshape(-1, *S.shape[-2:])).reshape(S.shape[:-2])
-
-
-def block_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
-    """The problem's cost of single covariance blocks: ``log det Σ`` (eq. ``problem_reduce``),
-    plus ``log det Σᵈ`` for ``cost="state+input"`` (eq. ``problem1``); shape ``(...)`` for
-    ``(..., n, n)`` covariances."""
-    cost = log_det(Sigma)
-    if problem.uses_input_cost:
-        cost = cost + log_det(Sigma_input)
-    return cost
-
-
-def combine_blocks(problem: PlanningProblem, costs: FloatArray) -> FloatArray:
-    """A node's cost from its blocks' costs ``(..., B)``: their mean (one target), or their
-    sum weighted by :attr:`PlanningProblem.block_weights` (``Σ_t β_t`` times the mean over
-    target ``t``'s blocks)."""
-    if problem.weighs_blocks:
-        return np.asarray(np.asarray(costs) @ problem.block_weights, dtype=np.float64)
-    costs = np.asarray(costs, dtype=np.float64)
-    if costs.shape[-1] == 1:  # the mean of one block, bit for bit (-0.0 becomes 0.0)
-        return costs[..., 0] + 0.0
-    return np.asarray(np.mean(costs, axis=-1), dtype=np.float64)
-
-
-def node_cost(problem: PlanningProblem, Sigma: FloatArray, Sigma_input: FloatArray) -> FloatArray:
-    """The problem's cost of nodes as leaves: ``log det Σ_k`` (eq. ``problem_reduce``), plus
-    ``log det Σᵈ_{k-1}`` for ``cost="state+input"`` (eq. ``problem1``), averaged over the
-    blocks (the last axis after the matrices): ``(1/B) Σ_i log det Σ_k^(i)``, i.e. ``1/B``
-    times ``log det`` of the block-diagonal covariance (``docs/research/expected-information.md``);
-    with several targets, weighted by :func:`combine_blocks`.
-
-    Args:
-        problem: the planning problem.
-        Sigma: ``(..., B, n, n)`` covariances.
-        Sigma_input: ``(..., B, n_d, n_d)`` input covariances.
-
-    Returns:
-        ``(...)`` costs.
-    """
-    return combine_blocks(problem, block_cost(problem, Sigma, Sigma_input))
-
-
 def root_blocks(problem: PlanningProblem) -> FloatArray:
     """The root's ``(B, n, n)`` covariance blocks: each target's ``Σ0`` in each of its
     blocks (:attr:`PlanningProblem.root_covariances`, a new array)."""
@@ -182,7 +134,7 @@ def root_layer(problem: PlanningProblem) -> Layer:
         Sigma_input=Sigma_input,
         parent=np.full(1, -1, dtype=np.intp),
         control=np.full(1, -1, dtype=np.intp),
-        cost=combine_blocks(problem, log_det(Sigma)),
+        cost=problem.objective.combine(log_det(Sigma)),
     )
 
 
@@ -227,7 +179,14 @@ def _with_block_axis(M: FloatArray) -> FloatArray:
     return M if M.ndim == 2 else M[..., None, :, :]
 
 
-def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int) -> Layer:
+def _successors(
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    lo: int,
+    hi: int,
+    execution: ExecutionOptions,
+) -> Layer:
     """Successors of nodes ``lo..hi-1`` of ``layer`` (at depth ``k - 1``) under every
     representative control, in one batched covariance-map call per target; with obstacles,
     the (node, control) pairs whose swept path is blocked are dropped after the call (the
@@ -241,15 +200,16 @@ def _successors(problem: PlanningProblem, layer: Layer, k: int, lo: int, hi: int
     if m != states.shape[1]:  # some controls have the same successors as others
         states = states[:, reps]
     states = states.reshape(L * m, n_x)
-    # several-target plans always ran the compiled Riccati kernel; one target, as chosen
-    compiled = problem.riccati_kernel == "compiled" or problem.target_count > 1
+    # several-target plans always ran the compiled Riccati kernel; one target, as `execution` says
+    compiled = execution.compiled_riccati or problem.target_count > 1
     parts = [
         _target_successors(problem, part, layer.Sigma[lo:hi, part.slice], states, m, k, compiled)
         for part in problem.target_blocks
     ]
     Sigma, Sigma_input = _joined([p[0] for p in parts]), _joined([p[1] for p in parts])
-    costs = [block_cost(problem, S, Sd) if c is None else c for S, Sd, c in parts]
-    cost = combine_blocks(problem, _joined(costs, axis=-1))
+    objective = problem.objective
+    costs = [objective.block_cost(S, Sd) if c is None else c for S, Sd, c in parts]
+    cost = objective.combine(_joined(costs, axis=-1))
     out = Layer(
         states=states,
         Sigma=Sigma,
@@ -297,18 +257,20 @@ def _target_successors(
     (:meth:`~infoacq.estimation.base.CovarianceMap.successors_with_log_det`)."""
     cmap = part.covariance_map
     k_map = problem.k0 + k - 1
-    if cmap.fused_successors and not problem.uses_input_cost:
+    if cmap.fused_successors and not problem.objective.needs_input_covariance:
         C, R = sensor_at_depth(problem, part, states, k, scaled=part.count > 1 or compiled)
         return cmap.successors_with_log_det(parents, m, C, R, k_map, compiled=compiled)
     C, R = sensor_at_depth(problem, part, states, k)
     return cmap.successors_with_log_det(parents, m, C, R, k_map)
 
 
-def compiled_riccati(problem: PlanningProblem, part: TargetBlocks) -> Any:
+def compiled_riccati(
+    problem: PlanningProblem, part: TargetBlocks, execution: ExecutionOptions
+) -> Any:
     """Target ``part``'s fused Riccati step (its map's ``successors_with_log_det``) when
-    the search runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
-    ``fused_successors``, the state cost only); else None."""
-    if problem.riccati_kernel != "compiled" or problem.uses_input_cost:
+    ``execution`` runs the compiled kernel for it (``riccati_kernel="compiled"``, a map with
+    ``fused_successors``, an objective without the input covariance); else None."""
+    if not execution.compiled_riccati or problem.objective.needs_input_covariance:
         return None
     cmap = part.covariance_map
     return cmap.successors_with_log_det if cmap.fused_successors else None
@@ -333,7 +295,14 @@ def _chunks(problem: PlanningProblem, layer: Layer) -> list[tuple[int, int]]:
     return [(lo, min(lo + step, len(layer))) for lo in range(0, len(layer), step)]
 
 
-def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True) -> Layer:
+def expand(
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    *,
+    merge: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
+) -> Layer:
     """Expand every node of ``layer`` (depth ``k - 1``) by every representative control.
 
     Algorithm 1, lines 3–5: ``S_k ← {(f(x, u), ρ_u(Σ), ρᵈ_u(Σ))}``. Successors are computed
@@ -346,6 +315,7 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
         k: the depth of the successors, ``1..N``.
         merge: merge identical successors (same robot state and ``Σ``, exactly), keeping the
             cheapest; this never changes the optimal cost.
+        execution: how the covariance maps are evaluated (the Riccati kernel).
 
     Returns:
         The successors, ``len(layer) · m_r`` of them minus those whose swept path is blocked
@@ -355,7 +325,9 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
         PlanningError: if obstacles block every successor of a non-empty layer (no path of
             ``k`` steps exists from the nodes).
     """
-    parts = [_successors(problem, layer, k, lo, hi) for lo, hi in _chunks(problem, layer)]
+    parts = [
+        _successors(problem, layer, k, lo, hi, execution) for lo, hi in _chunks(problem, layer)
+    ]
     out = concatenate_layers(parts)
     if len(out) == 0 and len(layer) > 0:
         raise _no_admissible_successor(problem, layer, k)
@@ -363,14 +335,20 @@ def expand(problem: PlanningProblem, layer: Layer, k: int, *, merge: bool = True
 
 
 def expand_counted(
-    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter, *, merge: bool = True
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    counter: SearchCounter,
+    *,
+    merge: bool = True,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Layer:
     """:func:`expand` tallying into ``counter`` (the searches' expansion step).
 
     Every successor counts in ``counter.expanded`` and, with ``merge``, every successor
     dropped by :func:`merge_identical` in ``counter.pruned["merged"]``.
     """
-    succ = expand(problem, layer, k, merge=False)
+    succ = expand(problem, layer, k, merge=False, execution=execution)
     counter.expanded += len(succ)
     if merge:
         kept = merge_identical(succ)
@@ -380,7 +358,12 @@ def expand_counted(
 
 
 def best_successor(
-    problem: PlanningProblem, layer: Layer, k: int, counter: SearchCounter | None = None
+    problem: PlanningProblem,
+    layer: Layer,
+    k: int,
+    counter: SearchCounter | None = None,
+    *,
+    execution: ExecutionOptions = DEFAULT_EXECUTION,
 ) -> Layer:
     """The cheapest successor of ``layer`` (first in generation order among ties).
 
@@ -390,7 +373,7 @@ def best_successor(
     """
     best: Layer | None = None
     for lo, hi in _chunks(problem, layer):
-        succ = _successors(problem, layer, k, lo, hi)
+        succ = _successors(problem, layer, k, lo, hi, execution)
         if counter is not None:
             counter.expanded += len(succ)
         if len(succ) == 0:
