@@ -87,7 +87,7 @@ def test_every_shipped_scenario_describes_its_world_and_reads_it_back() -> None:
         scenario = builtin_scenario(name)
         world = WorldDescription.of_scenario(scenario)
         assert WorldDescription.from_attrs(world.to_attrs()) == world, name
-        assert world.team == (len(scenario.robot_configs) > 1), name
+        assert world.team == (len(scenario.robots) > 1), name
         assert world.regions == tuple(scenario.regions.to_list()), name
     office = WorldDescription.of_scenario(builtin_scenario("office-se2"))
     assert office.robots == (RobotDescription(heading=2, view=SensorView(90.0, 15.0, 0.5)),)

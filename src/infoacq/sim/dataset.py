@@ -373,12 +373,12 @@ def upgrade_run(arrays: Arrays, policies: Sequence[str]) -> Arrays:
     out = dict(arrays)
     for key, value in arrays.items():
         split = split_key(key, policies)
-        if split is not None and _one_target_layout(split[1], np.ndim(value) - 1):
+        if split is not None and _lacks_target_axis(split[1], np.ndim(value) - 1):
             out[key] = np.expand_dims(value, 1)
     return out
 
 
-def _one_target_layout(name: str, components: int) -> bool:
+def _lacks_target_axis(name: str, components: int) -> bool:
     """Whether an array ``name`` with ``components`` axes after its time axis is a
     per-target array without a target axis (the one-target layout of earlier versions)."""
     return name in PER_TARGET and components == len(_AXES.get(name, ()))
@@ -411,7 +411,7 @@ def _with_target_axis(ds: xr.Dataset) -> xr.Dataset:
     old = [
         str(name)
         for name, da in ds.data_vars.items()
-        if _one_target_layout(str(name), len([d for d in da.dims if d not in _LEADING_DIMS]))
+        if _lacks_target_axis(str(name), len([d for d in da.dims if d not in _LEADING_DIMS]))
     ]
     if not old:
         return ds

@@ -69,7 +69,7 @@ def test_an_se2_scenario_has_its_keys_in_degrees_and_the_model_in_radians() -> N
     assert robot.heading_weight == 2.0 and robot.tau == s.targets[0].tau
     # The defaults are written in degrees (not 59.99999999999999).
     default = scenario_from_dict(_with_robot({"type": "se2"}))
-    assert default.robot.turn_rates == (-60.0, -30.0, 0.0, 30.0, 60.0)
+    assert default.robots[0].turn_rates == (-60.0, -30.0, 0.0, 30.0, 60.0)
     assert default.robot_model().turn_rates == SE2Robot().turn_rates
 
 
@@ -162,10 +162,10 @@ def compass() -> Iterator[type[CompassRobot]]:
 
 def test_a_registered_robot_gets_its_declared_keys_and_units(compass: Any) -> None:
     s = scenario_from_dict(_with_robot({"type": "compass", "drift": 90.0}))
-    assert s.robot.drift == 90.0 and s.to_dict()["robot"]["drift"] == 90.0
+    assert s.robots[0].drift == 90.0 and s.to_dict()["robot"]["drift"] == 90.0
     robot = s.robot_model()
     assert type(robot) is CompassRobot and robot.drift == math.pi / 2
-    assert scenario_from_dict(_with_robot({"type": "compass"})).robot.drift == 45.0
+    assert scenario_from_dict(_with_robot({"type": "compass"})).robots[0].drift == 45.0
     assert scenario_from_dict(s.to_dict()) == s
 
 

@@ -70,10 +70,10 @@ def test_paper_scenario_has_the_papers_stated_values() -> None:
     assert s.targets[0].inputs.steps == (4, 9, 19, 24, 34, 39)
     assert s.sensor.max_range == 20.0
     assert s.sensor.r_slope > 0  # noise grows linearly with distance
-    assert s.sensor.cloud_factor > 1 and s.robot.slowdown < 1  # clouds: noisier and slower
+    assert s.sensor.cloud_factor > 1 and s.robots[0].slowdown < 1  # clouds: noisier and slower
     assert len(s.clouds) >= 1
-    assert s.robot.speeds == (0.0, 1.0, 2.0)
-    assert sorted(s.robot.headings) == [-90.0, 0.0, 90.0, 180.0]
+    assert s.robots[0].speeds == (0.0, 1.0, 2.0)
+    assert sorted(s.robots[0].headings) == [-90.0, 0.0, 90.0, 180.0]
     assert {p.name: (p.method, p.filter) for p in s.policies if p.name != "recommended"} == {
         "greedy": ("greedy", "uif"),
         "rvi": ("rvi", "uif"),
@@ -340,7 +340,7 @@ def test_with_overrides_bare_dotted_and_dunder() -> None:
     # The inherited horizon follows the planner's.
     assert t.policy("rvi").horizon == 2
     u = with_overrides(s, **{"sensor.max_range": 30.0}, robot__slowdown=0.25)
-    assert u.sensor.max_range == 30.0 and u.robot.slowdown == 0.25
+    assert u.sensor.max_range == 30.0 and u.robots[0].slowdown == 0.25
     assert with_overrides(s, **{"target.noise_seed": None}).targets[0].noise_seed is None
     # The listed form: an entry by its index, the same as the first target's sugar.
     w = with_overrides(s, **{"targets.0.q": 0.2})
@@ -549,9 +549,9 @@ def test_builders_match_the_config() -> None:
     np.testing.assert_array_equal(t.G, G)
     np.testing.assert_array_equal(t.Q, Q)
     r = s.robot_model()
-    assert r.tau == s.targets[0].tau and r.slowdown == s.robot.slowdown
-    np.testing.assert_allclose(sorted(r.headings), sorted(np.radians(s.robot.headings)))
-    assert len(r.controls) == len(s.robot.speeds) * len(s.robot.headings)
+    assert r.tau == s.targets[0].tau and r.slowdown == s.robots[0].slowdown
+    np.testing.assert_allclose(sorted(r.headings), sorted(np.radians(s.robots[0].headings)))
+    assert len(r.controls) == len(s.robots[0].speeds) * len(s.robots[0].headings)
     sensor = s.sensor_model()
     c = s.clouds[0]
     assert c.lower is not None and c.upper is not None
@@ -561,7 +561,7 @@ def test_builders_match_the_config() -> None:
     y[0] += 3.0
     expected = s.sensor.cloud_factor * (s.sensor.r0 + s.sensor.r_slope * 3.0)
     assert sensor.variance(inside, y) == pytest.approx(expected)
-    assert s.robot_model().slowdown_factor(inside) == s.robot.slowdown
+    assert s.robot_model().slowdown_factor(inside) == s.robots[0].slowdown
     assert s.robot_model().slowdown_factor(outside) == 1.0
     np.testing.assert_array_equal(s.sigma0(), s.targets[0].Sigma0 * np.eye(4))
     assert s.regions.to_list() == [c.to_dict()]
@@ -581,18 +581,18 @@ def test_problem_at_uses_the_policy() -> None:
 
 def test_start_around_target_is_in_the_annulus_and_outside_clouds() -> None:
     s = builtin_scenario("paper")
-    assert isinstance(s.robot.start, StartAround)
+    assert isinstance(s.robots[0].start, StartAround)
     rng = np.random.default_rng(1)
     starts = np.array([s.start_state(i, rng) for i in range(500)])
     dist = np.linalg.norm(starts[:, :2] - np.array(s.targets[0].y0[:2]), axis=1)
-    assert dist.min() >= s.robot.start.min_distance
-    assert dist.max() <= s.robot.start.max_distance
+    assert dist.min() >= s.robots[0].start.min_distance
+    assert dist.max() <= s.robots[0].start.max_distance
     assert not s.regions.contains(starts[:, :2]).any()
     np.testing.assert_array_equal(starts[:, 2:], 0.0)
     # Uniform by area: P(r <= median radius) = 1/2 with median sqrt((lo² + hi²) / 2);
     # 500 draws: the fraction has std 0.022, so |f - 1/2| < 0.1 fails with p < 1e-5 (the
     # cloud rejection removes a region at every radius so only roughly preserves this).
-    lo, hi = s.robot.start.min_distance, s.robot.start.max_distance
+    lo, hi = s.robots[0].start.min_distance, s.robots[0].start.max_distance
     frac = np.mean(dist <= math.sqrt((lo**2 + hi**2) / 2))
     assert abs(frac - 0.5) < 0.1
 

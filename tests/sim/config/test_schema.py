@@ -208,8 +208,8 @@ def test_sensor_defaults_are_the_models() -> None:
     assert config.observation == tuple(map(tuple, model.observation.tolist()))
     s = scenario_from_dict(MINIMAL)
     robot = SpeedHeadingRobot()
-    assert s.robot.speeds == robot.speeds
-    assert [math.radians(h) for h in s.robot.headings] == pytest.approx(list(robot.headings))
+    assert s.robots[0].speeds == robot.speeds
+    assert [math.radians(h) for h in s.robots[0].headings] == pytest.approx(list(robot.headings))
     assert s.robot_model().controls.tolist() == robot.controls.tolist()
 
 
@@ -238,7 +238,7 @@ def test_model_type_registries_select_the_models() -> None:
     assert set(REGIONS) == {"rectangle", "disc"}
     s = builtin_scenario("paper")
     assert type(s.sensor_model()) is SENSORS[s.sensor.type]
-    assert type(s.robot_model()) is ROBOTS[s.robot.type]
+    assert type(s.robot_model()) is ROBOTS[s.robots[0].type]
     assert [type(r) for r in s.regions.members] == [REGIONS[c.shape or ""] for c in s.clouds]
     with pytest.raises(ValueError, match="unknown sensor type 'sonar'; choose one of range"):
         model_type(SENSORS, "sonar", "sensor")

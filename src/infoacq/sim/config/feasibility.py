@@ -255,9 +255,9 @@ def _target_numbers(
 
 
 def _sensor_sections(scenario: Scenario) -> list[tuple[str, Any]]:
-    """``(key path, section)`` of ``[sensor]`` and of each ``[[robots]]`` sensor table."""
+    """``(key path, section)`` of ``[sensor]`` and of each robot's own sensor table."""
     own = [
-        (f"{scenario.robot_key(i + 1)}.sensor", r.sensor)
+        (f"{scenario.robot_key(i)}.sensor", r.sensor)
         for i, r in enumerate(scenario.robots)
         if r.sensor is not None
     ]
@@ -268,7 +268,7 @@ def _geometry(scenario: Scenario) -> list[tuple[str, Any]]:
     """``(key path, value)`` of every robot's numbers that are not angles (speeds, lengths,
     factors) and every length or coordinate of the start rules, clouds and obstacles."""
     items: list[tuple[str, Any]] = []
-    for r, robot in enumerate(scenario.robot_configs):
+    for r, robot in enumerate(scenario.robots):
         path, start = scenario.robot_key(r), robot.start
         items += [
             (f"{path}.{name}", getattr(robot, name))
@@ -326,7 +326,7 @@ def free_start_fraction(scenario: Scenario, robot: int = 0) -> float:
     """The fraction (by area) of robot ``robot``'s start annulus outside every cloud, on a
     fixed equal-area grid of 256 × 512 points, and outside every obstacle (1.0 when the start
     is not a random start that avoids clouds or obstacles)."""
-    start = scenario.robot_configs[robot].start
+    start = scenario.robots[robot].start
     if not isinstance(start, StartAround):
         return 1.0
     clouds = start.outside_clouds and bool(scenario.clouds)
@@ -354,7 +354,7 @@ def check_start(scenario: Scenario) -> None:
         free = free_start_fraction(scenario, r)
         if free >= MIN_FREE_FRACTION:
             continue
-        start = scenario.robot_configs[r].start
+        start = scenario.robots[r].start
         assert isinstance(start, StartAround)
         raise ConfigError(
             f"{scenario.robot_key(r)}.start: only {free:.2%} of the annulus"

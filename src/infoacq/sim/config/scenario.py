@@ -44,8 +44,8 @@ from .policies import (
 )
 from .schema import key, model_errors, to_plain
 from .sections import (
+    DEFAULT_ROBOT_NAME,
     CloudConfig,
-    FurtherRobotConfig,
     ImmConfig,
     InputsConfig,
     MapConfig,
@@ -145,19 +145,26 @@ class Scenario:
         doc="the targets, each with its own model, prior, inputs and truth; with [target],"
         " the targets after it (docs/guide/several-targets.md)",
     )
-    robot: RobotConfig = key(
-        factory=RobotConfig, kind="table", section=RobotConfig, doc="the robot"
+    robot: RobotConfig | None = key(
+        None,
+        kind="table",
+        section=RobotConfig,
+        omit_default=True,
+        doc="the robot (of a team, the first; default: the speed-heading robot)",
     )
     sensor: SensorConfig = key(
-        factory=SensorConfig, kind="table", section=SensorConfig, doc="the sensor"
+        factory=SensorConfig,
+        kind="table",
+        section=SensorConfig,
+        doc="the sensor (of every robot without its own)",
     )
-    robots: tuple[FurtherRobotConfig, ...] = key(
+    robots: tuple[RobotConfig, ...] = key(
         (),
         kind="tables",
-        section=FurtherRobotConfig,
+        section=RobotConfig,
         omit_default=True,
-        doc="further robots of a team alongside [robot], each with its own name, motion"
-        " model, start and sensor (docs/guide/teams.md)",
+        doc="the robots of a team after [robot], each with its own name, motion model, start"
+        " and sensor (docs/guide/teams.md)",
     )
     clouds: tuple[CloudConfig, ...] = key(
         (), kind="tables", section=CloudConfig, doc="regions that slow the robot and add noise"
@@ -197,6 +204,8 @@ class Scenario:
     )
     #: Where each target was given in the file (for messages; not a key, not compared).
     target_paths: tuple[str, ...] = field(default=(), compare=False, repr=False)
+    #: Whether ``robots`` lists every robot (``[robot]`` first): true once loaded.
+    robots_listed: bool = field(default=False, compare=False, repr=False)
 
     def validate(self, path: str = "") -> Scenario | None:
         """The targets listed (``[target]`` with ``[inputs]`` becomes the first entry of
@@ -215,6 +224,14 @@ class Scenario:
                 overflows on, a start annulus covered by clouds, or a study too large to
                 run.
         """
+        if not self.robots_listed:
+            first = RobotConfig() if self.robot is None else self.robot
+            if first.name == DEFAULT_ROBOT_NAME:  # the default, given or not
+                first = dataclasses.replace(cast(Any, first), name=None)
+            listed = (first, *self.robots)
+            return dataclasses.replace(
+                self, robot=None, robots=listed, robots_listed=True
+            ).validate(path)
         if self.target is not None or self.inputs is not None:
             return self._with_targets_listed().validate(path)
         if not self.targets:
@@ -318,21 +335,27 @@ class Scenario:
     def _check_robots(self) -> None:
         """Each robot builds, robot names are distinct, no policy plans too large a team
         jointly, and no policy searches with a team."""
-        for i, cfg in enumerate(self.robot_configs):
-            where = self.robot_key(i)
+        names = self.robot_names
+        for i, cfg in enumerate(self.robots):
+            where, name = self.robot_key(i), names[i]
             model_errors(where, functools.partial(self._robot_of, cfg), own="robot")
-            if not cfg.name.strip() or "." in cfg.name:
+            if cfg.name is None and i:
                 raise ConfigError(
-                    f"{where}.name: {cfg.name!r} cannot name a robot (results label its"
+                    f"{where}.name: required key is missing; give each robot of [[robots]] a"
+                    ' name, e.g. name = "robot 2"'
+                )
+            if not name.strip() or "." in name:
+                raise ConfigError(
+                    f"{where}.name: {name!r} cannot name a robot (results label its"
                     ' components "name.component"); give a non-empty name without dots'
                 )
-            if i and cfg.name in self.robot_names[:i]:
-                first = self.robot_label(self.robot_names.index(cfg.name))
+            if i and name in names[:i]:
+                first = self.robot_label(names.index(name))
                 raise ConfigError(
-                    f"{where}.name: {cfg.name!r} is already the name of {first}; give each"
+                    f"{where}.name: {name!r} is already the name of {first}; give each"
                     " robot its own name"
                 )
-        if not self.robots:
+        if self.robot_count == 1:
             return
         team = self.robot_model()
         assert isinstance(team, TeamRobot)
@@ -359,24 +382,18 @@ class Scenario:
     @property
     def robot_count(self) -> int:
         """The robots of the team: ``[robot]`` and each ``[[robots]]``."""
-        return 1 + len(self.robots)
-
-    @property
-    def robot_configs(self) -> tuple[RobotConfig, ...]:
-        """``[robot]`` and the ``[[robots]]``, in order."""
-        return (self.robot, *self.robots)
+        return len(self.robots)
 
     @property
     def robot_names(self) -> tuple[str, ...]:
-        """Every robot's name, in order."""
-        return tuple(cfg.name for cfg in self.robot_configs)
+        """Every robot's name, in order (``[robot]``'s default: ``"robot 1"``)."""
+        return tuple(DEFAULT_ROBOT_NAME if cfg.name is None else cfg.name for cfg in self.robots)
 
     @property
     def sensor_configs(self) -> tuple[SensorConfig, ...]:
-        """Every robot's sensor section, in order (``[sensor]`` for a ``[[robots]]`` entry
-        that gives none)."""
-        own = [getattr(cfg, "sensor", None) for cfg in self.robots]
-        return (self.sensor, *(self.sensor if s is None else s for s in own))
+        """Every robot's sensor section, in order (``[sensor]`` for a robot that gives
+        none)."""
+        return tuple(self.sensor if r.sensor is None else r.sensor for r in self.robots)
 
     @staticmethod
     def robot_key(index: int) -> str:
@@ -454,7 +471,7 @@ class Scenario:
         """Explicit start states lie outside every obstacle, and no two robots' explicit
         starts of the same run overlap (runs ``0 … min(runs, ∏ len) - 1``)."""
         explicit: list[tuple[int, tuple[tuple[float, ...], ...]]] = []
-        for r, cfg in enumerate(self.robot_configs):
+        for r, cfg in enumerate(self.robots):
             start = cfg.start
             if isinstance(start, StartAround):
                 continue
@@ -490,11 +507,11 @@ class Scenario:
         hit = self._overlapped(r, p, placed)
         if hit is not None:
             other, q = hit
-            configs = self.robot_configs
+            configs = self.robots
             need = configs[r].radius + configs[other].radius
             raise ConfigError(
                 f"{self.robot_key(r)}.{key}: the start {p.tolist()} of run {run} lies"
-                f" inside {self.robot_label(other)} ({configs[other].name!r}, starting at"
+                f" inside {self.robot_label(other)} ({self.robot_names[other]!r}, starting at"
                 f" {q.tolist()}); the robots' radii need them {need:g} m apart, move one"
                 " start"
             )
@@ -504,7 +521,7 @@ class Scenario:
     ) -> tuple[int, FloatArray] | None:
         """The first robot ``placed`` that robot ``r`` starting at ``p`` overlaps (closer
         than the sum of their ``radius``), or None."""
-        configs = self.robot_configs
+        configs = self.robots
         for other, q in placed:
             if float(np.hypot(*(p - q))) < configs[r].radius + configs[other].radius:
                 return other, q
@@ -520,9 +537,9 @@ class Scenario:
         model's units: headings and turn rates in radians), with the target's time step and
         slowed down in the clouds. With ``[[robots]]``, the team of ``[robot]`` and them as
         one :class:`~infoacq.models.team.TeamRobot` (named by ``robot_names``)."""
-        if not self.robots:
-            return self._robot_of(self.robot)
-        robots = tuple(self._robot_of(cfg) for cfg in self.robot_configs)
+        if self.robot_count == 1:
+            return self._robot_of(self.robots[0])
+        robots = tuple(self._robot_of(cfg) for cfg in self.robots)
         return _team(robots, self.robot_names)
 
     def sensor_model(self, robot: Any = None) -> SensorModel:
@@ -581,7 +598,7 @@ class Scenario:
             y0 = np.asarray(self.targets[0].y0, dtype=np.float64)
             probes = np.zeros((3, robot.state_dim))
             probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
-            if self.robots:  # a team's robots apart (together, their bearings coincide)
+            if self.robot_count > 1:  # a team's robots apart (their bearings coincide)
                 probes = np.concatenate([self.template_state(robot)[None], probes])
             errors: list[ModelError] = []
             for x in probes:
@@ -604,12 +621,12 @@ class Scenario:
         Args:
             robot: the scenario's robot if it is built already (default: built here).
         """
-        if not self.robots:
+        if self.robot_count == 1:
             robot = self.robot_model() if robot is None else robot
             return np.zeros(int(robot.state_dim))
         centre = np.array(self.targets[0].y0[:2], dtype=np.float64)
         states = []
-        for r, cfg in enumerate(self.robot_configs):
+        for r, cfg in enumerate(self.robots):
             if isinstance(cfg.start, StartAround):
                 a = 2.0 * math.pi * r / self.robot_count
                 p = centre + 10.0 * np.array([math.cos(a), math.sin(a)])
@@ -749,9 +766,9 @@ class Scenario:
                 if an explicit start lies in an obstacle or another robot, ``robot.start``
                 if no free random start was found, or too few streams for the team.
         """
-        if len(robot_rngs) != len(self.robots):
+        if len(robot_rngs) != self.robot_count - 1:
             raise ConfigError(
-                f"start_state: the team has {len(self.robots)} robots in [[robots]]; pass one"
+                f"start_state: the team has {self.robot_count - 1} robots in [[robots]]; pass one"
                 f" start stream each as robot_rngs (got {len(robot_rngs)})"
             )
         streams = (rng, *robot_rngs)
@@ -759,9 +776,7 @@ class Scenario:
         placed: list[tuple[int, FloatArray]] = []
         # explicit starts first (fixed; checked against each other), then the random ones,
         # each drawn apart from every robot placed before it
-        explicit = [
-            r for r, c in enumerate(self.robot_configs) if not isinstance(c.start, StartAround)
-        ]
+        explicit = [r for r, c in enumerate(self.robots) if not isinstance(c.start, StartAround)]
         drawn = [r for r in range(self.robot_count) if r not in explicit]
         for r in (*explicit, *drawn):
             state = self._robot_start(r, run_index, streams[r], placed)
@@ -780,7 +795,7 @@ class Scenario:
     ) -> FloatArray:
         """Robot ``r``'s start state of run ``run_index`` (:meth:`start_state`), apart from
         the robots ``placed`` before it."""
-        cfg = self.robot_configs[r]
+        cfg = self.robots[r]
         path = self.robot_key(r)
         start = cfg.start
         obstacles = self.obstacle_map()
@@ -825,7 +840,15 @@ class Scenario:
         ``scenario_from_dict(s.to_dict()) == s``.
         """
         data: dict[str, Any] = to_plain(self)
-        return data
+        first, *rest = data.pop("robots")
+        out: dict[str, Any] = {}
+        for k, v in data.items():  # [robot] before [sensor], the others as [[robots]]
+            if k == "sensor":
+                out["robot"] = first
+            out[k] = v
+            if k == "sensor" and rest:
+                out["robots"] = rest
+        return out
 
     def to_toml(self, path: str | Path | None = None) -> str:
         """The resolved configuration as TOML text (also written to ``path`` if given).

@@ -36,7 +36,6 @@ from .schema import Key, check_value, join, key, model_errors
 
 __all__ = [
     "CloudConfig",
-    "FurtherRobotConfig",
     "ImmConfig",
     "InputsConfig",
     "MapConfig",
@@ -46,7 +45,6 @@ __all__ = [
     "SensorConfig",
     "StartAround",
     "TargetConfig",
-    "further_robot_section",
     "robot_section",
     "sensor_section",
 ]
@@ -309,7 +307,12 @@ _ROBOT_TYPE_KEY = Key("str", "robot model type", choices=lambda: tuple(ROBOTS), 
 DEFAULT_ROBOT_NAME = "robot 1"
 #: The body radius of a robot when the file gives none (metres).
 DEFAULT_ROBOT_RADIUS = 0.5
-_ROBOT_NAME_KEY = Key("str", "the robot's name in a team (results and figures)", omit_default=True)
+_ROBOT_NAME_KEY = Key(
+    "str",
+    "the robot's name in a team (results and figures; [robot]'s default: \"robot 1\";"
+    " required in [[robots]])",
+    omit_default=True,
+)
 _ROBOT_RADIUS_KEY = Key(
     "float",
     "the robot's body radius [m]: no robot may start inside another (team starts only;"
@@ -412,8 +415,9 @@ class RobotConfig(TypedSection):
     """
 
     start: StartAround | tuple[tuple[float, ...], ...]
-    name: str
+    name: str | None
     radius: float
+    sensor: SensorConfig | None
     #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
     model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
     #: ``(field, source)`` of the model's fields filled from other scenario sections.
@@ -536,25 +540,15 @@ def _common(name: str, default: Any, k: Key) -> tuple[str, Any, Any]:
     return (name, Any, dataclasses.field(default=default, metadata={"key": k}))
 
 
-def _make_robot_section(
-    name: str,
-    model: type[Any],
-    base: type[RobotConfig] | None = None,
-    leading: tuple[tuple[str, Any, Any], ...] = (),
-    trailing: tuple[tuple[str, Any, Any], ...] = (),
-) -> type[RobotConfig]:
-    """A frozen dataclass whose fields are ``leading``, ``model``'s declared keys,
-    ``start``, ``radius``, ``type`` and ``trailing``, subclassing ``base`` (default
-    :class:`RobotConfig`)."""
+def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
+    """A frozen dataclass whose fields are ``name``, ``model``'s declared keys, ``start``,
+    ``radius``, ``type`` and ``sensor``, subclassing :class:`RobotConfig`."""
     fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
     declared = [f for f in fields if CONFIG_KEY in f.metadata]
-    base = RobotConfig if base is None else base
-    if not leading:
-        leading = (_common("name", DEFAULT_ROBOT_NAME, _ROBOT_NAME_KEY),)
     section = dataclasses.make_dataclass(
-        f"{model.__name__}{'Config' if base is RobotConfig else 'TeamConfig'}",
+        f"{model.__name__}Config",
         [
-            *leading,
+            _common("name", None, _ROBOT_NAME_KEY),
             *map(_declared_key, declared),
             (
                 "start",
@@ -563,9 +557,9 @@ def _make_robot_section(
             ),
             _common("radius", DEFAULT_ROBOT_RADIUS, _ROBOT_RADIUS_KEY),
             _common("type", DEFAULT_ROBOT, _ROBOT_TYPE_KEY),
-            *trailing,
+            _common("sensor", None, _ROBOT_SENSOR_KEY),
         ],
-        bases=(base,),
+        bases=(RobotConfig,),
         namespace={
             "section_for": None,  # a type's dataclass parses its own keys
             "variants": None,
@@ -582,8 +576,8 @@ def _make_robot_section(
         kw_only=True,
     )
     section.__module__ = __name__
-    title = f"``[{base.section_name}]`` of type {model.__name__}: "
-    section.__doc__ = title + (base.__doc__ or "")
+    title = f"``[robot]`` of type {model.__name__}: "
+    section.__doc__ = title + (RobotConfig.__doc__ or "")
     return cast(type[RobotConfig], section)
 
 
@@ -737,65 +731,13 @@ def _make_sensor_section(name: str, model: type[Any]) -> type[SensorConfig]:
 # [[robots]]
 # --------------------------------------------------------------------------------------------
 
-_FURTHER_NAME_KEY = Key(
-    "str",
-    "the robot's name (distinct in the team; results and figures)",
-    required=True,
-    missing='give each robot of [[robots]] a name, e.g. name = "robot 2"',
-)
-_FURTHER_SENSOR_KEY = Key(
+#: Every robot's own sensor (the robots of a team may carry different ones).
+_ROBOT_SENSOR_KEY = Key(
     "table",
     "the robot's sensor, keys as [sensor]; a table given starts from each key's default, not"
     " from [sensor]'s values (left out: the same sensor as [sensor])",
     section=SensorConfig,
 )
-
-
-class FurtherRobotConfig(RobotConfig):
-    """``[[robots]]``: a robot of the team alongside ``[robot]`` (``docs/guide/teams.md``).
-
-    The keys of ``[robot]`` for its own type (motion model keys, ``start``, ``radius``), a
-    ``name`` (required; distinct from every other robot's) and its own ``sensor`` table
-    (the keys of ``[sensor]``; left out, the robot carries the same sensor as ``[sensor]``).
-    One centralised filter fuses every robot's measurement at each step (``C`` stacked,
-    ``R`` block-diagonal), each robot detecting or missing the target by its own sensor's
-    rules. Each robot's random start and measurement noise come from streams of its own.
-    """
-
-    sensor: SensorConfig | None
-
-    section_name: ClassVar[str] = "robots"
-
-    @classmethod
-    def section(cls, name: str) -> builtins.type[TypedSection]:
-        """:func:`further_robot_section`."""
-        return further_robot_section(name)
-
-
-#: Each robot type's ``[[robots]]`` dataclass, by (name, registered class), made once.
-_FURTHER_ROBOT_SECTIONS: dict[tuple[str, type[Any]], type[RobotConfig]] = {}
-
-
-def _make_further_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
-    return _make_robot_section(
-        name,
-        model,
-        FurtherRobotConfig,
-        leading=(_common("name", dataclasses.MISSING, _FURTHER_NAME_KEY),),
-        trailing=(_common("sensor", None, _FURTHER_SENSOR_KEY),),
-    )
-
-
-def further_robot_section(name: str) -> type[FurtherRobotConfig]:
-    """The ``[[robots]]`` dataclass of robot type ``name`` (made on first use).
-
-    Raises:
-        ModelError: if ``name`` is not a registered robot type.
-    """
-    section = _section_of(
-        "robot", ROBOTS, _FURTHER_ROBOT_SECTIONS, _make_further_robot_section, name
-    )
-    return cast(type[FurtherRobotConfig], section)
 
 
 # --------------------------------------------------------------------------------------------
