@@ -148,7 +148,8 @@ def test_runs_do_not_depend_on_order(small: Scenario) -> None:
     a = episode_world(small, 2)
     episode_world(small, 0)
     b = episode_world(small, 2)
-    for x, y in zip(a, b, strict=True):
+    np.testing.assert_array_equal(a.start, b.start)
+    for x, y in zip(a.targets[0], b.targets[0], strict=True):
         np.testing.assert_array_equal(x, y)
     s0, s1 = run_streams(0, 0), run_streams(0, 1)
     assert s0.start.random() != s1.start.random()
@@ -160,6 +161,7 @@ def test_all_policies_see_the_same_world(
     small: Scenario, episodes: dict[str, EpisodeResult]
 ) -> None:
     world = episode_world(small, 1)
+    drawn = world.targets[0]  # the one target
     sensor = small.sensor_model()
     # A robot that stands still moves differently from the planned ones (otherwise this
     # test would prove nothing): its world must be the same all the same.
@@ -167,14 +169,14 @@ def test_all_policies_see_the_same_world(
     assert not np.array_equal(still.robot, episodes["rvi"].robot)
     for e in [*episodes.values(), still]:
         target, z = e.target[:, 0], e.measurements[:, 0]  # the one target
-        np.testing.assert_array_equal(target, world.target)
-        np.testing.assert_array_equal(e.input_true[:, 0], world.inputs)
+        np.testing.assert_array_equal(target, drawn.target)
+        np.testing.assert_array_equal(e.input_true[:, 0], drawn.inputs)
         np.testing.assert_array_equal(e.robot[0], world.start)
-        np.testing.assert_array_equal(e.estimate[0, 0], world.estimate0)
+        np.testing.assert_array_equal(e.estimate[0, 0], drawn.estimate0)
         # Recover the standard normals from each policy's own measurements: z = C y + √r e.
         r = sensor.variance(e.robot[1:], target[1:])
         e_rec = (z - target[1:] @ sensor.observation.T) / np.sqrt(r)[:, None]
-        np.testing.assert_allclose(e_rec, world.noise, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(e_rec, drawn.noise, rtol=1e-9, atol=1e-9)
 
 
 def test_true_target_obeys_its_model(small: Scenario, episodes: dict[str, EpisodeResult]) -> None:
@@ -184,7 +186,7 @@ def test_true_target_obeys_its_model(small: Scenario, episodes: dict[str, Episod
     y, d = e.target[:, 0], e.input_true[:, 0]  # the one target
     target = small.target_model()
     no_inputs = with_overrides(small, **{"inputs.steps": [], "inputs.accelerations": None})
-    y_free = episode_world(no_inputs, 1).target
+    y_free = episode_world(no_inputs, 1).targets[0].target
     drift = np.zeros(4)
     for k in range(STEPS):
         w = y[k + 1] - target.A @ y[k] - target.G @ d[k]
@@ -367,8 +369,9 @@ def test_unknown_policy(small: Scenario) -> None:
 def test_fixed_target_trajectory_across_runs(small: Scenario) -> None:
     fixed = with_overrides(small, **{"target.noise_seed": 3})
     a, b = episode_world(fixed, 0), episode_world(fixed, 1)
-    np.testing.assert_array_equal(a.target, b.target)
-    assert not np.array_equal(a.noise, b.noise) and not np.array_equal(a.start, b.start)
+    np.testing.assert_array_equal(a.targets[0].target, b.targets[0].target)
+    assert not np.array_equal(a.targets[0].noise, b.targets[0].noise)
+    assert not np.array_equal(a.start, b.start)
 
 
 # --------------------------------------------------------------------------- the world
@@ -391,7 +394,7 @@ def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
     assert set(world.setups) == set(small.policy_names)
     for name, setup in world.setups.items():  # every template shares the world's models
         assert setup.template.robot is world.robot and setup.template.sensor is world.sensor
-        assert setup.template.targets[0].model is world.target
+        assert setup.template.targets[0].model is world.targets[0]
         assert setup.filter.name == small.policy(name).filter
     built: list[str] = []
     for builder in ("target_model", "robot_model", "sensor_model", "problem_at"):
@@ -459,7 +462,7 @@ def test_initial_problem_is_step_0_of_the_episode_and_never_simulates(
             getattr(problem.targets[0], attr), getattr(seen[0].targets[0], attr)
         )
     np.testing.assert_array_equal(problem.x0, draw.start)
-    np.testing.assert_array_equal(problem.targets[0].y0, draw.estimate0)
+    np.testing.assert_array_equal(problem.targets[0].y0, draw.targets[0].estimate0)
     assert problem.horizon == seen[0].horizon and problem.filter == "uif" and problem.k0 == 0
 
 

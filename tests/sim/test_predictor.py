@@ -64,7 +64,7 @@ def test_an_explicit_predictor_equal_to_the_filter_changes_nothing() -> None:
         ]
     )
     world = build_world(scenario)
-    assert world.setup("explicit").predictor is world.setup("explicit").estimator
+    assert world.setup("explicit").predictors[0] is world.setup("explicit").estimators[0]
     a = run_episode(scenario, "implicit", 1, world=world)
     b = run_episode(scenario, "explicit", 1, world=world)
     for name in ARRAY_FIELDS:
@@ -76,7 +76,7 @@ def test_the_imm_predictor_uses_the_files_parameters() -> None:
     imm = {"transition": [[0.8, 0.2], [0.5, 0.5]], "manoeuvre_variance": 2.5}
     scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "imm"}], imm=imm)
     setup = build_world(scenario).setup("p")
-    assert setup.predictor == ImmFilter(
+    assert setup.predictors[0] == ImmFilter(
         scenario.target_model(), transition=((0.8, 0.2), (0.5, 0.5)), manoeuvre_variance=2.5
     )
     ep = run_episode(scenario, "p", 0)

@@ -86,10 +86,11 @@ def test_a_further_target_leaves_the_first_targets_draws_unchanged(
     one: Scenario, two: Scenario
 ) -> None:
     a, b = build_world(one).draw(1), build_world(two).draw(1)
-    for name in ("start", "target", "inputs", "noise", "estimate0", "Sigma0"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert len(b.others) == 1 and a.others == ()
-    other = b.others[0]
+    np.testing.assert_array_equal(a.start, b.start)
+    for name in ("target", "inputs", "noise", "estimate0", "Sigma0"):
+        np.testing.assert_array_equal(getattr(a.targets[0], name), getattr(b.targets[0], name))
+    assert len(b.targets) == 2 and len(a.targets) == 1
+    other = b.targets[1]
     streams = target_streams(two.study.seed, 1, 1)
     np.testing.assert_array_equal(other.noise, streams.measurement.standard_normal((6, 4)))
     np.testing.assert_array_equal(other.target[0], [4.0, 6.0, 0.0, -0.5])
@@ -116,7 +117,7 @@ def test_each_target_is_measured_at_its_own_truth(two: Scenario, episode: Episod
     world = build_world(two)
     draw = world.draw(1)
     sensor = world.sensor
-    noises = [draw.noise, draw.others[0].noise]
+    noises = [d.noise for d in draw.targets]
     for k in range(episode.steps):
         x = episode.robot[k + 1]
         for t in range(2):
@@ -278,7 +279,10 @@ def test_the_two_target_scenario_keeps_the_papers_target() -> None:
 
     paper = build_world(builtin_scenario("paper")).draw(0)
     two = build_world(builtin_scenario("two-targets")).draw(0)
-    for name in ("start", "target", "inputs", "noise", "estimate0"):
-        np.testing.assert_array_equal(getattr(paper, name), getattr(two, name))
-    assert len(two.others) == 1
+    np.testing.assert_array_equal(paper.start, two.start)
+    for name in ("target", "inputs", "noise", "estimate0"):
+        np.testing.assert_array_equal(
+            getattr(paper.targets[0], name), getattr(two.targets[0], name)
+        )
+    assert len(two.targets) == 2
     assert builtin_scenario("four-targets").target_count == 4

@@ -178,12 +178,12 @@ def test_adding_a_robot_leaves_the_first_robots_draws_unchanged() -> None:
     for run in range(2):
         a, t = build_world(alone).draw(run), build_world(team).draw(run)
         np.testing.assert_array_equal(t.start[:4], a.start)
-        np.testing.assert_array_equal(t.target, a.target)
-        np.testing.assert_array_equal(t.noise[:, :4], a.noise)
-        np.testing.assert_array_equal(t.estimate0, a.estimate0)
+        np.testing.assert_array_equal(t.targets[0].target, a.targets[0].target)
+        np.testing.assert_array_equal(t.targets[0].noise[:, :4], a.targets[0].noise)
+        np.testing.assert_array_equal(t.targets[0].estimate0, a.targets[0].estimate0)
         # the further robot's measurement noise is its own stream's
         own = robot_streams(team.study.seed, run, 1).measurement.standard_normal((12, 1, 4))
-        np.testing.assert_array_equal(t.noise[:, 4:], own[:, 0])
+        np.testing.assert_array_equal(t.targets[0].noise[:, 4:], own[:, 0])
 
 
 def test_random_team_starts_keep_the_robots_apart() -> None:
@@ -462,7 +462,7 @@ def test_adding_a_target_leaves_the_further_robots_noise_of_the_first_unchanged(
     two = scenario(BASE + "[[targets]]\ny0 = [5.0, 5.0, 0.0, 1.0]\n")
     for run in range(2):
         a, b = build_world(one, policies=()).draw(run), build_world(two, policies=()).draw(run)
-        np.testing.assert_array_equal(a.noise, b.noise)  # robot 1's and robot 2's, target 1
+        np.testing.assert_array_equal(a.targets[0].noise, b.targets[0].noise)  # target 1's
         np.testing.assert_array_equal(a.start, b.start)
 
 

@@ -69,7 +69,6 @@ from .scenario import Scenario
 from .world import (
     EpisodeWorld,
     RunStreams,
-    TargetDraw,
     World,
     build_world,
     episode_world,
@@ -352,7 +351,7 @@ def run_episode(
     z_all = np.empty((T, M, sensor.n_z))
 
     x[0] = draw.start
-    draws: list[EpisodeWorld | TargetDraw] = [draw, *draw.others]
+    draws = draw.targets
     truth = np.stack([d.target for d in draws], axis=1)  # (T + 1, M, n_y)
     beliefs, forecasts = [], []
     shared = [p is e for p, e in zip(predictors, estimators, strict=True)]

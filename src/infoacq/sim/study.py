@@ -569,7 +569,7 @@ def _summarise(results: xr.Dataset, scenario: Any) -> dict[str, Any]:
         reference = reference_information(
             results,
             world.sensor,
-            reference_maps(world.target),
+            reference_maps(world.targets[0]),
             report_misses=world.report_misses,
             miss_rules=world.miss_rules,
         )

@@ -89,8 +89,9 @@ def run_streams(seed: int, run_index: int) -> RunStreams:
 
 
 class TargetStreams(NamedTuple):
-    """The random streams of a further target ``i >= 1`` of one run (children of
-    ``SeedSequence([seed, run, i])``, spawned in this order)."""
+    """The random streams of one target of a run, spawned in this order: target 0's are the
+    run's own (:func:`run_streams`), target ``i >= 1``'s are children of
+    ``SeedSequence([seed, run, i])``, so adding a target leaves the others' draws unchanged."""
 
     process: np.random.Generator
     inputs: np.random.Generator
@@ -98,11 +99,16 @@ class TargetStreams(NamedTuple):
     estimate: np.random.Generator
 
 
-def target_streams(seed: int, run_index: int, index: int) -> TargetStreams:
-    """The streams of further target ``index >= 1`` in run ``run_index`` (target 0 uses the
-    run's own :func:`run_streams`)."""
-    if index < 1:
-        raise ConfigError(f"target_streams is for further targets, index >= 1; got {index}")
+def target_streams(
+    seed: int, run_index: int, index: int, run: RunStreams | None = None
+) -> TargetStreams:
+    """The streams of target ``index`` in run ``run_index``; for target 0, those of ``run``
+    (default: :func:`run_streams` of the run)."""
+    if index < 0:
+        raise ConfigError(f"target_streams needs a target index >= 0; got {index}")
+    if index == 0:
+        r = run_streams(seed, run_index) if run is None else run
+        return TargetStreams(r.process, r.inputs, r.measurement, r.estimate)
     children = np.random.SeedSequence([seed, run_index, index]).spawn(len(TargetStreams._fields))
     return TargetStreams(*(np.random.default_rng(c) for c in children))
 
@@ -138,8 +144,15 @@ def draw_start(
 
 
 class TargetDraw(NamedTuple):
-    """The policy-independent draw of one further target of a run (fields as
-    :class:`EpisodeWorld`'s)."""
+    """The policy-independent draw of one target of a run.
+
+    Attributes:
+        target: ``(T+1, n_y)`` true target states ``y_0 … y_T``.
+        inputs: ``(T, n_d)`` true unknown inputs ``d_0 … d_{T-1}``.
+        noise: ``(T, n_z)`` standard normals ``e_k`` of the measurements ``z_{k+1}``.
+        estimate0: ``(n_y,)`` the filter's initial estimate ``ŷ_0``.
+        Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0``.
+    """
 
     target: FloatArray
     inputs: FloatArray
@@ -153,21 +166,11 @@ class EpisodeWorld(NamedTuple):
 
     Attributes:
         start: ``(n_x,)`` robot start state ``x_0``.
-        target: ``(T+1, n_y)`` true target states ``y_0 … y_T``.
-        inputs: ``(T, n_d)`` true unknown inputs ``d_0 … d_{T-1}``.
-        noise: ``(T, n_z)`` standard normals ``e_k`` of the measurements ``z_{k+1}``.
-        estimate0: ``(n_y,)`` the filter's initial estimate ``ŷ_0``.
-        Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0``.
-        others: the draws of the further targets (``[[targets]]``), in order.
+        targets: each target's draw (:class:`TargetDraw`), in order.
     """
 
     start: FloatArray
-    target: FloatArray
-    inputs: FloatArray
-    noise: FloatArray
-    estimate0: FloatArray
-    Sigma0: FloatArray
-    others: tuple[TargetDraw, ...] = ()
+    targets: tuple[TargetDraw, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,37 +180,22 @@ class PolicySetup:
     Attributes:
         policy: the resolved settings (method, filter, horizon, pruning, cost, options).
         filter: the registry entry of its filter.
-        estimator: the filter object for the study's target (its belief, updated by
+        estimators: each target's filter object, in target order (its belief, updated by
             ``update_belief``, is reported, and its covariance is the planning cost).
-        predictor: the predictor's filter object (the policy's ``predictor``): the planner
+        predictors: each target's predictor (the policy's ``predictor``): the planner
             places the target along the horizon from its belief's mean. The same object as
-            ``estimator`` when the policy names no other predictor (one belief serves both).
+            the estimator when the policy names no other predictor (one belief serves both).
         options: the keyword options of its planner (``ResolvedPolicy.plan_options``).
         template: its planning problem, re-posed from the current belief at every step
             (:meth:`~infoacq.planning.PlanningProblem.with_start`).
-        other_estimators: the filter objects of the further targets (their own models).
-        other_predictors: their predictors (the same objects as ``other_estimators`` when
-            the policy names no other predictor).
     """
 
     policy: ResolvedPolicy
     filter: FilterSpec
-    estimator: SequentialFilter
-    predictor: SequentialFilter
+    estimators: tuple[SequentialFilter, ...]
+    predictors: tuple[SequentialFilter, ...]
     options: Mapping[str, Any]
     template: PlanningProblem
-    other_estimators: tuple[SequentialFilter, ...] = ()
-    other_predictors: tuple[SequentialFilter, ...] = ()
-
-    @property
-    def estimators(self) -> tuple[SequentialFilter, ...]:
-        """Every target's filter object, in target order."""
-        return (self.estimator, *self.other_estimators)
-
-    @property
-    def predictors(self) -> tuple[SequentialFilter, ...]:
-        """Every target's predictor, in target order."""
-        return (self.predictor, *self.other_predictors)
 
 
 def _template(
@@ -244,34 +232,25 @@ class World:
 
     Attributes:
         scenario: the scenario it was built from.
-        target: the target model.
-        robot: the robot model.
+        targets: each target's model, in order.
+        priors: each target's prior covariance ``Σ_0`` ``(n_y, n_y)`` (read-only).
+        robot: the robot model (a team is one robot).
         sensor: the sensor model.
-        Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0`` (read-only).
         report_misses: whether the sensor reports missed detections to the filter
             (``sensor.report_out_of_range``).
         predict_on_miss: whether a reported miss gives the filter no reading, so that it
             processes its own predicted measurement (``sensor.miss = "predict"``).
         setups: the policies' setups by name.
-        others: the further targets' models (``[[targets]]``), in order.
-        other_priors: their prior covariances (read-only).
     """
 
     scenario: Scenario
-    target: LinearTarget
+    targets: tuple[LinearTarget, ...]
+    priors: tuple[FloatArray, ...]
     robot: MotionModel
     sensor: SensorModel
-    Sigma0: FloatArray
     report_misses: bool
     predict_on_miss: bool
     setups: Mapping[str, PolicySetup]
-    others: tuple[LinearTarget, ...] = ()
-    other_priors: tuple[FloatArray, ...] = ()
-
-    @property
-    def targets(self) -> tuple[LinearTarget, ...]:
-        """Every target's model, in order."""
-        return (self.target, *self.others)
 
     @property
     def miss_rules(self) -> tuple[tuple[bool, bool], ...]:
@@ -304,20 +283,15 @@ class World:
         """Draw the policy-independent part of run ``run_index`` (see :class:`EpisodeWorld`)."""
         scenario = self.scenario
         streams = run_streams(scenario.study.seed, run_index)
-        T = scenario.study.steps
         start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
-        first = scenario.targets[0]
-        inputs = first.inputs.schedule(T, streams.inputs)
-        seed = first.noise_seed
-        process = streams.process if seed is None else np.random.default_rng(seed)
-        truth = simulate_target(self.target, np.array(first.y0), inputs, process)
         team_noise = self._team_noise(run_index)
-        noise = self._noise(streams.measurement, team_noise, 0)
-        estimate0 = scenario.initial_estimate(streams.estimate)
-        others = tuple(
-            self._draw_target(run_index, i, team_noise) for i in range(1, scenario.target_count)
+        return EpisodeWorld(
+            start,
+            tuple(
+                self._draw_target(run_index, i, team_noise, streams)
+                for i in range(scenario.target_count)
+            ),
         )
-        return EpisodeWorld(start, truth, inputs, noise, estimate0, self.Sigma0.copy(), others)
 
     def _team_noise(self, run_index: int) -> list[FloatArray]:
         """The standard normals of each further robot's measurements ``(T, M, n_z,r)`` (its
@@ -347,20 +321,23 @@ class World:
         first = stream.standard_normal((T, int(self.sensor.sensors[0].n_z)))
         return np.concatenate([first, *(n[:, index] for n in team_noise)], axis=-1)
 
-    def _draw_target(self, run_index: int, index: int, team_noise: list[FloatArray]) -> TargetDraw:
-        """The draw of further target ``index`` in run ``run_index`` (its own streams)."""
+    def _draw_target(
+        self, run_index: int, index: int, team_noise: list[FloatArray], run: RunStreams
+    ) -> TargetDraw:
+        """The draw of target ``index`` in run ``run_index`` (its own streams,
+        :func:`target_streams`)."""
         scenario = self.scenario
         cfg = scenario.targets[index]
-        streams = target_streams(scenario.study.seed, run_index, index)
+        streams = target_streams(scenario.study.seed, run_index, index, run)
         T = scenario.study.steps
         inputs = cfg.inputs.schedule(T, streams.inputs)
         process = (
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
-        truth = simulate_target(self.others[index - 1], np.array(cfg.y0), inputs, process)
+        truth = simulate_target(self.targets[index], np.array(cfg.y0), inputs, process)
         noise = self._noise(streams.measurement, team_noise, index)
         estimate0 = scenario.initial_estimate(streams.estimate, index)
-        return TargetDraw(truth, inputs, noise, estimate0, self.other_priors[index - 1].copy())
+        return TargetDraw(truth, inputs, noise, estimate0, self.priors[index].copy())
 
 
 def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> World:
@@ -376,44 +353,39 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
             the unknown-input filter).
     """
     targets = scenario.target_models()
-    target = targets[0]
     robot = scenario.robot_model()
     sensor = scenario.sensor_model(robot)
     priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.targets)
     for S in priors:
         S.setflags(write=False)
-    Sigma0 = priors[0]
     names = scenario.policy_names if policies is None else tuple(policies)
     setups: dict[str, PolicySetup] = {}
     for name in names:
         pol = scenario.policy(name)
         spec = filter_spec(pol.filter)
         if any(filter_spec(f).needs_observable_input for f in (pol.filter, pol.predictor_filter)):
-            check_sensor_sees_input(sensor, target.G)  # e.g. a bearing-only sensor, n_d = 2
+            for model in targets:  # e.g. a bearing-only sensor, n_d = 2
+                check_sensor_sees_input(sensor, model.G)
         estimators, predictors = zip(
             *(_filters(scenario, pol, spec, model) for model in targets), strict=True
         )
         setups[pol.name] = PolicySetup(
             policy=pol,
             filter=spec,
-            estimator=estimators[0],
-            predictor=predictors[0],
+            estimators=tuple(estimators),
+            predictors=tuple(predictors),
             options=pol.plan_options(),
             template=_template(scenario, pol, robot, targets, sensor, priors),
-            other_estimators=tuple(estimators[1:]),
-            other_predictors=tuple(predictors[1:]),
         )
     return World(
         scenario=scenario,
-        target=target,
+        targets=targets,
+        priors=priors,
         robot=robot,
         sensor=sensor,
-        Sigma0=Sigma0,
         report_misses=bool(scenario.sensor.report_out_of_range),
         predict_on_miss=scenario.sensor.miss == "predict",
         setups=setups,
-        others=targets[1:],
-        other_priors=priors[1:],
     )
 
 

@@ -168,7 +168,7 @@ def test_paper_target_enters_a_cloud_and_stays_in_it() -> None:
     from infoacq.sim.episode import episode_world
 
     s = builtin_scenario("paper")
-    inside = s.regions.contains(episode_world(s, 0).target[:, :2])
+    inside = s.regions.contains(episode_world(s, 0).targets[0].target[:, :2])
     first = int(np.argmax(inside))
     assert not inside[0] and inside[first]
     assert 5 <= first <= 20
