@@ -436,7 +436,7 @@ class Scenario:
 
     def target_models(self) -> tuple[LinearTarget, ...]:
         """Every target's model (:meth:`target_model` with its own ``q``), in order."""
-        return tuple(constant_velocity_target(self.tau, t.q) for t in self.targets)
+        return tuple(self.target_model(i) for i in range(self.target_count))
 
     def tracked_targets(
         self, models: Sequence[LinearTarget], estimates: Any, covariances: Any
