@@ -27,19 +27,13 @@ from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
 from .objective import Objective
 from .options import Key, OptionSpec, PlannerSpec
-from .problem import (
-    Plan,
-    PlanningProblem,
-    PlanStats,
-    TargetBlocks,
-    TrackedTarget,
-    plan_to_dict,
-)
+from .problem import PlanningProblem, TargetBlocks, TrackedTarget
 from .ranking import RankedControl, rank_first_controls
 from .receding import RecedingHorizonController
 from .reduced_value_iteration import PruneEvent, rvi
 from .redundancy import RedundancyDecision, is_algebraically_redundant, redundancy_margin
 from .registry import PLANNERS, plan, planner_names, planner_spec, register_planner
+from .result import Plan, PlanStats, plan_to_dict
 from .search import SearchPlan, detection_search
 from .tree import Layer, backtrack, expand, root_layer
 

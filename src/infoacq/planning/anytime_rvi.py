@@ -23,13 +23,14 @@ from ..errors import ModelError
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .greedy_search import greedy
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
 from .reduced_value_iteration import (
     BudgetExhausted,
     SearchBudget,
     check_pruning_parameters,
     rvi_search,
 )
+from .result import Plan
 from .tree import SearchCounter
 
 __all__ = ["ANYTIME_NODE_BUDGET", "SPEC", "anytime", "pruning_schedule"]

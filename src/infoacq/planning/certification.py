@@ -42,8 +42,9 @@ from .information_bounds import (
     information_upper_bound,
     sensor_information_upper_bound,
 )
-from .problem import Plan, PlanningProblem, TargetBlocks
+from .problem import PlanningProblem, TargetBlocks
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
+from .result import Plan
 from .tree import Layer, compiled_riccati, expand, root_blocks, root_layer
 
 __all__ = [

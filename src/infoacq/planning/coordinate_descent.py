@@ -37,8 +37,9 @@ from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import exhaustive
 from .information_bounds import _sqrt_factor, information_matrices
 from .options import MERGE_OPTION, PlannerSpec
-from .problem import IntArray, Plan, PlanningProblem, PlanStats, summed_stats
+from .problem import PlanningProblem
 from .reduced_value_iteration import check_pruning_parameters, rvi
+from .result import IntArray, Plan, PlanStats, summed_stats
 
 __all__ = ["SPEC", "CompanionSensor", "TeamMember", "coordinate_descent"]
 

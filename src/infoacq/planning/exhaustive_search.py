@@ -12,7 +12,8 @@ from .._keys import Key
 from ..errors import PlanningError
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import MERGE_OPTION, PlannerSpec
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
+from .result import Plan
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 __all__ = ["EXHAUSTIVE_NODE_BUDGET", "SPEC", "exhaustive", "tree_size"]

@@ -11,7 +11,8 @@ import numpy as np
 
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import PlannerSpec
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
+from .result import Plan
 from .tree import Layer, SearchCounter, backtrack, expand, root_layer
 
 __all__ = ["SPEC", "greedy"]

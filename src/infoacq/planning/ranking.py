@@ -20,8 +20,9 @@ import numpy as np
 from ..errors import ModelError
 from ..models.team import control_values
 from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
-from .problem import Plan, PlanningProblem, PlanStats, summed_stats
+from .problem import PlanningProblem
 from .registry import plan as plan_with
+from .result import Plan, PlanStats, summed_stats
 from .tree import expand, root_layer
 
 __all__ = ["RankedControl", "rank_first_controls"]

@@ -17,8 +17,9 @@ import numpy as np
 from .._validate import FloatArray
 from .certification import certify as attach_certificate
 from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
 from .registry import planner_spec
+from .result import Plan
 
 __all__ = ["PlannerFn", "ProblemBuilder", "RecedingHorizonController"]
 

@@ -41,8 +41,9 @@ from ..errors import ModelError
 from ._scan import SWEEP_MAX_DIM, crossing_neighbours, earlier_neighbours, scan_layer
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
 from .redundancy import RedundancyDecision, block_diagonal, decide_block_redundancy
+from .result import Plan
 from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 __all__ = [

@@ -21,8 +21,9 @@ from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import SPEC as _EXHAUSTIVE
 from .greedy_search import SPEC as _GREEDY
 from .options import Key, OptionSpec, PlannerSpec
-from .problem import Plan, PlanningProblem
+from .problem import PlanningProblem
 from .reduced_value_iteration import SPEC as _RVI
+from .result import Plan
 
 __all__ = [
     "PLANNERS",

@@ -40,7 +40,8 @@ from ..models.obstacle_map import admissible_controls
 from ..models.sensor_protocol import ScalarNoise
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .objective import log_det
-from .problem import IntArray, Plan, PlanningProblem, PlanStats, TargetBlocks
+from .problem import PlanningProblem, TargetBlocks
+from .result import IntArray, Plan, PlanStats
 
 __all__ = [
     "CHUNK",

@@ -22,7 +22,8 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
-from ..planning.problem import Plan, PlanningProblem, TrackedTarget
+from ..planning.problem import PlanningProblem, TrackedTarget
+from ..planning.result import Plan
 from ..planning.tree import Layer, expand, log_det, root_layer
 from . import filter_constants as _constants
 from .bound_constants import gamma_of_distance

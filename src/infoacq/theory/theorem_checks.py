@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..planning import PlanningProblem
-from ..planning.problem import Plan
+from ..planning.result import Plan
 from . import ingredients as _ingredients
 from .evidence import Check, VerifySetup
 from .lipschitz import Estimate

@@ -25,9 +25,10 @@ from ...models.robot import MotionModel
 from ...models.target import LinearTarget
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
 from ...planning.execution import DEFAULT_EXECUTION, ExecutionOptions, RiccatiKernel
-from ...planning.problem import Plan, PlanningProblem, PlanStats, TrackedTarget
+from ...planning.problem import PlanningProblem, TrackedTarget
 from ...planning.ranking import rank_first_controls
 from ...planning.registry import plan as infoacq_plan
+from ...planning.result import Plan, PlanStats
 from .actions import (
     MovementActions,
     Mover,
