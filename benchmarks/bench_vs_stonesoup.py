@@ -83,9 +83,9 @@ from infoacq.models import Disc, GridMoves, RangeSensor, Regions
 from infoacq.planning import PlanningProblem, TrackedTarget
 from infoacq.planning._scan import crossing_neighbours, scan_layer
 from infoacq.planning.certification import _allowance, certificate
+from infoacq.planning.layer import _cheapest_of_groups, first_occurrences
 from infoacq.planning.reachable_sets import reachable_prefix
 from infoacq.planning.registry import plan
-from infoacq.planning.tree import _cheapest_of_groups, first_occurrences
 
 START = datetime.datetime(2026, 1, 1)
 STEP = datetime.timedelta(seconds=1)

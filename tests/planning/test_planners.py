@@ -41,8 +41,9 @@ from infoacq.planning import (
     rvi,
     tree_size,
 )
+from infoacq.planning.layer import merge_identical
 from infoacq.planning.reduced_value_iteration import crossing_pairs
-from infoacq.planning.tree import best_successor, merge_identical
+from infoacq.planning.tree import best_successor
 from tests.helpers import one_target_problem
 
 CLOUDS = Regions((Disc(np.array([3.0, 2.0]), 2.0), Disc(np.array([-2.0, -4.0]), 1.5)))

@@ -25,6 +25,7 @@ from .certification import Certificate, certificate, certify, optimal_cost_lower
 from .execution import ExecutionOptions
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
+from .layer import Layer
 from .objective import Objective
 from .options import Key, OptionSpec, PlannerSpec
 from .problem import PlanningProblem, TargetBlocks, TrackedTarget
@@ -35,7 +36,7 @@ from .redundancy import RedundancyDecision, is_algebraically_redundant, redundan
 from .registry import PLANNERS, plan, planner_names, planner_spec, register_planner
 from .result import Plan, PlanStats, plan_to_dict
 from .search import SearchPlan, detection_search
-from .tree import Layer, backtrack, expand, root_layer
+from .tree import backtrack, expand, root_layer
 
 __all__ = [
     "PLANNERS",

@@ -42,10 +42,11 @@ from .information_bounds import (
     information_upper_bound,
     sensor_information_upper_bound,
 )
+from .layer import Layer
 from .problem import PlanningProblem, TargetBlocks
 from .reachable_sets import DEFAULT_MAX_STATES, reachable_prefix, reachable_states
 from .result import Plan
-from .tree import Layer, compiled_riccati, expand, root_blocks, root_layer
+from .tree import compiled_riccati, expand, root_blocks, root_layer
 
 __all__ = [
     "CERTIFICATE_MIN_WORK",

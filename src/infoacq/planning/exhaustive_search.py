@@ -11,10 +11,11 @@ from __future__ import annotations
 from .._keys import Key
 from ..errors import PlanningError
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .layer import Layer
 from .options import MERGE_OPTION, PlannerSpec
 from .problem import PlanningProblem
 from .result import Plan
-from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
+from .tree import SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 __all__ = ["EXHAUSTIVE_NODE_BUDGET", "SPEC", "exhaustive", "tree_size"]
 

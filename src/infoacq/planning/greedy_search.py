@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .layer import Layer
 from .options import PlannerSpec
 from .problem import PlanningProblem
 from .result import Plan
-from .tree import Layer, SearchCounter, backtrack, expand, root_layer
+from .tree import SearchCounter, backtrack, expand, root_layer
 
 __all__ = ["SPEC", "greedy"]
 

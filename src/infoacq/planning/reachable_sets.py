@@ -26,7 +26,7 @@ from .._validate import FloatArray
 from ..errors import PlanningError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
-from .tree import first_occurrences
+from .layer import first_occurrences
 
 __all__ = ["DEFAULT_MAX_STATES", "reachable_prefix", "reachable_states"]
 

@@ -40,11 +40,12 @@ from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import SWEEP_MAX_DIM, crossing_neighbours, earlier_neighbours, scan_layer
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .layer import Layer
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
 from .problem import PlanningProblem
 from .redundancy import RedundancyDecision, block_diagonal, decide_block_redundancy
 from .result import Plan
-from .tree import Layer, SearchCounter, backtrack, best_successor, expand_counted, root_layer
+from .tree import SearchCounter, backtrack, best_successor, expand_counted, root_layer
 
 __all__ = [
     "SPEC",

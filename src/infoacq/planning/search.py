@@ -61,8 +61,8 @@ from ..errors import ModelError, PlanningError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
+from .layer import first_occurrences
 from .result import IntArray
-from .tree import first_occurrences
 
 __all__ = ["DEFAULT_SEARCH_HORIZON", "DEFAULT_SEARCH_MAX_NODES", "SearchPlan", "detection_search"]
 

@@ -22,9 +22,10 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError, PlanningError
 from ..planning.exhaustive_search import EXHAUSTIVE_NODE_BUDGET, tree_size
+from ..planning.layer import Layer
 from ..planning.problem import PlanningProblem, TrackedTarget
 from ..planning.result import Plan
-from ..planning.tree import Layer, expand, log_det, root_layer
+from ..planning.tree import expand, log_det, root_layer
 from . import filter_constants as _constants
 from .bound_constants import gamma_of_distance
 from .lipschitz import Estimate
