@@ -41,11 +41,11 @@ from infoacq.planning.certification import (
     information_upper_bound,
     optimal_cost_lower_bound,
     reachable_states,
-    relaxed_cost,
-    step_sensor_bounds,
 )
 from infoacq.planning.reachable_sets import reachable_prefix
 from infoacq.planning.receding import RecedingHorizonController
+from infoacq.planning.relaxation import relaxed_cost
+from infoacq.planning.step_bounds import step_sensor_bounds
 from infoacq.sim.episode import run_streams
 from infoacq.sim.scenario import builtin_scenario, with_overrides
 from infoacq.sim.world import initial_problem

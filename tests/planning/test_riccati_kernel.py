@@ -125,7 +125,7 @@ def test_the_certificates_relaxed_cost_runs_the_kernel_it_is_given(
 ) -> None:
     """``relaxed_cost`` with the compiled kernel (sensors shared by the blocks, or per block)
     runs it and equals the reference's to round-off."""
-    from infoacq.planning.certification import relaxed_cost
+    from infoacq.planning.relaxation import relaxed_cost
 
     calls = _count_kernel_calls(monkeypatch)
     rng = np.random.default_rng(3)

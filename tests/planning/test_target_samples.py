@@ -373,7 +373,7 @@ def test_certificate_from_variances_equals_the_one_from_noise_matrices(
 ) -> None:
     """The ScalarNoise shortcut (variances only) against the general path (every ``R``
     formed and tested for scalar multiples): the same bound, bit for bit."""
-    import infoacq.planning.certification as cert
+    import infoacq.planning.step_bounds as step_bounds
 
     rng = np.random.default_rng(40 + samples)
     problems = [random_problem(rng, N) for N in (2, 3, 4)]
@@ -383,7 +383,7 @@ def test_certificate_from_variances_equals_the_one_from_noise_matrices(
         (certificate(p).lower_bound, certificate(p, 1, work_budget=60).lower_bound)
         for p in problems
     ]
-    monkeypatch.setattr(cert, "_scalar_noise_bounds", lambda *a: None)
+    monkeypatch.setattr(step_bounds, "_scalar_noise_bounds", lambda *a: None)
     slow = [
         (certificate(p).lower_bound, certificate(p, 1, work_budget=60).lower_bound)
         for p in problems
