@@ -90,7 +90,7 @@ def test_study_writers_leave_nothing_half_written(
     import xarray as xr
     from matplotlib.figure import Figure
 
-    from infoacq import plots
+    from infoacq.plots import study as figures
     from infoacq.sim import store
 
     run = store.run_file(tmp_path, 0)
@@ -105,6 +105,6 @@ def test_study_writers_leave_nothing_half_written(
     assert info.value.filename == str(tmp_path / "results.nc")  # the final name
     monkeypatch.setattr(Figure, "savefig", _half_then_fail)
     with pytest.raises(OSError):
-        plots._save(Figure(), tmp_path / "figure1.png", "png")
+        figures._save(Figure(), tmp_path / "figure1.png", "png")
     assert _files(tmp_path) == {} and _files(run.parent) == {}
     assert os.listdir(tmp_path) == ["runs"]
