@@ -10,9 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
+from .layer import Layer
 from .options import PlannerSpec
-from .problem import Plan, PlanningProblem
-from .tree import Layer, SearchCounter, backtrack, expand, root_layer
+from .problem import PlanningProblem
+from .result import Plan
+from .tree import SearchCounter, backtrack, expand, root_layer
 
 __all__ = ["SPEC", "greedy"]
 
