@@ -20,7 +20,7 @@ import pytest
 import xarray as xr
 
 import infoacq
-from infoacq.errors import ConfigError
+from infoacq.errors import ConfigError, ModelError
 from infoacq.sim.dataset import PER_TARGET, TARGET_DIM, assemble_dataset, split_key
 from infoacq.sim.episode import run_episode
 from infoacq.sim.montecarlo import (
@@ -458,3 +458,34 @@ def test_progress_line_estimates_the_remaining_time() -> None:
     # 20 runs in 40 s: 2 s per run, 120 runs to go.
     assert line == "infoacq: study x: 30/150 runs done, 0:00:40 elapsed, ~0:04:00 remaining"
     assert "not known yet" in study.progress_line("s", 5, 9, 0, 1.0)
+
+
+def _failing_episode(scenario: Any, policy: str, run_index: int) -> Any:
+    """An episode stand-in whose run 1 fails the way a model does on bad numbers."""
+    if run_index == 1:
+        raise ModelError("problem.targets[0].Sigma0 must be positive definite (a test)")
+    return run_episode(scenario, policy, run_index)
+
+
+def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> None:
+    """With one worker the runs execute in the calling process, where the process pool's
+    module need not have been imported: the run's own error must come out, not an
+    AttributeError from the broken-pool handler (a fresh interpreter, as the CLI is)."""
+    import subprocess
+    import sys
+
+    from tests.helpers import REPO_ROOT
+
+    code = (
+        "from tests.sim.test_study import _failing_episode\n"
+        "from tests.helpers import tiny_scenario\n"
+        "from infoacq.sim.study import run_study\n"
+        f"run_study(tiny_scenario(), {str(tmp_path / 'out')!r}, workers=1, progress=False,"
+        " episode=_failing_episode)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode != 0
+    assert "Sigma0 must be positive definite (a test)" in done.stderr, done.stderr[-2000:]
+    assert "AttributeError" not in done.stderr, done.stderr[-2000:]

@@ -27,6 +27,7 @@ import sys
 import time
 import tomllib
 from collections.abc import Callable, Collection, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -529,7 +530,7 @@ def _execute(
                 index = pending.pop(future)
                 try:
                     arrays = future.result()
-                except cf.process.BrokenProcessPool as exc:
+                except BrokenProcessPool as exc:
                     raise StudyInterruptedError(
                         f"a worker process died during run {index} ({exc}); {finished} runs"
                         f" finished in this call are saved in {out / store.RUNS_DIR}; re-run"
