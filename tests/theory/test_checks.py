@@ -602,3 +602,25 @@ def test_cli_verify_help_documents_the_exit_statuses(capsys: pytest.CaptureFixtu
         "--lemma-samples",
     ):
         assert phrase in text
+
+
+def test_gamma_d_star_at_apart_states_is_the_lipschitz_formula(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """γ^{d*} = (1 + L_m d(x*_N, x^{d*}_N))⁻¹ when the two states differ and L_m is finite;
+    0 with L_m = inf; 1 when they coincide whatever L_m (Theorem 2). The shipped problems'
+    leaves coincide, so the input-optimal leaf is moved here."""
+    from infoacq.theory import optimal_trajectory
+
+    p = _problem()
+    o = plan(p, "exhaustive")
+    apart = o.states[-1] + np.array([3.0, -4.0, 0.0, 0.0])  # 5 m away
+    monkeypatch.setattr(optimal_trajectory, "input_optimal_leaf", lambda _p: (apart, -1.0))
+    d = float(p.robot.distance(o.states[-1], apart))
+    assert d > 0.0
+    assert estimate_gamma_d_star(p, o, 0.5).value == pytest.approx(1.0 / (1.0 + 0.5 * d))
+    assert estimate_gamma_d_star(p, o, math.inf).value == 0.0
+    monkeypatch.setattr(
+        optimal_trajectory, "input_optimal_leaf", lambda _p: (o.states[-1].copy(), -1.0)
+    )
+    assert estimate_gamma_d_star(p, o, math.inf).value == 1.0
