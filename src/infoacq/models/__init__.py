@@ -12,7 +12,9 @@ from .robot import MotionModel, SpeedHeadingRobot, SweptPath, padded_start
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
 from .target import (
+    ConstantVelocityTarget,
     LinearTarget,
+    TargetModel,
     TimeVaryingTarget,
     constant_velocity_matrices,
     constant_velocity_target,
@@ -23,6 +25,7 @@ from .world import Disc, Rectangle, Region, Regions
 
 __all__ = [
     "BearingSensor",
+    "ConstantVelocityTarget",
     "Disc",
     "GridMoves",
     "LinearTarget",
@@ -39,6 +42,7 @@ __all__ = [
     "SensorModel",
     "SpeedHeadingRobot",
     "SweptPath",
+    "TargetModel",
     "TeamRobot",
     "TeamSensor",
     "TimeVaryingTarget",

@@ -49,6 +49,7 @@ from .sensor_view import (
     field_of_view_key,
     occlusion_field,
     robot_heading_field,
+    target_position_field,
 )
 
 __all__ = ["BearingNoise", "PlanarSensor", "RangeNoise", "ScalarReading"]
@@ -94,7 +95,7 @@ class PlanarSensor(ArrayValueEquality):
     occlusion: LineOfSight | None = occlusion_field()
     robot_heading: int | None = robot_heading_field()
     robot_position: tuple[int, int] = (0, 1)
-    target_position: tuple[int, int] = (0, 1)
+    target_position: tuple[int, int] = target_position_field()
 
     def __post_init__(self) -> None:
         fov, heading, occlusion = check_view(self.field_of_view, self.robot_heading, self.occlusion)

@@ -36,6 +36,7 @@ from .sensor_view import (
     field_of_view_key,
     occlusion_field,
     robot_heading_field,
+    target_position_field,
 )
 from .target import constant_velocity_labels
 from .world import Regions
@@ -122,7 +123,8 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
 
     The fields declared with :func:`~infoacq.models.config_key` are the ``[sensor]`` keys of
     a scenario (their range, meaning and default, declared here once); ``clouds`` come from
-    the scenario's ``[[clouds]]``; the position indices are not keys.
+    the scenario's ``[[clouds]]`` and ``target_position`` from its target's
+    ``position_index``; ``robot_position`` is not a key.
     """
 
     r0: float = config_key(
@@ -158,7 +160,7 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         doc="the observation matrix C (rows of 4 numbers)",
     )
     robot_position: tuple[int, int] = (0, 1)
-    target_position: tuple[int, int] = (0, 1)
+    target_position: tuple[int, int] = target_position_field()
     field_of_view: float = field_of_view_key()
     occlusion: LineOfSight | None = occlusion_field()
     robot_heading: int | None = robot_heading_field()
@@ -215,9 +217,14 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         return view
 
     def _labels(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """Names and units of the measurement's components: ``C`` has a column per component
-        of the paper's target ``[px, py, vx, vy]`` (m, m/s)."""
+        """Names and units of the measurement's components: a ``C`` with 4 columns has one
+        per component of the paper's target ``[px, py, vx, vy]`` (m, m/s); another target's
+        components are named generically (``y<column>``, no unit)."""
         cv = constant_velocity_labels(2)
+        n = self.observation.shape[1]
+        if n != len(cv["state_names"]):
+            generic = tuple(f"y{j}" for j in range(n))
+            return linear_measurement_labels(self.observation, generic, ("",) * n)
         return linear_measurement_labels(self.observation, cv["state_names"], cv["state_units"])
 
     @property

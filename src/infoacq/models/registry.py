@@ -1,9 +1,10 @@
-"""The model-type registries: the one list of sensor, robot and region types a config names.
+"""The model-type registries: the one list of sensor, robot, target and region types a config
+names.
 
 A scenario selects a model by its ``type`` key (a cloud by its ``shape``); the default is
-the type the paper uses. Adding a sensor, robot or region type is one new class plus one
-entry here (``docs/guide/extending.md``); code outside infoacq calls :func:`register_sensor` or
-:func:`register_robot` once instead.
+the type the paper uses. Adding a sensor, robot, target or region type is one new class plus
+one entry here (``docs/guide/extending.md``); code outside infoacq calls
+:func:`register_sensor`, :func:`register_robot` or :func:`register_target` once instead.
 """
 
 from __future__ import annotations
@@ -20,15 +21,18 @@ from .range_sensor import RangeSensor
 from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
+from .target import ConstantVelocityTarget, TargetModel
 from .world import Disc, Rectangle
 
 __all__ = [
     "REGIONS",
     "ROBOTS",
     "SENSORS",
+    "TARGETS",
     "model_type",
     "register_robot",
     "register_sensor",
+    "register_target",
 ]
 
 #: Sensor types by name: the paper's range-limited full-state sensor (``"range"``) and the
@@ -49,6 +53,11 @@ ROBOTS: Registry[type[Any]] = Registry(
     "robot type", {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot}
 )
 
+#: Target types by name: the paper's constant-velocity target.
+TARGETS: Registry[type[Any]] = Registry(
+    "target type", {"constant_velocity": ConstantVelocityTarget}
+)
+
 #: Region (cloud) shapes by name.
 REGIONS: Registry[type[Any]] = Registry("region type", {"rectangle": Rectangle, "disc": Disc})
 
@@ -58,7 +67,7 @@ def model_type(registry: Mapping[str, type[Any]], name: str, kind: str) -> type[
     the closest name).
 
     Args:
-        registry: :data:`SENSORS`, :data:`ROBOTS` or :data:`REGIONS`.
+        registry: :data:`SENSORS`, :data:`ROBOTS`, :data:`TARGETS` or :data:`REGIONS`.
         name: the type's name.
         kind: what the registry holds, for the message (``"sensor"``).
     """
@@ -76,6 +85,9 @@ _ROBOT_MEMBERS = (
     "start_state",
     "start_at",
 )
+
+#: What a target class must define itself (:class:`TargetModel` declares them abstractly).
+_TARGET_MEMBERS = ("system", "position_index")
 
 
 def _register(
@@ -147,3 +159,46 @@ def register_robot(name: str, cls: type[Any], *, replace: bool = False) -> type[
     """
     fix = "implement them (docs/guide/extending.md, 'A robot')"
     return _register(ROBOTS, "robot", MotionModel, _ROBOT_MEMBERS, fix, name, cls, replace)
+
+
+def register_target(name: str, cls: type[Any], *, replace: bool = False) -> type[Any]:
+    """Add a target type to :data:`TARGETS` (for targets defined outside infoacq).
+
+    Scenarios then accept ``[target] type = name`` (or a ``[[targets]]`` entry's) with the
+    keys the class declares (:func:`~infoacq.models.config_key` fields) and a ``y0`` of its
+    state dimension.
+
+    Args:
+        name: the type's name in scenario files.
+        cls: the target class (a subclass of :class:`~infoacq.models.target.TargetModel`
+            whose parameters all have defaults).
+        replace: replace a target type registered under ``name``.
+
+    Returns:
+        ``cls``.
+
+    Raises:
+        ModelError: if the name is not a non-empty string or is taken (and ``replace`` is
+            false), ``cls`` is not a :class:`~infoacq.models.target.TargetModel` subclass, or
+            it cannot be built with its defaults.
+    """
+    if isinstance(cls, type) and isinstance(name, str) and name:
+        if not issubclass(cls, TargetModel):
+            raise ModelError(
+                f"{cls.__name__} is not a TargetModel; build it on"
+                " infoacq.models.target.TargetModel (docs/guide/extending.md, 'A target')"
+            )
+        missing = [m for m in _TARGET_MEMBERS if getattr(cls, m) is getattr(TargetModel, m)]
+        if missing:
+            raise ModelError(
+                f"{cls.__name__} does not implement TargetModel (missing {', '.join(missing)});"
+                " implement them (docs/guide/extending.md, 'A target')"
+            )
+        try:
+            cls()
+        except (ModelError, TypeError, ValueError) as exc:
+            raise ModelError(
+                f"{cls.__name__} cannot be built with its defaults ({exc}); give every"
+                " parameter a default (a scenario's section starts from them)"
+            ) from None
+    return _register(TARGETS, "target", TargetModel, (), "", name, cls, replace)

@@ -29,6 +29,7 @@ __all__ = [
     "field_of_view_key",
     "occlusion_field",
     "robot_heading_field",
+    "target_position_field",
 ]
 
 
@@ -56,6 +57,12 @@ def robot_heading_field() -> Any:
     """The ``robot_heading`` field: the index of the heading in the robot's state, or None
     (filled from the scenario robot's ``heading_index``)."""
     return field(default=None, metadata={FROM_SCENARIO: "robot_heading"})
+
+
+def target_position_field() -> Any:
+    """The ``target_position`` field: the indices of the position in the target's state,
+    default ``(0, 1)`` (filled from the scenario target's ``position_index``)."""
+    return field(default=(0, 1), metadata={FROM_SCENARIO: "target_position"})
 
 
 @runtime_checkable

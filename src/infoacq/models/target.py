@@ -6,6 +6,7 @@ with ``d[k]`` arbitrary and unknown and ``rank(G_k) = n_d``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,16 +15,20 @@ import numpy as np
 from .._validate import (
     ArrayValueEquality,
     FloatArray,
+    _value_key,
     as_float_array,
     as_matrix,
     check_covariance,
     check_positive,
 )
 from ..errors import ModelError
+from ._config import FROM_SCENARIO, check_declared, config_key
 
 __all__ = [
+    "ConstantVelocityTarget",
     "LinearTarget",
     "Matrices",
+    "TargetModel",
     "TimeVaryingTarget",
     "constant_velocity_labels",
     "constant_velocity_matrices",
@@ -102,7 +107,8 @@ class LinearTarget(ArrayValueEquality):
         input_units: a unit per unknown-input component (default ``""``: unknown).
 
     The names and units label the components (result files record them); they take no part
-    in equality: two targets with the same matrices are the same model.
+    in equality, nor do the parameters of a :class:`TargetModel`: two targets with the same
+    matrices are the same model.
     """
 
     A: FloatArray
@@ -115,6 +121,17 @@ class LinearTarget(ArrayValueEquality):
 
     def __post_init__(self) -> None:
         self._store_checked(batch=False)
+
+    def _value_key(self) -> tuple[Any, ...]:
+        return tuple(_value_key(m) for m in (self.A, self.G, self.Q))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, LinearTarget):
+            return NotImplemented
+        return self._value_key() == other._value_key()
+
+    def __hash__(self) -> int:
+        return hash((LinearTarget.__qualname__, self._value_key()))
 
     def _store_labels(self) -> None:
         """Validate the component names and units (generic ones where none are given)."""
@@ -216,20 +233,135 @@ def constant_velocity_matrices(tau: float, q: float, dim: int = 2) -> Matrices:
     return A, G, Q
 
 
-def constant_velocity_target(tau: float = 1.0, q: float = 0.1, dim: int = 2) -> LinearTarget:
-    """The paper's constant-velocity target with acceleration as unknown input, its
-    components named by :func:`constant_velocity_labels`."""
-    A, G, Q = constant_velocity_matrices(tau, q, dim)
-    labels = constant_velocity_labels(dim)
-    return LinearTarget(
-        A,
-        G,
-        Q,
-        state_names=labels["state_names"],
-        state_units=labels["state_units"],
-        input_names=labels["input_names"],
-        input_units=labels["input_units"],
+@dataclass(frozen=True, eq=False)
+class TargetModel(LinearTarget):
+    """A target whose ``A, G, Q`` follow from its parameters: the base of the scenario's
+    target types (:data:`~infoacq.models.registry.TARGETS`).
+
+    A subclass declares its parameters as dataclass fields (the
+    :func:`~infoacq.models.config_key` fields are the keys of its scenario section; a field
+    marked ``FROM_SCENARIO`` ``"tau"`` gets the scenario's time step), its matrices
+    (:meth:`system`) and its state layout: :attr:`position_index`, :attr:`velocity_index`
+    and the component names and units (:meth:`labels`). Every parameter has a default: the
+    model built with its defaults gives the layout a scenario section is checked against
+    (the length of ``y0``).
+    """
+
+    A: FloatArray = field(init=False, repr=False)
+    G: FloatArray = field(init=False, repr=False)
+    Q: FloatArray = field(init=False, repr=False)
+    state_names: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
+    state_units: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
+    input_names: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
+    input_units: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check_declared(self, "target")
+        A, G, Q = self.system(**self.parameters())
+        for name, value in (("A", A), ("G", G), ("Q", Q), *self.labels().items()):
+            object.__setattr__(self, name, value)
+        super().__post_init__()
+        n = self.n_y
+        kind = type(self).__name__
+        position = self.position_index
+        if not position or len(set(position)) != len(position) or not _indices_below(position, n):
+            raise ModelError(
+                f"{kind}.position_index must be distinct indices below n_y = {n} (the"
+                f" target's position in its state); got {position!r}"
+            )
+        velocity = self.velocity_index
+        if velocity is not None and not _indices_below(velocity, n):
+            raise ModelError(
+                f"{kind}.velocity_index must be indices below n_y = {n}, or None; got {velocity!r}"
+            )
+
+    def parameters(self) -> dict[str, Any]:
+        """The model's parameters (its constructor's fields) by name."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    @staticmethod
+    def system(*args: Any, **parameters: Any) -> Matrices:
+        """``(A, G, Q)`` from the parameters (keyword arguments named as the fields).
+
+        The scenario's load-time checks call it before the model is built (overflow giving
+        ``inf`` or ``OverflowError``), to tell which parameter a matrix cannot be computed
+        with; the model checks the result.
+        """
+        raise NotImplementedError
+
+    def labels(self) -> dict[str, tuple[str, ...]]:
+        """The component names and units, as the keyword arguments ``state_names``,
+        ``state_units``, ``input_names``, ``input_units`` of :class:`LinearTarget` (those
+        left out are generic)."""
+        return {}
+
+    @property
+    def position_index(self) -> tuple[int, ...]:
+        """The indices of the target's position in its state (a scenario's target: the planar
+        position the sensors measure and a random robot start is centred on)."""
+        raise NotImplementedError
+
+    @property
+    def velocity_index(self) -> tuple[int, ...] | None:
+        """The indices of the target's velocity in its state, or None for a target without
+        one (the results' velocity error)."""
+        return None
+
+
+def _indices_below(indices: Any, n: int) -> bool:
+    return all(
+        isinstance(i, int | np.integer) and not isinstance(i, bool) and 0 <= i < n for i in indices
     )
+
+
+@dataclass(frozen=True, eq=False)
+class ConstantVelocityTarget(TargetModel):
+    """The paper's constant-velocity target (Section VI) with acceleration as unknown input:
+    state ``[positions, velocities]``, matrices :func:`constant_velocity_matrices`, components
+    named by :func:`constant_velocity_labels`.
+
+    Attributes:
+        tau: the time step (a scenario's ``tau``).
+        q: the diffusion strength of the process noise.
+        dim: the number of position coordinates (a scenario's target is planar: 2).
+    """
+
+    tau: float = field(default=1.0, metadata={FROM_SCENARIO: "tau"})
+    q: float = config_key(
+        0.1,
+        kind="float",
+        doc="diffusion strength of the process noise",
+        low=0.0,
+        low_open=True,
+        hint="the diffusion strength",
+    )
+    dim: int = 2
+
+    @staticmethod
+    def system(tau: float = 1.0, q: float = 0.1, dim: int = 2) -> Matrices:
+        """:func:`constant_velocity_matrices`."""
+        return constant_velocity_matrices(tau, q, dim)
+
+    def labels(self) -> dict[str, tuple[str, ...]]:
+        """:func:`constant_velocity_labels`."""
+        return constant_velocity_labels(self.dim)
+
+    @property
+    def position_index(self) -> tuple[int, ...]:
+        """The first ``dim`` components."""
+        return tuple(range(self.dim))
+
+    @property
+    def velocity_index(self) -> tuple[int, ...]:
+        """The last ``dim`` components."""
+        return tuple(range(self.dim, 2 * self.dim))
+
+
+def constant_velocity_target(
+    tau: float = 1.0, q: float = 0.1, dim: int = 2
+) -> ConstantVelocityTarget:
+    """The paper's constant-velocity target: :class:`ConstantVelocityTarget`."""
+    return ConstantVelocityTarget(tau=tau, q=q, dim=dim)
 
 
 def simulate_target(

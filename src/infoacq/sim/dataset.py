@@ -6,10 +6,10 @@ a target axis, :data:`TARGET_DIM`, of size 1 with one target); :func:`model_axes
 gives units to its component axes; :func:`upgrade_dataset` and :func:`upgrade_run` bring a
 dataset and a run file of an earlier version up to this one. Besides the arrays the
 dataset carries what the metrics need (each policy's filter, the :data:`FILTER_COORD`
-coordinate; the target's position and velocity indices) and what the figures draw: the
-:class:`WorldDescription` (clouds, obstacles, robots), written and read back through its
-:meth:`~WorldDescription.to_attrs` and :meth:`~WorldDescription.from_attrs`. Files on disk
-are :mod:`infoacq.sim.store`'s.
+coordinate; the target's position and velocity indices, :func:`target_layout`) and what the
+figures draw: the :class:`WorldDescription` (clouds, obstacles, robots), written and read
+back through its :meth:`~WorldDescription.to_attrs` and :meth:`~WorldDescription.from_attrs`.
+Files on disk are :mod:`infoacq.sim.store`'s.
 """
 
 from __future__ import annotations
@@ -38,8 +38,6 @@ __all__ = [
     "FILTER_COORD",
     "PER_TARGET",
     "TARGET_DIM",
-    "TARGET_POSITION_INDEX",
-    "TARGET_VELOCITY_INDEX",
     "Arrays",
     "AxisLabels",
     "RobotDescription",
@@ -48,8 +46,10 @@ __all__ = [
     "assemble_dataset",
     "model_axes",
     "paper_axes",
+    "paper_layout",
     "split_key",
     "target_count",
+    "target_layout",
     "units_text",
     "upgrade_dataset",
     "upgrade_run",
@@ -57,10 +57,6 @@ __all__ = [
 
 FILTER_COORD = "filter"
 """Coordinate along ``policy``: each policy's filter (``"uif"``, ``"kalman"``)."""
-
-#: Target-state components of the position and the velocity, ``y = (px, py, vx, vy)``.
-TARGET_POSITION_INDEX = (0, 1)
-TARGET_VELOCITY_INDEX = (2, 3)
 
 Arrays = dict[str, NDArray[Any]]
 """One run's arrays, ``{"<policy>/<array>": array}`` (:func:`infoacq.sim.study.simulate_run`)."""
@@ -211,6 +207,25 @@ def paper_axes() -> dict[str, AxisLabels]:
     from ..models import RangeSensor, SpeedHeadingRobot, constant_velocity_target
 
     return model_axes(SpeedHeadingRobot(), RangeSensor(), constant_velocity_target())
+
+
+def target_layout(target: Any) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The indices of the position and of the velocity in ``target``'s state, as its model
+    declares them (``position_index``, ``velocity_index``; no velocity: ``()``); those of
+    the paper's target for a model that declares none. A study's results record them
+    (attributes ``target_position_index``, ``target_velocity_index``)."""
+    if not hasattr(target, "position_index"):
+        return paper_layout()
+    velocity = target.velocity_index
+    return tuple(target.position_index), () if velocity is None else tuple(velocity)
+
+
+def paper_layout() -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """:func:`target_layout` of the paper's target: what results without the layout
+    attributes hold."""
+    from ..models import constant_velocity_target
+
+    return target_layout(constant_velocity_target())
 
 
 def _axis_labels(axes: Mapping[str, AxisLabels], dim: str, size: int) -> AxisLabels:

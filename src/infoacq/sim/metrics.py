@@ -56,8 +56,7 @@ from .dataset import (
     FILTER_COORD,
     PER_TARGET,
     TARGET_DIM,
-    TARGET_POSITION_INDEX,
-    TARGET_VELOCITY_INDEX,
+    paper_layout,
     target_count,
 )
 from .stats import (
@@ -278,9 +277,11 @@ def compute_metrics(
         ds: the dataset of :func:`infoacq.sim.dataset.assemble_dataset` (or of
             :func:`infoacq.sim.store.load_results`).
         position: target-state indices of the position (default from the dataset's
-            ``target_position_index`` attribute, else ``(0, 1)``).
+            ``target_position_index`` attribute, else the paper target's,
+            :func:`~infoacq.sim.dataset.paper_layout`).
         velocity: target-state indices of the velocity (default ``target_velocity_index``,
-            else ``(2, 3)``).
+            else the paper target's; empty for a target without one: the velocity errors
+            are NaN).
         quantiles: the band of the cost curves.
     """
     M = target_count(ds)
@@ -304,15 +305,16 @@ def _track_metrics(
 ) -> StudyMetrics:
     """:func:`compute_metrics` of the tracks ``ds`` (a study without a target axis), with
     the plan statistics of the study ``plans`` (one entry per plan)."""
+    paper_position, paper_velocity = paper_layout()
     pos = (
         tuple(position)
         if position is not None
-        else _index_attr(ds, "target_position_index", TARGET_POSITION_INDEX)
+        else _index_attr(ds, "target_position_index", paper_position)
     )
     vel = (
         tuple(velocity)
         if velocity is not None
-        else _index_attr(ds, "target_velocity_index", TARGET_VELOCITY_INDEX)
+        else _index_attr(ds, "target_velocity_index", paper_velocity)
     )
     target = _by_run_policy(ds, "target")
     estimate = _by_run_policy(ds, "estimate")
@@ -355,11 +357,16 @@ def _track_metrics(
     tracked_runs = tracked.sum(axis=0).astype(np.float64)
     tracked_stage = tracked[..., 1:]
     sq_pos = squared_error(estimate, target, pos)
+
+    def velocity_error(error: FloatArray) -> FloatArray:
+        """NaN for a target without a velocity (no components to compare)."""
+        return error if vel else np.full_like(error, np.nan)
+
     return StudyMetrics(
         policies=tuple(str(p) for p in ds["policy"].values),
         runs=int(n_runs),
         position_rmse=rmse(estimate, target, pos),
-        velocity_rmse=rmse(estimate, target, vel),
+        velocity_rmse=velocity_error(rmse(estimate, target, vel)),
         input_rmse=rmse(d_hat, d_true),
         cost_mean=cost_mean,
         cost_lower=cost_lo,
@@ -381,11 +388,13 @@ def _track_metrics(
         tracked_runs=tracked_runs if "in_range" in ds else np.full_like(tracked_runs, np.nan),
         tracked_fraction=(tracked_runs / n_runs) if "in_range" in ds else tracked_runs * np.nan,
         position_rmse_tracked=rmse(estimate, target, pos, where=tracked),
-        velocity_rmse_tracked=rmse(estimate, target, vel, where=tracked),
+        velocity_rmse_tracked=velocity_error(rmse(estimate, target, vel, where=tracked)),
         input_rmse_tracked=rmse(d_hat, d_true, where=tracked_stage),
         position_error_median=np.median(np.sqrt(sq_pos), axis=0),
         position_rmse_pooled=pooled_rmse(estimate[:, :, 1:], target[:, :, 1:], tracked_stage, pos),
-        velocity_rmse_pooled=pooled_rmse(estimate[:, :, 1:], target[:, :, 1:], tracked_stage, vel),
+        velocity_rmse_pooled=velocity_error(
+            pooled_rmse(estimate[:, :, 1:], target[:, :, 1:], tracked_stage, vel)
+        ),
         input_rmse_pooled=pooled_rmse(d_hat, d_true, tracked_stage),
         cost_tracked=masked_mean(logdet[:, :, 1:], tracked_stage, axis=(0, -1)),
         certificate_gap=cert_gap,

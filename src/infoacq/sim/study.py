@@ -208,9 +208,14 @@ def _scenario_axes(scenario: Any) -> dict[str, dataset.AxisLabels] | None:
 
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     """The results' attributes: the configuration, the study's numbers, the target's
-    position and velocity indices and the world the figures draw
-    (:class:`~infoacq.sim.dataset.WorldDescription`)."""
+    position and velocity indices (:func:`~infoacq.sim.dataset.target_layout`; the paper
+    target's for a scenario object that cannot build its models) and the world the figures
+    draw (:class:`~infoacq.sim.dataset.WorldDescription`)."""
     runs, steps, seed = _study_numbers(scenario)
+    target_model = getattr(scenario, "target_model", None)
+    position, velocity = (
+        dataset.target_layout(target_model()) if callable(target_model) else dataset.paper_layout()
+    )
     return {
         "title": "infoacq Monte-Carlo study",
         "infoacq_version": __version__,
@@ -220,8 +225,8 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "steps": steps,
         "seed": seed,
         "policies": ",".join(_policy_names(scenario)),
-        "target_position_index": list(dataset.TARGET_POSITION_INDEX),
-        "target_velocity_index": list(dataset.TARGET_VELOCITY_INDEX),
+        "target_position_index": list(position),
+        "target_velocity_index": list(velocity),
         "nondeterministic_variables": "plan_seconds",
         "Conventions": "CF-1.8",
         **dataset.WorldDescription.of_scenario(scenario).to_attrs(),

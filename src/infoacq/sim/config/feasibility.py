@@ -23,7 +23,7 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.range_sensor import RangeSensor
-from .sections import InputsConfig, StartAround
+from .sections import InputsConfig, StartAround, TargetConfig
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -76,17 +76,23 @@ def _refuse_scale(where: str, what: str, fix: str) -> ConfigError:
     )
 
 
-def _target_matrices(tau: float, q: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``A, G, Q`` of the constant-velocity target in numpy float64 (overflow gives inf
-    instead of Python's ``OverflowError``); the same formulas as
-    :func:`~infoacq.models.target.constant_velocity_matrices`, which the model then checks."""
+def _target_matrices(
+    target: TargetConfig, tau: float
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """``A, G, Q`` of a target section's model with time step ``tau``, by its class's formulas
+    (:meth:`~infoacq.models.target.TargetModel.system`) before the model checks them
+    (overflow gives inf); None where a number overflows a Python float."""
     with np.errstate(over="ignore", invalid="ignore"):
-        t = np.float64(tau)
-        eye, zero = np.eye(2), np.zeros((2, 2))
-        A = np.block([[eye, t * eye], [zero, eye]])
-        G = np.vstack([t**2 / 2 * eye, t * eye])
-        Q = np.float64(q) * np.block([[t**3 / 3 * eye, t**2 / 2 * eye], [t**2 / 2 * eye, t * eye]])
-    return A, G, Q
+        try:
+            A, G, Q = target.model_class.system(**target.parameters(tau))
+        except OverflowError:
+            return None
+    return tuple(np.asarray(m, dtype=np.float64) for m in (A, G, Q))  # type: ignore[return-value]
+
+
+def _and(names: list[str]) -> str:
+    """``"a"``, ``"a and b"``, ``"a, b and c"``."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
 
 def _cholesky_ok(matrix: FloatArray) -> bool:
@@ -145,16 +151,16 @@ def _covariance_bound(A: FloatArray, P0: FloatArray, M: FloatArray, T: int) -> F
 def check_numbers(scenario: Scenario) -> None:
     """Refuse numbers the models or the filter would overflow on.
 
-    Checks, in this order, each naming the key to change: the geometry (speeds, start distances,
-    explicit start states, cloud coordinates and radii: :func:`check_geometry`); the
-    target's ``A, G, Q``
-    (``target.tau``, ``target.q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a
-    Cholesky factor); ``y0``, ``Σ₀`` and the inputs; the sensor's variances (``R = r I``:
-    ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the
-    target's noise-free state over ``study.steps`` steps and the open-loop covariance
-    ``P_T`` (prior, process noise and an out-of-range reading's variance every step), a
-    rough envelope of the covariances the filter computes (the headroom of
-    :data:`SCALE_LIMIT` covers the roughness).
+    Checks, in this order, each naming the key to change: the geometry (speeds, start
+    distances, explicit start states, cloud coordinates and radii: :func:`check_geometry`);
+    each target's ``A, G, Q`` from ``tau`` and its model's numbers (the constant-velocity
+    target's ``q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a Cholesky factor);
+    ``y0``, ``Σ₀`` and the inputs; the sensor's variances (``R = r I``: ``r0``, ``r_slope``
+    at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the target's noise-free
+    state over ``study.steps`` steps and the open-loop covariance ``P_T`` (prior, process
+    noise and an out-of-range reading's variance every step), a rough envelope of the
+    covariances the filter computes (the headroom of :data:`SCALE_LIMIT` covers the
+    roughness).
 
     Raises:
         ConfigError: naming the key and how to fix it.
@@ -210,26 +216,34 @@ def _target_numbers(
     within scale (the messages name its key path)."""
     t, where = scenario.targets[index], scenario.target_key(index)
     tau = scenario.tau
-    A, G, Q = _target_matrices(tau, t.q)
-    for name, value in (("tau", tau), ("q", t.q)):
+    # the model's numbers (e.g. the constant-velocity target's q), with the time step
+    keys = [name for name, kind, unit in t.model_keys if kind == "float" and unit is None]
+    numbers = [("tau", tau), *((name, float(getattr(t, name))) for name in keys)]
+    for name, value in numbers:
         if not SCALE_LIMIT**-1 <= value <= SCALE_LIMIT:
             raise ConfigError(
                 f"{where}.{name}: {value:g} is too {'large' if value > 1 else 'small'} to"
                 f" compute with; keep it within [{SCALE_LIMIT**-1:.0e}, {SCALE_LIMIT:.0e}]"
                 " (change the units)"
             )
-    if _too_big(A) or _too_big(G) or _variance_out_of_scale(np.diag(Q)):
-        raise _refuse_scale(
-            f"{where}.tau",
-            "an entry of the target's A, G or Q",
-            "bring tau and q closer to 1 (change the units)",
-        )
+    fix = f"bring {_and([name for name, _ in numbers])} closer to 1 (change the units)"
+    matrices = _target_matrices(t, tau)
+    if (
+        matrices is None
+        or _too_big(matrices[0])
+        or _too_big(matrices[1])
+        or _variance_out_of_scale(np.diag(matrices[2]))
+    ):
+        raise _refuse_scale(f"{where}.tau", "an entry of the target's A, G or Q", fix)
+    A, G, Q = matrices
     if not _cholesky_ok(Q):
-        _, _, Q1 = _target_matrices(1.0, t.q)
-        culprit = f"{where}.q" if not _cholesky_ok(Q1) else f"{where}.tau"
+        at_one = _target_matrices(t, 1.0)  # still none with tau = 1: the model's number
+        fine_at_one = at_one is not None and _cholesky_ok(at_one[2])
+        culprit = "tau" if fine_at_one or not keys else keys[0]
+        given = ", ".join(f"{name} = {value:g}" for name, value in numbers)
         raise ConfigError(
-            f"{culprit}: the process-noise covariance Q (tau = {tau:g}, q = {t.q:g}) has no"
-            " Cholesky factor in float64; bring tau and q closer to 1 (change the units)"
+            f"{where}.{culprit}: the process-noise covariance Q ({given}) has no Cholesky"
+            f" factor in float64; {fix}"
         )
     y0 = np.array(t.y0, dtype=np.float64)
     if _too_big(y0):
@@ -333,7 +347,7 @@ def free_start_fraction(scenario: Scenario, robot: int = 0) -> float:
     obstacles = scenario.obstacle_map()
     if not clouds and obstacles.is_empty:
         return 1.0
-    centre = np.array(scenario.targets[0].y0[:2], dtype=np.float64)
+    centre = scenario.target_position()
     grid = _annulus_grid(centre, start.min_distance, start.max_distance)
     inside = scenario.regions.contains(grid) if clouds else np.zeros(grid.shape[:-1], bool)
     if not obstacles.is_empty:

@@ -26,7 +26,7 @@ from ...models.obstacle_map import ObstacleMap
 from ...models.occupancy_grid import load_occupancy_grid
 from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
-from ...models.target import LinearTarget, constant_velocity_target
+from ...models.target import LinearTarget, TargetModel
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor, joint_tree_size
 from ...models.world import Regions
 from ...planning.search import DEFAULT_SEARCH_HORIZON
@@ -252,6 +252,7 @@ class Scenario:
         check_numbers(self)
         for i in range(self.target_count):
             model_errors(self.target_key(i), functools.partial(self.target_model, i))
+        self._check_target_layouts()
         self._check_robots()
         obstacles = model_errors("map", self.obstacle_map)
         self._check_starts_free(obstacles)
@@ -275,7 +276,7 @@ class Scenario:
                     "target.inputs: give the first target's inputs in [inputs] or in"
                     " target.inputs, not both; remove one of them"
                 )
-            first = dataclasses.replace(first, inputs=self.inputs)
+            first = first.replace(inputs=self.inputs)
         paths = ("target", *(f"targets[{i}]" for i in range(len(self.targets))))
         return dataclasses.replace(
             self,
@@ -290,10 +291,37 @@ class Scenario:
         tau = 1.0 if self.targets[0].tau is None else self.targets[0].tau
         return dataclasses.replace(
             self,
-            targets=tuple(
-                dataclasses.replace(t, tau=tau if t.tau is None else t.tau) for t in self.targets
-            ),
+            targets=tuple(t.replace(tau=tau if t.tau is None else t.tau) for t in self.targets),
         )
+
+    def _check_target_layouts(self) -> None:
+        """Each target has a planar position and planar accelerations as unknown input (what
+        the sensors measure and ``inputs`` gives), and the state layout of the first (the
+        sensors observe every target alike)."""
+        models = self.target_models()
+        first = models[0]
+        for i, model in enumerate(models):
+            where = f"{self.target_key(i)}.type"
+            kind = f"target type {self.targets[i].type!r}"
+            if len(model.position_index) != 2:
+                raise ConfigError(
+                    f"{where}: {kind} has a position of {len(model.position_index)}"
+                    " component(s); a scenario's sensors and robots need a planar position"
+                    " (position_index of 2 components)"
+                )
+            if model.n_d != 2:
+                raise ConfigError(
+                    f"{where}: {kind} has n_d = {model.n_d} unknown-input components; a"
+                    " scenario's inputs are planar accelerations [a1, a2] (n_d = 2)"
+                )
+            layout = (model.n_y, model.position_index)
+            if i and layout != (first.n_y, first.position_index):
+                raise ConfigError(
+                    f"{where}: {kind} has n_y = {model.n_y} with the position at"
+                    f" {model.position_index}, but {self.target_key(0)} has n_y ="
+                    f" {first.n_y} with the position at {first.position_index}; the sensors"
+                    " observe every target alike, so the targets need one state layout"
+                )
 
     def _check_targets(self) -> None:
         """The targets share the time step, and no policy searches for one target of
@@ -417,9 +445,15 @@ class Scenario:
         where = self.target_key(index)
         return "inputs" if where == "target" else f"{where}.inputs"
 
-    def target_models(self) -> tuple[LinearTarget, ...]:
-        """Every target's model (:meth:`target_model` with its own ``q``), in order."""
-        return tuple(constant_velocity_target(self.tau, t.q) for t in self.targets)
+    def target_models(self) -> tuple[TargetModel, ...]:
+        """Every target's model (:meth:`target_model`), in order."""
+        return tuple(self.target_model(i) for i in range(self.target_count))
+
+    def target_position(self, index: int = 0) -> FloatArray:
+        """Target ``index``'s true initial position: the components of ``y0`` its model
+        declares as the position (``position_index``)."""
+        position = self.target_model(index).position_index
+        return np.array(self.targets[index].y0, dtype=np.float64)[list(position)]
 
     def tracked_targets(
         self, models: Sequence[LinearTarget], estimates: Any, covariances: Any
@@ -510,10 +544,10 @@ class Scenario:
                 return other, q
         return None
 
-    def target_model(self, index: int = 0) -> LinearTarget:
-        """Target ``index``'s model: the constant-velocity target (Section VI) with ``τ`` and
-        its ``q``."""
-        return constant_velocity_target(self.tau, self.targets[index].q)
+    def target_model(self, index: int = 0) -> TargetModel:
+        """Target ``index``'s model: its ``type`` (default the constant-velocity target of
+        Section VI) from its keys, with the time step ``τ``."""
+        return self.targets[index].model(self.tau)
 
     def robot_model(self) -> MotionModel:
         """The robot (``robot.type``, default the speed-heading robot) from its keys (in the
@@ -528,8 +562,9 @@ class Scenario:
     def sensor_model(self, robot: Any = None) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
-        in them), the map blocks its view, and its field of view turns with the robot's
-        heading (``heading_index``).
+        in them), the map blocks its view, its field of view turns with the robot's heading
+        (``heading_index``) and it finds the target's position where the first target's
+        model declares it (``position_index``).
 
         Args:
             robot: the scenario's robot if it is built already (default: built here).
@@ -537,9 +572,12 @@ class Scenario:
         robot = self.robot_model() if robot is None else robot
         obstacles = self.obstacle_map()
         occlusion = None if obstacles.is_empty else obstacles
+        position = self.target_model().position_index
         if not isinstance(robot, TeamRobot):
             heading = getattr(robot, "heading_index", None)
-            return self.sensor.model(self.regions, obstacles=occlusion, robot_heading=heading)
+            return self.sensor.model(
+                self.regions, obstacles=occlusion, robot_heading=heading, target_position=position
+            )
         sensors = tuple(
             model_errors(
                 "sensor" if i == 0 or cfg is self.sensor else f"{self.robot_key(i)}.sensor",
@@ -548,6 +586,7 @@ class Scenario:
                     self.regions,
                     obstacles=occlusion,
                     robot_heading=getattr(member, "heading_index", None),
+                    target_position=position,
                 ),
                 own="sensor",
             )
@@ -607,7 +646,7 @@ class Scenario:
         if not self.robots:
             robot = self.robot_model() if robot is None else robot
             return np.zeros(int(robot.state_dim))
-        centre = np.array(self.targets[0].y0[:2], dtype=np.float64)
+        centre = self.target_position()
         states = []
         for r, cfg in enumerate(self.robot_configs):
             if isinstance(cfg.start, StartAround):
@@ -624,7 +663,7 @@ class Scenario:
         return self.imm.parameters() if name == "imm" else {}
 
     def sigma0(self, index: int = 0) -> FloatArray:
-        """Target ``index``'s prior covariance ``Σ₀`` as a ``(4, 4)`` array."""
+        """Target ``index``'s prior covariance ``Σ₀`` as an ``(n_y, n_y)`` array."""
         return self.targets[index].sigma0_matrix()
 
     @property
@@ -669,11 +708,11 @@ class Scenario:
         """The planning problem at time ``k`` from the filter's current belief.
 
         Args:
-            robot_state: ``(4,)`` the robot's state ``x_k``.
-            estimate: ``(M, 4)`` the filter's estimates ``ŷ_k`` (never the true targets),
-                one per target (``(4,)`` for one target).
-            covariance: ``(M, 4, 4)`` the filter's covariances ``Σ_k`` (``(4, 4)`` for one
-                target).
+            robot_state: ``(n_x,)`` the robot's state ``x_k``.
+            estimate: ``(M, n_y)`` the filter's estimates ``ŷ_k`` (never the true targets),
+                one per target (``(n_y,)`` for one target).
+            covariance: ``(M, n_y, n_y)`` the filter's covariances ``Σ_k`` (``(n_y, n_y)``
+                for one target).
             k: the time index (``k0`` of the problem).
             policy: a policy name or resolved policy (default: the first policy); gives
                 the horizon, cost and filter.
@@ -687,18 +726,18 @@ class Scenario:
         y = np.asarray(estimate, dtype=np.float64)
         S = np.asarray(covariance, dtype=np.float64)
         models = self.target_models()
-        M = len(models)
-        if y.size != 4 * M or S.size != 16 * M:
+        M, n = len(models), models[0].n_y
+        if y.size != n * M or S.size != n * n * M:
             raise ConfigError(
                 f"problem_at: the scenario tracks {M} target(s); pass one estimate and one"
-                f" covariance per target, shapes ({M}, 4) and ({M}, 4, 4) (or (4,) and (4, 4)"
-                f" for one target); got {y.shape} and {S.shape}"
+                f" covariance per target, shapes ({M}, {n}) and ({M}, {n}, {n}) (or ({n},) and"
+                f" ({n}, {n}) for one target); got {y.shape} and {S.shape}"
             )
         return PlanningProblem(
             robot=robot,
             x0=np.asarray(robot_state, dtype=np.float64),
             sensor=self.sensor_model(robot),
-            targets=self.tracked_targets(models, y.reshape(M, 4), S.reshape(M, 4, 4)),
+            targets=self.tracked_targets(models, y.reshape(M, n), S.reshape(M, n, n)),
             horizon=pol.horizon,
             cost=cast(Cost, pol.cost),
             filter=pol.filter,
@@ -711,8 +750,8 @@ class Scenario:
 
     def initial_estimate(self, rng: np.random.Generator, index: int = 0) -> FloatArray:
         """The filter's ``ŷ₀`` of target ``index`` (see :attr:`TargetConfig.estimate`);
-        ``rng`` is the run's estimate stream of that target (4 standard normals are drawn
-        whatever the mode)."""
+        ``rng`` is the run's estimate stream of that target (``n_y`` standard normals are
+        drawn whatever the mode)."""
         cfg = self.targets[index]
         e = rng.standard_normal(len(cfg.y0))
         y0 = np.array(cfg.y0)
@@ -784,7 +823,7 @@ class Scenario:
         path = self.robot_key(r)
         start = cfg.start
         obstacles = self.obstacle_map()
-        centre = np.array(self.targets[0].y0[:2])
+        centre = self.target_position()
         if not isinstance(start, StartAround):
             state = cfg.start_state(run_index, centre)
             i = run_index % len(start)

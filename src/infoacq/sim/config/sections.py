@@ -3,8 +3,8 @@
 Every section is a frozen dataclass (hashable, picklable: tuples only, no arrays) whose
 fields are declared with :func:`~.schema.key`; the generic engine in :mod:`.schema` parses,
 validates, writes and lists them. A section's cross-checks are its ``validate(path)``
-method, next to its declaration. The sensor's and the robot's keys are declared on the
-selected model class itself (:func:`~infoacq.models._config.config_key`), the names of the
+method, next to its declaration. The sensor's, the robot's and the target's keys are declared
+on the selected model class itself (:func:`~infoacq.models._config.config_key`), the names of the
 model types in :mod:`infoacq.models.registry`. The planning sections are in :mod:`.policies`.
 """
 
@@ -27,10 +27,11 @@ from ...estimation.registry import filter_spec
 from ...models._config import CONFIG_KEY, CONFIG_UNIT, FROM_SCENARIO, to_file_units, to_model_units
 from ...models.obstacle_map import check_polygon
 from ...models.occupancy_grid import DEFAULT_OCCUPIED_THRESHOLD
-from ...models.registry import REGIONS, ROBOTS, SENSORS, model_type
+from ...models.registry import REGIONS, ROBOTS, SENSORS, TARGETS, model_type
 from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
 from ...models.sensor_view import LineOfSight
+from ...models.target import TargetModel
 from ...models.world import Region, Regions
 from .schema import Key, check_value, join, key, model_errors
 
@@ -49,6 +50,7 @@ __all__ = [
     "further_robot_section",
     "robot_section",
     "sensor_section",
+    "target_section",
 ]
 
 
@@ -155,102 +157,6 @@ class InputsConfig:
                 if k < n_steps:
                     d[k] = a
         return d
-
-
-# --------------------------------------------------------------------------------------------
-# [[targets]] (and [target], the first)
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True)
-class TargetConfig:
-    """One target (``[[targets]]``; ``[target]`` with ``[inputs]`` is the first): the
-    constant-velocity target of Section VI, its unknown inputs and the filter's prior
-    (``docs/guide/several-targets.md``).
-
-    ``estimate = "sampled"`` draws ``ŷ₀ = y0 + chol(Σ₀) e`` (``e`` standard normal) per run,
-    so the prior is consistent; ``noise_seed`` fixes the target's process noise (hence its
-    true trajectory) for every run, which then differ by start, measurement noise and
-    initial estimate. The targets share the time step: ``tau`` is given on the first
-    (default 1) and may be left out, not changed, on the others. Each target's process
-    noise, random inputs, measurement noise and initial estimate come from streams of its
-    own, so adding a target leaves the others' draws unchanged.
-    """
-
-    tau: float | None = key(
-        None,
-        kind="float",
-        doc="time step τ (also the robot's), shared by every target (default: 1, or the"
-        " first target's)",
-        low=0.0,
-        low_open=True,
-        hint="the time step",
-    )
-    q: float = key(
-        0.1,
-        kind="float",
-        doc="diffusion strength of the process noise",
-        low=0.0,
-        low_open=True,
-        hint="the diffusion strength",
-    )
-    y0: tuple[float, ...] = key(kind="floats", doc="true initial state [p1, p2, v1, v2]", length=4)
-    Sigma0: float | tuple[tuple[float, ...], ...] = key(
-        1.0,
-        kind="one_of",
-        doc="prior covariance Σ₀: a scalar s (meaning s I) or a 4×4 matrix",
-        expect="a number or a 4x4 matrix",
-        forms=(
-            ("number", Key("float", "s I", low=0.0, low_open=True, hint="a scalar s means s I")),
-            ("array", _matrix_form("Σ₀", 4)),
-        ),
-    )
-    estimate: str | tuple[float, ...] = key(
-        "sampled",
-        kind="one_of",
-        doc='the filter\'s ŷ₀: "sampled" (from N(y0, Σ₀) per run), "truth" (y0) or a 4-vector',
-        expect="'sampled', 'truth' or an array of 4 numbers",
-        forms=(
-            ("string", Key("str", "mode", choices=("sampled", "truth"))),
-            ("array", Key("floats", "ŷ₀", length=4)),
-        ),
-    )
-    noise_seed: int | None = key(
-        None,
-        kind="int",
-        low=0,
-        doc="seed of the target's process noise, the same in every run;"
-        " none: each run draws its own",
-    )
-    weight: float = key(
-        1.0,
-        kind="float",
-        low=0.0,
-        low_open=True,
-        hint="the target's weight",
-        omit_default=True,
-        doc="weight β of this target's log det in the planning cost (several targets)",
-    )
-
-    inputs: InputsConfig = key(
-        factory=InputsConfig,
-        kind="table",
-        section=InputsConfig,
-        omit_default=True,
-        doc="this target's unknown-input schedule (the first target's may also be [inputs];"
-        " default: none)",
-    )
-
-    def validate(self, path: str) -> None:
-        """``Σ₀`` given as a matrix is symmetric positive definite."""
-        if not isinstance(self.Sigma0, float):
-            model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=4))
-
-    def sigma0_matrix(self) -> FloatArray:
-        """``Σ₀`` as a ``(4, 4)`` array."""
-        if isinstance(self.Sigma0, float):
-            return self.Sigma0 * np.eye(len(self.y0))
-        return np.array(self.Sigma0, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -646,6 +552,7 @@ class SensorConfig(TypedSection):
         regions: Regions,
         obstacles: LineOfSight | None = None,
         robot_heading: int | None = None,
+        target_position: tuple[int, ...] = (0, 1),
     ) -> SensorModel:
         """The sensor: the model's keys converted to model values (matrices to arrays), and
         the fields filled from other sections.
@@ -656,11 +563,18 @@ class SensorConfig(TypedSection):
                 empty map: nothing blocks the view.
             robot_heading: the index of the heading in the robot's state (``"robot_heading"``;
                 the robot's ``heading_index``), or None for a robot without one.
+            target_position: the indices of the position in the target's state
+                (``"target_position"``; the target model's ``position_index``).
         """
         values = _model_values(self, tuple((name, kind, None) for name, kind in self.model_keys))
         if obstacles is not None and len(obstacles) == 0:  # type: ignore[arg-type]
             obstacles = None
-        sources = {"clouds": regions, "map": obstacles, "robot_heading": robot_heading}
+        sources = {
+            "clouds": regions,
+            "map": obstacles,
+            "robot_heading": robot_heading,
+            "target_position": target_position,
+        }
         values.update(_source_values("sensor", self.model_class, self.model_sources, sources))
         sensor: SensorModel = self.model_class(**values)
         return sensor
@@ -955,3 +869,200 @@ class ImmConfig:
     def parameters(self) -> dict[str, Any]:
         """The keyword parameters of the IMM filter and its map."""
         return {"transition": self.transition, "manoeuvre_variance": self.manoeuvre_variance}
+
+
+# --------------------------------------------------------------------------------------------
+# [[targets]] (and [target], the first)
+# --------------------------------------------------------------------------------------------
+
+#: The target type of a scenario that names none: the paper's constant-velocity target.
+DEFAULT_TARGET = "constant_velocity"
+
+#: The keys every target type has, besides the model's (``tau`` first, ``type`` last).
+_TARGET_TYPE_KEY = Key(
+    "str", "target model type", choices=lambda: tuple(TARGETS), omit_default=True
+)
+_TAU_KEY = Key(
+    "float",
+    "time step τ (also the robot's), shared by every target (default: 1, or the first target's)",
+    low=0.0,
+    low_open=True,
+    hint="the time step",
+)
+_NOISE_SEED_KEY = Key(
+    "int",
+    "seed of the target's process noise, the same in every run; none: each run draws its own",
+    low=0,
+)
+_WEIGHT_KEY = Key(
+    "float",
+    "weight β of this target's log det in the planning cost (several targets)",
+    low=0.0,
+    low_open=True,
+    hint="the target's weight",
+    omit_default=True,
+)
+_INPUTS_KEY = Key(
+    "table",
+    "this target's unknown-input schedule (the first target's may also be [inputs]; default: none)",
+    section=InputsConfig,
+    omit_default=True,
+)
+
+
+def _state_keys(model: TargetModel) -> tuple[tuple[str, Any, Any], ...]:
+    """The section fields whose shapes follow the model's state: ``y0``, ``Sigma0`` and
+    ``estimate`` (the model built with its defaults gives the dimension and the names)."""
+    n = model.n_y
+    y0 = Key("floats", f"true initial state [{', '.join(model.state_names)}]", length=n)
+    sigma0 = Key(
+        "one_of",
+        f"prior covariance Σ₀: a scalar s (meaning s I) or a {n}×{n} matrix",
+        expect=f"a number or a {n}x{n} matrix",
+        forms=(
+            ("number", Key("float", "s I", low=0.0, low_open=True, hint="a scalar s means s I")),
+            ("array", _matrix_form("Σ₀", n)),
+        ),
+    )
+    estimate = Key(
+        "one_of",
+        f'the filter\'s ŷ₀: "sampled" (from N(y0, Σ₀) per run), "truth" (y0) or a {n}-vector',
+        expect=f"'sampled', 'truth' or an array of {n} numbers",
+        forms=(
+            ("string", Key("str", "mode", choices=("sampled", "truth"))),
+            ("array", Key("floats", "ŷ₀", length=n)),
+        ),
+    )
+    return (
+        _common("y0", dataclasses.MISSING, y0),
+        _common("Sigma0", 1.0, sigma0),
+        _common("estimate", "sampled", estimate),
+    )
+
+
+class TargetConfig(TypedSection):
+    """One target (``[[targets]]``; ``[target]`` with ``[inputs]`` is the first): ``type`` (a
+    name of :data:`~infoacq.models.registry.TARGETS`, default the constant-velocity target
+    of Section VI), the keys the selected target class declares
+    (:func:`~infoacq.models.config_key` fields), its unknown inputs and the filter's prior
+    (``docs/guide/several-targets.md``); ``y0``, ``Sigma0`` and ``estimate`` have the
+    model's state dimension.
+
+    ``estimate = "sampled"`` draws ``ŷ₀ = y0 + chol(Σ₀) e`` (``e`` standard normal) per run,
+    so the prior is consistent; ``noise_seed`` fixes the target's process noise (hence its
+    true trajectory) for every run, which then differ by start, measurement noise and
+    initial estimate. The targets share the time step: ``tau`` is given on the first
+    (default 1) and may be left out, not changed, on the others. Each target's process
+    noise, random inputs, measurement noise and initial estimate come from streams of its
+    own, so adding a target leaves the others' draws unchanged.
+
+    Each target type has its own frozen dataclass (made once per registered class by
+    :func:`target_section`, a subclass of this one); ``TargetConfig(**keys)`` builds the
+    one of ``keys["type"]`` (default :data:`DEFAULT_TARGET`). The model's own keys are
+    attributes too (``config.q``).
+    """
+
+    tau: float | None
+    y0: tuple[float, ...]
+    Sigma0: float | tuple[tuple[float, ...], ...]
+    estimate: str | tuple[float, ...]
+    noise_seed: int | None
+    weight: float
+    inputs: InputsConfig
+    #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
+    model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
+    #: ``(field, source)`` of the model's fields filled from other scenario sections.
+    model_sources: ClassVar[tuple[tuple[str, str], ...]]
+
+    section_name: ClassVar[str] = "target"
+    default_type: ClassVar[str] = DEFAULT_TARGET
+    type_key: ClassVar[Key] = _TARGET_TYPE_KEY
+    registry: ClassVar[Mapping[str, builtins.type[Any]]] = TARGETS
+
+    @classmethod
+    def section(cls, name: str) -> builtins.type[TypedSection]:
+        """:func:`target_section`."""
+        return target_section(name)
+
+    def validate(self, path: str) -> None:
+        """``Σ₀`` given as a matrix is symmetric positive definite."""
+        if not isinstance(self.Sigma0, float):
+            n = len(self.y0)
+            model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=n))
+
+    def sigma0_matrix(self) -> FloatArray:
+        """``Σ₀`` as an ``(n_y, n_y)`` array."""
+        if isinstance(self.Sigma0, float):
+            return self.Sigma0 * np.eye(len(self.y0))
+        return np.array(self.Sigma0, dtype=np.float64)
+
+    def replace(self, **changes: Any) -> TargetConfig:
+        """The section with ``changes`` (:func:`dataclasses.replace`)."""
+        return cast(TargetConfig, dataclasses.replace(cast(Any, self), **changes))
+
+    def parameters(self, tau: float) -> dict[str, Any]:
+        """The model's constructor arguments: its keys in model units and ``tau``, the
+        scenario's time step (``FROM_SCENARIO`` ``"tau"``)."""
+        values = _model_values(self, self.model_keys)
+        values.update(_source_values("target", self.model_class, self.model_sources, {"tau": tau}))
+        return values
+
+    def model(self, tau: float) -> TargetModel:
+        """The target model with the scenario's time step ``tau``."""
+        target: TargetModel = self.model_class(**self.parameters(tau))
+        return target
+
+
+#: Each target type's dataclass, by (name, registered class), made once.
+_TARGET_SECTIONS: dict[tuple[str, type[Any]], type[TargetConfig]] = {}
+
+
+def target_section(name: str) -> type[TargetConfig]:
+    """The ``[target]`` / ``[[targets]]`` dataclass of target type ``name`` (made on first
+    use).
+
+    Raises:
+        ModelError: if ``name`` is not a registered target type.
+    """
+    return _section_of("target", TARGETS, _TARGET_SECTIONS, _make_target_section, name)
+
+
+def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
+    """A frozen dataclass whose fields are ``tau``, ``model``'s declared keys, the state's
+    keys (:func:`_state_keys`), ``noise_seed``, ``weight``, ``inputs`` and ``type``."""
+    fields = dataclasses.fields(model)
+    declared = [f for f in fields if CONFIG_KEY in f.metadata]
+    section = dataclasses.make_dataclass(
+        f"{model.__name__}Config",
+        [
+            _common("tau", None, _TAU_KEY),
+            *map(_declared_key, declared),
+            *_state_keys(model()),
+            _common("noise_seed", None, _NOISE_SEED_KEY),
+            _common("weight", 1.0, _WEIGHT_KEY),
+            (
+                "inputs",
+                Any,
+                dataclasses.field(default_factory=InputsConfig, metadata={"key": _INPUTS_KEY}),
+            ),
+            _common("type", DEFAULT_TARGET, _TARGET_TYPE_KEY),
+        ],
+        bases=(TargetConfig,),
+        namespace={
+            "section_for": None,  # a type's dataclass parses its own keys
+            "variants": None,
+            "type_name": name,
+            "model_class": model,
+            "model_keys": tuple(
+                (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT)) for f in declared
+            ),
+            "model_sources": tuple(
+                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
+            ),
+        },
+        frozen=True,
+        kw_only=True,
+    )
+    section.__module__ = __name__
+    section.__doc__ = f"``[target]`` of type {model.__name__}: " + (TargetConfig.__doc__ or "")
+    return cast(type[TargetConfig], section)
