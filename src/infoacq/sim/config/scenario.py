@@ -257,6 +257,7 @@ class Scenario:
         obstacles = model_errors("map", self.obstacle_map)
         self._check_starts_free(obstacles)
         model_errors("sensor", self.sensor_model)
+        self._check_sensor_observes_targets()
         model_errors("clouds", lambda: self.regions)
         check_start(self)
         check_study_size(self)
@@ -322,6 +323,23 @@ class Scenario:
                     f" {first.n_y} with the position at {first.position_index}; the sensors"
                     " observe every target alike, so the targets need one state layout"
                 )
+
+    def _check_sensor_observes_targets(self) -> None:
+        """The sensor's ``C`` has a column per component of the targets' state."""
+        robot = self.robot_model()
+        sensor = self.sensor_model(robot)
+        n_y = self.target_model().n_y
+        y0 = np.asarray(self.targets[0].y0, dtype=np.float64)
+        C = model_errors(
+            "sensor", lambda: np.asarray(sensor.observation_matrix(self.template_state(robot), y0))
+        )
+        if C.shape[-1] != n_y:
+            raise ConfigError(
+                f"sensor: its observation matrix C has {C.shape[-1]} columns, but"
+                f" {self.target_key(0)} (target type {self.targets[0].type!r}) has a state of"
+                f" {n_y} components; choose a sensor type that observes that state (e.g."
+                ' "range_bearing", which measures the position the target type declares)'
+            )
 
     def _check_targets(self) -> None:
         """The targets share the time step, and no policy searches for one target of
