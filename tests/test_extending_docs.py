@@ -1,8 +1,9 @@
 """docs/guide/extending.md stays true: its code blocks run, in order, in one namespace.
 
-The page shows how to add a planner, a filter, a sensor and a robot as one new file plus one
-registry entry; this test executes every ``python`` block and then checks that the registered models
-work through the public entry points (``plan``, the certificate) as the page claims.
+The page shows how to add a planner, a filter, a sensor, a robot and a target as one new file
+plus one registry entry; this test executes every ``python`` block and then checks that the
+registered models work through the public entry points (``plan``, the certificate) as the page
+claims.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from infoacq.estimation.registry import FILTERS
-from infoacq.models.registry import ROBOTS, SENSORS
+from infoacq.models.registry import ROBOTS, SENSORS, TARGETS
 from infoacq.planning.registry import PLANNERS
 from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
 
@@ -29,7 +30,8 @@ def _blocks() -> list[str]:
 
 @pytest.fixture
 def clean_registries() -> Any:
-    saved = [(registry, dict(registry)) for registry in (PLANNERS, FILTERS, SENSORS, ROBOTS)]
+    registries = (PLANNERS, FILTERS, SENSORS, ROBOTS, TARGETS)
+    saved = [(registry, dict(registry)) for registry in registries]
     yield
     for registry, entries in saved:
         registry.clear()
@@ -42,6 +44,7 @@ def test_the_page_has_code_for_each_kind() -> None:
     assert "register_filter(" in text
     assert "register_sensor(" in text
     assert "register_robot(" in text
+    assert "register_target(" in text
 
 
 def test_every_block_runs_in_order(
@@ -52,12 +55,13 @@ def test_every_block_runs_in_order(
     monkeypatch.setitem(sys.modules, module.__name__, module)
     namespace = run_doc_blocks(DOC, _blocks(), module)
     assert "beam" in PLANNERS and "manoeuvre-kalman" in FILTERS and "position" in SENSORS
-    assert "omni" in ROBOTS
+    assert "omni" in ROBOTS and "constant_acceleration" in TARGETS
     # The printed errors are the ones the page shows.
     out = capsys.readouterr().out
     assert "beam option width: must be >= 1; got 0" in out
     assert "sensor.max_rnage: unknown key (did you mean max_range?)" in out
     assert "robot.start[0]: must be [p1, p2]; got 3 entries" in out
+    assert "target.y0: must have 6 entries; got 4" in out
     # The page's sensor is what the scenario built and the episode measured with.
     scenario = namespace["scenario"]
     sensor = scenario.sensor_model()
@@ -80,6 +84,15 @@ def test_every_block_runs_in_order(
     H = C.T @ np.linalg.inv(R) @ C
     gap = sensor.information_ceiling(ys) - H
     assert np.linalg.eigvalsh(gap).min() >= -1e-12
+    # The page's target is the scenario's: its layout places the sensor's view, and its
+    # truth starts at y0 and follows its own matrices.
+    ca = namespace["ca_scenario"]
+    target = ca.target_model()
+    assert type(target) is namespace["ConstantAccelerationTarget"] and target.n_y == 6
+    assert ca.sensor_model().target_position == (0, 1)
+    truth = namespace["ca_episode"].target[:, 0]
+    assert truth.shape == (7, 6) and truth[0].tolist() == [0.0, 0.0, 1.0, 0.0, 0.0, 0.1]
+    np.testing.assert_allclose(target.A @ truth[0], [1.0, 0.05, 1.0, 0.1, 0.0, 0.1])
 
 
 def test_the_docs_position_sensor_can_be_the_scenario_sensor_of_a_toml_file(
