@@ -35,7 +35,13 @@ from matplotlib.ticker import MaxNLocator, PercentFormatter
 from ._atomic import atomic_path
 from .errors import ConfigError
 from .models.obstacle_map import ObstacleMap
-from .sim.dataset import TARGET_DIM, RobotDescription, WorldDescription, target_count
+from .sim.dataset import (
+    TARGET_DIM,
+    RobotDescription,
+    WorldDescription,
+    recorded_layout,
+    target_count,
+)
 from .sim.metrics import StudyMetrics, compute_metrics
 
 __all__ = [
@@ -189,14 +195,16 @@ _TARGET_STYLES: tuple[str, ...] = ("-", "--", ":")
 
 
 def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
-    """Each target's true positions ``(T+1, 2)`` in run ``run`` and its inputs ``(T, n_d)``
-    (None if not recorded), in target order (one pair for a one-target study)."""
+    """Each target's true positions ``(T+1, 2)`` in run ``run`` (the state components the
+    results record as the position) and its inputs ``(T, n_d)`` (None if not recorded), in
+    target order (one pair for a one-target study)."""
+    position = list(recorded_layout(ds)[0])
     sel = {"run": run, "policy": 0}
     target = ds["target"].isel(sel)
     inputs = ds["input_true"].isel(sel) if "input_true" in ds else None
     return [
         (
-            np.asarray(target.isel({TARGET_DIM: t}).values)[:, :2],
+            np.asarray(target.isel({TARGET_DIM: t}).values)[:, position],
             None if inputs is None else np.asarray(inputs.isel({TARGET_DIM: t}).values),
         )
         for t in range(target_count(ds))

@@ -47,6 +47,7 @@ __all__ = [
     "model_axes",
     "paper_axes",
     "paper_layout",
+    "recorded_layout",
     "split_key",
     "target_count",
     "target_layout",
@@ -218,6 +219,20 @@ def target_layout(target: Any) -> tuple[tuple[int, ...], tuple[int, ...]]:
         return paper_layout()
     velocity = target.velocity_index
     return tuple(target.position_index), () if velocity is None else tuple(velocity)
+
+
+def recorded_layout(ds: xr.Dataset) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The position and velocity indices a study's results record (attributes
+    ``target_position_index``, ``target_velocity_index``; the paper target's, from
+    :func:`paper_layout`, where one is absent)."""
+    paper = paper_layout()
+    found = []
+    for name, default in zip(
+        ("target_position_index", "target_velocity_index"), paper, strict=True
+    ):
+        value = ds.attrs.get(name)
+        found.append(default if value is None else tuple(int(v) for v in np.atleast_1d(value)))
+    return found[0], found[1]
 
 
 def paper_layout() -> tuple[tuple[int, ...], tuple[int, ...]]:

@@ -54,7 +54,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, MutableMapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +65,7 @@ from ..models.team import TeamRobot, TeamSensor, control_dim
 from ..models.team import control_values as control_value_of
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
+from .dataset import target_layout
 from .scenario import Scenario
 from .world import (
     EpisodeWorld,
@@ -382,7 +383,7 @@ def run_episode(
                 sensor,
                 particles,
                 pol.search_horizon,
-                target_position=getattr(sensor, "target_position", (0, 1)),
+                target_position=cast(tuple[int, int], target_layout(targets[0])[0]),
                 obstacles=setup.template.obstacles,
             )
             u = int(search.controls[0])

@@ -56,7 +56,7 @@ from .dataset import (
     FILTER_COORD,
     PER_TARGET,
     TARGET_DIM,
-    paper_layout,
+    recorded_layout,
     target_count,
 )
 from .stats import (
@@ -215,13 +215,6 @@ class StudyMetrics:
             ) from None
 
 
-def _index_attr(ds: xr.Dataset, name: str, default: tuple[int, ...]) -> tuple[int, ...]:
-    value = ds.attrs.get(name)
-    if value is None:
-        return default
-    return tuple(int(v) for v in np.atleast_1d(value))
-
-
 def _by_run_policy(ds: xr.Dataset, name: str) -> NDArray[Any]:
     if name not in ds:
         raise ConfigError(f"the study results lack the variable {name!r}; re-run the study")
@@ -277,8 +270,8 @@ def compute_metrics(
         ds: the dataset of :func:`infoacq.sim.dataset.assemble_dataset` (or of
             :func:`infoacq.sim.store.load_results`).
         position: target-state indices of the position (default from the dataset's
-            ``target_position_index`` attribute, else the paper target's,
-            :func:`~infoacq.sim.dataset.paper_layout`).
+            ``target_position_index`` attribute, else the paper target's:
+            :func:`~infoacq.sim.dataset.recorded_layout`).
         velocity: target-state indices of the velocity (default ``target_velocity_index``,
             else the paper target's; empty for a target without one: the velocity errors
             are NaN).
@@ -305,17 +298,9 @@ def _track_metrics(
 ) -> StudyMetrics:
     """:func:`compute_metrics` of the tracks ``ds`` (a study without a target axis), with
     the plan statistics of the study ``plans`` (one entry per plan)."""
-    paper_position, paper_velocity = paper_layout()
-    pos = (
-        tuple(position)
-        if position is not None
-        else _index_attr(ds, "target_position_index", paper_position)
-    )
-    vel = (
-        tuple(velocity)
-        if velocity is not None
-        else _index_attr(ds, "target_velocity_index", paper_velocity)
-    )
+    recorded_position, recorded_velocity = recorded_layout(ds)
+    pos = recorded_position if position is None else tuple(position)
+    vel = recorded_velocity if velocity is None else tuple(velocity)
     target = _by_run_policy(ds, "target")
     estimate = _by_run_policy(ds, "estimate")
     d_true = _by_run_policy(ds, "input_true")

@@ -292,3 +292,31 @@ def test_the_number_checks_name_the_target_types_own_key(targets: Any) -> None:
     with pytest.raises(ConfigError, match=r"^target\.tau: .*bring tau and spread closer to 1"):
         scenario_from_dict({"target": {**walk, "tau": 1e-140, "spread": 1e-140}, "sensor": sensor})
     assert math.isfinite(scenario_from_dict({"target": walk, "sensor": sensor}).tau)
+
+
+def test_the_results_and_the_trajectory_figure_read_the_recorded_layout(
+    targets: Any, tmp_path: Path
+) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from infoacq.plots import plot_trajectory
+    from infoacq.sim.metrics import compute_metrics
+    from infoacq.sim.study import run_study
+
+    s = scenario_from_dict(tomllib.loads(VELOCITY_FIRST))
+    ds = run_study(s, tmp_path / "out", progress=False).dataset
+    assert list(ds.attrs["target_position_index"]) == [2, 3]
+    assert list(ds.attrs["target_velocity_index"]) == [0, 1]
+    truth = ds["target"].isel(run=0, policy=0, target_index=0).values
+    error = (ds["estimate"] - ds["target"]).isel(target_index=0).values  # (run, policy, k, 4)
+    m = compute_metrics(ds)
+    expected = np.sqrt(np.mean(np.sum(error[..., 2:4] ** 2, axis=-1), axis=0))
+    np.testing.assert_allclose(m.position_rmse, expected)
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, ds, run=0)
+    drawn = [line.get_xydata() for line in ax.get_lines() if line.get_label() == "target"]
+    plt.close(fig)
+    np.testing.assert_array_equal(drawn[0], truth[:, 2:4])
