@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 988, plan: 988, verify: 988.
+run: 1006, plan: 1006, verify: 1006.
 """
 
 from __future__ import annotations
