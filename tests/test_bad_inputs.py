@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 990, plan: 990, verify: 990.
+run: 1008, plan: 1008, verify: 1008.
 """
 
 from __future__ import annotations

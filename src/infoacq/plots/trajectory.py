@@ -17,7 +17,13 @@ from matplotlib.patches import Circle, Polygon, Rectangle, Wedge
 
 from ..errors import ConfigError
 from ..models.obstacle_map import ObstacleMap
-from ..sim.dataset import TARGET_DIM, RobotDescription, WorldDescription, target_count
+from ..sim.dataset import (
+    TARGET_DIM,
+    RobotDescription,
+    WorldDescription,
+    recorded_layout,
+    target_count,
+)
 from .style import _label, _zorder, policy_color, policy_style
 
 __all__ = ["draw_field_of_view", "draw_obstacles", "plot_trajectory"]
@@ -115,14 +121,16 @@ _TARGET_STYLES: tuple[str, ...] = ("-", "--", ":")
 
 
 def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
-    """Each target's true positions ``(T+1, 2)`` in run ``run`` and its inputs ``(T, n_d)``
-    (None if not recorded), in target order (one pair for a one-target study)."""
+    """Each target's true positions ``(T+1, 2)`` in run ``run`` (the state components the
+    results record as the position) and its inputs ``(T, n_d)`` (None if not recorded), in
+    target order (one pair for a one-target study)."""
+    position = list(recorded_layout(ds)[0])
     sel = {"run": run, "policy": 0}
     target = ds["target"].isel(sel)
     inputs = ds["input_true"].isel(sel) if "input_true" in ds else None
     return [
         (
-            np.asarray(target.isel({TARGET_DIM: t}).values)[:, :2],
+            np.asarray(target.isel({TARGET_DIM: t}).values)[:, position],
             None if inputs is None else np.asarray(inputs.isel({TARGET_DIM: t}).values),
         )
         for t in range(target_count(ds))
