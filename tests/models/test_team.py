@@ -25,7 +25,24 @@ from infoacq.models import (
     constant_velocity_target,
 )
 from infoacq.models.obstacle_map import ObstacleMap, admissible_controls
-from infoacq.models.team import TeamRobot, TeamSensor, joint_tree_size
+from infoacq.models.team import (
+    TeamRobot,
+    TeamSensor,
+    block_diagonal,
+    control_counts,
+    control_dim,
+    control_values,
+    detects_each,
+    joint_tree_size,
+    measurement_rows,
+    member_controls,
+    member_sensors,
+    member_states,
+    members,
+    sensor_states,
+    state_slices,
+    successor,
+)
 from infoacq.planning import PlanningProblem, TrackedTarget, exhaustive, rvi
 from infoacq.planning.certification import certificate
 
@@ -119,6 +136,52 @@ def test_team_sensor_stacks_c_and_blocks_r() -> None:
     far = np.array([40.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(ts.detects_each(x, far), [False, False])
     assert bool(ts.detects(x, y)) == bool(ts.detects_each(x, y).any())
+
+
+def test_one_robot_is_a_team_of_one_viewed_without_a_team() -> None:
+    team, robots = _team()
+    one = robots[1]
+    assert members(team) == team.robots and members(one) == (one,)
+    assert state_slices(team) == team.state_slices and state_slices(one) == (slice(0, 3),)
+    assert control_counts(team) == team.control_counts
+    assert control_counts(one) == (len(np.asarray(one.controls)),)
+    assert control_dim(one) == 2 and control_dim(team) == team.control_dim == 4
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=3)
+    (own,) = member_states(one, x)
+    np.testing.assert_array_equal(own, x)
+    for u in range(len(np.asarray(one.controls))):
+        np.testing.assert_array_equal(member_controls(one, u), [u])
+        np.testing.assert_array_equal(successor(one, x, u), one.step(x)[u])
+        np.testing.assert_array_equal(control_values(one, u), np.asarray(one.controls)[u])
+    xt = rng.normal(size=7)
+    for j in (0, 5, len(team.controls) - 1):
+        np.testing.assert_array_equal(member_controls(team, j), team.robot_controls(j))
+        np.testing.assert_array_equal(successor(team, xt, j), team.step(xt)[j])
+        np.testing.assert_array_equal(control_values(team, j), team.controls[j])
+    for got, sl in zip(member_states(team, xt), team.state_slices, strict=True):
+        np.testing.assert_array_equal(got, xt[sl])
+    m = len(np.unique(one.control_representatives))
+    assert joint_tree_size(one, 2) == m + m**2
+
+
+def test_one_sensor_is_the_sensor_of_a_team_of_one() -> None:
+    team, _ = _team()
+    sensors: list[Any] = [RangeSensor(max_range=8.0), RangeSensor(max_range=2.0)]
+    ts, one = TeamSensor(team, tuple(sensors)), sensors[0]
+    assert member_sensors(ts) == ts.sensors and member_sensors(one) == (one,)
+    assert measurement_rows(ts) == ts.measurement_slices and measurement_rows(one) == (slice(0, 4),)
+    x, y = np.array([1.0, 2.0, 0.0, 0.0, -1.0, 0.5, 0.3]), np.array([2.0, 1.0, 0.5, 0.0])
+    for got, sl in zip(sensor_states(ts, x), team.state_slices, strict=True):
+        np.testing.assert_array_equal(got, x[sl])
+    (whole,) = sensor_states(one, x[:4])
+    np.testing.assert_array_equal(whole, x[:4])
+    np.testing.assert_array_equal(detects_each(ts, x, y), ts.detects_each(x, y))
+    np.testing.assert_array_equal(detects_each(ts, x, y), [True, False])
+    np.testing.assert_array_equal(detects_each(one, x[:4], y), [True])
+    R0, R1 = one.noise_covariance(x[:4], y), sensors[1].noise_covariance(x[4:], y)
+    np.testing.assert_array_equal(block_diagonal([R0]), R0)
+    np.testing.assert_array_equal(block_diagonal([R0, R1]), ts.noise_covariance(x, y))
 
 
 def _brute_force(p: PlanningProblem, sensors: list[Any], team: TeamRobot) -> float:

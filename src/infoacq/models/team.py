@@ -7,6 +7,10 @@ for the team jointly (the ``joint`` planner of a team: exact, ``∏ m_r`` contro
 measurement at each step, ``C`` stacked and ``R`` block-diagonal, each robot detecting or
 missing the target by its own sensor's rules. The measurement information of the team is the
 sum of the robots' (``Cᵀ R⁻¹ C = Σ_r C_rᵀ R_r⁻¹ C_r``), which the certificate's bounds use.
+
+Every robot is a team of its members and every sensor of its member sensors
+(:func:`members`, :func:`member_sensors` and the views built on them): code over a team's
+robots takes the same path for one robot, viewed as ``(robot,)``.
 """
 
 from __future__ import annotations
@@ -29,9 +33,20 @@ __all__ = [
     "JOINT_CONTROLS_MAX",
     "TeamRobot",
     "TeamSensor",
+    "block_diagonal",
+    "control_counts",
     "control_dim",
     "control_values",
+    "detects_each",
     "joint_tree_size",
+    "measurement_rows",
+    "member_controls",
+    "member_sensors",
+    "member_states",
+    "members",
+    "sensor_states",
+    "state_slices",
+    "successor",
 ]
 
 #: The most joint controls a team may plan jointly (the product of its control sets); a
@@ -42,21 +57,115 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
 
 
+def members(robot: Any) -> tuple[MotionModel, ...]:
+    """The robots ``robot`` moves: a :class:`TeamRobot`'s robots, any other robot alone.
+
+    Every robot is a team of its members, so code over a team's robots takes one path for
+    one robot too. This is the one place a team is told from one robot: one robot is viewed
+    as ``(robot,)``, never wrapped in a team of one, whose joint control tables would cost
+    the planners time and could change their arithmetic.
+    """
+    return robot.robots if isinstance(robot, TeamRobot) else (robot,)
+
+
+def state_slices(robot: Any) -> tuple[slice, ...]:
+    """Per member (:func:`members`), its part of ``robot``'s state (one robot's: all)."""
+    return _slices([int(m.state_dim) for m in members(robot)])
+
+
+def member_states(robot: Any, x: Any) -> tuple[FloatArray, ...]:
+    """Each member's part ``(..., n_x,r)`` of ``robot`` states ``x`` ``(..., n_x)``."""
+    x = np.asarray(x, dtype=np.float64)
+    return tuple(x[..., sl] for sl in state_slices(robot))
+
+
+def control_counts(robot: Any) -> tuple[int, ...]:
+    """``(m_0, …, m_{R-1})``: each member's controls."""
+    return tuple(int(np.asarray(m.controls).shape[0]) for m in members(robot))
+
+
+def member_controls(robot: Any, u: Any) -> IntArray:
+    """Each member's control ``(..., R)`` of controls ``u`` ``(...)`` of ``robot`` (a
+    team's joint controls, :meth:`TeamRobot.robot_controls`; one robot's, its own)."""
+    return _unravel(u, control_counts(robot))
+
+
+def successor(robot: Any, x: Any, u: Any) -> FloatArray:
+    """``(n_x,)``: ``robot``'s state after control ``u`` from ``x`` ``(n_x,)``, each member
+    stepped under its own control (no joint table needed)."""
+    own = member_controls(robot, u).tolist()
+    parts = zip(members(robot), member_states(robot, x), own, strict=True)
+    return np.concatenate([np.asarray(m.step(xm), dtype=np.float64)[c] for m, xm, c in parts])
+
+
 def control_dim(robot: Any) -> int:
     """``n_u``: the components of one control of ``robot`` (a team's: every robot's, without
     building its joint controls)."""
-    own = getattr(robot, "control_dim", None)
-    if isinstance(robot, TeamRobot) and own is not None:
-        return int(own)
-    return int(np.asarray(robot.controls).shape[-1])
+    return sum(int(np.asarray(m.controls).shape[-1]) for m in members(robot))
 
 
-def control_values(robot: Any, index: int) -> FloatArray:
+def control_values(robot: Any, index: Any) -> FloatArray:
     """The values of control ``index`` of ``robot`` (a team's joint control: every robot's
     values side by side, without building its joint controls)."""
-    if isinstance(robot, TeamRobot):
-        return robot.control_values(robot.robot_controls(index))
-    return np.asarray(robot.controls, dtype=np.float64)[index]
+    own = member_controls(robot, index)
+    return np.concatenate(
+        [
+            np.asarray(m.controls, dtype=np.float64)[own[..., r]]
+            for r, m in enumerate(members(robot))
+        ],
+        axis=-1,
+    )
+
+
+def _sensor_parts(sensor: Any) -> tuple[tuple[SensorModel, ...], tuple[slice, ...]]:
+    """The member sensors of ``sensor`` and the part of the robot state each reads: a
+    :class:`TeamSensor`'s sensors at their robots' parts, any other sensor alone at the
+    whole state (the one place a team's sensor is told from one robot's, as :func:`members`)."""
+    if isinstance(sensor, TeamSensor):
+        return sensor.sensors, sensor.team.state_slices
+    return (sensor,), (slice(None),)
+
+
+def member_sensors(sensor: Any) -> tuple[SensorModel, ...]:
+    """The sensors ``sensor`` fuses: a :class:`TeamSensor`'s, any other sensor alone."""
+    return _sensor_parts(sensor)[0]
+
+
+def sensor_states(sensor: Any, x: Any) -> tuple[FloatArray, ...]:
+    """Per member sensor (:func:`member_sensors`), the part of robot states ``x`` it reads."""
+    x = np.asarray(x, dtype=np.float64)
+    return tuple(x[..., sl] for sl in _sensor_parts(sensor)[1])
+
+
+def measurement_rows(sensor: Any) -> tuple[slice, ...]:
+    """Per member sensor, its rows of ``sensor``'s measurement (one sensor's: all)."""
+    return _slices([int(s.n_z) for s in member_sensors(sensor)])
+
+
+def detects_each(sensor: Any, x: Any, y: Any) -> BoolArray:
+    """``(..., R)``: whether each member sensor detects the target (``R = 1`` for one)."""
+    parts = zip(member_sensors(sensor), sensor_states(sensor, x), strict=True)
+    return np.stack([np.asarray(s.detects(xs, y), dtype=bool) for s, xs in parts], axis=-1)
+
+
+def block_diagonal(parts: Any) -> FloatArray:
+    """``diag(parts[0], parts[1], …)``, ``(..., n, n)``, of square blocks ``(..., n_r, n_r)``
+    (leading axes broadcast)."""
+    blocks = [np.asarray(p, dtype=np.float64) for p in parts]
+    lead = np.broadcast_shapes(*(p.shape[:-2] for p in blocks))
+    rows = _slices([p.shape[-1] for p in blocks])
+    n = rows[-1].stop
+    out = np.zeros((*lead, n, n))
+    for sl, p in zip(rows, blocks, strict=True):
+        out[..., sl, sl] = p
+    return out
+
+
+def _unravel(u: Any, counts: tuple[int, ...]) -> IntArray:
+    """Per member, its control ``(..., R)`` of the controls ``u`` over ``counts`` (member 0's
+    index varies slowest)."""
+    j = np.asarray(u, dtype=np.intp)
+    return np.stack(np.unravel_index(j, counts), axis=-1).astype(np.intp)
 
 
 def _prefixed(
@@ -132,9 +241,7 @@ class TeamRobot:
                 raise ModelError(f"team robot name {n!r} is used twice; give each robot its own")
         object.__setattr__(self, "robots", robots)
         object.__setattr__(self, "names", names)
-        sizes = [int(np.asarray(r.controls).shape[0]) for r in robots]
-        dims = [int(r.state_dim) for r in robots]
-        self._derived.update(sizes=tuple(sizes), slices=_slices(dims))
+        self._derived.update(sizes=control_counts(self), slices=state_slices(self))
 
     def _joint(self) -> dict[str, Any]:
         """The joint control tables, built on first use (joint planning only; refused for a
@@ -219,7 +326,7 @@ class TeamRobot:
     @property
     def control_dim(self) -> int:
         """``Σ_r n_u,r``, the components of a joint control's values."""
-        return sum(control_dim(r) for r in self.robots)
+        return control_dim(self)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -264,8 +371,7 @@ class TeamRobot:
 
     def robot_controls(self, joint: Any) -> IntArray:
         """Robot controls ``(..., R)`` of joint controls ``(...)``."""
-        j = np.asarray(joint, dtype=np.intp)
-        return np.stack(np.unravel_index(j, self.control_counts), axis=-1).astype(np.intp)
+        return _unravel(joint, self.control_counts)
 
     def robot_states(self, x: Any, r: int) -> FloatArray:
         """Robot ``r``'s part ``(..., n_x,r)`` of team states ``(..., n_x)``."""
@@ -285,14 +391,7 @@ class TeamRobot:
         """``(n_x,)``: the team state after joint control ``joint`` from ``x`` ``(n_x,)``,
         each robot stepped under its own control (no joint table needed; equals
         ``step(x)[joint]``)."""
-        x = np.asarray(x, dtype=np.float64)
-        own = self.robot_controls(joint)
-        return np.concatenate(
-            [
-                np.asarray(r.step(self.robot_states(x, i)), dtype=np.float64)[own[i]]
-                for i, r in enumerate(self.robots)
-            ]
-        )
+        return successor(self, x, joint)
 
     def metric_coordinates(self, x: Any) -> FloatArray:
         """The robots' metric coordinates side by side (their Euclidean distance is
@@ -367,7 +466,7 @@ class TeamSensor:
                     f" {type(s).__name__}"
                 )
         object.__setattr__(self, "sensors", sensors)
-        self._derived["rows"] = _slices([int(s.n_z) for s in sensors])
+        self._derived["rows"] = measurement_rows(self)
 
     @property
     def n_z(self) -> int:
@@ -390,10 +489,8 @@ class TeamSensor:
         return self._derived["rows"]
 
     def _each(self, method: str, x: Any, *args: Any) -> list[FloatArray]:
-        return [
-            np.asarray(getattr(s, method)(self.team.robot_states(x, r), *args), dtype=np.float64)
-            for r, s in enumerate(self.sensors)
-        ]
+        parts = zip(self.sensors, sensor_states(self, x), strict=True)
+        return [np.asarray(getattr(s, method)(xs, *args), dtype=np.float64) for s, xs in parts]
 
     def observation_matrix(self, x: Any, y: Any) -> FloatArray:
         """``C = [C_0(x_0, y); C_1(x_1, y); …]``, ``(..., n_z, n_y)``."""
@@ -404,11 +501,7 @@ class TeamSensor:
     def block_diagonal(self, parts: list[FloatArray]) -> FloatArray:
         """``diag(parts[0], parts[1], …)``, ``(..., n_z, n_z)``: robot ``r``'s block in its
         rows and columns (:attr:`measurement_slices`; leading axes broadcast)."""
-        lead = np.broadcast_shapes(*(p.shape[:-2] for p in parts))
-        out = np.zeros((*lead, self.n_z, self.n_z))
-        for sl, p in zip(self.measurement_slices, parts, strict=True):
-            out[..., sl, sl] = p
-        return out
+        return block_diagonal(parts)
 
     def noise_covariance(self, x: Any, y: Any) -> FloatArray:
         """``R = diag(R_0(x_0, y), R_1(x_1, y), …)``, ``(..., n_z, n_z)``."""
@@ -434,13 +527,7 @@ class TeamSensor:
 
     def detects_each(self, x: Any, y: Any) -> BoolArray:
         """``(..., R)``: whether each robot detects the target."""
-        return np.stack(
-            [
-                np.asarray(s.detects(self.team.robot_states(x, r), y), dtype=bool)
-                for r, s in enumerate(self.sensors)
-            ],
-            axis=-1,
-        )
+        return detects_each(self, x, y)
 
     def detects(self, x: Any, y: Any) -> BoolArray:
         """Whether any robot detects the target."""
@@ -476,8 +563,8 @@ class TeamSensor:
         return cast(FloatArray, total)
 
 
-def joint_tree_size(team: TeamRobot, horizon: int) -> float:
+def joint_tree_size(robot: Any, horizon: int) -> float:
     """The exhaustive tree of a team's joint plan: ``Σ_{k=1..N} m^k`` nodes with
-    ``m = ∏_r m_r`` representative joint controls (before merging)."""
-    m = float(math.prod(len(np.unique(r.control_representatives)) for r in team.robots))
+    ``m = ∏_r m_r`` representative joint controls (before merging; one robot's, its own)."""
+    m = float(math.prod(len(np.unique(r.control_representatives)) for r in members(robot)))
     return float(sum(m**k for k in range(1, horizon + 1))) if m > 1 else float(horizon)
