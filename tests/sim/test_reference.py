@@ -213,6 +213,9 @@ def test_sensor_noise_uses_the_miss_covariance_on_misses_and_the_detected_state_
     np.testing.assert_allclose(R[0], (0.1 + 0.1 * 5.0) * np.eye(4), rtol=1e-15)
     np.testing.assert_array_equal(R[1], 1e6 * np.eye(4))
     np.testing.assert_allclose(R[2], (0.1 + 0.1 * 20.0) * np.eye(4), rtol=1e-8)  # on the disc
+    each = sensor_noise_along_path(sensor, robot, states, detected[:, None])  # robot axis
+    np.testing.assert_array_equal(each[0], C)
+    np.testing.assert_array_equal(each[1], R)
     _, raw = sensor_noise_along_path(sensor, robot, states, detected, report_misses=False)
     np.testing.assert_array_equal(raw[1], 1e6 * np.eye(4))  # beyond range: the far variance
     np.testing.assert_array_equal(raw[2], 1e6 * np.eye(4))  # not moved onto the disc

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +32,7 @@ from .._keys import Key
 from .._validate import FloatArray
 from ..errors import ModelError, UnobservableInputError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
-from ..models.team import TeamRobot, TeamSensor
+from ..models.team import TeamRobot, TeamSensor, member_sensors, members
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import exhaustive
 from .information_bounds import _sqrt_factor, information_matrices
@@ -259,16 +259,21 @@ class CompanionSensor:
 
 
 def _team_of(problem: PlanningProblem) -> tuple[TeamRobot, TeamSensor]:
+    """The problem's team and its sensor: with as many member sensors as robots, and more
+    than one (:func:`~infoacq.models.team.members`), they are a team and its sensor."""
     robot, sensor = problem.robot, problem.sensor
-    if not isinstance(robot, TeamRobot) or not isinstance(sensor, TeamSensor):
+    robots, sensors = len(members(robot)), len(member_sensors(sensor))
+    if robots != sensors:
         raise ModelError(
             "coordinate_descent plans a team: the problem's robot must be a TeamRobot and its"
             f" sensor a TeamSensor of it (or neither, for one robot); got"
-            f" {type(robot).__name__} and {type(sensor).__name__}"
+            f" {type(robot).__name__} of {robots} robots and {type(sensor).__name__} of"
+            f" {sensors} sensors"
         )
-    if sensor.team is not robot:
+    team, team_sensor = cast(TeamRobot, robot), cast(TeamSensor, sensor)
+    if team_sensor.team is not team:
         raise ModelError("the problem's TeamSensor must be built on the problem's TeamRobot")
-    return robot, sensor
+    return team, team_sensor
 
 
 def _member_problem(
@@ -339,7 +344,7 @@ def coordinate_descent(
     eps, dlt = check_pruning_parameters(epsilon, delta)
     if isinstance(rounds, bool) or not isinstance(rounds, int | np.integer) or rounds < 1:
         raise ModelError(f"rounds must be an integer >= 1; got {rounds!r}")
-    if not isinstance(problem.robot, TeamRobot) and not isinstance(problem.sensor, TeamSensor):
+    if len(members(problem.robot)) == len(member_sensors(problem.sensor)) == 1:
         # one robot is a team of one: its coordinate descent is its RVI plan
         alone = rvi(problem, eps, dlt, merge=merge, convex=convex, execution=execution)
         return dataclasses.replace(alone, method="coordinate_descent")

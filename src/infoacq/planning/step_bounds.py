@@ -22,7 +22,7 @@ import numpy as np
 from .._validate import FloatArray, implements
 from ..errors import ModelError, PlanningError
 from ..models.sensor_protocol import InformationCeiling, ScalarNoise
-from ..models.team import TeamRobot, TeamSensor
+from ..models.team import member_sensors, member_states, members
 from .information_bounds import (
     BoundKind,
     EquivalentSensor,
@@ -179,20 +179,17 @@ def _team_sensor_bounds(
     summed. The team's information at a joint state is ``Σ_r H_r(x_r)`` (``C`` stacked,
     ``R`` block-diagonal), and every joint state reachable at depth ``k`` has each ``x_r``
     in robot ``r``'s reachable set, so ``Σ_r H̄_r ⪰`` it (``docs/guide/teams.md``)."""
-    team, sensor = problem.robot, problem.sensor
-    assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
+    robots = members(problem.robot)
     x0 = problem.x0 if x_start is None else x_start
+    each = zip(
+        robots, member_sensors(problem.sensor), member_states(problem.robot, x0), strict=True
+    )
     per_robot = [
         _step_sensor_bounds(
             cast(
                 PlanningProblem,
                 _RobotView(
-                    robot,
-                    sensor.sensors[r],
-                    np.asarray(x0)[team.state_slices[r]],
-                    problem.horizon,
-                    problem.obstacles,
-                    problem.target_blocks,
+                    robot, sensor, x0_r, problem.horizon, problem.obstacles, problem.target_blocks
                 ),
             ),
             None,
@@ -200,7 +197,7 @@ def _team_sensor_bounds(
             max_states,
             work,
         )
-        for r, robot in enumerate(team.robots)
+        for robot, sensor, x0_r in each
     ]
     out = []
     for sensors in zip(*per_robot, strict=True):  # one path, every robot
@@ -209,7 +206,7 @@ def _team_sensor_bounds(
         R = np.broadcast_to(np.eye(C.shape[-1]), C.shape).copy()
         shortest = min(len(s.reachable) for s in sensors)  # the steps every robot enumerated
         counts = np.sum([s.reachable[:shortest] for s in sensors], axis=0).astype(np.intp)
-        note = f"team: Σ of {team.size} robots' H̄ over their own reachable sets"
+        note = f"team: Σ of {len(robots)} robots' H̄ over their own reachable sets"
         out.append(EquivalentSensor(C, R, "common", counts, (note,) * C.shape[0]))
     return out
 
@@ -223,8 +220,8 @@ def _step_sensor_bounds(
 ) -> list[EquivalentSensor]:
     """One :class:`EquivalentSensor` per target path (:func:`target_paths`); the reachable
     sets are enumerated once and shared by the paths (for a team, each robot's,
-    :func:`_team_sensor_bounds`)."""
-    if isinstance(problem.robot, TeamRobot) and isinstance(problem.sensor, TeamSensor):
+    :func:`_team_sensor_bounds`, for a sensor of several robots' sensors)."""
+    if len(member_sensors(problem.sensor)) > 1:
         return _team_sensor_bounds(problem, x_start, k_start, max_states, work)
     x0 = problem.x0 if x_start is None else x_start
     steps = problem.horizon - k_start

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError, ModelError
 from ..models.obstacle_map import ObstacleMap
-from ..models.team import TeamRobot, control_dim
+from ..models.team import control_dim, members
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -527,8 +527,8 @@ class WorldDescription:
         if obstacles is None:
             obstacles = ObstacleMap()
         build = getattr(scenario, "robot_model", None)
-        robot = build() if callable(build) else None
-        if isinstance(robot, TeamRobot):
+        robot: Any = build() if callable(build) else None
+        if len(members(robot)) > 1:  # one robot is described without a name or offset
             sensor = scenario.sensor_model(robot)
             robots = tuple(
                 RobotDescription(name, int(sl.start), _heading(member), _view_of(own))

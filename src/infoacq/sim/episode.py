@@ -61,7 +61,15 @@ from numpy.typing import NDArray
 
 from .._validate import FloatArray
 from ..errors import ConfigError, ModelError
-from ..models.team import TeamRobot, TeamSensor, control_dim
+from ..models.team import (
+    block_diagonal,
+    control_dim,
+    detects_each,
+    measurement_rows,
+    member_sensors,
+    sensor_states,
+    successor,
+)
 from ..models.team import control_values as control_value_of
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
@@ -249,40 +257,19 @@ def _filter_reading(
     z: FloatArray,
     detected: NDArray[np.bool_],
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(z, C, R)`` the filter processes at robot state ``x1``: the sensor's reading, or a
-    team's (every robot's reading under its own detection report ``detected[r]`` and miss
-    rules ``rules[r]``, stacked, ``R`` block-diagonal: misses per robot)."""
+    """``(z, C, R)`` the filter processes at robot state ``x1``: every robot's reading under
+    its own detection report ``detected[r]`` and miss rules ``rules[r]``, stacked, ``R``
+    block-diagonal (misses per robot; one robot's, its reading)."""
     sensor = world.sensor
-    if not isinstance(sensor, TeamSensor):
-        return _sensor_reading(sensor, rules[0], x1, y_pred, z, bool(detected[0]))
+    each = zip(
+        member_sensors(sensor), sensor_states(sensor, x1), measurement_rows(sensor), strict=True
+    )
     parts = [
-        _sensor_reading(
-            s, rules[r], sensor.team.robot_states(x1, r), y_pred, z[rows], bool(detected[r])
-        )
-        for r, (s, rows) in enumerate(zip(sensor.sensors, sensor.measurement_slices, strict=True))
+        _sensor_reading(s, rules[r], xs, y_pred, z[rows], bool(detected[r]))
+        for r, (s, xs, rows) in enumerate(each)
     ]
     readings, Cs, Rs = zip(*parts, strict=True)
-    return (
-        np.concatenate(readings),
-        np.concatenate(Cs, axis=-2),
-        sensor.block_diagonal(list(Rs)),
-    )
-
-
-def _detections(sensor: Any, x1: FloatArray, y1: FloatArray) -> NDArray[np.bool_]:
-    """``(R,)``: whether each robot's sensor detects the true target (one entry without a
-    team)."""
-    if isinstance(sensor, TeamSensor):
-        return np.asarray(sensor.detects_each(x1, y1), dtype=bool)
-    return np.array([bool(sensor.detects(x1, y1))])
-
-
-def _advance(robot: Any, x: FloatArray, u: int) -> FloatArray:
-    """The robot state after control ``u`` from ``x`` (a team's robots each under its own
-    control, without the team's joint tables)."""
-    if isinstance(robot, TeamRobot):
-        return robot.successor(x, u)
-    return np.asarray(robot.step(x)[u])
+    return np.concatenate(readings), np.concatenate(Cs, axis=-2), block_diagonal(Rs)
 
 
 def run_episode(
@@ -412,7 +399,7 @@ def run_episode(
         seconds[k] = time.perf_counter() - t0
         controls[k] = u
         control_values[k] = control_value_of(robot, u)
-        x[k + 1] = _advance(robot, x[k], u)
+        x[k + 1] = successor(robot, x[k], u)
         x1 = x[k + 1]
 
         t_filter = time.perf_counter()
@@ -422,7 +409,7 @@ def run_episode(
             R_true = sensor.noise_covariance(x1, y1)
             z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draws[t].noise[k]
             z_all[k, t] = z
-            seen = _detections(sensor, x1, y1)
+            seen = detects_each(sensor, x1, y1)  # each robot's
             detected[k, t] = bool(seen.any())
 
             # 4. The filter (and a separate predictor) update with C and R at their own

@@ -43,7 +43,7 @@ from ..estimation.base import CovarianceMap
 from ..estimation.registry import filter_spec
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
-from ..models.team import TeamSensor
+from ..models.team import block_diagonal, detects_each, member_sensors, sensor_states
 from .metrics import fold_targets
 from .stats import masked_mean
 from .tracking import first_miss_step
@@ -93,9 +93,9 @@ def sensor_noise_along_path(
         states: ``(..., T, n_y)`` the target states where ``C`` and ``R`` are evaluated: the
             true ``y_1..y_T`` for the reference metric (a filter's predictions
             ``A ŷ_{k-1}`` give what that filter itself used).
-        detected: ``(..., T)`` whether each measurement detected the target (``in_range``);
-            for a :class:`~infoacq.models.team.TeamSensor` ``(..., T, R)``, each robot's
-            own detection (:meth:`~infoacq.models.team.TeamSensor.detects_each`).
+        detected: ``(..., T, R)`` whether each robot's measurement detected the target
+            (:func:`~infoacq.models.team.detects_each`; one robot's may be ``(..., T)``, its
+            ``in_range``).
         report_misses: whether misses are reported (``sensor.report_out_of_range``).
         miss_rules: a team's ``(report_misses, predict_on_miss)`` per robot
             (:attr:`~infoacq.sim.world.World.miss_rules`; default ``report_misses`` for
@@ -109,13 +109,33 @@ def sensor_noise_along_path(
     y = np.asarray(states, dtype=np.float64)
     seen = np.asarray(detected, dtype=bool)
     batch = np.broadcast_shapes(x.shape[:-1], y.shape[:-1])
-    if isinstance(sensor, TeamSensor):
-        return _team_noise_along_path(sensor, x, y, seen, batch, miss_rules)
-    if x.ndim < 2 or y.ndim < 2 or seen.shape != batch:
+    sensors = member_sensors(sensor)
+    R = len(sensors)
+    if R == 1 and seen.shape == batch:  # one robot's detections need no robot axis
+        seen = seen[..., None]
+    if x.ndim < 2 or y.ndim < 2 or seen.shape != (*batch, R):
+        each = "(..., T)" if R == 1 else f"(..., T, {R}) (each robot's detections)"
         raise ConfigError(
             f"sensor_noise_along_path needs robot (..., T, n_x), states (..., T, n_y) and"
-            f" detected (..., T) of one batch; got {x.shape}, {y.shape} and {seen.shape}"
+            f" detected {each} of one batch; got {x.shape}, {y.shape} and {seen.shape}"
         )
+    rules = [(report_misses, True)] * R if miss_rules is None else list(miss_rules)
+    parts = [
+        _one_sensor_noise(s, xs, y, seen[..., r], batch, rules[r][0])
+        for r, (s, xs) in enumerate(zip(sensors, sensor_states(sensor, x), strict=True))
+    ]
+    return np.concatenate([c for c, _ in parts], axis=-2), block_diagonal([r for _, r in parts])
+
+
+def _one_sensor_noise(
+    sensor: SensorModel,
+    x: FloatArray,
+    y: FloatArray,
+    seen: NDArray[np.bool_],
+    batch: tuple[int, ...],
+    report_misses: bool,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`sensor_noise_along_path` of one robot's sensor, at its own states ``x``."""
     n_z, n_y = sensor.n_z, y.shape[-1]
     C = np.broadcast_to(sensor.observation_matrix(x, y), (*batch, n_z, n_y))
     if not report_misses:
@@ -124,38 +144,6 @@ def sensor_noise_along_path(
     if not seen.all():  # a sensor that never misses may have no miss covariance
         R = np.where(seen[..., None, None], R, sensor.miss_covariance(x))
     return C, R
-
-
-def _team_noise_along_path(
-    sensor: TeamSensor,
-    x: FloatArray,
-    y: FloatArray,
-    seen: NDArray[np.bool_],
-    batch: tuple[int, ...],
-    miss_rules: Sequence[tuple[bool, bool]] | None,
-) -> tuple[FloatArray, FloatArray]:
-    """:func:`sensor_noise_along_path` of a team: each robot's ``(C_r, R_r)`` at its own
-    states, under its own detection ``seen[..., r]`` and miss rule, stacked."""
-    team = sensor.team
-    if x.ndim < 2 or y.ndim < 2 or seen.shape != (*batch, team.size):
-        raise ConfigError(
-            f"sensor_noise_along_path of a team of {team.size} needs robot (..., T, n_x),"
-            f" states (..., T, n_y) and detected (..., T, {team.size}) (each robot's"
-            f" detections) of one batch; got {x.shape}, {y.shape} and {seen.shape}"
-        )
-    rules = [(True, True)] * team.size if miss_rules is None else list(miss_rules)
-    parts = [
-        sensor_noise_along_path(
-            own,
-            np.broadcast_to(team.robot_states(x, r), (*batch, team.robot_states(x, r).shape[-1])),
-            np.broadcast_to(y, (*batch, y.shape[-1])),
-            seen[..., r],
-            report_misses=rules[r][0],
-        )
-        for r, own in enumerate(sensor.sensors)
-    ]
-    C = np.concatenate([c for c, _ in parts], axis=-2)
-    return C, sensor.block_diagonal([r for _, r in parts])
 
 
 def covariance_recursion(
@@ -352,9 +340,10 @@ def reference_information(
         sensor: the study's sensor model.
         maps: the reference filters' covariance maps by name (:func:`reference_maps`).
         report_misses: ``sensor.report_out_of_range`` of the study.
-        miss_rules: a team's miss rules per robot (:attr:`~infoacq.sim.world.World.miss_rules`);
-            a team's detections are each robot's, recomputed from the recorded states (the
-            closed loop evaluates them at the true positions).
+        miss_rules: a team's miss rules per robot (:attr:`~infoacq.sim.world.World.miss_rules`).
+            Each robot's detections are recomputed from the recorded states (as the closed
+            loop evaluates them, at the true positions; ``in_range`` records only whether any
+            robot detected the target).
         confidence: coverage of the intervals over runs.
 
     Returns:
@@ -368,11 +357,7 @@ def reference_information(
     in_range = _by_run_policy(tracks, "in_range")
     Sigma0 = _by_run_policy(tracks, "Sigma")[:, :, 0]
     window = common_window(first_miss_step(in_range))
-    detected = (
-        sensor.detects_each(robot[:, :, 1:], target[:, :, 1:])
-        if isinstance(sensor, TeamSensor)
-        else in_range
-    )
+    detected = detects_each(sensor, robot[:, :, 1:], target[:, :, 1:])
     C, R = sensor_noise_along_path(
         sensor,
         robot[:, :, 1:],

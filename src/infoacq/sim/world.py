@@ -39,7 +39,7 @@ from ..estimation.registry import FilterSpec, filter_spec
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget, simulate_target
-from ..models.team import TeamSensor
+from ..models.team import member_sensors
 from ..planning.problem import CostName, PlanningProblem
 from .scenario import ResolvedPolicy, Scenario
 
@@ -296,9 +296,7 @@ class World:
     def _team_noise(self, run_index: int) -> list[FloatArray]:
         """The standard normals of each further robot's measurements ``(T, M, n_z,r)`` (its
         own stream, :func:`robot_streams`; none without a team)."""
-        if not isinstance(self.sensor, TeamSensor):
-            return []
-        sensors = self.sensor.sensors
+        sensors = member_sensors(self.sensor)
         scenario = self.scenario
         T, M = scenario.study.steps, scenario.target_count
         noise = []
@@ -316,9 +314,7 @@ class World:
         robot's from the target's measurement ``stream``, the further robots' from
         ``team_noise``."""
         T = self.scenario.study.steps
-        if not isinstance(self.sensor, TeamSensor):
-            return stream.standard_normal((T, self.sensor.n_z))
-        first = stream.standard_normal((T, int(self.sensor.sensors[0].n_z)))
+        first = stream.standard_normal((T, int(member_sensors(self.sensor)[0].n_z)))
         return np.concatenate([first, *(n[:, index] for n in team_noise)], axis=-1)
 
     def _draw_target(

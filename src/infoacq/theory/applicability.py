@@ -11,7 +11,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..errors import ModelError
 from ..models.sensor_protocol import common_observation_matrix
-from ..models.team import TeamRobot
+from ..models.team import members
 from ..planning.certification import reachable_states
 from ..planning.problem import predicted_target_means
 from .evidence import VerifySetup
@@ -87,10 +87,11 @@ def refuse_map_and_team(setup: VerifySetup) -> None:
     Raises:
         ModelError: for a team of robots or a map, with the fix.
     """
-    if isinstance(setup.robot, TeamRobot):
+    robots = len(members(setup.robot))
+    if robots > 1:
         raise ModelError(
             "infoacq verify checks the paper's assumptions and bounds for one robot, but the"
-            f" scenario has a team of {setup.robot.size} ([[robots]]), whose joint controls"
+            f" scenario has a team of {robots} ([[robots]]), whose joint controls"
             " verify's exhaustive checks would enumerate; verify the scenario without"
             " [[robots]], " + _INSTEAD
         )

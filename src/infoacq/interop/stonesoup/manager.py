@@ -10,7 +10,8 @@ plan's reward, certificate and statistics on :attr:`InfoacqSensorManager.last_pl
 from __future__ import annotations
 
 import datetime
-from collections.abc import Iterable, Mapping, Sequence
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -23,7 +24,14 @@ from ...errors import ModelError
 from ...models.angles import wrap_angle
 from ...models.robot import MotionModel
 from ...models.target import LinearTarget
-from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor
+from ...models.team import (
+    JOINT_CONTROLS_MAX,
+    TeamRobot,
+    TeamSensor,
+    control_counts,
+    member_controls,
+    members,
+)
 from ...planning.execution import DEFAULT_EXECUTION, ExecutionOptions, RiccatiKernel
 from ...planning.problem import PlanningProblem, TrackedTarget
 from ...planning.ranking import rank_first_controls
@@ -513,11 +521,7 @@ class InfoacqSensorManager(SensorManager):
 
         def chosen(control: Any) -> dict[Any, Any]:
             team = problem.robot
-            each: Iterable[tuple[Any, Any]] = (
-                zip(team.robots, team.robot_controls(control), strict=True)
-                if isinstance(team, TeamRobot)
-                else [(team, control)]
-            )
+            each = zip(members(team), member_controls(team, control).tolist(), strict=True)
             out: dict[Any, Any] = {}
             for mover, (robot, c) in zip(robots, each, strict=True):
                 out |= mover.acting(robot, int(c))
@@ -570,12 +574,13 @@ class InfoacqSensorManager(SensorManager):
     def _check_first_moves(problem: PlanningProblem, nchoose: int) -> None:
         """Refuse an ``nchoose`` beyond the distinct first moves (or a team too large to
         enumerate them)."""
-        team = problem.robot
-        if isinstance(team, TeamRobot) and team.joint_control_count > JOINT_CONTROLS_MAX:
+        # one platform's moves are its control table; several platforms' joint moves are
+        # built to be ranked, which is refused above the cap
+        size, joint = len(members(problem.robot)), math.prod(control_counts(problem.robot))
+        if size > 1 and joint > JOINT_CONTROLS_MAX:
             raise ModelError(
-                f"nchoose > 1 ranks every joint first move, and these {team.size} platforms"
-                f" have {team.joint_control_count:,}, more than {JOINT_CONTROLS_MAX:,}; use"
-                " nchoose=1"
+                f"nchoose > 1 ranks every joint first move, and these {size} platforms"
+                f" have {joint:,}, more than {JOINT_CONTROLS_MAX:,}; use nchoose=1"
             )
         count = int(problem.representative_controls.shape[0])
         if nchoose > count:

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import ConfigError
-from ...models.team import TeamRobot, control_dim
+from ...models.team import control_dim, members
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -188,8 +188,7 @@ def _distinct_controls(scenario: Scenario, jointly: bool = True) -> int:
     ``control_representatives``); a team's joint controls (the product of its robots'), or
     with ``jointly=False`` the most of any one robot's (coordinate descent's searches)."""
     robot = scenario.robot_model()
-    members = robot.robots if isinstance(robot, TeamRobot) else (robot,)
-    counts = [len(np.unique(r.control_representatives)) for r in members]
+    counts = [len(np.unique(r.control_representatives)) for r in members(robot)]
     return math.prod(counts) if jointly else max(counts)
 
 

@@ -27,7 +27,7 @@ from ...models.occupancy_grid import load_occupancy_grid
 from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
 from ...models.target import LinearTarget, constant_velocity_target
-from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor, joint_tree_size
+from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, TeamSensor, joint_tree_size, members
 from ...models.world import Regions
 from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .estimate import check_study_size
@@ -357,8 +357,7 @@ class Scenario:
                 )
         if self.robot_count == 1:
             return
-        team = self.robot_model()
-        assert isinstance(team, TeamRobot)
+        team = cast(TeamRobot, self.robot_model())  # of robot_count > 1 robots
         for i, p in enumerate(self.policies):
             pol = self.policy(p.name)
             if pol.reacquire:
@@ -554,7 +553,7 @@ class Scenario:
         robot = self.robot_model() if robot is None else robot
         obstacles = self.obstacle_map()
         occlusion = None if obstacles.is_empty else obstacles
-        if not isinstance(robot, TeamRobot):
+        if len(members(robot)) == 1:
             heading = getattr(robot, "heading_index", None)
             return self.sensor.model(self.regions, obstacles=occlusion, robot_heading=heading)
         sensors = tuple(
