@@ -15,6 +15,7 @@ code with it:
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -372,21 +373,20 @@ def test_non_finite_and_indefinite_inputs_raise(rng: np.random.Generator) -> Non
 
 
 def test_a_kernel_is_loaded_or_compiled_under_the_machine_wide_cache_lock(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """Every size triple's kernel shares one numba cache index, so loading or compiling one
     holds an exclusive lock: another process's lock attempt (here: another open file
     description of the same lock file) fails while the kernel is being made, and succeeds
     after."""
     import fcntl
-    import os
-    import tempfile
 
     import numba
 
     from infoacq.estimation import _kernels
 
-    path = os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
+    path = str(tmp_path / "kernel-cache.lock")  # this test's own: no other process takes it
+    monkeypatch.setattr(_kernels, "_lock_path", lambda: path)
     seen: list[bool] = []
     real_njit = numba.njit
 

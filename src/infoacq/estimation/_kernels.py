@@ -397,6 +397,12 @@ def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
     return kernel
 
 
+def _lock_path() -> str:
+    """The machine-wide lock file of the kernel cache (per user, in the temporary
+    directory)."""
+    return os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
+
+
 @contextlib.contextmanager
 def _cache_lock() -> Iterator[None]:
     """Hold an exclusive lock while a kernel is loaded from numba's cache or compiled into it.
@@ -413,8 +419,7 @@ def _cache_lock() -> Iterator[None]:
     except ImportError:  # no flock (Windows): as numba alone
         yield
         return
-    path = os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
-    with open(path, "a") as fh:
+    with open(_lock_path(), "a") as fh:
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
         try:
             yield
