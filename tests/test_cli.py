@@ -328,10 +328,11 @@ def test_a_stop_signal_during_a_study_is_one_line_and_128_plus_its_number(
         signal.raise_signal(signum)  # through the handler main installs
 
     monkeypatch.setattr(mc, "run_study", stopped)
+    before = signal.getsignal(signum)  # the default, or ignored under nohup
     assert main(["run", str(tiny_toml), "--out", str(tmp_path), "--quiet"]) == status
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"infoacq: interrupted ({signame});"), err
-    assert signal.getsignal(signum) is signal.SIG_DFL  # restored after the command
+    assert signal.getsignal(signum) is before  # restored after the command
 
 
 def test_study_help_documents_the_exit_statuses(capsys: pytest.CaptureFixture[str]) -> None:

@@ -38,7 +38,7 @@ from ..estimation.observability import check_sensor_sees_input
 from ..estimation.registry import FilterSpec, filter_spec
 from ..models.robot import MotionModel
 from ..models.sensor_protocol import SensorModel
-from ..models.target import LinearTarget, simulate_target
+from ..models.target import LinearTarget, TargetModel, simulate_target
 from ..models.team import member_sensors
 from ..planning.problem import CostName, PlanningProblem
 from .scenario import ResolvedPolicy, Scenario
@@ -132,15 +132,20 @@ def robot_streams(seed: int, run_index: int, index: int) -> RobotStreams:
 
 
 def draw_start(
-    scenario: Scenario, seed: int, run_index: int, start: np.random.Generator | None = None
+    scenario: Scenario,
+    seed: int,
+    run_index: int,
+    start: np.random.Generator | None = None,
+    centre: FloatArray | None = None,
 ) -> FloatArray:
     """The start state of run ``run_index`` with master ``seed``: robot 0's from the run's
     start stream (``start``, default that of :func:`run_streams`), each further robot's
-    from its own (:func:`robot_streams`)."""
+    from its own (:func:`robot_streams`); ``centre`` as in
+    :meth:`~infoacq.sim.config.scenario.Scenario.start_state`."""
     if start is None:
         start = run_streams(seed, run_index).start
     others = [robot_streams(seed, run_index, r).start for r in range(1, scenario.robot_count)]
-    return scenario.start_state(run_index, start, others)
+    return scenario.start_state(run_index, start, others, centre)
 
 
 class TargetDraw(NamedTuple):
@@ -244,7 +249,7 @@ class World:
     """
 
     scenario: Scenario
-    targets: tuple[LinearTarget, ...]
+    targets: tuple[TargetModel, ...]
     priors: tuple[FloatArray, ...]
     robot: MotionModel
     sensor: SensorModel
@@ -283,7 +288,9 @@ class World:
         """Draw the policy-independent part of run ``run_index`` (see :class:`EpisodeWorld`)."""
         scenario = self.scenario
         streams = run_streams(scenario.study.seed, run_index)
-        start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
+        first, model = scenario.targets[0], self.targets[0]
+        centre = np.asarray(first.y0, dtype=np.float64)[list(model.position_index)]
+        start = draw_start(scenario, scenario.study.seed, run_index, streams.start, centre)
         team_noise = self._team_noise(run_index)
         return EpisodeWorld(
             start,
@@ -350,7 +357,7 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     """
     targets = scenario.target_models()
     robot = scenario.robot_model()
-    sensor = scenario.sensor_model(robot)
+    sensor = scenario.sensor_model(robot, targets[0])
     priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.targets)
     for S in priors:
         S.setflags(write=False)

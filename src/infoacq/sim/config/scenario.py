@@ -593,7 +593,7 @@ class Scenario:
         robots = tuple(self._robot_of(cfg) for cfg in self.robots)
         return _team(robots, self.robot_names)
 
-    def sensor_model(self, robot: Any = None) -> SensorModel:
+    def sensor_model(self, robot: Any = None, target: TargetModel | None = None) -> SensorModel:
         """The sensor (``sensor.type``, default the range sensor) from its keys; a field the
         sensor class fills from ``[[clouds]]`` gets the clouds (the range sensor is noisier
         in them), the map blocks its view, its field of view turns with the robot's heading
@@ -602,11 +602,12 @@ class Scenario:
 
         Args:
             robot: the scenario's robot if it is built already (default: built here).
+            target: the first target's model if it is built already (default: built here).
         """
         robot = self.robot_model() if robot is None else robot
         obstacles = self.obstacle_map()
         occlusion = None if obstacles.is_empty else obstacles
-        position = self.target_model().position_index
+        position = (self.target_model() if target is None else target).position_index
         if len(members(robot)) == 1:
             heading = getattr(robot, "heading_index", None)
             return self.sensor.model(
@@ -801,6 +802,7 @@ class Scenario:
         run_index: int,
         rng: np.random.Generator,
         robot_rngs: Sequence[np.random.Generator] = (),
+        centre: FloatArray | None = None,
     ) -> FloatArray:
         """The robot's start state ``x_0`` for run ``run_index`` (a team's: every robot's
         start side by side).
@@ -816,6 +818,8 @@ class Scenario:
             rng: the run's start stream (used for :class:`~.sections.StartAround`).
             robot_rngs: the start streams of the ``[[robots]]``, one each (their own
                 streams: adding a robot leaves the others' starts unchanged).
+            centre: the first target's true initial position, where a random start is
+                centred (default: :meth:`target_position`, which builds the target's model).
 
         Raises:
             ConfigError: naming ``robot.start[i]`` (or ``robots[j].start[i]``, and the run)
@@ -835,7 +839,7 @@ class Scenario:
         explicit = [r for r, c in enumerate(self.robots) if not isinstance(c.start, StartAround)]
         drawn = [r for r in range(self.robot_count) if r not in explicit]
         for r in (*explicit, *drawn):
-            state = self._robot_start(r, run_index, streams[r], placed)
+            state = self._robot_start(r, run_index, streams[r], placed, centre)
             states[r] = state
             placed.append((r, np.asarray(state[:2], dtype=np.float64)))
         if len(states) == 1:
@@ -848,6 +852,7 @@ class Scenario:
         run_index: int,
         rng: np.random.Generator,
         placed: Sequence[tuple[int, FloatArray]],
+        centre: FloatArray | None = None,
     ) -> FloatArray:
         """Robot ``r``'s start state of run ``run_index`` (:meth:`start_state`), apart from
         the robots ``placed`` before it."""
@@ -855,7 +860,7 @@ class Scenario:
         path = self.robot_key(r)
         start = cfg.start
         obstacles = self.obstacle_map()
-        centre = self.target_position()
+        centre = self.target_position() if centre is None else centre
         if not isinstance(start, StartAround):
             state = cfg.start_state(run_index, centre)
             i = run_index % len(start)
