@@ -15,8 +15,6 @@ code with it:
 from __future__ import annotations
 
 from fractions import Fraction
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -372,39 +370,15 @@ def test_non_finite_and_indefinite_inputs_raise(rng: np.random.Generator) -> Non
         compiled(random_spd(rng, 4), A, G, np.eye(4), Q, -100.0 * np.eye(4))
 
 
-def test_a_kernel_is_loaded_or_compiled_under_the_machine_wide_cache_lock(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
-) -> None:
-    """Every size triple's kernel shares one numba cache index, so loading or compiling one
-    holds an exclusive lock: another process's lock attempt (here: another open file
-    description of the same lock file) fails while the kernel is being made, and succeeds
-    after."""
-    import fcntl
-
-    import numba
+def test_the_unknown_input_kernels_are_not_cached_on_disk() -> None:
+    """A specialised kernel loaded in one process from numba's on-disk cache written by
+    parallel workers failed to box its outputs ("NRT_adapt_ndarray_to_python: descr is
+    NULL"; reproduced with pytest -n 2 on tests/planning and tests/estimation, then
+    tests/planning/test_coordinate_descent.py alone): each process compiles the kernels it
+    uses, so no process loads another's."""
+    from numba.core.caching import NullCache
 
     from infoacq.estimation import _kernels
 
-    path = str(tmp_path / "kernel-cache.lock")  # this test's own: no other process takes it
-    monkeypatch.setattr(_kernels, "_lock_path", lambda: path)
-    seen: list[bool] = []
-    real_njit = numba.njit
-
-    def probing_njit(*args: Any, **kwargs: Any) -> Any:
-        with open(path, "a") as fh:
-            try:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                seen.append(True)
-            else:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
-                seen.append(False)
-        return real_njit(*args, **kwargs)
-
-    monkeypatch.setattr(numba, "njit", probing_njit)
-    monkeypatch.setattr(_kernels, "_compiled", {})
-    _kernels.compiled_kernel(2, 1, 1)
-    assert seen and all(seen)
-    with open(path, "a") as fh:  # released afterwards
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    for key in ((-1, -1, -1), (4, 2, 2)):
+        assert isinstance(_kernels.compiled_kernel(*key)._cache, NullCache), key

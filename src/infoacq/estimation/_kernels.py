@@ -29,11 +29,7 @@ that layout and turns the kernel's status code into a :class:`~infoacq.errors.Mo
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -362,9 +358,8 @@ def make_kernel(n_fixed: int = -1, p_fixed: int = -1, nd_fixed: int = -1) -> Any
 
 
 #: Cumulative batch elements after which a size triple gets its own specialised kernel
-#: (compiling one costs a few seconds once per machine, then it is loaded from numba's cache in
-#: milliseconds; it runs 2–3 times as fast as the generic kernel, whose results it reproduces
-#: bit for bit).
+#: (compiling one costs a few seconds once per process; it runs 2–3 times as fast as the
+#: generic kernel, whose results it reproduces bit for bit).
 SPECIALISE_AFTER = 20_000
 
 _GENERIC = (-1, -1, -1)
@@ -373,11 +368,11 @@ _work: dict[tuple[int, int, int], int] = {}
 
 
 def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
-    """The kernel for sizes ``(n, p, n_d)`` (``-1``: generic), compiled or loaded on first use.
+    """The kernel for sizes ``(n, p, n_d)`` (``-1``: generic), compiled on first use in this
+    process (kept for the process, not on disk).
 
     One explicit signature with read-only C-contiguous inputs, so that writable and read-only
-    arrays (frozen models) share a single compiled specialisation; ``cache=True`` keeps it in
-    numba's on-disk cache across processes.
+    arrays (frozen models) share a single compiled specialisation.
     """
     key = (n, p, nd)
     kernel = _compiled.get(key)
@@ -391,40 +386,12 @@ def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
         sig = types.Tuple((arr_out, arr_out, types.int64, types.int64))(
             arr_in, arr_in, arr_in, arr_in, arr_in, arr_in, types.int64
         )
-        with _cache_lock():
-            kernel = njit(sig, cache=True, error_model="numpy", nogil=True)(make_kernel(*key))
+        # Not cached on disk: a specialisation loaded in another process from a cache that
+        # parallel workers wrote can fail to box its outputs ("NRT_adapt_ndarray_to_python:
+        # descr is NULL"); each process compiles the sizes it uses.
+        kernel = njit(sig, cache=False, error_model="numpy", nogil=True)(make_kernel(*key))
         _compiled[key] = kernel
     return kernel
-
-
-def _lock_path() -> str:
-    """The machine-wide lock file of the kernel cache (per user, in the temporary
-    directory)."""
-    return os.path.join(tempfile.gettempdir(), f"infoacq-kernel-cache-{os.getuid()}.lock")
-
-
-@contextlib.contextmanager
-def _cache_lock() -> Iterator[None]:
-    """Hold an exclusive lock while a kernel is loaded from numba's cache or compiled into it.
-
-    Every size triple's kernel is one entry of the same cache index (the specialisations
-    differ only in their closure constants). Two processes that compile different triples at
-    once each rewrite that index from the copy they read, so one of them can map a triple to
-    the other's machine code: a kernel of the wrong sizes, which fails or computes garbage.
-    Loading and saving under one lock per machine (``fcntl.flock`` on a file in the temporary
-    directory; nothing where ``fcntl`` is missing) makes each read-compile-write atomic.
-    """
-    try:
-        import fcntl
-    except ImportError:  # no flock (Windows): as numba alone
-        yield
-        return
-    with open(_lock_path(), "a") as fh:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def uif_kernel(n: int, p: int, nd: int, size: int) -> Any:
