@@ -14,7 +14,7 @@ from __future__ import annotations
 import builtins
 import dataclasses
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, TypeVar, cast
 
@@ -446,6 +446,35 @@ def _common(name: str, default: Any, k: Key) -> tuple[str, Any, Any]:
     return (name, Any, dataclasses.field(default=default, metadata={"key": k}))
 
 
+def _type_namespace(
+    name: str,
+    model: type[Any],
+    fields: Sequence[dataclasses.Field[Any]],
+    declared: Sequence[dataclasses.Field[Any]],
+    *,
+    units: bool,
+) -> dict[str, Any]:
+    """The class attributes of model type ``name``'s section dataclass: the model class, its
+    declared keys (``(name, kind)``, with ``units`` also each key's file unit) and the fields
+    it fills from other sections."""
+    keys = tuple(
+        (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT))
+        if units
+        else (f.name, f.metadata[CONFIG_KEY].kind)
+        for f in declared
+    )
+    return {
+        "section_for": None,  # a type's dataclass parses its own keys
+        "variants": None,
+        "type_name": name,
+        "model_class": model,
+        "model_keys": keys,
+        "model_sources": tuple(
+            (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
+        ),
+    }
+
+
 def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
     """A frozen dataclass whose fields are ``name``, ``model``'s declared keys, ``start``,
     ``radius``, ``type`` and ``sensor``, subclassing :class:`RobotConfig`."""
@@ -466,18 +495,7 @@ def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
             _common("sensor", None, _ROBOT_SENSOR_KEY),
         ],
         bases=(RobotConfig,),
-        namespace={
-            "section_for": None,  # a type's dataclass parses its own keys
-            "variants": None,
-            "type_name": name,
-            "model_class": model,
-            "model_keys": tuple(
-                (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT)) for f in declared
-            ),
-            "model_sources": tuple(
-                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
-            ),
-        },
+        namespace=_type_namespace(name, model, fields, declared, units=True),
         frozen=True,
         kw_only=True,
     )
@@ -623,16 +641,7 @@ def _make_sensor_section(name: str, model: type[Any]) -> type[SensorConfig]:
             common("type", DEFAULT_SENSOR, _TYPE_KEY),
         ],
         bases=(SensorConfig,),
-        namespace={
-            "section_for": None,  # a type's dataclass parses its own keys
-            "variants": None,
-            "type_name": name,
-            "model_class": model,
-            "model_keys": tuple((f.name, f.metadata[CONFIG_KEY].kind) for f in declared),
-            "model_sources": tuple(
-                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
-            ),
-        },
+        namespace=_type_namespace(name, model, fields, declared, units=False),
         frozen=True,
         kw_only=True,
     )
@@ -990,18 +999,7 @@ def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
             _common("type", DEFAULT_TARGET, _TARGET_TYPE_KEY),
         ],
         bases=(TargetConfig,),
-        namespace={
-            "section_for": None,  # a type's dataclass parses its own keys
-            "variants": None,
-            "type_name": name,
-            "model_class": model,
-            "model_keys": tuple(
-                (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT)) for f in declared
-            ),
-            "model_sources": tuple(
-                (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
-            ),
-        },
+        namespace=_type_namespace(name, model, fields, declared, units=True),
         frozen=True,
         kw_only=True,
     )
