@@ -31,7 +31,7 @@ import numpy as np
 from infoacq.planning import PlanningProblem, plan
 from infoacq.sim.config.loading import builtin_scenario
 from infoacq.sim.episode import run_episode
-from infoacq.sim.world import initial_problem
+from infoacq.sim.world import initial_problem, problem_at
 
 EPSILON, DELTA = 0.1, 1.0
 DEFAULT_CONFIGS = "8x1,8x16,5x16"  # horizon x samples; 8x16 is issue 10's target
@@ -62,7 +62,7 @@ def beliefs(runs: int, steps: list[int]) -> list[PlanningProblem]:
         for k in steps:
             if k < ep.steps and bool(np.all(ep.in_range[:k])):
                 y, Sigma = ep.estimate[k, 0], ep.Sigma[k, 0]  # the one target
-                out.append(scenario.problem_at(ep.robot[k], y, Sigma, k, "rvi"))
+                out.append(problem_at(scenario, ep.robot[k], y, Sigma, k, "rvi"))
     return out
 
 

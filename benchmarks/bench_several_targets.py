@@ -28,6 +28,7 @@ import numpy as np
 
 from infoacq.planning import PlanningProblem, TrackedTarget, plan
 from infoacq.sim.scenario import Scenario, load_scenario
+from infoacq.sim.world import obstacle_map, robot_model, sensor_model, target_models
 
 POSES = 12
 ROUNDS = 3
@@ -38,7 +39,7 @@ SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "office-se2.to
 
 def _free_point(scenario: Scenario, rng: np.random.Generator, near: Any = None) -> np.ndarray:
     """A point in free space: anywhere on the map, or 3–8 m from ``near``."""
-    obstacles = scenario.obstacle_map()
+    obstacles = obstacle_map(scenario)
     for _ in range(10_000):
         if near is None:
             p = rng.uniform([1.0, 1.0], [39.0, 29.0])
@@ -53,10 +54,10 @@ def _free_point(scenario: Scenario, rng: np.random.Generator, near: Any = None) 
 def problems(targets: int, filt: str, seed: int = 0) -> list[PlanningProblem]:
     """``POSES`` problems with ``targets`` targets (the same poses for every call)."""
     scenario = load_scenario(SCENARIO)
-    robot = scenario.robot_model()
-    sensor = scenario.sensor_model(robot)
-    obstacles = scenario.obstacle_map()
-    models = scenario.target_models()
+    robot = robot_model(scenario)
+    sensor = sensor_model(scenario, robot)
+    obstacles = obstacle_map(scenario)
+    models = target_models(scenario)
     model = models[0]
     rng = np.random.default_rng(seed)
     out = []

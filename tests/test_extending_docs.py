@@ -19,6 +19,7 @@ import pytest
 from infoacq.estimation.registry import FILTERS
 from infoacq.models.registry import ROBOTS, SENSORS, TARGETS
 from infoacq.planning.registry import PLANNERS
+from infoacq.sim.world import sensor_model, target_model
 from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
 
 DOC = REPO_ROOT / "docs" / "guide" / "extending.md"
@@ -64,7 +65,7 @@ def test_every_block_runs_in_order(
     assert "target.y0: must have 6 entries; got 4" in out
     # The page's sensor is what the scenario built and the episode measured with.
     scenario = namespace["scenario"]
-    sensor = scenario.sensor_model()
+    sensor = sensor_model(scenario)
     assert type(sensor) is namespace["PositionSensor"] and sensor.max_range == 25.0
     C = sensor.observation_matrix(np.zeros(4), np.zeros(4))
     np.testing.assert_array_equal(C, np.eye(2, 4))
@@ -87,9 +88,9 @@ def test_every_block_runs_in_order(
     # The page's target is the scenario's: its layout places the sensor's view, and its
     # truth starts at y0 and follows its own matrices.
     ca = namespace["ca_scenario"]
-    target = ca.target_model()
+    target = target_model(ca)
     assert type(target) is namespace["ConstantAccelerationTarget"] and target.n_y == 6
-    assert ca.sensor_model().target_position == (0, 1)
+    assert sensor_model(ca).target_position == (0, 1)
     truth = namespace["ca_episode"].target[:, 0]
     assert truth.shape == (7, 6) and truth[0].tolist() == [0.0, 0.0, 1.0, 0.0, 0.0, 0.1]
     np.testing.assert_allclose(target.A @ truth[0], [1.0, 0.05, 1.0, 0.1, 0.0, 0.1])

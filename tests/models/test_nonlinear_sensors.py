@@ -24,7 +24,7 @@ from infoacq.models.registry import SENSORS
 from infoacq.models.sensor_protocol import InformationCeiling, ScalarNoise, SensorModel
 from infoacq.planning import PlanningProblem, TrackedTarget, plan
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict
-from infoacq.sim.world import build_world
+from infoacq.sim.world import build_world, check_runnable, sensor_model
 
 PLANAR = (RangeOnlySensor, BearingSensor, RangeBearingSensor)
 HEADING = 2  # robot states (p1, p2, θ) in these tests
@@ -442,19 +442,19 @@ def _small_with_sensor(sensor: dict[str, Any], **policy_filter: str) -> Any:
 
 def test_a_range_bearing_scenario_loads_round_trips_and_runs_with_the_uif() -> None:
     s = _small_with_sensor({"type": "range_bearing", "max_range": 25.0, "bearing_sigma0": 2.0})
-    model = s.sensor_model()
+    model = sensor_model(s)
     assert isinstance(model, RangeBearingSensor)
     assert model.max_range == 25.0 and model.bearing_sigma0 == 2.0
     assert scenario_from_dict(s.to_dict()) == s
     assert "field_of_view" not in s.to_dict()["sensor"]  # the default is not written
-    s.check_runnable()
+    check_runnable(s)
     world = build_world(s)
     assert {setup.filter.name for setup in world.setups.values()} >= {"uif"}
 
 
 def test_the_uif_refuses_a_bearing_only_sensor_naming_it_and_the_filters_that_work() -> None:
     s = _small_with_sensor({"type": "bearing"})
-    for check in (s.check_runnable, lambda: build_world(s)):
+    for check in (lambda: check_runnable(s), lambda: build_world(s)):
         with pytest.raises(ModelError) as info:
             check()
         msg = str(info.value)
@@ -463,7 +463,7 @@ def test_the_uif_refuses_a_bearing_only_sensor_naming_it_and_the_filters_that_wo
         assert 'filter = "kalman" or "imm"' in msg
     # With the Kalman filter everywhere it is accepted.
     k = _small_with_sensor({"type": "bearing"}, filter="kalman")
-    k.check_runnable()
+    check_runnable(k)
     build_world(k)
 
 
@@ -474,7 +474,7 @@ def test_the_uif_as_predictor_is_refused_with_a_bearing_only_sensor_too() -> Non
     s = scenario_from_dict(d)
     assert s.policy(s.policy_names[0]).predictor_filter == "uif"
     with pytest.raises(ModelError, match=r"sensor type 'bearing' \(BearingSensor\)"):
-        s.check_runnable()
+        check_runnable(s)
 
 
 def test_planning_problem_refuses_the_uif_with_a_bearing_only_sensor() -> None:

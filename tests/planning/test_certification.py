@@ -48,7 +48,7 @@ from infoacq.planning.relaxation import relaxed_cost
 from infoacq.planning.step_bounds import step_sensor_bounds
 from infoacq.sim.episode import run_streams
 from infoacq.sim.scenario import builtin_scenario, with_overrides
-from infoacq.sim.world import initial_problem
+from infoacq.sim.world import initial_estimate, initial_problem, problem_at, start_state
 from tests.helpers import one_target_problem
 
 SEED = 20210918
@@ -386,9 +386,10 @@ def _paper_problems(count: int) -> list[PlanningProblem]:
     for i in range(count):
         s = run_streams(sc.study.seed, i)
         out.append(
-            sc.problem_at(
-                sc.start_state(i, s.start),
-                sc.initial_estimate(s.estimate),
+            problem_at(
+                sc,
+                start_state(sc, i, s.start),
+                initial_estimate(sc, s.estimate),
                 sc.sigma0(),
                 policy="rvi",
             )

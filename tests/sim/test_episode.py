@@ -12,7 +12,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-import infoacq.sim.world as world_mod
+import infoacq.sim.world.models as world_models
+import infoacq.sim.world.starts as world_starts
+import infoacq.sim.world.world as world_mod
 from infoacq.cli import main as cli_main
 from infoacq.errors import ConfigError
 from infoacq.estimation import KalmanFilter, UnknownInputFilter
@@ -26,7 +28,7 @@ from infoacq.sim.episode import (
     run_streams,
 )
 from infoacq.sim.scenario import Scenario, builtin_scenario, with_overrides
-from infoacq.sim.world import build_world, initial_problem
+from infoacq.sim.world import build_world, initial_problem, robot_model, sensor_model, target_model
 
 STEPS = 8
 
@@ -121,7 +123,7 @@ def test_shapes_and_types(small: Scenario, episodes: dict[str, EpisodeResult]) -
 def test_robot_follows_the_applied_controls(
     small: Scenario, episodes: dict[str, EpisodeResult]
 ) -> None:
-    robot = small.robot_model()
+    robot = robot_model(small)
     for e in episodes.values():
         for k in range(STEPS):
             np.testing.assert_array_equal(e.robot[k + 1], robot.step(e.robot[k])[e.controls[k]])
@@ -162,7 +164,7 @@ def test_all_policies_see_the_same_world(
 ) -> None:
     world = episode_world(small, 1)
     drawn = world.targets[0]  # the one target
-    sensor = small.sensor_model()
+    sensor = sensor_model(small)
     # A robot that stands still moves differently from the planned ones (otherwise this
     # test would prove nothing): its world must be the same all the same.
     still = run_episode(small, "rvi", 1, planner=_stationary_planner)
@@ -184,7 +186,7 @@ def test_true_target_obeys_its_model(small: Scenario, episodes: dict[str, Episod
     # the inputs enter exactly by comparing with the same world without inputs.
     e = episodes["greedy"]
     y, d = e.target[:, 0], e.input_true[:, 0]  # the one target
-    target = small.target_model()
+    target = target_model(small)
     no_inputs = with_overrides(small, **{"inputs.steps": [], "inputs.accelerations": None})
     y_free = episode_world(no_inputs, 1).targets[0].target
     drift = np.zeros(4)
@@ -204,7 +206,7 @@ def test_filter_uses_R_at_its_own_prediction(
     calls: list[dict[str, Any]] = []
     for cls in (UnknownInputFilter, KalmanFilter):
         _spy_on_update(monkeypatch, cls, calls)
-    sensor, A = small.sensor_model(), small.target_model().A
+    sensor, A = sensor_model(small), target_model(small).A
     for policy in ("rvi", "rvi-kalman"):
         calls.clear()
         e = run_episode(small, policy, 1)
@@ -269,7 +271,7 @@ def test_missed_detections_are_reported_to_the_filter(
     recorded = [c["R"] for c in calls]
     seen = e.in_range[:, 0]  # the one target
     assert seen.any() and not seen.all()
-    sensor, A = scen.sensor_model(), scen.target_model().A
+    sensor, A = sensor_model(scen), target_model(scen).A
     big = scen.sensor.out_of_range_variance
     for k, R in enumerate(recorded):
         if not seen[k]:
@@ -300,7 +302,7 @@ def test_a_missed_detection_predicts_or_measures(small: Scenario, policy: str) -
     base = with_overrides(
         small, **{"sensor.max_range": 6.0, "robot.start": [[-3.0, 0.0]], "target.estimate": "truth"}
     )
-    A = base.target_model().A
+    A = target_model(base).A
     predicted = run_episode(base, policy, 0, planner=_stationary_planner)
     assert base.sensor.miss == "predict"
     y_hat = predicted.estimate[:, 0]  # the one target
@@ -398,15 +400,18 @@ def test_a_prebuilt_world_gives_the_same_episodes_without_rebuilding_models(
         assert setup.filter.name == small.policy(name).filter
     built: list[str] = []
     for builder in ("target_model", "robot_model", "sensor_model", "problem_at"):
-        real = getattr(Scenario, builder)
+        for module in (world_models, world_starts, world_mod):  # wherever the name is bound
+            real = getattr(module, builder, None)
+            if real is None:
+                continue
 
-        def counting(
-            self: Scenario, *a: Any, _real: Any = real, _n: str = builder, **k: Any
-        ) -> Any:
-            built.append(_n)
-            return _real(self, *a, **k)
+            def counting(
+                scenario: Scenario, *a: Any, _real: Any = real, _n: str = builder, **k: Any
+            ) -> Any:
+                built.append(_n)
+                return _real(scenario, *a, **k)
 
-        monkeypatch.setattr(Scenario, builder, counting)
+            monkeypatch.setattr(module, builder, counting)
     for policy, expected in episodes.items():
         _same_record(run_episode(small, policy, 1, world=world), expected)
     assert built == []

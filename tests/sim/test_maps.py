@@ -14,7 +14,7 @@ from infoacq.errors import ConfigError
 from infoacq.models.obstacle_map import ObstacleMap
 from infoacq.sim.episode import run_episode, run_streams
 from infoacq.sim.scenario import builtin_scenario, load_scenario, scenario_from_dict
-from infoacq.sim.world import build_world, initial_problem
+from infoacq.sim.world import build_world, initial_problem, obstacle_map, start_state
 
 WALL = """
 [[obstacles]]
@@ -67,7 +67,7 @@ def test_polygon_wall_blocks_the_robot_in_closed_loop(tmp_path: Path) -> None:
     """The target is behind a wall at x = 3; unconstrained the robot drives through it."""
     walled = load_scenario(_write(tmp_path, WALL))
     open_ = load_scenario(_write(tmp_path, "", "open.toml"))
-    m = walled.obstacle_map()
+    m = obstacle_map(walled)
     assert len(m) == 1
     crossed = False
     for policy in ("greedy", "rvi", "search"):
@@ -90,10 +90,10 @@ def test_grid_map_file_relative_to_the_scenario(tmp_path: Path) -> None:
     for file in ("maps/wall.png", "maps/wall.npy"):
         text = f'[map]\nfile = "{file}"\nresolution = 0.5\norigin = [-10.0, -10.0]\n'
         scenario = load_scenario(_write(tmp_path, text))
-        m = scenario.obstacle_map()
+        m = obstacle_map(scenario)
         assert np.array_equal(m.grid, grid) and m.resolution == 0.5
         assert m.contains([3.5, 0.0]) and not m.contains([2.9, 0.0])
-        assert scenario.obstacle_map() is m  # read once, shared by the problems
+        assert obstacle_map(scenario) is m  # read once, shared by the problems
         problem = initial_problem(scenario, "rvi", 0)
         assert problem.obstacles is m
         world = build_world(scenario)
@@ -114,17 +114,17 @@ def test_random_start_is_resampled_outside_obstacles(tmp_path: Path) -> None:
         + f"[[obstacles]]\nvertices = {ring}\n"
     )
     scenario = scenario_from_dict(tomllib.loads(text))
-    m = scenario.obstacle_map()
-    starts = [scenario.start_state(i, run_streams(3, i).start) for i in range(40)]
+    m = obstacle_map(scenario)
+    starts = [start_state(scenario, i, run_streams(3, i).start) for i in range(40)]
     assert not m.contains(np.array(starts)[:, :2]).any()
     plain = scenario_from_dict(tomllib.loads(text.split("[[obstacles]]")[0]))
-    first = [plain.start_state(i, run_streams(3, i).start) for i in range(40)]
+    first = [start_state(plain, i, run_streams(3, i).start) for i in range(40)]
     assert m.contains(np.array(first)[:, :2]).any()  # without resampling some would be inside
 
 
 def test_scenario_without_map_is_unchanged() -> None:
     s = builtin_scenario("small")
-    assert s.obstacle_map().is_empty
+    assert obstacle_map(s).is_empty
     assert initial_problem(s, "rvi", 0).obstacles.is_empty
 
 
@@ -163,7 +163,7 @@ def test_bad_maps_are_one_line_config_errors(tmp_path: Path, extra: str, match: 
     np.save(tmp_path / "nan.npy", np.full((4, 4), np.nan))
     with pytest.raises(ConfigError, match=match) as info:
         scenario = load_scenario(_write(tmp_path, extra))
-        scenario.start_state(0, run_streams(3, 0).start)
+        start_state(scenario, 0, run_streams(3, 0).start)
     assert "\n" not in str(info.value)
 
 

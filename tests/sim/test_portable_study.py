@@ -13,6 +13,7 @@ from infoacq.errors import ConfigError
 from infoacq.sim import store
 from infoacq.sim.scenario import builtin_scenario, load_scenario, with_overrides
 from infoacq.sim.study import run_study
+from infoacq.sim.world import obstacle_map
 
 POLICY = ["greedy-kalman"]
 
@@ -47,7 +48,7 @@ def test_the_saved_scenario_names_a_copy_of_the_map_and_reruns_elsewhere(tmp_pat
     shutil.move(out, tmp_path / "gone")
     loaded = load_scenario(moved / store.SCENARIO_FILE)
     assert Path(loaded.map.file) == moved / "maps" / "office.png"
-    new, old = loaded.obstacle_map(), scenario.obstacle_map()
+    new, old = obstacle_map(loaded), obstacle_map(scenario)
     assert old.grid is not None and np.array_equal(new.grid, old.grid)
     rerun = tmp_path / "rerun"
     run_study(loaded, rerun, workers=1, progress=False)

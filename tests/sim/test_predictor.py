@@ -16,7 +16,7 @@ from infoacq import ConfigError
 from infoacq.estimation import ImmFilter, KalmanFilter
 from infoacq.sim.episode import ARRAY_FIELDS, run_episode
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
-from infoacq.sim.world import build_world
+from infoacq.sim.world import build_world, sensor_model, target_model
 from tests.helpers import recording_planner
 
 
@@ -36,7 +36,7 @@ def test_the_planner_places_the_target_from_the_predictors_mean() -> None:
     scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "kalman"}])
     problems: list[Any] = []
     ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
-    sensor, target = scenario.sensor_model(), scenario.target_model()
+    sensor, target = sensor_model(scenario), target_model(scenario)
     kf = KalmanFilter(target)
     y, S = ep.estimate[0, 0], ep.Sigma[0, 0]  # the one target
     for k, problem in enumerate(problems):
@@ -77,7 +77,7 @@ def test_the_imm_predictor_uses_the_files_parameters() -> None:
     scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "imm"}], imm=imm)
     setup = build_world(scenario).setup("p")
     assert setup.predictors[0] == ImmFilter(
-        scenario.target_model(), transition=((0.8, 0.2), (0.5, 0.5)), manoeuvre_variance=2.5
+        target_model(scenario), transition=((0.8, 0.2), (0.5, 0.5)), manoeuvre_variance=2.5
     )
     ep = run_episode(scenario, "p", 0)
     assert np.all(np.isfinite(ep.estimate)) and ep.steps == 8
@@ -106,7 +106,7 @@ def test_imm_as_the_planning_filter_plans_with_the_files_parameters() -> None:
     problems: list[Any] = []
     ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
     assert np.all(np.isnan(ep.input_estimate))
-    target = scenario.target_model()
+    target = target_model(scenario)
     want = ImmMap(target, manoeuvre_variance=2.0)
     default = ImmMap(target)
     for problem in problems:

@@ -35,6 +35,7 @@ from infoacq.sim.scenario import Scenario
 from infoacq.sim.store import SUMMARY_CSV, SUMMARY_JSON
 from infoacq.sim.study import StudyResult, run_study
 from infoacq.sim.summary import REFERENCE_STATISTICS, reference_key, summary_table
+from infoacq.sim.world import sensor_model, target_model
 from tests.helpers import lost_study
 
 # --------------------------------------------------------------------------- a study with misses
@@ -72,7 +73,7 @@ def _loop_window(ds: xr.Dataset, run: int) -> int:
 def _loop_logdet(ds: xr.Dataset, scenario: Scenario, reference: str, run: int, policy: str):
     """The reference filter's ``log det Σ_k`` along one path with its validated ``step``,
     ``R`` at the true states (miss covariance on misses), one step at a time."""
-    sensor, target = scenario.sensor_model(), scenario.target_model()
+    sensor, target = sensor_model(scenario), target_model(scenario)
     filt = filter_spec(reference).make_filter(target)
     robot, truth = _per_run(ds, "robot", run, policy), _per_run(ds, "target", run, policy)
     seen = _per_run(ds, "in_range", run, policy)
@@ -128,7 +129,7 @@ def test_a_policy_rescored_by_its_own_filter_where_it_saw_the_target_logs_its_ow
     # A ŷ_k, pulled onto the range disc after a detection; the miss covariance on a miss)
     # reproduces the filter's logged log det Σ_k over the whole run, misses included.
     ds, scenario = study.dataset, _scenario()
-    sensor, target = scenario.sensor_model(), scenario.target_model()
+    sensor, target = sensor_model(scenario), target_model(scenario)
     for policy, own in zip(ds["policy"].values, ds["filter"].values, strict=True):
         sel = ds.sel(policy=policy).isel({TARGET_DIM: 0})  # the one target
         estimate = np.asarray(sel["estimate"].values)
@@ -146,7 +147,7 @@ def test_a_policy_rescored_by_its_own_filter_where_it_saw_the_target_logs_its_ow
 def test_the_other_reference_filter_scores_the_same_path_differently(study: StudyResult) -> None:
     ds = study.dataset
     ref = reference_information(
-        ds, _scenario().sensor_model(), reference_maps(_scenario().target_model())
+        ds, sensor_model(_scenario()), reference_maps(target_model(_scenario()))
     )
     uif, kalman = ref.references.index("uif"), ref.references.index("kalman")
     # The Kalman filter trusts its motion model along G: smaller log det on every path.
@@ -224,7 +225,7 @@ def test_sensor_noise_uses_the_miss_covariance_on_misses_and_the_detected_state_
 
 
 def test_covariance_recursion_equals_the_maps_steps_one_by_one() -> None:
-    target = _scenario().target_model()
+    target = target_model(_scenario())
     rng = np.random.default_rng(3)
     Sigma0 = np.stack([np.eye(4) * s for s in (0.5, 1.0)])
     R = rng.uniform(0.2, 2.0, size=(2, 5))[..., None, None] * np.eye(4)
@@ -259,7 +260,7 @@ def test_a_reference_filter_that_cannot_run_gives_nan_and_its_reason() -> None:
     ds = lost_study()
     dims = ("run", "policy", "step", TARGET_DIM, "target_state", "target_state_col")
     ds["Sigma"] = (dims, np.broadcast_to(np.eye(4), (3, 2, 5, 1, 4, 4)).copy())
-    target = _scenario().target_model()
+    target = target_model(_scenario())
     sensor = RangeSensor(max_range=100.0)
     maps: dict[str, Any] = {"kalman": filter_spec("kalman").make_map(target), "x": _Refusing()}
     ref = reference_information(ds, sensor, maps)

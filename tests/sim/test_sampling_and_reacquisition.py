@@ -19,7 +19,7 @@ from infoacq.estimation import GaussianBelief, KalmanFilter
 from infoacq.planning import detection_search, plan
 from infoacq.sim.episode import ARRAY_FIELDS, run_episode
 from infoacq.sim.scenario import builtin_scenario, scenario_from_dict, with_overrides
-from infoacq.sim.world import run_streams
+from infoacq.sim.world import robot_model, run_streams, sensor_model, target_model
 from tests.helpers import recording_planner
 
 TIMING = {"plan_seconds"}
@@ -50,7 +50,7 @@ def test_samples_are_drawn_from_the_predictors_belief_by_the_prediction_stream()
     )
     problems: list[Any] = []
     ep = run_episode(scenario, "p", 1, planner=recording_planner(problems))
-    kf = KalmanFilter(scenario.target_model())
+    kf = KalmanFilter(target_model(scenario))
     rng = run_streams(scenario.study.seed, 1).prediction
     assert len(problems) == 6
     for k, problem in enumerate(problems):
@@ -86,8 +86,8 @@ def test_reacquisition_searches_after_every_miss_and_only_then() -> None:
     after_miss = np.concatenate([[False], ~ep.in_range[:-1, 0]])  # the one target
     assert after_miss.any(), "the scenario must produce misses for this test"
     np.testing.assert_array_equal(np.isnan(ep.planned_cost), after_miss)
-    kf = KalmanFilter(scenario.target_model())
-    robot, sensor = scenario.robot_model(), scenario.sensor_model()
+    kf = KalmanFilter(target_model(scenario))
+    robot, sensor = robot_model(scenario), sensor_model(scenario)
     rng = run_streams(scenario.study.seed, 0).prediction
     for k in np.flatnonzero(after_miss):
         particles = kf.sample_trajectories(

@@ -24,7 +24,17 @@ from infoacq.plots import plot_trajectory, save_figures
 from infoacq.sim.episode import run_episode
 from infoacq.sim.scenario import Scenario, scenario_from_dict
 from infoacq.sim.study import run_study
-from infoacq.sim.world import build_world, robot_streams, run_streams
+from infoacq.sim.world import (
+    build_world,
+    check_runnable,
+    problem_at,
+    robot_model,
+    robot_streams,
+    run_streams,
+    sensor_model,
+    target_model,
+)
+from infoacq.sim.world.starts import _robot_start
 
 matplotlib.use("Agg")
 
@@ -80,7 +90,7 @@ def scenario(text: str = BASE, **changes: Any) -> Scenario:
 
 def test_robots_build_a_team_with_names_and_own_sensors() -> None:
     s = scenario()
-    team, sensor = s.robot_model(), s.sensor_model()
+    team, sensor = robot_model(s), sensor_model(s)
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     assert team.names == s.robot_names == ("west", "east")
     assert [m.max_range for m in sensor.sensors] == [9.0, 3.0]  # type: ignore[attr-defined]
@@ -90,7 +100,7 @@ def test_robots_build_a_team_with_names_and_own_sensors() -> None:
 def test_a_robot_without_a_sensor_table_carries_the_scenario_sensor() -> None:
     s = scenario(**{"robots.0.sensor": None})
     assert s.sensor_configs[1] == s.sensor
-    assert s.sensor_model().sensors[1].max_range == 9.0  # type: ignore[attr-defined]
+    assert sensor_model(s).sensors[1].max_range == 9.0  # type: ignore[attr-defined]
 
 
 def test_a_team_round_trips_through_its_resolved_form() -> None:
@@ -105,12 +115,12 @@ def test_a_one_robot_scenario_writes_no_new_keys() -> None:
     s = scenario(**{"robots": None, "robot.name": None})
     data = s.to_dict()
     assert "robots" not in data and "name" not in data["robot"] and "radius" not in data["robot"]
-    assert not isinstance(s.robot_model(), TeamRobot)
+    assert not isinstance(robot_model(s), TeamRobot)
 
 
 def test_a_further_robot_may_be_of_another_type() -> None:
     s = scenario(**{"robots.0.type": "se2", "robots.0.start": [[12.0, 8.0, 0.0]]})
-    team = s.robot_model()
+    team = robot_model(s)
     assert isinstance(team, TeamRobot)
     assert [type(r).__name__ for r in team.robots] == ["SpeedHeadingRobot", "SE2Robot"]
     assert team.state_dim == 4 + 3
@@ -203,7 +213,7 @@ def test_random_team_starts_keep_the_robots_apart() -> None:
         gaps.append(float(np.hypot(*(x[:2] - x[4:6]))))
         # robot 1's start is the one-robot scenario's (its own stream)
         g = run_streams(s.study.seed, run).start
-        alone = s._robot_start(0, run, g, [])
+        alone = _robot_start(s, 0, run, g, [])
         np.testing.assert_array_equal(x[:4], alone)
     assert min(gaps) >= 0.5 + 1.2
     assert max(gaps) <= 4.0
@@ -216,10 +226,10 @@ def _information_form_kalman(s: Scenario, result: Any) -> tuple[np.ndarray, np.n
     """The Kalman filter of the episode in information form, each robot's reading under
     its own detection report and its own sensor's miss rules (``report_out_of_range``,
     ``miss``)."""
-    team, sensor = s.robot_model(), s.sensor_model()
+    team, sensor = robot_model(s), sensor_model(s)
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     rules = [(c.report_out_of_range, c.miss) for c in s.sensor_configs]
-    target = s.target_model()
+    target = target_model(s)
     y, S = result.estimate[0, 0].copy(), result.Sigma[0, 0].copy()  # the one target
     for k in range(result.steps):
         A, _, Q = target.matrices(k)
@@ -260,7 +270,7 @@ def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot(
 ) -> None:
     s = scenario(**rules)
     result = run_episode(s, "cd-kalman", 0)
-    team, sensor = s.robot_model(), s.sensor_model()
+    team, sensor = robot_model(s), sensor_model(s)
     assert isinstance(team, TeamRobot) and isinstance(sensor, TeamSensor)
     each = np.array(
         [sensor.detects_each(result.robot[k + 1], result.target[k + 1, 0]) for k in range(12)]
@@ -274,7 +284,7 @@ def test_one_filter_fuses_every_robots_measurement_with_misses_per_robot(
 def test_the_team_moves_by_each_robots_own_control() -> None:
     s = scenario()
     result = run_episode(s, "joint", 1)
-    team = s.robot_model()
+    team = robot_model(s)
     assert isinstance(team, TeamRobot)
     for k in range(12):
         u = int(result.controls[k])
@@ -287,7 +297,7 @@ def test_the_first_plan_is_the_planners_plan_of_the_team_problem() -> None:
     s = scenario()
     result = run_episode(s, "cd-kalman", 0)
     y0, Sigma0 = result.estimate[0, 0], result.Sigma[0, 0]  # the one target
-    problem = s.problem_at(result.robot[0], y0, Sigma0, 0, "cd-kalman")
+    problem = problem_at(s, result.robot[0], y0, Sigma0, 0, "cd-kalman")
     pol = s.policy("cd-kalman")
     first = plan(problem, "coordinate_descent", certify=pol.certify, **pol.plan_options())
     assert int(first.controls[0]) == int(result.controls[0])
@@ -306,7 +316,7 @@ def test_a_team_study_records_each_robot_and_draws_every_path(tmp_path: Path) ->
     team = json.loads(ds.attrs["team_json"])
     assert [(r["name"], r["offset"]) for r in team] == [("west", 0), ("east", 4)]
     names = [str(v) for v in ds["robot_state"].values]
-    own = list(s.robot_model().robots[0].state_names)  # type: ignore[attr-defined]
+    own = list(robot_model(s).robots[0].state_names)  # type: ignore[attr-defined]
     assert names == [f"west.{n}" for n in own] + [f"east.{n}" for n in own]
     assert ds["robot"].shape[-1] == 8
     assert (out / "figures" / "trajectory.png").is_file()
@@ -338,7 +348,7 @@ def test_infoacq_plan_prints_each_robots_control(
     s = scenario()
     pol = s.policy("cd-kalman")
     expected = plan(initial_problem(s, pol, 0), pol.method, **pol.plan_options())
-    team = s.robot_model()
+    team = robot_model(s)
     assert isinstance(team, TeamRobot)
     for k, u in enumerate(expected.controls):
         line = next(t for t in lines if t.strip().startswith(f"u_{k} ="))
@@ -361,7 +371,7 @@ def test_a_team_scenario_pickles_for_worker_processes() -> None:
     s = scenario(**{"robots.0.type": "se2", "robots.0.start": [[12.0, 8.0, 0.0]]})
     back = pickle.loads(pickle.dumps(s))
     assert back == s and type(back.robots[0]) is type(s.robots[0])
-    assert back.robot_model().names == ("west", "east")  # type: ignore[attr-defined]
+    assert robot_model(back).names == ("west", "east")  # type: ignore[attr-defined]
 
 
 def test_bearing_robots_that_see_the_input_together_run_with_the_unknown_input_filter() -> None:
@@ -376,11 +386,11 @@ def test_bearing_robots_that_see_the_input_together_run_with_the_unknown_input_f
         "study.steps": 3,
     }
     team = scenario(**changes)
-    team.check_runnable()  # the robots apart: two bearings see the 2-D input
+    check_runnable(team)  # the robots apart: two bearings see the 2-D input
     result = run_episode(team, "cd", 0)
     assert np.isfinite(result.logdet).all()
     with pytest.raises(ModelError, match=r"not observable|cannot see"):
-        scenario(**changes, robots=None).check_runnable()
+        check_runnable(scenario(**changes, robots=None))
 
 
 @pytest.mark.parametrize("report", [True, False])

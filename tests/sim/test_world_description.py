@@ -23,6 +23,7 @@ from infoacq.sim.dataset import (
 )
 from infoacq.sim.scenario import builtin_scenario, builtin_scenario_names
 from infoacq.sim.store import load_results, write_dataset
+from infoacq.sim.world import regions
 
 #: The attributes (but the scenario text) of two results files written by earlier
 #: versions: a 0.1.0 study of scenarios/small.toml (clouds only), and a team study written
@@ -88,7 +89,7 @@ def test_every_shipped_scenario_describes_its_world_and_reads_it_back() -> None:
         world = WorldDescription.of_scenario(scenario)
         assert WorldDescription.from_attrs(world.to_attrs()) == world, name
         assert world.team == (len(scenario.robots) > 1), name
-        assert world.regions == tuple(scenario.regions.to_list()), name
+        assert world.regions == tuple(regions(scenario).to_list()), name
     office = WorldDescription.of_scenario(builtin_scenario("office-se2"))
     assert office.robots == (RobotDescription(heading=2, view=SensorView(90.0, 15.0, 0.5)),)
     assert not office.obstacles.is_empty

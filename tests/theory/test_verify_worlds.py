@@ -13,6 +13,7 @@ from infoacq.errors import ModelError
 from infoacq.models import SE2Robot
 from infoacq.sim.scenario import Scenario, builtin_scenario, with_overrides
 from infoacq.sim.verification import verify_scenario
+from infoacq.sim.world import obstacle_map, robot_model, sensor_model
 from tests.test_cli import one_error_line
 
 SPEEDS = [0.0, 1.0]
@@ -63,7 +64,7 @@ def test_an_se2_robot_is_verified_and_its_lipschitz_constant_is_the_closed_form(
             "start": {"around_target": True, "min_distance": 4.0, "max_distance": 10.0},
         },
     )
-    robot = scenario.robot_model()
+    robot = robot_model(scenario)
     assert isinstance(robot, SE2Robot)
     report = verify_scenario(scenario, samples=1)
     checks = {c.name.split(" (")[0].split(":")[0]: c for c in report.checks}
@@ -80,7 +81,7 @@ def test_an_se2_robot_is_verified_and_its_lipschitz_constant_is_the_closed_form(
 @pytest.mark.parametrize("kind", ["range_only", "bearing", "range_bearing"])
 def test_a_linearised_sensor_is_refused_naming_it_and_the_paper_sensor(kind: str) -> None:
     scenario = _small(sensor={"type": kind, "min_range": 0.5})
-    name = type(scenario.sensor_model()).__name__
+    name = type(sensor_model(scenario)).__name__
     with pytest.raises(ModelError, match=rf"the {name} is linearised.*sensor\.type = \"range\""):
         verify_scenario(scenario, samples=1)
 
@@ -89,7 +90,7 @@ def test_a_linearised_sensor_is_refused_naming_it_and_the_paper_sensor(kind: str
 def test_a_scenario_with_a_map_is_refused_with_the_reason_and_the_fix(tmp_path: Path) -> None:
     wall = {"vertices": [[30.0, -5.0], [31.0, -5.0], [31.0, 5.0], [30.0, 5.0]]}
     scenario = _small(obstacles=[wall])
-    assert not scenario.obstacle_map().is_empty
+    assert not obstacle_map(scenario).is_empty
     with pytest.raises(ModelError, match=r"map .*verify the scenario without its map"):
         verify_scenario(scenario, samples=1)
     # The same scenario without the wall is verified (the map was the reason).

@@ -39,13 +39,14 @@ from .._atomic import remove_stale_temporaries
 from ..errors import ConfigError, InfoacqError
 from . import dataset, store
 from .config import dump_toml
+from .config.scenario import Scenario
 from .dataset import Arrays
 from .executors import StudyExecutor, check_dask_available, stop_process_pool, study_executor
+from .world import check_runnable, robot_model, sensor_model, target_model
+from .world_description import WorldDescription
 
 if TYPE_CHECKING:
     import xarray as xr
-
-    from .scenario import Scenario
 
 __all__ = [
     "PROGRESS_SECONDS",
@@ -199,23 +200,23 @@ def _policy_filters(scenario: Any, policies: Sequence[str]) -> list[str]:
 
 def _scenario_axes(scenario: Any) -> dict[str, dataset.AxisLabels] | None:
     """The component names and units of the scenario's models (:func:`dataset.model_axes`);
-    None (the paper's) for a scenario object that cannot build its models."""
-    robot_model = getattr(scenario, "robot_model", None)
-    if not callable(robot_model):
+    None (the paper's) for an object that is not a :class:`Scenario`."""
+    if not isinstance(scenario, Scenario):
         return None
-    robot = robot_model()
-    return dataset.model_axes(robot, scenario.sensor_model(robot), scenario.target_model())
+    robot = robot_model(scenario)
+    return dataset.model_axes(robot, sensor_model(scenario, robot), target_model(scenario))
 
 
 def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
     """The results' attributes: the configuration, the study's numbers, the target's
     position and velocity indices (:func:`~infoacq.sim.dataset.target_layout`; the paper
-    target's for a scenario object that cannot build its models) and the world the figures
-    draw (:class:`~infoacq.sim.dataset.WorldDescription`)."""
+    target's for an object that is not a :class:`Scenario`) and the world the figures
+    draw (:class:`~infoacq.sim.world_description.WorldDescription`)."""
     runs, steps, seed = _study_numbers(scenario)
-    target_model = getattr(scenario, "target_model", None)
     position, velocity = (
-        dataset.target_layout(target_model()) if callable(target_model) else dataset.paper_layout()
+        dataset.target_layout(target_model(scenario))
+        if isinstance(scenario, Scenario)
+        else dataset.paper_layout()
     )
     return {
         "title": "infoacq Monte-Carlo study",
@@ -230,7 +231,7 @@ def _dataset_attrs(scenario: Any, text: str, digest: str) -> dict[str, Any]:
         "target_velocity_index": list(velocity),
         "nondeterministic_variables": "plan_seconds",
         "Conventions": "CF-1.8",
-        **dataset.WorldDescription.of_scenario(scenario).to_attrs(),
+        **WorldDescription.of_scenario(scenario).to_attrs(),
     }
 
 
@@ -394,9 +395,8 @@ def run_study(
     config = tomllib.loads(text)
     digest = store.config_digest(config)
 
-    check_runnable = getattr(scenario, "check_runnable", None)
-    if check_runnable is not None:  # refuse before anything is written
-        check_runnable()
+    if isinstance(scenario, Scenario):  # refuse before anything is written
+        check_runnable(scenario)
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():

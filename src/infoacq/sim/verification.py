@@ -17,7 +17,14 @@ from ..errors import ModelError
 from ..theory.checks import verify
 from ..theory.evidence import VerifyReport, VerifySetup
 from .episode import run_streams
-from .world import draw_start
+from .world import (
+    draw_start,
+    initial_estimate,
+    obstacle_map,
+    robot_model,
+    sensor_model,
+    target_model,
+)
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -47,13 +54,13 @@ def setup_from_scenario(
     for i in range(samples):
         streams = run_streams(master, i)
         starts.append(draw_start(scenario, master, i, streams.start))
-        estimates.append(scenario.initial_estimate(streams.estimate))
-    robot = scenario.robot_model()
+        estimates.append(initial_estimate(scenario, streams.estimate))
+    robot = robot_model(scenario)
     return VerifySetup(
         name=str(scenario.name),
         robot=robot,
-        target=scenario.target_model(),
-        sensor=scenario.sensor_model(robot),
+        target=target_model(scenario),
+        sensor=sensor_model(scenario, robot),
         starts=np.array(starts, dtype=np.float64),
         estimates=np.array(estimates, dtype=np.float64),
         Sigma0=np.asarray(scenario.sigma0(), dtype=np.float64),
@@ -61,7 +68,7 @@ def setup_from_scenario(
         epsilon=float(pol.epsilon),
         delta=float(pol.delta),
         cost=str(pol.cost),
-        obstacles=scenario.obstacle_map(),
+        obstacles=obstacle_map(scenario),
     )
 
 

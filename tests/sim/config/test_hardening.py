@@ -46,6 +46,7 @@ from infoacq.sim.config.feasibility import (
 )
 from infoacq.sim.config.schema import entries
 from infoacq.sim.montecarlo import simulate_run
+from infoacq.sim.world import regions, robot_model, start_state
 from tests.helpers import REPO_ROOT
 
 ROOT = REPO_ROOT
@@ -248,8 +249,8 @@ def test_free_start_fraction_matches_independent_sampling() -> None:
     assert free_start_fraction(s) == pytest.approx(float(outside.mean()), abs=5e-3)
     # Every start the sampler draws is outside the clouds.
     for i in range(20):
-        x0 = s.start_state(i, np.random.default_rng(i))
-        assert not s.regions.contains(x0[:2])
+        x0 = start_state(s, i, np.random.default_rng(i))
+        assert not regions(s).contains(x0[:2])
 
 
 def test_a_sliver_left_free_is_enough_but_less_is_refused() -> None:
@@ -370,7 +371,7 @@ def test_absurd_sizes_are_refused_with_the_estimate(
 
 def test_exhaustive_at_horizon_50_is_refused_with_the_node_count() -> None:
     s = builtin_scenario("paper")
-    reps = s.robot_model().control_representatives
+    reps = robot_model(s).control_representatives
     m_r = len(set(reps.tolist()))
     message = _refused(s, horizon=50, policies=[{"name": "ex", "method": "exhaustive"}])
     assert message.startswith("planner.horizon: an exhaustive plan of horizon 50 has")

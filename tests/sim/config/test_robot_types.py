@@ -23,6 +23,7 @@ from infoacq.models._config import FROM_SCENARIO, config_key
 from infoacq.models.registry import ROBOTS
 from infoacq.sim.config.schema import iter_keys
 from infoacq.sim.scenario import RobotConfig, Scenario, scenario_from_dict
+from infoacq.sim.world import regions, robot_model, start_state
 
 MINIMAL: dict[str, Any] = {"target": {"y0": [0.0, 0.0, 1.0, 0.0]}}
 
@@ -38,7 +39,7 @@ def test_the_default_section_is_the_speed_heading_robot() -> None:
     config = RobotConfig()
     assert config.type == "speed_heading" and type(config).model_class is SpeedHeadingRobot
     assert config.headings == (0.0, 90.0, 180.0, -90.0)  # degrees in the file
-    robot = scenario_from_dict(MINIMAL).robot_model()
+    robot = robot_model(scenario_from_dict(MINIMAL))
     assert robot.headings == SpeedHeadingRobot().headings  # radians in the model
     assert RobotConfig(type="se2").type == "se2"
     with pytest.raises(ConfigError, match=r"^robot\.type: this section configures"):
@@ -63,14 +64,14 @@ def test_an_se2_scenario_has_its_keys_in_degrees_and_the_model_in_radians() -> N
         },
         "type": "se2",
     }
-    robot = s.robot_model()
+    robot = robot_model(s)
     assert isinstance(robot, SE2Robot)
     assert robot.turn_rates == (math.radians(-90.0), 0.0, math.radians(45.0))
     assert robot.heading_weight == 2.0 and robot.tau == s.targets[0].tau
     # The defaults are written in degrees (not 59.99999999999999).
     default = scenario_from_dict(_with_robot({"type": "se2"}))
     assert default.robots[0].turn_rates == (-60.0, -30.0, 0.0, 30.0, 60.0)
-    assert default.robot_model().turn_rates == SE2Robot().turn_rates
+    assert robot_model(default).turn_rates == SE2Robot().turn_rates
 
 
 def test_an_se2_scenario_round_trips(tmp_path: Path) -> None:
@@ -85,23 +86,23 @@ def test_an_se2_scenario_round_trips(tmp_path: Path) -> None:
     assert pickle.loads(pickle.dumps(s)) == s
     assert pickle.loads(pickle.dumps(s.robot)) == s.robot
     np.testing.assert_allclose(
-        s.start_state(0, np.random.default_rng(0)), [1.0, 2.0, math.radians(30.0)]
+        start_state(s, 0, np.random.default_rng(0)), [1.0, 2.0, math.radians(30.0)]
     )
-    np.testing.assert_array_equal(s.start_state(1, np.random.default_rng(0)), [3.0, 4.0, 0.0])
-    assert s.robot_model().slow_regions == s.regions
+    np.testing.assert_array_equal(start_state(s, 1, np.random.default_rng(0)), [3.0, 4.0, 0.0])
+    assert robot_model(s).slow_regions == regions(s)
 
 
 def test_a_random_se2_start_faces_the_target() -> None:
     s = scenario_from_dict(_with_robot({"type": "se2"}))
     for run in range(5):
-        x0 = s.start_state(run, np.random.default_rng(run))
+        x0 = start_state(s, run, np.random.default_rng(run))
         assert x0.shape == (3,)
         to_target = np.array(s.targets[0].y0[:2]) - x0[:2]
         assert 5.0 <= np.linalg.norm(to_target) <= 15.0
         assert math.atan2(to_target[1], to_target[0]) == pytest.approx(x0[2])
     # The speed-heading robot starts at rest at the same draw.
-    p = scenario_from_dict(MINIMAL).start_state(0, np.random.default_rng(0))
-    np.testing.assert_array_equal(p[:2], s.start_state(0, np.random.default_rng(0))[:2])
+    p = start_state(scenario_from_dict(MINIMAL), 0, np.random.default_rng(0))
+    np.testing.assert_array_equal(p[:2], start_state(s, 0, np.random.default_rng(0))[:2])
     np.testing.assert_array_equal(p[2:], [0.0, 0.0])
 
 
@@ -163,7 +164,7 @@ def compass() -> Iterator[type[CompassRobot]]:
 def test_a_registered_robot_gets_its_declared_keys_and_units(compass: Any) -> None:
     s = scenario_from_dict(_with_robot({"type": "compass", "drift": 90.0}))
     assert s.robots[0].drift == 90.0 and s.to_dict()["robot"]["drift"] == 90.0
-    robot = s.robot_model()
+    robot = robot_model(s)
     assert type(robot) is CompassRobot and robot.drift == math.pi / 2
     assert scenario_from_dict(_with_robot({"type": "compass"})).robots[0].drift == 45.0
     assert scenario_from_dict(s.to_dict()) == s
@@ -204,7 +205,7 @@ def test_infoacq_run_drives_an_se2_robot(tmp_path: Path) -> None:
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
     ds = xr.open_dataset(out / "results.nc", engine="h5netcdf")
-    robot = scenario_from_dict(tomllib.loads(TINY_SE2)).robot_model()
+    robot = robot_model(scenario_from_dict(tomllib.loads(TINY_SE2)))
     x = ds["robot"].values  # (run, policy, step, 3)
     u = ds["controls"].values
     assert x.shape[-1] == 3 and ds.attrs["robot_heading_index"] == 2

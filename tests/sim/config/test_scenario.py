@@ -27,6 +27,15 @@ from infoacq.sim.scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from infoacq.sim.world import (
+    initial_estimate,
+    problem_at,
+    regions,
+    robot_model,
+    sensor_model,
+    start_state,
+    target_model,
+)
 from tests.helpers import REPO_ROOT
 
 ROOT = REPO_ROOT
@@ -168,7 +177,7 @@ def test_paper_target_enters_a_cloud_and_stays_in_it() -> None:
     from infoacq.sim.episode import episode_world
 
     s = builtin_scenario("paper")
-    inside = s.regions.contains(episode_world(s, 0).targets[0].target[:, :2])
+    inside = regions(s).contains(episode_world(s, 0).targets[0].target[:, :2])
     first = int(np.argmax(inside))
     assert not inside[0] and inside[first]
     assert 5 <= first <= 20
@@ -544,15 +553,15 @@ def test_unknown_policy_lookup() -> None:
 def test_builders_match_the_config() -> None:
     s = builtin_scenario("small")
     A, G, Q = constant_velocity_matrices(s.targets[0].tau, s.targets[0].q)
-    t = s.target_model()
+    t = target_model(s)
     np.testing.assert_array_equal(t.A, A)
     np.testing.assert_array_equal(t.G, G)
     np.testing.assert_array_equal(t.Q, Q)
-    r = s.robot_model()
+    r = robot_model(s)
     assert r.tau == s.targets[0].tau and r.slowdown == s.robots[0].slowdown
     np.testing.assert_allclose(sorted(r.headings), sorted(np.radians(s.robots[0].headings)))
     assert len(r.controls) == len(s.robots[0].speeds) * len(s.robots[0].headings)
-    sensor = s.sensor_model()
+    sensor = sensor_model(s)
     c = s.clouds[0]
     assert c.lower is not None and c.upper is not None
     inside = np.array([(c.lower[0] + c.upper[0]) / 2, (c.lower[1] + c.upper[1]) / 2, 0, 0])
@@ -561,10 +570,10 @@ def test_builders_match_the_config() -> None:
     y[0] += 3.0
     expected = s.sensor.cloud_factor * (s.sensor.r0 + s.sensor.r_slope * 3.0)
     assert sensor.variance(inside, y) == pytest.approx(expected)
-    assert s.robot_model().slowdown_factor(inside) == s.robots[0].slowdown
-    assert s.robot_model().slowdown_factor(outside) == 1.0
+    assert robot_model(s).slowdown_factor(inside) == s.robots[0].slowdown
+    assert robot_model(s).slowdown_factor(outside) == 1.0
     np.testing.assert_array_equal(s.sigma0(), s.targets[0].Sigma0 * np.eye(4))
-    assert s.regions.to_list() == [c.to_dict()]
+    assert regions(s).to_list() == [c.to_dict()]
 
 
 def test_problem_at_uses_the_policy() -> None:
@@ -572,7 +581,7 @@ def test_problem_at_uses_the_policy() -> None:
     x = np.array([1.0, 2.0, 0.0, 0.0])
     y = np.array([3.0, 4.0, 1.0, 0.0])
     S = 2.0 * np.eye(4)
-    p = s.problem_at(x, y, S, k=4, policy="rvi-kalman")
+    p = problem_at(s, x, y, S, k=4, policy="rvi-kalman")
     assert p.horizon == s.planner.horizon and p.filter == "kalman" and p.k0 == 4
     np.testing.assert_array_equal(p.x0, x)
     np.testing.assert_array_equal(p.targets[0].y0, y)
@@ -583,11 +592,11 @@ def test_start_around_target_is_in_the_annulus_and_outside_clouds() -> None:
     s = builtin_scenario("paper")
     assert isinstance(s.robots[0].start, StartAround)
     rng = np.random.default_rng(1)
-    starts = np.array([s.start_state(i, rng) for i in range(500)])
+    starts = np.array([start_state(s, i, rng) for i in range(500)])
     dist = np.linalg.norm(starts[:, :2] - np.array(s.targets[0].y0[:2]), axis=1)
     assert dist.min() >= s.robots[0].start.min_distance
     assert dist.max() <= s.robots[0].start.max_distance
-    assert not s.regions.contains(starts[:, :2]).any()
+    assert not regions(s).contains(starts[:, :2]).any()
     np.testing.assert_array_equal(starts[:, 2:], 0.0)
     # Uniform by area: P(r <= median radius) = 1/2 with median sqrt((lo² + hi²) / 2);
     # 500 draws: the fraction has std 0.022, so |f - 1/2| < 0.1 fails with p < 1e-5 (the
@@ -602,9 +611,9 @@ def test_explicit_start_states_cycle() -> None:
     d["robot"] = {"start": [[1.0, 2.0], [3.0, 4.0, 0.5, -0.5]]}
     s = scenario_from_dict(d)
     rng = np.random.default_rng(0)
-    np.testing.assert_array_equal(s.start_state(0, rng), [1.0, 2.0, 0.0, 0.0])
-    np.testing.assert_array_equal(s.start_state(1, rng), [3.0, 4.0, 0.5, -0.5])
-    np.testing.assert_array_equal(s.start_state(2, rng), [1.0, 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(start_state(s, 0, rng), [1.0, 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(start_state(s, 1, rng), [3.0, 4.0, 0.5, -0.5])
+    np.testing.assert_array_equal(start_state(s, 2, rng), [1.0, 2.0, 0.0, 0.0])
 
 
 def test_start_fails_clearly_when_the_annulus_is_clouded() -> None:
@@ -618,7 +627,7 @@ def test_start_fails_clearly_when_the_annulus_is_clouded() -> None:
         clouds=(CloudConfig(center=(0.0, 0.0), radius=100.0).validate("clouds[0]"),),
     )
     with pytest.raises(ConfigError, match=r"^robot\.start: no start position outside"):
-        s.start_state(0, np.random.default_rng(0))
+        start_state(s, 0, np.random.default_rng(0))
 
 
 def test_input_schedules() -> None:
@@ -669,16 +678,16 @@ def test_sampled_initial_estimate_has_the_prior_covariance() -> None:
     s = scenario_from_dict(d)
     rng = np.random.default_rng(5)
     n = 4000
-    err = np.array([s.initial_estimate(rng) for _ in range(n)]) - np.array(s.targets[0].y0)
+    err = np.array([initial_estimate(s, rng) for _ in range(n)]) - np.array(s.targets[0].y0)
     # Mean: each component's sample mean has std sqrt(Σii / n) <= 0.023; 5σ bound.
     assert np.all(np.abs(err.mean(axis=0)) < 5 * np.sqrt(np.diag(Sigma0) / n))
     # Covariance: entries' sampling std <= sqrt(2 * 2² / n) = 0.045; 5σ = 0.23 is loose,
     # 0.15 still fails with negligible probability for these Σ0 entries (std <= 0.045).
     np.testing.assert_allclose(np.cov(err.T), Sigma0, atol=0.15)
     t = with_overrides(s, **{"target.estimate": "truth"})
-    np.testing.assert_array_equal(t.initial_estimate(rng), t.targets[0].y0)
+    np.testing.assert_array_equal(initial_estimate(t, rng), t.targets[0].y0)
     v = with_overrides(s, **{"target.estimate": [1.0, 1.0, 1.0, 1.0]})
-    np.testing.assert_array_equal(v.initial_estimate(rng), [1.0, 1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(initial_estimate(v, rng), [1.0, 1.0, 1.0, 1.0])
 
 
 def test_scenario_type() -> None:

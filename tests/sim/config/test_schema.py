@@ -33,6 +33,7 @@ from infoacq.sim.scenario import (
     builtin_scenario,
     scenario_from_dict,
 )
+from infoacq.sim.world import regions, robot_model, sensor_model
 from tests.helpers import REPO_ROOT
 
 ROOT = REPO_ROOT
@@ -210,7 +211,7 @@ def test_sensor_defaults_are_the_models() -> None:
     robot = SpeedHeadingRobot()
     assert s.robots[0].speeds == robot.speeds
     assert [math.radians(h) for h in s.robots[0].headings] == pytest.approx(list(robot.headings))
-    assert s.robot_model().controls.tolist() == robot.controls.tolist()
+    assert robot_model(s).controls.tolist() == robot.controls.tolist()
 
 
 def test_out_of_range_variance_rule_is_the_models() -> None:
@@ -219,7 +220,7 @@ def test_out_of_range_variance_rule_is_the_models() -> None:
     d["sensor"] = {"r0": 1.0, "r_slope": 0.1, "cloud_factor": 2.0, "out_of_range_variance": 5.0}
     # Largest in-range variance 1 + 0.1 * 20 = 3 without clouds: accepted, as by RangeSensor.
     s = scenario_from_dict(d)
-    assert s.sensor_model().out_of_range_variance == 5.0
+    assert sensor_model(s).out_of_range_variance == 5.0
     RangeSensor(r0=1.0, r_slope=0.1, cloud_factor=2.0, out_of_range_variance=5.0)
     # With a cloud it is 2 * 3 = 6 > 5: refused by both, with the key path first.
     d["clouds"] = [{"center": [50.0, 50.0], "radius": 1.0}]
@@ -237,9 +238,9 @@ def test_model_type_registries_select_the_models() -> None:
     assert {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot} == ROBOTS
     assert set(REGIONS) == {"rectangle", "disc"}
     s = builtin_scenario("paper")
-    assert type(s.sensor_model()) is SENSORS[s.sensor.type]
-    assert type(s.robot_model()) is ROBOTS[s.robots[0].type]
-    assert [type(r) for r in s.regions.members] == [REGIONS[c.shape or ""] for c in s.clouds]
+    assert type(sensor_model(s)) is SENSORS[s.sensor.type]
+    assert type(robot_model(s)) is ROBOTS[s.robots[0].type]
+    assert [type(r) for r in regions(s).members] == [REGIONS[c.shape or ""] for c in s.clouds]
     with pytest.raises(ValueError, match="unknown sensor type 'sonar'; choose one of range"):
         model_type(SENSORS, "sonar", "sensor")
     d = builtin_scenario("small").to_dict()

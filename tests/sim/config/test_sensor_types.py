@@ -28,6 +28,7 @@ from infoacq.sim.scenario import (
     scenario_from_dict,
     with_overrides,
 )
+from infoacq.sim.world import regions, sensor_model
 
 MINIMAL: dict[str, Any] = {"target": {"y0": [0.0, 0.0, 1.0, 0.0]}}
 
@@ -89,7 +90,7 @@ def test_given_keys_reach_the_model_and_clouds_come_from_the_scenario(bearing_fr
     s = scenario_from_dict(
         _with_sensor({"type": "bearing_free", "sigma2": 0.25, "gain": 7}, clouds=clouds)
     )
-    sensor = s.sensor_model()
+    sensor = sensor_model(s)
     assert type(sensor) is BearingFreeSensor
     assert (sensor.sigma2, sensor.gain, sensor.weights, sensor.label) == (
         0.25,
@@ -97,7 +98,7 @@ def test_given_keys_reach_the_model_and_clouds_come_from_the_scenario(bearing_fr
         (1.0, 2.0),
         "not a key",
     )
-    assert sensor.clouds == s.regions and len(sensor.clouds) == 1
+    assert sensor.clouds == regions(s) and len(sensor.clouds) == 1
     np.testing.assert_array_equal(
         sensor.noise_covariance(np.zeros(4), np.zeros(4)), 0.25 * np.eye(2)
     )
@@ -174,7 +175,7 @@ def test_round_trip_through_dict_toml_and_pickle(bearing_free: Any) -> None:
     t = with_overrides(s, **{"sensor.gain": 5})
     assert (t.sensor.type, t.sensor.gain, t.sensor.sigma2) == ("bearing_free", 5, 0.5)
     r = with_overrides(s, sensor={"max_range": 9.0})
-    assert type(r.sensor_model()) is RangeSensor and r.sensor.type == "range"
+    assert type(sensor_model(r)) is RangeSensor and r.sensor.type == "range"
 
 
 def test_sensor_config_builds_the_named_types_section(bearing_free: Any) -> None:
@@ -197,7 +198,7 @@ def test_a_sensor_type_replaced_in_the_registry_gets_its_own_keys(bearing_free: 
 
     register_sensor("bearing_free", Wider, replace=True)
     s = scenario_from_dict(_with_sensor({"type": "bearing_free", "width": 2.0}))
-    assert type(s.sensor_model()) is Wider and s.sensor_model().width == 2.0
+    assert type(sensor_model(s)) is Wider and sensor_model(s).width == 2.0
 
 
 def test_the_key_list_marks_the_keys_of_each_type(bearing_free: Any) -> None:

@@ -23,6 +23,7 @@ from infoacq.models.target import Matrices, constant_velocity_target
 from infoacq.sim.config.schema import iter_keys
 from infoacq.sim.dataset import target_layout
 from infoacq.sim.scenario import Scenario, TargetConfig, scenario_from_dict
+from infoacq.sim.world import initial_estimate, sensor_model, target_model, target_position
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +184,7 @@ def test_a_registered_target_type_is_used_from_a_scenario_file(
     path = tmp_path / "velocity-first.toml"
     path.write_text(VELOCITY_FIRST, encoding="utf-8")
     s = load_scenario(path)
-    model = s.target_model()
+    model = target_model(s)
     assert isinstance(model, VelocityFirstTarget) and model.q == 0.05 and model.tau == 1.0
     assert s.to_dict()["targets"][0]["type"] == "velocity_first"
     assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
@@ -200,14 +201,14 @@ def test_a_registered_target_type_is_used_from_a_scenario_file(
 def test_the_declared_layout_places_the_start_the_sensor_and_the_results(targets: Any) -> None:
     s = scenario_from_dict(tomllib.loads(VELOCITY_FIRST))
     centre = np.array([30.0, -20.0])  # y0[2:4]: the position, not y0[:2]
-    np.testing.assert_array_equal(s.target_position(), centre)
+    np.testing.assert_array_equal(target_position(s), centre)
     from infoacq.sim.world import draw_start
 
     for run in range(20):
         start = draw_start(s, s.study.seed, run)
         assert 4.0 <= float(np.hypot(*(start[:2] - centre))) <= 8.0
-    assert s.sensor_model().target_position == (2, 3)
-    assert target_layout(s.target_model()) == ((2, 3), (0, 1))
+    assert sensor_model(s).target_position == (2, 3)
+    assert target_layout(target_model(s)) == ((2, 3), (0, 1))
     # The sensor sees the target where its model puts the position: a detection at the
     # start, which lies 4..8 m from (30, -20) and 30 m or more from y0[:2].
     from infoacq.sim.episode import run_episode
@@ -271,7 +272,7 @@ def test_y0_sigma0_and_estimate_follow_the_state_dimension(targets: Any) -> None
         scenario_from_dict({"target": walk})
     s = scenario_from_dict({"target": walk, "sensor": {"type": "range_bearing"}})
     np.testing.assert_array_equal(s.sigma0(), np.eye(2))
-    assert s.initial_estimate(np.random.default_rng(0)).shape == (2,)
+    assert initial_estimate(s, np.random.default_rng(0)).shape == (2,)
 
 
 def test_targets_of_a_scenario_share_one_layout_and_planar_inputs(targets: Any) -> None:

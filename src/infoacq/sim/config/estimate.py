@@ -29,6 +29,7 @@ import numpy as np
 
 from ...errors import ConfigError
 from ...models.team import control_dim, members
+from ..world.models import robot_model, sensor_model, target_model
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -108,10 +109,10 @@ def result_bytes_per_run(scenario: Scenario) -> int:
     ``T + 1`` states and covariances, ``T`` inputs, plan records and measurements), with the
     dimensions of the scenario's models."""
     T = scenario.study.steps
-    robot, target = scenario.robot_model(), scenario.target_model()
+    robot, target = robot_model(scenario), target_model(scenario)
     n_x, n_u = robot.state_dim, control_dim(robot)
     n_y, n_d = target.n_y, target.n_d
-    n_z = scenario.sensor_model().n_z
+    n_z = sensor_model(scenario).n_z
     f64, i64, b8 = 8, 8, 1
     per_step = (T + 1) * (n_x + 2 * n_y + n_y * n_y + 1) + T * (  # states, Σ, log det
         2 * n_d + n_d * n_d + 3 + n_u + n_z  # d, d̂, Σᵈ, planned/lower/seconds, u, z
@@ -187,7 +188,7 @@ def _distinct_controls(scenario: Scenario, jointly: bool = True) -> int:
     """``m_r``: the robot's controls with different successors (one per class of
     ``control_representatives``); a team's joint controls (the product of its robots'), or
     with ``jointly=False`` the most of any one robot's (coordinate descent's searches)."""
-    robot = scenario.robot_model()
+    robot = robot_model(scenario)
     counts = [len(np.unique(r.control_representatives)) for r in members(robot)]
     return math.prod(counts) if jointly else max(counts)
 

@@ -10,7 +10,7 @@ half-way (or never starts) over something its file already says:
   can overflow; entries must stay within :data:`SCALE_LIMIT` = ``1e150``.
 * :func:`check_start`: a random start ``robot.start = {around_target = true,
   outside_clouds = true}`` must leave enough of the annulus outside the clouds for the
-  sampler of :meth:`~.scenario.Scenario.start_state` to succeed in every run.
+  sampler of :func:`~infoacq.sim.world.start_state` to succeed in every run.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.range_sensor import RangeSensor
+from ..world.models import obstacle_map, regions, target_position
+from ..world.starts import START_TRIES
 from .sections import InputsConfig, StartAround, TargetConfig
 
 if TYPE_CHECKING:
@@ -42,9 +44,6 @@ SCALE_LIMIT = 1e150
 """The largest magnitude a model entry (or a propagated mean or covariance entry) may take:
 products of two such numbers stay finite in float64 (max ≈ 1.8e308). Variances must also be
 at least ``1 / SCALE_LIMIT``, so that their inverses stay finite."""
-
-START_TRIES = 10_000
-"""How many points the start sampler draws before it gives up (per run)."""
 
 MIN_FREE_FRACTION = 20.0 / START_TRIES
 """The least fraction of the start annulus (by area) that must lie outside the clouds: the
@@ -344,12 +343,12 @@ def free_start_fraction(scenario: Scenario, robot: int = 0) -> float:
     if not isinstance(start, StartAround):
         return 1.0
     clouds = start.outside_clouds and bool(scenario.clouds)
-    obstacles = scenario.obstacle_map()
+    obstacles = obstacle_map(scenario)
     if not clouds and obstacles.is_empty:
         return 1.0
-    centre = scenario.target_position()
+    centre = target_position(scenario)
     grid = _annulus_grid(centre, start.min_distance, start.max_distance)
-    inside = scenario.regions.contains(grid) if clouds else np.zeros(grid.shape[:-1], bool)
+    inside = regions(scenario).contains(grid) if clouds else np.zeros(grid.shape[:-1], bool)
     if not obstacles.is_empty:
         inside |= obstacles.contains(grid)
     return float(1.0 - np.mean(inside))

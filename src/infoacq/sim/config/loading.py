@@ -24,6 +24,7 @@ from .policies import PRUNING_OPTIONS
 from .scenario import Scenario
 from .schema import iter_keys, parse
 from .sections import InputsConfig
+from .validation import validate_scenario
 
 __all__ = [
     "builtin_scenario",
@@ -47,8 +48,8 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
     Raises:
         ConfigError: naming the key path of the first problem found.
     """
-    scenario: Scenario = parse(Scenario, data, "", defaults={"name": name})
-    return scenario
+    parsed: Scenario = parse(Scenario, data, "", defaults={"name": name})
+    return validate_scenario(parsed, "")
 
 
 def listed_config(data: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,151 +1,55 @@
 """The models of a study, built once, and the random draw of each run.
 
-A :class:`World` is built once per study from a :class:`~infoacq.sim.scenario.Scenario`: the
-target, robot and sensor models, and per policy its resolved settings, its filter (from
-:data:`~infoacq.estimation.registry.FILTERS`), its planner options and a planning-problem
-template that receding-horizon control re-poses at every step. Every episode of the study
-then reuses these objects instead of rebuilding them from the scenario.
+A :class:`World` is built once per study from a :class:`~infoacq.sim.config.scenario.Scenario`
+(:func:`build_world`): the target, robot and sensor models (:mod:`.models`), and per policy
+its resolved settings, its filter (from :data:`~infoacq.estimation.registry.FILTERS`), its
+planner options and a planning-problem template that receding-horizon control re-poses at
+every step. Every episode of the study then reuses these objects instead of rebuilding them
+from the scenario.
 
-:meth:`World.draw` gives the policy-independent part of one run (:class:`EpisodeWorld`).
-Randomness: ``numpy.random.SeedSequence([study.seed, run_index])`` is spawned into independent
-streams for the start state, the target's process noise, a random input schedule, the
-measurement noise (standard normals) and the initial estimate (:func:`run_streams`). None of
-them depends on the policy, so every policy of a study sees the same start, the same true
-target and the same standard-normal draws, and results never depend on how runs are spread
-over workers. :func:`initial_problem` draws only the start and the initial estimate, so
-planning step 0 never simulates the episode. A further target ``i >= 1`` (``[[targets]]``)
-has streams of its own, children of ``SeedSequence([study.seed, run_index, i])``
-(:func:`target_streams`), so adding a target leaves the first target's draws unchanged. A
-further robot ``r >= 1`` of a team (``[[robots]]``) has streams of its own, children of
-``SeedSequence([study.seed, run_index, 0, r])`` (:func:`robot_streams`): its random start, and
-the standard normals of its measurements drawn target by target, so adding a robot leaves the
-first robot's draws unchanged and adding a target leaves every robot's draws for the targets
-before it unchanged.
+:meth:`World.draw` gives the policy-independent part of one run (:class:`EpisodeWorld`) from
+the run's own streams (:mod:`.streams`): the start, each target's truth, its measurement
+noise and its initial estimate. None of them depends on the policy, so every policy of a
+study sees the same start, the same true target and the same standard-normal draws, and
+results never depend on how runs are spread over workers. :func:`initial_problem` draws
+only the start and the initial estimate, so planning step 0 never simulates the episode;
+:func:`problem_at` poses the planning problem from any belief.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple, cast
 
 import numpy as np
 
-from .._validate import FloatArray
-from ..errors import ConfigError
-from ..estimation.base import SequentialFilter
-from ..estimation.observability import check_sensor_sees_input
-from ..estimation.registry import FilterSpec, filter_spec
-from ..models.robot import MotionModel
-from ..models.sensor_protocol import SensorModel
-from ..models.target import LinearTarget, TargetModel, simulate_target
-from ..models.team import member_sensors
-from ..planning.problem import CostName, PlanningProblem
-from .scenario import ResolvedPolicy, Scenario
+from ..._validate import FloatArray
+from ...errors import ConfigError
+from ...estimation.base import SequentialFilter
+from ...estimation.observability import check_sensor_sees_input
+from ...estimation.registry import FilterSpec, filter_spec
+from ...models.robot import MotionModel
+from ...models.sensor_protocol import SensorModel
+from ...models.target import LinearTarget, TargetModel, simulate_target
+from ...models.team import member_sensors
+from ...planning.problem import CostName, PlanningProblem, TrackedTarget
+from ..config.scenario import ResolvedPolicy, Scenario
+from .models import obstacle_map, robot_model, sensor_model, target_models, template_state
+from .starts import draw_start, initial_estimate
+from .streams import RunStreams, robot_streams, run_streams, target_streams
 
 __all__ = [
     "EpisodeWorld",
     "PolicySetup",
-    "RobotStreams",
-    "RunStreams",
     "TargetDraw",
-    "TargetStreams",
     "World",
     "build_world",
-    "draw_start",
     "episode_world",
     "initial_problem",
-    "robot_streams",
-    "run_streams",
-    "target_streams",
+    "problem_at",
+    "tracked_targets",
 ]
-
-
-class RunStreams(NamedTuple):
-    """The independent random streams of one run (children of ``SeedSequence([seed, run])``,
-    spawned in this order)."""
-
-    start: np.random.Generator
-    process: np.random.Generator
-    inputs: np.random.Generator
-    measurement: np.random.Generator
-    estimate: np.random.Generator
-    #: Target trajectories sampled from the predictor's belief (policy ``samples`` and the
-    #: re-acquisition search). Spawned last, so the other streams are those of earlier
-    #: releases.
-    prediction: np.random.Generator
-
-
-def run_streams(seed: int, run_index: int) -> RunStreams:
-    """The streams of run ``run_index`` of a study with master ``seed``.
-
-    Each is ``default_rng`` of one child of ``numpy.random.SeedSequence([seed, run_index])``,
-    so runs are independent and reproducible in any order, on any worker.
-    """
-    if run_index < 0:
-        raise ConfigError(f"run_index must be >= 0; got {run_index}")
-    children = np.random.SeedSequence([seed, run_index]).spawn(len(RunStreams._fields))
-    return RunStreams(*(np.random.default_rng(c) for c in children))
-
-
-class TargetStreams(NamedTuple):
-    """The random streams of one target of a run, spawned in this order: target 0's are the
-    run's own (:func:`run_streams`), target ``i >= 1``'s are children of
-    ``SeedSequence([seed, run, i])``, so adding a target leaves the others' draws unchanged."""
-
-    process: np.random.Generator
-    inputs: np.random.Generator
-    measurement: np.random.Generator
-    estimate: np.random.Generator
-
-
-def target_streams(
-    seed: int, run_index: int, index: int, run: RunStreams | None = None
-) -> TargetStreams:
-    """The streams of target ``index`` in run ``run_index``; for target 0, those of ``run``
-    (default: :func:`run_streams` of the run)."""
-    if index < 0:
-        raise ConfigError(f"target_streams needs a target index >= 0; got {index}")
-    if index == 0:
-        r = run_streams(seed, run_index) if run is None else run
-        return TargetStreams(r.process, r.inputs, r.measurement, r.estimate)
-    children = np.random.SeedSequence([seed, run_index, index]).spawn(len(TargetStreams._fields))
-    return TargetStreams(*(np.random.default_rng(c) for c in children))
-
-
-class RobotStreams(NamedTuple):
-    """The random streams of a further robot ``r >= 1`` of a team in one run (children of
-    ``SeedSequence([seed, run, 0, r])``, spawned in this order)."""
-
-    start: np.random.Generator
-    measurement: np.random.Generator
-
-
-def robot_streams(seed: int, run_index: int, index: int) -> RobotStreams:
-    """The streams of further robot ``index >= 1`` (``[[robots]]``) in run ``run_index``
-    (robot 0 uses the run's own :func:`run_streams`): its random start, and the standard
-    normals of its measurements of every target."""
-    if index < 1:
-        raise ConfigError(f"robot_streams is for further robots, index >= 1; got {index}")
-    children = np.random.SeedSequence([seed, run_index, 0, index]).spawn(len(RobotStreams._fields))
-    return RobotStreams(*(np.random.default_rng(c) for c in children))
-
-
-def draw_start(
-    scenario: Scenario,
-    seed: int,
-    run_index: int,
-    start: np.random.Generator | None = None,
-    centre: FloatArray | None = None,
-) -> FloatArray:
-    """The start state of run ``run_index`` with master ``seed``: robot 0's from the run's
-    start stream (``start``, default that of :func:`run_streams`), each further robot's
-    from its own (:func:`robot_streams`); ``centre`` as in
-    :meth:`~infoacq.sim.config.scenario.Scenario.start_state`."""
-    if start is None:
-        start = run_streams(seed, run_index).start
-    others = [robot_streams(seed, run_index, r).start for r in range(1, scenario.robot_count)]
-    return scenario.start_state(run_index, start, others, centre)
 
 
 class TargetDraw(NamedTuple):
@@ -217,13 +121,13 @@ def _template(
     y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.targets]
     return PlanningProblem(
         robot=robot,
-        x0=scenario.template_state(robot),
+        x0=template_state(scenario, robot),
         sensor=sensor,
-        targets=scenario.tracked_targets(targets, y0, Sigma0),
+        targets=tracked_targets(scenario, targets, y0, Sigma0),
         horizon=policy.horizon,
         cost=cast(CostName, policy.cost),
         filter=policy.filter,
-        obstacles=scenario.obstacle_map(),
+        obstacles=obstacle_map(scenario),
         k0=0,
         filter_parameters=scenario.filter_parameters(policy.filter),
     )
@@ -339,7 +243,7 @@ class World:
         )
         truth = simulate_target(self.targets[index], np.array(cfg.y0), inputs, process)
         noise = self._noise(streams.measurement, team_noise, index)
-        estimate0 = scenario.initial_estimate(streams.estimate, index)
+        estimate0 = initial_estimate(scenario, streams.estimate, index)
         return TargetDraw(truth, inputs, noise, estimate0, self.priors[index].copy())
 
 
@@ -355,9 +259,9 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
         ModelError: if a policy's planning problem is invalid (e.g. ``rank(C G) < n_d`` with
             the unknown-input filter).
     """
-    targets = scenario.target_models()
-    robot = scenario.robot_model()
-    sensor = scenario.sensor_model(robot, targets[0])
+    targets = target_models(scenario)
+    robot = robot_model(scenario)
+    sensor = sensor_model(scenario, robot, targets[0])
     priors = tuple(np.array(c.sigma0_matrix(), dtype=np.float64) for c in scenario.targets)
     for S in priors:
         S.setflags(write=False)
@@ -421,11 +325,71 @@ def initial_problem(
     """
     streams = run_streams(scenario.study.seed, run_index)
     start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
-    estimate0 = scenario.initial_estimate(streams.estimate)
+    estimate0 = initial_estimate(scenario, streams.estimate)
     seed = scenario.study.seed
     estimates = [estimate0] + [
-        scenario.initial_estimate(target_streams(seed, run_index, i).estimate, i)
+        initial_estimate(scenario, target_streams(seed, run_index, i).estimate, i)
         for i in range(1, scenario.target_count)
     ]
     priors = [c.sigma0_matrix() for c in scenario.targets]
-    return scenario.problem_at(start, np.stack(estimates), np.stack(priors), k=0, policy=policy)
+    return problem_at(scenario, start, np.stack(estimates), np.stack(priors), k=0, policy=policy)
+
+
+def problem_at(
+    scenario: Scenario,
+    robot_state: Any,
+    estimate: Any,
+    covariance: Any,
+    k: int = 0,
+    policy: str | ResolvedPolicy | None = None,
+) -> PlanningProblem:
+    """The planning problem of ``scenario`` at time ``k`` from the filter's current belief.
+
+    Args:
+        scenario: the scenario.
+        robot_state: ``(n_x,)`` the robot's state ``x_k``.
+        estimate: ``(M, n_y)`` the filter's estimates ``ŷ_k`` (never the true targets),
+            one per target (``(n_y,)`` for one target).
+        covariance: ``(M, n_y, n_y)`` the filter's covariances ``Σ_k`` (``(n_y, n_y)``
+            for one target).
+        k: the time index (``k0`` of the problem).
+        policy: a policy name or resolved policy (default: the first policy); gives
+            the horizon, cost and filter.
+    """
+    if policy is None:
+        policy = scenario.policies[0].name
+    pol = scenario.policy(policy) if isinstance(policy, str) else policy
+    robot = robot_model(scenario)
+    y = np.asarray(estimate, dtype=np.float64)
+    S = np.asarray(covariance, dtype=np.float64)
+    models = target_models(scenario)
+    M, n = len(models), models[0].n_y
+    if y.size != n * M or S.size != n * n * M:
+        raise ConfigError(
+            f"problem_at: the scenario tracks {M} target(s); pass one estimate and one"
+            f" covariance per target, shapes ({M}, {n}) and ({M}, {n}, {n}) (or ({n},) and"
+            f" ({n}, {n}) for one target); got {y.shape} and {S.shape}"
+        )
+    return PlanningProblem(
+        robot=robot,
+        x0=np.asarray(robot_state, dtype=np.float64),
+        sensor=sensor_model(scenario, robot),
+        targets=tracked_targets(scenario, models, y.reshape(M, n), S.reshape(M, n, n)),
+        horizon=pol.horizon,
+        cost=cast(CostName, pol.cost),
+        filter=pol.filter,
+        k0=k,
+        filter_parameters=scenario.filter_parameters(pol.filter),
+        obstacles=obstacle_map(scenario),
+    )
+
+
+def tracked_targets(
+    scenario: Scenario, models: Sequence[LinearTarget], estimates: Any, covariances: Any
+) -> tuple[TrackedTarget, ...]:
+    """The targets of a planning problem: ``models`` with the beliefs ``estimates``
+    ``(M, n_y)`` and ``covariances`` ``(M, n_y, n_y)`` and their weights."""
+    return tuple(
+        TrackedTarget(models[i], estimates[i], covariances[i], weight=cfg.weight)
+        for i, cfg in enumerate(scenario.targets)
+    )
