@@ -1,10 +1,14 @@
 """Simulation: scenarios (TOML configuration), closed-loop episodes and Monte-Carlo studies.
 
-* :mod:`infoacq.sim.scenario` — the scenario schema, validation and model builders;
+* :mod:`infoacq.sim.scenario` — the scenario schema, its loaders and validation
+  (:mod:`infoacq.sim.config`); the scenario is data;
+* :mod:`infoacq.sim.world` — what a scenario builds: its models, the random draws of a
+  run, the planning problems and the :class:`~infoacq.sim.world.World` of a study;
 * :mod:`infoacq.sim.episode` — one closed-loop episode (plan, move, measure, filter);
 * :mod:`infoacq.sim.study` — a Monte-Carlo study (many episodes), resumable, on
   :mod:`infoacq.sim.executors`, stored by :mod:`infoacq.sim.store` (files on disk) as the
-  dataset of :mod:`infoacq.sim.dataset` (with the world its figures draw);
+  dataset of :mod:`infoacq.sim.dataset` (with the world its figures draw,
+  :mod:`infoacq.sim.world_description`);
 * :mod:`infoacq.sim.metrics` — its curves and statistics, on :mod:`infoacq.sim.stats`
   (pure statistics) and :mod:`infoacq.sim.tracking` (lost, tracked and re-acquired runs);
   :mod:`infoacq.sim.summary` — one row per policy; :mod:`infoacq.sim.claims` — the paper's
