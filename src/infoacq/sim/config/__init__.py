@@ -2,7 +2,11 @@
 
 * :mod:`.schema` — the generic engine: TOML table <-> dataclass (validation, writing,
   key listing) driven by field metadata;
-* :mod:`.sections` — the declarations of the model sections (``[target]``, ``[sensor]``, ...);
+* :mod:`.sections` — the machinery of the model sections: a section dataclass per model
+  type, from the keys the model class declares;
+* :mod:`.targets`, :mod:`.robots`, :mod:`.sensors`, :mod:`.world_sections`, :mod:`.filters` —
+  the declarations of the model sections (``[target]``, ``[robot]``, ``[sensor]``,
+  ``[[clouds]]``, ``[map]``, ``[[obstacles]]``, the filters' parameters);
 * :mod:`.policies` — the declarations of ``[planner]``, ``[[policies]]`` and ``[study]``;
 * :mod:`.scenario` — :class:`Scenario`: cross-section checks and the model builders;
 * :mod:`.loading` — :func:`load_scenario`, :func:`builtin_scenario`,
@@ -37,17 +41,12 @@ from .policies import (
     PolicyConfig,
     StudyConfig,
 )
+from .robots import RobotConfig, StartAround
 from .scenario import ResolvedPolicy, Scenario
-from .sections import (
-    CloudConfig,
-    InputsConfig,
-    RandomInputs,
-    RobotConfig,
-    SensorConfig,
-    StartAround,
-    TargetConfig,
-)
+from .sensors import SensorConfig
+from .targets import InputsConfig, RandomInputs, TargetConfig
 from .toml import dump_toml
+from .world_sections import CloudConfig
 
 __all__ = [
     "COSTS",

@@ -23,7 +23,8 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.range_sensor import RangeSensor
-from .sections import InputsConfig, StartAround, TargetConfig
+from .robots import StartAround
+from .targets import InputsConfig, TargetConfig
 
 if TYPE_CHECKING:
     from .scenario import Scenario

@@ -23,7 +23,7 @@ from ...planning.registry import PLANNERS
 from .policies import PRUNING_OPTIONS
 from .scenario import Scenario
 from .schema import iter_keys, parse
-from .sections import InputsConfig
+from .targets import InputsConfig
 
 __all__ = [
     "builtin_scenario",

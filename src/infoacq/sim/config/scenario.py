@@ -32,6 +32,7 @@ from ...models.world import Regions
 from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .estimate import check_study_size
 from .feasibility import START_TRIES, check_numbers, check_start
+from .filters import ImmConfig
 from .policies import (
     DEFAULT_POLICIES,
     DEFAULT_SEARCH_PARTICLES,
@@ -42,20 +43,12 @@ from .policies import (
     Scalar,
     StudyConfig,
 )
+from .robots import DEFAULT_ROBOT_NAME, RobotConfig, StartAround
 from .schema import key, model_errors, to_plain
-from .sections import (
-    DEFAULT_ROBOT_NAME,
-    CloudConfig,
-    ImmConfig,
-    InputsConfig,
-    MapConfig,
-    ObstacleConfig,
-    RobotConfig,
-    SensorConfig,
-    StartAround,
-    TargetConfig,
-)
+from .sensors import SensorConfig
+from .targets import InputsConfig, TargetConfig
 from .toml import dump_toml
+from .world_sections import CloudConfig, MapConfig, ObstacleConfig
 
 if TYPE_CHECKING:
     from ...planning import PlanningProblem, TrackedTarget
