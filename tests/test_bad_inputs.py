@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 1008, plan: 1008, verify: 1008.
+run: 1033, plan: 1033, verify: 1033.
 """
 
 from __future__ import annotations
@@ -192,6 +192,9 @@ def schema_keys(
                 yield from schema_keys(s.section, value, where)
             if s.kind == "tables" and isinstance(value, list) and value and s.section is not None:
                 yield from schema_keys(s.section, value[0], (*where, 0))
+            if s.kind == "named_tables" and isinstance(value, dict) and s.section is not None:
+                for name, table in value.items():  # [filters.imm]: the IMM filter's section
+                    yield from schema_keys(s.section.section(name), table, (*where, name))
 
 
 def tables(data: Any, path: Path_ = ()) -> Iterator[Path_]:
@@ -209,7 +212,7 @@ def _wrong_types(k: Key) -> dict[str, Any]:
         return {"string": "x", "boolean": True, **({"fraction": 1.5} if k.kind == "int" else {})}
     if k.kind in ("bool", "str"):
         return {"number": 1, "array": [1]} if k.kind == "str" else {"string": "yes", "number": 1}
-    if k.kind in ("table", "tables", "options"):
+    if k.kind in ("table", "tables", "named_tables", "options"):
         return {"number": 1, "string": "x"}
     return {"boolean": True}  # one_of: no form takes a boolean
 
@@ -246,7 +249,7 @@ def value_mutations(k: Key) -> Iterator[tuple[str, Any, str]]:
         yield "row-not-array", [1.0], "[0]"
         if k.length is not None:
             yield "row-too-long", [[0.5] * (k.length + 1)], "[0]"
-    if k.choice_names():
+    if k.choice_names() and k.kind != "named_tables":  # its names: see explicit_cases
         yield "misspelt-choice", k.choice_names()[0] + "x", ""
 
 
@@ -287,6 +290,9 @@ def base_documents() -> dict[str, dict[str, Any]]:
     explicit["robot"]["start"] = [[5.0, 5.0]]
     se2 = copy.deepcopy(small)
     se2["robot"] = {"type": "se2", "start": [[5.0, 5.0, 90.0]]}
+    imm = copy.deepcopy(small)
+    imm["policies"][0]["predictor"] = "imm"
+    imm["filters"] = {"imm": {"transition": [[0.9, 0.1], [0.2, 0.8]], "manoeuvre_variance": 2.0}}
     listed_random = copy.deepcopy(listed)
     del listed_random["targets"][0]["inputs"]["accelerations"]
     listed_random["targets"][0]["inputs"]["random"] = {"magnitude": [0.5, 1.0], "seed": 1}
@@ -298,6 +304,7 @@ def base_documents() -> dict[str, dict[str, Any]]:
         "random": random,
         "explicit": explicit,
         "se2": se2,
+        "imm": imm,
     }
 
 
@@ -453,6 +460,18 @@ def explicit_cases() -> Iterator[Case]:
         "size:cloud-corner-1e308", "clouds[0].upper", ("clouds", 0, "upper"), [40.0, 1e308]
     )
     yield doc_case("size:inputs.steps-repeated", "inputs.steps", ("inputs", "steps"), [3, 3])
+    imm = {"transition": [[0.9, 0.1], [0.2, 0.8]]}
+    yield doc_case("filters:unknown-name", "filters.imx", ("filters",), {"imx": {}})
+    yield doc_case("filters:key-of-uif", "filters.uif.transition", ("filters",), {"uif": imm})
+    yield doc_case(
+        "filters:imm-rows-sum",
+        "filters.imm.transition",
+        ("filters",),
+        {"imm": {"transition": [[0.9, 0.2], [0.1, 0.9]]}},
+    )
+    both = copy.deepcopy(small)
+    both["filters"], both["imm"] = {"imm": imm}, imm
+    yield Case("filters:imm-and-filters.imm", "imm", _encode(both))
     yield doc_case(
         "cost:state+input-with-kalman",
         "policies[2].cost",

@@ -38,6 +38,7 @@ KINDS = (
     "matrix",
     "table",
     "tables",
+    "named_tables",
     "options",
     "one_of",
     "callable",
@@ -86,7 +87,9 @@ class Key:
     Attributes:
         kind: one of :data:`KINDS`. ``"floats"``/``"ints"``: arrays of numbers/integers;
             ``"matrix"``: an array of rows of numbers; ``"table"``: a nested section (the
-            field's dataclass); ``"tables"``: an array of such tables; ``"options"``: a
+            field's dataclass); ``"tables"``: an array of such tables; ``"named_tables"``: a
+            table of tables by name (``[filters.imm]``), the names the ``choices``, each
+            table parsed by the dataclass ``section.section(name)``; ``"options"``: a
             table of scalars checked by the section's validator; ``"one_of"``: one of the
             ``forms``, chosen by the TOML type of the value; ``"callable"``: a function
             (planner options for library use only, never in a scenario file).
@@ -107,13 +110,18 @@ class Key:
         forms: ``(TOML type, Key)`` alternatives of a ``"one_of"`` key; TOML types are
             ``"number"``, ``"string"``, ``"array"``, ``"table"``.
         expect: what a ``"one_of"`` key must be, in words (for the error message).
-        section: the dataclass of a ``"table"``/``"tables"`` key (or a form of it).
+        section: the dataclass of a ``"table"``/``"tables"`` key (or a form of it); of a
+            ``"named_tables"`` key, a class whose ``section(name)`` gives each name's.
         required: whether a file must give the key (even if the dataclass has a default).
         missing: the fix quoted when a required key is missing.
         aliases: former names, still accepted with a :class:`DeprecationWarning`.
         omit_default: leave the key out of written files when it has its default (for
             keys added later, so that written files stay as they were).
         conflicts: keys of the same table that cannot be given together with this one.
+        moved_from: former keys of the same table that are now entries of this
+            ``"named_tables"`` key under the same name (``filters`` with ``("imm",)``: a
+            table ``[imm]`` is read as ``[filters.imm]``, with a :class:`DeprecationWarning`;
+            giving both is an error).
     """
 
     kind: str
@@ -138,6 +146,7 @@ class Key:
     aliases: tuple[str, ...] = ()
     omit_default: bool = False
     conflicts: tuple[str, ...] = ()
+    moved_from: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -253,8 +262,8 @@ class Key:
 
         Raises:
             ConfigError: one line starting with ``path`` (or ``error``).
-            TypeError: for a section kind (``"table"``, ``"tables"``, ``"options"``,
-                ``"one_of"``) or ``"callable"``.
+            TypeError: for a section kind (``"table"``, ``"tables"``, ``"named_tables"``,
+                ``"options"``, ``"one_of"``) or ``"callable"``.
         """
         kind = self.kind
         if kind == "float":

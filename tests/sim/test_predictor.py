@@ -1,4 +1,4 @@
-"""Tests of the policies' ``predictor`` and the ``[imm]`` scenario section.
+"""Tests of the policies' ``predictor`` and the ``[filters.imm]`` scenario section.
 
 References: a Kalman filter run by hand along a finished episode (the predictor's belief the
 planner must have used), the same policy without ``predictor`` (identical results), and the
@@ -74,7 +74,9 @@ def test_an_explicit_predictor_equal_to_the_filter_changes_nothing() -> None:
 
 def test_the_imm_predictor_uses_the_files_parameters() -> None:
     imm = {"transition": [[0.8, 0.2], [0.5, 0.5]], "manoeuvre_variance": 2.5}
-    scenario = small([{"name": "p", "method": "rvi", "filter": "uif", "predictor": "imm"}], imm=imm)
+    scenario = small(
+        [{"name": "p", "method": "rvi", "filter": "uif", "predictor": "imm"}], filters={"imm": imm}
+    )
     setup = build_world(scenario).setup("p")
     assert setup.predictors[0] == ImmFilter(
         scenario.target_model(), transition=((0.8, 0.2), (0.5, 0.5)), manoeuvre_variance=2.5
@@ -83,12 +85,12 @@ def test_the_imm_predictor_uses_the_files_parameters() -> None:
     assert np.all(np.isfinite(ep.estimate)) and ep.steps == 8
     # written and read back with the section
     assert scenario_from_dict(scenario.to_dict()) == scenario
-    assert scenario.to_dict()["imm"]["manoeuvre_variance"] == 2.5
+    assert scenario.to_dict()["filters"]["imm"]["manoeuvre_variance"] == 2.5
 
 
 def test_old_files_mean_the_same() -> None:
     paper = builtin_scenario("paper")
-    assert "imm" not in paper.to_dict()
+    assert "imm" not in paper.to_dict() and "filters" not in paper.to_dict()
     before = [p for p in paper.to_dict()["policies"] if p["name"] != "recommended"]
     assert before and all("predictor" not in p for p in before)
     pol = paper.policy("rvi")
@@ -96,12 +98,13 @@ def test_old_files_mean_the_same() -> None:
 
 
 def test_imm_as_the_planning_filter_plans_with_the_files_parameters() -> None:
-    """filter = "imm": the planning problems' map is the IMM map of the file's [imm]
+    """filter = "imm": the planning problems' map is the IMM map of the file's [filters.imm]
     parameters (its mode-averaged process noise), and the episode runs."""
     from infoacq.estimation import ImmMap
 
     scenario = small(
-        [{"name": "p", "method": "rvi", "filter": "imm"}], imm={"manoeuvre_variance": 2.0}
+        [{"name": "p", "method": "rvi", "filter": "imm"}],
+        filters={"imm": {"manoeuvre_variance": 2.0}},
     )
     problems: list[Any] = []
     ep = run_episode(scenario, "p", 0, planner=recording_planner(problems))
@@ -120,18 +123,21 @@ def test_imm_as_the_planning_filter_plans_with_the_files_parameters() -> None:
     [
         (
             {"transition": [[0.9, 0.2], [0.1, 0.9]]},
-            r"^imm\.transition: row 0 sums to 1\.1; each row \(the probabilities of the next"
-            r" mode\) must sum to 1$",
+            r"^filters\.imm\.transition: row 0 sums to 1\.1; each row \(the probabilities of"
+            r" the next mode\) must sum to 1$",
         ),
-        ({"transition": [[0.9, 0.1]]}, r"^imm\.transition: "),
-        ({"transition": [[1.5, -0.5], [0.1, 0.9]]}, r"^imm\.transition: must have entries >= 0"),
-        ({"manoeuvre_variance": -1.0}, r"^imm\.manoeuvre_variance: "),
+        ({"transition": [[0.9, 0.1]]}, r"^filters\.imm\.transition: "),
+        (
+            {"transition": [[1.5, -0.5], [0.1, 0.9]]},
+            r"^filters\.imm\.transition: must have entries >= 0",
+        ),
+        ({"manoeuvre_variance": -1.0}, r"^filters\.imm\.manoeuvre_variance: "),
         ({"manoeuvre_varience": 1.0}, r"did you mean manoeuvre_variance"),
     ],
 )
 def test_bad_imm_keys_are_refused_in_one_line(imm: dict[str, Any], pattern: str) -> None:
     with pytest.raises(ConfigError, match=pattern) as info:
-        small([{"name": "p", "method": "rvi", "predictor": "imm"}], imm=imm)
+        small([{"name": "p", "method": "rvi", "predictor": "imm"}], filters={"imm": imm})
     assert "\n" not in str(info.value)
 
 

@@ -29,6 +29,7 @@ Riccati map with the mode-averaged process noise; :data:`SPEC` is the registry e
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
@@ -36,6 +37,7 @@ import numpy as np
 
 from .._validate import FloatArray, as_float_array
 from ..errors import ModelError
+from ..models._config import config_key
 from ..models.target import LinearTarget
 from ._linalg import _sym, _t
 from .base import (
@@ -296,13 +298,29 @@ class ImmFilter(FilterBase):
         manoeuvre_variance: ``s`` of the manoeuvre mode, default
             :data:`DEFAULT_MANOEUVRE_VARIANCE`.
 
+    Both parameters are scenario keys (``[filters.imm]``), declared here with
+    :func:`~infoacq.models._config.config_key`.
+
     Raises:
         ModelError: for a transition matrix that is not ``2 x 2`` with rows summing to 1, or
             a negative manoeuvre variance.
     """
 
-    transition: tuple[tuple[float, ...], ...] = DEFAULT_TRANSITION
-    manoeuvre_variance: float = DEFAULT_MANOEUVRE_VARIANCE
+    transition: tuple[tuple[float, ...], ...] = config_key(
+        DEFAULT_TRANSITION,
+        kind="matrix",
+        rows=len(MODE_NAMES),
+        length=len(MODE_NAMES),
+        doc="mode-transition matrix: row i gives the probabilities of the next mode after"
+        f" mode i (modes {', '.join(MODE_NAMES)}); rows sum to 1",
+    )
+    manoeuvre_variance: float = config_key(
+        DEFAULT_MANOEUVRE_VARIANCE,
+        kind="float",
+        low=0.0,
+        hint="the manoeuvre mode's input variance",
+        doc="variance (m/s^2)^2 of the manoeuvre mode's noise in the directions of G",
+    )
     map_type: ClassVar[type[CovarianceMap]] = ImmMap
     #: :func:`~.base.psd_factor` of :meth:`mode_noise` by step (computed once per step).
     _noise_factors: dict[int, FloatArray] = field(
@@ -315,6 +333,16 @@ class ImmFilter(FilterBase):
         object.__setattr__(self, "transition", _as_transition_tuple(Pi))
         s = _check_manoeuvre_variance(self.manoeuvre_variance)
         object.__setattr__(self, "manoeuvre_variance", s)
+
+    @classmethod
+    def check_parameters(cls, parameters: Mapping[str, Any], where: str) -> None:
+        """What the declared keys cannot say: the rows of ``transition`` sum to 1
+        (:func:`check_transition_matrix`; a scenario calls this once, on load).
+
+        Raises:
+            ModelError: naming ``where.transition``.
+        """
+        check_transition_matrix(parameters["transition"], name=f"{where}.transition")
 
     @property
     def transition_matrix(self) -> FloatArray:

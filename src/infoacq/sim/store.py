@@ -318,11 +318,12 @@ def check_or_write_config(
             ) from None
         from .config.loading import listed_config  # the layout of earlier folders, listed
 
-        where = _first_difference(listed_config(saved), config)
+        listed = listed_config(saved)
+        where = _first_difference(listed, config)
         if where is not None:
             raise ConfigError(
                 f"{out_dir} holds a study of a different configuration ({where}:"
-                f" saved {_lookup(saved, where)!r}, requested {_lookup(config, where)!r});"
+                f" saved {_lookup(listed, where)!r}, requested {_lookup(config, where)!r});"
                 " choose another output directory or delete that one to start afresh"
             )
         copy_study_files(out_dir, files or {})

@@ -103,7 +103,8 @@ def test_every_key_file_uses_every_key() -> None:
     # filter's parameters, the policies' predictor, target samples and re-acquisition; the
     # re-planning period; maps; the SE(2) robot) are new; old files cannot use them.
     new = {"robot.type", "sensor.type", "planner.certify", "policies[].certify"}
-    new |= {"imm", "imm.transition", "imm.manoeuvre_variance", "policies[].predictor"}
+    new |= {"imm", "policies[].predictor"}  # [imm], now [filters.imm] (its deprecated name)
+    new |= {"filters"} | {f"filters.imm.{k}" for k in ("transition", "manoeuvre_variance")}
     new |= {f"policies[].{k}" for k in ("samples", "reacquire")}
     new |= {f"policies[].search_{k}" for k in ("horizon", "particles")}
     new |= {"policies[].replan_every"}

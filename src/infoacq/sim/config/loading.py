@@ -52,11 +52,13 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
 
 
 def listed_config(data: Mapping[str, Any]) -> dict[str, Any]:
-    """A resolved configuration (plain data, as a study folder saves it) in the listed layout
-    that :meth:`Scenario.to_dict` writes: ``[target]`` with ``[inputs]`` as the first entry of
-    ``targets``, and every target's ``tau`` given. A configuration already listed is returned
-    as it is (a copy). Folders written before the targets were listed are compared with this.
+    """A resolved configuration (plain data, as a study folder saves it) in the current
+    layout that :meth:`Scenario.to_dict` writes: ``[target]`` with ``[inputs]`` as the first
+    entry of ``targets``, every target's ``tau`` given, and ``[imm]`` as ``[filters.imm]``
+    (where ``imm`` was). A configuration already in that layout is returned as it is (a
+    copy). Folders written by earlier versions are compared with this.
     """
+    data = _filters_moved(data)
     if "target" not in data and "inputs" not in data:
         return dict(data)
     first = dict(data.get("target", {}))
@@ -72,6 +74,32 @@ def listed_config(data: Mapping[str, Any]) -> dict[str, Any]:
     for k, v in data.items():  # the listed targets where [target] was, in to_dict's order
         if k in ("target", "inputs", "targets"):
             out.setdefault("targets", targets)
+        else:
+            out[k] = v
+    return out
+
+
+def _moved_tables() -> dict[str, str]:
+    """The former top-level tables still read, and the key each is now an entry of
+    (``{"imm": "filters"}``: ``[imm]`` is ``[filters.imm]``)."""
+    return {
+        old: f.name
+        for f in dataclasses.fields(Scenario)
+        if "key" in f.metadata
+        for old in f.metadata["key"].moved_from
+    }
+
+
+def _filters_moved(data: Mapping[str, Any]) -> dict[str, Any]:
+    """``data`` with each table the schema reads at a new place (``[imm]``: the ``filters``
+    key's ``moved_from``) moved there, in the place of the old one."""
+    moved = _moved_tables()
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if k in moved:
+            out.setdefault(moved[k], {})[k] = v
+        elif k in out and isinstance(v, Mapping):  # the new key after the old one
+            out[k] = {**v, **out[k]}
         else:
             out[k] = v
     return out
@@ -215,7 +243,7 @@ def _override_path(key: str) -> list[str]:
     parts = key.replace("__", ".").split(".")
     if len(parts) > 1:
         return parts
-    if key in {f.name for f in dataclasses.fields(Scenario)}:
+    if key in {f.name for f in dataclasses.fields(Scenario)} | set(_moved_tables()):
         return [key]
     for section in _BARE_SECTIONS:
         if key in _section_keys(section):
@@ -322,7 +350,7 @@ def scenario_keys_markdown() -> str:
     lines = [
         "# Scenario keys",
         "",
-        "Generated from the schema (`infoacq.sim.config.sections`) by",
+        "Generated from the schema (`infoacq.sim.config`) by",
         "`infoacq.sim.config.scenario_keys_markdown()`; do not edit by hand.",
         "Every key except `target.y0` has a default. A `[[name]]` key is an array of tables;",
         "`name[]` below lists the keys of each entry.",

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError, ModelError
-from ...estimation.registry import filter_spec
+from ...estimation.registry import filter_names, filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.occupancy_grid import load_occupancy_grid
 from ...models.robot import MotionModel
@@ -32,7 +32,7 @@ from ...models.world import Regions
 from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .estimate import check_study_size
 from .feasibility import START_TRIES, check_numbers, check_start
-from .filters import ImmConfig
+from .filters import FilterConfig, filter_parameters
 from .policies import (
     DEFAULT_POLICIES,
     DEFAULT_SEARCH_PARTICLES,
@@ -176,12 +176,16 @@ class Scenario:
         omit_default=True,
         doc="polygon obstacles: block the robot's moves and the sensor's line of sight",
     )
-    imm: ImmConfig = key(
-        factory=ImmConfig,
-        kind="table",
-        section=ImmConfig,
+    filters: tuple[tuple[str, FilterConfig], ...] = key(
+        (),
+        kind="named_tables",
+        section=FilterConfig,
+        choices=filter_names,
+        moved_from=("imm",),
         omit_default=True,
-        doc="the IMM filter's parameters (policies with filter or predictor 'imm')",
+        doc="the filters' parameters, one [filters.NAME] table per filter (of the policies'"
+        " filter or predictor), each key declared by the filter's class; a filter without"
+        " parameters takes an empty table ([imm]: the deprecated form of [filters.imm])",
     )
     planner: PlannerConfig = key(
         factory=PlannerConfig, kind="table", section=PlannerConfig, doc="defaults of every policy"
@@ -686,9 +690,10 @@ class Scenario:
         return np.concatenate(states)
 
     def filter_parameters(self, name: str) -> dict[str, Any]:
-        """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for
-        the others), as keyword arguments of ``FilterSpec.make_filter``."""
-        return self.imm.parameters() if name == "imm" else {}
+        """The scenario's parameters of filter ``name`` (its ``[filters.NAME]`` table, the
+        defaults of the keys it leaves out; none for a filter that declares no keys), as
+        keyword arguments of ``FilterSpec.make_filter``."""
+        return filter_parameters(self.filters, name)
 
     def sigma0(self, index: int = 0) -> FloatArray:
         """Target ``index``'s prior covariance ``Σ₀`` as an ``(n_y, n_y)`` array."""

@@ -14,7 +14,9 @@ that declaration for everything:
 A section whose keys depend on one of its values (``[sensor]``: the keys of the selected
 sensor type) is a class with two class methods instead of fields: ``section_for(data,
 path)`` returns the dataclass that parses ``data``, and ``variants()`` returns the possible
-dataclasses by label, for the key list.
+dataclasses by label, for the key list. A ``"named_tables"`` key (``filters``) is a table of
+tables whose names select their dataclass (``[filters.imm]``: the IMM filter's section,
+``section.section("imm")``, made from a registry).
 
 Every error is one :class:`~infoacq.errors.ConfigError` line that starts with the key path,
 e.g. ``sensor.max_rnage: unknown key (did you mean max_range?)``.
@@ -23,6 +25,7 @@ e.g. ``sensor.max_rnage: unknown key (did you mean max_range?)``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import MISSING, dataclass
@@ -112,6 +115,30 @@ def _options(path: str, value: Any) -> tuple[tuple[str, Any], ...]:
     return tuple(sorted((str(n), v) for n, v in value.items()))
 
 
+def _named_tables(path: str, value: Any, k: Key) -> tuple[tuple[str, Any], ...]:
+    """A ``"named_tables"`` value: ``(name, section)`` pairs sorted by name, each table
+    parsed by the dataclass its name selects; a table equal to its section's defaults says
+    nothing and is left out (so that a file giving it equals one that does not)."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(
+            f"{path}: must be a table of tables (write [{path}.NAME] sections); got"
+            f" {type_name(value)}"
+        )
+    kinds = _section(k, path)
+    out: list[tuple[str, Any]] = []
+    for name, table in value.items():
+        where = join(path, str(name))
+        cls: type[Any] = model_errors(where, functools.partial(kinds.section, name))
+        section = parse(cls, table, where)
+        try:
+            default = cls()
+        except (TypeError, ConfigError, ModelError):  # a section without defaults
+            default = None
+        if section != default:
+            out.append((str(name), section))
+    return tuple(sorted(out, key=lambda entry: entry[0]))
+
+
 def _value(path: str, value: Any, k: Key) -> Any:
     """``value`` of the key at ``path`` validated and converted (tuples, floats, sections)."""
     kind = k.kind
@@ -127,6 +154,8 @@ def _value(path: str, value: Any, k: Key) -> Any:
             )
         cls = _section(k, path)
         return tuple(parse(cls, v, f"{path}[{i}]") for i, v in enumerate(value))
+    if kind == "named_tables":
+        return _named_tables(path, value, k)
     if kind == "options":
         return _options(path, value)
     forms = dict(k.forms)
@@ -155,6 +184,31 @@ def _section(k: Key, path: str) -> type[Any]:
 
 def _keys(cls: type[Any]) -> list[tuple[dataclasses.Field[Any], Key]]:
     return [(f, f.metadata["key"]) for f in dataclasses.fields(cls) if "key" in f.metadata]
+
+
+def _moved(declared: list[tuple[dataclasses.Field[Any], Key]], data: Any, path: str) -> Any:
+    """``data`` with each former key of a ``"named_tables"`` key (its ``moved_from``) moved
+    into it under the same name, with a :class:`DeprecationWarning`."""
+    for f, k in declared:
+        for old in k.moved_from:
+            tables = data.get(f.name, {})
+            if old not in data or not isinstance(tables, Mapping):
+                continue  # nothing to move, or the new key's own error is the message
+            before, now = join(path, old), join(join(path, f.name), old)
+            if old in tables:
+                raise ConfigError(
+                    f"{before}: give [{now}] or its old name [{before}], not both; remove"
+                    f" [{before}]"
+                )
+            warnings.warn(
+                f"{before}: the table is deprecated; call it [{now}]",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+            moved = {n: v for n, v in data.items() if n != old}
+            moved[f.name] = {**tables, old: data[old]}
+            data = moved
+    return data
 
 
 def _default(f: dataclasses.Field[Any]) -> Any:
@@ -192,13 +246,16 @@ def parse(
     names = {f.name: f.name for f, _ in declared}
     names.update({a: f.name for f, k in declared for a in k.aliases})
     for given in data:
-        if given not in names:
+        if given not in names and not any(given in k.moved_from for _, k in declared):
             allowed = [f.name for f, _ in declared]
             close = close_match(str(given), allowed)
             where = join(path, str(given))
             if close:
                 raise ConfigError(f"{where}: unknown key (did you mean {close}?)")
+            if not allowed:
+                raise ConfigError(f"{where}: unknown key; this table takes no keys")
             raise ConfigError(f"{where}: unknown key; allowed keys are {', '.join(allowed)}")
+    data = _moved(declared, data, path)
     for f, k in declared:
         for other in k.conflicts:
             if f.name in data and other in data:
@@ -248,6 +305,8 @@ def to_plain(obj: Any) -> Any:
                 continue
             if k.kind == "options":
                 out[f.name] = dict(value)
+            elif k.kind == "named_tables":
+                out[f.name] = {name: to_plain(section) for name, section in value}
             else:
                 out[f.name] = to_plain(value)
         return out
@@ -313,6 +372,7 @@ def _describe(k: Key) -> str:
         "matrix": "matrix",
         "table": "table",
         "tables": "array of tables",
+        "named_tables": "table of tables by name",
         "options": "table of options",
     }
     text = words[k.kind]
@@ -338,8 +398,8 @@ def _default_text(f: dataclasses.Field[Any], k: Key) -> str:
         k.kind == "tables" and value != ()
     ):
         return "see below"
-    if k.kind == "options":
-        return "{}"
+    if k.kind in ("options", "named_tables"):
+        return "{}" if not value else "see below"
     plain = to_plain(value)
     if isinstance(plain, bool):
         return "true" if plain else "false"
@@ -351,6 +411,8 @@ def _default_text(f: dataclasses.Field[Any], k: Key) -> str:
 def _sections(k: Key) -> list[tuple[str, type[Any]]]:
     if k.kind in ("table", "tables") and k.section is not None:
         return [("[]" if k.kind == "tables" else "", k.section)]
+    if k.kind == "named_tables" and k.section is not None:
+        return [("." + toml_key(name), k.section.section(name)) for name in k.choice_names()]
     return [
         (suffix, sub)
         for _, form in k.forms
@@ -375,6 +437,10 @@ def iter_keys(cls: type[Any], path: str = "") -> Iterator[KeyInfo]:
         yield KeyInfo(where, _describe(k), _default_text(f, k), k.doc + aliases)
         for suffix, sub in _sections(k):
             yield from iter_keys(sub, where + suffix)
+        for old in k.moved_from:
+            now = join(where, old)
+            doc = f"deprecated alias of [{now}]: the same keys, read with a warning; write [{now}]"
+            yield KeyInfo(join(path, old), "table", "none", doc)
 
 
 def _variant_keys(variants: Mapping[str, type[Any]], path: str) -> Iterator[KeyInfo]:

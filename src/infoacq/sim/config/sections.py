@@ -147,13 +147,14 @@ _S = TypeVar("_S")
 
 def _section_of(
     kind: str,
-    registry: Mapping[str, type[Any]],
-    made: dict[tuple[str, type[Any]], _S],
-    make: Callable[[str, type[Any]], _S],
+    registry: Mapping[str, Any],
+    made: dict[tuple[str, Any], _S],
+    make: Callable[[str, Any], _S],
     name: str,
 ) -> _S:
     """The dataclass of model type ``name`` of ``registry``, made by ``make`` on first use
-    and remembered in ``made`` by (name, class), so a re-registered name gets its own."""
+    and remembered in ``made`` by (name, entry), so a re-registered name gets its own (the
+    entry: a model class, or a registry's own entry such as a filter's spec)."""
     model = model_type(registry, name, kind)
     section = made.get((name, model))
     if section is None:
