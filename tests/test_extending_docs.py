@@ -59,9 +59,17 @@ def test_every_block_runs_in_order(
     # The printed errors are the ones the page shows.
     out = capsys.readouterr().out
     assert "beam option width: must be >= 1; got 0" in out
+    assert "filters.manoeuvre-kalman.manoeuvre_variance: must be finite and >= 0" in out
     assert "sensor.max_rnage: unknown key (did you mean max_range?)" in out
     assert "robot.start[0]: must be [p1, p2]; got 3 entries" in out
     assert "target.y0: must have 6 entries; got 4" in out
+    # The page's filter takes its declared parameter from the scenario's [filters] table.
+    kalman_scenario = namespace["kalman_scenario"]
+    built = FILTERS["manoeuvre-kalman"].make_filter(
+        kalman_scenario.target_model(), **kalman_scenario.filter_parameters("manoeuvre-kalman")
+    )
+    assert type(built) is namespace["ManoeuvreKalmanFilter"]
+    assert built.manoeuvre_variance == 2.0 and built.covariance_map().manoeuvre_variance == 2.0
     # The page's sensor is what the scenario built and the episode measured with.
     scenario = namespace["scenario"]
     sensor = scenario.sensor_model()

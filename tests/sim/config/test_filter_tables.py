@@ -69,6 +69,7 @@ def test_a_filters_table_sets_the_filters_parameters(tmp_path: Path) -> None:
     assert written["filters"] == {"imm": IMM}
     assert "imm" not in written
     assert scenario_from_dict(written) == scenario
+    assert "\n[filters.imm]\ntransition = [[0.8, 0.2], [0.4, 0.6]]\n" in scenario.to_toml()
     assert scenario_from_dict(tomllib.loads(scenario.to_toml())) == scenario
     assert pickle.loads(pickle.dumps(scenario)) == scenario
 

@@ -57,17 +57,31 @@ def _is_table_array(value: Any) -> bool:
     return isinstance(value, list) and bool(value) and all(isinstance(v, Mapping) for v in value)
 
 
+def _is_table_of_tables(value: Any) -> bool:
+    return (
+        isinstance(value, Mapping)
+        and bool(value)
+        and all(isinstance(v, Mapping) and v for v in value.values())
+    )
+
+
 def dump_toml(data: Mapping[str, Any]) -> str:
-    """``data`` as TOML: top-level tables as ``[name]``, non-empty lists of tables as
-    ``[[name]]``, everything deeper inline, one key per line."""
+    """``data`` as TOML: top-level tables as ``[name]`` (a table of tables, such as
+    ``filters``, as ``[name.entry]`` sections), non-empty lists of tables as ``[[name]]``,
+    everything deeper inline, one key per line."""
     lines: list[str] = []
     for key, value in data.items():
         if not isinstance(value, Mapping) and not _is_table_array(value):
             lines.append(f"{toml_key(key)} = {_toml_value(value)}")
     for key, value in data.items():
-        entries = [value] if isinstance(value, Mapping) else value if _is_table_array(value) else []
-        header = f"[{toml_key(key)}]" if isinstance(value, Mapping) else f"[[{toml_key(key)}]]"
-        for entry in entries:
+        name = toml_key(key)
+        if _is_table_of_tables(value):
+            sections = [(f"[{name}.{toml_key(str(k))}]", v) for k, v in value.items()]
+        elif isinstance(value, Mapping):
+            sections = [(f"[{name}]", value)]
+        else:
+            sections = [(f"[[{name}]]", v) for v in value] if _is_table_array(value) else []
+        for header, entry in sections:
             lines += ["", header]
             lines += [f"{toml_key(str(k))} = {_toml_value(v)}" for k, v in entry.items()]
     return "\n".join(lines) + "\n"
