@@ -1,7 +1,8 @@
 """How a model class declares its scenario keys: on its own dataclass fields.
 
 A model field declared with :func:`config_key` is also a key of the model's scenario section
-(``[sensor]``, ``[robot]``): the model declares the key once — its default (the field's), its
+(``[sensor]``, ``[robot]``, ``[target]``; a filter's field: its ``[filters.NAME]`` table): the
+model declares the key once — its default (the field's), its
 kind, range and meaning, and the unit the scenario file writes it in if that differs from the
 model's (:data:`UNITS`: headings and turn rates are written in degrees and held in radians).
 A field marked :data:`FROM_SCENARIO` is filled from another part of the scenario instead.
