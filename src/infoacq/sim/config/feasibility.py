@@ -25,7 +25,8 @@ from ...errors import ConfigError
 from ...models.range_sensor import RangeSensor
 from ..world.models import obstacle_map, regions, target_position
 from ..world.starts import START_TRIES
-from .sections import InputsConfig, StartAround, TargetConfig
+from .robots import StartAround
+from .targets import InputsConfig, TargetConfig
 
 if TYPE_CHECKING:
     from .scenario import Scenario

@@ -19,8 +19,9 @@ from typing import Any
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
-from ...estimation.registry import filter_spec
+from ...estimation.registry import filter_names, filter_spec
 from ...planning.search import DEFAULT_SEARCH_HORIZON
+from .filters import FilterConfig, filter_parameters
 from .policies import (
     DEFAULT_POLICIES,
     DEFAULT_SEARCH_PARTICLES,
@@ -30,19 +31,12 @@ from .policies import (
     Scalar,
     StudyConfig,
 )
+from .robots import DEFAULT_ROBOT_NAME, RobotConfig
 from .schema import key, to_plain
-from .sections import (
-    DEFAULT_ROBOT_NAME,
-    CloudConfig,
-    ImmConfig,
-    InputsConfig,
-    MapConfig,
-    ObstacleConfig,
-    RobotConfig,
-    SensorConfig,
-    TargetConfig,
-)
+from .sensors import SensorConfig
+from .targets import InputsConfig, TargetConfig
 from .toml import dump_toml
+from .world_sections import CloudConfig, MapConfig, ObstacleConfig
 
 __all__ = ["ResolvedPolicy", "Scenario"]
 
@@ -167,12 +161,16 @@ class Scenario:
         omit_default=True,
         doc="polygon obstacles: block the robot's moves and the sensor's line of sight",
     )
-    imm: ImmConfig = key(
-        factory=ImmConfig,
-        kind="table",
-        section=ImmConfig,
+    filters: tuple[tuple[str, FilterConfig], ...] = key(
+        (),
+        kind="named_tables",
+        section=FilterConfig,
+        choices=filter_names,
+        moved_from=("imm",),
         omit_default=True,
-        doc="the IMM filter's parameters (policies with filter or predictor 'imm')",
+        doc="the filters' parameters, one [filters.NAME] table per filter (of the policies'"
+        " filter or predictor), each key declared by the filter's class; a filter without"
+        " parameters takes an empty table ([imm]: the deprecated form of [filters.imm])",
     )
     planner: PlannerConfig = key(
         factory=PlannerConfig, kind="table", section=PlannerConfig, doc="defaults of every policy"
@@ -245,9 +243,10 @@ class Scenario:
         return "inputs" if where == "target" else f"{where}.inputs"
 
     def filter_parameters(self, name: str) -> dict[str, Any]:
-        """The scenario's parameters of filter ``name`` (``[imm]`` for ``"imm"``; none for
-        the others), as keyword arguments of ``FilterSpec.make_filter``."""
-        return self.imm.parameters() if name == "imm" else {}
+        """The scenario's parameters of filter ``name`` (its ``[filters.NAME]`` table, the
+        defaults of the keys it leaves out; none for a filter that declares no keys), as
+        keyword arguments of ``FilterSpec.make_filter``."""
+        return filter_parameters(self.filters, name)
 
     def sigma0(self, index: int = 0) -> FloatArray:
         """Target ``index``'s prior covariance ``Σ₀`` as an ``(n_y, n_y)`` array."""

@@ -34,9 +34,10 @@ from ..world.models import (
 from ..world.starts import check_apart
 from .estimate import check_study_size
 from .feasibility import check_numbers, check_start
+from .robots import DEFAULT_ROBOT_NAME, RobotConfig, StartAround
 from .scenario import Scenario
 from .schema import model_errors
-from .sections import DEFAULT_ROBOT_NAME, InputsConfig, RobotConfig, StartAround
+from .targets import InputsConfig
 
 __all__ = ["validate_scenario"]
 

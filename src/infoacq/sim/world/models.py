@@ -26,9 +26,9 @@ from ...models.sensor_protocol import SensorModel
 from ...models.target import TargetModel
 from ...models.team import TeamRobot, TeamSensor, members
 from ...models.world import Regions
+from ..config.robots import RobotConfig, StartAround
 from ..config.scenario import Scenario
 from ..config.schema import model_errors
-from ..config.sections import RobotConfig, StartAround
 
 __all__ = [
     "check_runnable",

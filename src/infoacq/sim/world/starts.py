@@ -15,8 +15,8 @@ import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
+from ..config.robots import StartAround
 from ..config.scenario import Scenario
-from ..config.sections import StartAround
 from .models import obstacle_map, regions, target_position
 from .streams import robot_streams, run_streams
 
