@@ -16,12 +16,15 @@ result type (:class:`Plan`) and is listed once, in :data:`PLANNERS`
 * :func:`plan` — dispatch by name, with the optimality certificate
   (:mod:`~.certification`); :class:`RecedingHorizonController` — re-plan each step.
 
-A problem's cost is its :class:`Objective` (:mod:`~.objective`); how a search runs, not part
+A planner's :class:`PlannerSpec` also declares its capabilities: its rough cost
+(:class:`PlanCost`, :mod:`~.cost`), whether it prunes and whether it plans a team robot by
+robot. A problem's cost is its :class:`Objective` (:mod:`~.objective`); how a search runs, not part
 of the problem, is :class:`ExecutionOptions` (:mod:`~.execution`), passed to :func:`plan`.
 """
 
 from .anytime_rvi import anytime
 from .certification import Certificate, certificate, certify, optimal_cost_lower_bound
+from .cost import PerRobotCost, PlanCost, PowerLawCost, StepCost, TreeCost
 from .execution import ExecutionOptions
 from .exhaustive_search import exhaustive, tree_size
 from .greedy_search import greedy
@@ -46,17 +49,22 @@ __all__ = [
     "Layer",
     "Objective",
     "OptionSpec",
+    "PerRobotCost",
     "Plan",
+    "PlanCost",
     "PlanStats",
     "PlannerSpec",
     "PlanningProblem",
+    "PowerLawCost",
     "PruneEvent",
     "RankedControl",
     "RecedingHorizonController",
     "RedundancyDecision",
     "SearchPlan",
+    "StepCost",
     "TargetBlocks",
     "TrackedTarget",
+    "TreeCost",
     "anytime",
     "backtrack",
     "certificate",

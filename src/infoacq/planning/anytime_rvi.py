@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 from .._keys import Key
 from ..errors import ModelError
+from .cost import ANYTIME_COST
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .greedy_search import greedy
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
@@ -197,4 +198,6 @@ SPEC = PlannerSpec(
             nullable=True,
         ),
     ),
+    cost=ANYTIME_COST,
+    prunes=True,
 )

@@ -33,6 +33,7 @@ from .._validate import FloatArray
 from ..errors import ModelError, UnobservableInputError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.team import TeamRobot, TeamSensor, member_sensors, members
+from .cost import RVI_COST, PerRobotCost
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .exhaustive_search import exhaustive
 from .information_bounds import _sqrt_factor, information_matrices
@@ -450,4 +451,6 @@ SPEC = PlannerSpec(
         MERGE_OPTION,
         Key("bool", "each robot's RVI prunes by convex combinations", name="convex"),
     ),
+    cost=PerRobotCost(RVI_COST),
+    decomposes_team=True,
 )

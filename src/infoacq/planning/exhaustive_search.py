@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from .._keys import Key
 from ..errors import PlanningError
+from .cost import EXHAUSTIVE_COST
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .layer import Layer
 from .options import MERGE_OPTION, PlannerSpec
@@ -80,4 +81,5 @@ SPEC = PlannerSpec(
         Key("int", "the most tree nodes the search may generate", name="node_budget", low=1),
         MERGE_OPTION,
     ),
+    cost=EXHAUSTIVE_COST,
 )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cost import GREEDY_COST
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .layer import Layer
 from .options import PlannerSpec
@@ -49,4 +50,5 @@ SPEC = PlannerSpec(
     name="greedy",
     function=greedy,
     summary="minimise the next step's cost, N times (the paper's baseline)",
+    cost=GREEDY_COST,
 )

@@ -20,13 +20,25 @@ from typing import Any
 
 from .._keys import Key
 from ..errors import ModelError
+from .cost import DEFAULT_COST, PlanCost
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .execution import check_execution as _check_execution
 
-__all__ = ["EXECUTION_KEYWORD", "MERGE_OPTION", "TOL_OPTION", "Key", "OptionSpec", "PlannerSpec"]
+__all__ = [
+    "EXECUTION_KEYWORD",
+    "MERGE_OPTION",
+    "PRUNING_SETTINGS",
+    "TOL_OPTION",
+    "Key",
+    "OptionSpec",
+    "PlannerSpec",
+]
 
 #: The keyword through which a planner function receives the search's execution options.
 EXECUTION_KEYWORD = "execution"
+
+#: The policy-level settings a pruning planner may take as options (RVI's ε and δ).
+PRUNING_SETTINGS = ("epsilon", "delta")
 
 #: Kinds a planner option may declare; ``"callable"`` options are for library use only.
 _OPTION_KINDS = ("float", "int", "bool", "callable")
@@ -49,7 +61,7 @@ def OptionSpec(name: str, kind: str, doc: str, **spec: Any) -> Key:
 
 @dataclass(frozen=True)
 class PlannerSpec:
-    """A planner: its name, its function and its declared options.
+    """A planner: its name, its function, its declared options and its capabilities.
 
     Attributes:
         name: the method name used by :func:`~.registry.plan` and scenario files.
@@ -61,12 +73,21 @@ class PlannerSpec:
             ``"float"``, ``"int"``, ``"bool"`` or ``"callable"``); every keyword of
             ``function`` after ``problem`` but ``execution`` must be declared, and nothing
             else.
+        cost: its rough cost of one plan (:class:`~.cost.PlanCost`), which the study-time
+            estimate reads; default :data:`~.cost.DEFAULT_COST` (costed like anytime RVI).
+        decomposes_team: it searches one robot at a time (a team's plan from per-robot
+            searches), so a team's joint control count does not limit it.
+        prunes: it prunes the joint search tree by ε-redundancy and δ-crossing
+            (Definitions 1 and 2), so ``infoacq verify`` checks a policy of it by default.
     """
 
     name: str
     function: Callable[..., Any]
     summary: str
     options: tuple[Key, ...] = ()
+    cost: PlanCost = DEFAULT_COST
+    decomposes_team: bool = False
+    prunes: bool = False
     _defaults: dict[str, Any] = field(init=False, repr=False, compare=False, default_factory=dict)
     _takes_execution: bool = field(init=False, repr=False, compare=False, default=False)
 
@@ -129,6 +150,13 @@ class PlannerSpec:
     def default(self, name: str) -> Any:
         """The default of option ``name`` (from the function's signature)."""
         return self._defaults[self.option(name).name]
+
+    @property
+    def pruning_options(self) -> tuple[str, ...]:
+        """The settings of :data:`PRUNING_SETTINGS` it declares as options (under those
+        names, not as aliases): a policy's ``epsilon`` and ``delta`` are passed to it."""
+        names = {o.name for o in self.options}
+        return tuple(k for k in PRUNING_SETTINGS if k in names)
 
     @property
     def configurable_options(self) -> tuple[Key, ...]:

@@ -39,6 +39,7 @@ from .._keys import Key
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import SWEEP_MAX_DIM, crossing_neighbours, earlier_neighbours, scan_layer
+from .cost import RVI_COST
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .layer import Layer
 from .options import MERGE_OPTION, TOL_OPTION, PlannerSpec
@@ -410,4 +411,6 @@ SPEC = PlannerSpec(
             name="convex",
         ),
     ),
+    cost=RVI_COST,
+    prunes=True,
 )

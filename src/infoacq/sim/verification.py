@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ModelError
+from ..planning.registry import planner_spec
 from ..theory.checks import verify
 from ..theory.evidence import VerifyReport, VerifySetup
 from .episode import run_streams
@@ -32,14 +33,15 @@ def setup_from_scenario(
 
     Start states and initial estimates are those of runs ``0..samples−1`` of the scenario's
     study (the same random streams, with master seed ``seed``, default the study's). The
-    planner settings are those of ``policy`` (default: the first ``rvi`` or ``anytime``
-    policy, else the first policy).
+    planner settings are those of ``policy`` (default: the first policy whose planner
+    :attr:`~infoacq.planning.PlannerSpec.prunes`, as ``rvi`` and ``anytime`` do, else the
+    first policy).
     """
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ModelError(f"samples must be an integer >= 1; got {samples!r}")
     names = list(scenario.policy_names)
     if policy is None:
-        pruning = [n for n in names if scenario.policy(n).method in ("rvi", "anytime")]
+        pruning = [n for n in names if planner_spec(scenario.policy(n).method).prunes]
         policy = (pruning or names)[0]
     pol = scenario.policy(policy)
     master = scenario.study.seed if seed is None else int(seed)

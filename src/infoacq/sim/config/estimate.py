@@ -6,22 +6,19 @@ target and estimated states, covariances, inputs, plan records, measurements; se
 assembles the dataset, which is as large again, and then reads it back: the peak is about
 :data:`PEAK_COPIES` times the result arrays.
 
-Time is a rough cost model per plan (one plan per policy, run and stage), measured on the
-paper's scenario on a 2-core machine, plus :data:`SECONDS_PER_STAGE` per stage:
-
-* ``exhaustive`` expands every node of the tree, ``m_r + m_r² + … + m_r^N`` for ``m_r``
-  distinct controls (controls with identical successors count once), about
-  :data:`SECONDS_PER_NODE` each;
-* ``greedy`` expands ``N · m_r`` nodes (:data:`GREEDY_SECONDS_PER_NODE`);
-* ``rvi`` and ``anytime`` prune, so their cost depends on the problem: a rough power law
-  in the horizon (:data:`PRUNED_PLAN_COST`), said to be rough in the warning.
+Time is a rough cost model per plan (one plan per policy, run and stage) plus
+:data:`SECONDS_PER_STAGE` per stage. Each planner declares its model
+(:attr:`~infoacq.planning.PlannerSpec.cost`, :mod:`infoacq.planning.cost`: ``exhaustive``
+expands every node of the tree, ``m_r + m_r² + … + m_r^N`` for ``m_r`` distinct controls;
+``greedy`` ``N · m_r`` nodes; ``rvi`` and ``anytime`` prune, so theirs is a rough power law in
+the horizon, said to be rough in the warning). A planner that
+:attr:`~infoacq.planning.PlannerSpec.decomposes_team` is costed with one robot's controls.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,6 +26,8 @@ import numpy as np
 
 from ...errors import ConfigError
 from ...models.team import control_dim, members
+from ...planning.cost import ANYTIME_COST, EXHAUSTIVE_COST, GREEDY_COST, RVI_COST, tree_nodes
+from ...planning.registry import planner_spec
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -53,20 +52,24 @@ PEAK_COPIES = 3
 """Copies of the result arrays in memory at the peak: the finished runs, the assembled
 dataset and the dataset read back from ``results.nc``."""
 
-SECONDS_PER_NODE = 2e-6
-"""Rough wall time of expanding one node of the exhaustive search (a covariance update
-and its cost in a compiled batch; measured 1.2-1.3 µs)."""
+SECONDS_PER_NODE = EXHAUSTIVE_COST.seconds_per_node
+"""Rough wall time of expanding one node of the exhaustive search (its declared
+:data:`~infoacq.planning.cost.EXHAUSTIVE_COST`)."""
 
-GREEDY_SECONDS_PER_NODE = 4e-5
-"""Rough wall time per node of the greedy search (``N · m_r`` nodes, one step at a time)."""
+GREEDY_SECONDS_PER_NODE = GREEDY_COST.seconds_per_node
+"""Rough wall time per node of the greedy search (its declared
+:data:`~infoacq.planning.cost.GREEDY_COST`)."""
 
-PRUNED_PLAN_COST: dict[str, tuple[float, float]] = {"rvi": (1e-4, 2.5), "anytime": (2e-4, 2.5)}
-"""Rough wall time ``c · N^p`` of one plan of the pruning planners, as ``(c, p)`` (fitted
-to the paper's scenario at N = 5 … 50; rough: it depends on how much the problem lets them
-prune). Other methods are costed like ``anytime``."""
+PRUNED_PLAN_COST: dict[str, tuple[float, float]] = {
+    "rvi": (RVI_COST.c, RVI_COST.power),
+    "anytime": (ANYTIME_COST.c, ANYTIME_COST.power),
+}
+"""The declared ``c · N^p`` costs of RVI and anytime RVI as ``(c, p)``, for code that read
+them here; the estimate reads each planner's :attr:`~infoacq.planning.PlannerSpec.cost`."""
 
 EXHAUSTIVE_NODE_LIMIT = 10**9
-"""The most nodes an exhaustive plan may have (about half an hour per plan)."""
+"""The most nodes a plan that expands its full tree may have (about half an hour per
+exhaustive plan)."""
 
 SECONDS_PER_STAGE = 5e-3
 """Rough wall time of one stage besides its plan (filter update, simulation, records)."""
@@ -84,16 +87,6 @@ def machine_memory() -> int:
     except (AttributeError, ValueError, OSError):
         return _FALLBACK_MEMORY
     return int(pages * size) if pages > 0 and size > 0 else _FALLBACK_MEMORY
-
-
-def tree_nodes(m_r: int, horizon: int) -> float:
-    """``m_r + m_r² + … + m_r^N``: the nodes of the full search tree (exact while it has
-    fewer than ``2**200`` nodes, ``inf`` beyond: a huge horizon costs no huge integer)."""
-    if m_r <= 1:
-        return float(horizon * m_r)
-    if (horizon + 1) * math.log2(m_r) > 200:
-        return math.inf
-    return float((m_r ** (horizon + 1) - m_r) // (m_r - 1))
 
 
 def _count(nodes: float, m_r: int, horizon: int) -> str:
@@ -131,8 +124,8 @@ class StudyEstimate:
         peak_bytes: estimated peak memory (:data:`PEAK_COPIES` × ``result_bytes``).
         seconds: rough estimated wall time on one worker.
         plan_seconds: rough estimated time of one plan, by policy name.
-        nodes: search-tree nodes of one exhaustive plan, by policy name (exhaustive only;
-            ``inf`` beyond ``2**200``).
+        nodes: search-tree nodes of one plan, by policy name, for the policies whose
+            planner expands its full tree (``exhaustive``; ``inf`` beyond ``2**200``).
         memory_limit: the machine's physical memory in bytes.
     """
 
@@ -183,51 +176,36 @@ def _duration(seconds: float) -> str:
     return f"{seconds:.3g} s"
 
 
-def _distinct_controls(scenario: Scenario, jointly: bool = True) -> int:
-    """``m_r``: the robot's controls with different successors (one per class of
-    ``control_representatives``); a team's joint controls (the product of its robots'), or
-    with ``jointly=False`` the most of any one robot's (coordinate descent's searches)."""
+def _control_counts(scenario: Scenario) -> list[int]:
+    """Each robot's controls with different successors (one per class of
+    ``control_representatives``)."""
     robot = scenario.robot_model()
-    counts = [len(np.unique(r.control_representatives)) for r in members(robot)]
+    return [len(np.unique(r.control_representatives)) for r in members(robot)]
+
+
+def _distinct_controls(counts: list[int], jointly: bool = True) -> int:
+    """``m_r`` from :func:`_control_counts`: a team's joint controls (the product of its
+    robots'), or with ``jointly=False`` the most of any one robot's (the searches of a
+    planner that :attr:`~infoacq.planning.PlannerSpec.decomposes_team`)."""
     return math.prod(counts) if jointly else max(counts)
-
-
-def _plan_cost(method: str, horizon: int, m_r: int, options: Mapping[str, object]) -> float:
-    """Rough seconds of one plan of ``method`` at horizon ``N`` with ``m_r`` distinct
-    controls (a ``node_budget`` / ``time_budget`` option caps it)."""
-    if method == "exhaustive":
-        nodes = tree_nodes(m_r, horizon)
-        budget = options.get("node_budget")
-        if isinstance(budget, int):
-            nodes = min(nodes, budget)
-        return nodes * SECONDS_PER_NODE
-    if method == "greedy":
-        return horizon * m_r * GREEDY_SECONDS_PER_NODE
-    c, power = PRUNED_PLAN_COST.get(method, PRUNED_PLAN_COST["anytime"])
-    cost = c * float(horizon) ** power
-    budget = options.get("time_budget")
-    return min(cost, float(budget)) if isinstance(budget, int | float) else cost
 
 
 def study_estimate(scenario: Scenario) -> StudyEstimate:
     """The memory and rough time of the study ``scenario`` describes (cheap: the models are
     built once for their dimensions; no result is allocated)."""
     runs, steps = scenario.study.runs, scenario.study.steps
-    m_r = _distinct_controls(scenario)
+    counts = _control_counts(scenario)
     per_plan: dict[str, float] = {}
     nodes: dict[str, float] = {}
     for name in scenario.policy_names:
         p = scenario.policy(name)
+        spec = planner_spec(p.method)
+        m_r = _distinct_controls(counts, jointly=not spec.decomposes_team)
         opts = dict(p.options)
-        if p.method == "coordinate_descent":  # one RVI search per robot and round
-            rounds = opts.get("rounds", 1)
-            searches = scenario.robot_count * (rounds if isinstance(rounds, int) else 1)
-            one = _plan_cost("rvi", p.horizon, _distinct_controls(scenario, jointly=False), opts)
-            per_plan[name] = searches * one
-        else:
-            per_plan[name] = _plan_cost(p.method, p.horizon, m_r, opts)
-        if p.method == "exhaustive":
-            nodes[name] = tree_nodes(m_r, p.horizon)
+        per_plan[name] = spec.cost.plan_seconds(p.horizon, m_r, scenario.robot_count, opts)
+        full = spec.cost.full_tree_nodes(p.horizon, m_r)
+        if full is not None:
+            nodes[name] = full
     result = result_bytes_per_run(scenario) * runs
     return StudyEstimate(
         runs=runs,
@@ -244,8 +222,9 @@ def study_estimate(scenario: Scenario) -> StudyEstimate:
 def check_study_size(scenario: Scenario) -> StudyEstimate:
     """:func:`study_estimate`, refusing a study that cannot fit or cannot finish.
 
-    Refused: a peak memory beyond the machine's memory, and an exhaustive policy whose tree
-    exceeds :data:`EXHAUSTIVE_NODE_LIMIT` nodes (without a smaller ``node_budget``).
+    Refused: a peak memory beyond the machine's memory, and a policy whose planner expands
+    its full tree (``exhaustive``) when the tree exceeds :data:`EXHAUSTIVE_NODE_LIMIT` nodes
+    (without a smaller ``node_budget``).
 
     Raises:
         ConfigError: with the estimate and how to fix it.
@@ -255,8 +234,10 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
         n = est.nodes.get(p.name)
         budget = dict(p.options).get("node_budget")
         if n is not None and n > EXHAUSTIVE_NODE_LIMIT and not isinstance(budget, int):
-            horizon = scenario.policy(p.name).horizon
-            m_r = _distinct_controls(scenario)
+            pol = scenario.policy(p.name)
+            horizon = pol.horizon
+            jointly = not planner_spec(pol.method).decomposes_team
+            m_r = _distinct_controls(_control_counts(scenario), jointly)
             where = f"policies[{i}].horizon" if p.horizon is not None else "planner.horizon"
             raise ConfigError(
                 f"{where}: an exhaustive plan of horizon {horizon} has {_count(n, m_r, horizon)}"
@@ -276,7 +257,7 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
 
 
 def _max_horizon(m_r: int) -> int:
-    """The largest horizon whose exhaustive tree has at most the node limit."""
+    """The largest horizon whose full tree has at most the node limit."""
     if m_r <= 1:
         return EXHAUSTIVE_NODE_LIMIT
     n = 1

@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_names
-from ...planning.registry import planner_names, planner_options, planner_spec
+from ...planning.registry import planner_names, planner_spec
 from ...planning.search import DEFAULT_SEARCH_HORIZON
 from .schema import join, key
 
@@ -67,7 +67,7 @@ class _PruningOptions(Mapping[str, tuple[str, ...]]):
     def __getitem__(self, method: str) -> tuple[str, ...]:
         if method not in planner_names():
             raise KeyError(method)
-        return tuple(k for k in ("epsilon", "delta") if k in planner_options(method))
+        return planner_spec(method).pruning_options
 
     def __iter__(self) -> Iterator[str]:
         return iter(planner_names())
@@ -80,7 +80,8 @@ class _PruningOptions(Mapping[str, tuple[str, ...]]):
 METHODS: Sequence[str] = _PlannerNames()
 
 #: The ``[planner]`` / policy-level settings passed to each method as keyword options:
-#: those of ``epsilon`` and ``delta`` the method declares (RVI's ε and δ). The anytime
+#: those of ``epsilon`` and ``delta`` the method declares
+#: (:attr:`~infoacq.planning.PlannerSpec.pruning_options`; RVI's ε and δ). The anytime
 #: planner's starting values are ``initial_epsilon`` and ``initial_delta`` in its options.
 #: A live view of the planner registry.
 PRUNING_OPTIONS: Mapping[str, tuple[str, ...]] = _PruningOptions()
