@@ -31,10 +31,11 @@ from typing import Any
 import numpy as np
 
 from .._parallel import halves
-from .._validate import FloatArray
+from .._validate import FloatArray, implements
 from ..errors import ModelError
 from .geometry import BoolArray, paths_blocked, self_intersection
 from .occupancy_grid import DEFAULT_OCCUPIED_THRESHOLD, check_grid, load_occupancy_grid
+from .robot import AdmissibleControls, SweptPath
 
 __all__ = ["ObstacleMap", "admissible_controls", "check_polygon"]
 
@@ -267,8 +268,8 @@ class ObstacleMap:
 def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray:
     """Which controls are admissible at robot states ``x: (..., n_x)``: those whose swept
     path over one step (:meth:`~infoacq.models.robot.SweptPath.swept_path`) is not blocked
-    by ``obstacles`` (or, for a robot with its own ``admissible_controls(obstacles, x)``,
-    e.g. a team, what that says).
+    by ``obstacles`` (or, for a robot with its own
+    :class:`~infoacq.models.robot.AdmissibleControls`, e.g. a team, what that says).
 
     Returns:
         ``(..., m)`` booleans, one per control of ``robot.controls`` (all True on an empty
@@ -281,15 +282,13 @@ def admissible_controls(robot: Any, obstacles: ObstacleMap, x: Any) -> BoolArray
     m = int(np.asarray(robot.controls).shape[0])
     if obstacles.is_empty:
         return np.ones((*x.shape[:-1], m), dtype=bool)
-    own = getattr(robot, "admissible_controls", None)
-    if own is not None:  # a robot that decides itself (a team: every robot's path)
-        return np.asarray(own(obstacles, x), dtype=bool)
-    swept = getattr(robot, "swept_path", None)
-    if swept is None:
+    if implements(robot, AdmissibleControls):  # it decides itself (a team: every path)
+        return np.asarray(robot.admissible_controls(obstacles, x), dtype=bool)
+    if not implements(robot, SweptPath):
         raise ModelError(
             f"robot {type(robot).__name__} has no swept_path(x), which a map with obstacles"
             " needs to check its controls; implement the SweptPath protocol or use an empty"
             " map"
         )
-    points, margin = swept(x)
+    points, margin = robot.swept_path(x)
     return ~obstacles.path_blocked(points, margin)

@@ -319,6 +319,23 @@ class RangeSensor(LinearSensor, ArrayValueEquality):
         shape = np.asarray(y).shape[:-1]
         return np.broadcast_to(H, (*shape, *H.shape))
 
+    @classmethod
+    def noise_variances(cls, keys: Any) -> tuple[dict[str, np.float64], np.float64]:
+        """The variances of the keys ``r0``, ``r_slope`` (``r0 + r_slope · max_range``, the
+        largest in range), ``cloud_factor`` (that, in a cloud) and ``out_of_range_variance``
+        (the miss), in float64 (an overflow is ``inf``, not an error)
+        (:class:`~infoacq.models.sensor_protocol.NoiseVariances`)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            worst = np.float64(keys.r0) + np.float64(keys.r_slope) * np.float64(keys.max_range)
+            miss = np.float64(keys.out_of_range_variance)
+            variances = {
+                "r0": np.float64(keys.r0),
+                "r_slope": worst,
+                "cloud_factor": worst * np.float64(keys.cloud_factor),
+                "out_of_range_variance": miss,
+            }
+        return variances, miss
+
     @property
     def variance_floor(self) -> float:
         """``r0``: no variance is smaller (see :meth:`information_ceiling`, which is

@@ -19,19 +19,22 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .._validate import FloatArray, as_float_array, check_positive
+from .._validate import FloatArray, as_float_array, check_positive, implements
 from ..errors import ModelError
 from ._config import FROM_SCENARIO, config_key
 from .world import Regions
 
 __all__ = [
     "SLOWDOWN_KEY",
+    "AdmissibleControls",
+    "HeadingIndex",
     "IntArray",
     "MotionModel",
     "SpeedHeadingMetric",
     "SpeedHeadingRobot",
     "SweptPath",
     "check_slowing",
+    "heading_index",
     "padded_start",
     "slowdown_factor",
 ]
@@ -106,18 +109,18 @@ def slowdown_factor(slowdown: float, slow_regions: Regions, positions: Any) -> F
 class MotionModel(Protocol):
     """What planners need of a robot.
 
-    Optional members the rest of infoacq reads with ``getattr``: ``heading_index`` (the index
-    of the heading in the state, or ``None``: a sensor's field of view turns with it),
-    ``state_names``, ``state_units``, ``control_names`` and ``control_units`` (a name and a
-    unit per component of a state and of a control, which result files record; generic names
-    and no units without them),
-    ``describe_control(index)`` (a readable name of a control) and ``swept_path(x)`` (the
-    path under each control over one step, for obstacle checks). A robot that scenarios can
-    select (``[robot] type``) also has the class methods ``start_state(entry, where)``
-    (the state of an explicit ``start`` entry, as the file writes it; a one-line
-    :class:`~infoacq.errors.ModelError` naming ``where`` for a wrong one) and
-    ``start_at(position, target)`` (the state at a random start position, the target's
-    initial position given), see :class:`SpeedHeadingRobot`.
+    Optional capabilities, each a protocol checked with :func:`~infoacq._validate.implements`:
+    :class:`HeadingIndex` (the index of the heading in the state, which a sensor's field of
+    view turns with; :func:`heading_index` is None without it), :class:`SweptPath` and
+    :class:`AdmissibleControls` (for obstacle checks). Optional members read with
+    ``getattr``: ``state_names``, ``state_units``, ``control_names`` and ``control_units``
+    (a name and a unit per component of a state and of a control, which result files record;
+    generic names and no units without them) and ``describe_control(index)`` (a readable
+    name of a control). A robot that scenarios can select (``[robot] type``) also has the
+    class methods ``start_state(entry, where)`` (the state of an explicit ``start`` entry, as
+    the file writes it; a one-line :class:`~infoacq.errors.ModelError` naming ``where`` for
+    a wrong one) and ``start_at(position, target)`` (the state at a random start position,
+    the target's initial position given), see :class:`SpeedHeadingRobot`.
     """
 
     @property
@@ -171,6 +174,38 @@ class SweptPath(Protocol):
         position) such that the robot's planar path under that control over one step lies
         within ``margin`` of it."""
         ...
+
+
+@runtime_checkable
+class AdmissibleControls(Protocol):
+    """Optional: a robot that decides itself which controls a map admits (a team: each
+    robot's swept path), instead of :class:`SweptPath`."""
+
+    def admissible_controls(self, obstacles: Any, x: Any) -> Any:
+        """``(..., m)`` booleans at states ``x: (..., n_x)``, one per control: whether the
+        control's move is not blocked by ``obstacles`` (an
+        :class:`~infoacq.models.obstacle_map.ObstacleMap`)."""
+        ...
+
+
+@runtime_checkable
+class HeadingIndex(Protocol):
+    """Optional: where the robot's state holds its heading, which a sensor's field of view
+    turns with (the scenario fills the sensor's ``robot_heading`` from it)."""
+
+    @property
+    def heading_index(self) -> int | None:
+        """The index of the heading in the state, or None (no heading)."""
+        ...
+
+
+def heading_index(robot: Any) -> int | None:
+    """``robot.heading_index`` as a plain integer for a robot with :class:`HeadingIndex`,
+    else None."""
+    if not implements(robot, HeadingIndex):
+        return None
+    index = robot.heading_index
+    return None if index is None else int(index)
 
 
 @njit(cache=True, nogil=True)

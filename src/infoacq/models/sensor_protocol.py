@@ -12,9 +12,11 @@ A sensor model (:class:`SensorModel`) gives, batched over leading axes (robot st
 Planners evaluate ``C`` and ``R`` at the predicted target mean; filters at their own
 prediction. The closed loop (:mod:`infoacq.sim.episode`) uses only these methods, so a new
 sensor is one class implementing them (``docs/guide/extending.md``). Here also: the optional
-capabilities the certificate reads (:class:`InformationCeiling`, :class:`ScalarNoise`) and
-the helpers every sensor type shares (the ``max_range`` and ``out_of_range_variance`` keys,
-position indices, measurement labels). What a sensor can see is
+capabilities the certificate and the scenario checks read (:class:`InformationCeiling`,
+:class:`ScalarNoise`, :class:`VarianceFloor`, :class:`NoiseVariances`,
+:class:`RobotHeading`), checked with :func:`~infoacq._validate.implements`, and the helpers
+every sensor type shares (the ``max_range`` and ``out_of_range_variance`` keys, position
+indices, measurement labels). What a sensor can see is
 :mod:`infoacq.models.sensor_view`; :class:`~infoacq.models.linear_sensor.LinearSensor` gives
 the methods of a linear, always-detecting sensor to build on.
 """
@@ -33,8 +35,11 @@ from ._config import config_key
 __all__ = [
     "BoolArray",
     "InformationCeiling",
+    "NoiseVariances",
+    "RobotHeading",
     "ScalarNoise",
     "SensorModel",
+    "VarianceFloor",
     "batch_shape",
     "check_indices",
     "common_observation_matrix",
@@ -154,9 +159,8 @@ class ScalarNoise(Protocol):
     same floating-point products). The certificate uses it to bound the information over
     many robot and target states from the variances alone, without forming every ``R``.
 
-    A sensor may also give ``variance_floor`` (a float no variance is below, so that its
-    :class:`InformationCeiling` is ``Cᵀ R₀⁻¹ C / variance_floor``); the certificate then keeps
-    the ceiling in this scalar form past its work budget
+    A sensor may also give :class:`VarianceFloor`; the certificate then keeps its
+    :class:`InformationCeiling` in this scalar form past its work budget
     (:class:`~infoacq.models.range_sensor.RangeSensor` does).
     """
 
@@ -167,6 +171,48 @@ class ScalarNoise(Protocol):
 
     def variance(self, x: Any, y: Any) -> FloatArray:
         """``r(x, y)`` over the broadcast leading axes of ``x (..., n_x)`` and ``y (..., n_y)``."""
+        ...
+
+
+@runtime_checkable
+class VarianceFloor(Protocol):
+    """An optional member of a :class:`ScalarNoise` sensor: a variance no ``r(x, y)`` is
+    below, such that its :class:`InformationCeiling` is ``Cᵀ R₀⁻¹ C / variance_floor``."""
+
+    @property
+    def variance_floor(self) -> float | None:
+        """The floor (None: none known; the certificate then uses the ceiling as a matrix)."""
+        ...
+
+
+@runtime_checkable
+class RobotHeading(Protocol):
+    """An optional sensor member: the index of the heading in the robot's state that its
+    field of view turns with (None: it does not turn with the robot)."""
+
+    @property
+    def robot_heading(self) -> int | None:
+        """The heading's index in the robot state, or None."""
+        ...
+
+
+@runtime_checkable
+class NoiseVariances(Protocol):
+    """An optional sensor class method: the measurement-noise variances its scenario keys
+    give, which the scenario checks (``check_numbers``) keep within the filter's
+    floating-point scale, each refused naming its key.
+
+    A sensor class without it has its numbers checked by its own model only. It is a class
+    method, so a scenario checks it on the class (``issubclass(cls, NoiseVariances)``)
+    before building anything.
+    """
+
+    @classmethod
+    def noise_variances(cls, keys: Any) -> tuple[dict[str, np.float64], np.float64]:
+        """``(variances, miss)`` from ``keys`` (the sensor's scenario section, or any object
+        with its keys as attributes): the largest variance each key can make, by key name
+        (``{"r0": …, "out_of_range_variance": …}``), and the variance of a miss, which the
+        scenario adds to the open-loop covariance bound."""
         ...
 
 

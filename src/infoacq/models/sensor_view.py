@@ -23,6 +23,7 @@ from .angles import wrap_angle
 from .sensor_protocol import BoolArray
 
 __all__ = [
+    "HasView",
     "LineOfSight",
     "View",
     "check_view",
@@ -244,3 +245,14 @@ class View:
         out = np.array(target)
         out[hidden] = np.where(reachable[:, None], pulled, b)
         return out
+
+
+@runtime_checkable
+class HasView(Protocol):
+    """An optional sensor member: where it sees (its :class:`View`), which result files
+    record and the trajectory figure draws (the planar sensors have it)."""
+
+    @property
+    def view(self) -> View:
+        """The sensor's range annulus, field of view and line of sight."""
+        ...

@@ -130,7 +130,7 @@ def check_certifiable(problem: PlanningProblem) -> None:
         ModelError: naming the filter, if its map is not marked certifiable.
     """
     cmap = problem.target_blocks[0].covariance_map  # every target's map is of this filter
-    if not getattr(cmap, "certifiable", False):
+    if not cmap.certifiable:
         raise ModelError(
             f"the certificate does not apply to filter {problem.filter!r}: its covariance map"
             f" {type(cmap).__name__} is not marked certifiable (the lower bound needs a map"

@@ -32,7 +32,7 @@ from ..estimation.base import CovarianceMap
 from ..estimation.observability import check_input_observable
 from ..estimation.registry import FILTERS, filter_spec
 from ..models.obstacle_map import ObstacleMap
-from ..models.robot import MotionModel
+from ..models.robot import AdmissibleControls, MotionModel, SweptPath
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
 from .objective import COSTS, CostName, Objective, check_cost, has_input_term
@@ -498,8 +498,8 @@ def _check_obstacles(obstacles: Any, robot: Any) -> None:
             "problem.obstacles must be an ObstacleMap (ObstacleMap() for none); got"
             f" {type(obstacles).__name__}"
         )
-    checks = ("swept_path", "admissible_controls")
-    if not obstacles.is_empty and all(getattr(robot, c, None) is None for c in checks):
+    checks = (SweptPath, AdmissibleControls)
+    if not obstacles.is_empty and not any(implements(robot, c) for c in checks):
         raise ModelError(
             f"problem.obstacles: robot {type(robot).__name__} has no swept_path(x) to check its"
             " moves against the map; implement the SweptPath protocol or plan without obstacles"

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._validate import FloatArray, implements
 from ..errors import ModelError, PlanningError
-from ..models.sensor_protocol import InformationCeiling, ScalarNoise
+from ..models.sensor_protocol import InformationCeiling, ScalarNoise, VarianceFloor
 from ..models.team import member_sensors, member_states, members
 from .information_bounds import (
     BoundKind,
@@ -323,7 +323,7 @@ def _ceiling_bounds(
             " to bound the later steps; give it one, or pass a larger budget"
         )
     means = path[k_last + 1 : k_last + 1 + count]
-    floor = getattr(sensor, "variance_floor", None)
+    floor = sensor.variance_floor if implements(sensor, VarianceFloor) else None
     if implements(sensor, ScalarNoise) and floor is not None:
         C = np.asarray(sensor.observation_matrix(problem.x0, means[0]), dtype=np.float64)
         if C.ndim == 2:  # H̄ = Cᵀ C / r_floor as the scalar sensor (C, r_floor R₀)

@@ -19,10 +19,11 @@ import numpy as np
 from stonesoup.base import Property
 from stonesoup.sensormanager.base import SensorManager
 
-from ..._validate import FloatArray
+from ..._validate import FloatArray, implements
 from ...errors import ModelError
 from ...models.angles import wrap_angle
 from ...models.robot import MotionModel
+from ...models.sensor_protocol import RobotHeading
 from ...models.target import LinearTarget
 from ...models.team import (
     JOINT_CONTROLS_MAX,
@@ -420,7 +421,7 @@ class InfoacqSensorManager(SensorManager):
             model = _radar_sensor(mover.pointer)
         else:
             model = self.sensor_model
-        if getattr(model, "robot_heading", None) != 2:
+        if not implements(model, RobotHeading) or model.robot_heading != 2:
             raise ModelError(
                 f"the infoacq model of the pointed {type(mover.pointer).__name__} must turn with"
                 " its heading: give it robot_heading=2 (the planner's state is [x, y, heading])"

@@ -26,13 +26,14 @@ from stonesoup.sensor.sensor import Sensor
 from stonesoup.types.array import CovarianceMatrix, StateVector
 from stonesoup.types.detection import TrueDetection
 
-from ..._validate import FloatArray, as_float_array
+from ..._validate import FloatArray, as_float_array, implements
 from ...errors import ModelError
 from ...models.angles import wrap_angle
 from ...models.bearing_sensor import BearingSensor
 from ...models.planar_sensor import PlanarSensor
 from ...models.range_bearing_sensor import RangeBearingSensor
 from ...models.range_sensor import RangeSensor
+from ...models.sensor_protocol import RobotHeading
 from ...models.target import LinearTarget
 from ._memo import remember
 from .convert import _PI, _SS_INDEX, from_measurement_model, to_measurement_model
@@ -304,7 +305,7 @@ class InfoacqSensor(Sensor):
         model's ``robot_position`` and, for a model with a ``robot_heading``, the yaw of the
         sensor's orientation there (wrapped to ``(−π, π]``)."""
         i, j = self.model.robot_position
-        heading = getattr(self.model, "robot_heading", None)
+        heading = self.model.robot_heading if implements(self.model, RobotHeading) else None
         x = np.zeros(max(i, j, -1 if heading is None else heading) + 1)
         x[i], x[j] = np.asarray(self.position, dtype=np.float64).ravel()[:2]
         if heading is not None:

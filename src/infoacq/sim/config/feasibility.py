@@ -22,7 +22,7 @@ import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
-from ...models.range_sensor import RangeSensor
+from ...models.sensor_protocol import NoiseVariances
 from .sections import InputsConfig, StartAround, TargetConfig
 
 if TYPE_CHECKING:
@@ -155,12 +155,13 @@ def check_numbers(scenario: Scenario) -> None:
     distances, explicit start states, cloud coordinates and radii: :func:`check_geometry`);
     each target's ``A, G, Q`` from ``tau`` and its model's numbers (the constant-velocity
     target's ``q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a Cholesky factor);
-    ``y0``, ``Σ₀`` and the inputs; the sensor's variances (``R = r I``: ``r0``, ``r_slope``
-    at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the target's noise-free
-    state over ``study.steps`` steps and the open-loop covariance ``P_T`` (prior, process
-    noise and an out-of-range reading's variance every step), a rough envelope of the
-    covariances the filter computes (the headroom of :data:`SCALE_LIMIT` covers the
-    roughness).
+    ``y0``, ``Σ₀`` and the inputs; the variances of each sensor whose class declares them
+    (:class:`~infoacq.models.sensor_protocol.NoiseVariances`; the range sensor's ``R = r I``:
+    ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the
+    target's noise-free state over ``study.steps`` steps and the open-loop covariance
+    ``P_T`` (prior, process noise and an out-of-range reading's variance every step), a
+    rough envelope of the covariances the filter computes (the headroom of
+    :data:`SCALE_LIMIT` covers the roughness).
 
     Raises:
         ConfigError: naming the key and how to fix it.
@@ -168,25 +169,21 @@ def check_numbers(scenario: Scenario) -> None:
     check_geometry(scenario)
     targets = [_target_numbers(scenario, i) for i in range(scenario.target_count)]
 
-    # The range sensors' noise numbers; another sensor type's are checked by its model.
+    # The noise numbers of the sensors that declare them (NoiseVariances); another sensor
+    # type's are checked by its model.
     miss = np.float64(0.0)
     for where_s, s in _sensor_sections(scenario):
-        if not issubclass(s.model_class, RangeSensor):
+        if not issubclass(s.model_class, NoiseVariances):
             continue
-        with np.errstate(over="ignore", invalid="ignore"):
-            worst = np.float64(s.r0) + np.float64(s.r_slope) * np.float64(s.max_range)
-            variances = {
-                f"{where_s}.r0": np.float64(s.r0),
-                f"{where_s}.r_slope": worst,
-                f"{where_s}.cloud_factor": worst * np.float64(s.cloud_factor),
-                f"{where_s}.out_of_range_variance": np.float64(s.out_of_range_variance),
-            }
-        for where_r, value in variances.items():
+        variances, miss_s = s.model_class.noise_variances(s)
+        for name, value in variances.items():
             if _variance_out_of_scale(np.array([value])):
                 raise _refuse_scale(
-                    where_r, "the measurement-noise variance R", "give a variance closer to 1"
+                    f"{where_s}.{name}",
+                    "the measurement-noise variance R",
+                    "give a variance closer to 1",
                 )
-        miss = max(miss, np.float64(s.out_of_range_variance))
+        miss = max(miss, miss_s)
 
     T = scenario.study.steps
     for where, (A, G, Q, y0, Sigma0, d) in zip(
