@@ -27,7 +27,7 @@ from .._validate import FloatArray, implements
 from ..errors import ModelError
 from .obstacle_map import ObstacleMap, admissible_controls
 from .robot import MotionModel
-from .sensor_protocol import SensorModel
+from .sensor_protocol import InformationCeiling, SensorModel
 
 __all__ = [
     "JOINT_CONTROLS_MAX",
@@ -552,13 +552,12 @@ class TeamSensor:
         """
         total: FloatArray | None = None
         for r, s in enumerate(self.sensors):
-            ceiling = getattr(s, "information_ceiling", None)
-            if ceiling is None:
+            if not implements(s, InformationCeiling):
                 raise ModelError(
                     f"team sensor {r + 1} ({type(s).__name__}) has no information_ceiling(y);"
                     " the team's ceiling needs every robot's"
                 )
-            H = np.asarray(ceiling(y), dtype=np.float64)
+            H = np.asarray(cast(Any, s).information_ceiling(y), dtype=np.float64)
             total = H if total is None else total + H
         return cast(FloatArray, total)
 
