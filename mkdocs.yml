@@ -67,6 +67,7 @@ nav:
       - Several targets: guide/several-targets.md
       - Stone Soup: guide/stonesoup.md
       - Extending infoacq: guide/extending.md
+      - How it works inside: guide/how-it-works.md
   - Reference:
       - Scenario keys: reference/scenario-keys.md
       - Source layout: reference/layout.md

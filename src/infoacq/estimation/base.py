@@ -1,42 +1,16 @@
 """The shared abstractions of every filter: its step, belief, covariance map and spec.
 
 * :class:`FilterStep` (one step) and :class:`FilterRun` (a whole sequence): what a filter
-  returns;
-* :class:`Belief`: what a filter carries from one step to the next (:class:`GaussianBelief`
-  for the Gaussian filters; the IMM's :class:`~.imm.MixtureBelief` also has its modes);
+  returns; :class:`Belief`: what it carries from one step to the next;
 * :class:`CovarianceMap`: ``(Σ, C, R, k) -> (ρ(Σ), ρᵈ(Σ))``, what planners propagate;
 * :class:`SequentialFilter` and :class:`FilterBase`: the filter objects' interface, and the
-  validation and run loop every filter shares;
-* :class:`FilterSpec`: a filter's entry in :data:`~.registry.FILTERS`.
+  validation and run loop every filter shares; :class:`FilterSpec`: a registry entry.
 
-Each filter has one module with its numerics, its covariance map, its filter class and its
-registry entry ``SPEC`` (:mod:`~.uif`, :mod:`~.kalman`, :mod:`~.imm`). A filter object is
-used from a loop over a measurement sequence::
-
-    flt = UnknownInputFilter(target)          # or KalmanFilter(target), ImmFilter(target)
-    out = flt.step(y_hat, Sigma, z, C, R, k)  # one step, inputs validated
-    run = flt.run(y0, Sigma0, Z, C, R_seq)    # a whole sequence, validated once
-    belief = flt.initial_belief(y0, Sigma0)
-    belief, out = flt.update_belief(belief, z, C, R, k)  # out: the FilterStep, as update()
-    paths = flt.sample_trajectories(belief, k, N, K, rng)  # (K, N+1, n_y) target paths
-    run, beliefs = flt.run_beliefs(y0, Sigma0, Z, C, R_seq)  # run() and each belief
-
-Every belief has ``state`` and ``covariance`` (moment-matched for a mixture). The validated
-calls name the offending argument in a one-line :class:`~infoacq.errors.ModelError`
-(:mod:`infoacq.estimation._checks`); :meth:`~FilterBase.update` is the unchecked fast step
-for loops whose data is validated already (:meth:`~FilterBase.run` validates the whole
-sequence once, then calls it).
-
-Time indexing follows the paper (eqs. ``pre_without``–``unbias_x_est``): ``step(..., k)``
-takes ``(ŷ_{k|k}, Σ_k)`` and the measurement ``z_{k+1}`` (taken with ``C``, ``R``) to
-``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k, Σᵈ_k)`` using the target matrices ``(A_k, G_k, Q_k)`` of the
-transition ``k → k+1``.
-
-Calling a map is the planners' fast path: a planning problem validated its models once, so
-``map(Sigma, C, R, k)`` runs only the checks that cost nothing on success (operand types and
-shapes for the compiled kernel, the kernel's status) and calls the unchecked private
-functions. :meth:`CovarianceMap.checked` validates its arguments fully first, for data that
-has not been validated.
+Each filter has one module (:mod:`~.uif`, :mod:`~.kalman`, :mod:`~.imm`) with its
+numerics, map, filter class and ``SPEC``. Time indexing follows the paper: ``step(..., k)``
+takes ``(ŷ_{k|k}, Σ_k)`` and ``z_{k+1}`` to ``(ŷ_{k+1|k+1}, Σ_{k+1}, d̂_k, Σᵈ_k)``. How a
+filter is used, the validated and fast paths: ``docs/guide/how-it-works.md``, "The
+filters' shared interface".
 """
 
 from __future__ import annotations

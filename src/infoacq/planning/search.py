@@ -1,51 +1,15 @@
 """Re-acquisition search: after a miss, plan to detect the target again.
 
-Once the sensor has missed the target, the information cost ``log det Σ`` no longer guides
-the robot well (every measurement out of range carries no information, so most control
-sequences cost the same). :func:`detection_search` instead maximises the probability that
-the target is detected at least once within the horizon, under the predicted distribution of
-its trajectory, represented by ``M`` sampled target trajectories (particles, e.g. from
-``filt.sample_trajectories``).
-
-Objective. For a control sequence ``σ = (u_0, ..., u_{N-1})`` with robot states
-``x_1..x_N`` (``x_k = f(x_{k-1}, u_{k-1})``) and particles ``y^(i)_0..y^(i)_N``, particle
-``i`` is *detected* when ``sensor.detects(x_k, y^(i)_k)`` at some depth ``k = 1..N``, first
-at depth ``κ_i(σ)``. The search maximises, lexicographically,
-
-1. ``P̂(σ) = |D(σ)| / M``, the Monte-Carlo estimate of P(detect within the horizon), where
-   ``D(σ)`` is the set of detected particles;
-2. then minimises ``Σ_{i ∈ D(σ)} κ_i(σ)`` (for equal ``|D|``, the expected earliest
-   detection step given a detection);
-3. then minimises the distance from the robot's last position to the particles' mean
-   position at depth ``N`` (so that the robot heads toward the mass even when no sequence
-   detects any particle);
-4. remaining ties go to the first sequence in the lexicographic order of the representative
-   controls (sorted indices into ``U``).
-
-Exactness of the merging. The search expands every representative control from every node,
-depth by depth, and merges nodes: a node at depth ``k`` is the pair ``(x_k, D_k)`` of the
-robot state and the set of particles detected at depths ``1..k``. What a node's subtree adds
-to the objective depends only on that pair: the future detections depend on the future
-states (determined by ``x_k`` and the future controls) and on which particles are already
-detected; the detected set at the end is ``D_k ∪ (future detections)``, the sum of first
-detection steps is the node's own sum plus a term determined by ``(x_k, D_k)`` and the
-future, and the last position is the future's. So among nodes with the same state AND the
-same detected set, the one with the smallest sum of first detection steps (then the first in
-control order) is at least as good as the others under every continuation, and keeping only
-it is exact. Merging by the state alone would not be: two paths to one state may have
-detected different particles, and which one is better depends on which particles the future
-detects (tested). The search therefore returns exactly the optimum over all
-``m_r^N`` sequences, including the tie-breaks above.
-
-Complexity. With ``m_r`` representative controls, depth ``k`` holds at most ``m_r^k``
-nodes (fewer after merging); each costs ``M`` detection tests and a merge over its state and
-its detected set (``n_x + ⌈M/64⌉`` words), so the search takes
-``O(M Σ_{k≤N} m_r^k) = O(M m_r^N)`` time and ``O(M m_r^N)`` memory at worst. For the paper's
-robot (``m_r = 9``: 729 sequences at ``N = 3``, 6 561 at 4, 59 049 at 5) and ``M = 64``
-particles a search took about 1 ms at ``N = 3``, 7 ms at ``N = 4`` and 70 ms at ``N = 5``
-(2 shared cores; with merging). :data:`DEFAULT_SEARCH_HORIZON` is 3: the robot covers up to
-``3 · 2 = 6`` m, a third of the paper's 20 m range, and it re-plans every step; ``max_nodes``
-bounds the nodes of one depth.
+Once the sensor has missed the target, ``log det Σ`` no longer guides the robot (an
+out-of-range measurement carries no information). :func:`detection_search` maximises
+instead the probability that the target is detected within the horizon, estimated over
+``M`` sampled target trajectories (particles): lexicographically, the particles detected,
+then the earliest first detections, then the distance to the particles' mean at the
+horizon, then control order. It expands every representative control depth by depth and
+merges nodes of the same robot state AND detected set, which is exact: it returns the
+optimum over all ``m_r^N`` sequences, in ``O(M m_r^N)`` time and memory at worst.
+:data:`DEFAULT_SEARCH_HORIZON` is 3. The objective, the proof of exactness and the
+measured times: ``docs/guide/how-it-works.md``, "The re-acquisition search".
 """
 
 from __future__ import annotations

@@ -1,52 +1,16 @@
 """One closed-loop episode of the paper's experiment (Section VI, "Illustrative Simulations").
 
-At every step ``k = 0 … T-1``:
-
-1. the policy's planner plans ``N`` controls from the robot state ``x_k`` against the
-   filter's *current belief* ``(ŷ_k, Σ_k)`` (never the true target) and the first control
-   ``u_k`` is applied (receding horizon): ``x_{k+1} = f(x_k, u_k)`` (eq. ``sensor_motion``).
-   The planner places the target along the horizon from the mean of the policy's
-   *predictor* (``predictor``; default the filter itself, whose belief then serves both), a
-   second filter updated alongside with the same measurement and miss rules as the filter.
-   With ``samples = K > 1`` the planner's cost is the mean of ``log det Σ_N`` over ``K``
-   target trajectories drawn from the predictor's belief
-   (:meth:`~infoacq.estimation.base.FilterBase.sample_trajectories`;
-   ``docs/research/expected-information.md``). With ``reacquire = true``, a step that follows
-   a missed detection plans instead to maximise the probability of detecting the target within
-   ``search_horizon`` steps, over ``search_particles`` trajectories drawn from the
-   predictor's belief (:func:`~infoacq.planning.search.detection_search`); its planned cost
-   and lower bound are NaN. Tracking resumes at the first detection. The draws come from the
-   run's ``prediction`` stream, so they are reproducible and the same for every policy
-   (:func:`~infoacq.sim.world.run_streams`) until their beliefs differ. With
-   ``replan_every = r > 1`` a plan's first ``r`` controls are applied one per step before
-   the next plan (a search step drops the rest); the steps in between record no plan
-   (planned cost and lower bound NaN, no nodes);
-2. the true target moves, ``y_{k+1} = A y_k + G d_k + w_k`` (eq. ``target_model``), driven by
-   the scenario's unknown inputs ``d_k`` and process noise ``w_k``;
-3. the sensor measures at the *true* positions: ``z_{k+1} = h(x_{k+1}, y_{k+1}) + chol(R) e_k``
-   with ``R = R(x_{k+1}, y_{k+1})`` and ``e_k`` standard normal (eq. ``sensor_mea``;
-   ``h = C y`` for the paper's sensor), and says whether it detected the target;
-4. the policy's filter (a :data:`~infoacq.estimation.registry.FILTERS` entry: the
-   unknown-input filter, eqs. ``pre_without`` – ``unbias_x_est``, or the Kalman baseline)
-   updates its belief with ``C`` and ``R`` evaluated at its *own* prediction ``A ŷ_k``,
-   never at the truth.
-
-   A real sensor knows whether it detected anything. With
-   ``sensor.report_out_of_range = true`` (default) the filter uses that report: on a miss it
-   uses the sensor's miss covariance (:meth:`SensorModel.miss_covariance`); on a detection
-   it evaluates ``R`` at :meth:`SensorModel.detected_state` of its prediction (for the range
-   sensor, the prediction pulled onto the range disc: the target was seen, so it is in
-   range). With ``false`` the filter uses ``R`` at its raw prediction and may trust a
-   measurement that is pure noise, or discard a good one. On a reported miss,
-   ``sensor.miss = "predict"`` (default) gives the filter no reading: it processes its own
-   predicted measurement ``h(x, A ŷ_k)`` (so ``d̂ = 0`` and ``ŷ⁺ = A ŷ_k``) with the miss
-   covariance; ``"measure"`` gives it the noisy reading.
-
-The models are built once per study (:class:`~infoacq.sim.world.World`); pass ``world=`` to
-reuse them across episodes. Randomness (see :mod:`infoacq.sim.world`):
-``SeedSequence([study.seed, run_index])`` gives independent streams for the start, the
-target, the inputs, the measurement noise and the initial estimate; none depends on the
-policy.
+At every step ``k = 0 … T-1``: the policy's planner plans from the filter's current belief
+(never the true target; the target placed along the horizon by the policy's predictor,
+over ``samples`` sampled trajectories, or by the re-acquisition search after a miss) and
+the first control is applied (receding horizon; ``replan_every`` applies more); the true
+target moves under the scenario's unknown inputs; the sensor measures at the true positions
+and reports whether it detected the target; the filter updates with ``C`` and ``R`` at its
+own prediction (``sensor.report_out_of_range`` and ``sensor.miss`` decide what a miss
+gives it). The models are built once per study (:class:`~infoacq.sim.world.World`; pass
+``world=``); the random streams of a run (:func:`~infoacq.sim.world.run_streams`) do not
+depend on the policy. Each step in full: ``docs/guide/how-it-works.md``, "The closed loop
+of one episode".
 """
 
 from __future__ import annotations

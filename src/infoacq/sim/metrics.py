@@ -3,40 +3,14 @@
 :func:`compute_metrics` reads an assembled study dataset
 (:func:`infoacq.sim.dataset.assemble_dataset`) and returns per-policy, per-step curves
 (:class:`StudyMetrics`), from which :func:`infoacq.sim.summary.summary_table` and
-:func:`infoacq.sim.claims.paper_claims` derive the numbers reported by ``infoacq
-reproduce``. Each policy's filter comes from the dataset's ``filter`` coordinate, never from
-the configuration text. The array functions it applies are :mod:`infoacq.sim.stats`' and
-:mod:`infoacq.sim.tracking`'s.
-
-Definitions (paper Section VI, Figure 1):
-
-* RMSE at step k of a group of components (position, velocity, unknown input) is the root of
-  the mean over runs of the squared Euclidean error norm (:func:`~infoacq.sim.stats.rmse`).
-* The trajectory cost at step k is ``log det Σ_k`` (eq. ``problem_reduce``), summarised over
-  runs by its mean and a quantile band (10–90 % by default).
-* Step 0 is the common prior (every policy starts from the same estimate and covariance), so
-  comparisons between policies use steps 1..T.
-
-A run is lost from its first out-of-range measurement on (:mod:`infoacq.sim.tracking`).
-After a loss the estimate's error is arbitrary: it measures how far a lost prediction
-drifts, or the size of the noise the filter was told about
-(``sensor.out_of_range_variance``), not how well the target was tracked. So every all-runs
-mean (labelled "all runs, incl. lost") is reported next to
-
-* the runs lost, with a 95 % Wilson score interval, the median step of the first miss (over
-  lost runs) and the mean number of steps 1..T tracked;
-* the RMSEs and the mean ``log det Σ`` pooled over the tracked run-steps ``k = 1..T``
-  (``sqrt`` of the mean squared error norm over all (run, step) pairs before the first miss);
-  per step, the RMSE over the runs still tracked at that step, with their number. Both have a
-  survivorship bias (hard runs drop out), so read them with the runs lost;
-* the median position error over all runs (robust while fewer than half the runs are lost);
-* re-acquisition (:func:`~infoacq.sim.tracking.reacquisition_statistics`): of the lost runs,
-  the fraction *re-acquired* (a detection after the first miss), with a 95 % Wilson
-  interval; the number of detected steps (in-range measurements) per run, averaged over all
-  runs, and the number of detected steps after the first miss, averaged over the lost runs.
-
-``log det Σ`` is comparable only between policies that use the same filter: at the same
-noise the Kalman filter's value is lower by construction than the unknown-input filter's.
+:func:`infoacq.sim.claims.paper_claims` derive the numbers of ``infoacq reproduce``; each
+policy's filter comes from the dataset's ``filter`` coordinate. RMSE and ``log det Σ`` are
+those of the paper (Section VI, Figure 1; step 0 is the common prior). A run is lost from
+its first out-of-range measurement on, so every all-runs mean is reported next to the runs
+lost (95 % Wilson interval), the statistics pooled over tracked run-steps, the median
+position error and the re-acquisition statistics. ``log det Σ`` is comparable only between
+policies with the same filter. The definitions in full: ``docs/guide/how-it-works.md``,
+"The metrics of a study".
 """
 
 from __future__ import annotations
