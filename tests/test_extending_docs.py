@@ -114,6 +114,11 @@ def test_the_docs_position_sensor_can_be_the_scenario_sensor_of_a_toml_file(
         "type": "position",
     }
     assert scenario_from_dict(tomllib.loads(s.to_toml())) == s
+    # Its declared noise variances are what the scenario checks, named by their keys.
+    from infoacq.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^sensor\.growth: .*measurement-noise variance"):
+        with_overrides(s, sensor={"type": "position", "growth": 1e307})
 
 
 def test_registering_a_taken_name_is_refused(clean_registries: Any) -> None:
