@@ -16,8 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import implements
 from ..errors import ConfigError, ModelError
 from ..models.obstacle_map import ObstacleMap
+from ..models.robot import heading_index
+from ..models.sensor_view import HasView
 from ..models.team import members
 from .config.scenario import Scenario
 from .world.models import obstacle_map, regions, robot_model, sensor_model
@@ -120,14 +123,14 @@ class WorldDescription:
         if len(members(robot)) > 1:  # one robot is described without a name or offset
             sensor: Any = sensor_model(scenario, robot)
             robots = tuple(
-                RobotDescription(name, int(sl.start), _heading(member), _view_of(own))
+                RobotDescription(name, int(sl.start), heading_index(member), _view_of(own))
                 for name, member, sl, own in zip(
                     robot.names, robot.robots, robot.state_slices, sensor.sensors, strict=True
                 )
             )
             return cls(found, obstacles, robots, team=True)
         view = _view_of(sensor_model(scenario))
-        return cls(found, obstacles, (RobotDescription(heading=_heading(robot), view=view),))
+        return cls(found, obstacles, (RobotDescription(heading=heading_index(robot), view=view),))
 
     def to_attrs(self) -> dict[str, Any]:
         """The description as dataset attributes (netCDF-safe: strings and numbers).
@@ -192,15 +195,9 @@ class WorldDescription:
 _VIEW_ATTRS = ("sensor_field_of_view", "sensor_max_range", "sensor_min_range")
 
 
-def _heading(robot: Any) -> int | None:
-    """A robot's ``heading_index`` as a plain integer (None without one)."""
-    index = getattr(robot, "heading_index", None)
-    return None if index is None else int(index)
-
-
 def _view_of(sensor: Any) -> SensorView | None:
     """The field of view of a sensor that sees less than all round, else None."""
-    view = getattr(sensor, "view", None)
+    view = sensor.view if implements(sensor, HasView) else None
     if view is None or view.all_round:
         return None
     return SensorView(view.field_of_view, view.max_range, view.min_range)

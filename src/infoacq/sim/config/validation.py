@@ -21,6 +21,7 @@ from ...errors import ConfigError
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, joint_tree_size
+from ...planning.registry import planner_spec
 from ..world.models import (
     obstacle_map,
     regions,
@@ -257,7 +258,7 @@ def _check_robots(scenario: Scenario) -> None:
                 f" the scenario has a team of {team.size}; set reacquire = false"
             )
         count = team.joint_control_count
-        if pol.method != "coordinate_descent" and count > JOINT_CONTROLS_MAX:
+        if not planner_spec(pol.method).decomposes_team and count > JOINT_CONTROLS_MAX:
             nodes = joint_tree_size(team, pol.horizon)
             raise ConfigError(
                 f"policies[{i}].method: {pol.method!r} plans the team of {team.size}"

@@ -21,7 +21,7 @@ from ...estimation.observability import check_input_observable, check_sensor_see
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.occupancy_grid import load_occupancy_grid
-from ...models.robot import MotionModel
+from ...models.robot import MotionModel, heading_index
 from ...models.sensor_protocol import SensorModel
 from ...models.target import TargetModel
 from ...models.team import TeamRobot, TeamSensor, members
@@ -116,7 +116,7 @@ def sensor_model(
     occlusion = None if obstacles.is_empty else obstacles
     position = (target_model(scenario) if target is None else target).position_index
     if len(members(robot)) == 1:
-        heading = getattr(robot, "heading_index", None)
+        heading = heading_index(robot)
         return scenario.sensor.model(
             regions(scenario), obstacles=occlusion, robot_heading=heading, target_position=position
         )
@@ -127,7 +127,7 @@ def sensor_model(
                 cfg.model,
                 regions(scenario),
                 obstacles=occlusion,
-                robot_heading=getattr(member, "heading_index", None),
+                robot_heading=heading_index(member),
                 target_position=position,
             ),
             own="sensor",
