@@ -35,6 +35,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from .._keys import Key
 from .._validate import FloatArray, as_float_array
 from ..errors import ModelError
 from ..models._config import config_key
@@ -144,13 +145,19 @@ def mean_mode_noise(
     return np.asarray(np.einsum("j,jnm->nm", pi, mode_noise(target, manoeuvre_variance, k)))
 
 
+#: The manoeuvre variance ``s``: declared once, the IMM filter's scenario key
+#: (``[filters.imm] manoeuvre_variance``) and the range its filter and map check.
+MANOEUVRE_VARIANCE_KEY = Key(
+    "float",
+    "variance (m/s^2)^2 of the manoeuvre mode's noise in the directions of G",
+    low=0.0,
+    hint="the manoeuvre mode's input variance, (m/s^2)^2",
+)
+
+
 def _check_manoeuvre_variance(value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise ModelError(f"manoeuvre_variance must be a number >= 0; got {value!r}")
-    s = float(value)
-    if not np.isfinite(s) or s < 0:
-        raise ModelError(f"manoeuvre_variance must be finite and >= 0 ((m/s^2)^2); got {s!r}")
-    return s
+    """``s`` as a float, checked against :data:`MANOEUVRE_VARIANCE_KEY`."""
+    return float(MANOEUVRE_VARIANCE_KEY.check_field("manoeuvre_variance", value))
 
 
 def _as_transition_tuple(Pi: FloatArray) -> tuple[tuple[float, ...], ...]:
@@ -315,11 +322,7 @@ class ImmFilter(FilterBase):
         f" mode i (modes {', '.join(MODE_NAMES)}); rows sum to 1",
     )
     manoeuvre_variance: float = config_key(
-        DEFAULT_MANOEUVRE_VARIANCE,
-        kind="float",
-        low=0.0,
-        hint="the manoeuvre mode's input variance",
-        doc="variance (m/s^2)^2 of the manoeuvre mode's noise in the directions of G",
+        DEFAULT_MANOEUVRE_VARIANCE, declared=MANOEUVRE_VARIANCE_KEY
     )
     map_type: ClassVar[type[CovarianceMap]] = ImmMap
     #: :func:`~.base.psd_factor` of :meth:`mode_noise` by step (computed once per step).

@@ -65,6 +65,7 @@ def config_key(
     *,
     factory: Callable[[], Any] | None = None,
     unit: str | None = None,
+    declared: Key | None = None,
     **spec: Any,
 ) -> Any:
     """A model dataclass field that is also a key of the model's scenario section.
@@ -79,9 +80,13 @@ def config_key(
         default: the default value (leave out for a key every scenario must give).
         factory: a default factory instead of ``default`` (arrays).
         unit: the file's unit of the key, if it differs from the model's.
+        declared: the key's declaration as a :class:`~infoacq._keys.Key` made elsewhere
+            (one that the model's own checks also read), instead of ``spec``.
         spec: the key's declaration, e.g. ``kind="float", doc="...", low=0.0``.
     """
-    metadata: dict[str, Any] = {CONFIG_KEY: Key(**spec)}
+    if declared is not None and spec:
+        raise ValueError("config_key takes a declared Key or its attributes, not both")
+    metadata: dict[str, Any] = {CONFIG_KEY: Key(**spec) if declared is None else declared}
     if unit is not None:
         if unit not in UNITS:
             raise ValueError(f"config_key unit must be one of {', '.join(UNITS)}; got {unit!r}")

@@ -12,14 +12,13 @@ called once when the section is read.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar
 
 from ...estimation.registry import FILTERS, FilterSpec
-from ...models._config import CONFIG_KEY, to_model_units
+from ...models._config import to_model_units
 from .schema import model_errors
-from .sections import _declared_key, _section_of, _type_namespace
+from .sections import _declared_key, _make_type_section, _section_of
 
 __all__ = ["FilterConfig", "filter_parameters", "filter_section"]
 
@@ -86,20 +85,8 @@ def filter_section(name: str) -> type[FilterConfig]:
 def _make_filter_section(name: str, spec: FilterSpec) -> type[FilterConfig]:
     """A frozen dataclass whose fields are the keys the filter's class declares."""
     model = spec.filter_type
-    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
-    declared = [f for f in fields if CONFIG_KEY in f.metadata]
-    section = dataclasses.make_dataclass(
-        f"{model.__name__}Config",
-        list(map(_declared_key, declared)),
-        bases=(FilterConfig,),
-        namespace=_type_namespace(name, model, fields, declared, units=True),
-        frozen=True,
-        kw_only=True,
-    )
-    section.__module__ = __name__
     title = f"``[filters.{name}]``, the parameters of {model.__name__}: "
-    section.__doc__ = title + (FilterConfig.__doc__ or "")
-    return cast(type[FilterConfig], section)
+    return _make_type_section(FilterConfig, name, model, title, lambda d: [*map(_declared_key, d)])
 
 
 def filter_parameters(

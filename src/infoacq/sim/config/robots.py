@@ -13,7 +13,6 @@ from typing import Any, ClassVar, cast
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
-from ...models._config import CONFIG_KEY
 from ...models.registry import ROBOTS
 from ...models.robot import MotionModel
 from .schema import Key, key, model_errors
@@ -21,10 +20,10 @@ from .sections import (
     TypedSection,
     _common,
     _declared_key,
+    _make_type_section,
     _model_values,
     _section_of,
     _source_values,
-    _type_namespace,
 )
 from .sensors import SensorConfig
 
@@ -131,10 +130,6 @@ class RobotConfig(TypedSection):
     name: str | None
     radius: float
     sensor: SensorConfig | None
-    #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
-    model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
-    #: ``(field, source)`` of the model's fields filled from other scenario sections.
-    model_sources: ClassVar[tuple[tuple[str, str], ...]]
 
     section_name: ClassVar[str] = "robot"
     default_type: ClassVar[str] = DEFAULT_ROBOT
@@ -205,11 +200,9 @@ _ROBOT_SENSOR_KEY = Key(
 def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
     """A frozen dataclass whose fields are ``name``, ``model``'s declared keys, ``start``,
     ``radius``, ``type`` and ``sensor``, subclassing :class:`RobotConfig`."""
-    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
-    declared = [f for f in fields if CONFIG_KEY in f.metadata]
-    section = dataclasses.make_dataclass(
-        f"{model.__name__}Config",
-        [
+
+    def layout(declared: list[dataclasses.Field[Any]]) -> list[tuple[str, Any, Any]]:
+        return [
             _common("name", None, _ROBOT_NAME_KEY),
             *map(_declared_key, declared),
             (
@@ -220,13 +213,8 @@ def _make_robot_section(name: str, model: type[Any]) -> type[RobotConfig]:
             _common("radius", DEFAULT_ROBOT_RADIUS, _ROBOT_RADIUS_KEY),
             _common("type", DEFAULT_ROBOT, _ROBOT_TYPE_KEY),
             _common("sensor", None, _ROBOT_SENSOR_KEY),
-        ],
-        bases=(RobotConfig,),
-        namespace=_type_namespace(name, model, fields, declared, units=True),
-        frozen=True,
-        kw_only=True,
+        ]
+
+    return _make_type_section(
+        RobotConfig, name, model, f"``[robot]`` of type {model.__name__}: ", layout
     )
-    section.__module__ = __name__
-    title = f"``[robot]`` of type {model.__name__}: "
-    section.__doc__ = title + (RobotConfig.__doc__ or "")
-    return cast(type[RobotConfig], section)

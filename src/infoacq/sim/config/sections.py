@@ -60,6 +60,10 @@ class TypedSection:
     #: The model type and class a type's dataclass configures (set on each dataclass).
     type_name: ClassVar[str]
     model_class: ClassVar[builtins.type[Any]]
+    #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
+    model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
+    #: ``(field, source)`` of the model's fields filled from other scenario sections.
+    model_sources: ClassVar[tuple[tuple[str, str], ...]]
     type: str
 
     @classmethod
@@ -182,28 +186,47 @@ def _type_namespace(
     model: type[Any],
     fields: Sequence[dataclasses.Field[Any]],
     declared: Sequence[dataclasses.Field[Any]],
-    *,
-    units: bool,
 ) -> dict[str, Any]:
     """The class attributes of model type ``name``'s section dataclass: the model class, its
-    declared keys (``(name, kind)``, with ``units`` also each key's file unit) and the fields
-    it fills from other sections."""
-    keys = tuple(
-        (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT))
-        if units
-        else (f.name, f.metadata[CONFIG_KEY].kind)
-        for f in declared
-    )
+    declared keys (``(name, kind, file unit)``) and the fields it fills from other
+    sections."""
     return {
         "section_for": None,  # a type's dataclass parses its own keys
         "variants": None,
         "type_name": name,
         "model_class": model,
-        "model_keys": keys,
+        "model_keys": tuple(
+            (f.name, f.metadata[CONFIG_KEY].kind, f.metadata.get(CONFIG_UNIT)) for f in declared
+        ),
         "model_sources": tuple(
             (f.name, f.metadata[FROM_SCENARIO]) for f in fields if FROM_SCENARIO in f.metadata
         ),
     }
+
+
+def _make_type_section(
+    base: type[_S],
+    name: str,
+    model: type[Any],
+    title: str,
+    layout: Callable[[list[dataclasses.Field[Any]]], list[tuple[str, Any, Any]]],
+) -> type[_S]:
+    """The frozen dataclass of model type ``name`` (a subclass of ``base``, documented as
+    ``title`` followed by ``base``'s docstring): ``layout`` places the model's declared keys
+    (its :func:`config_key` fields) among the section's own fields."""
+    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
+    declared = [f for f in fields if CONFIG_KEY in f.metadata]
+    section = dataclasses.make_dataclass(
+        f"{model.__name__}Config",
+        layout(declared),
+        bases=(base,),
+        namespace=_type_namespace(name, model, fields, declared),
+        frozen=True,
+        kw_only=True,
+    )
+    section.__module__ = base.__module__
+    section.__doc__ = title + (base.__doc__ or "")
+    return section
 
 
 def _config_default(f: dataclasses.Field[Any]) -> Any:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import builtins
 import dataclasses
 from collections.abc import Mapping
-from typing import Any, ClassVar, Literal, cast
+from typing import Any, ClassVar, Literal
 
 from ...models._config import CONFIG_KEY
 from ...models.registry import SENSORS
@@ -17,11 +17,12 @@ from ...models.world import Regions
 from .schema import Key
 from .sections import (
     TypedSection,
-    _config_default,
+    _common,
+    _declared_key,
+    _make_type_section,
     _model_values,
     _section_of,
     _source_values,
-    _type_namespace,
 )
 
 __all__ = [
@@ -70,10 +71,6 @@ class SensorConfig(TypedSection):
 
     report_out_of_range: bool
     miss: Literal["predict", "measure"]
-    #: ``(name, kind)`` of the model's keys, in the model's field order.
-    model_keys: ClassVar[tuple[tuple[str, str], ...]]
-    #: ``(field, section)`` of the model's fields filled from other scenario sections.
-    model_sources: ClassVar[tuple[tuple[str, str], ...]]
 
     section_name: ClassVar[str] = "sensor"
     default_type: ClassVar[str] = DEFAULT_SENSOR
@@ -104,7 +101,7 @@ class SensorConfig(TypedSection):
             target_position: the indices of the position in the target's state
                 (``"target_position"``; the target model's ``position_index``).
         """
-        values = _model_values(self, tuple((name, kind, None) for name, kind in self.model_keys))
+        values = _model_values(self, self.model_keys)
         if obstacles is not None and len(obstacles) == 0:  # type: ignore[arg-type]
             obstacles = None
         sources = {
@@ -133,31 +130,18 @@ def sensor_section(name: str) -> type[SensorConfig]:
 
 def _make_sensor_section(name: str, model: type[Any]) -> type[SensorConfig]:
     """A frozen dataclass whose fields are the common keys and ``model``'s declared keys."""
-    fields = dataclasses.fields(model) if dataclasses.is_dataclass(model) else ()
-    declared = [f for f in fields if CONFIG_KEY in f.metadata]
 
-    def entry(f: dataclasses.Field[Any]) -> tuple[str, Any, Any]:
-        return common(f.name, _config_default(f), f.metadata[CONFIG_KEY])
+    def layout(declared: list[dataclasses.Field[Any]]) -> list[tuple[str, Any, Any]]:
+        scalars = [f for f in declared if f.metadata[CONFIG_KEY].kind in _SCALAR_KINDS]
+        arrays = [f for f in declared if f not in scalars]
+        return [
+            *map(_declared_key, scalars),
+            _common("report_out_of_range", True, _REPORT_KEY),
+            _common("miss", "predict", _MISS_KEY),
+            *map(_declared_key, arrays),
+            _common("type", DEFAULT_SENSOR, _TYPE_KEY),
+        ]
 
-    def common(name: str, default: Any, k: Key) -> tuple[str, Any, Any]:
-        return (name, Any, dataclasses.field(default=default, metadata={"key": k}))
-
-    scalars = [f for f in declared if f.metadata[CONFIG_KEY].kind in _SCALAR_KINDS]
-    arrays = [f for f in declared if f not in scalars]
-    section = dataclasses.make_dataclass(
-        f"{model.__name__}Config",
-        [
-            *map(entry, scalars),
-            common("report_out_of_range", True, _REPORT_KEY),
-            common("miss", "predict", _MISS_KEY),
-            *map(entry, arrays),
-            common("type", DEFAULT_SENSOR, _TYPE_KEY),
-        ],
-        bases=(SensorConfig,),
-        namespace=_type_namespace(name, model, fields, declared, units=False),
-        frozen=True,
-        kw_only=True,
+    return _make_type_section(
+        SensorConfig, name, model, f"``[sensor]`` of type {model.__name__}: ", layout
     )
-    section.__module__ = __name__
-    section.__doc__ = f"``[sensor]`` of type {model.__name__}: " + (SensorConfig.__doc__ or "")
-    return cast(type[SensorConfig], section)

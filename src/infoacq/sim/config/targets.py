@@ -15,7 +15,6 @@ import numpy as np
 
 from ..._validate import FloatArray, check_covariance
 from ...errors import ConfigError
-from ...models._config import CONFIG_KEY
 from ...models.registry import TARGETS
 from ...models.target import TargetModel
 from .schema import Key, key, model_errors
@@ -23,11 +22,11 @@ from .sections import (
     TypedSection,
     _common,
     _declared_key,
+    _make_type_section,
     _matrix_form,
     _model_values,
     _section_of,
     _source_values,
-    _type_namespace,
 )
 
 __all__ = [
@@ -234,10 +233,6 @@ class TargetConfig(TypedSection):
     noise_seed: int | None
     weight: float
     inputs: InputsConfig
-    #: ``(name, kind, file unit)`` of the model's keys, in the model's field order.
-    model_keys: ClassVar[tuple[tuple[str, str, str | None], ...]]
-    #: ``(field, source)`` of the model's fields filled from other scenario sections.
-    model_sources: ClassVar[tuple[tuple[str, str], ...]]
 
     section_name: ClassVar[str] = "target"
     default_type: ClassVar[str] = DEFAULT_TARGET
@@ -295,11 +290,9 @@ def target_section(name: str) -> type[TargetConfig]:
 def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
     """A frozen dataclass whose fields are ``tau``, ``model``'s declared keys, the state's
     keys (:func:`_state_keys`), ``noise_seed``, ``weight``, ``inputs`` and ``type``."""
-    fields = dataclasses.fields(model)
-    declared = [f for f in fields if CONFIG_KEY in f.metadata]
-    section = dataclasses.make_dataclass(
-        f"{model.__name__}Config",
-        [
+
+    def layout(declared: list[dataclasses.Field[Any]]) -> list[tuple[str, Any, Any]]:
+        return [
             _common("tau", None, _TAU_KEY),
             *map(_declared_key, declared),
             *_state_keys(model()),
@@ -311,12 +304,8 @@ def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
                 dataclasses.field(default_factory=InputsConfig, metadata={"key": _INPUTS_KEY}),
             ),
             _common("type", DEFAULT_TARGET, _TARGET_TYPE_KEY),
-        ],
-        bases=(TargetConfig,),
-        namespace=_type_namespace(name, model, fields, declared, units=True),
-        frozen=True,
-        kw_only=True,
+        ]
+
+    return _make_type_section(
+        TargetConfig, name, model, f"``[target]`` of type {model.__name__}: ", layout
     )
-    section.__module__ = __name__
-    section.__doc__ = f"``[target]`` of type {model.__name__}: " + (TargetConfig.__doc__ or "")
-    return cast(type[TargetConfig], section)
