@@ -1,5 +1,5 @@
-"""The optional capabilities of robots and sensors are declared (protocols checked with
-``implements``), and the code that reads them asks the declaration, not the class or a
+"""The optional capabilities of robots, sensors and targets are declared (protocols checked
+with ``implements``), and the code that reads them asks the declaration, not the class or a
 ``getattr`` default: a model without a capability is treated as not having it."""
 
 from __future__ import annotations
@@ -18,22 +18,44 @@ from infoacq.errors import ConfigError, ModelError
 from infoacq.models import (
     BearingSensor,
     GridMoves,
+    LinearTarget,
     ObstacleMap,
     PointingMoves,
     RangeOnlySensor,
     RangeSensor,
     SE2Robot,
     SpeedHeadingRobot,
+    TeamRobot,
+    TeamSensor,
     admissible_controls,
     config_key,
+    constant_velocity_matrices,
+    constant_velocity_target,
 )
 from infoacq.models.linear_sensor import LinearSensor
-from infoacq.models.registry import SENSORS, register_sensor
-from infoacq.models.robot import AdmissibleControls, HeadingIndex, SweptPath, heading_index
-from infoacq.models.sensor_protocol import NoiseVariances, RobotHeading, VarianceFloor
+from infoacq.models.registry import ROBOTS, SENSORS, register_sensor
+from infoacq.models.robot import (
+    AdmissibleControls,
+    ControlLabels,
+    DescribeControl,
+    HeadingIndex,
+    StateLabels,
+    SweptPath,
+    heading_index,
+)
+from infoacq.models.sensor_protocol import (
+    MeasurementLabels,
+    NoiseVariances,
+    RobotHeading,
+    VarianceFloor,
+)
 from infoacq.models.sensor_view import HasView
+from infoacq.models.target import InputLabels
+from infoacq.models.team import control_text
+from infoacq.sim.dataset import AxisLabels, model_axes
 from infoacq.sim.scenario import builtin_scenario, with_overrides
 from infoacq.sim.world import sensor_model
+from infoacq.theory.lipschitz import _control_names
 
 
 @dataclass(frozen=True)
@@ -141,3 +163,95 @@ def test_a_robot_that_decides_its_admissible_controls_needs_no_swept_path() -> N
 
     with pytest.raises(ModelError, match=r"robot Neither has no swept_path\(x\)"):
         admissible_controls(Neither(), wall, np.zeros(4))
+
+
+@dataclass(frozen=True, eq=False)
+class LabelledMoves(GridMoves):
+    """Grid moves that name and give a unit to every component of a state, a control and
+    (as a sensor) a measurement, and describe their controls."""
+
+    n_z: ClassVar[int] = 1
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return ("east", "north")
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        return ("km", "km")
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        return ("de", "dn")
+
+    @property
+    def control_units(self) -> tuple[str, ...]:
+        return ()  # none known: "" each
+
+    @property
+    def measurement_names(self) -> tuple[str, ...]:
+        return ("ping",)
+
+    @property
+    def measurement_units(self) -> tuple[str, ...]:
+        return ("dB",)
+
+    def describe_control(self, index: int) -> str:
+        return f"move {index}"
+
+
+def _moves(cls: type[GridMoves] = GridMoves) -> Any:
+    return cls(moves=np.array([[0.0, 0.0], [1.0, 0.0], [0.0, -1.0]]))
+
+
+def test_the_models_declare_their_labels_and_control_names() -> None:
+    for name in sorted(ROBOTS):
+        robot = ROBOTS[name]()
+        assert implements(robot, StateLabels) and implements(robot, ControlLabels)
+        assert implements(robot, DescribeControl)
+    for name in sorted(SENSORS):
+        assert implements(SENSORS[name](), MeasurementLabels)
+    target = LinearTarget(*constant_velocity_matrices(1.0, 0.1))
+    assert implements(target, StateLabels) and implements(target, InputLabels)
+    team = TeamRobot((SpeedHeadingRobot(), _moves()))
+    assert implements(team, StateLabels) and implements(team, DescribeControl)
+    assert implements(TeamSensor(team, (RangeSensor(), RangeSensor())), MeasurementLabels)
+    bare = _moves()
+    assert not any(
+        implements(bare, p) for p in (StateLabels, ControlLabels, DescribeControl, InputLabels)
+    )
+    assert not implements(bare, MeasurementLabels)
+
+
+def test_declared_labels_name_the_results_axes_and_a_bare_model_gets_generic_ones() -> None:
+    labelled, bare = _moves(LabelledMoves), _moves()
+    target = constant_velocity_target()
+    axes = model_axes(labelled, labelled, target)
+    assert axes["robot_state"] == AxisLabels(("east", "north"), ("km", "km"))
+    assert axes["control_component"] == AxisLabels(("de", "dn"), ("", ""))
+    assert axes["measurement"] == AxisLabels(("ping",), ("dB",))
+    assert axes["input"] == AxisLabels(("ax", "ay"), ("m/s^2", "m/s^2"))
+    bare_sensor = SimpleNamespace(n_z=1)  # no measurement labels
+    assert set(model_axes(bare, bare_sensor, target)) == {"target_state", "input"}
+
+
+def test_a_team_labels_each_robot_by_its_declaration_or_generically() -> None:
+    team = TeamRobot((_moves(LabelledMoves), _moves()), names=("a", "b"))
+    assert team.state_names == ("a.east", "a.north", "b.x0", "b.x1")
+    assert team.state_units == ("km", "km", "", "")
+    assert team.control_names == ("a.de", "a.dn", "b.x0", "b.x1")
+    assert team.control_units == ("", "", "", "")
+    sensor = TeamSensor(team, (RangeSensor(), RangeOnlySensor()))
+    assert sensor.measurement_names == ("a.px", "a.py", "a.vx", "a.vy", "b.range")
+    assert sensor.measurement_units == ("m", "m", "m/s", "m/s", "m")
+
+
+def test_a_robot_without_describe_control_is_described_by_its_control_values() -> None:
+    labelled, bare = _moves(LabelledMoves), _moves()
+    assert control_text(labelled, 2) == "move 2"
+    assert control_text(bare, 2) == "[0.0, -1.0]"
+    assert control_text(SpeedHeadingRobot(), 11) == "speed 2 heading -90°"
+    team = TeamRobot((labelled, bare), names=("a", "b"))
+    assert team.describe_control(int(team.joint_index([1, 2]))) == "a: move 1; b: [0.0, -1.0]"
+    assert _control_names(labelled, [0, 2]) == ["move 0", "move 2"]
+    assert _control_names(bare, [0, 2]) == ["u#0", "u#2"]

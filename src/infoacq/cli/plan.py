@@ -78,7 +78,7 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
 
 @command("plan", "plan at step 0 of a scenario and print the plan", _configure_plan)
 def _plan(args: argparse.Namespace) -> int:
-    from ..models.team import control_values
+    from ..models.team import control_text
     from ..planning import plan, plan_to_dict
     from ..sim.world import initial_problem
 
@@ -91,15 +91,12 @@ def _plan(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data, allow_nan=False))
         return 0
-    robot = problem.robot
-    describe = getattr(robot, "describe_control", None)
     print(
         f"plan by {data['method']} over horizon N={result.horizon} from"
         f" x0={_vector(x0)}, run {args.run} of scenario {scenario.name!r}"
     )
     for k, u in enumerate(data["controls"]):
-        text = describe(u) if describe is not None else str(control_values(robot, u).tolist())
-        print(f"  u_{k} = #{u:<3d} {text}")
+        print(f"  u_{k} = #{u:<3d} {control_text(problem.robot, u)}")
     print(f"cost log det Σ_N = {result.cost:.6g}")
     if data["lower_bound"] is not None:
         print(

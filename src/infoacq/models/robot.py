@@ -27,11 +27,14 @@ from .world import Regions
 __all__ = [
     "SLOWDOWN_KEY",
     "AdmissibleControls",
+    "ControlLabels",
+    "DescribeControl",
     "HeadingIndex",
     "IntArray",
     "MotionModel",
     "SpeedHeadingMetric",
     "SpeedHeadingRobot",
+    "StateLabels",
     "SweptPath",
     "check_slowing",
     "heading_index",
@@ -112,11 +115,11 @@ class MotionModel(Protocol):
     Optional capabilities, each a protocol checked with :func:`~infoacq._validate.implements`:
     :class:`HeadingIndex` (the index of the heading in the state, which a sensor's field of
     view turns with; :func:`heading_index` is None without it), :class:`SweptPath` and
-    :class:`AdmissibleControls` (for obstacle checks). Optional members read with
-    ``getattr``: ``state_names``, ``state_units``, ``control_names`` and ``control_units``
-    (a name and a unit per component of a state and of a control, which result files record;
-    generic names and no units without them) and ``describe_control(index)`` (a readable
-    name of a control). A robot that scenarios can select (``[robot] type``) also has the
+    :class:`AdmissibleControls` (for obstacle checks), :class:`StateLabels` and
+    :class:`ControlLabels` (a name and a unit per component of a state and of a control,
+    which result files record; generic names and no units without them) and
+    :class:`DescribeControl` (a readable name of a control; its values without it). A robot
+    that scenarios can select (``[robot] type``) also has the
     class methods ``start_state(entry, where)`` (the state of an explicit ``start`` entry, as
     the file writes it; a one-line :class:`~infoacq.errors.ModelError` naming ``where`` for
     a wrong one) and ``start_at(position, target)`` (the state at a random start position,
@@ -185,6 +188,52 @@ class AdmissibleControls(Protocol):
         """``(..., m)`` booleans at states ``x: (..., n_x)``, one per control: whether the
         control's move is not blocked by ``obstacles`` (an
         :class:`~infoacq.models.obstacle_map.ObstacleMap`)."""
+        ...
+
+
+@runtime_checkable
+class StateLabels(Protocol):
+    """Optional: a name and a unit per state component, which result files record (a
+    robot's ``robot_state`` coordinate, a target's ``target_state``; a team prefixes each
+    robot's names with the robot's). A model without it gets generic names and no units."""
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """``n_x`` names, one per state component."""
+        ...
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        """``n_x`` units, one per state component (``""``: unknown; an empty tuple: none
+        known)."""
+        ...
+
+
+@runtime_checkable
+class ControlLabels(Protocol):
+    """Optional: a name and a unit per component of a control (a column of the controls),
+    which result files record (the ``control_component`` coordinate). A robot without it
+    gets generic names and no units."""
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """``n_u`` names, one per control component."""
+        ...
+
+    @property
+    def control_units(self) -> tuple[str, ...]:
+        """``n_u`` units, one per control component (``""``: unknown; an empty tuple: none
+        known)."""
+        ...
+
+
+@runtime_checkable
+class DescribeControl(Protocol):
+    """Optional: a readable name of a control, which plans and reports print (a robot
+    without it is described by the control's values)."""
+
+    def describe_control(self, index: int) -> str:
+        """The name of control ``index`` (``"speed 2 heading 90°"``)."""
         ...
 
 

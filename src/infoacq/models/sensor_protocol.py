@@ -12,11 +12,12 @@ A sensor model (:class:`SensorModel`) gives, batched over leading axes (robot st
 Planners evaluate ``C`` and ``R`` at the predicted target mean; filters at their own
 prediction. The closed loop (:mod:`infoacq.sim.episode`) uses only these methods, so a new
 sensor is one class implementing them (``docs/guide/extending.md``). Here also: the optional
-capabilities the certificate and the scenario checks read (:class:`InformationCeiling`,
-:class:`ScalarNoise`, :class:`VarianceFloor`, :class:`NoiseVariances`,
-:class:`RobotHeading`), checked with :func:`~infoacq._validate.implements`, and the helpers
-every sensor type shares (the ``max_range`` and ``out_of_range_variance`` keys, position
-indices, measurement labels). What a sensor can see is
+capabilities the certificate, the scenario checks and the result files read
+(:class:`InformationCeiling`, :class:`ScalarNoise`, :class:`VarianceFloor`,
+:class:`NoiseVariances`, :class:`RobotHeading`, :class:`MeasurementLabels`), checked with
+:func:`~infoacq._validate.implements`, and the helpers every sensor type shares (the
+``max_range`` and ``out_of_range_variance`` keys, position indices, measurement labels).
+What a sensor can see is
 :mod:`infoacq.models.sensor_view`; :class:`~infoacq.models.linear_sensor.LinearSensor` gives
 the methods of a linear, always-detecting sensor to build on.
 """
@@ -35,6 +36,7 @@ from ._config import config_key
 __all__ = [
     "BoolArray",
     "InformationCeiling",
+    "MeasurementLabels",
     "NoiseVariances",
     "RobotHeading",
     "ScalarNoise",
@@ -86,9 +88,8 @@ class SensorModel(Protocol):
     that does not depend on the states may be returned unbroadcast (e.g. a constant ``C`` as
     ``(n_z, n_y)``); callers broadcast it.
 
-    Optional members read with ``getattr``: ``measurement_names`` and ``measurement_units``
-    (a name and a unit per component of ``z``, which result files record; generic names and
-    no units without them).
+    Optional: :class:`MeasurementLabels` (a name and a unit per component of ``z``, which
+    result files record; generic names and no units without it).
     """
 
     @property
@@ -133,6 +134,24 @@ class SensorModel(Protocol):
         rather than at its prediction ``y``: the detection says the target is detectable, so
         a prediction that would not be detected is moved to where it would be.
         """
+        ...
+
+
+@runtime_checkable
+class MeasurementLabels(Protocol):
+    """An optional sensor member: a name and a unit per component of ``z``, which result
+    files record (the ``measurement`` coordinate; a team's sensor prefixes each robot's
+    names with the robot's). A sensor without it gets generic names and no units."""
+
+    @property
+    def measurement_names(self) -> tuple[str, ...]:
+        """``n_z`` names, one per measurement component."""
+        ...
+
+    @property
+    def measurement_units(self) -> tuple[str, ...]:
+        """``n_z`` units, one per measurement component (``""``: unknown; an empty tuple:
+        none known)."""
         ...
 
 

@@ -1,14 +1,17 @@
 """Linear target models driven by Gaussian noise and an arbitrary unknown input.
 
 ``y[k+1] = A_k y[k] + G_k d[k] + w[k]``, ``w[k] ~ N(0, Q_k)`` (paper eq. ``target_model``),
-with ``d[k]`` arbitrary and unknown and ``rank(G_k) = n_d``.
+with ``d[k]`` arbitrary and unknown and ``rank(G_k) = n_d``. Every :class:`LinearTarget`
+names and gives a unit to each component of its state
+(:class:`~infoacq.models.robot.StateLabels`, as a robot) and of its input
+(:class:`InputLabels`), which result files record.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -26,6 +29,7 @@ from ._config import FROM_SCENARIO, check_declared, config_key
 
 __all__ = [
     "ConstantVelocityTarget",
+    "InputLabels",
     "LinearTarget",
     "Matrices",
     "TargetModel",
@@ -40,6 +44,24 @@ Matrices = tuple[FloatArray, FloatArray, FloatArray]
 
 #: Names of the position coordinates of a constant-velocity target with 1 to 3 of them.
 _AXES = "xyz"
+
+
+@runtime_checkable
+class InputLabels(Protocol):
+    """Optional: a name and a unit per component of a target's unknown input ``d``, which
+    result files record (the ``input`` coordinate; every :class:`LinearTarget` has them).
+    A target without it gets generic names and no units."""
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """``n_d`` names, one per input component."""
+        ...
+
+    @property
+    def input_units(self) -> tuple[str, ...]:
+        """``n_d`` units, one per input component (``""``: unknown; an empty tuple: none
+        known)."""
+        ...
 
 
 def constant_velocity_labels(dim: int = 2) -> dict[str, tuple[str, ...]]:

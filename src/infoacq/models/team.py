@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 from .._validate import FloatArray, implements
 from ..errors import ModelError
 from .obstacle_map import ObstacleMap, admissible_controls
-from .robot import MotionModel
-from .sensor_protocol import InformationCeiling, SensorModel
+from .robot import ControlLabels, DescribeControl, MotionModel, StateLabels
+from .sensor_protocol import InformationCeiling, MeasurementLabels, SensorModel
 
 __all__ = [
     "JOINT_CONTROLS_MAX",
@@ -36,6 +36,7 @@ __all__ = [
     "block_diagonal",
     "control_counts",
     "control_dim",
+    "control_text",
     "control_values",
     "detects_each",
     "joint_tree_size",
@@ -117,6 +118,15 @@ def control_values(robot: Any, index: Any) -> FloatArray:
     )
 
 
+def control_text(robot: Any, index: int) -> str:
+    """A readable name of control ``index`` of ``robot``: its own
+    (:class:`~infoacq.models.robot.DescribeControl`), or else the control's values
+    (:func:`control_values`, ``"[2.0, 1.5707963267948966]"``)."""
+    if implements(robot, DescribeControl):
+        return robot.describe_control(index)
+    return str(control_values(robot, index).tolist())
+
+
 def _sensor_parts(sensor: Any) -> tuple[tuple[SensorModel, ...], tuple[slice, ...]]:
     """The member sensors of ``sensor`` and the part of the robot state each reads: a
     :class:`TeamSensor`'s sensors at their robots' parts, any other sensor alone at the
@@ -168,15 +178,22 @@ def _unravel(u: Any, counts: tuple[int, ...]) -> IntArray:
     return np.stack(np.unravel_index(j, counts), axis=-1).astype(np.intp)
 
 
+def _declared(model: Any, labels: type, attribute: str) -> Any:
+    """``model``'s ``attribute`` (a member of the protocol ``labels``), or None when it does
+    not implement ``labels``."""
+    return getattr(model, attribute) if implements(model, labels) else None
+
+
 def _prefixed(
-    models: tuple[Any, ...], names: tuple[str, ...], attribute: str, size: Any
+    models: tuple[Any, ...], names: tuple[str, ...], labels: type, attribute: str, size: Any
 ) -> tuple[str, ...]:
-    """Every model's ``attribute`` names (generic ``x0, x1, …`` where it declares none of
-    the right length ``size(model)``), each prefixed with its name and a dot."""
+    """Every model's ``attribute`` names, a member of its ``labels`` protocol (generic
+    ``x0, x1, …`` where it declares none of the right length ``size(model)``), each prefixed
+    with its name and a dot."""
     out: list[str] = []
     for name, m in zip(names, models, strict=True):
         n = int(size(m))
-        own = getattr(m, attribute, None)
+        own = _declared(m, labels, attribute)
         parts = (
             tuple(own) if own is not None and len(own) == n else tuple(f"x{i}" for i in range(n))
         )
@@ -184,13 +201,13 @@ def _prefixed(
     return tuple(out)
 
 
-def _units(models: tuple[Any, ...], attribute: str, size: Any) -> tuple[str, ...]:
-    """Every model's ``attribute`` units side by side (``""`` where it declares none of the
-    right length ``size(model)``)."""
+def _units(models: tuple[Any, ...], labels: type, attribute: str, size: Any) -> tuple[str, ...]:
+    """Every model's ``attribute`` units, a member of its ``labels`` protocol, side by side
+    (``""`` where it declares none of the right length ``size(model)``)."""
     out: list[str] = []
     for m in models:
         n = int(size(m))
-        own = getattr(m, attribute, None)
+        own = _declared(m, labels, attribute)
         out += list(own) if own is not None and len(own) == n else [""] * n
     return tuple(out)
 
@@ -331,33 +348,29 @@ class TeamRobot:
     @property
     def state_names(self) -> tuple[str, ...]:
         """Each robot's state names prefixed with its name (``"robot 1.p1"``)."""
-        return _prefixed(self.robots, self.names, "state_names", lambda r: r.state_dim)
+        return _prefixed(self.robots, self.names, StateLabels, "state_names", lambda r: r.state_dim)
 
     @property
     def state_units(self) -> tuple[str, ...]:
         """Each robot's state units (``""`` where it declares none)."""
-        return _units(self.robots, "state_units", lambda r: r.state_dim)
+        return _units(self.robots, StateLabels, "state_units", lambda r: r.state_dim)
 
     @property
     def control_names(self) -> tuple[str, ...]:
         """Each robot's control names prefixed with its name."""
-        return _prefixed(self.robots, self.names, "control_names", control_dim)
+        return _prefixed(self.robots, self.names, ControlLabels, "control_names", control_dim)
 
     @property
     def control_units(self) -> tuple[str, ...]:
         """Each robot's control units (``""`` where it declares none)."""
-        return _units(self.robots, "control_units", control_dim)
+        return _units(self.robots, ControlLabels, "control_units", control_dim)
 
     def describe_control(self, index: int) -> str:
         """A readable name of joint control ``index``: each robot's control by its name
-        (``"robot 1: speed 2 heading 90°; robot 2: …"``)."""
+        (``"robot 1: speed 2 heading 90°; robot 2: …"``, :func:`control_text`)."""
         own = self.robot_controls(index)
-        parts = []
-        for name, robot, c in zip(self.names, self.robots, own.tolist(), strict=True):
-            describe = getattr(robot, "describe_control", None)
-            text = describe(c) if describe is not None else str(control_values(robot, c).tolist())
-            parts.append(f"{name}: {text}")
-        return "; ".join(parts)
+        parts = zip(self.names, self.robots, own.tolist(), strict=True)
+        return "; ".join(f"{name}: {control_text(robot, c)}" for name, robot, c in parts)
 
     def joint_index(self, per_robot: Any) -> IntArray:
         """The joint control of robot controls ``(..., R)``."""
@@ -476,12 +489,14 @@ class TeamSensor:
     @property
     def measurement_names(self) -> tuple[str, ...]:
         """Each robot's measurement names prefixed with its robot's name."""
-        return _prefixed(self.sensors, self.team.names, "measurement_names", lambda s: s.n_z)
+        return _prefixed(
+            self.sensors, self.team.names, MeasurementLabels, "measurement_names", lambda s: s.n_z
+        )
 
     @property
     def measurement_units(self) -> tuple[str, ...]:
         """Each robot's measurement units (``""`` where it declares none)."""
-        return _units(self.sensors, "measurement_units", lambda s: s.n_z)
+        return _units(self.sensors, MeasurementLabels, "measurement_units", lambda s: s.n_z)
 
     @property
     def measurement_slices(self) -> tuple[slice, ...]:

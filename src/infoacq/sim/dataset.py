@@ -21,7 +21,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import implements
 from ..errors import ConfigError
+from ..models.robot import ControlLabels, StateLabels
+from ..models.sensor_protocol import MeasurementLabels
+from ..models.target import InputLabels
 from ..models.team import control_dim
 from .world_description import RobotDescription, SensorView, WorldDescription
 
@@ -165,13 +169,16 @@ class AxisLabels(NamedTuple):
     units: tuple[str, ...]
 
 
-def _model_labels(model: Any, names: str, units: str, size: int) -> AxisLabels | None:
-    """``model``'s declared ``names`` and ``units`` (attribute names), or None when it
-    declares none or they do not have ``size`` entries."""
-    got_names = getattr(model, names, None)
+def _model_labels(model: Any, labels: type, names: str, units: str, size: int) -> AxisLabels | None:
+    """``model``'s ``names`` and ``units`` (the members of the protocol ``labels`` it
+    implements; no units: ``""`` each), or None when it does not implement ``labels``,
+    declares no names, or they do not have ``size`` entries."""
+    if not implements(model, labels):
+        return None
+    got_names = getattr(model, names)
     if got_names is None:
         return None
-    got_units = getattr(model, units, None) or ("",) * len(got_names)
+    got_units = getattr(model, units) or ("",) * len(got_names)
     if len(got_names) != size or len(got_units) != size:
         return None
     return AxisLabels(tuple(map(str, got_names)), tuple(map(str, got_units)))
@@ -180,20 +187,27 @@ def _model_labels(model: Any, names: str, units: str, size: int) -> AxisLabels |
 def model_axes(robot: Any, sensor: Any, target: Any) -> dict[str, AxisLabels]:
     """The component names and units the models declare, by results axis.
 
-    Read from the robot's ``state_names``/``state_units`` and
-    ``control_names``/``control_units``, the sensor's
-    ``measurement_names``/``measurement_units`` and the target's ``state_names``/
-    ``state_units`` and ``input_names``/``input_units``; an axis whose model declares none
-    is left out (it gets generic names, ``robot_state0, ...``, and no units).
+    Read from the robot's :class:`~infoacq.models.robot.StateLabels` and
+    :class:`~infoacq.models.robot.ControlLabels`, the sensor's
+    :class:`~infoacq.models.sensor_protocol.MeasurementLabels` and the target's
+    :class:`~infoacq.models.robot.StateLabels` and
+    :class:`~infoacq.models.target.InputLabels`; an axis whose model declares none is left
+    out (it gets generic names, ``robot_state0, ...``, and no units).
     """
     n_u = control_dim(robot)
     found = {
-        "robot_state": _model_labels(robot, "state_names", "state_units", robot.state_dim),
-        "control_component": _model_labels(robot, "control_names", "control_units", n_u),
-        "target_state": _model_labels(target, "state_names", "state_units", target.n_y),
-        "input": _model_labels(target, "input_names", "input_units", target.n_d),
+        "robot_state": _model_labels(
+            robot, StateLabels, "state_names", "state_units", robot.state_dim
+        ),
+        "control_component": _model_labels(
+            robot, ControlLabels, "control_names", "control_units", n_u
+        ),
+        "target_state": _model_labels(
+            target, StateLabels, "state_names", "state_units", target.n_y
+        ),
+        "input": _model_labels(target, InputLabels, "input_names", "input_units", target.n_d),
         "measurement": _model_labels(
-            sensor, "measurement_names", "measurement_units", int(sensor.n_z)
+            sensor, MeasurementLabels, "measurement_names", "measurement_units", int(sensor.n_z)
         ),
     }
     return {axis: labels for axis, labels in found.items() if labels is not None}

@@ -15,13 +15,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
-from .._validate import FloatArray
+from .._validate import FloatArray, implements
 from ..errors import ModelError
-from ..models.robot import MotionModel
+from ..models.robot import DescribeControl, MotionModel
 from ..models.sensor_protocol import SensorModel, common_observation_matrix
 
 __all__ = [
@@ -250,8 +250,10 @@ def _lipschitz_search(
 
 
 def _control_names(robot: MotionModel, reps: Sequence[int] | np.ndarray) -> list[str]:
-    describe = getattr(robot, "describe_control", None)
-    return [describe(int(u)) if describe is not None else f"u#{int(u)}" for u in reps]
+    if not implements(robot, DescribeControl):
+        return [f"u#{int(u)}" for u in reps]
+    describe = cast(DescribeControl, robot).describe_control
+    return [describe(int(u)) for u in reps]
 
 
 def estimate_L_f(
