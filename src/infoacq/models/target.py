@@ -10,8 +10,9 @@ names and gives a unit to each component of its state
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -277,9 +278,13 @@ class TargetModel(LinearTarget):
     input_names: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
     input_units: tuple[str, ...] = field(default=(), init=False, repr=False, compare=False)
 
+    #: Fields of the target's own true motion only (a target type with
+    #: :class:`~infoacq.models.truth.OwnTruth`), which :meth:`system` does not take.
+    motion_fields: ClassVar[tuple[str, ...]] = ()
+
     def __post_init__(self) -> None:
         check_declared(self, "target")
-        A, G, Q = self.system(**self.parameters())
+        A, G, Q = self.system_of(self.parameters())
         for name, value in (("A", A), ("G", G), ("Q", Q), *self.labels().items()):
             object.__setattr__(self, name, value)
         super().__post_init__()
@@ -300,6 +305,11 @@ class TargetModel(LinearTarget):
     def parameters(self) -> dict[str, Any]:
         """The model's parameters (its constructor's fields) by name."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    @classmethod
+    def system_of(cls, parameters: Mapping[str, Any]) -> Matrices:
+        """:meth:`system` of ``parameters`` but the :attr:`motion_fields`."""
+        return cls.system(**{k: v for k, v in parameters.items() if k not in cls.motion_fields})
 
     @staticmethod
     def system(*args: Any, **parameters: Any) -> Matrices:

@@ -25,6 +25,7 @@ from .world import (
     robot_model,
     sensor_model,
     target_model,
+    true_start,
 )
 
 if TYPE_CHECKING:
@@ -56,7 +57,7 @@ def setup_from_scenario(
     for i in range(samples):
         streams = run_streams(master, i)
         starts.append(draw_start(scenario, master, i, streams.start))
-        estimates.append(initial_estimate(scenario, streams.estimate))
+        estimates.append(initial_estimate(scenario, streams.estimate, 0, true_start(scenario, i)))
     robot = robot_model(scenario)
     return VerifySetup(
         name=str(scenario.name),

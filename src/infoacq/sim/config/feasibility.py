@@ -84,7 +84,7 @@ def _target_matrices(
     (overflow gives inf); None where a number overflows a Python float."""
     with np.errstate(over="ignore", invalid="ignore"):
         try:
-            A, G, Q = target.model_class.system(**target.parameters(tau))
+            A, G, Q = target.model_class.system_of(target.parameters(tau))
         except OverflowError:
             return None
     return tuple(np.asarray(m, dtype=np.float64) for m in (A, G, Q))  # type: ignore[return-value]

@@ -16,11 +16,12 @@ from typing import Any, cast
 
 import numpy as np
 
-from ..._validate import FloatArray
+from ..._validate import FloatArray, implements
 from ...errors import ConfigError
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, joint_tree_size
+from ...models.truth import OwnTruth
 from ...planning.registry import planner_spec
 from ..world.models import (
     obstacle_map,
@@ -158,12 +159,17 @@ def _with_time_step_resolved(scenario: Scenario) -> Scenario:
 def _check_target_layouts(scenario: Scenario) -> None:
     """Each target has a planar position and planar accelerations as unknown input (what
     the sensors measure and ``inputs`` gives), and the state layout of the first (the
-    sensors observe every target alike)."""
+    sensors observe every target alike); a target with its own motion takes no inputs."""
     models = target_models(scenario)
     first = models[0]
     for i, model in enumerate(models):
         where = f"{scenario.target_key(i)}.type"
         kind = f"target type {scenario.targets[i].type!r}"
+        if implements(model, OwnTruth) and scenario.targets[i].inputs != InputsConfig():
+            raise ConfigError(
+                f"{scenario.target_inputs_key(i)}: {kind} moves by its own motion (its"
+                " deviations from the filters' model are the unknown input); remove the inputs"
+            )
         if len(model.position_index) != 2:
             raise ConfigError(
                 f"{where}: {kind} has a position of {len(model.position_index)}"

@@ -8,7 +8,7 @@ The factory of :class:`~infoacq.sim.config.scenario.Scenario` (which is data onl
 * :mod:`.streams` — the independent random streams of a run (:func:`run_streams`,
   :func:`target_streams`, :func:`robot_streams`);
 * :mod:`.starts` — the per-run draws before the episode: :func:`start_state`,
-  :func:`draw_start`, :func:`initial_estimate`;
+  :func:`draw_start`, :func:`initial_estimate`, :func:`true_start`;
 * :mod:`.world` — :class:`World`, built once per study (:func:`build_world`), the draw of a
   run (:class:`EpisodeWorld`) and the planning problems (:func:`initial_problem`,
   :func:`problem_at`).
@@ -29,7 +29,7 @@ from .models import (
     target_position,
     template_state,
 )
-from .starts import START_TRIES, draw_start, initial_estimate, start_state
+from .starts import START_TRIES, draw_start, initial_estimate, start_state, true_start
 from .streams import (
     RobotStreams,
     RunStreams,
@@ -79,4 +79,5 @@ __all__ = [
     "target_streams",
     "template_state",
     "tracked_targets",
+    "true_start",
 ]

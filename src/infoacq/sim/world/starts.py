@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
-from ..._validate import FloatArray
+from ..._validate import FloatArray, implements
 from ...errors import ConfigError
+from ...models.target import TargetModel
+from ...models.truth import OwnTruth
 from ..config.robots import StartAround
 from ..config.scenario import Scenario
-from .models import obstacle_map, regions, target_position
+from .models import obstacle_map, regions, target_model
 from .streams import robot_streams, run_streams
 
 __all__ = [
@@ -27,19 +30,40 @@ __all__ = [
     "initial_estimate",
     "overlapped",
     "start_state",
+    "true_start",
 ]
 
 START_TRIES = 10_000
 """How many points the start sampler draws before it gives up (per run)."""
 
 
-def initial_estimate(scenario: Scenario, rng: np.random.Generator, index: int = 0) -> FloatArray:
-    """The filter's ``ŷ₀`` of target ``index`` (see :attr:`TargetConfig.estimate`);
-    ``rng`` is the run's estimate stream of that target (``n_y`` standard normals are
-    drawn whatever the mode)."""
+def true_start(
+    scenario: Scenario, run_index: int, index: int = 0, model: TargetModel | None = None
+) -> FloatArray:
+    """Target ``index``'s true initial state ``y_0`` in run ``run_index``: its ``y0``, or
+    for a target type with its own motion (:class:`~infoacq.models.truth.OwnTruth`) the
+    start of its path.
+
+    Args:
+        model: the target's model if it is built already (default: built here).
+    """
+    y0 = np.array(scenario.targets[index].y0, dtype=np.float64)
+    model = target_model(scenario, index) if model is None else model
+    if not implements(model, OwnTruth):
+        return y0
+    return np.asarray(cast(OwnTruth, model).true_start(y0, run_index), dtype=np.float64)
+
+
+def initial_estimate(
+    scenario: Scenario, rng: np.random.Generator, index: int = 0, start: FloatArray | None = None
+) -> FloatArray:
+    """The filter's ``ŷ₀`` of target ``index`` (see :attr:`TargetConfig.estimate`) about its
+    true start ``start`` (:func:`true_start`; default the target's ``y0``, which is the true
+    start of a target without its own motion); ``rng`` is the run's estimate stream of that
+    target (``n_y`` standard normals are drawn whatever the mode)."""
     cfg = scenario.targets[index]
     e = rng.standard_normal(len(cfg.y0))
-    y0 = np.array(cfg.y0)
+    y0 = np.array(cfg.y0) if start is None else np.asarray(start, dtype=np.float64)
     est = cfg.estimate
     if est == "sampled":
         return y0 + np.linalg.cholesky(cfg.sigma0_matrix()) @ e
@@ -71,7 +95,7 @@ def start_state(
         robot_rngs: the start streams of the ``[[robots]]``, one each (their own
             streams: adding a robot leaves the others' starts unchanged).
         centre: the first target's true initial position, where a random start is
-            centred (default: :func:`~.models.target_position`, which builds the target's
+            centred (default: from :func:`true_start`, which builds the target's
             model).
 
     Raises:
@@ -131,7 +155,9 @@ def _robot_start(
     path = scenario.robot_key(r)
     start = cfg.start
     obstacles = obstacle_map(scenario)
-    centre = target_position(scenario) if centre is None else centre
+    if centre is None:
+        model = target_model(scenario)
+        centre = true_start(scenario, run_index, 0, model)[list(model.position_index)]
     if not isinstance(start, StartAround):
         state = cfg.start_state(run_index, centre)
         i = run_index % len(start)

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple, cast
 
 import numpy as np
 
-from ..._validate import FloatArray
+from ..._validate import FloatArray, implements
 from ...errors import ConfigError
 from ...estimation.base import SequentialFilter
 from ...estimation.observability import check_sensor_sees_input
@@ -33,10 +33,11 @@ from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
 from ...models.target import LinearTarget, TargetModel, simulate_target
 from ...models.team import member_sensors
+from ...models.truth import OwnTruth, check_true_path, implied_inputs
 from ...planning.problem import CostName, PlanningProblem, TrackedTarget
 from ..config.scenario import ResolvedPolicy, Scenario
 from .models import obstacle_map, robot_model, sensor_model, target_models, template_state
-from .starts import draw_start, initial_estimate
+from .starts import draw_start, initial_estimate, true_start
 from .streams import RunStreams, robot_streams, run_streams, target_streams
 
 __all__ = [
@@ -192,8 +193,8 @@ class World:
         """Draw the policy-independent part of run ``run_index`` (see :class:`EpisodeWorld`)."""
         scenario = self.scenario
         streams = run_streams(scenario.study.seed, run_index)
-        first, model = scenario.targets[0], self.targets[0]
-        centre = np.asarray(first.y0, dtype=np.float64)[list(model.position_index)]
+        model = self.targets[0]
+        centre = true_start(scenario, run_index, 0, model)[list(model.position_index)]
         start = draw_start(scenario, scenario.study.seed, run_index, streams.start, centre)
         team_noise = self._team_noise(run_index)
         return EpisodeWorld(
@@ -237,13 +238,22 @@ class World:
         cfg = scenario.targets[index]
         streams = target_streams(scenario.study.seed, run_index, index, run)
         T = scenario.study.steps
-        inputs = cfg.inputs.schedule(T, streams.inputs)
+        model = self.targets[index]
         process = (
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
-        truth = simulate_target(self.targets[index], np.array(cfg.y0), inputs, process)
+        y0 = np.array(cfg.y0)
+        if implements(model, OwnTruth):  # its own motion; the filters' model sees inputs
+            start = true_start(scenario, run_index, index, model)
+            own = cast(OwnTruth, model)
+            truth = np.asarray(own.true_path(y0, T, run_index, process), dtype=np.float64)
+            check_true_path(model, truth, T, start)
+            inputs = implied_inputs(model, truth)
+        else:
+            inputs = cfg.inputs.schedule(T, streams.inputs)
+            truth = simulate_target(model, y0, inputs, process)
         noise = self._noise(streams.measurement, team_noise, index)
-        estimate0 = initial_estimate(scenario, streams.estimate, index)
+        estimate0 = initial_estimate(scenario, streams.estimate, index, truth[0])
         return TargetDraw(truth, inputs, noise, estimate0, self.priors[index].copy())
 
 
@@ -323,13 +333,17 @@ def initial_problem(
     Draws only the start state and the initial estimate, from their own streams (the same
     values as :meth:`World.draw`), so its cost does not depend on ``study.steps``.
     """
-    streams = run_streams(scenario.study.seed, run_index)
-    start = draw_start(scenario, scenario.study.seed, run_index, streams.start)
-    estimate0 = initial_estimate(scenario, streams.estimate)
     seed = scenario.study.seed
-    estimates = [estimate0] + [
-        initial_estimate(scenario, target_streams(seed, run_index, i).estimate, i)
-        for i in range(1, scenario.target_count)
+    streams = run_streams(seed, run_index)
+    start = draw_start(scenario, seed, run_index, streams.start)
+    estimates = [
+        initial_estimate(
+            scenario,
+            target_streams(seed, run_index, i, streams).estimate,
+            i,
+            true_start(scenario, run_index, i),
+        )
+        for i in range(scenario.target_count)
     ]
     priors = [c.sigma0_matrix() for c in scenario.targets]
     return problem_at(scenario, start, np.stack(estimates), np.stack(priors), k=0, policy=policy)

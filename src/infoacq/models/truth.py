@@ -1,0 +1,72 @@
+"""A target's own true motion: the capability of targets whose truth is not their model.
+
+The filters and planners use a target's ``A, G, Q`` (for the scenario's target types, the
+constant-velocity model of Section VI). By default the true target is that model too, pushed
+by the scenario's unknown inputs and process noise (:func:`~.target.simulate_target`). A
+target type that declares :class:`OwnTruth` moves its own way instead (a recorded track, a
+coordinated turn, a path through waypoints): the filters keep their model, and every
+deviation from it is the unknown input. :func:`implied_inputs` gives the input that
+accounts for each step, which results record as the true input.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .._validate import FloatArray
+from ..errors import ModelError
+from .target import LinearTarget
+
+__all__ = ["OwnTruth", "check_true_path", "implied_inputs"]
+
+
+@runtime_checkable
+class OwnTruth(Protocol):
+    """Optional: the target's true path is its own, not its ``A, G, Q`` pushed by the
+    scenario's ``inputs`` (which such a target does not take).
+
+    ``true_start`` is cheap (planning at step 0 and random robot starts around the target
+    need only the start); ``true_path(...)[0]`` equals it.
+    """
+
+    def true_start(self, y0: FloatArray, run_index: int) -> FloatArray:
+        """``(n_y,)`` the true initial state of run ``run_index`` (``y0``: the scenario's
+        ``y0`` of the target)."""
+        ...
+
+    def true_path(
+        self, y0: FloatArray, steps: int, run_index: int, rng: np.random.Generator
+    ) -> FloatArray:
+        """``(steps + 1, n_y)`` the true states ``y_0 … y_T`` of run ``run_index``; ``rng``
+        is the run's process-noise stream of the target (or its ``noise_seed``'s)."""
+        ...
+
+
+def check_true_path(target: LinearTarget, path: FloatArray, steps: int, start: FloatArray) -> None:
+    """``path`` has ``(steps + 1, n_y)`` finite states and starts at ``start``.
+
+    Raises:
+        ModelError: one line naming the target's class and what is wrong.
+    """
+    kind = type(target).__name__
+    want = (steps + 1, target.n_y)
+    if path.shape != want:
+        raise ModelError(f"{kind}.true_path must have shape {want}; got {path.shape}")
+    if not np.isfinite(path).all():
+        raise ModelError(f"{kind}.true_path has a NaN or infinite state; fix its motion")
+    if not np.array_equal(path[0], start):
+        raise ModelError(f"{kind}.true_path must start at true_start; got {path[0].tolist()}")
+
+
+def implied_inputs(target: LinearTarget, path: FloatArray) -> FloatArray:
+    """``(T, n_d)`` the unknown inputs that account for a true path in the filters' model:
+    ``d_k = G_k⁺ (y_{k+1} − A_k y_k)``, the least-squares input of each step (what remains,
+    outside the range of ``G_k``, is the model's process noise)."""
+    T = path.shape[0] - 1
+    out = np.empty((T, target.n_d))
+    for k in range(T):
+        A, G, _ = target.matrices(k)
+        out[k] = np.linalg.lstsq(G, path[k + 1] - A @ path[k], rcond=None)[0]
+    return out
