@@ -15,6 +15,7 @@ from typing import Any
 from .._registry import Registry
 from ..errors import ModelError
 from .bearing_sensor import BearingSensor
+from .evasive import EvasiveTarget
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
@@ -53,9 +54,10 @@ ROBOTS: Registry[type[Any]] = Registry(
     "robot type", {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot}
 )
 
-#: Target types by name: the paper's constant-velocity target.
+#: Target types by name: the paper's constant-velocity target, then those with their own
+#: motion (the filters keep the constant-velocity model).
 TARGETS: Registry[type[Any]] = Registry(
-    "target type", {"constant_velocity": ConstantVelocityTarget}
+    "target type", {"constant_velocity": ConstantVelocityTarget, "evasive": EvasiveTarget}
 )
 
 #: Region (cloud) shapes by name.

@@ -42,6 +42,7 @@ __all__ = [
     "joint_tree_size",
     "measurement_rows",
     "member_controls",
+    "member_positions",
     "member_sensors",
     "member_states",
     "members",
@@ -72,6 +73,12 @@ def members(robot: Any) -> tuple[MotionModel, ...]:
 def state_slices(robot: Any) -> tuple[slice, ...]:
     """Per member (:func:`members`), its part of ``robot``'s state (one robot's: all)."""
     return _slices([int(m.state_dim) for m in members(robot)])
+
+
+def member_positions(robot: Any, x: Any) -> FloatArray:
+    """Each member's planar position ``(R, 2)`` at the state ``x`` ``(n_x,)`` of ``robot``."""
+    pairs = zip(members(robot), member_states(robot, x), strict=True)
+    return np.stack([np.asarray(m.position(s), dtype=np.float64) for m, s in pairs])
 
 
 def member_states(robot: Any, x: Any) -> tuple[FloatArray, ...]:

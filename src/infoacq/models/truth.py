@@ -5,8 +5,10 @@ constant-velocity model of Section VI). By default the true target is that model
 by the scenario's unknown inputs and process noise (:func:`~.target.simulate_target`). A
 target type that declares :class:`OwnTruth` moves its own way instead (a recorded track, a
 coordinated turn, a path through waypoints): the filters keep their model, and every
-deviation from it is the unknown input. :func:`implied_inputs` gives the input that
-accounts for each step, which results record as the true input.
+deviation from it is the unknown input. A type that declares :class:`ReactiveTruth` moves
+in response to the robots (an evasive target): the episode steps it, so each policy's robots
+meet a target of their own, moved by the same random numbers. :func:`implied_inputs` gives
+the input that accounts for each step, which results record as the true input.
 """
 
 from __future__ import annotations
@@ -17,30 +19,55 @@ import numpy as np
 
 from .._validate import FloatArray
 from ..errors import ModelError
+from .obstacle_map import ObstacleMap
 from .target import LinearTarget
 
-__all__ = ["OwnTruth", "check_true_path", "implied_inputs"]
+__all__ = ["OwnTruth", "ReactiveTruth", "TrueStart", "check_true_path", "implied_inputs"]
 
 
 @runtime_checkable
-class OwnTruth(Protocol):
-    """Optional: the target's true path is its own, not its ``A, G, Q`` pushed by the
-    scenario's ``inputs`` (which such a target does not take).
-
-    ``true_start`` is cheap (planning at step 0 and random robot starts around the target
-    need only the start); ``true_path(...)[0]`` equals it.
-    """
+class TrueStart(Protocol):
+    """Optional: the target's true motion is its own, not its ``A, G, Q`` pushed by the
+    scenario's ``inputs`` (which such a target does not take); the base of
+    :class:`OwnTruth` and :class:`ReactiveTruth`. ``true_start`` is cheap (planning at step 0
+    and random robot starts around the target need only the start)."""
 
     def true_start(self, y0: FloatArray, run_index: int) -> FloatArray:
         """``(n_y,)`` the true initial state of run ``run_index`` (``y0``: the scenario's
         ``y0`` of the target)."""
         ...
 
+
+@runtime_checkable
+class OwnTruth(TrueStart, Protocol):
+    """Optional: the target's true path is its own and known before the run;
+    ``true_path(...)[0]`` equals ``true_start``."""
+
     def true_path(
         self, y0: FloatArray, steps: int, run_index: int, rng: np.random.Generator
     ) -> FloatArray:
         """``(steps + 1, n_y)`` the true states ``y_0 … y_T`` of run ``run_index``; ``rng``
         is the run's process-noise stream of the target (or its ``noise_seed``'s)."""
+        ...
+
+
+@runtime_checkable
+class ReactiveTruth(TrueStart, Protocol):
+    """Optional: the target's true motion reacts to the robots, stepped by the episode from
+    ``true_start``; its randomness is ``motion_noise_dim`` standard normals a step, drawn
+    before the run from the target's process-noise stream, the same for every policy."""
+
+    @property
+    def motion_noise_dim(self) -> int:
+        """Standard normals :meth:`react` takes per step."""
+        ...
+
+    def react(
+        self, y: FloatArray, k: int, robots: FloatArray, obstacles: ObstacleMap, noise: FloatArray
+    ) -> FloatArray:
+        """``(n_y,)`` the true state ``y_{k+1}`` from ``y_k = y`` with the robots at
+        ``robots`` ``(R, 2)`` (their positions at step ``k``), the map ``obstacles`` and this
+        step's standard normals ``noise`` ``(motion_noise_dim,)``."""
         ...
 
 

@@ -23,18 +23,20 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import FloatArray
+from .._validate import FloatArray, implements
 from ..errors import ConfigError, ModelError
 from ..models.team import (
     block_diagonal,
     control_dim,
     detects_each,
     measurement_rows,
+    member_positions,
     member_sensors,
     sensor_states,
     successor,
 )
 from ..models.team import control_values as control_value_of
+from ..models.truth import ReactiveTruth, implied_inputs
 from ..planning.receding import RecedingHorizonController
 from ..planning.search import detection_search
 from .dataset import target_layout
@@ -305,6 +307,9 @@ def run_episode(
     x[0] = draw.start
     draws = draw.targets
     truth = np.stack([d.target for d in draws], axis=1)  # (T + 1, M, n_y)
+    # targets that react to the robots, stepped here (their rows after 0 are NaN till then)
+    reacting = [cast(ReactiveTruth, m) if implements(m, ReactiveTruth) else None for m in targets]
+    obstacles = setup.template.obstacles
     beliefs, forecasts = [], []
     shared = [p is e for p, e in zip(predictors, estimators, strict=True)]
     for t, d in enumerate(draws):
@@ -368,8 +373,14 @@ def run_episode(
         x1 = x[k + 1]
 
         t_filter = time.perf_counter()
+        robots_k = member_positions(robot, x[k]) if any(reacting) else np.empty((0, 2))
         for t in range(M):
-            # 2-3. The true target has moved (precomputed); measure at the true positions.
+            # 2-3. The true target has moved (precomputed, or reacting to the robots at step
+            # k); measure at the true positions.
+            react = reacting[t]
+            if react is not None:
+                noise_k = cast(FloatArray, draws[t].motion_noise)[k]
+                truth[k + 1, t] = react.react(truth[k, t], k, robots_k, obstacles, noise_k)
             y1 = truth[k + 1, t]
             R_true = sensor.noise_covariance(x1, y1)
             z = sensor.measurement(x1, y1) + np.linalg.cholesky(R_true) @ draws[t].noise[k]
@@ -407,6 +418,9 @@ def run_episode(
             timings["filter"] = timings.get("filter", 0.0) + (time.perf_counter() - t_filter)
 
     inputs = np.stack([d.inputs for d in draws], axis=1)
+    for t, react in enumerate(reacting):
+        if react is not None:
+            inputs[:, t] = implied_inputs(targets[t], truth[:, t])
     return EpisodeResult(
         policy=pol.name,
         run_index=int(run_index),

@@ -82,8 +82,10 @@ def test_file_resolves_as_before(path: Path) -> None:
 
 def test_every_key_file_uses_every_key() -> None:
     """The reference files together give every key of the schema."""
+    from infoacq.models.registry import TARGETS
     from infoacq.sim.config.scenario import Scenario
     from infoacq.sim.config.schema import iter_keys
+    from infoacq.sim.config.targets import target_section
 
     def paths(node: Any, prefix: str = "") -> set[str]:
         out: set[str] = set()
@@ -125,6 +127,13 @@ def test_every_key_file_uses_every_key() -> None:
     # Every robot may carry its own sensor, [robot] too (the keys of [sensor]).
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robot.sensor")}
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}
+    # The keys of the target types after the paper's (each type's tests give them).
+    new |= {
+        f"target.{name}"
+        for t in TARGETS
+        if t != "constant_velocity"
+        for name, _, _ in target_section(t).model_keys
+    }
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

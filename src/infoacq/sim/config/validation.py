@@ -21,7 +21,7 @@ from ...errors import ConfigError
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, joint_tree_size
-from ...models.truth import OwnTruth
+from ...models.truth import TrueStart
 from ...planning.registry import planner_spec
 from ..world.models import (
     obstacle_map,
@@ -165,7 +165,7 @@ def _check_target_layouts(scenario: Scenario) -> None:
     for i, model in enumerate(models):
         where = f"{scenario.target_key(i)}.type"
         kind = f"target type {scenario.targets[i].type!r}"
-        if implements(model, OwnTruth) and scenario.targets[i].inputs != InputsConfig():
+        if implements(model, TrueStart) and scenario.targets[i].inputs != InputsConfig():
             raise ConfigError(
                 f"{scenario.target_inputs_key(i)}: {kind} moves by its own motion (its"
                 " deviations from the filters' model are the unknown input); remove the inputs"

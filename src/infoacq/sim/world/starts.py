@@ -17,7 +17,7 @@ import numpy as np
 from ..._validate import FloatArray, implements
 from ...errors import ConfigError
 from ...models.target import TargetModel
-from ...models.truth import OwnTruth
+from ...models.truth import TrueStart
 from ..config.robots import StartAround
 from ..config.scenario import Scenario
 from .models import obstacle_map, regions, target_model
@@ -41,17 +41,17 @@ def true_start(
     scenario: Scenario, run_index: int, index: int = 0, model: TargetModel | None = None
 ) -> FloatArray:
     """Target ``index``'s true initial state ``y_0`` in run ``run_index``: its ``y0``, or
-    for a target type with its own motion (:class:`~infoacq.models.truth.OwnTruth`) the
-    start of its path.
+    for a target type with its own motion (:class:`~infoacq.models.truth.TrueStart`) the
+    start of its motion.
 
     Args:
         model: the target's model if it is built already (default: built here).
     """
     y0 = np.array(scenario.targets[index].y0, dtype=np.float64)
     model = target_model(scenario, index) if model is None else model
-    if not implements(model, OwnTruth):
+    if not implements(model, TrueStart):
         return y0
-    return np.asarray(cast(OwnTruth, model).true_start(y0, run_index), dtype=np.float64)
+    return np.asarray(cast(TrueStart, model).true_start(y0, run_index), dtype=np.float64)
 
 
 def initial_estimate(

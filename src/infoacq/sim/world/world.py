@@ -33,7 +33,7 @@ from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
 from ...models.target import LinearTarget, TargetModel, simulate_target
 from ...models.team import member_sensors
-from ...models.truth import OwnTruth, check_true_path, implied_inputs
+from ...models.truth import OwnTruth, ReactiveTruth, check_true_path, implied_inputs
 from ...planning.problem import CostName, PlanningProblem, TrackedTarget
 from ..config.scenario import ResolvedPolicy, Scenario
 from .models import obstacle_map, robot_model, sensor_model, target_models, template_state
@@ -57,11 +57,16 @@ class TargetDraw(NamedTuple):
     """The policy-independent draw of one target of a run.
 
     Attributes:
-        target: ``(T+1, n_y)`` true target states ``y_0 … y_T``.
-        inputs: ``(T, n_d)`` true unknown inputs ``d_0 … d_{T-1}``.
+        target: ``(T+1, n_y)`` true target states ``y_0 … y_T`` (of a target that reacts
+            to the robots, :class:`~infoacq.models.truth.ReactiveTruth`: ``y_0``, the rest
+            NaN until the episode steps it).
+        inputs: ``(T, n_d)`` true unknown inputs ``d_0 … d_{T-1}`` (NaN for a reacting
+            target: the episode records its implied inputs).
         noise: ``(T, n_z)`` standard normals ``e_k`` of the measurements ``z_{k+1}``.
         estimate0: ``(n_y,)`` the filter's initial estimate ``ŷ_0``.
         Sigma0: ``(n_y, n_y)`` the prior covariance ``Σ_0``.
+        motion_noise: ``(T, m)`` the standard normals of a reacting target's steps (None for
+            the others).
     """
 
     target: FloatArray
@@ -69,6 +74,7 @@ class TargetDraw(NamedTuple):
     noise: FloatArray
     estimate0: FloatArray
     Sigma0: FloatArray
+    motion_noise: FloatArray | None = None
 
 
 class EpisodeWorld(NamedTuple):
@@ -243,7 +249,14 @@ class World:
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
         y0 = np.array(cfg.y0)
-        if implements(model, OwnTruth):  # its own motion; the filters' model sees inputs
+        motion_noise = None
+        if implements(model, ReactiveTruth):  # stepped by the episode, moved by these normals
+            truth = np.full((T + 1, model.n_y), np.nan)
+            truth[0] = true_start(scenario, run_index, index, model)
+            inputs = np.full((T, model.n_d), np.nan)
+            dim = int(cast(ReactiveTruth, model).motion_noise_dim)
+            motion_noise = process.standard_normal((T, dim))
+        elif implements(model, OwnTruth):  # its own motion; the filters' model sees inputs
             start = true_start(scenario, run_index, index, model)
             own = cast(OwnTruth, model)
             truth = np.asarray(own.true_path(y0, T, run_index, process), dtype=np.float64)
@@ -254,7 +267,8 @@ class World:
             truth = simulate_target(model, y0, inputs, process)
         noise = self._noise(streams.measurement, team_noise, index)
         estimate0 = initial_estimate(scenario, streams.estimate, index, truth[0])
-        return TargetDraw(truth, inputs, noise, estimate0, self.priors[index].copy())
+        prior = self.priors[index].copy()
+        return TargetDraw(truth, inputs, noise, estimate0, prior, motion_noise)
 
 
 def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> World:
