@@ -3,6 +3,7 @@
 from ._config import config_key
 from .angles import wrap_angle
 from .bearing_sensor import BearingSensor
+from .coordinated_turn import CoordinatedTurnTarget
 from .grid_moves import GridMoves, PointingMoves
 from .obstacle_map import ObstacleMap, admissible_controls
 from .range_bearing_sensor import RangeBearingSensor
@@ -21,11 +22,13 @@ from .target import (
     simulate_target,
 )
 from .team import TeamRobot, TeamSensor, joint_tree_size
+from .waypoints import WaypointsTarget
 from .world import Disc, Rectangle, Region, Regions
 
 __all__ = [
     "BearingSensor",
     "ConstantVelocityTarget",
+    "CoordinatedTurnTarget",
     "Disc",
     "GridMoves",
     "LinearTarget",
@@ -46,6 +49,7 @@ __all__ = [
     "TeamRobot",
     "TeamSensor",
     "TimeVaryingTarget",
+    "WaypointsTarget",
     "admissible_controls",
     "config_key",
     "constant_velocity_matrices",

@@ -15,6 +15,7 @@ from typing import Any
 from .._registry import Registry
 from ..errors import ModelError
 from .bearing_sensor import BearingSensor
+from .coordinated_turn import CoordinatedTurnTarget
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
@@ -22,6 +23,7 @@ from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
 from .target import ConstantVelocityTarget, TargetModel
+from .waypoints import WaypointsTarget
 from .world import Disc, Rectangle
 
 __all__ = [
@@ -53,9 +55,15 @@ ROBOTS: Registry[type[Any]] = Registry(
     "robot type", {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot}
 )
 
-#: Target types by name: the paper's constant-velocity target.
+#: Target types by name: the paper's constant-velocity target, and targets with their own
+#: motion that the filters see as constant velocity (``docs/guide/target-motions.md``).
 TARGETS: Registry[type[Any]] = Registry(
-    "target type", {"constant_velocity": ConstantVelocityTarget}
+    "target type",
+    {
+        "constant_velocity": ConstantVelocityTarget,
+        "coordinated_turn": CoordinatedTurnTarget,
+        "waypoints": WaypointsTarget,
+    },
 )
 
 #: Region (cloud) shapes by name.
