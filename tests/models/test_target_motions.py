@@ -258,3 +258,14 @@ def test_bad_models_are_refused_in_python_too() -> None:
         CoordinatedTurnTarget(turn_rate_noise=-0.1)
     with pytest.raises(ModelError, match=r"^target\.dim must be 2"):
         CoordinatedTurnTarget(dim=3)
+
+
+def test_the_turning_scenario_is_the_paper_world_with_a_turning_target() -> None:
+    from infoacq.sim.scenario import builtin_scenario
+
+    paper, turning = builtin_scenario("paper"), builtin_scenario("turning")
+    for part in ("robots", "sensor", "clouds", "planner", "policies"):
+        assert getattr(turning, part) == getattr(paper, part), part
+    target = turning.targets[0]
+    assert target.type == "coordinated_turn" and target.noise_seed is None
+    assert (target.tau, target.q, target.y0) == (1.0, 0.1, paper.targets[0].y0)

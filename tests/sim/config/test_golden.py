@@ -125,6 +125,9 @@ def test_every_key_file_uses_every_key() -> None:
     # Every robot may carry its own sensor, [robot] too (the keys of [sensor]).
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robot.sensor")}
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}
+    # Issue 24: the waypoints target's keys (tests/models/test_target_motions.py gives each;
+    # scenarios/turning.toml gives the coordinated turn's).
+    new |= {f"target.{k}" for k in ("waypoints", "speeds", "loop")}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 
