@@ -1,0 +1,55 @@
+"""docs/guide/target-motions.md stays true: every TOML block is a scenario that loads and
+runs a study whose truth is the target's own path, and its Python block runs and prints what
+the page says."""
+
+from __future__ import annotations
+
+import re
+import sys
+import tomllib
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from infoacq.models.truth import OwnTruth
+from infoacq.sim.montecarlo import run_study
+from infoacq.sim.scenario import scenario_from_dict
+from infoacq.sim.world import build_world
+from tests.helpers import REPO_ROOT, doc_code_blocks, run_doc_blocks
+
+DOC = REPO_ROOT / "docs" / "guide" / "target-motions.md"
+_TOML_BLOCK = re.compile(r"```toml\n(.*?)```", re.DOTALL)
+TOML_BLOCKS = _TOML_BLOCK.findall(DOC.read_text(encoding="utf-8"))
+
+
+def test_the_page_has_a_scenario_of_each_type() -> None:
+    types_ = [tomllib.loads(block)["target"]["type"] for block in TOML_BLOCKS]
+    assert types_ == ["coordinated_turn", "waypoints"]
+
+
+@pytest.mark.parametrize("block", TOML_BLOCKS, ids=["coordinated_turn", "waypoints"])
+def test_every_toml_block_runs_a_study(block: str, tmp_path: Path) -> None:
+    s = scenario_from_dict(tomllib.loads(block))
+    ds = run_study(s, tmp_path / "study", workers=1, progress=False).dataset
+    world = build_world(s)
+    assert isinstance(world.targets[0], OwnTruth)
+    for run in range(s.study.runs):
+        np.testing.assert_array_equal(
+            ds["target"].values[run, 0, :, 0], world.draw(run).targets[0].target
+        )
+
+
+def test_the_python_block_runs_and_prints_what_it_says(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    module = types.ModuleType("target_motions_docs")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    namespace = run_doc_blocks(DOC, doc_code_blocks(DOC), module)
+    np.testing.assert_array_equal(namespace["patrol"].arrival_times, [0.0, 5.0, 8.0])
+    np.testing.assert_allclose(namespace["path"][5], [3.0, 4.0, 0.0, 2.0], atol=1e-12)
+    np.testing.assert_array_equal(namespace["path"][10], [3.0, 10.0, 0.0, 0.0])
+    np.testing.assert_allclose(namespace["circle"][36], [0.0, 0.0, 1.0, 0.0], atol=1e-9)
+    out = capsys.readouterr().out
+    assert "target.speeds must be one number or 1 (one per leg); got 2" in out
