@@ -33,6 +33,7 @@ KINDS = (
     "int",
     "bool",
     "str",
+    "strs",
     "floats",
     "ints",
     "matrix",
@@ -85,7 +86,8 @@ class Key:
     scenario key, or a key of the scenario schema.
 
     Attributes:
-        kind: one of :data:`KINDS`. ``"floats"``/``"ints"``: arrays of numbers/integers;
+        kind: one of :data:`KINDS`. ``"floats"``/``"ints"``/``"strs"``: arrays of
+            numbers/integers/strings;
             ``"matrix"``: an array of rows of numbers; ``"table"``: a nested section (the
             field's dataclass); ``"tables"``: an array of such tables; ``"named_tables"``: a
             table of tables by name (``[filters.imm]``), the names the ``choices``, each
@@ -258,7 +260,7 @@ class Key:
     def convert(self, path: str, value: Any, error: type[ModelError] = ConfigError) -> Any:
         """``value`` of the key at ``path`` of a scenario validated and converted (floats,
         tuples), for the value kinds ``"float"``, ``"int"``, ``"bool"``, ``"str"``,
-        ``"floats"``, ``"ints"`` and ``"matrix"``; the section kinds are the schema's.
+        ``"floats"``, ``"ints"``, ``"strs"`` and ``"matrix"``; the section kinds are the schema's.
 
         Raises:
             ConfigError: one line starting with ``path`` (or ``error``).
@@ -284,6 +286,10 @@ class Key:
             item = replace(self, kind="int", length=None, min_len=0)
             items = self._array(path, value, "integers", error)
             return tuple(item._integer(f"{path}[{i}]", v, error) for i, v in enumerate(items))
+        if kind == "strs":
+            item = replace(self, kind="str", length=None, min_len=0)
+            items = self._array(path, value, "strings", error)
+            return tuple(item._string(f"{path}[{i}]", v, error) for i, v in enumerate(items))
         if kind == "matrix":
             return self._matrix(path, value, error)
         raise TypeError(f"{path}: a {kind!r} key is not a value the key itself converts")

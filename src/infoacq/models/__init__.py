@@ -8,6 +8,7 @@ from .obstacle_map import ObstacleMap, admissible_controls
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
+from .recorded import RecordedTarget, Track
 from .robot import MotionModel, SpeedHeadingRobot, SweptPath, padded_start
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
@@ -35,6 +36,7 @@ __all__ = [
     "RangeBearingSensor",
     "RangeOnlySensor",
     "RangeSensor",
+    "RecordedTarget",
     "Rectangle",
     "Region",
     "Regions",
@@ -46,6 +48,7 @@ __all__ = [
     "TeamRobot",
     "TeamSensor",
     "TimeVaryingTarget",
+    "Track",
     "admissible_controls",
     "config_key",
     "constant_velocity_matrices",

@@ -18,6 +18,7 @@ from .bearing_sensor import BearingSensor
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
+from .recorded import RecordedTarget
 from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
@@ -53,9 +54,10 @@ ROBOTS: Registry[type[Any]] = Registry(
     "robot type", {"speed_heading": SpeedHeadingRobot, "se2": SE2Robot}
 )
 
-#: Target types by name: the paper's constant-velocity target.
+#: Target types by name: the paper's constant-velocity target and a recorded track
+#: (``docs/guide/targets.md``).
 TARGETS: Registry[type[Any]] = Registry(
-    "target type", {"constant_velocity": ConstantVelocityTarget}
+    "target type", {"constant_velocity": ConstantVelocityTarget, "recorded": RecordedTarget}
 )
 
 #: Region (cloud) shapes by name.

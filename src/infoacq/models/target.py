@@ -282,6 +282,11 @@ class TargetModel(LinearTarget):
     #: :class:`~infoacq.models.truth.OwnTruth`), which :meth:`system` does not take.
     motion_fields: ClassVar[tuple[str, ...]] = ()
 
+    #: Whether a scenario may leave out the target's ``y0`` (a type whose own motion gives
+    #: its start, :class:`~infoacq.models.truth.OwnTruth`; its ``true_start`` then gets
+    #: NaNs, and the scenario's nominal state is the start of run 0).
+    y0_optional: ClassVar[bool] = False
+
     def __post_init__(self) -> None:
         check_declared(self, "target")
         A, G, Q = self.system_of(self.parameters())

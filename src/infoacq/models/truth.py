@@ -19,7 +19,7 @@ from .._validate import FloatArray
 from ..errors import ModelError
 from .target import LinearTarget
 
-__all__ = ["OwnTruth", "check_true_path", "implied_inputs"]
+__all__ = ["CheckTruth", "OwnTruth", "check_true_path", "implied_inputs"]
 
 
 @runtime_checkable
@@ -33,7 +33,7 @@ class OwnTruth(Protocol):
 
     def true_start(self, y0: FloatArray, run_index: int) -> FloatArray:
         """``(n_y,)`` the true initial state of run ``run_index`` (``y0``: the scenario's
-        ``y0`` of the target)."""
+        ``y0`` of the target; all NaN if the type's ``y0_optional`` and it is left out)."""
         ...
 
     def true_path(
@@ -41,6 +41,21 @@ class OwnTruth(Protocol):
     ) -> FloatArray:
         """``(steps + 1, n_y)`` the true states ``y_0 … y_T`` of run ``run_index``; ``rng``
         is the run's process-noise stream of the target (or its ``noise_seed``'s)."""
+        ...
+
+
+@runtime_checkable
+class CheckTruth(Protocol):
+    """Optional, with :class:`OwnTruth`: the target's own motion checked before a study
+    (a scenario refuses at load what its runs could not give) and its top speed."""
+
+    def check_truth(self, y0: FloatArray, steps: int, runs: int) -> float:
+        """The largest true speed (m/s) of runs ``0 … runs-1`` of ``steps`` steps.
+
+        Raises:
+            ModelError: one line, if one of those runs cannot be given (e.g. a recorded
+                track shorter than ``steps``).
+        """
         ...
 
 

@@ -23,9 +23,10 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.sensor_protocol import NoiseVariances
-from ..world.models import obstacle_map, regions, target_position
+from ..world.models import nominal_state, obstacle_map, regions, target_position
 from ..world.starts import START_TRIES
 from .robots import StartAround
+from .schema import model_errors
 from .targets import InputsConfig, TargetConfig
 
 if TYPE_CHECKING:
@@ -242,7 +243,7 @@ def _target_numbers(
             f"{where}.{culprit}: the process-noise covariance Q ({given}) has no Cholesky"
             f" factor in float64; {fix}"
         )
-    y0 = np.array(t.y0, dtype=np.float64)
+    y0 = model_errors(where, lambda: nominal_state(scenario, index))
     if _too_big(y0):
         raise _refuse_scale(f"{where}.y0", "an entry", "change the units or the origin")
     Sigma0 = t.sigma0_matrix()

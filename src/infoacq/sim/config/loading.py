@@ -184,15 +184,44 @@ def _from_toml_text(text: str, source: str, name: str, base: Any = None) -> Scen
 
 
 def _files_relative_to(data: dict[str, Any], base: Any) -> dict[str, Any]:
-    """``data`` with a relative ``map.file`` joined to the folder ``base`` (the scenario
-    file's; a ``Path`` or an ``importlib.resources`` folder) — as is without one."""
+    """``data`` with its relative file names joined to the folder ``base`` (the scenario
+    file's; a ``Path`` or an ``importlib.resources`` folder) — as is without one: ``map.file``
+    and each target's ``trajectory`` and ``trajectories`` (names or a glob pattern)."""
+    if base is None:
+        return data
+    out = dict(data)
     table = data.get("map")
-    if base is None or not isinstance(table, dict):
-        return data
-    file = table.get("file")
-    if not isinstance(file, str) or not file or Path(file).is_absolute():
-        return data
-    return {**data, "map": {**table, "file": str(base / file)}}
+    if isinstance(table, dict):
+        out["map"] = _joined(table, ("file",), base)
+    if isinstance(data.get("target"), dict):
+        out["target"] = _joined(data["target"], _TRACK_KEYS, base)
+    if isinstance(data.get("targets"), list):
+        out["targets"] = [
+            _joined(t, _TRACK_KEYS, base) if isinstance(t, dict) else t for t in data["targets"]
+        ]
+    return out
+
+
+#: The keys of a target table that name files relative to the scenario file.
+_TRACK_KEYS = ("trajectory", "trajectories")
+
+
+def _joined(table: dict[str, Any], keys: tuple[str, ...], base: Any) -> dict[str, Any]:
+    """``table`` with each relative file name of ``keys`` (a string or an array of
+    strings) joined to ``base``."""
+
+    def join(name: Any) -> Any:
+        if not isinstance(name, str) or not name or Path(name).is_absolute():
+            return name
+        return str(base / name)
+
+    out = dict(table)
+    for k in keys:
+        value = table.get(k)
+        out[k] = [join(v) for v in value] if isinstance(value, list) else join(value)
+        if value is None:
+            del out[k]
+    return out
 
 
 def builtin_scenario_names() -> tuple[str, ...]:
@@ -353,7 +382,8 @@ def scenario_keys_markdown() -> str:
         "",
         "Generated from the schema (`infoacq.sim.config`) by",
         "`infoacq.sim.config.scenario_keys_markdown()`; do not edit by hand.",
-        "Every key except `target.y0` has a default. A `[[name]]` key is an array of tables;",
+        "Every key except `target.y0` has a default (a target type with its own motion, such",
+        "as `recorded`, may leave out `y0` too). A `[[name]]` key is an array of tables;",
         "`name[]` below lists the keys of each entry.",
         "",
         "| key | type | default | meaning |",

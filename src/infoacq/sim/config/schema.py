@@ -80,7 +80,7 @@ def join(path: str, name: str) -> str:
 
 
 #: The kinds whose values :meth:`Key.convert` checks itself (the others are sections).
-_VALUE_KINDS = ("float", "int", "bool", "str", "floats", "ints", "matrix")
+_VALUE_KINDS = ("float", "int", "bool", "str", "strs", "floats", "ints", "matrix")
 
 
 def _toml_type(value: Any) -> str:
@@ -367,6 +367,7 @@ def _describe(k: Key) -> str:
         "int": "integer",
         "bool": "boolean",
         "str": "string",
+        "strs": "array of strings",
         "floats": "array of numbers",
         "ints": "array of integers",
         "matrix": "matrix",

@@ -142,6 +142,9 @@ class InputsConfig:
 #: The target type of a scenario that names none: the paper's constant-velocity target.
 DEFAULT_TARGET = "constant_velocity"
 
+#: The target type of a table that gives ``trajectory`` or ``trajectories`` and no ``type``.
+RECORDED_TARGET = "recorded"
+
 #: The keys every target type has, besides the model's (``tau`` first, ``type`` last).
 _TARGET_TYPE_KEY = Key(
     "str", "target model type", choices=lambda: tuple(TARGETS), omit_default=True
@@ -176,9 +179,17 @@ _INPUTS_KEY = Key(
 
 def _state_keys(model: TargetModel) -> tuple[tuple[str, Any, Any], ...]:
     """The section fields whose shapes follow the model's state: ``y0``, ``Sigma0`` and
-    ``estimate`` (the model built with its defaults gives the dimension and the names)."""
+    ``estimate`` (the model built with its defaults gives the dimension and the names);
+    ``y0`` is required unless the type declares ``y0_optional``."""
     n = model.n_y
-    y0 = Key("floats", f"true initial state [{', '.join(model.state_names)}]", length=n)
+    optional = type(model).y0_optional
+    y0 = Key(
+        "floats",
+        f"true initial state [{', '.join(model.state_names)}]"
+        + (" (default: the start of the type's own motion)" if optional else ""),
+        length=n,
+        nullable=optional,
+    )
     sigma0 = Key(
         "one_of",
         f"prior covariance Σ₀: a scalar s (meaning s I) or a {n}×{n} matrix",
@@ -198,7 +209,7 @@ def _state_keys(model: TargetModel) -> tuple[tuple[str, Any, Any], ...]:
         ),
     )
     return (
-        _common("y0", dataclasses.MISSING, y0),
+        _common("y0", None if optional else dataclasses.MISSING, y0),
         _common("Sigma0", 1.0, sigma0),
         _common("estimate", "sampled", estimate),
     )
@@ -227,7 +238,7 @@ class TargetConfig(TypedSection):
     """
 
     tau: float | None
-    y0: tuple[float, ...]
+    y0: tuple[float, ...] | None
     Sigma0: float | tuple[tuple[float, ...], ...]
     estimate: str | tuple[float, ...]
     noise_seed: int | None
@@ -239,21 +250,32 @@ class TargetConfig(TypedSection):
     type_key: ClassVar[Key] = _TARGET_TYPE_KEY
     registry: ClassVar[Mapping[str, builtins.type[Any]]] = TARGETS
 
+    #: The dimension of the type's state (of its model built with its defaults).
+    state_size: ClassVar[int]
+
     @classmethod
     def section(cls, name: str) -> builtins.type[TypedSection]:
         """:func:`target_section`."""
         return target_section(name)
 
+    @classmethod
+    def section_for(cls, data: Mapping[str, Any], path: str) -> builtins.type[TypedSection]:
+        """The section of ``data``'s type; a table with ``trajectory`` or ``trajectories``
+        and no ``type`` is a recorded track (``type = "recorded"``)."""
+        if "type" not in data and ("trajectory" in data or "trajectories" in data):
+            return cls.section(RECORDED_TARGET)
+        return super().section_for(data, path)
+
     def validate(self, path: str) -> None:
         """``Σ₀`` given as a matrix is symmetric positive definite."""
         if not isinstance(self.Sigma0, float):
-            n = len(self.y0)
+            n = self.state_size
             model_errors(path, lambda: check_covariance(f"{path}.Sigma0", self.Sigma0, n=n))
 
     def sigma0_matrix(self) -> FloatArray:
         """``Σ₀`` as an ``(n_y, n_y)`` array."""
         if isinstance(self.Sigma0, float):
-            return self.Sigma0 * np.eye(len(self.y0))
+            return self.Sigma0 * np.eye(self.state_size)
         return np.array(self.Sigma0, dtype=np.float64)
 
     def replace(self, **changes: Any) -> TargetConfig:
@@ -291,11 +313,13 @@ def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
     """A frozen dataclass whose fields are ``tau``, ``model``'s declared keys, the state's
     keys (:func:`_state_keys`), ``noise_seed``, ``weight``, ``inputs`` and ``type``."""
 
+    default = model()
+
     def layout(declared: list[dataclasses.Field[Any]]) -> list[tuple[str, Any, Any]]:
         return [
             _common("tau", None, _TAU_KEY),
             *map(_declared_key, declared),
-            *_state_keys(model()),
+            *_state_keys(default),
             _common("noise_seed", None, _NOISE_SEED_KEY),
             _common("weight", 1.0, _WEIGHT_KEY),
             (
@@ -306,6 +330,8 @@ def _make_target_section(name: str, model: type[Any]) -> type[TargetConfig]:
             _common("type", DEFAULT_TARGET, _TARGET_TYPE_KEY),
         ]
 
-    return _make_type_section(
+    section = _make_type_section(
         TargetConfig, name, model, f"``[target]`` of type {model.__name__}: ", layout
     )
+    section.state_size = default.n_y
+    return section

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 from typing import Any, cast
 
 import numpy as np
@@ -21,9 +22,11 @@ from ...errors import ConfigError
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.team import JOINT_CONTROLS_MAX, TeamRobot, joint_tree_size
-from ...models.truth import OwnTruth
+from ...models.truth import CheckTruth, OwnTruth
+from ...models.world import Regions
 from ...planning.registry import planner_spec
 from ..world.models import (
+    nominal_state,
     obstacle_map,
     regions,
     robot_model,
@@ -33,7 +36,7 @@ from ..world.models import (
     target_models,
     template_state,
 )
-from ..world.starts import check_apart
+from ..world.starts import check_apart, scenario_y0
 from .estimate import check_study_size
 from .feasibility import check_numbers, check_start
 from .robots import DEFAULT_ROBOT_NAME, RobotConfig, StartAround
@@ -112,6 +115,7 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
         model_errors(scenario.target_key(i), functools.partial(target_model, scenario, i))
     _check_target_layouts(scenario)
     _check_robots(scenario)
+    _check_own_truth(scenario)
     obstacles = model_errors("map", functools.partial(obstacle_map, scenario))
     _check_starts_free(scenario, obstacles)
     model_errors("sensor", functools.partial(sensor_model, scenario))
@@ -191,12 +195,47 @@ def _check_target_layouts(scenario: Scenario) -> None:
             )
 
 
+def _check_own_truth(scenario: Scenario) -> None:
+    """Each target with a checked own motion (:class:`~infoacq.models.truth.CheckTruth`,
+    e.g. a recorded track) can give the study's runs; one faster than the fastest robot is
+    warned about (the robots cannot keep up with it)."""
+    steps, runs = scenario.study.steps, scenario.study.runs
+    fastest: float | None = None
+    for i, model in enumerate(target_models(scenario)):
+        if not implements(model, CheckTruth):
+            continue
+        y0 = scenario_y0(scenario, i, model)
+        check = cast(CheckTruth, model).check_truth
+        speed = model_errors(scenario.target_key(i), functools.partial(check, y0, steps, runs))
+        fastest = robot_top_speed(scenario) if fastest is None else fastest
+        if speed > fastest * (1.0 + 1e-9):
+            warnings.warn(
+                f"{scenario.target_key(i)}: the target moves at up to {speed:.3g} m/s, faster"
+                f" than the fastest robot ({fastest:.3g} m/s); the robots cannot keep up with"
+                " it",
+                UserWarning,
+                stacklevel=2,
+            )
+
+
+def robot_top_speed(scenario: Scenario) -> float:
+    """The largest speed (m/s) of the scenario's robots: the longest move of one step from
+    the origin over every control, divided by ``τ`` (outside every cloud)."""
+    top = 0.0
+    for cfg in scenario.robots:
+        robot = cfg.model({"clouds": Regions(()), "tau": scenario.tau})
+        x = np.zeros(int(robot.state_dim))
+        moves = np.asarray(robot.position(robot.step(x)) - robot.position(x), dtype=np.float64)
+        top = max(top, float(np.hypot(moves[..., 0], moves[..., 1]).max()) / scenario.tau)
+    return top
+
+
 def _check_sensor_observes_targets(scenario: Scenario) -> None:
     """The sensor's ``C`` has a column per component of the targets' state."""
     robot = robot_model(scenario)
     sensor = sensor_model(scenario, robot)
     n_y = target_model(scenario).n_y
-    y0 = np.asarray(scenario.targets[0].y0, dtype=np.float64)
+    y0 = nominal_state(scenario)
     C = model_errors(
         "sensor", lambda: np.asarray(sensor.observation_matrix(template_state(scenario, robot), y0))
     )

@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from ...models.robot import MotionModel, heading_index
 from ...models.sensor_protocol import SensorModel
 from ...models.target import TargetModel
 from ...models.team import TeamRobot, TeamSensor, members
+from ...models.truth import OwnTruth
 from ...models.world import Regions
 from ..config.robots import RobotConfig, StartAround
 from ..config.scenario import Scenario
@@ -32,6 +33,7 @@ from ..config.schema import model_errors
 
 __all__ = [
     "check_runnable",
+    "nominal_state",
     "obstacle_map",
     "regions",
     "robot_model",
@@ -55,11 +57,23 @@ def target_models(scenario: Scenario) -> tuple[TargetModel, ...]:
     return tuple(target_model(scenario, i) for i in range(scenario.target_count))
 
 
+def nominal_state(scenario: Scenario, index: int = 0) -> FloatArray:
+    """Target ``index``'s ``y0``, or where the type lets the scenario leave it out
+    (``y0_optional``), the start of its own motion in run 0: the state the load-time checks
+    and the policies' templates use."""
+    y0 = scenario.targets[index].y0
+    if y0 is not None:
+        return np.array(y0, dtype=np.float64)
+    model = target_model(scenario, index)
+    unknown = np.full(model.n_y, np.nan)
+    return np.asarray(cast(OwnTruth, model).true_start(unknown, 0), dtype=np.float64)
+
+
 def target_position(scenario: Scenario, index: int = 0) -> FloatArray:
-    """Target ``index``'s true initial position: the components of ``y0`` its model
-    declares as the position (``position_index``)."""
+    """Target ``index``'s true initial position: the components of its
+    :func:`nominal_state` its model declares as the position (``position_index``)."""
     position = target_model(scenario, index).position_index
-    return np.array(scenario.targets[index].y0, dtype=np.float64)[list(position)]
+    return nominal_state(scenario, index)[list(position)]
 
 
 def regions(scenario: Scenario) -> Regions:
@@ -183,7 +197,7 @@ def check_runnable(scenario: Scenario) -> None:
         # may be degenerate at one state (a target on the robot); it is refused only if
         # rank(C G) < n_d at all of them. The planning problem checks rank(C G) wherever
         # it plans.
-        y0 = np.asarray(scenario.targets[0].y0, dtype=np.float64)
+        y0 = nominal_state(scenario)
         probes = np.zeros((3, robot.state_dim))
         probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
         if scenario.robot_count > 1:  # a team's robots apart (their bearings coincide)

@@ -20,7 +20,7 @@ from ...models.target import TargetModel
 from ...models.truth import OwnTruth
 from ..config.robots import StartAround
 from ..config.scenario import Scenario
-from .models import obstacle_map, regions, target_model
+from .models import nominal_state, obstacle_map, regions, target_model
 from .streams import robot_streams, run_streams
 
 __all__ = [
@@ -29,6 +29,7 @@ __all__ = [
     "draw_start",
     "initial_estimate",
     "overlapped",
+    "scenario_y0",
     "start_state",
     "true_start",
 ]
@@ -47,11 +48,20 @@ def true_start(
     Args:
         model: the target's model if it is built already (default: built here).
     """
-    y0 = np.array(scenario.targets[index].y0, dtype=np.float64)
     model = target_model(scenario, index) if model is None else model
+    y0 = scenario_y0(scenario, index, model)
     if not implements(model, OwnTruth):
         return y0
     return np.asarray(cast(OwnTruth, model).true_start(y0, run_index), dtype=np.float64)
+
+
+def scenario_y0(scenario: Scenario, index: int, model: TargetModel) -> FloatArray:
+    """Target ``index``'s ``y0`` as its model's ``true_start`` and ``true_path`` take it
+    (all NaN where the type lets the scenario leave it out and it is)."""
+    y0 = scenario.targets[index].y0
+    if y0 is None:
+        return np.full(model.n_y, np.nan)
+    return np.array(y0, dtype=np.float64)
 
 
 def initial_estimate(
@@ -62,8 +72,8 @@ def initial_estimate(
     start of a target without its own motion); ``rng`` is the run's estimate stream of that
     target (``n_y`` standard normals are drawn whatever the mode)."""
     cfg = scenario.targets[index]
-    e = rng.standard_normal(len(cfg.y0))
-    y0 = np.array(cfg.y0) if start is None else np.asarray(start, dtype=np.float64)
+    e = rng.standard_normal(cfg.state_size)
+    y0 = nominal_state(scenario, index) if start is None else np.asarray(start, dtype=np.float64)
     est = cfg.estimate
     if est == "sampled":
         return y0 + np.linalg.cholesky(cfg.sigma0_matrix()) @ e

@@ -36,8 +36,15 @@ from ...models.team import member_sensors
 from ...models.truth import OwnTruth, check_true_path, implied_inputs
 from ...planning.problem import CostName, PlanningProblem, TrackedTarget
 from ..config.scenario import ResolvedPolicy, Scenario
-from .models import obstacle_map, robot_model, sensor_model, target_models, template_state
-from .starts import draw_start, initial_estimate, true_start
+from .models import (
+    nominal_state,
+    obstacle_map,
+    robot_model,
+    sensor_model,
+    target_models,
+    template_state,
+)
+from .starts import draw_start, initial_estimate, scenario_y0, true_start
 from .streams import RunStreams, robot_streams, run_streams, target_streams
 
 __all__ = [
@@ -119,7 +126,7 @@ def _template(
     """The policy's planning problem from the origin and the priors (the start is replaced
     at every step; only the shared models and the policy's horizon, cost and filter
     matter)."""
-    y0 = [np.asarray(c.y0, dtype=np.float64) for c in scenario.targets]
+    y0 = [nominal_state(scenario, i) for i in range(scenario.target_count)]
     return PlanningProblem(
         robot=robot,
         x0=template_state(scenario, robot),
@@ -242,7 +249,7 @@ class World:
         process = (
             streams.process if cfg.noise_seed is None else np.random.default_rng(cfg.noise_seed)
         )
-        y0 = np.array(cfg.y0)
+        y0 = scenario_y0(scenario, index, model)
         if implements(model, OwnTruth):  # its own motion; the filters' model sees inputs
             start = true_start(scenario, run_index, index, model)
             own = cast(OwnTruth, model)
