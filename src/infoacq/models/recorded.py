@@ -85,8 +85,8 @@ class Track:
         if not (steps > 0).all():
             at = int(np.argmax(steps <= 0)) + 1
             raise ModelError(
-                f"{self._where(at)}: time {t[at]!r} is not after the previous sample's"
-                f" {t[at - 1]!r}; the times must increase"
+                f"{self._where(at)}: time {float(t[at])!r} is not after the previous"
+                f" sample's {float(t[at - 1])!r}; the times must increase"
             )
         for name, value in (("times", t), ("positions", p), ("velocities", v)):
             if value is not None:
