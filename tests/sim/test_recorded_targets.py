@@ -168,3 +168,14 @@ def test_recorded_targets_take_no_inputs_and_fast_tracks_are_warned(tmp_path: Pa
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         scenario_from_dict(slow)
+
+
+def test_a_wgs84_track_in_a_scenario(tmp_path: Path) -> None:
+    rows = "".join(f"{10.0 * k!r},{52.0 + 1e-4 * k!r},4.0\n" for k in range(12))
+    (tmp_path / "g.csv").write_text("t,lat,lon\n" + rows, encoding="utf-8")
+    data = _scenario({"trajectory": "g.csv", "crs": "wgs84", "tau": 10.0})
+    (tmp_path / "s.toml").write_text(dump_toml(data), encoding="utf-8")
+    scenario = load_scenario(tmp_path / "s.toml")
+    truth = build_world(scenario).draw(0).targets[0].target
+    assert truth[0, :2].tolist() == [0.0, 0.0]
+    np.testing.assert_allclose(truth[:, 1], 11.13 * np.arange(11), rtol=1e-3)

@@ -122,6 +122,8 @@ def test_every_key_file_uses_every_key() -> None:
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("target.inputs")}
     # Teams (tests/sim/test_team_scenarios.py gives each).
     new |= {"robot.name", "robot.radius"}
+    # Recorded trajectories (tests/sim/test_recorded_targets.py gives each).
+    new |= {f"target.{k}" for k in ("trajectory", "trajectories", "crs")}
     # Every robot may carry its own sensor, [robot] too (the keys of [sensor]).
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robot.sensor")}
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}
