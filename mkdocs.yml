@@ -66,6 +66,7 @@ nav:
       - Teams of robots: guide/teams.md
       - Several targets: guide/several-targets.md
       - Target motions: guide/target-motions.md
+      - Recorded trajectories: guide/targets.md
       - Stone Soup: guide/stonesoup.md
       - Extending infoacq: guide/extending.md
       - How it works inside: guide/how-it-works.md

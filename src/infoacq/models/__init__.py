@@ -4,11 +4,13 @@ from ._config import config_key
 from .angles import wrap_angle
 from .bearing_sensor import BearingSensor
 from .coordinated_turn import CoordinatedTurnTarget
+from .evasive import EvasiveTarget
 from .grid_moves import GridMoves, PointingMoves
 from .obstacle_map import ObstacleMap, admissible_controls
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
+from .recorded import RecordedTarget, Track
 from .robot import MotionModel, SpeedHeadingRobot, SweptPath, padded_start
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
@@ -30,6 +32,7 @@ __all__ = [
     "ConstantVelocityTarget",
     "CoordinatedTurnTarget",
     "Disc",
+    "EvasiveTarget",
     "GridMoves",
     "LinearTarget",
     "MotionModel",
@@ -38,6 +41,7 @@ __all__ = [
     "RangeBearingSensor",
     "RangeOnlySensor",
     "RangeSensor",
+    "RecordedTarget",
     "Rectangle",
     "Region",
     "Regions",
@@ -49,6 +53,7 @@ __all__ = [
     "TeamRobot",
     "TeamSensor",
     "TimeVaryingTarget",
+    "Track",
     "WaypointsTarget",
     "admissible_controls",
     "config_key",

@@ -20,6 +20,7 @@ from .evasive import EvasiveTarget
 from .range_bearing_sensor import RangeBearingSensor
 from .range_only_sensor import RangeOnlySensor
 from .range_sensor import RangeSensor
+from .recorded import RecordedTarget
 from .robot import MotionModel, SpeedHeadingRobot
 from .se2_robot import SE2Robot
 from .sensor_protocol import SensorModel
@@ -57,16 +58,19 @@ ROBOTS: Registry[type[Any]] = Registry(
 )
 
 #: Target types by name: the paper's constant-velocity target, and targets with their own
-#: motion that the filters see as constant velocity (``docs/guide/target-motions.md``).
+#: motion that the filters see as constant velocity (``docs/guide/targets.md``,
+#: ``docs/guide/target-motions.md``).
 TARGETS: Registry[type[Any]] = Registry(
     "target type",
     {
         "constant_velocity": ConstantVelocityTarget,
         "coordinated_turn": CoordinatedTurnTarget,
         "evasive": EvasiveTarget,
+        "recorded": RecordedTarget,
         "waypoints": WaypointsTarget,
     },
 )
+
 
 #: Region (cloud) shapes by name.
 REGIONS: Registry[type[Any]] = Registry("region type", {"rectangle": Rectangle, "disc": Disc})

@@ -22,7 +22,14 @@ from ..errors import ModelError
 from .obstacle_map import ObstacleMap
 from .target import LinearTarget
 
-__all__ = ["OwnTruth", "ReactiveTruth", "TrueStart", "check_true_path", "implied_inputs"]
+__all__ = [
+    "CheckTruth",
+    "OwnTruth",
+    "ReactiveTruth",
+    "TrueStart",
+    "check_true_path",
+    "implied_inputs",
+]
 
 
 @runtime_checkable
@@ -34,7 +41,7 @@ class TrueStart(Protocol):
 
     def true_start(self, y0: FloatArray, run_index: int) -> FloatArray:
         """``(n_y,)`` the true initial state of run ``run_index`` (``y0``: the scenario's
-        ``y0`` of the target)."""
+        ``y0`` of the target; all NaN if the type's ``y0_optional`` and it is left out)."""
         ...
 
 
@@ -68,6 +75,21 @@ class ReactiveTruth(TrueStart, Protocol):
         """``(n_y,)`` the true state ``y_{k+1}`` from ``y_k = y`` with the robots at
         ``robots`` ``(R, 2)`` (their positions at step ``k``), the map ``obstacles`` and this
         step's standard normals ``noise`` ``(motion_noise_dim,)``."""
+        ...
+
+
+@runtime_checkable
+class CheckTruth(Protocol):
+    """Optional, with :class:`OwnTruth`: the target's own motion checked before a study
+    (a scenario refuses at load what its runs could not give) and its top speed."""
+
+    def check_truth(self, y0: FloatArray, steps: int, runs: int) -> float:
+        """The largest true speed (m/s) of runs ``0 … runs-1`` of ``steps`` steps.
+
+        Raises:
+            ModelError: one line, if one of those runs cannot be given (e.g. a recorded
+                track shorter than ``steps``).
+        """
         ...
 
 
