@@ -179,3 +179,28 @@ def test_a_wgs84_track_in_a_scenario(tmp_path: Path) -> None:
     truth = build_world(scenario).draw(0).targets[0].target
     assert truth[0, :2].tolist() == [0.0, 0.0]
     np.testing.assert_allclose(truth[:, 1], 11.13 * np.arange(11), rtol=1e-3)
+
+
+def test_the_recorded_scenario_is_the_paper_world_replaying_the_shipped_tracks() -> None:
+    """scenarios/recorded.toml: paper.toml's robot, sensor, fog, planner and policies; each
+    run replays one of the shipped tracks (run r the r mod 5-th), each covering the study,
+    starting at the origin and no faster than 1.5 m/s, sampled at irregular times."""
+    from infoacq.sim.scenario import builtin_scenario
+
+    paper, recorded = builtin_scenario("paper"), builtin_scenario("recorded")
+    for part in ("robots", "sensor", "clouds", "planner", "policies"):
+        assert getattr(recorded, part) == getattr(paper, part), part
+    world = build_world(recorded)
+    target = world.targets[0]
+    names = [Path(t.source).name for t in target.tracks]
+    assert names == ["cart-a.csv", "cart-b.csv", "walker-a.csv", "walker-b.csv", "walker-c.csv"]
+    steps = recorded.study.steps
+    for track in target.tracks:
+        assert track.covered_steps(1.0) >= steps
+        np.testing.assert_array_equal(track.positions[0], [0.0, 0.0])
+        dt = np.diff(track.times)
+        assert dt.min() < 0.45 and dt.max() > 0.55  # irregular samples, resampled
+        speeds = np.hypot(*np.diff(track.positions, axis=0).T) / dt
+        assert speeds.max() <= 1.5 + 1e-3
+    path = target.true_path(np.full(4, np.nan), steps, 6, np.random.default_rng(0))
+    np.testing.assert_array_equal(path, target.tracks[1].states(1.0, steps))

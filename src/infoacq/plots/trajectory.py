@@ -120,6 +120,12 @@ _TARGET_COLORS: tuple[str, ...] = (
 _TARGET_STYLES: tuple[str, ...] = ("-", "--", ":")
 
 
+#: The smallest true input (m/s², a change of velocity of 0.5 m/s in a step of 1 s) drawn as a
+#: manoeuvre: a recorded or turning target's implied input is small but nonzero at almost
+#: every step, and marking them all would hide its path.
+MANOEUVRE_MIN = 0.5
+
+
 def _target_paths(ds: xr.Dataset, run: int) -> list[tuple[Any, Any]]:
     """Each target's true positions ``(T+1, 2)`` in run ``run`` (the state components the
     results record as the position) and its inputs ``(T, n_d)`` (None if not recorded), in
@@ -154,7 +160,7 @@ def _draw_target(ax: Axes, target: Any, inputs: Any, index: int, *, several: boo
     )
     if inputs is None:
         return
-    jumps = np.flatnonzero(np.linalg.norm(inputs, axis=-1) > 0)
+    jumps = np.flatnonzero(np.linalg.norm(inputs, axis=-1) >= MANOEUVRE_MIN)
     jumps = jumps[jumps + 1 < target.shape[0]]
     if jumps.size:
         ax.plot(

@@ -69,6 +69,10 @@ def test_file_resolves_as_before(path: Path) -> None:
     resolved = got.to_dict()
     if "map" in resolved:  # the loader resolves the map file; the reference has it as written
         resolved["map"]["file"] = Path(resolved["map"]["file"]).relative_to(path.parent).as_posix()
+    for target in resolved["targets"]:  # so are a recorded target's track files
+        for key in ("trajectory", "trajectories"):
+            if isinstance(target.get(key), str):
+                target[key] = Path(target[key]).relative_to(path.parent).as_posix()
     if path.parent == ROOT / "scenarios" and path.stem not in WITHOUT_RECOMMENDED:
         # The shipped files gained the policy "recommended" (keeping the target); everything
         # they held before resolves as before (the policy itself: test_scenario.py).

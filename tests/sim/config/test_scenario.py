@@ -68,6 +68,14 @@ def test_builtin_scenarios_are_shipped_and_identical_to_the_user_copies() -> Non
     assert set(user) <= set(package)
     for name in user:
         assert (USER_SCENARIOS / name).read_bytes() == (PACKAGE_SCENARIOS / name).read_bytes()
+    # So must the data files they read (maps, recorded tracks): all of them in both places.
+    for folder, pattern in (("maps", "*.png"), ("tracks", "*.csv")):
+        package_data = sorted(p.name for p in (PACKAGE_SCENARIOS / folder).glob(pattern))
+        user_data = sorted(p.name for p in (USER_SCENARIOS / folder).glob(pattern))
+        assert package_data == user_data and package_data, folder
+        for name in user_data:
+            a, b = USER_SCENARIOS / folder / name, PACKAGE_SCENARIOS / folder / name
+            assert a.read_bytes() == b.read_bytes(), name
 
 
 def test_paper_scenario_has_the_papers_stated_values() -> None:
