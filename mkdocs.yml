@@ -87,4 +87,5 @@ nav:
       - The optimality certificate: research/certificate.md
       - Expected information over sampled trajectories: research/expected-information.md
       - Keeping the target: research/keeping-the-target.md
+      - The filters' models on recorded tracks: research/filter-models-on-tracks.md
   - Benchmarks: benchmarks.md
