@@ -54,9 +54,10 @@ def _line_track(path: Path, n: int = 30, speed: float = 1.0) -> Path:
 
 
 def test_a_replayed_model_path_gives_the_same_study(tmp_path: Path) -> None:
-    target = {"tau": 0.5, "q": 0.2, "y0": [1.0, -2.0, 0.8, 0.3], "noise_seed": 11}
+    # slower than the robots (2 m/s), so that no speed warning is given
+    target = {"tau": 0.5, "q": 0.2, "y0": [1.0, -2.0, 0.4, 0.1], "noise_seed": 11}
     generated = scenario_from_dict(
-        _scenario(target, inputs={"steps": [4], "accelerations": [[1.0, -1.0]]})
+        _scenario(target, inputs={"steps": [4], "accelerations": [[0.5, -0.5]]})
     )
     world = build_world(generated)
     truth = world.draw(0).targets[0].target  # the same in every run (noise_seed)
