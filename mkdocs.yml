@@ -81,6 +81,7 @@ nav:
           - infoacq.theory: reference/api/theory.md
           - infoacq.sim: reference/api/sim.md
           - infoacq.interop.stonesoup: reference/api/stonesoup.md
+          - infoacq.envs: reference/api/envs.md
           - infoacq.errors: reference/api/errors.md
   - Research:
       - The paper's study, and where its claims do not hold: research/paper-study-findings.md
