@@ -18,11 +18,17 @@ from ._checks import innovation_error
 from ._kernels import RANK_TOL
 
 __all__ = [
+    "check_input_error_converges",
     "check_input_observable",
     "check_sensor_sees_input",
+    "input_error_dynamics",
     "sensor_label",
     "unobservable_input_error",
 ]
+
+#: Spectral radius of the error dynamics from which the unknown-input filter's covariance is
+#: taken not to converge (an eigenvalue on the unit circle up to rounding, or outside it).
+UNSTABLE_RADIUS = 1.0 - 1e-9
 
 
 def unobservable_input_error(p: int, n_d: int, sensor: str | None = None) -> UnobservableInputError:
@@ -68,6 +74,64 @@ def check_input_observable(C: Any, G: Any, sensor: Any = None) -> None:
     if n_d > C.shape[-2] or np.linalg.matrix_rank(C @ G) < n_d:
         label = None if sensor is None else sensor_label(sensor)
         raise unobservable_input_error(C.shape[-2], n_d, label)
+
+
+def input_error_dynamics(A: Any, G: Any, C: Any) -> FloatArray | None:
+    """``Ã = (I − G (C G)⁻¹ C) A``: the unknown-input filter's error dynamics when the sensor
+    has exactly as many measurements as the input has components (``p = n_d``), else None.
+
+    With ``p = n_d`` and ``rank(C G) = n_d`` the gain of eq. ``M_k`` is ``M* = (C G)⁻¹``
+    whatever ``R̃``, so ``C G M* = I``: the input estimate uses the whole innovation, the
+    state update of eq. ``state_gain`` sees a zero innovation, and in eq. ``neat_update``
+    ``C (I − G M C) = 0`` makes ``Ã = (I − K C)(I − G M C) A = (I − G M C) A`` for every
+    ``K``. The error then evolves as ``e⁺ = Ã e`` plus noise whatever the covariances are,
+    and ``ρ(Σ)`` converges only if every eigenvalue of ``Ã`` lies inside the unit circle.
+    They are the invariant zeros of ``(A, G, C)`` and zeros (``tests/estimation``). A
+    constant-velocity target whose acceleration is the input, seen in position only (or by
+    range and bearing, ``C = T [I 0]``), has the zero ``−1``: its covariance grows without
+    bound.
+
+    Args:
+        A: ``(n, n)`` target transition; G: ``(n, n_d)`` input matrix; C: ``(p, n)``
+            observation matrix (at one robot and target state).
+    """
+    A = np.asarray(A, dtype=np.float64)
+    G = np.asarray(G, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    n_d = G.shape[-1]
+    if C.shape[-2] != n_d or n_d == 0:
+        return None
+    M = np.linalg.solve(C @ G, np.eye(n_d)) @ C  # (C G)⁻¹ C
+    return np.asarray((np.eye(A.shape[-1]) - G @ M) @ A)
+
+
+def check_input_error_converges(A: Any, G: Any, C: Any, sensor: Any = None) -> None:
+    """Refuse a sensor with which the unknown-input filter's covariance cannot converge:
+    ``p = n_d`` and an eigenvalue of :func:`input_error_dynamics` of modulus at least 1.
+
+    With more measurements than inputs (``p > n_d``, e.g. the paper's sensor of the whole
+    state) the test does not apply and nothing is refused.
+
+    Raises:
+        ModelError: naming the sensor, the eigenvalue and the filters that work with it.
+    """
+    C = np.asarray(C, dtype=np.float64)
+    G = np.asarray(G, dtype=np.float64)
+    A_t = input_error_dynamics(A, G, C)
+    if A_t is None:
+        return
+    eig = np.linalg.eigvals(A_t)
+    worst = eig[int(np.argmax(np.abs(eig)))]
+    if abs(worst) >= UNSTABLE_RADIUS:
+        who = "this sensor" if sensor is None else sensor_label(sensor)
+        value = f"{worst.real:.3g}" if abs(worst.imag) < 1e-12 else f"{worst:.3g}"
+        raise ModelError(
+            f"the unknown-input filter's error cannot converge with {who}: its"
+            f" {C.shape[-2]} measurements all go to the {G.shape[-1]} unknown inputs and its"
+            f" error dynamics have the eigenvalue {value} (|λ| = {abs(worst):.3g} ≥ 1), so"
+            " its covariance grows without bound; use the Kalman or IMM filter"
+            ' (filter = "kalman" or "imm")'
+        )
 
 
 def check_sensor_sees_input(sensor: Any, G: Any) -> None:
