@@ -21,6 +21,7 @@ from infoacq.models import (
     LinearTarget,
     ObstacleMap,
     PointingMoves,
+    RangeBearingSensor,
     RangeOnlySensor,
     RangeSensor,
     SE2Robot,
@@ -90,7 +91,7 @@ def sensor_types() -> Iterator[None]:
 
 def test_the_range_sensor_declares_its_noise_variances() -> None:
     assert issubclass(RangeSensor, NoiseVariances)
-    assert not issubclass(RangeOnlySensor, NoiseVariances)
+    assert issubclass(RangeOnlySensor, NoiseVariances)
     assert not issubclass(PlainSensor, NoiseVariances) and issubclass(CheckedSensor, NoiseVariances)
     s = RangeSensor(r0=0.5, r_slope=0.1, max_range=20.0, cloud_factor=3.0)
     variances, miss = RangeSensor.noise_variances(s)
@@ -106,6 +107,33 @@ def test_the_range_sensor_declares_its_noise_variances() -> None:
     )  # the section's values, before any model is built
     huge, _ = RangeSensor.noise_variances(keys)
     assert huge["r_slope"] == math.inf  # an overflow is a value to refuse, not an error
+
+
+def test_the_planar_sensors_declare_their_noise_variances() -> None:
+    """Range, bearing and range-bearing: ``σ₀²`` (the smallest) and ``(σ₀ + σ₁ r_max)²`` (the
+    largest) per measured component, bearings in rad², and the miss."""
+    keys = SimpleNamespace(
+        range_sigma0=0.2, range_sigma1=0.02, bearing_sigma0=1.0, bearing_sigma1=0.1,
+        min_range=0.5, max_range=20.0, out_of_range_variance=1e6,
+    )  # fmt: skip
+    rad = math.pi / 180.0
+    variances, miss = RangeBearingSensor.noise_variances(keys)
+    assert variances == pytest.approx(
+        {
+            "range_sigma0": 0.2**2,
+            "range_sigma1": (0.2 + 0.02 * 20.0) ** 2,
+            "bearing_sigma0": (1.0 * rad) ** 2,
+            "bearing_sigma1": ((1.0 + 0.1 * 20.0) * rad) ** 2,
+            "out_of_range_variance": 1e6,
+        },
+        rel=1e-15,
+    )
+    assert miss == 1e6
+    bearing, _ = BearingSensor.noise_variances(keys)
+    assert sorted(bearing) == ["bearing_sigma0", "bearing_sigma1", "out_of_range_variance"]
+    keys.bearing_sigma0 = 1e-300
+    tiny, _ = BearingSensor.noise_variances(keys)
+    assert tiny["bearing_sigma0"] == 0.0  # an underflow is a value to refuse, not an error
 
 
 def test_a_sensor_is_checked_by_its_declared_variances_only(sensor_types: None) -> None:

@@ -115,7 +115,14 @@ class PlanarSensor(ArrayValueEquality):
                 self, name, check_indices(f"sensor.{name}", getattr(self, name), None)
             )
         big = self.out_of_range_variance
-        worst = float(np.max(self._sigmas(np.array(far)) ** 2))
+        with np.errstate(over="ignore"):  # an overflow: refused below, and by noise_variances
+            worst = float(np.max(self._sigmas(np.array(far)) ** 2))
+        if not math.isfinite(worst):
+            names = " and ".join(f"{c}_sigma0/{c}_sigma1" for c in self.components)
+            raise ModelError(
+                f"sensor.{names}: the noise variance at max_range = {far:g} overflows; give"
+                " noise standard deviations closer to 1 (change the units)"
+            )
         if big < worst:
             raise ModelError(
                 "sensor.out_of_range_variance must be at least the largest in-range variance"
@@ -131,6 +138,26 @@ class PlanarSensor(ArrayValueEquality):
             occlusion=occlusion,
         )
         object.__setattr__(self, "_view", view)
+
+    @classmethod
+    def noise_variances(cls, keys: Any) -> tuple[dict[str, np.float64], np.float64]:
+        """The variances the noise keys of each measured component make (``σ = σ₀ + σ₁ d``
+        squared, bearings in rad²): ``*_sigma0`` alone (``d = 0``: no variance is smaller),
+        ``*_sigma1`` at ``max_range`` (the largest); and ``out_of_range_variance`` (the miss);
+        in float64 (an overflow is ``inf``, an underflow ``0``, not an error)
+        (:class:`~infoacq.models.sensor_protocol.NoiseVariances`)."""
+        variances: dict[str, np.float64] = {}
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            far = np.float64(keys.max_range)
+            for c in cls.components:
+                s0 = np.float64(getattr(keys, f"{c}_sigma0"))
+                s1 = np.float64(getattr(keys, f"{c}_sigma1"))
+                scale = np.float64(math.pi / 180.0 if c == "bearing" else 1.0)
+                variances[f"{c}_sigma0"] = (s0 * scale) ** 2
+                variances[f"{c}_sigma1"] = ((s0 + s1 * far) * scale) ** 2
+            miss = np.float64(keys.out_of_range_variance)
+        variances["out_of_range_variance"] = miss
+        return variances, miss
 
     # ---- what subclasses give (through the noise mixins) -------------------------------
 

@@ -141,7 +141,8 @@ class Track:
             )
         else:
             velocities = np.empty_like(positions)
-            velocities[:-1] = (positions[1:] - positions[:-1]) / tau
+            with np.errstate(over="ignore", invalid="ignore"):  # refused by the scale check
+                velocities[:-1] = (positions[1:] - positions[:-1]) / tau
             velocities[-1] = velocities[-2]
         return np.concatenate([positions, velocities], axis=-1)[: steps + 1]
 
