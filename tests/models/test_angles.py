@@ -1,19 +1,25 @@
 """The one angle convention, ``(−π, π]`` (``infoacq.models.angles``): exact boundary cases by
-hand, independent references away from the boundary (``math.remainder``, ``np.angle``), the
-NumPy and the compiled function bit for bit, and the robots and sensors that produce angles."""
+hand, an exact reference in rational arithmetic (``fractions.Fraction``) for edge values and
+for every finite float (hypothesis), independent references away from the boundary
+(``math.remainder``, ``np.angle``), the NumPy and the compiled function bit for bit, and the
+robots, sensors and projections that produce angles."""
 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from infoacq.errors import ModelError
 from infoacq.models import PointingMoves, SE2Robot, wrap_angle
 from infoacq.models.angles import wrap_angle_scalar
 from infoacq.models.bearing_sensor import BearingSensor
 from infoacq.models.range_bearing_sensor import RangeBearingSensor
+from infoacq.models.recorded import project_wgs84
 
 PI = math.pi
 HEADING = 2  # robot states (p1, p2, θ) in these tests
@@ -47,6 +53,15 @@ def _many(rng: np.random.Generator) -> np.ndarray:
             [1.7976931348623157e308, -1.7976931348623157e308],
         ]
     )
+
+
+def _exact_wrap(a: float) -> Fraction:
+    """``a − 2πk`` in ``(−π, π]`` computed in rational arithmetic (``π`` the double ``math.pi``,
+    ``2π`` twice it): the value the convention defines, with no rounding anywhere."""
+    x, pi = Fraction(a), Fraction(PI)
+    k = math.floor((x + pi) / (2 * pi))  # x − 2πk in [−π, π)
+    w = x - 2 * pi * k
+    return pi if w == -pi else w
 
 
 # --------------------------------------------------------------------------- the convention
@@ -83,10 +98,37 @@ def test_just_outside_the_interval_wraps_to_the_other_end() -> None:
     assert PI - 1e-15 < wrap_angle(below) < PI
 
 
+def test_exact_for_edge_values_near_multiples_of_pi_and_huge() -> None:
+    """Every result is exactly ``a − 2πk`` (no rounding), in the interval, for ordinary, huge
+    (up to the largest double) and tiny values and the neighbours of multiples of π/2."""
+    a = _many(np.random.default_rng(13))
+    w = wrap_angle(a)
+    assert _in_interval(w)
+    wrong = [
+        (v, r) for v, r in zip(a.tolist(), w.tolist(), strict=True) if Fraction(r) != _exact_wrap(v)
+    ]
+    assert wrong == []
+    # Rounding a − 2π⌊(a + π)/2π⌋ in floating point is not exact: these are examples.
+    assert wrap_angle(-100 * PI) == float(_exact_wrap(-100 * PI)) != 0.0
+    assert wrap_angle(2.0**50 - 1) == float(_exact_wrap(2.0**50 - 1))
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_every_finite_float_is_wrapped_exactly_into_the_interval(a: float) -> None:
+    w, s = float(wrap_angle(a)), wrap_angle_scalar(a)
+    assert -PI < w <= PI
+    assert Fraction(w) == _exact_wrap(a)
+    assert np.array(s).view(np.uint64) == np.array(w).view(np.uint64)  # signed zeros too
+    if -PI < a <= PI:
+        assert np.array(w).view(np.uint64) == np.array(a).view(np.uint64)
+
+
 def test_signed_zero_nan_and_infinity() -> None:
     for f in (wrap_angle, wrap_angle_scalar):
         assert math.copysign(1.0, float(f(-0.0))) == -1.0
         assert math.copysign(1.0, float(f(0.0))) == 1.0
+        assert math.copysign(1.0, float(f(-2 * PI))) == -1.0  # fmod keeps the sign of a
+        assert math.copysign(1.0, float(f(2 * PI))) == 1.0
         assert math.isnan(float(f(math.nan)))
         assert math.isnan(float(f(math.inf))) and math.isnan(float(f(-math.inf)))
 
@@ -191,3 +233,11 @@ def test_bearings_and_their_innovations_lie_in_the_interval(cls: type, heading: 
         assert _in_interval(innovation[..., bearing])
         np.testing.assert_allclose(innovation[..., bearing], shift, rtol=0, atol=1e-12)
     assert crossed >= 4
+
+
+def test_wgs84_longitudes_across_the_antimeridian_are_wrapped() -> None:
+    """A point 2° east of the origin across ±180° projects as one 2° east at longitude 0."""
+    across = project_wgs84([10.0, 10.5], [-179.0, -179.5], 10.0, 179.0)
+    plain = project_wgs84([10.0, 10.5], [2.0, 1.5], 10.0, 0.0)
+    np.testing.assert_allclose(across, plain, rtol=0, atol=1e-6)
+    assert across[0, 0] > 2e5 and abs(across[0, 1]) < 2e3  # about 219 km east

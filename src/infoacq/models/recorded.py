@@ -26,6 +26,7 @@ from .._keys import Key
 from .._validate import FloatArray
 from ..errors import ModelError
 from ._config import config_key
+from .angles import wrap_angle
 from .target import ConstantVelocityTarget
 
 __all__ = [
@@ -278,7 +279,7 @@ def project_wgs84(lat: Any, lon: Any, lat0: float, lon0: float) -> FloatArray:
     U1 = math.atan((1 - f) * math.tan(phi1))
     phi2 = np.radians(np.asarray(lat, dtype=np.float64))
     L = np.radians(np.asarray(lon, dtype=np.float64) - lon0)
-    L = (L + np.pi) % (2 * np.pi) - np.pi
+    L = wrap_angle(L)
     U2 = np.arctan((1 - f) * np.tan(phi2))
     sinU1, cosU1 = math.sin(U1), math.cos(U1)
     sinU2, cosU2 = np.sin(U2), np.cos(U2)

@@ -5,7 +5,8 @@ exactly (the unicycle ``ṗ = κ v (cos θ, sin θ)``, ``θ̇ = ω``):
 
 ``θ' = wrap(θ + ωτ)``, ``p' = p + κ v τ sinc(ωτ/2) (cos(θ + ωτ/2), sin(θ + ωτ/2))``,
 
-with ``wrap`` the library's one convention, to ``(−π, π]`` (:mod:`infoacq.models.angles`) and
+with ``wrap`` the library's one convention, exactly to ``(−π, π]`` (:mod:`infoacq.models.angles`;
+the step kernel calls its compiled twin, so a change there must recompile this module's cache) and
 ``sinc(a) = sin(a)/a`` (``sinc(0) = 1``). This is the textbook form
 ``p' = p + (κv/ω)(sin(θ + ωτ) - sin θ, -cos(θ + ωτ) + cos θ)`` rewritten with
 ``sin b - sin a = 2 cos((a+b)/2) sin((b-a)/2)`` and ``cos a - cos b = 2 sin((a+b)/2)
