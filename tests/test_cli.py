@@ -142,8 +142,16 @@ def test_python_dash_m_with_two_workers(study_dir: Path, tiny_toml: Path, tmp_pa
 
 
 def plan_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
+    return plan_json_and_notes(capsys, *args)[0]
+
+
+def plan_json_and_notes(
+    capsys: pytest.CaptureFixture[str], *args: str
+) -> tuple[dict[str, object], list[str]]:
+    """The plan ``infoacq plan ... --json`` prints, and the lines it writes to stderr."""
     assert main(["plan", *args, "--json"]) == 0
-    return json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    return json.loads(captured.out), captured.err.strip().splitlines()
 
 
 def test_plan_json_object(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -188,6 +196,63 @@ def test_plan_text_output(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -
     assert "u_0 = #" in out and "u_1 = #" in out and "nodes expanded" in out
 
 
+KALMAN_ONLY = TINY.replace('method = "greedy"', 'method = "greedy"\nfilter = "kalman"').replace(
+    'method = "rvi"', 'method = "rvi"\nfilter = "kalman"'
+)
+
+
+def test_plan_with_a_method_no_policy_uses_says_so_and_keeps_the_filter(
+    tmp_path: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--method exhaustive`` on a scenario of Kalman policies plans with the Kalman filter
+    (not quietly the unknown-input filter), said on stderr: the same plan as a scenario that
+    declares that policy."""
+    kalman = tmp_path / "kalman.toml"
+    kalman.write_text(KALMAN_ONLY)
+    declared = tmp_path / "declared.toml"
+    declared.write_text(
+        KALMAN_ONLY.replace(
+            "[study]",
+            '[[policies]]\nname = "ex"\nmethod = "exhaustive"\nfilter = "kalman"\n[study]',
+        )
+    )
+    borrowed, notes = plan_json_and_notes(capsys, str(kalman), "--method", "exhaustive")
+    assert len(notes) == 1
+    assert notes[0].startswith("infoacq plan: no policy of scenario 'tiny' uses exhaustive")
+    assert "settings of policy 'rvi' (filter kalman, horizon 2)" in notes[0]
+    direct, notes = plan_json_and_notes(capsys, str(declared), "--method", "exhaustive")
+    assert notes == []
+    for key in ("controls", "cost", "states", "lower_bound"):
+        assert borrowed[key] == direct[key]
+    uif = plan_json(capsys, str(tiny_toml), "--method", "exhaustive")
+    assert uif["cost"] != direct["cost"]  # the filter matters: the borrowed one is kept
+
+
+def test_plan_a_method_no_policy_uses_on_a_bearing_only_world(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The shipped bearing-only world has Kalman policies only; the unknown-input filter is
+    refused for it, so planning with another method must keep the Kalman filter."""
+    data, notes = plan_json_and_notes(
+        capsys, "bearing-only", "--method", "exhaustive", "--horizon", "2"
+    )
+    assert len(notes) == 1 and "settings of policy 'rvi-kalman' (filter kalman" in notes[0]
+    assert data["method"] == "exhaustive" and len(data["controls"]) == 2  # type: ignore[arg-type]
+
+
+def test_plan_epsilon_inf_as_in_a_scenario_file(
+    tmp_path: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "inf.toml"
+    path.write_text(TINY.replace("horizon = 2", "horizon = 3\nepsilon = inf"))
+    from_file = plan_json(capsys, str(path), "--method", "rvi")
+    flag = plan_json(capsys, str(tiny_toml), "--epsilon", "inf", "--horizon", "3")
+    for key in ("controls", "cost", "lower_bound", "nodes_kept"):
+        assert from_file[key] == flag[key]
+    finite = plan_json(capsys, str(tiny_toml), "--horizon", "3")
+    assert int(flag["nodes_kept"]) <= int(finite["nodes_kept"])  # type: ignore[call-overload]
+
+
 # --------------------------------------------------------------------------- version, errors
 
 
@@ -229,7 +294,10 @@ def test_every_subcommand_is_registered() -> None:
         (["plot", "{tmp}"], "no study results"),
         (["plan", "{tiny}", "--method", "bogus"], "unknown planner 'bogus'"),
         (["plan", "{tiny}", "--method", "greedy", "--epsilon", "0.1"], "--epsilon applies"),
-        (["plan", "{tiny}", "--delta", "-1"], "--delta: expected a finite number >= 0"),
+        (["plan", "{tiny}", "--epsilon", "-1"], "--epsilon: must be >= 0; got -1.0"),
+        (["plan", "{tiny}", "--delta", "nan"], "--delta: must be a finite number"),
+        (["plan", "{tiny}", "--epsilon", "lots"], "--epsilon: must be a number; got 'lots'"),
+        (["plan", "{tiny}", "--delta", "-1"], "--delta: must be >= 0; got -1.0"),
         (["plan", "{missing}"], "scenario file not found"),
         (["plan", "{tiny}", "--horizon", "0"], "--horizon: expected an integer >= 1"),
     ],

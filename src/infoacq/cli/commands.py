@@ -52,16 +52,6 @@ def _int_at_least(low: int) -> Callable[[str], int]:
     return parse
 
 
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}") from None
-    if not value >= 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text}")
-    return value
-
-
 def _load_scenario(name: str) -> Any:
     from ..sim import scenario as sc
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
 from ..errors import ConfigError
-from .commands import _int_at_least, _load_scenario, _non_negative_float, command
+from .commands import _int_at_least, _load_scenario, command
 
 __all__: list[str] = []
 
@@ -17,11 +18,18 @@ def _configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method",
         help="planner: greedy, exhaustive, rvi or anytime (default: the scenario's first rvi"
-        " policy, else its first policy)",
+        " policy, else its first policy); the scenario's first policy of that method, or, if it"
+        " has none, the default policy's settings with this method (said on stderr)",
     )
     p.add_argument("--horizon", type=_int_at_least(1), help="planning horizon N")
-    p.add_argument("--epsilon", type=_non_negative_float, help="redundancy tolerance ε (rvi)")
-    p.add_argument("--delta", type=_non_negative_float, help="crossing distance δ (rvi)")
+    p.add_argument(
+        "--epsilon",
+        type=_pruning_number("epsilon"),
+        help="redundancy tolerance ε (rvi; inf allowed)",
+    )
+    p.add_argument(
+        "--delta", type=_pruning_number("delta"), help="crossing distance δ (rvi; inf allowed)"
+    )
     p.add_argument(
         "--run",
         type=_int_at_least(0),
@@ -39,7 +47,33 @@ def _configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
 
 
+def _pruning_number(flag: str) -> Any:
+    """An argparse type for ``--epsilon``/``--delta``: RVI's declared option (its range, and
+    ``inf`` where the option allows it, as in a scenario file)."""
+
+    def parse(text: str) -> float:
+        from ..errors import ModelError
+        from ..planning import planner_spec
+
+        value: float | str
+        try:
+            value = float(text)
+        except ValueError:
+            value = text  # refused by the option's check, as not a number
+        try:
+            return float(planner_spec("rvi").option(flag).check(value, flag))
+        except ModelError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix(f"{flag}: ")) from None
+
+    parse.__name__ = flag
+    return parse
+
+
 def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
+    """The policy ``infoacq plan`` plans with: the scenario's first policy of ``--method``;
+    without ``--method`` its first rvi policy, else its first. A ``--method`` no policy uses
+    borrows the settings of that default policy (filter, predictor, horizon, ε, δ, cost,
+    certify) without its planner-specific options, and says so on stderr."""
     from dataclasses import replace
 
     from ..sim.scenario import METHODS, PRUNING_OPTIONS
@@ -48,20 +82,21 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
         raise ConfigError(
             f"--method: unknown planner {args.method!r}; choose one of {', '.join(METHODS)}"
         )
-    # Without --method: the scenario's first RVI policy (the paper's method), else its first.
-    wanted = args.method if args.method is not None else "rvi"
-    policy = None
-    for name in scenario.policy_names:
-        candidate = scenario.policy(name)
-        if candidate.method == wanted:
-            policy = candidate
-            break
-    if policy is None and args.method is None:
-        policy = scenario.policy(scenario.policy_names[0])
-    if policy is None:  # no policy of that method: the [planner] defaults with it
-        policy = replace(
-            scenario.policy(scenario.policy_names[0]), method=args.method, filter="uif", options=()
-        )
+    policies = [scenario.policy(name) for name in scenario.policy_names]
+    default = next((p for p in policies if p.method == "rvi"), policies[0])
+    if args.method is None:
+        policy = default
+    else:
+        policy = next((p for p in policies if p.method == args.method), None)
+        if policy is None:
+            policy = replace(default, method=args.method, options=())
+            dropped = " without its options" if default.options else ""
+            print(
+                f"infoacq plan: no policy of scenario {scenario.name!r} uses {args.method};"
+                f" planning with {args.method} and the settings of policy {default.name!r}"
+                f" (filter {default.filter}, horizon {default.horizon}){dropped}",
+                file=sys.stderr,
+            )
     for flag in ("epsilon", "delta"):
         if getattr(args, flag) is not None and flag not in PRUNING_OPTIONS[policy.method]:
             raise ConfigError(
