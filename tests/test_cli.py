@@ -15,6 +15,7 @@ import infoacq
 from infoacq import cli
 from infoacq.cli import main
 from infoacq.plots import FIGURES
+from infoacq.sim.config import builtin_scenario, dump_toml
 from infoacq.sim.montecarlo import RESULTS_FILE, load_results
 from tests.helpers import TINY, assert_identical
 
@@ -251,6 +252,27 @@ def test_plan_epsilon_inf_as_in_a_scenario_file(
         assert from_file[key] == flag[key]
     finite = plan_json(capsys, str(tiny_toml), "--horizon", "3")
     assert int(flag["nodes_kept"]) <= int(finite["nodes_kept"])  # type: ignore[call-overload]
+
+
+@pytest.mark.parametrize("role", ["filter", "predictor"])
+def test_plan_and_run_refuse_the_unknown_input_filter_of_a_bearing_only_world_alike(
+    role: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One check of a policy's filters against the sensor, for ``run`` and ``plan``: the same
+    one line (naming the policy), and nothing written to ``--out``."""
+    config = builtin_scenario("bearing-only").to_dict()
+    rvi = next(p for p in config["policies"] if p["name"] == "rvi-kalman")
+    rvi[role] = "uif"
+    path = tmp_path / "uif.toml"
+    path.write_text(dump_toml(config))
+    out = tmp_path / "out"
+    lines = [
+        one_error_line(capsys, main(["plan", str(path), "--no-certify"])),
+        one_error_line(capsys, main(["run", str(path), "--runs", "1", "--out", str(out)])),
+    ]
+    assert lines[0] == lines[1]
+    assert f"policy 'rvi-kalman' ({role} 'uif'): the unknown input is not observable" in lines[0]
+    assert not out.exists()
 
 
 # --------------------------------------------------------------------------- version, errors

@@ -365,7 +365,9 @@ def test_verify_cli_fails_on_a_scenario_file_with_a_blind_sensor(
     assert main(["run", str(path), "--out", str(out_dir), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert err[0].startswith("infoacq: error: the unknown input is not observable")
+    assert err[0].startswith(
+        "infoacq: error: policy 'greedy' (filter 'uif'): the unknown input is not observable"
+    )
     assert not out_dir.exists()
 
 

@@ -115,10 +115,11 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
 def _plan(args: argparse.Namespace) -> int:
     from ..models.team import control_text
     from ..planning import plan, plan_to_dict
-    from ..sim.world import initial_problem
+    from ..sim.world import check_runnable, initial_problem
 
     scenario = _load_scenario(args.config)
     policy = _plan_policy(scenario, args)
+    check_runnable(scenario, [policy])  # the check of infoacq run, for this policy
     problem = initial_problem(scenario, policy, args.run)
     x0 = problem.x0
     result = plan(problem, method=policy.method, certify=policy.certify, **policy.plan_options())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, cast
 
@@ -28,7 +29,7 @@ from ...models.team import TeamRobot, TeamSensor, members
 from ...models.truth import TrueStart
 from ...models.world import Regions
 from ..config.robots import RobotConfig, StartAround
-from ..config.scenario import Scenario
+from ..config.scenario import ResolvedPolicy, Scenario
 from ..config.schema import model_errors
 
 __all__ = [
@@ -198,21 +199,45 @@ def template_state(scenario: Scenario, robot: MotionModel | None = None) -> Floa
     return np.concatenate(states)
 
 
-def check_runnable(scenario: Scenario) -> None:
-    """Refuse a scenario whose policies cannot run, before anything is simulated.
+def check_runnable(
+    scenario: Scenario, policies: Iterable[str | ResolvedPolicy] | None = None
+) -> None:
+    """Refuse a scenario whose policies cannot run, before anything is simulated: the one
+    check of a policy's filters against the sensor, shared by ``infoacq run`` (the study),
+    :func:`~infoacq.sim.world.build_world` and ``infoacq plan``.
+
+    Args:
+        scenario: the resolved scenario.
+        policies: the policies to check, by name or resolved (default: all of the
+            scenario's); ``infoacq plan`` checks the one policy it plans with.
 
     Raises:
-        ModelError: if a policy's filter or predictor needs ``rank(C G) = n_d`` (the
-            unknown-input filter) but the sensor cannot see the unknown input.
+        ModelError: naming the policy, if its filter or predictor needs ``rank(C G) = n_d``
+            (the unknown-input filter) but the sensor cannot see a target's unknown input.
     """
-    if any(
-        filter_spec(name).needs_observable_input
-        for pol in map(scenario.policy, scenario.policy_names)
-        for name in (pol.filter, pol.predictor_filter)
-    ):
-        robot = robot_model(scenario)
-        sensor = sensor_model(scenario, robot)
-        G = target_model(scenario).G
+    chosen = scenario.policy_names if policies is None else tuple(policies)
+    resolved = [scenario.policy(p) if isinstance(p, str) else p for p in chosen]
+    needing = [
+        (pol, role, name)
+        for pol in resolved
+        for role, name in (("filter", pol.filter), ("predictor", pol.predictor_filter))
+        if filter_spec(name).needs_observable_input
+    ]
+    if not needing:
+        return
+    pol, role, name = needing[0]
+    try:
+        _check_input_visible(scenario)
+    except ModelError as exc:
+        raise ModelError(f"policy {pol.name!r} ({role} {name!r}): {exc}") from None
+
+
+def _check_input_visible(scenario: Scenario) -> None:
+    """Whether the sensor can see every target's unknown input (``rank(C G) = n_d``)."""
+    robot = robot_model(scenario)
+    sensor = sensor_model(scenario, robot)
+    for model in target_models(scenario):
+        G = model.G
         check_sensor_sees_input(sensor, G)
         # C at the target's initial state seen from the origin (constant for the paper's
         # sensor), and from two shifted robot states: a linearised sensor's C varies and

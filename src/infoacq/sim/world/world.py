@@ -27,7 +27,6 @@ import numpy as np
 from ..._validate import FloatArray, implements
 from ...errors import ConfigError
 from ...estimation.base import SequentialFilter
-from ...estimation.observability import check_sensor_sees_input
 from ...estimation.registry import FilterSpec, filter_spec
 from ...models.robot import MotionModel
 from ...models.sensor_protocol import SensorModel
@@ -37,6 +36,7 @@ from ...models.truth import OwnTruth, ReactiveTruth, check_true_path, implied_in
 from ...planning.problem import CostName, PlanningProblem, TrackedTarget
 from ..config.scenario import ResolvedPolicy, Scenario
 from .models import (
+    check_runnable,
     obstacle_map,
     robot_model,
     scenario_y0,
@@ -324,13 +324,11 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     for S in priors:
         S.setflags(write=False)
     names = scenario.policy_names if policies is None else tuple(policies)
+    check_runnable(scenario, names)  # e.g. a bearing-only sensor with the UIF, n_d = 2
     setups: dict[str, PolicySetup] = {}
     for name in names:
         pol = scenario.policy(name)
         spec = filter_spec(pol.filter)
-        if any(filter_spec(f).needs_observable_input for f in (pol.filter, pol.predictor_filter)):
-            for model in targets:  # e.g. a bearing-only sensor, n_d = 2
-                check_sensor_sees_input(sensor, model.G)
         estimators, predictors = zip(
             *(_filters(scenario, pol, spec, model) for model in targets), strict=True
         )
