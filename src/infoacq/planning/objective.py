@@ -18,6 +18,8 @@ blocks, their combination, and whether the input covariance enters.
 
 from __future__ import annotations
 
+import math
+import sys
 import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +31,17 @@ from .._validate import FloatArray
 from ..errors import ModelError
 from ._scan import log_det_spd
 
-__all__ = ["COSTS", "CostName", "Objective", "check_cost", "has_input_term", "log_det"]
+__all__ = [
+    "BLOCK_COST_PER_DIM",
+    "COSTS",
+    "CostName",
+    "Objective",
+    "block_cost_bound",
+    "check_cost",
+    "check_weights",
+    "has_input_term",
+    "log_det",
+]
 
 CostName = Literal["state", "state+input"]
 #: The cost names, in the order of :data:`CostName`.
@@ -47,6 +59,59 @@ def has_input_term(cost: str) -> bool:
     """Whether cost ``cost`` includes ``log det Σᵈ_{N-1}`` (eq. ``problem1``), so needs the
     unknown-input estimate."""
     return cost == "state+input"
+
+
+#: The largest ``|log det S|`` per dimension of a float64 covariance ``S``: ``log det S =
+#: 2 Σ_i log L_ii`` for its Cholesky factor ``L``, and every positive double ``x`` has
+#: ``|log x| <= 1074 ln 2`` (the smallest is ``2⁻¹⁰⁷⁴``; the largest ``< 2¹⁰²⁴``).
+BLOCK_COST_PER_DIM = 2.0 * 1074.0 * math.log(2.0)
+
+
+def block_cost_bound(n: int, n_d: int) -> float:
+    """The largest ``|cost|`` of one block of a target with ``n`` states and ``n_d`` unknown
+    inputs under either cost (``log det Σ`` plus, for ``"state+input"``, ``log det Σᵈ``):
+    ``(n + n_d)`` times :data:`BLOCK_COST_PER_DIM`."""
+    return (n + n_d) * BLOCK_COST_PER_DIM
+
+
+def check_weights(
+    weights: Sequence[float],
+    bounds: Sequence[float],
+    names: Sequence[str],
+    error: type[ModelError] = ModelError,
+) -> None:
+    """Refuse target weights ``β_t`` with which a weighted cost could overflow.
+
+    A node's cost is ``Σ_t β_t J_t`` with ``|J_t| <= bounds[t]`` (:func:`block_cost_bound`;
+    ``J_t`` is a mean over the target's blocks), and the engine subtracts two costs (a gap,
+    a lower bound from a cost): both stay finite in float64 iff ``Σ_t β_t bounds[t] <= F / 2``
+    with ``F`` the largest double. The weights matter only through their ratios (the plan is
+    the same for ``c β``), so a refused set of weights can be scaled down.
+
+    Raises:
+        ModelError: (or ``error``) naming the first weight over its share and the largest
+            value that works for it with the others as given.
+    """
+    budget = sys.float_info.max / 2.0
+    shares = [w / budget * b for w, b in zip(weights, bounds, strict=True)]  # of the budget
+    if math.fsum(shares) <= 1.0:
+        return
+    i = max(range(len(shares)), key=shares.__getitem__)
+    rest = math.fsum(shares[:i] + shares[i + 1 :])
+    largest = (1.0 - rest) * budget / bounds[i]
+    while largest > 0.0 and largest / budget * bounds[i] + rest > 1.0:  # rounding: an ulp
+        largest = math.nextafter(largest, 0.0)
+    if largest <= 0.0:
+        raise error(
+            f"{names[i]}: the weights together are too large: the weighted cost could"
+            f" overflow; scale them all down (only their ratios matter)"
+        )
+    others = " with the other targets' weights as given" if len(weights) > 1 else ""
+    raise error(
+        f"{names[i]}: {weights[i]:g} is too large: the weighted cost could overflow; the"
+        f" largest weight that works{others} is {largest:.4g} (only the weights' ratios"
+        " matter: scale them down)"
+    )
 
 
 def log_det(S: FloatArray) -> FloatArray:

@@ -35,7 +35,15 @@ from ..models.obstacle_map import ObstacleMap
 from ..models.robot import AdmissibleControls, MotionModel, SweptPath
 from ..models.sensor_protocol import SensorModel
 from ..models.target import LinearTarget
-from .objective import COSTS, CostName, Objective, check_cost, has_input_term
+from .objective import (
+    COSTS,
+    CostName,
+    Objective,
+    block_cost_bound,
+    check_cost,
+    check_weights,
+    has_input_term,
+)
 from .result import IntArray, Plan, PlanStats, plan_to_dict, summed_stats
 
 __all__ = [
@@ -246,6 +254,11 @@ class PlanningProblem:
         observable: set[bytes] = set()
         self._derived.update(spec=spec, observable=observable)
         targets = tuple(self._checked_target(i, t) for i, t in enumerate(_target_tuple(self)))
+        check_weights(
+            [t.weight for t in targets],
+            [block_cost_bound(int(t.model.n_y), int(t.model.n_d)) for t in targets],
+            [f"problem.targets[{i}].weight" for i in range(len(targets))],
+        )
         object.__setattr__(self, "targets", targets)
         maps = tuple(spec.make_map(t.model, **parameters) for t in targets)
         self._derived["maps"] = maps

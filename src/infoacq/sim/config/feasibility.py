@@ -23,6 +23,7 @@ import numpy as np
 from ..._validate import FloatArray
 from ...errors import ConfigError
 from ...models.sensor_protocol import NoiseVariances
+from ...planning.objective import block_cost_bound, check_weights
 from ..world.models import nominal_state, obstacle_map, regions, target_position
 from ..world.starts import START_TRIES
 from .robots import StartAround
@@ -156,12 +157,13 @@ def check_numbers(scenario: Scenario) -> None:
     distances, explicit start states, cloud coordinates and radii: :func:`check_geometry`);
     each target's ``A, G, Q`` from ``tau`` and its model's numbers (the constant-velocity
     target's ``q``: finite, within :data:`SCALE_LIMIT`, ``Q`` with a Cholesky factor);
-    ``y0``, ``Σ₀`` and the inputs; the variances of each sensor whose class declares them
-    (:class:`~infoacq.models.sensor_protocol.NoiseVariances`; the range sensor's ``R = r I``:
-    ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``, ``out_of_range_variance``); the
-    target's noise-free state over ``study.steps`` steps and the open-loop covariance
-    ``P_T`` (prior, process noise and an out-of-range reading's variance every step), a
-    rough envelope of the covariances the filter computes (the headroom of
+    ``y0``, ``Σ₀`` and the inputs; the targets' weights (the weighted planning cost
+    finite: :func:`~infoacq.planning.objective.check_weights`); the variances of each sensor
+    whose class declares them (:class:`~infoacq.models.sensor_protocol.NoiseVariances`; the
+    range sensor's ``R = r I``: ``r0``, ``r_slope`` at ``max_range``, ``cloud_factor``,
+    ``out_of_range_variance``); the target's noise-free state over ``study.steps`` steps and
+    the open-loop covariance ``P_T`` (prior, process noise and an out-of-range reading's
+    variance every step), a rough envelope of the covariances the filter computes (the headroom of
     :data:`SCALE_LIMIT` covers the roughness).
 
     Raises:
@@ -169,6 +171,12 @@ def check_numbers(scenario: Scenario) -> None:
     """
     check_geometry(scenario)
     targets = [_target_numbers(scenario, i) for i in range(scenario.target_count)]
+    check_weights(  # the planning cost stays finite (the check of PlanningProblem)
+        [float(t.weight) for t in scenario.targets],
+        [block_cost_bound(A.shape[0], G.shape[1]) for A, G, *_ in targets],
+        [f"{scenario.target_key(i)}.weight" for i in range(scenario.target_count)],
+        error=ConfigError,
+    )
 
     # The noise numbers of the sensors that declare them (NoiseVariances); another sensor
     # type's are checked by its model.
