@@ -275,6 +275,40 @@ def test_plan_and_run_refuse_the_unknown_input_filter_of_a_bearing_only_world_al
     assert not out.exists()
 
 
+#: TOML nested beyond any reader's recursion: 100,000 arrays, 5,000 inline tables.
+DEEP_TOML = {
+    "arrays": "x = " + "[" * 100_000 + "]" * 100_000 + "\n",
+    "inline-tables": "x = " + "{a = " * 5000 + "1" + "}" * 5000 + "\n",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(DEEP_TOML))
+@pytest.mark.parametrize("command", ["run", "plan", "verify"])
+def test_toml_nested_too_deeply_is_one_line(
+    kind: str, command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text(TINY + DEEP_TOML[kind])
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command == "run" else []
+    line = one_error_line(capsys, main([command, str(path), *extra]))
+    assert f"{path}: invalid TOML (arrays or inline tables nested too deeply" in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", sorted(DEEP_TOML))
+def test_a_results_folder_with_a_deeply_nested_scenario_copy_is_one_line(
+    kind: str, tiny_toml: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The copy of the scenario in a results folder is read by the same reader."""
+    out = tmp_path / "study"
+    assert main(tiny_study_args(tiny_toml, out)) == 0
+    (out / "scenario.toml").write_text(TINY + DEEP_TOML[kind])
+    capsys.readouterr()
+    line = one_error_line(capsys, main(tiny_study_args(tiny_toml, out)))
+    assert "scenario.toml: invalid TOML (arrays or inline tables nested too deeply" in line
+
+
 # --------------------------------------------------------------------------- version, errors
 
 

@@ -14,7 +14,6 @@ obstacles, robots; re-exported here), written and read back through its ``to_att
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -27,6 +26,7 @@ from ..models.robot import ControlLabels, StateLabels
 from ..models.sensor_protocol import MeasurementLabels
 from ..models.target import InputLabels
 from ..models.team import control_dim
+from .config.toml import read_toml
 from .world_description import RobotDescription, SensorView, WorldDescription
 
 if TYPE_CHECKING:
@@ -430,8 +430,8 @@ def _with_filters(ds: xr.Dataset) -> xr.Dataset:
     if FILTER_COORD in ds.coords:
         return ds
     try:
-        config = tomllib.loads(str(ds.attrs.get("config_toml", "")))
-    except tomllib.TOMLDecodeError:
+        config = read_toml(str(ds.attrs.get("config_toml", "")), "config_toml")
+    except ConfigError:
         config = {}
     found = {
         str(p["name"]): str(p.get("filter", ""))

@@ -24,7 +24,6 @@ import json
 import os
 import re
 import socket
-import tomllib
 import zipfile
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -34,6 +33,7 @@ import numpy as np
 
 from .._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from ..errors import ConfigError
+from .config.toml import read_toml
 from .dataset import Arrays, split_key, upgrade_dataset, upgrade_run
 
 if TYPE_CHECKING:
@@ -311,11 +311,13 @@ def check_or_write_config(
     saved_path = out_dir / SCENARIO_FILE
     if saved_path.is_file() and finished_runs(out_dir):
         try:
-            saved = tomllib.loads(saved_path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            saved = read_toml(saved_path.read_text(encoding="utf-8"), str(saved_path))
+        except UnicodeDecodeError as exc:
             raise ConfigError(
                 f"{saved_path} is not valid TOML ({' '.join(str(exc).split())}); use another --out"
             ) from None
+        except ConfigError as exc:  # invalid, or nested too deeply
+            raise ConfigError(f"{exc} (the results folder's copy: or use another --out)") from None
         from .config.loading import listed_config  # the layout of earlier folders, listed
 
         listed = listed_config(saved)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -24,6 +23,7 @@ from .policies import PRUNING_OPTIONS
 from .scenario import Scenario
 from .schema import iter_keys, parse
 from .targets import InputsConfig
+from .toml import read_toml
 from .validation import validate_scenario
 
 __all__ = [
@@ -176,10 +176,7 @@ def decode_scenario_bytes(data: bytes, source: str) -> str:
 
 
 def _from_toml_text(text: str, source: str, name: str, base: Any = None) -> Scenario:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: invalid TOML ({exc}); fix the syntax") from None
+    data = read_toml(text, source)
     return scenario_from_dict(_files_relative_to(data, base), name=name)
 
 

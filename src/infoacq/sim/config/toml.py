@@ -1,4 +1,5 @@
-"""A TOML writer for configurations: one line per key, tables and arrays of tables.
+"""TOML for configurations: the one reader (:func:`read_toml`) and a writer, one line per
+key, tables and arrays of tables.
 
 ``tomllib`` reads TOML but the standard library does not write it; this writer keeps every
 value on one line (the resolved scenario stays readable in a results folder) and
@@ -10,14 +11,36 @@ from __future__ import annotations
 import json
 import math
 import re
+import tomllib
 from collections.abc import Mapping
 from typing import Any
 
 from ...errors import ConfigError
 
-__all__ = ["dump_toml", "toml_key"]
+__all__ = ["dump_toml", "read_toml", "toml_key"]
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def read_toml(text: str, source: str) -> dict[str, Any]:
+    """``text`` parsed as TOML: every TOML the program reads (scenario files, a results
+    folder's ``scenario.toml``, the configuration stored in a results file) goes through here.
+
+    Raises:
+        ConfigError: one line starting with ``source``, for invalid TOML and for arrays or
+            inline tables nested too deeply for the reader (``tomllib`` recurses once per
+            level and would raise ``RecursionError``; no configuration needs more than a few
+            levels).
+    """
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML ({exc}); fix the syntax") from None
+    except RecursionError:
+        raise ConfigError(
+            f"{source}: invalid TOML (arrays or inline tables nested too deeply to read;"
+            " a configuration needs a few levels at most); flatten them"
+        ) from None
 
 
 def toml_key(key: str) -> str:
