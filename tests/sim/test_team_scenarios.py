@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib
 import numpy as np
 import pytest
 
-from infoacq.errors import ConfigError
+from infoacq.errors import ConfigError, ModelError
 from infoacq.models.team import TeamRobot, TeamSensor
 from infoacq.planning import plan
 from infoacq.plots import plot_trajectory, save_figures
@@ -27,6 +27,7 @@ from infoacq.sim.study import run_study
 from infoacq.sim.world import (
     build_world,
     check_runnable,
+    initial_problem,
     problem_at,
     robot_model,
     robot_streams,
@@ -177,6 +178,38 @@ def test_a_team_too_large_to_plan_jointly_is_refused_with_its_size() -> None:
     assert "nodes over horizon 2" in msg
     ok = scenario(BASE + extra, **{"policies.1.method": "coordinate_descent"})
     assert ok.robot_count == 4
+
+
+def _coordinate_descent_team(robots: int) -> str:
+    """:data:`BASE` with ``robots`` paper robots (12 controls each), coordinate descent only."""
+    extra = "".join(
+        f'[[robots]]\nname = "r{i}"\nstart = [[{3.0 * i}, 9.0]]\n' for i in range(3, robots + 1)
+    )
+    joint = '[[policies]]\nname = "joint"\nmethod = "rvi"\n'
+    return (BASE + extra).replace(joint, "")
+
+
+def test_the_largest_team_whose_joint_index_fits_plans_and_one_more_is_refused() -> None:
+    """A team's control is named by its joint index, an int64: 12^17 < 2^63 − 1 < 12^18.
+    17 robots plan by coordinate descent; 18 and 50 are refused at load in one line
+    (they were a ValueError traceback from ravel_multi_index, and from xarray)."""
+    assert 12**17 <= np.iinfo(np.intp).max < 12**18  # the limit, by hand
+    ok = scenario(_coordinate_descent_team(17))
+    problem = initial_problem(ok, "cd-kalman", 0)
+    result = plan(problem, "coordinate_descent")
+    assert result.controls.shape == (2,)
+    per_robot = problem.robot.robot_controls(result.controls)
+    assert per_robot.shape == (2, 17) and np.all((per_robot >= 0) & (per_robot < 12))
+    for robots in (18, 50):
+        with pytest.raises(ConfigError) as info:
+            scenario(_coordinate_descent_team(robots))
+        msg = str(info.value)
+        assert msg.startswith(f"robots: a team of {robots} robots has ") and "\n" not in msg
+        assert f"(12^{robots}), more than a joint control index holds" in msg
+        assert msg.endswith("use at most 17 of these robots")
+    robots = cast(TeamRobot, robot_model(ok)).robots
+    with pytest.raises(ModelError, match="use at most 17 of these robots"):
+        TeamRobot(robots + robots[:1], tuple(f"r{i}" for i in range(18)))
 
 
 # ---- draws ---------------------------------------------------------------------------------

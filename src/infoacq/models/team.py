@@ -31,6 +31,7 @@ from .sensor_protocol import InformationCeiling, MeasurementLabels, SensorModel
 
 __all__ = [
     "JOINT_CONTROLS_MAX",
+    "JOINT_INDEX_MAX",
     "TeamRobot",
     "TeamSensor",
     "block_diagonal",
@@ -55,6 +56,11 @@ __all__ = [
 #: The most joint controls a team may plan jointly (the product of its control sets); a
 #: larger team is refused with the count, and planned with coordinate descent.
 JOINT_CONTROLS_MAX = 20_000
+
+#: The most joint controls a team may have: a plan and a run's results name a team's control
+#: by its joint index ``ravel_multi_index(c, (m_0, …, m_{R-1}))``, a NumPy ``intp``
+#: (``2⁶³ − 1`` on 64-bit machines); coordinate descent needs it too.
+JOINT_INDEX_MAX = int(np.iinfo(np.intp).max)
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
@@ -243,6 +249,22 @@ def _slices(sizes: list[int]) -> tuple[slice, ...]:
     return tuple(slice(lo, hi) for lo, hi in itertools.pairwise(edges))
 
 
+def _check_joint_index(sizes: tuple[int, ...]) -> None:
+    """Refuse a team whose joint controls ``∏ m_r`` exceed :data:`JOINT_INDEX_MAX`, naming
+    how many of its robots fit (the first ``k`` whose product does)."""
+    total = math.prod(sizes)
+    if total <= JOINT_INDEX_MAX:
+        return
+    fit = next(k for k in range(len(sizes), 0, -1) if math.prod(sizes[:k]) <= JOINT_INDEX_MAX)
+    product = f"{sizes[0]}^{len(sizes)}" if len(set(sizes)) == 1 else " x ".join(map(str, sizes))
+    raise ModelError(
+        f"a team of {len(sizes)} robots has {float(total):.3g} joint controls"
+        f" ({product}), more than a joint control index holds"
+        f" ({JOINT_INDEX_MAX:.3g}, the largest {np.dtype(np.intp).name}); plans and results"
+        f" name a team's control by that index: use at most {fit} of these robots"
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class TeamRobot:
     """Robots ``0..R-1`` as one motion model (:class:`~infoacq.models.robot.MotionModel`).
@@ -284,7 +306,9 @@ class TeamRobot:
                 raise ModelError(f"team robot name {n!r} is used twice; give each robot its own")
         object.__setattr__(self, "robots", robots)
         object.__setattr__(self, "names", names)
-        self._derived.update(sizes=control_counts(self), slices=state_slices(self))
+        sizes = control_counts(self)
+        _check_joint_index(sizes)
+        self._derived.update(sizes=sizes, slices=state_slices(self))
 
     def _joint(self) -> dict[str, Any]:
         """The joint control tables, built on first use (joint planning only; refused for a

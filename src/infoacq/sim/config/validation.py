@@ -342,7 +342,9 @@ def _check_robots(scenario: Scenario) -> None:
             )
     if scenario.robot_count == 1:
         return
-    team = cast(TeamRobot, robot_model(scenario))  # of robot_count > 1 robots
+    team = cast(  # of robot_count > 1 robots
+        TeamRobot, model_errors("robots", functools.partial(robot_model, scenario))
+    )
     for i, p in enumerate(scenario.policies):
         pol = scenario.policy(p.name)
         if pol.reacquire:
