@@ -15,6 +15,7 @@ import infoacq
 from infoacq import cli
 from infoacq.cli import main
 from infoacq.plots import FIGURES
+from infoacq.sim.config import builtin_scenario, dump_toml
 from infoacq.sim.montecarlo import RESULTS_FILE, load_results
 from tests.helpers import TINY, assert_identical
 
@@ -142,8 +143,16 @@ def test_python_dash_m_with_two_workers(study_dir: Path, tiny_toml: Path, tmp_pa
 
 
 def plan_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, object]:
+    return plan_json_and_notes(capsys, *args)[0]
+
+
+def plan_json_and_notes(
+    capsys: pytest.CaptureFixture[str], *args: str
+) -> tuple[dict[str, object], list[str]]:
+    """The plan ``infoacq plan ... --json`` prints, and the lines it writes to stderr."""
     assert main(["plan", *args, "--json"]) == 0
-    return json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    return json.loads(captured.out), captured.err.strip().splitlines()
 
 
 def test_plan_json_object(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -188,6 +197,118 @@ def test_plan_text_output(tiny_toml: Path, capsys: pytest.CaptureFixture[str]) -
     assert "u_0 = #" in out and "u_1 = #" in out and "nodes expanded" in out
 
 
+KALMAN_ONLY = TINY.replace('method = "greedy"', 'method = "greedy"\nfilter = "kalman"').replace(
+    'method = "rvi"', 'method = "rvi"\nfilter = "kalman"'
+)
+
+
+def test_plan_with_a_method_no_policy_uses_says_so_and_keeps_the_filter(
+    tmp_path: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--method exhaustive`` on a scenario of Kalman policies plans with the Kalman filter
+    (not quietly the unknown-input filter), said on stderr: the same plan as a scenario that
+    declares that policy."""
+    kalman = tmp_path / "kalman.toml"
+    kalman.write_text(KALMAN_ONLY)
+    declared = tmp_path / "declared.toml"
+    declared.write_text(
+        KALMAN_ONLY.replace(
+            "[study]",
+            '[[policies]]\nname = "ex"\nmethod = "exhaustive"\nfilter = "kalman"\n[study]',
+        )
+    )
+    borrowed, notes = plan_json_and_notes(capsys, str(kalman), "--method", "exhaustive")
+    assert len(notes) == 1
+    assert notes[0].startswith("infoacq plan: no policy of scenario 'tiny' uses exhaustive")
+    assert "settings of policy 'rvi' (filter kalman, horizon 2)" in notes[0]
+    direct, notes = plan_json_and_notes(capsys, str(declared), "--method", "exhaustive")
+    assert notes == []
+    for key in ("controls", "cost", "states", "lower_bound"):
+        assert borrowed[key] == direct[key]
+    uif = plan_json(capsys, str(tiny_toml), "--method", "exhaustive")
+    assert uif["cost"] != direct["cost"]  # the filter matters: the borrowed one is kept
+
+
+def test_plan_a_method_no_policy_uses_on_a_bearing_only_world(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The shipped bearing-only world has Kalman policies only; the unknown-input filter is
+    refused for it, so planning with another method must keep the Kalman filter."""
+    data, notes = plan_json_and_notes(
+        capsys, "bearing-only", "--method", "exhaustive", "--horizon", "2"
+    )
+    assert len(notes) == 1 and "settings of policy 'rvi-kalman' (filter kalman" in notes[0]
+    assert data["method"] == "exhaustive" and len(data["controls"]) == 2  # type: ignore[arg-type]
+
+
+def test_plan_epsilon_inf_as_in_a_scenario_file(
+    tmp_path: Path, tiny_toml: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "inf.toml"
+    path.write_text(TINY.replace("horizon = 2", "horizon = 3\nepsilon = inf"))
+    from_file = plan_json(capsys, str(path), "--method", "rvi")
+    flag = plan_json(capsys, str(tiny_toml), "--epsilon", "inf", "--horizon", "3")
+    for key in ("controls", "cost", "lower_bound", "nodes_kept"):
+        assert from_file[key] == flag[key]
+    finite = plan_json(capsys, str(tiny_toml), "--horizon", "3")
+    assert int(flag["nodes_kept"]) <= int(finite["nodes_kept"])  # type: ignore[call-overload]
+
+
+@pytest.mark.parametrize("role", ["filter", "predictor"])
+def test_plan_and_run_refuse_the_unknown_input_filter_of_a_bearing_only_world_alike(
+    role: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One check of a policy's filters against the sensor, for ``run`` and ``plan``: the same
+    one line (naming the policy), and nothing written to ``--out``."""
+    config = builtin_scenario("bearing-only").to_dict()
+    rvi = next(p for p in config["policies"] if p["name"] == "rvi-kalman")
+    rvi[role] = "uif"
+    path = tmp_path / "uif.toml"
+    path.write_text(dump_toml(config))
+    out = tmp_path / "out"
+    lines = [
+        one_error_line(capsys, main(["plan", str(path), "--no-certify"])),
+        one_error_line(capsys, main(["run", str(path), "--runs", "1", "--out", str(out)])),
+    ]
+    assert lines[0] == lines[1]
+    assert f"policy 'rvi-kalman' ({role} 'uif'): the unknown input is not observable" in lines[0]
+    assert not out.exists()
+
+
+#: TOML nested beyond any reader's recursion: 100,000 arrays, 5,000 inline tables.
+DEEP_TOML = {
+    "arrays": "x = " + "[" * 100_000 + "]" * 100_000 + "\n",
+    "inline-tables": "x = " + "{a = " * 5000 + "1" + "}" * 5000 + "\n",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(DEEP_TOML))
+@pytest.mark.parametrize("command", ["run", "plan", "verify"])
+def test_toml_nested_too_deeply_is_one_line(
+    kind: str, command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text(TINY + DEEP_TOML[kind])
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command == "run" else []
+    line = one_error_line(capsys, main([command, str(path), *extra]))
+    assert f"{path}: invalid TOML (arrays or inline tables nested too deeply" in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", sorted(DEEP_TOML))
+def test_a_results_folder_with_a_deeply_nested_scenario_copy_is_one_line(
+    kind: str, tiny_toml: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The copy of the scenario in a results folder is read by the same reader."""
+    out = tmp_path / "study"
+    assert main(tiny_study_args(tiny_toml, out)) == 0
+    (out / "scenario.toml").write_text(TINY + DEEP_TOML[kind])
+    capsys.readouterr()
+    line = one_error_line(capsys, main(tiny_study_args(tiny_toml, out)))
+    assert "scenario.toml: invalid TOML (arrays or inline tables nested too deeply" in line
+
+
 # --------------------------------------------------------------------------- version, errors
 
 
@@ -229,7 +350,10 @@ def test_every_subcommand_is_registered() -> None:
         (["plot", "{tmp}"], "no study results"),
         (["plan", "{tiny}", "--method", "bogus"], "unknown planner 'bogus'"),
         (["plan", "{tiny}", "--method", "greedy", "--epsilon", "0.1"], "--epsilon applies"),
-        (["plan", "{tiny}", "--delta", "-1"], "--delta: expected a finite number >= 0"),
+        (["plan", "{tiny}", "--epsilon", "-1"], "--epsilon: must be >= 0; got -1.0"),
+        (["plan", "{tiny}", "--delta", "nan"], "--delta: must be a finite number"),
+        (["plan", "{tiny}", "--epsilon", "lots"], "--epsilon: must be a number; got 'lots'"),
+        (["plan", "{tiny}", "--delta", "-1"], "--delta: must be >= 0; got -1.0"),
         (["plan", "{missing}"], "scenario file not found"),
         (["plan", "{tiny}", "--horizon", "0"], "--horizon: expected an integer >= 1"),
     ],
