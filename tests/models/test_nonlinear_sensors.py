@@ -440,15 +440,23 @@ def _small_with_sensor(sensor: dict[str, Any], **policy_filter: str) -> Any:
     return scenario_from_dict(d)
 
 
-def test_a_range_bearing_scenario_loads_round_trips_and_runs_with_the_uif() -> None:
+def test_a_range_bearing_scenario_loads_round_trips_and_runs_with_the_uif_if_allowed() -> None:
+    """The unknown-input filter cannot converge with it (the next test): refused, unless the
+    policy allows it (tests/sim/test_unstable_filter.py)."""
     s = _small_with_sensor({"type": "range_bearing", "max_range": 25.0, "bearing_sigma0": 2.0})
     model = sensor_model(s)
     assert isinstance(model, RangeBearingSensor)
     assert model.max_range == 25.0 and model.bearing_sigma0 == 2.0
     assert scenario_from_dict(s.to_dict()) == s
     assert "field_of_view" not in s.to_dict()["sensor"]  # the default is not written
-    check_runnable(s)
-    world = build_world(s)
+    with pytest.raises(ModelError, match="cannot converge"):
+        check_runnable(s)
+    d = s.to_dict()
+    for p in d["policies"]:
+        p["allow_unstable"] = True
+    allowed = scenario_from_dict(d)
+    with pytest.warns(UserWarning, match="cannot converge"):
+        world = build_world(allowed)
     assert {setup.filter.name for setup in world.setups.values()} >= {"uif"}
 
 

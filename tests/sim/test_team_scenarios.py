@@ -415,11 +415,16 @@ def test_bearing_robots_that_see_the_input_together_run_with_the_unknown_input_f
         "sensor": bearing,
         "robots.0.sensor": None,
         "robots.0.start": [[6.0, 5.0]],
-        "policies": [{"name": "cd", "method": "coordinate_descent", "filter": "uif"}],
+        # two bearings are as many readings as inputs: the filter cannot converge with them
+        # (tests/sim/test_unstable_filter.py), so the policy insists
+        "policies": [
+            {"name": "cd", "method": "coordinate_descent", "filter": "uif", "allow_unstable": True}
+        ],
         "study.steps": 3,
     }
     team = scenario(**changes)
-    check_runnable(team)  # the robots apart: two bearings see the 2-D input
+    with pytest.warns(UserWarning, match="cannot converge"):
+        check_runnable(team)  # the robots apart: two bearings see the 2-D input
     result = run_episode(team, "cd", 0)
     assert np.isfinite(result.logdet).all()
     with pytest.raises(ModelError, match=r"not observable|cannot see"):

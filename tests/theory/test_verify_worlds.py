@@ -26,7 +26,7 @@ def _small(**changes: object) -> Scenario:
     pruning policy (fast to verify)."""
     base = with_overrides(
         builtin_scenario("range-bearing"),
-        policies=[{"name": "rvi", "method": "rvi", "filter": "uif"}],
+        policies=[{"name": "rvi", "method": "rvi", "filter": "uif", "allow_unstable": True}],
         sensor={"max_range": 1000.0},
         **{"planner.horizon": 2, "planner.epsilon": 0.0, "planner.delta": 0.0},
     )

@@ -58,7 +58,9 @@ def _kalman_successor_covariances(
     p = C.shape[-2]
     P = _predicted_covariance(Sigma, A, Q)[:, None]  # (L, 1, B, n, n)
     CP = C @ P
-    noise = np.asarray(R, dtype=np.float64).reshape(L, m, B, p, p)
+    # (one R for all, e.g. a linear sensor's constant noise, is broadcast to every successor)
+    noise = np.broadcast_to(np.asarray(R, dtype=np.float64), (L * m, B, p, p))
+    noise = noise.reshape(L, m, B, p, p)
     S = _sym(CP @ _t(C) + noise)
     CP_each = np.repeat(CP, m, axis=1)  # the solve runs faster on copies than broadcast
     out = _sym(P - _t(CP_each) @ np.linalg.solve(S, CP_each))

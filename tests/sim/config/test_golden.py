@@ -140,6 +140,8 @@ def test_every_key_file_uses_every_key() -> None:
         if t != "constant_velocity"
         for name, _, _ in target_section(t).model_keys
     }
+    # A policy's allow_unstable (tests/sim/test_unstable_filter.py gives it).
+    new |= {"policies[].allow_unstable"}
     assert {k.path for k in iter_keys(Scenario)} - new <= given
 
 

@@ -217,7 +217,9 @@ def test_a_custom_sensor_scenario_is_checked_and_runs_a_step(bearing_free: Any) 
     from infoacq.sim.episode import run_episode
 
     s = with_overrides(builtin_scenario("small"), sensor={"type": "bearing_free"}, steps=2, runs=1)
-    result = run_episode(s, "rvi", run_index=0)
+    # (its two position readings leave the unknown-input filter unable to converge: the
+    # Kalman policy, tests/sim/test_unstable_filter.py)
+    result = run_episode(s, "rvi-kalman", run_index=0)
     assert result.measurements.shape == (2, 1, 2)  # steps, the one target, components
     assert result.in_range.all()  # LinearSensor always detects
     # The study's size estimate counts the type's measurement dimension (2, not 4).

@@ -226,6 +226,14 @@ class PolicyConfig:
         omit_default=True,
         doc="target trajectories drawn from the predictor's belief for the re-acquisition search",
     )
+    allow_unstable: bool = key(
+        False,
+        kind="bool",
+        omit_default=True,
+        doc="run the policy even where its filter's error cannot converge with the sensor (the"
+        " unknown-input filter with as many measurements as unknown inputs, e.g. a"
+        " range-bearing sensor): a warning instead of the refusal",
+    )
     replan_every: int = key(
         1,
         kind="int",

@@ -68,6 +68,8 @@ class ResolvedPolicy:
     search_particles: int = DEFAULT_SEARCH_PARTICLES
     #: Controls of each plan applied before planning again (1: every step).
     replan_every: int = 1
+    #: Run even where the filter's error cannot converge with the sensor (a warning).
+    allow_unstable: bool = False
 
     @property
     def predictor_filter(self) -> str:
@@ -278,6 +280,7 @@ class Scenario:
                     search_horizon=p.search_horizon,
                     search_particles=p.search_particles,
                     replan_every=p.replan_every,
+                    allow_unstable=p.allow_unstable,
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"

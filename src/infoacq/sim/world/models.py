@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, cast
@@ -18,7 +19,11 @@ import numpy as np
 
 from ..._validate import FloatArray, implements
 from ...errors import ModelError
-from ...estimation.observability import check_input_observable, check_sensor_sees_input
+from ...estimation.observability import (
+    check_input_error_converges,
+    check_input_observable,
+    check_sensor_sees_input,
+)
 from ...estimation.registry import filter_spec
 from ...models.obstacle_map import ObstacleMap
 from ...models.occupancy_grid import load_occupancy_grid
@@ -227,13 +232,24 @@ def check_runnable(
         return
     pol, role, name = needing[0]
     try:
-        _check_input_visible(scenario)
+        unstable = _check_input_visible(scenario)
     except ModelError as exc:
         raise ModelError(f"policy {pol.name!r} ({role} {name!r}): {exc}") from None
+    if unstable is None:
+        return
+    for pol, role, name in needing:
+        text = f"policy {pol.name!r} ({role} {name!r}): {unstable}"
+        if not pol.allow_unstable:
+            raise ModelError(f"{text}, or set allow_unstable = true in the policy to run it anyway")
+        warnings.warn(f"{text} (allow_unstable = true: run anyway)", UserWarning, stacklevel=2)
 
 
-def _check_input_visible(scenario: Scenario) -> None:
-    """Whether the sensor can see every target's unknown input (``rank(C G) = n_d``)."""
+def _check_input_visible(scenario: Scenario) -> ModelError | None:
+    """Whether the sensor can see every target's unknown input (``rank(C G) = n_d``, else
+    raised), and whether the unknown-input filter's error can converge with it
+    (:func:`~infoacq.estimation.observability.check_input_error_converges` at the first probe
+    state where the rank holds; returned, not raised, as a policy may allow it)."""
+    unstable: ModelError | None = None
     robot = robot_model(scenario)
     sensor = sensor_model(scenario, robot)
     for model in target_models(scenario):
@@ -260,6 +276,12 @@ def _check_input_visible(scenario: Scenario) -> None:
                 break
         if len(errors) == len(probes):
             raise errors[0]
+        if unstable is None:
+            try:
+                check_input_error_converges(model.matrices(0)[0], G, C, sensor)
+            except ModelError as exc:
+                unstable = exc
+    return unstable
 
 
 _TEAMS: dict[tuple[tuple[MotionModel, ...], tuple[str, ...]], TeamRobot] = {}
