@@ -396,7 +396,9 @@ def copy_study_files(out_dir: Path, files: Mapping[str, Path]) -> None:
 def load_results(out_dir_or_file: str | os.PathLike[str]) -> xr.Dataset:
     """Load an assembled study (``results.nc`` or the directory holding it) into memory.
 
-    A dataset written by an earlier version is brought up to this one
+    The file's checksums are verified (:func:`write_dataset`; a corrupted file is refused in
+    one line); a file written before checksums loads without the check. A dataset written
+    by an earlier version is brought up to this one
     (:func:`infoacq.sim.dataset.upgrade_dataset`: the ``filter`` coordinate of a study
     written before datasets recorded each policy's filter, the target axis of a one-target
     study).
@@ -413,16 +415,69 @@ def load_results(out_dir_or_file: str | os.PathLike[str]) -> xr.Dataset:
 
     try:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
-            loaded = ds.load()
+            loaded = ds.load()  # HDF5 verifies each numeric variable's Fletcher-32 checksum
     except ImportError as exc:
         raise _missing_hdf5(exc) from None
-    except (OSError, ValueError, KeyError) as exc:  # h5py/HDF5 errors name no file
+    except (OSError, ValueError, KeyError, RuntimeError) as exc:  # HDF5's name no file
         reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise ConfigError(
-            f"{path} cannot be read as study results ({reason}); delete it and re-run the"
-            f" study's command to assemble it again from {RUNS_DIR}/"
-        ) from None
+        raise _unreadable_results(path, reason) from None
+    saved = loaded.attrs.pop(ATTRS_DIGEST, None)  # the file's, not the content's
+    if saved is not None and str(saved) != _content_digest(loaded):
+        raise _unreadable_results(path, "its content does not match its SHA-256 checksum")
     return upgrade_dataset(loaded)
+
+
+def _unreadable_results(path: Path, reason: str) -> ConfigError:
+    return ConfigError(
+        f"{path} cannot be read as study results ({reason}); delete it and re-run the"
+        f" study's command to assemble it again from {RUNS_DIR}/"
+    )
+
+
+#: The attribute holding the SHA-256 of a results file's content (:func:`write_dataset`).
+ATTRS_DIGEST = "infoacq_content_sha256"
+
+
+def _plain(value: Any) -> Any:
+    """An attribute's value as JSON data, the same before writing and after reading."""
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _content_digest(ds: xr.Dataset) -> str:
+    """SHA-256 of a dataset as read back: its attributes and every variable's name, type,
+    shape, attributes and values (numbers by their bytes, text by its characters). The
+    variables the attribute ``nondeterministic_variables`` names (the wall times) are left
+    out, so that the digest is the same for every worker count and machine, as the rest is;
+    they are covered by Fletcher-32 alone."""
+    h = hashlib.sha256()
+    skipped = set(str(ds.attrs.get("nondeterministic_variables", "")).split(","))
+    attrs = {k: _plain(v) for k, v in ds.attrs.items() if k != ATTRS_DIGEST}
+    h.update(json.dumps(attrs, sort_keys=True, default=str).encode("utf-8"))
+    for name in sorted(map(str, ds.variables)):
+        if name in skipped:
+            continue
+        var = ds.variables[name]
+        values = np.asarray(var.values)
+        head = [name, values.dtype.str, list(values.shape), list(var.dims)]
+        head.append({k: _plain(v) for k, v in var.attrs.items()})
+        h.update(json.dumps(head, sort_keys=True, default=str).encode("utf-8"))
+        if values.dtype.kind in "biufcmM":
+            h.update(np.ascontiguousarray(values).tobytes())
+        else:
+            h.update("\x00".join(map(str, values.ravel().tolist())).encode("utf-8"))
+    return h.hexdigest()
+
+
+def _checksummed(var: Any) -> bool:
+    """Whether HDF5 stores ``var`` with a Fletcher-32 checksum: numeric data in chunks (HDF5
+    filters take neither text nor a scalar or empty variable)."""
+    return var.dtype.kind in "biuf" and var.ndim > 0 and var.size > 0
 
 
 def _missing_hdf5(exc: ImportError) -> ConfigError:
@@ -432,14 +487,29 @@ def _missing_hdf5(exc: ImportError) -> ConfigError:
 
 
 def write_dataset(ds: xr.Dataset, final: Path) -> None:
-    """Write ``ds`` to ``final`` as netCDF (engine h5netcdf), atomically.
+    """Write ``ds`` to ``final`` as netCDF (engine h5netcdf), atomically, with checksums:
+    HDF5's Fletcher-32 on every numeric variable (verified by HDF5 on every read; it misses
+    a flip of a whole chunk with its checksum) and a SHA-256 of the whole content as read
+    back (attributes, names, types, values) in the attribute :data:`ATTRS_DIGEST`, verified
+    by :func:`load_results`. A file written before either loads as it is.
 
     The file is built in memory and then written to a temporary with plain file I/O, so
     that HDF5 never holds a handle on a file whose write can fail (a full disk): the error
     is an ordinary ``OSError`` naming ``final`` (:func:`infoacq._atomic.atomic_path`).
     """
+    import io
+
+    import xarray as xr
+
+    encoding = {name: {"fletcher32": True} for name, v in ds.variables.items() if _checksummed(v)}
     try:
-        data = ds.to_netcdf(engine="h5netcdf")
+        data = ds.to_netcdf(engine="h5netcdf", encoding=encoding)
+        # The digest of the content as a reader will see it (netCDF's types and fill values).
+        with xr.open_dataset(io.BytesIO(bytes(data)), engine="h5netcdf") as stored:
+            digest = _content_digest(stored.load())
+        data = ds.assign_attrs({ATTRS_DIGEST: digest}).to_netcdf(
+            engine="h5netcdf", encoding=encoding
+        )
     except ImportError as exc:
         raise _missing_hdf5(exc) from None
     write_bytes_atomic(final, bytes(data))
