@@ -464,8 +464,8 @@ def _content_digest(ds: xr.Dataset) -> str:
             continue
         var = ds.variables[name]
         values = np.asarray(var.values)
-        head = [name, values.dtype.str, list(values.shape), list(var.dims)]
-        head.append({k: _plain(v) for k, v in var.attrs.items()})
+        own = {str(k): _plain(v) for k, v in var.attrs.items()}
+        head: list[Any] = [name, values.dtype.str, list(values.shape), list(var.dims), own]
         h.update(json.dumps(head, sort_keys=True, default=str).encode("utf-8"))
         if values.dtype.kind in "biufcmM":
             h.update(np.ascontiguousarray(values).tobytes())
