@@ -50,10 +50,14 @@ runs, from the checkout::
 ``--find-links``/``PIP_FIND_LINKS``; an unpinned ``torch`` from PyPI is the CUDA build).
 Then::
 
-    nice -n 10 VENV/bin/python benchmarks/bench_learning.py --out OUT
+    VENV/bin/python benchmarks/bench_learning.py --out OUT --worlds ttenv &
+    VENV/bin/python benchmarks/bench_learning.py --out OUT --worlds paper
 
-trains both worlds (models in ``OUT/<world>/``), scores every agent and prints the tables
-(markdown) and the wall times; ``--skip-training`` scores the saved models again.
+trains each world (models in ``OUT/<world>/``; the training under ``nice -n 10``, the
+scoring at the niceness it started with, where the user may return to it), scores every
+agent and prints the tables (markdown) and the wall times; one process per world (the
+machine's two cores; without ``--worlds`` both, one after the other); ``--skip-training``
+scores the saved models again.
 """
 
 from __future__ import annotations
@@ -64,7 +68,8 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -98,6 +103,9 @@ ARVI = {
 #: Training runs (TrackingEnv) and seeds (TTEnv) start here, away from the scored runs.
 TRAIN_SEED = 10_000
 N_ENVS = 4
+#: Training runs this much nicer than the scoring (whose ARVI plans have a wall-clock
+#: budget: a niced planner on a busy machine would plan less).
+NICE = 10
 
 
 # -- setup ------------------------------------------------------------------------------
@@ -123,7 +131,7 @@ def setup(venv: Path) -> None:
     for command in setup_commands(venv):
         print("$", " ".join(command), flush=True)
         subprocess.run(command, check=True)
-    print(f"done: nice -n 10 {venv}/bin/python {Path(__file__).name} --out OUT")
+    print(f"done: {venv}/bin/python {Path(__file__).name} --out OUT")
 
 
 # -- the worlds -------------------------------------------------------------------------
@@ -224,6 +232,22 @@ def worlds(ttenv_steps: int, paper_steps: int) -> dict[str, World]:
 # -- training ---------------------------------------------------------------------------
 
 
+@contextmanager
+def niced(by: int) -> Iterator[None]:
+    """Run the block ``by`` steps nicer (the calling thread, as ``nice -n``), then return
+    to the niceness before it where allowed (lowering it needs privileges: otherwise the
+    scoring stays niced too, and a note says so)."""
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    os.setpriority(os.PRIO_PROCESS, 0, min(before + by, 19))
+    try:
+        yield
+    finally:
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, before)
+        except PermissionError:
+            print(f"note: scoring runs niced too (niceness {before} needs privileges)")
+
+
 def train(world: World, out: Path, seed: int) -> float:
     """Train PPO on ``world`` for its budget; save the model and the normalisation in
     ``out``; the wall time (s)."""
@@ -261,9 +285,10 @@ def train(world: World, out: Path, seed: int) -> float:
         device="cpu",
         verbose=0,
     )
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=world.steps, progress_bar=False)
-    seconds = time.perf_counter() - t0
+    with niced(NICE):
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=world.steps, progress_bar=False)
+        seconds = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "ppo.zip")
     vec.save(str(out / "vecnormalize.pkl"))
