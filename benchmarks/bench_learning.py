@@ -63,6 +63,7 @@ scores the saved models again.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import subprocess
@@ -333,28 +334,47 @@ class _NoVec:
 # -- scoring ----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Row:
-    agent: str
-    result: Evaluation
-    seconds: float
+#: The agents scored, in this order (the cheapest first).
+AGENTS = ("ppo", "random", *PLANNERS)
 
 
-def score(world: World, out: Path, episodes: int) -> list[Row]:
-    """Every agent on runs ``0..episodes-1`` of ``world``."""
+def row(agent: str, result: Evaluation, seconds: float) -> dict[str, Any]:
+    """An agent's line of the table: its scores (the study's summary) and wall time."""
+    s = result.summary
+    steps = int(result.dataset.sizes["step"]) - 1  # the times 0..T
+    return {
+        "agent": agent,
+        "belief": s["filter"],
+        "runs_lost": int(s["runs_lost"]),
+        "runs": int(s["runs"]),
+        "rmse_tracked": float(s["position_rmse_tracked_m"]),
+        "logdet_mean": float(s["cost_mean"]),
+        "ref_logdet_mean": float(s["reference_kalman_logdet_mean"]),
+        "return_mean": float(np.mean(result.returns)),
+        "return_sd": float(np.std(result.returns, ddof=1)) if len(result.returns) > 1 else 0.0,
+        "ms_per_step": 1e3 * seconds / (len(result.runs) * steps),
+        "seconds": seconds,
+    }
+
+
+def score(world: World, out: Path, episodes: int, agents: tuple[str, ...]) -> list[dict[str, Any]]:
+    """``agents`` on runs ``0..episodes-1`` of ``world``; each line printed and saved in
+    ``out/scores.json`` as soon as it is scored."""
     runs = list(range(episodes))
-    rows: list[Row] = []
-
-    def run(name: str, agent: Any, env: gym.Env[Any, Any]) -> None:
+    rows: list[dict[str, Any]] = []
+    for name in agents:
+        if name == "ppo":
+            agent: Any = FunctionAgent(learned_policy(out), "ppo")
+        elif name == "random":
+            agent = RandomAgent(seed=0)
+        else:
+            agent = PlannerAgent(name)
+        env = world.learner_env() if name in ("ppo", "random") else world.score_env(name)
         t0 = time.perf_counter()
         result = evaluate(agent, env, runs)
-        rows.append(Row(name, result, time.perf_counter() - t0))
-        print(f"[{world.name}] {name}: {rows[-1].seconds:.0f} s", flush=True)
-
-    run("ppo", FunctionAgent(learned_policy(out), "ppo"), world.learner_env())
-    run("random", RandomAgent(seed=0), world.learner_env())
-    for policy in PLANNERS:
-        run(policy, PlannerAgent(policy), world.score_env(policy))
+        rows.append(row(name, result, time.perf_counter() - t0))
+        (out / "scores.json").write_text(json.dumps(rows, indent=1) + "\n")
+        print(f"[{world.name}] {table_line(rows[-1])}", flush=True)
     return rows
 
 
@@ -385,24 +405,23 @@ def _mean_sd(values: np.ndarray) -> str:
     return f"{np.mean(values):.1f} ± {np.std(values, ddof=1):.1f}"
 
 
-def table(rows: list[Row]) -> str:
+def table_line(r: dict[str, Any]) -> str:
+    """A row of :func:`table`."""
+    return (
+        f"| {r['agent']} | {r['belief']} | {r['runs_lost']}/{r['runs']} |"
+        f" {r['rmse_tracked']:.2f} | {r['logdet_mean']:.2f} | {r['ref_logdet_mean']:.2f} |"
+        f" {r['return_mean']:.1f} ± {r['return_sd']:.1f} | {r['ms_per_step']:.1f} |"
+        f" {r['seconds']:.0f} |"
+    )
+
+
+def table(rows: list[dict[str, Any]]) -> str:
     """The markdown table of ``rows``."""
     head = (
         "| agent | belief | runs lost | tracked RMSE (m) | mean log det Σ | ref log det"
         " (Kalman) | return | ms / step | wall (s) |"
     )
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
-    for row in rows:
-        s = row.result.summary
-        steps = row.result.dataset.sizes.get("step")
-        ms = 1e3 * row.seconds / (len(row.result.runs) * (steps or 1))
-        lines.append(
-            f"| {row.agent} | {s['filter']} | {s['runs_lost']}/{s['runs']} |"
-            f" {s['position_rmse_tracked_m']:.2f} | {s['cost_mean']:.2f} |"
-            f" {s['reference_kalman_logdet_mean']:.2f} | {_mean_sd(row.result.returns)} |"
-            f" {ms:.1f} | {row.seconds:.0f} |"
-        )
-    return "\n".join(lines)
+    return "\n".join([head, "|---|---|---|---|---|---|---|---|---|", *map(table_line, rows)])
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -415,6 +434,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0, help="PPO's seed")
     parser.add_argument("--skip-training", action="store_true", help="score the saved models")
+    parser.add_argument("--agents", nargs="+", choices=AGENTS, default=AGENTS)
     args = parser.parse_args(argv)
     if args.setup is not None:
         setup(args.setup)
@@ -431,17 +451,18 @@ def main(argv: list[str] | None = None) -> None:
     for name in names:
         world = chosen[name]
         folder = out / name
-        trained = (
-            "(saved model)" if args.skip_training else f"{train(world, folder, args.seed):.0f} s"
-        )
+        if args.skip_training:
+            trained = "the saved model"
+        else:
+            trained = f"{world.steps} steps, {train(world, folder, args.seed):.0f} s of training"
         t0 = time.perf_counter()
-        rows = score(world, folder, args.episodes)
+        rows = score(world, folder, args.episodes, tuple(args.agents))
         report += [
-            f"\n### {name}: PPO {world.steps} steps, training {trained},"
+            f"\n### {name}: PPO ({trained}),"
             f" scoring {time.perf_counter() - t0:.0f} s ({args.episodes} runs)\n",
             table(rows),
         ]
-        if name == "ttenv":
+        if name == "ttenv" and "ppo" in args.agents:
             native = native_returns(folder, args.episodes)
             report.append(
                 "\nOn TTEnv-v1 itself (seeds 0.."
