@@ -79,6 +79,7 @@ import gymnasium as gym
 import numpy as np
 
 from infoacq.envs import Evaluation, FunctionAgent, PlannerAgent, RandomAgent, TTEnv, evaluate
+from infoacq.errors import PlanningError
 from infoacq.sim import builtin_scenario
 from infoacq.sim.scenario import Scenario, scenario_from_dict
 
@@ -371,8 +372,15 @@ def score(world: World, out: Path, episodes: int, agents: tuple[str, ...]) -> li
             agent = PlannerAgent(name)
         env = world.learner_env() if name in ("ppo", "random") else world.score_env(name)
         t0 = time.perf_counter()
-        result = evaluate(agent, env, runs)
-        rows.append(row(name, result, time.perf_counter() - t0))
+        try:
+            result = evaluate(agent, env, runs)
+        except PlanningError as exc:  # a planner that fails on a run: say so, go on
+            base = env.unwrapped
+            episode = getattr(base, "episode", None)
+            where = f"run {episode.run_index}, step {episode.k}" if episode else "?"
+            rows.append({"agent": name, "failed": f"{where}: {exc}"})
+        else:
+            rows.append(row(name, result, time.perf_counter() - t0))
         (out / "scores.json").write_text(json.dumps(rows, indent=1) + "\n")
         print(f"[{world.name}] {table_line(rows[-1])}", flush=True)
     return rows
@@ -407,6 +415,8 @@ def _mean_sd(values: np.ndarray) -> str:
 
 def table_line(r: dict[str, Any]) -> str:
     """A row of :func:`table`."""
+    if "failed" in r:
+        return f"| {r['agent']} | failed at {r['failed']} |" + " |" * 7
     return (
         f"| {r['agent']} | {r['belief']} | {r['runs_lost']}/{r['runs']} |"
         f" {r['rmse_tracked']:.2f} | {r['logdet_mean']:.2f} | {r['ref_logdet_mean']:.2f} |"
