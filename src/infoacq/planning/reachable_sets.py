@@ -28,7 +28,7 @@ from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
 from .layer import first_occurrences
 
-__all__ = ["DEFAULT_MAX_STATES", "reachable_prefix", "reachable_states"]
+__all__ = ["DEFAULT_MAX_STATES", "forget_reachable_sets", "reachable_prefix", "reachable_states"]
 
 #: Default limit on the number of distinct robot states in one reachable layer.
 DEFAULT_MAX_STATES = 2_000_000
@@ -83,6 +83,13 @@ _REACH_LOCK = threading.Lock()
 _MAP_REACH_CACHE: weakref.WeakKeyDictionary[
     ObstacleMap, weakref.WeakKeyDictionary[Any, OrderedDict[bytes, _Reach]]
 ] = weakref.WeakKeyDictionary()
+
+
+def forget_reachable_sets() -> None:
+    """Forget every remembered reachable set (the process's state of a fresh start)."""
+    with _REACH_LOCK:
+        _REACH_CACHE.clear()
+        _MAP_REACH_CACHE.clear()
 
 
 def _too_many_states(k: int, count: int, max_states: int) -> PlanningError:
@@ -211,7 +218,9 @@ def reachable_prefix(
     ``|X_{k+1}| <= m |X_k|``), so the states visited — and the successors generated — never
     exceed the budget, and under a budget no layer can exceed ``max_states`` (the certificate
     relaxes the later steps instead); the layers returned are exactly those of
-    :func:`reachable_states` (a prefix of them).
+    :func:`reachable_states` (a prefix of them). Remembered layers (expanded earlier, maybe
+    under a larger budget) are cut by the same rule, so the result is that of a fresh search
+    whatever ran before in the process.
 
     Args:
         robot: the motion model.
@@ -243,23 +252,18 @@ def reachable_prefix(
         except TypeError:  # a motion model that cannot be weakly referenced: no memory
             cache = OrderedDict()
         layers, links = _known_start(cache, key, start[0], steps)
-    layers, links = _within(layers, links, budget)
     reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
-    if max_work is not None:  # remembered layers obey the rule of fresh ones
-        keep, previous = 0, 1
-        while keep < len(layers) and reps.shape[0] * previous <= max_states:
-            previous = layers[keep].shape[0]
-            keep += 1
-        layers, links = layers[:keep], links[:keep]
+    m, bounded = reps.shape[0], max_work is not None
+    # Remembered layers obey the rule of fresh ones (whatever budget they were expanded under).
+    keep = _fresh_length([X.shape[0] for X in layers], m, budget, max_states, bounded)
+    layers, links = layers[:keep], links[:keep]
     _check_sizes(layers, max_states)
     if len(layers) < steps:
         frontier = layers[-1] if layers else start
         work = sum(X.shape[0] for X in layers)
         expanded = False
-        while (
-            len(layers) < steps
-            and work + reps.shape[0] * frontier.shape[0] <= budget
-            and (max_work is None or reps.shape[0] * frontier.shape[0] <= max_states)
+        while len(layers) < steps and _may_expand(
+            work, frontier.shape[0], m, budget, max_states, bounded
         ):
             X, link = _expand_reach(robot, reps, frontier, len(layers) + 1, max_states, obstacles)
             X.setflags(write=False)
@@ -279,14 +283,25 @@ def reachable_prefix(
     return layers
 
 
-def _within(
-    layers: list[FloatArray], links: list[np.ndarray], budget: float
-) -> tuple[list[FloatArray], list[np.ndarray]]:
-    """The longest prefix of ``layers`` (and ``links``) whose sizes sum to at most
-    ``budget``."""
-    total = 0
-    for k, X in enumerate(layers):
-        total += X.shape[0]
-        if total > budget:
-            return layers[:k], links[:k]
-    return layers, links
+def _may_expand(
+    work: int, frontier: int, m: int, budget: float, max_states: int, bounded: bool
+) -> bool:
+    """Whether the budget rule of :func:`reachable_prefix` expands the next layer: after
+    ``work = |X_1| + … + |X_k|`` states, from ``frontier = |X_k|`` states (``|X_0| = 1``) with
+    ``m`` representative controls, ``work + m |X_k| <= budget`` and, under a budget,
+    ``m |X_k| <= max_states``."""
+    return work + m * frontier <= budget and (not bounded or m * frontier <= max_states)
+
+
+def _fresh_length(
+    sizes: Sequence[int], m: int, budget: float, max_states: int, bounded: bool
+) -> int:
+    """How many of the layers of sizes ``sizes`` (``|X_1|, |X_2|, …``) a fresh search under
+    the same rule (:func:`_may_expand`) expands: the remembered layers of a start may have
+    been expanded under a larger budget, and a certificate must not depend on that."""
+    work, frontier = 0, 1
+    for k, size in enumerate(sizes):
+        if not _may_expand(work, frontier, m, budget, max_states, bounded):
+            return k
+        work, frontier = work + size, size
+    return len(sizes)
