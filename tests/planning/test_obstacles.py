@@ -17,7 +17,7 @@ from infoacq.models import RangeSensor, SpeedHeadingRobot, constant_velocity_tar
 from infoacq.models.obstacle_map import ObstacleMap
 from infoacq.planning import PlanningProblem, anytime, exhaustive, greedy, plan, rvi
 from infoacq.planning.certification import certificate
-from infoacq.planning.reachable_sets import reachable_states
+from infoacq.planning.reachable_sets import longest_admissible_path, reachable_states
 from infoacq.planning.search import detection_search
 from tests.helpers import one_target_problem
 
@@ -282,3 +282,43 @@ def test_nodes_expanded_counts_only_admissible_successors() -> None:
             stats = got.stats
             assert stats.nodes_expanded == stats.nodes_kept + sum(stats.pruned.values())
         assert exhaustive(p, merge=False).stats.nodes_expanded == free
+
+
+def _room(rng: np.random.Generator, x0: np.ndarray) -> ObstacleMap:
+    """Four walls around the start, 0.4 to 4 m from it, and the random obstacles inside."""
+    half = rng.uniform(0.4, 4.0)
+    a, b = half, half + 1.0
+
+    def at(dx: float, dy: float) -> np.ndarray:
+        return x0[:2] + np.array([dx, dy])
+
+    walls = [
+        _box(at(-b, -b), at(b, -a)),
+        _box(at(-b, a), at(b, b)),
+        _box(at(-b, -b), at(-a, b)),
+        _box(at(a, -b), at(b, b)),
+    ]
+    inside = random_obstacles(rng, x0, grid=False).polygons
+    return ObstacleMap(polygons=(*map(tuple, walls), *inside))  # type: ignore[arg-type]
+
+
+def test_the_longest_admissible_path_is_where_the_reachable_sets_end() -> None:
+    """The depth-first answer (a path of N free moves exists, or after how many moves every
+    path is blocked) equals the first empty breadth-first reachable set, in rooms that trap
+    the robot at every depth up to the horizon and past it."""
+    rng = np.random.default_rng(29)
+    # It can only move right or up (1 or 2 m a step): every path ends at a wall.
+    robot = SpeedHeadingRobot(speeds=(1.0, 2.0), headings=(0.0, np.pi / 2))
+    seen = set()
+    for _ in range(40):
+        x0 = np.r_[rng.uniform(-3, 3, 2), 0.0, 0.0]
+        room = _room(rng, x0)
+        N = 5
+        layers = reachable_states(robot, x0, N, obstacles=room)
+        ends = next((k for k, X in enumerate(layers) if len(X) == 0), N)
+        assert longest_admissible_path(robot, x0, N, room) == ends
+        for n in range(N + 1):
+            assert longest_admissible_path(robot, x0, n, room) == min(n, ends)
+        seen.add(ends)
+    assert longest_admissible_path(robot, x0, N, ObstacleMap()) == N
+    assert len(seen) >= 4 and {0, N} <= seen, seen  # trapped at several depths, and free

@@ -28,7 +28,13 @@ from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
 from .layer import first_occurrences
 
-__all__ = ["DEFAULT_MAX_STATES", "forget_reachable_sets", "reachable_prefix", "reachable_states"]
+__all__ = [
+    "DEFAULT_MAX_STATES",
+    "forget_reachable_sets",
+    "longest_admissible_path",
+    "reachable_prefix",
+    "reachable_states",
+]
 
 #: Default limit on the number of distinct robot states in one reachable layer.
 DEFAULT_MAX_STATES = 2_000_000
@@ -305,3 +311,76 @@ def _fresh_length(
             return k
         work, frontier = work + size, size
     return len(sizes)
+
+
+def _admissible_successors(
+    robot: MotionModel, reps: np.ndarray, x: FloatArray, obstacles: ObstacleMap
+) -> FloatArray:
+    """The distinct successors of state ``x`` under its admissible representative controls,
+    in control order (one row per distinct state)."""
+    succ = np.asarray(robot.step(x[None]), dtype=np.float64)[0][reps] + 0.0
+    succ = succ[admissible_controls(robot, obstacles, x[None])[0][reps]]
+    _, first = np.unique(succ, axis=0, return_index=True)
+    return succ[np.sort(first)]
+
+
+@dataclass
+class _Frame:
+    """A state on the depth-first search's path: its successors still to try and the longest
+    path found from it so far."""
+
+    key: bytes
+    children: FloatArray
+    next: int = 0
+    longest: int = 0
+
+
+def longest_admissible_path(
+    robot: MotionModel, x0: FloatArray, steps: int, obstacles: ObstacleMap | None = None
+) -> int:
+    """The most admissible controls in a row from ``x0``, up to ``steps``: ``steps`` if a
+    path of ``steps`` controls avoids the obstacles, else ``K < steps`` where every path of
+    ``K + 1`` controls is blocked (``X_{K+1}`` of :func:`reachable_states` is empty).
+
+    This is when the planners' expansion refuses: it drops the (node, control) pairs that
+    :func:`~infoacq.models.obstacle_map.admissible_controls` blocks, and a full search tree's
+    robot states at depth ``k`` are ``X_k``, so a plan of ``steps`` controls exists from
+    ``x0`` exactly when this returns ``steps``. A depth-first search with the longest path of
+    every exhausted state remembered: a free world costs ``steps`` expansions, a trapped
+    one at most one per reachable state.
+
+    Args:
+        robot: the motion model.
+        x0: ``(n_x,)`` the start state.
+        steps: the horizon ``N >= 0``.
+        obstacles: the obstacles (None or the empty map: none, every path is free).
+    """
+    steps = int(steps)
+    obstacles = ObstacleMap() if obstacles is None else obstacles
+    if obstacles.is_empty or steps <= 0:
+        return max(steps, 0)
+    reps = np.unique(np.asarray(robot.control_representatives, dtype=np.intp))
+    start = np.asarray(x0, dtype=np.float64) + 0.0
+    known: dict[bytes, int] = {}  # exhausted states: their longest path (exact, < their cap)
+    path = [_Frame(start.tobytes(), _admissible_successors(robot, reps, start, obstacles))]
+    while True:
+        frame = path[-1]
+        if frame.next < frame.children.shape[0]:
+            child = frame.children[frame.next]
+            frame.next += 1
+            depth = len(path)  # the child's
+            if depth == steps:
+                return steps
+            key = child.tobytes()
+            if key in known:
+                if depth + known[key] >= steps:
+                    return steps
+                frame.longest = max(frame.longest, 1 + known[key])
+                continue
+            path.append(_Frame(key, _admissible_successors(robot, reps, child, obstacles)))
+            continue
+        path.pop()
+        known[frame.key] = frame.longest  # no path of its cap: exact (so no cycle either)
+        if not path:
+            return frame.longest
+        path[-1].longest = max(path[-1].longest, 1 + frame.longest)

@@ -42,7 +42,13 @@ from .config import dump_toml
 from .config.scenario import Scenario
 from .dataset import Arrays
 from .executors import StudyExecutor, check_dask_available, stop_process_pool, study_executor
-from .world import check_runnable, robot_model, sensor_model, target_model
+from .world import (
+    check_runnable,
+    check_starts_unblocked,
+    robot_model,
+    sensor_model,
+    target_model,
+)
 from .world_description import WorldDescription
 
 if TYPE_CHECKING:
@@ -379,9 +385,13 @@ def run_study(
         The assembled dataset (as read back from ``results.nc``), summary and counts.
 
     Raises:
-        ConfigError: bad arguments, ``out_dir`` holds finished runs of another
-            configuration or a run file it cannot read, or another study is writing into it.
+        ConfigError: bad arguments, the obstacles trap a robot at a run's start
+            (:func:`~infoacq.sim.world.check_starts_unblocked`; refused before ``out_dir`` is
+            touched), ``out_dir`` holds finished runs of another configuration or a run
+            file it cannot read, or another study is writing into it.
         StudyInterruptedError: a worker died; the finished runs are on disk, re-run to resume.
+        InfoacqError: a run failed (its error, of its type, naming the run and saying that
+            the finished runs are on disk and re-running resumes).
         KeyboardInterrupt: on Ctrl-C, after the pool is stopped; finished runs are on disk.
     """
     start = time.perf_counter()
@@ -399,6 +409,7 @@ def run_study(
 
     if isinstance(scenario, Scenario):  # refuse before anything is written
         check_runnable(scenario)
+        check_starts_unblocked(scenario)
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -543,6 +554,8 @@ def _execute(
                         f" finished in this call are saved in {out / store.RUNS_DIR}; re-run"
                         " the same command to resume"
                     ) from None
+                except InfoacqError as exc:
+                    raise _run_failed(exc, index, out) from exc
                 store.write_run(store.run_file(out, index), arrays, index, digest)
                 results[index] = arrays
                 finished += 1
@@ -558,6 +571,17 @@ def _execute(
         elif chosen.own_pool is not None:
             chosen.own_pool.shutdown(wait=True)
     return results
+
+
+def _run_failed(exc: InfoacqError, index: int, out: Path) -> InfoacqError:
+    """The error of run ``index`` (same type), saying which run failed and that the study
+    directory keeps the finished runs, so that re-running resumes from them."""
+    saved = len(store.finished_runs(out))
+    kept = f"its {saved} finished runs are saved" if saved else "no run had finished"
+    return type(exc)(
+        f"run {index} failed: {exc}; the study in {out} stays resumable ({kept}):"
+        " re-running the same command resumes it"
+    )
 
 
 def assemble_results(

@@ -377,17 +377,27 @@ def test_exhaustive_at_horizon_50_is_refused_with_the_node_count() -> None:
     assert message.startswith("planner.horizon: an exhaustive plan of horizon 50 has")
     assert f"{float(sum(m_r**i for i in range(1, 51))):.3g} nodes" in message
     assert "'rvi' or 'anytime'" in message
-    # Named at the policy when the policy sets the horizon; a node budget lets it run.
+    # Named at the policy when the policy sets the horizon.
     per_policy = _refused(s, policies=[{"name": "ex", "method": "exhaustive", "horizon": 20}])
     assert per_policy.startswith("policies[0].horizon: ")
-    ok = with_overrides(
+    # A node budget below the tree is refused at load (the planner would refuse each plan);
+    # one that covers the tree lets it run, even past the limit (the file insists).
+    small = _refused(
         s,
-        runs=1,
         policies=[
             {"name": "ex", "method": "exhaustive", "horizon": 20, "options": {"node_budget": 1000}}
         ],
     )
-    assert study_estimate(ok).nodes["ex"] > EXHAUSTIVE_NODE_LIMIT
+    assert small.startswith("policies[0].options.node_budget: 1,000 is below the"), small
+    need = sum(m_r**i for i in range(1, 11))
+    ok = with_overrides(
+        s,
+        runs=1,
+        policies=[
+            {"name": "ex", "method": "exhaustive", "horizon": 10, "options": {"node_budget": need}}
+        ],
+    )
+    assert study_estimate(ok).nodes["ex"] == need > EXHAUSTIVE_NODE_LIMIT
 
 
 def test_memory_limit_is_the_machines(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -296,13 +296,13 @@ def test_policy_options_are_stored_checked_and_canonical() -> None:
     d = copy.deepcopy(MINIMAL)
     d["policies"] = [
         {"name": "a", "method": "anytime", "options": {"delta": 3, "levels": 2}},
-        {"name": "b", "method": "exhaustive", "options": {"node_budget": 1000}},
+        {"name": "b", "method": "exhaustive", "options": {"node_budget": 100_000}},
     ]
     with pytest.warns(DeprecationWarning, match=r"'delta' of planner 'anytime' is deprecated"):
         s = scenario_from_dict(d)
     assert s.policy("a").plan_options() == {"initial_delta": 3.0, "levels": 2}
     assert isinstance(dict(s.policy("a").options)["initial_delta"], float)
-    assert s.policy("b").plan_options() == {"node_budget": 1000}
+    assert s.policy("b").plan_options() == {"node_budget": 100_000}
     assert scenario_from_dict(s.to_dict()) == s
 
 

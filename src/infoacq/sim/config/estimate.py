@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...errors import ConfigError
+from ...errors import ConfigError, ModelError
 from ...models.team import control_dim, members
 from ...planning.cost import ANYTIME_COST, EXHAUSTIVE_COST, GREEDY_COST, RVI_COST, tree_nodes
 from ...planning.registry import planner_spec
@@ -224,8 +224,10 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
     """:func:`study_estimate`, refusing a study that cannot fit or cannot finish.
 
     Refused: a peak memory beyond the machine's memory, and a policy whose planner expands
-    its full tree (``exhaustive``) when the tree exceeds :data:`EXHAUSTIVE_NODE_LIMIT` nodes
-    (without a smaller ``node_budget``).
+    its full tree (``exhaustive``) when the tree exceeds the planner's node budget (the
+    policy's ``options.node_budget``, else the planner's default, at most
+    :data:`EXHAUSTIVE_NODE_LIMIT`). The planner refuses such a plan before expanding
+    anything, so the study would stop at its first plan; it is refused here, at load.
 
     Raises:
         ConfigError: with the estimate and how to fix it.
@@ -233,19 +235,8 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
     est = study_estimate(scenario)
     for i, p in enumerate(scenario.policies):
         n = est.nodes.get(p.name)
-        budget = dict(p.options).get("node_budget")
-        if n is not None and n > EXHAUSTIVE_NODE_LIMIT and not isinstance(budget, int):
-            pol = scenario.policy(p.name)
-            horizon = pol.horizon
-            jointly = not planner_spec(pol.method).decomposes_team
-            m_r = _distinct_controls(_control_counts(scenario), jointly)
-            where = f"policies[{i}].horizon" if p.horizon is not None else "planner.horizon"
-            raise ConfigError(
-                f"{where}: an exhaustive plan of horizon {horizon} has {_count(n, m_r, horizon)}"
-                f" nodes ({m_r} distinct controls; more than {EXHAUSTIVE_NODE_LIMIT:.0e});"
-                f" use method 'rvi' or 'anytime' for policies[{i}], a horizon of at most"
-                f" {_max_horizon(m_r)}, or set its options.node_budget"
-            )
+        if n is not None:
+            _check_full_tree(scenario, i, n)
     if not est.fits:
         per_run = result_bytes_per_run(scenario)
         where = "study.steps" if PEAK_COPIES * per_run > est.memory_limit else "study.runs"
@@ -257,11 +248,69 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
     return est
 
 
-def _max_horizon(m_r: int) -> int:
-    """The largest horizon whose full tree has at most the node limit."""
+def _node_budget(method: str, options: dict[str, object]) -> tuple[float, bool]:
+    """``(budget, given)``: the nodes one plan may generate, from the policy's
+    ``node_budget`` option (``given``), else the planner's declared default, at most
+    :data:`EXHAUSTIVE_NODE_LIMIT` (the limit alone for a planner without the option)."""
+    given = options.get("node_budget")
+    if isinstance(given, int) and not isinstance(given, bool):
+        return float(given), True
+    try:
+        default = planner_spec(method).default("node_budget")
+    except (ModelError, KeyError):  # no such option, or one without a default
+        default = None
+    if isinstance(default, int) and not isinstance(default, bool):
+        return float(min(default, EXHAUSTIVE_NODE_LIMIT)), False
+    return float(EXHAUSTIVE_NODE_LIMIT), False
+
+
+def _check_full_tree(scenario: Scenario, i: int, nodes: float) -> None:
+    """Refuse policy ``i`` if the full tree its planner expands, ``nodes = m_r + … +
+    m_r^N``, exceeds the node budget in effect (:func:`_node_budget`), with the smallest
+    budget that works when it is one a plan may have."""
+    p = scenario.policies[i]
+    pol = scenario.policy(p.name)
+    budget, given = _node_budget(pol.method, dict(p.options))
+    if nodes <= budget:
+        return
+    N = pol.horizon
+    m_r = _distinct_controls(
+        _control_counts(scenario), not planner_spec(pol.method).decomposes_team
+    )
+    shorter = _max_horizon(m_r, budget)
+    horizon_fix = f", or shorten the horizon to {shorter}" if shorter else ""
+    exact = math.isfinite(nodes) and nodes <= EXHAUSTIVE_NODE_LIMIT  # a budget that may be set
+    methods = f"method 'rvi' or 'anytime' for policies[{i}]"
+    if given:
+        fix = (
+            f"set node_budget = {int(nodes)} or more (memory grows with it), use {methods}"
+            f"{horizon_fix}"
+            if exact
+            else f"use {methods}{horizon_fix}"
+        )
+        raise ConfigError(
+            f"policies[{i}].options.node_budget: {int(budget):,} is below the"
+            f" {_count(nodes, m_r, N)} nodes of an exhaustive plan of horizon {N} (its full"
+            f" tree, {m_r} distinct controls), which the planner refuses; {fix}"
+        )
+    where = f"policies[{i}].horizon" if p.horizon is not None else "planner.horizon"
+    fix = (
+        f"set policies[{i}].options.node_budget = {int(nodes)} (memory grows with it), "
+        if exact
+        else ""
+    )
+    raise ConfigError(
+        f"{where}: an exhaustive plan of horizon {N} has {_count(nodes, m_r, N)} nodes"
+        f" ({m_r} distinct controls), more than its node budget of {budget:,.0f}, which the"
+        f" planner refuses; {fix}use {methods}{horizon_fix}"
+    )
+
+
+def _max_horizon(m_r: int, limit: float = EXHAUSTIVE_NODE_LIMIT) -> int:
+    """The largest horizon whose full tree has at most ``limit`` nodes (0: none)."""
     if m_r <= 1:
-        return EXHAUSTIVE_NODE_LIMIT
-    n = 1
-    while tree_nodes(m_r, n + 1) <= EXHAUSTIVE_NODE_LIMIT:
+        return int(limit) if m_r == 1 else EXHAUSTIVE_NODE_LIMIT
+    n = 0
+    while tree_nodes(m_r, n + 1) <= limit:
         n += 1
     return n

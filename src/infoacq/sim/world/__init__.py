@@ -9,7 +9,8 @@ The factory of :class:`~infoacq.sim.config.scenario.Scenario` (which is data onl
 * :mod:`.streams` — the independent random streams of a run (:func:`run_streams`,
   :func:`target_streams`, :func:`robot_streams`);
 * :mod:`.starts` — the per-run draws before the episode: :func:`start_state`,
-  :func:`draw_start`, :func:`initial_estimate`;
+  :func:`draw_start`, :func:`initial_estimate`, and :func:`check_starts_unblocked` (no run
+  starts a robot the obstacles trap);
 * :mod:`.world` — :class:`World`, built once per study (:func:`build_world`), the draw of a
   run (:class:`EpisodeWorld`) and the planning problems (:func:`initial_problem`,
   :func:`problem_at`).
@@ -31,7 +32,7 @@ from .models import (
     template_state,
     true_start,
 )
-from .starts import START_TRIES, draw_start, initial_estimate, start_state
+from .starts import START_TRIES, check_starts_unblocked, draw_start, initial_estimate, start_state
 from .streams import (
     RobotStreams,
     RunStreams,
@@ -63,6 +64,7 @@ __all__ = [
     "World",
     "build_world",
     "check_runnable",
+    "check_starts_unblocked",
     "draw_start",
     "episode_world",
     "initial_estimate",

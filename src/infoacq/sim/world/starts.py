@@ -10,19 +10,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from ..._validate import FloatArray
 from ...errors import ConfigError
+from ...models.team import member_states, members
+from ...planning.reachable_sets import longest_admissible_path
 from ..config.robots import StartAround
 from ..config.scenario import Scenario
-from .models import nominal_state, obstacle_map, regions, target_model, true_start
+from .models import nominal_state, obstacle_map, regions, robot_model, target_model, true_start
 from .streams import robot_streams, run_streams
 
 __all__ = [
     "START_TRIES",
     "check_apart",
+    "check_starts_unblocked",
     "draw_start",
     "initial_estimate",
     "overlapped",
@@ -118,6 +122,58 @@ def draw_start(
         start = run_streams(seed, run_index).start
     others = [robot_streams(seed, run_index, r).start for r in range(1, scenario.robot_count)]
     return start_state(scenario, run_index, start, others, centre)
+
+
+def check_starts_unblocked(scenario: Scenario) -> None:
+    """Refuse a study in which the obstacles trap a robot at some run's start.
+
+    From every run's start (:func:`draw_start`) each robot needs a path of admissible
+    controls as long as every policy's horizon
+    (:func:`~infoacq.planning.reachable_sets.longest_admissible_path`: the condition on which
+    the planners' expansion refuses). A team's joint control is admissible when every
+    robot's is, so each robot is checked on its own.
+
+    Raises:
+        ConfigError: naming the start key, the run, the policy and how to fix it.
+    """
+    obstacles = obstacle_map(scenario)
+    if obstacles.is_empty:
+        return
+    policies = [scenario.policy(name) for name in scenario.policy_names]
+    steps = max(p.horizon for p in policies)
+    team = robot_model(scenario)
+    seen: dict[tuple[int, bytes], int] = {}
+    for run in range(scenario.study.runs):
+        x0 = draw_start(scenario, scenario.study.seed, run)
+        each = zip(members(team), member_states(team, x0), strict=True)
+        for r, (robot, x) in enumerate(each):
+            key = (r, x.tobytes())
+            if key not in seen:
+                seen[key] = longest_admissible_path(robot, x, steps, obstacles)
+            longest = seen[key]
+            if longest < steps:
+                raise _trapped(scenario, r, run, x, longest, policies)
+
+
+def _trapped(
+    scenario: Scenario, r: int, run: int, x: FloatArray, longest: int, policies: Sequence[Any]
+) -> ConfigError:
+    """The refusal of robot ``r`` trapped at run ``run``'s start ``x`` after ``longest``
+    steps, naming the first policy that plans further."""
+    start = scenario.robots[r].start
+    where = f"{scenario.robot_key(r)}.start"
+    if not isinstance(start, StartAround):
+        where += f"[{run % len(start)}]"
+    i, policy = next((i, p) for i, p in enumerate(policies) if p.horizon > longest)
+    given = scenario.policies[i].horizon is not None
+    horizon = f"policies[{i}].horizon" if given else "planner.horizon"
+    shorter = f", or set a horizon of at most {longest}" if longest else ""
+    return ConfigError(
+        f"{where}: the obstacles trap the robot at the start {[round(float(v), 6) for v in x]}"
+        f" of run {run}: every path of {longest + 1} steps from it is blocked, but policy"
+        f" {policy.name!r} plans {policy.horizon} steps ({horizon}); move the start or the"
+        f" obstacles, give the robot a control that stays (speed 0){shorter}"
+    )
 
 
 def _robot_start(
