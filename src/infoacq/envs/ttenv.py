@@ -39,7 +39,9 @@ and its filter's model ``A``, ``W``, ``Σ₀``. The semantics are ttenv's, not a
 
 ``info``: ``truth`` (the targets' true states, one row each), ``estimate`` and
 ``covariance`` (the predicted belief the observation is built from), ``detected`` (this
-step's detections) and ``collisions`` (the episode's count so far).
+step's detections) and ``collisions`` (the episode's count so far); at the step that ends
+the episode also ``metrics``, ttenv's evaluation metrics of the episode
+(:meth:`TTEnv.metrics`, :mod:`infoacq.sim.ttenv_metrics`).
 
 Differences from ttenv that remain: the random numbers (ttenv's global ``np.random``; here
 one ``numpy`` generator seeded by ``reset(seed=)``: equal in law, not in draws), the
@@ -59,9 +61,16 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import ConfigError
-from ..models.ttenv_map import TTEnvMap, closest_obstacle, is_collision
+from ..models.ttenv_map import TTEnvMap, closest_obstacle, is_collision, seen_cells
 from ..models.ttenv_target import TTEnvStaticTarget, TTEnvTarget
 from ..sim.scenario import Scenario
+from ..sim.ttenv_metrics import (
+    episode_nlogdetcov,
+    nlogdetcov_bounds,
+    normalised_nlogdetcov,
+    recovery_rate,
+    visit_ratio,
+)
 from ..sim.world.world import World, build_world, obstacle_map
 from .tracking import load_env_scenario
 
@@ -267,6 +276,20 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
         self._low, self._high = low, high
         self._n_actions = len(self.robot.controls)
         self._x: FloatArray | None = None
+        self._visited: np.ndarray | None = None
+        self._logdets: list[list[float]] = []
+        self._seen: list[np.ndarray] = []
+        self._updated = 0.0
+        # ttenv's bounds of the normalised -log det (eval_anytime_planner.py:130-132), the
+        # mean over the targets of each one's (one target: ttenv's).
+        per_target = [
+            nlogdetcov_bounds(P0, A, W, self.max_steps)
+            for P0, A, W in zip(self._P0, self._A, self._W, strict=True)
+        ]
+        self.nlogdetcov_bounds: tuple[float, float] = (
+            float(np.mean([b[0] for b in per_target])),
+            float(np.mean([b[1] for b in per_target])),
+        )
 
     # -- the pieces of a step ------------------------------------------------------------
 
@@ -316,11 +339,74 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
             self._mean[i] = np.clip(self._A[i] @ self._mean[i], self._lo, self._hi)
             self._cov[i] = self._A[i] @ self._cov[i] @ self._A[i].T + self._W[i]
 
-    def _reward(self, collided: bool) -> float:
-        """``reward_fun`` (``base.py:253-261``) of the updated covariances."""
+    def _reward(self, collided: bool) -> tuple[float, float]:
+        """``reward_fun`` (``base.py:253-261``) of the updated covariances, and its
+        ``r_mean = −mean_i log det Σ_i`` (ttenv's ``info['mean_nlogdetcov']``)."""
         logdet = [math.log(np.linalg.det(P)) for P in self._cov]
-        reward = C_MEAN * -float(np.mean(logdet))
-        return min(0.0, reward) - C_PENALTY if collided else reward
+        r_mean = -float(np.mean(logdet))
+        reward = C_MEAN * r_mean
+        return (min(0.0, reward) - C_PENALTY if collided else reward), r_mean
+
+    def _record(self, seen: np.ndarray) -> None:
+        """What ttenv's evaluation records after a step (``eval_anytime_planner.py``): the
+        predicted ``log det Σ_i`` (l. 159), the detections (l. 144) and, at a step that
+        observes no target, the cells the sensor's rays sweep (``target_tracking.py:211-213``)."""
+        self._logdets.append([math.log(np.linalg.det(P)) for P in self._cov])
+        self._seen.append(seen.copy())
+        if self._visited is not None and not seen.any():
+            self._visited |= seen_cells(self.map, self._x, self._fov, self._r_max)
+
+    def metrics(self) -> dict[str, float]:
+        """ttenv's evaluation metrics of the episode so far (``origin/dev``'s
+        ``pub/eval_anytime_planner.py``; :mod:`infoacq.sim.ttenv_metrics`), complete once it
+        has ended (the bounds are those of the whole episode):
+
+        * ``nlogdetcov``: ``Σ_t −mean_i log det Σ_i`` of the predicted covariances (l. 159);
+        * ``nlogdetcov_normalised``: ``(nlogdetcov − lb) / (ub − lb)`` with ttenv's bounds
+          (:attr:`nlogdetcov_bounds`, ``util.py:168-192``; l. 163): 0 for an episode that
+          never detects a target;
+        * ``nlogdetcov_updated``: ``Σ_t`` of ttenv's ``info['mean_nlogdetcov']``, the
+          updated covariances' (``run_example.py:38-40``);
+        * ``collisions``: the steps whose end point failed the wall test (l. 165);
+        * ``recovery_rate``: infoacq's rate of re-detection after a loss
+          (:func:`~infoacq.sim.ttenv_metrics.recovery_rate`; ttenv's ``resilience_rate`` was
+          never published) of the flags ttenv's evaluation records, the reset's and the
+          steps' before the last (l. 144); NaN without a loss;
+        * ``detected_fraction``: the fraction of the reset and steps that detected a target,
+          averaged over the targets (infoacq's);
+        * ``visit_ratio`` (grid maps only): the free cells swept at steps that observed no
+          target, over the free cells (l. 167-169; :meth:`visit_ratio`).
+
+        Raises:
+            ConfigError: before :meth:`reset`.
+        """
+        if self._x is None:
+            raise ConfigError("call reset() before metrics()")
+        seen = np.array(self._seen, dtype=bool)
+        steps = self._logdets
+        total = episode_nlogdetcov(steps) if steps else 0.0
+        out = {
+            "nlogdetcov": total,
+            "nlogdetcov_normalised": normalised_nlogdetcov(total, self.nlogdetcov_bounds),
+            "nlogdetcov_updated": self._updated,
+            "collisions": float(self.collisions),
+            "recovery_rate": recovery_rate(seen[: max(1, self._k)]),
+            "detected_fraction": float(seen.mean()),
+        }
+        if self._visited is not None:
+            out["visit_ratio"] = self.visit_ratio()
+        return out
+
+    def visit_ratio(self) -> float:
+        """The episode's visit ratio so far (:func:`~infoacq.sim.ttenv_metrics.visit_ratio`).
+
+        Raises:
+            ConfigError: on a map without a grid (ttenv's "empty" maps), or before
+                :meth:`reset`.
+        """
+        if self._x is None:
+            raise ConfigError("call reset() before visit_ratio()")
+        return visit_ratio(self._visited, self.map.grid)
 
     def _observation(self, vw: tuple[float, float], seen: np.ndarray) -> np.ndarray:
         """``state_func`` (``target_tracking.py:189-213``) of the predicted beliefs."""
@@ -367,6 +453,13 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
         self._k = 0
         seen = self._observe_and_update()
         self._predict()
+        # ttenv's evaluation resets its visit map after the reset (l. 129) and records the
+        # reset's detections, not its log det (l. 144, 159).
+        grid = self.map.grid
+        self._visited = None if grid is None else np.zeros(grid.shape, dtype=bool)
+        self._logdets = []
+        self._seen = [seen.copy()]
+        self._updated = 0.0
         return self._observation((0.0, 0.0), seen), self._info(seen)
 
     def step(
@@ -398,12 +491,17 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
             for t, y in zip(self.targets, self._truth, strict=True)
         ]
         seen = self._observe_and_update()
-        reward = self._reward(collided)
+        reward, r_mean = self._reward(collided)
+        self._updated += r_mean
         self._predict()
         self._k += 1
+        self._record(seen)
         v, w = (float(u) for u in self.robot.controls[a])
         truncated = self._k >= self.max_steps
-        return self._observation((v, w), seen), reward, False, truncated, self._info(seen)
+        info = self._info(seen)
+        if truncated:
+            info["metrics"] = self.metrics()
+        return self._observation((v, w), seen), reward, False, truncated, info
 
 
 class TTEnvV0(TTEnv):

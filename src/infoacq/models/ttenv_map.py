@@ -31,6 +31,9 @@ kept here to the bit because they decide where its targets bounce:
   shrunk box. The answer is the smallest distance from the pose to such a cell's centre
   over the rays, if it is below ``r_max`` (the first ray on a tie), with that ray's angle;
   ``None`` if no ray finds one.
+* **Swept cells** (:func:`seen_cells`, ``update_visit_freq_map``, l. 192-219): the same
+  rays (the sensor's 120°, 10 m), each walked up to its first blocking cell, that one
+  excluded: the cells ttenv's evaluation adds to its visit map (grid maps only).
 
 The scan walks all rays at once. A ray is walked no further than the box is long in cells
 (plus two): from a start inside the grid (or with its cell centre in the shrunk box) every
@@ -59,6 +62,7 @@ __all__ = [
     "closest_obstacle",
     "is_collision",
     "ray_angles",
+    "seen_cells",
     "start_cell",
 ]
 
@@ -234,6 +238,26 @@ def bresenham_rays(start: IntArray, ends: IntArray, max_cells: int) -> tuple[Int
     return cells, counts
 
 
+def _sensor_rays(
+    world: TTEnvMap, pose: Any, fov: float, r_max: float, angle_step: float
+) -> tuple[FloatArray, FloatArray, IntArray, BoolArray, BoolArray]:
+    """The rays of a scan from ``pose`` (``map_utils.py:159-167``, ``198-203``): the ray
+    angles ``(J,)``, the position ``(2,)``, the cells ``(J, K, 2)``, which of them belong to
+    their ray ``(J, K)`` and which of those block ``(J, K)``."""
+    odom = np.asarray(pose, dtype=np.float64)
+    p = odom[:2]
+    angles = ray_angles(fov, angle_step)
+    theta = odom[-1]
+    rotation = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    reach = r_max * np.array([np.cos(angles), np.sin(angles)])
+    ends = rotation @ reach + p[:, np.newaxis]  # coord_change2g(...) + odom[:2]
+    lower = np.asarray(world.lower)
+    end_cells = np.round((ends.T - lower) / world.resolution - 0.5).astype(np.int64)
+    cells, counts = bresenham_rays(start_cell(world, p), end_cells, world.max_cells)
+    on_ray = np.arange(cells.shape[1])[None, :] < counts[:, None]
+    return angles, p, cells, on_ray, world.blocking(cells) & on_ray
+
+
 def closest_obstacle(
     world: TTEnvMap,
     pose: Any,
@@ -253,17 +277,7 @@ def closest_obstacle(
         r_max: the rays' length, m (ttenv: the sensor's 10, or 1000 for its targets).
         angle_step: the angle between two rays, rad.
     """
-    odom = np.asarray(pose, dtype=np.float64)
-    p = odom[:2]
-    angles = ray_angles(fov, angle_step)
-    theta = odom[-1]
-    rotation = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-    reach = r_max * np.array([np.cos(angles), np.sin(angles)])
-    ends = rotation @ reach + p[:, np.newaxis]  # coord_change2g(...) + odom[:2]
-    lower = np.asarray(world.lower)
-    end_cells = np.round((ends.T - lower) / world.resolution - 0.5).astype(np.int64)
-    cells, counts = bresenham_rays(start_cell(world, p), end_cells, world.max_cells)
-    stops = world.blocking(cells) & (np.arange(cells.shape[1])[None, :] < counts[:, None])
+    angles, p, cells, _, stops = _sensor_rays(world, pose, fov, r_max, angle_step)
     hit = stops.any(axis=1)
     if not hit.any():
         return None
@@ -275,6 +289,36 @@ def closest_obstacle(
     if not distance[j] < r_max:
         return None
     return float(distance[j]), float(angles[j])
+
+
+def seen_cells(
+    world: TTEnvMap,
+    pose: Any,
+    fov: float,
+    r_max: float,
+    angle_step: float = ANGLE_STEP,
+) -> BoolArray:
+    """The grid cells the sensor's rays from ``pose = (x, y, θ)`` sweep: on each ray of the
+    scan (as :func:`closest_obstacle`'s), every cell before the first blocking one (that one
+    excluded), ``(rows, columns)`` like the grid (``update_visit_freq_map``,
+    ``map_utils.py:192-219``, which marks them in its visit map; ttenv's evaluation counts
+    them only at steps that observe no target, ``target_tracking.py:211-213``).
+
+    Raises:
+        ModelError: for a map without a grid (ttenv's "empty" maps), on which ttenv's visit
+            ratio divides by zero free cells.
+    """
+    if world.grid is None:
+        raise ModelError(
+            "the cells a scan sweeps (ttenv's visit map) are defined on a grid map only; this"
+            " map is a box without a grid (give the scenario a [map] grid)"
+        )
+    _, _, cells, on_ray, stops = _sensor_rays(world, pose, fov, r_max, angle_step)
+    before = on_ray & (np.cumsum(stops, axis=1) == 0)
+    out = np.zeros(world.grid.shape, dtype=bool)
+    swept = cells[before]
+    out[swept[:, 1], swept[:, 0]] = True
+    return out
 
 
 def is_collision(world: TTEnvMap, point: Any) -> bool:
