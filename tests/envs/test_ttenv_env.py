@@ -313,3 +313,155 @@ def test_relative_speed_uses_ttenvs_vw_quirk() -> None:
     right = math.hypot(*vw_to_xydot(1.0, -math.pi / 2, 0.3))
     assert right == pytest.approx(1.0, abs=1e-15)
     assert left == pytest.approx(2 * math.sin(math.pi / 4) / (math.pi / 2), abs=1e-15)
+
+
+# -- ttenv's evaluation metrics -------------------------------------------------------------
+
+
+def _grid_env(tmp_path: object) -> TTEnv:
+    """``TTEnv-v1`` on a 20 m grid with an outer wall and blocks (ttenv's obstacle maps are
+    not shipped): the scenario ``ttenv-v1`` with a ``[map]`` in place of the box."""
+    from importlib import resources
+    from pathlib import Path
+
+    folder = Path(str(tmp_path))
+    rng = np.random.default_rng(5)
+    grid = np.zeros((100, 100), dtype=bool)
+    grid[:3], grid[-3:], grid[:, :3], grid[:, -3:] = True, True, True, True
+    for _ in range(5):
+        r, c = rng.integers(10, 80, 2)
+        grid[r : r + 12, c : c + 8] = True
+    grid[45:55, 45:55] = False  # free around the centre, where y0 is
+    np.save(folder / "grid.npy", grid)
+    text = (resources.files("infoacq") / "scenarios" / "ttenv-v1.toml").read_text("utf-8")
+    lines = [
+        line
+        for line in text.splitlines()
+        if not line.startswith(("box =", "cell_size =", "y0 =", "estimate ="))
+    ]
+    text = "\n".join(lines).replace(
+        "[target]\n", "[target]\ny0 = [10.0, 10.0, 0.0, 0.0]\nestimate = [11.0, 10.0, 0.0, 0.0]\n"
+    )
+    text += '\n[map]\nfile = "grid.npy"\nresolution = 0.2\norigin = [0.0, 0.0]\n'
+    (folder / "grid.toml").write_text(text, encoding="utf-8")
+    return TTEnv(str(folder / "grid.toml"))
+
+
+def _episode(env: TTEnv, seed: int, actions: np.ndarray) -> tuple[list[dict], dict]:
+    info = env.reset(seed=seed)[1]
+    infos = [info]
+    poses = [env._x.copy()]
+    for a in actions:
+        info = env.step(int(a))[4]
+        infos.append(info)
+        poses.append(env._x.copy())
+    return [dict(i, pose=p) for i, p in zip(infos, poses, strict=True)], info["metrics"]
+
+
+def test_the_normalised_logdet_is_zero_exactly_without_a_detection() -> None:
+    """ttenv's lower bound is the episode that never measures (``util.py:168-192``): such an
+    episode scores exactly 0, and any detection scores more (an update shrinks ``Σ`` and
+    the prediction keeps the order)."""
+    env = _make("infoacq/TTEnv-v1")
+    zero = some = 0
+    for seed in range(8):
+        # turning on the spot (action 9) sweeps the view round; standing (10) rarely sees
+        infos, metrics = _episode(env, seed, np.full(100, 9 if seed % 2 else 10))
+        detected = any(bool(i["detected"].any()) for i in infos)
+        if detected:
+            assert metrics["nlogdetcov_normalised"] > 0.0
+            some += 1
+        else:
+            assert metrics["nlogdetcov_normalised"] == 0.0
+            zero += 1
+        # the sum of the predicted covariances that info shows (steps 1..100)
+        total = sum(-math.log(np.linalg.det(i["covariance"][0])) for i in infos[1:])
+        assert metrics["nlogdetcov"] == pytest.approx(total, rel=1e-12)
+        assert metrics["collisions"] == infos[-1]["collisions"]
+        seen = np.array([bool(i["detected"][0]) for i in infos])
+        assert metrics["detected_fraction"] == pytest.approx(seen.mean(), abs=1e-15)
+    assert zero > 0 and some > 0
+
+
+def test_the_recovery_rate_uses_the_flags_ttenvs_evaluation_records() -> None:
+    """The flags of the reset and of steps 1..99 (recorded before each step), each loss
+    (a detection, then a miss) counted as recovered if a detection follows."""
+    env = _make("infoacq/TTEnv-v1")
+    checked = 0
+    for seed in range(8):
+        infos, metrics = _episode(env, seed, np.full(100, 9))  # turning on the spot
+        flags = [bool(i["detected"][0]) for i in infos[:100]]
+        losses = [t for t in range(1, 100) if flags[t - 1] and not flags[t]]
+        if not losses:
+            assert math.isnan(metrics["recovery_rate"])
+            continue
+        recovered = [any(flags[t + 1 :]) for t in losses]
+        assert metrics["recovery_rate"] == pytest.approx(np.mean(recovered), abs=1e-15)
+        checked += len(losses) > 1
+    assert checked > 0  # episodes with several losses
+    # the last step's flag is not in the history: scripted detections show it
+    for script, want in (([True] * 100 + [False], math.nan), ([True] + [False] * 99 + [True], 0.0)):
+        flags = iter(script)
+        env._observe_and_update = lambda f=flags: np.array([next(f)])  # type: ignore[method-assign]
+        env.reset(seed=0)
+        for _ in range(100):
+            info = env.step(9)[4]
+        got = info["metrics"]["recovery_rate"]
+        assert (math.isnan(got) and math.isnan(want)) or got == want
+
+
+def test_the_visit_ratio_is_ttenvs_on_a_grid_map(tmp_path: object) -> None:
+    """The visit map of a transcription of ttenv's ``update_visit_freq_map``
+    (``map_utils.py:192-219``), fed the episode's poses after each step with
+    ``observed = any(detected)`` (``target_tracking.py:211-213``), reset after the reset
+    (``eval_anytime_planner.py:129``); the ratio ``sum(visit_map > 0) / sum(map == 0)``."""
+    env = _grid_env(tmp_path)
+    assert env.map.grid is not None
+    ref = GridMapReference(env.map.grid, env.map.lower, env.map.upper, 0.2, 1.0)
+    rng = np.random.default_rng(2)
+    observed_steps = 0
+    for seed in range(4):
+        infos, metrics = _episode(env, seed, rng.integers(12, size=100))
+        ref.reset_visit_map()
+        for i in infos[1:]:
+            observed = bool(np.mean(i["detected"]))
+            observed_steps += observed
+            ref.update_visit_freq_map(i["pose"], observed=observed)
+        want = np.sum(ref.visit_map > 0) / np.sum(ref.map == 0)
+        assert metrics["visit_ratio"] == pytest.approx(want, abs=1e-15)
+        assert 0 < metrics["visit_ratio"] < 1
+    env.reset(seed=0)
+    assert env.visit_ratio() == 0.0  # reset clears the map
+
+
+def test_the_visit_ratio_is_refused_without_a_grid() -> None:
+    env = _make("infoacq/TTEnv-v1")
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match="grid map only"):
+        env.visit_ratio()
+    for _ in range(100):
+        info = env.step(10)[4]
+    assert "visit_ratio" not in info["metrics"]
+
+
+def test_ttenv_metrics_scores_the_episodes_an_agent_drives() -> None:
+    from infoacq.envs import RandomAgent, ttenv_metrics
+
+    env = gym.make("infoacq/TTEnv-v1")
+    result = ttenv_metrics(RandomAgent(seed=4), env, [3, 5])
+    agent = RandomAgent(seed=4)
+    base = env.unwrapped
+    for e, seed in enumerate((3, 5)):
+        base.reset(seed=seed)
+        agent.reset(base)
+        total = 0.0
+        for _ in range(100):
+            _, reward, _, _, info = base.step(agent.act(None))
+            total += float(reward)
+        assert result.returns[e] == total
+        for name, value in info["metrics"].items():
+            np.testing.assert_array_equal(result.metrics[name][e], value)
+    assert result.runs == (3, 5)
+    assert result.summary["collisions"] == pytest.approx(np.mean(result.metrics["collisions"]))
+    with pytest.raises(ConfigError, match="TTEnv"):
+        ttenv_metrics(RandomAgent(seed=0), gym.make("infoacq/Tracking-v0", scenario="small"), 1)

@@ -1,6 +1,7 @@
 """ttenv's map conventions (:mod:`infoacq.models.ttenv_map`) against a loop-by-loop
 transcription of ttenv's code (``tests/models/ttenv_reference.py``): the Bresenham rays, the
-closest-obstacle scan and the wall test agree exactly, on random grids and on empty boxes."""
+closest-obstacle scan, the cells a scan sweeps (the visit map) and the wall test agree
+exactly, on random grids and on empty boxes."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from infoacq.models.ttenv_map import (
     closest_obstacle,
     is_collision,
     ray_angles,
+    seen_cells,
     start_cell,
 )
 from tests.models.ttenv_reference import GridMapReference, bresenham2d, ttenv_round
@@ -103,6 +105,31 @@ def test_closest_obstacle_is_ttenvs(index: int, fov: float, r_max: float) -> Non
         assert got == want, pose
         found += got is not None
     assert found > 0  # the rays did meet obstacles
+
+
+@pytest.mark.parametrize("index", [i for i, (w, _) in enumerate(MAPS) if w.grid is not None])
+def test_swept_cells_are_ttenvs_visit_map(index: int) -> None:
+    """``seen_cells`` is the cells ``update_visit_freq_map`` marks (its ``visit_map`` is
+    indexed ``[x, y]``, the grid ``[y, x]``), pose by pose and accumulated."""
+    world, ref = MAPS[index]
+    rng = np.random.default_rng(100 + index)
+    ref.reset_visit_map()
+    total = np.zeros_like(world.grid, dtype=bool)
+    for pose in _poses(world, rng, 25):
+        before = ref.visit_map.copy()
+        ref.update_visit_freq_map(pose, observed=False)
+        got = seen_cells(world, pose, SENSOR_FOV, 10.0)
+        np.testing.assert_array_equal(got, (ref.visit_map - before).T > 0)
+        assert not (got & world.grid).any()  # only free cells
+        total |= got
+    np.testing.assert_array_equal(total, ref.visit_map.T > 0)
+    assert total.sum() > 100  # the rays did sweep cells
+
+
+def test_swept_cells_need_a_grid() -> None:
+    world = TTEnvMap.of(ObstacleMap(), 1.0, (0.0, 0.0, 100.0, 100.0), 0.5)
+    with pytest.raises(ModelError, match="grid map only"):
+        seen_cells(world, (50.0, 50.0, 0.3), SENSOR_FOV, 10.0)
 
 
 def test_no_obstacle_in_reach_is_none() -> None:

@@ -1,6 +1,7 @@
-"""A direct transcription of ttenv's map code and v1 target (``coco66/ttenv`` master,
-``ttenv/maps/map_utils.py`` and ``ttenv/agent_models.py``), loop by loop, as the independent
-reference of the port's vectorised functions. Only the random draws are parameters."""
+"""A direct transcription of ttenv's map code, v1 target and metric bounds (``coco66/ttenv``
+master, ``ttenv/maps/map_utils.py``, ``ttenv/agent_models.py``, ``ttenv/util.py``), loop by
+loop, as the independent reference of the port's vectorised functions. Only the random draws
+are parameters."""
 
 from __future__ import annotations
 
@@ -144,6 +145,56 @@ class GridMapReference:
                 if d < closest[0]:
                     closest = (float(d), float(ang_grid[j]))
         return None if closest[0] == r_max else closest
+
+    def reset_visit_map(self) -> None:
+        """``map_utils.py:42-43``."""
+        self.visit_map = np.zeros(self.mapdim)
+
+    def update_visit_freq_map(
+        self,
+        odom: Any,
+        ang_res: float = 0.05,
+        fov: float = 120 / 180.0 * np.pi,
+        r_max: float = 10.0,
+        observed: bool = True,
+    ) -> None:
+        """``map_utils.py:192-219`` without the visit-frequency map (None in v0/v1)."""
+        odom = np.array(odom, dtype=float)
+        ang_grid = np.arange(-0.5 * fov, 0.5 * fov, ang_res)
+        start_rc = self.se2_to_cell(odom[:2])
+        cs = r_max * np.array([np.cos(ang_grid), np.sin(ang_grid)])
+        rot = np.array(
+            [[np.cos(odom[-1]), -np.sin(odom[-1])], [np.sin(odom[-1]), np.cos(odom[-1])]]
+        )
+        end = (rot @ cs + odom[:2, np.newaxis]).T
+        end_rc = (
+            np.round((end[:, 0] - self.mapmin[0]) / self.mapres[0] - 0.5),
+            np.round((end[:, 1] - self.mapmin[1]) / self.mapres[1] - 0.5),
+        )
+        visit_map_tmp = np.zeros(self.mapdim)
+        for j in range(len(ang_grid)):
+            ray_cells = bresenham2d(start_rc[0], start_rc[1], end_rc[0][j], end_rc[1][j])
+            i = 0
+            while i < ray_cells.shape[-1]:
+                if self.is_collision_ray_cell(ray_cells[:, i]):
+                    break
+                if not observed:
+                    visit_map_tmp[ray_cells[0, i], ray_cells[1, i]] = 1.0
+                i += 1
+        if not observed:
+            self.visit_map += visit_map_tmp
+
+
+def get_nlogdetcov_bounds(P0: Any, A: Any, W: Any, TH: int) -> tuple[float, float]:
+    """``util.py:168-192``."""
+    upper_bound = -TH * np.log(np.linalg.det(W))
+    lower_bound = 0
+    X = P0
+    X = np.matmul(np.matmul(A, X), A.T) + W
+    for _ in range(TH):
+        X = np.matmul(np.matmul(A, X), A.T) + W
+        lower_bound += -np.log(np.linalg.det(X))
+    return lower_bound, upper_bound
 
 
 def target_step_reference(

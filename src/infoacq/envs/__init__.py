@@ -12,6 +12,7 @@ infoacq`` never imports Gymnasium.
 * :mod:`.agents` — :class:`PlannerAgent` (the scenario's planners as agents),
   :class:`RandomAgent`, :class:`FunctionAgent`;
 * :mod:`.scoring` — :func:`evaluate`, an agent scored by the study's metrics;
+  :func:`ttenv_metrics`, an agent on a :class:`TTEnv` scored by ttenv's;
 * :mod:`.observation` — the observation ``Dict`` space;
 * :mod:`.rewards` — the rewards by name (:data:`REWARDS`).
 
@@ -30,7 +31,7 @@ except ImportError as exc:  # pragma: no cover - the extra is missing
 from .agents import Agent, FunctionAgent, PlannerAgent, RandomAgent
 from .observation import OBSERVATION_KEYS, observation_space, observation_spec, observe
 from .rewards import REWARDS, RewardSpec, reward_names, reward_spec
-from .scoring import Evaluation, evaluate
+from .scoring import Evaluation, TTEnvEvaluation, evaluate, ttenv_metrics
 from .team import TeamParallelEnv, parallel_env
 from .tracking import RENDER_MODES, TrackingEnv, load_env_scenario
 from .ttenv import TTEnv, TTEnvV0
@@ -47,6 +48,7 @@ __all__ = [
     "RandomAgent",
     "RewardSpec",
     "TTEnv",
+    "TTEnvEvaluation",
     "TTEnvV0",
     "TeamParallelEnv",
     "TrackingEnv",
@@ -59,6 +61,7 @@ __all__ = [
     "register_envs",
     "reward_names",
     "reward_spec",
+    "ttenv_metrics",
 ]
 
 #: The environments this package registers: id -> entry point.

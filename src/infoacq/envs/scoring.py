@@ -9,6 +9,10 @@ code (:func:`~infoacq.sim.study.summarise_results`: :func:`~infoacq.sim.metrics.
 the same code: ``evaluate(PlannerAgent(p), env, R)`` is the row of policy ``p`` in the
 ``summary.json`` of a study of ``p`` alone over runs ``0..R-1``, but for the wall-clock
 columns.
+
+:func:`ttenv_metrics` scores an agent on :class:`~infoacq.envs.ttenv.TTEnv` (ttenv's
+``TargetTracking-v1``/``-v0``, whose episodes are not a study's) by ttenv's own evaluation
+metrics instead (:meth:`TTEnv.metrics`).
 """
 
 from __future__ import annotations
@@ -29,11 +33,12 @@ from ..sim.episode import Decision, Episode
 from ..sim.scenario import with_overrides
 from ..sim.study import assemble_results, summarise_results
 from .agents import Agent, FunctionAgent, tracking_env
+from .ttenv import TTEnv
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["Evaluation", "evaluate"]
+__all__ = ["Evaluation", "TTEnvEvaluation", "evaluate", "ttenv_metrics"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,3 +217,80 @@ def evaluate(
     dataset = dataset.assign_coords(run=np.asarray(runs))
     (row,) = summarise_results(dataset, scenario)["policies"]
     return Evaluation(name, runs, row, dataset, returns, collisions)
+
+
+@dataclass(frozen=True, eq=False)
+class TTEnvEvaluation:
+    """An agent's episodes of a :class:`~infoacq.envs.ttenv.TTEnv` scored by ttenv's metrics.
+
+    Attributes:
+        agent: the agent's name.
+        runs: the seeds of the episodes (``env.reset(seed=run)``), in order.
+        returns: ``(E,)`` the sum of each episode's rewards.
+        metrics: each of :meth:`TTEnv.metrics`'s names -> ``(E,)`` its value per episode
+            (``visit_ratio`` only on a grid map; ``recovery_rate`` NaN for an episode
+            without a loss).
+    """
+
+    agent: str
+    runs: tuple[int, ...]
+    returns: FloatArray
+    metrics: dict[str, FloatArray]
+
+    @property
+    def summary(self) -> dict[str, float]:
+        """The mean over the episodes of the returns (``returns``) and of each metric
+        (``recovery_rate``: over the episodes with a loss, NaN if none had one)."""
+        out = {"returns": float(np.mean(self.returns))}
+        for name, values in self.metrics.items():
+            finite = values[~np.isnan(values)]
+            out[name] = float(np.mean(finite)) if finite.size else float("nan")
+        return out
+
+
+def ttenv_metrics(
+    agent: Agent | Callable[[Any], Any],
+    env: gym.Env[Any, Any],
+    episodes: int | Sequence[int] = 10,
+) -> TTEnvEvaluation:
+    """Score ``agent`` on episodes of a TTEnv (``gymnasium.make("infoacq/TTEnv-v1")``,
+    wrapped or not) by ttenv's evaluation metrics (:meth:`TTEnv.metrics`).
+
+    Each episode is ``env.reset(seed=run)``, ``agent.reset(env)``, then the agent's actions
+    (``agent.act(observation, info)``) until the episode ends (100 steps).
+
+    Args:
+        agent: an agent with ``reset(env)`` and ``act(observation, info)``
+            (:class:`~infoacq.envs.agents.RandomAgent`, ...), or a function of the
+            observation returning the action (a learned policy).
+        env: a TTEnv, wrapped or not.
+        episodes: a number of episodes (seeds ``0..n-1``) or the seeds.
+
+    Raises:
+        ConfigError: bad ``episodes``, an environment that is not a TTEnv, or an agent that
+            is neither.
+    """
+    base = getattr(env, "unwrapped", env)
+    if not isinstance(base, TTEnv):
+        raise ConfigError(
+            f"ttenv_metrics needs a TTEnv (gymnasium.make('infoacq/TTEnv-v1')); got"
+            f" {type(base).__name__} (score a tracking environment with evaluate)"
+        )
+    runs = _runs(episodes)
+    chosen = _as_agent(agent)
+    returns = np.zeros(len(runs))
+    rows: list[dict[str, float]] = []
+    for e, run in enumerate(runs):
+        observation, info = env.reset(seed=run)
+        chosen.reset(env)
+        done = False
+        while not done:
+            observation, reward, terminated, truncated, info = env.step(
+                chosen.act(observation, info)
+            )
+            returns[e] += float(reward)
+            done = bool(terminated or truncated)
+        rows.append(base.metrics())
+    metrics = {name: np.array([row[name] for row in rows]) for name in rows[0]}
+    name = str(getattr(chosen, "name", type(chosen).__name__))
+    return TTEnvEvaluation(name, runs, returns, metrics)

@@ -180,4 +180,3 @@ def visit_ratio(visited: Any, grid: Any) -> float:
     if not free.any():
         raise ConfigError("the grid has no free cell; the visit ratio is undefined")
     return float(np.count_nonzero(seen & free) / np.count_nonzero(free))
-
