@@ -69,11 +69,22 @@ def test_the_rendering_agents_scoring_and_team_examples_run(
     assert lines[3] == "['robot 1', 'robot 2']"
 
 
-def test_the_ttenv_example_runs() -> None:
-    """The example of "ttenv's environments": a reset and one step of ``TTEnv-v1``."""
-    (block,) = _blocks_from("## ttenv's environments")
+def test_the_ttenv_examples_run(capsys: pytest.CaptureFixture[str]) -> None:
+    """The examples of "ttenv's environments": a reset and one step of ``TTEnv-v1``, then
+    two episodes scored by ttenv's metrics, and what they print."""
+    import numpy as np
+
+    step, scoring = _blocks_from("## ttenv's environments")
     namespace: dict[str, object] = {}
     exec("import gymnasium as gym\nimport infoacq.envs", namespace)
-    exec(compile(block, str(GUIDE), "exec"), namespace)
+    exec(compile(step, str(GUIDE), "exec"), namespace)
     info: Any = namespace["tt_info"]
     assert info["truth"].shape == (1, 4) and info["collisions"] == 0
+    exec(compile(scoring, str(GUIDE), "exec"), namespace)
+    scores: Any = namespace["scores"]
+    assert scores.runs == (0, 1)
+    assert scores.summary["nlogdetcov_normalised"] == np.mean(
+        scores.metrics["nlogdetcov_normalised"]
+    )
+    printed = capsys.readouterr().out.split(" ", 1)
+    assert float(printed[0]) == scores.summary["nlogdetcov_normalised"]
