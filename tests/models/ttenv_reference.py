@@ -111,12 +111,12 @@ class GridMapReference:
                         return True
         return False
 
-    def get_closest_obstacle(
-        self, odom: Any, ang_res: float = 0.05, fov: float = 2 * np.pi, r_max: float = 10.0
-    ) -> tuple[float, float] | None:
-        odom = np.array(odom, dtype=float)
+    def _ray_ends(
+        self, odom: np.ndarray, ang_res: float, fov: float, r_max: float
+    ) -> tuple[np.ndarray, tuple[int, int], tuple[np.ndarray, np.ndarray]]:
+        """The rays' angles, start cell and end cells, as both scans compute them
+        (``map_utils.py:159-167``, ``198-203``)."""
         ang_grid = np.arange(-0.5 * fov, 0.5 * fov, ang_res)
-        closest = (r_max, 0.0)
         start_rc = self.se2_to_cell(odom[:2])
         cs = r_max * np.array([np.cos(ang_grid), np.sin(ang_grid)])
         rot = np.array(
@@ -127,6 +127,14 @@ class GridMapReference:
             np.round((end[:, 0] - self.mapmin[0]) / self.mapres[0] - 0.5),
             np.round((end[:, 1] - self.mapmin[1]) / self.mapres[1] - 0.5),
         )
+        return ang_grid, start_rc, end_rc
+
+    def get_closest_obstacle(
+        self, odom: Any, ang_res: float = 0.05, fov: float = 2 * np.pi, r_max: float = 10.0
+    ) -> tuple[float, float] | None:
+        odom = np.array(odom, dtype=float)
+        closest = (r_max, 0.0)
+        ang_grid, start_rc, end_rc = self._ray_ends(odom, ang_res, fov, r_max)
         for j in range(len(ang_grid)):
             ray = bresenham2d(start_rc[0], start_rc[1], end_rc[0][j], end_rc[1][j])
             i = 0
@@ -160,17 +168,7 @@ class GridMapReference:
     ) -> None:
         """``map_utils.py:192-219`` without the visit-frequency map (None in v0/v1)."""
         odom = np.array(odom, dtype=float)
-        ang_grid = np.arange(-0.5 * fov, 0.5 * fov, ang_res)
-        start_rc = self.se2_to_cell(odom[:2])
-        cs = r_max * np.array([np.cos(ang_grid), np.sin(ang_grid)])
-        rot = np.array(
-            [[np.cos(odom[-1]), -np.sin(odom[-1])], [np.sin(odom[-1]), np.cos(odom[-1])]]
-        )
-        end = (rot @ cs + odom[:2, np.newaxis]).T
-        end_rc = (
-            np.round((end[:, 0] - self.mapmin[0]) / self.mapres[0] - 0.5),
-            np.round((end[:, 1] - self.mapmin[1]) / self.mapres[1] - 0.5),
-        )
+        ang_grid, start_rc, end_rc = self._ray_ends(odom, ang_res, fov, r_max)
         visit_map_tmp = np.zeros(self.mapdim)
         for j in range(len(ang_grid)):
             ray_cells = bresenham2d(start_rc[0], start_rc[1], end_rc[0][j], end_rc[1][j])
