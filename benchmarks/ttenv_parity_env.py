@@ -12,10 +12,13 @@ Run::
 
     python benchmarks/ttenv_parity_env.py --ttenv-src ttenv-src --ttenv-python ttenv-venv/bin/python
 
-(about 6 minutes on two shared cores; ``--episodes``, ``--ttenv-episodes``, ``--injected``
-and ``--repeats`` scale it; ``--map`` picks another of ttenv's maps, ``obstacles02`` by
-default: a grid, so the visit ratio is defined, and ttenv runs about 20 steps/s on it, 4 on
-its 101 m empty map). Three parts, for v1 and v0:
+The defaults make ttenv run about 2,300 v1 and 4,300 v0 steps plus the timed ones (its side
+is the slow one: about 20 v1 and 75 v0 steps/s on ``obstacles02`` on an idle core, 4 on its
+101 m empty map), the port 40,000 steps beside them: about 5 minutes on an idle two-core
+machine, several times that on a loaded one. ``--episodes``, ``--ttenv-episodes``,
+``--injected`` and ``--repeats`` scale it; ``--map`` picks another of ttenv's maps
+(``obstacles02`` by default: a grid, so the visit ratio is defined). Three parts, for v1
+and v0:
 
 1. **Injected** (``--injected`` episodes): the port's episode (its random start and its
    draws, recorded) replayed in ttenv: the same start (``reset(init_pose_list=...)``), the
