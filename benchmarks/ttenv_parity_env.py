@@ -305,10 +305,12 @@ class _Recorder:
 class _RecordedTTEnv(TTEnv):
     """A TTEnv whose draws are recorded (the port's episode replayed in ttenv)."""
 
-    @property  # type: ignore[override]
+    _recorder: _Recorder | None = None
+
+    @property  # type: ignore[misc]
     def np_random(self) -> Any:
         rng = super().np_random
-        if getattr(self, "_recorder", None) is None or self._recorder.rng is not rng:
+        if self._recorder is None or self._recorder.rng is not rng:
             self._recorder = _Recorder(rng)
         return self._recorder
 
@@ -328,6 +330,7 @@ def _port_episode(env: _RecordedTTEnv, seed: int, actions: np.ndarray) -> dict[s
     finally:
         ttenv_module.sample_start = sampler
     rec = env._recorder
+    assert rec is not None
     robot, beliefs, targets = starts[0]
     v1 = env._n_y == 4
     chol = np.linalg.cholesky(env._W[0])
@@ -432,7 +435,7 @@ def _port_timing(env: TTEnv, repeats: int, steps: int) -> list[float]:
 def _injected_table(
     version: str, runs: list[dict[str, Any]], theirs: dict[str, Any], env: TTEnv
 ) -> None:
-    low, high = env.observation_space.low, env.observation_space.high
+    low, high = env._low, env._high  # the port's observation box
     n_steps = flags = cols = until = 0
     worst = dict.fromkeys(("pose", "target", "mean", "cov", "obs", "reward"), 0.0)
     for run, ref in zip(runs, theirs["runs"], strict=True):
