@@ -465,3 +465,55 @@ def test_ttenv_metrics_scores_the_episodes_an_agent_drives() -> None:
     assert result.summary["collisions"] == pytest.approx(np.mean(result.metrics["collisions"]))
     with pytest.raises(ConfigError, match="TTEnv"):
         ttenv_metrics(RandomAgent(seed=0), gym.make("infoacq/Tracking-v0", scenario="small"), 1)
+
+
+def _grid_world() -> object:
+    from infoacq.models import ObstacleMap
+    from infoacq.models.ttenv_map import TTEnvMap
+
+    grid = np.zeros((100, 100), dtype=bool)
+    grid[40:60, 20:80] = True  # a wall across the middle of a 50 m room (0.5 m cells)
+    grid[:2], grid[-2:], grid[:, :2], grid[:, -2:] = True, True, True, True
+    return TTEnvMap.of(ObstacleMap(grid=grid, resolution=0.5, origin=(0.0, 0.0)), 1.0)
+
+
+@pytest.mark.parametrize("name", ["random", "tracking", "discovery", "navigation", "multi"])
+def test_each_start_set_draws_within_its_ranges_and_its_line_of_sight_rule(name: str) -> None:
+    """ttenv's named sets (``metadata.py:69-109``): distances robot → belief and belief →
+    target in the set's ranges, both off the walls, and hidden from the robot (``blocked``
+    True) or seen by it (False) by ttenv's line-of-sight test."""
+    from infoacq.envs.ttenv import START_SETS, sample_start
+    from infoacq.models.ttenv_map import is_blocked, is_collision
+
+    world, ranges = _grid_world(), START_SETS[name]
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        robot, beliefs, targets = sample_start(rng, world, 2, ranges)
+        for b, t in zip(beliefs, targets, strict=True):
+            a2b, b2t = np.hypot(*(b - robot[:2])), np.hypot(*(t - b))
+            assert ranges.lin_a2b[0] <= a2b <= ranges.lin_a2b[1]
+            assert ranges.lin_b2t[0] <= b2t <= ranges.lin_b2t[1]
+            assert not is_collision(world, b) and not is_collision(world, t)
+            if ranges.blocked is not None:
+                assert is_blocked(world, robot[:2], b) == ranges.blocked
+                assert is_blocked(world, robot[:2], t) == ranges.blocked
+
+
+def test_a_start_set_sets_the_targets_speed_limit_and_noise() -> None:
+    env = TTEnv(start_set="tracking")  # target_speed_limit 3.2, const_q 0.5
+    assert env.scenario.targets[0].max_speed == 3.2 and env.scenario.targets[0].q == 0.5
+    assert float(env.targets[0].max_speed) == 3.2
+    moved = TTEnv(start_set="multi", overrides={"target.q": 0.1})  # overrides come last
+    assert moved.scenario.targets[0].q == 0.1 and moved.scenario.targets[0].max_speed == 1.0
+    v0 = gym.make("infoacq/TTEnv-v0", start_set="discovery").unwrapped
+    assert v0.scenario.targets[0].q == 0.2  # the static target has no speed limit
+    with pytest.raises(ConfigError, match=r"^start_set: unknown set 'hard'; choose one of random"):
+        TTEnv(start_set="hard")
+
+
+@pytest.mark.parametrize("name", ["tracking", "navigation"])
+def test_check_env_passes_with_a_start_set(name: str) -> None:
+    """On the shipped empty box ``blocked`` is ignored (ttenv's rule without a grid)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(gym.make("infoacq/TTEnv-v1", start_set=name).unwrapped)

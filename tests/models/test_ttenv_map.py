@@ -14,6 +14,7 @@ from infoacq.models.ttenv_map import (
     TTEnvMap,
     bresenham_rays,
     closest_obstacle,
+    is_blocked,
     is_collision,
     ray_angles,
     seen_cells,
@@ -105,6 +106,20 @@ def test_closest_obstacle_is_ttenvs(index: int, fov: float, r_max: float) -> Non
         assert got == want, pose
         found += got is not None
     assert found > 0  # the rays did meet obstacles
+
+
+@pytest.mark.parametrize("index", range(len(MAPS)))
+def test_line_of_sight_is_ttenvs(index: int) -> None:
+    world, ref = MAPS[index]
+    rng = np.random.default_rng(100 + index)
+    starts, ends = _poses(world, rng, 200), _poses(world, rng, 200)
+    got = [is_blocked(world, a[:2], b[:2]) for a, b in zip(starts, ends, strict=True)]
+    want = [ref.is_blocked(a[:2], b[:2]) for a, b in zip(starts, ends, strict=True)]
+    assert got == want
+    if world.grid is not None:
+        assert 0 < sum(got) < len(got)  # both outcomes occur
+    else:
+        assert not any(got)
 
 
 @pytest.mark.parametrize("index", [i for i, (w, _) in enumerate(MAPS) if w.grid is not None])

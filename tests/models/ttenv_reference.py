@@ -85,6 +85,20 @@ class GridMapReference:
             return True
         return bool(self.map is not None and self.map_linear[idx] == 1)
 
+    def is_blocked(self, start_pos: Any, end_pos: Any) -> bool:
+        """``map_utils.py:106-117``."""
+        if self.map is None:
+            return False
+        start_rc = self.se2_to_cell(start_pos)
+        end_rc = self.se2_to_cell(end_pos)
+        ray_cells = bresenham2d(start_rc[0], start_rc[1], end_rc[0], end_rc[1])
+        i = 0
+        while i < ray_cells.shape[-1]:
+            if self.is_collision_ray_cell(ray_cells[:, i]):
+                return True
+            i += 1
+        return False
+
     def in_bound(self, pos: Any) -> bool:
         m = self.margin2wall
         return not (

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -61,7 +62,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import ConfigError
-from ..models.ttenv_map import TTEnvMap, closest_obstacle, is_collision, seen_cells
+from ..models.ttenv_map import TTEnvMap, closest_obstacle, is_blocked, is_collision, seen_cells
 from ..models.ttenv_target import TTEnvStaticTarget, TTEnvTarget
 from ..sim.scenario import Scenario
 from ..sim.ttenv_metrics import (
@@ -74,7 +75,16 @@ from ..sim.ttenv_metrics import (
 from ..sim.world.world import World, build_world, obstacle_map
 from .tracking import load_env_scenario
 
-__all__ = ["TTEnv", "TTEnvV0", "relative_velocity_polar", "sample_start", "vw_to_xydot"]
+__all__ = [
+    "START_SETS",
+    "StartSet",
+    "TTEnv",
+    "TTEnvV0",
+    "relative_velocity_polar",
+    "sample_start",
+    "start_set_of",
+    "vw_to_xydot",
+]
 
 FloatArray = np.ndarray[Any, np.dtype[np.float64]]
 
@@ -93,6 +103,50 @@ LIN_B2T = (0.0, 20.0)
 ANG_B2T = (-math.pi / 2, math.pi / 2)
 #: Tries per pose before the sampler restarts (``base.py:160-190``: ``count > 100``).
 START_TRIES = 101
+
+
+@dataclass(frozen=True)
+class StartSet:
+    """One of ttenv's initial-configuration sets: the start sampler's ranges
+    (``get_init_pose_random``'s keyword arguments, ``base.py:142-194``), whether the belief
+    and the target must be hidden from the robot (``blocked``: True, False or None for
+    either; ignored on a map without a grid, as ttenv does) and the target speed limit
+    and noise constant the set gives ``reset`` (``target_speed_limit``, ``const_q``:
+    ``target_tracking.py:161-167``; None: the scenario's)."""
+
+    lin_a2b: tuple[float, float]
+    ang_a2b: tuple[float, float]
+    lin_b2t: tuple[float, float]
+    ang_b2t: tuple[float, float]
+    blocked: bool | None = None
+    target_speed_limit: float | None = None
+    const_q: float | None = None
+
+
+#: ttenv's initial-configuration sets by name: ``"random"`` the default start (METADATA_v1,
+#: ``metadata.py:33-36``); ``"tracking"``, ``"discovery"``, ``"navigation"`` its
+#: ``TTENV_EVAL_SET`` (``metadata.py:69-97``) and ``"multi"`` its ``TTENV_EVAL_MULTI_SET``
+#: (``metadata.py:99-109``).
+START_SETS: dict[str, StartSet] = {
+    "random": StartSet(LIN_A2B, ANG_A2B, LIN_B2T, ANG_B2T),
+    "tracking": StartSet((3.0, 10.0), ANG_A2B, (0.0, 3.0), ANG_B2T, False, 3.2, 0.5),
+    "discovery": StartSet((3.0, 10.0), ANG_A2B, (10.0, 15.0), ANG_B2T, None, 2.0, 0.2),
+    "navigation": StartSet((10.0, 20.0), ANG_A2B, (0.0, 3.0), ANG_B2T, True, 2.0, 0.2),
+    "multi": StartSet((3.0, 10.0), ANG_A2B, (0.0, 3.0), ANG_B2T, None, 1.0, 0.02),
+}
+
+
+def start_set_of(name: str) -> StartSet:
+    """The start set ``name`` of :data:`START_SETS`.
+
+    Raises:
+        ConfigError: for an unknown name, listing the names.
+    """
+    if name not in START_SETS:
+        raise ConfigError(f"start_set: unknown set {name!r}; choose one of {', '.join(START_SETS)}")
+    return START_SETS[name]
+
+
 #: The observation's bounds (``set_limits``, ``target_tracking.py:215-232``; v0 l. 99-106):
 #: range, relative-velocity offset (``v_max + 3``), bearing rate, log det Σ, seen.
 R_MAX_OBS = 600.0
@@ -169,12 +223,30 @@ def _rand_pose(
     return np.array([c * x - s * y + frame[0], s * x + c * y + frame[1], a + frame[2]])
 
 
+def _set_overrides(scenario: Scenario, ranges: StartSet) -> dict[str, Any]:
+    """The scenario settings a start set replaces: each target's ``max_speed`` (type
+    ``ttenv``) and ``q``."""
+    out: dict[str, Any] = {}
+    for i, t in enumerate(scenario.targets):
+        key = scenario.target_key(i)
+        if ranges.target_speed_limit is not None and hasattr(t, "max_speed"):
+            out[f"{key}.max_speed"] = ranges.target_speed_limit
+        if ranges.const_q is not None:
+            out[f"{key}.q"] = ranges.const_q
+    return out
+
+
 def sample_start(
-    rng: np.random.Generator, world: TTEnvMap, n_targets: int
+    rng: np.random.Generator,
+    world: TTEnvMap,
+    n_targets: int,
+    ranges: StartSet = START_SETS["random"],
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """ttenv's random start (``get_init_pose_random``, ``base.py:142-194``, ``blocked=None``):
-    the robot's pose ``(3,)``, the belief means' and the targets' positions ``(N, 2)``."""
+    """ttenv's random start (``get_init_pose_random``, ``base.py:142-194``) with the ranges
+    and the ``blocked`` rule of ``ranges`` (default: ttenv's default start): the robot's pose
+    ``(3,)``, the belief means' and the targets' positions ``(N, 2)``."""
     lower, upper = np.asarray(world.lower), np.asarray(world.upper)
+    blocked = None if world.grid is None else ranges.blocked  # base.py:148-150
     while True:
         if world.grid is None:
             robot_xy = (lower + upper) / 2
@@ -186,10 +258,10 @@ def sample_start(
         beliefs: list[FloatArray] = []
         targets: list[FloatArray] = []
         for _ in range(n_targets):
-            belief = _draw_valid(rng, world, robot, LIN_A2B, ANG_A2B)
+            belief = _draw_valid(rng, world, robot, ranges.lin_a2b, ranges.ang_a2b, blocked)
             if belief is None:
                 break
-            target = _draw_valid(rng, world, belief, LIN_B2T, ANG_B2T)
+            target = _draw_valid(rng, world, belief, ranges.lin_b2t, ranges.ang_b2t, blocked, robot)
             if target is None:
                 break
             beliefs.append(belief[:2])
@@ -204,10 +276,17 @@ def _draw_valid(
     frame: FloatArray,
     lin: tuple[float, float],
     ang: tuple[float, float],
+    blocked: bool | None = None,
+    robot: FloatArray | None = None,
 ) -> FloatArray | None:
+    """A pose drawn in ``frame`` off the walls and, unless ``blocked`` is None, hidden from
+    (True) or seen by (False) the robot (``robot``, default ``frame``; ``base.py:160-190``)."""
+    seer = frame if robot is None else robot
     for _ in range(START_TRIES):
         pose = _rand_pose(rng, frame, lin, ang)
-        if not is_collision(world, pose[:2]):
+        if is_collision(world, pose[:2]):
+            continue
+        if blocked is None or is_blocked(world, seer[:2], pose[:2]) == blocked:
             return pose
     return None
 
@@ -219,6 +298,11 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
         scenario: a built-in name, a path to a TOML file or a Scenario whose target is of
             type ``ttenv`` or ``ttenv_static`` and whose robot is ``se2``.
         overrides: scenario settings replaced first (``{"steps": 20}``).
+        start_set: one of ttenv's initial-configuration sets (:data:`START_SETS`):
+            ``"random"`` (default), ``"tracking"``, ``"discovery"``, ``"navigation"`` or
+            ``"multi"``. A set's target speed limit and noise constant replace the
+            targets' ``max_speed`` (type ``ttenv``) and ``q`` (truth and filter, as ttenv's
+            ``known_noise``) before ``overrides``.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - Gymnasium's convention
@@ -227,8 +311,14 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
         self,
         scenario: str | os.PathLike[str] | Scenario = "ttenv-v1",
         overrides: dict[str, Any] | None = None,
+        start_set: str = "random",
     ) -> None:
-        self.scenario = load_env_scenario(scenario, overrides)
+        self.start_set = start_set
+        self._ranges = start_set_of(start_set)
+        base = load_env_scenario(scenario)
+        self.scenario = load_env_scenario(
+            base, {**_set_overrides(base, self._ranges), **dict(overrides or {})}
+        )
         world: World = build_world(self.scenario, [self.scenario.policies[0].name])
         self._world = world
         self._obstacles = obstacle_map(self.scenario)
@@ -443,7 +533,9 @@ class TTEnv(gym.Env[np.ndarray, np.int64]):
         """ttenv's reset (``target_tracking.py:161-187``): a random start, ``z₀`` and an
         update, a predict."""
         super().reset(seed=seed)
-        robot, beliefs, targets = sample_start(self.np_random, self.map, len(self.targets))
+        robot, beliefs, targets = sample_start(
+            self.np_random, self.map, len(self.targets), self._ranges
+        )
         pad = np.zeros(self._n_y - 2)
         self._x = robot
         self._truth = [np.concatenate([t, pad]) for t in targets]
@@ -511,5 +603,6 @@ class TTEnvV0(TTEnv):
         self,
         scenario: str | os.PathLike[str] | Scenario = "ttenv-v0",
         overrides: dict[str, Any] | None = None,
+        start_set: str = "random",
     ) -> None:
-        super().__init__(scenario, overrides)
+        super().__init__(scenario, overrides, start_set)

@@ -60,6 +60,7 @@ __all__ = [
     "TTEnvMap",
     "bresenham_rays",
     "closest_obstacle",
+    "is_blocked",
     "is_collision",
     "ray_angles",
     "seen_cells",
@@ -201,6 +202,17 @@ def start_cell(world: TTEnvMap, point: Any) -> IntArray:
     """The cell ``(cx, cy)`` of ``point: (..., 2)`` (``se2_to_cell``: half away from zero)."""
     p = np.asarray(point, dtype=np.float64)[..., :2]
     return _round_half_away((p - np.asarray(world.lower)) / world.resolution - 0.5)
+
+
+def is_blocked(world: TTEnvMap, start: Any, end: Any) -> bool:
+    """ttenv's line-of-sight test (``is_blocked``, ``map_utils.py:106-117``): whether a cell
+    of the Bresenham line from ``start``'s cell to ``end``'s (both ``se2_to_cell``, both
+    included) is occupied or outside the grid; never on a map without a grid."""
+    if world.grid is None:
+        return False
+    first, last = start_cell(world, start), start_cell(world, end)
+    cells, counts = bresenham_rays(first, last[None, :], 1 << 62)
+    return bool(world.blocking(cells[0, : int(counts[0])]).any())
 
 
 def ray_angles(fov: float, angle_step: float = ANGLE_STEP) -> FloatArray:
