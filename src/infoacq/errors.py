@@ -12,12 +12,21 @@ it:
   unknown-input filter cannot see the input (callers that can add measurements catch it);
 * :class:`PlanningError` (a ``RuntimeError``, *not* a :class:`ModelError`): a valid planning
   request that cannot be carried out (e.g. it exceeds its node budget, or the conic solver
-  of the redundancy test fails).
+  of the redundancy test fails);
+* :class:`MemoryBudgetError`, a :class:`PlanningError`: a step would allocate more than the
+  memory budget (``[planner] memory``, :mod:`infoacq.budget`); raised before allocating.
 """
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "InfoacqError", "ModelError", "PlanningError", "UnobservableInputError"]
+__all__ = [
+    "ConfigError",
+    "InfoacqError",
+    "MemoryBudgetError",
+    "ModelError",
+    "PlanningError",
+    "UnobservableInputError",
+]
 
 
 class InfoacqError(Exception):
@@ -39,3 +48,8 @@ class UnobservableInputError(ModelError):
 
 class PlanningError(InfoacqError, RuntimeError):
     """A planning request cannot be carried out (e.g. it exceeds its node budget)."""
+
+
+class MemoryBudgetError(PlanningError):
+    """A step would allocate more than the memory budget (checked before allocating; the
+    message names the budget's key and the largest value that fits)."""

@@ -78,15 +78,18 @@ def _plan_policy(scenario: Any, args: argparse.Namespace) -> Any:
 
 @command("plan", "plan at step 0 of a scenario and print the plan", _configure_plan)
 def _plan(args: argparse.Namespace) -> int:
+    from ..budget import using_memory
     from ..models.team import control_text
     from ..planning import plan, plan_to_dict
     from ..sim.world import initial_problem
 
     scenario = _load_scenario(args.config)
     policy = _plan_policy(scenario, args)
-    problem = initial_problem(scenario, policy, args.run)
+    with using_memory(policy.memory):
+        problem = initial_problem(scenario, policy, args.run)
+        options = policy.plan_options()
+        result = plan(problem, method=policy.method, certify=policy.certify, **options)
     x0 = problem.x0
-    result = plan(problem, method=policy.method, certify=policy.certify, **policy.plan_options())
     data = plan_to_dict(result)
     if args.json:
         print(json.dumps(data, allow_nan=False))

@@ -7,8 +7,8 @@ RVI with tighter parameters while its budget lasts, always holding the best plan
 far. Here the schedule is ``(ε₀ sʳ, δ₀ sʳ)`` for ``r = 0..levels-1`` (``s = shrink``, halving
 by default), finished by ``ε = δ = 0`` (exact, equal to exhaustive search) if the budget
 allows. The greedy plan is the incumbent before the first round, so a valid plan exists
-however small the budget. A round that would exceed the node budget, or runs past the time
-budget, is abandoned.
+however small the budget. A round that would exceed the node budget or the memory budget
+(:mod:`infoacq.budget`), or runs past the time budget, is abandoned.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 
 from .._keys import Key
-from ..errors import ModelError
+from ..errors import MemoryBudgetError, ModelError
 from .cost import ANYTIME_COST
 from .execution import DEFAULT_EXECUTION, ExecutionOptions
 from .greedy_search import greedy
@@ -130,7 +130,7 @@ def anytime(
                 budget=budget,
                 execution=execution,
             )
-        except BudgetExhausted:
+        except (BudgetExhausted, MemoryBudgetError):  # the best plan so far stands
             total.add(counter)
             break
         total.add(counter)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray, as_float_array, implements
+from ..budget import check_memory, detection_search_bytes, largest_fitting, memory_budget
 from ..errors import ModelError, PlanningError
 from ..models.obstacle_map import ObstacleMap, admissible_controls
 from ..models.robot import MotionModel
@@ -28,7 +29,13 @@ from ..models.sensor_protocol import SensorModel
 from .layer import first_occurrences
 from .result import IntArray
 
-__all__ = ["DEFAULT_SEARCH_HORIZON", "DEFAULT_SEARCH_MAX_NODES", "SearchPlan", "detection_search"]
+__all__ = [
+    "DEFAULT_SEARCH_HORIZON",
+    "DEFAULT_SEARCH_MAX_NODES",
+    "SearchPlan",
+    "check_search_memory",
+    "detection_search",
+]
 
 BoolArray = NDArray[np.bool_]
 
@@ -157,6 +164,28 @@ def _merge(states: FloatArray, detected: BoolArray, depth_sum: IntArray) -> IntA
     return np.sort(order[leads]).astype(np.intp)
 
 
+def check_search_memory(nodes: int, particles: int, n_x: int, k: int) -> None:
+    """Refuse depth ``k`` of the search, ``nodes`` successors against ``particles``
+    particles, if :func:`infoacq.budget.detection_search_bytes` exceeds the memory budget,
+    naming the most particles that fit.
+
+    Raises:
+        MemoryBudgetError: before the depth is computed.
+    """
+    need = detection_search_bytes(nodes, particles, n_x)
+    budget = memory_budget()
+    if need <= budget:
+        return
+    fit = largest_fitting(lambda m: detection_search_bytes(nodes, m, n_x), budget, particles)
+    check_memory(
+        f"depth {k} of the re-acquisition search ({nodes:,} nodes × {particles:,} particles)",
+        need,
+        f"at most {fit} particles fit at this depth (search_particles), or lower the"
+        f" search_horizon below {k}",
+        budget,
+    )
+
+
 def detection_search(
     robot: MotionModel,
     x0: Any,
@@ -199,6 +228,8 @@ def detection_search(
         PlanningError: if a depth would hold more than ``max_nodes`` nodes (lower the
             horizon or the number of particles), or if obstacles block every path of
             ``horizon`` steps.
+        MemoryBudgetError: if a depth would exceed the memory budget
+            (:func:`check_search_memory`, before it is computed).
     """
     x, p, N, budget = _check_inputs(robot, x0, particles, horizon, target_position, max_nodes)
     obstacles = ObstacleMap() if obstacles is None else obstacles
@@ -214,6 +245,7 @@ def detection_search(
     expanded = 0
     for k in range(1, N + 1):
         L = states.shape[0]
+        check_search_memory(L * m_r, M, int(x.shape[0]), k)
         succ = np.asarray(robot.step(states), dtype=np.float64)[:, reps].reshape(L * m_r, -1)
         parent = np.repeat(np.arange(L, dtype=np.intp), m_r)
         control = np.tile(reps, L)

@@ -32,6 +32,7 @@ from typing import Any, cast
 import numpy as np
 
 from .._validate import FloatArray, implements
+from ..budget import check_memory, expansion_bytes, largest_fitting, layer_bytes, memory_budget
 from ..errors import ModelError, PlanningError
 from ..estimation.kalman import ScaledNoise
 from ..models.obstacle_map import admissible_controls
@@ -48,10 +49,12 @@ __all__ = [
     "SearchCounter",
     "backtrack",
     "best_successor",
+    "check_expansion",
     "compiled_riccati",
     "concatenate_layers",
     "expand",
     "expand_counted",
+    "expansion_need",
     "first_occurrences",
     "log_det",
     "merge_identical",
@@ -243,6 +246,52 @@ def _chunks(problem: PlanningProblem, layer: Layer) -> list[tuple[int, int]]:
     return [(lo, min(lo + step, len(layer))) for lo in range(0, len(layer), step)]
 
 
+def expansion_need(
+    problem: PlanningProblem, layer: Layer, blocks: int | None = None, *, chunked: bool = False
+) -> int:
+    """Estimated peak bytes of :func:`expand` on ``layer`` (:func:`infoacq.budget.expansion_bytes`
+    plus the layer itself), with ``blocks`` covariance blocks per node (default: the
+    layer's); with ``chunked``, of :func:`best_successor`, which holds one chunk of
+    successors at a time."""
+    L, B, n_y = layer.Sigma.shape[:3]
+    n_d = layer.Sigma_input.shape[2]
+    n_x = layer.states.shape[1]
+    m = int(problem.representative_controls.shape[0])
+    b = B if blocks is None else blocks
+    n_z = int(problem.sensor.n_z)
+    parents = min(L, max(1, CHUNK // m)) if chunked else L
+    return expansion_bytes(parents, m, n_x, b, n_y, n_d, n_z, CHUNK) + layer_bytes(
+        L, n_x, b, n_y, n_d
+    )
+
+
+def check_expansion(
+    problem: PlanningProblem, layer: Layer, k: int, *, chunked: bool = False
+) -> None:
+    """Refuse to expand ``layer`` (depth ``k - 1``) if :func:`expansion_need` exceeds the
+    memory budget (:func:`infoacq.budget.check_memory`), naming the largest number of target
+    samples, or the horizon, that fits.
+
+    Raises:
+        MemoryBudgetError: before anything is allocated.
+    """
+    need = expansion_need(problem, layer, chunked=chunked)
+    budget = memory_budget()
+    if need <= budget:
+        return
+    L, B = layer.Sigma.shape[:2]
+    m = int(problem.representative_controls.shape[0])
+    what = f"depth {k} of the search ({L:,} nodes × {m} controls × {B} covariance blocks)"
+    if B > 1:
+        fit = largest_fitting(
+            lambda b: expansion_need(problem, layer, b, chunked=chunked), budget, B
+        )
+        fix = f"at most {fit} target samples fit at this depth (samples)"
+    else:
+        fix = f"the search reached depth {k - 1} within it (horizon at most {k - 1})"
+    check_memory(what, need, fix, budget)
+
+
 def expand(
     problem: PlanningProblem,
     layer: Layer,
@@ -272,7 +321,10 @@ def expand(
     Raises:
         PlanningError: if obstacles block every successor of a non-empty layer (no path of
             ``k`` steps exists from the nodes).
+        MemoryBudgetError: if the successors would exceed the memory budget
+            (:func:`check_expansion`, before they are computed).
     """
+    check_expansion(problem, layer, k)
     parts = [
         _successors(problem, layer, k, lo, hi, execution) for lo, hi in _chunks(problem, layer)
     ]

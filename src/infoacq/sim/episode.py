@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray, implements
+from ..budget import using_memory
 from ..errors import ConfigError, ModelError
 from ..models.team import (
     block_diagonal,
@@ -539,7 +540,12 @@ class PolicyPlanner:
         self._pending = []
 
     def decide(self, episode: Episode) -> Decision:
-        """The control at the episode's current time ``k`` from its belief."""
+        """The control at the episode's current time ``k`` from its belief, planned under the
+        policy's memory budget (:func:`infoacq.budget.using_memory`)."""
+        with using_memory(self.policy.memory):
+            return self._decide(episode)
+
+    def _decide(self, episode: Episode) -> Decision:
         pol, setup = self.policy, self.setup
         world, k = episode.world, episode.k
         targets, robot, sensor = world.targets, world.robot, world.sensor

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from ..._keys import Key
+from ...budget import DEFAULT_MEMORY_GIB
 from ...errors import ConfigError, ModelError
 from ...estimation.registry import filter_names
 from ...planning.registry import planner_names, planner_spec
@@ -27,6 +28,7 @@ __all__ = [
     "COSTS",
     "DEFAULT_POLICIES",
     "DEFAULT_SEARCH_PARTICLES",
+    "MAX_MEMORY_GIB",
     "MAX_SEARCH_HORIZON",
     "MAX_TARGET_SAMPLES",
     "METHODS",
@@ -94,6 +96,8 @@ _RVI = planner_spec("rvi")
 MAX_TARGET_SAMPLES = 4096
 #: The longest re-acquisition look-ahead (the search is exhaustive: ``m_r ** horizon`` paths).
 MAX_SEARCH_HORIZON = 6
+#: The largest memory budget a scenario may set (GiB): 1 TiB.
+MAX_MEMORY_GIB = 1024.0
 #: Target trajectories the re-acquisition search samples by default.
 DEFAULT_SEARCH_PARTICLES = 64
 
@@ -167,6 +171,18 @@ class PlannerConfig:
         omit_default=True,
         doc="attach the optimality certificate (a lower bound on the optimal cost) to every"
         " plan; false records lower_bound as NaN",
+    )
+    memory: float = key(
+        DEFAULT_MEMORY_GIB,
+        kind="float",
+        low=0.0,
+        low_open=True,
+        high=MAX_MEMORY_GIB,
+        omit_default=True,
+        hint="the memory budget in GiB",
+        doc="memory budget in GiB of one plan (search layers, target samples, certificate,"
+        " re-acquisition search) and of loading a map; a step estimated above it is refused"
+        " before it allocates (anytime planners keep their best plan so far)",
     )
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..._validate import FloatArray
+from ...budget import DEFAULT_MEMORY, GIB
 from ...errors import ConfigError
 from ...estimation.registry import filter_names, filter_spec
 from ...planning.search import DEFAULT_SEARCH_HORIZON
@@ -68,6 +69,8 @@ class ResolvedPolicy:
     search_particles: int = DEFAULT_SEARCH_PARTICLES
     #: Controls of each plan applied before planning again (1: every step).
     replan_every: int = 1
+    #: The memory budget of one plan in bytes (``[planner] memory``, :mod:`infoacq.budget`).
+    memory: int = DEFAULT_MEMORY
 
     @property
     def predictor_filter(self) -> str:
@@ -278,6 +281,7 @@ class Scenario:
                     search_horizon=p.search_horizon,
                     search_particles=p.search_particles,
                     replan_every=p.replan_every,
+                    memory=int(pl.memory * GIB),
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"
