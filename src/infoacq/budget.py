@@ -43,6 +43,7 @@ __all__ = [
     "GRID_BYTES_PER_CELL",
     "MEMORY_KEY",
     "PLAN_BYTES_PER_DEPTH",
+    "SCENARIO_BYTES_PER_BYTE",
     "SEARCH_BYTES_PER_PAIR",
     "check_memory",
     "detection_search_bytes",
@@ -51,6 +52,7 @@ __all__ = [
     "grid_bytes",
     "largest_fitting",
     "layer_bytes",
+    "max_scenario_bytes",
     "memory_budget",
     "node_bytes",
     "plan_floor_bytes",
@@ -82,6 +84,19 @@ GRID_BYTES_PER_CELL = 40
 #: the sensor matrices along it, the certificate's per-depth equivalent sensors and the
 #: reachable-set tallies; measured for the paper's greedy plan: ``tests/test_budget.py``).
 PLAN_BYTES_PER_DEPTH = 48 * 1024
+
+#: Bytes of memory per byte of a scenario file while it is parsed and validated (TOML's
+#: parser takes 9-20 bytes per byte of text: measured, ``tests/test_budget.py``; the rest is
+#: headroom for validation).
+SCENARIO_BYTES_PER_BYTE = 64
+
+
+def max_scenario_bytes(budget: int = DEFAULT_MEMORY) -> int:
+    """The largest scenario file read under ``budget`` (the file is read before its own
+    ``[planner] memory`` is known, so under the default): ``budget //``
+    :data:`SCENARIO_BYTES_PER_BYTE` (32 MiB by default)."""
+    return int(budget) // SCENARIO_BYTES_PER_BYTE
+
 
 _budget: ContextVar[int] = ContextVar("infoacq_memory_budget", default=DEFAULT_MEMORY)
 

@@ -11,18 +11,23 @@ grid is free. The map that holds a grid is :class:`~infoacq.models.obstacle_map.
 from __future__ import annotations
 
 import os
+import stat
+import struct
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray
+from ..budget import check_memory, format_bytes, grid_bytes, memory_budget
 from ..errors import ModelError
 
 __all__ = [
     "DEFAULT_OCCUPIED_THRESHOLD",
     "GRID_FILE_SUFFIXES",
     "check_grid",
+    "check_grid_file",
+    "grid_file_cells",
     "load_occupancy_grid",
 ]
 
@@ -68,9 +73,14 @@ def load_occupancy_grid(
       below ``occupied_threshold`` — dark pixels are walls. The image is flipped vertically
       so that its top row is the grid's last (highest) row.
 
+    The file is checked before it is read (:func:`check_grid_file`): a regular file, no
+    larger than the memory budget, whose header's cell count fits it
+    (:func:`infoacq.budget.grid_bytes`).
+
     Raises:
         ModelError: naming ``map.file`` if the file is missing, of another type or not a
             2-D grid, and ``map.occupied_threshold`` if the threshold is outside ``(0, 1]``.
+        MemoryBudgetError: if the file or its grid would exceed the memory budget.
     """
     p = os.fspath(path)
     suffix = os.path.splitext(p)[1].lower()
@@ -78,10 +88,7 @@ def load_occupancy_grid(
         raise ModelError(
             f"map.file {p!r} must be a .npy array or a .png image; got suffix {suffix!r}"
         )
-    if not os.path.isfile(p):
-        raise ModelError(
-            f"map.file {p!r} does not exist; give a path relative to the scenario file"
-        )
+    check_grid_file(p, memory_budget())
     t = float(occupied_threshold)
     if not (0.0 < t <= 1.0):
         raise ModelError(
@@ -102,6 +109,82 @@ def load_occupancy_grid(
         return check_grid(raw)
     except ModelError as exc:
         raise ModelError(f"map.file {p!r}: {exc}") from None
+
+
+def grid_file_cells(path: str) -> tuple[tuple[int, ...], int]:
+    """``(shape, itemsize)`` of the grid in the ``.npy`` or ``.png`` file ``path``, read from
+    its header alone: an ``.npy``'s shape and dtype, a PNG's ``(height, width)`` and 16 bytes
+    per pixel (read as float32 RGBA).
+
+    Raises:
+        ModelError: naming ``map.file`` for a header that cannot be read.
+    """
+    try:
+        with open(path, "rb") as f:
+            if path.lower().endswith(".npy"):
+                fmt = np.lib.format
+                version = fmt.read_magic(f)
+                read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+                shape_, _, dtype = read(f)
+                shape = tuple(int(n) for n in shape_)
+                return shape, int(np.dtype(dtype).itemsize)
+            head = f.read(24)
+    except (OSError, ValueError, SyntaxError, TypeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ModelError(f"map.file {path!r} could not be read as a grid: {first}") from None
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        raise ModelError(
+            f"map.file {path!r} could not be read as a grid: not a PNG file (no PNG signature"
+            " and IHDR header); save the image as PNG"
+        )
+    width, height = struct.unpack(">II", head[16:24])
+    return (int(height), int(width)), 16
+
+
+def check_grid_file(path: str, budget: int) -> None:
+    """Refuse the grid file ``path`` before reading it: it must be a regular file (not a
+    device, FIFO or directory; a symbolic link counts as its target), no larger than
+    ``budget`` bytes, and the grid its header declares (:func:`grid_file_cells`) must load
+    within ``budget`` (:func:`infoacq.budget.grid_bytes`).
+
+    Raises:
+        ModelError: for a missing or non-regular file.
+        MemoryBudgetError: for a file or a grid over the budget.
+    """
+    try:
+        info = os.stat(path)
+    except OSError:
+        if os.path.lexists(path):
+            raise ModelError(
+                f"map.file {path!r} is a broken symbolic link; point it at a .npy or .png file"
+            ) from None
+        raise ModelError(
+            f"map.file {path!r} does not exist; give a path relative to the scenario file"
+        ) from None
+    if not stat.S_ISREG(info.st_mode):
+        what = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise ModelError(
+            f"map.file {path!r} is {what} (a device, FIFO or directory cannot hold a grid);"
+            " give a .npy or .png file"
+        )
+    check_memory(
+        f"map.file {path!r} ({format_bytes(info.st_size)} on disk)",
+        info.st_size,
+        "use a smaller map file",
+        budget,
+    )
+    shape, itemsize = grid_file_cells(path)
+    cells = int(np.prod(shape, dtype=np.float64)) if shape else 1
+    need = grid_bytes(cells, itemsize)
+    if need > budget:
+        side = int((budget // grid_bytes(1, itemsize)) ** 0.5)
+        check_memory(
+            f"map.file {path!r} (a grid of {' × '.join(f'{n:,}' for n in shape)} cells)",
+            need,
+            f"at most about {side:,} × {side:,} cells fit (downsample the map and raise"
+            " map.resolution)",
+            budget,
+        )
 
 
 def _image_occupancy(image: FloatArray, threshold: float) -> BoolArray:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -18,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ...budget import format_bytes, max_scenario_bytes
 from ...errors import ConfigError
 from ...planning.registry import PLANNERS
 from .policies import PRUNING_OPTIONS
@@ -125,10 +128,31 @@ _UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
 
 
 def _read_text(p: Path) -> str:
-    """The text of the scenario file ``p``, or a one-line :class:`ConfigError`."""
+    """The text of the scenario file ``p``, or a one-line :class:`ConfigError`.
+
+    Checked before reading: a regular file (a device such as ``/dev/zero`` would be read
+    until memory runs out, a FIFO would block), no larger than
+    :func:`~infoacq.budget.max_scenario_bytes`.
+    """
     try:
-        data = p.read_bytes()
+        info = p.stat()
+        if stat.S_ISREG(info.st_mode) and info.st_size > max_scenario_bytes():
+            raise ConfigError(
+                f"{p}: the scenario file has {format_bytes(info.st_size)}, more than the"
+                f" {format_bytes(max_scenario_bytes())} a scenario may have; a scenario is a"
+                " short TOML file (put tracks and maps in files of their own)"
+            )
+        if not stat.S_ISREG(info.st_mode) and not stat.S_ISDIR(info.st_mode):
+            raise ConfigError(
+                f"{p}: is not a regular file (a device, FIFO or socket); give a .toml file"
+            )
+        with open(p, "rb") as f:  # at most the limit, should the file grow meanwhile
+            data = f.read(max_scenario_bytes() + 1)
     except FileNotFoundError:
+        if os.path.lexists(p):
+            raise ConfigError(
+                f"{p}: is a broken symbolic link; point it at a scenario file"
+            ) from None
         raise ConfigError(
             f"{p}: scenario file not found; check the path or use a built-in scenario"
             f" ({', '.join(builtin_scenario_names())})"
@@ -142,6 +166,11 @@ def _read_text(p: Path) -> str:
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise ConfigError(f"{p}: cannot read the scenario file ({reason})") from None
+    if len(data) > max_scenario_bytes():
+        raise ConfigError(
+            f"{p}: the scenario file grew past {format_bytes(max_scenario_bytes())} while it"
+            " was read; give a short TOML file"
+        )
     return decode_scenario_bytes(data, str(p))
 
 

@@ -16,6 +16,7 @@ from typing import Any, cast
 import numpy as np
 
 from ..._validate import FloatArray, implements
+from ...budget import GIB, using_memory
 from ...errors import ModelError
 from ...estimation.observability import check_input_observable, check_sensor_sees_input
 from ...estimation.registry import filter_spec
@@ -109,11 +110,14 @@ def obstacle_map(scenario: Scenario) -> ObstacleMap:
     ``[[obstacles]]`` polygons (the empty map if neither is)."""
     polygons = tuple(o.vertices for o in scenario.obstacles)
     m = scenario.map
+    memory = int(scenario.planner.memory * GIB)
     if not m.file:
-        return _obstacle_map(polygons, "", -1, m.occupied_threshold, 1.0, (0.0, 0.0))
+        return _obstacle_map(polygons, "", -1, m.occupied_threshold, 1.0, (0.0, 0.0), memory)
     p = Path(m.file)
     stamp = p.stat().st_mtime_ns if p.is_file() else -1
-    return _obstacle_map(polygons, str(p), stamp, m.occupied_threshold, m.resolution, m.origin)
+    return _obstacle_map(
+        polygons, str(p), stamp, m.occupied_threshold, m.resolution, m.origin, memory
+    )
 
 
 def robot_of(scenario: Scenario, cfg: RobotConfig) -> MotionModel:
@@ -265,10 +269,12 @@ def _obstacle_map(
     threshold: float,
     resolution: float,
     origin: tuple[float, float],
+    memory: int,
 ) -> ObstacleMap:
     """One :class:`ObstacleMap` per configuration (the grid file read once per path,
-    modification time ``stamp`` and threshold): the problems of a study share it, and with
-    it the compiled tests' packed arrays."""
-    grid = load_occupancy_grid(path, threshold) if path else None
+    modification time ``stamp`` and threshold, under the memory budget ``memory``): the
+    problems of a study share it, and with it the compiled tests' packed arrays."""
+    with using_memory(memory):
+        grid = load_occupancy_grid(path, threshold) if path else None
     vertices = tuple(np.array(p, dtype=np.float64) for p in polygons)
     return ObstacleMap(polygons=vertices, grid=grid, resolution=resolution, origin=origin)
