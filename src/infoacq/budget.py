@@ -14,6 +14,7 @@ budget and refuses in one line that names the key to change and the largest valu
 * :func:`detection_search_bytes`: one depth of the re-acquisition search (nodes × particles);
 * :func:`grid_bytes`: loading an occupancy grid of a given cell count (``.npy`` header or
   PNG size read before the file);
+* :func:`max_scenario_bytes`: the largest scenario file read;
 * :func:`plan_floor_bytes`: what a plan of horizon ``N`` holds per depth whatever it prunes
   (the path, the target paths, the certificate's per-depth bounds), for the load-time horizon
   limit.
@@ -43,6 +44,8 @@ __all__ = [
     "GRID_BYTES_PER_CELL",
     "MEMORY_KEY",
     "PLAN_BYTES_PER_DEPTH",
+    "PLAN_BYTES_PER_DEPTH_BLOCK",
+    "PNG_BYTES_PER_PIXEL",
     "SCENARIO_BYTES_PER_BYTE",
     "SEARCH_BYTES_PER_PAIR",
     "check_memory",
@@ -76,14 +79,20 @@ EXPANSION_COPIES = 3
 #: detections, their packed sets and the sensor's broadcast temporaries (two float64 planar
 #: differences and the squared distances; measured: ``tests/test_budget.py``).
 SEARCH_BYTES_PER_PAIR = 48
-#: Bytes per cell of loading a grid: the file's array (up to float64 RGBA pixels as float32
-#: after reading a PNG: 16), its float64 grey levels and comparisons (16 + 1), the boolean grid
-#: and its copy (2); ``.npy`` cells count their own item size instead of the image's 16.
-GRID_BYTES_PER_CELL = 40
-#: Bytes a plan holds per depth of its horizon for each covariance block (the target's path,
-#: the sensor matrices along it, the certificate's per-depth equivalent sensors and the
-#: reachable-set tallies; measured for the paper's greedy plan: ``tests/test_budget.py``).
+#: Bytes per cell of loading a grid besides the file's own array: the comparison with 0, the
+#: boolean grid and its read-only copy (measured: ``tests/test_budget.py``).
+GRID_BYTES_PER_CELL = 3
+#: Bytes per pixel of a PNG once read: float32 RGBA (16), as float64 (32), its grey level
+#: and the alpha-composited grey (8 + 8).
+PNG_BYTES_PER_PIXEL = 64
+#: Bytes a plan holds per depth of its horizon, whatever it prunes: the plan's path, the
+#: sensor matrices along the target's path and the certificate's reachable-set tallies and
+#: per-depth equivalent sensors (the certificate's work budget caps its reachable sets, so
+#: this stays flat in ``N``; measured for the paper's greedy plan: ``tests/test_budget.py``).
 PLAN_BYTES_PER_DEPTH = 48 * 1024
+#: Bytes a plan holds per depth and covariance block (a sampled target path, its sensor
+#: matrices and its equivalent sensor at each depth).
+PLAN_BYTES_PER_DEPTH_BLOCK = 1024
 
 #: Bytes of memory per byte of a scenario file while it is parsed and validated (TOML's
 #: parser takes 9-20 bytes per byte of text: measured, ``tests/test_budget.py``; the rest is
@@ -210,16 +219,18 @@ def detection_search_bytes(nodes: int, particles: int, n_x: int) -> int:
     )
 
 
-def grid_bytes(cells: int, itemsize: int = 16) -> int:
-    """Peak bytes of loading a grid of ``cells`` cells whose file holds ``itemsize`` bytes per
-    cell once read (a PNG read as float32 RGBA: 16; an ``.npy``: its dtype's size)."""
-    return int(cells) * (GRID_BYTES_PER_CELL - 16 + max(int(itemsize), 1))
+def grid_bytes(cells: int, itemsize: int = PNG_BYTES_PER_PIXEL) -> int:
+    """Peak bytes of loading a grid of ``cells`` cells whose file takes ``itemsize`` bytes per
+    cell once read (a PNG: :data:`PNG_BYTES_PER_PIXEL`; an ``.npy``: its dtype's size), plus
+    :data:`GRID_BYTES_PER_CELL`."""
+    return int(cells) * (GRID_BYTES_PER_CELL + max(int(itemsize), 1))
 
 
 def plan_floor_bytes(horizon: int, blocks: int) -> int:
-    """Bytes a plan of horizon ``N`` holds whatever it prunes: :data:`PLAN_BYTES_PER_DEPTH`
-    per depth and block."""
-    return int(horizon) * max(int(blocks), 1) * PLAN_BYTES_PER_DEPTH
+    """Bytes a plan of horizon ``N`` with ``blocks`` covariance blocks holds whatever it
+    prunes: ``N (PLAN_BYTES_PER_DEPTH + blocks · PLAN_BYTES_PER_DEPTH_BLOCK)``."""
+    per_depth = PLAN_BYTES_PER_DEPTH + max(int(blocks), 1) * PLAN_BYTES_PER_DEPTH_BLOCK
+    return int(horizon) * per_depth
 
 
 def exceeds(need: float, budget: int | None = None) -> bool:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import FloatArray
-from ..budget import check_memory, format_bytes, grid_bytes, memory_budget
+from ..budget import PNG_BYTES_PER_PIXEL, check_memory, format_bytes, grid_bytes, memory_budget
 from ..errors import ModelError
 
 __all__ = [
@@ -113,8 +113,8 @@ def load_occupancy_grid(
 
 def grid_file_cells(path: str) -> tuple[tuple[int, ...], int]:
     """``(shape, itemsize)`` of the grid in the ``.npy`` or ``.png`` file ``path``, read from
-    its header alone: an ``.npy``'s shape and dtype, a PNG's ``(height, width)`` and 16 bytes
-    per pixel (read as float32 RGBA).
+    its header alone: an ``.npy``'s shape and dtype size, a PNG's ``(height, width)`` and
+    :data:`~infoacq.budget.PNG_BYTES_PER_PIXEL`.
 
     Raises:
         ModelError: naming ``map.file`` for a header that cannot be read.
@@ -138,7 +138,7 @@ def grid_file_cells(path: str) -> tuple[tuple[int, ...], int]:
             " and IHDR header); save the image as PNG"
         )
     width, height = struct.unpack(">II", head[16:24])
-    return (int(height), int(width)), 16
+    return (int(height), int(width)), PNG_BYTES_PER_PIXEL
 
 
 def check_grid_file(path: str, budget: int) -> None:

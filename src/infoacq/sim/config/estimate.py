@@ -24,11 +24,21 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...budget import (
+    budget_text,
+    detection_search_bytes,
+    expansion_bytes,
+    format_bytes,
+    largest_fitting,
+    layer_bytes,
+    plan_floor_bytes,
+)
 from ...errors import ConfigError
 from ...models.team import control_dim, members
 from ...planning.cost import ANYTIME_COST, EXHAUSTIVE_COST, GREEDY_COST, RVI_COST, tree_nodes
 from ...planning.registry import planner_spec
-from ..world.models import robot_model, sensor_model, target_model
+from ...planning.tree import CHUNK
+from ..world.models import robot_model, sensor_model, target_model, target_models
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -41,9 +51,12 @@ __all__ = [
     "SECONDS_PER_NODE",
     "SECONDS_PER_STAGE",
     "WARN_SECONDS",
+    "PlanMemory",
     "StudyEstimate",
+    "check_plan_memory",
     "check_study_size",
     "machine_memory",
+    "plan_memory",
     "result_bytes_per_run",
     "study_estimate",
     "tree_nodes",
@@ -255,6 +268,134 @@ def check_study_size(scenario: Scenario) -> StudyEstimate:
             f" the machine has {_size(est.memory_limit)}; reduce study.runs or study.steps"
         )
     return est
+
+
+@dataclass(frozen=True)
+class PlanMemory:
+    """A policy's plans measured against its memory budget, before any plan (bytes).
+
+    Attributes:
+        floor: what every plan holds (:func:`~infoacq.budget.plan_floor_bytes`).
+        first_layer: the floor plus expanding the root (``m_r`` successors, every block).
+        full_tree: for a planner that expands its whole tree, the floor plus expanding its
+            last stored layer (``m_r^(N-1)`` parents; None for the others).
+        search: the re-acquisition search's first depth (None without re-acquisition).
+        budget: the policy's budget.
+    """
+
+    floor: int
+    first_layer: int
+    full_tree: float | None
+    search: int | None
+    budget: int
+
+
+def _plan_sizes(scenario: Scenario, name: str) -> tuple[int, int, int, int, int, int, int]:
+    """``(m_r, n_x, blocks-per-sample, n_y, n_d, n_z, single-robot m_r)`` of policy ``name``."""
+    pol = scenario.policy(name)
+    counts = _control_counts(scenario)
+    m_r = _distinct_controls(counts, jointly=not planner_spec(pol.method).decomposes_team)
+    robot = robot_model(scenario)
+    targets = target_models(scenario)
+    n_y = max(t.n_y for t in targets)
+    n_d = max(t.n_d for t in targets)
+    n_z = int(sensor_model(scenario).n_z)
+    return m_r, int(robot.state_dim), len(targets), n_y, n_d, n_z, counts[0]
+
+
+def plan_memory(
+    scenario: Scenario, name: str, *, samples: int | None = None, horizon: int | None = None
+) -> PlanMemory:
+    """The memory of policy ``name``'s plans that is known before planning (cheap: the
+    models are built for their dimensions), with ``samples`` target samples per target and
+    horizon ``horizon`` (default: the policy's)."""
+    pol = scenario.policy(name)
+    m_r, n_x, T, n_y, n_d, n_z, m_one = _plan_sizes(scenario, name)
+    B = T * (pol.samples if samples is None else samples)
+    N = pol.horizon if horizon is None else horizon
+    floor = plan_floor_bytes(N, B)
+    first = floor + expansion_bytes(1, m_r, n_x, B, n_y, n_d, n_z, CHUNK)
+    full = None
+    if planner_spec(pol.method).cost.full_tree_nodes(N, m_r) is not None and N >= 2:
+        parents = float(m_r) ** (N - 2)
+        full = floor + (
+            float(expansion_bytes(1, m_r, n_x, B, n_y, n_d, n_z, CHUNK)) * parents
+            + float(layer_bytes(1, n_x, B, n_y, n_d)) * parents
+        )
+    search = (
+        detection_search_bytes(m_one, pol.search_particles, int(robot_model(scenario).state_dim))
+        if pol.reacquire
+        else None
+    )
+    return PlanMemory(floor, first, full, search, pol.memory)
+
+
+def check_plan_memory(scenario: Scenario) -> None:
+    """Refuse, at load, a policy whose plans cannot fit its memory budget whatever they
+    prune (:func:`plan_memory`): the floor of its horizon, the expansion of the root with its
+    target samples, a full tree (``exhaustive``) and the re-acquisition search's first depth.
+    Each refusal names the key and the largest value that fits (the horizon, the samples, the
+    controls, the particles).
+
+    Raises:
+        ConfigError: one line, before anything is run.
+    """
+    for i, p in enumerate(scenario.policies):
+        _check_policy_memory(scenario, i, p.horizon is not None, p.name)
+
+
+def _check_policy_memory(scenario: Scenario, i: int, own_horizon: bool, name: str) -> None:
+    """:func:`check_plan_memory` for policy ``i``, ``name`` (``own_horizon``: it sets its
+    own horizon)."""
+    pol = scenario.policy(name)
+    est = plan_memory(scenario, name)
+    budget, N = est.budget, pol.horizon
+    where = f"policies[{i}].horizon" if own_horizon else "planner.horizon"
+    over = f"more than {budget_text(budget)}"
+    if est.floor > budget:
+        T = _plan_sizes(scenario, name)[2]
+        fit = largest_fitting(lambda n: plan_floor_bytes(n, T * pol.samples), budget, N)
+        raise ConfigError(
+            f"{where}: a plan of horizon {N} holds about {format_bytes(est.floor)}"
+            f" whatever it prunes, {over}; use a horizon of at most {fit}, or raise"
+            " planner.memory"
+        )
+    if est.first_layer > budget:
+        m_r = _plan_sizes(scenario, name)[0]
+        if pol.samples > 1:
+            fit = largest_fitting(
+                lambda k: plan_memory(scenario, name, samples=k).first_layer,
+                budget,
+                pol.samples,
+            )
+            fix = f"use at most {fit} samples (policies[{i}].samples)"
+        else:
+            fix = "give the robot fewer controls (robot.speeds, robot.turn_rates)"
+        raise ConfigError(
+            f"policies[{i}]: expanding the root by its {m_r:,} controls with"
+            f" {pol.samples} target samples needs about {format_bytes(est.first_layer)},"
+            f" {over}; {fix}, or raise planner.memory"
+        )
+    if est.full_tree is not None and est.full_tree > budget:
+        fit = largest_fitting(
+            lambda n: plan_memory(scenario, name, horizon=n).full_tree or 0.0, budget, N
+        )
+        raise ConfigError(
+            f"{where}: method {pol.method!r} expands its whole tree, about"
+            f" {format_bytes(est.full_tree)} at horizon {N}, {over}; use a horizon of at"
+            f" most {fit}, method 'rvi' or 'anytime', or raise planner.memory"
+        )
+    if est.search is not None and est.search > budget:
+        n_x = int(robot_model(scenario).state_dim)
+        m_one = _plan_sizes(scenario, name)[6]
+        fit = largest_fitting(
+            lambda m: detection_search_bytes(m_one, m, n_x), budget, pol.search_particles
+        )
+        raise ConfigError(
+            f"policies[{i}].search_particles: the re-acquisition search's first depth"
+            f" needs about {format_bytes(est.search)}, {over}; use at most {fit}"
+            " search_particles, or raise planner.memory"
+        )
 
 
 def _max_horizon(m_r: int) -> int:

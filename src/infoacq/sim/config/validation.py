@@ -39,7 +39,7 @@ from ..world.models import (
     true_start,
 )
 from ..world.starts import check_apart
-from .estimate import check_study_size
+from .estimate import check_plan_memory, check_study_size
 from .feasibility import check_numbers, check_start
 from .policies import STEPS_TRACK
 from .robots import DEFAULT_ROBOT_NAME, RobotConfig, StartAround
@@ -127,6 +127,7 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
     model_errors("sensor", functools.partial(sensor_model, scenario))
     _check_sensor_observes_targets(scenario)
     model_errors("clouds", functools.partial(regions, scenario))
+    check_plan_memory(scenario)
     check_start(scenario)
     check_study_size(scenario)
     return scenario
