@@ -11,6 +11,9 @@ budget and refuses in one line that names the key to change and the largest valu
   expansion of a layer into its successors (every planner, and the certificate's exact
   layers, expand through :func:`infoacq.planning.tree.expand`; a target with ``K`` samples
   multiplies each node's covariance blocks by ``K``);
+* :func:`certificate_state_bytes`: the certificate per reachable state it visits; its work
+  budget is capped by :func:`certificate_states`, so it never exceeds the budget (past its
+  work budget the bound is relaxed soundly);
 * :func:`detection_search_bytes`: one depth of the re-acquisition search (nodes × particles);
 * :func:`grid_bytes`: loading an occupancy grid of a given cell count (``.npy`` header or
   PNG size read before the file);
@@ -29,13 +32,13 @@ so far; exact ones let it through (a one-line refusal).
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 
 from .errors import MemoryBudgetError
 
 __all__ = [
+    "CERTIFICATE_COPIES",
     "DEFAULT_MEMORY",
     "DEFAULT_MEMORY_GIB",
     "EXPANSION_COPIES",
@@ -48,6 +51,9 @@ __all__ = [
     "PNG_BYTES_PER_PIXEL",
     "SCENARIO_BYTES_PER_BYTE",
     "SEARCH_BYTES_PER_PAIR",
+    "budget_text",
+    "certificate_state_bytes",
+    "certificate_states",
     "check_memory",
     "detection_search_bytes",
     "expansion_bytes",
@@ -93,6 +99,10 @@ PLAN_BYTES_PER_DEPTH = 48 * 1024
 #: Bytes a plan holds per depth and covariance block (a sampled target path, its sensor
 #: matrices and its equivalent sensor at each depth).
 PLAN_BYTES_PER_DEPTH_BLOCK = 1024
+
+#: Copies of the certificate's per-state arrays alive at its peak (the reachable layers, their
+#: concatenation and the sensor matrices evaluated on them).
+CERTIFICATE_COPIES = 2
 
 #: Bytes of memory per byte of a scenario file while it is parsed and validated (TOML's
 #: parser takes 9-20 bytes per byte of text: measured, ``tests/test_budget.py``; the rest is
@@ -233,7 +243,15 @@ def plan_floor_bytes(horizon: int, blocks: int) -> int:
     return int(horizon) * per_depth
 
 
-def exceeds(need: float, budget: int | None = None) -> bool:
-    """Whether ``need`` bytes exceed the budget (default: the one in force)."""
-    limit = memory_budget() if budget is None else budget
-    return not math.isfinite(need) or need > limit
+def certificate_state_bytes(n_x: int, n_y: int, n_z: int, paths: int) -> int:
+    """Bytes the certificate takes per reachable robot state it visits: the state and its
+    index, and per target path the sensor's ``C`` (``n_z × n_y``) and ``R`` (``n_z × n_z``)
+    there, :data:`CERTIFICATE_COPIES` times (measured: ``tests/test_budget.py``)."""
+    per_path = n_z * n_y + n_z * n_z
+    return CERTIFICATE_COPIES * FLOAT_BYTES * (n_x + 1 + max(int(paths), 1) * per_path)
+
+
+def certificate_states(budget: int, n_x: int, n_y: int, n_z: int, paths: int) -> int:
+    """The most reachable states the certificate may visit within ``budget`` bytes (its
+    work budget: past it the bound is relaxed soundly, never wrong)."""
+    return max(int(budget) // certificate_state_bytes(n_x, n_y, n_z, paths), 1)

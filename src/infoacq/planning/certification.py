@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import FloatArray
+from ..budget import certificate_states, memory_budget
 from ..errors import ModelError, PlanningError
 from .execution import DEFAULT_EXECUTION, ExecutionOptions, check_execution
 from .information_bounds import EquivalentSensor, information_matrices, information_upper_bound
@@ -329,7 +330,8 @@ def certify(
     it visits at most ``work_budget`` reachable robot states, by default
     :func:`default_work_budget` of the plan's ``stats.nodes_expanded`` (at most
     ``CERTIFICATE_WORK_FACTOR = 50`` states per expanded node, divided by the number of
-    target samples, beyond a floor of ``CERTIFICATE_MIN_WORK = 20 000`` states); past it the
+    target samples, beyond a floor of ``CERTIFICATE_MIN_WORK = 20 000`` states), and no more
+    than fit the memory budget (:func:`infoacq.budget.certificate_states`); past it the
     bound is relaxed soundly (module docstring). The lower bound is NaN if the budget binds
     and the sensor has no ``information_ceiling`` (:func:`certificate` gives the reason).
 
@@ -349,7 +351,16 @@ def certify(
             " certify a plan with the problem it was planned for"
         )
     if work_budget is None:
-        work_budget = default_work_budget(plan.stats.nodes_expanded, problem.blocks)
+        work_budget = min(
+            default_work_budget(plan.stats.nodes_expanded, problem.blocks),
+            certificate_states(
+                memory_budget(),
+                problem.robot.state_dim,
+                problem.n_y,
+                int(problem.sensor.n_z),
+                problem.blocks,
+            ),
+        )
     cert = certificate(problem, depth, work_budget=work_budget, execution=execution)
     if cert.reason:
         warnings.warn(

@@ -352,29 +352,31 @@ def _check_policy_memory(scenario: Scenario, i: int, own_horizon: bool, name: st
     budget, N = est.budget, pol.horizon
     where = f"policies[{i}].horizon" if own_horizon else "planner.horizon"
     over = f"more than {budget_text(budget)}"
-    if est.floor > budget:
-        T = _plan_sizes(scenario, name)[2]
-        fit = largest_fitting(lambda n: plan_floor_bytes(n, T * pol.samples), budget, N)
-        raise ConfigError(
-            f"{where}: a plan of horizon {N} holds about {format_bytes(est.floor)}"
-            f" whatever it prunes, {over}; use a horizon of at most {fit}, or raise"
-            " planner.memory"
-        )
     if est.first_layer > budget:
-        m_r = _plan_sizes(scenario, name)[0]
-        if pol.samples > 1:
+        sizes = _plan_sizes(scenario, name)
+        m_r, T = sizes[0], sizes[2]
+        single = plan_memory(scenario, name, samples=1)
+        if pol.samples > 1 and single.first_layer <= budget:
             fit = largest_fitting(
-                lambda k: plan_memory(scenario, name, samples=k).first_layer,
-                budget,
-                pol.samples,
+                lambda k: plan_memory(scenario, name, samples=k).first_layer, budget, pol.samples
             )
-            fix = f"use at most {fit} samples (policies[{i}].samples)"
-        else:
-            fix = "give the robot fewer controls (robot.speeds, robot.turn_rates)"
+            raise ConfigError(
+                f"policies[{i}].samples: {pol.samples} target samples at horizon {N} need about"
+                f" {format_bytes(est.first_layer)} before any pruning, {over}; use at most"
+                f" {fit} samples, or raise planner.memory"
+            )
+        if single.floor > budget:
+            fit = largest_fitting(lambda n: plan_floor_bytes(n, T), budget, N)
+            fix = f"use a horizon of at most {fit}" if fit else "no horizon fits"
+            raise ConfigError(
+                f"{where}: a plan of horizon {N} holds about {format_bytes(single.floor)}"
+                f" whatever it prunes, {over}; {fix}, or raise planner.memory"
+            )
         raise ConfigError(
-            f"policies[{i}]: expanding the root by its {m_r:,} controls with"
-            f" {pol.samples} target samples needs about {format_bytes(est.first_layer)},"
-            f" {over}; {fix}, or raise planner.memory"
+            f"policies[{i}]: expanding the root by its {m_r:,} controls needs about"
+            f" {format_bytes(single.first_layer)}, {over}; give the robot fewer controls"
+            " (robot.speeds, robot.turn_rates, or fewer robots planned jointly), or raise"
+            " planner.memory"
         )
     if est.full_tree is not None and est.full_tree > budget:
         fit = largest_fitting(
