@@ -82,6 +82,7 @@ nav:
           - infoacq.sim: reference/api/sim.md
           - infoacq.interop.stonesoup: reference/api/stonesoup.md
           - infoacq.errors: reference/api/errors.md
+          - infoacq.budget: reference/api/budget.md
   - Research:
       - The paper's study, and where its claims do not hold: research/paper-study-findings.md
       - Problems in the paper's theory: research/theory.md

@@ -7,11 +7,19 @@ baselines.
 """
 
 from ._version import __version__
-from .errors import ConfigError, InfoacqError, ModelError, PlanningError, UnobservableInputError
+from .errors import (
+    ConfigError,
+    InfoacqError,
+    MemoryBudgetError,
+    ModelError,
+    PlanningError,
+    UnobservableInputError,
+)
 
 __all__ = [
     "ConfigError",
     "InfoacqError",
+    "MemoryBudgetError",
     "ModelError",
     "PlanningError",
     "UnobservableInputError",
