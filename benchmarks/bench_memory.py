@@ -67,10 +67,11 @@ reacquire = true
 
 
 def bearing_only_recommended(folder: Path, memory_gib: float | None) -> Path:
-    """``scenarios/bearing-only.toml`` with only the ``recommended`` policy."""
+    """``scenarios/bearing-only.toml`` with only the ``recommended`` policy and one run, in
+    ``folder``, at a budget of ``memory_gib`` (None: the default)."""
     text = (ROOT / "scenarios" / "bearing-only.toml").read_text(encoding="utf-8")
     head, _, rest = text.partition("[[policies]]")
-    study = "[study]" + rest.split("[study]")[1]
+    study = ("[study]" + rest.split("[study]")[1]).replace("runs = 10", "runs = 1")
     if memory_gib is not None:
         head = head.replace("[planner]", f"[planner]\nmemory = {memory_gib!r}", 1)
     name = f"bearing-only-recommended-{memory_gib or 'default'}.toml"

@@ -47,6 +47,7 @@ from infoacq.planning.problem import PlanningProblem
 from infoacq.planning.search import detection_search
 from infoacq.planning.tree import CHUNK, best_successor, expand, expansion_need, root_layer
 from infoacq.sim.config import builtin_scenario, load_scenario, with_overrides
+from tests.helpers import load_benchmark
 from tests.planning.test_planners import paper_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -392,40 +393,14 @@ def test_cli_refuses_a_huge_horizon_before_touching_out(
     assert not out.exists()
 
 
-BEARING_RECOMMENDED = """
-[[policies]]
-name = "recommended"
-method = "rvi"
-filter = "kalman"
-predictor = "imm"
-horizon = 8
-samples = 16
-epsilon = 0.1
-delta = 1.0
-reacquire = true
-"""
-
-
-def _bearing_only_recommended(tmp_path: Path, memory_gib: float) -> Path:
-    """scenarios/bearing-only.toml with only the paper's ``recommended`` policy, one run."""
-    text = (ROOT / "scenarios" / "bearing-only.toml").read_text(encoding="utf-8")
-    head, _, rest = text.partition("[[policies]]")
-    study = "[study]" + rest.split("[study]")[1]
-    head = head.replace("[planner]", f"[planner]\nmemory = {memory_gib!r}", 1)
-    study = study.replace("runs = 10", "runs = 1")
-    path = tmp_path / "bearing-only-recommended.toml"
-    path.write_text(head + BEARING_RECOMMENDED + "\n" + study, encoding="utf-8")
-    return path
-
-
 @pytest.mark.slow
 def test_bearing_only_recommended_is_bounded_under_an_address_space_cap(tmp_path: Path) -> None:
     """The case that ran out of memory: under an address-space cap of the budget plus the
     interpreter's baseline it ends in one line (the budget's refusal) instead of a
     MemoryError, with its peak RSS below the cap."""
-    memory = 0.25  # GiB
+    memory = 0.01  # GiB: refused within the first plan (at 2 GiB it takes many minutes)
     cap = int((memory + 1.5) * GIB)  # + the interpreter, NumPy, numba and SciPy mappings
-    scenario = _bearing_only_recommended(tmp_path, memory)
+    scenario = load_benchmark("bench_memory").bearing_only_recommended(tmp_path, memory)
     out = tmp_path / "out"
     probe = (
         "import resource, sys\n"
@@ -446,4 +421,4 @@ def test_bearing_only_recommended_is_bounded_under_an_address_space_cap(tmp_path
         assert (out / "results.nc").exists()
     else:
         assert done.returncode == 2 and len(lines) == 1, done.stderr
-        assert "planner.memory = 0.25 GiB" in lines[0] and "at most" in lines[0]
+        assert "planner.memory = 0.01 GiB" in lines[0] and "at most" in lines[0]
