@@ -59,7 +59,8 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
     (:func:`~.feasibility.check_numbers`); every model built once so that its checks
     run; a start rule that can be satisfied (:func:`~.feasibility.check_start`); a
     study that fits in memory and whose plans can finish
-    (:func:`~.estimate.check_study_size`).
+    (:func:`~.estimate.check_study_size`); plans that fit the memory budget
+    (:func:`~.estimate.check_plan_memory`).
 
     Args:
         scenario: the scenario as parsed from its tables.
@@ -127,9 +128,9 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
     model_errors("sensor", functools.partial(sensor_model, scenario))
     _check_sensor_observes_targets(scenario)
     model_errors("clouds", functools.partial(regions, scenario))
-    check_plan_memory(scenario)
     check_start(scenario)
     check_study_size(scenario)
+    check_plan_memory(scenario)
     return scenario
 
 
