@@ -133,6 +133,8 @@ def test_every_key_file_uses_every_key() -> None:
     # Every robot may carry its own sensor, [robot] too (the keys of [sensor]).
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robot.sensor")}
     new |= {k.path for k in iter_keys(Scenario) if k.path.startswith("robots")}
+    # The memory budget (tests/test_budget.py gives it).
+    new |= {"planner.memory"}
     # The keys of the target types after the paper's (each type's tests give them).
     new |= {
         f"target.{name}"

@@ -278,7 +278,9 @@ class PlanMemory:
         floor: what every plan holds (:func:`~infoacq.budget.plan_floor_bytes`).
         first_layer: the floor plus expanding the root (``m_r`` successors, every block).
         full_tree: for a planner that expands its whole tree, the floor plus expanding its
-            last stored layer (``m_r^(N-1)`` parents; None for the others).
+            last stored layer (``m_r^(N-2)`` parents, at most ``node_budget / m_r`` when the
+            policy sets one: a larger tree is refused before it is expanded; None for the
+            others).
         search: the re-acquisition search's first depth (None without re-acquisition).
         budget: the policy's budget.
     """
@@ -318,6 +320,9 @@ def plan_memory(
     full = None
     if planner_spec(pol.method).cost.full_tree_nodes(N, m_r) is not None and N >= 2:
         parents = float(m_r) ** (N - 2)
+        budget = dict(pol.options).get("node_budget")
+        if isinstance(budget, int) and not isinstance(budget, bool):
+            parents = min(parents, budget / m_r)  # a larger tree is refused before expanding
         full = floor + (
             float(expansion_bytes(1, m_r, n_x, B, n_y, n_d, n_z, CHUNK)) * parents
             + float(layer_bytes(1, n_x, B, n_y, n_d)) * parents

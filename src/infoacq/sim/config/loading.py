@@ -146,8 +146,7 @@ def _read_text(p: Path) -> str:
             raise ConfigError(
                 f"{p}: is not a regular file (a device, FIFO or socket); give a .toml file"
             )
-        with open(p, "rb") as f:  # at most the limit, should the file grow meanwhile
-            data = f.read(max_scenario_bytes() + 1)
+        data = p.read_bytes()
     except FileNotFoundError:
         if os.path.lexists(p):
             raise ConfigError(
@@ -166,11 +165,6 @@ def _read_text(p: Path) -> str:
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise ConfigError(f"{p}: cannot read the scenario file ({reason})") from None
-    if len(data) > max_scenario_bytes():
-        raise ConfigError(
-            f"{p}: the scenario file grew past {format_bytes(max_scenario_bytes())} while it"
-            " was read; give a short TOML file"
-        )
     return decode_scenario_bytes(data, str(p))
 
 
