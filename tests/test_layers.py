@@ -2,8 +2,9 @@
 
 Layers, bottom to top (a module may import only from its own layer or below)::
 
-    errors, _validate, _keys, _registry, _atomic, the root package  ->  models  ->  estimation
-    ->  planning  ->  theory  ->  sim  ->  report, plots  ->  cli, __main__, interop, envs
+    errors, budget, _validate, _keys, _registry, _atomic, the root package  ->  models
+    ->  estimation  ->  planning  ->  theory  ->  sim  ->  report, plots
+    ->  cli, __main__, interop, envs
 
 Every module under ``src/infoacq`` is parsed with :mod:`ast`; every import counts, wherever
 it is written: at module level, inside a function or class body (a deferred import is still
@@ -42,6 +43,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         ROOT,
         "_version",
         "errors",
+        "budget",
         "_validate",
         "_keys",
         "_registry",
