@@ -83,6 +83,7 @@ nav:
           - infoacq.interop.stonesoup: reference/api/stonesoup.md
           - infoacq.envs: reference/api/envs.md
           - infoacq.errors: reference/api/errors.md
+          - infoacq.budget: reference/api/budget.md
   - Research:
       - The paper's study, and where its claims do not hold: research/paper-study-findings.md
       - Problems in the paper's theory: research/theory.md

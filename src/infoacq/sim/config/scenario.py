@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..._validate import FloatArray
+from ...budget import DEFAULT_MEMORY, GIB
 from ...errors import ConfigError
 from ...estimation.registry import filter_names, filter_spec
 from ...planning.search import DEFAULT_SEARCH_HORIZON
@@ -70,6 +71,8 @@ class ResolvedPolicy:
     replan_every: int = 1
     #: Run even where the filter's error cannot converge with the sensor (a warning).
     allow_unstable: bool = False
+    #: The memory budget of one plan in bytes (``[planner] memory``, :mod:`infoacq.budget`).
+    memory: int = DEFAULT_MEMORY
 
     @property
     def predictor_filter(self) -> str:
@@ -281,6 +284,7 @@ class Scenario:
                     search_particles=p.search_particles,
                     replan_every=p.replan_every,
                     allow_unstable=p.allow_unstable,
+                    memory=int(pl.memory * GIB),
                 )
         raise ConfigError(
             f"policies: no policy named {name!r}; choose one of {', '.join(self.policy_names)}"

@@ -39,7 +39,7 @@ from ..world.models import (
     true_start,
 )
 from ..world.starts import check_apart
-from .estimate import check_study_size
+from .estimate import check_plan_memory, check_study_size
 from .feasibility import check_numbers, check_start
 from .policies import STEPS_TRACK
 from .robots import DEFAULT_ROBOT_NAME, RobotConfig, StartAround
@@ -59,7 +59,8 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
     (:func:`~.feasibility.check_numbers`); every model built once so that its checks
     run; a start rule that can be satisfied (:func:`~.feasibility.check_start`); a
     study that fits in memory and whose plans can finish
-    (:func:`~.estimate.check_study_size`).
+    (:func:`~.estimate.check_study_size`); plans that fit the memory budget
+    (:func:`~.estimate.check_plan_memory`).
 
     Args:
         scenario: the scenario as parsed from its tables.
@@ -129,6 +130,7 @@ def validate_scenario(scenario: Scenario, path: str = "") -> Scenario:
     model_errors("clouds", functools.partial(regions, scenario))
     check_start(scenario)
     check_study_size(scenario)
+    check_plan_memory(scenario)
     return scenario
 
 
