@@ -467,10 +467,9 @@ def _failing_episode(scenario: Any, policy: str, run_index: int) -> Any:
     return run_episode(scenario, policy, run_index)
 
 
-def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> None:
-    """With one worker the runs execute in the calling process, where the process pool's
-    module need not have been imported: the run's own error must come out, not an
-    AttributeError from the broken-pool handler (a fresh interpreter, as the CLI is)."""
+def _failure_line(tmp_path: Path, workers: int) -> str:
+    """The last line of the traceback of a study whose run 1 fails, in a fresh interpreter
+    (as the CLI is), with ``workers`` workers."""
     import subprocess
     import sys
 
@@ -480,12 +479,24 @@ def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> Non
         "from tests.sim.test_study import _failing_episode\n"
         "from tests.helpers import tiny_scenario\n"
         "from infoacq.sim.study import run_study\n"
-        f"run_study(tiny_scenario(), {str(tmp_path / 'out')!r}, workers=1, progress=False,"
-        " episode=_failing_episode)\n"
+        f"run_study(tiny_scenario(), {str(tmp_path / f'out{workers}')!r}, workers={workers},"
+        " progress=False, episode=_failing_episode)\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, timeout=600
     )
     assert done.returncode != 0
-    assert "Sigma0 must be positive definite (a test)" in done.stderr, done.stderr[-2000:]
     assert "AttributeError" not in done.stderr, done.stderr[-2000:]
+    return done.stderr.strip().splitlines()[-1]
+
+
+def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> None:
+    """With one worker the runs execute in the calling process, where the process pool's
+    module need not have been imported: the run's own error must come out, not an
+    AttributeError from the broken-pool handler, the same error as with two workers."""
+    line = _failure_line(tmp_path, workers=1)
+    assert line == (
+        "infoacq.errors.ModelError: problem.targets[0].Sigma0 must be positive definite"
+        " (a test)"
+    )
+    assert _failure_line(tmp_path, workers=2) == line
