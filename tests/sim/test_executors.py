@@ -122,14 +122,20 @@ def test_a_bad_cluster_address_is_a_config_error(cluster: str) -> None:
         )
 
 
-def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
-    """The ``SigIgn`` and ``SigBlk`` masks of process ``pid`` (this one by default)."""
+def _signal_masks(pid: int | None = None) -> tuple[int, int, int]:
+    """The ``SigIgn``, ``SigBlk`` and ``SigCgt`` masks of process ``pid`` (this one by
+    default)."""
     fields = dict(
         line.split(":\t", 1)
         for line in Path(f"/proc/{pid or 'self'}/status").read_text().splitlines()
         if ":\t" in line
     )
-    return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16)
+    return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16), int(fields["SigCgt"], 16)
+
+
+def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
+    """The ``SigIgn`` and ``SigBlk`` masks of process ``pid`` (this one by default)."""
+    return _signal_masks(pid)[:2]
 
 
 @pytest.mark.slow
@@ -152,7 +158,11 @@ def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
     pool = process_pool(1)
     server = None
     try:
-        ignored, _ = pool.submit(_ignored_and_blocked).result(timeout=120)
+        ignored, blocked, caught = pool.submit(_signal_masks).result(timeout=120)
+        worker = pool.submit(_pid).result(timeout=60)
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            os.kill(worker, sig)  # left to this process: the worker carries on
+        assert pool.submit(_pid).result(timeout=60) == worker
         if method == "forkserver":
             server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
             server_ignored, server_blocked = _ignored_and_blocked(server)
@@ -160,7 +170,9 @@ def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
         stop_process_pool(pool)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         bit = 1 << (sig - 1)
-        assert ignored & bit, sig.name  # worker_init
+        # worker_init: caught (ignored while the parent lives, an exit once it has ended),
+        # not blocked, so that a worker whose parent died ends on a stop signal.
+        assert caught & bit and not (ignored | blocked) & bit, sig.name
         if server is not None:
             assert (server_ignored | server_blocked) & bit, sig.name
     assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # restored here

@@ -271,6 +271,49 @@ def test_the_study_lock_refuses_a_second_holder_and_a_dead_ones_lock_never_block
         pass
 
 
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="forks a process")
+def test_a_process_forked_by_the_holder_does_not_keep_the_lock_after_the_holder_dies(
+    tmp_path: Path,
+) -> None:
+    """A study's forked workers inherit its lock's open file; the holder ending without
+    releasing it (``kill -9``) must free the folder even while such a child lives."""
+    import subprocess
+    import sys
+
+    import infoacq
+
+    src = str(Path(infoacq.__file__).resolve().parents[1])
+    code = (
+        "import os, sys, time\n"
+        "from infoacq.sim.store import study_lock\n"
+        f"with study_lock({str(tmp_path)!r}):\n"
+        "    child = os.fork()\n"
+        "    if child == 0:  # lets go of the caller's pipes, then lives on\n"
+        "        null = os.open(os.devnull, os.O_RDWR)\n"
+        "        os.dup2(null, 1)\n"
+        "        os.dup2(null, 2)\n"
+        "        time.sleep(120)\n"
+        "        os._exit(0)\n"
+        "    print(child, flush=True)\n"
+        "    os._exit(9)  # dies holding the lock, as after kill -9\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "PYTHONPATH": src},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 9, done.stderr
+    child = int(done.stdout)
+    try:
+        os.kill(child, 0)  # the child still lives ...
+        with study_lock(tmp_path):  # ... and the folder is free
+            pass
+    finally:
+        os.kill(child, 9)
+
+
 def test_wait_waits_for_the_holder(tmp_path: Path) -> None:
     import threading
 

@@ -178,6 +178,28 @@ def test_kill_9_of_the_whole_group_then_resume_gives_equal_arrays(
     resume_and_compare(out, reference)
 
 
+def test_kill_9_of_the_main_process_alone_ends_its_workers_and_frees_the_folder(
+    reference: Path, tmp_path: Path
+) -> None:
+    """What the OOM killer does: only the study's own process is killed. Its workers (and
+    helper processes) end within seconds, and the same command resumes at once."""
+    out = tmp_path / "study"
+    proc = start_study(out)
+    try:
+        wait_for(lambda: bool(finished_runs(out)) or proc.poll() is not None, "a run file")
+        others = [pid for pid in group_members(proc.pid) if pid != proc.pid]
+        assert others, "the study should run worker processes"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+        wait_for(lambda: not group_members(proc.pid), "the workers to end", timeout=10)
+        proc.communicate(timeout=10)  # no process is left holding the caller's pipes
+    finally:
+        if group_members(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == -signal.SIGKILL
+    resume_and_compare(out, reference)
+
+
 def test_a_second_study_into_the_same_folder_refuses_at_once(
     reference: Path, tmp_path: Path
 ) -> None:

@@ -2,9 +2,11 @@
 
 Each executor is a ``concurrent.futures.Executor``; :func:`study_executor` picks one from the
 arguments of :func:`infoacq.sim.study.run_study` and says how many tasks to keep in flight.
-Worker processes ignore Ctrl-C, SIGTERM and SIGHUP (the parent handles them and stops the
-workers and the forkserver, so that none is left behind) and use one BLAS thread each
-(``threadpoolctl``), so that ``W`` workers on ``W`` cores do not oversubscribe them.
+Worker processes leave Ctrl-C, SIGTERM and SIGHUP to the parent while it lives (it handles
+them and stops the workers and the forkserver, so that none is left behind), end when the
+parent ends however it ends (``kill -9``, the OOM killer; :func:`worker_init`), and use one
+BLAS thread each (``threadpoolctl``), so that ``W`` workers on ``W`` cores do not
+oversubscribe them.
 
 On Linux, a pool created while the parent runs a single thread forks its workers from the
 parent (:func:`worker_start_method`): they start at once with everything the parent has
@@ -19,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import multiprocessing
+import os
 import re
 import signal
 import sys
@@ -60,23 +63,103 @@ class InlineExecutor(cf.Executor):
         return future
 
 
-#: Signals a worker ignores: the parent handles them (Ctrl-C, ``kill``, a closed terminal).
+#: Signals a worker leaves to the parent: Ctrl-C, ``kill``, a closed terminal.
 _PARENT_SIGNALS = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
 )
 
+#: Seconds between two checks of the portable fallback of :func:`_die_with_parent`.
+ORPHAN_POLL_SECONDS = 0.5
 
-def worker_init() -> None:
-    """Initialise a worker process: ignore the shutdown signals, use one BLAS thread.
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def worker_init(parent: int | None = None) -> None:
+    """Initialise a worker process: leave the stop signals to the parent, end with the
+    parent, use one BLAS thread.
 
     Ctrl-C (and a closed terminal's SIGHUP, or a SIGTERM sent to the whole group) reaches
-    every process of the group; only the parent handles it and then kills the workers
-    (:func:`stop_process_pool`), so that a study stops cleanly and prints no traceback per
-    worker. Workers compute episodes and write nothing, so killing them loses nothing.
+    every process of the group; only the parent acts on it and then kills the workers
+    (:func:`stop_process_pool`), so that a study stops cleanly, says so in one line and
+    prints no traceback per worker. A worker therefore does nothing on a stop signal while
+    its parent lives; once the parent has ended it exits on one (:func:`_orphan_exit`).
+    Workers compute episodes and write nothing, so killing them loses nothing.
+
+    A parent that ends without stopping its workers (``kill -9``, the OOM killer) takes
+    them with it (:func:`_die_with_parent`), so that none keeps computing or holds the
+    study's folder.
+
+    Args:
+        parent: the PID of the process that created the pool (default: this process's
+            parent); a worker whose creator has already ended exits at once.
     """
+    _die_with_parent(parent)
     for sig in _PARENT_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
+        signal.signal(sig, _orphan_exit)
+    unblock = getattr(signal, "pthread_sigmask", None)
+    if unblock is not None:  # blocked while the pool started (_helpers_block_stop_signals)
+        unblock(signal.SIG_UNBLOCK, _PARENT_SIGNALS)
     threadpool_limits(limits=1)  # BLAS and OpenMP pools alike
+
+
+#: The parent PID a worker saw when it started (:func:`_die_with_parent`).
+_started_under: list[int] = []
+
+
+def _orphaned() -> bool:
+    """Whether this worker's parent has ended (it was re-parented since it started)."""
+    return bool(_started_under) and os.getppid() != _started_under[0]
+
+
+def _orphan_exit(signum: int, frame: object) -> None:
+    """A worker's handler of the stop signals: nothing while the parent lives (the parent
+    handles the signal and stops the pool), exit with ``128 + signum`` once it has ended."""
+    if _orphaned():
+        os._exit(128 + signum)
+
+
+def _die_with_parent(creator: int | None) -> None:
+    """Make this worker end when its parent process ends.
+
+    On Linux the kernel sends it SIGKILL then (``prctl(PR_SET_PDEATHSIG)``; a forkserver's
+    workers' parent is the forkserver, which ends with the study). Elsewhere a daemon thread
+    checks every :data:`ORPHAN_POLL_SECONDS` whether the worker was re-parented and then
+    exits. A worker whose parent (or ``creator``) ended before this ran exits at once.
+    """
+    _started_under[:] = [os.getppid()]
+    armed = False
+    if sys.platform == "linux":
+        with contextlib.suppress(Exception):
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    if not _alive(creator) or (creator == _started_under[0] and os.getppid() != creator):
+        os._exit(128 + signal.SIGKILL)
+    if not armed:
+        threading.Thread(target=_watch_parent, name="infoacq-orphan-watch", daemon=True).start()
+
+
+def _alive(pid: int | None) -> bool:
+    """Whether process ``pid`` exists (``None``: not known, taken as alive)."""
+    if pid is None:
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # it exists, but belongs to someone else
+        return True
+    return True
+
+
+def _watch_parent() -> None:  # pragma: no cover - where prctl is missing (not Linux)
+    """The portable fallback of :func:`_die_with_parent`: exit once re-parented."""
+    import time
+
+    while not _orphaned():
+        time.sleep(ORPHAN_POLL_SECONDS)
+    os._exit(128 + signal.SIGTERM)
 
 
 def _ready() -> None:
@@ -110,7 +193,12 @@ def process_pool(workers: int) -> cf.ProcessPoolExecutor:
 
             ctx.set_forkserver_preload(_WORKER_PRELOAD)
             forkserver.ensure_running()
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+        pool = cf.ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(os.getpid(),),
+        )
         if method == "fork":
             pool.submit(_ready)  # forks every worker now (then starts the pool's own thread)
     return pool
@@ -147,7 +235,7 @@ def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
-            proc.kill()  # workers ignore SIGTERM (worker_init)
+            proc.kill()  # workers leave SIGTERM to this process (worker_init)
     for proc in processes:
         with contextlib.suppress(Exception):
             proc.join(timeout=5)

@@ -86,9 +86,12 @@ def study_lock(out_dir: str | os.PathLike[str], *, wait: bool = False) -> Iterat
     """Hold the lock on the study folder ``out_dir`` (which must exist) while the block runs.
 
     The lock is an ``fcntl.flock`` on ``out_dir/.lock``, which the system releases when its
-    process ends however it ends, so a lock left by a dead process never blocks. The file
-    records the holder's PID and host for the message a second study gets. Where ``flock``
-    does not exist (Windows) the folder is not locked.
+    process ends however it ends, so a lock left by a dead process never blocks. A process
+    forked while the lock is held (a worker of the study's pool) does not share it
+    (:func:`_release_locks_in_child`): the lock ends with the study's own process, even
+    if its workers were to outlive it. The file records the holder's PID and host for the
+    message a second study gets. Where ``flock`` does not exist (Windows) the folder is not
+    locked.
 
     Args:
         out_dir: the study folder.
@@ -113,6 +116,7 @@ def study_lock(out_dir: str | os.PathLike[str], *, wait: bool = False) -> Iterat
                 f"{out_dir} is in use by another study ({holder}); wait for it to finish"
                 " (or pass --wait), or choose another --out"
             ) from None
+        _held_locks.add(fh.fileno())
         try:
             fh.seek(0)
             fh.truncate()
@@ -120,7 +124,33 @@ def study_lock(out_dir: str | os.PathLike[str], *, wait: bool = False) -> Iterat
             fh.flush()
             yield
         finally:
+            _held_locks.discard(fh.fileno())
             fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+#: File descriptors of the study locks this process holds (:func:`study_lock`).
+_held_locks: set[int] = set()
+
+
+def _release_locks_in_child() -> None:
+    """In a process just forked from a study's (a pool worker), let go of the study locks
+    it inherited without unlocking them: an ``flock`` belongs to the open file, which
+    parent and child share, so unlocking here would unlock the parent's; pointing the
+    child's descriptor at ``/dev/null`` instead leaves the lock to the parent alone."""
+    if not _held_locks:
+        return
+    null = os.open(os.devnull, os.O_RDONLY)
+    try:
+        for fd in _held_locks:
+            with contextlib.suppress(OSError):
+                os.dup2(null, fd, inheritable=False)
+    finally:
+        os.close(null)
+    _held_locks.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_release_locks_in_child)
 
 
 # --------------------------------------------------------------------------------------------
