@@ -15,6 +15,7 @@ from threadpoolctl import threadpool_info
 
 from infoacq.sim.executors import (
     InlineExecutor,
+    fork_safe,
     process_pool,
     study_executor,
     worker_start_method,
@@ -66,6 +67,16 @@ def test_start_method_forks_only_while_single_threaded() -> None:
     finally:
         release.set()
         helper.join()
+    # A thread declared fork-safe (the CLI's stop-signal watcher) does not count.
+    release.clear()
+    watcher = threading.Thread(target=release.wait)
+    fork_safe(watcher)
+    watcher.start()
+    try:
+        assert worker_start_method() == expected
+    finally:
+        release.set()
+        watcher.join()
 
 
 @pytest.mark.skipif(

@@ -496,7 +496,6 @@ def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> Non
     AttributeError from the broken-pool handler, the same error as with two workers."""
     line = _failure_line(tmp_path, workers=1)
     assert line == (
-        "infoacq.errors.ModelError: problem.targets[0].Sigma0 must be positive definite"
-        " (a test)"
+        "infoacq.errors.ModelError: problem.targets[0].Sigma0 must be positive definite (a test)"
     )
     assert _failure_line(tmp_path, workers=2) == line

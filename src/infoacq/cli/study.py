@@ -10,7 +10,7 @@ from typing import Any, TextIO
 
 from ..errors import ConfigError
 from .commands import _int_at_least, _load_scenario, command
-from .signals import _exit_status, _signal_name
+from .signals import _exit_status, _signal_name, stop_line
 
 __all__: list[str] = []
 
@@ -130,24 +130,27 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
             print(f"infoacq: warning: {warning}", file=sys.stderr, flush=True)
     runs = int(scenario.study.runs)
     where = f"Dask cluster {args.cluster}" if args.cluster else f"{workers} worker(s)"
-    try:
-        result = run_study(
-            scenario,
-            out,
-            workers=workers,
-            cluster=args.cluster,
-            progress=False if args.quiet else None,
-            policies=args.policies,
-            wait=args.wait,
-        )
-    except KeyboardInterrupt as exc:
+
+    def interrupted(name: str) -> str:
         done = len(finished_runs(out))
-        print(
-            f"infoacq: interrupted ({_signal_name(exc)}); {done} of {runs} runs are saved in"
-            f" {out}; re-run the same command to resume",
-            file=sys.stderr,
-            flush=True,
+        return (
+            f"infoacq: interrupted ({name}); {done} of {runs} runs are saved in {out};"
+            " re-run the same command to resume"
         )
+
+    try:
+        with stop_line(interrupted):
+            result = run_study(
+                scenario,
+                out,
+                workers=workers,
+                cluster=args.cluster,
+                progress=False if args.quiet else None,
+                policies=args.policies,
+                wait=args.wait,
+            )
+    except KeyboardInterrupt as exc:
+        print(interrupted(_signal_name(exc)), file=sys.stderr, flush=True)
         return _exit_status(exc)
     finally:
         stop_forkserver()  # it holds our stdout and stderr

@@ -26,6 +26,7 @@ import re
 import signal
 import sys
 import threading
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,7 @@ __all__ = [
     "StudyExecutor",
     "check_dask_available",
     "dask_executor",
+    "fork_safe",
     "process_pool",
     "stop_forkserver",
     "stop_process_pool",
@@ -166,13 +168,24 @@ def _ready() -> None:
     """A task that does nothing (submitted to start a pool's workers)."""
 
 
+#: Threads that hold no lock a forked child could need (:func:`fork_safe`).
+_fork_safe_threads: weakref.WeakSet[threading.Thread] = weakref.WeakSet()
+
+
+def fork_safe(thread: threading.Thread) -> None:
+    """Declare that ``thread`` holds no lock a forked child could need (it only waits in a
+    system call), so that it does not stop :func:`worker_start_method` from forking."""
+    _fork_safe_threads.add(thread)
+
+
 def worker_start_method() -> str:
     """How a new pool starts its workers: ``"fork"`` on Linux while this process runs a
-    single thread (forking a process with other threads can leave a lock held in the
-    child), else ``"forkserver"`` where available (safe with threads, such as a progress bar
-    or a Dask client), else ``"spawn"``."""
+    single thread besides those declared :func:`fork_safe` (forking a process with other
+    threads can leave a lock held in the child), else ``"forkserver"`` where available (safe
+    with threads, such as a progress bar or a Dask client), else ``"spawn"``."""
     methods = multiprocessing.get_all_start_methods()
-    if sys.platform == "linux" and "fork" in methods and threading.active_count() == 1:
+    others = [t for t in threading.enumerate() if t not in _fork_safe_threads]
+    if sys.platform == "linux" and "fork" in methods and len(others) == 1:
         return "fork"
     return "forkserver" if "forkserver" in methods else "spawn"
 
