@@ -411,3 +411,15 @@ def one_target_problem(**args: Any) -> Any:
         args.pop("target_weight", 1.0),
     )
     return PlanningProblem(targets=(first, *args.pop("others", ())), **args)
+
+
+def default_stop_signals() -> None:
+    """A ``preexec_fn`` for a command a test stops with a signal: SIGINT, SIGTERM and SIGHUP
+    at their default action in the child, whatever the test process inherited (``nohup``
+    ignores SIGHUP, a shell's background job SIGINT), so that the child starts as it would
+    from a terminal."""
+    import signal
+
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)

@@ -15,6 +15,7 @@ import pytest
 
 import infoacq
 from infoacq.cli.signals import STOP_GRACE_SECONDS
+from tests.helpers import default_stop_signals
 
 pytestmark = pytest.mark.slow
 
@@ -56,6 +57,7 @@ def test_a_stop_signal_ends_a_command_stuck_in_compiled_code_with_its_usual_line
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=default_stop_signals,  # not an inherited nohup or background-job SIG_IGN
     )
     try:
         assert proc.stderr is not None

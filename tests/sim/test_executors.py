@@ -8,6 +8,7 @@ import multiprocessing
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -214,3 +215,38 @@ def test_a_cluster_without_dask_is_refused_before_anything_is_written(
     with pytest.raises(ConfigError, match=r"infoacq\[dask\]"):
         run_study(tiny_scenario(), out, cluster="local", progress=False)
     assert not out.exists()
+
+
+def _bytes(size: int) -> bytes:
+    return b"x" * size
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads a worker's wait channel from /proc")
+def test_stopping_a_pool_whose_worker_is_writing_its_result_ends_the_manager_thread() -> None:
+    """A worker killed part way through writing its result left the pool's manager thread
+    waiting for the rest of the message for ever (this process holds the pipe's write end),
+    and the interpreter's exit waiting for that thread: a stopped study printed its line and
+    then never ended."""
+    from infoacq.sim.executors import stop_process_pool
+
+    pool = process_pool(1)
+    worker = pool.submit(_pid).result(timeout=120)
+    manager = pool._executor_manager_thread  # type: ignore[attr-defined]
+    assert manager is not None
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.05)  # the manager thread reads slowly while this one computes
+    try:
+        future = pool.submit(_bytes, 300_000_000)
+        deadline = time.monotonic() + 120
+        wchan = Path(f"/proc/{worker}/wchan")
+        while "pipe_write" not in wchan.read_text() and time.monotonic() < deadline:
+            sum(range(10_000))  # holds the GIL most of the time
+        writing = "pipe_write" in wchan.read_text()
+        stop_process_pool(pool)  # kills the worker in the middle of its write
+    finally:
+        sys.setswitchinterval(interval)
+    assert writing, "the worker never blocked writing its result"
+    assert not (future.done() and not future.cancelled() and future.exception() is None)
+    manager.join(timeout=30)
+    assert not manager.is_alive()

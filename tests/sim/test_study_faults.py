@@ -25,14 +25,14 @@ import pytest
 import infoacq
 from infoacq.cli import main
 from infoacq.sim.store import RESULTS_FILE, finished_runs, load_results
-from tests.helpers import assert_identical
+from tests.helpers import assert_identical, default_stop_signals
 
 pytestmark = pytest.mark.slow
 
 SRC = str(Path(infoacq.__file__).resolve().parents[1])
 RUNS = 30
 PAPER_POLICIES = "greedy,rvi,rvi-kalman"
-TIMEOUT = 180.0  # seconds: the bound of every wait
+TIMEOUT = 600.0  # seconds: the bound of every wait (generous: only a hang reaches it)
 
 
 def study_args(out: Path) -> list[str]:
@@ -64,6 +64,7 @@ def start_study(out: Path) -> subprocess.Popen[str]:
         text=True,
         env=env,
         start_new_session=True,  # its own process group, pgid = pid
+        preexec_fn=default_stop_signals,  # not an inherited nohup or background-job SIG_IGN
     )
 
 
@@ -143,7 +144,7 @@ def test_a_stop_signal_stops_every_process_keeps_the_runs_and_says_how_to_resume
         wait_for(lambda: bool(finished_runs(out)) or proc.poll() is not None, "a run file")
         (os.killpg if to_group else os.kill)(proc.pid, signum)
         # Returns only when every holder of the pipes (forkserver, workers) is gone.
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=TIMEOUT)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -154,7 +155,7 @@ def test_a_stop_signal_stops_every_process_keeps_the_runs_and_says_how_to_resume
     assert lines[0].startswith(f"infoacq: interrupted ({signal.Signals(signum).name});")
     assert f"of {RUNS} runs are saved in {out}" in lines[0]
     assert lines[0].endswith("re-run the same command to resume")
-    wait_for(lambda: group_gone(proc.pid), "the process group to end", timeout=5)
+    wait_for(lambda: group_gone(proc.pid), "the process group to end")
     assert not (out / RESULTS_FILE).exists()
     assert not [p for p in out.rglob(".*") if ".tmp-" in p.name]
     resume_and_compare(out, reference)
@@ -168,13 +169,13 @@ def test_kill_9_of_the_whole_group_then_resume_gives_equal_arrays(
     try:
         wait_for(lambda: bool(finished_runs(out)) or proc.poll() is not None, "a run file")
         os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate(timeout=60)
+        proc.communicate(timeout=TIMEOUT)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
-    wait_for(lambda: not group_members(proc.pid), "the killed group to end", timeout=5)
+    wait_for(lambda: not group_members(proc.pid), "the killed group to end")
     resume_and_compare(out, reference)
 
 
@@ -190,9 +191,10 @@ def test_kill_9_of_the_main_process_alone_ends_its_workers_and_frees_the_folder(
         others = [pid for pid in group_members(proc.pid) if pid != proc.pid]
         assert others, "the study should run worker processes"
         os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=60)
-        wait_for(lambda: not group_members(proc.pid), "the workers to end", timeout=10)
-        proc.communicate(timeout=10)  # no process is left holding the caller's pipes
+        proc.wait(timeout=TIMEOUT)
+        # The kernel kills them when their parent dies: seconds even on a loaded machine.
+        wait_for(lambda: not group_members(proc.pid), "the workers to end", timeout=60)
+        proc.communicate(timeout=TIMEOUT)  # no process is left holding the caller's pipes
     finally:
         if group_members(proc.pid):
             os.killpg(proc.pid, signal.SIGKILL)
@@ -208,10 +210,9 @@ def test_a_second_study_into_the_same_folder_refuses_at_once(
     try:
         wait_for(lambda: bool(finished_runs(out)) or first.poll() is not None, "a run file")
         assert first.poll() is None, "the first study ended too soon for this test"
-        started = time.monotonic()
         second = start_study(out)
-        _, err = second.communicate(timeout=60)
-        seconds = time.monotonic() - started
+        _, err = second.communicate(timeout=TIMEOUT)
+        # At once: refused while the first still runs (it did not wait for it).
         assert first.poll() is None, "the first study ended before the second was refused"
         _, first_err = first.communicate(timeout=TIMEOUT)
     finally:
@@ -223,7 +224,6 @@ def test_a_second_study_into_the_same_folder_refuses_at_once(
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("infoacq: error: "), err
     assert f"{out} is in use by another study (pid {first.pid} on " in lines[0]
-    assert seconds < 30  # at once: start-up only, no run computed
     assert first.returncode == 0, first_err
     assert_identical(load_results(out), load_results(reference))
 

@@ -243,8 +243,9 @@ def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:
     """Cancel the pending tasks, kill the pool's processes and wait for them (after Ctrl-C,
     a termination signal or an error), then stop the forkserver (:func:`stop_forkserver`)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
-    # Taken before shutdown(), which forgets the thread (sets the attribute to None).
+    # Taken before shutdown(), which forgets them (sets the attributes to None).
     manager = getattr(pool, "_executor_manager_thread", None)
+    result_queue = getattr(pool, "_result_queue", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
@@ -252,6 +253,12 @@ def stop_process_pool(pool: cf.ProcessPoolExecutor) -> None:
     for proc in processes:
         with contextlib.suppress(Exception):
             proc.join(timeout=5)
+    # A worker killed while it wrote its result leaves part of a message in the result pipe,
+    # and the manager thread would wait for the rest for ever (and this interpreter's exit
+    # for the thread): this process holds the pipe's write end too. With the workers gone,
+    # close it: the thread then reads the end of the pipe and stops.
+    with contextlib.suppress(Exception):
+        result_queue._writer.close()  # type: ignore[union-attr]
     # The pool's manager thread closes its wake-up pipe when it sees the workers gone; at
     # interpreter exit CPython 3.11 writes to that pipe unlocked, so a thread still closing
     # it then prints an ignored OSError (EBADF) after the one-line message. Take the thread
