@@ -374,26 +374,31 @@ def test_non_finite_and_indefinite_inputs_raise(rng: np.random.Generator) -> Non
         compiled(random_spd(rng, 4), A, G, np.eye(4), Q, -100.0 * np.eye(4))
 
 
-def test_only_the_generic_unknown_input_kernel_is_cached_on_disk() -> None:
-    """A specialised kernel loaded in one process from numba's on-disk cache written by
-    parallel workers failed to box its outputs ("NRT_adapt_ndarray_to_python: descr is
-    NULL"; reproduced with pytest -n 2 on tests/planning and tests/estimation, then
-    tests/planning/test_coordinate_descent.py alone): each process compiles the
-    specialisations it uses. The generic kernel (about 5 s to compile) is cached."""
+def test_every_kernel_size_is_cached_on_disk_under_its_own_name() -> None:
+    """Every unknown-input kernel (the generic one and each specialisation) and every
+    Riccati successor kernel is kept in numba's on-disk cache, each size in its own index
+    file: sizes sharing one index (one generated function to numba) could load each other's
+    machine code when parallel workers compiled them at once ("NRT_adapt_ndarray_to_python:
+    descr is NULL")."""
     from numba.core.caching import NullCache
 
-    from infoacq.estimation import _kernels
+    from infoacq.estimation import _kernels, kalman
 
-    assert not isinstance(_kernels.compiled_kernel(-1, -1, -1)._cache, NullCache)
-    assert isinstance(_kernels.compiled_kernel(4, 2, 2)._cache, NullCache)
+    kernels = [_kernels.compiled_kernel(*sizes) for sizes in [(-1, -1, -1), (4, 2, 2), (4, 3, 2)]]
+    kernels += [kalman._successor_kernel(n, p) for n, p in [(4, 2), (4, 3)]]
+    for kernel in kernels:
+        assert not isinstance(kernel._cache, NullCache)
+    index_files = {kernel._cache._cache_file._index_name for kernel in kernels}
+    assert len(index_files) == len(kernels)
 
 
 _CACHED_KERNEL_RUN = """
 import sys
 import numpy as np
 from infoacq.estimation import _kernels
+n, p, nd = map(int, sys.argv[1:4])
 rng = np.random.default_rng(3)
-n, p, nd, B = 4, 2, 2, 64
+B = 64
 def ro(a):
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
@@ -405,31 +410,76 @@ G = ro(np.eye(n)[None, :, :nd])
 C = ro(np.eye(n)[None, :p] + 0.01 * rng.standard_normal((1, p, n)))
 Q = ro(0.1 * np.eye(n)[None])
 R = ro(np.eye(p)[None])
-rho, rho_d, status, _ = _kernels.compiled_kernel(-1, -1, -1)(Sigma, A, G, C, Q, R, B)
+kernel = _kernels.compiled_kernel(n, p, nd) if sys.argv[4] == "specialised" else (
+    _kernels.compiled_kernel(-1, -1, -1))
+rho, rho_d, status, _ = kernel(Sigma, A, G, C, Q, R, B)
 assert status == _kernels.STATUS_OK, status
 sys.stdout.write(rho.tobytes().hex() + rho_d.tobytes().hex())
 """
 
 
 @pytest.mark.slow
-def test_the_cached_generic_kernel_loads_in_parallel_processes(tmp_path: Path) -> None:
-    """Processes that write and read numba's cache at once (a cold cache, then a warm one)
-    all box their outputs and agree bit for bit."""
+def test_cached_kernels_load_in_parallel_processes(tmp_path: Path) -> None:
+    """Processes that write and read numba's cache at once (a cold cache, then a warm one),
+    compiling the generic kernel and two specialisations each at the same time, all box
+    their outputs, and every specialisation agrees bit for bit with the generic kernel."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    outputs = []
+    jobs = [
+        (sizes, kind)
+        for sizes in [(4, 2, 2), (4, 3, 2)]
+        for kind in ("generic", "specialised", "specialised")
+    ]
+    outputs: dict[tuple[int, int, int], set[str]] = {}
     for _ in range(2):  # cold, then warm
         procs = [
-            subprocess.Popen(
-                [sys.executable, "-c", _CACHED_KERNEL_RUN],
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-                env=env,
+            (
+                sizes,
+                subprocess.Popen(
+                    [sys.executable, "-c", _CACHED_KERNEL_RUN, *map(str, sizes), kind],
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                    env=env,
+                ),
             )
-            for _ in range(3)
+            for sizes, kind in jobs
         ]
-        for proc in procs:
-            out, err = proc.communicate(timeout=300)
+        for sizes, proc in procs:
+            out, err = proc.communicate(timeout=600)
             assert proc.returncode == 0, err
-            outputs.append(out)
-    assert len(set(outputs)) == 1 and outputs[0]
+            outputs.setdefault(sizes, set()).add(out)
+    for sizes, seen in outputs.items():
+        assert len(seen) == 1 and next(iter(seen)), sizes
+
+
+_ANNOUNCED_COMPILE = """
+from infoacq.estimation import _kernels
+from infoacq.estimation._specialise import announce_compiling
+announce_compiling()
+announce_compiling()  # twice: still one listener
+_kernels.compiled_kernel(3, 2, 1)
+_kernels.compiled_kernel(3, 1, 1)
+"""
+
+
+@pytest.mark.slow
+def test_a_compilation_is_announced_once_and_a_cache_load_not_at_all(tmp_path: Path) -> None:
+    from infoacq.estimation._specialise import COMPILE_SECONDS
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    line = (
+        f"infoacq: compiling the planning kernels (once per install, about {COMPILE_SECONDS} s;"
+        " later runs load them from numba's cache)"
+    )
+    said = []
+    for _ in range(2):  # a cold cache, then a warm one
+        done = subprocess.run(
+            [sys.executable, "-c", _ANNOUNCED_COMPILE],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
+        assert done.returncode == 0, done.stderr
+        said.append(done.stderr.strip().splitlines())
+    assert said == [[line], []]

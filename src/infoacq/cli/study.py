@@ -123,7 +123,10 @@ def _study(args: argparse.Namespace, scenario: Any, out: Path) -> int:
         scenario = with_overrides(scenario, **overrides)
     workers = args.workers if args.workers is not None else _default_workers()
     if not args.quiet:
+        from ..estimation._specialise import announce_compiling
         from ..sim.config.estimate import study_estimate
+
+        announce_compiling()
 
         warning = study_estimate(scenario).warning
         if warning is not None:

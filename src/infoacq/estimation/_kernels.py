@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from .._validate import FloatArray
+from ._specialise import own_cache_entry
 
 #: Status codes returned by the kernel.
 STATUS_OK = 0
@@ -358,8 +359,9 @@ def make_kernel(n_fixed: int = -1, p_fixed: int = -1, nd_fixed: int = -1) -> Any
 
 
 #: Cumulative batch elements after which a size triple gets its own specialised kernel
-#: (compiling one costs a few seconds once per process; it runs 2–3 times as fast as the
-#: generic kernel, whose results it reproduces bit for bit).
+#: (compiling one costs a few seconds once per install, loading it from numba's cache well
+#: under one; it runs 2–3 times as fast as the generic kernel, whose results it reproduces
+#: bit for bit).
 SPECIALISE_AFTER = 20_000
 
 _GENERIC = (-1, -1, -1)
@@ -368,8 +370,8 @@ _work: dict[tuple[int, int, int], int] = {}
 
 
 def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
-    """The kernel for sizes ``(n, p, n_d)`` (``-1``: generic), compiled on first use in this
-    process (the generic one loaded from numba's on-disk cache where it is there).
+    """The kernel for sizes ``(n, p, n_d)`` (``-1``: generic), loaded from numba's on-disk
+    cache on first use in this process (compiled, and cached, the first time).
 
     One explicit signature with read-only C-contiguous inputs, so that writable and read-only
     arrays (frozen models) share a single compiled specialisation.
@@ -386,13 +388,12 @@ def compiled_kernel(n: int = -1, p: int = -1, nd: int = -1) -> Any:
         sig = types.Tuple((arr_out, arr_out, types.int64, types.int64))(
             arr_in, arr_in, arr_in, arr_in, arr_in, arr_in, types.int64
         )
-        # The generic kernel is kept in numba's on-disk cache (compiling it takes about 5 s,
-        # loading it well under one); the specialisations are not: one loaded in another
-        # process from a cache that parallel workers wrote could fail to box its outputs
-        # ("NRT_adapt_ndarray_to_python: descr is NULL"), so each process compiles the sizes
-        # it uses.
-        cache = key == _GENERIC
-        kernel = njit(sig, cache=cache, error_model="numpy", nogil=True)(make_kernel(*key))
+        # Every kernel is kept in numba's on-disk cache (compiling one takes about 5 s,
+        # loading it well under one), each size under its own name (own_cache_entry: sizes
+        # sharing one cache index could load each other's code when parallel workers
+        # compiled them at once).
+        body = own_cache_entry(make_kernel(*key), key)
+        kernel = njit(sig, cache=True, error_model="numpy", nogil=True)(body)
         _compiled[key] = kernel
     return kernel
 

@@ -20,6 +20,7 @@ from ..models.target import LinearTarget
 from ._checks import check_batch, check_innovation, check_operands, linalg_errors
 from ._cholesky import cholesky_in_place, log_det_of_factor
 from ._linalg import _predicted_covariance, _sym, _t
+from ._specialise import own_cache_entry
 from .base import CovarianceMap, FilterBase, FilterSpec, FilterStep, _check_k, _check_target
 
 __all__ = [
@@ -194,7 +195,9 @@ def _successor_kernel(n: int, p: int) -> Any:
     or loaded from numba's on-disk cache, on first use)."""
     kernel = _SUCCESSOR_KERNELS.get((n, p))
     if kernel is None:
-        kernel = njit(cache=True, nogil=True)(_make_successor_kernel(n, p))
+        # Each size under its own name in numba's cache (see own_cache_entry).
+        body = own_cache_entry(_make_successor_kernel(n, p), (n, p))
+        kernel = njit(cache=True, nogil=True)(body)
         _SUCCESSOR_KERNELS[(n, p)] = kernel
     return kernel
 
