@@ -8,6 +8,7 @@ import multiprocessing
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,7 @@ from threadpoolctl import threadpool_info
 
 from infoacq.sim.executors import (
     InlineExecutor,
+    fork_safe,
     process_pool,
     study_executor,
     worker_start_method,
@@ -66,6 +68,16 @@ def test_start_method_forks_only_while_single_threaded() -> None:
     finally:
         release.set()
         helper.join()
+    # A thread declared fork-safe (the CLI's stop-signal watcher) does not count.
+    release.clear()
+    watcher = threading.Thread(target=release.wait)
+    fork_safe(watcher)
+    watcher.start()
+    try:
+        assert worker_start_method() == expected
+    finally:
+        release.set()
+        watcher.join()
 
 
 @pytest.mark.skipif(
@@ -122,14 +134,20 @@ def test_a_bad_cluster_address_is_a_config_error(cluster: str) -> None:
         )
 
 
-def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
-    """The ``SigIgn`` and ``SigBlk`` masks of process ``pid`` (this one by default)."""
+def _signal_masks(pid: int | None = None) -> tuple[int, int, int]:
+    """The ``SigIgn``, ``SigBlk`` and ``SigCgt`` masks of process ``pid`` (this one by
+    default)."""
     fields = dict(
         line.split(":\t", 1)
         for line in Path(f"/proc/{pid or 'self'}/status").read_text().splitlines()
         if ":\t" in line
     )
-    return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16)
+    return int(fields["SigIgn"], 16), int(fields["SigBlk"], 16), int(fields["SigCgt"], 16)
+
+
+def _ignored_and_blocked(pid: int | None = None) -> tuple[int, int]:
+    """The ``SigIgn`` and ``SigBlk`` masks of process ``pid`` (this one by default)."""
+    return _signal_masks(pid)[:2]
 
 
 @pytest.mark.slow
@@ -152,7 +170,11 @@ def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
     pool = process_pool(1)
     server = None
     try:
-        ignored, _ = pool.submit(_ignored_and_blocked).result(timeout=120)
+        ignored, blocked, caught = pool.submit(_signal_masks).result(timeout=120)
+        worker = pool.submit(_pid).result(timeout=60)
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            os.kill(worker, sig)  # left to this process: the worker carries on
+        assert pool.submit(_pid).result(timeout=60) == worker
         if method == "forkserver":
             server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
             server_ignored, server_blocked = _ignored_and_blocked(server)
@@ -160,7 +182,9 @@ def test_workers_and_the_forkserver_leave_stop_signals_to_the_parent(
         stop_process_pool(pool)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         bit = 1 << (sig - 1)
-        assert ignored & bit, sig.name  # worker_init
+        # worker_init: caught (ignored while the parent lives, an exit once it has ended),
+        # not blocked, so that a worker whose parent died ends on a stop signal.
+        assert caught & bit and not (ignored | blocked) & bit, sig.name
         if server is not None:
             assert (server_ignored | server_blocked) & bit, sig.name
     assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == before  # restored here
@@ -191,3 +215,38 @@ def test_a_cluster_without_dask_is_refused_before_anything_is_written(
     with pytest.raises(ConfigError, match=r"infoacq\[dask\]"):
         run_study(tiny_scenario(), out, cluster="local", progress=False)
     assert not out.exists()
+
+
+def _bytes(size: int) -> bytes:
+    return b"x" * size
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads a worker's wait channel from /proc")
+def test_stopping_a_pool_whose_worker_is_writing_its_result_ends_the_manager_thread() -> None:
+    """A worker killed part way through writing its result left the pool's manager thread
+    waiting for the rest of the message for ever (this process holds the pipe's write end),
+    and the interpreter's exit waiting for that thread: a stopped study printed its line and
+    then never ended."""
+    from infoacq.sim.executors import stop_process_pool
+
+    pool = process_pool(1)
+    worker = pool.submit(_pid).result(timeout=120)
+    manager = pool._executor_manager_thread  # type: ignore[attr-defined]
+    assert manager is not None
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.05)  # the manager thread reads slowly while this one computes
+    try:
+        future = pool.submit(_bytes, 300_000_000)
+        deadline = time.monotonic() + 120
+        wchan = Path(f"/proc/{worker}/wchan")
+        while "pipe_write" not in wchan.read_text() and time.monotonic() < deadline:
+            sum(range(10_000))  # holds the GIL most of the time
+        writing = "pipe_write" in wchan.read_text()
+        stop_process_pool(pool)  # kills the worker in the middle of its write
+    finally:
+        sys.setswitchinterval(interval)
+    assert writing, "the worker never blocked writing its result"
+    assert not (future.done() and not future.cancelled() and future.exception() is None)
+    manager.join(timeout=30)
+    assert not manager.is_alive()
