@@ -29,6 +29,11 @@ _SOLVER_TOL = 1e-10
 _ACCEPTED_STATUSES = (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
 
 
+class SolverFailedError(PlanningError):
+    """The conic solver ended without a usable solution of the redundancy LMI (a status
+    other than solved, e.g. ``InsufficientProgress`` on an ill-conditioned problem)."""
+
+
 def block_diagonal(blocks: FloatArray) -> FloatArray:
     """The dense block-diagonal matrices ``diag(Σ^(1), …, Σ^(B))`` of ``(..., B, n, n)``
     blocks, shape ``(..., B n, B n)``."""
@@ -116,7 +121,7 @@ def _solve(
             block_diagonal(M)[None], block_diagonal(Sk)[:, None], scale, accuracy=accuracy
         )
     if sol.status not in _ACCEPTED_STATUSES:
-        raise PlanningError(
+        raise SolverFailedError(
             f"Clarabel failed on the redundancy LMI (n={n}, K={K}, blocks={B}) with status"
             f" {sol.status}"
         )
@@ -124,7 +129,7 @@ def _solve(
     alpha = np.clip(x[:K], 0.0, None)
     total = float(alpha.sum())
     if not (math.isfinite(total) and total > 0.0):
-        raise PlanningError(f"Clarabel returned unusable weights {x[:K]!r} (n={n}, K={K})")
+        raise SolverFailedError(f"Clarabel returned unusable weights {x[:K]!r} (n={n}, K={K})")
     alpha /= total
     z = np.asarray(sol.z, dtype=np.float64)[1 + K :].reshape(B, m) / weights
     if per_block:

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ModelError
 from ..estimation._checks import as_real_array, check_psd
-from ._lmi import _TINY, _solve, block_diagonal
+from ._lmi import _TINY, SolverFailedError, _solve, block_diagonal
 
 __all__ = [
     "RedundancyDecision",
@@ -63,7 +63,10 @@ class RedundancyDecision:
         method: the path that decided: ``"empty"`` (no other matrices), ``"dominance"`` (a
             single ``Σ_i`` decides), ``"trace"`` or ``"direction"`` (a cheap dual certificate
             ``W = I/n`` or ``W = vvᵀ`` proves non-redundancy), ``"pair"`` (exact 1-D search
-            for two matrices) or ``"solver"`` (conic solver).
+            for two matrices), ``"solver"`` (conic solver) or ``"unsolved"`` (the solver
+            failed, e.g. ``InsufficientProgress``: not proved redundant, so the node is
+            kept, which is sound: pruning removes only nodes proved redundant, and keeping
+            one costs work, never optimality or the certificate).
         margin: an estimate of ``t* = max_α λ_min(Σ + εI − Σ_i α_i Σ_i)``; ``≥ −tol · scale``
             means redundant.  It is a certified lower bound when ``redundant`` is decided by a
             certificate ``alpha``, a certified upper bound when non-redundancy is decided by a
@@ -460,12 +463,19 @@ def _solver_decision(
     clear the threshold, else the ``1e-10`` solve follows.
     """
     if M.shape[0] > 1:
-        lower, upper, _, alpha = _solve(M, Sk, scale, thresh, _LOOSE_SOLVER_TOL)
-        if lower >= thresh:
-            return RedundancyDecision(True, "solver", lower, alpha)
-        if upper < thresh:
-            return RedundancyDecision(False, "solver", upper, None)
-    lower, upper, estimate, alpha = _solve(M, Sk, scale, thresh)
+        try:
+            lower, upper, _, alpha = _solve(M, Sk, scale, thresh, _LOOSE_SOLVER_TOL)
+        except SolverFailedError:
+            pass  # the tight solve below decides (or fails too)
+        else:
+            if lower >= thresh:
+                return RedundancyDecision(True, "solver", lower, alpha)
+            if upper < thresh:
+                return RedundancyDecision(False, "solver", upper, None)
+    try:
+        lower, upper, estimate, alpha = _solve(M, Sk, scale, thresh)
+    except SolverFailedError:
+        return RedundancyDecision(False, "unsolved", math.nan, None)
     if lower >= thresh:
         return RedundancyDecision(True, "solver", lower, alpha)
     if upper < thresh:

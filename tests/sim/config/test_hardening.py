@@ -381,7 +381,8 @@ def test_exhaustive_at_horizon_50_is_refused_with_the_node_count() -> None:
     per_policy = _refused(s, policies=[{"name": "ex", "method": "exhaustive", "horizon": 20}])
     assert per_policy.startswith("policies[0].horizon: ")
     # A node budget below the tree is refused at load (the planner would refuse each plan);
-    # one that covers the tree lets it run, even past the limit (the file insists).
+    # one that covers the tree, with a memory budget that holds it, lets it run, even past
+    # the limit (the file insists).
     small = _refused(
         s,
         policies=[
@@ -396,6 +397,7 @@ def test_exhaustive_at_horizon_50_is_refused_with_the_node_count() -> None:
         policies=[
             {"name": "ex", "method": "exhaustive", "horizon": 10, "options": {"node_budget": need}}
         ],
+        **{"planner.memory": 1024.0},
     )
     assert study_estimate(ok).nodes["ex"] == need > EXHAUSTIVE_NODE_LIMIT
 
