@@ -10,7 +10,7 @@ bad TOML, a directory, a missing file). Each case goes through ``infoacq run FIL
 ``infoacq plan FILE`` and ``infoacq verify FILE``.
 
 Cases per entry point (checked by ``test_case_counts_match_docstring``):
-run: 1048, plan: 1048, verify: 1048.
+run: 1056, plan: 1056, verify: 1056.
 """
 
 from __future__ import annotations

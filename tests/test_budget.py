@@ -333,12 +333,14 @@ def test_a_horizon_of_a_million_is_refused_at_load_with_the_longest_that_fits() 
 
 def test_an_exhaustive_tree_over_the_budget_is_refused_at_load() -> None:
     paper = builtin_scenario("paper")
+    # a node budget that covers the tree, so that the memory budget is what refuses it
+    exhaustive = {"policies.0.method": "exhaustive", "policies.0.options": {"node_budget": 10**12}}
     with pytest.raises(ConfigError) as info:
-        with_overrides(paper, **{"policies.0.method": "exhaustive", "policies.0.horizon": 9})
+        with_overrides(paper, **exhaustive, **{"policies.0.horizon": 9})
     text = one_line(info.value)
     assert text.startswith("policies[0].horizon:") and "expands its whole tree" in text
     fit = _fit(text)
-    ok = with_overrides(paper, **{"policies.0.method": "exhaustive", "policies.0.horizon": fit})
+    ok = with_overrides(paper, **exhaustive, **{"policies.0.horizon": fit})
     assert ok.policy(ok.policy_names[0]).horizon == fit
 
 

@@ -495,7 +495,14 @@ def test_a_run_that_fails_in_process_raises_its_own_error(tmp_path: Path) -> Non
     module need not have been imported: the run's own error must come out, not an
     AttributeError from the broken-pool handler, the same error as with two workers."""
     line = _failure_line(tmp_path, workers=1)
-    assert line == (
-        "infoacq.errors.ModelError: problem.targets[0].Sigma0 must be positive definite (a test)"
+    assert line.startswith(
+        "infoacq.errors.ModelError: run 1 failed: problem.targets[0].Sigma0 must be positive"
+        " definite (a test); the study in "
     )
-    assert _failure_line(tmp_path, workers=2) == line
+    assert line.endswith("re-running the same command resumes it")  # says it is resumable
+    two = _failure_line(tmp_path, workers=2)
+
+    def error(text: str, folder: str) -> str:  # how many runs had finished depends on timing
+        return text.replace(str(tmp_path / folder), "OUT").split(" stays resumable (")[0]
+
+    assert error(two, "out2") == error(line, "out1")
