@@ -81,8 +81,16 @@ def patched(
     base: str, edit: Callable[[dict[str, Any]], None] | None = None, *, small: bool = True
 ) -> bytes:
     """The TOML of shipped scenario ``base`` (a small study unless ``small=False``) after
-    ``edit`` changed its dict in place."""
+    ``edit`` changed its dict in place. The files the shipped scenario names (a map,
+    tracks) are given by their installed paths, so that the case's folder need not hold
+    them."""
     data = copy.deepcopy(shipped(base))
+    folder = resources.files("infoacq.scenarios")
+    if data.get("map", {}).get("file"):
+        data["map"]["file"] = str(folder / data["map"]["file"])
+    for target in [data.get("target", {}), *data.get("targets", [])]:
+        if isinstance(target.get("trajectories"), str):
+            target["trajectories"] = str(folder / target["trajectories"])
     if small:
         small_study(data)
     if edit is not None:
@@ -261,6 +269,11 @@ ACCEPTED: dict[str, str] = {
     "sensor-field-of-view-1e-9": "a very narrow view is valid (the target is rarely seen)",
     "epsilon-inf": "epsilon = inf is documented (prune by delta-crossing only)",
     "anytime-time-budget-1e-9": "a tiny time budget is valid: anytime RVI returns its first plan",
+    "targets-100": "a hundred targets are valid; their plans fit the memory budget",
+    "rvi-horizon-40": "a long RVI horizon is valid; its layers are held to the memory budget",
+    "target-weight-1e300": "1e300 is below the largest weight whose cost stays finite (~1e304)",
+    "ttenv-box-1e9-wide": "a very large box is valid for ttenv's target",
+    "search-particles-4096-horizon-6": "the largest re-acquisition search fits the memory budget",
 }
 
 
@@ -889,7 +902,13 @@ def cli_cases() -> list[Case]:
         ),
         Case("plan-run-negative", ("plan", "{scenario}", "--run", "-1"), s),
         Case("plan-epsilon-nan", ("plan", "{scenario}", "--epsilon", "nan"), s),
-        Case("plan-delta-inf", ("plan", "{scenario}", "--delta", "inf"), s),
+        Case(
+            "plan-delta-inf",
+            ("plan", "{scenario}", "--delta", "inf"),
+            s,
+            "accepted",
+            "delta = inf is valid (every node crosses: prune by cost only)",
+        ),
         Case(
             "plan-epsilon-inf",
             ("plan", "{scenario}", "--epsilon", "inf"),
@@ -899,7 +918,13 @@ def cli_cases() -> list[Case]:
         ),
         Case("verify-samples-1000000000", ("verify", "{scenario}", "--samples", "1000000000"), s),
         Case("verify-pairs-1000000000000", ("verify", "{scenario}", "--pairs", "1000000000000"), s),
-        Case("verify-depth-1000", ("verify", "{scenario}", "--depth", "1000"), s),
+        Case(
+            "verify-depth-1000",
+            ("verify", "{scenario}", "--depth", "1000"),
+            s,
+            "accepted",
+            "the certificate's depth is held to its work budget",
+        ),
         Case("animate-missing-results", ("animate", "nowhere", "--run", "0", "--out", "a.gif"), s),
         Case(
             "animate-run-1000000",
