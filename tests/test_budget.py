@@ -408,7 +408,9 @@ def test_bearing_only_recommended_is_bounded_under_an_address_space_cap(tmp_path
         "import resource, sys\n"
         "from infoacq.cli import main\n"
         "code = main(sys.argv[1:])\n"
-        "print('peak', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+        # VmHWM: this process's own peak (ru_maxrss would carry the forking parent's over exec)
+        "hwm = [ln for ln in open('/proc/self/status') if ln.startswith('VmHWM:')][0]\n"
+        "print('peak', hwm.split()[1], file=sys.stderr)\n"
         "sys.exit(code)\n"
     )
     cmd = ["prlimit", f"--as={cap}", sys.executable, "-c", probe]

@@ -78,5 +78,6 @@ def test_a_stop_signal_ends_a_command_stuck_in_compiled_code_with_its_usual_line
         " re-run the same command to resume"
     )
     # Not the hours of the loop: the grace period and the scheduler's delays (generous, for a
-    # loaded machine).
-    assert STOP_GRACE_SECONDS <= seconds < 60
+    # loaded machine). No lower bound: a signal that lands between the line and the loop's
+    # first instruction is handled by the main thread at once, with the same line.
+    assert seconds < 60 + STOP_GRACE_SECONDS

@@ -298,7 +298,7 @@ def test_path_solver_not_redundant() -> None:
     assert _decide(Sigma, others, -t + 1e-6).redundant
 
 
-def test_solver_failure_raises(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failed_solve_is_undecided_and_the_margin_raises(monkeypatch: pytest.MonkeyPatch) -> None:
     class FailingSolver:
         def __init__(self, *args: Any) -> None:
             pass
@@ -309,9 +309,11 @@ def test_solver_failure_raises(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(clarabel, "DefaultSolver", FailingSolver)
     Sigma = np.eye(2)
     others = np.array([np.diag([2.0, 0.0]), np.diag([0.0, 2.0]), 3.0 * np.eye(2)])
+    # The test is not decided: the node is kept (tests/planning/test_solver_failure.py) ...
+    decision = is_algebraically_redundant(Sigma, others, 0.01)
+    assert not decision.redundant and decision.method == "unsolved"
+    # ... while the margin, which has no such answer, reports the failure.
     with pytest.raises(PlanningError, match="MaxIterations"):
-        is_algebraically_redundant(Sigma, others, 0.01)
-    with pytest.raises(PlanningError):
         redundancy_margin(Sigma, others, 0.01)
 
 

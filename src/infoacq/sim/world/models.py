@@ -209,7 +209,9 @@ def template_state(scenario: Scenario, robot: MotionModel | None = None) -> Floa
 
 
 def check_runnable(
-    scenario: Scenario, policies: Iterable[str | ResolvedPolicy] | None = None
+    scenario: Scenario,
+    policies: Iterable[str | ResolvedPolicy] | None = None,
+    models: tuple[MotionModel, SensorModel, tuple[TargetModel, ...]] | None = None,
 ) -> None:
     """Refuse a scenario whose policies cannot run, before anything is simulated: the one
     check of a policy's filters against the sensor, shared by ``infoacq run`` (the study),
@@ -219,6 +221,8 @@ def check_runnable(
         scenario: the resolved scenario.
         policies: the policies to check, by name or resolved (default: all of the
             scenario's); ``infoacq plan`` checks the one policy it plans with.
+        models: the scenario's robot, sensor and target models if they are built already
+            (:func:`~infoacq.sim.world.build_world`'s; default: built here).
 
     Raises:
         ModelError: naming the policy, if its filter or predictor needs ``rank(C G) = n_d``
@@ -236,7 +240,7 @@ def check_runnable(
         return
     pol, role, name = needing[0]
     try:
-        unstable = _check_input_visible(scenario)
+        unstable = _check_input_visible(scenario, models)
     except ModelError as exc:
         raise ModelError(f"policy {pol.name!r} ({role} {name!r}): {exc}") from None
     if unstable is None:
@@ -248,15 +252,20 @@ def check_runnable(
         warnings.warn(f"{text} (allow_unstable = true: run anyway)", UserWarning, stacklevel=2)
 
 
-def _check_input_visible(scenario: Scenario) -> ModelError | None:
+def _check_input_visible(
+    scenario: Scenario,
+    models: tuple[MotionModel, SensorModel, tuple[TargetModel, ...]] | None = None,
+) -> ModelError | None:
     """Whether the sensor can see every target's unknown input (``rank(C G) = n_d``, else
     raised), and whether the unknown-input filter's error can converge with it
     (:func:`~infoacq.estimation.observability.check_input_error_converges` at the first probe
     state where the rank holds; returned, not raised, as a policy may allow it)."""
     unstable: ModelError | None = None
-    robot = robot_model(scenario)
-    sensor = sensor_model(scenario, robot)
-    for model in target_models(scenario):
+    if models is None:
+        robot = robot_model(scenario)
+        models = (robot, sensor_model(scenario, robot), target_models(scenario))
+    robot, sensor, targets = models
+    for i, model in enumerate(targets):
         G = model.G
         check_sensor_sees_input(sensor, G)
         # C at the target's initial state seen from the origin (constant for the paper's
@@ -264,7 +273,7 @@ def _check_input_visible(scenario: Scenario) -> ModelError | None:
         # may be degenerate at one state (a target on the robot); it is refused only if
         # rank(C G) < n_d at all of them. The planning problem checks rank(C G) wherever
         # it plans.
-        y0 = nominal_state(scenario)
+        y0 = true_start(scenario, 0, i, model)  # the load-time checks' state (run 0)
         probes = np.zeros((3, robot.state_dim))
         probes[1, 0] = probes[2, min(1, robot.state_dim - 1)] = 1.0
         if scenario.robot_count > 1:  # a team's robots apart (their bearings coincide)

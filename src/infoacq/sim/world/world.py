@@ -324,7 +324,8 @@ def build_world(scenario: Scenario, policies: Iterable[str] | None = None) -> Wo
     for S in priors:
         S.setflags(write=False)
     names = scenario.policy_names if policies is None else tuple(policies)
-    check_runnable(scenario, names)  # e.g. a bearing-only sensor with the UIF, n_d = 2
+    # e.g. a bearing-only sensor with the UIF, n_d = 2 (on the models just built)
+    check_runnable(scenario, names, (robot, sensor, targets))
     setups: dict[str, PolicySetup] = {}
     for name in names:
         pol = scenario.policy(name)
